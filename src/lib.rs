@@ -1,0 +1,13 @@
+//! mobipulator: the bilateral time-scaling controller of the Mobipulator, put through contact physics.
+//!
+//! Data flows one way: `model` (kinematics, region, paths) ← `control` (policies, time scaling,
+//! switching points) ← `plant` (ideal kinematic plant) ← `sim` (the closed loop of controller and plant)
+//! ← `scenario` (TOML input) ← `report` (CSV) ← `cli`.
+
+pub mod cli;
+pub mod control;
+pub mod model;
+pub mod plant;
+pub mod report;
+pub mod scenario;
+pub mod sim;

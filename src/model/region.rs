@@ -1,0 +1,485 @@
+//! The constraint region H of eq. (4) (MODEL.md §3, Fig. 3) and the segment LL' of Fig. 4.
+//!
+//! For a given θ_R every wheel's contact patch has a footprint: the paper-frame bounding box of the
+//! rotated patch rectangle. A hand is on the paper when its footprint lies wholly inside the sheet; a foot
+//! is off the paper when its footprint does not meet the sheet. The box is exact for the hands and
+//! conservative for the feet (by at most the patch's corner, a fraction of a millimetre). With it, every
+//! wheel's condition on the robot centre `(x_R, y_R)` is an axis-aligned rectangle of the paper frame: the
+//! sheet shrunk (hands) or grown (feet) by the footprint, shifted by `−R(θ_R)·p_i`, and
+//! `H = (Hand1 ∩ Hand2) \ (Foot3 ∪ Foot4)`, an orthogonal polygon that need not be convex.
+//!
+//! Not here: how the robot moves inside H (`kinematics`, `control`).
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use super::geometry::{rot, Pose2, RobotGeometry, Sheet};
+
+/// An axis-aligned rectangle `[lo.x, hi.x] × [lo.y, hi.y]` of the paper frame (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rect {
+    pub lo: Vector2<f64>,
+    pub hi: Vector2<f64>,
+}
+
+impl Rect {
+    pub fn is_empty(&self) -> bool {
+        !(self.lo.x < self.hi.x && self.lo.y < self.hi.y)
+    }
+    fn contains_closed(&self, p: &Vector2<f64>) -> bool {
+        p.x >= self.lo.x && p.x <= self.hi.x && p.y >= self.lo.y && p.y <= self.hi.y
+    }
+    fn contains_open(&self, p: &Vector2<f64>) -> bool {
+        p.x > self.lo.x && p.x < self.hi.x && p.y > self.lo.y && p.y < self.hi.y
+    }
+}
+
+/// Which sheet edge a wheel meets: the axis normal to that edge (0 = x, 1 = y) and its side (−1 or +1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct SheetEdge {
+    pub axis: usize,
+    pub side: i8,
+}
+
+/// The constraint that ends a segment: wheel index (0..4) and the sheet edge it reaches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Bound {
+    pub wheel: usize,
+    pub edge: SheetEdge,
+}
+
+/// The three kinds of switching point of §5.2 (Fig. 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum SwitchKind {
+    /// A vertex of H made by hand constraints alone: a hand at a paper corner.
+    P,
+    /// A vertex of H made by a hand edge and a foot edge (or two feet).
+    Q,
+    /// Two opposite (parallel) edges of H converge.
+    R,
+}
+
+impl SwitchKind {
+    pub fn label(&self) -> &'static str {
+        match self {
+            SwitchKind::P => "P",
+            SwitchKind::Q => "Q",
+            SwitchKind::R => "R",
+        }
+    }
+}
+
+/// The connected piece of the line through `(x_R, y_R)` along `g` (Fig. 4) inside H.
+///
+/// The parameter `t` (m) runs along `u = (cos θ_R, sin θ_R)`; `t = 0` is the current robot centre.
+/// Moving along `+u` drives the robot forwards, its hands deeper onto the sheet: that end is `L_min`
+/// (robot closest to the paper); the `−u` end is `L_max` (robot farthest from it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// Parameter of L_max (≤ 0).
+    pub t_max_end: f64,
+    /// Parameter of L_min (≥ 0).
+    pub t_min_end: f64,
+    /// Constraint at L_max.
+    pub bound_at_max: Bound,
+    /// Constraint at L_min.
+    pub bound_at_min: Bound,
+}
+
+impl Segment {
+    pub fn length(&self) -> f64 {
+        self.t_min_end - self.t_max_end
+    }
+    /// Parameter of L_mid.
+    pub fn t_mid(&self) -> f64 {
+        0.5 * (self.t_min_end + self.t_max_end)
+    }
+    /// Signed distance d from the robot centre to L_mid along `u` (eq. 15).
+    pub fn d(&self) -> f64 {
+        self.t_mid()
+    }
+    /// The kind of switching point this segment would close at.
+    pub fn switch_kind(&self) -> SwitchKind {
+        let (a, b) = (self.bound_at_max, self.bound_at_min);
+        if a.edge.axis == b.edge.axis {
+            SwitchKind::R
+        } else if a.wheel < 2 && b.wheel < 2 {
+            SwitchKind::P
+        } else {
+            SwitchKind::Q
+        }
+    }
+}
+
+/// The region H for one robot and sheet.
+#[derive(Debug, Clone, Copy)]
+pub struct Region {
+    pub geometry: RobotGeometry,
+    pub sheet: Sheet,
+}
+
+/// One wheel's rectangle of robot-centre positions at a given θ_R: inside it a hand is on the sheet;
+/// inside it (open) a foot touches the sheet.
+#[derive(Debug, Clone, Copy)]
+pub struct WheelRects {
+    pub rects: [Rect; 4],
+}
+
+impl Region {
+    pub fn new(geometry: RobotGeometry, sheet: Sheet) -> Self {
+        Self { geometry, sheet }
+    }
+
+    /// Half extents of a wheel footprint (the paper-frame box of the rotated contact patch).
+    pub fn footprint_half_extents(&self, theta_r: f64) -> Vector2<f64> {
+        let (s, c) = theta_r.sin_cos();
+        let (l, w) = (self.geometry.patch_half_length, self.geometry.patch_half_width);
+        Vector2::new(l * c.abs() + w * s.abs(), l * s.abs() + w * c.abs())
+    }
+
+    /// Per-wheel rectangles of Fig. 3 (the light rectangles).
+    pub fn wheel_rects(&self, theta_r: f64) -> WheelRects {
+        let e = self.footprint_half_extents(theta_r);
+        let h = self.sheet.half_extents();
+        let r = rot(theta_r);
+        let rects = std::array::from_fn(|i| {
+            let q = r * self.geometry.wheel_position(i);
+            let half = if i < 2 { h - e } else { h + e };
+            Rect { lo: -half - q, hi: half - q }
+        });
+        WheelRects { rects }
+    }
+
+    /// Hand1 ∩ Hand2: where both hands are on the sheet.
+    pub fn hands_rect(&self, theta_r: f64) -> Rect {
+        let w = self.wheel_rects(theta_r);
+        Rect { lo: w.rects[0].lo.sup(&w.rects[1].lo), hi: w.rects[0].hi.inf(&w.rects[1].hi) }
+    }
+
+    /// Whether the shape `x_R` is in H (boundary included).
+    pub fn contains(&self, shape: &Pose2) -> bool {
+        let w = self.wheel_rects(shape.theta);
+        let p = shape.position();
+        w.rects[0].contains_closed(&p)
+            && w.rects[1].contains_closed(&p)
+            && !w.rects[2].contains_open(&p)
+            && !w.rects[3].contains_open(&p)
+    }
+
+    /// Each wheel's clearance to the edge that constrains it (m): for a hand, how far its footprint is
+    /// inside the sheet; for a foot, how far its footprint is outside. Negative when violated.
+    pub fn clearances(&self, shape: &Pose2) -> [f64; 4] {
+        let e = self.footprint_half_extents(shape.theta);
+        let h = self.sheet.half_extents();
+        let r = rot(shape.theta);
+        std::array::from_fn(|i| {
+            let p = shape.position() + r * self.geometry.wheel_position(i);
+            if i < 2 {
+                (h.x - e.x - p.x.abs()).min(h.y - e.y - p.y.abs())
+            } else {
+                (p.x.abs() - h.x - e.x).max(p.y.abs() - h.y - e.y)
+            }
+        })
+    }
+
+    /// The smallest clearance over the four wheels (m); ≥ 0 exactly when the shape is in H.
+    pub fn min_clearance(&self, shape: &Pose2) -> f64 {
+        self.clearances(shape).into_iter().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The segment LL' through the current robot centre, or `None` when the centre is not in H.
+    pub fn segment(&self, shape: &Pose2) -> Option<Segment> {
+        let w = self.wheel_rects(shape.theta);
+        let p = shape.position();
+        let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
+        let mut lo = (f64::NEG_INFINITY, None::<Bound>);
+        let mut hi = (f64::INFINITY, None::<Bound>);
+        for wheel in 0..2 {
+            let (enter, exit) = slab(&w.rects[wheel], &p, &u)?;
+            // A hand leaves its rectangle through the sheet edge it reaches.
+            if enter.0 > lo.0 {
+                lo = (enter.0, Some(Bound { wheel, edge: enter.1.flip() }));
+            }
+            if exit.0 < hi.0 {
+                hi = (exit.0, Some(Bound { wheel, edge: exit.1 }));
+            }
+        }
+        if lo.0 > 0.0 || hi.0 < 0.0 {
+            return None;
+        }
+        for wheel in 2..4 {
+            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else { continue };
+            if exit.0 <= enter.0 {
+                continue;
+            }
+            if enter.0 >= 0.0 {
+                // A foot enters its rectangle where it first touches the sheet from outside.
+                if enter.0 < hi.0 {
+                    hi = (enter.0, Some(Bound { wheel, edge: enter.1 }));
+                }
+            } else if exit.0 <= 0.0 {
+                if exit.0 > lo.0 {
+                    lo = (exit.0, Some(Bound { wheel, edge: exit.1.flip() }));
+                }
+            } else {
+                return None;
+            }
+        }
+        Some(Segment { t_max_end: lo.0, t_min_end: hi.0, bound_at_max: lo.1?, bound_at_min: hi.1? })
+    }
+
+    /// H as disjoint axis-aligned cells: the grid of all rectangle edges, keeping the cells inside H.
+    /// Exact for this representation; used for plotting, vertex counts and brute-force checks.
+    pub fn cells(&self, theta_r: f64) -> Vec<Rect> {
+        let hands = self.hands_rect(theta_r);
+        if hands.is_empty() {
+            return Vec::new();
+        }
+        let w = self.wheel_rects(theta_r);
+        let mut xs = vec![hands.lo.x, hands.hi.x];
+        let mut ys = vec![hands.lo.y, hands.hi.y];
+        for f in &w.rects[2..] {
+            for x in [f.lo.x, f.hi.x] {
+                if x > hands.lo.x && x < hands.hi.x {
+                    xs.push(x);
+                }
+            }
+            for y in [f.lo.y, f.hi.y] {
+                if y > hands.lo.y && y < hands.hi.y {
+                    ys.push(y);
+                }
+            }
+        }
+        xs.sort_by(f64::total_cmp);
+        ys.sort_by(f64::total_cmp);
+        xs.dedup();
+        ys.dedup();
+        let mut out = Vec::new();
+        for xw in xs.windows(2) {
+            for yw in ys.windows(2) {
+                let mid = Vector2::new(0.5 * (xw[0] + xw[1]), 0.5 * (yw[0] + yw[1]));
+                if !w.rects[2].contains_open(&mid) && !w.rects[3].contains_open(&mid) {
+                    out.push(Rect { lo: Vector2::new(xw[0], yw[0]), hi: Vector2::new(xw[1], yw[1]) });
+                }
+            }
+        }
+        out
+    }
+
+    /// The boundary of H as closed polygons (counter-clockwise outer rings, vertices without repeats),
+    /// traced from `cells`. Collinear vertices are merged, so the vertex count is that of the polygon.
+    pub fn polygons(&self, theta_r: f64) -> Vec<Vec<Vector2<f64>>> {
+        trace_boundary(&self.cells(theta_r))
+    }
+}
+
+impl SheetEdge {
+    fn flip(self) -> SheetEdge {
+        SheetEdge { axis: self.axis, side: -self.side }
+    }
+}
+
+/// Slab test of the line `p + t·u` against a rectangle: `((t_enter, edge), (t_exit, edge))`, where the
+/// edges are the rectangle sides crossed, or `None` when the line misses it. Entering through the low
+/// side of an axis is reported as side −1.
+fn slab(r: &Rect, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<((f64, SheetEdge), (f64, SheetEdge))> {
+    let mut enter = (f64::NEG_INFINITY, SheetEdge { axis: 0, side: -1 });
+    let mut exit = (f64::INFINITY, SheetEdge { axis: 0, side: 1 });
+    for axis in 0..2 {
+        let (lo, hi, pk, uk) = (r.lo[axis], r.hi[axis], p[axis], u[axis]);
+        if uk.abs() < 1e-15 {
+            if pk < lo || pk > hi {
+                return None;
+            }
+            continue;
+        }
+        let (t_lo, t_hi) = ((lo - pk) / uk, (hi - pk) / uk);
+        let (t_in, side_in, t_out, side_out) = if t_lo < t_hi { (t_lo, -1, t_hi, 1) } else { (t_hi, 1, t_lo, -1) };
+        if t_in > enter.0 {
+            enter = (t_in, SheetEdge { axis, side: side_in });
+        }
+        if t_out < exit.0 {
+            exit = (t_out, SheetEdge { axis, side: side_out });
+        }
+    }
+    (enter.0 <= exit.0).then_some((enter, exit))
+}
+
+/// Traces the outline of a union of axis-aligned cells that tile a grid.
+fn trace_boundary(cells: &[Rect]) -> Vec<Vec<Vector2<f64>>> {
+    use std::collections::HashMap;
+    // Directed edges, counter-clockwise around each cell; an edge shared by two cells appears once in
+    // each direction and cancels. Keys are exact bit patterns: cells share corner values exactly.
+    type P = (u64, u64);
+    let key = |v: Vector2<f64>| (v.x.to_bits(), v.y.to_bits());
+    let mut edges: HashMap<(P, P), (Vector2<f64>, Vector2<f64>)> = HashMap::new();
+    for c in cells {
+        let corners = [c.lo, Vector2::new(c.hi.x, c.lo.y), c.hi, Vector2::new(c.lo.x, c.hi.y)];
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            if edges.remove(&(key(b), key(a))).is_none() {
+                edges.insert((key(a), key(b)), (a, b));
+            }
+        }
+    }
+    let mut next: HashMap<P, Vec<(P, Vector2<f64>, Vector2<f64>)>> = HashMap::new();
+    let mut ordered: Vec<_> = edges.into_iter().collect();
+    ordered.sort_by(|x, y| x.0.cmp(&y.0));
+    for ((ka, kb), (a, b)) in ordered {
+        next.entry(ka).or_default().push((kb, a, b));
+    }
+    let mut rings = Vec::new();
+    loop {
+        let Some(start) = next.iter().find(|(_, v)| !v.is_empty()).map(|(k, _)| *k) else { break };
+        let mut ring = Vec::new();
+        let mut at = start;
+        while let Some((kb, a, _b)) = next.get_mut(&at).and_then(|v| v.pop()) {
+            ring.push(a);
+            at = kb;
+            if at == start {
+                break;
+            }
+        }
+        rings.push(simplify_ring(ring));
+    }
+    rings.sort_by(|a, b| {
+        let ka = a.iter().map(|v| (v.x, v.y)).fold((f64::INFINITY, f64::INFINITY), |m, v| if v < m { v } else { m });
+        let kb = b.iter().map(|v| (v.x, v.y)).fold((f64::INFINITY, f64::INFINITY), |m, v| if v < m { v } else { m });
+        ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    rings
+}
+
+/// Drops vertices that lie on a straight line between their neighbours.
+fn simplify_ring(ring: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
+    let n = ring.len();
+    (0..n)
+        .filter(|&i| {
+            let (p, c, q) = (ring[(i + n - 1) % n], ring[i], ring[(i + 1) % n]);
+            let cross = (c - p).perp(&(q - c));
+            cross.abs() > 0.0
+        })
+        .map(|i| ring[i])
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use parry2d_f64::bounding_volume::Aabb;
+    use parry2d_f64::math::Pose as ParryPose;
+    use parry2d_f64::shape::Cuboid;
+    use proptest::prelude::*;
+
+    fn region() -> Region {
+        Region::new(RobotGeometry::default(), Sheet::default())
+    }
+
+    /// Independent brute force: place each wheel's patch with parry, take its box, test the sheet.
+    fn brute_force_in_h(region: &Region, shape: &Pose2) -> bool {
+        let g = region.geometry;
+        let h = region.sheet.half_extents();
+        let sheet = Aabb::new([-h.x, -h.y].into(), [h.x, h.y].into());
+        let patch = Cuboid::new([g.patch_half_length, g.patch_half_width].into());
+        (0..4).all(|i| {
+            let c = shape.transform_point(g.wheel_position(i));
+            let pose = ParryPose::new([c.x, c.y].into(), shape.theta);
+            let aabb = patch.aabb(&pose);
+            if i < 2 {
+                aabb.mins.x >= sheet.mins.x
+                    && aabb.mins.y >= sheet.mins.y
+                    && aabb.maxs.x <= sheet.maxs.x
+                    && aabb.maxs.y <= sheet.maxs.y
+            } else {
+                !(aabb.mins.x < sheet.maxs.x
+                    && aabb.maxs.x > sheet.mins.x
+                    && aabb.mins.y < sheet.maxs.y
+                    && aabb.maxs.y > sheet.mins.y)
+            }
+        })
+    }
+
+    fn in_cells(cells: &[Rect], p: &Vector2<f64>) -> bool {
+        cells.iter().any(|c| c.contains_closed(p))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        #[test]
+        fn contains_agrees_with_brute_force(x in -0.2..0.2f64, y in -0.2..0.2f64, t in -3.2..3.2f64) {
+            let r = region();
+            let s = Pose2::new(x, y, t);
+            prop_assert_eq!(r.contains(&s), brute_force_in_h(&r, &s));
+            prop_assert_eq!(r.min_clearance(&s) >= 0.0, r.contains(&s));
+            // Off the cell boundaries the cell decomposition agrees too.
+            if r.min_clearance(&s).abs() > 1e-9 {
+                prop_assert_eq!(in_cells(&r.cells(t), &s.position()), r.contains(&s));
+            }
+        }
+
+        #[test]
+        fn segment_ends_are_on_the_boundary(x in -0.2..0.2f64, y in -0.2..0.2f64, t in -3.2..3.2f64) {
+            let r = region();
+            let s = Pose2::new(x, y, t);
+            let seg = r.segment(&s);
+            prop_assert_eq!(seg.is_some(), r.contains(&s));
+            if let Some(seg) = seg {
+                let u = Vector2::new(t.cos(), t.sin());
+                let at = |tt: f64| { let p = s.position() + u * tt; Pose2::new(p.x, p.y, t) };
+                // Every point of the segment is in H; just beyond either end is not (1 µm step, well above
+                // rounding of O(1e-17) on 0.1 m coordinates).
+                // Sample strictly inside: exactly at an end, rounding may put the point either side.
+                for k in 0..=10 {
+                    let tt = seg.t_max_end + 1e-9 + (seg.length() - 2e-9) * k as f64 / 10.0;
+                    prop_assert!(brute_force_in_h(&r, &at(tt)), "t = {tt} inside {seg:?}");
+                }
+                prop_assert!(!brute_force_in_h(&r, &at(seg.t_min_end + 1e-6)));
+                prop_assert!(!brute_force_in_h(&r, &at(seg.t_max_end - 1e-6)));
+                // The bounding wheel's clearance is zero at its end.
+                let c = r.clearances(&at(seg.t_min_end))[seg.bound_at_min.wheel];
+                prop_assert!(c.abs() < 1e-12, "clearance {c}");
+                let c = r.clearances(&at(seg.t_max_end))[seg.bound_at_max.wheel];
+                prop_assert!(c.abs() < 1e-12, "clearance {c}");
+            }
+        }
+    }
+
+    #[test]
+    fn region_is_non_convex_at_some_angle_and_polygon_is_closed() {
+        let r = region();
+        // Fig. 3 is drawn at θ_R = π/6; some angle must give a notch (more than 4 vertices).
+        let mut seen_non_convex = false;
+        for k in 0..72 {
+            let t = k as f64 * 5f64.to_radians();
+            let polys = r.polygons(t);
+            let area: f64 = r.cells(t).iter().map(|c| (c.hi.x - c.lo.x) * (c.hi.y - c.lo.y)).sum();
+            let poly_area: f64 = polys
+                .iter()
+                .map(|ring| {
+                    let n = ring.len();
+                    0.5 * (0..n).map(|i| ring[i].perp(&ring[(i + 1) % n])).sum::<f64>()
+                })
+                .sum();
+            // Shoelace of the traced outline equals the cell area (both are sums of the same products).
+            assert!((area - poly_area).abs() < 1e-12, "θ={t}: {area} vs {poly_area}");
+            if polys.iter().any(|p| p.len() > 4) {
+                seen_non_convex = true;
+            }
+        }
+        assert!(seen_non_convex);
+    }
+
+    #[test]
+    fn classification_of_a_pinch_between_parallel_edges_is_r() {
+        // Robot at the bottom edge turned 45°, where hand 2 and foot 3 are equally far from the edge.
+        let r = region();
+        let seg = Segment {
+            t_max_end: -1e-4,
+            t_min_end: 1e-4,
+            bound_at_max: Bound { wheel: 1, edge: SheetEdge { axis: 1, side: -1 } },
+            bound_at_min: Bound { wheel: 2, edge: SheetEdge { axis: 1, side: -1 } },
+        };
+        assert_eq!(seg.switch_kind(), SwitchKind::R);
+        let _ = r;
+    }
+}

@@ -1,0 +1,97 @@
+//! The ideal (no-slip) kinematic plant: integrates eq. (3) with classical RK4.
+//!
+//! This is the paper's §6.1 simulator and the controller's own model; it cannot slip.
+
+use nalgebra::Vector3;
+
+use super::{Plant, PlantError, PlantState};
+use crate::model::{Kinematics, Pose2};
+
+#[derive(Debug, Clone)]
+pub struct KinematicPlant {
+    kinematics: Kinematics,
+    time: f64,
+    paper: Pose2,
+    shape: Pose2,
+    /// Largest RK4 step (s).
+    max_step: f64,
+}
+
+impl KinematicPlant {
+    pub fn new(kinematics: Kinematics, paper: Pose2, shape: Pose2, max_step: f64) -> Self {
+        Self { kinematics, time: 0.0, paper, shape, max_step }
+    }
+
+    fn deriv(&self, paper: &Pose2, shape: &Pose2, omega: &[f64; 4]) -> (Vector3<f64>, Vector3<f64>) {
+        let r = self.kinematics.rates(paper.theta, shape, omega);
+        (r.paper, r.shape)
+    }
+
+    fn rk4(&mut self, omega: &[f64; 4], h: f64) {
+        let add = |p: &Pose2, d: &Vector3<f64>, k: f64| Pose2::new(p.x + k * d.x, p.y + k * d.y, p.theta + k * d.z);
+        let (p0, s0) = (self.paper, self.shape);
+        let (a1, b1) = self.deriv(&p0, &s0, omega);
+        let (a2, b2) = self.deriv(&add(&p0, &a1, h / 2.0), &add(&s0, &b1, h / 2.0), omega);
+        let (a3, b3) = self.deriv(&add(&p0, &a2, h / 2.0), &add(&s0, &b2, h / 2.0), omega);
+        let (a4, b4) = self.deriv(&add(&p0, &a3, h), &add(&s0, &b3, h), omega);
+        self.paper = add(&p0, &(a1 + 2.0 * a2 + 2.0 * a3 + a4), h / 6.0);
+        self.shape = add(&s0, &(b1 + 2.0 * b2 + 2.0 * b3 + b4), h / 6.0);
+        self.time += h;
+    }
+}
+
+impl Plant for KinematicPlant {
+    fn state(&self) -> PlantState {
+        PlantState { time: self.time, paper: self.paper, robot: self.paper.compose(&self.shape) }
+    }
+
+    fn advance(&mut self, omega_cmd: &[f64; 4], duration: f64) -> Result<(), PlantError> {
+        if !(duration >= 0.0) || omega_cmd.iter().any(|w| !w.is_finite()) {
+            return Err(PlantError::BadCommand(format!("ω = {omega_cmd:?} for {duration} s")));
+        }
+        let n = (duration / self.max_step).ceil().max(1.0) as usize;
+        let h = duration / n as f64;
+        for _ in 0..n {
+            self.rk4(omega_cmd, h);
+        }
+        if !self.state().is_finite() {
+            return Err(PlantError::Diverged { time: self.time });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotGeometry;
+
+    #[test]
+    fn equal_wheels_drive_straight_over_a_still_sheet() {
+        let k = Kinematics::new(RobotGeometry::default());
+        let mut p = KinematicPlant::new(k, Pose2::new(0.1, 0.0, 0.3), Pose2::new(-0.1, 0.0, 0.2), 0.01);
+        p.advance(&[1.0; 4], 2.0).unwrap();
+        let s = p.state();
+        assert!((s.paper.x - 0.1).abs() < 1e-15 && s.paper.y.abs() < 1e-15);
+        let shape = s.shape();
+        let c = k.geometry.c;
+        assert!((shape.x - (-0.1 + 2.0 * c * 0.2f64.cos())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rk4_converges_at_fourth_order() {
+        // Constant wheel speeds give constant-curvature motion: compare step sizes against a fine run.
+        let k = Kinematics::new(RobotGeometry::default());
+        let omega = [2.0, -1.0, 0.5, 3.0];
+        let run = |h: f64| {
+            let mut p = KinematicPlant::new(k, Pose2::new(0.0, 0.0, 0.0), Pose2::new(-0.1, 0.02, 0.1), h);
+            p.advance(&omega, 4.0).unwrap();
+            p.state()
+        };
+        let fine = run(1e-4);
+        let err = |s: PlantState| (s.paper.position() - fine.paper.position()).norm();
+        let (e1, e2) = (err(run(0.2)), err(run(0.1)));
+        // Halving h divides a fourth-order error by 16; allow 12–20 for the higher-order terms.
+        assert!(e1 / e2 > 12.0 && e1 / e2 < 20.0, "ratio {}", e1 / e2);
+    }
+}

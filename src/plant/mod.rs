@@ -1,0 +1,89 @@
+//! Plants the controller drives: the ideal kinematic plant (the paper's §6.1 "simulator") and, behind
+//! the same trait, the rapier2d physics plant.
+//!
+//! Not here: any control decision. A plant takes wheel-speed commands and reports true poses.
+
+pub mod kinematic;
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::model::Pose2;
+
+pub use kinematic::KinematicPlant;
+
+/// The true state of the world (what a perfect camera would see).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    /// Simulated time (s).
+    pub time: f64,
+    /// The sheet's pose in the world: its centre and the heading of its x axis.
+    pub paper: Pose2,
+    /// The robot's pose in the world: its centre and heading.
+    pub robot: Pose2,
+}
+
+impl PlantState {
+    /// x_R: the robot's pose relative to the sheet.
+    pub fn shape(&self) -> Pose2 {
+        self.paper.relative(&self.robot)
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.time.is_finite() && self.paper.is_finite() && self.robot.is_finite()
+    }
+}
+
+/// What a wheel's contact patch stands on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Surface {
+    Paper,
+    Desk,
+    /// The patch lies across the sheet's edge.
+    Edge,
+}
+
+impl Surface {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Surface::Paper => "paper",
+            Surface::Desk => "desk",
+            Surface::Edge => "edge",
+        }
+    }
+}
+
+/// One wheel's contact as the plant resolved it over the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelContact {
+    pub surface: Surface,
+    /// Speed of the contact point relative to the surface under it, beyond rolling (m/s).
+    pub slip_speed: f64,
+    /// Normal load on the wheel (N).
+    pub normal_force: f64,
+    /// Magnitude of the in-plane friction force on the wheel (N).
+    pub friction_force: f64,
+}
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum PlantError {
+    #[error("the plant state is no longer finite at t = {time} s")]
+    Diverged { time: f64 },
+    #[error("invalid plant command: {0}")]
+    BadCommand(String),
+}
+
+/// A plant driven by wheel-speed commands.
+pub trait Plant {
+    /// The true state now.
+    fn state(&self) -> PlantState;
+
+    /// Holds the commanded wheel speeds ω (rad/s, wheels 1..4) for `duration` seconds.
+    fn advance(&mut self, omega_cmd: &[f64; 4], duration: f64) -> Result<(), PlantError>;
+
+    /// Per-wheel contact detail, for plants that resolve contacts.
+    fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
+        None
+    }
+}
