@@ -1,1 +1,54 @@
-//! placeholder
+//! The command line: one file per subcommand. `main.rs` only parses and prints errors.
+
+mod search_start;
+mod simulate;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+use crate::scenario::Scenario;
+
+#[derive(Debug, Parser)]
+#[command(name = "mobipulator", version, about = "The Mobipulator's bilateral time-scaling controller, put through physics")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run one scenario and write its trajectory CSV (one row per control step).
+    Simulate(simulate::Args),
+    /// Search start poses (and sheet reference points) for which a path meets no switching point.
+    SearchStart(search_start::Args),
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Some(Command::Simulate(a)) => simulate::run(a),
+        Some(Command::SearchStart(a)) => search_start::run(a),
+        None => simulate::run(simulate::Args::default_job()),
+    }
+}
+
+/// Loads a scenario, or the built-in default when no path is given.
+pub(crate) fn load_scenario(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
+    match path {
+        Some(p) => Scenario::load(p).with_context(|| format!("loading scenario '{}'", p.display())),
+        None => Ok(Scenario::builtin_default()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn verify_cli() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,1 +1,26 @@
-//! placeholder
+//! The controller of §5: α policies (eq. 15), the bilateral time scaling s(t), switching points and the
+//! bracket motion of §5.3 (eqs. 16–18), and the camera-feedback law of §6.2.
+//!
+//! The controller sees only measurements (paper pose, robot pose relative to the paper) and its own
+//! ideal model; it never reads a plant. Not here: any integration of the world (`plant`).
+
+mod controller;
+mod predict;
+
+pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Phase};
+pub use predict::{Rollout, ShapePolicy};
+
+use serde::{Deserialize, Serialize};
+
+/// Where α servos the robot along LL' (§5.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AlphaPolicy {
+    /// The midpoint of the allowed motion: the paper's choice (eq. 15).
+    #[default]
+    Mid,
+    /// The end where the robot is farthest from the paper.
+    Max,
+    /// The end where the robot is closest to the paper.
+    Min,
+}

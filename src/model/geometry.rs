@@ -84,7 +84,7 @@ pub const WHEEL_ROLES: [WheelRole; 4] = [WheelRole::Hand, WheelRole::Hand, Wheel
 
 /// The controller's nominal robot: four unsteered wheels rolling along the robot's x axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct RobotGeometry {
     /// Half the distance between the hand axle and the foot axle (m): hands at x = +a, feet at x = −a.
     pub a: f64,
@@ -125,7 +125,7 @@ impl RobotGeometry {
 
 /// The sheet of paper: a rectangle centred on the paper frame's origin, its sides along the frame's axes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Sheet {
     /// Extent along the paper frame's x axis (m).
     pub width: f64,

@@ -1,1 +1,435 @@
-//! placeholder
+//! Scenario files: the TOML schema, its defaults, and validation with errors that name the file, the
+//! key, its line and column, and the value.
+//!
+//! Every table and key is optional; what is left out takes the built-in default (the paper's hexagon
+//! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
+
+mod locate;
+
+use std::path::{Path as FsPath, PathBuf};
+
+use nalgebra::Vector2;
+use serde::Deserialize;
+use thiserror::Error;
+
+use crate::control::{Controller, ControllerParams};
+use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
+use crate::plant::KinematicPlant;
+
+/// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ReferencePoint {
+    Named(NamedPoint),
+    Coordinates([f64; 2]),
+}
+
+/// Named points of the sheet. The robot works at the −x edge when θ_R = 0 (heading along the sheet's x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NamedPoint {
+    Centre,
+    EdgeMinusX,
+    EdgePlusX,
+    EdgeMinusY,
+    EdgePlusY,
+}
+
+impl ReferencePoint {
+    pub fn resolve(&self, sheet: &Sheet) -> Vector2<f64> {
+        let (w, h) = (0.5 * sheet.width, 0.5 * sheet.height);
+        match self {
+            ReferencePoint::Coordinates([x, y]) => Vector2::new(*x, *y),
+            ReferencePoint::Named(n) => match n {
+                NamedPoint::Centre => Vector2::zeros(),
+                NamedPoint::EdgeMinusX => Vector2::new(-w, 0.0),
+                NamedPoint::EdgePlusX => Vector2::new(w, 0.0),
+                NamedPoint::EdgeMinusY => Vector2::new(0.0, -h),
+                NamedPoint::EdgePlusY => Vector2::new(0.0, h),
+            },
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PathKind {
+    /// The §6 hexagon.
+    #[default]
+    Hexagon,
+    /// Reference-point waypoints `[x (m), y (m), heading (deg)]`.
+    Waypoints,
+}
+
+/// `[path]`: the sheet's path.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PathSpec {
+    pub kind: PathKind,
+    /// The sheet point whose pose the path prescribes; in-place rotations turn about it.
+    pub reference_point: ReferencePoint,
+    /// Nominal speed of straight moves at β = 1 (m/s).
+    pub linear_speed_m_s: f64,
+    /// Nominal rate of in-place rotations at β = 1 (deg/s).
+    pub angular_speed_deg_s: f64,
+    /// Hexagon: the reference point's start pose `[x (m), y (m), heading (deg)]`.
+    pub start: [f64; 3],
+    /// Hexagon: vertex-to-vertex width (m); §6 uses 8 robot widths, 56 cm.
+    pub width_m: f64,
+    /// Hexagon: the sheet's turn at each vertex (deg).
+    pub turn_deg: f64,
+    /// Hexagon: direction of travel relative to the sheet's heading (deg).
+    pub travel_offset_deg: f64,
+    /// Waypoints: `[x (m), y (m), heading (deg)]` of the reference point.
+    pub waypoints: Vec<[f64; 3]>,
+}
+
+impl Default for PathSpec {
+    fn default() -> Self {
+        Self {
+            kind: PathKind::Hexagon,
+            reference_point: ReferencePoint::Named(NamedPoint::EdgeMinusX),
+            // 1.68 m at 1.2 cm/s plus 360° at 9°/s: 180 s, the paper's "about 3 minutes".
+            linear_speed_m_s: 0.012,
+            angular_speed_deg_s: 9.0,
+            start: [0.0, 0.0, 0.0],
+            width_m: 0.56,
+            turn_deg: 60.0,
+            travel_offset_deg: 0.0,
+            waypoints: Vec::new(),
+        }
+    }
+}
+
+/// `[start]`: the robot's initial pose relative to the sheet, x_R (the sheet starts on its path).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartSpec {
+    /// x_R (m), sheet frame.
+    pub x_r: f64,
+    /// y_R (m), sheet frame.
+    pub y_r: f64,
+    /// θ_R (deg).
+    pub theta_r_deg: f64,
+}
+
+impl Default for StartSpec {
+    fn default() -> Self {
+        // Found by `mobipulator search-start scenarios/hexagon.toml` (README): the robot straddles the
+        // −x edge, heading along the sheet, centred on L_mid.
+        Self { x_r: -0.10795, y_r: 0.0, theta_r_deg: 0.0 }
+    }
+}
+
+/// `[simulation]`: integration and limits.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationSpec {
+    /// Largest RK4 step of the kinematic plant (s).
+    pub kinematic_step_s: f64,
+    /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
+    /// duration plus the time of `max_repetitions` bracket repetitions.
+    pub max_duration_s: f64,
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self { kinematic_step_s: 0.005, max_duration_s: 0.0 }
+    }
+}
+
+/// A scenario file as written.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScenarioFile {
+    /// A name for reports; defaults to the file stem.
+    pub name: Option<String>,
+    pub robot: RobotGeometry,
+    pub sheet: Sheet,
+    pub path: PathSpec,
+    pub start: StartSpec,
+    pub controller: ControllerParams,
+    pub simulation: SimulationSpec,
+}
+
+/// A scenario that parsed and validated: everything a run needs.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub source: Option<PathBuf>,
+    pub file: ScenarioFile,
+    pub path: Path,
+    pub start_shape: Pose2,
+}
+
+/// A bad scenario: where, which key, what value, and why.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ScenarioError {
+    #[error("cannot read scenario '{file}': {message}")]
+    Io { file: String, message: String },
+    #[error("{file}:{line}:{column}: {message}")]
+    Parse { file: String, line: usize, column: usize, message: String },
+    #[error("{file}:{}: key '{key}' = {value}: {message}", location_text(*.line, *.column))]
+    Invalid { file: String, key: String, line: Option<usize>, column: Option<usize>, value: String, message: String },
+}
+
+fn location_text(line: Option<usize>, column: Option<usize>) -> String {
+    match (line, column) {
+        (Some(l), Some(c)) => format!("{l}:{c}"),
+        _ => "(default)".to_string(),
+    }
+}
+
+impl ScenarioError {
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ScenarioError::Invalid { key, .. } => Some(key),
+            _ => None,
+        }
+    }
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &FsPath) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario").to_string();
+        let mut sc = Self::from_toml(&text, &file, &stem)?;
+        sc.source = Some(path.to_path_buf());
+        Ok(sc)
+    }
+
+    /// The built-in default scenario (the §6 hexagon).
+    pub fn builtin_default() -> Self {
+        Self::from_toml("", "<built-in>", "hexagon").expect("the built-in defaults are valid (tested)")
+    }
+
+    /// Parses and validates TOML text; `file` names it in errors.
+    pub fn from_toml(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
+        let parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
+            let (line, column) = e.span().map(|s| locate::line_col(text, s.start)).unwrap_or((1, 1));
+            ScenarioError::Parse { file: file.to_string(), line, column, message: e.message().trim().to_string() }
+        })?;
+        Self::validate(parsed, text, file, default_name)
+    }
+
+    fn validate(f: ScenarioFile, text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
+        let invalid = |key: &str, value: String, message: String| {
+            let (line, column) = match locate::key_position(text, key) {
+                Some((l, c)) => (Some(l), Some(c)),
+                None => (None, None),
+            };
+            ScenarioError::Invalid { file: file.to_string(), key: key.to_string(), line, column, value, message }
+        };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, format!("{v}"), "must be a positive number".into()))
+            }
+        };
+        let non_negative = |key: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, format!("{v}"), "must be zero or positive".into()))
+            }
+        };
+        let finite = |key: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(key, format!("{v}"), "must be a finite number".into()))
+            }
+        };
+        let r = &f.robot;
+        positive("robot.a", r.a)?;
+        positive("robot.b", r.b)?;
+        positive("robot.c", r.c)?;
+        non_negative("robot.patch_half_length", r.patch_half_length)?;
+        non_negative("robot.patch_half_width", r.patch_half_width)?;
+        positive("sheet.width", f.sheet.width)?;
+        positive("sheet.height", f.sheet.height)?;
+        let p = &f.path;
+        positive("path.linear_speed_m_s", p.linear_speed_m_s)?;
+        positive("path.angular_speed_deg_s", p.angular_speed_deg_s)?;
+        for (k, v) in p.start.iter().enumerate() {
+            finite(&format!("path.start[{k}]"), *v)?;
+        }
+        let c = &f.controller;
+        positive("controller.alpha_gain", c.alpha_gain)?;
+        positive("controller.control_period_s", c.control_period_s)?;
+        positive("controller.lookahead_s", c.lookahead_s)?;
+        positive("controller.lookahead_step_s", c.lookahead_step_s)?;
+        non_negative("controller.switch_length_m", c.switch_length_m)?;
+        positive("controller.escape_clearance_m", c.escape_clearance_m)?;
+        positive("controller.bracket_dt_s", c.bracket_dt_s)?;
+        non_negative("controller.end_margin_m", c.end_margin_m)?;
+        for (k, v) in c.feedback_gain.iter().enumerate() {
+            non_negative(&format!("controller.feedback_gain[{k}]"), *v)?;
+        }
+        if c.max_repetitions == 0 {
+            return Err(invalid("controller.max_repetitions", "0".into(), "must be at least 1".into()));
+        }
+        positive("simulation.kinematic_step_s", f.simulation.kinematic_step_s)?;
+        non_negative("simulation.max_duration_s", f.simulation.max_duration_s)?;
+
+        let region = Region::new(f.robot, f.sheet);
+        // Can the robot straddle the sheet at all: is H non-empty for some θ_R?
+        let straddles = (0..360).any(|d| !region.cells((d as f64).to_radians()).is_empty());
+        if !straddles {
+            return Err(invalid(
+                "robot.a",
+                format!("{}", r.a),
+                format!(
+                    "this robot cannot straddle a {} × {} m sheet at any heading: with hands at +a and feet at −a \
+                     (b = {} m, patches {} × {} m half-size) no pose puts both hands on the sheet and both feet off it",
+                    f.sheet.width, f.sheet.height, r.b, r.patch_half_length, r.patch_half_width
+                ),
+            ));
+        }
+        let start = Pose2::new(f.start.x_r, f.start.y_r, f.start.theta_r_deg.to_radians());
+        finite("start.x_r", start.x)?;
+        finite("start.y_r", start.y)?;
+        finite("start.theta_r_deg", start.theta)?;
+        if region.cells(start.theta).is_empty() {
+            return Err(invalid(
+                "start.theta_r_deg",
+                format!("{}", f.start.theta_r_deg),
+                "at this θ_R the robot cannot straddle the sheet: the region H is empty".into(),
+            ));
+        }
+        if !region.contains(&start) {
+            let cl = region.clearances(&start);
+            let (wheel, worst) = cl.iter().enumerate().fold((0, f64::INFINITY), |m, (i, &v)| if v < m.1 { (i, v) } else { m });
+            let what = if wheel < 2 { "off the sheet" } else { "on the sheet" };
+            return Err(invalid(
+                "start.x_r",
+                format!("[{}, {}, {}°]", f.start.x_r, f.start.y_r, f.start.theta_r_deg),
+                format!(
+                    "the start pose is outside H: wheel {} is {what} by {:.4} m (clearances {:?} m)",
+                    wheel + 1,
+                    -worst,
+                    cl.map(|v| (v * 1e4).round() / 1e4)
+                ),
+            ));
+        }
+
+        let reference = p.reference_point.resolve(&f.sheet);
+        let path = match p.kind {
+            PathKind::Hexagon => {
+                positive("path.width_m", p.width_m)?;
+                finite("path.turn_deg", p.turn_deg)?;
+                Path::hexagon(
+                    Pose2::new(p.start[0], p.start[1], p.start[2].to_radians()),
+                    p.width_m,
+                    p.turn_deg.to_radians(),
+                    p.travel_offset_deg.to_radians(),
+                    reference,
+                    p.linear_speed_m_s,
+                    p.angular_speed_deg_s.to_radians(),
+                )
+            }
+            PathKind::Waypoints => {
+                let w: Vec<Pose2> = p.waypoints.iter().map(|w| Pose2::new(w[0], w[1], w[2].to_radians())).collect();
+                Path::from_waypoints(&w, reference, p.linear_speed_m_s, p.angular_speed_deg_s.to_radians())
+            }
+        }
+        .map_err(|e| {
+            let key = if p.kind == PathKind::Hexagon { "path.width_m" } else { "path.waypoints" };
+            invalid(key, format!("{:?}", p.waypoints), e.to_string())
+        })?;
+        let name = f.name.clone().unwrap_or_else(|| default_name.to_string());
+        Ok(Scenario { name, source: None, file: f, path, start_shape: start })
+    }
+
+    pub fn kinematics(&self) -> Kinematics {
+        Kinematics::new(self.file.robot)
+    }
+
+    pub fn region(&self) -> Region {
+        Region::new(self.file.robot, self.file.sheet)
+    }
+
+    pub fn controller(&self) -> Controller {
+        Controller::new(self.kinematics(), self.region(), self.path.clone(), self.file.controller)
+    }
+
+    /// The sheet's start pose: on its path at s = 0.
+    pub fn start_paper(&self) -> Pose2 {
+        self.path.paper_pose(0.0)
+    }
+
+    pub fn kinematic_plant(&self) -> KinematicPlant {
+        KinematicPlant::new(self.kinematics(), self.start_paper(), self.start_shape, self.file.simulation.kinematic_step_s)
+    }
+
+    /// The time budget of one run (s).
+    pub fn max_duration(&self) -> f64 {
+        let s = &self.file.simulation;
+        if s.max_duration_s > 0.0 {
+            s.max_duration_s
+        } else {
+            let c = &self.file.controller;
+            3.0 * self.path.duration() + 2.0 * c.bracket_dt_s * c.max_repetitions as f64
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_default_is_valid() {
+        let s = Scenario::builtin_default();
+        assert_eq!(s.name, "hexagon");
+        assert!(s.region().contains(&s.start_shape));
+    }
+
+    #[test]
+    fn unknown_key_names_line_and_key() {
+        let text = "[robot]\na = 0.03\nwheel_radius = 0.01\n";
+        let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("x.toml:3:"), "{msg}");
+        assert!(msg.contains("wheel_radius"), "{msg}");
+    }
+
+    #[test]
+    fn wrong_type_names_line() {
+        let e = Scenario::from_toml("[sheet]\nwidth = \"wide\"\n", "x.toml", "x").unwrap_err();
+        assert!(e.to_string().starts_with("x.toml:2:"), "{e}");
+    }
+
+    #[test]
+    fn start_outside_h_names_key_value_and_wheel() {
+        let text = "[start]\nx_r = 0.0\ny_r = 0.0\n";
+        let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
+        assert_eq!(e.key(), Some("start.x_r"));
+        let msg = e.to_string();
+        assert!(msg.contains("x.toml:2:1"), "{msg}");
+        assert!(msg.contains("outside H") && msg.contains("wheel 3"), "{msg}");
+    }
+
+    #[test]
+    fn robot_that_cannot_straddle_is_rejected() {
+        // Patches longer than the hand–foot distance: hands and feet cannot be on and off at once.
+        let text = "[robot]\na = 0.002\npatch_half_length = 0.003\n";
+        let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
+        assert_eq!(e.key(), Some("robot.a"));
+        assert!(e.to_string().contains("x.toml:2:1") && e.to_string().contains("0.002"), "{e}");
+        // A robot wider than the sheet.
+        let text = "[robot]\nb = 0.2\n";
+        let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
+        assert_eq!(e.key(), Some("robot.a"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_value_is_named() {
+        let e = Scenario::from_toml("[controller]\nalpha_gain = -3.0\n", "x.toml", "x").unwrap_err();
+        assert_eq!(e.to_string(), "x.toml:2:1: key 'controller.alpha_gain' = -3: must be a positive number");
+    }
+}

@@ -1,0 +1,340 @@
+//! The controller's state machine: tracking with β = +1, switching-point detection by look-ahead on
+//! the ideal model, and the bracket motion of §5.3.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use super::predict::{Predictor, ShapePolicy};
+use super::AlphaPolicy;
+use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, SwitchKind};
+
+/// Tunable parameters of the controller (§5, §6.2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerParams {
+    /// Where α servos while tracking (eq. 15 uses `mid`).
+    pub alpha_policy: AlphaPolicy,
+    /// k_p of eq. (15): α per metre of distance to the target on LL' (rad/s per m).
+    pub alpha_gain: f64,
+    /// Control period: how long each command is held (s).
+    pub control_period_s: f64,
+    /// How far ahead the ideal model is run to see switching points coming (s).
+    pub lookahead_s: f64,
+    /// Integration step of the look-ahead (s).
+    pub lookahead_step_s: f64,
+    /// A switching point is declared when LL' would become shorter than this within the look-ahead (m).
+    pub switch_length_m: f64,
+    /// Threshold w of §5.3: the bracket motion continues until the look-ahead keeps at least w of
+    /// clearance along LL' at both ends, i.e. a segment of at least 2w (m).
+    pub escape_clearance_m: f64,
+    /// δt of §5.3: duration of each half of a bracket repetition (s).
+    pub bracket_dt_s: f64,
+    /// Distance kept from L_max or L_min when servoing to it (m).
+    pub end_margin_m: f64,
+    /// Repetitions of the bracket motion before the controller gives up on a switching point.
+    pub max_repetitions: u32,
+    /// Repetitions simulated on the model with each target when choosing between L_max and L_min.
+    pub probe_repetitions: u32,
+    /// Camera feedback gain K of §6.2 on (x_P, y_P, θ_P) (1/s); zero is open loop.
+    pub feedback_gain: [f64; 3],
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            alpha_policy: AlphaPolicy::Mid,
+            // (c/4)·k_p is the servo's rate: 0.003 m · 300 /m ≈ 1 /s, a one-second time constant.
+            alpha_gain: 300.0,
+            control_period_s: 0.05,
+            lookahead_s: 3.0,
+            lookahead_step_s: 0.05,
+            switch_length_m: 0.002,
+            escape_clearance_m: 0.003,
+            bracket_dt_s: 1.0,
+            end_margin_m: 0.0005,
+            max_repetitions: 200,
+            probe_repetitions: 2,
+            feedback_gain: [0.0; 3],
+        }
+    }
+}
+
+/// What the controller is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// β = +1 with the tracking α policy.
+    Tracking,
+    /// β = −1, first half of a bracket repetition.
+    BracketBack,
+    /// β = +1, second half of a bracket repetition.
+    BracketForward,
+    /// The path is complete: the wheels stop.
+    Done,
+    /// The bracket motion did not clear a switching point within `max_repetitions`.
+    Stuck,
+}
+
+impl Phase {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Phase::Tracking => "tracking",
+            Phase::BracketBack => "bracket_back",
+            Phase::BracketForward => "bracket_forward",
+            Phase::Done => "done",
+            Phase::Stuck => "stuck",
+        }
+    }
+}
+
+/// Things worth a line in the trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Event {
+    /// A switching point was seen ahead at path parameter `s`; the bracket servos to `target`.
+    SwitchingPoint { kind: SwitchKind, s: f64, target: AlphaPolicy },
+    /// One bracket repetition (back then forward) finished.
+    Repetition { count: u32 },
+    /// The look-ahead is clear again after `repetitions` repetitions.
+    Escaped { kind: SwitchKind, repetitions: u32 },
+    /// `max_repetitions` were spent without clearing the switching point.
+    EscapeFailed { kind: SwitchKind, repetitions: u32 },
+    /// The measured shape is outside H.
+    LeftRegion,
+    /// s reached 1.
+    Completed,
+}
+
+impl Event {
+    pub fn label(&self) -> String {
+        match self {
+            Event::SwitchingPoint { kind, target, .. } => format!("switch_{}_{}", kind.label(), target_label(*target)),
+            Event::Repetition { count } => format!("repetition_{count}"),
+            Event::Escaped { kind, repetitions } => format!("escaped_{}_after_{repetitions}", kind.label()),
+            Event::EscapeFailed { kind, repetitions } => format!("stuck_{}_after_{repetitions}", kind.label()),
+            Event::LeftRegion => "left_region".into(),
+            Event::Completed => "completed".into(),
+        }
+    }
+}
+
+fn target_label(p: AlphaPolicy) -> &'static str {
+    match p {
+        AlphaPolicy::Mid => "to_lmid",
+        AlphaPolicy::Max => "to_lmax",
+        AlphaPolicy::Min => "to_lmin",
+    }
+}
+
+/// What the controller measured: the sheet's pose (world) and the robot's pose relative to it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    pub paper: Pose2,
+    pub shape: Pose2,
+}
+
+/// One control step's output, held for `control_period_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    /// Path parameter at the start of the step.
+    pub s: f64,
+    /// β = ṡ·T (dimensionless; +1 is the nominal rate).
+    pub beta: f64,
+    /// α = Σω (rad/s).
+    pub alpha: f64,
+    /// Wheel speeds ω (rad/s), eq. (6).
+    pub omega: [f64; 4],
+    pub phase: Phase,
+    pub event: Option<Event>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Bracket {
+    kind: SwitchKind,
+    target: AlphaPolicy,
+    repetitions: u32,
+    phase_left: f64,
+}
+
+/// The controller of §5 and §6.2.
+pub struct Controller {
+    kinematics: Kinematics,
+    region: Region,
+    path: Path,
+    params: ControllerParams,
+    s: f64,
+    phase: Phase,
+    bracket: Option<Bracket>,
+    outside: bool,
+}
+
+impl Controller {
+    pub fn new(kinematics: Kinematics, region: Region, path: Path, params: ControllerParams) -> Self {
+        Self { kinematics, region, path, params, s: 0.0, phase: Phase::Tracking, bracket: None, outside: false }
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    pub fn s(&self) -> f64 {
+        self.s
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    fn predictor(&self) -> Predictor<'_> {
+        Predictor { kinematics: &self.kinematics, region: &self.region, path: &self.path }
+    }
+
+    fn policy(&self, target: AlphaPolicy) -> ShapePolicy {
+        ShapePolicy { target, gain: self.params.alpha_gain, end_margin: self.params.end_margin_m }
+    }
+
+    /// Runs one bracket repetition on the model from (shape, s).
+    fn model_repetition(&self, shape: Pose2, s: f64, target: AlphaPolicy) -> (Pose2, f64, bool) {
+        let pol = self.policy(target);
+        let p = self.predictor();
+        let (dt, h) = (self.params.bracket_dt_s, self.params.lookahead_step_s);
+        let back = p.rollout(shape, s, -1.0, &pol, dt, h);
+        if !back.stayed_in_h {
+            return (back.end_shape, back.end_s, false);
+        }
+        let fwd = p.rollout(back.end_shape, back.end_s, 1.0, &pol, dt, h);
+        (fwd.end_shape, fwd.end_s, fwd.stayed_in_h)
+    }
+
+    /// The look-ahead under the tracking policy: `(min segment length, stayed in H, pinch)`.
+    fn lookahead(&self, shape: Pose2, s: f64) -> super::Rollout {
+        let pol = self.policy(self.params.alpha_policy);
+        self.predictor().rollout(shape, s, 1.0, &pol, self.params.lookahead_s, self.params.lookahead_step_s)
+    }
+
+    /// Picks L_max or L_min for the bracket: the one whose probe repetitions on the model leave the
+    /// longer look-ahead segment ("choose it so the clearance grows").
+    fn choose_target(&self, shape: Pose2, s: f64) -> AlphaPolicy {
+        let score = |target| {
+            let (mut x, mut ss) = (shape, s);
+            for _ in 0..self.params.probe_repetitions.max(1) {
+                let (nx, ns, ok) = self.model_repetition(x, ss, target);
+                if !ok {
+                    return f64::NEG_INFINITY;
+                }
+                (x, ss) = (nx, ns);
+            }
+            self.lookahead(x, ss).min_length
+        };
+        let (max, min) = (score(AlphaPolicy::Max), score(AlphaPolicy::Min));
+        if min > max {
+            AlphaPolicy::Min
+        } else {
+            AlphaPolicy::Max
+        }
+    }
+
+    /// The commanded paper velocity ẋ_P* = x'_P(s)·β/T + K·(x_P(s) − x̂_P) (world frame).
+    fn paper_velocity(&self, beta: f64, measured_paper: &Pose2) -> Vector3<f64> {
+        let (target, tangent) = self.path.paper_pose_and_tangent(self.s);
+        let k = self.params.feedback_gain;
+        let err = Vector3::new(
+            target.x - measured_paper.x,
+            target.y - measured_paper.y,
+            wrap_angle(target.theta - measured_paper.theta),
+        );
+        tangent * (beta / self.path.duration()) + Vector3::new(k[0] * err.x, k[1] * err.y, k[2] * err.z)
+    }
+
+    /// One control step from a measurement: the command to hold for `control_period_s`.
+    pub fn step(&mut self, m: &Measurement) -> Command {
+        let dt = self.params.control_period_s;
+        let s_now = self.s;
+        let seg = self.region.segment(&m.shape);
+        let mut event = None;
+        if seg.is_none() && !self.outside {
+            event = Some(Event::LeftRegion);
+        }
+        self.outside = seg.is_none();
+
+        let (beta, target) = match self.phase {
+            Phase::Done | Phase::Stuck => {
+                return Command { s: s_now, beta: 0.0, alpha: 0.0, omega: [0.0; 4], phase: self.phase, event };
+            }
+            Phase::Tracking => {
+                if self.s >= 1.0 {
+                    self.phase = Phase::Done;
+                    return Command {
+                        s: s_now,
+                        beta: 0.0,
+                        alpha: 0.0,
+                        omega: [0.0; 4],
+                        phase: self.phase,
+                        event: Some(Event::Completed),
+                    };
+                }
+                let look = if seg.is_some() { Some(self.lookahead(m.shape, self.s)) } else { None };
+                match look {
+                    Some(look) if look.min_length < self.params.switch_length_m || !look.stayed_in_h => {
+                        let kind = look
+                            .pinch
+                            .or(seg)
+                            .map(|p| p.switch_kind())
+                            .unwrap_or(SwitchKind::Q);
+                        let target = self.choose_target(m.shape, self.s);
+                        event = Some(Event::SwitchingPoint { kind, s: self.s, target });
+                        self.bracket =
+                            Some(Bracket { kind, target, repetitions: 0, phase_left: self.params.bracket_dt_s });
+                        self.phase = Phase::BracketBack;
+                        (-1.0, target)
+                    }
+                    _ => (1.0, self.params.alpha_policy),
+                }
+            }
+            Phase::BracketBack | Phase::BracketForward => {
+                let b = self.bracket.as_mut().expect("a bracket phase has its bracket");
+                if b.phase_left <= 1e-9 {
+                    if self.phase == Phase::BracketBack {
+                        self.phase = Phase::BracketForward;
+                        b.phase_left = self.params.bracket_dt_s;
+                    } else {
+                        b.repetitions += 1;
+                        let (kind, reps) = (b.kind, b.repetitions);
+                        event = Some(Event::Repetition { count: reps });
+                        let look = self.lookahead(m.shape, self.s);
+                        let b = self.bracket.as_mut().expect("still in the bracket");
+                        if seg.is_some() && look.stayed_in_h && look.min_length >= 2.0 * self.params.escape_clearance_m
+                        {
+                            event = Some(Event::Escaped { kind, repetitions: reps });
+                            self.phase = Phase::Tracking;
+                            self.bracket = None;
+                        } else if reps >= self.params.max_repetitions {
+                            event = Some(Event::EscapeFailed { kind, repetitions: reps });
+                            self.phase = Phase::Stuck;
+                            return Command { s: s_now, beta: 0.0, alpha: 0.0, omega: [0.0; 4], phase: self.phase, event };
+                        } else {
+                            self.phase = Phase::BracketBack;
+                            b.phase_left = self.params.bracket_dt_s;
+                        }
+                    }
+                }
+                match self.phase {
+                    Phase::BracketBack => (-1.0, self.bracket.expect("bracket").target),
+                    Phase::BracketForward => (1.0, self.bracket.expect("bracket").target),
+                    _ => (1.0, self.params.alpha_policy),
+                }
+            }
+        };
+        if let Some(b) = self.bracket.as_mut() {
+            b.phase_left -= dt;
+        }
+        let alpha = seg.map_or(0.0, |sg| self.policy(target).alpha(&sg));
+        let xdot = self.paper_velocity(beta, &m.paper);
+        let omega = self.kinematics.wheel_speeds(m.paper.theta, &m.shape, &xdot, alpha);
+        self.s = (self.s + beta * dt / self.path.duration()).clamp(0.0, 1.0);
+        Command { s: s_now, beta, alpha, omega, phase: self.phase, event }
+    }
+}

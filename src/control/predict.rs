@@ -1,0 +1,109 @@
+//! Look-ahead on the controller's ideal model: how the shape x_R evolves under a policy, so switching
+//! points are seen before a constraint is violated and bracket directions can be compared.
+//!
+//! The paper is assumed on its path (x_P = x_P(s)); only the shape and s are integrated, with
+//! `ẋ_R = F·x'_P(s)·β/T + g·α` (eq. 8 with eq. 11).
+
+use super::AlphaPolicy;
+use crate::model::{Kinematics, Path, Pose2, Region, Segment};
+
+/// The shape policy used in a rollout: where α servos, and at which gain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShapePolicy {
+    pub target: AlphaPolicy,
+    /// k_p of eq. (15) (rad/s per m).
+    pub gain: f64,
+    /// Distance kept from an end when servoing to L_max or L_min (m).
+    pub end_margin: f64,
+}
+
+impl ShapePolicy {
+    /// α for this policy on a segment (eq. 15 and its L_max / L_min variants).
+    pub fn alpha(&self, seg: &Segment) -> f64 {
+        let t = match self.target {
+            AlphaPolicy::Mid => seg.t_mid(),
+            // Never closer to an end than the margin, nor past the midpoint when the segment is short.
+            AlphaPolicy::Max => (seg.t_max_end + self.end_margin).min(seg.t_mid()),
+            AlphaPolicy::Min => (seg.t_min_end - self.end_margin).max(seg.t_mid()),
+        };
+        self.gain * t
+    }
+}
+
+/// What a rollout saw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rollout {
+    /// Shortest LL' segment met (m); 0 when H was left.
+    pub min_length: f64,
+    /// Whether the rollout stayed in H throughout.
+    pub stayed_in_h: bool,
+    pub end_shape: Pose2,
+    pub end_s: f64,
+    /// The shortest segment met, when H was not left.
+    pub pinch: Option<Segment>,
+}
+
+/// The shape dynamics of the ideal model along a path.
+pub struct Predictor<'a> {
+    pub kinematics: &'a Kinematics,
+    pub region: &'a Region,
+    pub path: &'a Path,
+}
+
+impl Predictor<'_> {
+    /// `ẋ_R` for rate β and spare freedom α at (shape, s).
+    pub fn shape_rate(&self, shape: &Pose2, s: f64, beta: f64, alpha: f64) -> [f64; 3] {
+        let (paper, tangent) = self.path.paper_pose_and_tangent(s);
+        let (f, g) = self.kinematics.shape_fields(paper.theta, shape);
+        let d = f * tangent * (beta / self.path.duration()) + g * alpha;
+        [d.x, d.y, d.z]
+    }
+
+    /// Integrates the shape for `duration` (s) at rate β under `policy`, midpoint rule with step `h`.
+    /// Stops early at s = 1 (or s = 0 going back), or when H is left.
+    pub fn rollout(&self, shape: Pose2, s: f64, beta: f64, policy: &ShapePolicy, duration: f64, h: f64) -> Rollout {
+        let mut out = Rollout { min_length: f64::INFINITY, stayed_in_h: true, end_shape: shape, end_s: s, pinch: None };
+        let n = (duration / h).ceil().max(1.0) as usize;
+        let h = duration / n as f64;
+        let ds = beta * h / self.path.duration();
+        let (mut x, mut s) = (shape, s);
+        for _ in 0..n {
+            let Some(seg) = self.region.segment(&x) else {
+                out.stayed_in_h = false;
+                out.min_length = 0.0;
+                break;
+            };
+            if seg.length() < out.min_length {
+                out.min_length = seg.length();
+                out.pinch = Some(seg);
+            }
+            if (beta > 0.0 && s >= 1.0) || (beta < 0.0 && s <= 0.0) {
+                break;
+            }
+            let a0 = policy.alpha(&seg);
+            let k1 = self.shape_rate(&x, s, beta, a0);
+            let mid = Pose2::new(x.x + 0.5 * h * k1[0], x.y + 0.5 * h * k1[1], x.theta + 0.5 * h * k1[2]);
+            let a1 = self.region.segment(&mid).map_or(a0, |sg| policy.alpha(&sg));
+            let k2 = self.shape_rate(&mid, s + 0.5 * ds, beta, a1);
+            x = Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2]);
+            s = (s + ds).clamp(0.0, 1.0);
+        }
+        if out.stayed_in_h {
+            match self.region.segment(&x) {
+                Some(seg) => {
+                    if seg.length() < out.min_length {
+                        out.min_length = seg.length();
+                        out.pinch = Some(seg);
+                    }
+                }
+                None => {
+                    out.stayed_in_h = false;
+                    out.min_length = 0.0;
+                }
+            }
+        }
+        out.end_shape = x;
+        out.end_s = s;
+        out
+    }
+}

@@ -1,0 +1,53 @@
+//! Finds where a dotted key (`robot.a`, `path.start[2]`) stands in TOML text, for error messages.
+
+use toml::de::{DeTable, DeValue};
+
+/// 1-based line and column of byte offset `at`.
+pub fn line_col(text: &str, at: usize) -> (usize, usize) {
+    let at = at.min(text.len());
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Where the key `dotted` is written, if it is. Array elements are written `key[i]` and point at the
+/// element.
+pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
+    let root = DeTable::parse(text).ok()?;
+    let mut table = root.get_ref();
+    let parts: Vec<&str> = dotted.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let (name, index) = match part.split_once('[') {
+            Some((n, rest)) => (n, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (*part, None),
+        };
+        let (key, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+        let last = i + 1 == parts.len();
+        if last {
+            let span = match (index, value.get_ref()) {
+                (Some(k), DeValue::Array(a)) => a.get(k).map(|v| v.span()).unwrap_or_else(|| key.span()),
+                _ => key.span(),
+            };
+            return Some(line_col(text, span.start));
+        }
+        match value.get_ref() {
+            DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_keys_in_tables_and_arrays() {
+        let text = "name = \"x\"\n[robot]\n  a = 1\n[path]\nstart = [0.0, 1.0, 2.0]\n";
+        assert_eq!(key_position(text, "robot.a"), Some((3, 3)));
+        assert_eq!(key_position(text, "path.start[1]"), Some((5, 15)));
+        assert_eq!(key_position(text, "robot.b"), None);
+    }
+}
