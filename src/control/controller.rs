@@ -164,12 +164,25 @@ pub struct Controller {
     s: f64,
     phase: Phase,
     bracket: Option<Bracket>,
+    /// After an escape: the bracket's target policy, kept while tracking until the look-ahead under the
+    /// tracking policy is clear again.
+    hold: Option<AlphaPolicy>,
     outside: bool,
 }
 
 impl Controller {
     pub fn new(kinematics: Kinematics, region: Region, path: Path, params: ControllerParams) -> Self {
-        Self { kinematics, region, path, params, s: 0.0, phase: Phase::Tracking, bracket: None, outside: false }
+        Self {
+            kinematics,
+            region,
+            path,
+            params,
+            s: 0.0,
+            phase: Phase::Tracking,
+            bracket: None,
+            hold: None,
+            outside: false,
+        }
     }
 
     pub fn path(&self) -> &Path {
@@ -209,10 +222,15 @@ impl Controller {
         (fwd.end_shape, fwd.end_s, fwd.stayed_in_h)
     }
 
-    /// The look-ahead under the tracking policy: `(min segment length, stayed in H, pinch)`.
-    fn lookahead(&self, shape: Pose2, s: f64) -> super::Rollout {
-        let pol = self.policy(self.params.alpha_policy);
+    /// The look-ahead with β = +1 under a policy.
+    fn lookahead(&self, shape: Pose2, s: f64, target: AlphaPolicy) -> super::Rollout {
+        let pol = self.policy(target);
         self.predictor().rollout(shape, s, 1.0, &pol, self.params.lookahead_s, self.params.lookahead_step_s)
+    }
+
+    /// Whether a look-ahead keeps the clearance w of §5.3 at both ends of LL'.
+    fn clear(&self, look: &super::Rollout) -> bool {
+        look.stayed_in_h && look.min_length >= 2.0 * self.params.escape_clearance_m
     }
 
     /// Picks L_max or L_min for the bracket: the one whose probe repetitions on the model leave the
@@ -227,7 +245,13 @@ impl Controller {
                 }
                 (x, ss) = (nx, ns);
             }
-            self.lookahead(x, ss).min_length
+            let look = self.lookahead(x, ss, target);
+            if look.stayed_in_h {
+                look.min_length
+            } else {
+                // Left H: rank by how far it got.
+                look.end_s - 1.0
+            }
         };
         let (max, min) = (score(AlphaPolicy::Max), score(AlphaPolicy::Min));
         if min > max {
@@ -276,22 +300,30 @@ impl Controller {
                         event: Some(Event::Completed),
                     };
                 }
-                let look = if seg.is_some() { Some(self.lookahead(m.shape, self.s)) } else { None };
+                // While holding a bracket's target, go back to the tracking policy once it is clear.
+                if let Some(h) = self.hold {
+                    if seg.is_some() && self.clear(&self.lookahead(m.shape, self.s, self.params.alpha_policy)) {
+                        self.hold = None;
+                    } else if seg.is_some() && self.lookahead(m.shape, self.s, h).stayed_in_h {
+                        // keep holding
+                    } else {
+                        self.hold = None;
+                    }
+                }
+                let policy = self.hold.unwrap_or(self.params.alpha_policy);
+                let look = if seg.is_some() { Some(self.lookahead(m.shape, self.s, policy)) } else { None };
                 match look {
                     Some(look) if look.min_length < self.params.switch_length_m || !look.stayed_in_h => {
-                        let kind = look
-                            .pinch
-                            .or(seg)
-                            .map(|p| p.switch_kind())
-                            .unwrap_or(SwitchKind::Q);
+                        let kind = look.pinch.or(seg).map(|p| p.switch_kind()).unwrap_or(SwitchKind::Q);
                         let target = self.choose_target(m.shape, self.s);
                         event = Some(Event::SwitchingPoint { kind, s: self.s, target });
                         self.bracket =
                             Some(Bracket { kind, target, repetitions: 0, phase_left: self.params.bracket_dt_s });
+                        self.hold = None;
                         self.phase = Phase::BracketBack;
                         (-1.0, target)
                     }
-                    _ => (1.0, self.params.alpha_policy),
+                    _ => (1.0, policy),
                 }
             }
             Phase::BracketBack | Phase::BracketForward => {
@@ -304,13 +336,15 @@ impl Controller {
                         b.repetitions += 1;
                         let (kind, reps) = (b.kind, b.repetitions);
                         event = Some(Event::Repetition { count: reps });
-                        let look = self.lookahead(m.shape, self.s);
+                        let target = b.target;
+                        let look = self.lookahead(m.shape, self.s, target);
+                        let escaped = seg.is_some() && self.clear(&look);
                         let b = self.bracket.as_mut().expect("still in the bracket");
-                        if seg.is_some() && look.stayed_in_h && look.min_length >= 2.0 * self.params.escape_clearance_m
-                        {
+                        if escaped {
                             event = Some(Event::Escaped { kind, repetitions: reps });
                             self.phase = Phase::Tracking;
                             self.bracket = None;
+                            self.hold = Some(target);
                         } else if reps >= self.params.max_repetitions {
                             event = Some(Event::EscapeFailed { kind, repetitions: reps });
                             self.phase = Phase::Stuck;
@@ -324,14 +358,18 @@ impl Controller {
                 match self.phase {
                     Phase::BracketBack => (-1.0, self.bracket.expect("bracket").target),
                     Phase::BracketForward => (1.0, self.bracket.expect("bracket").target),
-                    _ => (1.0, self.params.alpha_policy),
+                    _ => (1.0, self.hold.unwrap_or(self.params.alpha_policy)),
                 }
             }
         };
         if let Some(b) = self.bracket.as_mut() {
             b.phase_left -= dt;
         }
-        let alpha = seg.map_or(0.0, |sg| self.policy(target).alpha(&sg));
+        let pol = self.policy(target);
+        let alpha = match seg {
+            Some(sg) => pol.alpha(&sg),
+            None => pol.recovery_alpha(&self.region, &m.shape),
+        };
         let xdot = self.paper_velocity(beta, &m.paper);
         let omega = self.kinematics.wheel_speeds(m.paper.theta, &m.shape, &xdot, alpha);
         self.s = (self.s + beta * dt / self.path.duration()).clamp(0.0, 1.0);

@@ -8,7 +8,7 @@ mod controller;
 mod predict;
 
 pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Phase};
-pub use predict::{Rollout, ShapePolicy};
+pub use predict::{Predictor, Rollout, ShapePolicy};
 
 use serde::{Deserialize, Serialize};
 
@@ -23,4 +23,9 @@ pub enum AlphaPolicy {
     Max,
     /// The end where the robot is closest to the paper.
     Min,
+}
+
+#[doc(hidden)]
+pub fn predict_debug<'a>(k: &'a crate::model::Kinematics, r: &'a crate::model::Region, p: &'a crate::model::Path) -> predict::Predictor<'a> {
+    predict::Predictor { kinematics: k, region: r, path: p }
 }

@@ -20,13 +20,20 @@ pub struct ShapePolicy {
 impl ShapePolicy {
     /// α for this policy on a segment (eq. 15 and its L_max / L_min variants).
     pub fn alpha(&self, seg: &Segment) -> f64 {
+        // Servoing to an end stops short of it by the margin or a fifth of the segment, whichever is
+        // more: the end moves with the drift and a servo that lags must not cross it.
+        let margin = self.end_margin.max(0.2 * seg.length());
         let t = match self.target {
             AlphaPolicy::Mid => seg.t_mid(),
-            // Never closer to an end than the margin, nor past the midpoint when the segment is short.
-            AlphaPolicy::Max => (seg.t_max_end + self.end_margin).min(seg.t_mid()),
-            AlphaPolicy::Min => (seg.t_min_end - self.end_margin).max(seg.t_mid()),
+            AlphaPolicy::Max => seg.t_max_end + margin,
+            AlphaPolicy::Min => seg.t_min_end - margin,
         };
         self.gain * t
+    }
+
+    /// α outside H: back along g towards the nearest point of H, if the line meets it.
+    pub fn recovery_alpha(&self, region: &Region, shape: &Pose2) -> f64 {
+        region.recovery_t(shape).map_or(0.0, |t| self.gain * t)
     }
 }
 
@@ -35,6 +42,8 @@ impl ShapePolicy {
 pub struct Rollout {
     /// Shortest LL' segment met (m); 0 when H was left.
     pub min_length: f64,
+    /// Smallest wheel clearance met (m), negative when H was left.
+    pub min_clearance: f64,
     /// Whether the rollout stayed in H throughout.
     pub stayed_in_h: bool,
     pub end_shape: Pose2,
@@ -62,7 +71,10 @@ impl Predictor<'_> {
     /// Integrates the shape for `duration` (s) at rate β under `policy`, midpoint rule with step `h`.
     /// Stops early at s = 1 (or s = 0 going back), or when H is left.
     pub fn rollout(&self, shape: Pose2, s: f64, beta: f64, policy: &ShapePolicy, duration: f64, h: f64) -> Rollout {
-        let mut out = Rollout { min_length: f64::INFINITY, stayed_in_h: true, end_shape: shape, end_s: s, pinch: None };
+        let mut out = Rollout {
+            min_length: f64::INFINITY,
+            min_clearance: self.region.min_clearance(&shape),
+            stayed_in_h: true, end_shape: shape, end_s: s, pinch: None };
         let n = (duration / h).ceil().max(1.0) as usize;
         let h = duration / n as f64;
         let ds = beta * h / self.path.duration();
@@ -87,6 +99,7 @@ impl Predictor<'_> {
             let k2 = self.shape_rate(&mid, s + 0.5 * ds, beta, a1);
             x = Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2]);
             s = (s + ds).clamp(0.0, 1.0);
+            out.min_clearance = out.min_clearance.min(self.region.min_clearance(&x));
         }
         if out.stayed_in_h {
             match self.region.segment(&x) {

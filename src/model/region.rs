@@ -189,43 +189,62 @@ impl Region {
 
     /// The segment LL' through the current robot centre, or `None` when the centre is not in H.
     pub fn segment(&self, shape: &Pose2) -> Option<Segment> {
+        self.line_pieces(shape).into_iter().find(|p| p.t_max_end <= 0.0 && p.t_min_end >= 0.0)
+    }
+
+    /// Every piece of the line through the robot centre along `u` that lies in H, in order of `t`.
+    /// Outside H, the robot can get back along g to the nearest of them.
+    pub fn line_pieces(&self, shape: &Pose2) -> Vec<Segment> {
         let w = self.wheel_rects(shape.theta);
         let p = shape.position();
         let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
-        let mut lo = (f64::NEG_INFINITY, None::<Bound>);
-        let mut hi = (f64::INFINITY, None::<Bound>);
+        let (mut lo, mut hi) = ((f64::NEG_INFINITY, None::<Bound>), (f64::INFINITY, None::<Bound>));
         for wheel in 0..2 {
-            let (enter, exit) = slab(&w.rects[wheel], &p, &u)?;
-            // A hand leaves its rectangle through the sheet edge it reaches.
+            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else { return Vec::new() };
+            // A hand leaves its rectangle through the side that stands for the sheet edge it reaches.
             if enter.0 > lo.0 {
-                lo = (enter.0, Some(Bound { wheel, edge: enter.1.flip() }));
+                lo = (enter.0, Some(Bound { wheel, edge: enter.1 }));
             }
             if exit.0 < hi.0 {
                 hi = (exit.0, Some(Bound { wheel, edge: exit.1 }));
             }
         }
-        if lo.0 > 0.0 || hi.0 < 0.0 {
-            return None;
+        let (Some(lo_b), Some(hi_b)) = (lo.1, hi.1) else { return Vec::new() };
+        if lo.0 > hi.0 {
+            return Vec::new();
         }
+        // Cut the hands' interval by each foot's open interval; a foot enters its rectangle where it
+        // first touches the sheet from outside and leaves it where it clears the sheet again.
+        let mut pieces = vec![Segment { t_max_end: lo.0, t_min_end: hi.0, bound_at_max: lo_b, bound_at_min: hi_b }];
         for wheel in 2..4 {
             let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else { continue };
             if exit.0 <= enter.0 {
                 continue;
             }
-            if enter.0 >= 0.0 {
-                // A foot enters its rectangle where it first touches the sheet from outside.
-                if enter.0 < hi.0 {
-                    hi = (enter.0, Some(Bound { wheel, edge: enter.1 }));
+            let mut next = Vec::with_capacity(pieces.len() + 1);
+            for pc in pieces {
+                if exit.0 <= pc.t_max_end || enter.0 >= pc.t_min_end {
+                    next.push(pc);
+                    continue;
                 }
-            } else if exit.0 <= 0.0 {
-                if exit.0 > lo.0 {
-                    lo = (exit.0, Some(Bound { wheel, edge: exit.1.flip() }));
+                if enter.0 > pc.t_max_end {
+                    next.push(Segment { t_min_end: enter.0, bound_at_min: Bound { wheel, edge: enter.1 }, ..pc });
                 }
-            } else {
-                return None;
+                if exit.0 < pc.t_min_end {
+                    next.push(Segment { t_max_end: exit.0, bound_at_max: Bound { wheel, edge: exit.1 }, ..pc });
+                }
             }
+            pieces = next;
         }
-        Some(Segment { t_max_end: lo.0, t_min_end: hi.0, bound_at_max: lo.1?, bound_at_min: hi.1? })
+        pieces
+    }
+
+    /// Outside H: the parameter `t` of the nearest point of H on the line along g, if the line meets H.
+    pub fn recovery_t(&self, shape: &Pose2) -> Option<f64> {
+        self.line_pieces(shape)
+            .into_iter()
+            .map(|p| 0.0f64.clamp(p.t_max_end, p.t_min_end))
+            .min_by(|a, b| a.abs().total_cmp(&b.abs()))
     }
 
     /// H as disjoint axis-aligned cells: the grid of all rectangle edges, keeping the cells inside H.
@@ -270,12 +289,6 @@ impl Region {
     /// traced from `cells`. Collinear vertices are merged, so the vertex count is that of the polygon.
     pub fn polygons(&self, theta_r: f64) -> Vec<Vec<Vector2<f64>>> {
         trace_boundary(&self.cells(theta_r))
-    }
-}
-
-impl SheetEdge {
-    fn flip(self) -> SheetEdge {
-        SheetEdge { axis: self.axis, side: -self.side }
     }
 }
 
@@ -467,6 +480,23 @@ mod tests {
             }
         }
         assert!(seen_non_convex);
+    }
+
+    #[test]
+    fn segment_bounds_name_the_wheel_and_the_sheet_edge() {
+        // Straddling the −x edge heading +x: backing off, a hand reaches the −x edge; driving on, a foot
+        // reaches it from outside.
+        let r = region();
+        let seg = r.segment(&Pose2::new(-0.11, 0.01, 0.0)).unwrap();
+        let minus_x = SheetEdge { axis: 0, side: -1 };
+        assert!(seg.bound_at_max.wheel < 2 && seg.bound_at_max.edge == minus_x, "{seg:?}");
+        assert!(seg.bound_at_min.wheel >= 2 && seg.bound_at_min.edge == minus_x, "{seg:?}");
+        // The strip between them is 2a long less a footprint half-length at each end.
+        let g = r.geometry;
+        assert!((seg.length() - (2.0 * g.a - 2.0 * g.patch_half_length)).abs() < 1e-12);
+        // Straddling the +y edge heading −y: a hand at the +y edge backing off.
+        let seg = r.segment(&Pose2::new(0.0, 0.145, -std::f64::consts::FRAC_PI_2)).unwrap();
+        assert_eq!(seg.bound_at_max.edge, SheetEdge { axis: 1, side: 1 });
     }
 
     #[test]

@@ -25,7 +25,7 @@ pub enum ReferencePoint {
 }
 
 /// Named points of the sheet. The robot works at the −x edge when θ_R = 0 (heading along the sheet's x).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NamedPoint {
     Centre,
@@ -117,7 +117,7 @@ impl Default for StartSpec {
     fn default() -> Self {
         // Found by `mobipulator search-start scenarios/hexagon.toml` (README): the robot straddles the
         // −x edge, heading along the sheet, centred on L_mid.
-        Self { x_r: -0.10795, y_r: 0.0, theta_r_deg: 0.0 }
+        Self { x_r: -0.10795, y_r: -0.055, theta_r_deg: -5.0 }
     }
 }
 
@@ -343,6 +343,14 @@ impl Scenario {
         })?;
         let name = f.name.clone().unwrap_or_else(|| default_name.to_string());
         Ok(Scenario { name, source: None, file: f, path, start_shape: start })
+    }
+
+    /// Validates a scenario again after its `file` was edited in code.
+    pub fn rebuild(sc: Scenario) -> Result<Scenario, ScenarioError> {
+        let mut out = Self::validate(sc.file, "", "<edited>", &sc.name)?;
+        out.name = sc.name;
+        out.source = sc.source;
+        Ok(out)
     }
 
     pub fn kinematics(&self) -> Kinematics {
