@@ -141,10 +141,23 @@ pub struct Command {
     pub beta: f64,
     /// α = Σω (rad/s).
     pub alpha: f64,
-    /// Wheel speeds ω (rad/s), eq. (6).
+    /// Wheel speeds ω (rad/s), eq. (6), at the start of the step.
     pub omega: [f64; 4],
+    /// Where α servos during this step.
+    pub target: AlphaPolicy,
+    /// How long the command is held (s): the control period, or less so that s lands exactly on the
+    /// next corner of the path (x'_P jumps there).
+    pub duration: f64,
+    /// The path segment this step runs on.
+    pub segment: usize,
     pub phase: Phase,
     pub event: Option<Event>,
+}
+
+impl Command {
+    fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
+        Self { s, beta: 0.0, alpha: 0.0, omega: [0.0; 4], target: AlphaPolicy::Mid, duration: 0.0, segment: 0, phase, event }
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -262,8 +275,8 @@ impl Controller {
     }
 
     /// The commanded paper velocity ẋ_P* = x'_P(s)·β/T + K·(x_P(s) − x̂_P) (world frame).
-    fn paper_velocity(&self, beta: f64, measured_paper: &Pose2) -> Vector3<f64> {
-        let (target, tangent) = self.path.paper_pose_and_tangent(self.s);
+    fn paper_velocity(&self, segment: usize, s: f64, beta: f64, measured_paper: &Pose2) -> Vector3<f64> {
+        let (target, tangent) = self.path.paper_pose_and_tangent_on(segment, s);
         let k = self.params.feedback_gain;
         let err = Vector3::new(
             target.x - measured_paper.x,
@@ -286,19 +299,12 @@ impl Controller {
 
         let (beta, target) = match self.phase {
             Phase::Done | Phase::Stuck => {
-                return Command { s: s_now, beta: 0.0, alpha: 0.0, omega: [0.0; 4], phase: self.phase, event };
+                return Command::stopped(s_now, self.phase, event);
             }
             Phase::Tracking => {
                 if self.s >= 1.0 {
                     self.phase = Phase::Done;
-                    return Command {
-                        s: s_now,
-                        beta: 0.0,
-                        alpha: 0.0,
-                        omega: [0.0; 4],
-                        phase: self.phase,
-                        event: Some(Event::Completed),
-                    };
+                    return Command::stopped(s_now, self.phase, Some(Event::Completed));
                 }
                 // While holding a bracket's target, go back to the tracking policy once it is clear.
                 if let Some(h) = self.hold {
@@ -348,7 +354,7 @@ impl Controller {
                         } else if reps >= self.params.max_repetitions {
                             event = Some(Event::EscapeFailed { kind, repetitions: reps });
                             self.phase = Phase::Stuck;
-                            return Command { s: s_now, beta: 0.0, alpha: 0.0, omega: [0.0; 4], phase: self.phase, event };
+                            return Command::stopped(s_now, self.phase, event);
                         } else {
                             self.phase = Phase::BracketBack;
                             b.phase_left = self.params.bracket_dt_s;
@@ -362,17 +368,47 @@ impl Controller {
                 }
             }
         };
-        if let Some(b) = self.bracket.as_mut() {
-            b.phase_left -= dt;
+        let t_path = self.path.duration();
+        let mut s_next = (s_now + beta * dt / t_path).clamp(0.0, 1.0);
+        // Stop at a corner of the path rather than step across it.
+        let corner = if beta > 0.0 {
+            self.path.s_breaks().iter().copied().find(|&b| b > s_now + 1e-12 && b < s_next)
+        } else {
+            self.path.s_breaks().iter().rev().copied().find(|&b| b < s_now - 1e-12 && b > s_next)
+        };
+        if let Some(b) = corner {
+            s_next = b;
         }
+        let duration = if beta != 0.0 { ((s_next - s_now) * t_path / beta).abs() } else { dt };
+        let segment = self.path.locate(0.5 * (s_now + s_next)).0;
+        let (alpha, omega) = self.law(segment, s_now, beta, target, m);
+        self.s = s_next;
+        if let Some(b) = self.bracket.as_mut() {
+            b.phase_left -= duration;
+        }
+        Command { s: s_now, beta, alpha, omega, target, duration, segment, phase: self.phase, event }
+    }
+
+    /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity
+    /// ẋ_P* (eq. 11, plus §6.2's feedback), and ω from eq. (6).
+    fn law(&self, segment: usize, s: f64, beta: f64, target: AlphaPolicy, m: &Measurement) -> (f64, [f64; 4]) {
         let pol = self.policy(target);
-        let alpha = match seg {
+        let alpha = match self.region.segment(&m.shape) {
             Some(sg) => pol.alpha(&sg),
             None => pol.recovery_alpha(&self.region, &m.shape),
         };
-        let xdot = self.paper_velocity(beta, &m.paper);
-        let omega = self.kinematics.wheel_speeds(m.paper.theta, &m.shape, &xdot, alpha);
-        self.s = (self.s + beta * dt / self.path.duration()).clamp(0.0, 1.0);
-        Command { s: s_now, beta, alpha, omega, phase: self.phase, event }
+        let xdot = self.paper_velocity(segment, s, beta, &m.paper);
+        (alpha, self.kinematics.wheel_speeds(m.paper.theta, &m.shape, &xdot, alpha))
+    }
+
+    /// The wheel speeds a command asks for `elapsed` seconds into its step, at state `m`: the same law,
+    /// with s advanced at the step's rate. An ideal simulator evaluates this continuously; a real robot
+    /// holds `cmd.omega` for the whole step.
+    pub fn wheel_speeds_during(&self, cmd: &Command, elapsed: f64, m: &Measurement) -> [f64; 4] {
+        if matches!(cmd.phase, Phase::Done | Phase::Stuck) {
+            return [0.0; 4];
+        }
+        let s = (cmd.s + cmd.beta * elapsed / self.path.duration()).clamp(0.0, 1.0);
+        self.law(cmd.segment, s, cmd.beta, cmd.target, m).1
     }
 }

@@ -152,8 +152,16 @@ impl Path {
 
     /// The reference point's pose at s, and its derivative d/ds.
     pub fn reference_pose(&self, s: f64) -> (Pose2, Vector3<f64>) {
-        let (i, f) = self.locate(s);
+        let (i, _) = self.locate(s);
+        self.reference_pose_on(i, s)
+    }
+
+    /// As `reference_pose`, on segment `i` (extended past its ends): at a corner, the side of the
+    /// corner a motion is on decides the tangent.
+    pub fn reference_pose_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
+        let i = i.min(self.segments.len() - 1);
         let ds = self.s_breaks[i + 1] - self.s_breaks[i];
+        let f = (s - self.s_breaks[i]) / ds;
         match self.segments[i] {
             PathSegment::Line { from, to, theta } => {
                 let p = from + (to - from) * f;
@@ -174,7 +182,13 @@ impl Path {
 
     /// `x_P(s)` and `x'_P(s) = dx_P/ds`.
     pub fn paper_pose_and_tangent(&self, s: f64) -> (Pose2, Vector3<f64>) {
-        let (r, dr) = self.reference_pose(s);
+        let (i, _) = self.locate(s);
+        self.paper_pose_and_tangent_on(i, s)
+    }
+
+    /// `x_P(s)` and `x'_P(s)` on segment `i`.
+    pub fn paper_pose_and_tangent_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
+        let (r, dr) = self.reference_pose_on(i, s);
         let paper = self.paper_from_reference(&r);
         // p_P = p_ref − R(θ)·r_ref  ⇒  p'_P = p'_ref − θ'·J·R(θ)·r_ref.
         let arm = rot(r.theta) * self.reference_point;

@@ -27,16 +27,51 @@ impl KinematicPlant {
         (r.paper, r.shape)
     }
 
-    fn rk4(&mut self, omega: &[f64; 4], h: f64) {
+    /// One RK4 step; ω is evaluated at each stage from `(stage time offset, paper, shape)`.
+    fn rk4(&mut self, omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4], h: f64) {
         let add = |p: &Pose2, d: &Vector3<f64>, k: f64| Pose2::new(p.x + k * d.x, p.y + k * d.y, p.theta + k * d.z);
+        let stage = |dt: f64, p: &Pose2, s: &Pose2| self.deriv(p, s, &omega(dt, p, s));
         let (p0, s0) = (self.paper, self.shape);
-        let (a1, b1) = self.deriv(&p0, &s0, omega);
-        let (a2, b2) = self.deriv(&add(&p0, &a1, h / 2.0), &add(&s0, &b1, h / 2.0), omega);
-        let (a3, b3) = self.deriv(&add(&p0, &a2, h / 2.0), &add(&s0, &b2, h / 2.0), omega);
-        let (a4, b4) = self.deriv(&add(&p0, &a3, h), &add(&s0, &b3, h), omega);
+        let (a1, b1) = stage(0.0, &p0, &s0);
+        let (p1, s1) = (add(&p0, &a1, h / 2.0), add(&s0, &b1, h / 2.0));
+        let (a2, b2) = stage(h / 2.0, &p1, &s1);
+        let (p2, s2) = (add(&p0, &a2, h / 2.0), add(&s0, &b2, h / 2.0));
+        let (a3, b3) = stage(h / 2.0, &p2, &s2);
+        let (p3, s3) = (add(&p0, &a3, h), add(&s0, &b3, h));
+        let (a4, b4) = stage(h, &p3, &s3);
         self.paper = add(&p0, &(a1 + 2.0 * a2 + 2.0 * a3 + a4), h / 6.0);
         self.shape = add(&s0, &(b1 + 2.0 * b2 + 2.0 * b3 + b4), h / 6.0);
         self.time += h;
+    }
+}
+
+impl KinematicPlant {
+    fn integrate(&mut self, omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4], duration: f64) -> Result<(), PlantError> {
+        let t0 = self.time;
+        self.integrate_from(t0, omega, duration)
+    }
+
+    /// RK4 over `duration` in equal steps no longer than `max_step`; `omega` takes the time since `t0`.
+    fn integrate_from(
+        &mut self,
+        t0: f64,
+        omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4],
+        duration: f64,
+    ) -> Result<(), PlantError> {
+        if !(duration >= 0.0) {
+            return Err(PlantError::BadCommand(format!("duration {duration} s")));
+        }
+        let n = (duration / self.max_step).ceil().max(1.0) as usize;
+        let h = duration / n as f64;
+        for k in 0..n {
+            let offset = k as f64 * h;
+            self.rk4(&|dt, p, s| omega(offset + dt, p, s), h);
+        }
+        self.time = t0 + duration;
+        if !self.state().is_finite() {
+            return Err(PlantError::Diverged { time: self.time });
+        }
+        Ok(())
     }
 }
 
@@ -46,18 +81,20 @@ impl Plant for KinematicPlant {
     }
 
     fn advance(&mut self, omega_cmd: &[f64; 4], duration: f64) -> Result<(), PlantError> {
-        if !(duration >= 0.0) || omega_cmd.iter().any(|w| !w.is_finite()) {
+        if omega_cmd.iter().any(|w| !w.is_finite()) {
             return Err(PlantError::BadCommand(format!("ω = {omega_cmd:?} for {duration} s")));
         }
-        let n = (duration / self.max_step).ceil().max(1.0) as usize;
-        let h = duration / n as f64;
-        for _ in 0..n {
-            self.rk4(omega_cmd, h);
-        }
-        if !self.state().is_finite() {
-            return Err(PlantError::Diverged { time: self.time });
-        }
-        Ok(())
+        let w = *omega_cmd;
+        self.integrate(&move |_, _, _| w, duration)
+    }
+
+    fn advance_law(&mut self, law: &dyn Fn(f64, &PlantState) -> [f64; 4], duration: f64) -> Result<(), PlantError> {
+        let t0 = self.time;
+        let f = |dt: f64, paper: &Pose2, shape: &Pose2| {
+            let st = PlantState { time: t0 + dt, paper: *paper, robot: paper.compose(shape) };
+            law(st.time - t0, &st)
+        };
+        self.integrate_from(t0, &f, duration)
     }
 }
 

@@ -82,6 +82,14 @@ pub trait Plant {
     /// Holds the commanded wheel speeds ω (rad/s, wheels 1..4) for `duration` seconds.
     fn advance(&mut self, omega_cmd: &[f64; 4], duration: f64) -> Result<(), PlantError>;
 
+    /// Advances `duration` seconds with wheel speeds given by `law(elapsed, state)`. A plant that models
+    /// a real robot samples the law once and holds it (the default); the ideal simulator evaluates it
+    /// continuously.
+    fn advance_law(&mut self, law: &dyn Fn(f64, &PlantState) -> [f64; 4], duration: f64) -> Result<(), PlantError> {
+        let omega = law(0.0, &self.state());
+        self.advance(&omega, duration)
+    }
+
     /// Per-wheel contact detail, for plants that resolve contacts.
     fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
         None

@@ -44,7 +44,6 @@ pub fn run(
     max_time: f64,
     mut on_step: impl FnMut(TrajectoryRow),
 ) -> RunSummary {
-    let dt = controller.params().control_period_s;
     let mut summary = RunSummary {
         outcome: Outcome::TimedOut,
         duration: 0.0,
@@ -91,7 +90,10 @@ pub fn run(
         if state.time >= max_time {
             break;
         }
-        if let Err(e) = plant.advance(&cmd.omega, dt) {
+        let law = |elapsed: f64, st: &PlantState| {
+            controller.wheel_speeds_during(&cmd, elapsed, &Measurement { paper: st.paper, shape: st.shape() })
+        };
+        if let Err(e) = plant.advance_law(&law, cmd.duration) {
             summary.outcome = Outcome::PlantFailed(e);
             break;
         }
