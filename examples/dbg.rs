@@ -8,7 +8,7 @@ fn main() {
     let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
     for target in [AlphaPolicy::Mid, AlphaPolicy::Max, AlphaPolicy::Min] {
     let (mut x, mut s) = (Pose2::new(args[0], args[1], args[2].to_radians()), args[3]);
-    let pol = ShapePolicy { target, gain: 300.0, end_margin: 0.0005 };
+    let pol = ShapePolicy { target, gain: 300.0, end_margin: 0.0005, end_margin_fraction: 0.2 };
     println!("{target:?}");
     for i in 0..(args[4] as usize) {
         let seg = r.segment(&x);

@@ -6,7 +6,7 @@ fn main() {
     let k = sc.kinematics(); let r = sc.region();
     let pred = mobipulator::control::predict_debug(&k, &r, &sc.path);
     let (mut x, mut s) = (Pose2::new(-0.10795, -0.055, (-5f64).to_radians()), 0.0);
-    let pol = ShapePolicy { target: AlphaPolicy::Mid, gain: 300.0, end_margin: 0.0005 };
+    let pol = ShapePolicy { target: AlphaPolicy::Mid, gain: 300.0, end_margin: 0.0005, end_margin_fraction: 0.2 };
     let mut worst = (1.0, 0.0);
     for i in 0..400 {
         let ro = pred.rollout(x, s, 1.0, &pol, 0.5, 0.05);

@@ -71,7 +71,7 @@ pub fn search(base: &Scenario, reference: NamedPoint, args: &Args) -> Vec<Candid
         .collect();
     let (k, region) = (sc.kinematics(), sc.region());
     let c = sc.file.controller;
-    let policy = ShapePolicy { target: c.alpha_policy, gain: c.alpha_gain, end_margin: c.end_margin_m };
+    let policy = ShapePolicy { target: c.alpha_policy, gain: c.alpha_gain, end_margin: c.end_margin_m, end_margin_fraction: c.end_margin_fraction };
     let mut out: Vec<Candidate> = grid
         .par_iter()
         .filter_map(|&(y, theta)| {

@@ -31,9 +31,11 @@ pub struct ControllerParams {
     pub bracket_dt_s: f64,
     /// Distance kept from L_max or L_min when servoing to it (m).
     pub end_margin_m: f64,
+    /// The same as a fraction of LL'; the larger of the two is kept.
+    pub end_margin_fraction: f64,
     /// Repetitions of the bracket motion before the controller gives up on a switching point.
     pub max_repetitions: u32,
-    /// Repetitions simulated on the model with each target when choosing between L_max and L_min.
+    /// Repetitions simulated on the model with each pattern when choosing where α servos.
     pub probe_repetitions: u32,
     /// Camera feedback gain K of §6.2 on (x_P, y_P, θ_P) (1/s); zero is open loop.
     pub feedback_gain: [f64; 3],
@@ -50,9 +52,10 @@ impl Default for ControllerParams {
             lookahead_step_s: 0.05,
             switch_length_m: 0.002,
             escape_clearance_m: 0.003,
-            bracket_dt_s: 1.0,
+            bracket_dt_s: 3.0,
             end_margin_m: 0.0005,
-            max_repetitions: 200,
+            end_margin_fraction: 0.2,
+            max_repetitions: 50,
             probe_repetitions: 2,
             feedback_gain: [0.0; 3],
         }
@@ -90,10 +93,10 @@ impl Phase {
 /// Things worth a line in the trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Event {
-    /// A switching point was seen ahead at path parameter `s`; the bracket servos to `target`.
-    SwitchingPoint { kind: SwitchKind, s: f64, target: AlphaPolicy },
-    /// One bracket repetition (back then forward) finished.
-    Repetition { count: u32 },
+    /// A switching point was seen ahead at path parameter `s`.
+    SwitchingPoint { kind: SwitchKind, s: f64 },
+    /// A bracket repetition starts, servoing α as `pattern` says (`count` from 1).
+    Repetition { count: u32, pattern: Pattern },
     /// The look-ahead is clear again after `repetitions` repetitions.
     Escaped { kind: SwitchKind, repetitions: u32 },
     /// `max_repetitions` were spent without clearing the switching point.
@@ -107,8 +110,8 @@ pub enum Event {
 impl Event {
     pub fn label(&self) -> String {
         match self {
-            Event::SwitchingPoint { kind, target, .. } => format!("switch_{}_{}", kind.label(), target_label(*target)),
-            Event::Repetition { count } => format!("repetition_{count}"),
+            Event::SwitchingPoint { kind, .. } => format!("switch_{}", kind.label()),
+            Event::Repetition { count, pattern } => format!("repetition_{count}_{}", pattern.label()),
             Event::Escaped { kind, repetitions } => format!("escaped_{}_after_{repetitions}", kind.label()),
             Event::EscapeFailed { kind, repetitions } => format!("stuck_{}_after_{repetitions}", kind.label()),
             Event::LeftRegion => "left_region".into(),
@@ -119,9 +122,9 @@ impl Event {
 
 fn target_label(p: AlphaPolicy) -> &'static str {
     match p {
-        AlphaPolicy::Mid => "to_lmid",
-        AlphaPolicy::Max => "to_lmax",
-        AlphaPolicy::Min => "to_lmin",
+        AlphaPolicy::Mid => "lmid",
+        AlphaPolicy::Max => "lmax",
+        AlphaPolicy::Min => "lmin",
     }
 }
 
@@ -160,12 +163,39 @@ impl Command {
     }
 }
 
+/// Where α servos in each half of a bracket repetition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Pattern {
+    pub back: AlphaPolicy,
+    pub forward: AlphaPolicy,
+}
+
+impl Pattern {
+    /// The four ways of servoing to L_max or L_min in each half. The same end in both halves is the
+    /// paper's eq. (16)–(18) (net motion along g); opposite ends enclose area in (position along g, s)
+    /// and turn θ_R through the bracket [f_β, f_α].
+    pub const ALL: [Pattern; 4] = [
+        Pattern { back: AlphaPolicy::Max, forward: AlphaPolicy::Max },
+        Pattern { back: AlphaPolicy::Min, forward: AlphaPolicy::Min },
+        Pattern { back: AlphaPolicy::Max, forward: AlphaPolicy::Min },
+        Pattern { back: AlphaPolicy::Min, forward: AlphaPolicy::Max },
+    ];
+
+    pub fn label(&self) -> String {
+        format!("{}_{}", target_label(self.back), target_label(self.forward))
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Bracket {
     kind: SwitchKind,
-    target: AlphaPolicy,
+    pattern: Pattern,
     repetitions: u32,
     phase_left: f64,
+    /// s where the current repetition started: the forward half returns the paper exactly there, so
+    /// each repetition's net motion of the paper is zero (eq. 18) even when the back half was cut short
+    /// at s = 0.
+    s_start: f64,
 }
 
 /// The controller of §5 and §6.2.
@@ -177,9 +207,6 @@ pub struct Controller {
     s: f64,
     phase: Phase,
     bracket: Option<Bracket>,
-    /// After an escape: the bracket's target policy, kept while tracking until the look-ahead under the
-    /// tracking policy is clear again.
-    hold: Option<AlphaPolicy>,
     outside: bool,
 }
 
@@ -193,7 +220,6 @@ impl Controller {
             s: 0.0,
             phase: Phase::Tracking,
             bracket: None,
-            hold: None,
             outside: false,
         }
     }
@@ -219,19 +245,28 @@ impl Controller {
     }
 
     fn policy(&self, target: AlphaPolicy) -> ShapePolicy {
-        ShapePolicy { target, gain: self.params.alpha_gain, end_margin: self.params.end_margin_m }
+        ShapePolicy {
+            target,
+            gain: self.params.alpha_gain,
+            end_margin: self.params.end_margin_m,
+            end_margin_fraction: self.params.end_margin_fraction,
+        }
     }
 
-    /// Runs one bracket repetition on the model from (shape, s).
-    fn model_repetition(&self, shape: Pose2, s: f64, target: AlphaPolicy) -> (Pose2, f64, bool) {
-        let pol = self.policy(target);
+    /// Runs one bracket repetition on the model from (shape, s): `(shape, s, stayed in H)`.
+    fn model_repetition(&self, shape: Pose2, s: f64, pattern: Pattern) -> (Pose2, f64, bool) {
         let p = self.predictor();
         let (dt, h) = (self.params.bracket_dt_s, self.params.lookahead_step_s);
-        let back = p.rollout(shape, s, -1.0, &pol, dt, h);
+        let back = p.rollout(shape, s, -1.0, &self.policy(pattern.back), dt, h);
         if !back.stayed_in_h {
             return (back.end_shape, back.end_s, false);
         }
-        let fwd = p.rollout(back.end_shape, back.end_s, 1.0, &pol, dt, h);
+        // Forward until the paper is back where it started (the back half may have been cut at s = 0).
+        let forward_time = (s - back.end_s) * self.path.duration();
+        if forward_time <= 0.0 {
+            return (back.end_shape, back.end_s, true);
+        }
+        let fwd = p.rollout(back.end_shape, back.end_s, 1.0, &self.policy(pattern.forward), forward_time, h);
         (fwd.end_shape, fwd.end_s, fwd.stayed_in_h)
     }
 
@@ -246,32 +281,35 @@ impl Controller {
         look.stayed_in_h && look.min_length >= 2.0 * self.params.escape_clearance_m
     }
 
-    /// Picks L_max or L_min for the bracket: the one whose probe repetitions on the model leave the
-    /// longer look-ahead segment ("choose it so the clearance grows").
-    fn choose_target(&self, shape: Pose2, s: f64) -> AlphaPolicy {
-        let score = |target| {
+    /// Picks where α servos in the next repetition: the pattern whose repetitions, simulated on the
+    /// model, leave the longest LL' in the look-ahead that follows ("choose it so the clearance grows").
+    /// Ties go to the paper's own patterns (same end in both halves), listed first.
+    fn choose_pattern(&self, shape: Pose2, s: f64) -> Pattern {
+        let score = |pattern: Pattern| {
             let (mut x, mut ss) = (shape, s);
             for _ in 0..self.params.probe_repetitions.max(1) {
-                let (nx, ns, ok) = self.model_repetition(x, ss, target);
+                let (nx, ns, ok) = self.model_repetition(x, ss, pattern);
                 if !ok {
                     return f64::NEG_INFINITY;
                 }
                 (x, ss) = (nx, ns);
             }
-            let look = self.lookahead(x, ss, target);
+            let look = self.lookahead(x, ss, self.params.alpha_policy);
             if look.stayed_in_h {
                 look.min_length
             } else {
-                // Left H: rank by how far it got.
+                // Left H in the look-ahead: rank by how far along the path it got.
                 look.end_s - 1.0
             }
         };
-        let (max, min) = (score(AlphaPolicy::Max), score(AlphaPolicy::Min));
-        if min > max {
-            AlphaPolicy::Min
-        } else {
-            AlphaPolicy::Max
+        let mut best = (Pattern::ALL[0], f64::NEG_INFINITY);
+        for p in Pattern::ALL {
+            let v = score(p);
+            if v > best.1 {
+                best = (p, v);
+            }
         }
+        best.0
     }
 
     /// The commanded paper velocity ẋ_P* = x'_P(s)·β/T + K·(x_P(s) − x̂_P) (world frame).
@@ -306,71 +344,71 @@ impl Controller {
                     self.phase = Phase::Done;
                     return Command::stopped(s_now, self.phase, Some(Event::Completed));
                 }
-                // While holding a bracket's target, go back to the tracking policy once it is clear.
-                if let Some(h) = self.hold {
-                    if seg.is_some() && self.clear(&self.lookahead(m.shape, self.s, self.params.alpha_policy)) {
-                        self.hold = None;
-                    } else if seg.is_some() && self.lookahead(m.shape, self.s, h).stayed_in_h {
-                        // keep holding
-                    } else {
-                        self.hold = None;
-                    }
-                }
-                let policy = self.hold.unwrap_or(self.params.alpha_policy);
+                let policy = self.params.alpha_policy;
                 let look = if seg.is_some() { Some(self.lookahead(m.shape, self.s, policy)) } else { None };
                 match look {
                     Some(look) if look.min_length < self.params.switch_length_m || !look.stayed_in_h => {
                         let kind = look.pinch.or(seg).map(|p| p.switch_kind()).unwrap_or(SwitchKind::Q);
-                        let target = self.choose_target(m.shape, self.s);
-                        event = Some(Event::SwitchingPoint { kind, s: self.s, target });
-                        self.bracket =
-                            Some(Bracket { kind, target, repetitions: 0, phase_left: self.params.bracket_dt_s });
-                        self.hold = None;
+                        let pattern = self.choose_pattern(m.shape, self.s);
+                        event = Some(Event::SwitchingPoint { kind, s: self.s });
+                        self.bracket = Some(Bracket {
+                            kind,
+                            pattern,
+                            repetitions: 0,
+                            phase_left: self.params.bracket_dt_s,
+                            s_start: self.s,
+                        });
                         self.phase = Phase::BracketBack;
-                        (-1.0, target)
+                        (-1.0, pattern.back)
                     }
                     _ => (1.0, policy),
                 }
             }
             Phase::BracketBack | Phase::BracketForward => {
                 let b = self.bracket.as_mut().expect("a bracket phase has its bracket");
-                if b.phase_left <= 1e-9 {
+                let returned = self.phase == Phase::BracketForward && self.s >= b.s_start - 1e-12;
+                if b.phase_left <= 1e-9 || returned {
                     if self.phase == Phase::BracketBack {
                         self.phase = Phase::BracketForward;
                         b.phase_left = self.params.bracket_dt_s;
                     } else {
                         b.repetitions += 1;
                         let (kind, reps) = (b.kind, b.repetitions);
-                        event = Some(Event::Repetition { count: reps });
-                        let target = b.target;
-                        let look = self.lookahead(m.shape, self.s, target);
-                        let escaped = seg.is_some() && self.clear(&look);
-                        let b = self.bracket.as_mut().expect("still in the bracket");
+                        // Escaped when the look-ahead under the tracking policy keeps w at both ends.
+                        let escaped = seg.is_some() && self.clear(&self.lookahead(m.shape, self.s, self.params.alpha_policy));
                         if escaped {
                             event = Some(Event::Escaped { kind, repetitions: reps });
                             self.phase = Phase::Tracking;
                             self.bracket = None;
-                            self.hold = Some(target);
                         } else if reps >= self.params.max_repetitions {
                             event = Some(Event::EscapeFailed { kind, repetitions: reps });
                             self.phase = Phase::Stuck;
                             return Command::stopped(s_now, self.phase, event);
                         } else {
+                            let pattern = self.choose_pattern(m.shape, self.s);
+                            event = Some(Event::Repetition { count: reps + 1, pattern });
+                            let b = self.bracket.as_mut().expect("still in the bracket");
+                            b.pattern = pattern;
+                            b.s_start = self.s;
                             self.phase = Phase::BracketBack;
                             b.phase_left = self.params.bracket_dt_s;
                         }
                     }
                 }
                 match self.phase {
-                    Phase::BracketBack => (-1.0, self.bracket.expect("bracket").target),
-                    Phase::BracketForward => (1.0, self.bracket.expect("bracket").target),
-                    _ => (1.0, self.hold.unwrap_or(self.params.alpha_policy)),
+                    Phase::BracketBack => (-1.0, self.bracket.expect("bracket").pattern.back),
+                    Phase::BracketForward => (1.0, self.bracket.expect("bracket").pattern.forward),
+                    _ => (1.0, self.params.alpha_policy),
                 }
             }
         };
         let t_path = self.path.duration();
         let mut s_next = (s_now + beta * dt / t_path).clamp(0.0, 1.0);
         // Stop at a corner of the path rather than step across it.
+        // The forward half of a repetition ends where the repetition began.
+        if let (Phase::BracketForward, Some(b)) = (self.phase, self.bracket.as_ref()) {
+            s_next = s_next.min(b.s_start);
+        }
         let corner = if beta > 0.0 {
             self.path.s_breaks().iter().copied().find(|&b| b > s_now + 1e-12 && b < s_next)
         } else {
@@ -379,6 +417,8 @@ impl Controller {
         if let Some(b) = corner {
             s_next = b;
         }
+        // At an end of the path s cannot move further: the paper holds still for the step.
+        let beta = if s_next == s_now { 0.0 } else { beta };
         let duration = if beta != 0.0 { ((s_next - s_now) * t_path / beta).abs() } else { dt };
         let segment = self.path.locate(0.5 * (s_now + s_next)).0;
         let (alpha, omega) = self.law(segment, s_now, beta, target, m);

@@ -7,7 +7,7 @@
 mod controller;
 mod predict;
 
-pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Phase};
+pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Pattern, Phase};
 pub use predict::{Predictor, Rollout, ShapePolicy};
 
 use serde::{Deserialize, Serialize};

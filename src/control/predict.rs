@@ -15,14 +15,16 @@ pub struct ShapePolicy {
     pub gain: f64,
     /// Distance kept from an end when servoing to L_max or L_min (m).
     pub end_margin: f64,
+    /// The same as a fraction of LL' (the larger of the two is kept).
+    pub end_margin_fraction: f64,
 }
 
 impl ShapePolicy {
     /// α for this policy on a segment (eq. 15 and its L_max / L_min variants).
     pub fn alpha(&self, seg: &Segment) -> f64 {
-        // Servoing to an end stops short of it by the margin or a fifth of the segment, whichever is
+        // Servoing to an end stops short of it by a distance or a fraction of the segment, whichever is
         // more: the end moves with the drift and a servo that lags must not cross it.
-        let margin = self.end_margin.max(0.2 * seg.length());
+        let margin = self.end_margin.max(self.end_margin_fraction * seg.length());
         let t = match self.target {
             AlphaPolicy::Mid => seg.t_mid(),
             AlphaPolicy::Max => seg.t_max_end + margin,

@@ -62,8 +62,9 @@ pub fn run(
         if let Some(e) = cmd.event {
             match e {
                 Event::SwitchingPoint { .. } => summary.switching_points += 1,
-                Event::Repetition { .. } => summary.repetitions += 1,
-                Event::Escaped { .. } => summary.repetitions += 1,
+                Event::Escaped { repetitions, .. } | Event::EscapeFailed { repetitions, .. } => {
+                    summary.repetitions += repetitions
+                }
                 _ => {}
             }
             summary.events.push((state.time, e));
