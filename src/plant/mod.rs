@@ -4,6 +4,7 @@
 //! Not here: any control decision. A plant takes wheel-speed commands and reports true poses.
 
 pub mod kinematic;
+pub mod physics;
 
 use serde::Serialize;
 use thiserror::Error;
@@ -11,6 +12,7 @@ use thiserror::Error;
 use crate::model::Pose2;
 
 pub use kinematic::KinematicPlant;
+pub use physics::PhysicsPlant;
 
 /// The true state of the world (what a perfect camera would see).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,0 +1,102 @@
+//! Cost of one physics step: prints µs per step for a few representative motions.
+//!
+//! Run with `cargo bench --bench physics_step`. A plain timing loop (no criterion: the figure wanted is
+//! the mean cost of a step over a realistic run, including the plant's re-solves, not a micro-benchmark
+//! of one call).
+
+use std::time::Instant;
+
+use mobipulator::model::{Kinematics, Pose2, RobotGeometry, Sheet};
+use mobipulator::plant::physics::{PhysicsParams, PhysicsPlant};
+use mobipulator::plant::{Plant, PlantState};
+use nalgebra::Vector3;
+
+fn plant(params: &PhysicsParams) -> PhysicsPlant {
+    let paper = Pose2::new(0.0, 0.0, 0.0);
+    let shape = Pose2::new(-Sheet::default().width / 2.0, 0.0, 0.0);
+    let initial = PlantState {
+        time: 0.0,
+        paper,
+        robot: paper.compose(&shape),
+    };
+    PhysicsPlant::new(RobotGeometry::default(), Sheet::default(), params, initial)
+        .expect("valid scene")
+}
+
+/// Runs `seconds` of simulated time under `omega(t)` (held 10 ms at a time) and prints the cost.
+fn measure(name: &str, params: &PhysicsParams, seconds: f64, omega: impl Fn(f64) -> [f64; 4]) {
+    let mut p = plant(params);
+    let period = 0.01;
+    let n = (seconds / period).round() as usize;
+    let start = Instant::now();
+    for i in 0..n {
+        p.advance(&omega(i as f64 * period), period)
+            .expect("finite run");
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let s = p.stats();
+    println!(
+        "{name:<44} {:>8.2} µs/step  ({} steps; re-solved {:.1} %; unsettled {}; PGS sweeps/step {:.0}, max {})",
+        1e6 * elapsed / s.steps as f64,
+        s.steps,
+        100.0 * s.resolved_steps as f64 / s.steps as f64,
+        s.unsettled_steps,
+        s.pgs_sweeps as f64 / s.steps as f64,
+        s.max_pgs_iterations,
+    );
+}
+
+fn main() {
+    let k = Kinematics::new(RobotGeometry::default());
+    let shape = Pose2::new(-Sheet::default().width / 2.0, 0.0, 0.0);
+    let push = k.wheel_speeds(0.0, &shape, &Vector3::new(0.01, 0.0, 0.0), 0.0);
+    let defaults = PhysicsParams::default();
+    println!("1 ms steps, 3 bodies (desk, sheet, chassis), 16 friction joints (10 loaded), defaults unless noted");
+    measure(
+        "robot driving on the desk, sheet still",
+        &defaults,
+        5.0,
+        |_| [1.0; 4],
+    );
+    measure(
+        "pushing the sheet at 1 cm/s (from rest)",
+        &defaults,
+        5.0,
+        |_| push,
+    );
+    measure(
+        "pushing, square-wave reversals every 0.1 s",
+        &defaults,
+        5.0,
+        |t| {
+            let s = if (t / 0.1).floor() as i64 % 2 == 0 {
+                1.5
+            } else {
+                -0.5
+            };
+            push.map(|w| w * s)
+        },
+    );
+    let fixed = PhysicsParams {
+        max_pgs_iterations: defaults.pgs_iterations,
+        ..defaults.clone()
+    };
+    measure(
+        "pushing, PGS fixed at pgs_iterations (no escalation)",
+        &fixed,
+        5.0,
+        |_| push,
+    );
+    let bare = PhysicsParams {
+        pgs_iterations: 4,
+        max_pgs_iterations: 4,
+        resolve_passes: 0,
+        ..defaults
+    };
+    measure(
+        "pushing, 4 PGS sweeps, no re-solves (bare)",
+        &bare,
+        5.0,
+        |_| push,
+    );
+}

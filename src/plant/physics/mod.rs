@@ -1,0 +1,21 @@
+//! The rapier2d physics plant (MODEL.md §5): the controller's wheel-speed commands drive a robot whose
+//! wheels grip the sheet and the desk through Coulomb friction, so slip comes from forces.
+//!
+//! * `params`: [`PhysicsParams`] and its validation;
+//! * `contact`: which surface each wheel's patch stands on (parry2d, paper frame);
+//! * `drivetrain`: a wheel's spin, servo and threshold torque, folded into its contact's rolling row;
+//! * `friction`: Coulomb friction as a rapier constraint with a circular limit;
+//! * `plant`: the scene and [`PhysicsPlant`], which implements [`crate::plant::Plant`];
+//! * `convert`: the only glam ↔ nalgebra conversions.
+//!
+//! Not here: the ideal plant (`plant::kinematic`), the camera, or any control.
+
+pub mod contact;
+pub mod convert;
+pub mod drivetrain;
+pub mod friction;
+pub mod params;
+pub mod plant;
+
+pub use params::{DrivetrainParams, FrictionPair, PhysicsError, PhysicsParams, WheelTolerance};
+pub use plant::{DriveLoss, DriveLossReason, PhysicsPlant, PhysicsStats};

@@ -1,0 +1,408 @@
+//! Parameters of the physics plant ([`PhysicsParams`]) and their validation.
+//!
+//! Every quantity carries its unit in its name or its doc line. Defaults describe the paper's robot as
+//! far as the paper gives it (MODEL.md §6: a ≈7 cm robot, rubber O-rings, US-letter sheet) and otherwise
+//! plausible figures for a small geared-motor robot; they are scenario parameters, not measurements.
+//!
+//! Not here: the robot's nominal geometry (`model::RobotGeometry`, the controller's model), or how the
+//! parameters are used (`plant`).
+
+use serde::Deserialize;
+use thiserror::Error;
+
+use crate::model::RobotGeometry;
+
+/// Errors from building or configuring the physics plant.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum PhysicsError {
+    /// A parameter is out of range; `field` is its path in [`PhysicsParams`].
+    #[error("physics parameter `{field}` = {value} is invalid: {reason}")]
+    InvalidParam {
+        field: String,
+        value: String,
+        reason: String,
+    },
+    /// The nominal robot geometry or sheet cannot be simulated.
+    #[error("invalid geometry: {0}")]
+    InvalidGeometry(String),
+    /// The initial plant state is not usable.
+    #[error("invalid initial state: {0}")]
+    InvalidState(String),
+}
+
+/// Static and kinetic Coulomb coefficients of one pair of surfaces (both dimensionless).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionPair {
+    /// Static coefficient μ_s (dimensionless): a sticking contact holds up to μ_s·N.
+    pub mu_static: f64,
+    /// Kinetic coefficient μ_k (dimensionless, ≤ μ_s): a sliding contact pulls with μ_k·N.
+    pub mu_kinetic: f64,
+}
+
+impl FrictionPair {
+    pub const fn new(mu_static: f64, mu_kinetic: f64) -> Self {
+        Self {
+            mu_static,
+            mu_kinetic,
+        }
+    }
+}
+
+/// One wheel's drivetrain: motor, gearbox and O-ring, seen at the wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DrivetrainParams {
+    /// Spin inertia about the axle (kg·m²), including the reflected rotor and gearbox inertia.
+    pub spin_inertia_kg_m2: f64,
+    /// Proportional velocity-servo gain (N·m per rad/s of speed error).
+    pub servo_gain_nm_s_per_rad: f64,
+    /// Integral gain of the velocity servo (N·m per rad of accumulated speed error); 0 for a purely
+    /// proportional servo, whose speed error under a load torque τ is τ / `servo_gain_nm_s_per_rad`.
+    /// The integral is clamped to the torque limit (anti-windup).
+    pub servo_integral_gain_nm_per_rad: f64,
+    /// Largest torque the servo can apply (N·m).
+    pub torque_limit_nm: f64,
+    /// Coulomb (threshold) torque of the O-ring and gearbox (N·m): below it the wheel does not turn.
+    pub threshold_torque_nm: f64,
+}
+
+impl Default for DrivetrainParams {
+    fn default() -> Self {
+        Self {
+            // A 12 mm wheel of a few grams (≈2e-7 kg·m²) plus a micro gear motor's rotor reflected through
+            // its gearbox; the reflected part dominates.
+            spin_inertia_kg_m2: 1.0e-6,
+            // A stiff velocity loop (a 0.025 rad/s error already asks for the torque limit) ...
+            servo_gain_nm_s_per_rad: 2.0,
+            // ... with integral action over ≈0.1 s (k_p/k_i), which removes the steady error that the
+            // threshold torque and the load would leave.
+            servo_integral_gain_nm_per_rad: 20.0,
+            // A micro metal gear motor's usable torque.
+            torque_limit_nm: 0.05,
+            // §2.2: the O-rings make the wheels need a threshold torque before they turn.
+            threshold_torque_nm: 2.0e-3,
+        }
+    }
+}
+
+/// How one physical wheel differs from the nominal geometry (all zero: a perfect robot).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelTolerance {
+    /// Actual radius minus the nominal radius c (m).
+    pub radius_offset_m: f64,
+    /// Yaw of the axle away from the nominal (rad, counter-clockwise): the wheel rolls along the
+    /// robot's x axis turned by this angle.
+    pub axle_yaw_rad: f64,
+    /// Offset of the contact point from its nominal position, robot frame (x forward, y left) (m).
+    pub position_offset_m: [f64; 2],
+}
+
+/// Everything the physics plant needs beyond the nominal geometry and the sheet.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsParams {
+    /// Fixed physics time step (s). 1 ms: halving it changes a 10 s push-and-turn by far less than the
+    /// tolerance of the convergence test (`tests/physics_plant.rs`).
+    pub dt_s: f64,
+    /// rapier solver iterations per step (rapier runs them as substeps of `dt_s / solver_iterations`).
+    pub solver_iterations: usize,
+    /// Projected Gauss–Seidel sweeps inside each solver iteration, to start with.
+    pub pgs_iterations: usize,
+    /// A step whose solve leaves more than `solver_residual_m_s` of slip on a contact row that is inside
+    /// its friction limit is solved again with four times the sweeps, up to this many.
+    pub max_pgs_iterations: usize,
+    /// Slip (m/s) a converged solve may leave on a row inside its friction limit. Below the stick speed.
+    pub solver_residual_m_s: f64,
+    /// How many times a step may be solved again: to keep friction forces in their circles and against
+    /// their slip, to settle the drivetrain modes, and to converge (see `friction`). 0 disables it.
+    pub resolve_passes: usize,
+    /// Mass of the sheet (kg); ≈4.5 g for a letter sheet (MODEL.md §5). Its yaw inertia follows from the
+    /// sheet's size, as for a uniform rectangle.
+    pub paper_mass_kg: f64,
+    /// Mass of the whole robot, wheels included (kg).
+    pub robot_mass_kg: f64,
+    /// Yaw inertia of the whole robot about its centre (kg·m²). Default: 0.3 kg spread over an
+    /// 8 × 8 cm square, m(w² + h²)/12.
+    pub robot_inertia_kg_m2: f64,
+    /// Gravity (m/s²). It only sets normal loads: the scene is top-down, with no in-plane gravity.
+    pub gravity_m_s2: f64,
+    /// Share of the robot's weight on each wheel (dimensionless, wheels 1..4, summing to 1).
+    pub weight_share: [f64; 4],
+    /// Sheet weight is pressed onto the desk at `n × n` points, one at the centre of each cell of an
+    /// n × n grid over the sheet (dimensionless count, ≥ 1).
+    pub paper_weight_grid: usize,
+    /// Rubber O-ring on paper (any wheel standing on the sheet; normally the hands).
+    pub ring_on_paper: FrictionPair,
+    /// Rubber O-ring on the desk (any wheel on the desk; normally the feet).
+    pub ring_on_desk: FrictionPair,
+    /// Paper on the desk (under loaded wheels and under the sheet's own weight).
+    pub paper_on_desk: FrictionPair,
+    /// Relative speed (m/s) below which a contact counts as sticking (static coefficient applies) and
+    /// above which it slides (kinetic coefficient). Must exceed the solver's creep.
+    pub stick_speed_m_s: f64,
+    /// Rigidity of the friction constraints (1/s): rapier's velocity-motor damping factor. The motor
+    /// softens by 1/(rigidity·substep) of the slip, so it must be ≫ solver_iterations/dt_s for the
+    /// Coulomb limit, not a viscous law, to set the force.
+    pub friction_rigidity_per_s: f64,
+    /// Drivetrain of each wheel (wheels 1..4).
+    pub drivetrain: [DrivetrainParams; 4],
+    /// How each physical wheel differs from the nominal geometry (wheels 1..4).
+    pub wheels: [WheelTolerance; 4],
+    /// Hand slip speed (m/s) beyond which dual-differential drive counts as lost.
+    pub hand_slip_threshold_m_s: f64,
+}
+
+impl Default for PhysicsParams {
+    fn default() -> Self {
+        Self {
+            dt_s: 1.0e-3,
+            solver_iterations: 1,
+            pgs_iterations: 50,
+            max_pgs_iterations: 3200,
+            solver_residual_m_s: 1.0e-5,
+            resolve_passes: 6,
+            paper_mass_kg: 4.5e-3,
+            robot_mass_kg: 0.3,
+            robot_inertia_kg_m2: 0.3 * (0.08 * 0.08 + 0.08 * 0.08) / 12.0,
+            gravity_m_s2: 9.81,
+            weight_share: [0.25; 4],
+            paper_weight_grid: 2,
+            // Rubber on paper grips well; rubber on a laminate desk a little less; paper slides on a desk.
+            ring_on_paper: FrictionPair::new(1.0, 0.8),
+            ring_on_desk: FrictionPair::new(0.9, 0.7),
+            paper_on_desk: FrictionPair::new(0.35, 0.3),
+            stick_speed_m_s: 1.0e-4,
+            friction_rigidity_per_s: 1.0e7,
+            drivetrain: [DrivetrainParams::default(); 4],
+            wheels: [WheelTolerance::default(); 4],
+            hand_slip_threshold_m_s: 1.0e-3,
+        }
+    }
+}
+
+fn bad(field: impl Into<String>, value: impl std::fmt::Debug, reason: &str) -> PhysicsError {
+    PhysicsError::InvalidParam {
+        field: field.into(),
+        value: format!("{value:?}"),
+        reason: reason.into(),
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), PhysicsError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be finite and > 0"))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), PhysicsError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be finite and ≥ 0"))
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<(), PhysicsError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(field, v, "must be finite"))
+    }
+}
+
+impl PhysicsParams {
+    /// Checks every field on its own (ranges that do not depend on the robot's geometry).
+    pub fn validate(&self) -> Result<(), PhysicsError> {
+        positive("dt_s", self.dt_s)?;
+        if self.dt_s > 0.1 {
+            return Err(bad("dt_s", self.dt_s, "must be at most 0.1 s"));
+        }
+        if !(1..=1000).contains(&self.solver_iterations) {
+            return Err(bad(
+                "solver_iterations",
+                self.solver_iterations,
+                "must be in 1..=1000",
+            ));
+        }
+        if !(1..=1000).contains(&self.pgs_iterations) {
+            return Err(bad(
+                "pgs_iterations",
+                self.pgs_iterations,
+                "must be in 1..=1000",
+            ));
+        }
+        if self.max_pgs_iterations < self.pgs_iterations || self.max_pgs_iterations > 100_000 {
+            return Err(bad(
+                "max_pgs_iterations",
+                self.max_pgs_iterations,
+                "must be in pgs_iterations..=100000",
+            ));
+        }
+        positive("solver_residual_m_s", self.solver_residual_m_s)?;
+        if self.resolve_passes > 100 {
+            return Err(bad(
+                "resolve_passes",
+                self.resolve_passes,
+                "must be at most 100",
+            ));
+        }
+        positive("paper_mass_kg", self.paper_mass_kg)?;
+        positive("robot_mass_kg", self.robot_mass_kg)?;
+        positive("robot_inertia_kg_m2", self.robot_inertia_kg_m2)?;
+        non_negative("gravity_m_s2", self.gravity_m_s2)?;
+        for (i, s) in self.weight_share.iter().enumerate() {
+            non_negative(&format!("weight_share[{i}]"), *s)?;
+        }
+        let total: f64 = self.weight_share.iter().sum();
+        if (total - 1.0).abs() > 1e-9 {
+            return Err(bad("weight_share", self.weight_share, "must sum to 1"));
+        }
+        if !(1..=16).contains(&self.paper_weight_grid) {
+            return Err(bad(
+                "paper_weight_grid",
+                self.paper_weight_grid,
+                "must be in 1..=16",
+            ));
+        }
+        for (name, pair) in [
+            ("ring_on_paper", self.ring_on_paper),
+            ("ring_on_desk", self.ring_on_desk),
+            ("paper_on_desk", self.paper_on_desk),
+        ] {
+            non_negative(&format!("{name}.mu_static"), pair.mu_static)?;
+            non_negative(&format!("{name}.mu_kinetic"), pair.mu_kinetic)?;
+            if pair.mu_kinetic > pair.mu_static {
+                return Err(bad(
+                    format!("{name}.mu_kinetic"),
+                    pair.mu_kinetic,
+                    "must not exceed mu_static",
+                ));
+            }
+        }
+        positive("stick_speed_m_s", self.stick_speed_m_s)?;
+        positive("friction_rigidity_per_s", self.friction_rigidity_per_s)?;
+        for (i, d) in self.drivetrain.iter().enumerate() {
+            positive(
+                &format!("drivetrain[{i}].spin_inertia_kg_m2"),
+                d.spin_inertia_kg_m2,
+            )?;
+            positive(
+                &format!("drivetrain[{i}].servo_gain_nm_s_per_rad"),
+                d.servo_gain_nm_s_per_rad,
+            )?;
+            non_negative(
+                &format!("drivetrain[{i}].servo_integral_gain_nm_per_rad"),
+                d.servo_integral_gain_nm_per_rad,
+            )?;
+            non_negative(
+                &format!("drivetrain[{i}].torque_limit_nm"),
+                d.torque_limit_nm,
+            )?;
+            non_negative(
+                &format!("drivetrain[{i}].threshold_torque_nm"),
+                d.threshold_torque_nm,
+            )?;
+        }
+        for (i, w) in self.wheels.iter().enumerate() {
+            finite(&format!("wheels[{i}].radius_offset_m"), w.radius_offset_m)?;
+            finite(&format!("wheels[{i}].axle_yaw_rad"), w.axle_yaw_rad)?;
+            if w.axle_yaw_rad.abs() >= std::f64::consts::FRAC_PI_4 {
+                return Err(bad(
+                    format!("wheels[{i}].axle_yaw_rad"),
+                    w.axle_yaw_rad,
+                    "must be within ±π/4",
+                ));
+            }
+            for (k, o) in w.position_offset_m.iter().enumerate() {
+                finite(&format!("wheels[{i}].position_offset_m[{k}]"), *o)?;
+            }
+        }
+        positive("hand_slip_threshold_m_s", self.hand_slip_threshold_m_s)?;
+        Ok(())
+    }
+
+    /// Actual radius of wheel `i` (m).
+    pub fn wheel_radius(&self, nominal: &RobotGeometry, i: usize) -> f64 {
+        nominal.c + self.wheels[i].radius_offset_m
+    }
+
+    /// Checks [`Self::validate`] and the fields that depend on the nominal geometry (actual radii).
+    pub fn validate_for(&self, nominal: &RobotGeometry) -> Result<(), PhysicsError> {
+        self.validate()?;
+        for i in 0..4 {
+            let r = self.wheel_radius(nominal, i);
+            if !(r.is_finite() && r > 0.0) {
+                return Err(bad(
+                    format!("wheels[{i}].radius_offset_m"),
+                    self.wheels[i].radius_offset_m,
+                    "leaves a radius ≤ 0",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        PhysicsParams::default()
+            .validate_for(&RobotGeometry::default())
+            .unwrap();
+    }
+
+    #[test]
+    fn errors_name_the_field_and_value() {
+        let mut p = PhysicsParams::default();
+        p.ring_on_paper.mu_kinetic = 1.5;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("ring_on_paper.mu_kinetic") && e.contains("1.5"),
+            "{e}"
+        );
+
+        let mut p = PhysicsParams::default();
+        p.drivetrain[2].spin_inertia_kg_m2 = f64::NAN;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("drivetrain[2].spin_inertia_kg_m2") && e.contains("NaN"),
+            "{e}"
+        );
+
+        let p = PhysicsParams {
+            weight_share: [0.3, 0.3, 0.3, 0.3],
+            ..PhysicsParams::default()
+        };
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("weight_share"));
+
+        let mut p = PhysicsParams::default();
+        p.wheels[1].radius_offset_m = -0.02;
+        let e = p
+            .validate_for(&RobotGeometry::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("wheels[1].radius_offset_m"), "{e}");
+    }
+
+    #[test]
+    fn deserialize_rejects_unknown_fields_and_fills_defaults() {
+        let p: PhysicsParams =
+            toml::from_str("dt_s = 0.0005\n[ring_on_paper]\nmu_static = 0.5\nmu_kinetic = 0.4\n")
+                .unwrap();
+        assert_eq!(p.dt_s, 0.0005);
+        assert_eq!(p.ring_on_paper, FrictionPair::new(0.5, 0.4));
+        assert_eq!(p.ring_on_desk, PhysicsParams::default().ring_on_desk);
+        assert!(toml::from_str::<PhysicsParams>("dt = 0.001").is_err());
+    }
+}

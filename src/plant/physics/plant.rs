@@ -1,0 +1,610 @@
+//! [`PhysicsPlant`]: the Mobipulator on a sheet on a desk, in rapier2d, seen from above.
+//!
+//! Bodies: the desk (fixed), the sheet (dynamic, a uniform rectangle) and the robot chassis (dynamic).
+//! There are no colliders: every interaction is a friction constraint (`friction`).
+//!
+//! Each wheel has two Coulomb contacts between the chassis and what is under it, one to the sheet and
+//! one to the desk, loaded with the parts of the wheel's normal load that the patch's area puts on each
+//! (`contact`). Their frame is the wheel's: along the rolling direction the contact's row is the
+//! wheel's drivetrain (`drivetrain`: spin inertia, torque-limited velocity servo, Coulomb threshold
+//! torque, and the ground force acting back on the spin, all implicit), across it the row holds the
+//! wheel from sliding sideways. Both rows are limited by the friction circle. The wheel's spin ω is the
+//! plant's state, updated after each solve from the force the solve produced, by the same law the row
+//! used.
+//!
+//! The sheet rests on the desk through plain Coulomb contacts: under every wheel standing on it (that
+//! wheel's load on the paper) and at the centres of an n × n grid of cells (the sheet's own weight).
+//!
+//! With tolerances ([`super::WheelTolerance`]) the eight rolling constraints of the four wheels are
+//! inconsistent on the six freedoms of robot and sheet: the wheels fight and something slips. No
+//! velocity is ever set and no noise is added.
+//!
+//! Not here: the camera, the controller, or deciding what to do when drive is lost (the caller reads
+//! [`PhysicsPlant::drive_losses`]).
+
+use nalgebra::Vector2;
+use rapier2d_f64::prelude::{
+    MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, Vector,
+};
+
+use super::contact::{surface_of, Clipper, Patch};
+use super::convert::{pose_at, pose_from_glam};
+use super::drivetrain::{Drivetrain, Mode, RowLaw};
+use super::friction::{
+    new_world, solve_step, Aim, CoulombContact, FrictionConfig, Phase, SolveSettings,
+};
+use super::params::{PhysicsError, PhysicsParams};
+use crate::model::{rot, Pose2, RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
+use crate::plant::{Plant, PlantError, PlantState, Surface, WheelContact};
+
+/// Why dual-differential drive is lost (MODEL.md §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DriveLossReason {
+    /// A hand's patch is not wholly on the sheet.
+    HandOffPaper,
+    /// A foot's patch touches the sheet.
+    FootOnPaper,
+    /// A hand slips on the sheet faster than the threshold; the slip speed (m/s).
+    HandSlip(f64),
+}
+
+/// One wheel's loss of dual-differential drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveLoss {
+    /// Simulated time at the end of the step where it was seen (s).
+    pub time: f64,
+    /// Wheel index 0..4 (the paper's wheels 1..4).
+    pub wheel: usize,
+    pub reason: DriveLossReason,
+}
+
+/// Running figures of the solver.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PhysicsStats {
+    /// Physics steps taken.
+    pub steps: u64,
+    /// Steps that were solved more than once (friction circle or drivetrain mode).
+    pub resolved_steps: u64,
+    /// Steps whose re-solve budget ran out with a friction force outside its circle, a sliding force not
+    /// against its slip, or a drivetrain mode that did not match the solved force.
+    pub unsettled_steps: u64,
+    /// Largest |friction force| / (μ·N) over all contacts and steps (dimensionless).
+    pub max_limit_ratio: f64,
+    /// Most PGS sweeps an accepted solve needed.
+    pub max_pgs_iterations: usize,
+    /// PGS sweeps run in all (an upper bound: a re-solve is counted at its final sweep count).
+    pub pgs_sweeps: u64,
+}
+
+#[derive(Debug, Clone)]
+struct Wheel {
+    /// Actual contact point, robot frame (m).
+    local: Vector2<f64>,
+    /// Actual axle yaw relative to the robot's x axis (rad).
+    yaw: f64,
+    /// Normal load (N).
+    normal: f64,
+    drive: Drivetrain,
+    /// Fraction of the patch on the sheet (dimensionless).
+    paper_fraction: f64,
+    /// Spin speed at the end of the last step (rad/s).
+    omega: f64,
+    /// Command of the current step (rad/s).
+    command: f64,
+    /// The servo's integral term (N·m).
+    integral: f64,
+    /// The command the drivetrain law sees this step, integral folded in (rad/s).
+    effective: f64,
+    /// Drivetrain mode assumed by the current solve.
+    mode: Mode,
+    /// Ground force on the wheel along its rolling direction, last solve (N).
+    rolling_force: f64,
+}
+
+/// Indices into the contact list.
+const ON_PAPER: usize = 0;
+const ON_DESK: usize = 4;
+const UNDER_WHEEL: usize = 8;
+const WEIGHT: usize = 12;
+
+/// The physics plant. See the module doc.
+pub struct PhysicsPlant {
+    world: PhysicsWorld,
+    nominal: RobotGeometry,
+    sheet: Sheet,
+    params: PhysicsParams,
+    config: FrictionConfig,
+    paper: RigidBodyHandle,
+    chassis: RigidBodyHandle,
+    wheels: [Wheel; 4],
+    contacts: Vec<CoulombContact>,
+    /// Where the sheet's own weight presses it onto the desk, paper frame (m).
+    weight_points: Vec<Vector2<f64>>,
+    clipper: Clipper,
+    time: f64,
+    last_contacts: [WheelContact; 4],
+    stats: PhysicsStats,
+    first_loss: Option<DriveLoss>,
+    /// ∫ slip speed dt per wheel since the start (m).
+    slip_distance: [f64; 4],
+}
+
+fn check_geometry(g: &RobotGeometry, sheet: &Sheet) -> Result<(), PhysicsError> {
+    let fields = [
+        ("a", g.a),
+        ("b", g.b),
+        ("c", g.c),
+        ("patch_half_length", g.patch_half_length),
+        ("patch_half_width", g.patch_half_width),
+        ("sheet.width", sheet.width),
+        ("sheet.height", sheet.height),
+    ];
+    for (name, v) in fields {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(PhysicsError::InvalidGeometry(format!(
+                "{name} = {v} must be finite and > 0"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Splits a wheel's row law over a contact that carries `fraction` of its load: in parallel, the
+/// contacts share the rim, so each gets the compliance 1/(D·fraction) (exact when the forces split as
+/// the loads do).
+fn share(law: RowLaw, fraction: f64) -> RowLaw {
+    RowLaw {
+        target_m_s: law.target_m_s,
+        damping: law.damping.map(|d| d * fraction),
+    }
+}
+
+impl PhysicsPlant {
+    /// Builds the scene at rest in `initial` (its time is the plant's start time).
+    pub fn new(
+        nominal: RobotGeometry,
+        sheet: Sheet,
+        params: &PhysicsParams,
+        initial: PlantState,
+    ) -> Result<Self, PhysicsError> {
+        check_geometry(&nominal, &sheet)?;
+        params.validate_for(&nominal)?;
+        if !initial.is_finite() {
+            return Err(PhysicsError::InvalidState(format!(
+                "{initial:?} is not finite"
+            )));
+        }
+        let p = params;
+        let mut world = new_world(p.dt_s, p.solver_iterations, p.pgs_iterations);
+
+        let desk = world.bodies.insert(RigidBodyBuilder::fixed());
+        let sheet_inertia = p.paper_mass_kg * (sheet.width.powi(2) + sheet.height.powi(2)) / 12.0;
+        let paper = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .pose(pose_at(initial.paper.position(), initial.paper.theta))
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    p.paper_mass_kg,
+                    sheet_inertia,
+                )),
+        );
+        let chassis = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .pose(pose_at(initial.robot.position(), initial.robot.theta))
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    p.robot_mass_kg,
+                    p.robot_inertia_kg_m2,
+                )),
+        );
+
+        let weight = p.robot_mass_kg * p.gravity_m_s2;
+        let wheels: [Wheel; 4] = std::array::from_fn(|i| {
+            let tol = &p.wheels[i];
+            Wheel {
+                local: nominal.wheel_position(i)
+                    + Vector2::new(tol.position_offset_m[0], tol.position_offset_m[1]),
+                yaw: tol.axle_yaw_rad,
+                normal: p.weight_share[i] * weight,
+                drive: Drivetrain {
+                    radius_m: p.wheel_radius(&nominal, i),
+                    params: p.drivetrain[i],
+                },
+                paper_fraction: 0.0,
+                omega: 0.0,
+                command: 0.0,
+                integral: 0.0,
+                effective: 0.0,
+                mode: Mode::Stuck,
+                rolling_force: 0.0,
+            }
+        });
+
+        let mut contacts = Vec::new();
+        for _ in 0..4 {
+            contacts.push(CoulombContact::new(
+                &mut world.impulse_joints,
+                paper,
+                chassis,
+            ));
+        }
+        for _ in 0..4 {
+            contacts.push(CoulombContact::new(
+                &mut world.impulse_joints,
+                desk,
+                chassis,
+            ));
+        }
+        for _ in 0..4 {
+            contacts.push(CoulombContact::new(&mut world.impulse_joints, desk, paper));
+        }
+        let n = p.paper_weight_grid;
+        let mut weight_points = Vec::with_capacity(n * n);
+        for i in 0..n {
+            for j in 0..n {
+                let u = (i as f64 + 0.5) / n as f64 - 0.5;
+                let v = (j as f64 + 0.5) / n as f64 - 0.5;
+                weight_points.push(Vector2::new(u * sheet.width, v * sheet.height));
+                contacts.push(CoulombContact::new(&mut world.impulse_joints, desk, paper));
+            }
+        }
+
+        let blank = WheelContact {
+            surface: Surface::Desk,
+            slip_speed: 0.0,
+            normal_force: 0.0,
+            friction_force: 0.0,
+        };
+        let mut plant = Self {
+            world,
+            nominal,
+            sheet,
+            params: p.clone(),
+            config: FrictionConfig {
+                stick_speed_m_s: p.stick_speed_m_s,
+                rigidity_per_s: p.friction_rigidity_per_s,
+            },
+            paper,
+            chassis,
+            wheels,
+            contacts,
+            weight_points,
+            clipper: Clipper::default(),
+            time: initial.time,
+            last_contacts: [blank; 4],
+            stats: PhysicsStats::default(),
+            first_loss: None,
+            slip_distance: [0.0; 4],
+        };
+        plant.classify();
+        plant.last_contacts = plant.report_contacts();
+        Ok(plant)
+    }
+
+    /// The nominal geometry the plant was built from (the controller's model).
+    pub fn nominal(&self) -> &RobotGeometry {
+        &self.nominal
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &PhysicsParams {
+        &self.params
+    }
+
+    /// Each wheel's actual spin speed (rad/s).
+    pub fn wheel_speeds(&self) -> [f64; 4] {
+        self.wheels.each_ref().map(|w| w.omega)
+    }
+
+    /// Each wheel's ground force along its rolling direction over the last step (N; positive pushes the
+    /// robot forward and brakes a forward-turning wheel).
+    pub fn rolling_forces(&self) -> [f64; 4] {
+        self.wheels.each_ref().map(|w| w.rolling_force)
+    }
+
+    /// Every friction contact: wheels on the sheet (0..4), wheels on the desk (4..8), the sheet on the
+    /// desk under each wheel (8..12), the sheet's weight points (12..).
+    pub fn friction_contacts(&self) -> &[CoulombContact] {
+        &self.contacts
+    }
+
+    /// rapier's bodies (read-only), for diagnostics.
+    pub fn bodies(&self) -> &rapier2d_f64::prelude::RigidBodySet {
+        &self.world.bodies
+    }
+
+    /// Each wheel's slip integrated over every step since the start, ∫ slip speed dt (m).
+    pub fn slip_distances(&self) -> [f64; 4] {
+        self.slip_distance
+    }
+
+    /// Solver figures so far.
+    pub fn stats(&self) -> PhysicsStats {
+        self.stats
+    }
+
+    /// The first loss of dual-differential drive seen since the start, if any.
+    pub fn first_drive_loss(&self) -> Option<DriveLoss> {
+        self.first_loss
+    }
+
+    /// Every wheel that breaks dual-differential drive in the state after the last step.
+    pub fn drive_losses(&self) -> Vec<DriveLoss> {
+        let mut out = Vec::new();
+        for (i, c) in self.last_contacts.iter().enumerate() {
+            let reason = match WHEEL_ROLES[i] {
+                WheelRole::Hand if c.surface != Surface::Paper => {
+                    Some(DriveLossReason::HandOffPaper)
+                }
+                WheelRole::Hand if c.slip_speed > self.params.hand_slip_threshold_m_s => {
+                    Some(DriveLossReason::HandSlip(c.slip_speed))
+                }
+                WheelRole::Foot if c.surface != Surface::Desk => Some(DriveLossReason::FootOnPaper),
+                _ => None,
+            };
+            if let Some(reason) = reason {
+                out.push(DriveLoss {
+                    time: self.time,
+                    wheel: i,
+                    reason,
+                });
+            }
+        }
+        out
+    }
+
+    fn body_pose(&self, h: RigidBodyHandle) -> Pose2 {
+        pose_from_glam(self.world.bodies[h].position())
+    }
+
+    /// Contact point of wheel `w`, world (m).
+    fn contact_point(&self, w: &Wheel) -> Vector2<f64> {
+        self.body_pose(self.chassis).transform_point(w.local)
+    }
+
+    /// Rolling direction of wheel `w`, world (unit).
+    fn roll_dir(&self, w: &Wheel) -> Vector2<f64> {
+        rot(self.body_pose(self.chassis).theta + w.yaw) * Vector2::x()
+    }
+
+    /// Measures how much of each patch is on the sheet.
+    fn classify(&mut self) {
+        let robot = self.body_pose(self.chassis);
+        let paper = self.body_pose(self.paper);
+        for w in &mut self.wheels {
+            let patch = Patch {
+                center: paper.inverse_transform_point(robot.transform_point(w.local)),
+                heading: robot.theta + w.yaw - paper.theta,
+                half_length: self.nominal.patch_half_length,
+                half_width: self.nominal.patch_half_width,
+            };
+            let f = self.clipper.paper_fraction(&self.sheet, &patch);
+            // Snap slivers of area (rounding, or a corner grazing the edge) to whole surfaces.
+            w.paper_fraction = match surface_of(f) {
+                Surface::Paper => 1.0,
+                Surface::Desk => 0.0,
+                Surface::Edge => f,
+            };
+        }
+    }
+
+    fn prepare_contacts(&mut self, h: f64) {
+        let p = &self.params;
+        let paper = self.body_pose(self.paper);
+        for i in 0..4 {
+            let w = &self.wheels[i];
+            let at = self.contact_point(w);
+            let axis = self.roll_dir(w);
+            let law = w.drive.row_law(w.mode, w.omega, w.effective, h);
+            let rolling_m_s = w.drive.radius_m * w.omega;
+            let f = w.paper_fraction;
+            let (normal, bodies, joints) =
+                (w.normal, &self.world.bodies, &mut self.world.impulse_joints);
+            let aim = |fraction| Aim::Wheel {
+                axis,
+                rolling_m_s,
+                law: share(law, fraction),
+            };
+            self.contacts[ON_PAPER + i].prepare(
+                bodies,
+                joints,
+                at,
+                f * normal,
+                p.ring_on_paper,
+                aim(f),
+                &self.config,
+            );
+            self.contacts[ON_DESK + i].prepare(
+                bodies,
+                joints,
+                at,
+                (1.0 - f) * normal,
+                p.ring_on_desk,
+                aim(1.0 - f),
+                &self.config,
+            );
+            // The wheel's load on the sheet presses the sheet onto the desk right under the wheel.
+            self.contacts[UNDER_WHEEL + i].prepare(
+                bodies,
+                joints,
+                at,
+                f * normal,
+                p.paper_on_desk,
+                Aim::Plain,
+                &self.config,
+            );
+        }
+        let share_n = p.paper_mass_kg * p.gravity_m_s2 / self.weight_points.len() as f64;
+        let (bodies, joints) = (&self.world.bodies, &mut self.world.impulse_joints);
+        for (k, q) in self.weight_points.iter().enumerate() {
+            let at = paper.transform_point(*q);
+            self.contacts[WEIGHT + k].prepare(
+                bodies,
+                joints,
+                at,
+                share_n,
+                p.paper_on_desk,
+                Aim::Plain,
+                &self.config,
+            );
+        }
+    }
+
+    fn report_contacts(&self) -> [WheelContact; 4] {
+        std::array::from_fn(|i| {
+            let w = &self.wheels[i];
+            let surface = surface_of(w.paper_fraction);
+            let at = self.contact_point(w);
+            let rolling = self.roll_dir(w) * (w.drive.radius_m * w.omega);
+            // Slip against the surface that carries most of the load.
+            let dominant = if w.paper_fraction >= 0.5 {
+                &self.contacts[ON_PAPER + i]
+            } else {
+                &self.contacts[ON_DESK + i]
+            };
+            let slip = (dominant.relative_velocity(&self.world.bodies, at) - rolling).norm();
+            let force = self.contacts[ON_PAPER + i].force() + self.contacts[ON_DESK + i].force();
+            WheelContact {
+                surface,
+                slip_speed: slip,
+                normal_force: w.normal,
+                friction_force: force.norm(),
+            }
+        })
+    }
+
+    fn step_once(&mut self, omega_cmd: &[f64; 4], h: f64) {
+        self.world.integration_parameters.dt = h;
+        self.classify();
+        let axes: [Vector2<f64>; 4] = std::array::from_fn(|i| self.roll_dir(&self.wheels[i]));
+        for (w, cmd) in self.wheels.iter_mut().zip(omega_cmd) {
+            w.command = *cmd;
+            w.effective = w.drive.effective_command(w.command, w.integral);
+            // Guess the drivetrain's mode from the last step's ground force; the solve checks it.
+            w.mode = w.drive.solve(w.omega, w.effective, w.rolling_force, h).1;
+        }
+        self.prepare_contacts(h);
+        let wheels = &mut self.wheels;
+        let rigidity = self.config.rigidity_per_s;
+        let mut pending: [Option<Mode>; 4] = [None; 4];
+        let settings = SolveSettings {
+            passes: self.params.resolve_passes,
+            rigidity_per_s: rigidity,
+            residual_m_s: self.params.solver_residual_m_s,
+            max_pgs_iterations: self.params.max_pgs_iterations,
+        };
+        let report = solve_step(
+            &mut self.world,
+            &mut self.contacts,
+            &settings,
+            |phase, world, contacts| match phase {
+                Phase::Check => {
+                    let mut any = false;
+                    for (i, w) in wheels.iter().enumerate() {
+                        let force = (contacts[ON_PAPER + i].force()
+                            + contacts[ON_DESK + i].force())
+                        .dot(&axes[i]);
+                        let mode = w.drive.solve(w.omega, w.effective, force, h).1;
+                        pending[i] = (mode != w.mode).then_some(mode);
+                        any |= pending[i].is_some();
+                    }
+                    any
+                }
+                Phase::Adjust => {
+                    for (i, w) in wheels.iter_mut().enumerate() {
+                        if let Some(mode) = pending[i].take() {
+                            w.mode = mode;
+                            let law = w.drive.row_law(mode, w.omega, w.effective, h);
+                            let f = w.paper_fraction;
+                            contacts[ON_PAPER + i].set_law(
+                                &world.bodies,
+                                &mut world.impulse_joints,
+                                share(law, f),
+                                rigidity,
+                            );
+                            contacts[ON_DESK + i].set_law(
+                                &world.bodies,
+                                &mut world.impulse_joints,
+                                share(law, 1.0 - f),
+                                rigidity,
+                            );
+                        }
+                    }
+                    false
+                }
+            },
+        );
+        // The spin after the step from the force that acted (the mode's own law when the guess held).
+        for (i, w) in self.wheels.iter_mut().enumerate() {
+            let force = (self.contacts[ON_PAPER + i].force() + self.contacts[ON_DESK + i].force())
+                .dot(&axes[i]);
+            w.omega = w.drive.solve(w.omega, w.effective, force, h).0;
+            w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
+            w.rolling_force = force;
+        }
+        self.time += h;
+        self.stats.steps += 1;
+        self.stats.resolved_steps += (report.solves > 1) as u64;
+        self.stats.unsettled_steps += !report.settled as u64;
+        self.stats.max_limit_ratio = self.stats.max_limit_ratio.max(report.max_limit_ratio);
+        self.stats.max_pgs_iterations = self.stats.max_pgs_iterations.max(report.pgs_iterations);
+        self.stats.pgs_sweeps += report.pgs_iterations as u64 * report.solves as u64;
+        // Surfaces as they stand after the step.
+        self.classify();
+        self.last_contacts = self.report_contacts();
+        for (d, c) in self.slip_distance.iter_mut().zip(&self.last_contacts) {
+            *d += c.slip_speed * h;
+        }
+        if self.first_loss.is_none() {
+            self.first_loss = self.drive_losses().first().copied();
+        }
+    }
+}
+
+impl Plant for PhysicsPlant {
+    fn state(&self) -> PlantState {
+        PlantState {
+            time: self.time,
+            paper: self.body_pose(self.paper),
+            robot: self.body_pose(self.chassis),
+        }
+    }
+
+    fn advance(&mut self, omega_cmd: &[f64; 4], duration: f64) -> Result<(), PlantError> {
+        if !(duration.is_finite() && duration >= 0.0) || omega_cmd.iter().any(|w| !w.is_finite()) {
+            return Err(PlantError::BadCommand(format!(
+                "ω = {omega_cmd:?} for {duration} s"
+            )));
+        }
+        // Equal steps no longer than dt_s that end exactly at `duration` (1e-9 absorbs rounding in
+        // durations that are whole multiples of dt_s).
+        let n = (duration / self.params.dt_s - 1e-9).ceil().max(0.0) as u64;
+        if n == 0 {
+            return Ok(());
+        }
+        let h = duration / n as f64;
+        for _ in 0..n {
+            self.step_once(omega_cmd, h);
+            let s = self.state();
+            if !s.is_finite() || self.wheels.iter().any(|w| !w.omega.is_finite()) {
+                return Err(PlantError::Diverged { time: self.time });
+            }
+        }
+        Ok(())
+    }
+
+    fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
+        Some(self.last_contacts)
+    }
+}
+
+impl std::fmt::Debug for PhysicsPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PhysicsPlant")
+            .field("state", &self.state())
+            .field("stats", &self.stats)
+            .finish()
+    }
+}

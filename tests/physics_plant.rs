@@ -1,0 +1,368 @@
+//! The physics plant against the ideal model and against itself (MODEL.md §5).
+//!
+//! Every scenario starts with the robot's centre on the sheet's left edge, heading into the sheet: hands
+//! on the paper, feet on the desk. Wheel speeds come from the ideal model (eq. 6) driven open loop.
+
+use mobipulator::model::{Kinematics, Pose2, Region, RobotGeometry, Sheet};
+use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams, PhysicsPlant};
+use mobipulator::plant::{KinematicPlant, Plant, PlantError, PlantState, Surface};
+use nalgebra::{Vector2, Vector3};
+
+/// Control period of the open-loop replays (s): the camera's 10 Hz would be coarser; 100 Hz keeps the
+/// ideal run's own discretisation far below the errors measured here.
+const PERIOD: f64 = 0.01;
+
+fn start() -> (Pose2, Pose2) {
+    (
+        Pose2::new(0.0, 0.0, 0.0),
+        Pose2::new(-Sheet::default().width / 2.0, 0.0, 0.0),
+    )
+}
+
+fn physics(params: &PhysicsParams) -> PhysicsPlant {
+    let (paper, shape) = start();
+    let initial = PlantState {
+        time: 0.0,
+        paper,
+        robot: paper.compose(&shape),
+    };
+    PhysicsPlant::new(RobotGeometry::default(), Sheet::default(), params, initial).unwrap()
+}
+
+fn ideal() -> KinematicPlant {
+    let (paper, shape) = start();
+    KinematicPlant::new(
+        Kinematics::new(RobotGeometry::default()),
+        paper,
+        shape,
+        1e-3,
+    )
+}
+
+/// Rubber that grips far beyond what any of these motions needs.
+fn high_friction() -> PhysicsParams {
+    PhysicsParams {
+        ring_on_paper: FrictionPair::new(1.5, 1.4),
+        ring_on_desk: FrictionPair::new(1.5, 1.4),
+        ..PhysicsParams::default()
+    }
+}
+
+/// Smooth 0 → 1 → 0 envelope over [0, t_end] with `ramp`-second cosine ramps.
+fn envelope(t: f64, t_end: f64, ramp: f64) -> f64 {
+    let s = |x: f64| 0.5 - 0.5 * (std::f64::consts::PI * x.clamp(0.0, 1.0)).cos();
+    s(t / ramp) * s((t_end - t) / ramp)
+}
+
+/// Paper twist (velocity of the sheet's origin, m/s; rate, rad/s) that turns the sheet at `rate`
+/// about its material point `q` (paper frame, m).
+fn turn_about(paper: &Pose2, q: Vector2<f64>, rate: f64) -> Vector3<f64> {
+    let lever = paper.position() - paper.transform_point(q);
+    Vector3::new(-rate * lever.y, rate * lever.x, rate)
+}
+
+/// 5 s push of the sheet along its x at up to 1 cm/s, then 5 s turning it at up to 0.15 rad/s about the
+/// point under the hands' start.
+fn push_and_turn(t: f64, paper: &Pose2) -> Vector3<f64> {
+    if t < 5.0 {
+        Vector3::new(0.01, 0.0, 0.0) * envelope(t, 5.0, 1.0)
+    } else {
+        let q = Vector2::new(
+            -Sheet::default().width / 2.0 + RobotGeometry::default().a,
+            0.0,
+        );
+        turn_about(paper, q, 0.15 * envelope(t - 5.0, 5.0, 1.0))
+    }
+}
+
+/// The §5 shape policy, eq. (15): α = k_p·d towards L_mid, k_p = 4/c for a 1 s time constant
+/// (ẋ_R = g·α with |g| = c/4). Panics if the ideal run leaves H: the scenario would be invalid.
+fn alpha(region: &Region, s: &PlantState) -> f64 {
+    let seg = region
+        .segment(&s.shape())
+        .unwrap_or_else(|| panic!("the ideal run leaves H: {s:?}"));
+    4.0 / region.geometry.c * seg.d()
+}
+
+#[derive(Debug, Default, Clone, Copy)]
+struct Run {
+    /// Largest |paper position (physics) − paper position (ideal)| over the run (m).
+    max_paper_err: f64,
+    /// Paper heading difference at the end (rad).
+    final_heading_err: f64,
+    /// ∫ Σ_wheels slip speed dt (m).
+    slip_distance: f64,
+    /// ∫ Σ_hands slip speed dt (m).
+    hand_slip_distance: f64,
+    /// Largest hand slip speed (m/s).
+    max_hand_slip: f64,
+    /// Paper path length (m).
+    paper_travel: f64,
+}
+
+/// Open loop from the ideal model: every PERIOD, ω from eq. (6) at the ideal plant's state (with the
+/// shape policy for α) is held on both plants.
+fn replay(
+    phys: &mut PhysicsPlant,
+    kin: &mut KinematicPlant,
+    t_end: f64,
+    xdot: impl Fn(f64, &Pose2) -> Vector3<f64>,
+) -> Run {
+    let k = Kinematics::new(RobotGeometry::default());
+    let region = Region::new(RobotGeometry::default(), Sheet::default());
+    let mut run = Run::default();
+    let mut last = phys.state().paper;
+    let n = (t_end / PERIOD).round() as usize;
+    for i in 0..n {
+        let t = i as f64 * PERIOD;
+        let s = kin.state();
+        let omega = k.wheel_speeds(
+            s.paper.theta,
+            &s.shape(),
+            &xdot(t + 0.5 * PERIOD, &s.paper),
+            alpha(&region, &s),
+        );
+        kin.advance(&omega, PERIOD).unwrap();
+        phys.advance(&omega, PERIOD).unwrap();
+        let (a, b) = (phys.state(), kin.state());
+        run.max_paper_err = run
+            .max_paper_err
+            .max((a.paper.position() - b.paper.position()).norm());
+        run.final_heading_err = (a.paper.theta - b.paper.theta).abs();
+        let c = phys.wheel_contacts().unwrap();
+        run.slip_distance += c.iter().map(|c| c.slip_speed).sum::<f64>() * PERIOD;
+        run.hand_slip_distance += (c[0].slip_speed + c[1].slip_speed) * PERIOD;
+        run.max_hand_slip = run.max_hand_slip.max(c[0].slip_speed.max(c[1].slip_speed));
+        run.paper_travel += (a.paper.position() - last.position()).norm();
+        last = a.paper;
+    }
+    run
+}
+
+/// Every friction force stayed inside its circle, in every step (the re-solve budget never ran out
+/// with a force outside): 1e-6 is the plant's circle tolerance.
+fn assert_circle(phys: &PhysicsPlant) {
+    let s = phys.stats();
+    assert!(
+        s.max_limit_ratio <= 1.0 + 1e-6,
+        "|F|/μN reached {} ({s:?})",
+        s.max_limit_ratio
+    );
+}
+
+#[test]
+fn a_perfect_robot_with_high_friction_follows_the_ideal_model() {
+    let mut phys = physics(&high_friction());
+    let mut kin = ideal();
+    let run = replay(&mut phys, &mut kin, 10.0, push_and_turn);
+    eprintln!("perfect robot vs ideal: {run:?}, {:?}", phys.stats());
+    // Requirement: 1 mm of paper position over a 5 cm push and a 0.6 rad turn.
+    assert!(run.max_paper_err < 1e-3, "{run:?}");
+    // The sheet really moved, so the comparison is not trivial.
+    assert!(run.paper_travel > 0.05, "{run:?}");
+    // Nothing slipped beyond the dual-differential threshold.
+    assert!(
+        phys.first_drive_loss().is_none(),
+        "{:?}",
+        phys.first_drive_loss()
+    );
+    assert_circle(&phys);
+}
+
+#[test]
+fn hands_slip_when_their_friction_is_below_what_the_push_needs() {
+    // Pushing the sheet takes μ_pd·(2·N_hand + m_p·g) ≈ 0.35·1.52 N ≈ 0.53 N from the two hands, which
+    // can give at most 2·μ·N_hand = 1.47·μ N: below μ ≈ 0.36 they must slip.
+    let low = PhysicsParams {
+        ring_on_paper: FrictionPair::new(0.2, 0.15),
+        ..PhysicsParams::default()
+    };
+    let push = |t: f64, _: &Pose2| Vector3::new(0.01, 0.0, 0.0) * envelope(t, 3.0, 0.5);
+    let (mut grip, mut slide) = (physics(&PhysicsParams::default()), physics(&low));
+    let good = replay(&mut grip, &mut ideal(), 3.0, push);
+    let bad = replay(&mut slide, &mut ideal(), 3.0, push);
+    eprintln!("hand slip: default friction {good:?}\n           low friction {bad:?}");
+    let threshold = PhysicsParams::default().hand_slip_threshold_m_s;
+    assert!(good.max_hand_slip < threshold, "{good:?}");
+    assert!(bad.max_hand_slip > threshold, "{bad:?}");
+    let loss = slide
+        .first_drive_loss()
+        .expect("a hand slip must be recorded");
+    assert!(
+        loss.wheel < 2 && matches!(loss.reason, DriveLossReason::HandSlip(v) if v > threshold),
+        "{loss:?}"
+    );
+    // The sheet lags the ideal one: the hands roll over it instead of carrying it.
+    assert!(
+        bad.max_paper_err > 10.0 * good.max_paper_err,
+        "{good:?} {bad:?}"
+    );
+    assert_circle(&slide);
+}
+
+#[test]
+fn a_hand_driven_off_the_sheet_goes_from_paper_through_edge_to_desk() {
+    // All wheels at one speed backwards: the robot reverses (n_B, MODEL.md §2) and its hands leave the
+    // sheet over its left edge.
+    let mut phys = physics(&PhysicsParams::default());
+    let mut seen: Vec<Surface> = vec![phys.wheel_contacts().unwrap()[0].surface];
+    let mut loss_time = None;
+    for _ in 0..400 {
+        phys.advance(&[-2.0; 4], PERIOD).unwrap();
+        let s = phys.wheel_contacts().unwrap()[0].surface;
+        if *seen.last().unwrap() != s {
+            seen.push(s);
+        }
+        if loss_time.is_none() {
+            loss_time = phys
+                .drive_losses()
+                .iter()
+                .find(|l| l.wheel == 0 && l.reason == DriveLossReason::HandOffPaper)
+                .map(|l| l.time);
+        }
+    }
+    assert_eq!(seen, vec![Surface::Paper, Surface::Edge, Surface::Desk]);
+    // The loss is recorded the moment the patch stops being wholly on the sheet: the hand's patch edge
+    // (2 mm ahead of its centre) reaches the sheet edge after the robot has backed a − 2 mm = 28 mm at
+    // c·ω = 24 mm/s (less the servo's start-up, well under 0.1 s).
+    let t = loss_time.expect("HandOffPaper recorded");
+    let expected =
+        (RobotGeometry::default().a - RobotGeometry::default().patch_half_length) / (0.012 * 2.0);
+    assert!(
+        (t - expected).abs() < 0.1,
+        "lost at {t} s, expected ≈{expected} s"
+    );
+    assert_circle(&phys);
+}
+
+#[test]
+fn halving_the_time_step_changes_a_push_and_turn_little() {
+    let run = |dt: f64| {
+        let mut phys = physics(&PhysicsParams {
+            dt_s: dt,
+            ..high_friction()
+        });
+        replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
+        phys.state()
+    };
+    let (coarse, default, fine) = (run(2e-3), run(1e-3), run(5e-4));
+    let d = |a: &PlantState, b: &PlantState| (a.paper.position() - b.paper.position()).norm();
+    let (e_coarse, e_default) = (d(&coarse, &fine), d(&default, &fine));
+    eprintln!(
+        "dt convergence (final paper position vs dt = 0.5 ms): 2 ms → {e_coarse:.3e} m, 1 ms → {e_default:.3e} m; \
+         heading {:.3e} / {:.3e} rad",
+        (coarse.paper.theta - fine.paper.theta).abs(),
+        (default.paper.theta - fine.paper.theta).abs()
+    );
+    // The default step is converged to a tenth of the 1 mm tracking requirement.
+    assert!(e_default < 1e-4, "1 ms vs 0.5 ms: {e_default} m");
+    assert!((default.paper.theta - fine.paper.theta).abs() < 1e-3);
+}
+
+/// Paper displacement (m) and total wheel slip distance (m) for paper velocity profile `v(t)` along
+/// the sheet's x, replayed open loop for `t_end` seconds.
+fn slip_for(v: impl Fn(f64) -> f64, t_end: f64) -> (f64, f64) {
+    let mut phys = physics(&PhysicsParams::default());
+    let start = phys.state().paper.position();
+    replay(&mut phys, &mut ideal(), t_end, |t, _| {
+        Vector3::new(v(t), 0.0, 0.0)
+    });
+    assert_circle(&phys);
+    // Slip integrated over every physics step: a reversal's slip lasts milliseconds.
+    (
+        (phys.state().paper.position() - start).norm(),
+        phys.slip_distances().iter().sum(),
+    )
+}
+
+#[test]
+fn fast_reversals_slip_more_per_metre_than_smooth_driving() {
+    // The same mean path, 2 cm along the sheet's x in 4 s: smoothly at 5 mm/s, or as a bracket-like
+    // square wave alternating +15 and −5 mm/s every 0.1 s.
+    let smooth = |t: f64| 0.005 * envelope(t, 4.0, 0.5) / 0.875;
+    let square = |t: f64| {
+        let phase = (t / 0.1).floor() as i64 % 2 == 0;
+        (if phase { 0.015 } else { -0.005 }) * envelope(t, 4.0, 0.5) / 0.875
+    };
+    let (d_smooth, s_smooth) = slip_for(smooth, 4.0);
+    let (d_square, s_square) = slip_for(square, 4.0);
+    let (r_smooth, r_square) = (s_smooth / d_smooth, s_square / d_square);
+    eprintln!("slip per metre of paper: smooth {r_smooth:.3e} (over {d_smooth:.4} m), square {r_square:.3e} (over {d_square:.4} m)");
+    assert!(d_smooth > 0.015 && d_square > 0.01, "{d_smooth} {d_square}");
+    // A clear margin, not a rounding difference.
+    assert!(
+        r_square > 3.0 * r_smooth,
+        "smooth {r_smooth}, square {r_square}"
+    );
+}
+
+#[test]
+fn a_two_percent_large_wheel_makes_the_open_loop_replay_drift() {
+    let mut bad = high_friction();
+    bad.wheels[0].radius_offset_m = 0.02 * RobotGeometry::default().c;
+    let perfect = replay(
+        &mut physics(&high_friction()),
+        &mut ideal(),
+        10.0,
+        push_and_turn,
+    );
+    let mut tolerant = physics(&bad);
+    let off = replay(&mut tolerant, &mut ideal(), 10.0, push_and_turn);
+    eprintln!("open-loop drift: perfect {:.3e} m / {:.3e} rad, wheel 1 +2 % {:.3e} m / {:.3e} rad, slip {:.3e} m",
+        perfect.max_paper_err, perfect.final_heading_err, off.max_paper_err, off.final_heading_err, off.slip_distance);
+    assert!(
+        off.max_paper_err > 5.0 * perfect.max_paper_err,
+        "{perfect:?} {off:?}"
+    );
+    assert!(
+        off.final_heading_err > 5.0 * perfect.final_heading_err,
+        "{perfect:?} {off:?}"
+    );
+    assert_circle(&tolerant);
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let (paper, shape) = start();
+    let initial = PlantState {
+        time: 0.0,
+        paper,
+        robot: paper.compose(&shape),
+    };
+    let g = RobotGeometry::default();
+    let mut p = PhysicsParams::default();
+    p.paper_on_desk.mu_static = -1.0;
+    let e = PhysicsPlant::new(g, Sheet::default(), &p, initial).unwrap_err();
+    assert!(e.to_string().contains("paper_on_desk.mu_static"), "{e}");
+    let e = PhysicsPlant::new(
+        RobotGeometry { c: 0.0, ..g },
+        Sheet::default(),
+        &PhysicsParams::default(),
+        initial,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains('c'), "{e}");
+    let nan = PlantState {
+        time: 0.0,
+        paper: Pose2::new(f64::NAN, 0.0, 0.0),
+        robot: initial.robot,
+    };
+    assert!(PhysicsPlant::new(g, Sheet::default(), &PhysicsParams::default(), nan).is_err());
+    let mut phys = physics(&PhysicsParams::default());
+    assert!(matches!(
+        phys.advance(&[f64::NAN, 0.0, 0.0, 0.0], 0.1),
+        Err(PlantError::BadCommand(_))
+    ));
+    assert!(matches!(
+        phys.advance(&[0.0; 4], -1.0),
+        Err(PlantError::BadCommand(_))
+    ));
+    assert!(matches!(
+        phys.advance(&[0.0; 4], f64::INFINITY),
+        Err(PlantError::BadCommand(_))
+    ));
+    // A zero-length advance is a no-op.
+    let before = phys.state();
+    phys.advance(&[1.0; 4], 0.0).unwrap();
+    assert_eq!(phys.state(), before);
+}
