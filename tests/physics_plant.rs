@@ -366,3 +366,32 @@ fn bad_input_is_an_error_not_a_panic() {
     phys.advance(&[1.0; 4], 0.0).unwrap();
     assert_eq!(phys.state(), before);
 }
+
+#[test]
+fn a_misaligned_axle_makes_the_wheels_fight_and_slip() {
+    // Driving straight over a still sheet, all wheels at 1 rad/s. With foot 3's axle turned by 1° the
+    // eight rolling constraints no longer agree: that wheel would roll 0.0175·c·ω = 0.2 mm/s sideways
+    // relative to the others, so something must slip.
+    let run = |yaw: f64| {
+        let mut params = PhysicsParams::default();
+        params.wheels[2].axle_yaw_rad = yaw;
+        let mut phys = physics(&params);
+        for _ in 0..200 {
+            phys.advance(&[1.0; 4], PERIOD).unwrap();
+        }
+        assert_circle(&phys);
+        (
+            phys.slip_distances().iter().sum::<f64>(),
+            phys.state().robot.theta,
+        )
+    };
+    let (slip_perfect, heading_perfect) = run(0.0);
+    let (slip_bent, heading_bent) = run(1f64.to_radians());
+    eprintln!("2 s straight: slip {slip_perfect:.3e} m, heading {heading_perfect:.3e} rad; with 1° foot axle: slip {slip_bent:.3e} m, heading {heading_bent:.3e} rad");
+    // Sideways mismatch 0.2 mm/s over 2 s is 0.4 mm of slip to share out; perfect wheels leave only the
+    // solver's creep (≈1e-6 m/s per wheel).
+    assert!(
+        slip_bent > 1e-4 && slip_bent > 20.0 * slip_perfect,
+        "{slip_perfect} {slip_bent}"
+    );
+}

@@ -103,10 +103,12 @@ pub struct WheelTolerance {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsParams {
-    /// Fixed physics time step (s). 1 ms: halving it changes a 10 s push-and-turn by far less than the
-    /// tolerance of the convergence test (`tests/physics_plant.rs`).
+    /// Fixed physics time step (s). 1 ms: a 10 s push-and-turn ends 2e-5 m from the 0.5 ms run
+    /// (2 ms: 2.6e-5 m; `tests/physics_plant.rs`), fifty times inside the 1 mm tracking requirement, and
+    /// a millisecond still resolves the slip of a wheel reversal, which lasts a few steps.
     pub dt_s: f64,
-    /// rapier solver iterations per step (rapier runs them as substeps of `dt_s / solver_iterations`).
+    /// rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
+    /// 1: the drivetrain's row law is the implicit step over the whole `dt_s` (more substeps reuse it).
     pub solver_iterations: usize,
     /// Projected Gauss–Seidel sweeps inside each solver iteration, to start with.
     pub pgs_iterations: usize,
