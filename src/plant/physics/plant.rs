@@ -580,10 +580,10 @@ impl Plant for PhysicsPlant {
         }
         // Equal steps no longer than dt_s that end exactly at `duration` (1e-9 absorbs rounding in
         // durations that are whole multiples of dt_s).
-        let n = (duration / self.params.dt_s - 1e-9).ceil().max(0.0) as u64;
-        if n == 0 {
+        if duration == 0.0 {
             return Ok(());
         }
+        let n = (duration / self.params.dt_s - 1e-9).ceil().max(1.0) as u64;
         let h = duration / n as f64;
         for _ in 0..n {
             self.step_once(omega_cmd, h);
