@@ -22,8 +22,19 @@ fn main() {
     for seed in 0..tries {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let reference = refs[rng.random_range(0..refs.len())];
-        let y_r: f64 = (rng.random_range(-0.08..0.08f64) * 1000.0).round() / 1000.0;
-        let theta_r: f64 = rng.random_range(-30.0..30.0f64).round();
+        // Straddle one of the four edges, heading into the sheet, anywhere along it.
+        let edge = rng.random_range(0..4);
+        let along: f64 = rng.random_range(-0.9..0.9f64);
+        let (hw, hh) = (0.2159 / 2.0, 0.2794 / 2.0);
+        let (ex, ey, heading) = match edge {
+            0 => (-hw, along * (hh - 0.035), 0.0),
+            1 => (hw, along * (hh - 0.035), 180.0),
+            2 => (along * (hw - 0.035), -hh, 90.0),
+            _ => (along * (hw - 0.035), hh, -90.0),
+        };
+        let x_r0 = (ex * 1e5f64).round() / 1e5;
+        let y_r: f64 = (ey * 1000.0f64).round() / 1000.0;
+        let theta_r: f64 = heading + rng.random_range(-30.0..30.0f64).round();
         let mut waypoints = vec![[0.0, 0.0, 0.0]];
         let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
         for _ in 0..rng.random_range(1..4) {
@@ -38,7 +49,7 @@ fn main() {
             waypoints.push([x, y, th]);
         }
         let text = format!(
-            "[path]\nkind = \"waypoints\"\nreference_point = \"{reference}\"\nwaypoints = {:?}\n\n[start]\nx_r = -0.10795\ny_r = {y_r}\ntheta_r_deg = {theta_r}\n",
+            "[path]\nkind = \"waypoints\"\nreference_point = \"{reference}\"\nwaypoints = {:?}\n\n[start]\nx_r = {x_r0}\ny_r = {y_r}\ntheta_r_deg = {theta_r}\n",
             waypoints
         );
         // Centre the start on L_mid of its line.
@@ -72,7 +83,7 @@ fn main() {
         if std::env::var("VERBOSE").is_ok() && !kinds.is_empty() {
             eprintln!("seed {seed}: {:?} {kinds:?} reps {}", s.outcome, s.repetitions);
         }
-        if s.outcome == Outcome::Completed && !kinds.is_empty() && kinds.iter().all(|k| *k == want) && s.steps_outside_h == 0 {
+        if s.outcome == Outcome::Completed && kinds.contains(&want) && s.steps_outside_h == 0 {
             println!(
                 "# seed {seed}: {} switching point(s) {:?}, {} repetitions\n[path]\nkind = \"waypoints\"\nreference_point = \"{reference}\"\nwaypoints = {:?}\n\n[start]\nx_r = {:.5}\ny_r = {:.5}\ntheta_r_deg = {}\n",
                 kinds.len(),

@@ -93,8 +93,8 @@ impl Phase {
 /// Things worth a line in the trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Event {
-    /// A switching point was seen ahead at path parameter `s`.
-    SwitchingPoint { kind: SwitchKind, s: f64 },
+    /// A switching point was seen ahead at path parameter `s`; the first repetition servos as `pattern`.
+    SwitchingPoint { kind: SwitchKind, s: f64, pattern: Pattern },
     /// A bracket repetition starts, servoing α as `pattern` says (`count` from 1).
     Repetition { count: u32, pattern: Pattern },
     /// The look-ahead is clear again after `repetitions` repetitions.
@@ -110,7 +110,7 @@ pub enum Event {
 impl Event {
     pub fn label(&self) -> String {
         match self {
-            Event::SwitchingPoint { kind, .. } => format!("switch_{}", kind.label()),
+            Event::SwitchingPoint { kind, pattern, .. } => format!("switch_{}_{}", kind.label(), pattern.label()),
             Event::Repetition { count, pattern } => format!("repetition_{count}_{}", pattern.label()),
             Event::Escaped { kind, repetitions } => format!("escaped_{}_after_{repetitions}", kind.label()),
             Event::EscapeFailed { kind, repetitions } => format!("stuck_{}_after_{repetitions}", kind.label()),
@@ -348,9 +348,12 @@ impl Controller {
                 let look = if seg.is_some() { Some(self.lookahead(m.shape, self.s, policy)) } else { None };
                 match look {
                     Some(look) if look.min_length < self.params.switch_length_m || !look.stayed_in_h => {
-                        let kind = look.pinch.or(seg).map(|p| p.switch_kind()).unwrap_or(SwitchKind::Q);
+                        let kind = match look.pinch_state {
+                            Some((shape, pinch)) => self.region.classify(&shape, &pinch, self.params.escape_clearance_m),
+                            None => seg.map_or(SwitchKind::Q, |p| p.switch_kind()),
+                        };
                         let pattern = self.choose_pattern(m.shape, self.s);
-                        event = Some(Event::SwitchingPoint { kind, s: self.s });
+                        event = Some(Event::SwitchingPoint { kind, s: self.s, pattern });
                         self.bracket = Some(Bracket {
                             kind,
                             pattern,

@@ -50,8 +50,8 @@ pub struct Rollout {
     pub stayed_in_h: bool,
     pub end_shape: Pose2,
     pub end_s: f64,
-    /// The shortest segment met, when H was not left.
-    pub pinch: Option<Segment>,
+    /// The shortest segment met and the shape where it was met.
+    pub pinch_state: Option<(Pose2, Segment)>,
 }
 
 /// The shape dynamics of the ideal model along a path.
@@ -76,7 +76,7 @@ impl Predictor<'_> {
         let mut out = Rollout {
             min_length: f64::INFINITY,
             min_clearance: self.region.min_clearance(&shape),
-            stayed_in_h: true, end_shape: shape, end_s: s, pinch: None };
+            stayed_in_h: true, end_shape: shape, end_s: s, pinch_state: None };
         let n = (duration / h).ceil().max(1.0) as usize;
         let h = duration / n as f64;
         let ds = beta * h / self.path.duration();
@@ -89,7 +89,7 @@ impl Predictor<'_> {
             };
             if seg.length() < out.min_length {
                 out.min_length = seg.length();
-                out.pinch = Some(seg);
+                out.pinch_state = Some((x, seg));
             }
             if (beta > 0.0 && s >= 1.0) || (beta < 0.0 && s <= 0.0) {
                 break;
@@ -108,7 +108,7 @@ impl Predictor<'_> {
                 Some(seg) => {
                     if seg.length() < out.min_length {
                         out.min_length = seg.length();
-                        out.pinch = Some(seg);
+                        out.pinch_state = Some((x, seg));
                     }
                 }
                 None => {

@@ -247,6 +247,26 @@ impl Region {
             .min_by(|a, b| a.abs().total_cmp(&b.abs()))
     }
 
+    /// The kind of switching point a closing segment is (§5.2, Fig. 5): P when a hand that bounds it
+    /// stands within `corner_tolerance` (m) of two perpendicular sheet edges (a hand at a paper corner);
+    /// otherwise by its two bounding constraints (`Segment::switch_kind`).
+    pub fn classify(&self, shape: &Pose2, seg: &Segment, corner_tolerance: f64) -> SwitchKind {
+        let e = self.footprint_half_extents(shape.theta);
+        let h = self.sheet.half_extents();
+        let at_corner = [seg.bound_at_max.wheel, seg.bound_at_min.wheel].into_iter().any(|i| {
+            if i >= 2 {
+                return false;
+            }
+            let p = shape.transform_point(self.geometry.wheel_position(i));
+            h.x - e.x - p.x.abs() <= corner_tolerance && h.y - e.y - p.y.abs() <= corner_tolerance
+        });
+        if at_corner {
+            SwitchKind::P
+        } else {
+            seg.switch_kind()
+        }
+    }
+
     /// H as disjoint axis-aligned cells: the grid of all rectangle edges, keeping the cells inside H.
     /// Exact for this representation; used for plotting, vertex counts and brute-force checks.
     pub fn cells(&self, theta_r: f64) -> Vec<Rect> {
