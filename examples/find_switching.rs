@@ -83,7 +83,19 @@ fn main() {
         if std::env::var("VERBOSE").is_ok() && !kinds.is_empty() {
             eprintln!("seed {seed}: {:?} {kinds:?} reps {}", s.outcome, s.repetitions);
         }
-        if s.outcome == Outcome::Completed && kinds.contains(&want) && s.steps_outside_h == 0 {
+        // Tracking alone must really fail: the whole path rolled out under the tracking policy pinches.
+        let c = sc.file.controller;
+        let policy = mobipulator::control::ShapePolicy {
+            target: c.alpha_policy,
+            gain: c.alpha_gain,
+            end_margin: c.end_margin_m,
+            end_margin_fraction: c.end_margin_fraction,
+        };
+        let (k, reg) = (sc.kinematics(), sc.region());
+        let pred = mobipulator::control::Predictor { kinematics: &k, region: &reg, path: &sc.path };
+        let alone = pred.rollout(sc.start_shape, 0.0, 1.0, &policy, 1.05 * sc.path.duration(), c.lookahead_step_s);
+        let pinches = !alone.stayed_in_h || alone.min_length < c.switch_length_m;
+        if pinches && s.outcome == Outcome::Completed && kinds.contains(&want) && s.steps_outside_h == 0 {
             println!(
                 "# seed {seed}: {} switching point(s) {:?}, {} repetitions\n[path]\nkind = \"waypoints\"\nreference_point = \"{reference}\"\nwaypoints = {:?}\n\n[start]\nx_r = {:.5}\ny_r = {:.5}\ntheta_r_deg = {}\n",
                 kinds.len(),

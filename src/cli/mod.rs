@@ -1,6 +1,6 @@
 //! The command line: one file per subcommand. `main.rs` only parses and prints errors.
 
-mod search_start;
+pub mod search_start;
 mod simulate;
 
 use std::path::PathBuf;
