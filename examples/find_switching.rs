@@ -57,31 +57,61 @@ fn main() {
             continue;
         };
         let region = sc.region();
-        let Some(p) = region.segment(&sc.start_shape) else { continue };
+        let Some(p) = region.segment(&sc.start_shape) else {
+            continue;
+        };
         sc.file.start.x_r += p.t_mid() * sc.start_shape.theta.cos();
         sc.file.start.y_r += p.t_mid() * sc.start_shape.theta.sin();
-        let Ok(sc) = Scenario::rebuild(sc) else { continue };
-        let dump = std::env::var("DUMP").ok().and_then(|d| d.parse::<u64>().ok()) == Some(seed);
+        let Ok(sc) = Scenario::rebuild(sc) else {
+            continue;
+        };
+        let dump = std::env::var("DUMP")
+            .ok()
+            .and_then(|d| d.parse::<u64>().ok())
+            == Some(seed);
         let mut rows = Vec::new();
-        let s = run(&mut sc.controller(), &mut sc.kinematic_plant(), &sc.region(), sc.max_duration().min(600.0), |r| {
-            if dump {
-                rows.push(r)
-            }
-        });
+        let s = run(
+            &mut sc.controller(),
+            &mut sc.kinematic_plant(),
+            &sc.region(),
+            sc.max_duration().min(600.0),
+            |r| {
+                if dump {
+                    rows.push(r)
+                }
+            },
+        );
         if dump {
-            std::fs::write("/tmp/dump.csv", mobipulator::report::csv_bytes(&rows).unwrap()).unwrap();
+            std::fs::write(
+                "/tmp/dump.csv",
+                mobipulator::report::csv_bytes(&rows).unwrap(),
+            )
+            .unwrap();
         }
         let kinds: Vec<SwitchKind> = s
             .events
             .iter()
-            .filter_map(|(_, e)| if let Event::SwitchingPoint { kind, .. } = e { Some(*kind) } else { None })
+            .filter_map(|(_, e)| {
+                if let Event::SwitchingPoint { kind, .. } = e {
+                    Some(*kind)
+                } else {
+                    None
+                }
+            })
             .collect();
-        if std::env::var("DUMP").ok().and_then(|d| d.parse::<u64>().ok()) == Some(seed) {
+        if std::env::var("DUMP")
+            .ok()
+            .and_then(|d| d.parse::<u64>().ok())
+            == Some(seed)
+        {
             std::fs::write("/tmp/dump.toml", &text).unwrap();
             eprintln!("{text}\nstart {:?}", sc.start_shape);
         }
         if std::env::var("VERBOSE").is_ok() && !kinds.is_empty() {
-            eprintln!("seed {seed}: {:?} {kinds:?} reps {}", s.outcome, s.repetitions);
+            eprintln!(
+                "seed {seed}: {:?} {kinds:?} reps {}",
+                s.outcome, s.repetitions
+            );
         }
         // Tracking alone must really fail: the whole path rolled out under the tracking policy pinches.
         let c = sc.file.controller;
@@ -92,10 +122,25 @@ fn main() {
             end_margin_fraction: c.end_margin_fraction,
         };
         let (k, reg) = (sc.kinematics(), sc.region());
-        let pred = mobipulator::control::Predictor { kinematics: &k, region: &reg, path: &sc.path };
-        let alone = pred.rollout(sc.start_shape, 0.0, 1.0, &policy, 1.05 * sc.path.duration(), c.lookahead_step_s);
+        let pred = mobipulator::control::Predictor {
+            kinematics: &k,
+            region: &reg,
+            path: &sc.path,
+        };
+        let alone = pred.rollout(
+            sc.start_shape,
+            0.0,
+            1.0,
+            &policy,
+            1.05 * sc.path.duration(),
+            c.lookahead_step_s,
+        );
         let pinches = !alone.stayed_in_h || alone.min_length < c.switch_length_m;
-        if pinches && s.outcome == Outcome::Completed && kinds.contains(&want) && s.steps_outside_h == 0 {
+        if pinches
+            && s.outcome == Outcome::Completed
+            && kinds.contains(&want)
+            && s.steps_outside_h == 0
+        {
             println!(
                 "# seed {seed}: {} switching point(s) {:?}, {} repetitions\n[path]\nkind = \"waypoints\"\nreference_point = \"{reference}\"\nwaypoints = {:?}\n\n[start]\nx_r = {:.5}\ny_r = {:.5}\ntheta_r_deg = {}\n",
                 kinds.len(),

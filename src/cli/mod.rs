@@ -12,7 +12,11 @@ use clap::{Parser, Subcommand};
 use crate::scenario::Scenario;
 
 #[derive(Debug, Parser)]
-#[command(name = "mobipulator", version, about = "The Mobipulator's bilateral time-scaling controller, put through physics")]
+#[command(
+    name = "mobipulator",
+    version,
+    about = "The Mobipulator's bilateral time-scaling controller, put through physics"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,

@@ -54,43 +54,81 @@ fn centred_start(sc: &Scenario, y: f64, theta: f64) -> Option<Pose2> {
     let edge = -0.5 * sc.file.sheet.width;
     let probe = Pose2::new(edge, y, theta);
     let pieces = region.line_pieces(&probe);
-    let piece = pieces.iter().min_by(|a, b| a.t_mid().abs().total_cmp(&b.t_mid().abs()))?;
+    let piece = pieces
+        .iter()
+        .min_by(|a, b| a.t_mid().abs().total_cmp(&b.t_mid().abs()))?;
     let t = piece.t_mid();
-    Some(Pose2::new(edge + t * theta.cos(), y + t * theta.sin(), theta))
+    Some(Pose2::new(
+        edge + t * theta.cos(),
+        y + t * theta.sin(),
+        theta,
+    ))
 }
 
 /// Scores every candidate for one reference point (in parallel; the order of the result is fixed).
 pub fn search(base: &Scenario, reference: NamedPoint, args: &Args) -> Vec<Candidate> {
     let mut sc = base.clone();
     sc.file.path.reference_point = ReferencePoint::Named(reference);
-    let Ok(sc) = Scenario::rebuild(sc) else { return Vec::new() };
+    let Ok(sc) = Scenario::rebuild(sc) else {
+        return Vec::new();
+    };
     let ny = (args.y_range / args.y_step).round() as i64;
     let nt = (args.theta_range_deg / args.theta_step_deg).round() as i64;
     let grid: Vec<(f64, f64)> = (-ny..=ny)
-        .flat_map(|i| (-nt..=nt).map(move |j| (i as f64 * args.y_step, (j as f64 * args.theta_step_deg).to_radians())))
+        .flat_map(|i| {
+            (-nt..=nt).map(move |j| {
+                (
+                    i as f64 * args.y_step,
+                    (j as f64 * args.theta_step_deg).to_radians(),
+                )
+            })
+        })
         .collect();
     let (k, region) = (sc.kinematics(), sc.region());
     let c = sc.file.controller;
-    let policy = ShapePolicy { target: c.alpha_policy, gain: c.alpha_gain, end_margin: c.end_margin_m, end_margin_fraction: c.end_margin_fraction };
+    let policy = ShapePolicy {
+        target: c.alpha_policy,
+        gain: c.alpha_gain,
+        end_margin: c.end_margin_m,
+        end_margin_fraction: c.end_margin_fraction,
+    };
     let mut out: Vec<Candidate> = grid
         .par_iter()
         .filter_map(|&(y, theta)| {
             let start = centred_start(&sc, y, theta)?;
-            let p = Predictor { kinematics: &k, region: &region, path: &sc.path };
-            let r = p.rollout(start, 0.0, 1.0, &policy, 1.05 * sc.path.duration(), c.lookahead_step_s);
+            let p = Predictor {
+                kinematics: &k,
+                region: &region,
+                path: &sc.path,
+            };
+            let r = p.rollout(
+                start,
+                0.0,
+                1.0,
+                &policy,
+                1.05 * sc.path.duration(),
+                c.lookahead_step_s,
+            );
             let done = r.stayed_in_h && r.end_s >= 1.0;
             Some(Candidate {
                 reference,
                 start,
                 min_length: if done { r.min_length } else { 0.0 },
-                min_clearance: if done { r.min_clearance } else { f64::NEG_INFINITY },
+                min_clearance: if done {
+                    r.min_clearance
+                } else {
+                    f64::NEG_INFINITY
+                },
             })
         })
         .collect();
     // Best first: switching-free, then the largest clearance kept over the whole path.
     out.sort_by(|a, b| {
         let free = |c: &Candidate| c.min_length >= base.file.controller.switch_length_m;
-        free(b).cmp(&free(a)).then(b.min_clearance.total_cmp(&a.min_clearance)).then(a.start.y.total_cmp(&b.start.y))
+        free(b)
+            .cmp(&free(a))
+            .then(b.min_clearance.total_cmp(&a.min_clearance))
+            .then(a.start.y.total_cmp(&b.start.y))
     });
     out
 }
@@ -133,7 +171,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     sc.file.start.y_r = best.start.y;
     sc.file.start.theta_r_deg = best.start.theta.to_degrees();
     let sc = Scenario::rebuild(sc)?;
-    let summary = run_sim(&mut sc.controller(), &mut sc.kinematic_plant(), &sc.region(), sc.max_duration(), |_| {});
+    let summary = run_sim(
+        &mut sc.controller(),
+        &mut sc.kinematic_plant(),
+        &sc.region(),
+        sc.max_duration(),
+        |_| {},
+    );
     println!(
         "best: reference {:?}, start [x_r, y_r, theta_r_deg] = [{:.5}, {:.4}, {:.1}]: full controller run {:?}, {} switching point(s)",
         best.reference,
@@ -143,9 +187,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         summary.outcome,
         summary.switching_points
     );
-    Ok(if summary.outcome == Outcome::Completed && summary.switching_points == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(
+        if summary.outcome == Outcome::Completed && summary.switching_points == 0 {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(1)
+        },
+    )
 }

@@ -17,7 +17,10 @@ pub struct Args {
 
 impl Args {
     pub fn default_job() -> Self {
-        Self { scenario: None, out: PathBuf::from("results/trajectory.csv") }
+        Self {
+            scenario: None,
+            out: PathBuf::from("results/trajectory.csv"),
+        }
     }
 }
 
@@ -27,7 +30,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut plant = sc.kinematic_plant();
     let region = sc.region();
     let mut rows = Vec::new();
-    let summary = run_sim(&mut controller, &mut plant, &region, sc.max_duration(), |r| rows.push(r));
+    let summary = run_sim(
+        &mut controller,
+        &mut plant,
+        &region,
+        sc.max_duration(),
+        |r| rows.push(r),
+    );
     write_atomically(&args.out, &csv_bytes(&rows)?)?;
     let end = summary.final_state.paper;
     let goal = sc.path.paper_pose(1.0);
@@ -46,5 +55,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         rows.len(),
         args.out.display()
     );
-    Ok(if summary.outcome == Outcome::Completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if summary.outcome == Outcome::Completed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

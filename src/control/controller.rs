@@ -94,7 +94,11 @@ impl Phase {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub enum Event {
     /// A switching point was seen ahead at path parameter `s`; the first repetition servos as `pattern`.
-    SwitchingPoint { kind: SwitchKind, s: f64, pattern: Pattern },
+    SwitchingPoint {
+        kind: SwitchKind,
+        s: f64,
+        pattern: Pattern,
+    },
     /// A bracket repetition starts, servoing α as `pattern` says (`count` from 1).
     Repetition { count: u32, pattern: Pattern },
     /// The look-ahead is clear again after `repetitions` repetitions.
@@ -110,10 +114,18 @@ pub enum Event {
 impl Event {
     pub fn label(&self) -> String {
         match self {
-            Event::SwitchingPoint { kind, pattern, .. } => format!("switch_{}_{}", kind.label(), pattern.label()),
-            Event::Repetition { count, pattern } => format!("repetition_{count}_{}", pattern.label()),
-            Event::Escaped { kind, repetitions } => format!("escaped_{}_after_{repetitions}", kind.label()),
-            Event::EscapeFailed { kind, repetitions } => format!("stuck_{}_after_{repetitions}", kind.label()),
+            Event::SwitchingPoint { kind, pattern, .. } => {
+                format!("switch_{}_{}", kind.label(), pattern.label())
+            }
+            Event::Repetition { count, pattern } => {
+                format!("repetition_{count}_{}", pattern.label())
+            }
+            Event::Escaped { kind, repetitions } => {
+                format!("escaped_{}_after_{repetitions}", kind.label())
+            }
+            Event::EscapeFailed { kind, repetitions } => {
+                format!("stuck_{}_after_{repetitions}", kind.label())
+            }
             Event::LeftRegion => "left_region".into(),
             Event::Completed => "completed".into(),
         }
@@ -159,7 +171,17 @@ pub struct Command {
 
 impl Command {
     fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
-        Self { s, beta: 0.0, alpha: 0.0, omega: [0.0; 4], target: AlphaPolicy::Mid, duration: 0.0, segment: 0, phase, event }
+        Self {
+            s,
+            beta: 0.0,
+            alpha: 0.0,
+            omega: [0.0; 4],
+            target: AlphaPolicy::Mid,
+            duration: 0.0,
+            segment: 0,
+            phase,
+            event,
+        }
     }
 }
 
@@ -175,10 +197,22 @@ impl Pattern {
     /// paper's eq. (16)–(18) (net motion along g); opposite ends enclose area in (position along g, s)
     /// and turn θ_R through the bracket [f_β, f_α].
     pub const ALL: [Pattern; 4] = [
-        Pattern { back: AlphaPolicy::Max, forward: AlphaPolicy::Max },
-        Pattern { back: AlphaPolicy::Min, forward: AlphaPolicy::Min },
-        Pattern { back: AlphaPolicy::Max, forward: AlphaPolicy::Min },
-        Pattern { back: AlphaPolicy::Min, forward: AlphaPolicy::Max },
+        Pattern {
+            back: AlphaPolicy::Max,
+            forward: AlphaPolicy::Max,
+        },
+        Pattern {
+            back: AlphaPolicy::Min,
+            forward: AlphaPolicy::Min,
+        },
+        Pattern {
+            back: AlphaPolicy::Max,
+            forward: AlphaPolicy::Min,
+        },
+        Pattern {
+            back: AlphaPolicy::Min,
+            forward: AlphaPolicy::Max,
+        },
     ];
 
     pub fn label(&self) -> String {
@@ -211,7 +245,12 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(kinematics: Kinematics, region: Region, path: Path, params: ControllerParams) -> Self {
+    pub fn new(
+        kinematics: Kinematics,
+        region: Region,
+        path: Path,
+        params: ControllerParams,
+    ) -> Self {
         Self {
             kinematics,
             region,
@@ -241,7 +280,11 @@ impl Controller {
     }
 
     fn predictor(&self) -> Predictor<'_> {
-        Predictor { kinematics: &self.kinematics, region: &self.region, path: &self.path }
+        Predictor {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+        }
     }
 
     fn policy(&self, target: AlphaPolicy) -> ShapePolicy {
@@ -266,14 +309,28 @@ impl Controller {
         if forward_time <= 0.0 {
             return (back.end_shape, back.end_s, true);
         }
-        let fwd = p.rollout(back.end_shape, back.end_s, 1.0, &self.policy(pattern.forward), forward_time, h);
+        let fwd = p.rollout(
+            back.end_shape,
+            back.end_s,
+            1.0,
+            &self.policy(pattern.forward),
+            forward_time,
+            h,
+        );
         (fwd.end_shape, fwd.end_s, fwd.stayed_in_h)
     }
 
     /// The look-ahead with β = +1 under a policy.
     fn lookahead(&self, shape: Pose2, s: f64, target: AlphaPolicy) -> super::Rollout {
         let pol = self.policy(target);
-        self.predictor().rollout(shape, s, 1.0, &pol, self.params.lookahead_s, self.params.lookahead_step_s)
+        self.predictor().rollout(
+            shape,
+            s,
+            1.0,
+            &pol,
+            self.params.lookahead_s,
+            self.params.lookahead_step_s,
+        )
     }
 
     /// Whether a look-ahead keeps the clearance w of §5.3 at both ends of LL'.
@@ -313,7 +370,13 @@ impl Controller {
     }
 
     /// The commanded paper velocity ẋ_P* = x'_P(s)·β/T + K·(x_P(s) − x̂_P) (world frame).
-    fn paper_velocity(&self, segment: usize, s: f64, beta: f64, measured_paper: &Pose2) -> Vector3<f64> {
+    fn paper_velocity(
+        &self,
+        segment: usize,
+        s: f64,
+        beta: f64,
+        measured_paper: &Pose2,
+    ) -> Vector3<f64> {
         let (target, tangent) = self.path.paper_pose_and_tangent_on(segment, s);
         let k = self.params.feedback_gain;
         let err = Vector3::new(
@@ -321,7 +384,8 @@ impl Controller {
             target.y - measured_paper.y,
             wrap_angle(target.theta - measured_paper.theta),
         );
-        tangent * (beta / self.path.duration()) + Vector3::new(k[0] * err.x, k[1] * err.y, k[2] * err.z)
+        tangent * (beta / self.path.duration())
+            + Vector3::new(k[0] * err.x, k[1] * err.y, k[2] * err.z)
     }
 
     /// One control step from a measurement: the command to hold for `control_period_s`.
@@ -345,15 +409,28 @@ impl Controller {
                     return Command::stopped(s_now, self.phase, Some(Event::Completed));
                 }
                 let policy = self.params.alpha_policy;
-                let look = if seg.is_some() { Some(self.lookahead(m.shape, self.s, policy)) } else { None };
+                let look = if seg.is_some() {
+                    Some(self.lookahead(m.shape, self.s, policy))
+                } else {
+                    None
+                };
                 match look {
-                    Some(look) if look.min_length < self.params.switch_length_m || !look.stayed_in_h => {
+                    Some(look)
+                        if look.min_length < self.params.switch_length_m || !look.stayed_in_h =>
+                    {
                         let kind = match look.pinch_state {
-                            Some((shape, pinch)) => self.region.classify(&shape, &pinch, self.params.escape_clearance_m),
+                            Some((shape, pinch)) => {
+                                self.region
+                                    .classify(&shape, &pinch, self.params.escape_clearance_m)
+                            }
                             None => seg.map_or(SwitchKind::Q, |p| p.switch_kind()),
                         };
                         let pattern = self.choose_pattern(m.shape, self.s);
-                        event = Some(Event::SwitchingPoint { kind, s: self.s, pattern });
+                        event = Some(Event::SwitchingPoint {
+                            kind,
+                            s: self.s,
+                            pattern,
+                        });
                         self.bracket = Some(Bracket {
                             kind,
                             pattern,
@@ -368,7 +445,10 @@ impl Controller {
                 }
             }
             Phase::BracketBack | Phase::BracketForward => {
-                let b = self.bracket.as_mut().expect("a bracket phase has its bracket");
+                let b = self
+                    .bracket
+                    .as_mut()
+                    .expect("a bracket phase has its bracket");
                 let returned = self.phase == Phase::BracketForward && self.s >= b.s_start - 1e-12;
                 if b.phase_left <= 1e-9 || returned {
                     if self.phase == Phase::BracketBack {
@@ -378,18 +458,32 @@ impl Controller {
                         b.repetitions += 1;
                         let (kind, reps) = (b.kind, b.repetitions);
                         // Escaped when the look-ahead under the tracking policy keeps w at both ends.
-                        let escaped = seg.is_some() && self.clear(&self.lookahead(m.shape, self.s, self.params.alpha_policy));
+                        let escaped = seg.is_some()
+                            && self.clear(&self.lookahead(
+                                m.shape,
+                                self.s,
+                                self.params.alpha_policy,
+                            ));
                         if escaped {
-                            event = Some(Event::Escaped { kind, repetitions: reps });
+                            event = Some(Event::Escaped {
+                                kind,
+                                repetitions: reps,
+                            });
                             self.phase = Phase::Tracking;
                             self.bracket = None;
                         } else if reps >= self.params.max_repetitions {
-                            event = Some(Event::EscapeFailed { kind, repetitions: reps });
+                            event = Some(Event::EscapeFailed {
+                                kind,
+                                repetitions: reps,
+                            });
                             self.phase = Phase::Stuck;
                             return Command::stopped(s_now, self.phase, event);
                         } else {
                             let pattern = self.choose_pattern(m.shape, self.s);
-                            event = Some(Event::Repetition { count: reps + 1, pattern });
+                            event = Some(Event::Repetition {
+                                count: reps + 1,
+                                pattern,
+                            });
                             let b = self.bracket.as_mut().expect("still in the bracket");
                             b.pattern = pattern;
                             b.s_start = self.s;
@@ -413,35 +507,69 @@ impl Controller {
             s_next = s_next.min(b.s_start);
         }
         let corner = if beta > 0.0 {
-            self.path.s_breaks().iter().copied().find(|&b| b > s_now + 1e-12 && b < s_next)
+            self.path
+                .s_breaks()
+                .iter()
+                .copied()
+                .find(|&b| b > s_now + 1e-12 && b < s_next)
         } else {
-            self.path.s_breaks().iter().rev().copied().find(|&b| b < s_now - 1e-12 && b > s_next)
+            self.path
+                .s_breaks()
+                .iter()
+                .rev()
+                .copied()
+                .find(|&b| b < s_now - 1e-12 && b > s_next)
         };
         if let Some(b) = corner {
             s_next = b;
         }
         // At an end of the path s cannot move further: the paper holds still for the step.
         let beta = if s_next == s_now { 0.0 } else { beta };
-        let duration = if beta != 0.0 { ((s_next - s_now) * t_path / beta).abs() } else { dt };
+        let duration = if beta != 0.0 {
+            ((s_next - s_now) * t_path / beta).abs()
+        } else {
+            dt
+        };
         let segment = self.path.locate(0.5 * (s_now + s_next)).0;
         let (alpha, omega) = self.law(segment, s_now, beta, target, m);
         self.s = s_next;
         if let Some(b) = self.bracket.as_mut() {
             b.phase_left -= duration;
         }
-        Command { s: s_now, beta, alpha, omega, target, duration, segment, phase: self.phase, event }
+        Command {
+            s: s_now,
+            beta,
+            alpha,
+            omega,
+            target,
+            duration,
+            segment,
+            phase: self.phase,
+            event,
+        }
     }
 
     /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity
     /// ẋ_P* (eq. 11, plus §6.2's feedback), and ω from eq. (6).
-    fn law(&self, segment: usize, s: f64, beta: f64, target: AlphaPolicy, m: &Measurement) -> (f64, [f64; 4]) {
+    fn law(
+        &self,
+        segment: usize,
+        s: f64,
+        beta: f64,
+        target: AlphaPolicy,
+        m: &Measurement,
+    ) -> (f64, [f64; 4]) {
         let pol = self.policy(target);
         let alpha = match self.region.segment(&m.shape) {
             Some(sg) => pol.alpha(&sg),
             None => pol.recovery_alpha(&self.region, &m.shape),
         };
         let xdot = self.paper_velocity(segment, s, beta, &m.paper);
-        (alpha, self.kinematics.wheel_speeds(m.paper.theta, &m.shape, &xdot, alpha))
+        (
+            alpha,
+            self.kinematics
+                .wheel_speeds(m.paper.theta, &m.shape, &xdot, alpha),
+        )
     }
 
     /// The wheel speeds a command asks for `elapsed` seconds into its step, at state `m`: the same law,

@@ -24,8 +24,3 @@ pub enum AlphaPolicy {
     /// The end where the robot is closest to the paper.
     Min,
 }
-
-#[doc(hidden)]
-pub fn predict_debug<'a>(k: &'a crate::model::Kinematics, r: &'a crate::model::Region, p: &'a crate::model::Path) -> predict::Predictor<'a> {
-    predict::Predictor { kinematics: k, region: r, path: p }
-}

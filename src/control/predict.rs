@@ -72,11 +72,23 @@ impl Predictor<'_> {
 
     /// Integrates the shape for `duration` (s) at rate β under `policy`, midpoint rule with step `h`.
     /// Stops early at s = 1 (or s = 0 going back), or when H is left.
-    pub fn rollout(&self, shape: Pose2, s: f64, beta: f64, policy: &ShapePolicy, duration: f64, h: f64) -> Rollout {
+    pub fn rollout(
+        &self,
+        shape: Pose2,
+        s: f64,
+        beta: f64,
+        policy: &ShapePolicy,
+        duration: f64,
+        h: f64,
+    ) -> Rollout {
         let mut out = Rollout {
             min_length: f64::INFINITY,
             min_clearance: self.region.min_clearance(&shape),
-            stayed_in_h: true, end_shape: shape, end_s: s, pinch_state: None };
+            stayed_in_h: true,
+            end_shape: shape,
+            end_s: s,
+            pinch_state: None,
+        };
         let n = (duration / h).ceil().max(1.0) as usize;
         let h = duration / n as f64;
         let ds = beta * h / self.path.duration();
@@ -96,7 +108,11 @@ impl Predictor<'_> {
             }
             let a0 = policy.alpha(&seg);
             let k1 = self.shape_rate(&x, s, beta, a0);
-            let mid = Pose2::new(x.x + 0.5 * h * k1[0], x.y + 0.5 * h * k1[1], x.theta + 0.5 * h * k1[2]);
+            let mid = Pose2::new(
+                x.x + 0.5 * h * k1[0],
+                x.y + 0.5 * h * k1[1],
+                x.theta + 0.5 * h * k1[2],
+            );
             let a1 = self.region.segment(&mid).map_or(a0, |sg| policy.alpha(&sg));
             let k2 = self.shape_rate(&mid, s + 0.5 * ds, beta, a1);
             x = Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2]);

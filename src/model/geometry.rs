@@ -80,7 +80,12 @@ pub enum WheelRole {
 }
 
 /// Wheel index 0..4 stands for the paper's wheels 1..4.
-pub const WHEEL_ROLES: [WheelRole; 4] = [WheelRole::Hand, WheelRole::Hand, WheelRole::Foot, WheelRole::Foot];
+pub const WHEEL_ROLES: [WheelRole; 4] = [
+    WheelRole::Hand,
+    WheelRole::Hand,
+    WheelRole::Foot,
+    WheelRole::Foot,
+];
 
 /// The controller's nominal robot: four unsteered wheels rolling along the robot's x axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -101,7 +106,13 @@ pub struct RobotGeometry {
 impl Default for RobotGeometry {
     fn default() -> Self {
         // a = b = 3 cm, c = 12 mm (MODEL.md §2); 2b plus the O-ring width gives the ≈7 cm robot width of §6.
-        Self { a: 0.03, b: 0.03, c: 0.012, patch_half_length: 0.002, patch_half_width: 0.002 }
+        Self {
+            a: 0.03,
+            b: 0.03,
+            c: 0.012,
+            patch_half_length: 0.002,
+            patch_half_width: 0.002,
+        }
     }
 }
 
@@ -136,7 +147,10 @@ pub struct Sheet {
 impl Default for Sheet {
     fn default() -> Self {
         // US letter, portrait.
-        Self { width: 0.2159, height: 0.2794 }
+        Self {
+            width: 0.2159,
+            height: 0.2794,
+        }
     }
 }
 
@@ -167,7 +181,10 @@ mod tests {
             let a = 0.37 * k as f64;
             let w = wrap_angle(a);
             assert!(w > -std::f64::consts::PI && w <= std::f64::consts::PI);
-            assert!(((a - w) / std::f64::consts::TAU).fract().abs() < 1e-9 || ((a - w) / std::f64::consts::TAU).fract().abs() > 1.0 - 1e-9);
+            assert!(
+                ((a - w) / std::f64::consts::TAU).fract().abs() < 1e-9
+                    || ((a - w) / std::f64::consts::TAU).fract().abs() > 1.0 - 1e-9
+            );
         }
     }
 }

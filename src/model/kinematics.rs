@@ -29,7 +29,10 @@ fn twist_from_wheels(positions: [Vector2<f64>; 2], rim_speeds: [f64; 2]) -> Vect
     let normal = jt * j;
     // The two lateral rows are identical (both wheels on one axle), so J has rank 3 while the wheels
     // are apart (b > 0): the normal matrix is invertible.
-    normal.try_inverse().expect("wheels on one axle at distinct y give rank 3") * (jt * r)
+    normal
+        .try_inverse()
+        .expect("wheels on one axle at distinct y give rank 3")
+        * (jt * r)
 }
 
 /// The no-slip kinematic model of the nominal robot.
@@ -53,13 +56,19 @@ impl Kinematics {
     /// Robot twist over the desk from the feet, robot frame: `(v_fwd, v_lat, Ω)`.
     pub fn foot_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
         let g = &self.geometry;
-        twist_from_wheels([g.wheel_position(2), g.wheel_position(3)], [g.c * omega[2], g.c * omega[3]])
+        twist_from_wheels(
+            [g.wheel_position(2), g.wheel_position(3)],
+            [g.c * omega[2], g.c * omega[3]],
+        )
     }
 
     /// Robot twist relative to the paper material under it, from the hands, robot frame.
     pub fn hand_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
         let g = &self.geometry;
-        twist_from_wheels([g.wheel_position(0), g.wheel_position(1)], [g.c * omega[0], g.c * omega[1]])
+        twist_from_wheels(
+            [g.wheel_position(0), g.wheel_position(1)],
+            [g.c * omega[0], g.c * omega[1]],
+        )
     }
 
     /// `(ẋ_P; ẋ_R)` for wheel speeds ω at paper pose `paper` (world) and shape `shape` (robot in paper).
@@ -89,19 +98,28 @@ impl Kinematics {
             let mut e = [0.0; 4];
             e[i] = 1.0;
             let r = self.rates(paper_heading, shape, &e);
-            a.set_column(i, &Vector6::new(r.paper.x, r.paper.y, r.paper.z, r.shape.x, r.shape.y, r.shape.z));
+            a.set_column(
+                i,
+                &Vector6::new(
+                    r.paper.x, r.paper.y, r.paper.z, r.shape.x, r.shape.y, r.shape.z,
+                ),
+            );
         }
         a
     }
 
     /// B: the rows of A that give ẋ_P.
     pub fn b_matrix(&self, paper_heading: f64, shape: &Pose2) -> nalgebra::Matrix3x4<f64> {
-        self.a_matrix(paper_heading, shape).fixed_rows::<3>(0).into_owned()
+        self.a_matrix(paper_heading, shape)
+            .fixed_rows::<3>(0)
+            .into_owned()
     }
 
     /// C: the rows of A that give ẋ_R.
     pub fn c_matrix(&self, paper_heading: f64, shape: &Pose2) -> nalgebra::Matrix3x4<f64> {
-        self.a_matrix(paper_heading, shape).fixed_rows::<3>(3).into_owned()
+        self.a_matrix(paper_heading, shape)
+            .fixed_rows::<3>(3)
+            .into_owned()
     }
 
     /// `[B; n_B]` of eq. (5).
@@ -121,8 +139,15 @@ impl Kinematics {
     }
 
     /// Eq. (6): the wheel speeds that give paper velocity `xdot_p` (world) with spare freedom α.
-    pub fn wheel_speeds(&self, paper_heading: f64, shape: &Pose2, xdot_p: &Vector3<f64>, alpha: f64) -> [f64; 4] {
-        let w = self.augmented_inverse(paper_heading, shape) * Vector4::new(xdot_p.x, xdot_p.y, xdot_p.z, alpha);
+    pub fn wheel_speeds(
+        &self,
+        paper_heading: f64,
+        shape: &Pose2,
+        xdot_p: &Vector3<f64>,
+        alpha: f64,
+    ) -> [f64; 4] {
+        let w = self.augmented_inverse(paper_heading, shape)
+            * Vector4::new(xdot_p.x, xdot_p.y, xdot_p.z, alpha);
         [w[0], w[1], w[2], w[3]]
     }
 

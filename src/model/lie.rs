@@ -25,15 +25,27 @@ fn shape_of(z: &Vector4<f64>) -> Pose2 {
 impl<'a> ShapeSystem<'a> {
     /// The system along a scenario path.
     pub fn along(kinematics: &'a Kinematics, path: &'a Path) -> Self {
-        Self { kinematics, paper_at: Box::new(move |s| path.paper_pose_and_tangent(s)) }
+        Self {
+            kinematics,
+            paper_at: Box::new(move |s| path.paper_pose_and_tangent(s)),
+        }
     }
 
     /// The system along a path with a constant tangent `x'_P` (world frame) from heading `theta0`:
     /// the sheet translates and turns at once, as in the generic case of Corollary 3.
-    pub fn with_constant_tangent(kinematics: &'a Kinematics, theta0: f64, tangent: Vector3<f64>) -> Self {
+    pub fn with_constant_tangent(
+        kinematics: &'a Kinematics,
+        theta0: f64,
+        tangent: Vector3<f64>,
+    ) -> Self {
         Self {
             kinematics,
-            paper_at: Box::new(move |s| (Pose2::new(tangent.x * s, tangent.y * s, theta0 + tangent.z * s), tangent)),
+            paper_at: Box::new(move |s| {
+                (
+                    Pose2::new(tangent.x * s, tangent.y * s, theta0 + tangent.z * s),
+                    tangent,
+                )
+            }),
         }
     }
 
@@ -108,7 +120,12 @@ where
 }
 
 /// `Df(z)·v` by a central difference along v with a step of length h.
-fn directional<F: Fn(&Vector4<f64>) -> Vector4<f64>>(f: &F, z: &Vector4<f64>, v: &Vector4<f64>, h: f64) -> Vector4<f64> {
+fn directional<F: Fn(&Vector4<f64>) -> Vector4<f64>>(
+    f: &F,
+    z: &Vector4<f64>,
+    v: &Vector4<f64>,
+    h: f64,
+) -> Vector4<f64> {
     let n = v.norm();
     if n == 0.0 {
         return Vector4::zeros();
@@ -127,16 +144,34 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn kin() -> Kinematics {
-        Kinematics::new(RobotGeometry { a: 0.03, b: 0.03, c: 0.012, ..RobotGeometry::default() })
+        Kinematics::new(RobotGeometry {
+            a: 0.03,
+            b: 0.03,
+            c: 0.012,
+            ..RobotGeometry::default()
+        })
     }
 
     fn hexagon() -> Path {
-        Path::hexagon(Pose2::new(0.0, 0.0, 0.0), 0.56, 60f64.to_radians(), 0.0, Vector2::new(-0.1, 0.0), 0.01, 0.1)
-            .unwrap()
+        Path::hexagon(
+            Pose2::new(0.0, 0.0, 0.0),
+            0.56,
+            60f64.to_radians(),
+            0.0,
+            Vector2::new(-0.1, 0.0),
+            0.01,
+            0.1,
+        )
+        .unwrap()
     }
 
     fn random_shape(rng: &mut ChaCha8Rng, s: f64) -> Vector4<f64> {
-        Vector4::new(rng.random_range(-0.15..0.15), rng.random_range(-0.15..0.15), rng.random_range(-3.1..3.1), s)
+        Vector4::new(
+            rng.random_range(-0.15..0.15),
+            rng.random_range(-0.15..0.15),
+            rng.random_range(-3.1..3.1),
+            s,
+        )
     }
 
     /// A random s strictly inside a segment of the given kind, so the fields are smooth around it.
@@ -163,13 +198,20 @@ mod tests {
             // The sheet must turn (see `pure_translation_leaves_rank_3`): |θ'| ≥ 0.2 keeps the draws away
             // from the rank-3 set of pure translations.
             let turn = rng.random_range(0.2..1.0) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-            let t = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), turn);
+            let t = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                turn,
+            );
             let sys = ShapeSystem::with_constant_tangent(&k, rng.random_range(-3.0..3.0), t);
             let s = rng.random_range(-1.0..1.0);
             let z = random_shape(&mut rng, s);
             let m = sys.bracket_matrix(&z);
             let (sv_min, noise) = sys.rank_margin(&z);
-            assert!(sv_min > 10.0 * noise, "rank < 4 at {z} with x'_P = {t}: σ_min {sv_min:e}, noise {noise:e}");
+            assert!(
+                sv_min > 10.0 * noise,
+                "rank < 4 at {z} with x'_P = {t}: σ_min {sv_min:e}, noise {noise:e}"
+            );
             let det = m.determinant().abs();
             min_det = min_det.min(det);
             max_det = max_det.max(det);
@@ -187,7 +229,10 @@ mod tests {
             let s = interior_s(&p, &mut rng, true);
             let z = random_shape(&mut rng, s);
             let (sv_min, noise) = sys.rank_margin(&z);
-            assert!(sv_min > 10.0 * noise, "rank < 4 at {z}: σ_min {sv_min:e}, noise {noise:e}");
+            assert!(
+                sv_min > 10.0 * noise,
+                "rank < 4 at {z}: σ_min {sv_min:e}, noise {noise:e}"
+            );
         }
     }
 
@@ -206,7 +251,10 @@ mod tests {
             let (sv_min, noise) = sys.rank_margin(&z);
             let sv = singular_values(&sys.bracket_matrix(&z));
             assert!(sv[2] > 1e-6 * sv[0], "rank < 3 at {z}: {sv}");
-            assert!(sv_min < 10.0 * noise + 1e-12, "rank 4 on a translation at {z}: σ_min {sv_min:e}, noise {noise:e}");
+            assert!(
+                sv_min < 10.0 * noise + 1e-12,
+                "rank 4 on a translation at {z}: σ_min {sv_min:e}, noise {noise:e}"
+            );
         }
     }
 
@@ -232,9 +280,16 @@ mod tests {
         for _ in 0..500 {
             let s = rng.random_range(0.0..1.0);
             let z = random_shape(&mut rng, s);
-            let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            let v = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
             let v = v / v.norm();
-            assert!(sys.drift_residual(&z, &v) > 1e-6, "a unit ẋ_P was cancelled at {z}");
+            assert!(
+                sys.drift_residual(&z, &v) > 1e-6,
+                "a unit ẋ_P was cancelled at {z}"
+            );
         }
     }
 

@@ -18,9 +18,17 @@ use super::geometry::{rot, Pose2};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PathSegment {
     /// Straight move at constant heading `theta` (rad) from `from` to `to` (m).
-    Line { from: Vector2<f64>, to: Vector2<f64>, theta: f64 },
+    Line {
+        from: Vector2<f64>,
+        to: Vector2<f64>,
+        theta: f64,
+    },
     /// In-place rotation about `at` (m) from heading `from` to `to` (rad).
-    Turn { at: Vector2<f64>, from: f64, to: f64 },
+    Turn {
+        at: Vector2<f64>,
+        from: f64,
+        to: f64,
+    },
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -60,7 +68,10 @@ impl Path {
             return Err(PathError::TooFewWaypoints(waypoints.len()));
         }
         if !(linear_speed > 0.0 && angular_speed > 0.0) {
-            return Err(PathError::Speeds { linear: linear_speed, angular: angular_speed });
+            return Err(PathError::Speeds {
+                linear: linear_speed,
+                angular: angular_speed,
+            });
         }
         let mut segments = Vec::new();
         let mut durations = Vec::new();
@@ -73,14 +84,25 @@ impl Path {
             let d = (b.position() - a.position()).norm();
             let dt = b.theta - a.theta;
             if d == 0.0 && dt == 0.0 {
-                return Err(PathError::Degenerate { index: i, next: i + 1 });
+                return Err(PathError::Degenerate {
+                    index: i,
+                    next: i + 1,
+                });
             }
             if d > 0.0 {
-                segments.push(PathSegment::Line { from: a.position(), to: b.position(), theta: a.theta });
+                segments.push(PathSegment::Line {
+                    from: a.position(),
+                    to: b.position(),
+                    theta: a.theta,
+                });
                 durations.push(d / linear_speed);
             }
             if dt != 0.0 {
-                segments.push(PathSegment::Turn { at: b.position(), from: a.theta, to: b.theta });
+                segments.push(PathSegment::Turn {
+                    at: b.position(),
+                    from: a.theta,
+                    to: b.theta,
+                });
                 durations.push(dt.abs() / angular_speed);
             }
         }
@@ -92,7 +114,12 @@ impl Path {
             acc += d;
         }
         s_breaks.push(1.0);
-        Ok(Self { segments, s_breaks, duration, reference_point })
+        Ok(Self {
+            segments,
+            s_breaks,
+            duration,
+            reference_point,
+        })
     }
 
     /// The hexagon of §6: six straight sides, the sheet turned by `turn` (rad) at each vertex, the
@@ -168,9 +195,10 @@ impl Path {
                 let d = (to - from) / ds;
                 (Pose2::new(p.x, p.y, theta), Vector3::new(d.x, d.y, 0.0))
             }
-            PathSegment::Turn { at, from, to } => {
-                (Pose2::new(at.x, at.y, from + (to - from) * f), Vector3::new(0.0, 0.0, (to - from) / ds))
-            }
+            PathSegment::Turn { at, from, to } => (
+                Pose2::new(at.x, at.y, from + (to - from) * f),
+                Vector3::new(0.0, 0.0, (to - from) / ds),
+            ),
         }
     }
 
@@ -214,7 +242,16 @@ mod tests {
     use super::*;
 
     fn hexagon(r: Vector2<f64>) -> Path {
-        Path::hexagon(Pose2::new(0.1, 0.2, 0.3), 0.56, 60f64.to_radians(), 0.0, r, 0.01, 0.1).unwrap()
+        Path::hexagon(
+            Pose2::new(0.1, 0.2, 0.3),
+            0.56,
+            60f64.to_radians(),
+            0.0,
+            r,
+            0.01,
+            0.1,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -245,7 +282,10 @@ mod tests {
             let (a, b) = (p.paper_pose(s - h), p.paper_pose(s + h));
             let fd = Vector3::new(b.x - a.x, b.y - a.y, b.theta - a.theta) / (2.0 * h);
             // Central difference on a path that is at most quadratic in s over h: error ~ 1e-8 relative.
-            assert!((fd - d).norm() < 1e-6 * (1.0 + d.norm()), "s={s}: {fd} vs {d}");
+            assert!(
+                (fd - d).norm() < 1e-6 * (1.0 + d.norm()),
+                "s={s}: {fd} vs {d}"
+            );
         }
     }
 
@@ -253,7 +293,11 @@ mod tests {
     fn turning_keeps_the_reference_point_still() {
         let r = Vector2::new(-0.108, 0.0);
         let p = hexagon(r);
-        let i = p.segments().iter().position(|s| matches!(s, PathSegment::Turn { .. })).unwrap();
+        let i = p
+            .segments()
+            .iter()
+            .position(|s| matches!(s, PathSegment::Turn { .. }))
+            .unwrap();
         let (s0, s1) = (p.s_breaks()[i], p.s_breaks()[i + 1]);
         let a = p.paper_pose(s0 + 0.1 * (s1 - s0)).transform_point(r);
         let b = p.paper_pose(s0 + 0.9 * (s1 - s0)).transform_point(r);
@@ -263,10 +307,19 @@ mod tests {
     #[test]
     fn bad_waypoints_are_rejected() {
         let r = Vector2::zeros();
-        assert_eq!(Path::from_waypoints(&[Pose2::default()], r, 1.0, 1.0), Err(PathError::TooFewWaypoints(1)));
+        assert_eq!(
+            Path::from_waypoints(&[Pose2::default()], r, 1.0, 1.0),
+            Err(PathError::TooFewWaypoints(1))
+        );
         let w = [Pose2::default(), Pose2::default()];
-        assert_eq!(Path::from_waypoints(&w, r, 1.0, 1.0), Err(PathError::Degenerate { index: 0, next: 1 }));
+        assert_eq!(
+            Path::from_waypoints(&w, r, 1.0, 1.0),
+            Err(PathError::Degenerate { index: 0, next: 1 })
+        );
         let w = [Pose2::default(), Pose2::new(1.0, 0.0, 0.0)];
-        assert!(matches!(Path::from_waypoints(&w, r, 0.0, 1.0), Err(PathError::Speeds { .. })));
+        assert!(matches!(
+            Path::from_waypoints(&w, r, 0.0, 1.0),
+            Err(PathError::Speeds { .. })
+        ));
     }
 }

@@ -133,7 +133,10 @@ impl Region {
     /// Half extents of a wheel footprint (the paper-frame box of the rotated contact patch).
     pub fn footprint_half_extents(&self, theta_r: f64) -> Vector2<f64> {
         let (s, c) = theta_r.sin_cos();
-        let (l, w) = (self.geometry.patch_half_length, self.geometry.patch_half_width);
+        let (l, w) = (
+            self.geometry.patch_half_length,
+            self.geometry.patch_half_width,
+        );
         Vector2::new(l * c.abs() + w * s.abs(), l * s.abs() + w * c.abs())
     }
 
@@ -145,7 +148,10 @@ impl Region {
         let rects = std::array::from_fn(|i| {
             let q = r * self.geometry.wheel_position(i);
             let half = if i < 2 { h - e } else { h + e };
-            Rect { lo: -half - q, hi: half - q }
+            Rect {
+                lo: -half - q,
+                hi: half - q,
+            }
         });
         WheelRects { rects }
     }
@@ -153,7 +159,10 @@ impl Region {
     /// Hand1 ∩ Hand2: where both hands are on the sheet.
     pub fn hands_rect(&self, theta_r: f64) -> Rect {
         let w = self.wheel_rects(theta_r);
-        Rect { lo: w.rects[0].lo.sup(&w.rects[1].lo), hi: w.rects[0].hi.inf(&w.rects[1].hi) }
+        Rect {
+            lo: w.rects[0].lo.sup(&w.rects[1].lo),
+            hi: w.rects[0].hi.inf(&w.rects[1].hi),
+        }
     }
 
     /// Whether the shape `x_R` is in H (boundary included).
@@ -184,12 +193,16 @@ impl Region {
 
     /// The smallest clearance over the four wheels (m); ≥ 0 exactly when the shape is in H.
     pub fn min_clearance(&self, shape: &Pose2) -> f64 {
-        self.clearances(shape).into_iter().fold(f64::INFINITY, f64::min)
+        self.clearances(shape)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The segment LL' through the current robot centre, or `None` when the centre is not in H.
     pub fn segment(&self, shape: &Pose2) -> Option<Segment> {
-        self.line_pieces(shape).into_iter().find(|p| p.t_max_end <= 0.0 && p.t_min_end >= 0.0)
+        self.line_pieces(shape)
+            .into_iter()
+            .find(|p| p.t_max_end <= 0.0 && p.t_min_end >= 0.0)
     }
 
     /// Every piece of the line through the robot centre along `u` that lies in H, in order of `t`.
@@ -198,26 +211,52 @@ impl Region {
         let w = self.wheel_rects(shape.theta);
         let p = shape.position();
         let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
-        let (mut lo, mut hi) = ((f64::NEG_INFINITY, None::<Bound>), (f64::INFINITY, None::<Bound>));
+        let (mut lo, mut hi) = (
+            (f64::NEG_INFINITY, None::<Bound>),
+            (f64::INFINITY, None::<Bound>),
+        );
         for wheel in 0..2 {
-            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else { return Vec::new() };
+            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else {
+                return Vec::new();
+            };
             // A hand leaves its rectangle through the side that stands for the sheet edge it reaches.
             if enter.0 > lo.0 {
-                lo = (enter.0, Some(Bound { wheel, edge: enter.1 }));
+                lo = (
+                    enter.0,
+                    Some(Bound {
+                        wheel,
+                        edge: enter.1,
+                    }),
+                );
             }
             if exit.0 < hi.0 {
-                hi = (exit.0, Some(Bound { wheel, edge: exit.1 }));
+                hi = (
+                    exit.0,
+                    Some(Bound {
+                        wheel,
+                        edge: exit.1,
+                    }),
+                );
             }
         }
-        let (Some(lo_b), Some(hi_b)) = (lo.1, hi.1) else { return Vec::new() };
+        let (Some(lo_b), Some(hi_b)) = (lo.1, hi.1) else {
+            return Vec::new();
+        };
         if lo.0 > hi.0 {
             return Vec::new();
         }
         // Cut the hands' interval by each foot's open interval; a foot enters its rectangle where it
         // first touches the sheet from outside and leaves it where it clears the sheet again.
-        let mut pieces = vec![Segment { t_max_end: lo.0, t_min_end: hi.0, bound_at_max: lo_b, bound_at_min: hi_b }];
+        let mut pieces = vec![Segment {
+            t_max_end: lo.0,
+            t_min_end: hi.0,
+            bound_at_max: lo_b,
+            bound_at_min: hi_b,
+        }];
         for wheel in 2..4 {
-            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else { continue };
+            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else {
+                continue;
+            };
             if exit.0 <= enter.0 {
                 continue;
             }
@@ -228,10 +267,24 @@ impl Region {
                     continue;
                 }
                 if enter.0 > pc.t_max_end {
-                    next.push(Segment { t_min_end: enter.0, bound_at_min: Bound { wheel, edge: enter.1 }, ..pc });
+                    next.push(Segment {
+                        t_min_end: enter.0,
+                        bound_at_min: Bound {
+                            wheel,
+                            edge: enter.1,
+                        },
+                        ..pc
+                    });
                 }
                 if exit.0 < pc.t_min_end {
-                    next.push(Segment { t_max_end: exit.0, bound_at_max: Bound { wheel, edge: exit.1 }, ..pc });
+                    next.push(Segment {
+                        t_max_end: exit.0,
+                        bound_at_max: Bound {
+                            wheel,
+                            edge: exit.1,
+                        },
+                        ..pc
+                    });
                 }
             }
             pieces = next;
@@ -253,13 +306,16 @@ impl Region {
     pub fn classify(&self, shape: &Pose2, seg: &Segment, corner_tolerance: f64) -> SwitchKind {
         let e = self.footprint_half_extents(shape.theta);
         let h = self.sheet.half_extents();
-        let at_corner = [seg.bound_at_max.wheel, seg.bound_at_min.wheel].into_iter().any(|i| {
-            if i >= 2 {
-                return false;
-            }
-            let p = shape.transform_point(self.geometry.wheel_position(i));
-            h.x - e.x - p.x.abs() <= corner_tolerance && h.y - e.y - p.y.abs() <= corner_tolerance
-        });
+        let at_corner = [seg.bound_at_max.wheel, seg.bound_at_min.wheel]
+            .into_iter()
+            .any(|i| {
+                if i >= 2 {
+                    return false;
+                }
+                let p = shape.transform_point(self.geometry.wheel_position(i));
+                h.x - e.x - p.x.abs() <= corner_tolerance
+                    && h.y - e.y - p.y.abs() <= corner_tolerance
+            });
         if at_corner {
             SwitchKind::P
         } else {
@@ -298,7 +354,10 @@ impl Region {
             for yw in ys.windows(2) {
                 let mid = Vector2::new(0.5 * (xw[0] + xw[1]), 0.5 * (yw[0] + yw[1]));
                 if !w.rects[2].contains_open(&mid) && !w.rects[3].contains_open(&mid) {
-                    out.push(Rect { lo: Vector2::new(xw[0], yw[0]), hi: Vector2::new(xw[1], yw[1]) });
+                    out.push(Rect {
+                        lo: Vector2::new(xw[0], yw[0]),
+                        hi: Vector2::new(xw[1], yw[1]),
+                    });
                 }
             }
         }
@@ -315,7 +374,11 @@ impl Region {
 /// Slab test of the line `p + t·u` against a rectangle: `((t_enter, edge), (t_exit, edge))`, where the
 /// edges are the rectangle sides crossed, or `None` when the line misses it. Entering through the low
 /// side of an axis is reported as side −1.
-fn slab(r: &Rect, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<((f64, SheetEdge), (f64, SheetEdge))> {
+fn slab(
+    r: &Rect,
+    p: &Vector2<f64>,
+    u: &Vector2<f64>,
+) -> Option<((f64, SheetEdge), (f64, SheetEdge))> {
     let mut enter = (f64::NEG_INFINITY, SheetEdge { axis: 0, side: -1 });
     let mut exit = (f64::INFINITY, SheetEdge { axis: 0, side: 1 });
     for axis in 0..2 {
@@ -327,12 +390,28 @@ fn slab(r: &Rect, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<((f64, SheetEdge
             continue;
         }
         let (t_lo, t_hi) = ((lo - pk) / uk, (hi - pk) / uk);
-        let (t_in, side_in, t_out, side_out) = if t_lo < t_hi { (t_lo, -1, t_hi, 1) } else { (t_hi, 1, t_lo, -1) };
+        let (t_in, side_in, t_out, side_out) = if t_lo < t_hi {
+            (t_lo, -1, t_hi, 1)
+        } else {
+            (t_hi, 1, t_lo, -1)
+        };
         if t_in > enter.0 {
-            enter = (t_in, SheetEdge { axis, side: side_in });
+            enter = (
+                t_in,
+                SheetEdge {
+                    axis,
+                    side: side_in,
+                },
+            );
         }
         if t_out < exit.0 {
-            exit = (t_out, SheetEdge { axis, side: side_out });
+            exit = (
+                t_out,
+                SheetEdge {
+                    axis,
+                    side: side_out,
+                },
+            );
         }
     }
     (enter.0 <= exit.0).then_some((enter, exit))
@@ -340,14 +419,20 @@ fn slab(r: &Rect, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<((f64, SheetEdge
 
 /// Traces the outline of a union of axis-aligned cells that tile a grid.
 fn trace_boundary(cells: &[Rect]) -> Vec<Vec<Vector2<f64>>> {
-    use std::collections::HashMap;
+    use std::collections::BTreeMap;
     // Directed edges, counter-clockwise around each cell; an edge shared by two cells appears once in
     // each direction and cancels. Keys are exact bit patterns: cells share corner values exactly.
     type P = (u64, u64);
+    type Edge = (P, Vector2<f64>, Vector2<f64>);
     let key = |v: Vector2<f64>| (v.x.to_bits(), v.y.to_bits());
-    let mut edges: HashMap<(P, P), (Vector2<f64>, Vector2<f64>)> = HashMap::new();
+    let mut edges: BTreeMap<(P, P), (Vector2<f64>, Vector2<f64>)> = BTreeMap::new();
     for c in cells {
-        let corners = [c.lo, Vector2::new(c.hi.x, c.lo.y), c.hi, Vector2::new(c.lo.x, c.hi.y)];
+        let corners = [
+            c.lo,
+            Vector2::new(c.hi.x, c.lo.y),
+            c.hi,
+            Vector2::new(c.lo.x, c.hi.y),
+        ];
         for k in 0..4 {
             let (a, b) = (corners[k], corners[(k + 1) % 4]);
             if edges.remove(&(key(b), key(a))).is_none() {
@@ -355,15 +440,14 @@ fn trace_boundary(cells: &[Rect]) -> Vec<Vec<Vector2<f64>>> {
             }
         }
     }
-    let mut next: HashMap<P, Vec<(P, Vector2<f64>, Vector2<f64>)>> = HashMap::new();
+    let mut next: BTreeMap<P, Vec<Edge>> = BTreeMap::new();
     let mut ordered: Vec<_> = edges.into_iter().collect();
-    ordered.sort_by(|x, y| x.0.cmp(&y.0));
+    ordered.sort_by_key(|e| e.0);
     for ((ka, kb), (a, b)) in ordered {
         next.entry(ka).or_default().push((kb, a, b));
     }
     let mut rings = Vec::new();
-    loop {
-        let Some(start) = next.iter().find(|(_, v)| !v.is_empty()).map(|(k, _)| *k) else { break };
+    while let Some(start) = next.iter().find(|(_, v)| !v.is_empty()).map(|(k, _)| *k) {
         let mut ring = Vec::new();
         let mut at = start;
         while let Some((kb, a, _b)) = next.get_mut(&at).and_then(|v| v.pop()) {
@@ -376,8 +460,20 @@ fn trace_boundary(cells: &[Rect]) -> Vec<Vec<Vector2<f64>>> {
         rings.push(simplify_ring(ring));
     }
     rings.sort_by(|a, b| {
-        let ka = a.iter().map(|v| (v.x, v.y)).fold((f64::INFINITY, f64::INFINITY), |m, v| if v < m { v } else { m });
-        let kb = b.iter().map(|v| (v.x, v.y)).fold((f64::INFINITY, f64::INFINITY), |m, v| if v < m { v } else { m });
+        let ka = a
+            .iter()
+            .map(|v| (v.x, v.y))
+            .fold(
+                (f64::INFINITY, f64::INFINITY),
+                |m, v| if v < m { v } else { m },
+            );
+        let kb = b
+            .iter()
+            .map(|v| (v.x, v.y))
+            .fold(
+                (f64::INFINITY, f64::INFINITY),
+                |m, v| if v < m { v } else { m },
+            );
         ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
     });
     rings
@@ -485,16 +581,25 @@ mod tests {
         for k in 0..72 {
             let t = k as f64 * 5f64.to_radians();
             let polys = r.polygons(t);
-            let area: f64 = r.cells(t).iter().map(|c| (c.hi.x - c.lo.x) * (c.hi.y - c.lo.y)).sum();
+            let area: f64 = r
+                .cells(t)
+                .iter()
+                .map(|c| (c.hi.x - c.lo.x) * (c.hi.y - c.lo.y))
+                .sum();
             let poly_area: f64 = polys
                 .iter()
                 .map(|ring| {
                     let n = ring.len();
-                    0.5 * (0..n).map(|i| ring[i].perp(&ring[(i + 1) % n])).sum::<f64>()
+                    0.5 * (0..n)
+                        .map(|i| ring[i].perp(&ring[(i + 1) % n]))
+                        .sum::<f64>()
                 })
                 .sum();
             // Shoelace of the traced outline equals the cell area (both are sums of the same products).
-            assert!((area - poly_area).abs() < 1e-12, "θ={t}: {area} vs {poly_area}");
+            assert!(
+                (area - poly_area).abs() < 1e-12,
+                "θ={t}: {area} vs {poly_area}"
+            );
             if polys.iter().any(|p| p.len() > 4) {
                 seen_non_convex = true;
             }
@@ -509,13 +614,21 @@ mod tests {
         let r = region();
         let seg = r.segment(&Pose2::new(-0.11, 0.01, 0.0)).unwrap();
         let minus_x = SheetEdge { axis: 0, side: -1 };
-        assert!(seg.bound_at_max.wheel < 2 && seg.bound_at_max.edge == minus_x, "{seg:?}");
-        assert!(seg.bound_at_min.wheel >= 2 && seg.bound_at_min.edge == minus_x, "{seg:?}");
+        assert!(
+            seg.bound_at_max.wheel < 2 && seg.bound_at_max.edge == minus_x,
+            "{seg:?}"
+        );
+        assert!(
+            seg.bound_at_min.wheel >= 2 && seg.bound_at_min.edge == minus_x,
+            "{seg:?}"
+        );
         // The strip between them is 2a long less a footprint half-length at each end.
         let g = r.geometry;
         assert!((seg.length() - (2.0 * g.a - 2.0 * g.patch_half_length)).abs() < 1e-12);
         // Straddling the +y edge heading −y: a hand at the +y edge backing off.
-        let seg = r.segment(&Pose2::new(0.0, 0.145, -std::f64::consts::FRAC_PI_2)).unwrap();
+        let seg = r
+            .segment(&Pose2::new(0.0, 0.145, -std::f64::consts::FRAC_PI_2))
+            .unwrap();
         assert_eq!(seg.bound_at_max.edge, SheetEdge { axis: 1, side: 1 });
     }
 
@@ -526,8 +639,14 @@ mod tests {
         let seg = Segment {
             t_max_end: -1e-4,
             t_min_end: 1e-4,
-            bound_at_max: Bound { wheel: 1, edge: SheetEdge { axis: 1, side: -1 } },
-            bound_at_min: Bound { wheel: 2, edge: SheetEdge { axis: 1, side: -1 } },
+            bound_at_max: Bound {
+                wheel: 1,
+                edge: SheetEdge { axis: 1, side: -1 },
+            },
+            bound_at_min: Bound {
+                wheel: 2,
+                edge: SheetEdge { axis: 1, side: -1 },
+            },
         };
         assert_eq!(seg.switch_kind(), SwitchKind::R);
         let _ = r;

@@ -19,17 +19,30 @@ pub struct KinematicPlant {
 
 impl KinematicPlant {
     pub fn new(kinematics: Kinematics, paper: Pose2, shape: Pose2, max_step: f64) -> Self {
-        Self { kinematics, time: 0.0, paper, shape, max_step }
+        Self {
+            kinematics,
+            time: 0.0,
+            paper,
+            shape,
+            max_step,
+        }
     }
 
-    fn deriv(&self, paper: &Pose2, shape: &Pose2, omega: &[f64; 4]) -> (Vector3<f64>, Vector3<f64>) {
+    fn deriv(
+        &self,
+        paper: &Pose2,
+        shape: &Pose2,
+        omega: &[f64; 4],
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let r = self.kinematics.rates(paper.theta, shape, omega);
         (r.paper, r.shape)
     }
 
     /// One RK4 step; ω is evaluated at each stage from `(stage time offset, paper, shape)`.
     fn rk4(&mut self, omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4], h: f64) {
-        let add = |p: &Pose2, d: &Vector3<f64>, k: f64| Pose2::new(p.x + k * d.x, p.y + k * d.y, p.theta + k * d.z);
+        let add = |p: &Pose2, d: &Vector3<f64>, k: f64| {
+            Pose2::new(p.x + k * d.x, p.y + k * d.y, p.theta + k * d.z)
+        };
         let stage = |dt: f64, p: &Pose2, s: &Pose2| self.deriv(p, s, &omega(dt, p, s));
         let (p0, s0) = (self.paper, self.shape);
         let (a1, b1) = stage(0.0, &p0, &s0);
@@ -46,7 +59,11 @@ impl KinematicPlant {
 }
 
 impl KinematicPlant {
-    fn integrate(&mut self, omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4], duration: f64) -> Result<(), PlantError> {
+    fn integrate(
+        &mut self,
+        omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4],
+        duration: f64,
+    ) -> Result<(), PlantError> {
         let t0 = self.time;
         self.integrate_from(t0, omega, duration)
     }
@@ -58,7 +75,7 @@ impl KinematicPlant {
         omega: &dyn Fn(f64, &Pose2, &Pose2) -> [f64; 4],
         duration: f64,
     ) -> Result<(), PlantError> {
-        if !(duration >= 0.0) {
+        if duration.is_nan() || duration < 0.0 {
             return Err(PlantError::BadCommand(format!("duration {duration} s")));
         }
         let n = (duration / self.max_step).ceil().max(1.0) as usize;
@@ -77,21 +94,35 @@ impl KinematicPlant {
 
 impl Plant for KinematicPlant {
     fn state(&self) -> PlantState {
-        PlantState { time: self.time, paper: self.paper, robot: self.paper.compose(&self.shape) }
+        PlantState {
+            time: self.time,
+            paper: self.paper,
+            robot: self.paper.compose(&self.shape),
+        }
     }
 
     fn advance(&mut self, omega_cmd: &[f64; 4], duration: f64) -> Result<(), PlantError> {
         if omega_cmd.iter().any(|w| !w.is_finite()) {
-            return Err(PlantError::BadCommand(format!("ω = {omega_cmd:?} for {duration} s")));
+            return Err(PlantError::BadCommand(format!(
+                "ω = {omega_cmd:?} for {duration} s"
+            )));
         }
         let w = *omega_cmd;
         self.integrate(&move |_, _, _| w, duration)
     }
 
-    fn advance_law(&mut self, law: &dyn Fn(f64, &PlantState) -> [f64; 4], duration: f64) -> Result<(), PlantError> {
+    fn advance_law(
+        &mut self,
+        law: &dyn Fn(f64, &PlantState) -> [f64; 4],
+        duration: f64,
+    ) -> Result<(), PlantError> {
         let t0 = self.time;
         let f = |dt: f64, paper: &Pose2, shape: &Pose2| {
-            let st = PlantState { time: t0 + dt, paper: *paper, robot: paper.compose(shape) };
+            let st = PlantState {
+                time: t0 + dt,
+                paper: *paper,
+                robot: paper.compose(shape),
+            };
             law(st.time - t0, &st)
         };
         self.integrate_from(t0, &f, duration)
@@ -106,7 +137,12 @@ mod tests {
     #[test]
     fn equal_wheels_drive_straight_over_a_still_sheet() {
         let k = Kinematics::new(RobotGeometry::default());
-        let mut p = KinematicPlant::new(k, Pose2::new(0.1, 0.0, 0.3), Pose2::new(-0.1, 0.0, 0.2), 0.01);
+        let mut p = KinematicPlant::new(
+            k,
+            Pose2::new(0.1, 0.0, 0.3),
+            Pose2::new(-0.1, 0.0, 0.2),
+            0.01,
+        );
         p.advance(&[1.0; 4], 2.0).unwrap();
         let s = p.state();
         assert!((s.paper.x - 0.1).abs() < 1e-15 && s.paper.y.abs() < 1e-15);
@@ -121,7 +157,8 @@ mod tests {
         let k = Kinematics::new(RobotGeometry::default());
         let omega = [2.0, -1.0, 0.5, 3.0];
         let run = |h: f64| {
-            let mut p = KinematicPlant::new(k, Pose2::new(0.0, 0.0, 0.0), Pose2::new(-0.1, 0.02, 0.1), h);
+            let mut p =
+                KinematicPlant::new(k, Pose2::new(0.0, 0.0, 0.0), Pose2::new(-0.1, 0.02, 0.1), h);
             p.advance(&omega, 4.0).unwrap();
             p.state()
         };

@@ -87,7 +87,11 @@ pub trait Plant {
     /// Advances `duration` seconds with wheel speeds given by `law(elapsed, state)`. A plant that models
     /// a real robot samples the law once and holds it (the default); the ideal simulator evaluates it
     /// continuously.
-    fn advance_law(&mut self, law: &dyn Fn(f64, &PlantState) -> [f64; 4], duration: f64) -> Result<(), PlantError> {
+    fn advance_law(
+        &mut self,
+        law: &dyn Fn(f64, &PlantState) -> [f64; 4],
+        duration: f64,
+    ) -> Result<(), PlantError> {
         let omega = law(0.0, &self.state());
         self.advance(&omega, duration)
     }

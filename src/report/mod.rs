@@ -15,18 +15,22 @@ pub use trajectory::TrajectoryRow;
 /// Writes `bytes` to `path` so that a reader never sees a half-written file.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating directory '{}'", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating directory '{}'", dir.display()))?;
     }
     let tmp = path.with_extension(format!(
         "{}.partial",
         path.extension().and_then(|e| e.to_str()).unwrap_or("out")
     ));
     {
-        let mut f = std::fs::File::create(&tmp).with_context(|| format!("creating '{}'", tmp.display()))?;
-        f.write_all(bytes).with_context(|| format!("writing '{}'", tmp.display()))?;
+        let mut f =
+            std::fs::File::create(&tmp).with_context(|| format!("creating '{}'", tmp.display()))?;
+        f.write_all(bytes)
+            .with_context(|| format!("writing '{}'", tmp.display()))?;
         f.sync_all().ok();
     }
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming '{}' to '{}'", tmp.display(), path.display()))
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming '{}' to '{}'", tmp.display(), path.display()))
 }
 
 /// Serialises rows as CSV with a header, columns in the struct's field order.
@@ -35,5 +39,6 @@ pub fn csv_bytes<R: serde::Serialize>(rows: &[R]) -> anyhow::Result<Vec<u8>> {
     for r in rows {
         w.serialize(r)?;
     }
-    Ok(w.into_inner().map_err(|e| anyhow::anyhow!("flushing CSV: {e}"))?)
+    w.into_inner()
+        .map_err(|e| anyhow::anyhow!("flushing CSV: {e}"))
 }

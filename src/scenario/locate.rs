@@ -26,7 +26,9 @@ pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
         let last = i + 1 == parts.len();
         if last {
             let span = match (index, value.get_ref()) {
-                (Some(k), DeValue::Array(a)) => a.get(k).map(|v| v.span()).unwrap_or_else(|| key.span()),
+                (Some(k), DeValue::Array(a)) => {
+                    a.get(k).map(|v| v.span()).unwrap_or_else(|| key.span())
+                }
                 _ => key.span(),
             };
             return Some(line_col(text, span.start));

@@ -117,7 +117,11 @@ impl Default for StartSpec {
     fn default() -> Self {
         // Found by `mobipulator search-start scenarios/hexagon.toml` (README): the robot straddles the
         // −x edge, heading along the sheet, centred on L_mid.
-        Self { x_r: -0.10795, y_r: -0.055, theta_r_deg: -5.0 }
+        Self {
+            x_r: -0.10795,
+            y_r: -0.055,
+            theta_r_deg: -5.0,
+        }
     }
 }
 
@@ -134,7 +138,10 @@ pub struct SimulationSpec {
 
 impl Default for SimulationSpec {
     fn default() -> Self {
-        Self { kinematic_step_s: 0.005, max_duration_s: 0.0 }
+        Self {
+            kinematic_step_s: 0.005,
+            max_duration_s: 0.0,
+        }
     }
 }
 
@@ -168,15 +175,27 @@ pub enum ScenarioError {
     #[error("cannot read scenario '{file}': {message}")]
     Io { file: String, message: String },
     #[error("{file}:{line}:{column}: {message}")]
-    Parse { file: String, line: usize, column: usize, message: String },
-    #[error("{file}:{}: key '{key}' = {value}: {message}", location_text(*.line, *.column))]
-    Invalid { file: String, key: String, line: Option<usize>, column: Option<usize>, value: String, message: String },
+    Parse {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{file}:{}: key '{key}' = {value}: {message}", location_text(*.location))]
+    Invalid {
+        file: String,
+        key: String,
+        /// Line and column of the key, when the file sets it (else the default was bad).
+        location: Option<(usize, usize)>,
+        value: String,
+        message: String,
+    },
 }
 
-fn location_text(line: Option<usize>, column: Option<usize>) -> String {
-    match (line, column) {
-        (Some(l), Some(c)) => format!("{l}:{c}"),
-        _ => "(default)".to_string(),
+fn location_text(location: Option<(usize, usize)>) -> String {
+    match location {
+        Some((l, c)) => format!("{l}:{c}"),
+        None => "(default)".to_string(),
     }
 }
 
@@ -193,9 +212,15 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &FsPath) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario").to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario")
+            .to_string();
         let mut sc = Self::from_toml(&text, &file, &stem)?;
         sc.source = Some(path.to_path_buf());
         Ok(sc)
@@ -203,45 +228,71 @@ impl Scenario {
 
     /// The built-in default scenario (the §6 hexagon).
     pub fn builtin_default() -> Self {
-        Self::from_toml("", "<built-in>", "hexagon").expect("the built-in defaults are valid (tested)")
+        Self::from_toml("", "<built-in>", "hexagon")
+            .expect("the built-in defaults are valid (tested)")
     }
 
     /// Parses and validates TOML text; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
         let parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map(|s| locate::line_col(text, s.start)).unwrap_or((1, 1));
-            ScenarioError::Parse { file: file.to_string(), line, column, message: e.message().trim().to_string() }
+            let (line, column) = e
+                .span()
+                .map(|s| locate::line_col(text, s.start))
+                .unwrap_or((1, 1));
+            ScenarioError::Parse {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
         })?;
         Self::validate(parsed, text, file, default_name)
     }
 
-    fn validate(f: ScenarioFile, text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
-        let invalid = |key: &str, value: String, message: String| {
-            let (line, column) = match locate::key_position(text, key) {
-                Some((l, c)) => (Some(l), Some(c)),
-                None => (None, None),
-            };
-            ScenarioError::Invalid { file: file.to_string(), key: key.to_string(), line, column, value, message }
+    fn validate(
+        f: ScenarioFile,
+        text: &str,
+        file: &str,
+        default_name: &str,
+    ) -> Result<Self, ScenarioError> {
+        let invalid = |key: &str, value: String, message: String| ScenarioError::Invalid {
+            file: file.to_string(),
+            key: key.to_string(),
+            location: locate::key_position(text, key),
+            value,
+            message,
         };
         let positive = |key: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(invalid(key, format!("{v}"), "must be a positive number".into()))
+                Err(invalid(
+                    key,
+                    format!("{v}"),
+                    "must be a positive number".into(),
+                ))
             }
         };
         let non_negative = |key: &str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(invalid(key, format!("{v}"), "must be zero or positive".into()))
+                Err(invalid(
+                    key,
+                    format!("{v}"),
+                    "must be zero or positive".into(),
+                ))
             }
         };
         let finite = |key: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(invalid(key, format!("{v}"), "must be a finite number".into()))
+                Err(invalid(
+                    key,
+                    format!("{v}"),
+                    "must be a finite number".into(),
+                ))
             }
         };
         let r = &f.robot;
@@ -271,7 +322,11 @@ impl Scenario {
             non_negative(&format!("controller.feedback_gain[{k}]"), *v)?;
         }
         if c.max_repetitions == 0 {
-            return Err(invalid("controller.max_repetitions", "0".into(), "must be at least 1".into()));
+            return Err(invalid(
+                "controller.max_repetitions",
+                "0".into(),
+                "must be at least 1".into(),
+            ));
         }
         positive("simulation.kinematic_step_s", f.simulation.kinematic_step_s)?;
         non_negative("simulation.max_duration_s", f.simulation.max_duration_s)?;
@@ -303,8 +358,16 @@ impl Scenario {
         }
         if !region.contains(&start) {
             let cl = region.clearances(&start);
-            let (wheel, worst) = cl.iter().enumerate().fold((0, f64::INFINITY), |m, (i, &v)| if v < m.1 { (i, v) } else { m });
-            let what = if wheel < 2 { "off the sheet" } else { "on the sheet" };
+            let (wheel, worst) =
+                cl.iter().enumerate().fold(
+                    (0, f64::INFINITY),
+                    |m, (i, &v)| if v < m.1 { (i, v) } else { m },
+                );
+            let what = if wheel < 2 {
+                "off the sheet"
+            } else {
+                "on the sheet"
+            };
             return Err(invalid(
                 "start.x_r",
                 format!("[{}, {}, {}°]", f.start.x_r, f.start.y_r, f.start.theta_r_deg),
@@ -333,16 +396,35 @@ impl Scenario {
                 )
             }
             PathKind::Waypoints => {
-                let w: Vec<Pose2> = p.waypoints.iter().map(|w| Pose2::new(w[0], w[1], w[2].to_radians())).collect();
-                Path::from_waypoints(&w, reference, p.linear_speed_m_s, p.angular_speed_deg_s.to_radians())
+                let w: Vec<Pose2> = p
+                    .waypoints
+                    .iter()
+                    .map(|w| Pose2::new(w[0], w[1], w[2].to_radians()))
+                    .collect();
+                Path::from_waypoints(
+                    &w,
+                    reference,
+                    p.linear_speed_m_s,
+                    p.angular_speed_deg_s.to_radians(),
+                )
             }
         }
         .map_err(|e| {
-            let key = if p.kind == PathKind::Hexagon { "path.width_m" } else { "path.waypoints" };
+            let key = if p.kind == PathKind::Hexagon {
+                "path.width_m"
+            } else {
+                "path.waypoints"
+            };
             invalid(key, format!("{:?}", p.waypoints), e.to_string())
         })?;
         let name = f.name.clone().unwrap_or_else(|| default_name.to_string());
-        Ok(Scenario { name, source: None, file: f, path, start_shape: start })
+        Ok(Scenario {
+            name,
+            source: None,
+            file: f,
+            path,
+            start_shape: start,
+        })
     }
 
     /// Validates a scenario again after its `file` was edited in code.
@@ -362,7 +444,12 @@ impl Scenario {
     }
 
     pub fn controller(&self) -> Controller {
-        Controller::new(self.kinematics(), self.region(), self.path.clone(), self.file.controller)
+        Controller::new(
+            self.kinematics(),
+            self.region(),
+            self.path.clone(),
+            self.file.controller,
+        )
     }
 
     /// The sheet's start pose: on its path at s = 0.
@@ -371,7 +458,12 @@ impl Scenario {
     }
 
     pub fn kinematic_plant(&self) -> KinematicPlant {
-        KinematicPlant::new(self.kinematics(), self.start_paper(), self.start_shape, self.file.simulation.kinematic_step_s)
+        KinematicPlant::new(
+            self.kinematics(),
+            self.start_paper(),
+            self.start_shape,
+            self.file.simulation.kinematic_step_s,
+        )
     }
 
     /// The time budget of one run (s).
@@ -419,7 +511,10 @@ mod tests {
         assert_eq!(e.key(), Some("start.x_r"));
         let msg = e.to_string();
         assert!(msg.contains("x.toml:2:1"), "{msg}");
-        assert!(msg.contains("outside H") && msg.contains("wheel 3"), "{msg}");
+        assert!(
+            msg.contains("outside H") && msg.contains("wheel 3"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -428,7 +523,10 @@ mod tests {
         let text = "[robot]\na = 0.002\npatch_half_length = 0.003\n";
         let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
         assert_eq!(e.key(), Some("robot.a"));
-        assert!(e.to_string().contains("x.toml:2:1") && e.to_string().contains("0.002"), "{e}");
+        assert!(
+            e.to_string().contains("x.toml:2:1") && e.to_string().contains("0.002"),
+            "{e}"
+        );
         // A robot wider than the sheet.
         let text = "[robot]\nb = 0.2\n";
         let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
@@ -437,7 +535,11 @@ mod tests {
 
     #[test]
     fn out_of_range_value_is_named() {
-        let e = Scenario::from_toml("[controller]\nalpha_gain = -3.0\n", "x.toml", "x").unwrap_err();
-        assert_eq!(e.to_string(), "x.toml:2:1: key 'controller.alpha_gain' = -3: must be a positive number");
+        let e =
+            Scenario::from_toml("[controller]\nalpha_gain = -3.0\n", "x.toml", "x").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "x.toml:2:1: key 'controller.alpha_gain' = -3: must be a positive number"
+        );
     }
 }

@@ -57,7 +57,10 @@ pub fn run(
     loop {
         let state = plant.state();
         let shape = state.shape();
-        let m = Measurement { paper: state.paper, shape };
+        let m = Measurement {
+            paper: state.paper,
+            shape,
+        };
         let cmd = controller.step(&m);
         if let Some(e) = cmd.event {
             match e {
@@ -92,7 +95,14 @@ pub fn run(
             break;
         }
         let law = |elapsed: f64, st: &PlantState| {
-            controller.wheel_speeds_during(&cmd, elapsed, &Measurement { paper: st.paper, shape: st.shape() })
+            controller.wheel_speeds_during(
+                &cmd,
+                elapsed,
+                &Measurement {
+                    paper: st.paper,
+                    shape: st.shape(),
+                },
+            )
         };
         if let Err(e) = plant.advance_law(&law, cmd.duration) {
             summary.outcome = Outcome::PlantFailed(e);
@@ -104,7 +114,12 @@ pub fn run(
     summary
 }
 
-fn row(state: &PlantState, cmd: &Command, controller: &Controller, region: &Region) -> TrajectoryRow {
+fn row(
+    state: &PlantState,
+    cmd: &Command,
+    controller: &Controller,
+    region: &Region,
+) -> TrajectoryRow {
     let shape = state.shape();
     let seg = region.segment(&shape);
     let target = controller.path().paper_pose(cmd.s);
