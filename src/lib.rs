@@ -3,6 +3,19 @@
 //! Data flows one way: `model` (kinematics, region, paths) ← `control` (policies, time scaling,
 //! switching points) ← `plant` (ideal kinematic plant) ← `sim` (the closed loop of controller and plant)
 //! ← `scenario` (TOML input) ← `report` (CSV) ← `cli`.
+//!
+//! ```
+//! use mobipulator::model::{Kinematics, Pose2, RobotGeometry};
+//! use nalgebra::Vector3;
+//!
+//! // Eq. (6): the wheel speeds that move the sheet at 1 cm/s along x while α = Σω = 2 rad/s.
+//! let k = Kinematics::new(RobotGeometry::default());
+//! let shape = Pose2::new(-0.108, 0.0, 0.0); // robot straddling the sheet's −x edge
+//! let omega = k.wheel_speeds(0.0, &shape, &Vector3::new(0.01, 0.0, 0.0), 2.0);
+//! let rates = k.rates(0.0, &shape, &omega);
+//! assert!((rates.paper - Vector3::new(0.01, 0.0, 0.0)).norm() < 1e-12);
+//! assert!((omega.iter().sum::<f64>() - 2.0).abs() < 1e-9);
+//! ```
 
 pub mod cli;
 pub mod control;
