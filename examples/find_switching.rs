@@ -19,6 +19,7 @@ fn main() {
     };
     let tries: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(300);
     let refs = ["edge_minus_x", "centre", "edge_plus_y", "edge_minus_y"];
+    let (mut met, mut completed) = (0, 0);
     for seed in 0..tries {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let reference = refs[rng.random_range(0..refs.len())];
@@ -52,6 +53,11 @@ fn main() {
             "[path]\nkind = \"waypoints\"\nreference_point = \"{reference}\"\nwaypoints = {:?}\n\n[start]\nx_r = {x_r0}\ny_r = {y_r}\ntheta_r_deg = {theta_r}\n",
             waypoints
         );
+        // EXTRA: more TOML appended to every candidate, e.g. "[controller]\nbracket_dt_s = 2.0".
+        let text = match std::env::var("EXTRA") {
+            Ok(extra) => format!("{text}\n{}\n", extra.replace("\\n", "\n")),
+            Err(_) => text,
+        };
         // Centre the start on L_mid of its line.
         let Ok(mut sc) = Scenario::from_toml(&text, "candidate", "candidate") else {
             continue;
@@ -113,6 +119,12 @@ fn main() {
                 s.outcome, s.repetitions
             );
         }
+        if !kinds.is_empty() {
+            met += 1;
+            if s.outcome == Outcome::Completed {
+                completed += 1;
+            }
+        }
         // Tracking alone must really fail: the whole path rolled out under the tracking policy pinches.
         let c = sc.file.controller;
         let policy = mobipulator::control::ShapePolicy {
@@ -153,4 +165,5 @@ fn main() {
             );
         }
     }
+    eprintln!("{completed} of {met} paths that met a switching point completed");
 }

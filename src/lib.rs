@@ -17,6 +17,7 @@
 //! assert!((omega.iter().sum::<f64>() - 2.0).abs() < 1e-9);
 //! ```
 
+pub mod batch;
 pub mod cli;
 pub mod control;
 pub mod model;

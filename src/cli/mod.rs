@@ -1,5 +1,6 @@
 //! The command line: one file per subcommand. `main.rs` only parses and prints errors.
 
+mod batch;
 pub mod search_start;
 mod simulate;
 
@@ -28,12 +29,18 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Search start poses (and sheet reference points) for which a path meets no switching point.
     SearchStart(search_start::Args),
+    /// Run a scenario as a Monte Carlo batch: trials.csv, summary.csv.
+    Batch(batch::Args),
+    /// Join shard folders of one batch into the files a single run writes.
+    Merge(batch::MergeArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(a)) => simulate::run(a),
         Some(Command::SearchStart(a)) => search_start::run(a),
+        Some(Command::Batch(a)) => batch::run(a),
+        Some(Command::Merge(a)) => batch::merge(a),
         None => simulate::run(simulate::Args::default_job()),
     }
 }

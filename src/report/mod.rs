@@ -3,6 +3,7 @@
 //!
 //! Not here: running anything.
 
+pub mod stats;
 pub mod trajectory;
 
 use std::io::Write;

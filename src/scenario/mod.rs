@@ -5,6 +5,7 @@
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
 mod locate;
+pub mod sampling;
 
 use std::path::{Path as FsPath, PathBuf};
 

@@ -1,0 +1,83 @@
+//! `mobipulator batch SCENARIO [--trials N] [--seed S] [--jobs J] [--out DIR] [--resume] [--shard K/N]`
+//! and `mobipulator merge SHARD_DIR... --out DIR`.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::batch::{load_template, merge_dirs, run_batch, trials::IdealTrial, BatchSpec, Shard};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario TOML file; numbers may be distributions, drawn per trial.
+    pub scenario: PathBuf,
+    /// Number of trials in the whole batch (a shard runs its slice of them).
+    #[arg(long, default_value_t = 20)]
+    pub trials: usize,
+    /// Batch seed; trial i's seed derives from (seed, i).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads (the output does not depend on it); defaults to the number of cores.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder for trials.csv, summary.csv and batch.toml.
+    #[arg(long, default_value = "results/batch")]
+    pub out: PathBuf,
+    /// Finish an interrupted batch in --out, keeping the trials it already ran.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only trials with index % N == K − 1.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let template = load_template(&a.scenario)?;
+    let spec = BatchSpec {
+        trials: a.trials,
+        seed: a.seed,
+        jobs: a
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        out: a.out.clone(),
+        resume: a.resume,
+        shard: a.shard,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let table = run_batch(&template, &IdealTrial, &spec)?;
+    let ok = table
+        .column("ok")
+        .map_or(0, |c| table.rows.iter().filter(|r| r[c] == "true").count());
+    println!(
+        "{}: {} trial(s) in '{}' ({} ran, {} failed to run); summary in summary.csv",
+        template.nominal.name,
+        table.rows.len(),
+        a.out.display(),
+        ok,
+        table.rows.len() - ok
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Shard output folders (each from `batch --shard K/N`).
+    #[arg(required = true)]
+    pub shards: Vec<PathBuf>,
+    /// Where to write the merged batch.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
+    let dirs: Vec<&std::path::Path> = a.shards.iter().map(|p| p.as_path()).collect();
+    let t = merge_dirs(&dirs, &a.out)?;
+    println!(
+        "merged {} shard(s): {} trials of '{}' into '{}'",
+        dirs.len(),
+        t.rows.len(),
+        t.meta.scenario,
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

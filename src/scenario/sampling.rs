@@ -1,0 +1,439 @@
+//! Per-trial parameters: any number in a scenario may be written as a distribution, drawn anew for
+//! every trial of a batch.
+//!
+//! ```toml
+//! [robot]
+//! c = { normal = [0.012, 0.0001] }                  # mean, standard deviation
+//! [controller]
+//! alpha_gain = { uniform = [200.0, 400.0] }          # low, high
+//! feedback_gain = [{ truncated_normal = [1.0, 0.3, 0.2, 2.0] }, 1.0, 1.0]  # mean, std, low, high
+//! ```
+//!
+//! A distribution stands where the number would. The nominal scenario (each distribution at its mean, or
+//! the middle of its range) is validated before any trial runs; each trial's scenario is the same text
+//! with the drawn numbers written in, validated again, so an error names the file, line and key and the
+//! value that was drawn. Not here: running trials (`batch`).
+
+use rand::Rng;
+use rand_distr::{Distribution as _, Normal};
+use serde::Serialize;
+use toml::de::{DeTable, DeValue};
+
+use super::{locate, Scenario, ScenarioError};
+
+/// A distribution of one scenario number.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Distribution {
+    Normal {
+        mean: f64,
+        std: f64,
+    },
+    Uniform {
+        low: f64,
+        high: f64,
+    },
+    /// A normal distribution restricted to [low, high] (by rejection).
+    TruncatedNormal {
+        mean: f64,
+        std: f64,
+        low: f64,
+        high: f64,
+    },
+}
+
+impl Distribution {
+    /// The value the nominal scenario uses.
+    pub fn nominal(&self) -> f64 {
+        match *self {
+            Distribution::Normal { mean, .. } => mean,
+            Distribution::Uniform { low, high } => 0.5 * (low + high),
+            Distribution::TruncatedNormal {
+                mean, low, high, ..
+            } => mean.clamp(low, high),
+        }
+    }
+
+    /// One draw. Truncated normals reject draws outside the range; the range is checked to hold at
+    /// least 1e-6 of the probability when the scenario is read, so this ends.
+    pub fn sample(&self, rng: &mut impl Rng) -> f64 {
+        match *self {
+            Distribution::Normal { mean, std } => {
+                if std == 0.0 {
+                    mean
+                } else {
+                    Normal::new(mean, std).expect("std checked > 0").sample(rng)
+                }
+            }
+            Distribution::Uniform { low, high } => {
+                if low == high {
+                    low
+                } else {
+                    rng.random_range(low..high)
+                }
+            }
+            Distribution::TruncatedNormal {
+                mean,
+                std,
+                low,
+                high,
+            } => {
+                if std == 0.0 {
+                    return mean.clamp(low, high);
+                }
+                let n = Normal::new(mean, std).expect("std checked > 0");
+                loop {
+                    let v = n.sample(rng);
+                    if (low..=high).contains(&v) {
+                        return v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One number drawn per trial: its dotted key (`robot.c`, `controller.feedback_gain[0]`), where its
+/// text stands in the file, and its distribution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Draw {
+    pub key: String,
+    span: std::ops::Range<usize>,
+    pub distribution: Distribution,
+}
+
+/// A scenario file with its distributions: the nominal scenario and the recipe for each trial's.
+#[derive(Debug, Clone)]
+pub struct Template {
+    file: String,
+    default_name: String,
+    text: String,
+    pub draws: Vec<Draw>,
+    pub nominal: Scenario,
+}
+
+impl Template {
+    /// Reads a scenario file that may hold distributions.
+    pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario")
+            .to_string();
+        let mut t = Self::parse(&text, &file, &stem)?;
+        t.nominal.source = Some(path.to_path_buf());
+        Ok(t)
+    }
+
+    /// Parses scenario text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
+        let root = DeTable::parse(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|s| locate::line_col(text, s.start))
+                .unwrap_or((1, 1));
+            ScenarioError::Parse {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let mut draws = Vec::new();
+        collect(root.get_ref(), "", text, file, &mut draws)?;
+        draws.sort_by_key(|d| d.span.start);
+        let values: Vec<f64> = draws.iter().map(|d| d.distribution.nominal()).collect();
+        let nominal = Scenario::from_toml(&substitute(text, &draws, &values), file, default_name)?;
+        Ok(Self {
+            file: file.to_string(),
+            default_name: default_name.to_string(),
+            text: text.to_string(),
+            draws,
+            nominal,
+        })
+    }
+
+    /// The scenario of one trial and the values drawn for it (in `draws` order).
+    pub fn sample(&self, rng: &mut impl Rng) -> (Result<Scenario, ScenarioError>, Vec<f64>) {
+        let values: Vec<f64> = self
+            .draws
+            .iter()
+            .map(|d| d.distribution.sample(rng))
+            .collect();
+        let sc = Scenario::from_toml(
+            &substitute(&self.text, &self.draws, &values),
+            &self.file,
+            &self.default_name,
+        )
+        .map(|mut s| {
+            s.name = self.nominal.name.clone();
+            s.source = self.nominal.source.clone();
+            s
+        });
+        (sc, values)
+    }
+}
+
+/// The text with each draw's distribution replaced by a number. Inline tables sit on one line, so
+/// line numbers of everything else are kept.
+fn substitute(text: &str, draws: &[Draw], values: &[f64]) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut at = 0;
+    for (d, v) in draws.iter().zip(values) {
+        out.push_str(&text[at..d.span.start]);
+        // `{:?}` always writes a decimal point or exponent, so TOML reads a float.
+        out.push_str(&format!("{v:?}"));
+        at = d.span.end;
+    }
+    out.push_str(&text[at..]);
+    out
+}
+
+const NAMES: [&str; 3] = ["normal", "uniform", "truncated_normal"];
+
+fn collect(
+    table: &DeTable<'_>,
+    prefix: &str,
+    text: &str,
+    file: &str,
+    out: &mut Vec<Draw>,
+) -> Result<(), ScenarioError> {
+    for (k, v) in table.iter() {
+        let key = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
+        visit(v, key, text, file, out)?;
+    }
+    Ok(())
+}
+
+fn visit(
+    v: &toml::Spanned<DeValue<'_>>,
+    key: String,
+    text: &str,
+    file: &str,
+    out: &mut Vec<Draw>,
+) -> Result<(), ScenarioError> {
+    match v.get_ref() {
+        DeValue::Table(t) => {
+            let is_dist =
+                t.len() == 1 && t.iter().all(|(k, _)| NAMES.contains(&k.get_ref().as_ref()));
+            if is_dist {
+                let distribution = parse_distribution(t, &key, v.span(), text, file)?;
+                out.push(Draw {
+                    key,
+                    span: v.span(),
+                    distribution,
+                });
+                Ok(())
+            } else {
+                collect(t, &key, text, file, out)
+            }
+        }
+        DeValue::Array(a) => {
+            for (i, item) in a.iter().enumerate() {
+                visit(item, format!("{key}[{i}]"), text, file, out)?;
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
+fn parse_distribution(
+    t: &DeTable<'_>,
+    key: &str,
+    span: std::ops::Range<usize>,
+    text: &str,
+    file: &str,
+) -> Result<Distribution, ScenarioError> {
+    let (name, args) = t.iter().next().expect("one entry");
+    let name = name.get_ref().to_string();
+    let bad = |message: String| ScenarioError::Invalid {
+        file: file.to_string(),
+        key: key.to_string(),
+        location: Some(locate::line_col(text, span.start)),
+        value: text[span.clone()].to_string(),
+        message,
+    };
+    let numbers: Vec<f64> = match args.get_ref() {
+        DeValue::Array(a) => a
+            .iter()
+            .map(|x| match x.get_ref() {
+                DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
+                DeValue::Integer(i) if i.radix() == 10 => {
+                    i.as_str().replace('_', "").parse::<f64>().ok()
+                }
+                _ => None,
+            })
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| bad(format!("`{name}` takes an array of numbers")))?,
+        _ => return Err(bad(format!("`{name}` takes an array of numbers"))),
+    };
+    let want = match name.as_str() {
+        "normal" | "uniform" => 2,
+        _ => 4,
+    };
+    if numbers.len() != want || numbers.iter().any(|x| !x.is_finite()) {
+        return Err(bad(format!(
+            "`{name}` takes {want} finite numbers, got {}",
+            numbers.len()
+        )));
+    }
+    let d = match name.as_str() {
+        "normal" => Distribution::Normal {
+            mean: numbers[0],
+            std: numbers[1],
+        },
+        "uniform" => Distribution::Uniform {
+            low: numbers[0],
+            high: numbers[1],
+        },
+        _ => Distribution::TruncatedNormal {
+            mean: numbers[0],
+            std: numbers[1],
+            low: numbers[2],
+            high: numbers[3],
+        },
+    };
+    match d {
+        Distribution::Normal { std, .. } if std < 0.0 => {
+            Err(bad("the standard deviation must not be negative".into()))
+        }
+        Distribution::Uniform { low, high } if low > high => {
+            Err(bad("low must not exceed high".into()))
+        }
+        Distribution::TruncatedNormal {
+            std,
+            low,
+            high,
+            mean,
+        } => {
+            if std < 0.0 || low > high {
+                return Err(bad("needs std ≥ 0 and low ≤ high".into()));
+            }
+            // Probability mass inside [low, high], bounded below by the mass of the part of the range
+            // nearest the mean: refuse ranges where rejection would take ~forever.
+            if std > 0.0 {
+                let z = |x: f64| (x - mean) / std;
+                let (a, b) = (z(low), z(high));
+                let far = a.abs().min(b.abs());
+                if a > 0.0 || b < 0.0 {
+                    if far > 4.5 {
+                        return Err(bad(
+                            "the range lies more than 4.5 standard deviations from the mean".into(),
+                        ));
+                    }
+                }
+                if b - a < 1e-3 {
+                    return Err(bad(
+                        "the range is too narrow for its standard deviation".into()
+                    ));
+                }
+            }
+            Ok(d)
+        }
+        _ => Ok(d),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    const TEXT: &str = "[robot]\nc = { normal = [0.012, 0.0002] }\n[controller]\nalpha_gain = { uniform = [200.0, 400] }\nfeedback_gain = [{ truncated_normal = [1.0, 0.5, 0.5, 1.5] }, 0.0, 0.0]\n";
+
+    #[test]
+    fn nominal_takes_means_and_midpoints() {
+        let t = Template::parse(TEXT, "d.toml", "d").unwrap();
+        let keys: Vec<&str> = t.draws.iter().map(|d| d.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "robot.c",
+                "controller.alpha_gain",
+                "controller.feedback_gain[0]"
+            ]
+        );
+        assert_eq!(t.nominal.file.robot.c, 0.012);
+        assert_eq!(t.nominal.file.controller.alpha_gain, 300.0);
+        assert_eq!(t.nominal.file.controller.feedback_gain[0], 1.0);
+    }
+
+    #[test]
+    fn draws_land_in_the_trial_scenario_and_respect_their_ranges() {
+        let t = Template::parse(TEXT, "d.toml", "d").unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut cs = Vec::new();
+        for _ in 0..500 {
+            let (sc, v) = t.sample(&mut rng);
+            let sc = sc.unwrap();
+            assert_eq!(sc.file.robot.c, v[0]);
+            assert_eq!(sc.file.controller.alpha_gain, v[1]);
+            assert!((200.0..400.0).contains(&v[1]));
+            assert!((0.5..=1.5).contains(&v[2]));
+            cs.push(v[0]);
+        }
+        // The sample standard deviation of 500 normal draws lies within ±15 % of σ with near certainty
+        // (its relative standard error is 1/√(2·499) ≈ 3 %).
+        let mean = cs.iter().sum::<f64>() / cs.len() as f64;
+        let sd =
+            (cs.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / (cs.len() - 1) as f64).sqrt();
+        assert!((sd / 0.0002 - 1.0).abs() < 0.15, "sd {sd}");
+        assert!((mean - 0.012).abs() < 4.0 * 0.0002 / (500f64).sqrt() * 3.0);
+    }
+
+    #[test]
+    fn same_seed_same_draws() {
+        let t = Template::parse(TEXT, "d.toml", "d").unwrap();
+        let a = t.sample(&mut ChaCha8Rng::seed_from_u64(3)).1;
+        let b = t.sample(&mut ChaCha8Rng::seed_from_u64(3)).1;
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn bad_distributions_name_line_and_key() {
+        let e = Template::parse("[robot]\n\nc = { normal = [0.012, -1.0] }\n", "d.toml", "d")
+            .unwrap_err();
+        assert!(
+            e.to_string().starts_with("d.toml:3:5: key 'robot.c'"),
+            "{e}"
+        );
+        let e = Template::parse("[robot]\nc = { uniform = [1.0] }\n", "d.toml", "d").unwrap_err();
+        assert!(e.to_string().contains("takes 2 finite numbers"), "{e}");
+        let e =
+            Template::parse("[robot]\nc = { normal = [\"a\", 1.0] }\n", "d.toml", "d").unwrap_err();
+        assert!(e.to_string().contains("array of numbers"), "{e}");
+    }
+
+    #[test]
+    fn a_drawn_value_that_breaks_the_scenario_is_reported_with_it() {
+        // A wheel radius drawn negative: the trial's scenario is refused, naming key, line and value.
+        let t = Template::parse(
+            "[robot]\nc = { uniform = [-0.01, -0.005] }\n",
+            "d.toml",
+            "d",
+        );
+        // The nominal itself is already invalid here, so the template is refused before any trial.
+        let e = t.unwrap_err();
+        assert_eq!(e.key(), Some("robot.c"));
+        assert!(
+            e.to_string().contains("d.toml:2:1") && e.to_string().contains("-0.0075"),
+            "{e}"
+        );
+        // A valid nominal whose draws are sometimes invalid: those trials fail alone.
+        let t =
+            Template::parse("[robot]\nc = { normal = [0.0001, 0.001] }\n", "d.toml", "d").unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let failures = (0..50).filter(|_| t.sample(&mut rng).0.is_err()).count();
+        assert!(failures > 0 && failures < 50, "{failures}");
+    }
+}

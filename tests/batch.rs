@@ -1,0 +1,185 @@
+//! Batches: same bytes for any thread count, shards that merge into a single run, resume after an
+//! interruption, failed trials recorded without stopping the batch.
+
+use std::path::{Path, PathBuf};
+
+use mobipulator::batch::{
+    merge_dirs, run_batch, trials::IdealTrial, BatchSpec, Cell, Shard, TrialRunner,
+};
+use mobipulator::scenario::sampling::Template;
+use mobipulator::scenario::Scenario;
+
+const SCENARIO: &str = r#"
+name = "mc"
+[path]
+kind = "waypoints"
+reference_point = "edge_plus_y"
+waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, -86.0]]
+[start]
+x_r = -0.00338
+y_r = 0.1397
+theta_r_deg = { normal = [-82.0, 4.0] }
+[controller]
+alpha_gain = { uniform = [200.0, 400.0] }
+"#;
+
+fn template() -> Template {
+    Template::parse(SCENARIO, "mc.toml", "mc").unwrap()
+}
+
+fn spec(out: &Path, trials: usize, jobs: usize) -> BatchSpec {
+    BatchSpec {
+        trials,
+        seed: 7,
+        jobs,
+        out: out.to_path_buf(),
+        resume: false,
+        shard: None,
+        progress: false,
+    }
+}
+
+fn read(dir: &Path, f: &str) -> Vec<u8> {
+    std::fs::read(dir.join(f)).unwrap()
+}
+
+fn same_outputs(a: &Path, b: &Path) {
+    for f in ["trials.csv", "summary.csv", "batch.toml"] {
+        assert_eq!(
+            read(a, f),
+            read(b, f),
+            "{f} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+#[test]
+fn output_bytes_do_not_depend_on_the_number_of_threads() {
+    let d = tempfile::tempdir().unwrap();
+    let (one, three): (PathBuf, PathBuf) = (d.path().join("j1"), d.path().join("j3"));
+    run_batch(&template(), &IdealTrial, &spec(&one, 12, 1)).unwrap();
+    run_batch(&template(), &IdealTrial, &spec(&three, 12, 3)).unwrap();
+    same_outputs(&one, &three);
+    // Trials really differ from each other (the draws are per trial).
+    let text = String::from_utf8(read(&one, "trials.csv")).unwrap();
+    let thetas: std::collections::BTreeSet<&str> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(5).unwrap())
+        .collect();
+    assert_eq!(thetas.len(), 12);
+}
+
+#[test]
+fn shards_merge_into_the_bytes_of_a_single_run() {
+    let d = tempfile::tempdir().unwrap();
+    let whole = d.path().join("whole");
+    run_batch(&template(), &IdealTrial, &spec(&whole, 10, 2)).unwrap();
+    let mut parts = Vec::new();
+    for k in 1..=3 {
+        let p = d.path().join(format!("s{k}"));
+        let mut s = spec(&p, 10, 1);
+        s.shard = Some(Shard { part: k, count: 3 });
+        run_batch(&template(), &IdealTrial, &s).unwrap();
+        parts.push(p);
+    }
+    let merged = d.path().join("merged");
+    let dirs: Vec<&Path> = parts.iter().map(|p| p.as_path()).collect();
+    merge_dirs(&dirs, &merged).unwrap();
+    same_outputs(&whole, &merged);
+    // A missing shard is refused.
+    let e = merge_dirs(&dirs[..2], &d.path().join("m2")).unwrap_err();
+    assert!(e.to_string().contains("shards missing: 3/3"), "{e}");
+}
+
+#[test]
+fn resume_after_an_interruption_completes_to_the_same_bytes() {
+    let d = tempfile::tempdir().unwrap();
+    let whole = d.path().join("whole");
+    run_batch(&template(), &IdealTrial, &spec(&whole, 8, 2)).unwrap();
+    // An interrupted batch: its journal holds the header lines, some finished trials in the order
+    // they finished, and half a line that was being written when it was killed.
+    let cut = d.path().join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    let trials = String::from_utf8(read(&whole, "trials.csv")).unwrap();
+    let lines: Vec<&str> = trials.lines().collect();
+    let mut journal = String::from("#batch,mc,7,8,\n");
+    journal.push_str(lines[0]);
+    journal.push('\n');
+    for l in [lines[3], lines[1], lines[6]] {
+        journal.push_str(l);
+        journal.push('\n');
+    }
+    journal.push_str(&lines[2][..lines[2].len() / 2]);
+    std::fs::write(cut.join("trials.journal.csv"), journal).unwrap();
+    let mut s = spec(&cut, 8, 2);
+    s.resume = true;
+    let t = run_batch(&template(), &IdealTrial, &s).unwrap();
+    assert_eq!(t.rows.len(), 8);
+    same_outputs(&whole, &cut);
+    assert!(!cut.join("trials.journal.csv").exists());
+}
+
+/// Panics on one trial and fails another: both are rows with their reasons, the rest run.
+struct Flaky;
+impl TrialRunner for Flaky {
+    fn metric_names(&self) -> Vec<String> {
+        vec!["value".into()]
+    }
+    fn run(&self, sc: &Scenario, _seed: u64) -> Result<Vec<Cell>, String> {
+        let g = sc.file.controller.alpha_gain;
+        if g < 230.0 {
+            panic!("gain {g} too low for this test");
+        }
+        if g > 370.0 {
+            return Err(format!("diverged: state not finite at gain {g}"));
+        }
+        Ok(vec![Cell::Num(g)])
+    }
+}
+
+#[test]
+fn a_failing_trial_is_recorded_and_the_batch_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("flaky");
+    let t = run_batch(&template(), &Flaky, &spec(&out, 30, 2)).unwrap();
+    let (ok, fail) = (t.column("ok").unwrap(), t.column("failure").unwrap());
+    let panicked = t
+        .rows
+        .iter()
+        .filter(|r| r[fail].starts_with("panicked: gain"))
+        .count();
+    let diverged = t
+        .rows
+        .iter()
+        .filter(|r| r[fail].starts_with("diverged"))
+        .count();
+    let fine = t.rows.iter().filter(|r| r[ok] == "true").count();
+    assert!(
+        panicked > 0 && diverged > 0 && fine > 0,
+        "{panicked} {diverged} {fine}"
+    );
+    assert_eq!(panicked + diverged + fine, 30);
+    let summary = String::from_utf8(read(&out, "summary.csv")).unwrap();
+    let ok_row = summary.lines().find(|l| l.starts_with("ok,")).unwrap();
+    assert!(ok_row.contains(&format!(",{fine},")), "{ok_row}");
+}
+
+#[test]
+fn a_bad_distribution_is_refused_before_any_trial() {
+    let e = Template::parse("[robot]\nc = { normal = [0.012] }\n", "bad.toml", "bad").unwrap_err();
+    assert!(
+        e.to_string().contains("bad.toml:2:5") && e.to_string().contains("robot.c"),
+        "{e}"
+    );
+    // An impossible nominal scenario too: its start is outside H.
+    let e = Template::parse(
+        "[start]\nx_r = { uniform = [-0.01, 0.01] }\n",
+        "bad.toml",
+        "bad",
+    )
+    .unwrap_err();
+    assert_eq!(e.key(), Some("start.x_r"));
+}
