@@ -183,6 +183,9 @@ pub fn summarise(table: &TrialTable) -> Vec<SummaryRow> {
             out.push(stats::numeric(name, &nums));
         }
     }
+    for r in &mut out {
+        r.scenario = table.meta.scenario.clone();
+    }
     out
 }
 

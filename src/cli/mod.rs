@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand. `main.rs` only parses and prints errors.
 
 mod batch;
+mod compare;
 pub mod search_start;
 mod simulate;
 
@@ -33,6 +34,8 @@ pub enum Command {
     Batch(batch::Args),
     /// Join shard folders of one batch into the files a single run writes.
     Merge(batch::MergeArgs),
+    /// Compare two batches (trials.csv or summary.csv): 0 within tolerance, 1 regression, 2 error.
+    Compare(compare::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -41,6 +44,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::SearchStart(a)) => search_start::run(a),
         Some(Command::Batch(a)) => batch::run(a),
         Some(Command::Merge(a)) => batch::merge(a),
+        Some(Command::Compare(a)) => compare::run(a),
         None => simulate::run(simulate::Args::default_job()),
     }
 }

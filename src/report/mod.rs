@@ -3,6 +3,7 @@
 //!
 //! Not here: running anything.
 
+pub mod compare;
 pub mod stats;
 pub mod trajectory;
 

@@ -6,6 +6,8 @@ use serde::Serialize;
 /// One row of `summary.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SummaryRow {
+    /// The scenario the batch ran (so a summary alone can be checked against another).
+    pub scenario: String,
     pub metric: String,
     pub n: usize,
     pub mean: Option<f64>,
@@ -34,6 +36,7 @@ pub fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     let mut row = SummaryRow {
+        scenario: String::new(),
         metric: metric.to_string(),
         n,
         mean: None,
@@ -61,6 +64,33 @@ pub fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
     row
 }
 
+/// ln(n!) by summing logs (exact to rounding for the trial counts of a batch).
+fn ln_factorial(n: usize) -> f64 {
+    (2..=n).map(|k| (k as f64).ln()).sum()
+}
+
+/// Fisher's exact test on a 2×2 table: base k1 of n1 successes, candidate k2 of n2. Returns the
+/// one-sided p-value that the candidate's success rate is lower (P of a table at least as extreme in
+/// that direction, given the margins).
+pub fn fisher_lower(k1: usize, n1: usize, k2: usize, n2: usize) -> f64 {
+    let (n, k) = (n1 + n2, k1 + k2);
+    if n1 == 0 || n2 == 0 {
+        return 1.0;
+    }
+    let ln_choose = |a: usize, b: usize| ln_factorial(a) - ln_factorial(b) - ln_factorial(a - b);
+    let denom = ln_choose(n, k);
+    // X = candidate successes, hypergeometric; sum P(X = x) for x ≤ k2.
+    let lo = k.saturating_sub(n1);
+    let mut p = 0.0;
+    for x in lo..=k2.min(k) {
+        if k - x > n1 {
+            continue;
+        }
+        p += (ln_choose(n2, x) + ln_choose(n1, k - x) - denom).exp();
+    }
+    p.min(1.0)
+}
+
 /// Wilson score interval for k successes in n at 95 % (z = 1.959964).
 pub fn wilson(k: usize, n: usize) -> (f64, f64) {
     if n == 0 {
@@ -80,6 +110,7 @@ pub fn rate(metric: &str, values: &[bool]) -> SummaryRow {
     let k = values.iter().filter(|v| **v).count();
     let (lo, hi) = wilson(k, n);
     SummaryRow {
+        scenario: String::new(),
         metric: metric.to_string(),
         n,
         mean: None,
@@ -111,6 +142,17 @@ mod tests {
         let (lo, hi) = wilson(0, 15);
         assert_eq!(lo, 0.0);
         assert!((hi - 0.2039).abs() < 5e-4, "{hi}");
+    }
+
+    #[test]
+    fn fisher_matches_a_hand_computed_table() {
+        // Base 10/15, candidate 0/15: P(X ≤ 0) = C(15,0)·C(15,10)/C(30,10) = 3003/30045015.
+        let p = fisher_lower(10, 15, 0, 15);
+        assert!((p - 3003.0 / 30_045_015.0).abs() < 1e-12, "{p}");
+        // Equal tables are not evidence of anything.
+        assert!(fisher_lower(5, 10, 5, 10) > 0.5);
+        // A better candidate gives p near 1.
+        assert!(fisher_lower(2, 10, 9, 10) > 0.99);
     }
 
     #[test]

@@ -324,12 +324,10 @@ fn parse_distribution(
                 let z = |x: f64| (x - mean) / std;
                 let (a, b) = (z(low), z(high));
                 let far = a.abs().min(b.abs());
-                if a > 0.0 || b < 0.0 {
-                    if far > 4.5 {
-                        return Err(bad(
-                            "the range lies more than 4.5 standard deviations from the mean".into(),
-                        ));
-                    }
+                if (a > 0.0 || b < 0.0) && far > 4.5 {
+                    return Err(bad(
+                        "the range lies more than 4.5 standard deviations from the mean".into(),
+                    ));
                 }
                 if b - a < 1e-3 {
                     return Err(bad(

@@ -1,0 +1,44 @@
+//! `mobipulator compare BASE CAND [--tolerances FILE] [--format table|csv|json|markdown] [--out FILE]`
+//!
+//! Exit codes: 0 within tolerance, 1 regression, 2 error (different scenarios, missing columns,
+//! values that are not numbers, unreadable files).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::report::compare::{compare, load, render, Format, Tolerances};
+use crate::report::write_atomically;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The baseline: a batch folder, its trials.csv, or its summary.csv.
+    pub base: PathBuf,
+    /// The candidate, in the same forms.
+    pub candidate: PathBuf,
+    /// TOML with `[defaults]` and `[metrics.NAME]` tolerances (absolute, relative, rate_drop, direction).
+    #[arg(long)]
+    pub tolerances: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    /// Also write the report here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let tol = match &a.tolerances {
+        Some(p) => Tolerances::load(p)?,
+        None => Tolerances::default(),
+    };
+    let report = compare(&load(&a.base)?, &load(&a.candidate)?, &tol)?;
+    let bytes = render(&report, a.format)?;
+    if let Some(out) = &a.out {
+        write_atomically(out, &bytes)?;
+    }
+    print!("{}", String::from_utf8_lossy(&bytes));
+    Ok(if report.regressed() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}

@@ -1,0 +1,745 @@
+//! `compare`: two batches side by side, metric by metric, with a verdict under a tolerance.
+//!
+//! Success rates are compared with Fisher's exact test (one-sided: is the candidate's rate lower?);
+//! continuous metrics with a bootstrap 95 % interval on the difference of medians when both sides have
+//! their trial rows, and by the medians alone (said so in the output) when one side is a summary.
+//! A metric regresses when it got worse by more than its tolerance *and* the evidence says so.
+//!
+//! Not here: reading arguments or printing (the `cli`), running batches.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::stats::{fisher_lower, quantile, wilson};
+
+#[derive(Debug, Error)]
+pub enum CompareError {
+    #[error("cannot read '{file}': {message}")]
+    Read { file: String, message: String },
+    #[error("'{file}' is neither a trials.csv (no 'trial' column) nor a summary.csv (no 'metric' column)")]
+    UnknownFile { file: String },
+    #[error("'{file}' line {line}, column '{column}': '{value}' is not a number")]
+    NotNumeric {
+        file: String,
+        line: usize,
+        column: String,
+        value: String,
+    },
+    #[error("'{file}' has no column '{column}'")]
+    MissingColumn { file: String, column: String },
+    #[error(
+        "the files are from different scenarios: '{base}' in {base_file}, '{cand}' in {cand_file}"
+    )]
+    DifferentScenarios {
+        base: String,
+        cand: String,
+        base_file: String,
+        cand_file: String,
+    },
+    #[error("metric '{metric}' is in {has} but not in {lacks}")]
+    MissingMetric {
+        metric: String,
+        has: String,
+        lacks: String,
+    },
+    #[error("tolerance file '{file}': {message}")]
+    Tolerances { file: String, message: String },
+}
+
+/// Which way is better for a metric.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    LowerIsBetter,
+    HigherIsBetter,
+    /// Reported, never a regression.
+    Ignore,
+}
+
+/// Tolerance of one metric; every field optional, falling back to `[defaults]`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    /// May get worse by this much (metric units).
+    pub absolute: Option<f64>,
+    /// Or by this fraction of the base value, whichever allows more.
+    pub relative: Option<f64>,
+    /// For rates: may drop by this much (0–1).
+    pub rate_drop: Option<f64>,
+    pub direction: Option<Direction>,
+}
+
+/// The tolerance file: `[defaults]` and `[metrics.NAME]` tables.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tolerances {
+    pub defaults: Tolerance,
+    /// Significance level of the tests (default 0.05).
+    pub significance: Option<f64>,
+    pub metrics: BTreeMap<String, Tolerance>,
+}
+
+impl Tolerances {
+    pub fn load(path: &Path) -> Result<Self, CompareError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CompareError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        toml::from_str(&text).map_err(|e| CompareError::Tolerances {
+            file,
+            message: e.to_string().trim().to_string(),
+        })
+    }
+
+    fn for_metric(&self, name: &str, is_rate: bool) -> (f64, f64, f64, Direction) {
+        let m = self.metrics.get(name).copied().unwrap_or_default();
+        let d = self.defaults;
+        let direction = m.direction.or(d.direction).unwrap_or(if is_rate {
+            Direction::HigherIsBetter
+        } else {
+            Direction::LowerIsBetter
+        });
+        // Defaults: a continuous metric may get 10 % worse (and always by 1e-9, a floor below which
+        // differences are rounding), a rate may not drop at all beyond what the test calls noise.
+        (
+            m.absolute.or(d.absolute).unwrap_or(1e-9),
+            m.relative.or(d.relative).unwrap_or(0.10),
+            m.rate_drop.or(d.rate_drop).unwrap_or(0.0),
+            direction,
+        )
+    }
+}
+
+/// One side's data for a metric.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Data {
+    Rate {
+        successes: usize,
+        n: usize,
+    },
+    Values(Vec<f64>),
+    /// From a summary.csv: the median and count only.
+    Median {
+        median: f64,
+        n: usize,
+    },
+}
+
+/// A batch as compare sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evidence {
+    pub file: String,
+    pub scenario: String,
+    pub seeds: String,
+    pub trials: usize,
+    pub metrics: Vec<(String, Data)>,
+}
+
+fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), CompareError> {
+    let file = path.display().to_string();
+    let mut rd = csv::Reader::from_path(path).map_err(|e| CompareError::Read {
+        file: file.clone(),
+        message: e.to_string(),
+    })?;
+    let header = rd
+        .headers()
+        .map_err(|e| CompareError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?
+        .iter()
+        .map(String::from)
+        .collect();
+    let mut rows = Vec::new();
+    for r in rd.records() {
+        let r = r.map_err(|e| CompareError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        rows.push(r.iter().map(String::from).collect());
+    }
+    Ok((header, rows))
+}
+
+/// Loads a batch folder (its trials.csv), a trials.csv or a summary.csv.
+pub fn load(path: &Path) -> Result<Evidence, CompareError> {
+    let path = if path.is_dir() {
+        path.join("trials.csv")
+    } else {
+        path.to_path_buf()
+    };
+    let file = path.display().to_string();
+    let (header, rows) = read_csv(&path)?;
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| CompareError::MissingColumn {
+                file: file.clone(),
+                column: name.to_string(),
+            })
+    };
+    let num = |line: usize, c: usize, v: &str| -> Result<f64, CompareError> {
+        v.parse::<f64>().map_err(|_| CompareError::NotNumeric {
+            file: file.clone(),
+            line,
+            column: header[c].clone(),
+            value: v.to_string(),
+        })
+    };
+    if header.iter().any(|h| h == "trial") {
+        let (sc, ok, seed) = (col("scenario")?, col("ok")?, col("seed")?);
+        let first = col("failure")? + 1;
+        let scenario = rows.first().map(|r| r[sc].clone()).unwrap_or_default();
+        let ran: Vec<(usize, &Vec<String>)> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r[ok] == "true")
+            .map(|(i, r)| (i + 2, r))
+            .collect();
+        let mut metrics = vec![(
+            "ok".to_string(),
+            Data::Rate {
+                successes: ran.len(),
+                n: rows.len(),
+            },
+        )];
+        for c in first..header.len() {
+            // Sampled parameters have dotted keys; they are inputs, not results.
+            if header[c].contains('.') || header[c].contains('[') {
+                continue;
+            }
+            let vals: Vec<(usize, &str)> = ran.iter().map(|(l, r)| (*l, r[c].as_str())).collect();
+            if !vals.is_empty() && vals.iter().all(|(_, v)| *v == "true" || *v == "false") {
+                let k = vals.iter().filter(|(_, v)| *v == "true").count();
+                metrics.push((
+                    header[c].clone(),
+                    Data::Rate {
+                        successes: k,
+                        n: vals.len(),
+                    },
+                ));
+            } else {
+                let v = vals
+                    .iter()
+                    .map(|(l, v)| num(*l, c, v))
+                    .collect::<Result<Vec<f64>, _>>()?;
+                metrics.push((header[c].clone(), Data::Values(v)));
+            }
+        }
+        let seeds = rows
+            .first()
+            .map(|r| format!("trial seeds from {}…", r[seed]))
+            .unwrap_or_default();
+        Ok(Evidence {
+            file,
+            scenario,
+            seeds,
+            trials: rows.len(),
+            metrics,
+        })
+    } else if header.iter().any(|h| h == "metric") {
+        let (sc, m, n, med, succ) = (
+            col("scenario")?,
+            col("metric")?,
+            col("n")?,
+            col("median")?,
+            col("successes")?,
+        );
+        let scenario = rows.first().map(|r| r[sc].clone()).unwrap_or_default();
+        let mut metrics = Vec::new();
+        let mut trials = 0;
+        for (i, r) in rows.iter().enumerate() {
+            let line = i + 2;
+            let count = num(line, n, &r[n])? as usize;
+            if r[m] == "ok" {
+                trials = count;
+            }
+            if !r[succ].is_empty() {
+                metrics.push((
+                    r[m].clone(),
+                    Data::Rate {
+                        successes: num(line, succ, &r[succ])? as usize,
+                        n: count,
+                    },
+                ));
+            } else if r[m].contains('.') || r[m].contains('[') {
+                continue;
+            } else if !r[med].is_empty() {
+                metrics.push((
+                    r[m].clone(),
+                    Data::Median {
+                        median: num(line, med, &r[med])?,
+                        n: count,
+                    },
+                ));
+            }
+        }
+        Ok(Evidence {
+            file,
+            scenario,
+            seeds: "(summary: seeds not recorded)".into(),
+            trials,
+            metrics,
+        })
+    } else {
+        Err(CompareError::UnknownFile { file })
+    }
+}
+
+/// The verdict on one metric.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub metric: String,
+    pub base: f64,
+    pub candidate: f64,
+    pub difference: f64,
+    /// How much worse the candidate may be.
+    pub allowed: f64,
+    pub test: String,
+    /// p-value, or the interval on the difference, as text.
+    pub evidence: String,
+    pub base_n: usize,
+    pub candidate_n: usize,
+    /// `ok`, `improved`, `regression` or `ignored`.
+    pub verdict: String,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    pub scenario: String,
+    pub base: String,
+    pub candidate: String,
+    pub base_trials: usize,
+    pub candidate_trials: usize,
+    pub base_seeds: String,
+    pub candidate_seeds: String,
+    pub rows: Vec<Row>,
+}
+
+impl Report {
+    pub fn regressed(&self) -> bool {
+        self.rows.iter().any(|r| r.verdict == "regression")
+    }
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    s.sort_by(f64::total_cmp);
+    quantile(&s, 0.5)
+}
+
+/// Percentile bootstrap 95 % interval of median(cand) − median(base); seeded, so reproducible.
+pub fn bootstrap_median_difference(base: &[f64], cand: &[f64], resamples: usize) -> (f64, f64) {
+    let (b, c): (Vec<f64>, Vec<f64>) = (
+        base.iter().copied().filter(|x| !x.is_nan()).collect(),
+        cand.iter().copied().filter(|x| !x.is_nan()).collect(),
+    );
+    if b.is_empty() || c.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(0x6d6f_6269);
+    let mut diffs: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let rb: Vec<f64> = (0..b.len())
+                .map(|_| b[rng.random_range(0..b.len())])
+                .collect();
+            let rc: Vec<f64> = (0..c.len())
+                .map(|_| c[rng.random_range(0..c.len())])
+                .collect();
+            median(&rc) - median(&rb)
+        })
+        .collect();
+    diffs.sort_by(f64::total_cmp);
+    (quantile(&diffs, 0.025), quantile(&diffs, 0.975))
+}
+
+/// Compares two batches metric by metric.
+pub fn compare(base: &Evidence, cand: &Evidence, tol: &Tolerances) -> Result<Report, CompareError> {
+    if base.scenario != cand.scenario {
+        return Err(CompareError::DifferentScenarios {
+            base: base.scenario.clone(),
+            cand: cand.scenario.clone(),
+            base_file: base.file.clone(),
+            cand_file: cand.file.clone(),
+        });
+    }
+    let alpha = tol.significance.unwrap_or(0.05);
+    let mut rows = Vec::new();
+    for (name, bd) in &base.metrics {
+        let Some((_, cd)) = cand.metrics.iter().find(|(n, _)| n == name) else {
+            return Err(CompareError::MissingMetric {
+                metric: name.clone(),
+                has: base.file.clone(),
+                lacks: cand.file.clone(),
+            });
+        };
+        let is_rate = matches!(bd, Data::Rate { .. });
+        let (abs_tol, rel_tol, rate_drop, dir) = tol.for_metric(name, is_rate);
+        let row = match (bd, cd) {
+            (
+                Data::Rate {
+                    successes: k1,
+                    n: n1,
+                },
+                Data::Rate {
+                    successes: k2,
+                    n: n2,
+                },
+            ) => {
+                let (r1, r2) = (
+                    *k1 as f64 / (*n1).max(1) as f64,
+                    *k2 as f64 / (*n2).max(1) as f64,
+                );
+                let (p_lower, p_higher) = (
+                    fisher_lower(*k1, *n1, *k2, *n2),
+                    fisher_lower(*k2, *n2, *k1, *n1),
+                );
+                let (lo1, hi1) = wilson(*k1, *n1);
+                let (lo2, hi2) = wilson(*k2, *n2);
+                let (worse, p) = match dir {
+                    Direction::HigherIsBetter => (r1 - r2, p_lower),
+                    _ => (r2 - r1, p_higher),
+                };
+                let verdict = if dir == Direction::Ignore {
+                    "ignored"
+                } else if worse > rate_drop && p < alpha {
+                    "regression"
+                } else if -worse > rate_drop
+                    && (if dir == Direction::HigherIsBetter {
+                        p_higher
+                    } else {
+                        p_lower
+                    }) < alpha
+                {
+                    "improved"
+                } else {
+                    "ok"
+                };
+                Row {
+                    metric: name.clone(),
+                    base: r1,
+                    candidate: r2,
+                    difference: r2 - r1,
+                    allowed: rate_drop,
+                    test: "Fisher exact, one-sided".into(),
+                    evidence: format!(
+                        "p = {p:.3}; Wilson 95 % [{lo1:.3}, {hi1:.3}] vs [{lo2:.3}, {hi2:.3}]"
+                    ),
+                    base_n: *n1,
+                    candidate_n: *n2,
+                    verdict: verdict.into(),
+                }
+            }
+            (Data::Rate { .. }, _) | (_, Data::Rate { .. }) => {
+                return Err(CompareError::MissingMetric {
+                    metric: format!("{name} (as a rate)"),
+                    has: base.file.clone(),
+                    lacks: cand.file.clone(),
+                });
+            }
+            _ => {
+                let (m1, n1, v1) = match bd {
+                    Data::Values(v) => (median(v), v.len(), Some(v)),
+                    Data::Median { median, n } => (*median, *n, None),
+                    Data::Rate { .. } => unreachable!("handled above"),
+                };
+                let (m2, n2, v2) = match cd {
+                    Data::Values(v) => (median(v), v.len(), Some(v)),
+                    Data::Median { median, n } => (*median, *n, None),
+                    Data::Rate { .. } => unreachable!("handled above"),
+                };
+                let allowed = abs_tol.max(rel_tol * m1.abs());
+                let sign = if dir == Direction::HigherIsBetter {
+                    -1.0
+                } else {
+                    1.0
+                };
+                let worse = sign * (m2 - m1);
+                let (test, evidence, verdict) = match (v1, v2) {
+                    (Some(a), Some(b)) => {
+                        let (lo, hi) = bootstrap_median_difference(a, b, 2000);
+                        // In "worse" units: the interval flips for higher-is-better metrics.
+                        let (wlo, whi) = if sign > 0.0 { (lo, hi) } else { (-hi, -lo) };
+                        let v = if dir == Direction::Ignore {
+                            "ignored"
+                        } else if wlo > allowed {
+                            "regression"
+                        } else if whi < -allowed {
+                            "improved"
+                        } else {
+                            "ok"
+                        };
+                        (
+                            "bootstrap, difference of medians".to_string(),
+                            format!("95 % [{lo:.4e}, {hi:.4e}]"),
+                            v,
+                        )
+                    }
+                    _ => {
+                        let v = if dir == Direction::Ignore {
+                            "ignored"
+                        } else if worse > allowed {
+                            "regression"
+                        } else {
+                            "ok"
+                        };
+                        ("none (summary only: medians)".to_string(), String::new(), v)
+                    }
+                };
+                Row {
+                    metric: name.clone(),
+                    base: m1,
+                    candidate: m2,
+                    difference: m2 - m1,
+                    allowed,
+                    test,
+                    evidence,
+                    base_n: n1,
+                    candidate_n: n2,
+                    verdict: verdict.into(),
+                }
+            }
+        };
+        rows.push(row);
+    }
+    Ok(Report {
+        scenario: base.scenario.clone(),
+        base: base.file.clone(),
+        candidate: cand.file.clone(),
+        base_trials: base.trials,
+        candidate_trials: cand.trials,
+        base_seeds: base.seeds.clone(),
+        candidate_seeds: cand.seeds.clone(),
+        rows,
+    })
+}
+
+/// Output formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Table,
+    Csv,
+    Json,
+    Markdown,
+}
+
+fn fmt_num(v: f64) -> String {
+    if v.is_nan() {
+        "—".into()
+    } else if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e5) {
+        format!("{v:.4e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// The report as bytes in a format.
+pub fn render(r: &Report, format: Format) -> anyhow::Result<Vec<u8>> {
+    Ok(match format {
+        Format::Json => serde_json::to_vec_pretty(r)?,
+        Format::Csv => super::csv_bytes(&r.rows)?,
+        Format::Markdown | Format::Table => {
+            let head = [
+                "metric",
+                "base",
+                "candidate",
+                "difference",
+                "allowed",
+                "test",
+                "evidence",
+                "verdict",
+            ];
+            let body: Vec<[String; 8]> = r
+                .rows
+                .iter()
+                .map(|x| {
+                    [
+                        x.metric.clone(),
+                        fmt_num(x.base),
+                        fmt_num(x.candidate),
+                        fmt_num(x.difference),
+                        fmt_num(x.allowed),
+                        x.test.clone(),
+                        x.evidence.clone(),
+                        x.verdict.clone(),
+                    ]
+                })
+                .collect();
+            let mut out = String::new();
+            let intro = format!(
+                "scenario '{}': base {} ({} trials, {}) vs candidate {} ({} trials, {})\n",
+                r.scenario,
+                r.base,
+                r.base_trials,
+                r.base_seeds,
+                r.candidate,
+                r.candidate_trials,
+                r.candidate_seeds
+            );
+            if format == Format::Markdown {
+                out.push_str(&format!(
+                    "### {}\n\n{}\n",
+                    if r.regressed() {
+                        "Regression"
+                    } else {
+                        "Within tolerance"
+                    },
+                    intro
+                ));
+                out.push_str(&format!(
+                    "| {} |\n|{}\n",
+                    head.join(" | "),
+                    "---|".repeat(head.len())
+                ));
+                for b in &body {
+                    out.push_str(&format!("| {} |\n", b.join(" | ")));
+                }
+            } else {
+                out.push_str(&intro);
+                let widths: Vec<usize> = (0..8)
+                    .map(|i| {
+                        body.iter()
+                            .map(|b| b[i].chars().count())
+                            .chain([head[i].len()])
+                            .max()
+                            .unwrap_or(0)
+                    })
+                    .collect();
+                let line = |cells: Vec<&str>| {
+                    cells
+                        .iter()
+                        .zip(&widths)
+                        .map(|(c, w)| format!("{c:<w$}", w = *w))
+                        .collect::<Vec<_>>()
+                        .join("  ")
+                        .trim_end()
+                        .to_string()
+                        + "\n"
+                };
+                out.push_str(&line(head.to_vec()));
+                for b in &body {
+                    out.push_str(&line(b.iter().map(String::as_str).collect()));
+                }
+                out.push_str(if r.regressed() {
+                    "verdict: REGRESSION\n"
+                } else {
+                    "verdict: within tolerance\n"
+                });
+            }
+            out.into_bytes()
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(scenario: &str, metrics: Vec<(&str, Data)>) -> Evidence {
+        Evidence {
+            file: format!("{scenario}.csv"),
+            scenario: scenario.into(),
+            seeds: "s".into(),
+            trials: 20,
+            metrics: metrics
+                .into_iter()
+                .map(|(n, d)| (n.to_string(), d))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn a_clear_drop_in_success_is_a_regression_and_noise_is_not() {
+        let base = ev(
+            "x",
+            vec![(
+                "success",
+                Data::Rate {
+                    successes: 18,
+                    n: 20,
+                },
+            )],
+        );
+        let worse = ev(
+            "x",
+            vec![(
+                "success",
+                Data::Rate {
+                    successes: 6,
+                    n: 20,
+                },
+            )],
+        );
+        let noise = ev(
+            "x",
+            vec![(
+                "success",
+                Data::Rate {
+                    successes: 16,
+                    n: 20,
+                },
+            )],
+        );
+        let t = Tolerances::default();
+        assert!(compare(&base, &worse, &t).unwrap().regressed());
+        assert!(!compare(&base, &noise, &t).unwrap().regressed());
+    }
+
+    #[test]
+    fn continuous_metrics_need_a_shift_beyond_tolerance_and_noise() {
+        let b: Vec<f64> = (0..30).map(|i| 0.01 + 0.001 * (i % 7) as f64).collect();
+        let shifted: Vec<f64> = b.iter().map(|x| x * 2.0).collect();
+        let similar: Vec<f64> = b.iter().rev().map(|x| x * 1.02).collect();
+        let t = Tolerances::default();
+        let base = ev("x", vec![("err_m", Data::Values(b.clone()))]);
+        let r = compare(&base, &ev("x", vec![("err_m", Data::Values(shifted))]), &t).unwrap();
+        assert_eq!(r.rows[0].verdict, "regression");
+        let r = compare(&base, &ev("x", vec![("err_m", Data::Values(similar))]), &t).unwrap();
+        assert_eq!(r.rows[0].verdict, "ok");
+        // Higher-is-better flips it.
+        let mut t2 = Tolerances::default();
+        t2.metrics.insert(
+            "err_m".into(),
+            Tolerance {
+                direction: Some(Direction::HigherIsBetter),
+                ..Default::default()
+            },
+        );
+        let r = compare(
+            &base,
+            &ev(
+                "x",
+                vec![("err_m", Data::Values(b.iter().map(|x| x * 2.0).collect()))],
+            ),
+            &t2,
+        )
+        .unwrap();
+        assert_eq!(r.rows[0].verdict, "improved");
+    }
+
+    #[test]
+    fn different_scenarios_and_missing_metrics_are_refused() {
+        let a = ev("a", vec![("m", Data::Values(vec![1.0]))]);
+        let b = ev("b", vec![("m", Data::Values(vec![1.0]))]);
+        assert!(matches!(
+            compare(&a, &b, &Tolerances::default()),
+            Err(CompareError::DifferentScenarios { .. })
+        ));
+        let c = ev("a", vec![]);
+        assert!(matches!(
+            compare(&a, &c, &Tolerances::default()),
+            Err(CompareError::MissingMetric { .. })
+        ));
+    }
+}
