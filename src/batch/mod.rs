@@ -8,6 +8,7 @@
 //! (`report::stats`).
 
 mod files;
+pub mod gate;
 pub mod trials;
 
 use std::io::Write;

@@ -58,3 +58,8 @@ impl TrialRunner for IdealTrial {
         ])
     }
 }
+
+/// The trial a scenario asks for.
+pub fn runner_for(_scenario: &Scenario) -> Box<dyn TrialRunner> {
+    Box::new(IdealTrial)
+}

@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand. `main.rs` only parses and prints errors.
 
 mod batch;
+mod check;
 mod compare;
 pub mod search_start;
 mod simulate;
@@ -36,6 +37,8 @@ pub enum Command {
     Merge(batch::MergeArgs),
     /// Compare two batches (trials.csv or summary.csv): 0 within tolerance, 1 regression, 2 error.
     Compare(compare::Args),
+    /// The CI slip-robustness gate: a friction sweep against a committed baseline.
+    Check(check::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -45,6 +48,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Batch(a)) => batch::run(a),
         Some(Command::Merge(a)) => batch::merge(a),
         Some(Command::Compare(a)) => compare::run(a),
+        Some(Command::Check(a)) => check::run(a),
         None => simulate::run(simulate::Args::default_job()),
     }
 }

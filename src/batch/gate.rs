@@ -1,0 +1,286 @@
+//! The slip-robustness gate behind `mobipulator check`: one batch per friction level of a sweep,
+//! compared with a committed baseline level by level.
+//!
+//! A gate file names a base scenario, the levels (each a set of dotted scenario keys and their values,
+//! highest friction first), the trial count and seed, and what "works" means: a success rate at least
+//! `min_success_rate` and a median path error at most `max_path_error_m`. The baseline tolerates down to
+//! its lowest level from which every higher level works too; at and above that level the candidate
+//! must work, and its success rate may not drop nor its path error grow beyond tolerance (`compare`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use serde::Deserialize;
+
+use super::{read_trials, run_batch, BatchSpec, TrialRunner, TrialTable};
+use crate::report::compare::{compare, load, Tolerances};
+use crate::scenario::sampling::Template;
+
+/// One friction level.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Level {
+    /// A short label, used for folder names (`level_<name>`).
+    pub name: String,
+    /// Dotted scenario keys and the values this level gives them.
+    pub set: BTreeMap<String, f64>,
+}
+
+/// A gate file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GateSpec {
+    /// The base scenario, relative to the gate file.
+    pub scenario: PathBuf,
+    /// The committed baseline folder, relative to the gate file.
+    pub baseline: PathBuf,
+    pub trials: usize,
+    pub seed: u64,
+    /// A level works when at least this fraction of trials succeed…
+    pub min_success_rate: f64,
+    /// …and the median of `path_error_metric` is at most this (m).
+    pub max_path_error_m: f64,
+    #[serde(default = "default_path_metric")]
+    pub path_error_metric: String,
+    #[serde(default = "default_success_metric")]
+    pub success_metric: String,
+    /// Tolerances for the level-by-level comparison (the `compare` tolerance schema).
+    #[serde(default)]
+    pub tolerances: Tolerances,
+    #[serde(rename = "level")]
+    pub levels: Vec<Level>,
+}
+
+fn default_path_metric() -> String {
+    "max_position_deviation_m".into()
+}
+fn default_success_metric() -> String {
+    "success".into()
+}
+
+/// What one level showed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LevelResult {
+    pub name: String,
+    pub success_rate: f64,
+    pub median_path_error_m: f64,
+    pub works: bool,
+}
+
+fn level_result(spec: &GateSpec, name: &str, t: &TrialTable) -> anyhow::Result<LevelResult> {
+    let (ok, sc, pe) = (
+        t.column("ok").context("trials.csv has no 'ok' column")?,
+        t.column(&spec.success_metric)
+            .with_context(|| format!("trials.csv has no '{}' column", spec.success_metric))?,
+        t.column(&spec.path_error_metric)
+            .with_context(|| format!("trials.csv has no '{}' column", spec.path_error_metric))?,
+    );
+    let n = t.rows.len().max(1);
+    let succ = t
+        .rows
+        .iter()
+        .filter(|r| r[ok] == "true" && r[sc] == "true")
+        .count();
+    let mut errs: Vec<f64> = t
+        .rows
+        .iter()
+        .filter(|r| r[ok] == "true")
+        .filter_map(|r| r[pe].parse().ok())
+        .collect();
+    errs.sort_by(f64::total_cmp);
+    let median = if errs.is_empty() {
+        f64::INFINITY
+    } else {
+        crate::report::stats::quantile(&errs, 0.5)
+    };
+    let rate = succ as f64 / n as f64;
+    Ok(LevelResult {
+        name: name.into(),
+        success_rate: rate,
+        median_path_error_m: median,
+        works: rate >= spec.min_success_rate && median <= spec.max_path_error_m,
+    })
+}
+
+/// The index of the lowest level the controller tolerates: every level down to it works.
+pub fn tolerated(results: &[LevelResult]) -> Option<usize> {
+    let n = results.iter().take_while(|r| r.works).count();
+    n.checked_sub(1)
+}
+
+/// The outcome of a gate run.
+#[derive(Debug, Clone)]
+pub struct GateOutcome {
+    pub candidate: Vec<LevelResult>,
+    pub baseline: Vec<LevelResult>,
+    /// Per level at or above the baseline's tolerated level: what went wrong, if anything.
+    pub problems: Vec<String>,
+}
+
+impl GateSpec {
+    pub fn load(path: &Path) -> anyhow::Result<(Self, PathBuf)> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading gate '{}'", path.display()))?;
+        let spec: GateSpec = toml::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.to_string().trim()))?;
+        if spec.levels.is_empty() {
+            bail!("{}: no [[level]]", path.display());
+        }
+        Ok((spec, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
+    }
+
+    /// The scenario template of one level: the base scenario with the level's keys set.
+    pub fn level_template(&self, dir: &Path, level: &Level) -> anyhow::Result<Template> {
+        let base = dir.join(&self.scenario);
+        let text = std::fs::read_to_string(&base)
+            .with_context(|| format!("reading '{}'", base.display()))?;
+        let mut table: toml::Table =
+            toml::from_str(&text).with_context(|| format!("parsing '{}'", base.display()))?;
+        for (key, value) in &level.set {
+            set_dotted(&mut table, key, *value)
+                .with_context(|| format!("level '{}'", level.name))?;
+        }
+        let label = format!("{} (level {})", base.display(), level.name);
+        let stem = base
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("gate")
+            .to_string();
+        Ok(Template::parse(&toml::to_string(&table)?, &label, &stem)?)
+    }
+}
+
+fn set_dotted(table: &mut toml::Table, key: &str, value: f64) -> anyhow::Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .with_context(|| format!("'{key}': '{p}' is not a table"))?;
+    }
+    t.insert(
+        parts[parts.len() - 1].to_string(),
+        toml::Value::Float(value),
+    );
+    Ok(())
+}
+
+/// Runs every level into `out/level_<name>`, then judges it against the baseline.
+pub fn run_gate(
+    spec: &GateSpec,
+    dir: &Path,
+    runner: &dyn TrialRunner,
+    jobs: usize,
+    out: &Path,
+    progress: bool,
+) -> anyhow::Result<GateOutcome> {
+    let mut candidate = Vec::new();
+    for level in &spec.levels {
+        let template = spec.level_template(dir, level)?;
+        let lout = out.join(format!("level_{}", level.name));
+        let bspec = BatchSpec {
+            trials: spec.trials,
+            seed: spec.seed,
+            jobs,
+            out: lout,
+            resume: false,
+            shard: None,
+            progress,
+        };
+        let table = run_batch(&template, runner, &bspec)?;
+        candidate.push(level_result(spec, &level.name, &table)?);
+    }
+    let base_dir = dir.join(&spec.baseline);
+    let mut baseline = Vec::new();
+    for level in &spec.levels {
+        let t =
+            read_trials(&base_dir.join(format!("level_{}", level.name))).with_context(|| {
+                format!(
+                    "reading the baseline of level '{}' (run `check --update-baseline` once)",
+                    level.name
+                )
+            })?;
+        baseline.push(level_result(spec, &level.name, &t)?);
+    }
+    let mut problems = Vec::new();
+    let upto = tolerated(&baseline).map_or(0, |i| i + 1);
+    for (i, level) in spec.levels.iter().enumerate().take(upto) {
+        let c = &candidate[i];
+        if !c.works {
+            problems.push(format!(
+                "level {}: no longer works (success {:.2} < {:.2} or median path error {:.4} m > {:.4} m)",
+                level.name, c.success_rate, spec.min_success_rate, c.median_path_error_m, spec.max_path_error_m
+            ));
+        }
+        let b = load(&base_dir.join(format!("level_{}", level.name)))?;
+        let cand = load(&out.join(format!("level_{}", level.name)))?;
+        let report = compare(&b, &cand, &spec.tolerances)?;
+        for r in report.rows.iter().filter(|r| r.verdict == "regression") {
+            if r.metric == spec.success_metric || r.metric == spec.path_error_metric {
+                problems.push(format!(
+                    "level {}: {} regressed from {:.4} to {:.4} ({}: {})",
+                    level.name, r.metric, r.base, r.candidate, r.test, r.evidence
+                ));
+            }
+        }
+    }
+    Ok(GateOutcome {
+        candidate,
+        baseline,
+        problems,
+    })
+}
+
+/// Copies a gate run's level folders into the baseline folder.
+pub fn update_baseline(spec: &GateSpec, dir: &Path, out: &Path) -> anyhow::Result<()> {
+    let base_dir = dir.join(&spec.baseline);
+    for level in &spec.levels {
+        let from = out.join(format!("level_{}", level.name));
+        let to = base_dir.join(format!("level_{}", level.name));
+        std::fs::create_dir_all(&to)?;
+        for f in ["trials.csv", "summary.csv", "batch.toml"] {
+            std::fs::copy(from.join(f), to.join(f))
+                .with_context(|| format!("copying {f} of level {}", level.name))?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lr(works: bool) -> LevelResult {
+        LevelResult {
+            name: String::new(),
+            success_rate: 0.0,
+            median_path_error_m: 0.0,
+            works,
+        }
+    }
+
+    #[test]
+    fn tolerated_level_is_the_last_of_the_working_run_from_the_top() {
+        assert_eq!(
+            tolerated(&[lr(true), lr(true), lr(false), lr(true)]),
+            Some(1)
+        );
+        assert_eq!(tolerated(&[lr(false), lr(true)]), None);
+        assert_eq!(tolerated(&[lr(true)]), Some(0));
+    }
+
+    #[test]
+    fn dotted_keys_are_set_in_nested_tables() {
+        let mut t: toml::Table = toml::from_str("[physics]\ndt_s = 0.001\n").unwrap();
+        set_dotted(&mut t, "physics.ring_on_paper.mu_static", 0.4).unwrap();
+        assert_eq!(
+            t["physics"]["ring_on_paper"]["mu_static"].as_float(),
+            Some(0.4)
+        );
+        assert!(set_dotted(&mut t, "physics.dt_s.x", 1.0).is_err());
+    }
+}
