@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::batch::{load_template, merge_dirs, run_batch, trials::IdealTrial, BatchSpec, Shard};
+use crate::batch::{load_template, merge_dirs, run_batch, trials::runner_for, BatchSpec, Shard};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -44,7 +44,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         shard: a.shard,
         progress: std::io::stderr().is_terminal(),
     };
-    let table = run_batch(&template, &IdealTrial, &spec)?;
+    let runner = runner_for(&template.nominal);
+    let table = run_batch(&template, runner.as_ref(), &spec)?;
     let ok = table
         .column("ok")
         .map_or(0, |c| table.rows.iter().filter(|r| r[c] == "true").count());
