@@ -10,4 +10,5 @@ pub mod model;
 pub mod plant;
 pub mod report;
 pub mod scenario;
+pub mod sensing;
 pub mod sim;

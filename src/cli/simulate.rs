@@ -1,10 +1,13 @@
-//! `mobipulator simulate SCENARIO [--out FILE]`: one run, one trajectory CSV.
+//! `mobipulator simulate [SCENARIO] [--plant kinematic|physics] [--loop open|closed] [--seed N]
+//! [--out FILE]`: one trial, one trajectory CSV, its figures on stdout.
+//!
+//! Exit codes: 0 the path was completed, 1 it was not (stuck, timed out, plant failed), 2 error.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::report::{csv_bytes, write_atomically};
-use crate::sim::{run as run_sim, Outcome};
+use crate::sim::{loss_label, run_trial, LoopKind, PlantKind};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -13,38 +16,105 @@ pub struct Args {
     /// Where to write the trajectory CSV.
     #[arg(long, default_value = "results/trajectory.csv")]
     pub out: PathBuf,
+    /// The plant; default: the scenario's `simulation.plant` (physics unless it says otherwise).
+    #[arg(long, value_enum)]
+    pub plant: Option<PlantKind>,
+    /// The loop; default: the scenario's `simulation.loop` (closed unless it says otherwise).
+    #[arg(long = "loop", value_enum)]
+    pub loop_kind: Option<LoopKind>,
+    /// The camera's noise seed; default: the scenario's `camera.seed`.
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 impl Args {
     pub fn default_job() -> Self {
-        Self { scenario: None, out: PathBuf::from("results/trajectory.csv") }
+        Self {
+            scenario: None,
+            out: PathBuf::from("results/trajectory.csv"),
+            plant: None,
+            loop_kind: None,
+            seed: None,
+        }
     }
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let sc = super::load_scenario(args.scenario.as_ref())?;
-    let mut controller = sc.controller();
-    let mut plant = sc.kinematic_plant();
-    let region = sc.region();
+    let sim = &sc.file.simulation;
+    let mut setup = sc.trial(
+        args.plant.unwrap_or(sim.plant),
+        args.loop_kind.unwrap_or(sim.loop_kind),
+    );
+    if let Some(seed) = args.seed {
+        setup.camera.seed = seed;
+    }
     let mut rows = Vec::new();
-    let summary = run_sim(&mut controller, &mut plant, &region, sc.max_duration(), |r| rows.push(r));
+    let started = std::time::Instant::now();
+    let result = run_trial(&setup, |r| rows.push(r))?;
+    let wall = started.elapsed().as_secs_f64();
     write_atomically(&args.out, &csv_bytes(&rows)?)?;
-    let end = summary.final_state.paper;
-    let goal = sc.path.paper_pose(1.0);
-    let err = ((end.x - goal.x).powi(2) + (end.y - goal.y).powi(2)).sqrt();
+    let m = &result.metrics;
+    let loss = match &m.first_loss {
+        Some(l) => format!(
+            "drive lost at {:.3} s (wheel {}, {})",
+            l.time,
+            l.wheel + 1,
+            loss_label(&l.reason)
+        ),
+        None => "dual-differential drive kept".to_string(),
+    };
     println!(
-        "{}: {:?} after {:.1} s simulated; {} switching point(s), {} bracket repetition(s); \
-         paper end error {:.3e} m, {:.3e} rad; {} step(s) outside H; wrote {} rows to {}",
+        "{}: {} plant, {} loop: {:?} after {:.1} s simulated ({:.2} s wall, real-time factor {:.0}); \
+         {} switching point(s), {} bracket repetition(s); {loss}",
         sc.name,
-        summary.outcome,
-        summary.duration,
-        summary.switching_points,
-        summary.repetitions,
-        err,
-        crate::model::wrap_angle(end.theta - goal.theta).abs(),
-        summary.steps_outside_h,
+        m.plant.label(),
+        m.loop_kind.label(),
+        m.outcome,
+        m.duration_s,
+        wall,
+        m.duration_s / wall.max(1e-9),
+        m.switching_points,
+        m.bracket_repetitions,
+    );
+    println!(
+        "  start-goal error {:.4} m, {:.2}°; max deviation from x_P(s) {:.4} m, {:.2}°; \
+         from the drawn path {:.4} m",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.max_position_deviation_m,
+        m.max_angle_deviation_rad.to_degrees(),
+        m.max_path_distance_m,
+    );
+    println!(
+        "  slip per wheel {:.2e} {:.2e} {:.2e} {:.2e} m; wrote {} rows to {}",
+        m.slip_distance_m[0],
+        m.slip_distance_m[1],
+        m.slip_distance_m[2],
+        m.slip_distance_m[3],
         rows.len(),
         args.out.display()
     );
-    Ok(if summary.outcome == Outcome::Completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    if let Some(s) = &result.physics_stats {
+        println!(
+            "  physics: {} steps, {:.2} µs/step of the whole loop; re-solved {:.1} %, unsettled {}, \
+             PGS sweeps/step {:.0} (max {}), max |F|/μN {:.6}; re-solves: friction {}, drivetrain {}, \
+             convergence {}",
+            s.steps,
+            1e6 * wall / s.steps.max(1) as f64,
+            100.0 * s.resolved_steps as f64 / s.steps.max(1) as f64,
+            s.unsettled_steps,
+            s.pgs_sweeps as f64 / s.steps.max(1) as f64,
+            s.max_pgs_iterations,
+            s.max_limit_ratio,
+            s.friction_resolves,
+            s.drivetrain_resolves,
+            s.convergence_resolves,
+        );
+    }
+    Ok(if m.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -1,13 +1,15 @@
-//! The trajectory CSV: one row per control step.
+//! The trajectory CSV: one row per control step (ideal runs) or per camera frame (runs on a plant
+//! with the camera).
 
 use serde::{Deserialize, Serialize};
 
-/// One control step of a run. Poses are the true ones; `x_r`, `y_r`, `theta_r` are x_R.
+/// One row of a run. `x_p`…`theta_r` are the true poses (x_P and x_R); the `_meas` columns are what
+/// the camera delivered at `t` (equal to the true ones where there is no camera).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryRow {
-    /// Time at the start of the step (s).
+    /// Time of the row (s).
     pub t: f64,
-    /// Path parameter at the start of the step.
+    /// Path parameter of the controller at `t`.
     pub s: f64,
     /// β (+1 nominal forward rate, −1 backwards).
     pub beta: f64,
@@ -19,22 +21,61 @@ pub struct TrajectoryRow {
     pub x_r: f64,
     pub y_r: f64,
     pub theta_r: f64,
+    /// Commanded wheel speeds (rad/s).
     pub omega_1: f64,
     pub omega_2: f64,
     pub omega_3: f64,
     pub omega_4: f64,
-    /// `dual_diff` while H holds, `lost` otherwise.
+    /// `dual_diff`, or why dual-differential drive is lost now: `hand_off_paper`, `foot_on_paper`,
+    /// `hand_slip`.
     pub mode: String,
     /// Controller phase: tracking, bracket_back, bracket_forward, done, stuck.
     pub phase: String,
-    /// Switching points, bracket repetitions, escapes; empty otherwise.
+    /// Switching points, bracket repetitions, escapes since the last row (`;`-separated); empty
+    /// otherwise.
     pub event: String,
-    /// Length of LL' through the robot centre (m); 0 outside H.
+    /// Length of LL' through the true robot centre (m); 0 outside H.
     pub segment_length: f64,
-    /// Smallest wheel clearance to its constraining edge (m); negative outside H.
+    /// Smallest wheel clearance to its constraining edge, true shape (m); negative outside H.
     pub min_clearance: f64,
     /// The path's target paper pose at s (world).
     pub x_p_target: f64,
     pub y_p_target: f64,
     pub theta_p_target: f64,
+    /// True robot pose, world (m, m, rad).
+    pub x_robot: f64,
+    pub y_robot: f64,
+    pub theta_robot: f64,
+    /// When the camera frame of the `_meas` columns was taken (s).
+    pub frame_time: f64,
+    /// Measured sheet pose, world.
+    pub x_p_meas: f64,
+    pub y_p_meas: f64,
+    pub theta_p_meas: f64,
+    /// Measured robot pose, world.
+    pub x_robot_meas: f64,
+    pub y_robot_meas: f64,
+    pub theta_robot_meas: f64,
+    /// Measured x_R (what the shape policy uses in closed loop).
+    pub x_r_meas: f64,
+    pub y_r_meas: f64,
+    pub theta_r_meas: f64,
+    /// Each wheel's slip speed beyond rolling over the last physics step (m/s; 0 on the ideal plant).
+    pub slip_1: f64,
+    pub slip_2: f64,
+    pub slip_3: f64,
+    pub slip_4: f64,
+    /// What each wheel stands on: paper, desk, edge.
+    pub surface_1: String,
+    pub surface_2: String,
+    pub surface_3: String,
+    pub surface_4: String,
+    /// |true sheet centre − x_P(s)| (m) and the heading difference (rad).
+    pub position_deviation: f64,
+    pub angle_deviation: f64,
+    /// First loss of dual-differential drive so far: when (s; empty if none), which wheel (1..4) and
+    /// why.
+    pub loss_time: Option<f64>,
+    pub loss_wheel: Option<usize>,
+    pub loss_reason: String,
 }

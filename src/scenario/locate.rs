@@ -26,13 +26,20 @@ pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
         let last = i + 1 == parts.len();
         if last {
             let span = match (index, value.get_ref()) {
-                (Some(k), DeValue::Array(a)) => a.get(k).map(|v| v.span()).unwrap_or_else(|| key.span()),
+                (Some(k), DeValue::Array(a)) => {
+                    a.get(k).map(|v| v.span()).unwrap_or_else(|| key.span())
+                }
                 _ => key.span(),
             };
             return Some(line_col(text, span.start));
         }
-        match value.get_ref() {
-            DeValue::Table(t) => table = t,
+        match (index, value.get_ref()) {
+            (None, DeValue::Table(t)) => table = t,
+            // `wheels[1].radius_offset_m`: into an element of an array of tables.
+            (Some(k), DeValue::Array(a)) => match a.get(k).map(|v| v.get_ref()) {
+                Some(DeValue::Table(t)) => table = t,
+                _ => return None,
+            },
             _ => return None,
         }
     }
@@ -49,5 +56,15 @@ mod tests {
         assert_eq!(key_position(text, "robot.a"), Some((3, 3)));
         assert_eq!(key_position(text, "path.start[1]"), Some((5, 15)));
         assert_eq!(key_position(text, "robot.b"), None);
+        let text = "[physics]\nwheels = [{}, { radius_offset_m = 1.0 }, {}, {}]\n";
+        assert_eq!(
+            key_position(text, "physics.wheels[1].radius_offset_m"),
+            Some((2, 17))
+        );
+        let text = "[[physics.drivetrain]]\n[[physics.drivetrain]]\ntorque_limit_nm = 2\n";
+        assert_eq!(
+            key_position(text, "physics.drivetrain[1].torque_limit_nm"),
+            Some((3, 1))
+        );
     }
 }

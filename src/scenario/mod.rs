@@ -14,7 +14,16 @@ use thiserror::Error;
 
 use crate::control::{Controller, ControllerParams};
 use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
-use crate::plant::KinematicPlant;
+use crate::plant::physics::{PhysicsError, PhysicsParams};
+use crate::plant::{KinematicPlant, PhysicsPlant};
+use crate::sensing::{CameraError, CameraParams};
+use crate::sim::{LoopKind, PlantKind, TrialSetup};
+
+/// K of §6.2 (1/s on x_P, y_P, θ_P) when a scenario does not set `controller.feedback_gain`: an error
+/// decays with a 1 s time constant, slow beside the 0.1 s frame period plus latency (K·delay ≈ 0.15,
+/// well inside the stable range of a delayed proportional loop) and fast beside the 180 s path. The
+/// camera noise it feeds through (≈0.5 mm · 1 /s) is small beside the 1.2 cm/s path speed.
+pub const DEFAULT_FEEDBACK_GAIN_PER_S: [f64; 3] = [1.0; 3];
 
 /// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -117,14 +126,24 @@ impl Default for StartSpec {
     fn default() -> Self {
         // Found by `mobipulator search-start scenarios/hexagon.toml` (README): the robot straddles the
         // −x edge, heading along the sheet, centred on L_mid.
-        Self { x_r: -0.10795, y_r: -0.055, theta_r_deg: -5.0 }
+        Self {
+            x_r: -0.10795,
+            y_r: -0.055,
+            theta_r_deg: -5.0,
+        }
     }
 }
 
-/// `[simulation]`: integration and limits.
+/// `[simulation]`: integration, limits, and the plant and loop a run uses unless the command line
+/// says otherwise.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationSpec {
+    /// `physics` (default) or `kinematic`.
+    pub plant: PlantKind,
+    /// `closed` (default: §6.2, camera feedback) or `open` (§6.1: the simulator's ω replayed).
+    #[serde(rename = "loop")]
+    pub loop_kind: LoopKind,
     /// Largest RK4 step of the kinematic plant (s).
     pub kinematic_step_s: f64,
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
@@ -134,7 +153,12 @@ pub struct SimulationSpec {
 
 impl Default for SimulationSpec {
     fn default() -> Self {
-        Self { kinematic_step_s: 0.005, max_duration_s: 0.0 }
+        Self {
+            plant: PlantKind::Physics,
+            loop_kind: LoopKind::Closed,
+            kinematic_step_s: 0.005,
+            max_duration_s: 0.0,
+        }
     }
 }
 
@@ -148,8 +172,14 @@ pub struct ScenarioFile {
     pub sheet: Sheet,
     pub path: PathSpec,
     pub start: StartSpec,
+    /// `controller.feedback_gain` left out means [`DEFAULT_FEEDBACK_GAIN_PER_S`] (closed loop uses it;
+    /// open loop never feeds back).
     pub controller: ControllerParams,
     pub simulation: SimulationSpec,
+    /// The rapier2d plant's parameters (all optional; defaults in `PhysicsParams`).
+    pub physics: PhysicsParams,
+    /// The overhead camera.
+    pub camera: CameraParams,
 }
 
 /// A scenario that parsed and validated: everything a run needs.
@@ -168,9 +198,21 @@ pub enum ScenarioError {
     #[error("cannot read scenario '{file}': {message}")]
     Io { file: String, message: String },
     #[error("{file}:{line}:{column}: {message}")]
-    Parse { file: String, line: usize, column: usize, message: String },
+    Parse {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     #[error("{file}:{}: key '{key}' = {value}: {message}", location_text(*.line, *.column))]
-    Invalid { file: String, key: String, line: Option<usize>, column: Option<usize>, value: String, message: String },
+    Invalid {
+        file: String,
+        key: String,
+        line: Option<usize>,
+        column: Option<usize>,
+        value: String,
+        message: String,
+    },
 }
 
 fn location_text(line: Option<usize>, column: Option<usize>) -> String {
@@ -193,9 +235,15 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &FsPath) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { file: file.clone(), message: e.to_string() })?;
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario").to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario")
+            .to_string();
         let mut sc = Self::from_toml(&text, &file, &stem)?;
         sc.source = Some(path.to_path_buf());
         Ok(sc)
@@ -203,45 +251,81 @@ impl Scenario {
 
     /// The built-in default scenario (the §6 hexagon).
     pub fn builtin_default() -> Self {
-        Self::from_toml("", "<built-in>", "hexagon").expect("the built-in defaults are valid (tested)")
+        Self::from_toml("", "<built-in>", "hexagon")
+            .expect("the built-in defaults are valid (tested)")
     }
 
     /// Parses and validates TOML text; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
-        let parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map(|s| locate::line_col(text, s.start)).unwrap_or((1, 1));
-            ScenarioError::Parse { file: file.to_string(), line, column, message: e.message().trim().to_string() }
+        let mut parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|s| locate::line_col(text, s.start))
+                .unwrap_or((1, 1));
+            ScenarioError::Parse {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
         })?;
+        if locate::key_position(text, "controller.feedback_gain").is_none() {
+            parsed.controller.feedback_gain = DEFAULT_FEEDBACK_GAIN_PER_S;
+        }
         Self::validate(parsed, text, file, default_name)
     }
 
-    fn validate(f: ScenarioFile, text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
+    fn validate(
+        f: ScenarioFile,
+        text: &str,
+        file: &str,
+        default_name: &str,
+    ) -> Result<Self, ScenarioError> {
         let invalid = |key: &str, value: String, message: String| {
             let (line, column) = match locate::key_position(text, key) {
                 Some((l, c)) => (Some(l), Some(c)),
                 None => (None, None),
             };
-            ScenarioError::Invalid { file: file.to_string(), key: key.to_string(), line, column, value, message }
+            ScenarioError::Invalid {
+                file: file.to_string(),
+                key: key.to_string(),
+                line,
+                column,
+                value,
+                message,
+            }
         };
         let positive = |key: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(invalid(key, format!("{v}"), "must be a positive number".into()))
+                Err(invalid(
+                    key,
+                    format!("{v}"),
+                    "must be a positive number".into(),
+                ))
             }
         };
         let non_negative = |key: &str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(invalid(key, format!("{v}"), "must be zero or positive".into()))
+                Err(invalid(
+                    key,
+                    format!("{v}"),
+                    "must be zero or positive".into(),
+                ))
             }
         };
         let finite = |key: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(invalid(key, format!("{v}"), "must be a finite number".into()))
+                Err(invalid(
+                    key,
+                    format!("{v}"),
+                    "must be a finite number".into(),
+                ))
             }
         };
         let r = &f.robot;
@@ -271,10 +355,33 @@ impl Scenario {
             non_negative(&format!("controller.feedback_gain[{k}]"), *v)?;
         }
         if c.max_repetitions == 0 {
-            return Err(invalid("controller.max_repetitions", "0".into(), "must be at least 1".into()));
+            return Err(invalid(
+                "controller.max_repetitions",
+                "0".into(),
+                "must be at least 1".into(),
+            ));
         }
         positive("simulation.kinematic_step_s", f.simulation.kinematic_step_s)?;
         non_negative("simulation.max_duration_s", f.simulation.max_duration_s)?;
+        f.camera.validate().map_err(|e| match e {
+            CameraError::InvalidParam {
+                field,
+                value,
+                reason,
+            } => invalid(
+                &format!("camera.{field}"),
+                format!("{value}"),
+                reason.to_string(),
+            ),
+        })?;
+        f.physics.validate_for(&f.robot).map_err(|e| match e {
+            PhysicsError::InvalidParam {
+                field,
+                value,
+                reason,
+            } => invalid(&format!("physics.{field}"), value, reason),
+            other => invalid("physics", String::new(), other.to_string()),
+        })?;
 
         let region = Region::new(f.robot, f.sheet);
         // Can the robot straddle the sheet at all: is H non-empty for some θ_R?
@@ -303,8 +410,16 @@ impl Scenario {
         }
         if !region.contains(&start) {
             let cl = region.clearances(&start);
-            let (wheel, worst) = cl.iter().enumerate().fold((0, f64::INFINITY), |m, (i, &v)| if v < m.1 { (i, v) } else { m });
-            let what = if wheel < 2 { "off the sheet" } else { "on the sheet" };
+            let (wheel, worst) =
+                cl.iter().enumerate().fold(
+                    (0, f64::INFINITY),
+                    |m, (i, &v)| if v < m.1 { (i, v) } else { m },
+                );
+            let what = if wheel < 2 {
+                "off the sheet"
+            } else {
+                "on the sheet"
+            };
             return Err(invalid(
                 "start.x_r",
                 format!("[{}, {}, {}°]", f.start.x_r, f.start.y_r, f.start.theta_r_deg),
@@ -333,16 +448,35 @@ impl Scenario {
                 )
             }
             PathKind::Waypoints => {
-                let w: Vec<Pose2> = p.waypoints.iter().map(|w| Pose2::new(w[0], w[1], w[2].to_radians())).collect();
-                Path::from_waypoints(&w, reference, p.linear_speed_m_s, p.angular_speed_deg_s.to_radians())
+                let w: Vec<Pose2> = p
+                    .waypoints
+                    .iter()
+                    .map(|w| Pose2::new(w[0], w[1], w[2].to_radians()))
+                    .collect();
+                Path::from_waypoints(
+                    &w,
+                    reference,
+                    p.linear_speed_m_s,
+                    p.angular_speed_deg_s.to_radians(),
+                )
             }
         }
         .map_err(|e| {
-            let key = if p.kind == PathKind::Hexagon { "path.width_m" } else { "path.waypoints" };
+            let key = if p.kind == PathKind::Hexagon {
+                "path.width_m"
+            } else {
+                "path.waypoints"
+            };
             invalid(key, format!("{:?}", p.waypoints), e.to_string())
         })?;
         let name = f.name.clone().unwrap_or_else(|| default_name.to_string());
-        Ok(Scenario { name, source: None, file: f, path, start_shape: start })
+        Ok(Scenario {
+            name,
+            source: None,
+            file: f,
+            path,
+            start_shape: start,
+        })
     }
 
     /// Validates a scenario again after its `file` was edited in code.
@@ -362,7 +496,12 @@ impl Scenario {
     }
 
     pub fn controller(&self) -> Controller {
-        Controller::new(self.kinematics(), self.region(), self.path.clone(), self.file.controller)
+        Controller::new(
+            self.kinematics(),
+            self.region(),
+            self.path.clone(),
+            self.file.controller,
+        )
     }
 
     /// The sheet's start pose: on its path at s = 0.
@@ -371,7 +510,41 @@ impl Scenario {
     }
 
     pub fn kinematic_plant(&self) -> KinematicPlant {
-        KinematicPlant::new(self.kinematics(), self.start_paper(), self.start_shape, self.file.simulation.kinematic_step_s)
+        KinematicPlant::new(
+            self.kinematics(),
+            self.start_paper(),
+            self.start_shape,
+            self.file.simulation.kinematic_step_s,
+        )
+    }
+
+    /// The physics plant at the start pose.
+    pub fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
+        self.trial(PlantKind::Physics, LoopKind::Open)
+            .physics_plant()
+    }
+
+    /// Everything one trial needs, on `plant` in `loop_kind` (the scenario's own choices are
+    /// `file.simulation.plant` and `.loop_kind`).
+    pub fn trial(&self, plant: PlantKind, loop_kind: LoopKind) -> TrialSetup {
+        TrialSetup {
+            robot: self.file.robot,
+            sheet: self.file.sheet,
+            path: self.path.clone(),
+            controller: self.file.controller,
+            start_shape: self.start_shape,
+            physics: self.file.physics.clone(),
+            camera: self.file.camera,
+            plant,
+            loop_kind,
+            kinematic_step_s: self.file.simulation.kinematic_step_s,
+            max_duration_s: self.max_duration(),
+        }
+    }
+
+    /// The trial the scenario file asks for.
+    pub fn default_trial(&self) -> TrialSetup {
+        self.trial(self.file.simulation.plant, self.file.simulation.loop_kind)
     }
 
     /// The time budget of one run (s).
@@ -419,7 +592,10 @@ mod tests {
         assert_eq!(e.key(), Some("start.x_r"));
         let msg = e.to_string();
         assert!(msg.contains("x.toml:2:1"), "{msg}");
-        assert!(msg.contains("outside H") && msg.contains("wheel 3"), "{msg}");
+        assert!(
+            msg.contains("outside H") && msg.contains("wheel 3"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -428,7 +604,10 @@ mod tests {
         let text = "[robot]\na = 0.002\npatch_half_length = 0.003\n";
         let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
         assert_eq!(e.key(), Some("robot.a"));
-        assert!(e.to_string().contains("x.toml:2:1") && e.to_string().contains("0.002"), "{e}");
+        assert!(
+            e.to_string().contains("x.toml:2:1") && e.to_string().contains("0.002"),
+            "{e}"
+        );
         // A robot wider than the sheet.
         let text = "[robot]\nb = 0.2\n";
         let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
@@ -437,7 +616,11 @@ mod tests {
 
     #[test]
     fn out_of_range_value_is_named() {
-        let e = Scenario::from_toml("[controller]\nalpha_gain = -3.0\n", "x.toml", "x").unwrap_err();
-        assert_eq!(e.to_string(), "x.toml:2:1: key 'controller.alpha_gain' = -3: must be a positive number");
+        let e =
+            Scenario::from_toml("[controller]\nalpha_gain = -3.0\n", "x.toml", "x").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "x.toml:2:1: key 'controller.alpha_gain' = -3: must be a positive number"
+        );
     }
 }

@@ -1,11 +1,76 @@
-//! The loop that runs a controller against a plant: measure, command, hold, repeat.
+//! The loops that run the controller against a plant (§6):
 //!
-//! Not here: what the controller decides (`control`) or how the world moves (`plant`).
+//! * [`run`]: the ideal loop — true state in, the control law evaluated continuously on the plant
+//!   (the paper's §6.1 simulator when the plant is the kinematic one);
+//! * open loop (§6.1, [`open_loop`]): the controller runs on the ideal kinematic plant, its wheel
+//!   speeds ω(t) are recorded at every step of the target plant, then replayed on that plant with no
+//!   feedback; the camera only logs;
+//! * closed loop (§6.2, [`closed_loop`]): at each camera frame the controller gets the measured poses
+//!   and its ω is held until the next frame.
+//!
+//! [`run_trial`] sets either up from a [`TrialSetup`] and returns its [`RunMetrics`].
+//!
+//! Not here: what the controller decides (`control`), how the world moves (`plant`), what the camera
+//! sees (`sensing`), or reading scenario files (`scenario`).
+
+pub mod closed_loop;
+pub mod metrics;
+pub mod open_loop;
+mod rows;
+mod trial;
+pub mod world;
+
+use serde::{Deserialize, Serialize};
 
 use crate::control::{Command, Controller, Event, Measurement, Phase};
 use crate::model::Region;
 use crate::plant::{Plant, PlantError, PlantState};
 use crate::report::TrajectoryRow;
+
+pub use metrics::{PhaseSlip, RunMetrics, Tracker};
+pub use open_loop::{Piece, Recording};
+pub use trial::{run_trial, TrialError, TrialResult, TrialSetup};
+pub use world::{loss_label, IdealWorld, LoopPlant};
+
+/// Which plant a trial runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// The ideal no-slip model (the controller's own).
+    Kinematic,
+    /// The rapier2d contact-physics plant.
+    #[default]
+    Physics,
+}
+
+/// How the controller is connected to the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum LoopKind {
+    /// §6.1: ω(t) from the simulator, replayed without feedback; the camera only logs.
+    Open,
+    /// §6.2: camera feedback at every frame.
+    #[default]
+    Closed,
+}
+
+impl PlantKind {
+    pub fn label(&self) -> &'static str {
+        match self {
+            PlantKind::Kinematic => "kinematic",
+            PlantKind::Physics => "physics",
+        }
+    }
+}
+
+impl LoopKind {
+    pub fn label(&self) -> &'static str {
+        match self {
+            LoopKind::Open => "open",
+            LoopKind::Closed => "closed",
+        }
+    }
+}
 
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,7 +84,7 @@ pub enum Outcome {
     PlantFailed(PlantError),
 }
 
-/// Summary of a finished run.
+/// Summary of a finished run of [`run`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSummary {
     pub outcome: Outcome,
@@ -33,68 +98,123 @@ pub struct RunSummary {
     pub s_went_back_outside_brackets: bool,
     pub final_state: PlantState,
     pub events: Vec<(f64, Event)>,
+    /// Controller steps taken.
+    pub controller_steps: u64,
 }
 
-/// Runs until the path completes, the controller is stuck, the plant fails or `max_time` passes.
-/// `on_step` sees every control step's row.
+impl RunSummary {
+    fn new(state: PlantState) -> Self {
+        Self {
+            outcome: Outcome::TimedOut,
+            duration: 0.0,
+            switching_points: 0,
+            repetitions: 0,
+            steps_outside_h: 0,
+            s_went_back_outside_brackets: false,
+            final_state: state,
+            events: Vec::new(),
+            controller_steps: 0,
+        }
+    }
+
+    /// Books one controller step at time `t` on `shape` (the shape the controller saw).
+    fn note(&mut self, t: f64, cmd: &Command, region: &Region, shape: &crate::model::Pose2) {
+        self.controller_steps += 1;
+        if let Some(e) = cmd.event {
+            match e {
+                Event::SwitchingPoint { .. } => self.switching_points += 1,
+                Event::Escaped { repetitions, .. } | Event::EscapeFailed { repetitions, .. } => {
+                    self.repetitions += repetitions
+                }
+                _ => {}
+            }
+            self.events.push((t, e));
+        }
+        if cmd.beta < 0.0 && cmd.phase != Phase::BracketBack {
+            self.s_went_back_outside_brackets = true;
+        }
+        if region.segment(shape).is_none() {
+            self.steps_outside_h += 1;
+        }
+    }
+
+    /// The outcome a finished command implies, if it ends the run.
+    fn finished(cmd: &Command) -> Option<Outcome> {
+        match cmd.phase {
+            Phase::Done => Some(Outcome::Completed),
+            Phase::Stuck => Some(Outcome::Stuck),
+            _ => None,
+        }
+    }
+}
+
+/// The controller's s `elapsed` seconds into command `cmd` (its s stops at the command's end when
+/// the command is held longer).
+pub fn s_during(cmd: &Command, elapsed: f64, path_duration: f64) -> f64 {
+    let e = elapsed.clamp(0.0, cmd.duration);
+    (cmd.s + cmd.beta * e / path_duration).clamp(0.0, 1.0)
+}
+
+/// The ideal loop: measure the true state, step the controller, advance the plant with the law
+/// evaluated continuously for the command's duration. Runs until the path completes, the controller
+/// is stuck, the plant fails or `max_time` passes. `on_step` sees every control step's row.
 pub fn run(
     controller: &mut Controller,
     plant: &mut dyn Plant,
     region: &Region,
     max_time: f64,
-    mut on_step: impl FnMut(TrajectoryRow),
+    on_step: impl FnMut(TrajectoryRow),
 ) -> RunSummary {
-    let mut summary = RunSummary {
-        outcome: Outcome::TimedOut,
-        duration: 0.0,
-        switching_points: 0,
-        repetitions: 0,
-        steps_outside_h: 0,
-        s_went_back_outside_brackets: false,
-        final_state: plant.state(),
-        events: Vec::new(),
-    };
+    drive(
+        controller,
+        plant,
+        region,
+        max_time,
+        on_step,
+        |plant, controller, cmd| {
+            let law = |elapsed: f64, st: &PlantState| {
+                controller.wheel_speeds_during(
+                    cmd,
+                    elapsed,
+                    &Measurement {
+                        paper: st.paper,
+                        shape: st.shape(),
+                    },
+                )
+            };
+            plant.advance_law(&law, cmd.duration)
+        },
+    )
+}
+
+/// The loop of [`run`] with the plant's advance over one command left to `advance`.
+pub(crate) fn drive(
+    controller: &mut Controller,
+    plant: &mut dyn Plant,
+    region: &Region,
+    max_time: f64,
+    mut on_step: impl FnMut(TrajectoryRow),
+    mut advance: impl FnMut(&mut dyn Plant, &Controller, &Command) -> Result<(), PlantError>,
+) -> RunSummary {
+    let mut summary = RunSummary::new(plant.state());
     loop {
         let state = plant.state();
         let shape = state.shape();
-        let m = Measurement { paper: state.paper, shape };
+        let m = Measurement {
+            paper: state.paper,
+            shape,
+        };
         let cmd = controller.step(&m);
-        if let Some(e) = cmd.event {
-            match e {
-                Event::SwitchingPoint { .. } => summary.switching_points += 1,
-                Event::Escaped { repetitions, .. } | Event::EscapeFailed { repetitions, .. } => {
-                    summary.repetitions += repetitions
-                }
-                _ => {}
-            }
-            summary.events.push((state.time, e));
-        }
-        if cmd.beta < 0.0 && cmd.phase != Phase::BracketBack {
-            summary.s_went_back_outside_brackets = true;
-        }
-        let seg = region.segment(&shape);
-        if seg.is_none() {
-            summary.steps_outside_h += 1;
-        }
-        on_step(row(&state, &cmd, controller, region));
-        match cmd.phase {
-            Phase::Done => {
-                summary.outcome = Outcome::Completed;
-                break;
-            }
-            Phase::Stuck => {
-                summary.outcome = Outcome::Stuck;
-                break;
-            }
-            _ => {}
+        summary.note(state.time, &cmd, region, &shape);
+        on_step(rows::ideal_row(&state, &cmd, controller, region));
+        if let Some(outcome) = RunSummary::finished(&cmd) {
+            summary.outcome = outcome;
+            break;
         }
         if state.time >= max_time {
             break;
         }
-        let law = |elapsed: f64, st: &PlantState| {
-            controller.wheel_speeds_during(&cmd, elapsed, &Measurement { paper: st.paper, shape: st.shape() })
-        };
-        if let Err(e) = plant.advance_law(&law, cmd.duration) {
+        if let Err(e) = advance(plant, controller, &cmd) {
             summary.outcome = Outcome::PlantFailed(e);
             break;
         }
@@ -102,34 +222,4 @@ pub fn run(
     summary.final_state = plant.state();
     summary.duration = summary.final_state.time;
     summary
-}
-
-fn row(state: &PlantState, cmd: &Command, controller: &Controller, region: &Region) -> TrajectoryRow {
-    let shape = state.shape();
-    let seg = region.segment(&shape);
-    let target = controller.path().paper_pose(cmd.s);
-    TrajectoryRow {
-        t: state.time,
-        s: cmd.s,
-        beta: cmd.beta,
-        alpha: cmd.alpha,
-        x_p: state.paper.x,
-        y_p: state.paper.y,
-        theta_p: state.paper.theta,
-        x_r: shape.x,
-        y_r: shape.y,
-        theta_r: shape.theta,
-        omega_1: cmd.omega[0],
-        omega_2: cmd.omega[1],
-        omega_3: cmd.omega[2],
-        omega_4: cmd.omega[3],
-        mode: if seg.is_some() { "dual_diff" } else { "lost" }.to_string(),
-        phase: cmd.phase.label().to_string(),
-        event: cmd.event.map(|e| e.label()).unwrap_or_default(),
-        segment_length: seg.map_or(0.0, |s| s.length()),
-        min_clearance: region.min_clearance(&shape),
-        x_p_target: target.x,
-        y_p_target: target.y,
-        theta_p_target: target.theta,
-    }
 }

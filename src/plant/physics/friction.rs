@@ -465,6 +465,12 @@ pub struct StepReport {
     pub max_limit_ratio: f64,
     /// PGS sweeps of the accepted solve.
     pub pgs_iterations: usize,
+    /// Re-solves asked for by a contact's Coulomb check (force outside its circle, slip turned).
+    pub friction_resolves: usize,
+    /// Re-solves asked for by the caller's hook (drivetrain modes).
+    pub hook_resolves: usize,
+    /// Re-solves with more sweeps because the solve had not converged.
+    pub convergence_resolves: usize,
 }
 
 /// How [`solve_step`] decides that a solve is good enough.
@@ -513,17 +519,19 @@ pub fn solve_step(
     });
     let mut solves = 0;
     let mut settled = true;
+    let (mut friction_resolves, mut hook_resolves, mut convergence_resolves) = (0, 0, 0);
     loop {
         world.step();
         solves += 1;
         for c in contacts.iter_mut() {
             c.read(&world.impulse_joints, substep_dt);
         }
-        let mut wrong = false;
+        let mut friction_wrong = false;
         for c in contacts.iter_mut() {
-            wrong |= c.check(&world.bodies);
+            friction_wrong |= c.check(&world.bodies);
         }
-        wrong |= hook(Phase::Check, world, contacts);
+        let hook_wrong = hook(Phase::Check, world, contacts);
+        let wrong = friction_wrong || hook_wrong;
         let residual = contacts
             .iter()
             .map(|c| c.residual(&world.bodies))
@@ -535,6 +543,9 @@ pub fn solve_step(
             settled &= !unconverged;
             break;
         }
+        friction_resolves += friction_wrong as usize;
+        hook_resolves += hook_wrong as usize;
+        convergence_resolves += (unconverged && can_escalate) as usize;
         if unconverged && can_escalate {
             // Projected Gauss–Seidel converges slowly when the light sheet is squeezed between rigid
             // rows (stuck to the desk, gripped by the hands): solve this step again with more sweeps.
@@ -561,6 +572,9 @@ pub fn solve_step(
         settled,
         max_limit_ratio,
         pgs_iterations,
+        friction_resolves,
+        hook_resolves,
+        convergence_resolves,
     }
 }
 

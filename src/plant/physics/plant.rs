@@ -74,6 +74,12 @@ pub struct PhysicsStats {
     pub max_pgs_iterations: usize,
     /// PGS sweeps run in all (an upper bound: a re-solve is counted at its final sweep count).
     pub pgs_sweeps: u64,
+    /// Re-solves asked for by a friction contact's Coulomb check.
+    pub friction_resolves: u64,
+    /// Re-solves asked for by a drivetrain mode that did not match the solved force.
+    pub drivetrain_resolves: u64,
+    /// Re-solves with more PGS sweeps because a solve had not converged.
+    pub convergence_resolves: u64,
 }
 
 #[derive(Debug, Clone)]
@@ -551,6 +557,9 @@ impl PhysicsPlant {
         self.stats.max_limit_ratio = self.stats.max_limit_ratio.max(report.max_limit_ratio);
         self.stats.max_pgs_iterations = self.stats.max_pgs_iterations.max(report.pgs_iterations);
         self.stats.pgs_sweeps += report.pgs_iterations as u64 * report.solves as u64;
+        self.stats.friction_resolves += report.friction_resolves as u64;
+        self.stats.drivetrain_resolves += report.hook_resolves as u64;
+        self.stats.convergence_resolves += report.convergence_resolves as u64;
         // Surfaces as they stand after the step.
         self.classify();
         self.last_contacts = self.report_contacts();

@@ -1,0 +1,8 @@
+//! Sensing: the overhead camera of §6 that tracks fiducials on the sheet and on the robot.
+//!
+//! Not here: what the controller does with a measurement (`control`), or the true state it samples
+//! (`plant`). Noise is added to measurements only, never to the plant.
+
+mod camera;
+
+pub use camera::{trial_seed, Camera, CameraError, CameraParams, Frame};

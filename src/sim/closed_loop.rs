@@ -1,0 +1,110 @@
+//! Closed loop (§6.2): at each camera frame the controller gets the measured sheet pose and the
+//! measured x_R (the measured robot pose relative to the measured sheet), computes ω with its
+//! feedback gain K, and ω is held until the next frame.
+//!
+//! The camera's frames are taken at `k·period − latency`, so they arrive on the grid `k·period`
+//! starting at t = 0 (the frames before t = 0 show the resting start). One controller step per
+//! delivered frame: a command that the controller shortened to land on a corner of the path is still
+//! held until the next frame (the controller's s waits at the corner meanwhile), as a robot that only
+//! acts on camera updates would.
+//!
+//! Not here: open loop (`open_loop`).
+
+use crate::control::{Command, Controller};
+use crate::model::Region;
+use crate::plant::PlantError;
+use crate::report::TrajectoryRow;
+use crate::sensing::Camera;
+
+use super::metrics::Tracker;
+use super::rows::{row, RowInput};
+use super::world::LoopPlant;
+use super::{s_during, Outcome, RunSummary};
+
+/// Two instants closer than this are the same (s); see `sensing`.
+const TIME_EPS_S: f64 = 1e-9;
+
+/// Runs the closed loop until the controller is done or stuck, the plant fails or `max_time` passes.
+/// The camera must have been built to take its first frame at `−latency`. One row per controller
+/// step.
+pub fn run<P: LoopPlant>(
+    controller: &mut Controller,
+    plant: &mut P,
+    camera: &mut Camera,
+    region: &Region,
+    max_time: f64,
+    tracker: &mut Tracker<'_>,
+    mut on_row: impl FnMut(TrajectoryRow),
+) -> RunSummary {
+    let path = tracker.path();
+    let t_path = path.duration();
+    let mut summary = RunSummary::new(plant.state());
+    let mut held: Option<(f64, Command)> = None;
+    let result: Result<(), PlantError> = (|| {
+        loop {
+            let st = plant.state();
+            let now = st.time;
+            camera.sample_due_frames(now, &st);
+            if let Some(frame) = camera.deliver(now) {
+                let m = frame.measurement();
+                let cmd = controller.step(&m);
+                summary.note(now, &cmd, region, &m.shape);
+                let losses = plant.current_losses();
+                on_row(row(
+                    RowInput {
+                        state: &st,
+                        frame: Some(&frame),
+                        s: cmd.s,
+                        cmd: &cmd,
+                        omega: cmd.omega,
+                        events: cmd.event.map(|e| e.label()).unwrap_or_default(),
+                        losses: &losses,
+                        first_loss: plant.first_loss(),
+                        contacts: plant.wheel_contacts(),
+                    },
+                    region,
+                    path,
+                ));
+                if let Some(outcome) = RunSummary::finished(&cmd) {
+                    summary.outcome = outcome;
+                    return Ok(());
+                }
+                held = Some((now, cmd));
+            }
+            if now >= max_time - TIME_EPS_S {
+                return Ok(());
+            }
+            let next = camera.next_event_time().min(max_time);
+            let span = next - now;
+            if span <= TIME_EPS_S {
+                // Only possible if the camera's schedule stalls; never spin on it.
+                return Err(PlantError::BadCommand(format!(
+                    "camera schedule does not advance at t = {now} s"
+                )));
+            }
+            let dt = plant.step_s();
+            let n = (span / dt - 1e-9).ceil().max(1.0) as usize;
+            let h = span / n as f64;
+            let (omega, t_cmd, cmd) = match &held {
+                Some((t, c)) => (c.omega, *t, Some(*c)),
+                None => ([0.0; 4], now, None),
+            };
+            for _ in 0..n {
+                plant.advance(&omega, h)?;
+                let st = plant.state();
+                let (s, phase) = match &cmd {
+                    Some(c) => (s_during(c, st.time - t_cmd, t_path), c.phase),
+                    None => (controller.s(), controller.phase()),
+                };
+                let slip: f64 = plant.slip_distances().iter().sum();
+                tracker.observe(&st, s, phase, slip);
+            }
+        }
+    })();
+    if let Err(e) = result {
+        summary.outcome = Outcome::PlantFailed(e);
+    }
+    summary.final_state = plant.state();
+    summary.duration = summary.final_state.time;
+    summary
+}

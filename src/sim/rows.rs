@@ -1,0 +1,132 @@
+//! Builds trajectory rows from what a loop knows at one instant.
+
+use crate::control::{Command, Controller};
+use crate::model::{wrap_angle, Path, Pose2, Region};
+use crate::plant::physics::DriveLoss;
+use crate::plant::{PlantState, WheelContact};
+use crate::report::TrajectoryRow;
+use crate::sensing::Frame;
+
+use super::world::loss_label;
+
+/// What a row shows besides the true state.
+pub(crate) struct RowInput<'a> {
+    pub state: &'a PlantState,
+    /// The camera frame the controller (or the log) has at this instant; `None`: the true state.
+    pub frame: Option<&'a Frame>,
+    /// The controller's s now.
+    pub s: f64,
+    pub cmd: &'a Command,
+    /// The wheel speeds commanded now (rad/s).
+    pub omega: [f64; 4],
+    pub events: String,
+    pub losses: &'a [DriveLoss],
+    pub first_loss: Option<DriveLoss>,
+    pub contacts: Option<[WheelContact; 4]>,
+}
+
+pub(crate) fn row(inp: RowInput<'_>, region: &Region, path: &Path) -> TrajectoryRow {
+    let st = inp.state;
+    let shape = st.shape();
+    let seg = region.segment(&shape);
+    let target = path.paper_pose(inp.s);
+    let (paper_m, robot_m, frame_time) = match inp.frame {
+        Some(f) => (f.paper, f.robot, f.taken_at),
+        None => (st.paper, st.robot, st.time),
+    };
+    let shape_m: Pose2 = paper_m.relative(&robot_m);
+    let slip = inp.contacts.map_or([0.0; 4], |c| c.map(|w| w.slip_speed));
+    let surface = |i: usize| match inp.contacts {
+        Some(c) => c[i].surface.label().to_string(),
+        None => {
+            // The ideal plant: from H's clearances (a hand with negative clearance is off the paper).
+            let cl = region.clearances(&shape)[i];
+            let on_paper = if i < 2 { cl >= 0.0 } else { cl < 0.0 };
+            if on_paper { "paper" } else { "desk" }.to_string()
+        }
+    };
+    let mode = inp
+        .losses
+        .first()
+        .map_or("dual_diff", |l| loss_label(&l.reason))
+        .to_string();
+    let cmd = inp.cmd;
+    TrajectoryRow {
+        t: st.time,
+        s: inp.s,
+        beta: cmd.beta,
+        alpha: cmd.alpha,
+        x_p: st.paper.x,
+        y_p: st.paper.y,
+        theta_p: st.paper.theta,
+        x_r: shape.x,
+        y_r: shape.y,
+        theta_r: shape.theta,
+        omega_1: inp.omega[0],
+        omega_2: inp.omega[1],
+        omega_3: inp.omega[2],
+        omega_4: inp.omega[3],
+        mode,
+        phase: cmd.phase.label().to_string(),
+        event: inp.events,
+        segment_length: seg.map_or(0.0, |s| s.length()),
+        min_clearance: region.min_clearance(&shape),
+        x_p_target: target.x,
+        y_p_target: target.y,
+        theta_p_target: target.theta,
+        x_robot: st.robot.x,
+        y_robot: st.robot.y,
+        theta_robot: st.robot.theta,
+        frame_time,
+        x_p_meas: paper_m.x,
+        y_p_meas: paper_m.y,
+        theta_p_meas: paper_m.theta,
+        x_robot_meas: robot_m.x,
+        y_robot_meas: robot_m.y,
+        theta_robot_meas: robot_m.theta,
+        x_r_meas: shape_m.x,
+        y_r_meas: shape_m.y,
+        theta_r_meas: shape_m.theta,
+        slip_1: slip[0],
+        slip_2: slip[1],
+        slip_3: slip[2],
+        slip_4: slip[3],
+        surface_1: surface(0),
+        surface_2: surface(1),
+        surface_3: surface(2),
+        surface_4: surface(3),
+        position_deviation: (st.paper.position() - target.position()).norm(),
+        angle_deviation: wrap_angle(st.paper.theta - target.theta).abs(),
+        loss_time: inp.first_loss.map(|l| l.time),
+        loss_wheel: inp.first_loss.map(|l| l.wheel + 1),
+        loss_reason: inp
+            .first_loss
+            .map_or("", |l| loss_label(&l.reason))
+            .to_string(),
+    }
+}
+
+/// A row of the ideal loop ([`super::run`]): true state, no camera, no contacts; losses from H.
+pub(crate) fn ideal_row(
+    state: &PlantState,
+    cmd: &Command,
+    controller: &Controller,
+    region: &Region,
+) -> TrajectoryRow {
+    let losses = super::world::losses_from_region(region, state);
+    row(
+        RowInput {
+            state,
+            frame: None,
+            s: cmd.s,
+            cmd,
+            omega: cmd.omega,
+            events: cmd.event.map(|e| e.label()).unwrap_or_default(),
+            losses: &losses,
+            first_loss: None,
+            contacts: None,
+        },
+        region,
+        controller.path(),
+    )
+}

@@ -1,0 +1,234 @@
+//! One trial from a [`TrialSetup`]: build the plant, the camera and the controller, run the chosen
+//! loop, and gather its [`RunMetrics`].
+
+use thiserror::Error;
+
+use crate::control::{Controller, ControllerParams};
+use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
+use crate::plant::physics::{PhysicsError, PhysicsParams, PhysicsStats};
+use crate::plant::{KinematicPlant, PhysicsPlant, Plant, PlantState};
+use crate::report::TrajectoryRow;
+use crate::sensing::{Camera, CameraError, CameraParams};
+
+use super::metrics::{RunMetrics, Tracker};
+use super::world::{IdealWorld, LoopPlant};
+use super::{closed_loop, open_loop, LoopKind, Outcome, PlantKind, RunSummary};
+
+/// Everything one trial needs (a scenario builds it: `Scenario::trial`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialSetup {
+    pub robot: RobotGeometry,
+    pub sheet: Sheet,
+    pub path: Path,
+    /// The controller's parameters; in closed loop its `feedback_gain` is K of §6.2. Open loop runs
+    /// the simulator without feedback (K = 0): the paper's simulator had no camera.
+    pub controller: ControllerParams,
+    /// x_R at the start; the sheet starts on its path at s = 0.
+    pub start_shape: Pose2,
+    pub physics: PhysicsParams,
+    pub camera: CameraParams,
+    pub plant: PlantKind,
+    pub loop_kind: LoopKind,
+    /// Largest RK4 step of the kinematic plant (s).
+    pub kinematic_step_s: f64,
+    /// The run stops here whatever the controller is doing (s).
+    pub max_duration_s: f64,
+}
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum TrialError {
+    #[error("building the physics plant: {0}")]
+    Physics(#[from] PhysicsError),
+    #[error("building the camera: {0}")]
+    Camera(#[from] CameraError),
+}
+
+/// A finished trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialResult {
+    pub metrics: RunMetrics,
+    /// The controller-side summary (events, switching points); in open loop, the simulator's.
+    pub summary: RunSummary,
+    pub final_state: PlantState,
+    pub physics_stats: Option<PhysicsStats>,
+}
+
+impl TrialSetup {
+    pub fn start_paper(&self) -> Pose2 {
+        self.path.paper_pose(0.0)
+    }
+
+    pub fn start_state(&self) -> PlantState {
+        let paper = self.start_paper();
+        PlantState {
+            time: 0.0,
+            paper,
+            robot: paper.compose(&self.start_shape),
+        }
+    }
+
+    pub fn region(&self) -> Region {
+        Region::new(self.robot, self.sheet)
+    }
+
+    pub fn kinematic_plant(&self) -> KinematicPlant {
+        KinematicPlant::new(
+            Kinematics::new(self.robot),
+            self.start_paper(),
+            self.start_shape,
+            self.kinematic_step_s,
+        )
+    }
+
+    pub fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
+        PhysicsPlant::new(self.robot, self.sheet, &self.physics, self.start_state())
+    }
+
+    /// The controller of this trial's loop: in open loop without feedback (K = 0); in closed loop
+    /// stepping once per camera frame (its control period is the camera's).
+    pub fn controller(&self) -> Controller {
+        let mut params = self.controller;
+        match self.loop_kind {
+            LoopKind::Open => params.feedback_gain = [0.0; 3],
+            LoopKind::Closed => params.control_period_s = self.camera.period_s,
+        }
+        Controller::new(
+            Kinematics::new(self.robot),
+            self.region(),
+            self.path.clone(),
+            params,
+        )
+    }
+
+    /// The camera, its first frame at −latency so that frames arrive on `k·period` from t = 0.
+    pub fn camera(&self) -> Result<Camera, CameraError> {
+        Camera::new(&self.camera, -self.camera.latency_s)
+    }
+}
+
+/// Runs one trial; `on_row` sees the trajectory rows as they are made.
+pub fn run_trial(
+    setup: &TrialSetup,
+    on_row: impl FnMut(TrajectoryRow),
+) -> Result<TrialResult, TrialError> {
+    let region = setup.region();
+    let mut camera = setup.camera()?;
+    let mut controller = setup.controller();
+    let mut tracker = Tracker::new(&setup.path);
+    let ideal = || IdealWorld::new(setup.kinematic_plant(), region, setup.kinematic_step_s);
+    let (summary, final_state, first_loss, slip, stats, outcome) = match setup.plant {
+        PlantKind::Kinematic => {
+            let mut plant = ideal();
+            let (summary, outcome) = run_loop(
+                setup,
+                &mut controller,
+                &mut plant,
+                &mut camera,
+                &region,
+                &mut tracker,
+                on_row,
+            );
+            let st = plant.state();
+            (
+                summary,
+                st,
+                plant.first_loss(),
+                plant.slip_distances(),
+                None,
+                outcome,
+            )
+        }
+        PlantKind::Physics => {
+            let mut plant = setup.physics_plant()?;
+            let (summary, outcome) = run_loop(
+                setup,
+                &mut controller,
+                &mut plant,
+                &mut camera,
+                &region,
+                &mut tracker,
+                on_row,
+            );
+            let st = plant.state();
+            (
+                summary,
+                st,
+                plant.first_loss(),
+                LoopPlant::slip_distances(&plant),
+                plant.physics_stats(),
+                outcome,
+            )
+        }
+    };
+    let goal = setup.path.paper_pose(1.0);
+    let metrics = RunMetrics {
+        plant: setup.plant,
+        loop_kind: setup.loop_kind,
+        success: outcome == Outcome::Completed,
+        outcome,
+        duration_s: final_state.time,
+        max_position_deviation_m: tracker.max_position_deviation_m,
+        max_angle_deviation_rad: tracker.max_angle_deviation_rad,
+        max_path_distance_m: tracker.max_path_distance_m,
+        goal_position_error_m: (final_state.paper.position() - goal.position()).norm(),
+        goal_angle_error_rad: wrap_angle(final_state.paper.theta - goal.theta).abs(),
+        max_ideal_deviation_m: tracker.max_ideal_deviation_m,
+        switching_points: summary.switching_points,
+        bracket_repetitions: summary.repetitions,
+        first_loss,
+        slip_distance_m: slip,
+        tracking: tracker.tracking,
+        bracket: tracker.bracket,
+        steps: tracker.steps,
+        controller_steps: summary.controller_steps,
+    };
+    Ok(TrialResult {
+        metrics,
+        summary,
+        final_state,
+        physics_stats: stats,
+    })
+}
+
+/// The chosen loop on a built plant: the controller-side summary and the trial's outcome.
+fn run_loop<P: LoopPlant>(
+    setup: &TrialSetup,
+    controller: &mut Controller,
+    plant: &mut P,
+    camera: &mut Camera,
+    region: &Region,
+    tracker: &mut Tracker<'_>,
+    on_row: impl FnMut(TrajectoryRow),
+) -> (RunSummary, Outcome) {
+    match setup.loop_kind {
+        LoopKind::Closed => {
+            let s = closed_loop::run(
+                controller,
+                plant,
+                camera,
+                region,
+                setup.max_duration_s,
+                tracker,
+                on_row,
+            );
+            let outcome = s.outcome.clone();
+            (s, outcome)
+        }
+        LoopKind::Open => {
+            // The simulator, recorded at the target plant's step.
+            let mut sim = setup.kinematic_plant();
+            let rec = open_loop::record(
+                controller,
+                &mut sim,
+                region,
+                setup.max_duration_s,
+                plant.step_s(),
+            );
+            let outcome = match open_loop::replay(&rec, plant, camera, region, tracker, on_row) {
+                Ok(()) => rec.summary.outcome.clone(),
+                Err(e) => Outcome::PlantFailed(e),
+            };
+            (rec.summary, outcome)
+        }
+    }
+}
