@@ -15,7 +15,16 @@ use thiserror::Error;
 
 use crate::control::{Controller, ControllerParams};
 use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
-use crate::plant::KinematicPlant;
+use crate::plant::physics::{PhysicsError, PhysicsParams};
+use crate::plant::{KinematicPlant, PhysicsPlant};
+use crate::sensing::{CameraError, CameraParams};
+use crate::sim::{LoopKind, PlantKind, TrialSetup};
+
+/// K of §6.2 (1/s on x_P, y_P, θ_P) when a scenario does not set `controller.feedback_gain`: an error
+/// decays with a 1 s time constant, slow beside the 0.1 s frame period plus latency (K·delay ≈ 0.15,
+/// well inside the stable range of a delayed proportional loop) and fast beside the 180 s path. The
+/// camera noise it feeds through (≈0.5 mm · 1 /s) is small beside the 1.2 cm/s path speed.
+pub const DEFAULT_FEEDBACK_GAIN_PER_S: [f64; 3] = [1.0; 3];
 
 /// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -126,10 +135,16 @@ impl Default for StartSpec {
     }
 }
 
-/// `[simulation]`: integration and limits.
+/// `[simulation]`: integration, limits, and the plant and loop a run uses unless the command line
+/// says otherwise.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationSpec {
+    /// `physics` (default) or `kinematic`.
+    pub plant: PlantKind,
+    /// `closed` (default: §6.2, camera feedback) or `open` (§6.1: the simulator's ω replayed).
+    #[serde(rename = "loop")]
+    pub loop_kind: LoopKind,
     /// Largest RK4 step of the kinematic plant (s).
     pub kinematic_step_s: f64,
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
@@ -140,6 +155,8 @@ pub struct SimulationSpec {
 impl Default for SimulationSpec {
     fn default() -> Self {
         Self {
+            plant: PlantKind::Physics,
+            loop_kind: LoopKind::Closed,
             kinematic_step_s: 0.005,
             max_duration_s: 0.0,
         }
@@ -156,8 +173,14 @@ pub struct ScenarioFile {
     pub sheet: Sheet,
     pub path: PathSpec,
     pub start: StartSpec,
+    /// `controller.feedback_gain` left out means [`DEFAULT_FEEDBACK_GAIN_PER_S`] (closed loop uses it;
+    /// open loop never feeds back).
     pub controller: ControllerParams,
     pub simulation: SimulationSpec,
+    /// The rapier2d plant's parameters (all optional; defaults in `PhysicsParams`).
+    pub physics: PhysicsParams,
+    /// The overhead camera.
+    pub camera: CameraParams,
 }
 
 /// A scenario that parsed and validated: everything a run needs.
@@ -235,7 +258,7 @@ impl Scenario {
 
     /// Parses and validates TOML text; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
-        let parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
+        let mut parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
             let (line, column) = e
                 .span()
                 .map(|s| locate::line_col(text, s.start))
@@ -247,6 +270,9 @@ impl Scenario {
                 message: e.message().trim().to_string(),
             }
         })?;
+        if locate::key_position(text, "controller.feedback_gain").is_none() {
+            parsed.controller.feedback_gain = DEFAULT_FEEDBACK_GAIN_PER_S;
+        }
         Self::validate(parsed, text, file, default_name)
     }
 
@@ -331,6 +357,25 @@ impl Scenario {
         }
         positive("simulation.kinematic_step_s", f.simulation.kinematic_step_s)?;
         non_negative("simulation.max_duration_s", f.simulation.max_duration_s)?;
+        f.camera.validate().map_err(|e| match e {
+            CameraError::InvalidParam {
+                field,
+                value,
+                reason,
+            } => invalid(
+                &format!("camera.{field}"),
+                format!("{value}"),
+                reason.to_string(),
+            ),
+        })?;
+        f.physics.validate_for(&f.robot).map_err(|e| match e {
+            PhysicsError::InvalidParam {
+                field,
+                value,
+                reason,
+            } => invalid(&format!("physics.{field}"), value, reason),
+            other => invalid("physics", String::new(), other.to_string()),
+        })?;
 
         let region = Region::new(f.robot, f.sheet);
         // Can the robot straddle the sheet at all: is H non-empty for some θ_R?
@@ -465,6 +510,35 @@ impl Scenario {
             self.start_shape,
             self.file.simulation.kinematic_step_s,
         )
+    }
+
+    /// The physics plant at the start pose.
+    pub fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
+        self.trial(PlantKind::Physics, LoopKind::Open)
+            .physics_plant()
+    }
+
+    /// Everything one trial needs, on `plant` in `loop_kind` (the scenario's own choices are
+    /// `file.simulation.plant` and `.loop_kind`).
+    pub fn trial(&self, plant: PlantKind, loop_kind: LoopKind) -> TrialSetup {
+        TrialSetup {
+            robot: self.file.robot,
+            sheet: self.file.sheet,
+            path: self.path.clone(),
+            controller: self.file.controller,
+            start_shape: self.start_shape,
+            physics: self.file.physics.clone(),
+            camera: self.file.camera,
+            plant,
+            loop_kind,
+            kinematic_step_s: self.file.simulation.kinematic_step_s,
+            max_duration_s: self.max_duration(),
+        }
+    }
+
+    /// The trial the scenario file asks for.
+    pub fn default_trial(&self) -> TrialSetup {
+        self.trial(self.file.simulation.plant, self.file.simulation.loop_kind)
     }
 
     /// The time budget of one run (s).
