@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use mobipulator::batch::{
-    merge_dirs, run_batch, trials::IdealTrial, BatchSpec, Cell, Shard, TrialRunner,
+    merge_dirs, run_batch, trials::LoopTrial, BatchSpec, Cell, Shard, TrialRunner,
 };
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -19,6 +19,8 @@ waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, -86.0]]
 x_r = -0.00338
 y_r = 0.1397
 theta_r_deg = { normal = [-82.0, 4.0] }
+[simulation]
+plant = "kinematic"
 [controller]
 alpha_gain = { uniform = [200.0, 400.0] }
 "#;
@@ -59,8 +61,8 @@ fn same_outputs(a: &Path, b: &Path) {
 fn output_bytes_do_not_depend_on_the_number_of_threads() {
     let d = tempfile::tempdir().unwrap();
     let (one, three): (PathBuf, PathBuf) = (d.path().join("j1"), d.path().join("j3"));
-    run_batch(&template(), &IdealTrial, &spec(&one, 12, 1)).unwrap();
-    run_batch(&template(), &IdealTrial, &spec(&three, 12, 3)).unwrap();
+    run_batch(&template(), &LoopTrial, &spec(&one, 12, 1)).unwrap();
+    run_batch(&template(), &LoopTrial, &spec(&three, 12, 3)).unwrap();
     same_outputs(&one, &three);
     // Trials really differ from each other (the draws are per trial).
     let text = String::from_utf8(read(&one, "trials.csv")).unwrap();
@@ -76,13 +78,13 @@ fn output_bytes_do_not_depend_on_the_number_of_threads() {
 fn shards_merge_into_the_bytes_of_a_single_run() {
     let d = tempfile::tempdir().unwrap();
     let whole = d.path().join("whole");
-    run_batch(&template(), &IdealTrial, &spec(&whole, 10, 2)).unwrap();
+    run_batch(&template(), &LoopTrial, &spec(&whole, 10, 2)).unwrap();
     let mut parts = Vec::new();
     for k in 1..=3 {
         let p = d.path().join(format!("s{k}"));
         let mut s = spec(&p, 10, 1);
         s.shard = Some(Shard { part: k, count: 3 });
-        run_batch(&template(), &IdealTrial, &s).unwrap();
+        run_batch(&template(), &LoopTrial, &s).unwrap();
         parts.push(p);
     }
     let merged = d.path().join("merged");
@@ -98,7 +100,7 @@ fn shards_merge_into_the_bytes_of_a_single_run() {
 fn resume_after_an_interruption_completes_to_the_same_bytes() {
     let d = tempfile::tempdir().unwrap();
     let whole = d.path().join("whole");
-    run_batch(&template(), &IdealTrial, &spec(&whole, 8, 2)).unwrap();
+    run_batch(&template(), &LoopTrial, &spec(&whole, 8, 2)).unwrap();
     // An interrupted batch: its journal holds the header lines, some finished trials in the order
     // they finished, and half a line that was being written when it was killed.
     let cut = d.path().join("cut");
@@ -116,7 +118,7 @@ fn resume_after_an_interruption_completes_to_the_same_bytes() {
     std::fs::write(cut.join("trials.journal.csv"), journal).unwrap();
     let mut s = spec(&cut, 8, 2);
     s.resume = true;
-    let t = run_batch(&template(), &IdealTrial, &s).unwrap();
+    let t = run_batch(&template(), &LoopTrial, &s).unwrap();
     assert_eq!(t.rows.len(), 8);
     same_outputs(&whole, &cut);
     assert!(!cut.join("trials.journal.csv").exists());
@@ -163,7 +165,7 @@ fn a_failing_trial_is_recorded_and_the_batch_goes_on() {
     );
     assert_eq!(panicked + diverged + fine, 30);
     let summary = String::from_utf8(read(&out, "summary.csv")).unwrap();
-    let ok_row = summary.lines().find(|l| l.starts_with("ok,")).unwrap();
+    let ok_row = summary.lines().find(|l| l.starts_with("mc,ok,")).unwrap();
     assert!(ok_row.contains(&format!(",{fine},")), "{ok_row}");
 }
 

@@ -19,6 +19,8 @@ waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, -86.0]]
 x_r = -0.00338
 y_r = 0.1397
 theta_r_deg = { normal = [-82.0, 3.0] }
+[simulation]
+plant = "kinematic"
 "#;
 
 /// Runs a batch of `scenario` text into `dir/name` and returns the folder.

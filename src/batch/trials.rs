@@ -1,65 +1,83 @@
 //! Trial runners: what one trial of a batch runs and measures.
 
 use super::{Cell, TrialRunner};
-use crate::model::wrap_angle;
 use crate::scenario::Scenario;
-use crate::sim::{run, Outcome};
+use crate::sim::{loss_label, run_trial};
 
-/// The controller against its own ideal model (the §6.1 simulator): the reference a physical plant is
-/// measured against.
-pub struct IdealTrial;
+/// One trial of the scenario's own plant and loop (`[simulation] plant`, `loop`): the physics plant in
+/// closed or open loop, or the ideal model. The camera's noise is seeded from the trial seed.
+pub struct LoopTrial;
 
-impl TrialRunner for IdealTrial {
+/// The metric columns of `trials.csv`, in order.
+pub const METRICS: [&str; 21] = [
+    "success",
+    "completed",
+    "duration_s",
+    "max_position_deviation_m",
+    "max_angle_deviation_rad",
+    "max_path_distance_m",
+    "start_goal_position_error_m",
+    "start_goal_angle_error_rad",
+    "switching_points",
+    "bracket_repetitions",
+    "mode_lost",
+    "mode_lost_time_s",
+    "mode_lost_reason",
+    "mode_lost_wheel",
+    "slip_wheel_1_m",
+    "slip_wheel_2_m",
+    "slip_wheel_3_m",
+    "slip_wheel_4_m",
+    "tracking_slip_per_path_s_m_s",
+    "bracket_slip_per_path_s_m_s",
+    "max_ideal_deviation_m",
+];
+
+impl TrialRunner for LoopTrial {
     fn metric_names(&self) -> Vec<String> {
-        [
-            "success",
-            "duration_s",
-            "switching_points",
-            "bracket_repetitions",
-            "max_position_deviation_m",
-            "max_angle_deviation_rad",
-            "start_goal_position_error_m",
-            "start_goal_angle_error_rad",
-            "steps_outside_h",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
+        METRICS.iter().map(|s| s.to_string()).collect()
     }
 
-    fn run(&self, sc: &Scenario, _seed: u64) -> Result<Vec<Cell>, String> {
-        let (mut dev_p, mut dev_a) = (0.0f64, 0.0f64);
-        let s = run(
-            &mut sc.controller(),
-            &mut sc.kinematic_plant(),
-            &sc.region(),
-            sc.max_duration(),
-            |r| {
-                dev_p = dev_p
-                    .max(((r.x_p - r.x_p_target).powi(2) + (r.y_p - r.y_p_target).powi(2)).sqrt());
-                dev_a = dev_a.max(wrap_angle(r.theta_p - r.theta_p_target).abs());
-            },
-        );
-        if let Outcome::PlantFailed(e) = &s.outcome {
-            return Err(e.to_string());
+    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Cell>, String> {
+        let mut setup = sc.default_trial();
+        setup.camera.seed = seed;
+        let r = run_trial(&setup, |_| {}).map_err(|e| e.to_string())?;
+        let m = &r.metrics;
+        if !r.final_state.is_finite() {
+            return Err(format!(
+                "diverged: the state is not finite at t = {} s",
+                r.final_state.time
+            ));
         }
-        let goal = sc.path.paper_pose(1.0);
-        let end = s.final_state.paper;
+        let lost = m.first_loss.as_ref();
         Ok(vec![
-            Cell::Bool(s.outcome == Outcome::Completed),
-            Cell::Num(s.duration),
-            Cell::Num(s.switching_points as f64),
-            Cell::Num(s.repetitions as f64),
-            Cell::Num(dev_p),
-            Cell::Num(dev_a),
-            Cell::Num((end.position() - goal.position()).norm()),
-            Cell::Num(wrap_angle(end.theta - goal.theta).abs()),
-            Cell::Num(s.steps_outside_h as f64),
+            // A trial succeeds when it completes the path without ever leaving dual-differential drive.
+            Cell::Bool(m.success && lost.is_none()),
+            Cell::Bool(m.success),
+            Cell::Num(m.duration_s),
+            Cell::Num(m.max_position_deviation_m),
+            Cell::Num(m.max_angle_deviation_rad),
+            Cell::Num(m.max_path_distance_m),
+            Cell::Num(m.goal_position_error_m),
+            Cell::Num(m.goal_angle_error_rad),
+            Cell::Num(m.switching_points as f64),
+            Cell::Num(m.bracket_repetitions as f64),
+            Cell::Bool(lost.is_some()),
+            Cell::Num(lost.map_or(f64::NAN, |l| l.time)),
+            Cell::Text(lost.map_or(String::new(), |l| loss_label(&l.reason).to_string())),
+            Cell::Num(lost.map_or(f64::NAN, |l| (l.wheel + 1) as f64)),
+            Cell::Num(m.slip_distance_m[0]),
+            Cell::Num(m.slip_distance_m[1]),
+            Cell::Num(m.slip_distance_m[2]),
+            Cell::Num(m.slip_distance_m[3]),
+            Cell::Num(m.tracking.slip_per_path_second()),
+            Cell::Num(m.bracket.slip_per_path_second()),
+            Cell::Num(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
         ])
     }
 }
 
 /// The trial a scenario asks for.
 pub fn runner_for(_scenario: &Scenario) -> Box<dyn TrialRunner> {
-    Box::new(IdealTrial)
+    Box::new(LoopTrial)
 }
