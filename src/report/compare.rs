@@ -225,10 +225,24 @@ pub fn load(path: &Path) -> Result<Evidence, CompareError> {
                         n: vals.len(),
                     },
                 ));
+            } else if vals
+                .iter()
+                .all(|(_, v)| v.is_empty() || v.parse::<f64>().is_err())
+            {
+                // A text column (a reason, a label): not a metric to compare.
+                continue;
             } else {
+                // Numbers, with empty cells for trials that could not measure it; anything else is
+                // a broken file.
                 let v = vals
                     .iter()
-                    .map(|(l, v)| num(*l, c, v))
+                    .map(|(l, v)| {
+                        if v.is_empty() {
+                            Ok(f64::NAN)
+                        } else {
+                            num(*l, c, v)
+                        }
+                    })
                     .collect::<Result<Vec<f64>, _>>()?;
                 metrics.push((header[c].clone(), Data::Values(v)));
             }
