@@ -26,6 +26,8 @@ fn simulate_writes_a_trajectory_with_the_documented_columns() {
         .args([
             "simulate",
             repo("scenarios/switch_q.toml").to_str().unwrap(),
+            "--plant",
+            "kinematic",
             "--out",
             out.to_str().unwrap(),
         ])
