@@ -3,6 +3,7 @@
 mod batch;
 mod check;
 mod compare;
+mod paper;
 pub mod search_start;
 mod simulate;
 
@@ -27,6 +28,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The paper's §6 experiments as batches, and a table beside the paper's figures (the default).
+    Paper(paper::Args),
     /// Run one scenario and write its trajectory CSV (one row per control step).
     Simulate(simulate::Args),
     /// Search start poses (and sheet reference points) for which a path meets no switching point.
@@ -49,7 +52,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Merge(a)) => batch::merge(a),
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Check(a)) => check::run(a),
-        None => simulate::run(simulate::Args::default_job()),
+        Some(Command::Paper(a)) => paper::run(a),
+        None => paper::run(paper::Args::default_job()),
     }
 }
 

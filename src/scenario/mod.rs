@@ -4,6 +4,7 @@
 //! Every table and key is optional; what is left out takes the built-in default (the paper's hexagon
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
+pub mod include;
 mod locate;
 pub mod sampling;
 
@@ -169,6 +170,9 @@ impl Default for SimulationSpec {
 pub struct ScenarioFile {
     /// A name for reports; defaults to the file stem.
     pub name: Option<String>,
+    /// Another scenario file (relative to this one) whose tables this file adds to; common settings
+    /// are written once there. A table may stand in only one of the two.
+    pub base: Option<String>,
     pub robot: RobotGeometry,
     pub sheet: Sheet,
     pub path: PathSpec,
@@ -236,16 +240,13 @@ impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &FsPath) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, map) = include::read(path)?;
         let stem = path
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("scenario")
             .to_string();
-        let mut sc = Self::from_toml(&text, &file, &stem)?;
+        let mut sc = Self::from_toml(&text, &file, &stem).map_err(|e| map.remap(e))?;
         sc.source = Some(path.to_path_buf());
         Ok(sc)
     }

@@ -109,23 +109,23 @@ pub struct Template {
     text: String,
     pub draws: Vec<Draw>,
     pub nominal: Scenario,
+    /// Where the lines of `text` came from (with `base`).
+    line_map: super::include::LineMap,
 }
 
 impl Template {
     /// Reads a scenario file that may hold distributions.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, map) = super::include::read(path)?;
         let stem = path
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("scenario")
             .to_string();
-        let mut t = Self::parse(&text, &file, &stem)?;
+        let mut t = Self::parse(&text, &file, &stem).map_err(|e| map.remap(e))?;
         t.nominal.source = Some(path.to_path_buf());
+        t.line_map = map;
         Ok(t)
     }
 
@@ -154,6 +154,7 @@ impl Template {
             text: text.to_string(),
             draws,
             nominal,
+            line_map: super::include::LineMap::default(),
         })
     }
 
