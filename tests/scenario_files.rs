@@ -1,0 +1,46 @@
+//! Every committed scenario file loads, as a single run and as a batch template.
+
+use std::path::Path;
+
+use mobipulator::scenario::sampling::Template;
+use mobipulator::scenario::Scenario;
+
+fn scenario_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            scenario_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "toml") && p.file_name().is_some_and(|n| n != "gate.toml") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_scenario_file_loads() {
+    let mut files = Vec::new();
+    scenario_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"), &mut files);
+    files.sort();
+    assert!(files.len() >= 10, "{files:?}");
+    for f in &files {
+        let t = Template::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        if t.draws.is_empty() {
+            Scenario::load(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        }
+    }
+}
+
+#[test]
+fn an_error_in_a_base_file_names_the_base_file_and_its_line() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("base.toml"), "# common\n[robot]\na = -0.03\n").unwrap();
+    std::fs::write(d.path().join("exp.toml"), "base = \"base.toml\"\n[sheet]\nwidth = 0.25\n").unwrap();
+    let e = Scenario::load(&d.path().join("exp.toml")).unwrap_err().to_string();
+    assert!(e.contains("base.toml:3:1") && e.contains("robot.a") && e.contains("-0.03"), "{e}");
+    let e = Template::load(&d.path().join("exp.toml")).unwrap_err().to_string();
+    assert!(e.contains("base.toml:3:1"), "{e}");
+    // A table in both files is refused (TOML does not allow it twice).
+    std::fs::write(d.path().join("base.toml"), "[robot]\na = 0.03\n").unwrap();
+    std::fs::write(d.path().join("exp2.toml"), "base = \"base.toml\"\n[robot]\nb = 0.03\n").unwrap();
+    assert!(Scenario::load(&d.path().join("exp2.toml")).is_err());
+}
