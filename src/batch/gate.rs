@@ -133,40 +133,13 @@ impl GateSpec {
     /// The scenario template of one level: the base scenario with the level's keys set.
     pub fn level_template(&self, dir: &Path, level: &Level) -> anyhow::Result<Template> {
         let base = dir.join(&self.scenario);
-        let text = std::fs::read_to_string(&base)
-            .with_context(|| format!("reading '{}'", base.display()))?;
-        let mut table: toml::Table =
-            toml::from_str(&text).with_context(|| format!("parsing '{}'", base.display()))?;
-        for (key, value) in &level.set {
-            set_dotted(&mut table, key, *value)
-                .with_context(|| format!("level '{}'", level.name))?;
-        }
+        let (text, _) = crate::scenario::include::read(&base)?;
         let label = format!("{} (level {})", base.display(), level.name);
-        let stem = base
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("gate")
-            .to_string();
-        Ok(Template::parse(&toml::to_string(&table)?, &label, &stem)?)
+        let set: Vec<(String, f64)> = level.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
+        let text = crate::scenario::sampling::override_values(&text, &label, &set)?;
+        let stem = base.file_stem().and_then(|s| s.to_str()).unwrap_or("gate").to_string();
+        Ok(Template::parse(&text, &label, &stem)?)
     }
-}
-
-fn set_dotted(table: &mut toml::Table, key: &str, value: f64) -> anyhow::Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
-    let mut t = table;
-    for p in &parts[..parts.len() - 1] {
-        let entry = t
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = entry
-            .as_table_mut()
-            .with_context(|| format!("'{key}': '{p}' is not a table"))?;
-    }
-    t.insert(
-        parts[parts.len() - 1].to_string(),
-        toml::Value::Float(value),
-    );
-    Ok(())
 }
 
 /// Runs every level into `out/level_<name>`, then judges it against the baseline.
@@ -271,16 +244,5 @@ mod tests {
         );
         assert_eq!(tolerated(&[lr(false), lr(true)]), None);
         assert_eq!(tolerated(&[lr(true)]), Some(0));
-    }
-
-    #[test]
-    fn dotted_keys_are_set_in_nested_tables() {
-        let mut t: toml::Table = toml::from_str("[physics]\ndt_s = 0.001\n").unwrap();
-        set_dotted(&mut t, "physics.ring_on_paper.mu_static", 0.4).unwrap();
-        assert_eq!(
-            t["physics"]["ring_on_paper"]["mu_static"].as_float(),
-            Some(0.4)
-        );
-        assert!(set_dotted(&mut t, "physics.dt_s.x", 1.0).is_err());
     }
 }

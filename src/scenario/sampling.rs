@@ -179,6 +179,43 @@ impl Template {
     }
 }
 
+/// The text with the values of some keys (dotted, as in `physics.ring_on_paper.mu_static`) replaced
+/// by numbers, whatever stood there (a number or a distribution). Every key must be written in the
+/// text already, so a typo cannot silently add a key that means nothing.
+pub fn override_values(text: &str, file: &str, values: &[(String, f64)]) -> Result<String, ScenarioError> {
+    let root = DeTable::parse(text).map_err(|e| {
+        let (line, column) = e.span().map(|s| locate::line_col(text, s.start)).unwrap_or((1, 1));
+        ScenarioError::Parse { file: file.to_string(), line, column, message: e.message().trim().to_string() }
+    })?;
+    let mut draws = Vec::new();
+    for (key, v) in values {
+        let span = find_value_span(root.get_ref(), key).ok_or_else(|| ScenarioError::Invalid {
+            file: file.to_string(),
+            key: key.clone(),
+            location: None,
+            value: format!("{v}"),
+            message: "an override names a key the scenario does not set".into(),
+        })?;
+        draws.push(Draw { key: key.clone(), span, distribution: Distribution::Normal { mean: *v, std: 0.0 } });
+    }
+    draws.sort_by_key(|d| d.span.start);
+    let vals: Vec<f64> = draws.iter().map(|d| d.distribution.nominal()).collect();
+    Ok(substitute(text, &draws, &vals))
+}
+
+fn find_value_span(table: &DeTable<'_>, dotted: &str) -> Option<std::ops::Range<usize>> {
+    let (head, rest) = match dotted.split_once('.') {
+        Some((h, r)) => (h, Some(r)),
+        None => (dotted, None),
+    };
+    let (_, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == head)?;
+    match (rest, v.get_ref()) {
+        (None, _) => Some(v.span()),
+        (Some(r), DeValue::Table(t)) => find_value_span(t, r),
+        _ => None,
+    }
+}
+
 /// The text with each draw's distribution replaced by a number. Inline tables sit on one line, so
 /// line numbers of everything else are kept.
 fn substitute(text: &str, draws: &[Draw], values: &[f64]) -> String {
