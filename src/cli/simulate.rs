@@ -95,6 +95,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         rows.len(),
         args.out.display()
     );
+    if let Some(d) = m.max_ideal_deviation_m {
+        println!("  open loop: largest distance from the simulator's sheet {d:.3e} m");
+    }
     if let Some(s) = &result.physics_stats {
         println!(
             "  physics: {} steps, {:.2} µs/step of the whole loop; re-solved {:.1} %, unsettled {}, \

@@ -45,8 +45,9 @@ impl Default for CameraParams {
             latency_s: 0.05,
             // Sub-pixel centroid of a fiducial at ≈1 mm per pixel.
             position_noise_std_m: 5e-4,
-            // Two fiducials a few centimetres apart, each to half a millimetre: ≈0.01 rad.
-            angle_noise_std_rad: 0.01,
+            // Two fiducials ≈20 cm apart (sheet corners; the robot's spread over its top), each to
+            // half a millimetre: ≈0.003 rad.
+            angle_noise_std_rad: 0.003,
             seed: 0,
         }
     }

@@ -163,14 +163,14 @@ pub fn run(
     plant: &mut dyn Plant,
     region: &Region,
     max_time: f64,
-    on_step: impl FnMut(TrajectoryRow),
+    mut on_step: impl FnMut(TrajectoryRow),
 ) -> RunSummary {
     drive(
         controller,
         plant,
         region,
         max_time,
-        on_step,
+        |row, _| on_step(row),
         |plant, controller, cmd| {
             let law = |elapsed: f64, st: &PlantState| {
                 controller.wheel_speeds_during(
@@ -193,7 +193,7 @@ pub(crate) fn drive(
     plant: &mut dyn Plant,
     region: &Region,
     max_time: f64,
-    mut on_step: impl FnMut(TrajectoryRow),
+    mut on_step: impl FnMut(TrajectoryRow, &Command),
     mut advance: impl FnMut(&mut dyn Plant, &Controller, &Command) -> Result<(), PlantError>,
 ) -> RunSummary {
     let mut summary = RunSummary::new(plant.state());
@@ -206,7 +206,7 @@ pub(crate) fn drive(
         };
         let cmd = controller.step(&m);
         summary.note(state.time, &cmd, region, &shape);
-        on_step(rows::ideal_row(&state, &cmd, controller, region));
+        on_step(rows::ideal_row(&state, &cmd, controller, region), &cmd);
         if let Some(outcome) = RunSummary::finished(&cmd) {
             summary.outcome = outcome;
             break;

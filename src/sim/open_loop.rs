@@ -46,6 +46,8 @@ pub struct RecordedCommand {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
     pub commands: Vec<RecordedCommand>,
+    /// The command that ended the run (done, stuck, or the last one when time ran out).
+    pub last: Option<Command>,
     pub pieces: Vec<Piece>,
     pub summary: RunSummary,
 }
@@ -61,12 +63,13 @@ pub fn record(
 ) -> Recording {
     let mut commands = Vec::new();
     let mut pieces = Vec::new();
+    let mut last = None;
     let summary = drive(
         controller,
         plant,
         region,
         max_time,
-        |_| {},
+        |_, cmd| last = Some(*cmd),
         |plant, controller, cmd| {
             let index = commands.len();
             let t0 = plant.state().time;
@@ -109,6 +112,7 @@ pub fn record(
     );
     Recording {
         commands,
+        last,
         pieces,
         summary,
     }
@@ -152,7 +156,10 @@ pub fn replay<P: LoopPlant>(
         }
         let (cmd, omega, s) = match current {
             Some((rc, w)) => (rc.cmd, w, s_during(&rc.cmd, st.time - rc.t, t_path)),
-            None => (idle, [0.0; 4], rec.commands.last().map_or(0.0, |c| c.cmd.s)),
+            None => {
+                let cmd = rec.last.unwrap_or(idle);
+                (cmd, cmd.omega, cmd.s)
+            }
         };
         let losses = plant.current_losses();
         on_row(row(

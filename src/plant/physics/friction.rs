@@ -22,10 +22,14 @@
 //!   where the square touches the circle);
 //! * after a solve, a contact whose force left the circle, or a sliding contact whose slip at the end
 //!   of the solve turned away from the direction its force was set against (by more than
-//!   [`SLIP_ANGLE_TOLERANCE`]), gets the box aimed at that force or against that slip, and the step is
+//!   [`SLIP_ANGLE_TOLERANCE`], when that misdirects more than [`SLIP_FORCE_TOLERANCE_N`]), gets the box
+//!   aimed at that force or against that slip, and the step is
 //!   solved again from a snapshot of bodies and joints taken before the solve ([`solve_step`]). Coulomb's
 //!   law (force against the slip at the end of the step, stick inside the circle) then holds in every
-//!   accepted step unless the re-solve budget runs out, which [`StepReport`] counts.
+//!   accepted step unless the re-solve budget runs out, which [`StepReport`] counts;
+//! * a sliding contact whose slip reversed within the solve sticks (static square) and the step is
+//!   solved again: kinetic friction stopped it. Re-aiming against the reversed slip would flip it back
+//!   and forth and keep the contact sliding for ever.
 //!
 //! Contacts are re-anchored at the contact point every step (frames rebuilt from the bodies' poses), so
 //! they never pull bodies back to an old position: they act on velocities only.
@@ -49,6 +53,12 @@ pub const CIRCLE_TOLERANCE: f64 = 1e-6;
 /// set against is re-solved (rad). 1 mrad: the force's direction error costs at most 1e-3·μN sideways.
 pub const SLIP_ANGLE_TOLERANCE: f64 = 1e-3;
 
+/// ... unless that misdirects less force than this (N): μN·angle below 0.1 mN, 2 % of the 4.5 g sheet's
+/// weight and ~0.02 % of the ≈0.5 N that move it. Without it the sheet's weight points (μN ≈ 3 mN),
+/// whose slip turns by a milliradian per step whenever the sheet turns, asked for a re-solve in every
+/// step of a hexagon.
+pub const SLIP_FORCE_TOLERANCE_N: f64 = 1e-4;
+
 /// What a re-solve changes on one contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Fix {
@@ -56,6 +66,9 @@ enum Fix {
     Force(Vector2<f64>),
     /// Aim the limits against this slip (world, m/s): it turned.
     Slip(Vector2<f64>),
+    /// A sliding contact whose slip reversed within the step: kinetic friction stopped it, so it
+    /// sticks (static limits).
+    Stick,
 }
 
 /// Solver settings shared by all contacts.
@@ -65,6 +78,24 @@ pub struct FrictionConfig {
     pub stick_speed_m_s: f64,
     /// rapier velocity-motor damping factor (1/s): how rigid a no-slip constraint is.
     pub rigidity_per_s: f64,
+    /// A sliding contact's slip may turn by more than [`SLIP_ANGLE_TOLERANCE`] without a re-solve if
+    /// that misdirects less force than this (N); 0 re-solves every such turn.
+    pub slip_force_tolerance_n: f64,
+    /// Whether a sliding contact whose slip reversed within a solve sticks ([`Fix::Stick`]) rather
+    /// than being re-aimed against the reversed slip.
+    pub restick_on_reversal: bool,
+}
+
+impl FrictionConfig {
+    /// The given stick speed and rigidity with the default re-solve rules.
+    pub fn new(stick_speed_m_s: f64, rigidity_per_s: f64) -> Self {
+        Self {
+            stick_speed_m_s,
+            rigidity_per_s,
+            slip_force_tolerance_n: SLIP_FORCE_TOLERANCE_N,
+            restick_on_reversal: true,
+        }
+    }
 }
 
 /// How a contact's frame is chosen.
@@ -110,6 +141,11 @@ pub struct CoulombContact {
     pending: Option<Fix>,
     /// Slip speed separating stick from slide (m/s), from the last prepare.
     stick_speed: f64,
+    /// Static coefficient of the pair, from the last prepare (dimensionless).
+    mu_static: f64,
+    /// The re-solve rules of the last prepare (see [`FrictionConfig`]).
+    slip_force_tolerance: f64,
+    restick: bool,
 }
 
 fn angle_of(v: Vector2<f64>) -> f64 {
@@ -143,6 +179,9 @@ impl CoulombContact {
             against: Vector2::x(),
             pending: None,
             stick_speed: 0.0,
+            mu_static: 0.0,
+            slip_force_tolerance: SLIP_FORCE_TOLERANCE_N,
+            restick: true,
         }
     }
 
@@ -182,6 +221,9 @@ impl CoulombContact {
         self.slip_start = self.relative_velocity(bodies, anchor) - rolling;
         let speed = self.slip_start.norm();
         self.stick_speed = config.stick_speed_m_s;
+        self.mu_static = mu.mu_static;
+        self.slip_force_tolerance = config.slip_force_tolerance_n;
+        self.restick = config.restick_on_reversal;
         self.sliding = speed > config.stick_speed_m_s;
         self.mu = if self.sliding {
             mu.mu_kinetic
@@ -285,7 +327,16 @@ impl CoulombContact {
         } else if self.sliding && n > self.stick_speed {
             let cross = self.against.x * slip.y - self.against.y * slip.x;
             let angle = cross.atan2(self.against.dot(&slip));
-            if angle.abs() > SLIP_ANGLE_TOLERANCE {
+            if self.restick && angle.abs() > std::f64::consts::FRAC_PI_2 {
+                // The slip reversed: the kinetic force would have stopped it inside the step, and
+                // re-aiming against the reversed slip only flips it back (a limit cycle that kept
+                // feet sliding at ~1 mm/s). It sticks.
+                self.pending = Some(Fix::Stick);
+                return true;
+            }
+            // A turn that misdirects only a negligible force (light sheet contacts) is accepted.
+            let misdirected = self.limit() * angle.abs().min(1.0);
+            if angle.abs() > SLIP_ANGLE_TOLERANCE && misdirected > self.slip_force_tolerance {
                 self.pending = Some(Fix::Slip(slip));
             }
         }
@@ -309,6 +360,14 @@ impl CoulombContact {
                 Aim::Wheel { .. } => self.bounds = self.corner_box(f),
             },
             Some(Fix::Slip(slip)) => self.aim_against(slip),
+            Some(Fix::Stick) => {
+                self.sliding = false;
+                self.mu = self.mu_static;
+                if let (Aim::Plain, true) = (self.aim, self.force.norm() > 0.0) {
+                    self.axis = self.force.normalize();
+                }
+                self.bounds = [self.limit(); 2];
+            }
         }
         self.write_joint(bodies, joints, rigidity);
     }
@@ -622,10 +681,7 @@ mod tests {
                     .additional_mass_properties(MassProperties::new(Vector::ZERO, MASS, 1e-4)),
             );
             let contact = vec![CoulombContact::new(&mut world.impulse_joints, desk, body)];
-            let config = FrictionConfig {
-                stick_speed_m_s: 1e-4,
-                rigidity_per_s: 1e7,
-            };
+            let config = FrictionConfig::new(1e-4, 1e7);
             Self {
                 world,
                 body,

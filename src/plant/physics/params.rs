@@ -154,6 +154,13 @@ pub struct PhysicsParams {
     pub wheels: [WheelTolerance; 4],
     /// Hand slip speed (m/s) beyond which dual-differential drive counts as lost.
     pub hand_slip_threshold_m_s: f64,
+    /// A sliding contact whose slip turned by more than 1 mrad is re-solved only if that misdirects
+    /// more force than this (N); 0 re-solves every such turn (see `friction`).
+    pub slip_force_tolerance_n: f64,
+    /// A sliding contact whose slip reversed within a solve sticks and the step is re-solved (true),
+    /// or is re-aimed against the reversed slip (false: the rule before; it can keep a contact
+    /// flipping and sliding at ≈1 mm/s for ever).
+    pub restick_on_reversal: bool,
 }
 
 impl Default for PhysicsParams {
@@ -180,6 +187,8 @@ impl Default for PhysicsParams {
             drivetrain: [DrivetrainParams::default(); 4],
             wheels: [WheelTolerance::default(); 4],
             hand_slip_threshold_m_s: 1.0e-3,
+            slip_force_tolerance_n: super::friction::SLIP_FORCE_TOLERANCE_N,
+            restick_on_reversal: true,
         }
     }
 }
@@ -324,6 +333,7 @@ impl PhysicsParams {
             }
         }
         positive("hand_slip_threshold_m_s", self.hand_slip_threshold_m_s)?;
+        non_negative("slip_force_tolerance_n", self.slip_force_tolerance_n)?;
         Ok(())
     }
 

@@ -271,6 +271,8 @@ impl PhysicsPlant {
             config: FrictionConfig {
                 stick_speed_m_s: p.stick_speed_m_s,
                 rigidity_per_s: p.friction_rigidity_per_s,
+                slip_force_tolerance_n: p.slip_force_tolerance_n,
+                restick_on_reversal: p.restick_on_reversal,
             },
             paper,
             chassis,

@@ -1,0 +1,146 @@
+//! The `simulate` binary on a tiny fast scenario: a 1 cm push of the sheet (1 s of path).
+
+use assert_cmd::Command;
+use mobipulator::report::TrajectoryRow;
+use predicates::prelude::*;
+
+const TINY: &str = r#"
+name = "tiny"
+[path]
+kind = "waypoints"
+waypoints = [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]]
+linear_speed_m_s = 0.01
+[simulation]
+plant = "physics"
+loop = "closed"
+"#;
+
+fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.path().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn read_rows(path: &std::path::Path) -> Vec<TrajectoryRow> {
+    csv::Reader::from_path(path)
+        .unwrap()
+        .deserialize()
+        .collect::<Result<_, _>>()
+        .unwrap()
+}
+
+#[test]
+fn simulate_runs_the_tiny_scenario_on_every_plant_and_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(&dir, "tiny.toml", TINY);
+    for (plant, lp) in [
+        ("physics", "closed"),
+        ("physics", "open"),
+        ("kinematic", "closed"),
+        ("kinematic", "open"),
+    ] {
+        let out = dir.path().join(format!("{plant}-{lp}.csv"));
+        Command::cargo_bin("mobipulator")
+            .unwrap()
+            .args([
+                "simulate",
+                sc.to_str().unwrap(),
+                "--plant",
+                plant,
+                "--loop",
+                lp,
+                "--out",
+            ])
+            .arg(&out)
+            .assert()
+            .success()
+            .stdout(predicate::str::contains(format!(
+                "{plant} plant, {lp} loop: Completed"
+            )));
+        let rows = read_rows(&out);
+        // One row per 0.1 s camera frame over the ≈1 s path, and a last one.
+        assert!(
+            rows.len() >= 10 && rows.len() < 20,
+            "{plant}/{lp}: {} rows",
+            rows.len()
+        );
+        assert!(rows.windows(2).all(|w| w[1].t >= w[0].t));
+        let last = rows.last().unwrap();
+        assert_eq!(last.phase, "done", "{plant}/{lp}");
+        assert!(
+            last.event.contains("completed"),
+            "{plant}/{lp}: {:?}",
+            last.event
+        );
+        // The sheet was pushed about 1 cm along x. Closed loop holds the last (rounding-short) command
+        // for a whole frame, 1 mm at 1 cm/s; allow that and a millimetre for slip and feedback.
+        let pushed = last.x_p - rows[0].x_p;
+        assert!((pushed - 0.01).abs() < 2e-3, "{plant}/{lp}: {pushed}");
+        assert!(rows
+            .iter()
+            .all(|r| r.mode == "dual_diff" && r.loss_time.is_none()));
+        let surfaces: Vec<&str> = [
+            &last.surface_1,
+            &last.surface_2,
+            &last.surface_3,
+            &last.surface_4,
+        ]
+        .iter()
+        .map(|s| s.as_str())
+        .collect();
+        assert_eq!(surfaces, ["paper", "paper", "desk", "desk"], "{plant}/{lp}");
+        if plant == "physics" {
+            assert!(rows.iter().any(|r| r.slip_1 > 0.0));
+        }
+    }
+}
+
+#[test]
+fn a_bad_table_value_is_named_with_file_key_and_line_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("{TINY}[camera]\nperiod_s = -0.1\n");
+    let sc = write(&dir, "bad.toml", &text);
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("period_s"))
+        .unwrap()
+        + 1;
+    Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["simulate", sc.to_str().unwrap(), "--out"])
+        .arg(dir.path().join("x.csv"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!(
+            "bad.toml:{line}:1: key 'camera.period_s'"
+        )));
+
+    let text =
+        format!("{TINY}[physics]\nwheels = [{{}}, {{ radius_offset_m = -1.0 }}, {{}}, {{}}]\n");
+    let sc = write(&dir, "bad2.toml", &text);
+    let line = text.lines().position(|l| l.starts_with("wheels")).unwrap() + 1;
+    Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["simulate", sc.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!("bad2.toml:{line}:")))
+        .stderr(predicate::str::contains(
+            "physics.wheels[1].radius_offset_m",
+        ));
+
+    let text = format!("{TINY}[camera]\nframe_rate = 10\n");
+    let sc = write(&dir, "bad3.toml", &text);
+    Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["simulate", sc.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("frame_rate"));
+
+    Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["simulate", "--plant", "magic"])
+        .assert()
+        .code(2);
+}

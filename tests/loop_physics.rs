@@ -1,0 +1,194 @@
+//! The loops of §6 on the physics plant, against the ideal model and against each other.
+//!
+//! The hexagon is the built-in scenario (`Scenario::builtin_default()`): a 180 s path, 0.56 m wide,
+//! the sheet turned 60° at each vertex, no switching points from the default start. Each full trial
+//! simulates 180 000 physics steps of 1 ms.
+
+use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams};
+use mobipulator::scenario::Scenario;
+use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialResult, TrialSetup};
+
+fn hexagon() -> Scenario {
+    Scenario::builtin_default()
+}
+
+fn run(setup: &TrialSetup) -> TrialResult {
+    run_trial(setup, |_| {}).expect("a valid trial")
+}
+
+/// Rubber that grips far beyond what the hexagon needs.
+fn high_friction() -> PhysicsParams {
+    PhysicsParams {
+        ring_on_paper: FrictionPair::new(1.5, 1.4),
+        ring_on_desk: FrictionPair::new(1.5, 1.4),
+        ..PhysicsParams::default()
+    }
+}
+
+#[test]
+fn a_perfect_robot_with_high_friction_replays_the_ideal_hexagon_to_a_millimetre() {
+    let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
+    setup.physics = high_friction();
+    let r = run(&setup);
+    let m = &r.metrics;
+    eprintln!("perfect robot, open loop: {m:#?}\n{:?}", r.physics_stats);
+    assert!(m.success, "{:?}", m.outcome);
+    // The whole 180 s path was replayed, not a stub of it.
+    assert!(m.duration_s > 179.0, "{}", m.duration_s);
+    let ideal = m
+        .max_ideal_deviation_m
+        .expect("open loop compares with the simulator");
+    // Requirement: 1 mm of sheet position, at every physics step, over the whole path.
+    assert!(ideal < 1e-3, "{ideal} m from the simulator");
+    // Nothing broke dual-differential drive.
+    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+}
+
+#[test]
+fn hands_slip_when_their_friction_is_below_what_the_motion_needs() {
+    // The first 5 s of the hexagon: the hands push the sheet along at 1.2 cm/s. That takes
+    // μ_pd·(2·N_hand + m_p·g) ≈ 0.3·1.5 N ≈ 0.45 N from two hands that can give 2·μ·N_hand = 1.47·μ N:
+    // below μ ≈ 0.3 they must slip.
+    let mut sc = hexagon();
+    sc.file.simulation.max_duration_s = 5.0;
+    let sc = Scenario::rebuild(sc).unwrap();
+    let grip = run(&sc.trial(PlantKind::Physics, LoopKind::Open));
+    let mut setup = sc.trial(PlantKind::Physics, LoopKind::Open);
+    setup.physics.ring_on_paper = FrictionPair::new(0.2, 0.15);
+    let slide = run(&setup);
+    eprintln!(
+        "default friction: loss {:?}, {:.3e} m from the simulator; low: loss {:?}, {:.3e} m",
+        grip.metrics.first_loss,
+        grip.metrics.max_ideal_deviation_m.unwrap(),
+        slide.metrics.first_loss,
+        slide.metrics.max_ideal_deviation_m.unwrap()
+    );
+    assert!(
+        grip.metrics.first_loss.is_none(),
+        "{:?}",
+        grip.metrics.first_loss
+    );
+    let loss = slide.metrics.first_loss.expect("the hand slip is reported");
+    let threshold = PhysicsParams::default().hand_slip_threshold_m_s;
+    assert!(loss.wheel < 2, "{loss:?}");
+    assert!(
+        matches!(loss.reason, DriveLossReason::HandSlip(v) if v > threshold),
+        "{loss:?}"
+    );
+    // The sheet lags the simulator's: the hands roll over it instead of carrying it.
+    assert!(
+        slide.metrics.max_ideal_deviation_m.unwrap()
+            > 10.0 * grip.metrics.max_ideal_deviation_m.unwrap(),
+        "{:?} {:?}",
+        slide.metrics.max_ideal_deviation_m,
+        grip.metrics.max_ideal_deviation_m
+    );
+}
+
+#[test]
+fn halving_the_physics_step_changes_the_hexagon_little() {
+    let run_dt = |dt: f64| {
+        let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
+        setup.physics.dt_s = dt;
+        run(&setup)
+    };
+    let (coarse, fine) = (run_dt(1e-3), run_dt(5e-4));
+    let (a, b) = (coarse.final_state.paper, fine.final_state.paper);
+    let moved = (a.position() - b.position()).norm();
+    let turned = (a.theta - b.theta).abs();
+    let dev =
+        (coarse.metrics.max_position_deviation_m - fine.metrics.max_position_deviation_m).abs();
+    eprintln!(
+        "hexagon, 1 ms vs 0.5 ms: final sheet {moved:.3e} m, {turned:.3e} rad apart; max deviation {:.3e} vs {:.3e} m",
+        coarse.metrics.max_position_deviation_m, fine.metrics.max_position_deviation_m
+    );
+    // Tolerance: a quarter of the 1 mm tracking requirement, in the final pose and in the worst
+    // deviation along the way; 0.25 mrad (a quarter of a milliradian) in heading.
+    assert!(moved < 2.5e-4, "{moved}");
+    assert!(dev < 2.5e-4, "{dev}");
+    assert!(turned < 2.5e-4, "{turned}");
+}
+
+#[test]
+fn bracket_motions_slip_more_per_unit_of_path_than_smooth_driving() {
+    // From this start the hexagon meets R switching points that bracket motions (§5.3) escape.
+    let text = "[start]\nx_r = -0.10795\ny_r = 0.0\ntheta_r_deg = 0.0\n";
+    let sc = Scenario::from_toml(text, "switching.toml", "switching").unwrap();
+    let r = run(&sc.trial(PlantKind::Physics, LoopKind::Open));
+    let m = &r.metrics;
+    let (track, bracket) = (
+        m.tracking.slip_per_path_second(),
+        m.bracket.slip_per_path_second(),
+    );
+    eprintln!(
+        "switching points {}, repetitions {}; slip per path-second: tracking {track:.3e} m/s over {:.1} s, \
+         bracket {bracket:.3e} m/s over {:.1} s",
+        m.switching_points, m.bracket_repetitions, m.tracking.path_s, m.bracket.path_s
+    );
+    assert!(
+        m.switching_points >= 1 && m.bracket_repetitions >= 1,
+        "{m:?}"
+    );
+    assert!(m.bracket.path_s > 1.0, "{:?}", m.bracket);
+    // A clear margin, not a rounding difference.
+    assert!(bracket > 3.0 * track, "tracking {track}, bracket {bracket}");
+}
+
+/// Per-robot tolerances of a hand-built robot: wheel radii off by 1–2 %, axles turned by up to 1°.
+fn realistic_robot() -> PhysicsParams {
+    let c = mobipulator::model::RobotGeometry::default().c;
+    let mut p = PhysicsParams::default();
+    for (i, (radius, yaw_deg)) in [(0.015, -0.5), (-0.01, 0.0), (0.02, 1.0), (-0.015, 0.3)]
+        .into_iter()
+        .enumerate()
+    {
+        p.wheels[i].radius_offset_m = radius * c;
+        p.wheels[i].axle_yaw_rad = f64::to_radians(yaw_deg);
+    }
+    p
+}
+
+#[test]
+fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
+    let sc = hexagon();
+    let mut open = sc.trial(PlantKind::Physics, LoopKind::Open);
+    open.physics = realistic_robot();
+    let mut closed = sc.trial(PlantKind::Physics, LoopKind::Closed);
+    closed.physics = realistic_robot();
+    let (o, c) = (run(&open).metrics, run(&closed).metrics);
+    eprintln!(
+        "open loop:   start-goal error {:.3} m, {:.1}°   (paper: 0.16 m, 27°); max deviation {:.3} m, {:.1}°\n\
+         closed loop: max deviation {:.3} m, {:.1}°   (paper: 0.046 m, 4°); start-goal {:.3} m, {:.1}°; {:.1} s (open {:.1} s)",
+        o.goal_position_error_m,
+        o.goal_angle_error_rad.to_degrees(),
+        o.max_position_deviation_m,
+        o.max_angle_deviation_rad.to_degrees(),
+        c.max_position_deviation_m,
+        c.max_angle_deviation_rad.to_degrees(),
+        c.goal_position_error_m,
+        c.goal_angle_error_rad.to_degrees(),
+        c.duration_s,
+        o.duration_s,
+    );
+    assert!(c.success, "{:?}", c.outcome);
+    // Open loop: the tolerances alone carry the sheet centimetres off (a perfect robot ends within a
+    // millimetre, see above).
+    assert!(o.goal_position_error_m > 0.01, "{o:?}");
+    // Closed loop: within the paper's 4.6 cm, and far closer than open loop.
+    assert!(c.max_position_deviation_m < 0.046, "{c:?}");
+    assert!(
+        c.max_position_deviation_m < 0.3 * o.max_position_deviation_m,
+        "{c:?} {o:?}"
+    );
+    assert!(
+        c.max_angle_deviation_rad < o.max_angle_deviation_rad,
+        "{c:?} {o:?}"
+    );
+    // The time is comparable (§6.2): feedback does not slow the path down.
+    assert!(
+        (c.duration_s - o.duration_s).abs() < 5.0,
+        "{} {}",
+        c.duration_s,
+        o.duration_s
+    );
+}
