@@ -1,8 +1,8 @@
 //! mobipulator: the bilateral time-scaling controller of the Mobipulator, put through contact physics.
 //!
 //! Data flows one way: `model` (kinematics, region, paths) ← `control` (policies, time scaling,
-//! switching points) ← `plant` (ideal kinematic plant) ← `sim` (the closed loop of controller and plant)
-//! ← `scenario` (TOML input) ← `report` (CSV) ← `cli`.
+//! switching points) ← `plant` (ideal kinematic plant, rapier2d physics plant) and `sensing` (camera)
+//! ← `sim` (open and closed loops, run metrics) ← `scenario` (TOML input) ← `report` (CSV) ← `cli`.
 
 pub mod cli;
 pub mod control;
