@@ -4,6 +4,10 @@
 //! Every table and key is optional; what is left out takes the built-in default (the paper's hexagon
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
+// A scenario error carries the file, key, line and value it names; it is made once per load, so its
+// size does not matter.
+#![allow(clippy::result_large_err)]
+
 mod locate;
 
 use std::path::{Path as FsPath, PathBuf};
