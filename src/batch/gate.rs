@@ -137,7 +137,11 @@ impl GateSpec {
         let label = format!("{} (level {})", base.display(), level.name);
         let set: Vec<(String, f64)> = level.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
         let text = crate::scenario::sampling::override_values(&text, &label, &set)?;
-        let stem = base.file_stem().and_then(|s| s.to_str()).unwrap_or("gate").to_string();
+        let stem = base
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("gate")
+            .to_string();
         Ok(Template::parse(&text, &label, &stem)?)
     }
 }

@@ -182,10 +182,22 @@ impl Template {
 /// The text with the values of some keys (dotted, as in `physics.ring_on_paper.mu_static`) replaced
 /// by numbers, whatever stood there (a number or a distribution). Every key must be written in the
 /// text already, so a typo cannot silently add a key that means nothing.
-pub fn override_values(text: &str, file: &str, values: &[(String, f64)]) -> Result<String, ScenarioError> {
+pub fn override_values(
+    text: &str,
+    file: &str,
+    values: &[(String, f64)],
+) -> Result<String, ScenarioError> {
     let root = DeTable::parse(text).map_err(|e| {
-        let (line, column) = e.span().map(|s| locate::line_col(text, s.start)).unwrap_or((1, 1));
-        ScenarioError::Parse { file: file.to_string(), line, column, message: e.message().trim().to_string() }
+        let (line, column) = e
+            .span()
+            .map(|s| locate::line_col(text, s.start))
+            .unwrap_or((1, 1));
+        ScenarioError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            message: e.message().trim().to_string(),
+        }
     })?;
     let mut draws = Vec::new();
     for (key, v) in values {
@@ -196,7 +208,11 @@ pub fn override_values(text: &str, file: &str, values: &[(String, f64)]) -> Resu
             value: format!("{v}"),
             message: "an override names a key the scenario does not set".into(),
         })?;
-        draws.push(Draw { key: key.clone(), span, distribution: Distribution::Normal { mean: *v, std: 0.0 } });
+        draws.push(Draw {
+            key: key.clone(),
+            span,
+            distribution: Distribution::Normal { mean: *v, std: 0.0 },
+        });
     }
     draws.sort_by_key(|d| d.span.start);
     let vals: Vec<f64> = draws.iter().map(|d| d.distribution.nominal()).collect();
