@@ -1,0 +1,43 @@
+//! The CI gate catches a real regression: a deliberately weakened controller makes `check` exit 1
+//! against the committed baseline. (`.ci/run` runs `check` on the real controller, which must exit 0.)
+
+use std::path::PathBuf;
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn repo(p: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+#[test]
+fn a_controller_servoing_to_l_max_fails_the_gate() {
+    let d = tempfile::tempdir().unwrap();
+    // The gate's own scenario with the tracking policy moved from L_mid (eq. 15) to L_max: a wheel
+    // rides at an edge of the sheet, where slip and camera noise push it over.
+    let weak = d.path().join("weak.toml");
+    std::fs::write(
+        &weak,
+        format!(
+            "name = \"friction_sweep\"\nbase = \"{}\"\n[controller]\nalpha_policy = \"max\"\nend_margin_fraction = 0.0\nend_margin_m = 0.0\n",
+            repo("scenarios/ci/friction_sweep.toml").display()
+        ),
+    )
+    .unwrap();
+    let gate = std::fs::read_to_string(repo("scenarios/ci/gate.toml")).unwrap();
+    let gate = gate
+        .replace("scenario = \"friction_sweep.toml\"", &format!("scenario = \"{}\"", weak.display()))
+        .replace(
+            "baseline = \"../../results/baselines/friction_sweep\"",
+            &format!("baseline = \"{}\"", repo("results/baselines/friction_sweep").display()),
+        );
+    assert!(gate.contains(&weak.display().to_string()), "the gate file's scenario line moved");
+    let gate_path = d.path().join("gate.toml");
+    std::fs::write(&gate_path, gate).unwrap();
+    Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["check", gate_path.to_str().unwrap(), "--out", d.path().join("out").to_str().unwrap()])
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("REGRESSION").and(predicate::str::contains("lowest friction level")));
+}
