@@ -26,18 +26,35 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
     .unwrap();
     let gate = std::fs::read_to_string(repo("scenarios/ci/gate.toml")).unwrap();
     let gate = gate
-        .replace("scenario = \"friction_sweep.toml\"", &format!("scenario = \"{}\"", weak.display()))
+        .replace(
+            "scenario = \"friction_sweep.toml\"",
+            &format!("scenario = \"{}\"", weak.display()),
+        )
         .replace(
             "baseline = \"../../results/baselines/friction_sweep\"",
-            &format!("baseline = \"{}\"", repo("results/baselines/friction_sweep").display()),
+            &format!(
+                "baseline = \"{}\"",
+                repo("results/baselines/friction_sweep").display()
+            ),
         );
-    assert!(gate.contains(&weak.display().to_string()), "the gate file's scenario line moved");
+    assert!(
+        gate.contains(&weak.display().to_string()),
+        "the gate file's scenario line moved"
+    );
     let gate_path = d.path().join("gate.toml");
     std::fs::write(&gate_path, gate).unwrap();
     Command::cargo_bin("mobipulator")
         .unwrap()
-        .args(["check", gate_path.to_str().unwrap(), "--out", d.path().join("out").to_str().unwrap()])
+        .args([
+            "check",
+            gate_path.to_str().unwrap(),
+            "--out",
+            d.path().join("out").to_str().unwrap(),
+        ])
         .assert()
         .code(1)
-        .stdout(predicate::str::contains("REGRESSION").and(predicate::str::contains("lowest friction level")));
+        .stdout(
+            predicate::str::contains("REGRESSION")
+                .and(predicate::str::contains("lowest friction level")),
+        );
 }
