@@ -41,6 +41,13 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
         gate.contains(&weak.display().to_string()),
         "the gate file's scenario line moved"
     );
+    // Only the levels the baseline tolerates are judged; the highest is among them (asserted below
+    // through the printed baseline level), so the test runs that level alone to stay quick.
+    let second = gate
+        .match_indices("[[level]]")
+        .nth(1)
+        .map_or(gate.len(), |(i, _)| i);
+    let gate = gate[..second].to_string();
     let gate_path = d.path().join("gate.toml");
     std::fs::write(&gate_path, gate).unwrap();
     Command::cargo_bin("mobipulator")
@@ -54,7 +61,8 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
         .assert()
         .code(1)
         .stdout(
-            predicate::str::contains("REGRESSION")
-                .and(predicate::str::contains("lowest friction level")),
+            predicate::str::contains("REGRESSION level mu_1.00").and(predicate::str::contains(
+                "lowest friction level at which the controller still works: none (baseline: mu_1.00)",
+            )),
         );
 }
