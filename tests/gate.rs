@@ -14,12 +14,15 @@ fn repo(p: &str) -> PathBuf {
 fn a_controller_servoing_to_l_max_fails_the_gate() {
     let d = tempfile::tempdir().unwrap();
     // The gate's own scenario with the tracking policy moved from L_mid (eq. 15) to L_max: a wheel
-    // rides at an edge of the sheet, where slip and camera noise push it over.
+    // rides at an edge of the sheet, where slip and camera noise push it over. A controller that gets
+    // stuck would spend its whole bracket budget at the pinch on the slow physics plant, so the weak
+    // one is given two repetitions (its time budget follows: 3 × the path plus the brackets); running
+    // out of them is a failed trial too.
     let weak = d.path().join("weak.toml");
     std::fs::write(
         &weak,
         format!(
-            "name = \"friction_sweep\"\nbase = \"{}\"\n[controller]\nalpha_policy = \"max\"\nend_margin_fraction = 0.0\nend_margin_m = 0.0\n",
+            "name = \"friction_sweep\"\nbase = \"{}\"\n[controller]\nalpha_policy = \"max\"\nend_margin_fraction = 0.0\nend_margin_m = 0.0\nmax_repetitions = 2\n",
             repo("scenarios/ci/friction_sweep.toml").display()
         ),
     )
