@@ -27,18 +27,6 @@ pub struct Args {
     pub seed: Option<u64>,
 }
 
-impl Args {
-    pub fn default_job() -> Self {
-        Self {
-            scenario: None,
-            out: PathBuf::from("results/trajectory.csv"),
-            plant: None,
-            loop_kind: None,
-            seed: None,
-        }
-    }
-}
-
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let sc = super::load_scenario(args.scenario.as_ref())?;
     let sim = &sc.file.simulation;
