@@ -2,6 +2,17 @@
 
 use toml::de::{DeTable, DeValue};
 
+/// A TOML syntax or type error as a scenario error with its file, line and column.
+pub fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> super::ScenarioError {
+    let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+    super::ScenarioError::Parse {
+        file: file.to_string(),
+        line,
+        column,
+        message: e.message().trim().to_string(),
+    }
+}
+
 /// 1-based line and column of byte offset `at`.
 pub fn line_col(text: &str, at: usize) -> (usize, usize) {
     let at = at.min(text.len());

@@ -259,18 +259,8 @@ impl Scenario {
 
     /// Parses and validates TOML text; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
-        let mut parsed: ScenarioFile = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| locate::line_col(text, s.start))
-                .unwrap_or((1, 1));
-            ScenarioError::Parse {
-                file: file.to_string(),
-                line,
-                column,
-                message: e.message().trim().to_string(),
-            }
-        })?;
+        let mut parsed: ScenarioFile =
+            toml::from_str(text).map_err(|e| locate::parse_error(text, file, &e))?;
         if locate::key_position(text, "controller.feedback_gain").is_none() {
             parsed.controller.feedback_gain = DEFAULT_FEEDBACK_GAIN_PER_S;
         }

@@ -131,18 +131,7 @@ impl Template {
 
     /// Parses scenario text; `file` names it in errors.
     pub fn parse(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
-        let root = DeTable::parse(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| locate::line_col(text, s.start))
-                .unwrap_or((1, 1));
-            ScenarioError::Parse {
-                file: file.to_string(),
-                line,
-                column,
-                message: e.message().trim().to_string(),
-            }
-        })?;
+        let root = DeTable::parse(text).map_err(|e| locate::parse_error(text, file, &e))?;
         let mut draws = Vec::new();
         collect(root.get_ref(), "", text, file, &mut draws)?;
         draws.sort_by_key(|d| d.span.start);
@@ -187,18 +176,7 @@ pub fn override_values(
     file: &str,
     values: &[(String, f64)],
 ) -> Result<String, ScenarioError> {
-    let root = DeTable::parse(text).map_err(|e| {
-        let (line, column) = e
-            .span()
-            .map(|s| locate::line_col(text, s.start))
-            .unwrap_or((1, 1));
-        ScenarioError::Parse {
-            file: file.to_string(),
-            line,
-            column,
-            message: e.message().trim().to_string(),
-        }
-    })?;
+    let root = DeTable::parse(text).map_err(|e| locate::parse_error(text, file, &e))?;
     let mut draws = Vec::new();
     for (key, v) in values {
         let span = find_value_span(root.get_ref(), key).ok_or_else(|| ScenarioError::Invalid {
