@@ -64,3 +64,41 @@ fn an_error_in_a_base_file_names_the_base_file_and_its_line() {
     .unwrap();
     assert!(Scenario::load(&d.path().join("exp2.toml")).is_err());
 }
+
+#[test]
+fn a_bad_draw_from_a_base_file_names_the_base_file() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("base.toml"),
+        "# common\n[robot]\nc = { uniform = [-0.01, 0.02] }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.path().join("exp.toml"),
+        "base = \"base.toml\"\n[sheet]\nwidth = 0.25\n",
+    )
+    .unwrap();
+    let t = Template::load(&d.path().join("exp.toml")).unwrap();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+    let e = (0..100)
+        .find_map(|_| t.sample(&mut rng).0.err())
+        .expect("some draw is negative");
+    assert!(
+        e.to_string().contains("base.toml:3:1") && e.to_string().contains("robot.c"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_realistic_robot_never_draws_an_invalid_robot() {
+    let t = Template::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/hexagon_closed_loop.toml"),
+    )
+    .unwrap();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(2);
+    for _ in 0..500 {
+        if let Err(e) = t.sample(&mut rng).0 {
+            panic!("{e}");
+        }
+    }
+}

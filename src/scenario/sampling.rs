@@ -159,6 +159,7 @@ impl Template {
             &self.file,
             &self.default_name,
         )
+        .map_err(|e| self.line_map.remap(e))
         .map(|mut s| {
             s.name = self.nominal.name.clone();
             s.source = self.nominal.source.clone();
