@@ -127,12 +127,7 @@ fn main() {
         }
         // Tracking alone must really fail: the whole path rolled out under the tracking policy pinches.
         let c = sc.file.controller;
-        let policy = mobipulator::control::ShapePolicy {
-            target: c.alpha_policy,
-            gain: c.alpha_gain,
-            end_margin: c.end_margin_m,
-            end_margin_fraction: c.end_margin_fraction,
-        };
+        let policy = c.tracking_policy();
         let (k, reg) = (sc.kinematics(), sc.region());
         let pred = mobipulator::control::Predictor {
             kinematics: &k,

@@ -198,12 +198,7 @@ fn without_brackets_the_switching_scenarios_leave_h() {
         let k = sc.kinematics();
         let r = sc.region();
         let c = sc.file.controller;
-        let pol = mobipulator::control::ShapePolicy {
-            target: c.alpha_policy,
-            gain: c.alpha_gain,
-            end_margin: c.end_margin_m,
-            end_margin_fraction: c.end_margin_fraction,
-        };
+        let pol = c.tracking_policy();
         let p = mobipulator::control::Predictor {
             kinematics: &k,
             region: &r,

@@ -11,7 +11,7 @@ use std::process::ExitCode;
 
 use rayon::prelude::*;
 
-use crate::control::{Predictor, ShapePolicy};
+use crate::control::Predictor;
 use crate::model::Pose2;
 use crate::scenario::{NamedPoint, ReferencePoint, Scenario};
 use crate::sim::{run as run_sim, Outcome};
@@ -86,12 +86,7 @@ pub fn search(base: &Scenario, reference: NamedPoint, args: &Args) -> Vec<Candid
         .collect();
     let (k, region) = (sc.kinematics(), sc.region());
     let c = sc.file.controller;
-    let policy = ShapePolicy {
-        target: c.alpha_policy,
-        gain: c.alpha_gain,
-        end_margin: c.end_margin_m,
-        end_margin_fraction: c.end_margin_fraction,
-    };
+    let policy = c.tracking_policy();
     let mut out: Vec<Candidate> = grid
         .par_iter()
         .filter_map(|&(y, theta)| {

@@ -62,6 +62,23 @@ impl Default for ControllerParams {
     }
 }
 
+impl ControllerParams {
+    /// The shape policy that servos α to `target` with these gains and margins.
+    pub fn shape_policy(&self, target: AlphaPolicy) -> ShapePolicy {
+        ShapePolicy {
+            target,
+            gain: self.alpha_gain,
+            end_margin: self.end_margin_m,
+            end_margin_fraction: self.end_margin_fraction,
+        }
+    }
+
+    /// The tracking policy (`alpha_policy`).
+    pub fn tracking_policy(&self) -> ShapePolicy {
+        self.shape_policy(self.alpha_policy)
+    }
+}
+
 /// What the controller is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -288,12 +305,7 @@ impl Controller {
     }
 
     fn policy(&self, target: AlphaPolicy) -> ShapePolicy {
-        ShapePolicy {
-            target,
-            gain: self.params.alpha_gain,
-            end_margin: self.params.end_margin_m,
-            end_margin_fraction: self.params.end_margin_fraction,
-        }
+        self.params.shape_policy(target)
     }
 
     /// Runs one bracket repetition on the model from (shape, s): `(shape, s, stayed in H)`.
