@@ -5,8 +5,8 @@ use thiserror::Error;
 
 use crate::control::{Controller, ControllerParams};
 use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
-use crate::plant::physics::{PhysicsError, PhysicsParams, PhysicsStats};
-use crate::plant::{KinematicPlant, PhysicsPlant, Plant, PlantState};
+use crate::plant::physics::{DriveLoss, PhysicsError, PhysicsParams, PhysicsStats};
+use crate::plant::{KinematicPlant, PhysicsPlant, PlantState};
 use crate::report::TrajectoryRow;
 use crate::sensing::{Camera, CameraError, CameraParams};
 
@@ -107,6 +107,27 @@ impl TrialSetup {
 }
 
 /// Runs one trial; `on_row` sees the trajectory rows as they are made.
+/// What a finished loop leaves on its plant, in the order `run_trial` gathers it.
+type Finished = (
+    RunSummary,
+    PlantState,
+    Option<DriveLoss>,
+    [f64; 4],
+    Option<PhysicsStats>,
+    Outcome,
+);
+
+fn finish<P: LoopPlant>(summary: RunSummary, outcome: Outcome, plant: &P) -> Finished {
+    (
+        summary,
+        plant.state(),
+        plant.first_loss(),
+        plant.slip_distances(),
+        plant.physics_stats(),
+        outcome,
+    )
+}
+
 pub fn run_trial(
     setup: &TrialSetup,
     on_row: impl FnMut(TrajectoryRow),
@@ -128,15 +149,7 @@ pub fn run_trial(
                 &mut tracker,
                 on_row,
             );
-            let st = plant.state();
-            (
-                summary,
-                st,
-                plant.first_loss(),
-                plant.slip_distances(),
-                None,
-                outcome,
-            )
+            finish(summary, outcome, &plant)
         }
         PlantKind::Physics => {
             let mut plant = setup.physics_plant()?;
@@ -149,15 +162,7 @@ pub fn run_trial(
                 &mut tracker,
                 on_row,
             );
-            let st = plant.state();
-            (
-                summary,
-                st,
-                plant.first_loss(),
-                LoopPlant::slip_distances(&plant),
-                plant.physics_stats(),
-                outcome,
-            )
+            finish(summary, outcome, &plant)
         }
     };
     let goal = setup.path.paper_pose(1.0);
