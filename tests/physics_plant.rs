@@ -201,6 +201,44 @@ fn hands_slip_when_their_friction_is_below_what_the_push_needs() {
 }
 
 #[test]
+fn a_hand_slip_is_a_loss_of_mode_only_once_it_has_lasted() {
+    // The low-friction push of the test above, with three loss rules: any single step over the
+    // threshold, the default spell, and a spell longer than the run.
+    let push = |t: f64, _: &Pose2| Vector3::new(0.01, 0.0, 0.0) * envelope(t, 3.0, 0.5);
+    let low = |duration: f64| PhysicsParams {
+        ring_on_paper: FrictionPair::new(0.2, 0.15),
+        hand_slip_duration_s: duration,
+        ..PhysicsParams::default()
+    };
+    let first_loss = |duration: f64| {
+        let mut p = physics(&low(duration));
+        replay(&mut p, &mut ideal(), 3.0, push);
+        p.first_drive_loss()
+    };
+    let default = PhysicsParams::default().hand_slip_duration_s;
+    let (instant, spell, never) = (first_loss(0.0), first_loss(default), first_loss(10.0));
+    eprintln!(
+        "first loss: any step {instant:?}\n  default spell {spell:?}\n  10 s spell {never:?}"
+    );
+    let (instant, spell) = (
+        instant.expect("a slipping step"),
+        spell.expect("a long spell"),
+    );
+    assert!(
+        matches!(instant.reason, DriveLossReason::HandSlip(_)),
+        "{instant:?}"
+    );
+    assert!(
+        matches!(spell.reason, DriveLossReason::HandSlip(_)),
+        "{spell:?}"
+    );
+    // The spell is dated from its start, which is no earlier than the first slipping step.
+    assert!(spell.time >= instant.time - 1e-12, "{instant:?} {spell:?}");
+    // No 10 s spell fits in a 3 s run.
+    assert!(never.is_none(), "{never:?}");
+}
+
+#[test]
 fn a_hand_driven_off_the_sheet_goes_from_paper_through_edge_to_desk() {
     // All wheels at one speed backwards: the robot reverses (n_B, MODEL.md §2) and its hands leave the
     // sheet over its left edge.
@@ -291,10 +329,8 @@ fn square(t: f64) -> f64 {
 }
 
 #[test]
-#[ignore = "known failure: with the default restick_on_reversal = true, fast reversals leave some \
-            friction forces up to 7 % outside their circle when the re-solve budget runs out (more \
-            passes do not help: the stick/slip fixes oscillate); restick_on_reversal = false keeps the \
-            circle (next test) but is about 5× slower on the hexagon"]
+// This failed (forces up to 7 % outside their circle) while a rewound re-solve reused rapier's joint
+// assembly of the pass before: see `friction::solve_step`.
 fn fast_reversals_with_the_default_solver_keep_the_friction_circle() {
     slip_for(square, 4.0);
 }

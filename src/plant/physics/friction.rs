@@ -59,6 +59,13 @@ pub const SLIP_ANGLE_TOLERANCE: f64 = 1e-3;
 /// step of a hexagon.
 pub const SLIP_FORCE_TOLERANCE_N: f64 = 1e-4;
 
+/// How many of a step's solves may ask for a re-solve because a sliding contact's slip turned
+/// (a force outside its circle, or a slip that reversed, may ask in every solve). The sheet slides
+/// at ≈1 cm/s under light contacts whose end-of-solve slip turns by 0.05–0.9 rad per re-aim; chasing
+/// that direction did not converge and spent the whole re-solve budget in most steps of a realistic
+/// robot's hexagon. One re-aim puts each sliding force against the slip of the first solve.
+pub const SLIP_TURN_PASSES: usize = 1;
+
 /// What a re-solve changes on one contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Fix {
@@ -305,9 +312,9 @@ impl CoulombContact {
             .fold(0.0, f64::max)
     }
 
-    /// After a solve: whether this contact needs a re-solve (force outside the circle, or a sliding
-    /// contact whose slip turned), remembering what to change.
-    pub fn check(&mut self, bodies: &RigidBodySet) -> bool {
+    /// After a solve: whether this contact needs a re-solve (force outside the circle, a sliding contact
+    /// whose slip reversed, or — when `re_aim` — one whose slip turned), remembering what to change.
+    pub fn check(&mut self, bodies: &RigidBodySet, re_aim: bool) -> bool {
         self.pending = None;
         if !self.enabled {
             return false;
@@ -336,14 +343,21 @@ impl CoulombContact {
             }
             // A turn that misdirects only a negligible force (light sheet contacts) is accepted.
             let misdirected = self.limit() * angle.abs().min(1.0);
-            if angle.abs() > SLIP_ANGLE_TOLERANCE && misdirected > self.slip_force_tolerance {
+            if re_aim
+                && angle.abs() > SLIP_ANGLE_TOLERANCE
+                && misdirected > self.slip_force_tolerance
+            {
                 self.pending = Some(Fix::Slip(slip));
             }
         }
         self.pending.is_some()
     }
 
-    /// After the rewind: applies the fix the last [`Self::check`] asked for.
+    /// After the rewind: applies the fix the last [`Self::check`] asked for, and writes the contact's
+    /// frame, law and limits back into its joint either way. The rewind restored the joints as they
+    /// were before the step's first solve, so without the write-back the fixes of earlier passes
+    /// (this contact's, or a drivetrain law set by [`Self::set_law`]) would be undone, and two
+    /// contacts that each needed a fix took turns needing it until the budget ran out.
     pub fn apply_fix(
         &mut self,
         bodies: &RigidBodySet,
@@ -351,7 +365,8 @@ impl CoulombContact {
         rigidity: f64,
     ) {
         match self.pending.take() {
-            None => return,
+            None if !self.enabled => return,
+            None => {}
             Some(Fix::Force(f)) => match self.aim {
                 Aim::Plain => {
                     self.axis = f.normalize();
@@ -579,6 +594,8 @@ pub fn solve_step(
     let mut solves = 0;
     let mut settled = true;
     let (mut friction_resolves, mut hook_resolves, mut convergence_resolves) = (0, 0, 0);
+    // The residual of the solve before the last escalation of sweeps (m/s).
+    let mut escalated_from: Option<f64> = None;
     loop {
         world.step();
         solves += 1;
@@ -587,7 +604,7 @@ pub fn solve_step(
         }
         let mut friction_wrong = false;
         for c in contacts.iter_mut() {
-            friction_wrong |= c.check(&world.bodies);
+            friction_wrong |= c.check(&world.bodies, solves <= SLIP_TURN_PASSES);
         }
         let hook_wrong = hook(Phase::Check, world, contacts);
         let wrong = friction_wrong || hook_wrong;
@@ -597,9 +614,13 @@ pub fn solve_step(
             .fold(0.0, f64::max);
         let unconverged = residual > settings.residual_m_s;
         let pgs = &mut world.integration_parameters.num_internal_pgs_iterations;
-        let can_escalate = *pgs < settings.max_pgs_iterations;
+        // More sweeps only while they pay: a residual that four times the sweeps did not halve is the
+        // rows' own softening (a rigid row gives way by force/(mass·rigidity), which grows with the
+        // force when the wheels fight), not an unconverged solve.
+        let stalled = escalated_from.is_some_and(|before| residual >= 0.5 * before);
+        let can_escalate = *pgs < settings.max_pgs_iterations && !stalled;
         if !(wrong || unconverged && can_escalate) {
-            settled &= !unconverged;
+            settled &= !unconverged || stalled;
             break;
         }
         friction_resolves += friction_wrong as usize;
@@ -609,6 +630,7 @@ pub fn solve_step(
             // Projected Gauss–Seidel converges slowly when the light sheet is squeezed between rigid
             // rows (stuck to the desk, gripped by the hands): solve this step again with more sweeps.
             *pgs = (*pgs * 4).min(settings.max_pgs_iterations);
+            escalated_from = Some(residual);
         }
         let Some((bodies, joints, islands)) = snapshot.as_ref().filter(|_| solves <= passes) else {
             settled = false;
@@ -618,6 +640,12 @@ pub fn solve_step(
         world.bodies = bodies.clone();
         world.impulse_joints = joints.clone();
         world.islands = islands.clone();
+        // rapier reuses its joint assembly (with the motor limits copied into it) while the joint
+        // set's assembly epoch equals the one of its last solve. The rewind took the epoch back to
+        // the snapshot's, and every pass's writes below bump it by the same count, so from the third
+        // solve on rapier saw "nothing changed" and solved with the second solve's limits. Bumping
+        // by the pass count makes every pass's epoch new.
+        bump_joint_epoch(&mut world.impulse_joints, solves);
         for c in contacts.iter_mut() {
             c.apply_fix(&world.bodies, &mut world.impulse_joints, rigidity);
         }
@@ -634,6 +662,17 @@ pub fn solve_step(
         friction_resolves,
         hook_resolves,
         convergence_resolves,
+    }
+}
+
+/// Advances `joints`' assembly epoch by `n` without changing a joint: `get_mut` is rapier's only
+/// public way to say "a joint changed".
+fn bump_joint_epoch(joints: &mut ImpulseJointSet, n: usize) {
+    let Some(handle) = joints.iter().next().map(|(h, _)| h) else {
+        return;
+    };
+    for _ in 0..n {
+        joints.get_mut(handle, false);
     }
 }
 

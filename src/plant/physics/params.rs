@@ -110,12 +110,16 @@ pub struct PhysicsParams {
     /// rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
     /// 1: the drivetrain's row law is the implicit step over the whole `dt_s` (more substeps reuse it).
     pub solver_iterations: usize,
-    /// Projected Gauss–Seidel sweeps inside each solver iteration, to start with.
+    /// Projected Gauss–Seidel sweeps inside each solver iteration, to start with. 100: the 4.5 g sheet
+    /// between the 0.3 kg robot and the desk converges slowly; at 50 nearly every step of the hexagon
+    /// needed a second solve at 200, and the run took twice as long.
     pub pgs_iterations: usize,
     /// A step whose solve leaves more than `solver_residual_m_s` of slip on a contact row that is inside
     /// its friction limit is solved again with four times the sweeps, up to this many.
     pub max_pgs_iterations: usize,
     /// Slip (m/s) a converged solve may leave on a row inside its friction limit. Below the stick speed.
+    /// 5e-5: a rigid row gives way by force/(mass·rigidity), ≈3e-5 m/s on a realistic robot's hands,
+    /// which more sweeps do not remove (`friction::solve_step` stops adding sweeps that do not pay).
     pub solver_residual_m_s: f64,
     /// How many times a step may be solved again: to keep friction forces in their circles and against
     /// their slip, to settle the drivetrain modes, and to converge (see `friction`). 0 disables it.
@@ -152,8 +156,15 @@ pub struct PhysicsParams {
     pub drivetrain: [DrivetrainParams; 4],
     /// How each physical wheel differs from the nominal geometry (wheels 1..4).
     pub wheels: [WheelTolerance; 4],
-    /// Hand slip speed (m/s) beyond which dual-differential drive counts as lost.
+    /// Hand slip speed (m/s) beyond which dual-differential drive counts as lost, once it has lasted
+    /// `hand_slip_duration_s`.
     pub hand_slip_threshold_m_s: f64,
+    /// How long (s) a hand must slip faster than `hand_slip_threshold_m_s` without a break before
+    /// dual-differential drive counts as lost; 0 counts a single step. Default 0.1 s, two camera frames:
+    /// a wheel that starts or reverses slips for a few milliseconds while its servo catches up (3 mm/s
+    /// for ≈2 ms at the hexagon's first corner), which moves the sheet by microns and is not a hand
+    /// that has stopped carrying the sheet.
+    pub hand_slip_duration_s: f64,
     /// A sliding contact whose slip turned by more than 1 mrad is re-solved only if that misdirects
     /// more force than this (N); 0 re-solves every such turn (see `friction`).
     pub slip_force_tolerance_n: f64,
@@ -168,9 +179,9 @@ impl Default for PhysicsParams {
         Self {
             dt_s: 1.0e-3,
             solver_iterations: 1,
-            pgs_iterations: 50,
+            pgs_iterations: 100,
             max_pgs_iterations: 3200,
-            solver_residual_m_s: 1.0e-5,
+            solver_residual_m_s: 5.0e-5,
             resolve_passes: 6,
             paper_mass_kg: 4.5e-3,
             robot_mass_kg: 0.3,
@@ -187,6 +198,7 @@ impl Default for PhysicsParams {
             drivetrain: [DrivetrainParams::default(); 4],
             wheels: [WheelTolerance::default(); 4],
             hand_slip_threshold_m_s: 1.0e-3,
+            hand_slip_duration_s: 0.1,
             slip_force_tolerance_n: super::friction::SLIP_FORCE_TOLERANCE_N,
             restick_on_reversal: true,
         }
@@ -333,6 +345,7 @@ impl PhysicsParams {
             }
         }
         positive("hand_slip_threshold_m_s", self.hand_slip_threshold_m_s)?;
+        non_negative("hand_slip_duration_s", self.hand_slip_duration_s)?;
         non_negative("slip_force_tolerance_n", self.slip_force_tolerance_n)?;
         Ok(())
     }

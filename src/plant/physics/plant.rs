@@ -44,14 +44,16 @@ pub enum DriveLossReason {
     HandOffPaper,
     /// A foot's patch touches the sheet.
     FootOnPaper,
-    /// A hand slips on the sheet faster than the threshold; the slip speed (m/s).
+    /// A hand has slipped on the sheet faster than the threshold for the set duration; the fastest slip
+    /// speed of that spell so far (m/s).
     HandSlip(f64),
 }
 
 /// One wheel's loss of dual-differential drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DriveLoss {
-    /// Simulated time at the end of the step where it was seen (s).
+    /// Simulated time (s) at the end of the step where it was seen; for a hand slip, of the first step
+    /// of the slip that lasted `hand_slip_duration_s`.
     pub time: f64,
     /// Wheel index 0..4 (the paper's wheels 1..4).
     pub wheel: usize,
@@ -133,6 +135,9 @@ pub struct PhysicsPlant {
     first_loss: Option<DriveLoss>,
     /// ∫ slip speed dt per wheel since the start (m).
     slip_distance: [f64; 4],
+    /// Per wheel, the current spell of slip above the hand threshold: (end time of its first step (s),
+    /// fastest slip so far (m/s)).
+    slip_spell: [Option<(f64, f64)>; 4],
 }
 
 fn check_geometry(g: &RobotGeometry, sheet: &Sheet) -> Result<(), PhysicsError> {
@@ -285,6 +290,7 @@ impl PhysicsPlant {
             stats: PhysicsStats::default(),
             first_loss: None,
             slip_distance: [0.0; 4],
+            slip_spell: [None; 4],
         };
         plant.classify();
         plant.last_contacts = plant.report_contacts();
@@ -342,23 +348,31 @@ impl PhysicsPlant {
     pub fn drive_losses(&self) -> Vec<DriveLoss> {
         let mut out = Vec::new();
         for (i, c) in self.last_contacts.iter().enumerate() {
-            let reason = match WHEEL_ROLES[i] {
-                WheelRole::Hand if c.surface != Surface::Paper => {
-                    Some(DriveLossReason::HandOffPaper)
-                }
-                WheelRole::Hand if c.slip_speed > self.params.hand_slip_threshold_m_s => {
-                    Some(DriveLossReason::HandSlip(c.slip_speed))
-                }
-                WheelRole::Foot if c.surface != Surface::Desk => Some(DriveLossReason::FootOnPaper),
-                _ => None,
+            let at = |reason| DriveLoss {
+                time: self.time,
+                wheel: i,
+                reason,
             };
-            if let Some(reason) = reason {
-                out.push(DriveLoss {
-                    time: self.time,
-                    wheel: i,
-                    reason,
-                });
-            }
+            let loss = match WHEEL_ROLES[i] {
+                WheelRole::Hand if c.surface != Surface::Paper => {
+                    Some(at(DriveLossReason::HandOffPaper))
+                }
+                // A spell of hand slip that has lasted long enough, dated from its start (1e-9 s
+                // absorbs rounding in the sum of the steps).
+                WheelRole::Hand => self.slip_spell[i]
+                    .filter(|(onset, _)| {
+                        self.time - onset >= self.params.hand_slip_duration_s - 1e-9
+                    })
+                    .map(|(onset, peak)| DriveLoss {
+                        time: onset,
+                        ..at(DriveLossReason::HandSlip(peak))
+                    }),
+                WheelRole::Foot if c.surface != Surface::Desk => {
+                    Some(at(DriveLossReason::FootOnPaper))
+                }
+                WheelRole::Foot => None,
+            };
+            out.extend(loss);
         }
         out
     }
@@ -567,6 +581,13 @@ impl PhysicsPlant {
         self.last_contacts = self.report_contacts();
         for (d, c) in self.slip_distance.iter_mut().zip(&self.last_contacts) {
             *d += c.slip_speed * h;
+        }
+        let threshold = self.params.hand_slip_threshold_m_s;
+        for (spell, c) in self.slip_spell.iter_mut().zip(&self.last_contacts) {
+            *spell = (c.slip_speed > threshold).then(|| match *spell {
+                Some((onset, peak)) => (onset, peak.max(c.slip_speed)),
+                None => (self.time, c.slip_speed),
+            });
         }
         if self.first_loss.is_none() {
             self.first_loss = self.drive_losses().first().copied();

@@ -1,0 +1,112 @@
+//! Dev tool: solver figures of one physics trial (default hexagon, or `file=SCENARIO`, trial 0 of
+//! seed 1), with overrides: `closed`, `pgs=`, `maxpgs=`, `sub=`, `res=`, `dt=`, `rig=`, `passes=`,
+//! `thr=`, `ag=`, `desk=μs,μk`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`. First
+//! argument: simulated seconds (0: the scenario's own). `cargo run --release --example solver_stats 20`.
+use mobipulator::scenario::Scenario;
+use mobipulator::sim::{run_trial, LoopKind, PlantKind};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let secs: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
+    let closed = args.iter().any(|a| a == "closed");
+    let mut sc = Scenario::builtin_default();
+    sc.file.simulation.max_duration_s = secs;
+    let sc = Scenario::rebuild(sc).unwrap();
+    let mut t = sc.trial(
+        PlantKind::Physics,
+        if closed {
+            LoopKind::Closed
+        } else {
+            LoopKind::Open
+        },
+    );
+    if let Some(f) = args.iter().find_map(|a| a.strip_prefix("file=")) {
+        use rand::SeedableRng;
+        let tpl = mobipulator::scenario::sampling::Template::load(std::path::Path::new(f)).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(mobipulator::batch::trial_seed(1, 0));
+        let sc = tpl.sample(&mut rng).0.unwrap();
+        t = sc.default_trial();
+        if secs > 0.0 {
+            let mut f = sc.clone();
+            f.file.simulation.max_duration_s = secs;
+            t = Scenario::rebuild(f).unwrap().default_trial();
+        }
+    }
+    if args.iter().any(|a| a == "testrobot") {
+        let c = mobipulator::model::RobotGeometry::default().c;
+        for (i, (radius, yaw_deg)) in [(0.015, -0.5), (-0.01, 0.0), (0.02, 1.0), (-0.015, 0.3)]
+            .into_iter()
+            .enumerate()
+        {
+            t.physics.wheels[i].radius_offset_m = radius * c;
+            t.physics.wheels[i].axle_yaw_rad = f64::to_radians(yaw_deg);
+        }
+    }
+    for a in &args[1..] {
+        if let Some(v) = a.strip_prefix("pgs=") {
+            t.physics.pgs_iterations = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("maxpgs=") {
+            t.physics.max_pgs_iterations = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("sub=") {
+            t.physics.solver_iterations = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("res=") {
+            t.physics.solver_residual_m_s = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("dt=") {
+            t.physics.dt_s = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("rig=") {
+            t.physics.friction_rigidity_per_s = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("thr=") {
+            t.physics.hand_slip_threshold_m_s = v.parse().unwrap();
+        }
+        if a == "nonoise" {
+            t.camera.position_noise_std_m = 0.0;
+            t.camera.angle_noise_std_rad = 0.0;
+        }
+        if a == "noang" {
+            t.camera.angle_noise_std_rad = 0.0;
+        }
+        if a == "nopos" {
+            t.camera.position_noise_std_m = 0.0;
+        }
+        if let Some(v) = a.strip_prefix("ag=") {
+            t.controller.alpha_gain = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("desk=") {
+            let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
+            t.physics.ring_on_desk = mobipulator::plant::physics::FrictionPair::new(v[0], v[1]);
+        }
+        if a == "nolat" {
+            t.camera.latency_s = 0.0;
+        }
+        if let Some(v) = a.strip_prefix("period=") {
+            t.camera.period_s = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("passes=") {
+            t.physics.resolve_passes = v.parse().unwrap();
+        }
+    }
+    let start = std::time::Instant::now();
+    let r = run_trial(&t, |_| {}).unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    let s = r.physics_stats.unwrap_or_default();
+    println!(
+        "wall {wall:.2} s for {secs} s; {:.1} us/step",
+        1e6 * wall / s.steps.max(1) as f64
+    );
+    println!("{s:#?}");
+    let m = &r.metrics;
+    println!("slip {:?}", m.slip_distance_m);
+    println!(
+        "dev {:.5} m {:.3} deg; ideal dev {:?}; loss {:?}",
+        m.max_position_deviation_m,
+        m.max_angle_deviation_rad.to_degrees(),
+        m.max_ideal_deviation_m,
+        m.first_loss
+    );
+}
