@@ -52,6 +52,15 @@ pub trait TrialRunner: Sync {
     /// Runs one trial of `scenario` with `seed` (for any randomness of its own, e.g. camera noise).
     /// `Err` is a trial that could not produce its metrics (diverged, invalid), with the reason.
     fn run(&self, scenario: &Scenario, seed: u64) -> Result<Vec<Cell>, String>;
+    /// Runs trial `index`; runners that write a file per trial (e.g. its locus) name it by the index.
+    fn run_indexed(
+        &self,
+        scenario: &Scenario,
+        seed: u64,
+        _index: usize,
+    ) -> Result<Vec<Cell>, String> {
+        self.run(scenario, seed)
+    }
 }
 
 /// A slice of a batch: trials with `index % count == part - 1`.
@@ -130,7 +139,7 @@ fn run_trial(
     ];
     let outcome = match sc {
         Err(e) => Err(format!("scenario: {e}")),
-        Ok(sc) => match catch_unwind(AssertUnwindSafe(|| runner.run(&sc, tseed))) {
+        Ok(sc) => match catch_unwind(AssertUnwindSafe(|| runner.run_indexed(&sc, tseed, index))) {
             Ok(r) => r,
             Err(p) => {
                 let msg = p

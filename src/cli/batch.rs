@@ -1,11 +1,13 @@
-//! `mobipulator batch SCENARIO [--trials N] [--seed S] [--jobs J] [--out DIR] [--resume] [--shard K/N]`
+//! `mobipulator batch SCENARIO [--trials N] [--seed S] [--jobs J] [--out DIR] [--resume] [--shard K/N]
+//! [--loci]`
 //! and `mobipulator merge SHARD_DIR... --out DIR`.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::batch::{load_template, merge_dirs, run_batch, trials::runner_for, BatchSpec, Shard};
+use crate::batch::trials::{runner_for, LociTrial};
+use crate::batch::{load_template, merge_dirs, run_batch, BatchSpec, Shard, TrialRunner};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -29,6 +31,9 @@ pub struct Args {
     /// Run only trials with index % N == K − 1.
     #[arg(long)]
     pub shard: Option<Shard>,
+    /// Also write each trial's sheet pose every half second to `loci/trial_NNNN.csv` (for `plot`).
+    #[arg(long)]
+    pub loci: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -44,7 +49,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         shard: a.shard,
         progress: std::io::stderr().is_terminal(),
     };
-    let runner = runner_for(&template.nominal);
+    let runner: Box<dyn TrialRunner> = if a.loci {
+        Box::new(LociTrial::new(a.out.join("loci")))
+    } else {
+        runner_for(&template.nominal)
+    };
     let table = run_batch(&template, runner.as_ref(), &spec)?;
     let ok = table
         .column("ok")
