@@ -23,6 +23,7 @@ pub mod cli;
 pub mod control;
 pub mod model;
 pub mod plant;
+pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod sensing;

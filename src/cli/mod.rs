@@ -4,6 +4,7 @@ mod batch;
 mod check;
 mod compare;
 mod paper;
+pub mod plot;
 pub mod search_start;
 mod simulate;
 
@@ -42,6 +43,8 @@ pub enum Command {
     Compare(compare::Args),
     /// The CI slip-robustness gate: a friction sweep against a committed baseline.
     Check(check::Args),
+    /// Draw the paper's Figs. 3–6 and the batch statistics as SVG files.
+    Plot(plot::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Paper(a)) => paper::run(a),
+        Some(Command::Plot(a)) => plot::run(a),
         None => paper::run(paper::Args::default_job()),
     }
 }

@@ -1,7 +1,7 @@
 //! `mobipulator paper` (and `cargo run --release` with no arguments): the paper's §6 experiments —
 //! hexagon open and closed loop, switching point R open and closed loop — as batches of at least the
 //! paper's trial counts, written to `results/paper/`, and a table of each of the paper's figures beside
-//! the harness's median and spread.
+//! the harness's median and spread, and the figures (`plot`) in `results/paper/figures/`.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -9,7 +9,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 
-use crate::batch::{load_template, run_batch, trials::runner_for, BatchSpec, TrialTable};
+use super::plot::{self, LOCI_EXPERIMENTS};
+use crate::batch::trials::{runner_for, LociTrial};
+use crate::batch::{load_template, run_batch, BatchSpec, TrialRunner, TrialTable};
 use crate::report::stats::{quantile, wilson};
 use crate::report::write_atomically;
 
@@ -34,6 +36,9 @@ pub struct Args {
     pub seed: u64,
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Skip the figures (by default drawn into OUT/figures, as `mobipulator plot` would).
+    #[arg(long)]
+    pub no_figures: bool,
 }
 
 impl Args {
@@ -45,6 +50,7 @@ impl Args {
             switch_trials: 15,
             seed: 1,
             jobs: None,
+            no_figures: false,
         }
     }
 }
@@ -187,7 +193,12 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             progress: std::io::stderr().is_terminal(),
         };
         let started = std::time::Instant::now();
-        let runner = runner_for(&template.nominal);
+        // The hexagon batches keep each trial's sheet locus for Fig. 6b and 6c.
+        let runner: Box<dyn TrialRunner> = if LOCI_EXPERIMENTS.contains(&name) {
+            Box::new(LociTrial::new(spec.out.join("loci")))
+        } else {
+            runner_for(&template.nominal)
+        };
         let t = run_batch(&template, runner.as_ref(), &spec)?;
         eprintln!(
             "{name}: {} trials in {:.0} s",
@@ -201,5 +212,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     write_atomically(&a.out.join("table.csv"), &crate::report::csv_bytes(&rows)?)?;
     print!("{md}");
     println!("\nbatches, table.md and table.csv in '{}'", a.out.display());
+    if !a.no_figures {
+        let mut p = plot::Args::defaults(
+            a.scenarios.clone(),
+            Some(a.out.clone()),
+            a.out.join("figures"),
+        );
+        p.gate = a.scenarios.join("ci").join("gate.toml");
+        let written = plot::draw_all(&p).context("drawing the figures")?;
+        println!("{} figure(s) in '{}'", written.len(), p.out.display());
+    }
     Ok(ExitCode::SUCCESS)
 }

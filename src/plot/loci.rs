@@ -1,0 +1,120 @@
+//! Fig. 6b and 6c: the locus of the sheet's reference point in every trial of a batch, over the
+//! intended path (the hexagon of §6).
+
+use plotters::prelude::*;
+
+use super::{
+    bounds, chart, cm, legend, mesh, palette, svg_canvas, PlotError, INTENDED_WIDTH, SERIES_WIDTH,
+};
+use crate::model::{Path, Pose2};
+use crate::report::locus::LocusRow;
+
+/// One trial's locus: its label and the reference point's positions, desk frame (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LocusSeries {
+    pub label: String,
+    pub points: Vec<nalgebra::Vector2<f64>>,
+}
+
+impl LocusSeries {
+    /// The reference point of `path` (the point the path moves) along a trial's sheet poses.
+    pub fn of_reference_point(label: String, path: &Path, rows: &[LocusRow]) -> Self {
+        Self {
+            label,
+            points: rows
+                .iter()
+                .map(|r| {
+                    path.reference_from_paper(&Pose2::new(r.x_p, r.y_p, r.theta_p))
+                        .position()
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The intended path of the reference point, sampled finely enough to show its corners: each
+/// straight piece by its two ends (a turn in place adds no length).
+pub fn intended_path(path: &Path) -> Vec<nalgebra::Vector2<f64>> {
+    let mut pts = Vec::new();
+    for s in path.segments() {
+        if let crate::model::PathSegment::Line { from, to, .. } = s {
+            if pts.last() != Some(from) {
+                pts.push(*from);
+            }
+            pts.push(*to);
+        }
+    }
+    if pts.is_empty() {
+        pts.push(path.reference_pose(0.0).0.position());
+    }
+    pts
+}
+
+/// Fig. 6b/6c: the intended path (black, wide) and each trial's locus (one colour per trial, listed in
+/// the legend), each trial's end marked by a dot and the path's start (and goal) by a square.
+pub fn loci_figure(
+    title: &str,
+    intended: &[nalgebra::Vector2<f64>],
+    loci: &[LocusSeries],
+) -> Result<String, PlotError> {
+    const FIG: &str = "Fig. 6b/6c";
+    if loci.iter().all(|l| l.points.is_empty()) {
+        return Err(PlotError::NoData {
+            figure: FIG,
+            why: "no trial has a locus".into(),
+        });
+    }
+    let all = intended
+        .iter()
+        .chain(loci.iter().flat_map(|l| l.points.iter()))
+        .map(|p| cm(*p));
+    let (x, y) = bounds(all, 4.0).expect("points");
+    svg_canvas(FIG, (860, 820), |root| {
+        let mut c = chart(root, title, x, y, true)?;
+        mesh(
+            &mut c,
+            "x of the sheet's reference point, desk frame (cm)",
+            "y, desk frame (cm)",
+        )?;
+        let ring: Vec<(f64, f64)> = intended.iter().map(|p| cm(*p)).collect();
+        c.draw_series(std::iter::once(PathElement::new(
+            ring.clone(),
+            palette::INTENDED.stroke_width(INTENDED_WIDTH),
+        )))
+        .map_err(|e| e.to_string())?
+        .label("intended path")
+        .legend(|(x, y)| {
+            PathElement::new(
+                vec![(x, y), (x + 18, y)],
+                palette::INTENDED.stroke_width(INTENDED_WIDTH),
+            )
+        });
+        if let Some(&start) = ring.first() {
+            c.draw_series(std::iter::once(
+                EmptyElement::at(start)
+                    + Rectangle::new([(-6, -6), (6, 6)], palette::INTENDED.filled())
+                    + Text::new("start / goal", (10, 8), (super::FONT, 14)),
+            ))
+            .map_err(|e| e.to_string())?;
+        }
+        for (k, l) in loci.iter().enumerate() {
+            let color = palette::series(k);
+            let pts: Vec<(f64, f64)> = l.points.iter().map(|p| cm(*p)).collect();
+            let end = pts.last().copied();
+            c.draw_series(std::iter::once(PathElement::new(
+                pts,
+                color.stroke_width(SERIES_WIDTH),
+            )))
+            .map_err(|e| e.to_string())?
+            .label(l.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(SERIES_WIDTH))
+            });
+            if let Some(e) = end {
+                c.draw_series(std::iter::once(Circle::new(e, 5, color.filled())))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        legend(&mut c, SeriesLabelPosition::UpperRight)
+    })
+}
