@@ -330,8 +330,18 @@ fn fig6b_draws_one_locus_per_trial_over_the_intended_hexagon() {
         .filter(|e| e.get("stroke-width") == Some(&SERIES_WIDTH.to_string()))
         .filter(|e| e.points().len() > 2)
         .collect();
-        assert_eq!(lines.len(), 1, "trial {k}: one locus");
-        assert_eq!(lines[0].points().len(), l.points.len());
+        // Its locus above and its distance from the path below, a point per kept pose each.
+        assert_eq!(lines.len(), 2, "trial {k}: one locus, one distance curve");
+        assert!(lines.iter().all(|e| e.points().len() == l.points.len()));
+        // A trial shifted by k cm is at most k cm, and on the horizontal sides exactly k cm, off.
+        let d: Vec<f64> = l
+            .points
+            .iter()
+            .map(|p| plot::loci::distance_to(&intended, p))
+            .collect();
+        let shift = 0.01 * k as f64;
+        assert!(d.iter().all(|x| *x <= shift + 1e-9));
+        assert!((d.iter().fold(0.0f64, |a, &b| a.max(b)) - shift).abs() < 1e-9);
     }
     let path_lines: Vec<&El> = with(&els, "polyline", "stroke", &palette::svg(palette::INTENDED))
         .into_iter()
@@ -647,4 +657,34 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
     let err = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
     assert!(err.contains("trials.csv"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn merged_shards_keep_every_trials_locus() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    loci_batch(&whole, 1);
+    let t = Template::parse(TINY, "tiny_turn.toml", "tiny_turn").unwrap();
+    let mut shards = Vec::new();
+    for part in 1..=2 {
+        let out = dir.path().join(format!("shard{part}"));
+        let spec = BatchSpec {
+            trials: 3,
+            seed: 5,
+            jobs: 1,
+            out: out.clone(),
+            resume: false,
+            shard: Some(mobipulator::batch::Shard { part, count: 2 }),
+            progress: false,
+        };
+        run_batch(&t, &LociTrial::new(out.join("loci")), &spec).unwrap();
+        shards.push(out);
+    }
+    let merged = dir.path().join("merged");
+    let dirs: Vec<&Path> = shards.iter().map(|p| p.as_path()).collect();
+    mobipulator::batch::merge_dirs(&dirs, &merged).unwrap();
+    assert_eq!(
+        read_loci(&merged.join("loci")).unwrap(),
+        read_loci(&whole.join("loci")).unwrap()
+    );
 }

@@ -260,5 +260,27 @@ pub fn merge_dirs(dirs: &[&Path], out: &Path) -> anyhow::Result<TrialTable> {
         },
     };
     write_outputs(out, &table)?;
+    copy_loci(dirs, out)?;
     Ok(table)
+}
+
+/// Copies the shards' per-trial loci (`loci/trial_NNNN.csv`, written by `batch --loci`) into `out`.
+fn copy_loci(dirs: &[&Path], out: &Path) -> anyhow::Result<()> {
+    for d in dirs {
+        let from = d.join("loci");
+        let Ok(entries) = std::fs::read_dir(&from) else {
+            continue;
+        };
+        for e in entries {
+            let e = e.with_context(|| format!("listing '{}'", from.display()))?;
+            let name = e.file_name();
+            if !name.to_string_lossy().starts_with("trial_") {
+                continue;
+            }
+            let bytes = std::fs::read(e.path())
+                .with_context(|| format!("reading '{}'", e.path().display()))?;
+            write_atomically(&out.join("loci").join(&name), &bytes)?;
+        }
+    }
+    Ok(())
 }

@@ -219,6 +219,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             a.out.join("figures"),
         );
         p.gate = a.scenarios.join("ci").join("gate.toml");
+        // The paper draws Fig. 3 at θ_R = π/6, where H is not a plain rectangle.
+        p.theta_r_deg = Some(30.0);
         let written = plot::draw_all(&p).context("drawing the figures")?;
         println!("{} figure(s) in '{}'", written.len(), p.out.display());
     }

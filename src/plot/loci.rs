@@ -9,10 +9,11 @@ use super::{
 use crate::model::{Path, Pose2};
 use crate::report::locus::LocusRow;
 
-/// One trial's locus: its label and the reference point's positions, desk frame (m).
+/// One trial's locus: its label and the reference point's positions, desk frame (m), at `times` (s).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocusSeries {
     pub label: String,
+    pub times: Vec<f64>,
     pub points: Vec<nalgebra::Vector2<f64>>,
 }
 
@@ -21,6 +22,7 @@ impl LocusSeries {
     pub fn of_reference_point(label: String, path: &Path, rows: &[LocusRow]) -> Self {
         Self {
             label,
+            times: rows.iter().map(|r| r.t).collect(),
             points: rows
                 .iter()
                 .map(|r| {
@@ -50,8 +52,26 @@ pub fn intended_path(path: &Path) -> Vec<nalgebra::Vector2<f64>> {
     pts
 }
 
-/// Fig. 6b/6c: the intended path (black, wide) and each trial's locus (one colour per trial, listed in
-/// the legend), each trial's end marked by a dot and the path's start (and goal) by a square.
+/// Distance from `p` to the polyline `line` (m).
+pub fn distance_to(line: &[nalgebra::Vector2<f64>], p: &nalgebra::Vector2<f64>) -> f64 {
+    match line {
+        [] => f64::NAN,
+        [only] => (p - only).norm(),
+        _ => line
+            .windows(2)
+            .map(|w| {
+                let d = w[1] - w[0];
+                let t = ((p - w[0]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+                (p - (w[0] + d * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
+/// Fig. 6b/6c: above, the intended path (black, wide) and each trial's locus (one colour per trial,
+/// listed in the legend), each trial's end marked by a dot and the path's start (and goal) by a
+/// square; below, each trial's distance from the intended path against time, which shows the
+/// trials apart where their loci overlap at the scale of the path.
 pub fn loci_figure(
     title: &str,
     intended: &[nalgebra::Vector2<f64>],
@@ -69,7 +89,45 @@ pub fn loci_figure(
         .chain(loci.iter().flat_map(|l| l.points.iter()))
         .map(|p| cm(*p));
     let (x, y) = bounds(all, 4.0).expect("points");
-    svg_canvas(FIG, (860, 820), |root| {
+    let t_end = loci
+        .iter()
+        .flat_map(|l| l.times.iter())
+        .fold(0.0f64, |a, &b| a.max(b))
+        .max(1e-3);
+    let deviations: Vec<Vec<(f64, f64)>> = loci
+        .iter()
+        .map(|l| {
+            l.times
+                .iter()
+                .zip(&l.points)
+                .map(|(t, p)| (*t, 100.0 * distance_to(intended, p)))
+                .collect()
+        })
+        .collect();
+    let d_max = deviations
+        .iter()
+        .flatten()
+        .map(|p| p.1)
+        .filter(|d| d.is_finite())
+        .fold(0.0f64, f64::max);
+    svg_canvas(FIG, (860, 1120), |root| {
+        let (top, bottom) = root.split_vertically(820);
+        let mut d = chart(
+            &bottom,
+            "distance of each trial's reference point from the intended path",
+            0.0..t_end,
+            0.0..(1.1 * d_max).max(0.05),
+            false,
+        )?;
+        mesh(&mut d, "time (s)", "distance (cm)")?;
+        for (k, dev) in deviations.iter().enumerate() {
+            d.draw_series(std::iter::once(PathElement::new(
+                dev.clone(),
+                palette::series(k).stroke_width(SERIES_WIDTH),
+            )))
+            .map_err(|e| e.to_string())?;
+        }
+        let root = &top;
         let mut c = chart(root, title, x, y, true)?;
         mesh(
             &mut c,

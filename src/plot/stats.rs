@@ -10,6 +10,21 @@ use super::{chart, counted, legend, mesh, palette, svg_canvas, PlotError, FONT, 
 use crate::batch::TrialTable;
 use crate::report::stats::{quantile, wilson};
 
+/// A metric's name for an axis: what it measures, in cm when it is a length in metres.
+pub fn metric_axis(metric: &str) -> String {
+    let what = match metric {
+        "max_position_deviation_m" => "max. deviation of the sheet from x_P(s)",
+        "max_path_distance_m" => "max. distance of the sheet from the drawn path",
+        "start_goal_position_error_m" => "start–goal position error",
+        m => m.strip_suffix("_m").unwrap_or(m),
+    };
+    if metric.ends_with("_m") {
+        format!("{what} (cm)")
+    } else {
+        what.to_string()
+    }
+}
+
 /// What the statistics figures need of one batch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Experiment {
@@ -88,7 +103,7 @@ pub fn path_error_cdf_figure(
     svg_canvas(FIG, (860, 560), |root| {
         let mut c = chart(
             root,
-            &format!("Path error per experiment: empirical CDF of {metric}"),
+            "Path error per experiment: empirical CDF over its trials",
             0.0..x_end,
             0.0..1.05,
             false,
@@ -140,7 +155,7 @@ pub fn success_rate_figure(experiments: &[Experiment], metric: &str) -> Result<S
     svg_canvas(FIG, (width, 560), |root| {
         let mut c = chart(
             root,
-            &format!("Success rate ({metric}) with Wilson 95 % intervals"),
+            &format!("Success rate ('{metric}') with Wilson 95 % intervals"),
             0.0..n as f64,
             -0.16..1.08,
             false,
@@ -249,12 +264,12 @@ pub fn sweep_figure(
     svg_canvas(FIG, (860, 560), |root| {
         let mut c = chart(
             root,
-            &format!("CI gate sweep: {metric} against friction"),
+            "CI gate sweep: path error against friction",
             f_lo - pad..f_hi + pad,
             0.0..y_end,
             false,
         )?;
-        mesh(&mut c, friction_desc, &format!("{metric} (cm)"))?;
+        mesh(&mut c, friction_desc, &metric_axis(metric))?;
         if let Some(limit) = limit_m {
             let g = RGBColor(120, 120, 120);
             c.draw_series(DashedLineSeries::new(
