@@ -342,6 +342,7 @@ fn loci_figure(a: &Args, dir: &Path) -> anyhow::Result<(String, String, String)>
         );
     }
     let (ok, succ) = (t.column("ok"), t.column(&a.success_metric));
+    let goal = t.column("start_goal_position_error_m");
     // Only the batch's own trials: a folder reused for a smaller batch may hold older loci.
     let series: Vec<LocusSeries> = loci
         .iter()
@@ -354,7 +355,21 @@ fn loci_figure(a: &Args, dir: &Path) -> anyhow::Result<(String, String, String)>
                 (Some(_), _, Some(_)) => " (failed)",
                 _ => "",
             };
-            LocusSeries::of_reference_point(format!("trial {i}{verdict}"), &sc.path, rows)
+            let goal_error = match (row, goal) {
+                (Some(r), Some(g)) => r[g]
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|e| e.is_finite())
+                    .map_or(String::new(), |e| {
+                        format!(", start–goal error {:.1} cm", 100.0 * e)
+                    }),
+                _ => String::new(),
+            };
+            LocusSeries::of_reference_point(
+                format!("trial {i}{verdict}{goal_error}"),
+                &sc.path,
+                rows,
+            )
         })
         .collect();
     let (fig, file, loop_name) = match sc.file.simulation.loop_kind {
