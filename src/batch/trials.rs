@@ -43,7 +43,53 @@ impl TrialRunner for LoopTrial {
     }
 
     fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Cell>, String> {
-        loop_cells(sc, seed, |_| {})
+        self.cells(sc, seed, |_| {})
+    }
+}
+
+impl LoopTrial {
+    /// Runs one trial, `on_row` seeing its trajectory rows, and gathers its metric cells.
+    fn cells(
+        &self,
+        sc: &Scenario,
+        seed: u64,
+        on_row: impl FnMut(TrajectoryRow),
+    ) -> Result<Vec<Cell>, String> {
+        let mut setup = sc.default_trial();
+        setup.camera.seed = seed;
+        let r = run_trial(&setup, on_row).map_err(|e| e.to_string())?;
+        let m = &r.metrics;
+        if !r.final_state.is_finite() {
+            return Err(format!(
+                "diverged: the state is not finite at t = {} s",
+                r.final_state.time
+            ));
+        }
+        let lost = m.first_loss.as_ref();
+        Ok(vec![
+            // A trial succeeds when it completes the path without ever leaving dual-differential drive.
+            Cell::Bool(m.success && lost.is_none()),
+            Cell::Bool(m.success),
+            Cell::Num(m.duration_s),
+            Cell::Num(m.max_position_deviation_m),
+            Cell::Num(m.max_angle_deviation_rad),
+            Cell::Num(m.max_path_distance_m),
+            Cell::Num(m.goal_position_error_m),
+            Cell::Num(m.goal_angle_error_rad),
+            Cell::Num(m.switching_points as f64),
+            Cell::Num(m.bracket_repetitions as f64),
+            Cell::Bool(lost.is_some()),
+            Cell::Num(lost.map_or(f64::NAN, |l| l.time)),
+            Cell::Text(lost.map_or(String::new(), |l| loss_label(&l.reason).to_string())),
+            Cell::Num(lost.map_or(f64::NAN, |l| (l.wheel + 1) as f64)),
+            Cell::Num(m.slip_distance_m[0]),
+            Cell::Num(m.slip_distance_m[1]),
+            Cell::Num(m.slip_distance_m[2]),
+            Cell::Num(m.slip_distance_m[3]),
+            Cell::Num(m.tracking.slip_per_path_second()),
+            Cell::Num(m.bracket.slip_per_path_second()),
+            Cell::Num(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
+        ])
     }
 }
 
@@ -79,56 +125,14 @@ impl TrialRunner for LociTrial {
 
     fn run_indexed(&self, sc: &Scenario, seed: u64, index: usize) -> Result<Vec<Cell>, String> {
         let mut locus = Decimator::new(self.every_s);
-        let cells = loop_cells(sc, seed, |r: TrajectoryRow| locus.offer(LocusRow::from(&r)))?;
+        let cells =
+            LoopTrial.cells(sc, seed, |r: TrajectoryRow| locus.offer(LocusRow::from(&r)))?;
         let path = locus_file(&self.dir, index);
         csv_bytes(&locus.finish())
             .and_then(|b| write_atomically(&path, &b))
             .map_err(|e| format!("writing the locus: {e:#}"))?;
         Ok(cells)
     }
-}
-
-/// Runs one trial of the scenario's own plant and loop, `on_row` seeing its trajectory rows.
-fn loop_cells(
-    sc: &Scenario,
-    seed: u64,
-    on_row: impl FnMut(TrajectoryRow),
-) -> Result<Vec<Cell>, String> {
-    let mut setup = sc.default_trial();
-    setup.camera.seed = seed;
-    let r = run_trial(&setup, on_row).map_err(|e| e.to_string())?;
-    let m = &r.metrics;
-    if !r.final_state.is_finite() {
-        return Err(format!(
-            "diverged: the state is not finite at t = {} s",
-            r.final_state.time
-        ));
-    }
-    let lost = m.first_loss.as_ref();
-    Ok(vec![
-        // A trial succeeds when it completes the path without ever leaving dual-differential drive.
-        Cell::Bool(m.success && lost.is_none()),
-        Cell::Bool(m.success),
-        Cell::Num(m.duration_s),
-        Cell::Num(m.max_position_deviation_m),
-        Cell::Num(m.max_angle_deviation_rad),
-        Cell::Num(m.max_path_distance_m),
-        Cell::Num(m.goal_position_error_m),
-        Cell::Num(m.goal_angle_error_rad),
-        Cell::Num(m.switching_points as f64),
-        Cell::Num(m.bracket_repetitions as f64),
-        Cell::Bool(lost.is_some()),
-        Cell::Num(lost.map_or(f64::NAN, |l| l.time)),
-        Cell::Text(lost.map_or(String::new(), |l| loss_label(&l.reason).to_string())),
-        Cell::Num(lost.map_or(f64::NAN, |l| (l.wheel + 1) as f64)),
-        Cell::Num(m.slip_distance_m[0]),
-        Cell::Num(m.slip_distance_m[1]),
-        Cell::Num(m.slip_distance_m[2]),
-        Cell::Num(m.slip_distance_m[3]),
-        Cell::Num(m.tracking.slip_per_path_second()),
-        Cell::Num(m.bracket.slip_per_path_second()),
-        Cell::Num(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
-    ])
 }
 
 /// The trial a scenario asks for.
