@@ -53,6 +53,9 @@ pub struct Args {
     /// Scenarios whose switching points Fig. 5 shows; default: SCENARIOS/switch_{p,q,r}.toml.
     #[arg(long, num_args = 1..)]
     pub switching: Vec<PathBuf>,
+    /// Fig. 5 shows every switching point the runs met (up to six), not the first of each kind.
+    #[arg(long)]
+    pub every_switching_point: bool,
     /// The paper job's output folder; default: results/paper when it exists (else those figures
     /// are skipped).
     #[arg(long)]
@@ -90,6 +93,7 @@ impl Args {
             scenario: None,
             theta_r_deg: None,
             switching: Vec::new(),
+            every_switching_point: false,
             paper,
             batch: Vec::new(),
             loci: Vec::new(),
@@ -172,7 +176,11 @@ pub fn draw_all(a: &Args) -> anyhow::Result<Vec<(PathBuf, String)>> {
         cases.extend(found);
         geometry.get_or_insert((s.file.robot, s.file.sheet));
     }
-    let cases = plot::first_of_each_kind(&cases);
+    let cases = if a.every_switching_point {
+        cases
+    } else {
+        plot::first_of_each_kind(&cases)
+    };
     if let Some((g, sheet)) = geometry.filter(|_| !cases.is_empty()) {
         let kinds: Vec<&str> = cases.iter().map(|c| c.kind.as_str()).collect();
         put(
