@@ -217,7 +217,9 @@ fn fig5_shows_each_switching_point_met_and_the_configuration_after_its_bracket()
     let kinds: Vec<&str> = picked.iter().map(|c| c.kind.as_str()).collect();
     assert_eq!(kinds, ["P", "Q", "R"]);
     let sc = Scenario::builtin_default();
-    let els = parse(&plot::switching_figure(&sc.file.robot, &sc.file.sheet, &picked).unwrap());
+    let els = parse(
+        &plot::switching_figure(&sc.file.robot, &sc.file.sheet, &picked, "ideal model").unwrap(),
+    );
     let t = texts(&els);
     for k in ["P", "Q", "R"] {
         assert!(t.iter().any(|s| s == k), "{k} marked");
@@ -236,7 +238,7 @@ fn fig5_shows_each_switching_point_met_and_the_configuration_after_its_bracket()
     };
     assert_eq!(bodies(palette::AT_SWITCH), 3);
     assert_eq!(bodies(palette::AFTER_BRACKET), 3);
-    assert!(plot::switching_figure(&sc.file.robot, &sc.file.sheet, &[]).is_err());
+    assert!(plot::switching_figure(&sc.file.robot, &sc.file.sheet, &[], "").is_err());
 }
 
 #[test]

@@ -144,12 +144,13 @@ pub fn draw_all(a: &Args) -> anyhow::Result<Vec<(PathBuf, String)>> {
         format!("Fig. 4: LL' at the start of {}", sc.name),
     )?;
     let rows = ideal_rows(&sc);
-    let motion = RotationMotion::from_rows(&sc.path, &rows, 0, 5).with_context(|| {
+    let mut motion = RotationMotion::from_rows(&sc.path, &rows, 0, 5).with_context(|| {
         format!(
             "Fig. 6a: the ideal run of '{}' has no in-place rotation of the sheet",
             sc_path.display()
         )
     })?;
+    motion.source = Some("ideal model".into());
     put(
         "fig6a_rotation.svg",
         plot::rotation_figure(&sc.file.robot, &sc.file.sheet, &motion)?,
@@ -185,7 +186,7 @@ pub fn draw_all(a: &Args) -> anyhow::Result<Vec<(PathBuf, String)>> {
         let kinds: Vec<&str> = cases.iter().map(|c| c.kind.as_str()).collect();
         put(
             "fig5_switching.svg",
-            plot::switching_figure(&g, &sheet, &cases)?,
+            plot::switching_figure(&g, &sheet, &cases, "ideal model")?,
             format!("Fig. 5: switching points {}", kinds.join(", ")),
         )?;
     }

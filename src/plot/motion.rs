@@ -20,6 +20,8 @@ pub struct RotationMotion {
     pub snapshots: Vec<(f64, Pose2, Pose2)>,
     /// The robot centre through the whole turn, desk frame (m).
     pub trail: Vec<nalgebra::Vector2<f64>>,
+    /// What run this is, for the title (e.g. "ideal model").
+    pub source: Option<String>,
 }
 
 impl RotationMotion {
@@ -65,6 +67,7 @@ impl RotationMotion {
                 .iter()
                 .map(|r| nalgebra::Vector2::new(r.x_robot, r.y_robot))
                 .collect(),
+            source: None,
         })
     }
 }
@@ -91,11 +94,14 @@ pub fn rotation_figure(
     let (x, y) = bounds(sheets.iter().flatten().copied(), 2.0).expect("a sheet has corners");
     let (t0, t1) = (m.snapshots[0].0, m.snapshots[m.snapshots.len() - 1].0);
     let title = format!(
-        "Fig. 6a: the robot during turn {} of the sheet ({:+.0}°, t = {:.0}–{:.0} s)",
+        "Fig. 6a: the robot during turn {} of the sheet ({:+.0}°, t = {:.0}–{:.0} s){}",
         m.turn + 1,
         m.angle.to_degrees(),
         t0,
-        t1
+        t1,
+        m.source
+            .as_deref()
+            .map_or(String::new(), |s| format!(", {s}"))
     );
     let n = m.snapshots.len();
     let shade = |k: usize| 0.25 + 0.75 * k as f64 / (n - 1).max(1) as f64;

@@ -87,11 +87,12 @@ pub fn first_of_each_kind(cases: &[SwitchCase]) -> Vec<SwitchCase> {
 
 /// Fig. 5: one panel per switching point (at most six), each the sheet near the robot, the robot at
 /// the switching point (red, labelled P, Q or R) and after the bracket motion (blue, P′, Q′, R′), and
-/// the path of its centre in between.
+/// the path of its centre in between. `source` names the runs in the title (e.g. "ideal model").
 pub fn switching_figure(
     geometry: &RobotGeometry,
     sheet: &Sheet,
     cases: &[SwitchCase],
+    source: &str,
 ) -> Result<String, PlotError> {
     const FIG: &str = "Fig. 5";
     const MAX_PANELS: usize = 6;
@@ -109,7 +110,11 @@ pub fn switching_figure(
     svg_canvas(FIG, size, |root| {
         let root = root
             .titled(
-                "Fig. 5: switching points (red) and the configurations after the bracket motion (blue)",
+                &format!(
+                    "Fig. 5: switching points (red) and the configurations after the bracket motion \
+                     (blue){}",
+                    if source.is_empty() { String::new() } else { format!(", {source}") }
+                ),
                 (FONT, 18),
             )
             .map_err(|e| e.to_string())?;
