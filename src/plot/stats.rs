@@ -110,8 +110,8 @@ pub fn path_error_cdf_figure(
         )?;
         mesh(
             &mut c,
-            &format!("{metric} (cm)"),
-            "fraction of trials ≤ error",
+            &metric_axis(metric),
+            "fraction of trials with at most this error",
         )?;
         for (k, e) in experiments.iter().enumerate() {
             let color = palette::series(k);
@@ -155,7 +155,13 @@ pub fn success_rate_figure(experiments: &[Experiment], metric: &str) -> Result<S
     svg_canvas(FIG, (width, 560), |root| {
         let mut c = chart(
             root,
-            &format!("Success rate ('{metric}') with Wilson 95 % intervals"),
+            &format!(
+                "Success rate per experiment ({}), Wilson 95 % intervals",
+                match metric {
+                    "success" => "path completed without losing dual-differential drive",
+                    m => m,
+                }
+            ),
             0.0..n as f64,
             -0.16..1.08,
             false,
