@@ -690,3 +690,106 @@ fn merged_shards_keep_every_trials_locus() {
         read_loci(&whole.join("loci")).unwrap()
     );
 }
+
+/// A tiny kinematic stand-in for one of the paper job's experiments.
+fn tiny_experiment(name: &str, lp: &str) -> String {
+    TINY.replace("name = \"tiny_turn\"", &format!("name = \"{name}\""))
+        .replace("loop = \"closed\"", &format!("loop = \"{lp}\""))
+}
+
+#[test]
+fn the_paper_job_keeps_hexagon_loci_and_draws_the_figures_unless_told_not_to() {
+    let dir = tempfile::tempdir().unwrap();
+    let scen = dir.path().join("scenarios");
+    std::fs::create_dir_all(scen.join("ci")).unwrap();
+    for f in [
+        "hexagon.toml",
+        "switch_p.toml",
+        "switch_q.toml",
+        "switch_r.toml",
+    ] {
+        std::fs::copy(repo("scenarios").join(f), scen.join(f)).unwrap();
+    }
+    for (name, lp) in [
+        ("hexagon_open_loop", "open"),
+        ("hexagon_closed_loop", "closed"),
+        ("switch_r_open_loop", "open"),
+        ("switch_r_closed_loop", "closed"),
+    ] {
+        std::fs::write(scen.join(format!("{name}.toml")), tiny_experiment(name, lp)).unwrap();
+    }
+    // The gate file, its baseline pointing at the committed one.
+    let gate = std::fs::read_to_string(repo("scenarios/ci/gate.toml")).unwrap();
+    let baseline = repo("results/baselines/friction_sweep");
+    let gate = gate.replace(
+        "baseline = \"../../results/baselines/friction_sweep\"",
+        &format!("baseline = {:?}", baseline.display().to_string()),
+    );
+    std::fs::write(scen.join("ci/gate.toml"), gate).unwrap();
+    let run = |out: &Path, extra: &[&str]| {
+        assert_cmd::Command::cargo_bin("mobipulator")
+            .unwrap()
+            .args([
+                "paper",
+                "--hexagon-trials",
+                "2",
+                "--switch-trials",
+                "2",
+                "--jobs",
+                "1",
+            ])
+            .arg("--scenarios")
+            .arg(&scen)
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .assert()
+            .success();
+    };
+    let out = dir.path().join("paper");
+    run(&out, &[]);
+    for e in ["hexagon_open_loop", "hexagon_closed_loop"] {
+        assert_eq!(
+            read_loci(&out.join(e).join("loci")).unwrap().len(),
+            2,
+            "{e}"
+        );
+    }
+    assert!(!out.join("switch_r_open_loop/loci").exists());
+    let figs = out.join("figures");
+    for f in [
+        "fig3_region.svg",
+        "fig4_line.svg",
+        "fig5_switching.svg",
+        "fig6a_rotation.svg",
+        "fig6b_hexagon_open_loop.svg",
+        "fig6c_hexagon_closed_loop.svg",
+        "stats_friction_sweep.svg",
+        "stats_path_error_cdf.svg",
+        "stats_success_rates.svg",
+    ] {
+        parse(&std::fs::read_to_string(figs.join(f)).unwrap_or_else(|e| panic!("{f}: {e}")));
+    }
+    // The statistics list the four experiments.
+    let t = texts(&parse(
+        &std::fs::read_to_string(figs.join("stats_success_rates.svg")).unwrap(),
+    ));
+    for e in [
+        "hexagon_open_loop",
+        "hexagon_closed_loop",
+        "switch_r_open_loop",
+        "switch_r_closed_loop",
+    ] {
+        assert!(t.contains(&e.to_string()), "{e}");
+    }
+    // Fig. 3 at the paper's θ_R = 30°.
+    let f3 = texts(&parse(
+        &std::fs::read_to_string(figs.join("fig3_region.svg")).unwrap(),
+    ));
+    assert!(f3.iter().any(|t| t.contains("30.0°")), "{f3:?}");
+
+    let quiet = dir.path().join("quiet");
+    run(&quiet, &["--no-figures"]);
+    assert!(!quiet.join("figures").exists());
+    assert!(quiet.join("table.md").exists());
+}
