@@ -76,7 +76,7 @@ pub struct Args {
     /// The gate level key whose value is the friction axis.
     #[arg(long, default_value = "physics.ring_on_paper.mu_static")]
     pub friction_key: String,
-    /// The metric that is "path error".
+    /// The metric that is "path error" in the CDF (the sweep uses the gate's own).
     #[arg(long, default_value = "max_position_deviation_m")]
     pub path_error_metric: String,
     /// The metric that is "success".
