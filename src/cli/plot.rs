@@ -351,7 +351,10 @@ fn loci_figure(a: &Args, dir: &Path) -> anyhow::Result<(String, String, String)>
         );
     }
     let (ok, succ) = (t.column("ok"), t.column(&a.success_metric));
-    let goal = t.column("start_goal_position_error_m");
+    let (goal, goal_angle) = (
+        t.column("start_goal_position_error_m"),
+        t.column("start_goal_angle_error_rad"),
+    );
     // Only the batch's own trials: a folder reused for a smaller batch may hold older loci.
     let series: Vec<LocusSeries> = loci
         .iter()
@@ -364,14 +367,18 @@ fn loci_figure(a: &Args, dir: &Path) -> anyhow::Result<(String, String, String)>
                 (Some(_), _, Some(_)) => " (failed)",
                 _ => "",
             };
-            let goal_error = match (row, goal) {
-                (Some(r), Some(g)) => r[g]
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|e| e.is_finite())
-                    .map_or(String::new(), |e| {
-                        format!(", start–goal error {:.1} cm", 100.0 * e)
-                    }),
+            let number = |c: Option<usize>| {
+                row.zip(c)
+                    .and_then(|(r, c)| r[c].parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+            };
+            let goal_error = match (number(goal), number(goal_angle)) {
+                (Some(e), Some(a)) => format!(
+                    ", start–goal error {:.1} cm, {:.1}°",
+                    100.0 * e,
+                    a.to_degrees()
+                ),
+                (Some(e), None) => format!(", start–goal error {:.1} cm", 100.0 * e),
                 _ => String::new(),
             };
             LocusSeries::of_reference_point(
