@@ -3,7 +3,7 @@
 //! - Fig. 3 and 4 from a scenario's start (the hexagon's unless told), Fig. 3 at `--theta-r-deg` if
 //!   given;
 //! - Fig. 5 from ideal-model runs of scenarios with switching points (`switch_p`, `switch_q`,
-//!   `switch_r`);
+//!   `switch_r`): the first of each kind, or all of them with `--every-switching-point`;
 //! - Fig. 6a from an ideal-model run of the hexagon;
 //! - Fig. 6b/6c from batches that kept their trials' loci (`batch --loci`; the main job does for the
 //!   hexagon experiments);

@@ -364,3 +364,36 @@ pub(crate) fn sheet_ring(sheet: &Sheet, paper: &Pose2) -> Vec<(f64, f64)> {
 pub(crate) fn counted(name: &str, n: usize) -> String {
     format!("{name} (n = {n})")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_through_the_window_is_cut_at_its_border_without_bending() {
+        let pieces = clip_polyline(&[(-10.0, -5.0), (10.0, 5.0)], (-2.0, -2.0), (2.0, 2.0));
+        assert_eq!(pieces.len(), 1);
+        let p = &pieces[0];
+        assert_eq!(p.len(), 2);
+        assert!(
+            (p[0].0 + 2.0).abs() < 1e-12 && (p[0].1 + 1.0).abs() < 1e-12,
+            "{p:?}"
+        );
+        assert!(
+            (p[1].0 - 2.0).abs() < 1e-12 && (p[1].1 - 1.0).abs() < 1e-12,
+            "{p:?}"
+        );
+        // A polyline leaving and re-entering the window gives two pieces; one outside, none.
+        let zig = [(0.0, 0.0), (5.0, 0.0), (5.0, 1.0), (0.0, 1.0)];
+        assert_eq!(clip_polyline(&zig, (-2.0, -2.0), (2.0, 2.0)).len(), 2);
+        assert!(clip_polyline(&[(5.0, 5.0), (6.0, 6.0)], (-1.0, -1.0), (1.0, 1.0)).is_empty());
+    }
+
+    #[test]
+    fn equal_aspect_makes_a_unit_as_long_on_both_axes() {
+        let (x, y) = equal_aspect(0.0..10.0, 0.0..1.0, (500, 250));
+        let (sx, sy) = ((x.end - x.start) / 500.0, (y.end - y.start) / 250.0);
+        assert!((sx - sy).abs() < 1e-12);
+        assert!(x.start <= 0.0 && x.end >= 10.0 && y.start <= 0.0 && y.end >= 1.0);
+    }
+}
