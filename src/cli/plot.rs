@@ -56,8 +56,8 @@ pub struct Args {
     /// Fig. 5 shows every switching point the runs met (up to six), not the first of each kind.
     #[arg(long)]
     pub every_switching_point: bool,
-    /// The paper job's output folder; default: results/paper when it exists (else those figures
-    /// are skipped).
+    /// The paper job's output folder; default: results/paper when it exists and neither --batch nor
+    /// --loci is given (else those figures are skipped).
     #[arg(long)]
     pub paper: Option<PathBuf>,
     /// Batch folders for the statistics figures (instead of the paper job's four).
@@ -191,9 +191,12 @@ pub fn draw_all(a: &Args) -> anyhow::Result<Vec<(PathBuf, String)>> {
         )?;
     }
 
-    // Batches: the paper job's folder unless batch folders are named.
+    // Batches: the paper job's folder unless batch folders are named (then `results/paper` is only
+    // used when asked for with --paper, so that what is drawn does not depend on the working folder).
+    let named = !(a.batch.is_empty() && a.loci.is_empty());
     let paper = match &a.paper {
         Some(p) => Some(p.clone()),
+        None if named => None,
         None => Some(PathBuf::from("results/paper")).filter(|p| p.is_dir()),
     };
     let loci_dirs: Vec<PathBuf> = if !a.loci.is_empty() {
