@@ -185,3 +185,35 @@ fn a_bad_distribution_is_refused_before_any_trial() {
     .unwrap_err();
     assert_eq!(e.key(), Some("start.x_r"));
 }
+
+#[test]
+fn a_trial_reaches_its_goal_only_within_the_goal_tolerance() {
+    // One ideal-model trial, judged with the default goal tolerance and with one tighter than where
+    // it ends: it completes and succeeds either way, but only under the first is the sheet at its
+    // goal.
+    let run = |simulation_keys: &str| {
+        let text = SCENARIO
+            .replace(
+                "theta_r_deg = { normal = [-82.0, 4.0] }",
+                "theta_r_deg = -82.0",
+            )
+            .replace("alpha_gain = { uniform = [200.0, 400.0] }", "")
+            .replace(
+                "plant = \"kinematic\"",
+                &format!("plant = \"kinematic\"\n{simulation_keys}"),
+            );
+        let sc = Scenario::from_toml(&text, "goal.toml", "goal").unwrap();
+        let names = LoopTrial.metric_names();
+        let cells = LoopTrial.run(&sc, 1).unwrap();
+        let get = |name: &str| cells[names.iter().position(|n| n == name).unwrap()].field();
+        (
+            [get("success"), get("completed"), get("goal_reached")],
+            get("start_goal_position_error_m").parse::<f64>().unwrap(),
+        )
+    };
+    let (flags, err) = run("");
+    assert_eq!(flags, ["true", "true", "true"], "{err}");
+    assert!(err > 0.0 && err < 0.02, "{err}");
+    let (flags, _) = run(&format!("goal_tolerance_m = {:e}", err / 2.0));
+    assert_eq!(flags, ["true", "true", "false"]);
+}

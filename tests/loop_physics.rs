@@ -158,6 +158,13 @@ fn bracket_motions_slip_more_per_unit_of_path_than_smooth_driving() {
         "{m:?}"
     );
     assert!(m.bracket.path_s > 1.0, "{:?}", m.bracket);
+    // Bracket motions take time: at least the path they travel (β = ±1), and less than the run.
+    assert!(
+        m.bracket.time_s >= m.bracket.path_s - 0.1 && m.bracket.time_s < m.duration_s,
+        "{:?} of {} s",
+        m.bracket,
+        m.duration_s
+    );
     // A clear margin, not a rounding difference (measured: 1.8×; 6.2e-4 against 3.4e-4 m/s).
     assert!(bracket > 1.5 * track, "tracking {track}, bracket {bracket}");
 }

@@ -13,9 +13,10 @@ use crate::sim::{loss_label, run_trial};
 pub struct LoopTrial;
 
 /// The metric columns of `trials.csv`, in order.
-pub const METRICS: [&str; 21] = [
+pub const METRICS: [&str; 23] = [
     "success",
     "completed",
+    "goal_reached",
     "duration_s",
     "max_position_deviation_m",
     "max_angle_deviation_rad",
@@ -24,6 +25,7 @@ pub const METRICS: [&str; 21] = [
     "start_goal_angle_error_rad",
     "switching_points",
     "bracket_repetitions",
+    "bracket_duration_s",
     "mode_lost",
     "mode_lost_time_s",
     "mode_lost_reason",
@@ -66,10 +68,16 @@ impl LoopTrial {
             ));
         }
         let lost = m.first_loss.as_ref();
+        let sim = &sc.file.simulation;
+        let goal_reached = m.goal_position_error_m <= sim.goal_tolerance_m
+            && m.goal_angle_error_rad <= sim.goal_tolerance_deg.to_radians();
         Ok(vec![
-            // A trial succeeds when it completes the path without ever leaving dual-differential drive.
+            // A trial succeeds when it completes the path without ever leaving dual-differential drive
+            // (the paper's sense: its R trials that succeeded still ended ≈1.4 cm off). Whether the
+            // sheet ended at its goal is `goal_reached`.
             Cell::Bool(m.success && lost.is_none()),
             Cell::Bool(m.success),
+            Cell::Bool(goal_reached),
             Cell::Num(m.duration_s),
             Cell::Num(m.max_position_deviation_m),
             Cell::Num(m.max_angle_deviation_rad),
@@ -78,6 +86,7 @@ impl LoopTrial {
             Cell::Num(m.goal_angle_error_rad),
             Cell::Num(m.switching_points as f64),
             Cell::Num(m.bracket_repetitions as f64),
+            Cell::Num(m.bracket.time_s),
             Cell::Bool(lost.is_some()),
             Cell::Num(lost.map_or(f64::NAN, |l| l.time)),
             Cell::Text(lost.map_or(String::new(), |l| loss_label(&l.reason).to_string())),

@@ -151,6 +151,13 @@ pub struct SimulationSpec {
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
     /// duration plus the time of `max_repetitions` bracket repetitions.
     pub max_duration_s: f64,
+    /// A batch trial's `goal_reached` asks that the sheet end within this distance of the path's
+    /// goal (m). 2 cm: beyond the paper's 1.4 cm location error after R in closed loop, well inside
+    /// its 16 cm of open-loop drift. The replayed open loop always "completes" its path; this asks
+    /// where it got to.
+    pub goal_tolerance_m: f64,
+    /// ... and within this heading of the goal's (degrees).
+    pub goal_tolerance_deg: f64,
 }
 
 impl Default for SimulationSpec {
@@ -160,6 +167,8 @@ impl Default for SimulationSpec {
             loop_kind: LoopKind::Closed,
             kinematic_step_s: 0.005,
             max_duration_s: 0.0,
+            goal_tolerance_m: 0.02,
+            goal_tolerance_deg: 5.0,
         }
     }
 }
@@ -348,6 +357,11 @@ impl Scenario {
         }
         positive("simulation.kinematic_step_s", f.simulation.kinematic_step_s)?;
         non_negative("simulation.max_duration_s", f.simulation.max_duration_s)?;
+        positive("simulation.goal_tolerance_m", f.simulation.goal_tolerance_m)?;
+        positive(
+            "simulation.goal_tolerance_deg",
+            f.simulation.goal_tolerance_deg,
+        )?;
         f.camera.validate().map_err(|e| match e {
             CameraError::InvalidParam {
                 field,

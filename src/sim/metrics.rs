@@ -22,6 +22,8 @@ use super::{LoopKind, Outcome, PlantKind};
 pub struct PhaseSlip {
     /// Path travelled, Σ|Δs|·T: seconds of nominal path, both directions counted (s).
     pub path_s: f64,
+    /// Simulated time spent in these phases (s).
+    pub time_s: f64,
     /// Slip of all four wheels over that time (m).
     pub slip_m: f64,
 }
@@ -87,6 +89,8 @@ pub struct Tracker<'a> {
     pub bracket: PhaseSlip,
     pub steps: u64,
     last_s: Option<f64>,
+    /// Time of the last observation (s).
+    last_time: Option<f64>,
     last_slip: f64,
 }
 
@@ -130,6 +134,7 @@ impl<'a> Tracker<'a> {
             bracket: PhaseSlip::default(),
             steps: 0,
             last_s: None,
+            last_time: None,
             last_slip: 0.0,
         }
     }
@@ -156,6 +161,8 @@ impl<'a> Tracker<'a> {
         };
         bucket.path_s += ds;
         bucket.slip_m += slip;
+        bucket.time_s += self.last_time.map_or(0.0, |l| st.time - l);
+        self.last_time = Some(st.time);
         self.last_s = Some(s);
         self.last_slip = slip_total_m;
     }
