@@ -1,6 +1,6 @@
 //! Cost of the whole loop (plant, controller, camera, metrics): µs per simulated physics step and the
-//! real-time factor of 3-minute hexagon trials, open and closed loop; and the physics plant's re-solve
-//! rules before and after this branch's changes, measured in the same run.
+//! real-time factor of 3-minute hexagon trials, open and closed loop, on the perfect robot and on the
+//! realistic one (trial 0 of the scenario files, as a batch draws it).
 //!
 //! Run with `cargo bench --bench loop_trial` (add `-- quick` for the 20 s figures only). A plain
 //! timing loop: the figure wanted is the mean over a realistic trial, re-solves included.
@@ -31,6 +31,22 @@ fn measure(name: &str, setup: &TrialSetup) {
     );
 }
 
+/// Trial 0 of a scenario file with distributions (seed 1), as the batch runner would draw it.
+fn drawn(file: &str, max_duration_s: Option<f64>) -> TrialSetup {
+    use rand::SeedableRng;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+    let template = mobipulator::scenario::sampling::Template::load(&path).expect("scenario");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(mobipulator::batch::trial_seed(1, 0));
+    let mut sc = template.sample(&mut rng).0.expect("valid draw");
+    if let Some(d) = max_duration_s {
+        sc.file.simulation.max_duration_s = d;
+        sc = Scenario::rebuild(sc).expect("valid");
+    }
+    let mut t = sc.default_trial();
+    t.camera.seed = mobipulator::batch::trial_seed(1, 0);
+    t
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let full = Scenario::builtin_default();
@@ -38,16 +54,16 @@ fn main() {
     short.file.simulation.max_duration_s = 20.0;
     let short = Scenario::rebuild(short).expect("valid");
 
-    println!("first 20 s of the hexagon, open loop, physics plant (1 ms steps):");
-    let mut before = short.trial(PlantKind::Physics, LoopKind::Open);
-    before.physics.slip_force_tolerance_n = 0.0;
-    before.physics.restick_on_reversal = false;
-    measure("  before: every slip turn re-solved, no re-stick", &before);
-    let after = short.trial(PlantKind::Physics, LoopKind::Open);
-    measure("  after: force tolerance 0.1 mN, re-stick", &after);
-    let mut coarse = after.clone();
+    println!("first 20 s of the hexagon, physics plant (1 ms steps):");
+    let open = short.trial(PlantKind::Physics, LoopKind::Open);
+    measure("  perfect robot, open loop", &open);
+    let mut coarse = open.clone();
     coarse.physics.dt_s = 2e-3;
-    measure("  after, 2 ms physics steps", &coarse);
+    measure("  perfect robot, open loop, 2 ms steps", &coarse);
+    measure(
+        "  realistic robot, closed loop",
+        &drawn("scenarios/hexagon_closed_loop.toml", Some(20.0)),
+    );
     measure(
         "  kinematic plant (the simulator's cost alone)",
         &short.trial(PlantKind::Kinematic, LoopKind::Open),
@@ -63,8 +79,18 @@ fn main() {
         (PlantKind::Kinematic, LoopKind::Closed),
     ] {
         measure(
-            &format!("  {} plant, {} loop", plant.label(), lp.label()),
+            &format!(
+                "  perfect robot, {} plant, {} loop",
+                plant.label(),
+                lp.label()
+            ),
             &full.trial(plant, lp),
         );
+    }
+    for file in [
+        "scenarios/hexagon_open_loop.toml",
+        "scenarios/hexagon_closed_loop.toml",
+    ] {
+        measure(&format!("  realistic robot, {file}"), &drawn(file, None));
     }
 }
