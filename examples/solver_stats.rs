@@ -81,6 +81,11 @@ fn main() {
             let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
             t.physics.ring_on_desk = mobipulator::plant::physics::FrictionPair::new(v[0], v[1]);
         }
+        if a == "thr0" {
+            for d in t.physics.drivetrain.iter_mut() {
+                d.threshold_torque_nm = 0.0;
+            }
+        }
         if a == "nolat" {
             t.camera.latency_s = 0.0;
         }

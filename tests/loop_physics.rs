@@ -184,8 +184,9 @@ fn realistic_robot() -> PhysicsParams {
 }
 
 #[test]
-#[ignore = "known failure: closed loop deviates 5.6 cm, 24° (paper: 4.6 cm, 4°); during the sheet's \
-            turns the camera's angle noise, through the α servo, makes both feet slide (0.30 and \
+#[ignore = "known failure: closed loop deviates 5.6 cm, 24° (paper: 4.6 cm, 4°); in the sheet's turns \
+            foot 4 needs up to 88 % of its static friction and μ_k/μ_s = 0.78, so the jerks that the \
+            camera's angle noise makes through the α servo break it loose (both feet slide 0.30 and \
             0.44 m in all); alpha_gain = 30 gives 2.0 cm, 8°. Open loop drifts 18 cm, 14.5° as it should"]
 fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
     let sc = hexagon();
