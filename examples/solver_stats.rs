@@ -1,6 +1,6 @@
 //! Dev tool: solver figures of one physics trial (default hexagon, or `file=SCENARIO`, trial 0 of
 //! seed 1), with overrides: `closed`, `pgs=`, `maxpgs=`, `sub=`, `res=`, `dt=`, `rig=`, `passes=`,
-//! `thr=`, `ag=`, `desk=μs,μk`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`. First
+//! `thr=`, `ag=`, `desk=μs,μk`, `thr0`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`. First
 //! argument: simulated seconds (0: the scenario's own). `cargo run --release --example solver_stats 20`.
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind};
