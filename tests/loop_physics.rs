@@ -125,8 +125,10 @@ fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
 
 #[test]
 #[ignore = "known failure: at 0.5 ms steps the open-loop hexagon ends 0.3 mm and 1.6 mrad from the \
-            1 ms run, but on the way both feet slide 12.5 cm and the sheet goes 4 cm off x_P(s) \
-            (t ≈ 70–140 s) and back; not yet understood"]
+            1 ms run, but in three of the six turns both feet slide sideways at 3 mm/s (12.5 cm in \
+            all) and the sheet goes 4 cm off x_P(s) and back: at the vertices the path switches from \
+            translation to turning in one step, foot 4 needs 88 % of its static friction in the turn \
+            (μ_k/μ_s = 0.78), and at 0.5 ms the drivetrains' response breaks it loose"]
 fn halving_the_default_physics_step_changes_the_hexagon_little() {
     let (moved, turned, dev_coarse, dev_fine) = hexagon_at(1e-3, 5e-4);
     assert!(moved < 5e-4, "{moved}");
