@@ -643,9 +643,10 @@ pub fn solve_step(
         // rapier reuses its joint assembly (with the motor limits copied into it) while the joint
         // set's assembly epoch equals the one of its last solve. The rewind took the epoch back to
         // the snapshot's, and every pass's writes below bump it by the same count, so from the third
-        // solve on rapier saw "nothing changed" and solved with the second solve's limits. Bumping
-        // by the pass count makes every pass's epoch new.
-        bump_joint_epoch(&mut world.impulse_joints, solves);
+        // solve on rapier saw "nothing changed" and solved with the second solve's limits. A stride
+        // per pass larger than the writes a pass can make (each contact's fix and its drivetrain law)
+        // makes every pass's epoch larger than the last one's.
+        bump_joint_epoch(&mut world.impulse_joints, solves * (2 * contacts.len() + 1));
         for c in contacts.iter_mut() {
             c.apply_fix(&world.bodies, &mut world.impulse_joints, rigidity);
         }
