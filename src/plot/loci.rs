@@ -88,7 +88,10 @@ pub fn loci_figure(
         .iter()
         .chain(loci.iter().flat_map(|l| l.points.iter()))
         .map(|p| cm(*p));
-    let (x, mut y) = bounds(all, 4.0).expect("points");
+    let (x, mut y) = bounds(all, 4.0).ok_or_else(|| PlotError::NoData {
+        figure: FIG,
+        why: "no finite point to draw".into(),
+    })?;
     // Room above the data for the legend (about 17 px a line in a plot some 700 px tall), so that it
     // hides no locus.
     y.end += (loci.len() + 1) as f64 * 0.026 * (y.end - y.start);

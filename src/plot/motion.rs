@@ -91,7 +91,11 @@ pub fn rotation_figure(
         .iter()
         .map(|(_, p, _)| sheet_ring(sheet, p))
         .collect();
-    let (x, y) = bounds(sheets.iter().flatten().copied(), 2.0).expect("a sheet has corners");
+    let (x, y) =
+        bounds(sheets.iter().flatten().copied(), 2.0).ok_or_else(|| PlotError::NoData {
+            figure: FIG,
+            why: "no finite sheet pose to draw".into(),
+        })?;
     let (t0, t1) = (m.snapshots[0].0, m.snapshots[m.snapshots.len() - 1].0);
     let title = format!(
         "Fig. 6a: the robot during turn {} of the sheet ({:+.0}°, t = {:.0}–{:.0} s){}",

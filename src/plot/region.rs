@@ -84,7 +84,10 @@ pub fn region_figure(region: &Region, theta_r: f64) -> Result<String, PlotError>
         .iter()
         .flat_map(|r| [cm(r.lo), cm(r.hi)])
         .collect::<Vec<_>>();
-    let (x, y) = super::bounds(corners, 1.5).expect("four rectangles");
+    let (x, y) = super::bounds(corners, 1.5).ok_or_else(|| PlotError::NoData {
+        figure: FIG,
+        why: format!("no finite wheel rectangle at θ_R = {theta_r}"),
+    })?;
     let title = format!(
         "Fig. 3: allowable robot centre (x_R, y_R) at θ_R = {:.1}°",
         theta_r.to_degrees()

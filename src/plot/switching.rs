@@ -124,7 +124,8 @@ pub fn switching_figure(
             if let Some((_, _, after)) = &case.after {
                 pts.extend(robot_rings(geometry, after).0);
             }
-            let (x, y) = bounds(pts, 4.0).expect("a robot has corners");
+            let (x, y) = bounds(pts, 4.0)
+                .ok_or_else(|| format!("the robot at {} is not finite", case.kind))?;
             let prime = format!("{}′", case.kind);
             let title = match &case.after {
                 Some((t, n, _)) if case.escaped => format!(
