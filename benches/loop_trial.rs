@@ -31,20 +31,17 @@ fn measure(name: &str, setup: &TrialSetup) {
     );
 }
 
-/// Trial 0 of a scenario file with distributions (seed 1), as the batch runner would draw it.
+/// Trial 0 of a scenario file with distributions (seed 1), as the batch runner would draw and run it.
 fn drawn(file: &str, max_duration_s: Option<f64>) -> TrialSetup {
-    use rand::SeedableRng;
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     let template = mobipulator::scenario::sampling::Template::load(&path).expect("scenario");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(mobipulator::batch::trial_seed(1, 0));
-    let mut sc = template.sample(&mut rng).0.expect("valid draw");
+    let (tseed, sc, _) = mobipulator::batch::draw_trial(&template, 1, 0);
+    let mut sc = sc.expect("valid draw");
     if let Some(d) = max_duration_s {
         sc.file.simulation.max_duration_s = d;
         sc = Scenario::rebuild(sc).expect("valid");
     }
-    let mut t = sc.default_trial();
-    t.camera.seed = mobipulator::batch::trial_seed(1, 0);
-    t
+    mobipulator::batch::trials::trial_setup(&sc, tseed)
 }
 
 fn main() {

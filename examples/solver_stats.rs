@@ -21,16 +21,14 @@ fn main() {
         },
     );
     if let Some(f) = args.iter().find_map(|a| a.strip_prefix("file=")) {
-        use rand::SeedableRng;
         let tpl = mobipulator::scenario::sampling::Template::load(std::path::Path::new(f)).unwrap();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(mobipulator::batch::trial_seed(1, 0));
-        let sc = tpl.sample(&mut rng).0.unwrap();
-        t = sc.default_trial();
+        let (tseed, sc, _) = mobipulator::batch::draw_trial(&tpl, 1, 0);
+        let mut sc = sc.unwrap();
         if secs > 0.0 {
-            let mut f = sc.clone();
-            f.file.simulation.max_duration_s = secs;
-            t = Scenario::rebuild(f).unwrap().default_trial();
+            sc.file.simulation.max_duration_s = secs;
+            sc = Scenario::rebuild(sc).unwrap();
         }
+        t = mobipulator::batch::trials::trial_setup(&sc, tseed);
     }
     if args.iter().any(|a| a == "testrobot") {
         let c = mobipulator::model::RobotGeometry::default().c;

@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::scenario::sampling::Template;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, ScenarioError};
 
 pub use files::{merge_dirs, read_trials, summarise, write_outputs, BatchMeta, TrialTable};
 
@@ -121,6 +121,19 @@ pub fn trial_seed(seed: u64, index: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Trial `index` of a batch with seed `seed`, as the batch draws it: the trial's own seed, its
+/// scenario (or why the draw is not a valid scenario), and the drawn values in template order.
+pub fn draw_trial(
+    template: &Template,
+    seed: u64,
+    index: usize,
+) -> (u64, Result<Scenario, ScenarioError>, Vec<f64>) {
+    let tseed = trial_seed(seed, index);
+    let mut rng = ChaCha8Rng::seed_from_u64(tseed);
+    let (sc, drawn) = template.sample(&mut rng);
+    (tseed, sc, drawn)
+}
+
 /// One trial's row: its fields in header order.
 fn run_trial(
     template: &Template,
@@ -129,9 +142,7 @@ fn run_trial(
     index: usize,
     n_metrics: usize,
 ) -> Vec<String> {
-    let tseed = trial_seed(seed, index);
-    let mut rng = ChaCha8Rng::seed_from_u64(tseed);
-    let (sc, drawn) = template.sample(&mut rng);
+    let (tseed, sc, drawn) = draw_trial(template, seed, index);
     let mut fields = vec![
         template.nominal.name.clone(),
         index.to_string(),

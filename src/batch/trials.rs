@@ -6,11 +6,19 @@ use super::{Cell, TrialRunner};
 use crate::report::locus::{locus_file, Decimator, LocusRow};
 use crate::report::{csv_bytes, write_atomically, TrajectoryRow};
 use crate::scenario::Scenario;
-use crate::sim::{loss_label, run_trial};
+use crate::sim::{loss_label, run_trial, TrialSetup};
 
 /// One trial of the scenario's own plant and loop (`[simulation] plant`, `loop`): the physics plant in
 /// closed or open loop, or the ideal model. The camera's noise is seeded from the trial seed.
 pub struct LoopTrial;
+
+/// What a batch trial of `sc` with trial seed `seed` runs: the scenario's own plant and loop, the
+/// camera's noise seeded from the trial seed.
+pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
+    let mut setup = sc.default_trial();
+    setup.camera.seed = seed;
+    setup
+}
 
 /// The metric columns of `trials.csv`, in order.
 pub const METRICS: [&str; 23] = [
@@ -57,9 +65,7 @@ impl LoopTrial {
         seed: u64,
         on_row: impl FnMut(TrajectoryRow),
     ) -> Result<Vec<Cell>, String> {
-        let mut setup = sc.default_trial();
-        setup.camera.seed = seed;
-        let r = run_trial(&setup, on_row).map_err(|e| e.to_string())?;
+        let r = run_trial(&trial_setup(sc, seed), on_row).map_err(|e| e.to_string())?;
         let m = &r.metrics;
         if !r.final_state.is_finite() {
             return Err(format!(

@@ -199,24 +199,20 @@ pub fn draw_all(a: &Args) -> anyhow::Result<Vec<(PathBuf, String)>> {
         None if named => None,
         None => Some(PathBuf::from("results/paper")).filter(|p| p.is_dir()),
     };
-    let loci_dirs: Vec<PathBuf> = if !a.loci.is_empty() {
-        a.loci.clone()
-    } else if let Some(p) = &paper {
-        LOCI_EXPERIMENTS.iter().map(|e| p.join(e)).collect()
-    } else {
-        Vec::new()
+    // The folders named on the command line, else the paper job's experiments (if any).
+    let dirs = |named: &[PathBuf], experiments: &[&str]| -> Vec<PathBuf> {
+        match &paper {
+            _ if !named.is_empty() => named.to_vec(),
+            Some(p) => experiments.iter().map(|e| p.join(e)).collect(),
+            None => Vec::new(),
+        }
     };
+    let loci_dirs = dirs(&a.loci, &LOCI_EXPERIMENTS);
     for dir in &loci_dirs {
         let (name, svg, what) = loci_figure(a, dir)?;
         put(&name, svg, what)?;
     }
-    let stat_dirs: Vec<PathBuf> = if !a.batch.is_empty() {
-        a.batch.clone()
-    } else if let Some(p) = &paper {
-        PAPER_EXPERIMENTS.iter().map(|e| p.join(e)).collect()
-    } else {
-        Vec::new()
-    };
+    let stat_dirs = dirs(&a.batch, &PAPER_EXPERIMENTS);
     if !stat_dirs.is_empty() {
         let exps = stat_dirs
             .iter()
