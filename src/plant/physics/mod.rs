@@ -14,6 +14,7 @@ pub mod contact;
 pub mod convert;
 pub mod drivetrain;
 pub mod friction;
+pub mod implicit;
 pub mod params;
 pub mod plant;
 

@@ -1,0 +1,728 @@
+//! The default solver: one step of inertia, Coulomb friction and the drivetrains as one small convex
+//! problem, solved exactly by Newton's method.
+//!
+//! Over a step of length h the plant's velocities x' (each body's vx, vy, ω_z, and each wheel's spin)
+//! minimise
+//!
+//! ```text
+//! f(x') = ½ (x' − x)ᵀ M (x' − x) − h·eᵀx' + h Σ_k ψ_k(u_k(x')) + h Σ_s φ_s(x'_s)
+//! ```
+//!
+//! * M: masses, yaw inertias and spin inertias; e: external forces (none in the plant);
+//! * u_k = G_k x': contact k's slip, the slider's velocity at the contact point minus the surface's,
+//!   minus the rim speed r·ω·a of a wheel rolling along a;
+//! * ψ_k: Coulomb friction with its circle, a Huber function of the slip: ½c|u|² while c|u| ≤ μN,
+//!   μN|u| − (μN)²/2c beyond. Its gradient is the friction force: −c·u (stick, with a creep of F/c),
+//!   or exactly μN against the slip at the end of the step (slide). |F| ≤ μN in every direction;
+//! * φ_s: one-dimensional Huber terms on a spin: the velocity servo (centred on the command, slope k,
+//!   saturating at τ_max) and the threshold torque (centred on 0, saturating at τ_c).
+//!
+//! The minimiser's optimality condition M(x' − x)/h = e + Σ G_kᵀF_k + Σ torques is implicit Euler of the
+//! momentum balance with Coulomb's law holding at the end of the step: stick inside the circle, slide
+//! with μN opposite the slip — the maximal-dissipation principle, the same law the joint solver
+//! (`friction`) approximates by re-solving. f is convex and C¹, M makes it strictly convex, so the
+//! minimum is unique and Newton's method with a line search finds it; with ten unknowns a step costs a
+//! few 10 × 10 Cholesky factorisations. This is the primal formulation of soft-contact solvers such as
+//! MuJoCo's (Todorov 2014) restricted to tangential friction, which is all a top-down scene has.
+//!
+//! The stick stiffness c of a contact is `rigidity / λ_max(G M⁻¹ Gᵀ)`: a contact held by a force F
+//! creeps at F/c, the same softening as a rapier velocity motor with that damping factor.
+//!
+//! Not here: which contacts exist or what loads them (`plant`), the drivetrain law in closed form
+//! (`drivetrain`, which the tests compare against).
+
+use nalgebra::Vector2;
+
+/// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.
+pub const MAX_DOFS: usize = 10;
+
+/// A Huber function of one variable: ½k(x − c)² while k|x − c| ≤ L, then L|x − c| − L²/2k. Its slope
+/// is k(x − c) saturated at ±L.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Huber {
+    pub center: f64,
+    pub stiffness: f64,
+    pub limit: f64,
+}
+
+impl Huber {
+    fn value(&self, x: f64) -> f64 {
+        let (e, k, l) = (x - self.center, self.stiffness, self.limit);
+        if k * e.abs() <= l {
+            0.5 * k * e * e
+        } else {
+            l * e.abs() - 0.5 * l * l / k
+        }
+    }
+
+    fn slope(&self, x: f64) -> f64 {
+        (self.stiffness * (x - self.center)).clamp(-self.limit, self.limit)
+    }
+
+    fn curvature(&self, x: f64) -> f64 {
+        if self.stiffness * (x - self.center).abs() <= self.limit {
+            self.stiffness
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A body's velocity variables in a problem: vx, vy, ω_z at `first`, `first + 1`, `first + 2`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyVars {
+    pub first: usize,
+    /// Centre of mass, world (m).
+    pub centre: Vector2<f64>,
+}
+
+/// A wheel's spin variable in a problem.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpinVar {
+    pub var: usize,
+    /// Rolling direction, world (unit).
+    pub axis: Vector2<f64>,
+    /// Wheel radius (m).
+    pub radius: f64,
+}
+
+/// One friction contact: the slip u = G x as a sparse 2-row map, its limit μN and stiffness c.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Contact {
+    idx: [usize; 7],
+    gx: [f64; 7],
+    gy: [f64; 7],
+    n: usize,
+    limit: f64,
+    stiffness: f64,
+}
+
+impl Contact {
+    fn slip(&self, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
+        let mut u = Vector2::zeros();
+        for j in 0..self.n {
+            let v = x[self.idx[j]];
+            u.x += self.gx[j] * v;
+            u.y += self.gy[j] * v;
+        }
+        u
+    }
+
+    /// ∇ψ at slip u: minus the friction force on the slider (N).
+    fn gradient(&self, u: Vector2<f64>) -> Vector2<f64> {
+        let n = u.norm();
+        if self.stiffness * n <= self.limit {
+            u * self.stiffness
+        } else {
+            u * (self.limit / n)
+        }
+    }
+
+    fn value(&self, u: Vector2<f64>) -> f64 {
+        let n = u.norm();
+        let (c, l) = (self.stiffness, self.limit);
+        if c * n <= l {
+            0.5 * c * n * n
+        } else {
+            l * n - 0.5 * l * l / c
+        }
+    }
+
+    /// ∇²ψ at slip u (2 × 2, symmetric: [xx, xy, yy]).
+    fn hessian(&self, u: Vector2<f64>) -> [f64; 3] {
+        let n = u.norm();
+        if self.stiffness * n <= self.limit {
+            [self.stiffness, 0.0, self.stiffness]
+        } else {
+            let (ux, uy) = (u.x / n, u.y / n);
+            let s = self.limit / n;
+            [s * (1.0 - ux * ux), -s * ux * uy, s * (1.0 - uy * uy)]
+        }
+    }
+}
+
+/// How a solve stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonSettings {
+    /// Converged when the last Newton step moved no velocity by more than this (m/s; angular and spin
+    /// velocities count through `ProblemBuilder::scale`).
+    pub tolerance_m_s: f64,
+    /// Newton iterations at most.
+    pub max_iterations: usize,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        Self {
+            tolerance_m_s: 1e-10,
+            max_iterations: 50,
+        }
+    }
+}
+
+/// What a solve found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solution {
+    /// Velocities at the end of the step.
+    pub x: [f64; MAX_DOFS],
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Whether the last step met the tolerance.
+    pub converged: bool,
+}
+
+/// One step's problem. Built afresh each step; the buffers are reused.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    n: usize,
+    h: f64,
+    mass: [f64; MAX_DOFS],
+    x0: [f64; MAX_DOFS],
+    external: [f64; MAX_DOFS],
+    /// m/s per unit of each variable, for the convergence test.
+    scale: [f64; MAX_DOFS],
+    contacts: Vec<Contact>,
+    scalars: Vec<(usize, Huber)>,
+    rigidity: f64,
+}
+
+impl Problem {
+    /// An empty problem over `n` variables for a step of `h` seconds; contacts get the stick stiffness
+    /// `rigidity / λ_max(G M⁻¹ Gᵀ)`.
+    pub fn new(n: usize, h: f64, rigidity_per_s: f64) -> Self {
+        assert!(n <= MAX_DOFS, "{n} variables: at most {MAX_DOFS}");
+        Self {
+            n,
+            h,
+            mass: [1.0; MAX_DOFS],
+            x0: [0.0; MAX_DOFS],
+            external: [0.0; MAX_DOFS],
+            scale: [1.0; MAX_DOFS],
+            contacts: Vec::new(),
+            scalars: Vec::new(),
+            rigidity: rigidity_per_s,
+        }
+    }
+
+    /// Clears the terms and sets the step, keeping the buffers.
+    pub fn reset(&mut self, n: usize, h: f64) {
+        assert!(n <= MAX_DOFS, "{n} variables: at most {MAX_DOFS}");
+        self.n = n;
+        self.h = h;
+        self.mass = [1.0; MAX_DOFS];
+        self.x0 = [0.0; MAX_DOFS];
+        self.external = [0.0; MAX_DOFS];
+        self.scale = [1.0; MAX_DOFS];
+        self.contacts.clear();
+        self.scalars.clear();
+    }
+
+    /// A body of `mass` (kg) and yaw `inertia` (kg·m²) moving at (vx, vy, ω) at the step's start;
+    /// `lever` (m) converts its yaw rate to m/s for the convergence test.
+    pub fn body(&mut self, b: &BodyVars, mass: f64, inertia: f64, v: [f64; 3], lever: f64) {
+        for k in 0..3 {
+            self.mass[b.first + k] = if k < 2 { mass } else { inertia };
+            self.x0[b.first + k] = v[k];
+        }
+        self.scale[b.first + 2] = lever;
+    }
+
+    /// A wheel's spin of inertia `inertia` (kg·m²) at `omega` (rad/s) at the step's start.
+    pub fn spin(&mut self, s: &SpinVar, inertia: f64, omega: f64) {
+        self.mass[s.var] = inertia;
+        self.x0[s.var] = omega;
+        self.scale[s.var] = s.radius;
+    }
+
+    /// A torque (or force) law on one variable whose potential is the Huber `h` (slope = minus the
+    /// generalised force).
+    pub fn scalar(&mut self, var: usize, h: Huber) {
+        self.scalars.push((var, h));
+    }
+
+    /// An external generalised force on one variable (N or N·m).
+    pub fn push(&mut self, var: usize, force: f64) {
+        self.external[var] += force;
+    }
+
+    /// Adds a friction contact at world `point` between `slider` and `surface` (`None`: the fixed
+    /// desk), optionally through a wheel's spin, with limit `limit_n` = μN. Returns its index.
+    pub fn contact(
+        &mut self,
+        slider: &BodyVars,
+        surface: Option<&BodyVars>,
+        point: Vector2<f64>,
+        spin: Option<&SpinVar>,
+        limit_n: f64,
+    ) -> usize {
+        let mut c = Contact {
+            idx: [0; 7],
+            gx: [0.0; 7],
+            gy: [0.0; 7],
+            n: 0,
+            limit: limit_n.max(0.0),
+            stiffness: 0.0,
+        };
+        let mut add = |c: &mut Contact, var: usize, gx: f64, gy: f64| {
+            c.idx[c.n] = var;
+            c.gx[c.n] = gx;
+            c.gy[c.n] = gy;
+            c.n += 1;
+        };
+        // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
+        let mut body = |c: &mut Contact, b: &BodyVars, sign: f64| {
+            let r = point - b.centre;
+            add(c, b.first, sign, 0.0);
+            add(c, b.first + 1, 0.0, sign);
+            add(c, b.first + 2, -sign * r.y, sign * r.x);
+        };
+        body(&mut c, slider, 1.0);
+        if let Some(s) = surface {
+            body(&mut c, s, -1.0);
+        }
+        if let Some(s) = spin {
+            add(&mut c, s.var, -s.axis.x * s.radius, -s.axis.y * s.radius);
+        }
+        // W = G M⁻¹ Gᵀ and its largest eigenvalue: the lightest direction sets the stiffness.
+        let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
+        for j in 0..c.n {
+            let inv = 1.0 / self.mass[c.idx[j]];
+            wxx += c.gx[j] * c.gx[j] * inv;
+            wxy += c.gx[j] * c.gy[j] * inv;
+            wyy += c.gy[j] * c.gy[j] * inv;
+        }
+        let mean = 0.5 * (wxx + wyy);
+        let lambda = mean + (0.25 * (wxx - wyy).powi(2) + wxy * wxy).sqrt();
+        c.stiffness = self.rigidity / lambda;
+        self.contacts.push(c);
+        self.contacts.len() - 1
+    }
+
+    /// Slip of contact `k` at velocities `x` (m/s).
+    pub fn slip(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
+        self.contacts[k].slip(x)
+    }
+
+    /// Slip of contact `k` at the step's start (m/s).
+    pub fn start_slip(&self, k: usize) -> Vector2<f64> {
+        self.contacts[k].slip(&self.x0)
+    }
+
+    /// Sets contact `k`'s limit (N), e.g. once its stick or slide is known from the start slip.
+    pub fn set_limit(&mut self, k: usize, limit_n: f64) {
+        self.contacts[k].limit = limit_n.max(0.0);
+    }
+
+    /// Friction force on contact `k`'s slider at velocities `x` (N).
+    pub fn force(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
+        let c = &self.contacts[k];
+        -c.gradient(c.slip(x))
+    }
+
+    /// Contact `k`'s limit μN (N).
+    pub fn limit(&self, k: usize) -> f64 {
+        self.contacts[k].limit
+    }
+
+    /// The objective f (for tests).
+    pub fn objective(&self, x: &[f64; MAX_DOFS]) -> f64 {
+        let mut f = 0.0;
+        for i in 0..self.n {
+            let d = x[i] - self.x0[i];
+            f += 0.5 * self.mass[i] * d * d - self.h * self.external[i] * x[i];
+        }
+        for c in &self.contacts {
+            f += self.h * c.value(c.slip(x));
+        }
+        for (v, s) in &self.scalars {
+            f += self.h * s.value(x[*v]);
+        }
+        f
+    }
+
+    fn gradient_into(&self, x: &[f64; MAX_DOFS], g: &mut [f64; MAX_DOFS]) {
+        for i in 0..self.n {
+            g[i] = self.mass[i] * (x[i] - self.x0[i]) - self.h * self.external[i];
+        }
+        for c in &self.contacts {
+            let d = c.gradient(c.slip(x)) * self.h;
+            for j in 0..c.n {
+                g[c.idx[j]] += c.gx[j] * d.x + c.gy[j] * d.y;
+            }
+        }
+        for (v, s) in &self.scalars {
+            g[*v] += self.h * s.slope(x[*v]);
+        }
+    }
+
+    /// The gradient of f (for tests): zero at the solution.
+    pub fn gradient(&self, x: &[f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
+        let mut g = [0.0; MAX_DOFS];
+        self.gradient_into(x, &mut g);
+        g
+    }
+
+    fn hessian_into(&self, x: &[f64; MAX_DOFS], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
+        for (i, row) in hm.iter_mut().enumerate().take(self.n) {
+            row[..self.n].fill(0.0);
+            row[i] = self.mass[i];
+        }
+        for c in &self.contacts {
+            let [hxx, hxy, hyy] = c.hessian(c.slip(x));
+            let (hxx, hxy, hyy) = (hxx * self.h, hxy * self.h, hyy * self.h);
+            for a in 0..c.n {
+                // (H G)_a = [hxx gx + hxy gy, hxy gx + hyy gy]
+                let ta = hxx * c.gx[a] + hxy * c.gy[a];
+                let tb = hxy * c.gx[a] + hyy * c.gy[a];
+                for b in 0..c.n {
+                    hm[c.idx[a]][c.idx[b]] += ta * c.gx[b] + tb * c.gy[b];
+                }
+            }
+        }
+        for (v, s) in &self.scalars {
+            hm[*v][*v] += self.h * s.curvature(x[*v]);
+        }
+    }
+
+    /// φ'(t) = ∇f(x + t·d)·d along a search direction.
+    fn directional(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], t: f64) -> f64 {
+        let mut y = [0.0; MAX_DOFS];
+        for i in 0..self.n {
+            y[i] = x[i] + t * d[i];
+        }
+        let mut g = [0.0; MAX_DOFS];
+        self.gradient_into(&y, &mut g);
+        (0..self.n).map(|i| g[i] * d[i]).sum()
+    }
+
+    /// Minimises f from the step's start velocities.
+    pub fn solve(&self, settings: &NewtonSettings) -> Solution {
+        let n = self.n;
+        let mut x = self.x0;
+        let mut g = [0.0; MAX_DOFS];
+        let mut hm = [[0.0; MAX_DOFS]; MAX_DOFS];
+        let mut iterations = 0;
+        let mut converged = false;
+        while iterations < settings.max_iterations {
+            iterations += 1;
+            self.gradient_into(&x, &mut g);
+            self.hessian_into(&x, &mut hm);
+            let mut d = [0.0; MAX_DOFS];
+            for i in 0..n {
+                d[i] = -g[i];
+            }
+            if !cholesky_solve(&mut hm, &mut d, n) {
+                break;
+            }
+            let slope0: f64 = (0..n).map(|i| g[i] * d[i]).sum();
+            if slope0 >= 0.0 {
+                // No descent left: the gradient is at rounding level.
+                converged = true;
+                break;
+            }
+            let t = self.line_search(&x, &d, slope0);
+            let mut moved = 0.0f64;
+            for i in 0..n {
+                x[i] += t * d[i];
+                moved = moved.max((t * d[i] * self.scale[i]).abs());
+            }
+            if moved <= settings.tolerance_m_s {
+                converged = true;
+                break;
+            }
+        }
+        Solution {
+            x,
+            iterations,
+            converged,
+        }
+    }
+
+    /// The step length along `d`: 1 (the Newton step) unless f rises before it, else the root of the
+    /// monotone φ'(t) in (0, 1) by regula falsi (Illinois).
+    fn line_search(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], slope0: f64) -> f64 {
+        let s1 = self.directional(x, d, 1.0);
+        if s1 <= 0.0 {
+            return 1.0;
+        }
+        let (mut a, mut fa, mut b, mut fb) = (0.0, slope0, 1.0, s1);
+        let mut side = 0;
+        let mut t = 1.0;
+        for _ in 0..60 {
+            t = (a * fb - b * fa) / (fb - fa);
+            let ft = self.directional(x, d, t);
+            if ft.abs() <= 1e-9 * slope0.abs() || (b - a) < 1e-12 {
+                break;
+            }
+            if ft < 0.0 {
+                a = t;
+                fa = ft;
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                b = t;
+                fb = ft;
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        t
+    }
+}
+
+/// Solves H y = b in place (b becomes y) for the leading n × n block of a symmetric positive definite
+/// H (overwritten by its Cholesky factor). False if H is not positive definite.
+fn cholesky_solve(h: &mut [[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS], n: usize) -> bool {
+    for j in 0..n {
+        let mut s = h[j][j];
+        for k in 0..j {
+            s -= h[j][k] * h[j][k];
+        }
+        if !(s > 0.0 && s.is_finite()) {
+            return false;
+        }
+        let l = s.sqrt();
+        h[j][j] = l;
+        for i in j + 1..n {
+            let mut s = h[i][j];
+            for k in 0..j {
+                s -= h[i][k] * h[j][k];
+            }
+            h[i][j] = s / l;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= h[i][k] * b[k];
+        }
+        b[i] = s / h[i][i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= h[k][i] * b[k];
+        }
+        b[i] = s / h[i][i];
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    //! The textbook cases of Coulomb friction on one body, and the drivetrain law, against their closed
+    //! forms.
+    use super::*;
+    use crate::plant::physics::drivetrain::Drivetrain;
+    use crate::plant::physics::params::DrivetrainParams;
+
+    const G: f64 = 9.81;
+    const MASS: f64 = 0.3;
+    const INERTIA: f64 = 1e-4;
+    const MU_S: f64 = 0.6;
+    const MU_K: f64 = 0.5;
+    const STICK: f64 = 1e-4;
+    const H: f64 = 1e-3;
+    const RIGIDITY: f64 = 1e7;
+
+    /// A block on the desk held by one contact at its centre: (position, velocity) after `steps` steps
+    /// under `push` (N), and the largest |F|/μN seen.
+    fn block(v0: Vector2<f64>, push: Vector2<f64>, steps: usize) -> (Vector2<f64>, Vector2<f64>, f64) {
+        let b = BodyVars {
+            first: 0,
+            centre: Vector2::zeros(),
+        };
+        let mut p = Problem::new(3, H, RIGIDITY);
+        let (mut pos, mut v) = (Vector2::zeros(), v0);
+        let mut worst = 0.0f64;
+        for _ in 0..steps {
+            p.reset(3, H);
+            p.body(&b, MASS, INERTIA, [v.x, v.y, 0.0], 0.05);
+            p.push(0, push.x);
+            p.push(1, push.y);
+            let k = p.contact(&b, None, Vector2::zeros(), None, MU_S * MASS * G);
+            if p.start_slip(k).norm() > STICK {
+                p.set_limit(k, MU_K * MASS * G);
+            }
+            let s = p.solve(&NewtonSettings::default());
+            assert!(s.converged, "{s:?}");
+            worst = worst.max(p.force(k, &s.x).norm() / p.limit(k));
+            v = Vector2::new(s.x[0], s.x[1]);
+            pos += v * H;
+        }
+        (pos, v, worst)
+    }
+
+    #[test]
+    fn a_push_below_the_static_limit_does_not_move_the_block() {
+        // 95 % of μ_s·N, diagonally.
+        let push = Vector2::new(1.0, 1.0).normalize() * 0.95 * MU_S * MASS * G;
+        let (pos, _, worst) = block(Vector2::zeros(), push, 2000);
+        // Creep F/c with c = rigidity·m: 5.6e-7 m/s, so ≈1.1e-6 m in 2 s.
+        assert!(pos.norm() / 2.0 < 1e-5, "drifted {} m", pos.norm());
+        assert!(worst < 1.0, "{worst}");
+    }
+
+    #[test]
+    fn a_released_block_stops_after_v2_over_2_mu_g() {
+        for (v0, dir) in [
+            (0.5, Vector2::x()),
+            (0.8, Vector2::new(1.0, 1.0).normalize()),
+            (0.3, Vector2::new(-3.0, 4.0) / 5.0),
+        ] {
+            let (pos, v, worst) = block(dir * v0, Vector2::zeros(), 1000);
+            let expected = v0 * v0 / (2.0 * MU_K * G);
+            assert!(v.norm() < 1e-9, "still moving at {v}");
+            let err = (pos.norm() - expected).abs() / expected;
+            assert!(err < 0.02, "v0 = {v0}: {} m vs {expected} m", pos.norm());
+            // What is left is the time discretisation: the semi-implicit position update falls short
+            // by v0·h/2.
+            assert!(
+                (expected - pos.norm() - 0.5 * v0 * H).abs() < 0.01 * v0 * H,
+                "v0 = {v0}: {} m vs {expected} m",
+                pos.norm()
+            );
+            // Straight: no sideways drift.
+            assert!((pos.normalize() - dir).norm() < 1e-9);
+            assert!(worst <= 1.0 + 1e-12, "{worst}");
+        }
+    }
+
+    #[test]
+    fn a_diagonal_push_above_the_limit_slides_with_mu_k_n() {
+        let dir = Vector2::new(1.0, 1.0).normalize();
+        let push = dir * 1.5 * MU_S * MASS * G;
+        let (_, v, worst) = block(Vector2::zeros(), push, 500);
+        // After 0.5 s: a = (1.5 μ_s − μ_k) g along the push.
+        let expected = (1.5 * MU_S - MU_K) * G * 0.5;
+        assert!((v.norm() - expected).abs() < 1e-3 * expected, "{v} vs {expected}");
+        assert!((v.normalize() - dir).norm() < 1e-9);
+        // The force is on its circle, never outside it, along the diagonal too.
+        assert!(worst <= 1.0 + 1e-12, "{worst}");
+    }
+
+    #[test]
+    fn the_slide_force_is_mu_n_against_the_end_of_step_slip() {
+        // A block sliding along x pushed sideways: the force must oppose the slip it ends the step with.
+        let b = BodyVars {
+            first: 0,
+            centre: Vector2::zeros(),
+        };
+        let mut p = Problem::new(3, H, RIGIDITY);
+        p.body(&b, MASS, INERTIA, [0.1, 0.0, 0.0], 0.05);
+        p.push(1, 2.0);
+        let k = p.contact(&b, None, Vector2::zeros(), None, MU_K * MASS * G);
+        let s = p.solve(&NewtonSettings::default());
+        let (u, f) = (p.slip(k, &s.x), p.force(k, &s.x));
+        assert!((f.norm() - p.limit(k)).abs() < 1e-12 * p.limit(k));
+        assert!((f.normalize() + u.normalize()).norm() < 1e-12, "{f} vs {u}");
+        // And the step is implicit Euler: M Δv = h (push + F).
+        let dv = Vector2::new(s.x[0] - 0.1, s.x[1]);
+        let impulse = (Vector2::new(0.0, 2.0) + f) * H;
+        assert!((dv * MASS - impulse).norm() < 1e-12, "{dv} vs {impulse}");
+    }
+
+    fn drive() -> Drivetrain {
+        Drivetrain {
+            radius_m: 0.012,
+            params: DrivetrainParams::default(),
+        }
+    }
+
+    /// One spin variable with the servo and threshold terms, as the plant builds them.
+    fn spin_problem(p: &mut Problem, d: &Drivetrain, s: &SpinVar, omega: f64, cmd: f64) {
+        let q = d.params;
+        p.spin(s, q.spin_inertia_kg_m2, omega);
+        p.scalar(
+            s.var,
+            Huber {
+                center: cmd,
+                stiffness: q.servo_gain_nm_s_per_rad,
+                limit: q.torque_limit_nm,
+            },
+        );
+        p.scalar(
+            s.var,
+            Huber {
+                center: 0.0,
+                stiffness: RIGIDITY * q.spin_inertia_kg_m2,
+                limit: q.threshold_torque_nm,
+            },
+        );
+    }
+
+    #[test]
+    fn a_free_wheel_spins_as_the_drivetrain_law_says() {
+        let d = drive();
+        let s = SpinVar {
+            var: 0,
+            axis: Vector2::x(),
+            radius: d.radius_m,
+        };
+        let mut p = Problem::new(1, H, RIGIDITY);
+        // From rest through saturation, servo, a reversal and below the threshold.
+        let mut omega = 0.0;
+        let creep = d.params.threshold_torque_nm / (RIGIDITY * d.params.spin_inertia_kg_m2);
+        for (i, cmd) in [10.0, 10.0, 40.0, -5.0, 5e-4, 0.0]
+            .iter()
+            .flat_map(|c| std::iter::repeat_n(*c, 50))
+            .enumerate()
+        {
+            p.reset(1, H);
+            spin_problem(&mut p, &d, &s, omega, cmd);
+            let sol = p.solve(&NewtonSettings::default());
+            let (expected, _) = d.solve(omega, cmd, 0.0, H);
+            // The threshold's stick is a stiff spring here (creep τ_c/c), exact in `drivetrain`.
+            assert!(
+                (sol.x[0] - expected).abs() <= 2.0 * creep,
+                "step {i}: {} vs {expected}",
+                sol.x[0]
+            );
+            omega = expected;
+        }
+    }
+
+    #[test]
+    fn a_wheel_on_the_desk_and_its_spin_satisfy_the_drivetrain_law_together() {
+        // A robot (one body) on one wheel at its centre rolling along x, commanded from rest.
+        let d = drive();
+        let b = BodyVars {
+            first: 0,
+            centre: Vector2::zeros(),
+        };
+        let s = SpinVar {
+            var: 3,
+            axis: Vector2::x(),
+            radius: d.radius_m,
+        };
+        let mut p = Problem::new(4, H, RIGIDITY);
+        let (mut v, mut omega) = ([0.0; 3], 0.0);
+        for step in 0..300 {
+            p.reset(4, H);
+            p.body(&b, MASS, INERTIA, v, 0.05);
+            spin_problem(&mut p, &d, &s, omega, 8.0);
+            let k = p.contact(&b, None, Vector2::zeros(), Some(&s), 0.9 * MASS * G);
+            let sol = p.solve(&NewtonSettings::default());
+            assert!(sol.converged);
+            let f = p.force(k, &sol.x);
+            // The spin is what the closed-form law gives for the force that acted on the wheel.
+            let (expected, _) = d.solve(omega, 8.0, f.x, H);
+            let creep = p.slip(k, &sol.x).norm();
+            assert!(
+                (sol.x[3] - expected).abs() < 1e-6 * (1.0 + expected.abs()),
+                "step {step}: {} vs {expected} (F = {f}, slip {creep})",
+                sol.x[3]
+            );
+            // The body is pushed by that force: M Δv = h F.
+            assert!((MASS * (sol.x[0] - v[0]) - H * f.x).abs() < 1e-12);
+            v = [sol.x[0], sol.x[1], sol.x[2]];
+            omega = sol.x[3];
+        }
+        // It ends rolling at the servo's speed without slip.
+        assert!((v[0] - omega * d.radius_m).abs() < 1e-6, "{v:?} {omega}");
+    }
+}
