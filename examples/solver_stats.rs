@@ -1,5 +1,5 @@
 //! Dev tool: solver figures of one physics trial (default hexagon, or `file=SCENARIO`, trial 0 of
-//! seed 1), with overrides: `closed`, `pgs=`, `maxpgs=`, `sub=`, `res=`, `dt=`, `rig=`, `passes=`,
+//! seed 1), with overrides: `closed`, `joints`, `ntol=`, `hifric`, `pgs=`, `maxpgs=`, `sub=`, `res=`, `dt=`, `rig=`, `passes=`,
 //! `thr=`, `ag=`, `desk=μs,μk`, `thr0`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`. First
 //! argument: simulated seconds (0: the scenario's own). `cargo run --release --example solver_stats 20`.
 use mobipulator::scenario::Scenario;
@@ -58,9 +58,20 @@ fn main() {
         }
         if let Some(v) = a.strip_prefix("rig=") {
             t.physics.friction_rigidity_per_s = v.parse().unwrap();
+            t.physics.implicit_rigidity_per_s = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("thr=") {
             t.physics.hand_slip_threshold_m_s = v.parse().unwrap();
+        }
+        if a == "joints" {
+            t.physics.solver = mobipulator::plant::physics::SolverKind::Joints;
+        }
+        if let Some(v) = a.strip_prefix("ntol=") {
+            t.physics.newton_tolerance_m_s = v.parse().unwrap();
+        }
+        if a == "hifric" {
+            t.physics.ring_on_paper = mobipulator::plant::physics::FrictionPair::new(1.5, 1.4);
+            t.physics.ring_on_desk = mobipulator::plant::physics::FrictionPair::new(1.5, 1.4);
         }
         if a == "nonoise" {
             t.camera.position_noise_std_m = 0.0;

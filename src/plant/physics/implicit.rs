@@ -184,6 +184,8 @@ pub struct Problem {
     contacts: Vec<Contact>,
     scalars: Vec<(usize, Huber)>,
     rigidity: f64,
+    /// Line-search cache: each contact's slip at the search's start and its rate along the direction.
+    line: Vec<(Vector2<f64>, Vector2<f64>)>,
 }
 
 impl Problem {
@@ -201,6 +203,7 @@ impl Problem {
             contacts: Vec::new(),
             scalars: Vec::new(),
             rigidity: rigidity_per_s,
+            line: Vec::new(),
         }
     }
 
@@ -263,14 +266,14 @@ impl Problem {
             limit: limit_n.max(0.0),
             stiffness: 0.0,
         };
-        let mut add = |c: &mut Contact, var: usize, gx: f64, gy: f64| {
+        let add = |c: &mut Contact, var: usize, gx: f64, gy: f64| {
             c.idx[c.n] = var;
             c.gx[c.n] = gx;
             c.gy[c.n] = gy;
             c.n += 1;
         };
         // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
-        let mut body = |c: &mut Contact, b: &BodyVars, sign: f64| {
+        let body = |c: &mut Contact, b: &BodyVars, sign: f64| {
             let r = point - b.centre;
             add(c, b.first, sign, 0.0);
             add(c, b.first + 1, 0.0, sign);
@@ -384,19 +387,31 @@ impl Problem {
         }
     }
 
-    /// φ'(t) = ∇f(x + t·d)·d along a search direction.
-    fn directional(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], t: f64) -> f64 {
-        let mut y = [0.0; MAX_DOFS];
-        for i in 0..self.n {
-            y[i] = x[i] + t * d[i];
+    /// Fills the line-search cache for direction `d` from `x`: each contact's slip and its rate along d.
+    fn start_line(&mut self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS]) {
+        self.line.clear();
+        for c in &self.contacts {
+            self.line.push((c.slip(x), c.slip(d)));
         }
-        let mut g = [0.0; MAX_DOFS];
-        self.gradient_into(&y, &mut g);
-        (0..self.n).map(|i| g[i] * d[i]).sum()
+    }
+
+    /// φ'(t) = ∇f(x + t·d)·d along a search direction, from the cache of [`Self::start_line`].
+    fn directional(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], t: f64) -> f64 {
+        let mut s = 0.0;
+        for i in 0..self.n {
+            s += (self.mass[i] * (x[i] + t * d[i] - self.x0[i]) - self.h * self.external[i]) * d[i];
+        }
+        for (c, (u, du)) in self.contacts.iter().zip(&self.line) {
+            s += self.h * c.gradient(u + du * t).dot(du);
+        }
+        for (v, h) in &self.scalars {
+            s += self.h * h.slope(x[*v] + t * d[*v]) * d[*v];
+        }
+        s
     }
 
     /// Minimises f from the step's start velocities.
-    pub fn solve(&self, settings: &NewtonSettings) -> Solution {
+    pub fn solve(&mut self, settings: &NewtonSettings) -> Solution {
         let n = self.n;
         let mut x = self.x0;
         let mut g = [0.0; MAX_DOFS];
@@ -420,6 +435,7 @@ impl Problem {
                 converged = true;
                 break;
             }
+            self.start_line(&x, &d);
             let t = self.line_search(&x, &d, slope0);
             let mut moved = 0.0f64;
             for i in 0..n {
@@ -531,7 +547,11 @@ mod tests {
 
     /// A block on the desk held by one contact at its centre: (position, velocity) after `steps` steps
     /// under `push` (N), and the largest |F|/μN seen.
-    fn block(v0: Vector2<f64>, push: Vector2<f64>, steps: usize) -> (Vector2<f64>, Vector2<f64>, f64) {
+    fn block(
+        v0: Vector2<f64>,
+        push: Vector2<f64>,
+        steps: usize,
+    ) -> (Vector2<f64>, Vector2<f64>, f64) {
         let b = BodyVars {
             first: 0,
             centre: Vector2::zeros(),
@@ -599,7 +619,10 @@ mod tests {
         let (_, v, worst) = block(Vector2::zeros(), push, 500);
         // After 0.5 s: a = (1.5 μ_s − μ_k) g along the push.
         let expected = (1.5 * MU_S - MU_K) * G * 0.5;
-        assert!((v.norm() - expected).abs() < 1e-3 * expected, "{v} vs {expected}");
+        assert!(
+            (v.norm() - expected).abs() < 1e-3 * expected,
+            "{v} vs {expected}"
+        );
         assert!((v.normalize() - dir).norm() < 1e-9);
         // The force is on its circle, never outside it, along the diagonal too.
         assert!(worst <= 1.0 + 1e-12, "{worst}");

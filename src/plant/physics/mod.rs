@@ -4,7 +4,9 @@
 //! * `params`: [`PhysicsParams`] and its validation;
 //! * `contact`: which surface each wheel's patch stands on (parry2d, paper frame);
 //! * `drivetrain`: a wheel's spin, servo and threshold torque, folded into its contact's rolling row;
-//! * `friction`: Coulomb friction as a rapier constraint with a circular limit;
+//! * `implicit`: the default solver, one convex problem per step (inertia, friction circles,
+//!   drivetrains) minimised by Newton's method;
+//! * `friction`: the other solver, Coulomb friction as rapier joint motors with a circular limit;
 //! * `plant`: the scene and [`PhysicsPlant`], which implements [`crate::plant::Plant`];
 //! * `convert`: the only glam ↔ nalgebra conversions.
 //!
@@ -18,5 +20,7 @@ pub mod implicit;
 pub mod params;
 pub mod plant;
 
-pub use params::{DrivetrainParams, FrictionPair, PhysicsError, PhysicsParams, WheelTolerance};
+pub use params::{
+    DrivetrainParams, FrictionPair, PhysicsError, PhysicsParams, SolverKind, WheelTolerance,
+};
 pub use plant::{DriveLoss, DriveLossReason, PhysicsPlant, PhysicsStats};

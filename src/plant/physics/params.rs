@@ -99,6 +99,19 @@ pub struct WheelTolerance {
     pub position_offset_m: [f64; 2],
 }
 
+/// Which solver computes each step's friction and drivetrain forces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverKind {
+    /// Inertia, friction circles and drivetrains as one convex problem per step, minimised by Newton's
+    /// method (`implicit`); rapier integrates the bodies under the impulses found.
+    #[default]
+    Implicit,
+    /// rapier's projected Gauss–Seidel on joint motors, re-solved until Coulomb's law holds
+    /// (`friction`). Slower; kept as an independent check of the implicit solver.
+    Joints,
+}
+
 /// Everything the physics plant needs beyond the nominal geometry and the sheet.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -107,10 +120,23 @@ pub struct PhysicsParams {
     /// (2 ms: 2.6e-5 m; `tests/physics_plant.rs`), fifty times inside the 1 mm tracking requirement, and
     /// a millisecond still resolves the slip of a wheel reversal, which lasts a few steps.
     pub dt_s: f64,
-    /// rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
+    /// Which solver computes the contact forces (`implicit`, the default, or `joints`).
+    pub solver: SolverKind,
+    /// Implicit solver: a step has converged when the last Newton step moved no velocity by more than
+    /// this (m/s; yaw rates and spins count at a lever of the body's size and the wheel's radius).
+    pub newton_tolerance_m_s: f64,
+    /// Implicit solver: stick stiffness of the friction contacts (1/s). A sticking contact is a stiffness
+    /// of this × its lightest effective mass on the slip, so a contact held by F creeps at
+    /// F/(m·rigidity); the threshold torque holds a wheel with this × spin inertia. 1e9: the hands'
+    /// creep under the ≈0.2 N that move the sheet is then ≈1e-7 m/s, and the perfect robot's hexagon
+    /// (60 s) ends 0.036 mm from the ideal model (1e8: 0.14 mm; 1e10: 0.028 mm).
+    pub implicit_rigidity_per_s: f64,
+    /// Implicit solver: Newton iterations per step at most; a step that runs out counts as unsettled.
+    pub newton_max_iterations: usize,
+    /// Joint solver: rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
     /// 1: the drivetrain's row law is the implicit step over the whole `dt_s` (more substeps reuse it).
     pub solver_iterations: usize,
-    /// Projected Gauss–Seidel sweeps inside each solver iteration, to start with. 100: the 4.5 g sheet
+    /// Joint solver: projected Gauss–Seidel sweeps inside each solver iteration, to start with. 100: the 4.5 g sheet
     /// between the 0.3 kg robot and the desk converges slowly; at 50 nearly every step of the hexagon
     /// needed a second solve at 200, and the run took twice as long.
     pub pgs_iterations: usize,
@@ -148,9 +174,9 @@ pub struct PhysicsParams {
     /// Relative speed (m/s) below which a contact counts as sticking (static coefficient applies) and
     /// above which it slides (kinetic coefficient). Must exceed the solver's creep.
     pub stick_speed_m_s: f64,
-    /// Rigidity of the friction constraints (1/s): rapier's velocity-motor damping factor. The motor
-    /// softens by 1/(rigidity·substep) of the slip, so it must be ≫ solver_iterations/dt_s for the
-    /// Coulomb limit, not a viscous law, to set the force.
+    /// Joint solver: rigidity of the friction constraints (1/s), rapier's velocity-motor damping factor.
+    /// The motor softens by 1/(rigidity·substep) of the slip, so it must be ≫ solver_iterations/dt_s
+    /// for the Coulomb limit, not a viscous law, to set the force.
     pub friction_rigidity_per_s: f64,
     /// Drivetrain of each wheel (wheels 1..4).
     pub drivetrain: [DrivetrainParams; 4],
@@ -178,6 +204,10 @@ impl Default for PhysicsParams {
     fn default() -> Self {
         Self {
             dt_s: 1.0e-3,
+            solver: SolverKind::Implicit,
+            newton_tolerance_m_s: 1.0e-10,
+            implicit_rigidity_per_s: 1.0e9,
+            newton_max_iterations: 50,
             solver_iterations: 1,
             pgs_iterations: 100,
             max_pgs_iterations: 3200,
@@ -243,6 +273,15 @@ impl PhysicsParams {
         positive("dt_s", self.dt_s)?;
         if self.dt_s > 0.1 {
             return Err(bad("dt_s", self.dt_s, "must be at most 0.1 s"));
+        }
+        positive("newton_tolerance_m_s", self.newton_tolerance_m_s)?;
+        positive("implicit_rigidity_per_s", self.implicit_rigidity_per_s)?;
+        if !(1..=10_000).contains(&self.newton_max_iterations) {
+            return Err(bad(
+                "newton_max_iterations",
+                self.newton_max_iterations,
+                "must be in 1..=10000",
+            ));
         }
         if !(1..=1000).contains(&self.solver_iterations) {
             return Err(bad(

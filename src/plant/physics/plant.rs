@@ -28,12 +28,13 @@ use rapier2d_f64::prelude::{
 };
 
 use super::contact::{surface_of, Clipper, Patch};
-use super::convert::{pose_at, pose_from_glam};
+use super::convert::{pose_at, pose_from_glam, vec_from_glam, vec_to_glam};
 use super::drivetrain::{Drivetrain, Mode, RowLaw};
 use super::friction::{
     new_world, solve_step, Aim, CoulombContact, FrictionConfig, Phase, SolveSettings,
 };
-use super::params::{PhysicsError, PhysicsParams};
+use super::implicit::{BodyVars, Huber, NewtonSettings, Problem, SpinVar};
+use super::params::{FrictionPair, PhysicsError, PhysicsParams, SolverKind};
 use crate::model::{rot, Pose2, RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
 use crate::plant::{Plant, PlantError, PlantState, Surface, WheelContact};
 
@@ -82,6 +83,17 @@ pub struct PhysicsStats {
     pub drivetrain_resolves: u64,
     /// Re-solves with more PGS sweeps because a solve had not converged.
     pub convergence_resolves: u64,
+    /// Implicit solver: Newton iterations in all.
+    pub newton_iterations: u64,
+    /// Implicit solver: most Newton iterations a step needed.
+    pub max_newton_iterations: usize,
+}
+
+impl PhysicsStats {
+    /// Solver iterations per step: Newton iterations (implicit solver) or PGS sweeps (joint solver).
+    pub fn iterations_per_step(&self) -> f64 {
+        (self.newton_iterations + self.pgs_sweeps) as f64 / self.steps.max(1) as f64
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -107,6 +119,8 @@ struct Wheel {
     mode: Mode,
     /// Ground force on the wheel along its rolling direction, last solve (N).
     rolling_force: f64,
+    /// Friction force on the wheel from whatever is under it, last solve, world (N).
+    force: Vector2<f64>,
 }
 
 /// Indices into the contact list.
@@ -114,6 +128,9 @@ const ON_PAPER: usize = 0;
 const ON_DESK: usize = 4;
 const UNDER_WHEEL: usize = 8;
 const WEIGHT: usize = 12;
+
+/// The implicit solver's unknowns: robot (vx, vy, ω_z), sheet (vx, vy, ω_z), the four wheel spins.
+const MAX_VARS: usize = 10;
 
 /// The physics plant. See the module doc.
 pub struct PhysicsPlant {
@@ -125,7 +142,10 @@ pub struct PhysicsPlant {
     paper: RigidBodyHandle,
     chassis: RigidBodyHandle,
     wheels: [Wheel; 4],
+    /// The joint solver's contacts (empty with the implicit solver).
     contacts: Vec<CoulombContact>,
+    /// The implicit solver's problem (its buffers are reused from step to step).
+    problem: Problem,
     /// Where the sheet's own weight presses it onto the desk, paper frame (m).
     weight_points: Vec<Vector2<f64>>,
     clipper: Clipper,
@@ -186,7 +206,11 @@ impl PhysicsPlant {
             )));
         }
         let p = params;
-        let mut world = new_world(p.dt_s, p.solver_iterations, p.pgs_iterations);
+        // With the implicit solver rapier has no constraint to solve, only bodies to integrate.
+        let mut world = match p.solver {
+            SolverKind::Joints => new_world(p.dt_s, p.solver_iterations, p.pgs_iterations),
+            SolverKind::Implicit => new_world(p.dt_s, 1, 1),
+        };
 
         let desk = world.bodies.insert(RigidBodyBuilder::fixed());
         let sheet_inertia = p.paper_mass_kg * (sheet.width.powi(2) + sheet.height.powi(2)) / 12.0;
@@ -211,6 +235,12 @@ impl PhysicsPlant {
                 )),
         );
 
+        // rapier brings a new body's mass properties up to date in its first step; the implicit
+        // solver's impulses act before that, so bring them up to date now (else the first step's
+        // impulses would meet an inverse mass of zero and be lost).
+        for h in [paper, chassis] {
+            world.bodies[h].recompute_mass_properties_from_colliders(&world.colliders);
+        }
         let weight = p.robot_mass_kg * p.gravity_m_s2;
         let wheels: [Wheel; 4] = std::array::from_fn(|i| {
             let tol = &p.wheels[i];
@@ -230,25 +260,27 @@ impl PhysicsPlant {
                 effective: 0.0,
                 mode: Mode::Stuck,
                 rolling_force: 0.0,
+                force: Vector2::zeros(),
             }
         });
 
         let mut contacts = Vec::new();
-        for _ in 0..4 {
+        let joints = p.solver == SolverKind::Joints;
+        for _ in 0..4 * joints as usize {
             contacts.push(CoulombContact::new(
                 &mut world.impulse_joints,
                 paper,
                 chassis,
             ));
         }
-        for _ in 0..4 {
+        for _ in 0..4 * joints as usize {
             contacts.push(CoulombContact::new(
                 &mut world.impulse_joints,
                 desk,
                 chassis,
             ));
         }
-        for _ in 0..4 {
+        for _ in 0..4 * joints as usize {
             contacts.push(CoulombContact::new(&mut world.impulse_joints, desk, paper));
         }
         let n = p.paper_weight_grid;
@@ -258,7 +290,9 @@ impl PhysicsPlant {
                 let u = (i as f64 + 0.5) / n as f64 - 0.5;
                 let v = (j as f64 + 0.5) / n as f64 - 0.5;
                 weight_points.push(Vector2::new(u * sheet.width, v * sheet.height));
-                contacts.push(CoulombContact::new(&mut world.impulse_joints, desk, paper));
+                if joints {
+                    contacts.push(CoulombContact::new(&mut world.impulse_joints, desk, paper));
+                }
             }
         }
 
@@ -283,6 +317,7 @@ impl PhysicsPlant {
             chassis,
             wheels,
             contacts,
+            problem: Problem::new(MAX_VARS, p.dt_s, p.implicit_rigidity_per_s),
             weight_points,
             clipper: Clipper::default(),
             time: initial.time,
@@ -318,8 +353,9 @@ impl PhysicsPlant {
         self.wheels.each_ref().map(|w| w.rolling_force)
     }
 
-    /// Every friction contact: wheels on the sheet (0..4), wheels on the desk (4..8), the sheet on the
-    /// desk under each wheel (8..12), the sheet's weight points (12..).
+    /// The joint solver's friction contacts: wheels on the sheet (0..4), wheels on the desk (4..8), the
+    /// sheet on the desk under each wheel (8..12), the sheet's weight points (12..). Empty with the
+    /// implicit solver.
     pub fn friction_contacts(&self) -> &[CoulombContact] {
         &self.contacts
     }
@@ -375,6 +411,11 @@ impl PhysicsPlant {
             out.extend(loss);
         }
         out
+    }
+
+    /// Velocity of body `h` at a world point (m/s).
+    fn velocity_at(&self, h: RigidBodyHandle, point: Vector2<f64>) -> Vector2<f64> {
+        vec_from_glam(self.world.bodies[h].velocity_at_point(vec_to_glam(point)))
     }
 
     fn body_pose(&self, h: RigidBodyHandle) -> Pose2 {
@@ -481,18 +522,18 @@ impl PhysicsPlant {
             let at = self.contact_point(w);
             let rolling = self.roll_dir(w) * (w.drive.radius_m * w.omega);
             // Slip against the surface that carries most of the load.
-            let dominant = if w.paper_fraction >= 0.5 {
-                &self.contacts[ON_PAPER + i]
+            let chassis = self.velocity_at(self.chassis, at);
+            let under = if w.paper_fraction >= 0.5 {
+                self.velocity_at(self.paper, at)
             } else {
-                &self.contacts[ON_DESK + i]
+                Vector2::zeros()
             };
-            let slip = (dominant.relative_velocity(&self.world.bodies, at) - rolling).norm();
-            let force = self.contacts[ON_PAPER + i].force() + self.contacts[ON_DESK + i].force();
+            let slip = (chassis - under - rolling).norm();
             WheelContact {
                 surface,
                 slip_speed: slip,
                 normal_force: w.normal,
-                friction_force: force.norm(),
+                friction_force: w.force.norm(),
             }
         })
     }
@@ -500,6 +541,33 @@ impl PhysicsPlant {
     fn step_once(&mut self, omega_cmd: &[f64; 4], h: f64) {
         self.world.integration_parameters.dt = h;
         self.classify();
+        match self.params.solver {
+            SolverKind::Implicit => self.solve_implicit(omega_cmd, h),
+            SolverKind::Joints => self.solve_joints(omega_cmd, h),
+        }
+        self.time += h;
+        self.stats.steps += 1;
+        // Surfaces as they stand after the step.
+        self.classify();
+        self.last_contacts = self.report_contacts();
+        for (d, c) in self.slip_distance.iter_mut().zip(&self.last_contacts) {
+            *d += c.slip_speed * h;
+        }
+        let threshold = self.params.hand_slip_threshold_m_s;
+        for (spell, c) in self.slip_spell.iter_mut().zip(&self.last_contacts) {
+            *spell = (c.slip_speed > threshold).then(|| match *spell {
+                Some((onset, peak)) => (onset, peak.max(c.slip_speed)),
+                None => (self.time, c.slip_speed),
+            });
+        }
+        if self.first_loss.is_none() {
+            self.first_loss = self.drive_losses().first().copied();
+        }
+    }
+
+    /// One step with the joint solver (`friction`): rapier's PGS, re-solved until Coulomb's law and
+    /// the drivetrain modes hold.
+    fn solve_joints(&mut self, omega_cmd: &[f64; 4], h: f64) {
         let axes: [Vector2<f64>; 4] = std::array::from_fn(|i| self.roll_dir(&self.wheels[i]));
         for (w, cmd) in self.wheels.iter_mut().zip(omega_cmd) {
             w.command = *cmd;
@@ -565,9 +633,8 @@ impl PhysicsPlant {
             w.omega = w.drive.solve(w.omega, w.effective, force, h).0;
             w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
             w.rolling_force = force;
+            w.force = self.contacts[ON_PAPER + i].force() + self.contacts[ON_DESK + i].force();
         }
-        self.time += h;
-        self.stats.steps += 1;
         self.stats.resolved_steps += (report.solves > 1) as u64;
         self.stats.unsettled_steps += !report.settled as u64;
         self.stats.max_limit_ratio = self.stats.max_limit_ratio.max(report.max_limit_ratio);
@@ -576,22 +643,187 @@ impl PhysicsPlant {
         self.stats.friction_resolves += report.friction_resolves as u64;
         self.stats.drivetrain_resolves += report.hook_resolves as u64;
         self.stats.convergence_resolves += report.convergence_resolves as u64;
-        // Surfaces as they stand after the step.
-        self.classify();
-        self.last_contacts = self.report_contacts();
-        for (d, c) in self.slip_distance.iter_mut().zip(&self.last_contacts) {
-            *d += c.slip_speed * h;
+    }
+
+    /// One step with the implicit solver (`implicit`): the velocities at the end of the step minimise
+    /// one convex function; the friction impulses that produce them are applied to rapier's bodies,
+    /// and rapier integrates the poses.
+    fn solve_implicit(&mut self, omega_cmd: &[f64; 4], h: f64) {
+        let p = &self.params;
+        let robot = self.body_pose(self.chassis);
+        let paper = self.body_pose(self.paper);
+        let chassis = BodyVars {
+            first: 0,
+            centre: robot.position(),
+        };
+        let sheet = BodyVars {
+            first: 3,
+            centre: paper.position(),
+        };
+        let velocity = |h: RigidBodyHandle| {
+            let b = &self.world.bodies[h];
+            [b.linvel().x, b.linvel().y, b.angvel()]
+        };
+        let sheet_lever = 0.5 * self.sheet.width.hypot(self.sheet.height);
+        let robot_lever = (0..4)
+            .map(|i| self.wheels[i].local.norm())
+            .fold(0.0, f64::max);
+        let problem = &mut self.problem;
+        problem.reset(MAX_VARS, h);
+        problem.body(
+            &chassis,
+            p.robot_mass_kg,
+            p.robot_inertia_kg_m2,
+            velocity(self.chassis),
+            robot_lever,
+        );
+        let sheet_inertia =
+            p.paper_mass_kg * (self.sheet.width.powi(2) + self.sheet.height.powi(2)) / 12.0;
+        problem.body(
+            &sheet,
+            p.paper_mass_kg,
+            sheet_inertia,
+            velocity(self.paper),
+            sheet_lever,
+        );
+        let mut spins = [SpinVar {
+            var: 0,
+            axis: Vector2::x(),
+            radius: 0.0,
+        }; 4];
+        for (i, (w, cmd)) in self.wheels.iter_mut().zip(omega_cmd).enumerate() {
+            w.command = *cmd;
+            w.effective = w.drive.effective_command(w.command, w.integral);
+            let d = &w.drive.params;
+            spins[i] = SpinVar {
+                var: 6 + i,
+                axis: rot(robot.theta + w.yaw) * Vector2::x(),
+                radius: w.drive.radius_m,
+            };
+            problem.spin(&spins[i], d.spin_inertia_kg_m2, w.omega);
+            // The servo: torque k(ω_cmd − ω') saturated at τ_max, implicit.
+            problem.scalar(
+                6 + i,
+                Huber {
+                    center: w.effective,
+                    stiffness: d.servo_gain_nm_s_per_rad,
+                    limit: d.torque_limit_nm,
+                },
+            );
+            // The threshold torque: Coulomb friction on the spin.
+            problem.scalar(
+                6 + i,
+                Huber {
+                    center: 0.0,
+                    stiffness: p.implicit_rigidity_per_s * d.spin_inertia_kg_m2,
+                    limit: d.threshold_torque_nm,
+                },
+            );
         }
-        let threshold = self.params.hand_slip_threshold_m_s;
-        for (spell, c) in self.slip_spell.iter_mut().zip(&self.last_contacts) {
-            *spell = (c.slip_speed > threshold).then(|| match *spell {
-                Some((onset, peak)) => (onset, peak.max(c.slip_speed)),
-                None => (self.time, c.slip_speed),
-            });
+        // Every loaded contact: (problem index, wheel or None, body on top, body underneath, point).
+        let stick = p.stick_speed_m_s;
+        let mut placed: Vec<(
+            usize,
+            Option<usize>,
+            RigidBodyHandle,
+            Option<RigidBodyHandle>,
+            Vector2<f64>,
+        )> = Vec::with_capacity(12 + self.weight_points.len());
+        let add = |problem: &mut Problem,
+                   slider: &BodyVars,
+                   surface: Option<&BodyVars>,
+                   at: Vector2<f64>,
+                   spin: Option<&SpinVar>,
+                   normal: f64,
+                   mu: FrictionPair| {
+            if normal <= 0.0 {
+                return None;
+            }
+            let k = problem.contact(slider, surface, at, spin, mu.mu_static * normal);
+            // Static or kinetic from the slip at the start of the step.
+            if problem.start_slip(k).norm() > stick {
+                problem.set_limit(k, mu.mu_kinetic * normal);
+            }
+            Some(k)
+        };
+        for i in 0..4 {
+            let w = &self.wheels[i];
+            let at = robot.transform_point(w.local);
+            let f = w.paper_fraction;
+            if let Some(k) = add(
+                problem,
+                &chassis,
+                Some(&sheet),
+                at,
+                Some(&spins[i]),
+                f * w.normal,
+                p.ring_on_paper,
+            ) {
+                placed.push((k, Some(i), self.chassis, Some(self.paper), at));
+            }
+            if let Some(k) = add(
+                problem,
+                &chassis,
+                None,
+                at,
+                Some(&spins[i]),
+                (1.0 - f) * w.normal,
+                p.ring_on_desk,
+            ) {
+                placed.push((k, Some(i), self.chassis, None, at));
+            }
+            // The wheel's load on the sheet presses the sheet onto the desk right under the wheel.
+            if let Some(k) = add(
+                problem,
+                &sheet,
+                None,
+                at,
+                None,
+                f * w.normal,
+                p.paper_on_desk,
+            ) {
+                placed.push((k, None, self.paper, None, at));
+            }
         }
-        if self.first_loss.is_none() {
-            self.first_loss = self.drive_losses().first().copied();
+        let share_n = p.paper_mass_kg * p.gravity_m_s2 / self.weight_points.len() as f64;
+        for q in &self.weight_points {
+            let at = paper.transform_point(*q);
+            if let Some(k) = add(problem, &sheet, None, at, None, share_n, p.paper_on_desk) {
+                placed.push((k, None, self.paper, None, at));
+            }
         }
+        let solution = problem.solve(&NewtonSettings {
+            tolerance_m_s: p.newton_tolerance_m_s,
+            max_iterations: p.newton_max_iterations,
+        });
+        for w in &mut self.wheels {
+            w.force = Vector2::zeros();
+        }
+        let mut worst = 0.0f64;
+        for &(k, wheel, slider, surface, at) in &placed {
+            let force = problem.force(k, &solution.x);
+            worst = worst.max(force.norm() / problem.limit(k));
+            if let Some(i) = wheel {
+                self.wheels[i].force += force;
+            }
+            let impulse = vec_to_glam(force * h);
+            let at = vec_to_glam(at);
+            self.world.bodies[slider].apply_impulse_at_point(impulse, at, true);
+            if let Some(s) = surface {
+                self.world.bodies[s].apply_impulse_at_point(-impulse, at, true);
+            }
+        }
+        for (i, w) in self.wheels.iter_mut().enumerate() {
+            w.omega = solution.x[6 + i];
+            w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
+            w.rolling_force = w.force.dot(&spins[i].axis);
+        }
+        self.world.step();
+        let s = &mut self.stats;
+        s.unsettled_steps += !solution.converged as u64;
+        s.max_limit_ratio = s.max_limit_ratio.max(worst);
+        s.newton_iterations += solution.iterations as u64;
+        s.max_newton_iterations = s.max_newton_iterations.max(solution.iterations);
     }
 }
 
