@@ -18,14 +18,14 @@ fn measure(name: &str, setup: &TrialSetup) {
     let s = r.physics_stats.unwrap_or_default();
     println!(
         "{name:<48} {:>7.1} s simulated in {wall:>6.2} s: real-time factor {:>6.1}, {:>7.2} µs/step \
-         ({} steps; re-solved {:.1} %, unsettled {}, PGS sweeps/step {:.0}); deviation {:.4} m, {:.2}°",
+         ({} steps; re-solved {:.1} %, unsettled {}, solver iterations/step {:.1}); deviation {:.4} m, {:.2}°",
         m.duration_s,
         m.duration_s / wall,
         1e6 * wall / m.steps.max(1) as f64,
         m.steps,
         100.0 * s.resolved_steps as f64 / s.steps.max(1) as f64,
         s.unsettled_steps,
-        s.pgs_sweeps as f64 / s.steps.max(1) as f64,
+        s.iterations_per_step(),
         m.max_position_deviation_m,
         m.max_angle_deviation_rad.to_degrees(),
     );

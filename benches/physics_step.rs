@@ -1,13 +1,13 @@
 //! Cost of one physics step: prints µs per step for a few representative motions.
 //!
-//! Run with `cargo bench --bench physics_step`. A plain timing loop (no criterion: the figure wanted is
+//! Run with `cargo bench --bench physics_step`. Both solvers, in one run, so their ratio is fair. A plain timing loop (no criterion: the figure wanted is
 //! the mean cost of a step over a realistic run, including the plant's re-solves, not a micro-benchmark
 //! of one call).
 
 use std::time::Instant;
 
 use mobipulator::model::{Kinematics, Pose2, RobotGeometry, Sheet};
-use mobipulator::plant::physics::{PhysicsParams, PhysicsPlant};
+use mobipulator::plant::physics::{PhysicsParams, PhysicsPlant, SolverKind};
 use mobipulator::plant::{Plant, PlantState};
 use nalgebra::Vector3;
 
@@ -36,13 +36,14 @@ fn measure(name: &str, params: &PhysicsParams, seconds: f64, omega: impl Fn(f64)
     let elapsed = start.elapsed().as_secs_f64();
     let s = p.stats();
     println!(
-        "{name:<44} {:>8.2} µs/step  ({} steps; re-solved {:.1} %; unsettled {}; PGS sweeps/step {:.0}, max {})",
+        "{name:<56} {:>8.2} µs/step  ({} steps; re-solved {:.1} %; unsettled {}; iterations/step {:.1}, \
+         max {})",
         1e6 * elapsed / s.steps as f64,
         s.steps,
         100.0 * s.resolved_steps as f64 / s.steps as f64,
         s.unsettled_steps,
-        s.pgs_sweeps as f64 / s.steps as f64,
-        s.max_pgs_iterations,
+        s.iterations_per_step(),
+        s.max_pgs_iterations.max(s.max_newton_iterations),
     );
 }
 
@@ -50,51 +51,52 @@ fn main() {
     let k = Kinematics::new(RobotGeometry::default());
     let shape = Pose2::new(-Sheet::default().width / 2.0, 0.0, 0.0);
     let push = k.wheel_speeds(0.0, &shape, &Vector3::new(0.01, 0.0, 0.0), 0.0);
-    let defaults = PhysicsParams::default();
-    println!("1 ms steps, 3 bodies (desk, sheet, chassis), 16 friction joints (10 loaded), defaults unless noted");
-    measure(
-        "robot driving on the desk, sheet still",
-        &defaults,
-        5.0,
-        |_| [1.0; 4],
-    );
-    measure(
-        "pushing the sheet at 1 cm/s (from rest)",
-        &defaults,
-        5.0,
-        |_| push,
-    );
-    measure(
-        "pushing, square-wave reversals every 0.1 s",
-        &defaults,
-        5.0,
-        |t| {
-            let s = if (t / 0.1).floor() as i64 % 2 == 0 {
-                1.5
-            } else {
-                -0.5
-            };
-            push.map(|w| w * s)
-        },
-    );
-    let fixed = PhysicsParams {
-        max_pgs_iterations: defaults.pgs_iterations,
-        ..defaults.clone()
+    let reversals = move |t: f64| {
+        let s = if (t / 0.1).floor() as i64 % 2 == 0 {
+            1.5
+        } else {
+            -0.5
+        };
+        push.map(|w| w * s)
     };
-    measure(
-        "pushing, PGS fixed at pgs_iterations (no escalation)",
-        &fixed,
-        5.0,
-        |_| push,
+    let implicit = PhysicsParams::default();
+    let joints = PhysicsParams {
+        solver: SolverKind::Joints,
+        ..PhysicsParams::default()
+    };
+    println!(
+        "1 ms steps, sheet and chassis, 16 friction contacts (10 loaded), defaults unless noted"
     );
+    for (label, params) in [("implicit solver", &implicit), ("joint solver", &joints)] {
+        println!("{label}:");
+        measure(
+            "  robot driving on the desk, sheet still",
+            params,
+            5.0,
+            |_| [1.0; 4],
+        );
+        measure(
+            "  pushing the sheet at 1 cm/s (from rest)",
+            params,
+            5.0,
+            |_| push,
+        );
+        measure(
+            "  pushing, square-wave reversals every 0.1 s",
+            params,
+            5.0,
+            reversals,
+        );
+    }
     let bare = PhysicsParams {
+        solver: SolverKind::Joints,
         pgs_iterations: 4,
         max_pgs_iterations: 4,
         resolve_passes: 0,
-        ..defaults
+        ..PhysicsParams::default()
     };
     measure(
-        "pushing, 4 PGS sweeps, no re-solves (bare)",
+        "joint solver, 4 PGS sweeps, no re-solves (bare rapier)",
         &bare,
         5.0,
         |_| push,

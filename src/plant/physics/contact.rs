@@ -49,6 +49,20 @@ impl Clipper {
             self.points
                 .push(pose.transform_point(vec_to_glam(Vector2::new(x, y))));
         }
+        // Wholly inside (the common case), or wholly beyond one of the sheet's edges: no clipping.
+        let inside = |q: &rapier2d_f64::math::Vector| q.x.abs() <= h.x && q.y.abs() <= h.y;
+        if self.points.iter().all(inside) {
+            return 1.0;
+        }
+        let beyond = [
+            self.points.iter().all(|q| q.x >= h.x),
+            self.points.iter().all(|q| q.x <= -h.x),
+            self.points.iter().all(|q| q.y >= h.y),
+            self.points.iter().all(|q| q.y <= -h.y),
+        ];
+        if beyond.iter().any(|b| *b) {
+            return 0.0;
+        }
         sheet_box.clip_polygon_with_workspace(&mut self.points, &mut self.workspace);
         let n = self.points.len();
         if n < 3 {

@@ -102,6 +102,8 @@ struct Wheel {
     local: Vector2<f64>,
     /// Actual axle yaw relative to the robot's x axis (rad).
     yaw: f64,
+    /// The rolling direction in the robot frame, (cos yaw, sin yaw) (unit).
+    axle: Vector2<f64>,
     /// Normal load (N).
     normal: f64,
     drive: Drivetrain,
@@ -248,6 +250,7 @@ impl PhysicsPlant {
                 local: nominal.wheel_position(i)
                     + Vector2::new(tol.position_offset_m[0], tol.position_offset_m[1]),
                 yaw: tol.axle_yaw_rad,
+                axle: rot(tol.axle_yaw_rad) * Vector2::x(),
                 normal: p.weight_share[i] * weight,
                 drive: Drivetrain {
                     radius_m: p.wheel_radius(&nominal, i),
@@ -424,12 +427,14 @@ impl PhysicsPlant {
 
     /// Contact point of wheel `w`, world (m).
     fn contact_point(&self, w: &Wheel) -> Vector2<f64> {
-        self.body_pose(self.chassis).transform_point(w.local)
+        let pose = self.world.bodies[self.chassis].position();
+        vec_from_glam(pose.transform_point(vec_to_glam(w.local)))
     }
 
     /// Rolling direction of wheel `w`, world (unit).
     fn roll_dir(&self, w: &Wheel) -> Vector2<f64> {
-        rot(self.body_pose(self.chassis).theta + w.yaw) * Vector2::x()
+        let pose = self.world.bodies[self.chassis].position();
+        vec_from_glam(pose.transform_vector(vec_to_glam(w.axle)))
     }
 
     /// Measures how much of each patch is on the sheet.
@@ -540,7 +545,7 @@ impl PhysicsPlant {
 
     fn step_once(&mut self, omega_cmd: &[f64; 4], h: f64) {
         self.world.integration_parameters.dt = h;
-        self.classify();
+        // The surfaces were measured at the end of the last step (or by `new`); nothing has moved since.
         match self.params.solver {
             SolverKind::Implicit => self.solve_implicit(omega_cmd, h),
             SolverKind::Joints => self.solve_joints(omega_cmd, h),
@@ -668,6 +673,9 @@ impl PhysicsPlant {
         let robot_lever = (0..4)
             .map(|i| self.wheels[i].local.norm())
             .fold(0.0, f64::max);
+        let axes: [Vector2<f64>; 4] = std::array::from_fn(|i| self.roll_dir(&self.wheels[i]));
+        let points: [Vector2<f64>; 4] =
+            std::array::from_fn(|i| self.contact_point(&self.wheels[i]));
         let problem = &mut self.problem;
         problem.reset(MAX_VARS, h);
         problem.body(
@@ -697,7 +705,7 @@ impl PhysicsPlant {
             let d = &w.drive.params;
             spins[i] = SpinVar {
                 var: 6 + i,
-                axis: rot(robot.theta + w.yaw) * Vector2::x(),
+                axis: axes[i],
                 radius: w.drive.radius_m,
             };
             problem.spin(&spins[i], d.spin_inertia_kg_m2, w.omega);
@@ -748,7 +756,7 @@ impl PhysicsPlant {
         };
         for i in 0..4 {
             let w = &self.wheels[i];
-            let at = robot.transform_point(w.local);
+            let at = points[i];
             let f = w.paper_fraction;
             if let Some(k) = add(
                 problem,
