@@ -31,6 +31,9 @@
 //! Not here: which contacts exist or what loads them (`plant`), the drivetrain law in closed form
 //! (`drivetrain`, which the tests compare against).
 
+// Dense 10 × 10 linear algebra reads best with indices.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::Vector2;
 
 /// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.

@@ -131,6 +131,21 @@ const ON_DESK: usize = 4;
 const UNDER_WHEEL: usize = 8;
 const WEIGHT: usize = 12;
 
+/// A loaded contact of the implicit solver's step.
+#[derive(Debug, Clone, Copy)]
+struct Placed {
+    /// Index in the step's problem.
+    k: usize,
+    /// The wheel it belongs to, if any.
+    wheel: Option<usize>,
+    /// The body on top.
+    slider: RigidBodyHandle,
+    /// The body underneath (`None`: the desk).
+    surface: Option<RigidBodyHandle>,
+    /// Contact point, world (m).
+    at: Vector2<f64>,
+}
+
 /// The implicit solver's unknowns: robot (vx, vy, ω_z), sheet (vx, vy, ω_z), the four wheel spins.
 const MAX_VARS: usize = 10;
 
@@ -728,15 +743,8 @@ impl PhysicsPlant {
                 },
             );
         }
-        // Every loaded contact: (problem index, wheel or None, body on top, body underneath, point).
         let stick = p.stick_speed_m_s;
-        let mut placed: Vec<(
-            usize,
-            Option<usize>,
-            RigidBodyHandle,
-            Option<RigidBodyHandle>,
-            Vector2<f64>,
-        )> = Vec::with_capacity(12 + self.weight_points.len());
+        let mut placed: Vec<Placed> = Vec::with_capacity(12 + self.weight_points.len());
         let add = |problem: &mut Problem,
                    slider: &BodyVars,
                    surface: Option<&BodyVars>,
@@ -767,7 +775,13 @@ impl PhysicsPlant {
                 f * w.normal,
                 p.ring_on_paper,
             ) {
-                placed.push((k, Some(i), self.chassis, Some(self.paper), at));
+                placed.push(Placed {
+                    k,
+                    wheel: Some(i),
+                    slider: self.chassis,
+                    surface: Some(self.paper),
+                    at,
+                });
             }
             if let Some(k) = add(
                 problem,
@@ -778,7 +792,13 @@ impl PhysicsPlant {
                 (1.0 - f) * w.normal,
                 p.ring_on_desk,
             ) {
-                placed.push((k, Some(i), self.chassis, None, at));
+                placed.push(Placed {
+                    k,
+                    wheel: Some(i),
+                    slider: self.chassis,
+                    surface: None,
+                    at,
+                });
             }
             // The wheel's load on the sheet presses the sheet onto the desk right under the wheel.
             if let Some(k) = add(
@@ -790,14 +810,26 @@ impl PhysicsPlant {
                 f * w.normal,
                 p.paper_on_desk,
             ) {
-                placed.push((k, None, self.paper, None, at));
+                placed.push(Placed {
+                    k,
+                    wheel: None,
+                    slider: self.paper,
+                    surface: None,
+                    at,
+                });
             }
         }
         let share_n = p.paper_mass_kg * p.gravity_m_s2 / self.weight_points.len() as f64;
         for q in &self.weight_points {
             let at = paper.transform_point(*q);
             if let Some(k) = add(problem, &sheet, None, at, None, share_n, p.paper_on_desk) {
-                placed.push((k, None, self.paper, None, at));
+                placed.push(Placed {
+                    k,
+                    wheel: None,
+                    slider: self.paper,
+                    surface: None,
+                    at,
+                });
             }
         }
         let solution = problem.solve(&NewtonSettings {
@@ -808,7 +840,14 @@ impl PhysicsPlant {
             w.force = Vector2::zeros();
         }
         let mut worst = 0.0f64;
-        for &(k, wheel, slider, surface, at) in &placed {
+        for &Placed {
+            k,
+            wheel,
+            slider,
+            surface,
+            at,
+        } in &placed
+        {
             let force = problem.force(k, &solution.x);
             worst = worst.max(force.norm() / problem.limit(k));
             if let Some(i) = wheel {
