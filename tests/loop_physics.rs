@@ -112,25 +112,24 @@ fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
 #[test]
 fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
     let (moved, turned, dev_coarse, dev_fine) = hexagon_at(2e-3, 1e-3);
-    // Tolerance: 2 mm in the final pose and in the worst deviation along the way, and 10 mrad (0.6°)
-    // in heading: twice the 1 mm tracking requirement, and fifty times below the open-loop drift
-    // (16 cm, 27° in the paper) that the harness measures. Measured: 0.8 mm, 5.8 mrad, 1.7 vs 0.3 mm.
-    assert!(moved < 2e-3, "{moved}");
+    // Tolerance: 0.5 mm in the final pose and in the worst deviation along the way, and 2 mrad
+    // (0.1°) in heading: half the 1 mm tracking requirement, and hundreds of times below the open-loop
+    // drift (16 cm, 27° in the paper) that the harness measures. Measured: 0.08 mm, 0.14 mrad,
+    // 0.07 vs 0.12 mm.
+    assert!(moved < 5e-4, "{moved}");
     assert!(
-        (dev_coarse - dev_fine).abs() < 2e-3,
+        (dev_coarse - dev_fine).abs() < 5e-4,
         "{dev_coarse} {dev_fine}"
     );
-    assert!(turned < 1e-2, "{turned}");
+    assert!(turned < 2e-3, "{turned}");
 }
 
 #[test]
-#[ignore = "known failure: at 0.5 ms steps the open-loop hexagon ends 0.3 mm and 1.6 mrad from the \
-            1 ms run, but in three of the six turns both feet slide sideways at 3 mm/s (12.5 cm in \
-            all) and the sheet goes 4 cm off x_P(s) and back: at the vertices the path switches from \
-            translation to turning in one step, foot 4 needs 88 % of its static friction in the turn \
-            (μ_k/μ_s = 0.78), and at 0.5 ms the drivetrains' response breaks it loose"]
 fn halving_the_default_physics_step_changes_the_hexagon_little() {
     let (moved, turned, dev_coarse, dev_fine) = hexagon_at(1e-3, 5e-4);
+    // The default step is converged: the same tolerance as above (measured: 0.04 mm, 0.05 mrad,
+    // 0.12 vs 0.16 mm). With the joint solver this failed: at 0.5 ms its feet slid sideways at
+    // 3 mm/s in three of the six turns.
     assert!(moved < 5e-4, "{moved}");
     assert!(
         (dev_coarse - dev_fine).abs() < 5e-4,
@@ -167,8 +166,8 @@ fn bracket_motions_slip_more_per_unit_of_path_than_smooth_driving() {
         m.bracket,
         m.duration_s
     );
-    // A clear margin, not a rounding difference (measured: 1.8×; 6.2e-4 against 3.4e-4 m/s).
-    assert!(bracket > 1.5 * track, "tracking {track}, bracket {bracket}");
+    // A clear margin, not a rounding difference (measured: 8.3×; 1.28e-3 against 1.54e-4 m/s).
+    assert!(bracket > 3.0 * track, "tracking {track}, bracket {bracket}");
 }
 
 /// Per-robot tolerances of a hand-built robot: wheel radii off by 1–2 %, axles turned by up to 1°.
@@ -186,10 +185,6 @@ fn realistic_robot() -> PhysicsParams {
 }
 
 #[test]
-#[ignore = "known failure: closed loop deviates 5.6 cm, 24° (paper: 4.6 cm, 4°); in the sheet's turns \
-            foot 4 needs up to 88 % of its static friction and μ_k/μ_s = 0.78, so the jerks that the \
-            camera's angle noise makes through the α servo break it loose (both feet slide 0.30 and \
-            0.44 m in all); alpha_gain = 30 gives 2.0 cm, 8°. Open loop drifts 18 cm, 14.5° as it should"]
 fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
     let sc = hexagon();
     let mut open = sc.trial(PlantKind::Physics, LoopKind::Open);

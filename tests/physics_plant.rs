@@ -4,7 +4,9 @@
 //! on the paper, feet on the desk. Wheel speeds come from the ideal model (eq. 6) driven open loop.
 
 use mobipulator::model::{Kinematics, Pose2, Region, RobotGeometry, Sheet};
-use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams, PhysicsPlant};
+use mobipulator::plant::physics::{
+    DriveLossReason, FrictionPair, PhysicsParams, PhysicsPlant, SolverKind,
+};
 use mobipulator::plant::{KinematicPlant, Plant, PlantError, PlantState, Surface};
 use nalgebra::{Vector2, Vector3};
 
@@ -139,14 +141,77 @@ fn replay(
     run
 }
 
-/// Every friction force stayed inside its circle, in every step (the re-solve budget never ran out
-/// with a force outside): 1e-6 is the plant's circle tolerance.
+/// Every friction force stayed inside its circle, in every step, and every step's solve converged
+/// (implicit solver: Newton met its tolerance; joint solver: the re-solve budget never ran out).
+/// 1e-6 is the joint solver's circle tolerance; the implicit solver's forces are on or inside the
+/// circle by construction, to rounding.
 fn assert_circle(phys: &PhysicsPlant) {
     let s = phys.stats();
     assert!(
         s.max_limit_ratio <= 1.0 + 1e-6,
         "|F|/μN reached {} ({s:?})",
         s.max_limit_ratio
+    );
+    assert_eq!(s.unsettled_steps, 0, "{s:?}");
+}
+
+#[test]
+fn the_implicit_and_the_joint_solver_agree_on_a_push_and_turn() {
+    // Two independent solvers of the same law (Newton on one convex problem; rapier's PGS on joint
+    // motors, re-solved until Coulomb's law holds), default friction: the sheet slides on the desk
+    // throughout.
+    let base = PhysicsParams::default();
+    let joints = PhysicsParams {
+        solver: SolverKind::Joints,
+        ..base.clone()
+    };
+    let (mut a, mut b) = (physics(&base), physics(&joints));
+    replay(&mut a, &mut ideal(), 10.0, push_and_turn);
+    replay(&mut b, &mut ideal(), 10.0, push_and_turn);
+    let (pa, pb) = (a.state(), b.state());
+    let apart = (pa.paper.position() - pb.paper.position()).norm();
+    let robot_apart = (pa.robot.position() - pb.robot.position()).norm();
+    let turned = (pa.paper.theta - pb.paper.theta).abs();
+    eprintln!(
+        "implicit vs joints after 10 s: sheet {apart:.3e} m, {turned:.3e} rad; robot {robot_apart:.3e} m"
+    );
+    assert_circle(&a);
+    assert_circle(&b);
+    // A tenth of the 1 mm tracking requirement over a 5 cm push and a 0.6 rad turn (measured:
+    // 0.04 mm, 0.25 mrad).
+    assert!(apart < 1e-4 && robot_apart < 1e-4, "{apart} {robot_apart}");
+    assert!(turned < 1e-3, "{turned}");
+}
+
+#[test]
+fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_grows() {
+    // A bent axle makes the eight rolling constraints disagree, so which wheel slips how much is
+    // decided by the forces. The result must not depend on the stick regularisation once it is stiff.
+    // (The joint solver's answer here moves by a centimetre with its PGS sweeps, 100 → 400.)
+    let run = |rigidity: f64| {
+        let mut p = PhysicsParams::default();
+        p.wheels[2].axle_yaw_rad = 1f64.to_radians();
+        p.implicit_rigidity_per_s = rigidity;
+        let mut phys = physics(&p);
+        let r = replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
+        assert_circle(&phys);
+        (phys.state(), r.slip_distance)
+    };
+    let (stiff, slip) = run(1e9);
+    let (stiffer, slip_stiffer) = run(1e10);
+    let apart = (stiff.paper.position() - stiffer.paper.position()).norm();
+    let turned = (stiff.paper.theta - stiffer.paper.theta).abs();
+    eprintln!(
+        "bent axle, rigidity 1e9 vs 1e10: sheet {apart:.3e} m, {turned:.3e} rad apart; slip {slip:.3e} vs \
+         {slip_stiffer:.3e} m"
+    );
+    // The wheels do fight: the slip is well above the perfect robot's creep (≈1.5e-5 m here).
+    assert!(slip > 3e-4, "{slip}");
+    assert!(apart < 2e-5, "{apart}");
+    assert!(turned < 1e-4, "{turned}");
+    assert!(
+        (slip - slip_stiffer).abs() < 0.02 * slip,
+        "{slip} {slip_stiffer}"
     );
 }
 
