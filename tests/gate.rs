@@ -51,6 +51,13 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
         .nth(1)
         .map_or(gate.len(), |(i, _)| i);
     let gate = gate[..second].to_string();
+    let first = gate
+        .split("[[level]]")
+        .nth(1)
+        .and_then(|l| l.split("name = \"").nth(1))
+        .and_then(|l| l.split('"').next())
+        .expect("the gate's first level has a name")
+        .to_string();
     let gate_path = d.path().join("gate.toml");
     std::fs::write(&gate_path, gate).unwrap();
     Command::cargo_bin("mobipulator")
@@ -64,8 +71,10 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
         .assert()
         .code(1)
         .stdout(
-            predicate::str::contains("REGRESSION level mu_1.00").and(predicate::str::contains(
-                "lowest friction level at which the controller still works: none (baseline: mu_1.00)",
-            )),
+            predicate::str::contains(format!("REGRESSION level {first}")).and(
+                predicate::str::contains(format!(
+                    "lowest friction level at which the controller still works: none (baseline: {first})"
+                )),
+            ),
         );
 }
