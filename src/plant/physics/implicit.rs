@@ -36,6 +36,9 @@
 
 use nalgebra::Vector2;
 
+/// A line search stops where the slope along the direction has fallen to this fraction of its start.
+pub const LINE_SEARCH_SLOPE: f64 = 0.01;
+
 /// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.
 pub const MAX_DOFS: usize = 10;
 
@@ -189,6 +192,8 @@ pub struct Problem {
     rigidity: f64,
     /// Line-search cache: each contact's slip at the search's start and its rate along the direction.
     line: Vec<(Vector2<f64>, Vector2<f64>)>,
+    /// Line-search cache: where terms enter their quadratic zones along the direction (sorted).
+    breaks: Vec<f64>,
 }
 
 impl Problem {
@@ -207,6 +212,7 @@ impl Problem {
             scalars: Vec::new(),
             rigidity: rigidity_per_s,
             line: Vec::new(),
+            breaks: Vec::new(),
         }
     }
 
@@ -390,30 +396,66 @@ impl Problem {
         }
     }
 
-    /// Fills the line-search cache for direction `d` from `x`: each contact's slip and its rate along d.
+    /// Fills the line-search cache for direction `d` from `x`: each contact's slip and its rate along d,
+    /// and the step lengths in (0, 1) at which a sliding contact or a saturated scalar term enters its
+    /// stiff quadratic zone. There φ' rises steeply (a contact that the Newton model, flat along its
+    /// slip, would drive through zero slip), so the search looks at those points first.
     fn start_line(&mut self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS]) {
         self.line.clear();
+        self.breaks.clear();
         for c in &self.contacts {
-            self.line.push((c.slip(x), c.slip(d)));
-        }
-    }
-
-    /// φ'(t) = ∇f(x + t·d)·d along a search direction, from the cache of [`Self::start_line`].
-    fn directional(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], t: f64) -> f64 {
-        let mut s = 0.0;
-        for i in 0..self.n {
-            s += (self.mass[i] * (x[i] + t * d[i] - self.x0[i]) - self.h * self.external[i]) * d[i];
-        }
-        for (c, (u, du)) in self.contacts.iter().zip(&self.line) {
-            s += self.h * c.gradient(u + du * t).dot(du);
+            let (u, du) = (c.slip(x), c.slip(d));
+            self.line.push((u, du));
+            let r = c.limit / c.stiffness;
+            let (qa, qb, qc) = (du.dot(&du), 2.0 * u.dot(&du), u.dot(&u) - r * r);
+            let disc = qb * qb - 4.0 * qa * qc;
+            if qc > 0.0 && qa > 0.0 && disc >= 0.0 {
+                let t = (-qb - disc.sqrt()) / (2.0 * qa);
+                if t > 0.0 && t < 1.0 {
+                    self.breaks.push(t);
+                }
+            }
         }
         for (v, h) in &self.scalars {
-            s += self.h * h.slope(x[*v] + t * d[*v]) * d[*v];
+            let (y, dy) = (x[*v] - h.center, d[*v]);
+            let r = h.limit / h.stiffness;
+            if y.abs() > r && dy != 0.0 {
+                let t = (y.signum() * r - y) / dy;
+                if t > 0.0 && t < 1.0 {
+                    self.breaks.push(t);
+                }
+            }
         }
-        s
+        self.breaks.sort_by(f64::total_cmp);
+    }
+
+    /// φ'(t) = ∇f(x + t·d)·d and φ''(t) = dᵀ∇²f(x + t·d)d along a search direction, from the cache
+    /// of [`Self::start_line`].
+    fn along(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], t: f64) -> (f64, f64) {
+        let (mut s, mut c) = (0.0, 0.0);
+        for i in 0..self.n {
+            s += (self.mass[i] * (x[i] + t * d[i] - self.x0[i]) - self.h * self.external[i]) * d[i];
+            c += self.mass[i] * d[i] * d[i];
+        }
+        for (k, (u, du)) in self.contacts.iter().zip(&self.line) {
+            let at = u + du * t;
+            s += self.h * k.gradient(at).dot(du);
+            let [hxx, hxy, hyy] = k.hessian(at);
+            c += self.h * (hxx * du.x * du.x + 2.0 * hxy * du.x * du.y + hyy * du.y * du.y);
+        }
+        for (v, h) in &self.scalars {
+            let y = x[*v] + t * d[*v];
+            s += self.h * h.slope(y) * d[*v];
+            c += self.h * h.curvature(y) * d[*v] * d[*v];
+        }
+        (s, c)
     }
 
     /// Minimises f from the step's start velocities.
+    ///
+    /// Stops when the last full Newton step moved no velocity by more than the tolerance, or when the
+    /// gradient proves that the next Newton step could not: H ≽ M, so the step d = −H⁻¹g has
+    /// dᵀMd ≤ gᵀM⁻¹g and each |d_i| ≤ √(gᵀM⁻¹g / M_i).
     pub fn solve(&mut self, settings: &NewtonSettings) -> Solution {
         let n = self.n;
         let mut x = self.x0;
@@ -421,9 +463,20 @@ impl Problem {
         let mut hm = [[0.0; MAX_DOFS]; MAX_DOFS];
         let mut iterations = 0;
         let mut converged = false;
-        while iterations < settings.max_iterations {
+        self.gradient_into(&x, &mut g);
+        loop {
+            let bound: f64 = (0..n).map(|i| g[i] * g[i] / self.mass[i]).sum();
+            let next_step = (0..n)
+                .map(|i| (bound / self.mass[i]).sqrt() * self.scale[i])
+                .fold(0.0, f64::max);
+            if next_step <= settings.tolerance_m_s {
+                converged = true;
+                break;
+            }
+            if iterations == settings.max_iterations {
+                break;
+            }
             iterations += 1;
-            self.gradient_into(&x, &mut g);
             self.hessian_into(&x, &mut hm);
             let mut d = [0.0; MAX_DOFS];
             for i in 0..n {
@@ -438,14 +491,32 @@ impl Problem {
                 converged = true;
                 break;
             }
-            self.start_line(&x, &d);
-            let t = self.line_search(&x, &d, slope0);
-            let mut moved = 0.0f64;
+            // The full Newton step, kept when f has not clearly turned up before it (its gradient is
+            // then the next iteration's).
+            let mut y = x;
             for i in 0..n {
-                x[i] += t * d[i];
-                moved = moved.max((t * d[i] * self.scale[i]).abs());
+                y[i] += d[i];
             }
-            if moved <= settings.tolerance_m_s {
+            self.gradient_into(&y, &mut g);
+            let s1: f64 = (0..n).map(|i| g[i] * d[i]).sum();
+            let t = if s1 <= LINE_SEARCH_SLOPE * slope0.abs() {
+                x = y;
+                1.0
+            } else {
+                self.start_line(&x, &d);
+                let t = self.line_search(&x, &d, slope0, s1);
+                for i in 0..n {
+                    x[i] += t * d[i];
+                }
+                self.gradient_into(&x, &mut g);
+                t
+            };
+            // A full step that moved nothing by more than the tolerance: converged (Newton's next
+            // step is smaller still). A damped step proves nothing: it may be short because of a kink.
+            let moved = (0..n)
+                .map(|i| (d[i] * self.scale[i]).abs())
+                .fold(0.0, f64::max);
+            if t == 1.0 && moved <= settings.tolerance_m_s {
                 converged = true;
                 break;
             }
@@ -457,37 +528,54 @@ impl Problem {
         }
     }
 
-    /// The step length along `d`: 1 (the Newton step) unless f rises before it, else the root of the
-    /// monotone φ'(t) in (0, 1) by regula falsi (Illinois).
-    fn line_search(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], slope0: f64) -> f64 {
-        let s1 = self.directional(x, d, 1.0);
-        if s1 <= 0.0 {
-            return 1.0;
+    /// The step length along `d` when the full step overshot (φ'(1) = `s1` > 0): a point where the
+    /// monotone φ'(t) is within [`LINE_SEARCH_SLOPE`] of its start's magnitude. The zone entries of
+    /// [`Self::start_line`] are tried in order until one has φ' ≥ 0, which brackets the root in a
+    /// piece where φ' is smooth; there Newton's method on φ' finishes, kept inside the bracket
+    /// (bisection when a Newton step would leave it). An exact minimum along the line is not needed:
+    /// this curvature condition keeps Newton's global convergence.
+    fn line_search(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], slope0: f64, s1: f64) -> f64 {
+        let enough = LINE_SEARCH_SLOPE * slope0.abs();
+        let (mut a, mut b) = (0.0, 1.0);
+        let (mut fa, mut ca) = (slope0, f64::NAN);
+        let mut fb = s1;
+        for &tb in &self.breaks {
+            let (f, c) = self.along(x, d, tb);
+            if f.abs() <= enough {
+                return tb;
+            }
+            if f > 0.0 {
+                b = tb;
+                fb = f;
+                break;
+            }
+            (a, fa, ca) = (tb, f, c);
         }
-        let (mut a, mut fa, mut b, mut fb) = (0.0, slope0, 1.0, s1);
-        let mut side = 0;
-        let mut t = 1.0;
+        // From the bracket's left end by Newton if its curvature is known, else by the secant.
+        let mut t = if ca > 0.0 {
+            a - fa / ca
+        } else {
+            a - fa * (b - a) / (fb - fa)
+        };
+        if !(t > a && t < b) {
+            t = 0.5 * (a + b);
+        }
         for _ in 0..60 {
-            t = (a * fb - b * fa) / (fb - fa);
-            let ft = self.directional(x, d, t);
-            if ft.abs() <= 1e-9 * slope0.abs() || (b - a) < 1e-12 {
+            let (ft, ct) = self.along(x, d, t);
+            if ft.abs() <= enough || (b - a) < 1e-12 {
                 break;
             }
             if ft < 0.0 {
                 a = t;
-                fa = ft;
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                side = -1;
             } else {
                 b = t;
-                fb = ft;
-                if side == 1 {
-                    fa *= 0.5;
-                }
-                side = 1;
             }
+            let newton = t - ft / ct;
+            t = if ct > 0.0 && newton > a && newton < b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
         }
         t
     }
@@ -650,6 +738,56 @@ mod tests {
         let dv = Vector2::new(s.x[0] - 0.1, s.x[1]);
         let impulse = (Vector2::new(0.0, 2.0) + f) * H;
         assert!((dv * MASS - impulse).norm() < 1e-12, "{dv} vs {impulse}");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_solution_minimises_f_with_every_force_in_its_circle(
+            v in proptest::collection::vec(-0.2..0.2f64, 10),
+            points in proptest::collection::vec((-0.1..0.1f64, -0.1..0.1f64, 0.0..2.0f64), 3..9),
+            cmd in proptest::collection::vec(-20.0..20.0f64, 2),
+        ) {
+            // A heavy and a light body (robot and sheet) and two spins; contacts robot–sheet (through a
+            // spin), robot–desk and sheet–desk at random points with random limits.
+            let robot = BodyVars { first: 0, centre: Vector2::new(0.01, -0.02) };
+            let sheet = BodyVars { first: 3, centre: Vector2::zeros() };
+            let spins = [
+                SpinVar { var: 6, axis: Vector2::new(0.6, 0.8), radius: 0.012 },
+                SpinVar { var: 7, axis: Vector2::new(-0.8, 0.6), radius: 0.011 },
+            ];
+            let mut p = Problem::new(8, H, 1e9);
+            p.body(&robot, 0.3, 3e-4, [v[0], v[1], v[2]], 0.05);
+            p.body(&sheet, 4.5e-3, 4.7e-5, [v[3], v[4], v[5]], 0.17);
+            let d = drive();
+            for (s, c) in spins.iter().zip(&cmd) {
+                spin_problem(&mut p, &d, s, v[6] * 50.0, *c);
+            }
+            let mut ks = Vec::new();
+            for (i, (x, y, limit)) in points.iter().enumerate() {
+                let at = Vector2::new(*x, *y);
+                ks.push(match i % 3 {
+                    0 => p.contact(&robot, Some(&sheet), at, Some(&spins[i / 3 % 2]), *limit),
+                    1 => p.contact(&robot, None, at, Some(&spins[i / 3 % 2]), *limit),
+                    _ => p.contact(&sheet, None, at, None, 0.01 * limit),
+                });
+            }
+            let sol = p.solve(&NewtonSettings::default());
+            proptest::prop_assert!(sol.converged, "{sol:?}");
+            for &k in &ks {
+                let f = p.force(k, &sol.x).norm();
+                proptest::prop_assert!(f <= p.limit(k) * (1.0 + 1e-12), "{f} > {}", p.limit(k));
+            }
+            // No coordinate move lowers f: a minimum (f is convex, so the minimum).
+            let f0 = p.objective(&sol.x);
+            for i in 0..8 {
+                for e in [1e-7, -1e-7] {
+                    let mut y = sol.x;
+                    y[i] += e;
+                    proptest::prop_assert!(p.objective(&y) >= f0 - 1e-15 * f0.abs().max(1e-12),
+                        "coordinate {i} by {e}: {} < {f0}", p.objective(&y));
+                }
+            }
+        }
     }
 
     fn drive() -> Drivetrain {
