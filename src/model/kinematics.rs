@@ -6,7 +6,9 @@
 //!
 //! Not here: where the wheels may stand (`region`), or what the robot should do (`control`).
 
-use nalgebra::{Matrix3, Matrix4, Matrix4x3, Matrix6x4, Vector2, Vector3, Vector4, Vector6};
+use nalgebra::{
+    Matrix2, Matrix3, Matrix3x4, Matrix4, Matrix4x3, Matrix6x4, Vector2, Vector3, Vector4, Vector6,
+};
 
 use super::geometry::{cross_z, rot, Pose2, RobotGeometry};
 
@@ -38,7 +40,30 @@ fn twist_from_wheels(positions: [Vector2<f64>; 2], rim_speeds: [f64; 2]) -> Vect
 /// The no-slip kinematic model of the nominal robot.
 #[derive(Debug, Clone, Copy)]
 pub struct Kinematics {
-    pub geometry: RobotGeometry,
+    geometry: RobotGeometry,
+    /// Robot twist over the desk per unit wheel speed, robot frame (columns: wheels 1..4; only the
+    /// feet's are non-zero), from the feet's rolling constraints (`twist_from_wheels`).
+    foot_map: Matrix3x4<f64>,
+    /// Robot twist relative to the paper under it per unit wheel speed, from the hands'.
+    hand_map: Matrix3x4<f64>,
+}
+
+/// The rotations of one pose that [`Kinematics::rates`] needs, computed once.
+struct Frames {
+    robot: Matrix2<f64>,
+    shape: Matrix2<f64>,
+    /// The robot's centre relative to the paper's origin, world frame (m).
+    lever: Vector2<f64>,
+}
+
+impl Frames {
+    fn new(paper_heading: f64, shape: &Pose2) -> Self {
+        Self {
+            robot: rot(paper_heading + shape.theta),
+            shape: rot(shape.theta),
+            lever: rot(paper_heading) * shape.position(),
+        }
+    }
 }
 
 /// Time derivatives of the paper pose (world frame) and of the robot pose relative to the paper.
@@ -50,41 +75,57 @@ pub struct Rates {
 
 impl Kinematics {
     pub fn new(geometry: RobotGeometry) -> Self {
-        Self { geometry }
+        let g = &geometry;
+        // Each pair's twist is linear in its rim speeds: solve the rolling constraints once per unit
+        // wheel speed.
+        let map = |pair: [usize; 2]| {
+            let mut m = Matrix3x4::zeros();
+            for (k, &i) in pair.iter().enumerate() {
+                let mut rims = [0.0; 2];
+                rims[k] = g.c;
+                let positions = [g.wheel_position(pair[0]), g.wheel_position(pair[1])];
+                m.set_column(i, &twist_from_wheels(positions, rims));
+            }
+            m
+        };
+        Self {
+            geometry,
+            foot_map: map([2, 3]),
+            hand_map: map([0, 1]),
+        }
+    }
+
+    /// The nominal geometry.
+    pub fn geometry(&self) -> &RobotGeometry {
+        &self.geometry
     }
 
     /// Robot twist over the desk from the feet, robot frame: `(v_fwd, v_lat, Ω)`.
     pub fn foot_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
-        let g = &self.geometry;
-        twist_from_wheels(
-            [g.wheel_position(2), g.wheel_position(3)],
-            [g.c * omega[2], g.c * omega[3]],
-        )
+        self.foot_map * Vector4::from(*omega)
     }
 
     /// Robot twist relative to the paper material under it, from the hands, robot frame.
     pub fn hand_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
-        let g = &self.geometry;
-        twist_from_wheels(
-            [g.wheel_position(0), g.wheel_position(1)],
-            [g.c * omega[0], g.c * omega[1]],
-        )
+        self.hand_map * Vector4::from(*omega)
     }
 
     /// `(ẋ_P; ẋ_R)` for wheel speeds ω at paper pose `paper` (world) and shape `shape` (robot in paper).
     pub fn rates(&self, paper_heading: f64, shape: &Pose2, omega: &[f64; 4]) -> Rates {
+        self.rates_in(&Frames::new(paper_heading, shape), omega)
+    }
+
+    fn rates_in(&self, frames: &Frames, omega: &[f64; 4]) -> Rates {
         let t_w = self.foot_twist(omega);
         let t_rel = self.hand_twist(omega);
-        let theta_robot = paper_heading + shape.theta;
-        let r_robot = rot(theta_robot);
+        let r_robot = frames.robot;
         // Shape dynamics: only the hands move the robot over the paper.
-        let d_shape = rot(shape.theta) * Vector2::new(t_rel.x, t_rel.y);
+        let d_shape = frames.shape * Vector2::new(t_rel.x, t_rel.y);
         let theta_p_dot = t_w.z - t_rel.z;
         // Velocity of the paper material under the robot centre, then carried to the paper's origin.
         let v_robot = r_robot * Vector2::new(t_w.x, t_w.y);
         let v_material = v_robot - r_robot * Vector2::new(t_rel.x, t_rel.y);
-        let lever = rot(paper_heading) * shape.position();
-        let v_origin = v_material - cross_z(theta_p_dot, lever);
+        let v_origin = v_material - cross_z(theta_p_dot, frames.lever);
         Rates {
             paper: Vector3::new(v_origin.x, v_origin.y, theta_p_dot),
             shape: Vector3::new(d_shape.x, d_shape.y, t_rel.z),
@@ -94,10 +135,11 @@ impl Kinematics {
     /// A(x_R, θ_P) of eq. (3), column by column from unit wheel speeds (the model is linear in ω).
     pub fn a_matrix(&self, paper_heading: f64, shape: &Pose2) -> Matrix6x4<f64> {
         let mut a = Matrix6x4::zeros();
+        let frames = Frames::new(paper_heading, shape);
         for i in 0..4 {
             let mut e = [0.0; 4];
             e[i] = 1.0;
-            let r = self.rates(paper_heading, shape, &e);
+            let r = self.rates_in(&frames, &e);
             a.set_column(
                 i,
                 &Vector6::new(
@@ -124,9 +166,12 @@ impl Kinematics {
 
     /// `[B; n_B]` of eq. (5).
     pub fn augmented(&self, paper_heading: f64, shape: &Pose2) -> Matrix4<f64> {
-        let b = self.b_matrix(paper_heading, shape);
+        Self::augment(&self.b_matrix(paper_heading, shape))
+    }
+
+    fn augment(b: &nalgebra::Matrix3x4<f64>) -> Matrix4<f64> {
         let mut m = Matrix4::zeros();
-        m.fixed_rows_mut::<3>(0).copy_from(&b);
+        m.fixed_rows_mut::<3>(0).copy_from(b);
         m.set_row(3, &nalgebra::RowVector4::from(N_B));
         m
     }
@@ -153,8 +198,11 @@ impl Kinematics {
 
     /// F and g of eq. (8): `ẋ_R = F·ẋ_P + g·α`.
     pub fn shape_fields(&self, paper_heading: f64, shape: &Pose2) -> (Matrix3<f64>, Vector3<f64>) {
-        let c = self.c_matrix(paper_heading, shape);
-        let m_inv: Matrix4<f64> = self.augmented_inverse(paper_heading, shape);
+        let a = self.a_matrix(paper_heading, shape);
+        let c: nalgebra::Matrix3x4<f64> = a.fixed_rows::<3>(3).into_owned();
+        let m_inv = Self::augment(&a.fixed_rows::<3>(0).into_owned())
+            .try_inverse()
+            .expect("[B; n_B] is invertible for a, b, c > 0 (checked by tests)");
         let cm: Matrix4x3<f64> = m_inv.fixed_columns::<3>(0).into_owned();
         let f = c * cm;
         let g = c * m_inv.column(3);
@@ -179,7 +227,7 @@ mod tests {
     #[test]
     fn foot_twist_matches_differential_drive_formulas() {
         let k = kin();
-        let g = k.geometry;
+        let g = *k.geometry();
         let w = [0.3, -1.2, 2.0, 0.7];
         let t = k.foot_twist(&w);
         let omega = g.c * (w[3] - w[2]) / (2.0 * g.b);
@@ -209,7 +257,7 @@ mod tests {
         fn g_is_the_closed_form((tp, shape) in pose_strategy()) {
             let k = kin();
             let (_, g) = k.shape_fields(tp, &shape);
-            let c = k.geometry.c;
+            let c = k.geometry().c;
             let expected = Vector3::new(c / 4.0 * shape.theta.cos(), c / 4.0 * shape.theta.sin(), 0.0);
             prop_assert!((g - expected).norm() < 1e-14, "g = {g}, expected {expected}");
         }
@@ -247,7 +295,7 @@ mod tests {
         let shape = Pose2::new(-0.1, 0.02, 0.3);
         let r = k.rates(0.4, &shape, &[2.0; 4]);
         assert!(r.paper.norm() < 1e-15);
-        let c = k.geometry.c;
+        let c = k.geometry().c;
         assert!((r.shape.x - 2.0 * c * 0.3f64.cos()).abs() < 1e-15);
     }
 }

@@ -147,7 +147,7 @@ mod tests {
         let s = p.state();
         assert!((s.paper.x - 0.1).abs() < 1e-15 && s.paper.y.abs() < 1e-15);
         let shape = s.shape();
-        let c = k.geometry.c;
+        let c = k.geometry().c;
         assert!((shape.x - (-0.1 + 2.0 * c * 0.2f64.cos())).abs() < 1e-12);
     }
 
