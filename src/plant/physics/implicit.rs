@@ -310,6 +310,11 @@ impl Problem {
         self.contacts.len() - 1
     }
 
+    /// The velocities at the step's start.
+    pub fn start(&self) -> [f64; MAX_DOFS] {
+        self.x0
+    }
+
     /// Slip of contact `k` at velocities `x` (m/s).
     pub fn slip(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
         self.contacts[k].slip(x)
@@ -457,8 +462,14 @@ impl Problem {
     /// gradient proves that the next Newton step could not: H ≽ M, so the step d = −H⁻¹g has
     /// dᵀMd ≤ gᵀM⁻¹g and each |d_i| ≤ √(gᵀM⁻¹g / M_i).
     pub fn solve(&mut self, settings: &NewtonSettings) -> Solution {
+        self.solve_from(&self.x0.clone(), settings)
+    }
+
+    /// [`Self::solve`] from a guess of the solution (the minimum is the same; a good guess saves
+    /// iterations).
+    pub fn solve_from(&mut self, guess: &[f64; MAX_DOFS], settings: &NewtonSettings) -> Solution {
         let n = self.n;
-        let mut x = self.x0;
+        let mut x = *guess;
         let mut g = [0.0; MAX_DOFS];
         let mut hm = [[0.0; MAX_DOFS]; MAX_DOFS];
         let mut iterations = 0;

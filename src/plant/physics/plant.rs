@@ -33,7 +33,7 @@ use super::drivetrain::{Drivetrain, Mode, RowLaw};
 use super::friction::{
     new_world, solve_step, Aim, CoulombContact, FrictionConfig, Phase, SolveSettings,
 };
-use super::implicit::{BodyVars, Huber, NewtonSettings, Problem, SpinVar};
+use super::implicit::{BodyVars, Huber, NewtonSettings, Problem, SpinVar, MAX_DOFS};
 use super::params::{FrictionPair, PhysicsError, PhysicsParams, SolverKind};
 use crate::model::{rot, Pose2, RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
 use crate::plant::{Plant, PlantError, PlantState, Surface, WheelContact};
@@ -163,6 +163,8 @@ pub struct PhysicsPlant {
     contacts: Vec<CoulombContact>,
     /// The implicit solver's problem (its buffers are reused from step to step).
     problem: Problem,
+    /// The implicit solver's last change of velocities over a step (its next guess).
+    last_change: [f64; MAX_DOFS],
     /// Where the sheet's own weight presses it onto the desk, paper frame (m).
     weight_points: Vec<Vector2<f64>>,
     clipper: Clipper,
@@ -336,6 +338,7 @@ impl PhysicsPlant {
             wheels,
             contacts,
             problem: Problem::new(MAX_VARS, p.dt_s, p.implicit_rigidity_per_s),
+            last_change: [0.0; MAX_DOFS],
             weight_points,
             clipper: Clipper::default(),
             time: initial.time,
@@ -832,10 +835,17 @@ impl PhysicsPlant {
                 });
             }
         }
-        let solution = problem.solve(&NewtonSettings {
-            tolerance_m_s: p.newton_tolerance_m_s,
-            max_iterations: p.newton_max_iterations,
-        });
+        // Guess: the last step's change of velocity again (steady acceleration).
+        let start = problem.start();
+        let guess: [f64; MAX_DOFS] = std::array::from_fn(|i| start[i] + self.last_change[i]);
+        let solution = problem.solve_from(
+            &guess,
+            &NewtonSettings {
+                tolerance_m_s: p.newton_tolerance_m_s,
+                max_iterations: p.newton_max_iterations,
+            },
+        );
+        self.last_change = std::array::from_fn(|i| solution.x[i] - start[i]);
         for w in &mut self.wheels {
             w.force = Vector2::zeros();
         }
