@@ -18,6 +18,12 @@ use crate::report::write_atomically;
 /// The paper's figures (MODEL.md §6), committed as `results/paper_reference.csv`.
 pub const REFERENCE: &str = include_str!("../../results/paper_reference.csv");
 
+/// The main job's trials per hexagon experiment: the paper ran 2 open and 4 closed; a trial costs
+/// about a second, so the spread is measured on ten times the paper's closed-loop count.
+pub const HEXAGON_TRIALS: usize = 20;
+/// The main job's trials per switching-point-R experiment: twice the paper's 15 and 15.
+pub const SWITCH_TRIALS: usize = 30;
+
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Folder of the scenario files.
@@ -27,10 +33,10 @@ pub struct Args {
     #[arg(long, default_value = "results/paper")]
     pub out: PathBuf,
     /// Trials of each hexagon experiment (the paper ran 2 open and 4 closed).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = HEXAGON_TRIALS)]
     pub hexagon_trials: usize,
     /// Trials of each switching-point-R experiment (the paper ran 15 and 15).
-    #[arg(long, default_value_t = 15)]
+    #[arg(long, default_value_t = SWITCH_TRIALS)]
     pub switch_trials: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -46,8 +52,8 @@ impl Args {
         Self {
             scenarios: PathBuf::from("scenarios"),
             out: PathBuf::from("results/paper"),
-            hexagon_trials: 4,
-            switch_trials: 15,
+            hexagon_trials: HEXAGON_TRIALS,
+            switch_trials: SWITCH_TRIALS,
             seed: 1,
             jobs: None,
             no_figures: false,

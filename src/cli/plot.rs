@@ -277,7 +277,8 @@ pub fn draw_all(a: &Args) -> anyhow::Result<Vec<(PathBuf, String)>> {
     }
     let desc = match a.friction_key.as_str() {
         "physics.ring_on_paper.mu_static" => {
-            "hand–paper static friction μ_s (the other pairs scaled with it)".to_string()
+            "O-ring on paper, static friction μ_s (the gate scales the desk O-ring with it)"
+                .to_string()
         }
         k => k.to_string(),
     };
