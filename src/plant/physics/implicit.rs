@@ -36,8 +36,14 @@
 
 use nalgebra::Vector2;
 
-/// A line search stops where the slope along the direction has fallen to this fraction of its start.
-pub const LINE_SEARCH_SLOPE: f64 = 0.01;
+/// The full Newton step is kept when the slope along it at its end is at most this fraction of the
+/// slope at its start (it is then within 1 % of the minimum along the line, as near the solution).
+pub const FULL_STEP_SLOPE: f64 = 0.01;
+
+/// A damped step's line search stops where the slope along the direction has fallen to this fraction
+/// of its start: the minimum along the line, to rounding. A looser stop (1 %, a curvature condition)
+/// let Newton zigzag between two directions with steps of 1e-5 on hard problems (a proptest case).
+pub const LINE_SEARCH_SLOPE: f64 = 1e-10;
 
 /// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.
 pub const MAX_DOFS: usize = 10;
@@ -66,7 +72,8 @@ impl Huber {
     }
 
     fn curvature(&self, x: f64) -> f64 {
-        if self.stiffness * (x - self.center).abs() <= self.limit {
+        // A zero limit is no term at all (not a stiff spring at its centre).
+        if self.limit > 0.0 && self.stiffness * (x - self.center).abs() <= self.limit {
             self.stiffness
         } else {
             0.0
@@ -137,7 +144,10 @@ impl Contact {
     /// ∇²ψ at slip u (2 × 2, symmetric: [xx, xy, yy]).
     fn hessian(&self, u: Vector2<f64>) -> [f64; 3] {
         let n = u.norm();
-        if self.stiffness * n <= self.limit {
+        if self.limit <= 0.0 {
+            // A contact without friction (μ = 0) is no term at all.
+            [0.0; 3]
+        } else if self.stiffness * n <= self.limit {
             [self.stiffness, 0.0, self.stiffness]
         } else {
             let (ux, uy) = (u.x / n, u.y / n);
@@ -510,7 +520,7 @@ impl Problem {
             }
             self.gradient_into(&y, &mut g);
             let s1: f64 = (0..n).map(|i| g[i] * d[i]).sum();
-            let t = if s1 <= LINE_SEARCH_SLOPE * slope0.abs() {
+            let t = if s1 <= FULL_STEP_SLOPE * slope0.abs() {
                 x = y;
                 1.0
             } else {
@@ -539,12 +549,12 @@ impl Problem {
         }
     }
 
-    /// The step length along `d` when the full step overshot (φ'(1) = `s1` > 0): a point where the
-    /// monotone φ'(t) is within [`LINE_SEARCH_SLOPE`] of its start's magnitude. The zone entries of
+    /// The step length along `d` when the full step overshot (φ'(1) = `s1` > 0): the minimum along the
+    /// line, where the monotone φ'(t) is within [`LINE_SEARCH_SLOPE`] of its start's magnitude (or the
+    /// bracket is 1e-12 wide). The zone entries of
     /// [`Self::start_line`] are tried in order until one has φ' ≥ 0, which brackets the root in a
     /// piece where φ' is smooth; there Newton's method on φ' finishes, kept inside the bracket
-    /// (bisection when a Newton step would leave it). An exact minimum along the line is not needed:
-    /// this curvature condition keeps Newton's global convergence.
+    /// (bisection when a Newton step would leave it).
     fn line_search(&self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS], slope0: f64, s1: f64) -> f64 {
         let enough = LINE_SEARCH_SLOPE * slope0.abs();
         let (mut a, mut b) = (0.0, 1.0);
@@ -645,7 +655,7 @@ mod tests {
     const MU_K: f64 = 0.5;
     const STICK: f64 = 1e-4;
     const H: f64 = 1e-3;
-    const RIGIDITY: f64 = 1e7;
+    const RIGIDITY: f64 = 1e9; // the plant's default `implicit_rigidity_per_s`
 
     /// A block on the desk held by one contact at its centre: (position, velocity) after `steps` steps
     /// under `push` (N), and the largest |F|/μN seen.
@@ -684,7 +694,11 @@ mod tests {
         // 95 % of μ_s·N, diagonally.
         let push = Vector2::new(1.0, 1.0).normalize() * 0.95 * MU_S * MASS * G;
         let (pos, _, worst) = block(Vector2::zeros(), push, 2000);
-        // Creep F/c with c = rigidity·m: 5.6e-7 m/s, so ≈1.1e-6 m in 2 s.
+        eprintln!(
+            "pushed at 95 % of μ_s·N: drifted {:.3e} m in 2 s",
+            pos.norm()
+        );
+        // Creep F/c with c = rigidity·m: 5.6e-9 m/s, so ≈1.1e-8 m in 2 s.
         assert!(pos.norm() / 2.0 < 1e-5, "drifted {} m", pos.norm());
         assert!(worst < 1.0, "{worst}");
     }
@@ -758,30 +772,9 @@ mod tests {
             points in proptest::collection::vec((-0.1..0.1f64, -0.1..0.1f64, 0.0..2.0f64), 3..9),
             cmd in proptest::collection::vec(-20.0..20.0f64, 2),
         ) {
-            // A heavy and a light body (robot and sheet) and two spins; contacts robot–sheet (through a
-            // spin), robot–desk and sheet–desk at random points with random limits.
-            let robot = BodyVars { first: 0, centre: Vector2::new(0.01, -0.02) };
-            let sheet = BodyVars { first: 3, centre: Vector2::zeros() };
-            let spins = [
-                SpinVar { var: 6, axis: Vector2::new(0.6, 0.8), radius: 0.012 },
-                SpinVar { var: 7, axis: Vector2::new(-0.8, 0.6), radius: 0.011 },
-            ];
-            let mut p = Problem::new(8, H, 1e9);
-            p.body(&robot, 0.3, 3e-4, [v[0], v[1], v[2]], 0.05);
-            p.body(&sheet, 4.5e-3, 4.7e-5, [v[3], v[4], v[5]], 0.17);
-            let d = drive();
-            for (s, c) in spins.iter().zip(&cmd) {
-                spin_problem(&mut p, &d, s, v[6] * 50.0, *c);
-            }
-            let mut ks = Vec::new();
-            for (i, (x, y, limit)) in points.iter().enumerate() {
-                let at = Vector2::new(*x, *y);
-                ks.push(match i % 3 {
-                    0 => p.contact(&robot, Some(&sheet), at, Some(&spins[i / 3 % 2]), *limit),
-                    1 => p.contact(&robot, None, at, Some(&spins[i / 3 % 2]), *limit),
-                    _ => p.contact(&sheet, None, at, None, 0.01 * limit),
-                });
-            }
+            let mut v = v;
+            v[6] *= 50.0; // a spin of up to 10 rad/s
+            let (mut p, ks) = two_bodies(&v, &points, &cmd);
             let sol = p.solve(&NewtonSettings::default());
             proptest::prop_assert!(sol.converged, "{sol:?}");
             for &k in &ks {
@@ -799,6 +792,71 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The proptest below's case that made Newton zigzag (steps of 1e-5, 50 iterations) while damped
+    /// steps stopped at 1 % of the slope instead of the minimum along the line.
+    #[test]
+    fn a_hard_case_converges() {
+        let v = [
+            -0.02822, 0.12155, 0.07168, 0.01580, -0.17609, 0.09718, 1.17557,
+        ];
+        let points = [
+            (0.02922, -0.01095, 1.81387),
+            (-0.02190, 0.02433, 0.80172),
+            (0.01435, 0.0, 0.60982),
+            (0.01292, -0.03023, 1.20410),
+            (0.0, 0.0, 0.00529),
+            (0.01674, 0.0, 0.0),
+            (0.0, -0.08559, 1.93641),
+            (-0.00902, -0.04620, 0.53808),
+        ];
+        let (p, _) = two_bodies(&v, &points, &[13.11384, -19.77688]);
+        let mut p = p;
+        let sol = p.solve(&NewtonSettings::default());
+        assert!(sol.converged && sol.iterations <= 20, "{sol:?}");
+    }
+
+    /// A heavy and a light body (robot and sheet) and two spins; contacts robot–sheet (through a spin),
+    /// robot–desk and sheet–desk at the given points (x, y, limit), in turn.
+    fn two_bodies(v: &[f64], points: &[(f64, f64, f64)], cmd: &[f64]) -> (Problem, Vec<usize>) {
+        let robot = BodyVars {
+            first: 0,
+            centre: Vector2::new(0.01, -0.02),
+        };
+        let sheet = BodyVars {
+            first: 3,
+            centre: Vector2::zeros(),
+        };
+        let spins = [
+            SpinVar {
+                var: 6,
+                axis: Vector2::new(0.6, 0.8),
+                radius: 0.012,
+            },
+            SpinVar {
+                var: 7,
+                axis: Vector2::new(-0.8, 0.6),
+                radius: 0.011,
+            },
+        ];
+        let mut p = Problem::new(8, H, RIGIDITY);
+        p.body(&robot, 0.3, 3e-4, [v[0], v[1], v[2]], 0.05);
+        p.body(&sheet, 4.5e-3, 4.7e-5, [v[3], v[4], v[5]], 0.17);
+        let d = drive();
+        for (s, c) in spins.iter().zip(cmd) {
+            spin_problem(&mut p, &d, s, v[6], *c);
+        }
+        let mut ks = Vec::new();
+        for (i, (x, y, limit)) in points.iter().enumerate() {
+            let at = Vector2::new(*x, *y);
+            ks.push(match i % 3 {
+                0 => p.contact(&robot, Some(&sheet), at, Some(&spins[i / 3 % 2]), *limit),
+                1 => p.contact(&robot, None, at, Some(&spins[i / 3 % 2]), *limit),
+                _ => p.contact(&sheet, None, at, None, 0.01 * limit),
+            });
+        }
+        (p, ks)
     }
 
     fn drive() -> Drivetrain {
