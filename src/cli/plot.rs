@@ -69,7 +69,7 @@ pub struct Args {
     /// The CI gate file: its levels' friction and its committed baseline.
     #[arg(long, default_value = "scenarios/ci/gate.toml")]
     pub gate: PathBuf,
-    /// Folders of gate runs (with level_<name>/ inside); default: the gate's baseline, and
+    /// Folders of gate runs (with `level_<name>/` inside); default: the gate's baseline, and
     /// results/check when it exists.
     #[arg(long, num_args = 1..)]
     pub sweep: Vec<PathBuf>,

@@ -88,7 +88,7 @@ pub struct FrictionConfig {
     /// A sliding contact's slip may turn by more than [`SLIP_ANGLE_TOLERANCE`] without a re-solve if
     /// that misdirects less force than this (N); 0 re-solves every such turn.
     pub slip_force_tolerance_n: f64,
-    /// Whether a sliding contact whose slip reversed within a solve sticks ([`Fix::Stick`]) rather
+    /// Whether a sliding contact whose slip reversed within a solve sticks (`Fix::Stick`) rather
     /// than being re-aimed against the reversed slip.
     pub restick_on_reversal: bool,
 }

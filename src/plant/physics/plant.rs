@@ -1,23 +1,27 @@
 //! [`PhysicsPlant`]: the Mobipulator on a sheet on a desk, in rapier2d, seen from above.
 //!
 //! Bodies: the desk (fixed), the sheet (dynamic, a uniform rectangle) and the robot chassis (dynamic).
-//! There are no colliders: every interaction is a friction constraint (`friction`).
+//! There are no colliders: every interaction is friction, computed by one of two solvers
+//! ([`SolverKind`]).
 //!
-//! Each wheel has two Coulomb contacts between the chassis and what is under it, one to the sheet and
-//! one to the desk, loaded with the parts of the wheel's normal load that the patch's area puts on each
-//! (`contact`). Their frame is the wheel's: along the rolling direction the contact's row is the
-//! wheel's drivetrain (`drivetrain`: spin inertia, torque-limited velocity servo, Coulomb threshold
-//! torque, and the ground force acting back on the spin, all implicit), across it the row holds the
-//! wheel from sliding sideways. Both rows are limited by the friction circle. The wheel's spin ω is the
-//! plant's state, updated after each solve from the force the solve produced, by the same law the row
-//! used.
+//! Each wheel touches the sheet and/or the desk, loaded with the parts of its normal load that the
+//! patch's area puts on each (`contact`). Its contact slip is the chassis's velocity at the contact
+//! point minus the surface's, minus the rim speed r·ω along the rolling direction; its spin ω has the
+//! drivetrain of `drivetrain` (spin inertia, torque-limited velocity servo, Coulomb threshold torque),
+//! and the ground force acts back on it. The sheet rests on the desk through plain Coulomb contacts:
+//! under every wheel standing on it (that wheel's load on the paper) and at the centres of an n × n grid
+//! of cells (the sheet's own weight). Every friction force stays inside its circle μN.
 //!
-//! The sheet rests on the desk through plain Coulomb contacts: under every wheel standing on it (that
-//! wheel's load on the paper) and at the centres of an n × n grid of cells (the sheet's own weight).
+//! * Implicit solver (the default, `implicit`): each step's end velocities (robot, sheet, the four
+//!   spins) minimise one convex function; the friction impulses found are applied to rapier's bodies
+//!   and rapier integrates the poses (`PhysicsPlant::solve_implicit`).
+//! * Joint solver (`friction`): each contact is a rapier joint whose rolling row carries the
+//!   drivetrain's affine law in the mode guessed for the step; rapier's PGS solves them, and the step
+//!   is re-solved until Coulomb's law and the modes hold.
 //!
 //! With tolerances ([`super::WheelTolerance`]) the eight rolling constraints of the four wheels are
 //! inconsistent on the six freedoms of robot and sheet: the wheels fight and something slips. No
-//! velocity is ever set and no noise is added.
+//! velocity or pose is ever set and no noise is added.
 //!
 //! Not here: the camera, the controller, or deciding what to do when drive is lost (the caller reads
 //! [`PhysicsPlant::drive_losses`]).
