@@ -145,3 +145,27 @@ fn a_missing_scenario_file_is_a_clear_error() {
         .code(2)
         .stderr(predicate::str::contains("no/such/file.toml"));
 }
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly_not_in_a_panic() {
+    // `mobipulator simulate … | head -0`: the reader is gone before the summary is printed.
+    let dir = tempfile::tempdir().unwrap();
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("mobipulator"))
+        .args([
+            "simulate",
+            repo("scenarios/switch_q.toml").to_str().unwrap(),
+            "--plant",
+            "kinematic",
+            "--out",
+            dir.path().join("q.csv").to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+}
