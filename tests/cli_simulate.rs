@@ -13,6 +13,18 @@ fn bin() -> Command {
     Command::cargo_bin("mobipulator").expect("binary built")
 }
 
+/// `simulate` of the Q scenario on the kinematic plant, writing its trajectory to `out`.
+fn switch_q_on_the_ideal_plant(out: &std::path::Path) -> Vec<String> {
+    vec![
+        "simulate".into(),
+        repo("scenarios/switch_q.toml").display().to_string(),
+        "--plant".into(),
+        "kinematic".into(),
+        "--out".into(),
+        out.display().to_string(),
+    ]
+}
+
 const REQUIRED: [&str; 16] = [
     "t", "s", "beta", "alpha", "x_p", "y_p", "theta_p", "x_r", "y_r", "theta_r", "omega_1",
     "omega_2", "omega_3", "omega_4", "mode", "event",
@@ -23,14 +35,7 @@ fn simulate_writes_a_trajectory_with_the_documented_columns() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("q.csv");
     bin()
-        .args([
-            "simulate",
-            repo("scenarios/switch_q.toml").to_str().unwrap(),
-            "--plant",
-            "kinematic",
-            "--out",
-            out.to_str().unwrap(),
-        ])
+        .args(switch_q_on_the_ideal_plant(&out))
         .assert()
         .success()
         .stdout(
@@ -151,14 +156,7 @@ fn output_into_a_closed_pipe_ends_quietly_not_in_a_panic() {
     // `mobipulator simulate … | head -0`: the reader is gone before the summary is printed.
     let dir = tempfile::tempdir().unwrap();
     let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("mobipulator"))
-        .args([
-            "simulate",
-            repo("scenarios/switch_q.toml").to_str().unwrap(),
-            "--plant",
-            "kinematic",
-            "--out",
-            dir.path().join("q.csv").to_str().unwrap(),
-        ])
+        .args(switch_q_on_the_ideal_plant(&dir.path().join("q.csv")))
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
