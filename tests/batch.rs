@@ -9,24 +9,18 @@ use mobipulator::batch::{
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 
-const SCENARIO: &str = r#"
-name = "mc"
-[path]
-kind = "waypoints"
-reference_point = "edge_plus_y"
-waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, -86.0]]
-[start]
-x_r = -0.00338
-y_r = 0.1397
-theta_r_deg = { normal = [-82.0, 4.0] }
-[simulation]
-plant = "kinematic"
-[controller]
-alpha_gain = { uniform = [200.0, 400.0] }
-"#;
+mod common;
+
+static SCENARIO: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+    common::r_turn_scenario(
+        "mc",
+        4.0,
+        "[controller]\nalpha_gain = { uniform = [200.0, 400.0] }\n",
+    )
+});
 
 fn template() -> Template {
-    Template::parse(SCENARIO, "mc.toml", "mc").unwrap()
+    Template::parse(&SCENARIO, "mc.toml", "mc").unwrap()
 }
 
 fn spec(out: &Path, trials: usize, jobs: usize) -> BatchSpec {

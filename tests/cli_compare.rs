@@ -5,23 +5,14 @@ use std::path::{Path, PathBuf};
 use assert_cmd::Command;
 use predicates::prelude::*;
 
+mod common;
+
 fn bin() -> Command {
     Command::cargo_bin("mobipulator").expect("binary built")
 }
 
-const SCENARIO: &str = r#"
-name = "mc"
-[path]
-kind = "waypoints"
-reference_point = "edge_plus_y"
-waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, -86.0]]
-[start]
-x_r = -0.00338
-y_r = 0.1397
-theta_r_deg = { normal = [-82.0, 3.0] }
-[simulation]
-plant = "kinematic"
-"#;
+static SCENARIO: std::sync::LazyLock<String> =
+    std::sync::LazyLock::new(|| common::r_turn_scenario("mc", 3.0, ""));
 
 /// Runs a batch of `scenario` text into `dir/name` and returns the folder.
 fn batch(dir: &Path, name: &str, scenario: &str, seed: u64) -> PathBuf {
@@ -47,8 +38,8 @@ fn batch(dir: &Path, name: &str, scenario: &str, seed: u64) -> PathBuf {
 #[test]
 fn same_controller_passes_and_a_weakened_one_regresses() {
     let d = tempfile::tempdir().unwrap();
-    let base = batch(d.path(), "base", SCENARIO, 1);
-    let again = batch(d.path(), "again", SCENARIO, 2);
+    let base = batch(d.path(), "base", &SCENARIO, 1);
+    let again = batch(d.path(), "again", &SCENARIO, 2);
     // A different seed of the same controller is within tolerance.
     bin()
         .args(["compare", base.to_str().unwrap(), again.to_str().unwrap()])
@@ -58,7 +49,7 @@ fn same_controller_passes_and_a_weakened_one_regresses() {
     let weak = batch(
         d.path(),
         "weak",
-        &format!("{SCENARIO}\n[controller]\nbracket_dt_s = 1.0\n"),
+        &format!("{}\n[controller]\nbracket_dt_s = 1.0\n", *SCENARIO),
         1,
     );
     bin()
@@ -124,7 +115,7 @@ fn same_controller_passes_and_a_weakened_one_regresses() {
 #[test]
 fn refuses_other_scenarios_missing_columns_and_text_in_numbers() {
     let d = tempfile::tempdir().unwrap();
-    let base = batch(d.path(), "base", SCENARIO, 1);
+    let base = batch(d.path(), "base", &SCENARIO, 1);
     let other = batch(
         d.path(),
         "other",

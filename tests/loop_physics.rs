@@ -109,13 +109,11 @@ fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
     r
 }
 
-#[test]
-fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
-    let (moved, turned, dev_coarse, dev_fine) = hexagon_at(2e-3, 1e-3);
-    // Tolerance: 0.5 mm in the final pose and in the worst deviation along the way, and 2 mrad
-    // (0.1°) in heading: half the 1 mm tracking requirement, and hundreds of times below the open-loop
-    // drift (16 cm, 27° in the paper) that the harness measures. Measured: 0.08 mm, 0.14 mrad,
-    // 0.07 vs 0.12 mm.
+/// Tolerance of a halved step: 0.5 mm in the final pose and in the worst deviation along the way, and
+/// 2 mrad (0.1°) in heading: half the 1 mm tracking requirement, and hundreds of times below the
+/// open-loop drift (16 cm, 27° in the paper) that the harness measures.
+fn assert_halving_changes_little(dt_coarse: f64, dt_fine: f64) {
+    let (moved, turned, dev_coarse, dev_fine) = hexagon_at(dt_coarse, dt_fine);
     assert!(moved < 5e-4, "{moved}");
     assert!(
         (dev_coarse - dev_fine).abs() < 5e-4,
@@ -125,17 +123,16 @@ fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
 }
 
 #[test]
+fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
+    // Measured: 0.08 mm, 0.14 mrad, 0.07 vs 0.12 mm.
+    assert_halving_changes_little(2e-3, 1e-3);
+}
+
+#[test]
 fn halving_the_default_physics_step_changes_the_hexagon_little() {
-    let (moved, turned, dev_coarse, dev_fine) = hexagon_at(1e-3, 5e-4);
-    // The default step is converged: the same tolerance as above (measured: 0.04 mm, 0.05 mrad,
-    // 0.12 vs 0.16 mm). With the joint solver this failed: at 0.5 ms its feet slid sideways at
-    // 3 mm/s in three of the six turns.
-    assert!(moved < 5e-4, "{moved}");
-    assert!(
-        (dev_coarse - dev_fine).abs() < 5e-4,
-        "{dev_coarse} {dev_fine}"
-    );
-    assert!(turned < 2e-3, "{turned}");
+    // The default step is converged (measured: 0.04 mm, 0.05 mrad, 0.12 vs 0.16 mm). With the joint
+    // solver this failed: at 0.5 ms its feet slid sideways at 3 mm/s in three of the six turns.
+    assert_halving_changes_little(1e-3, 5e-4);
 }
 
 #[test]

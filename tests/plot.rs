@@ -16,6 +16,8 @@ use mobipulator::report::TrajectoryRow;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 
+mod common;
+
 /// One drawn element: its tag and attributes, and its text.
 #[derive(Debug, Clone)]
 struct El {
@@ -511,23 +513,11 @@ fn bad_tables_are_refused_with_the_file_named() {
     );
 }
 
-const TINY: &str = r#"
-name = "tiny_turn"
-[path]
-kind = "waypoints"
-reference_point = "edge_plus_y"
-waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, -86.0]]
-[start]
-x_r = -0.00338
-y_r = 0.1397
-theta_r_deg = { normal = [-82.0, 2.0] }
-[simulation]
-plant = "kinematic"
-loop = "closed"
-"#;
+static TINY: std::sync::LazyLock<String> =
+    std::sync::LazyLock::new(|| common::r_turn_scenario("tiny_turn", 2.0, "loop = \"closed\"\n"));
 
 fn loci_batch(out: &Path, jobs: usize) {
-    let t = Template::parse(TINY, "tiny_turn.toml", "tiny_turn").unwrap();
+    let t = Template::parse(&TINY, "tiny_turn.toml", "tiny_turn").unwrap();
     let spec = BatchSpec {
         trials: 3,
         seed: 5,
@@ -568,7 +558,7 @@ fn batch_loci_are_one_file_per_trial_and_do_not_depend_on_jobs() {
     }
     // The batch's files are what a batch without loci writes.
     let c = dir.path().join("c");
-    let t = Template::parse(TINY, "tiny_turn.toml", "tiny_turn").unwrap();
+    let t = Template::parse(&TINY, "tiny_turn.toml", "tiny_turn").unwrap();
     let spec = BatchSpec {
         trials: 3,
         seed: 5,
@@ -598,7 +588,7 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
     ] {
         std::fs::copy(repo("scenarios").join(f), scen.join(f)).unwrap();
     }
-    std::fs::write(scen.join("tiny_turn.toml"), TINY).unwrap();
+    std::fs::write(scen.join("tiny_turn.toml"), &*TINY).unwrap();
     let batch = dir.path().join("b");
     loci_batch(&batch, 1);
     let out = dir.path().join("figs");
@@ -666,7 +656,7 @@ fn merged_shards_keep_every_trials_locus() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
     loci_batch(&whole, 1);
-    let t = Template::parse(TINY, "tiny_turn.toml", "tiny_turn").unwrap();
+    let t = Template::parse(&TINY, "tiny_turn.toml", "tiny_turn").unwrap();
     let mut shards = Vec::new();
     for part in 1..=2 {
         let out = dir.path().join(format!("shard{part}"));
