@@ -165,5 +165,12 @@ fn output_into_a_closed_pipe_ends_quietly_not_in_a_panic() {
     let out = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_ne!(out.status.code(), Some(101), "{stderr}");
+    // It ran: the trajectory is written before the summary is printed.
+    assert!(dir.path().join("q.csv").exists(), "{stderr}");
+    // And it ended the way `head`'s writers do: by SIGPIPE.
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        assert_eq!(out.status.signal(), Some(13), "{:?} {stderr}", out.status);
+    }
 }

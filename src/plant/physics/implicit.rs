@@ -36,10 +36,6 @@
 
 use nalgebra::Vector2;
 
-/// The full Newton step is kept when the slope along it at its end is at most this fraction of the
-/// slope at its start (it is then within 1 % of the minimum along the line, as near the solution).
-pub const FULL_STEP_SLOPE: f64 = 0.01;
-
 /// A damped step's line search stops where the slope along the direction has fallen to this fraction
 /// of its start: the minimum along the line, to rounding. A looser stop (1 %, a curvature condition)
 /// let Newton zigzag between two directions with steps of 1e-5 on hard problems (a proptest case).
@@ -268,7 +264,8 @@ impl Problem {
     }
 
     /// Adds a friction contact at world `point` between `slider` and `surface` (`None`: the fixed
-    /// desk), optionally through a wheel's spin, with limit `limit_n` = μN. Returns its index.
+    /// desk), optionally through a wheel's spin, with limit `limit_n` = μN. Returns its index. Add the
+    /// bodies and spins first: the stick stiffness comes from their masses.
     pub fn contact(
         &mut self,
         slider: &BodyVars,
@@ -285,7 +282,9 @@ impl Problem {
             limit: limit_n.max(0.0),
             stiffness: 0.0,
         };
+        let n = self.n;
         let add = |c: &mut Contact, var: usize, gx: f64, gy: f64| {
+            debug_assert!(var < n, "variable {var} of {n}");
             c.idx[c.n] = var;
             c.gx[c.n] = gx;
             c.gy[c.n] = gy;
@@ -424,8 +423,10 @@ impl Problem {
             let r = c.limit / c.stiffness;
             let (qa, qb, qc) = (du.dot(&du), 2.0 * u.dot(&du), u.dot(&u) - r * r);
             let disc = qb * qb - 4.0 * qa * qc;
-            if qc > 0.0 && qa > 0.0 && disc >= 0.0 {
-                let t = (-qb - disc.sqrt()) / (2.0 * qa);
+            if qc > 0.0 && qa > 0.0 && disc >= 0.0 && qb < 0.0 {
+                // The smaller root of qa·t² + qb·t + qc, written without cancellation (qb < 0: the
+                // slip shrinks along the line; otherwise it never enters the zone for t > 0).
+                let t = 2.0 * qc / (-qb + disc.sqrt());
                 if t > 0.0 && t < 1.0 {
                     self.breaks.push(t);
                 }
@@ -468,11 +469,25 @@ impl Problem {
 
     /// Minimises f from the step's start velocities.
     ///
-    /// Stops when the last full Newton step moved no velocity by more than the tolerance, or when the
-    /// gradient proves that the next Newton step could not: H ≽ M, so the step d = −H⁻¹g has
-    /// dᵀMd ≤ gᵀM⁻¹g and each |d_i| ≤ √(gᵀM⁻¹g / M_i).
+    /// Stops only when the gradient proves the velocities within the tolerance of the minimiser:
+    /// f − ½‖x‖²_M is convex, so ‖x − x*‖_M ≤ ‖g‖_{M⁻¹} and each |x_i − x*_i| ≤ √(gᵀM⁻¹g / M_i). (A
+    /// small last step proves nothing: a full step from a stiff stick zone into a slide zone is about
+    /// h·c/m times shorter than the distance left.) A non-finite gradient is never converged.
     pub fn solve(&mut self, settings: &NewtonSettings) -> Solution {
         self.solve_from(&self.x0.clone(), settings)
+    }
+
+    /// How far the velocities can be from the minimiser at most, given the gradient there (m/s, through
+    /// each variable's scale); NaN if the gradient is not finite.
+    fn distance_bound(&self, g: &[f64; MAX_DOFS]) -> f64 {
+        let n = self.n;
+        let bound: f64 = (0..n).map(|i| g[i] * g[i] / self.mass[i]).sum();
+        if !bound.is_finite() {
+            return f64::NAN;
+        }
+        (0..n)
+            .map(|i| (bound / self.mass[i]).sqrt() * self.scale[i])
+            .fold(0.0, f64::max)
     }
 
     /// [`Self::solve`] from a guess of the solution (the minimum is the same; a good guess saves
@@ -486,15 +501,12 @@ impl Problem {
         let mut converged = false;
         self.gradient_into(&x, &mut g);
         loop {
-            let bound: f64 = (0..n).map(|i| g[i] * g[i] / self.mass[i]).sum();
-            let next_step = (0..n)
-                .map(|i| (bound / self.mass[i]).sqrt() * self.scale[i])
-                .fold(0.0, f64::max);
-            if next_step <= settings.tolerance_m_s {
+            let distance = self.distance_bound(&g);
+            if distance <= settings.tolerance_m_s {
                 converged = true;
                 break;
             }
-            if iterations == settings.max_iterations {
+            if iterations == settings.max_iterations || distance.is_nan() {
                 break;
             }
             iterations += 1;
@@ -507,22 +519,20 @@ impl Problem {
                 break;
             }
             let slope0: f64 = (0..n).map(|i| g[i] * d[i]).sum();
-            if slope0 >= 0.0 {
-                // No descent left: the gradient is at rounding level.
-                converged = true;
+            if slope0 >= 0.0 || slope0.is_nan() {
+                // No descent direction although the bound is not met: rounding has the last word.
                 break;
             }
-            // The full Newton step, kept when f has not clearly turned up before it (its gradient is
-            // then the next iteration's).
+            // The full Newton step, kept when it ends within the tolerance or f falls all along it
+            // (φ' ≤ 0 on [0, 1], φ' being monotone); its gradient is then the next iteration's.
             let mut y = x;
             for i in 0..n {
                 y[i] += d[i];
             }
             self.gradient_into(&y, &mut g);
             let s1: f64 = (0..n).map(|i| g[i] * d[i]).sum();
-            let t = if s1 <= FULL_STEP_SLOPE * slope0.abs() {
+            if s1 <= 0.0 || self.distance_bound(&g) <= settings.tolerance_m_s {
                 x = y;
-                1.0
             } else {
                 self.start_line(&x, &d);
                 let t = self.line_search(&x, &d, slope0, s1);
@@ -530,16 +540,6 @@ impl Problem {
                     x[i] += t * d[i];
                 }
                 self.gradient_into(&x, &mut g);
-                t
-            };
-            // A full step that moved nothing by more than the tolerance: converged (Newton's next
-            // step is smaller still). A damped step proves nothing: it may be short because of a kink.
-            let moved = (0..n)
-                .map(|i| (d[i] * self.scale[i]).abs())
-                .fold(0.0, f64::max);
-            if t == 1.0 && moved <= settings.tolerance_m_s {
-                converged = true;
-                break;
             }
         }
         Solution {
@@ -699,7 +699,9 @@ mod tests {
             pos.norm()
         );
         // Creep F/c with c = rigidity·m: 5.6e-9 m/s, so ≈1.1e-8 m in 2 s.
+        // Requirement: below 1e-5 m per simulated second; the creep is 2000 times less.
         assert!(pos.norm() / 2.0 < 1e-5, "drifted {} m", pos.norm());
+        assert!(pos.norm() < 2.0 * 1.2e-8, "drifted {} m", pos.norm());
         assert!(worst < 1.0, "{worst}");
     }
 
@@ -767,30 +769,68 @@ mod tests {
 
     proptest::proptest! {
         #[test]
-        fn the_solution_minimises_f_with_every_force_in_its_circle(
+        fn the_solution_is_the_minimum_to_the_tolerance(
             v in proptest::collection::vec(-0.2..0.2f64, 10),
             points in proptest::collection::vec((-0.1..0.1f64, -0.1..0.1f64, 0.0..2.0f64), 3..9),
             cmd in proptest::collection::vec(-20.0..20.0f64, 2),
         ) {
             let mut v = v;
-            v[6] *= 50.0; // a spin of up to 10 rad/s
+            v[6] *= 50.0; // spins of up to 10 rad/s
+            v[7] *= 50.0;
             let (mut p, ks) = two_bodies(&v, &points, &cmd);
-            let sol = p.solve(&NewtonSettings::default());
+            let settings = NewtonSettings::default();
+            let sol = p.solve(&settings);
             proptest::prop_assert!(sol.converged, "{sol:?}");
-            for &k in &ks {
-                let f = p.force(k, &sol.x).norm();
-                proptest::prop_assert!(f <= p.limit(k) * (1.0 + 1e-12), "{f} > {}", p.limit(k));
-            }
-            // No coordinate move lowers f: a minimum (f is convex, so the minimum).
-            let f0 = p.objective(&sol.x);
+            // Independently of the solver's own stop: f − ½‖x‖²_M is convex, so the distance to the
+            // minimiser is at most √(gᵀM⁻¹g / M_i) in each variable (here with the masses and levers
+            // of `two_bodies`).
+            let g = p.gradient(&sol.x);
+            let mass = [0.3, 0.3, 3e-4, 4.5e-3, 4.5e-3, 4.7e-5, 1e-6, 1e-6];
+            let scale = [1.0, 1.0, 0.05, 1.0, 1.0, 0.17, 0.012, 0.011];
+            let bound: f64 = (0..8).map(|i| g[i] * g[i] / mass[i]).sum();
             for i in 0..8 {
-                for e in [1e-7, -1e-7] {
-                    let mut y = sol.x;
-                    y[i] += e;
-                    proptest::prop_assert!(p.objective(&y) >= f0 - 1e-15 * f0.abs().max(1e-12),
-                        "coordinate {i} by {e}: {} < {f0}", p.objective(&y));
+                let off = (bound / mass[i]).sqrt() * scale[i];
+                proptest::prop_assert!(off <= settings.tolerance_m_s, "variable {i}: {off:e} m/s");
+            }
+            // And the forces are Coulomb's: μN against the slip where it clearly slips.
+            for &k in &ks {
+                let (u, f) = (p.slip(k, &sol.x), p.force(k, &sol.x));
+                if p.limit(k) > 0.0 && u.norm() * 1e6 > p.limit(k) {
+                    proptest::prop_assert!((f.norm() - p.limit(k)).abs() <= 1e-9 * p.limit(k));
+                    proptest::prop_assert!((f.normalize() + u.normalize()).norm() < 1e-9);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn leaving_a_stick_zone_by_a_short_step_is_not_convergence() {
+        // A block pushed beyond its limit, ending the step sliding just beyond the stick zone
+        // (slip r + δ, r = L/c), solved from a guess just inside the zone: there the Newton step is
+        // h·c/m times shorter than the distance left, so a "small last step" stop would end far from
+        // the answer (it did, by δ, before the stop became the gradient bound).
+        let b = BodyVars {
+            first: 0,
+            centre: Vector2::zeros(),
+        };
+        let (limit, push) = (MU_K * MASS * G, 2.0 * MU_K * MASS * G);
+        let r = limit / (RIGIDITY * MASS);
+        for delta in [1e-7, 1e-6, 1e-5] {
+            let v_end = r + delta;
+            let v0 = v_end - H * (push - limit) / MASS;
+            let mut p = Problem::new(3, H, RIGIDITY);
+            p.body(&b, MASS, INERTIA, [v0, 0.0, 0.0], 0.05);
+            p.push(0, push);
+            p.contact(&b, None, Vector2::zeros(), None, limit);
+            let mut guess = p.start();
+            guess[0] = r - 1e-12;
+            let sol = p.solve_from(&guess, &NewtonSettings::default());
+            assert!(sol.converged, "{sol:?}");
+            assert!(
+                (sol.x[0] - v_end).abs() < 1e-9,
+                "δ = {delta}: {} vs {v_end}",
+                sol.x[0]
+            );
         }
     }
 
@@ -799,7 +839,7 @@ mod tests {
     #[test]
     fn a_hard_case_converges() {
         let v = [
-            -0.02822, 0.12155, 0.07168, 0.01580, -0.17609, 0.09718, 1.17557,
+            -0.02822, 0.12155, 0.07168, 0.01580, -0.17609, 0.09718, 1.17557, 1.17557,
         ];
         let points = [
             (0.02922, -0.01095, 1.81387),
@@ -844,8 +884,8 @@ mod tests {
         p.body(&robot, 0.3, 3e-4, [v[0], v[1], v[2]], 0.05);
         p.body(&sheet, 4.5e-3, 4.7e-5, [v[3], v[4], v[5]], 0.17);
         let d = drive();
-        for (s, c) in spins.iter().zip(cmd) {
-            spin_problem(&mut p, &d, s, v[6], *c);
+        for (k, (s, c)) in spins.iter().zip(cmd).enumerate() {
+            spin_problem(&mut p, &d, s, v[6 + k], *c);
         }
         let mut ks = Vec::new();
         for (i, (x, y, limit)) in points.iter().enumerate() {
@@ -908,6 +948,7 @@ mod tests {
             p.reset(1, H);
             spin_problem(&mut p, &d, &s, omega, cmd);
             let sol = p.solve(&NewtonSettings::default());
+            assert!(sol.converged, "step {i}: {sol:?}");
             let (expected, _) = d.solve(omega, cmd, 0.0, H);
             // The threshold's stick is a stiff spring here (creep τ_c/c), exact in `drivetrain`.
             assert!(
