@@ -27,6 +27,11 @@ use crate::sim::{LoopKind, PlantKind, TrialSetup};
 /// camera noise it feeds through (≈0.5 mm · 1 /s) is small beside the 1.2 cm/s path speed.
 pub const DEFAULT_FEEDBACK_GAIN_PER_S: [f64; 3] = [1.0; 3];
 
+/// Smallest robot dimension (a, b, c) a scenario may give (m).
+pub const ROBOT_LENGTH_MIN_M: f64 = 1e-4;
+/// Largest robot dimension a scenario may give (m).
+pub const ROBOT_LENGTH_MAX_M: f64 = 10.0;
+
 /// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(untagged)]
@@ -322,10 +327,24 @@ impl Scenario {
                 ))
             }
         };
+        // A robot's dimensions between 0.1 mm and 10 m: outside that the model's matrices lose their
+        // rank in f64 (b = 1e-300 put both wheels of an axle at one y) and no desk holds the robot.
+        let length = |key: &str, v: f64| {
+            positive(key, v)?;
+            if (ROBOT_LENGTH_MIN_M..=ROBOT_LENGTH_MAX_M).contains(&v) {
+                Ok(())
+            } else {
+                Err(invalid(
+                    key,
+                    format!("{v:?}"),
+                    format!("must be between {ROBOT_LENGTH_MIN_M} and {ROBOT_LENGTH_MAX_M} m"),
+                ))
+            }
+        };
         let r = &f.robot;
-        positive("robot.a", r.a)?;
-        positive("robot.b", r.b)?;
-        positive("robot.c", r.c)?;
+        length("robot.a", r.a)?;
+        length("robot.b", r.b)?;
+        length("robot.c", r.c)?;
         non_negative("robot.patch_half_length", r.patch_half_length)?;
         non_negative("robot.patch_half_width", r.patch_half_width)?;
         positive("sheet.width", f.sheet.width)?;
@@ -611,6 +630,19 @@ mod tests {
         let text = "[robot]\nb = 0.2\n";
         let e = Scenario::from_toml(text, "x.toml", "x").unwrap_err();
         assert_eq!(e.key(), Some("robot.a"), "{e}");
+    }
+
+    #[test]
+    fn a_robot_too_small_for_the_model_is_rejected_not_a_panic() {
+        // b = 1e-300 puts both wheels of an axle at one y in f64: the twist's normal matrix is singular.
+        let e = Scenario::from_toml("[robot]\nb = 1e-300\n", "x.toml", "x").unwrap_err();
+        assert_eq!(e.key(), Some("robot.b"), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("x.toml:2:1") && msg.contains("1e-300"),
+            "{msg}"
+        );
+        assert!(Scenario::from_toml("[robot]\nc = 20.0\n", "x.toml", "x").is_err());
     }
 
     #[test]
