@@ -87,21 +87,32 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         println!("  open loop: largest distance from the simulator's sheet {d:.3e} m");
     }
     if let Some(s) = &result.physics_stats {
-        println!(
-            "  physics: {} steps, {:.2} µs/step of the whole loop; re-solved {:.1} %, unsettled {}, \
-             PGS sweeps/step {:.0} (max {}), max |F|/μN {:.6}; re-solves: friction {}, drivetrain {}, \
-             convergence {}",
-            s.steps,
-            1e6 * wall / s.steps.max(1) as f64,
-            100.0 * s.resolved_steps as f64 / s.steps.max(1) as f64,
-            s.unsettled_steps,
-            s.pgs_sweeps as f64 / s.steps.max(1) as f64,
-            s.max_pgs_iterations,
-            s.max_limit_ratio,
-            s.friction_resolves,
-            s.drivetrain_resolves,
-            s.convergence_resolves,
-        );
+        let per_step = 1e6 * wall / s.steps.max(1) as f64;
+        if s.pgs_sweeps > 0 {
+            println!(
+                "  physics (joint solver): {} steps, {per_step:.2} µs/step of the whole loop; re-solved \
+                 {:.1} %, unsettled {}, PGS sweeps/step {:.0} (max {}), max |F|/μN {:.6}; re-solves: \
+                 friction {}, drivetrain {}, convergence {}",
+                s.steps,
+                100.0 * s.resolved_steps as f64 / s.steps.max(1) as f64,
+                s.unsettled_steps,
+                s.iterations_per_step(),
+                s.max_pgs_iterations,
+                s.max_limit_ratio,
+                s.friction_resolves,
+                s.drivetrain_resolves,
+                s.convergence_resolves,
+            );
+        } else {
+            println!(
+                "  physics (implicit solver): {} steps, {per_step:.2} µs/step of the whole loop; Newton \
+                 iterations/step {:.2} (max {}), unconverged steps {}",
+                s.steps,
+                s.iterations_per_step(),
+                s.max_newton_iterations,
+                s.unsettled_steps,
+            );
+        }
     }
     Ok(if m.success {
         ExitCode::SUCCESS
