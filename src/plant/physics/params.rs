@@ -116,9 +116,10 @@ pub enum SolverKind {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsParams {
-    /// Fixed physics time step (s). 1 ms: a 10 s push-and-turn ends 2e-5 m from the 0.5 ms run
-    /// (2 ms: 2.6e-5 m; `tests/physics_plant.rs`), fifty times inside the 1 mm tracking requirement, and
-    /// a millisecond still resolves the slip of a wheel reversal, which lasts a few steps.
+    /// Fixed physics time step (s). 1 ms: a 10 s push-and-turn ends 1.7e-6 m from the 0.5 ms run
+    /// (2 ms: 5.1e-6 m; `tests/physics_plant.rs`), and the 3-minute hexagon 0.04 mm / 0.05 mrad from it
+    /// (`tests/loop_physics.rs`), far inside the 1 mm tracking requirement; a millisecond still
+    /// resolves the slip of a wheel reversal, which lasts a few steps.
     pub dt_s: f64,
     /// Which solver computes the contact forces (`implicit`, the default, or `joints`).
     pub solver: SolverKind,
