@@ -70,6 +70,14 @@ fn with<'a>(els: &'a [El], tag: &str, key: &str, value: &str) -> Vec<&'a El> {
         .collect()
 }
 
+/// The curves (polylines of more than two points) stroked in `colour`.
+fn curves<'a>(els: &'a [El], colour: &str) -> Vec<&'a El> {
+    with(els, "polyline", "stroke", colour)
+        .into_iter()
+        .filter(|e| e.points().len() > 2)
+        .collect()
+}
+
 fn texts(els: &[El]) -> Vec<String> {
     els.iter()
         .filter(|e| e.tag == "text")
@@ -324,16 +332,10 @@ fn fig6b_draws_one_locus_per_trial_over_the_intended_hexagon() {
     assert!((loci[0].points[0] - intended[0]).norm() < 1e-12);
     let els = parse(&plot::loci_figure("Fig. 6b: test", &intended, &loci).unwrap());
     for (k, l) in loci.iter().enumerate() {
-        let lines: Vec<&El> = with(
-            &els,
-            "polyline",
-            "stroke",
-            &palette::svg(palette::series(k)),
-        )
-        .into_iter()
-        .filter(|e| e.get("stroke-width") == Some(&SERIES_WIDTH.to_string()))
-        .filter(|e| e.points().len() > 2)
-        .collect();
+        let lines: Vec<&El> = curves(&els, &palette::svg(palette::series(k)))
+            .into_iter()
+            .filter(|e| e.get("stroke-width") == Some(&SERIES_WIDTH.to_string()))
+            .collect();
         // Its locus above and its distance from the path below, a point per kept pose each.
         assert_eq!(lines.len(), 2, "trial {k}: one locus, one distance curve");
         assert!(lines.iter().all(|e| e.points().len() == l.points.len()));
@@ -347,10 +349,7 @@ fn fig6b_draws_one_locus_per_trial_over_the_intended_hexagon() {
         assert!(d.iter().all(|x| *x <= shift + 1e-9));
         assert!((d.iter().fold(0.0f64, |a, &b| a.max(b)) - shift).abs() < 1e-9);
     }
-    let path_lines: Vec<&El> = with(&els, "polyline", "stroke", &palette::svg(palette::INTENDED))
-        .into_iter()
-        .filter(|e| e.points().len() > 2)
-        .collect();
+    let path_lines = curves(&els, &palette::svg(palette::INTENDED));
     assert_eq!(path_lines.len(), 1, "the intended path, once");
     assert_eq!(path_lines[0].points().len(), 7);
     assert_eq!(
@@ -395,15 +394,7 @@ fn statistics_figures_have_one_entry_per_experiment() {
     let exps = experiments();
     let els = parse(&plot::path_error_cdf_figure(&exps, "max_position_deviation_m").unwrap());
     for (k, e) in exps.iter().enumerate() {
-        let steps: Vec<&El> = with(
-            &els,
-            "polyline",
-            "stroke",
-            &palette::svg(palette::series(k)),
-        )
-        .into_iter()
-        .filter(|l| l.points().len() > 2)
-        .collect();
+        let steps = curves(&els, &palette::svg(palette::series(k)));
         assert_eq!(steps.len(), 1, "{}: one CDF", e.name);
         // (0, 0), two points per trial, and the run-out to the right edge.
         assert_eq!(steps[0].points().len(), 2 * e.path_errors_m.len() + 2);
@@ -462,10 +453,7 @@ fn the_sweep_figure_has_one_median_per_level_from_the_committed_baseline() {
     let els =
         parse(&plot::sweep_figure(&series, "μ", &gate.path_error_metric, Some(0.06)).unwrap());
     let c = palette::svg(palette::series(0));
-    let medians: Vec<&El> = with(&els, "polyline", "stroke", &c)
-        .into_iter()
-        .filter(|l| l.points().len() > 2)
-        .collect();
+    let medians = curves(&els, &c);
     assert_eq!(medians.len(), 1);
     assert_eq!(medians[0].points().len(), n_levels);
     let small = with(&els, "circle", "fill", &c)

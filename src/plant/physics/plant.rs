@@ -169,6 +169,8 @@ pub struct PhysicsPlant {
     problem: Problem,
     /// The implicit solver's last change of velocities over a step (its next guess).
     last_change: [f64; MAX_DOFS],
+    /// The implicit solver's loaded contacts of the current step (a reused buffer).
+    placed: Vec<Placed>,
     /// Where the sheet's own weight presses it onto the desk, paper frame (m).
     weight_points: Vec<Vector2<f64>>,
     clipper: Clipper,
@@ -343,6 +345,7 @@ impl PhysicsPlant {
             contacts,
             problem: Problem::new(MAX_VARS, p.dt_s, p.implicit_rigidity_per_s),
             last_change: [0.0; MAX_DOFS],
+            placed: Vec::new(),
             weight_points,
             clipper: Clipper::default(),
             time: initial.time,
@@ -751,7 +754,9 @@ impl PhysicsPlant {
             );
         }
         let stick = p.stick_speed_m_s;
-        let mut placed: Vec<Placed> = Vec::with_capacity(12 + self.weight_points.len());
+        // The step's loaded contacts, in a buffer kept from step to step (no allocation per step).
+        let mut placed = std::mem::take(&mut self.placed);
+        placed.clear();
         let add = |problem: &mut Problem,
                    slider: &BodyVars,
                    surface: Option<&BodyVars>,
@@ -879,6 +884,7 @@ impl PhysicsPlant {
             w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
             w.rolling_force = w.force.dot(&spins[i].axis);
         }
+        self.placed = placed;
         self.world.step();
         let s = &mut self.stats;
         s.unsettled_steps += !solution.converged as u64;
