@@ -90,7 +90,7 @@ fn main() {
         if dump {
             std::fs::write(
                 "/tmp/dump.csv",
-                mobipulator::report::csv_bytes(&rows).unwrap(),
+                mobipulator::files::csv_bytes(&rows).unwrap(),
             )
             .unwrap();
         }

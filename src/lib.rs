@@ -21,6 +21,7 @@
 pub mod batch;
 pub mod cli;
 pub mod control;
+pub mod files;
 pub mod model;
 pub mod plant;
 pub mod plot;
@@ -28,3 +29,4 @@ pub mod report;
 pub mod scenario;
 pub mod sensing;
 pub mod sim;
+pub mod stats;

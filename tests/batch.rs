@@ -3,8 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
+use mobipulator::batch::journal::frame;
 use mobipulator::batch::{
-    merge_dirs, run_batch, trials::LoopTrial, BatchSpec, Cell, Shard, TrialRunner,
+    merge_dirs, run_batch, trials::LoopTrial, BatchSpec, MetricKind, MetricSpec, Shard,
+    TrialRunner, Value,
 };
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -101,14 +103,23 @@ fn resume_after_an_interruption_completes_to_the_same_bytes() {
     std::fs::create_dir_all(&cut).unwrap();
     let trials = String::from_utf8(read(&whole, "trials.csv")).unwrap();
     let lines: Vec<&str> = trials.lines().collect();
-    let mut journal = String::from("#batch,mc,7,8,\n");
-    journal.push_str(lines[0]);
-    journal.push('\n');
+    let meta = std::fs::read_to_string(whole.join("batch.toml")).unwrap();
+    let hash = meta
+        .lines()
+        .find_map(|l| l.strip_prefix("content_hash = "))
+        .unwrap()
+        .trim_matches('"');
+    let head = format!(
+        "batch scenario=mc content={hash} seed=7 trials=8 shard= version={}",
+        mobipulator::batch::HARNESS_VERSION
+    );
+    let mut journal = frame(head.as_bytes());
+    journal.extend(frame(format!("{}\n", lines[0]).as_bytes()));
     for l in [lines[3], lines[1], lines[6]] {
-        journal.push_str(l);
-        journal.push('\n');
+        journal.extend(frame(format!("{l}\n").as_bytes()));
     }
-    journal.push_str(&lines[2][..lines[2].len() / 2]);
+    let torn = frame(format!("{}\n", lines[2]).as_bytes());
+    journal.extend(&torn[..torn.len() / 2]);
     std::fs::write(cut.join("trials.journal.csv"), journal).unwrap();
     let mut s = spec(&cut, 8, 2);
     s.resume = true;
@@ -121,10 +132,10 @@ fn resume_after_an_interruption_completes_to_the_same_bytes() {
 /// Panics on one trial and fails another: both are rows with their reasons, the rest run.
 struct Flaky;
 impl TrialRunner for Flaky {
-    fn metric_names(&self) -> Vec<String> {
-        vec!["value".into()]
+    fn metrics(&self) -> Vec<MetricSpec> {
+        vec![MetricSpec::new("value", MetricKind::Number)]
     }
-    fn run(&self, sc: &Scenario, _seed: u64) -> Result<Vec<Cell>, String> {
+    fn run(&self, sc: &Scenario, _seed: u64) -> Result<Vec<Value>, String> {
         let g = sc.file.controller.alpha_gain;
         if g < 230.0 {
             panic!("gain {g} too low for this test");
@@ -132,7 +143,7 @@ impl TrialRunner for Flaky {
         if g > 370.0 {
             return Err(format!("diverged: state not finite at gain {g}"));
         }
-        Ok(vec![Cell::Num(g)])
+        Ok(vec![Value::Number(g)])
     }
 }
 
@@ -141,18 +152,14 @@ fn a_failing_trial_is_recorded_and_the_batch_goes_on() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("flaky");
     let t = run_batch(&template(), &Flaky, &spec(&out, 30, 2)).unwrap();
-    let (ok, fail) = (t.column("ok").unwrap(), t.column("failure").unwrap());
-    let panicked = t
-        .rows
-        .iter()
-        .filter(|r| r[fail].starts_with("panicked: gain"))
-        .count();
-    let diverged = t
-        .rows
-        .iter()
-        .filter(|r| r[fail].starts_with("diverged"))
-        .count();
-    let fine = t.rows.iter().filter(|r| r[ok] == "true").count();
+    let failed = |prefix: &str| {
+        t.rows
+            .iter()
+            .filter(|r| r.failure.as_deref().is_some_and(|f| f.starts_with(prefix)))
+            .count()
+    };
+    let (panicked, diverged) = (failed("panicked: gain"), failed("diverged"));
+    let fine = t.ran();
     assert!(
         panicked > 0 && diverged > 0 && fine > 0,
         "{panicked} {diverged} {fine}"
@@ -197,9 +204,9 @@ fn a_trial_reaches_its_goal_only_within_the_goal_tolerance() {
                 &format!("plant = \"kinematic\"\n{simulation_keys}"),
             );
         let sc = Scenario::from_toml(&text, "goal.toml", "goal").unwrap();
-        let names = LoopTrial.metric_names();
+        let names = LoopTrial.metrics();
         let cells = LoopTrial.run(&sc, 1).unwrap();
-        let get = |name: &str| cells[names.iter().position(|n| n == name).unwrap()].field();
+        let get = |name: &str| cells[names.iter().position(|n| n.name == name).unwrap()].field();
         (
             [get("success"), get("completed"), get("goal_reached")],
             get("start_goal_position_error_m").parse::<f64>().unwrap(),

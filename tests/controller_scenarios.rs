@@ -5,8 +5,8 @@ use std::path::Path;
 use mobipulator::cli::search_start;
 use mobipulator::control::Event;
 use mobipulator::model::{wrap_angle, SwitchKind};
-use mobipulator::report::TrajectoryRow;
 use mobipulator::scenario::{NamedPoint, Scenario};
+use mobipulator::sim::TrajectoryRow;
 use mobipulator::sim::{run, Outcome, RunSummary};
 
 fn scenario(name: &str) -> Scenario {

@@ -1,7 +1,7 @@
 //! The `simulate` binary on a tiny fast scenario: a 1 cm push of the sheet (1 s of path).
 
 use assert_cmd::Command;
-use mobipulator::report::TrajectoryRow;
+use mobipulator::sim::TrajectoryRow;
 use predicates::prelude::*;
 
 const TINY: &str = r#"

@@ -1,8 +1,8 @@
 //! The camera in the loops: noise only on measurements, seeds that reproduce, and the closed loop on
 //! the ideal plant.
 
-use mobipulator::report::TrajectoryRow;
 use mobipulator::scenario::Scenario;
+use mobipulator::sim::TrajectoryRow;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialSetup};
 
 fn rows(setup: &TrialSetup) -> Vec<TrajectoryRow> {

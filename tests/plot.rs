@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use mobipulator::batch::locus::{read_loci, LocusRow};
 use mobipulator::batch::trials::LociTrial;
 use mobipulator::batch::{read_trials, run_batch, BatchSpec};
 use mobipulator::model::{Pose2, Region};
@@ -11,10 +12,9 @@ use mobipulator::plot::{
     self, palette, Experiment, LocusSeries, PlotError, RotationMotion, SweepLevel, SweepSeries,
     INTENDED_WIDTH, SERIES_WIDTH,
 };
-use mobipulator::report::locus::{read_loci, LocusRow};
-use mobipulator::report::TrajectoryRow;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
+use mobipulator::sim::TrajectoryRow;
 
 mod common;
 
@@ -486,15 +486,13 @@ fn bad_tables_are_refused_with_the_file_named() {
         e.contains("trials.csv") && e.contains("max_position_deviation_m"),
         "{e}"
     );
+    // A metric cell that is not of its metric's type is refused where the table is read.
     std::fs::write(
         d.join("trials.csv"),
-        "scenario,trial,seed,ok,failure,success,err\nx,0,1,true,,true,abc\n",
+        "scenario,trial,seed,ok,failure,success,max_position_deviation_m\nx,0,1,true,,true,abc\n",
     )
     .unwrap();
-    let t = read_trials(d).unwrap();
-    let e = Experiment::from_table("x", &t, &file, "success", "err")
-        .unwrap_err()
-        .to_string();
+    let e = read_trials(d).unwrap_err().to_string();
     assert!(
         e.contains("trials.csv") && e.contains("line 2") && e.contains("abc"),
         "{e}"

@@ -1,23 +1,130 @@
 //! The batch's files: `trials.csv` (one row per trial, sorted by trial), `summary.csv` (recomputed
 //! from the rows), `batch.toml` (which batch this is) and, while running, `trials.journal.csv`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
-use super::Shard;
-use crate::report::stats::{self, SummaryRow};
-use crate::report::{csv_bytes, write_atomically};
+use super::summary::SummaryBuilder;
+use super::table::{Columns, MetricSpec, TrialReader, TrialRow, TrialWriter};
+use super::{trials, BatchError, Shard};
+use crate::files::{csv_bytes, write_atomically, AtomicFile};
+use crate::scenario::sampling::Template;
+use crate::scenario::ScenarioError;
 
-/// Which batch a folder holds.
+/// The harness version a batch records (its results depend on it).
+pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Which batch a folder holds (`batch.toml`): its identity is the fingerprint of its fully resolved
+/// scenario content (after `base` files and any gate level's values), its seed, trial count and the
+/// harness version. `--resume` and `merge` accept only folders of the same identity.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BatchMeta {
+    /// The scenario's name.
     pub scenario: String,
     pub seed: u64,
     pub trials: usize,
     #[serde(default, skip_serializing_if = "Option::is_none", with = "shard_text")]
     pub shard: Option<Shard>,
+    /// The harness version that ran the batch.
+    #[serde(default)]
+    pub version: String,
+    /// The scenario file the batch was loaded from, when it came from one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_file: Option<String>,
+    /// FNV-1a 64 fingerprint of `content` (16 hex digits).
+    #[serde(default)]
+    pub content_hash: String,
+    /// The scenario text the batch ran, `base` files joined in.
+    #[serde(default)]
+    pub content: String,
+}
+
+impl BatchMeta {
+    /// The identity of a batch of `trials` trials of `template` with batch seed `seed`.
+    pub fn new(template: &Template, seed: u64, trials: usize, shard: Option<Shard>) -> Self {
+        let content = template.resolved_text().to_string();
+        Self {
+            scenario: template.nominal.name.clone(),
+            seed,
+            trials,
+            shard,
+            version: HARNESS_VERSION.to_string(),
+            scenario_file: template
+                .nominal
+                .source
+                .as_ref()
+                .map(|p| p.display().to_string()),
+            content_hash: format!("{:016x}", super::fingerprint(content.as_bytes())),
+            content,
+        }
+    }
+
+    /// What makes two folders hold the same batch (shard and source path aside).
+    fn identity(&self) -> (&str, &str, u64, usize, &str) {
+        (
+            &self.scenario,
+            &self.content_hash,
+            self.seed,
+            self.trials,
+            &self.version,
+        )
+    }
+
+    /// Whether `other` is (a slice of) the same batch.
+    pub fn same_batch(&self, other: &BatchMeta) -> bool {
+        self.identity() == other.identity()
+    }
+
+    /// How `other` differs from this batch, in words (empty when it is the same batch).
+    pub fn differences(&self, other: &BatchMeta) -> Vec<String> {
+        let mut d = Vec::new();
+        if self.scenario != other.scenario {
+            d.push(format!(
+                "scenario '{}' vs '{}'",
+                self.scenario, other.scenario
+            ));
+        }
+        if self.content_hash != other.content_hash {
+            d.push(format!(
+                "scenario content {} vs {}",
+                or_none(&self.content_hash),
+                or_none(&other.content_hash)
+            ));
+        }
+        if self.seed != other.seed {
+            d.push(format!("seed {} vs {}", self.seed, other.seed));
+        }
+        if self.trials != other.trials {
+            d.push(format!("{} vs {} trials", self.trials, other.trials));
+        }
+        if self.version != other.version {
+            d.push(format!(
+                "harness version {} vs {}",
+                or_none(&self.version),
+                or_none(&other.version)
+            ));
+        }
+        d
+    }
+
+    /// The scenario template the batch ran, rebuilt from its recorded content (for replaying a
+    /// trial with [`super::draw_trial`]).
+    pub fn template(&self) -> Result<Template, ScenarioError> {
+        let file = self
+            .scenario_file
+            .clone()
+            .unwrap_or_else(|| format!("{} (batch.toml)", self.scenario));
+        Template::parse(&self.content, &file, &self.scenario)
+    }
+}
+
+fn or_none(s: &str) -> &str {
+    if s.is_empty() {
+        "(not recorded)"
+    } else {
+        s
+    }
 }
 
 mod shard_text {
@@ -36,249 +143,200 @@ mod shard_text {
     }
 }
 
-/// The rows of a batch as text fields, in header order.
+/// A batch's trials in memory, sorted by trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialTable {
-    pub header: Vec<String>,
-    pub rows: Vec<Vec<String>>,
     pub meta: BatchMeta,
+    pub columns: Columns,
+    pub rows: Vec<TrialRow>,
 }
 
 impl TrialTable {
-    pub fn column(&self, name: &str) -> Option<usize> {
-        self.header.iter().position(|h| h == name)
+    /// How many trials ran (`ok`).
+    pub fn ran(&self) -> usize {
+        self.rows.iter().filter(|r| r.ok()).count()
     }
 }
 
-/// One CSV record as bytes, with its line end.
-pub fn csv_line(fields: &[String]) -> Vec<u8> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(fields).expect("writing to memory");
-    w.into_inner().expect("flushing to memory")
-}
-
-pub fn journal_header(header: &[String], meta: &BatchMeta) -> String {
-    let shard = meta.shard.map(|s| s.to_string()).unwrap_or_default();
-    let first = vec![
-        "#batch".to_string(),
-        meta.scenario.clone(),
-        meta.seed.to_string(),
-        meta.trials.to_string(),
-        shard,
-    ];
-    let mut s = String::from_utf8(csv_line(&first)).expect("utf8");
-    s.push_str(&String::from_utf8(csv_line(header)).expect("utf8"));
-    s
-}
-
-/// Reads a journal left by an interrupted batch. Rows with the wrong number of fields (a line cut off
-/// mid-write) are dropped: those trials run again.
-pub fn read_journal(
-    path: &Path,
-    header: &[String],
-    meta: &BatchMeta,
-) -> anyhow::Result<Vec<Vec<String>>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading '{}'", path.display()))?;
-    let expect = journal_header(header, meta);
-    if !text.starts_with(&expect) {
-        bail!(
-            "'{}' was written by a different batch (scenario, seed, trials, shard or columns differ); remove it or change --out",
-            path.display()
-        );
-    }
-    let mut rd = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .from_reader(&text.as_bytes()[expect.len()..]);
-    let mut rows = Vec::new();
-    let complete_text = text.ends_with('\n');
-    let records: Vec<_> = rd.records().collect();
-    let n = records.len();
-    for (k, r) in records.into_iter().enumerate() {
-        let Ok(r) = r else { continue };
-        // The last line counts only if it ended: a killed writer may have left half a line.
-        if k + 1 == n && !complete_text {
-            continue;
-        }
-        if r.len() == header.len() {
-            rows.push(r.iter().map(String::from).collect());
-        }
-    }
-    // A trial that was journaled twice (resumed twice) keeps its first row.
-    let mut seen = std::collections::BTreeSet::new();
-    rows.retain(|r: &Vec<String>| seen.insert(r[1].clone()));
-    Ok(rows)
+/// Reads a folder's `batch.toml`: the identity of the batch it holds.
+pub fn load_identity(dir: &Path) -> Result<BatchMeta, BatchError> {
+    let path = dir.join("batch.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| BatchError::io("reading", &path, e))?;
+    toml::from_str(&text).map_err(|e| BatchError::Meta {
+        path,
+        message: e.to_string().trim().to_string(),
+    })
 }
 
 /// Writes `trials.csv`, `summary.csv` and `batch.toml` (each atomically).
-pub fn write_outputs(dir: &Path, table: &TrialTable) -> anyhow::Result<()> {
-    let mut bytes = csv_line(&table.header);
+pub fn write_outputs(dir: &Path, table: &TrialTable) -> Result<(), BatchError> {
+    let w = TrialWriter::new(table.columns.clone());
+    let mut bytes = w.header();
     for r in &table.rows {
-        bytes.extend(csv_line(r));
+        bytes.extend(w.row(r));
     }
     write_atomically(&dir.join("trials.csv"), &bytes)?;
-    write_atomically(&dir.join("summary.csv"), &csv_bytes(&summarise(table))?)?;
-    write_atomically(
-        &dir.join("batch.toml"),
-        toml::to_string(&table.meta)?.as_bytes(),
-    )?;
-    Ok(())
+    let summary = super::summary::summarise(&table.columns, &table.rows, &table.meta.scenario);
+    write_atomically(&dir.join("summary.csv"), &csv_bytes(&summary)?)?;
+    write_meta(dir, &table.meta)
 }
 
-/// Reads a batch folder's `trials.csv` and `batch.toml`.
-pub fn read_trials(dir: &Path) -> anyhow::Result<TrialTable> {
-    let meta_path = dir.join("batch.toml");
-    let meta: BatchMeta = toml::from_str(
-        &std::fs::read_to_string(&meta_path)
-            .with_context(|| format!("reading '{}'", meta_path.display()))?,
-    )
-    .with_context(|| format!("parsing '{}'", meta_path.display()))?;
-    let path = dir.join("trials.csv");
-    let mut rd =
-        csv::Reader::from_path(&path).with_context(|| format!("reading '{}'", path.display()))?;
-    let header: Vec<String> = rd.headers()?.iter().map(String::from).collect();
-    let mut rows = Vec::new();
-    for (k, r) in rd.records().enumerate() {
-        let r = r.with_context(|| format!("'{}' line {}", path.display(), k + 2))?;
-        rows.push(r.iter().map(String::from).collect());
-    }
-    Ok(TrialTable { header, rows, meta })
+fn write_meta(dir: &Path, meta: &BatchMeta) -> Result<(), BatchError> {
+    let text = toml::to_string(meta).map_err(|e| BatchError::Meta {
+        path: dir.join("batch.toml"),
+        message: e.to_string(),
+    })?;
+    Ok(write_atomically(&dir.join("batch.toml"), text.as_bytes())?)
 }
 
-/// Summary rows recomputed from the text of the rows, so a merged batch summarises to the same bytes.
-/// `ok` (the trial ran) is a rate over all trials; every later column is summarised over the trials
-/// that ran: a rate when its values are true/false, statistics when they are numbers.
-pub fn summarise(table: &TrialTable) -> Vec<SummaryRow> {
-    let Some(ok_col) = table.column("ok") else {
-        return Vec::new();
-    };
-    let ok: Vec<bool> = table.rows.iter().map(|r| r[ok_col] == "true").collect();
-    let mut out = vec![stats::rate("ok", &ok)];
-    let first = table.column("failure").map_or(ok_col + 1, |c| c + 1);
-    for (c, name) in table.header.iter().enumerate().skip(first) {
-        let vals: Vec<&str> = table
-            .rows
-            .iter()
-            .zip(&ok)
-            .filter(|(_, ok)| **ok)
-            .map(|(r, _)| r[c].as_str())
-            .collect();
-        if !vals.is_empty() && vals.iter().all(|v| *v == "true" || *v == "false") {
-            out.push(stats::rate(
-                name,
-                &vals.iter().map(|v| *v == "true").collect::<Vec<_>>(),
-            ));
-        } else if let Some(nums) = vals
-            .iter()
-            .map(|v| {
-                if v.is_empty() {
-                    Some(f64::NAN)
-                } else {
-                    v.parse::<f64>().ok()
-                }
-            })
-            .collect::<Option<Vec<f64>>>()
-        {
-            out.push(stats::numeric(name, &nums));
-        }
-    }
-    for r in &mut out {
-        r.scenario = table.meta.scenario.clone();
-    }
-    out
+/// Opens a folder's `trials.csv` as a stream of rows typed by `schema`.
+pub fn open_trials(
+    dir: &Path,
+    schema: &[MetricSpec],
+) -> Result<TrialReader<std::fs::File>, BatchError> {
+    Ok(TrialReader::open(&dir.join("trials.csv"), schema)?)
 }
 
-/// Joins shard folders into the files a single run of the whole batch writes.
-pub fn merge_dirs(dirs: &[&Path], out: &Path) -> anyhow::Result<TrialTable> {
+/// Reads a batch folder's `trials.csv` (typed by the loop trial's metrics) and `batch.toml`.
+pub fn read_trials(dir: &Path) -> Result<TrialTable, BatchError> {
+    read_trials_with(dir, &trials::metric_schema())
+}
+
+/// Reads a batch folder whose metrics are `schema`.
+pub fn read_trials_with(dir: &Path, schema: &[MetricSpec]) -> Result<TrialTable, BatchError> {
+    let meta = load_identity(dir)?;
+    let rd = open_trials(dir, schema)?;
+    let columns = rd.columns().clone();
+    let rows = rd.collect::<Result<Vec<_>, _>>()?;
+    Ok(TrialTable {
+        meta,
+        columns,
+        rows,
+    })
+}
+
+/// Joins shard folders into the files a single run of the whole batch writes, streaming: the
+/// shards' rows (each shard sorted by trial) are merged in trial order straight into `trials.csv`
+/// and the summary, never held in memory. Returns the merged batch's identity and trial count.
+pub fn merge_dirs(dirs: &[&Path], out: &Path) -> Result<(BatchMeta, usize), BatchError> {
+    merge_dirs_with(dirs, out, &trials::metric_schema())
+}
+
+/// [`merge_dirs`] for shards whose metrics are `schema`.
+pub fn merge_dirs_with(
+    dirs: &[&Path],
+    out: &Path,
+    schema: &[MetricSpec],
+) -> Result<(BatchMeta, usize), BatchError> {
+    let merge_error = |m: String| BatchError::Merge(m);
     if dirs.is_empty() {
-        bail!("nothing to merge");
+        return Err(merge_error("nothing to merge".into()));
     }
-    let tables: Vec<TrialTable> = dirs
+    let metas: Vec<BatchMeta> = dirs
         .iter()
-        .map(|d| read_trials(d))
-        .collect::<anyhow::Result<_>>()?;
-    let first = &tables[0];
+        .map(|d| load_identity(d))
+        .collect::<Result<_, _>>()?;
+    let first = &metas[0];
     let mut parts = std::collections::BTreeSet::new();
-    for (t, d) in tables.iter().zip(dirs) {
-        if t.header != first.header {
-            bail!(
-                "'{}' has other columns than '{}'",
+    for (m, d) in metas.iter().zip(dirs) {
+        if !first.same_batch(m) {
+            return Err(merge_error(format!(
+                "'{}' is another batch than '{}' ({})",
                 d.display(),
-                dirs[0].display()
-            );
-        }
-        if (&t.meta.scenario, t.meta.seed, t.meta.trials)
-            != (&first.meta.scenario, first.meta.seed, first.meta.trials)
-        {
-            bail!(
-                "'{}' is another batch (scenario {}, seed {}, {} trials) than '{}' (scenario {}, seed {}, {} trials)",
-                d.display(),
-                t.meta.scenario,
-                t.meta.seed,
-                t.meta.trials,
                 dirs[0].display(),
-                first.meta.scenario,
-                first.meta.seed,
-                first.meta.trials
-            );
+                first.differences(m).join(", ")
+            )));
         }
-        let Some(s) = t.meta.shard else {
-            bail!("'{}' is not a shard", d.display())
+        let Some(s) = m.shard else {
+            return Err(merge_error(format!("'{}' is not a shard", d.display())));
         };
-        if s.count != first.meta.shard.map_or(0, |f| f.count) || !parts.insert(s.part) {
-            bail!(
+        if s.count != first.shard.map_or(0, |f| f.count) || !parts.insert(s.part) {
+            return Err(merge_error(format!(
                 "'{}' (shard {s}) does not fit with the other shards",
                 d.display()
-            );
+            )));
         }
     }
-    let count = first.meta.shard.map_or(0, |s| s.count);
+    let count = first.shard.map_or(0, |s| s.count);
     if parts.len() != count {
         let missing: Vec<String> = (1..=count)
             .filter(|k| !parts.contains(k))
             .map(|k| format!("{k}/{count}"))
             .collect();
-        bail!("shards missing: {}", missing.join(", "));
+        return Err(merge_error(format!(
+            "shards missing: {}",
+            missing.join(", ")
+        )));
     }
-    let mut rows: Vec<Vec<String>> = tables.iter().flat_map(|t| t.rows.iter().cloned()).collect();
-    rows.sort_by_key(|r| r[1].parse::<usize>().unwrap_or(usize::MAX));
-    let expected: Vec<String> = (0..first.meta.trials).map(|i| i.to_string()).collect();
-    let got: Vec<String> = rows.iter().map(|r| r[1].clone()).collect();
-    if got != expected {
-        bail!(
+    let mut readers = dirs
+        .iter()
+        .map(|d| open_trials(d, schema))
+        .collect::<Result<Vec<_>, _>>()?;
+    let columns = readers[0].columns().clone();
+    for (r, d) in readers.iter().zip(dirs) {
+        if *r.columns() != columns {
+            return Err(merge_error(format!(
+                "'{}' has other columns than '{}'",
+                d.display(),
+                dirs[0].display()
+            )));
+        }
+    }
+    // Shard K of N holds the trials with index % N == K − 1, so trial i is the next row of the
+    // shard of part i % N + 1: a round robin over the shards in part order, no search.
+    let mut by_part: Vec<Option<usize>> = vec![None; count];
+    for (k, m) in metas.iter().enumerate() {
+        by_part[m.shard.map_or(0, |s| s.part - 1)] = Some(k);
+    }
+    let writer = TrialWriter::new(columns.clone());
+    let mut file = AtomicFile::create(&out.join("trials.csv"))?;
+    file.write_all(&writer.header())?;
+    let mut summary = SummaryBuilder::new(&columns);
+    let incomplete = || {
+        merge_error(format!(
             "the shards do not hold each of the {} trials exactly once (is one still running?)",
-            first.meta.trials
-        );
-    }
-    let table = TrialTable {
-        header: first.header.clone(),
-        rows,
-        meta: BatchMeta {
-            shard: None,
-            ..first.meta.clone()
-        },
+            first.trials
+        ))
     };
-    write_outputs(out, &table)?;
+    for i in 0..first.trials {
+        let k = by_part[i % count].ok_or_else(incomplete)?;
+        let row = readers[k].next().ok_or_else(incomplete)??;
+        if row.trial != i {
+            return Err(incomplete());
+        }
+        file.write_all(&writer.row(&row))?;
+        summary.push(&row);
+    }
+    if readers.iter_mut().any(|r| r.next().is_some()) {
+        return Err(incomplete());
+    }
+    file.commit()?;
+    let summary = summary.finish(&first.scenario);
+    write_atomically(&out.join("summary.csv"), &csv_bytes(&summary)?)?;
+    let meta = BatchMeta {
+        shard: None,
+        ..first.clone()
+    };
+    write_meta(out, &meta)?;
     copy_loci(dirs, out)?;
-    Ok(table)
+    Ok((meta, first.trials))
 }
 
 /// Copies the shards' per-trial loci (`loci/trial_NNNN.csv`, written by `batch --loci`) into `out`.
-fn copy_loci(dirs: &[&Path], out: &Path) -> anyhow::Result<()> {
+fn copy_loci(dirs: &[&Path], out: &Path) -> Result<(), BatchError> {
     for d in dirs {
         let from = d.join("loci");
         let Ok(entries) = std::fs::read_dir(&from) else {
             continue;
         };
         for e in entries {
-            let e = e.with_context(|| format!("listing '{}'", from.display()))?;
+            let e = e.map_err(|e| BatchError::io("listing", &from, e))?;
             let name = e.file_name();
             if !name.to_string_lossy().starts_with("trial_") {
                 continue;
             }
-            let bytes = std::fs::read(e.path())
-                .with_context(|| format!("reading '{}'", e.path().display()))?;
+            let path: PathBuf = e.path();
+            let bytes = std::fs::read(&path).map_err(|e| BatchError::io("reading", &path, e))?;
             write_atomically(&out.join("loci").join(&name), &bytes)?;
         }
     }

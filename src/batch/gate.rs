@@ -10,11 +10,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
 use serde::Deserialize;
 
-use super::{read_trials, run_batch, BatchSpec, TrialRunner, TrialTable};
-use crate::report::compare::{compare, load, Tolerances};
+use super::{read_trials, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable};
+use crate::report::compare::{compare, Evidence, Tolerances};
 use crate::scenario::sampling::Template;
 
 /// One friction level.
@@ -68,31 +67,39 @@ pub struct LevelResult {
     pub works: bool,
 }
 
-fn level_result(spec: &GateSpec, name: &str, t: &TrialTable) -> anyhow::Result<LevelResult> {
-    let (ok, sc, pe) = (
-        t.column("ok").context("trials.csv has no 'ok' column")?,
-        t.column(&spec.success_metric)
-            .with_context(|| format!("trials.csv has no '{}' column", spec.success_metric))?,
-        t.column(&spec.path_error_metric)
-            .with_context(|| format!("trials.csv has no '{}' column", spec.path_error_metric))?,
+fn level_result(
+    spec: &GateSpec,
+    name: &str,
+    t: &TrialTable,
+    file: &Path,
+) -> Result<LevelResult, BatchError> {
+    let column = |metric: &str| {
+        t.columns.metric(metric).ok_or_else(|| BatchError::Gate {
+            path: file.to_path_buf(),
+            message: format!("trials.csv has no metric '{metric}'"),
+        })
+    };
+    let (sc, pe) = (
+        column(&spec.success_metric)?,
+        column(&spec.path_error_metric)?,
     );
     let n = t.rows.len().max(1);
     let succ = t
         .rows
         .iter()
-        .filter(|r| r[ok] == "true" && r[sc] == "true")
+        .filter(|r| r.metric(sc).and_then(|v| v.flag()) == Some(true))
         .count();
     let mut errs: Vec<f64> = t
         .rows
         .iter()
-        .filter(|r| r[ok] == "true")
-        .filter_map(|r| r[pe].parse().ok())
+        .filter_map(|r| r.metric(pe).and_then(|v| v.number()))
+        .filter(|v| !v.is_nan())
         .collect();
     errs.sort_by(f64::total_cmp);
     let median = if errs.is_empty() {
         f64::INFINITY
     } else {
-        crate::report::stats::quantile(&errs, 0.5)
+        crate::stats::quantile(&errs, 0.5)
     };
     let rate = succ as f64 / n as f64;
     Ok(LevelResult {
@@ -116,33 +123,77 @@ pub struct GateOutcome {
     pub baseline: Vec<LevelResult>,
     /// Per level at or above the baseline's tolerated level: what went wrong, if anything.
     pub problems: Vec<String>,
+    /// How many levels were judged against the baseline (those it tolerates); with none, the gate
+    /// has shown nothing.
+    pub compared: usize,
 }
 
 impl GateSpec {
-    pub fn load(path: &Path) -> anyhow::Result<(Self, PathBuf)> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading gate '{}'", path.display()))?;
-        let spec: GateSpec = toml::from_str(&text)
-            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.to_string().trim()))?;
+    /// Reads a gate file; returns it and the folder its paths are relative to.
+    pub fn load(path: &Path) -> Result<(Self, PathBuf), BatchError> {
+        let gate_error = |message: String| BatchError::Gate {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| BatchError::io("reading", path, e))?;
+        let spec: GateSpec =
+            toml::from_str(&text).map_err(|e| gate_error(e.to_string().trim().to_string()))?;
         if spec.levels.is_empty() {
-            bail!("{}: no [[level]]", path.display());
+            return Err(gate_error("no [[level]]".into()));
         }
         Ok((spec, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
     }
 
     /// The scenario template of one level: the base scenario with the level's keys set.
-    pub fn level_template(&self, dir: &Path, level: &Level) -> anyhow::Result<Template> {
+    pub fn level_template(&self, dir: &Path, level: &Level) -> Result<Template, BatchError> {
         let base = dir.join(&self.scenario);
-        let (text, _) = crate::scenario::include::read(&base)?;
+        let scenario_error = |source| BatchError::Scenario {
+            path: base.clone(),
+            source: Box::new(source),
+        };
+        let (text, _) = crate::scenario::include::read(&base).map_err(scenario_error)?;
         let label = format!("{} (level {})", base.display(), level.name);
         let set: Vec<(String, f64)> = level.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-        let text = crate::scenario::sampling::override_values(&text, &label, &set)?;
+        let text = crate::scenario::sampling::override_values(&text, &label, &set)
+            .map_err(scenario_error)?;
         let stem = base
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("gate")
             .to_string();
-        Ok(Template::parse(&text, &label, &stem)?)
+        Template::parse(&text, &label, &stem).map_err(scenario_error)
+    }
+
+    /// The folder of level `level` under a gate run's (or the baseline's) folder.
+    pub fn level_dir(dir: &Path, level: &Level) -> PathBuf {
+        dir.join(format!("level_{}", level.name))
+    }
+
+    /// Runs every level's batch into `out/level_<name>`; returns each level's table.
+    pub fn run_levels(
+        &self,
+        dir: &Path,
+        runner: &dyn TrialRunner,
+        jobs: usize,
+        out: &Path,
+        progress: bool,
+    ) -> Result<Vec<TrialTable>, BatchError> {
+        self.levels
+            .iter()
+            .map(|level| {
+                let template = self.level_template(dir, level)?;
+                let bspec = BatchSpec {
+                    trials: self.trials,
+                    seed: self.seed,
+                    jobs,
+                    out: Self::level_dir(out, level),
+                    resume: false,
+                    shard: None,
+                    progress,
+                };
+                run_batch(&template, runner, &bspec)
+            })
+            .collect()
     }
 }
 
@@ -154,34 +205,25 @@ pub fn run_gate(
     jobs: usize,
     out: &Path,
     progress: bool,
-) -> anyhow::Result<GateOutcome> {
-    let mut candidate = Vec::new();
-    for level in &spec.levels {
-        let template = spec.level_template(dir, level)?;
-        let lout = out.join(format!("level_{}", level.name));
-        let bspec = BatchSpec {
-            trials: spec.trials,
-            seed: spec.seed,
-            jobs,
-            out: lout,
-            resume: false,
-            shard: None,
-            progress,
-        };
-        let table = run_batch(&template, runner, &bspec)?;
-        candidate.push(level_result(spec, &level.name, &table)?);
-    }
+) -> Result<GateOutcome, BatchError> {
+    let tables = spec.run_levels(dir, runner, jobs, out, progress)?;
     let base_dir = dir.join(&spec.baseline);
+    let mut candidate = Vec::new();
     let mut baseline = Vec::new();
-    for level in &spec.levels {
-        let t =
-            read_trials(&base_dir.join(format!("level_{}", level.name))).with_context(|| {
-                format!(
-                    "reading the baseline of level '{}' (run `check --update-baseline` once)",
-                    level.name
-                )
-            })?;
-        baseline.push(level_result(spec, &level.name, &t)?);
+    let mut base_tables = Vec::new();
+    for (level, t) in spec.levels.iter().zip(&tables) {
+        let cdir = GateSpec::level_dir(out, level);
+        candidate.push(level_result(spec, &level.name, t, &cdir)?);
+        let bdir = GateSpec::level_dir(&base_dir, level);
+        let b = read_trials(&bdir).map_err(|e| BatchError::Gate {
+            path: bdir.clone(),
+            message: format!(
+                "reading the baseline of level '{}' (run `check --update-baseline` once): {e}",
+                level.name
+            ),
+        })?;
+        baseline.push(level_result(spec, &level.name, &b, &bdir)?);
+        base_tables.push((bdir, b));
     }
     let mut problems = Vec::new();
     let upto = tolerated(&baseline).map_or(0, |i| i + 1);
@@ -193,9 +235,19 @@ pub fn run_gate(
                 level.name, c.success_rate, spec.min_success_rate, c.median_path_error_m, spec.max_path_error_m
             ));
         }
-        let b = load(&base_dir.join(format!("level_{}", level.name)))?;
-        let cand = load(&out.join(format!("level_{}", level.name)))?;
-        let report = compare(&b, &cand, &spec.tolerances)?;
+        let (bdir, b) = &base_tables[i];
+        let b = Evidence::from_table(&bdir.join("trials.csv").display().to_string(), b);
+        let cand = Evidence::from_table(
+            &GateSpec::level_dir(out, level)
+                .join("trials.csv")
+                .display()
+                .to_string(),
+            &tables[i],
+        );
+        let report = compare(&b, &cand, &spec.tolerances).map_err(|e| BatchError::Gate {
+            path: bdir.clone(),
+            message: format!("comparing level '{}': {e}", level.name),
+        })?;
         for r in report.rows.iter().filter(|r| r.verdict == "regression") {
             if r.metric == spec.success_metric || r.metric == spec.path_error_metric {
                 problems.push(format!(
@@ -209,22 +261,29 @@ pub fn run_gate(
         candidate,
         baseline,
         problems,
+        compared: upto,
     })
 }
 
-/// Copies a gate run's level folders into the baseline folder.
-pub fn update_baseline(spec: &GateSpec, dir: &Path, out: &Path) -> anyhow::Result<()> {
+/// Copies a gate run's level folders into the baseline folder; returns each file written.
+pub fn update_baseline(
+    spec: &GateSpec,
+    dir: &Path,
+    out: &Path,
+) -> Result<Vec<PathBuf>, BatchError> {
     let base_dir = dir.join(&spec.baseline);
+    let mut written = Vec::new();
     for level in &spec.levels {
-        let from = out.join(format!("level_{}", level.name));
-        let to = base_dir.join(format!("level_{}", level.name));
-        std::fs::create_dir_all(&to)?;
+        let from = GateSpec::level_dir(out, level);
+        let to = GateSpec::level_dir(&base_dir, level);
         for f in ["trials.csv", "summary.csv", "batch.toml"] {
-            std::fs::copy(from.join(f), to.join(f))
-                .with_context(|| format!("copying {f} of level {}", level.name))?;
+            let src = from.join(f);
+            let bytes = std::fs::read(&src).map_err(|e| BatchError::io("reading", &src, e))?;
+            crate::files::write_atomically(&to.join(f), &bytes)?;
+            written.push(to.join(f));
         }
     }
-    Ok(())
+    Ok(written)
 }
 
 #[cfg(test)]

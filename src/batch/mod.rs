@@ -9,56 +9,101 @@
 
 mod files;
 pub mod gate;
+pub mod journal;
+pub mod locus;
+pub mod summary;
+pub mod table;
 pub mod trials;
 
-use std::io::Write;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use anyhow::{bail, Context};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use thiserror::Error;
 
+use crate::files::FileError;
 use crate::scenario::sampling::Template;
 use crate::scenario::{Scenario, ScenarioError};
 
-pub use files::{merge_dirs, read_trials, summarise, write_outputs, BatchMeta, TrialTable};
+pub use files::{
+    load_identity, merge_dirs, merge_dirs_with, open_trials, read_trials, read_trials_with,
+    write_outputs, BatchMeta, TrialTable, HARNESS_VERSION,
+};
+pub use table::{Columns, MetricKind, MetricSpec, TrialReader, TrialRow, TrialWriter, Value};
 
-/// One metric value of a trial.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Cell {
-    Num(f64),
-    Bool(bool),
-    Text(String),
+/// What can stop a batch (a trial's own failure never does: it becomes its row).
+#[derive(Debug, Error)]
+pub enum BatchError {
+    #[error("{action} '{path}': {source}")]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error(transparent)]
+    Table(#[from] table::TableError),
+    #[error("loading scenario '{path}': {source}")]
+    Scenario {
+        path: PathBuf,
+        #[source]
+        source: Box<ScenarioError>,
+    },
+    #[error("'{path}': {message}")]
+    Meta { path: PathBuf, message: String },
+    #[error("'{dir}' holds a different batch ({differences}); refusing to resume into it (remove it or change --out)")]
+    OtherBatch { dir: PathBuf, differences: String },
+    #[error("'{path}' line {line}: {message}")]
+    Journal {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("{0}")]
+    Merge(String),
+    #[error("starting {jobs} worker thread(s): {message}")]
+    Threads { jobs: usize, message: String },
+    #[error("gate '{path}': {message}")]
+    Gate { path: PathBuf, message: String },
 }
 
-impl Cell {
-    /// The CSV field: shortest round-trip decimal for numbers, so parsing it gives the same f64 back.
-    pub fn field(&self) -> String {
-        match self {
-            Cell::Num(v) => format!("{v:?}"),
-            Cell::Bool(b) => b.to_string(),
-            Cell::Text(t) => t.clone(),
+impl BatchError {
+    pub(crate) fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
+        Self::Io {
+            action,
+            path: path.to_path_buf(),
+            source,
         }
     }
 }
 
+/// FNV-1a 64: a fingerprint of bytes (for identities and journal lines; not a cryptographic hash).
+pub fn fingerprint(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 /// What a batch runs for each trial.
 pub trait TrialRunner: Sync {
-    /// Names of the metric columns, the same for every trial of a batch.
-    fn metric_names(&self) -> Vec<String>;
-    /// Runs one trial of `scenario` with `seed` (for any randomness of its own, e.g. camera noise).
-    /// `Err` is a trial that could not produce its metrics (diverged, invalid), with the reason.
-    fn run(&self, scenario: &Scenario, seed: u64) -> Result<Vec<Cell>, String>;
+    /// The metric columns, the same for every trial of a batch.
+    fn metrics(&self) -> Vec<MetricSpec>;
+    /// Runs one trial of `scenario` with `seed` (for any randomness of its own, e.g. camera noise):
+    /// one value per metric, of its kind. `Err` is a trial that could not produce its metrics
+    /// (diverged, invalid), with the reason.
+    fn run(&self, scenario: &Scenario, seed: u64) -> Result<Vec<Value>, String>;
     /// Runs trial `index`; runners that write a file per trial (e.g. its locus) name it by the index.
     fn run_indexed(
         &self,
         scenario: &Scenario,
         seed: u64,
         _index: usize,
-    ) -> Result<Vec<Cell>, String> {
+    ) -> Result<Vec<Value>, String> {
         self.run(scenario, seed)
     }
 }
@@ -134,20 +179,15 @@ pub fn draw_trial(
     (tseed, sc, drawn)
 }
 
-/// One trial's row: its fields in header order.
+/// One trial's row.
 fn run_trial(
     template: &Template,
     runner: &dyn TrialRunner,
+    metrics: &[MetricSpec],
     seed: u64,
     index: usize,
-    n_metrics: usize,
-) -> Vec<String> {
+) -> TrialRow {
     let (tseed, sc, drawn) = draw_trial(template, seed, index);
-    let mut fields = vec![
-        template.nominal.name.clone(),
-        index.to_string(),
-        tseed.to_string(),
-    ];
     let outcome = match sc {
         Err(e) => Err(format!("scenario: {e}")),
         Ok(sc) => match catch_unwind(AssertUnwindSafe(|| runner.run_indexed(&sc, tseed, index))) {
@@ -162,35 +202,133 @@ fn run_trial(
             }
         },
     };
-    let (ok, failure, metrics) = match outcome {
-        Ok(m) if m.len() == n_metrics => (true, String::new(), m.iter().map(Cell::field).collect()),
-        Ok(m) => (
-            false,
-            format!("trial returned {} metrics, expected {n_metrics}", m.len()),
-            vec![String::new(); n_metrics],
-        ),
-        Err(reason) => (
-            false,
-            reason.replace(['\n', '\r'], " "),
-            vec![String::new(); n_metrics],
-        ),
+    let checked = outcome.and_then(|values| {
+        if values.len() != metrics.len() {
+            return Err(format!(
+                "trial returned {} metrics, expected {}",
+                values.len(),
+                metrics.len()
+            ));
+        }
+        match values.iter().zip(metrics).find(|(v, m)| v.kind() != m.kind) {
+            Some((v, m)) => Err(format!(
+                "trial returned a {:?} for metric '{}', declared {:?}",
+                v.kind(),
+                m.name,
+                m.kind
+            )),
+            None => Ok(values),
+        }
+    });
+    let (failure, values) = match checked {
+        Ok(v) => (None, v),
+        Err(reason) => (Some(reason.replace(['\n', '\r'], " ")), Vec::new()),
     };
-    fields.push(ok.to_string());
-    fields.push(failure);
-    fields.extend(drawn.iter().map(|v| format!("{v:?}")));
-    fields.extend(metrics);
-    fields
+    TrialRow {
+        scenario: template.nominal.name.clone(),
+        trial: index,
+        seed: tseed,
+        failure,
+        inputs: drawn,
+        metrics: values,
+    }
 }
 
-/// The header of `trials.csv` for a template and runner.
-pub fn header(template: &Template, runner: &dyn TrialRunner) -> Vec<String> {
-    let mut h: Vec<String> = ["scenario", "trial", "seed", "ok", "failure"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    h.extend(template.draws.iter().map(|d| d.key.clone()));
-    h.extend(runner.metric_names());
-    h
+/// The columns of `trials.csv` for a template and runner.
+pub fn columns(template: &Template, runner: &dyn TrialRunner) -> Columns {
+    Columns::new(
+        template.draws.iter().map(|d| d.key.clone()).collect(),
+        runner.metrics(),
+    )
+}
+
+/// The rows an interrupted batch in `out` already finished: from its journal (lines that verify;
+/// the rest run again) or, without one, its `trials.csv`. Refuses a folder of another batch. Also
+/// returns the journal's verified length, for appending after it.
+fn finished_rows(
+    out: &Path,
+    meta: &BatchMeta,
+    columns: &Columns,
+    schema: &[MetricSpec],
+) -> Result<(Vec<TrialRow>, Option<usize>), BatchError> {
+    let journal_path = out.join(JOURNAL);
+    if journal_path.exists() {
+        let bytes = std::fs::read(&journal_path)
+            .map_err(|e| BatchError::io("reading", &journal_path, e))?;
+        let (lines, keep) = journal::verified_lines(&bytes);
+        let head = journal_head(meta, columns);
+        if lines.len() < head.len() {
+            // Killed before its head was written: nothing finished.
+            return Ok((Vec::new(), None));
+        }
+        if lines[..head.len()] != head.iter().map(Vec::as_slice).collect::<Vec<_>>()[..] {
+            let found = String::from_utf8_lossy(lines[0]).to_string();
+            return Err(BatchError::OtherBatch {
+                dir: out.to_path_buf(),
+                differences: format!(
+                    "its journal is of {found}, this is {} (or its columns differ)",
+                    String::from_utf8_lossy(&head[0])
+                ),
+            });
+        }
+        let file = journal_path.display().to_string();
+        let mut rows = Vec::new();
+        let mut seen = std::collections::BTreeSet::new();
+        for (k, line) in lines.iter().enumerate().skip(head.len()) {
+            let mut rd = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(*line);
+            let record =
+                rd.records()
+                    .next()
+                    .and_then(Result::ok)
+                    .ok_or_else(|| BatchError::Journal {
+                        path: journal_path.clone(),
+                        line: k + 1,
+                        message: "a verified line that is not a CSV record".into(),
+                    })?;
+            let row = TrialRow::parse(&record, columns, &file, k + 1)?;
+            // A trial journaled twice (finished in two runs) keeps its first row.
+            if seen.insert(row.trial) {
+                rows.push(row);
+            }
+        }
+        return Ok((rows, Some(keep)));
+    }
+    if out.join("trials.csv").exists() {
+        let t = read_trials_with(out, schema)?;
+        if !t.meta.same_batch(meta) || t.meta.shard != meta.shard || t.columns != *columns {
+            let mut d = t.meta.differences(meta);
+            if t.meta.shard != meta.shard {
+                d.push("another shard".into());
+            }
+            if t.columns != *columns {
+                d.push("other columns".into());
+            }
+            return Err(BatchError::OtherBatch {
+                dir: out.to_path_buf(),
+                differences: d.join(", "),
+            });
+        }
+        return Ok((t.rows, None));
+    }
+    Ok((Vec::new(), None))
+}
+
+/// The journal's file name in a batch folder.
+pub const JOURNAL: &str = "trials.journal.csv";
+
+/// The journal's first lines: the batch's identity, then the table header.
+fn journal_head(meta: &BatchMeta, columns: &Columns) -> Vec<Vec<u8>> {
+    let shard = meta.shard.map(|s| s.to_string()).unwrap_or_default();
+    vec![
+        format!(
+            "batch scenario={} content={} seed={} trials={} shard={} version={}",
+            meta.scenario, meta.content_hash, meta.seed, meta.trials, shard, meta.version
+        )
+        .into_bytes(),
+        TrialWriter::new(columns.clone()).header(),
+    ]
 }
 
 /// Runs (or resumes) a batch and writes `trials.csv`, `summary.csv` and `batch.toml` in `spec.out`.
@@ -198,50 +336,37 @@ pub fn run_batch(
     template: &Template,
     runner: &dyn TrialRunner,
     spec: &BatchSpec,
-) -> anyhow::Result<TrialTable> {
+) -> Result<TrialTable, BatchError> {
     std::fs::create_dir_all(&spec.out)
-        .with_context(|| format!("creating '{}'", spec.out.display()))?;
-    let header = header(template, runner);
-    let meta = BatchMeta {
-        scenario: template.nominal.name.clone(),
-        seed: spec.seed,
-        trials: spec.trials,
-        shard: spec.shard,
+        .map_err(|e| BatchError::io("creating folder", &spec.out, e))?;
+    let columns = columns(template, runner);
+    let schema = runner.metrics();
+    let meta = BatchMeta::new(template, spec.seed, spec.trials, spec.shard);
+    let journal_path = spec.out.join(JOURNAL);
+    let (mut done, keep) = if spec.resume {
+        finished_rows(&spec.out, &meta, &columns, &schema)?
+    } else {
+        (Vec::new(), None)
     };
-    let journal_path = spec.out.join("trials.journal.csv");
-    let mut done: Vec<Vec<String>> = Vec::new();
-    if spec.resume && journal_path.exists() {
-        done = files::read_journal(&journal_path, &header, &meta)?;
-    } else if spec.resume && spec.out.join("trials.csv").exists() {
-        let t = read_trials(&spec.out)?;
-        if t.header != header || t.meta != meta {
-            bail!(
-                "'{}' holds a different batch; refusing to resume into it",
-                spec.out.display()
-            );
-        }
-        done = t.rows;
-    }
-    let finished: std::collections::BTreeSet<usize> =
-        done.iter().filter_map(|r| r[1].parse().ok()).collect();
+    let finished: std::collections::BTreeSet<usize> = done.iter().map(|r| r.trial).collect();
     let todo: Vec<usize> = (0..spec.trials)
         .filter(|i| spec.shard.is_none_or(|s| i % s.count == s.part - 1))
         .filter(|i| !finished.contains(i))
         .collect();
 
-    // The journal: its header, then one line per finished trial, flushed as each finishes.
-    let journal = if spec.resume && journal_path.exists() {
-        std::fs::OpenOptions::new()
-            .append(true)
-            .open(&journal_path)?
-    } else {
-        let mut f = std::fs::File::create(&journal_path)
-            .with_context(|| format!("creating '{}'", journal_path.display()))?;
-        f.write_all(files::journal_header(&header, &meta).as_bytes())?;
-        for r in &done {
-            f.write_all(&files::csv_line(r))?;
+    // The journal: its head, then one line per finished trial, flushed as each finishes.
+    let writer = TrialWriter::new(columns.clone());
+    let journal_io = |e| BatchError::io("writing", &journal_path, e);
+    let journal = match keep {
+        Some(keep) => journal::Journal::reopen(&journal_path, keep).map_err(journal_io)?,
+        None => {
+            let mut j = journal::Journal::create(&journal_path, &journal_head(&meta, &columns))
+                .map_err(journal_io)?;
+            for r in &done {
+                j.append(&writer.row(r)).map_err(journal_io)?;
+            }
+            j
         }
-        f
     };
     let journal = Mutex::new(journal);
     let bar = if spec.progress {
@@ -260,19 +385,22 @@ pub fn run_batch(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let n_metrics = runner.metric_names().len();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(spec.jobs.max(1))
-        .build()?;
-    let new_rows: Vec<anyhow::Result<Vec<String>>> = pool.install(|| {
+        .build()
+        .map_err(|e| BatchError::Threads {
+            jobs: spec.jobs,
+            message: e.to_string(),
+        })?;
+    let new_rows: Vec<Result<TrialRow, BatchError>> = pool.install(|| {
         todo.par_iter()
             .map(|&i| {
-                let row = run_trial(template, runner, spec.seed, i, n_metrics);
-                let mut j = journal
-                    .lock()
-                    .map_err(|_| anyhow::anyhow!("journal lock poisoned"))?;
-                j.write_all(&files::csv_line(&row))?;
-                j.flush()?;
+                let row = run_trial(template, runner, &schema, spec.seed, i);
+                let line = writer.row(&row);
+                // A poisoned lock means another worker panicked while writing; its journal line
+                // may be torn, which the reader detects, so carry on with the file.
+                let mut j = journal.lock().unwrap_or_else(|p| p.into_inner());
+                j.append(&line).map_err(journal_io)?;
                 bar.inc(1);
                 Ok(row)
             })
@@ -282,11 +410,11 @@ pub fn run_batch(
     for r in new_rows {
         done.push(r?);
     }
-    done.sort_by_key(|r| r[1].parse::<usize>().unwrap_or(usize::MAX));
+    done.sort_by_key(|r| r.trial);
     let table = TrialTable {
-        header,
-        rows: done,
         meta,
+        columns,
+        rows: done,
     };
     write_outputs(&spec.out, &table)?;
     std::fs::remove_file(&journal_path).ok();
@@ -294,8 +422,11 @@ pub fn run_batch(
 }
 
 /// Loads a scenario template for a batch (distributions allowed).
-pub fn load_template(path: &Path) -> anyhow::Result<Template> {
-    Template::load(path).with_context(|| format!("loading scenario '{}'", path.display()))
+pub fn load_template(path: &Path) -> Result<Template, BatchError> {
+    Template::load(path).map_err(|source| BatchError::Scenario {
+        path: path.to_path_buf(),
+        source: Box::new(source),
+    })
 }
 
 #[cfg(test)]

@@ -2,10 +2,12 @@
 
 use std::path::PathBuf;
 
-use super::{Cell, TrialRunner};
-use crate::report::locus::{locus_file, Decimator, LocusRow};
-use crate::report::{csv_bytes, write_atomically, TrajectoryRow};
+use super::locus::{locus_file, Decimator, LocusRow};
+use super::table::{MetricKind, MetricSpec, Value};
+use super::TrialRunner;
+use crate::files::{csv_bytes, write_atomically};
 use crate::scenario::Scenario;
+use crate::sim::TrajectoryRow;
 use crate::sim::{loss_label, run_trial, TrialSetup};
 
 /// One trial of the scenario's own plant and loop (`[simulation] plant`, `loop`): the physics plant in
@@ -20,39 +22,47 @@ pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
     setup
 }
 
-/// The metric columns of `trials.csv`, in order.
-pub const METRICS: [&str; 23] = [
-    "success",
-    "completed",
-    "goal_reached",
-    "duration_s",
-    "max_position_deviation_m",
-    "max_angle_deviation_rad",
-    "max_path_distance_m",
-    "start_goal_position_error_m",
-    "start_goal_angle_error_rad",
-    "switching_points",
-    "bracket_repetitions",
-    "bracket_duration_s",
-    "mode_lost",
-    "mode_lost_time_s",
-    "mode_lost_reason",
-    "mode_lost_wheel",
-    "slip_wheel_1_m",
-    "slip_wheel_2_m",
-    "slip_wheel_3_m",
-    "slip_wheel_4_m",
-    "tracking_slip_per_path_s_m_s",
-    "bracket_slip_per_path_s_m_s",
-    "max_ideal_deviation_m",
+/// The metric columns of `trials.csv`, in order, with their kinds.
+pub const METRICS: [(&str, MetricKind); 23] = [
+    ("success", MetricKind::Flag),
+    ("completed", MetricKind::Flag),
+    ("goal_reached", MetricKind::Flag),
+    ("duration_s", MetricKind::Number),
+    ("max_position_deviation_m", MetricKind::Number),
+    ("max_angle_deviation_rad", MetricKind::Number),
+    ("max_path_distance_m", MetricKind::Number),
+    ("start_goal_position_error_m", MetricKind::Number),
+    ("start_goal_angle_error_rad", MetricKind::Number),
+    ("switching_points", MetricKind::Number),
+    ("bracket_repetitions", MetricKind::Number),
+    ("bracket_duration_s", MetricKind::Number),
+    ("mode_lost", MetricKind::Flag),
+    ("mode_lost_time_s", MetricKind::Number),
+    ("mode_lost_reason", MetricKind::Label),
+    ("mode_lost_wheel", MetricKind::Number),
+    ("slip_wheel_1_m", MetricKind::Number),
+    ("slip_wheel_2_m", MetricKind::Number),
+    ("slip_wheel_3_m", MetricKind::Number),
+    ("slip_wheel_4_m", MetricKind::Number),
+    ("tracking_slip_per_path_s_m_s", MetricKind::Number),
+    ("bracket_slip_per_path_s_m_s", MetricKind::Number),
+    ("max_ideal_deviation_m", MetricKind::Number),
 ];
 
+/// [`METRICS`] as column specs: the schema every reader of a loop batch's `trials.csv` types it by.
+pub fn metric_schema() -> Vec<MetricSpec> {
+    METRICS
+        .iter()
+        .map(|(name, kind)| MetricSpec::new(name, *kind))
+        .collect()
+}
+
 impl TrialRunner for LoopTrial {
-    fn metric_names(&self) -> Vec<String> {
-        METRICS.iter().map(|s| s.to_string()).collect()
+    fn metrics(&self) -> Vec<MetricSpec> {
+        metric_schema()
     }
 
-    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Cell>, String> {
+    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Value>, String> {
         self.cells(sc, seed, |_| {})
     }
 }
@@ -64,7 +74,7 @@ impl LoopTrial {
         sc: &Scenario,
         seed: u64,
         on_row: impl FnMut(TrajectoryRow),
-    ) -> Result<Vec<Cell>, String> {
+    ) -> Result<Vec<Value>, String> {
         let r = run_trial(&trial_setup(sc, seed), on_row).map_err(|e| e.to_string())?;
         let m = &r.metrics;
         if !r.final_state.is_finite() {
@@ -81,29 +91,29 @@ impl LoopTrial {
             // A trial succeeds when it completes the path without ever leaving dual-differential drive
             // (the paper's sense: its R trials that succeeded still ended ≈1.4 cm off). Whether the
             // sheet ended at its goal is `goal_reached`.
-            Cell::Bool(m.success && lost.is_none()),
-            Cell::Bool(m.success),
-            Cell::Bool(goal_reached),
-            Cell::Num(m.duration_s),
-            Cell::Num(m.max_position_deviation_m),
-            Cell::Num(m.max_angle_deviation_rad),
-            Cell::Num(m.max_path_distance_m),
-            Cell::Num(m.goal_position_error_m),
-            Cell::Num(m.goal_angle_error_rad),
-            Cell::Num(m.switching_points as f64),
-            Cell::Num(m.bracket_repetitions as f64),
-            Cell::Num(m.bracket.time_s),
-            Cell::Bool(lost.is_some()),
-            Cell::Num(lost.map_or(f64::NAN, |l| l.time)),
-            Cell::Text(lost.map_or(String::new(), |l| loss_label(&l.reason).to_string())),
-            Cell::Num(lost.map_or(f64::NAN, |l| (l.wheel + 1) as f64)),
-            Cell::Num(m.slip_distance_m[0]),
-            Cell::Num(m.slip_distance_m[1]),
-            Cell::Num(m.slip_distance_m[2]),
-            Cell::Num(m.slip_distance_m[3]),
-            Cell::Num(m.tracking.slip_per_path_second()),
-            Cell::Num(m.bracket.slip_per_path_second()),
-            Cell::Num(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
+            Value::Flag(m.success && lost.is_none()),
+            Value::Flag(m.success),
+            Value::Flag(goal_reached),
+            Value::Number(m.duration_s),
+            Value::Number(m.max_position_deviation_m),
+            Value::Number(m.max_angle_deviation_rad),
+            Value::Number(m.max_path_distance_m),
+            Value::Number(m.goal_position_error_m),
+            Value::Number(m.goal_angle_error_rad),
+            Value::Number(m.switching_points as f64),
+            Value::Number(m.bracket_repetitions as f64),
+            Value::Number(m.bracket.time_s),
+            Value::Flag(lost.is_some()),
+            Value::Number(lost.map_or(f64::NAN, |l| l.time)),
+            Value::Label(lost.map_or(String::new(), |l| loss_label(&l.reason).to_string())),
+            Value::Number(lost.map_or(f64::NAN, |l| (l.wheel + 1) as f64)),
+            Value::Number(m.slip_distance_m[0]),
+            Value::Number(m.slip_distance_m[1]),
+            Value::Number(m.slip_distance_m[2]),
+            Value::Number(m.slip_distance_m[3]),
+            Value::Number(m.tracking.slip_per_path_second()),
+            Value::Number(m.bracket.slip_per_path_second()),
+            Value::Number(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
         ])
     }
 }
@@ -130,15 +140,15 @@ impl LociTrial {
 }
 
 impl TrialRunner for LociTrial {
-    fn metric_names(&self) -> Vec<String> {
-        LoopTrial.metric_names()
+    fn metrics(&self) -> Vec<MetricSpec> {
+        metric_schema()
     }
 
-    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Cell>, String> {
+    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Value>, String> {
         LoopTrial.run(sc, seed)
     }
 
-    fn run_indexed(&self, sc: &Scenario, seed: u64, index: usize) -> Result<Vec<Cell>, String> {
+    fn run_indexed(&self, sc: &Scenario, seed: u64, index: usize) -> Result<Vec<Value>, String> {
         let mut locus = Decimator::new(self.every_s);
         let cells =
             LoopTrial.cells(sc, seed, |r: TrajectoryRow| locus.offer(LocusRow::from(&r)))?;

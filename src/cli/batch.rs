@@ -6,6 +6,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use super::{jobs_or_cores, say};
 use crate::batch::trials::{runner_for, LociTrial};
 use crate::batch::{load_template, merge_dirs, run_batch, BatchSpec, Shard, TrialRunner};
 
@@ -25,7 +26,8 @@ pub struct Args {
     /// Output folder for trials.csv, summary.csv and batch.toml.
     #[arg(long, default_value = "results/batch")]
     pub out: PathBuf,
-    /// Finish an interrupted batch in --out, keeping the trials it already ran.
+    /// Finish an interrupted batch in --out, keeping the trials it already ran (the folder must
+    /// hold the same batch: scenario content, seed, trials, harness version).
     #[arg(long)]
     pub resume: bool,
     /// Run only trials with index % N == K − 1.
@@ -41,9 +43,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let spec = BatchSpec {
         trials: a.trials,
         seed: a.seed,
-        jobs: a
-            .jobs
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        jobs: jobs_or_cores(a.jobs),
         out: a.out.clone(),
         resume: a.resume,
         shard: a.shard,
@@ -55,17 +55,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         runner_for(&template.nominal)
     };
     let table = run_batch(&template, runner.as_ref(), &spec)?;
-    let ok = table
-        .column("ok")
-        .map_or(0, |c| table.rows.iter().filter(|r| r[c] == "true").count());
-    println!(
-        "{}: {} trial(s) in '{}' ({} ran, {} failed to run); summary in summary.csv",
+    let ok = table.ran();
+    say(format_args!(
+        "{}: {} trial(s) in '{}' ({} ran, {} failed to run); summary in summary.csv\n",
         template.nominal.name,
         table.rows.len(),
         a.out.display(),
         ok,
         table.rows.len() - ok
-    );
+    ))?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -81,13 +79,12 @@ pub struct MergeArgs {
 
 pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     let dirs: Vec<&std::path::Path> = a.shards.iter().map(|p| p.as_path()).collect();
-    let t = merge_dirs(&dirs, &a.out)?;
-    println!(
-        "merged {} shard(s): {} trials of '{}' into '{}'",
+    let (meta, trials) = merge_dirs(&dirs, &a.out)?;
+    say(format_args!(
+        "merged {} shard(s): {trials} trials of '{}' into '{}'\n",
         dirs.len(),
-        t.rows.len(),
-        t.meta.scenario,
+        meta.scenario,
         a.out.display()
-    );
+    ))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,13 +1,15 @@
 //! `mobipulator check [GATE] [--jobs J] [--out DIR] [--update-baseline]`: the CI slip-robustness gate.
 //!
 //! Exit codes: 0 every level the baseline tolerates still works and nothing regressed; 1 a regression;
-//! 2 an error (missing baseline, bad gate file).
+//! 2 an error (missing baseline, bad gate file) or nothing to judge (the baseline tolerates no level).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use super::{jobs_or_cores, say};
 use crate::batch::gate::{run_gate, tolerated, update_baseline, GateSpec};
+use crate::batch::trials::runner_for;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -27,48 +29,31 @@ pub struct Args {
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let (spec, dir) = GateSpec::load(&a.gate)?;
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let runner =
-        crate::batch::trials::runner_for(&spec.level_template(&dir, &spec.levels[0])?.nominal);
+    let jobs = jobs_or_cores(a.jobs);
+    let progress = std::io::stderr().is_terminal();
+    let runner = runner_for(&spec.level_template(&dir, &spec.levels[0])?.nominal);
     if a.update_baseline {
-        for level in &spec.levels {
-            let t = spec.level_template(&dir, level)?;
-            let bspec = crate::batch::BatchSpec {
-                trials: spec.trials,
-                seed: spec.seed,
-                jobs,
-                out: a.out.join(format!("level_{}", level.name)),
-                resume: false,
-                shard: None,
-                progress: std::io::stderr().is_terminal(),
-            };
-            crate::batch::run_batch(&t, runner.as_ref(), &bspec)?;
+        spec.run_levels(&dir, runner.as_ref(), jobs, &a.out, progress)?;
+        let written = update_baseline(&spec, &dir, &a.out)?;
+        for p in &written {
+            say(format_args!("wrote {}\n", p.display()))?;
         }
-        update_baseline(&spec, &dir, &a.out)?;
-        println!(
-            "baseline '{}' updated from '{}'",
+        say(format_args!(
+            "baseline '{}' updated from '{}' ({} files)\n",
             dir.join(&spec.baseline).display(),
-            a.out.display()
-        );
+            a.out.display(),
+            written.len()
+        ))?;
         return Ok(ExitCode::SUCCESS);
     }
-    let g = run_gate(
-        &spec,
-        &dir,
-        runner.as_ref(),
-        jobs,
-        &a.out,
-        std::io::stderr().is_terminal(),
-    )?;
-    println!(
-        "{:<10} {:>12} {:>12} {:>16} {:>16}  works (candidate / baseline)",
+    let g = run_gate(&spec, &dir, runner.as_ref(), jobs, &a.out, progress)?;
+    say(format_args!(
+        "{:<10} {:>12} {:>12} {:>16} {:>16}  works (candidate / baseline)\n",
         "level", "success", "(baseline)", "path error (m)", "(baseline)"
-    );
+    ))?;
     for (c, b) in g.candidate.iter().zip(&g.baseline) {
-        println!(
-            "{:<10} {:>12.3} {:>12.3} {:>16.4} {:>16.4}  {} / {}",
+        say(format_args!(
+            "{:<10} {:>12.3} {:>12.3} {:>16.4} {:>16.4}  {} / {}\n",
             c.name,
             c.success_rate,
             b.success_rate,
@@ -76,21 +61,32 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             b.median_path_error_m,
             if c.works { "yes" } else { "no" },
             if b.works { "yes" } else { "no" }
-        );
+        ))?;
     }
     let name = |i: Option<usize>| i.map_or("none".to_string(), |i| spec.levels[i].name.clone());
-    println!(
-        "lowest friction level at which the controller still works: {} (baseline: {})",
+    say(format_args!(
+        "lowest friction level at which the controller still works: {} (baseline: {})\n",
         name(tolerated(&g.candidate)),
         name(tolerated(&g.baseline))
-    );
-    if g.problems.is_empty() {
-        println!("check: within tolerance");
-        Ok(ExitCode::SUCCESS)
-    } else {
+    ))?;
+    if !g.problems.is_empty() {
         for p in &g.problems {
-            println!("REGRESSION {p}");
+            say(format_args!("REGRESSION {p}\n"))?;
         }
-        Ok(ExitCode::from(1))
+        return Ok(ExitCode::from(1));
     }
+    if g.compared == 0 {
+        eprintln!(
+            "check: nothing to judge: the baseline '{}' tolerates no level (its highest level, '{}', \
+             does not work), so no level could be compared; fix or regenerate the baseline",
+            dir.join(&spec.baseline).display(),
+            spec.levels[0].name
+        );
+        return Ok(ExitCode::from(2));
+    }
+    say(format_args!(
+        "check: within tolerance ({} level(s) compared)\n",
+        g.compared
+    ))?;
+    Ok(ExitCode::SUCCESS)
 }

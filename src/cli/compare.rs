@@ -1,13 +1,14 @@
 //! `mobipulator compare BASE CAND [--tolerances FILE] [--format table|csv|json|markdown] [--out FILE]`
 //!
 //! Exit codes: 0 within tolerance, 1 regression, 2 error (different scenarios, missing columns,
-//! values that are not numbers, unreadable files).
+//! values that are not numbers, unreadable files, a tolerance for a metric the batches lack).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use super::say;
+use crate::files::write_atomically;
 use crate::report::compare::{compare, load, render, Format, Tolerances};
-use crate::report::write_atomically;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -20,7 +21,7 @@ pub struct Args {
     pub tolerances: Option<PathBuf>,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
-    /// Also write the report here.
+    /// Also write the report here (a regular file; it is replaced whole).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -30,12 +31,15 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         Some(p) => Tolerances::load(p)?,
         None => Tolerances::default(),
     };
+    if let Some(out) = &a.out {
+        crate::files::check_target(out)?;
+    }
     let report = compare(&load(&a.base)?, &load(&a.candidate)?, &tol)?;
     let bytes = render(&report, a.format)?;
     if let Some(out) = &a.out {
         write_atomically(out, &bytes)?;
     }
-    print!("{}", String::from_utf8_lossy(&bytes));
+    say(format_args!("{}", String::from_utf8_lossy(&bytes)))?;
     Ok(if report.regressed() {
         ExitCode::from(1)
     } else {

@@ -1,4 +1,9 @@
-//! The command line: one file per subcommand. `main.rs` only parses and prints errors.
+//! The command line: one file per subcommand, each parsing its arguments, calling one library
+//! function and printing what it did. `main.rs` only parses and prints errors.
+//!
+//! Standard output is written through [`say`]: a reader that went away (`| head`) stops the output
+//! but not the work, so a command writes the same files whether or not anyone reads it; any other
+//! error writing it (a full device) is an error of the command (exit 2).
 
 mod batch;
 mod check;
@@ -8,8 +13,10 @@ pub mod plot;
 pub mod search_start;
 mod simulate;
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -59,6 +66,35 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Plot(a)) => plot::run(a),
         None => paper::run(paper::Args::default_job()),
     }
+}
+
+static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Whether a write to standard output found its reader gone.
+pub fn stdout_closed() -> bool {
+    STDOUT_CLOSED.load(Ordering::Relaxed)
+}
+
+/// Writes to standard output and flushes. A closed pipe silences the rest of the output (the
+/// command goes on); any other failure is an error.
+pub(crate) fn say(args: std::fmt::Arguments<'_>) -> anyhow::Result<()> {
+    if stdout_closed() {
+        return Ok(());
+    }
+    let mut out = std::io::stdout().lock();
+    match out.write_fmt(args).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            STDOUT_CLOSED.store(true, Ordering::Relaxed);
+            Ok(())
+        }
+        Err(e) => Err(anyhow::Error::new(e).context("writing to standard output")),
+    }
+}
+
+/// `--jobs`, or the number of cores.
+pub(crate) fn jobs_or_cores(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
 /// Loads a scenario, or the built-in default when no path is given.

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::report::{csv_bytes, write_atomically};
+use crate::files::{csv_bytes, write_atomically};
 use crate::sim::{loss_label, run_trial, LoopKind, PlantKind};
 
 #[derive(Debug, clap::Args)]

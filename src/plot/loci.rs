@@ -6,8 +6,8 @@ use plotters::prelude::*;
 use super::{
     bounds, chart, cm, legend, mesh, palette, svg_canvas, PlotError, INTENDED_WIDTH, SERIES_WIDTH,
 };
+use crate::batch::locus::LocusRow;
 use crate::model::{Path, Pose2};
-use crate::report::locus::LocusRow;
 
 /// One trial's locus: its label and the reference point's positions, desk frame (m), at `times` (s).
 #[derive(Debug, Clone, PartialEq)]

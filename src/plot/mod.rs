@@ -1,12 +1,13 @@
 //! The figures of the paper (Figs. 3–6) and of the batches, as SVG drawn with plotters.
 //!
-//! Every function here takes data (a region, trajectory rows, loci, trial tables) and returns the SVG
-//! text; `cli::plot` reads the inputs and writes the files. Geometry is drawn in centimetres with equal
-//! scales on both axes. Each figure's roles have fixed colours (`palette`), so that a test can find
-//! in the SVG what a figure must contain.
+//! Every figure function takes data (a region, trajectory rows, loci, trial tables) and returns the
+//! SVG text; `job` gathers the inputs (ideal runs, batch folders) and writes the files. Geometry is
+//! drawn in centimetres with equal scales on both axes. Each figure's roles have fixed colours
+//! (`palette`), so that a test can find in the SVG what a figure must contain.
 //!
-//! Not here: running anything, reading or writing files.
+//! Not here: running batches.
 
+pub mod job;
 pub mod loci;
 pub mod motion;
 pub mod region;

@@ -6,7 +6,7 @@ use super::{
     bounds, chart, cm, draw_robot, legend, mesh, palette, sheet_ring, svg_canvas, PlotError,
 };
 use crate::model::{Path, PathSegment, Pose2, RobotGeometry, Sheet};
-use crate::report::TrajectoryRow;
+use crate::sim::TrajectoryRow;
 
 /// Snapshots of one rotation of the sheet.
 #[derive(Debug, Clone, PartialEq)]

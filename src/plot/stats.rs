@@ -7,8 +7,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{chart, counted, legend, mesh, palette, svg_canvas, PlotError, FONT, SERIES_WIDTH};
-use crate::batch::TrialTable;
-use crate::report::stats::{quantile, wilson};
+use crate::batch::{MetricKind, TrialTable};
+use crate::stats::{quantile, wilson};
 
 /// A metric's name for an axis: what it measures, in cm when it is a length in metres.
 pub fn metric_axis(metric: &str) -> String {
@@ -45,32 +45,40 @@ impl Experiment {
         success_metric: &str,
         path_error_metric: &str,
     ) -> Result<Self, PlotError> {
-        let col = |c: &str| {
-            table.column(c).ok_or_else(|| PlotError::BadTable {
-                file: file.display().to_string(),
-                message: format!("no column '{c}' (columns: {})", table.header.join(", ")),
-            })
+        let col = |c: &str, kind: MetricKind| {
+            table
+                .columns
+                .metric(c)
+                .filter(|k| table.columns.metrics[*k].kind == kind)
+                .ok_or_else(|| PlotError::BadTable {
+                    file: file.display().to_string(),
+                    message: format!(
+                        "no {kind:?} metric '{c}' (metrics: {})",
+                        table
+                            .columns
+                            .metrics
+                            .iter()
+                            .map(|m| m.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                })
         };
-        let (ok, sc, pe) = (col("ok")?, col(success_metric)?, col(path_error_metric)?);
+        let (sc, pe) = (
+            col(success_metric, MetricKind::Flag)?,
+            col(path_error_metric, MetricKind::Number)?,
+        );
         let mut path_errors_m = Vec::new();
         let mut successes = 0;
-        for (k, r) in table.rows.iter().enumerate() {
-            let field = |c: usize| r.get(c).map(String::as_str).unwrap_or("");
-            if field(ok) != "true" {
-                continue;
-            }
-            if field(sc) == "true" {
+        for r in table.rows.iter().filter(|r| r.ok()) {
+            if r.metric(sc).and_then(|v| v.flag()) == Some(true) {
                 successes += 1;
             }
-            let v: f64 = field(pe).parse().map_err(|_| PlotError::BadTable {
-                file: file.display().to_string(),
-                message: format!(
-                    "line {}: '{path_error_metric}' = '{}' is not a number",
-                    k + 2,
-                    field(pe)
-                ),
-            })?;
-            if v.is_finite() {
+            if let Some(v) = r
+                .metric(pe)
+                .and_then(|v| v.number())
+                .filter(|v| v.is_finite())
+            {
                 path_errors_m.push(v);
             }
         }

@@ -7,7 +7,7 @@ use super::{
     bounds, chart, cm, draw_robot, mesh, palette, robot_rings, svg_canvas, PlotError, FONT,
 };
 use crate::model::{Pose2, RobotGeometry, Sheet};
-use crate::report::TrajectoryRow;
+use crate::sim::TrajectoryRow;
 
 /// One switching point met in a run, read from its trajectory rows.
 #[derive(Debug, Clone, PartialEq)]

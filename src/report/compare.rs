@@ -15,7 +15,11 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::stats::{fisher_lower, quantile, wilson};
+use crate::batch::table::{Columns, MetricKind, TableError, TrialReader, TrialRow, Value};
+use crate::batch::trials::metric_schema;
+use crate::batch::TrialTable;
+use crate::files::FileError;
+use crate::stats::{fisher_lower, quantile, wilson};
 
 #[derive(Debug, Error)]
 pub enum CompareError {
@@ -23,13 +27,30 @@ pub enum CompareError {
     Read { file: String, message: String },
     #[error("'{file}' is neither a trials.csv (no 'trial' column) nor a summary.csv (no 'metric' column)")]
     UnknownFile { file: String },
-    #[error("'{file}' line {line}, column '{column}': '{value}' is not a number")]
+    #[error("'{file}' line {line}, column '{column}': '{value}' is not {expected}")]
     NotNumeric {
         file: String,
         line: usize,
         column: String,
         value: String,
+        expected: &'static str,
     },
+    #[error("'{file}' line {line}: {message}")]
+    Inconsistent {
+        file: String,
+        line: usize,
+        message: String,
+    },
+    #[error(transparent)]
+    Table(#[from] TableError),
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("rendering the report: {0}")]
+    Render(String),
+    #[error(
+        "the tolerances name metric '{metric}', which the batches do not have (metrics: {known})"
+    )]
+    UnknownToleranceMetric { metric: String, known: String },
     #[error("'{file}' has no column '{column}'")]
     MissingColumn { file: String, column: String },
     #[error(
@@ -141,33 +162,87 @@ pub struct Evidence {
     pub metrics: Vec<(String, Data)>,
 }
 
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), CompareError> {
-    let file = path.display().to_string();
-    let mut rd = csv::Reader::from_path(path).map_err(|e| CompareError::Read {
-        file: file.clone(),
-        message: e.to_string(),
-    })?;
-    let header = rd
-        .headers()
-        .map_err(|e| CompareError::Read {
-            file: file.clone(),
-            message: e.to_string(),
-        })?
-        .iter()
-        .map(String::from)
-        .collect();
-    let mut rows = Vec::new();
-    for r in rd.records() {
-        let r = r.map_err(|e| CompareError::Read {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
-        rows.push(r.iter().map(String::from).collect());
+impl Evidence {
+    /// The evidence of a trial table: `ok` as a rate over all trials, each flag as a rate and each
+    /// number as its values over the trials that ran. Labels and drawn inputs are not results.
+    pub fn from_trials<I, E>(file: &str, columns: &Columns, rows: I) -> Result<Self, E>
+    where
+        I: IntoIterator<Item = Result<TrialRow, E>>,
+    {
+        let m = columns.metrics.len();
+        let mut flags: Vec<(usize, usize)> = vec![(0, 0); m];
+        let mut numbers: Vec<Vec<f64>> = vec![Vec::new(); m];
+        let (mut trials, mut ran) = (0, 0);
+        let mut first: Option<(String, u64)> = None;
+        for row in rows {
+            let row = row?;
+            trials += 1;
+            first.get_or_insert_with(|| (row.scenario.clone(), row.seed));
+            if !row.ok() {
+                continue;
+            }
+            ran += 1;
+            for (k, v) in row.metrics.iter().enumerate() {
+                match v {
+                    Value::Flag(b) => {
+                        flags[k].0 += usize::from(*b);
+                        flags[k].1 += 1;
+                    }
+                    Value::Number(x) => numbers[k].push(*x),
+                    Value::Label(_) => {}
+                }
+            }
+        }
+        let mut metrics = vec![(
+            "ok".to_string(),
+            Data::Rate {
+                successes: ran,
+                n: trials,
+            },
+        )];
+        for (k, spec) in columns.metrics.iter().enumerate() {
+            match spec.kind {
+                MetricKind::Flag => metrics.push((
+                    spec.name.clone(),
+                    Data::Rate {
+                        successes: flags[k].0,
+                        n: flags[k].1,
+                    },
+                )),
+                MetricKind::Number => metrics.push((
+                    spec.name.clone(),
+                    Data::Values(std::mem::take(&mut numbers[k])),
+                )),
+                MetricKind::Label => {}
+            }
+        }
+        let (scenario, seed) = first.unwrap_or_default();
+        Ok(Self {
+            file: file.to_string(),
+            scenario,
+            seeds: if trials > 0 {
+                format!("trial seeds from {seed}…")
+            } else {
+                String::new()
+            },
+            trials,
+            metrics,
+        })
     }
-    Ok((header, rows))
+
+    /// The evidence of a batch in memory.
+    pub fn from_table(file: &str, table: &TrialTable) -> Self {
+        Self::from_trials::<_, std::convert::Infallible>(
+            file,
+            &table.columns,
+            table.rows.iter().cloned().map(Ok),
+        )
+        .unwrap_or_else(|e| match e {})
+    }
 }
 
-/// Loads a batch folder (its trials.csv), a trials.csv or a summary.csv.
+/// Loads a batch folder (its trials.csv), a trials.csv or a summary.csv; the trial rows are typed
+/// by the loop trial's metrics and streamed, a summary's rows are taken for what they say.
 pub fn load(path: &Path) -> Result<Evidence, CompareError> {
     let path = if path.is_dir() {
         path.join("trials.csv")
@@ -175,136 +250,114 @@ pub fn load(path: &Path) -> Result<Evidence, CompareError> {
         path.to_path_buf()
     };
     let file = path.display().to_string();
-    let (header, rows) = read_csv(&path)?;
+    let read_error = |e: &dyn std::fmt::Display| CompareError::Read {
+        file: file.clone(),
+        message: e.to_string(),
+    };
+    let header: Vec<String> = csv::Reader::from_path(&path)
+        .and_then(|mut rd| rd.headers().map(|h| h.iter().map(String::from).collect()))
+        .map_err(|e| read_error(&e))?;
+    if header.iter().any(|h| h == "trial") {
+        let rd = TrialReader::open(&path, &metric_schema())?;
+        let columns = rd.columns().clone();
+        return Ok(Evidence::from_trials(&file, &columns, rd)?);
+    }
+    if !header.iter().any(|h| h == "metric") {
+        return Err(CompareError::UnknownFile { file });
+    }
+    load_summary(&path, &file, &header)
+}
+
+/// A summary.csv as evidence: rates for rows with successes, medians for the others; rows that are
+/// not metrics of the loop trial (the drawn inputs) are left out.
+fn load_summary(path: &Path, file: &str, header: &[String]) -> Result<Evidence, CompareError> {
     let col = |name: &str| {
         header
             .iter()
             .position(|h| h == name)
             .ok_or_else(|| CompareError::MissingColumn {
-                file: file.clone(),
+                file: file.to_string(),
                 column: name.to_string(),
             })
     };
-    let num = |line: usize, c: usize, v: &str| -> Result<f64, CompareError> {
-        v.parse::<f64>().map_err(|_| CompareError::NotNumeric {
-            file: file.clone(),
-            line,
-            column: header[c].clone(),
-            value: v.to_string(),
-        })
+    let (sc, m, n, med, succ) = (
+        col("scenario")?,
+        col("metric")?,
+        col("n")?,
+        col("median")?,
+        col("successes")?,
+    );
+    let bad = |line: usize, c: usize, v: &str, expected: &'static str| CompareError::NotNumeric {
+        file: file.to_string(),
+        line,
+        column: header[c].clone(),
+        value: v.to_string(),
+        expected,
     };
-    if header.iter().any(|h| h == "trial") {
-        let (sc, ok, seed) = (col("scenario")?, col("ok")?, col("seed")?);
-        let first = col("failure")? + 1;
-        let scenario = rows.first().map(|r| r[sc].clone()).unwrap_or_default();
-        let ran: Vec<(usize, &Vec<String>)> = rows
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r[ok] == "true")
-            .map(|(i, r)| (i + 2, r))
-            .collect();
-        let mut metrics = vec![(
-            "ok".to_string(),
-            Data::Rate {
-                successes: ran.len(),
-                n: rows.len(),
-            },
-        )];
-        for c in first..header.len() {
-            // Sampled parameters have dotted keys; they are inputs, not results.
-            if header[c].contains('.') || header[c].contains('[') {
-                continue;
-            }
-            let vals: Vec<(usize, &str)> = ran.iter().map(|(l, r)| (*l, r[c].as_str())).collect();
-            if !vals.is_empty() && vals.iter().all(|(_, v)| *v == "true" || *v == "false") {
-                let k = vals.iter().filter(|(_, v)| *v == "true").count();
-                metrics.push((
-                    header[c].clone(),
-                    Data::Rate {
-                        successes: k,
-                        n: vals.len(),
-                    },
-                ));
-            } else if vals
-                .iter()
-                .all(|(_, v)| v.is_empty() || v.parse::<f64>().is_err())
-            {
-                // A text column (a reason, a label): not a metric to compare.
-                continue;
-            } else {
-                // Numbers, with empty cells for trials that could not measure it; anything else is
-                // a broken file.
-                let v = vals
-                    .iter()
-                    .map(|(l, v)| {
-                        if v.is_empty() {
-                            Ok(f64::NAN)
-                        } else {
-                            num(*l, c, v)
-                        }
-                    })
-                    .collect::<Result<Vec<f64>, _>>()?;
-                metrics.push((header[c].clone(), Data::Values(v)));
-            }
+    let count = |line: usize, c: usize, v: &str| -> Result<usize, CompareError> {
+        v.parse::<usize>()
+            .map_err(|_| bad(line, c, v, "a count (a whole number, 0 or more)"))
+    };
+    let known: std::collections::BTreeSet<String> = metric_schema()
+        .into_iter()
+        .filter(|m| m.kind != MetricKind::Label)
+        .map(|m| m.name)
+        .collect();
+    let mut rd = csv::Reader::from_path(path).map_err(|e| CompareError::Read {
+        file: file.to_string(),
+        message: e.to_string(),
+    })?;
+    let mut metrics = Vec::new();
+    let (mut trials, mut scenario) = (0, None);
+    for r in rd.records() {
+        let r = r.map_err(|e| CompareError::Read {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let line = r.position().map_or(0, |p| p.line() as usize);
+        let get = |c: usize| r.get(c).unwrap_or("");
+        scenario.get_or_insert_with(|| get(sc).to_string());
+        let name = get(m).to_string();
+        let total = count(line, n, get(n))?;
+        if name == "ok" {
+            trials = total;
         }
-        let seeds = rows
-            .first()
-            .map(|r| format!("trial seeds from {}…", r[seed]))
-            .unwrap_or_default();
-        Ok(Evidence {
-            file,
-            scenario,
-            seeds,
-            trials: rows.len(),
-            metrics,
-        })
-    } else if header.iter().any(|h| h == "metric") {
-        let (sc, m, n, med, succ) = (
-            col("scenario")?,
-            col("metric")?,
-            col("n")?,
-            col("median")?,
-            col("successes")?,
-        );
-        let scenario = rows.first().map(|r| r[sc].clone()).unwrap_or_default();
-        let mut metrics = Vec::new();
-        let mut trials = 0;
-        for (i, r) in rows.iter().enumerate() {
-            let line = i + 2;
-            let count = num(line, n, &r[n])? as usize;
-            if r[m] == "ok" {
-                trials = count;
-            }
-            if !r[succ].is_empty() {
-                metrics.push((
-                    r[m].clone(),
-                    Data::Rate {
-                        successes: num(line, succ, &r[succ])? as usize,
-                        n: count,
-                    },
-                ));
-            } else if r[m].contains('.') || r[m].contains('[') {
-                continue;
-            } else if !r[med].is_empty() {
-                metrics.push((
-                    r[m].clone(),
-                    Data::Median {
-                        median: num(line, med, &r[med])?,
-                        n: count,
-                    },
-                ));
-            }
+        if name != "ok" && !known.contains(&name) {
+            continue;
         }
-        Ok(Evidence {
-            file,
-            scenario,
-            seeds: "(summary: seeds not recorded)".into(),
-            trials,
-            metrics,
-        })
-    } else {
-        Err(CompareError::UnknownFile { file })
+        if !get(succ).is_empty() {
+            let successes = count(line, succ, get(succ))?;
+            if successes > total {
+                return Err(CompareError::Inconsistent {
+                    file: file.to_string(),
+                    line,
+                    message: format!("{successes} successes of '{name}' in n = {total} trials"),
+                });
+            }
+            metrics.push((
+                name,
+                Data::Rate {
+                    successes,
+                    n: total,
+                },
+            ));
+        } else {
+            let median = match get(med) {
+                "" => f64::NAN,
+                v => v
+                    .parse::<f64>()
+                    .map_err(|_| bad(line, med, v, "a number"))?,
+            };
+            metrics.push((name, Data::Median { median, n: total }));
+        }
     }
+    Ok(Evidence {
+        file: file.to_string(),
+        scenario: scenario.unwrap_or_default(),
+        seeds: "(summary: seeds not recorded)".into(),
+        trials,
+        metrics,
+    })
 }
 
 /// The verdict on one metric.
@@ -321,7 +374,8 @@ pub struct Row {
     pub evidence: String,
     pub base_n: usize,
     pub candidate_n: usize,
-    /// `ok`, `improved`, `regression` or `ignored`.
+    /// `ok`, `improved`, `regression`, `ignored`, or `unmeasured` (no finite value on either side,
+    /// or none in the base: nothing to compare).
     pub verdict: String,
 }
 
@@ -388,6 +442,21 @@ pub fn compare(base: &Evidence, cand: &Evidence, tol: &Tolerances) -> Result<Rep
             cand_file: cand.file.clone(),
         });
     }
+    if let Some(metric) = tol
+        .metrics
+        .keys()
+        .find(|k| !base.metrics.iter().any(|(n, _)| n == *k))
+    {
+        return Err(CompareError::UnknownToleranceMetric {
+            metric: metric.clone(),
+            known: base
+                .metrics
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
     let alpha = tol.significance.unwrap_or(0.05);
     let mut rows = Vec::new();
     for (name, bd) in &base.metrics {
@@ -415,10 +484,15 @@ pub fn compare(base: &Evidence, cand: &Evidence, tol: &Tolerances) -> Result<Rep
                     *k1 as f64 / (*n1).max(1) as f64,
                     *k2 as f64 / (*n2).max(1) as f64,
                 );
-                let (p_lower, p_higher) = (
-                    fisher_lower(*k1, *n1, *k2, *n2),
-                    fisher_lower(*k2, *n2, *k1, *n1),
-                );
+                let inconsistent = |file: &str, k: usize, n: usize| CompareError::Inconsistent {
+                    file: file.to_string(),
+                    line: 0,
+                    message: format!("{k} successes of '{name}' in n = {n} trials"),
+                };
+                let p_lower = fisher_lower(*k1, *n1, *k2, *n2)
+                    .ok_or_else(|| inconsistent(&base.file, *k1, *n1))?;
+                let p_higher = fisher_lower(*k2, *n2, *k1, *n1)
+                    .ok_or_else(|| inconsistent(&cand.file, *k2, *n2))?;
                 let (lo1, hi1) = wilson(*k1, *n1);
                 let (lo2, hi2) = wilson(*k2, *n2);
                 let (worse, p) = match dir {
@@ -480,7 +554,37 @@ pub fn compare(base: &Evidence, cand: &Evidence, tol: &Tolerances) -> Result<Rep
                     1.0
                 };
                 let worse = sign * (m2 - m1);
+                let finite = |d: &Data| match d {
+                    Data::Values(v) => v.iter().any(|x| x.is_finite()),
+                    Data::Median { median, .. } => median.is_finite(),
+                    Data::Rate { .. } => true,
+                };
                 let (test, evidence, verdict) = match (v1, v2) {
+                    // A metric no trial measured as a finite number says nothing either way; one
+                    // the candidate no longer measures at all got worse.
+                    _ if !finite(cd) => (
+                        "none (no finite value)".to_string(),
+                        format!(
+                            "finite values: base {}, candidate none",
+                            if finite(bd) { "some" } else { "none" }
+                        ),
+                        if dir == Direction::Ignore {
+                            "ignored"
+                        } else if finite(bd) {
+                            "regression"
+                        } else {
+                            "unmeasured"
+                        },
+                    ),
+                    _ if !finite(bd) => (
+                        "none (no finite value)".to_string(),
+                        "finite values: base none".to_string(),
+                        if dir == Direction::Ignore {
+                            "ignored"
+                        } else {
+                            "unmeasured"
+                        },
+                    ),
                     (Some(a), Some(b)) => {
                         let (lo, hi) = bootstrap_median_difference(a, b, 2000);
                         // In "worse" units: the interval flips for higher-is-better metrics.
@@ -559,10 +663,12 @@ fn fmt_num(v: f64) -> String {
 }
 
 /// The report as bytes in a format.
-pub fn render(r: &Report, format: Format) -> anyhow::Result<Vec<u8>> {
+pub fn render(r: &Report, format: Format) -> Result<Vec<u8>, CompareError> {
     Ok(match format {
-        Format::Json => serde_json::to_vec_pretty(r)?,
-        Format::Csv => super::csv_bytes(&r.rows)?,
+        Format::Json => {
+            serde_json::to_vec_pretty(r).map_err(|e| CompareError::Render(e.to_string()))?
+        }
+        Format::Csv => crate::files::csv_bytes(&r.rows)?,
         Format::Markdown | Format::Table => {
             let head = [
                 "metric",

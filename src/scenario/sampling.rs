@@ -114,6 +114,11 @@ pub struct Template {
 }
 
 impl Template {
+    /// The scenario text this template was parsed from, `base` files joined in: a batch's identity.
+    pub fn resolved_text(&self) -> &str {
+        &self.text
+    }
+
     /// Reads a scenario file that may hold distributions.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();

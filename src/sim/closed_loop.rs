@@ -13,8 +13,8 @@
 use crate::control::{Command, Controller};
 use crate::model::Region;
 use crate::plant::PlantError;
-use crate::report::TrajectoryRow;
 use crate::sensing::Camera;
+use crate::sim::TrajectoryRow;
 
 use super::metrics::Tracker;
 use super::rows::{row, RowInput};

@@ -17,6 +17,7 @@ pub mod closed_loop;
 pub mod metrics;
 pub mod open_loop;
 mod rows;
+mod trajectory;
 mod trial;
 pub mod world;
 
@@ -25,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::{Command, Controller, Event, Measurement, Phase};
 use crate::model::Region;
 use crate::plant::{Plant, PlantError, PlantState};
-use crate::report::TrajectoryRow;
+pub use trajectory::TrajectoryRow;
 
 pub use metrics::{PhaseSlip, RunMetrics, Tracker};
 pub use open_loop::{Piece, Recording};

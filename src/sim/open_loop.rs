@@ -12,8 +12,8 @@
 use crate::control::{Command, Controller, Measurement, Phase};
 use crate::model::{Pose2, Region};
 use crate::plant::{KinematicPlant, PlantError, PlantState};
-use crate::report::TrajectoryRow;
 use crate::sensing::Camera;
+use crate::sim::TrajectoryRow;
 
 use super::metrics::Tracker;
 use super::rows::{row, RowInput};

@@ -4,8 +4,8 @@ use crate::control::{Command, Controller};
 use crate::model::{wrap_angle, Path, Pose2, Region};
 use crate::plant::physics::DriveLoss;
 use crate::plant::{PlantState, WheelContact};
-use crate::report::TrajectoryRow;
 use crate::sensing::Frame;
+use crate::sim::TrajectoryRow;
 
 use super::world::loss_label;
 

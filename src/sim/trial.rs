@@ -7,8 +7,8 @@ use crate::control::{Controller, ControllerParams};
 use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
 use crate::plant::physics::{DriveLoss, PhysicsError, PhysicsParams, PhysicsStats};
 use crate::plant::{KinematicPlant, PhysicsPlant, PlantState};
-use crate::report::TrajectoryRow;
 use crate::sensing::{Camera, CameraError, CameraParams};
+use crate::sim::TrajectoryRow;
 
 use super::metrics::{RunMetrics, Tracker};
 use super::world::{IdealWorld, LoopPlant};

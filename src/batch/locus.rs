@@ -5,10 +5,33 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
-use super::TrajectoryRow;
+use crate::sim::TrajectoryRow;
+
+/// A locus file or folder that cannot be read.
+#[derive(Debug, Error)]
+pub enum LocusError {
+    #[error("reading '{path}'{hint}: {message}")]
+    Read {
+        path: PathBuf,
+        hint: &'static str,
+        message: String,
+    },
+    #[error("'{path}': columns are {found:?}, expected {expected:?}")]
+    Columns {
+        path: PathBuf,
+        found: Vec<String>,
+        expected: [&'static str; 4],
+    },
+    #[error("'{path}' line {line}: {message}")]
+    Row {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+}
 
 /// One kept instant of a locus: the sheet's pose x_P in the desk frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -73,43 +96,49 @@ pub fn locus_file(dir: &Path, index: usize) -> PathBuf {
 }
 
 /// Reads one locus file; the error names the file and the line.
-pub fn read_locus(path: &Path) -> anyhow::Result<Vec<LocusRow>> {
-    let mut rd =
-        csv::Reader::from_path(path).with_context(|| format!("reading '{}'", path.display()))?;
-    let want = ["t", "x_p", "y_p", "theta_p"];
-    let header: Vec<String> = rd
+pub fn read_locus(path: &Path) -> Result<Vec<LocusRow>, LocusError> {
+    let read_error = |e: &dyn std::fmt::Display| LocusError::Read {
+        path: path.to_path_buf(),
+        hint: "",
+        message: e.to_string(),
+    };
+    let mut rd = csv::Reader::from_path(path).map_err(|e| read_error(&e))?;
+    let expected = ["t", "x_p", "y_p", "theta_p"];
+    let found: Vec<String> = rd
         .headers()
-        .with_context(|| format!("reading the header of '{}'", path.display()))?
+        .map_err(|e| read_error(&e))?
         .iter()
         .map(String::from)
         .collect();
-    if header != want {
-        bail!(
-            "'{}': columns are {:?}, expected {:?}",
-            path.display(),
-            header,
-            want
-        );
+    if found != expected {
+        return Err(LocusError::Columns {
+            path: path.to_path_buf(),
+            found,
+            expected,
+        });
     }
     let mut rows = Vec::new();
     for (k, r) in rd.deserialize().enumerate() {
-        let r: LocusRow = r.with_context(|| format!("'{}' line {}", path.display(), k + 2))?;
+        let r: LocusRow = r.map_err(|e| LocusError::Row {
+            path: path.to_path_buf(),
+            line: k + 2,
+            message: e.to_string(),
+        })?;
         rows.push(r);
     }
     Ok(rows)
 }
 
 /// Every `trial_NNNN.csv` of a loci folder, by trial index.
-pub fn read_loci(dir: &Path) -> anyhow::Result<Vec<(usize, Vec<LocusRow>)>> {
-    let entries = std::fs::read_dir(dir).with_context(|| {
-        format!(
-            "reading the loci folder '{}' (run the batch with loci, e.g. `batch --loci`)",
-            dir.display()
-        )
-    })?;
+pub fn read_loci(dir: &Path) -> Result<Vec<(usize, Vec<LocusRow>)>, LocusError> {
+    let read_error = |e: std::io::Error| LocusError::Read {
+        path: dir.to_path_buf(),
+        hint: " (run the batch with loci, e.g. `batch --loci`)",
+        message: e.to_string(),
+    };
     let mut out = Vec::new();
-    for e in entries {
-        let e = e.with_context(|| format!("listing '{}'", dir.display()))?;
+    for e in std::fs::read_dir(dir).map_err(read_error)? {
+        let e = e.map_err(read_error)?;
         let name = e.file_name();
         let Some(index) = name
             .to_str()
@@ -157,7 +186,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let rows = vec![row(0.0), row(0.5)];
         let p = locus_file(dir.path(), 3);
-        crate::report::write_atomically(&p, &crate::report::csv_bytes(&rows).unwrap()).unwrap();
+        crate::files::write_atomically(&p, &crate::files::csv_bytes(&rows).unwrap()).unwrap();
         assert_eq!(read_locus(&p).unwrap(), rows);
         let all = read_loci(dir.path()).unwrap();
         assert_eq!(all.len(), 1);

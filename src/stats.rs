@@ -1,10 +1,12 @@
 //! Summary statistics of a batch: per metric n, mean, std, min, median, p95, max, and success rates
-//! with Wilson 95 % intervals.
+//! with Wilson 95 % intervals; Fisher's exact test on two rates.
+//!
+//! Not here: which columns are summarised (`batch::summary`), reading or writing files.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One row of `summary.csv`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SummaryRow {
     /// The scenario the batch ran (so a summary alone can be checked against another).
     pub scenario: String,
@@ -30,26 +32,33 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
 }
 
+impl SummaryRow {
+    /// A row of `metric` over `n` values with every statistic still empty.
+    fn empty(metric: &str, n: usize) -> Self {
+        Self {
+            scenario: String::new(),
+            metric: metric.to_string(),
+            n,
+            mean: None,
+            std: None,
+            min: None,
+            median: None,
+            p95: None,
+            max: None,
+            successes: None,
+            rate: None,
+            wilson_low: None,
+            wilson_high: None,
+        }
+    }
+}
+
 /// Summary of a numeric metric; NaN values (a trial that could not measure it) are left out of n.
 pub fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    let mut row = SummaryRow {
-        scenario: String::new(),
-        metric: metric.to_string(),
-        n,
-        mean: None,
-        std: None,
-        min: None,
-        median: None,
-        p95: None,
-        max: None,
-        successes: None,
-        rate: None,
-        wilson_low: None,
-        wilson_high: None,
-    };
+    let mut row = SummaryRow::empty(metric, n);
     if n == 0 {
         return row;
     }
@@ -64,31 +73,38 @@ pub fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
     row
 }
 
-/// ln(n!) by summing logs (exact to rounding for the trial counts of a batch).
-fn ln_factorial(n: usize) -> f64 {
-    (2..=n).map(|k| (k as f64).ln()).sum()
-}
-
 /// Fisher's exact test on a 2×2 table: base k1 of n1 successes, candidate k2 of n2. Returns the
 /// one-sided p-value that the candidate's success rate is lower (P of a table at least as extreme in
-/// that direction, given the margins).
-pub fn fisher_lower(k1: usize, n1: usize, k2: usize, n2: usize) -> f64 {
-    let (n, k) = (n1 + n2, k1 + k2);
+/// that direction, given the margins), or `None` when a count of successes exceeds its trials.
+///
+/// In log space and linear in n1 + n2: ln k! is tabulated once (by summing logs, exact to rounding),
+/// and the hypergeometric terms are summed by log-sum-exp, so no term underflows before it is added.
+pub fn fisher_lower(k1: usize, n1: usize, k2: usize, n2: usize) -> Option<f64> {
+    if k1 > n1 || k2 > n2 {
+        return None;
+    }
     if n1 == 0 || n2 == 0 {
-        return 1.0;
+        return Some(1.0);
     }
-    let ln_choose = |a: usize, b: usize| ln_factorial(a) - ln_factorial(b) - ln_factorial(a - b);
+    let (n, k) = (n1 + n2, k1 + k2);
+    let mut ln_fact = Vec::with_capacity(n + 1);
+    ln_fact.push(0.0f64);
+    for i in 1..=n {
+        ln_fact.push(ln_fact[i - 1] + (i as f64).ln());
+    }
+    let ln_choose = |a: usize, b: usize| ln_fact[a] - ln_fact[b] - ln_fact[a - b];
     let denom = ln_choose(n, k);
-    // X = candidate successes, hypergeometric; sum P(X = x) for x ≤ k2.
+    // X = candidate successes, hypergeometric with k − X ≤ n1; sum P(X = x) for x ≤ k2.
     let lo = k.saturating_sub(n1);
-    let mut p = 0.0;
-    for x in lo..=k2.min(k) {
-        if k - x > n1 {
-            continue;
-        }
-        p += (ln_choose(n2, x) + ln_choose(n1, k - x) - denom).exp();
+    let terms: Vec<f64> = (lo..=k2)
+        .map(|x| ln_choose(n2, x) + ln_choose(n1, k - x) - denom)
+        .collect();
+    let top = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if top == f64::NEG_INFINITY {
+        return Some(0.0);
     }
-    p.min(1.0)
+    let sum: f64 = terms.iter().map(|t| (t - top).exp()).sum();
+    Some((top + sum.ln()).exp().min(1.0))
 }
 
 /// Wilson score interval for k successes in n at 95 % (z = 1.959964).
@@ -110,19 +126,11 @@ pub fn rate(metric: &str, values: &[bool]) -> SummaryRow {
     let k = values.iter().filter(|v| **v).count();
     let (lo, hi) = wilson(k, n);
     SummaryRow {
-        scenario: String::new(),
-        metric: metric.to_string(),
-        n,
-        mean: None,
-        std: None,
-        min: None,
-        median: None,
-        p95: None,
-        max: None,
         successes: Some(k),
         rate: (n > 0).then(|| k as f64 / n as f64),
         wilson_low: Some(lo),
         wilson_high: Some(hi),
+        ..SummaryRow::empty(metric, n)
     }
 }
 
@@ -147,12 +155,32 @@ mod tests {
     #[test]
     fn fisher_matches_a_hand_computed_table() {
         // Base 10/15, candidate 0/15: P(X ≤ 0) = C(15,0)·C(15,10)/C(30,10) = 3003/30045015.
-        let p = fisher_lower(10, 15, 0, 15);
+        let p = fisher_lower(10, 15, 0, 15).unwrap();
         assert!((p - 3003.0 / 30_045_015.0).abs() < 1e-12, "{p}");
         // Equal tables are not evidence of anything.
-        assert!(fisher_lower(5, 10, 5, 10) > 0.5);
+        assert!(fisher_lower(5, 10, 5, 10).unwrap() > 0.5);
         // A better candidate gives p near 1.
-        assert!(fisher_lower(2, 10, 9, 10) > 0.99);
+        assert!(fisher_lower(2, 10, 9, 10).unwrap() > 0.99);
+        // More successes than trials is no table.
+        assert_eq!(fisher_lower(11, 10, 0, 10), None);
+        assert_eq!(fisher_lower(1, 10, 11, 10), None);
+    }
+
+    #[test]
+    fn fisher_on_fifty_thousand_trials_is_finite_and_symmetric_in_its_tails() {
+        // 50 000 a side: equal rates are no evidence; a drop of one point (50 % to 49 %) is
+        // z ≈ 3.2 standard errors, p ≈ 7e-4 by the normal approximation; the two one-sided tails of
+        // one table add to 1 + P(X = k2).
+        let n = 50_000;
+        let same = fisher_lower(25_000, n, 25_000, n).unwrap();
+        assert!(same > 0.5 && same < 0.51, "{same}");
+        let drop = fisher_lower(25_000, n, 24_500, n).unwrap();
+        assert!(drop > 1e-4 && drop < 3e-3, "{drop}");
+        let other = fisher_lower(24_500, n, 25_000, n).unwrap();
+        assert!(other > 0.999, "{other}");
+        // A table whose extreme tail underflows f64 term by term still sums to a number.
+        let tiny = fisher_lower(n, n, 0, n).unwrap();
+        assert!((0.0..1e-300).contains(&tiny), "{tiny}");
     }
 
     #[test]

@@ -1,0 +1,474 @@
+//! The trial table (`trials.csv`): one [`TrialRow`] per trial, its one writer ([`TrialWriter`]) and
+//! its one reader ([`TrialReader`], a stream of rows). Everything that reads a batch's trials — the
+//! summary, merge, the gate, `compare`, the paper table, the plots — reads them through these types.
+//!
+//! The columns are `scenario, trial, seed, ok, failure`, then the drawn inputs (one per sampled
+//! scenario key, named by the key), then the metrics. A metric's type is declared once, in its
+//! [`MetricSpec`]; the reader never guesses it from the text. Numbers are written as Rust's shortest
+//! round-trip decimal (`{:?}`), so reading a file and writing it again gives the same bytes. A trial
+//! that did not run (`ok = false`) has empty metric cells.
+//!
+//! Not here: what a trial measures (`trials`), the statistics (`summary`).
+
+use std::io::Read;
+use std::path::Path;
+
+use thiserror::Error;
+
+/// What a metric column holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MetricKind {
+    /// `true` / `false`: summarised and compared as a rate.
+    Flag,
+    /// A number (`NaN` when the trial could not measure it).
+    Number,
+    /// Free text (a reason, a label): neither summarised as statistics nor compared.
+    Label,
+}
+
+/// A metric column: its name and type.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MetricSpec {
+    pub name: String,
+    pub kind: MetricKind,
+}
+
+impl MetricSpec {
+    pub fn new(name: &str, kind: MetricKind) -> Self {
+        Self {
+            name: name.to_string(),
+            kind,
+        }
+    }
+}
+
+/// One metric value of a trial.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Flag(bool),
+    Number(f64),
+    Label(String),
+}
+
+impl Value {
+    /// The CSV field: shortest round-trip decimal for numbers, so parsing it gives the same f64 back.
+    pub fn field(&self) -> String {
+        match self {
+            Value::Number(v) => format!("{v:?}"),
+            Value::Flag(b) => b.to_string(),
+            Value::Label(t) => t.clone(),
+        }
+    }
+
+    pub fn kind(&self) -> MetricKind {
+        match self {
+            Value::Flag(_) => MetricKind::Flag,
+            Value::Number(_) => MetricKind::Number,
+            Value::Label(_) => MetricKind::Label,
+        }
+    }
+
+    pub fn flag(&self) -> Option<bool> {
+        match self {
+            Value::Flag(b) => Some(*b),
+            _ => None,
+        }
+    }
+
+    pub fn number(&self) -> Option<f64> {
+        match self {
+            Value::Number(v) => Some(*v),
+            _ => None,
+        }
+    }
+
+    pub fn label(&self) -> Option<&str> {
+        match self {
+            Value::Label(s) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+/// A trial-table file that cannot be read as one.
+#[derive(Debug, Error)]
+pub enum TableError {
+    #[error("cannot read '{file}': {message}")]
+    Read { file: String, message: String },
+    #[error("'{file}': the header must start with {expected}, found '{found}'")]
+    Header {
+        file: String,
+        expected: &'static str,
+        found: String,
+    },
+    #[error("'{file}': column '{column}' is not a metric of this table (metrics: {known})")]
+    UnknownColumn {
+        file: String,
+        column: String,
+        known: String,
+    },
+    #[error("'{file}' line {line}, column '{column}': '{value}' is not {expected}")]
+    Cell {
+        file: String,
+        line: usize,
+        column: String,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("'{file}' line {line}: {found} fields, the header has {expected}")]
+    Width {
+        file: String,
+        line: usize,
+        found: usize,
+        expected: usize,
+    },
+}
+
+/// The fixed columns every trial table starts with.
+pub const FIXED: [&str; 5] = ["scenario", "trial", "seed", "ok", "failure"];
+
+/// The columns of a table: the drawn inputs and the metrics, in file order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    /// Sampled scenario keys, in template order.
+    pub inputs: Vec<String>,
+    pub metrics: Vec<MetricSpec>,
+}
+
+impl Columns {
+    pub fn new(inputs: Vec<String>, metrics: Vec<MetricSpec>) -> Self {
+        Self { inputs, metrics }
+    }
+
+    /// The header row.
+    pub fn header(&self) -> Vec<String> {
+        FIXED
+            .iter()
+            .map(|s| s.to_string())
+            .chain(self.inputs.iter().cloned())
+            .chain(self.metrics.iter().map(|m| m.name.clone()))
+            .collect()
+    }
+
+    /// The position of metric `name` in a row's `metrics`.
+    pub fn metric(&self, name: &str) -> Option<usize> {
+        self.metrics.iter().position(|m| m.name == name)
+    }
+
+    /// The position of input `key` in a row's `inputs`.
+    pub fn input(&self, key: &str) -> Option<usize> {
+        self.inputs.iter().position(|k| k == key)
+    }
+
+    /// The columns of a file's header, typed by `schema`: the fixed five, then inputs (columns the
+    /// schema does not name), then metrics (columns it names). A column the schema does not name
+    /// after the first metric is refused, as is a header that does not start with the fixed five.
+    pub fn from_header(
+        header: &[&str],
+        schema: &[MetricSpec],
+        file: &str,
+    ) -> Result<Self, TableError> {
+        if header.len() < FIXED.len() || header[..FIXED.len()] != FIXED {
+            return Err(TableError::Header {
+                file: file.to_string(),
+                expected: "scenario,trial,seed,ok,failure",
+                found: header.join(","),
+            });
+        }
+        let mut inputs = Vec::new();
+        let mut metrics = Vec::new();
+        for name in &header[FIXED.len()..] {
+            match schema.iter().find(|m| m.name == *name) {
+                Some(m) => metrics.push(m.clone()),
+                None if metrics.is_empty() => inputs.push(name.to_string()),
+                None => {
+                    return Err(TableError::UnknownColumn {
+                        file: file.to_string(),
+                        column: name.to_string(),
+                        known: schema
+                            .iter()
+                            .map(|m| m.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                    })
+                }
+            }
+        }
+        Ok(Self { inputs, metrics })
+    }
+}
+
+/// One trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialRow {
+    /// The scenario's name.
+    pub scenario: String,
+    /// Index of the trial in its batch.
+    pub trial: usize,
+    /// The trial's own seed (derived from the batch seed and the index).
+    pub seed: u64,
+    /// Why the trial could not produce its metrics; `None` when it ran (`ok = true`).
+    pub failure: Option<String>,
+    /// The drawn value of each input, in the table's input order.
+    pub inputs: Vec<f64>,
+    /// Each metric, in the table's metric order; empty when the trial did not run.
+    pub metrics: Vec<Value>,
+}
+
+impl TrialRow {
+    /// The trial ran and produced its metrics.
+    pub fn ok(&self) -> bool {
+        self.failure.is_none()
+    }
+
+    /// Metric `index` (see [`Columns::metric`]), when the trial ran.
+    pub fn metric(&self, index: usize) -> Option<&Value> {
+        self.metrics.get(index)
+    }
+
+    /// The row's CSV fields, in header order.
+    pub fn fields(&self, columns: &Columns) -> Vec<String> {
+        let mut f = vec![
+            self.scenario.clone(),
+            self.trial.to_string(),
+            self.seed.to_string(),
+            self.ok().to_string(),
+            self.failure.clone().unwrap_or_default(),
+        ];
+        f.extend(self.inputs.iter().map(|v| format!("{v:?}")));
+        if self.ok() {
+            f.extend(self.metrics.iter().map(Value::field));
+        } else {
+            f.extend(std::iter::repeat_n(String::new(), columns.metrics.len()));
+        }
+        f
+    }
+
+    /// Parses one record of a table with `columns`; `line` and `file` name it in errors.
+    pub fn parse(
+        record: &csv::StringRecord,
+        columns: &Columns,
+        file: &str,
+        line: usize,
+    ) -> Result<Self, TableError> {
+        let expected = FIXED.len() + columns.inputs.len() + columns.metrics.len();
+        if record.len() != expected {
+            return Err(TableError::Width {
+                file: file.to_string(),
+                line,
+                found: record.len(),
+                expected,
+            });
+        }
+        let cell_error = |column: &str, value: &str, expected: &'static str| TableError::Cell {
+            file: file.to_string(),
+            line,
+            column: column.to_string(),
+            value: value.to_string(),
+            expected,
+        };
+        let number = |column: &str, v: &str| -> Result<f64, TableError> {
+            v.parse::<f64>()
+                .map_err(|_| cell_error(column, v, "a number"))
+        };
+        let trial = record[1]
+            .parse::<usize>()
+            .map_err(|_| cell_error("trial", &record[1], "a trial index"))?;
+        let seed = record[2]
+            .parse::<u64>()
+            .map_err(|_| cell_error("seed", &record[2], "a seed"))?;
+        let ok =
+            parse_flag(&record[3]).ok_or_else(|| cell_error("ok", &record[3], "true or false"))?;
+        let n_in = columns.inputs.len();
+        let inputs = columns
+            .inputs
+            .iter()
+            .enumerate()
+            .map(|(k, key)| number(key, &record[FIXED.len() + k]))
+            .collect::<Result<Vec<f64>, _>>()?;
+        let mut metrics = Vec::new();
+        if ok {
+            for (k, m) in columns.metrics.iter().enumerate() {
+                let v = &record[FIXED.len() + n_in + k];
+                metrics.push(match m.kind {
+                    MetricKind::Flag => Value::Flag(
+                        parse_flag(v).ok_or_else(|| cell_error(&m.name, v, "true or false"))?,
+                    ),
+                    // An empty cell is a value the trial could not measure.
+                    MetricKind::Number if v.is_empty() => Value::Number(f64::NAN),
+                    MetricKind::Number => Value::Number(number(&m.name, v)?),
+                    MetricKind::Label => Value::Label(v.to_string()),
+                });
+            }
+        }
+        Ok(Self {
+            scenario: record[0].to_string(),
+            trial,
+            seed,
+            failure: (!ok).then(|| record[4].to_string()),
+            inputs,
+            metrics,
+        })
+    }
+}
+
+fn parse_flag(v: &str) -> Option<bool> {
+    match v {
+        "true" => Some(true),
+        "false" => Some(false),
+        _ => None,
+    }
+}
+
+/// One CSV record as bytes, with its line end.
+pub fn csv_line(fields: &[String]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    // Writing to memory cannot fail.
+    w.write_record(fields).expect("writing to memory");
+    w.into_inner().expect("flushing to memory")
+}
+
+/// The one writer of a trial table: the header, then rows as bytes.
+#[derive(Debug, Clone)]
+pub struct TrialWriter {
+    columns: Columns,
+}
+
+impl TrialWriter {
+    pub fn new(columns: Columns) -> Self {
+        Self { columns }
+    }
+
+    pub fn columns(&self) -> &Columns {
+        &self.columns
+    }
+
+    /// The header line.
+    pub fn header(&self) -> Vec<u8> {
+        csv_line(&self.columns.header())
+    }
+
+    /// One row's line.
+    pub fn row(&self, row: &TrialRow) -> Vec<u8> {
+        csv_line(&row.fields(&self.columns))
+    }
+}
+
+/// The one reader of a trial table: its columns, then its rows one at a time.
+pub struct TrialReader<R: Read> {
+    records: csv::StringRecordsIntoIter<R>,
+    columns: Columns,
+    file: String,
+    line: usize,
+}
+
+impl TrialReader<std::fs::File> {
+    /// Opens `path`, typing its metric columns by `schema`.
+    pub fn open(path: &Path, schema: &[MetricSpec]) -> Result<Self, TableError> {
+        let file = path.display().to_string();
+        let f = std::fs::File::open(path).map_err(|e| TableError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Self::new(f, schema, &file)
+    }
+}
+
+impl<R: Read> TrialReader<R> {
+    /// Reads a table from `reader`; `file` names it in errors.
+    pub fn new(reader: R, schema: &[MetricSpec], file: &str) -> Result<Self, TableError> {
+        let mut rd = csv::ReaderBuilder::new().flexible(true).from_reader(reader);
+        let header = rd.headers().map_err(|e| TableError::Read {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let names: Vec<&str> = header.iter().collect();
+        let columns = Columns::from_header(&names, schema, file)?;
+        Ok(Self {
+            records: rd.into_records(),
+            columns,
+            file: file.to_string(),
+            line: 1,
+        })
+    }
+
+    pub fn columns(&self) -> &Columns {
+        &self.columns
+    }
+}
+
+impl<R: Read> Iterator for TrialReader<R> {
+    type Item = Result<TrialRow, TableError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let record = self.records.next()?;
+        self.line += 1;
+        Some(
+            record
+                .map_err(|e| TableError::Read {
+                    file: self.file.clone(),
+                    message: e.to_string(),
+                })
+                .and_then(|r| {
+                    let line = r.position().map_or(self.line, |p| p.line() as usize);
+                    TrialRow::parse(&r, &self.columns, &self.file, line)
+                }),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn schema() -> Vec<MetricSpec> {
+        vec![
+            MetricSpec::new("success", MetricKind::Flag),
+            MetricSpec::new("err_m", MetricKind::Number),
+            MetricSpec::new("reason", MetricKind::Label),
+        ]
+    }
+
+    #[test]
+    fn rows_round_trip_to_the_same_bytes() {
+        let text = "scenario,trial,seed,ok,failure,start.x_r,success,err_m,reason\n\
+                    s,0,17,true,,0.0001,true,0.012,\n\
+                    s,1,18,false,\"diverged, at t = 3 s\",-2.5e-7,,,\n\
+                    s,2,19,true,,3.0,false,NaN,slip\n";
+        let rd = TrialReader::new(text.as_bytes(), &schema(), "t.csv").unwrap();
+        let w = TrialWriter::new(rd.columns().clone());
+        let mut out = w.header();
+        let rows: Vec<TrialRow> = rd.map(Result::unwrap).collect();
+        for r in &rows {
+            out.extend(w.row(r));
+        }
+        assert_eq!(String::from_utf8(out).unwrap(), text);
+        assert_eq!(rows[1].failure.as_deref(), Some("diverged, at t = 3 s"));
+        assert!(rows[1].metrics.is_empty());
+        assert_eq!(rows[2].metrics[0], Value::Flag(false));
+        assert!(rows[2].metrics[1].number().unwrap().is_nan());
+        assert_eq!(rows[2].metrics[2].label(), Some("slip"));
+    }
+
+    #[test]
+    fn cells_of_the_wrong_type_name_line_column_and_value() {
+        let text = "scenario,trial,seed,ok,failure,success,err_m,reason\n\
+                    s,0,17,true,,yes,0.1,\n";
+        let e = TrialReader::new(text.as_bytes(), &schema(), "t.csv")
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 2") && e.contains("'success'") && e.contains("'yes'"),
+            "{e}"
+        );
+        let text = "scenario,trial,seed,ok,failure,success,err_m,extra\n";
+        let e = TrialReader::new(text.as_bytes(), &schema(), "t.csv")
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("'extra'"), "{e}");
+    }
+}

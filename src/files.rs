@@ -1,0 +1,166 @@
+//! Putting finished files on disk: `write_atomically` writes a temporary file beside the target and
+//! renames it over the target, so that a reader (or an interrupted run) never sees half a file;
+//! `csv_bytes` turns serde rows into CSV bytes.
+//!
+//! Not here: what the files hold (the row types live beside what produces them).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+/// A file that could not be written.
+#[derive(Debug, Error)]
+pub enum FileError {
+    #[error("{action} '{path}': {source}")]
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("'{path}' exists and is not a regular file; refusing to replace it")]
+    NotARegularFile { path: PathBuf },
+    #[error("serialising CSV rows: {0}")]
+    Csv(String),
+}
+
+impl FileError {
+    /// An I/O error while doing `action` on `path`.
+    pub fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
+        Self::Io {
+            action,
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Refuses a target that exists and is not a regular file (a device, a folder, a pipe): renaming a
+/// finished file over it would replace it.
+pub fn check_target(path: &Path) -> Result<(), FileError> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => Err(FileError::NotARegularFile {
+            path: path.to_path_buf(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// The temporary file `write_atomically` writes before renaming it to `path`.
+pub fn partial_path(path: &Path) -> PathBuf {
+    path.with_extension(format!(
+        "{}.partial",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("out")
+    ))
+}
+
+/// A file being written: bytes go to its `.partial` twin, `commit` renames it into place. Dropped
+/// without `commit`, it removes the partial file and leaves the target as it was.
+pub struct AtomicFile {
+    target: PathBuf,
+    tmp: PathBuf,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    /// Starts writing `path` (creating its folder).
+    pub fn create(path: &Path) -> Result<Self, FileError> {
+        check_target(path)?;
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| FileError::io("creating folder", dir, e))?;
+        }
+        let tmp = partial_path(path);
+        let file = std::fs::File::create(&tmp).map_err(|e| FileError::io("creating", &tmp, e))?;
+        Ok(Self {
+            target: path.to_path_buf(),
+            tmp,
+            file: Some(std::io::BufWriter::new(file)),
+        })
+    }
+
+    /// Writes bytes to the partial file.
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), FileError> {
+        let tmp = &self.tmp;
+        self.file
+            .as_mut()
+            .expect("an AtomicFile is open until committed")
+            .write_all(bytes)
+            .map_err(|e| FileError::io("writing", tmp, e))
+    }
+
+    /// Flushes the partial file to disk and renames it over the target.
+    pub fn commit(mut self) -> Result<(), FileError> {
+        let w = self.file.take().expect("committed once");
+        let f = w
+            .into_inner()
+            .map_err(|e| FileError::io("writing", &self.tmp, e.into_error()))?;
+        f.sync_all().ok();
+        drop(f);
+        std::fs::rename(&self.tmp, &self.target)
+            .map_err(|e| FileError::io("renaming into place", &self.target, e))
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.file.take().is_some() {
+            std::fs::remove_file(&self.tmp).ok();
+        }
+    }
+}
+
+/// Writes `bytes` to `path` so that a reader never sees a half-written file.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit()
+}
+
+/// Serialises rows as CSV with a header, columns in the struct's field order.
+pub fn csv_bytes<R: serde::Serialize>(rows: &[R]) -> Result<Vec<u8>, FileError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| FileError::Csv(e.to_string()))?;
+    }
+    w.into_inner().map_err(|e| FileError::Csv(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_target_that_is_not_a_regular_file_is_refused_and_left_alone() {
+        let d = tempfile::tempdir().unwrap();
+        let folder = d.path().join("a_folder.csv");
+        std::fs::create_dir(&folder).unwrap();
+        let e = write_atomically(&folder, b"x").unwrap_err();
+        assert!(matches!(e, FileError::NotARegularFile { .. }), "{e}");
+        assert!(folder.is_dir());
+        assert!(!partial_path(&folder).exists());
+        #[cfg(unix)]
+        {
+            let e = write_atomically(Path::new("/dev/null"), b"x").unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+        // A regular file is replaced whole.
+        let f = d.path().join("f.csv");
+        write_atomically(&f, b"old").unwrap();
+        write_atomically(&f, b"new").unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"new");
+    }
+
+    #[test]
+    fn an_uncommitted_file_leaves_the_target_as_it_was() {
+        let d = tempfile::tempdir().unwrap();
+        let f = d.path().join("t.csv");
+        write_atomically(&f, b"kept").unwrap();
+        {
+            let mut a = AtomicFile::create(&f).unwrap();
+            a.write_all(b"half").unwrap();
+        }
+        assert_eq!(std::fs::read(&f).unwrap(), b"kept");
+        assert!(!partial_path(&f).exists());
+    }
+}
