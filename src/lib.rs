@@ -1,9 +1,12 @@
 //! mobipulator: the bilateral time-scaling controller of the Mobipulator, put through contact physics.
 //!
-//! Data flows one way: `model` (kinematics, region, paths) ← `control` (policies, time scaling,
-//! switching points) ← `plant` (ideal kinematic plant, rapier2d physics plant) and `sensing` (camera)
-//! ← `sim` (open and closed loops, run metrics) ← `scenario` (TOML input, per-trial distributions) ←
-//! `batch` (Monte Carlo) ← `report` (CSV, statistics, compare) ← `cli`.
+//! Dependencies point one way (each module uses only those before it): `model` (kinematics, region,
+//! paths) ← `control` (policies, time scaling, switching points) ← `plant` (ideal kinematic plant,
+//! rapier2d physics plant) and `sensing` (camera) ← `sim` (open and closed loops, run metrics, the
+//! trajectory row, `TrialSetup`) ← `scenario` (TOML input, validation, per-trial distributions) ←
+//! `batch` (Monte Carlo runs, the typed trial table, summary, merge) ← `report`
+//! (compare, the CI gate, the paper table) ← `plot` (figures) ← `cli`. `stats` (statistics) and `files` (atomic
+//! writes, CSV bytes) depend on nothing of the crate. `ARCHITECTURE.md` has the map.
 //!
 //! ```
 //! use mobipulator::model::{Kinematics, Pose2, RobotGeometry};

@@ -422,7 +422,7 @@ fn statistics_figures_have_one_entry_per_experiment() {
 #[test]
 fn the_sweep_figure_has_one_median_per_level_from_the_committed_baseline() {
     let (gate, dir) =
-        mobipulator::batch::gate::GateSpec::load(&repo("scenarios/ci/gate.toml")).unwrap();
+        mobipulator::report::gate::GateSpec::load(&repo("scenarios/ci/gate.toml")).unwrap();
     let mut levels = Vec::new();
     for l in &gate.levels {
         let d = dir.join(&gate.baseline).join(format!("level_{}", l.name));

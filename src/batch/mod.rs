@@ -8,7 +8,7 @@
 //! (`report::stats`).
 
 mod files;
-pub mod gate;
+
 pub mod journal;
 pub mod locus;
 pub mod summary;

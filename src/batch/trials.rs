@@ -17,9 +17,7 @@ pub struct LoopTrial;
 /// What a batch trial of `sc` with trial seed `seed` runs: the scenario's own plant and loop, the
 /// camera's noise seeded from the trial seed.
 pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
-    let mut setup = sc.default_trial();
-    setup.camera.seed = seed;
-    setup
+    sc.batch_trial(seed)
 }
 
 /// The metric columns of `trials.csv`, in order, with their kinds.

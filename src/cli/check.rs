@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use super::{jobs_or_cores, say};
-use crate::batch::gate::{run_gate, tolerated, update_baseline, GateSpec};
 use crate::batch::trials::runner_for;
+use crate::report::gate::{run_gate, tolerated, update_baseline, GateSpec};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

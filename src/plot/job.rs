@@ -17,13 +17,13 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::batch::gate::GateSpec;
 use crate::batch::locus::{read_loci, LocusError};
 use crate::batch::{read_trials, BatchError};
 use crate::files::{write_atomically, FileError};
 use crate::plot::{
     self, Experiment, LocusSeries, PlotError, RotationMotion, SweepLevel, SweepSeries,
 };
+use crate::report::gate::GateSpec;
 use crate::report::paper::{LOCI_EXPERIMENTS, PAPER_EXPERIMENTS};
 use crate::scenario::sampling::Template;
 use crate::scenario::{Scenario, ScenarioError};

@@ -513,13 +513,10 @@ impl Scenario {
         Region::new(self.file.robot, self.file.sheet)
     }
 
+    /// The controller with the file's parameters as they are (for ideal-model runs; a trial's loop
+    /// adapts them: [`TrialSetup::controller`]).
     pub fn controller(&self) -> Controller {
-        Controller::new(
-            self.kinematics(),
-            self.region(),
-            self.path.clone(),
-            self.file.controller,
-        )
+        self.default_trial().controller_with(self.file.controller)
     }
 
     /// The sheet's start pose: on its path at s = 0.
@@ -527,19 +524,14 @@ impl Scenario {
         self.path.paper_pose(0.0)
     }
 
+    /// The ideal kinematic plant at the start pose.
     pub fn kinematic_plant(&self) -> KinematicPlant {
-        KinematicPlant::new(
-            self.kinematics(),
-            self.start_paper(),
-            self.start_shape,
-            self.file.simulation.kinematic_step_s,
-        )
+        self.default_trial().kinematic_plant()
     }
 
     /// The physics plant at the start pose.
     pub fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
-        self.trial(PlantKind::Physics, LoopKind::Open)
-            .physics_plant()
+        self.default_trial().physics_plant()
     }
 
     /// Everything one trial needs, on `plant` in `loop_kind` (the scenario's own choices are
@@ -563,6 +555,18 @@ impl Scenario {
     /// The trial the scenario file asks for.
     pub fn default_trial(&self) -> TrialSetup {
         self.trial(self.file.simulation.plant, self.file.simulation.loop_kind)
+    }
+
+    /// Trial of a batch with trial seed `seed`: the scenario's own plant and loop, the camera's
+    /// noise seeded from the trial seed.
+    pub fn batch_trial(&self, seed: u64) -> TrialSetup {
+        TrialSetup {
+            camera: CameraParams {
+                seed,
+                ..self.file.camera
+            },
+            ..self.default_trial()
+        }
     }
 
     /// The time budget of one run (s).

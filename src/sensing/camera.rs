@@ -98,16 +98,6 @@ impl CameraParams {
     }
 }
 
-/// The seed of trial `trial` of a scenario whose seed is `seed` (SplitMix64 of the pair): nearby
-/// trials get unrelated streams.
-pub fn trial_seed(seed: u64, trial: u64) -> u64 {
-    let mut z = seed ^ trial.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// One camera frame: noisy poses of the sheet (centre, heading) and of the robot, world frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
@@ -314,12 +304,5 @@ mod tests {
             ..CameraParams::default()
         };
         assert!(p.validate().is_err());
-    }
-
-    #[test]
-    fn trial_seeds_differ() {
-        let s: std::collections::HashSet<u64> = (0..1000).map(|i| trial_seed(42, i)).collect();
-        assert_eq!(s.len(), 1000);
-        assert_ne!(trial_seed(1, 0), trial_seed(2, 0));
     }
 }

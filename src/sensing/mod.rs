@@ -5,4 +5,4 @@
 
 mod camera;
 
-pub use camera::{trial_seed, Camera, CameraError, CameraParams, Frame};
+pub use camera::{Camera, CameraError, CameraParams, Frame};

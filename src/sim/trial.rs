@@ -92,6 +92,11 @@ impl TrialSetup {
             LoopKind::Open => params.feedback_gain = [0.0; 3],
             LoopKind::Closed => params.control_period_s = self.camera.period_s,
         }
+        self.controller_with(params)
+    }
+
+    /// A controller of this trial's robot, sheet and path with `params` as given.
+    pub fn controller_with(&self, params: ControllerParams) -> Controller {
         Controller::new(
             Kinematics::new(self.robot),
             self.region(),
@@ -117,7 +122,17 @@ type Finished = (
     Outcome,
 );
 
-fn finish<P: LoopPlant>(summary: RunSummary, outcome: Outcome, plant: &P) -> Finished {
+/// The chosen loop on a built plant, and what it left on the plant.
+fn run_on<P: LoopPlant>(
+    setup: &TrialSetup,
+    controller: &mut Controller,
+    plant: &mut P,
+    camera: &mut Camera,
+    region: &Region,
+    tracker: &mut Tracker<'_>,
+    on_row: impl FnMut(TrajectoryRow),
+) -> Finished {
+    let (summary, outcome) = run_loop(setup, controller, plant, camera, region, tracker, on_row);
     (
         summary,
         plant.state(),
@@ -136,34 +151,26 @@ pub fn run_trial(
     let mut camera = setup.camera()?;
     let mut controller = setup.controller();
     let mut tracker = Tracker::new(&setup.path);
-    let ideal = || IdealWorld::new(setup.kinematic_plant(), region, setup.kinematic_step_s);
+    // One generic run per plant type (static dispatch keeps the step loop monomorphic).
     let (summary, final_state, first_loss, slip, stats, outcome) = match setup.plant {
-        PlantKind::Kinematic => {
-            let mut plant = ideal();
-            let (summary, outcome) = run_loop(
-                setup,
-                &mut controller,
-                &mut plant,
-                &mut camera,
-                &region,
-                &mut tracker,
-                on_row,
-            );
-            finish(summary, outcome, &plant)
-        }
-        PlantKind::Physics => {
-            let mut plant = setup.physics_plant()?;
-            let (summary, outcome) = run_loop(
-                setup,
-                &mut controller,
-                &mut plant,
-                &mut camera,
-                &region,
-                &mut tracker,
-                on_row,
-            );
-            finish(summary, outcome, &plant)
-        }
+        PlantKind::Kinematic => run_on(
+            setup,
+            &mut controller,
+            &mut IdealWorld::new(setup.kinematic_plant(), region, setup.kinematic_step_s),
+            &mut camera,
+            &region,
+            &mut tracker,
+            on_row,
+        ),
+        PlantKind::Physics => run_on(
+            setup,
+            &mut controller,
+            &mut setup.physics_plant()?,
+            &mut camera,
+            &region,
+            &mut tracker,
+            on_row,
+        ),
     };
     let goal = setup.path.paper_pose(1.0);
     let metrics = RunMetrics {

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::{read_trials, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable};
-use crate::report::compare::{compare, Evidence, Tolerances};
+use super::compare::{compare, Evidence, Tolerances};
+use crate::batch::{read_trials, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable};
 use crate::scenario::sampling::Template;
 
 /// One friction level.
