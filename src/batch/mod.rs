@@ -37,13 +37,6 @@ pub use table::{Columns, MetricKind, MetricSpec, TrialReader, TrialRow, TrialWri
 /// What can stop a batch (a trial's own failure never does: it becomes its row).
 #[derive(Debug, Error)]
 pub enum BatchError {
-    #[error("{action} '{path}': {source}")]
-    Io {
-        action: &'static str,
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
     #[error(transparent)]
     File(#[from] FileError),
     #[error(transparent)]
@@ -74,11 +67,7 @@ pub enum BatchError {
 
 impl BatchError {
     pub(crate) fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
-        Self::Io {
-            action,
-            path: path.to_path_buf(),
-            source,
-        }
+        Self::File(FileError::io(action, path, source))
     }
 }
 

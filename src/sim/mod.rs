@@ -172,20 +172,26 @@ pub fn run(
         region,
         max_time,
         |row, _| on_step(row),
-        |plant, controller, cmd| {
-            let law = |elapsed: f64, st: &PlantState| {
-                controller.wheel_speeds_during(
-                    cmd,
-                    elapsed,
-                    &Measurement {
-                        paper: st.paper,
-                        shape: st.shape(),
-                    },
-                )
-            };
-            plant.advance_law(&law, cmd.duration)
-        },
+        |plant, controller, cmd| plant.advance_law(&ideal_law(controller, cmd), cmd.duration),
     )
+}
+
+/// The control law within one command on the ideal model: the controller's wheel speeds at each
+/// instant from the plant's own (exact) state.
+pub(crate) fn ideal_law<'a>(
+    controller: &'a Controller,
+    cmd: &'a Command,
+) -> impl Fn(f64, &PlantState) -> [f64; 4] + 'a {
+    move |elapsed: f64, st: &PlantState| {
+        controller.wheel_speeds_during(
+            cmd,
+            elapsed,
+            &Measurement {
+                paper: st.paper,
+                shape: st.shape(),
+            },
+        )
+    }
 }
 
 /// The loop of [`run`] with the plant's advance over one command left to `advance`.

@@ -9,9 +9,9 @@
 //!
 //! Not here: closed loop (`closed_loop`).
 
-use crate::control::{Command, Controller, Measurement, Phase};
+use crate::control::{Command, Controller, Phase};
 use crate::model::{Pose2, Region};
-use crate::plant::{KinematicPlant, PlantError, PlantState};
+use crate::plant::{KinematicPlant, PlantError};
 use crate::sensing::Camera;
 use crate::sim::TrajectoryRow;
 
@@ -74,16 +74,7 @@ pub fn record(
             let index = commands.len();
             let t0 = plant.state().time;
             commands.push(RecordedCommand { t: t0, cmd: *cmd });
-            let law = |elapsed: f64, st: &PlantState| {
-                controller.wheel_speeds_during(
-                    cmd,
-                    elapsed,
-                    &Measurement {
-                        paper: st.paper,
-                        shape: st.shape(),
-                    },
-                )
-            };
+            let law = super::ideal_law(controller, cmd);
             if cmd.duration <= 0.0 {
                 return Ok(());
             }

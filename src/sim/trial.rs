@@ -122,27 +122,6 @@ type Finished = (
     Outcome,
 );
 
-/// The chosen loop on a built plant, and what it left on the plant.
-fn run_on<P: LoopPlant>(
-    setup: &TrialSetup,
-    controller: &mut Controller,
-    plant: &mut P,
-    camera: &mut Camera,
-    region: &Region,
-    tracker: &mut Tracker<'_>,
-    on_row: impl FnMut(TrajectoryRow),
-) -> Finished {
-    let (summary, outcome) = run_loop(setup, controller, plant, camera, region, tracker, on_row);
-    (
-        summary,
-        plant.state(),
-        plant.first_loss(),
-        plant.slip_distances(),
-        plant.physics_stats(),
-        outcome,
-    )
-}
-
 pub fn run_trial(
     setup: &TrialSetup,
     on_row: impl FnMut(TrajectoryRow),
@@ -202,8 +181,9 @@ pub fn run_trial(
     })
 }
 
-/// The chosen loop on a built plant: the controller-side summary and the trial's outcome.
-fn run_loop<P: LoopPlant>(
+/// The chosen loop on a built plant: the controller-side summary, and what the run left on the
+/// plant.
+fn run_on<P: LoopPlant>(
     setup: &TrialSetup,
     controller: &mut Controller,
     plant: &mut P,
@@ -211,8 +191,8 @@ fn run_loop<P: LoopPlant>(
     region: &Region,
     tracker: &mut Tracker<'_>,
     on_row: impl FnMut(TrajectoryRow),
-) -> (RunSummary, Outcome) {
-    match setup.loop_kind {
+) -> Finished {
+    let (summary, outcome) = match setup.loop_kind {
         LoopKind::Closed => {
             let s = closed_loop::run(
                 controller,
@@ -242,5 +222,13 @@ fn run_loop<P: LoopPlant>(
             };
             (rec.summary, outcome)
         }
-    }
+    };
+    (
+        summary,
+        plant.state(),
+        plant.first_loss(),
+        plant.slip_distances(),
+        plant.physics_stats(),
+        outcome,
+    )
 }
