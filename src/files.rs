@@ -48,7 +48,7 @@ pub fn check_target(path: &Path) -> Result<(), FileError> {
 }
 
 /// The temporary file `write_atomically` writes before renaming it to `path`.
-pub fn partial_path(path: &Path) -> PathBuf {
+pub(crate) fn partial_path(path: &Path) -> PathBuf {
     path.with_extension(format!(
         "{}.partial",
         path.extension().and_then(|e| e.to_str()).unwrap_or("out")

@@ -22,7 +22,7 @@ pub fn frame(payload: &[u8]) -> Vec<u8> {
 }
 
 /// The payloads of the lines that verify, from the start, and the byte length they span.
-pub fn verified_lines(bytes: &[u8]) -> (Vec<&[u8]>, usize) {
+pub(crate) fn verified_lines(bytes: &[u8]) -> (Vec<&[u8]>, usize) {
     let mut lines = Vec::new();
     let mut at = 0;
     while let Some((payload, next)) = next_frame(bytes, at) {
@@ -51,13 +51,13 @@ fn next_frame(bytes: &[u8], at: usize) -> Option<(&[u8], usize)> {
 }
 
 /// An open journal, appended to as trials finish.
-pub struct Journal {
+pub(crate) struct Journal {
     file: std::fs::File,
 }
 
 impl Journal {
     /// Starts a new journal at `path` with its first lines (identity and header).
-    pub fn create(path: &Path, head: &[Vec<u8>]) -> std::io::Result<Self> {
+    pub(crate) fn create(path: &Path, head: &[Vec<u8>]) -> std::io::Result<Self> {
         let mut file = std::fs::File::create(path)?;
         for p in head {
             file.write_all(&frame(p))?;
@@ -68,7 +68,7 @@ impl Journal {
 
     /// Opens an existing journal for appending after its first `keep` bytes (its verified lines),
     /// cutting off whatever follows them.
-    pub fn reopen(path: &Path, keep: usize) -> std::io::Result<Self> {
+    pub(crate) fn reopen(path: &Path, keep: usize) -> std::io::Result<Self> {
         let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
         file.set_len(keep as u64)?;
         file.seek(std::io::SeekFrom::End(0))?;
@@ -76,7 +76,7 @@ impl Journal {
     }
 
     /// Appends one line and flushes it to the file.
-    pub fn append(&mut self, payload: &[u8]) -> std::io::Result<()> {
+    pub(crate) fn append(&mut self, payload: &[u8]) -> std::io::Result<()> {
         self.file.write_all(&frame(payload))?;
         self.file.flush()
     }

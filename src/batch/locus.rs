@@ -66,6 +66,7 @@ pub struct Decimator {
 }
 
 impl Decimator {
+    /// Keeps a row at most every `every_s` seconds of simulated time.
     pub fn new(every_s: f64) -> Self {
         Self {
             every_s,
@@ -74,6 +75,7 @@ impl Decimator {
         }
     }
 
+    /// Offers the next row of the run (rows come in time order).
     pub fn offer(&mut self, row: LocusRow) {
         match self.kept.last() {
             Some(last) if row.t - last.t < self.every_s => self.pending = Some(row),
@@ -84,6 +86,7 @@ impl Decimator {
         }
     }
 
+    /// The kept rows, ending with the last one offered.
     pub fn finish(mut self) -> Vec<LocusRow> {
         self.kept.extend(self.pending);
         self.kept

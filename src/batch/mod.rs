@@ -224,7 +224,7 @@ fn run_trial(
 }
 
 /// The columns of `trials.csv` for a template and runner.
-pub fn columns(template: &Template, runner: &dyn TrialRunner) -> Columns {
+pub(crate) fn columns(template: &Template, runner: &dyn TrialRunner) -> Columns {
     Columns::new(
         template.draws.iter().map(|d| d.key.clone()).collect(),
         runner.metrics(),

@@ -23,6 +23,7 @@ pub struct SummaryBuilder {
 }
 
 impl SummaryBuilder {
+    /// An empty summary of a table with `columns`.
     pub fn new(columns: &Columns) -> Self {
         let m = columns.metrics.len();
         Self {

@@ -34,6 +34,7 @@ pub struct MetricSpec {
 }
 
 impl MetricSpec {
+    /// A metric column named `name` holding values of `kind`.
     pub fn new(name: &str, kind: MetricKind) -> Self {
         Self {
             name: name.to_string(),
@@ -60,6 +61,7 @@ impl Value {
         }
     }
 
+    /// The kind of column this value belongs in.
     pub fn kind(&self) -> MetricKind {
         match self {
             Value::Flag(_) => MetricKind::Flag,
@@ -68,6 +70,7 @@ impl Value {
         }
     }
 
+    /// The value of a flag, else `None`.
     pub fn flag(&self) -> Option<bool> {
         match self {
             Value::Flag(b) => Some(*b),
@@ -75,6 +78,7 @@ impl Value {
         }
     }
 
+    /// The value of a number, else `None`.
     pub fn number(&self) -> Option<f64> {
         match self {
             Value::Number(v) => Some(*v),
@@ -82,6 +86,7 @@ impl Value {
         }
     }
 
+    /// The text of a label, else `None`.
     pub fn label(&self) -> Option<&str> {
         match self {
             Value::Label(s) => Some(s),
@@ -136,6 +141,7 @@ pub struct Columns {
 }
 
 impl Columns {
+    /// Columns of a table: the drawn inputs (by key) and the metrics.
     pub fn new(inputs: Vec<String>, metrics: Vec<MetricSpec>) -> Self {
         Self { inputs, metrics }
     }
@@ -245,7 +251,7 @@ impl TrialRow {
     }
 
     /// Parses one record of a table with `columns`; `line` and `file` name it in errors.
-    pub fn parse(
+    pub(crate) fn parse(
         record: &csv::StringRecord,
         columns: &Columns,
         file: &str,
@@ -321,7 +327,7 @@ fn parse_flag(v: &str) -> Option<bool> {
 }
 
 /// One CSV record as bytes, with its line end.
-pub fn csv_line(fields: &[String]) -> Vec<u8> {
+pub(crate) fn csv_line(fields: &[String]) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     // Writing to memory cannot fail.
     w.write_record(fields).expect("writing to memory");
@@ -335,10 +341,12 @@ pub struct TrialWriter {
 }
 
 impl TrialWriter {
+    /// A writer of a table with `columns`.
     pub fn new(columns: Columns) -> Self {
         Self { columns }
     }
 
+    /// The columns it writes.
     pub fn columns(&self) -> &Columns {
         &self.columns
     }
@@ -392,6 +400,7 @@ impl<R: Read> TrialReader<R> {
         })
     }
 
+    /// The columns of the table being read.
     pub fn columns(&self) -> &Columns {
         &self.columns
     }

@@ -129,6 +129,7 @@ impl LociTrial {
     /// Half a second between rows: a 3-minute hexagon keeps about 360 poses.
     pub const DEFAULT_EVERY_S: f64 = 0.5;
 
+    /// Loci kept every [`Self::DEFAULT_EVERY_S`] into `dir`.
     pub fn new(dir: PathBuf) -> Self {
         Self {
             dir,

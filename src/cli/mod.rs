@@ -9,7 +9,7 @@ mod batch;
 mod check;
 mod compare;
 mod paper;
-pub mod plot;
+mod plot;
 pub mod search_start;
 mod simulate;
 

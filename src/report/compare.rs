@@ -22,6 +22,7 @@ use crate::files::FileError;
 use crate::stats::{fisher_lower, quantile, wilson};
 
 #[derive(Debug, Error)]
+/// Why two batches could not be compared.
 pub enum CompareError {
     #[error("cannot read '{file}': {message}")]
     Read { file: String, message: String },
@@ -106,6 +107,7 @@ pub struct Tolerances {
 }
 
 impl Tolerances {
+    /// Reads a tolerance file; unknown keys are refused with the file named.
     pub fn load(path: &Path) -> Result<Self, CompareError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| CompareError::Read {
@@ -393,6 +395,7 @@ pub struct Report {
 }
 
 impl Report {
+    /// Whether any metric regressed.
     pub fn regressed(&self) -> bool {
         self.rows.iter().any(|r| r.verdict == "regression")
     }
@@ -408,7 +411,11 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// Percentile bootstrap 95 % interval of median(cand) − median(base); seeded, so reproducible.
-pub fn bootstrap_median_difference(base: &[f64], cand: &[f64], resamples: usize) -> (f64, f64) {
+pub(crate) fn bootstrap_median_difference(
+    base: &[f64],
+    cand: &[f64],
+    resamples: usize,
+) -> (f64, f64) {
     let (b, c): (Vec<f64>, Vec<f64>) = (
         base.iter().copied().filter(|x| !x.is_nan()).collect(),
         cand.iter().copied().filter(|x| !x.is_nan()).collect(),
