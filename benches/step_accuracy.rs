@@ -1,0 +1,234 @@
+//! The physics step's accuracy yardstick (issue 17 item 2): each trial run as a batch runs it, once at
+//! the scenario's own step (1 ms by default) and once at a 0.25 ms reference step, every `trials.csv`
+//! metric of both side by side with their difference, and the wall time of each.
+//!
+//! ```text
+//! cargo bench --bench step_accuracy            # 3 trials of each drawn scenario (about 2 min)
+//! cargo bench --bench step_accuracy -- 20      # the issue's 20 trials
+//! cargo bench --bench step_accuracy -- 2 --reference-dt 0.0005
+//! ```
+//!
+//! Cases: the default hexagon on the physics plant in closed loop (perfect robot), then the first N
+//! trials (batch seed 1) of `hexagon_closed_loop`, `hexagon_open_loop`, `switch_r_closed_loop` and
+//! `switch_r_open_loop` (the realistic robot, drawn per trial). Verdicts against the issue's target: every
+//! length within 0.5 mm, every angle within 0.1°, the same yes/no outcomes, reasons and counts; other
+//! metrics (durations, slip rates) are shown without a verdict.
+
+use std::path::Path;
+use std::time::Instant;
+
+use mobipulator::batch::trials::LoopTrial;
+use mobipulator::batch::{draw_trial, Cell, TrialRunner};
+use mobipulator::scenario::sampling::Template;
+use mobipulator::scenario::Scenario;
+use mobipulator::sim::{LoopKind, PlantKind};
+
+/// The issue's accuracy target for lengths (m).
+const LENGTH_TOLERANCE_M: f64 = 0.5e-3;
+/// The issue's accuracy target for angles (rad): 0.1°.
+const ANGLE_TOLERANCE_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
+
+/// How a metric's two values are judged.
+#[derive(Clone, Copy, PartialEq)]
+enum Judge {
+    Length,
+    Angle,
+    Equal,
+    Shown,
+}
+
+fn judge(name: &str) -> Judge {
+    if name.ends_with("_rad") {
+        Judge::Angle
+    } else if name.ends_with("_m") {
+        Judge::Length
+    } else if matches!(
+        name,
+        "switching_points" | "bracket_repetitions" | "mode_lost_wheel" | "mode_lost_reason"
+    ) {
+        Judge::Equal
+    } else if name.ends_with("_s") || name.ends_with("_m_s") {
+        Judge::Shown
+    } else {
+        Judge::Equal
+    }
+}
+
+/// One metric of one trial at both steps: its text, the difference when both are numbers, and
+/// whether it is within the target (None: not judged).
+fn compare(name: &str, a: &Cell, b: &Cell) -> (String, String, String, Option<bool>) {
+    let (fa, fb) = (a.field(), b.field());
+    match (a, b) {
+        (Cell::Num(x), Cell::Num(y)) => {
+            let d = y - x;
+            let both_nan = x.is_nan() && y.is_nan();
+            let ok = match judge(name) {
+                Judge::Length => Some(both_nan || d.abs() <= LENGTH_TOLERANCE_M),
+                Judge::Angle => Some(both_nan || d.abs() <= ANGLE_TOLERANCE_RAD),
+                Judge::Equal => Some(both_nan || x == y),
+                Judge::Shown => None,
+            };
+            let diff = if both_nan {
+                "—".into()
+            } else {
+                format!("{d:+.3e}")
+            };
+            (fa, fb, diff, ok)
+        }
+        _ => {
+            let same = fa == fb;
+            (
+                fa,
+                fb,
+                if same { "=" } else { "differs" }.into(),
+                Some(same),
+            )
+        }
+    }
+}
+
+struct Case {
+    label: String,
+    scenario: Scenario,
+    seed: u64,
+}
+
+fn drawn_cases(file: &str, trials: usize) -> Vec<Case> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(file);
+    let template = Template::load(&path).expect("scenario");
+    (0..trials)
+        .map(|i| {
+            let (seed, sc, _) = draw_trial(&template, 1, i);
+            Case {
+                label: format!("{} trial {i}", template.nominal.name),
+                scenario: sc.expect("valid draw"),
+                seed,
+            }
+        })
+        .collect()
+}
+
+fn with_step(sc: &Scenario, dt_s: f64) -> Scenario {
+    let mut sc = sc.clone();
+    sc.file.physics.dt_s = dt_s;
+    Scenario::rebuild(sc).expect("valid step length")
+}
+
+fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Cell>, String>, f64) {
+    let t0 = Instant::now();
+    let r = LoopTrial.run(sc, seed);
+    (r, t0.elapsed().as_secs_f64())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let trials: usize = args
+        .iter()
+        .filter(|a| !a.starts_with('-'))
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(3);
+    let reference_dt: f64 = args
+        .iter()
+        .position(|a| a == "--reference-dt")
+        .and_then(|i| args.get(i + 1))
+        .map(|s| s.parse().expect("--reference-dt: a step length in seconds"))
+        .unwrap_or(0.25e-3);
+
+    let mut hexagon = Scenario::builtin_default();
+    hexagon.file.simulation.plant = PlantKind::Physics;
+    hexagon.file.simulation.loop_kind = LoopKind::Closed;
+    hexagon.name = "hexagon (perfect robot, physics, closed loop)".into();
+    let mut cases = vec![Case {
+        label: hexagon.name.clone(),
+        scenario: Scenario::rebuild(hexagon).expect("valid"),
+        seed: 1,
+    }];
+    for file in [
+        "hexagon_closed_loop.toml",
+        "hexagon_open_loop.toml",
+        "switch_r_closed_loop.toml",
+        "switch_r_open_loop.toml",
+    ] {
+        cases.extend(drawn_cases(file, trials));
+    }
+
+    let names = LoopTrial.metric_names();
+    let mut worst = vec![0.0_f64; names.len()];
+    let mut failed = vec![0_usize; names.len()];
+    let (mut wall_default, mut wall_reference) = (0.0, 0.0);
+    for case in &cases {
+        let dt = case.scenario.file.physics.dt_s;
+        let (a, ta) = timed(&case.scenario, case.seed);
+        let (b, tb) = timed(&with_step(&case.scenario, reference_dt), case.seed);
+        wall_default += ta;
+        wall_reference += tb;
+        println!(
+            "\n{}: {:.2} ms step in {ta:.2} s, {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
+            case.label,
+            dt * 1e3,
+            reference_dt * 1e3,
+            tb / ta
+        );
+        let (a, b) = match (a, b) {
+            (Ok(a), Ok(b)) => (a, b),
+            (a, b) => {
+                println!(
+                    "  a run failed: default {:?}, reference {:?}",
+                    a.err(),
+                    b.err()
+                );
+                continue;
+            }
+        };
+        println!(
+            "  {:<30} {:>24} {:>24} {:>11}  within target",
+            "metric", "default", "reference", "ref − def"
+        );
+        for (k, name) in names.iter().enumerate() {
+            let (fa, fb, diff, ok) = compare(name, &a[k], &b[k]);
+            if let (Cell::Num(x), Cell::Num(y)) = (&a[k], &b[k]) {
+                if (y - x).is_finite() {
+                    worst[k] = worst[k].max((y - x).abs());
+                }
+            }
+            if ok == Some(false) {
+                failed[k] += 1;
+            }
+            let verdict = match ok {
+                Some(true) => "yes",
+                Some(false) => "NO",
+                None => "",
+            };
+            println!("  {name:<30} {fa:>24} {fb:>24} {diff:>11}  {verdict}");
+        }
+    }
+
+    println!(
+        "\nover {} cases: default step {wall_default:.1} s, reference {wall_reference:.1} s of wall time",
+        cases.len()
+    );
+    println!("  {:<30} {:>12} {:>8}", "metric", "largest |Δ|", "outside");
+    for (k, name) in names.iter().enumerate() {
+        let target = match judge(name) {
+            Judge::Length => "0.5 mm",
+            Judge::Angle => "0.1°",
+            Judge::Equal => "equal",
+            Judge::Shown => "—",
+        };
+        println!(
+            "  {name:<30} {:>12.3e} {:>8}  (target {target})",
+            worst[k], failed[k]
+        );
+    }
+    let outside: usize = failed.iter().sum();
+    println!(
+        "{}",
+        if outside == 0 {
+            "every judged metric of every case is within the target".to_string()
+        } else {
+            format!("{outside} metric value(s) outside the target")
+        }
+    );
+}
