@@ -18,7 +18,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use mobipulator::batch::trials::LoopTrial;
-use mobipulator::batch::{draw_trial, Cell, TrialRunner};
+use mobipulator::batch::{draw_trial, TrialRunner, Value};
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{LoopKind, PlantKind};
@@ -56,10 +56,10 @@ fn judge(name: &str) -> Judge {
 
 /// One metric of one trial at both steps: its text, the difference when both are numbers, and
 /// whether it is within the target (None: not judged).
-fn compare(name: &str, a: &Cell, b: &Cell) -> (String, String, String, Option<bool>) {
+fn compare(name: &str, a: &Value, b: &Value) -> (String, String, String, Option<bool>) {
     let (fa, fb) = (a.field(), b.field());
     match (a, b) {
-        (Cell::Num(x), Cell::Num(y)) => {
+        (Value::Number(x), Value::Number(y)) => {
             let d = y - x;
             let both_nan = x.is_nan() && y.is_nan();
             let ok = match judge(name) {
@@ -116,7 +116,7 @@ fn with_step(sc: &Scenario, dt_s: f64) -> Scenario {
     Scenario::rebuild(sc).expect("valid step length")
 }
 
-fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Cell>, String>, f64) {
+fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, f64) {
     let t0 = Instant::now();
     let r = LoopTrial.run(sc, seed);
     (r, t0.elapsed().as_secs_f64())
@@ -154,7 +154,7 @@ fn main() {
         cases.extend(drawn_cases(file, trials));
     }
 
-    let names = LoopTrial.metric_names();
+    let names: Vec<String> = LoopTrial.metrics().into_iter().map(|m| m.name).collect();
     let mut worst = vec![0.0_f64; names.len()];
     let mut failed = vec![0_usize; names.len()];
     let (mut wall_default, mut wall_reference) = (0.0, 0.0);
@@ -188,7 +188,7 @@ fn main() {
         );
         for (k, name) in names.iter().enumerate() {
             let (fa, fb, diff, ok) = compare(name, &a[k], &b[k]);
-            if let (Cell::Num(x), Cell::Num(y)) = (&a[k], &b[k]) {
+            if let (Value::Number(x), Value::Number(y)) = (&a[k], &b[k]) {
                 if (y - x).is_finite() {
                     worst[k] = worst[k].max((y - x).abs());
                 }
