@@ -87,6 +87,8 @@ while ((SECONDS - t_up < timeout_s)); do
     sleep 0.1
 done
 
+[[ $requeued == yes ]] || fail "task 1 ended before it could be requeued"
+
 while squeue -h -j "$array,$merge" 2>/dev/null | grep -q .; do
     ((SECONDS - t_up < timeout_s)) || { squeue -j "$array,$merge"; fail "jobs still queued after $timeout_s s"; }
     sleep 0.5
