@@ -19,6 +19,7 @@
 //! ```
 
 pub mod batch;
+pub mod bounds;
 pub mod cli;
 pub mod control;
 pub mod model;

@@ -14,30 +14,41 @@ use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, SwitchKind};
 pub struct ControllerParams {
     /// Where α servos while tracking (eq. 15 uses `mid`).
     pub alpha_policy: AlphaPolicy,
-    /// k_p of eq. (15): α per metre of distance to the target on LL' (rad/s per m).
+    /// k_p of eq. (15): α per metre of distance to the target on LL' (rad/s per m). Range 0.01–1e5:
+    /// (c/4)·k_p is the servo's rate, 1e-4 /s at the bottom (no servo within any path) and 300 /s at the
+    /// top for c = 12 mm, beyond what a held command of a few milliseconds keeps stable.
     pub alpha_gain: f64,
-    /// Control period: how long each command is held (s).
+    /// Control period: how long each command is held (s). Range 1 ms–10 s: every step runs the
+    /// look-ahead, so a shorter period only multiplies the work; a longer one is not feedback.
     pub control_period_s: f64,
-    /// How far ahead the ideal model is run to see switching points coming (s).
+    /// How far ahead the ideal model is run to see switching points coming (s). Range
+    /// `lookahead_step_s`–600 s and at most 10 000 steps of `lookahead_step_s` (each control step runs it).
     pub lookahead_s: f64,
-    /// Integration step of the look-ahead (s).
+    /// Integration step of the look-ahead (s). Range 0.1 ms–1 s: the shape servo's 1 s time constant is
+    /// resolved by far at the bottom, not at all beyond the top.
     pub lookahead_step_s: f64,
     /// A switching point is declared when LL' would become shorter than this within the look-ahead (m).
+    /// Range 0–1 m (no region H is longer).
     pub switch_length_m: f64,
     /// Threshold w of §5.3: the bracket motion continues until the look-ahead keeps at least w of
-    /// clearance along LL' at both ends, i.e. a segment of at least 2w (m).
+    /// clearance along LL' at both ends, i.e. a segment of at least 2w (m). Range 1 µm–1 m.
     pub escape_clearance_m: f64,
-    /// δt of §5.3: duration of each half of a bracket repetition (s).
+    /// δt of §5.3: duration of each half of a bracket repetition (s). Range 1 ms–600 s and at most
+    /// 10 000 look-ahead steps (each repetition is simulated on the model first).
     pub bracket_dt_s: f64,
-    /// Distance kept from L_max or L_min when servoing to it (m).
+    /// Distance kept from L_max or L_min when servoing to it (m). Range 0–1 m.
     pub end_margin_m: f64,
-    /// The same as a fraction of LL'; the larger of the two is kept.
+    /// The same as a fraction of LL'; the larger of the two is kept. Range 0–0.5 (0.5 is L_mid).
     pub end_margin_fraction: f64,
     /// Repetitions of the bracket motion before the controller gives up on a switching point.
+    /// Range 1–10 000 (the paper needed 18); each adds 2·`bracket_dt_s` to the run's time budget.
     pub max_repetitions: u32,
-    /// Repetitions simulated on the model with each pattern when choosing where α servos.
+    /// Repetitions simulated on the model with each pattern when choosing where α servos. Range
+    /// 0–100; 0 counts as 1.
     pub probe_repetitions: u32,
-    /// Camera feedback gain K of §6.2 on (x_P, y_P, θ_P) (1/s); zero is open loop.
+    /// Camera feedback gain K of §6.2 on (x_P, y_P, θ_P) (1/s); zero is open loop. Range 0–100 /s
+    /// each: with the 0.1 s frame period a delayed proportional loop is unstable long before 100 /s.
+    #[serde(deserialize_with = "crate::bounds::exact")]
     pub feedback_gain: [f64; 3],
 }
 

@@ -6,6 +6,7 @@
 
 mod controller;
 mod predict;
+mod validate;
 
 pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Pattern, Phase};
 pub use predict::{Predictor, Rollout, ShapePolicy};

@@ -5,6 +5,17 @@
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
+use crate::bounds::{self, ParamError};
+
+/// Smallest robot dimension (a, b, c) (m); see [`RobotGeometry`].
+pub const ROBOT_LENGTH_MIN_M: f64 = 1e-4;
+/// Largest robot dimension (m).
+pub const ROBOT_LENGTH_MAX_M: f64 = 10.0;
+/// Smallest side of a sheet (m); see [`Sheet`].
+pub const SHEET_SIDE_MIN_M: f64 = 0.01;
+/// Largest side of a sheet (m).
+pub const SHEET_SIDE_MAX_M: f64 = 2.0;
+
 /// A planar pose: position (m) and heading (rad).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pose2 {
@@ -88,6 +99,10 @@ pub const WHEEL_ROLES: [WheelRole; 4] = [
 ];
 
 /// The controller's nominal robot: four unsteered wheels rolling along the robot's x axis.
+///
+/// Every length lies in [`ROBOT_LENGTH_MIN_M`, `ROBOT_LENGTH_MAX_M`]: below 0.1 mm the model's
+/// matrices lose their rank in f64 (b = 1e-300 puts both wheels of an axle at one y), above 10 m no
+/// desk holds the robot. A patch may be a point (0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotGeometry {
@@ -135,6 +150,10 @@ impl RobotGeometry {
 }
 
 /// The sheet of paper: a rectangle centred on the paper frame's origin, its sides along the frame's axes.
+///
+/// Each side lies in [`SHEET_SIDE_MIN_M`, `SHEET_SIDE_MAX_M`]: from a 1 cm scrap to 2 m (beyond
+/// A0's 0.84 × 1.19 m, more than a 0.3 kg robot on rubber wheels turns; a 1e299 m "sheet" would
+/// hold the robot on it whatever it did).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sheet {
@@ -154,7 +173,42 @@ impl Default for Sheet {
     }
 }
 
+impl RobotGeometry {
+    /// Each length within its range (see the type's doc).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (field, v) in [("a", self.a), ("b", self.b), ("c", self.c)] {
+            bounds::range(field, v, ROBOT_LENGTH_MIN_M, ROBOT_LENGTH_MAX_M, "m")?;
+        }
+        bounds::range(
+            "patch_half_length",
+            self.patch_half_length,
+            0.0,
+            ROBOT_LENGTH_MAX_M,
+            "m",
+        )?;
+        bounds::range(
+            "patch_half_width",
+            self.patch_half_width,
+            0.0,
+            ROBOT_LENGTH_MAX_M,
+            "m",
+        )
+    }
+}
+
 impl Sheet {
+    /// Each side within its range (see the type's doc).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("width", self.width, SHEET_SIDE_MIN_M, SHEET_SIDE_MAX_M, "m")?;
+        bounds::range(
+            "height",
+            self.height,
+            SHEET_SIDE_MIN_M,
+            SHEET_SIDE_MAX_M,
+            "m",
+        )
+    }
+
     pub fn half_extents(&self) -> Vector2<f64> {
         Vector2::new(0.5 * self.width, 0.5 * self.height)
     }

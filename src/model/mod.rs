@@ -9,7 +9,10 @@ pub mod lie;
 pub mod path;
 pub mod region;
 
-pub use geometry::{rot, wrap_angle, Pose2, RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
+pub use geometry::{
+    rot, wrap_angle, Pose2, RobotGeometry, Sheet, WheelRole, ROBOT_LENGTH_MAX_M,
+    ROBOT_LENGTH_MIN_M, SHEET_SIDE_MAX_M, SHEET_SIDE_MIN_M, WHEEL_ROLES,
+};
 pub use kinematics::{Kinematics, Rates, N_B};
 pub use path::{Path, PathSegment};
 pub use region::{Bound, Region, Segment, SheetEdge, SwitchKind};

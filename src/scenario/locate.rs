@@ -57,6 +57,30 @@ pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
     None
 }
 
+/// The text of the value of `dotted` as written (`1e-300`, `[0.0, 1.0]`), if it is written.
+pub fn value_text(text: &str, dotted: &str) -> Option<String> {
+    let root = DeTable::parse(text).ok()?;
+    let mut table = root.get_ref();
+    let parts: Vec<&str> = dotted.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *part)?;
+        if i + 1 == parts.len() {
+            let span = value.span();
+            let v = text.get(span)?.trim();
+            // A long value (a multi-line array, a table) by its first line.
+            return Some(match v.split_once('\n') {
+                Some((first, _)) => format!("{} …", first.trim_end()),
+                None => v.to_string(),
+            });
+        }
+        match value.get_ref() {
+            DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,8 +14,9 @@ use nalgebra::Vector2;
 use serde::Deserialize;
 use thiserror::Error;
 
+use crate::bounds::{self, ParamError};
 use crate::control::{Controller, ControllerParams};
-use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
+use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet, SHEET_SIDE_MIN_M};
 use crate::plant::physics::{PhysicsError, PhysicsParams};
 use crate::plant::{KinematicPlant, PhysicsPlant};
 use crate::sensing::{CameraError, CameraParams};
@@ -27,10 +28,35 @@ use crate::sim::{LoopKind, PlantKind, TrialSetup};
 /// camera noise it feeds through (≈0.5 mm · 1 /s) is small beside the 1.2 cm/s path speed.
 pub const DEFAULT_FEEDBACK_GAIN_PER_S: [f64; 3] = [1.0; 3];
 
-/// Smallest robot dimension (a, b, c) a scenario may give (m).
-pub const ROBOT_LENGTH_MIN_M: f64 = 1e-4;
-/// Largest robot dimension a scenario may give (m).
-pub const ROBOT_LENGTH_MAX_M: f64 = 10.0;
+/// Slowest straight move (m/s): at 0.1 mm/s the 1.68 m hexagon takes 4.7 h of simulated time.
+pub const LINEAR_SPEED_MIN_M_S: f64 = 1e-4;
+/// Fastest straight move (m/s): a 12 mm wheel on a micro gear motor tops out near 0.6 m/s.
+pub const LINEAR_SPEED_MAX_M_S: f64 = 1.0;
+/// Slowest in-place rotation (deg/s): 360° in an hour.
+pub const ANGULAR_SPEED_MIN_DEG_S: f64 = 0.1;
+/// Fastest in-place rotation (deg/s): one turn a second, far beyond what rubber wheels give a sheet.
+pub const ANGULAR_SPEED_MAX_DEG_S: f64 = 360.0;
+/// Positions on the desk (path starts, waypoints, start poses) stay within ±10 m of its origin.
+pub const DESK_M: f64 = 10.0;
+/// Headings of the path's start and the robot's start within ±720° (two turns either way).
+pub const HEADING_MAX_DEG: f64 = 720.0;
+/// Waypoint headings within ±3600°: a path may turn the sheet ten times over.
+pub const WAYPOINT_HEADING_MAX_DEG: f64 = 3600.0;
+/// Waypoints in a path at most.
+pub const MAX_WAYPOINTS: usize = 10_000;
+/// The kinematic plant's RK4 step (s): from 10 µs (finer changes nothing the controller sees) to 1 s.
+pub const KINEMATIC_STEP_MIN_S: f64 = 1e-5;
+/// Largest RK4 step of the kinematic plant (s).
+pub const KINEMATIC_STEP_MAX_S: f64 = 1.0;
+/// Longest run, simulated (s): 28 hours, 150 × the paper's 3-minute hexagon.
+pub const MAX_RUN_S: f64 = 1e5;
+/// Physics (or kinematic-plant) steps one run may need at most: 12 × the default hexagon's budget
+/// of 840 000, ≈100 s of wall time at the measured 10 µs a step, and the open loop's recording of ω
+/// at every step stays under 1 GB.
+pub const MAX_PLANT_STEPS: f64 = 1e7;
+/// Steps of the controller's model one run may need at most (control steps × look-ahead steps):
+/// 100 × the default closed loop's 5e5, ≈3 min at ≈1.5 µs a model step.
+pub const MAX_MODEL_STEPS: f64 = 1e8;
 
 /// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -294,104 +320,145 @@ impl Scenario {
             value,
             message,
         };
-        let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(
-                    key,
-                    format!("{v}"),
-                    "must be a positive number".into(),
-                ))
-            }
+        // A parameter type's own error, its field put under the scenario table it stands in.
+        let param = |table: &str, e: ParamError| {
+            invalid(&format!("{table}.{}", e.field), e.value, e.reason)
         };
-        let non_negative = |key: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(
-                    key,
-                    format!("{v}"),
-                    "must be zero or positive".into(),
-                ))
-            }
+        let check = |key: &str, v: f64, min: f64, max: f64, unit: &str| {
+            bounds::range(key, v, min, max, unit).map_err(|e| param_at(e, &invalid))
         };
-        let finite = |key: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(invalid(
-                    key,
-                    format!("{v}"),
-                    "must be a finite number".into(),
-                ))
-            }
-        };
-        // A robot's dimensions between 0.1 mm and 10 m: outside that the model's matrices lose their
-        // rank in f64 (b = 1e-300 put both wheels of an axle at one y) and no desk holds the robot.
-        let length = |key: &str, v: f64| {
-            positive(key, v)?;
-            if (ROBOT_LENGTH_MIN_M..=ROBOT_LENGTH_MAX_M).contains(&v) {
-                Ok(())
-            } else {
-                Err(invalid(
-                    key,
-                    format!("{v:?}"),
-                    format!("must be between {ROBOT_LENGTH_MIN_M} and {ROBOT_LENGTH_MAX_M} m"),
-                ))
-            }
+        // A key written for another kind of path would be silently ignored: refuse it.
+        let unused = |key: &str, used_by: &str| match locate::key_position(text, key) {
+            Some(_) => Err(invalid(
+                key,
+                value_text(text, key),
+                format!(
+                    "is used only by {used_by}; this path is kind = \"{}\"",
+                    kind_name(f.path.kind)
+                ),
+            )),
+            None => Ok(()),
         };
         let r = &f.robot;
-        length("robot.a", r.a)?;
-        length("robot.b", r.b)?;
-        length("robot.c", r.c)?;
-        non_negative("robot.patch_half_length", r.patch_half_length)?;
-        non_negative("robot.patch_half_width", r.patch_half_width)?;
-        positive("sheet.width", f.sheet.width)?;
-        positive("sheet.height", f.sheet.height)?;
+        r.validate().map_err(|e| param("robot", e))?;
+        f.sheet.validate().map_err(|e| param("sheet", e))?;
         let p = &f.path;
-        positive("path.linear_speed_m_s", p.linear_speed_m_s)?;
-        positive("path.angular_speed_deg_s", p.angular_speed_deg_s)?;
-        for (k, v) in p.start.iter().enumerate() {
-            finite(&format!("path.start[{k}]"), *v)?;
+        check(
+            "path.linear_speed_m_s",
+            p.linear_speed_m_s,
+            LINEAR_SPEED_MIN_M_S,
+            LINEAR_SPEED_MAX_M_S,
+            "m/s",
+        )?;
+        check(
+            "path.angular_speed_deg_s",
+            p.angular_speed_deg_s,
+            ANGULAR_SPEED_MIN_DEG_S,
+            ANGULAR_SPEED_MAX_DEG_S,
+            "deg/s",
+        )?;
+        if let ReferencePoint::Coordinates([x, y]) = p.reference_point {
+            let h = f.sheet.half_extents();
+            check("path.reference_point[0]", x, -h.x, h.x, "m (on the sheet)")?;
+            check("path.reference_point[1]", y, -h.y, h.y, "m (on the sheet)")?;
+        }
+        match p.kind {
+            PathKind::Hexagon => {
+                check("path.start[0]", p.start[0], -DESK_M, DESK_M, "m")?;
+                check("path.start[1]", p.start[1], -DESK_M, DESK_M, "m")?;
+                check(
+                    "path.start[2]",
+                    p.start[2],
+                    -HEADING_MAX_DEG,
+                    HEADING_MAX_DEG,
+                    "deg",
+                )?;
+                check("path.width_m", p.width_m, SHEET_SIDE_MIN_M, DESK_M, "m")?;
+                check("path.turn_deg", p.turn_deg, -360.0, 360.0, "deg")?;
+                check(
+                    "path.travel_offset_deg",
+                    p.travel_offset_deg,
+                    -360.0,
+                    360.0,
+                    "deg",
+                )?;
+                unused("path.waypoints", "kind = \"waypoints\"")?;
+            }
+            PathKind::Waypoints => {
+                for key in [
+                    "path.start",
+                    "path.width_m",
+                    "path.turn_deg",
+                    "path.travel_offset_deg",
+                ] {
+                    unused(key, "kind = \"hexagon\"")?;
+                }
+                if p.waypoints.len() > MAX_WAYPOINTS {
+                    return Err(invalid(
+                        "path.waypoints",
+                        format!("{} waypoints", p.waypoints.len()),
+                        format!("at most {MAX_WAYPOINTS} waypoints"),
+                    ));
+                }
+                for (i, w) in p.waypoints.iter().enumerate() {
+                    check(
+                        &format!("path.waypoints[{i}]"),
+                        w[0],
+                        -DESK_M,
+                        DESK_M,
+                        "m (x)",
+                    )?;
+                    check(
+                        &format!("path.waypoints[{i}]"),
+                        w[1],
+                        -DESK_M,
+                        DESK_M,
+                        "m (y)",
+                    )?;
+                    check(
+                        &format!("path.waypoints[{i}]"),
+                        w[2],
+                        -WAYPOINT_HEADING_MAX_DEG,
+                        WAYPOINT_HEADING_MAX_DEG,
+                        "deg (heading)",
+                    )?;
+                }
+            }
         }
         let c = &f.controller;
-        positive("controller.alpha_gain", c.alpha_gain)?;
-        positive("controller.control_period_s", c.control_period_s)?;
-        positive("controller.lookahead_s", c.lookahead_s)?;
-        positive("controller.lookahead_step_s", c.lookahead_step_s)?;
-        non_negative("controller.switch_length_m", c.switch_length_m)?;
-        positive("controller.escape_clearance_m", c.escape_clearance_m)?;
-        positive("controller.bracket_dt_s", c.bracket_dt_s)?;
-        non_negative("controller.end_margin_m", c.end_margin_m)?;
-        for (k, v) in c.feedback_gain.iter().enumerate() {
-            non_negative(&format!("controller.feedback_gain[{k}]"), *v)?;
-        }
-        if c.max_repetitions == 0 {
-            return Err(invalid(
-                "controller.max_repetitions",
-                "0".into(),
-                "must be at least 1".into(),
-            ));
-        }
-        positive("simulation.kinematic_step_s", f.simulation.kinematic_step_s)?;
-        non_negative("simulation.max_duration_s", f.simulation.max_duration_s)?;
-        positive("simulation.goal_tolerance_m", f.simulation.goal_tolerance_m)?;
-        positive(
-            "simulation.goal_tolerance_deg",
-            f.simulation.goal_tolerance_deg,
+        c.validate().map_err(|e| param("controller", e))?;
+        let sim = &f.simulation;
+        check(
+            "simulation.kinematic_step_s",
+            sim.kinematic_step_s,
+            KINEMATIC_STEP_MIN_S,
+            KINEMATIC_STEP_MAX_S,
+            "s",
         )?;
-        f.camera.validate().map_err(|e| match e {
-            CameraError::InvalidParam {
-                field,
-                value,
-                reason,
-            } => invalid(
-                &format!("camera.{field}"),
-                format!("{value}"),
-                reason.to_string(),
-            ),
-        })?;
+        check(
+            "simulation.max_duration_s",
+            sim.max_duration_s,
+            0.0,
+            MAX_RUN_S,
+            "s",
+        )?;
+        check(
+            "simulation.goal_tolerance_m",
+            sim.goal_tolerance_m,
+            1e-6,
+            DESK_M,
+            "m",
+        )?;
+        check(
+            "simulation.goal_tolerance_deg",
+            sim.goal_tolerance_deg,
+            1e-6,
+            180.0,
+            "deg",
+        )?;
+        f.camera
+            .validate()
+            .map_err(|CameraError::InvalidParam(e)| param("camera", e))?;
         f.physics.validate_for(&f.robot).map_err(|e| match e {
             PhysicsError::InvalidParam {
                 field,
@@ -400,6 +467,15 @@ impl Scenario {
             } => invalid(&format!("physics.{field}"), value, reason),
             other => invalid("physics", String::new(), other.to_string()),
         })?;
+        check("start.x_r", f.start.x_r, -DESK_M, DESK_M, "m")?;
+        check("start.y_r", f.start.y_r, -DESK_M, DESK_M, "m")?;
+        check(
+            "start.theta_r_deg",
+            f.start.theta_r_deg,
+            -HEADING_MAX_DEG,
+            HEADING_MAX_DEG,
+            "deg",
+        )?;
 
         let region = Region::new(f.robot, f.sheet);
         // Can the robot straddle the sheet at all: is H non-empty for some θ_R?
@@ -416,9 +492,6 @@ impl Scenario {
             ));
         }
         let start = Pose2::new(f.start.x_r, f.start.y_r, f.start.theta_r_deg.to_radians());
-        finite("start.x_r", start.x)?;
-        finite("start.y_r", start.y)?;
-        finite("start.theta_r_deg", start.theta)?;
         if region.cells(start.theta).is_empty() {
             return Err(invalid(
                 "start.theta_r_deg",
@@ -452,19 +525,15 @@ impl Scenario {
 
         let reference = p.reference_point.resolve(&f.sheet);
         let path = match p.kind {
-            PathKind::Hexagon => {
-                positive("path.width_m", p.width_m)?;
-                finite("path.turn_deg", p.turn_deg)?;
-                Path::hexagon(
-                    Pose2::new(p.start[0], p.start[1], p.start[2].to_radians()),
-                    p.width_m,
-                    p.turn_deg.to_radians(),
-                    p.travel_offset_deg.to_radians(),
-                    reference,
-                    p.linear_speed_m_s,
-                    p.angular_speed_deg_s.to_radians(),
-                )
-            }
+            PathKind::Hexagon => Path::hexagon(
+                Pose2::new(p.start[0], p.start[1], p.start[2].to_radians()),
+                p.width_m,
+                p.turn_deg.to_radians(),
+                p.travel_offset_deg.to_radians(),
+                reference,
+                p.linear_speed_m_s,
+                p.angular_speed_deg_s.to_radians(),
+            ),
             PathKind::Waypoints => {
                 let w: Vec<Pose2> = p
                     .waypoints
@@ -487,6 +556,80 @@ impl Scenario {
             };
             invalid(key, format!("{:?}", p.waypoints), e.to_string())
         })?;
+        // The step budget: a run of up to `t` seconds, at its steps, must stay a bounded computation.
+        let t = run_time(&f.simulation, c, path.duration());
+        let written = |keys: &[&'static str]| {
+            keys.iter()
+                .copied()
+                .find(|k| locate::key_position(text, k).is_some())
+                .unwrap_or(keys[keys.len() - 1])
+        };
+        let length_keys = [
+            "simulation.max_duration_s",
+            "path.linear_speed_m_s",
+            "path.angular_speed_deg_s",
+            "path.width_m",
+            "path.waypoints",
+            "controller.bracket_dt_s",
+            "controller.max_repetitions",
+            "simulation.max_duration_s",
+        ];
+        let over = |key: &str, what: String| {
+            invalid(
+                key,
+                value_text(text, key),
+                format!(
+                    "{what}; a run may last {t:.0} s (simulation.max_duration_s, or 3 × the path's {:.0} s \
+                     plus the bracket repetitions' budget)",
+                    path.duration()
+                ),
+            )
+        };
+        if t > MAX_RUN_S {
+            return Err(over(
+                written(&length_keys),
+                format!("beyond the {MAX_RUN_S:e} s a run may take"),
+            ));
+        }
+        for (steps, step_key, what) in [
+            (t / f.physics.dt_s, "physics.dt_s", "physics"),
+            (
+                t / sim.kinematic_step_s,
+                "simulation.kinematic_step_s",
+                "kinematic-plant",
+            ),
+        ] {
+            if steps > MAX_PLANT_STEPS {
+                let mut keys = vec![step_key];
+                keys.extend_from_slice(&length_keys);
+                keys.push(step_key);
+                let key = written(&keys);
+                return Err(over(key, format!("that is {steps:.2e} {what} steps, beyond the budget of {MAX_PLANT_STEPS:e}")));
+            }
+        }
+        let period = c.control_period_s.min(f.camera.period_s);
+        let model_steps = t / period * (c.lookahead_s / c.lookahead_step_s + 1.0);
+        if model_steps > MAX_MODEL_STEPS {
+            let key = written(&[
+                "controller.lookahead_step_s",
+                "controller.lookahead_s",
+                "camera.period_s",
+                "controller.control_period_s",
+                "simulation.max_duration_s",
+                "path.linear_speed_m_s",
+                "controller.lookahead_step_s",
+            ]);
+            return Err(over(
+                key,
+                format!(
+                    "that is {:.2e} control steps of {period} s, each looking {} s ahead in steps of {} s: \
+                     {model_steps:.2e} model steps, beyond the budget of {MAX_MODEL_STEPS:e}",
+                    t / period,
+                    c.lookahead_s,
+                    c.lookahead_step_s
+                ),
+            ));
+        }
         let name = f.name.clone().unwrap_or_else(|| default_name.to_string());
         Ok(Scenario {
             name,
@@ -567,14 +710,50 @@ impl Scenario {
 
     /// The time budget of one run (s).
     pub fn max_duration(&self) -> f64 {
-        let s = &self.file.simulation;
-        if s.max_duration_s > 0.0 {
-            s.max_duration_s
-        } else {
-            let c = &self.file.controller;
-            3.0 * self.path.duration() + 2.0 * c.bracket_dt_s * c.max_repetitions as f64
-        }
+        run_time(
+            &self.file.simulation,
+            &self.file.controller,
+            self.path.duration(),
+        )
     }
+}
+
+/// The time budget of one run (s): `max_duration_s`, or when it is 0, 3 × the path's nominal
+/// duration plus the time of `max_repetitions` bracket repetitions.
+fn run_time(sim: &SimulationSpec, c: &ControllerParams, path_duration: f64) -> f64 {
+    if sim.max_duration_s > 0.0 {
+        sim.max_duration_s
+    } else {
+        3.0 * path_duration + 2.0 * c.bracket_dt_s * c.max_repetitions as f64
+    }
+}
+
+/// A parameter error of a check whose key is already the scenario's.
+fn param_at(
+    e: ParamError,
+    invalid: &impl Fn(&str, String, String) -> ScenarioError,
+) -> ScenarioError {
+    invalid(&e.field, e.value, e.reason)
+}
+
+/// The text of `key`'s value as written, or "(not set)".
+fn value_text(text: &str, key: &str) -> String {
+    locate::value_text(text, key).unwrap_or_else(|| "(not set)".to_string())
+}
+
+fn kind_name(kind: PathKind) -> &'static str {
+    match kind {
+        PathKind::Hexagon => "hexagon",
+        PathKind::Waypoints => "waypoints",
+    }
+}
+
+/// A scenario file's name when it gives none: its file stem.
+pub fn default_name(path: &FsPath) -> String {
+    path.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scenario")
+        .to_string()
 }
 
 #[cfg(test)]
@@ -651,7 +830,7 @@ mod tests {
             Scenario::from_toml("[controller]\nalpha_gain = -3.0\n", "x.toml", "x").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "x.toml:2:1: key 'controller.alpha_gain' = -3: must be a positive number"
+            "x.toml:2:1: key 'controller.alpha_gain' = -3.0: must be a finite number between 0.01 and 1e5 rad/s per m"
         );
     }
 }

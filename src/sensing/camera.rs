@@ -13,6 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::Deserialize;
 use thiserror::Error;
 
+use crate::bounds::{self, ParamError};
 use crate::control::Measurement;
 use crate::model::Pose2;
 use crate::plant::PlantState;
@@ -26,13 +27,16 @@ const TIME_EPS_S: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraParams {
-    /// Time between frames (s); §6: 10 Hz.
+    /// Time between frames (s); §6: 10 Hz. Range 1 ms–10 s: from a 1 kHz tracker to a frame so rare
+    /// it is not feedback (the controller steps once per frame in closed loop).
     pub period_s: f64,
     /// Delay from taking a frame to delivering it (s): exposure, transfer and fiducial tracking.
+    /// Range 0–10 s.
     pub latency_s: f64,
-    /// Standard deviation of the noise on each position coordinate of each pose (m).
+    /// Standard deviation of the noise on each position coordinate of each pose (m). Range 0–0.1 m
+    /// (beyond it the camera cannot tell where the sheet is on a desk).
     pub position_noise_std_m: f64,
-    /// Standard deviation of the noise on each heading (rad).
+    /// Standard deviation of the noise on each heading (rad). Range 0–1 rad.
     pub angle_noise_std_rad: f64,
     /// Seed of the noise stream (one trial).
     pub seed: u64,
@@ -55,46 +59,31 @@ impl Default for CameraParams {
 
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CameraError {
-    /// A parameter is out of range; `field` is its name in [`CameraParams`].
-    #[error("camera parameter `{field}` = {value} is invalid: {reason}")]
-    InvalidParam {
-        field: &'static str,
-        value: f64,
-        reason: &'static str,
-    },
+    /// A parameter is out of range; its field is its name in [`CameraParams`].
+    #[error("camera parameter {0}")]
+    InvalidParam(#[from] ParamError),
 }
 
 impl CameraParams {
+    /// Each field within its range (see the fields' doc lines).
     pub fn validate(&self) -> Result<(), CameraError> {
-        let check = |field, value: f64, ok: bool, reason| {
-            if ok {
-                Ok(())
-            } else {
-                Err(CameraError::InvalidParam {
-                    field,
-                    value,
-                    reason,
-                })
-            }
-        };
-        let p = self.period_s;
-        check("period_s", p, p.is_finite() && p > 0.0, "must be > 0")?;
-        let l = self.latency_s;
-        check("latency_s", l, l.is_finite() && l >= 0.0, "must be ≥ 0")?;
-        let n = self.position_noise_std_m;
-        check(
+        bounds::range("period_s", self.period_s, 1e-3, 10.0, "s")?;
+        bounds::range("latency_s", self.latency_s, 0.0, 10.0, "s")?;
+        bounds::range(
             "position_noise_std_m",
-            n,
-            n.is_finite() && n >= 0.0,
-            "must be ≥ 0",
+            self.position_noise_std_m,
+            0.0,
+            0.1,
+            "m",
         )?;
-        let a = self.angle_noise_std_rad;
-        check(
+        bounds::range(
             "angle_noise_std_rad",
-            a,
-            a.is_finite() && a >= 0.0,
-            "must be ≥ 0",
-        )
+            self.angle_noise_std_rad,
+            0.0,
+            1.0,
+            "rad",
+        )?;
+        Ok(())
     }
 }
 

@@ -19,7 +19,7 @@ use crate::sensing::Camera;
 use super::metrics::Tracker;
 use super::rows::{row, RowInput};
 use super::world::LoopPlant;
-use super::{s_during, Outcome, RunSummary};
+use super::{s_during, step_budget, Outcome, RunSummary};
 
 /// Two instants closer than this are the same (s); see `sensing`.
 const TIME_EPS_S: f64 = 1e-9;
@@ -40,10 +40,28 @@ pub fn run<P: LoopPlant>(
     let t_path = path.duration();
     let mut summary = RunSummary::new(plant.state());
     let mut held: Option<(f64, Command)> = None;
+    let controller_budget = step_budget(max_time, camera.params().period_s);
+    let plant_budget = step_budget(max_time, plant.step_s());
+    let mut plant_steps = 0u64;
     let result: Result<(), PlantError> = (|| {
         loop {
             let st = plant.state();
             let now = st.time;
+            let over = if summary.controller_steps >= controller_budget {
+                Some(("controller", controller_budget))
+            } else if plant_steps >= plant_budget {
+                Some(("plant", plant_budget))
+            } else {
+                None
+            };
+            if let Some((what, limit)) = over {
+                summary.outcome = Outcome::StepBudgetExceeded {
+                    what,
+                    limit,
+                    time: now,
+                };
+                return Ok(());
+            }
             camera.sample_due_frames(now, &st);
             if let Some(frame) = camera.deliver(now) {
                 let m = frame.measurement();
@@ -89,6 +107,7 @@ pub fn run<P: LoopPlant>(
                 Some((t, c)) => (c.omega, *t, Some(*c)),
                 None => ([0.0; 4], now, None),
             };
+            plant_steps += n as u64;
             for _ in 0..n {
                 plant.advance(&omega, h)?;
                 let st = plant.state();

@@ -82,6 +82,25 @@ pub enum Outcome {
     TimedOut,
     /// The plant failed (diverged).
     PlantFailed(PlantError),
+    /// The run took more steps than its time budget allows at its step length ([`step_budget`]):
+    /// something stopped advancing time. `what` counts controller or plant steps.
+    StepBudgetExceeded {
+        what: &'static str,
+        limit: u64,
+        time: f64,
+    },
+}
+
+/// The most steps of length `step_s` a run whose time budget is `max_time` s may take: twice what
+/// the time needs, plus 10 000 for the short commands that land the controller on path corners.
+/// A loop that exceeds it stops with [`Outcome::StepBudgetExceeded`] instead of spinning.
+pub fn step_budget(max_time: f64, step_s: f64) -> u64 {
+    let steps = 2.0 * max_time.max(0.0) / step_s;
+    if steps.is_finite() {
+        (steps.ceil() as u64).saturating_add(10_000)
+    } else {
+        10_000
+    }
 }
 
 /// Summary of a finished run of [`run`].
@@ -197,8 +216,17 @@ pub(crate) fn drive(
     mut advance: impl FnMut(&mut dyn Plant, &Controller, &Command) -> Result<(), PlantError>,
 ) -> RunSummary {
     let mut summary = RunSummary::new(plant.state());
+    let budget = step_budget(max_time, controller.params().control_period_s);
     loop {
         let state = plant.state();
+        if summary.controller_steps >= budget {
+            summary.outcome = Outcome::StepBudgetExceeded {
+                what: "controller",
+                limit: budget,
+                time: state.time,
+            };
+            break;
+        }
         let shape = state.shape();
         let m = Measurement {
             paper: state.paper,

@@ -41,6 +41,17 @@ pub enum TrialError {
     Physics(#[from] PhysicsError),
     #[error("building the camera: {0}")]
     Camera(#[from] CameraError),
+    /// The run took more steps than its time budget allows ([`super::step_budget`]).
+    #[error(
+        "step budget exceeded: {limit} {what} steps by t = {time} s of a {max_duration_s} s run \
+         (a loop stopped advancing time)"
+    )]
+    StepBudget {
+        what: &'static str,
+        limit: u64,
+        time: f64,
+        max_duration_s: f64,
+    },
 }
 
 /// A finished trial.
@@ -165,6 +176,14 @@ pub fn run_trial(
             finish(summary, outcome, &plant)
         }
     };
+    if let Outcome::StepBudgetExceeded { what, limit, time } = outcome {
+        return Err(TrialError::StepBudget {
+            what,
+            limit,
+            time,
+            max_duration_s: setup.max_duration_s,
+        });
+    }
     let goal = setup.path.paper_pose(1.0);
     let metrics = RunMetrics {
         plant: setup.plant,

@@ -10,7 +10,14 @@
 use serde::Deserialize;
 use thiserror::Error;
 
+use crate::bounds::{self, ParamError};
 use crate::model::RobotGeometry;
+
+/// Smallest physics step (s): a hundredth of the default millisecond, ten times finer than the
+/// finest step of the convergence study; below it a run of the 3-minute path is 1e7+ steps.
+pub const DT_MIN_S: f64 = 1e-5;
+/// Largest physics step (s): at 10 ms a wheel reversal (a few ms) falls inside one step.
+pub const DT_MAX_S: f64 = 1e-2;
 
 /// Errors from building or configuring the physics plant.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -34,9 +41,9 @@ pub enum PhysicsError {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionPair {
-    /// Static coefficient μ_s (dimensionless): a sticking contact holds up to μ_s·N.
+    /// Static coefficient μ_s (dimensionless): a sticking contact holds up to μ_s·N. Range 0–5.
     pub mu_static: f64,
-    /// Kinetic coefficient μ_k (dimensionless, ≤ μ_s): a sliding contact pulls with μ_k·N.
+    /// Kinetic coefficient μ_k (dimensionless, ≤ μ_s): a sliding contact pulls with μ_k·N. Range 0–5.
     pub mu_kinetic: f64,
 }
 
@@ -54,16 +61,18 @@ impl FrictionPair {
 #[serde(deny_unknown_fields, default)]
 pub struct DrivetrainParams {
     /// Spin inertia about the axle (kg·m²), including the reflected rotor and gearbox inertia.
+    /// Range 1e-10–0.01 kg·m² (a bare 12 mm wheel is ≈2e-7; 0.01 is a flywheel).
     pub spin_inertia_kg_m2: f64,
-    /// Proportional velocity-servo gain (N·m per rad/s of speed error).
+    /// Proportional velocity-servo gain (N·m per rad/s of speed error). Range 1e-6–1000.
     pub servo_gain_nm_s_per_rad: f64,
     /// Integral gain of the velocity servo (N·m per rad of accumulated speed error); 0 for a purely
     /// proportional servo, whose speed error under a load torque τ is τ / `servo_gain_nm_s_per_rad`.
-    /// The integral is clamped to the torque limit (anti-windup).
+    /// The integral is clamped to the torque limit (anti-windup). Range 0–1e5.
     pub servo_integral_gain_nm_per_rad: f64,
-    /// Largest torque the servo can apply (N·m).
+    /// Largest torque the servo can apply (N·m). Range 0–10 N·m (a micro gear motor gives 0.05).
     pub torque_limit_nm: f64,
     /// Coulomb (threshold) torque of the O-ring and gearbox (N·m): below it the wheel does not turn.
+    /// Range 0–10 N·m.
     pub threshold_torque_nm: f64,
 }
 
@@ -90,12 +99,15 @@ impl Default for DrivetrainParams {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WheelTolerance {
-    /// Actual radius minus the nominal radius c (m).
+    /// Actual radius minus the nominal radius c (m). Range ±1 cm, and the radius stays within
+    /// 0.5–1.5 c (an O-ring half its radius off is a different wheel).
     pub radius_offset_m: f64,
     /// Yaw of the axle away from the nominal (rad, counter-clockwise): the wheel rolls along the
-    /// robot's x axis turned by this angle.
+    /// robot's x axis turned by this angle. Range ±π/4 (beyond it the wheel drives sideways).
     pub axle_yaw_rad: f64,
     /// Offset of the contact point from its nominal position, robot frame (x forward, y left) (m).
+    /// Range ±1 cm each (a third of the 3 cm half-axle).
+    #[serde(deserialize_with = "crate::bounds::exact")]
     pub position_offset_m: [f64; 2],
 }
 
@@ -119,52 +131,60 @@ pub struct PhysicsParams {
     /// Fixed physics time step (s). 1 ms: a 10 s push-and-turn ends 1.7e-6 m from the 0.5 ms run
     /// (2 ms: 5.1e-6 m; `tests/physics_plant.rs`), and the 3-minute hexagon 0.04 mm / 0.05 mrad from it
     /// (`tests/loop_physics.rs`), far inside the 1 mm tracking requirement; a millisecond still
-    /// resolves the slip of a wheel reversal, which lasts a few steps.
+    /// resolves the slip of a wheel reversal, which lasts a few steps. Range [`DT_MIN_S`]–[`DT_MAX_S`].
     pub dt_s: f64,
     /// Which solver computes the contact forces (`implicit`, the default, or `joints`).
     pub solver: SolverKind,
     /// Implicit solver: a step has converged when the last Newton step moved no velocity by more than
     /// this (m/s; yaw rates and spins count at a lever of the body's size and the wheel's radius).
+    /// Range 1e-15–1e-3 m/s (f64 resolves no finer; coarser is not converged).
     pub newton_tolerance_m_s: f64,
     /// Implicit solver: stick stiffness of the friction contacts (1/s). A sticking contact is a stiffness
     /// of this × its lightest effective mass on the slip, so a contact held by F creeps at
     /// F/(m·rigidity); the threshold torque holds a wheel with this × spin inertia. 1e9: the hands'
     /// creep under the ≈0.2 N that move the sheet is then ≈1e-7 m/s, and the perfect robot's hexagon
-    /// (60 s) ends 0.036 mm from the ideal model (1e8: 0.14 mm; 1e10: 0.028 mm).
+    /// (60 s) ends 0.036 mm from the ideal model (1e8: 0.14 mm; 1e10: 0.028 mm). Range 1e3–1e13.
     pub implicit_rigidity_per_s: f64,
     /// Implicit solver: Newton iterations per step at most; a step that runs out counts as unsettled.
+    /// Range 1–10 000.
     pub newton_max_iterations: usize,
     /// Joint solver: rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
     /// 1: the drivetrain's row law is the implicit step over the whole `dt_s` (more substeps reuse it).
+    /// Range 1–1000.
     pub solver_iterations: usize,
     /// Joint solver: projected Gauss–Seidel sweeps inside each solver iteration, to start with. 100: the 4.5 g sheet
     /// between the 0.3 kg robot and the desk converges slowly; at 50 nearly every step of the hexagon
-    /// needed a second solve at 200, and the run took twice as long.
+    /// needed a second solve at 200, and the run took twice as long. Range 1–1000.
     pub pgs_iterations: usize,
     /// A step whose solve leaves more than `solver_residual_m_s` of slip on a contact row that is inside
-    /// its friction limit is solved again with four times the sweeps, up to this many.
+    /// its friction limit is solved again with four times the sweeps, up to this many. Range
+    /// `pgs_iterations`–100 000.
     pub max_pgs_iterations: usize,
     /// Slip (m/s) a converged solve may leave on a row inside its friction limit. Below the stick speed.
     /// 5e-5: a rigid row gives way by force/(mass·rigidity), ≈3e-5 m/s on a realistic robot's hands,
     /// which more sweeps do not remove (`friction::solve_step` stops adding sweeps that do not pay).
+    /// Range 1e-12–0.01 m/s.
     pub solver_residual_m_s: f64,
     /// How many times a step may be solved again: to keep friction forces in their circles and against
     /// their slip, to settle the drivetrain modes, and to converge (see `friction`). 0 disables it.
+    /// Range 0–100.
     pub resolve_passes: usize,
     /// Mass of the sheet (kg); ≈4.5 g for a letter sheet (MODEL.md §5). Its yaw inertia follows from the
-    /// sheet's size, as for a uniform rectangle.
+    /// sheet's size, as for a uniform rectangle. Range 0.1 g–1 kg (a 1 kg "sheet" is a board).
     pub paper_mass_kg: f64,
-    /// Mass of the whole robot, wheels included (kg).
+    /// Mass of the whole robot, wheels included (kg). Range 10 g–100 kg.
     pub robot_mass_kg: f64,
     /// Yaw inertia of the whole robot about its centre (kg·m²). Default: 0.3 kg spread over an
-    /// 8 × 8 cm square, m(w² + h²)/12.
+    /// 8 × 8 cm square, m(w² + h²)/12. Range 1e-8–10 kg·m².
     pub robot_inertia_kg_m2: f64,
     /// Gravity (m/s²). It only sets normal loads: the scene is top-down, with no in-plane gravity.
+    /// Range 0–100 m/s² (0: no normal load, no friction; 100 is ten Earths).
     pub gravity_m_s2: f64,
     /// Share of the robot's weight on each wheel (dimensionless, wheels 1..4, summing to 1).
+    #[serde(deserialize_with = "crate::bounds::exact")]
     pub weight_share: [f64; 4],
     /// Sheet weight is pressed onto the desk at `n × n` points, one at the centre of each cell of an
-    /// n × n grid over the sheet (dimensionless count, ≥ 1).
+    /// n × n grid over the sheet (dimensionless count, 1–16).
     pub paper_weight_grid: usize,
     /// Rubber O-ring on paper (any wheel standing on the sheet; normally the hands).
     pub ring_on_paper: FrictionPair,
@@ -173,27 +193,29 @@ pub struct PhysicsParams {
     /// Paper on the desk (under loaded wheels and under the sheet's own weight).
     pub paper_on_desk: FrictionPair,
     /// Relative speed (m/s) below which a contact counts as sticking (static coefficient applies) and
-    /// above which it slides (kinetic coefficient). Must exceed the solver's creep.
+    /// above which it slides (kinetic coefficient). Must exceed the solver's creep. Range 1e-9–0.1 m/s.
     pub stick_speed_m_s: f64,
     /// Joint solver: rigidity of the friction constraints (1/s), rapier's velocity-motor damping factor.
     /// The motor softens by 1/(rigidity·substep) of the slip, so it must be ≫ solver_iterations/dt_s
-    /// for the Coulomb limit, not a viscous law, to set the force.
+    /// for the Coulomb limit, not a viscous law, to set the force. Range 100–1e12.
     pub friction_rigidity_per_s: f64,
-    /// Drivetrain of each wheel (wheels 1..4).
+    /// Drivetrain of each wheel (wheels 1..4): exactly four.
+    #[serde(deserialize_with = "crate::bounds::exact")]
     pub drivetrain: [DrivetrainParams; 4],
-    /// How each physical wheel differs from the nominal geometry (wheels 1..4).
+    /// How each physical wheel differs from the nominal geometry (wheels 1..4): exactly four.
+    #[serde(deserialize_with = "crate::bounds::exact")]
     pub wheels: [WheelTolerance; 4],
     /// Hand slip speed (m/s) beyond which dual-differential drive counts as lost, once it has lasted
-    /// `hand_slip_duration_s`.
+    /// `hand_slip_duration_s`. Range 1e-6–1 m/s.
     pub hand_slip_threshold_m_s: f64,
     /// How long (s) a hand must slip faster than `hand_slip_threshold_m_s` without a break before
     /// dual-differential drive counts as lost; 0 counts a single step. Default 0.1 s, two camera frames:
     /// a wheel that starts or reverses slips for a few milliseconds while its servo catches up (3 mm/s
     /// for ≈2 ms at the hexagon's first corner), which moves the sheet by microns and is not a hand
-    /// that has stopped carrying the sheet.
+    /// that has stopped carrying the sheet. Range 0–100 s.
     pub hand_slip_duration_s: f64,
     /// A sliding contact whose slip turned by more than 1 mrad is re-solved only if that misdirects
-    /// more force than this (N); 0 re-solves every such turn (see `friction`).
+    /// more force than this (N); 0 re-solves every such turn (see `friction`). Range 0–10 N.
     pub slip_force_tolerance_n: f64,
     /// A sliding contact whose slip reversed within a solve sticks and the step is re-solved (true),
     /// or is re-aimed against the reversed slip (false: the rule before; it can keep a contact
@@ -237,156 +259,193 @@ impl Default for PhysicsParams {
 }
 
 fn bad(field: impl Into<String>, value: impl std::fmt::Debug, reason: &str) -> PhysicsError {
-    PhysicsError::InvalidParam {
-        field: field.into(),
-        value: format!("{value:?}"),
-        reason: reason.into(),
+    ParamError::new(field, value, reason).into()
+}
+
+impl From<ParamError> for PhysicsError {
+    fn from(e: ParamError) -> Self {
+        PhysicsError::InvalidParam {
+            field: e.field,
+            value: e.value,
+            reason: e.reason,
+        }
     }
 }
 
-fn positive(field: &str, v: f64) -> Result<(), PhysicsError> {
-    if v.is_finite() && v > 0.0 {
+impl FrictionPair {
+    /// μ_s and μ_k in 0–5 (rubber on paper is ≈1; nothing in this scene grips five times its load),
+    /// μ_k ≤ μ_s.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("mu_static", self.mu_static, 0.0, 5.0, "")?;
+        bounds::range("mu_kinetic", self.mu_kinetic, 0.0, 5.0, "")?;
+        if self.mu_kinetic > self.mu_static {
+            return Err(ParamError::new(
+                "mu_kinetic",
+                self.mu_kinetic,
+                "must not exceed mu_static",
+            ));
+        }
         Ok(())
-    } else {
-        Err(bad(field, v, "must be finite and > 0"))
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), PhysicsError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(bad(field, v, "must be finite and ≥ 0"))
+impl DrivetrainParams {
+    /// Each field within the range of a small geared motor (see the fields' doc lines).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range(
+            "spin_inertia_kg_m2",
+            self.spin_inertia_kg_m2,
+            1e-10,
+            1e-2,
+            "kg·m²",
+        )?;
+        bounds::range(
+            "servo_gain_nm_s_per_rad",
+            self.servo_gain_nm_s_per_rad,
+            1e-6,
+            1e3,
+            "N·m·s/rad",
+        )?;
+        bounds::range(
+            "servo_integral_gain_nm_per_rad",
+            self.servo_integral_gain_nm_per_rad,
+            0.0,
+            1e5,
+            "N·m/rad",
+        )?;
+        bounds::range("torque_limit_nm", self.torque_limit_nm, 0.0, 10.0, "N·m")?;
+        bounds::range(
+            "threshold_torque_nm",
+            self.threshold_torque_nm,
+            0.0,
+            10.0,
+            "N·m",
+        )
     }
 }
 
-fn finite(field: &str, v: f64) -> Result<(), PhysicsError> {
-    if v.is_finite() {
+impl WheelTolerance {
+    /// Offsets within 1 cm and the axle within ±π/4 (the ranges of the fields' doc lines).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("radius_offset_m", self.radius_offset_m, -0.01, 0.01, "m")?;
+        let yaw = std::f64::consts::FRAC_PI_4;
+        if !(self.axle_yaw_rad.is_finite() && self.axle_yaw_rad.abs() < yaw) {
+            return Err(ParamError::new(
+                "axle_yaw_rad",
+                self.axle_yaw_rad,
+                "must be within ±π/4",
+            ));
+        }
+        for (k, o) in self.position_offset_m.iter().enumerate() {
+            bounds::range(&format!("position_offset_m[{k}]"), *o, -0.01, 0.01, "m")?;
+        }
         Ok(())
-    } else {
-        Err(bad(field, v, "must be finite"))
     }
 }
 
 impl PhysicsParams {
-    /// Checks every field on its own (ranges that do not depend on the robot's geometry).
+    /// Checks every field on its own (ranges that do not depend on the robot's geometry); each
+    /// field's doc line gives its range and the reason.
     pub fn validate(&self) -> Result<(), PhysicsError> {
-        positive("dt_s", self.dt_s)?;
-        if self.dt_s > 0.1 {
-            return Err(bad("dt_s", self.dt_s, "must be at most 0.1 s"));
-        }
-        positive("newton_tolerance_m_s", self.newton_tolerance_m_s)?;
-        positive("implicit_rigidity_per_s", self.implicit_rigidity_per_s)?;
-        if !(1..=10_000).contains(&self.newton_max_iterations) {
-            return Err(bad(
-                "newton_max_iterations",
-                self.newton_max_iterations,
-                "must be in 1..=10000",
-            ));
-        }
-        if !(1..=1000).contains(&self.solver_iterations) {
-            return Err(bad(
-                "solver_iterations",
-                self.solver_iterations,
-                "must be in 1..=1000",
-            ));
-        }
-        if !(1..=1000).contains(&self.pgs_iterations) {
-            return Err(bad(
-                "pgs_iterations",
-                self.pgs_iterations,
-                "must be in 1..=1000",
-            ));
-        }
-        if self.max_pgs_iterations < self.pgs_iterations || self.max_pgs_iterations > 100_000 {
-            return Err(bad(
-                "max_pgs_iterations",
-                self.max_pgs_iterations,
-                "must be in pgs_iterations..=100000",
-            ));
-        }
-        positive("solver_residual_m_s", self.solver_residual_m_s)?;
-        if self.resolve_passes > 100 {
-            return Err(bad(
-                "resolve_passes",
-                self.resolve_passes,
-                "must be at most 100",
-            ));
-        }
-        positive("paper_mass_kg", self.paper_mass_kg)?;
-        positive("robot_mass_kg", self.robot_mass_kg)?;
-        positive("robot_inertia_kg_m2", self.robot_inertia_kg_m2)?;
-        non_negative("gravity_m_s2", self.gravity_m_s2)?;
+        bounds::range("dt_s", self.dt_s, DT_MIN_S, DT_MAX_S, "s")?;
+        bounds::range(
+            "newton_tolerance_m_s",
+            self.newton_tolerance_m_s,
+            1e-15,
+            1e-3,
+            "m/s",
+        )?;
+        bounds::range(
+            "implicit_rigidity_per_s",
+            self.implicit_rigidity_per_s,
+            1e3,
+            1e13,
+            "1/s",
+        )?;
+        bounds::count(
+            "newton_max_iterations",
+            self.newton_max_iterations as u64,
+            1,
+            10_000,
+        )?;
+        bounds::count("solver_iterations", self.solver_iterations as u64, 1, 1000)?;
+        bounds::count("pgs_iterations", self.pgs_iterations as u64, 1, 1000)?;
+        bounds::count(
+            "max_pgs_iterations",
+            self.max_pgs_iterations as u64,
+            self.pgs_iterations as u64,
+            100_000,
+        )?;
+        bounds::range(
+            "solver_residual_m_s",
+            self.solver_residual_m_s,
+            1e-12,
+            1e-2,
+            "m/s",
+        )?;
+        bounds::count("resolve_passes", self.resolve_passes as u64, 0, 100)?;
+        bounds::range("paper_mass_kg", self.paper_mass_kg, 1e-4, 1.0, "kg")?;
+        bounds::range("robot_mass_kg", self.robot_mass_kg, 1e-2, 100.0, "kg")?;
+        bounds::range(
+            "robot_inertia_kg_m2",
+            self.robot_inertia_kg_m2,
+            1e-8,
+            10.0,
+            "kg·m²",
+        )?;
+        bounds::range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0, "m/s²")?;
         for (i, s) in self.weight_share.iter().enumerate() {
-            non_negative(&format!("weight_share[{i}]"), *s)?;
+            bounds::range(&format!("weight_share[{i}]"), *s, 0.0, 1.0, "")?;
         }
         let total: f64 = self.weight_share.iter().sum();
         if (total - 1.0).abs() > 1e-9 {
             return Err(bad("weight_share", self.weight_share, "must sum to 1"));
         }
-        if !(1..=16).contains(&self.paper_weight_grid) {
-            return Err(bad(
-                "paper_weight_grid",
-                self.paper_weight_grid,
-                "must be in 1..=16",
-            ));
-        }
+        bounds::count("paper_weight_grid", self.paper_weight_grid as u64, 1, 16)?;
         for (name, pair) in [
             ("ring_on_paper", self.ring_on_paper),
             ("ring_on_desk", self.ring_on_desk),
             ("paper_on_desk", self.paper_on_desk),
         ] {
-            non_negative(&format!("{name}.mu_static"), pair.mu_static)?;
-            non_negative(&format!("{name}.mu_kinetic"), pair.mu_kinetic)?;
-            if pair.mu_kinetic > pair.mu_static {
-                return Err(bad(
-                    format!("{name}.mu_kinetic"),
-                    pair.mu_kinetic,
-                    "must not exceed mu_static",
-                ));
-            }
+            pair.validate().map_err(|e| e.within(name))?;
         }
-        positive("stick_speed_m_s", self.stick_speed_m_s)?;
-        positive("friction_rigidity_per_s", self.friction_rigidity_per_s)?;
+        bounds::range("stick_speed_m_s", self.stick_speed_m_s, 1e-9, 0.1, "m/s")?;
+        bounds::range(
+            "friction_rigidity_per_s",
+            self.friction_rigidity_per_s,
+            1e2,
+            1e12,
+            "1/s",
+        )?;
         for (i, d) in self.drivetrain.iter().enumerate() {
-            positive(
-                &format!("drivetrain[{i}].spin_inertia_kg_m2"),
-                d.spin_inertia_kg_m2,
-            )?;
-            positive(
-                &format!("drivetrain[{i}].servo_gain_nm_s_per_rad"),
-                d.servo_gain_nm_s_per_rad,
-            )?;
-            non_negative(
-                &format!("drivetrain[{i}].servo_integral_gain_nm_per_rad"),
-                d.servo_integral_gain_nm_per_rad,
-            )?;
-            non_negative(
-                &format!("drivetrain[{i}].torque_limit_nm"),
-                d.torque_limit_nm,
-            )?;
-            non_negative(
-                &format!("drivetrain[{i}].threshold_torque_nm"),
-                d.threshold_torque_nm,
-            )?;
+            d.validate()
+                .map_err(|e| e.within(&format!("drivetrain[{i}]")))?;
         }
         for (i, w) in self.wheels.iter().enumerate() {
-            finite(&format!("wheels[{i}].radius_offset_m"), w.radius_offset_m)?;
-            finite(&format!("wheels[{i}].axle_yaw_rad"), w.axle_yaw_rad)?;
-            if w.axle_yaw_rad.abs() >= std::f64::consts::FRAC_PI_4 {
-                return Err(bad(
-                    format!("wheels[{i}].axle_yaw_rad"),
-                    w.axle_yaw_rad,
-                    "must be within ±π/4",
-                ));
-            }
-            for (k, o) in w.position_offset_m.iter().enumerate() {
-                finite(&format!("wheels[{i}].position_offset_m[{k}]"), *o)?;
-            }
+            w.validate()
+                .map_err(|e| e.within(&format!("wheels[{i}]")))?;
         }
-        positive("hand_slip_threshold_m_s", self.hand_slip_threshold_m_s)?;
-        non_negative("hand_slip_duration_s", self.hand_slip_duration_s)?;
-        non_negative("slip_force_tolerance_n", self.slip_force_tolerance_n)?;
+        bounds::range(
+            "hand_slip_threshold_m_s",
+            self.hand_slip_threshold_m_s,
+            1e-6,
+            1.0,
+            "m/s",
+        )?;
+        bounds::range(
+            "hand_slip_duration_s",
+            self.hand_slip_duration_s,
+            0.0,
+            100.0,
+            "s",
+        )?;
+        bounds::range(
+            "slip_force_tolerance_n",
+            self.slip_force_tolerance_n,
+            0.0,
+            10.0,
+            "N",
+        )?;
         Ok(())
     }
 
@@ -400,11 +459,14 @@ impl PhysicsParams {
         self.validate()?;
         for i in 0..4 {
             let r = self.wheel_radius(nominal, i);
-            if !(r.is_finite() && r > 0.0) {
+            if !(r.is_finite() && (0.5 * nominal.c..=1.5 * nominal.c).contains(&r)) {
                 return Err(bad(
                     format!("wheels[{i}].radius_offset_m"),
                     self.wheels[i].radius_offset_m,
-                    "leaves a radius ≤ 0",
+                    &format!(
+                        "leaves a radius of {r} m, outside 0.5–1.5 × c = {} m",
+                        nominal.c
+                    ),
                 ));
             }
         }
