@@ -109,28 +109,80 @@ fn head_string(lines: &[&str], key: &str) -> Option<(usize, String)> {
     None
 }
 
-/// Reads a scenario file and, recursively, the base it names: the joined text and its line map.
-pub fn read(path: &Path) -> Result<(String, LineMap), ScenarioError> {
-    read_depth(path, 0)
+/// A scenario file read with its bases: what `Scenario::load` and `Template::load` parse.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// The joined text.
+    pub text: String,
+    /// The file as errors name it.
+    pub file: String,
+    /// The scenario's name when it gives none ([`super::default_name`]).
+    pub stem: String,
+    /// Where each line of `text` came from.
+    pub map: LineMap,
 }
 
-fn read_depth(path: &Path, depth: usize) -> Result<(String, LineMap), ScenarioError> {
-    let file = path.display().to_string();
-    if depth > 8 {
-        return Err(io(&file, "`base` files nest more than 8 deep (a cycle?)"));
+impl Source {
+    pub fn read(path: &Path) -> Result<Self, ScenarioError> {
+        let (text, map) = read(path)?;
+        Ok(Self {
+            text,
+            file: path.display().to_string(),
+            stem: super::default_name(path),
+            map,
+        })
     }
+}
+
+/// Reads a scenario file and, recursively, the base it names: the joined text and its line map.
+pub fn read(path: &Path) -> Result<(String, LineMap), ScenarioError> {
+    read_depth(path, &[])
+}
+
+/// How deep `base` files may nest.
+pub const MAX_BASE_DEPTH: usize = 8;
+
+fn read_depth(
+    path: &Path,
+    chain: &[std::path::PathBuf],
+) -> Result<(String, LineMap), ScenarioError> {
+    let file = path.display().to_string();
+    let canonical = path.canonicalize().map_err(|e| io(&file, e))?;
+    if chain.contains(&canonical) {
+        let names: Vec<String> = chain
+            .iter()
+            .chain(std::iter::once(&canonical))
+            .map(|p| p.display().to_string())
+            .collect();
+        return Err(io(
+            &file,
+            format!("`base` files form a cycle: {}", names.join(" → ")),
+        ));
+    }
+    if chain.len() > MAX_BASE_DEPTH {
+        return Err(io(
+            &file,
+            format!("`base` files nest more than {MAX_BASE_DEPTH} deep"),
+        ));
+    }
+    let chain: Vec<std::path::PathBuf> = chain.iter().cloned().chain([canonical]).collect();
     let text = std::fs::read_to_string(path).map_err(|e| io(&file, e))?;
     let lines: Vec<&str> = text.lines().collect();
-    let Some((_, base)) = head_string(&lines, "base") else {
+    let Some((base_line, base)) = head_string(&lines, "base") else {
         let mut map = LineMap::default();
         map.push(&file, 1, lines.len());
         return Ok((text, map));
     };
     let base_path = path.parent().unwrap_or(Path::new(".")).join(&base);
-    let (base_text, base_map) = read_depth(&base_path, depth + 1).map_err(|e| match e {
-        ScenarioError::Io { file: f, message } => {
-            io(&f, format!("{message} (the base of '{file}')"))
-        }
+    // A base that cannot be read is this file's `base` key's error, at its line.
+    let (base_text, base_map) = read_depth(&base_path, &chain).map_err(|e| match e {
+        ScenarioError::Io { file: f, message } => ScenarioError::Invalid {
+            file: file.clone(),
+            key: "base".into(),
+            location: Some((base_line + 1, 1)),
+            value: format!("{base:?}"),
+            message: format!("cannot read '{f}': {message}"),
+        },
         other => other,
     })?;
     let head_len = lines
@@ -144,6 +196,13 @@ fn read_depth(path: &Path, depth: usize) -> Result<(String, LineMap), ScenarioEr
         out.push('\n');
     }
     map.push(&file, 1, head_len);
+    // An array of tables this file writes replaces the base's whole: TOML would append them.
+    let replaced: Vec<String> = headers(&text)
+        .into_iter()
+        .filter(|h| h.array)
+        .map(|h| h.name)
+        .collect();
+    let base_text = drop_sections(&base_text, &replaced);
     // The base's own top-level `name` and `base` lines are the base's business, not this file's.
     let base_lines: Vec<&str> = base_text.lines().collect();
     let base_head = base_lines
@@ -168,6 +227,100 @@ fn read_depth(path: &Path, depth: usize) -> Result<(String, LineMap), ScenarioEr
     }
     map.push(&file, head_len + 1, lines.len() - head_len);
     Ok((out, map))
+}
+
+/// A table header line: `[name]` or `[[name]]` (`array`), its byte offset and the name with the
+/// spaces around its dots taken out.
+#[derive(Debug, Clone, PartialEq)]
+struct Header {
+    at: usize,
+    name: String,
+    array: bool,
+}
+
+/// The table headers of a TOML text, in order. A line that starts with `[` inside a multi-line value
+/// (an array of arrays) is not a header: the parser's value spans tell them apart.
+fn headers(text: &str) -> Vec<Header> {
+    let mut inside: Vec<std::ops::Range<usize>> = Vec::new();
+    if let Ok(root) = toml::de::DeTable::parse(text) {
+        collect_spans(root.get_ref(), &mut inside);
+    }
+    let mut out = Vec::new();
+    let mut at = 0;
+    for line in text.split_inclusive('\n') {
+        let start = at;
+        at += line.len();
+        let t = line.trim_start();
+        let offset = start + (line.len() - t.len());
+        if !t.starts_with('[') || inside.iter().any(|s| s.start < offset && offset < s.end) {
+            continue;
+        }
+        let array = t.starts_with("[[");
+        let open = if array { 2 } else { 1 };
+        let close = if array { "]]" } else { "]" };
+        let Some(end) = t.find(close) else { continue };
+        if end < open {
+            continue;
+        }
+        let name: String = t[open..end]
+            .split('.')
+            .map(|p| p.trim())
+            .collect::<Vec<_>>()
+            .join(".");
+        out.push(Header {
+            at: offset,
+            name,
+            array,
+        });
+    }
+    out
+}
+
+fn collect_spans(table: &toml::de::DeTable<'_>, out: &mut Vec<std::ops::Range<usize>>) {
+    for (_, v) in table.iter() {
+        collect_value_spans(v, out);
+    }
+}
+
+fn collect_value_spans(
+    v: &toml::Spanned<toml::de::DeValue<'_>>,
+    out: &mut Vec<std::ops::Range<usize>>,
+) {
+    out.push(v.span());
+    match v.get_ref() {
+        toml::de::DeValue::Table(t) => collect_spans(t, out),
+        toml::de::DeValue::Array(a) => a.iter().for_each(|x| collect_value_spans(x, out)),
+        _ => {}
+    }
+}
+
+/// `text` with every section of the arrays of tables `names` (`[[name]]` and its sub-tables
+/// `[name.…]`) blanked: its characters become spaces, its lines stay, so line numbers hold.
+fn drop_sections(text: &str, names: &[String]) -> String {
+    if names.is_empty() {
+        return text.to_string();
+    }
+    let hs = headers(text);
+    let mut bytes = text.as_bytes().to_vec();
+    for (i, h) in hs.iter().enumerate() {
+        let owned = names
+            .iter()
+            .any(|n| (h.array && h.name == *n) || h.name.starts_with(&format!("{n}.")));
+        if !owned {
+            continue;
+        }
+        let end = hs.get(i + 1).map_or(text.len(), |n| {
+            // Up to the start of the next header's line.
+            text[..n.at].rfind('\n').map_or(0, |p| p + 1)
+        });
+        for b in &mut bytes[h.at..end] {
+            if *b != b'\n' && *b != b'\r' {
+                *b = b' ';
+            }
+        }
+    }
+    // Whole lines became ASCII spaces, so the bytes are still UTF-8 (lossy never replaces anything).
+    String::from_utf8_lossy(&bytes).into_owned()
 }
 
 #[cfg(test)]
@@ -197,5 +350,53 @@ mod tests {
         assert!(f.ends_with("robot.toml") && l == 3, "{f}:{l}");
         let (f, l) = map.source(line_of("width = 0.3")).unwrap();
         assert!(f.ends_with("exp.toml") && l == 5, "{f}:{l}");
+    }
+
+    #[test]
+    fn an_array_of_tables_replaces_the_bases_whole() {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(
+            d.path().join("base.toml"),
+            "[physics]\ndt_s = 0.001\n[[physics.wheels]]\nradius_offset_m = 0.001\n\
+             [[physics.wheels]]\nradius_offset_m = 0.002\n[camera]\nperiod_s = 0.2\n\
+             [path]\nwaypoints = [\n[0.5],\n  [0.0, 1.0, 2.0],\n]\n",
+        )
+        .unwrap();
+        std::fs::write(
+            d.path().join("exp.toml"),
+            "base = \"base.toml\"\n[[physics.wheels]]\naxle_yaw_rad = 0.01\n",
+        )
+        .unwrap();
+        let (text, map) = read(&d.path().join("exp.toml")).unwrap();
+        let parsed: toml::Table = toml::from_str(&text).unwrap();
+        let wheels = parsed["physics"]["wheels"].as_array().unwrap();
+        assert_eq!(wheels.len(), 1, "{text}");
+        assert_eq!(wheels[0]["axle_yaw_rad"].as_float(), Some(0.01));
+        // The rest of the base stays, at its own lines, the multi-line array's `[0.5]` included.
+        assert_eq!(parsed["physics"]["dt_s"].as_float(), Some(0.001));
+        assert_eq!(parsed["camera"]["period_s"].as_float(), Some(0.2));
+        assert_eq!(parsed["path"]["waypoints"].as_array().unwrap().len(), 2);
+        let line = text.lines().position(|l| l.contains("period_s")).unwrap() + 1;
+        let (f, l) = map.source(line).unwrap();
+        assert!(f.ends_with("base.toml") && l == 8, "{f}:{l}");
+        // A file that writes no wheels keeps the base's.
+        std::fs::write(d.path().join("plain.toml"), "base = \"base.toml\"\n").unwrap();
+        let (text, _) = read(&d.path().join("plain.toml")).unwrap();
+        let parsed: toml::Table = toml::from_str(&text).unwrap();
+        assert_eq!(parsed["physics"]["wheels"].as_array().unwrap().len(), 2);
+    }
+
+    #[test]
+    fn a_base_cycle_is_named() {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("a.toml"), "base = \"b.toml\"\n").unwrap();
+        std::fs::write(d.path().join("b.toml"), "base = \"a.toml\"\n").unwrap();
+        let e = read(&d.path().join("a.toml")).unwrap_err().to_string();
+        assert!(
+            e.contains("form a cycle") && e.contains("a.toml → ") && e.contains("b.toml"),
+            "{e}"
+        );
+        std::fs::write(d.path().join("c.toml"), "base = \"c.toml\"\n").unwrap();
+        assert!(read(&d.path().join("c.toml")).is_err());
     }
 }

@@ -2,14 +2,67 @@
 
 use toml::de::{DeTable, DeValue};
 
-/// A TOML syntax or type error as a scenario error with its file, line and column.
+/// A TOML syntax or type error as a scenario error with its file, line and column, and the key whose
+/// value (or name) it points at when there is one.
 pub fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> super::ScenarioError {
-    let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+    let span = e.span();
+    let (line, column) = span
+        .clone()
+        .map(|s| line_col(text, s.start))
+        .unwrap_or((1, 1));
+    let message = e.message().trim().to_string();
+    let key = span.and_then(|s| key_at(text, s.start));
+    let message = match key {
+        Some(k) if !message.contains(&format!("'{k}'")) => format!("key '{k}': {message}"),
+        _ => message,
+    };
     super::ScenarioError::Parse {
         file: file.to_string(),
         line,
         column,
-        message: e.message().trim().to_string(),
+        message,
+    }
+}
+
+/// The dotted key whose name or value stands at byte `at` (innermost first), when the text parses;
+/// else the bare key written at `at` (a duplicate key, say).
+fn key_at(text: &str, at: usize) -> Option<String> {
+    fn walk(table: &DeTable<'_>, prefix: &str, at: usize) -> Option<String> {
+        for (k, v) in table.iter() {
+            let key = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
+            if let Some(inner) = walk_value(v, &key, at) {
+                return Some(inner);
+            }
+            if k.span().contains(&at) || v.span().contains(&at) {
+                return Some(key);
+            }
+        }
+        None
+    }
+    fn walk_value(v: &toml::Spanned<DeValue<'_>>, key: &str, at: usize) -> Option<String> {
+        match v.get_ref() {
+            DeValue::Table(t) => walk(t, key, at),
+            DeValue::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| walk_value(x, &format!("{key}[{i}]"), at)),
+            _ => None,
+        }
+    }
+    match DeTable::parse(text) {
+        Ok(root) => walk(root.get_ref(), "", at),
+        Err(_) => {
+            let rest = text.get(at..)?;
+            let word: String = rest
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+                .collect();
+            (!word.is_empty()).then_some(word)
+        }
     }
 }
 

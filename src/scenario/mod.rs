@@ -279,14 +279,9 @@ impl ScenarioError {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &FsPath) -> Result<Self, ScenarioError> {
-        let file = path.display().to_string();
-        let (text, map) = include::read(path)?;
-        let stem = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("scenario")
-            .to_string();
-        let mut sc = Self::from_toml(&text, &file, &stem).map_err(|e| map.remap(e))?;
+        let src = include::Source::read(path)?;
+        let mut sc =
+            Self::from_toml(&src.text, &src.file, &src.stem).map_err(|e| src.map.remap(e))?;
         sc.source = Some(path.to_path_buf());
         Ok(sc)
     }

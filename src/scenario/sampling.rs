@@ -17,6 +17,7 @@
 use rand::Rng;
 use rand_distr::{Distribution as _, Normal};
 use serde::Serialize;
+use thiserror::Error;
 use toml::de::{DeTable, DeValue};
 
 use super::{locate, Scenario, ScenarioError};
@@ -53,22 +54,28 @@ impl Distribution {
         }
     }
 
-    /// One draw. Truncated normals reject draws outside the range; the range is checked to hold at
-    /// least 1e-6 of the probability when the scenario is read, so this ends.
-    pub fn sample(&self, rng: &mut impl Rng) -> f64 {
-        match *self {
+    /// One draw, or why there is none: a draw that is not finite (a normal whose σ is near f64's
+    /// largest, a uniform whose width overflows), or a truncated normal whose rejection did not land
+    /// in its range within [`MAX_REJECTIONS`] tries (the range is checked to hold at least ≈1e-6 of
+    /// the probability when the scenario is read, so this does not happen by chance).
+    pub fn sample(&self, rng: &mut impl Rng) -> Result<f64, DrawError> {
+        let v = match *self {
             Distribution::Normal { mean, std } => {
                 if std == 0.0 {
                     mean
                 } else {
-                    Normal::new(mean, std).expect("std checked > 0").sample(rng)
+                    self.normal(mean, std)?.sample(rng)
                 }
             }
             Distribution::Uniform { low, high } => {
                 if low == high {
                     low
-                } else {
+                } else if (high - low).is_finite() {
                     rng.random_range(low..high)
+                } else {
+                    return Err(DrawError::RangeOverflow {
+                        distribution: *self,
+                    });
                 }
             }
             Distribution::TruncatedNormal {
@@ -78,18 +85,63 @@ impl Distribution {
                 high,
             } => {
                 if std == 0.0 {
-                    return mean.clamp(low, high);
+                    return Ok(mean.clamp(low, high));
                 }
-                let n = Normal::new(mean, std).expect("std checked > 0");
+                let n = self.normal(mean, std)?;
+                let mut tries = 0;
                 loop {
                     let v = n.sample(rng);
                     if (low..=high).contains(&v) {
-                        return v;
+                        break v;
+                    }
+                    tries += 1;
+                    if tries >= MAX_REJECTIONS {
+                        return Err(DrawError::Rejected {
+                            tries,
+                            distribution: *self,
+                        });
                     }
                 }
             }
+        };
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(DrawError::NotFinite {
+                value: v,
+                distribution: *self,
+            })
         }
     }
+
+    fn normal(&self, mean: f64, std: f64) -> Result<Normal<f64>, DrawError> {
+        Normal::new(mean, std).map_err(|_| DrawError::NotFinite {
+            value: std,
+            distribution: *self,
+        })
+    }
+}
+
+/// A truncated normal gives up after this many draws outside its range.
+pub const MAX_REJECTIONS: u32 = 1_000_000;
+
+/// Why a distribution gave no number.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum DrawError {
+    #[error("drew {value}, which is not a finite number, from {distribution:?}")]
+    NotFinite {
+        value: f64,
+        distribution: Distribution,
+    },
+    #[error(
+        "the width of the range of {distribution:?} overflows f64: no number can be drawn from it"
+    )]
+    RangeOverflow { distribution: Distribution },
+    #[error("{tries} draws of {distribution:?} all fell outside its range")]
+    Rejected {
+        tries: u32,
+        distribution: Distribution,
+    },
 }
 
 /// One number drawn per trial: its dotted key (`robot.c`, `controller.feedback_gain[0]`), where its
@@ -116,16 +168,10 @@ pub struct Template {
 impl Template {
     /// Reads a scenario file that may hold distributions.
     pub fn load(path: &std::path::Path) -> Result<Self, ScenarioError> {
-        let file = path.display().to_string();
-        let (text, map) = super::include::read(path)?;
-        let stem = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("scenario")
-            .to_string();
-        let mut t = Self::parse(&text, &file, &stem).map_err(|e| map.remap(e))?;
+        let src = super::include::Source::read(path)?;
+        let mut t = Self::parse(&src.text, &src.file, &src.stem).map_err(|e| src.map.remap(e))?;
         t.nominal.source = Some(path.to_path_buf());
-        t.line_map = map;
+        t.line_map = src.map;
         Ok(t)
     }
 
@@ -147,13 +193,35 @@ impl Template {
         })
     }
 
-    /// The scenario of one trial and the values drawn for it (in `draws` order).
+    /// The scenario of one trial and the values drawn for it (in `draws` order). A draw that gives no
+    /// number (NaN in its column) or a drawn value the scenario refuses is the trial's error, naming
+    /// the file, the key, its line and the value; every draw is made either way, so the random
+    /// stream, and the trials after, do not depend on it.
     pub fn sample(&self, rng: &mut impl Rng) -> (Result<Scenario, ScenarioError>, Vec<f64>) {
-        let values: Vec<f64> = self
+        let drawn: Vec<Result<f64, DrawError>> = self
             .draws
             .iter()
             .map(|d| d.distribution.sample(rng))
             .collect();
+        let values: Vec<f64> = drawn
+            .iter()
+            .map(|v| *v.as_ref().unwrap_or(&f64::NAN))
+            .collect();
+        if let Some((d, e)) = self
+            .draws
+            .iter()
+            .zip(&drawn)
+            .find_map(|(d, v)| v.as_ref().err().map(|e| (d, e)))
+        {
+            let e = ScenarioError::Invalid {
+                file: self.file.clone(),
+                key: d.key.clone(),
+                location: Some(locate::line_col(&self.text, d.span.start)),
+                value: self.text[d.span.clone()].to_string(),
+                message: e.to_string(),
+            };
+            return (Err(self.line_map.remap(e)), values);
+        }
         let sc = Scenario::from_toml(
             &substitute(&self.text, &self.draws, &values),
             &self.file,
@@ -466,5 +534,35 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let failures = (0..50).filter(|_| t.sample(&mut rng).0.is_err()).count();
         assert!(failures > 0 && failures < 50, "{failures}");
+    }
+
+    #[test]
+    fn a_draw_that_is_not_a_number_is_the_trial_error_not_a_panic() {
+        // The width of this range overflows f64: no uniform number can be drawn from it. The nominal
+        // (its midpoint, 0) is a valid gain, so the template loads and each trial fails alone.
+        let text = "[controller]\nfeedback_gain = [{ uniform = [-1.7e308, 1.7e308] }, 1.0, 1.0]\n";
+        let t = Template::parse(text, "d.toml", "d").unwrap();
+        let (sc, v) = t.sample(&mut ChaCha8Rng::seed_from_u64(1));
+        let e = sc.unwrap_err();
+        assert_eq!(e.key(), Some("controller.feedback_gain[0]"));
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("d.toml:2:18:") && msg.contains("overflows f64"),
+            "{msg}"
+        );
+        assert!(v[0].is_nan());
+        // A normal whose σ is near f64's largest draws ±inf: refused, naming the key.
+        let t = Template::parse(
+            "[robot]\nc = { normal = [0.012, 1.7e308] }\n",
+            "d.toml",
+            "d",
+        )
+        .unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let errors: Vec<String> = (0..20)
+            .filter_map(|_| t.sample(&mut rng).0.err().map(|e| e.to_string()))
+            .collect();
+        assert_eq!(errors.len(), 20);
+        assert!(errors.iter().all(|e| e.contains("robot.c")), "{errors:?}");
     }
 }
