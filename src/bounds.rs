@@ -102,6 +102,26 @@ where
     })
 }
 
+/// [`exact`] for each element of a list of fixed-size arrays (`waypoints = [[x, y, θ], …]`).
+pub fn exact_each<'de, D, T, const N: usize>(d: D) -> Result<Vec<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let v: Vec<Vec<T>> = Vec::deserialize(d)?;
+    v.into_iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let n = e.len();
+            e.try_into().map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "element {i}: expected exactly {N} numbers, found {n}"
+                ))
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -311,13 +311,8 @@ const fn f(header: &'static str, key: &'static str, min: f64, max: f64) -> Bound
 
 const fn nth(header: &'static str, nth: usize, key: &'static str, min: f64, max: f64) -> Bounded {
     Bounded {
-        header,
         nth,
-        key,
-        element: None,
-        min,
-        max,
-        int: false,
+        ..f(header, key, min, max)
     }
 }
 
@@ -329,25 +324,15 @@ const fn el(
     max: f64,
 ) -> Bounded {
     Bounded {
-        header,
-        nth: 0,
-        key,
         element: Some(element),
-        min,
-        max,
-        int: false,
+        ..f(header, key, min, max)
     }
 }
 
 const fn int(header: &'static str, key: &'static str, min: f64, max: f64) -> Bounded {
     Bounded {
-        header,
-        nth: 0,
-        key,
-        element: None,
-        min,
-        max,
         int: true,
+        ..f(header, key, min, max)
     }
 }
 
@@ -400,13 +385,8 @@ const SCHEMA: &[Bounded] = &[
     nth("[[physics.wheels]]", 0, "radius_offset_m", -0.01, 0.01),
     nth("[[physics.wheels]]", 1, "axle_yaw_rad", -YAW, YAW),
     Bounded {
-        header: "[[physics.wheels]]",
         nth: 3,
-        key: "position_offset_m",
-        element: Some(1),
-        min: -0.01,
-        max: 0.01,
-        int: false,
+        ..el("[[physics.wheels]]", "position_offset_m", 1, -0.01, 0.01)
     },
     nth(
         "[[physics.drivetrain]]",
@@ -900,4 +880,45 @@ fn hostile_input_census() {
         println!("{b}\n");
     }
     assert_eq!(get(Verdict::Refused) + get(Verdict::Ran), n, "{bad:#?}");
+}
+
+/// A plant whose clock never moves: the ideal loop would ask it for commands for ever.
+struct StoppedClock(mobipulator::plant::PlantState);
+
+impl mobipulator::plant::Plant for StoppedClock {
+    fn state(&self) -> mobipulator::plant::PlantState {
+        self.0
+    }
+
+    fn advance(&mut self, _: &[f64; 4], _: f64) -> Result<(), mobipulator::plant::PlantError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_loop_whose_time_stops_ends_on_its_step_budget() {
+    use mobipulator::sim::{step_budget, Outcome};
+    // A slow hexagon (≈880 s of path, 17 600 control steps of 0.05 s) given 1 s: the controller's own
+    // s would carry it on long after the stopped clock should have ended the run.
+    let sc = mobipulator::scenario::Scenario::from_toml(
+        "[path]\nlinear_speed_m_s = 0.002\n",
+        "slow.toml",
+        "slow",
+    )
+    .unwrap();
+    let mut plant = StoppedClock(sc.default_trial().start_state());
+    let mut controller = sc.controller();
+    let s = mobipulator::sim::run(&mut controller, &mut plant, &sc.region(), 1.0, |_| {});
+    let limit = step_budget(1.0, sc.file.controller.control_period_s);
+    // 2 × 1 s / 0.05 s + 10 000 controller steps, then a clear stop instead of running on.
+    assert_eq!(limit, 10_040);
+    assert_eq!(
+        s.outcome,
+        Outcome::StepBudgetExceeded {
+            what: "controller",
+            limit,
+            time: 0.0
+        }
+    );
+    assert_eq!(s.controller_steps, limit);
 }

@@ -42,6 +42,8 @@ pub const DESK_M: f64 = 10.0;
 pub const HEADING_MAX_DEG: f64 = 720.0;
 /// Waypoint headings within ±3600°: a path may turn the sheet ten times over.
 pub const WAYPOINT_HEADING_MAX_DEG: f64 = 3600.0;
+/// Longest scenario name (characters).
+pub const MAX_NAME_CHARS: usize = 100;
 /// Waypoints in a path at most.
 pub const MAX_WAYPOINTS: usize = 10_000;
 /// The kinematic plant's RK4 step (s): from 10 µs (finer changes nothing the controller sees) to 1 s.
@@ -58,7 +60,8 @@ pub const MAX_PLANT_STEPS: f64 = 1e7;
 /// 100 × the default closed loop's 5e5, ≈3 min at ≈1.5 µs a model step.
 pub const MAX_MODEL_STEPS: f64 = 1e8;
 
-/// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m).
+/// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m),
+/// on the sheet (within its half-extents).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(untagged)]
 pub enum ReferencePoint {
@@ -110,19 +113,25 @@ pub struct PathSpec {
     pub kind: PathKind,
     /// The sheet point whose pose the path prescribes; in-place rotations turn about it.
     pub reference_point: ReferencePoint,
-    /// Nominal speed of straight moves at β = 1 (m/s).
+    /// Nominal speed of straight moves at β = 1 (m/s). Range [`LINEAR_SPEED_MIN_M_S`]–
+    /// [`LINEAR_SPEED_MAX_M_S`].
     pub linear_speed_m_s: f64,
-    /// Nominal rate of in-place rotations at β = 1 (deg/s).
+    /// Nominal rate of in-place rotations at β = 1 (deg/s). Range [`ANGULAR_SPEED_MIN_DEG_S`]–
+    /// [`ANGULAR_SPEED_MAX_DEG_S`].
     pub angular_speed_deg_s: f64,
-    /// Hexagon: the reference point's start pose `[x (m), y (m), heading (deg)]`.
+    /// Hexagon: the reference point's start pose `[x (m), y (m), heading (deg)]`: within ±[`DESK_M`]
+    /// and ±[`HEADING_MAX_DEG`]. Refused on a waypoints path, like the other hexagon keys.
+    #[serde(deserialize_with = "crate::bounds::exact")]
     pub start: [f64; 3],
-    /// Hexagon: vertex-to-vertex width (m); §6 uses 8 robot widths, 56 cm.
+    /// Hexagon: vertex-to-vertex width (m); §6 uses 8 robot widths, 56 cm. Range 1 cm–[`DESK_M`].
     pub width_m: f64,
-    /// Hexagon: the sheet's turn at each vertex (deg).
+    /// Hexagon: the sheet's turn at each vertex (deg). Range ±360°.
     pub turn_deg: f64,
-    /// Hexagon: direction of travel relative to the sheet's heading (deg).
+    /// Hexagon: direction of travel relative to the sheet's heading (deg). Range ±360°.
     pub travel_offset_deg: f64,
-    /// Waypoints: `[x (m), y (m), heading (deg)]` of the reference point.
+    /// Waypoints: `[x (m), y (m), heading (deg)]` of the reference point, 2 to [`MAX_WAYPOINTS`] of
+    /// them, within ±[`DESK_M`] and ±[`WAYPOINT_HEADING_MAX_DEG`]. Refused on a hexagon path.
+    #[serde(deserialize_with = "crate::bounds::exact_each")]
     pub waypoints: Vec<[f64; 3]>,
 }
 
@@ -147,11 +156,11 @@ impl Default for PathSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartSpec {
-    /// x_R (m), sheet frame.
+    /// x_R (m), sheet frame; within ±[`DESK_M`] (and inside H).
     pub x_r: f64,
-    /// y_R (m), sheet frame.
+    /// y_R (m), sheet frame; within ±[`DESK_M`] (and inside H).
     pub y_r: f64,
-    /// θ_R (deg).
+    /// θ_R (deg); within ±[`HEADING_MAX_DEG`].
     pub theta_r_deg: f64,
 }
 
@@ -177,17 +186,19 @@ pub struct SimulationSpec {
     /// `closed` (default: §6.2, camera feedback) or `open` (§6.1: the simulator's ω replayed).
     #[serde(rename = "loop")]
     pub loop_kind: LoopKind,
-    /// Largest RK4 step of the kinematic plant (s).
+    /// Largest RK4 step of the kinematic plant (s). Range [`KINEMATIC_STEP_MIN_S`]–
+    /// [`KINEMATIC_STEP_MAX_S`].
     pub kinematic_step_s: f64,
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
-    /// duration plus the time of `max_repetitions` bracket repetitions.
+    /// duration plus the time of `max_repetitions` bracket repetitions. At most [`MAX_RUN_S`], and
+    /// the run's steps within [`MAX_PLANT_STEPS`] and [`MAX_MODEL_STEPS`] (the step budget).
     pub max_duration_s: f64,
     /// A batch trial's `goal_reached` asks that the sheet end within this distance of the path's
     /// goal (m). 2 cm: beyond the paper's 1.4 cm location error after R in closed loop, well inside
     /// its 16 cm of open-loop drift. The replayed open loop always "completes" its path; this asks
-    /// where it got to.
+    /// where it got to. Range 1 µm–[`DESK_M`].
     pub goal_tolerance_m: f64,
-    /// ... and within this heading of the goal's (degrees).
+    /// ... and within this heading of the goal's (degrees). Range 1e-6–180°.
     pub goal_tolerance_deg: f64,
 }
 
@@ -211,7 +222,8 @@ pub struct ScenarioFile {
     /// A name for reports; defaults to the file stem.
     pub name: Option<String>,
     /// Another scenario file (relative to this one) whose tables this file adds to; common settings
-    /// are written once there. A table may stand in only one of the two.
+    /// are written once there. A table may stand in only one of the two, except an array of tables
+    /// (`[[physics.wheels]]`), which in this file replaces the base's whole.
     pub base: Option<String>,
     pub robot: RobotGeometry,
     pub sheet: Sheet,
@@ -334,6 +346,21 @@ impl Scenario {
             )),
             None => Ok(()),
         };
+        if let Some(name) = &f.name {
+            if name.is_empty()
+                || name.chars().count() > MAX_NAME_CHARS
+                || name.chars().any(char::is_control)
+            {
+                return Err(invalid(
+                    "name",
+                    format!("{name:?}"),
+                    format!(
+                        "must be 1 to {MAX_NAME_CHARS} characters without control characters \
+                         (it labels result rows and figures)"
+                    ),
+                ));
+            }
+        }
         let r = &f.robot;
         r.validate().map_err(|e| param("robot", e))?;
         f.sheet.validate().map_err(|e| param("sheet", e))?;
