@@ -464,7 +464,7 @@ struct Case {
 
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
-        6 => (0..SCHEMA.len(), 0u8..10, 0.0..1.0f64).prop_map(|(key, pick, fraction)| Mutation::Set { key, pick, fraction }),
+        6 => (0..SCHEMA.len(), 0u8..14, 0.0..1.0f64).prop_map(|(key, pick, fraction)| Mutation::Set { key, pick, fraction }),
         1 => (0..200usize).prop_map(|line| Mutation::Drop { line }),
         1 => (0..200usize).prop_map(|line| Mutation::Duplicate { line }),
         1 => (0..200usize).prop_map(|line| Mutation::Misspell { line }),
@@ -577,6 +577,25 @@ fn apply(doc: &mut Vec<Section>, m: &Mutation) -> Expect {
                 5 => 1e300,
                 6 => 1e-300,
                 7 => -1e-300,
+                // Just outside each end, where a bound that is looser than documented shows.
+                8 => {
+                    if lo > 0.0 {
+                        lo * (1.0 - 1e-6)
+                    } else if lo < 0.0 {
+                        lo * (1.0 + 1e-6)
+                    } else {
+                        -1e-9
+                    }
+                }
+                9 => {
+                    if hi > 0.0 {
+                        hi * (1.0 + 1e-6)
+                    } else if hi < 0.0 {
+                        hi * (1.0 - 1e-6)
+                    } else {
+                        1e-9
+                    }
+                }
                 _ => {
                     // Inside the range (log-spaced across a wide positive one), off its ends.
                     let t = 0.001 + 0.998 * fraction;
