@@ -22,6 +22,7 @@
 //! ```
 
 pub mod batch;
+pub mod bounds;
 pub mod cli;
 pub mod control;
 pub mod files;
