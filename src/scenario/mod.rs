@@ -164,6 +164,21 @@ pub struct StartSpec {
     pub theta_r_deg: f64,
 }
 
+impl StartSpec {
+    /// Each field within its range; whether the pose is inside H is the scenario's check.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("x_r", self.x_r, -DESK_M, DESK_M, "m")?;
+        bounds::range("y_r", self.y_r, -DESK_M, DESK_M, "m")?;
+        bounds::range(
+            "theta_r_deg",
+            self.theta_r_deg,
+            -HEADING_MAX_DEG,
+            HEADING_MAX_DEG,
+            "deg",
+        )
+    }
+}
+
 impl Default for StartSpec {
     fn default() -> Self {
         // Found by `mobipulator search-start scenarios/hexagon.toml` (README): the robot straddles the
@@ -200,6 +215,29 @@ pub struct SimulationSpec {
     pub goal_tolerance_m: f64,
     /// ... and within this heading of the goal's (degrees). Range 1e-6–180°.
     pub goal_tolerance_deg: f64,
+}
+
+impl SimulationSpec {
+    /// Each field within its range (see the fields' doc lines); the step budget is the scenario's.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let s = self.kinematic_step_s;
+        bounds::range(
+            "kinematic_step_s",
+            s,
+            KINEMATIC_STEP_MIN_S,
+            KINEMATIC_STEP_MAX_S,
+            "s",
+        )?;
+        bounds::range("max_duration_s", self.max_duration_s, 0.0, MAX_RUN_S, "s")?;
+        bounds::range("goal_tolerance_m", self.goal_tolerance_m, 1e-6, DESK_M, "m")?;
+        bounds::range(
+            "goal_tolerance_deg",
+            self.goal_tolerance_deg,
+            1e-6,
+            180.0,
+            "deg",
+        )
+    }
 }
 
 impl Default for SimulationSpec {
@@ -450,34 +488,7 @@ impl Scenario {
         let c = &f.controller;
         c.validate().map_err(|e| param("controller", e))?;
         let sim = &f.simulation;
-        check(
-            "simulation.kinematic_step_s",
-            sim.kinematic_step_s,
-            KINEMATIC_STEP_MIN_S,
-            KINEMATIC_STEP_MAX_S,
-            "s",
-        )?;
-        check(
-            "simulation.max_duration_s",
-            sim.max_duration_s,
-            0.0,
-            MAX_RUN_S,
-            "s",
-        )?;
-        check(
-            "simulation.goal_tolerance_m",
-            sim.goal_tolerance_m,
-            1e-6,
-            DESK_M,
-            "m",
-        )?;
-        check(
-            "simulation.goal_tolerance_deg",
-            sim.goal_tolerance_deg,
-            1e-6,
-            180.0,
-            "deg",
-        )?;
+        sim.validate().map_err(|e| param("simulation", e))?;
         f.camera
             .validate()
             .map_err(|CameraError::InvalidParam(e)| param("camera", e))?;
@@ -489,15 +500,7 @@ impl Scenario {
             } => invalid(&format!("physics.{field}"), value, reason),
             other => invalid("physics", String::new(), other.to_string()),
         })?;
-        check("start.x_r", f.start.x_r, -DESK_M, DESK_M, "m")?;
-        check("start.y_r", f.start.y_r, -DESK_M, DESK_M, "m")?;
-        check(
-            "start.theta_r_deg",
-            f.start.theta_r_deg,
-            -HEADING_MAX_DEG,
-            HEADING_MAX_DEG,
-            "deg",
-        )?;
+        f.start.validate().map_err(|e| param("start", e))?;
 
         let region = Region::new(f.robot, f.sheet);
         // Can the robot straddle the sheet at all: is H non-empty for some θ_R?
