@@ -5,8 +5,8 @@
 //! rapier2d physics plant) and `sensing` (camera) ← `sim` (open and closed loops, run metrics, the
 //! trajectory row, `TrialSetup`) ← `scenario` (TOML input, validation, per-trial distributions) ←
 //! `batch` (Monte Carlo runs, the typed trial table, summary, merge) ← `report`
-//! (compare, the CI gate, the paper table) ← `plot` (figures) ← `cli`. `stats` (statistics) and `files` (atomic
-//! writes, CSV bytes) depend on nothing of the crate. `ARCHITECTURE.md` has the map.
+//! (compare, the CI gate, the paper table) ← `plot` (figures) ← `cli`. `stats` (statistics), `files` (atomic
+//! writes, CSV bytes) and `bounds` (parameter ranges) depend on nothing of the crate. `ARCHITECTURE.md` has the map.
 //!
 //! ```
 //! use mobipulator::model::{Kinematics, Pose2, RobotGeometry};

@@ -854,7 +854,7 @@ fn run_case(case: &Case) -> (Verdict, String) {
 }
 
 proptest! {
-    #![proptest_config(Config { cases: 160, failure_persistence: None, ..Config::default() })]
+    #![proptest_config(Config { cases: 256, failure_persistence: None, ..Config::default() })]
 
     /// Each generated case is refused where it is invalid, runs where it is valid, and never
     /// panics or hangs.

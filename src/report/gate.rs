@@ -156,11 +156,7 @@ impl GateSpec {
         let set: Vec<(String, f64)> = level.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
         let text = crate::scenario::sampling::override_values(&text, &label, &set)
             .map_err(scenario_error)?;
-        let stem = base
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("gate")
-            .to_string();
+        let stem = crate::scenario::default_name(&base);
         Template::parse(&text, &label, &stem).map_err(scenario_error)
     }
 
