@@ -9,7 +9,7 @@
 #   scripts/slurm/test-cluster.sh            # exit 0 pass, 1 fail
 #
 # Environment: MOBIPULATOR (the binary; default target/release/mobipulator, built when missing),
-# SLURM_TEST_TIMEOUT_S (default 150), MOBIPULATOR_SLURM_PORT (default 6827, away from a cluster
+# SLURM_TEST_TIMEOUT_S (seconds the jobs may take from submission; default 150), MOBIPULATOR_SLURM_PORT (default 6827, away from a cluster
 # that local-cluster.sh may run on its default port).
 set -euo pipefail
 
@@ -64,11 +64,12 @@ read -r array merge < <(CPUS_PER_TASK=1 scripts/slurm/submit.sh "$scenario" "$tr
     "$shards" "$work/out") || fail "submitting failed"
 [[ -n ${array:-} && -n ${merge:-} ]] || fail "submit.sh printed no job ids"
 echo "slurm cluster test: array job $array, merge job $merge"
+t_submit=$SECONDS
 
 # Requeue task 1 once it has journaled a trial: it must finish by resuming its journal.
 requeued=no
 journal=$work/out/shards/1/trials.journal.csv
-while ((SECONDS - t_up < timeout_s)); do
+while ((SECONDS - t_submit < timeout_s)); do
     if [[ -f $journal ]] && (($(grep -cv '^#' "$journal" || true) >= 2)); then
         scontrol requeue "${array}_1" || fail "scontrol requeue ${array}_1 failed"
         requeued=yes
@@ -90,7 +91,7 @@ done
 [[ $requeued == yes ]] || fail "task 1 ended before it could be requeued"
 
 while squeue -h -j "$array,$merge" 2>/dev/null | grep -q .; do
-    ((SECONDS - t_up < timeout_s)) || { squeue -j "$array,$merge"; fail "jobs still queued after $timeout_s s"; }
+    ((SECONDS - t_submit < timeout_s)) || { squeue -j "$array,$merge"; fail "jobs still queued after $timeout_s s"; }
     sleep 0.5
 done
 
