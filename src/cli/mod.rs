@@ -7,6 +7,7 @@ mod paper;
 pub mod plot;
 pub mod search_start;
 mod simulate;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +46,8 @@ pub enum Command {
     Check(check::Args),
     /// Draw the paper's Figs. 3–6 and the batch statistics as SVG files.
     Plot(plot::Args),
+    /// Write one self-contained HTML page that plays trajectory CSVs back (several overlay).
+    View(view::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -57,6 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Paper(a)) => paper::run(a),
         Some(Command::Plot(a)) => plot::run(a),
+        Some(Command::View(a)) => view::run(a),
         None => paper::run(paper::Args::default_job()),
     }
 }
