@@ -1,13 +1,16 @@
 //! `mobipulator simulate [SCENARIO] [--plant kinematic|physics] [--loop open|closed] [--seed N]
 //! [--out FILE]`: one trial, one trajectory CSV, its figures on stdout.
 //!
-//! Exit codes: 0 the path was completed, 1 it was not (stuck, timed out, plant failed), 2 error.
+//! Exit codes (the verdict a script can trust): 0 success — the path completed with dual-differential
+//! drive kept throughout, as `batch` counts `success`; 1 any other outcome (drive lost, stuck, timed
+//! out, plant failed, stopped at the loss), with the outcome and its reason on stderr; 2 an error.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use crate::control::Event;
 use crate::report::{csv_bytes, write_atomically};
-use crate::sim::{loss_label, run_trial, LoopKind, PlantKind};
+use crate::sim::{loss_label, run_trial, LoopKind, Outcome, PlantKind, TrialResult};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -25,6 +28,49 @@ pub struct Args {
     /// The camera's noise seed; default: the scenario's `camera.seed`.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// End the run at the first loss of dual-differential drive (the trajectory ends there).
+    #[arg(long)]
+    pub stop_on_loss: bool,
+}
+
+/// Why a finished trial is not a success, or `None` when it is (path completed, drive kept).
+pub fn failure_reason(r: &TrialResult) -> Option<String> {
+    let m = &r.metrics;
+    let loss = m.first_loss.as_ref().map(|l| {
+        format!(
+            "dual-differential drive lost at t = {:.3} s (wheel {}, {})",
+            l.time,
+            l.wheel + 1,
+            loss_label(&l.reason)
+        )
+    });
+    let why = match &m.outcome {
+        Outcome::Completed => return loss.map(|l| format!("path completed, but {l}")),
+        Outcome::StoppedAtLoss => format!(
+            "stopped at the loss (--stop-on-loss): {}",
+            loss.as_deref().unwrap_or("drive lost")
+        ),
+        Outcome::Stuck => {
+            let last = r.summary.events.iter().rev().find_map(|(t, e)| match e {
+                Event::EscapeFailed { kind, repetitions } => Some(format!(
+                    "stuck at switching point {} at t = {t:.3} s: {repetitions} bracket repetition(s) \
+                     did not clear it",
+                    kind.label()
+                )),
+                _ => None,
+            });
+            last.unwrap_or_else(|| "stuck: the controller gave up".into())
+        }
+        Outcome::TimedOut => format!(
+            "timed out at t = {:.1} s (simulation.max_duration_s) before the path completed",
+            m.duration_s
+        ),
+        Outcome::PlantFailed(e) => format!("the plant failed: {e}"),
+    };
+    Some(match (&m.outcome, loss) {
+        (Outcome::StoppedAtLoss, _) | (_, None) => why,
+        (_, Some(l)) => format!("{why}; {l}"),
+    })
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -37,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(seed) = args.seed {
         setup.camera.seed = seed;
     }
+    setup.stop_on_loss = args.stop_on_loss;
     let mut rows = Vec::new();
     let started = std::time::Instant::now();
     let result = run_trial(&setup, |r| rows.push(r))?;
@@ -83,6 +130,20 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         rows.len(),
         args.out.display()
     );
+    let goal_reached = m.goal_position_error_m <= sim.goal_tolerance_m
+        && m.goal_angle_error_rad <= sim.goal_tolerance_deg.to_radians();
+    println!(
+        "  goal {}: {:.4} m and {:.2}° from it (tolerance {} m, {}°)",
+        if goal_reached {
+            "reached"
+        } else {
+            "not reached"
+        },
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        sim.goal_tolerance_m,
+        sim.goal_tolerance_deg,
+    );
     if let Some(d) = m.max_ideal_deviation_m {
         println!("  open loop: largest distance from the simulator's sheet {d:.3e} m");
     }
@@ -114,9 +175,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    Ok(if m.success {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
+    Ok(match failure_reason(&result) {
+        None => {
+            println!("  verdict: success (path completed, dual-differential drive kept)");
+            ExitCode::SUCCESS
+        }
+        Some(why) => {
+            eprintln!("{}: not a success ({:?}): {why}", sc.name, m.outcome);
+            ExitCode::from(1)
+        }
     })
 }

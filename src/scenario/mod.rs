@@ -546,6 +546,7 @@ impl Scenario {
     /// `file.simulation.plant` and `.loop_kind`).
     pub fn trial(&self, plant: PlantKind, loop_kind: LoopKind) -> TrialSetup {
         TrialSetup {
+            stop_on_loss: false,
             robot: self.file.robot,
             sheet: self.file.sheet,
             path: self.path.clone(),

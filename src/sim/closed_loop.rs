@@ -24,15 +24,18 @@ use super::{s_during, Outcome, RunSummary};
 /// Two instants closer than this are the same (s); see `sensing`.
 const TIME_EPS_S: f64 = 1e-9;
 
-/// Runs the closed loop until the controller is done or stuck, the plant fails or `max_time` passes.
-/// The camera must have been built to take its first frame at `−latency`. One row per controller
-/// step.
+/// Runs the closed loop until the controller is done or stuck, the plant fails, `max_time` passes or,
+/// with `stop_on_loss`, dual-differential drive is first lost. The camera must have been built to take
+/// its first frame at `−latency`. One row per controller step, and a last one at a loss it stops at
+/// (its `_meas` columns the true state: no frame is due then).
+#[allow(clippy::too_many_arguments)]
 pub fn run<P: LoopPlant>(
     controller: &mut Controller,
     plant: &mut P,
     camera: &mut Camera,
     region: &Region,
     max_time: f64,
+    stop_on_loss: bool,
     tracker: &mut Tracker<'_>,
     mut on_row: impl FnMut(TrajectoryRow),
 ) -> RunSummary {
@@ -98,6 +101,38 @@ pub fn run<P: LoopPlant>(
                 };
                 let slip: f64 = plant.slip_distances().iter().sum();
                 tracker.observe(&st, s, phase, slip);
+                if stop_on_loss && plant.first_loss().is_some() {
+                    // Before the first frame nothing was commanded: the wheels stand still.
+                    let shown = cmd.unwrap_or(Command {
+                        s,
+                        beta: 0.0,
+                        alpha: 0.0,
+                        omega: [0.0; 4],
+                        target: Default::default(),
+                        duration: 0.0,
+                        segment: 0,
+                        phase,
+                        event: None,
+                    });
+                    let losses = plant.current_losses();
+                    on_row(row(
+                        RowInput {
+                            state: &st,
+                            frame: None,
+                            s,
+                            cmd: &shown,
+                            omega,
+                            events: String::new(),
+                            losses: &losses,
+                            first_loss: plant.first_loss(),
+                            contacts: plant.wheel_contacts(),
+                        },
+                        region,
+                        path,
+                    ));
+                    summary.outcome = Outcome::StoppedAtLoss;
+                    return Ok(());
+                }
             }
         }
     })();

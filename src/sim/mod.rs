@@ -82,6 +82,8 @@ pub enum Outcome {
     TimedOut,
     /// The plant failed (diverged).
     PlantFailed(PlantError),
+    /// Ended at the first loss of dual-differential drive, as asked (`TrialSetup::stop_on_loss`).
+    StoppedAtLoss,
 }
 
 /// Summary of a finished run of [`run`].

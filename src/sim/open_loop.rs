@@ -119,15 +119,17 @@ pub fn record(
 }
 
 /// Replays a recording on `plant` (no feedback), the camera logging one row per delivered frame and
-/// a last row at the end. The tracker sees every step. Stops at the first plant failure.
+/// a last row at the end. The tracker sees every step. Stops at the first plant failure and, with
+/// `stop_on_loss`, at the first loss of dual-differential drive (then `Ok(true)`, the last row there).
 pub fn replay<P: LoopPlant>(
     rec: &Recording,
     plant: &mut P,
     camera: &mut Camera,
     region: &Region,
+    stop_on_loss: bool,
     tracker: &mut Tracker<'_>,
     mut on_row: impl FnMut(TrajectoryRow),
-) -> Result<(), PlantError> {
+) -> Result<bool, PlantError> {
     let path = tracker.path();
     let t_path = path.duration();
     let mut events = String::new();
@@ -197,6 +199,10 @@ pub fn replay<P: LoopPlant>(
         let slip: f64 = plant.slip_distances().iter().sum();
         tracker.observe(&st, s, rc.cmd.phase, slip);
         tracker.observe_ideal(&st, &piece.paper_end);
+        if stop_on_loss && plant.first_loss().is_some() {
+            log(plant, camera, &mut events, Some((rc, piece.omega)), true);
+            return Ok(true);
+        }
     }
     // The command that ended the run was never advanced: its event (completed, stuck) is the
     // summary's last.
@@ -209,5 +215,5 @@ pub fn replay<P: LoopPlant>(
         }
     }
     log(plant, camera, &mut events, None, true);
-    Ok(())
+    Ok(false)
 }

@@ -33,6 +33,9 @@ pub struct TrialSetup {
     pub kinematic_step_s: f64,
     /// The run stops here whatever the controller is doing (s).
     pub max_duration_s: f64,
+    /// End the run at the first loss of dual-differential drive (the plant's first step that loses
+    /// it), with a last row there.
+    pub stop_on_loss: bool,
 }
 
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -213,6 +216,7 @@ fn run_loop<P: LoopPlant>(
                 camera,
                 region,
                 setup.max_duration_s,
+                setup.stop_on_loss,
                 tracker,
                 on_row,
             );
@@ -229,10 +233,13 @@ fn run_loop<P: LoopPlant>(
                 setup.max_duration_s,
                 plant.step_s(),
             );
-            let outcome = match open_loop::replay(&rec, plant, camera, region, tracker, on_row) {
-                Ok(()) => rec.summary.outcome.clone(),
-                Err(e) => Outcome::PlantFailed(e),
-            };
+            let stop = setup.stop_on_loss;
+            let outcome =
+                match open_loop::replay(&rec, plant, camera, region, stop, tracker, on_row) {
+                    Ok(false) => rec.summary.outcome.clone(),
+                    Ok(true) => Outcome::StoppedAtLoss,
+                    Err(e) => Outcome::PlantFailed(e),
+                };
             (rec.summary, outcome)
         }
     }
