@@ -94,6 +94,53 @@ fn same_controller_passes_and_a_weakened_one_regresses() {
         .unwrap();
     assert_eq!(success["verdict"], "regression");
     assert!(success["base"].as_f64().unwrap() > success["candidate"].as_f64().unwrap());
+    // The same verdicts as JUnit XML: one test case per metric, the regression a failure whose text
+    // holds the rates of the JSON report.
+    let junit = d.path().join("junit.xml");
+    bin()
+        .args(["compare", base.to_str().unwrap(), weak.to_str().unwrap()])
+        .arg("--junit")
+        .arg(&junit)
+        .assert()
+        .code(1);
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).unwrap();
+    let cases: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("testcase"))
+        .collect();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(cases.len(), rows.len(), "one test case per metric");
+    for (case, row) in cases.iter().zip(rows) {
+        assert_eq!(case.attribute("name"), row["metric"].as_str());
+        let failed = case.children().any(|n| n.has_tag_name("failure"));
+        assert_eq!(
+            failed,
+            row["verdict"] == "regression",
+            "{:?}",
+            row["metric"]
+        );
+    }
+    let failure = cases
+        .iter()
+        .find(|c| c.attribute("name") == Some("success"))
+        .and_then(|c| c.children().find(|n| n.has_tag_name("failure")))
+        .expect("success is a failed test case");
+    let text = failure.text().unwrap();
+    for key in ["base", "candidate"] {
+        let n = success[key].as_f64().unwrap();
+        assert!(text.contains(&format!("{key} {n}")), "{key} {n} in {text}");
+    }
+    let failures: usize = doc
+        .root_element()
+        .attribute("failures")
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(
+        failures,
+        rows.iter().filter(|r| r["verdict"] == "regression").count()
+    );
     // A tolerance file can accept the drop.
     let tol = d.path().join("tol.toml");
     std::fs::write(&tol, "[defaults]\nrate_drop = 1.0\nabsolute = 1e6\n").unwrap();

@@ -60,6 +60,7 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
         .to_string();
     let gate_path = d.path().join("gate.toml");
     std::fs::write(&gate_path, gate).unwrap();
+    let junit = d.path().join("junit.xml");
     Command::cargo_bin("mobipulator")
         .unwrap()
         .args([
@@ -67,6 +68,8 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
             gate_path.to_str().unwrap(),
             "--out",
             d.path().join("out").to_str().unwrap(),
+            "--junit",
+            junit.to_str().unwrap(),
         ])
         .assert()
         .code(1)
@@ -77,4 +80,32 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
                 )),
             ),
         );
+    // The JUnit report: the level is a suite whose `works` case and success-rate case failed, with
+    // the rates in the failure text.
+    let xml = std::fs::read_to_string(&junit).unwrap();
+    let doc = roxmltree::Document::parse(&xml).unwrap();
+    let suite = doc
+        .descendants()
+        .find(|n| n.has_tag_name("testsuite"))
+        .expect("a suite per level");
+    assert_eq!(
+        suite.attribute("name"),
+        Some(format!("check level {first}").as_str())
+    );
+    let failed: Vec<&str> = suite
+        .children()
+        .filter(|c| c.has_tag_name("testcase"))
+        .filter(|c| c.children().any(|n| n.has_tag_name("failure")))
+        .filter_map(|c| c.attribute("name"))
+        .collect();
+    assert!(failed.contains(&"works"), "{failed:?} in {xml}");
+    let works = suite
+        .descendants()
+        .find(|n| n.has_tag_name("failure"))
+        .and_then(|f| f.text())
+        .unwrap();
+    assert!(
+        works.contains("success rate") && works.contains("at least 0.3"),
+        "{works}"
+    );
 }

@@ -116,6 +116,8 @@ pub struct GateOutcome {
     pub baseline: Vec<LevelResult>,
     /// Per level at or above the baseline's tolerated level: what went wrong, if anything.
     pub problems: Vec<String>,
+    /// The comparison with the baseline of each judged level, by level index.
+    pub reports: Vec<(usize, crate::report::compare::Report)>,
 }
 
 impl GateSpec {
@@ -184,6 +186,7 @@ pub fn run_gate(
         baseline.push(level_result(spec, &level.name, &t)?);
     }
     let mut problems = Vec::new();
+    let mut reports = Vec::new();
     let upto = tolerated(&baseline).map_or(0, |i| i + 1);
     for (i, level) in spec.levels.iter().enumerate().take(upto) {
         let c = &candidate[i];
@@ -204,11 +207,13 @@ pub fn run_gate(
                 ));
             }
         }
+        reports.push((i, report));
     }
     Ok(GateOutcome {
         candidate,
         baseline,
         problems,
+        reports,
     })
 }
 

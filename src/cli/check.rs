@@ -1,4 +1,4 @@
-//! `mobipulator check [GATE] [--jobs J] [--out DIR] [--update-baseline]`: the CI slip-robustness gate.
+//! `mobipulator check [GATE] [--jobs J] [--out DIR] [--update-baseline] [--junit FILE]`: the CI slip-robustness gate.
 //!
 //! Exit codes: 0 every level the baseline tolerates still works and nothing regressed; 1 a regression;
 //! 2 an error (missing baseline, bad gate file).
@@ -23,6 +23,9 @@ pub struct Args {
     /// Make this run the new baseline (after reviewing it) instead of judging it.
     #[arg(long)]
     pub update_baseline: bool,
+    /// Also write JUnit XML here (per level: whether it works, and one test case per compared metric).
+    #[arg(long)]
+    pub junit: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -77,6 +80,13 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             if c.works { "yes" } else { "no" },
             if b.works { "yes" } else { "no" }
         );
+    }
+    if let Some(path) = &a.junit {
+        let suites = crate::report::junit::gate_suites(&spec, &g);
+        crate::report::write_atomically(
+            path,
+            &crate::report::junit::xml("mobipulator check", &suites),
+        )?;
     }
     let name = |i: Option<usize>| i.map_or("none".to_string(), |i| spec.levels[i].name.clone());
     println!(

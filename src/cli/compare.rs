@@ -1,4 +1,5 @@
-//! `mobipulator compare BASE CAND [--tolerances FILE] [--format table|csv|json|markdown] [--out FILE]`
+//! `mobipulator compare BASE CAND [--tolerances FILE] [--format table|csv|json|markdown] [--out FILE]
+//! [--junit FILE]`
 //!
 //! Exit codes: 0 within tolerance, 1 regression, 2 error (different scenarios, missing columns,
 //! values that are not numbers, unreadable files).
@@ -23,6 +24,9 @@ pub struct Args {
     /// Also write the report here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also write JUnit XML here (one test case per metric, the numbers in the failure text).
+    #[arg(long)]
+    pub junit: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -34,6 +38,13 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let bytes = render(&report, a.format)?;
     if let Some(out) = &a.out {
         write_atomically(out, &bytes)?;
+    }
+    if let Some(path) = &a.junit {
+        let suite = crate::report::junit::compare_suite(&report);
+        write_atomically(
+            path,
+            &crate::report::junit::xml("mobipulator compare", &[suite]),
+        )?;
     }
     print!("{}", String::from_utf8_lossy(&bytes));
     Ok(if report.regressed() {

@@ -4,6 +4,7 @@
 //! Not here: running anything.
 
 pub mod compare;
+pub mod junit;
 pub mod locus;
 pub mod stats;
 pub mod trajectory;
