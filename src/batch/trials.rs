@@ -113,7 +113,7 @@ impl LoopTrial {
 /// the order or thread the batch ran it in.
 pub struct LociTrial {
     pub dir: PathBuf,
-    /// Least time between two kept rows (s).
+    /// Period of the kept rows (s): one at each multiple of it from the first row's time.
     pub every_s: f64,
 }
 

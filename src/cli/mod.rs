@@ -32,7 +32,7 @@ pub struct Cli {
 pub enum Command {
     /// The paper's §6 experiments as batches, and a table beside the paper's figures (the default).
     Paper(paper::Args),
-    /// Run one scenario and write its trajectory CSV (one row per control step).
+    /// Run one trial and write its trajectory CSV (one row per camera frame); exit 0 only for a success.
     Simulate(simulate::Args),
     /// Search start poses (and sheet reference points) for which a path meets no switching point.
     SearchStart(search_start::Args),

@@ -4,8 +4,27 @@
 
 use nalgebra::Vector3;
 
-use super::{Plant, PlantError, PlantState};
-use crate::model::{Kinematics, Pose2};
+use super::physics::contact::{surface_of, Clipper, Patch};
+use super::{Plant, PlantError, PlantState, Surface};
+use crate::model::{Kinematics, Pose2, RobotGeometry, Sheet};
+
+/// What each wheel's contact patch stands on at shape `x_R`, decided as the physics plant decides it
+/// (the patch rectangle clipped against the sheet, `physics::contact`), for the nominal robot: the
+/// ideal plant's trajectory rows label wheels `paper`, `desk` or `edge` as the physics plant's do.
+pub fn wheel_surfaces(geometry: &RobotGeometry, sheet: &Sheet, shape: &Pose2) -> [Surface; 4] {
+    let mut clipper = Clipper::default();
+    let (s, c) = shape.theta.sin_cos();
+    std::array::from_fn(|i| {
+        let p = geometry.wheel_position(i);
+        let patch = Patch {
+            center: shape.position() + nalgebra::Vector2::new(c * p.x - s * p.y, s * p.x + c * p.y),
+            heading: shape.theta,
+            half_length: geometry.patch_half_length,
+            half_width: geometry.patch_half_width,
+        };
+        surface_of(clipper.paper_fraction(sheet, &patch))
+    })
+}
 
 #[derive(Debug, Clone)]
 pub struct KinematicPlant {

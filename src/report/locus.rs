@@ -33,11 +33,21 @@ impl From<&TrajectoryRow> for LocusRow {
     }
 }
 
-/// Keeps the first row, then one row whenever at least `every_s` passed since the last one kept, and
-/// the last row offered (so the locus ends where the trial ended).
+/// Rows this close to an instant of the grid count as on it (s): far below any row cadence (1 ms
+/// physics steps), far above the rounding of times summed from 0.1 s frames (1e-15 s).
+const GRID_EPS_S: f64 = 1e-9;
+
+/// Keeps the first row (at t0), then the first row at or after each instant t0 + k·`every_s` of a
+/// fixed grid, and the last row offered (so the locus ends where the trial ended). Rows that come at
+/// a cadence dividing the period (the 0.1 s camera frames, for 0.5 s) are kept exactly one period
+/// apart; measuring from the last kept row instead would let rounding push every gap to the next
+/// frame (0.6 s).
 #[derive(Debug, Clone)]
 pub struct Decimator {
     every_s: f64,
+    /// Index k of the next grid instant to keep a row at.
+    next: u64,
+    t0: Option<f64>,
     kept: Vec<LocusRow>,
     pending: Option<LocusRow>,
 }
@@ -46,18 +56,26 @@ impl Decimator {
     pub fn new(every_s: f64) -> Self {
         Self {
             every_s,
+            next: 1,
+            t0: None,
             kept: Vec::new(),
             pending: None,
         }
     }
 
     pub fn offer(&mut self, row: LocusRow) {
-        match self.kept.last() {
-            Some(last) if row.t - last.t < self.every_s => self.pending = Some(row),
-            _ => {
-                self.kept.push(row);
-                self.pending = None;
+        let t0 = *self.t0.get_or_insert(row.t);
+        let due = t0 + self.next as f64 * self.every_s;
+        if self.kept.is_empty() || row.t >= due - GRID_EPS_S {
+            if !self.kept.is_empty() {
+                // Skip the grid instants this row passed (rows sparser than the period).
+                let k = ((row.t - t0 + GRID_EPS_S) / self.every_s).floor() as u64;
+                self.next = k.max(self.next) + 1;
             }
+            self.kept.push(row);
+            self.pending = None;
+        } else {
+            self.pending = Some(row);
         }
     }
 
@@ -136,6 +154,40 @@ mod tests {
             y_p: 0.0,
             theta_p: 0.0,
         }
+    }
+
+    #[test]
+    fn loci_of_camera_rows_are_exactly_one_period_apart() {
+        // Camera frames every 0.1 s as the loops make them: times summed step by step, so most are a
+        // few 1e-17 s off their decimal value, on either side.
+        let mut d = Decimator::new(0.5);
+        let mut t = 0.0;
+        for _ in 0..=173 {
+            d.offer(row(t));
+            t += 0.1;
+        }
+        let kept: Vec<f64> = d.finish().iter().map(|r| r.t).collect();
+        let (last, grid) = kept.split_last().unwrap();
+        assert_eq!(grid.len(), 35, "{kept:?}");
+        for (k, t) in grid.iter().enumerate() {
+            // Rounding of 173 summed steps: below 1e-13 s.
+            assert!((t - 0.5 * k as f64).abs() < 1e-13, "row {k} at {t}");
+        }
+        assert!(
+            (last - 17.3).abs() < 1e-12,
+            "the last row offered ends the locus"
+        );
+    }
+
+    #[test]
+    fn rows_sparser_than_the_period_are_all_kept_and_the_grid_goes_on() {
+        let mut d = Decimator::new(0.5);
+        for t in [0.0, 0.2, 1.3, 1.4, 1.5, 1.8, 2.0] {
+            d.offer(row(t));
+        }
+        let t: Vec<f64> = d.finish().iter().map(|r| r.t).collect();
+        // 1.3 is the first row after 0.5 and 1.0; the next due instant is 1.5, then 2.0.
+        assert_eq!(t, vec![0.0, 1.3, 1.5, 2.0]);
     }
 
     #[test]

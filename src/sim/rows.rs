@@ -2,6 +2,7 @@
 
 use crate::control::{Command, Controller};
 use crate::model::{wrap_angle, Path, Pose2, Region};
+use crate::plant::kinematic::wheel_surfaces;
 use crate::plant::physics::DriveLoss;
 use crate::plant::{PlantState, WheelContact};
 use crate::report::TrajectoryRow;
@@ -36,15 +37,11 @@ pub(crate) fn row(inp: RowInput<'_>, region: &Region, path: &Path) -> Trajectory
     };
     let shape_m: Pose2 = paper_m.relative(&robot_m);
     let slip = inp.contacts.map_or([0.0; 4], |c| c.map(|w| w.slip_speed));
-    let surface = |i: usize| match inp.contacts {
-        Some(c) => c[i].surface.label().to_string(),
-        None => {
-            // The ideal plant: from H's clearances (a hand with negative clearance is off the paper).
-            let cl = region.clearances(&shape)[i];
-            let on_paper = if i < 2 { cl >= 0.0 } else { cl < 0.0 };
-            if on_paper { "paper" } else { "desk" }.to_string()
-        }
+    let surfaces = match inp.contacts {
+        Some(c) => c.map(|w| w.surface),
+        None => wheel_surfaces(&region.geometry, &region.sheet, &shape),
     };
+    let surface = |i: usize| surfaces[i].label().to_string();
     let mode = inp
         .losses
         .first()
