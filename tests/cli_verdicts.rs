@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use assert_cmd::Command;
-use mobipulator::report::TrajectoryRow;
+use mobipulator::sim::TrajectoryRow;
 use predicates::prelude::*;
 
 /// A 3 cm push of the sheet, 3 s of path.

@@ -11,7 +11,7 @@ use assert_cmd::Command;
 use headless_chrome::protocol::cdp::types::Event;
 use headless_chrome::protocol::cdp::{Log, Page, Runtime};
 use headless_chrome::{Browser, LaunchOptions, Tab};
-use mobipulator::report::TrajectoryRow;
+use mobipulator::sim::TrajectoryRow;
 
 fn repo(p: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(p)

@@ -2,13 +2,14 @@
 //! [--junit FILE]`
 //!
 //! Exit codes: 0 within tolerance, 1 regression, 2 error (different scenarios, missing columns,
-//! values that are not numbers, unreadable files).
+//! values that are not numbers, unreadable files, a tolerance for a metric the batches lack).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use super::say;
+use crate::files::write_atomically;
 use crate::report::compare::{compare, load, render, Format, Tolerances};
-use crate::report::write_atomically;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -21,7 +22,7 @@ pub struct Args {
     pub tolerances: Option<PathBuf>,
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
-    /// Also write the report here.
+    /// Also write the report here (a regular file; it is replaced whole).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Also write JUnit XML here (one test case per metric, the numbers in the failure text).
@@ -34,6 +35,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         Some(p) => Tolerances::load(p)?,
         None => Tolerances::default(),
     };
+    if let Some(out) = &a.out {
+        crate::files::check_target(out)?;
+    }
     let report = compare(&load(&a.base)?, &load(&a.candidate)?, &tol)?;
     let bytes = render(&report, a.format)?;
     if let Some(out) = &a.out {
@@ -46,7 +50,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             &crate::report::junit::xml("mobipulator compare", &[suite]),
         )?;
     }
-    print!("{}", String::from_utf8_lossy(&bytes));
+    say(format_args!("{}", String::from_utf8_lossy(&bytes)))?;
     Ok(if report.regressed() {
         ExitCode::from(1)
     } else {

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::control::Event;
-use crate::report::{csv_bytes, write_atomically};
+use crate::files::{csv_bytes, write_atomically};
 use crate::sim::{loss_label, run_trial, LoopKind, Outcome, PlantKind, TrialResult};
 
 #[derive(Debug, clap::Args)]
@@ -66,6 +66,9 @@ pub fn failure_reason(r: &TrialResult) -> Option<String> {
             m.duration_s
         ),
         Outcome::PlantFailed(e) => format!("the plant failed: {e}"),
+        Outcome::StepBudgetExceeded { what, limit, time } => {
+            format!("stopped after {limit} {what} steps at t = {time:.3} s: time stopped advancing")
+        }
     };
     Some(match (&m.outcome, loss) {
         (Outcome::StoppedAtLoss, _) | (_, None) => why,

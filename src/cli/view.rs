@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::report::write_atomically;
+use crate::files::write_atomically;
 use crate::view::{page, read_trajectory, Trace};
 
 #[derive(Debug, clap::Args)]

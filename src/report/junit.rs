@@ -7,7 +7,7 @@
 //!
 //! Not here: deciding what regressed (`compare`, `batch::gate`).
 
-use crate::batch::gate::{GateOutcome, GateSpec};
+use crate::report::gate::{GateOutcome, GateSpec};
 
 use super::compare::{Report, Row};
 
@@ -174,7 +174,7 @@ pub fn compare_suite(r: &Report) -> Suite {
 /// `check`: per level, a case for whether it works and one per compared metric of the levels the
 /// baseline tolerates; the levels below it are reported as skipped.
 pub fn gate_suites(spec: &GateSpec, g: &GateOutcome) -> Vec<Suite> {
-    let judged = crate::batch::gate::tolerated(&g.baseline).map_or(0, |i| i + 1);
+    let judged = crate::report::gate::tolerated(&g.baseline).map_or(0, |i| i + 1);
     spec.levels
         .iter()
         .enumerate()

@@ -2,14 +2,67 @@
 
 use toml::de::{DeTable, DeValue};
 
-/// A TOML syntax or type error as a scenario error with its file, line and column.
+/// A TOML syntax or type error as a scenario error with its file, line and column, and the key whose
+/// value (or name) it points at when there is one.
 pub fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> super::ScenarioError {
-    let (line, column) = e.span().map(|s| line_col(text, s.start)).unwrap_or((1, 1));
+    let span = e.span();
+    let (line, column) = span
+        .clone()
+        .map(|s| line_col(text, s.start))
+        .unwrap_or((1, 1));
+    let message = e.message().trim().to_string();
+    let key = span.and_then(|s| key_at(text, s.start));
+    let message = match key {
+        Some(k) if !message.contains(&format!("'{k}'")) => format!("key '{k}': {message}"),
+        _ => message,
+    };
     super::ScenarioError::Parse {
         file: file.to_string(),
         line,
         column,
-        message: e.message().trim().to_string(),
+        message,
+    }
+}
+
+/// The dotted key whose name or value stands at byte `at` (innermost first), when the text parses;
+/// else the bare key written at `at` (a duplicate key, say).
+fn key_at(text: &str, at: usize) -> Option<String> {
+    fn walk(table: &DeTable<'_>, prefix: &str, at: usize) -> Option<String> {
+        for (k, v) in table.iter() {
+            let key = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
+            if let Some(inner) = walk_value(v, &key, at) {
+                return Some(inner);
+            }
+            if k.span().contains(&at) || v.span().contains(&at) {
+                return Some(key);
+            }
+        }
+        None
+    }
+    fn walk_value(v: &toml::Spanned<DeValue<'_>>, key: &str, at: usize) -> Option<String> {
+        match v.get_ref() {
+            DeValue::Table(t) => walk(t, key, at),
+            DeValue::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| walk_value(x, &format!("{key}[{i}]"), at)),
+            _ => None,
+        }
+    }
+    match DeTable::parse(text) {
+        Ok(root) => walk(root.get_ref(), "", at),
+        Err(_) => {
+            let rest = text.get(at..)?;
+            let word: String = rest
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+                .collect();
+            (!word.is_empty()).then_some(word)
+        }
     }
 }
 
@@ -51,6 +104,30 @@ pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
                 Some(DeValue::Table(t)) => table = t,
                 _ => return None,
             },
+            _ => return None,
+        }
+    }
+    None
+}
+
+/// The text of the value of `dotted` as written (`1e-300`, `[0.0, 1.0]`), if it is written.
+pub fn value_text(text: &str, dotted: &str) -> Option<String> {
+    let root = DeTable::parse(text).ok()?;
+    let mut table = root.get_ref();
+    let parts: Vec<&str> = dotted.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *part)?;
+        if i + 1 == parts.len() {
+            let span = value.span();
+            let v = text.get(span)?.trim();
+            // A long value (a multi-line array, a table) by its first line.
+            return Some(match v.split_once('\n') {
+                Some((first, _)) => format!("{} …", first.trim_end()),
+                None => v.to_string(),
+            });
+        }
+        match value.get_ref() {
+            DeValue::Table(t) => table = t,
             _ => return None,
         }
     }

@@ -17,7 +17,7 @@ use anyhow::{bail, Context};
 use serde::Serialize;
 
 use crate::model::{Pose2, Region};
-use crate::report::TrajectoryRow;
+use crate::sim::TrajectoryRow;
 
 /// The page's script and style, inlined into every page.
 const SCRIPT: &str = include_str!("viewer.js");
@@ -389,7 +389,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("t.csv");
         let rows = vec![row(0.0), row(0.1), row(0.05)];
-        crate::report::write_atomically(&p, &crate::report::csv_bytes(&rows).unwrap()).unwrap();
+        crate::files::write_atomically(&p, &crate::files::csv_bytes(&rows).unwrap()).unwrap();
         let e = format!("{:#}", read_trajectory(&p).unwrap_err());
         assert!(e.contains("t.csv") && e.contains("line 4"), "{e}");
         let text = std::fs::read_to_string(&p)
