@@ -126,6 +126,8 @@ pub struct GateOutcome {
     /// How many levels were judged against the baseline (those it tolerates); with none, the gate
     /// has shown nothing.
     pub compared: usize,
+    /// The comparison with the baseline of each judged level, by level index.
+    pub reports: Vec<(usize, crate::report::compare::Report)>,
 }
 
 impl GateSpec {
@@ -222,6 +224,7 @@ pub fn run_gate(
         base_tables.push((bdir, b));
     }
     let mut problems = Vec::new();
+    let mut reports = Vec::new();
     let upto = tolerated(&baseline).map_or(0, |i| i + 1);
     for (i, level) in spec.levels.iter().enumerate().take(upto) {
         let c = &candidate[i];
@@ -252,12 +255,14 @@ pub fn run_gate(
                 ));
             }
         }
+        reports.push((i, report));
     }
     Ok(GateOutcome {
         candidate,
         baseline,
         problems,
         compared: upto,
+        reports,
     })
 }
 

@@ -83,6 +83,8 @@ pub enum Outcome {
     TimedOut,
     /// The plant failed (diverged).
     PlantFailed(PlantError),
+    /// Ended at the first loss of dual-differential drive, as asked (`TrialSetup::stop_on_loss`).
+    StoppedAtLoss,
     /// The run took more steps than its time budget allows at its step length ([`step_budget`]):
     /// something stopped advancing time. `what` counts controller or plant steps.
     StepBudgetExceeded {
