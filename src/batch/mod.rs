@@ -179,6 +179,17 @@ pub fn draw_trial(
     (tseed, sc, drawn)
 }
 
+/// Trial `index` of the batch of `template` with batch seed `seed`, run by `runner` exactly as
+/// `run_batch` runs it: its `trials.csv` row (a replay of one trial gives the batch's row).
+pub fn trial_row(
+    template: &Template,
+    runner: &dyn TrialRunner,
+    seed: u64,
+    index: usize,
+) -> TrialRow {
+    run_trial(template, runner, &runner.metrics(), seed, index)
+}
+
 /// One trial's row.
 fn run_trial(
     template: &Template,

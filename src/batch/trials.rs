@@ -1,6 +1,7 @@
 //! Trial runners: what one trial of a batch runs and measures.
 
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 use super::locus::{locus_file, Decimator, LocusRow};
 use super::table::{MetricKind, MetricSpec, Value};
@@ -8,7 +9,7 @@ use super::TrialRunner;
 use crate::files::{csv_bytes, write_atomically};
 use crate::scenario::Scenario;
 use crate::sim::TrajectoryRow;
-use crate::sim::{loss_label, run_trial, TrialSetup};
+use crate::sim::{loss_label, run_trial, TrialResult, TrialSetup};
 
 /// One trial of the scenario's own plant and loop (`[simulation] plant`, `loop`): the physics plant in
 /// closed or open loop, or the ideal model. The camera's noise is seeded from the trial seed.
@@ -73,7 +74,26 @@ impl LoopTrial {
         seed: u64,
         on_row: impl FnMut(TrajectoryRow),
     ) -> Result<Vec<Value>, String> {
-        let r = run_trial(&trial_setup(sc, seed), on_row).map_err(|e| e.to_string())?;
+        self.observed(sc, seed, on_row).1
+    }
+
+    /// [`Self::cells`], and the finished trial itself when it ran.
+    fn observed(
+        &self,
+        sc: &Scenario,
+        seed: u64,
+        on_row: impl FnMut(TrajectoryRow),
+    ) -> (Option<TrialResult>, Result<Vec<Value>, String>) {
+        match run_trial(&trial_setup(sc, seed), on_row) {
+            Err(e) => (None, Err(e.to_string())),
+            Ok(r) => {
+                let cells = Self::cells_of(sc, &r);
+                (Some(r), cells)
+            }
+        }
+    }
+
+    fn cells_of(sc: &Scenario, r: &TrialResult) -> Result<Vec<Value>, String> {
         let m = &r.metrics;
         if !r.final_state.is_finite() {
             return Err(format!(
@@ -155,6 +175,95 @@ impl TrialRunner for LociTrial {
             .and_then(|b| write_atomically(&path, &b))
             .map_err(|e| format!("writing the locus: {e:#}"))?;
         Ok(cells)
+    }
+}
+
+/// Which trials `batch --trajectories` keeps the full trajectory of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KeepTrajectories {
+    /// Trials that were not a `success` (or could not run).
+    Failed,
+    /// Every trial.
+    All,
+}
+
+/// [`LoopTrial`] that also writes files per trial, named by its index (so their bytes depend only on
+/// the trial, not on `--jobs`), each atomically: its locus to `loci/trial_NNNN.csv` (as
+/// [`LociTrial`]) and its full trajectory to `trajectories/trial_NNNN.csv` for the trials `keep`
+/// asks for.
+pub struct RecordingTrial {
+    /// Folder of the loci, when they are kept.
+    pub loci: Option<PathBuf>,
+    /// Folder of the trajectories and which to keep.
+    pub trajectories: Option<(PathBuf, KeepTrajectories)>,
+}
+
+impl TrialRunner for RecordingTrial {
+    fn metrics(&self) -> Vec<MetricSpec> {
+        metric_schema()
+    }
+
+    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Value>, String> {
+        LoopTrial.run(sc, seed)
+    }
+
+    fn run_indexed(&self, sc: &Scenario, seed: u64, index: usize) -> Result<Vec<Value>, String> {
+        let mut locus = Decimator::new(LociTrial::DEFAULT_EVERY_S);
+        let mut rows = Vec::new();
+        let keep_rows = self.trajectories.is_some();
+        let cells = LoopTrial.cells(sc, seed, |r: TrajectoryRow| {
+            locus.offer(LocusRow::from(&r));
+            if keep_rows {
+                rows.push(r);
+            }
+        });
+        if let Some(dir) = &self.loci {
+            csv_bytes(&locus.finish())
+                .and_then(|b| write_atomically(&locus_file(dir, index), &b))
+                .map_err(|e| format!("writing the locus: {e:#}"))?;
+        }
+        if let Some((dir, keep)) = &self.trajectories {
+            let success = matches!(cells.as_deref(), Ok([Value::Flag(true), ..]));
+            if *keep == KeepTrajectories::All || !success {
+                csv_bytes(&rows)
+                    .and_then(|b| write_atomically(&locus_file(dir, index), &b))
+                    .map_err(|e| format!("writing the trajectory: {e:#}"))?;
+            }
+        }
+        cells
+    }
+}
+
+/// What one run of [`ReplayTrial`] left: the trajectory rows and the finished trial (when it ran).
+pub type Replayed = (Vec<TrajectoryRow>, Option<TrialResult>);
+
+/// [`LoopTrial`] that keeps the trajectory and the finished trial of the one trial it runs, for a
+/// replay that must give the batch's own `trials.csv` row.
+#[derive(Default)]
+pub struct ReplayTrial {
+    captured: Mutex<Option<Replayed>>,
+}
+
+impl ReplayTrial {
+    /// What the last run left.
+    pub fn take(&self) -> Option<Replayed> {
+        self.captured
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
+    }
+}
+
+impl TrialRunner for ReplayTrial {
+    fn metrics(&self) -> Vec<MetricSpec> {
+        metric_schema()
+    }
+
+    fn run(&self, sc: &Scenario, seed: u64) -> Result<Vec<Value>, String> {
+        let mut rows = Vec::new();
+        let (result, cells) = LoopTrial.observed(sc, seed, |r| rows.push(r));
+        *self.captured.lock().unwrap_or_else(|p| p.into_inner()) = Some((rows, result));
+        cells
     }
 }
 

@@ -1,5 +1,5 @@
 //! `mobipulator batch SCENARIO [--trials N] [--seed S] [--jobs J] [--out DIR] [--resume] [--shard K/N]
-//! [--loci]`
+//! [--loci] [--trajectories failed|all]`
 //! and `mobipulator merge SHARD_DIR... --out DIR`.
 
 use std::io::IsTerminal;
@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use super::{jobs_or_cores, say};
-use crate::batch::trials::{runner_for, LociTrial};
+use crate::batch::trials::{runner_for, KeepTrajectories, RecordingTrial};
 use crate::batch::{load_template, merge_dirs, run_batch, BatchSpec, Shard, TrialRunner};
 
 #[derive(Debug, clap::Args)]
@@ -36,6 +36,10 @@ pub struct Args {
     /// Also write each trial's sheet pose every half second to `loci/trial_NNNN.csv` (for `plot`).
     #[arg(long)]
     pub loci: bool,
+    /// Also write the full trajectory of the failed trials (not a `success`), or of all, to
+    /// `trajectories/trial_NNNN.csv` (for `view`).
+    #[arg(long, value_enum)]
+    pub trajectories: Option<KeepTrajectories>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -49,8 +53,11 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         shard: a.shard,
         progress: std::io::stderr().is_terminal(),
     };
-    let runner: Box<dyn TrialRunner> = if a.loci {
-        Box::new(LociTrial::new(a.out.join("loci")))
+    let runner: Box<dyn TrialRunner> = if a.loci || a.trajectories.is_some() {
+        Box::new(RecordingTrial {
+            loci: a.loci.then(|| a.out.join("loci")),
+            trajectories: a.trajectories.map(|k| (a.out.join("trajectories"), k)),
+        })
     } else {
         runner_for(&template.nominal)
     };

@@ -1,15 +1,25 @@
 //! `mobipulator simulate [SCENARIO] [--plant kinematic|physics] [--loop open|closed] [--seed N]
-//! [--out FILE]`: one trial, one trajectory CSV, its figures on stdout.
+//! [--stop-on-loss] [--out FILE]`: one trial, one trajectory CSV, its figures on stdout.
+//!
+//! Replay: `simulate --batch DIR --trial N` re-runs trial N of a batch from its `batch.toml` (the
+//! resolved scenario content and seed) and checks that its `trials.csv` row comes out byte for byte;
+//! `simulate SCENARIO --trial N [--batch-seed S]` runs trial N as `batch --seed S` would draw it.
 //!
 //! Exit codes (the verdict a script can trust): 0 success — the path completed with dual-differential
 //! drive kept throughout, as `batch` counts `success`; 1 any other outcome (drive lost, stuck, timed
 //! out, plant failed, stopped at the loss), with the outcome and its reason on stderr; 2 an error.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use anyhow::{bail, Context};
+
+use crate::batch::trials::ReplayTrial;
+use crate::batch::{columns, draw_trial, load_identity, load_template, trial_row, TrialWriter};
 use crate::control::Event;
 use crate::files::{csv_bytes, write_atomically};
+use crate::scenario::sampling::Template;
+use crate::scenario::Scenario;
 use crate::sim::{loss_label, run_trial, LoopKind, Outcome, PlantKind, TrialResult};
 
 #[derive(Debug, clap::Args)]
@@ -20,17 +30,31 @@ pub struct Args {
     #[arg(long, default_value = "results/trajectory.csv")]
     pub out: PathBuf,
     /// The plant; default: the scenario's `simulation.plant` (physics unless it says otherwise).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, conflicts_with = "trial")]
     pub plant: Option<PlantKind>,
     /// The loop; default: the scenario's `simulation.loop` (closed unless it says otherwise).
-    #[arg(long = "loop", value_enum)]
+    #[arg(long = "loop", value_enum, conflicts_with = "trial")]
     pub loop_kind: Option<LoopKind>,
     /// The camera's noise seed; default: the scenario's `camera.seed`.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "trial")]
     pub seed: Option<u64>,
     /// End the run at the first loss of dual-differential drive (the trajectory ends there).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "trial")]
     pub stop_on_loss: bool,
+    /// Run trial N as a batch draws it (a scenario with distributions, or `--batch DIR`).
+    #[arg(long)]
+    pub trial: Option<usize>,
+    /// Replay trial N of this batch folder (its batch.toml); its trials.csv row must come out the same.
+    #[arg(long, requires = "trial", conflicts_with = "scenario")]
+    pub batch: Option<PathBuf>,
+    /// With `SCENARIO --trial N`: the batch seed `batch --seed` would be given.
+    #[arg(
+        long,
+        default_value_t = 1,
+        requires = "trial",
+        conflicts_with = "batch"
+    )]
+    pub batch_seed: u64,
 }
 
 /// Why a finished trial is not a success, or `None` when it is (path completed, drive kept).
@@ -76,8 +100,35 @@ pub fn failure_reason(r: &TrialResult) -> Option<String> {
     })
 }
 
+/// Loads a plain scenario; one with distributions is an error that says how to run one of its trials.
+fn load_plain(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
+    super::load_scenario(path).map_err(|e| {
+        let drawn = path.and_then(|p| Template::load(p).ok().map(|t| (p, t)));
+        match drawn {
+            Some((p, t)) if !t.draws.is_empty() => {
+                let mut keys: Vec<String> = t.draws.iter().take(3).map(|d| d.key.clone()).collect();
+                if t.draws.len() > 3 {
+                    keys.push(format!("{} more", t.draws.len() - 3));
+                }
+                anyhow::anyhow!(
+                    "'{}' draws {} from distributions; a plain `simulate` runs fixed values. Run \
+                     trial N as `batch` draws it with `simulate {} --trial N [--batch-seed S]`, or \
+                     replay a batch's trial with `simulate --batch DIR --trial N`",
+                    p.display(),
+                    keys.join(", "),
+                    p.display()
+                )
+            }
+            _ => e,
+        }
+    })
+}
+
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let sc = super::load_scenario(args.scenario.as_ref())?;
+    if let Some(n) = args.trial {
+        return replay(&args, n);
+    }
+    let sc = load_plain(args.scenario.as_ref())?;
     let sim = &sc.file.simulation;
     let mut setup = sc.trial(
         args.plant.unwrap_or(sim.plant),
@@ -92,6 +143,92 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let result = run_trial(&setup, |r| rows.push(r))?;
     let wall = started.elapsed().as_secs_f64();
     write_atomically(&args.out, &csv_bytes(&rows)?)?;
+    Ok(report(&sc, &result, rows.len(), wall, &args.out))
+}
+
+/// Trial `n` of a batch (`--batch DIR`) or of a scenario with distributions, run as `batch` runs it.
+fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
+    let (template, seed) = match (&args.batch, &args.scenario) {
+        (Some(dir), _) => {
+            let meta = load_identity(dir)?;
+            if n >= meta.trials {
+                bail!(
+                    "trial {n} is not in the batch in '{}': it has trials 0..{}",
+                    dir.display(),
+                    meta.trials.saturating_sub(1)
+                );
+            }
+            let t = meta
+                .template()
+                .with_context(|| format!("the scenario recorded in '{}'", dir.display()))?;
+            (t, meta.seed)
+        }
+        (None, Some(p)) => (load_template(p)?, args.batch_seed),
+        (None, None) => bail!("--trial N needs a scenario file or --batch DIR"),
+    };
+    let runner = ReplayTrial::default();
+    let started = std::time::Instant::now();
+    let row = trial_row(&template, &runner, seed, n);
+    let wall = started.elapsed().as_secs_f64();
+    let line = TrialWriter::new(columns(&template, &runner)).row(&row);
+    let (rows, result) = runner.take().unwrap_or_default();
+    let (Some(result), Ok(sc)) = (result, draw_trial(&template, seed, n).1) else {
+        bail!(
+            "trial {n} (seed {}) did not run: {}",
+            row.seed,
+            row.failure.unwrap_or_default()
+        );
+    };
+    write_atomically(&args.out, &csv_bytes(&rows)?)?;
+    let code = report(&sc, &result, rows.len(), wall, &args.out);
+    let line_text = String::from_utf8_lossy(&line);
+    println!("  trials.csv row of trial {n}: {}", line_text.trim_end());
+    if let Some(dir) = &args.batch {
+        match batch_line(dir, n)? {
+            Some(theirs) if theirs == line => {
+                println!("  equals the batch's row byte for byte")
+            }
+            Some(theirs) => {
+                eprintln!(
+                    "replay of trial {n} does not reproduce the batch's row (harness {} now):\n  \
+                     batch:  {}\n  replay: {}",
+                    env!("CARGO_PKG_VERSION"),
+                    String::from_utf8_lossy(&theirs).trim_end(),
+                    line_text.trim_end()
+                );
+                return Ok(ExitCode::from(2));
+            }
+            None => println!(
+                "  (the trials.csv in '{}' has no row of trial {n} to compare with)",
+                dir.display()
+            ),
+        }
+    }
+    Ok(code)
+}
+
+/// The bytes of trial `n`'s line in `dir/trials.csv`, line end included.
+fn batch_line(dir: &Path, n: usize) -> anyhow::Result<Option<Vec<u8>>> {
+    let path = dir.join("trials.csv");
+    let bytes = std::fs::read(&path).with_context(|| format!("reading '{}'", path.display()))?;
+    let want = format!(",{n},");
+    Ok(bytes
+        .split_inclusive(|b| *b == b'\n')
+        .skip(1)
+        .find(|l| {
+            // The second field is the trial index; the first (the scenario's name) may be quoted.
+            let mut rd = csv::ReaderBuilder::new().has_headers(false).from_reader(*l);
+            rd.records()
+                .next()
+                .and_then(Result::ok)
+                .is_some_and(|r| r.get(1) == Some(want.trim_matches(',')))
+        })
+        .map(<[u8]>::to_vec))
+}
+
+/// Prints a finished trial's figures and verdict; the exit code of the verdict.
+fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &Path) -> ExitCode {
+    let sim = &sc.file.simulation;
     let m = &result.metrics;
     let loss = match &m.first_loss {
         Some(l) => format!(
@@ -130,8 +267,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         m.slip_distance_m[1],
         m.slip_distance_m[2],
         m.slip_distance_m[3],
-        rows.len(),
-        args.out.display()
+        n_rows,
+        out.display()
     );
     let goal_reached = m.goal_position_error_m <= sim.goal_tolerance_m
         && m.goal_angle_error_rad <= sim.goal_tolerance_deg.to_radians();
@@ -178,7 +315,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    Ok(match failure_reason(&result) {
+    match failure_reason(result) {
         None => {
             println!("  verdict: success (path completed, dual-differential drive kept)");
             ExitCode::SUCCESS
@@ -187,5 +324,5 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             eprintln!("{}: not a success ({:?}): {why}", sc.name, m.outcome);
             ExitCode::from(1)
         }
-    })
+    }
 }
