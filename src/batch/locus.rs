@@ -76,6 +76,7 @@ pub struct Decimator {
 }
 
 impl Decimator {
+    /// Keeps a row at most every `every_s` seconds of simulated time.
     pub fn new(every_s: f64) -> Self {
         Self {
             every_s,
@@ -86,6 +87,7 @@ impl Decimator {
         }
     }
 
+    /// Offers the next row of the run (rows come in time order).
     pub fn offer(&mut self, row: LocusRow) {
         let t0 = *self.t0.get_or_insert(row.t);
         let due = t0 + self.next as f64 * self.every_s;
@@ -102,6 +104,7 @@ impl Decimator {
         }
     }
 
+    /// The kept rows, ending with the last one offered.
     pub fn finish(mut self) -> Vec<LocusRow> {
         self.kept.extend(self.pending);
         self.kept
