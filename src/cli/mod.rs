@@ -9,9 +9,10 @@ mod batch;
 mod check;
 mod compare;
 mod paper;
-pub mod plot;
+mod plot;
 pub mod search_start;
 mod simulate;
+mod view;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -38,7 +39,7 @@ pub struct Cli {
 pub enum Command {
     /// The paper's §6 experiments as batches, and a table beside the paper's figures (the default).
     Paper(paper::Args),
-    /// Run one scenario and write its trajectory CSV (one row per control step).
+    /// Run one trial and write its trajectory CSV (one row per camera frame); exit 0 only for a success.
     Simulate(simulate::Args),
     /// Search start poses (and sheet reference points) for which a path meets no switching point.
     SearchStart(search_start::Args),
@@ -52,6 +53,8 @@ pub enum Command {
     Check(check::Args),
     /// Draw the paper's Figs. 3–6 and the batch statistics as SVG files.
     Plot(plot::Args),
+    /// Write one self-contained HTML page that plays trajectory CSVs back (several overlay).
+    View(view::Args),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Paper(a)) => paper::run(a),
         Some(Command::Plot(a)) => plot::run(a),
+        Some(Command::View(a)) => view::run(a),
         None => paper::run(paper::Args::default_job()),
     }
 }

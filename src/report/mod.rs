@@ -7,4 +7,5 @@
 
 pub mod compare;
 pub mod gate;
+pub mod junit;
 pub mod paper;
