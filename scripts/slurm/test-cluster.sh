@@ -66,11 +66,12 @@ read -r array merge < <(CPUS_PER_TASK=1 scripts/slurm/submit.sh "$scenario" "$tr
 echo "slurm cluster test: array job $array, merge job $merge"
 t_submit=$SECONDS
 
-# Requeue task 1 once it has journaled a trial: it must finish by resuming its journal.
+# Requeue task 1 once it has journaled a trial (the journal opens with two lines: the batch's identity
+# and the table header): it must finish by resuming its journal.
 requeued=no
 journal=$work/out/shards/1/trials.journal.csv
 while ((SECONDS - t_submit < timeout_s)); do
-    if [[ -f $journal ]] && (($(grep -cv '^#' "$journal" || true) >= 2)); then
+    if [[ -f $journal ]] && (($(grep -cv '^#' "$journal" || true) >= 3)); then
         scontrol requeue "${array}_1" || fail "scontrol requeue ${array}_1 failed"
         requeued=yes
         # Slurm holds a requeued job back for about two minutes; once it is pending again, let it
