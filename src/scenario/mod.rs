@@ -365,12 +365,18 @@ impl Scenario {
             value,
             message,
         };
-        // A parameter type's own error, its field put under the scenario table it stands in.
+        // A parameter type's own error, its field put under the scenario table it stands in; the
+        // value as the file writes it when it does (`1e6`, not `1000000.0`).
         let param = |table: &str, e: ParamError| {
-            invalid(&format!("{table}.{}", e.field), e.value, e.reason)
+            let key = format!("{table}.{}", e.field);
+            let value = locate::value_text(text, &key).unwrap_or(e.value);
+            invalid(&key, value, e.reason)
         };
         let check = |key: &str, v: f64, min: f64, max: f64, unit: &str| {
-            bounds::range(key, v, min, max, unit).map_err(|e| param_at(e, &invalid))
+            bounds::range(key, v, min, max, unit).map_err(|e| {
+                let value = locate::value_text(text, &e.field).unwrap_or(e.value);
+                invalid(&e.field, value, e.reason)
+            })
         };
         // A key written for another kind of path would be silently ignored: refuse it.
         let unused = |key: &str, used_by: &str| match locate::key_position(text, key) {
@@ -755,14 +761,6 @@ fn run_time(sim: &SimulationSpec, c: &ControllerParams, path_duration: f64) -> f
     } else {
         3.0 * path_duration + 2.0 * c.bracket_dt_s * c.max_repetitions as f64
     }
-}
-
-/// A parameter error of a check whose key is already the scenario's.
-fn param_at(
-    e: ParamError,
-    invalid: &impl Fn(&str, String, String) -> ScenarioError,
-) -> ScenarioError {
-    invalid(&e.field, e.value, e.reason)
 }
 
 /// The text of `key`'s value as written, or "(not set)".
