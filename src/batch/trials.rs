@@ -121,7 +121,7 @@ impl LoopTrial {
 /// the order or thread the batch ran it in.
 pub struct LociTrial {
     pub dir: PathBuf,
-    /// Least time between two kept rows (s).
+    /// Period of the kept rows (s): one at each multiple of it from the first row's time.
     pub every_s: f64,
 }
 
@@ -129,6 +129,7 @@ impl LociTrial {
     /// Half a second between rows: a 3-minute hexagon keeps about 360 poses.
     pub const DEFAULT_EVERY_S: f64 = 0.5;
 
+    /// Loci kept every [`Self::DEFAULT_EVERY_S`] into `dir`.
     pub fn new(dir: PathBuf) -> Self {
         Self {
             dir,
