@@ -21,7 +21,7 @@ pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
 }
 
 /// The metric columns of `trials.csv`, in order.
-pub const METRICS: [&str; 23] = [
+pub const METRICS: [&str; 25] = [
     "success",
     "completed",
     "goal_reached",
@@ -45,6 +45,8 @@ pub const METRICS: [&str; 23] = [
     "tracking_slip_per_path_s_m_s",
     "bracket_slip_per_path_s_m_s",
     "max_ideal_deviation_m",
+    "failure_class",
+    "escape_rank",
 ];
 
 impl TrialRunner for LoopTrial {
@@ -104,6 +106,8 @@ impl LoopTrial {
             Cell::Num(m.tracking.slip_per_path_second()),
             Cell::Num(m.bracket.slip_per_path_second()),
             Cell::Num(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
+            Cell::Text(m.outcome.failure_class().to_string()),
+            Cell::Num(m.outcome.escape_rank().map_or(f64::NAN, f64::from)),
         ])
     }
 }

@@ -53,12 +53,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         None => "dual-differential drive kept".to_string(),
     };
     println!(
-        "{}: {} plant, {} loop: {:?} after {:.1} s simulated ({:.2} s wall, real-time factor {:.0}); \
+        "{}: {} plant, {} loop: {} after {:.1} s simulated ({:.2} s wall, real-time factor {:.0}); \
          {} switching point(s), {} bracket repetition(s); {loss}",
         sc.name,
         m.plant.label(),
         m.loop_kind.label(),
-        m.outcome,
+        match &m.outcome {
+            crate::sim::Outcome::Stuck(f) => format!("Stuck ({f})"),
+            other => format!("{other:?}"),
+        },
         m.duration_s,
         wall,
         m.duration_s / wall.max(1e-9),

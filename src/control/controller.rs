@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use super::escape::{escape_span, paper_end, Failure, SwitchingPolicy};
 use super::predict::{Predictor, ShapePolicy};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, SwitchKind};
@@ -39,6 +40,11 @@ pub struct ControllerParams {
     pub probe_repetitions: u32,
     /// Camera feedback gain K of §6.2 on (x_P, y_P, θ_P) (1/s); zero is open loop.
     pub feedback_gain: [f64; 3],
+    /// How switching points are escaped: `search` (default) or `paper` (§5.3 as written).
+    pub switching_policy: SwitchingPolicy,
+    /// A switching point is given up when this many repetitions in a row did not improve its score
+    /// (how far tracking gets before LL' closes below 2w, then the shortest LL' met).
+    pub no_progress_repetitions: u32,
 }
 
 impl Default for ControllerParams {
@@ -58,6 +64,8 @@ impl Default for ControllerParams {
             max_repetitions: 50,
             probe_repetitions: 2,
             feedback_gain: [0.0; 3],
+            switching_policy: SwitchingPolicy::Search,
+            no_progress_repetitions: 5,
         }
     }
 }
@@ -89,9 +97,11 @@ pub enum Phase {
     BracketBack,
     /// β = +1, second half of a bracket repetition.
     BracketForward,
+    /// β = +1 with the tracking α policy towards a pinch, to a path parameter the escape search chose.
+    Approach,
     /// The path is complete: the wheels stop.
     Done,
-    /// The bracket motion did not clear a switching point within `max_repetitions`.
+    /// A switching point could not be escaped (the reason is in `Event::EscapeFailed`).
     Stuck,
 }
 
@@ -101,6 +111,7 @@ impl Phase {
             Phase::Tracking => "tracking",
             Phase::BracketBack => "bracket_back",
             Phase::BracketForward => "bracket_forward",
+            Phase::Approach => "approach",
             Phase::Done => "done",
             Phase::Stuck => "stuck",
         }
@@ -120,8 +131,14 @@ pub enum Event {
     Repetition { count: u32, pattern: Pattern },
     /// The look-ahead is clear again after `repetitions` repetitions.
     Escaped { kind: SwitchKind, repetitions: u32 },
-    /// `max_repetitions` were spent without clearing the switching point.
-    EscapeFailed { kind: SwitchKind, repetitions: u32 },
+    /// The switching point was given up after `repetitions` repetitions, for `failure`.
+    EscapeFailed {
+        kind: SwitchKind,
+        repetitions: u32,
+        failure: Failure,
+    },
+    /// The escape search tracks on towards the pinch up to path parameter `to_s` first.
+    Approach { to_s: f64 },
     /// The measured shape is outside H.
     LeftRegion,
     /// s reached 1.
@@ -140,9 +157,18 @@ impl Event {
             Event::Escaped { kind, repetitions } => {
                 format!("escaped_{}_after_{repetitions}", kind.label())
             }
-            Event::EscapeFailed { kind, repetitions } => {
-                format!("stuck_{}_after_{repetitions}", kind.label())
+            Event::EscapeFailed {
+                kind,
+                repetitions,
+                failure,
+            } => {
+                format!(
+                    "stuck_{}_{}_after_{repetitions}",
+                    kind.label(),
+                    failure.label()
+                )
             }
+            Event::Approach { .. } => "approach".into(),
             Event::LeftRegion => "left_region".into(),
             Event::Completed => "completed".into(),
         }
@@ -242,11 +268,50 @@ struct Bracket {
     kind: SwitchKind,
     pattern: Pattern,
     repetitions: u32,
+    /// Time left in the back half (s).
     phase_left: f64,
-    /// s where the current repetition started: the forward half returns the paper exactly there, so
-    /// each repetition's net motion of the paper is zero (eq. 18) even when the back half was cut short
-    /// at s = 0.
-    s_start: f64,
+    /// s where the current forward half (or approach) ends: where the repetition started, so each
+    /// repetition's net motion of the paper is zero (eq. 18) even when the back half was cut short at
+    /// s = 0; or the approach's goal.
+    s_return: f64,
+    /// The shape and s of the pinch the look-ahead saw when the switching point was declared.
+    pinch: (Pose2, f64),
+    /// The paper policy's end, chosen once at the switching point.
+    paper_end: AlphaPolicy,
+    /// Best score reached at this switching point, and repetitions since it last improved.
+    best: Score,
+    stale: u32,
+}
+
+/// How good a state is for escaping: how far tracking gets before LL' closes below 2w (path
+/// parameter), then the shortest LL' met until there (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Score {
+    clear: bool,
+    s_reached: f64,
+    min_length: f64,
+}
+
+impl Score {
+    /// Whether `self` beats `other` by more than the resolution of the comparison: 1e-6 of s (a fifth
+    /// of a millisecond of a 180 s path) or 10 µm of LL'.
+    fn beats(&self, other: &Score) -> bool {
+        if self.clear != other.clear {
+            return self.clear;
+        }
+        if self.s_reached > other.s_reached + 1e-6 {
+            return true;
+        }
+        self.s_reached > other.s_reached - 1e-6 && self.min_length > other.min_length + 1e-5
+    }
+}
+
+/// One decision of the escape: track on to `approach_to` first (an approach), or run one repetition
+/// with `pattern` and a back half of `back_dt` seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Plan {
+    Approach { to_s: f64 },
+    Repetition { pattern: Pattern, back_dt: f64 },
 }
 
 /// The controller of §5 and §6.2.
@@ -304,15 +369,28 @@ impl Controller {
         }
     }
 
+    /// The shape policy that servos to `target` in a bracket half: the paper's keeps no fractional
+    /// margin (only `end_margin_m`, what keeps the model inside H).
     fn policy(&self, target: AlphaPolicy) -> ShapePolicy {
-        self.params.shape_policy(target)
+        let mut p = self.params.shape_policy(target);
+        if self.params.switching_policy == SwitchingPolicy::Paper && target != AlphaPolicy::Mid {
+            p.end_margin_fraction = 0.0;
+        }
+        p
     }
 
-    /// Runs one bracket repetition on the model from (shape, s): `(shape, s, stayed in H)`.
-    fn model_repetition(&self, shape: Pose2, s: f64, pattern: Pattern) -> (Pose2, f64, bool) {
+    /// Runs one bracket repetition on the model from (shape, s) with a back half of `back_dt`:
+    /// `(shape, s, stayed in H)`.
+    fn model_repetition(
+        &self,
+        shape: Pose2,
+        s: f64,
+        pattern: Pattern,
+        back_dt: f64,
+    ) -> (Pose2, f64, bool) {
         let p = self.predictor();
-        let (dt, h) = (self.params.bracket_dt_s, self.params.lookahead_step_s);
-        let back = p.rollout(shape, s, -1.0, &self.policy(pattern.back), dt, h);
+        let h = self.params.lookahead_step_s;
+        let back = p.rollout(shape, s, -1.0, &self.policy(pattern.back), back_dt, h);
         if !back.stayed_in_h {
             return (back.end_shape, back.end_s, false);
         }
@@ -350,35 +428,128 @@ impl Controller {
         look.stayed_in_h && look.min_length >= 2.0 * self.params.escape_clearance_m
     }
 
-    /// Picks where α servos in the next repetition: the pattern whose repetitions, simulated on the
-    /// model, leave the longest LL' in the look-ahead that follows ("choose it so the clearance grows").
-    /// Ties go to the paper's own patterns (same end in both halves), listed first.
-    fn choose_pattern(&self, shape: Pose2, s: f64) -> Pattern {
-        let score = |pattern: Pattern| {
-            let (mut x, mut ss) = (shape, s);
-            for _ in 0..self.params.probe_repetitions.max(1) {
-                let (nx, ns, ok) = self.model_repetition(x, ss, pattern);
-                if !ok {
-                    return f64::NEG_INFINITY;
+    /// The score of a state (`Score`): tracking run on the model over twice the look-ahead.
+    fn score(&self, shape: Pose2, s: f64) -> Score {
+        let run = self.predictor().clear_run(
+            shape,
+            s,
+            &self.params.tracking_policy(),
+            2.0 * self.params.lookahead_s,
+            self.params.lookahead_step_s,
+            2.0 * self.params.escape_clearance_m,
+        );
+        Score {
+            clear: run.clear,
+            s_reached: run.s_reached,
+            min_length: run.min_length,
+        }
+    }
+
+    /// The next decision at a switching point, or why there is none.
+    fn plan(&self, shape: Pose2, s: f64, b: &Bracket) -> Result<Plan, ()> {
+        let dt = self.params.bracket_dt_s;
+        match self.params.switching_policy {
+            SwitchingPolicy::Paper => {
+                let pattern = Pattern {
+                    back: b.paper_end,
+                    forward: b.paper_end,
+                };
+                // A repetition that would leave H on the model is not executed: δt halves until it stays.
+                let mut back_dt = dt;
+                for _ in 0..4 {
+                    if self.model_repetition(shape, s, pattern, back_dt).2 {
+                        return Ok(Plan::Repetition { pattern, back_dt });
+                    }
+                    back_dt *= 0.5;
                 }
-                (x, ss) = (nx, ns);
+                Err(())
             }
-            let look = self.lookahead(x, ss, self.params.alpha_policy);
-            if look.stayed_in_h {
-                look.min_length
-            } else {
-                // Left H in the look-ahead: rank by how far along the path it got.
-                look.end_s - 1.0
-            }
-        };
-        let mut best = (Pattern::ALL[0], f64::NEG_INFINITY);
-        for p in Pattern::ALL {
-            let v = score(p);
-            if v > best.1 {
-                best = (p, v);
+            SwitchingPolicy::Search => {
+                let t_path = self.path.duration();
+                let tracking = self.params.tracking_policy();
+                let mut best: Option<(Plan, Score)> = None;
+                // Approaches: half and nine tenths of the way to the pinch the look-ahead sees now,
+                // and δt of path when that is short of it.
+                let look = self.lookahead(shape, s, self.params.alpha_policy);
+                let to_pinch = (look.pinch_s - s) * t_path;
+                let mut advances = vec![0.0];
+                if !self.clear(&look) && to_pinch > self.params.control_period_s {
+                    advances.extend([0.5 * to_pinch, 0.9 * to_pinch]);
+                    if dt < 0.5 * to_pinch {
+                        advances.push(dt);
+                    }
+                }
+                for advance in advances {
+                    // Approach: track on for `advance` seconds of path, only while LL' stays longer
+                    // than the switching threshold on the model.
+                    let (x0, s0) = if advance > 0.0 {
+                        let to_s = (s + advance / t_path).min(1.0);
+                        let r = self.predictor().rollout(
+                            shape,
+                            s,
+                            1.0,
+                            &tracking,
+                            (to_s - s) * t_path,
+                            self.params.lookahead_step_s,
+                        );
+                        if !r.stayed_in_h || r.min_length < self.params.switch_length_m {
+                            continue;
+                        }
+                        (r.end_shape, r.end_s)
+                    } else {
+                        (shape, s)
+                    };
+                    for pattern in Pattern::ALL {
+                        for back_dt in [dt, 0.5 * dt] {
+                            let (mut x, mut ss) = (x0, s0);
+                            let mut ok = true;
+                            for _ in 0..self.params.probe_repetitions.max(1) {
+                                let (nx, ns, stayed) =
+                                    self.model_repetition(x, ss, pattern, back_dt);
+                                if !stayed {
+                                    ok = false;
+                                    break;
+                                }
+                                (x, ss) = (nx, ns);
+                            }
+                            if !ok {
+                                continue;
+                            }
+                            let sc = self.score(x, ss);
+                            let plan = if advance > 0.0 {
+                                Plan::Approach { to_s: s0 }
+                            } else {
+                                Plan::Repetition { pattern, back_dt }
+                            };
+                            if best.as_ref().is_none_or(|(_, bs)| sc.beats(bs)) {
+                                best = Some((plan, sc));
+                            }
+                        }
+                    }
+                }
+                best.map(|(p, _)| p).ok_or(())
             }
         }
-        best.0
+    }
+
+    /// Why the switching point `b` is given up: no escape direction at the pinch (with the rank found),
+    /// a pinch too early in the path to back up from, or no progress.
+    fn failure(&self, b: &Bracket, s: f64) -> Failure {
+        if s * self.path.duration() < 0.25 * self.params.bracket_dt_s {
+            return Failure::StartInfeasible;
+        }
+        let span = escape_span(
+            &self.kinematics,
+            &self.region,
+            &self.path,
+            &b.pinch.0,
+            b.pinch.1,
+        );
+        if span.has_direction() {
+            Failure::NoProgress
+        } else {
+            Failure::NoEscapeDirection { rank: span.rank }
+        }
     }
 
     /// The commanded paper velocity ẋ_P* = x'_P(s)·β/T + K·(x_P(s) − x̂_P) (world frame).
@@ -430,93 +601,117 @@ impl Controller {
                     Some(look)
                         if look.min_length < self.params.switch_length_m || !look.stayed_in_h =>
                     {
-                        let kind = match look.pinch_state {
+                        let (kind, pinch, paper_end) = match look.pinch_state {
                             Some((shape, pinch)) => {
-                                self.region
-                                    .classify(&shape, &pinch, self.params.escape_clearance_m)
+                                let kind = self.region.classify(
+                                    &shape,
+                                    &pinch,
+                                    self.params.escape_clearance_m,
+                                );
+                                let s_pinch = look.pinch_s;
+                                let end = paper_end(
+                                    &self.kinematics,
+                                    &self.region,
+                                    &self.path,
+                                    kind,
+                                    &shape,
+                                    &pinch,
+                                    s_pinch,
+                                );
+                                (kind, (shape, s_pinch), end)
                             }
-                            None => seg.map_or(SwitchKind::Q, |p| p.switch_kind()),
+                            None => (
+                                seg.map_or(SwitchKind::Q, |p| p.switch_kind()),
+                                (m.shape, self.s),
+                                AlphaPolicy::Max,
+                            ),
                         };
-                        let pattern = self.choose_pattern(m.shape, self.s);
-                        event = Some(Event::SwitchingPoint {
+                        let mut b = Bracket {
                             kind,
-                            s: self.s,
-                            pattern,
-                        });
-                        self.bracket = Some(Bracket {
-                            kind,
-                            pattern,
+                            pattern: Pattern::ALL[0],
                             repetitions: 0,
-                            phase_left: self.params.bracket_dt_s,
-                            s_start: self.s,
-                        });
-                        self.phase = Phase::BracketBack;
-                        (-1.0, pattern.back)
+                            phase_left: 0.0,
+                            s_return: self.s,
+                            pinch,
+                            paper_end,
+                            best: self.score(m.shape, self.s),
+                            stale: 0,
+                        };
+                        match self.plan(m.shape, self.s, &b) {
+                            Ok(plan) => {
+                                let first = self.start_plan(&mut b, plan);
+                                event = Some(match first {
+                                    Event::Repetition { pattern, .. } => Event::SwitchingPoint {
+                                        kind,
+                                        s: self.s,
+                                        pattern,
+                                    },
+                                    _ => Event::SwitchingPoint {
+                                        kind,
+                                        s: self.s,
+                                        pattern: b.pattern,
+                                    },
+                                });
+                                self.bracket = Some(b);
+                            }
+                            Err(()) => {
+                                let failure = self.failure(&b, self.s);
+                                self.phase = Phase::Stuck;
+                                return Command::stopped(
+                                    s_now,
+                                    self.phase,
+                                    Some(Event::EscapeFailed {
+                                        kind,
+                                        repetitions: 0,
+                                        failure,
+                                    }),
+                                );
+                            }
+                        }
+                        self.half_target()
                     }
                     _ => (1.0, policy),
                 }
             }
-            Phase::BracketBack | Phase::BracketForward => {
+            Phase::BracketBack | Phase::BracketForward | Phase::Approach => {
                 let b = self
                     .bracket
                     .as_mut()
                     .expect("a bracket phase has its bracket");
-                let returned = self.phase == Phase::BracketForward && self.s >= b.s_start - 1e-12;
-                if b.phase_left <= 1e-9 || returned {
+                let half_done = match self.phase {
+                    Phase::BracketBack => b.phase_left <= 1e-9 || self.s <= 0.0,
+                    _ => self.s >= b.s_return - 1e-12,
+                };
+                if half_done {
                     if self.phase == Phase::BracketBack {
                         self.phase = Phase::BracketForward;
-                        b.phase_left = self.params.bracket_dt_s;
                     } else {
-                        b.repetitions += 1;
-                        let (kind, reps) = (b.kind, b.repetitions);
-                        // Escaped when the look-ahead under the tracking policy keeps w at both ends.
-                        let escaped = seg.is_some()
-                            && self.clear(&self.lookahead(
-                                m.shape,
-                                self.s,
-                                self.params.alpha_policy,
-                            ));
-                        if escaped {
-                            event = Some(Event::Escaped {
-                                kind,
-                                repetitions: reps,
-                            });
-                            self.phase = Phase::Tracking;
-                            self.bracket = None;
-                        } else if reps >= self.params.max_repetitions {
-                            event = Some(Event::EscapeFailed {
-                                kind,
-                                repetitions: reps,
-                            });
-                            self.phase = Phase::Stuck;
-                            return Command::stopped(s_now, self.phase, event);
-                        } else {
-                            let pattern = self.choose_pattern(m.shape, self.s);
-                            event = Some(Event::Repetition {
-                                count: reps + 1,
-                                pattern,
-                            });
-                            let b = self.bracket.as_mut().expect("still in the bracket");
-                            b.pattern = pattern;
-                            b.s_start = self.s;
-                            self.phase = Phase::BracketBack;
-                            b.phase_left = self.params.bracket_dt_s;
+                        let repeated = self.phase == Phase::BracketForward;
+                        if repeated {
+                            b.repetitions += 1;
+                        }
+                        let b = *b;
+                        match self.next_decision(b, m, seg.is_some(), repeated) {
+                            Ok(Some(e)) => event = Some(e),
+                            Ok(None) => {}
+                            Err(e) => {
+                                self.phase = Phase::Stuck;
+                                return Command::stopped(s_now, self.phase, Some(e));
+                            }
                         }
                     }
                 }
-                match self.phase {
-                    Phase::BracketBack => (-1.0, self.bracket.expect("bracket").pattern.back),
-                    Phase::BracketForward => (1.0, self.bracket.expect("bracket").pattern.forward),
-                    _ => (1.0, self.params.alpha_policy),
-                }
+                self.half_target()
             }
         };
         let t_path = self.path.duration();
         let mut s_next = (s_now + beta * dt / t_path).clamp(0.0, 1.0);
         // Stop at a corner of the path rather than step across it.
         // The forward half of a repetition ends where the repetition began.
-        if let (Phase::BracketForward, Some(b)) = (self.phase, self.bracket.as_ref()) {
-            s_next = s_next.min(b.s_start);
+        if let (Phase::BracketForward | Phase::Approach, Some(b)) =
+            (self.phase, self.bracket.as_ref())
+        {
+            s_next = s_next.min(b.s_return);
         }
         let corner = if beta > 0.0 {
             self.path
@@ -559,6 +754,85 @@ impl Controller {
             phase: self.phase,
             event,
         }
+    }
+
+    /// β and the α target of the current phase.
+    fn half_target(&self) -> (f64, AlphaPolicy) {
+        match (self.phase, self.bracket.as_ref()) {
+            (Phase::BracketBack, Some(b)) => (-1.0, b.pattern.back),
+            (Phase::BracketForward, Some(b)) => (1.0, b.pattern.forward),
+            _ => (1.0, self.params.alpha_policy),
+        }
+    }
+
+    /// Starts a decision of the escape on `b`: the event it books.
+    fn start_plan(&mut self, b: &mut Bracket, plan: Plan) -> Event {
+        match plan {
+            Plan::Approach { to_s } => {
+                b.s_return = to_s;
+                self.phase = Phase::Approach;
+                Event::Approach { to_s }
+            }
+            Plan::Repetition { pattern, back_dt } => {
+                b.pattern = pattern;
+                b.s_return = self.s;
+                b.phase_left = back_dt;
+                self.phase = Phase::BracketBack;
+                Event::Repetition {
+                    count: b.repetitions + 1,
+                    pattern,
+                }
+            }
+        }
+    }
+
+    /// After a repetition or an approach: escaped, given up (the event as `Err`), or the next decision.
+    fn next_decision(
+        &mut self,
+        mut b: Bracket,
+        m: &Measurement,
+        in_h: bool,
+        repeated: bool,
+    ) -> Result<Option<Event>, Event> {
+        let (kind, reps) = (b.kind, b.repetitions);
+        // Escaped when the look-ahead under the tracking policy keeps w at both ends.
+        let escaped =
+            in_h && self.clear(&self.lookahead(m.shape, self.s, self.params.alpha_policy));
+        if escaped {
+            self.phase = Phase::Tracking;
+            self.bracket = None;
+            return Ok(Some(Event::Escaped {
+                kind,
+                repetitions: reps,
+            }));
+        }
+        let fail = |failure| Event::EscapeFailed {
+            kind,
+            repetitions: reps,
+            failure,
+        };
+        if repeated {
+            let now = self.score(m.shape, self.s);
+            if now.beats(&b.best) {
+                b.best = now;
+                b.stale = 0;
+            } else {
+                b.stale += 1;
+            }
+            if b.stale >= self.params.no_progress_repetitions.max(1) {
+                return Err(fail(self.failure(&b, self.s)));
+            }
+            if reps >= self.params.max_repetitions {
+                return Err(fail(Failure::RepetitionBudget));
+            }
+        }
+        let plan = match self.plan(m.shape, self.s, &b) {
+            Ok(p) => p,
+            Err(()) => return Err(fail(self.failure(&b, self.s))),
+        };
+        let e = self.start_plan(&mut b, plan);
+        self.bracket = Some(b);
+        Ok(Some(e))
     }
 
     /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity

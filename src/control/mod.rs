@@ -5,10 +5,12 @@
 //! ideal model; it never reads a plant. Not here: any integration of the world (`plant`).
 
 mod controller;
+pub mod escape;
 mod predict;
 
 pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Pattern, Phase};
-pub use predict::{Predictor, Rollout, ShapePolicy};
+pub use escape::{Failure, SwitchingPolicy};
+pub use predict::{ClearRun, Predictor, Rollout, ShapePolicy};
 
 use serde::{Deserialize, Serialize};
 

@@ -52,6 +52,19 @@ pub struct Rollout {
     pub end_s: f64,
     /// The shortest segment met and the shape where it was met.
     pub pinch_state: Option<(Pose2, Segment)>,
+    /// The path parameter where the shortest segment was met.
+    pub pinch_s: f64,
+}
+
+/// What [`Predictor::clear_run`] saw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClearRun {
+    /// LL' stayed at least the threshold long for the whole run.
+    pub clear: bool,
+    /// Path parameter where LL' first fell below the threshold, or where the run ended.
+    pub s_reached: f64,
+    /// Shortest LL' met up to there (m); 0 when H was left.
+    pub min_length: f64,
 }
 
 /// The shape dynamics of the ideal model along a path.
@@ -68,6 +81,76 @@ impl Predictor<'_> {
         let (f, g) = self.kinematics.shape_fields(paper.theta, shape);
         let d = f * tangent * (beta / self.path.duration()) + g * alpha;
         [d.x, d.y, d.z]
+    }
+
+    /// How far tracking gets before LL' closes below `threshold` (m): the path parameter where it first
+    /// does (or where the run ended, `duration` later or at s = 1) and the shortest LL' met until then.
+    /// `clear` says the whole run kept LL' at least `threshold` long.
+    pub fn clear_run(
+        &self,
+        shape: Pose2,
+        s: f64,
+        policy: &ShapePolicy,
+        duration: f64,
+        h: f64,
+        threshold: f64,
+    ) -> ClearRun {
+        let n = (duration / h).ceil().max(1.0) as usize;
+        let h = duration / n as f64;
+        let ds = h / self.path.duration();
+        let (mut x, mut s) = (shape, s);
+        let mut min_length = f64::INFINITY;
+        for _ in 0..=n {
+            let Some(seg) = self.region.segment(&x) else {
+                return ClearRun {
+                    clear: false,
+                    s_reached: s,
+                    min_length: 0.0,
+                };
+            };
+            min_length = min_length.min(seg.length());
+            if seg.length() < threshold {
+                return ClearRun {
+                    clear: false,
+                    s_reached: s,
+                    min_length,
+                };
+            }
+            if s >= 1.0 {
+                break;
+            }
+            x = self.midpoint_step(&x, s, 1.0, policy, &seg, h, ds);
+            s = (s + ds).min(1.0);
+        }
+        ClearRun {
+            clear: true,
+            s_reached: s,
+            min_length,
+        }
+    }
+
+    /// One midpoint step of the shape from `x` (in H, on segment `seg`) at rate β.
+    #[allow(clippy::too_many_arguments)]
+    fn midpoint_step(
+        &self,
+        x: &Pose2,
+        s: f64,
+        beta: f64,
+        policy: &ShapePolicy,
+        seg: &Segment,
+        h: f64,
+        ds: f64,
+    ) -> Pose2 {
+        let a0 = policy.alpha(seg);
+        let k1 = self.shape_rate(x, s, beta, a0);
+        let mid = Pose2::new(
+            x.x + 0.5 * h * k1[0],
+            x.y + 0.5 * h * k1[1],
+            x.theta + 0.5 * h * k1[2],
+        );
+        let a1 = self.region.segment(&mid).map_or(a0, |sg| policy.alpha(&sg));
+        let k2 = self.shape_rate(&mid, s + 0.5 * ds, beta, a1);
+        Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2])
     }
 
     /// Integrates the shape for `duration` (s) at rate β under `policy`, midpoint rule with step `h`.
@@ -88,6 +171,7 @@ impl Predictor<'_> {
             end_shape: shape,
             end_s: s,
             pinch_state: None,
+            pinch_s: s,
         };
         let n = (duration / h).ceil().max(1.0) as usize;
         let h = duration / n as f64;
@@ -102,20 +186,12 @@ impl Predictor<'_> {
             if seg.length() < out.min_length {
                 out.min_length = seg.length();
                 out.pinch_state = Some((x, seg));
+                out.pinch_s = s;
             }
             if (beta > 0.0 && s >= 1.0) || (beta < 0.0 && s <= 0.0) {
                 break;
             }
-            let a0 = policy.alpha(&seg);
-            let k1 = self.shape_rate(&x, s, beta, a0);
-            let mid = Pose2::new(
-                x.x + 0.5 * h * k1[0],
-                x.y + 0.5 * h * k1[1],
-                x.theta + 0.5 * h * k1[2],
-            );
-            let a1 = self.region.segment(&mid).map_or(a0, |sg| policy.alpha(&sg));
-            let k2 = self.shape_rate(&mid, s + 0.5 * ds, beta, a1);
-            x = Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2]);
+            x = self.midpoint_step(&x, s, beta, policy, &seg, h, ds);
             s = (s + ds).clamp(0.0, 1.0);
             out.min_clearance = out.min_clearance.min(self.region.min_clearance(&x));
         }
@@ -125,6 +201,7 @@ impl Predictor<'_> {
                     if seg.length() < out.min_length {
                         out.min_length = seg.length();
                         out.pinch_state = Some((x, seg));
+                        out.pinch_s = s;
                     }
                 }
                 None => {

@@ -367,6 +367,13 @@ impl Scenario {
         for (k, v) in c.feedback_gain.iter().enumerate() {
             non_negative(&format!("controller.feedback_gain[{k}]"), *v)?;
         }
+        if c.no_progress_repetitions == 0 {
+            return Err(invalid(
+                "controller.no_progress_repetitions",
+                "0".into(),
+                "must be at least 1".into(),
+            ));
+        }
         if c.max_repetitions == 0 {
             return Err(invalid(
                 "controller.max_repetitions",

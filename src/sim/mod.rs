@@ -22,7 +22,7 @@ pub mod world;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::{Command, Controller, Event, Measurement, Phase};
+use crate::control::{Command, Controller, Event, Failure, Measurement, Phase};
 use crate::model::Region;
 use crate::plant::{Plant, PlantError, PlantState};
 use crate::report::TrajectoryRow;
@@ -76,12 +76,33 @@ impl LoopKind {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
     Completed,
-    /// The bracket motion could not clear a switching point.
-    Stuck,
+    /// The controller gave up a switching point, for this reason.
+    Stuck(Failure),
     /// The time budget ran out.
     TimedOut,
     /// The plant failed (diverged).
     PlantFailed(PlantError),
+}
+
+impl Outcome {
+    /// The failure class of `trials.csv` and the trajectory: empty when completed, the escape's
+    /// [`Failure::class`] when stuck, else `timed_out` or `plant_failed`.
+    pub fn failure_class(&self) -> &'static str {
+        match self {
+            Outcome::Completed => "",
+            Outcome::Stuck(f) => f.class(),
+            Outcome::TimedOut => "timed_out",
+            Outcome::PlantFailed(_) => "plant_failed",
+        }
+    }
+
+    /// The bracket rank found at the pinch, when the class is `no_escape_direction`.
+    pub fn escape_rank(&self) -> Option<u8> {
+        match self {
+            Outcome::Stuck(f) => f.rank(),
+            _ => None,
+        }
+    }
 }
 
 /// Summary of a finished run of [`run`].
@@ -142,7 +163,10 @@ impl RunSummary {
     fn finished(cmd: &Command) -> Option<Outcome> {
         match cmd.phase {
             Phase::Done => Some(Outcome::Completed),
-            Phase::Stuck => Some(Outcome::Stuck),
+            Phase::Stuck => Some(Outcome::Stuck(match cmd.event {
+                Some(Event::EscapeFailed { failure, .. }) => failure,
+                _ => Failure::NoProgress,
+            })),
             _ => None,
         }
     }

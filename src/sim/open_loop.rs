@@ -200,7 +200,7 @@ pub fn replay<P: LoopPlant>(
     }
     // The command that ended the run was never advanced: its event (completed, stuck) is the
     // summary's last.
-    if matches!(rec.summary.outcome, Outcome::Completed | Outcome::Stuck) {
+    if matches!(rec.summary.outcome, Outcome::Completed | Outcome::Stuck(_)) {
         if let Some((_, e)) = rec.summary.events.last() {
             if !events.is_empty() {
                 events.push(';');

@@ -1,0 +1,315 @@
+//! Escaping switching points (§5.2–5.3): the two switching policies, the failure classes, and the
+//! controllability test of §4 at a pinch.
+//!
+//! # The paper's policy (`switching_policy = "paper"`), §5.3 as written
+//! Each repetition is β = −1 for δt, then β = +1 for δt, α servoing to the *same* end of LL' in both
+//! halves. By eq. (16)–(18), with `k_F = F·x'_P` and `k_g = g` constant over the repetition, the drift
+//! cancels and the net motion is `δx_R ≈ k_g(α₁ + α₂)δt`: along g, towards the end servoed to (α > 0 moves
+//! the robot along `+u`, towards L_min; α < 0 towards L_max). The end is chosen once, from the direction
+//! the switching point needs, and kept until the look-ahead clears w:
+//! * **P** (a hand at a paper corner): the hand must leave the corner, i.e. move along the corner's inward
+//!   diagonal `d`; the end is L_min when `u·d > 0` (the paper's "along x_R"), else L_max.
+//! * **Q** (a hand and a foot at perpendicular edges): the foot must clear its edge, moving along that
+//!   edge's outward normal `n` (the paper's "along −y_R"); L_min when `u·n > 0`, else L_max. With two feet,
+//!   the foot at the L_min end is the one the drift drives onto the sheet.
+//! * **R** (two opposite edges converge): a hand and a foot stand at the *same* sheet edge, normal `n`.
+//!   Along the line p + t·u both wheels move by `t(u·n)` across the edge, so the hand's and the foot's
+//!   clearances trade one for one and the length of LL',
+//!   `L(θ_R) = (n·(p_hand − p_foot) − e_hand − e_foot)/|u·n|`, depends on θ_R alone: no motion along g
+//!   opens it, to first order. What a net shift Δ along g changes is the drift that follows: while the
+//!   sheet turns, the θ-row of `F·x'_P` depends on where the robot stands (the sheet turns about the
+//!   reference point, not about the robot), so after the shift θ_R drifts at
+//!   `θ̇_R + Δ·∂(F_θ·x'_P)/∂t`. LL' opens when `∂L/∂θ_R · Δ · ∂(F_θ·x'_P)/∂t > 0`: the end is L_min (Δ > 0)
+//!   when `∂L/∂θ_R · ∂(F_θ·x'_P)/∂t > 0`, else L_max. Both derivatives are taken on the model at the pinch.
+//!   While the sheet only translates the second factor vanishes and R cannot be escaped this way (nor any
+//!   way at that s: see [`escape_span`]).
+//!
+//! No margin is kept from the end beyond `end_margin_m` (none as a fraction of LL'); a repetition whose
+//! model run would leave H is not executed: δt is halved until it stays (at most three times).
+//!
+//! # The default policy (`switching_policy = "search"`)
+//! A receding-horizon search over (β, α) primitives on the ideal model, scored by clearance. At each
+//! decision the candidates are: a repetition with any of the four end patterns (L_max/L_min in each half:
+//! the same end is eq. (18), opposite ends enclose area in (position along g, s) and so move along the
+//! bracket [f_β, f_α]) at δt or δt/2, each either at once or after first tracking on towards the pinch by
+//! δt or 2δt of path. Each candidate is run on the model, repeated once more, and scored by how far
+//! tracking then gets along the path before LL' closes below 2w, ties by the shortest LL' met. The best
+//! candidate's first primitive is executed (an approach, or one repetition), and the search runs again.
+//! Candidates that leave H on the model are never executed.
+//!
+//! Why this and not a Lafferriere–Sussmann synthesis of the needed bracket: measured on
+//! `scenarios/bench/random_paths.toml` (README), the pinches are met mostly where the sheet starts to
+//! turn, seconds after the look-ahead first sees them; at the place a pinch is first seen the sheet is
+//! often still translating, where the brackets span only 3 of the 4 dimensions and θ_R cannot be changed
+//! at fixed s (`model::lie`). A planner that works only at the current s stalls there (the §6 hexagon with
+//! `reference_point = "centre"` repeated 50 identical repetitions); the search's approach primitive moves
+//! the escape into the turn, where the rank is 4. The bracket directions themselves come from the four
+//! end patterns, whose net motions are the first two bracket orders at the pinch.
+//!
+//! # Failing
+//! Both policies stop with a [`Failure`]: `no_progress` when the score has not grown over
+//! `no_progress_repetitions` repetitions; `no_escape_direction` when, in addition, the brackets at the
+//! pinch do not span the direction that opens LL' at fixed s (the rank found is reported);
+//! `start_infeasible` when the pinch is met before the path has gone far enough to back up (s·T < δt/4);
+//! `repetition_budget` when `max_repetitions` were spent while still progressing.
+
+use nalgebra::{Matrix4, Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+use crate::model::lie::ShapeSystem;
+use crate::model::{Kinematics, Path, Pose2, Region, Segment, SwitchKind};
+
+use super::AlphaPolicy;
+
+/// How the controller escapes switching points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchingPolicy {
+    /// Receding-horizon search over (β, α) primitives on the ideal model (module doc).
+    #[default]
+    Search,
+    /// §5.3 as written: β = −1 then +1 for δt, α to the same end in both halves.
+    Paper,
+}
+
+impl SwitchingPolicy {
+    pub fn label(&self) -> &'static str {
+        match self {
+            SwitchingPolicy::Search => "search",
+            SwitchingPolicy::Paper => "paper",
+        }
+    }
+}
+
+/// Why a switching point was not escaped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    /// The pinch is met before the path has gone far enough to back up from it: no start pose of this
+    /// path begins it with this robot pose.
+    StartInfeasible,
+    /// No progress, and the brackets at the pinch do not span the direction that opens LL' at fixed s;
+    /// `rank` is the rank of `[f_β, f_α, [f_β, f_α], [f_β, [f_β, f_α]]]` found there.
+    NoEscapeDirection { rank: u8 },
+    /// The clearance stopped growing over `no_progress_repetitions` repetitions.
+    NoProgress,
+    /// `max_repetitions` spent while still making progress.
+    RepetitionBudget,
+}
+
+impl Failure {
+    /// The class, as written in `trials.csv`'s `failure_class`.
+    pub fn class(&self) -> &'static str {
+        match self {
+            Failure::StartInfeasible => "start_infeasible",
+            Failure::NoEscapeDirection { .. } => "no_escape_direction",
+            Failure::NoProgress => "no_progress",
+            Failure::RepetitionBudget => "repetition_budget",
+        }
+    }
+
+    /// The bracket rank found at the pinch, for `no_escape_direction`.
+    pub fn rank(&self) -> Option<u8> {
+        match self {
+            Failure::NoEscapeDirection { rank } => Some(*rank),
+            _ => None,
+        }
+    }
+
+    /// The class with its rank, for event labels and messages.
+    pub fn label(&self) -> String {
+        match self {
+            Failure::NoEscapeDirection { rank } => format!("no_escape_direction_rank_{rank}"),
+            other => other.class().to_string(),
+        }
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::NoEscapeDirection { rank } => write!(
+                f,
+                "no_escape_direction (the brackets at the pinch have rank {rank} and do not span the \
+                 direction that opens LL')"
+            ),
+            other => f.write_str(other.class()),
+        }
+    }
+}
+
+/// The robot's length scale for mixing θ_R with positions (m per rad).
+fn theta_scale(kin: &Kinematics) -> f64 {
+    kin.geometry().a.max(1e-6)
+}
+
+/// The gradient of LL's length over (x_R, y_R, θ_R) at `shape`, by central differences; a side where
+/// the robot centre leaves H counts as length 0.
+pub fn length_gradient(region: &Region, shape: &Pose2) -> Vector3<f64> {
+    // Steps of 1 µm and 1 µrad: LL' is piecewise linear in position and smooth in θ_R between vertex
+    // changes, so the difference is exact up to rounding (~1e-10 relative) away from a change.
+    let len = |p: Pose2| region.segment(&p).map_or(0.0, |s| s.length());
+    let (hx, ht) = (1e-6, 1e-6);
+    let d = |a: Pose2, b: Pose2, h: f64| (len(a) - len(b)) / (2.0 * h);
+    Vector3::new(
+        d(
+            Pose2::new(shape.x + hx, shape.y, shape.theta),
+            Pose2::new(shape.x - hx, shape.y, shape.theta),
+            hx,
+        ),
+        d(
+            Pose2::new(shape.x, shape.y + hx, shape.theta),
+            Pose2::new(shape.x, shape.y - hx, shape.theta),
+            hx,
+        ),
+        d(
+            Pose2::new(shape.x, shape.y, shape.theta + ht),
+            Pose2::new(shape.x, shape.y, shape.theta - ht),
+            ht,
+        ),
+    )
+}
+
+/// What the brackets span at a pinch (§4.5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EscapeSpan {
+    /// Rank of `[f_β, f_α, [f_β, f_α], [f_β, [f_β, f_α]]]`.
+    pub rank: u8,
+    /// The part of ∇L (the direction that opens LL') that motions at fixed s can reach, relative to
+    /// |∇L| (0: none, 1: all).
+    pub reachable_fraction: f64,
+}
+
+impl EscapeSpan {
+    /// Whether an escape direction exists: a tenth of the opening direction is reachable.
+    pub fn has_direction(&self) -> bool {
+        self.reachable_fraction > 0.1
+    }
+}
+
+/// The controllability test at a pinch: the rank of the bracket matrix at `(shape, s)`, and how much of
+/// ∇L lies in its subspace of motions that leave s where it is (those a repetition can make).
+pub fn escape_span(
+    kin: &Kinematics,
+    region: &Region,
+    path: &Path,
+    shape: &Pose2,
+    s: f64,
+) -> EscapeSpan {
+    let sys = ShapeSystem::along(kin, path);
+    let z = Vector4::new(shape.x, shape.y, shape.theta, s);
+    let scale = Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, theta_scale(kin), 1.0));
+    let (sv_min, noise) = sys.rank_margin(&z);
+    let mut m = scale * sys.bracket_matrix(&z);
+    for j in 0..4 {
+        let n = m.column(j).norm();
+        if n > 0.0 {
+            m.column_mut(j).scale_mut(1.0 / n);
+        }
+    }
+    let svd = m.svd(true, false);
+    let u = svd.u.expect("asked for U");
+    let sv = svd.singular_values;
+    let tol = (10.0 * noise).max(1e-9);
+    let rank = if sv_min > tol {
+        4
+    } else {
+        sv.iter().filter(|&&v| v > tol).count().min(3)
+    };
+    let grad = length_gradient(region, shape);
+    let g4 = Vector4::new(grad.x, grad.y, grad.z / theta_scale(kin), 0.0);
+    if g4.norm() == 0.0 {
+        return EscapeSpan {
+            rank: rank as u8,
+            reachable_fraction: 0.0,
+        };
+    }
+    // Orthonormal basis of the column space (the singular vectors of the kept values), restricted to
+    // the combinations with no s component: P = U_r (I − ŵŵᵀ) U_rᵀ with w = U_rᵀ e_s.
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by(|&a, &b| sv[b].total_cmp(&sv[a]));
+    let basis: Vec<Vector4<f64>> = order[..rank].iter().map(|&j| u.column(j).into()).collect();
+    let w: Vec<f64> = basis.iter().map(|b| b[3]).collect();
+    let wn = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let coeff: Vec<f64> = basis.iter().map(|b| b.dot(&g4)).collect();
+    let wc: f64 = if wn > 0.0 {
+        w.iter().zip(&coeff).map(|(a, b)| a * b).sum::<f64>() / wn
+    } else {
+        0.0
+    };
+    let mut p = Vector4::zeros();
+    for (k, b) in basis.iter().enumerate() {
+        let c = coeff[k] - if wn > 0.0 { wc * w[k] / wn } else { 0.0 };
+        p += b * c;
+    }
+    EscapeSpan {
+        rank: rank as u8,
+        reachable_fraction: p.norm() / g4.norm(),
+    }
+}
+
+/// The end of LL' the paper's policy servos to in both halves at a pinch (module doc).
+pub fn paper_end(
+    kin: &Kinematics,
+    region: &Region,
+    path: &Path,
+    kind: SwitchKind,
+    shape: &Pose2,
+    seg: &Segment,
+    s: f64,
+) -> AlphaPolicy {
+    let u = nalgebra::Vector2::new(shape.theta.cos(), shape.theta.sin());
+    let h = region.sheet.half_extents();
+    let towards = |d: f64| {
+        if d > 0.0 {
+            AlphaPolicy::Min
+        } else {
+            AlphaPolicy::Max
+        }
+    };
+    let wheel_at = |i: usize| shape.transform_point(region.geometry.wheel_position(i));
+    match kind {
+        SwitchKind::P => {
+            // The hand nearest a corner: the corner's inward diagonal.
+            let hand = [seg.bound_at_max.wheel, seg.bound_at_min.wheel]
+                .into_iter()
+                .filter(|&i| i < 2)
+                .map(|i| (i, wheel_at(i)))
+                .max_by(|a, b| {
+                    let k = |p: &nalgebra::Vector2<f64>| (p.x.abs() / h.x).min(p.y.abs() / h.y);
+                    k(&a.1).total_cmp(&k(&b.1))
+                });
+            match hand {
+                Some((_, p)) => {
+                    let inward = nalgebra::Vector2::new(-p.x.signum(), -p.y.signum());
+                    towards(u.dot(&inward))
+                }
+                None => AlphaPolicy::Max,
+            }
+        }
+        SwitchKind::Q => {
+            let bound = if seg.bound_at_min.wheel >= 2 {
+                seg.bound_at_min
+            } else {
+                seg.bound_at_max
+            };
+            let mut n = nalgebra::Vector2::zeros();
+            n[bound.edge.axis] = bound.edge.side as f64;
+            towards(u.dot(&n))
+        }
+        SwitchKind::R => {
+            let dl_dtheta = length_gradient(region, shape).z;
+            let theta_rate = |p: &Pose2| {
+                let (paper, tangent) = path.paper_pose_and_tangent(s);
+                let (f, _) = kin.shape_fields(paper.theta, p);
+                (f * tangent).z
+            };
+            // 0.1 mm along g: F is smooth in position, so the difference is its derivative to ~1e-8.
+            let e = 1e-4;
+            let ahead = Pose2::new(shape.x + e * u.x, shape.y + e * u.y, shape.theta);
+            let behind = Pose2::new(shape.x - e * u.x, shape.y - e * u.y, shape.theta);
+            let d_rate = (theta_rate(&ahead) - theta_rate(&behind)) / (2.0 * e);
+            towards(dl_dtheta * d_rate)
+        }
+    }
+}
