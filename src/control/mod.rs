@@ -7,10 +7,12 @@
 mod controller;
 pub mod escape;
 mod predict;
+pub mod start;
 
 pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Pattern, Phase};
 pub use escape::{Failure, SwitchingPolicy};
 pub use predict::{ClearRun, Predictor, Rollout, ShapePolicy};
+pub use start::{StartCandidate, StartError, StartGrid, StartSearch};
 
 use serde::{Deserialize, Serialize};
 

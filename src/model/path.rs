@@ -53,6 +53,8 @@ pub struct Path {
     duration: f64,
     /// The sheet's reference point in the paper frame (m).
     reference_point: Vector2<f64>,
+    /// For each segment, the index of the waypoint it runs towards.
+    segment_waypoint: Vec<usize>,
 }
 
 impl Path {
@@ -75,6 +77,7 @@ impl Path {
         }
         let mut segments = Vec::new();
         let mut durations = Vec::new();
+        let mut segment_waypoint = Vec::new();
         for (i, w) in waypoints.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
             if !a.is_finite() || !b.is_finite() {
@@ -96,6 +99,7 @@ impl Path {
                     theta: a.theta,
                 });
                 durations.push(d / linear_speed);
+                segment_waypoint.push(i + 1);
             }
             if dt != 0.0 {
                 segments.push(PathSegment::Turn {
@@ -104,6 +108,7 @@ impl Path {
                     to: b.theta,
                 });
                 durations.push(dt.abs() / angular_speed);
+                segment_waypoint.push(i + 1);
             }
         }
         let duration: f64 = durations.iter().sum();
@@ -119,7 +124,14 @@ impl Path {
             s_breaks,
             duration,
             reference_point,
+            segment_waypoint,
         })
+    }
+
+    /// The index of the waypoint the path runs towards at s (1 on the way from the first to the
+    /// second waypoint).
+    pub fn waypoint_ahead(&self, s: f64) -> usize {
+        self.segment_waypoint[self.locate(s).0]
     }
 
     /// The hexagon of §6: six straight sides, the sheet turned by `turn` (rad) at each vertex, the

@@ -14,7 +14,7 @@ use nalgebra::Vector2;
 use serde::Deserialize;
 use thiserror::Error;
 
-use crate::control::{Controller, ControllerParams};
+use crate::control::{Controller, ControllerParams, StartGrid, StartSearch};
 use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
 use crate::plant::physics::{PhysicsError, PhysicsParams};
 use crate::plant::{KinematicPlant, PhysicsPlant};
@@ -127,6 +127,10 @@ pub struct StartSpec {
     pub y_r: f64,
     /// θ_R (deg).
     pub theta_r_deg: f64,
+    /// Search the start pose instead (`control::start`): every sheet edge, offsets along it and
+    /// headings; the one with the most clearance over the path under the tracking policy. `x_r`,
+    /// `y_r` and `theta_r_deg` are then not used.
+    pub auto: bool,
 }
 
 impl Default for StartSpec {
@@ -137,6 +141,7 @@ impl Default for StartSpec {
             x_r: -0.10795,
             y_r: -0.055,
             theta_r_deg: -5.0,
+            auto: false,
         }
     }
 }
@@ -426,14 +431,14 @@ impl Scenario {
         finite("start.x_r", start.x)?;
         finite("start.y_r", start.y)?;
         finite("start.theta_r_deg", start.theta)?;
-        if region.cells(start.theta).is_empty() {
+        if !f.start.auto && region.cells(start.theta).is_empty() {
             return Err(invalid(
                 "start.theta_r_deg",
                 format!("{}", f.start.theta_r_deg),
                 "at this θ_R the robot cannot straddle the sheet: the region H is empty".into(),
             ));
         }
-        if !region.contains(&start) {
+        if !f.start.auto && !region.contains(&start) {
             let cl = region.clearances(&start);
             let (wheel, worst) =
                 cl.iter().enumerate().fold(
@@ -494,6 +499,20 @@ impl Scenario {
             };
             invalid(key, format!("{:?}", p.waypoints), e.to_string())
         })?;
+        let start = if f.start.auto {
+            let kin = Kinematics::new(f.robot);
+            StartSearch {
+                kinematics: &kin,
+                region: &region,
+                path: &path,
+                params: &f.controller,
+            }
+            .best(&StartGrid::default())
+            .map_err(|e| invalid("start.auto", "true".into(), e.to_string()))?
+            .start
+        } else {
+            start
+        };
         let name = f.name.clone().unwrap_or_else(|| default_name.to_string());
         Ok(Scenario {
             name,

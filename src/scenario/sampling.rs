@@ -39,12 +39,69 @@ pub enum Distribution {
         low: f64,
         high: f64,
     },
+    /// A waypoint list `[x (m), y (m), heading (deg)]` a user might draw, from the origin: `count`
+    /// waypoints in all (uniform in [min_count, max_count]), each a straight move of a length uniform in
+    /// [move_min_m, move_max_m] in a direction uniform over the circle relative to the sheet's heading
+    /// there, then a heading change uniform in ±turn_max_deg. The number drawn (and written in
+    /// `trials.csv`) is the path's seed; [`random_waypoints`] turns it into the list.
+    RandomWaypoints {
+        min_count: f64,
+        max_count: f64,
+        move_min_m: f64,
+        move_max_m: f64,
+        turn_max_deg: f64,
+    },
+}
+
+/// The waypoints of a [`Distribution::RandomWaypoints`] for one path seed.
+pub fn random_waypoints(d: &Distribution, seed: f64) -> Vec<[f64; 3]> {
+    let Distribution::RandomWaypoints {
+        min_count,
+        max_count,
+        move_min_m,
+        move_max_m,
+        turn_max_deg,
+    } = *d
+    else {
+        return Vec::new();
+    };
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed as u64);
+    let (lo, hi) = (min_count as u64, max_count as u64);
+    let count = if hi > lo {
+        rng.random_range(lo..=hi)
+    } else {
+        lo
+    };
+    // Rounded to 0.1 mm and 0.1° so the list reads back as written.
+    let round = |v: f64, q: f64| (v / q).round() * q;
+    let mut out = vec![[0.0, 0.0, 0.0]];
+    let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
+    for _ in 1..count {
+        let d = if move_max_m > move_min_m {
+            rng.random_range(move_min_m..move_max_m)
+        } else {
+            move_min_m
+        };
+        let dir = th.to_radians() + rng.random_range(0.0..std::f64::consts::TAU);
+        let turn = if turn_max_deg > 0.0 {
+            rng.random_range(-turn_max_deg..turn_max_deg)
+        } else {
+            0.0
+        };
+        x = round(x + d * dir.cos(), 1e-4);
+        y = round(y + d * dir.sin(), 1e-4);
+        th = round(th + turn, 0.1);
+        out.push([x, y, th]);
+    }
+    out
 }
 
 impl Distribution {
     /// The value the nominal scenario uses.
     pub fn nominal(&self) -> f64 {
         match *self {
+            Distribution::RandomWaypoints { .. } => 0.0,
             Distribution::Normal { mean, .. } => mean,
             Distribution::Uniform { low, high } => 0.5 * (low + high),
             Distribution::TruncatedNormal {
@@ -57,6 +114,7 @@ impl Distribution {
     /// least 1e-6 of the probability when the scenario is read, so this ends.
     pub fn sample(&self, rng: &mut impl Rng) -> f64 {
         match *self {
+            Distribution::RandomWaypoints { .. } => rng.random::<u32>() as f64,
             Distribution::Normal { mean, std } => {
                 if std == 0.0 {
                     mean
@@ -218,6 +276,11 @@ fn substitute(text: &str, draws: &[Draw], values: &[f64]) -> String {
     let mut at = 0;
     for (d, v) in draws.iter().zip(values) {
         out.push_str(&text[at..d.span.start]);
+        if let Distribution::RandomWaypoints { .. } = d.distribution {
+            out.push_str(&format!("{:?}", random_waypoints(&d.distribution, *v)));
+            at = d.span.end;
+            continue;
+        }
         // `{:?}` always writes a decimal point or exponent, so TOML reads a float.
         out.push_str(&format!("{v:?}"));
         at = d.span.end;
@@ -226,7 +289,7 @@ fn substitute(text: &str, draws: &[Draw], values: &[f64]) -> String {
     out
 }
 
-const NAMES: [&str; 3] = ["normal", "uniform", "truncated_normal"];
+const NAMES: [&str; 4] = ["normal", "uniform", "truncated_normal", "random_waypoints"];
 
 fn collect(
     table: &DeTable<'_>,
@@ -311,6 +374,7 @@ fn parse_distribution(
     };
     let want = match name.as_str() {
         "normal" | "uniform" => 2,
+        "random_waypoints" => 5,
         _ => 4,
     };
     if numbers.len() != want || numbers.iter().any(|x| !x.is_finite()) {
@@ -328,6 +392,13 @@ fn parse_distribution(
             low: numbers[0],
             high: numbers[1],
         },
+        "random_waypoints" => Distribution::RandomWaypoints {
+            min_count: numbers[0],
+            max_count: numbers[1],
+            move_min_m: numbers[2],
+            move_max_m: numbers[3],
+            turn_max_deg: numbers[4],
+        },
         _ => Distribution::TruncatedNormal {
             mean: numbers[0],
             std: numbers[1],
@@ -341,6 +412,29 @@ fn parse_distribution(
         }
         Distribution::Uniform { low, high } if low > high => {
             Err(bad("low must not exceed high".into()))
+        }
+        Distribution::RandomWaypoints {
+            min_count,
+            max_count,
+            move_min_m,
+            move_max_m,
+            turn_max_deg,
+        } => {
+            let whole = |v: f64| v.fract() == 0.0 && (2.0..=1000.0).contains(&v);
+            if !(whole(min_count) && whole(max_count) && min_count <= max_count) {
+                return Err(bad(
+                    "`random_waypoints` = [min_count, max_count, move_min_m, move_max_m, turn_max_deg]: \
+                     the counts must be whole numbers from 2 to 1000, min_count ≤ max_count"
+                        .into(),
+                ));
+            }
+            if !(move_min_m > 0.0 && move_min_m <= move_max_m && turn_max_deg >= 0.0) {
+                return Err(bad(
+                    "`random_waypoints` needs 0 < move_min_m ≤ move_max_m and turn_max_deg ≥ 0"
+                        .into(),
+                ));
+            }
+            Ok(d)
         }
         Distribution::TruncatedNormal {
             std,

@@ -1,0 +1,286 @@
+//! Start poses found for the user: where on the sheet the robot should stand so that tracking keeps the
+//! most clearance over the whole path (`[start] auto = true`, `mobipulator search-start`).
+//!
+//! Candidates straddle each of the four sheet edges, heading into the sheet (θ_R = 0 at the −x edge,
+//! π at +x, π/2 at −y, −π/2 at +y) turned by up to `theta_range_deg`, at offsets along the edge; each is
+//! centred on L_mid of its line along g. The ideal model is rolled out from each over the whole path with
+//! β = +1 and the tracking α policy. A candidate *completes* when it reaches s = 1 inside H with LL' never
+//! shorter than the switching threshold; completing candidates rank by the least wheel clearance met
+//! (most first), the others by how far along the path they get before their first switching point. A
+//! coarse grid is searched first, then a finer one around the best few.
+//!
+//! Not here: the escape from switching points that a non-completing start will meet (`escape`).
+
+use nalgebra::Vector2;
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+use super::{ControllerParams, Predictor};
+use crate::model::{Kinematics, Path, Pose2, Region};
+
+/// The grid of start poses tried.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StartGrid {
+    /// Offsets tried along each edge, spread evenly over the part the robot fits on (≥ 1).
+    pub offsets_per_edge: usize,
+    /// Headings tried on each side of straight into the sheet (deg).
+    pub theta_range_deg: f64,
+    /// Step of the heading (deg).
+    pub theta_step_deg: f64,
+    /// How many of the best coarse candidates are refined on a grid twice as fine around them.
+    pub refine: usize,
+}
+
+impl Default for StartGrid {
+    fn default() -> Self {
+        Self {
+            offsets_per_edge: 7,
+            theta_range_deg: 40.0,
+            theta_step_deg: 10.0,
+            refine: 3,
+        }
+    }
+}
+
+/// A sheet edge the robot straddles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Edge {
+    MinusX,
+    PlusX,
+    MinusY,
+    PlusY,
+}
+
+impl Edge {
+    pub const ALL: [Edge; 4] = [Edge::MinusX, Edge::PlusX, Edge::MinusY, Edge::PlusY];
+
+    pub fn label(&self) -> &'static str {
+        match self {
+            Edge::MinusX => "-x",
+            Edge::PlusX => "+x",
+            Edge::MinusY => "-y",
+            Edge::PlusY => "+y",
+        }
+    }
+
+    /// Heading into the sheet (rad).
+    fn heading(&self) -> f64 {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        match self {
+            Edge::MinusX => 0.0,
+            Edge::PlusX => PI,
+            Edge::MinusY => FRAC_PI_2,
+            Edge::PlusY => -FRAC_PI_2,
+        }
+    }
+
+    /// The point of the edge at `offset` along it (paper frame), and the edge's half-length.
+    fn point(&self, half: Vector2<f64>, offset: f64) -> Vector2<f64> {
+        match self {
+            Edge::MinusX => Vector2::new(-half.x, offset),
+            Edge::PlusX => Vector2::new(half.x, offset),
+            Edge::MinusY => Vector2::new(offset, -half.y),
+            Edge::PlusY => Vector2::new(offset, half.y),
+        }
+    }
+
+    fn half_length(&self, half: Vector2<f64>) -> f64 {
+        match self {
+            Edge::MinusX | Edge::PlusX => half.y,
+            Edge::MinusY | Edge::PlusY => half.x,
+        }
+    }
+}
+
+/// One candidate start and what tracking met from it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StartCandidate {
+    pub edge: Edge,
+    /// Offset along the edge (m).
+    pub offset: f64,
+    pub start: Pose2,
+    /// Tracking alone reaches s = 1 with LL' never below the switching threshold.
+    pub completes: bool,
+    /// Path parameter where tracking first meets a switching point (1 when it completes).
+    pub s_reached: f64,
+    /// Shortest LL' met up to there (m).
+    pub min_length: f64,
+    /// Least wheel clearance met up to there (m); finite.
+    pub min_clearance: f64,
+}
+
+impl StartCandidate {
+    /// Best first: completing, then the most clearance; else the furthest along the path.
+    fn better_than(&self, o: &StartCandidate) -> std::cmp::Ordering {
+        o.completes.cmp(&self.completes).then(if self.completes {
+            o.min_clearance.total_cmp(&self.min_clearance)
+        } else {
+            o.s_reached
+                .total_cmp(&self.s_reached)
+                .then(o.min_clearance.total_cmp(&self.min_clearance))
+        })
+    }
+}
+
+/// No start pose begins the path.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum StartError {
+    #[error(
+        "no start pose at any sheet edge begins this path: from the best of {tried} starts (edge {edge}, \
+         θ_R = {theta_deg:.0}°) tracking meets a switching point at s = {s:.4}, on the way to waypoint \
+         {waypoint}, before the path has gone far enough to back up from it (H closes there)"
+    )]
+    Infeasible {
+        tried: usize,
+        edge: &'static str,
+        theta_deg: f64,
+        s: f64,
+        /// Index of the waypoint the path runs towards there (0 is the first waypoint).
+        waypoint: usize,
+    },
+    #[error("no candidate start lies in H at any sheet edge")]
+    NoCandidate,
+}
+
+/// The start searcher for one robot, sheet and path.
+pub struct StartSearch<'a> {
+    pub kinematics: &'a Kinematics,
+    pub region: &'a Region,
+    pub path: &'a Path,
+    pub params: &'a ControllerParams,
+}
+
+impl StartSearch<'_> {
+    /// The start on the line along g through the edge point at heading θ: the midpoint of its piece of H.
+    fn centred(&self, edge: Edge, offset: f64, theta: f64) -> Option<Pose2> {
+        let p = edge.point(self.region.sheet.half_extents(), offset);
+        let probe = Pose2::new(p.x, p.y, theta);
+        let piece = self
+            .region
+            .line_pieces(&probe)
+            .into_iter()
+            .min_by(|a, b| a.t_mid().abs().total_cmp(&b.t_mid().abs()))?;
+        let t = piece.t_mid();
+        let start = Pose2::new(p.x + t * theta.cos(), p.y + t * theta.sin(), theta);
+        self.region.segment(&start).map(|_| start)
+    }
+
+    /// Tracking from one candidate over the whole path.
+    fn evaluate(&self, edge: Edge, offset: f64, theta: f64) -> Option<StartCandidate> {
+        let start = self.centred(edge, offset, theta)?;
+        let pred = Predictor {
+            kinematics: self.kinematics,
+            region: self.region,
+            path: self.path,
+        };
+        let c = self.params;
+        let run = pred.clear_run(
+            start,
+            0.0,
+            &c.tracking_policy(),
+            1.05 * self.path.duration(),
+            c.lookahead_step_s,
+            c.switch_length_m,
+        );
+        let completes = run.clear && run.s_reached >= 1.0;
+        // The least clearance up to where tracking got.
+        let upto = (run.s_reached * self.path.duration()).max(c.lookahead_step_s);
+        let r = pred.rollout(
+            start,
+            0.0,
+            1.0,
+            &c.tracking_policy(),
+            upto,
+            c.lookahead_step_s,
+        );
+        Some(StartCandidate {
+            edge,
+            offset,
+            start,
+            completes,
+            s_reached: if completes { 1.0 } else { run.s_reached },
+            min_length: run.min_length,
+            min_clearance: r.min_clearance.max(-1.0),
+        })
+    }
+
+    /// Every candidate of the grid (and the refinement), best first.
+    pub fn candidates(&self, grid: &StartGrid) -> Vec<StartCandidate> {
+        let half = self.region.sheet.half_extents();
+        let reach = self.region.geometry.b + self.region.geometry.patch_half_width;
+        let nt = (grid.theta_range_deg / grid.theta_step_deg.max(1e-6)).round() as i64;
+        let n = grid.offsets_per_edge.max(1);
+        let mut cells = Vec::new();
+        for edge in Edge::ALL {
+            let span = (edge.half_length(half) - reach).max(0.0);
+            for i in 0..n {
+                let offset = if n == 1 {
+                    0.0
+                } else {
+                    -span + 2.0 * span * i as f64 / (n - 1) as f64
+                };
+                for j in -nt..=nt {
+                    let theta = edge.heading() + (j as f64 * grid.theta_step_deg).to_radians();
+                    cells.push((edge, offset, theta));
+                }
+            }
+        }
+        let mut out: Vec<StartCandidate> = cells
+            .par_iter()
+            .filter_map(|&(e, o, t)| self.evaluate(e, o, t))
+            .collect();
+        out.sort_by(|a, b| a.better_than(b));
+        // Refine around the best: half steps in offset and heading.
+        let d_th = 0.5 * grid.theta_step_deg.to_radians();
+        let mut fine = Vec::new();
+        for c in out.iter().take(grid.refine) {
+            let span = edge_span(half, reach, c.edge);
+            let d_off = if n > 1 {
+                2.0 * span / (n - 1) as f64
+            } else {
+                0.0
+            };
+            for di in [-0.5, 0.0, 0.5] {
+                for dj in [-1.0, 0.0, 1.0] {
+                    if di == 0.0 && dj == 0.0 {
+                        continue;
+                    }
+                    let o = (c.offset + di * d_off).clamp(-span, span);
+                    fine.push((c.edge, o, c.start.theta + dj * d_th));
+                }
+            }
+        }
+        let more: Vec<StartCandidate> = fine
+            .par_iter()
+            .filter_map(|&(e, o, t)| self.evaluate(e, o, t))
+            .collect();
+        out.extend(more);
+        out.sort_by(|a, b| a.better_than(b));
+        out
+    }
+
+    /// The best start, or why the path cannot be begun: when even the best candidate meets a switching
+    /// point before the path has gone a quarter of δt (too early to back up from), the path is refused,
+    /// naming the waypoint it runs towards there.
+    pub fn best(&self, grid: &StartGrid) -> Result<StartCandidate, StartError> {
+        let all = self.candidates(grid);
+        let best = *all.first().ok_or(StartError::NoCandidate)?;
+        let min_s = 0.25 * self.params.bracket_dt_s / self.path.duration();
+        if !best.completes && best.s_reached < min_s {
+            return Err(StartError::Infeasible {
+                tried: all.len(),
+                edge: best.edge.label(),
+                theta_deg: best.start.theta.to_degrees(),
+                s: best.s_reached,
+                waypoint: self.path.waypoint_ahead(best.s_reached),
+            });
+        }
+        Ok(best)
+    }
+}
+
+fn edge_span(half: Vector2<f64>, reach: f64, edge: Edge) -> f64 {
+    (edge.half_length(half) - reach).max(0.0)
+}
