@@ -2,11 +2,10 @@
 
 use std::path::Path;
 
-use mobipulator::cli::search_start;
 use mobipulator::control::Event;
 use mobipulator::model::{wrap_angle, SwitchKind};
 use mobipulator::report::TrajectoryRow;
-use mobipulator::scenario::{NamedPoint, Scenario};
+use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run, Outcome, RunSummary};
 
 fn scenario(name: &str) -> Scenario {
@@ -94,31 +93,6 @@ fn default_hexagon_ends_on_the_goal_inside_h_with_no_switching_point() {
     assert_eq!(s.switching_points, 0);
     // §6: "the robot took about 3 minutes".
     assert!((150.0..=210.0).contains(&s.duration), "{} s", s.duration);
-}
-
-#[test]
-fn the_default_start_is_switching_free_from_the_edge_midpoint_but_not_from_the_centre() {
-    let base = Scenario::builtin_default();
-    let args = search_start::Args {
-        scenario: None,
-        y_range: 0.06,
-        y_step: 0.02,
-        theta_range_deg: 30.0,
-        theta_step_deg: 10.0,
-        top: 1,
-    };
-    let threshold = base.file.controller.switch_length_m;
-    let edge = search_start::search(&base, NamedPoint::EdgeMinusX, &args);
-    let centre = search_start::search(&base, NamedPoint::Centre, &args);
-    assert!(!edge.is_empty() && !centre.is_empty());
-    assert!(
-        edge.iter().any(|c| c.min_length >= threshold),
-        "no switching-free start about the edge midpoint"
-    );
-    assert!(
-        centre.iter().all(|c| c.min_length < threshold),
-        "a switching-free start about the centre"
-    );
 }
 
 #[test]

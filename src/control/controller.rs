@@ -9,6 +9,9 @@ use super::predict::{Predictor, ShapePolicy};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, SwitchKind};
 
+/// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
+const MODEL_ROOM_M: f64 = 2.5e-4;
+
 /// Tunable parameters of the controller (§5, §6.2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -278,6 +281,8 @@ struct Bracket {
     pinch: (Pose2, f64),
     /// The paper policy's end, chosen once at the switching point.
     paper_end: AlphaPolicy,
+    /// The margin from the end as a fraction of LL' in the current repetition.
+    end_fraction: f64,
     /// Best score reached at this switching point, and repetitions since it last improved.
     best: Score,
     stale: u32,
@@ -310,8 +315,15 @@ impl Score {
 /// with `pattern` and a back half of `back_dt` seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Plan {
-    Approach { to_s: f64 },
-    Repetition { pattern: Pattern, back_dt: f64 },
+    Approach {
+        to_s: f64,
+    },
+    Repetition {
+        pattern: Pattern,
+        back_dt: f64,
+        /// The margin kept from the end as a fraction of LL' (the paper's policy: what it needs).
+        end_fraction: f64,
+    },
 }
 
 /// The controller of §5 and §6.2.
@@ -369,12 +381,17 @@ impl Controller {
         }
     }
 
-    /// The shape policy that servos to `target` in a bracket half: the paper's keeps no fractional
-    /// margin (only `end_margin_m`, what keeps the model inside H).
+    /// The shape policy that servos to `target` in a bracket half. The paper's keeps no margin from the
+    /// end beyond `end_margin_m` and the fraction of LL' its current repetition needed to stay in H on
+    /// the model (`Bracket::end_fraction`).
     fn policy(&self, target: AlphaPolicy) -> ShapePolicy {
+        self.policy_with(target, self.bracket.map(|b| b.end_fraction))
+    }
+
+    fn policy_with(&self, target: AlphaPolicy, fraction: Option<f64>) -> ShapePolicy {
         let mut p = self.params.shape_policy(target);
         if self.params.switching_policy == SwitchingPolicy::Paper && target != AlphaPolicy::Mid {
-            p.end_margin_fraction = 0.0;
+            p.end_margin_fraction = fraction.unwrap_or(0.0);
         }
         p
     }
@@ -387,11 +404,23 @@ impl Controller {
         s: f64,
         pattern: Pattern,
         back_dt: f64,
+        fraction: Option<f64>,
     ) -> (Pose2, f64, bool) {
         let p = self.predictor();
         let h = self.params.lookahead_step_s;
-        let back = p.rollout(shape, s, -1.0, &self.policy(pattern.back), back_dt, h);
-        if !back.stayed_in_h {
+        let back = p.rollout(
+            shape,
+            s,
+            -1.0,
+            &self.policy_with(pattern.back, fraction),
+            back_dt,
+            h,
+        );
+        // The model steps 50 ms with a midpoint rule; the loop holds commands and integrates finer. A
+        // quarter millimetre of wheel clearance on the model covers the difference (measured on the
+        // benchmark: the deepest excursion without it was 0.19 mm).
+        let room = |r: &super::Rollout| r.stayed_in_h && r.min_clearance >= MODEL_ROOM_M;
+        if !room(&back) {
             return (back.end_shape, back.end_s, false);
         }
         // Forward until the paper is back where it started (the back half may have been cut at s = 0).
@@ -403,11 +432,11 @@ impl Controller {
             back.end_shape,
             back.end_s,
             1.0,
-            &self.policy(pattern.forward),
+            &self.policy_with(pattern.forward, fraction),
             forward_time,
             h,
         );
-        (fwd.end_shape, fwd.end_s, fwd.stayed_in_h)
+        (fwd.end_shape, fwd.end_s, room(&fwd))
     }
 
     /// The look-ahead with β = +1 under a policy.
@@ -454,11 +483,24 @@ impl Controller {
                     back: b.paper_end,
                     forward: b.paper_end,
                 };
-                // A repetition that would leave H on the model is not executed: δt halves until it stays.
+                // A repetition that would leave H on the model is not executed: the margin from the end
+                // grows, then δt halves, until the model stays in H, with some room for the held
+                // commands of the real loop (a fifth of the margin the model needed, at least 0.05).
                 let mut back_dt = dt;
                 for _ in 0..4 {
-                    if self.model_repetition(shape, s, pattern, back_dt).2 {
-                        return Ok(Plan::Repetition { pattern, back_dt });
+                    for fraction in [0.0, 0.1, 0.2, 0.3] {
+                        let f = if fraction > 0.0 { fraction + 0.05 } else { 0.0 };
+                        if self
+                            .model_repetition(shape, s, pattern, back_dt, Some(fraction))
+                            .2
+                            && self.model_repetition(shape, s, pattern, back_dt, Some(f)).2
+                        {
+                            return Ok(Plan::Repetition {
+                                pattern,
+                                back_dt,
+                                end_fraction: f,
+                            });
+                        }
                     }
                     back_dt *= 0.5;
                 }
@@ -492,7 +534,10 @@ impl Controller {
                             (to_s - s) * t_path,
                             self.params.lookahead_step_s,
                         );
-                        if !r.stayed_in_h || r.min_length < self.params.switch_length_m {
+                        if !r.stayed_in_h
+                            || r.min_clearance < MODEL_ROOM_M
+                            || r.min_length < self.params.switch_length_m
+                        {
                             continue;
                         }
                         (r.end_shape, r.end_s)
@@ -505,7 +550,7 @@ impl Controller {
                             let mut ok = true;
                             for _ in 0..self.params.probe_repetitions.max(1) {
                                 let (nx, ns, stayed) =
-                                    self.model_repetition(x, ss, pattern, back_dt);
+                                    self.model_repetition(x, ss, pattern, back_dt, None);
                                 if !stayed {
                                     ok = false;
                                     break;
@@ -519,7 +564,11 @@ impl Controller {
                             let plan = if advance > 0.0 {
                                 Plan::Approach { to_s: s0 }
                             } else {
-                                Plan::Repetition { pattern, back_dt }
+                                Plan::Repetition {
+                                    pattern,
+                                    back_dt,
+                                    end_fraction: self.params.end_margin_fraction,
+                                }
                             };
                             if best.as_ref().is_none_or(|(_, bs)| sc.beats(bs)) {
                                 best = Some((plan, sc));
@@ -634,6 +683,7 @@ impl Controller {
                             s_return: self.s,
                             pinch,
                             paper_end,
+                            end_fraction: self.params.end_margin_fraction,
                             best: self.score(m.shape, self.s),
                             stale: 0,
                         };
@@ -773,8 +823,13 @@ impl Controller {
                 self.phase = Phase::Approach;
                 Event::Approach { to_s }
             }
-            Plan::Repetition { pattern, back_dt } => {
+            Plan::Repetition {
+                pattern,
+                back_dt,
+                end_fraction,
+            } => {
                 b.pattern = pattern;
+                b.end_fraction = end_fraction;
                 b.s_return = self.s;
                 b.phase_left = back_dt;
                 self.phase = Phase::BracketBack;

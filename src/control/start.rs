@@ -233,7 +233,23 @@ impl StartSearch<'_> {
             .collect();
         out.sort_by(|a, b| a.better_than(b));
         // Refine around the best: half steps in offset and heading.
-        let d_th = 0.5 * grid.theta_step_deg.to_radians();
+        for level in [0.5, 0.25] {
+            out = self.refine(out, grid, level);
+        }
+        out
+    }
+
+    /// Adds candidates around the best `grid.refine`, at `level` times the grid's steps.
+    fn refine(
+        &self,
+        mut out: Vec<StartCandidate>,
+        grid: &StartGrid,
+        level: f64,
+    ) -> Vec<StartCandidate> {
+        let half = self.region.sheet.half_extents();
+        let reach = self.region.geometry.b + self.region.geometry.patch_half_width;
+        let n = grid.offsets_per_edge.max(1);
+        let d_th = level * grid.theta_step_deg.to_radians();
         let mut fine = Vec::new();
         for c in out.iter().take(grid.refine) {
             let span = edge_span(half, reach, c.edge);
@@ -242,7 +258,7 @@ impl StartSearch<'_> {
             } else {
                 0.0
             };
-            for di in [-0.5, 0.0, 0.5] {
+            for di in [-level, 0.0, level] {
                 for dj in [-1.0, 0.0, 1.0] {
                     if di == 0.0 && dj == 0.0 {
                         continue;

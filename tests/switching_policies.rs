@@ -1,0 +1,277 @@
+//! The two switching policies (`control::escape`), their failure classes, and the start search
+//! (`control::start`), on the ideal model.
+
+use std::path::Path;
+
+use mobipulator::batch::draw_trial;
+use mobipulator::control::{Failure, Predictor, StartGrid, StartSearch, SwitchingPolicy};
+use mobipulator::model::Pose2;
+use mobipulator::report::TrajectoryRow;
+use mobipulator::scenario::sampling::Template;
+use mobipulator::scenario::{NamedPoint, ReferencePoint, Scenario};
+use mobipulator::sim::{run, Outcome, RunSummary};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(&root().join("scenarios").join(format!("{name}.toml")))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn simulate(sc: &Scenario) -> (RunSummary, Vec<TrajectoryRow>) {
+    let mut rows = Vec::new();
+    let summary = run(
+        &mut sc.controller(),
+        &mut sc.kinematic_plant(),
+        &sc.region(),
+        sc.max_duration(),
+        |r| rows.push(r),
+    );
+    (summary, rows)
+}
+
+fn with_policy(mut sc: Scenario, policy: SwitchingPolicy) -> Scenario {
+    sc.file.controller.switching_policy = policy;
+    sc
+}
+
+/// Eq. (18): over one repetition of the paper's policy the drift k_F cancels and the net motion is
+/// k_g·(α₁ + α₂)·δt, i.e. g at the start times ∫α dt over both halves.
+fn check_eq_18(name: &str) {
+    let mut sc = with_policy(scenario(name), SwitchingPolicy::Paper);
+    let dt = 0.2;
+    sc.file.controller.bracket_dt_s = dt;
+    sc.file.controller.control_period_s = 0.01;
+    let (_, rows) = simulate(&sc);
+    let first = rows
+        .iter()
+        .position(|r| r.phase == "bracket_back")
+        .unwrap_or_else(|| panic!("{name}: no repetition"));
+    let start_event = &rows[first].event;
+    // The paper's pattern: the same end in both halves.
+    assert!(
+        start_event.ends_with("lmax_lmax") || start_event.ends_with("lmin_lmin"),
+        "{name}: {start_event}"
+    );
+    let last = first
+        + rows[first..]
+            .iter()
+            .position(|r| r.phase != "bracket_back" && r.phase != "bracket_forward")
+            .unwrap_or(rows.len() - first)
+            .max(1);
+    let last = (first + 1..=last)
+        .find(|&i| {
+            i > first && rows[i].phase == "bracket_back" && rows[i - 1].phase == "bracket_forward"
+        })
+        .unwrap_or(last);
+    let (a, b) = (&rows[first], &rows[last]);
+    let c = sc.file.robot.c;
+    let kg = nalgebra::Vector2::new(a.theta_r.cos(), a.theta_r.sin()) * (c / 4.0);
+    let alpha_dt: f64 = rows[first..last]
+        .windows(2)
+        .map(|w| w[0].alpha * (w[1].t - w[0].t))
+        .sum();
+    let net = nalgebra::Vector2::new(b.x_r - a.x_r, b.y_r - a.y_r);
+    let predicted = kg * alpha_dt;
+    // The drift each half cancels: |k_F|·δt, k_F = F·x'_P/T at the start.
+    let (k, r) = (sc.kinematics(), sc.region());
+    let p = Predictor {
+        kinematics: &k,
+        region: &r,
+        path: &sc.path,
+    };
+    let d = p.shape_rate(&Pose2::new(a.x_r, a.y_r, a.theta_r), a.s, 1.0, 0.0);
+    let drift = (d[0].hypot(d[1])) * dt;
+    // Second-order terms (the bracket [f_β, f_α] over δt², α held per 10 ms step) stay far below the
+    // first-order drift the two halves cancel.
+    assert!(
+        (net - predicted).norm() < 0.1 * drift,
+        "{name}: net {net:?} vs k_g(α₁+α₂)δt {predicted:?}, drift cancelled {drift:e} m"
+    );
+    assert!(
+        b.s == a.s,
+        "{name}: the repetition returns the sheet to where it was"
+    );
+}
+
+#[test]
+fn paper_repetition_is_eq_18_at_p() {
+    check_eq_18("switch_p");
+}
+
+#[test]
+fn paper_repetition_is_eq_18_at_q() {
+    check_eq_18("switch_q");
+}
+
+fn benchmark() -> Template {
+    Template::load(&root().join("scenarios/bench/random_paths.toml"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn no_step_leaves_h_on_the_first_20_benchmark_paths_under_either_policy() {
+    let t = benchmark();
+    for i in 0..20 {
+        let (_, sc, _) = draw_trial(&t, 1, i);
+        let sc = sc.unwrap_or_else(|e| panic!("trial {i}: {e}"));
+        for policy in [SwitchingPolicy::Search, SwitchingPolicy::Paper] {
+            let sc = with_policy(sc.clone(), policy);
+            let (s, rows) = simulate(&sc);
+            // The escapes (repetitions and approaches, checked on the model before they run) never
+            // leave H. Tracking between switching points can: its look-ahead samples H every 50 ms
+            // and the L_mid servo lags a fast-moving segment (README: measured depth).
+            assert!(
+                rows.windows(2)
+                    .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+                    .all(|w| w[1].min_clearance >= 0.0),
+                "trial {i}, {policy:?}: a step of an escape left H"
+            );
+            let worst = rows.iter().map(|r| r.min_clearance).fold(0.0, f64::min);
+            if worst < 0.0 {
+                eprintln!("trial {i}, {policy:?}: tracking left H by {:.2e} m", -worst);
+            }
+            // Every run ends completed or with a failure class (never the time budget).
+            assert!(
+                matches!(s.outcome, Outcome::Completed | Outcome::Stuck(_)),
+                "trial {i}, {policy:?}: {:?}",
+                s.outcome
+            );
+        }
+    }
+}
+
+#[test]
+fn a_pinch_during_pure_translation_has_no_escape_direction() {
+    // Benchmark trial 3 (batch seed 1): an R pinch met while the sheet only translates, where the
+    // brackets span 3 of the 4 dimensions and θ_R cannot change at fixed s (`model::lie`).
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 3);
+    let (s, _) = simulate(&sc.unwrap());
+    assert_eq!(
+        s.outcome,
+        Outcome::Stuck(Failure::NoEscapeDirection { rank: 3 }),
+        "{:?}",
+        s.events.last()
+    );
+}
+
+#[test]
+fn identical_repetitions_end_no_progress_long_before_the_budget() {
+    let sc = with_policy(scenario("switch_p"), SwitchingPolicy::Paper);
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Stuck(Failure::NoProgress));
+    let c = sc.file.controller;
+    assert!(
+        s.repetitions <= c.no_progress_repetitions + 1,
+        "{}",
+        s.repetitions
+    );
+    assert!(s.repetitions < c.max_repetitions / 5);
+    // The paper's repetitions are all alike: one pattern throughout.
+    let patterns: std::collections::BTreeSet<String> = rows
+        .iter()
+        .filter(|r| r.event.starts_with("repetition_") || r.event.starts_with("switch_"))
+        .map(|r| r.event.rsplit('_').take(2).collect::<Vec<_>>().join("_"))
+        .collect();
+    assert_eq!(patterns.len(), 1, "{patterns:?}");
+}
+
+#[test]
+fn the_paper_policy_escapes_the_committed_r() {
+    let sc = with_policy(scenario("switch_r"), SwitchingPolicy::Paper);
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert!(s.repetitions >= 1);
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0));
+}
+
+fn least_clearance(sc: &Scenario, start: Pose2) -> f64 {
+    let (k, r) = (sc.kinematics(), sc.region());
+    let c = sc.file.controller;
+    let p = Predictor {
+        kinematics: &k,
+        region: &r,
+        path: &sc.path,
+    };
+    let out = p.rollout(
+        start,
+        0.0,
+        1.0,
+        &c.tracking_policy(),
+        1.05 * sc.path.duration(),
+        c.lookahead_step_s,
+    );
+    assert!(out.stayed_in_h && out.end_s >= 1.0);
+    out.min_clearance
+}
+
+#[test]
+fn start_auto_finds_a_hexagon_start_at_least_as_clear_as_the_committed_one() {
+    let committed = Scenario::builtin_default();
+    let mut file = committed.file.clone();
+    file.start.auto = true;
+    let auto = Scenario::rebuild(Scenario {
+        file,
+        ..committed.clone()
+    })
+    .unwrap();
+    let (a, b) = (
+        least_clearance(&auto, auto.start_shape),
+        least_clearance(&committed, committed.start_shape),
+    );
+    // Equal to 1 µm: the grid does not hold the committed pose itself; the refined best lies 0.06 µm
+    // below it.
+    assert!(
+        a >= b - 1e-6,
+        "auto start {:?}: {a} m; committed: {b} m",
+        auto.start_shape
+    );
+    let (s, _) = simulate(&auto);
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert_eq!(s.switching_points, 0);
+}
+
+#[test]
+fn the_search_covers_every_edge_and_finds_no_free_start_about_the_centre() {
+    let base = Scenario::builtin_default();
+    let search = |reference| {
+        let mut sc = base.clone();
+        sc.file.path.reference_point = ReferencePoint::Named(reference);
+        let sc = Scenario::rebuild(sc).unwrap();
+        let (k, r) = (sc.kinematics(), sc.region());
+        StartSearch {
+            kinematics: &k,
+            region: &r,
+            path: &sc.path,
+            params: &sc.file.controller,
+        }
+        .candidates(&StartGrid::default())
+    };
+    let edge = search(NamedPoint::EdgeMinusX);
+    let centre = search(NamedPoint::Centre);
+    let edges: std::collections::BTreeSet<&str> = edge.iter().map(|c| c.edge.label()).collect();
+    assert_eq!(edges.len(), 4, "{edges:?}");
+    assert!(
+        edge[0].completes,
+        "no switching-free start about the edge midpoint"
+    );
+    assert!(centre.iter().all(|c| !c.completes));
+    assert!(edge
+        .iter()
+        .chain(&centre)
+        .all(|c| c.min_clearance.is_finite() && c.s_reached.is_finite()));
+}
+
+#[test]
+fn a_random_path_is_refused_when_the_drawn_waypoints_are_bad() {
+    let e = Template::parse(
+        "[path]\nkind = \"waypoints\"\nwaypoints = { random_waypoints = [1, 6, 0.05, 0.3, 120.0] }\n",
+        "r.toml",
+        "r",
+    )
+    .unwrap_err();
+    assert_eq!(e.key(), Some("path.waypoints"));
+    assert!(e.to_string().starts_with("r.toml:3:"), "{e}");
+}
