@@ -275,3 +275,28 @@ fn a_random_path_is_refused_when_the_drawn_waypoints_are_bad() {
     assert_eq!(e.key(), Some("path.waypoints"));
     assert!(e.to_string().starts_with("r.toml:3:"), "{e}");
 }
+
+#[test]
+fn a_path_no_start_can_begin_is_refused_naming_the_waypoint() {
+    // The sheet turned a quarter turn about a point 2 m off it: its edges sweep metres while s moves a
+    // little, and from every start tracking pinches at once.
+    let text = "[path]\nkind = \"waypoints\"\nreference_point = [2.0, 0.0]\n\
+                waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 90.0]]\n[start]\nauto = true\n";
+    let e = Scenario::from_toml(text, "p.toml", "p").unwrap_err();
+    assert_eq!(e.key(), Some("start.auto"));
+    let msg = e.to_string();
+    assert!(msg.starts_with("p.toml:6:1:"), "{msg}");
+    assert!(msg.contains("waypoint 1"), "{msg}");
+}
+
+#[test]
+fn an_unknown_switching_policy_is_refused_with_its_line() {
+    let e = Scenario::from_toml("[controller]\nswitching_policy = \"fast\"\n", "c.toml", "c")
+        .unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.starts_with("c.toml:2:"), "{msg}");
+    assert!(msg.contains("fast"), "{msg}");
+    let e = Scenario::from_toml("[controller]\nno_progress_repetitions = 0\n", "c.toml", "c")
+        .unwrap_err();
+    assert_eq!(e.key(), Some("controller.no_progress_repetitions"));
+}

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::escape::{escape_span, paper_end, Failure, SwitchingPolicy};
 use super::predict::{Predictor, ShapePolicy};
 use super::AlphaPolicy;
-use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, SwitchKind};
+use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
 /// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
 const MODEL_ROOM_M: f64 = 2.5e-4;
@@ -37,7 +37,8 @@ pub struct ControllerParams {
     pub end_margin_m: f64,
     /// The same as a fraction of LL'; the larger of the two is kept.
     pub end_margin_fraction: f64,
-    /// Repetitions of the bracket motion before the controller gives up on a switching point.
+    /// Repetitions of the bracket motion before the controller gives up on a switching point; the
+    /// time of as many repetitions of δt halves is the escape's time budget as well.
     pub max_repetitions: u32,
     /// Repetitions simulated on the model with each pattern when choosing where α servos.
     pub probe_repetitions: u32,
@@ -286,6 +287,8 @@ struct Bracket {
     /// Best score reached at this switching point, and repetitions since it last improved.
     best: Score,
     stale: u32,
+    /// Time spent on this switching point so far (s).
+    elapsed: f64,
 }
 
 /// How good a state is for escaping: how far tracking gets before LL' closes below 2w (path
@@ -419,7 +422,10 @@ impl Controller {
         // The model steps 50 ms with a midpoint rule; the loop holds commands and integrates finer. A
         // quarter millimetre of wheel clearance on the model covers the difference (measured on the
         // benchmark: the deepest excursion without it was 0.19 mm).
-        let room = |r: &super::Rollout| r.stayed_in_h && r.min_clearance >= MODEL_ROOM_M;
+        // Where the robot already stands closer than that, it must not get closer than half its
+        // clearance now.
+        let need = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
+        let room = |r: &super::Rollout| r.stayed_in_h && r.min_clearance >= need;
         if !room(&back) {
             return (back.end_shape, back.end_s, false);
         }
@@ -509,43 +515,27 @@ impl Controller {
             SwitchingPolicy::Search => {
                 let t_path = self.path.duration();
                 let tracking = self.params.tracking_policy();
-                let mut best: Option<(Plan, Score)> = None;
-                // Approaches: half and nine tenths of the way to the pinch the look-ahead sees now,
-                // and δt of path when that is short of it.
-                let look = self.lookahead(shape, s, self.params.alpha_policy);
-                let to_pinch = (look.pinch_s - s) * t_path;
-                let mut advances = vec![0.0];
-                if !self.clear(&look) && to_pinch > self.params.control_period_s {
-                    advances.extend([0.5 * to_pinch, 0.9 * to_pinch]);
-                    if dt < 0.5 * to_pinch {
-                        advances.push(dt);
+                let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
+                // Back halves: δt and δt/2, and back into the middle of the turn before this straight
+                // move (at most 10δt back): while the sheet only translates θ_R cannot change at fixed
+                // s (rank 3), but it can there.
+                let mut backs = vec![dt, 0.5 * dt];
+                let (seg, _) = self.path.locate(s);
+                if seg > 0
+                    && matches!(self.path.segments()[seg], PathSegment::Line { .. })
+                    && matches!(self.path.segments()[seg - 1], PathSegment::Turn { .. })
+                {
+                    let br = self.path.s_breaks();
+                    let back = (s - 0.5 * (br[seg - 1] + br[seg])) * t_path;
+                    if back > dt && back <= 10.0 * dt {
+                        backs.push(back);
                     }
                 }
-                for advance in advances {
-                    // Approach: track on for `advance` seconds of path, only while LL' stays longer
-                    // than the switching threshold on the model.
-                    let (x0, s0) = if advance > 0.0 {
-                        let to_s = (s + advance / t_path).min(1.0);
-                        let r = self.predictor().rollout(
-                            shape,
-                            s,
-                            1.0,
-                            &tracking,
-                            (to_s - s) * t_path,
-                            self.params.lookahead_step_s,
-                        );
-                        if !r.stayed_in_h
-                            || r.min_clearance < MODEL_ROOM_M
-                            || r.min_length < self.params.switch_length_m
-                        {
-                            continue;
-                        }
-                        (r.end_shape, r.end_s)
-                    } else {
-                        (shape, s)
-                    };
+                // The best repetition from (x0, s0), scored after `probe_repetitions` of it.
+                let best_from = |x0: Pose2, s0: f64| {
+                    let mut best: Option<(Pattern, f64, Score)> = None;
                     for pattern in Pattern::ALL {
-                        for back_dt in [dt, 0.5 * dt] {
+                        for &back_dt in &backs {
                             let (mut x, mut ss) = (x0, s0);
                             let mut ok = true;
                             for _ in 0..self.params.probe_repetitions.max(1) {
@@ -561,22 +551,70 @@ impl Controller {
                                 continue;
                             }
                             let sc = self.score(x, ss);
-                            let plan = if advance > 0.0 {
-                                Plan::Approach { to_s: s0 }
-                            } else {
-                                Plan::Repetition {
-                                    pattern,
-                                    back_dt,
-                                    end_fraction: self.params.end_margin_fraction,
-                                }
-                            };
-                            if best.as_ref().is_none_or(|(_, bs)| sc.beats(bs)) {
-                                best = Some((plan, sc));
+                            if best.as_ref().is_none_or(|(_, _, bs)| sc.beats(bs)) {
+                                best = Some((pattern, back_dt, sc));
                             }
                         }
                     }
+                    best
+                };
+                let here = best_from(shape, s);
+                let now = self.score(shape, s);
+                if let Some((pattern, back_dt, sc)) = here {
+                    if sc.beats(&now) {
+                        return Ok(Plan::Repetition {
+                            pattern,
+                            back_dt,
+                            end_fraction: self.params.end_margin_fraction,
+                        });
+                    }
                 }
-                best.map(|(p, _)| p).ok_or(())
+                // No repetition here improves: try approaching the pinch first (half and nine tenths
+                // of the way the look-ahead sees to it, and δt of path when that is short of it).
+                let look = self.lookahead(shape, s, self.params.alpha_policy);
+                let to_pinch = (look.pinch_s - s) * t_path;
+                let mut advances = Vec::new();
+                if !self.clear(&look) && to_pinch > self.params.control_period_s {
+                    advances.extend([0.5 * to_pinch, 0.9 * to_pinch]);
+                    if dt < 0.5 * to_pinch {
+                        advances.push(dt);
+                    }
+                }
+                let mut best_approach: Option<(f64, Score)> = None;
+                for advance in advances {
+                    let to_s = (s + advance / t_path).min(1.0);
+                    let r = self.predictor().rollout(
+                        shape,
+                        s,
+                        1.0,
+                        &tracking,
+                        (to_s - s) * t_path,
+                        self.params.lookahead_step_s,
+                    );
+                    if !r.stayed_in_h
+                        || r.min_clearance < room
+                        || r.min_length < self.params.switch_length_m
+                    {
+                        continue;
+                    }
+                    if let Some((_, _, sc)) = best_from(r.end_shape, r.end_s) {
+                        if best_approach.as_ref().is_none_or(|(_, bs)| sc.beats(bs)) {
+                            best_approach = Some((r.end_s, sc));
+                        }
+                    }
+                }
+                match (here, best_approach) {
+                    (Some((_, _, h)), Some((to_s, a))) if a.beats(&h) => {
+                        Ok(Plan::Approach { to_s })
+                    }
+                    (None, Some((to_s, _))) => Ok(Plan::Approach { to_s }),
+                    (Some((pattern, back_dt, _)), _) => Ok(Plan::Repetition {
+                        pattern,
+                        back_dt,
+                        end_fraction: self.params.end_margin_fraction,
+                    }),
+                    (None, None) => Err(()),
+                }
             }
         }
     }
@@ -686,6 +724,7 @@ impl Controller {
                             end_fraction: self.params.end_margin_fraction,
                             best: self.score(m.shape, self.s),
                             stale: 0,
+                            elapsed: 0.0,
                         };
                         match self.plan(m.shape, self.s, &b) {
                             Ok(plan) => {
@@ -792,6 +831,7 @@ impl Controller {
         self.s = s_next;
         if let Some(b) = self.bracket.as_mut() {
             b.phase_left -= duration;
+            b.elapsed += duration;
         }
         Command {
             s: s_now,
@@ -877,7 +917,10 @@ impl Controller {
             if b.stale >= self.params.no_progress_repetitions.max(1) {
                 return Err(fail(self.failure(&b, self.s)));
             }
-            if reps >= self.params.max_repetitions {
+            // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
+            // halves and approaches count by their time).
+            let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+            if reps >= self.params.max_repetitions || b.elapsed >= budget_s {
                 return Err(fail(Failure::RepetitionBudget));
             }
         }

@@ -29,22 +29,32 @@
 //!
 //! # The default policy (`switching_policy = "search"`)
 //! A receding-horizon search over (β, α) primitives on the ideal model, scored by clearance. At each
-//! decision the candidates are: a repetition with any of the four end patterns (L_max/L_min in each half:
-//! the same end is eq. (18), opposite ends enclose area in (position along g, s) and so move along the
-//! bracket [f_β, f_α]) at δt or δt/2, each either at once or after first tracking on towards the pinch by
-//! δt or 2δt of path. Each candidate is run on the model, repeated once more, and scored by how far
-//! tracking then gets along the path before LL' closes below 2w, ties by the shortest LL' met. The best
-//! candidate's first primitive is executed (an approach, or one repetition), and the search runs again.
-//! Candidates that leave H on the model are never executed.
+//! decision the candidates are repetitions with any of the four end patterns (L_max/L_min in each half:
+//! the same end is eq. (18); opposite ends enclose area in (position along g, s) and so move along the
+//! bracket [f_β, f_α]) with a back half of δt, δt/2, or — on a straight move that follows a turn — back
+//! into the middle of that turn (at most 10δt), where the brackets have rank 4. Each is run on the model,
+//! repeated once more, and scored by how far tracking then gets along the path before LL' closes below
+//! 2w, ties by the shortest LL' met. When no repetition here beats the present score, the search also
+//! tries tracking on first towards the pinch (half and nine tenths of the way, and δt when that is short
+//! of it) and repeating there: an *approach*, executed only when it scores better. Only the first
+//! primitive of the best candidate is executed; then the search runs again. A candidate whose model run
+//! leaves H, or comes within 0.25 mm of an edge (the model's 50 ms midpoint steps against the loop's
+//! finer integration), is never executed.
 //!
-//! Why this and not a Lafferriere–Sussmann synthesis of the needed bracket: measured on
-//! `scenarios/bench/random_paths.toml` (README), the pinches are met mostly where the sheet starts to
-//! turn, seconds after the look-ahead first sees them; at the place a pinch is first seen the sheet is
-//! often still translating, where the brackets span only 3 of the 4 dimensions and θ_R cannot be changed
-//! at fixed s (`model::lie`). A planner that works only at the current s stalls there (the §6 hexagon with
-//! `reference_point = "centre"` repeated 50 identical repetitions); the search's approach primitive moves
-//! the escape into the turn, where the rank is 4. The bracket directions themselves come from the four
-//! end patterns, whose net motions are the first two bracket orders at the pinch.
+//! Why a search over primitives and not a Lafferriere–Sussmann synthesis of the needed bracket: on
+//! `scenarios/bench/random_paths.toml` 65 of the 68 switching points given up are R (README), and R's
+//! LL' depends on θ_R alone (above), so what an escape must produce is a change of θ_R. While the sheet
+//! translates, nothing at fixed s produces one (rank 3, `model::lie`): a synthesis of the missing
+//! direction there does not exist, and 26 of the 100 benchmark paths end exactly there
+//! (`no_escape_direction`, rank 3). Where the sheet turns, the four end patterns already generate the
+//! first bracket orders; what the measurement showed missing was *where* to bracket — at the place a
+//! pinch is first seen the sheet is often still translating, seconds before the turn that closes LL'
+//! (the §6 hexagon with `reference_point = "centre"`: choosing among the four patterns at the current s
+//! only, 50 identical repetitions at s = 0.126, before the turn at s = 0.130) — and that is what the
+//! approach and the long back half add. Measured on the first
+//! 100 benchmark paths: 31 complete under this policy (9 of the 78 that meet a switching point), 24 under
+//! the paper's (2 of 78); 0.25 s of wall time per minute of path for the whole controller and the ideal
+//! plant.
 //!
 //! # Failing
 //! Both policies stop with a [`Failure`]: `no_progress` when the score has not grown over

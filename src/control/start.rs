@@ -274,6 +274,9 @@ impl StartSearch<'_> {
             .collect();
         out.extend(more);
         out.sort_by(|a, b| a.better_than(b));
+        // Refining neighbouring candidates tries some poses twice; equal poses score alike and sort
+        // together.
+        out.dedup_by(|a, b| a.start == b.start);
         out
     }
 

@@ -1,0 +1,112 @@
+//! Benchmark of the switching policies on the random-path family (`scenarios/bench/random_paths.toml`)
+//! on the ideal model: completion rate, repetitions, escape time, failure classes, and the wall time
+//! of the controller (look-ahead and escape planning, plus the ideal plant's integration) per minute of
+//! path.
+//!
+//! cargo run --release --example escape_bench -- [search|paper] [TRIALS] [SCENARIO]
+//!
+//! The trials are drawn as `batch` draws them (batch seed 1), one thread, so wall times are comparable.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use mobipulator::batch::draw_trial;
+use mobipulator::control::{Event, SwitchingPolicy};
+use mobipulator::scenario::sampling::Template;
+use mobipulator::sim::{run, Outcome};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let policy = match args.get(1).map(String::as_str) {
+        Some("paper") => SwitchingPolicy::Paper,
+        _ => SwitchingPolicy::Search,
+    };
+    let trials: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
+    let file = args.get(3).map(PathBuf::from).unwrap_or_else(|| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/bench/random_paths.toml")
+    });
+    let template = Template::load(&file).unwrap_or_else(|e| panic!("{e}"));
+    let verbose = std::env::var("VERBOSE").is_ok();
+    let (mut completed, mut met, mut refused, mut escaped) = (0usize, 0usize, 0usize, 0usize);
+    let mut classes: BTreeMap<String, usize> = BTreeMap::new();
+    let (mut reps, mut escape_time, mut path_min, mut wall) = (0u64, 0.0, 0.0, 0.0);
+    for i in 0..trials {
+        let (_, sc, _) = draw_trial(&template, 1, i);
+        let mut sc = match sc {
+            Ok(sc) => sc,
+            Err(e) => {
+                refused += 1;
+                *classes.entry("refused".into()).or_default() += 1;
+                if verbose {
+                    eprintln!("trial {i}: refused: {e}");
+                }
+                continue;
+            }
+        };
+        sc.file.controller.switching_policy = policy;
+        let started = Instant::now();
+        let s = run(
+            &mut sc.controller(),
+            &mut sc.kinematic_plant(),
+            &sc.region(),
+            sc.max_duration(),
+            |_| {},
+        );
+        wall += started.elapsed().as_secs_f64();
+        path_min += sc.path.duration() / 60.0;
+        reps += s.repetitions as u64;
+        let mut t_switch = None;
+        for (t, e) in &s.events {
+            match e {
+                Event::SwitchingPoint { .. } => t_switch = Some(*t),
+                Event::Escaped { .. } | Event::EscapeFailed { .. } => {
+                    if let Some(t0) = t_switch.take() {
+                        escape_time += t - t0;
+                    }
+                }
+                _ => {}
+            }
+        }
+        if s.switching_points > 0 {
+            met += 1;
+        }
+        let class = match &s.outcome {
+            Outcome::Completed => {
+                completed += 1;
+                if s.switching_points > 0 {
+                    escaped += 1;
+                }
+                "completed".to_string()
+            }
+            other => other.failure_class().to_string(),
+        };
+        if verbose {
+            eprintln!(
+                "trial {i}: {class} ({:?}), {} switching point(s), {} repetitions, {:.0} s, path {:.0} s; last event {:?}",
+                s.outcome,
+                s.switching_points,
+                s.repetitions,
+                s.duration,
+                sc.path.duration(),
+                s.events.last()
+            );
+        }
+        *classes.entry(class).or_default() += 1;
+    }
+    let ran = trials - refused;
+    println!(
+        "{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
+        policy.label(),
+        100.0 * completed as f64 / trials as f64
+    );
+    println!(
+        "  repetitions {:.1} per path, escape time {:.1} s per path; classes {classes:?}",
+        reps as f64 / ran.max(1) as f64,
+        escape_time / ran.max(1) as f64
+    );
+    println!(
+        "  controller and ideal plant: {:.3} s wall per minute of path ({wall:.1} s over {path_min:.1} min)",
+        wall / path_min.max(1e-9)
+    );
+}
