@@ -4,8 +4,8 @@ use std::path::Path;
 
 use mobipulator::control::Event;
 use mobipulator::model::{wrap_angle, SwitchKind};
-use mobipulator::report::TrajectoryRow;
 use mobipulator::scenario::Scenario;
+use mobipulator::sim::TrajectoryRow;
 use mobipulator::sim::{run, Outcome, RunSummary};
 
 fn scenario(name: &str) -> Scenario {

@@ -8,6 +8,7 @@ mod controller;
 pub mod escape;
 mod predict;
 pub mod start;
+mod validate;
 
 pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Pattern, Phase};
 pub use escape::{Failure, SwitchingPolicy};
