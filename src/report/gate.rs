@@ -126,6 +126,8 @@ pub struct GateOutcome {
     /// How many levels were judged against the baseline (those it tolerates); with none, the gate
     /// has shown nothing.
     pub compared: usize,
+    /// The comparison with the baseline of each judged level, by level index.
+    pub reports: Vec<(usize, crate::report::compare::Report)>,
 }
 
 impl GateSpec {
@@ -156,11 +158,7 @@ impl GateSpec {
         let set: Vec<(String, f64)> = level.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
         let text = crate::scenario::sampling::override_values(&text, &label, &set)
             .map_err(scenario_error)?;
-        let stem = base
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("gate")
-            .to_string();
+        let stem = crate::scenario::default_name(&base);
         Template::parse(&text, &label, &stem).map_err(scenario_error)
     }
 
@@ -226,6 +224,7 @@ pub fn run_gate(
         base_tables.push((bdir, b));
     }
     let mut problems = Vec::new();
+    let mut reports = Vec::new();
     let upto = tolerated(&baseline).map_or(0, |i| i + 1);
     for (i, level) in spec.levels.iter().enumerate().take(upto) {
         let c = &candidate[i];
@@ -256,12 +255,14 @@ pub fn run_gate(
                 ));
             }
         }
+        reports.push((i, report));
     }
     Ok(GateOutcome {
         candidate,
         baseline,
         problems,
         compared: upto,
+        reports,
     })
 }
 
