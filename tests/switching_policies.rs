@@ -6,9 +6,9 @@ use std::path::Path;
 use mobipulator::batch::draw_trial;
 use mobipulator::control::{Failure, Predictor, StartGrid, StartSearch, SwitchingPolicy};
 use mobipulator::model::Pose2;
-use mobipulator::report::TrajectoryRow;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::{NamedPoint, ReferencePoint, Scenario};
+use mobipulator::sim::TrajectoryRow;
 use mobipulator::sim::{run, Outcome, RunSummary};
 
 fn root() -> &'static Path {

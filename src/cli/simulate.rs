@@ -50,16 +50,18 @@ pub fn failure_reason(r: &TrialResult) -> Option<String> {
             "stopped at the loss (--stop-on-loss): {}",
             loss.as_deref().unwrap_or("drive lost")
         ),
-        Outcome::Stuck => {
+        Outcome::Stuck(failure) => {
             let last = r.summary.events.iter().rev().find_map(|(t, e)| match e {
-                Event::EscapeFailed { kind, repetitions } => Some(format!(
-                    "stuck at switching point {} at t = {t:.3} s: {repetitions} bracket repetition(s) \
-                     did not clear it",
+                Event::EscapeFailed {
+                    kind, repetitions, ..
+                } => Some(format!(
+                    "stuck at switching point {} at t = {t:.3} s after {repetitions} bracket \
+                     repetition(s): {failure}",
                     kind.label()
                 )),
                 _ => None,
             });
-            last.unwrap_or_else(|| "stuck: the controller gave up".into())
+            last.unwrap_or_else(|| format!("stuck: {failure}"))
         }
         Outcome::TimedOut => format!(
             "timed out at t = {:.1} s (simulation.max_duration_s) before the path completed",
@@ -109,7 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         m.plant.label(),
         m.loop_kind.label(),
         match &m.outcome {
-            crate::sim::Outcome::Stuck(f) => format!("Stuck ({f})"),
+            Outcome::Stuck(f) => format!("Stuck ({f})"),
             other => format!("{other:?}"),
         },
         m.duration_s,

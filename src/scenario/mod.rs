@@ -183,21 +183,6 @@ impl StartSpec {
     }
 }
 
-impl StartSpec {
-    /// Each field within its range; whether the pose is inside H is the scenario's check.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        bounds::range("x_r", self.x_r, -DESK_M, DESK_M, "m")?;
-        bounds::range("y_r", self.y_r, -DESK_M, DESK_M, "m")?;
-        bounds::range(
-            "theta_r_deg",
-            self.theta_r_deg,
-            -HEADING_MAX_DEG,
-            HEADING_MAX_DEG,
-            "deg",
-        )
-    }
-}
-
 impl Default for StartSpec {
     fn default() -> Self {
         // Found by `mobipulator search-start scenarios/hexagon.toml` (README): the robot straddles the

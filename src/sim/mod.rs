@@ -108,7 +108,8 @@ pub fn step_budget(max_time: f64, step_s: f64) -> u64 {
 
 impl Outcome {
     /// The failure class of `trials.csv` and the trajectory: empty when completed, the escape's
-    /// [`Failure::class`] when stuck, else `timed_out`, `plant_failed` or `step_budget_exceeded`.
+    /// [`Failure::class`] when stuck, else `timed_out`, `plant_failed`, `step_budget_exceeded` or
+    /// `stopped_at_loss`.
     pub fn failure_class(&self) -> &'static str {
         match self {
             Outcome::Completed => "",
@@ -116,6 +117,7 @@ impl Outcome {
             Outcome::TimedOut => "timed_out",
             Outcome::PlantFailed(_) => "plant_failed",
             Outcome::StepBudgetExceeded { .. } => "step_budget_exceeded",
+            Outcome::StoppedAtLoss => "stopped_at_loss",
         }
     }
 
