@@ -22,7 +22,7 @@ pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
 }
 
 /// The metric columns of `trials.csv`, in order, with their kinds.
-pub const METRICS: [(&str, MetricKind); 23] = [
+pub const METRICS: [(&str, MetricKind); 25] = [
     ("success", MetricKind::Flag),
     ("completed", MetricKind::Flag),
     ("goal_reached", MetricKind::Flag),
@@ -46,6 +46,8 @@ pub const METRICS: [(&str, MetricKind); 23] = [
     ("tracking_slip_per_path_s_m_s", MetricKind::Number),
     ("bracket_slip_per_path_s_m_s", MetricKind::Number),
     ("max_ideal_deviation_m", MetricKind::Number),
+    ("failure_class", MetricKind::Label),
+    ("escape_rank", MetricKind::Number),
 ];
 
 /// [`METRICS`] as column specs: the schema every reader of a loop batch's `trials.csv` types it by.
@@ -132,6 +134,8 @@ impl LoopTrial {
             Value::Number(m.tracking.slip_per_path_second()),
             Value::Number(m.bracket.slip_per_path_second()),
             Value::Number(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
+            Value::Label(m.outcome.failure_class().to_string()),
+            Value::Number(m.outcome.escape_rank().map_or(f64::NAN, f64::from)),
         ])
     }
 }

@@ -74,16 +74,18 @@ pub fn failure_reason(r: &TrialResult) -> Option<String> {
             "stopped at the loss (--stop-on-loss): {}",
             loss.as_deref().unwrap_or("drive lost")
         ),
-        Outcome::Stuck => {
+        Outcome::Stuck(failure) => {
             let last = r.summary.events.iter().rev().find_map(|(t, e)| match e {
-                Event::EscapeFailed { kind, repetitions } => Some(format!(
-                    "stuck at switching point {} at t = {t:.3} s: {repetitions} bracket repetition(s) \
-                     did not clear it",
+                Event::EscapeFailed {
+                    kind, repetitions, ..
+                } => Some(format!(
+                    "stuck at switching point {} at t = {t:.3} s after {repetitions} bracket \
+                     repetition(s): {failure}",
                     kind.label()
                 )),
                 _ => None,
             });
-            last.unwrap_or_else(|| "stuck: the controller gave up".into())
+            last.unwrap_or_else(|| format!("stuck: {failure}"))
         }
         Outcome::TimedOut => format!(
             "timed out at t = {:.1} s (simulation.max_duration_s) before the path completed",
@@ -240,12 +242,15 @@ fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &P
         None => "dual-differential drive kept".to_string(),
     };
     println!(
-        "{}: {} plant, {} loop: {:?} after {:.1} s simulated ({:.2} s wall, real-time factor {:.0}); \
+        "{}: {} plant, {} loop: {} after {:.1} s simulated ({:.2} s wall, real-time factor {:.0}); \
          {} switching point(s), {} bracket repetition(s); {loss}",
         sc.name,
         m.plant.label(),
         m.loop_kind.label(),
-        m.outcome,
+        match &m.outcome {
+            Outcome::Stuck(f) => format!("Stuck ({f})"),
+            other => format!("{other:?}"),
+        },
         m.duration_s,
         wall,
         m.duration_s / wall.max(1e-9),

@@ -38,6 +38,12 @@ impl ControllerParams {
         )?;
         bounds::count("max_repetitions", self.max_repetitions.into(), 1, 10_000)?;
         bounds::count("probe_repetitions", self.probe_repetitions.into(), 0, 100)?;
+        bounds::count(
+            "no_progress_repetitions",
+            self.no_progress_repetitions.into(),
+            1,
+            10_000,
+        )?;
         for (k, g) in self.feedback_gain.iter().enumerate() {
             bounds::range(&format!("feedback_gain[{k}]"), *g, 0.0, 100.0, "1/s")?;
         }
