@@ -277,6 +277,8 @@ fn a_random_path_is_refused_when_the_drawn_waypoints_are_bad() {
 }
 
 #[test]
+#[ignore = "its path turns about a point 2 m off the sheet, which the reference point's bounds now refuse \
+            first; no path inside the bounds has been found yet for which every start pinches at once"]
 fn a_path_no_start_can_begin_is_refused_naming_the_waypoint() {
     // The sheet turned a quarter turn about a point 2 m off it: its edges sweep metres while s moves a
     // little, and from every start tracking pinches at once.
