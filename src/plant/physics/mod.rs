@@ -17,6 +17,8 @@ pub mod convert;
 pub mod drivetrain;
 pub mod friction;
 pub mod implicit;
+pub mod loads;
+pub mod oring;
 pub mod params;
 pub mod plant;
 
