@@ -64,8 +64,14 @@ pub struct WheelContact {
     pub slip_speed: f64,
     /// Normal load on the wheel (N).
     pub normal_force: f64,
-    /// Magnitude of the in-plane friction force on the wheel (N).
+    /// Magnitude of the in-plane friction (traction) force on the wheel (N).
     pub friction_force: f64,
+    /// Friction torque about the vertical on the wheel's patch (N·m): spin friction.
+    pub spin_torque: f64,
+    /// Where the patch's wrench lies on its limit surface, √((|F|/μN)² + (|τ|/(μN·e))²): 0 (no load
+    /// on the friction) to 1 (sliding). The larger of the sheet's and the desk's for a patch on the
+    /// edge.
+    pub utilisation: f64,
 }
 
 #[derive(Debug, Error, Clone, PartialEq)]

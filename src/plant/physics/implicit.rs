@@ -376,8 +376,28 @@ impl Problem {
         spin: Option<&SpinVar>,
         limit_n: f64,
     ) -> usize {
+        let stick = self.stick_stiffness(slider, surface, point, spin);
         let mut c = self.rows(slider, surface, point, spin, 0.0);
-        // W = G M⁻¹ Gᵀ and its largest eigenvalue: the lightest direction sets the stiffness.
+        c.limit = limit_n.max(0.0);
+        c.stiffness = stick / self.h;
+        c.shape = ForceShape::Huber;
+        c.weight = 1.0;
+        c.slip_to_z = self.h;
+        self.scale_rows(&mut c);
+        self.contacts.push(c);
+        self.contacts.len() - 1
+    }
+
+    /// The stick stiffness c = `rigidity / λ_max(G M⁻¹ Gᵀ)` of a contact's slip rows (N per m/s): the
+    /// lightest direction sets it.
+    pub fn stick_stiffness(
+        &self,
+        slider: &BodyVars,
+        surface: Option<&BodyVars>,
+        point: Vector2<f64>,
+        spin: Option<&SpinVar>,
+    ) -> f64 {
+        let c = self.rows(slider, surface, point, spin, 0.0);
         let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
         for j in 0..c.n {
             let inv = 1.0 / self.mass[c.idx[j]];
@@ -387,15 +407,7 @@ impl Problem {
         }
         let mean = 0.5 * (wxx + wyy);
         let lambda = mean + (0.25 * (wxx - wyy).powi(2) + wxy * wxy).sqrt();
-        let stick = self.rigidity / lambda;
-        c.limit = limit_n.max(0.0);
-        c.stiffness = stick / self.h;
-        c.shape = ForceShape::Huber;
-        c.weight = 1.0;
-        c.slip_to_z = self.h;
-        self.scale_rows(&mut c);
-        self.contacts.push(c);
-        self.contacts.len() - 1
+        self.rigidity / lambda
     }
 
     /// Adds a compliant friction contact with its own [`ContactLaw`] (an O-ring patch): slip rows as
@@ -992,7 +1004,8 @@ mod tests {
             // minimiser is at most √(gᵀM⁻¹g / M_i) in each variable (here with the masses and levers
             // of `two_bodies`).
             let g = p.gradient(&sol.x);
-            let mass = [0.3, 0.3, 3e-4, 4.5e-3, 4.5e-3, 4.7e-5, 1e-6, 1e-6];
+            let j = drive().inertia();
+            let mass = [0.3, 0.3, 3e-4, 4.5e-3, 4.5e-3, 4.7e-5, j, j];
             let scale = [1.0, 1.0, 0.05, 1.0, 1.0, 0.17, 0.012, 0.011];
             let bound: f64 = (0..8).map(|i| g[i] * g[i] / mass[i]).sum();
             for i in 0..8 {
@@ -1113,23 +1126,23 @@ mod tests {
         }
     }
 
-    /// One spin variable with the servo and threshold terms, as the plant builds them.
+    /// One spin variable with the closed-form law's servo and threshold terms (`drivetrain::solve`).
     fn spin_problem(p: &mut Problem, d: &Drivetrain, s: &SpinVar, omega: f64, cmd: f64) {
         let q = d.params;
-        p.spin(s, q.spin_inertia_kg_m2, omega);
+        p.spin(s, d.inertia(), omega);
         p.scalar(
             s.var,
             Huber {
                 center: cmd,
-                stiffness: q.servo_gain_nm_s_per_rad,
-                limit: q.torque_limit_nm,
+                stiffness: d.servo_gain(),
+                limit: q.stall_torque_nm,
             },
         );
         p.scalar(
             s.var,
             Huber {
                 center: 0.0,
-                stiffness: RIGIDITY * q.spin_inertia_kg_m2,
+                stiffness: RIGIDITY * d.inertia(),
                 limit: q.threshold_torque_nm,
             },
         );
@@ -1146,7 +1159,7 @@ mod tests {
         let mut p = Problem::new(1, H, RIGIDITY);
         // From rest through saturation, servo, a reversal and below the threshold.
         let mut omega = 0.0;
-        let creep = d.params.threshold_torque_nm / (RIGIDITY * d.params.spin_inertia_kg_m2);
+        let creep = d.params.threshold_torque_nm / (RIGIDITY * d.inertia());
         for (i, cmd) in [10.0, 10.0, 40.0, -5.0, 5e-4, 0.0]
             .iter()
             .flat_map(|c| std::iter::repeat_n(*c, 50))
@@ -1199,7 +1212,9 @@ mod tests {
                 sol.x[3]
             );
             // The body is pushed by that force: M Δv = h F.
-            assert!((MASS * (sol.x[0] - v[0]) - H * f.x).abs() < 1e-12);
+            let residual = (MASS * (sol.x[0] - v[0]) - H * f.x).abs();
+            // To the solve's stop: within 1e-10 m/s of the minimiser, an impulse of MASS·1e-10.
+            assert!(residual < MASS * 1e-10, "step {step}: {residual:e}");
             v = [sol.x[0], sol.x[1], sol.x[2]];
             omega = sol.x[3];
         }

@@ -23,6 +23,7 @@ pub mod params;
 pub mod plant;
 
 pub use params::{
-    DrivetrainParams, FrictionPair, PhysicsError, PhysicsParams, SolverKind, WheelTolerance,
+    DrivetrainParams, FrictionPair, LoadModel, LoadParams, ORingParams, PhysicsError,
+    PhysicsParams, SolverKind, TangentialLaw, WheelTolerance,
 };
 pub use plant::{DriveLoss, DriveLossReason, PhysicsPlant, PhysicsStats};
