@@ -106,11 +106,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         } else {
             println!(
                 "  physics (implicit solver): {} steps, {per_step:.2} µs/step of the whole loop; Newton \
-                 iterations/step {:.2} (max {}), unconverged steps {}",
+                 iterations/step {:.2} (max {}), unconverged steps {}; highest limit-surface \
+                 utilisation {:.3} (wheel {} at {:.3} s)",
                 s.steps,
                 s.iterations_per_step(),
                 s.max_newton_iterations,
                 s.unsettled_steps,
+                s.max_utilisation,
+                s.max_utilisation_wheel + 1,
+                s.max_utilisation_time,
             );
         }
     }

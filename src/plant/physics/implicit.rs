@@ -165,6 +165,14 @@ pub struct ContactLaw {
     pub spin_lever_m: f64,
 }
 
+impl ContactLaw {
+    /// ρ = 1/(1 + h|V|/ℓ): implicit Euler of a deflection that relaxes as the patch rolls at `speed`
+    /// (m/s) over the relaxation length `length` (m), dz/dt = u − |V|·z/ℓ.
+    pub fn renewal(h: f64, speed: f64, length: f64) -> f64 {
+        1.0 / (1.0 + h * speed.abs() / length)
+    }
+}
+
 /// One friction contact: z = offset + G x as a sparse 3-row map, its law, and its weight 1/ρ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Contact {

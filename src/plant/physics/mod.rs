@@ -20,6 +20,8 @@ pub mod implicit;
 pub mod loads;
 pub mod oring;
 pub mod params;
+#[cfg(test)]
+mod patch_tests;
 pub mod plant;
 
 pub use params::{

@@ -900,7 +900,7 @@ impl PhysicsPlant {
                                 limit_n: mu * normal,
                                 shape: ForceShape::Brush,
                                 deflection: w.deflection[side],
-                                renewal: 1.0 / (1.0 + h * rolling / half_length),
+                                renewal: ContactLaw::renewal(h, rolling, half_length),
                                 spin_lever_m: lever,
                             },
                         )
