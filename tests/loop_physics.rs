@@ -4,7 +4,7 @@
 //! the sheet turned 60° at each vertex, no switching points from the default start. Each full trial
 //! simulates 180 000 physics steps of 1 ms.
 
-use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams};
+use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams, TangentialLaw};
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialResult, TrialSetup};
 
@@ -25,44 +25,53 @@ fn high_friction() -> PhysicsParams {
     }
 }
 
-#[test]
-fn a_perfect_robot_on_point_contacts_with_high_friction_replays_the_ideal_hexagon_to_a_millimetre()
-{
-    // Point contacts: no spin friction (the patches' twist is what the next test measures).
+/// The perfect robot's open-loop hexagon with high friction and the O-ring patch as set.
+fn perfect_open_loop(tangential: TangentialLaw, spin: bool) -> mobipulator::sim::RunMetrics {
     let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
     setup.physics = high_friction();
-    setup.physics.oring.spin_friction = false;
-    let r = run(&setup);
-    let m = &r.metrics;
-    eprintln!("perfect robot, open loop: {m:#?}\n{:?}", r.physics_stats);
+    setup.physics.oring.tangential = tangential;
+    setup.physics.oring.spin_friction = spin;
+    let m = run(&setup).metrics;
+    eprintln!(
+        "perfect robot, open loop, {tangential:?} patches, spin friction {spin}: start-goal {:.4} m, \
+         {:.3}°; {:.3e} m from the simulator",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.max_ideal_deviation_m.unwrap_or(f64::NAN)
+    );
+    // The whole 180 s path was replayed, not a stub of it, and nothing broke dual-differential drive.
     assert!(m.success, "{:?}", m.outcome);
-    // The whole 180 s path was replayed, not a stub of it.
     assert!(m.duration_s > 179.0, "{}", m.duration_s);
+    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+    m
+}
+
+#[test]
+fn a_perfect_robot_on_rigid_point_contacts_replays_the_ideal_hexagon_to_a_millimetre() {
+    let m = perfect_open_loop(TangentialLaw::Rigid, false);
     let ideal = m
         .max_ideal_deviation_m
         .expect("open loop compares with the simulator");
     // Requirement: 1 mm of sheet position, at every physics step, over the whole path.
     assert!(ideal < 1e-3, "{ideal} m from the simulator");
-    // Nothing broke dual-differential drive.
-    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
 }
 
 #[test]
-fn spin_friction_makes_the_perfect_robots_open_loop_turns_lose_heading() {
-    // The same perfect robot and friction with patches that resist twisting: every turn of the sheet
-    // twists the hands on it and the feet on the desk, and the sheet falls behind the simulator's.
-    let heading_error = |spin: bool| {
-        let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
-        setup.physics = high_friction();
-        setup.physics.oring.spin_friction = spin;
-        let m = run(&setup).metrics;
-        assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
-        m.goal_angle_error_rad.to_degrees()
-    };
-    let (point, patch) = (heading_error(false), heading_error(true));
-    eprintln!("open-loop hexagon heading error: point contacts {point:.3}°, patches {patch:.3}°");
-    // More than a degree over the six turns, and far more than point contacts leave.
-    assert!(patch > 1.0 && patch > 10.0 * point, "{point}° vs {patch}°");
+fn the_patches_creep_and_twist_make_the_perfect_robots_turns_lose_heading() {
+    // The same robot and friction: O-rings that creep under traction (brush model), then patches that
+    // also resist twisting. Every turn of the sheet needs traction from the hands and the feet and
+    // twists the patches on the sheet and the desk; the sheet falls behind the simulator's.
+    let creep = perfect_open_loop(TangentialLaw::Brush, false).goal_angle_error_rad;
+    let twist = perfect_open_loop(TangentialLaw::Brush, true).goal_angle_error_rad;
+    // More than a degree over the six turns from creep alone (rigid point contacts: within the
+    // millimetre of the test above), and more again with spin friction.
+    assert!(creep.to_degrees() > 1.0, "{}°", creep.to_degrees());
+    assert!(
+        twist > 1.2 * creep,
+        "{}° vs {}°",
+        twist.to_degrees(),
+        creep.to_degrees()
+    );
 }
 
 #[test]
