@@ -10,10 +10,14 @@
 //!
 //! * M: masses, yaw inertias and spin inertias; e: external forces (none in the plant);
 //! * u_k = G_k x': contact k's slip, the slider's velocity at the contact point minus the surface's,
-//!   minus the rim speed r·ω·a of a wheel rolling along a;
+//!   minus the rim speed r·ω·a of a wheel rolling along a, and for an O-ring patch with spin friction
+//!   a third row e·(ω_slider − ω_surface), the patch's twist rate times its spin lever e;
 //! * ψ_k: Coulomb friction with its circle, a Huber function of the slip: ½c|u|² while c|u| ≤ μN,
 //!   μN|u| − (μN)²/2c beyond. Its gradient is the friction force: −c·u (stick, with a creep of F/c),
-//!   or exactly μN against the slip at the end of the step (slide). |F| ≤ μN in every direction;
+//!   or exactly μN against the slip at the end of the step (slide). |F| ≤ μN in every direction.
+//!   An O-ring patch generalises it ([`ContactLaw`]): a radial function of the patch's deflection at
+//!   the end of the step, with the brush model's curve, whose wrench stays inside the combined limit
+//!   surface (|F|/μN)² + (|τ|/(μN·e))² ≤ 1; its deflection is carried from step to step;
 //! * φ_s: one-dimensional Huber terms on a spin: the velocity servo (centred on the command, slope k,
 //!   saturating at τ_max) and the threshold torque (centred on 0, saturating at τ_c).
 //!

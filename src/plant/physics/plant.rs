@@ -5,19 +5,27 @@
 //! ([`SolverKind`]).
 //!
 //! Each wheel touches the sheet and/or the desk, loaded with the parts of its normal load that the
-//! patch's area puts on each (`contact`). Its contact slip is the chassis's velocity at the contact
-//! point minus the surface's, minus the rim speed r·ω along the rolling direction; its spin ω has the
-//! drivetrain of `drivetrain` (spin inertia, torque-limited velocity servo, Coulomb threshold torque),
-//! and the ground force acts back on it. The sheet rests on the desk through plain Coulomb contacts:
+//! patch's area puts on each (`contact`). The four normal loads come from a rigid chassis on four
+//! O-rings of Hertz stiffness (`loads`, `oring`): the wheels' radius offsets and the sheet's thickness
+//! under a wheel on it shift load between the diagonal pairs, recomputed after every step; a wheel
+//! may unload. Its contact slip is the chassis's velocity at the contact point minus the surface's,
+//! minus the rim speed r·ω along the rolling direction, and (with spin friction) the patch's yaw rate
+//! on the surface; the O-ring patch answers with the brush model's compliance up to its combined
+//! limit surface of sliding and twisting (`implicit::ContactLaw`). Its spin ω has the drivetrain of
+//! `drivetrain` (a gear motor with its torque–speed line and electrical lag, the rotor's reflected
+//! inertia, a velocity servo on the voltage, a Coulomb threshold torque), and the ground force acts
+//! back on it. The sheet rests on the desk through plain Coulomb contacts:
 //! under every wheel standing on it (that wheel's load on the paper) and at the centres of an n × n grid
-//! of cells (the sheet's own weight). Every friction force stays inside its circle μN.
+//! of cells (the sheet's own weight). Every friction force stays inside its limit.
 //!
 //! * Implicit solver (the default, `implicit`): each step's end velocities (robot, sheet, the four
 //!   spins) minimise one convex function; the friction impulses found are applied to rapier's bodies
 //!   and rapier integrates the poses (`PhysicsPlant::solve_implicit`).
 //! * Joint solver (`friction`): each contact is a rapier joint whose rolling row carries the
 //!   drivetrain's affine law in the mode guessed for the step; rapier's PGS solves them, and the step
-//!   is re-solved until Coulomb's law and the modes hold.
+//!   is re-solved until Coulomb's law and the modes hold. It shares the chassis loads but lacks the
+//!   patch mechanics (no spin friction, no brush compliance: rigid point contacts) and the motor's
+//!   electrical lag (its drivetrain is the closed-form torque-limited servo of `drivetrain`).
 //!
 //! With tolerances ([`super::WheelTolerance`]) the eight rolling constraints of the four wheels are
 //! inconsistent on the six freedoms of robot and sheet: the wheels fight and something slips. No
@@ -760,6 +768,12 @@ impl PhysicsPlant {
             w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
             w.rolling_force = force;
             w.force = self.contacts[ON_PAPER + i].force() + self.contacts[ON_DESK + i].force();
+            // Point contacts: the friction circle is the whole limit surface.
+            w.utilisation = [ON_PAPER + i, ON_DESK + i]
+                .iter()
+                .filter(|&&k| self.contacts[k].limit() > 0.0)
+                .map(|&k| self.contacts[k].limit_ratio())
+                .fold(0.0, f64::max);
         }
         self.stats.resolved_steps += (report.solves > 1) as u64;
         self.stats.unsettled_steps += !report.settled as u64;
@@ -1012,8 +1026,8 @@ impl PhysicsPlant {
         }
         for (i, w) in self.wheels.iter_mut().enumerate() {
             // A patch that left a surface starts afresh there.
-            for side in 0..2 {
-                if !touched[i][side] {
+            for (side, touched) in touched[i].iter().enumerate() {
+                if !touched {
                     w.deflection[side] = [0.0; 3];
                     w.sliding[side] = false;
                 }
