@@ -145,7 +145,7 @@ fn main() {
     let mut rows = Vec::new();
     let r = run_trial(&t, |row| rows.push(row)).unwrap();
     if let Some(f) = args.iter().find_map(|a| a.strip_prefix("csv=")) {
-        std::fs::write(f, mobipulator::report::csv_bytes(&rows).unwrap()).unwrap();
+        std::fs::write(f, mobipulator::files::csv_bytes(&rows).unwrap()).unwrap();
     }
     let wall = start.elapsed().as_secs_f64();
     let s = r.physics_stats.unwrap_or_default();
