@@ -15,7 +15,12 @@ fn main() {
     let hifric = std::env::args().any(|a| a == "hifric");
     // (half-length, half-width) of the patch (m): the default 4 × 4 mm footprint, shorter ones, and
     // the Hertz ellipse's box for the default cord under a quarter of the weight (≈2.5 × 0.7 mm).
-    let patches = [(0.002, 0.002), (0.0015, 0.002), (0.001, 0.002), (0.00125, 0.00035)];
+    let patches = [
+        (0.002, 0.002),
+        (0.0015, 0.002),
+        (0.001, 0.002),
+        (0.00125, 0.00035),
+    ];
     let hardness = [50.0, 70.0, 90.0];
     let cells: Vec<(usize, usize)> = (0..patches.len())
         .flat_map(|i| (0..hardness.len()).map(move |j| (i, j)))

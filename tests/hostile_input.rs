@@ -934,6 +934,10 @@ impl mobipulator::plant::Plant for StoppedClock {
     fn advance(&mut self, _: &[f64; 4], _: f64) -> Result<(), mobipulator::plant::PlantError> {
         Ok(())
     }
+
+    fn step_s(&self) -> f64 {
+        1e-3
+    }
 }
 
 #[test]

@@ -27,8 +27,9 @@ pub mod params;
 mod patch_tests;
 pub mod plant;
 
+pub use crate::plant::{DriveLoss, DriveLossReason};
 pub use params::{
     DrivetrainParams, FrictionPair, LoadModel, LoadParams, ORingParams, PhysicsError,
     PhysicsParams, SolverKind, TangentialLaw, WheelTolerance,
 };
-pub use plant::{DriveLoss, DriveLossReason, PhysicsPlant, PhysicsStats};
+pub use plant::{PhysicsPlant, PhysicsStats};

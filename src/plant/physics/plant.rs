@@ -54,30 +54,9 @@ use super::params::{
     FrictionPair, LoadModel, PhysicsError, PhysicsParams, SolverKind, TangentialLaw,
 };
 use crate::model::{rot, Pose2, RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
-use crate::plant::{Plant, PlantError, PlantState, Surface, WheelContact};
-
-/// Why dual-differential drive is lost (MODEL.md §5).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DriveLossReason {
-    /// A hand's patch is not wholly on the sheet.
-    HandOffPaper,
-    /// A foot's patch touches the sheet.
-    FootOnPaper,
-    /// A hand has slipped on the sheet faster than the threshold for the set duration; the fastest slip
-    /// speed of that spell so far (m/s).
-    HandSlip(f64),
-}
-
-/// One wheel's loss of dual-differential drive.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DriveLoss {
-    /// Simulated time (s) at the end of the step where it was seen; for a hand slip, of the first step
-    /// of the slip that lasted `hand_slip_duration_s`.
-    pub time: f64,
-    /// Wheel index 0..4 (the paper's wheels 1..4).
-    pub wheel: usize,
-    pub reason: DriveLossReason,
-}
+use crate::plant::{
+    DriveLoss, DriveLossReason, Plant, PlantError, PlantState, Surface, WheelContact,
+};
 
 /// Running figures of the solver.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -1084,6 +1063,26 @@ impl Plant for PhysicsPlant {
 
     fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
         Some(self.last_contacts)
+    }
+
+    fn step_s(&self) -> f64 {
+        self.params.dt_s
+    }
+
+    fn current_losses(&self) -> Vec<DriveLoss> {
+        self.drive_losses()
+    }
+
+    fn first_loss(&self) -> Option<DriveLoss> {
+        self.first_drive_loss()
+    }
+
+    fn slip_distances(&self) -> [f64; 4] {
+        PhysicsPlant::slip_distances(self)
+    }
+
+    fn physics_stats(&self) -> Option<PhysicsStats> {
+        Some(self.stats())
     }
 }
 
