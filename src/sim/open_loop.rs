@@ -9,9 +9,9 @@
 //!
 //! Not here: closed loop (`closed_loop`).
 
-use crate::control::{Command, Controller, Measurement, Phase};
+use crate::control::{Command, Controller, Phase};
 use crate::model::{Pose2, Region};
-use crate::plant::{KinematicPlant, Plant, PlantError, PlantState};
+use crate::plant::{KinematicPlant, Plant, PlantError};
 use crate::sensing::Camera;
 use crate::sim::TrajectoryRow;
 
@@ -73,16 +73,7 @@ pub fn record(
             let index = commands.len();
             let t0 = plant.state().time;
             commands.push(RecordedCommand { t: t0, cmd: *cmd });
-            let law = |elapsed: f64, st: &PlantState| {
-                controller.wheel_speeds_during(
-                    cmd,
-                    elapsed,
-                    &Measurement {
-                        paper: st.paper,
-                        shape: st.shape(),
-                    },
-                )
-            };
+            let law = super::ideal_law(controller, cmd);
             if cmd.duration <= 0.0 {
                 return Ok(());
             }
@@ -118,15 +109,17 @@ pub fn record(
 }
 
 /// Replays a recording on `plant` (no feedback), the camera logging one row per delivered frame and
-/// a last row at the end. The tracker sees every step. Stops at the first plant failure.
+/// a last row at the end. The tracker sees every step. Stops at the first plant failure and, with
+/// `stop_on_loss`, at the first loss of dual-differential drive (then `Ok(true)`, the last row there).
 pub fn replay<P: Plant>(
     rec: &Recording,
     plant: &mut P,
     camera: &mut Camera,
     region: &Region,
+    stop_on_loss: bool,
     tracker: &mut Tracker<'_>,
     mut on_row: impl FnMut(TrajectoryRow),
-) -> Result<(), PlantError> {
+) -> Result<bool, PlantError> {
     let path = tracker.path();
     let t_path = path.duration();
     let mut events = String::new();
@@ -196,6 +189,10 @@ pub fn replay<P: Plant>(
         let slip: f64 = plant.slip_distances().iter().sum();
         tracker.observe(&st, s, rc.cmd.phase, slip);
         tracker.observe_ideal(&st, &piece.paper_end);
+        if stop_on_loss && plant.first_loss().is_some() {
+            log(plant, camera, &mut events, Some((rc, piece.omega)), true);
+            return Ok(true);
+        }
     }
     // The command that ended the run was never advanced: its event (completed, stuck) is the
     // summary's last.
@@ -208,5 +205,5 @@ pub fn replay<P: Plant>(
         }
     }
     log(plant, camera, &mut events, None, true);
-    Ok(())
+    Ok(false)
 }

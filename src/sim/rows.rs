@@ -2,6 +2,7 @@
 
 use crate::control::{Command, Controller};
 use crate::model::{wrap_angle, Path, Pose2, Region};
+use crate::plant::kinematic::wheel_surfaces;
 use crate::plant::physics::DriveLoss;
 use crate::plant::{PlantState, WheelContact};
 use crate::sensing::Frame;
@@ -42,15 +43,11 @@ pub(crate) fn row(inp: RowInput<'_>, region: &Region, path: &Path) -> Trajectory
     let traction = per_wheel(|w| w.friction_force);
     let spin = per_wheel(|w| w.spin_torque);
     let used = per_wheel(|w| w.utilisation);
-    let surface = |i: usize| match inp.contacts {
-        Some(c) => c[i].surface.label().to_string(),
-        None => {
-            // The ideal plant: from H's clearances (a hand with negative clearance is off the paper).
-            let cl = region.clearances(&shape)[i];
-            let on_paper = if i < 2 { cl >= 0.0 } else { cl < 0.0 };
-            if on_paper { "paper" } else { "desk" }.to_string()
-        }
+    let surfaces = match inp.contacts {
+        Some(c) => c.map(|w| w.surface),
+        None => wheel_surfaces(&region.geometry, &region.sheet, &shape),
     };
+    let surface = |i: usize| surfaces[i].label().to_string();
     let mode = inp
         .losses
         .first()

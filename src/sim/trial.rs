@@ -33,6 +33,9 @@ pub struct TrialSetup {
     pub kinematic_step_s: f64,
     /// The run stops here whatever the controller is doing (s).
     pub max_duration_s: f64,
+    /// End the run at the first loss of dual-differential drive (the plant's first step that loses
+    /// it), with a last row there.
+    pub stop_on_loss: bool,
 }
 
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -133,27 +136,6 @@ type Finished = (
     Outcome,
 );
 
-/// The chosen loop on a built plant, and what it left on the plant.
-fn run_on<P: Plant>(
-    setup: &TrialSetup,
-    controller: &mut Controller,
-    plant: &mut P,
-    camera: &mut Camera,
-    region: &Region,
-    tracker: &mut Tracker<'_>,
-    on_row: impl FnMut(TrajectoryRow),
-) -> Finished {
-    let (summary, outcome) = run_loop(setup, controller, plant, camera, region, tracker, on_row);
-    (
-        summary,
-        plant.state(),
-        plant.first_loss(),
-        plant.slip_distances(),
-        plant.physics_stats(),
-        outcome,
-    )
-}
-
 pub fn run_trial(
     setup: &TrialSetup,
     on_row: impl FnMut(TrajectoryRow),
@@ -221,8 +203,9 @@ pub fn run_trial(
     })
 }
 
-/// The chosen loop on a built plant: the controller-side summary and the trial's outcome.
-fn run_loop<P: Plant>(
+/// The chosen loop on a built plant: the controller-side summary, and what the run left on the
+/// plant.
+fn run_on<P: Plant>(
     setup: &TrialSetup,
     controller: &mut Controller,
     plant: &mut P,
@@ -230,8 +213,8 @@ fn run_loop<P: Plant>(
     region: &Region,
     tracker: &mut Tracker<'_>,
     on_row: impl FnMut(TrajectoryRow),
-) -> (RunSummary, Outcome) {
-    match setup.loop_kind {
+) -> Finished {
+    let (summary, outcome) = match setup.loop_kind {
         LoopKind::Closed => {
             let s = closed_loop::run(
                 controller,
@@ -239,6 +222,7 @@ fn run_loop<P: Plant>(
                 camera,
                 region,
                 setup.max_duration_s,
+                setup.stop_on_loss,
                 tracker,
                 on_row,
             );
@@ -255,11 +239,22 @@ fn run_loop<P: Plant>(
                 setup.max_duration_s,
                 plant.step_s(),
             );
-            let outcome = match open_loop::replay(&rec, plant, camera, region, tracker, on_row) {
-                Ok(()) => rec.summary.outcome.clone(),
-                Err(e) => Outcome::PlantFailed(e),
-            };
+            let stop = setup.stop_on_loss;
+            let outcome =
+                match open_loop::replay(&rec, plant, camera, region, stop, tracker, on_row) {
+                    Ok(false) => rec.summary.outcome.clone(),
+                    Ok(true) => Outcome::StoppedAtLoss,
+                    Err(e) => Outcome::PlantFailed(e),
+                };
             (rec.summary, outcome)
         }
-    }
+    };
+    (
+        summary,
+        plant.state(),
+        plant.first_loss(),
+        plant.slip_distances(),
+        plant.physics_stats(),
+        outcome,
+    )
 }
