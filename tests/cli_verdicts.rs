@@ -141,10 +141,10 @@ fn stuck_and_timed_out_exit_1_with_the_reason() {
     simulate(&stuck, &[], &dir.path().join("s.csv"))
         .code(1)
         .stderr(
-            predicate::str::contains("(Stuck)")
+            predicate::str::contains("(Stuck(RepetitionBudget))")
                 .and(predicate::str::contains("stuck at switching point R"))
                 .and(predicate::str::contains(
-                    "1 bracket repetition(s) did not clear it",
+                    "after 1 bracket repetition(s): repetition_budget",
                 )),
         );
     let short = write(
