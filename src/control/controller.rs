@@ -228,7 +228,8 @@ pub struct Command {
 }
 
 impl Command {
-    fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
+    /// All wheels at rest at path parameter `s`, held for no time.
+    pub fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
         Self {
             s,
             beta: 0.0,

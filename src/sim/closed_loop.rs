@@ -122,17 +122,7 @@ pub fn run<P: LoopPlant>(
                 tracker.observe(&st, s, phase, slip);
                 if stop_on_loss && plant.first_loss().is_some() {
                     // Before the first frame nothing was commanded: the wheels stand still.
-                    let shown = cmd.unwrap_or(Command {
-                        s,
-                        beta: 0.0,
-                        alpha: 0.0,
-                        omega: [0.0; 4],
-                        target: Default::default(),
-                        duration: 0.0,
-                        segment: 0,
-                        phase,
-                        event: None,
-                    });
+                    let shown = cmd.unwrap_or_else(|| Command::stopped(s, phase, None));
                     let losses = plant.current_losses();
                     on_row(row(
                         RowInput {

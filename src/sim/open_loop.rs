@@ -125,17 +125,7 @@ pub fn replay<P: LoopPlant>(
     let t_path = path.duration();
     let mut events = String::new();
     let mut next_command = 0;
-    let idle = Command {
-        s: 0.0,
-        beta: 0.0,
-        alpha: 0.0,
-        omega: [0.0; 4],
-        target: Default::default(),
-        duration: 0.0,
-        segment: 0,
-        phase: Phase::Tracking,
-        event: None,
-    };
+    let idle = Command::stopped(0.0, Phase::Tracking, None);
     let mut log = |plant: &P,
                    camera: &mut Camera,
                    events: &mut String,
