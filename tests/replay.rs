@@ -42,6 +42,16 @@ fn batch(sc: &Path, out: &Path, jobs: &str, keep: &str) {
 }
 
 /// trials.csv's lines after the header, line ends kept.
+/// `simulate --batch BATCH --trial N --out OUT`: replays trial N of a batch.
+fn replay(batch: &Path, trial: usize, out: &Path) -> assert_cmd::assert::Assert {
+    bin()
+        .args(["simulate", "--batch"])
+        .arg(batch)
+        .args(["--trial", &trial.to_string(), "--out"])
+        .arg(out)
+        .assert()
+}
+
 fn lines(dir: &Path) -> Vec<String> {
     std::fs::read_to_string(dir.join("trials.csv"))
         .unwrap()
@@ -119,17 +129,7 @@ fn replayed_trials_give_the_batch_row_and_trajectory_byte_for_byte() {
     for n in [0, 3, 6] {
         let out = d.path().join(format!("replay_{n}.csv"));
         let expected_code = if succeeded[n] { 0 } else { 1 };
-        let r = bin()
-            .args([
-                "simulate",
-                "--batch",
-                one.to_str().unwrap(),
-                "--trial",
-                &n.to_string(),
-            ])
-            .arg("--out")
-            .arg(&out)
-            .assert()
+        let r = replay(&one, n, &out)
             .code(expected_code)
             .stdout(predicate::str::contains(
                 "equals the batch's row byte for byte",
@@ -190,17 +190,7 @@ fn failed_trajectories_only_and_replay_refusals() {
                 .and(predicate::str::contains("start.theta_r_deg")),
         );
     // A trial the batch does not have.
-    bin()
-        .args([
-            "simulate",
-            "--batch",
-            out.to_str().unwrap(),
-            "--trial",
-            "8",
-            "--out",
-        ])
-        .arg(d.path().join("x.csv"))
-        .assert()
+    replay(&out, 8, &d.path().join("x.csv"))
         .code(2)
         .stderr(predicate::str::contains("trials 0..7"));
     // A trials.csv whose row the replay does not reproduce.
@@ -214,17 +204,7 @@ fn failed_trajectories_only_and_replay_refusals() {
         text.replacen(line, &cells.join(","), 1),
     )
     .unwrap();
-    bin()
-        .args([
-            "simulate",
-            "--batch",
-            out.to_str().unwrap(),
-            "--trial",
-            "0",
-            "--out",
-        ])
-        .arg(d.path().join("x.csv"))
-        .assert()
+    replay(&out, 0, &d.path().join("x.csv"))
         .code(2)
         .stderr(predicate::str::contains(
             "does not reproduce the batch's row",
