@@ -23,6 +23,7 @@
 
 pub mod batch;
 pub mod bounds;
+pub mod calibrate;
 pub mod cli;
 pub mod control;
 pub mod files;

@@ -6,6 +6,7 @@
 //! error writing it (a full device) is an error of the command (exit 2).
 
 mod batch;
+mod calibrate;
 mod check;
 mod compare;
 mod paper;
@@ -51,6 +52,8 @@ pub enum Command {
     Compare(compare::Args),
     /// The CI slip-robustness gate: a friction sweep against a committed baseline.
     Check(check::Args),
+    /// Fit the plant's unknown parameters to the paper's §6 figures (likelihood, hold-out).
+    Calibrate(calibrate::Args),
     /// Draw the paper's Figs. 3–6 and the batch statistics as SVG files.
     Plot(plot::Args),
     /// Write one self-contained HTML page that plays trajectory CSVs back (several overlay).
@@ -66,6 +69,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Paper(a)) => paper::run(a),
+        Some(Command::Calibrate(a)) => calibrate::run_cmd(a),
         Some(Command::Plot(a)) => plot::run(a),
         Some(Command::View(a)) => view::run(a),
         None => paper::run(paper::Args::default_job()),

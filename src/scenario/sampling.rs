@@ -329,6 +329,290 @@ pub fn override_values(
     Ok(substitute(text, &draws, &vals))
 }
 
+/// How a calibration sets one scenario number ([`set_values`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Setting {
+    /// The number itself; a distribution written there becomes this fixed number.
+    Value(f64),
+    /// The centre: a number becomes it; a normal's or truncated normal's mean moves to it (a
+    /// truncated normal's range moves along, keeping its offsets from the mean); a uniform's range
+    /// moves to be centred on it.
+    Centre(f64),
+    /// The spread, as a standard deviation: a normal's σ; a truncated normal's σ, its range scaled
+    /// about its mean by the same factor (kept as it is when σ was 0); a uniform's half-width √3·σ
+    /// (the same standard deviation); a number becomes a normal of this σ about it.
+    Spread(f64),
+    /// A factor (> 0) on the number, or on every figure of the distribution (mean, σ, range):
+    /// ratios between keys scaled together, and any order between a distribution's draws and
+    /// another key's, are kept.
+    Scale(f64),
+}
+
+impl Setting {
+    fn apply(&self, old: Option<Distribution>, number: f64) -> Result<String, String> {
+        let f = |v: f64| format!("{v:?}");
+        let d = match (*self, old) {
+            (Setting::Value(v), _) => return Ok(f(v)),
+            (Setting::Centre(v), None) => return Ok(f(v)),
+            (Setting::Scale(k), None) => return Ok(f(k * number)),
+            (Setting::Scale(k), Some(Distribution::Normal { mean, std })) => Distribution::Normal {
+                mean: k * mean,
+                std: k * std,
+            },
+            (
+                Setting::Scale(k),
+                Some(Distribution::TruncatedNormal {
+                    mean,
+                    std,
+                    low,
+                    high,
+                }),
+            ) => Distribution::TruncatedNormal {
+                mean: k * mean,
+                std: k * std,
+                low: k * low,
+                high: k * high,
+            },
+            (Setting::Scale(k), Some(Distribution::Uniform { low, high })) => {
+                Distribution::Uniform {
+                    low: k * low,
+                    high: k * high,
+                }
+            }
+            (Setting::Spread(s), None) => Distribution::Normal {
+                mean: number,
+                std: s,
+            },
+            (_, Some(Distribution::RandomWaypoints { .. })) => {
+                return Err("a random_waypoints path has no centre or spread".into())
+            }
+            (Setting::Centre(v), Some(Distribution::Normal { std, .. })) => {
+                Distribution::Normal { mean: v, std }
+            }
+            (Setting::Spread(s), Some(Distribution::Normal { mean, .. })) => {
+                Distribution::Normal { mean, std: s }
+            }
+            (
+                Setting::Centre(v),
+                Some(Distribution::TruncatedNormal {
+                    mean,
+                    std,
+                    low,
+                    high,
+                }),
+            ) => Distribution::TruncatedNormal {
+                mean: v,
+                std,
+                low: low + (v - mean),
+                high: high + (v - mean),
+            },
+            (
+                Setting::Spread(s),
+                Some(Distribution::TruncatedNormal {
+                    mean,
+                    std,
+                    low,
+                    high,
+                }),
+            ) => {
+                let k = if std > 0.0 { s / std } else { 1.0 };
+                Distribution::TruncatedNormal {
+                    mean,
+                    std: s,
+                    low: mean - k * (mean - low),
+                    high: mean + k * (high - mean),
+                }
+            }
+            (Setting::Centre(v), Some(Distribution::Uniform { low, high })) => {
+                let h = 0.5 * (high - low);
+                Distribution::Uniform {
+                    low: v - h,
+                    high: v + h,
+                }
+            }
+            (Setting::Spread(s), Some(Distribution::Uniform { low, high })) => {
+                let (c, h) = (0.5 * (low + high), 3f64.sqrt() * s);
+                Distribution::Uniform {
+                    low: c - h,
+                    high: c + h,
+                }
+            }
+        };
+        Ok(match d {
+            Distribution::Normal { mean, std } => {
+                format!("{{ normal = [{}, {}] }}", f(mean), f(std))
+            }
+            Distribution::Uniform { low, high } => {
+                format!("{{ uniform = [{}, {}] }}", f(low), f(high))
+            }
+            Distribution::TruncatedNormal {
+                mean,
+                std,
+                low,
+                high,
+            } => format!(
+                "{{ truncated_normal = [{}, {}, {}, {}] }}",
+                f(mean),
+                f(std),
+                f(low),
+                f(high)
+            ),
+            Distribution::RandomWaypoints { .. } => unreachable!("refused above"),
+        })
+    }
+}
+
+/// The text with some numbers (dotted keys, `physics.wheels[2].axle_yaw_rad`) set as `settings`
+/// say, whether a number or a distribution stood there; the rest of the text, its comments and its
+/// line numbers, are kept. A key the text does not write is added (after its table's `[header]`
+/// line, or in a new table at the end) unless it sits in an array; what it names is then checked by
+/// the scenario's own validation, which refuses a key that does not exist. A key that holds
+/// something other than a number or a distribution is an error naming it.
+pub fn set_values(
+    text: &str,
+    file: &str,
+    settings: &[(String, Setting)],
+) -> Result<String, ScenarioError> {
+    let root = DeTable::parse(text).map_err(|e| locate::parse_error(text, file, &e))?;
+    let mut edits: Vec<(std::ops::Range<usize>, String)> = Vec::new();
+    let mut added: Vec<(String, String)> = Vec::new();
+    for (key, setting) in settings {
+        let bad = |location: Option<(usize, usize)>, value: String, message: String| {
+            ScenarioError::Invalid {
+                file: file.to_string(),
+                key: key.clone(),
+                location,
+                value,
+                message,
+            }
+        };
+        let Some(v) = leaf(root.get_ref(), key) else {
+            let value = setting
+                .apply(None, 0.0)
+                .map_err(|m| bad(None, String::new(), m))?;
+            if key.contains('[') || matches!(setting, Setting::Spread(_) | Setting::Scale(_)) {
+                return Err(bad(
+                    None,
+                    value,
+                    "the scenario does not write this key; write it in the scenario first".into(),
+                ));
+            }
+            added.push((key.clone(), value));
+            continue;
+        };
+        let span = v.span();
+        let at = Some(locate::line_col(text, span.start));
+        let here = text[span.clone()].to_string();
+        let (old, number) = match v.get_ref() {
+            DeValue::Float(f) => (None, f.as_str().replace('_', "").parse::<f64>().ok()),
+            DeValue::Integer(i) if i.radix() == 10 => {
+                (None, i.as_str().replace('_', "").parse::<f64>().ok())
+            }
+            DeValue::Table(t)
+                if t.len() == 1 && t.iter().all(|(k, _)| NAMES.contains(&k.get_ref().as_ref())) =>
+            {
+                (
+                    Some(parse_distribution(t, key, span.clone(), text, file)?),
+                    Some(0.0),
+                )
+            }
+            _ => (None, None),
+        };
+        let Some(number) = number else {
+            return Err(bad(at, here, "is not a number or a distribution".into()));
+        };
+        let value = setting
+            .apply(old, number)
+            .map_err(|m| bad(at, here.clone(), m))?;
+        edits.push((span, value));
+    }
+    edits.sort_by_key(|(span, _)| span.start);
+    if edits.windows(2).any(|w| w[0].0.end > w[1].0.start) {
+        return Err(ScenarioError::Invalid {
+            file: file.to_string(),
+            key: settings
+                .iter()
+                .map(|(k, _)| k.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            location: None,
+            value: String::new(),
+            message: "two settings name the same number".into(),
+        });
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut at = 0;
+    for (span, value) in &edits {
+        out.push_str(&text[at..span.start]);
+        out.push_str(value);
+        at = span.end;
+    }
+    out.push_str(&text[at..]);
+    for (key, value) in added {
+        out = add_key(&out, &key, &value);
+    }
+    Ok(out)
+}
+
+/// A key's value: `a.b[2].c`, arrays by index.
+fn leaf<'a>(table: &'a DeTable<'a>, dotted: &str) -> Option<&'a toml::Spanned<DeValue<'a>>> {
+    let mut parts = dotted.split('.');
+    let mut v = step_into(table, parts.next()?)?;
+    for part in parts {
+        match v.get_ref() {
+            DeValue::Table(t) => v = step_into(t, part)?,
+            _ => return None,
+        }
+    }
+    Some(v)
+}
+
+fn step_into<'a>(table: &'a DeTable<'a>, part: &str) -> Option<&'a toml::Spanned<DeValue<'a>>> {
+    let (name, index) = match part.split_once('[') {
+        Some((n, rest)) => (n, Some(rest.strip_suffix(']')?.parse::<usize>().ok()?)),
+        None => (part, None),
+    };
+    let (_, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+    match (index, v.get_ref()) {
+        (None, _) => Some(v),
+        (Some(i), DeValue::Array(a)) => a.get(i),
+        _ => None,
+    }
+}
+
+/// `key = value` added to the text: after the `[table]` header line of its table when there is
+/// one, else at the top (a top-level key) or in a new table at the end.
+fn add_key(text: &str, dotted: &str, value: &str) -> String {
+    let (table, name) = match dotted.rsplit_once('.') {
+        Some((t, n)) => (Some(t), n),
+        None => (None, dotted),
+    };
+    let line = format!("{name} = {value}\n");
+    let Some(table) = table else {
+        return format!("{line}{text}");
+    };
+    let header = format!("[{table}]");
+    let mut out = String::with_capacity(text.len() + line.len());
+    let mut done = false;
+    for l in text.split_inclusive('\n') {
+        out.push_str(l);
+        if !done && l.split('#').next().unwrap_or("").trim() == header {
+            if !l.ends_with('\n') {
+                out.push('\n');
+            }
+            out.push_str(&line);
+            done = true;
+        }
+    }
+    if !done {
+        if !out.is_empty() && !out.ends_with('\n') {
+            out.push('\n');
+        }
+        out.push_str(&format!("{header}\n{line}"));
+    }
+    out
+}
+
 fn find_value_span(table: &DeTable<'_>, dotted: &str) -> Option<std::ops::Range<usize>> {
     let (head, rest) = match dotted.split_once('.') {
         Some((h, r)) => (h, Some(r)),
@@ -543,6 +827,70 @@ fn parse_distribution(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn set_values_rewrites_numbers_and_distributions_in_place() {
+        let text = "# head\n[physics]\nring_on_paper = { mu_static = { truncated_normal = [1.0, 0.1, 0.8, 1.3] }, mu_kinetic = 0.7 }\n[[physics.wheels]]\naxle_yaw_rad = { normal = [0.0, 0.009] }\nposition_offset_m = [{ uniform = [-0.001, 0.001] }, 0.0]\n[camera]\nlatency_s = 0.05\n";
+        let out = set_values(
+            text,
+            "t.toml",
+            &[
+                (
+                    "physics.ring_on_paper.mu_static".into(),
+                    Setting::Centre(1.2),
+                ),
+                (
+                    "physics.ring_on_paper.mu_kinetic".into(),
+                    Setting::Scale(0.5),
+                ),
+                (
+                    "physics.wheels[0].axle_yaw_rad".into(),
+                    Setting::Spread(0.02),
+                ),
+                (
+                    "physics.wheels[0].position_offset_m[0]".into(),
+                    Setting::Spread(1.0 / 3f64.sqrt()),
+                ),
+                ("camera.latency_s".into(), Setting::Value(0.1)),
+                ("camera.period_s".into(), Setting::Value(0.2)),
+            ],
+        )
+        .unwrap();
+        assert!(
+            out.contains("mu_static = { truncated_normal = [1.2, 0.1, 1.0, 1.5] }"),
+            "{out}"
+        );
+        assert!(out.contains("mu_kinetic = 0.35"), "{out}");
+        assert!(
+            out.contains("axle_yaw_rad = { normal = [0.0, 0.02] }"),
+            "{out}"
+        );
+        assert!(out.contains("[{ uniform = [-1.0, 1.0] }, 0.0]"), "{out}");
+        assert!(out.contains("latency_s = 0.1\n"), "{out}");
+        assert!(out.contains("[camera]\nperiod_s = 0.2\nlatency_s"), "{out}");
+        assert!(out.starts_with("# head\n[physics]\n"));
+        // A key in an array that is not written, a non-number, two settings of one number.
+        let e = set_values(
+            text,
+            "t.toml",
+            &[("physics.wheels[1].axle_yaw_rad".into(), Setting::Value(0.0))],
+        );
+        assert!(
+            matches!(e, Err(ScenarioError::Invalid { ref key, .. }) if key == "physics.wheels[1].axle_yaw_rad"),
+            "{e:?}"
+        );
+        let e = set_values(
+            text,
+            "t.toml",
+            &[("physics.ring_on_paper".into(), Setting::Value(0.0))],
+        );
+        assert!(e.unwrap_err().to_string().contains("not a number"));
+        let twice = [
+            ("camera.latency_s".to_string(), Setting::Value(0.1)),
+            ("camera.latency_s".to_string(), Setting::Value(0.2)),
+        ];
+        assert!(set_values(text, "t.toml", &twice).is_err());
+    }
+
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

@@ -1,0 +1,163 @@
+//! Calibration of the plant against the paper's measurements (`mobipulator calibrate`): the unknown
+//! parameters of a base scenario (friction pairs, tolerances, camera figures, …) are fitted by the
+//! likelihood of the paper's §6 figures under the harness's trial distribution, with a
+//! Latin-hypercube design and Nelder–Mead; each group of experiments is also fitted alone and
+//! predicts the others (hold-out).
+//!
+//! - `spec`: the calibration file, checked against the scenarios' own validation.
+//! - `likelihood`: the probability of each figure, and the predictive intervals.
+//! - `evaluate`: candidates run with common random numbers; `samples.csv` and its journal.
+//! - `search`: the design, the fits, the predictions, the profile.
+//! - `output`: `best.toml`, `table.md`, `profile.svg`.
+//!
+//! Not here: the trials themselves (`batch`, `sim`), the paper job's table (`report::paper`).
+
+pub mod evaluate;
+pub mod likelihood;
+pub mod output;
+pub mod search;
+pub mod spec;
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use crate::files::{write_atomically, FileError};
+
+pub use evaluate::{Evaluation, Evaluator, FigureResult};
+pub use search::{Fit, Outcome, Prediction};
+pub use spec::{Calibration, Experiment, Figure, Parameter, SetAs, Statistic};
+
+/// What stops a calibration.
+#[derive(Debug, Error)]
+pub enum CalibrateError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("cannot read calibration '{path}': {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}:{line}: {message}")]
+    Parse {
+        file: String,
+        line: usize,
+        message: String,
+    },
+    #[error("{file}:{line}: {key} = {value}: {message}")]
+    Invalid {
+        file: String,
+        line: usize,
+        key: String,
+        value: String,
+        message: String,
+    },
+    #[error("'{dir}' holds another calibration run ({found}; this is {this}); refusing to resume into it (remove it or change --out)")]
+    OtherRun {
+        dir: PathBuf,
+        found: String,
+        this: String,
+    },
+    #[error("'{path}' line {line}: {message}")]
+    Journal {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("starting {jobs} worker thread(s): {message}")]
+    Threads { jobs: usize, message: String },
+    #[error("the search: {0}")]
+    Search(String),
+    #[error("writing the outputs: {0}")]
+    Output(String),
+}
+
+impl CalibrateError {
+    pub(crate) fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
+        Self::File(FileError::io(action, path, source))
+    }
+}
+
+/// How to run a calibration.
+#[derive(Debug, Clone)]
+pub struct CalibrationJob {
+    pub file: PathBuf,
+    pub out: PathBuf,
+    /// Worker threads (the output does not depend on it).
+    pub jobs: usize,
+    pub resume: bool,
+    /// The `[quick]` design and `quick_trials`.
+    pub quick: bool,
+    pub progress: bool,
+    /// Also write `best.toml` here (the committed `scenarios/calibrated_robot.toml`).
+    pub scenario_out: Option<PathBuf>,
+}
+
+/// What a calibration did.
+#[derive(Debug, Clone)]
+pub struct CalibrationOutcome {
+    pub calibration: Calibration,
+    pub outcome: Outcome,
+    pub rows: Vec<Evaluation>,
+    /// Evaluations run (not taken from the journal).
+    pub ran: usize,
+    pub written: Vec<PathBuf>,
+}
+
+/// Loads the calibration file, runs the search into `job.out` and writes `samples.csv`,
+/// `best.toml`, `table.md` and `profile.svg` (and `job.scenario_out`).
+pub fn run(job: &CalibrationJob) -> Result<CalibrationOutcome, CalibrateError> {
+    let cal = Calibration::load(&job.file, job.quick)?;
+    let bar = if job.progress {
+        let b = indicatif::ProgressBar::with_draw_target(
+            Some(search::planned(&cal)),
+            indicatif::ProgressDrawTarget::stderr(),
+        );
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "calibrate [{bar:30}] {pos}/~{len} points, {elapsed} elapsed, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut ev = Evaluator::open(&cal, &job.out, job.jobs, job.resume, bar)?;
+    let outcome = search::run(&mut ev, &cal)?;
+    let rows = ev.rows().to_vec();
+    let ran = ev.ran;
+    ev.write_samples()?;
+    let all = outcome
+        .fits
+        .iter()
+        .find(|f| f.name == "all")
+        .ok_or_else(|| CalibrateError::Search("no fit on every experiment".into()))?;
+    let best = output::best_toml(&cal, &rows[all.best], all).map_err(CalibrateError::Output)?;
+    let table = output::table(&cal, &rows, &outcome);
+    let figure = output::profile_figure(&cal, &rows, &outcome)
+        .map_err(|e| CalibrateError::Output(e.to_string()))?;
+    let mut written = vec![job.out.join("samples.csv")];
+    for (name, bytes) in [
+        ("best.toml", best.as_bytes()),
+        ("table.md", table.as_bytes()),
+        ("profile.svg", figure.as_bytes()),
+    ] {
+        let p = job.out.join(name);
+        write_atomically(&p, bytes)?;
+        written.push(p);
+    }
+    if let Some(p) = &job.scenario_out {
+        write_atomically(p, best.as_bytes())?;
+        written.push(p.clone());
+    }
+    ev.finish();
+    Ok(CalibrationOutcome {
+        calibration: cal,
+        outcome,
+        rows,
+        ran,
+        written,
+    })
+}

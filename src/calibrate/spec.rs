@@ -1,0 +1,638 @@
+//! The calibration file: the unknown parameters (each a set of scenario keys, a physical range and
+//! the source of that range), the experiments (scenario files of the paper's §6, their trial
+//! counts and hold-out group) and the paper's figures they must explain (rows of
+//! `results/paper_reference.csv`, each with the band its likelihood uses).
+//!
+//! Loading checks everything that can be checked before a trial runs: every parameter is applied at
+//! both ends of its range to every experiment's scenario, which the scenario's own validation then
+//! reads, so a misspelt key or a range the scenario refuses is an error naming the calibration
+//! file, its line, the key and the value.
+//!
+//! Not here: running trials (`evaluate`), the likelihood (`likelihood`).
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::CalibrateError;
+use crate::batch::load_template;
+use crate::scenario::sampling::{set_values, Setting, Template};
+
+/// How a parameter's value is written at its keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SetAs {
+    /// The number itself (a distribution there becomes this fixed number).
+    Value,
+    /// The centre of the distribution there (mean; a truncated range moves along).
+    Centre,
+    /// The spread of the distribution there, as a standard deviation.
+    Spread,
+    /// A factor on the number or on the whole distribution there (mean, spread and range); the
+    /// factors of several parameters on one key multiply.
+    Scale,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ParameterFile {
+    name: String,
+    keys: Vec<String>,
+    set: SetAs,
+    range: [f64; 2],
+    source: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExperimentFile {
+    name: String,
+    scenario: PathBuf,
+    group: String,
+    trials: usize,
+    quick_trials: usize,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FigureFile {
+    experiment: String,
+    metric: String,
+    #[serde(default)]
+    band: Option<[f64; 2]>,
+    #[serde(default)]
+    successful_only: bool,
+    #[serde(default)]
+    runs: Option<usize>,
+    source: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DesignFile {
+    points: usize,
+    fit_iterations: u64,
+    profile_steps: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CalibrationFile {
+    base: PathBuf,
+    reference: PathBuf,
+    seed: u64,
+    interval: f64,
+    design: DesignFile,
+    quick: DesignFile,
+    parameter: Vec<toml::Spanned<ParameterFile>>,
+    experiment: Vec<toml::Spanned<ExperimentFile>>,
+    figure: Vec<toml::Spanned<FigureFile>>,
+}
+
+/// One unknown parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    pub name: String,
+    /// Scenario keys (dotted) the value is written at, all to the same value.
+    pub keys: Vec<String>,
+    pub set: SetAs,
+    /// The physically plausible range, in the keys' unit.
+    pub low: f64,
+    pub high: f64,
+    /// Where the range comes from.
+    pub source: String,
+    /// Line of the parameter in the calibration file.
+    pub line: usize,
+}
+
+impl Parameter {
+    /// The value at `u` ∈ [0, 1] of the range (clamped).
+    pub fn at(&self, u: f64) -> f64 {
+        self.low + u.clamp(0.0, 1.0) * (self.high - self.low)
+    }
+
+    fn settings(&self, v: f64) -> Vec<(String, Setting)> {
+        let s = match self.set {
+            SetAs::Value => Setting::Value(v),
+            SetAs::Centre => Setting::Centre(v),
+            SetAs::Spread => Setting::Spread(v),
+            SetAs::Scale => Setting::Scale(v),
+        };
+        self.keys.iter().map(|k| (k.clone(), s)).collect()
+    }
+}
+
+/// One experiment of the paper.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    pub name: String,
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// Hold-out group (`hexagon`, `r`): fits on one group predict the others.
+    pub group: String,
+    /// Trials per evaluation (the same trial seeds for every candidate).
+    pub trials: usize,
+    /// Its text with `base` files joined, and the template of that text (the prior).
+    pub text: String,
+    pub template: Template,
+    pub line: usize,
+}
+
+/// What the paper reports of a figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Statistic {
+    /// k of n runs succeeded.
+    Rate,
+    /// The largest value over n runs.
+    Max,
+    /// A typical value over n runs (taken as their median).
+    Typical,
+}
+
+/// One of the paper's figures the calibration must explain.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// Index into [`Calibration::experiments`].
+    pub experiment: usize,
+    /// The metric's name in `paper_reference.csv`.
+    pub metric: String,
+    /// The `trials.csv` column and the factor from its unit to the paper's.
+    pub column: String,
+    pub scale: f64,
+    pub unit: String,
+    pub statistic: Statistic,
+    /// The paper's value, in its unit (a rate as a fraction).
+    pub value: f64,
+    /// The paper's number of runs the statistic is over.
+    pub runs: usize,
+    /// The band around the value whose probability is its likelihood (not for rates).
+    pub band: Option<(f64, f64)>,
+    /// Only the trials that succeeded count (the paper reports these figures of its successes).
+    pub successful_only: bool,
+    pub source: String,
+    pub line: usize,
+}
+
+impl Figure {
+    /// `experiment/metric`: the figure's name in columns and tables.
+    pub fn label(&self, experiments: &[Experiment]) -> String {
+        format!("{}/{}", experiments[self.experiment].name, self.metric)
+    }
+}
+
+/// How much to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// Latin-hypercube points (each evaluated on every experiment).
+    pub points: usize,
+    /// Nelder–Mead iterations per fit at most.
+    pub fit_iterations: u64,
+    /// Offsets along each parameter around the best point, as fractions of its range.
+    pub profile_steps: Vec<f64>,
+}
+
+/// A loaded, checked calibration file.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    pub file: PathBuf,
+    /// The file's text (part of the calibration's identity).
+    pub text: String,
+    /// The base scenario (the prior) and its own text, which `best.toml` is written from.
+    pub base: PathBuf,
+    pub base_text: String,
+    pub seed: u64,
+    /// The predictive interval's probability (0.9: from the 5 % to the 95 % quantile).
+    pub interval: f64,
+    pub design: Design,
+    pub parameters: Vec<Parameter>,
+    pub experiments: Vec<Experiment>,
+    pub figures: Vec<Figure>,
+    /// Trials per experiment are `quick_trials` and the design is `[quick]`.
+    pub quick: bool,
+}
+
+fn line_of(text: &str, at: usize) -> usize {
+    text[..at.min(text.len())].matches('\n').count() + 1
+}
+
+impl Calibration {
+    /// Reads and checks a calibration file; `quick` takes its `[quick]` design and `quick_trials`.
+    pub fn load(path: &Path, quick: bool) -> Result<Self, CalibrateError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CalibrateError::Read {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let parsed: CalibrationFile = toml::from_str(&text).map_err(|e| {
+            let line = e.span().map_or(0, |s| line_of(&text, s.start));
+            CalibrateError::Parse {
+                file: file.clone(),
+                line,
+                message: e.message().to_string(),
+            }
+        })?;
+        let bad =
+            |line: usize, key: &str, value: String, message: String| CalibrateError::Invalid {
+                file: file.clone(),
+                line,
+                key: key.to_string(),
+                value,
+                message,
+            };
+        let key_line = |key: &str| {
+            text.lines()
+                .position(|l| l.trim_start().starts_with(key))
+                .map_or(0, |i| i + 1)
+        };
+        let dir = path.parent().unwrap_or(Path::new("."));
+        if !(parsed.interval > 0.0 && parsed.interval < 1.0) {
+            return Err(bad(
+                key_line("interval"),
+                "interval",
+                parsed.interval.to_string(),
+                "the predictive interval's probability must lie strictly between 0 and 1".into(),
+            ));
+        }
+        let design = if quick { &parsed.quick } else { &parsed.design };
+        let table = if quick { "quick" } else { "design" };
+        if design.points == 0 || design.points > 10_000 {
+            return Err(bad(
+                key_line("points"),
+                &format!("{table}.points"),
+                design.points.to_string(),
+                "must be 1–10000".into(),
+            ));
+        }
+        if design.fit_iterations > 100_000 {
+            return Err(bad(
+                key_line("fit_iterations"),
+                &format!("{table}.fit_iterations"),
+                design.fit_iterations.to_string(),
+                "must be at most 100000".into(),
+            ));
+        }
+        if let Some(s) = design
+            .profile_steps
+            .iter()
+            .find(|s| !(s.is_finite() && s.abs() <= 1.0 && **s != 0.0))
+        {
+            return Err(bad(
+                key_line("profile_steps"),
+                &format!("{table}.profile_steps"),
+                s.to_string(),
+                "each step is a non-zero fraction of the range, within ±1".into(),
+            ));
+        }
+        let base = dir.join(&parsed.base);
+        let base_text = std::fs::read_to_string(&base).map_err(|e| {
+            bad(
+                key_line("base"),
+                "base",
+                format!("{:?}", parsed.base.display().to_string()),
+                format!("cannot read '{}': {e}", base.display()),
+            )
+        })?;
+
+        let mut parameters: Vec<Parameter> = Vec::new();
+        for p in &parsed.parameter {
+            let line = line_of(&text, p.span().start);
+            let p = p.get_ref();
+            let [low, high] = p.range;
+            if !(low.is_finite() && high.is_finite() && low < high) {
+                return Err(bad(
+                    line,
+                    &format!("parameter '{}'.range", p.name),
+                    format!("[{low}, {high}]"),
+                    "needs finite low < high".into(),
+                ));
+            }
+            if p.set == SetAs::Scale && low <= 0.0 {
+                return Err(bad(
+                    line,
+                    &format!("parameter '{}'.range", p.name),
+                    format!("[{low}, {high}]"),
+                    "a scale factor must be positive".into(),
+                ));
+            }
+            if p.keys.is_empty() || p.source.trim().is_empty() {
+                return Err(bad(
+                    line,
+                    &format!("parameter '{}'", p.name),
+                    String::new(),
+                    "needs at least one key and the source of its range".into(),
+                ));
+            }
+            if parameters.iter().any(|q| q.name == p.name) {
+                return Err(bad(
+                    line,
+                    "parameter.name",
+                    format!("{:?}", p.name),
+                    "two parameters have this name".into(),
+                ));
+            }
+            parameters.push(Parameter {
+                name: p.name.clone(),
+                keys: p.keys.clone(),
+                set: p.set,
+                low,
+                high,
+                source: p.source.clone(),
+                line,
+            });
+        }
+        if parameters.is_empty() {
+            return Err(bad(0, "parameter", String::new(), "no parameters".into()));
+        }
+
+        let mut experiments: Vec<Experiment> = Vec::new();
+        for e in &parsed.experiment {
+            let line = line_of(&text, e.span().start);
+            let e = e.get_ref();
+            let trials = if quick { e.quick_trials } else { e.trials };
+            if trials == 0 || trials > 100_000 {
+                return Err(bad(
+                    line,
+                    &format!("experiment '{}'.trials", e.name),
+                    trials.to_string(),
+                    "must be 1–100000".into(),
+                ));
+            }
+            let scenario = dir.join(&e.scenario);
+            let template = load_template(&scenario).map_err(|err| {
+                bad(
+                    line,
+                    &format!("experiment '{}'.scenario", e.name),
+                    format!("{:?}", e.scenario.display().to_string()),
+                    err.to_string(),
+                )
+            })?;
+            experiments.push(Experiment {
+                name: e.name.clone(),
+                scenario,
+                group: e.group.clone(),
+                trials,
+                text: template.resolved_text().to_string(),
+                template,
+                line,
+            });
+        }
+
+        let reference_path = dir.join(&parsed.reference);
+        let reference = std::fs::read_to_string(&reference_path).map_err(|e| {
+            bad(
+                key_line("reference"),
+                "reference",
+                format!("{:?}", parsed.reference.display().to_string()),
+                format!("cannot read '{}': {e}", reference_path.display()),
+            )
+        })?;
+        let rows = reference_rows(&reference, &reference_path)?;
+        let mut figures = Vec::new();
+        for f in &parsed.figure {
+            let line = line_of(&text, f.span().start);
+            let f = f.get_ref();
+            let key = format!("figure '{}/{}'", f.experiment, f.metric);
+            let Some(experiment) = experiments.iter().position(|e| e.name == f.experiment) else {
+                return Err(bad(
+                    line,
+                    &key,
+                    format!("{:?}", f.experiment),
+                    "names no experiment of this file".into(),
+                ));
+            };
+            let Some(r) = rows
+                .iter()
+                .find(|r| r.experiment == f.experiment && r.metric == f.metric)
+            else {
+                return Err(bad(
+                    line,
+                    &key,
+                    format!("{:?}", f.metric),
+                    format!("no such row in '{}'", reference_path.display()),
+                ));
+            };
+            let statistic = match r.statistic.as_str() {
+                "rate" => Statistic::Rate,
+                "max" => Statistic::Max,
+                "approx" | "median" => Statistic::Typical,
+                s => {
+                    return Err(bad(
+                        line,
+                        &key,
+                        s.to_string(),
+                        "the reference's statistic is not rate, max or approx".into(),
+                    ))
+                }
+            };
+            let band = match (statistic, f.band) {
+                (Statistic::Rate, None) => None,
+                (Statistic::Rate, Some(b)) => {
+                    return Err(bad(
+                        line,
+                        &format!("{key}.band"),
+                        format!("{b:?}"),
+                        "a rate's likelihood is binomial and takes no band".into(),
+                    ))
+                }
+                (_, Some([lo, hi])) if lo.is_finite() && hi.is_finite() && lo < hi => {
+                    if !(lo..=hi).contains(&r.value) {
+                        return Err(bad(
+                            line,
+                            &format!("{key}.band"),
+                            format!("[{lo}, {hi}]"),
+                            format!("does not hold the paper's value {}", r.value),
+                        ));
+                    }
+                    Some((lo, hi))
+                }
+                (_, b) => {
+                    return Err(bad(
+                        line,
+                        &format!("{key}.band"),
+                        format!("{b:?}"),
+                        "needs a band [low, high] with low < high around the paper's value".into(),
+                    ))
+                }
+            };
+            let (column, scale) = match f.metric.strip_suffix("_deg") {
+                Some(stem) => (format!("{stem}_rad"), 180.0 / std::f64::consts::PI),
+                None => (f.metric.clone(), 1.0),
+            };
+            if !crate::batch::trials::METRICS
+                .iter()
+                .any(|(n, _)| *n == column)
+            {
+                return Err(bad(
+                    line,
+                    &key,
+                    format!("{:?}", f.metric),
+                    format!("the trials measure no '{column}'"),
+                ));
+            }
+            let runs = f.runs.unwrap_or(r.trials);
+            if runs == 0 || runs > r.trials {
+                return Err(bad(
+                    line,
+                    &format!("{key}.runs"),
+                    runs.to_string(),
+                    format!("must be 1–{} (the paper's runs)", r.trials),
+                ));
+            }
+            figures.push(Figure {
+                experiment,
+                metric: f.metric.clone(),
+                column,
+                scale,
+                unit: r.unit.clone(),
+                statistic,
+                value: r.value,
+                runs,
+                band,
+                successful_only: f.successful_only,
+                source: f.source.clone(),
+                line,
+            });
+        }
+        if figures.is_empty() {
+            return Err(bad(0, "figure", String::new(), "no figures".into()));
+        }
+
+        let cal = Self {
+            file: path.to_path_buf(),
+            text,
+            base,
+            base_text,
+            seed: parsed.seed,
+            interval: parsed.interval,
+            design: Design {
+                points: design.points,
+                fit_iterations: design.fit_iterations,
+                profile_steps: design.profile_steps.clone(),
+            },
+            parameters,
+            experiments,
+            figures,
+            quick,
+        };
+        cal.check_ranges()?;
+        Ok(cal)
+    }
+
+    /// Every parameter at both ends of its range (the others at their middle) on every experiment
+    /// and on the base scenario, read by the scenario's validation.
+    fn check_ranges(&self) -> Result<(), CalibrateError> {
+        let d = self.parameters.len();
+        for (j, p) in self.parameters.iter().enumerate() {
+            for end in [0.0, 1.0] {
+                let mut u = vec![0.5; d];
+                u[j] = end;
+                let x = self.values(&u);
+                let fail = |key: String, message: String| CalibrateError::Invalid {
+                    file: self.file.display().to_string(),
+                    line: p.line,
+                    key: format!("parameter '{}' ({key})", p.name),
+                    value: x[j].to_string(),
+                    message,
+                };
+                self.base_scenario(&x)
+                    .map_err(|e| fail(p.keys.join(", "), format!("base scenario: {e}")))?;
+                for k in 0..self.experiments.len() {
+                    self.template(k, &x).map_err(|e| {
+                        fail(
+                            p.keys.join(", "),
+                            format!("experiment '{}': {e}", self.experiments[k].name),
+                        )
+                    })?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Parameter values at unit coordinates `u` (each clamped to [0, 1]).
+    pub fn values(&self, u: &[f64]) -> Vec<f64> {
+        self.parameters
+            .iter()
+            .zip(u)
+            .map(|(p, u)| p.at(*u))
+            .collect()
+    }
+
+    fn settings(&self, x: &[f64]) -> Vec<(String, Setting)> {
+        let mut out: Vec<(String, Setting)> = Vec::new();
+        for (key, s) in self
+            .parameters
+            .iter()
+            .zip(x)
+            .flat_map(|(p, v)| p.settings(*v))
+        {
+            match (out.iter_mut().find(|(k, _)| *k == key), s) {
+                (Some((_, Setting::Scale(a))), Setting::Scale(b)) => *a *= b,
+                _ => out.push((key, s)),
+            }
+        }
+        out
+    }
+
+    /// Experiment `k`'s template with the parameters at `x`.
+    pub fn template(
+        &self,
+        k: usize,
+        x: &[f64],
+    ) -> Result<Template, crate::scenario::ScenarioError> {
+        let e = &self.experiments[k];
+        let file = e.scenario.display().to_string();
+        let text = set_values(&e.text, &file, &self.settings(x))?;
+        let mut t = Template::parse(&text, &file, &e.template.nominal.name)?;
+        t.nominal.source = Some(e.scenario.clone());
+        Ok(t)
+    }
+
+    /// The base scenario's own text with the parameters at `x` (what `best.toml` holds), checked by
+    /// the scenario's validation.
+    pub fn base_scenario(&self, x: &[f64]) -> Result<String, crate::scenario::ScenarioError> {
+        let file = self.base.display().to_string();
+        let text = set_values(&self.base_text, &file, &self.settings(x))?;
+        Template::parse(&text, &file, "calibrated_robot")?;
+        Ok(text)
+    }
+
+    /// The hold-out groups, in the order the experiments first name them.
+    pub fn groups(&self) -> Vec<String> {
+        let mut g: Vec<String> = Vec::new();
+        for e in &self.experiments {
+            if !g.contains(&e.group) {
+                g.push(e.group.clone());
+            }
+        }
+        g
+    }
+}
+
+/// One row of `paper_reference.csv`.
+#[derive(Debug, Clone, Deserialize)]
+struct ReferenceRow {
+    experiment: String,
+    metric: String,
+    statistic: String,
+    value: f64,
+    unit: String,
+    trials: usize,
+    #[allow(dead_code)]
+    source: String,
+}
+
+fn reference_rows(text: &str, path: &Path) -> Result<Vec<ReferenceRow>, CalibrateError> {
+    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    let mut rows = Vec::new();
+    for (k, r) in rd.deserialize::<ReferenceRow>().enumerate() {
+        rows.push(r.map_err(|e| CalibrateError::Invalid {
+            file: path.display().to_string(),
+            line: k + 2,
+            key: "row".into(),
+            value: String::new(),
+            message: e.to_string(),
+        })?);
+    }
+    Ok(rows)
+}
