@@ -33,7 +33,9 @@ pub fn latin_hypercube(n: usize, d: usize, seed: u64) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect();
-    (0..n).map(|i| axes.iter().map(|a| a[i]).collect()).collect()
+    (0..n)
+        .map(|i| axes.iter().map(|a| a[i]).collect())
+        .collect()
 }
 
 /// One fit's outcome.

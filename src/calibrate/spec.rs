@@ -518,32 +518,43 @@ impl Calibration {
         Ok(cal)
     }
 
-    /// Every parameter at both ends of its range (the others at their middle) on every experiment
-    /// and on the base scenario, read by the scenario's validation.
+    /// Every parameter alone at both ends of its range, then all of them at their middle, on the
+    /// base scenario and every experiment, read by the scenario's validation.
     fn check_ranges(&self) -> Result<(), CalibrateError> {
         let d = self.parameters.len();
+        let mut cases: Vec<(Option<usize>, Vec<(String, Setting)>, f64)> = Vec::new();
         for (j, p) in self.parameters.iter().enumerate() {
             for end in [0.0, 1.0] {
-                let mut u = vec![0.5; d];
-                u[j] = end;
-                let x = self.values(&u);
-                let fail = |key: String, message: String| CalibrateError::Invalid {
-                    file: self.file.display().to_string(),
-                    line: p.line,
-                    key: format!("parameter '{}' ({key})", p.name),
-                    value: x[j].to_string(),
-                    message,
-                };
-                self.base_scenario(&x)
-                    .map_err(|e| fail(p.keys.join(", "), format!("base scenario: {e}")))?;
-                for k in 0..self.experiments.len() {
-                    self.template(k, &x).map_err(|e| {
-                        fail(
-                            p.keys.join(", "),
-                            format!("experiment '{}': {e}", self.experiments[k].name),
-                        )
-                    })?;
+                let v = p.at(end);
+                cases.push((Some(j), p.settings(v), v));
+            }
+        }
+        cases.push((None, self.settings(&self.values(&vec![0.5; d])), f64::NAN));
+        for (j, settings, v) in cases {
+            let fail = |message: String| match j {
+                Some(j) => {
+                    let p = &self.parameters[j];
+                    CalibrateError::Invalid {
+                        file: self.file.display().to_string(),
+                        line: p.line,
+                        key: format!("parameter '{}' ({})", p.name, p.keys.join(", ")),
+                        value: v.to_string(),
+                        message,
+                    }
                 }
+                None => CalibrateError::Invalid {
+                    file: self.file.display().to_string(),
+                    line: self.parameters[0].line,
+                    key: "every parameter".into(),
+                    value: "the middle of its range".into(),
+                    message,
+                },
+            };
+            self.base_with(&settings)
+                .map_err(|e| fail(format!("base scenario: {e}")))?;
+            for k in 0..self.experiments.len() {
+                self.template_with(k, &settings)
+                    .map_err(|e| fail(format!("experiment '{}': {e}", self.experiments[k].name)))?;
             }
         }
         Ok(())
@@ -580,9 +591,17 @@ impl Calibration {
         k: usize,
         x: &[f64],
     ) -> Result<Template, crate::scenario::ScenarioError> {
+        self.template_with(k, &self.settings(x))
+    }
+
+    fn template_with(
+        &self,
+        k: usize,
+        settings: &[(String, Setting)],
+    ) -> Result<Template, crate::scenario::ScenarioError> {
         let e = &self.experiments[k];
         let file = e.scenario.display().to_string();
-        let text = set_values(&e.text, &file, &self.settings(x))?;
+        let text = set_values(&e.text, &file, settings)?;
         let mut t = Template::parse(&text, &file, &e.template.nominal.name)?;
         t.nominal.source = Some(e.scenario.clone());
         Ok(t)
@@ -591,8 +610,15 @@ impl Calibration {
     /// The base scenario's own text with the parameters at `x` (what `best.toml` holds), checked by
     /// the scenario's validation.
     pub fn base_scenario(&self, x: &[f64]) -> Result<String, crate::scenario::ScenarioError> {
+        self.base_with(&self.settings(x))
+    }
+
+    fn base_with(
+        &self,
+        settings: &[(String, Setting)],
+    ) -> Result<String, crate::scenario::ScenarioError> {
         let file = self.base.display().to_string();
-        let text = set_values(&self.base_text, &file, &self.settings(x))?;
+        let text = set_values(&self.base_text, &file, settings)?;
         Template::parse(&text, &file, "calibrated_robot")?;
         Ok(text)
     }

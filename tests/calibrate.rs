@@ -1,0 +1,235 @@
+//! `mobipulator calibrate --quick` on a small calibration (the R experiments, two parameters, two
+//! trials each): the same bytes for any `--jobs`, an interrupted run resumed from its torn journal
+//! to the same bytes, calibrated values inside their ranges, and bad calibration files refused with
+//! the file, line, key and value.
+
+use std::path::{Path, PathBuf};
+
+use assert_cmd::Command;
+use mobipulator::batch::journal::frame;
+use mobipulator::calibrate::evaluate::{identity, JOURNAL};
+use mobipulator::calibrate::Calibration;
+use predicates::prelude::*;
+
+fn bin() -> Command {
+    Command::cargo_bin("mobipulator").expect("binary built")
+}
+
+fn repo(p: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+const OUTPUTS: [&str; 4] = ["samples.csv", "best.toml", "table.md", "profile.svg"];
+
+fn calibrate(file: &Path, out: &Path, jobs: &str, resume: bool) -> String {
+    let mut c = bin();
+    c.args([
+        "calibrate",
+        file.to_str().unwrap(),
+        "--quick",
+        "--jobs",
+        jobs,
+    ])
+    .args(["--out", out.to_str().unwrap()]);
+    if resume {
+        c.arg("--resume");
+    }
+    let o = c.assert().success().get_output().stdout.clone();
+    String::from_utf8(o).unwrap()
+}
+
+fn same_outputs(a: &Path, b: &Path) {
+    for f in OUTPUTS {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(
+            x == y,
+            "{f} differs between '{}' and '{}'",
+            a.display(),
+            b.display()
+        );
+    }
+    assert!(
+        !b.join(JOURNAL).exists(),
+        "a finished run removes its journal"
+    );
+}
+
+#[test]
+fn quick_calibration_is_the_same_for_any_jobs_and_resumes_to_the_same_bytes() {
+    let file = repo("tests/data/calibration_quick.toml");
+    let d = tempfile::tempdir().unwrap();
+    let (one, two, cut) = (
+        d.path().join("one"),
+        d.path().join("two"),
+        d.path().join("cut"),
+    );
+    calibrate(&file, &one, "1", false);
+    calibrate(&file, &two, "2", false);
+    same_outputs(&one, &two);
+
+    // Every calibrated value inside its range; the fits and the held-out table are there.
+    let cal = Calibration::load(&file, true).unwrap();
+    let best = std::fs::read_to_string(one.join("best.toml")).unwrap();
+    assert!(best.contains("name = \"calibrated_robot\""));
+    let samples = std::fs::read_to_string(one.join("samples.csv")).unwrap();
+    let lines: Vec<&str> = samples.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    for p in &cal.parameters {
+        let c = header.iter().position(|h| *h == p.name).unwrap();
+        for l in &lines[1..] {
+            let v: f64 = l.split(',').nth(c).unwrap().parse().unwrap();
+            assert!((p.low..=p.high).contains(&v), "{} = {v}", p.name);
+        }
+    }
+    let phases: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    for want in ["design", "fit_closed", "profile"] {
+        assert!(phases.contains(&want), "no {want} row in {phases:?}");
+    }
+    let table = std::fs::read_to_string(one.join("table.md")).unwrap();
+    for want in [
+        "## Held out",
+        "| open | switch_r_closed_loop |",
+        "| closed | switch_r_open_loop |",
+    ] {
+        assert!(table.contains(want), "table.md lacks {want:?}:\n{table}");
+    }
+    // The profile figure has one panel per parameter.
+    let svg = std::fs::read_to_string(one.join("profile.svg")).unwrap();
+    for p in &cal.parameters {
+        assert!(
+            svg.contains(&p.name),
+            "profile.svg lacks a panel for {}",
+            p.name
+        );
+    }
+
+    // An interrupted run: its journal holds the head, some rows in the order they finished and
+    // half of the row that was being written when it was killed.
+    std::fs::create_dir_all(&cut).unwrap();
+    let mut journal = frame(identity(&cal).as_bytes());
+    journal.extend(frame(lines[0].as_bytes()));
+    for k in [2, 1, 4] {
+        journal.extend(frame(lines[k].as_bytes()));
+    }
+    let torn = frame(lines[3].as_bytes());
+    journal.extend(&torn[..torn.len() / 2]);
+    std::fs::write(cut.join(JOURNAL), journal).unwrap();
+    let said = calibrate(&file, &cut, "2", true);
+    same_outputs(&one, &cut);
+    let rows = lines.len() - 1;
+    assert!(
+        said.contains(&format!("{rows} points ({} run now)", rows - 3)),
+        "{said}"
+    );
+
+    // A journal of another calibration is refused.
+    let other = d.path().join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let mut j = frame(b"calibration file=x content=0 seed=1 quick=true version=0");
+    j.extend(frame(lines[0].as_bytes()));
+    std::fs::write(other.join(JOURNAL), j).unwrap();
+    bin()
+        .args(["calibrate", file.to_str().unwrap(), "--quick", "--resume"])
+        .args(["--out", other.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains("holds another calibration run"));
+}
+
+/// The small calibration with one parameter replaced by `parameter` (TOML of a `[[parameter]]`).
+fn with_parameter(dir: &Path, parameter: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo("tests/data/calibration_quick.toml")).unwrap();
+    let root = repo("");
+    let text = text.replace("../../", &format!("{}/", root.display()));
+    let at = text
+        .find("[[parameter]]\nname = \"camera_noise_scale\"")
+        .unwrap();
+    let end = at + text[at..].find("[[experiment]]").unwrap();
+    let out = format!("{}{parameter}\n{}", &text[..at], &text[end..]);
+    let p = dir.join("bad.toml");
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+#[test]
+fn bad_calibration_files_are_refused_with_file_line_key_and_value() {
+    let d = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            // A misspelt key: the scenario's validation refuses it.
+            "[[parameter]]\nname = \"latency\"\nkeys = [\"camera.latency\"]\nset = \"value\"\nrange = [0.02, 0.2]\nsource = \"x\"\n",
+            vec!["latency", "camera.latency", "0.02"],
+        ),
+        (
+            // A range the scenario refuses (latency above 10 s).
+            "[[parameter]]\nname = \"latency\"\nkeys = [\"camera.latency_s\"]\nset = \"value\"\nrange = [0.02, 20.0]\nsource = \"x\"\n",
+            vec!["latency", "camera.latency_s", "20"],
+        ),
+        (
+            // A spread of a key the scenario does not write.
+            "[[parameter]]\nname = \"yaw\"\nkeys = [\"physics.wheels[0].axle_yaw\"]\nset = \"spread\"\nrange = [0.001, 0.01]\nsource = \"x\"\n",
+            vec!["yaw", "physics.wheels[0].axle_yaw", "does not write"],
+        ),
+        (
+            "[[parameter]]\nname = \"noise\"\nkeys = [\"camera.position_noise_std_m\"]\nset = \"scale\"\nrange = [2.0, 1.0]\nsource = \"x\"\n",
+            vec!["noise", "[2, 1]", "low < high"],
+        ),
+    ];
+    for (parameter, wants) in cases {
+        let p = with_parameter(d.path(), parameter);
+        let text = std::fs::read_to_string(&p).unwrap();
+        let line = text[..text.find(parameter).unwrap()].matches('\n').count() + 1;
+        let o = bin()
+            .args(["calibrate", p.to_str().unwrap(), "--quick"])
+            .args(["--out", d.path().join("out").to_str().unwrap()])
+            .assert()
+            .code(2)
+            .get_output()
+            .stderr
+            .clone();
+        let err = String::from_utf8(o).unwrap();
+        assert!(err.contains(&format!("{}:{line}:", p.display())), "{err}");
+        for w in wants {
+            assert!(err.contains(w), "{err} lacks {w:?}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // A figure not in the reference, and TOML that does not parse.
+    let p = with_parameter(d.path(), "");
+    let text = std::fs::read_to_string(&p).unwrap().replace(
+        "metric = \"bracket_duration_s\"",
+        "metric = \"bracket_time_s\"",
+    );
+    std::fs::write(&p, text).unwrap();
+    bin()
+        .args(["calibrate", p.to_str().unwrap(), "--quick"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicates::str::contains("bracket_time_s")
+                .and(predicates::str::contains("no such row")),
+        );
+    std::fs::write(&p, "seed = \n").unwrap();
+    bin()
+        .args(["calibrate", p.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicates::str::contains(format!("{}:1:", p.display())));
+}
+
+#[test]
+fn the_committed_calibration_loads_in_both_modes() {
+    for quick in [false, true] {
+        let cal = Calibration::load(&repo("scenarios/calibration.toml"), quick).unwrap();
+        assert_eq!(cal.experiments.len(), 4);
+        assert_eq!(cal.groups(), vec!["hexagon".to_string(), "r".to_string()]);
+        // Every §6 figure of the reference is explained.
+        assert_eq!(cal.figures.len(), 11);
+    }
+}
