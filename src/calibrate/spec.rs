@@ -211,6 +211,9 @@ pub struct Calibration {
     pub quick: bool,
 }
 
+/// One check of the ranges: which parameter (none: all at their middle), its settings, its value.
+type RangeCase = (Option<usize>, Vec<(String, Setting)>, f64);
+
 fn line_of(text: &str, at: usize) -> usize {
     text[..at.min(text.len())].matches('\n').count() + 1
 }
@@ -522,7 +525,7 @@ impl Calibration {
     /// base scenario and every experiment, read by the scenario's validation.
     fn check_ranges(&self) -> Result<(), CalibrateError> {
         let d = self.parameters.len();
-        let mut cases: Vec<(Option<usize>, Vec<(String, Setting)>, f64)> = Vec::new();
+        let mut cases: Vec<RangeCase> = Vec::new();
         for (j, p) in self.parameters.iter().enumerate() {
             for end in [0.0, 1.0] {
                 let v = p.at(end);
