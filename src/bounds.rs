@@ -17,13 +17,13 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 #[error("`{field}` = {value}: {reason}")]
 pub struct ParamError {
-    pub field: String,
-    pub value: String,
-    pub reason: String,
+    pub(crate) field: String,
+    pub(crate) value: String,
+    pub(crate) reason: String,
 }
 
 impl ParamError {
-    pub fn new(
+    pub(crate) fn new(
         field: impl Into<String>,
         value: impl std::fmt::Debug,
         reason: impl Into<String>,
@@ -36,14 +36,14 @@ impl ParamError {
     }
 
     /// The same error with `prefix.` in front of its field (`drivetrain[1]` + `torque_limit_nm`).
-    pub fn within(mut self, prefix: &str) -> Self {
+    pub(crate) fn within(mut self, prefix: &str) -> Self {
         self.field = format!("{prefix}.{}", self.field);
         self
     }
 }
 
 /// `v` must be finite and in `[min, max]` (`unit` names the unit in the message).
-pub fn range(field: &str, v: f64, min: f64, max: f64, unit: &str) -> Result<(), ParamError> {
+pub(crate) fn range(field: &str, v: f64, min: f64, max: f64, unit: &str) -> Result<(), ParamError> {
     if v.is_finite() && (min..=max).contains(&v) {
         Ok(())
     } else {
@@ -74,7 +74,7 @@ fn number(x: f64) -> String {
 }
 
 /// A count `v` must be in `[min, max]`.
-pub fn count(field: &str, v: u64, min: u64, max: u64) -> Result<(), ParamError> {
+pub(crate) fn count(field: &str, v: u64, min: u64, max: u64) -> Result<(), ParamError> {
     if (min..=max).contains(&v) {
         Ok(())
     } else {
@@ -88,7 +88,7 @@ pub fn count(field: &str, v: u64, min: u64, max: u64) -> Result<(), ParamError> 
 
 /// Deserializes a fixed-size array that refuses more (or fewer) elements than it holds: a fifth
 /// `[[physics.wheels]]` or a fourth `feedback_gain` is an error, not silently dropped input.
-pub fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+pub(crate) fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
 where
     D: Deserializer<'de>,
     T: Deserialize<'de>,
@@ -103,7 +103,7 @@ where
 }
 
 /// [`exact`] for each element of a list of fixed-size arrays (`waypoints = [[x, y, θ], …]`).
-pub fn exact_each<'de, D, T, const N: usize>(d: D) -> Result<Vec<[T; N]>, D::Error>
+pub(crate) fn exact_each<'de, D, T, const N: usize>(d: D) -> Result<Vec<[T; N]>, D::Error>
 where
     D: Deserializer<'de>,
     T: Deserialize<'de>,

@@ -27,7 +27,7 @@ pub enum FileError {
 
 impl FileError {
     /// An I/O error while doing `action` on `path`.
-    pub fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
+    pub(crate) fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
         Self::Io {
             action,
             path: path.to_path_buf(),
@@ -38,7 +38,7 @@ impl FileError {
 
 /// Refuses a target that exists and is not a regular file (a device, a folder, a pipe): renaming a
 /// finished file over it would replace it.
-pub fn check_target(path: &Path) -> Result<(), FileError> {
+pub(crate) fn check_target(path: &Path) -> Result<(), FileError> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => Err(FileError::NotARegularFile {
             path: path.to_path_buf(),
@@ -57,7 +57,7 @@ pub(crate) fn partial_path(path: &Path) -> PathBuf {
 
 /// A file being written: bytes go to its `.partial` twin, `commit` renames it into place. Dropped
 /// without `commit`, it removes the partial file and leaves the target as it was.
-pub struct AtomicFile {
+pub(crate) struct AtomicFile {
     target: PathBuf,
     tmp: PathBuf,
     file: Option<std::io::BufWriter<std::fs::File>>,
@@ -65,7 +65,7 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     /// Starts writing `path` (creating its folder).
-    pub fn create(path: &Path) -> Result<Self, FileError> {
+    pub(crate) fn create(path: &Path) -> Result<Self, FileError> {
         check_target(path)?;
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| FileError::io("creating folder", dir, e))?;
@@ -80,7 +80,7 @@ impl AtomicFile {
     }
 
     /// Writes bytes to the partial file.
-    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), FileError> {
+    pub(crate) fn write_all(&mut self, bytes: &[u8]) -> Result<(), FileError> {
         let tmp = &self.tmp;
         self.file
             .as_mut()
@@ -90,7 +90,7 @@ impl AtomicFile {
     }
 
     /// Flushes the partial file to disk and renames it over the target.
-    pub fn commit(mut self) -> Result<(), FileError> {
+    pub(crate) fn commit(mut self) -> Result<(), FileError> {
         let w = self.file.take().expect("committed once");
         let f = w
             .into_inner()
@@ -111,7 +111,7 @@ impl Drop for AtomicFile {
 }
 
 /// Writes `bytes` to `path` so that a reader never sees a half-written file.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
     f.commit()

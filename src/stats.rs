@@ -9,24 +9,24 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SummaryRow {
     /// The scenario the batch ran (so a summary alone can be checked against another).
-    pub scenario: String,
-    pub metric: String,
-    pub n: usize,
-    pub mean: Option<f64>,
-    pub std: Option<f64>,
-    pub min: Option<f64>,
-    pub median: Option<f64>,
+    pub(crate) scenario: String,
+    pub(crate) metric: String,
+    pub(crate) n: usize,
+    pub(crate) mean: Option<f64>,
+    pub(crate) std: Option<f64>,
+    pub(crate) min: Option<f64>,
+    pub(crate) median: Option<f64>,
     pub p95: Option<f64>,
-    pub max: Option<f64>,
+    pub(crate) max: Option<f64>,
     /// For yes/no metrics: how many were yes.
-    pub successes: Option<usize>,
-    pub rate: Option<f64>,
-    pub wilson_low: Option<f64>,
-    pub wilson_high: Option<f64>,
+    pub(crate) successes: Option<usize>,
+    pub(crate) rate: Option<f64>,
+    pub(crate) wilson_low: Option<f64>,
+    pub(crate) wilson_high: Option<f64>,
 }
 
 /// Quantile by linear interpolation between order statistics (type 7, the default of R and NumPy).
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     let h = (sorted.len() - 1) as f64 * q;
     let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
     sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
@@ -54,7 +54,7 @@ impl SummaryRow {
 }
 
 /// Summary of a numeric metric; NaN values (a trial that could not measure it) are left out of n.
-pub fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
+pub(crate) fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -79,7 +79,7 @@ pub fn numeric(metric: &str, values: &[f64]) -> SummaryRow {
 ///
 /// In log space and linear in n1 + n2: ln k! is tabulated once (by summing logs, exact to rounding),
 /// and the hypergeometric terms are summed by log-sum-exp, so no term underflows before it is added.
-pub fn fisher_lower(k1: usize, n1: usize, k2: usize, n2: usize) -> Option<f64> {
+pub(crate) fn fisher_lower(k1: usize, n1: usize, k2: usize, n2: usize) -> Option<f64> {
     if k1 > n1 || k2 > n2 {
         return None;
     }
@@ -108,7 +108,7 @@ pub fn fisher_lower(k1: usize, n1: usize, k2: usize, n2: usize) -> Option<f64> {
 }
 
 /// Wilson score interval for k successes in n at 95 % (z = 1.959964).
-pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+pub(crate) fn wilson(k: usize, n: usize) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }
@@ -121,7 +121,7 @@ pub fn wilson(k: usize, n: usize) -> (f64, f64) {
 }
 
 /// Summary of a yes/no metric.
-pub fn rate(metric: &str, values: &[bool]) -> SummaryRow {
+pub(crate) fn rate(metric: &str, values: &[bool]) -> SummaryRow {
     let n = values.len();
     let k = values.iter().filter(|v| **v).count();
     let (lo, hi) = wilson(k, n);

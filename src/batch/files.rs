@@ -22,27 +22,27 @@ pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
 pub struct BatchMeta {
     /// The scenario's name.
     pub scenario: String,
-    pub seed: u64,
-    pub trials: usize,
+    pub(crate) seed: u64,
+    pub(crate) trials: usize,
     #[serde(default, skip_serializing_if = "Option::is_none", with = "shard_text")]
-    pub shard: Option<Shard>,
+    pub(crate) shard: Option<Shard>,
     /// The harness version that ran the batch.
     #[serde(default)]
-    pub version: String,
+    pub(crate) version: String,
     /// The scenario file the batch was loaded from, when it came from one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scenario_file: Option<String>,
+    pub(crate) scenario_file: Option<String>,
     /// FNV-1a 64 fingerprint of `content` (16 hex digits).
     #[serde(default)]
-    pub content_hash: String,
+    pub(crate) content_hash: String,
     /// The scenario text the batch ran, `base` files joined in.
     #[serde(default)]
-    pub content: String,
+    pub(crate) content: String,
 }
 
 impl BatchMeta {
     /// The identity of a batch of `trials` trials of `template` with batch seed `seed`.
-    pub fn new(template: &Template, seed: u64, trials: usize, shard: Option<Shard>) -> Self {
+    pub(crate) fn new(template: &Template, seed: u64, trials: usize, shard: Option<Shard>) -> Self {
         let content = template.resolved_text().to_string();
         Self {
             scenario: template.nominal.name.clone(),
@@ -72,12 +72,12 @@ impl BatchMeta {
     }
 
     /// Whether `other` is (a slice of) the same batch.
-    pub fn same_batch(&self, other: &BatchMeta) -> bool {
+    pub(crate) fn same_batch(&self, other: &BatchMeta) -> bool {
         self.identity() == other.identity()
     }
 
     /// How `other` differs from this batch, in words (empty when it is the same batch).
-    pub fn differences(&self, other: &BatchMeta) -> Vec<String> {
+    pub(crate) fn differences(&self, other: &BatchMeta) -> Vec<String> {
         let mut d = Vec::new();
         if self.scenario != other.scenario {
             d.push(format!(
@@ -130,13 +130,13 @@ fn or_none(s: &str) -> &str {
 mod shard_text {
     use super::Shard;
     use serde::{Deserialize, Deserializer, Serializer};
-    pub fn serialize<S: Serializer>(s: &Option<Shard>, ser: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(s: &Option<Shard>, ser: S) -> Result<S::Ok, S::Error> {
         match s {
             Some(s) => ser.serialize_str(&s.to_string()),
             None => ser.serialize_none(),
         }
     }
-    pub fn deserialize<'de, D: Deserializer<'de>>(de: D) -> Result<Option<Shard>, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(de: D) -> Result<Option<Shard>, D::Error> {
         let s: Option<String> = Option::deserialize(de)?;
         s.map(|s| s.parse().map_err(serde::de::Error::custom))
             .transpose()
@@ -146,8 +146,8 @@ mod shard_text {
 /// A batch's trials in memory, sorted by trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialTable {
-    pub meta: BatchMeta,
-    pub columns: Columns,
+    pub(crate) meta: BatchMeta,
+    pub(crate) columns: Columns,
     pub rows: Vec<TrialRow>,
 }
 
@@ -169,7 +169,7 @@ pub fn load_identity(dir: &Path) -> Result<BatchMeta, BatchError> {
 }
 
 /// Writes `trials.csv`, `summary.csv` and `batch.toml` (each atomically).
-pub fn write_outputs(dir: &Path, table: &TrialTable) -> Result<(), BatchError> {
+pub(crate) fn write_outputs(dir: &Path, table: &TrialTable) -> Result<(), BatchError> {
     let w = TrialWriter::new(table.columns.clone());
     let mut bytes = w.header();
     for r in &table.rows {
@@ -190,7 +190,7 @@ fn write_meta(dir: &Path, meta: &BatchMeta) -> Result<(), BatchError> {
 }
 
 /// Opens a folder's `trials.csv` as a stream of rows typed by `schema`.
-pub fn open_trials(
+pub(crate) fn open_trials(
     dir: &Path,
     schema: &[MetricSpec],
 ) -> Result<TrialReader<std::fs::File>, BatchError> {
@@ -203,7 +203,10 @@ pub fn read_trials(dir: &Path) -> Result<TrialTable, BatchError> {
 }
 
 /// Reads a batch folder whose metrics are `schema`.
-pub fn read_trials_with(dir: &Path, schema: &[MetricSpec]) -> Result<TrialTable, BatchError> {
+pub(crate) fn read_trials_with(
+    dir: &Path,
+    schema: &[MetricSpec],
+) -> Result<TrialTable, BatchError> {
     let meta = load_identity(dir)?;
     let rd = open_trials(dir, schema)?;
     let columns = rd.columns().clone();
@@ -223,7 +226,7 @@ pub fn merge_dirs(dirs: &[&Path], out: &Path) -> Result<(BatchMeta, usize), Batc
 }
 
 /// [`merge_dirs`] for shards whose metrics are `schema`.
-pub fn merge_dirs_with(
+pub(crate) fn merge_dirs_with(
     dirs: &[&Path],
     out: &Path,
     schema: &[MetricSpec],

@@ -66,7 +66,7 @@ const GRID_EPS_S: f64 = 1e-9;
 /// apart; measuring from the last kept row instead would let rounding push every gap to the next
 /// frame (0.6 s).
 #[derive(Debug, Clone)]
-pub struct Decimator {
+pub(crate) struct Decimator {
     every_s: f64,
     /// Index k of the next grid instant to keep a row at.
     next: u64,
@@ -77,7 +77,7 @@ pub struct Decimator {
 
 impl Decimator {
     /// Keeps a row at most every `every_s` seconds of simulated time.
-    pub fn new(every_s: f64) -> Self {
+    pub(crate) fn new(every_s: f64) -> Self {
         Self {
             every_s,
             next: 1,
@@ -88,7 +88,7 @@ impl Decimator {
     }
 
     /// Offers the next row of the run (rows come in time order).
-    pub fn offer(&mut self, row: LocusRow) {
+    pub(crate) fn offer(&mut self, row: LocusRow) {
         let t0 = *self.t0.get_or_insert(row.t);
         let due = t0 + self.next as f64 * self.every_s;
         if self.kept.is_empty() || row.t >= due - GRID_EPS_S {
@@ -105,19 +105,19 @@ impl Decimator {
     }
 
     /// The kept rows, ending with the last one offered.
-    pub fn finish(mut self) -> Vec<LocusRow> {
+    pub(crate) fn finish(mut self) -> Vec<LocusRow> {
         self.kept.extend(self.pending);
         self.kept
     }
 }
 
 /// The file of trial `index` in a loci folder.
-pub fn locus_file(dir: &Path, index: usize) -> PathBuf {
+pub(crate) fn locus_file(dir: &Path, index: usize) -> PathBuf {
     dir.join(format!("trial_{index:04}.csv"))
 }
 
 /// Reads one locus file; the error names the file and the line.
-pub fn read_locus(path: &Path) -> Result<Vec<LocusRow>, LocusError> {
+pub(crate) fn read_locus(path: &Path) -> Result<Vec<LocusRow>, LocusError> {
     let read_error = |e: &dyn std::fmt::Display| LocusError::Read {
         path: path.to_path_buf(),
         hint: "",

@@ -12,7 +12,7 @@ mod files;
 pub mod journal;
 pub mod locus;
 pub mod summary;
-pub mod table;
+pub(crate) mod table;
 pub mod trials;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -28,10 +28,8 @@ use crate::files::FileError;
 use crate::scenario::sampling::Template;
 use crate::scenario::{Scenario, ScenarioError};
 
-pub use files::{
-    load_identity, merge_dirs, merge_dirs_with, open_trials, read_trials, read_trials_with,
-    write_outputs, BatchMeta, TrialTable, HARNESS_VERSION,
-};
+pub use files::{load_identity, merge_dirs, read_trials, BatchMeta, TrialTable, HARNESS_VERSION};
+pub(crate) use files::{read_trials_with, write_outputs};
 pub use table::{Columns, MetricKind, MetricSpec, TrialReader, TrialRow, TrialWriter, Value};
 
 /// What can stop a batch (a trial's own failure never does: it becomes its row).
@@ -72,7 +70,7 @@ impl BatchError {
 }
 
 /// FNV-1a 64: a fingerprint of bytes (for identities and journal lines; not a cryptographic hash).
-pub fn fingerprint(bytes: &[u8]) -> u64 {
+pub(crate) fn fingerprint(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
     })
@@ -145,7 +143,7 @@ pub struct BatchSpec {
 }
 
 /// SplitMix64: a trial's seed from the batch seed and its index, well mixed for neighbouring indices.
-pub fn trial_seed(seed: u64, index: usize) -> u64 {
+pub(crate) fn trial_seed(seed: u64, index: usize) -> u64 {
     let mut z = seed
         ^ (index as u64)
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
@@ -170,7 +168,7 @@ pub fn draw_trial(
 
 /// Trial `index` of the batch of `template` with batch seed `seed`, run by `runner` exactly as
 /// `run_batch` runs it: its `trials.csv` row (a replay of one trial gives the batch's row).
-pub fn trial_row(
+pub(crate) fn trial_row(
     template: &Template,
     runner: &dyn TrialRunner,
     seed: u64,
@@ -316,7 +314,7 @@ fn finished_rows(
 }
 
 /// The journal's file name in a batch folder.
-pub const JOURNAL: &str = "trials.journal.csv";
+pub(crate) const JOURNAL: &str = "trials.journal.csv";
 
 /// The journal's first lines: the batch's identity, then the table header.
 fn journal_head(meta: &BatchMeta, columns: &Columns) -> Vec<Vec<u8>> {

@@ -13,7 +13,7 @@ use crate::stats::{self, SummaryRow};
 
 /// Accumulates a table's columns, then computes its summary rows.
 #[derive(Debug, Clone)]
-pub struct SummaryBuilder {
+pub(crate) struct SummaryBuilder {
     columns: Columns,
     ok: Vec<bool>,
     inputs: Vec<Vec<f64>>,
@@ -24,7 +24,7 @@ pub struct SummaryBuilder {
 
 impl SummaryBuilder {
     /// An empty summary of a table with `columns`.
-    pub fn new(columns: &Columns) -> Self {
+    pub(crate) fn new(columns: &Columns) -> Self {
         let m = columns.metrics.len();
         Self {
             columns: columns.clone(),
@@ -37,7 +37,7 @@ impl SummaryBuilder {
     }
 
     /// Adds one trial.
-    pub fn push(&mut self, row: &TrialRow) {
+    pub(crate) fn push(&mut self, row: &TrialRow) {
         self.ok.push(row.ok());
         if !row.ok() {
             return;
@@ -55,7 +55,7 @@ impl SummaryBuilder {
     }
 
     /// The summary rows of scenario `scenario`, in column order.
-    pub fn finish(self, scenario: &str) -> Vec<SummaryRow> {
+    pub(crate) fn finish(self, scenario: &str) -> Vec<SummaryRow> {
         let mut out = vec![stats::rate("ok", &self.ok)];
         for (key, v) in self.columns.inputs.iter().zip(&self.inputs) {
             out.push(stats::numeric(key, v));

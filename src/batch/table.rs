@@ -30,7 +30,7 @@ pub enum MetricKind {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MetricSpec {
     pub name: String,
-    pub kind: MetricKind,
+    pub(crate) kind: MetricKind,
 }
 
 impl MetricSpec {
@@ -62,7 +62,7 @@ impl Value {
     }
 
     /// The kind of column this value belongs in.
-    pub fn kind(&self) -> MetricKind {
+    pub(crate) fn kind(&self) -> MetricKind {
         match self {
             Value::Flag(_) => MetricKind::Flag,
             Value::Number(_) => MetricKind::Number,
@@ -71,7 +71,7 @@ impl Value {
     }
 
     /// The value of a flag, else `None`.
-    pub fn flag(&self) -> Option<bool> {
+    pub(crate) fn flag(&self) -> Option<bool> {
         match self {
             Value::Flag(b) => Some(*b),
             _ => None,
@@ -79,17 +79,9 @@ impl Value {
     }
 
     /// The value of a number, else `None`.
-    pub fn number(&self) -> Option<f64> {
+    pub(crate) fn number(&self) -> Option<f64> {
         match self {
             Value::Number(v) => Some(*v),
-            _ => None,
-        }
-    }
-
-    /// The text of a label, else `None`.
-    pub fn label(&self) -> Option<&str> {
-        match self {
-            Value::Label(s) => Some(s),
             _ => None,
         }
     }
@@ -130,24 +122,24 @@ pub enum TableError {
 }
 
 /// The fixed columns every trial table starts with.
-pub const FIXED: [&str; 5] = ["scenario", "trial", "seed", "ok", "failure"];
+pub(crate) const FIXED: [&str; 5] = ["scenario", "trial", "seed", "ok", "failure"];
 
 /// The columns of a table: the drawn inputs and the metrics, in file order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Columns {
     /// Sampled scenario keys, in template order.
-    pub inputs: Vec<String>,
-    pub metrics: Vec<MetricSpec>,
+    pub(crate) inputs: Vec<String>,
+    pub(crate) metrics: Vec<MetricSpec>,
 }
 
 impl Columns {
     /// Columns of a table: the drawn inputs (by key) and the metrics.
-    pub fn new(inputs: Vec<String>, metrics: Vec<MetricSpec>) -> Self {
+    pub(crate) fn new(inputs: Vec<String>, metrics: Vec<MetricSpec>) -> Self {
         Self { inputs, metrics }
     }
 
     /// The header row.
-    pub fn header(&self) -> Vec<String> {
+    pub(crate) fn header(&self) -> Vec<String> {
         FIXED
             .iter()
             .map(|s| s.to_string())
@@ -157,19 +149,14 @@ impl Columns {
     }
 
     /// The position of metric `name` in a row's `metrics`.
-    pub fn metric(&self, name: &str) -> Option<usize> {
+    pub(crate) fn metric(&self, name: &str) -> Option<usize> {
         self.metrics.iter().position(|m| m.name == name)
-    }
-
-    /// The position of input `key` in a row's `inputs`.
-    pub fn input(&self, key: &str) -> Option<usize> {
-        self.inputs.iter().position(|k| k == key)
     }
 
     /// The columns of a file's header, typed by `schema`: the fixed five, then inputs (columns the
     /// schema does not name), then metrics (columns it names). A column the schema does not name
     /// after the first metric is refused, as is a header that does not start with the fixed five.
-    pub fn from_header(
+    pub(crate) fn from_header(
         header: &[&str],
         schema: &[MetricSpec],
         file: &str,
@@ -208,32 +195,32 @@ impl Columns {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialRow {
     /// The scenario's name.
-    pub scenario: String,
+    pub(crate) scenario: String,
     /// Index of the trial in its batch.
-    pub trial: usize,
+    pub(crate) trial: usize,
     /// The trial's own seed (derived from the batch seed and the index).
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Why the trial could not produce its metrics; `None` when it ran (`ok = true`).
     pub failure: Option<String>,
     /// The drawn value of each input, in the table's input order.
-    pub inputs: Vec<f64>,
+    pub(crate) inputs: Vec<f64>,
     /// Each metric, in the table's metric order; empty when the trial did not run.
-    pub metrics: Vec<Value>,
+    pub(crate) metrics: Vec<Value>,
 }
 
 impl TrialRow {
     /// The trial ran and produced its metrics.
-    pub fn ok(&self) -> bool {
+    pub(crate) fn ok(&self) -> bool {
         self.failure.is_none()
     }
 
     /// Metric `index` (see [`Columns::metric`]), when the trial ran.
-    pub fn metric(&self, index: usize) -> Option<&Value> {
+    pub(crate) fn metric(&self, index: usize) -> Option<&Value> {
         self.metrics.get(index)
     }
 
     /// The row's CSV fields, in header order.
-    pub fn fields(&self, columns: &Columns) -> Vec<String> {
+    pub(crate) fn fields(&self, columns: &Columns) -> Vec<String> {
         let mut f = vec![
             self.scenario.clone(),
             self.trial.to_string(),
@@ -346,11 +333,6 @@ impl TrialWriter {
         Self { columns }
     }
 
-    /// The columns it writes.
-    pub fn columns(&self) -> &Columns {
-        &self.columns
-    }
-
     /// The header line.
     pub fn header(&self) -> Vec<u8> {
         csv_line(&self.columns.header())
@@ -372,7 +354,7 @@ pub struct TrialReader<R: Read> {
 
 impl TrialReader<std::fs::File> {
     /// Opens `path`, typing its metric columns by `schema`.
-    pub fn open(path: &Path, schema: &[MetricSpec]) -> Result<Self, TableError> {
+    pub(crate) fn open(path: &Path, schema: &[MetricSpec]) -> Result<Self, TableError> {
         let file = path.display().to_string();
         let f = std::fs::File::open(path).map_err(|e| TableError::Read {
             file: file.clone(),
@@ -456,7 +438,7 @@ mod tests {
         assert!(rows[1].metrics.is_empty());
         assert_eq!(rows[2].metrics[0], Value::Flag(false));
         assert!(rows[2].metrics[1].number().unwrap().is_nan());
-        assert_eq!(rows[2].metrics[2].label(), Some("slip"));
+        assert_eq!(rows[2].metrics[2], Value::Label("slip".into()));
     }
 
     #[test]

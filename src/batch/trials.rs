@@ -22,7 +22,7 @@ pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
 }
 
 /// The metric columns of `trials.csv`, in order, with their kinds.
-pub const METRICS: [(&str, MetricKind); 25] = [
+pub(crate) const METRICS: [(&str, MetricKind); 25] = [
     ("success", MetricKind::Flag),
     ("completed", MetricKind::Flag),
     ("goal_reached", MetricKind::Flag),
@@ -144,14 +144,14 @@ impl LoopTrial {
 /// `dir/trial_NNNN.csv` (for Fig. 6b/6c). The file of a trial depends only on the trial, not on
 /// the order or thread the batch ran it in.
 pub struct LociTrial {
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// Period of the kept rows (s): one at each multiple of it from the first row's time.
-    pub every_s: f64,
+    pub(crate) every_s: f64,
 }
 
 impl LociTrial {
     /// Half a second between rows: a 3-minute hexagon keeps about 360 poses.
-    pub const DEFAULT_EVERY_S: f64 = 0.5;
+    pub(crate) const DEFAULT_EVERY_S: f64 = 0.5;
 
     /// Loci kept every [`Self::DEFAULT_EVERY_S`] into `dir`.
     pub fn new(dir: PathBuf) -> Self {
@@ -185,7 +185,7 @@ impl TrialRunner for LociTrial {
 
 /// Which trials `batch --trajectories` keeps the full trajectory of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum KeepTrajectories {
+pub(crate) enum KeepTrajectories {
     /// Trials that were not a `success` (or could not run).
     Failed,
     /// Every trial.
@@ -196,11 +196,11 @@ pub enum KeepTrajectories {
 /// the trial, not on `--jobs`), each atomically: its locus to `loci/trial_NNNN.csv` (as
 /// [`LociTrial`]) and its full trajectory to `trajectories/trial_NNNN.csv` for the trials `keep`
 /// asks for.
-pub struct RecordingTrial {
+pub(crate) struct RecordingTrial {
     /// Folder of the loci, when they are kept.
-    pub loci: Option<PathBuf>,
+    pub(crate) loci: Option<PathBuf>,
     /// Folder of the trajectories and which to keep.
-    pub trajectories: Option<(PathBuf, KeepTrajectories)>,
+    pub(crate) trajectories: Option<(PathBuf, KeepTrajectories)>,
 }
 
 impl TrialRunner for RecordingTrial {
@@ -240,18 +240,18 @@ impl TrialRunner for RecordingTrial {
 }
 
 /// What one run of [`ReplayTrial`] left: the trajectory rows and the finished trial (when it ran).
-pub type Replayed = (Vec<TrajectoryRow>, Option<TrialResult>);
+pub(crate) type Replayed = (Vec<TrajectoryRow>, Option<TrialResult>);
 
 /// [`LoopTrial`] that keeps the trajectory and the finished trial of the one trial it runs, for a
 /// replay that must give the batch's own `trials.csv` row.
 #[derive(Default)]
-pub struct ReplayTrial {
+pub(crate) struct ReplayTrial {
     captured: Mutex<Option<Replayed>>,
 }
 
 impl ReplayTrial {
     /// What the last run left.
-    pub fn take(&self) -> Option<Replayed> {
+    pub(crate) fn take(&self) -> Option<Replayed> {
         self.captured
             .lock()
             .unwrap_or_else(|p| p.into_inner())
@@ -273,6 +273,6 @@ impl TrialRunner for ReplayTrial {
 }
 
 /// The trial a scenario asks for.
-pub fn runner_for(_scenario: &Scenario) -> Box<dyn TrialRunner> {
+pub(crate) fn runner_for(_scenario: &Scenario) -> Box<dyn TrialRunner> {
     Box::new(LoopTrial)
 }

@@ -11,38 +11,38 @@ use crate::batch::trials::{runner_for, KeepTrajectories, RecordingTrial};
 use crate::batch::{load_template, merge_dirs, run_batch, BatchSpec, Shard, TrialRunner};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Scenario TOML file; numbers may be distributions, drawn per trial.
-    pub scenario: PathBuf,
+    pub(crate) scenario: PathBuf,
     /// Number of trials in the whole batch (a shard runs its slice of them).
     #[arg(long, default_value_t = 20)]
-    pub trials: usize,
+    pub(crate) trials: usize,
     /// Batch seed; trial i's seed derives from (seed, i).
     #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Worker threads (the output does not depend on it); defaults to the number of cores.
     #[arg(long)]
-    pub jobs: Option<usize>,
+    pub(crate) jobs: Option<usize>,
     /// Output folder for trials.csv, summary.csv and batch.toml.
     #[arg(long, default_value = "results/batch")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Finish an interrupted batch in --out, keeping the trials it already ran (the folder must
     /// hold the same batch: scenario content, seed, trials, harness version).
     #[arg(long)]
-    pub resume: bool,
+    pub(crate) resume: bool,
     /// Run only trials with index % N == K − 1.
     #[arg(long)]
-    pub shard: Option<Shard>,
+    pub(crate) shard: Option<Shard>,
     /// Also write each trial's sheet pose every half second to `loci/trial_NNNN.csv` (for `plot`).
     #[arg(long)]
-    pub loci: bool,
+    pub(crate) loci: bool,
     /// Also write the full trajectory of the failed trials (not a `success`), or of all, to
     /// `trajectories/trial_NNNN.csv` (for `view`).
     #[arg(long, value_enum)]
-    pub trajectories: Option<KeepTrajectories>,
+    pub(crate) trajectories: Option<KeepTrajectories>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let template = load_template(&a.scenario)?;
     let spec = BatchSpec {
         trials: a.trials,
@@ -75,16 +75,16 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
 }
 
 #[derive(Debug, clap::Args)]
-pub struct MergeArgs {
+pub(crate) struct MergeArgs {
     /// Shard output folders (each from `batch --shard K/N`).
     #[arg(required = true)]
-    pub shards: Vec<PathBuf>,
+    pub(crate) shards: Vec<PathBuf>,
     /// Where to write the merged batch.
     #[arg(long)]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
-pub fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     let dirs: Vec<&std::path::Path> = a.shards.iter().map(|p| p.as_path()).collect();
     let (meta, trials) = merge_dirs(&dirs, &a.out)?;
     say(format_args!(

@@ -12,25 +12,25 @@ use crate::batch::trials::runner_for;
 use crate::report::gate::{run_gate, tolerated, update_baseline, GateSpec};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// The gate file.
     #[arg(default_value = "scenarios/ci/gate.toml")]
-    pub gate: PathBuf,
+    pub(crate) gate: PathBuf,
     /// Worker threads (the output does not depend on it).
     #[arg(long)]
-    pub jobs: Option<usize>,
+    pub(crate) jobs: Option<usize>,
     /// Where this run's level batches go.
     #[arg(long, default_value = "results/check")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Make this run the new baseline (after reviewing it) instead of judging it.
     #[arg(long)]
-    pub update_baseline: bool,
+    pub(crate) update_baseline: bool,
     /// Also write JUnit XML here (per level: whether it works, and one test case per compared metric).
     #[arg(long)]
-    pub junit: Option<PathBuf>,
+    pub(crate) junit: Option<PathBuf>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let (spec, dir) = GateSpec::load(&a.gate)?;
     let jobs = jobs_or_cores(a.jobs);
     let progress = std::io::stderr().is_terminal();

@@ -12,25 +12,25 @@ use crate::files::write_atomically;
 use crate::report::compare::{compare, load, render, Format, Tolerances};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// The baseline: a batch folder, its trials.csv, or its summary.csv.
-    pub base: PathBuf,
+    pub(crate) base: PathBuf,
     /// The candidate, in the same forms.
-    pub candidate: PathBuf,
+    pub(crate) candidate: PathBuf,
     /// TOML with `[defaults]` and `[metrics.NAME]` tolerances (absolute, relative, rate_drop, direction).
     #[arg(long)]
-    pub tolerances: Option<PathBuf>,
+    pub(crate) tolerances: Option<PathBuf>,
     #[arg(long, value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+    pub(crate) format: Format,
     /// Also write the report here (a regular file; it is replaced whole).
     #[arg(long)]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Also write JUnit XML here (one test case per metric, the numbers in the failure text).
     #[arg(long)]
-    pub junit: Option<PathBuf>,
+    pub(crate) junit: Option<PathBuf>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let tol = match &a.tolerances {
         Some(p) => Tolerances::load(p)?,
         None => Tolerances::default(),

@@ -10,7 +10,7 @@ mod check;
 mod compare;
 mod paper;
 mod plot;
-pub mod search_start;
+pub(crate) mod search_start;
 mod simulate;
 mod view;
 
@@ -32,11 +32,11 @@ use crate::scenario::Scenario;
 )]
 pub struct Cli {
     #[command(subcommand)]
-    pub command: Option<Command>,
+    pub(crate) command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// The paper's §6 experiments as batches, and a table beside the paper's figures (the default).
     Paper(paper::Args),
     /// Run one trial and write its trajectory CSV (one row per camera frame); exit 0 only for a success.

@@ -5,9 +5,9 @@ use std::process::ExitCode;
 use super::say;
 use crate::plot::job::{draw_all, FigureJob};
 
-pub type Args = FigureJob;
+pub(crate) type Args = FigureJob;
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let figures = draw_all(&a)?;
     for n in &figures.notes {
         eprintln!("note: {n}");

@@ -14,25 +14,25 @@ use crate::scenario::Scenario;
 use crate::sim::{run as run_sim, Outcome};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Scenario TOML file; the built-in hexagon when left out.
-    pub scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// Offsets tried along each sheet edge.
     #[arg(long, default_value_t = 7)]
-    pub offsets_per_edge: usize,
+    pub(crate) offsets_per_edge: usize,
     /// Headings θ_R tried on each side of straight into the sheet (deg).
     #[arg(long, default_value_t = 40.0)]
-    pub theta_range_deg: f64,
+    pub(crate) theta_range_deg: f64,
     /// Step of θ_R (deg).
     #[arg(long, default_value_t = 10.0)]
-    pub theta_step_deg: f64,
+    pub(crate) theta_step_deg: f64,
     /// How many of the best candidates to print.
     #[arg(long, default_value_t = 5)]
-    pub top: usize,
+    pub(crate) top: usize,
 }
 
 impl Args {
-    pub fn grid(&self) -> StartGrid {
+    pub(crate) fn grid(&self) -> StartGrid {
         StartGrid {
             offsets_per_edge: self.offsets_per_edge,
             theta_range_deg: self.theta_range_deg,
@@ -62,7 +62,7 @@ fn describe(sc: &Scenario, c: &StartCandidate) -> String {
     )
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     let base = super::load_scenario(args.scenario.as_ref())?;
     let (kin, region) = (base.kinematics(), base.region());
     let search = StartSearch {

@@ -23,30 +23,30 @@ use crate::scenario::Scenario;
 use crate::sim::{loss_label, run_trial, LoopKind, Outcome, PlantKind, TrialResult};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Scenario TOML file; the built-in hexagon when left out.
-    pub scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// Where to write the trajectory CSV.
     #[arg(long, default_value = "results/trajectory.csv")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// The plant; default: the scenario's `simulation.plant` (physics unless it says otherwise).
     #[arg(long, value_enum, conflicts_with = "trial")]
-    pub plant: Option<PlantKind>,
+    pub(crate) plant: Option<PlantKind>,
     /// The loop; default: the scenario's `simulation.loop` (closed unless it says otherwise).
     #[arg(long = "loop", value_enum, conflicts_with = "trial")]
-    pub loop_kind: Option<LoopKind>,
+    pub(crate) loop_kind: Option<LoopKind>,
     /// The camera's noise seed; default: the scenario's `camera.seed`.
     #[arg(long, conflicts_with = "trial")]
-    pub seed: Option<u64>,
+    pub(crate) seed: Option<u64>,
     /// End the run at the first loss of dual-differential drive (the trajectory ends there).
     #[arg(long, conflicts_with = "trial")]
-    pub stop_on_loss: bool,
+    pub(crate) stop_on_loss: bool,
     /// Run trial N as a batch draws it (a scenario with distributions, or `--batch DIR`).
     #[arg(long)]
-    pub trial: Option<usize>,
+    pub(crate) trial: Option<usize>,
     /// Replay trial N of this batch folder (its batch.toml); its trials.csv row must come out the same.
     #[arg(long, requires = "trial", conflicts_with = "scenario")]
-    pub batch: Option<PathBuf>,
+    pub(crate) batch: Option<PathBuf>,
     /// With `SCENARIO --trial N`: the batch seed `batch --seed` would be given.
     #[arg(
         long,
@@ -54,11 +54,11 @@ pub struct Args {
         requires = "trial",
         conflicts_with = "batch"
     )]
-    pub batch_seed: u64,
+    pub(crate) batch_seed: u64,
 }
 
 /// Why a finished trial is not a success, or `None` when it is (path completed, drive kept).
-pub fn failure_reason(r: &TrialResult) -> Option<String> {
+pub(crate) fn failure_reason(r: &TrialResult) -> Option<String> {
     let m = &r.metrics;
     let loss = m.first_loss.as_ref().map(|l| {
         format!(
@@ -126,7 +126,7 @@ fn load_plain(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
     })
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.trial {
         return replay(&args, n);
     }

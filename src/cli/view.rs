@@ -8,17 +8,17 @@ use crate::files::write_atomically;
 use crate::view::{page, read_trajectory, Trace};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Trajectory CSVs (from `simulate` or `batch --trajectories`); several overlay.
     #[arg(required = true)]
-    pub trajectories: Vec<PathBuf>,
+    pub(crate) trajectories: Vec<PathBuf>,
     /// The scenario the trajectories ran (its robot and sheet are drawn, and LL′ is computed from
     /// them); a batch scenario's nominal values are used. Default: the built-in robot and sheet.
     #[arg(long)]
-    pub scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// Where to write the page.
     #[arg(long, default_value = "results/view.html")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 /// A trajectory's label: its file name with the folder above it (`trajectories/trial_0007.csv`).
@@ -32,7 +32,7 @@ fn label(p: &std::path::Path) -> String {
     parts.into_iter().rev().collect::<Vec<_>>().join("/")
 }
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let region = match &a.scenario {
         Some(p) => crate::batch::load_template(p)?.nominal.region(),
         None => crate::scenario::Scenario::builtin_default().region(),

@@ -31,7 +31,7 @@ use crate::sim::LoopKind;
 
 /// What stops the figure job.
 #[derive(Debug, Error)]
-pub enum FigureError {
+pub(crate) enum FigureError {
     #[error("loading scenario '{path}': {source}")]
     Scenario {
         path: PathBuf,
@@ -58,56 +58,56 @@ pub enum FigureError {
 
 /// What the figure job draws, and from what.
 #[derive(Debug, Clone, clap::Args)]
-pub struct FigureJob {
+pub(crate) struct FigureJob {
     /// Where the SVG files go.
     #[arg(long, default_value = "results/paper/figures")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Folder of the scenario files (the defaults below, and the scenarios batches were run from).
     #[arg(long, default_value = "scenarios")]
-    pub scenarios: PathBuf,
+    pub(crate) scenarios: PathBuf,
     /// The scenario of Fig. 3, 4 and 6a; default: SCENARIOS/hexagon.toml.
     #[arg(long)]
-    pub scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// θ_R of Fig. 3 (degrees); default: the scenario's start.
     #[arg(long, allow_hyphen_values = true)]
-    pub theta_r_deg: Option<f64>,
+    pub(crate) theta_r_deg: Option<f64>,
     /// Scenarios whose switching points Fig. 5 shows; default: SCENARIOS/switch_{p,q,r}.toml.
     #[arg(long, num_args = 1..)]
-    pub switching: Vec<PathBuf>,
+    pub(crate) switching: Vec<PathBuf>,
     /// Fig. 5 shows every switching point the runs met (up to six), not the first of each kind.
     #[arg(long)]
-    pub every_switching_point: bool,
+    pub(crate) every_switching_point: bool,
     /// The paper job's output folder; default: results/paper when it exists and neither --batch nor
     /// --loci is given (else those figures are skipped).
     #[arg(long)]
-    pub paper: Option<PathBuf>,
+    pub(crate) paper: Option<PathBuf>,
     /// Batch folders for the statistics figures (instead of the paper job's four).
     #[arg(long, num_args = 1..)]
-    pub batch: Vec<PathBuf>,
+    pub(crate) batch: Vec<PathBuf>,
     /// Batch folders with loci for Fig. 6b/6c (instead of the paper job's hexagon batches).
     #[arg(long, num_args = 1..)]
-    pub loci: Vec<PathBuf>,
+    pub(crate) loci: Vec<PathBuf>,
     /// The CI gate file: its levels' friction and its committed baseline.
     #[arg(long, default_value = "scenarios/ci/gate.toml")]
-    pub gate: PathBuf,
+    pub(crate) gate: PathBuf,
     /// Folders of gate runs (with `level_<name>/` inside); default: the gate's baseline, and
     /// results/check when it exists.
     #[arg(long, num_args = 1..)]
-    pub sweep: Vec<PathBuf>,
+    pub(crate) sweep: Vec<PathBuf>,
     /// The gate level key whose value is the friction axis.
     #[arg(long, default_value = "physics.ring_on_paper.mu_static")]
-    pub friction_key: String,
+    pub(crate) friction_key: String,
     /// The metric that is "path error" in the CDF (the sweep uses the gate's own).
     #[arg(long, default_value = "max_position_deviation_m")]
-    pub path_error_metric: String,
+    pub(crate) path_error_metric: String,
     /// The metric that is "success".
     #[arg(long, default_value = "success")]
-    pub success_metric: String,
+    pub(crate) success_metric: String,
 }
 
 impl FigureJob {
     /// The defaults, with the figures going to `out`.
-    pub fn defaults(scenarios: PathBuf, paper: Option<PathBuf>, out: PathBuf) -> Self {
+    pub(crate) fn defaults(scenarios: PathBuf, paper: Option<PathBuf>, out: PathBuf) -> Self {
         Self {
             out,
             scenarios,
@@ -129,15 +129,15 @@ impl FigureJob {
 
 /// What the figure job did.
 #[derive(Debug, Clone, Default)]
-pub struct Figures {
+pub(crate) struct Figures {
     /// Each file written and what it shows.
-    pub written: Vec<(PathBuf, String)>,
+    pub(crate) written: Vec<(PathBuf, String)>,
     /// What was skipped and why.
-    pub notes: Vec<String>,
+    pub(crate) notes: Vec<String>,
 }
 
 /// Draws every figure the job asks for.
-pub fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
+pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
     let mut written = Vec::new();
     let mut notes = Vec::new();
     let mut put = |name: &str, svg: String, what: String| -> Result<(), FigureError> {

@@ -12,8 +12,8 @@ use crate::model::{Path, Pose2};
 /// One trial's locus: its label and the reference point's positions, desk frame (m), at `times` (s).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LocusSeries {
-    pub label: String,
-    pub times: Vec<f64>,
+    pub(crate) label: String,
+    pub(crate) times: Vec<f64>,
     pub points: Vec<nalgebra::Vector2<f64>>,
 }
 

@@ -7,12 +7,12 @@
 //!
 //! Not here: running batches.
 
-pub mod job;
+pub(crate) mod job;
 pub mod loci;
-pub mod motion;
-pub mod region;
-pub mod stats;
-pub mod switching;
+pub(crate) mod motion;
+pub(crate) mod region;
+pub(crate) mod stats;
+pub(crate) mod switching;
 
 use std::ops::Range;
 
@@ -59,21 +59,21 @@ pub mod palette {
         RGBColor(148, 103, 189),
     ];
     /// The line LL' (Fig. 4).
-    pub const LINE: RGBColor = RGBColor(90, 90, 90);
+    pub(crate) const LINE: RGBColor = RGBColor(90, 90, 90);
     /// L_max, L_mid, L_min (Fig. 4).
     pub const MARK: RGBColor = RGBColor(200, 0, 120);
     /// The robot centre x_R (Fig. 4) and the robot at a switching point (Fig. 5).
-    pub const ROBOT: RGBColor = RGBColor(20, 20, 20);
+    pub(crate) const ROBOT: RGBColor = RGBColor(20, 20, 20);
     pub const AT_SWITCH: RGBColor = RGBColor(214, 39, 40);
     /// The robot after the bracket motion (Fig. 5).
     pub const AFTER_BRACKET: RGBColor = RGBColor(31, 119, 180);
     /// The sheet of paper.
-    pub const SHEET: RGBColor = RGBColor(250, 240, 200);
+    pub(crate) const SHEET: RGBColor = RGBColor(250, 240, 200);
     pub const SHEET_EDGE: RGBColor = RGBColor(150, 130, 80);
     /// The intended path (Fig. 6b, 6c).
     pub const INTENDED: RGBColor = RGBColor(0, 0, 0);
     /// Trials and experiments, in order (repeating after ten).
-    pub const SERIES: [RGBColor; 10] = [
+    pub(crate) const SERIES: [RGBColor; 10] = [
         RGBColor(31, 119, 180),
         RGBColor(255, 127, 14),
         RGBColor(44, 160, 44),

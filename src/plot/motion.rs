@@ -12,16 +12,16 @@ use crate::sim::TrajectoryRow;
 #[derive(Debug, Clone, PartialEq)]
 pub struct RotationMotion {
     /// Which turn of the path (0: the first) and its angle (rad).
-    pub turn: usize,
+    pub(crate) turn: usize,
     pub angle: f64,
     /// The point the sheet turns about, desk frame (m).
-    pub pivot: nalgebra::Vector2<f64>,
+    pub(crate) pivot: nalgebra::Vector2<f64>,
     /// (t, sheet pose, robot pose) at evenly spaced instants of the turn, desk frame.
     pub snapshots: Vec<(f64, Pose2, Pose2)>,
     /// The robot centre through the whole turn, desk frame (m).
-    pub trail: Vec<nalgebra::Vector2<f64>>,
+    pub(crate) trail: Vec<nalgebra::Vector2<f64>>,
     /// What run this is, for the title (e.g. "ideal model").
-    pub source: Option<String>,
+    pub(crate) source: Option<String>,
 }
 
 impl RotationMotion {

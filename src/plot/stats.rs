@@ -11,7 +11,7 @@ use crate::batch::{MetricKind, TrialTable};
 use crate::stats::{quantile, wilson};
 
 /// A metric's name for an axis: what it measures, in cm when it is a length in metres.
-pub fn metric_axis(metric: &str) -> String {
+pub(crate) fn metric_axis(metric: &str) -> String {
     let what = match metric {
         "max_position_deviation_m" => "max. deviation of the sheet from x_P(s)",
         "max_path_distance_m" => "max. distance of the sheet from the drawn path",

@@ -13,19 +13,19 @@ use crate::sim::TrajectoryRow;
 #[derive(Debug, Clone, PartialEq)]
 pub struct SwitchCase {
     /// Where it was met (the scenario's name).
-    pub run: String,
+    pub(crate) run: String,
     /// "P", "Q" or "R".
     pub kind: String,
     /// Time the look-ahead saw it (s).
-    pub t_switch: f64,
+    pub(crate) t_switch: f64,
     /// x_R then: the robot in the paper frame at the switching point.
-    pub at_switch: Pose2,
+    pub(crate) at_switch: Pose2,
     /// When the bracket motion ended, its repetitions, and x_R then; `None` if the run ended first.
     pub after: Option<(f64, u32, Pose2)>,
     /// Whether the bracket motion escaped (`false`: it gave up after `max_repetitions`).
     pub escaped: bool,
     /// The robot centre's path in the paper frame from the switching point to the end of the bracket.
-    pub trail: Vec<Pose2>,
+    pub(crate) trail: Vec<Pose2>,
 }
 
 fn shape_of(r: &TrajectoryRow) -> Pose2 {

@@ -23,7 +23,7 @@ use crate::stats::{fisher_lower, quantile, wilson};
 
 #[derive(Debug, Error)]
 /// Why two batches could not be compared.
-pub enum CompareError {
+pub(crate) enum CompareError {
     #[error("cannot read '{file}': {message}")]
     Read { file: String, message: String },
     #[error("'{file}' is neither a trials.csv (no 'trial' column) nor a summary.csv (no 'metric' column)")]
@@ -76,7 +76,7 @@ pub enum CompareError {
 /// Which way is better for a metric.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Direction {
+pub(crate) enum Direction {
     LowerIsBetter,
     HigherIsBetter,
     /// Reported, never a regression.
@@ -86,29 +86,29 @@ pub enum Direction {
 /// Tolerance of one metric; every field optional, falling back to `[defaults]`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Tolerance {
+pub(crate) struct Tolerance {
     /// May get worse by this much (metric units).
-    pub absolute: Option<f64>,
+    pub(crate) absolute: Option<f64>,
     /// Or by this fraction of the base value, whichever allows more.
-    pub relative: Option<f64>,
+    pub(crate) relative: Option<f64>,
     /// For rates: may drop by this much (0–1).
-    pub rate_drop: Option<f64>,
-    pub direction: Option<Direction>,
+    pub(crate) rate_drop: Option<f64>,
+    pub(crate) direction: Option<Direction>,
 }
 
 /// The tolerance file: `[defaults]` and `[metrics.NAME]` tables.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Tolerances {
-    pub defaults: Tolerance,
+pub(crate) struct Tolerances {
+    pub(crate) defaults: Tolerance,
     /// Significance level of the tests (default 0.05).
-    pub significance: Option<f64>,
-    pub metrics: BTreeMap<String, Tolerance>,
+    pub(crate) significance: Option<f64>,
+    pub(crate) metrics: BTreeMap<String, Tolerance>,
 }
 
 impl Tolerances {
     /// Reads a tolerance file; unknown keys are refused with the file named.
-    pub fn load(path: &Path) -> Result<Self, CompareError> {
+    pub(crate) fn load(path: &Path) -> Result<Self, CompareError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| CompareError::Read {
             file: file.clone(),
@@ -141,7 +141,7 @@ impl Tolerances {
 
 /// One side's data for a metric.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Data {
+pub(crate) enum Data {
     Rate {
         successes: usize,
         n: usize,
@@ -156,18 +156,18 @@ pub enum Data {
 
 /// A batch as compare sees it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Evidence {
-    pub file: String,
-    pub scenario: String,
-    pub seeds: String,
-    pub trials: usize,
-    pub metrics: Vec<(String, Data)>,
+pub(crate) struct Evidence {
+    pub(crate) file: String,
+    pub(crate) scenario: String,
+    pub(crate) seeds: String,
+    pub(crate) trials: usize,
+    pub(crate) metrics: Vec<(String, Data)>,
 }
 
 impl Evidence {
     /// The evidence of a trial table: `ok` as a rate over all trials, each flag as a rate and each
     /// number as its values over the trials that ran. Labels and drawn inputs are not results.
-    pub fn from_trials<I, E>(file: &str, columns: &Columns, rows: I) -> Result<Self, E>
+    pub(crate) fn from_trials<I, E>(file: &str, columns: &Columns, rows: I) -> Result<Self, E>
     where
         I: IntoIterator<Item = Result<TrialRow, E>>,
     {
@@ -233,7 +233,7 @@ impl Evidence {
     }
 
     /// The evidence of a batch in memory.
-    pub fn from_table(file: &str, table: &TrialTable) -> Self {
+    pub(crate) fn from_table(file: &str, table: &TrialTable) -> Self {
         Self::from_trials::<_, std::convert::Infallible>(
             file,
             &table.columns,
@@ -245,7 +245,7 @@ impl Evidence {
 
 /// Loads a batch folder (its trials.csv), a trials.csv or a summary.csv; the trial rows are typed
 /// by the loop trial's metrics and streamed, a summary's rows are taken for what they say.
-pub fn load(path: &Path) -> Result<Evidence, CompareError> {
+pub(crate) fn load(path: &Path) -> Result<Evidence, CompareError> {
     let path = if path.is_dir() {
         path.join("trials.csv")
     } else {
@@ -364,39 +364,39 @@ fn load_summary(path: &Path, file: &str, header: &[String]) -> Result<Evidence, 
 
 /// The verdict on one metric.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Row {
-    pub metric: String,
-    pub base: f64,
-    pub candidate: f64,
-    pub difference: f64,
+pub(crate) struct Row {
+    pub(crate) metric: String,
+    pub(crate) base: f64,
+    pub(crate) candidate: f64,
+    pub(crate) difference: f64,
     /// How much worse the candidate may be.
-    pub allowed: f64,
-    pub test: String,
+    pub(crate) allowed: f64,
+    pub(crate) test: String,
     /// p-value, or the interval on the difference, as text.
-    pub evidence: String,
-    pub base_n: usize,
-    pub candidate_n: usize,
+    pub(crate) evidence: String,
+    pub(crate) base_n: usize,
+    pub(crate) candidate_n: usize,
     /// `ok`, `improved`, `regression`, `ignored`, or `unmeasured` (no finite value on either side,
     /// or none in the base: nothing to compare).
-    pub verdict: String,
+    pub(crate) verdict: String,
 }
 
 /// The whole comparison.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Report {
-    pub scenario: String,
-    pub base: String,
-    pub candidate: String,
-    pub base_trials: usize,
-    pub candidate_trials: usize,
-    pub base_seeds: String,
-    pub candidate_seeds: String,
-    pub rows: Vec<Row>,
+pub(crate) struct Report {
+    pub(crate) scenario: String,
+    pub(crate) base: String,
+    pub(crate) candidate: String,
+    pub(crate) base_trials: usize,
+    pub(crate) candidate_trials: usize,
+    pub(crate) base_seeds: String,
+    pub(crate) candidate_seeds: String,
+    pub(crate) rows: Vec<Row>,
 }
 
 impl Report {
     /// Whether any metric regressed.
-    pub fn regressed(&self) -> bool {
+    pub(crate) fn regressed(&self) -> bool {
         self.rows.iter().any(|r| r.verdict == "regression")
     }
 }
@@ -440,7 +440,11 @@ pub(crate) fn bootstrap_median_difference(
 }
 
 /// Compares two batches metric by metric.
-pub fn compare(base: &Evidence, cand: &Evidence, tol: &Tolerances) -> Result<Report, CompareError> {
+pub(crate) fn compare(
+    base: &Evidence,
+    cand: &Evidence,
+    tol: &Tolerances,
+) -> Result<Report, CompareError> {
     if base.scenario != cand.scenario {
         return Err(CompareError::DifferentScenarios {
             base: base.scenario.clone(),
@@ -652,7 +656,7 @@ pub fn compare(base: &Evidence, cand: &Evidence, tol: &Tolerances) -> Result<Rep
 
 /// Output formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Format {
+pub(crate) enum Format {
     Table,
     Csv,
     Json,
@@ -670,7 +674,7 @@ fn fmt_num(v: f64) -> String {
 }
 
 /// The report as bytes in a format.
-pub fn render(r: &Report, format: Format) -> Result<Vec<u8>, CompareError> {
+pub(crate) fn render(r: &Report, format: Format) -> Result<Vec<u8>, CompareError> {
     Ok(match format {
         Format::Json => {
             serde_json::to_vec_pretty(r).map_err(|e| CompareError::Render(e.to_string()))?

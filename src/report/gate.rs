@@ -31,22 +31,22 @@ pub struct Level {
 #[serde(deny_unknown_fields)]
 pub struct GateSpec {
     /// The base scenario, relative to the gate file.
-    pub scenario: PathBuf,
+    pub(crate) scenario: PathBuf,
     /// The committed baseline folder, relative to the gate file.
     pub baseline: PathBuf,
-    pub trials: usize,
-    pub seed: u64,
+    pub(crate) trials: usize,
+    pub(crate) seed: u64,
     /// A level works when at least this fraction of trials succeed…
-    pub min_success_rate: f64,
+    pub(crate) min_success_rate: f64,
     /// …and the median of `path_error_metric` is at most this (m).
-    pub max_path_error_m: f64,
+    pub(crate) max_path_error_m: f64,
     #[serde(default = "default_path_metric")]
     pub path_error_metric: String,
     #[serde(default = "default_success_metric")]
-    pub success_metric: String,
+    pub(crate) success_metric: String,
     /// Tolerances for the level-by-level comparison (the `compare` tolerance schema).
     #[serde(default)]
-    pub tolerances: Tolerances,
+    pub(crate) tolerances: Tolerances,
     #[serde(rename = "level")]
     pub levels: Vec<Level>,
 }
@@ -60,11 +60,11 @@ fn default_success_metric() -> String {
 
 /// What one level showed.
 #[derive(Debug, Clone, PartialEq)]
-pub struct LevelResult {
-    pub name: String,
-    pub success_rate: f64,
-    pub median_path_error_m: f64,
-    pub works: bool,
+pub(crate) struct LevelResult {
+    pub(crate) name: String,
+    pub(crate) success_rate: f64,
+    pub(crate) median_path_error_m: f64,
+    pub(crate) works: bool,
 }
 
 fn level_result(
@@ -111,23 +111,23 @@ fn level_result(
 }
 
 /// The index of the lowest level the controller tolerates: every level down to it works.
-pub fn tolerated(results: &[LevelResult]) -> Option<usize> {
+pub(crate) fn tolerated(results: &[LevelResult]) -> Option<usize> {
     let n = results.iter().take_while(|r| r.works).count();
     n.checked_sub(1)
 }
 
 /// The outcome of a gate run.
 #[derive(Debug, Clone)]
-pub struct GateOutcome {
-    pub candidate: Vec<LevelResult>,
-    pub baseline: Vec<LevelResult>,
+pub(crate) struct GateOutcome {
+    pub(crate) candidate: Vec<LevelResult>,
+    pub(crate) baseline: Vec<LevelResult>,
     /// Per level at or above the baseline's tolerated level: what went wrong, if anything.
-    pub problems: Vec<String>,
+    pub(crate) problems: Vec<String>,
     /// How many levels were judged against the baseline (those it tolerates); with none, the gate
     /// has shown nothing.
-    pub compared: usize,
+    pub(crate) compared: usize,
     /// The comparison with the baseline of each judged level, by level index.
-    pub reports: Vec<(usize, crate::report::compare::Report)>,
+    pub(crate) reports: Vec<(usize, crate::report::compare::Report)>,
 }
 
 impl GateSpec {
@@ -147,7 +147,7 @@ impl GateSpec {
     }
 
     /// The scenario template of one level: the base scenario with the level's keys set.
-    pub fn level_template(&self, dir: &Path, level: &Level) -> Result<Template, BatchError> {
+    pub(crate) fn level_template(&self, dir: &Path, level: &Level) -> Result<Template, BatchError> {
         let base = dir.join(&self.scenario);
         let scenario_error = |source| BatchError::Scenario {
             path: base.clone(),
@@ -163,12 +163,12 @@ impl GateSpec {
     }
 
     /// The folder of level `level` under a gate run's (or the baseline's) folder.
-    pub fn level_dir(dir: &Path, level: &Level) -> PathBuf {
+    pub(crate) fn level_dir(dir: &Path, level: &Level) -> PathBuf {
         dir.join(format!("level_{}", level.name))
     }
 
     /// Runs every level's batch into `out/level_<name>`; returns each level's table.
-    pub fn run_levels(
+    pub(crate) fn run_levels(
         &self,
         dir: &Path,
         runner: &dyn TrialRunner,
@@ -196,7 +196,7 @@ impl GateSpec {
 }
 
 /// Runs every level into `out/level_<name>`, then judges it against the baseline.
-pub fn run_gate(
+pub(crate) fn run_gate(
     spec: &GateSpec,
     dir: &Path,
     runner: &dyn TrialRunner,
@@ -267,7 +267,7 @@ pub fn run_gate(
 }
 
 /// Copies a gate run's level folders into the baseline folder; returns each file written.
-pub fn update_baseline(
+pub(crate) fn update_baseline(
     spec: &GateSpec,
     dir: &Path,
     out: &Path,

@@ -13,16 +13,16 @@ use super::compare::{Report, Row};
 
 /// One test case.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Case {
-    pub classname: String,
-    pub name: String,
-    pub verdict: Verdict,
+pub(crate) struct Case {
+    pub(crate) classname: String,
+    pub(crate) name: String,
+    pub(crate) verdict: Verdict,
     /// Shown as the case's output (the numbers behind a pass, too).
-    pub output: String,
+    pub(crate) output: String,
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub enum Verdict {
+pub(crate) enum Verdict {
     Passed,
     /// A regression: a one-line message and the full text with the numbers.
     Failed {
@@ -35,19 +35,19 @@ pub enum Verdict {
 
 /// A suite of cases.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Suite {
-    pub name: String,
-    pub cases: Vec<Case>,
+pub(crate) struct Suite {
+    pub(crate) name: String,
+    pub(crate) cases: Vec<Case>,
 }
 
 impl Suite {
-    pub fn failures(&self) -> usize {
+    pub(crate) fn failures(&self) -> usize {
         self.cases
             .iter()
             .filter(|c| matches!(c.verdict, Verdict::Failed { .. }))
             .count()
     }
-    pub fn skipped(&self) -> usize {
+    pub(crate) fn skipped(&self) -> usize {
         self.cases
             .iter()
             .filter(|c| matches!(c.verdict, Verdict::Skipped(_)))
@@ -73,7 +73,7 @@ fn esc(s: &str) -> String {
 }
 
 /// The XML document for `suites` under a `<testsuites name>`.
-pub fn xml(name: &str, suites: &[Suite]) -> Vec<u8> {
+pub(crate) fn xml(name: &str, suites: &[Suite]) -> Vec<u8> {
     let tests: usize = suites.iter().map(|s| s.cases.len()).sum();
     let failures: usize = suites.iter().map(Suite::failures).sum();
     let skipped: usize = suites.iter().map(Suite::skipped).sum();
@@ -159,7 +159,7 @@ fn metric_case(classname: &str, r: &Row) -> Case {
 }
 
 /// `compare`: one case per metric.
-pub fn compare_suite(r: &Report) -> Suite {
+pub(crate) fn compare_suite(r: &Report) -> Suite {
     let classname = format!("compare.{}", r.scenario);
     Suite {
         name: format!("compare {} vs {}", r.base, r.candidate),
@@ -173,7 +173,7 @@ pub fn compare_suite(r: &Report) -> Suite {
 
 /// `check`: per level, a case for whether it works and one per compared metric of the levels the
 /// baseline tolerates; the levels below it are reported as skipped.
-pub fn gate_suites(spec: &GateSpec, g: &GateOutcome) -> Vec<Suite> {
+pub(crate) fn gate_suites(spec: &GateSpec, g: &GateOutcome) -> Vec<Suite> {
     let judged = crate::report::gate::tolerated(&g.baseline).map_or(0, |i| i + 1);
     spec.levels
         .iter()

@@ -5,7 +5,7 @@
 //! Not here: running a single trial (`sim`), the batch runner and its files (`batch`), the
 //! statistics themselves (`crate::stats`), file I/O (`crate::files`).
 
-pub mod compare;
+pub(crate) mod compare;
 pub mod gate;
-pub mod junit;
+pub(crate) mod junit;
 pub mod paper;

@@ -10,7 +10,7 @@ use super::ScenarioError;
 
 /// Which source file each line of a joined text came from.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct LineMap {
+pub(crate) struct LineMap {
     /// (file, first line in that file, number of lines), in joined order.
     segments: Vec<(String, usize, usize)>,
 }
@@ -23,7 +23,7 @@ impl LineMap {
     }
 
     /// The source file and line of joined line `line` (1-based).
-    pub fn source(&self, line: usize) -> Option<(&str, usize)> {
+    pub(crate) fn source(&self, line: usize) -> Option<(&str, usize)> {
         let mut at = 1;
         for (f, first, n) in &self.segments {
             if line < at + n {
@@ -35,7 +35,7 @@ impl LineMap {
     }
 
     /// Rewrites an error's file and line to where the offending text really is.
-    pub fn remap(&self, e: ScenarioError) -> ScenarioError {
+    pub(crate) fn remap(&self, e: ScenarioError) -> ScenarioError {
         match e {
             ScenarioError::Parse {
                 line,
@@ -111,19 +111,19 @@ fn head_string(lines: &[&str], key: &str) -> Option<(usize, String)> {
 
 /// A scenario file read with its bases: what `Scenario::load` and `Template::load` parse.
 #[derive(Debug, Clone)]
-pub struct Source {
+pub(crate) struct Source {
     /// The joined text.
-    pub text: String,
+    pub(crate) text: String,
     /// The file as errors name it.
-    pub file: String,
+    pub(crate) file: String,
     /// The scenario's name when it gives none ([`super::default_name`]).
-    pub stem: String,
+    pub(crate) stem: String,
     /// Where each line of `text` came from.
-    pub map: LineMap,
+    pub(crate) map: LineMap,
 }
 
 impl Source {
-    pub fn read(path: &Path) -> Result<Self, ScenarioError> {
+    pub(crate) fn read(path: &Path) -> Result<Self, ScenarioError> {
         let (text, map) = read(path)?;
         Ok(Self {
             text,
@@ -135,12 +135,12 @@ impl Source {
 }
 
 /// Reads a scenario file and, recursively, the base it names: the joined text and its line map.
-pub fn read(path: &Path) -> Result<(String, LineMap), ScenarioError> {
+pub(crate) fn read(path: &Path) -> Result<(String, LineMap), ScenarioError> {
     read_depth(path, &[])
 }
 
 /// How deep `base` files may nest.
-pub const MAX_BASE_DEPTH: usize = 8;
+pub(crate) const MAX_BASE_DEPTH: usize = 8;
 
 fn read_depth(
     path: &Path,

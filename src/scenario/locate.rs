@@ -4,7 +4,7 @@ use toml::de::{DeTable, DeValue};
 
 /// A TOML syntax or type error as a scenario error with its file, line and column, and the key whose
 /// value (or name) it points at when there is one.
-pub fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> super::ScenarioError {
+pub(crate) fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> super::ScenarioError {
     let span = e.span();
     let (line, column) = span
         .clone()
@@ -67,7 +67,7 @@ fn key_at(text: &str, at: usize) -> Option<String> {
 }
 
 /// 1-based line and column of byte offset `at`.
-pub fn line_col(text: &str, at: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, at: usize) -> (usize, usize) {
     let at = at.min(text.len());
     let before = &text[..at];
     let line = before.matches('\n').count() + 1;
@@ -77,7 +77,7 @@ pub fn line_col(text: &str, at: usize) -> (usize, usize) {
 
 /// Where the key `dotted` is written, if it is. Array elements are written `key[i]` and point at the
 /// element.
-pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
+pub(crate) fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
     let root = DeTable::parse(text).ok()?;
     let mut table = root.get_ref();
     let parts: Vec<&str> = dotted.split('.').collect();
@@ -111,7 +111,7 @@ pub fn key_position(text: &str, dotted: &str) -> Option<(usize, usize)> {
 }
 
 /// The text of the value of `dotted` as written (`1e-300`, `[0.0, 1.0]`), if it is written.
-pub fn value_text(text: &str, dotted: &str) -> Option<String> {
+pub(crate) fn value_text(text: &str, dotted: &str) -> Option<String> {
     let root = DeTable::parse(text).ok()?;
     let mut table = root.get_ref();
     let parts: Vec<&str> = dotted.split('.').collect();

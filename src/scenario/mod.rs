@@ -4,7 +4,7 @@
 //! Every table and key is optional; what is left out takes the built-in default (the paper's hexagon
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
-pub mod include;
+pub(crate) mod include;
 mod locate;
 pub mod sampling;
 
@@ -18,7 +18,7 @@ use crate::bounds::{self, ParamError};
 use crate::control::{Controller, ControllerParams, StartGrid, StartSearch};
 use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet, SHEET_SIDE_MIN_M};
 use crate::plant::physics::{PhysicsError, PhysicsParams};
-use crate::plant::{KinematicPlant, PhysicsPlant};
+use crate::plant::KinematicPlant;
 use crate::sensing::{CameraError, CameraParams};
 use crate::sim::{LoopKind, PlantKind, TrialSetup};
 
@@ -26,39 +26,39 @@ use crate::sim::{LoopKind, PlantKind, TrialSetup};
 /// decays with a 1 s time constant, slow beside the 0.1 s frame period plus latency (K·delay ≈ 0.15,
 /// well inside the stable range of a delayed proportional loop) and fast beside the 180 s path. The
 /// camera noise it feeds through (≈0.5 mm · 1 /s) is small beside the 1.2 cm/s path speed.
-pub const DEFAULT_FEEDBACK_GAIN_PER_S: [f64; 3] = [1.0; 3];
+pub(crate) const DEFAULT_FEEDBACK_GAIN_PER_S: [f64; 3] = [1.0; 3];
 
 /// Slowest straight move (m/s): at 0.1 mm/s the 1.68 m hexagon takes 4.7 h of simulated time.
-pub const LINEAR_SPEED_MIN_M_S: f64 = 1e-4;
+pub(crate) const LINEAR_SPEED_MIN_M_S: f64 = 1e-4;
 /// Fastest straight move (m/s): a 12 mm wheel on a micro gear motor tops out near 0.6 m/s.
-pub const LINEAR_SPEED_MAX_M_S: f64 = 1.0;
+pub(crate) const LINEAR_SPEED_MAX_M_S: f64 = 1.0;
 /// Slowest in-place rotation (deg/s): 360° in an hour.
-pub const ANGULAR_SPEED_MIN_DEG_S: f64 = 0.1;
+pub(crate) const ANGULAR_SPEED_MIN_DEG_S: f64 = 0.1;
 /// Fastest in-place rotation (deg/s): one turn a second, far beyond what rubber wheels give a sheet.
-pub const ANGULAR_SPEED_MAX_DEG_S: f64 = 360.0;
+pub(crate) const ANGULAR_SPEED_MAX_DEG_S: f64 = 360.0;
 /// Positions on the desk (path starts, waypoints, start poses) stay within ±10 m of its origin.
-pub const DESK_M: f64 = 10.0;
+pub(crate) const DESK_M: f64 = 10.0;
 /// Headings of the path's start and the robot's start within ±720° (two turns either way).
-pub const HEADING_MAX_DEG: f64 = 720.0;
+pub(crate) const HEADING_MAX_DEG: f64 = 720.0;
 /// Waypoint headings within ±3600°: a path may turn the sheet ten times over.
-pub const WAYPOINT_HEADING_MAX_DEG: f64 = 3600.0;
+pub(crate) const WAYPOINT_HEADING_MAX_DEG: f64 = 3600.0;
 /// Longest scenario name (characters).
-pub const MAX_NAME_CHARS: usize = 100;
+pub(crate) const MAX_NAME_CHARS: usize = 100;
 /// Waypoints in a path at most.
-pub const MAX_WAYPOINTS: usize = 10_000;
+pub(crate) const MAX_WAYPOINTS: usize = 10_000;
 /// The kinematic plant's RK4 step (s): from 10 µs (finer changes nothing the controller sees) to 1 s.
-pub const KINEMATIC_STEP_MIN_S: f64 = 1e-5;
+pub(crate) const KINEMATIC_STEP_MIN_S: f64 = 1e-5;
 /// Largest RK4 step of the kinematic plant (s).
-pub const KINEMATIC_STEP_MAX_S: f64 = 1.0;
+pub(crate) const KINEMATIC_STEP_MAX_S: f64 = 1.0;
 /// Longest run, simulated (s): 28 hours, 150 × the paper's 3-minute hexagon.
-pub const MAX_RUN_S: f64 = 1e5;
+pub(crate) const MAX_RUN_S: f64 = 1e5;
 /// Physics (or kinematic-plant) steps one run may need at most: 12 × the default hexagon's budget
 /// of 840 000, ≈100 s of wall time at the measured 10 µs a step, and the open loop's recording of ω
 /// at every step stays under 1 GB.
-pub const MAX_PLANT_STEPS: f64 = 1e7;
+pub(crate) const MAX_PLANT_STEPS: f64 = 1e7;
 /// Steps of the controller's model one run may need at most (control steps × look-ahead steps):
 /// 100 × the default closed loop's 5e5, ≈3 min at ≈1.5 µs a model step.
-pub const MAX_MODEL_STEPS: f64 = 1e8;
+pub(crate) const MAX_MODEL_STEPS: f64 = 1e8;
 
 /// A point fixed on the sheet whose pose the path prescribes: named, or `[x, y]` in the sheet frame (m),
 /// on the sheet (within its half-extents).
@@ -81,7 +81,7 @@ pub enum NamedPoint {
 }
 
 impl ReferencePoint {
-    pub fn resolve(&self, sheet: &Sheet) -> Vector2<f64> {
+    pub(crate) fn resolve(&self, sheet: &Sheet) -> Vector2<f64> {
         let (w, h) = (0.5 * sheet.width, 0.5 * sheet.height);
         match self {
             ReferencePoint::Coordinates([x, y]) => Vector2::new(*x, *y),
@@ -98,7 +98,7 @@ impl ReferencePoint {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum PathKind {
+pub(crate) enum PathKind {
     /// The §6 hexagon.
     #[default]
     Hexagon,
@@ -110,29 +110,29 @@ pub enum PathKind {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PathSpec {
-    pub kind: PathKind,
+    pub(crate) kind: PathKind,
     /// The sheet point whose pose the path prescribes; in-place rotations turn about it.
     pub reference_point: ReferencePoint,
     /// Nominal speed of straight moves at β = 1 (m/s). Range [`LINEAR_SPEED_MIN_M_S`]–
     /// [`LINEAR_SPEED_MAX_M_S`].
-    pub linear_speed_m_s: f64,
+    pub(crate) linear_speed_m_s: f64,
     /// Nominal rate of in-place rotations at β = 1 (deg/s). Range [`ANGULAR_SPEED_MIN_DEG_S`]–
     /// [`ANGULAR_SPEED_MAX_DEG_S`].
-    pub angular_speed_deg_s: f64,
+    pub(crate) angular_speed_deg_s: f64,
     /// Hexagon: the reference point's start pose `[x (m), y (m), heading (deg)]`: within ±[`DESK_M`]
     /// and ±[`HEADING_MAX_DEG`]. Refused on a waypoints path, like the other hexagon keys.
     #[serde(deserialize_with = "crate::bounds::exact")]
-    pub start: [f64; 3],
+    pub(crate) start: [f64; 3],
     /// Hexagon: vertex-to-vertex width (m); §6 uses 8 robot widths, 56 cm. Range 1 cm–[`DESK_M`].
-    pub width_m: f64,
+    pub(crate) width_m: f64,
     /// Hexagon: the sheet's turn at each vertex (deg). Range ±360°.
-    pub turn_deg: f64,
+    pub(crate) turn_deg: f64,
     /// Hexagon: direction of travel relative to the sheet's heading (deg). Range ±360°.
-    pub travel_offset_deg: f64,
+    pub(crate) travel_offset_deg: f64,
     /// Waypoints: `[x (m), y (m), heading (deg)]` of the reference point, 2 to [`MAX_WAYPOINTS`] of
     /// them, within ±[`DESK_M`] and ±[`WAYPOINT_HEADING_MAX_DEG`]. Refused on a hexagon path.
     #[serde(deserialize_with = "crate::bounds::exact_each")]
-    pub waypoints: Vec<[f64; 3]>,
+    pub(crate) waypoints: Vec<[f64; 3]>,
 }
 
 impl Default for PathSpec {
@@ -161,7 +161,7 @@ pub struct StartSpec {
     /// y_R (m), sheet frame; within ±[`DESK_M`] (and inside H).
     pub y_r: f64,
     /// θ_R (deg); within ±[`HEADING_MAX_DEG`].
-    pub theta_r_deg: f64,
+    pub(crate) theta_r_deg: f64,
     /// Search the start pose instead (`control::start`): every sheet edge, offsets along it and
     /// headings; the one with the most clearance over the path under the tracking policy. `x_r`,
     /// `y_r` and `theta_r_deg` are then not used.
@@ -170,7 +170,7 @@ pub struct StartSpec {
 
 impl StartSpec {
     /// Each field within its range; whether the pose is inside H is the scenario's check.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         bounds::range("x_r", self.x_r, -DESK_M, DESK_M, "m")?;
         bounds::range("y_r", self.y_r, -DESK_M, DESK_M, "m")?;
         bounds::range(
@@ -208,7 +208,7 @@ pub struct SimulationSpec {
     pub loop_kind: LoopKind,
     /// Largest RK4 step of the kinematic plant (s). Range [`KINEMATIC_STEP_MIN_S`]–
     /// [`KINEMATIC_STEP_MAX_S`].
-    pub kinematic_step_s: f64,
+    pub(crate) kinematic_step_s: f64,
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
     /// duration plus the time of `max_repetitions` bracket repetitions. At most [`MAX_RUN_S`], and
     /// the run's steps within [`MAX_PLANT_STEPS`] and [`MAX_MODEL_STEPS`] (the step budget).
@@ -217,14 +217,14 @@ pub struct SimulationSpec {
     /// goal (m). 2 cm: beyond the paper's 1.4 cm location error after R in closed loop, well inside
     /// its 16 cm of open-loop drift. The replayed open loop always "completes" its path; this asks
     /// where it got to. Range 1 µm–[`DESK_M`].
-    pub goal_tolerance_m: f64,
+    pub(crate) goal_tolerance_m: f64,
     /// ... and within this heading of the goal's (degrees). Range 1e-6–180°.
-    pub goal_tolerance_deg: f64,
+    pub(crate) goal_tolerance_deg: f64,
 }
 
 impl SimulationSpec {
     /// Each field within its range (see the fields' doc lines); the step budget is the scenario's.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         let s = self.kinematic_step_s;
         bounds::range(
             "kinematic_step_s",
@@ -712,19 +712,9 @@ impl Scenario {
         self.default_trial().controller_with(self.file.controller)
     }
 
-    /// The sheet's start pose: on its path at s = 0.
-    pub fn start_paper(&self) -> Pose2 {
-        self.path.paper_pose(0.0)
-    }
-
     /// The ideal kinematic plant at the start pose.
     pub fn kinematic_plant(&self) -> KinematicPlant {
         self.default_trial().kinematic_plant()
-    }
-
-    /// The physics plant at the start pose.
-    pub fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
-        self.default_trial().physics_plant()
     }
 
     /// Everything one trial needs, on `plant` in `loop_kind` (the scenario's own choices are
@@ -753,7 +743,7 @@ impl Scenario {
 
     /// Trial of a batch with trial seed `seed`: the scenario's own plant and loop, the camera's
     /// noise seeded from the trial seed.
-    pub fn batch_trial(&self, seed: u64) -> TrialSetup {
+    pub(crate) fn batch_trial(&self, seed: u64) -> TrialSetup {
         TrialSetup {
             camera: CameraParams {
                 seed,
@@ -796,7 +786,7 @@ fn kind_name(kind: PathKind) -> &'static str {
 }
 
 /// A scenario file's name when it gives none: its file stem.
-pub fn default_name(path: &FsPath) -> String {
+pub(crate) fn default_name(path: &FsPath) -> String {
     path.file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("scenario")

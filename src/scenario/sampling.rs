@@ -24,7 +24,7 @@ use super::{locate, Scenario, ScenarioError};
 
 /// A distribution of one scenario number.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub enum Distribution {
+pub(crate) enum Distribution {
     Normal {
         mean: f64,
         std: f64,
@@ -55,7 +55,7 @@ pub enum Distribution {
 }
 
 /// The waypoints of a [`Distribution::RandomWaypoints`] for one path seed.
-pub fn random_waypoints(d: &Distribution, seed: f64) -> Vec<[f64; 3]> {
+pub(crate) fn random_waypoints(d: &Distribution, seed: f64) -> Vec<[f64; 3]> {
     let Distribution::RandomWaypoints {
         min_count,
         max_count,
@@ -100,7 +100,7 @@ pub fn random_waypoints(d: &Distribution, seed: f64) -> Vec<[f64; 3]> {
 
 impl Distribution {
     /// The value the nominal scenario uses.
-    pub fn nominal(&self) -> f64 {
+    pub(crate) fn nominal(&self) -> f64 {
         match *self {
             Distribution::RandomWaypoints { .. } => 0.0,
             Distribution::Normal { mean, .. } => mean,
@@ -115,7 +115,7 @@ impl Distribution {
     /// largest, a uniform whose width overflows), or a truncated normal whose rejection did not land
     /// in its range within [`MAX_REJECTIONS`] tries (the range is checked to hold at least ≈1e-6 of
     /// the probability when the scenario is read, so this does not happen by chance).
-    pub fn sample(&self, rng: &mut impl Rng) -> Result<f64, DrawError> {
+    pub(crate) fn sample(&self, rng: &mut impl Rng) -> Result<f64, DrawError> {
         let v = match *self {
             Distribution::RandomWaypoints { .. } => rng.random::<u32>() as f64,
             Distribution::Normal { mean, std } => {
@@ -181,11 +181,11 @@ impl Distribution {
 }
 
 /// A truncated normal gives up after this many draws outside its range.
-pub const MAX_REJECTIONS: u32 = 1_000_000;
+pub(crate) const MAX_REJECTIONS: u32 = 1_000_000;
 
 /// Why a distribution gave no number.
 #[derive(Debug, Error, Clone, PartialEq)]
-pub enum DrawError {
+pub(crate) enum DrawError {
     #[error("drew {value}, which is not a finite number, from {distribution:?}")]
     NotFinite {
         value: f64,
@@ -206,9 +206,9 @@ pub enum DrawError {
 /// text stands in the file, and its distribution.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Draw {
-    pub key: String,
+    pub(crate) key: String,
     span: std::ops::Range<usize>,
-    pub distribution: Distribution,
+    pub(crate) distribution: Distribution,
 }
 
 /// A scenario file with its distributions: the nominal scenario and the recipe for each trial's.
@@ -303,7 +303,7 @@ impl Template {
 /// The text with the values of some keys (dotted, as in `physics.ring_on_paper.mu_static`) replaced
 /// by numbers, whatever stood there (a number or a distribution). Every key must be written in the
 /// text already, so a typo cannot silently add a key that means nothing.
-pub fn override_values(
+pub(crate) fn override_values(
     text: &str,
     file: &str,
     values: &[(String, f64)],

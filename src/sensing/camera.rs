@@ -66,7 +66,7 @@ pub enum CameraError {
 
 impl CameraParams {
     /// Each field within its range (see the fields' doc lines).
-    pub fn validate(&self) -> Result<(), CameraError> {
+    pub(crate) fn validate(&self) -> Result<(), CameraError> {
         bounds::range("period_s", self.period_s, 1e-3, 10.0, "s")?;
         bounds::range("latency_s", self.latency_s, 0.0, 10.0, "s")?;
         bounds::range(
@@ -89,23 +89,23 @@ impl CameraParams {
 
 /// One camera frame: noisy poses of the sheet (centre, heading) and of the robot, world frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Frame {
+pub(crate) struct Frame {
     /// When the frame was taken (s).
-    pub taken_at: f64,
+    pub(crate) taken_at: f64,
     /// When it reaches the controller (s): `taken_at + latency_s`.
-    pub delivered_at: f64,
-    pub paper: Pose2,
-    pub robot: Pose2,
+    pub(crate) delivered_at: f64,
+    pub(crate) paper: Pose2,
+    pub(crate) robot: Pose2,
 }
 
 impl Frame {
     /// The measured x_R: the measured robot pose relative to the measured sheet pose.
-    pub fn shape(&self) -> Pose2 {
+    pub(crate) fn shape(&self) -> Pose2 {
         self.paper.relative(&self.robot)
     }
 
     /// What the controller sees.
-    pub fn measurement(&self) -> Measurement {
+    pub(crate) fn measurement(&self) -> Measurement {
         Measurement {
             paper: self.paper,
             shape: self.shape(),
@@ -128,7 +128,7 @@ pub struct Camera {
 impl Camera {
     /// A camera whose first frame is taken at `first_s` (s; may be negative: the world is at rest
     /// before t = 0, so such a frame shows the initial state).
-    pub fn new(params: &CameraParams, first_s: f64) -> Result<Self, CameraError> {
+    pub(crate) fn new(params: &CameraParams, first_s: f64) -> Result<Self, CameraError> {
         params.validate()?;
         Ok(Self {
             params: *params,
@@ -139,28 +139,28 @@ impl Camera {
         })
     }
 
-    pub fn params(&self) -> &CameraParams {
+    pub(crate) fn params(&self) -> &CameraParams {
         &self.params
     }
 
     /// When the next frame is taken (s).
-    pub fn next_sample_time(&self) -> f64 {
+    pub(crate) fn next_sample_time(&self) -> f64 {
         self.first_s + self.next as f64 * self.params.period_s
     }
 
     /// When the oldest frame in flight is delivered (s), if any is.
-    pub fn next_delivery_time(&self) -> Option<f64> {
+    pub(crate) fn next_delivery_time(&self) -> Option<f64> {
         self.in_flight.front().map(|f| f.delivered_at)
     }
 
     /// The next time something happens: a frame taken or delivered (s).
-    pub fn next_event_time(&self) -> f64 {
+    pub(crate) fn next_event_time(&self) -> f64 {
         let s = self.next_sample_time();
         self.next_delivery_time().map_or(s, |d| d.min(s))
     }
 
     /// Whether a frame is due to be taken at `now` (s).
-    pub fn sample_due(&self, now: f64) -> bool {
+    pub(crate) fn sample_due(&self, now: f64) -> bool {
         self.next_sample_time() <= now + TIME_EPS_S
     }
 
@@ -168,7 +168,7 @@ impl Camera {
     /// is taken at `truth.time` when that is past its scheduled time (a caller that cannot stop the
     /// world exactly there takes it at the first instant after; the schedule stays on its grid), and
     /// at its scheduled time when that is before t = 0 (the world is at rest before the start).
-    pub fn sample(&mut self, truth: &PlantState) -> Frame {
+    pub(crate) fn sample(&mut self, truth: &PlantState) -> Frame {
         let scheduled = self.next_sample_time();
         let taken_at = if scheduled <= 0.0 {
             scheduled
@@ -188,7 +188,7 @@ impl Camera {
 
     /// Takes every frame due by `now` from `truth` (for catching up at the start, when several frames
     /// before t = 0 show the same resting state).
-    pub fn sample_due_frames(&mut self, now: f64, truth: &PlantState) {
+    pub(crate) fn sample_due_frames(&mut self, now: f64, truth: &PlantState) {
         while self.sample_due(now) {
             self.sample(truth);
         }
@@ -196,7 +196,7 @@ impl Camera {
 
     /// The newest frame delivered by `now`, if any arrived since the last call (older ones that
     /// arrived at the same time are dropped: the controller only wants the newest).
-    pub fn deliver(&mut self, now: f64) -> Option<Frame> {
+    pub(crate) fn deliver(&mut self, now: f64) -> Option<Frame> {
         let mut newest = None;
         while let Some(f) = self.in_flight.front() {
             if f.delivered_at <= now + TIME_EPS_S {

@@ -5,4 +5,5 @@
 
 mod camera;
 
-pub use camera::{Camera, CameraError, CameraParams, Frame};
+pub(crate) use camera::Frame;
+pub use camera::{Camera, CameraError, CameraParams};
