@@ -183,8 +183,8 @@ impl TrialRunner for LociTrial {
     }
 }
 
-/// Which trials `batch --trajectories` keeps the full trajectory of.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// Which trials a [`RecordingTrial`] keeps the full trajectory of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum KeepTrajectories {
     /// Trials that were not a `success` (or could not run).
     Failed,

@@ -39,7 +39,25 @@ pub(crate) struct Args {
     /// Also write the full trajectory of the failed trials (not a `success`), or of all, to
     /// `trajectories/trial_NNNN.csv` (for `view`).
     #[arg(long, value_enum)]
-    pub(crate) trajectories: Option<KeepTrajectories>,
+    pub(crate) trajectories: Option<KeepArg>,
+}
+
+/// `--trajectories`' values, one per `batch::trials::KeepTrajectories`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum KeepArg {
+    /// Trials that were not a `success` (or could not run).
+    Failed,
+    /// Every trial.
+    All,
+}
+
+impl From<KeepArg> for KeepTrajectories {
+    fn from(k: KeepArg) -> Self {
+        match k {
+            KeepArg::Failed => KeepTrajectories::Failed,
+            KeepArg::All => KeepTrajectories::All,
+        }
+    }
 }
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -56,7 +74,9 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let runner: Box<dyn TrialRunner> = if a.loci || a.trajectories.is_some() {
         Box::new(RecordingTrial {
             loci: a.loci.then(|| a.out.join("loci")),
-            trajectories: a.trajectories.map(|k| (a.out.join("trajectories"), k)),
+            trajectories: a
+                .trajectories
+                .map(|k| (a.out.join("trajectories"), k.into())),
         })
     } else {
         runner_for(&template.nominal)

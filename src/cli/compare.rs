@@ -20,14 +20,39 @@ pub(crate) struct Args {
     /// TOML with `[defaults]` and `[metrics.NAME]` tolerances (absolute, relative, rate_drop, direction).
     #[arg(long)]
     pub(crate) tolerances: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = Format::Table)]
-    pub(crate) format: Format,
+    /// How the report is printed (and written with --out).
+    #[arg(long, value_enum, default_value_t = FormatArg::Table)]
+    pub(crate) format: FormatArg,
     /// Also write the report here (a regular file; it is replaced whole).
     #[arg(long)]
     pub(crate) out: Option<PathBuf>,
     /// Also write JUnit XML here (one test case per metric, the numbers in the failure text).
     #[arg(long)]
     pub(crate) junit: Option<PathBuf>,
+}
+
+/// `--format`'s values, one per `report::compare::Format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum FormatArg {
+    /// Aligned columns for a terminal.
+    Table,
+    /// One row per metric, with a header.
+    Csv,
+    /// The whole report as a JSON object.
+    Json,
+    /// A Markdown table.
+    Markdown,
+}
+
+impl From<FormatArg> for Format {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Table => Format::Table,
+            FormatArg::Csv => Format::Csv,
+            FormatArg::Json => Format::Json,
+            FormatArg::Markdown => Format::Markdown,
+        }
+    }
 }
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -39,7 +64,7 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
         crate::files::check_target(out)?;
     }
     let report = compare(&load(&a.base)?, &load(&a.candidate)?, &tol)?;
-    let bytes = render(&report, a.format)?;
+    let bytes = render(&report, a.format.into())?;
     if let Some(out) = &a.out {
         write_atomically(out, &bytes)?;
     }

@@ -56,52 +56,47 @@ pub(crate) enum FigureError {
     Input(String),
 }
 
+/// The CI gate file the sweep figure reads by default.
+pub(crate) const DEFAULT_GATE: &str = "scenarios/ci/gate.toml";
+/// The gate level key whose value is the friction axis, by default.
+pub(crate) const DEFAULT_FRICTION_KEY: &str = "physics.ring_on_paper.mu_static";
+/// The metric that is "path error" in the CDF, by default.
+pub(crate) const DEFAULT_PATH_ERROR_METRIC: &str = "max_position_deviation_m";
+/// The metric that is "success", by default.
+pub(crate) const DEFAULT_SUCCESS_METRIC: &str = "success";
+
 /// What the figure job draws, and from what.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone)]
 pub(crate) struct FigureJob {
     /// Where the SVG files go.
-    #[arg(long, default_value = "results/paper/figures")]
     pub(crate) out: PathBuf,
     /// Folder of the scenario files (the defaults below, and the scenarios batches were run from).
-    #[arg(long, default_value = "scenarios")]
     pub(crate) scenarios: PathBuf,
     /// The scenario of Fig. 3, 4 and 6a; default: SCENARIOS/hexagon.toml.
-    #[arg(long)]
     pub(crate) scenario: Option<PathBuf>,
     /// θ_R of Fig. 3 (degrees); default: the scenario's start.
-    #[arg(long, allow_hyphen_values = true)]
     pub(crate) theta_r_deg: Option<f64>,
     /// Scenarios whose switching points Fig. 5 shows; default: SCENARIOS/switch_{p,q,r}.toml.
-    #[arg(long, num_args = 1..)]
     pub(crate) switching: Vec<PathBuf>,
     /// Fig. 5 shows every switching point the runs met (up to six), not the first of each kind.
-    #[arg(long)]
     pub(crate) every_switching_point: bool,
     /// The paper job's output folder; default: results/paper when it exists and neither --batch nor
     /// --loci is given (else those figures are skipped).
-    #[arg(long)]
     pub(crate) paper: Option<PathBuf>,
     /// Batch folders for the statistics figures (instead of the paper job's four).
-    #[arg(long, num_args = 1..)]
     pub(crate) batch: Vec<PathBuf>,
     /// Batch folders with loci for Fig. 6b/6c (instead of the paper job's hexagon batches).
-    #[arg(long, num_args = 1..)]
     pub(crate) loci: Vec<PathBuf>,
     /// The CI gate file: its levels' friction and its committed baseline.
-    #[arg(long, default_value = "scenarios/ci/gate.toml")]
     pub(crate) gate: PathBuf,
     /// Folders of gate runs (with `level_<name>/` inside); default: the gate's baseline, and
     /// results/check when it exists.
-    #[arg(long, num_args = 1..)]
     pub(crate) sweep: Vec<PathBuf>,
     /// The gate level key whose value is the friction axis.
-    #[arg(long, default_value = "physics.ring_on_paper.mu_static")]
     pub(crate) friction_key: String,
     /// The metric that is "path error" in the CDF (the sweep uses the gate's own).
-    #[arg(long, default_value = "max_position_deviation_m")]
     pub(crate) path_error_metric: String,
     /// The metric that is "success".
-    #[arg(long, default_value = "success")]
     pub(crate) success_metric: String,
 }
 
@@ -118,11 +113,11 @@ impl FigureJob {
             paper,
             batch: Vec::new(),
             loci: Vec::new(),
-            gate: PathBuf::from("scenarios/ci/gate.toml"),
+            gate: PathBuf::from(DEFAULT_GATE),
             sweep: Vec::new(),
-            friction_key: "physics.ring_on_paper.mu_static".into(),
-            path_error_metric: "max_position_deviation_m".into(),
-            success_metric: "success".into(),
+            friction_key: DEFAULT_FRICTION_KEY.into(),
+            path_error_metric: DEFAULT_PATH_ERROR_METRIC.into(),
+            success_metric: DEFAULT_SUCCESS_METRIC.into(),
         }
     }
 }

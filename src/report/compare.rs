@@ -654,12 +654,16 @@ pub(crate) fn compare(
     })
 }
 
-/// Output formats.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// How a report is rendered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Format {
+    /// Aligned columns for a terminal.
     Table,
+    /// One row per metric, with a header.
     Csv,
+    /// The whole report as a JSON object.
     Json,
+    /// A Markdown table.
     Markdown,
 }
 
