@@ -148,6 +148,7 @@ mod shard_text {
 pub struct TrialTable {
     pub(crate) meta: BatchMeta,
     pub(crate) columns: Columns,
+    /// One row per trial that was run, in trial order.
     pub rows: Vec<TrialRow>,
 }
 

@@ -13,22 +13,34 @@ use crate::sim::TrajectoryRow;
 /// A locus file or folder that cannot be read.
 #[derive(Debug, Error)]
 pub enum LocusError {
+    /// The file or folder could not be opened or listed.
     #[error("reading '{path}'{hint}: {message}")]
     Read {
+        /// The locus file or the batch's `loci/` folder.
         path: PathBuf,
+        /// What to do about it, when the folder is missing (else empty).
         hint: &'static str,
+        /// The error opening or reading it.
         message: String,
     },
+    /// The header is not `t,x_p,y_p,theta_p`.
     #[error("'{path}': columns are {found:?}, expected {expected:?}")]
     Columns {
+        /// The locus file.
         path: PathBuf,
+        /// The header found.
         found: Vec<String>,
+        /// The header a locus file has.
         expected: [&'static str; 4],
     },
+    /// A row that is not four numbers.
     #[error("'{path}' line {line}: {message}")]
     Row {
+        /// The locus file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: usize,
+        /// The CSV error.
         message: String,
     },
 }
@@ -38,8 +50,9 @@ pub enum LocusError {
 pub struct LocusRow {
     /// Time (s).
     pub t: f64,
-    /// Sheet centre, desk frame (m).
+    /// Sheet centre x, desk frame (m).
     pub x_p: f64,
+    /// Sheet centre y, desk frame (m).
     pub y_p: f64,
     /// Sheet heading (rad).
     pub theta_p: f64,

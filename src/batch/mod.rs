@@ -5,7 +5,9 @@
 //! joins slices into what a single run writes.
 //!
 //! Not here: what a trial measures (`TrialRunner` implementations) or how rows are summarised
-//! (`report::stats`).
+//! (`crate::stats`).
+
+#![deny(missing_docs)]
 
 mod files;
 
@@ -35,32 +37,67 @@ pub use table::{Columns, MetricKind, MetricSpec, TrialReader, TrialRow, TrialWri
 /// What can stop a batch (a trial's own failure never does: it becomes its row).
 #[derive(Debug, Error)]
 pub enum BatchError {
+    /// Reading, writing or renaming a file failed.
     #[error(transparent)]
     File(#[from] FileError),
+    /// A trial table (`trials.csv` or the journal) does not parse.
     #[error(transparent)]
     Table(#[from] table::TableError),
+    /// The batch's scenario file does not load.
     #[error("loading scenario '{path}': {source}")]
     Scenario {
+        /// The scenario file.
         path: PathBuf,
+        /// Why it does not load.
         #[source]
         source: Box<ScenarioError>,
     },
+    /// A batch's identity file (`batch.toml`) does not parse or cannot be written.
     #[error("'{path}': {message}")]
-    Meta { path: PathBuf, message: String },
-    #[error("'{dir}' holds a different batch ({differences}); refusing to resume into it (remove it or change --out)")]
-    OtherBatch { dir: PathBuf, differences: String },
-    #[error("'{path}' line {line}: {message}")]
-    Journal {
+    Meta {
+        /// The identity file.
         path: PathBuf,
-        line: usize,
+        /// The TOML error.
         message: String,
     },
+    /// `--resume` into a folder that holds another batch.
+    #[error("'{dir}' holds a different batch ({differences}); refusing to resume into it (remove it or change --out)")]
+    OtherBatch {
+        /// The output folder.
+        dir: PathBuf,
+        /// What differs between the folder's batch and this one.
+        differences: String,
+    },
+    /// A journal line that verifies (length and checksum) but is not a row of this batch.
+    #[error("'{path}' line {line}: {message}")]
+    Journal {
+        /// The journal file.
+        path: PathBuf,
+        /// The 1-based line of the journal.
+        line: usize,
+        /// What is wrong with the line.
+        message: String,
+    },
+    /// Shard folders that do not join into one batch (different batches, overlapping or missing
+    /// shards).
     #[error("{0}")]
     Merge(String),
+    /// The worker thread pool could not be started.
     #[error("starting {jobs} worker thread(s): {message}")]
-    Threads { jobs: usize, message: String },
+    Threads {
+        /// The number of threads asked for.
+        jobs: usize,
+        /// The pool's error.
+        message: String,
+    },
+    /// The CI gate file is invalid, or a level's batch lacks what the gate judges.
     #[error("gate '{path}': {message}")]
-    Gate { path: PathBuf, message: String },
+    Gate {
+        /// The gate file, or the level folder.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 impl BatchError {
@@ -98,7 +135,9 @@ pub trait TrialRunner: Sync {
 /// A slice of a batch: trials with `index % count == part - 1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// K of `K/N`: which slice, from 1.
     pub part: usize,
+    /// N of `K/N`: how many slices the batch is cut into.
     pub count: usize,
 }
 
@@ -132,11 +171,17 @@ impl std::fmt::Display for Shard {
 /// How to run a batch.
 #[derive(Debug, Clone)]
 pub struct BatchSpec {
+    /// The number of trials of the whole batch (indices 0..trials, before sharding).
     pub trials: usize,
+    /// The batch seed; each trial's seed derives from it and the trial index.
     pub seed: u64,
+    /// Worker threads (0 is taken as 1); the output bytes do not depend on it.
     pub jobs: usize,
+    /// The output folder (`trials.csv`, `summary.csv`, `batch.toml`, the journal).
     pub out: PathBuf,
+    /// Keep the trials an interrupted run of the same batch journaled in `out`, run the rest.
     pub resume: bool,
+    /// Run only this slice of the trials.
     pub shard: Option<Shard>,
     /// Draw a progress bar on stderr (it stays hidden when stderr is not a terminal).
     pub progress: bool,

@@ -29,6 +29,7 @@ pub enum MetricKind {
 /// A metric column: its name and type.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MetricSpec {
+    /// The column's name in `trials.csv`.
     pub name: String,
     pub(crate) kind: MetricKind,
 }
@@ -46,8 +47,11 @@ impl MetricSpec {
 /// One metric value of a trial.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
+    /// The value of a [`MetricKind::Flag`] column.
     Flag(bool),
+    /// The value of a [`MetricKind::Number`] column (`NaN` when not measured).
     Number(f64),
+    /// The value of a [`MetricKind::Label`] column.
     Label(String),
 }
 
