@@ -4,6 +4,8 @@
 //! Every table and key is optional; what is left out takes the built-in default (the paper's hexagon
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
+#![deny(missing_docs)]
+
 pub(crate) mod include;
 mod locate;
 pub mod sampling;
@@ -65,7 +67,9 @@ pub(crate) const MAX_MODEL_STEPS: f64 = 1e8;
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(untagged)]
 pub enum ReferencePoint {
+    /// A named point of the sheet (`"edge_minus_x"`).
     Named(NamedPoint),
+    /// `[x, y]` in the sheet frame (m).
     Coordinates([f64; 2]),
 }
 
@@ -73,10 +77,15 @@ pub enum ReferencePoint {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NamedPoint {
+    /// The sheet's centre, (0, 0).
     Centre,
+    /// The middle of the −x edge, (−width/2, 0): where the robot works at θ_R = 0.
     EdgeMinusX,
+    /// The middle of the +x edge, (width/2, 0).
     EdgePlusX,
+    /// The middle of the −y edge, (0, −height/2).
     EdgeMinusY,
+    /// The middle of the +y edge, (0, height/2).
     EdgePlusY,
 }
 
@@ -268,13 +277,18 @@ pub struct ScenarioFile {
     /// are written once there. A table may stand in only one of the two, except an array of tables
     /// (`[[physics.wheels]]`), which in this file replaces the base's whole.
     pub base: Option<String>,
+    /// `[robot]`: the robot's geometry (axle and track half-distances, wheel radius, contact patch).
     pub robot: RobotGeometry,
+    /// `[sheet]`: the sheet's size.
     pub sheet: Sheet,
+    /// `[path]`: the sheet's path.
     pub path: PathSpec,
+    /// `[start]`: the robot's start pose relative to the sheet.
     pub start: StartSpec,
     /// `controller.feedback_gain` left out means [`DEFAULT_FEEDBACK_GAIN_PER_S`] (closed loop uses it;
     /// open loop never feeds back).
     pub controller: ControllerParams,
+    /// `[simulation]`: the plant, the loop, the time budget and the goal tolerances.
     pub simulation: SimulationSpec,
     /// The rapier2d plant's parameters (all optional; defaults in `PhysicsParams`).
     pub physics: PhysicsParams,
@@ -285,32 +299,54 @@ pub struct ScenarioFile {
 /// A scenario that parsed and validated: everything a run needs.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// The file's `name`, else its stem.
     pub name: String,
+    /// The file it was read from (`None` for text parsed in code).
     pub source: Option<PathBuf>,
+    /// The parsed file, with `base` files joined in.
     pub file: ScenarioFile,
+    /// The sheet's path, built from `file.path`.
     pub path: Path,
+    /// The robot's start pose relative to the sheet, x_R (sheet frame; m, m, rad): `[start]` or
+    /// the pose `start.auto` found.
     pub start_shape: Pose2,
 }
 
 /// A bad scenario: where, which key, what value, and why.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ScenarioError {
+    /// The file could not be read.
     #[error("cannot read scenario '{file}': {message}")]
-    Io { file: String, message: String },
-    #[error("{file}:{line}:{column}: {message}")]
-    Parse {
+    Io {
+        /// The file.
         file: String,
-        line: usize,
-        column: usize,
+        /// The I/O error.
         message: String,
     },
+    /// The file is not TOML, or a key or value has the wrong type or name.
+    #[error("{file}:{line}:{column}: {message}")]
+    Parse {
+        /// The file where the error stands (the scenario or one of its `base` files).
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value out of its range or inconsistent with the others.
     #[error("{file}:{}: key '{key}' = {value}: {message}", location_text(*.location))]
     Invalid {
+        /// The file where the key stands (the scenario or one of its `base` files).
         file: String,
+        /// The dotted key (`physics.ring_on_paper.mu_static`).
         key: String,
         /// Line and column of the key, when the file sets it (else the default was bad).
         location: Option<(usize, usize)>,
+        /// The value as written (or the default's).
         value: String,
+        /// Why it is refused.
         message: String,
     },
 }
@@ -323,6 +359,7 @@ fn location_text(location: Option<(usize, usize)>) -> String {
 }
 
 impl ScenarioError {
+    /// The dotted key of an [`ScenarioError::Invalid`] value, else `None`.
     pub fn key(&self) -> Option<&str> {
         match self {
             ScenarioError::Invalid { key, .. } => Some(key),
@@ -698,10 +735,12 @@ impl Scenario {
         Ok(out)
     }
 
+    /// The paper's kinematics (eq. (3), (6)) of the scenario's robot.
     pub fn kinematics(&self) -> Kinematics {
         Kinematics::new(self.file.robot)
     }
 
+    /// The region H of robot poses relative to the sheet where every wheel stays on it (§4).
     pub fn region(&self) -> Region {
         Region::new(self.file.robot, self.file.sheet)
     }

@@ -217,7 +217,9 @@ pub struct Template {
     file: String,
     default_name: String,
     text: String,
+    /// The numbers drawn per trial, in file order (the input columns of `trials.csv`).
     pub draws: Vec<Draw>,
+    /// Every distribution at its nominal value (mean, or middle of its range), validated.
     pub nominal: Scenario,
     /// Where the lines of `text` came from (with `base`).
     line_map: super::include::LineMap,
