@@ -4,6 +4,8 @@
 //!
 //! Not here: what the files hold (the row types live beside what produces them).
 
+#![deny(missing_docs)]
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -12,15 +14,24 @@ use thiserror::Error;
 /// A file that could not be written.
 #[derive(Debug, Error)]
 pub enum FileError {
+    /// An I/O operation on a file failed.
     #[error("{action} '{path}': {source}")]
     Io {
+        /// What was being done ("creating", "renaming", …).
         action: &'static str,
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The target exists and is a folder, a device or a pipe, which a rename would replace.
     #[error("'{path}' exists and is not a regular file; refusing to replace it")]
-    NotARegularFile { path: PathBuf },
+    NotARegularFile {
+        /// The target.
+        path: PathBuf,
+    },
+    /// Rows that the `csv` crate could not serialise (the message is its error).
     #[error("serialising CSV rows: {0}")]
     Csv(String),
 }

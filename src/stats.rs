@@ -3,6 +3,8 @@
 //!
 //! Not here: which columns are summarised (`batch::summary`), reading or writing files.
 
+#![deny(missing_docs)]
+
 use serde::{Deserialize, Serialize};
 
 /// One row of `summary.csv`.
@@ -16,6 +18,7 @@ pub struct SummaryRow {
     pub(crate) std: Option<f64>,
     pub(crate) min: Option<f64>,
     pub(crate) median: Option<f64>,
+    /// The 95th percentile (linear interpolation between order statistics), for numeric metrics.
     pub p95: Option<f64>,
     pub(crate) max: Option<f64>,
     /// For yes/no metrics: how many were yes.

@@ -57,6 +57,7 @@ impl Default for CameraParams {
     }
 }
 
+/// Camera parameters that cannot be used.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CameraError {
     /// A parameter is out of range; its field is its name in [`CameraParams`].
