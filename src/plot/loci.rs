@@ -14,6 +14,7 @@ use crate::model::{Path, Pose2};
 pub struct LocusSeries {
     pub(crate) label: String,
     pub(crate) times: Vec<f64>,
+    /// The reference point's position at each of `times`, desk frame (m).
     pub points: Vec<nalgebra::Vector2<f64>>,
 }
 

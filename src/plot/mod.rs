@@ -7,6 +7,8 @@
 //!
 //! Not here: running batches.
 
+#![deny(missing_docs)]
+
 pub(crate) mod job;
 pub mod loci;
 pub(crate) mod motion;
@@ -34,13 +36,28 @@ pub use switching::{first_of_each_kind, switch_cases, switching_figure, SwitchCa
 /// Why a figure could not be drawn.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum PlotError {
+    /// The inputs hold nothing the figure could show.
     #[error("{figure}: nothing to draw: {why}")]
-    NoData { figure: &'static str, why: String },
+    NoData {
+        /// The figure ("Fig. 3", …).
+        figure: &'static str,
+        /// What is missing.
+        why: String,
+    },
+    /// A trial table lacks a column the figure needs, or holds a value of the wrong kind.
     #[error("'{file}': {message}")]
-    BadTable { file: String, message: String },
+    BadTable {
+        /// The `trials.csv` read.
+        file: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The plotting backend failed.
     #[error("{figure}: drawing failed: {message}")]
     Draw {
+        /// The figure.
         figure: &'static str,
+        /// The backend's error.
         message: String,
     },
 }
@@ -62,13 +79,15 @@ pub mod palette {
     pub(crate) const LINE: RGBColor = RGBColor(90, 90, 90);
     /// L_max, L_mid, L_min (Fig. 4).
     pub const MARK: RGBColor = RGBColor(200, 0, 120);
-    /// The robot centre x_R (Fig. 4) and the robot at a switching point (Fig. 5).
+    /// The robot centre x_R (Fig. 4).
     pub(crate) const ROBOT: RGBColor = RGBColor(20, 20, 20);
+    /// The robot at a switching point (Fig. 5).
     pub const AT_SWITCH: RGBColor = RGBColor(214, 39, 40);
     /// The robot after the bracket motion (Fig. 5).
     pub const AFTER_BRACKET: RGBColor = RGBColor(31, 119, 180);
     /// The sheet of paper.
     pub(crate) const SHEET: RGBColor = RGBColor(250, 240, 200);
+    /// The outline of the sheet.
     pub const SHEET_EDGE: RGBColor = RGBColor(150, 130, 80);
     /// The intended path (Fig. 6b, 6c).
     pub const INTENDED: RGBColor = RGBColor(0, 0, 0);
@@ -91,6 +110,7 @@ pub mod palette {
         format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
     }
 
+    /// The colour of the `i`-th trial or experiment of a figure.
     pub fn series(i: usize) -> RGBColor {
         SERIES[i % SERIES.len()]
     }

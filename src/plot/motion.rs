@@ -11,8 +11,9 @@ use crate::sim::TrajectoryRow;
 /// Snapshots of one rotation of the sheet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RotationMotion {
-    /// Which turn of the path (0: the first) and its angle (rad).
+    /// Which turn of the path (0: the first).
     pub(crate) turn: usize,
+    /// The sheet's heading change over the turn (rad).
     pub angle: f64,
     /// The point the sheet turns about, desk frame (m).
     pub(crate) pivot: nalgebra::Vector2<f64>,

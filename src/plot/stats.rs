@@ -28,9 +28,11 @@ pub(crate) fn metric_axis(metric: &str) -> String {
 /// What the statistics figures need of one batch.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Experiment {
+    /// The label of the batch in the figures.
     pub name: String,
-    /// Trials in the batch, and how many succeeded.
+    /// Trials in the batch.
     pub trials: usize,
+    /// How many of them succeeded (the success metric is true).
     pub successes: usize,
     /// Path error of each trial that ran (m), in trial order.
     pub path_errors_m: Vec<f64>,
@@ -226,16 +228,20 @@ pub fn success_rate_figure(experiments: &[Experiment], metric: &str) -> Result<S
 /// One friction level of a sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepLevel {
+    /// The gate level's name.
     pub name: String,
     /// The level's friction (the swept coefficient's value).
     pub friction: f64,
+    /// The level's batch.
     pub experiment: Experiment,
 }
 
 /// One run of the sweep (e.g. the committed baseline, or a candidate).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepSeries {
+    /// The run's label in the legend.
     pub label: String,
+    /// Its levels, in order of friction (their medians are joined in this order).
     pub levels: Vec<SweepLevel>,
 }
 
