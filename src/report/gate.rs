@@ -7,6 +7,8 @@
 //! its lowest level from which every higher level works too; at and above that level the candidate
 //! must work, and its success rate may not drop nor its path error grow beyond tolerance (`compare`).
 
+#![deny(missing_docs)]
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -40,6 +42,7 @@ pub struct GateSpec {
     pub(crate) min_success_rate: f64,
     /// …and the median of `path_error_metric` is at most this (m).
     pub(crate) max_path_error_m: f64,
+    /// The metric whose median `max_path_error_m` bounds (default `max_position_deviation_m`).
     #[serde(default = "default_path_metric")]
     pub path_error_metric: String,
     #[serde(default = "default_success_metric")]
@@ -47,6 +50,7 @@ pub struct GateSpec {
     /// Tolerances for the level-by-level comparison (the `compare` tolerance schema).
     #[serde(default)]
     pub(crate) tolerances: Tolerances,
+    /// The `[[level]]` tables: the friction levels, run and judged in this order.
     #[serde(rename = "level")]
     pub levels: Vec<Level>,
 }

@@ -5,7 +5,9 @@
 //! `<testsuites>` of `<testsuite>` of `<testcase classname name>`, each with at most one `<failure
 //! message type>` (its text holding the numbers) or `<skipped message>`.
 //!
-//! Not here: deciding what regressed (`compare`, `batch::gate`).
+//! Not here: deciding what regressed (`compare`, `gate`).
+
+#![deny(missing_docs)]
 
 use crate::report::gate::{GateOutcome, GateSpec};
 
