@@ -5,6 +5,8 @@
 //! but not the work, so a command writes the same files whether or not anyone reads it; any other
 //! error writing it (a full device) is an error of the command (exit 2).
 
+#![deny(missing_docs)]
+
 mod batch;
 mod check;
 mod compare;
@@ -24,6 +26,7 @@ use clap::{Parser, Subcommand};
 
 use crate::scenario::Scenario;
 
+/// The parsed command line of `mobipulator`.
 #[derive(Debug, Parser)]
 #[command(
     name = "mobipulator",
@@ -57,6 +60,8 @@ pub(crate) enum Command {
     View(view::Args),
 }
 
+/// Runs the subcommand (`paper` when none is given) and returns its exit code (0 success, 1 a
+/// regression or a failed run); an error is for `main.rs` to print and exit 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(a)) => simulate::run(a),
