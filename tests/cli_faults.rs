@@ -237,6 +237,10 @@ fn the_main_job_writes_every_file_when_no_one_reads_its_output() {
             "1",
             "--switch-trials",
             "1",
+            "--random-paths",
+            "1",
+            "--random-paths-physics",
+            "1",
             "--out",
         ])
         .arg(&out)
@@ -248,7 +252,7 @@ fn the_main_job_writes_every_file_when_no_one_reads_its_output() {
     let status = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&status.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
-    for f in ["table.md", "table.csv"] {
+    for f in ["table.md", "table.csv", "index.html"] {
         assert!(out.join(f).exists(), "{f}: {stderr}");
     }
     let figures: Vec<_> = std::fs::read_dir(out.join("figures"))

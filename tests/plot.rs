@@ -711,6 +711,10 @@ fn the_paper_job_keeps_hexagon_loci_and_draws_the_figures_unless_told_not_to() {
                 "2",
                 "--switch-trials",
                 "2",
+                "--random-paths",
+                "0",
+                "--random-paths-physics",
+                "0",
                 "--jobs",
                 "1",
             ])

@@ -1,5 +1,5 @@
 //! `mobipulator paper` (and `cargo run --release` with no arguments): the main job
-//! (`report::paper`), then its figures (`plot::job`) in `OUT/figures`.
+//! (`report::paper`), then its figures (`plot::job`) in `OUT/figures`, then `OUT/index.html`.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -9,7 +9,10 @@ use anyhow::Context;
 
 use super::{jobs_or_cores, say};
 use crate::plot::job::{draw_all, FigureJob};
-use crate::report::paper::{self, PaperJob, HEXAGON_TRIALS, SWITCH_TRIALS};
+use crate::report::paper::{
+    self, default_robots, PaperJob, HEXAGON_TRIALS, RANDOM_PATHS_IDEAL, RANDOM_PATHS_PHYSICS,
+    SWITCH_TRIALS,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -22,9 +25,21 @@ pub struct Args {
     /// Trials of each hexagon experiment (the paper ran 2 open and 4 closed).
     #[arg(long, default_value_t = HEXAGON_TRIALS)]
     pub hexagon_trials: usize,
-    /// Trials of each switching-point-R experiment (the paper ran 15 and 15).
+    /// Trials of each switching-point-R experiment, per policy (the paper ran 15 and 15).
     #[arg(long, default_value_t = SWITCH_TRIALS)]
     pub switch_trials: usize,
+    /// Paths of the random-path benchmark per policy on the ideal model (0 leaves it out).
+    #[arg(long, default_value_t = RANDOM_PATHS_IDEAL)]
+    pub random_paths: usize,
+    /// Paths of the random-path benchmark per policy and robot in closed-loop physics (0 leaves it
+    /// out).
+    #[arg(long, default_value_t = RANDOM_PATHS_PHYSICS)]
+    pub random_paths_physics: usize,
+    /// A robot base to run the experiments on (repeatable; the first is the one the experiment
+    /// files name). Default: SCENARIOS/realistic_robot.toml and, when it exists,
+    /// SCENARIOS/calibrated_robot.toml.
+    #[arg(long = "robot", value_name = "FILE")]
+    pub robots: Vec<PathBuf>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long)]
@@ -42,6 +57,9 @@ impl Args {
             out: job.out,
             hexagon_trials: job.hexagon_trials,
             switch_trials: job.switch_trials,
+            random_paths: job.random_paths,
+            random_paths_physics: job.random_paths_physics,
+            robots: Vec::new(),
             seed: job.seed,
             jobs: None,
             no_figures: false,
@@ -50,11 +68,19 @@ impl Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    let started = std::time::Instant::now();
     let job = PaperJob {
         scenarios: a.scenarios.clone(),
         out: a.out.clone(),
         hexagon_trials: a.hexagon_trials,
         switch_trials: a.switch_trials,
+        random_paths: a.random_paths,
+        random_paths_physics: a.random_paths_physics,
+        robots: if a.robots.is_empty() {
+            default_robots(&a.scenarios)
+        } else {
+            a.robots.clone()
+        },
         seed: a.seed,
         jobs: jobs_or_cores(a.jobs),
         progress: std::io::stderr().is_terminal(),
@@ -67,6 +93,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         "\nbatches, table.md and table.csv in '{}'\n",
         a.out.display()
     ))?;
+    let mut figures = Vec::new();
     if !a.no_figures {
         let mut p = FigureJob::defaults(
             a.scenarios.clone(),
@@ -76,15 +103,22 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         p.gate = a.scenarios.join("ci").join("gate.toml");
         // The paper draws Fig. 3 at θ_R = π/6, where H is not a plain rectangle.
         p.theta_r_deg = Some(30.0);
-        let figures = draw_all(&p).context("drawing the figures")?;
-        for n in &figures.notes {
+        let drawn = draw_all(&p).context("drawing the figures")?;
+        for n in &drawn.notes {
             eprintln!("note: {n}");
         }
         say(format_args!(
             "{} figure(s) in '{}'\n",
-            figures.written.len(),
+            drawn.written.len(),
             p.out.display()
         ))?;
+        figures = drawn.written;
     }
+    let index = paper::write_index(&job, &outcome, &figures)?;
+    say(format_args!(
+        "index of the table, figures and worst-trial viewers: '{}' ({:.0} s in all)\n",
+        index.display(),
+        started.elapsed().as_secs_f64()
+    ))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,19 +1,35 @@
 //! The main job (`mobipulator paper`, and `cargo run --release` with no arguments): the paper's §6
 //! experiments — hexagon open and closed loop, switching point R open and closed loop — as batches of
-//! at least the paper's trial counts, and a table of each of the paper's figures beside the
-//! harness's median and spread (`table.md`, `table.csv`).
+//! at least the paper's trial counts; R under both switching policies (the default `search` and the
+//! paper's §5.3 `paper`); the random-path benchmark (`scenarios/bench/random_paths.toml`) under both
+//! policies on the ideal model and in closed-loop physics; every physics experiment on each robot base
+//! (the prior `realistic_robot.toml` and, when it exists, `calibrated_robot.toml`). Then a table of
+//! each of the paper's figures beside the harness's median and spread (`table.md`, `table.csv`), the
+//! worst trial of each batch replayed into a viewer page (`view/<batch>.html`), and `index.html`
+//! linking them with the figures.
 //!
-//! Not here: the figures (`plot::job`, which the command line runs after this).
+//! Layout of `OUT`: the first robot's batches in `OUT/<batch>/`, each further robot's in
+//! `OUT/<robot>/<batch>/`; a batch is `<experiment>` under the default policy and
+//! `<experiment>_policy_paper` under the paper's. A batch that is not its scenario file as written
+//! (another base, another policy or plant) runs from the file composed for it, `OUT/<batch>/scenario.toml`.
+//!
+//! Not here: the figures (`plot::job`, which the command line runs after the batches).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::batch::trials::{runner_for, LociTrial};
+use crate::batch::trials::{runner_for, LociTrial, ReplayTrial};
 use crate::batch::{
-    load_template, read_trials, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable,
+    draw_trial, load_template, read_trials, run_batch, trial_row, BatchError, BatchSpec,
+    TrialRunner, TrialTable, TrialWriter,
 };
+use crate::control::SwitchingPolicy;
 use crate::files::{csv_bytes, write_atomically, FileError};
+use crate::scenario::sampling::Template;
+use crate::scenario::ScenarioError;
+use crate::sim::{LoopKind, PlantKind};
 use crate::stats::{quantile, wilson};
 
 /// What stops the main job.
@@ -31,9 +47,25 @@ pub enum PaperError {
     },
     #[error("results/paper_reference.csv (built in) line {line}: {message}")]
     Reference { line: usize, message: String },
+    #[error("composing '{file}' from '{source_file}': {message}")]
+    Compose {
+        file: PathBuf,
+        source_file: PathBuf,
+        message: String,
+    },
+    #[error("composing '{file}': {source}")]
+    ComposeScenario {
+        file: PathBuf,
+        #[source]
+        source: Box<ScenarioError>,
+    },
+    #[error("the worst trial of '{batch}': {message}")]
+    View { batch: String, message: String },
+    #[error("robot base '{0}': not a file")]
+    Robot(PathBuf),
 }
 
-/// The paper job's experiments, in the order the statistics list them.
+/// The paper's §6 experiments, in the order the statistics list them.
 pub const PAPER_EXPERIMENTS: [&str; 4] = [
     "hexagon_open_loop",
     "hexagon_closed_loop",
@@ -51,11 +83,128 @@ pub const REFERENCE: &str = include_str!("../../results/paper_reference.csv");
 pub const HEXAGON_TRIALS: usize = 20;
 /// The main job's trials per switching-point-R experiment: twice the paper's 15 and 15.
 pub const SWITCH_TRIALS: usize = 30;
+/// Paths of the random-path benchmark per policy on the ideal model: about 0.25 CPU-s each, so the
+/// two policies cost about 20 CPU-s; a completion rate of 40 paths has a Wilson interval of about
+/// ±15 points, enough to tell the policies apart when they differ in kind.
+pub const RANDOM_PATHS_IDEAL: usize = 40;
+/// Paths of the random-path benchmark per policy and robot in closed-loop physics (about 0.4 CPU-s
+/// each).
+pub const RANDOM_PATHS_PHYSICS: usize = 20;
+/// The prior robot base: the experiments' files are written on it.
+pub const PRIOR_ROBOT: &str = "realistic_robot.toml";
+/// The calibrated robot base, shown beside the prior when it exists.
+pub const CALIBRATED_ROBOT: &str = "calibrated_robot.toml";
+/// The random-path benchmark, under the scenarios folder.
+pub const RANDOM_PATHS: &str = "bench/random_paths.toml";
+
+/// The robot bases the job runs on by default: the prior and, when it exists, the calibrated one.
+pub fn default_robots(scenarios: &Path) -> Vec<PathBuf> {
+    [PRIOR_ROBOT, CALIBRATED_ROBOT]
+        .iter()
+        .map(|f| scenarios.join(f))
+        .filter(|p| p.is_file())
+        .collect()
+}
+
+/// One experiment of the job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    HexagonOpenLoop,
+    HexagonClosedLoop,
+    SwitchROpenLoop,
+    SwitchRClosedLoop,
+    /// The random-path benchmark on the ideal model (its file as it stands).
+    RandomPathsIdeal,
+    /// The random-path benchmark in closed-loop physics on a robot base.
+    RandomPathsClosedLoop,
+}
+
+impl Experiment {
+    pub const ALL: [Experiment; 6] = [
+        Experiment::HexagonOpenLoop,
+        Experiment::HexagonClosedLoop,
+        Experiment::SwitchROpenLoop,
+        Experiment::SwitchRClosedLoop,
+        Experiment::RandomPathsIdeal,
+        Experiment::RandomPathsClosedLoop,
+    ];
+
+    /// The experiment's name (its batch folder under the default policy).
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::HexagonOpenLoop => "hexagon_open_loop",
+            Experiment::HexagonClosedLoop => "hexagon_closed_loop",
+            Experiment::SwitchROpenLoop => "switch_r_open_loop",
+            Experiment::SwitchRClosedLoop => "switch_r_closed_loop",
+            Experiment::RandomPathsIdeal => "random_paths_ideal",
+            Experiment::RandomPathsClosedLoop => "random_paths_closed_loop",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|e| e.name() == name)
+    }
+
+    /// Its scenario file under the scenarios folder.
+    fn source(self) -> String {
+        match self {
+            Experiment::RandomPathsIdeal | Experiment::RandomPathsClosedLoop => {
+                RANDOM_PATHS.to_string()
+            }
+            e => format!("{}.toml", e.name()),
+        }
+    }
+
+    /// The switching policies it runs under: the hexagon meets no switching point, so only the
+    /// default; the rest under both.
+    pub fn policies(self) -> &'static [SwitchingPolicy] {
+        match self {
+            Experiment::HexagonOpenLoop | Experiment::HexagonClosedLoop => {
+                &[SwitchingPolicy::Search]
+            }
+            _ => &[SwitchingPolicy::Search, SwitchingPolicy::Paper],
+        }
+    }
+
+    /// Whether it runs on each robot base (the ideal model has none: the controller's own model).
+    pub fn per_robot(self) -> bool {
+        self != Experiment::RandomPathsIdeal
+    }
+
+    /// The plant and loop it forces on its file, if any.
+    fn plant(self) -> Option<(PlantKind, LoopKind)> {
+        match self {
+            Experiment::RandomPathsIdeal => Some((PlantKind::Kinematic, LoopKind::Open)),
+            Experiment::RandomPathsClosedLoop => Some((PlantKind::Physics, LoopKind::Closed)),
+            _ => None,
+        }
+    }
+}
+
+/// The batch folder's name of an experiment under a policy.
+pub fn batch_name(experiment: Experiment, policy: SwitchingPolicy) -> String {
+    if policy == SwitchingPolicy::default() {
+        experiment.name().to_string()
+    } else {
+        format!("{}_policy_{}", experiment.name(), policy.label())
+    }
+}
+
+/// A robot base the job runs on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    /// Its file; `None`: the experiments' files as written (no robot base was found).
+    pub file: Option<PathBuf>,
+    /// Its name in the table (the file's stem).
+    pub label: String,
+    /// Its folder under `OUT` (empty for the first robot).
+    pub folder: PathBuf,
+}
 
 /// The main job's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PaperJob {
-    /// Folder of the scenario files (`<experiment>.toml`).
+    /// Folder of the scenario files (`<experiment>.toml`, `bench/random_paths.toml`).
     pub scenarios: PathBuf,
     /// Where the batches (`<experiment>/`) and the table go.
     pub out: PathBuf,
@@ -63,6 +212,13 @@ pub struct PaperJob {
     pub hexagon_trials: usize,
     /// Trials of each switching-point-R experiment.
     pub switch_trials: usize,
+    /// Paths of the random-path benchmark per policy on the ideal model (0: not run).
+    pub random_paths: usize,
+    /// Paths of the random-path benchmark per policy and robot in closed-loop physics (0: not run).
+    pub random_paths_physics: usize,
+    /// Robot bases; the first is the one the experiments' files name (they run as written on it).
+    /// Empty: the files as written.
+    pub robots: Vec<PathBuf>,
     pub seed: u64,
     /// Worker threads (the output does not depend on it).
     pub jobs: usize,
@@ -70,29 +226,295 @@ pub struct PaperJob {
     pub progress: bool,
 }
 
+/// One batch the job runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub experiment: Experiment,
+    pub policy: SwitchingPolicy,
+    /// Index into [`PaperJob::robot_list`]; `None` for the ideal model.
+    pub robot: Option<usize>,
+    /// Its folder, relative to `OUT`.
+    pub dir: PathBuf,
+    pub trials: usize,
+}
+
+impl Plan {
+    /// The batch's name: its folder's last part.
+    pub fn name(&self) -> String {
+        batch_name(self.experiment, self.policy)
+    }
+}
+
 impl PaperJob {
     /// The default job: `scenarios/` into `results/paper/`, seed 1.
     pub fn default_job(jobs: usize) -> Self {
+        let scenarios = PathBuf::from("scenarios");
         Self {
-            scenarios: PathBuf::from("scenarios"),
+            robots: default_robots(&scenarios),
+            scenarios,
             out: PathBuf::from("results/paper"),
             hexagon_trials: HEXAGON_TRIALS,
             switch_trials: SWITCH_TRIALS,
+            random_paths: RANDOM_PATHS_IDEAL,
+            random_paths_physics: RANDOM_PATHS_PHYSICS,
             seed: 1,
             jobs,
             progress: false,
         }
     }
 
-    /// Each experiment's scenario name and trial count.
-    fn experiments(&self) -> [(&'static str, usize); 4] {
-        [
-            (PAPER_EXPERIMENTS[0], self.hexagon_trials),
-            (PAPER_EXPERIMENTS[1], self.hexagon_trials),
-            (PAPER_EXPERIMENTS[2], self.switch_trials),
-            (PAPER_EXPERIMENTS[3], self.switch_trials),
-        ]
+    /// The robot bases with their labels and folders.
+    pub fn robot_list(&self) -> Vec<Robot> {
+        if self.robots.is_empty() {
+            return vec![Robot {
+                file: None,
+                label: "as written".into(),
+                folder: PathBuf::new(),
+            }];
+        }
+        self.robots
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let label = crate::scenario::default_name(p);
+                Robot {
+                    file: Some(p.clone()),
+                    folder: if k == 0 {
+                        PathBuf::new()
+                    } else {
+                        PathBuf::from(&label)
+                    },
+                    label,
+                }
+            })
+            .collect()
     }
+
+    fn trials_of(&self, e: Experiment) -> usize {
+        match e {
+            Experiment::HexagonOpenLoop | Experiment::HexagonClosedLoop => self.hexagon_trials,
+            Experiment::SwitchROpenLoop | Experiment::SwitchRClosedLoop => self.switch_trials,
+            Experiment::RandomPathsIdeal => self.random_paths,
+            Experiment::RandomPathsClosedLoop => self.random_paths_physics,
+        }
+    }
+
+    /// Every batch of the job, in the order it runs them: each robot's experiments, then the ideal
+    /// model's. A random-path count of 0 leaves that benchmark out.
+    pub fn plans(&self) -> Vec<Plan> {
+        let robots = self.robot_list();
+        let mut plans = Vec::new();
+        for (k, r) in robots.iter().enumerate() {
+            for e in Experiment::ALL.into_iter().filter(|e| e.per_robot()) {
+                for &policy in e.policies() {
+                    plans.push(Plan {
+                        experiment: e,
+                        policy,
+                        robot: Some(k),
+                        dir: r.folder.join(batch_name(e, policy)),
+                        trials: self.trials_of(e),
+                    });
+                }
+            }
+        }
+        for &policy in Experiment::RandomPathsIdeal.policies() {
+            plans.push(Plan {
+                experiment: Experiment::RandomPathsIdeal,
+                policy,
+                robot: None,
+                dir: PathBuf::from(batch_name(Experiment::RandomPathsIdeal, policy)),
+                trials: self.random_paths,
+            });
+        }
+        let random = [
+            Experiment::RandomPathsIdeal,
+            Experiment::RandomPathsClosedLoop,
+        ];
+        plans.retain(|p| !(random.contains(&p.experiment) && p.trials == 0));
+        plans
+    }
+
+    /// The scenario template of a batch: its experiment's file as written when that is what the
+    /// batch runs, else the file composed for it in `OUT/<batch>/scenario.toml`.
+    pub fn template(&self, plan: &Plan) -> Result<Template, PaperError> {
+        let source = self.scenarios.join(plan.experiment.source());
+        let written = load_template(&source)?;
+        let robots = self.robot_list();
+        // The robot's file stands in for the experiment's base unless it is that very file.
+        let base = plan
+            .robot
+            .and_then(|k| robots[k].file.clone())
+            .filter(|robot| {
+                let own = written
+                    .nominal
+                    .file
+                    .base
+                    .as_ref()
+                    .map(|b| source.parent().unwrap_or(Path::new(".")).join(b));
+                !own.is_some_and(|own| same_file(&own, robot))
+            });
+        let mut edits: Vec<(&str, &str, String)> = Vec::new();
+        if written.nominal.file.controller.switching_policy != plan.policy {
+            edits.push((
+                "controller",
+                "switching_policy",
+                format!("{:?}", plan.policy.label()),
+            ));
+        }
+        if let Some((plant, lp)) = plan.experiment.plant() {
+            let sim = &written.nominal.file.simulation;
+            if sim.plant != plant {
+                edits.push(("simulation", "plant", format!("{:?}", plant.label())));
+            }
+            if sim.loop_kind != lp {
+                edits.push(("simulation", "loop", format!("{:?}", lp.label())));
+            }
+        }
+        if base.is_none() && edits.is_empty() {
+            return Ok(written);
+        }
+        let file = self.out.join(&plan.dir).join("scenario.toml");
+        let (joined, _) = match &base {
+            Some(b) => crate::scenario::include::read_with_base(&source, b),
+            None => crate::scenario::include::read(&source),
+        }
+        .map_err(|e| PaperError::ComposeScenario {
+            file: file.clone(),
+            source: Box::new(e),
+        })?;
+        let compose_error = |message: String| PaperError::Compose {
+            file: file.clone(),
+            source_file: source.clone(),
+            message,
+        };
+        let mut header = format!(
+            "# Composed by `mobipulator paper` from '{}'",
+            source.display()
+        );
+        if let Some(b) = &base {
+            header.push_str(&format!(" on the robot base '{}'", b.display()));
+        }
+        for (table, key, value) in &edits {
+            header.push_str(&format!(", with {table}.{key} = {value}"));
+        }
+        header.push_str(". It stands alone: `mobipulator batch` runs it as the paper job did.\n");
+        let text = compose(&joined, &plan.name(), &edits).map_err(compose_error)?;
+        write_atomically(&file, format!("{header}{text}").as_bytes())?;
+        let t = load_template(&file)?;
+        // The edits are checked on what the scenario now says, not on the text.
+        let (sim, ctl) = (&t.nominal.file.simulation, &t.nominal.file.controller);
+        let mut wrong = Vec::new();
+        if ctl.switching_policy != plan.policy {
+            wrong.push(format!(
+                "switching_policy is {}, not {}",
+                ctl.switching_policy.label(),
+                plan.policy.label()
+            ));
+        }
+        if let Some((plant, lp)) = plan.experiment.plant() {
+            if (sim.plant, sim.loop_kind) != (plant, lp) {
+                wrong.push(format!(
+                    "plant and loop are {} {}, not {} {}",
+                    sim.plant.label(),
+                    sim.loop_kind.label(),
+                    plant.label(),
+                    lp.label()
+                ));
+            }
+        }
+        if !wrong.is_empty() {
+            return Err(compose_error(wrong.join("; ")));
+        }
+        Ok(t)
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+/// Whether a line is a table header (`[name]` or `[[name]]`, a comment after it allowed), and its
+/// name; a line of a multi-line array (`[0.1, 0.2],`) is not.
+fn header_name(line: &str) -> Option<&str> {
+    let t = line.trim();
+    let t = t.split('#').next().unwrap_or("").trim();
+    let inner = t.strip_prefix('[')?.strip_suffix(']')?;
+    let inner = inner
+        .strip_prefix('[')
+        .and_then(|i| i.strip_suffix(']'))
+        .unwrap_or(inner)
+        .trim();
+    let ok = !inner.is_empty()
+        && inner
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | ' '));
+    ok.then_some(inner)
+}
+
+/// Whether `line` sets `key` (`key = …`).
+fn sets_key(line: &str, key: &str) -> bool {
+    line.trim_start()
+        .strip_prefix(key)
+        .is_some_and(|rest| rest.trim_start().starts_with('='))
+}
+
+/// A joined scenario text made to stand alone and run one batch: its `base` line commented out (the
+/// base is joined in already), its `name` set, and `table.key = value` set for each edit (replacing
+/// the key's line, added under the table's header, or a new table at the end).
+fn compose(joined: &str, name: &str, edits: &[(&str, &str, String)]) -> Result<String, String> {
+    let mut lines: Vec<String> = joined.lines().map(String::from).collect();
+    let head = lines
+        .iter()
+        .position(|l| header_name(l).is_some())
+        .unwrap_or(lines.len());
+    let mut named = false;
+    for l in &mut lines[..head] {
+        if sets_key(l, "base") {
+            *l = format!("# (joined in) {l}");
+        } else if sets_key(l, "name") {
+            *l = format!("name = {name:?}");
+            named = true;
+        }
+    }
+    if !named {
+        lines.insert(0, format!("name = {name:?}"));
+    }
+    for (table, key, value) in edits {
+        let set = format!("{key} = {value}");
+        match lines.iter().position(|l| header_name(l) == Some(*table)) {
+            Some(h) => {
+                let end = lines[h + 1..]
+                    .iter()
+                    .position(|l| header_name(l).is_some())
+                    .map_or(lines.len(), |k| h + 1 + k);
+                match (h + 1..end).find(|&k| sets_key(&lines[k], key)) {
+                    Some(k) => {
+                        if lines[k].trim_end().ends_with(['{', '[']) {
+                            return Err(format!("{table}.{key} spans lines; cannot set it"));
+                        }
+                        lines[k] = set;
+                    }
+                    None => lines.insert(h + 1, set),
+                }
+            }
+            None => {
+                if lines.iter().any(|l| sets_key(l, table)) {
+                    return Err(format!(
+                        "[{table}] is written inline; cannot add {key} to it"
+                    ));
+                }
+                lines.push(String::new());
+                lines.push(format!("[{table}]"));
+                lines.push(set);
+            }
+        }
+    }
+    let mut out = lines.join("\n");
+    out.push('\n');
+    Ok(out)
 }
 
 /// What the main job did.
@@ -103,36 +525,143 @@ pub struct PaperOutcome {
     pub markdown: String,
     /// The files written besides the batches.
     pub written: Vec<PathBuf>,
+    /// Each batch, with its worst trial's viewer.
+    pub batches: Vec<BatchView>,
+    pub robots: Vec<Robot>,
 }
 
-/// Runs the four batches into `job.out/<experiment>/` (the hexagon ones keep each trial's locus),
-/// then writes the table. `on_batch` hears each finished batch: its name, trials and wall time (s).
+/// A batch as the index shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchView {
+    pub plan: Plan,
+    /// Robot label ("ideal model" for the ideal benchmark).
+    pub robot: String,
+    pub trials: usize,
+    /// Trials that ran (the rest could not, e.g. an invalid draw).
+    pub ran: usize,
+    pub successes: usize,
+    pub worst: Option<WorstView>,
+}
+
+/// The worst trial of a batch, replayed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorstView {
+    pub worst: Worst,
+    /// Its viewer page and trajectory CSV, relative to `OUT`.
+    pub page: PathBuf,
+    pub trajectory: PathBuf,
+    /// Whether the replay's `trials.csv` row equals the batch's byte for byte.
+    pub reproduced: bool,
+}
+
+/// A batch's worst trial and what made it the worst.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Worst {
+    pub trial: usize,
+    pub success: bool,
+    /// Its `max_position_deviation_m` (NaN when not measured).
+    pub path_error_m: f64,
+    /// Its `failure_class` (empty on success).
+    pub failure_class: String,
+}
+
+/// How the worst trial is chosen, as the index and README state it.
+pub const WORST_RULE: &str = "of the trials that ran, one that is not a success before any that \
+     is; among those, the largest max_position_deviation_m (the sheet's largest distance from \
+     x_P(s)); on a tie, the lowest trial index";
+
+/// The worst trial of a batch by [`WORST_RULE`]; `None` when no trial ran.
+pub fn worst_trial(t: &TrialTable) -> Option<Worst> {
+    let col = |name: &str| t.columns.metric(name);
+    let (success, error, class) = (
+        col("success"),
+        col("max_position_deviation_m"),
+        col("failure_class"),
+    );
+    let candidates = t.rows.iter().filter(|r| r.ok()).map(|r| {
+        let get = |c: Option<usize>| c.and_then(|c| r.metric(c));
+        Worst {
+            trial: r.trial,
+            success: get(success).and_then(|v| v.flag()).unwrap_or(false),
+            path_error_m: get(error).and_then(|v| v.number()).unwrap_or(f64::NAN),
+            failure_class: get(class)
+                .and_then(|v| v.label())
+                .unwrap_or_default()
+                .to_string(),
+        }
+    });
+    // NaN errors rank below every number; ties go to the lower trial.
+    let error = |w: &Worst| {
+        if w.path_error_m.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            w.path_error_m
+        }
+    };
+    candidates.min_by(|a, b| {
+        a.success
+            .cmp(&b.success)
+            .then(error(b).total_cmp(&error(a)))
+            .then(a.trial.cmp(&b.trial))
+    })
+}
+
+/// Runs every batch of the job (the hexagon ones keep each trial's locus), writes the table, and
+/// replays each batch's worst trial into its viewer. `on_batch` hears each finished batch: its
+/// folder, trials and wall time (s).
 pub fn run(
     job: &PaperJob,
     mut on_batch: impl FnMut(&str, usize, f64),
 ) -> Result<PaperOutcome, PaperError> {
-    for (name, trials) in job.experiments() {
-        let template = load_template(&job.scenarios.join(format!("{name}.toml")))?;
+    for r in &job.robots {
+        if !r.is_file() {
+            return Err(PaperError::Robot(r.clone()));
+        }
+    }
+    let robots = job.robot_list();
+    let mut batches = Vec::new();
+    for plan in job.plans() {
+        let template = job.template(&plan)?;
         let spec = BatchSpec {
-            trials,
+            trials: plan.trials,
             seed: job.seed,
             jobs: job.jobs,
-            out: job.out.join(name),
+            out: job.out.join(&plan.dir),
             resume: false,
             shard: None,
             progress: job.progress,
         };
         let started = std::time::Instant::now();
-        let runner: Box<dyn TrialRunner> = if LOCI_EXPERIMENTS.contains(&name) {
+        let runner: Box<dyn TrialRunner> = if LOCI_EXPERIMENTS.contains(&plan.experiment.name()) {
             Box::new(LociTrial::new(spec.out.join("loci")))
         } else {
             runner_for(&template.nominal)
         };
         let t = run_batch(&template, runner.as_ref(), &spec)?;
-        on_batch(name, t.rows.len(), started.elapsed().as_secs_f64());
+        on_batch(
+            &plan.dir.display().to_string(),
+            t.rows.len(),
+            started.elapsed().as_secs_f64(),
+        );
+        let worst = view_worst(job, &plan, &template, &t)?;
+        let success = t.columns.metric("success");
+        batches.push(BatchView {
+            robot: plan
+                .robot
+                .map_or(IDEAL_MODEL.to_string(), |k| robots[k].label.clone()),
+            trials: t.rows.len(),
+            ran: t.ran(),
+            successes: t
+                .rows
+                .iter()
+                .filter(|r| success.and_then(|c| r.metric(c)).and_then(|v| v.flag()) == Some(true))
+                .count(),
+            worst,
+            plan,
+        });
     }
-    let rows = table(&job.out)?;
-    let markdown = render_table(&rows);
+    let rows = table(job)?;
+    let markdown = render_table(&rows, &robots);
     let (md, csv) = (job.out.join("table.md"), job.out.join("table.csv"));
     write_atomically(&md, markdown.as_bytes())?;
     write_atomically(&csv, &csv_bytes(&rows)?)?;
@@ -140,13 +669,90 @@ pub fn run(
         rows,
         markdown,
         written: vec![md, csv],
+        batches,
+        robots,
     })
 }
 
-/// One line of the table.
-#[derive(Debug, Clone, serde::Serialize)]
+/// Replays the worst trial of a finished batch as `simulate --batch DIR --trial N` does and writes
+/// its viewer page and trajectory into the robot's `view/` folder.
+fn view_worst(
+    job: &PaperJob,
+    plan: &Plan,
+    template: &Template,
+    t: &TrialTable,
+) -> Result<Option<WorstView>, PaperError> {
+    let Some(worst) = worst_trial(t) else {
+        return Ok(None);
+    };
+    let err = |message: String| PaperError::View {
+        batch: plan.dir.display().to_string(),
+        message,
+    };
+    let runner = ReplayTrial::default();
+    let row = trial_row(template, &runner, job.seed, worst.trial);
+    let writer = TrialWriter::new(t.columns.clone());
+    let reproduced = t
+        .rows
+        .iter()
+        .find(|r| r.trial == worst.trial)
+        .is_some_and(|theirs| writer.row(theirs) == writer.row(&row));
+    let (rows, _) = runner
+        .take()
+        .ok_or_else(|| err(format!("trial {} did not run again", worst.trial)))?;
+    if rows.is_empty() {
+        return Err(err(format!(
+            "trial {} left no trajectory rows",
+            worst.trial
+        )));
+    }
+    let sc = draw_trial(template, job.seed, worst.trial)
+        .1
+        .map_err(|e| err(e.to_string()))?;
+    let folder = plan.dir.parent().unwrap_or(Path::new("")).join("view");
+    let (page, trajectory) = (
+        folder.join(format!("{}.html", plan.name())),
+        folder.join(format!("{}.csv", plan.name())),
+    );
+    let title = format!(
+        "{}: trial {} ({})",
+        plan.dir.display(),
+        worst.trial,
+        if worst.success {
+            "a success".to_string()
+        } else if worst.failure_class.is_empty() {
+            "not a success".to_string()
+        } else {
+            worst.failure_class.replace('_', " ")
+        }
+    );
+    let html = crate::view::page(
+        &title,
+        &[crate::view::Trace {
+            label: format!("trial {}", worst.trial),
+            rows: rows.clone(),
+        }],
+        &sc.region(),
+    )
+    .map_err(|e| err(format!("{e:#}")))?;
+    write_atomically(&job.out.join(&trajectory), &csv_bytes(&rows)?)?;
+    write_atomically(&job.out.join(&page), &html)?;
+    Ok(Some(WorstView {
+        worst,
+        page,
+        trajectory,
+        reproduced,
+    }))
+}
+
+/// One line of the table: one figure of one batch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct TableRow {
     pub experiment: String,
+    /// The switching policy (`search`, `paper`).
+    pub policy: String,
+    /// The robot base's name, or `ideal model`.
+    pub robot: String,
     pub metric: String,
     pub paper: String,
     pub harness: String,
@@ -169,7 +775,7 @@ fn values(t: &TrialTable, metric: &str, scale: f64) -> Vec<f64> {
     v
 }
 
-/// The harness's side of one reference figure.
+/// The harness's side of one figure.
 fn harness_figure(t: &TrialTable, metric: &str, statistic: &str, unit: &str) -> String {
     let (col, scale) = match metric {
         "start_goal_angle_error_deg" => {
@@ -189,6 +795,27 @@ fn harness_figure(t: &TrialTable, metric: &str, statistic: &str, unit: &str) -> 
             .count();
         let (lo, hi) = wilson(k, n);
         return format!("{k}/{n} (Wilson 95 % {lo:.2}–{hi:.2})");
+    }
+    if statistic == "classes" {
+        let Some(c) = t.columns.metric(col) else {
+            return "not measured".into();
+        };
+        let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+        for r in &t.rows {
+            match r.metric(c).and_then(|v| v.label()) {
+                Some("") => {}
+                Some(l) => *counts.entry(l).or_default() += 1,
+                None => *counts.entry("did not run").or_default() += 1,
+            }
+        }
+        if counts.is_empty() {
+            return "none".into();
+        }
+        return counts
+            .iter()
+            .map(|(l, n)| format!("{l} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ");
     }
     let v = values(t, col, scale);
     if v.is_empty() {
@@ -225,10 +852,69 @@ fn paper_figure(value: &str, statistic: &str, unit: &str, trials: &str) -> Strin
     }
 }
 
-/// Builds the table from finished batches in `out/<experiment>/`.
-pub fn table(out: &Path) -> Result<Vec<TableRow>, PaperError> {
-    let mut rd = csv::Reader::from_reader(REFERENCE.as_bytes());
+/// The random-path benchmark's figures: (experiment, metric, statistic, the paper's side).
+const RANDOM_PATH_FIGURES: [(Experiment, &str, &str, &str); 6] = [
+    (
+        Experiment::RandomPathsIdeal,
+        "completed",
+        "rate",
+        "any path completes (Corollary 3, §5)",
+    ),
+    (
+        Experiment::RandomPathsIdeal,
+        "bracket_repetitions",
+        "median",
+        "—",
+    ),
+    (
+        Experiment::RandomPathsIdeal,
+        "failure_class",
+        "classes",
+        "—",
+    ),
+    (
+        Experiment::RandomPathsClosedLoop,
+        "success",
+        "rate",
+        "— (not run in the paper)",
+    ),
+    (
+        Experiment::RandomPathsClosedLoop,
+        "completed",
+        "rate",
+        "— (not run in the paper)",
+    ),
+    (
+        Experiment::RandomPathsClosedLoop,
+        "failure_class",
+        "classes",
+        "—",
+    ),
+];
+
+/// Builds the table from the job's finished batches: each of the paper's figures for each policy
+/// and robot its experiment ran under, then the random-path benchmark's.
+pub fn table(job: &PaperJob) -> Result<Vec<TableRow>, PaperError> {
+    let robots = job.robot_list();
+    let plans = job.plans();
+    let mut cache: BTreeMap<PathBuf, TrialTable> = BTreeMap::new();
+    let mut read = |dir: &Path| -> Result<TrialTable, PaperError> {
+        if let Some(t) = cache.get(dir) {
+            return Ok(t.clone());
+        }
+        let t = read_trials(&job.out.join(dir)).map_err(|source| PaperError::Experiment {
+            experiment: dir.display().to_string(),
+            source,
+        })?;
+        cache.insert(dir.to_path_buf(), t.clone());
+        Ok(t)
+    };
+    let robot_label = |p: &Plan| {
+        p.robot
+            .map_or(IDEAL_MODEL.to_string(), |k| robots[k].label.clone())
+    };
     let mut rows = Vec::new();
+    let mut rd = csv::Reader::from_reader(REFERENCE.as_bytes());
     for (k, rec) in rd.records().enumerate() {
         let r = rec.map_err(|e| PaperError::Reference {
             line: k + 2,
@@ -242,30 +928,248 @@ pub fn table(out: &Path) -> Result<Vec<TableRow>, PaperError> {
         }
         let (exp, metric, statistic, value, unit, trials) =
             (&r[0], &r[1], &r[2], &r[3], &r[4], &r[5]);
-        let t = read_trials(&out.join(exp)).map_err(|source| PaperError::Experiment {
-            experiment: exp.to_string(),
-            source,
-        })?;
-        rows.push(TableRow {
-            experiment: exp.to_string(),
-            metric: metric.to_string(),
-            paper: paper_figure(value, statistic, unit, trials),
-            harness: harness_figure(&t, metric, statistic, unit),
-            trials: t.rows.len(),
-        });
+        let Some(e) = Experiment::from_name(exp) else {
+            return Err(PaperError::Reference {
+                line: k + 2,
+                message: format!("experiment '{exp}' is not one the job runs"),
+            });
+        };
+        for &policy in e.policies() {
+            for p in plans
+                .iter()
+                .filter(|p| p.experiment == e && p.policy == policy)
+            {
+                let t = read(&p.dir)?;
+                rows.push(TableRow {
+                    experiment: exp.to_string(),
+                    policy: policy.label().to_string(),
+                    robot: robot_label(p),
+                    metric: metric.to_string(),
+                    paper: paper_figure(value, statistic, unit, trials),
+                    harness: harness_figure(&t, metric, statistic, unit),
+                    trials: t.rows.len(),
+                });
+            }
+        }
+    }
+    for (e, metric, statistic, paper) in RANDOM_PATH_FIGURES {
+        for &policy in e.policies() {
+            for p in plans
+                .iter()
+                .filter(|p| p.experiment == e && p.policy == policy)
+            {
+                let t = read(&p.dir)?;
+                rows.push(TableRow {
+                    experiment: e.name().to_string(),
+                    policy: policy.label().to_string(),
+                    robot: robot_label(p),
+                    metric: metric.to_string(),
+                    paper: paper.to_string(),
+                    harness: harness_figure(&t, metric, statistic, ""),
+                    trials: t.rows.len(),
+                });
+            }
+        }
     }
     Ok(rows)
 }
 
-/// The table as Markdown.
-pub fn render_table(rows: &[TableRow]) -> String {
-    let mut s =
-        String::from("| experiment | figure | paper | harness | trials |\n|---|---|---|---|---|\n");
+/// The table laid out wide: its header and lines, one line per experiment, policy and figure, a
+/// column pair (figure, trials) per robot base. The ideal model's lines have no robot: their figure
+/// stands in the first robot's column (`true` when there is such a line and more than one robot).
+pub fn wide_table(rows: &[TableRow], robots: &[Robot]) -> (Vec<String>, Vec<Vec<String>>, bool) {
+    let mut header: Vec<String> = ["experiment", "policy", "figure", "paper"]
+        .map(String::from)
+        .to_vec();
+    for r in robots {
+        header.push(r.label.clone());
+        header.push("trials".into());
+    }
+    let mut keys: Vec<(&str, &str, &str, &str)> = Vec::new();
     for r in rows {
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} |\n",
-            r.experiment, r.metric, r.paper, r.harness, r.trials
-        ));
+        let k = (
+            r.experiment.as_str(),
+            r.policy.as_str(),
+            r.metric.as_str(),
+            r.paper.as_str(),
+        );
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let mut ideal = false;
+    let mut lines = Vec::new();
+    for (exp, policy, metric, paper) in keys {
+        let mut line: Vec<String> = [exp, policy, metric, paper].map(String::from).to_vec();
+        let of_key = |r: &&TableRow| {
+            r.experiment == exp && r.policy == policy && r.metric == metric && r.paper == paper
+        };
+        for (k, robot) in robots.iter().enumerate() {
+            let cell = rows
+                .iter()
+                .filter(of_key)
+                .find(|r| r.robot == robot.label || (k == 0 && r.robot == IDEAL_MODEL));
+            match cell {
+                Some(r) => {
+                    ideal |= r.robot == IDEAL_MODEL;
+                    line.push(r.harness.clone());
+                    line.push(r.trials.to_string());
+                }
+                None => line.extend(["—".to_string(), "—".to_string()]),
+            }
+        }
+        lines.push(line);
+    }
+    (header, lines, ideal && robots.len() > 1)
+}
+
+/// What the table says under itself when the ideal model's lines share the first robot's column.
+pub const IDEAL_NOTE: &str = "random_paths_ideal runs the controller's own model, which no robot \
+     base enters: one batch, shown in the first robot's column.";
+
+/// The robot label of the ideal model's batches.
+pub const IDEAL_MODEL: &str = "ideal model";
+
+/// The table as Markdown ([`wide_table`]).
+pub fn render_table(rows: &[TableRow], robots: &[Robot]) -> String {
+    let (header, lines, ideal) = wide_table(rows, robots);
+    let mut s = format!(
+        "| {} |\n|{}\n",
+        header.join(" | "),
+        "---|".repeat(header.len())
+    );
+    for l in lines {
+        s.push_str(&format!("| {} |\n", l.join(" | ")));
+    }
+    if ideal {
+        s.push_str(&format!("\n{IDEAL_NOTE}\n"));
     }
     s
+}
+
+/// A path relative to `OUT` as a link (forward slashes).
+fn href(p: &Path) -> String {
+    p.components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join("/")
+}
+
+/// Writes `OUT/index.html`: the table, every figure in `figures` (paths under `OUT`, with what each
+/// shows), and each batch with its worst trial's viewer. Returns the page's path.
+pub fn write_index(
+    job: &PaperJob,
+    outcome: &PaperOutcome,
+    figures: &[(PathBuf, String)],
+) -> Result<PathBuf, PaperError> {
+    use crate::view::index::{index_page, BatchEntry, IndexPage, Link, WorstEntry};
+    let (table_header, table_lines, ideal) = wide_table(&outcome.rows, &outcome.robots);
+    let robots: Vec<String> = outcome
+        .robots
+        .iter()
+        .map(|r| match &r.file {
+            Some(f) => format!("{} ({})", r.label, f.display()),
+            None => r.label.clone(),
+        })
+        .collect();
+    let figures = figures
+        .iter()
+        .filter_map(|(p, what)| {
+            let rel = p.strip_prefix(&job.out).ok()?;
+            Some(Link {
+                href: href(rel),
+                text: format!("{}: {what}", href(rel)),
+            })
+        })
+        .collect();
+    let batches = outcome
+        .batches
+        .iter()
+        .map(|b| {
+            let ok = b.trials - b.ran;
+            let mut summary = format!("{}/{} succeeded", b.successes, b.trials);
+            if ok > 0 {
+                summary.push_str(&format!(", {ok} could not run"));
+            }
+            BatchEntry {
+                batch: href(&b.plan.dir),
+                robot: b.robot.clone(),
+                policy: b.plan.policy.label().to_string(),
+                summary,
+                worst: b.worst.as_ref().map(|w| {
+                    let mut why = if w.worst.success {
+                        "a success".to_string()
+                    } else if w.worst.failure_class.is_empty() {
+                        "not a success".to_string()
+                    } else {
+                        format!("not a success ({})", w.worst.failure_class)
+                    };
+                    if !w.worst.path_error_m.is_nan() {
+                        why.push_str(&format!(
+                            "; path error {:.1} cm",
+                            100.0 * w.worst.path_error_m
+                        ));
+                    }
+                    if !w.reproduced {
+                        why.push_str("; its replay did NOT reproduce the batch's row");
+                    }
+                    WorstEntry {
+                        trial: w.worst.trial,
+                        why,
+                        viewer: Link {
+                            href: href(&w.page),
+                            text: "viewer".into(),
+                        },
+                        trajectory: Link {
+                            href: href(&w.trajectory),
+                            text: "trajectory CSV".into(),
+                        },
+                        replay: format!(
+                            "mobipulator simulate --batch {} --trial {}",
+                            job.out.join(&b.plan.dir).display(),
+                            w.worst.trial
+                        ),
+                    }
+                }),
+            }
+        })
+        .collect();
+    let page = IndexPage {
+        title: "Mobipulator: the paper's §6 experiments".into(),
+        intro: vec![
+            format!(
+                "The main job (mobipulator paper, seed {}): the hexagon in open and closed loop \
+                 ({} trials each), switching point R in open and closed loop ({} trials each) \
+                 under the search and the paper's §5.3 switching policies, and the random-path \
+                 benchmark ({} paths per policy on the ideal model, {} per policy and robot in \
+                 closed-loop physics).",
+                job.seed,
+                job.hexagon_trials,
+                job.switch_trials,
+                job.random_paths,
+                job.random_paths_physics
+            ),
+            format!("Robot bases: {}.", robots.join("; ")),
+        ],
+        table_header,
+        table_lines,
+        table_notes: if ideal {
+            vec![IDEAL_NOTE.to_string()]
+        } else {
+            Vec::new()
+        },
+        table_files: ["table.md", "table.csv"]
+            .iter()
+            .map(|f| Link {
+                href: f.to_string(),
+                text: f.to_string(),
+            })
+            .collect(),
+        figures,
+        worst_rule: WORST_RULE.to_string(),
+        batches,
+    };
+    let path = job.out.join("index.html");
+    write_atomically(&path, &index_page(&page))?;
+    Ok(path)
 }

@@ -136,7 +136,13 @@ impl Source {
 
 /// Reads a scenario file and, recursively, the base it names: the joined text and its line map.
 pub fn read(path: &Path) -> Result<(String, LineMap), ScenarioError> {
-    read_depth(path, &[])
+    read_depth(path, &[], None)
+}
+
+/// [`read`] with `base` in place of the base the file names (or as its base when it names none): the
+/// same experiment on another robot. The file's own `base` line becomes a blank line.
+pub fn read_with_base(path: &Path, base: &Path) -> Result<(String, LineMap), ScenarioError> {
+    read_depth(path, &[], Some(base))
 }
 
 /// How deep `base` files may nest.
@@ -145,6 +151,7 @@ pub const MAX_BASE_DEPTH: usize = 8;
 fn read_depth(
     path: &Path,
     chain: &[std::path::PathBuf],
+    base_override: Option<&Path>,
 ) -> Result<(String, LineMap), ScenarioError> {
     let file = path.display().to_string();
     let canonical = path.canonicalize().map_err(|e| io(&file, e))?;
@@ -168,14 +175,31 @@ fn read_depth(
     let chain: Vec<std::path::PathBuf> = chain.iter().cloned().chain([canonical]).collect();
     let text = std::fs::read_to_string(path).map_err(|e| io(&file, e))?;
     let lines: Vec<&str> = text.lines().collect();
-    let Some((base_line, base)) = head_string(&lines, "base") else {
-        let mut map = LineMap::default();
-        map.push(&file, 1, lines.len());
-        return Ok((text, map));
+    let own_base = head_string(&lines, "base");
+    let (base_line, base, base_path) = match (base_override, &own_base) {
+        (Some(b), _) => (
+            own_base.as_ref().map_or(0, |(l, _)| *l),
+            b.display().to_string(),
+            b.to_path_buf(),
+        ),
+        (None, Some((l, b))) => (
+            *l,
+            b.clone(),
+            path.parent().unwrap_or(Path::new(".")).join(b),
+        ),
+        (None, None) => {
+            let mut map = LineMap::default();
+            map.push(&file, 1, lines.len());
+            return Ok((text, map));
+        }
     };
-    let base_path = path.parent().unwrap_or(Path::new(".")).join(&base);
+    // The file's own `base` line does not hold when another base stands in for it.
+    let dropped = own_base
+        .as_ref()
+        .filter(|_| base_override.is_some())
+        .map(|(l, _)| *l);
     // A base that cannot be read is this file's `base` key's error, at its line.
-    let (base_text, base_map) = read_depth(&base_path, &chain).map_err(|e| match e {
+    let (base_text, base_map) = read_depth(&base_path, &chain, None).map_err(|e| match e {
         ScenarioError::Io { file: f, message } => ScenarioError::Invalid {
             file: file.clone(),
             key: "base".into(),
@@ -191,8 +215,8 @@ fn read_depth(
         .unwrap_or(lines.len());
     let mut out = String::new();
     let mut map = LineMap::default();
-    for l in &lines[..head_len] {
-        out.push_str(l);
+    for (i, l) in lines[..head_len].iter().enumerate() {
+        out.push_str(if Some(i) == dropped { "" } else { l });
         out.push('\n');
     }
     map.push(&file, 1, head_len);
@@ -384,6 +408,34 @@ mod tests {
         let (text, _) = read(&d.path().join("plain.toml")).unwrap();
         let parsed: toml::Table = toml::from_str(&text).unwrap();
         assert_eq!(parsed["physics"]["wheels"].as_array().unwrap().len(), 2);
+    }
+
+    #[test]
+    fn another_base_stands_in_for_the_named_one() {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("prior.toml"), "[robot]\na = 0.031\n").unwrap();
+        std::fs::write(d.path().join("other.toml"), "[robot]\na = 0.029\n").unwrap();
+        std::fs::write(
+            d.path().join("exp.toml"),
+            "name = \"exp\"\nbase = \"prior.toml\"\n[sheet]\nwidth = 0.3\n",
+        )
+        .unwrap();
+        std::fs::write(d.path().join("bare.toml"), "[sheet]\nwidth = 0.3\n").unwrap();
+        for f in ["exp.toml", "bare.toml"] {
+            let (text, map) =
+                read_with_base(&d.path().join(f), &d.path().join("other.toml")).unwrap();
+            let parsed: toml::Table = toml::from_str(&text).unwrap();
+            assert_eq!(parsed["robot"]["a"].as_float(), Some(0.029), "{f}: {text}");
+            assert_eq!(parsed["sheet"]["width"].as_float(), Some(0.3), "{f}");
+            assert!(!parsed.contains_key("base"), "{f}: {text}");
+            let line = text.lines().position(|l| l.contains("0.029")).unwrap() + 1;
+            let (src, l) = map.source(line).unwrap();
+            assert!(src.ends_with("other.toml") && l == 2, "{f}: {src}:{l}");
+        }
+        let e = read_with_base(&d.path().join("exp.toml"), &d.path().join("missing.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing.toml"), "{e}");
     }
 
     #[test]

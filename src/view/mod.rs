@@ -11,6 +11,8 @@
 //!
 //! Not here: running trials (`sim`) or the SVG figures of batches (`plot`).
 
+pub mod index;
+
 use std::path::Path;
 
 use anyhow::{bail, Context};
@@ -213,7 +215,7 @@ fn trace_data(trace: &Trace, region: &Region) -> TraceData {
     }
 }
 
-fn escape_html(s: &str) -> String {
+pub(crate) fn escape_html(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
