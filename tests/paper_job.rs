@@ -326,6 +326,12 @@ fn each_robot_base_runs_its_own_batches_and_both_are_in_the_table() {
             );
         }
     }
+    // Each column of table.csv has its line in docs/data-files.md.
+    let doc = std::fs::read_to_string(repo("docs/data-files.md")).unwrap();
+    let mut rd = csv::Reader::from_path(f.out.join("table.csv")).unwrap();
+    for c in rd.headers().unwrap() {
+        assert!(doc.contains(&format!("| `{c}` |")), "table.csv column {c}");
+    }
     let csv_rows = std::fs::read_to_string(f.out.join("table.csv")).unwrap();
     assert!(csv_rows.starts_with("experiment,policy,robot,metric,paper,harness,trials\n"));
     assert!(csv_rows.contains(",paper,calibrated_robot,success,"));
@@ -390,9 +396,19 @@ fn the_index_and_every_viewer_it_links_load_in_chromium() {
         tab.navigate_to(v).unwrap().wait_until_navigated().unwrap();
         tab.wait_for_element("body[data-ready='true']")
             .unwrap_or_else(|e| panic!("{v}: the viewer's script did not finish: {e}"));
+        // The trial, and on the physics plant the same draw in the other loop (here only the
+        // random paths in closed loop: the hexagon and R stand-ins run on the kinematic plant).
+        let want = if v.contains("random_paths_ideal")
+            || v.contains("switch_r")
+            || v.contains("hexagon")
+        {
+            "1"
+        } else {
+            "2"
+        };
         assert_eq!(
             browser::eval_string(&tab, "String(document.querySelectorAll('g.robot').length)"),
-            "1",
+            want,
             "{v}"
         );
         let errs = errors.lock().unwrap();

@@ -675,7 +675,8 @@ pub fn run(
 }
 
 /// Replays the worst trial of a finished batch as `simulate --batch DIR --trial N` does and writes
-/// its viewer page and trajectory into the robot's `view/` folder.
+/// its viewer page and trajectory into the robot's `view/` folder; a physics trial's page overlays
+/// the same draw run in the other loop.
 fn view_worst(
     job: &PaperJob,
     plan: &Plan,
@@ -706,9 +707,32 @@ fn view_worst(
             worst.trial
         )));
     }
-    let sc = draw_trial(template, job.seed, worst.trial)
-        .1
-        .map_err(|e| err(e.to_string()))?;
+    let (tseed, sc, _) = draw_trial(template, job.seed, worst.trial);
+    let sc = sc.map_err(|e| err(e.to_string()))?;
+    let own = sc.batch_trial(tseed);
+    let mut traces = vec![crate::view::Trace {
+        label: format!("trial {} ({} loop)", worst.trial, own.loop_kind.label()),
+        rows: rows.clone(),
+    }];
+    // On the physics plant, the same robot and draw in the other loop, overlaid: how much of the
+    // error feedback takes out (open loop), or what the robot does without it (closed loop).
+    if own.plant == PlantKind::Physics {
+        let other = match own.loop_kind {
+            LoopKind::Open => LoopKind::Closed,
+            LoopKind::Closed => LoopKind::Open,
+        };
+        let setup = crate::sim::TrialSetup {
+            loop_kind: other,
+            ..own.clone()
+        };
+        let mut other_rows = Vec::new();
+        if crate::sim::run_trial(&setup, |r| other_rows.push(r)).is_ok() && !other_rows.is_empty() {
+            traces.push(crate::view::Trace {
+                label: format!("the same draw, {} loop", other.label()),
+                rows: other_rows,
+            });
+        }
+    }
     let folder = plan.dir.parent().unwrap_or(Path::new("")).join("view");
     let (page, trajectory) = (
         folder.join(format!("{}.html", plan.name())),
@@ -726,15 +750,8 @@ fn view_worst(
             worst.failure_class.replace('_', " ")
         }
     );
-    let html = crate::view::page(
-        &title,
-        &[crate::view::Trace {
-            label: format!("trial {}", worst.trial),
-            rows: rows.clone(),
-        }],
-        &sc.region(),
-    )
-    .map_err(|e| err(format!("{e:#}")))?;
+    let html =
+        crate::view::page(&title, &traces, &sc.region()).map_err(|e| err(format!("{e:#}")))?;
     write_atomically(&job.out.join(&trajectory), &csv_bytes(&rows)?)?;
     write_atomically(&job.out.join(&page), &html)?;
     Ok(Some(WorstView {
