@@ -563,6 +563,29 @@ pub struct Worst {
     pub path_error_m: f64,
     /// Its `failure_class` (empty on success).
     pub failure_class: String,
+    /// Its `mode_lost_reason` (empty when drive was kept).
+    pub mode_lost_reason: String,
+}
+
+impl Worst {
+    /// Why it is not a success, in words (or "a success").
+    pub fn verdict(&self) -> String {
+        if self.success {
+            return "a success".into();
+        }
+        let mut why = Vec::new();
+        if !self.failure_class.is_empty() {
+            why.push(self.failure_class.clone());
+        }
+        if !self.mode_lost_reason.is_empty() {
+            why.push(format!("drive lost: {}", self.mode_lost_reason));
+        }
+        if why.is_empty() {
+            "not a success".into()
+        } else {
+            format!("not a success ({})", why.join("; "))
+        }
+    }
 }
 
 /// How the worst trial is chosen, as the index and README state it.
@@ -573,10 +596,11 @@ pub const WORST_RULE: &str = "of the trials that ran, one that is not a success 
 /// The worst trial of a batch by [`WORST_RULE`]; `None` when no trial ran.
 pub fn worst_trial(t: &TrialTable) -> Option<Worst> {
     let col = |name: &str| t.columns.metric(name);
-    let (success, error, class) = (
+    let (success, error, class, lost) = (
         col("success"),
         col("max_position_deviation_m"),
         col("failure_class"),
+        col("mode_lost_reason"),
     );
     let candidates = t.rows.iter().filter(|r| r.ok()).map(|r| {
         let get = |c: Option<usize>| c.and_then(|c| r.metric(c));
@@ -585,6 +609,10 @@ pub fn worst_trial(t: &TrialTable) -> Option<Worst> {
             success: get(success).and_then(|v| v.flag()).unwrap_or(false),
             path_error_m: get(error).and_then(|v| v.number()).unwrap_or(f64::NAN),
             failure_class: get(class)
+                .and_then(|v| v.label())
+                .unwrap_or_default()
+                .to_string(),
+            mode_lost_reason: get(lost)
                 .and_then(|v| v.label())
                 .unwrap_or_default()
                 .to_string(),
@@ -739,16 +767,10 @@ fn view_worst(
         folder.join(format!("{}.csv", plan.name())),
     );
     let title = format!(
-        "{}: trial {} ({})",
+        "{}: trial {}, the worst ({})",
         plan.dir.display(),
         worst.trial,
-        if worst.success {
-            "a success".to_string()
-        } else if worst.failure_class.is_empty() {
-            "not a success".to_string()
-        } else {
-            worst.failure_class.replace('_', " ")
-        }
+        worst.verdict()
     );
     let html =
         crate::view::page(&title, &traces, &sc.region()).map_err(|e| err(format!("{e:#}")))?;
@@ -1114,13 +1136,7 @@ pub fn write_index(
                 policy: b.plan.policy.label().to_string(),
                 summary,
                 worst: b.worst.as_ref().map(|w| {
-                    let mut why = if w.worst.success {
-                        "a success".to_string()
-                    } else if w.worst.failure_class.is_empty() {
-                        "not a success".to_string()
-                    } else {
-                        format!("not a success ({})", w.worst.failure_class)
-                    };
+                    let mut why = w.worst.verdict();
                     if !w.worst.path_error_m.is_nan() {
                         why.push_str(&format!(
                             "; path error {:.1} cm",
@@ -1189,4 +1205,107 @@ pub fn write_index(
     let path = job.out.join("index.html");
     write_atomically(&path, &index_page(&page))?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::{BatchMeta, Columns, MetricKind, MetricSpec, TrialRow, Value};
+
+    fn table_of(rows: &[(usize, Option<(bool, f64)>)]) -> TrialTable {
+        let metrics = vec![
+            MetricSpec::new("success", MetricKind::Flag),
+            MetricSpec::new("max_position_deviation_m", MetricKind::Number),
+            MetricSpec::new("failure_class", MetricKind::Label),
+            MetricSpec::new("mode_lost_reason", MetricKind::Label),
+        ];
+        TrialTable {
+            meta: BatchMeta {
+                scenario: "t".into(),
+                seed: 1,
+                trials: rows.len(),
+                shard: None,
+                version: String::new(),
+                scenario_file: None,
+                content_hash: String::new(),
+                content: String::new(),
+            },
+            columns: Columns::new(Vec::new(), metrics),
+            rows: rows
+                .iter()
+                .map(|(trial, m)| TrialRow {
+                    scenario: "t".into(),
+                    trial: *trial,
+                    seed: 0,
+                    failure: m.is_none().then(|| "did not run".to_string()),
+                    inputs: Vec::new(),
+                    metrics: m.map_or(Vec::new(), |(ok, e)| {
+                        vec![
+                            Value::Flag(ok),
+                            Value::Number(e),
+                            Value::Label(if ok { "" } else { "no_progress" }.into()),
+                            Value::Label(String::new()),
+                        ]
+                    }),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn the_worst_trial_is_a_failure_first_then_the_largest_path_error_then_the_lowest_index() {
+        let worst = |rows: &[(usize, Option<(bool, f64)>)]| worst_trial(&table_of(rows));
+        // A failure with a small error beats a success with a large one.
+        let w = worst(&[(0, Some((true, 0.9))), (1, Some((false, 0.01)))]).unwrap();
+        assert_eq!((w.trial, w.success), (1, false));
+        assert_eq!(w.verdict(), "not a success (no_progress)");
+        // Among failures the largest error; a tie goes to the lower index; NaN ranks last.
+        let w = worst(&[
+            (0, Some((false, f64::NAN))),
+            (1, Some((false, 0.2))),
+            (2, Some((false, 0.3))),
+            (3, Some((false, 0.3))),
+        ])
+        .unwrap();
+        assert_eq!(w.trial, 2);
+        // A trial that did not run has no trajectory to show; none that ran: no worst.
+        let w = worst(&[(0, None), (1, Some((true, 0.1))), (2, Some((true, 0.05)))]).unwrap();
+        assert_eq!((w.trial, w.verdict().as_str()), (1, "a success"));
+        assert_eq!(worst(&[(0, None)]), None);
+    }
+
+    #[test]
+    fn composing_sets_keys_in_place_under_their_table_or_in_a_new_one() {
+        let joined = "# c\nname = \"x\"\nbase = \"b.toml\"\n[path]\nwaypoints = [\n  [0.0, 0.0, 0.0],\n]\n\
+                      [simulation]\nplant = \"kinematic\" # ideal\nloop = \"open\"\n[[physics.wheels]]\n";
+        let edits = [
+            ("simulation", "plant", "\"physics\"".to_string()),
+            ("simulation", "max_duration_s", "9.0".to_string()),
+            ("controller", "switching_policy", "\"paper\"".to_string()),
+        ];
+        let out = compose(joined, "y", &edits).unwrap();
+        let t: toml::Table = toml::from_str(&out).unwrap();
+        assert_eq!(t["name"].as_str(), Some("y"));
+        assert!(!t.contains_key("base"), "{out}");
+        assert_eq!(t["simulation"]["plant"].as_str(), Some("physics"));
+        assert_eq!(t["simulation"]["loop"].as_str(), Some("open"));
+        assert_eq!(t["simulation"]["max_duration_s"].as_float(), Some(9.0));
+        assert_eq!(t["controller"]["switching_policy"].as_str(), Some("paper"));
+        assert_eq!(t["path"]["waypoints"].as_array().unwrap().len(), 1);
+        // A text with no name gets one; a table written inline cannot take a key.
+        let t: toml::Table = toml::from_str(&compose("[sheet]\n", "z", &[]).unwrap()).unwrap();
+        assert_eq!(t["name"].as_str(), Some("z"));
+        let e = compose(
+            "controller = { alpha_policy = \"mid\" }\n",
+            "z",
+            &edits[2..],
+        )
+        .unwrap_err();
+        assert!(e.contains("inline"), "{e}");
+        assert_eq!(
+            header_name("[[physics.wheels]] # w"),
+            Some("physics.wheels")
+        );
+        assert_eq!(header_name("  [0.0, 0.1, 2.0],"), None);
+    }
 }
