@@ -23,7 +23,7 @@ use thiserror::Error;
 use crate::batch::trials::{runner_for, LociTrial, ReplayTrial};
 use crate::batch::{
     draw_trial, load_template, read_trials, run_batch, trial_row, BatchError, BatchSpec,
-    TrialRunner, TrialTable, TrialWriter,
+    TrialRunner, TrialTable, TrialWriter, Value,
 };
 use crate::control::SwitchingPolicy;
 use crate::files::{csv_bytes, write_atomically, FileError};
@@ -608,14 +608,8 @@ pub fn worst_trial(t: &TrialTable) -> Option<Worst> {
             trial: r.trial,
             success: get(success).and_then(|v| v.flag()).unwrap_or(false),
             path_error_m: get(error).and_then(|v| v.number()).unwrap_or(f64::NAN),
-            failure_class: get(class)
-                .and_then(|v| v.label())
-                .unwrap_or_default()
-                .to_string(),
-            mode_lost_reason: get(lost)
-                .and_then(|v| v.label())
-                .unwrap_or_default()
-                .to_string(),
+            failure_class: get(class).and_then(label).unwrap_or_default().to_string(),
+            mode_lost_reason: get(lost).and_then(label).unwrap_or_default().to_string(),
         }
     });
     // NaN errors rank below every number; ties go to the lower trial.
@@ -798,6 +792,14 @@ pub struct TableRow {
     pub trials: usize,
 }
 
+/// A label cell's text.
+fn label(v: &Value) -> Option<&str> {
+    match v {
+        Value::Label(s) => Some(s),
+        _ => None,
+    }
+}
+
 /// A number metric over the trials that ran, scaled and sorted (NaN left out).
 fn values(t: &TrialTable, metric: &str, scale: f64) -> Vec<f64> {
     let Some(c) = t.columns.metric(metric) else {
@@ -841,7 +843,7 @@ fn harness_figure(t: &TrialTable, metric: &str, statistic: &str, unit: &str) -> 
         };
         let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
         for r in &t.rows {
-            match r.metric(c).and_then(|v| v.label()) {
+            match r.metric(c).and_then(label) {
                 Some("") => {}
                 Some(l) => *counts.entry(l).or_default() += 1,
                 None => *counts.entry("did not run").or_default() += 1,
@@ -1210,7 +1212,7 @@ pub fn write_index(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::batch::{BatchMeta, Columns, MetricKind, MetricSpec, TrialRow, Value};
+    use crate::batch::{BatchMeta, Columns, MetricKind, MetricSpec, TrialRow};
 
     fn table_of(rows: &[(usize, Option<(bool, f64)>)]) -> TrialTable {
         let metrics = vec![

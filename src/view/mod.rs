@@ -11,7 +11,7 @@
 //!
 //! Not here: running trials (`sim`) or the SVG figures of batches (`plot`).
 
-pub mod index;
+pub(crate) mod index;
 
 use std::path::Path;
 
