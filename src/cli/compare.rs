@@ -12,25 +12,50 @@ use crate::files::write_atomically;
 use crate::report::compare::{compare, load, render, Format, Tolerances};
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// The baseline: a batch folder, its trials.csv, or its summary.csv.
-    pub base: PathBuf,
+    pub(crate) base: PathBuf,
     /// The candidate, in the same forms.
-    pub candidate: PathBuf,
+    pub(crate) candidate: PathBuf,
     /// TOML with `[defaults]` and `[metrics.NAME]` tolerances (absolute, relative, rate_drop, direction).
     #[arg(long)]
-    pub tolerances: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = Format::Table)]
-    pub format: Format,
+    pub(crate) tolerances: Option<PathBuf>,
+    /// How the report is printed (and written with --out).
+    #[arg(long, value_enum, default_value_t = FormatArg::Table)]
+    pub(crate) format: FormatArg,
     /// Also write the report here (a regular file; it is replaced whole).
     #[arg(long)]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Also write JUnit XML here (one test case per metric, the numbers in the failure text).
     #[arg(long)]
-    pub junit: Option<PathBuf>,
+    pub(crate) junit: Option<PathBuf>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+/// `--format`'s values, one per `report::compare::Format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum FormatArg {
+    /// Aligned columns for a terminal.
+    Table,
+    /// One row per metric, with a header.
+    Csv,
+    /// The whole report as a JSON object.
+    Json,
+    /// A Markdown table.
+    Markdown,
+}
+
+impl From<FormatArg> for Format {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Table => Format::Table,
+            FormatArg::Csv => Format::Csv,
+            FormatArg::Json => Format::Json,
+            FormatArg::Markdown => Format::Markdown,
+        }
+    }
+}
+
+pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let tol = match &a.tolerances {
         Some(p) => Tolerances::load(p)?,
         None => Tolerances::default(),
@@ -39,7 +64,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         crate::files::check_target(out)?;
     }
     let report = compare(&load(&a.base)?, &load(&a.candidate)?, &tol)?;
-    let bytes = render(&report, a.format)?;
+    let bytes = render(&report, a.format.into())?;
     if let Some(out) = &a.out {
         write_atomically(out, &bytes)?;
     }
