@@ -31,12 +31,14 @@ use crate::files::write_atomically;
 pub struct FigureResult {
     /// The trials' values in the paper's unit, in trial order (for a rate, 1 = success, 0 = not).
     pub values: Vec<f64>,
+    /// The log-probability of the paper's figure from these values.
     pub log_p: f64,
 }
 
 /// One evaluated point: a row of `samples.csv`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
+    /// The row's index in `samples.csv`.
     pub index: usize,
     /// Which step of the calibration asked for it first (`design`, `fit_all`, `profile`, …).
     pub phase: String,

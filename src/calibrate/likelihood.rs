@@ -250,11 +250,15 @@ pub fn beta_binomial(k: usize, n: usize, runs: usize) -> Vec<f64> {
 /// What one figure's trials gave: the values (or, for a rate, 1 for a success and 0 otherwise).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FigureData<'a> {
+    /// What the paper reports.
     pub statistic: Statistic,
+    /// The paper's number of runs.
     pub runs: usize,
     /// The paper's value (a rate as a fraction).
     pub observed: f64,
+    /// The band of a continuous figure.
     pub band: Option<(f64, f64)>,
+    /// The harness's values.
     pub values: &'a [f64],
 }
 

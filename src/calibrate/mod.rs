@@ -11,6 +11,7 @@
 //! - `output`: `best.toml`, `table.md`, `profile.svg`.
 //!
 //! Not here: the trials themselves (`batch`, `sim`), the paper job's table (`report::paper`).
+#![deny(missing_docs)]
 
 pub mod evaluate;
 pub mod likelihood;
@@ -32,44 +33,74 @@ pub use spec::{Calibration, Experiment, Figure, Parameter, SetAs, Statistic};
 #[derive(Debug, Error)]
 pub enum CalibrateError {
     #[error(transparent)]
+    /// A file that could not be written.
     File(#[from] FileError),
     #[error("cannot read calibration '{path}': {source}")]
+    /// The calibration file could not be read.
     Read {
+        /// The calibration file.
         path: PathBuf,
         #[source]
+        /// Why.
         source: std::io::Error,
     },
     #[error("{file}:{line}: {message}")]
+    /// The calibration file is not TOML of its schema.
     Parse {
+        /// The calibration file.
         file: String,
+        /// Its line.
         line: usize,
+        /// What is wrong.
         message: String,
     },
     #[error("{file}:{line}: {key} = {value}: {message}")]
+    /// A value of the calibration file is refused.
     Invalid {
+        /// The calibration file.
         file: String,
+        /// The line of the entry that holds it.
         line: usize,
+        /// What it is (the parameter and its scenario keys, the figure, …).
         key: String,
+        /// The value refused.
         value: String,
+        /// Why.
         message: String,
     },
     #[error("'{dir}' holds another calibration run ({found}; this is {this}); refusing to resume into it (remove it or change --out)")]
+    /// `--resume` into a folder of another calibration.
     OtherRun {
+        /// The output folder.
         dir: PathBuf,
+        /// The identity its journal holds.
         found: String,
+        /// This calibration's identity.
         this: String,
     },
     #[error("'{path}' line {line}: {message}")]
+    /// A journal line that verifies but does not belong to this run.
     Journal {
+        /// The journal.
         path: PathBuf,
+        /// The line (1-based).
         line: usize,
+        /// What is wrong.
         message: String,
     },
     #[error("starting {jobs} worker thread(s): {message}")]
-    Threads { jobs: usize, message: String },
+    /// The worker threads could not start.
+    Threads {
+        /// Threads asked for.
+        jobs: usize,
+        /// Why they did not start.
+        message: String,
+    },
     #[error("the search: {0}")]
+    /// The optimiser failed.
     Search(String),
     #[error("writing the outputs: {0}")]
+    /// An output could not be made.
     Output(String),
 }
 
@@ -82,13 +113,17 @@ impl CalibrateError {
 /// How to run a calibration.
 #[derive(Debug, Clone)]
 pub struct CalibrationJob {
+    /// The calibration file.
     pub file: PathBuf,
+    /// The output folder.
     pub out: PathBuf,
     /// Worker threads (the output does not depend on it).
     pub jobs: usize,
+    /// Continue an interrupted run in `out` from its journal.
     pub resume: bool,
     /// The `[quick]` design and `quick_trials`.
     pub quick: bool,
+    /// Draw a progress bar on stderr.
     pub progress: bool,
     /// Also write `best.toml` here (the committed `scenarios/calibrated_robot.toml`).
     pub scenario_out: Option<PathBuf>,
@@ -97,11 +132,15 @@ pub struct CalibrationJob {
 /// What a calibration did.
 #[derive(Debug, Clone)]
 pub struct CalibrationOutcome {
+    /// The calibration as loaded.
     pub calibration: Calibration,
+    /// The fits, predictions and profile.
     pub outcome: Outcome,
+    /// Every evaluated point (the rows of `samples.csv`).
     pub rows: Vec<Evaluation>,
     /// Evaluations run (not taken from the journal).
     pub ran: usize,
+    /// The files written.
     pub written: Vec<PathBuf>,
 }
 

@@ -43,11 +43,13 @@ pub fn latin_hypercube(n: usize, d: usize, seed: u64) -> Vec<Vec<f64>> {
 pub struct Fit {
     /// `all`, or the group it was fitted on.
     pub name: String,
-    /// Which experiments and figures it used.
+    /// Which experiments it used.
     pub experiments: Vec<bool>,
+    /// The figures of those experiments.
     pub figures: Vec<bool>,
-    /// The row of its best point, and that point's log-likelihood on its figures.
+    /// The row of its best point.
     pub best: usize,
+    /// The best point's log-likelihood on the fit's figures.
     pub log_likelihood: f64,
     /// Rows it evaluated or reused (the design's included).
     pub evaluations: usize,
@@ -56,16 +58,20 @@ pub struct Fit {
 /// A held-out prediction: the best point of the fit on `fitted_on`, evaluated on the others.
 #[derive(Debug, Clone)]
 pub struct Prediction {
+    /// The group the fit used.
     pub fitted_on: String,
     /// The row with the held-out experiments.
     pub row: usize,
+    /// The held-out experiments.
     pub experiments: Vec<bool>,
 }
 
 /// What the search found.
 #[derive(Debug, Clone)]
 pub struct Outcome {
+    /// The hold-out fits (one per group), then the fit on everything.
     pub fits: Vec<Fit>,
+    /// The held-out predictions, one per group.
     pub predictions: Vec<Prediction>,
     /// Rows of the profile around the best point of the fit on everything, per parameter.
     pub profile: Vec<Vec<usize>>,

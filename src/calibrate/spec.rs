@@ -92,12 +92,15 @@ struct CalibrationFile {
 /// One unknown parameter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
+    /// Its name (a column of `samples.csv`).
     pub name: String,
     /// Scenario keys (dotted) the value is written at, all to the same value.
     pub keys: Vec<String>,
+    /// How the value is written at the keys.
     pub set: SetAs,
     /// The physically plausible range, in the keys' unit.
     pub low: f64,
+    /// The range's upper end.
     pub high: f64,
     /// Where the range comes from.
     pub source: String,
@@ -125,6 +128,7 @@ impl Parameter {
 /// One experiment of the paper.
 #[derive(Debug, Clone)]
 pub struct Experiment {
+    /// Its name in the paper's reference.
     pub name: String,
     /// The scenario file.
     pub scenario: PathBuf,
@@ -134,7 +138,9 @@ pub struct Experiment {
     pub trials: usize,
     /// Its text with `base` files joined, and the template of that text (the prior).
     pub text: String,
+    /// The template of `text`.
     pub template: Template,
+    /// Line of the experiment in the calibration file.
     pub line: usize,
 }
 
@@ -158,8 +164,11 @@ pub struct Figure {
     pub metric: String,
     /// The `trials.csv` column and the factor from its unit to the paper's.
     pub column: String,
+    /// Factor from the column's unit to the paper's (rad → deg).
     pub scale: f64,
+    /// The paper's unit (`m`, `deg`, `s`, or empty).
     pub unit: String,
+    /// What the paper reports.
     pub statistic: Statistic,
     /// The paper's value, in its unit (a rate as a fraction).
     pub value: f64,
@@ -169,7 +178,9 @@ pub struct Figure {
     pub band: Option<(f64, f64)>,
     /// Only the trials that succeeded count (the paper reports these figures of its successes).
     pub successful_only: bool,
+    /// Where the figure is in the paper.
     pub source: String,
+    /// Line of the figure in the calibration file.
     pub line: usize,
 }
 
@@ -194,18 +205,25 @@ pub struct Design {
 /// A loaded, checked calibration file.
 #[derive(Debug, Clone)]
 pub struct Calibration {
+    /// The calibration file.
     pub file: PathBuf,
     /// The file's text (part of the calibration's identity).
     pub text: String,
     /// The base scenario (the prior) and its own text, which `best.toml` is written from.
     pub base: PathBuf,
+    /// The base scenario's own text.
     pub base_text: String,
+    /// Trial seeds (the same for every candidate) and the design's seed.
     pub seed: u64,
     /// The predictive interval's probability (0.9: from the 5 % to the 95 % quantile).
     pub interval: f64,
+    /// How much to run.
     pub design: Design,
+    /// The unknown parameters.
     pub parameters: Vec<Parameter>,
+    /// The experiments.
     pub experiments: Vec<Experiment>,
+    /// The figures to explain.
     pub figures: Vec<Figure>,
     /// Trials per experiment are `quick_trials` and the design is `[quick]`.
     pub quick: bool,
