@@ -5,7 +5,8 @@
 //! rapier2d physics plant) and `sensing` (camera) ← `sim` (open and closed loops, run metrics, the
 //! trajectory row, `TrialSetup`) ← `scenario` (TOML input, validation, per-trial distributions) ←
 //! `batch` (Monte Carlo runs, the typed trial table, summary, merge) ← `report`
-//! (compare, the CI gate, the paper table) ← `plot` (figures) ← `cli`. `stats` (statistics), `files` (atomic
+//! (compare, the CI gate, the paper table) ← `plot` (figures) ← `calibrate` (fitting a base
+//! scenario to the paper's figures) ← `cli`. `stats` (statistics), `files` (atomic
 //! writes, CSV bytes) and `bounds` (parameter ranges) depend on nothing of the crate. `ARCHITECTURE.md` has the map.
 //!
 //! ```
