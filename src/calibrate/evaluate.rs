@@ -6,13 +6,12 @@
 //! Every evaluated point becomes a row of `samples.csv` with a fixed index. A row goes to
 //! `samples.journal.csv` (the batch journal's checksummed lines) the moment it finishes, so an
 //! interrupted calibration keeps it: `--resume` replays the same deterministic search and takes
-//! each row it reaches from the journal instead of running it, ending with the bytes an
-//! uninterrupted run writes. A point asked for again (a Nelder–Mead vertex from the design, a
+//! each point it asks for from the journal instead of running it (a row depends only on its point
+//! and the calibration's [`identity`]), ending with the bytes an uninterrupted run writes. A point asked for again (a Nelder–Mead vertex from the design, a
 //! profile step clamped onto the best point) is served from the rows already made.
 //!
 //! Not here: the search (`search`), the likelihood's formulas (`likelihood`).
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -208,20 +207,39 @@ fn parse(cal: &Calibration, rec: &csv::StringRecord) -> Option<Evaluation> {
 /// The journal's file name in the output folder.
 pub const JOURNAL: &str = "samples.journal.csv";
 
-/// What identifies a calibration run: its file, the scenario texts it reads, the reference, the
-/// mode and the harness version.
+/// What decides the content of a row besides its point: the base and experiment texts and trial
+/// counts, the parameters' names, keys and settings, the figures with their bands, the seed and the
+/// harness version. The design (points, iterations, profile) and the ranges are not part of it: a
+/// journal of a run with another design still holds valid rows, found by their parameter values.
 pub fn identity(cal: &Calibration) -> String {
-    let mut bytes = cal.text.clone().into_bytes();
-    bytes.extend(cal.base_text.as_bytes());
+    let mut bytes = cal.base_text.clone().into_bytes();
     for e in &cal.experiments {
+        bytes.extend(format!("\nexperiment {} {} {}\n", e.name, e.group, e.trials).as_bytes());
         bytes.extend(e.text.as_bytes());
     }
+    for p in &cal.parameters {
+        bytes.extend(format!("\nparameter {} {:?} {:?}", p.name, p.keys, p.set).as_bytes());
+    }
+    for f in &cal.figures {
+        bytes.extend(
+            format!(
+                "\nfigure {} {} {:?} {} {:?} {:?} {} {}",
+                f.experiment,
+                f.metric,
+                f.statistic,
+                f.runs,
+                f.value,
+                f.band,
+                f.successful_only,
+                f.scale
+            )
+            .as_bytes(),
+        );
+    }
     format!(
-        "calibration file={} content={:016x} seed={} quick={} version={}",
-        cal.file.display(),
+        "calibration content={:016x} seed={} version={}",
         fingerprint(&bytes),
         cal.seed,
-        cal.quick,
         HARNESS_VERSION
     )
 }
@@ -231,8 +249,9 @@ pub struct Evaluator<'a> {
     cal: &'a Calibration,
     pool: rayon::ThreadPool,
     rows: Vec<Evaluation>,
-    /// Rows of an interrupted run's journal, by index, not yet reached by the replay.
-    journaled: BTreeMap<usize, Evaluation>,
+    /// Rows of an interrupted run's journal: points already evaluated, found by their parameter
+    /// values and experiments (a row's content depends on nothing else).
+    journaled: Vec<Evaluation>,
     journal: Mutex<Journal>,
     journal_path: PathBuf,
     samples: PathBuf,
@@ -255,7 +274,7 @@ impl<'a> Evaluator<'a> {
         let journal_path = out.join(JOURNAL);
         let head = vec![identity(cal).into_bytes(), csv_line(&header(cal))];
         let io = |e| CalibrateError::io("writing", &journal_path, e);
-        let mut journaled = BTreeMap::new();
+        let mut journaled = Vec::new();
         let journal = match resume && journal_path.exists() {
             true => {
                 let bytes = std::fs::read(&journal_path)
@@ -285,7 +304,7 @@ impl<'a> Evaluator<'a> {
                                 line: k + 1,
                                 message: "a verified line that is not a samples row".into(),
                             })?;
-                        journaled.entry(row.index).or_insert(row);
+                        journaled.push(row);
                     }
                     Journal::reopen(&journal_path, keep).map_err(io)?
                 }
@@ -342,26 +361,22 @@ impl<'a> Evaluator<'a> {
             todo.push((index, x.clone(), ex.clone()));
             out.push(index);
         }
-        // Rows an interrupted run already finished.
-        todo.retain(|(index, x, ex)| match self.journaled.get(index) {
-            Some(r)
-                if r.x.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits())
-                    && r.experiments == *ex =>
-            {
-                taken.push(r.clone());
-                false
-            }
-            _ => true,
-        });
-        if let Some((index, _, _)) = todo.iter().find(|(i, _, _)| self.journaled.contains_key(i)) {
-            return Err(CalibrateError::Journal {
-                path: self.journal_path.clone(),
-                line: 0,
-                message: format!(
-                    "row {index} of the journal is another point than this calibration asks for"
-                ),
+        // Points an interrupted run already evaluated: the same row, indexed and named by this run.
+        todo.retain(|(index, x, ex)| {
+            let found = self.journaled.iter().find(|r| {
+                r.x.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits()) && r.experiments == *ex
             });
-        }
+            match found {
+                Some(r) => {
+                    let mut r = r.clone();
+                    r.index = *index;
+                    r.phase = phase.to_string();
+                    taken.push(r);
+                    false
+                }
+                None => true,
+            }
+        });
         self.bar.inc(taken.len() as u64);
         let cal = self.cal;
         let journal = &self.journal;
@@ -386,10 +401,7 @@ impl<'a> Evaluator<'a> {
             new.push(e?);
         }
         new.sort_by_key(|e| e.index);
-        for e in new {
-            self.journaled.remove(&e.index);
-            self.rows.push(e);
-        }
+        self.rows.extend(new);
         self.write_samples()?;
         Ok(out)
     }
