@@ -286,6 +286,10 @@ struct Bracket {
     repetitions: u32,
     /// Time left in the back half (s).
     phase_left: f64,
+    /// Time at β = 0 before each half, α servoing to that half's end (s): 0 for the paper's halves.
+    shift_dt: f64,
+    /// Time left in the current shift (s).
+    shift_left: f64,
     /// s where the current forward half (or approach) ends: where the repetition started, so each
     /// repetition's net motion of the paper is zero (eq. 18) even when the back half was cut short at
     /// s = 0; or the approach's goal.
@@ -336,6 +340,8 @@ enum Plan {
     Repetition {
         pattern: Pattern,
         back_dt: f64,
+        /// Time at β = 0 before each half, α servoing to the half's end (s).
+        shift_dt: f64,
         /// The margin kept from the end as a fraction of LL' (the paper's policy: what it needs).
         end_fraction: f64,
     },
@@ -405,39 +411,50 @@ impl Controller {
 
     fn policy_with(&self, target: AlphaPolicy, fraction: Option<f64>) -> ShapePolicy {
         let mut p = self.params.shape_policy(target);
-        if self.params.switching_policy == SwitchingPolicy::Paper && target != AlphaPolicy::Mid {
-            p.end_margin_fraction = fraction.unwrap_or(0.0);
+        if target != AlphaPolicy::Mid {
+            match (self.params.switching_policy, fraction) {
+                (_, Some(f)) => p.end_margin_fraction = f,
+                (SwitchingPolicy::Paper, None) => p.end_margin_fraction = 0.0,
+                (SwitchingPolicy::Search, None) => {}
+            }
         }
         p
     }
 
-    /// Runs one bracket repetition on the model from (shape, s) with a back half of `back_dt`:
-    /// `(shape, s, stayed in H)`.
+    /// Runs one bracket repetition on the model from (shape, s) with a back half of `back_dt`, each
+    /// half preceded by `shift_dt` at β = 0: `(shape, s, stayed in H)`.
     fn model_repetition(
         &self,
         shape: Pose2,
         s: f64,
         pattern: Pattern,
         back_dt: f64,
+        shift_dt: f64,
         fraction: Option<f64>,
     ) -> (Pose2, f64, bool) {
         let p = self.predictor();
         let h = self.params.lookahead_step_s;
-        let back = p.rollout(
-            shape,
-            s,
-            -1.0,
-            &self.policy_with(pattern.back, fraction),
-            back_dt,
-            h,
-        );
+        let need = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
+        let room = |r: &super::Rollout| r.stayed_in_h && r.min_clearance >= need;
+        let back_policy = self.policy_with(pattern.back, fraction);
+        let forward_policy = self.policy_with(pattern.forward, fraction);
+        let shift = |x: Pose2, s: f64, policy: &ShapePolicy| {
+            if shift_dt > 0.0 {
+                let r = p.rollout(x, s, 0.0, policy, shift_dt, h);
+                room(&r).then_some(r.end_shape)
+            } else {
+                Some(x)
+            }
+        };
+        let Some(shape) = shift(shape, s, &back_policy) else {
+            return (shape, s, false);
+        };
+        let back = p.rollout(shape, s, -1.0, &back_policy, back_dt, h);
         // The model steps 50 ms with a midpoint rule; the loop holds commands and integrates finer. A
         // quarter millimetre of wheel clearance on the model covers the difference (measured on the
         // benchmark: the deepest excursion without it was 0.19 mm).
         // Where the robot already stands closer than that, it must not get closer than half its
         // clearance now.
-        let need = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
-        let room = |r: &super::Rollout| r.stayed_in_h && r.min_clearance >= need;
         if !room(&back) {
             return (back.end_shape, back.end_s, false);
         }
@@ -446,14 +463,10 @@ impl Controller {
         if forward_time <= 0.0 {
             return (back.end_shape, back.end_s, true);
         }
-        let fwd = p.rollout(
-            back.end_shape,
-            back.end_s,
-            1.0,
-            &self.policy_with(pattern.forward, fraction),
-            forward_time,
-            h,
-        );
+        let Some(turned) = shift(back.end_shape, back.end_s, &forward_policy) else {
+            return (back.end_shape, back.end_s, false);
+        };
+        let fwd = p.rollout(turned, back.end_s, 1.0, &forward_policy, forward_time, h);
         (fwd.end_shape, fwd.end_s, room(&fwd))
     }
 
@@ -509,13 +522,16 @@ impl Controller {
                     for fraction in [0.0, 0.1, 0.2, 0.3] {
                         let f = if fraction > 0.0 { fraction + 0.05 } else { 0.0 };
                         if self
-                            .model_repetition(shape, s, pattern, back_dt, Some(fraction))
+                            .model_repetition(shape, s, pattern, back_dt, 0.0, Some(fraction))
                             .2
-                            && self.model_repetition(shape, s, pattern, back_dt, Some(f)).2
+                            && self
+                                .model_repetition(shape, s, pattern, back_dt, 0.0, Some(f))
+                                .2
                         {
                             return Ok(Plan::Repetition {
                                 pattern,
                                 back_dt,
+                                shift_dt: 0.0,
                                 end_fraction: f,
                             });
                         }
@@ -543,16 +559,24 @@ impl Controller {
                         backs.push(back);
                     }
                 }
+                // Each half as the paper has it, or preceded by a shift at β = 0 to its end (two time
+                // constants of the α servo): the halves then run at the ends, and the area the
+                // repetition encloses in (position along g, s) — what the bracket [f_β, f_α] turns
+                // θ_R by — is not eaten by the servo's transit.
+                let shifts = [0.0, self.shift_time()];
                 // The best repetition from (x0, s0), scored after `probe_repetitions` of it.
                 let best_from = |x0: Pose2, s0: f64| {
-                    let mut best: Option<(Pattern, f64, Score)> = None;
+                    let mut best: Option<(Pattern, f64, f64, Score)> = None;
                     for pattern in Pattern::ALL {
-                        for &back_dt in &backs {
+                        for (&back_dt, &shift_dt) in backs
+                            .iter()
+                            .flat_map(|b| shifts.iter().map(move |h| (b, h)))
+                        {
                             let (mut x, mut ss) = (x0, s0);
                             let mut ok = true;
                             for _ in 0..self.params.probe_repetitions.max(1) {
                                 let (nx, ns, stayed) =
-                                    self.model_repetition(x, ss, pattern, back_dt, None);
+                                    self.model_repetition(x, ss, pattern, back_dt, shift_dt, None);
                                 if !stayed {
                                     ok = false;
                                     break;
@@ -563,8 +587,8 @@ impl Controller {
                                 continue;
                             }
                             let sc = self.score(x, ss);
-                            if best.as_ref().is_none_or(|(_, _, bs)| sc.beats(bs)) {
-                                best = Some((pattern, back_dt, sc));
+                            if best.as_ref().is_none_or(|(_, _, _, bs)| sc.beats(bs)) {
+                                best = Some((pattern, back_dt, shift_dt, sc));
                             }
                         }
                     }
@@ -572,11 +596,12 @@ impl Controller {
                 };
                 let here = best_from(shape, s);
                 let now = self.score(shape, s);
-                if let Some((pattern, back_dt, sc)) = here {
+                if let Some((pattern, back_dt, shift_dt, sc)) = here {
                     if sc.beats(&now) {
                         return Ok(Plan::Repetition {
                             pattern,
                             back_dt,
+                            shift_dt,
                             end_fraction: self.params.end_margin_fraction,
                         });
                     }
@@ -609,20 +634,21 @@ impl Controller {
                     {
                         continue;
                     }
-                    if let Some((_, _, sc)) = best_from(r.end_shape, r.end_s) {
+                    if let Some((_, _, _, sc)) = best_from(r.end_shape, r.end_s) {
                         if best_approach.as_ref().is_none_or(|(_, bs)| sc.beats(bs)) {
                             best_approach = Some((r.end_s, sc));
                         }
                     }
                 }
                 match (here, best_approach) {
-                    (Some((_, _, h)), Some((to_s, a))) if a.beats(&h) => {
+                    (Some((_, _, _, h)), Some((to_s, a))) if a.beats(&h) => {
                         Ok(Plan::Approach { to_s })
                     }
                     (None, Some((to_s, _))) => Ok(Plan::Approach { to_s }),
-                    (Some((pattern, back_dt, _)), _) => Ok(Plan::Repetition {
+                    (Some((pattern, back_dt, shift_dt, _)), _) => Ok(Plan::Repetition {
                         pattern,
                         back_dt,
+                        shift_dt,
                         end_fraction: self.params.end_margin_fraction,
                     }),
                     (None, None) => Err(()),
@@ -730,6 +756,8 @@ impl Controller {
                             pattern: Pattern::ALL[0],
                             repetitions: 0,
                             phase_left: 0.0,
+                            shift_dt: 0.0,
+                            shift_left: 0.0,
                             s_return: self.s,
                             pinch,
                             paper_end,
@@ -779,13 +807,17 @@ impl Controller {
                     .bracket
                     .as_mut()
                     .expect("a bracket phase has its bracket");
-                let half_done = match self.phase {
-                    Phase::BracketBack => b.phase_left <= 1e-9 || self.s <= 0.0,
-                    _ => self.s >= b.s_return - 1e-12,
-                };
+                let shifting = matches!(self.phase, Phase::BracketBack | Phase::BracketForward)
+                    && b.shift_left > 1e-9;
+                let half_done = !shifting
+                    && match self.phase {
+                        Phase::BracketBack => b.phase_left <= 1e-9 || self.s <= 0.0,
+                        _ => self.s >= b.s_return - 1e-12,
+                    };
                 if half_done {
                     if self.phase == Phase::BracketBack {
                         self.phase = Phase::BracketForward;
+                        b.shift_left = b.shift_dt;
                     } else {
                         let repeated = self.phase == Phase::BracketForward;
                         if repeated {
@@ -842,7 +874,11 @@ impl Controller {
         let (alpha, omega) = self.law(segment, s_now, beta, target, m);
         self.s = s_next;
         if let Some(b) = self.bracket.as_mut() {
-            b.phase_left -= duration;
+            if beta == 0.0 && b.shift_left > 1e-9 {
+                b.shift_left -= duration;
+            } else {
+                b.phase_left -= duration;
+            }
             b.elapsed += duration;
         }
         Command {
@@ -858,13 +894,22 @@ impl Controller {
         }
     }
 
-    /// β and the α target of the current phase.
+    /// β and the α target of the current phase (β = 0 while shifting to a half's end).
     fn half_target(&self) -> (f64, AlphaPolicy) {
+        let moving = |b: &Bracket, beta: f64| if b.shift_left > 1e-9 { 0.0 } else { beta };
         match (self.phase, self.bracket.as_ref()) {
-            (Phase::BracketBack, Some(b)) => (-1.0, b.pattern.back),
-            (Phase::BracketForward, Some(b)) => (1.0, b.pattern.forward),
+            (Phase::BracketBack, Some(b)) => (moving(b, -1.0), b.pattern.back),
+            (Phase::BracketForward, Some(b)) => (moving(b, 1.0), b.pattern.forward),
             _ => (1.0, self.params.alpha_policy),
         }
+    }
+
+    /// The shift before a half: two time constants of the α servo ((c/4)·k_p is its rate), in whole
+    /// control periods.
+    fn shift_time(&self) -> f64 {
+        let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
+        let dt = self.params.control_period_s;
+        ((2.0 / rate.max(1e-9)) / dt).ceil() * dt
     }
 
     /// Starts a decision of the escape on `b`: the event it books.
@@ -878,12 +923,15 @@ impl Controller {
             Plan::Repetition {
                 pattern,
                 back_dt,
+                shift_dt,
                 end_fraction,
             } => {
                 b.pattern = pattern;
                 b.end_fraction = end_fraction;
                 b.s_return = self.s;
                 b.phase_left = back_dt;
+                b.shift_dt = shift_dt;
+                b.shift_left = shift_dt;
                 self.phase = Phase::BracketBack;
                 Event::Repetition {
                     count: b.repetitions + 1,
