@@ -158,8 +158,38 @@ fn a_pinch_during_pure_translation_has_no_escape_direction() {
 }
 
 #[test]
+fn a_benchmark_path_completes_only_with_halves_that_start_at_their_end() {
+    // Benchmark trial 50 (batch seed 1): its R pinches are escaped by repetitions whose halves begin
+    // with α servoing to the half's end at β = 0; with the paper's halves alone it is given up.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 50);
+    let sc = sc.unwrap();
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(s.switching_points >= 1);
+    let shifted = rows
+        .iter()
+        .filter(|r| r.phase.starts_with("bracket_") && r.beta == 0.0)
+        .count();
+    assert!(shifted > 0, "no step of a bracket half ran at β = 0");
+    assert!(
+        rows.iter()
+            .filter(|r| r.phase.starts_with("bracket_"))
+            .all(|r| r.min_clearance >= 0.0),
+        "a bracket step left H"
+    );
+    let mut without = sc.clone();
+    without.file.controller.bracket_shift = false;
+    let (s, _) = simulate(&without);
+    assert!(
+        matches!(s.outcome, Outcome::Stuck(_)),
+        "without shifts: {:?}",
+        s.outcome
+    );
+}
+
+#[test]
 fn identical_repetitions_end_no_progress_long_before_the_budget() {
-    let sc = with_policy(scenario("switch_p"), SwitchingPolicy::Paper);
+    let sc = with_policy(scenario("switch_q"), SwitchingPolicy::Paper);
     let (s, rows) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Stuck(Failure::NoProgress));
     let c = sc.file.controller;

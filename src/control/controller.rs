@@ -60,6 +60,10 @@ pub struct ControllerParams {
     /// A switching point is given up when this many repetitions in a row did not improve its score
     /// (how far tracking gets before LL' closes below 2w, then the shortest LL' met). Range 1–10 000.
     pub no_progress_repetitions: u32,
+    /// The search policy also considers repetitions whose halves each begin with a shift at β = 0,
+    /// α servoing to that half's end for two time constants of the α servo (the `paper` policy never
+    /// shifts).
+    pub bracket_shift: bool,
 }
 
 impl Default for ControllerParams {
@@ -81,6 +85,7 @@ impl Default for ControllerParams {
             feedback_gain: [0.0; 3],
             switching_policy: SwitchingPolicy::Search,
             no_progress_repetitions: 5,
+            bracket_shift: true,
         }
     }
 }
@@ -563,7 +568,11 @@ impl Controller {
                 // constants of the α servo): the halves then run at the ends, and the area the
                 // repetition encloses in (position along g, s) — what the bracket [f_β, f_α] turns
                 // θ_R by — is not eaten by the servo's transit.
-                let shifts = [0.0, self.shift_time()];
+                let shifts: &[f64] = if self.params.bracket_shift {
+                    &[0.0, self.shift_time()]
+                } else {
+                    &[0.0]
+                };
                 // The best repetition from (x0, s0), scored after `probe_repetitions` of it.
                 let best_from = |x0: Pose2, s0: f64| {
                     let mut best: Option<(Pattern, f64, f64, Score)> = None;
