@@ -57,6 +57,11 @@ pub struct ControllerParams {
     pub feedback_gain: [f64; 3],
     /// How switching points are escaped: `search` (default) or `paper` (§5.3 as written).
     pub switching_policy: SwitchingPolicy,
+    /// Tracking through an in-place turn of the path servos α to the place on LL' (L_mid, or L_max /
+    /// L_min at 10 % or 30 % of LL' from the end) from which the model, tracking on with
+    /// `alpha_policy` after the turn, gets furthest before a switching point; `false`: `alpha_policy`
+    /// throughout (eq. 15).
+    pub turn_anticipation: bool,
     /// A switching point is given up when this many repetitions in a row did not improve its score
     /// (how far tracking gets before LL' closes below 2w, then the shortest LL' met). Range 1–10 000.
     pub no_progress_repetitions: u32,
@@ -84,6 +89,7 @@ impl Default for ControllerParams {
             probe_repetitions: 2,
             feedback_gain: [0.0; 3],
             switching_policy: SwitchingPolicy::Search,
+            turn_anticipation: true,
             no_progress_repetitions: 5,
             bracket_shift: true,
         }
@@ -362,6 +368,9 @@ pub struct Controller {
     phase: Phase,
     bracket: Option<Bracket>,
     outside: bool,
+    /// Where α servos while tracking through an in-place turn of the path, chosen when the turn is
+    /// entered (`Controller::plan_turn`): the path segment and the policy.
+    turn_plan: Option<(usize, ShapePolicy)>,
 }
 
 impl Controller {
@@ -380,6 +389,7 @@ impl Controller {
             phase: Phase::Tracking,
             bracket: None,
             outside: false,
+            turn_plan: None,
         }
     }
 
@@ -473,6 +483,163 @@ impl Controller {
         };
         let fwd = p.rollout(turned, back.end_s, 1.0, &forward_policy, forward_time, h);
         (fwd.end_shape, fwd.end_s, room(&fwd))
+    }
+
+    /// Whether tracking anticipates the path's turns (`turn_anticipation`, under the search policy only:
+    /// the paper's controller tracks with eq. (15) throughout).
+    fn anticipates(&self) -> bool {
+        self.params.turn_anticipation && self.params.switching_policy == SwitchingPolicy::Search
+    }
+
+    /// The turn-tracking policy in force at s, if any.
+    fn turn_policy_at(&self, s: f64) -> Option<(usize, ShapePolicy)> {
+        self.turn_plan
+            .filter(|(k, _)| self.path.locate(s + 1e-9).0 == *k)
+    }
+
+    /// Anticipation at an in-place turn (the paper's "choose the policy", §5.1, done on the model):
+    /// while the sheet turns, where the robot stands along g sets how fast θ_R drifts (the θ-row of
+    /// F·x'_P depends on the robot's position relative to the turn's centre), so α during the turn
+    /// chooses θ_R at its end — and θ_R at the start of the straight move that follows decides whether
+    /// that move meets R, where nothing at fixed s turns θ_R (rank 3). Each candidate servo target
+    /// (L_mid; L_max or L_min at 10 % or 30 % of LL' from the end) is run on the model through the rest
+    /// of the turn, keeping the escapes' room from every edge, and then tracking on with
+    /// `alpha_policy` to the end of the next segment and a look-ahead beyond; the one that gets
+    /// furthest before LL' closes below the switching threshold (ties: the longest shortest LL') is
+    /// kept, L_mid unless another does strictly better.
+    fn plan_turn(&mut self, shape: Pose2, s: f64) {
+        if !self.anticipates() {
+            return;
+        }
+        let (k, _) = self.path.locate(s + 1e-9);
+        if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
+            self.turn_plan = None;
+            return;
+        }
+        if self.turn_plan.is_some_and(|(pk, _)| pk == k) {
+            return;
+        }
+        let t_path = self.path.duration();
+        let br = self.path.s_breaks();
+        let turn_left = (br[k + 1] - s) * t_path;
+        let after = (br[(k + 2).min(br.len() - 1)] - br[k + 1]) * t_path + self.params.lookahead_s;
+        let h = self.params.lookahead_step_s;
+        let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
+        let tracking = self.params.tracking_policy();
+        let p = self.predictor();
+        let score_of = |pol: &ShapePolicy| -> Option<Score> {
+            let r = p.rollout(shape, s, 1.0, pol, turn_left.max(h), h);
+            if !r.stayed_in_h || r.min_clearance < room {
+                return None;
+            }
+            if r.min_length < self.params.switch_length_m {
+                return Some(Score {
+                    clear: false,
+                    s_reached: r.pinch_s,
+                    min_length: r.min_length,
+                });
+            }
+            let c = p.clear_run(
+                r.end_shape,
+                r.end_s,
+                &tracking,
+                after,
+                h,
+                self.params.switch_length_m,
+            );
+            Some(Score {
+                clear: c.clear,
+                s_reached: c.s_reached,
+                min_length: c.min_length.min(r.min_length),
+            })
+        };
+        // λ ∈ [−0.9, 0.9]: the place on LL' from L_max (−1) over L_mid (0) to L_min (+1).
+        let at = |lambda: f64| {
+            if lambda.abs() < 1e-9 {
+                tracking
+            } else {
+                ShapePolicy {
+                    target: if lambda < 0.0 {
+                        AlphaPolicy::Max
+                    } else {
+                        AlphaPolicy::Min
+                    },
+                    end_margin_fraction: 0.5 * (1.0 - lambda.abs()),
+                    ..tracking
+                }
+            }
+        };
+        let mut best = (0.0, score_of(&tracking));
+        let consider = |lambda: f64, best: &mut (f64, Option<Score>)| {
+            if let Some(sc) = score_of(&at(lambda)) {
+                if best.1.as_ref().is_none_or(|b| sc.beats(b)) {
+                    *best = (lambda, Some(sc));
+                }
+            }
+        };
+        for lambda in [-0.9, -0.6, -0.3, 0.3, 0.6, 0.9] {
+            consider(lambda, &mut best);
+        }
+        // θ_R at the end of the turn is monotone in λ and the straight move that follows may need it
+        // to a degree (an unstable heading when the sheet moves towards the robot): refine.
+        for step in [0.1, 0.033, 0.011] {
+            let c = best.0;
+            for lambda in [c - step, c + step] {
+                if lambda.abs() <= 0.9 + 1e-9 {
+                    consider(lambda, &mut best);
+                }
+            }
+        }
+        // Only a plan that keeps the whole horizon clear replaces L_mid: where every candidate meets a
+        // switching point, the escape from L_mid's (measured on the benchmark) does better than
+        // meeting another one a little later.
+        let mid_clear = score_of(&tracking).is_some_and(|m| m.clear);
+        let best = if !mid_clear && best.1.is_some_and(|b| b.clear) {
+            (at(best.0), best.1)
+        } else {
+            (tracking, None)
+        };
+        self.turn_plan = Some((k, best.0));
+    }
+
+    /// The look-ahead of tracking: β = +1, α as tracking servos it (the turn's plan through the rest
+    /// of the turn, `alpha_policy` after it).
+    fn tracking_lookahead(&self, shape: Pose2, s: f64) -> super::Rollout {
+        let Some((k, pol)) = self.turn_policy_at(s) else {
+            return self.lookahead(shape, s, self.params.alpha_policy);
+        };
+        let p = self.predictor();
+        let (look, h) = (self.params.lookahead_s, self.params.lookahead_step_s);
+        let turn_left = (self.path.s_breaks()[k + 1] - s) * self.path.duration();
+        if turn_left >= look - 1e-9 {
+            return p.rollout(shape, s, 1.0, &pol, look, h);
+        }
+        let first = p.rollout(shape, s, 1.0, &pol, turn_left.max(1e-6), h);
+        if !first.stayed_in_h {
+            return first;
+        }
+        let rest = p.rollout(
+            first.end_shape,
+            first.end_s,
+            1.0,
+            &self.params.tracking_policy(),
+            look - turn_left,
+            h,
+        );
+        let (pinch_state, pinch_s) = if rest.min_length < first.min_length {
+            (rest.pinch_state, rest.pinch_s)
+        } else {
+            (first.pinch_state, first.pinch_s)
+        };
+        super::Rollout {
+            min_length: first.min_length.min(rest.min_length),
+            min_clearance: first.min_clearance.min(rest.min_clearance),
+            stayed_in_h: rest.stayed_in_h,
+            end_shape: rest.end_shape,
+            end_s: rest.end_s,
+            pinch_state,
+            pinch_s,
+        }
     }
 
     /// The look-ahead with β = +1 under a policy.
@@ -725,9 +892,17 @@ impl Controller {
                     self.phase = Phase::Done;
                     return Command::stopped(s_now, self.phase, Some(Event::Completed));
                 }
-                let policy = self.params.alpha_policy;
+                let mut policy = self.params.alpha_policy;
+                if seg.is_some() {
+                    self.plan_turn(m.shape, self.s);
+                }
+                if let Some((k, p)) = self.turn_plan {
+                    if self.path.locate(self.s + 1e-9).0 == k {
+                        policy = p.target;
+                    }
+                }
                 let look = if seg.is_some() {
-                    Some(self.lookahead(m.shape, self.s, policy))
+                    Some(self.tracking_lookahead(m.shape, self.s))
                 } else {
                     None
                 };
@@ -880,7 +1055,7 @@ impl Controller {
             dt
         };
         let segment = self.path.locate(0.5 * (s_now + s_next)).0;
-        let (alpha, omega) = self.law(segment, s_now, beta, target, m);
+        let (alpha, omega) = self.law(segment, s_now, beta, (self.phase, target), m);
         self.s = s_next;
         if let Some(b) = self.bracket.as_mut() {
             if beta == 0.0 && b.shift_left > 1e-9 {
@@ -960,11 +1135,12 @@ impl Controller {
     ) -> Result<Option<Event>, Event> {
         let (kind, reps) = (b.kind, b.repetitions);
         // Escaped when the look-ahead under the tracking policy keeps w at both ends.
-        let escaped =
-            in_h && self.clear(&self.lookahead(m.shape, self.s, self.params.alpha_policy));
+        let escaped = in_h && self.clear(&self.tracking_lookahead(m.shape, self.s));
         if escaped {
             self.phase = Phase::Tracking;
             self.bracket = None;
+            // Tracking on re-plans the rest of a turn from where the escape left the robot.
+            self.turn_plan = None;
             return Ok(Some(Event::Escaped {
                 kind,
                 repetitions: reps,
@@ -1009,10 +1185,13 @@ impl Controller {
         segment: usize,
         s: f64,
         beta: f64,
-        target: AlphaPolicy,
+        (phase, target): (Phase, AlphaPolicy),
         m: &Measurement,
     ) -> (f64, [f64; 4]) {
-        let pol = self.policy(target);
+        let pol = match (phase, self.turn_plan) {
+            (Phase::Tracking, Some((k, p))) if k == segment => p,
+            _ => self.policy(target),
+        };
         let alpha = match self.region.segment(&m.shape) {
             Some(sg) => pol.alpha(&sg),
             None => pol.recovery_alpha(&self.region, &m.shape),
@@ -1033,6 +1212,7 @@ impl Controller {
             return [0.0; 4];
         }
         let s = (cmd.s + cmd.beta * elapsed / self.path.duration()).clamp(0.0, 1.0);
-        self.law(cmd.segment, s, cmd.beta, cmd.target, m).1
+        self.law(cmd.segment, s, cmd.beta, (cmd.phase, cmd.target), m)
+            .1
     }
 }
