@@ -1,6 +1,8 @@
 //! Dev tool: solver figures of one physics trial (default hexagon, or `file=SCENARIO`, trial 0 of
 //! seed 1), with overrides: `closed`, `joints`, `ntol=`, `hifric`, `pgs=`, `maxpgs=`, `sub=`, `res=`, `dt=`, `rig=`, `passes=`,
-//! `thr=`, `ag=`, `desk=μs,μk`, `thr0`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`. First
+//! `thr=`, `ag=`, `desk=μs,μk`, `thr0`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`,
+//! `nospin`, `rigid`, `shares`, `patch=half_length,half_width` (m), `shore=`, `rotor=` (kg·m²), `te=` (s),
+//! `kp=`, `ki=`, `sheet=` (thickness, m). First
 //! argument: simulated seconds (0: the scenario's own). `cargo run --release --example solver_stats 20`.
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind};
@@ -101,12 +103,50 @@ fn main() {
         if let Some(v) = a.strip_prefix("period=") {
             t.camera.period_s = v.parse().unwrap();
         }
+        if a == "nospin" {
+            t.physics.oring.spin_friction = false;
+        }
+        if a == "rigid" {
+            t.physics.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
+        }
+        if a == "shares" {
+            t.physics.loads.model = mobipulator::plant::physics::LoadModel::FixedShares;
+        }
+        if let Some(v) = a.strip_prefix("patch=") {
+            let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
+            t.robot.patch_half_length = v[0];
+            t.robot.patch_half_width = v[1];
+        }
+        if let Some(v) = a.strip_prefix("shore=") {
+            t.physics.oring.shore_a_hardness = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("sheet=") {
+            t.physics.loads.sheet_thickness_m = v.parse().unwrap();
+        }
+        for d in t.physics.drivetrain.iter_mut() {
+            if let Some(v) = a.strip_prefix("rotor=") {
+                d.rotor_inertia_kg_m2 = v.parse().unwrap();
+            }
+            if let Some(v) = a.strip_prefix("te=") {
+                d.electrical_time_constant_s = v.parse().unwrap();
+            }
+            if let Some(v) = a.strip_prefix("kp=") {
+                d.servo_gain_v_s_per_rad = v.parse().unwrap();
+            }
+            if let Some(v) = a.strip_prefix("ki=") {
+                d.servo_integral_gain_v_per_rad = v.parse().unwrap();
+            }
+        }
         if let Some(v) = a.strip_prefix("passes=") {
             t.physics.resolve_passes = v.parse().unwrap();
         }
     }
     let start = std::time::Instant::now();
-    let r = run_trial(&t, |_| {}).unwrap();
+    let mut rows = Vec::new();
+    let r = run_trial(&t, |row| rows.push(row)).unwrap();
+    if let Some(f) = args.iter().find_map(|a| a.strip_prefix("csv=")) {
+        std::fs::write(f, mobipulator::files::csv_bytes(&rows).unwrap()).unwrap();
+    }
     let wall = start.elapsed().as_secs_f64();
     let s = r.physics_stats.unwrap_or_default();
     println!(

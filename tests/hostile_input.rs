@@ -260,6 +260,11 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
             Some("[physics.ring_on_desk]"),
             &[("mu_static", "0.9"), ("mu_kinetic", "0.7")],
         ),
+        sc(
+            Some("[physics.oring]"),
+            &[("shore_a_hardness", "70.0"), ("cross_section_m", "0.00178")],
+        ),
+        sc(Some("[physics.loads]"), &[("sheet_thickness_m", "0.0001")]),
     ];
     for _ in 0..4 {
         doc.push(sc(
@@ -275,9 +280,15 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
         doc.push(sc(
             Some("[[physics.drivetrain]]"),
             &[
-                ("spin_inertia_kg_m2", "1e-6"),
-                ("servo_gain_nm_s_per_rad", "2.0"),
-                ("torque_limit_nm", "0.05"),
+                ("spin_inertia_kg_m2", "2e-7"),
+                ("rotor_inertia_kg_m2", "1e-8"),
+                ("gear_ratio", "100.0"),
+                ("stall_torque_nm", "0.216"),
+                ("no_load_speed_rad_s", "33.5"),
+                ("supply_voltage_v", "6.0"),
+                ("electrical_time_constant_s", "5e-4"),
+                ("servo_gain_v_s_per_rad", "0.38"),
+                ("servo_integral_gain_v_per_rad", "28.0"),
                 ("threshold_torque_nm", "0.002"),
             ],
         ));
@@ -398,11 +409,22 @@ const SCHEMA: &[Bounded] = &[
     nth(
         "[[physics.drivetrain]]",
         0,
-        "servo_gain_nm_s_per_rad",
+        "servo_gain_v_s_per_rad",
         1e-6,
         1e3,
     ),
-    nth("[[physics.drivetrain]]", 3, "torque_limit_nm", 0.0, 10.0),
+    nth("[[physics.drivetrain]]", 3, "stall_torque_nm", 1e-4, 10.0),
+    nth("[[physics.drivetrain]]", 1, "gear_ratio", 1.0, 1e4),
+    nth("[physics.oring]", 0, "shore_a_hardness", 30.0, 90.0),
+    nth("[physics.oring]", 0, "cross_section_m", 1e-4, 0.02),
+    nth("[physics.loads]", 0, "sheet_thickness_m", 0.0, 5e-3),
+    nth(
+        "[[physics.drivetrain]]",
+        2,
+        "electrical_time_constant_s",
+        0.0,
+        1.0,
+    ),
     nth(
         "[[physics.drivetrain]]",
         1,
@@ -911,6 +933,10 @@ impl mobipulator::plant::Plant for StoppedClock {
 
     fn advance(&mut self, _: &[f64; 4], _: f64) -> Result<(), mobipulator::plant::PlantError> {
         Ok(())
+    }
+
+    fn step_s(&self) -> f64 {
+        1e-3
     }
 }
 

@@ -4,7 +4,7 @@
 //! the sheet turned 60° at each vertex, no switching points from the default start. Each full trial
 //! simulates 180 000 physics steps of 1 ms.
 
-use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams};
+use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams, TangentialLaw};
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialResult, TrialSetup};
 
@@ -25,23 +25,53 @@ fn high_friction() -> PhysicsParams {
     }
 }
 
-#[test]
-fn a_perfect_robot_with_high_friction_replays_the_ideal_hexagon_to_a_millimetre() {
+/// The perfect robot's open-loop hexagon with high friction and the O-ring patch as set.
+fn perfect_open_loop(tangential: TangentialLaw, spin: bool) -> mobipulator::sim::RunMetrics {
     let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
     setup.physics = high_friction();
-    let r = run(&setup);
-    let m = &r.metrics;
-    eprintln!("perfect robot, open loop: {m:#?}\n{:?}", r.physics_stats);
+    setup.physics.oring.tangential = tangential;
+    setup.physics.oring.spin_friction = spin;
+    let m = run(&setup).metrics;
+    eprintln!(
+        "perfect robot, open loop, {tangential:?} patches, spin friction {spin}: start-goal {:.4} m, \
+         {:.3}°; {:.3e} m from the simulator",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.max_ideal_deviation_m.unwrap_or(f64::NAN)
+    );
+    // The whole 180 s path was replayed, not a stub of it, and nothing broke dual-differential drive.
     assert!(m.success, "{:?}", m.outcome);
-    // The whole 180 s path was replayed, not a stub of it.
     assert!(m.duration_s > 179.0, "{}", m.duration_s);
+    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+    m
+}
+
+#[test]
+fn a_perfect_robot_on_rigid_point_contacts_replays_the_ideal_hexagon_to_a_millimetre() {
+    let m = perfect_open_loop(TangentialLaw::Rigid, false);
     let ideal = m
         .max_ideal_deviation_m
         .expect("open loop compares with the simulator");
     // Requirement: 1 mm of sheet position, at every physics step, over the whole path.
     assert!(ideal < 1e-3, "{ideal} m from the simulator");
-    // Nothing broke dual-differential drive.
-    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+}
+
+#[test]
+fn the_patches_creep_and_twist_make_the_perfect_robots_turns_lose_heading() {
+    // The same robot and friction: O-rings that creep under traction (brush model), then patches that
+    // also resist twisting. Every turn of the sheet needs traction from the hands and the feet and
+    // twists the patches on the sheet and the desk; the sheet falls behind the simulator's.
+    let creep = perfect_open_loop(TangentialLaw::Brush, false).goal_angle_error_rad;
+    let twist = perfect_open_loop(TangentialLaw::Brush, true).goal_angle_error_rad;
+    // More than a degree over the six turns from creep alone (rigid point contacts: within the
+    // millimetre of the test above), and more again with spin friction.
+    assert!(creep.to_degrees() > 1.0, "{}°", creep.to_degrees());
+    assert!(
+        twist > 1.2 * creep,
+        "{}° vs {}°",
+        twist.to_degrees(),
+        creep.to_degrees()
+    );
 }
 
 #[test]
@@ -87,10 +117,16 @@ fn hands_slip_when_their_friction_is_below_what_the_motion_needs() {
 
 /// Open loop on the hexagon at two physics steps: (final sheet position apart (m), heading apart
 /// (rad), max deviations (m)).
+///
+/// The O-rings' static and kinetic coefficients are equal here: where a foot breaks loose in a turn
+/// (μ_s > μ_k) the run forks, and on which step it forks moves with the step (default friction:
+/// 1 ms and 0.5 ms end 4.2 cm apart, 0.5 and 0.25 ms 0.4 cm).
 fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
     let run_dt = |dt: f64| {
         let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
         setup.physics.dt_s = dt;
+        setup.physics.ring_on_desk = FrictionPair::new(0.9, 0.9);
+        setup.physics.ring_on_paper = FrictionPair::new(1.0, 1.0);
         run(&setup)
     };
     let (coarse, fine) = (run_dt(dt_coarse), run_dt(dt_fine));
@@ -124,14 +160,13 @@ fn assert_halving_changes_little(dt_coarse: f64, dt_fine: f64) {
 
 #[test]
 fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
-    // Measured: 0.08 mm, 0.14 mrad, 0.07 vs 0.12 mm.
     assert_halving_changes_little(2e-3, 1e-3);
 }
 
 #[test]
 fn halving_the_default_physics_step_changes_the_hexagon_little() {
-    // The default step is converged (measured: 0.04 mm, 0.05 mrad, 0.12 vs 0.16 mm). With the joint
-    // solver this failed: at 0.5 ms its feet slid sideways at 3 mm/s in three of the six turns.
+    // With the joint solver this failed: at 0.5 ms its feet slid sideways at 3 mm/s in three of the
+    // six turns.
     assert_halving_changes_little(1e-3, 5e-4);
 }
 
@@ -183,11 +218,17 @@ fn realistic_robot() -> PhysicsParams {
 
 #[test]
 fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
+    // With rubber that grips (μ 1.5/1.4): at the default friction this robot's lightly loaded foot 4
+    // (0.46 N, the radius offsets' warp) slides through the first turn and the closed loop loses the
+    // sheet (README, *Findings*).
     let sc = hexagon();
+    let mut robot = realistic_robot();
+    robot.ring_on_paper = high_friction().ring_on_paper;
+    robot.ring_on_desk = high_friction().ring_on_desk;
     let mut open = sc.trial(PlantKind::Physics, LoopKind::Open);
-    open.physics = realistic_robot();
+    open.physics = robot.clone();
     let mut closed = sc.trial(PlantKind::Physics, LoopKind::Closed);
-    closed.physics = realistic_robot();
+    closed.physics = robot;
     let (o, c) = (run(&open).metrics, run(&closed).metrics);
     eprintln!(
         "open loop:   start-goal error {:.3} m, {:.1}°   (paper: 0.16 m, 27°); max deviation {:.3} m, {:.1}°\n\

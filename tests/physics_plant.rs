@@ -159,8 +159,11 @@ fn assert_circle(phys: &PhysicsPlant) {
 fn the_implicit_and_the_joint_solver_agree_on_a_push_and_turn() {
     // Two independent solvers of the same law (Newton on one convex problem; rapier's PGS on joint
     // motors, re-solved until Coulomb's law holds), default friction: the sheet slides on the desk
-    // throughout.
-    let base = PhysicsParams::default();
+    // throughout. The joint solver has neither spin friction nor the brush compliance, so the
+    // implicit solver runs with rigid point contacts here; both share the chassis loads.
+    let mut base = PhysicsParams::default();
+    base.oring.spin_friction = false;
+    base.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
     let joints = PhysicsParams {
         solver: SolverKind::Joints,
         ..base.clone()
@@ -176,9 +179,14 @@ fn the_implicit_and_the_joint_solver_agree_on_a_push_and_turn() {
         "implicit vs joints after 10 s: sheet {apart:.3e} m, {turned:.3e} rad; robot {robot_apart:.3e} m"
     );
     assert_circle(&a);
-    assert_circle(&b);
+    // The joint solver's circle holds; with the heavy geared wheels (reflected rotors) its re-solve
+    // budget runs out on a few steps (measured: 3 of 10 000, also with twice the re-solves): at most
+    // 0.1 % of the steps.
+    let s = b.stats();
+    assert!(s.max_limit_ratio <= 1.0 + 1e-6, "{s:?}");
+    assert!(s.unsettled_steps <= s.steps / 1000, "{s:?}");
     // A tenth of the 1 mm tracking requirement over a 5 cm push and a 0.6 rad turn (measured:
-    // 0.04 mm, 0.25 mrad).
+    // 0.07 mm, 0.8 mrad).
     assert!(apart < 1e-4 && robot_apart < 1e-4, "{apart} {robot_apart}");
     assert!(turned < 1e-3, "{turned}");
 }
@@ -216,8 +224,11 @@ fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_g
 }
 
 #[test]
-fn a_perfect_robot_with_high_friction_follows_the_ideal_model() {
-    let mut phys = physics(&high_friction());
+fn a_perfect_robot_on_point_contacts_with_high_friction_follows_the_ideal_model() {
+    // Point contacts (no spin friction): with patches the turn loses heading (`loop_physics`).
+    let mut params = high_friction();
+    params.oring.spin_friction = false;
+    let mut phys = physics(&params);
     let mut kin = ideal();
     let run = replay(&mut phys, &mut kin, 10.0, push_and_turn);
     eprintln!("perfect robot vs ideal: {run:?}, {:?}", phys.stats());

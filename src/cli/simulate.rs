@@ -312,11 +312,15 @@ fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &P
         } else {
             println!(
                 "  physics (implicit solver): {} steps, {per_step:.2} µs/step of the whole loop; Newton \
-                 iterations/step {:.2} (max {}), unconverged steps {}",
+                 iterations/step {:.2} (max {}), unconverged steps {}; highest limit-surface \
+                 utilisation {:.3} (wheel {} at {:.3} s)",
                 s.steps,
                 s.iterations_per_step(),
                 s.max_newton_iterations,
                 s.unsettled_steps,
+                s.max_utilisation,
+                s.max_utilisation_wheel + 1,
+                s.max_utilisation_time,
             );
         }
     }

@@ -112,6 +112,10 @@ impl KinematicPlant {
 }
 
 impl Plant for KinematicPlant {
+    fn step_s(&self) -> f64 {
+        self.max_step
+    }
+
     fn state(&self) -> PlantState {
         PlantState {
             time: self.time,

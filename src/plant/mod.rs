@@ -1,7 +1,8 @@
 //! Plants the controller drives: the ideal kinematic plant (the paper's §6.1 "simulator") and, behind
 //! the same trait, the rapier2d physics plant.
 //!
-//! Not here: any control decision. A plant takes wheel-speed commands and reports true poses.
+//! Not here: any control decision. A plant takes wheel-speed commands and reports true poses, its
+//! losses of dual-differential drive and its slip.
 
 pub mod kinematic;
 pub mod physics;
@@ -64,8 +65,37 @@ pub struct WheelContact {
     pub slip_speed: f64,
     /// Normal load on the wheel (N).
     pub normal_force: f64,
-    /// Magnitude of the in-plane friction force on the wheel (N).
+    /// Magnitude of the in-plane friction (traction) force on the wheel (N).
     pub friction_force: f64,
+    /// Friction torque about the vertical on the wheel's patch (N·m): spin friction.
+    pub spin_torque: f64,
+    /// Where the patch's wrench lies on its limit surface, √((|F|/μN)² + (|τ|/(μN·e))²): 0 (no load
+    /// on the friction) to 1 (sliding). The larger of the sheet's and the desk's for a patch on the
+    /// edge.
+    pub utilisation: f64,
+}
+
+/// Why dual-differential drive is lost (MODEL.md §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DriveLossReason {
+    /// A hand's patch is not wholly on the sheet.
+    HandOffPaper,
+    /// A foot's patch touches the sheet.
+    FootOnPaper,
+    /// A hand has slipped on the sheet faster than the threshold for the set duration; the fastest slip
+    /// speed of that spell so far (m/s).
+    HandSlip(f64),
+}
+
+/// One wheel's loss of dual-differential drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveLoss {
+    /// Simulated time (s) at the end of the step where it was seen; for a hand slip, of the first step
+    /// of the slip that lasted `hand_slip_duration_s`.
+    pub time: f64,
+    /// Wheel index 0..4 (the paper's wheels 1..4).
+    pub wheel: usize,
+    pub reason: DriveLossReason,
 }
 
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -98,6 +128,29 @@ pub trait Plant {
 
     /// Per-wheel contact detail, for plants that resolve contacts.
     fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
+        None
+    }
+
+    /// Longest step the loops take on this plant (s).
+    fn step_s(&self) -> f64;
+
+    /// Every wheel that breaks dual-differential drive now (none for a plant that does not judge it).
+    fn current_losses(&self) -> Vec<DriveLoss> {
+        Vec::new()
+    }
+
+    /// The first loss of dual-differential drive since the start.
+    fn first_loss(&self) -> Option<DriveLoss> {
+        None
+    }
+
+    /// ∫ slip speed dt per wheel since the start (m); zero for a plant that cannot slip.
+    fn slip_distances(&self) -> [f64; 4] {
+        [0.0; 4]
+    }
+
+    /// Solver figures (physics only).
+    fn physics_stats(&self) -> Option<physics::PhysicsStats> {
         None
     }
 }

@@ -12,13 +12,12 @@
 
 use crate::control::{Command, Controller};
 use crate::model::Region;
-use crate::plant::PlantError;
+use crate::plant::{Plant, PlantError};
 use crate::sensing::Camera;
 use crate::sim::TrajectoryRow;
 
 use super::metrics::Tracker;
 use super::rows::{row, RowInput};
-use super::world::LoopPlant;
 use super::{s_during, step_budget, Outcome, RunSummary};
 
 /// Two instants closer than this are the same (s); see `sensing`.
@@ -29,7 +28,7 @@ const TIME_EPS_S: f64 = 1e-9;
 /// its first frame at `−latency`. One row per controller step, and a last one at a loss it stops at
 /// (its `_meas` columns the true state: no frame is due then).
 #[allow(clippy::too_many_arguments)]
-pub fn run<P: LoopPlant>(
+pub fn run<P: Plant>(
     controller: &mut Controller,
     plant: &mut P,
     camera: &mut Camera,

@@ -31,7 +31,7 @@ pub use trajectory::TrajectoryRow;
 pub use metrics::{PhaseSlip, RunMetrics, Tracker};
 pub use open_loop::{Piece, Recording};
 pub use trial::{run_trial, TrialError, TrialResult, TrialSetup};
-pub use world::{loss_label, IdealWorld, LoopPlant};
+pub use world::{loss_label, IdealWorld};
 
 /// Which plant a trial runs on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]

@@ -11,13 +11,12 @@
 
 use crate::control::{Command, Controller, Phase};
 use crate::model::{Pose2, Region};
-use crate::plant::{KinematicPlant, PlantError};
+use crate::plant::{KinematicPlant, Plant, PlantError};
 use crate::sensing::Camera;
 use crate::sim::TrajectoryRow;
 
 use super::metrics::Tracker;
 use super::rows::{row, RowInput};
-use super::world::LoopPlant;
 use super::{drive, s_during, Outcome, RunSummary};
 
 /// One recorded piece of ω(t), held for `duration`.
@@ -112,7 +111,7 @@ pub fn record(
 /// Replays a recording on `plant` (no feedback), the camera logging one row per delivered frame and
 /// a last row at the end. The tracker sees every step. Stops at the first plant failure and, with
 /// `stop_on_loss`, at the first loss of dual-differential drive (then `Ok(true)`, the last row there).
-pub fn replay<P: LoopPlant>(
+pub fn replay<P: Plant>(
     rec: &Recording,
     plant: &mut P,
     camera: &mut Camera,

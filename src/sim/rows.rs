@@ -36,7 +36,13 @@ pub(crate) fn row(inp: RowInput<'_>, region: &Region, path: &Path) -> Trajectory
         None => (st.paper, st.robot, st.time),
     };
     let shape_m: Pose2 = paper_m.relative(&robot_m);
-    let slip = inp.contacts.map_or([0.0; 4], |c| c.map(|w| w.slip_speed));
+    let per_wheel =
+        |f: fn(&WheelContact) -> f64| inp.contacts.map_or([0.0; 4], |c| c.each_ref().map(f));
+    let slip = per_wheel(|w| w.slip_speed);
+    let normal = per_wheel(|w| w.normal_force);
+    let traction = per_wheel(|w| w.friction_force);
+    let spin = per_wheel(|w| w.spin_torque);
+    let used = per_wheel(|w| w.utilisation);
     let surfaces = match inp.contacts {
         Some(c) => c.map(|w| w.surface),
         None => wheel_surfaces(&region.geometry, &region.sheet, &shape),
@@ -92,6 +98,22 @@ pub(crate) fn row(inp: RowInput<'_>, region: &Region, path: &Path) -> Trajectory
         surface_2: surface(1),
         surface_3: surface(2),
         surface_4: surface(3),
+        normal_1: normal[0],
+        normal_2: normal[1],
+        normal_3: normal[2],
+        normal_4: normal[3],
+        traction_1: traction[0],
+        traction_2: traction[1],
+        traction_3: traction[2],
+        traction_4: traction[3],
+        spin_torque_1: spin[0],
+        spin_torque_2: spin[1],
+        spin_torque_3: spin[2],
+        spin_torque_4: spin[3],
+        utilisation_1: used[0],
+        utilisation_2: used[1],
+        utilisation_3: used[2],
+        utilisation_4: used[3],
         position_deviation: (st.paper.position() - target.position()).norm(),
         angle_deviation: wrap_angle(st.paper.theta - target.theta).abs(),
         loss_time: inp.first_loss.map(|l| l.time),

@@ -70,6 +70,28 @@ pub struct TrajectoryRow {
     pub surface_2: String,
     pub surface_3: String,
     pub surface_4: String,
+    /// Each wheel's normal load over the last physics step (N; 0 on the ideal plant).
+    pub normal_1: f64,
+    pub normal_2: f64,
+    pub normal_3: f64,
+    pub normal_4: f64,
+    /// Magnitude of each wheel's in-plane friction (traction) force over the last physics step (N).
+    pub traction_1: f64,
+    pub traction_2: f64,
+    pub traction_3: f64,
+    pub traction_4: f64,
+    /// Each wheel's spin-friction torque about the vertical over the last physics step (N·m, counter-
+    /// clockwise on the wheel).
+    pub spin_torque_1: f64,
+    pub spin_torque_2: f64,
+    pub spin_torque_3: f64,
+    pub spin_torque_4: f64,
+    /// Where each wheel's patch is on its limit surface, √((|F|/μN)² + (|τ|/(μN·e))²), over the last
+    /// physics step (0–1; 1 is sliding).
+    pub utilisation_1: f64,
+    pub utilisation_2: f64,
+    pub utilisation_3: f64,
+    pub utilisation_4: f64,
     /// |true sheet centre − x_P(s)| (m) and the heading difference (rad).
     pub position_deviation: f64,
     pub angle_deviation: f64,

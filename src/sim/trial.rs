@@ -6,12 +6,12 @@ use thiserror::Error;
 use crate::control::{Controller, ControllerParams};
 use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
 use crate::plant::physics::{DriveLoss, PhysicsError, PhysicsParams, PhysicsStats};
-use crate::plant::{KinematicPlant, PhysicsPlant, PlantState};
+use crate::plant::{KinematicPlant, PhysicsPlant, Plant, PlantState};
 use crate::sensing::{Camera, CameraError, CameraParams};
 use crate::sim::TrajectoryRow;
 
 use super::metrics::{RunMetrics, Tracker};
-use super::world::{IdealWorld, LoopPlant};
+use super::world::IdealWorld;
 use super::{closed_loop, open_loop, LoopKind, Outcome, PlantKind, RunSummary};
 
 /// Everything one trial needs (a scenario builds it: `Scenario::trial`).
@@ -205,7 +205,7 @@ pub fn run_trial(
 
 /// The chosen loop on a built plant: the controller-side summary, and what the run left on the
 /// plant.
-fn run_on<P: LoopPlant>(
+fn run_on<P: Plant>(
     setup: &TrialSetup,
     controller: &mut Controller,
     plant: &mut P,

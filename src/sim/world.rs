@@ -1,45 +1,10 @@
-//! What the loops need from a plant beyond [`Plant`]: its step, its losses of dual-differential drive,
-//! its slip. The ideal plant gets these from the region H (it cannot slip); the physics plant from its
-//! contacts.
+//! The ideal plant as the loops drive it: [`IdealWorld`] judges dual-differential drive from the region
+//! H (it cannot slip); the physics plant judges it from its contacts.
 
 use crate::model::WheelRole;
 use crate::model::{Region, WHEEL_ROLES};
-use crate::plant::physics::{DriveLoss, DriveLossReason, PhysicsStats};
-use crate::plant::{KinematicPlant, PhysicsPlant, Plant, PlantError, PlantState, WheelContact};
-
-/// A plant the loops can drive one step at a time and account for.
-pub trait LoopPlant: Plant {
-    /// Longest step the loops take on this plant (s).
-    fn step_s(&self) -> f64;
-    /// Every wheel that breaks dual-differential drive now.
-    fn current_losses(&self) -> Vec<DriveLoss>;
-    /// The first loss since the start.
-    fn first_loss(&self) -> Option<DriveLoss>;
-    /// ∫ slip speed dt per wheel since the start (m).
-    fn slip_distances(&self) -> [f64; 4];
-    /// Solver figures (physics only).
-    fn physics_stats(&self) -> Option<PhysicsStats> {
-        None
-    }
-}
-
-impl LoopPlant for PhysicsPlant {
-    fn step_s(&self) -> f64 {
-        self.params().dt_s
-    }
-    fn current_losses(&self) -> Vec<DriveLoss> {
-        self.drive_losses()
-    }
-    fn first_loss(&self) -> Option<DriveLoss> {
-        self.first_drive_loss()
-    }
-    fn slip_distances(&self) -> [f64; 4] {
-        PhysicsPlant::slip_distances(self)
-    }
-    fn physics_stats(&self) -> Option<PhysicsStats> {
-        Some(self.stats())
-    }
-}
+use crate::plant::{DriveLoss, DriveLossReason};
+use crate::plant::{KinematicPlant, Plant, PlantError, PlantState, WheelContact};
 
 /// The ideal plant with H checked after every advance: a hand whose patch leaves the sheet or a foot
 /// whose patch touches it is a loss (the ideal plant never slips).
@@ -91,9 +56,6 @@ impl Plant for IdealWorld {
     fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
         None
     }
-}
-
-impl LoopPlant for IdealWorld {
     fn step_s(&self) -> f64 {
         self.step_s
     }
@@ -102,9 +64,6 @@ impl LoopPlant for IdealWorld {
     }
     fn first_loss(&self) -> Option<DriveLoss> {
         self.first_loss
-    }
-    fn slip_distances(&self) -> [f64; 4] {
-        [0.0; 4]
     }
 }
 

@@ -1,23 +1,35 @@
-//! One wheel's drivetrain: spin inertia, a torque-limited velocity servo and a Coulomb threshold torque,
-//! integrated with implicit Euler and folded into the wheel's contact constraint.
+//! One wheel's drivetrain: a micro gear motor with its torque–speed line and electrical lag, the
+//! reflected inertia of its rotor, a velocity servo that sets the motor's voltage, and a Coulomb
+//! threshold torque (§2.2, the O-ring and gearbox).
 //!
-//! Over one step of length h the spin obeys
+//! At the wheel the motor gives τ* = K_v·V − b·ω: K_v = τ_stall/V_s (N·m per volt) and
+//! b = τ_stall/ω_0 (the back-EMF slope), the datasheet's torque–speed line at supply V_s. Its torque
+//! follows τ* with the electrical time constant τ_e = L/R. The servo sets V = sat(k_p(ω_cmd − ω) + I,
+//! ±V_s), I its integral term. The spin inertia is the wheel's own plus the rotor's through the
+//! gearbox, J = J_w + N²·J_rotor. Over a step of length h, implicit in ω' and τ':
 //!
 //! ```text
-//! J (ω' − ω) / h = sat(k (ω_cmd − ω') + I, τ_max) − τ_f − r F,      τ_f ∈ τ_c · Sgn(ω')
+//! τ' = (1 − q)·τ + q·(K_v·V(ω') − b·ω'),   q = h/(h + τ_e)
+//! J (ω' − ω) / h = τ' − τ_f − r F,          τ_f ∈ τ_c · Sgn(ω')
 //! ```
 //!
-//! where I is the servo's integral term, held over the step and then advanced explicitly,
-//! `I += k_i (ω_cmd − ω') h`, clamped to ±τ_max (its time constant k/k_i ≈ 0.1 s is far slower than a
-//! step, so the explicit update is stable). The solver sees I as a shifted command
-//! `ω_cmd + I/k` ([`Drivetrain::effective_command`]).
+//! with F the ground's force on the wheel along its rolling direction (N) and Sgn the set-valued sign.
+//! In the implicit solver each piece is a convex term of the spin ([`Drivetrain::motor_terms`]): the
+//! servo a Huber function, the back-EMF a quadratic, the lagging torque a constant push. After the
+//! step the integral advances explicitly, `I += k_i (ω_cmd − ω') h`, clamped to ±V_s.
 //!
-//! with F the ground's force on the wheel along its rolling direction (N) and Sgn the set-valued sign
-//! (any value in [−1, 1] at ω' = 0: the wheel does not turn until the net torque exceeds τ_c). The
-//! right-hand side falls as ω' grows, so for any F there is exactly one ω' ([`Drivetrain::solve`]).
+//! The joint solver (`friction`) uses the closed-form law below ([`Drivetrain::solve`]), which lacks
+//! the electrical lag and sees the motor as a torque-limited servo: gain k = K_v·k_p + b towards
+//! ω* = K_v(k_p·ω_cmd + I)/k, saturating at the stall torque:
 //!
-//! Why implicit and folded in: the spin inertia seen at the rim, J/r², is tens of times smaller than
-//! the robot's mass, so an explicit update of ω from the contact force is unstable, and a separate light
+//! ```text
+//! J (ω' − ω) / h = sat(k (ω* − ω'), τ_stall) − τ_f − r F
+//! ```
+//!
+//! The right-hand side falls as ω' grows, so for any F there is exactly one ω'.
+//!
+//! Why implicit and folded in: a wheel's spin is fast next to the step, so an explicit update of ω
+//! from the contact force is unstable, and a separate light
 //! rim body in rapier converges far too slowly in projected Gauss–Seidel. Instead, in each piece of the
 //! piecewise-linear law (a [`Mode`]) the rim speed is affine in F: `r ω' = A − F / D`. That is exactly a
 //! rapier velocity motor on the contact's rolling axis with target A and force-based damping D, solved
@@ -27,6 +39,7 @@
 //!
 //! Not here: the friction limit (`friction`), the surface under the wheel (`contact`).
 
+use super::implicit::Huber;
 use super::params::DrivetrainParams;
 
 /// Which piece of the drivetrain law holds over a step.
@@ -57,40 +70,126 @@ pub struct Drivetrain {
     pub params: DrivetrainParams,
 }
 
+/// The spin terms of one wheel's motor and servo in the implicit step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorTerms {
+    /// The servo's voltage through the lag: slope q·K_v·k_p, saturating at q·K_v·V_s (N·m).
+    pub servo: Huber,
+    /// The back-EMF through the lag: q·b·ω'²/2 (no limit).
+    pub emf: Huber,
+    /// The lagging part of the torque, (1 − q)·τ (N·m).
+    pub push_nm: f64,
+}
+
 impl Drivetrain {
-    /// The command the proportional law sees once the integral term (N·m) is folded in (rad/s).
-    pub fn effective_command(&self, omega_cmd: f64, integral_nm: f64) -> f64 {
-        omega_cmd + integral_nm / self.params.servo_gain_nm_s_per_rad
+    /// Spin inertia about the axle (kg·m²): the wheel's own plus the rotor's reflected through the
+    /// gearbox.
+    pub fn inertia(&self) -> f64 {
+        let p = &self.params;
+        p.spin_inertia_kg_m2 + p.gear_ratio * p.gear_ratio * p.rotor_inertia_kg_m2
     }
 
-    /// The integral term after a step that ended at spin `omega_next` (N·m).
+    /// K_v: stall torque per volt at the wheel (N·m/V).
+    pub fn torque_per_volt(&self) -> f64 {
+        self.params.stall_torque_nm / self.params.supply_voltage_v
+    }
+
+    /// b: the torque–speed line's slope at the wheel (N·m·s/rad).
+    pub fn emf_damping(&self) -> f64 {
+        self.params.stall_torque_nm / self.params.no_load_speed_rad_s
+    }
+
+    /// The torque the motor settles at for voltage `v` at spin `omega` (N·m).
+    pub fn line_torque(&self, v: f64, omega: f64) -> f64 {
+        self.torque_per_volt() * v - self.emf_damping() * omega
+    }
+
+    /// The servo's voltage at spin `omega` under command `omega_cmd` and integral `integral_v` (V).
+    pub fn servo_voltage(&self, omega_cmd: f64, integral_v: f64, omega: f64) -> f64 {
+        let p = &self.params;
+        (p.servo_gain_v_s_per_rad * (omega_cmd - omega) + integral_v)
+            .clamp(-p.supply_voltage_v, p.supply_voltage_v)
+    }
+
+    /// q = h/(h + τ_e): how much of the way to the torque–speed line the torque gets in a step.
+    fn lag(&self, h: f64) -> f64 {
+        h / (h + self.params.electrical_time_constant_s)
+    }
+
+    /// The implicit step's spin terms from the torque `torque_nm` at the step's start.
+    pub fn motor_terms(
+        &self,
+        omega_cmd: f64,
+        integral_v: f64,
+        torque_nm: f64,
+        h: f64,
+    ) -> MotorTerms {
+        let p = &self.params;
+        let (q, kv) = (self.lag(h), self.torque_per_volt());
+        MotorTerms {
+            servo: Huber {
+                center: omega_cmd + integral_v / p.servo_gain_v_s_per_rad,
+                stiffness: q * kv * p.servo_gain_v_s_per_rad,
+                limit: q * kv * p.supply_voltage_v,
+            },
+            emf: Huber {
+                center: 0.0,
+                stiffness: q * self.emf_damping(),
+                limit: f64::INFINITY,
+            },
+            push_nm: (1.0 - q) * torque_nm,
+        }
+    }
+
+    /// The motor's torque at the end of a step that ended at spin `omega_next` (N·m).
+    pub fn torque_after(
+        &self,
+        omega_cmd: f64,
+        integral_v: f64,
+        torque_nm: f64,
+        omega_next: f64,
+        h: f64,
+    ) -> f64 {
+        let q = self.lag(h);
+        let v = self.servo_voltage(omega_cmd, integral_v, omega_next);
+        (1.0 - q) * torque_nm + q * self.line_torque(v, omega_next)
+    }
+
+    /// The closed-form law's servo gain k = K_v·k_p + b (N·m·s/rad).
+    pub fn servo_gain(&self) -> f64 {
+        self.torque_per_volt() * self.params.servo_gain_v_s_per_rad + self.emf_damping()
+    }
+
+    /// The closed-form law's command ω* = K_v(k_p·ω_cmd + I)/k once the integral term (V) is folded
+    /// in (rad/s).
+    pub fn effective_command(&self, omega_cmd: f64, integral_v: f64) -> f64 {
+        self.torque_per_volt() * (self.params.servo_gain_v_s_per_rad * omega_cmd + integral_v)
+            / self.servo_gain()
+    }
+
+    /// The integral term after a step that ended at spin `omega_next` (V).
     pub fn advance_integral(
         &self,
-        integral_nm: f64,
+        integral_v: f64,
         omega_cmd: f64,
         omega_next: f64,
         h: f64,
     ) -> f64 {
         let p = &self.params;
-        (integral_nm + p.servo_integral_gain_nm_per_rad * (omega_cmd - omega_next) * h)
-            .clamp(-p.torque_limit_nm, p.torque_limit_nm)
+        (integral_v + p.servo_integral_gain_v_per_rad * (omega_cmd - omega_next) * h)
+            .clamp(-p.supply_voltage_v, p.supply_voltage_v)
     }
 
     fn servo_torque(&self, omega_cmd: f64, omega_next: f64) -> f64 {
-        let p = &self.params;
-        (p.servo_gain_nm_s_per_rad * (omega_cmd - omega_next))
-            .clamp(-p.torque_limit_nm, p.torque_limit_nm)
+        let l = self.params.stall_torque_nm;
+        (self.servo_gain() * (omega_cmd - omega_next)).clamp(-l, l)
     }
 
     /// The spin ω' (rad/s) after a step of `h` seconds from spin `omega` under command `omega_cmd`
     /// (rad/s) and ground force `force_n` (N, on the wheel along its rolling direction), and the mode.
     pub fn solve(&self, omega: f64, omega_cmd: f64, force_n: f64, h: f64) -> (f64, Mode) {
         let p = &self.params;
-        let (j, k, r) = (
-            p.spin_inertia_kg_m2 / h,
-            p.servo_gain_nm_s_per_rad,
-            self.radius_m,
-        );
+        let (j, k, r) = (self.inertia() / h, self.servo_gain(), self.radius_m);
         // residual(w) = J(w − ω)/h − sat(k(ω_cmd − w)) + rF rises with w; the threshold friction must
         // balance it: residual(ω') = −τ_f.
         let residual = |w: f64| j * (w - omega) - self.servo_torque(omega_cmd, w) + r * force_n;
@@ -101,11 +200,11 @@ impl Drivetrain {
         let spin = if at_rest < 0.0 { 1.0 } else { -1.0 };
         let c = -spin * p.threshold_torque_nm;
         let w = (c + j * omega + k * omega_cmd - r * force_n) / (j + k);
-        if (k * (omega_cmd - w)).abs() <= p.torque_limit_nm {
+        if (k * (omega_cmd - w)).abs() <= p.stall_torque_nm {
             return (w, Mode::Servo { spin });
         }
         let torque_sign = (omega_cmd - w).signum();
-        let w = omega + (c + torque_sign * p.torque_limit_nm - r * force_n) / j;
+        let w = omega + (c + torque_sign * p.stall_torque_nm - r * force_n) / j;
         (w, Mode::Saturated { torque_sign, spin })
     }
 
@@ -128,11 +227,7 @@ impl Drivetrain {
     /// The contact row for a mode: rim speed r·ω' = A − F/D.
     pub fn row_law(&self, mode: Mode, omega: f64, omega_cmd: f64, h: f64) -> RowLaw {
         let p = &self.params;
-        let (j, k, r) = (
-            p.spin_inertia_kg_m2 / h,
-            p.servo_gain_nm_s_per_rad,
-            self.radius_m,
-        );
+        let (j, k, r) = (self.inertia() / h, self.servo_gain(), self.radius_m);
         match mode {
             Mode::Servo { spin } => {
                 let c = -spin * p.threshold_torque_nm;
@@ -144,7 +239,7 @@ impl Drivetrain {
             Mode::Saturated { torque_sign, spin } => {
                 let c = -spin * p.threshold_torque_nm;
                 RowLaw {
-                    target_m_s: r * (omega + (c + torque_sign * p.torque_limit_nm) / j),
+                    target_m_s: r * (omega + (c + torque_sign * p.stall_torque_nm) / j),
                     damping: Some(j / (r * r)),
                 }
             }
@@ -176,7 +271,7 @@ mod tests {
             let p = d.params;
             let (w, mode) = d.solve(omega, cmd, force, h);
             // Torque balance with the threshold friction inside its range: J(w − ω)/h = τ_s − τ_f − rF.
-            let tau_f = d.servo_torque(cmd, w) - d.radius_m * force - p.spin_inertia_kg_m2 * (w - omega) / h;
+            let tau_f = d.servo_torque(cmd, w) - d.radius_m * force - d.inertia() * (w - omega) / h;
             // Rounding on torques of order 1e-2 N·m built from terms up to J·40/h ≈ 0.4 N·m: 1e-12.
             prop_assert!(tau_f.abs() <= p.threshold_torque_nm + 1e-12, "τ_f = {tau_f}");
             if w != 0.0 {
@@ -193,7 +288,7 @@ mod tests {
         let d = drive();
         let p = d.params;
         // A command whose servo torque k·ω_cmd is 90 % of τ_c, from rest, no ground force.
-        let cmd = 0.9 * p.threshold_torque_nm / p.servo_gain_nm_s_per_rad;
+        let cmd = 0.9 * p.threshold_torque_nm / d.servo_gain();
         assert_eq!(d.solve(0.0, cmd, 0.0, 1e-3), (0.0, Mode::Stuck));
         // At 110 % it turns.
         let (w, mode) = d.solve(0.0, cmd / 0.9 * 1.1, 0.0, 1e-3);
@@ -205,25 +300,29 @@ mod tests {
 
     #[test]
     fn a_free_wheel_reaches_its_command_and_saturates_on_big_errors() {
-        // A heavy wheel (100× the default spin inertia): spinning it up to 10 rad/s in one 1 ms step
-        // would take J·Δω/h = 1 N·m, twenty times the torque limit.
+        // A heavy wheel (10× the default rotor inertia) commanded to 40 rad/s: the servo asks for
+        // k·40 ≈ 0.8 N·m, beyond the stall torque, until the error is below τ_stall/k.
         let mut d = drive();
-        d.params.spin_inertia_kg_m2 = 1e-4;
+        d.params.rotor_inertia_kg_m2 *= 10.0;
         let p = d.params;
-        let h = 1e-3;
+        let (h, cmd) = (1e-3, 40.0);
         let (mut w, mut saturated) = (0.0, 0);
-        for _ in 0..1000 {
-            let (next, mode) = d.solve(w, 10.0, 0.0, h);
+        for _ in 0..3000 {
+            let (next, mode) = d.solve(w, cmd, 0.0, h);
             saturated += matches!(mode, Mode::Saturated { .. }) as usize;
             w = next;
         }
-        // Steady state of the proportional law against the threshold: ω = ω_cmd − τ_c/k.
-        let expected = 10.0 - p.threshold_torque_nm / p.servo_gain_nm_s_per_rad;
+        // Steady state of the proportional law against the threshold: ω = ω* − τ_c/k.
+        let k = d.servo_gain();
+        let expected = cmd - p.threshold_torque_nm / k;
         assert!((w - expected).abs() < 1e-9, "{w} vs {expected}");
-        // Torque-limited spin-up: (τ_max − τ_c)/J = 480 rad/s² takes ≈20 steps to reach 10 rad/s.
+        // Torque-limited spin-up at (τ_stall − τ_c)/J until the error falls to τ_stall/k.
+        let steps = (cmd - p.stall_torque_nm / k)
+            / ((p.stall_torque_nm - p.threshold_torque_nm) / d.inertia())
+            / h;
         assert!(
-            (15..=25).contains(&saturated),
-            "{saturated} saturated steps"
+            (saturated as f64 - steps).abs() <= 2.0,
+            "{saturated} saturated steps, {steps:.1} expected"
         );
     }
 
@@ -239,8 +338,12 @@ mod tests {
         }
         // After 5 s (50 integral time constants) the error is gone to rounding.
         assert!((w - 1.0).abs() < 1e-9, "{w}");
-        // And the integral carries the load and threshold torques: 0.2·r + τ_c.
-        let load = 0.2 * d.radius_m + d.params.threshold_torque_nm;
-        assert!((integral - load).abs() < 1e-9, "{integral} vs {load}");
+        // And the integral's voltage carries the load and threshold torques and the back-EMF at
+        // 1 rad/s: K_v·I = 0.2·r + τ_c + b·ω.
+        let load = 0.2 * d.radius_m + d.params.threshold_torque_nm + d.emf_damping();
+        assert!(
+            (integral * d.torque_per_volt() - load).abs() < 1e-9,
+            "{integral} vs {load}"
+        );
     }
 }

@@ -10,10 +10,14 @@
 //!
 //! * M: masses, yaw inertias and spin inertias; e: external forces (none in the plant);
 //! * u_k = G_k x': contact k's slip, the slider's velocity at the contact point minus the surface's,
-//!   minus the rim speed r·ω·a of a wheel rolling along a;
+//!   minus the rim speed r·ω·a of a wheel rolling along a, and for an O-ring patch with spin friction
+//!   a third row e·(ω_slider − ω_surface), the patch's twist rate times its spin lever e;
 //! * ψ_k: Coulomb friction with its circle, a Huber function of the slip: ½c|u|² while c|u| ≤ μN,
 //!   μN|u| − (μN)²/2c beyond. Its gradient is the friction force: −c·u (stick, with a creep of F/c),
-//!   or exactly μN against the slip at the end of the step (slide). |F| ≤ μN in every direction;
+//!   or exactly μN against the slip at the end of the step (slide). |F| ≤ μN in every direction.
+//!   An O-ring patch generalises it ([`ContactLaw`]): a radial function of the patch's deflection at
+//!   the end of the step, with the brush model's curve, whose wrench stays inside the combined limit
+//!   surface (|F|/μN)² + (|τ|/(μN·e))² ≤ 1; its deflection is carried from step to step;
 //! * φ_s: one-dimensional Huber terms on a spin: the velocity servo (centred on the command, slope k,
 //!   saturating at τ_max) and the threshold torque (centred on 0, saturating at τ_c).
 //!
@@ -95,61 +99,170 @@ pub struct SpinVar {
     pub radius: f64,
 }
 
-/// One friction contact: the slip u = G x as a sparse 2-row map, its limit μN and stiffness c.
+/// The shape of a contact's force against its deflection z (see [`ContactLaw`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Contact {
-    idx: [usize; 7],
-    gx: [f64; 7],
-    gy: [f64; 7],
-    n: usize,
-    limit: f64,
-    stiffness: f64,
+pub enum ForceShape {
+    /// min(K|z|, L): linear, then flat at the limit (a stiff stick, then Coulomb sliding).
+    Huber,
+    /// The brush model's curve with a parabolic pressure over the patch: with θ = K|z|/3L,
+    /// L(3θ − 3θ² + θ³) up to θ = 1, then L (full sliding). Linear slope K at zero, smooth at θ = 1.
+    Brush,
 }
 
+impl ForceShape {
+    /// Deflection (m) where the force reaches the limit `l` (N) at initial stiffness `k` (N/m).
+    fn zone(&self, k: f64, l: f64) -> f64 {
+        match self {
+            ForceShape::Huber => l / k,
+            ForceShape::Brush => 3.0 * l / k,
+        }
+    }
+
+    /// (Φ(s), f(s) = Φ'(s), f'(s)) at deflection s ≥ 0, for stiffness k and limit l.
+    fn eval(&self, k: f64, l: f64, s: f64) -> (f64, f64, f64) {
+        let zone = self.zone(k, l);
+        if l <= 0.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        match self {
+            ForceShape::Huber if s <= zone => (0.5 * k * s * s, k * s, k),
+            ForceShape::Huber => (l * s - 0.5 * l * zone, l, 0.0),
+            ForceShape::Brush if s < zone => {
+                let t = s / zone;
+                let u = 1.0 - t;
+                // Φ = L·zone·(3t²/2 − t³ + t⁴/4), f = L(1 − (1 − t)³), f' = 3L(1 − t)²/zone.
+                (
+                    l * zone * (1.5 * t * t - t * t * t + 0.25 * t * t * t * t),
+                    l * (1.0 - u * u * u),
+                    3.0 * l * u * u / zone,
+                )
+            }
+            ForceShape::Brush => (l * zone * 0.75 + l * (s - zone), l, 0.0),
+        }
+    }
+}
+
+/// How a contact's friction depends on its motion over the step.
+///
+/// The contact carries a deflection z (m; a 2-vector, or a 3-vector whose third entry is e times the
+/// patch's twist, e the spin lever): z' = ρ(z₀ + h·u') at the end of the step, where u' = G x' is the
+/// slip at the end of the step and ρ = 1/(1 + h|V|/ℓ) lets a rolling patch renew its bristles over the
+/// relaxation length ℓ (the patch's half-length, as in a tyre's brush model). The friction wrench is
+/// F = −∇Φ(z'), a radial function of |z'| with slope K at zero and limit L = μN, so
+/// (|F|/μN)² + (|τ|/(μN·e))² ≤ 1 — the combined limit surface of sliding and spin.
+///
+/// A rigid contact (the old stick law) is the same with z₀ = 0, ρ = 1 and K = c/h for a stick
+/// stiffness c (N per m/s): its force is c·u' up to μN.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactLaw {
+    /// K: stiffness of the force against the deflection at zero (N/m).
+    pub stiffness_n_per_m: f64,
+    /// L = μN (N).
+    pub limit_n: f64,
+    pub shape: ForceShape,
+    /// z₀: deflection at the step's start (m; third entry e·twist).
+    pub deflection: [f64; 3],
+    /// ρ = 1/(1 + h|V|/ℓ) (dimensionless, 0 < ρ ≤ 1).
+    pub renewal: f64,
+    /// e: the spin lever (m): a twist rate ω of the patch is a slip e·ω. 0: no spin friction (two
+    /// slip rows).
+    pub spin_lever_m: f64,
+}
+
+impl ContactLaw {
+    /// ρ = 1/(1 + h|V|/ℓ): implicit Euler of a deflection that relaxes as the patch rolls at `speed`
+    /// (m/s) over the relaxation length `length` (m), dz/dt = u − |V|·z/ℓ.
+    pub fn renewal(h: f64, speed: f64, length: f64) -> f64 {
+        1.0 / (1.0 + h * speed.abs() / length)
+    }
+}
+
+/// One friction contact: z = offset + G x as a sparse 3-row map, its law, and its weight 1/ρ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Contact {
+    idx: [usize; 9],
+    gx: [f64; 9],
+    gy: [f64; 9],
+    gz: [f64; 9],
+    n: usize,
+    offset: [f64; 3],
+    weight: f64,
+    limit: f64,
+    stiffness: f64,
+    shape: ForceShape,
+    spin_lever: f64,
+    /// h·ρ: the map from slip (m/s) to deflection (m).
+    slip_to_z: f64,
+}
+
+type V3 = nalgebra::Vector3<f64>;
+
 impl Contact {
-    fn slip(&self, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
-        let mut u = Vector2::zeros();
+    /// The deflection at velocities x.
+    fn z(&self, x: &[f64; MAX_DOFS]) -> V3 {
+        let mut z = V3::new(self.offset[0], self.offset[1], self.offset[2]);
         for j in 0..self.n {
             let v = x[self.idx[j]];
-            u.x += self.gx[j] * v;
-            u.y += self.gy[j] * v;
+            z.x += self.gx[j] * v;
+            z.y += self.gy[j] * v;
+            z.z += self.gz[j] * v;
         }
-        u
+        z
     }
 
-    /// ∇ψ at slip u: minus the friction force on the slider (N).
-    fn gradient(&self, u: Vector2<f64>) -> Vector2<f64> {
-        let n = u.norm();
-        if self.stiffness * n <= self.limit {
-            u * self.stiffness
-        } else {
-            u * (self.limit / n)
+    /// The change of z along a direction d (no offset).
+    fn dz(&self, d: &[f64; MAX_DOFS]) -> V3 {
+        let mut z = V3::zeros();
+        for j in 0..self.n {
+            let v = d[self.idx[j]];
+            z.x += self.gx[j] * v;
+            z.y += self.gy[j] * v;
+            z.z += self.gz[j] * v;
         }
+        z
     }
 
-    fn value(&self, u: Vector2<f64>) -> f64 {
-        let n = u.norm();
-        let (c, l) = (self.stiffness, self.limit);
-        if c * n <= l {
-            0.5 * c * n * n
-        } else {
-            l * n - 0.5 * l * l / c
-        }
+    fn zone(&self) -> f64 {
+        self.shape.zone(self.stiffness, self.limit)
     }
 
-    /// ∇²ψ at slip u (2 × 2, symmetric: [xx, xy, yy]).
-    fn hessian(&self, u: Vector2<f64>) -> [f64; 3] {
-        let n = u.norm();
+    /// ∇Φ at z: minus the friction wrench (N; third entry τ/e).
+    fn gradient(&self, z: V3) -> V3 {
+        let s = z.norm();
+        if s == 0.0 {
+            return V3::zeros();
+        }
+        let (_, f, _) = self.shape.eval(self.stiffness, self.limit, s);
+        z * (f / s)
+    }
+
+    fn value(&self, z: V3) -> f64 {
+        self.shape.eval(self.stiffness, self.limit, z.norm()).0
+    }
+
+    /// ∇²Φ at z (3 × 3 symmetric: [xx, xy, xz, yy, yz, zz]).
+    fn hessian(&self, z: V3) -> [f64; 6] {
+        let s = z.norm();
         if self.limit <= 0.0 {
             // A contact without friction (μ = 0) is no term at all.
-            [0.0; 3]
-        } else if self.stiffness * n <= self.limit {
-            [self.stiffness, 0.0, self.stiffness]
-        } else {
-            let (ux, uy) = (u.x / n, u.y / n);
-            let s = self.limit / n;
-            [s * (1.0 - ux * ux), -s * ux * uy, s * (1.0 - uy * uy)]
+            return [0.0; 6];
         }
+        if s == 0.0 {
+            let k = self.stiffness;
+            return [k, 0.0, 0.0, k, 0.0, k];
+        }
+        let (_, f, df) = self.shape.eval(self.stiffness, self.limit, s);
+        let n = z / s;
+        let t = f / s;
+        let r = df - t;
+        [
+            t + r * n.x * n.x,
+            r * n.x * n.y,
+            r * n.x * n.z,
+            t + r * n.y * n.y,
+            r * n.y * n.z,
+            t + r * n.z * n.z,
+        ]
     }
 }
 
@@ -197,7 +310,7 @@ pub struct Problem {
     scalars: Vec<(usize, Huber)>,
     rigidity: f64,
     /// Line-search cache: each contact's slip at the search's start and its rate along the direction.
-    line: Vec<(Vector2<f64>, Vector2<f64>)>,
+    line: Vec<(V3, V3)>,
     /// Line-search cache: where terms enter their quadratic zones along the direction (sorted).
     breaks: Vec<f64>,
 }
@@ -263,9 +376,10 @@ impl Problem {
         self.external[var] += force;
     }
 
-    /// Adds a friction contact at world `point` between `slider` and `surface` (`None`: the fixed
-    /// desk), optionally through a wheel's spin, with limit `limit_n` = μN. Returns its index. Add the
-    /// bodies and spins first: the stick stiffness comes from their masses.
+    /// Adds a rigid friction contact at world `point` between `slider` and `surface` (`None`: the
+    /// fixed desk), optionally through a wheel's spin, with limit `limit_n` = μN: its force is c·u up
+    /// to μN, with the stick stiffness c = `rigidity / λ_max(G M⁻¹ Gᵀ)`. Returns its index. Add the
+    /// bodies and spins first: the stiffness comes from their masses.
     pub fn contact(
         &mut self,
         slider: &BodyVars,
@@ -274,37 +388,28 @@ impl Problem {
         spin: Option<&SpinVar>,
         limit_n: f64,
     ) -> usize {
-        let mut c = Contact {
-            idx: [0; 7],
-            gx: [0.0; 7],
-            gy: [0.0; 7],
-            n: 0,
-            limit: limit_n.max(0.0),
-            stiffness: 0.0,
-        };
-        let n = self.n;
-        let add = |c: &mut Contact, var: usize, gx: f64, gy: f64| {
-            debug_assert!(var < n, "variable {var} of {n}");
-            c.idx[c.n] = var;
-            c.gx[c.n] = gx;
-            c.gy[c.n] = gy;
-            c.n += 1;
-        };
-        // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
-        let body = |c: &mut Contact, b: &BodyVars, sign: f64| {
-            let r = point - b.centre;
-            add(c, b.first, sign, 0.0);
-            add(c, b.first + 1, 0.0, sign);
-            add(c, b.first + 2, -sign * r.y, sign * r.x);
-        };
-        body(&mut c, slider, 1.0);
-        if let Some(s) = surface {
-            body(&mut c, s, -1.0);
-        }
-        if let Some(s) = spin {
-            add(&mut c, s.var, -s.axis.x * s.radius, -s.axis.y * s.radius);
-        }
-        // W = G M⁻¹ Gᵀ and its largest eigenvalue: the lightest direction sets the stiffness.
+        let stick = self.stick_stiffness(slider, surface, point, spin);
+        let mut c = self.rows(slider, surface, point, spin, 0.0);
+        c.limit = limit_n.max(0.0);
+        c.stiffness = stick / self.h;
+        c.shape = ForceShape::Huber;
+        c.weight = 1.0;
+        c.slip_to_z = self.h;
+        self.scale_rows(&mut c);
+        self.contacts.push(c);
+        self.contacts.len() - 1
+    }
+
+    /// The stick stiffness c = `rigidity / λ_max(G M⁻¹ Gᵀ)` of a contact's slip rows (N per m/s): the
+    /// lightest direction sets it.
+    pub fn stick_stiffness(
+        &self,
+        slider: &BodyVars,
+        surface: Option<&BodyVars>,
+        point: Vector2<f64>,
+        spin: Option<&SpinVar>,
+    ) -> f64 {
+        let c = self.rows(slider, surface, point, spin, 0.0);
         let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
         for j in 0..c.n {
             let inv = 1.0 / self.mass[c.idx[j]];
@@ -314,9 +419,95 @@ impl Problem {
         }
         let mean = 0.5 * (wxx + wyy);
         let lambda = mean + (0.25 * (wxx - wyy).powi(2) + wxy * wxy).sqrt();
-        c.stiffness = self.rigidity / lambda;
+        self.rigidity / lambda
+    }
+
+    /// Adds a compliant friction contact with its own [`ContactLaw`] (an O-ring patch): slip rows as
+    /// for [`Self::contact`], plus a twist row when the law has a spin lever. Returns its index.
+    pub fn compliant_contact(
+        &mut self,
+        slider: &BodyVars,
+        surface: Option<&BodyVars>,
+        point: Vector2<f64>,
+        spin: Option<&SpinVar>,
+        law: &ContactLaw,
+    ) -> usize {
+        let mut c = self.rows(slider, surface, point, spin, law.spin_lever_m);
+        let rho = law.renewal;
+        debug_assert!(rho > 0.0 && rho <= 1.0, "renewal {rho}");
+        c.limit = law.limit_n.max(0.0);
+        c.stiffness = law.stiffness_n_per_m;
+        c.shape = law.shape;
+        c.weight = 1.0 / rho;
+        c.slip_to_z = rho * self.h;
+        c.offset = law.deflection.map(|d| d * rho);
+        self.scale_rows(&mut c);
         self.contacts.push(c);
         self.contacts.len() - 1
+    }
+
+    fn scale_rows(&self, c: &mut Contact) {
+        for j in 0..c.n {
+            c.gx[j] *= c.slip_to_z;
+            c.gy[j] *= c.slip_to_z;
+            c.gz[j] *= c.slip_to_z;
+        }
+    }
+
+    /// The slip rows of a contact (u = G x, unscaled): the slider's velocity at the point minus the
+    /// surface's, minus the rim speed; with `spin_lever` > 0 a third row e·(ω_slider − ω_surface).
+    fn rows(
+        &self,
+        slider: &BodyVars,
+        surface: Option<&BodyVars>,
+        point: Vector2<f64>,
+        spin: Option<&SpinVar>,
+        spin_lever: f64,
+    ) -> Contact {
+        let mut c = Contact {
+            idx: [0; 9],
+            gx: [0.0; 9],
+            gy: [0.0; 9],
+            gz: [0.0; 9],
+            n: 0,
+            offset: [0.0; 3],
+            weight: 1.0,
+            limit: 0.0,
+            stiffness: 0.0,
+            shape: ForceShape::Huber,
+            spin_lever,
+            slip_to_z: 1.0,
+        };
+        let n = self.n;
+        let add = |c: &mut Contact, var: usize, gx: f64, gy: f64, gz: f64| {
+            debug_assert!(var < n, "variable {var} of {n}");
+            c.idx[c.n] = var;
+            c.gx[c.n] = gx;
+            c.gy[c.n] = gy;
+            c.gz[c.n] = gz;
+            c.n += 1;
+        };
+        // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
+        let body = |c: &mut Contact, b: &BodyVars, sign: f64| {
+            let r = point - b.centre;
+            add(c, b.first, sign, 0.0, 0.0);
+            add(c, b.first + 1, 0.0, sign, 0.0);
+            add(c, b.first + 2, -sign * r.y, sign * r.x, sign * spin_lever);
+        };
+        body(&mut c, slider, 1.0);
+        if let Some(s) = surface {
+            body(&mut c, s, -1.0);
+        }
+        if let Some(s) = spin {
+            add(
+                &mut c,
+                s.var,
+                -s.axis.x * s.radius,
+                -s.axis.y * s.radius,
+                0.0,
+            );
+        }
+        c
     }
 
     /// The velocities at the step's start.
@@ -324,14 +515,17 @@ impl Problem {
         self.x0
     }
 
-    /// Slip of contact `k` at velocities `x` (m/s).
+    /// Slip of contact `k` at velocities `x` (m/s): sliding velocity of the slider over the surface
+    /// at the contact point, beyond rolling.
     pub fn slip(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
-        self.contacts[k].slip(x)
+        let c = &self.contacts[k];
+        let d = c.dz(x) / c.slip_to_z;
+        Vector2::new(d.x, d.y)
     }
 
     /// Slip of contact `k` at the step's start (m/s).
     pub fn start_slip(&self, k: usize) -> Vector2<f64> {
-        self.contacts[k].slip(&self.x0)
+        self.slip(k, &self.x0)
     }
 
     /// Sets contact `k`'s limit (N), e.g. once its stick or slide is known from the start slip.
@@ -342,7 +536,40 @@ impl Problem {
     /// Friction force on contact `k`'s slider at velocities `x` (N).
     pub fn force(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
         let c = &self.contacts[k];
-        -c.gradient(c.slip(x))
+        let g = -c.gradient(c.z(x));
+        Vector2::new(g.x, g.y)
+    }
+
+    /// Friction torque on contact `k`'s slider about the vertical at velocities `x` (N·m; 0 without
+    /// spin friction).
+    pub fn torque(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
+        let c = &self.contacts[k];
+        -c.gradient(c.z(x)).z * c.spin_lever
+    }
+
+    /// Contact `k`'s deflection at the end of the step for velocities `x` (m; third entry e·twist),
+    /// and whether it lies beyond the force's sliding zone (the patch slides).
+    pub fn deflection(&self, k: usize, x: &[f64; MAX_DOFS]) -> ([f64; 3], bool) {
+        let c = &self.contacts[k];
+        let z = c.z(x);
+        let zone = c.zone();
+        let sliding = c.limit > 0.0 && z.norm() >= zone * (1.0 - 1e-12);
+        let z = if c.limit > 0.0 && z.norm() > zone {
+            z * (zone / z.norm())
+        } else {
+            z
+        };
+        ([z.x, z.y, z.z], sliding)
+    }
+
+    /// Where contact `k`'s wrench lies on its limit surface at velocities `x`:
+    /// √((|F|/μN)² + (|τ|/(μN·e))²), 0 inside to 1 on it (0 for a contact without friction).
+    pub fn utilisation(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
+        let c = &self.contacts[k];
+        if c.limit <= 0.0 {
+            return 0.0;
+        }
+        c.gradient(c.z(x)).norm() / c.limit
     }
 
     /// Contact `k`'s limit μN (N).
@@ -358,7 +585,7 @@ impl Problem {
             f += 0.5 * self.mass[i] * d * d - self.h * self.external[i] * x[i];
         }
         for c in &self.contacts {
-            f += self.h * c.value(c.slip(x));
+            f += c.weight * c.value(c.z(x));
         }
         for (v, s) in &self.scalars {
             f += self.h * s.value(x[*v]);
@@ -371,9 +598,9 @@ impl Problem {
             g[i] = self.mass[i] * (x[i] - self.x0[i]) - self.h * self.external[i];
         }
         for c in &self.contacts {
-            let d = c.gradient(c.slip(x)) * self.h;
+            let d = c.gradient(c.z(x)) * c.weight;
             for j in 0..c.n {
-                g[c.idx[j]] += c.gx[j] * d.x + c.gy[j] * d.y;
+                g[c.idx[j]] += c.gx[j] * d.x + c.gy[j] * d.y + c.gz[j] * d.z;
             }
         }
         for (v, s) in &self.scalars {
@@ -394,14 +621,14 @@ impl Problem {
             row[i] = self.mass[i];
         }
         for c in &self.contacts {
-            let [hxx, hxy, hyy] = c.hessian(c.slip(x));
-            let (hxx, hxy, hyy) = (hxx * self.h, hxy * self.h, hyy * self.h);
+            let [hxx, hxy, hxz, hyy, hyz, hzz] = c.hessian(c.z(x)).map(|v| v * c.weight);
             for a in 0..c.n {
-                // (H G)_a = [hxx gx + hxy gy, hxy gx + hyy gy]
-                let ta = hxx * c.gx[a] + hxy * c.gy[a];
-                let tb = hxy * c.gx[a] + hyy * c.gy[a];
+                // (H G)_a
+                let ta = hxx * c.gx[a] + hxy * c.gy[a] + hxz * c.gz[a];
+                let tb = hxy * c.gx[a] + hyy * c.gy[a] + hyz * c.gz[a];
+                let tc = hxz * c.gx[a] + hyz * c.gy[a] + hzz * c.gz[a];
                 for b in 0..c.n {
-                    hm[c.idx[a]][c.idx[b]] += ta * c.gx[b] + tb * c.gy[b];
+                    hm[c.idx[a]][c.idx[b]] += ta * c.gx[b] + tb * c.gy[b] + tc * c.gz[b];
                 }
             }
         }
@@ -410,22 +637,22 @@ impl Problem {
         }
     }
 
-    /// Fills the line-search cache for direction `d` from `x`: each contact's slip and its rate along d,
-    /// and the step lengths in (0, 1) at which a sliding contact or a saturated scalar term enters its
-    /// stiff quadratic zone. There φ' rises steeply (a contact that the Newton model, flat along its
+    /// Fills the line-search cache for direction `d` from `x`: each contact's deflection and its rate
+    /// along d, and the step lengths in (0, 1) at which a sliding contact or a saturated scalar term
+    /// enters its stiff zone. There φ' rises steeply (a contact that the Newton model, flat along its
     /// slip, would drive through zero slip), so the search looks at those points first.
     fn start_line(&mut self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS]) {
         self.line.clear();
         self.breaks.clear();
         for c in &self.contacts {
-            let (u, du) = (c.slip(x), c.slip(d));
+            let (u, du) = (c.z(x), c.dz(d));
             self.line.push((u, du));
-            let r = c.limit / c.stiffness;
+            let r = c.zone();
             let (qa, qb, qc) = (du.dot(&du), 2.0 * u.dot(&du), u.dot(&u) - r * r);
             let disc = qb * qb - 4.0 * qa * qc;
             if qc > 0.0 && qa > 0.0 && disc >= 0.0 && qb < 0.0 {
                 // The smaller root of qa·t² + qb·t + qc, written without cancellation (qb < 0: the
-                // slip shrinks along the line; otherwise it never enters the zone for t > 0).
+                // deflection shrinks along the line; otherwise it never enters the zone for t > 0).
                 let t = 2.0 * qc / (-qb + disc.sqrt());
                 if t > 0.0 && t < 1.0 {
                     self.breaks.push(t);
@@ -455,9 +682,13 @@ impl Problem {
         }
         for (k, (u, du)) in self.contacts.iter().zip(&self.line) {
             let at = u + du * t;
-            s += self.h * k.gradient(at).dot(du);
-            let [hxx, hxy, hyy] = k.hessian(at);
-            c += self.h * (hxx * du.x * du.x + 2.0 * hxy * du.x * du.y + hyy * du.y * du.y);
+            s += k.weight * k.gradient(at).dot(du);
+            let [hxx, hxy, hxz, hyy, hyz, hzz] = k.hessian(at);
+            c += k.weight
+                * (hxx * du.x * du.x
+                    + hyy * du.y * du.y
+                    + hzz * du.z * du.z
+                    + 2.0 * (hxy * du.x * du.y + hxz * du.x * du.z + hyz * du.y * du.z));
         }
         for (v, h) in &self.scalars {
             let y = x[*v] + t * d[*v];
@@ -785,7 +1016,8 @@ mod tests {
             // minimiser is at most √(gᵀM⁻¹g / M_i) in each variable (here with the masses and levers
             // of `two_bodies`).
             let g = p.gradient(&sol.x);
-            let mass = [0.3, 0.3, 3e-4, 4.5e-3, 4.5e-3, 4.7e-5, 1e-6, 1e-6];
+            let j = drive().inertia();
+            let mass = [0.3, 0.3, 3e-4, 4.5e-3, 4.5e-3, 4.7e-5, j, j];
             let scale = [1.0, 1.0, 0.05, 1.0, 1.0, 0.17, 0.012, 0.011];
             let bound: f64 = (0..8).map(|i| g[i] * g[i] / mass[i]).sum();
             for i in 0..8 {
@@ -906,23 +1138,23 @@ mod tests {
         }
     }
 
-    /// One spin variable with the servo and threshold terms, as the plant builds them.
+    /// One spin variable with the closed-form law's servo and threshold terms (`drivetrain::solve`).
     fn spin_problem(p: &mut Problem, d: &Drivetrain, s: &SpinVar, omega: f64, cmd: f64) {
         let q = d.params;
-        p.spin(s, q.spin_inertia_kg_m2, omega);
+        p.spin(s, d.inertia(), omega);
         p.scalar(
             s.var,
             Huber {
                 center: cmd,
-                stiffness: q.servo_gain_nm_s_per_rad,
-                limit: q.torque_limit_nm,
+                stiffness: d.servo_gain(),
+                limit: q.stall_torque_nm,
             },
         );
         p.scalar(
             s.var,
             Huber {
                 center: 0.0,
-                stiffness: RIGIDITY * q.spin_inertia_kg_m2,
+                stiffness: RIGIDITY * d.inertia(),
                 limit: q.threshold_torque_nm,
             },
         );
@@ -939,7 +1171,7 @@ mod tests {
         let mut p = Problem::new(1, H, RIGIDITY);
         // From rest through saturation, servo, a reversal and below the threshold.
         let mut omega = 0.0;
-        let creep = d.params.threshold_torque_nm / (RIGIDITY * d.params.spin_inertia_kg_m2);
+        let creep = d.params.threshold_torque_nm / (RIGIDITY * d.inertia());
         for (i, cmd) in [10.0, 10.0, 40.0, -5.0, 5e-4, 0.0]
             .iter()
             .flat_map(|c| std::iter::repeat_n(*c, 50))
@@ -992,7 +1224,9 @@ mod tests {
                 sol.x[3]
             );
             // The body is pushed by that force: M Δv = h F.
-            assert!((MASS * (sol.x[0] - v[0]) - H * f.x).abs() < 1e-12);
+            let residual = (MASS * (sol.x[0] - v[0]) - H * f.x).abs();
+            // To the solve's stop: within 1e-10 m/s of the minimiser, an impulse of MASS·1e-10.
+            assert!(residual < MASS * 1e-10, "step {step}: {residual:e}");
             v = [sol.x[0], sol.x[1], sol.x[2]];
             omega = sol.x[3];
         }

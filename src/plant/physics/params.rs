@@ -57,20 +57,41 @@ impl FrictionPair {
 }
 
 /// One wheel's drivetrain: motor, gearbox and O-ring, seen at the wheel.
+///
+/// The defaults are a 6 V micro metal gear motor with a 100:1 gearbox (the datasheet class of
+/// Pololu's "100:1 Micro Metal Gearmotor HP 6V": 320 rpm without load, 2.2 kg·cm ≈ 0.22 N·m and
+/// 1.6 A at stall, at 6 V); rotor inertia and electrical time constant are not on such datasheets and
+/// are estimates for a motor of that size, stated below.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DrivetrainParams {
-    /// Spin inertia about the axle (kg·m²), including the reflected rotor and gearbox inertia.
-    /// Range 1e-10–0.01 kg·m² (a bare 12 mm wheel is ≈2e-7; 0.01 is a flywheel).
+    /// Spin inertia of the wheel, hub and output shaft about the axle (kg·m²), without the rotor.
+    /// 2e-7: a 12 mm wheel of a few grams. Range 1e-10–0.01 kg·m².
     pub spin_inertia_kg_m2: f64,
-    /// Proportional velocity-servo gain (N·m per rad/s of speed error). Range 1e-6–1000.
-    pub servo_gain_nm_s_per_rad: f64,
-    /// Integral gain of the velocity servo (N·m per rad of accumulated speed error); 0 for a purely
-    /// proportional servo, whose speed error under a load torque τ is τ / `servo_gain_nm_s_per_rad`.
-    /// The integral is clamped to the torque limit (anti-windup). Range 0–1e5.
-    pub servo_integral_gain_nm_per_rad: f64,
-    /// Largest torque the servo can apply (N·m). Range 0–10 N·m (a micro gear motor gives 0.05).
-    pub torque_limit_nm: f64,
+    /// Inertia of the motor's rotor about its own axis (kg·m²); it reaches the wheel multiplied by
+    /// `gear_ratio`². 1e-8 (0.1 g·cm²): a ≈1.5 g rotor of ≈4 mm radius in a 10 × 12 mm can
+    /// (½mr² ≈ 1.2e-8). Reflected, 1e-4 kg·m², it dominates the wheel's inertia. Range 0–1e-4.
+    pub rotor_inertia_kg_m2: f64,
+    /// Gearbox ratio, motor turns per wheel turn (dimensionless). 100. Range 1–10 000.
+    pub gear_ratio: f64,
+    /// Stall torque at the wheel at `supply_voltage_v` (N·m), gearbox losses included. 0.216
+    /// (2.2 kg·cm, datasheet). Range 1e-4–10 N·m.
+    pub stall_torque_nm: f64,
+    /// Wheel speed without load at `supply_voltage_v` (rad/s). 33.5 (320 rpm, datasheet). Range
+    /// 0.1–10 000 rad/s.
+    pub no_load_speed_rad_s: f64,
+    /// Supply voltage, the largest the servo can apply (V). 6 (the motor's rating). Range 0.1–100 V.
+    pub supply_voltage_v: f64,
+    /// Electrical time constant L/R of the winding (s): the torque follows the torque–speed line
+    /// with this lag. 5e-4: R = 6 V / 1.6 A = 3.75 Ω with an assumed ≈2 mH. Range 0–1 s.
+    pub electrical_time_constant_s: f64,
+    /// Proportional gain of the velocity servo (V per rad/s of speed error). 0.38 with the integral
+    /// gain below puts the servo's two poles together at 1/(10 ms) for the default motor
+    /// (critically damped: K_v·k_p + b = 2J/T, K_v·k_i = J/T², T = 10 ms). Range 1e-6–1000.
+    pub servo_gain_v_s_per_rad: f64,
+    /// Integral gain of the velocity servo (V per rad of accumulated speed error); clamped to
+    /// ±`supply_voltage_v` (anti-windup). 28 (see `servo_gain_v_s_per_rad`). Range 0–1e5.
+    pub servo_integral_gain_v_per_rad: f64,
     /// Coulomb (threshold) torque of the O-ring and gearbox (N·m): below it the wheel does not turn.
     /// Range 0–10 N·m.
     pub threshold_torque_nm: f64,
@@ -79,18 +100,92 @@ pub struct DrivetrainParams {
 impl Default for DrivetrainParams {
     fn default() -> Self {
         Self {
-            // A 12 mm wheel of a few grams (≈2e-7 kg·m²) plus a micro gear motor's rotor reflected through
-            // its gearbox; the reflected part dominates.
-            spin_inertia_kg_m2: 1.0e-6,
-            // A stiff velocity loop (a 0.025 rad/s error already asks for the torque limit) ...
-            servo_gain_nm_s_per_rad: 2.0,
-            // ... with integral action over ≈0.1 s (k_p/k_i), which removes the steady error that the
-            // threshold torque and the load would leave.
-            servo_integral_gain_nm_per_rad: 20.0,
-            // A micro metal gear motor's usable torque.
-            torque_limit_nm: 0.05,
+            spin_inertia_kg_m2: 2.0e-7,
+            rotor_inertia_kg_m2: 1.0e-8,
+            gear_ratio: 100.0,
+            stall_torque_nm: 0.216,
+            no_load_speed_rad_s: 320.0 * std::f64::consts::TAU / 60.0,
+            supply_voltage_v: 6.0,
+            electrical_time_constant_s: 5.0e-4,
+            servo_gain_v_s_per_rad: 0.38,
+            servo_integral_gain_v_per_rad: 28.0,
             // §2.2: the O-rings make the wheels need a threshold torque before they turn.
             threshold_torque_nm: 2.0e-3,
+        }
+    }
+}
+
+/// The tangential law of the O-ring patches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentialLaw {
+    /// The brush model: a tangential stiffness from the rubber's shear modulus and the patch, with
+    /// the brush curve up to sliding and bristles renewed over the patch's half-length as it rolls.
+    #[default]
+    Brush,
+    /// A stiff stick (the solver's `implicit_rigidity_per_s`), then Coulomb sliding: no creep.
+    Rigid,
+}
+
+/// The O-ring contact patches (`[physics.oring]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ORingParams {
+    /// Shore A hardness of the rubber (dimensionless, 30–90). 70: the standard nitrile O-ring
+    /// compound (ISO 3601 general purpose, NBR 70); E ≈ 5.5 MPa by Gent's relation (`oring`).
+    /// Range 30–90.
+    pub shore_a_hardness: f64,
+    /// Cord diameter (cross-section) of the O-ring (m). 1.78 mm: the smallest AS568 / ISO 3601
+    /// cross-section (0.070 in), which fits a 12 mm wheel. Range 0.1–20 mm.
+    pub cross_section_m: f64,
+    /// Tangential law of the patches: `brush` (compliant, the default) or `rigid`.
+    pub tangential: TangentialLaw,
+    /// Whether a patch resists twisting (spin friction, the combined limit surface) or is a point.
+    pub spin_friction: bool,
+}
+
+impl Default for ORingParams {
+    fn default() -> Self {
+        Self {
+            shore_a_hardness: 70.0,
+            cross_section_m: 1.78e-3,
+            tangential: TangentialLaw::Brush,
+            spin_friction: true,
+        }
+    }
+}
+
+/// How the wheels' normal loads are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadModel {
+    /// A rigid chassis on four O-rings of the Hertz stiffness (`loads`), recomputed every step.
+    #[default]
+    Chassis,
+    /// Fixed shares of the weight (`weight_share`).
+    FixedShares,
+}
+
+/// The wheels' normal loads (`[physics.loads]`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoadParams {
+    /// `chassis` (the default) or `fixed_shares`.
+    pub model: LoadModel,
+    /// Thickness of the sheet (m): it lifts a wheel standing on it. 1e-4: 80 g/m² office paper.
+    /// Range 0–5 mm.
+    pub sheet_thickness_m: f64,
+    /// Centre of mass relative to the robot's centre, robot frame (x forward, y left) (m). Range
+    /// ±0.1 m each.
+    pub centre_of_mass_offset_m: [f64; 2],
+}
+
+impl Default for LoadParams {
+    fn default() -> Self {
+        Self {
+            model: LoadModel::Chassis,
+            sheet_thickness_m: 1.0e-4,
+            centre_of_mass_offset_m: [0.0; 2],
         }
     }
 }
@@ -180,7 +275,8 @@ pub struct PhysicsParams {
     /// Gravity (m/s²). It only sets normal loads: the scene is top-down, with no in-plane gravity.
     /// Range 0–100 m/s² (0: no normal load, no friction; 100 is ten Earths).
     pub gravity_m_s2: f64,
-    /// Share of the robot's weight on each wheel (dimensionless, wheels 1..4, summing to 1).
+    /// Share of the robot's weight on each wheel (dimensionless, wheels 1..4, summing to 1), used with
+    /// `loads.model = "fixed_shares"` only.
     #[serde(deserialize_with = "crate::bounds::exact")]
     pub weight_share: [f64; 4],
     /// Sheet weight is pressed onto the desk at `n × n` points, one at the centre of each cell of an
@@ -202,6 +298,10 @@ pub struct PhysicsParams {
     /// Drivetrain of each wheel (wheels 1..4): exactly four.
     #[serde(deserialize_with = "crate::bounds::exact")]
     pub drivetrain: [DrivetrainParams; 4],
+    /// The O-ring contact patches.
+    pub oring: ORingParams,
+    /// How the normal loads are found.
+    pub loads: LoadParams,
     /// How each physical wheel differs from the nominal geometry (wheels 1..4): exactly four.
     #[serde(deserialize_with = "crate::bounds::exact")]
     pub wheels: [WheelTolerance; 4],
@@ -249,6 +349,8 @@ impl Default for PhysicsParams {
             stick_speed_m_s: 1.0e-4,
             friction_rigidity_per_s: 1.0e7,
             drivetrain: [DrivetrainParams::default(); 4],
+            oring: ORingParams::default(),
+            loads: LoadParams::default(),
             wheels: [WheelTolerance::default(); 4],
             hand_slip_threshold_m_s: 1.0e-3,
             hand_slip_duration_s: 0.1,
@@ -300,20 +402,43 @@ impl DrivetrainParams {
             "kg·m²",
         )?;
         bounds::range(
-            "servo_gain_nm_s_per_rad",
-            self.servo_gain_nm_s_per_rad,
-            1e-6,
-            1e3,
-            "N·m·s/rad",
+            "rotor_inertia_kg_m2",
+            self.rotor_inertia_kg_m2,
+            0.0,
+            1e-4,
+            "kg·m²",
+        )?;
+        bounds::range("gear_ratio", self.gear_ratio, 1.0, 1e4, "")?;
+        bounds::range("stall_torque_nm", self.stall_torque_nm, 1e-4, 10.0, "N·m")?;
+        bounds::range(
+            "no_load_speed_rad_s",
+            self.no_load_speed_rad_s,
+            0.1,
+            1e4,
+            "rad/s",
+        )?;
+        bounds::range("supply_voltage_v", self.supply_voltage_v, 0.1, 100.0, "V")?;
+        bounds::range(
+            "electrical_time_constant_s",
+            self.electrical_time_constant_s,
+            0.0,
+            1.0,
+            "s",
         )?;
         bounds::range(
-            "servo_integral_gain_nm_per_rad",
-            self.servo_integral_gain_nm_per_rad,
+            "servo_gain_v_s_per_rad",
+            self.servo_gain_v_s_per_rad,
+            1e-6,
+            1e3,
+            "V·s/rad",
+        )?;
+        bounds::range(
+            "servo_integral_gain_v_per_rad",
+            self.servo_integral_gain_v_per_rad,
             0.0,
             1e5,
-            "N·m/rad",
+            "V/rad",
         )?;
-        bounds::range("torque_limit_nm", self.torque_limit_nm, 0.0, 10.0, "N·m")?;
         bounds::range(
             "threshold_torque_nm",
             self.threshold_torque_nm,
@@ -321,6 +446,25 @@ impl DrivetrainParams {
             10.0,
             "N·m",
         )
+    }
+}
+
+impl ORingParams {
+    /// Hardness where Gent's relation holds, a cross-section of an O-ring that fits a small wheel.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("shore_a_hardness", self.shore_a_hardness, 30.0, 90.0, "")?;
+        bounds::range("cross_section_m", self.cross_section_m, 1e-4, 0.02, "m")
+    }
+}
+
+impl LoadParams {
+    /// A sheet up to card stock, a centre of mass within 10 cm of the robot's centre.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("sheet_thickness_m", self.sheet_thickness_m, 0.0, 5e-3, "m")?;
+        for (k, o) in self.centre_of_mass_offset_m.iter().enumerate() {
+            bounds::range(&format!("centre_of_mass_offset_m[{k}]"), *o, -0.1, 0.1, "m")?;
+        }
+        Ok(())
     }
 }
 
@@ -421,6 +565,8 @@ impl PhysicsParams {
             d.validate()
                 .map_err(|e| e.within(&format!("drivetrain[{i}]")))?;
         }
+        self.oring.validate().map_err(|e| e.within("oring"))?;
+        self.loads.validate().map_err(|e| e.within("loads"))?;
         for (i, w) in self.wheels.iter().enumerate() {
             w.validate()
                 .map_err(|e| e.within(&format!("wheels[{i}]")))?;

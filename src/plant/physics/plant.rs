@@ -5,19 +5,27 @@
 //! ([`SolverKind`]).
 //!
 //! Each wheel touches the sheet and/or the desk, loaded with the parts of its normal load that the
-//! patch's area puts on each (`contact`). Its contact slip is the chassis's velocity at the contact
-//! point minus the surface's, minus the rim speed r·ω along the rolling direction; its spin ω has the
-//! drivetrain of `drivetrain` (spin inertia, torque-limited velocity servo, Coulomb threshold torque),
-//! and the ground force acts back on it. The sheet rests on the desk through plain Coulomb contacts:
+//! patch's area puts on each (`contact`). The four normal loads come from a rigid chassis on four
+//! O-rings of Hertz stiffness (`loads`, `oring`): the wheels' radius offsets and the sheet's thickness
+//! under a wheel on it shift load between the diagonal pairs, recomputed after every step; a wheel
+//! may unload. Its contact slip is the chassis's velocity at the contact point minus the surface's,
+//! minus the rim speed r·ω along the rolling direction, and (with spin friction) the patch's yaw rate
+//! on the surface; the O-ring patch answers with the brush model's compliance up to its combined
+//! limit surface of sliding and twisting (`implicit::ContactLaw`). Its spin ω has the drivetrain of
+//! `drivetrain` (a gear motor with its torque–speed line and electrical lag, the rotor's reflected
+//! inertia, a velocity servo on the voltage, a Coulomb threshold torque), and the ground force acts
+//! back on it. The sheet rests on the desk through plain Coulomb contacts:
 //! under every wheel standing on it (that wheel's load on the paper) and at the centres of an n × n grid
-//! of cells (the sheet's own weight). Every friction force stays inside its circle μN.
+//! of cells (the sheet's own weight). Every friction force stays inside its limit.
 //!
 //! * Implicit solver (the default, `implicit`): each step's end velocities (robot, sheet, the four
 //!   spins) minimise one convex function; the friction impulses found are applied to rapier's bodies
 //!   and rapier integrates the poses (`PhysicsPlant::solve_implicit`).
 //! * Joint solver (`friction`): each contact is a rapier joint whose rolling row carries the
 //!   drivetrain's affine law in the mode guessed for the step; rapier's PGS solves them, and the step
-//!   is re-solved until Coulomb's law and the modes hold.
+//!   is re-solved until Coulomb's law and the modes hold. It shares the chassis loads but lacks the
+//!   patch mechanics (no spin friction, no brush compliance: rigid point contacts) and the motor's
+//!   electrical lag (its drivetrain is the closed-form torque-limited servo of `drivetrain`).
 //!
 //! With tolerances ([`super::WheelTolerance`]) the eight rolling constraints of the four wheels are
 //! inconsistent on the six freedoms of robot and sheet: the wheels fight and something slips. No
@@ -37,33 +45,18 @@ use super::drivetrain::{Drivetrain, Mode, RowLaw};
 use super::friction::{
     new_world, solve_step, Aim, CoulombContact, FrictionConfig, Phase, SolveSettings,
 };
-use super::implicit::{BodyVars, Huber, NewtonSettings, Problem, SpinVar, MAX_DOFS};
-use super::params::{FrictionPair, PhysicsError, PhysicsParams, SolverKind};
+use super::implicit::{
+    BodyVars, ContactLaw, ForceShape, Huber, NewtonSettings, Problem, SpinVar, MAX_DOFS,
+};
+use super::loads::{chassis_loads, Tipping};
+use super::oring;
+use super::params::{
+    FrictionPair, LoadModel, PhysicsError, PhysicsParams, SolverKind, TangentialLaw,
+};
 use crate::model::{rot, Pose2, RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
-use crate::plant::{Plant, PlantError, PlantState, Surface, WheelContact};
-
-/// Why dual-differential drive is lost (MODEL.md §5).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DriveLossReason {
-    /// A hand's patch is not wholly on the sheet.
-    HandOffPaper,
-    /// A foot's patch touches the sheet.
-    FootOnPaper,
-    /// A hand has slipped on the sheet faster than the threshold for the set duration; the fastest slip
-    /// speed of that spell so far (m/s).
-    HandSlip(f64),
-}
-
-/// One wheel's loss of dual-differential drive.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DriveLoss {
-    /// Simulated time (s) at the end of the step where it was seen; for a hand slip, of the first step
-    /// of the slip that lasted `hand_slip_duration_s`.
-    pub time: f64,
-    /// Wheel index 0..4 (the paper's wheels 1..4).
-    pub wheel: usize,
-    pub reason: DriveLossReason,
-}
+use crate::plant::{
+    DriveLoss, DriveLossReason, Plant, PlantError, PlantState, Surface, WheelContact,
+};
 
 /// Running figures of the solver.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -91,6 +84,11 @@ pub struct PhysicsStats {
     pub newton_iterations: u64,
     /// Implicit solver: most Newton iterations a step needed.
     pub max_newton_iterations: usize,
+    /// Highest utilisation of any wheel's limit surface over all steps (0–1), the wheel (0..4) and
+    /// the time (s, end of the step) where it was first reached.
+    pub max_utilisation: f64,
+    pub max_utilisation_wheel: usize,
+    pub max_utilisation_time: f64,
 }
 
 impl PhysicsStats {
@@ -117,8 +115,18 @@ struct Wheel {
     omega: f64,
     /// Command of the current step (rad/s).
     command: f64,
-    /// The servo's integral term (N·m).
+    /// The servo's integral term (V).
     integral: f64,
+    /// The motor's torque at the wheel at the end of the last step (N·m; implicit solver).
+    motor_torque: f64,
+    /// The O-ring patch's deflection on the sheet [0] and on the desk [1] at the end of the last
+    /// step (m; third entry e·twist), and whether it was sliding there.
+    deflection: [[f64; 3]; 2],
+    sliding: [bool; 2],
+    /// Friction torque about the vertical on the wheel's patch, last solve (N·m).
+    spin_torque: f64,
+    /// Largest utilisation of the wheel's limit surfaces, last solve (0–1).
+    utilisation: f64,
     /// The command the drivetrain law sees this step, integral folded in (rad/s).
     effective: f64,
     /// Drivetrain mode assumed by the current solve.
@@ -140,8 +148,8 @@ const WEIGHT: usize = 12;
 struct Placed {
     /// Index in the step's problem.
     k: usize,
-    /// The wheel it belongs to, if any.
-    wheel: Option<usize>,
+    /// The wheel it belongs to, if any, and the side: 0 on the sheet, 1 on the desk.
+    wheel: Option<(usize, usize)>,
     /// The body on top.
     slider: RigidBodyHandle,
     /// The body underneath (`None`: the desk).
@@ -174,6 +182,11 @@ pub struct PhysicsPlant {
     /// Where the sheet's own weight presses it onto the desk, paper frame (m).
     weight_points: Vec<Vector2<f64>>,
     clipper: Clipper,
+    /// Each O-ring's vertical stiffness (N/m), for the chassis loads.
+    vertical_stiffness: f64,
+    /// The O-ring patch: tangential stiffness K of a whole patch (N/m) and spin lever e (m).
+    patch_stiffness: f64,
+    spin_lever: f64,
     time: f64,
     last_contacts: [WheelContact; 4],
     stats: PhysicsStats,
@@ -283,6 +296,11 @@ impl PhysicsPlant {
                 omega: 0.0,
                 command: 0.0,
                 integral: 0.0,
+                motor_torque: 0.0,
+                deflection: [[0.0; 3]; 2],
+                sliding: [false; 2],
+                spin_torque: 0.0,
+                utilisation: 0.0,
                 effective: 0.0,
                 mode: Mode::Stuck,
                 rolling_force: 0.0,
@@ -327,6 +345,8 @@ impl PhysicsPlant {
             slip_speed: 0.0,
             normal_force: 0.0,
             friction_force: 0.0,
+            spin_torque: 0.0,
+            utilisation: 0.0,
         };
         let mut plant = Self {
             world,
@@ -348,6 +368,22 @@ impl PhysicsPlant {
             placed: Vec::new(),
             weight_points,
             clipper: Clipper::default(),
+            vertical_stiffness: oring::vertical_stiffness(
+                p.oring.shore_a_hardness,
+                p.oring.cross_section_m,
+                nominal.c,
+                weight / 4.0,
+            ),
+            patch_stiffness: oring::tangential_stiffness(
+                p.oring.shore_a_hardness,
+                p.oring.cross_section_m,
+                4.0 * nominal.patch_half_length * nominal.patch_half_width,
+            ),
+            spin_lever: if p.oring.spin_friction {
+                oring::spin_lever(nominal.patch_half_length, nominal.patch_half_width)
+            } else {
+                0.0
+            },
             time: initial.time,
             last_contacts: [blank; 4],
             stats: PhysicsStats::default(),
@@ -356,6 +392,12 @@ impl PhysicsPlant {
             slip_spell: [None; 4],
         };
         plant.classify();
+        plant.update_loads().map_err(|_| {
+            PhysicsError::InvalidState(
+                "the robot tips over: its centre of mass is outside every triangle of three wheels"
+                    .into(),
+            )
+        })?;
         plant.last_contacts = plant.report_contacts();
         Ok(plant)
     }
@@ -483,6 +525,36 @@ impl PhysicsPlant {
         }
     }
 
+    /// The wheels' normal loads from the chassis on its O-rings (or the fixed shares), for the
+    /// surfaces as they stand: a wheel stands higher by its radius offset and by the sheet's thickness
+    /// times its patch's share on the sheet.
+    fn update_loads(&mut self) -> Result<(), Tipping> {
+        let p = &self.params;
+        let weight = p.robot_mass_kg * p.gravity_m_s2;
+        let loads = match p.loads.model {
+            LoadModel::FixedShares => p.weight_share.map(|s| s * weight),
+            LoadModel::Chassis => {
+                let positions = self.wheels.each_ref().map(|w| w.local);
+                let heights: [f64; 4] = std::array::from_fn(|i| {
+                    p.wheels[i].radius_offset_m
+                        + self.wheels[i].paper_fraction * p.loads.sheet_thickness_m
+                });
+                let [x, y] = p.loads.centre_of_mass_offset_m;
+                chassis_loads(
+                    &positions,
+                    &heights,
+                    self.vertical_stiffness,
+                    weight,
+                    Vector2::new(x, y),
+                )?
+            }
+        };
+        for (w, n) in self.wheels.iter_mut().zip(loads) {
+            w.normal = n;
+        }
+        Ok(())
+    }
+
     fn prepare_contacts(&mut self, h: f64) {
         let p = &self.params;
         let paper = self.body_pose(self.paper);
@@ -564,6 +636,8 @@ impl PhysicsPlant {
                 slip_speed: slip,
                 normal_force: w.normal,
                 friction_force: w.force.norm(),
+                spin_torque: w.spin_torque,
+                utilisation: w.utilisation,
             }
         })
     }
@@ -577,9 +651,18 @@ impl PhysicsPlant {
         }
         self.time += h;
         self.stats.steps += 1;
-        // Surfaces as they stand after the step.
+        // Surfaces as they stand after the step, and the loads they give (a robot that stood at the
+        // start is not tipped by a sheet's thickness; if it were, it keeps its last loads).
         self.classify();
+        let _ = self.update_loads();
         self.last_contacts = self.report_contacts();
+        for (i, w) in self.wheels.iter().enumerate() {
+            if w.utilisation > self.stats.max_utilisation {
+                self.stats.max_utilisation = w.utilisation;
+                self.stats.max_utilisation_wheel = i;
+                self.stats.max_utilisation_time = self.time;
+            }
+        }
         for (d, c) in self.slip_distance.iter_mut().zip(&self.last_contacts) {
             *d += c.slip_speed * h;
         }
@@ -664,6 +747,12 @@ impl PhysicsPlant {
             w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
             w.rolling_force = force;
             w.force = self.contacts[ON_PAPER + i].force() + self.contacts[ON_DESK + i].force();
+            // Point contacts: the friction circle is the whole limit surface.
+            w.utilisation = [ON_PAPER + i, ON_DESK + i]
+                .iter()
+                .filter(|&&k| self.contacts[k].limit() > 0.0)
+                .map(|&k| self.contacts[k].limit_ratio())
+                .fold(0.0, f64::max);
         }
         self.stats.resolved_steps += (report.solves > 1) as u64;
         self.stats.unsettled_steps += !report.settled as u64;
@@ -727,29 +816,28 @@ impl PhysicsPlant {
         for (i, (w, cmd)) in self.wheels.iter_mut().zip(omega_cmd).enumerate() {
             w.command = *cmd;
             w.effective = w.drive.effective_command(w.command, w.integral);
-            let d = &w.drive.params;
             spins[i] = SpinVar {
                 var: 6 + i,
                 axis: axes[i],
                 radius: w.drive.radius_m,
             };
-            problem.spin(&spins[i], d.spin_inertia_kg_m2, w.omega);
-            // The servo: torque k(ω_cmd − ω') saturated at τ_max, implicit.
-            problem.scalar(
-                6 + i,
-                Huber {
-                    center: w.effective,
-                    stiffness: d.servo_gain_nm_s_per_rad,
-                    limit: d.torque_limit_nm,
-                },
-            );
+            let inertia = w.drive.inertia();
+            problem.spin(&spins[i], inertia, w.omega);
+            // The motor: servo voltage and back-EMF through the winding's lag, and the torque the lag
+            // carries over from the last step.
+            let m = w
+                .drive
+                .motor_terms(w.command, w.integral, w.motor_torque, h);
+            problem.scalar(6 + i, m.servo);
+            problem.scalar(6 + i, m.emf);
+            problem.push(6 + i, m.push_nm);
             // The threshold torque: Coulomb friction on the spin.
             problem.scalar(
                 6 + i,
                 Huber {
                     center: 0.0,
-                    stiffness: p.implicit_rigidity_per_s * d.spin_inertia_kg_m2,
-                    limit: d.threshold_torque_nm,
+                    stiffness: p.implicit_rigidity_per_s * inertia,
+                    limit: w.drive.params.threshold_torque_nm,
                 },
             );
         }
@@ -757,71 +845,91 @@ impl PhysicsPlant {
         // The step's loaded contacts, in a buffer kept from step to step (no allocation per step).
         let mut placed = std::mem::take(&mut self.placed);
         placed.clear();
+        // A rigid contact (the sheet on the desk): static or kinetic from the slip at the step's start.
         let add = |problem: &mut Problem,
                    slider: &BodyVars,
                    surface: Option<&BodyVars>,
                    at: Vector2<f64>,
-                   spin: Option<&SpinVar>,
                    normal: f64,
                    mu: FrictionPair| {
             if normal <= 0.0 {
                 return None;
             }
-            let k = problem.contact(slider, surface, at, spin, mu.mu_static * normal);
-            // Static or kinetic from the slip at the start of the step.
+            let k = problem.contact(slider, surface, at, None, mu.mu_static * normal);
             if problem.start_slip(k).norm() > stick {
                 problem.set_limit(k, mu.mu_kinetic * normal);
             }
             Some(k)
         };
+        let half_length = self.nominal.patch_half_length;
+        let (patch_k, lever) = (self.patch_stiffness, self.spin_lever);
         for i in 0..4 {
             let w = &self.wheels[i];
             let at = points[i];
             let f = w.paper_fraction;
-            if let Some(k) = add(
-                problem,
-                &chassis,
-                Some(&sheet),
-                at,
-                Some(&spins[i]),
-                f * w.normal,
-                p.ring_on_paper,
-            ) {
+            // The O-ring patch on the sheet [0] and on the desk [1], each with its share of the load
+            // and of the patch.
+            let rolling = (w.drive.radius_m * w.omega).abs();
+            for (side, share, mu) in [(0, f, p.ring_on_paper), (1, 1.0 - f, p.ring_on_desk)] {
+                let normal = share * w.normal;
+                if normal <= 0.0 {
+                    continue;
+                }
+                let surface = (side == 0).then_some(&sheet);
+                let k = match p.oring.tangential {
+                    TangentialLaw::Brush => {
+                        let mu = if w.sliding[side] {
+                            mu.mu_kinetic
+                        } else {
+                            mu.mu_static
+                        };
+                        problem.compliant_contact(
+                            &chassis,
+                            surface,
+                            at,
+                            Some(&spins[i]),
+                            &ContactLaw {
+                                stiffness_n_per_m: share * patch_k,
+                                limit_n: mu * normal,
+                                shape: ForceShape::Brush,
+                                deflection: w.deflection[side],
+                                renewal: ContactLaw::renewal(h, rolling, half_length),
+                                spin_lever_m: lever,
+                            },
+                        )
+                    }
+                    TangentialLaw::Rigid => {
+                        let c = problem.stick_stiffness(&chassis, surface, at, Some(&spins[i]));
+                        let k = problem.compliant_contact(
+                            &chassis,
+                            surface,
+                            at,
+                            Some(&spins[i]),
+                            &ContactLaw {
+                                stiffness_n_per_m: c / h,
+                                limit_n: mu.mu_static * normal,
+                                shape: ForceShape::Huber,
+                                deflection: [0.0; 3],
+                                renewal: 1.0,
+                                spin_lever_m: lever,
+                            },
+                        );
+                        if problem.start_slip(k).norm() > stick {
+                            problem.set_limit(k, mu.mu_kinetic * normal);
+                        }
+                        k
+                    }
+                };
                 placed.push(Placed {
                     k,
-                    wheel: Some(i),
+                    wheel: Some((i, side)),
                     slider: self.chassis,
-                    surface: Some(self.paper),
-                    at,
-                });
-            }
-            if let Some(k) = add(
-                problem,
-                &chassis,
-                None,
-                at,
-                Some(&spins[i]),
-                (1.0 - f) * w.normal,
-                p.ring_on_desk,
-            ) {
-                placed.push(Placed {
-                    k,
-                    wheel: Some(i),
-                    slider: self.chassis,
-                    surface: None,
+                    surface: (side == 0).then_some(self.paper),
                     at,
                 });
             }
             // The wheel's load on the sheet presses the sheet onto the desk right under the wheel.
-            if let Some(k) = add(
-                problem,
-                &sheet,
-                None,
-                at,
-                None,
-                f * w.normal,
-                p.paper_on_desk,
-            ) {
+            if let Some(k) = add(problem, &sheet, None, at, f * w.normal, p.paper_on_desk) {
                 placed.push(Placed {
                     k,
                     wheel: None,
@@ -834,7 +942,7 @@ impl PhysicsPlant {
         let share_n = p.paper_mass_kg * p.gravity_m_s2 / self.weight_points.len() as f64;
         for q in &self.weight_points {
             let at = paper.transform_point(*q);
-            if let Some(k) = add(problem, &sheet, None, at, None, share_n, p.paper_on_desk) {
+            if let Some(k) = add(problem, &sheet, None, at, share_n, p.paper_on_desk) {
                 placed.push(Placed {
                     k,
                     wheel: None,
@@ -855,8 +963,11 @@ impl PhysicsPlant {
             },
         );
         self.last_change = std::array::from_fn(|i| solution.x[i] - start[i]);
+        let mut touched = [[false; 2]; 4];
         for w in &mut self.wheels {
             w.force = Vector2::zeros();
+            w.spin_torque = 0.0;
+            w.utilisation = 0.0;
         }
         let mut worst = 0.0f64;
         for &Placed {
@@ -868,19 +979,43 @@ impl PhysicsPlant {
         } in &placed
         {
             let force = problem.force(k, &solution.x);
-            worst = worst.max(force.norm() / problem.limit(k));
-            if let Some(i) = wheel {
-                self.wheels[i].force += force;
+            let torque = problem.torque(k, &solution.x);
+            let used = problem.utilisation(k, &solution.x);
+            worst = worst.max(used);
+            if let Some((i, side)) = wheel {
+                let w = &mut self.wheels[i];
+                w.force += force;
+                w.spin_torque += torque;
+                w.utilisation = w.utilisation.max(used);
+                let (z, sliding) = problem.deflection(k, &solution.x);
+                w.deflection[side] = z;
+                w.sliding[side] = sliding;
+                touched[i][side] = true;
             }
             let impulse = vec_to_glam(force * h);
             let at = vec_to_glam(at);
-            self.world.bodies[slider].apply_impulse_at_point(impulse, at, true);
+            let b = &mut self.world.bodies[slider];
+            b.apply_impulse_at_point(impulse, at, true);
+            b.apply_torque_impulse(torque * h, true);
             if let Some(s) = surface {
-                self.world.bodies[s].apply_impulse_at_point(-impulse, at, true);
+                let b = &mut self.world.bodies[s];
+                b.apply_impulse_at_point(-impulse, at, true);
+                b.apply_torque_impulse(-torque * h, true);
             }
         }
         for (i, w) in self.wheels.iter_mut().enumerate() {
-            w.omega = solution.x[6 + i];
+            // A patch that left a surface starts afresh there.
+            for (side, touched) in touched[i].iter().enumerate() {
+                if !touched {
+                    w.deflection[side] = [0.0; 3];
+                    w.sliding[side] = false;
+                }
+            }
+            let next = solution.x[6 + i];
+            w.motor_torque = w
+                .drive
+                .torque_after(w.command, w.integral, w.motor_torque, next, h);
+            w.omega = next;
             w.integral = w.drive.advance_integral(w.integral, w.command, w.omega, h);
             w.rolling_force = w.force.dot(&spins[i].axis);
         }
@@ -928,6 +1063,26 @@ impl Plant for PhysicsPlant {
 
     fn wheel_contacts(&self) -> Option<[WheelContact; 4]> {
         Some(self.last_contacts)
+    }
+
+    fn step_s(&self) -> f64 {
+        self.params.dt_s
+    }
+
+    fn current_losses(&self) -> Vec<DriveLoss> {
+        self.drive_losses()
+    }
+
+    fn first_loss(&self) -> Option<DriveLoss> {
+        self.first_drive_loss()
+    }
+
+    fn slip_distances(&self) -> [f64; 4] {
+        PhysicsPlant::slip_distances(self)
+    }
+
+    fn physics_stats(&self) -> Option<PhysicsStats> {
+        Some(self.stats())
     }
 }
 

@@ -1,0 +1,305 @@
+//! The O-ring patch and the gear motor in the implicit step, against their closed forms: spin
+//! friction and the combined limit surface, the brush model's creep curve, the motor's step response.
+
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+use super::drivetrain::Drivetrain;
+use super::implicit::{BodyVars, ContactLaw, ForceShape, NewtonSettings, Problem, SpinVar};
+use super::params::DrivetrainParams;
+
+const G: f64 = 9.81;
+const MASS: f64 = 0.3;
+const INERTIA: f64 = 1e-4;
+const MU: f64 = 0.8;
+const E: f64 = 1.5e-3;
+/// A stiff patch (N/m): its stick deflection under μN is 2.4e-5 m.
+const K: f64 = 1e5;
+
+fn limit() -> f64 {
+    MU * MASS * G
+}
+
+/// A block on the desk on one patch at its centre, pushed by `force` (N) and twisted by `torque`
+/// (N·m), both raised linearly over `ramp` steps, for `steps` steps of `h` from rest; returns
+/// (distance moved, heading, speed, yaw rate) and the largest utilisation seen.
+fn block(force: Vector2<f64>, torque: f64, ramp: usize, steps: usize, h: f64) -> ([f64; 4], f64) {
+    let b = BodyVars {
+        first: 0,
+        centre: Vector2::zeros(),
+    };
+    let mut p = Problem::new(3, h, 1e9);
+    let (mut x, mut v) = ([0.0; 2], [0.0; 3]);
+    let mut theta = 0.0;
+    let mut z = [0.0; 3];
+    let mut worst = 0.0f64;
+    for step in 0..steps {
+        let f = ((step + 1) as f64 / ramp.max(1) as f64).min(1.0);
+        p.reset(3, h);
+        p.body(&b, MASS, INERTIA, v, 0.05);
+        p.push(0, f * force.x);
+        p.push(1, f * force.y);
+        p.push(2, f * torque);
+        let k = p.compliant_contact(
+            &b,
+            None,
+            Vector2::zeros(),
+            None,
+            &ContactLaw {
+                stiffness_n_per_m: K,
+                limit_n: limit(),
+                shape: ForceShape::Huber,
+                deflection: z,
+                renewal: 1.0,
+                spin_lever_m: E,
+            },
+        );
+        let s = p.solve(&NewtonSettings::default());
+        assert!(s.converged, "{s:?}");
+        worst = worst.max(p.utilisation(k, &s.x));
+        z = p.deflection(k, &s.x).0;
+        v = [s.x[0], s.x[1], s.x[2]];
+        x[0] += h * v[0];
+        x[1] += h * v[1];
+        theta += h * v[2];
+    }
+    ([x[0].hypot(x[1]), theta, v[0].hypot(v[1]), v[2]], worst)
+}
+
+#[test]
+fn a_patch_twisted_in_place_needs_mu_n_e() {
+    let h = 1e-3;
+    // 95 % of μN·e, raised over 2 s (slowly next to the twist's 0.13 s period, so it overshoots by
+    // about 1 %): the patch never reaches its limit surface and the block turns by the stick
+    // deflection only, τ/(K·e²).
+    let ([_, theta, _, _], worst) = block(Vector2::zeros(), 0.95 * limit() * E, 2000, 4000, h);
+    let stick = 0.95 * limit() / (K * E);
+    assert!(worst < 1.0, "{worst}");
+    assert!((theta - stick).abs() < 0.05 * stick, "{theta} vs {stick}");
+    // 120 %, at once: it turns, resisted by exactly μN·e once it slides: ω̇ = 0.2·μN·e/I.
+    let torque = 1.2 * limit() * E;
+    let ([_, _, _, early], _) = block(Vector2::zeros(), torque, 0, 500, h);
+    let ([_, _, _, late], worst) = block(Vector2::zeros(), torque, 0, 1000, h);
+    let rate = (late - early) / (500.0 * h);
+    let expected = 0.2 * limit() * E / INERTIA;
+    assert!(
+        (rate - expected).abs() < 1e-6 * expected,
+        "{rate} vs {expected}"
+    );
+    assert!(worst <= 1.0 + 1e-12, "{worst}");
+}
+
+#[test]
+fn a_held_twist_lowers_the_force_limit_as_the_limit_surface_says() {
+    // Under a twist of 60 % of μN·e the patch holds a push up to μN·√(1 − 0.36) = 0.8·μN.
+    let h = 1e-3;
+    let torque = 0.6 * limit() * E;
+    let dir = Vector2::new(3.0, -4.0) / 5.0;
+    let ([moved, _, _, _], worst) = block(dir * 0.75 * limit(), torque, 2000, 4000, h);
+    // Held (raised slowly, as above): never on the limit surface; moved by the stick deflection.
+    assert!(worst < 1.0, "{worst}");
+    let stick = 0.75 * limit() / K;
+    assert!((moved - stick).abs() < 0.05 * stick, "{moved} vs {stick}");
+    // Slides: on the limit surface, moving hundreds of stick deflections away and still going.
+    let ([moved, _, speed, _], worst) = block(dir * 0.82 * limit(), torque, 2000, 4000, h);
+    assert!(
+        speed > 1e-3 && moved > 100.0 * stick,
+        "slides: moved {moved} m, at {speed} m/s"
+    );
+    assert!((worst - 1.0).abs() < 1e-12, "{worst}");
+}
+
+/// The steady creep of a wheel rolling at `rim` (m/s) on the desk while a drag `drag` (N) holds its
+/// body back; the brush patch of stiffness K and half-length ℓ, load N = MASS·G.
+fn steady_creep(rim: f64, drag: f64, length: f64) -> (f64, f64) {
+    let h = 1e-3;
+    let b = BodyVars {
+        first: 0,
+        centre: Vector2::zeros(),
+    };
+    // A spin so heavy that the ground force cannot change it: the rim runs at `rim`.
+    let s = SpinVar {
+        var: 3,
+        axis: Vector2::x(),
+        radius: 0.012,
+    };
+    let omega = rim / s.radius;
+    let mut p = Problem::new(4, h, 1e9);
+    let (mut v, mut z) = ([rim, 0.0, 0.0], [0.0; 3]);
+    let mut force = 0.0;
+    for _ in 0..20_000 {
+        p.reset(4, h);
+        p.body(&b, MASS, INERTIA, v, 0.05);
+        p.spin(&s, 1e9, omega);
+        p.push(0, -drag);
+        let k = p.compliant_contact(
+            &b,
+            None,
+            Vector2::zeros(),
+            Some(&s),
+            &ContactLaw {
+                stiffness_n_per_m: K,
+                limit_n: limit(),
+                shape: ForceShape::Brush,
+                deflection: z,
+                renewal: ContactLaw::renewal(h, rim, length),
+                spin_lever_m: 0.0,
+            },
+        );
+        let sol = p.solve(&NewtonSettings::default());
+        assert!(sol.converged, "{sol:?}");
+        z = p.deflection(k, &sol.x).0;
+        force = p.force(k, &sol.x).x;
+        v = [sol.x[0], sol.x[1], sol.x[2]];
+    }
+    // Creep (slip ratio) and the friction force on the body.
+    ((rim - v[0]) / rim, force)
+}
+
+#[test]
+fn creep_follows_the_brush_curve_up_to_sliding_at_mu_n() {
+    let (rim, length) = (0.02, 0.002);
+    let c = K * length; // the slip stiffness C = K·ℓ (N per unit slip ratio)
+    for ratio in [0.05, 0.2, 0.5, 0.8, 0.95] {
+        let drag = ratio * limit();
+        let (creep, force) = steady_creep(rim, drag, length);
+        // The brush curve F = μN(3θ − 3θ² + θ³), θ = Cσ/3μN, solved for σ: θ = 1 − (1 − F/μN)^⅓.
+        let theta = 1.0 - (1.0 - ratio).cbrt();
+        let sigma = 3.0 * limit() * theta / c;
+        assert!((force - drag).abs() < 1e-9, "{force} vs {drag}");
+        assert!(
+            (creep - sigma).abs() < 1e-6 * sigma,
+            "F/μN = {ratio}: creep {creep:e} vs {sigma:e}"
+        );
+        // Small forces: σ ≈ F/C.
+        if ratio < 0.1 {
+            assert!(
+                (creep - drag / c).abs() < 0.06 * creep,
+                "{creep} vs {}",
+                drag / c
+            );
+        }
+    }
+    // Beyond μN there is no steady creep: the body is dragged back, the patch slides with μN.
+    let (creep, force) = steady_creep(rim, 1.2 * limit(), length);
+    assert!(creep > 1.0, "{creep}");
+    assert!((force - limit()).abs() < 1e-9, "{force}");
+}
+
+fn motor() -> Drivetrain {
+    Drivetrain {
+        radius_m: 0.012,
+        params: DrivetrainParams {
+            threshold_torque_nm: 0.0,
+            ..DrivetrainParams::default()
+        },
+    }
+}
+
+/// A free wheel under `omega_cmd` from rest: its spin at each step of `h` for `steps` steps.
+fn free_wheel(d: &Drivetrain, omega_cmd: f64, h: f64, steps: usize) -> Vec<f64> {
+    let s = SpinVar {
+        var: 0,
+        axis: Vector2::x(),
+        radius: d.radius_m,
+    };
+    let mut p = Problem::new(1, h, 1e9);
+    let (mut omega, mut torque, mut integral) = (0.0, 0.0, 0.0);
+    let mut out = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        p.reset(1, h);
+        p.spin(&s, d.inertia(), omega);
+        let m = d.motor_terms(omega_cmd, integral, torque, h);
+        p.scalar(0, m.servo);
+        p.scalar(0, m.emf);
+        p.push(0, m.push_nm);
+        let sol = p.solve(&NewtonSettings::default());
+        assert!(sol.converged, "{sol:?}");
+        let next = sol.x[0];
+        torque = d.torque_after(omega_cmd, integral, torque, next, h);
+        integral = d.advance_integral(integral, omega_cmd, next, h);
+        omega = next;
+        out.push(omega);
+    }
+    out
+}
+
+#[test]
+fn at_full_voltage_the_motor_rises_with_its_two_time_constants_to_its_line() {
+    // Commanded far beyond the no-load speed the servo sits at V_s: J ω̇ = τ,
+    // τ_e τ̇ = K_v V_s − b ω − τ. Final speed ω₀ (the datasheet's no-load speed); the slow time
+    // constant is ≈ J/b, about 16 ms.
+    let d = motor();
+    let p = d.params;
+    let (j, b, te) = (d.inertia(), d.emf_damping(), p.electrical_time_constant_s);
+    let a = Matrix2::new(0.0, 1.0 / j, -b / te, -1.0 / te);
+    let c = Vector2::new(0.0, d.torque_per_volt() * p.supply_voltage_v / te);
+    let rest = a.lu().solve(&c).unwrap(); // A x* = c, x(t) = e^{At}(x₀ + x*) − x*
+    let h = 1e-5;
+    let speeds = free_wheel(&d, 1e4, h, 20_000);
+    let mut worst = 0.0f64;
+    for (k, w) in speeds.iter().enumerate().step_by(100) {
+        let t = (k + 1) as f64 * h;
+        let exact = ((a * t).exp() * rest - rest).x;
+        worst = worst.max((w - exact).abs());
+    }
+    // Implicit Euler at h = 10 µs against time constants of 0.5 and 16 ms: ≈ h/τ_e of the fast
+    // mode's part, well under 0.5 % of the no-load speed.
+    assert!(worst < 5e-3 * p.no_load_speed_rad_s, "{worst} rad/s");
+    let last = *speeds.last().unwrap();
+    assert!(
+        (last - p.no_load_speed_rad_s).abs() < 1e-4 * p.no_load_speed_rad_s,
+        "{last}"
+    );
+}
+
+#[test]
+fn the_servo_step_response_is_its_closed_form() {
+    // A 5 rad/s step through the PI servo (unsaturated: k_p·5 = 1.9 V): state (ω, τ, I),
+    // J ω̇ = τ, τ_e τ̇ = K_v(k_p(ω_c − ω) + I) − bω − τ, İ = k_i(ω_c − ω). It settles at ω_c with no
+    // error (the integral) with the servo's two poles near 1/(10 ms).
+    let d = motor();
+    let p = d.params;
+    let (j, b, te, kv) = (
+        d.inertia(),
+        d.emf_damping(),
+        p.electrical_time_constant_s,
+        d.torque_per_volt(),
+    );
+    let (kp, ki, wc) = (
+        p.servo_gain_v_s_per_rad,
+        p.servo_integral_gain_v_per_rad,
+        5.0,
+    );
+    let a = Matrix3::new(
+        0.0,
+        1.0 / j,
+        0.0,
+        -(kv * kp + b) / te,
+        -1.0 / te,
+        kv / te,
+        -ki,
+        0.0,
+        0.0,
+    );
+    let c = Vector3::new(0.0, kv * kp * wc / te, ki * wc);
+    let rest = a.lu().solve(&c).unwrap();
+    let h = 1e-5;
+    let speeds = free_wheel(&d, wc, h, 30_000);
+    let mut worst = 0.0f64;
+    let mut crossed = None;
+    for (k, w) in speeds.iter().enumerate() {
+        let t = (k + 1) as f64 * h;
+        if k % 100 == 0 {
+            let exact = ((a * t).exp() * rest - rest).x;
+            worst = worst.max((w - exact).abs());
+        }
+        if crossed.is_none() && *w >= (1.0 - (-1.0f64).exp()) * wc {
+            crossed = Some(t);
+        }
+    }
+    assert!(worst < 5e-3 * wc, "{worst} rad/s");
+    // The final speed is the command.
+    let last = *speeds.last().unwrap();
+    assert!((last - wc).abs() < 1e-6 * wc, "{last}");
+    eprintln!("servo step: 63 % after {:.2} ms", 1e3 * crossed.unwrap());
+}
