@@ -1,7 +1,8 @@
 //! Dev tool: solver figures of one physics trial (default hexagon, or `file=SCENARIO`, trial 0 of
 //! seed 1), with overrides: `closed`, `joints`, `ntol=`, `hifric`, `pgs=`, `maxpgs=`, `sub=`, `res=`, `dt=`, `rig=`, `passes=`,
 //! `thr=`, `ag=`, `desk=μs,μk`, `thr0`, `nonoise`, `noang`, `nopos`, `nolat`, `period=`, `testrobot`,
-//! `nospin`, `rigid`, `shares`, `patch=half_length,half_width` (m), `shore=`, `rotor=` (kg·m²), `te=` (s),
+//! `nospin`, `rigid`, `shares`, `cord=` (O-ring cross-section, m), `chassis=` (twist stiffness, N/m),
+//! `shore=`, `rotor=` (kg·m²), `te=` (s),
 //! `kp=`, `ki=`, `sheet=` (thickness, m). First
 //! argument: simulated seconds (0: the scenario's own). `cargo run --release --example solver_stats 20`.
 use mobipulator::scenario::Scenario;
@@ -112,10 +113,11 @@ fn main() {
         if a == "shares" {
             t.physics.loads.model = mobipulator::plant::physics::LoadModel::FixedShares;
         }
-        if let Some(v) = a.strip_prefix("patch=") {
-            let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
-            t.robot.patch_half_length = v[0];
-            t.robot.patch_half_width = v[1];
+        if let Some(v) = a.strip_prefix("cord=") {
+            t.physics.oring.cross_section_m = v.parse().unwrap();
+        }
+        if let Some(v) = a.strip_prefix("chassis=") {
+            t.physics.loads.chassis_twist_stiffness_n_per_m = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("shore=") {
             t.physics.oring.shore_a_hardness = v.parse().unwrap();
@@ -162,5 +164,11 @@ fn main() {
         m.max_angle_deviation_rad.to_degrees(),
         m.max_ideal_deviation_m,
         m.first_loss
+    );
+    println!(
+        "goal {:.5} m {:.3} deg; outcome {:?}",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.outcome
     );
 }

@@ -1,5 +1,6 @@
-//! The perfect robot's open-loop heading loss per 60° turn of the hexagon against the O-ring patch's
-//! length and the rubber's hardness (README, *The O-ring contact*). Each cell is one open-loop
+//! The perfect robot's open-loop heading loss per 60° turn of the hexagon against the O-ring's
+//! cross-section (which, with the load, sets the Hertz patch) and the rubber's hardness (README, *The
+//! O-ring contact*). Each cell is one open-loop
 //! replay of the built-in hexagon on the physics plant (default friction, no tolerances): the sheet's
 //! heading error at the goal divided by the six turns, and the goal position error.
 //!
@@ -13,16 +14,10 @@ use rayon::prelude::*;
 
 fn main() {
     let hifric = std::env::args().any(|a| a == "hifric");
-    // (half-length, half-width) of the patch (m): the default 4 × 4 mm footprint, shorter ones, and
-    // the Hertz ellipse's box for the default cord under a quarter of the weight (≈2.5 × 0.7 mm).
-    let patches = [
-        (0.002, 0.002),
-        (0.0015, 0.002),
-        (0.001, 0.002),
-        (0.00125, 0.00035),
-    ];
+    // O-ring cross-sections (m): AS568's 0.040, 0.070 (the default) and 0.103 in cords.
+    let cords = [1.02e-3, 1.78e-3, 2.62e-3];
     let hardness = [50.0, 70.0, 90.0];
-    let cells: Vec<(usize, usize)> = (0..patches.len())
+    let cells: Vec<(usize, usize)> = (0..cords.len())
         .flat_map(|i| (0..hardness.len()).map(move |j| (i, j)))
         .collect();
     let results: Vec<(f64, f64, bool)> = cells
@@ -30,8 +25,7 @@ fn main() {
         .map(|&(i, j)| {
             let sc = Scenario::builtin_default();
             let mut t = sc.trial(PlantKind::Physics, LoopKind::Open);
-            t.robot.patch_half_length = patches[i].0;
-            t.robot.patch_half_width = patches[i].1;
+            t.physics.oring.cross_section_m = cords[i];
             t.physics.oring.shore_a_hardness = hardness[j];
             if hifric {
                 t.physics.ring_on_paper = FrictionPair::new(1.5, 1.4);
@@ -45,14 +39,14 @@ fn main() {
             )
         })
         .collect();
-    print!("| patch (length × width) |");
+    print!("| O-ring cross-section (Hertz patch at W/4) |");
     for h in hardness {
         print!(" Shore A {h:.0} |");
     }
     println!();
     println!("|---|{}", "---|".repeat(hardness.len()));
-    for (i, (l, w)) in patches.iter().enumerate() {
-        print!("| {:.1} × {:.1} mm |", 2e3 * l, 2e3 * w);
+    for (i, cord) in cords.iter().enumerate() {
+        print!("| {:.2} mm |", 1e3 * cord);
         for j in 0..hardness.len() {
             let (deg, pos, kept) = results[i * hardness.len() + j];
             let lost = if kept { "" } else { ", drive lost" };

@@ -264,7 +264,13 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
             Some("[physics.oring]"),
             &[("shore_a_hardness", "70.0"), ("cross_section_m", "0.00178")],
         ),
-        sc(Some("[physics.loads]"), &[("sheet_thickness_m", "0.0001")]),
+        sc(
+            Some("[physics.loads]"),
+            &[
+                ("sheet_thickness_m", "0.0001"),
+                ("chassis_twist_stiffness_n_per_m", "12000.0"),
+            ],
+        ),
     ];
     for _ in 0..4 {
         doc.push(sc(
@@ -418,6 +424,13 @@ const SCHEMA: &[Bounded] = &[
     nth("[physics.oring]", 0, "shore_a_hardness", 30.0, 90.0),
     nth("[physics.oring]", 0, "cross_section_m", 1e-4, 0.02),
     nth("[physics.loads]", 0, "sheet_thickness_m", 0.0, 5e-3),
+    nth(
+        "[physics.loads]",
+        0,
+        "chassis_twist_stiffness_n_per_m",
+        10.0,
+        1e12,
+    ),
     nth(
         "[[physics.drivetrain]]",
         2,

@@ -64,10 +64,11 @@ fn the_patches_creep_and_twist_make_the_perfect_robots_turns_lose_heading() {
     let creep = perfect_open_loop(TangentialLaw::Brush, false).goal_angle_error_rad;
     let twist = perfect_open_loop(TangentialLaw::Brush, true).goal_angle_error_rad;
     // More than a degree over the six turns from creep alone (rigid point contacts: within the
-    // millimetre of the test above), and more again with spin friction.
+    // millimetre of the test above; measured 49°), and more with spin friction, which resists every
+    // twist of a patch (measured 0.15° more: the Hertz patch's 0.53 mm lever is small).
     assert!(creep.to_degrees() > 1.0, "{}°", creep.to_degrees());
     assert!(
-        twist > 1.2 * creep,
+        twist > creep,
         "{}° vs {}°",
         twist.to_degrees(),
         creep.to_degrees()
@@ -198,8 +199,9 @@ fn bracket_motions_slip_more_per_unit_of_path_than_smooth_driving() {
         m.bracket,
         m.duration_s
     );
-    // A clear margin, not a rounding difference (measured: 8.3×; 1.28e-3 against 1.54e-4 m/s).
-    assert!(bracket > 3.0 * track, "tracking {track}, bracket {bracket}");
+    // A clear margin, not a rounding difference (measured: 1.7×, 1.60e-3 against 9.33e-4 m/s; on
+    // rigid point contacts 8.3×: the O-rings' creep under the sheet's drag is in both phases).
+    assert!(bracket > 1.3 * track, "tracking {track}, bracket {bracket}");
 }
 
 /// Per-robot tolerances of a hand-built robot: wheel radii off by 1–2 %, axles turned by up to 1°.
@@ -265,4 +267,85 @@ fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
         c.duration_s,
         o.duration_s
     );
+}
+
+/// A perfect robot (default physics: no tolerances, the default O-ring patches, chassis and motors)
+/// in closed loop with the default camera noise, on the scenario of `toml` (empty: the hexagon).
+fn perfect_closed_loop(name: &str, toml: &str) -> mobipulator::sim::RunMetrics {
+    let sc = Scenario::from_toml(toml, name, name).expect("a valid scenario");
+    let m = run(&sc.trial(PlantKind::Physics, LoopKind::Closed)).metrics;
+    eprintln!(
+        "{name}: perfect robot, closed loop: start-goal {:.4} m, {:.2}°; max deviation {:.4} m, \
+         {:.2}°; {} switching points; loss {:?}",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.max_position_deviation_m,
+        m.max_angle_deviation_rad.to_degrees(),
+        m.switching_points,
+        m.first_loss
+    );
+    m
+}
+
+/// What the paper's robot did with feedback (§6.2): it kept dual-differential drive and ended near
+/// its goal. The perfect robot is held to 1 cm and 2° of the goal.
+fn assert_ends_within_a_centimetre_and_two_degrees(m: &mobipulator::sim::RunMetrics) {
+    assert!(m.success, "{:?} {:?}", m.outcome, m.first_loss);
+    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+    assert!(m.goal_position_error_m < 0.01, "{m:?}");
+    assert!(m.goal_angle_error_rad.to_degrees() < 2.0, "{m:?}");
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_ends_the_hexagon_near_its_goal() {
+    let m = perfect_closed_loop("hexagon", "");
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
+    assert_eq!(m.switching_points, 0);
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_ends_a_square_with_four_right_angle_turns_near_its_goal() {
+    // 20 cm sides, the sheet turned 90° in place at each corner, from the searched start.
+    let m = perfect_closed_loop(
+        "square",
+        r#"
+[path]
+kind = "waypoints"
+waypoints = [[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.0, 90.0], [0.2, 0.2, 90.0], [0.2, 0.2, 180.0], [0.0, 0.2, 180.0], [0.0, 0.2, 270.0], [0.0, 0.0, 270.0], [0.0, 0.0, 360.0]]
+[start]
+auto = true
+"#,
+    );
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
+    assert_eq!(m.switching_points, 0);
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_ends_a_half_turn_in_place_near_its_goal() {
+    let m = perfect_closed_loop(
+        "half_turn",
+        r#"
+[path]
+kind = "waypoints"
+waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 180.0]]
+[start]
+auto = true
+"#,
+    );
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_escapes_switching_point_r_and_ends_near_its_goal() {
+    // §6.3: the sheet turned −86° about its +y edge's midpoint; the bracket motion escapes R.
+    let m = perfect_closed_loop(
+        "switch_r",
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/switch_r.toml"
+        ))
+        .unwrap(),
+    );
+    assert!(m.switching_points >= 1, "{m:?}");
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
 }

@@ -50,6 +50,15 @@ fn high_friction() -> PhysicsParams {
     }
 }
 
+/// `p` with rigid point contacts: no spin friction, no O-ring creep. The tests of over-constraint
+/// compare with the ideal model, which only point contacts can follow (the O-ring's creep of ≈3 % under
+/// the sheet's drag moves a perfect robot millimetres off it: `loop_physics`).
+fn point_contacts(mut p: PhysicsParams) -> PhysicsParams {
+    p.oring.spin_friction = false;
+    p.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
+    p
+}
+
 /// Smooth 0 → 1 → 0 envelope over [0, t_end] with `ramp`-second cosine ramps.
 fn envelope(t: f64, t_end: f64, ramp: f64) -> f64 {
     let s = |x: f64| 0.5 - 0.5 * (std::f64::consts::PI * x.clamp(0.0, 1.0)).cos();
@@ -225,9 +234,9 @@ fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_g
 
 #[test]
 fn a_perfect_robot_on_point_contacts_with_high_friction_follows_the_ideal_model() {
-    // Point contacts (no spin friction): with patches the turn loses heading (`loop_physics`).
-    let mut params = high_friction();
-    params.oring.spin_friction = false;
+    // Point contacts (no spin friction, no creep): with patches the turn loses heading
+    // (`loop_physics`).
+    let params = point_contacts(high_friction());
     let mut phys = physics(&params);
     let mut kin = ideal();
     let run = replay(&mut phys, &mut kin, 10.0, push_and_turn);
@@ -259,7 +268,13 @@ fn hands_slip_when_their_friction_is_below_what_the_push_needs() {
     let bad = replay(&mut slide, &mut ideal(), 3.0, push);
     eprintln!("hand slip: default friction {good:?}\n           low friction {bad:?}");
     let threshold = PhysicsParams::default().hand_slip_threshold_m_s;
-    assert!(good.max_hand_slip < threshold, "{good:?}");
+    // With grip the hands only creep (their O-rings shear while the patches hold; up to ≈4 mm/s for
+    // a moment as the push starts): no loss of drive.
+    assert!(
+        grip.first_drive_loss().is_none(),
+        "{:?} {good:?}",
+        grip.first_drive_loss()
+    );
     assert!(bad.max_hand_slip > threshold, "{bad:?}");
     let loss = slide
         .first_drive_loss()
@@ -433,26 +448,26 @@ fn fast_reversals_slip_more_per_metre_than_smooth_driving() {
 
 #[test]
 fn a_two_percent_large_wheel_makes_the_open_loop_replay_drift() {
+    // The same replay on the perfect robot and on one whose hand 1 is 2 % larger (0.24 mm): the
+    // larger hand carries its side of the sheet further, so the sheet ends elsewhere than the perfect
+    // robot's, by what the tolerance does and not by what both share (the O-rings' creep).
     let mut bad = high_friction();
     bad.wheels[0].radius_offset_m = 0.02 * RobotGeometry::default().c;
-    let perfect = replay(
-        &mut physics(&high_friction()),
-        &mut ideal(),
-        10.0,
-        push_and_turn,
-    );
+    let mut perfect = physics(&high_friction());
     let mut tolerant = physics(&bad);
-    let off = replay(&mut tolerant, &mut ideal(), 10.0, push_and_turn);
-    eprintln!("open-loop drift: perfect {:.3e} m / {:.3e} rad, wheel 1 +2 % {:.3e} m / {:.3e} rad, slip {:.3e} m",
-        perfect.max_paper_err, perfect.final_heading_err, off.max_paper_err, off.final_heading_err, off.slip_distance);
-    assert!(
-        off.max_paper_err > 5.0 * perfect.max_paper_err,
-        "{perfect:?} {off:?}"
+    let a = replay(&mut perfect, &mut ideal(), 10.0, push_and_turn);
+    let b = replay(&mut tolerant, &mut ideal(), 10.0, push_and_turn);
+    let (pa, pb) = (perfect.state().paper, tolerant.state().paper);
+    let apart = (pa.position() - pb.position()).norm();
+    let turned = (pa.theta - pb.theta).abs();
+    eprintln!(
+        "open-loop drift: perfect {:.3e} m / {:.3e} rad from the ideal, wheel 1 +2 % {:.3e} m / {:.3e} \
+         rad; the two sheets end {apart:.3e} m, {turned:.3e} rad apart",
+        a.max_paper_err, a.final_heading_err, b.max_paper_err, b.final_heading_err
     );
-    assert!(
-        off.final_heading_err > 5.0 * perfect.final_heading_err,
-        "{perfect:?} {off:?}"
-    );
+    // 2 % of hand 1's 8 cm of travel is 1.7 mm on one side of a 6 cm track: tens of mrad if nothing
+    // slipped; a tenth of that is the floor.
+    assert!(turned > 3e-3, "{turned} rad, {apart} m");
     assert_circle(&tolerant);
 }
 
@@ -508,7 +523,7 @@ fn a_misaligned_axle_makes_the_wheels_fight_and_slip() {
     // eight rolling constraints no longer agree: that wheel would roll 0.0175·c·ω = 0.2 mm/s sideways
     // relative to the others, so something must slip.
     let run = |yaw: f64| {
-        let mut params = PhysicsParams::default();
+        let mut params = point_contacts(PhysicsParams::default());
         params.wheels[2].axle_yaw_rad = yaw;
         let mut phys = physics(&params);
         for _ in 0..200 {

@@ -1,9 +1,12 @@
-//! The four wheels' normal loads from a rigid chassis on four compliant O-rings.
+//! The four wheels' normal loads from a chassis on four compliant O-rings.
 //!
-//! The chassis is rigid; each O-ring is a vertical spring of stiffness k under its wheel's contact
-//! point (x_i, y_i) (robot frame). Wheel i stands at height s_i: its radius offset plus whatever lifts
-//! it (the sheet's thickness under a wheel on the sheet, in proportion to the patch's share on it). The
-//! chassis settles at a heave z and tilts (p_x, p_y) so that the compressions
+//! Each wheel is a vertical spring of stiffness k under its contact point (x_i, y_i) (robot frame):
+//! its O-ring in series with the chassis's twist compliance at the wheel's mount (`plant`). For four
+//! mounts on a rectangle that series spring is exact: the chassis's heave and tilt are free and leave
+//! the loads to statics, and only the warp mode below meets the plate's twist stiffness.
+//!
+//! Wheel i stands at height s_i: its radius offset plus whatever lifts it (the sheet's thickness under
+//! a wheel on the sheet, in proportion to the patch's share on it). The chassis settles at a heave z and tilts (p_x, p_y) so that the compressions
 //! c_i = s_i − (z + p_x·x_i + p_y·y_i) carry the weight W at the centre of mass (x_c, y_c):
 //! N_i = k·max(c_i, 0), ΣN_i = W, ΣN_i·x_i = W·x_c, ΣN_i·y_i = W·y_c. A wheel whose compression would
 //! be negative is off the ground (N = 0): three wheels then carry the robot.
@@ -12,7 +15,7 @@
 //! taken up by the chassis's tilt: it moves k·warp from one diagonal pair (wheels 2, 3) to the other
 //! (1, 4). A sheet under both hands tilts the robot and shifts nothing; under one hand it shifts k·t/4.
 //!
-//! Not here: what the loads do (`plant`), the stiffness (`oring::vertical_stiffness`).
+//! Not here: what the loads do (`plant`), the stiffness (`oring::HertzPatch::vertical_stiffness_n_per_m`, `params::LoadParams`).
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 

@@ -178,7 +178,20 @@ pub struct LoadParams {
     /// Centre of mass relative to the robot's centre, robot frame (x forward, y left) (m). Range
     /// ±0.1 m each.
     pub centre_of_mass_offset_m: [f64; 2],
+    /// Stiffness of the chassis at each wheel mount against its twist (N/m), in series with the
+    /// O-ring's Hertz stiffness: a plate twisted by alternating corner forces ±F deflects each corner
+    /// by F·ab/(2D(1 − ν)), D = Et³/12(1 − ν²) (Kirchhoff plate in pure twist; S. Timoshenko and
+    /// S. Woinowsky-Krieger, *Theory of Plates and Shells*, 1959, §11), so k = Et³/(6(1 + ν)ab)
+    /// for mounts at (±a, ±b). 1.2e4: a 3 mm cast acrylic plate (E = 3.2 GPa, ν = 0.35), the usual
+    /// laser-cut chassis of a prototype, with the default a = b = 3 cm. Range 10–1e12 N/m (1e12: a
+    /// rigid chassis).
+    pub chassis_twist_stiffness_n_per_m: f64,
 }
+
+/// Young's modulus of cast acrylic (PMMA) (Pa), a datasheet figure (3.1–3.3 GPa).
+const ACRYLIC_E_PA: f64 = 3.2e9;
+/// Poisson's ratio of acrylic (dimensionless).
+const ACRYLIC_NU: f64 = 0.35;
 
 impl Default for LoadParams {
     fn default() -> Self {
@@ -186,6 +199,8 @@ impl Default for LoadParams {
             model: LoadModel::Chassis,
             sheet_thickness_m: 1.0e-4,
             centre_of_mass_offset_m: [0.0; 2],
+            chassis_twist_stiffness_n_per_m: ACRYLIC_E_PA * 0.003f64.powi(3)
+                / (6.0 * (1.0 + ACRYLIC_NU) * 0.03 * 0.03),
         }
     }
 }
@@ -306,7 +321,9 @@ pub struct PhysicsParams {
     #[serde(deserialize_with = "crate::bounds::exact")]
     pub wheels: [WheelTolerance; 4],
     /// Hand slip speed (m/s) beyond which dual-differential drive counts as lost, once it has lasted
-    /// `hand_slip_duration_s`. Range 1e-6–1 m/s.
+    /// `hand_slip_duration_s`. Only a hand whose patch slides (on its limit surface) counts: the
+    /// creep of a compliant O-ring below its limit is the rubber shearing under traction, with the
+    /// patch still holding the sheet. Range 1e-6–1 m/s.
     pub hand_slip_threshold_m_s: f64,
     /// How long (s) a hand must slip faster than `hand_slip_threshold_m_s` without a break before
     /// dual-differential drive counts as lost; 0 counts a single step. Default 0.1 s, two camera frames:
@@ -458,13 +475,20 @@ impl ORingParams {
 }
 
 impl LoadParams {
-    /// A sheet up to card stock, a centre of mass within 10 cm of the robot's centre.
+    /// A sheet up to card stock, a centre of mass within 10 cm of the robot's centre, a chassis from
+    /// foam board to rigid.
     pub fn validate(&self) -> Result<(), ParamError> {
         bounds::range("sheet_thickness_m", self.sheet_thickness_m, 0.0, 5e-3, "m")?;
         for (k, o) in self.centre_of_mass_offset_m.iter().enumerate() {
             bounds::range(&format!("centre_of_mass_offset_m[{k}]"), *o, -0.1, 0.1, "m")?;
         }
-        Ok(())
+        bounds::range(
+            "chassis_twist_stiffness_n_per_m",
+            self.chassis_twist_stiffness_n_per_m,
+            10.0,
+            1e12,
+            "N/m",
+        )
     }
 }
 

@@ -5,13 +5,15 @@
 //! ([`SolverKind`]).
 //!
 //! Each wheel touches the sheet and/or the desk, loaded with the parts of its normal load that the
-//! patch's area puts on each (`contact`). The four normal loads come from a rigid chassis on four
-//! O-rings of Hertz stiffness (`loads`, `oring`): the wheels' radius offsets and the sheet's thickness
+//! patch's area puts on each (`contact`). The four normal loads come from a chassis on four O-rings of
+//! Hertz stiffness, each in series with the chassis's twist stiffness at its mount (`loads`, `oring`):
+//! the wheels' radius offsets and the sheet's thickness
 //! under a wheel on it shift load between the diagonal pairs, recomputed after every step; a wheel
 //! may unload. Its contact slip is the chassis's velocity at the contact point minus the surface's,
 //! minus the rim speed r·ω along the rolling direction, and (with spin friction) the patch's yaw rate
-//! on the surface; the O-ring patch answers with the brush model's compliance up to its combined
-//! limit surface of sliding and twisting (`implicit::ContactLaw`). Its spin ω has the drivetrain of
+//! on the surface; the O-ring patch, the Hertz ellipse under the wheel's load of the moment
+//! (`oring`), answers with the brush model's compliance up to its combined limit surface of sliding
+//! and twisting (`implicit::ContactLaw`). Its spin ω has the drivetrain of
 //! `drivetrain` (a gear motor with its torque–speed line and electrical lag, the rotor's reflected
 //! inertia, a velocity servo on the voltage, a Coulomb threshold torque), and the ground force acts
 //! back on it. The sheet rests on the desk through plain Coulomb contacts:
@@ -49,7 +51,7 @@ use super::implicit::{
     BodyVars, ContactLaw, ForceShape, Huber, NewtonSettings, Problem, SpinVar, MAX_DOFS,
 };
 use super::loads::{chassis_loads, Tipping};
-use super::oring;
+use super::oring::{self, HertzPatch};
 use super::params::{
     FrictionPair, LoadModel, PhysicsError, PhysicsParams, SolverKind, TangentialLaw,
 };
@@ -182,11 +184,13 @@ pub struct PhysicsPlant {
     /// Where the sheet's own weight presses it onto the desk, paper frame (m).
     weight_points: Vec<Vector2<f64>>,
     clipper: Clipper,
-    /// Each O-ring's vertical stiffness (N/m), for the chassis loads.
+    /// Each wheel's vertical stiffness (N/m), for the chassis loads: the O-ring's Hertz law's slope at
+    /// a quarter of the weight on the nominal wheel, in series with the chassis's twist stiffness at
+    /// the mount.
     vertical_stiffness: f64,
-    /// The O-ring patch: tangential stiffness K of a whole patch (N/m) and spin lever e (m).
-    patch_stiffness: f64,
-    spin_lever: f64,
+    /// Each wheel's Hertz patch at the reference load (a quarter of the weight); the step scales it
+    /// to the wheel's load of the moment.
+    patches: [HertzPatch; 4],
     time: f64,
     last_contacts: [WheelContact; 4],
     stats: PhysicsStats,
@@ -197,6 +201,10 @@ pub struct PhysicsPlant {
     /// fastest slip so far (m/s)).
     slip_spell: [Option<(f64, f64)>; 4],
 }
+
+/// A patch whose utilisation of its limit surface is at least this slides (1 to rounding; the brush
+/// curve is within 1e-6 of its limit over the last 1 % of its adhesion zone).
+pub const SLIDING_UTILISATION: f64 = 1.0 - 1e-6;
 
 fn check_geometry(g: &RobotGeometry, sheet: &Sheet) -> Result<(), PhysicsError> {
     let fields = [
@@ -280,6 +288,8 @@ impl PhysicsPlant {
             world.bodies[h].recompute_mass_properties_from_colliders(&world.colliders);
         }
         let weight = p.robot_mass_kg * p.gravity_m_s2;
+        // Without gravity no wheel is loaded; the patches' reference load is then nominal only.
+        let reference_load = if weight > 0.0 { weight / 4.0 } else { 1.0 };
         let wheels: [Wheel; 4] = std::array::from_fn(|i| {
             let tol = &p.wheels[i];
             Wheel {
@@ -368,22 +378,24 @@ impl PhysicsPlant {
             placed: Vec::new(),
             weight_points,
             clipper: Clipper::default(),
-            vertical_stiffness: oring::vertical_stiffness(
-                p.oring.shore_a_hardness,
-                p.oring.cross_section_m,
-                nominal.c,
-                weight / 4.0,
-            ),
-            patch_stiffness: oring::tangential_stiffness(
-                p.oring.shore_a_hardness,
-                p.oring.cross_section_m,
-                4.0 * nominal.patch_half_length * nominal.patch_half_width,
-            ),
-            spin_lever: if p.oring.spin_friction {
-                oring::spin_lever(nominal.patch_half_length, nominal.patch_half_width)
-            } else {
-                0.0
-            },
+            vertical_stiffness: 1.0
+                / (1.0
+                    / oring::hertz_patch(
+                        p.oring.shore_a_hardness,
+                        p.oring.cross_section_m,
+                        nominal.c,
+                        reference_load,
+                    )
+                    .vertical_stiffness_n_per_m()
+                    + 1.0 / p.loads.chassis_twist_stiffness_n_per_m),
+            patches: std::array::from_fn(|i| {
+                oring::hertz_patch(
+                    p.oring.shore_a_hardness,
+                    p.oring.cross_section_m,
+                    p.wheel_radius(&nominal, i),
+                    reference_load,
+                )
+            }),
             time: initial.time,
             last_contacts: [blank; 4],
             stats: PhysicsStats::default(),
@@ -668,7 +680,10 @@ impl PhysicsPlant {
         }
         let threshold = self.params.hand_slip_threshold_m_s;
         for (spell, c) in self.slip_spell.iter_mut().zip(&self.last_contacts) {
-            *spell = (c.slip_speed > threshold).then(|| match *spell {
+            // Only a patch on its limit surface slides; below it the O-ring's creep is the rubber
+            // shearing while the patch holds (the brush model), and the hand still carries the sheet.
+            let sliding = c.utilisation >= SLIDING_UTILISATION;
+            *spell = (sliding && c.slip_speed > threshold).then(|| match *spell {
                 Some((onset, peak)) => (onset, peak.max(c.slip_speed)),
                 None => (self.time, c.slip_speed),
             });
@@ -861,12 +876,20 @@ impl PhysicsPlant {
             }
             Some(k)
         };
-        let half_length = self.nominal.patch_half_length;
-        let (patch_k, lever) = (self.patch_stiffness, self.spin_lever);
         for i in 0..4 {
             let w = &self.wheels[i];
             let at = points[i];
             let f = w.paper_fraction;
+            // The Hertz patch under this wheel's load of the moment: its tangential stiffness, its
+            // half-length (the bristles' relaxation length) and its spin lever.
+            let patch = self.patches[i].at_load(w.normal.max(f64::MIN_POSITIVE));
+            let patch_k = oring::tangential_stiffness(p.oring.shore_a_hardness, &patch);
+            let half_length = patch.half_length_m;
+            let lever = if p.oring.spin_friction {
+                patch.spin_lever_m()
+            } else {
+                0.0
+            };
             // The O-ring patch on the sheet [0] and on the desk [1], each with its share of the load
             // and of the patch.
             let rolling = (w.drive.radius_m * w.omega).abs();
