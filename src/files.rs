@@ -4,6 +4,8 @@
 //!
 //! Not here: what the files hold (the row types live beside what produces them).
 
+#![deny(missing_docs)]
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -12,22 +14,31 @@ use thiserror::Error;
 /// A file that could not be written.
 #[derive(Debug, Error)]
 pub enum FileError {
+    /// An I/O operation on a file failed.
     #[error("{action} '{path}': {source}")]
     Io {
+        /// What was being done ("creating", "renaming", …).
         action: &'static str,
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The target exists and is a folder, a device or a pipe, which a rename would replace.
     #[error("'{path}' exists and is not a regular file; refusing to replace it")]
-    NotARegularFile { path: PathBuf },
+    NotARegularFile {
+        /// The target.
+        path: PathBuf,
+    },
+    /// Rows that the `csv` crate could not serialise (the message is its error).
     #[error("serialising CSV rows: {0}")]
     Csv(String),
 }
 
 impl FileError {
     /// An I/O error while doing `action` on `path`.
-    pub fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
+    pub(crate) fn io(action: &'static str, path: &Path, source: std::io::Error) -> Self {
         Self::Io {
             action,
             path: path.to_path_buf(),
@@ -38,7 +49,7 @@ impl FileError {
 
 /// Refuses a target that exists and is not a regular file (a device, a folder, a pipe): renaming a
 /// finished file over it would replace it.
-pub fn check_target(path: &Path) -> Result<(), FileError> {
+pub(crate) fn check_target(path: &Path) -> Result<(), FileError> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => Err(FileError::NotARegularFile {
             path: path.to_path_buf(),
@@ -57,7 +68,7 @@ pub(crate) fn partial_path(path: &Path) -> PathBuf {
 
 /// A file being written: bytes go to its `.partial` twin, `commit` renames it into place. Dropped
 /// without `commit`, it removes the partial file and leaves the target as it was.
-pub struct AtomicFile {
+pub(crate) struct AtomicFile {
     target: PathBuf,
     tmp: PathBuf,
     file: Option<std::io::BufWriter<std::fs::File>>,
@@ -65,7 +76,7 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     /// Starts writing `path` (creating its folder).
-    pub fn create(path: &Path) -> Result<Self, FileError> {
+    pub(crate) fn create(path: &Path) -> Result<Self, FileError> {
         check_target(path)?;
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| FileError::io("creating folder", dir, e))?;
@@ -80,7 +91,7 @@ impl AtomicFile {
     }
 
     /// Writes bytes to the partial file.
-    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), FileError> {
+    pub(crate) fn write_all(&mut self, bytes: &[u8]) -> Result<(), FileError> {
         let tmp = &self.tmp;
         self.file
             .as_mut()
@@ -90,7 +101,7 @@ impl AtomicFile {
     }
 
     /// Flushes the partial file to disk and renames it over the target.
-    pub fn commit(mut self) -> Result<(), FileError> {
+    pub(crate) fn commit(mut self) -> Result<(), FileError> {
         let w = self.file.take().expect("committed once");
         let f = w
             .into_inner()
@@ -111,7 +122,7 @@ impl Drop for AtomicFile {
 }
 
 /// Writes `bytes` to `path` so that a reader never sees a half-written file.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
     f.commit()

@@ -13,22 +13,34 @@ use crate::sim::TrajectoryRow;
 /// A locus file or folder that cannot be read.
 #[derive(Debug, Error)]
 pub enum LocusError {
+    /// The file or folder could not be opened or listed.
     #[error("reading '{path}'{hint}: {message}")]
     Read {
+        /// The locus file or the batch's `loci/` folder.
         path: PathBuf,
+        /// What to do about it, when the folder is missing (else empty).
         hint: &'static str,
+        /// The error opening or reading it.
         message: String,
     },
+    /// The header is not `t,x_p,y_p,theta_p`.
     #[error("'{path}': columns are {found:?}, expected {expected:?}")]
     Columns {
+        /// The locus file.
         path: PathBuf,
+        /// The header found.
         found: Vec<String>,
+        /// The header a locus file has.
         expected: [&'static str; 4],
     },
+    /// A row that is not four numbers.
     #[error("'{path}' line {line}: {message}")]
     Row {
+        /// The locus file.
         path: PathBuf,
+        /// The 1-based line of the file.
         line: usize,
+        /// The CSV error.
         message: String,
     },
 }
@@ -38,8 +50,9 @@ pub enum LocusError {
 pub struct LocusRow {
     /// Time (s).
     pub t: f64,
-    /// Sheet centre, desk frame (m).
+    /// Sheet centre x, desk frame (m).
     pub x_p: f64,
+    /// Sheet centre y, desk frame (m).
     pub y_p: f64,
     /// Sheet heading (rad).
     pub theta_p: f64,
@@ -66,7 +79,7 @@ const GRID_EPS_S: f64 = 1e-9;
 /// apart; measuring from the last kept row instead would let rounding push every gap to the next
 /// frame (0.6 s).
 #[derive(Debug, Clone)]
-pub struct Decimator {
+pub(crate) struct Decimator {
     every_s: f64,
     /// Index k of the next grid instant to keep a row at.
     next: u64,
@@ -77,7 +90,7 @@ pub struct Decimator {
 
 impl Decimator {
     /// Keeps a row at most every `every_s` seconds of simulated time.
-    pub fn new(every_s: f64) -> Self {
+    pub(crate) fn new(every_s: f64) -> Self {
         Self {
             every_s,
             next: 1,
@@ -88,7 +101,7 @@ impl Decimator {
     }
 
     /// Offers the next row of the run (rows come in time order).
-    pub fn offer(&mut self, row: LocusRow) {
+    pub(crate) fn offer(&mut self, row: LocusRow) {
         let t0 = *self.t0.get_or_insert(row.t);
         let due = t0 + self.next as f64 * self.every_s;
         if self.kept.is_empty() || row.t >= due - GRID_EPS_S {
@@ -105,19 +118,19 @@ impl Decimator {
     }
 
     /// The kept rows, ending with the last one offered.
-    pub fn finish(mut self) -> Vec<LocusRow> {
+    pub(crate) fn finish(mut self) -> Vec<LocusRow> {
         self.kept.extend(self.pending);
         self.kept
     }
 }
 
 /// The file of trial `index` in a loci folder.
-pub fn locus_file(dir: &Path, index: usize) -> PathBuf {
+pub(crate) fn locus_file(dir: &Path, index: usize) -> PathBuf {
     dir.join(format!("trial_{index:04}.csv"))
 }
 
 /// Reads one locus file; the error names the file and the line.
-pub fn read_locus(path: &Path) -> Result<Vec<LocusRow>, LocusError> {
+pub(crate) fn read_locus(path: &Path) -> Result<Vec<LocusRow>, LocusError> {
     let read_error = |e: &dyn std::fmt::Display| LocusError::Read {
         path: path.to_path_buf(),
         hint: "",

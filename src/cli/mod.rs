@@ -5,12 +5,14 @@
 //! but not the work, so a command writes the same files whether or not anyone reads it; any other
 //! error writing it (a full device) is an error of the command (exit 2).
 
+#![deny(missing_docs)]
+
 mod batch;
 mod check;
 mod compare;
 mod paper;
 mod plot;
-pub mod search_start;
+pub(crate) mod search_start;
 mod simulate;
 mod view;
 
@@ -24,6 +26,7 @@ use clap::{Parser, Subcommand};
 
 use crate::scenario::Scenario;
 
+/// The parsed command line of `mobipulator`.
 #[derive(Debug, Parser)]
 #[command(
     name = "mobipulator",
@@ -32,11 +35,11 @@ use crate::scenario::Scenario;
 )]
 pub struct Cli {
     #[command(subcommand)]
-    pub command: Option<Command>,
+    pub(crate) command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// The paper's §6 experiments as batches, and a table beside the paper's figures (the default).
     Paper(paper::Args),
     /// Run one trial and write its trajectory CSV (one row per camera frame); exit 0 only for a success.
@@ -57,6 +60,8 @@ pub enum Command {
     View(view::Args),
 }
 
+/// Runs the subcommand (`paper` when none is given) and returns its exit code (0 success, 1 a
+/// regression or a failed run); an error is for `main.rs` to print and exit 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(a)) => simulate::run(a),

@@ -11,17 +11,18 @@ use crate::sim::TrajectoryRow;
 /// Snapshots of one rotation of the sheet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RotationMotion {
-    /// Which turn of the path (0: the first) and its angle (rad).
-    pub turn: usize,
+    /// Which turn of the path (0: the first).
+    pub(crate) turn: usize,
+    /// The sheet's heading change over the turn (rad).
     pub angle: f64,
     /// The point the sheet turns about, desk frame (m).
-    pub pivot: nalgebra::Vector2<f64>,
+    pub(crate) pivot: nalgebra::Vector2<f64>,
     /// (t, sheet pose, robot pose) at evenly spaced instants of the turn, desk frame.
     pub snapshots: Vec<(f64, Pose2, Pose2)>,
     /// The robot centre through the whole turn, desk frame (m).
-    pub trail: Vec<nalgebra::Vector2<f64>>,
+    pub(crate) trail: Vec<nalgebra::Vector2<f64>>,
     /// What run this is, for the title (e.g. "ideal model").
-    pub source: Option<String>,
+    pub(crate) source: Option<String>,
 }
 
 impl RotationMotion {

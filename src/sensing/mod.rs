@@ -3,6 +3,9 @@
 //! Not here: what the controller does with a measurement (`control`), or the true state it samples
 //! (`plant`). Noise is added to measurements only, never to the plant.
 
+#![deny(missing_docs)]
+
 mod camera;
 
-pub use camera::{Camera, CameraError, CameraParams, Frame};
+pub(crate) use camera::Frame;
+pub use camera::{Camera, CameraError, CameraParams};
