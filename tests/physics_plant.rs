@@ -545,3 +545,44 @@ fn a_misaligned_axle_makes_the_wheels_fight_and_slip() {
         "{slip_perfect} {slip_bent}"
     );
 }
+
+#[test]
+fn a_radius_offset_shifts_load_through_the_o_ring_and_the_chassis_in_series() {
+    // Hand 1 raised by δ: the warp δ/4 moves k·δ/4 from the diagonal 2–3 to 1–4, with k the O-ring's
+    // Hertz slope at a quarter of the weight in series with the chassis's twist stiffness at the mount
+    // (the sheet under both hands tilts the robot and shifts nothing).
+    use mobipulator::plant::physics::oring;
+    let delta = 5e-5;
+    let loads = |p: &PhysicsParams| {
+        let mut phys = physics(p);
+        phys.advance(&[0.0; 4], 1e-3).unwrap();
+        phys.wheel_contacts().unwrap().map(|c| c.normal_force)
+    };
+    let base = PhysicsParams::default();
+    let mut raised = base.clone();
+    raised.wheels[0].radius_offset_m = delta;
+    let (n0, n) = (loads(&base), loads(&raised));
+    let weight = base.robot_mass_kg * base.gravity_m_s2;
+    let ring = oring::hertz_patch(
+        base.oring.shore_a_hardness,
+        base.oring.cross_section_m,
+        RobotGeometry::default().c,
+        weight / 4.0,
+    )
+    .vertical_stiffness_n_per_m();
+    let k = 1.0 / (1.0 / ring + 1.0 / base.loads.chassis_twist_stiffness_n_per_m);
+    eprintln!(
+        "O-ring {ring:.4e} N/m, chassis {:.4e} N/m, in series {k:.4e} N/m; loads {n0:?} → {n:?}",
+        base.loads.chassis_twist_stiffness_n_per_m
+    );
+    for (i, sign) in [1.0, -1.0, -1.0, 1.0].into_iter().enumerate() {
+        // Rounding in the 3 × 3 solve: 1e-9 N of loads near 0.74 N.
+        assert!(
+            (n[i] - n0[i] - sign * k * delta / 4.0).abs() < 1e-9,
+            "wheel {}: {} vs {}",
+            i + 1,
+            n[i] - n0[i],
+            sign * k * delta / 4.0
+        );
+    }
+}

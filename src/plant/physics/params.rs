@@ -181,7 +181,7 @@ pub struct LoadParams {
     /// Stiffness of the chassis at each wheel mount against its twist (N/m), in series with the
     /// O-ring's Hertz stiffness: a plate twisted by alternating corner forces ±F deflects each corner
     /// by F·ab/(2D(1 − ν)), D = Et³/12(1 − ν²) (Kirchhoff plate in pure twist; S. Timoshenko and
-    /// S. Woinowsky-Krieger, *Theory of Plates and Shells*, 1959, §11), so k = Et³/(6(1 + ν)ab)
+    /// S. Woinowsky-Krieger, *Theory of Plates and Shells*, 1959, ch. 2), so k = Et³/(6(1 + ν)ab)
     /// for mounts at (±a, ±b). 1.2e4: a 3 mm cast acrylic plate (E = 3.2 GPa, ν = 0.35), the usual
     /// laser-cut chassis of a prototype, with the default a = b = 3 cm. Range 10–1e12 N/m (1e12: a
     /// rigid chassis).
