@@ -201,6 +201,43 @@ fn the_implicit_and_the_joint_solver_agree_on_a_push_and_turn() {
 }
 
 #[test]
+fn the_implicit_and_the_joint_solver_agree_near_the_hands_friction_limit() {
+    // Hand friction μ 0.45/0.35 on the paper: pushing the sheet takes 0.35·(2·0.74 + 0.04) = 0.53 N
+    // of the hands' 2·0.45·0.74 = 0.66 N static, and hands that broke loose (0.52 N kinetic) would
+    // still carry the sliding sheet (0.3·1.52 = 0.46 N). Rigid point contacts in the implicit solver,
+    // as above. At μ 0.4/0.3 (0.59 N static, 0.44 N kinetic: a hand that breaks loose stays loose) the
+    // two part: the joint solver's hand 1 breaks loose at 0.25 s and the sheet stays put, while the
+    // implicit solver's hands hold it and it follows the ideal one within 0.4 mm (README, *The other
+    // solver*).
+    let mut base = PhysicsParams::default();
+    base.oring.spin_friction = false;
+    base.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
+    base.ring_on_paper = FrictionPair::new(0.45, 0.35);
+    let joints = PhysicsParams {
+        solver: SolverKind::Joints,
+        ..base.clone()
+    };
+    let (mut a, mut b) = (physics(&base), physics(&joints));
+    let ra = replay(&mut a, &mut ideal(), 10.0, push_and_turn);
+    let rb = replay(&mut b, &mut ideal(), 10.0, push_and_turn);
+    let (pa, pb) = (a.state(), b.state());
+    let apart = (pa.paper.position() - pb.paper.position()).norm();
+    let turned = (pa.paper.theta - pb.paper.theta).abs();
+    eprintln!(
+        "μ 0.45 on the paper, implicit vs joints after 10 s: sheet {apart:.3e} m, {turned:.3e} rad"
+    );
+    // Both carried the sheet the whole way (5 cm, 0.6 rad), without a loss of drive.
+    assert!(
+        ra.paper_travel > 0.05 && rb.paper_travel > 0.05,
+        "{ra:?} {rb:?}"
+    );
+    assert!(a.first_drive_loss().is_none() && b.first_drive_loss().is_none());
+    // The tolerance of the default-friction comparison above.
+    assert!(apart < 1e-4, "{apart}");
+    assert!(turned < 1e-3, "{turned}");
+}
+
+#[test]
 fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_grows() {
     // A bent axle makes the eight rolling constraints disagree, so which wheel slips how much is
     // decided by the forces. The result must not depend on the stick regularisation once it is stiff.
