@@ -4,7 +4,7 @@
 //! the sheet turned 60° at each vertex, no switching points from the default start. Each full trial
 //! simulates 180 000 physics steps of 1 ms.
 
-use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams};
+use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams, TangentialLaw};
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialResult, TrialSetup};
 
@@ -25,23 +25,54 @@ fn high_friction() -> PhysicsParams {
     }
 }
 
-#[test]
-fn a_perfect_robot_with_high_friction_replays_the_ideal_hexagon_to_a_millimetre() {
+/// The perfect robot's open-loop hexagon with high friction and the O-ring patch as set.
+fn perfect_open_loop(tangential: TangentialLaw, spin: bool) -> mobipulator::sim::RunMetrics {
     let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
     setup.physics = high_friction();
-    let r = run(&setup);
-    let m = &r.metrics;
-    eprintln!("perfect robot, open loop: {m:#?}\n{:?}", r.physics_stats);
+    setup.physics.oring.tangential = tangential;
+    setup.physics.oring.spin_friction = spin;
+    let m = run(&setup).metrics;
+    eprintln!(
+        "perfect robot, open loop, {tangential:?} patches, spin friction {spin}: start-goal {:.4} m, \
+         {:.3}°; {:.3e} m from the simulator",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.max_ideal_deviation_m.unwrap_or(f64::NAN)
+    );
+    // The whole 180 s path was replayed, not a stub of it, and nothing broke dual-differential drive.
     assert!(m.success, "{:?}", m.outcome);
-    // The whole 180 s path was replayed, not a stub of it.
     assert!(m.duration_s > 179.0, "{}", m.duration_s);
+    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+    m
+}
+
+#[test]
+fn a_perfect_robot_on_rigid_point_contacts_replays_the_ideal_hexagon_to_a_millimetre() {
+    let m = perfect_open_loop(TangentialLaw::Rigid, false);
     let ideal = m
         .max_ideal_deviation_m
         .expect("open loop compares with the simulator");
     // Requirement: 1 mm of sheet position, at every physics step, over the whole path.
     assert!(ideal < 1e-3, "{ideal} m from the simulator");
-    // Nothing broke dual-differential drive.
-    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+}
+
+#[test]
+fn the_patches_creep_and_twist_make_the_perfect_robots_turns_lose_heading() {
+    // The same robot and friction: O-rings that creep under traction (brush model), then patches that
+    // also resist twisting. Every turn of the sheet needs traction from the hands and the feet and
+    // twists the patches on the sheet and the desk; the sheet falls behind the simulator's.
+    let creep = perfect_open_loop(TangentialLaw::Brush, false).goal_angle_error_rad;
+    let twist = perfect_open_loop(TangentialLaw::Brush, true).goal_angle_error_rad;
+    // More than a degree over the six turns from creep alone (rigid point contacts: within the
+    // millimetre of the test above; measured 49°), and more with spin friction, which resists every
+    // twist of a patch (measured 0.15° more: the Hertz patch's 0.53 mm lever is small).
+    assert!(creep.to_degrees() > 1.0, "{}°", creep.to_degrees());
+    assert!(
+        twist > creep,
+        "{}° vs {}°",
+        twist.to_degrees(),
+        creep.to_degrees()
+    );
 }
 
 #[test]
@@ -87,10 +118,16 @@ fn hands_slip_when_their_friction_is_below_what_the_motion_needs() {
 
 /// Open loop on the hexagon at two physics steps: (final sheet position apart (m), heading apart
 /// (rad), max deviations (m)).
+///
+/// The O-rings' static and kinetic coefficients are equal here: where a foot breaks loose in a turn
+/// (μ_s > μ_k) the run forks, and on which step it forks moves with the step (default friction:
+/// 1 ms and 0.5 ms end 4.2 cm apart, 0.5 and 0.25 ms 0.4 cm).
 fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
     let run_dt = |dt: f64| {
         let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
         setup.physics.dt_s = dt;
+        setup.physics.ring_on_desk = FrictionPair::new(0.9, 0.9);
+        setup.physics.ring_on_paper = FrictionPair::new(1.0, 1.0);
         run(&setup)
     };
     let (coarse, fine) = (run_dt(dt_coarse), run_dt(dt_fine));
@@ -124,14 +161,13 @@ fn assert_halving_changes_little(dt_coarse: f64, dt_fine: f64) {
 
 #[test]
 fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
-    // Measured: 0.08 mm, 0.14 mrad, 0.07 vs 0.12 mm.
     assert_halving_changes_little(2e-3, 1e-3);
 }
 
 #[test]
 fn halving_the_default_physics_step_changes_the_hexagon_little() {
-    // The default step is converged (measured: 0.04 mm, 0.05 mrad, 0.12 vs 0.16 mm). With the joint
-    // solver this failed: at 0.5 ms its feet slid sideways at 3 mm/s in three of the six turns.
+    // With the joint solver this failed: at 0.5 ms its feet slid sideways at 3 mm/s in three of the
+    // six turns.
     assert_halving_changes_little(1e-3, 5e-4);
 }
 
@@ -163,8 +199,9 @@ fn bracket_motions_slip_more_per_unit_of_path_than_smooth_driving() {
         m.bracket,
         m.duration_s
     );
-    // A clear margin, not a rounding difference (measured: 8.3×; 1.28e-3 against 1.54e-4 m/s).
-    assert!(bracket > 3.0 * track, "tracking {track}, bracket {bracket}");
+    // A clear margin, not a rounding difference (measured: 1.7×, 1.60e-3 against 9.33e-4 m/s; on
+    // rigid point contacts 8.3×: the O-rings' creep under the sheet's drag is in both phases).
+    assert!(bracket > 1.3 * track, "tracking {track}, bracket {bracket}");
 }
 
 /// Per-robot tolerances of a hand-built robot: wheel radii off by 1–2 %, axles turned by up to 1°.
@@ -183,11 +220,17 @@ fn realistic_robot() -> PhysicsParams {
 
 #[test]
 fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
+    // With rubber that grips (μ 1.5/1.4): at the default friction this robot's lightly loaded foot 4
+    // (0.46 N, the radius offsets' warp) slides through the first turn and the closed loop loses the
+    // sheet (README, *Findings*).
     let sc = hexagon();
+    let mut robot = realistic_robot();
+    robot.ring_on_paper = high_friction().ring_on_paper;
+    robot.ring_on_desk = high_friction().ring_on_desk;
     let mut open = sc.trial(PlantKind::Physics, LoopKind::Open);
-    open.physics = realistic_robot();
+    open.physics = robot.clone();
     let mut closed = sc.trial(PlantKind::Physics, LoopKind::Closed);
-    closed.physics = realistic_robot();
+    closed.physics = robot;
     let (o, c) = (run(&open).metrics, run(&closed).metrics);
     eprintln!(
         "open loop:   start-goal error {:.3} m, {:.1}°   (paper: 0.16 m, 27°); max deviation {:.3} m, {:.1}°\n\
@@ -224,4 +267,85 @@ fn open_loop_drifts_and_closed_loop_stays_near_the_path() {
         c.duration_s,
         o.duration_s
     );
+}
+
+/// A perfect robot (default physics: no tolerances, the default O-ring patches, chassis and motors)
+/// in closed loop with the default camera noise, on the scenario of `toml` (empty: the hexagon).
+fn perfect_closed_loop(name: &str, toml: &str) -> mobipulator::sim::RunMetrics {
+    let sc = Scenario::from_toml(toml, name, name).expect("a valid scenario");
+    let m = run(&sc.trial(PlantKind::Physics, LoopKind::Closed)).metrics;
+    eprintln!(
+        "{name}: perfect robot, closed loop: start-goal {:.4} m, {:.2}°; max deviation {:.4} m, \
+         {:.2}°; {} switching points; loss {:?}",
+        m.goal_position_error_m,
+        m.goal_angle_error_rad.to_degrees(),
+        m.max_position_deviation_m,
+        m.max_angle_deviation_rad.to_degrees(),
+        m.switching_points,
+        m.first_loss
+    );
+    m
+}
+
+/// What the paper's robot did with feedback (§6.2): it kept dual-differential drive and ended near
+/// its goal. The perfect robot is held to 1 cm and 2° of the goal.
+fn assert_ends_within_a_centimetre_and_two_degrees(m: &mobipulator::sim::RunMetrics) {
+    assert!(m.success, "{:?} {:?}", m.outcome, m.first_loss);
+    assert!(m.first_loss.is_none(), "{:?}", m.first_loss);
+    assert!(m.goal_position_error_m < 0.01, "{m:?}");
+    assert!(m.goal_angle_error_rad.to_degrees() < 2.0, "{m:?}");
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_ends_the_hexagon_near_its_goal() {
+    let m = perfect_closed_loop("hexagon", "");
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
+    assert_eq!(m.switching_points, 0);
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_ends_a_square_with_four_right_angle_turns_near_its_goal() {
+    // 20 cm sides, the sheet turned 90° in place at each corner, from the searched start.
+    let m = perfect_closed_loop(
+        "square",
+        r#"
+[path]
+kind = "waypoints"
+waypoints = [[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.0, 90.0], [0.2, 0.2, 90.0], [0.2, 0.2, 180.0], [0.0, 0.2, 180.0], [0.0, 0.2, 270.0], [0.0, 0.0, 270.0], [0.0, 0.0, 360.0]]
+[start]
+auto = true
+"#,
+    );
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
+    assert_eq!(m.switching_points, 0);
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_ends_a_half_turn_in_place_near_its_goal() {
+    let m = perfect_closed_loop(
+        "half_turn",
+        r#"
+[path]
+kind = "waypoints"
+waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 180.0]]
+[start]
+auto = true
+"#,
+    );
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
+}
+
+#[test]
+fn a_perfect_robot_in_closed_loop_escapes_switching_point_r_and_ends_near_its_goal() {
+    // §6.3: the sheet turned −86° about its +y edge's midpoint; the bracket motion escapes R.
+    let m = perfect_closed_loop(
+        "switch_r",
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/switch_r.toml"
+        ))
+        .unwrap(),
+    );
+    assert!(m.switching_points >= 1, "{m:?}");
+    assert_ends_within_a_centimetre_and_two_degrees(&m);
 }
