@@ -188,6 +188,32 @@ fn a_benchmark_path_completes_only_with_halves_that_start_at_their_end() {
 }
 
 #[test]
+fn turn_anticipation_keeps_a_benchmark_path_switching_free() {
+    // Benchmark trial 98 (batch seed 1): the straight move after a turn pulls the sheet towards the
+    // robot (θ_R's equilibrium there is unstable), so tracking the turn at L_mid meets R in that move,
+    // where no repetition can turn θ_R (rank 3). Servoing α elsewhere on LL' through the turn leaves
+    // θ_R where the move stays clear.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 98);
+    let sc = sc.unwrap();
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert_eq!(s.switching_points, 0);
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    let mut without = sc.clone();
+    without.file.controller.turn_anticipation = false;
+    let (s, _) = simulate(&without);
+    assert_eq!(
+        s.outcome,
+        Outcome::Stuck(Failure::NoEscapeDirection { rank: 3 }),
+        "{:?}",
+        s.events.last()
+    );
+    // The paper's controller tracks at L_mid throughout: the same pinch.
+    let (s, _) = simulate(&with_policy(sc, SwitchingPolicy::Paper));
+    assert!(s.switching_points > 0);
+}
+
+#[test]
 fn identical_repetitions_end_no_progress_long_before_the_budget() {
     let sc = with_policy(scenario("switch_q"), SwitchingPolicy::Paper);
     let (s, rows) = simulate(&sc);
