@@ -3,7 +3,9 @@
 //! of the controller (look-ahead and escape planning, plus the ideal plant's integration) per minute of
 //! path.
 //!
-//! cargo run --release --example escape_bench -- [search|paper] [TRIALS] [SCENARIO]
+//! cargo run --release --example escape_bench -- [search|search-plain|paper] [TRIALS] [SCENARIO]
+//!
+//! `search-plain` is the search policy with `bracket_shift` and `turn_anticipation` off.
 //!
 //! The trials are drawn as `batch` draws them (batch seed 1), one thread, so wall times are comparable.
 
@@ -22,6 +24,7 @@ fn main() {
         Some("paper") => SwitchingPolicy::Paper,
         _ => SwitchingPolicy::Search,
     };
+    let plain = args.get(1).map(String::as_str) == Some("search-plain");
     let trials: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let file = args.get(3).map(PathBuf::from).unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/bench/random_paths.toml")
@@ -45,6 +48,10 @@ fn main() {
             }
         };
         sc.file.controller.switching_policy = policy;
+        if plain {
+            sc.file.controller.bracket_shift = false;
+            sc.file.controller.turn_anticipation = false;
+        }
         let started = Instant::now();
         let s = run(
             &mut sc.controller(),
@@ -96,8 +103,9 @@ fn main() {
     }
     let ran = trials - refused;
     println!(
-        "{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
+        "{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
+        if plain { " (plain)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     println!(

@@ -32,7 +32,13 @@
 //! decision the candidates are repetitions with any of the four end patterns (L_max/L_min in each half:
 //! the same end is eq. (18); opposite ends enclose area in (position along g, s) and so move along the
 //! bracket [f_β, f_α]) with a back half of δt, δt/2, or — on a straight move that follows a turn — back
-//! into the middle of that turn (at most 10δt), where the brackets have rank 4. Each is run on the model,
+//! into the middle of that turn (at most 10δt), where the brackets have rank 4; each either as the
+//! paper has its halves (α servoing while s moves) or with a *shift* before each half: β = 0 for two
+//! time constants of the α servo while α takes the robot to that half's end (`bracket_shift`). In a
+//! turn the θ_R a repetition gains is the area it encloses in (position along g, s) times
+//! ∂θ̇_R/∂(position along g) (= ω_P/2a for the ideal robot); with the servo moving during the halves
+//! much of that area is lost to its transit, and the shift restores it: on the §6 hexagon about its
+//! centre, 2.2° per repetition with shifts against 1.0° without, same back half. Each is run on the model,
 //! repeated once more, and scored by how far tracking then gets along the path before LL' closes below
 //! 2w, ties by the shortest LL' met. When no repetition here beats the present score, the search also
 //! tries tracking on first towards the pinch (half and nine tenths of the way, and δt when that is short
@@ -51,9 +57,18 @@
 //! pinch is first seen the sheet is often still translating, seconds before the turn that closes LL'
 //! (the §6 hexagon with `reference_point = "centre"`: choosing among the four patterns at the current s
 //! only, 50 identical repetitions at s = 0.126, before the turn at s = 0.130) — and that is what the
-//! approach and the long back half add. Measured on the first
-//! 100 benchmark paths: 31 complete under this policy (9 of the 78 that meet a switching point), 24 under
-//! the paper's (2 of 78); 0.25 s of wall time per minute of path for the whole controller and the ideal
+//! approach and the long back half add.
+//!
+//! Beside the escape, the search policy anticipates at each in-place turn of the path
+//! (`turn_anticipation`, `Controller::plan_turn`): in a turn θ_R drifts at a rate that depends on the
+//! robot's position along g (first order in α, no bracket needed), so α during the turn sets θ_R at the
+//! start of the straight move after it — the only thing that decides whether that move meets R, as
+//! nothing at fixed s turns θ_R there. The turn is tracked at L_mid unless another place on LL' keeps
+//! the model clear through the next segment while L_mid does not.
+//!
+//! Measured on the first 100 benchmark paths (README): 37 complete under this policy (8 of the 71 that
+//! meet a switching point; 29 are kept switching-free), 24 under the paper's; without shifts and
+//! anticipation 31. 0.2–0.4 s of wall time per minute of path for the whole controller and the ideal
 //! plant.
 //!
 //! # Failing
