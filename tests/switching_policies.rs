@@ -333,18 +333,21 @@ fn a_random_path_is_refused_when_the_drawn_waypoints_are_bad() {
 }
 
 #[test]
-#[ignore = "its path turns about a point 2 m off the sheet, which the reference point's bounds now refuse \
-            first; no path inside the bounds has been found yet for which every start pinches at once"]
 fn a_path_no_start_can_begin_is_refused_naming_the_waypoint() {
-    // The sheet turned a quarter turn about a point 2 m off it: its edges sweep metres while s moves a
-    // little, and from every start tracking pinches at once.
-    let text = "[path]\nkind = \"waypoints\"\nreference_point = [2.0, 0.0]\n\
-                waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 90.0]]\n[start]\nauto = true\n";
+    // A quarter turn of the sheet about its centre at 120°/s (the path lasts 0.75 s): about the centre
+    // θ_R drifts by more than twice the sheet's angle from any edge, so from every start tracking
+    // pinches before the path has gone δt/4 (0.75 s) — there is no room to back up.
+    let text = "[path]\nkind = \"waypoints\"\nreference_point = \"centre\"\n\
+                angular_speed_deg_s = 120.0\nwaypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 90.0]]\n\
+                [start]\nauto = true\n";
     let e = Scenario::from_toml(text, "p.toml", "p").unwrap_err();
     assert_eq!(e.key(), Some("start.auto"));
     let msg = e.to_string();
-    assert!(msg.starts_with("p.toml:6:1:"), "{msg}");
+    assert!(msg.starts_with("p.toml:7:1:"), "{msg}");
     assert!(msg.contains("waypoint 1"), "{msg}");
+    // Slower, the same turn can be begun (and is then escaped or given up with a class).
+    let slow = text.replace("120.0", "30.0");
+    assert!(Scenario::from_toml(&slow, "p.toml", "p").is_ok());
 }
 
 #[test]
