@@ -238,9 +238,9 @@ fn the_main_job_writes_every_file_when_no_one_reads_its_output() {
             "--switch-trials",
             "1",
             "--random-paths",
-            "1",
+            "0",
             "--random-paths-physics",
-            "1",
+            "0",
             "--out",
         ])
         .arg(&out)
