@@ -641,7 +641,7 @@ pub fn run(
         }
     }
     let robots = job.robot_list();
-    let mut batches = Vec::new();
+    let mut finished = Vec::new();
     for plan in job.plans() {
         let template = job.template(&plan)?;
         let spec = BatchSpec {
@@ -665,7 +665,25 @@ pub fn run(
             t.rows.len(),
             started.elapsed().as_secs_f64(),
         );
-        let worst = view_worst(job, &plan, &template, &t)?;
+        finished.push((plan, template, t));
+    }
+    // The worst trials replay in parallel, one per worker; each writes only its own files.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(job.jobs.max(1))
+        .build()
+        .map_err(|e| BatchError::Threads {
+            jobs: job.jobs,
+            message: e.to_string(),
+        })?;
+    let views: Vec<Result<Option<WorstView>, PaperError>> = pool.install(|| {
+        use rayon::prelude::*;
+        finished
+            .par_iter()
+            .map(|(plan, template, t)| view_worst(job, plan, template, t))
+            .collect()
+    });
+    let mut batches = Vec::new();
+    for ((plan, _, t), worst) in finished.into_iter().zip(views) {
         let success = t.columns.metric("success");
         batches.push(BatchView {
             robot: plan
@@ -678,7 +696,7 @@ pub fn run(
                 .iter()
                 .filter(|r| success.and_then(|c| r.metric(c)).and_then(|v| v.flag()) == Some(true))
                 .count(),
-            worst,
+            worst: worst?,
             plan,
         });
     }
