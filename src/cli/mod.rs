@@ -5,7 +5,10 @@
 //! but not the work, so a command writes the same files whether or not anyone reads it; any other
 //! error writing it (a full device) is an error of the command (exit 2).
 
+#![deny(missing_docs)]
+
 mod batch;
+mod calibrate;
 mod check;
 mod compare;
 mod paper;
@@ -24,6 +27,7 @@ use clap::{Parser, Subcommand};
 
 use crate::scenario::Scenario;
 
+/// The parsed command line of `mobipulator`.
 #[derive(Debug, Parser)]
 #[command(
     name = "mobipulator",
@@ -51,12 +55,16 @@ pub(crate) enum Command {
     Compare(compare::Args),
     /// The CI slip-robustness gate: a friction sweep against a committed baseline.
     Check(check::Args),
+    /// Fit the plant's unknown parameters to the paper's §6 figures (likelihood, hold-out).
+    Calibrate(calibrate::Args),
     /// Draw the paper's Figs. 3–6 and the batch statistics as SVG files.
     Plot(plot::Args),
     /// Write one self-contained HTML page that plays trajectory CSVs back (several overlay).
     View(view::Args),
 }
 
+/// Runs the subcommand (`paper` when none is given) and returns its exit code (0 success, 1 a
+/// regression or a failed run); an error is for `main.rs` to print and exit 2.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Some(Command::Simulate(a)) => simulate::run(a),
@@ -66,6 +74,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Paper(a)) => paper::run(a),
+        Some(Command::Calibrate(a)) => calibrate::run_cmd(a),
         Some(Command::Plot(a)) => plot::run(a),
         Some(Command::View(a)) => view::run(a),
         None => paper::run(paper::Args::default_job()),
