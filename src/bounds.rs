@@ -6,7 +6,7 @@
 //! physical (what a desk-top robot moving a sheet can be) and numerical (what f64 arithmetic and a
 //! run of bounded length can resolve): a value outside them is refused before anything runs.
 //!
-//! Also here: [`exact`], which makes a fixed-size array refuse elements beyond its length instead of
+//! Also here: `exact`, which makes a fixed-size array refuse elements beyond its length instead of
 //! ignoring them. Not here: checks that relate several parameters (the scenario does those).
 
 #![deny(missing_docs)]

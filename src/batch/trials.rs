@@ -50,7 +50,7 @@ pub(crate) const METRICS: [(&str, MetricKind); 25] = [
     ("escape_rank", MetricKind::Number),
 ];
 
-/// [`METRICS`] as column specs: the schema every reader of a loop batch's `trials.csv` types it by.
+/// The loop trial's metric columns (name and kind, in `trials.csv` order): the schema every reader of a loop batch's `trials.csv` types it by.
 pub fn metric_schema() -> Vec<MetricSpec> {
     METRICS
         .iter()
@@ -153,7 +153,7 @@ impl LociTrial {
     /// Half a second between rows: a 3-minute hexagon keeps about 360 poses.
     pub(crate) const DEFAULT_EVERY_S: f64 = 0.5;
 
-    /// Loci kept every [`Self::DEFAULT_EVERY_S`] into `dir`.
+    /// Loci kept every half second into `dir`.
     pub fn new(dir: PathBuf) -> Self {
         Self {
             dir,

@@ -1,7 +1,7 @@
 //! The command line: one file per subcommand, each parsing its arguments, calling one library
 //! function and printing what it did. `main.rs` only parses and prints errors.
 //!
-//! Standard output is written through [`say`]: a reader that went away (`| head`) stops the output
+//! Standard output is written through `say`: a reader that went away (`| head`) stops the output
 //! but not the work, so a command writes the same files whether or not anyone reads it; any other
 //! error writing it (a full device) is an error of the command (exit 2).
 

@@ -165,9 +165,9 @@ impl Default for PathSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartSpec {
-    /// x_R (m), sheet frame; within ±[`DESK_M`] (and inside H).
+    /// x_R (m), sheet frame; within ±10 m, the desk (and inside H).
     pub x_r: f64,
-    /// y_R (m), sheet frame; within ±[`DESK_M`] (and inside H).
+    /// y_R (m), sheet frame; within ±10 m, the desk (and inside H).
     pub y_r: f64,
     /// θ_R (deg); within ±[`HEADING_MAX_DEG`].
     pub(crate) theta_r_deg: f64,
@@ -219,8 +219,8 @@ pub struct SimulationSpec {
     /// [`KINEMATIC_STEP_MAX_S`].
     pub(crate) kinematic_step_s: f64,
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
-    /// duration plus the time of `max_repetitions` bracket repetitions. At most [`MAX_RUN_S`], and
-    /// the run's steps within [`MAX_PLANT_STEPS`] and [`MAX_MODEL_STEPS`] (the step budget).
+    /// duration plus the time of `max_repetitions` bracket repetitions. At most 1e5 s, and the
+    /// run's steps within 1e7 plant steps and 1e8 look-ahead model steps (the step budget).
     pub max_duration_s: f64,
     /// A batch trial's `goal_reached` asks that the sheet end within this distance of the path's
     /// goal (m). 2 cm: beyond the paper's 1.4 cm location error after R in closed loop, well inside
@@ -285,7 +285,7 @@ pub struct ScenarioFile {
     pub path: PathSpec,
     /// `[start]`: the robot's start pose relative to the sheet.
     pub start: StartSpec,
-    /// `controller.feedback_gain` left out means [`DEFAULT_FEEDBACK_GAIN_PER_S`] (closed loop uses it;
+    /// `controller.feedback_gain` left out means 1/s on each of x_P, y_P, θ_P (closed loop uses it;
     /// open loop never feeds back).
     pub controller: ControllerParams,
     /// `[simulation]`: the plant, the loop, the time budget and the goal tolerances.
