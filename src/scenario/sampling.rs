@@ -333,7 +333,7 @@ pub(crate) fn override_values(
 
 /// How a calibration sets one scenario number ([`set_values`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Setting {
+pub(crate) enum Setting {
     /// The number itself; a distribution written there becomes this fixed number.
     Value(f64),
     /// The centre: a number becomes it; a normal's or truncated normal's mean moves to it (a
@@ -470,7 +470,7 @@ impl Setting {
 /// line, or in a new table at the end) unless it sits in an array; what it names is then checked by
 /// the scenario's own validation, which refuses a key that does not exist. A key that holds
 /// something other than a number or a distribution is an error naming it.
-pub fn set_values(
+pub(crate) fn set_values(
     text: &str,
     file: &str,
     settings: &[(String, Setting)],
