@@ -45,11 +45,15 @@ fn same_controller_passes_and_a_weakened_one_regresses() {
         .args(["compare", base.to_str().unwrap(), again.to_str().unwrap()])
         .assert()
         .code(0);
-    // Short brackets fail this turn: a regression, exit 1, shown in every format.
+    // Short brackets without the shifted halves fail this turn (16/16 with them, 0/16 without): a
+    // regression, exit 1, shown in every format.
     let weak = batch(
         d.path(),
         "weak",
-        &format!("{}\n[controller]\nbracket_dt_s = 1.0\n", *SCENARIO),
+        &format!(
+            "{}\n[controller]\nbracket_dt_s = 1.0\nbracket_shift = false\n",
+            *SCENARIO
+        ),
         1,
     );
     bin()

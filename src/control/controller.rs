@@ -57,10 +57,10 @@ pub struct ControllerParams {
     pub feedback_gain: [f64; 3],
     /// How switching points are escaped: `search` (default) or `paper` (§5.3 as written).
     pub switching_policy: SwitchingPolicy,
-    /// Tracking through an in-place turn of the path servos α to the place on LL' (L_mid, or L_max /
-    /// L_min at 10 % or 30 % of LL' from the end) from which the model, tracking on with
-    /// `alpha_policy` after the turn, gets furthest before a switching point; `false`: `alpha_policy`
-    /// throughout (eq. 15).
+    /// Under the search policy, tracking through an in-place turn of the path servos α to a place on
+    /// LL' (from 10 % off L_max to 10 % off L_min) that keeps the model clear of switching points
+    /// through the next segment, when `alpha_policy` does not (`Controller::plan_turn`); `false`:
+    /// `alpha_policy` throughout (eq. 15).
     pub turn_anticipation: bool,
     /// A switching point is given up when this many repetitions in a row did not improve its score
     /// (how far tracking gets before LL' closes below 2w, then the shortest LL' met). Range 1–10 000.
@@ -449,6 +449,11 @@ impl Controller {
     ) -> (Pose2, f64, bool) {
         let p = self.predictor();
         let h = self.params.lookahead_step_s;
+        // The model steps 50 ms with a midpoint rule; the loop holds commands and integrates finer. A
+        // quarter millimetre of wheel clearance on the model covers the difference (measured on the
+        // benchmark: the deepest excursion without it was 0.19 mm).
+        // Where the robot already stands closer than that, it must not get closer than half its
+        // clearance now.
         let need = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
         let room = |r: &super::Rollout| r.stayed_in_h && r.min_clearance >= need;
         let back_policy = self.policy_with(pattern.back, fraction);
@@ -465,11 +470,6 @@ impl Controller {
             return (shape, s, false);
         };
         let back = p.rollout(shape, s, -1.0, &back_policy, back_dt, h);
-        // The model steps 50 ms with a midpoint rule; the loop holds commands and integrates finer. A
-        // quarter millimetre of wheel clearance on the model covers the difference (measured on the
-        // benchmark: the deepest excursion without it was 0.19 mm).
-        // Where the robot already stands closer than that, it must not get closer than half its
-        // clearance now.
         if !room(&back) {
             return (back.end_shape, back.end_s, false);
         }
@@ -501,12 +501,12 @@ impl Controller {
     /// while the sheet turns, where the robot stands along g sets how fast θ_R drifts (the θ-row of
     /// F·x'_P depends on the robot's position relative to the turn's centre), so α during the turn
     /// chooses θ_R at its end — and θ_R at the start of the straight move that follows decides whether
-    /// that move meets R, where nothing at fixed s turns θ_R (rank 3). Each candidate servo target
-    /// (L_mid; L_max or L_min at 10 % or 30 % of LL' from the end) is run on the model through the rest
-    /// of the turn, keeping the escapes' room from every edge, and then tracking on with
-    /// `alpha_policy` to the end of the next segment and a look-ahead beyond; the one that gets
-    /// furthest before LL' closes below the switching threshold (ties: the longest shortest LL') is
-    /// kept, L_mid unless another does strictly better.
+    /// that move meets R, where nothing at fixed s turns θ_R (rank 3). Each candidate place on LL'
+    /// (λ from −0.9, near L_max, over L_mid, 0, to 0.9, near L_min; a grid of 0.3 refined to 0.011) is
+    /// run on the model through the rest of the turn, keeping the escapes' room from every edge, then
+    /// tracking on with `alpha_policy` to the end of the next segment and a look-ahead beyond, and
+    /// scored by how far that gets before LL' closes below the switching threshold. The best replaces
+    /// L_mid only when its run is clear and L_mid's is not.
     fn plan_turn(&mut self, shape: Pose2, s: f64) {
         if !self.anticipates() {
             return;
