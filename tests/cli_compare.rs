@@ -45,8 +45,7 @@ fn same_controller_passes_and_a_weakened_one_regresses() {
         .args(["compare", base.to_str().unwrap(), again.to_str().unwrap()])
         .assert()
         .code(0);
-    // Short brackets without the shifted halves fail this turn (16/16 with them, 0/16 without): a
-    // regression, exit 1, shown in every format.
+    // Short brackets without the shifted halves fail this turn: a regression, exit 1, shown in every format.
     let weak = batch(
         d.path(),
         "weak",

@@ -50,6 +50,15 @@ fn high_friction() -> PhysicsParams {
     }
 }
 
+/// `p` with rigid point contacts: no spin friction, no O-ring creep. The tests of over-constraint
+/// compare with the ideal model, which only point contacts can follow (the O-ring's creep of ≈3 % under
+/// the sheet's drag moves a perfect robot millimetres off it: `loop_physics`).
+fn point_contacts(mut p: PhysicsParams) -> PhysicsParams {
+    p.oring.spin_friction = false;
+    p.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
+    p
+}
+
 /// Smooth 0 → 1 → 0 envelope over [0, t_end] with `ramp`-second cosine ramps.
 fn envelope(t: f64, t_end: f64, ramp: f64) -> f64 {
     let s = |x: f64| 0.5 - 0.5 * (std::f64::consts::PI * x.clamp(0.0, 1.0)).cos();
@@ -159,8 +168,11 @@ fn assert_circle(phys: &PhysicsPlant) {
 fn the_implicit_and_the_joint_solver_agree_on_a_push_and_turn() {
     // Two independent solvers of the same law (Newton on one convex problem; rapier's PGS on joint
     // motors, re-solved until Coulomb's law holds), default friction: the sheet slides on the desk
-    // throughout.
-    let base = PhysicsParams::default();
+    // throughout. The joint solver has neither spin friction nor the brush compliance, so the
+    // implicit solver runs with rigid point contacts here; both share the chassis loads.
+    let mut base = PhysicsParams::default();
+    base.oring.spin_friction = false;
+    base.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
     let joints = PhysicsParams {
         solver: SolverKind::Joints,
         ..base.clone()
@@ -176,10 +188,52 @@ fn the_implicit_and_the_joint_solver_agree_on_a_push_and_turn() {
         "implicit vs joints after 10 s: sheet {apart:.3e} m, {turned:.3e} rad; robot {robot_apart:.3e} m"
     );
     assert_circle(&a);
-    assert_circle(&b);
+    // The joint solver's circle holds; with the heavy geared wheels (reflected rotors) its re-solve
+    // budget runs out on a few steps (measured: 3 of 10 000, also with twice the re-solves): at most
+    // 0.1 % of the steps.
+    let s = b.stats();
+    assert!(s.max_limit_ratio <= 1.0 + 1e-6, "{s:?}");
+    assert!(s.unsettled_steps <= s.steps / 1000, "{s:?}");
     // A tenth of the 1 mm tracking requirement over a 5 cm push and a 0.6 rad turn (measured:
-    // 0.04 mm, 0.25 mrad).
+    // 0.07 mm, 0.8 mrad).
     assert!(apart < 1e-4 && robot_apart < 1e-4, "{apart} {robot_apart}");
+    assert!(turned < 1e-3, "{turned}");
+}
+
+#[test]
+fn the_implicit_and_the_joint_solver_agree_near_the_hands_friction_limit() {
+    // Hand friction μ 0.45/0.35 on the paper: pushing the sheet takes 0.35·(2·0.74 + 0.04) = 0.53 N
+    // of the hands' 2·0.45·0.74 = 0.66 N static, and hands that broke loose (0.52 N kinetic) would
+    // still carry the sliding sheet (0.3·1.52 = 0.46 N). Rigid point contacts in the implicit solver,
+    // as above. At μ 0.4/0.3 (0.59 N static, 0.44 N kinetic: a hand that breaks loose stays loose) the
+    // two part: the joint solver's hand 1 breaks loose at 0.25 s and the sheet stays put, while the
+    // implicit solver's hands hold it and it follows the ideal one within 0.4 mm (README, *The other
+    // solver*).
+    let mut base = PhysicsParams::default();
+    base.oring.spin_friction = false;
+    base.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
+    base.ring_on_paper = FrictionPair::new(0.45, 0.35);
+    let joints = PhysicsParams {
+        solver: SolverKind::Joints,
+        ..base.clone()
+    };
+    let (mut a, mut b) = (physics(&base), physics(&joints));
+    let ra = replay(&mut a, &mut ideal(), 10.0, push_and_turn);
+    let rb = replay(&mut b, &mut ideal(), 10.0, push_and_turn);
+    let (pa, pb) = (a.state(), b.state());
+    let apart = (pa.paper.position() - pb.paper.position()).norm();
+    let turned = (pa.paper.theta - pb.paper.theta).abs();
+    eprintln!(
+        "μ 0.45 on the paper, implicit vs joints after 10 s: sheet {apart:.3e} m, {turned:.3e} rad"
+    );
+    // Both carried the sheet the whole way (5 cm, 0.6 rad), without a loss of drive.
+    assert!(
+        ra.paper_travel > 0.05 && rb.paper_travel > 0.05,
+        "{ra:?} {rb:?}"
+    );
+    assert!(a.first_drive_loss().is_none() && b.first_drive_loss().is_none());
+    // The tolerance of the default-friction comparison above.
+    assert!(apart < 1e-4, "{apart}");
     assert!(turned < 1e-3, "{turned}");
 }
 
@@ -216,8 +270,11 @@ fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_g
 }
 
 #[test]
-fn a_perfect_robot_with_high_friction_follows_the_ideal_model() {
-    let mut phys = physics(&high_friction());
+fn a_perfect_robot_on_point_contacts_with_high_friction_follows_the_ideal_model() {
+    // Point contacts (no spin friction, no creep): with patches the turn loses heading
+    // (`loop_physics`).
+    let params = point_contacts(high_friction());
+    let mut phys = physics(&params);
     let mut kin = ideal();
     let run = replay(&mut phys, &mut kin, 10.0, push_and_turn);
     eprintln!("perfect robot vs ideal: {run:?}, {:?}", phys.stats());
@@ -248,7 +305,13 @@ fn hands_slip_when_their_friction_is_below_what_the_push_needs() {
     let bad = replay(&mut slide, &mut ideal(), 3.0, push);
     eprintln!("hand slip: default friction {good:?}\n           low friction {bad:?}");
     let threshold = PhysicsParams::default().hand_slip_threshold_m_s;
-    assert!(good.max_hand_slip < threshold, "{good:?}");
+    // With grip the hands only creep (their O-rings shear while the patches hold; up to ≈4 mm/s for
+    // a moment as the push starts): no loss of drive.
+    assert!(
+        grip.first_drive_loss().is_none(),
+        "{:?} {good:?}",
+        grip.first_drive_loss()
+    );
     assert!(bad.max_hand_slip > threshold, "{bad:?}");
     let loss = slide
         .first_drive_loss()
@@ -422,26 +485,26 @@ fn fast_reversals_slip_more_per_metre_than_smooth_driving() {
 
 #[test]
 fn a_two_percent_large_wheel_makes_the_open_loop_replay_drift() {
+    // The same replay on the perfect robot and on one whose hand 1 is 2 % larger (0.24 mm): the
+    // larger hand carries its side of the sheet further, so the sheet ends elsewhere than the perfect
+    // robot's, by what the tolerance does and not by what both share (the O-rings' creep).
     let mut bad = high_friction();
     bad.wheels[0].radius_offset_m = 0.02 * RobotGeometry::default().c;
-    let perfect = replay(
-        &mut physics(&high_friction()),
-        &mut ideal(),
-        10.0,
-        push_and_turn,
-    );
+    let mut perfect = physics(&high_friction());
     let mut tolerant = physics(&bad);
-    let off = replay(&mut tolerant, &mut ideal(), 10.0, push_and_turn);
-    eprintln!("open-loop drift: perfect {:.3e} m / {:.3e} rad, wheel 1 +2 % {:.3e} m / {:.3e} rad, slip {:.3e} m",
-        perfect.max_paper_err, perfect.final_heading_err, off.max_paper_err, off.final_heading_err, off.slip_distance);
-    assert!(
-        off.max_paper_err > 5.0 * perfect.max_paper_err,
-        "{perfect:?} {off:?}"
+    let a = replay(&mut perfect, &mut ideal(), 10.0, push_and_turn);
+    let b = replay(&mut tolerant, &mut ideal(), 10.0, push_and_turn);
+    let (pa, pb) = (perfect.state().paper, tolerant.state().paper);
+    let apart = (pa.position() - pb.position()).norm();
+    let turned = (pa.theta - pb.theta).abs();
+    eprintln!(
+        "open-loop drift: perfect {:.3e} m / {:.3e} rad from the ideal, wheel 1 +2 % {:.3e} m / {:.3e} \
+         rad; the two sheets end {apart:.3e} m, {turned:.3e} rad apart",
+        a.max_paper_err, a.final_heading_err, b.max_paper_err, b.final_heading_err
     );
-    assert!(
-        off.final_heading_err > 5.0 * perfect.final_heading_err,
-        "{perfect:?} {off:?}"
-    );
+    // 2 % of hand 1's 8 cm of travel is 1.7 mm on one side of a 6 cm track: tens of mrad if nothing
+    // slipped; a tenth of that is the floor.
+    assert!(turned > 3e-3, "{turned} rad, {apart} m");
     assert_circle(&tolerant);
 }
 
@@ -497,7 +560,7 @@ fn a_misaligned_axle_makes_the_wheels_fight_and_slip() {
     // eight rolling constraints no longer agree: that wheel would roll 0.0175·c·ω = 0.2 mm/s sideways
     // relative to the others, so something must slip.
     let run = |yaw: f64| {
-        let mut params = PhysicsParams::default();
+        let mut params = point_contacts(PhysicsParams::default());
         params.wheels[2].axle_yaw_rad = yaw;
         let mut phys = physics(&params);
         for _ in 0..200 {
@@ -518,4 +581,45 @@ fn a_misaligned_axle_makes_the_wheels_fight_and_slip() {
         slip_bent > 1e-4 && slip_bent > 20.0 * slip_perfect,
         "{slip_perfect} {slip_bent}"
     );
+}
+
+#[test]
+fn a_radius_offset_shifts_load_through_the_o_ring_and_the_chassis_in_series() {
+    // Hand 1 raised by δ: the warp δ/4 moves k·δ/4 from the diagonal 2–3 to 1–4, with k the O-ring's
+    // Hertz slope at a quarter of the weight in series with the chassis's twist stiffness at the mount
+    // (the sheet under both hands tilts the robot and shifts nothing).
+    use mobipulator::plant::physics::oring;
+    let delta = 5e-5;
+    let loads = |p: &PhysicsParams| {
+        let mut phys = physics(p);
+        phys.advance(&[0.0; 4], 1e-3).unwrap();
+        phys.wheel_contacts().unwrap().map(|c| c.normal_force)
+    };
+    let base = PhysicsParams::default();
+    let mut raised = base.clone();
+    raised.wheels[0].radius_offset_m = delta;
+    let (n0, n) = (loads(&base), loads(&raised));
+    let weight = base.robot_mass_kg * base.gravity_m_s2;
+    let ring = oring::hertz_patch(
+        base.oring.shore_a_hardness,
+        base.oring.cross_section_m,
+        RobotGeometry::default().c,
+        weight / 4.0,
+    )
+    .vertical_stiffness_n_per_m();
+    let k = 1.0 / (1.0 / ring + 1.0 / base.loads.chassis_twist_stiffness_n_per_m);
+    eprintln!(
+        "O-ring {ring:.4e} N/m, chassis {:.4e} N/m, in series {k:.4e} N/m; loads {n0:?} → {n:?}",
+        base.loads.chassis_twist_stiffness_n_per_m
+    );
+    for (i, sign) in [1.0, -1.0, -1.0, 1.0].into_iter().enumerate() {
+        // Rounding in the 3 × 3 solve: 1e-9 N of loads near 0.74 N.
+        assert!(
+            (n[i] - n0[i] - sign * k * delta / 4.0).abs() < 1e-9,
+            "wheel {}: {} vs {}",
+            i + 1,
+            n[i] - n0[i],
+            sign * k * delta / 4.0
+        );
+    }
 }

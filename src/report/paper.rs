@@ -15,6 +15,8 @@
 //!
 //! Not here: the figures (`plot::job`, which the command line runs after the batches).
 
+#![deny(missing_docs)]
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -35,32 +37,57 @@ use crate::stats::{quantile, wilson};
 /// What stops the main job.
 #[derive(Debug, Error)]
 pub enum PaperError {
+    /// A batch could not run or be written.
     #[error(transparent)]
     Batch(#[from] BatchError),
+    /// A file of the job could not be written.
     #[error(transparent)]
     File(#[from] FileError),
+    /// A finished batch could not be read back for the table.
     #[error("reading the '{experiment}' batch: {source}")]
     Experiment {
+        /// The batch's folder under `OUT`.
         experiment: String,
+        /// Why.
         #[source]
         source: BatchError,
     },
+    /// The built-in reference table is malformed.
     #[error("results/paper_reference.csv (built in) line {line}: {message}")]
-    Reference { line: usize, message: String },
-    #[error("composing '{file}' from '{source_file}': {message}")]
-    Compose {
-        file: PathBuf,
-        source_file: PathBuf,
+    Reference {
+        /// Its line (1-based, header included).
+        line: usize,
+        /// What is wrong with it.
         message: String,
     },
+    /// A batch's scenario could not be composed, or did not say what it was composed to say.
+    #[error("composing '{file}' from '{source_file}': {message}")]
+    Compose {
+        /// The composed file.
+        file: PathBuf,
+        /// The experiment's file it was composed from.
+        source_file: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// The experiment's file or the robot base could not be read for composing.
     #[error("composing '{file}': {source}")]
     ComposeScenario {
+        /// The composed file.
         file: PathBuf,
+        /// The scenario error, with the file and line it names.
         #[source]
         source: Box<ScenarioError>,
     },
+    /// The worst trial of a batch could not be replayed or drawn.
     #[error("the worst trial of '{batch}': {message}")]
-    View { batch: String, message: String },
+    View {
+        /// The batch's folder under `OUT`.
+        batch: String,
+        /// What failed.
+        message: String,
+    },
+    /// A robot base named on the command line is not a file.
     #[error("robot base '{0}': not a file")]
     Robot(PathBuf),
 }
@@ -109,9 +136,13 @@ pub fn default_robots(scenarios: &Path) -> Vec<PathBuf> {
 /// One experiment of the job.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Experiment {
+    /// §6.1: the hexagon, open loop.
     HexagonOpenLoop,
+    /// §6.2: the hexagon, closed loop.
     HexagonClosedLoop,
+    /// §6.3: switching point R, open loop.
     SwitchROpenLoop,
+    /// §6.3: switching point R, closed loop.
     SwitchRClosedLoop,
     /// The random-path benchmark on the ideal model (its file as it stands).
     RandomPathsIdeal,
@@ -120,6 +151,7 @@ pub enum Experiment {
 }
 
 impl Experiment {
+    /// Every experiment, in the order the job runs and the table lists them.
     pub const ALL: [Experiment; 6] = [
         Experiment::HexagonOpenLoop,
         Experiment::HexagonClosedLoop,
@@ -141,6 +173,7 @@ impl Experiment {
         }
     }
 
+    /// The experiment of a name ([`Self::name`]).
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|e| e.name() == name)
     }
@@ -219,6 +252,7 @@ pub struct PaperJob {
     /// Robot bases; the first is the one the experiments' files name (they run as written on it).
     /// Empty: the files as written.
     pub robots: Vec<PathBuf>,
+    /// The batch seed of every batch.
     pub seed: u64,
     /// Worker threads (the output does not depend on it).
     pub jobs: usize,
@@ -229,12 +263,15 @@ pub struct PaperJob {
 /// One batch the job runs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
+    /// What it runs.
     pub experiment: Experiment,
+    /// Under which switching policy.
     pub policy: SwitchingPolicy,
     /// Index into [`PaperJob::robot_list`]; `None` for the ideal model.
     pub robot: Option<usize>,
     /// Its folder, relative to `OUT`.
     pub dir: PathBuf,
+    /// Its trial count.
     pub trials: usize,
 }
 
@@ -520,6 +557,7 @@ fn compose(joined: &str, name: &str, edits: &[(&str, &str, String)]) -> Result<S
 /// What the main job did.
 #[derive(Debug, Clone)]
 pub struct PaperOutcome {
+    /// The table, one row per figure, batch and robot.
     pub rows: Vec<TableRow>,
     /// The table as Markdown (as written to `table.md`).
     pub markdown: String,
@@ -527,28 +565,35 @@ pub struct PaperOutcome {
     pub written: Vec<PathBuf>,
     /// Each batch, with its worst trial's viewer.
     pub batches: Vec<BatchView>,
+    /// The robot bases, in the table's column order.
     pub robots: Vec<Robot>,
 }
 
 /// A batch as the index shows it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BatchView {
+    /// The batch.
     pub plan: Plan,
     /// Robot label ("ideal model" for the ideal benchmark).
     pub robot: String,
+    /// Its trials.
     pub trials: usize,
     /// Trials that ran (the rest could not, e.g. an invalid draw).
     pub ran: usize,
+    /// Trials that were a `success`.
     pub successes: usize,
+    /// Its worst trial, replayed (`None` when no trial ran).
     pub worst: Option<WorstView>,
 }
 
 /// The worst trial of a batch, replayed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorstView {
+    /// Which trial and why.
     pub worst: Worst,
     /// Its viewer page and trajectory CSV, relative to `OUT`.
     pub page: PathBuf,
+    /// Its trajectory CSV, relative to `OUT`.
     pub trajectory: PathBuf,
     /// Whether the replay's `trials.csv` row equals the batch's byte for byte.
     pub reproduced: bool,
@@ -557,7 +602,9 @@ pub struct WorstView {
 /// A batch's worst trial and what made it the worst.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Worst {
+    /// The trial's index.
     pub trial: usize,
+    /// Whether it was a `success`.
     pub success: bool,
     /// Its `max_position_deviation_m` (NaN when not measured).
     pub path_error_m: f64,
@@ -641,7 +688,7 @@ pub fn run(
         }
     }
     let robots = job.robot_list();
-    let mut batches = Vec::new();
+    let mut finished = Vec::new();
     for plan in job.plans() {
         let template = job.template(&plan)?;
         let spec = BatchSpec {
@@ -665,7 +712,25 @@ pub fn run(
             t.rows.len(),
             started.elapsed().as_secs_f64(),
         );
-        let worst = view_worst(job, &plan, &template, &t)?;
+        finished.push((plan, template, t));
+    }
+    // The worst trials replay in parallel, one per worker; each writes only its own files.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(job.jobs.max(1))
+        .build()
+        .map_err(|e| BatchError::Threads {
+            jobs: job.jobs,
+            message: e.to_string(),
+        })?;
+    let views: Vec<Result<Option<WorstView>, PaperError>> = pool.install(|| {
+        use rayon::prelude::*;
+        finished
+            .par_iter()
+            .map(|(plan, template, t)| view_worst(job, plan, template, t))
+            .collect()
+    });
+    let mut batches = Vec::new();
+    for ((plan, _, t), worst) in finished.into_iter().zip(views) {
         let success = t.columns.metric("success");
         batches.push(BatchView {
             robot: plan
@@ -678,7 +743,7 @@ pub fn run(
                 .iter()
                 .filter(|r| success.and_then(|c| r.metric(c)).and_then(|v| v.flag()) == Some(true))
                 .count(),
-            worst,
+            worst: worst?,
             plan,
         });
     }
@@ -781,14 +846,19 @@ fn view_worst(
 /// One line of the table: one figure of one batch.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct TableRow {
+    /// The experiment's name.
     pub experiment: String,
     /// The switching policy (`search`, `paper`).
     pub policy: String,
     /// The robot base's name, or `ideal model`.
     pub robot: String,
+    /// The figure: a `trials.csv` metric (`_deg` ones converted from `_rad`).
     pub metric: String,
+    /// The paper's figure, as text.
     pub paper: String,
+    /// The harness's figure, as text.
     pub harness: String,
+    /// Trials of the batch.
     pub trials: usize,
 }
 
