@@ -188,6 +188,32 @@ fn a_benchmark_path_completes_only_with_halves_that_start_at_their_end() {
 }
 
 #[test]
+fn turn_anticipation_keeps_a_benchmark_path_switching_free() {
+    // Benchmark trial 98 (batch seed 1): the straight move after a turn pulls the sheet towards the
+    // robot (θ_R's equilibrium there is unstable), so tracking the turn at L_mid meets R in that move,
+    // where no repetition can turn θ_R (rank 3). Servoing α elsewhere on LL' through the turn leaves
+    // θ_R where the move stays clear.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 98);
+    let sc = sc.unwrap();
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert_eq!(s.switching_points, 0);
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    let mut without = sc.clone();
+    without.file.controller.turn_anticipation = false;
+    let (s, _) = simulate(&without);
+    assert_eq!(
+        s.outcome,
+        Outcome::Stuck(Failure::NoEscapeDirection { rank: 3 }),
+        "{:?}",
+        s.events.last()
+    );
+    // The paper's controller tracks at L_mid throughout: the same pinch.
+    let (s, _) = simulate(&with_policy(sc, SwitchingPolicy::Paper));
+    assert!(s.switching_points > 0);
+}
+
+#[test]
 fn identical_repetitions_end_no_progress_long_before_the_budget() {
     let sc = with_policy(scenario("switch_q"), SwitchingPolicy::Paper);
     let (s, rows) = simulate(&sc);
@@ -307,18 +333,21 @@ fn a_random_path_is_refused_when_the_drawn_waypoints_are_bad() {
 }
 
 #[test]
-#[ignore = "its path turns about a point 2 m off the sheet, which the reference point's bounds now refuse \
-            first; no path inside the bounds has been found yet for which every start pinches at once"]
 fn a_path_no_start_can_begin_is_refused_naming_the_waypoint() {
-    // The sheet turned a quarter turn about a point 2 m off it: its edges sweep metres while s moves a
-    // little, and from every start tracking pinches at once.
-    let text = "[path]\nkind = \"waypoints\"\nreference_point = [2.0, 0.0]\n\
-                waypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 90.0]]\n[start]\nauto = true\n";
+    // A quarter turn of the sheet about its centre at 120°/s (the path lasts 0.75 s): about the centre
+    // θ_R drifts by more than twice the sheet's angle from any edge, so from every start tracking
+    // pinches before the path has gone δt/4 (0.75 s) — there is no room to back up.
+    let text = "[path]\nkind = \"waypoints\"\nreference_point = \"centre\"\n\
+                angular_speed_deg_s = 120.0\nwaypoints = [[0.0, 0.0, 0.0], [0.0, 0.0, 90.0]]\n\
+                [start]\nauto = true\n";
     let e = Scenario::from_toml(text, "p.toml", "p").unwrap_err();
     assert_eq!(e.key(), Some("start.auto"));
     let msg = e.to_string();
-    assert!(msg.starts_with("p.toml:6:1:"), "{msg}");
+    assert!(msg.starts_with("p.toml:7:1:"), "{msg}");
     assert!(msg.contains("waypoint 1"), "{msg}");
+    // Slower, the same turn can be begun (and is then escaped or given up with a class).
+    let slow = text.replace("120.0", "30.0");
+    assert!(Scenario::from_toml(&slow, "p.toml", "p").is_ok());
 }
 
 #[test]
