@@ -11,7 +11,10 @@ fn scenario_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
         if p.is_dir() {
             scenario_files(&p, out);
         } else if p.extension().is_some_and(|x| x == "toml")
-            && p.file_name().is_some_and(|n| n != "gate.toml")
+            // The gate's and the calibration's files are not scenarios: tests/gate.rs and
+            // tests/calibrate.rs load them with their own loaders.
+            && p.file_name()
+                .is_some_and(|n| n != "gate.toml" && n != "calibration.toml")
         {
             out.push(p);
         }
