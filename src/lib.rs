@@ -36,4 +36,4 @@ pub mod scenario;
 pub mod sensing;
 pub mod sim;
 pub mod stats;
-pub mod view;
+pub(crate) mod view;

@@ -12,50 +12,50 @@
 
 /// A relative link and its text.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Link {
-    pub href: String,
-    pub text: String,
+pub(crate) struct Link {
+    pub(crate) href: String,
+    pub(crate) text: String,
 }
 
 /// One batch's line.
 #[derive(Debug, Clone, PartialEq)]
-pub struct BatchEntry {
+pub(crate) struct BatchEntry {
     /// Its folder relative to the page (`hexagon_open_loop`, `calibrated_robot/…`).
-    pub batch: String,
-    pub robot: String,
-    pub policy: String,
+    pub(crate) batch: String,
+    pub(crate) robot: String,
+    pub(crate) policy: String,
     /// e.g. "18/30 succeeded".
-    pub summary: String,
+    pub(crate) summary: String,
     /// The worst trial: its index, why it is the worst, its viewer and trajectory links.
-    pub worst: Option<WorstEntry>,
+    pub(crate) worst: Option<WorstEntry>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub struct WorstEntry {
-    pub trial: usize,
-    pub why: String,
-    pub viewer: Link,
-    pub trajectory: Link,
+pub(crate) struct WorstEntry {
+    pub(crate) trial: usize,
+    pub(crate) why: String,
+    pub(crate) viewer: Link,
+    pub(crate) trajectory: Link,
     /// The command that replays it.
-    pub replay: String,
+    pub(crate) replay: String,
 }
 
 /// What the index shows.
 #[derive(Debug, Clone, PartialEq)]
-pub struct IndexPage {
-    pub title: String,
+pub(crate) struct IndexPage {
+    pub(crate) title: String,
     /// Paragraphs above everything (plain text).
-    pub intro: Vec<String>,
-    pub table_header: Vec<String>,
-    pub table_lines: Vec<Vec<String>>,
+    pub(crate) intro: Vec<String>,
+    pub(crate) table_header: Vec<String>,
+    pub(crate) table_lines: Vec<Vec<String>>,
     /// Lines under the table (plain text).
-    pub table_notes: Vec<String>,
+    pub(crate) table_notes: Vec<String>,
     /// The table's own files.
-    pub table_files: Vec<Link>,
-    pub figures: Vec<Link>,
+    pub(crate) table_files: Vec<Link>,
+    pub(crate) figures: Vec<Link>,
     /// How the worst trial is chosen.
-    pub worst_rule: String,
-    pub batches: Vec<BatchEntry>,
+    pub(crate) worst_rule: String,
+    pub(crate) batches: Vec<BatchEntry>,
 }
 
 use super::escape_html as esc;
@@ -69,7 +69,7 @@ fn link(l: &Link, class: &str) -> String {
 }
 
 /// The page's bytes.
-pub fn index_page(p: &IndexPage) -> Vec<u8> {
+pub(crate) fn index_page(p: &IndexPage) -> Vec<u8> {
     let mut h = String::new();
     h.push_str(&format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n\

@@ -27,13 +27,13 @@ const STYLE: &str = include_str!("viewer.css");
 
 /// One trajectory to show, with the label the page gives it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Trace {
-    pub label: String,
-    pub rows: Vec<TrajectoryRow>,
+pub(crate) struct Trace {
+    pub(crate) label: String,
+    pub(crate) rows: Vec<TrajectoryRow>,
 }
 
 /// Reads a trajectory CSV (as `simulate` writes it); errors name the file and the line.
-pub fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>> {
+pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>> {
     let mut rd = csv::Reader::from_path(path)
         .with_context(|| format!("reading trajectory '{}'", path.display()))?;
     let mut rows = Vec::new();
@@ -223,7 +223,7 @@ pub(crate) fn escape_html(s: &str) -> String {
 }
 
 /// The page for `traces` on a robot and sheet described by `region` (its LL′ is drawn from it).
-pub fn page(title: &str, traces: &[Trace], region: &Region) -> anyhow::Result<Vec<u8>> {
+pub(crate) fn page(title: &str, traces: &[Trace], region: &Region) -> anyhow::Result<Vec<u8>> {
     if traces.is_empty() {
         bail!("no trajectory to show");
     }
