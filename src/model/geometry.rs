@@ -8,13 +8,13 @@ use serde::{Deserialize, Serialize};
 use crate::bounds::{self, ParamError};
 
 /// Smallest robot dimension (a, b, c) (m); see [`RobotGeometry`].
-pub const ROBOT_LENGTH_MIN_M: f64 = 1e-4;
+pub(crate) const ROBOT_LENGTH_MIN_M: f64 = 1e-4;
 /// Largest robot dimension (m).
-pub const ROBOT_LENGTH_MAX_M: f64 = 10.0;
+pub(crate) const ROBOT_LENGTH_MAX_M: f64 = 10.0;
 /// Smallest side of a sheet (m); see [`Sheet`].
-pub const SHEET_SIDE_MIN_M: f64 = 0.01;
+pub(crate) const SHEET_SIDE_MIN_M: f64 = 0.01;
 /// Largest side of a sheet (m).
-pub const SHEET_SIDE_MAX_M: f64 = 2.0;
+pub(crate) const SHEET_SIDE_MAX_M: f64 = 2.0;
 
 /// A planar pose: position (m) and heading (rad).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -28,10 +28,12 @@ pub struct Pose2 {
 }
 
 impl Pose2 {
+    /// The pose at position (x, y) (m) with heading `theta` (rad).
     pub const fn new(x: f64, y: f64, theta: f64) -> Self {
         Self { x, y, theta }
     }
 
+    /// The position (x, y) (m), in the parent frame.
     pub fn position(&self) -> Vector2<f64> {
         Vector2::new(self.x, self.y)
     }
@@ -42,7 +44,7 @@ impl Pose2 {
     }
 
     /// Maps a point of the parent frame into this pose's frame.
-    pub fn inverse_transform_point(&self, p: Vector2<f64>) -> Vector2<f64> {
+    pub(crate) fn inverse_transform_point(&self, p: Vector2<f64>) -> Vector2<f64> {
         rot(-self.theta) * (p - self.position())
     }
 
@@ -53,24 +55,24 @@ impl Pose2 {
     }
 
     /// The pose `r` with `self ∘ r = other`.
-    pub fn relative(&self, other: &Pose2) -> Pose2 {
+    pub(crate) fn relative(&self, other: &Pose2) -> Pose2 {
         let p = self.inverse_transform_point(other.position());
         Pose2::new(p.x, p.y, other.theta - self.theta)
     }
 
-    pub fn is_finite(&self) -> bool {
+    pub(crate) fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
     }
 }
 
 /// Rotation matrix R(θ).
-pub fn rot(theta: f64) -> Matrix2<f64> {
+pub(crate) fn rot(theta: f64) -> Matrix2<f64> {
     let (s, c) = theta.sin_cos();
     Matrix2::new(c, -s, s, c)
 }
 
 /// `θ × r` for a planar angular velocity θ (rad/s) and lever arm r.
-pub fn cross_z(theta_dot: f64, r: Vector2<f64>) -> Vector2<f64> {
+pub(crate) fn cross_z(theta_dot: f64, r: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-theta_dot * r.y, theta_dot * r.x)
 }
 
@@ -85,13 +87,13 @@ pub fn wrap_angle(a: f64) -> f64 {
 
 /// Whether wheel `i` is a hand (manipulating wheel, on the paper) or a foot (on the desk).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum WheelRole {
+pub(crate) enum WheelRole {
     Hand,
     Foot,
 }
 
 /// Wheel index 0..4 stands for the paper's wheels 1..4.
-pub const WHEEL_ROLES: [WheelRole; 4] = [
+pub(crate) const WHEEL_ROLES: [WheelRole; 4] = [
     WheelRole::Hand,
     WheelRole::Hand,
     WheelRole::Foot,
@@ -133,20 +135,12 @@ impl Default for RobotGeometry {
 
 impl RobotGeometry {
     /// Wheel i's contact point in the robot frame (m).
-    pub fn wheel_position(&self, i: usize) -> Vector2<f64> {
+    pub(crate) fn wheel_position(&self, i: usize) -> Vector2<f64> {
         let x = if i < 2 { self.a } else { -self.a };
         let y = if i % 2 == 0 { self.b } else { -self.b };
         Vector2::new(x, y)
     }
 
-    pub fn wheel_positions(&self) -> [Vector2<f64>; 4] {
-        std::array::from_fn(|i| self.wheel_position(i))
-    }
-
-    /// Overall robot width across the wheels' outer faces (m).
-    pub fn width(&self) -> f64 {
-        2.0 * (self.b + self.patch_half_width)
-    }
 }
 
 /// The sheet of paper: a rectangle centred on the paper frame's origin, its sides along the frame's axes.
@@ -175,7 +169,7 @@ impl Default for Sheet {
 
 impl RobotGeometry {
     /// Each length within its range (see the type's doc).
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         for (field, v) in [("a", self.a), ("b", self.b), ("c", self.c)] {
             bounds::range(field, v, ROBOT_LENGTH_MIN_M, ROBOT_LENGTH_MAX_M, "m")?;
         }
@@ -198,7 +192,7 @@ impl RobotGeometry {
 
 impl Sheet {
     /// Each side within its range (see the type's doc).
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         bounds::range("width", self.width, SHEET_SIDE_MIN_M, SHEET_SIDE_MAX_M, "m")?;
         bounds::range(
             "height",
@@ -209,7 +203,7 @@ impl Sheet {
         )
     }
 
-    pub fn half_extents(&self) -> Vector2<f64> {
+    pub(crate) fn half_extents(&self) -> Vector2<f64> {
         Vector2::new(0.5 * self.width, 0.5 * self.height)
     }
 }

@@ -14,7 +14,7 @@ use super::geometry::{cross_z, rot, Pose2, RobotGeometry};
 
 /// The null vector of B (MODEL.md §2): all wheels at one speed move the robot along its heading and leave
 /// the paper still. α = n_B · ω (eq. 5).
-pub const N_B: [f64; 4] = [1.0, 1.0, 1.0, 1.0];
+pub(crate) const N_B: [f64; 4] = [1.0, 1.0, 1.0, 1.0];
 
 /// Twist `(v_x, v_y, Ω)` in the robot frame that satisfies the rolling constraints of two wheels in the
 /// least-squares sense (exactly, for the nominal layout, where the constraints are consistent).
@@ -69,11 +69,14 @@ impl Frames {
 /// Time derivatives of the paper pose (world frame) and of the robot pose relative to the paper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rates {
+    /// ẋ_P = (ẋ, ẏ, θ̇) of the paper, world frame (m/s, m/s, rad/s).
     pub paper: Vector3<f64>,
+    /// ẋ_R = (ẋ, ẏ, θ̇) of the robot centre relative to the paper, paper frame (m/s, m/s, rad/s).
     pub shape: Vector3<f64>,
 }
 
 impl Kinematics {
+    /// The model of a robot with this wheel layout (its rolling constraints solved once).
     pub fn new(geometry: RobotGeometry) -> Self {
         let g = &geometry;
         // Each pair's twist is linear in its rim speeds: solve the rolling constraints once per unit
@@ -96,17 +99,17 @@ impl Kinematics {
     }
 
     /// The nominal geometry.
-    pub fn geometry(&self) -> &RobotGeometry {
+    pub(crate) fn geometry(&self) -> &RobotGeometry {
         &self.geometry
     }
 
     /// Robot twist over the desk from the feet, robot frame: `(v_fwd, v_lat, Ω)`.
-    pub fn foot_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
+    pub(crate) fn foot_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
         self.foot_map * Vector4::from(*omega)
     }
 
     /// Robot twist relative to the paper material under it, from the hands, robot frame.
-    pub fn hand_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
+    pub(crate) fn hand_twist(&self, omega: &[f64; 4]) -> Vector3<f64> {
         self.hand_map * Vector4::from(*omega)
     }
 
@@ -133,7 +136,7 @@ impl Kinematics {
     }
 
     /// A(x_R, θ_P) of eq. (3), column by column from unit wheel speeds (the model is linear in ω).
-    pub fn a_matrix(&self, paper_heading: f64, shape: &Pose2) -> Matrix6x4<f64> {
+    pub(crate) fn a_matrix(&self, paper_heading: f64, shape: &Pose2) -> Matrix6x4<f64> {
         let mut a = Matrix6x4::zeros();
         let frames = Frames::new(paper_heading, shape);
         for i in 0..4 {
@@ -151,21 +154,14 @@ impl Kinematics {
     }
 
     /// B: the rows of A that give ẋ_P.
-    pub fn b_matrix(&self, paper_heading: f64, shape: &Pose2) -> nalgebra::Matrix3x4<f64> {
+    pub(crate) fn b_matrix(&self, paper_heading: f64, shape: &Pose2) -> nalgebra::Matrix3x4<f64> {
         self.a_matrix(paper_heading, shape)
             .fixed_rows::<3>(0)
             .into_owned()
     }
 
-    /// C: the rows of A that give ẋ_R.
-    pub fn c_matrix(&self, paper_heading: f64, shape: &Pose2) -> nalgebra::Matrix3x4<f64> {
-        self.a_matrix(paper_heading, shape)
-            .fixed_rows::<3>(3)
-            .into_owned()
-    }
-
     /// `[B; n_B]` of eq. (5).
-    pub fn augmented(&self, paper_heading: f64, shape: &Pose2) -> Matrix4<f64> {
+    pub(crate) fn augmented(&self, paper_heading: f64, shape: &Pose2) -> Matrix4<f64> {
         Self::augment(&self.b_matrix(paper_heading, shape))
     }
 
@@ -177,7 +173,7 @@ impl Kinematics {
     }
 
     /// `[B; n_B]⁻¹` of eq. (6). It exists for every pose when a, b, c > 0.
-    pub fn augmented_inverse(&self, paper_heading: f64, shape: &Pose2) -> Matrix4<f64> {
+    pub(crate) fn augmented_inverse(&self, paper_heading: f64, shape: &Pose2) -> Matrix4<f64> {
         self.augmented(paper_heading, shape)
             .try_inverse()
             .expect("[B; n_B] is invertible for a, b, c > 0 (checked by tests)")
@@ -197,7 +193,7 @@ impl Kinematics {
     }
 
     /// F and g of eq. (8): `ẋ_R = F·ẋ_P + g·α`.
-    pub fn shape_fields(&self, paper_heading: f64, shape: &Pose2) -> (Matrix3<f64>, Vector3<f64>) {
+    pub(crate) fn shape_fields(&self, paper_heading: f64, shape: &Pose2) -> (Matrix3<f64>, Vector3<f64>) {
         let a = self.a_matrix(paper_heading, shape);
         let c: nalgebra::Matrix3x4<f64> = a.fixed_rows::<3>(3).into_owned();
         let m_inv = Self::augment(&a.fixed_rows::<3>(0).into_owned())

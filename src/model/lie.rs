@@ -13,9 +13,9 @@ use super::kinematics::Kinematics;
 use super::path::Path;
 
 /// The two fields of eq. (14) for one robot and a path given as `s ↦ (x_P(s), x'_P(s))`.
-pub struct ShapeSystem<'a> {
-    pub kinematics: &'a Kinematics,
-    pub paper_at: Box<dyn Fn(f64) -> (Pose2, Vector3<f64>) + 'a>,
+pub(crate) struct ShapeSystem<'a> {
+    pub(crate) kinematics: &'a Kinematics,
+    pub(crate) paper_at: Box<dyn Fn(f64) -> (Pose2, Vector3<f64>) + 'a>,
 }
 
 fn shape_of(z: &Vector4<f64>) -> Pose2 {
@@ -24,7 +24,7 @@ fn shape_of(z: &Vector4<f64>) -> Pose2 {
 
 impl<'a> ShapeSystem<'a> {
     /// The system along a scenario path.
-    pub fn along(kinematics: &'a Kinematics, path: &'a Path) -> Self {
+    pub(crate) fn along(kinematics: &'a Kinematics, path: &'a Path) -> Self {
         Self {
             kinematics,
             paper_at: Box::new(move |s| path.paper_pose_and_tangent(s)),
@@ -33,7 +33,8 @@ impl<'a> ShapeSystem<'a> {
 
     /// The system along a path with a constant tangent `x'_P` (world frame) from heading `theta0`:
     /// the sheet translates and turns at once, as in the generic case of Corollary 3.
-    pub fn with_constant_tangent(
+    #[cfg(test)]
+    pub(crate) fn with_constant_tangent(
         kinematics: &'a Kinematics,
         theta0: f64,
         tangent: Vector3<f64>,
@@ -50,7 +51,7 @@ impl<'a> ShapeSystem<'a> {
     }
 
     /// `f_β(z) = (F·x'_P(s); 1)`.
-    pub fn f_beta(&self, z: &Vector4<f64>) -> Vector4<f64> {
+    pub(crate) fn f_beta(&self, z: &Vector4<f64>) -> Vector4<f64> {
         let (paper, tangent) = (self.paper_at)(z[3]);
         let (f, _) = self.kinematics.shape_fields(paper.theta, &shape_of(z));
         let d = f * tangent;
@@ -58,21 +59,21 @@ impl<'a> ShapeSystem<'a> {
     }
 
     /// `f_α(z) = (g; 0)`.
-    pub fn f_alpha(&self, z: &Vector4<f64>) -> Vector4<f64> {
+    pub(crate) fn f_alpha(&self, z: &Vector4<f64>) -> Vector4<f64> {
         let (paper, _) = (self.paper_at)(z[3]);
         let (_, g) = self.kinematics.shape_fields(paper.theta, &shape_of(z));
         Vector4::new(g.x, g.y, g.z, 0.0)
     }
 
     /// The matrix whose columns are `f_β, f_α, [f_β, f_α], [f_β, [f_β, f_α]]` at z.
-    pub fn bracket_matrix(&self, z: &Vector4<f64>) -> Matrix4<f64> {
+    pub(crate) fn bracket_matrix(&self, z: &Vector4<f64>) -> Matrix4<f64> {
         self.bracket_matrix_with_steps(z, 1e-4, 1e-3)
     }
 
     /// The smallest singular value of `bracket_matrix` with unit columns, and a bound on its
     /// finite-difference error (the change when both steps double). Rank 4 is shown when the first
     /// stands well above the second.
-    pub fn rank_margin(&self, z: &Vector4<f64>) -> (f64, f64) {
+    pub(crate) fn rank_margin(&self, z: &Vector4<f64>) -> (f64, f64) {
         // Columns scaled to unit length (scaling does not change the rank); by Weyl's inequality σ_min moves
         // by at most the spectral norm, hence at most the Frobenius norm, of the perturbation.
         let mut m = self.bracket_matrix(z);
@@ -100,7 +101,8 @@ impl<'a> ShapeSystem<'a> {
 
     /// Corollary 1: the residual of the best α in `0 = F·ẋ_P + g·α` (eq. 10) for a given ẋ_P.
     /// Positive for every ẋ_P ≠ 0 means no α cancels the drift, so M_sa is not STLC.
-    pub fn drift_residual(&self, z: &Vector4<f64>, xdot_p: &Vector3<f64>) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn drift_residual(&self, z: &Vector4<f64>, xdot_p: &Vector3<f64>) -> f64 {
         let (paper, _) = (self.paper_at)(z[3]);
         let (f, g) = self.kinematics.shape_fields(paper.theta, &shape_of(z));
         let drift = f * xdot_p;
@@ -111,7 +113,7 @@ impl<'a> ShapeSystem<'a> {
 
 /// `[f, g](z) = Dg(z)·f(z) − Df(z)·g(z)` by central differences. `h` is the length of the step
 /// taken along each direction, so fields of very different magnitude are differenced alike.
-pub fn lie_bracket<F, G>(f: &F, g: &G, z: &Vector4<f64>, h: f64) -> Vector4<f64>
+pub(crate) fn lie_bracket<F, G>(f: &F, g: &G, z: &Vector4<f64>, h: f64) -> Vector4<f64>
 where
     F: Fn(&Vector4<f64>) -> Vector4<f64>,
     G: Fn(&Vector4<f64>) -> Vector4<f64>,

@@ -3,16 +3,17 @@
 //!
 //! Not here: any control decision (`control`) or any physics (`plant`).
 
-pub mod geometry;
-pub mod kinematics;
-pub mod lie;
-pub mod path;
-pub mod region;
+#![deny(missing_docs)]
 
-pub use geometry::{
-    rot, wrap_angle, Pose2, RobotGeometry, Sheet, WheelRole, ROBOT_LENGTH_MAX_M,
-    ROBOT_LENGTH_MIN_M, SHEET_SIDE_MAX_M, SHEET_SIDE_MIN_M, WHEEL_ROLES,
-};
-pub use kinematics::{Kinematics, Rates, N_B};
-pub use path::{Path, PathSegment};
-pub use region::{Bound, Region, Segment, SheetEdge, SwitchKind};
+pub(crate) mod geometry;
+pub(crate) mod kinematics;
+pub(crate) mod lie;
+pub(crate) mod path;
+pub(crate) mod region;
+
+pub use geometry::{wrap_angle, Pose2, RobotGeometry, Sheet};
+pub(crate) use geometry::{rot, WheelRole, SHEET_SIDE_MIN_M, WHEEL_ROLES};
+pub use kinematics::{Kinematics, Rates};
+pub use path::Path;
+pub(crate) use path::PathSegment;
+pub use region::{Rect, Region, Segment, SwitchKind, WheelRects};

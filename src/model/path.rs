@@ -16,7 +16,7 @@ use super::geometry::{rot, Pose2};
 
 /// One piece of a path of the reference point.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum PathSegment {
+pub(crate) enum PathSegment {
     /// Straight move at constant heading `theta` (rad) from `from` to `to` (m).
     Line {
         from: Vector2<f64>,
@@ -32,7 +32,7 @@ pub enum PathSegment {
 }
 
 #[derive(Debug, Error, PartialEq)]
-pub enum PathError {
+pub(crate) enum PathError {
     #[error("a path needs at least two waypoints, got {0}")]
     TooFewWaypoints(usize),
     #[error("waypoints {index} and {next} are the same pose: the path does not move")]
@@ -60,7 +60,7 @@ pub struct Path {
 impl Path {
     /// Builds a path through reference-point waypoints. Between two waypoints the point moves straight
     /// and then the sheet turns in place, each part only when it is not zero.
-    pub fn from_waypoints(
+    pub(crate) fn from_waypoints(
         waypoints: &[Pose2],
         reference_point: Vector2<f64>,
         linear_speed: f64,
@@ -130,7 +130,7 @@ impl Path {
 
     /// The index of the waypoint the path runs towards at s (1 on the way from the first to the
     /// second waypoint).
-    pub fn waypoint_ahead(&self, s: f64) -> usize {
+    pub(crate) fn waypoint_ahead(&self, s: f64) -> usize {
         self.segment_waypoint[self.locate(s).0]
     }
 
@@ -138,7 +138,7 @@ impl Path {
     /// direction of travel turning with it. `width` is the vertex-to-vertex width (m), so each side is
     /// `width / 2`. Starts and ends at `start` (reference-point pose); the travel direction starts at
     /// `start.theta + travel_offset`.
-    pub fn hexagon(
+    pub(crate) fn hexagon(
         start: Pose2,
         width: f64,
         turn: f64,
@@ -159,7 +159,7 @@ impl Path {
         Self::from_waypoints(&waypoints, reference_point, linear_speed, angular_speed)
     }
 
-    pub fn segments(&self) -> &[PathSegment] {
+    pub(crate) fn segments(&self) -> &[PathSegment] {
         &self.segments
     }
 
@@ -168,17 +168,13 @@ impl Path {
         self.duration
     }
 
-    pub fn reference_point(&self) -> Vector2<f64> {
-        self.reference_point
-    }
-
     /// `s` where each segment starts (and 1.0 at the end).
-    pub fn s_breaks(&self) -> &[f64] {
+    pub(crate) fn s_breaks(&self) -> &[f64] {
         &self.s_breaks
     }
 
     /// Index of the segment that holds s (clamped to [0, 1]) and the local fraction in it.
-    pub fn locate(&self, s: f64) -> (usize, f64) {
+    pub(crate) fn locate(&self, s: f64) -> (usize, f64) {
         let s = s.clamp(0.0, 1.0);
         let n = self.segments.len();
         let i = match self.s_breaks[1..n].iter().position(|&b| s < b) {
@@ -190,14 +186,14 @@ impl Path {
     }
 
     /// The reference point's pose at s, and its derivative d/ds.
-    pub fn reference_pose(&self, s: f64) -> (Pose2, Vector3<f64>) {
+    pub(crate) fn reference_pose(&self, s: f64) -> (Pose2, Vector3<f64>) {
         let (i, _) = self.locate(s);
         self.reference_pose_on(i, s)
     }
 
     /// As `reference_pose`, on segment `i` (extended past its ends): at a corner, the side of the
     /// corner a motion is on decides the tangent.
-    pub fn reference_pose_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
+    pub(crate) fn reference_pose_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
         let i = i.min(self.segments.len() - 1);
         let ds = self.s_breaks[i + 1] - self.s_breaks[i];
         let f = (s - self.s_breaks[i]) / ds;
@@ -221,13 +217,13 @@ impl Path {
     }
 
     /// `x_P(s)` and `x'_P(s) = dx_P/ds`.
-    pub fn paper_pose_and_tangent(&self, s: f64) -> (Pose2, Vector3<f64>) {
+    pub(crate) fn paper_pose_and_tangent(&self, s: f64) -> (Pose2, Vector3<f64>) {
         let (i, _) = self.locate(s);
         self.paper_pose_and_tangent_on(i, s)
     }
 
     /// `x_P(s)` and `x'_P(s)` on segment `i`.
-    pub fn paper_pose_and_tangent_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
+    pub(crate) fn paper_pose_and_tangent_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
         let (r, dr) = self.reference_pose_on(i, s);
         let paper = self.paper_from_reference(&r);
         // p_P = p_ref − R(θ)·r_ref  ⇒  p'_P = p'_ref − θ'·J·R(θ)·r_ref.
@@ -237,13 +233,13 @@ impl Path {
     }
 
     /// The sheet pose whose reference point has pose `r`.
-    pub fn paper_from_reference(&self, r: &Pose2) -> Pose2 {
+    pub(crate) fn paper_from_reference(&self, r: &Pose2) -> Pose2 {
         let p = r.position() - rot(r.theta) * self.reference_point;
         Pose2::new(p.x, p.y, r.theta)
     }
 
     /// The reference point's pose for a sheet pose.
-    pub fn reference_from_paper(&self, paper: &Pose2) -> Pose2 {
+    pub(crate) fn reference_from_paper(&self, paper: &Pose2) -> Pose2 {
         let p = paper.transform_point(self.reference_point);
         Pose2::new(p.x, p.y, paper.theta)
     }

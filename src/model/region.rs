@@ -18,12 +18,14 @@ use super::geometry::{rot, Pose2, RobotGeometry, Sheet};
 /// An axis-aligned rectangle `[lo.x, hi.x] × [lo.y, hi.y]` of the paper frame (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rect {
+    /// The corner of smallest x and y (m).
     pub lo: Vector2<f64>,
+    /// The corner of largest x and y (m).
     pub hi: Vector2<f64>,
 }
 
 impl Rect {
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         !(self.lo.x < self.hi.x && self.lo.y < self.hi.y)
     }
     fn contains_closed(&self, p: &Vector2<f64>) -> bool {
@@ -36,16 +38,16 @@ impl Rect {
 
 /// Which sheet edge a wheel meets: the axis normal to that edge (0 = x, 1 = y) and its side (−1 or +1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct SheetEdge {
-    pub axis: usize,
-    pub side: i8,
+pub(crate) struct SheetEdge {
+    pub(crate) axis: usize,
+    pub(crate) side: i8,
 }
 
 /// The constraint that ends a segment: wheel index (0..4) and the sheet edge it reaches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Bound {
-    pub wheel: usize,
-    pub edge: SheetEdge,
+pub(crate) struct Bound {
+    pub(crate) wheel: usize,
+    pub(crate) edge: SheetEdge,
 }
 
 /// The three kinds of switching point of §5.2 (Fig. 5).
@@ -60,7 +62,7 @@ pub enum SwitchKind {
 }
 
 impl SwitchKind {
-    pub fn label(&self) -> &'static str {
+    pub(crate) fn label(&self) -> &'static str {
         match self {
             SwitchKind::P => "P",
             SwitchKind::Q => "Q",
@@ -77,16 +79,17 @@ impl SwitchKind {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {
     /// Parameter of L_max (≤ 0).
-    pub t_max_end: f64,
+    pub(crate) t_max_end: f64,
     /// Parameter of L_min (≥ 0).
-    pub t_min_end: f64,
+    pub(crate) t_min_end: f64,
     /// Constraint at L_max.
-    pub bound_at_max: Bound,
+    pub(crate) bound_at_max: Bound,
     /// Constraint at L_min.
-    pub bound_at_min: Bound,
+    pub(crate) bound_at_min: Bound,
 }
 
 impl Segment {
+    /// Parameter length of the segment, from L_max to L_min (m along `u`).
     pub fn length(&self) -> f64 {
         self.t_min_end - self.t_max_end
     }
@@ -99,7 +102,7 @@ impl Segment {
         self.t_mid()
     }
     /// The kind of switching point this segment would close at.
-    pub fn switch_kind(&self) -> SwitchKind {
+    pub(crate) fn switch_kind(&self) -> SwitchKind {
         let (a, b) = (self.bound_at_max, self.bound_at_min);
         if a.edge.axis == b.edge.axis {
             SwitchKind::R
@@ -114,24 +117,27 @@ impl Segment {
 /// The region H for one robot and sheet.
 #[derive(Debug, Clone, Copy)]
 pub struct Region {
+    /// The robot's wheel layout.
     pub geometry: RobotGeometry,
-    pub sheet: Sheet,
+    pub(crate) sheet: Sheet,
 }
 
 /// One wheel's rectangle of robot-centre positions at a given θ_R: inside it a hand is on the sheet;
 /// inside it (open) a foot touches the sheet.
 #[derive(Debug, Clone, Copy)]
 pub struct WheelRects {
+    /// Wheels 1..4's rectangles (paper frame, m): the two hands', then the two feet's.
     pub rects: [Rect; 4],
 }
 
 impl Region {
+    /// The region of a robot with layout `geometry` on `sheet`.
     pub fn new(geometry: RobotGeometry, sheet: Sheet) -> Self {
         Self { geometry, sheet }
     }
 
     /// Half extents of a wheel footprint (the paper-frame box of the rotated contact patch).
-    pub fn footprint_half_extents(&self, theta_r: f64) -> Vector2<f64> {
+    pub(crate) fn footprint_half_extents(&self, theta_r: f64) -> Vector2<f64> {
         let (s, c) = theta_r.sin_cos();
         let (l, w) = (
             self.geometry.patch_half_length,
@@ -157,7 +163,7 @@ impl Region {
     }
 
     /// Hand1 ∩ Hand2: where both hands are on the sheet.
-    pub fn hands_rect(&self, theta_r: f64) -> Rect {
+    pub(crate) fn hands_rect(&self, theta_r: f64) -> Rect {
         let w = self.wheel_rects(theta_r);
         Rect {
             lo: w.rects[0].lo.sup(&w.rects[1].lo),
@@ -166,7 +172,7 @@ impl Region {
     }
 
     /// Whether the shape `x_R` is in H (boundary included).
-    pub fn contains(&self, shape: &Pose2) -> bool {
+    pub(crate) fn contains(&self, shape: &Pose2) -> bool {
         let w = self.wheel_rects(shape.theta);
         let p = shape.position();
         w.rects[0].contains_closed(&p)
@@ -177,7 +183,7 @@ impl Region {
 
     /// Each wheel's clearance to the edge that constrains it (m): for a hand, how far its footprint is
     /// inside the sheet; for a foot, how far its footprint is outside. Negative when violated.
-    pub fn clearances(&self, shape: &Pose2) -> [f64; 4] {
+    pub(crate) fn clearances(&self, shape: &Pose2) -> [f64; 4] {
         let e = self.footprint_half_extents(shape.theta);
         let h = self.sheet.half_extents();
         let r = rot(shape.theta);
@@ -192,7 +198,7 @@ impl Region {
     }
 
     /// The smallest clearance over the four wheels (m); ≥ 0 exactly when the shape is in H.
-    pub fn min_clearance(&self, shape: &Pose2) -> f64 {
+    pub(crate) fn min_clearance(&self, shape: &Pose2) -> f64 {
         self.clearances(shape)
             .into_iter()
             .fold(f64::INFINITY, f64::min)
@@ -207,7 +213,7 @@ impl Region {
 
     /// Every piece of the line through the robot centre along `u` that lies in H, in order of `t`.
     /// Outside H, the robot can get back along g to the nearest of them.
-    pub fn line_pieces(&self, shape: &Pose2) -> Vec<Segment> {
+    pub(crate) fn line_pieces(&self, shape: &Pose2) -> Vec<Segment> {
         let w = self.wheel_rects(shape.theta);
         let p = shape.position();
         let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
@@ -293,7 +299,7 @@ impl Region {
     }
 
     /// Outside H: the parameter `t` of the nearest point of H on the line along g, if the line meets H.
-    pub fn recovery_t(&self, shape: &Pose2) -> Option<f64> {
+    pub(crate) fn recovery_t(&self, shape: &Pose2) -> Option<f64> {
         self.line_pieces(shape)
             .into_iter()
             .map(|p| 0.0f64.clamp(p.t_max_end, p.t_min_end))
@@ -303,7 +309,7 @@ impl Region {
     /// The kind of switching point a closing segment is (§5.2, Fig. 5): P when a hand that bounds it
     /// stands within `corner_tolerance` (m) of two perpendicular sheet edges (a hand at a paper corner);
     /// otherwise by its two bounding constraints (`Segment::switch_kind`).
-    pub fn classify(&self, shape: &Pose2, seg: &Segment, corner_tolerance: f64) -> SwitchKind {
+    pub(crate) fn classify(&self, shape: &Pose2, seg: &Segment, corner_tolerance: f64) -> SwitchKind {
         let e = self.footprint_half_extents(shape.theta);
         let h = self.sheet.half_extents();
         let at_corner = [seg.bound_at_max.wheel, seg.bound_at_min.wheel]
@@ -325,7 +331,7 @@ impl Region {
 
     /// H as disjoint axis-aligned cells: the grid of all rectangle edges, keeping the cells inside H.
     /// Exact for this representation; used for plotting, vertex counts and brute-force checks.
-    pub fn cells(&self, theta_r: f64) -> Vec<Rect> {
+    pub(crate) fn cells(&self, theta_r: f64) -> Vec<Rect> {
         let hands = self.hands_rect(theta_r);
         if hands.is_empty() {
             return Vec::new();
