@@ -31,10 +31,10 @@ pub(crate) struct Args {
     pub(crate) out: PathBuf,
     /// The plant; default: the scenario's `simulation.plant` (physics unless it says otherwise).
     #[arg(long, value_enum, conflicts_with = "trial")]
-    pub(crate) plant: Option<PlantKind>,
+    pub(crate) plant: Option<PlantArg>,
     /// The loop; default: the scenario's `simulation.loop` (closed unless it says otherwise).
     #[arg(long = "loop", value_enum, conflicts_with = "trial")]
-    pub(crate) loop_kind: Option<LoopKind>,
+    pub(crate) loop_kind: Option<LoopArg>,
     /// The camera's noise seed; default: the scenario's `camera.seed`.
     #[arg(long, conflicts_with = "trial")]
     pub(crate) seed: Option<u64>,
@@ -55,6 +55,42 @@ pub(crate) struct Args {
         conflicts_with = "batch"
     )]
     pub(crate) batch_seed: u64,
+}
+
+/// `--plant`'s values, one per `sim::PlantKind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum PlantArg {
+    /// The ideal no-slip model (the controller's own).
+    Kinematic,
+    /// The rapier2d contact-physics plant.
+    Physics,
+}
+
+impl From<PlantArg> for PlantKind {
+    fn from(p: PlantArg) -> Self {
+        match p {
+            PlantArg::Kinematic => PlantKind::Kinematic,
+            PlantArg::Physics => PlantKind::Physics,
+        }
+    }
+}
+
+/// `--loop`'s values, one per `sim::LoopKind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum LoopArg {
+    /// §6.1: ω(t) from the simulator, replayed without feedback; the camera only logs.
+    Open,
+    /// §6.2: camera feedback at every frame.
+    Closed,
+}
+
+impl From<LoopArg> for LoopKind {
+    fn from(l: LoopArg) -> Self {
+        match l {
+            LoopArg::Open => LoopKind::Open,
+            LoopArg::Closed => LoopKind::Closed,
+        }
+    }
 }
 
 /// Why a finished trial is not a success, or `None` when it is (path completed, drive kept).
@@ -133,8 +169,8 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     let sc = load_plain(args.scenario.as_ref())?;
     let sim = &sc.file.simulation;
     let mut setup = sc.trial(
-        args.plant.unwrap_or(sim.plant),
-        args.loop_kind.unwrap_or(sim.loop_kind),
+        args.plant.map_or(sim.plant, PlantKind::from),
+        args.loop_kind.map_or(sim.loop_kind, LoopKind::from),
     );
     if let Some(seed) = args.seed {
         setup.camera.seed = seed;
@@ -332,6 +368,26 @@ fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &P
         Some(why) => {
             eprintln!("{}: not a success ({:?}): {why}", sc.name, m.outcome);
             ExitCode::from(1)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::ValueEnum;
+
+    use super::*;
+
+    /// Each command-line value names the kind it converts into, as the run's summary labels it.
+    #[test]
+    fn arg_values_are_the_kinds_labels() {
+        for p in PlantArg::value_variants() {
+            let name = p.to_possible_value().unwrap();
+            assert_eq!(name.get_name(), PlantKind::from(*p).label());
+        }
+        for l in LoopArg::value_variants() {
+            let name = l.to_possible_value().unwrap();
+            assert_eq!(name.get_name(), LoopKind::from(*l).label());
         }
     }
 }

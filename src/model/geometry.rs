@@ -140,7 +140,6 @@ impl RobotGeometry {
         let y = if i % 2 == 0 { self.b } else { -self.b };
         Vector2::new(x, y)
     }
-
 }
 
 /// The sheet of paper: a rectangle centred on the paper frame's origin, its sides along the frame's axes.

@@ -193,7 +193,11 @@ impl Kinematics {
     }
 
     /// F and g of eq. (8): `ẋ_R = F·ẋ_P + g·α`.
-    pub(crate) fn shape_fields(&self, paper_heading: f64, shape: &Pose2) -> (Matrix3<f64>, Vector3<f64>) {
+    pub(crate) fn shape_fields(
+        &self,
+        paper_heading: f64,
+        shape: &Pose2,
+    ) -> (Matrix3<f64>, Vector3<f64>) {
         let a = self.a_matrix(paper_heading, shape);
         let c: nalgebra::Matrix3x4<f64> = a.fixed_rows::<3>(3).into_owned();
         let m_inv = Self::augment(&a.fixed_rows::<3>(0).into_owned())

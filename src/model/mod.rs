@@ -11,8 +11,8 @@ pub(crate) mod lie;
 pub(crate) mod path;
 pub(crate) mod region;
 
-pub use geometry::{wrap_angle, Pose2, RobotGeometry, Sheet};
 pub(crate) use geometry::{rot, WheelRole, SHEET_SIDE_MIN_M, WHEEL_ROLES};
+pub use geometry::{wrap_angle, Pose2, RobotGeometry, Sheet};
 pub use kinematics::{Kinematics, Rates};
 pub use path::Path;
 pub(crate) use path::PathSegment;

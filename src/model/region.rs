@@ -309,7 +309,12 @@ impl Region {
     /// The kind of switching point a closing segment is (§5.2, Fig. 5): P when a hand that bounds it
     /// stands within `corner_tolerance` (m) of two perpendicular sheet edges (a hand at a paper corner);
     /// otherwise by its two bounding constraints (`Segment::switch_kind`).
-    pub(crate) fn classify(&self, shape: &Pose2, seg: &Segment, corner_tolerance: f64) -> SwitchKind {
+    pub(crate) fn classify(
+        &self,
+        shape: &Pose2,
+        seg: &Segment,
+        corner_tolerance: f64,
+    ) -> SwitchKind {
         let e = self.footprint_half_extents(shape.theta);
         let h = self.sheet.half_extents();
         let at_corner = [seg.bound_at_max.wheel, seg.bound_at_min.wheel]

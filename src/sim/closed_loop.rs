@@ -28,7 +28,7 @@ const TIME_EPS_S: f64 = 1e-9;
 /// its first frame at `−latency`. One row per controller step, and a last one at a loss it stops at
 /// (its `_meas` columns the true state: no frame is due then).
 #[allow(clippy::too_many_arguments)]
-pub fn run<P: Plant>(
+pub(crate) fn run<P: Plant>(
     controller: &mut Controller,
     plant: &mut P,
     camera: &mut Camera,

@@ -25,7 +25,7 @@ pub struct PhaseSlip {
     /// Simulated time spent in these phases (s).
     pub time_s: f64,
     /// Slip of all four wheels over that time (m).
-    pub slip_m: f64,
+    pub(crate) slip_m: f64,
 }
 
 impl PhaseSlip {
@@ -42,8 +42,11 @@ impl PhaseSlip {
 /// Everything a run is judged by.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMetrics {
+    /// The plant the run was on.
     pub plant: PlantKind,
+    /// How the controller was connected to it.
     pub loop_kind: LoopKind,
+    /// How the run ended.
     pub outcome: Outcome,
     /// The path was completed (never stuck, never timed out, the plant never failed).
     pub success: bool,
@@ -61,7 +64,9 @@ pub struct RunMetrics {
     pub goal_angle_error_rad: f64,
     /// Open loop only: largest |true sheet centre − the ideal run's| at the same time (m).
     pub max_ideal_deviation_m: Option<f64>,
+    /// Switching points the controller met.
     pub switching_points: u32,
+    /// Bracket repetitions the controller ran, over all switching points.
     pub bracket_repetitions: u32,
     /// The first loss of dual-differential drive: time, wheel, reason.
     pub first_loss: Option<DriveLoss>,
@@ -79,15 +84,15 @@ pub struct RunMetrics {
 
 /// Gathers the step-by-step figures of [`RunMetrics`].
 #[derive(Debug, Clone)]
-pub struct Tracker<'a> {
+pub(crate) struct Tracker<'a> {
     path: &'a Path,
-    pub max_position_deviation_m: f64,
-    pub max_angle_deviation_rad: f64,
-    pub max_path_distance_m: f64,
-    pub max_ideal_deviation_m: Option<f64>,
-    pub tracking: PhaseSlip,
-    pub bracket: PhaseSlip,
-    pub steps: u64,
+    pub(crate) max_position_deviation_m: f64,
+    pub(crate) max_angle_deviation_rad: f64,
+    pub(crate) max_path_distance_m: f64,
+    pub(crate) max_ideal_deviation_m: Option<f64>,
+    pub(crate) tracking: PhaseSlip,
+    pub(crate) bracket: PhaseSlip,
+    pub(crate) steps: u64,
     last_s: Option<f64>,
     /// Time of the last observation (s).
     last_time: Option<f64>,
@@ -95,7 +100,7 @@ pub struct Tracker<'a> {
 }
 
 /// Deviation of a true sheet pose from x_P(s): (position (m), heading (rad)).
-pub fn deviation_at_s(path: &Path, paper: &Pose2, s: f64) -> (f64, f64) {
+pub(crate) fn deviation_at_s(path: &Path, paper: &Pose2, s: f64) -> (f64, f64) {
     let target = path.paper_pose(s);
     (
         (paper.position() - target.position()).norm(),
@@ -105,7 +110,7 @@ pub fn deviation_at_s(path: &Path, paper: &Pose2, s: f64) -> (f64, f64) {
 
 /// Distance (m) from the sheet's reference point to the nearest point of the path's trace (its
 /// straight moves; in-place turns add no trace).
-pub fn distance_to_path(path: &Path, paper: &Pose2) -> f64 {
+pub(crate) fn distance_to_path(path: &Path, paper: &Pose2) -> f64 {
     let q = path.reference_from_paper(paper).position();
     let mut best = f64::INFINITY;
     for seg in path.segments() {
@@ -123,7 +128,7 @@ pub fn distance_to_path(path: &Path, paper: &Pose2) -> f64 {
 }
 
 impl<'a> Tracker<'a> {
-    pub fn new(path: &'a Path) -> Self {
+    pub(crate) fn new(path: &'a Path) -> Self {
         Self {
             path,
             max_position_deviation_m: 0.0,
@@ -140,13 +145,13 @@ impl<'a> Tracker<'a> {
     }
 
     /// The path deviations are measured against.
-    pub fn path(&self) -> &'a Path {
+    pub(crate) fn path(&self) -> &'a Path {
         self.path
     }
 
     /// After each plant step: the true state, the controller's s and phase over the step, and the
     /// plant's total slip distance so far (m, all wheels).
-    pub fn observe(&mut self, st: &PlantState, s: f64, phase: Phase, slip_total_m: f64) {
+    pub(crate) fn observe(&mut self, st: &PlantState, s: f64, phase: Phase, slip_total_m: f64) {
         self.steps += 1;
         let (dp, da) = deviation_at_s(self.path, &st.paper, s);
         self.max_position_deviation_m = self.max_position_deviation_m.max(dp);
@@ -168,7 +173,7 @@ impl<'a> Tracker<'a> {
     }
 
     /// Open loop: the ideal run's sheet pose at the same time.
-    pub fn observe_ideal(&mut self, st: &PlantState, ideal_paper: &Pose2) {
+    pub(crate) fn observe_ideal(&mut self, st: &PlantState, ideal_paper: &Pose2) {
         let d = (st.paper.position() - ideal_paper.position()).norm();
         self.max_ideal_deviation_m = Some(self.max_ideal_deviation_m.unwrap_or(0.0).max(d));
     }

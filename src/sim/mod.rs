@@ -13,28 +13,28 @@
 //! Not here: what the controller decides (`control`), how the world moves (`plant`), what the camera
 //! sees (`sensing`), or reading scenario files (`scenario`).
 
-pub mod closed_loop;
-pub mod metrics;
-pub mod open_loop;
+#![deny(missing_docs)]
+
+pub(crate) mod closed_loop;
+pub(crate) mod metrics;
+pub(crate) mod open_loop;
 mod rows;
 mod trajectory;
 mod trial;
-pub mod world;
+pub(crate) mod world;
 
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Command, Controller, Event, Failure, Measurement, Phase};
 use crate::model::Region;
 use crate::plant::{Plant, PlantError, PlantState};
+pub use metrics::{PhaseSlip, RunMetrics};
 pub use trajectory::TrajectoryRow;
-
-pub use metrics::{PhaseSlip, RunMetrics, Tracker};
-pub use open_loop::{Piece, Recording};
 pub use trial::{run_trial, TrialError, TrialResult, TrialSetup};
-pub use world::{loss_label, IdealWorld};
+pub(crate) use world::loss_label;
 
 /// Which plant a trial runs on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlantKind {
     /// The ideal no-slip model (the controller's own).
@@ -45,7 +45,7 @@ pub enum PlantKind {
 }
 
 /// How the controller is connected to the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LoopKind {
     /// §6.1: ω(t) from the simulator, replayed without feedback; the camera only logs.
@@ -56,6 +56,7 @@ pub enum LoopKind {
 }
 
 impl PlantKind {
+    /// The kind's name as scenario files, `--plant` and the outputs spell it.
     pub fn label(&self) -> &'static str {
         match self {
             PlantKind::Kinematic => "kinematic",
@@ -65,6 +66,7 @@ impl PlantKind {
 }
 
 impl LoopKind {
+    /// The kind's name as scenario files, `--loop` and the outputs spell it.
     pub fn label(&self) -> &'static str {
         match self {
             LoopKind::Open => "open",
@@ -76,6 +78,7 @@ impl LoopKind {
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
+    /// The path was followed to s = 1.
     Completed,
     /// The controller gave up a switching point, for this reason.
     Stuck(Failure),
@@ -88,8 +91,11 @@ pub enum Outcome {
     /// The run took more steps than its time budget allows at its step length ([`step_budget`]):
     /// something stopped advancing time. `what` counts controller or plant steps.
     StepBudgetExceeded {
+        /// Which steps ran over: `controller` or `plant`.
         what: &'static str,
+        /// The budget that was exceeded (steps).
         limit: u64,
+        /// Simulated time when the run stopped (s).
         time: f64,
     },
 }
@@ -122,7 +128,7 @@ impl Outcome {
     }
 
     /// The bracket rank found at the pinch, when the class is `no_escape_direction`.
-    pub fn escape_rank(&self) -> Option<u8> {
+    pub(crate) fn escape_rank(&self) -> Option<u8> {
         match self {
             Outcome::Stuck(f) => f.rank(),
             _ => None,
@@ -133,16 +139,21 @@ impl Outcome {
 /// Summary of a finished run of [`run`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSummary {
+    /// How the run ended.
     pub outcome: Outcome,
     /// Simulated duration (s).
     pub duration: f64,
+    /// Switching points the controller met.
     pub switching_points: u32,
+    /// Bracket repetitions the controller ran, over all switching points.
     pub repetitions: u32,
     /// Steps at which the true shape was outside H.
     pub steps_outside_h: u32,
     /// Whether s ever decreased outside a bracket phase.
-    pub s_went_back_outside_brackets: bool,
+    pub(crate) s_went_back_outside_brackets: bool,
+    /// The plant's state when the run ended.
     pub final_state: PlantState,
+    /// The controller's events, each with its simulated time (s).
     pub events: Vec<(f64, Event)>,
     /// Controller steps taken.
     pub controller_steps: u64,
@@ -199,7 +210,7 @@ impl RunSummary {
 
 /// The controller's s `elapsed` seconds into command `cmd` (its s stops at the command's end when
 /// the command is held longer).
-pub fn s_during(cmd: &Command, elapsed: f64, path_duration: f64) -> f64 {
+pub(crate) fn s_during(cmd: &Command, elapsed: f64, path_duration: f64) -> f64 {
     let e = elapsed.clamp(0.0, cmd.duration);
     (cmd.s + cmd.beta * e / path_duration).clamp(0.0, 1.0)
 }

@@ -21,39 +21,39 @@ use super::{drive, s_during, Outcome, RunSummary};
 
 /// One recorded piece of ω(t), held for `duration`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Piece {
+pub(crate) struct Piece {
     /// Start time (s).
-    pub t: f64,
+    pub(crate) t: f64,
     /// Length (s).
-    pub duration: f64,
+    pub(crate) duration: f64,
     /// Mean wheel speeds over the piece (rad/s).
-    pub omega: [f64; 4],
+    pub(crate) omega: [f64; 4],
     /// Index of the controller command it belongs to in [`Recording::commands`].
-    pub command: usize,
+    pub(crate) command: usize,
     /// The simulator's sheet pose at the end of the piece.
-    pub paper_end: Pose2,
+    pub(crate) paper_end: Pose2,
 }
 
 /// A controller command of the simulator run, and when it started (s).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RecordedCommand {
-    pub t: f64,
-    pub cmd: Command,
+pub(crate) struct RecordedCommand {
+    pub(crate) t: f64,
+    pub(crate) cmd: Command,
 }
 
 /// The simulator's run: its commands, ω(t) in pieces, and its summary.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Recording {
-    pub commands: Vec<RecordedCommand>,
+pub(crate) struct Recording {
+    pub(crate) commands: Vec<RecordedCommand>,
     /// The command that ended the run (done, stuck, or the last one when time ran out).
-    pub last: Option<Command>,
-    pub pieces: Vec<Piece>,
-    pub summary: RunSummary,
+    pub(crate) last: Option<Command>,
+    pub(crate) pieces: Vec<Piece>,
+    pub(crate) summary: RunSummary,
 }
 
 /// Runs `controller` on the ideal plant (true state, law evaluated continuously) and records ω(t) in
 /// pieces no longer than `piece_s` (s) that end on every control step's end.
-pub fn record(
+pub(crate) fn record(
     controller: &mut Controller,
     plant: &mut KinematicPlant,
     region: &Region,
@@ -111,7 +111,7 @@ pub fn record(
 /// Replays a recording on `plant` (no feedback), the camera logging one row per delivered frame and
 /// a last row at the end. The tracker sees every step. Stops at the first plant failure and, with
 /// `stop_on_loss`, at the first loss of dual-differential drive (then `Ok(true)`, the last row there).
-pub fn replay<P: Plant>(
+pub(crate) fn replay<P: Plant>(
     rec: &Recording,
     plant: &mut P,
     camera: &mut Camera,

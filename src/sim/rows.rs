@@ -12,18 +12,18 @@ use super::world::loss_label;
 
 /// What a row shows besides the true state.
 pub(crate) struct RowInput<'a> {
-    pub state: &'a PlantState,
+    pub(crate) state: &'a PlantState,
     /// The camera frame the controller (or the log) has at this instant; `None`: the true state.
-    pub frame: Option<&'a Frame>,
+    pub(crate) frame: Option<&'a Frame>,
     /// The controller's s now.
-    pub s: f64,
-    pub cmd: &'a Command,
+    pub(crate) s: f64,
+    pub(crate) cmd: &'a Command,
     /// The wheel speeds commanded now (rad/s).
-    pub omega: [f64; 4],
-    pub events: String,
-    pub losses: &'a [DriveLoss],
-    pub first_loss: Option<DriveLoss>,
-    pub contacts: Option<[WheelContact; 4]>,
+    pub(crate) omega: [f64; 4],
+    pub(crate) events: String,
+    pub(crate) losses: &'a [DriveLoss],
+    pub(crate) first_loss: Option<DriveLoss>,
+    pub(crate) contacts: Option<[WheelContact; 4]>,
 }
 
 pub(crate) fn row(inp: RowInput<'_>, region: &Region, path: &Path) -> TrajectoryRow {

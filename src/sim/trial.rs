@@ -17,31 +17,36 @@ use super::{closed_loop, open_loop, LoopKind, Outcome, PlantKind, RunSummary};
 /// Everything one trial needs (a scenario builds it: `Scenario::trial`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialSetup {
-    pub robot: RobotGeometry,
-    pub sheet: Sheet,
-    pub path: Path,
+    pub(crate) robot: RobotGeometry,
+    pub(crate) sheet: Sheet,
+    pub(crate) path: Path,
     /// The controller's parameters; in closed loop its `feedback_gain` is K of §6.2. Open loop runs
     /// the simulator without feedback (K = 0): the paper's simulator had no camera.
     pub controller: ControllerParams,
     /// x_R at the start; the sheet starts on its path at s = 0.
-    pub start_shape: Pose2,
+    pub(crate) start_shape: Pose2,
+    /// The physics plant's parameters (unused on the kinematic plant).
     pub physics: PhysicsParams,
+    /// The camera's parameters (closed loop measures with it; open loop only logs it).
     pub camera: CameraParams,
-    pub plant: PlantKind,
-    pub loop_kind: LoopKind,
+    pub(crate) plant: PlantKind,
+    pub(crate) loop_kind: LoopKind,
     /// Largest RK4 step of the kinematic plant (s).
-    pub kinematic_step_s: f64,
+    pub(crate) kinematic_step_s: f64,
     /// The run stops here whatever the controller is doing (s).
-    pub max_duration_s: f64,
+    pub(crate) max_duration_s: f64,
     /// End the run at the first loss of dual-differential drive (the plant's first step that loses
     /// it), with a last row there.
-    pub stop_on_loss: bool,
+    pub(crate) stop_on_loss: bool,
 }
 
+/// Why a trial could not run to an outcome.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum TrialError {
+    /// The physics plant could not be built from the setup's parameters.
     #[error("building the physics plant: {0}")]
     Physics(#[from] PhysicsError),
+    /// The camera could not be built from the setup's parameters.
     #[error("building the camera: {0}")]
     Camera(#[from] CameraError),
     /// The run took more steps than its time budget allows ([`super::step_budget`]).
@@ -50,9 +55,13 @@ pub enum TrialError {
          (a loop stopped advancing time)"
     )]
     StepBudget {
+        /// Which steps ran over: `controller` or `plant`.
         what: &'static str,
+        /// The budget that was exceeded (steps).
         limit: u64,
+        /// Simulated time when the run stopped (s).
         time: f64,
+        /// The run's time budget, `simulation.max_duration_s` (s).
         max_duration_s: f64,
     },
 }
@@ -60,18 +69,22 @@ pub enum TrialError {
 /// A finished trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialResult {
+    /// Everything the run is judged by.
     pub metrics: RunMetrics,
     /// The controller-side summary (events, switching points); in open loop, the simulator's.
     pub summary: RunSummary,
+    /// The plant's true state when the run ended.
     pub final_state: PlantState,
+    /// The physics plant's solver counters; `None` on the kinematic plant.
     pub physics_stats: Option<PhysicsStats>,
 }
 
 impl TrialSetup {
-    pub fn start_paper(&self) -> Pose2 {
+    pub(crate) fn start_paper(&self) -> Pose2 {
         self.path.paper_pose(0.0)
     }
 
+    /// The true state at t = 0: the sheet at the path's start, the robot at `start_shape` on it.
     pub fn start_state(&self) -> PlantState {
         let paper = self.start_paper();
         PlantState {
@@ -81,11 +94,11 @@ impl TrialSetup {
         }
     }
 
-    pub fn region(&self) -> Region {
+    pub(crate) fn region(&self) -> Region {
         Region::new(self.robot, self.sheet)
     }
 
-    pub fn kinematic_plant(&self) -> KinematicPlant {
+    pub(crate) fn kinematic_plant(&self) -> KinematicPlant {
         KinematicPlant::new(
             Kinematics::new(self.robot),
             self.start_paper(),
@@ -94,13 +107,13 @@ impl TrialSetup {
         )
     }
 
-    pub fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
+    pub(crate) fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
         PhysicsPlant::new(self.robot, self.sheet, &self.physics, self.start_state())
     }
 
     /// The controller of this trial's loop: in open loop without feedback (K = 0); in closed loop
     /// stepping once per camera frame (its control period is the camera's).
-    pub fn controller(&self) -> Controller {
+    pub(crate) fn controller(&self) -> Controller {
         let mut params = self.controller;
         match self.loop_kind {
             LoopKind::Open => params.feedback_gain = [0.0; 3],
@@ -110,7 +123,7 @@ impl TrialSetup {
     }
 
     /// A controller of this trial's robot, sheet and path with `params` as given.
-    pub fn controller_with(&self, params: ControllerParams) -> Controller {
+    pub(crate) fn controller_with(&self, params: ControllerParams) -> Controller {
         Controller::new(
             Kinematics::new(self.robot),
             self.region(),
@@ -120,7 +133,7 @@ impl TrialSetup {
     }
 
     /// The camera, its first frame at −latency so that frames arrive on `k·period` from t = 0.
-    pub fn camera(&self) -> Result<Camera, CameraError> {
+    pub(crate) fn camera(&self) -> Result<Camera, CameraError> {
         Camera::new(&self.camera, -self.camera.latency_s)
     }
 }
@@ -136,6 +149,7 @@ type Finished = (
     Outcome,
 );
 
+/// Runs the trial on its plant and loop, handing each trajectory row to `on_row` as it is made.
 pub fn run_trial(
     setup: &TrialSetup,
     on_row: impl FnMut(TrajectoryRow),

@@ -9,9 +9,9 @@ use crate::plant::{KinematicPlant, Plant, PlantError, PlantState, WheelContact};
 /// The ideal plant with H checked after every advance: a hand whose patch leaves the sheet or a foot
 /// whose patch touches it is a loss (the ideal plant never slips).
 #[derive(Debug, Clone)]
-pub struct IdealWorld {
-    pub plant: KinematicPlant,
-    pub region: Region,
+pub(crate) struct IdealWorld {
+    pub(crate) plant: KinematicPlant,
+    pub(crate) region: Region,
     /// The loop's step on this plant (s): the plant's largest RK4 step.
     step_s: f64,
     first_loss: Option<DriveLoss>,
@@ -19,7 +19,7 @@ pub struct IdealWorld {
 
 impl IdealWorld {
     /// `step_s` should be the plant's largest RK4 step (s).
-    pub fn new(plant: KinematicPlant, region: Region, step_s: f64) -> Self {
+    pub(crate) fn new(plant: KinematicPlant, region: Region, step_s: f64) -> Self {
         let mut w = Self {
             plant,
             region,
@@ -68,7 +68,7 @@ impl Plant for IdealWorld {
 }
 
 /// The label of a loss reason in CSVs and reports.
-pub fn loss_label(reason: &DriveLossReason) -> &'static str {
+pub(crate) fn loss_label(reason: &DriveLossReason) -> &'static str {
     match reason {
         DriveLossReason::HandOffPaper => "hand_off_paper",
         DriveLossReason::FootOnPaper => "foot_on_paper",
@@ -78,7 +78,7 @@ pub fn loss_label(reason: &DriveLossReason) -> &'static str {
 
 /// The losses H implies for a state: a hand whose patch is not wholly on the sheet, a foot whose
 /// patch touches it (the region's clearances).
-pub fn losses_from_region(region: &Region, st: &PlantState) -> Vec<DriveLoss> {
+pub(crate) fn losses_from_region(region: &Region, st: &PlantState) -> Vec<DriveLoss> {
     let cl = region.clearances(&st.shape());
     (0..4)
         .filter(|&i| cl[i] < 0.0)
