@@ -17,7 +17,7 @@ const MODEL_ROOM_M: f64 = 2.5e-4;
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerParams {
     /// Where α servos while tracking (eq. 15 uses `mid`).
-    pub alpha_policy: AlphaPolicy,
+    pub(crate) alpha_policy: AlphaPolicy,
     /// k_p of eq. (15): α per metre of distance to the target on LL' (rad/s per m). Range 0.01–1e5:
     /// (c/4)·k_p is the servo's rate, 1e-4 /s at the bottom (no servo within any path) and 300 /s at the
     /// top for c = 12 mm, beyond what a held command of a few milliseconds keeps stable.
@@ -27,7 +27,7 @@ pub struct ControllerParams {
     pub control_period_s: f64,
     /// How far ahead the ideal model is run to see switching points coming (s). Range
     /// `lookahead_step_s`–600 s and at most 10 000 steps of `lookahead_step_s` (each control step runs it).
-    pub lookahead_s: f64,
+    pub(crate) lookahead_s: f64,
     /// Integration step of the look-ahead (s). Range 0.1 ms–1 s: the shape servo's 1 s time constant is
     /// resolved by far at the bottom, not at all beyond the top.
     pub lookahead_step_s: f64,
@@ -36,25 +36,25 @@ pub struct ControllerParams {
     pub switch_length_m: f64,
     /// Threshold w of §5.3: the bracket motion continues until the look-ahead keeps at least w of
     /// clearance along LL' at both ends, i.e. a segment of at least 2w (m). Range 1 µm–1 m.
-    pub escape_clearance_m: f64,
+    pub(crate) escape_clearance_m: f64,
     /// δt of §5.3: duration of each half of a bracket repetition (s). Range 1 ms–600 s and at most
     /// 10 000 look-ahead steps (each repetition is simulated on the model first).
     pub bracket_dt_s: f64,
     /// Distance kept from L_max or L_min when servoing to it (m). Range 0–1 m.
-    pub end_margin_m: f64,
+    pub(crate) end_margin_m: f64,
     /// The same as a fraction of LL'; the larger of the two is kept. Range 0–0.5 (0.5 is L_mid).
-    pub end_margin_fraction: f64,
+    pub(crate) end_margin_fraction: f64,
     /// Repetitions of the bracket motion before the controller gives up on a switching point; the
     /// time of as many repetitions of δt halves is the escape's time budget as well. Range 1–10 000
     /// (the paper needed 18); each adds 2·`bracket_dt_s` to the run's time budget.
     pub max_repetitions: u32,
     /// Repetitions simulated on the model with each pattern when choosing where α servos. Range
     /// 0–100; 0 counts as 1.
-    pub probe_repetitions: u32,
+    pub(crate) probe_repetitions: u32,
     /// Camera feedback gain K of §6.2 on (x_P, y_P, θ_P) (1/s); zero is open loop. Range 0–100 /s
     /// each: with the 0.1 s frame period a delayed proportional loop is unstable long before 100 /s.
     #[serde(deserialize_with = "crate::bounds::exact")]
-    pub feedback_gain: [f64; 3],
+    pub(crate) feedback_gain: [f64; 3],
     /// How switching points are escaped: `search` (default) or `paper` (§5.3 as written).
     pub switching_policy: SwitchingPolicy,
     /// Under the search policy, tracking through an in-place turn of the path servos α to a place on
@@ -98,7 +98,7 @@ impl Default for ControllerParams {
 
 impl ControllerParams {
     /// The shape policy that servos α to `target` with these gains and margins.
-    pub fn shape_policy(&self, target: AlphaPolicy) -> ShapePolicy {
+    pub(crate) fn shape_policy(&self, target: AlphaPolicy) -> ShapePolicy {
         ShapePolicy {
             target,
             gain: self.alpha_gain,
@@ -116,7 +116,7 @@ impl ControllerParams {
 /// What the controller is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Phase {
+pub(crate) enum Phase {
     /// β = +1 with the tracking α policy.
     Tracking,
     /// β = −1, first half of a bracket repetition.
@@ -132,7 +132,7 @@ pub enum Phase {
 }
 
 impl Phase {
-    pub fn label(&self) -> &'static str {
+    pub(crate) fn label(&self) -> &'static str {
         match self {
             Phase::Tracking => "tracking",
             Phase::BracketBack => "bracket_back",
@@ -149,22 +149,41 @@ impl Phase {
 pub enum Event {
     /// A switching point was seen ahead at path parameter `s`; the first repetition servos as `pattern`.
     SwitchingPoint {
+        /// Which kind of switching point (P, Q or R).
         kind: SwitchKind,
+        /// Path parameter where it was seen.
         s: f64,
+        /// How the first repetition servos α.
         pattern: Pattern,
     },
     /// A bracket repetition starts, servoing α as `pattern` says (`count` from 1).
-    Repetition { count: u32, pattern: Pattern },
+    Repetition {
+        /// Which repetition this is, from 1.
+        count: u32,
+        /// How this repetition servos α.
+        pattern: Pattern,
+    },
     /// The look-ahead is clear again after `repetitions` repetitions.
-    Escaped { kind: SwitchKind, repetitions: u32 },
+    Escaped {
+        /// The kind of the switching point escaped.
+        kind: SwitchKind,
+        /// Repetitions it took.
+        repetitions: u32,
+    },
     /// The switching point was given up after `repetitions` repetitions, for `failure`.
     EscapeFailed {
+        /// The kind of the switching point given up.
         kind: SwitchKind,
+        /// Repetitions spent on it.
         repetitions: u32,
+        /// Why it was given up.
         failure: Failure,
     },
     /// The escape search tracks on towards the pinch up to path parameter `to_s` first.
-    Approach { to_s: f64 },
+    Approach {
+        /// Path parameter the approach tracks to.
+        to_s: f64,
+    },
     /// The measured shape is outside H.
     LeftRegion,
     /// s reached 1.
@@ -172,7 +191,7 @@ pub enum Event {
 }
 
 impl Event {
-    pub fn label(&self) -> String {
+    pub(crate) fn label(&self) -> String {
         match self {
             Event::SwitchingPoint { kind, pattern, .. } => {
                 format!("switch_{}_{}", kind.label(), pattern.label())
@@ -211,36 +230,36 @@ fn target_label(p: AlphaPolicy) -> &'static str {
 
 /// What the controller measured: the sheet's pose (world) and the robot's pose relative to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
-    pub paper: Pose2,
-    pub shape: Pose2,
+pub(crate) struct Measurement {
+    pub(crate) paper: Pose2,
+    pub(crate) shape: Pose2,
 }
 
 /// One control step's output, held for `control_period_s`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Command {
+pub(crate) struct Command {
     /// Path parameter at the start of the step.
-    pub s: f64,
+    pub(crate) s: f64,
     /// β = ṡ·T (dimensionless; +1 is the nominal rate).
-    pub beta: f64,
+    pub(crate) beta: f64,
     /// α = Σω (rad/s).
-    pub alpha: f64,
+    pub(crate) alpha: f64,
     /// Wheel speeds ω (rad/s), eq. (6), at the start of the step.
-    pub omega: [f64; 4],
+    pub(crate) omega: [f64; 4],
     /// Where α servos during this step.
-    pub target: AlphaPolicy,
+    pub(crate) target: AlphaPolicy,
     /// How long the command is held (s): the control period, or less so that s lands exactly on the
     /// next corner of the path (x'_P jumps there).
-    pub duration: f64,
+    pub(crate) duration: f64,
     /// The path segment this step runs on.
-    pub segment: usize,
-    pub phase: Phase,
-    pub event: Option<Event>,
+    pub(crate) segment: usize,
+    pub(crate) phase: Phase,
+    pub(crate) event: Option<Event>,
 }
 
 impl Command {
     /// All wheels at rest at path parameter `s`, held for no time.
-    pub fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
+    pub(crate) fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
         Self {
             s,
             beta: 0.0,
@@ -258,15 +277,15 @@ impl Command {
 /// Where α servos in each half of a bracket repetition.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Pattern {
-    pub back: AlphaPolicy,
-    pub forward: AlphaPolicy,
+    pub(crate) back: AlphaPolicy,
+    pub(crate) forward: AlphaPolicy,
 }
 
 impl Pattern {
     /// The four ways of servoing to L_max or L_min in each half. The same end in both halves is the
     /// paper's eq. (16)–(18) (net motion along g); opposite ends enclose area in (position along g, s)
     /// and turn θ_R through the bracket [f_β, f_α].
-    pub const ALL: [Pattern; 4] = [
+    pub(crate) const ALL: [Pattern; 4] = [
         Pattern {
             back: AlphaPolicy::Max,
             forward: AlphaPolicy::Max,
@@ -285,7 +304,7 @@ impl Pattern {
         },
     ];
 
-    pub fn label(&self) -> String {
+    pub(crate) fn label(&self) -> String {
         format!("{}_{}", target_label(self.back), target_label(self.forward))
     }
 }
@@ -374,7 +393,7 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(
+    pub(crate) fn new(
         kinematics: Kinematics,
         region: Region,
         path: Path,
@@ -393,19 +412,19 @@ impl Controller {
         }
     }
 
-    pub fn path(&self) -> &Path {
+    pub(crate) fn path(&self) -> &Path {
         &self.path
     }
 
-    pub fn params(&self) -> &ControllerParams {
+    pub(crate) fn params(&self) -> &ControllerParams {
         &self.params
     }
 
-    pub fn s(&self) -> f64 {
+    pub(crate) fn s(&self) -> f64 {
         self.s
     }
 
-    pub fn phase(&self) -> Phase {
+    pub(crate) fn phase(&self) -> Phase {
         self.phase
     }
 
@@ -873,7 +892,7 @@ impl Controller {
     }
 
     /// One control step from a measurement: the command to hold for `control_period_s`.
-    pub fn step(&mut self, m: &Measurement) -> Command {
+    pub(crate) fn step(&mut self, m: &Measurement) -> Command {
         let dt = self.params.control_period_s;
         let s_now = self.s;
         let seg = self.region.segment(&m.shape);
@@ -1207,7 +1226,12 @@ impl Controller {
     /// The wheel speeds a command asks for `elapsed` seconds into its step, at state `m`: the same law,
     /// with s advanced at the step's rate. An ideal simulator evaluates this continuously; a real robot
     /// holds `cmd.omega` for the whole step.
-    pub fn wheel_speeds_during(&self, cmd: &Command, elapsed: f64, m: &Measurement) -> [f64; 4] {
+    pub(crate) fn wheel_speeds_during(
+        &self,
+        cmd: &Command,
+        elapsed: f64,
+        m: &Measurement,
+    ) -> [f64; 4] {
         if matches!(cmd.phase, Phase::Done | Phase::Stuck) {
             return [0.0; 4];
         }

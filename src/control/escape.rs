@@ -98,6 +98,7 @@ pub enum SwitchingPolicy {
 }
 
 impl SwitchingPolicy {
+    /// The policy's name as scenario files and the outputs spell it.
     pub fn label(&self) -> &'static str {
         match self {
             SwitchingPolicy::Search => "search",
@@ -115,7 +116,10 @@ pub enum Failure {
     StartInfeasible,
     /// No progress, and the brackets at the pinch do not span the direction that opens LL' at fixed s;
     /// `rank` is the rank of `[f_β, f_α, [f_β, f_α], [f_β, [f_β, f_α]]]` found there.
-    NoEscapeDirection { rank: u8 },
+    NoEscapeDirection {
+        /// Rank of the bracket matrix at the pinch (below 4).
+        rank: u8,
+    },
     /// The clearance stopped growing over `no_progress_repetitions` repetitions.
     NoProgress,
     /// `max_repetitions` spent while still making progress.
@@ -124,7 +128,7 @@ pub enum Failure {
 
 impl Failure {
     /// The class, as written in `trials.csv`'s `failure_class`.
-    pub fn class(&self) -> &'static str {
+    pub(crate) fn class(&self) -> &'static str {
         match self {
             Failure::StartInfeasible => "start_infeasible",
             Failure::NoEscapeDirection { .. } => "no_escape_direction",
@@ -134,7 +138,7 @@ impl Failure {
     }
 
     /// The bracket rank found at the pinch, for `no_escape_direction`.
-    pub fn rank(&self) -> Option<u8> {
+    pub(crate) fn rank(&self) -> Option<u8> {
         match self {
             Failure::NoEscapeDirection { rank } => Some(*rank),
             _ => None,
@@ -142,7 +146,7 @@ impl Failure {
     }
 
     /// The class with its rank, for event labels and messages.
-    pub fn label(&self) -> String {
+    pub(crate) fn label(&self) -> String {
         match self {
             Failure::NoEscapeDirection { rank } => format!("no_escape_direction_rank_{rank}"),
             other => other.class().to_string(),
@@ -170,7 +174,7 @@ fn theta_scale(kin: &Kinematics) -> f64 {
 
 /// The gradient of LL's length over (x_R, y_R, θ_R) at `shape`, by central differences; a side where
 /// the robot centre leaves H counts as length 0.
-pub fn length_gradient(region: &Region, shape: &Pose2) -> Vector3<f64> {
+pub(crate) fn length_gradient(region: &Region, shape: &Pose2) -> Vector3<f64> {
     // Steps of 1 µm and 1 µrad: LL' is piecewise linear in position and smooth in θ_R between vertex
     // changes, so the difference is exact up to rounding (~1e-10 relative) away from a change.
     let len = |p: Pose2| region.segment(&p).map_or(0.0, |s| s.length());
@@ -197,24 +201,24 @@ pub fn length_gradient(region: &Region, shape: &Pose2) -> Vector3<f64> {
 
 /// What the brackets span at a pinch (§4.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EscapeSpan {
+pub(crate) struct EscapeSpan {
     /// Rank of `[f_β, f_α, [f_β, f_α], [f_β, [f_β, f_α]]]`.
-    pub rank: u8,
+    pub(crate) rank: u8,
     /// The part of ∇L (the direction that opens LL') that motions at fixed s can reach, relative to
     /// |∇L| (0: none, 1: all).
-    pub reachable_fraction: f64,
+    pub(crate) reachable_fraction: f64,
 }
 
 impl EscapeSpan {
     /// Whether an escape direction exists: a tenth of the opening direction is reachable.
-    pub fn has_direction(&self) -> bool {
+    pub(crate) fn has_direction(&self) -> bool {
         self.reachable_fraction > 0.1
     }
 }
 
 /// The controllability test at a pinch: the rank of the bracket matrix at `(shape, s)`, and how much of
 /// ∇L lies in its subspace of motions that leave s where it is (those a repetition can make).
-pub fn escape_span(
+pub(crate) fn escape_span(
     kin: &Kinematics,
     region: &Region,
     path: &Path,
@@ -274,7 +278,7 @@ pub fn escape_span(
 }
 
 /// The end of LL' the paper's policy servos to in both halves at a pinch (module doc).
-pub fn paper_end(
+pub(crate) fn paper_end(
     kin: &Kinematics,
     region: &Region,
     path: &Path,

@@ -4,23 +4,26 @@
 //! The controller sees only measurements (paper pose, robot pose relative to the paper) and its own
 //! ideal model; it never reads a plant. Not here: any integration of the world (`plant`).
 
+#![deny(missing_docs)]
+
 mod controller;
-pub mod escape;
+pub(crate) mod escape;
 mod predict;
-pub mod start;
+pub(crate) mod start;
 mod validate;
 
-pub use controller::{Command, Controller, ControllerParams, Event, Measurement, Pattern, Phase};
+pub(crate) use controller::{Command, Measurement, Phase};
+pub use controller::{Controller, ControllerParams, Event, Pattern};
 pub use escape::{Failure, SwitchingPolicy};
-pub use predict::{ClearRun, Predictor, Rollout, ShapePolicy};
-pub use start::{StartCandidate, StartError, StartGrid, StartSearch};
+pub use predict::{Predictor, Rollout, ShapePolicy};
+pub use start::{Edge, StartCandidate, StartGrid, StartSearch};
 
 use serde::{Deserialize, Serialize};
 
 /// Where α servos the robot along LL' (§5.1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
-pub enum AlphaPolicy {
+pub(crate) enum AlphaPolicy {
     /// The midpoint of the allowed motion: the paper's choice (eq. 15).
     #[default]
     Mid,

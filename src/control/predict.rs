@@ -10,18 +10,18 @@ use crate::model::{Kinematics, Path, Pose2, Region, Segment};
 /// The shape policy used in a rollout: where α servos, and at which gain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShapePolicy {
-    pub target: AlphaPolicy,
+    pub(crate) target: AlphaPolicy,
     /// k_p of eq. (15) (rad/s per m).
-    pub gain: f64,
+    pub(crate) gain: f64,
     /// Distance kept from an end when servoing to L_max or L_min (m).
-    pub end_margin: f64,
+    pub(crate) end_margin: f64,
     /// The same as a fraction of LL' (the larger of the two is kept).
-    pub end_margin_fraction: f64,
+    pub(crate) end_margin_fraction: f64,
 }
 
 impl ShapePolicy {
     /// α for this policy on a segment (eq. 15 and its L_max / L_min variants).
-    pub fn alpha(&self, seg: &Segment) -> f64 {
+    pub(crate) fn alpha(&self, seg: &Segment) -> f64 {
         // Servoing to an end stops short of it by a distance or a fraction of the segment, whichever is
         // more: the end moves with the drift and a servo that lags must not cross it.
         let margin = self.end_margin.max(self.end_margin_fraction * seg.length());
@@ -34,7 +34,7 @@ impl ShapePolicy {
     }
 
     /// α outside H: back along g towards the nearest point of H, if the line meets it.
-    pub fn recovery_alpha(&self, region: &Region, shape: &Pose2) -> f64 {
+    pub(crate) fn recovery_alpha(&self, region: &Region, shape: &Pose2) -> f64 {
         region.recovery_t(shape).map_or(0.0, |t| self.gain * t)
     }
 }
@@ -48,29 +48,33 @@ pub struct Rollout {
     pub min_clearance: f64,
     /// Whether the rollout stayed in H throughout.
     pub stayed_in_h: bool,
-    pub end_shape: Pose2,
+    pub(crate) end_shape: Pose2,
+    /// Path parameter where the rollout ended.
     pub end_s: f64,
     /// The shortest segment met and the shape where it was met.
-    pub pinch_state: Option<(Pose2, Segment)>,
+    pub(crate) pinch_state: Option<(Pose2, Segment)>,
     /// The path parameter where the shortest segment was met.
-    pub pinch_s: f64,
+    pub(crate) pinch_s: f64,
 }
 
 /// What [`Predictor::clear_run`] saw.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ClearRun {
+pub(crate) struct ClearRun {
     /// LL' stayed at least the threshold long for the whole run.
-    pub clear: bool,
+    pub(crate) clear: bool,
     /// Path parameter where LL' first fell below the threshold, or where the run ended.
-    pub s_reached: f64,
+    pub(crate) s_reached: f64,
     /// Shortest LL' met up to there (m); 0 when H was left.
-    pub min_length: f64,
+    pub(crate) min_length: f64,
 }
 
 /// The shape dynamics of the ideal model along a path.
 pub struct Predictor<'a> {
+    /// The ideal no-slip model the shape is rolled out with.
     pub kinematics: &'a Kinematics,
+    /// The region H the rollout is judged against.
     pub region: &'a Region,
+    /// The path the sheet follows.
     pub path: &'a Path,
 }
 
@@ -86,7 +90,7 @@ impl Predictor<'_> {
     /// How far tracking gets before LL' closes below `threshold` (m): the path parameter where it first
     /// does (or where the run ended, `duration` later or at s = 1) and the shortest LL' met until then.
     /// `clear` says the whole run kept LL' at least `threshold` long.
-    pub fn clear_run(
+    pub(crate) fn clear_run(
         &self,
         shape: Pose2,
         s: f64,

@@ -23,13 +23,13 @@ use crate::model::{Kinematics, Path, Pose2, Region};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StartGrid {
     /// Offsets tried along each edge, spread evenly over the part the robot fits on (≥ 1).
-    pub offsets_per_edge: usize,
+    pub(crate) offsets_per_edge: usize,
     /// Headings tried on each side of straight into the sheet (deg).
-    pub theta_range_deg: f64,
+    pub(crate) theta_range_deg: f64,
     /// Step of the heading (deg).
-    pub theta_step_deg: f64,
+    pub(crate) theta_step_deg: f64,
     /// How many of the best coarse candidates are refined on a grid twice as fine around them.
-    pub refine: usize,
+    pub(crate) refine: usize,
 }
 
 impl Default for StartGrid {
@@ -47,15 +47,20 @@ impl Default for StartGrid {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Edge {
+    /// The sheet's side at −x (paper frame).
     MinusX,
+    /// The sheet's side at +x.
     PlusX,
+    /// The sheet's side at −y.
     MinusY,
+    /// The sheet's side at +y.
     PlusY,
 }
 
 impl Edge {
-    pub const ALL: [Edge; 4] = [Edge::MinusX, Edge::PlusX, Edge::MinusY, Edge::PlusY];
+    pub(crate) const ALL: [Edge; 4] = [Edge::MinusX, Edge::PlusX, Edge::MinusY, Edge::PlusY];
 
+    /// The edge's name in the outputs: `-x`, `+x`, `-y` or `+y`.
     pub fn label(&self) -> &'static str {
         match self {
             Edge::MinusX => "-x",
@@ -97,16 +102,17 @@ impl Edge {
 /// One candidate start and what tracking met from it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct StartCandidate {
+    /// The sheet edge the robot straddles at this start.
     pub edge: Edge,
     /// Offset along the edge (m).
-    pub offset: f64,
-    pub start: Pose2,
+    pub(crate) offset: f64,
+    pub(crate) start: Pose2,
     /// Tracking alone reaches s = 1 with LL' never below the switching threshold.
     pub completes: bool,
     /// Path parameter where tracking first meets a switching point (1 when it completes).
     pub s_reached: f64,
     /// Shortest LL' met up to there (m).
-    pub min_length: f64,
+    pub(crate) min_length: f64,
     /// Least wheel clearance met up to there (m); finite.
     pub min_clearance: f64,
 }
@@ -126,7 +132,7 @@ impl StartCandidate {
 
 /// No start pose begins the path.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum StartError {
+pub(crate) enum StartError {
     #[error(
         "no start pose at any sheet edge begins this path: from the best of {tried} starts (edge {edge}, \
          θ_R = {theta_deg:.0}°) tracking meets a switching point at s = {s:.4}, on the way to waypoint \
@@ -146,9 +152,13 @@ pub enum StartError {
 
 /// The start searcher for one robot, sheet and path.
 pub struct StartSearch<'a> {
+    /// The ideal no-slip model tracking is rolled out with.
     pub kinematics: &'a Kinematics,
+    /// The region H of the robot and sheet.
     pub region: &'a Region,
+    /// The path the sheet follows.
     pub path: &'a Path,
+    /// The controller whose tracking (and switching threshold) each start is judged by.
     pub params: &'a ControllerParams,
 }
 
@@ -283,7 +293,7 @@ impl StartSearch<'_> {
     /// The best start, or why the path cannot be begun: when even the best candidate meets a switching
     /// point before the path has gone a quarter of δt (too early to back up from), the path is refused,
     /// naming the waypoint it runs towards there.
-    pub fn best(&self, grid: &StartGrid) -> Result<StartCandidate, StartError> {
+    pub(crate) fn best(&self, grid: &StartGrid) -> Result<StartCandidate, StartError> {
         let all = self.candidates(grid);
         let best = *all.first().ok_or(StartError::NoCandidate)?;
         let min_s = 0.25 * self.params.bracket_dt_s / self.path.duration();

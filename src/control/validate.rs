@@ -4,11 +4,11 @@ use super::ControllerParams;
 use crate::bounds::{self, ParamError};
 
 /// Look-ahead and bracket rollouts run at every control step: at most this many model steps each.
-pub const MAX_ROLLOUT_STEPS: f64 = 1e4;
+pub(crate) const MAX_ROLLOUT_STEPS: f64 = 1e4;
 
 impl ControllerParams {
     /// Each field within its range, and the rollouts short enough to run at every step.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         bounds::range("alpha_gain", self.alpha_gain, 1e-2, 1e5, "rad/s per m")?;
         bounds::range("control_period_s", self.control_period_s, 1e-3, 10.0, "s")?;
         bounds::range("lookahead_step_s", self.lookahead_step_s, 1e-4, 1.0, "s")?;
