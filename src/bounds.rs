@@ -9,8 +9,6 @@
 //! Also here: `exact`, which makes a fixed-size array refuse elements beyond its length instead of
 //! ignoring them. Not here: checks that relate several parameters (the scenario does those).
 
-#![deny(missing_docs)]
-
 use serde::{Deserialize, Deserializer};
 use thiserror::Error;
 

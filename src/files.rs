@@ -4,8 +4,6 @@
 //!
 //! Not here: what the files hold (the row types live beside what produces them).
 
-#![deny(missing_docs)]
-
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

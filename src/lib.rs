@@ -22,6 +22,8 @@
 //! assert!((omega.iter().sum::<f64>() - 2.0).abs() < 1e-9);
 //! ```
 
+#![deny(missing_docs)]
+
 pub mod batch;
 pub mod bounds;
 pub mod calibrate;

@@ -3,8 +3,6 @@
 //!
 //! Not here: which columns are summarised (`batch::summary`), reading or writing files.
 
-#![deny(missing_docs)]
-
 use serde::{Deserialize, Serialize};
 
 /// One row of `summary.csv`.

@@ -7,8 +7,6 @@
 //! Not here: what a trial measures (`TrialRunner` implementations) or how rows are summarised
 //! (`crate::stats`).
 
-#![deny(missing_docs)]
-
 mod files;
 
 pub mod journal;

@@ -11,8 +11,6 @@
 //! - `output`: `best.toml`, `table.md`, `profile.svg`.
 //!
 //! Not here: the trials themselves (`batch`, `sim`), the paper job's table (`report::paper`).
-#![deny(missing_docs)]
-
 pub mod evaluate;
 pub mod likelihood;
 pub mod output;

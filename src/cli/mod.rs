@@ -5,8 +5,6 @@
 //! but not the work, so a command writes the same files whether or not anyone reads it; any other
 //! error writing it (a full device) is an error of the command (exit 2).
 
-#![deny(missing_docs)]
-
 mod batch;
 mod calibrate;
 mod check;

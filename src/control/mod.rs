@@ -4,8 +4,6 @@
 //! The controller sees only measurements (paper pose, robot pose relative to the paper) and its own
 //! ideal model; it never reads a plant. Not here: any integration of the world (`plant`).
 
-#![deny(missing_docs)]
-
 mod controller;
 pub(crate) mod escape;
 mod predict;

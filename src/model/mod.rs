@@ -3,8 +3,6 @@
 //!
 //! Not here: any control decision (`control`) or any physics (`plant`).
 
-#![deny(missing_docs)]
-
 pub(crate) mod geometry;
 pub(crate) mod kinematics;
 pub(crate) mod lie;

@@ -26,6 +26,7 @@ pub fn wheel_surfaces(geometry: &RobotGeometry, sheet: &Sheet, shape: &Pose2) ->
     })
 }
 
+/// The ideal no-slip plant: the controller's own kinematic model integrated with RK4.
 #[derive(Debug, Clone)]
 pub struct KinematicPlant {
     kinematics: Kinematics,
@@ -37,6 +38,8 @@ pub struct KinematicPlant {
 }
 
 impl KinematicPlant {
+    /// The plant at t = 0 with the sheet at `paper` (world), the robot at `shape` on it, and RK4 steps
+    /// of at most `max_step` (s).
     pub fn new(kinematics: Kinematics, paper: Pose2, shape: Pose2, max_step: f64) -> Self {
         Self {
             kinematics,

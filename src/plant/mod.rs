@@ -32,6 +32,7 @@ impl PlantState {
         self.paper.relative(&self.robot)
     }
 
+    /// Whether the time and both poses are finite numbers.
     pub fn is_finite(&self) -> bool {
         self.time.is_finite() && self.paper.is_finite() && self.robot.is_finite()
     }
@@ -41,13 +42,16 @@ impl PlantState {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Surface {
+    /// The patch lies wholly on the sheet.
     Paper,
+    /// The patch lies wholly on the desk.
     Desk,
     /// The patch lies across the sheet's edge.
     Edge,
 }
 
 impl Surface {
+    /// The surface's name in the trajectory: `paper`, `desk` or `edge`.
     pub fn label(&self) -> &'static str {
         match self {
             Surface::Paper => "paper",
@@ -60,6 +64,7 @@ impl Surface {
 /// One wheel's contact as the plant resolved it over the last step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WheelContact {
+    /// What the wheel's patch stands on.
     pub surface: Surface,
     /// Speed of the contact point relative to the surface under it, beyond rolling (m/s).
     pub slip_speed: f64,
@@ -95,13 +100,20 @@ pub struct DriveLoss {
     pub time: f64,
     /// Wheel index 0..4 (the paper's wheels 1..4).
     pub wheel: usize,
+    /// Why the wheel lost it.
     pub reason: DriveLossReason,
 }
 
+/// Why a plant step failed.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum PlantError {
+    /// The state stopped being finite.
     #[error("the plant state is no longer finite at t = {time} s")]
-    Diverged { time: f64 },
+    Diverged {
+        /// Simulated time of the step that diverged (s).
+        time: f64,
+    },
+    /// The command could not be applied (the text says why).
     #[error("invalid plant command: {0}")]
     BadCommand(String),
 }

@@ -7,8 +7,6 @@
 //!
 //! Not here: running batches.
 
-#![deny(missing_docs)]
-
 pub(crate) mod job;
 pub mod loci;
 pub(crate) mod motion;

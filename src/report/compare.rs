@@ -7,8 +7,6 @@
 //!
 //! Not here: reading arguments or printing (the `cli`), running batches.
 
-#![deny(missing_docs)]
-
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -7,8 +7,6 @@
 //! its lowest level from which every higher level works too; at and above that level the candidate
 //! must work, and its success rate may not drop nor its path error grow beyond tolerance (`compare`).
 
-#![deny(missing_docs)]
-
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -7,8 +7,6 @@
 //!
 //! Not here: deciding what regressed (`compare`, `gate`).
 
-#![deny(missing_docs)]
-
 use crate::report::gate::{GateOutcome, GateSpec};
 
 use super::compare::{Report, Row};

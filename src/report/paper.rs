@@ -15,8 +15,6 @@
 //!
 //! Not here: the figures (`plot::job`, which the command line runs after the batches).
 
-#![deny(missing_docs)]
-
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -4,8 +4,6 @@
 //! Every table and key is optional; what is left out takes the built-in default (the paper's hexagon
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
-#![deny(missing_docs)]
-
 pub(crate) mod include;
 mod locate;
 pub mod sampling;

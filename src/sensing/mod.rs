@@ -3,8 +3,6 @@
 //! Not here: what the controller does with a measurement (`control`), or the true state it samples
 //! (`plant`). Noise is added to measurements only, never to the plant.
 
-#![deny(missing_docs)]
-
 mod camera;
 
 pub(crate) use camera::Frame;

@@ -13,8 +13,6 @@
 //! Not here: what the controller decides (`control`), how the world moves (`plant`), what the camera
 //! sees (`sensing`), or reading scenario files (`scenario`).
 
-#![deny(missing_docs)]
-
 pub(crate) mod closed_loop;
 pub(crate) mod metrics;
 pub(crate) mod open_loop;

@@ -8,8 +8,6 @@
 //!
 //! Not here: what the pages hold (`report::paper` gathers it; `view::page` draws a trial).
 
-#![deny(missing_docs)]
-
 /// A relative link and its text.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Link {

@@ -46,9 +46,17 @@ use super::params::DrivetrainParams;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Mode {
     /// The servo is within its torque limit; the wheel turns with sign `spin` (±1).
-    Servo { spin: f64 },
+    Servo {
+        /// Sign of the wheel's turning (±1).
+        spin: f64,
+    },
     /// The servo is at its limit `torque_sign`·τ_max; the wheel turns with sign `spin` (±1).
-    Saturated { torque_sign: f64, spin: f64 },
+    Saturated {
+        /// Sign of the limiting torque (±1).
+        torque_sign: f64,
+        /// Sign of the wheel's turning (±1).
+        spin: f64,
+    },
     /// The threshold torque holds the wheel: ω' = 0.
     Stuck,
 }
@@ -67,6 +75,7 @@ pub struct RowLaw {
 pub struct Drivetrain {
     /// Actual wheel radius (m).
     pub radius_m: f64,
+    /// The motor, gearbox and servo parameters.
     pub params: DrivetrainParams,
 }
 

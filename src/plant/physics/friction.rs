@@ -113,8 +113,11 @@ pub enum Aim {
     /// A wheel: frame x along the rolling direction `axis` (world, unit); `rolling_m_s` is the current
     /// rim speed r·ω (m/s), so that slip is measured beyond rolling; `law` is the row law of x.
     Wheel {
+        /// Rolling direction, world (unit).
         axis: Vector2<f64>,
+        /// Current rim speed r·ω (m/s).
         rolling_m_s: f64,
+        /// The drivetrain's law for the x row.
         law: RowLaw,
     },
 }

@@ -52,8 +52,11 @@ pub const MAX_DOFS: usize = 10;
 /// is k(x − c) saturated at ±L.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Huber {
+    /// c: where the function has its minimum.
     pub center: f64,
+    /// k: curvature of the quadratic part.
     pub stiffness: f64,
+    /// L: the slope's saturation.
     pub limit: f64,
 }
 
@@ -84,6 +87,7 @@ impl Huber {
 /// A body's velocity variables in a problem: vx, vy, ω_z at `first`, `first + 1`, `first + 2`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyVars {
+    /// Index of the body's vx in the problem's variables.
     pub first: usize,
     /// Centre of mass, world (m).
     pub centre: Vector2<f64>,
@@ -92,6 +96,7 @@ pub struct BodyVars {
 /// A wheel's spin variable in a problem.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpinVar {
+    /// Index of the wheel's spin variable in the problem.
     pub var: usize,
     /// Rolling direction, world (unit).
     pub axis: Vector2<f64>,
@@ -159,6 +164,7 @@ pub struct ContactLaw {
     pub stiffness_n_per_m: f64,
     /// L = μN (N).
     pub limit_n: f64,
+    /// How the force grows with deflection up to the limit.
     pub shape: ForceShape,
     /// z₀: deflection at the step's start (m; third entry e·twist).
     pub deflection: [f64; 3],

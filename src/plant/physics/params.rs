@@ -25,8 +25,11 @@ pub enum PhysicsError {
     /// A parameter is out of range; `field` is its path in [`PhysicsParams`].
     #[error("physics parameter `{field}` = {value} is invalid: {reason}")]
     InvalidParam {
+        /// The parameter's path in [`PhysicsParams`].
         field: String,
+        /// The value it was given, as text.
         value: String,
+        /// The range or rule it breaks.
         reason: String,
     },
     /// The nominal robot geometry or sheet cannot be simulated.
@@ -48,6 +51,7 @@ pub struct FrictionPair {
 }
 
 impl FrictionPair {
+    /// The pair with static coefficient `mu_static` and kinetic `mu_kinetic` (dimensionless).
     pub const fn new(mu_static: f64, mu_kinetic: f64) -> Self {
         Self {
             mu_static,

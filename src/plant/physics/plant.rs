@@ -89,7 +89,9 @@ pub struct PhysicsStats {
     /// Highest utilisation of any wheel's limit surface over all steps (0–1), the wheel (0..4) and
     /// the time (s, end of the step) where it was first reached.
     pub max_utilisation: f64,
+    /// The wheel (0..4) where the highest utilisation was first reached.
     pub max_utilisation_wheel: usize,
+    /// When the highest utilisation was first reached (s, end of the step).
     pub max_utilisation_time: f64,
 }
 
