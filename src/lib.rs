@@ -22,6 +22,8 @@
 //! assert!((omega.iter().sum::<f64>() - 2.0).abs() < 1e-9);
 //! ```
 
+#![deny(missing_docs)]
+
 pub mod batch;
 pub mod bounds;
 pub mod calibrate;
@@ -36,4 +38,4 @@ pub mod scenario;
 pub mod sensing;
 pub mod sim;
 pub mod stats;
-pub mod view;
+pub(crate) mod view;
