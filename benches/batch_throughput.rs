@@ -29,11 +29,11 @@ fn main() {
     let t0 = Instant::now();
     let t = run_batch(&template, &LoopTrial, &spec).expect("batch");
     let secs = t0.elapsed().as_secs_f64();
-    let rate = t.rows.len() as f64 / secs;
+    let rate = t.trials as f64 / secs;
     println!(
         "closed-loop hexagon batch: {} trials on {jobs} threads in {secs:.1} s = {rate:.3} trials/s \
          (100 trials would take {:.1} min; target < 2 min)",
-        t.rows.len(),
+        t.trials,
         100.0 / rate / 60.0
     );
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use mobipulator::batch::journal::frame;
 use mobipulator::batch::{
     merge_dirs, run_batch, trials::LoopTrial, BatchSpec, MetricKind, MetricSpec, Shard,
-    TrialRunner, Value,
+    TrialReader, TrialRunner, Value,
 };
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -124,7 +124,7 @@ fn resume_after_an_interruption_completes_to_the_same_bytes() {
     let mut s = spec(&cut, 8, 2);
     s.resume = true;
     let t = run_batch(&template(), &LoopTrial, &s).unwrap();
-    assert_eq!(t.rows.len(), 8);
+    assert_eq!((t.trials, t.ran), (8, 8));
     same_outputs(&whole, &cut);
     assert!(!cut.join("trials.journal.csv").exists());
 }
@@ -152,14 +152,25 @@ fn a_failing_trial_is_recorded_and_the_batch_goes_on() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("flaky");
     let t = run_batch(&template(), &Flaky, &spec(&out, 30, 2)).unwrap();
+    // The rows are in trials.csv, typed by the runner's metrics.
+    let csv = out.join("trials.csv");
+    let rows: Vec<_> = TrialReader::new(
+        std::fs::File::open(&csv).unwrap(),
+        &Flaky.metrics(),
+        "trials.csv",
+    )
+    .unwrap()
+    .collect::<Result<_, _>>()
+    .unwrap();
+    assert_eq!(rows.len(), t.trials);
     let failed = |prefix: &str| {
-        t.rows
-            .iter()
+        rows.iter()
             .filter(|r| r.failure.as_deref().is_some_and(|f| f.starts_with(prefix)))
             .count()
     };
     let (panicked, diverged) = (failed("panicked: gain"), failed("diverged"));
-    let fine = t.ran();
+    let fine = t.ran;
+    assert_eq!(fine, rows.iter().filter(|r| r.failure.is_none()).count());
     assert!(
         panicked > 0 && diverged > 0 && fine > 0,
         "{panicked} {diverged} {fine}"

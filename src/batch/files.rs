@@ -169,17 +169,14 @@ pub fn load_identity(dir: &Path) -> Result<BatchMeta, BatchError> {
     })
 }
 
-/// Writes `trials.csv`, `summary.csv` and `batch.toml` (each atomically).
-pub(crate) fn write_outputs(dir: &Path, table: &TrialTable) -> Result<(), BatchError> {
-    let w = TrialWriter::new(table.columns.clone());
-    let mut bytes = w.header();
-    for r in &table.rows {
-        bytes.extend(w.row(r));
-    }
-    write_atomically(&dir.join("trials.csv"), &bytes)?;
-    let summary = super::summary::summarise(&table.columns, &table.rows, &table.meta.scenario);
+/// Writes `summary.csv` and `batch.toml` (each atomically), after `trials.csv`.
+pub(crate) fn write_summary_and_meta(
+    dir: &Path,
+    summary: Vec<crate::stats::SummaryRow>,
+    meta: &BatchMeta,
+) -> Result<(), BatchError> {
     write_atomically(&dir.join("summary.csv"), &csv_bytes(&summary)?)?;
-    write_meta(dir, &table.meta)
+    write_meta(dir, meta)
 }
 
 fn write_meta(dir: &Path, meta: &BatchMeta) -> Result<(), BatchError> {

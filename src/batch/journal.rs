@@ -8,7 +8,7 @@
 //!
 //! Not here: the rows' columns (`table`), deciding which trials to run (`run_batch`).
 
-use std::io::{Seek, Write};
+use std::io::{Read, Seek, Write};
 use std::path::Path;
 
 use super::fingerprint;
@@ -23,13 +23,27 @@ pub fn frame(payload: &[u8]) -> Vec<u8> {
 
 /// The payloads of the lines that verify, from the start, and the byte length they span.
 pub(crate) fn verified_lines(bytes: &[u8]) -> (Vec<&[u8]>, usize) {
-    let mut lines = Vec::new();
+    let (spans, keep) = verified_spans(bytes);
+    (
+        spans
+            .into_iter()
+            .map(|(at, len)| &bytes[at..at + len])
+            .collect(),
+        keep,
+    )
+}
+
+/// Where the payloads of the lines that verify are (byte offset and length), from the start, and
+/// the byte length they span.
+pub(crate) fn verified_spans(bytes: &[u8]) -> (Vec<(usize, usize)>, usize) {
+    let mut spans = Vec::new();
     let mut at = 0;
     while let Some((payload, next)) = next_frame(bytes, at) {
-        lines.push(payload);
+        // The payload ends the frame, before its newline.
+        spans.push((next - 1 - payload.len(), payload.len()));
         at = next;
     }
-    (lines, at)
+    (spans, at)
 }
 
 /// The frame starting at `at`: its payload and where the next frame starts.
@@ -53,17 +67,22 @@ fn next_frame(bytes: &[u8], at: usize) -> Option<(&[u8], usize)> {
 /// An open journal, appended to as trials finish.
 pub(crate) struct Journal {
     file: std::fs::File,
+    /// The file's length (bytes): where the next line starts.
+    len: u64,
 }
 
 impl Journal {
     /// Starts a new journal at `path` with its first lines (identity and header).
     pub(crate) fn create(path: &Path, head: &[Vec<u8>]) -> std::io::Result<Self> {
         let mut file = std::fs::File::create(path)?;
+        let mut len = 0;
         for p in head {
-            file.write_all(&frame(p))?;
+            let line = frame(p);
+            file.write_all(&line)?;
+            len += line.len() as u64;
         }
         file.flush()?;
-        Ok(Self { file })
+        Ok(Self { file, len })
     }
 
     /// Opens an existing journal for appending after its first `keep` bytes (its verified lines),
@@ -71,14 +90,42 @@ impl Journal {
     pub(crate) fn reopen(path: &Path, keep: usize) -> std::io::Result<Self> {
         let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
         file.set_len(keep as u64)?;
-        file.seek(std::io::SeekFrom::End(0))?;
-        Ok(Self { file })
+        let len = file.seek(std::io::SeekFrom::End(0))?;
+        Ok(Self { file, len })
     }
 
-    /// Appends one line and flushes it to the file.
-    pub(crate) fn append(&mut self, payload: &[u8]) -> std::io::Result<()> {
-        self.file.write_all(&frame(payload))?;
-        self.file.flush()
+    /// Appends one line and flushes it to the file; returns the byte offset of its payload.
+    pub(crate) fn append(&mut self, payload: &[u8]) -> std::io::Result<u64> {
+        let line = frame(payload);
+        self.file.write_all(&line)?;
+        self.file.flush()?;
+        let start = self.len + (line.len() - payload.len() - 1) as u64;
+        self.len += line.len() as u64;
+        Ok(start)
+    }
+}
+
+/// Reads payloads back from a journal by where they are (a reused buffer, one payload at a time).
+pub(crate) struct Reader {
+    file: std::fs::File,
+    buffer: Vec<u8>,
+}
+
+impl Reader {
+    /// Opens the journal at `path` for reading.
+    pub(crate) fn open(path: &Path) -> std::io::Result<Self> {
+        Ok(Self {
+            file: std::fs::File::open(path)?,
+            buffer: Vec::new(),
+        })
+    }
+
+    /// The `len` bytes at `offset`.
+    pub(crate) fn payload(&mut self, offset: u64, len: usize) -> std::io::Result<&[u8]> {
+        self.file.seek(std::io::SeekFrom::Start(offset))?;
+        self.buffer.resize(len, 0);
+        self.file.read_exact(&mut self.buffer)?;
+        Ok(&self.buffer)
     }
 }
 
@@ -107,6 +154,29 @@ mod tests {
         let mut altered = bytes.clone();
         altered[frame(b"batch x").len() + 22] ^= 0x20;
         assert_eq!(verified_lines(&altered).0.len(), 1);
+    }
+
+    #[test]
+    fn appended_payloads_are_read_back_where_append_and_the_spans_say() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("j");
+        let mut j = Journal::create(&p, &[b"head".to_vec(), b"a,b".to_vec()]).unwrap();
+        let rows: [&[u8]; 3] = [b"1,x\n", b"22,\"y\nz\"\n", b""];
+        let at: Vec<u64> = rows.iter().map(|r| j.append(r).unwrap()).collect();
+        drop(j);
+        // Reopened after its verified lines, the next payload's offset continues the file.
+        let bytes = std::fs::read(&p).unwrap();
+        let (spans, keep) = verified_spans(&bytes);
+        let mut j = Journal::reopen(&p, keep).unwrap();
+        let last = j.append(b"3,w\n").unwrap();
+        drop(j);
+        let mut r = Reader::open(&p).unwrap();
+        for (row, (offset, span)) in rows.iter().zip(at.iter().zip(&spans[2..])) {
+            assert_eq!(*offset as usize, span.0);
+            assert_eq!(r.payload(*offset, row.len()).unwrap(), *row);
+        }
+        assert_eq!(r.payload(last, 4).unwrap(), b"3,w\n");
+        assert_eq!(r.payload(spans[0].0 as u64, spans[0].1).unwrap(), b"head");
     }
 
     #[test]

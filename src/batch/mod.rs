@@ -28,8 +28,8 @@ use crate::files::FileError;
 use crate::scenario::sampling::Template;
 use crate::scenario::{Scenario, ScenarioError};
 
+pub(crate) use files::read_trials_with;
 pub use files::{load_identity, merge_dirs, read_trials, BatchMeta, TrialTable, HARNESS_VERSION};
-pub(crate) use files::{read_trials_with, write_outputs};
 pub use table::{Columns, MetricKind, MetricSpec, TrialReader, TrialRow, TrialWriter, Value};
 
 /// What can stop a batch (a trial's own failure never does: it becomes its row).
@@ -283,24 +283,78 @@ pub(crate) fn columns(template: &Template, runner: &dyn TrialRunner) -> Columns 
     )
 }
 
-/// The rows an interrupted batch in `out` already finished: from its journal (lines that verify;
-/// the rest run again) or, without one, its `trials.csv`. Refuses a folder of another batch. Also
-/// returns the journal's verified length, for appending after it.
+/// Where one finished trial's line sits in the journal: byte offset and length of its payload, and
+/// its 1-based line (for errors).
+#[derive(Debug, Clone, Copy)]
+struct JournalEntry {
+    offset: u64,
+    len: usize,
+    line: usize,
+}
+
+/// What an output folder already holds of this batch when it is resumed.
+enum Finished {
+    /// Nothing: start a new journal.
+    Nothing,
+    /// A journal whose verified lines span `keep` bytes, and where each finished trial's line is
+    /// (the first line of a trial journaled twice).
+    Journal {
+        keep: usize,
+        lines: usize,
+        entries: std::collections::BTreeMap<usize, JournalEntry>,
+    },
+    /// A finished `trials.csv` of the same batch (no journal): its rows go into a new journal.
+    Table,
+}
+
+/// One journal payload (a `trials.csv` row) parsed as a row of `columns`.
+fn parse_line(
+    payload: &[u8],
+    columns: &Columns,
+    path: &Path,
+    line: usize,
+) -> Result<TrialRow, BatchError> {
+    let mut rd = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(payload);
+    let record = rd
+        .records()
+        .next()
+        .and_then(Result::ok)
+        .ok_or_else(|| BatchError::Journal {
+            path: path.to_path_buf(),
+            line,
+            message: "a verified line that is not a CSV record".into(),
+        })?;
+    Ok(TrialRow::parse(
+        &record,
+        columns,
+        &path.display().to_string(),
+        line,
+    )?)
+}
+
+/// What an interrupted batch in `out` already finished: its journal (lines that verify; the rest run
+/// again) or, without one, its `trials.csv`. Refuses a folder of another batch.
 fn finished_rows(
     out: &Path,
     meta: &BatchMeta,
     columns: &Columns,
     schema: &[MetricSpec],
-) -> Result<(Vec<TrialRow>, Option<usize>), BatchError> {
+) -> Result<Finished, BatchError> {
     let journal_path = out.join(JOURNAL);
     if journal_path.exists() {
         let bytes = std::fs::read(&journal_path)
             .map_err(|e| BatchError::io("reading", &journal_path, e))?;
-        let (lines, keep) = journal::verified_lines(&bytes);
+        let (spans, keep) = journal::verified_spans(&bytes);
+        let lines: Vec<&[u8]> = spans
+            .iter()
+            .map(|&(at, len)| &bytes[at..at + len])
+            .collect();
         let head = journal_head(meta, columns);
         if lines.len() < head.len() {
             // Killed before its head was written: nothing finished.
-            return Ok((Vec::new(), None));
+            return Ok(Finished::Nothing);
         }
         if lines[..head.len()] != head.iter().map(Vec::as_slice).collect::<Vec<_>>()[..] {
             let found = String::from_utf8_lossy(lines[0]).to_string();
@@ -312,38 +366,34 @@ fn finished_rows(
                 ),
             });
         }
-        let file = journal_path.display().to_string();
-        let mut rows = Vec::new();
-        let mut seen = std::collections::BTreeSet::new();
-        for (k, line) in lines.iter().enumerate().skip(head.len()) {
-            let mut rd = csv::ReaderBuilder::new()
-                .has_headers(false)
-                .from_reader(*line);
-            let record =
-                rd.records()
-                    .next()
-                    .and_then(Result::ok)
-                    .ok_or_else(|| BatchError::Journal {
-                        path: journal_path.clone(),
-                        line: k + 1,
-                        message: "a verified line that is not a CSV record".into(),
-                    })?;
-            let row = TrialRow::parse(&record, columns, &file, k + 1)?;
+        let mut entries = std::collections::BTreeMap::new();
+        for (k, payload) in lines.iter().enumerate().skip(head.len()) {
+            let row = parse_line(payload, columns, &journal_path, k + 1)?;
             // A trial journaled twice (finished in two runs) keeps its first row.
-            if seen.insert(row.trial) {
-                rows.push(row);
-            }
+            entries.entry(row.trial).or_insert(JournalEntry {
+                offset: spans[k].0 as u64,
+                len: payload.len(),
+                line: k + 1,
+            });
         }
-        return Ok((rows, Some(keep)));
+        return Ok(Finished::Journal {
+            keep,
+            lines: lines.len(),
+            entries,
+        });
     }
     if out.join("trials.csv").exists() {
-        let t = read_trials_with(out, schema)?;
-        if !t.meta.same_batch(meta) || t.meta.shard != meta.shard || t.columns != *columns {
-            let mut d = t.meta.differences(meta);
-            if t.meta.shard != meta.shard {
+        let meta_found = load_identity(out)?;
+        let columns_found = files::open_trials(out, schema)?.columns().clone();
+        if !meta_found.same_batch(meta)
+            || meta_found.shard != meta.shard
+            || columns_found != *columns
+        {
+            let mut d = meta_found.differences(meta);
+            if meta_found.shard != meta.shard {
                 d.push("another shard".into());
             }
-            if t.columns != *columns {
+            if columns_found != *columns {
                 d.push("other columns".into());
             }
             return Err(BatchError::OtherBatch {
@@ -351,9 +401,9 @@ fn finished_rows(
                 differences: d.join(", "),
             });
         }
-        return Ok((t.rows, None));
+        return Ok(Finished::Table);
     }
-    Ok((Vec::new(), None))
+    Ok(Finished::Nothing)
 }
 
 /// The journal's file name in a batch folder.
@@ -372,44 +422,98 @@ fn journal_head(meta: &BatchMeta, columns: &Columns) -> Vec<Vec<u8>> {
     ]
 }
 
+/// What a finished batch wrote (its rows are in `trials.csv`; [`read_trials`] streams them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchRun {
+    /// The batch's identity, as written to `batch.toml`.
+    pub meta: BatchMeta,
+    /// The columns of its `trials.csv`.
+    pub columns: Columns,
+    /// Rows in `trials.csv` (every trial of the batch or of its shard).
+    pub trials: usize,
+    /// Of those, the trials that ran (`ok`).
+    pub ran: usize,
+}
+
+/// The journal while the batch runs: the open file and where each finished trial's line is.
+struct Journaled {
+    journal: journal::Journal,
+    entries: std::collections::BTreeMap<usize, JournalEntry>,
+    /// Lines in the file so far (head included), for the next entry's line number.
+    lines: usize,
+}
+
+impl Journaled {
+    fn append(&mut self, trial: usize, payload: &[u8]) -> std::io::Result<()> {
+        let offset = self.journal.append(payload)?;
+        self.lines += 1;
+        let line = self.lines;
+        self.entries.entry(trial).or_insert(JournalEntry {
+            offset,
+            len: payload.len(),
+            line,
+        });
+        Ok(())
+    }
+}
+
 /// Runs (or resumes) a batch and writes `trials.csv`, `summary.csv` and `batch.toml` in `spec.out`.
+///
+/// Rows are never held in memory: each finished trial's line goes to the journal as it finishes
+/// (in any order), and at the end `trials.csv` is written from the journal in trial order while the
+/// summary is fed one row at a time. What is kept per trial is where its journal line is (about 40
+/// bytes) and the summary's numbers.
 pub fn run_batch(
     template: &Template,
     runner: &dyn TrialRunner,
     spec: &BatchSpec,
-) -> Result<TrialTable, BatchError> {
+) -> Result<BatchRun, BatchError> {
     std::fs::create_dir_all(&spec.out)
         .map_err(|e| BatchError::io("creating folder", &spec.out, e))?;
     let columns = columns(template, runner);
     let schema = runner.metrics();
     let meta = BatchMeta::new(template, spec.seed, spec.trials, spec.shard);
     let journal_path = spec.out.join(JOURNAL);
-    let (mut done, keep) = if spec.resume {
+    let finished = if spec.resume {
         finished_rows(&spec.out, &meta, &columns, &schema)?
     } else {
-        (Vec::new(), None)
+        Finished::Nothing
     };
-    let finished: std::collections::BTreeSet<usize> = done.iter().map(|r| r.trial).collect();
-    let todo: Vec<usize> = (0..spec.trials)
-        .filter(|i| spec.shard.is_none_or(|s| i % s.count == s.part - 1))
-        .filter(|i| !finished.contains(i))
-        .collect();
 
     // The journal: its head, then one line per finished trial, flushed as each finishes.
     let writer = TrialWriter::new(columns.clone());
     let journal_io = |e| BatchError::io("writing", &journal_path, e);
-    let journal = match keep {
-        Some(keep) => journal::Journal::reopen(&journal_path, keep).map_err(journal_io)?,
-        None => {
-            let mut j = journal::Journal::create(&journal_path, &journal_head(&meta, &columns))
-                .map_err(journal_io)?;
-            for r in &done {
-                j.append(&writer.row(r)).map_err(journal_io)?;
+    let head = journal_head(&meta, &columns);
+    let journaled = match finished {
+        Finished::Journal {
+            keep,
+            lines,
+            entries,
+        } => Journaled {
+            journal: journal::Journal::reopen(&journal_path, keep).map_err(journal_io)?,
+            lines,
+            entries,
+        },
+        Finished::Nothing | Finished::Table => {
+            let mut j = Journaled {
+                journal: journal::Journal::create(&journal_path, &head).map_err(journal_io)?,
+                entries: std::collections::BTreeMap::new(),
+                lines: head.len(),
+            };
+            if let Finished::Table = finished {
+                for r in files::open_trials(&spec.out, &schema)? {
+                    let r = r?;
+                    j.append(r.trial, &writer.row(&r)).map_err(journal_io)?;
+                }
             }
             j
         }
     };
-    let journal = Mutex::new(journal);
+    let todo: Vec<usize> = (0..spec.trials)
+        .filter(|i| spec.shard.is_none_or(|s| i % s.count == s.part - 1))
+        .filter(|i| !journaled.entries.contains_key(i))
+        .collect();
+    let journal = Mutex::new(journaled);
     let bar = if spec.progress {
         let b = indicatif::ProgressBar::with_draw_target(
             Some(todo.len() as u64),
@@ -433,33 +537,65 @@ pub fn run_batch(
             jobs: spec.jobs,
             message: e.to_string(),
         })?;
-    let new_rows: Vec<Result<TrialRow, BatchError>> = pool.install(|| {
-        todo.par_iter()
-            .map(|&i| {
-                let row = run_trial(template, runner, &schema, spec.seed, i);
-                let line = writer.row(&row);
-                // A poisoned lock means another worker panicked while writing; its journal line
-                // may be torn, which the reader detects, so carry on with the file.
-                let mut j = journal.lock().unwrap_or_else(|p| p.into_inner());
-                j.append(&line).map_err(journal_io)?;
-                bar.inc(1);
-                Ok(row)
-            })
-            .collect()
-    });
+    pool.install(|| {
+        todo.par_iter().try_for_each(|&i| {
+            let row = run_trial(template, runner, &schema, spec.seed, i);
+            let line = writer.row(&row);
+            // A poisoned lock means another worker panicked while writing; its journal line
+            // may be torn, which the reader detects, so carry on with the file.
+            let mut j = journal.lock().unwrap_or_else(|p| p.into_inner());
+            j.append(i, &line).map_err(journal_io)?;
+            bar.inc(1);
+            Ok::<(), BatchError>(())
+        })
+    })?;
     bar.finish_and_clear();
-    for r in new_rows {
-        done.push(r?);
-    }
-    done.sort_by_key(|r| r.trial);
-    let table = TrialTable {
+    let journaled = journal.into_inner().unwrap_or_else(|p| p.into_inner());
+    drop(journaled.journal);
+    let (trials, ran) = write_from_journal(
+        &spec.out,
+        &journal_path,
+        &journaled.entries,
+        &meta,
+        &columns,
+    )?;
+    std::fs::remove_file(&journal_path).ok();
+    Ok(BatchRun {
         meta,
         columns,
-        rows: done,
-    };
-    write_outputs(&spec.out, &table)?;
-    std::fs::remove_file(&journal_path).ok();
-    Ok(table)
+        trials,
+        ran,
+    })
+}
+
+/// Writes `trials.csv` (the journal's lines in trial order), `summary.csv` and `batch.toml`; returns
+/// the rows written and how many of them ran.
+fn write_from_journal(
+    out: &Path,
+    journal_path: &Path,
+    entries: &std::collections::BTreeMap<usize, JournalEntry>,
+    meta: &BatchMeta,
+    columns: &Columns,
+) -> Result<(usize, usize), BatchError> {
+    let mut reader = journal::Reader::open(journal_path)
+        .map_err(|e| BatchError::io("reading", journal_path, e))?;
+    let writer = TrialWriter::new(columns.clone());
+    let mut file = crate::files::AtomicFile::create(&out.join("trials.csv"))?;
+    file.write_all(&writer.header())?;
+    let mut summary = summary::SummaryBuilder::new(columns);
+    let mut ran = 0;
+    for e in entries.values() {
+        let payload = reader
+            .payload(e.offset, e.len)
+            .map_err(|err| BatchError::io("reading", journal_path, err))?;
+        let row = parse_line(payload, columns, journal_path, e.line)?;
+        ran += row.ok() as usize;
+        summary.push(&row);
+        file.write_all(payload)?;
+    }
+    file.commit()?;
+    files::write_summary_and_meta(out, summary.finish(&meta.scenario), meta)?;
+    Ok((entries.len(), ran))
 }
 
 /// Loads a scenario template for a batch (distributions allowed).

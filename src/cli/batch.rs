@@ -81,15 +81,14 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         runner_for(&template.nominal)
     };
-    let table = run_batch(&template, runner.as_ref(), &spec)?;
-    let ok = table.ran();
+    let run = run_batch(&template, runner.as_ref(), &spec)?;
     say(format_args!(
         "{}: {} trial(s) in '{}' ({} ran, {} failed to run); summary in summary.csv\n",
         template.nominal.name,
-        table.rows.len(),
+        run.trials,
         a.out.display(),
-        ok,
-        table.rows.len() - ok
+        run.ran,
+        run.trials - run.ran
     ))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -13,7 +13,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::compare::{compare, Evidence, Tolerances};
-use crate::batch::{read_trials, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable};
+use crate::batch::{
+    read_trials, read_trials_with, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable,
+};
 use crate::scenario::sampling::Template;
 
 /// One friction level.
@@ -191,7 +193,8 @@ impl GateSpec {
                     shard: None,
                     progress,
                 };
-                run_batch(&template, runner, &bspec)
+                run_batch(&template, runner, &bspec)?;
+                read_trials_with(&bspec.out, &runner.metrics())
             })
             .collect()
     }

@@ -22,8 +22,8 @@ use thiserror::Error;
 
 use crate::batch::trials::{runner_for, LociTrial, ReplayTrial};
 use crate::batch::{
-    draw_trial, load_template, read_trials, run_batch, trial_row, BatchError, BatchSpec,
-    TrialRunner, TrialTable, TrialWriter, Value,
+    draw_trial, load_template, read_trials, read_trials_with, run_batch, trial_row, BatchError,
+    BatchSpec, TrialRunner, TrialTable, TrialWriter, Value,
 };
 use crate::control::SwitchingPolicy;
 use crate::files::{csv_bytes, write_atomically, FileError};
@@ -704,10 +704,12 @@ pub fn run(
         } else {
             runner_for(&template.nominal)
         };
-        let t = run_batch(&template, runner.as_ref(), &spec)?;
+        let run = run_batch(&template, runner.as_ref(), &spec)?;
+        // The worst trial is chosen from the rows, read back from the batch's `trials.csv`.
+        let t = read_trials_with(&spec.out, &runner.metrics())?;
         on_batch(
             &plan.dir.display().to_string(),
-            t.rows.len(),
+            run.trials,
             started.elapsed().as_secs_f64(),
         );
         finished.push((plan, template, t));
