@@ -12,8 +12,14 @@ use crate::files::{csv_bytes, write_atomically, AtomicFile};
 use crate::scenario::sampling::Template;
 use crate::scenario::ScenarioError;
 
-/// The harness version a batch records (its results depend on it).
-pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The harness version a batch (and a calibration) records, since its results depend on it: the
+/// package version and the fingerprint of the crate's source and lock file (`build.rs`), so code
+/// that changed without a version bump is another harness.
+pub const HARNESS_VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    "+src.",
+    env!("MOBIPULATOR_SOURCE_HASH")
+);
 
 /// Which batch a folder holds (`batch.toml`): its identity is the fingerprint of its fully resolved
 /// scenario content (after `base` files and any gate level's values), its seed, trial count and the
