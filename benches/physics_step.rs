@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use mobipulator::model::{Kinematics, Pose2, RobotGeometry, Sheet};
-use mobipulator::plant::physics::{PhysicsParams, PhysicsPlant, SolverKind};
+use mobipulator::plant::physics::{JointParams, PhysicsParams, PhysicsPlant, SolverKind};
 use mobipulator::plant::{Plant, PlantState};
 use nalgebra::Vector3;
 
@@ -90,9 +90,12 @@ fn main() {
     }
     let bare = PhysicsParams {
         solver: SolverKind::Joints,
-        pgs_iterations: 4,
-        max_pgs_iterations: 4,
-        resolve_passes: 0,
+        joints: JointParams {
+            pgs_iterations: 4,
+            max_pgs_iterations: 4,
+            resolve_passes: 0,
+            ..JointParams::default()
+        },
         ..PhysicsParams::default()
     };
     measure(

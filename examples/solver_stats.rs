@@ -45,23 +45,23 @@ fn main() {
     }
     for a in &args[1..] {
         if let Some(v) = a.strip_prefix("pgs=") {
-            t.physics.pgs_iterations = v.parse().unwrap();
+            t.physics.joints.pgs_iterations = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("maxpgs=") {
-            t.physics.max_pgs_iterations = v.parse().unwrap();
+            t.physics.joints.max_pgs_iterations = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("sub=") {
-            t.physics.solver_iterations = v.parse().unwrap();
+            t.physics.joints.solver_iterations = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("res=") {
-            t.physics.solver_residual_m_s = v.parse().unwrap();
+            t.physics.joints.solver_residual_m_s = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("dt=") {
             t.physics.dt_s = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("rig=") {
-            t.physics.friction_rigidity_per_s = v.parse().unwrap();
-            t.physics.implicit_rigidity_per_s = v.parse().unwrap();
+            t.physics.joints.rigidity_per_s = v.parse().unwrap();
+            t.physics.implicit.rigidity_per_s = v.parse().unwrap();
         }
         if let Some(v) = a.strip_prefix("thr=") {
             t.physics.hand_slip_threshold_m_s = v.parse().unwrap();
@@ -70,7 +70,7 @@ fn main() {
             t.physics.solver = mobipulator::plant::physics::SolverKind::Joints;
         }
         if let Some(v) = a.strip_prefix("ntol=") {
-            t.physics.newton_tolerance_m_s = v.parse().unwrap();
+            t.physics.implicit.newton_tolerance_m_s = v.parse().unwrap();
         }
         if a == "hifric" {
             t.physics.ring_on_paper = mobipulator::plant::physics::FrictionPair::new(1.5, 1.4);
@@ -140,7 +140,7 @@ fn main() {
             }
         }
         if let Some(v) = a.strip_prefix("passes=") {
-            t.physics.resolve_passes = v.parse().unwrap();
+            t.physics.joints.resolve_passes = v.parse().unwrap();
         }
     }
     let start = std::time::Instant::now();

@@ -271,6 +271,22 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
                 ("chassis_twist_stiffness_n_per_m", "12000.0"),
             ],
         ),
+        sc(
+            Some("[physics.implicit]"),
+            &[
+                ("newton_tolerance_m_s", "1e-10"),
+                ("rigidity_per_s", "1e9"),
+                ("newton_max_iterations", "50"),
+            ],
+        ),
+        sc(
+            Some("[physics.joints]"),
+            &[
+                ("pgs_iterations", "100"),
+                ("rigidity_per_s", "1e7"),
+                ("slip_force_tolerance_n", "0.0001"),
+            ],
+        ),
     ];
     for _ in 0..4 {
         doc.push(sc(
@@ -424,6 +440,12 @@ const SCHEMA: &[Bounded] = &[
     nth("[physics.oring]", 0, "shore_a_hardness", 30.0, 90.0),
     nth("[physics.oring]", 0, "cross_section_m", 1e-4, 0.02),
     nth("[physics.loads]", 0, "sheet_thickness_m", 0.0, 5e-3),
+    f("[physics.implicit]", "newton_tolerance_m_s", 1e-15, 1e-3),
+    f("[physics.implicit]", "rigidity_per_s", 1e3, 1e13),
+    int("[physics.implicit]", "newton_max_iterations", 1.0, 1e4),
+    int("[physics.joints]", "pgs_iterations", 1.0, 1e3),
+    f("[physics.joints]", "rigidity_per_s", 1e2, 1e12),
+    f("[physics.joints]", "slip_force_tolerance_n", 0.0, 10.0),
     nth(
         "[physics.loads]",
         0,

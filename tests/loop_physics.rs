@@ -4,7 +4,8 @@
 //! the sheet turned 60° at each vertex, no switching points from the default start. Each full trial
 //! simulates 180 000 physics steps of 1 ms.
 
-use mobipulator::plant::physics::{DriveLossReason, FrictionPair, PhysicsParams, TangentialLaw};
+use mobipulator::plant::physics::{FrictionPair, PhysicsParams, TangentialLaw};
+use mobipulator::plant::DriveLossReason;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialResult, TrialSetup};
 

@@ -4,10 +4,8 @@
 //! on the paper, feet on the desk. Wheel speeds come from the ideal model (eq. 6) driven open loop.
 
 use mobipulator::model::{Kinematics, Pose2, Region, RobotGeometry, Sheet};
-use mobipulator::plant::physics::{
-    DriveLossReason, FrictionPair, PhysicsParams, PhysicsPlant, SolverKind,
-};
-use mobipulator::plant::{KinematicPlant, Plant, PlantError, PlantState, Surface};
+use mobipulator::plant::physics::{FrictionPair, PhysicsParams, PhysicsPlant, SolverKind};
+use mobipulator::plant::{DriveLossReason, KinematicPlant, Plant, PlantError, PlantState, Surface};
 use nalgebra::{Vector2, Vector3};
 
 /// Control period of the open-loop replays (s): the camera's 10 Hz would be coarser; 100 Hz keeps the
@@ -245,7 +243,7 @@ fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_g
     let run = |rigidity: f64| {
         let mut p = PhysicsParams::default();
         p.wheels[2].axle_yaw_rad = 1f64.to_radians();
-        p.implicit_rigidity_per_s = rigidity;
+        p.implicit.rigidity_per_s = rigidity;
         let mut phys = physics(&p);
         let r = replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
         assert_circle(&phys);
@@ -467,10 +465,8 @@ fn fast_reversals_with_the_default_solver_keep_the_friction_circle() {
 fn fast_reversals_slip_more_per_metre_than_smooth_driving() {
     // Checked with the re-aim rule for reversed slips, whose forces stay inside the circle in every
     // step (see the ignored test above for the default rule).
-    let params = PhysicsParams {
-        restick_on_reversal: false,
-        ..PhysicsParams::default()
-    };
+    let mut params = PhysicsParams::default();
+    params.joints.restick_on_reversal = false;
     let (d_smooth, s_smooth) = slip_for_with(smooth, 4.0, &params);
     let (d_square, s_square) = slip_for_with(square, 4.0, &params);
     let (r_smooth, r_square) = (s_smooth / d_smooth, s_square / d_square);

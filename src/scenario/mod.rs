@@ -539,7 +539,7 @@ impl Scenario {
             .validate()
             .map_err(|CameraError::InvalidParam(e)| param("camera", e))?;
         f.physics.validate_for(&f.robot).map_err(|e| match e {
-            PhysicsError::InvalidParam {
+            PhysicsError::Param {
                 field,
                 value,
                 reason,

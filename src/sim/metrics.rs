@@ -12,7 +12,7 @@
 
 use crate::control::Phase;
 use crate::model::{wrap_angle, Path, PathSegment, Pose2};
-use crate::plant::physics::DriveLoss;
+use crate::plant::DriveLoss;
 use crate::plant::PlantState;
 
 use super::{LoopKind, Outcome, PlantKind};

@@ -3,7 +3,7 @@
 use crate::control::{Command, Controller};
 use crate::model::{wrap_angle, Path, Pose2, Region};
 use crate::plant::kinematic::wheel_surfaces;
-use crate::plant::physics::DriveLoss;
+use crate::plant::DriveLoss;
 use crate::plant::{PlantState, WheelContact};
 use crate::sensing::Frame;
 use crate::sim::TrajectoryRow;

@@ -5,7 +5,8 @@ use thiserror::Error;
 
 use crate::control::{Controller, ControllerParams};
 use crate::model::{wrap_angle, Kinematics, Path, Pose2, Region, RobotGeometry, Sheet};
-use crate::plant::physics::{DriveLoss, PhysicsError, PhysicsParams, PhysicsStats};
+use crate::plant::physics::{PhysicsError, PhysicsParams, PhysicsStats};
+use crate::plant::DriveLoss;
 use crate::plant::{KinematicPlant, PhysicsPlant, Plant, PlantState};
 use crate::sensing::{Camera, CameraError, CameraParams};
 use crate::sim::TrajectoryRow;

@@ -14,31 +14,31 @@ use crate::plant::Surface;
 
 /// Area fractions closer than this to 0 or 1 count as wholly off or on the sheet (dimensionless). Far
 /// below any physical effect (1e-9 of a 16 mm² patch is 1.6e-14 m²), far above rounding (1e-16).
-pub const FRACTION_EPS: f64 = 1e-9;
+pub(crate) const FRACTION_EPS: f64 = 1e-9;
 
 /// A wheel's contact patch, in the paper frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Patch {
+pub(crate) struct Patch {
     /// Centre of the patch, paper frame (m).
-    pub center: Vector2<f64>,
+    pub(crate) center: Vector2<f64>,
     /// Heading of the patch's rolling direction, paper frame (rad).
-    pub heading: f64,
+    pub(crate) heading: f64,
     /// Half the patch's length along the rolling direction (m).
-    pub half_length: f64,
+    pub(crate) half_length: f64,
     /// Half the patch's width across it (m).
-    pub half_width: f64,
+    pub(crate) half_width: f64,
 }
 
 /// Reusable buffers for the clipper (so a step allocates nothing).
 #[derive(Debug, Default, Clone)]
-pub struct Clipper {
+pub(crate) struct Clipper {
     points: Vec<rapier2d_f64::math::Vector>,
     workspace: Vec<rapier2d_f64::math::Vector>,
 }
 
 impl Clipper {
     /// Fraction (0..=1, dimensionless) of the patch's area on the sheet.
-    pub fn paper_fraction(&mut self, sheet: &Sheet, patch: &Patch) -> f64 {
+    pub(crate) fn paper_fraction(&mut self, sheet: &Sheet, patch: &Patch) -> f64 {
         let h = sheet.half_extents();
         let sheet_box = Aabb::new(vec_to_glam(-h), vec_to_glam(h));
         let pose = pose_at(patch.center, patch.heading);
@@ -82,7 +82,7 @@ impl Clipper {
 }
 
 /// The surface a patch with this paper fraction stands on.
-pub fn surface_of(paper_fraction: f64) -> Surface {
+pub(crate) fn surface_of(paper_fraction: f64) -> Surface {
     if paper_fraction >= 1.0 - FRACTION_EPS {
         Surface::Paper
     } else if paper_fraction <= FRACTION_EPS {

@@ -44,7 +44,7 @@ use super::params::DrivetrainParams;
 
 /// Which piece of the drivetrain law holds over a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Mode {
+pub(crate) enum Mode {
     /// The servo is within its torque limit; the wheel turns with sign `spin` (±1).
     Servo {
         /// Sign of the wheel's turning (±1).
@@ -63,58 +63,58 @@ pub enum Mode {
 
 /// The contact row that stands for the drivetrain in a given mode: rim speed `target − F / damping`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RowLaw {
+pub(crate) struct RowLaw {
     /// Rim speed with no ground force, A (m/s).
-    pub target_m_s: f64,
+    pub(crate) target_m_s: f64,
     /// D (N per m/s); `None`: the rim speed is fixed at `target_m_s` whatever the force (stuck wheel).
-    pub damping: Option<f64>,
+    pub(crate) damping: Option<f64>,
 }
 
 /// A wheel's drivetrain with its actual radius.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Drivetrain {
+pub(crate) struct Drivetrain {
     /// Actual wheel radius (m).
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
     /// The motor, gearbox and servo parameters.
-    pub params: DrivetrainParams,
+    pub(crate) params: DrivetrainParams,
 }
 
 /// The spin terms of one wheel's motor and servo in the implicit step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MotorTerms {
+pub(crate) struct MotorTerms {
     /// The servo's voltage through the lag: slope q·K_v·k_p, saturating at q·K_v·V_s (N·m).
-    pub servo: Huber,
+    pub(crate) servo: Huber,
     /// The back-EMF through the lag: q·b·ω'²/2 (no limit).
-    pub emf: Huber,
+    pub(crate) emf: Huber,
     /// The lagging part of the torque, (1 − q)·τ (N·m).
-    pub push_nm: f64,
+    pub(crate) push_nm: f64,
 }
 
 impl Drivetrain {
     /// Spin inertia about the axle (kg·m²): the wheel's own plus the rotor's reflected through the
     /// gearbox.
-    pub fn inertia(&self) -> f64 {
+    pub(crate) fn inertia(&self) -> f64 {
         let p = &self.params;
         p.spin_inertia_kg_m2 + p.gear_ratio * p.gear_ratio * p.rotor_inertia_kg_m2
     }
 
     /// K_v: stall torque per volt at the wheel (N·m/V).
-    pub fn torque_per_volt(&self) -> f64 {
+    pub(crate) fn torque_per_volt(&self) -> f64 {
         self.params.stall_torque_nm / self.params.supply_voltage_v
     }
 
     /// b: the torque–speed line's slope at the wheel (N·m·s/rad).
-    pub fn emf_damping(&self) -> f64 {
+    pub(crate) fn emf_damping(&self) -> f64 {
         self.params.stall_torque_nm / self.params.no_load_speed_rad_s
     }
 
     /// The torque the motor settles at for voltage `v` at spin `omega` (N·m).
-    pub fn line_torque(&self, v: f64, omega: f64) -> f64 {
+    pub(crate) fn line_torque(&self, v: f64, omega: f64) -> f64 {
         self.torque_per_volt() * v - self.emf_damping() * omega
     }
 
     /// The servo's voltage at spin `omega` under command `omega_cmd` and integral `integral_v` (V).
-    pub fn servo_voltage(&self, omega_cmd: f64, integral_v: f64, omega: f64) -> f64 {
+    pub(crate) fn servo_voltage(&self, omega_cmd: f64, integral_v: f64, omega: f64) -> f64 {
         let p = &self.params;
         (p.servo_gain_v_s_per_rad * (omega_cmd - omega) + integral_v)
             .clamp(-p.supply_voltage_v, p.supply_voltage_v)
@@ -126,7 +126,7 @@ impl Drivetrain {
     }
 
     /// The implicit step's spin terms from the torque `torque_nm` at the step's start.
-    pub fn motor_terms(
+    pub(crate) fn motor_terms(
         &self,
         omega_cmd: f64,
         integral_v: f64,
@@ -151,7 +151,7 @@ impl Drivetrain {
     }
 
     /// The motor's torque at the end of a step that ended at spin `omega_next` (N·m).
-    pub fn torque_after(
+    pub(crate) fn torque_after(
         &self,
         omega_cmd: f64,
         integral_v: f64,
@@ -165,19 +165,19 @@ impl Drivetrain {
     }
 
     /// The closed-form law's servo gain k = K_v·k_p + b (N·m·s/rad).
-    pub fn servo_gain(&self) -> f64 {
+    pub(crate) fn servo_gain(&self) -> f64 {
         self.torque_per_volt() * self.params.servo_gain_v_s_per_rad + self.emf_damping()
     }
 
     /// The closed-form law's command ω* = K_v(k_p·ω_cmd + I)/k once the integral term (V) is folded
     /// in (rad/s).
-    pub fn effective_command(&self, omega_cmd: f64, integral_v: f64) -> f64 {
+    pub(crate) fn effective_command(&self, omega_cmd: f64, integral_v: f64) -> f64 {
         self.torque_per_volt() * (self.params.servo_gain_v_s_per_rad * omega_cmd + integral_v)
             / self.servo_gain()
     }
 
     /// The integral term after a step that ended at spin `omega_next` (V).
-    pub fn advance_integral(
+    pub(crate) fn advance_integral(
         &self,
         integral_v: f64,
         omega_cmd: f64,
@@ -196,7 +196,7 @@ impl Drivetrain {
 
     /// The spin ω' (rad/s) after a step of `h` seconds from spin `omega` under command `omega_cmd`
     /// (rad/s) and ground force `force_n` (N, on the wheel along its rolling direction), and the mode.
-    pub fn solve(&self, omega: f64, omega_cmd: f64, force_n: f64, h: f64) -> (f64, Mode) {
+    pub(crate) fn solve(&self, omega: f64, omega_cmd: f64, force_n: f64, h: f64) -> (f64, Mode) {
         let p = &self.params;
         let (j, k, r) = (self.inertia() / h, self.servo_gain(), self.radius_m);
         // residual(w) = J(w − ω)/h − sat(k(ω_cmd − w)) + rF rises with w; the threshold friction must
@@ -217,8 +217,9 @@ impl Drivetrain {
         (w, Mode::Saturated { torque_sign, spin })
     }
 
+    #[cfg(test)]
     /// ω' in a given mode (the affine law of that mode, whether or not the mode is consistent).
-    pub fn spin_in_mode(
+    pub(crate) fn spin_in_mode(
         &self,
         mode: Mode,
         omega: f64,
@@ -234,7 +235,7 @@ impl Drivetrain {
     }
 
     /// The contact row for a mode: rim speed r·ω' = A − F/D.
-    pub fn row_law(&self, mode: Mode, omega: f64, omega_cmd: f64, h: f64) -> RowLaw {
+    pub(crate) fn row_law(&self, mode: Mode, omega: f64, omega_cmd: f64, h: f64) -> RowLaw {
         let p = &self.params;
         let (j, k, r) = (self.inertia() / h, self.servo_gain(), self.radius_m);
         match mode {

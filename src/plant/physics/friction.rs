@@ -47,24 +47,24 @@ use super::drivetrain::RowLaw;
 use super::params::FrictionPair;
 
 /// A contact whose force exceeds its limit by more than this fraction is re-solved (dimensionless).
-pub const CIRCLE_TOLERANCE: f64 = 1e-6;
+pub(crate) const CIRCLE_TOLERANCE: f64 = 1e-6;
 
 /// A sliding contact whose end-of-step slip turned by more than this from the direction its force was
 /// set against is re-solved (rad). 1 mrad: the force's direction error costs at most 1e-3·μN sideways.
-pub const SLIP_ANGLE_TOLERANCE: f64 = 1e-3;
+pub(crate) const SLIP_ANGLE_TOLERANCE: f64 = 1e-3;
 
 /// ... unless that misdirects less force than this (N): μN·angle below 0.1 mN, 2 % of the 4.5 g sheet's
 /// weight and ~0.02 % of the ≈0.5 N that move it. Without it the sheet's weight points (μN ≈ 3 mN),
 /// whose slip turns by a milliradian per step whenever the sheet turns, asked for a re-solve in every
 /// step of a hexagon.
-pub const SLIP_FORCE_TOLERANCE_N: f64 = 1e-4;
+pub(crate) const SLIP_FORCE_TOLERANCE_N: f64 = 1e-4;
 
 /// How many of a step's solves may ask for a re-solve because a sliding contact's slip turned
 /// (a force outside its circle, or a slip that reversed, may ask in every solve). The sheet slides
 /// at ≈1 cm/s under light contacts whose end-of-solve slip turns by 0.05–0.9 rad per re-aim; chasing
 /// that direction did not converge and spent the whole re-solve budget in most steps of a realistic
 /// robot's hexagon. One re-aim puts each sliding force against the slip of the first solve.
-pub const SLIP_TURN_PASSES: usize = 1;
+pub(crate) const SLIP_TURN_PASSES: usize = 1;
 
 /// What a re-solve changes on one contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,22 +80,23 @@ enum Fix {
 
 /// Solver settings shared by all contacts.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FrictionConfig {
+pub(crate) struct FrictionConfig {
     /// Slip speed (m/s) that separates sticking from sliding.
-    pub stick_speed_m_s: f64,
+    pub(crate) stick_speed_m_s: f64,
     /// rapier velocity-motor damping factor (1/s): how rigid a no-slip constraint is.
-    pub rigidity_per_s: f64,
+    pub(crate) rigidity_per_s: f64,
     /// A sliding contact's slip may turn by more than [`SLIP_ANGLE_TOLERANCE`] without a re-solve if
     /// that misdirects less force than this (N); 0 re-solves every such turn.
-    pub slip_force_tolerance_n: f64,
+    pub(crate) slip_force_tolerance_n: f64,
     /// Whether a sliding contact whose slip reversed within a solve sticks (`Fix::Stick`) rather
     /// than being re-aimed against the reversed slip.
-    pub restick_on_reversal: bool,
+    pub(crate) restick_on_reversal: bool,
 }
 
 impl FrictionConfig {
+    #[cfg(test)]
     /// The given stick speed and rigidity with the default re-solve rules.
-    pub fn new(stick_speed_m_s: f64, rigidity_per_s: f64) -> Self {
+    pub(crate) fn new(stick_speed_m_s: f64, rigidity_per_s: f64) -> Self {
         Self {
             stick_speed_m_s,
             rigidity_per_s,
@@ -107,7 +108,7 @@ impl FrictionConfig {
 
 /// How a contact's frame is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Aim {
+pub(crate) enum Aim {
     /// A plain contact: frame along the slip or the last force; both axes target zero.
     Plain,
     /// A wheel: frame x along the rolling direction `axis` (world, unit); `rolling_m_s` is the current
@@ -124,7 +125,7 @@ pub enum Aim {
 
 /// One point contact with Coulomb friction between two rapier bodies.
 #[derive(Debug, Clone)]
-pub struct CoulombContact {
+pub(crate) struct CoulombContact {
     joint: ImpulseJointHandle,
     surface: RigidBodyHandle,
     slider: RigidBodyHandle,
@@ -164,7 +165,7 @@ fn angle_of(v: Vector2<f64>) -> f64 {
 
 impl CoulombContact {
     /// Adds the joint to `joints`, unloaded and disabled until the first [`Self::prepare`].
-    pub fn new(
+    pub(crate) fn new(
         joints: &mut ImpulseJointSet,
         surface: RigidBodyHandle,
         slider: RigidBodyHandle,
@@ -196,7 +197,11 @@ impl CoulombContact {
     }
 
     /// Relative velocity (slider minus surface) at a world point (m/s).
-    pub fn relative_velocity(&self, bodies: &RigidBodySet, point: Vector2<f64>) -> Vector2<f64> {
+    pub(crate) fn relative_velocity(
+        &self,
+        bodies: &RigidBodySet,
+        point: Vector2<f64>,
+    ) -> Vector2<f64> {
         let v = |h: RigidBodyHandle| {
             bodies
                 .get(h)
@@ -209,7 +214,7 @@ impl CoulombContact {
     /// Sets this step's contact point (world, m), normal load (N), coefficients and aim, decides stick
     /// or slide from the current slip, and sets the frame and limits (see the module doc).
     #[allow(clippy::too_many_arguments)]
-    pub fn prepare(
+    pub(crate) fn prepare(
         &mut self,
         bodies: &RigidBodySet,
         joints: &mut ImpulseJointSet,
@@ -281,7 +286,7 @@ impl CoulombContact {
 
     /// Slip at the end of the last solve (m/s): relative velocity minus the rim speed the row law gives
     /// for the solved force (wheels), or the relative velocity (plain).
-    pub fn end_slip(&self, bodies: &RigidBodySet) -> Vector2<f64> {
+    pub(crate) fn end_slip(&self, bodies: &RigidBodySet) -> Vector2<f64> {
         let v = self.relative_velocity(bodies, self.anchor);
         match self.aim {
             Aim::Plain => v,
@@ -299,7 +304,7 @@ impl CoulombContact {
     /// How far the last solve is from satisfying this contact's free rows: the largest end-of-solve
     /// slip along a frame axis whose force is inside its limit (m/s). A converged solve leaves only the
     /// motors' softening there (≈ force/(mass·rigidity), 1e-6 m/s here).
-    pub fn residual(&self, bodies: &RigidBodySet) -> f64 {
+    pub(crate) fn residual(&self, bodies: &RigidBodySet) -> f64 {
         if !self.enabled {
             return 0.0;
         }
@@ -317,7 +322,7 @@ impl CoulombContact {
 
     /// After a solve: whether this contact needs a re-solve (force outside the circle, a sliding contact
     /// whose slip reversed, or — when `re_aim` — one whose slip turned), remembering what to change.
-    pub fn check(&mut self, bodies: &RigidBodySet, re_aim: bool) -> bool {
+    pub(crate) fn check(&mut self, bodies: &RigidBodySet, re_aim: bool) -> bool {
         self.pending = None;
         if !self.enabled {
             return false;
@@ -361,7 +366,7 @@ impl CoulombContact {
     /// were before the step's first solve, so without the write-back the fixes of earlier passes
     /// (this contact's, or a drivetrain law set by [`Self::set_law`]) would be undone, and two
     /// contacts that each needed a fix took turns needing it until the budget ran out.
-    pub fn apply_fix(
+    pub(crate) fn apply_fix(
         &mut self,
         bodies: &RigidBodySet,
         joints: &mut ImpulseJointSet,
@@ -405,7 +410,7 @@ impl CoulombContact {
     }
 
     /// Replaces the row law of a wheel contact (after a change of drivetrain mode).
-    pub fn set_law(
+    pub(crate) fn set_law(
         &mut self,
         bodies: &RigidBodySet,
         joints: &mut ImpulseJointSet,
@@ -421,7 +426,7 @@ impl CoulombContact {
     }
 
     /// Whether the last solve's force left the friction circle.
-    pub fn outside_circle(&self) -> bool {
+    pub(crate) fn outside_circle(&self) -> bool {
         self.enabled && self.force.norm() > self.mu * self.normal * (1.0 + CIRCLE_TOLERANCE)
     }
 
@@ -468,7 +473,7 @@ impl CoulombContact {
 
     /// Reads the solved force. `substep_dt` is rapier's substep (s): the motor impulses it reports are
     /// those of the last substep.
-    pub fn read(&mut self, joints: &ImpulseJointSet, substep_dt: f64) {
+    pub(crate) fn read(&mut self, joints: &ImpulseJointSet, substep_dt: f64) {
         if !self.enabled {
             self.force = Vector2::zeros();
             return;
@@ -491,37 +496,29 @@ impl CoulombContact {
     }
 
     /// Friction force on the slider over the last solve, world (N).
-    pub fn force(&self) -> Vector2<f64> {
+    pub(crate) fn force(&self) -> Vector2<f64> {
         self.force
     }
 
     /// The friction limit μ·N of the last step (N).
-    pub fn limit(&self) -> f64 {
+    pub(crate) fn limit(&self) -> f64 {
         self.mu * self.normal
     }
 
-    /// Normal load of the last step (N).
-    pub fn normal(&self) -> f64 {
-        self.normal
-    }
-
+    #[cfg(test)]
     /// Whether the contact slid at the start of the last step.
-    pub fn sliding(&self) -> bool {
+    pub(crate) fn sliding(&self) -> bool {
         self.sliding
     }
 
-    /// Contact point of the last step, world (m).
-    pub fn anchor(&self) -> Vector2<f64> {
-        self.anchor
-    }
-
+    #[cfg(test)]
     /// Slip velocity (slider minus surface, minus rolling) at the start of the last step (m/s).
-    pub fn slip_start(&self) -> Vector2<f64> {
+    pub(crate) fn slip_start(&self) -> Vector2<f64> {
         self.slip_start
     }
 
     /// |force| / (μ·N) of the last solve, 0 for an unloaded contact (dimensionless).
-    pub fn limit_ratio(&self) -> f64 {
+    pub(crate) fn limit_ratio(&self) -> f64 {
         let limit = self.limit();
         if self.enabled && limit > 0.0 {
             self.force.norm() / limit
@@ -533,40 +530,40 @@ impl CoulombContact {
 
 /// How one step went.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StepReport {
+pub(crate) struct StepReport {
     /// Solves of this step (1 + re-solves).
-    pub solves: usize,
+    pub(crate) solves: usize,
     /// Whether the accepted solve passed every check (false: the re-solve budget ran out).
-    pub settled: bool,
+    pub(crate) settled: bool,
     /// Largest |force| / (μ·N) over the contacts in the accepted solve (dimensionless).
-    pub max_limit_ratio: f64,
+    pub(crate) max_limit_ratio: f64,
     /// PGS sweeps of the accepted solve.
-    pub pgs_iterations: usize,
+    pub(crate) pgs_iterations: usize,
     /// Re-solves asked for by a contact's Coulomb check (force outside its circle, slip turned).
-    pub friction_resolves: usize,
+    pub(crate) friction_resolves: usize,
     /// Re-solves asked for by the caller's hook (drivetrain modes).
-    pub hook_resolves: usize,
+    pub(crate) hook_resolves: usize,
     /// Re-solves with more sweeps because the solve had not converged.
-    pub convergence_resolves: usize,
+    pub(crate) convergence_resolves: usize,
 }
 
 /// How [`solve_step`] decides that a solve is good enough.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SolveSettings {
+pub(crate) struct SolveSettings {
     /// Re-solves allowed per step.
-    pub passes: usize,
+    pub(crate) passes: usize,
     /// rapier velocity-motor damping factor of the rigid rows (1/s).
-    pub rigidity_per_s: f64,
+    pub(crate) rigidity_per_s: f64,
     /// Largest slip left on a row inside its friction limit (m/s); more means PGS has not converged
     /// and the step is solved again with four times the sweeps.
-    pub residual_m_s: f64,
+    pub(crate) residual_m_s: f64,
     /// The sweeps never exceed this.
-    pub max_pgs_iterations: usize,
+    pub(crate) max_pgs_iterations: usize,
 }
 
 /// What [`solve_step`] asks its caller's hook.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Phase {
+pub(crate) enum Phase {
     /// After a solve: return whether the caller's own conditions need a re-solve.
     Check,
     /// After the rewind: adjust the caller's constraints for the re-solve.
@@ -577,7 +574,7 @@ pub enum Phase {
 /// times) while a contact asks for it ([`CoulombContact::check`]), `hook(Phase::Check, ..)` does, or
 /// the solve has not converged ([`CoulombContact::residual`]; then with more PGS sweeps). Contacts must
 /// have been prepared for this step.
-pub fn solve_step(
+pub(crate) fn solve_step(
     world: &mut PhysicsWorld,
     contacts: &mut [CoulombContact],
     settings: &SolveSettings,
@@ -681,7 +678,11 @@ fn bump_joint_epoch(joints: &mut ImpulseJointSet, n: usize) {
 }
 
 /// A rapier world with the plant's settings: no gravity in the plane, the given step and iterations.
-pub fn new_world(dt_s: f64, solver_iterations: usize, pgs_iterations: usize) -> PhysicsWorld {
+pub(crate) fn new_world(
+    dt_s: f64,
+    solver_iterations: usize,
+    pgs_iterations: usize,
+) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::ZERO;
     let ip = &mut world.integration_parameters;

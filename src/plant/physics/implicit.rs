@@ -43,33 +43,24 @@ use nalgebra::Vector2;
 /// A damped step's line search stops where the slope along the direction has fallen to this fraction
 /// of its start: the minimum along the line, to rounding. A looser stop (1 %, a curvature condition)
 /// let Newton zigzag between two directions with steps of 1e-5 on hard problems (a proptest case).
-pub const LINE_SEARCH_SLOPE: f64 = 1e-10;
+pub(crate) const LINE_SEARCH_SLOPE: f64 = 1e-10;
 
 /// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.
-pub const MAX_DOFS: usize = 10;
+pub(crate) const MAX_DOFS: usize = 10;
 
 /// A Huber function of one variable: ½k(x − c)² while k|x − c| ≤ L, then L|x − c| − L²/2k. Its slope
 /// is k(x − c) saturated at ±L.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Huber {
+pub(crate) struct Huber {
     /// c: where the function has its minimum.
-    pub center: f64,
+    pub(crate) center: f64,
     /// k: curvature of the quadratic part.
-    pub stiffness: f64,
+    pub(crate) stiffness: f64,
     /// L: the slope's saturation.
-    pub limit: f64,
+    pub(crate) limit: f64,
 }
 
 impl Huber {
-    fn value(&self, x: f64) -> f64 {
-        let (e, k, l) = (x - self.center, self.stiffness, self.limit);
-        if k * e.abs() <= l {
-            0.5 * k * e * e
-        } else {
-            l * e.abs() - 0.5 * l * l / k
-        }
-    }
-
     fn slope(&self, x: f64) -> f64 {
         (self.stiffness * (x - self.center)).clamp(-self.limit, self.limit)
     }
@@ -86,27 +77,27 @@ impl Huber {
 
 /// A body's velocity variables in a problem: vx, vy, ω_z at `first`, `first + 1`, `first + 2`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyVars {
+pub(crate) struct BodyVars {
     /// Index of the body's vx in the problem's variables.
-    pub first: usize,
+    pub(crate) first: usize,
     /// Centre of mass, world (m).
-    pub centre: Vector2<f64>,
+    pub(crate) centre: Vector2<f64>,
 }
 
 /// A wheel's spin variable in a problem.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SpinVar {
+pub(crate) struct SpinVar {
     /// Index of the wheel's spin variable in the problem.
-    pub var: usize,
+    pub(crate) var: usize,
     /// Rolling direction, world (unit).
-    pub axis: Vector2<f64>,
+    pub(crate) axis: Vector2<f64>,
     /// Wheel radius (m).
-    pub radius: f64,
+    pub(crate) radius: f64,
 }
 
 /// The shape of a contact's force against its deflection z (see [`ContactLaw`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ForceShape {
+pub(crate) enum ForceShape {
     /// min(K|z|, L): linear, then flat at the limit (a stiff stick, then Coulomb sliding).
     Huber,
     /// The brush model's curve with a parabolic pressure over the patch: with θ = K|z|/3L,
@@ -159,26 +150,26 @@ impl ForceShape {
 /// A rigid contact (the old stick law) is the same with z₀ = 0, ρ = 1 and K = c/h for a stick
 /// stiffness c (N per m/s): its force is c·u' up to μN.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ContactLaw {
+pub(crate) struct ContactLaw {
     /// K: stiffness of the force against the deflection at zero (N/m).
-    pub stiffness_n_per_m: f64,
+    pub(crate) stiffness_n_per_m: f64,
     /// L = μN (N).
-    pub limit_n: f64,
+    pub(crate) limit_n: f64,
     /// How the force grows with deflection up to the limit.
-    pub shape: ForceShape,
+    pub(crate) shape: ForceShape,
     /// z₀: deflection at the step's start (m; third entry e·twist).
-    pub deflection: [f64; 3],
+    pub(crate) deflection: [f64; 3],
     /// ρ = 1/(1 + h|V|/ℓ) (dimensionless, 0 < ρ ≤ 1).
-    pub renewal: f64,
+    pub(crate) renewal: f64,
     /// e: the spin lever (m): a twist rate ω of the patch is a slip e·ω. 0: no spin friction (two
     /// slip rows).
-    pub spin_lever_m: f64,
+    pub(crate) spin_lever_m: f64,
 }
 
 impl ContactLaw {
     /// ρ = 1/(1 + h|V|/ℓ): implicit Euler of a deflection that relaxes as the patch rolls at `speed`
     /// (m/s) over the relaxation length `length` (m), dz/dt = u − |V|·z/ℓ.
-    pub fn renewal(h: f64, speed: f64, length: f64) -> f64 {
+    pub(crate) fn renewal(h: f64, speed: f64, length: f64) -> f64 {
         1.0 / (1.0 + h * speed.abs() / length)
     }
 }
@@ -242,10 +233,6 @@ impl Contact {
         z * (f / s)
     }
 
-    fn value(&self, z: V3) -> f64 {
-        self.shape.eval(self.stiffness, self.limit, z.norm()).0
-    }
-
     /// ∇²Φ at z (3 × 3 symmetric: [xx, xy, xz, yy, yz, zz]).
     fn hessian(&self, z: V3) -> [f64; 6] {
         let s = z.norm();
@@ -274,12 +261,12 @@ impl Contact {
 
 /// How a solve stops.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NewtonSettings {
+pub(crate) struct NewtonSettings {
     /// Converged when the last Newton step moved no velocity by more than this (m/s; angular and spin
     /// velocities count through `ProblemBuilder::scale`).
-    pub tolerance_m_s: f64,
+    pub(crate) tolerance_m_s: f64,
     /// Newton iterations at most.
-    pub max_iterations: usize,
+    pub(crate) max_iterations: usize,
 }
 
 impl Default for NewtonSettings {
@@ -293,18 +280,18 @@ impl Default for NewtonSettings {
 
 /// What a solve found.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Solution {
+pub(crate) struct Solution {
     /// Velocities at the end of the step.
-    pub x: [f64; MAX_DOFS],
+    pub(crate) x: [f64; MAX_DOFS],
     /// Newton iterations taken.
-    pub iterations: usize,
+    pub(crate) iterations: usize,
     /// Whether the last step met the tolerance.
-    pub converged: bool,
+    pub(crate) converged: bool,
 }
 
 /// One step's problem. Built afresh each step; the buffers are reused.
 #[derive(Debug, Clone)]
-pub struct Problem {
+pub(crate) struct Problem {
     n: usize,
     h: f64,
     mass: [f64; MAX_DOFS],
@@ -324,7 +311,7 @@ pub struct Problem {
 impl Problem {
     /// An empty problem over `n` variables for a step of `h` seconds; contacts get the stick stiffness
     /// `rigidity / λ_max(G M⁻¹ Gᵀ)`.
-    pub fn new(n: usize, h: f64, rigidity_per_s: f64) -> Self {
+    pub(crate) fn new(n: usize, h: f64, rigidity_per_s: f64) -> Self {
         assert!(n <= MAX_DOFS, "{n} variables: at most {MAX_DOFS}");
         Self {
             n,
@@ -342,7 +329,7 @@ impl Problem {
     }
 
     /// Clears the terms and sets the step, keeping the buffers.
-    pub fn reset(&mut self, n: usize, h: f64) {
+    pub(crate) fn reset(&mut self, n: usize, h: f64) {
         assert!(n <= MAX_DOFS, "{n} variables: at most {MAX_DOFS}");
         self.n = n;
         self.h = h;
@@ -356,7 +343,7 @@ impl Problem {
 
     /// A body of `mass` (kg) and yaw `inertia` (kg·m²) moving at (vx, vy, ω) at the step's start;
     /// `lever` (m) converts its yaw rate to m/s for the convergence test.
-    pub fn body(&mut self, b: &BodyVars, mass: f64, inertia: f64, v: [f64; 3], lever: f64) {
+    pub(crate) fn body(&mut self, b: &BodyVars, mass: f64, inertia: f64, v: [f64; 3], lever: f64) {
         for k in 0..3 {
             self.mass[b.first + k] = if k < 2 { mass } else { inertia };
             self.x0[b.first + k] = v[k];
@@ -365,7 +352,7 @@ impl Problem {
     }
 
     /// A wheel's spin of inertia `inertia` (kg·m²) at `omega` (rad/s) at the step's start.
-    pub fn spin(&mut self, s: &SpinVar, inertia: f64, omega: f64) {
+    pub(crate) fn spin(&mut self, s: &SpinVar, inertia: f64, omega: f64) {
         self.mass[s.var] = inertia;
         self.x0[s.var] = omega;
         self.scale[s.var] = s.radius;
@@ -373,12 +360,12 @@ impl Problem {
 
     /// A torque (or force) law on one variable whose potential is the Huber `h` (slope = minus the
     /// generalised force).
-    pub fn scalar(&mut self, var: usize, h: Huber) {
+    pub(crate) fn scalar(&mut self, var: usize, h: Huber) {
         self.scalars.push((var, h));
     }
 
     /// An external generalised force on one variable (N or N·m).
-    pub fn push(&mut self, var: usize, force: f64) {
+    pub(crate) fn push(&mut self, var: usize, force: f64) {
         self.external[var] += force;
     }
 
@@ -386,7 +373,7 @@ impl Problem {
     /// fixed desk), optionally through a wheel's spin, with limit `limit_n` = μN: its force is c·u up
     /// to μN, with the stick stiffness c = `rigidity / λ_max(G M⁻¹ Gᵀ)`. Returns its index. Add the
     /// bodies and spins first: the stiffness comes from their masses.
-    pub fn contact(
+    pub(crate) fn contact(
         &mut self,
         slider: &BodyVars,
         surface: Option<&BodyVars>,
@@ -408,7 +395,7 @@ impl Problem {
 
     /// The stick stiffness c = `rigidity / λ_max(G M⁻¹ Gᵀ)` of a contact's slip rows (N per m/s): the
     /// lightest direction sets it.
-    pub fn stick_stiffness(
+    pub(crate) fn stick_stiffness(
         &self,
         slider: &BodyVars,
         surface: Option<&BodyVars>,
@@ -430,7 +417,7 @@ impl Problem {
 
     /// Adds a compliant friction contact with its own [`ContactLaw`] (an O-ring patch): slip rows as
     /// for [`Self::contact`], plus a twist row when the law has a spin lever. Returns its index.
-    pub fn compliant_contact(
+    pub(crate) fn compliant_contact(
         &mut self,
         slider: &BodyVars,
         surface: Option<&BodyVars>,
@@ -517,30 +504,30 @@ impl Problem {
     }
 
     /// The velocities at the step's start.
-    pub fn start(&self) -> [f64; MAX_DOFS] {
+    pub(crate) fn start(&self) -> [f64; MAX_DOFS] {
         self.x0
     }
 
     /// Slip of contact `k` at velocities `x` (m/s): sliding velocity of the slider over the surface
     /// at the contact point, beyond rolling.
-    pub fn slip(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
+    pub(crate) fn slip(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
         let c = &self.contacts[k];
         let d = c.dz(x) / c.slip_to_z;
         Vector2::new(d.x, d.y)
     }
 
     /// Slip of contact `k` at the step's start (m/s).
-    pub fn start_slip(&self, k: usize) -> Vector2<f64> {
+    pub(crate) fn start_slip(&self, k: usize) -> Vector2<f64> {
         self.slip(k, &self.x0)
     }
 
     /// Sets contact `k`'s limit (N), e.g. once its stick or slide is known from the start slip.
-    pub fn set_limit(&mut self, k: usize, limit_n: f64) {
+    pub(crate) fn set_limit(&mut self, k: usize, limit_n: f64) {
         self.contacts[k].limit = limit_n.max(0.0);
     }
 
     /// Friction force on contact `k`'s slider at velocities `x` (N).
-    pub fn force(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
+    pub(crate) fn force(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
         let c = &self.contacts[k];
         let g = -c.gradient(c.z(x));
         Vector2::new(g.x, g.y)
@@ -548,14 +535,14 @@ impl Problem {
 
     /// Friction torque on contact `k`'s slider about the vertical at velocities `x` (N·m; 0 without
     /// spin friction).
-    pub fn torque(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
+    pub(crate) fn torque(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
         let c = &self.contacts[k];
         -c.gradient(c.z(x)).z * c.spin_lever
     }
 
     /// Contact `k`'s deflection at the end of the step for velocities `x` (m; third entry e·twist),
     /// and whether it lies beyond the force's sliding zone (the patch slides).
-    pub fn deflection(&self, k: usize, x: &[f64; MAX_DOFS]) -> ([f64; 3], bool) {
+    pub(crate) fn deflection(&self, k: usize, x: &[f64; MAX_DOFS]) -> ([f64; 3], bool) {
         let c = &self.contacts[k];
         let z = c.z(x);
         let zone = c.zone();
@@ -570,7 +557,7 @@ impl Problem {
 
     /// Where contact `k`'s wrench lies on its limit surface at velocities `x`:
     /// √((|F|/μN)² + (|τ|/(μN·e))²), 0 inside to 1 on it (0 for a contact without friction).
-    pub fn utilisation(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
+    pub(crate) fn utilisation(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
         let c = &self.contacts[k];
         if c.limit <= 0.0 {
             return 0.0;
@@ -578,25 +565,10 @@ impl Problem {
         c.gradient(c.z(x)).norm() / c.limit
     }
 
+    #[cfg(test)]
     /// Contact `k`'s limit μN (N).
-    pub fn limit(&self, k: usize) -> f64 {
+    pub(crate) fn limit(&self, k: usize) -> f64 {
         self.contacts[k].limit
-    }
-
-    /// The objective f (for tests).
-    pub fn objective(&self, x: &[f64; MAX_DOFS]) -> f64 {
-        let mut f = 0.0;
-        for i in 0..self.n {
-            let d = x[i] - self.x0[i];
-            f += 0.5 * self.mass[i] * d * d - self.h * self.external[i] * x[i];
-        }
-        for c in &self.contacts {
-            f += c.weight * c.value(c.z(x));
-        }
-        for (v, s) in &self.scalars {
-            f += self.h * s.value(x[*v]);
-        }
-        f
     }
 
     fn gradient_into(&self, x: &[f64; MAX_DOFS], g: &mut [f64; MAX_DOFS]) {
@@ -614,8 +586,9 @@ impl Problem {
         }
     }
 
+    #[cfg(test)]
     /// The gradient of f (for tests): zero at the solution.
-    pub fn gradient(&self, x: &[f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
+    pub(crate) fn gradient(&self, x: &[f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
         let mut g = [0.0; MAX_DOFS];
         self.gradient_into(x, &mut g);
         g
@@ -704,13 +677,14 @@ impl Problem {
         (s, c)
     }
 
+    #[cfg(test)]
     /// Minimises f from the step's start velocities.
     ///
     /// Stops only when the gradient proves the velocities within the tolerance of the minimiser:
     /// f − ½‖x‖²_M is convex, so ‖x − x*‖_M ≤ ‖g‖_{M⁻¹} and each |x_i − x*_i| ≤ √(gᵀM⁻¹g / M_i). (A
     /// small last step proves nothing: a full step from a stiff stick zone into a slide zone is about
     /// h·c/m times shorter than the distance left.) A non-finite gradient is never converged.
-    pub fn solve(&mut self, settings: &NewtonSettings) -> Solution {
+    pub(crate) fn solve(&mut self, settings: &NewtonSettings) -> Solution {
         self.solve_from(&self.x0.clone(), settings)
     }
 
@@ -729,7 +703,11 @@ impl Problem {
 
     /// [`Self::solve`] from a guess of the solution (the minimum is the same; a good guess saves
     /// iterations).
-    pub fn solve_from(&mut self, guess: &[f64; MAX_DOFS], settings: &NewtonSettings) -> Solution {
+    pub(crate) fn solve_from(
+        &mut self,
+        guess: &[f64; MAX_DOFS],
+        settings: &NewtonSettings,
+    ) -> Solution {
         let n = self.n;
         let mut x = *guess;
         let mut g = [0.0; MAX_DOFS];
@@ -892,7 +870,7 @@ mod tests {
     const MU_K: f64 = 0.5;
     const STICK: f64 = 1e-4;
     const H: f64 = 1e-3;
-    const RIGIDITY: f64 = 1e9; // the plant's default `implicit_rigidity_per_s`
+    const RIGIDITY: f64 = 1e9; // the plant's default `implicit.rigidity_per_s`
 
     /// A block on the desk held by one contact at its centre: (position, velocity) after `steps` steps
     /// under `push` (N), and the largest |F|/μN seen.

@@ -22,11 +22,11 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 /// The loads could not be found: the centre of mass is outside every triangle of supporting wheels
 /// (the robot would tip over).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Tipping;
+pub(crate) struct Tipping;
 
 /// Normal loads (N) of four wheels at `positions` (robot frame, m) standing at `heights` (m), each on
 /// a spring of `stiffness_n_per_m`, carrying `weight_n` at `centre_of_mass` (robot frame, m).
-pub fn chassis_loads(
+pub(crate) fn chassis_loads(
     positions: &[Vector2<f64>; 4],
     heights: &[f64; 4],
     stiffness_n_per_m: f64,

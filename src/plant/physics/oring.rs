@@ -10,11 +10,11 @@
 //!   a³ = 3N(K − E)/(2π E* A ε²), approach δ = p₀ b K(ε)/E*, p₀ = 3N/(2πab), with K, E the complete
 //!   elliptic integrals and E* = E/(1 − ν²) = 4E/3 (ν = ½, the flat rigid); K. L. Johnson, *Contact
 //!   Mechanics* (Cambridge 1985), §3.7 (the ellipsoidal pressure) and §4.2. ε depends on the radii
-//!   only, so a, b ∝ N^(1/3) and δ ∝ N^(2/3) ([`HertzPatch::at_load`]).
+//!   only, so a, b ∝ N^(1/3) and δ ∝ N^(2/3) (`HertzPatch::at_load`).
 //! * Spin lever e: a patch twisted in place slides everywhere at once, so it resists with
 //!   μ∫p·|r| dA = μN·e. For the Hertz pressure, in the coordinates x = aρ cos φ, y = bρ sin φ,
 //!   ∫p|r| dA = p₀ab·∫₀¹ρ²√(1 − ρ²)dρ·∫₀^2π √(a²cos²φ + b²sin²φ) dφ = p₀ab·(π/16)·4aE(ε), so
-//!   e = (3/8)·a·E(ε); 3π/16·a for a circle ([`HertzPatch::spin_lever_m`]). Translating it resists
+//!   e = (3/8)·a·E(ε); 3π/16·a for a circle (`HertzPatch::spin_lever_m`). Translating it resists
 //!   with μN. The implicit step's limit surface (|F|/μN)² + (|τ|/(μN·e))² ≤ 1 meets both exactly and
 //!   is the ellipsoid between.
 //! * Tangential stiffness K: the patch (b ≈ 0.25 mm at the default load) is small beside the cord's
@@ -22,7 +22,7 @@
 //!   layer: Mindlin's stiffness of a stuck Hertz contact, K = 8G*a, G* = G/(2 − ν) (R. D. Mindlin,
 //!   J. Appl. Mech. 16 (1949) 259; Johnson §7.2), with a = √(ab) for the ellipse (an approximation:
 //!   the exact elliptical compliance carries factors of the ellipticity not modelled here)
-//!   ([`tangential_stiffness`]). The brush model spreads K over the patch as bristles: the slip
+//!   (`tangential_stiffness`). The brush model spreads K over the patch as bristles: the slip
 //!   stiffness of a rolling patch is C = K·a, a its half-length, and the bristles are renewed over a
 //!   as it rolls. (A bristle layer as deep as half the cord, K = G·πab/(d/2), would be 2.6 times
 //!   softer.)
@@ -30,25 +30,25 @@
 //!   ([`HertzPatch::vertical_stiffness_n_per_m`]).
 //! * G from the hardness: Gent's relation between Shore A hardness and Young's modulus (A. N. Gent,
 //!   Rubber Chem. Technol. 31 (1958) 896), E = 0.0981(56 + 7.62336 S) / (0.137505(254 − 2.54 S)) MPa,
-//!   and G = E/3 for incompressible rubber ([`shear_modulus_pa`]).
+//!   and G = E/3 for incompressible rubber (`shear_modulus_pa`).
 //!
 //! Not here: the force law in the step (`implicit::ContactLaw`), or the load sharing (`loads`).
 
 use std::f64::consts::PI;
 
 /// Young's modulus of rubber of Shore A hardness `shore_a` (Pa), Gent (1958); valid for about 20–90.
-pub fn youngs_modulus_pa(shore_a: f64) -> f64 {
+pub(crate) fn youngs_modulus_pa(shore_a: f64) -> f64 {
     1e6 * 0.0981 * (56.0 + 7.62336 * shore_a) / (0.137505 * (254.0 - 2.54 * shore_a))
 }
 
 /// Shear modulus (Pa): E/3 for incompressible rubber.
-pub fn shear_modulus_pa(shore_a: f64) -> f64 {
+pub(crate) fn shear_modulus_pa(shore_a: f64) -> f64 {
     youngs_modulus_pa(shore_a) / 3.0
 }
 
 /// Complete elliptic integrals (K(ε), E(ε)) of the first and second kind for modulus `e` (0 ≤ ε < 1),
 /// by the arithmetic–geometric mean (Abramowitz & Stegun 17.6): exact to rounding.
-pub fn elliptic_k_e(e: f64) -> (f64, f64) {
+pub(crate) fn elliptic_k_e(e: f64) -> (f64, f64) {
     let (mut a, mut b, mut c) = (1.0f64, (1.0 - e * e).sqrt(), e);
     let mut sum = 0.5 * c * c;
     let mut weight = 0.5;
@@ -146,7 +146,7 @@ pub fn hertz_patch(
 
 impl HertzPatch {
     /// The same contact under `load_n` (N): the semi-axes scale as N^(1/3), the approach as N^(2/3).
-    pub fn at_load(&self, load_n: f64) -> HertzPatch {
+    pub(crate) fn at_load(&self, load_n: f64) -> HertzPatch {
         let s = (load_n / self.load_n).cbrt();
         HertzPatch {
             load_n,
@@ -158,17 +158,12 @@ impl HertzPatch {
     }
 
     /// Semi-major axis (m).
-    pub fn semi_major_m(&self) -> f64 {
+    pub(crate) fn semi_major_m(&self) -> f64 {
         self.half_length_m.max(self.half_width_m)
     }
 
-    /// Area πab (m²).
-    pub fn area_m2(&self) -> f64 {
-        PI * self.half_length_m * self.half_width_m
-    }
-
     /// Spin lever e = (3/8)·a·E(ε) (m): the twisting moment of the fully sliding patch per unit of μN.
-    pub fn spin_lever_m(&self) -> f64 {
+    pub(crate) fn spin_lever_m(&self) -> f64 {
         0.375 * self.semi_major_m() * elliptic_k_e(self.eccentricity).1
     }
 
@@ -181,7 +176,7 @@ impl HertzPatch {
 /// Tangential stiffness of the Hertz `patch` (N/m) in rubber of `shore_a` hardness on a rigid flat:
 /// Mindlin's initial stiffness of a stuck circular contact, K = 8G*a with G* = G/(2 − ν) = 2G/3
 /// (ν = ½), taken at the ellipse's equivalent radius √(ab).
-pub fn tangential_stiffness(shore_a: f64, patch: &HertzPatch) -> f64 {
+pub(crate) fn tangential_stiffness(shore_a: f64, patch: &HertzPatch) -> f64 {
     8.0 * (2.0 / 3.0)
         * shear_modulus_pa(shore_a)
         * (patch.half_length_m * patch.half_width_m).sqrt()

@@ -15,16 +15,16 @@ use crate::model::RobotGeometry;
 
 /// Smallest physics step (s): a hundredth of the default millisecond, ten times finer than the
 /// finest step of the convergence study; below it a run of the 3-minute path is 1e7+ steps.
-pub const DT_MIN_S: f64 = 1e-5;
+pub(crate) const DT_MIN_S: f64 = 1e-5;
 /// Largest physics step (s): at 10 ms a wheel reversal (a few ms) falls inside one step.
-pub const DT_MAX_S: f64 = 1e-2;
+pub(crate) const DT_MAX_S: f64 = 1e-2;
 
 /// Errors from building or configuring the physics plant.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum PhysicsError {
     /// A parameter is out of range; `field` is its path in [`PhysicsParams`].
     #[error("physics parameter `{field}` = {value} is invalid: {reason}")]
-    InvalidParam {
+    Param {
         /// The parameter's path in [`PhysicsParams`].
         field: String,
         /// The value it was given, as text.
@@ -34,10 +34,10 @@ pub enum PhysicsError {
     },
     /// The nominal robot geometry or sheet cannot be simulated.
     #[error("invalid geometry: {0}")]
-    InvalidGeometry(String),
+    Geometry(String),
     /// The initial plant state is not usable.
     #[error("invalid initial state: {0}")]
-    InvalidState(String),
+    State(String),
 }
 
 /// Static and kinetic Coulomb coefficients of one pair of surfaces (both dimensionless).
@@ -127,7 +127,7 @@ pub enum TangentialLaw {
     /// the brush curve up to sliding and bristles renewed over the patch's half-length as it rolls.
     #[default]
     Brush,
-    /// A stiff stick (the solver's `implicit_rigidity_per_s`), then Coulomb sliding: no creep.
+    /// A stiff stick (the solver's `implicit.rigidity_per_s`), then Coulomb sliding: no creep.
     Rigid,
 }
 
@@ -238,6 +238,140 @@ pub enum SolverKind {
     Joints,
 }
 
+/// The implicit solver's parameters (`[physics.implicit]`): what only its Newton solve reads.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImplicitParams {
+    /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
+    /// rates and spins count at a lever of the body's size and the wheel's radius). Range
+    /// 1e-15–1e-3 m/s (f64 resolves no finer; coarser is not converged).
+    pub newton_tolerance_m_s: f64,
+    /// Stick stiffness of the rigid friction contacts (1/s): the sheet on the desk, the O-rings with
+    /// `oring.tangential = "rigid"`, and the drivetrains' threshold torque. A sticking contact is a
+    /// stiffness of this × its lightest effective mass on the slip, so a contact held by F creeps at
+    /// F/(m·rigidity); the threshold torque holds a wheel with this × spin inertia. 1e9: the hands'
+    /// creep under the ≈0.2 N that move the sheet is then ≈1e-7 m/s, and the perfect robot's hexagon
+    /// (60 s) ends 0.036 mm from the ideal model (1e8: 0.14 mm; 1e10: 0.028 mm). Range 1e3–1e13.
+    pub rigidity_per_s: f64,
+    /// Newton iterations per step at most; a step that runs out counts as unsettled. Range
+    /// 1–10 000.
+    pub newton_max_iterations: usize,
+}
+
+impl Default for ImplicitParams {
+    fn default() -> Self {
+        Self {
+            newton_tolerance_m_s: 1.0e-10,
+            rigidity_per_s: 1.0e9,
+            newton_max_iterations: 50,
+        }
+    }
+}
+
+impl ImplicitParams {
+    /// Each field within the range of its doc line.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range(
+            "newton_tolerance_m_s",
+            self.newton_tolerance_m_s,
+            1e-15,
+            1e-3,
+            "m/s",
+        )?;
+        bounds::range("rigidity_per_s", self.rigidity_per_s, 1e3, 1e13, "1/s")?;
+        bounds::count(
+            "newton_max_iterations",
+            self.newton_max_iterations as u64,
+            1,
+            10_000,
+        )
+    }
+}
+
+/// The joint solver's parameters (`[physics.joints]`): what only rapier's PGS and its re-solve
+/// loop read.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JointParams {
+    /// rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
+    /// 1: the drivetrain's row law is the implicit step over the whole `dt_s` (more substeps reuse
+    /// it). Range 1–1000.
+    pub solver_iterations: usize,
+    /// Projected Gauss–Seidel sweeps inside each solver iteration, to start with. 100: the 4.5 g
+    /// sheet between the 0.3 kg robot and the desk converges slowly; at 50 nearly every step of the
+    /// hexagon needed a second solve at 200, and the run took twice as long. Range 1–1000.
+    pub pgs_iterations: usize,
+    /// A step whose solve leaves more than `solver_residual_m_s` of slip on a contact row that is
+    /// inside its friction limit is solved again with four times the sweeps, up to this many. Range
+    /// `pgs_iterations`–100 000.
+    pub max_pgs_iterations: usize,
+    /// Slip (m/s) a converged solve may leave on a row inside its friction limit. Below the stick
+    /// speed. 5e-5: a rigid row gives way by force/(mass·rigidity), ≈3e-5 m/s on a realistic robot's
+    /// hands, which more sweeps do not remove (`friction::solve_step` stops adding sweeps that do not
+    /// pay). Range 1e-12–0.01 m/s.
+    pub solver_residual_m_s: f64,
+    /// How many times a step may be solved again: to keep friction forces in their circles and
+    /// against their slip, to settle the drivetrain modes, and to converge (see `friction`). 0
+    /// disables it. Range 0–100.
+    pub resolve_passes: usize,
+    /// Rigidity of the friction constraints (1/s), rapier's velocity-motor damping factor. The motor
+    /// softens by 1/(rigidity·substep) of the slip, so it must be ≫ solver_iterations/dt_s for the
+    /// Coulomb limit, not a viscous law, to set the force. 1e7. Range 100–1e12.
+    pub rigidity_per_s: f64,
+    /// A sliding contact whose slip turned by more than 1 mrad is re-solved only if that misdirects
+    /// more force than this (N); 0 re-solves every such turn (see `friction`). Range 0–10 N.
+    pub slip_force_tolerance_n: f64,
+    /// A sliding contact whose slip reversed within a solve sticks and the step is re-solved (true),
+    /// or is re-aimed against the reversed slip (false; it can keep a contact flipping and sliding
+    /// at ≈1 mm/s for ever).
+    pub restick_on_reversal: bool,
+}
+
+impl Default for JointParams {
+    fn default() -> Self {
+        Self {
+            solver_iterations: 1,
+            pgs_iterations: 100,
+            max_pgs_iterations: 3200,
+            solver_residual_m_s: 5.0e-5,
+            resolve_passes: 6,
+            rigidity_per_s: 1.0e7,
+            slip_force_tolerance_n: super::friction::SLIP_FORCE_TOLERANCE_N,
+            restick_on_reversal: true,
+        }
+    }
+}
+
+impl JointParams {
+    /// Each field within the range of its doc line.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::count("solver_iterations", self.solver_iterations as u64, 1, 1000)?;
+        bounds::count("pgs_iterations", self.pgs_iterations as u64, 1, 1000)?;
+        bounds::count(
+            "max_pgs_iterations",
+            self.max_pgs_iterations as u64,
+            self.pgs_iterations as u64,
+            100_000,
+        )?;
+        bounds::range(
+            "solver_residual_m_s",
+            self.solver_residual_m_s,
+            1e-12,
+            1e-2,
+            "m/s",
+        )?;
+        bounds::count("resolve_passes", self.resolve_passes as u64, 0, 100)?;
+        bounds::range("rigidity_per_s", self.rigidity_per_s, 1e2, 1e12, "1/s")?;
+        bounds::range(
+            "slip_force_tolerance_n",
+            self.slip_force_tolerance_n,
+            0.0,
+            10.0,
+            "N",
+        )
+    }
+}
+
 /// Everything the physics plant needs beyond the nominal geometry and the sheet.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -245,44 +379,15 @@ pub struct PhysicsParams {
     /// Fixed physics time step (s). 1 ms: a 10 s push-and-turn ends 1.7e-6 m from the 0.5 ms run
     /// (2 ms: 5.1e-6 m; `tests/physics_plant.rs`), and the 3-minute hexagon 0.04 mm / 0.05 mrad from it
     /// (`tests/loop_physics.rs`), far inside the 1 mm tracking requirement; a millisecond still
-    /// resolves the slip of a wheel reversal, which lasts a few steps. Range [`DT_MIN_S`]–[`DT_MAX_S`].
+    /// resolves the slip of a wheel reversal, which lasts a few steps. Range 1e-5–1e-2 s
+    /// (`DT_MIN_S`–`DT_MAX_S`).
     pub dt_s: f64,
     /// Which solver computes the contact forces (`implicit`, the default, or `joints`).
     pub solver: SolverKind,
-    /// Implicit solver: a step has converged when the last Newton step moved no velocity by more than
-    /// this (m/s; yaw rates and spins count at a lever of the body's size and the wheel's radius).
-    /// Range 1e-15–1e-3 m/s (f64 resolves no finer; coarser is not converged).
-    pub newton_tolerance_m_s: f64,
-    /// Implicit solver: stick stiffness of the friction contacts (1/s). A sticking contact is a stiffness
-    /// of this × its lightest effective mass on the slip, so a contact held by F creeps at
-    /// F/(m·rigidity); the threshold torque holds a wheel with this × spin inertia. 1e9: the hands'
-    /// creep under the ≈0.2 N that move the sheet is then ≈1e-7 m/s, and the perfect robot's hexagon
-    /// (60 s) ends 0.036 mm from the ideal model (1e8: 0.14 mm; 1e10: 0.028 mm). Range 1e3–1e13.
-    pub implicit_rigidity_per_s: f64,
-    /// Implicit solver: Newton iterations per step at most; a step that runs out counts as unsettled.
-    /// Range 1–10 000.
-    pub newton_max_iterations: usize,
-    /// Joint solver: rapier solver iterations per step, which rapier runs as substeps of `dt_s / solver_iterations`.
-    /// 1: the drivetrain's row law is the implicit step over the whole `dt_s` (more substeps reuse it).
-    /// Range 1–1000.
-    pub solver_iterations: usize,
-    /// Joint solver: projected Gauss–Seidel sweeps inside each solver iteration, to start with. 100: the 4.5 g sheet
-    /// between the 0.3 kg robot and the desk converges slowly; at 50 nearly every step of the hexagon
-    /// needed a second solve at 200, and the run took twice as long. Range 1–1000.
-    pub pgs_iterations: usize,
-    /// A step whose solve leaves more than `solver_residual_m_s` of slip on a contact row that is inside
-    /// its friction limit is solved again with four times the sweeps, up to this many. Range
-    /// `pgs_iterations`–100 000.
-    pub max_pgs_iterations: usize,
-    /// Slip (m/s) a converged solve may leave on a row inside its friction limit. Below the stick speed.
-    /// 5e-5: a rigid row gives way by force/(mass·rigidity), ≈3e-5 m/s on a realistic robot's hands,
-    /// which more sweeps do not remove (`friction::solve_step` stops adding sweeps that do not pay).
-    /// Range 1e-12–0.01 m/s.
-    pub solver_residual_m_s: f64,
-    /// How many times a step may be solved again: to keep friction forces in their circles and against
-    /// their slip, to settle the drivetrain modes, and to converge (see `friction`). 0 disables it.
-    /// Range 0–100.
-    pub resolve_passes: usize,
+    /// The implicit solver's own parameters (`[physics.implicit]`).
+    pub implicit: ImplicitParams,
+    /// The joint solver's own parameters (`[physics.joints]`).
+    pub joints: JointParams,
     /// Mass of the sheet (kg); ≈4.5 g for a letter sheet (MODEL.md §5). Its yaw inertia follows from the
     /// sheet's size, as for a uniform rectangle. Range 0.1 g–1 kg (a 1 kg "sheet" is a board).
     pub paper_mass_kg: f64,
@@ -310,10 +415,6 @@ pub struct PhysicsParams {
     /// Relative speed (m/s) below which a contact counts as sticking (static coefficient applies) and
     /// above which it slides (kinetic coefficient). Must exceed the solver's creep. Range 1e-9–0.1 m/s.
     pub stick_speed_m_s: f64,
-    /// Joint solver: rigidity of the friction constraints (1/s), rapier's velocity-motor damping factor.
-    /// The motor softens by 1/(rigidity·substep) of the slip, so it must be ≫ solver_iterations/dt_s
-    /// for the Coulomb limit, not a viscous law, to set the force. Range 100–1e12.
-    pub friction_rigidity_per_s: f64,
     /// Drivetrain of each wheel (wheels 1..4): exactly four.
     #[serde(deserialize_with = "crate::bounds::exact")]
     pub drivetrain: [DrivetrainParams; 4],
@@ -335,13 +436,6 @@ pub struct PhysicsParams {
     /// for ≈2 ms at the hexagon's first corner), which moves the sheet by microns and is not a hand
     /// that has stopped carrying the sheet. Range 0–100 s.
     pub hand_slip_duration_s: f64,
-    /// A sliding contact whose slip turned by more than 1 mrad is re-solved only if that misdirects
-    /// more force than this (N); 0 re-solves every such turn (see `friction`). Range 0–10 N.
-    pub slip_force_tolerance_n: f64,
-    /// A sliding contact whose slip reversed within a solve sticks and the step is re-solved (true),
-    /// or is re-aimed against the reversed slip (false: the rule before; it can keep a contact
-    /// flipping and sliding at ≈1 mm/s for ever).
-    pub restick_on_reversal: bool,
 }
 
 impl Default for PhysicsParams {
@@ -349,14 +443,8 @@ impl Default for PhysicsParams {
         Self {
             dt_s: 1.0e-3,
             solver: SolverKind::Implicit,
-            newton_tolerance_m_s: 1.0e-10,
-            implicit_rigidity_per_s: 1.0e9,
-            newton_max_iterations: 50,
-            solver_iterations: 1,
-            pgs_iterations: 100,
-            max_pgs_iterations: 3200,
-            solver_residual_m_s: 5.0e-5,
-            resolve_passes: 6,
+            implicit: ImplicitParams::default(),
+            joints: JointParams::default(),
             paper_mass_kg: 4.5e-3,
             robot_mass_kg: 0.3,
             robot_inertia_kg_m2: 0.3 * (0.08 * 0.08 + 0.08 * 0.08) / 12.0,
@@ -368,15 +456,12 @@ impl Default for PhysicsParams {
             ring_on_desk: FrictionPair::new(0.9, 0.7),
             paper_on_desk: FrictionPair::new(0.35, 0.3),
             stick_speed_m_s: 1.0e-4,
-            friction_rigidity_per_s: 1.0e7,
             drivetrain: [DrivetrainParams::default(); 4],
             oring: ORingParams::default(),
             loads: LoadParams::default(),
             wheels: [WheelTolerance::default(); 4],
             hand_slip_threshold_m_s: 1.0e-3,
             hand_slip_duration_s: 0.1,
-            slip_force_tolerance_n: super::friction::SLIP_FORCE_TOLERANCE_N,
-            restick_on_reversal: true,
         }
     }
 }
@@ -387,7 +472,7 @@ fn bad(field: impl Into<String>, value: impl std::fmt::Debug, reason: &str) -> P
 
 impl From<ParamError> for PhysicsError {
     fn from(e: ParamError) -> Self {
-        PhysicsError::InvalidParam {
+        PhysicsError::Param {
             field: e.field,
             value: e.value,
             reason: e.reason,
@@ -520,42 +605,8 @@ impl PhysicsParams {
     /// field's doc line gives its range and the reason.
     pub fn validate(&self) -> Result<(), PhysicsError> {
         bounds::range("dt_s", self.dt_s, DT_MIN_S, DT_MAX_S, "s")?;
-        bounds::range(
-            "newton_tolerance_m_s",
-            self.newton_tolerance_m_s,
-            1e-15,
-            1e-3,
-            "m/s",
-        )?;
-        bounds::range(
-            "implicit_rigidity_per_s",
-            self.implicit_rigidity_per_s,
-            1e3,
-            1e13,
-            "1/s",
-        )?;
-        bounds::count(
-            "newton_max_iterations",
-            self.newton_max_iterations as u64,
-            1,
-            10_000,
-        )?;
-        bounds::count("solver_iterations", self.solver_iterations as u64, 1, 1000)?;
-        bounds::count("pgs_iterations", self.pgs_iterations as u64, 1, 1000)?;
-        bounds::count(
-            "max_pgs_iterations",
-            self.max_pgs_iterations as u64,
-            self.pgs_iterations as u64,
-            100_000,
-        )?;
-        bounds::range(
-            "solver_residual_m_s",
-            self.solver_residual_m_s,
-            1e-12,
-            1e-2,
-            "m/s",
-        )?;
-        bounds::count("resolve_passes", self.resolve_passes as u64, 0, 100)?;
+        self.implicit.validate().map_err(|e| e.within("implicit"))?;
+        self.joints.validate().map_err(|e| e.within("joints"))?;
         bounds::range("paper_mass_kg", self.paper_mass_kg, 1e-4, 1.0, "kg")?;
         bounds::range("robot_mass_kg", self.robot_mass_kg, 1e-2, 100.0, "kg")?;
         bounds::range(
@@ -582,13 +633,6 @@ impl PhysicsParams {
             pair.validate().map_err(|e| e.within(name))?;
         }
         bounds::range("stick_speed_m_s", self.stick_speed_m_s, 1e-9, 0.1, "m/s")?;
-        bounds::range(
-            "friction_rigidity_per_s",
-            self.friction_rigidity_per_s,
-            1e2,
-            1e12,
-            "1/s",
-        )?;
         for (i, d) in self.drivetrain.iter().enumerate() {
             d.validate()
                 .map_err(|e| e.within(&format!("drivetrain[{i}]")))?;
@@ -612,13 +656,6 @@ impl PhysicsParams {
             0.0,
             100.0,
             "s",
-        )?;
-        bounds::range(
-            "slip_force_tolerance_n",
-            self.slip_force_tolerance_n,
-            0.0,
-            10.0,
-            "N",
         )?;
         Ok(())
     }
