@@ -236,6 +236,58 @@ fn the_implicit_and_the_joint_solver_agree_near_the_hands_friction_limit() {
 }
 
 #[test]
+fn at_the_hands_friction_limit_the_joint_solver_agrees_on_the_push_once_converged() {
+    // Hand friction μ 0.4/0.3 on the paper: the hands hold the sheet statically (2·0.4·0.74 = 0.59 N
+    // against the 0.35·(2·0.74 + 0.04) = 0.53 N that breaks it loose) but not once loose (0.44 N
+    // kinetic against the sliding sheet's 0.46 N). Rigid Coulomb friction then has two answers at
+    // every change of the sheet between sticking and sliding on the desk: hands holding and the
+    // sheet following, or a hand sliding and the sheet stopping; a hand that slips by more than the
+    // stick speed for one step stays loose. The implicit solver's convex problem picks one answer;
+    // the joint solver at its default settings leaves hand 1 slipping in the step where the sheet
+    // breaks loose (t ≈ 0.24 s, `examples/hand_limit.rs`) and the sheet never moves. Solved closer to
+    // convergence — rapier's constraint rigidity 1e9/s instead of 1e7/s, or 1000 PGS sweeps instead
+    // of 100 — it carries the sheet through the push as the implicit solver does. When the sheet
+    // comes to rest at the push's end and must break loose again for the turn, its hands slip even
+    // then (README, *The other solver*), so the comparison covers the push (4.5 s, the sheet still
+    // sliding at 5 mm/s). Rigid point contacts in the implicit solver, as in the tests above.
+    let mut base = PhysicsParams::default();
+    base.oring.spin_friction = false;
+    base.oring.tangential = mobipulator::plant::physics::TangentialLaw::Rigid;
+    base.ring_on_paper = FrictionPair::new(0.4, 0.3);
+    let push = 4.5;
+    let mut a = physics(&base);
+    let ra = replay(&mut a, &mut ideal(), push, push_and_turn);
+    assert_circle(&a);
+    let mut rigid = base.clone();
+    rigid.solver = SolverKind::Joints;
+    rigid.joints.rigidity_per_s = 1e9;
+    let mut sweeps = base.clone();
+    sweeps.solver = SolverKind::Joints;
+    sweeps.joints.pgs_iterations = 1000;
+    for (name, joints) in [("rigidity 1e9/s", rigid), ("1000 PGS sweeps", sweeps)] {
+        let mut b = physics(&joints);
+        let rb = replay(&mut b, &mut ideal(), push, push_and_turn);
+        let apart = (a.state().paper.position() - b.state().paper.position()).norm();
+        eprintln!(
+            "μ 0.4 on the paper, joints with {name}: sheet {apart:.3e} m from the implicit \
+             solver after the {push} s push; {:?}",
+            b.stats()
+        );
+        // Both carried the sheet (3.9 cm by 4.5 s), without a loss of drive.
+        assert!(
+            ra.paper_travel > 0.038 && rb.paper_travel > 0.038,
+            "{name}: {ra:?} {rb:?}"
+        );
+        assert!(a.first_drive_loss().is_none() && b.first_drive_loss().is_none());
+        let s = b.stats();
+        assert!(s.max_limit_ratio <= 1.0 + 1e-6, "{s:?}");
+        assert!(s.unsettled_steps <= s.steps / 1000, "{s:?}");
+        // The tolerance of the default-friction comparison above.
+        assert!(apart < 1e-4, "{name}: {apart}");
+    }
+}
+
+#[test]
 fn where_the_wheels_fight_the_implicit_solver_converges_as_its_stick_stiffness_grows() {
     // A bent axle makes the eight rolling constraints disagree, so which wheel slips how much is
     // decided by the forces. The result must not depend on the stick regularisation once it is stiff.
