@@ -215,6 +215,38 @@ fn bad_calibration_files_are_refused_with_file_line_key_and_value() {
             predicates::str::contains("bracket_time_s")
                 .and(predicates::str::contains("no such row")),
         );
+    // The design's size given twice, and a success column that is no pass/fail column.
+    let p = with_parameter(d.path(), "");
+    let text = std::fs::read_to_string(&p).unwrap().replace(
+        "[quick]\npoints = 3",
+        "[quick]\npoints = 3\npoints_per_parameter = 2",
+    );
+    std::fs::write(&p, text).unwrap();
+    bin()
+        .args(["calibrate", p.to_str().unwrap(), "--quick"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicates::str::contains("quick.points").and(predicates::str::contains(
+                "exactly one of points and points_per_parameter",
+            )),
+        );
+    let p = with_parameter(d.path(), "");
+    let text = std::fs::read_to_string(&p).unwrap().replacen(
+        "quick_trials = 2",
+        "quick_trials = 2\nsuccess = \"duration_s\"",
+        1,
+    );
+    std::fs::write(&p, text).unwrap();
+    bin()
+        .args(["calibrate", p.to_str().unwrap(), "--quick"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicates::str::contains("success")
+                .and(predicates::str::contains("duration_s"))
+                .and(predicates::str::contains("not a pass/fail column")),
+        );
     std::fs::write(&p, "seed = \n").unwrap();
     bin()
         .args(["calibrate", p.to_str().unwrap()])
@@ -231,5 +263,20 @@ fn the_committed_calibration_loads_in_both_modes() {
         assert_eq!(cal.groups(), vec!["hexagon".to_string(), "r".to_string()]);
         // Every §6 figure of the reference is explained.
         assert_eq!(cal.figures.len(), 11);
+        // §6.3's tests count as successful when the sheet reached its goal, under the paper's
+        // §5.3 motion (README, *R open loop: what fails*).
+        for e in cal.experiments.iter().filter(|e| e.group == "r") {
+            assert_eq!(e.success, "goal_reached", "{}", e.name);
+            assert_eq!(
+                e.template.nominal.file.controller.switching_policy,
+                mobipulator::control::SwitchingPolicy::Paper,
+                "{}",
+                e.name
+            );
+        }
+        // The design scales with the parameters: 3 points each.
+        if !quick {
+            assert_eq!(cal.design.points, 3 * cal.parameters.len());
+        }
     }
 }

@@ -214,7 +214,13 @@ pub const JOURNAL: &str = "samples.journal.csv";
 pub fn identity(cal: &Calibration) -> String {
     let mut bytes = cal.base_text.clone().into_bytes();
     for e in &cal.experiments {
-        bytes.extend(format!("\nexperiment {} {} {}\n", e.name, e.group, e.trials).as_bytes());
+        bytes.extend(
+            format!(
+                "\nexperiment {} {} {} success={}\n",
+                e.name, e.group, e.trials, e.success
+            )
+            .as_bytes(),
+        );
         bytes.extend(e.text.as_bytes());
     }
     for p in &cal.parameters {
@@ -434,7 +440,7 @@ fn figure_values(cal: &Calibration, k: usize, rows: &[TrialRow]) -> Vec<f64> {
             .iter()
             .position(|(n, _)| *n == name)
     };
-    let success = col("success");
+    let success = col(&cal.experiments[f.experiment].success);
     let succeeded = |r: &TrialRow| {
         success
             .and_then(|c| r.metric(c))

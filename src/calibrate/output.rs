@@ -127,6 +127,19 @@ fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, S
     }
 }
 
+/// A figure's name in the tables, with the column that counts as the paper's success where it is
+/// not the trials' own `success`.
+fn figure_name(cal: &Calibration, f: &crate::calibrate::Figure) -> String {
+    let success = &cal.experiments[f.experiment].success;
+    if f.metric == "success" && f.column != "success" {
+        format!("success (`{}`)", f.column)
+    } else if f.successful_only && success != "success" {
+        format!("{} (of `{success}` trials)", f.metric)
+    } else {
+        f.metric.clone()
+    }
+}
+
 /// `table.md`.
 pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> String {
     let pct = (cal.interval * 100.0).round();
@@ -181,7 +194,7 @@ pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> Strin
         s.push_str(&format!(
             "| {} | {} | {} | {text} | {inside} | {lp} | {n} |\n",
             cal.experiments[f.experiment].name,
-            f.metric,
+            figure_name(cal, f),
             paper_text(f)
         ));
     }
@@ -208,7 +221,7 @@ pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> Strin
                     "| {} | {} | {} | {} | {text} | {inside} | {lp} |\n",
                     p.fitted_on,
                     cal.experiments[f.experiment].name,
-                    f.metric,
+                    figure_name(cal, f),
                     paper_text(f)
                 ));
             }

@@ -51,6 +51,8 @@ struct ExperimentFile {
     group: String,
     trials: usize,
     quick_trials: usize,
+    #[serde(default)]
+    success: Option<String>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -70,9 +72,24 @@ struct FigureFile {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct DesignFile {
-    points: usize,
+    #[serde(default)]
+    points: Option<usize>,
+    #[serde(default)]
+    points_per_parameter: Option<usize>,
     fit_iterations: u64,
+    #[serde(default = "one")]
+    fit_starts: usize,
+    #[serde(default = "default_simplex_step")]
+    simplex_step: f64,
     profile_steps: Vec<f64>,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn default_simplex_step() -> f64 {
+    0.1
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -136,6 +153,9 @@ pub struct Experiment {
     pub group: String,
     /// Trials per evaluation (the same trial seeds for every candidate).
     pub trials: usize,
+    /// The `trials.csv` flag that is the paper's "successful test" here: its `success` figure's
+    /// column, and what `successful_only` figures keep (default `success`).
+    pub success: String,
     /// Its text with `base` files joined, and the template of that text (the prior).
     pub text: String,
     /// The template of `text`.
@@ -194,10 +214,15 @@ impl Figure {
 /// How much to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Design {
-    /// Latin-hypercube points (each evaluated on every experiment).
+    /// Latin-hypercube points (each evaluated on every experiment): `points`, or
+    /// `points_per_parameter` × the number of parameters.
     pub points: usize,
-    /// Nelder–Mead iterations per fit at most.
+    /// Nelder–Mead iterations per start at most.
     pub fit_iterations: u64,
+    /// Nelder–Mead runs per fit, one from each of the design's best points for that fit.
+    pub fit_starts: usize,
+    /// The edge of each start's simplex, as a fraction of every range.
+    pub simplex_step: f64,
     /// Offsets along each parameter around the best point, as fractions of its range.
     pub profile_steps: Vec<f64>,
 }
@@ -228,6 +253,9 @@ pub struct Calibration {
     /// Trials per experiment are `quick_trials` and the design is `[quick]`.
     pub quick: bool,
 }
+
+/// The trials' pass/fail columns an experiment's `success` may name.
+const FLAG_COLUMNS: [&str; 3] = ["success", "completed", "goal_reached"];
 
 /// One check of the ranges: which parameter (none: all at their middle), its settings, its value.
 type RangeCase = (Option<usize>, Vec<(String, Setting)>, f64);
@@ -276,12 +304,41 @@ impl Calibration {
         }
         let design = if quick { &parsed.quick } else { &parsed.design };
         let table = if quick { "quick" } else { "design" };
-        if design.points == 0 || design.points > 10_000 {
+        let d = parsed.parameter.len();
+        let points = match (design.points, design.points_per_parameter) {
+            (Some(n), None) => n,
+            (None, Some(k)) => k.saturating_mul(d),
+            (n, k) => {
+                return Err(bad(
+                    key_line("points"),
+                    &format!("{table}.points"),
+                    format!("points = {n:?}, points_per_parameter = {k:?}"),
+                    "give exactly one of points and points_per_parameter".into(),
+                ))
+            }
+        };
+        if points == 0 || points > 10_000 {
             return Err(bad(
                 key_line("points"),
                 &format!("{table}.points"),
-                design.points.to_string(),
-                "must be 1–10000".into(),
+                points.to_string(),
+                "the design must have 1–10000 points".into(),
+            ));
+        }
+        if design.fit_starts == 0 || design.fit_starts > 100 {
+            return Err(bad(
+                key_line("fit_starts"),
+                &format!("{table}.fit_starts"),
+                design.fit_starts.to_string(),
+                "must be 1–100".into(),
+            ));
+        }
+        if !(design.simplex_step > 0.0 && design.simplex_step <= 0.5) {
+            return Err(bad(
+                key_line("simplex_step"),
+                &format!("{table}.simplex_step"),
+                design.simplex_step.to_string(),
+                "a fraction of the range in (0, 0.5]".into(),
             ));
         }
         if design.fit_iterations > 100_000 {
@@ -387,11 +444,25 @@ impl Calibration {
                     err.to_string(),
                 )
             })?;
+            let success = e.success.clone().unwrap_or_else(|| "success".to_string());
+            if !crate::batch::trials::METRICS
+                .iter()
+                .any(|(n, _)| *n == success)
+                || !FLAG_COLUMNS.contains(&success.as_str())
+            {
+                return Err(bad(
+                    line,
+                    &format!("experiment '{}'.success", e.name),
+                    format!("{success:?}"),
+                    format!("not a pass/fail column of the trials (one of {FLAG_COLUMNS:?})"),
+                ));
+            }
             experiments.push(Experiment {
                 name: e.name.clone(),
                 scenario,
                 group: e.group.clone(),
                 trials,
+                success,
                 text: template.resolved_text().to_string(),
                 template,
                 line,
@@ -477,6 +548,7 @@ impl Calibration {
             };
             let (column, scale) = match f.metric.strip_suffix("_deg") {
                 Some(stem) => (format!("{stem}_rad"), 180.0 / std::f64::consts::PI),
+                None if f.metric == "success" => (experiments[experiment].success.clone(), 1.0),
                 None => (f.metric.clone(), 1.0),
             };
             if !crate::batch::trials::METRICS
@@ -526,8 +598,10 @@ impl Calibration {
             seed: parsed.seed,
             interval: parsed.interval,
             design: Design {
-                points: design.points,
+                points,
                 fit_iterations: design.fit_iterations,
+                fit_starts: design.fit_starts,
+                simplex_step: design.simplex_step,
                 profile_steps: design.profile_steps.clone(),
             },
             parameters,
