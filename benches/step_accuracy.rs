@@ -1,11 +1,13 @@
-//! The physics step's accuracy yardstick (issue 17 item 2): each trial run as a batch runs it, once at
-//! the scenario's own step (1 ms by default) and once at a 0.25 ms reference step, every `trials.csv`
-//! metric of both side by side with their difference, and the wall time of each.
+//! The physics step's accuracy yardstick (issue 17 item 2): each trial run as a batch runs it, once
+//! with the scenario's own steps (adaptive by default: 0.25–20 ms under a 1e-6 m local error bound)
+//! and once at fixed 0.25 ms reference steps, every `trials.csv` metric of both side by side with
+//! their difference, and the wall time of each.
 //!
 //! ```text
 //! cargo bench --bench step_accuracy            # 3 trials of each drawn scenario (about 2 min)
 //! cargo bench --bench step_accuracy -- 20      # the issue's 20 trials
 //! cargo bench --bench step_accuracy -- 2 --reference-dt 0.0005
+//! cargo bench --bench step_accuracy -- 3 --step-error 3e-7   # the default run at another bound
 //! ```
 //!
 //! Cases: the default hexagon on the physics plant in closed loop (perfect robot), then the first N
@@ -19,6 +21,7 @@ use std::time::Instant;
 
 use mobipulator::batch::trials::LoopTrial;
 use mobipulator::batch::{draw_trial, TrialRunner, Value};
+use mobipulator::plant::physics::StepKind;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{LoopKind, PlantKind};
@@ -110,10 +113,33 @@ fn drawn_cases(file: &str, trials: usize) -> Vec<Case> {
         .collect()
 }
 
+/// `sc` with fixed steps of `dt_s`.
 fn with_step(sc: &Scenario, dt_s: f64) -> Scenario {
     let mut sc = sc.clone();
     sc.file.physics.dt_s = dt_s;
+    sc.file.physics.implicit.step = StepKind::Fixed;
     Scenario::rebuild(sc).expect("valid step length")
+}
+
+/// `sc` with adaptive steps under the local error bound `bound_m`.
+fn with_bound(sc: &Scenario, bound_m: f64) -> Scenario {
+    let mut sc = sc.clone();
+    sc.file.physics.implicit.step_error_m = bound_m;
+    Scenario::rebuild(sc).expect("valid error bound")
+}
+
+/// How a scenario steps, in words.
+fn steps_of(sc: &Scenario) -> String {
+    let p = &sc.file.physics;
+    match p.adaptive_steps() {
+        true => format!(
+            "adaptive {:.2}–{:.0} ms steps (bound {:.0e} m)",
+            p.implicit.min_dt_s * 1e3,
+            p.implicit.max_dt_s * 1e3,
+            p.implicit.step_error_m
+        ),
+        false => format!("{:.2} ms steps", p.dt_s * 1e3),
+    }
 }
 
 fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, f64) {
@@ -135,6 +161,14 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .map(|s| s.parse().expect("--reference-dt: a step length in seconds"))
         .unwrap_or(0.25e-3);
+    let bound: Option<f64> = args
+        .iter()
+        .position(|a| a == "--step-error")
+        .and_then(|i| args.get(i + 1))
+        .map(|s| {
+            s.parse()
+                .expect("--step-error: a local error bound in metres")
+        });
 
     let mut hexagon = Scenario::builtin_default();
     hexagon.file.simulation.plant = PlantKind::Physics;
@@ -159,15 +193,18 @@ fn main() {
     let mut failed = vec![0_usize; names.len()];
     let (mut wall_default, mut wall_reference) = (0.0, 0.0);
     for case in &cases {
-        let dt = case.scenario.file.physics.dt_s;
-        let (a, ta) = timed(&case.scenario, case.seed);
+        let own = match bound {
+            Some(b) => with_bound(&case.scenario, b),
+            None => case.scenario.clone(),
+        };
+        let (a, ta) = timed(&own, case.seed);
         let (b, tb) = timed(&with_step(&case.scenario, reference_dt), case.seed);
         wall_default += ta;
         wall_reference += tb;
         println!(
-            "\n{}: {:.2} ms step in {ta:.2} s, {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
+            "\n{}: {} in {ta:.2} s, fixed {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
             case.label,
-            dt * 1e3,
+            steps_of(&own),
             reference_dt * 1e3,
             tb / ta
         );
@@ -222,13 +259,23 @@ fn main() {
             worst[k], failed[k]
         );
     }
-    let outside: usize = failed.iter().sum();
+    // The slip integrals ∫|slip speed| dt count the chassis's ringing on its O-ring patches, which
+    // backward Euler damps at any step; they are not converged even at the reference step (see the
+    // README), so they are counted apart from the pose metrics and the outcomes.
+    let slip = |name: &str| name.starts_with("slip_wheel_");
+    let outside_slip: usize = names
+        .iter()
+        .zip(&failed)
+        .filter(|(n, _)| slip(n))
+        .map(|(_, f)| f)
+        .sum();
+    let outside: usize = failed.iter().sum::<usize>() - outside_slip;
     println!(
-        "{}",
+        "{}; slip integrals (slip_wheel_*_m) outside 0.5 mm: {outside_slip}",
         if outside == 0 {
-            "every judged metric of every case is within the target".to_string()
+            "every other judged metric of every case is within the target".to_string()
         } else {
-            format!("{outside} metric value(s) outside the target")
+            format!("{outside} other metric value(s) outside the target")
         }
     );
 }

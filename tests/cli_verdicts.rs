@@ -108,10 +108,11 @@ fn stop_on_loss_ends_the_run_and_its_trajectory_at_the_loss() {
         assert_eq!(last.loss_reason, "hand_slip", "{lp}");
         let lost_at = last.loss_time.unwrap();
         // A hand slip is a loss once it has lasted `hand_slip_duration_s` (0.1 s by default; its loss
-        // time is when it began): the run ends at the physics step that confirms it (1 ms steps).
+        // time is when it began): the run ends at the end of the loop's piece of plant time that
+        // confirms it (pieces of at most `[physics.implicit] max_dt_s`, 20 ms by default).
         let confirmed = lost_at + 0.1;
         assert!(
-            last.t >= confirmed - 1e-9 && last.t <= confirmed + 2e-3,
+            last.t >= confirmed - 1e-9 && last.t <= confirmed + 0.02 + 1e-9,
             "{lp}: last row at {} for a loss at {lost_at}",
             last.t
         );

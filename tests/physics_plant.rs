@@ -671,3 +671,68 @@ fn a_radius_offset_shifts_load_through_the_o_ring_and_the_chassis_in_series() {
         );
     }
 }
+
+#[test]
+fn adaptive_steps_follow_fixed_fine_steps_at_a_fraction_of_their_number() {
+    // Forward, a reversal (the patches go through their limit surfaces as the wheels turn round),
+    // and a turn on the spot, each command held for a camera period: the default adaptive steps
+    // against fixed 0.25 ms steps (the accuracy reference) from the same start.
+    let commands: [([f64; 4], f64); 4] = [
+        ([2.0; 4], 0.5),
+        ([-2.0; 4], 0.5),
+        ([1.5, -1.5, -1.5, 1.5], 0.6),
+        ([0.3, 0.5, 0.3, 0.5], 0.4),
+    ];
+    let run = |params: &PhysicsParams| {
+        let mut p = physics(params);
+        let mut t = 0.0;
+        for (omega, span) in commands {
+            for _ in 0..(span / 0.1f64).round() as usize {
+                p.advance(&omega, 0.1).unwrap();
+                t += 0.1;
+                // Every advance ends exactly where it was asked to (1e-12 s: rounding of the sum).
+                assert!(
+                    (p.state().time - t).abs() < 1e-12,
+                    "{} vs {t}",
+                    p.state().time
+                );
+            }
+        }
+        assert_circle(&p);
+        p
+    };
+    let adaptive = run(&PhysicsParams::default());
+    let mut fixed = PhysicsParams {
+        dt_s: 2.5e-4,
+        ..PhysicsParams::default()
+    };
+    fixed.implicit.step = mobipulator::plant::physics::StepKind::Fixed;
+    let reference = run(&fixed);
+    let (a, r) = (adaptive.state(), reference.state());
+    let (sa, sr) = (adaptive.stats(), reference.stats());
+    eprintln!("adaptive {a:?}, {sa:?}\nreference {r:?}, {:?}", sr.steps);
+    // The accuracy target: 0.5 mm and 0.1° on every pose.
+    for (x, y) in [(a.robot, r.robot), (a.paper, r.paper)] {
+        assert!(
+            (x.position() - y.position()).norm() < 0.5e-3,
+            "{x:?} vs {y:?}"
+        );
+        assert!(
+            (x.theta - y.theta).abs() < 0.1f64.to_radians(),
+            "{x:?} vs {y:?}"
+        );
+    }
+    // Each command change cut the steps short, and the steps grew between.
+    let l = sa.step_lengths;
+    assert!(l.command_cuts >= 3, "{l:?}");
+    assert!(l.longest_s > 20.0 * l.shortest_s, "{l:?}");
+    assert!(
+        sa.steps * 4 < sr.steps,
+        "{} vs {} steps",
+        sa.steps,
+        sr.steps
+    );
+    // The fixed run took every step at 0.25 ms.
+    let f = sr.step_lengths;
+    assert!((f.shortest_s - 2.5e-4).abs() < 1e-12 && (f.longest_s - 2.5e-4).abs() < 1e-12);
+}

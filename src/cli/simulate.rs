@@ -18,6 +18,7 @@ use crate::batch::trials::ReplayTrial;
 use crate::batch::{columns, draw_trial, load_identity, load_template, trial_row, TrialWriter};
 use crate::control::Event;
 use crate::files::{csv_bytes, write_atomically};
+use crate::plant::physics::PhysicsStats;
 use crate::scenario::sampling::Template;
 use crate::scenario::Scenario;
 use crate::sim::{loss_label, run_trial, LoopKind, Outcome, PlantKind, TrialResult};
@@ -265,6 +266,34 @@ fn batch_line(dir: &Path, n: usize) -> anyhow::Result<Option<Vec<u8>>> {
 }
 
 /// Prints a finished trial's figures and verdict; the exit code of the verdict.
+/// The step lengths of a physics run: how many, how long, the error bound, and what cut them short.
+fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
+    let l = &s.step_lengths;
+    let ms = |t: f64| format!("{:.3} ms", 1e3 * t);
+    let p = &sc.file.physics;
+    let mode = if p.adaptive_steps() {
+        format!(
+            "adaptive {}–{}, local error bound {:.1e} m",
+            ms(p.implicit.min_dt_s),
+            ms(p.implicit.max_dt_s),
+            p.implicit.step_error_m
+        )
+    } else {
+        format!("fixed {}", ms(p.dt_s))
+    };
+    format!(
+        "steps ({mode}): mean {} (shortest {}, longest {}), largest error estimate {:.1e} m; cut \
+         short by {} command change(s), {} stick/slip change(s), {} edge crossing(s)",
+        ms(l.time_s / s.steps.max(1) as f64),
+        ms(l.shortest_s),
+        ms(l.longest_s),
+        l.max_error_m,
+        l.command_cuts,
+        l.stick_slip_cuts,
+        l.edge_cuts
+    )
+}
+
 fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &Path) -> ExitCode {
     let sim = &sc.file.simulation;
     let m = &result.metrics;
@@ -359,6 +388,7 @@ fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &P
                 s.max_utilisation_time,
             );
         }
+        println!("  {}", step_summary(sc, s));
     }
     match failure_reason(result) {
         None => {

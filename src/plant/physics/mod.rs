@@ -18,6 +18,7 @@
 //!   and its re-solve loop;
 //! * `plant`: [`PhysicsPlant`], which implements [`crate::plant::Plant`]: the step loop, the
 //!   surfaces and loads after each step, drive losses;
+//! * `stepping`: the step lengths (fixed, or adaptive under a local error bound, short at events);
 //! * `convert`: the only glam ↔ nalgebra conversions.
 //!
 //! Public: the plant, its parameters, its statistics and the O-ring patch law (`oring::hertz_patch`);
@@ -40,9 +41,11 @@ mod patch_tests;
 mod plant;
 mod scene;
 mod solver;
+mod stepping;
 
 pub use params::{
     DrivetrainParams, FrictionPair, ImplicitParams, JointParams, LoadModel, LoadParams,
-    ORingParams, PhysicsError, PhysicsParams, SolverKind, TangentialLaw, WheelTolerance,
+    ORingParams, PhysicsError, PhysicsParams, SolverKind, StepKind, TangentialLaw, WheelTolerance,
 };
 pub use plant::{PhysicsPlant, PhysicsStats};
+pub use stepping::StepStats;

@@ -238,10 +238,43 @@ pub enum SolverKind {
     Joints,
 }
 
-/// The implicit solver's parameters (`[physics.implicit]`): what only its Newton solve reads.
+/// How the implicit solver's step lengths are chosen (`[physics.implicit] step`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepKind {
+    /// Between `min_dt_s` and `max_dt_s`, each step as long as the local error bound
+    /// `step_error_m` allows, short after a command change, a stick/slip change or an edge crossing
+    /// (`stepping`).
+    #[default]
+    Adaptive,
+    /// Every step `dt_s` long (cut into equal parts that end on each advance's end).
+    Fixed,
+}
+
+/// The implicit solver's parameters (`[physics.implicit]`): what only its Newton solve and its step
+/// lengths read.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ImplicitParams {
+    /// `adaptive` (the default) or `fixed` (every step `[physics] dt_s`; the reference runs of
+    /// `cargo bench --bench step_accuracy` are fixed at 0.25 ms).
+    pub step: StepKind,
+    /// Adaptive steps: the shortest step (s), taken after a patch changes between sticking and
+    /// sliding or crosses the sheet's edge, and where the error bound asks for no longer. 0.25 ms:
+    /// the step of the accuracy reference; at 1 ms a foot of realistic R closed-loop trial 1 breaks
+    /// loose at a stick/slip change that 0.25 ms, 0.5 ms and 2 ms steps all hold. Range 1e-5–0.01 s.
+    pub min_dt_s: f64,
+    /// Adaptive steps: the longest step (s), also the length of the loops' observation pieces (the
+    /// closed loop's metrics sample the plant after each; the open loop records ω(t) in pieces of
+    /// it). 20 ms: a hand patch moves 0.24 mm in it at the hexagon's 1.2 cm/s, a tenth of its length.
+    /// Range `min_dt_s`–0.1 s.
+    pub max_dt_s: f64,
+    /// Adaptive steps: the local error bound (m), the most any point of the robot, of the sheet or
+    /// of a wheel's rim may be displaced differently from the trapezoidal rule in one step
+    /// (h/2·|Δv|). 1e-6 m: the hexagon, R and realistic-robot trials stay within 0.5 mm and 0.1° of
+    /// fixed 0.25 ms steps in every pose metric (`cargo bench --bench step_accuracy`). Range
+    /// 1e-12–1e-3 m.
+    pub step_error_m: f64,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
     /// rates and spins count at a lever of the body's size and the wheel's radius). Range
     /// 1e-15–1e-3 m/s (f64 resolves no finer; coarser is not converged).
@@ -261,6 +294,10 @@ pub struct ImplicitParams {
 impl Default for ImplicitParams {
     fn default() -> Self {
         Self {
+            step: StepKind::Adaptive,
+            min_dt_s: 2.5e-4,
+            max_dt_s: 0.02,
+            step_error_m: 1.0e-6,
             newton_tolerance_m_s: 1.0e-10,
             rigidity_per_s: 1.0e9,
             newton_max_iterations: 50,
@@ -271,6 +308,9 @@ impl Default for ImplicitParams {
 impl ImplicitParams {
     /// Each field within the range of its doc line.
     pub fn validate(&self) -> Result<(), ParamError> {
+        bounds::range("min_dt_s", self.min_dt_s, DT_MIN_S, DT_MAX_S, "s")?;
+        bounds::range("max_dt_s", self.max_dt_s, self.min_dt_s, 0.1, "s")?;
+        bounds::range("step_error_m", self.step_error_m, 1e-12, 1e-3, "m")?;
         bounds::range(
             "newton_tolerance_m_s",
             self.newton_tolerance_m_s,
@@ -663,6 +703,17 @@ impl PhysicsParams {
     /// Actual radius of wheel `i` (m).
     pub fn wheel_radius(&self, nominal: &RobotGeometry, i: usize) -> f64 {
         nominal.c + self.wheels[i].radius_offset_m
+    }
+
+    /// Whether the steps adapt: the implicit solver with `step = "adaptive"` and the O-ring's brush
+    /// law. The joint solver's motors are tuned to its step (its rigidity against
+    /// iterations/`dt_s`), and the rigid tangential law's stick stiffness goes as 1/h, under which
+    /// Newton's method leaves some long steps unconverged (11 of 1239 in the perfect point-contact
+    /// robot of `tests/physics_plant.rs`): both step at `dt_s`.
+    pub fn adaptive_steps(&self) -> bool {
+        self.solver == SolverKind::Implicit
+            && self.implicit.step == StepKind::Adaptive
+            && self.oring.tangential == TangentialLaw::Brush
     }
 
     /// Checks [`Self::validate`] and the fields that depend on the nominal geometry (actual radii).

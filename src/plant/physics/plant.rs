@@ -29,6 +29,7 @@
 use super::params::{PhysicsError, PhysicsParams};
 use super::scene::Scene;
 use super::solver::{solver_for, world_for, StepSolver};
+use super::stepping::{local_error, Motion, StepControl, StepEvent, StepStats};
 use crate::model::{RobotGeometry, Sheet, WheelRole, WHEEL_ROLES};
 use crate::plant::{
     DriveLoss, DriveLossReason, Plant, PlantError, PlantState, Surface, WheelContact,
@@ -67,6 +68,8 @@ pub struct PhysicsStats {
     pub max_utilisation_wheel: usize,
     /// When the highest utilisation was first reached (s, end of the step).
     pub max_utilisation_time: f64,
+    /// The step lengths taken and why steps were cut short.
+    pub step_lengths: StepStats,
 }
 
 impl PhysicsStats {
@@ -89,6 +92,14 @@ pub struct PhysicsPlant {
     /// Per wheel, the current spell of slip above the hand threshold: (end time of its first step (s),
     /// fastest slip so far (m/s)).
     slip_spell: [Option<(f64, f64)>; 4],
+    /// The step lengths.
+    steps: StepControl,
+    /// The robot's farthest wheel from its centre and the sheet's half-diagonal (m): the levers at
+    /// which a yaw rate's change counts in a step's error estimate.
+    levers: [f64; 2],
+    /// Per sheet-on-desk contact (the weight points, then under each wheel), whether the sheet slides
+    /// there (faster than `stick_speed_m_s`) after the last step.
+    sheet_kinetic: Vec<bool>,
 }
 
 /// A patch whose utilisation of its limit surface is at least this slides (1 to rounding; the brush
@@ -108,7 +119,21 @@ impl PhysicsPlant {
         let mut scene = Scene::new(world_for(params), nominal, sheet, params, &initial)?;
         let solver = solver_for(&mut scene, params);
         let last_contacts = scene.report_contacts();
-        Ok(Self {
+        let implicit = &params.implicit;
+        let steps = if params.adaptive_steps() {
+            StepControl::new(implicit.min_dt_s, implicit.max_dt_s, implicit.step_error_m)
+        } else {
+            StepControl::new(params.dt_s, params.dt_s, f64::INFINITY)
+        };
+        let levers = [
+            scene
+                .wheels
+                .iter()
+                .map(|w| w.local.norm())
+                .fold(0.0, f64::max),
+            0.5 * scene.sheet.width.hypot(scene.sheet.height),
+        ];
+        let mut plant = Self {
             scene,
             solver,
             time: initial.time,
@@ -117,7 +142,92 @@ impl PhysicsPlant {
             first_loss: None,
             slip_distance: [0.0; 4],
             slip_spell: [None; 4],
-        })
+            steps,
+            levers,
+            sheet_kinetic: Vec::new(),
+        };
+        plant.update_sheet_kinetic();
+        Ok(plant)
+    }
+
+    /// The bodies' velocities and the rims' speeds now, for a step's error estimate.
+    fn motion(&self) -> Motion {
+        let velocity = |h: rapier2d_f64::prelude::RigidBodyHandle| {
+            let b = &self.scene.world.bodies[h];
+            [b.linvel().x, b.linvel().y, b.angvel()]
+        };
+        Motion {
+            bodies: [velocity(self.scene.chassis), velocity(self.scene.paper)],
+            rims: self
+                .scene
+                .wheels
+                .each_ref()
+                .map(|w| w.drive.radius_m * w.omega),
+        }
+    }
+
+    /// Which wheels' patches slide (on their limit surface) after the last step.
+    fn sliding(&self) -> [bool; 4] {
+        self.scene
+            .wheels
+            .each_ref()
+            .map(|w| w.utilisation >= SLIDING_UTILISATION)
+    }
+
+    /// Measures where the sheet slides on the desk: at each weight point, and under each wheel that
+    /// stands on it.
+    fn update_sheet_kinetic(&mut self) {
+        let scene = &self.scene;
+        let stick = scene.params.stick_speed_m_s;
+        let paper = scene.body_pose(scene.paper);
+        let slides = |at| scene.velocity_at(scene.paper, at).norm() > stick;
+        self.sheet_kinetic.clear();
+        for q in &scene.weight_points {
+            self.sheet_kinetic.push(slides(paper.transform_point(*q)));
+        }
+        for w in &scene.wheels {
+            self.sheet_kinetic
+                .push(w.paper_fraction > 0.0 && slides(scene.contact_point(w)));
+        }
+    }
+
+    fn check_finite(&self) -> Result<(), PlantError> {
+        let s = self.state();
+        if !s.is_finite() || self.scene.wheels.iter().any(|w| !w.omega.is_finite()) {
+            return Err(PlantError::Diverged { time: self.time });
+        }
+        Ok(())
+    }
+
+    /// One step of `h` seconds, then what it tells the step lengths: its error estimate and any
+    /// event (an edge crossing, a stick/slip change).
+    fn controlled_step(&mut self, omega_cmd: &[f64; 4], h: f64) -> Result<(), PlantError> {
+        let before = self.motion();
+        let sliding = self.sliding();
+        let fractions = self.scene.wheels.each_ref().map(|w| w.paper_fraction);
+        let kinetic = std::mem::take(&mut self.sheet_kinetic);
+        self.step_once(omega_cmd, h);
+        self.check_finite()?;
+        let error = local_error(h, &before, &self.motion(), self.levers);
+        let before_kinetic = kinetic.clone();
+        self.sheet_kinetic = kinetic;
+        self.update_sheet_kinetic();
+        let edge = self
+            .scene
+            .wheels
+            .iter()
+            .zip(fractions)
+            .any(|(w, f)| w.paper_fraction != f);
+        let event = if edge {
+            Some(StepEvent::Edge)
+        } else if self.sliding() != sliding || self.sheet_kinetic != before_kinetic {
+            Some(StepEvent::StickSlip)
+        } else {
+            None
+        };
+        self.steps.step_taken(h, error, event);
+        self.stats.step_lengths = self.steps.stats;
+        Ok(())
     }
 
     /// Each wheel's slip integrated over every step since the start, ∫ slip speed dt (m).
@@ -221,19 +331,32 @@ impl Plant for PhysicsPlant {
                 "ω = {omega_cmd:?} for {duration} s"
             )));
         }
-        // Equal steps no longer than dt_s that end exactly at `duration` (1e-9 absorbs rounding in
-        // durations that are whole multiples of dt_s).
         if duration == 0.0 {
             return Ok(());
         }
-        let n = (duration / self.scene.params.dt_s - 1e-9).ceil().max(1.0) as u64;
-        let h = duration / n as f64;
-        for _ in 0..n {
-            self.step_once(omega_cmd, h);
-            let s = self.state();
-            if !s.is_finite() || self.scene.wheels.iter().any(|w| !w.omega.is_finite()) {
-                return Err(PlantError::Diverged { time: self.time });
+        if !self.steps.adaptive() {
+            // Equal steps no longer than dt_s that end exactly at `duration` (1e-9 absorbs rounding
+            // in durations that are whole multiples of dt_s).
+            let n = (duration / self.scene.params.dt_s - 1e-9).ceil().max(1.0) as u64;
+            let h = duration / n as f64;
+            for _ in 0..n {
+                self.controlled_step(omega_cmd, h)?;
             }
+            return Ok(());
+        }
+        let rim_change = self
+            .scene
+            .wheels
+            .iter()
+            .zip(omega_cmd)
+            .map(|(w, cmd)| w.drive.radius_m * (cmd - w.command).abs())
+            .fold(0.0, f64::max);
+        self.steps.command_changed(rim_change);
+        let end = self.time + duration;
+        // 1e-12 s absorbs rounding in the sum of the steps.
+        while end - self.time > 1e-12 {
+            let h = self.steps.length(end - self.time);
+            self.controlled_step(omega_cmd, h)?;
         }
         Ok(())
     }
@@ -243,7 +366,7 @@ impl Plant for PhysicsPlant {
     }
 
     fn step_s(&self) -> f64 {
-        self.scene.params.dt_s
+        self.steps.longest_s()
     }
 
     fn current_losses(&self) -> Vec<DriveLoss> {

@@ -1,0 +1,284 @@
+//! Step lengths of the physics plant: fixed, or adaptive between `physics.dt_s` and
+//! `physics.max_dt_s` under the accuracy bound `physics.step_error_m`.
+//!
+//! The step is backward Euler: velocities at the step's end, positions advanced with them. Against the
+//! trapezoidal rule (the mean of the start and end velocities) a step of length h displaces a point of
+//! a body by h/2·|Δv| more or less, Δv the change of that point's velocity over the step; that is the
+//! step's local error estimate, taken at the worst point of the robot (its wheels' lever), of the
+//! sheet (its half-diagonal) and of each wheel's rim (r·Δω). The next step is chosen so that the
+//! estimate stays at the bound: h·0.9·√(bound/estimate), at most twice and at least a fifth of the
+//! step just taken.
+//!
+//! Events cut the step short instead of waiting for the estimate:
+//! * a command change: the next step is at most 2·bound/(r·|Δω_cmd|), the length over which a wheel
+//!   that jumped to its new command at once would make the bound's error;
+//! * a patch that changed between sticking and sliding, a patch whose share on the sheet changed
+//!   (it crosses the sheet's edge), or the sheet starting or stopping on the desk: the next step is
+//!   the shortest, `dt_s`, and the length grows again from there;
+//! * the end of an `advance` (a camera frame, a new command): the step is cut to land on it, without
+//!   shortening the steps after it.
+//!
+//! A step is never repeated: the step in which an unforeseen event happens (stick to slip) is taken
+//! at the length chosen before it, and the steps after it at `dt_s`.
+//!
+//! Not here: the step itself (the solvers), what the plant records per step (`plant`).
+
+/// How many times longer than the step just taken the next may be.
+const GROWTH: f64 = 2.0;
+/// How many times shorter than the step just taken the next may be.
+const SHRINK: f64 = 0.2;
+/// Aim this far under the bound, so that the next estimate does not exceed it as the motion changes.
+const SAFETY: f64 = 0.9;
+
+/// Why a step was cut to the shortest length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum StepEvent {
+    /// A patch changed between sticking and sliding, or the sheet started or stopped on the desk.
+    StickSlip,
+    /// A patch's share on the sheet changed: it crosses the sheet's edge.
+    Edge,
+}
+
+/// Running step-length figures, for the plant's statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepStats {
+    /// Shortest step taken (s); 0 before the first.
+    pub shortest_s: f64,
+    /// Longest step taken (s).
+    pub longest_s: f64,
+    /// Simulated time covered by the steps (s).
+    pub time_s: f64,
+    /// Steps cut short by a command change.
+    pub command_cuts: u64,
+    /// Steps cut to the shortest by a change between sticking and sliding.
+    pub stick_slip_cuts: u64,
+    /// Steps cut to the shortest by a patch crossing the sheet's edge.
+    pub edge_cuts: u64,
+    /// Largest local error estimate of any step (m).
+    pub max_error_m: f64,
+}
+
+/// The step-length controller of one plant.
+#[derive(Debug, Clone)]
+pub(crate) struct StepControl {
+    shortest_s: f64,
+    longest_s: f64,
+    bound_m: f64,
+    /// The length the next step would have with no event and no `advance` end in the way (s).
+    next_s: f64,
+    pub(crate) stats: StepStats,
+}
+
+impl StepControl {
+    /// Steps between `shortest_s` and `longest_s` (equal: fixed steps) under the local error bound
+    /// `bound_m` (m).
+    pub(crate) fn new(shortest_s: f64, longest_s: f64, bound_m: f64) -> Self {
+        Self {
+            shortest_s,
+            longest_s: longest_s.max(shortest_s),
+            bound_m,
+            next_s: shortest_s,
+            stats: StepStats::default(),
+        }
+    }
+
+    /// Whether the steps adapt (else they are all `shortest_s`, cut into equal parts per advance).
+    pub(crate) fn adaptive(&self) -> bool {
+        self.longest_s > self.shortest_s
+    }
+
+    /// The longest step (s).
+    pub(crate) fn longest_s(&self) -> f64 {
+        self.longest_s
+    }
+
+    /// A new command: `rim_change_m_s` is the largest change of a wheel's commanded rim speed (m/s).
+    pub(crate) fn command_changed(&mut self, rim_change_m_s: f64) {
+        if rim_change_m_s <= 0.0 {
+            return;
+        }
+        let cap = (2.0 * self.bound_m / rim_change_m_s).max(self.shortest_s);
+        if cap < self.next_s {
+            self.next_s = cap;
+            self.stats.command_cuts += 1;
+        }
+    }
+
+    /// The next step's length with `remaining_s` left of the current advance: the planned length,
+    /// or what remains when it is about as long, or half of what remains when one planned step
+    /// would leave a sliver.
+    pub(crate) fn length(&self, remaining_s: f64) -> f64 {
+        let h = self.next_s.clamp(self.shortest_s, self.longest_s);
+        // 1e-9 relative absorbs rounding in a remainder that is a whole step.
+        if remaining_s <= h * (1.0 + 1e-9) {
+            remaining_s
+        } else if remaining_s < 2.0 * h {
+            0.5 * remaining_s
+        } else {
+            h
+        }
+    }
+
+    /// After a step of `h_s` with local error estimate `error_m` and, if one happened, an event.
+    pub(crate) fn step_taken(&mut self, h_s: f64, error_m: f64, event: Option<StepEvent>) {
+        let s = &mut self.stats;
+        s.shortest_s = if s.time_s == 0.0 {
+            h_s
+        } else {
+            s.shortest_s.min(h_s)
+        };
+        s.longest_s = s.longest_s.max(h_s);
+        s.time_s += h_s;
+        s.max_error_m = s.max_error_m.max(error_m);
+        if let Some(e) = event {
+            match e {
+                StepEvent::StickSlip => s.stick_slip_cuts += 1,
+                StepEvent::Edge => s.edge_cuts += 1,
+            }
+            self.next_s = self.shortest_s;
+            return;
+        }
+        let factor = if error_m > 0.0 {
+            (SAFETY * (self.bound_m / error_m).sqrt()).clamp(SHRINK, GROWTH)
+        } else {
+            GROWTH
+        };
+        let planned = self.next_s.clamp(self.shortest_s, self.longest_s);
+        // A step cut to land on an advance's end says nothing against the longer planned length
+        // unless its own error is too large.
+        self.next_s = if factor >= 1.0 {
+            planned.max(h_s * factor)
+        } else {
+            h_s * factor
+        }
+        .clamp(self.shortest_s, self.longest_s);
+    }
+}
+
+/// A body's or a rim's velocity state for the error estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Motion {
+    /// The robot's and the sheet's velocities (vx, vy in m/s, ω in rad/s).
+    pub(crate) bodies: [[f64; 3]; 2],
+    /// Each wheel's rim speed r·ω (m/s).
+    pub(crate) rims: [f64; 4],
+}
+
+/// The step's local error estimate h/2·|Δv| (m) at the worst point: of each body within `levers`
+/// (m) of its centre (|Δv| + |Δω|·lever), and of each rim.
+pub(crate) fn local_error(h_s: f64, before: &Motion, after: &Motion, levers: [f64; 2]) -> f64 {
+    let mut dv = 0.0f64;
+    for ((a, b), lever) in before.bodies.iter().zip(&after.bodies).zip(levers) {
+        let linear = (b[0] - a[0]).hypot(b[1] - a[1]);
+        dv = dv.max(linear + (b[2] - a[2]).abs() * lever);
+    }
+    for (a, b) in before.rims.iter().zip(&after.rims) {
+        dv = dv.max((b - a).abs());
+    }
+    0.5 * h_s * dv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Backward Euler on ẋ = v, v̇ = −c (v − u): a body dragged towards a target speed u that steps
+    /// from 0 to 0.01 m/s at t = 0 and to −0.005 m/s at t = 0.5 s, with the controller's steps.
+    /// Returns the largest position error at a step's end against the closed form, and the number of
+    /// steps.
+    fn drag(bound_m: f64, longest_s: f64) -> (f64, usize) {
+        let rate = 50.0;
+        let mut ctl = StepControl::new(1e-4, longest_s, bound_m);
+        let (mut x, mut v, mut t) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut x0, mut v0, mut t0) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut steps, mut worst) = (0, 0.0f64);
+        let mut last = 0.0f64;
+        for (end, u) in [(0.5, 0.01), (1.0, -0.005)] {
+            ctl.command_changed((u - last).abs());
+            last = u;
+            while end - t > 1e-12 {
+                let h = ctl.length(end - t);
+                let v1 = (v + h * rate * u) / (1.0 + h * rate);
+                let e = 0.5 * h * (v1 - v).abs();
+                x += h * v1;
+                v = v1;
+                t += h;
+                steps += 1;
+                ctl.step_taken(h, e, None);
+                // Closed form on this piece: v relaxes to u at `rate`.
+                let decay = (-rate * (t - t0)).exp();
+                let exact = x0 + u * (t - t0) + (v0 - u) * (1.0 - decay) / rate;
+                worst = worst.max((x - exact).abs());
+            }
+            // The next piece's closed form starts from the integrated state: each piece's error is
+            // its own.
+            (x0, v0, t0) = (x, v, t);
+        }
+        (worst, steps)
+    }
+
+    #[test]
+    fn a_tighter_bound_takes_more_steps_and_stays_closer_to_the_closed_form() {
+        let (loose, n_loose) = drag(1e-6, 0.05);
+        let (tight, n_tight) = drag(1e-8, 0.05);
+        let (fixed, n_fixed) = drag(f64::INFINITY, 0.05);
+        assert!(
+            n_tight > n_loose && n_loose > n_fixed,
+            "{n_tight}, {n_loose}, {n_fixed} steps"
+        );
+        // A first-order step's local error goes as h² and its global error as h, so a bound 100
+        // times tighter is about √100 = 10 times closer (5–20 allows for the step rounding).
+        let ratio = loose / tight;
+        assert!((5.0..20.0).contains(&ratio), "{loose} / {tight} = {ratio}");
+        // Both are far under the error of the longest step taken throughout.
+        assert!(fixed > 10.0 * loose, "{fixed} vs {loose} m");
+    }
+
+    #[test]
+    fn steps_land_on_the_advance_end_without_slivers() {
+        let mut ctl = StepControl::new(1e-3, 0.02, 1e-6);
+        ctl.next_s = 0.02;
+        assert_eq!(ctl.length(0.05), 0.02);
+        // 0.03 left: one planned step would leave 0.01, so two halves.
+        assert_eq!(ctl.length(0.03), 0.015);
+        assert_eq!(ctl.length(0.02), 0.02);
+        assert_eq!(ctl.length(0.004), 0.004);
+        // A cut step with a small error keeps the longer plan.
+        ctl.step_taken(0.004, 1e-9, None);
+        assert_eq!(ctl.next_s, 0.02);
+    }
+
+    #[test]
+    fn events_restart_from_the_shortest_step_and_commands_cap_it() {
+        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-7);
+        ctl.next_s = 0.02;
+        ctl.step_taken(0.02, 1e-9, Some(StepEvent::StickSlip));
+        assert_eq!(ctl.next_s, 2.5e-4);
+        assert_eq!(ctl.stats.stick_slip_cuts, 1);
+        // It grows at most twofold per step.
+        ctl.step_taken(2.5e-4, 0.0, None);
+        assert_eq!(ctl.next_s, 5e-4);
+        // A rim-speed jump of 1e-4 m/s caps the next step at 2·1e-7/1e-4 = 2 ms; a small one not.
+        ctl.next_s = 0.02;
+        ctl.command_changed(1e-4);
+        assert!((ctl.next_s - 2e-3).abs() < 1e-15);
+        ctl.command_changed(1e-6);
+        assert!((ctl.next_s - 2e-3).abs() < 1e-15);
+        assert_eq!(ctl.stats.command_cuts, 1);
+    }
+
+    #[test]
+    fn the_estimate_is_half_the_step_times_the_largest_point_velocity_change() {
+        let before = Motion {
+            bodies: [[0.0, 0.0, 0.0], [0.0; 3]],
+            rims: [0.0; 4],
+        };
+        let after = Motion {
+            bodies: [[3e-3, 4e-3, 0.1], [0.0, 0.0, 0.0]],
+            rims: [0.0, 0.0, -6e-3, 0.0],
+        };
+        // Robot: |Δv| = 5e-3, plus 0.1 rad/s at a 0.05 m lever = 1e-2 m/s; the rim 6e-3 m/s.
+        let e = local_error(0.01, &before, &after, [0.05, 0.2]);
+        assert!((e - 0.5 * 0.01 * 1e-2).abs() < 1e-15, "{e}");
+    }
+}
