@@ -1,9 +1,20 @@
-//! What a wheel's contact patch stands on: the fraction of its area that lies on the sheet.
+//! What a wheel's contact patch stands on: the fraction of it that lies on the sheet.
 //!
-//! The patch is the rectangle `2·patch_half_length × 2·patch_half_width` centred on the contact point and
-//! turned with the wheel; it is clipped against the sheet rectangle in the paper frame with parry's
-//! polygon clipper. The wheel's load is split between paper and desk by that area fraction (a uniform
-//! pressure over the patch). Not here: the friction the load produces (`friction`).
+//! Two patches, for the two plants:
+//!
+//! * The model's patch (the ideal plant, `plant::kinematic`): the rectangle
+//!   `2·patch_half_length × 2·patch_half_width` centred on the contact point and turned with the
+//!   wheel, the patch the controller's region H keeps on or off the sheet. It is clipped against the
+//!   sheet rectangle in the paper frame with parry's polygon clipper ([`Clipper`]); the fraction is by
+//!   area.
+//! * The O-ring's Hertz ellipse (the physics plant, [`paper_load_fraction`]): the fraction is that of
+//!   the Hertz pressure p ∝ √(1 − x²/a² − y²/b²), so it is the share of the wheel's load that the sheet
+//!   carries. Projected on any direction that pressure is (3/4)(1 − u²) in the ellipse's normalised
+//!   support coordinate u ∈ [−1, 1], so behind one straight edge at normalised distance t the share is
+//!   (2 + 3t − t³)/4 exactly; at a corner of the sheet (two edges across the ellipse) it is integrated
+//!   numerically.
+//!
+//! Not here: the friction the load produces (`friction`, `implicit`).
 
 use nalgebra::Vector2;
 use parry2d_f64::bounding_volume::Aabb;
@@ -81,6 +92,72 @@ impl Clipper {
     }
 }
 
+/// A wheel's Hertz contact ellipse, in the paper frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Ellipse {
+    /// Centre of the ellipse, paper frame (m).
+    pub(crate) center: Vector2<f64>,
+    /// Heading of the wheel's rolling direction, paper frame (rad).
+    pub(crate) heading: f64,
+    /// Semi-axis along the rolling direction (m).
+    pub(crate) half_length: f64,
+    /// Semi-axis across it (m).
+    pub(crate) half_width: f64,
+}
+
+/// Rings and sectors of the corner quadrature: 24 × 48 points of the unit disk (1152 evaluations,
+/// only for an ellipse across two of the sheet's edges at once); the fraction is then within ≈1 % of
+/// the ellipse's load.
+const CORNER_RINGS: usize = 24;
+const CORNER_SECTORS: usize = 48;
+
+/// Fraction (0..=1, dimensionless) of the Hertz pressure of `patch` that lies on the sheet: the share of
+/// the wheel's load the sheet carries.
+pub(crate) fn paper_load_fraction(sheet: &Sheet, patch: &Ellipse) -> f64 {
+    let h = sheet.half_extents();
+    let (cos, sin) = (patch.heading.cos(), patch.heading.sin());
+    let (a, b) = (patch.half_length, patch.half_width);
+    // Support half-widths of the ellipse along the paper's x and y (m).
+    let rho_x = (a * cos).hypot(b * sin);
+    let rho_y = (a * sin).hypot(b * cos);
+    let c = patch.center;
+    // Each edge's distance from the centre, inwards, in units of the ellipse's support half-width
+    // across it: ≥ 1 the ellipse lies wholly inside that edge, ≤ −1 wholly beyond it.
+    let t = [
+        (h.x - c.x) / rho_x,
+        (h.x + c.x) / rho_x,
+        (h.y - c.y) / rho_y,
+        (h.y + c.y) / rho_y,
+    ];
+    if t.iter().any(|&t| t <= -1.0) {
+        return 0.0;
+    }
+    let mut cuts = t.iter().filter(|&&t| t < 1.0);
+    match (cuts.next(), cuts.next()) {
+        (None, _) => 1.0,
+        (Some(&t), None) => (2.0 + 3.0 * t - t * t * t) / 4.0,
+        (Some(_), Some(_)) => {
+            // p = √(1 − r²) on the unit disk; with v = √(1 − r²), p·r·dr = v²·dv, smooth in v.
+            let (mut on, mut all) = (0.0, 0.0);
+            for i in 0..CORNER_RINGS {
+                let v = (i as f64 + 0.5) / CORNER_RINGS as f64;
+                let r = (1.0 - v * v).sqrt();
+                let w = v * v;
+                for j in 0..CORNER_SECTORS {
+                    let phi = std::f64::consts::TAU * (j as f64 + 0.5) / CORNER_SECTORS as f64;
+                    let (x, y) = (a * r * phi.cos(), b * r * phi.sin());
+                    let q = c + Vector2::new(cos * x - sin * y, sin * x + cos * y);
+                    all += w;
+                    if q.x.abs() <= h.x && q.y.abs() <= h.y {
+                        on += w;
+                    }
+                }
+            }
+            on / all
+        }
+    }
+}
+
 /// The surface a patch with this paper fraction stands on.
 pub(crate) fn surface_of(paper_fraction: f64) -> Surface {
     if paper_fraction >= 1.0 - FRACTION_EPS {
@@ -95,6 +172,98 @@ pub(crate) fn surface_of(paper_fraction: f64) -> Surface {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn ellipse(x: f64, y: f64, heading: f64) -> Ellipse {
+        Ellipse {
+            center: Vector2::new(x, y),
+            heading,
+            half_length: 1.0e-3,
+            half_width: 0.4e-3,
+        }
+    }
+
+    /// The Hertz pressure's share on the sheet by brute force: a 2000 × 2000 grid over the
+    /// ellipse's own frame, each cell weighted by √(1 − x²/a² − y²/b²).
+    fn brute_force(sheet: &Sheet, e: &Ellipse) -> f64 {
+        let h = sheet.half_extents();
+        let n = 2000;
+        let (mut on, mut all) = (0.0, 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                let u = 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+                let v = 2.0 * (j as f64 + 0.5) / n as f64 - 1.0;
+                let r2 = u * u + v * v;
+                if r2 >= 1.0 {
+                    continue;
+                }
+                let p = (1.0 - r2).sqrt();
+                let (x, y) = (e.half_length * u, e.half_width * v);
+                let (c, s) = (e.heading.cos(), e.heading.sin());
+                let q = e.center + Vector2::new(c * x - s * y, s * x + c * y);
+                all += p;
+                if q.x.abs() <= h.x && q.y.abs() <= h.y {
+                    on += p;
+                }
+            }
+        }
+        on / all
+    }
+
+    #[test]
+    fn the_hertz_share_on_the_sheet_follows_its_closed_form_across_one_edge() {
+        let sheet = Sheet::default();
+        let hx = sheet.width / 2.0;
+        assert_eq!(paper_load_fraction(&sheet, &ellipse(0.0, 0.0, 0.7)), 1.0);
+        assert_eq!(
+            paper_load_fraction(&sheet, &ellipse(hx + 1.1e-3, 0.0, 0.0)),
+            0.0
+        );
+        // Centred on an edge: half, at any heading (the pressure is symmetric about the centre).
+        for heading in [0.0, 0.4, 1.3] {
+            let f = paper_load_fraction(&sheet, &ellipse(hx, 0.0, heading));
+            assert!((f - 0.5).abs() < 1e-15, "{f}");
+            assert_eq!(surface_of(f), Surface::Edge);
+        }
+        // Obliquely across the right edge: the closed form (2 + 3t − t³)/4 against the grid. The
+        // grid's cells are 1e-3 of the axes: its share is good to ≈1e-3.
+        for (dx, heading) in [(-0.5e-3, 0.3), (0.2e-3, 0.9), (0.6e-3, -0.4)] {
+            let e = ellipse(hx + dx, 0.01, heading);
+            let (f, g) = (paper_load_fraction(&sheet, &e), brute_force(&sheet, &e));
+            assert!(
+                (f - g).abs() < 2e-3,
+                "dx {dx}, heading {heading}: {f} vs {g}"
+            );
+        }
+        // The label follows the ellipse, not the model's 4 × 4 mm patch: 1.05 mm inside the edge
+        // along the rolling direction the ellipse (1 mm semi-axis) is wholly on the sheet.
+        assert_eq!(
+            surface_of(paper_load_fraction(
+                &sheet,
+                &ellipse(hx - 1.05e-3, 0.0, 0.0)
+            )),
+            Surface::Paper
+        );
+        assert_eq!(
+            surface_of(paper_load_fraction(
+                &sheet,
+                &ellipse(hx - 0.95e-3, 0.0, 0.0)
+            )),
+            Surface::Edge
+        );
+    }
+
+    #[test]
+    fn at_a_corner_of_the_sheet_the_hertz_share_is_integrated() {
+        let sheet = Sheet::default();
+        let h = sheet.half_extents();
+        // Centred on the corner, axes along the edges: a quarter by symmetry.
+        let f = paper_load_fraction(&sheet, &ellipse(h.x, h.y, 0.0));
+        assert!((f - 0.25).abs() < 1e-2, "{f}");
+        // Turned and off-centre, against the grid: the quadrature's 24 × 48 points are good to ≈1 %.
+        let e = ellipse(h.x - 0.3e-3, h.y - 0.1e-3, 0.6);
+        let (f, g) = (paper_load_fraction(&sheet, &e), brute_force(&sheet, &e));
+        assert!((f - g).abs() < 1e-2, "{f} vs {g}");
+    }
 
     fn patch(x: f64, y: f64, heading: f64) -> Patch {
         Patch {

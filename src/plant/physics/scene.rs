@@ -2,8 +2,8 @@
 //! (contact points, axles, loads, drivetrains, spins, what each patch stands on), and the one list of
 //! the step's friction contacts ([`Scene::contacts`]) that every step solver works through.
 //!
-//! Each wheel touches the sheet and/or the desk, loaded with the parts of its normal load that the
-//! patch's area puts on each (`contact`). The four normal loads come from a chassis on four O-rings of
+//! Each wheel touches the sheet and/or the desk, loaded with the parts of its normal load that its
+//! O-ring's Hertz pressure puts on each (`contact`); its surface label follows the same ellipse. The four normal loads come from a chassis on four O-rings of
 //! Hertz stiffness, each in series with the chassis's twist stiffness at its mount (`loads`, `oring`):
 //! the wheels' radius offsets and the sheet's thickness under a wheel on it shift load between the
 //! diagonal pairs, recomputed after every step; a wheel may unload. The sheet rests on the desk under
@@ -18,7 +18,7 @@ use rapier2d_f64::prelude::{
     MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, Vector,
 };
 
-use super::contact::{surface_of, Clipper, Patch};
+use super::contact::{paper_load_fraction, surface_of, Ellipse};
 use super::convert::{pose_at, pose_from_glam, vec_from_glam, vec_to_glam};
 use super::drivetrain::Drivetrain;
 use super::loads::{chassis_loads, Tipping};
@@ -92,7 +92,6 @@ pub(crate) struct SceneContact {
 /// The bodies, the wheels and the sheet's weight points.
 pub(crate) struct Scene {
     pub(crate) world: PhysicsWorld,
-    pub(crate) nominal: RobotGeometry,
     pub(crate) sheet: Sheet,
     pub(crate) params: PhysicsParams,
     pub(crate) desk: RigidBodyHandle,
@@ -101,7 +100,6 @@ pub(crate) struct Scene {
     pub(crate) wheels: [Wheel; 4],
     /// Where the sheet's own weight presses it onto the desk, paper frame (m).
     pub(crate) weight_points: Vec<Vector2<f64>>,
-    clipper: Clipper,
     /// Each wheel's vertical stiffness (N/m), for the chassis loads: the O-ring's Hertz law's slope at
     /// a quarter of the weight on the nominal wheel, in series with the chassis's twist stiffness at
     /// the mount.
@@ -241,7 +239,6 @@ impl Scene {
         });
         let mut scene = Self {
             world,
-            nominal,
             sheet,
             params: p.clone(),
             desk,
@@ -249,7 +246,6 @@ impl Scene {
             chassis,
             wheels,
             weight_points,
-            clipper: Clipper::default(),
             vertical_stiffness,
             patches,
         };
@@ -336,19 +332,22 @@ impl Scene {
         vec_from_glam(pose.transform_vector(vec_to_glam(w.axle)))
     }
 
-    /// Measures how much of each patch is on the sheet.
+    /// Measures how much of each wheel's load the sheet carries: the share of the Hertz pressure of
+    /// its O-ring patch, at the wheel's load of the last step, that lies on the sheet.
     pub(crate) fn classify(&mut self) {
         let robot = self.body_pose(self.chassis);
         let paper = self.body_pose(self.paper);
-        for w in &mut self.wheels {
-            let patch = Patch {
+        for (w, reference) in self.wheels.iter_mut().zip(&self.patches) {
+            // A lifted wheel keeps a vanishing patch at its contact point.
+            let hertz = reference.at_load(w.normal.max(f64::MIN_POSITIVE));
+            let patch = Ellipse {
                 center: paper.inverse_transform_point(robot.transform_point(w.local)),
                 heading: robot.theta + w.yaw - paper.theta,
-                half_length: self.nominal.patch_half_length,
-                half_width: self.nominal.patch_half_width,
+                half_length: hertz.half_length_m,
+                half_width: hertz.half_width_m,
             };
-            let f = self.clipper.paper_fraction(&self.sheet, &patch);
-            // Snap slivers of area (rounding, or a corner grazing the edge) to whole surfaces.
+            let f = paper_load_fraction(&self.sheet, &patch);
+            // Snap slivers of load (rounding, or a rim grazing the edge) to whole surfaces.
             w.paper_fraction = match surface_of(f) {
                 Surface::Paper => 1.0,
                 Surface::Desk => 0.0,
