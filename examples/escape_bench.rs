@@ -6,6 +6,9 @@
 //! cargo run --release --example escape_bench -- [search|search-plain|paper] [TRIALS] [SCENARIO]
 //!
 //! `search-plain` is the search policy with `bracket_shift` and `turn_anticipation` off.
+//! `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
+//! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
+//! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
 //! The trials are drawn as `batch` draws them (batch seed 1), one thread, so wall times are comparable.
 
@@ -16,6 +19,7 @@ use std::time::Instant;
 use mobipulator::batch::draw_trial;
 use mobipulator::control::{Event, SwitchingPolicy};
 use mobipulator::scenario::sampling::Template;
+use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run, Outcome};
 
 fn main() {
@@ -31,11 +35,18 @@ fn main() {
     });
     let template = Template::load(&file).unwrap_or_else(|e| panic!("{e}"));
     let verbose = std::env::var("VERBOSE").is_ok();
+    // START_RUNS=N overrides `start.auto_controller_runs` (0: the start tracking ranks best).
+    let controller_runs: Option<u32> = std::env::var("START_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let (mut completed, mut met, mut refused, mut escaped) = (0usize, 0usize, 0usize, 0usize);
     let mut classes: BTreeMap<String, usize> = BTreeMap::new();
     let (mut reps, mut escape_time, mut path_min, mut wall) = (0u64, 0.0, 0.0, 0.0);
+    let mut start_wall = 0.0;
     for i in 0..trials {
+        let drawn = Instant::now();
         let (_, sc, _) = draw_trial(&template, 1, i);
+        let draw_s = drawn.elapsed().as_secs_f64();
         let mut sc = match sc {
             Ok(sc) => sc,
             Err(e) => {
@@ -47,18 +58,42 @@ fn main() {
                 continue;
             }
         };
-        sc.file.controller.switching_policy = policy;
-        if plain {
-            sc.file.controller.bracket_shift = false;
-            sc.file.controller.turn_anticipation = false;
+        if policy != SwitchingPolicy::Search || plain || controller_runs.is_some() {
+            // The start search runs the controller being measured.
+            sc.file.controller.switching_policy = policy;
+            if plain {
+                sc.file.controller.bracket_shift = false;
+                sc.file.controller.turn_anticipation = false;
+            }
+            if let Some(n) = controller_runs {
+                sc.file.start.auto_controller_runs = n;
+            }
+            let again = Instant::now();
+            sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
+            start_wall += again.elapsed().as_secs_f64();
+        } else {
+            start_wall += draw_s;
         }
         let started = Instant::now();
+        // The last two tracking rows: where the controller was when it met its last switching point.
+        let mut last: Vec<mobipulator::sim::TrajectoryRow> = Vec::new();
         let s = run(
             &mut sc.controller(),
             &mut sc.kinematic_plant(),
             &sc.region(),
             sc.max_duration(),
-            |_| {},
+            |r| {
+                if verbose {
+                    if r.phase == "tracking" || last.is_empty() {
+                        if last.len() >= 2 {
+                            last.remove(0);
+                        }
+                        last.push(r);
+                    } else if let Some(l) = last.last_mut() {
+                        l.phase = r.phase.clone();
+                    }
+                }
+            },
         );
         wall += started.elapsed().as_secs_f64();
         path_min += sc.path.duration() / 60.0;
@@ -98,6 +133,25 @@ fn main() {
                 sc.path.duration(),
                 s.events.last()
             );
+            if last.len() == 2 && !matches!(s.outcome, Outcome::Completed) {
+                let (a, b) = (&last[0], &last[1]);
+                let turning = (b.theta_p_target - a.theta_p_target).abs() > 1e-9;
+                let (dx, dy) = (b.x_p_target - a.x_p_target, b.y_p_target - a.y_p_target);
+                let phi = (dy.atan2(dx) - b.theta_p).to_degrees();
+                let phi = (phi + 540.0).rem_euclid(360.0) - 180.0;
+                let what = if turning {
+                    "in a turn".to_string()
+                } else {
+                    format!("on a straight move towards {phi:.0}° in the sheet's frame")
+                };
+                eprintln!(
+                    "    last tracked at s = {:.3}, {what}; x_R = ({:.4} m, {:.4} m, {:.1}°)",
+                    b.s,
+                    b.x_r,
+                    b.y_r,
+                    b.theta_r.to_degrees()
+                );
+            }
         }
         *classes.entry(class).or_default() += 1;
     }
@@ -116,5 +170,9 @@ fn main() {
     println!(
         "  controller and ideal plant: {:.3} s wall per minute of path ({wall:.1} s over {path_min:.1} min)",
         wall / path_min.max(1e-9)
+    );
+    println!(
+        "  drawing the path and searching its start (start.auto, the controller runs from distinct starts included): {:.3} s wall per minute of path ({start_wall:.1} s)",
+        start_wall / path_min.max(1e-9)
     );
 }

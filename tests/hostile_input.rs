@@ -368,6 +368,7 @@ const SCHEMA: &[Bounded] = &[
     f("[start]", "x_r", -10.0, 10.0),
     f("[start]", "y_r", -10.0, 10.0),
     f("[start]", "theta_r_deg", -720.0, 720.0),
+    int("[start]", "auto_controller_runs", 0.0, 64.0),
     f("[controller]", "alpha_gain", 0.01, 1e5),
     f("[controller]", "control_period_s", 1e-3, 10.0),
     f("[controller]", "lookahead_s", 0.05, 600.0),

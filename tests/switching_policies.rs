@@ -361,3 +361,26 @@ fn an_unknown_switching_policy_is_refused_with_its_line() {
         .unwrap_err();
     assert_eq!(e.key(), Some("controller.no_progress_repetitions"));
 }
+
+#[test]
+fn the_auto_start_takes_a_start_the_full_controller_completes_from() {
+    // Benchmark trial 35 (batch seed 1): tracking alone meets a switching point from every candidate
+    // start, and the escapes from the start it ranks best give up; from a distinct candidate further
+    // down they succeed, and `start.auto` finds it by running the controller on the ideal model.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 35);
+    let sc = sc.unwrap();
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(s.switching_points >= 1);
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    let mut ranked = sc.clone();
+    ranked.file.start.auto_controller_runs = 0;
+    let ranked = Scenario::rebuild(ranked).unwrap_or_else(|e| panic!("{e}"));
+    assert_ne!(ranked.start_shape, sc.start_shape);
+    let (s, _) = simulate(&ranked);
+    assert!(
+        matches!(s.outcome, Outcome::Stuck(_)),
+        "from the start tracking ranks best: {:?}",
+        s.outcome
+    );
+}

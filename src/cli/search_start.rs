@@ -1,7 +1,9 @@
 //! `mobipulator search-start [SCENARIO]`: searches start poses x_R for the scenario's path and reference
 //! point (`control::start`, the search `[start] auto = true` uses): every sheet edge, offsets along it
 //! and headings, scored by the clearance tracking keeps over the whole path. The best candidates are
-//! printed; the best that completes is checked with the full controller on the kinematic plant.
+//! printed; the best that completes is checked with the full controller on the kinematic plant. When
+//! none completes, the full controller is run from the best `start.auto_controller_runs` distinct
+//! candidates, as `[start] auto` does, and the first that completes with its escapes is printed.
 //!
 //! Exit codes: 0 a start completes the path without switching points (and the controller confirms it),
 //! 1 none does, 2 error.
@@ -9,8 +11,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::control::{StartCandidate, StartGrid, StartSearch};
-use crate::scenario::Scenario;
+use crate::control::{distinct, StartCandidate, StartGrid, StartSearch};
+use crate::scenario::{escaping_start, Scenario};
 use crate::sim::{run as run_sim, Outcome};
 
 #[derive(Debug, clap::Args)]
@@ -84,6 +86,20 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let Some(best) = found.iter().find(|c| c.completes) else {
         println!("no start completes the path without a switching point; none is called best");
+        // What `start.auto` then does: the full controller, escapes included, from distinct starts.
+        let tries = base.file.start.auto_controller_runs as usize;
+        match escaping_start(&base.file, &base.path, &found, tries) {
+            Some((c, switching)) => println!(
+                "with escapes: the full controller on the ideal model completes from {} ({switching} \
+                 switching point(s)); start.auto uses it",
+                describe(&base, &c)
+            ),
+            None => println!(
+                "with escapes: the full controller on the ideal model completes from none of the best \
+                 {} distinct starts; start.auto uses the first",
+                distinct(&found, tries).len()
+            ),
+        }
         return Ok(ExitCode::from(1));
     };
     // Check the best with the full controller on the kinematic plant.

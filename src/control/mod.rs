@@ -14,6 +14,7 @@ pub(crate) use controller::{Command, Measurement, Phase};
 pub use controller::{Controller, ControllerParams, Event, Pattern};
 pub use escape::{Failure, SwitchingPolicy};
 pub use predict::{Predictor, Rollout, ShapePolicy};
+pub(crate) use start::distinct;
 pub use start::{Edge, StartCandidate, StartGrid, StartSearch};
 
 use serde::{Deserialize, Serialize};

@@ -9,6 +9,12 @@
 //! (most first), the others by how far along the path they get before their first switching point. A
 //! coarse grid is searched first, then a finer one around the best few.
 //!
+//! When no candidate completes, `[start] auto` (in `scenario`) runs the full controller on the ideal
+//! model from the best few [`distinct`] candidates and takes the first whose run completes, escapes
+//! included: which edge the robot starts at decides which straight moves meet R (θ_R's drift there
+//! is fixed by its value at the move's start), and tracking alone cannot see what the escapes make of
+//! it.
+//!
 //! Not here: the escape from switching points that a non-completing start will meet (`escape`).
 
 use nalgebra::Vector2;
@@ -106,7 +112,8 @@ pub struct StartCandidate {
     pub edge: Edge,
     /// Offset along the edge (m).
     pub(crate) offset: f64,
-    pub(crate) start: Pose2,
+    /// The start pose x_R (paper frame).
+    pub start: Pose2,
     /// Tracking alone reaches s = 1 with LL' never below the switching threshold.
     pub completes: bool,
     /// Path parameter where tracking first meets a switching point (1 when it completes).
@@ -290,11 +297,11 @@ impl StartSearch<'_> {
         out
     }
 
-    /// The best start, or why the path cannot be begun: when even the best candidate meets a switching
-    /// point before the path has gone a quarter of δt (too early to back up from), the path is refused,
-    /// naming the waypoint it runs towards there.
-    pub(crate) fn best(&self, grid: &StartGrid) -> Result<StartCandidate, StartError> {
-        let all = self.candidates(grid);
+    /// The best of the ranked candidates `all` ([`StartSearch::candidates`]), or why the path cannot be
+    /// begun: when even the best candidate meets a switching point before the path has gone a quarter
+    /// of δt (too early to back up from), the path is refused, naming the waypoint it runs towards
+    /// there.
+    pub(crate) fn best_of(&self, all: &[StartCandidate]) -> Result<StartCandidate, StartError> {
         let best = *all.first().ok_or(StartError::NoCandidate)?;
         let min_s = 0.25 * self.params.bracket_dt_s / self.path.duration();
         if !best.completes && best.s_reached < min_s {
@@ -309,6 +316,34 @@ impl StartSearch<'_> {
         Ok(best)
     }
 }
+
+/// Up to `count` of the ranked candidates `all`, best first, skipping any within
+/// [`DISTINCT_START_M`] and [`DISTINCT_START_DEG`] of one already taken (the refined grid puts the
+/// best few's neighbours next to them, and those behave alike).
+pub(crate) fn distinct(all: &[StartCandidate], count: usize) -> Vec<StartCandidate> {
+    let mut out: Vec<StartCandidate> = Vec::new();
+    for c in all {
+        if out.len() >= count {
+            break;
+        }
+        let near = out.iter().any(|o| {
+            (o.start.position() - c.start.position()).norm() < DISTINCT_START_M
+                && crate::model::wrap_angle(o.start.theta - c.start.theta).abs()
+                    < DISTINCT_START_DEG.to_radians()
+        });
+        if !near {
+            out.push(*c);
+        }
+    }
+    out
+}
+
+/// Two starts closer than this (m) and [`DISTINCT_START_DEG`] count as one for [`distinct`]: a
+/// third of the robot's 7 cm width.
+pub(crate) const DISTINCT_START_M: f64 = 0.02;
+
+/// Heading difference (deg) below which two near starts count as one for [`distinct`].
+pub(crate) const DISTINCT_START_DEG: f64 = 15.0;
 
 fn edge_span(half: Vector2<f64>, reach: f64, edge: Edge) -> f64 {
     (edge.half_length(half) - reach).max(0.0)

@@ -171,8 +171,13 @@ pub struct StartSpec {
     pub(crate) theta_r_deg: f64,
     /// Search the start pose instead (`control::start`): every sheet edge, offsets along it and
     /// headings; the one with the most clearance over the path under the tracking policy. `x_r`,
-    /// `y_r` and `theta_r_deg` are then not used.
+    /// `y_r` and `theta_r_deg` are then not used. When no candidate completes under tracking alone,
+    /// the full controller is run on the ideal model from the best `auto_controller_runs` distinct
+    /// candidates and the first whose run completes (escapes included) is taken.
     pub auto: bool,
+    /// How many distinct candidates `auto` runs the full controller from when tracking alone completes
+    /// from none (0: none, the best candidate is taken). Range 0–64: each costs one ideal-model run.
+    pub auto_controller_runs: u32,
 }
 
 impl StartSpec {
@@ -186,6 +191,12 @@ impl StartSpec {
             -HEADING_MAX_DEG,
             HEADING_MAX_DEG,
             "deg",
+        )?;
+        bounds::count(
+            "auto_controller_runs",
+            self.auto_controller_runs.into(),
+            0,
+            64,
         )
     }
 }
@@ -199,6 +210,7 @@ impl Default for StartSpec {
             y_r: -0.055,
             theta_r_deg: -5.0,
             auto: false,
+            auto_controller_runs: AUTO_START_CONTROLLER_RUNS,
         }
     }
 }
@@ -703,15 +715,22 @@ impl Scenario {
         }
         let start = if f.start.auto {
             let kin = Kinematics::new(f.robot);
-            StartSearch {
+            let search = StartSearch {
                 kinematics: &kin,
                 region: &region,
                 path: &path,
                 params: &f.controller,
+            };
+            let all = search.candidates(&StartGrid::default());
+            let best = search
+                .best_of(&all)
+                .map_err(|e| invalid("start.auto", "true".into(), e.to_string()))?;
+            if best.completes {
+                best.start
+            } else {
+                escaping_start(&f, &path, &all, f.start.auto_controller_runs as usize)
+                    .map_or(best.start, |(c, _)| c.start)
             }
-            .best(&StartGrid::default())
-            .map_err(|e| invalid("start.auto", "true".into(), e.to_string()))?
-            .start
         } else {
             start
         };
@@ -798,6 +817,43 @@ impl Scenario {
             self.path.duration(),
         )
     }
+}
+
+/// The default of `start.auto_controller_runs`. Measured on `scenarios/bench/random_paths.toml`
+/// (README): 8 take the first 100 paths from 37 to 41 completed under the default policy.
+pub(crate) const AUTO_START_CONTROLLER_RUNS: u32 = 8;
+
+/// The first of up to `tries` [`distinct`](crate::control::distinct) candidates (ranked, best
+/// first) from which the full controller, escapes included, completes the path on the ideal model,
+/// with that run's switching points; `None` when no run completes.
+pub(crate) fn escaping_start(
+    file: &ScenarioFile,
+    path: &Path,
+    candidates: &[crate::control::StartCandidate],
+    tries: usize,
+) -> Option<(crate::control::StartCandidate, u32)> {
+    use rayon::prelude::*;
+    // In parallel, the first in rank order that completes: the same start for any thread count.
+    crate::control::distinct(candidates, tries)
+        .into_par_iter()
+        .find_map_first(|c| {
+            let sc = Scenario {
+                name: String::new(),
+                source: None,
+                file: file.clone(),
+                path: path.clone(),
+                start_shape: c.start,
+            };
+            let summary = crate::sim::run(
+                &mut sc.controller(),
+                &mut sc.kinematic_plant(),
+                &sc.region(),
+                sc.max_duration(),
+                |_| {},
+            );
+            (summary.outcome == crate::sim::Outcome::Completed)
+                .then_some((c, summary.switching_points))
+        })
 }
 
 /// The time budget of one run (s): `max_duration_s`, or when it is 0, 3 × the path's nominal
