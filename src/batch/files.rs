@@ -12,8 +12,14 @@ use crate::files::{csv_bytes, write_atomically, AtomicFile};
 use crate::scenario::sampling::Template;
 use crate::scenario::ScenarioError;
 
-/// The harness version a batch records (its results depend on it).
-pub const HARNESS_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The harness version a batch (and a calibration) records, since its results depend on it: the
+/// package version and the fingerprint of the crate's source and lock file (`build.rs`), so code
+/// that changed without a version bump is another harness.
+pub const HARNESS_VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    "+src.",
+    env!("MOBIPULATOR_SOURCE_HASH")
+);
 
 /// Which batch a folder holds (`batch.toml`): its identity is the fingerprint of its fully resolved
 /// scenario content (after `base` files and any gate level's values), its seed, trial count and the
@@ -169,17 +175,14 @@ pub fn load_identity(dir: &Path) -> Result<BatchMeta, BatchError> {
     })
 }
 
-/// Writes `trials.csv`, `summary.csv` and `batch.toml` (each atomically).
-pub(crate) fn write_outputs(dir: &Path, table: &TrialTable) -> Result<(), BatchError> {
-    let w = TrialWriter::new(table.columns.clone());
-    let mut bytes = w.header();
-    for r in &table.rows {
-        bytes.extend(w.row(r));
-    }
-    write_atomically(&dir.join("trials.csv"), &bytes)?;
-    let summary = super::summary::summarise(&table.columns, &table.rows, &table.meta.scenario);
+/// Writes `summary.csv` and `batch.toml` (each atomically), after `trials.csv`.
+pub(crate) fn write_summary_and_meta(
+    dir: &Path,
+    summary: Vec<crate::stats::SummaryRow>,
+    meta: &BatchMeta,
+) -> Result<(), BatchError> {
     write_atomically(&dir.join("summary.csv"), &csv_bytes(&summary)?)?;
-    write_meta(dir, &table.meta)
+    write_meta(dir, meta)
 }
 
 fn write_meta(dir: &Path, meta: &BatchMeta) -> Result<(), BatchError> {
