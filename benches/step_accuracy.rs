@@ -1,5 +1,5 @@
 //! The physics step's accuracy yardstick (issue 17 item 2): each trial run as a batch runs it, once
-//! with the scenario's own steps (adaptive by default: 0.25–20 ms under a 1e-6 m local error bound)
+//! with the scenario's own steps (adaptive by default: 0.25–20 ms under a 3e-7 m local error bound)
 //! and once at fixed 0.25 ms reference steps, every `trials.csv` metric of both side by side with
 //! their difference, and the wall time of each.
 //!

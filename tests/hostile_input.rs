@@ -279,7 +279,7 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
                 ("newton_max_iterations", "50"),
                 ("min_dt_s", "0.00025"),
                 ("max_dt_s", "0.02"),
-                ("step_error_m", "1e-6"),
+                ("step_error_m", "3e-7"),
             ],
         ),
         sc(

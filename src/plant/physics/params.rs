@@ -271,9 +271,10 @@ pub struct ImplicitParams {
     pub max_dt_s: f64,
     /// Adaptive steps: the local error bound (m), the most any point of the robot, of the sheet or
     /// of a wheel's rim may be displaced differently from the trapezoidal rule in one step
-    /// (h/2·|Δv|). 1e-6 m: the hexagon, R and realistic-robot trials stay within 0.5 mm and 0.1° of
-    /// fixed 0.25 ms steps in every pose metric (`cargo bench --bench step_accuracy`). Range
-    /// 1e-12–1e-3 m.
+    /// (h/2·|Δv|). 3e-7 m: the hexagon, R and realistic-robot trials stay within 0.5 mm and 0.1° of
+    /// fixed 0.25 ms steps in every pose metric (`cargo bench --bench step_accuracy`; at 1e-6 m
+    /// realistic open-loop hexagon trial 0 ends 0.56 mm from its reference, at 3e-7 m 0.27 mm).
+    /// Range 1e-12–1e-3 m.
     pub step_error_m: f64,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
     /// rates and spins count at a lever of the body's size and the wheel's radius). Range
@@ -297,7 +298,7 @@ impl Default for ImplicitParams {
             step: StepKind::Adaptive,
             min_dt_s: 2.5e-4,
             max_dt_s: 0.02,
-            step_error_m: 1.0e-6,
+            step_error_m: 3.0e-7,
             newton_tolerance_m_s: 1.0e-10,
             rigidity_per_s: 1.0e9,
             newton_max_iterations: 50,
