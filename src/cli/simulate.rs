@@ -282,8 +282,9 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
         format!("fixed {}", ms(p.dt_s))
     };
     format!(
-        "steps ({mode}): mean {} (shortest {}, longest {}), largest error estimate {:.1e} m; cut \
-         short by {} command change(s), {} stick/slip change(s), {} edge crossing(s)",
+        "steps ({mode}): mean {} (shortest {}, longest {}), largest error estimate {:.1e} m; steps \
+         cut short by a command change {}, steps after a stick/slip change {}, after an edge \
+         crossing {}",
         ms(l.time_s / s.steps.max(1) as f64),
         ms(l.shortest_s),
         ms(l.longest_s),
