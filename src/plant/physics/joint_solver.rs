@@ -3,12 +3,22 @@
 //! guessed for the step; rapier's PGS solves them, and the step is re-solved until Coulomb's law and
 //! the modes hold (`friction::solve_step`).
 //!
-//! It shares the scene with the implicit solver: the chassis loads (each contact's normal force),
-//! the area split of a patch across the sheet's edge, and each contact's own friction pair. It lacks
-//! the O-ring patch mechanics: no spin friction (a patch is a point and nothing resists its yawing
-//! on the surface) and no brush compliance (a contact sticks rigidly, up to rapier's
-//! `joints.rigidity_per_s`, then slides: no creep below the limit). Its drivetrain is the closed-form
-//! torque-limited servo of `drivetrain` (no electrical lag of the motor).
+//! It has from the scene what the implicit solver has: the chassis loads (each contact's normal
+//! force), the split of a wheel's load between sheet and desk by its Hertz ellipse (and so the
+//! surface labels), and each contact's own friction pair (O-ring on paper, O-ring on desk, paper on
+//! desk; static below `stick_speed_m_s`, kinetic above). It lacks, whatever `[physics.oring]` says:
+//!
+//! * spin friction: a patch is a point and nothing resists its yawing on the surface, so there is no
+//!   combined limit surface either (the friction circle is the whole limit; rapier clamps each motor
+//!   axis on its own and has no coupling between a force and a torque limit);
+//! * the brush compliance: a contact sticks rigidly (up to rapier's softness,
+//!   `joints.rigidity_per_s`), then slides, so there is no creep below the limit and no deflection
+//!   carried from step to step;
+//! * the motor's electrical lag: its drivetrain is the closed-form torque-limited servo of
+//!   `drivetrain`, whose row law rapier's velocity motor on the rolling axis can carry.
+//!
+//! Compare it with the implicit solver with `oring.spin_friction = false` and
+//! `oring.tangential = "rigid"`, the same point-contact law.
 //!
 //! State it owns: the joints and their friction frames, each drivetrain's mode and effective command.
 //! Parameters: `[physics.joints]`.
@@ -219,5 +229,75 @@ impl StepSolver for JointSolver {
         stats.friction_resolves += report.friction_resolves as u64;
         stats.drivetrain_resolves += report.hook_resolves as u64;
         stats.convergence_resolves += report.convergence_resolves as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Pose2, RobotGeometry, Sheet};
+    use crate::plant::physics::params::SolverKind;
+    use crate::plant::physics::solver::world_for;
+    use crate::plant::PlantState;
+
+    #[test]
+    fn every_contact_of_the_scene_has_its_own_joint() {
+        let params = PhysicsParams {
+            solver: SolverKind::Joints,
+            ..PhysicsParams::default()
+        };
+        let sheet = Sheet::default();
+        let paper = Pose2::new(0.0, 0.0, 0.0);
+        // Hands across the sheet's edge, so that a wheel has load on both surfaces.
+        let shape = Pose2::new(-sheet.width / 2.0 - RobotGeometry::default().a, 0.0, 0.0);
+        let initial = PlantState {
+            time: 0.0,
+            paper,
+            robot: paper.compose(&shape),
+        };
+        let mut scene = Scene::new(
+            world_for(&params),
+            RobotGeometry::default(),
+            sheet,
+            &params,
+            &initial,
+        )
+        .unwrap();
+        let solver = JointSolver::new(&mut scene, &params);
+        let mut list = Vec::new();
+        scene.contacts(&mut list);
+        assert_eq!(list.len(), solver.contacts.len());
+        let mut places: Vec<usize> = list.iter().map(|c| index(c.site)).collect();
+        places.sort_unstable();
+        places.dedup();
+        assert_eq!(places, (0..solver.contacts.len()).collect::<Vec<_>>());
+        // Each wheel's load is split between its two patches, and the sheet under it carries what
+        // the patch on the sheet does.
+        for (i, w) in scene.wheels.iter().enumerate() {
+            let on = |site: Site| list.iter().find(|c| c.site == site).unwrap().normal;
+            let f = w.paper_fraction;
+            let paper = on(Site::Wheel {
+                wheel: i,
+                side: 0,
+                fraction: f,
+            });
+            let desk = on(Site::Wheel {
+                wheel: i,
+                side: 1,
+                fraction: 1.0 - f,
+            });
+            // One rounding of f·N and (1 − f)·N each.
+            assert!(
+                (paper + desk - w.normal).abs() <= 1e-15 * w.normal,
+                "{paper} {desk}"
+            );
+            assert_eq!(on(Site::UnderWheel(i)), paper);
+        }
+        assert!(
+            scene.wheels[..2]
+                .iter()
+                .all(|w| w.paper_fraction > 0.0 && w.paper_fraction < 1.0),
+            "the hands stand across the edge"
+        );
     }
 }
