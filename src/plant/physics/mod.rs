@@ -7,7 +7,9 @@
 //!   enumerated once for both solvers;
 //! * `solver`: the step-solver trait and the choice of solver;
 //! * `implicit_solver`, `joint_solver`: the two step solvers, each with its own state;
-//! * `contact`: which surface each wheel's patch stands on (parry2d, paper frame);
+//! * `contact`: which surface each wheel's patch stands on, and the share of its load on the sheet
+//!   (the model's rectangle clipped with parry2d for the ideal plant, the Hertz ellipse's pressure
+//!   for this one; paper frame);
 //! * `drivetrain`: a wheel's gear motor, servo and threshold torque (the implicit step's spin terms,
 //!   and the closed-form law the joint solver folds into its contact's rolling row);
 //! * `oring`: the O-ring patch's spin lever, tangential (brush) and vertical (Hertz) stiffness;
