@@ -66,10 +66,13 @@
 //! nothing at fixed s turns θ_R there. The turn is tracked at L_mid unless another place on LL' keeps
 //! the model clear through the next segment while L_mid does not.
 //!
-//! Measured on the first 100 benchmark paths (README): 37 complete under this policy (8 of the 71 that
-//! meet a switching point; 29 are kept switching-free), 24 under the paper's; without shifts and
-//! anticipation 31. 0.2–0.4 s of wall time per minute of path for the whole controller and the ideal
-//! plant.
+//! Measured on the first 100 benchmark paths (README): 41 complete under this policy (12 of the 71 that
+//! meet a switching point; 29 are kept switching-free), 26 under the paper's, with the start chosen by
+//! running the controller from distinct starts (`start.auto_controller_runs`; 37 and 24 from the start
+//! tracking ranks best); without shifts and anticipation 31. 0.1–0.4 s of wall time per minute of path
+//! for the whole controller and the ideal plant. A tracking plan over the whole path (a beam search
+//! over the place on LL' per segment) was measured and not kept: 37–38, because where α stands on LL'
+//! sets position and not θ_R on a straight move.
 //!
 //! # Failing
 //! Both policies stop with a [`Failure`]: `no_progress` when the score has not grown over
