@@ -7,7 +7,9 @@
 //!   enumerated once for both solvers;
 //! * `solver`: the step-solver trait and the choice of solver;
 //! * `implicit_solver`, `joint_solver`: the two step solvers, each with its own state;
-//! * `contact`: which surface each wheel's patch stands on (parry2d, paper frame);
+//! * `contact`: which surface each wheel's patch stands on, and the share of its load on the sheet
+//!   (the model's rectangle clipped with parry2d for the ideal plant, the Hertz ellipse's pressure
+//!   for this one; paper frame);
 //! * `drivetrain`: a wheel's gear motor, servo and threshold torque (the implicit step's spin terms,
 //!   and the closed-form law the joint solver folds into its contact's rolling row);
 //! * `oring`: the O-ring patch's spin lever, tangential (brush) and vertical (Hertz) stiffness;
@@ -18,6 +20,7 @@
 //!   and its re-solve loop;
 //! * `plant`: [`PhysicsPlant`], which implements [`crate::plant::Plant`]: the step loop, the
 //!   surfaces and loads after each step, drive losses;
+//! * `stepping`: the step lengths (fixed, or adaptive under a local error bound, short at events);
 //! * `convert`: the only glam ↔ nalgebra conversions.
 //!
 //! Public: the plant, its parameters, its statistics and the O-ring patch law (`oring::hertz_patch`);
@@ -40,9 +43,11 @@ mod patch_tests;
 mod plant;
 mod scene;
 mod solver;
+mod stepping;
 
 pub use params::{
     DrivetrainParams, FrictionPair, ImplicitParams, JointParams, LoadModel, LoadParams,
-    ORingParams, PhysicsError, PhysicsParams, SolverKind, TangentialLaw, WheelTolerance,
+    ORingParams, PhysicsError, PhysicsParams, SolverKind, StepKind, TangentialLaw, WheelTolerance,
 };
 pub use plant::{PhysicsPlant, PhysicsStats};
+pub use stepping::StepStats;
