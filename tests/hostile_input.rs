@@ -204,6 +204,7 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
                 ("x_r", "-0.10795"),
                 ("y_r", "-0.055"),
                 ("theta_r_deg", "-5.0"),
+                ("auto_controller_runs", "8"),
             ],
         ),
         sc(
