@@ -763,7 +763,7 @@ impl Scenario {
     }
 
     /// The controller with the file's parameters as they are (for ideal-model runs; a trial's loop
-    /// adapts them: [`TrialSetup::controller`]).
+    /// adapts them: `TrialSetup::controller`).
     pub fn controller(&self) -> Controller {
         self.default_trial().controller_with(self.file.controller)
     }

@@ -2,10 +2,10 @@
 //!
 //! * [`run`]: the ideal loop — true state in, the control law evaluated continuously on the plant
 //!   (the paper's §6.1 simulator when the plant is the kinematic one);
-//! * open loop (§6.1, [`open_loop`]): the controller runs on the ideal kinematic plant, its wheel
+//! * open loop (§6.1, `open_loop`): the controller runs on the ideal kinematic plant, its wheel
 //!   speeds ω(t) are recorded at every step of the target plant, then replayed on that plant with no
 //!   feedback; the camera only logs;
-//! * closed loop (§6.2, [`closed_loop`]): at each camera frame the controller gets the measured poses
+//! * closed loop (§6.2, `closed_loop`): at each camera frame the controller gets the measured poses
 //!   and its ω is held until the next frame.
 //!
 //! [`run_trial`] sets either up from a [`TrialSetup`] and returns its [`RunMetrics`].
@@ -112,7 +112,7 @@ pub fn step_budget(max_time: f64, step_s: f64) -> u64 {
 
 impl Outcome {
     /// The failure class of `trials.csv` and the trajectory: empty when completed, the escape's
-    /// [`Failure::class`] when stuck, else `timed_out`, `plant_failed`, `step_budget_exceeded` or
+    /// `Failure::class` when stuck, else `timed_out`, `plant_failed`, `step_budget_exceeded` or
     /// `stopped_at_loss`.
     pub fn failure_class(&self) -> &'static str {
         match self {
