@@ -6,7 +6,9 @@
 //! cargo run --release --example escape_bench -- [search|search-plain|paper] [TRIALS] [SCENARIO]
 //!
 //! `search-plain` is the search policy with `bracket_shift`, `turn_anticipation` and `sequence_search` off;
-//! `search-noseq` the search policy with `sequence_search` off.
+//! `search-noseq` the search policy with `sequence_search` off; `search-rep` with `replacement_search`
+//! on (the goal-directed re-placement where the sequence search finds nothing, `control::replace`).
+//! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`.
 //! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
@@ -32,6 +34,11 @@ fn main() {
     let plain = args.get(1).map(String::as_str) == Some("search-plain");
     // `search-noseq`: the default policy without the sequence search.
     let noseq = args.get(1).map(String::as_str) == Some("search-noseq");
+    let rep = args.get(1).map(String::as_str) == Some("search-rep");
+    // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
+    let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let trials: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let file = args.get(3).map(PathBuf::from).unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/bench/random_paths.toml")
@@ -51,6 +58,7 @@ fn main() {
     let (mut reps, mut escape_time, mut path_min, mut wall) = (0u64, 0.0, 0.0, 0.0);
     let mut start_wall = 0.0;
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
+    let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
     // ONLY=i runs trial i alone.
     let only: Option<usize> = std::env::var("ONLY").ok().and_then(|v| v.parse().ok());
     for i in 0..trials {
@@ -74,8 +82,10 @@ fn main() {
         if policy != SwitchingPolicy::Search
             || plain
             || noseq
+            || rep
             || controller_runs.is_some()
             || expansions.is_some()
+            || rep_expansions.is_some()
         {
             // The start search runs the controller being measured.
             sc.file.controller.switching_policy = policy;
@@ -87,8 +97,14 @@ fn main() {
             if noseq {
                 sc.file.controller.sequence_search = false;
             }
+            if rep {
+                sc.file.controller.replacement_search = true;
+            }
             if let Some(n) = expansions {
                 sc.file.controller.sequence_expansions = n;
+            }
+            if let Some(n) = rep_expansions {
+                sc.file.controller.replacement_expansions = n;
             }
             if let Some(n) = controller_runs {
                 sc.file.start.auto_controller_runs = n;
@@ -125,6 +141,13 @@ fn main() {
         let searches = controller.sequence_searches();
         seq_runs += searches.len();
         seq_found += searches.iter().filter(|r| r.found).count();
+        let replacements = controller.replacement_searches();
+        rep_runs += replacements.len();
+        rep_found += replacements.iter().filter(|r| r.found).count();
+        for r in replacements {
+            rep_wall.0 += r.wall_s.0;
+            rep_wall.1 += r.wall_s.1;
+        }
         path_min += sc.path.duration() / 60.0;
         reps += s.repetitions as u64;
         let mut t_switch = None;
@@ -177,6 +200,34 @@ fn main() {
                     r.s_span.1
                 );
             }
+            for r in replacements {
+                let goals: usize = r.goal_marks.iter().map(|g| g.1).sum();
+                eprintln!(
+                    "    re-placement search at s = {:.3}: {}, {goals} goals at {} marks {:?}; depth {}, {} expanded, {} states, {} tested; nearest goal from the start {:.1} cm, {:.1}°, Δs {:.3}; nearest reached {:.1} cm, {:.1}°, Δs {:.3} (goal at s = {:.3}), at a goal's s {:.1} cm, {:.1}°; {:.2} s goals, {:.2} s search",
+                    r.s_start,
+                    if r.found { "found" } else { "none" },
+                    r.goal_marks.len(),
+                    r.goal_marks
+                        .iter()
+                        .map(|(s, n)| format!("{s:.3}:{n}"))
+                        .collect::<Vec<_>>(),
+                    r.depth,
+                    r.expanded,
+                    r.states,
+                    r.tests,
+                    100.0 * r.start_distance.0,
+                    r.start_distance.1,
+                    r.start_distance.2,
+                    100.0 * r.best_distance.0,
+                    r.best_distance.1,
+                    r.best_distance.2,
+                    r.best_goal_s,
+                    100.0 * r.best_at_goal_s.0,
+                    r.best_at_goal_s.1,
+                    r.wall_s.0,
+                    r.wall_s.1
+                );
+            }
             if last.len() == 2 && !matches!(s.outcome, Outcome::Completed) {
                 let (a, b) = (&last[0], &last[1]);
                 let turning = (b.theta_p_target - a.theta_p_target).abs() > 1e-9;
@@ -204,7 +255,7 @@ fn main() {
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     println!(
@@ -213,6 +264,10 @@ fn main() {
         escape_time / ran.max(1) as f64
     );
     println!("  sequence searches: {seq_runs} run, {seq_found} found a sequence");
+    println!(
+        "  re-placement searches: {rep_runs} run, {rep_found} found a sequence; {:.1} s wall on goals, {:.1} s on the searches",
+        rep_wall.0, rep_wall.1
+    );
     println!(
         "  controller and ideal plant: {:.3} s wall per minute of path ({wall:.1} s over {path_min:.1} min)",
         wall / path_min.max(1e-9)

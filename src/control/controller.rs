@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use super::escape::{escape_span, paper_end, Failure, SwitchingPolicy};
 use super::predict::{Predictor, ShapePolicy};
+use super::replace::{goal_search, Goal, GoalBounds, ReplaceReport};
 use super::sequence::{beam_search, primitives, Primitive, Score, SearchBounds, SearchReport};
+use super::start::{StartGrid, StartSearch};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
@@ -78,6 +80,14 @@ pub struct ControllerParams {
     /// Nodes the sequence search expands (each tries the nine primitives) before it gives up. Range
     /// 1–100 000.
     pub sequence_expansions: u32,
+    /// Under the search policy, where the sequence search finds nothing, a goal-directed search
+    /// (`control::replace`) over the same primitives towards shape poses at every sheet edge from
+    /// which tracking alone clears the pinch, found at the corners and turn middles behind it; a
+    /// sequence it finds is executed like the sequence search's. Off by default: on the benchmark it
+    /// found no sequence (README, *Switching points on paths a user draws*).
+    pub replacement_search: bool,
+    /// Nodes the re-placement search expands before it gives up. Range 1–100 000.
+    pub replacement_expansions: u32,
 }
 
 impl Default for ControllerParams {
@@ -103,6 +113,8 @@ impl Default for ControllerParams {
             bracket_shift: true,
             sequence_search: true,
             sequence_expansions: 300,
+            replacement_search: false,
+            replacement_expansions: 300,
         }
     }
 }
@@ -395,6 +407,8 @@ pub struct Controller {
     sequence: Option<(Primitive, std::collections::VecDeque<Primitive>)>,
     /// What each sequence search found, in the order they ran.
     searches: Vec<SearchReport>,
+    /// What each re-placement search found, in the order they ran.
+    replacements: Vec<ReplaceReport>,
 }
 
 impl Controller {
@@ -416,7 +430,13 @@ impl Controller {
             turn_plan: None,
             sequence: None,
             searches: Vec::new(),
+            replacements: Vec::new(),
         }
+    }
+
+    /// What each re-placement search of this run found (`replacement_search`), in the order they ran.
+    pub fn replacement_searches(&self) -> &[ReplaceReport] {
+        &self.replacements
     }
 
     /// What each sequence search of this run found (`sequence_search`), in the order they ran.
@@ -1298,16 +1318,10 @@ impl Controller {
         // Tracking from a node is run past the pinch by twice the look-ahead: a node behind it is
         // judged by what tracking then meets, not by the stretch before.
         let s_ref = b.pinch.1.max(s0);
-        let need = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
-        let fraction = Some(self.params.end_margin_fraction);
         let tracking = self.params.tracking_policy();
         let (found, report) = {
             let p = self.predictor();
-            let step = |x: Pose2, s: f64, prim: &Primitive| {
-                let pol = self.policy_with(prim.target, fraction);
-                let r = p.rollout(x, s, prim.beta, &pol, prim.duration, h);
-                (r.stayed_in_h && r.min_clearance >= need).then_some((r.end_shape, r.end_s))
-            };
+            let step = self.primitive_step(&shape);
             let score = |x: Pose2, s: f64| {
                 let duration = ((s_ref - s) * t_path).max(0.0) + 2.0 * look;
                 let run = p.clear_run(x, s, &tracking, duration, h, threshold);
@@ -1362,7 +1376,12 @@ impl Controller {
             )
         };
         self.searches.push(report.clone());
-        let mut seq: std::collections::VecDeque<Primitive> = found?.into();
+        let (seq, (s_low, s_high)) = match found {
+            Some(seq) => (seq, report.s_span),
+            None => self.replacement(shape, s_ref)?,
+        };
+        let primitives = seq.len() as u32;
+        let mut seq: std::collections::VecDeque<Primitive> = seq.into();
         let first = seq.pop_front()?;
         b.phase_left = first.duration;
         b.shift_dt = 0.0;
@@ -1372,10 +1391,135 @@ impl Controller {
         self.phase = Self::sequence_phase(&first);
         self.sequence = Some((first, seq));
         Some(Event::Sequence {
-            primitives: report.depth as u32,
-            s_low: report.s_span.0,
-            s_high: report.s_span.1,
+            primitives,
+            s_low,
+            s_high,
         })
+    }
+
+    /// Where α servos in a primitive of a searched sequence, and whether it stays in H with the
+    /// escapes' room from `shape` (the robot's state when the search began) on: one primitive on the
+    /// model.
+    fn primitive_step(
+        &self,
+        shape: &Pose2,
+    ) -> impl Fn(Pose2, f64, &Primitive) -> Option<(Pose2, f64)> + '_ {
+        let need = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(shape));
+        let fraction = Some(self.params.end_margin_fraction);
+        let h = self.params.lookahead_step_s;
+        move |x: Pose2, s: f64, prim: &Primitive| {
+            let pol = self.policy_with(prim.target, fraction);
+            let r = self
+                .predictor()
+                .rollout(x, s, prim.beta, &pol, prim.duration, h);
+            (r.stayed_in_h && r.min_clearance >= need).then_some((r.end_shape, r.end_s))
+        }
+    }
+
+    /// The path parameters a search goes back to from s: the path's corners and the middles of its
+    /// turns, more than δt/2 and at most 20δt of path behind.
+    fn marks_behind(&self, s: f64) -> Vec<f64> {
+        let (t_path, dt) = (self.path.duration(), self.params.bracket_dt_s);
+        let br = self.path.s_breaks();
+        let mut marks: Vec<f64> = br.to_vec();
+        for (k, seg) in self.path.segments().iter().enumerate() {
+            if matches!(seg, PathSegment::Turn { .. }) {
+                marks.push(0.5 * (br[k] + br[k + 1]));
+            }
+        }
+        marks.retain(|&m| {
+            let back = (s - m) * t_path;
+            back > 0.5 * dt + 1e-6 && back <= 20.0 * dt
+        });
+        marks.sort_by(f64::total_cmp);
+        marks
+    }
+
+    /// The re-placement search (`replacement_search`, `control::replace`) from `shape` at the current
+    /// s towards goal poses behind the pinch at `s_ref`: the sequence found and the path parameters it
+    /// spans. Every search is recorded.
+    fn replacement(&mut self, shape: Pose2, s_ref: f64) -> Option<(Vec<Primitive>, (f64, f64))> {
+        if !self.params.replacement_search {
+            return None;
+        }
+        let started = std::time::Instant::now();
+        let s0 = self.s;
+        let t_path = self.path.duration();
+        let (look, h) = (self.params.lookahead_s, self.params.lookahead_step_s);
+        let threshold = 2.0 * self.params.escape_clearance_m;
+        let tracking = self.params.tracking_policy();
+        let marks = self.marks_behind(s0);
+        let grid = StartGrid {
+            offsets_per_edge: 11,
+            theta_range_deg: 90.0,
+            theta_step_deg: 7.5,
+            refine: 0,
+        };
+        let starts = StartSearch {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+            params: &self.params,
+        };
+        let mut goals = Vec::new();
+        let mut goal_marks = Vec::new();
+        for &m in &marks {
+            let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
+            let at = starts.goals_at(m, duration, threshold, &grid);
+            goal_marks.push((m, at.len()));
+            goals.extend(at.into_iter().map(|pose| Goal { s: m, pose }));
+        }
+        let goals_wall = started.elapsed().as_secs_f64();
+        let dt = self.params.bracket_dt_s;
+        let short = primitives(0.5 * dt);
+        let prims = |s: f64| {
+            let mut out = short.clone();
+            for m in self.marks_behind(s) {
+                out.push(Primitive {
+                    beta: -1.0,
+                    target: AlphaPolicy::Mid,
+                    duration: (s - m) * t_path,
+                });
+            }
+            out
+        };
+        let is_goal = |x: Pose2, s: f64| {
+            let duration = ((s_ref - s) * t_path).max(0.0) + 2.0 * look;
+            self.predictor()
+                .clear_run(x, s, &tracking, duration, h, threshold)
+                .clear
+        };
+        let bounds = GoalBounds {
+            max_expansions: self.params.replacement_expansions.max(1) as usize,
+            max_depth: 60,
+            angle_weight_m: 3.0 * self.kinematics.geometry().a,
+            along_g_weight: 0.3,
+            s_weight_m_per_s: 2e-3,
+            depth_cost_m: 5e-4,
+            test_within_m: 0.01,
+            max_tests: 200,
+            path_duration_s: t_path,
+            s_resolution: 0.25 / t_path,
+        };
+        let (found, mut report) = goal_search(
+            (shape, s0),
+            &goals,
+            prims,
+            bounds,
+            self.primitive_step(&shape),
+            is_goal,
+        );
+        report.goal_marks = goal_marks;
+        report.wall_s = (goals_wall, started.elapsed().as_secs_f64() - goals_wall);
+        self.replacements.push(report);
+        let seq = found?;
+        // The span of s the sequence visits, from its primitives.
+        let (mut s, mut span) = (s0, (s0, s0));
+        for p in &seq {
+            s = (s + p.beta * p.duration / t_path).clamp(0.0, 1.0);
+            span = (span.0.min(s), span.1.max(s));
+        }
+        Some((seq, span))
     }
 
     /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity

@@ -7,6 +7,7 @@
 mod controller;
 pub(crate) mod escape;
 mod predict;
+mod replace;
 mod sequence;
 pub(crate) mod start;
 mod validate;
@@ -15,6 +16,7 @@ pub(crate) use controller::{Command, Measurement, Phase};
 pub use controller::{Controller, ControllerParams, Event, Pattern};
 pub use escape::{Failure, SwitchingPolicy};
 pub use predict::{Predictor, Rollout, ShapePolicy};
+pub use replace::ReplaceReport;
 pub use sequence::SearchReport;
 pub(crate) use start::distinct;
 pub use start::{Edge, StartCandidate, StartGrid, StartSearch};

@@ -115,7 +115,7 @@ struct Node {
 }
 
 /// The cell a state falls in, for keeping the beam's nodes distinct.
-fn cell(shape: &Pose2, s: f64, s_resolution: f64) -> (i64, i64, i64, i64) {
+pub(crate) fn cell(shape: &Pose2, s: f64, s_resolution: f64) -> (i64, i64, i64, i64) {
     (
         (shape.x / 1e-3).round() as i64,
         (shape.y / 1e-3).round() as i64,

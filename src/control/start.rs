@@ -317,6 +317,62 @@ impl StartSearch<'_> {
     }
 }
 
+impl StartSearch<'_> {
+    /// Goal poses of a re-placement (`control::replace`): the shape poses at every sheet edge — each
+    /// offset of the grid, headings `grid.theta_range_deg` either side of straight into the sheet —
+    /// from which tracking alone, started at path parameter `s_b`, keeps LL' at least `threshold` (m)
+    /// long for `duration` (s) or to the end of the path. The same candidates as the start search,
+    /// centred on L_mid of their line along g, judged from `s_b` instead of 0; in grid order.
+    pub(crate) fn goals_at(
+        &self,
+        s_b: f64,
+        duration: f64,
+        threshold: f64,
+        grid: &StartGrid,
+    ) -> Vec<Pose2> {
+        let half = self.region.sheet.half_extents();
+        let reach = self.region.geometry.b + self.region.geometry.patch_half_width;
+        let nt = (grid.theta_range_deg / grid.theta_step_deg.max(1e-6)).round() as i64;
+        let n = grid.offsets_per_edge.max(1);
+        let pred = Predictor {
+            kinematics: self.kinematics,
+            region: self.region,
+            path: self.path,
+        };
+        let c = self.params;
+        let tracking = c.tracking_policy();
+        let mut out = Vec::new();
+        for edge in Edge::ALL {
+            let span = edge_span(half, reach, edge);
+            for i in 0..n {
+                let offset = if n == 1 {
+                    0.0
+                } else {
+                    -span + 2.0 * span * i as f64 / (n - 1) as f64
+                };
+                for j in -nt..=nt {
+                    let theta = edge.heading() + (j as f64 * grid.theta_step_deg).to_radians();
+                    let Some(pose) = self.centred(edge, offset, theta) else {
+                        continue;
+                    };
+                    let run = pred.clear_run(
+                        pose,
+                        s_b,
+                        &tracking,
+                        duration,
+                        c.lookahead_step_s,
+                        threshold,
+                    );
+                    if run.clear {
+                        out.push(pose);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
 /// Up to `count` of the ranked candidates `all`, best first, skipping any within
 /// [`DISTINCT_START_M`] and [`DISTINCT_START_DEG`] of one already taken (the refined grid puts the
 /// best few's neighbours next to them, and those behave alike).
