@@ -437,3 +437,57 @@ fn a_benchmark_path_completes_only_with_the_sequence_search() {
         s.outcome
     );
 }
+
+#[test]
+fn the_replacement_search_keeps_the_model_in_h_and_reports_how_near_it_got() {
+    // Benchmark trial 2 (batch seed 1) from the start tracking ranks best: R on a straight move
+    // (rank 3), where the sequence search finds nothing and the re-placement search runs.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 2);
+    let mut sc = sc.unwrap();
+    sc.file.start.auto_controller_runs = 0;
+    let mut sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
+    sc.file.controller.replacement_search = true;
+    let once = || {
+        let mut rows = Vec::new();
+        let mut controller = sc.controller();
+        let s = run(
+            &mut controller,
+            &mut sc.kinematic_plant(),
+            &sc.region(),
+            sc.max_duration(),
+            |r| rows.push(r),
+        );
+        (s, rows, controller.replacement_searches().to_vec())
+    };
+    let (s, rows, reports) = once();
+    assert!(!reports.is_empty(), "no re-placement search ran");
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    let expansions = sc.file.controller.replacement_expansions as usize;
+    for r in &reports {
+        let goals: usize = r.goal_marks.iter().map(|g| g.1).sum();
+        assert!(goals > 0, "no goal poses behind the pinch: {r:?}");
+        assert!(r.expanded <= expansions && r.states > 0, "{r:?}");
+        // The nearest approach is a distance: finite, and no nearer than 0 nor farther than the
+        // start's position and heading offsets put together.
+        let (dp, dth, _) = r.best_distance;
+        assert!(
+            dp.is_finite() && dth.is_finite() && dp >= 0.0 && dth >= 0.0,
+            "{r:?}"
+        );
+        assert!(r.best_at_goal_s.0.is_finite(), "{r:?}");
+    }
+    // Same inputs, same searches (wall times aside) and the same run.
+    let (s2, rows2, reports2) = once();
+    let strip = |v: &[mobipulator::control::ReplaceReport]| {
+        v.iter()
+            .map(|r| {
+                let mut r = r.clone();
+                r.wall_s = (0.0, 0.0);
+                r
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(strip(&reports), strip(&reports2));
+    assert_eq!(s.outcome, s2.outcome);
+    assert_eq!(rows.len(), rows2.len());
+}

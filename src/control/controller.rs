@@ -1472,14 +1472,22 @@ impl Controller {
         let goals_wall = started.elapsed().as_secs_f64();
         let dt = self.params.bracket_dt_s;
         let short = primitives(0.5 * dt);
+        // Besides the nine short primitives: straight to each goal's path parameter more than δt/2
+        // away, back or forward, α to either end or L_mid on the way.
         let prims = |s: f64| {
             let mut out = short.clone();
-            for m in self.marks_behind(s) {
-                out.push(Primitive {
-                    beta: -1.0,
-                    target: AlphaPolicy::Mid,
-                    duration: (s - m) * t_path,
-                });
+            for &m in &marks {
+                let span = (m - s) * t_path;
+                if span.abs() <= 0.5 * dt + 1e-6 {
+                    continue;
+                }
+                for target in [AlphaPolicy::Mid, AlphaPolicy::Max, AlphaPolicy::Min] {
+                    out.push(Primitive {
+                        beta: span.signum(),
+                        target,
+                        duration: span.abs(),
+                    });
+                }
             }
             out
         };

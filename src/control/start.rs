@@ -404,3 +404,50 @@ pub(crate) const DISTINCT_START_DEG: f64 = 15.0;
 fn edge_span(half: Vector2<f64>, reach: f64, edge: Edge) -> f64 {
     (edge.half_length(half) - reach).max(0.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    /// The goal poses at s = 0 over the whole path are the start search's completing candidates of
+    /// the coarse grid: the same poses, judged the same way.
+    #[test]
+    fn goals_at_the_path_start_are_the_completing_starts() {
+        let sc = Scenario::builtin_default();
+        let (k, r) = (sc.kinematics(), sc.region());
+        let search = StartSearch {
+            kinematics: &k,
+            region: &r,
+            path: &sc.path,
+            params: &sc.file.controller,
+        };
+        let grid = StartGrid {
+            refine: 0,
+            ..StartGrid::default()
+        };
+        let c = &sc.file.controller;
+        let goals = search.goals_at(0.0, 1.05 * sc.path.duration(), c.switch_length_m, &grid);
+        // The coarse grid's candidates, without the refinement around the best.
+        let mut coarse = Vec::new();
+        let half = r.sheet.half_extents();
+        let reach = r.geometry.b + r.geometry.patch_half_width;
+        let nt = (grid.theta_range_deg / grid.theta_step_deg).round() as i64;
+        for edge in Edge::ALL {
+            let span = edge_span(half, reach, edge);
+            for i in 0..grid.offsets_per_edge {
+                let offset = -span + 2.0 * span * i as f64 / (grid.offsets_per_edge - 1) as f64;
+                for j in -nt..=nt {
+                    let theta = edge.heading() + (j as f64 * grid.theta_step_deg).to_radians();
+                    if let Some(cand) = search.evaluate(edge, offset, theta) {
+                        if cand.completes {
+                            coarse.push(cand.start);
+                        }
+                    }
+                }
+            }
+        }
+        assert!(!goals.is_empty(), "the hexagon has switching-free starts");
+        assert_eq!(goals, coarse);
+    }
+}
