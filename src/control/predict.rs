@@ -82,8 +82,10 @@ impl Predictor<'_> {
     /// `ẋ_R` for rate β and spare freedom α at (shape, s).
     pub fn shape_rate(&self, shape: &Pose2, s: f64, beta: f64, alpha: f64) -> [f64; 3] {
         let (paper, tangent) = self.path.paper_pose_and_tangent(s);
-        let (f, g) = self.kinematics.shape_fields(paper.theta, shape);
-        let d = f * tangent * (beta / self.path.duration()) + g * alpha;
+        let xdot_p = tangent * (beta / self.path.duration());
+        let d = self
+            .kinematics
+            .shape_rate(paper.theta, shape, &xdot_p, alpha);
         [d.x, d.y, d.z]
     }
 

@@ -192,6 +192,38 @@ impl Kinematics {
         [w[0], w[1], w[2], w[3]]
     }
 
+    /// `ẋ_R = F·ẋ_P + g·α` (eq. 8) evaluated in closed form, without building A or inverting
+    /// `[B; n_B]`: the paper velocity carried to the material under the robot centre, in the robot
+    /// frame, is `(v_fwd − u_fwd, a·(Ω + Ω_rel))` (§2 of MODEL.md), `θ̇_P = Ω − Ω_rel` and
+    /// `c·α/2 = v_fwd + u_fwd`; solving for the hands' `u_fwd` and `Ω_rel` gives the shape rate. The
+    /// look-ahead integrates this at every step; `shape_fields` is the same map as matrices (the two
+    /// agree to rounding, tested).
+    pub(crate) fn shape_rate(
+        &self,
+        paper_heading: f64,
+        shape: &Pose2,
+        xdot_p: &Vector3<f64>,
+        alpha: f64,
+    ) -> Vector3<f64> {
+        let g = &self.geometry;
+        let (sp, cp) = paper_heading.sin_cos();
+        let lever = (cp * shape.x - sp * shape.y, sp * shape.x + cp * shape.y);
+        let w = xdot_p.z;
+        let material = (xdot_p.x - w * lever.1, xdot_p.y + w * lever.0);
+        let (sr, cr) = (paper_heading + shape.theta).sin_cos();
+        let along = cr * material.0 + sr * material.1;
+        let across = -sr * material.0 + cr * material.1;
+        let u_fwd = 0.5 * (0.5 * g.c * alpha - along);
+        let omega_rel = 0.5 * (across / g.a - w);
+        let lateral = -g.a * omega_rel;
+        let (st, ct) = shape.theta.sin_cos();
+        Vector3::new(
+            ct * u_fwd - st * lateral,
+            st * u_fwd + ct * lateral,
+            omega_rel,
+        )
+    }
+
     /// F and g of eq. (8): `ẋ_R = F·ẋ_P + g·α`.
     pub(crate) fn shape_fields(
         &self,
@@ -222,6 +254,22 @@ mod tests {
     fn pose_strategy() -> impl Strategy<Value = (f64, Pose2)> {
         (-3.2..3.2f64, -0.2..0.2f64, -0.2..0.2f64, -3.2..3.2f64)
             .prop_map(|(tp, x, y, t)| (tp, Pose2::new(x, y, t)))
+    }
+
+    proptest! {
+        /// The closed-form shape rate is F·ẋ_P + g·α of the matrices: to 1e-12 of the rate's size
+        /// (the inverse of `[B; n_B]` loses a few digits at c/b ≈ 0.4).
+        #[test]
+        fn closed_form_shape_rate_is_f_and_g((tp, shape) in pose_strategy(),
+                                             vx in -0.05..0.05f64, vy in -0.05..0.05f64,
+                                             w in -0.5..0.5f64, alpha in -20.0..20.0f64) {
+            let k = kin();
+            let xdot = Vector3::new(vx, vy, w);
+            let (f, g) = k.shape_fields(tp, &shape);
+            let want = f * xdot + g * alpha;
+            let got = k.shape_rate(tp, &shape, &xdot, alpha);
+            prop_assert!((got - want).norm() <= 1e-12 * (1.0 + want.norm()), "{got} vs {want}");
+        }
     }
 
     #[test]
