@@ -223,15 +223,15 @@ impl StartSearch<'_> {
         })
     }
 
-    /// Every candidate of the grid (and the refinement), best first.
-    pub fn candidates(&self, grid: &StartGrid) -> Vec<StartCandidate> {
+    /// The coarse grid's (edge, offset along it, θ_R) cells, edge by edge, offset by offset.
+    fn cells(&self, grid: &StartGrid) -> Vec<(Edge, f64, f64)> {
         let half = self.region.sheet.half_extents();
         let reach = self.region.geometry.b + self.region.geometry.patch_half_width;
         let nt = (grid.theta_range_deg / grid.theta_step_deg.max(1e-6)).round() as i64;
         let n = grid.offsets_per_edge.max(1);
         let mut cells = Vec::new();
         for edge in Edge::ALL {
-            let span = (edge.half_length(half) - reach).max(0.0);
+            let span = edge_span(half, reach, edge);
             for i in 0..n {
                 let offset = if n == 1 {
                     0.0
@@ -244,7 +244,13 @@ impl StartSearch<'_> {
                 }
             }
         }
-        let mut out: Vec<StartCandidate> = cells
+        cells
+    }
+
+    /// Every candidate of the grid (and the refinement), best first.
+    pub fn candidates(&self, grid: &StartGrid) -> Vec<StartCandidate> {
+        let mut out: Vec<StartCandidate> = self
+            .cells(grid)
             .par_iter()
             .filter_map(|&(e, o, t)| self.evaluate(e, o, t))
             .collect();
@@ -330,10 +336,6 @@ impl StartSearch<'_> {
         threshold: f64,
         grid: &StartGrid,
     ) -> Vec<Pose2> {
-        let half = self.region.sheet.half_extents();
-        let reach = self.region.geometry.b + self.region.geometry.patch_half_width;
-        let nt = (grid.theta_range_deg / grid.theta_step_deg.max(1e-6)).round() as i64;
-        let n = grid.offsets_per_edge.max(1);
         let pred = Predictor {
             kinematics: self.kinematics,
             region: self.region,
@@ -341,35 +343,21 @@ impl StartSearch<'_> {
         };
         let c = self.params;
         let tracking = c.tracking_policy();
-        let mut out = Vec::new();
-        for edge in Edge::ALL {
-            let span = edge_span(half, reach, edge);
-            for i in 0..n {
-                let offset = if n == 1 {
-                    0.0
-                } else {
-                    -span + 2.0 * span * i as f64 / (n - 1) as f64
-                };
-                for j in -nt..=nt {
-                    let theta = edge.heading() + (j as f64 * grid.theta_step_deg).to_radians();
-                    let Some(pose) = self.centred(edge, offset, theta) else {
-                        continue;
-                    };
-                    let run = pred.clear_run(
-                        pose,
-                        s_b,
-                        &tracking,
-                        duration,
-                        c.lookahead_step_s,
-                        threshold,
-                    );
-                    if run.clear {
-                        out.push(pose);
-                    }
-                }
-            }
-        }
-        out
+        self.cells(grid)
+            .into_iter()
+            .filter_map(|(edge, offset, theta)| self.centred(edge, offset, theta))
+            .filter(|&pose| {
+                pred.clear_run(
+                    pose,
+                    s_b,
+                    &tracking,
+                    duration,
+                    c.lookahead_step_s,
+                    threshold,
+                )
+                .clear
+            })
+            .collect()
     }
 }
 
@@ -429,24 +417,13 @@ mod tests {
         let c = &sc.file.controller;
         let goals = search.goals_at(0.0, 1.05 * sc.path.duration(), c.switch_length_m, &grid);
         // The coarse grid's candidates, without the refinement around the best.
-        let mut coarse = Vec::new();
-        let half = r.sheet.half_extents();
-        let reach = r.geometry.b + r.geometry.patch_half_width;
-        let nt = (grid.theta_range_deg / grid.theta_step_deg).round() as i64;
-        for edge in Edge::ALL {
-            let span = edge_span(half, reach, edge);
-            for i in 0..grid.offsets_per_edge {
-                let offset = -span + 2.0 * span * i as f64 / (grid.offsets_per_edge - 1) as f64;
-                for j in -nt..=nt {
-                    let theta = edge.heading() + (j as f64 * grid.theta_step_deg).to_radians();
-                    if let Some(cand) = search.evaluate(edge, offset, theta) {
-                        if cand.completes {
-                            coarse.push(cand.start);
-                        }
-                    }
-                }
-            }
-        }
+        let coarse: Vec<Pose2> = search
+            .cells(&grid)
+            .into_iter()
+            .filter_map(|(e, o, t)| search.evaluate(e, o, t))
+            .filter(|cand| cand.completes)
+            .map(|cand| cand.start)
+            .collect();
         assert!(!goals.is_empty(), "the hexagon has switching-free starts");
         assert_eq!(goals, coarse);
     }
