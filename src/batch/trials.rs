@@ -22,7 +22,7 @@ pub fn trial_setup(sc: &Scenario, seed: u64) -> TrialSetup {
 }
 
 /// The metric columns of `trials.csv`, in order, with their kinds.
-pub(crate) const METRICS: [(&str, MetricKind); 25] = [
+pub(crate) const METRICS: [(&str, MetricKind); 26] = [
     ("success", MetricKind::Flag),
     ("completed", MetricKind::Flag),
     ("goal_reached", MetricKind::Flag),
@@ -48,6 +48,7 @@ pub(crate) const METRICS: [(&str, MetricKind); 25] = [
     ("max_ideal_deviation_m", MetricKind::Number),
     ("failure_class", MetricKind::Label),
     ("escape_rank", MetricKind::Number),
+    ("escape_position_error_m", MetricKind::Number),
 ];
 
 /// The loop trial's metric columns (name and kind, in `trials.csv` order): the schema every reader of a loop batch's `trials.csv` types it by.
@@ -136,6 +137,7 @@ impl LoopTrial {
             Value::Number(m.max_ideal_deviation_m.unwrap_or(f64::NAN)),
             Value::Label(m.outcome.failure_class().to_string()),
             Value::Number(m.outcome.escape_rank().map_or(f64::NAN, f64::from)),
+            Value::Number(m.escape_position_error_m.unwrap_or(f64::NAN)),
         ])
     }
 }

@@ -115,12 +115,7 @@ fn fields(cal: &Calibration, e: &Evaluation) -> Vec<String> {
             .join(" "),
     ];
     r.extend(e.x.iter().map(|v| num(*v)));
-    let ran: Vec<bool> = cal
-        .figures
-        .iter()
-        .map(|f| e.experiments[f.experiment])
-        .collect();
-    r.push(num(e.log_likelihood(&ran)));
+    r.push(num(e.log_likelihood(&cal.fitted_figures(&e.experiments))));
     r.push(e.failed_trials.to_string());
     r.push(e.infeasible.clone().unwrap_or_default());
     for f in &e.figures {
@@ -229,9 +224,11 @@ pub fn identity(cal: &Calibration) -> String {
     for f in &cal.figures {
         bytes.extend(
             format!(
-                "\nfigure {} {} {:?} {} {:?} {:?} {} {}",
+                "\nfigure {} {} {} {} {:?} {} {:?} {:?} {} {}",
                 f.experiment,
                 f.metric,
+                f.column,
+                f.fitted,
                 f.statistic,
                 f.runs,
                 f.value,

@@ -131,12 +131,22 @@ fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, S
 /// not the trials' own `success`.
 fn figure_name(cal: &Calibration, f: &crate::calibrate::Figure) -> String {
     let success = &cal.experiments[f.experiment].success;
-    if f.metric == "success" && f.column != "success" {
-        format!("success (`{}`)", f.column)
-    } else if f.successful_only && success != "success" {
-        format!("{} (of `{success}` trials)", f.metric)
+    let what = if f.named_column {
+        format!("{} (`{}`)", f.metric, f.column)
     } else {
         f.metric.clone()
+    };
+    let name = if f.metric == "success" && f.column != "success" {
+        format!("success (`{}`)", f.column)
+    } else if f.successful_only && success != "success" {
+        format!("{what} (of `{success}` trials)")
+    } else {
+        what
+    };
+    if f.fitted {
+        name
+    } else {
+        format!("{name}, shown, not fitted")
     }
 }
 
@@ -188,7 +198,7 @@ pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> Strin
     let mut outside = 0;
     for (k, f) in cal.figures.iter().enumerate() {
         let (text, inside, lp, n) = interval(cal, k, best);
-        if inside != "yes" {
+        if inside != "yes" && f.fitted {
             outside += 1;
         }
         s.push_str(&format!(
@@ -198,10 +208,10 @@ pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> Strin
             paper_text(f)
         ));
     }
+    let fitted = cal.figures.iter().filter(|f| f.fitted).count();
     s.push_str(&format!(
-        "\n{} of {} figures inside their interval.\n",
-        cal.figures.len() - outside,
-        cal.figures.len()
+        "\n{} of {fitted} fitted figures inside their interval.\n",
+        fitted - outside,
     ));
     if !outcome.predictions.is_empty() {
         s.push_str(&format!(
@@ -266,7 +276,7 @@ pub fn profile_figure(
             figure: FIG,
             why: "no fit on every experiment".into(),
         })?;
-    let every = vec![true; cal.figures.len()];
+    let every = cal.fitted_figures(&vec![true; cal.experiments.len()]);
     let best = &rows[all.best];
     let d = cal.parameters.len();
     let cols = d.min(3);

@@ -176,11 +176,7 @@ fn fit(
     name: &str,
     experiments: Vec<bool>,
 ) -> Result<Fit, CalibrateError> {
-    let figures: Vec<bool> = cal
-        .figures
-        .iter()
-        .map(|f| experiments[f.experiment])
-        .collect();
+    let figures = cal.fitted_figures(&experiments);
     let phase = format!("fit_{name}");
     let mut design: Vec<&Evaluation> = ev.rows().iter().filter(|r| r.phase == "design").collect();
     design.sort_by(|a, b| {

@@ -68,7 +68,15 @@ struct FigureFile {
     successful_only: bool,
     #[serde(default)]
     runs: Option<usize>,
+    #[serde(default)]
+    column: Option<String>,
+    #[serde(default = "yes")]
+    fitted: bool,
     source: String,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -185,8 +193,13 @@ pub struct Figure {
     pub experiment: usize,
     /// The metric's name in `paper_reference.csv`.
     pub metric: String,
-    /// The `trials.csv` column and the factor from its unit to the paper's.
+    /// The `trials.csv` column that measures it: the figure's `column` when it names one, else
+    /// the metric's own (`_deg` read from `_rad`; `success` from the experiment's `success`).
     pub column: String,
+    /// The file named the column (the figure's label is then `experiment/column`).
+    pub named_column: bool,
+    /// Part of the likelihood (`fitted = false`: shown in `table.md` beside the others only).
+    pub fitted: bool,
     /// Factor from the column's unit to the paper's (rad → deg).
     pub scale: f64,
     /// The paper's unit (`m`, `deg`, `s`, or empty).
@@ -208,9 +221,15 @@ pub struct Figure {
 }
 
 impl Figure {
-    /// `experiment/metric`: the figure's name in columns and tables.
+    /// `experiment/metric` (`experiment/column` when the file named the column): the figure's
+    /// name in columns and tables.
     pub fn label(&self, experiments: &[Experiment]) -> String {
-        format!("{}/{}", experiments[self.experiment].name, self.metric)
+        let what = if self.named_column {
+            &self.column
+        } else {
+            &self.metric
+        };
+        format!("{}/{}", experiments[self.experiment].name, what)
     }
 }
 
@@ -568,11 +587,25 @@ impl Calibration {
                     ))
                 }
             };
-            let (column, scale) = match f.metric.strip_suffix("_deg") {
-                Some(stem) => (format!("{stem}_rad"), 180.0 / std::f64::consts::PI),
-                None if f.metric == "success" => (experiments[experiment].success.clone(), 1.0),
-                None => (f.metric.clone(), 1.0),
+            let (column, scale) = match (&f.column, f.metric.strip_suffix("_deg")) {
+                (Some(c), Some(_)) if c.ends_with("_rad") => {
+                    (c.clone(), 180.0 / std::f64::consts::PI)
+                }
+                (Some(c), _) => (c.clone(), 1.0),
+                (None, Some(stem)) => (format!("{stem}_rad"), 180.0 / std::f64::consts::PI),
+                (None, None) if f.metric == "success" => {
+                    (experiments[experiment].success.clone(), 1.0)
+                }
+                (None, None) => (f.metric.clone(), 1.0),
             };
+            if f.column.is_some() && statistic == Statistic::Rate {
+                return Err(bad(
+                    line,
+                    &format!("{key}.column"),
+                    format!("{:?}", column),
+                    "a rate is counted by the experiment's `success` column".into(),
+                ));
+            }
             if !crate::batch::trials::METRICS
                 .iter()
                 .any(|(n, _)| *n == column)
@@ -580,7 +613,7 @@ impl Calibration {
                 return Err(bad(
                     line,
                     &key,
-                    format!("{:?}", f.metric),
+                    format!("{:?}", f.column.as_deref().unwrap_or(&f.metric)),
                     format!("the trials measure no '{column}'"),
                 ));
             }
@@ -596,6 +629,8 @@ impl Calibration {
             figures.push(Figure {
                 experiment,
                 metric: f.metric.clone(),
+                named_column: f.column.is_some(),
+                fitted: f.fitted,
                 column,
                 scale,
                 unit: r.unit.clone(),
@@ -608,8 +643,20 @@ impl Calibration {
                 line,
             });
         }
-        if figures.is_empty() {
-            return Err(bad(0, "figure", String::new(), "no figures".into()));
+        if !figures.iter().any(|f| f.fitted) {
+            return Err(bad(0, "figure", String::new(), "no fitted figures".into()));
+        }
+        for (k, f) in figures.iter().enumerate() {
+            let label = f.label(&experiments);
+            if figures[..k].iter().any(|g| g.label(&experiments) == label) {
+                return Err(bad(
+                    f.line,
+                    "figure",
+                    format!("{label:?}"),
+                    "two figures of one experiment measure the same column (name a `column`)"
+                        .into(),
+                ));
+            }
         }
 
         let cal = Self {
@@ -738,6 +785,15 @@ impl Calibration {
         let text = set_values(&self.base_text, &file, settings)?;
         Template::parse(&text, &file, "calibrated_robot")?;
         Ok(text)
+    }
+
+    /// The fitted figures of the experiments `experiments` selects: what a likelihood over them
+    /// sums.
+    pub fn fitted_figures(&self, experiments: &[bool]) -> Vec<bool> {
+        self.figures
+            .iter()
+            .map(|f| f.fitted && experiments[f.experiment])
+            .collect()
     }
 
     /// The hold-out groups, in the order the experiments first name them.

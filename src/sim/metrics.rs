@@ -64,6 +64,11 @@ pub struct RunMetrics {
     pub goal_angle_error_rad: f64,
     /// Open loop only: largest |true sheet centre − the ideal run's| at the same time (m).
     pub max_ideal_deviation_m: Option<f64>,
+    /// |true sheet centre − x_P(s)| when the last escape from a switching point completed (m): at
+    /// the first plant step whose controller phase is tracking (or done) after a bracket motion
+    /// (§5.3) or an approach; `None` when no escape completed. In open loop the phase and s are
+    /// the simulator's.
+    pub escape_position_error_m: Option<f64>,
     /// Switching points the controller met.
     pub switching_points: u32,
     /// Bracket repetitions the controller ran, over all switching points.
@@ -90,10 +95,12 @@ pub(crate) struct Tracker<'a> {
     pub(crate) max_angle_deviation_rad: f64,
     pub(crate) max_path_distance_m: f64,
     pub(crate) max_ideal_deviation_m: Option<f64>,
+    pub(crate) escape_position_error_m: Option<f64>,
     pub(crate) tracking: PhaseSlip,
     pub(crate) bracket: PhaseSlip,
     pub(crate) steps: u64,
     last_s: Option<f64>,
+    last_phase: Option<Phase>,
     /// Time of the last observation (s).
     last_time: Option<f64>,
     last_slip: f64,
@@ -135,10 +142,12 @@ impl<'a> Tracker<'a> {
             max_angle_deviation_rad: 0.0,
             max_path_distance_m: 0.0,
             max_ideal_deviation_m: None,
+            escape_position_error_m: None,
             tracking: PhaseSlip::default(),
             bracket: PhaseSlip::default(),
             steps: 0,
             last_s: None,
+            last_phase: None,
             last_time: None,
             last_slip: 0.0,
         }
@@ -167,6 +176,18 @@ impl<'a> Tracker<'a> {
         bucket.path_s += ds;
         bucket.slip_m += slip;
         bucket.time_s += self.last_time.map_or(0.0, |l| st.time - l);
+        // The controller leaves a bracket motion or an approach for tracking exactly when it has
+        // escaped the switching point (`Event::Escaped`); a give-up goes to `stuck` instead.
+        let escaping = |p: Phase| {
+            matches!(
+                p,
+                Phase::BracketBack | Phase::BracketForward | Phase::Approach
+            )
+        };
+        if self.last_phase.is_some_and(escaping) && matches!(phase, Phase::Tracking | Phase::Done) {
+            self.escape_position_error_m = Some(dp);
+        }
+        self.last_phase = Some(phase);
         self.last_time = Some(st.time);
         self.last_s = Some(s);
         self.last_slip = slip_total_m;
@@ -208,6 +229,44 @@ mod tests {
             assert!(dp < 1e-12 && da < 1e-12, "s = {s}: {dp} {da}");
             assert!(distance_to_path(&p, &paper) < 1e-12, "s = {s}");
         }
+    }
+
+    #[test]
+    fn the_escape_error_is_the_deviation_where_the_last_bracket_motion_hands_back_to_tracking() {
+        let p = hexagon();
+        let s = 0.5 * p.s_breaks()[1];
+        let at = |t: f64, dy: f64| {
+            let mut paper = p.paper_pose(s);
+            paper.y += dy;
+            PlantState {
+                time: t,
+                paper,
+                robot: paper,
+            }
+        };
+        let mut tr = Tracker::new(&p);
+        tr.observe(&at(0.0, 0.001), s, Phase::Tracking, 0.0);
+        // Tracking alone is no escape.
+        assert_eq!(tr.escape_position_error_m, None);
+        tr.observe(&at(0.1, 0.002), s, Phase::BracketBack, 0.0);
+        tr.observe(&at(0.2, 0.003), s, Phase::BracketForward, 0.0);
+        // Still in the bracket motion: nothing yet.
+        assert_eq!(tr.escape_position_error_m, None);
+        tr.observe(&at(0.3, 0.004), s, Phase::Tracking, 0.0);
+        tr.observe(&at(0.4, 0.009), s, Phase::Tracking, 0.0);
+        // The first tracking step after the motion, not a later one (1e-12: pose rounding).
+        let e = tr.escape_position_error_m.unwrap();
+        assert!((e - 0.004).abs() < 1e-12, "{e}");
+        // A later switching point's escape (here from an approach) replaces it.
+        tr.observe(&at(0.5, 0.005), s, Phase::Approach, 0.0);
+        tr.observe(&at(0.6, 0.006), s, Phase::Done, 0.0);
+        let e = tr.escape_position_error_m.unwrap();
+        assert!((e - 0.006).abs() < 1e-12, "{e}");
+        // A bracket motion given up (stuck) is no escape.
+        let mut stuck = Tracker::new(&p);
+        stuck.observe(&at(0.0, 0.002), s, Phase::BracketBack, 0.0);
+        stuck.observe(&at(0.1, 0.002), s, Phase::Stuck, 0.0);
+        assert_eq!(stuck.escape_position_error_m, None);
     }
 
     #[test]

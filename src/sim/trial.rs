@@ -201,6 +201,7 @@ pub fn run_trial(
         goal_position_error_m: (final_state.paper.position() - goal.position()).norm(),
         goal_angle_error_rad: wrap_angle(final_state.paper.theta - goal.theta).abs(),
         max_ideal_deviation_m: tracker.max_ideal_deviation_m,
+        escape_position_error_m: tracker.escape_position_error_m,
         switching_points: summary.switching_points,
         bracket_repetitions: summary.repetitions,
         first_loss,
