@@ -24,16 +24,29 @@
 //! at its goal (the paper's "successful", `goal_reached`), their median location error and bracket
 //! repetitions and time.
 //!
-//! `cargo run --release --example closed_loop_gap -- [latency] [period] [servo] [gain] [bracket]` (all
-//! without arguments; `--trials N` caps the trials per experiment). About 20 CPU-s a row.
+//! Of R also the tests' error where the escape completed (`escape_position_error_m`, §6.3's "resulting
+//! error in the location of the paper", the figure the calibration fits) beside their error at the
+//! path's end.
+//!
+//! `dt` (not among the defaults): R alone at δt = 1.7, 2, 2.5 and the calibrated point's δt, one line
+//! per test of the calibrated robot — whether the sheet reached its goal, how the run ended (failure
+//! class, loss of drive), where the sheet ended, its switching points and repetitions, the tracking
+//! between an escape and the next switching point — and per δt the endings counted, on the
+//! calibrated robot, with its camera's noise at the range's low end and off, and on the controller's
+//! own model with and without that noise: what makes shorter δt lose tests.
+//!
+//! `cargo run --release --example closed_loop_gap -- [latency] [period] [servo] [gain] [bracket] [dt]`
+//! (all but `dt` without arguments; `--trials N` caps the trials per experiment). About 20 CPU-s a
+//! row.
 
 use std::path::Path;
 
-use mobipulator::batch::trials::{metric_schema, LoopTrial};
+use mobipulator::batch::trials::{metric_schema, trial_setup, LoopTrial};
 use mobipulator::batch::{draw_trial, TrialRunner, Value};
 use mobipulator::calibrate::{Calibration, Parameter, SetAs};
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
+use mobipulator::sim::{run_trial, PlantKind};
 use rayon::prelude::*;
 
 /// One change to the calibrated robot.
@@ -202,9 +215,11 @@ fn main() {
     let want = |s: &str| {
         let named: Vec<&String> = args
             .iter()
-            .filter(|a| ["latency", "period", "servo", "gain", "bracket"].contains(&a.as_str()))
+            .filter(|a| {
+                ["latency", "period", "servo", "gain", "bracket", "dt"].contains(&a.as_str())
+            })
             .collect();
-        named.is_empty() || named.iter().any(|a| *a == s)
+        (named.is_empty() && s != "dt") || named.iter().any(|a| *a == s)
     };
     let mut cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)
         .expect("scenarios/calibration.toml");
@@ -242,8 +257,18 @@ fn main() {
     };
     let (hex, n_hex) = exp("hexagon_closed_loop");
     let (r, n_r) = exp("switch_r_closed_loop");
+    if want("dt") {
+        let calibrated = x[parameter(&cal, "bracket_dt_s")];
+        bracket_detail(&cal, &x, row, r, n_r, calibrated);
+    }
 
     let mut changes = Vec::new();
+    if !["latency", "period", "servo", "gain", "bracket"]
+        .iter()
+        .any(|w| want(w))
+    {
+        return;
+    }
     if want("latency") {
         changes.extend([0.0, 0.05, 0.1, 0.2, 0.3].map(Change::Latency));
     }
@@ -297,10 +322,11 @@ fn main() {
     println!();
     println!(
         "| change (one at a time) | hexagon: drive kept (the lost) | drive kept: max deviation, largest (median) | \
-         drive kept: max angle deviation, largest | R: sheet at its goal | R: location error, median \
-         (range) | R: bracket repetitions, median | R: bracket time, median |"
+         drive kept: max angle deviation, largest | R: sheet at its goal | R: location error at the \
+         path's end, median (range) | R: error where the escape completed, median (range) | R: \
+         bracket repetitions, median | R: bracket time, median |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (c, change) in changes.iter().enumerate() {
         let mine: Vec<(bool, usize, &Result<Cells, String>)> = jobs
             .iter()
@@ -347,6 +373,11 @@ fn main() {
             .iter()
             .map(|t| t.num("start_goal_position_error_m"))
             .collect();
+        let escape: Vec<f64> = at_goal
+            .iter()
+            .map(|t| t.num("escape_position_error_m"))
+            .filter(|v| v.is_finite())
+            .collect();
         let reps: Vec<f64> = at_goal
             .iter()
             .map(|t| t.num("bracket_repetitions"))
@@ -361,7 +392,7 @@ fn main() {
             format!(" ({} trials failed: {})", failed.len(), failed[0])
         };
         println!(
-            "| {}{failed_note} | {}/{} ({}) | {:.1} mm ({:.1} mm) | {:.1}° | {}/{} | {:.1} mm ({:.1}–{:.1} mm) | {:.0} | {:.0} s |",
+            "| {}{failed_note} | {}/{} ({}) | {:.1} mm ({:.1} mm) | {:.1}° | {}/{} | {:.1} mm ({:.1}–{:.1} mm) | {:.1} mm ({:.1}–{:.1} mm) | {:.0} | {:.0} s |",
             change.label(),
             kept.len(),
             h.len(),
@@ -374,8 +405,246 @@ fn main() {
             1e3 * median(loc.clone()),
             1e3 * loc.iter().copied().fold(f64::NAN, f64::min),
             1e3 * max(&loc),
+            1e3 * median(escape.clone()),
+            1e3 * escape.iter().copied().fold(f64::NAN, f64::min),
+            1e3 * max(&escape),
             median(reps),
             median(bracket_s),
         );
     }
+}
+
+/// How an R test ended, for the `dt` rows: at the goal, or why not.
+fn ending(t: &Cells) -> String {
+    if t.flag("goal_reached") {
+        return "at the goal".into();
+    }
+    let lost = t.flag("mode_lost").then(|| {
+        format!(
+            "drive lost ({}, wheel {}, {:.0} s)",
+            t.label("mode_lost_reason"),
+            t.num("mode_lost_wheel"),
+            t.num("mode_lost_time_s")
+        )
+    });
+    let how = if t.flag("completed") {
+        "path completed off the goal".to_string()
+    } else {
+        format!("not completed ({})", t.label("failure_class"))
+    };
+    match lost {
+        Some(l) => format!("{how}; {l}"),
+        None => how,
+    }
+}
+
+/// What the `dt` rows keep of one R test: its cells, and from its trajectory's events the
+/// tracking time from each escape to the next switching point and from the last escape to the end.
+struct RTest {
+    cells: Cells,
+    /// Tracking between an escape and the next switching point (s), in order.
+    tracking_s: Vec<f64>,
+    /// Time from the last escape to the run's end (s).
+    after_escape_s: Option<f64>,
+}
+
+fn r_test(sc: &Scenario, seed: u64) -> Result<RTest, String> {
+    let cells = LoopTrial.run(sc, seed).map(Cells)?;
+    let mut tracking_s = Vec::new();
+    let (mut escape_t, mut end_t) = (None::<f64>, 0.0);
+    let mut pending = false;
+    run_trial(&trial_setup(sc, seed), |r| {
+        end_t = r.t;
+        for e in r.event.split(';') {
+            if e.starts_with("switch_") {
+                if let (true, Some(t)) = (pending, escape_t) {
+                    tracking_s.push(r.t - t);
+                }
+                pending = false;
+            } else if e.starts_with("escaped_") {
+                escape_t = Some(r.t);
+                pending = true;
+            }
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    Ok(RTest {
+        cells,
+        tracking_s,
+        after_escape_s: escape_t.map(|t| end_t - t),
+    })
+}
+
+/// One way of running R for the `dt` rows.
+#[derive(Clone, Copy)]
+enum Variant {
+    /// The calibrated robot as fitted.
+    Calibrated,
+    /// Its camera's position noise at the low end of the calibrated range (`camera_noise_scale`
+    /// 0.4).
+    LowNoise,
+    /// Its camera without noise (position and heading).
+    NoNoise,
+    /// The controller's own model (kinematic plant) behind the same camera.
+    Ideal,
+    /// The controller's own model behind a camera without noise.
+    IdealNoNoise,
+}
+
+impl Variant {
+    fn label(&self) -> &'static str {
+        match self {
+            Variant::Calibrated => "calibrated robot",
+            Variant::LowNoise => "camera noise × 0.4 (the range's low end)",
+            Variant::NoNoise => "camera without noise",
+            Variant::Ideal => "the controller's own model (no slip), same camera",
+            Variant::IdealNoNoise => "the controller's own model, camera without noise",
+        }
+    }
+    fn point(&self, cal: &Calibration, x: &mut [f64]) {
+        if let Variant::LowNoise = self {
+            x[parameter(cal, "camera_noise_scale")] = 0.4;
+        }
+    }
+    fn apply(&self, sc: &mut Scenario) {
+        if matches!(self, Variant::NoNoise | Variant::IdealNoNoise) {
+            sc.file.camera.position_noise_std_m = 0.0;
+            sc.file.camera.angle_noise_std_rad = 0.0;
+        }
+        if matches!(self, Variant::Ideal | Variant::IdealNoNoise) {
+            sc.file.simulation.plant = PlantKind::Kinematic;
+        }
+    }
+}
+
+/// The `dt` rows: R closed loop at several δt, one line per test of the calibrated robot and the
+/// endings counted; the same with the camera's noise off and on the controller's own model.
+fn bracket_detail(cal: &Calibration, x: &[f64], row: usize, r: usize, n_r: usize, calibrated: f64) {
+    let mut dts = vec![1.7, 2.0, 2.5];
+    if !dts.iter().any(|d: &f64| (d - calibrated).abs() < 1e-9) {
+        dts.push(calibrated);
+    }
+    let variants = [
+        Variant::Calibrated,
+        Variant::LowNoise,
+        Variant::NoNoise,
+        Variant::Ideal,
+        Variant::IdealNoNoise,
+    ];
+    let k = parameter(cal, "bracket_dt_s");
+    let templates: Vec<Vec<Template>> = variants
+        .iter()
+        .map(|v| {
+            dts.iter()
+                .map(|dt| {
+                    let mut x = x.to_vec();
+                    x[k] = *dt;
+                    v.point(cal, &mut x);
+                    cal.template(r, &x).expect("a valid point")
+                })
+                .collect()
+        })
+        .collect();
+    let jobs: Vec<(usize, usize, usize)> = (0..variants.len())
+        .flat_map(|v| (0..dts.len()).flat_map(move |d| (0..n_r).map(move |i| (v, d, i))))
+        .collect();
+    let tests: Vec<Result<RTest, String>> = jobs
+        .par_iter()
+        .map(|&(v, d, i)| {
+            let (seed, sc, _) = draw_trial(&templates[v][d], cal.seed, i);
+            let mut sc = sc.map_err(|e| e.to_string())?;
+            variants[v].apply(&mut sc);
+            r_test(&sc, seed)
+        })
+        .collect();
+    let of = |v: usize, d: usize| -> Vec<(usize, &Result<RTest, String>)> {
+        jobs.iter()
+            .zip(&tests)
+            .filter(|((vv, dd, _), _)| *vv == v && *dd == d)
+            .map(|((_, _, i), t)| (*i, t))
+            .collect()
+    };
+    println!(
+        "R closed loop (the paper's §5.3 policy) at the calibrated point (row {row}) with δt \
+         changed; {n_r} tests, seed {}",
+        cal.seed
+    );
+    for (d, dt) in dts.iter().enumerate() {
+        println!();
+        println!("δt = {dt:.2} s, the calibrated robot");
+        println!(
+            "| test | ending | goal error | escape error | switching points | repetitions | tracking from an escape to the next switching point, median | bracket time | last escape to the end |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|");
+        for (i, t) in of(0, d) {
+            match t {
+                Err(e) => println!("| {i} | could not run: {e} | | | | | | | |"),
+                Ok(t) => println!(
+                    "| {i} | {} | {:.1} cm, {:.1}° | {:.1} cm | {:.0} | {:.0} | {:.2} s | {:.0} s | {} |",
+                    ending(&t.cells),
+                    100.0 * t.cells.num("start_goal_position_error_m"),
+                    t.cells.num("start_goal_angle_error_rad").to_degrees(),
+                    100.0 * t.cells.num("escape_position_error_m"),
+                    t.cells.num("switching_points"),
+                    t.cells.num("bracket_repetitions"),
+                    median(t.tracking_s.clone()),
+                    t.cells.num("bracket_duration_s"),
+                    t.after_escape_s
+                        .map_or("–".to_string(), |s| format!("{s:.1} s")),
+                ),
+            }
+        }
+    }
+    println!();
+    println!(
+        "| variant | δt | at the goal | given up: no progress (drive lost too) | completed off the goal | other | repetitions a switching point, median | tracking from an escape to the next switching point, median | at the goal: switching points, repetitions, bracket time, last escape to the end (medians) | at the goal: escape error, goal error (medians) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (v, variant) in variants.iter().enumerate() {
+        for (d, dt) in dts.iter().enumerate() {
+            let ok: Vec<&RTest> = of(v, d)
+                .into_iter()
+                .filter_map(|(_, t)| t.as_ref().ok())
+                .collect();
+            let goal: Vec<&&RTest> = ok.iter().filter(|t| t.cells.flag("goal_reached")).collect();
+            let rest: Vec<&&RTest> = ok
+                .iter()
+                .filter(|t| !t.cells.flag("goal_reached"))
+                .collect();
+            let stalled: Vec<&&RTest> = rest
+                .iter()
+                .copied()
+                .filter(|t| {
+                    !t.cells.flag("completed") && t.cells.label("failure_class") == "no_progress"
+                })
+                .collect();
+            let stalled_lost = stalled.iter().filter(|t| t.cells.flag("mode_lost")).count();
+            let off = rest.iter().filter(|t| t.cells.flag("completed")).count();
+            let other = rest.len() - stalled.len() - off;
+            let per_point: Vec<f64> = ok
+                .iter()
+                .filter(|t| t.cells.num("switching_points") > 0.0)
+                .map(|t| t.cells.num("bracket_repetitions") / t.cells.num("switching_points"))
+                .collect();
+            let tracking: Vec<f64> = ok.iter().flat_map(|t| t.tracking_s.clone()).collect();
+            let g = |name: &str| median(goal.iter().map(|t| t.cells.num(name)).collect());
+            println!(
+                "| {} | {dt:.2} s | {}/{} | {} ({stalled_lost}) | {off} | {other} | {:.1} | {:.2} s ({} gaps) | {:.0}, {:.0}, {:.0} s, {:.1} s | {:.1} cm, {:.1} cm |",
+                variant.label(),
+                goal.len(),
+                ok.len(),
+                stalled.len(),
+                median(per_point),
+                median(tracking.clone()),
+                tracking.len(),
+                g("switching_points"),
+                g("bracket_repetitions"),
+                g("bracket_duration_s"),
+                median(goal.iter().filter_map(|t| t.after_escape_s).collect()),
+                100.0 * g("escape_position_error_m"),
+                100.0 * g("start_goal_position_error_m"),
+            );
+        }
+    }
+    println!();
 }

@@ -90,11 +90,46 @@ fn quick_calibration_is_the_same_for_any_jobs_and_resumes_to_the_same_bytes() {
     for want in ["design", "fit_closed", "profile"] {
         assert!(phases.contains(&want), "no {want} row in {phases:?}");
     }
+    // A figure named by its column, and one shown beside the fitted ones: both measured, only
+    // the fitted one summed into the likelihood.
+    for want in [
+        "values:switch_r_closed_loop/escape_position_error_m",
+        "values:switch_r_closed_loop/start_goal_position_error_m",
+    ] {
+        assert!(header.contains(&want), "samples.csv lacks {want}");
+    }
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ll, shown) = (
+        col("log_likelihood"),
+        col("log_p:switch_r_closed_loop/start_goal_position_error_m"),
+    );
+    let fitted: Vec<usize> = header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| h.starts_with("log_p:") && **h != header[shown])
+        .map(|(k, _)| k)
+        .collect();
+    for l in &lines[1..] {
+        let cells: Vec<&str> = l.split(',').collect();
+        if cells[shown].is_empty() {
+            continue;
+        }
+        let sum: f64 = fitted
+            .iter()
+            .filter_map(|&k| cells[k].parse::<f64>().ok())
+            .sum();
+        let total: f64 = cells[ll].parse().unwrap();
+        // The row's log-likelihood is the fitted figures' sum (printed with 17 digits: 1e-9).
+        assert!((total - sum).abs() < 1e-9, "{total} against {sum} in {l}");
+    }
     let table = std::fs::read_to_string(one.join("table.md")).unwrap();
     for want in [
         "## Held out",
         "| open | switch_r_closed_loop |",
         "| closed | switch_r_open_loop |",
+        "start_goal_position_error_m (`escape_position_error_m`)",
+        "shown, not fitted",
+        "of 4 fitted figures inside their interval",
     ] {
         assert!(table.contains(want), "table.md lacks {want:?}:\n{table}");
     }
@@ -199,6 +234,38 @@ fn bad_calibration_files_are_refused_with_file_line_key_and_value() {
         &d.path().join("out"),
         &["bracket_time_s", "no such row"],
     );
+    // A figure's column the trials do not measure.
+    let p = edited(
+        d.path(),
+        "column = \"escape_position_error_m\"",
+        "column = \"escape_error_m\"",
+    );
+    refused(
+        &p,
+        &d.path().join("out"),
+        &["escape_error_m", "the trials measure no"],
+    );
+    // Two figures of one experiment on one column.
+    let p = edited(
+        d.path(),
+        "column = \"escape_position_error_m\"",
+        "column = \"start_goal_position_error_m\"",
+    );
+    refused(
+        &p,
+        &d.path().join("out"),
+        &[
+            "switch_r_closed_loop/start_goal_position_error_m",
+            "the same column",
+        ],
+    );
+    // A fit budget of no points.
+    let p = edited(d.path(), "fit_evaluations = 6", "fit_evaluations = 0");
+    refused(
+        &p,
+        &d.path().join("out"),
+        &["quick.fit_evaluations", "1–100000"],
+    );
     // The design's size given twice.
     let p = edited(
         d.path(),
@@ -271,8 +338,21 @@ fn the_committed_calibration_loads_in_both_modes() {
         let cal = Calibration::load(&repo("scenarios/calibration.toml"), quick).unwrap();
         assert_eq!(cal.experiments.len(), 4);
         assert_eq!(cal.groups(), vec!["hexagon".to_string(), "r".to_string()]);
-        // Every §6 figure of the reference is explained.
-        assert_eq!(cal.figures.len(), 11);
+        // Every §6 figure of the reference is explained, and R's location error is also shown
+        // read at the path's end.
+        assert_eq!(cal.figures.iter().filter(|f| f.fitted).count(), 11);
+        assert_eq!(cal.figures.len(), 12);
+        let location: Vec<&str> = cal
+            .figures
+            .iter()
+            .filter(|f| f.metric == "start_goal_position_error_m" && f.experiment == 3)
+            .map(|f| f.column.as_str())
+            .collect();
+        assert_eq!(
+            location,
+            vec!["escape_position_error_m", "start_goal_position_error_m"]
+        );
+        assert!(!cal.figures[11].fitted);
         // §6.3's tests count as successful when the sheet reached its goal, under the paper's
         // §5.3 motion (README, *R open loop: what fails*).
         for e in cal.experiments.iter().filter(|e| e.group == "r") {

@@ -87,13 +87,13 @@ struct Clamped<F> {
     f: RefCell<F>,
 }
 
-impl<F: FnMut(&[f64]) -> f64> CostFunction for &Clamped<F> {
+impl<F: FnMut(&[f64]) -> Result<f64, Spent>> CostFunction for &Clamped<F> {
     type Param = Vec<f64>;
     type Output = f64;
 
     fn cost(&self, u: &Self::Param) -> Result<f64, argmin::core::Error> {
         let u: Vec<f64> = u.iter().map(|v| v.clamp(0.0, 1.0)).collect();
-        Ok((self.f.borrow_mut())(&u))
+        Ok((self.f.borrow_mut())(&u)?)
     }
 }
 
@@ -113,36 +113,115 @@ pub fn local_simplex(start: &[f64], step: f64) -> Vec<Vec<f64>> {
     simplex
 }
 
+/// How much one fit may spend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Iterations of one Nelder–Mead run at most.
+    pub iterations: u64,
+    /// Distinct points one fit may ask for (its starts included), across its runs; `None`: each
+    /// start runs once, with no restarts.
+    pub evaluations: Option<u64>,
+}
+
+/// Why a run stopped short: the fit's evaluations are spent.
+#[derive(Debug)]
+struct Spent;
+
+impl std::fmt::Display for Spent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the fit's evaluations are spent")
+    }
+}
+
+impl std::error::Error for Spent {}
+
 /// Nelder–Mead (argmin) minimising `f` on the unit cube, from each of `starts` in turn (each with
-/// its [`local_simplex`] of `step`, at most `iterations` iterations); `f` is called with points on
-/// the cube. Returns the best point any start found (ties: the first) and its cost.
+/// its [`local_simplex`] of `step`, at most `budget.iterations` iterations); `f` is called with
+/// points on the cube. With an evaluation budget, the fit then restarts from the best point found
+/// with a fresh simplex (Nelder–Mead's simplex degenerates in many dimensions; a restart rebuilds
+/// it), the step halved whenever a restart found nothing better than its start, until
+/// `budget.evaluations` distinct points have been asked for (a point asked for again is served by
+/// `f`'s cache and costs nothing). The coefficients are the standard ones (on the 11-parameter bowl
+/// of the tests, Gao and Han's for high dimensions end three to six times further from the optimum
+/// at 65 evaluations). Returns the best point any run found (ties: the first) and its cost.
 pub fn minimise(
     f: impl FnMut(&[f64]) -> f64,
     starts: &[Vec<f64>],
     step: f64,
-    iterations: u64,
+    budget: Budget,
 ) -> Result<(Vec<f64>, f64), String> {
     let seen: RefCell<Option<(Vec<f64>, f64)>> = RefCell::new(None);
+    let asked: RefCell<Vec<Vec<u64>>> = RefCell::new(Vec::new());
+    let limit = budget.evaluations.unwrap_or(u64::MAX);
     let mut f = f;
     {
         let objective = Clamped {
-            f: RefCell::new(|u: &[f64]| {
+            f: RefCell::new(|u: &[f64]| -> Result<f64, Spent> {
+                let key: Vec<u64> = u.iter().map(|v| v.to_bits()).collect();
+                let mut a = asked.borrow_mut();
+                if !a.contains(&key) {
+                    if a.len() as u64 >= limit {
+                        return Err(Spent);
+                    }
+                    a.push(key);
+                }
+                drop(a);
                 let c = f(u);
                 let mut s = seen.borrow_mut();
                 if s.as_ref().is_none_or(|(_, b)| c < *b) {
                     *s = Some((u.to_vec(), c));
                 }
-                c
+                Ok(c)
             }),
         };
-        for start in starts {
-            let solver = NelderMead::new(local_simplex(start, step))
+        let run = |start: &[f64], step: f64| -> Result<bool, String> {
+            let simplex = local_simplex(start, step);
+            // argmin cannot stop while it builds the simplex: a run starts only if the budget
+            // holds the simplex's new points.
+            let new = {
+                let a = asked.borrow();
+                let mut keys: Vec<Vec<u64>> = simplex
+                    .iter()
+                    .map(|v| v.iter().map(|x| x.clamp(0.0, 1.0).to_bits()).collect())
+                    .filter(|k| !a.contains(k))
+                    .collect();
+                keys.dedup();
+                keys.len() as u64
+            };
+            if asked.borrow().len() as u64 + new > limit {
+                return Ok(false);
+            }
+            let solver = NelderMead::new(simplex)
                 .with_sd_tolerance(1e-4)
                 .map_err(|e| e.to_string())?;
-            Executor::new(&objective, solver)
-                .configure(|s| s.max_iters(iterations))
+            match Executor::new(&objective, solver)
+                .configure(|s| s.max_iters(budget.iterations))
                 .run()
-                .map_err(|e| e.to_string())?;
+            {
+                Ok(_) => Ok(true),
+                Err(e) if e.downcast_ref::<Spent>().is_some() => Ok(false),
+                Err(e) => Err(e.to_string()),
+            }
+        };
+        let mut going = true;
+        for start in starts {
+            if !going {
+                break;
+            }
+            going = run(start, step)?;
+        }
+        let mut step = step;
+        // Restarts need a budget to end them; a step of 1e-3 of the range is below any figure's
+        // resolution.
+        while going && budget.evaluations.is_some() && step > 1e-3 {
+            let Some((from, before)) = seen.borrow().clone() else {
+                break;
+            };
+            going = run(&from, step)?;
+            let after = seen.borrow().as_ref().map_or(before, |(_, c)| *c);
+            if after >= before {
+                step /= 2.0;
+            }
         }
     }
     seen.into_inner()
@@ -169,22 +248,34 @@ fn best_of<'r>(rows: impl Iterator<Item = &'r Evaluation>, figures: &[bool]) -> 
     best.map(|(i, _)| i)
 }
 
-/// Nelder–Mead on the figures of `experiments`, from the design's best `fit_starts` points.
+/// Nelder–Mead on the figures of `experiments`, from the best `fit_starts` of the candidates: the
+/// design's points and `extra` (points other fits found, evaluated here on these experiments; the
+/// hold-out fits get none).
 fn fit(
     ev: &mut Evaluator<'_>,
     cal: &Calibration,
     name: &str,
     experiments: Vec<bool>,
+    extra: &[Vec<f64>],
 ) -> Result<Fit, CalibrateError> {
     let figures = cal.fitted_figures(&experiments);
     let phase = format!("fit_{name}");
-    let mut design: Vec<&Evaluation> = ev.rows().iter().filter(|r| r.phase == "design").collect();
-    design.sort_by(|a, b| {
+    let extra_points: Vec<(Vec<f64>, Vec<bool>)> = extra
+        .iter()
+        .map(|x| (x.clone(), experiments.clone()))
+        .collect();
+    let extra_rows = ev.evaluate(&phase, &extra_points)?;
+    let mut candidates: Vec<&Evaluation> = ev
+        .rows()
+        .iter()
+        .filter(|r| r.phase == "design" || extra_rows.contains(&r.index))
+        .collect();
+    candidates.sort_by(|a, b| {
         b.log_likelihood(&figures)
             .total_cmp(&a.log_likelihood(&figures))
             .then(a.index.cmp(&b.index))
     });
-    let mut starts: Vec<Vec<f64>> = design
+    let mut starts: Vec<Vec<f64>> = candidates
         .iter()
         .take(cal.design.fit_starts)
         .map(|r| unit(cal, &r.x))
@@ -213,14 +304,18 @@ fn fit(
         cost,
         &starts,
         cal.design.simplex_step,
-        cal.design.fit_iterations,
+        Budget {
+            iterations: cal.design.fit_iterations,
+            evaluations: cal.design.fit_evaluations,
+        },
     );
     if let Some(e) = error {
         return Err(e);
     }
     result.map_err(CalibrateError::Search)?;
-    // The best point this fit saw: its own evaluations and the design's (never a point another
-    // fit found, so a held-out fit sees none of the held-out data).
+    // The best point this fit saw: its own evaluations, its extra starts and the design's (a
+    // hold-out fit has no extra starts, so it sees none of the held-out data).
+    seen.extend(&extra_rows);
     let best = best_of(
         ev.rows()
             .iter()
@@ -248,16 +343,19 @@ fn fit(
 }
 
 /// The number of evaluations the search plans (for the progress bar): the design, each fit's
-/// starts (a simplex of d + 1 points, then about 1.3 evaluations an iteration), the predictions and
-/// the profile.
+/// budget (without one: its starts, a simplex of d + 1 points each, then about 1.3 evaluations an
+/// iteration), the predictions and the profile.
 pub fn planned(cal: &Calibration) -> u64 {
     let groups = cal.groups().len() as u64;
-    let fits = groups + 1;
+    let fits = if groups > 1 { groups + 1 } else { 1 };
     let d = cal.parameters.len() as u64;
-    let per_start = d + cal.design.fit_iterations * 13 / 10;
+    let per_fit = cal
+        .design
+        .fit_evaluations
+        .unwrap_or(cal.design.fit_starts as u64 * (d + cal.design.fit_iterations * 13 / 10));
     cal.design.points as u64
-        + fits * cal.design.fit_starts as u64 * per_start
-        + groups
+        + fits * per_fit
+        + if groups > 1 { groups } else { 0 }
         + d * cal.design.profile_steps.len() as u64
 }
 
@@ -277,7 +375,7 @@ pub fn run(ev: &mut Evaluator<'_>, cal: &Calibration) -> Result<Outcome, Calibra
     if groups.len() > 1 {
         for g in &groups {
             let mine: Vec<bool> = cal.experiments.iter().map(|e| &e.group == g).collect();
-            let f = fit(ev, cal, g, mine.clone())?;
+            let f = fit(ev, cal, g, mine.clone(), &[])?;
             let others: Vec<bool> = mine.iter().map(|m| !m).collect();
             let x = ev.rows()[f.best].x.clone();
             let row = ev.evaluate(&format!("predict_from_{g}"), &[(x, others.clone())])?[0];
@@ -289,7 +387,9 @@ pub fn run(ev: &mut Evaluator<'_>, cal: &Calibration) -> Result<Outcome, Calibra
             fits.push(f);
         }
     }
-    let whole = fit(ev, cal, "all", all.clone())?;
+    // The fit on everything may start from what the hold-out fits found.
+    let found: Vec<Vec<f64>> = fits.iter().map(|f| ev.rows()[f.best].x.clone()).collect();
+    let whole = fit(ev, cal, "all", all.clone(), &found)?;
     let best_u = unit(cal, &ev.rows()[whole.best].x);
     fits.push(whole);
 
@@ -329,11 +429,14 @@ mod tests {
         assert_ne!(pts, latin_hypercube(7, 3, 6));
     }
 
-    /// A synthetic negative log-likelihood on 8 parameters (as many as the committed calibration):
-    /// a quadratic bowl of unequal curvatures, its minimum inside the cube except along the last
-    /// axis, where it lies beyond the range's end (the constrained optimum is on the face u = 1).
+    /// A synthetic negative log-likelihood on 11 parameters (as many as the committed
+    /// calibration): a quadratic bowl of unequal curvatures, its minimum inside the cube except
+    /// along the last axis, where it lies beyond the range's end (the constrained optimum is on the
+    /// face u = 1).
     fn bowl() -> (Vec<f64>, impl Fn(&[f64]) -> f64) {
-        let centre: Vec<f64> = vec![0.31, 0.72, 0.55, 0.18, 0.86, 0.43, 0.64, 1.2];
+        let centre: Vec<f64> = vec![
+            0.31, 0.72, 0.55, 0.18, 0.86, 0.43, 0.64, 0.27, 0.58, 0.77, 1.2,
+        ];
         let c = centre.clone();
         let f = move |u: &[f64]| {
             u.iter()
@@ -351,17 +454,29 @@ mod tests {
         design
     }
 
+    /// The bowl's constrained optimum and its cost.
+    fn optimum() -> (Vec<f64>, f64) {
+        let (centre, f) = bowl();
+        let mut optimum = centre.clone();
+        optimum[centre.len() - 1] = 1.0;
+        let floor = f(&optimum);
+        (optimum, floor)
+    }
+
     #[test]
     fn nelder_mead_from_the_best_design_points_finds_a_known_optimum() {
         let (centre, f) = bowl();
         let d = centre.len();
         let design = ranked_design(&f, d);
-        let (u, cost) = minimise(&f, &design[..3], 0.1, 400).unwrap();
-        // The constrained optimum: the centre, with the last axis on its face.
-        let mut optimum = centre.clone();
-        optimum[d - 1] = 1.0;
-        let floor = f(&optimum);
-        // 0.01 of the range on every axis: far finer than the design's strata (1/24).
+        // Run to convergence: each run stops on its tolerance, the restarts refine (3000 points
+        // are never reached).
+        let budget = Budget {
+            iterations: 1000,
+            evaluations: Some(3000),
+        };
+        let (u, cost) = minimise(&f, &design[..3], 0.1, budget).unwrap();
+        let (optimum, floor) = optimum();
+        // 0.01 of the range on every axis: far finer than the design's strata (1/33).
         for (j, (a, b)) in u.iter().zip(&optimum).enumerate() {
             assert!((a - b).abs() < 0.01, "axis {j}: {a} against {b}");
         }
@@ -374,30 +489,109 @@ mod tests {
         assert!(u.iter().all(|v| (0.0..=1.0).contains(v)));
     }
 
-    #[test]
-    fn the_committed_fit_budget_improves_on_the_design() {
-        // The full calibration's budget: 3 design points per parameter, one start of 12
-        // iterations. It must end well below the design's best, not at a design point.
-        let (centre, f) = bowl();
-        let d = centre.len();
-        let design = ranked_design(&f, d);
-        let best_design = f(&design[0]);
-        let mut calls = 0;
+    /// The cost a budget reaches from the best design point, and the distinct points it asked for.
+    fn reached(f: &impl Fn(&[f64]) -> f64, budget: Budget) -> (f64, usize) {
+        let d = bowl().0.len();
+        let design = ranked_design(f, d);
+        let mut asked: Vec<Vec<u64>> = Vec::new();
         let (_, cost) = minimise(
             |u: &[f64]| {
-                calls += 1;
+                let k: Vec<u64> = u.iter().map(|v| v.to_bits()).collect();
+                if !asked.contains(&k) {
+                    asked.push(k);
+                }
                 f(u)
             },
             &design[..1],
             0.1,
-            12,
+            budget,
         )
         .unwrap();
-        assert!(
-            cost < 0.5 * best_design,
-            "{cost} against the design's best {best_design}"
+        (cost, asked.len())
+    }
+
+    /// The committed file's budget per fit (`scenarios/calibration.toml`'s `[design]`).
+    const COMMITTED: Budget = Budget {
+        iterations: 200,
+        evaluations: Some(65),
+    };
+
+    #[test]
+    fn the_committed_fit_budget_converges_further_than_one_short_run() {
+        let (_, smooth) = bowl();
+        let (_, floor) = optimum();
+        // The likelihood of success counts is a staircase: the bowl also rounded to steps of 0.05.
+        let stairs = |u: &[f64]| (bowl().1(u) / 0.05).floor() * 0.05;
+        let d = bowl().0.len();
+        for (name, f) in [
+            ("bowl", &smooth as &dyn Fn(&[f64]) -> f64),
+            ("staircase", &stairs),
+        ] {
+            let best_design = f(&ranked_design(&f, d)[0]);
+            // One run of 12 iterations, no restarts (the budget before evaluations were counted).
+            let short = Budget {
+                iterations: 12,
+                evaluations: None,
+            };
+            let (short_cost, _) = reached(&f, short);
+            let (cost, asked) = reached(&f, COMMITTED);
+            // The budget is kept: distinct points asked for, the start included.
+            assert!(asked as u64 <= 65, "{name}: {asked} points");
+            // Above the optimum by less than a fifth of what the short run leaves, and by less
+            // than a tenth of what the design's best does (measured: 0.10 and 0.05 on the bowl).
+            assert!(
+                cost - floor < 0.2 * (short_cost - floor),
+                "{name}: {cost} against the short run's {short_cost} (optimum {floor})"
+            );
+            assert!(
+                cost - floor < 0.1 * (best_design - floor),
+                "{name}: {cost} against the design's best {best_design} (optimum {floor})"
+            );
+        }
+    }
+
+    #[test]
+    fn restarts_spend_what_a_converged_run_leaves_and_lose_nothing() {
+        let (_, f) = bowl();
+        let one_run = Budget {
+            iterations: 100_000,
+            evaluations: None,
+        };
+        let (single, single_asked) = reached(&f, one_run);
+        let budget = single_asked as u64 + 40;
+        let (restarted, asked) = reached(
+            &f,
+            Budget {
+                iterations: 100_000,
+                evaluations: Some(budget),
+            },
         );
-        // The simplex (d + 1 points) and one to d + 2 evaluations an iteration.
-        assert!(calls <= d + 1 + 12 * (d + 2), "{calls} evaluations");
+        // The run converged on its tolerance before the budget; the restarts used the rest.
+        assert!(asked as u64 > single_asked as u64 && asked as u64 <= budget);
+        assert!(restarted <= single, "{restarted} against {single}");
+    }
+
+    #[test]
+    fn a_spent_budget_ends_the_fit_at_its_best_point_so_far() {
+        let (_, f) = bowl();
+        let mut calls = 0;
+        let budget = Budget {
+            iterations: 1000,
+            evaluations: Some(20),
+        };
+        let (u, cost) = minimise(
+            |u: &[f64]| {
+                calls += 1;
+                f(u)
+            },
+            &[vec![0.5; 11]],
+            0.1,
+            budget,
+        )
+        .unwrap();
+        // 20 distinct points (argmin may ask for one twice: a repeat is served, not counted).
+        assert!((20..=24).contains(&calls), "{calls} calls");
+        assert_eq!(cost, f(&u));
+        assert!(cost < f(&[0.5; 11]));
     }
 }

@@ -87,6 +87,8 @@ struct DesignFile {
     #[serde(default)]
     points_per_parameter: Option<usize>,
     fit_iterations: u64,
+    #[serde(default)]
+    fit_evaluations: Option<u64>,
     #[serde(default = "one")]
     fit_starts: usize,
     #[serde(default = "default_simplex_step")]
@@ -239,8 +241,11 @@ pub struct Design {
     /// Latin-hypercube points (each evaluated on every experiment): `points`, or
     /// `points_per_parameter` × the number of parameters.
     pub points: usize,
-    /// Nelder–Mead iterations per start at most.
+    /// Nelder–Mead iterations per run at most.
     pub fit_iterations: u64,
+    /// Distinct points one fit may ask for, its starts included; the fit restarts from its best
+    /// point until they are spent. `None`: one run per start, no restarts.
+    pub fit_evaluations: Option<u64>,
     /// Nelder–Mead runs per fit, one from each of the design's best points for that fit.
     pub fit_starts: usize,
     /// The edge of each start's simplex, as a fraction of every range.
@@ -369,6 +374,17 @@ impl Calibration {
                 &format!("{table}.fit_iterations"),
                 design.fit_iterations.to_string(),
                 "must be at most 100000".into(),
+            ));
+        }
+        if design
+            .fit_evaluations
+            .is_some_and(|n| n == 0 || n > 100_000)
+        {
+            return Err(bad(
+                key_line("fit_evaluations"),
+                &format!("{table}.fit_evaluations"),
+                format!("{:?}", design.fit_evaluations.unwrap_or(0)),
+                "must be 1–100000".into(),
             ));
         }
         if let Some(s) = design
@@ -669,6 +685,7 @@ impl Calibration {
             design: Design {
                 points,
                 fit_iterations: design.fit_iterations,
+                fit_evaluations: design.fit_evaluations,
                 fit_starts: design.fit_starts,
                 simplex_step: design.simplex_step,
                 profile_steps: design.profile_steps.clone(),
