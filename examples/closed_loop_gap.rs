@@ -43,6 +43,7 @@ use std::path::Path;
 
 use mobipulator::batch::trials::{metric_schema, trial_setup, LoopTrial};
 use mobipulator::batch::{draw_trial, TrialRunner, Value};
+use mobipulator::calibrate::evaluate::calibrated_point;
 use mobipulator::calibrate::{Calibration, Parameter, SetAs};
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -140,33 +141,6 @@ fn parameter(cal: &Calibration, name: &str) -> usize {
         .unwrap_or_else(|| panic!("scenarios/calibration.toml has no parameter {name}"))
 }
 
-/// The calibrated point: the best row of the fit on every experiment (design and fit rows).
-fn calibrated_point(cal: &Calibration, samples: &Path) -> (usize, Vec<f64>) {
-    let mut rd = csv::Reader::from_path(samples).expect("results/calibration/samples.csv");
-    let head = rd.headers().expect("a header").clone();
-    let col = |name: &str| head.iter().position(|h| h == name);
-    let need = |name: &str| col(name).unwrap_or_else(|| panic!("samples.csv has no column {name}"));
-    let (ev, ph, ll) = (need("evaluation"), need("phase"), need("log_likelihood"));
-    let xs: Vec<usize> = cal.parameters.iter().map(|p| need(&p.name)).collect();
-    let mut best: Option<(f64, usize, Vec<f64>)> = None;
-    for r in rd.records() {
-        let r = r.expect("a row");
-        if !matches!(&r[ph], "design" | "fit_all") {
-            continue;
-        }
-        let l: f64 = r[ll].parse().unwrap_or(f64::NEG_INFINITY);
-        if best.as_ref().is_none_or(|(b, _, _)| l > *b) {
-            let x = xs
-                .iter()
-                .map(|&c| r[c].parse().expect("a number"))
-                .collect();
-            best = Some((l, r[ev].parse().expect("an index"), x));
-        }
-    }
-    let (_, i, x) = best.expect("a row of the fit on every experiment");
-    (i, x)
-}
-
 /// One trial's cells, by column name.
 struct Cells(Vec<Value>);
 
@@ -223,7 +197,8 @@ fn main() {
     };
     let mut cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)
         .expect("scenarios/calibration.toml");
-    let (row, mut x) = calibrated_point(&cal, Path::new("results/calibration/samples.csv"));
+    let (row, mut x) =
+        calibrated_point(&cal, Path::new("results/calibration/samples.csv")).expect("samples.csv");
     // §5.3's w (and δt, K where the calibration file does not fit them) set through the same
     // mechanism, at the controller's defaults unless a row changes them.
     for (name, key, default) in [

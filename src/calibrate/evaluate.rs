@@ -199,6 +199,54 @@ fn parse(cal: &Calibration, rec: &csv::StringRecord) -> Option<Evaluation> {
     })
 }
 
+/// The point a finished run calibrated, read from its `samples.csv` by column name (so a file of
+/// another set of figures still reads): the row of the design or of the fit on every experiment
+/// with the highest `log_likelihood` (ties: the earlier row), and its parameter values in the
+/// calibration's order.
+pub fn calibrated_point(
+    cal: &Calibration,
+    samples: &Path,
+) -> Result<(usize, Vec<f64>), CalibrateError> {
+    let bad = |message: String| CalibrateError::Samples {
+        path: samples.to_path_buf(),
+        message,
+    };
+    let mut rd = csv::Reader::from_path(samples).map_err(|e| bad(e.to_string()))?;
+    let head = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let need = |name: &str| {
+        head.iter()
+            .position(|h| h == name)
+            .ok_or_else(|| bad(format!("no column '{name}'")))
+    };
+    let (ev, ph, ll) = (need("evaluation")?, need("phase")?, need("log_likelihood")?);
+    let xs: Vec<usize> = cal
+        .parameters
+        .iter()
+        .map(|p| need(&p.name))
+        .collect::<Result<_, _>>()?;
+    let mut best: Option<(f64, usize, Vec<f64>)> = None;
+    for (k, r) in rd.records().enumerate() {
+        let r = r.map_err(|e| bad(e.to_string()))?;
+        if !matches!(&r[ph], "design" | "fit_all") {
+            continue;
+        }
+        let number = |c: usize| {
+            r[c].parse::<f64>()
+                .map_err(|_| bad(format!("line {}: '{}' is not a number", k + 2, &r[c])))
+        };
+        let l = number(ll).unwrap_or(f64::NEG_INFINITY);
+        if best.as_ref().is_none_or(|(b, _, _)| l > *b) {
+            let x = xs.iter().map(|&c| number(c)).collect::<Result<_, _>>()?;
+            let i = r[ev]
+                .parse()
+                .map_err(|_| bad(format!("line {}: evaluation '{}'", k + 2, &r[ev])))?;
+            best = Some((l, i, x));
+        }
+    }
+    best.map(|(_, i, x)| (i, x))
+        .ok_or_else(|| bad("no row of the design or of the fit on every experiment".into()))
+}
+
 /// The journal's file name in the output folder.
 pub const JOURNAL: &str = "samples.journal.csv";
 

@@ -94,6 +94,14 @@ pub enum CalibrateError {
         /// Why they did not start.
         message: String,
     },
+    #[error("'{path}': {message}")]
+    /// A `samples.csv` that cannot be read as this calibration's.
+    Samples {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     #[error("the search: {0}")]
     /// The optimiser failed.
     Search(String),

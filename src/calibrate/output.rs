@@ -72,7 +72,8 @@ fn in_unit(f: &Figure, v: f64) -> String {
     }
 }
 
-fn paper_text(f: &Figure) -> String {
+/// The paper's figure as `table.md` writes it (`10/15`, `max 16.0 cm (2 runs)`, …).
+pub fn paper_text(f: &Figure) -> String {
     match f.statistic {
         Statistic::Rate => format!("{:.0}/{}", f.value * f.runs as f64, f.runs),
         Statistic::Max => format!("max {} ({} runs)", in_unit(f, f.value), f.runs),
@@ -80,9 +81,10 @@ fn paper_text(f: &Figure) -> String {
     }
 }
 
-/// The harness's predictive interval of one figure at one row: its text and whether the paper's
-/// value lies inside.
-fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, String, usize) {
+/// The harness's predictive interval of figure `k` at one row as `table.md` writes it: its text,
+/// whether the paper's value lies inside (`yes`, `**no**`), the log-probability and the number of
+/// values.
+pub fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, String, usize) {
     let f = &cal.figures[k];
     let Some(r) = row.figures[k].as_ref() else {
         return ("not run".into(), "–".into(), "–".into(), 0);
@@ -129,7 +131,7 @@ fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, S
 
 /// A figure's name in the tables, with the column that counts as the paper's success where it is
 /// not the trials' own `success`.
-fn figure_name(cal: &Calibration, f: &crate::calibrate::Figure) -> String {
+pub fn figure_name(cal: &Calibration, f: &crate::calibrate::Figure) -> String {
     let success = &cal.experiments[f.experiment].success;
     let what = if f.named_column {
         format!("{} (`{}`)", f.metric, f.column)
