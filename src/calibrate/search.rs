@@ -344,19 +344,21 @@ fn fit(
 
 /// The number of evaluations the search plans (for the progress bar): the design, each fit's
 /// budget (without one: its starts, a simplex of d + 1 points each, then about 1.3 evaluations an
-/// iteration), the predictions and the profile.
+/// iteration), the predictions and the hold-out fits' points the fit on everything starts from
+/// (one each per group), and the profile.
 pub fn planned(cal: &Calibration) -> u64 {
     let groups = cal.groups().len() as u64;
-    let fits = if groups > 1 { groups + 1 } else { 1 };
+    let (fits, held_out) = if groups > 1 {
+        (groups + 1, 2 * groups)
+    } else {
+        (1, 0)
+    };
     let d = cal.parameters.len() as u64;
     let per_fit = cal
         .design
         .fit_evaluations
         .unwrap_or(cal.design.fit_starts as u64 * (d + cal.design.fit_iterations * 13 / 10));
-    cal.design.points as u64
-        + fits * per_fit
-        + if groups > 1 { groups } else { 0 }
-        + d * cal.design.profile_steps.len() as u64
+    cal.design.points as u64 + fits * per_fit + held_out + d * cal.design.profile_steps.len() as u64
 }
 
 /// Runs the whole search.
