@@ -164,6 +164,17 @@ impl Drivetrain {
         (1.0 - q) * torque_nm + q * self.line_torque(v, omega_next)
     }
 
+    /// The fastest a command change of `delta_cmd` (rad/s) can change the spin, free of the ground
+    /// (rad/s²): the servo's voltage jumps by k_p·|Δω_cmd| (at most across the whole supply, ±V_s),
+    /// the torque follows it through the electrical lag (no faster than the jump) and accelerates
+    /// the spin inertia J. A loaded wheel also drags the chassis and the sheet, so it accelerates
+    /// less.
+    pub(crate) fn command_acceleration(&self, delta_cmd: f64) -> f64 {
+        let p = &self.params;
+        let volts = (p.servo_gain_v_s_per_rad * delta_cmd.abs()).min(2.0 * p.supply_voltage_v);
+        self.torque_per_volt() * volts / self.inertia()
+    }
+
     /// The closed-form law's servo gain k = K_v·k_p + b (N·m·s/rad).
     pub(crate) fn servo_gain(&self) -> f64 {
         self.torque_per_volt() * self.params.servo_gain_v_s_per_rad + self.emf_damping()

@@ -613,9 +613,11 @@ impl Problem {
         g
     }
 
+    /// The lower triangle of ∇²f at x (row ≥ column): all that [`cholesky_solve`] reads. The upper
+    /// triangle is left at zero.
     fn hessian_into(&self, x: &[f64; MAX_DOFS], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
         for (i, row) in hm.iter_mut().enumerate().take(self.n) {
-            row[..self.n].fill(0.0);
+            row[..=i].fill(0.0);
             row[i] = self.mass[i];
         }
         for c in &self.contacts {
@@ -625,8 +627,11 @@ impl Problem {
                 let ta = hxx * c.gx[a] + hxy * c.gy[a] + hxz * c.gz[a];
                 let tb = hxy * c.gx[a] + hyy * c.gy[a] + hyz * c.gz[a];
                 let tc = hxz * c.gx[a] + hyz * c.gy[a] + hzz * c.gz[a];
+                let row = &mut hm[c.idx[a]];
                 for b in 0..c.n {
-                    hm[c.idx[a]][c.idx[b]] += ta * c.gx[b] + tb * c.gy[b] + tc * c.gz[b];
+                    if c.idx[b] <= c.idx[a] {
+                        row[c.idx[b]] += ta * c.gx[b] + tb * c.gy[b] + tc * c.gz[b];
+                    }
                 }
             }
         }
@@ -837,7 +842,8 @@ impl Problem {
 }
 
 /// Solves H y = b in place (b becomes y) for the leading n × n block of a symmetric positive definite
-/// H (overwritten by its Cholesky factor). False if H is not positive definite.
+/// H (overwritten by its Cholesky factor), reading only H's lower triangle. False if H is not
+/// positive definite.
 fn cholesky_solve(h: &mut [[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS], n: usize) -> bool {
     for j in 0..n {
         let mut s = h[j][j];

@@ -371,14 +371,14 @@ impl Plant for PhysicsPlant {
             }
             return Ok(false);
         }
-        let rim_change = self
+        let rim_acceleration = self
             .scene
             .wheels
             .iter()
             .zip(omega_cmd)
-            .map(|(w, cmd)| w.drive.radius_m * (cmd - w.command).abs())
+            .map(|(w, cmd)| w.drive.radius_m * w.drive.command_acceleration(cmd - w.command))
             .fold(0.0, f64::max);
-        self.steps.command_changed(rim_change);
+        self.steps.command_changed(rim_acceleration);
         while end - self.time > 1e-12 {
             let h = self.steps.length(end - self.time);
             self.controlled_step(omega_cmd, h)?;

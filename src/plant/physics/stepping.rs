@@ -10,8 +10,10 @@
 //! step just taken.
 //!
 //! Events cut the step short instead of waiting for the estimate:
-//! * a command change: the next step is at most 2·bound/(r·|Δω_cmd|), the length over which a wheel
-//!   that jumped to its new command at once would make the bound's error;
+//! * a command change: the next step is at most √(2·bound/a), a the fastest a rim can change its
+//!   speed under the new command (the servo's voltage jump k_p·|Δω_cmd| through the motor's torque
+//!   constant, on the spin inertia), the length over which that acceleration makes the bound's
+//!   error;
 //! * a patch that changed between sticking and sliding, a patch whose share on the sheet changed
 //!   (it crosses the sheet's edge), or the sheet starting or stopping on the desk: the next step is
 //!   the shortest, `dt_s`, and the length grows again from there;
@@ -50,7 +52,7 @@ pub struct StepCaps {
     pub growth: u64,
     /// Steps at the longest length, `max_dt_s`.
     pub longest: u64,
-    /// Steps at the cap of a command change, 2·bound/(r·|Δω_cmd|).
+    /// Steps at the cap of a command change, √(2·bound/a) (a: the rims' fastest acceleration).
     pub command: u64,
     /// Steps at the shortest length after a stick/slip change or an edge crossing, and the first
     /// step.
@@ -127,12 +129,17 @@ impl StepControl {
         self.longest_s
     }
 
-    /// A new command: `rim_change_m_s` is the largest change of a wheel's commanded rim speed (m/s).
-    pub(crate) fn command_changed(&mut self, rim_change_m_s: f64) {
-        if rim_change_m_s <= 0.0 {
+    /// A new command: `rim_acceleration_m_s2` is the fastest any wheel's rim speed can change under
+    /// it (m/s², [`super::drivetrain::Drivetrain::command_acceleration`]). The next step is at most
+    /// √(2·bound/a), the length over which a rim changing its speed at a makes the bound's error
+    /// h/2·a·h.
+    pub(crate) fn command_changed(&mut self, rim_acceleration_m_s2: f64) {
+        if rim_acceleration_m_s2 <= 0.0 {
             return;
         }
-        let cap = (2.0 * self.bound_m / rim_change_m_s).max(self.shortest_s);
+        let cap = (2.0 * self.bound_m / rim_acceleration_m_s2)
+            .sqrt()
+            .max(self.shortest_s);
         if cap < self.next_s {
             self.next_s = cap;
             self.cap = Cap::Command;
@@ -254,7 +261,7 @@ mod tests {
         let (mut steps, mut worst) = (0, 0.0f64);
         let mut last = 0.0f64;
         for (end, u) in [(0.5, 0.01), (1.0, -0.005)] {
-            ctl.command_changed((u - last).abs());
+            ctl.command_changed(rate * (u - last).abs());
             last = u;
             while end - t > 1e-12 {
                 let h = ctl.length(end - t);
@@ -318,11 +325,12 @@ mod tests {
         // It grows at most twofold per step.
         ctl.step_taken(2.5e-4, 0.0, None);
         assert_eq!(ctl.next_s, 5e-4);
-        // A rim-speed jump of 1e-4 m/s caps the next step at 2·1e-7/1e-4 = 2 ms; a small one not.
+        // A rim acceleration of 0.05 m/s² caps the next step at √(2·1e-7/0.05) = 2 ms; a smaller
+        // one not.
         ctl.next_s = 0.02;
-        ctl.command_changed(1e-4);
+        ctl.command_changed(0.05);
         assert!((ctl.next_s - 2e-3).abs() < 1e-15);
-        ctl.command_changed(1e-6);
+        ctl.command_changed(1e-3);
         assert!((ctl.next_s - 2e-3).abs() < 1e-15);
         assert_eq!(ctl.stats.command_cuts, 1);
     }
@@ -338,7 +346,7 @@ mod tests {
         assert!((ctl.next_s - 1.5e-3).abs() < 1e-12, "{}", ctl.next_s);
         ctl.step_taken(1.5e-3, 0.0, None);
         // … a command cap, a step cut to land on an advance's end, and an event.
-        ctl.command_changed(1e-3);
+        ctl.command_changed(1.0);
         ctl.step_taken(ctl.length(1.0), 0.0, None);
         let h = ctl.length(1e-4);
         assert_eq!(h, 1e-4);
