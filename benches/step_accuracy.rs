@@ -8,6 +8,7 @@
 //! cargo bench --bench step_accuracy -- 20      # the issue's 20 trials
 //! cargo bench --bench step_accuracy -- 2 --reference-dt 0.0005
 //! cargo bench --bench step_accuracy -- 3 --step-error 3e-7   # the default run at another bound
+//! cargo bench --bench step_accuracy -- 3 --only closed         # the cases whose label has "closed"
 //! ```
 //!
 //! Cases: the default hexagon on the physics plant in closed loop (perfect robot), then the first N
@@ -125,6 +126,7 @@ fn with_step(sc: &Scenario, dt_s: f64) -> Scenario {
 fn with_bound(sc: &Scenario, bound_m: f64) -> Scenario {
     let mut sc = sc.clone();
     sc.file.physics.implicit.step_error_m = bound_m;
+    sc.file.physics.implicit.closed_loop_step_error_m = bound_m;
     Scenario::rebuild(sc).expect("valid error bound")
 }
 
@@ -136,7 +138,8 @@ fn steps_of(sc: &Scenario) -> String {
             "adaptive {:.2}–{:.0} ms steps (bound {:.0e} m)",
             p.implicit.min_dt_s * 1e3,
             p.implicit.max_dt_s * 1e3,
-            p.implicit.step_error_m
+            p.implicit
+                .step_error_for(sc.file.simulation.loop_kind == LoopKind::Closed)
         ),
         false => format!("{:.2} ms steps", p.dt_s * 1e3),
     }
@@ -170,6 +173,11 @@ fn main() {
                 .expect("--step-error: a local error bound in metres")
         });
 
+    // `--only TEXT`: the cases whose label contains TEXT (e.g. `closed_loop`).
+    let only: Option<&String> = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1));
     let mut hexagon = Scenario::builtin_default();
     hexagon.file.simulation.plant = PlantKind::Physics;
     hexagon.file.simulation.loop_kind = LoopKind::Closed;
@@ -186,6 +194,9 @@ fn main() {
         "switch_r_open_loop.toml",
     ] {
         cases.extend(drawn_cases(file, trials));
+    }
+    if let Some(text) = only {
+        cases.retain(|c| c.label.contains(text.as_str()));
     }
 
     let names: Vec<String> = LoopTrial.metrics().into_iter().map(|m| m.name).collect();

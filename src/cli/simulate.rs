@@ -276,7 +276,8 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
             "adaptive {}–{}, local error bound {:.1e} m",
             ms(p.implicit.min_dt_s),
             ms(p.implicit.max_dt_s),
-            p.implicit.step_error_m
+            p.implicit
+                .step_error_for(sc.file.simulation.loop_kind == LoopKind::Closed)
         )
     } else {
         format!("fixed {}", ms(p.dt_s))

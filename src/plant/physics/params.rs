@@ -290,13 +290,23 @@ pub struct ImplicitParams {
     /// it). 20 ms: a hand patch moves 0.24 mm in it at the hexagon's 1.2 cm/s, a tenth of its length.
     /// Range `min_dt_s`–0.1 s.
     pub max_dt_s: f64,
-    /// Adaptive steps: the local error bound (m), the most any point of the robot, of the sheet or
-    /// of a wheel's rim may be displaced differently from the trapezoidal rule in one step
-    /// (h/2·|Δv|). 3e-7 m: the hexagon, R and realistic-robot trials stay within 0.5 mm and 0.1° of
-    /// fixed 0.25 ms steps in every pose metric (`cargo bench --bench step_accuracy`; at 1e-6 m
-    /// realistic open-loop hexagon trial 0 ends 0.56 mm from its reference, at 3e-7 m 0.27 mm).
-    /// Range 1e-12–1e-3 m.
+    /// Adaptive steps, open loop: the local error bound (m), the most any point of the robot, of
+    /// the sheet or of a wheel's rim may be displaced differently from the trapezoidal rule in one
+    /// step (h/2·|Δv|). Nothing corrects an open-loop replay, so its steps' errors add up into its
+    /// end pose: 3e-7 m keeps the hexagon and R open-loop trials of the realistic robot within
+    /// 0.5 mm and 0.1° of fixed 0.25 ms steps in every pose metric (`cargo bench --bench
+    /// step_accuracy`; at 1e-6 m realistic open-loop hexagon trial 1 ends 0.54 mm from its
+    /// reference, at 3e-7 m 0.32 mm). Range 1e-12–1e-3 m.
     pub step_error_m: f64,
+    /// Adaptive steps, closed loop: the same local error bound (m) when the camera's feedback
+    /// closes the loop. The loop servos the measured poses to the path at every frame, so a step's
+    /// error does not add up beyond a frame's interval; 1e-5 m over the 6–8 steps of a 10 Hz frame
+    /// is at most 80 µm, a sixth of the camera's default noise (σ 0.5 mm). Measured: every pose
+    /// metric of the perfect-robot hexagon and the realistic hexagon and R closed-loop trials
+    /// within 30 µm and 0.05° of fixed 0.25 ms steps, the same outcomes, from 3e-7 m to 3e-5 m
+    /// (`cargo bench --bench step_accuracy -- 3 --only closed --step-error 3e-5`). Range
+    /// 1e-12–1e-3 m.
+    pub closed_loop_step_error_m: f64,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
     /// rates and spins count at a lever of the body's size and the wheel's radius). Range
     /// 1e-15–1e-3 m/s (f64 resolves no finer; coarser is not converged).
@@ -320,6 +330,7 @@ impl Default for ImplicitParams {
             min_dt_s: 2.5e-4,
             max_dt_s: 0.02,
             step_error_m: 3.0e-7,
+            closed_loop_step_error_m: 1.0e-5,
             newton_tolerance_m_s: 1.0e-10,
             rigidity_per_s: 1.0e9,
             newton_max_iterations: 50,
@@ -328,11 +339,28 @@ impl Default for ImplicitParams {
 }
 
 impl ImplicitParams {
+    /// The local error bound of adaptive steps (m): `closed_loop_step_error_m` when the camera's
+    /// feedback closes the loop, else `step_error_m`.
+    pub fn step_error_for(&self, closed_loop: bool) -> f64 {
+        if closed_loop {
+            self.closed_loop_step_error_m
+        } else {
+            self.step_error_m
+        }
+    }
+
     /// Each field within the range of its doc line.
     pub fn validate(&self) -> Result<(), ParamError> {
         bounds::range("min_dt_s", self.min_dt_s, DT_MIN_S, DT_MAX_S, "s")?;
         bounds::range("max_dt_s", self.max_dt_s, self.min_dt_s, 0.1, "s")?;
         bounds::range("step_error_m", self.step_error_m, 1e-12, 1e-3, "m")?;
+        bounds::range(
+            "closed_loop_step_error_m",
+            self.closed_loop_step_error_m,
+            1e-12,
+            1e-3,
+            "m",
+        )?;
         bounds::range(
             "newton_tolerance_m_s",
             self.newton_tolerance_m_s,
