@@ -452,7 +452,12 @@ const SCHEMA: &[Bounded] = &[
     f("[physics.implicit]", "min_dt_s", 1e-5, 1e-2),
     f("[physics.implicit]", "max_dt_s", 2.5e-4, 0.1),
     f("[physics.implicit]", "step_error_m", 1e-12, 1e-3),
-    f("[physics.implicit]", "closed_loop_step_error_m", 1e-12, 1e-3),
+    f(
+        "[physics.implicit]",
+        "closed_loop_step_error_m",
+        1e-12,
+        1e-3,
+    ),
     int("[physics.joints]", "pgs_iterations", 1.0, 1e3),
     f("[physics.joints]", "rigidity_per_s", 1e2, 1e12),
     f("[physics.joints]", "slip_force_tolerance_n", 0.0, 10.0),

@@ -212,12 +212,15 @@ impl PhysicsPlant {
         let before_kinetic = kinetic.clone();
         self.sheet_kinetic = kinetic;
         self.update_sheet_kinetic();
+        // A patch that starts or stops touching the sheet or the desk: a contact appears or goes.
+        // While it straddles the edge its share moves with it, smoothly, under the error estimate.
+        let touches = |f: f64| (f > 0.0, f < 1.0);
         let edge = self
             .scene
             .wheels
             .iter()
             .zip(fractions)
-            .any(|(w, f)| w.paper_fraction != f);
+            .any(|(w, f)| touches(w.paper_fraction) != touches(f));
         let event = if edge {
             Some(StepEvent::Edge)
         } else if self.sliding() != sliding || self.sheet_kinetic != before_kinetic {
@@ -225,7 +228,14 @@ impl PhysicsPlant {
         } else {
             None
         };
-        self.steps.step_taken(h, error, event);
+        let share_change = self
+            .scene
+            .wheels
+            .iter()
+            .zip(fractions)
+            .map(|(w, f)| (w.paper_fraction - f).abs())
+            .fold(0.0, f64::max);
+        self.steps.step_taken(h, error, share_change, event);
         self.stats.step_lengths = self.steps.stats;
         Ok(())
     }

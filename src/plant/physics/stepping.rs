@@ -14,9 +14,13 @@
 //!   speed under the new command (the servo's voltage jump k_p·|Δω_cmd| through the motor's torque
 //!   constant, on the spin inertia), the length over which that acceleration makes the bound's
 //!   error;
-//! * a patch that changed between sticking and sliding, a patch whose share on the sheet changed
-//!   (it crosses the sheet's edge), or the sheet starting or stopping on the desk: the next step is
-//!   the shortest, `dt_s`, and the length grows again from there;
+//! * a patch that changed between sticking and sliding, a patch that started or stopped touching
+//!   the sheet or the desk (it reaches or leaves the sheet's edge; while it straddles the edge its
+//!   share on the sheet changes smoothly, under the error estimate), or the sheet starting or
+//!   stopping on the desk: the next step is the shortest, `dt_s`, and the length grows again from
+//!   there;
+//! * a patch straddling the sheet's edge: the next step is at most as long as moves a twentieth of
+//!   the wheel's load between the sheet and the desk;
 //! * the end of an `advance` (a camera frame, a new command): the step is cut to land on it, without
 //!   shortening the steps after it.
 //!
@@ -31,20 +35,26 @@ const GROWTH: f64 = 2.0;
 const SHRINK: f64 = 0.2;
 /// Aim this far under the bound, so that the next estimate does not exceed it as the motion changes.
 const SAFETY: f64 = 0.9;
+/// The most of a wheel's load that may move between the sheet and the desk in one step while its
+/// patch straddles the sheet's edge: the contact's stiffness and limit on each surface follow the
+/// share, so a twentieth keeps each step's change of them small.
+const SHARE_CHANGE: f64 = 0.05;
 
 /// Why a step was cut to the shortest length.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum StepEvent {
     /// A patch changed between sticking and sliding, or the sheet started or stopped on the desk.
     StickSlip,
-    /// A patch's share on the sheet changed: it crosses the sheet's edge.
+    /// A patch started or stopped touching the sheet or the desk: it reaches or leaves the sheet's
+    /// edge.
     Edge,
 }
 
 /// What set a step's length, one count per step taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StepCaps {
-    /// Steps as long as the error estimate of the step before allowed (or shorter, after an
+    /// Steps as long as the error estimate (or a straddling patch's change of share) of the step
+    /// before allowed (or shorter, after an
     /// estimate above the bound).
     pub error: u64,
     /// Steps held to twice the step before while the estimate would have allowed more (the growth
@@ -162,8 +172,16 @@ impl StepControl {
         }
     }
 
-    /// After a step of `h_s` with local error estimate `error_m` and, if one happened, an event.
-    pub(crate) fn step_taken(&mut self, h_s: f64, error_m: f64, event: Option<StepEvent>) {
+    /// After a step of `h_s` with local error estimate `error_m`, the largest change of a wheel's
+    /// share of load on the sheet `share_change` (0–1; a patch straddling the sheet's edge) and, if
+    /// one happened, an event.
+    pub(crate) fn step_taken(
+        &mut self,
+        h_s: f64,
+        error_m: f64,
+        share_change: f64,
+        event: Option<StepEvent>,
+    ) {
         let s = &mut self.stats;
         s.shortest_s = if s.time_s == 0.0 {
             h_s
@@ -198,11 +216,15 @@ impl StepControl {
             self.cap = Cap::Event;
             return;
         }
-        let allowed = if error_m > 0.0 {
+        let mut allowed = if error_m > 0.0 {
             SAFETY * (self.bound_m / error_m).sqrt()
         } else {
             f64::INFINITY
         };
+        if share_change > 0.0 {
+            // The share moves in proportion to the step.
+            allowed = allowed.min(SAFETY * SHARE_CHANGE / share_change);
+        }
         let factor = allowed.clamp(SHRINK, GROWTH);
         // A step cut to land on an advance's end says nothing against the longer planned length
         // unless its own error is too large.
@@ -271,7 +293,7 @@ mod tests {
                 v = v1;
                 t += h;
                 steps += 1;
-                ctl.step_taken(h, e, None);
+                ctl.step_taken(h, e, 0.0, None);
                 // Closed form on this piece: v relaxes to u at `rate`.
                 let decay = (-rate * (t - t0)).exp();
                 let exact = x0 + u * (t - t0) + (v0 - u) * (1.0 - decay) / rate;
@@ -311,7 +333,7 @@ mod tests {
         assert_eq!(ctl.length(0.02), 0.02);
         assert_eq!(ctl.length(0.004), 0.004);
         // A cut step with a small error keeps the longer plan.
-        ctl.step_taken(0.004, 1e-9, None);
+        ctl.step_taken(0.004, 1e-9, 0.0, None);
         assert_eq!(ctl.next_s, 0.02);
     }
 
@@ -319,11 +341,11 @@ mod tests {
     fn events_restart_from_the_shortest_step_and_commands_cap_it() {
         let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-7);
         ctl.next_s = 0.02;
-        ctl.step_taken(0.02, 1e-9, Some(StepEvent::StickSlip));
+        ctl.step_taken(0.02, 1e-9, 0.0, Some(StepEvent::StickSlip));
         assert_eq!(ctl.next_s, 2.5e-4);
         assert_eq!(ctl.stats.stick_slip_cuts, 1);
         // It grows at most twofold per step.
-        ctl.step_taken(2.5e-4, 0.0, None);
+        ctl.step_taken(2.5e-4, 0.0, 0.0, None);
         assert_eq!(ctl.next_s, 5e-4);
         // A rim acceleration of 0.05 m/s² caps the next step at √(2·1e-7/0.05) = 2 ms; a smaller
         // one not.
@@ -336,23 +358,34 @@ mod tests {
     }
 
     #[test]
+    fn a_straddling_patch_moves_at_most_a_twentieth_of_its_load_per_step() {
+        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-5);
+        // 10 % of a wheel's load moved in a 1 ms step with no error: the next moves 0.9 × 5 %.
+        ctl.step_taken(1e-3, 0.0, 0.1, None);
+        assert!((ctl.next_s - 0.45e-3).abs() < 1e-15, "{}", ctl.next_s);
+        // 1 % in 1 ms: twice the step (the growth limit), not 4.5 times.
+        ctl.step_taken(1e-3, 0.0, 0.01, None);
+        assert!((ctl.next_s - 2e-3).abs() < 1e-15, "{}", ctl.next_s);
+    }
+
+    #[test]
     fn every_step_is_counted_once_under_what_set_its_length() {
         let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-7);
         // The first step (the shortest), then growth with no error, …
-        ctl.step_taken(2.5e-4, 0.0, None);
-        ctl.step_taken(5e-4, 0.0, None);
+        ctl.step_taken(2.5e-4, 0.0, 0.0, None);
+        ctl.step_taken(5e-4, 0.0, 0.0, None);
         // … an estimate that allows 1.5× (the error sets the next), …
-        ctl.step_taken(1e-3, 1e-7 * (0.9f64 / 1.5).powi(2), None);
+        ctl.step_taken(1e-3, 1e-7 * (0.9f64 / 1.5).powi(2), 0.0, None);
         assert!((ctl.next_s - 1.5e-3).abs() < 1e-12, "{}", ctl.next_s);
-        ctl.step_taken(1.5e-3, 0.0, None);
+        ctl.step_taken(1.5e-3, 0.0, 0.0, None);
         // … a command cap, a step cut to land on an advance's end, and an event.
         ctl.command_changed(1.0);
-        ctl.step_taken(ctl.length(1.0), 0.0, None);
+        ctl.step_taken(ctl.length(1.0), 0.0, 0.0, None);
         let h = ctl.length(1e-4);
         assert_eq!(h, 1e-4);
-        ctl.step_taken(h, 0.0, Some(StepEvent::Edge));
+        ctl.step_taken(h, 0.0, 0.0, Some(StepEvent::Edge));
         ctl.next_s = 0.02;
-        ctl.step_taken(0.02, 0.0, None);
+        ctl.step_taken(0.02, 0.0, 0.0, None);
         let c = ctl.stats.caps;
         assert_eq!(
             c,
