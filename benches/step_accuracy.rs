@@ -135,11 +135,17 @@ fn steps_of(sc: &Scenario) -> String {
     let p = &sc.file.physics;
     match p.adaptive_steps() {
         true => format!(
-            "adaptive {:.2}–{:.0} ms steps (bound {:.0e} m)",
+            "adaptive {:.2}–{:.0} ms steps (bound {:.0e} m{})",
             p.implicit.min_dt_s * 1e3,
             p.implicit.max_dt_s * 1e3,
-            p.implicit
-                .step_error_for(sc.file.simulation.loop_kind == LoopKind::Closed)
+            p.implicit.step_error_m,
+            match sc.file.simulation.loop_kind {
+                LoopKind::Closed => format!(
+                    ", {:.0e} m while tracking",
+                    p.implicit.closed_loop_step_error_m
+                ),
+                LoopKind::Open => String::new(),
+            }
         ),
         false => format!("{:.2} ms steps", p.dt_s * 1e3),
     }

@@ -273,11 +273,17 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
     let p = &sc.file.physics;
     let mode = if p.adaptive_steps() {
         format!(
-            "adaptive {}–{}, local error bound {:.1e} m",
+            "adaptive {}–{}, local error bound {:.1e} m{}",
             ms(p.implicit.min_dt_s),
             ms(p.implicit.max_dt_s),
-            p.implicit
-                .step_error_for(sc.file.simulation.loop_kind == LoopKind::Closed)
+            p.implicit.step_error_m,
+            match sc.file.simulation.loop_kind {
+                LoopKind::Closed => format!(
+                    ", {:.1e} m while tracking",
+                    p.implicit.closed_loop_step_error_m
+                ),
+                LoopKind::Open => String::new(),
+            }
         )
     } else {
         format!("fixed {}", ms(p.dt_s))

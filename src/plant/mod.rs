@@ -211,4 +211,9 @@ pub trait Plant {
     fn physics_stats(&self) -> Option<physics::PhysicsStats> {
         None
     }
+
+    /// Whether the closed loop tracks the path under the camera's feedback, with no switching-point
+    /// motion (bracket, approach) under way: a plant with adaptive steps then takes them under its
+    /// closed-loop error bound. Nothing by default.
+    fn set_feedback_tracking(&mut self, _tracking: bool) {}
 }

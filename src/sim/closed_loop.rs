@@ -10,7 +10,7 @@
 //!
 //! Not here: open loop (`open_loop`).
 
-use crate::control::{Command, Controller};
+use crate::control::{Command, Controller, Phase};
 use crate::model::Region;
 use crate::plant::{Plant, PlantError};
 use crate::sensing::Camera;
@@ -113,6 +113,7 @@ pub(crate) fn run<P: Plant>(
             // The tracker sees the plant at least every `dt` of simulated time, between the plant's
             // own steps (they are not cut for it).
             let (s_now, phase_now) = (controller.s(), controller.phase());
+            plant.set_feedback_tracking(matches!(&cmd, Some(c) if c.phase == Phase::Tracking));
             let stopped = plant.advance_observed(&omega, span, h, &mut |o| {
                 let (s, phase) = match &cmd {
                     Some(c) => (s_during(c, o.state.time - t_cmd, t_path), c.phase),

@@ -109,12 +109,7 @@ impl TrialSetup {
     }
 
     pub(crate) fn physics_plant(&self) -> Result<PhysicsPlant, PhysicsError> {
-        // The plant's steps keep the bound of this trial's loop.
-        let mut physics = self.physics.clone();
-        physics.implicit.step_error_m = physics
-            .implicit
-            .step_error_for(self.loop_kind == LoopKind::Closed);
-        PhysicsPlant::new(self.robot, self.sheet, &physics, self.start_state())
+        PhysicsPlant::new(self.robot, self.sheet, &self.physics, self.start_state())
     }
 
     /// The controller of this trial's loop: in open loop without feedback (K = 0); in closed loop

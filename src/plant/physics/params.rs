@@ -298,14 +298,16 @@ pub struct ImplicitParams {
     /// step_accuracy`; at 1e-6 m realistic open-loop hexagon trial 1 ends 0.54 mm from its
     /// reference, at 3e-7 m 0.32 mm). Range 1e-12–1e-3 m.
     pub step_error_m: f64,
-    /// Adaptive steps, closed loop: the same local error bound (m) when the camera's feedback
-    /// closes the loop. The loop servos the measured poses to the path at every frame, so a step's
-    /// error does not add up beyond a frame's interval; 1e-5 m over the 6–8 steps of a 10 Hz frame
-    /// is at most 80 µm, a sixth of the camera's default noise (σ 0.5 mm). Measured: every pose
-    /// metric of the perfect-robot hexagon and the realistic hexagon and R closed-loop trials
-    /// within 30 µm and 0.05° of fixed 0.25 ms steps, the same outcomes, from 3e-7 m to 3e-5 m
-    /// (`cargo bench --bench step_accuracy -- 3 --only closed --step-error 3e-5`). Range
-    /// 1e-12–1e-3 m.
+    /// Adaptive steps, closed loop while it tracks the path: the same local error bound (m) while
+    /// the camera's feedback servos the sheet along the path and no switching-point motion
+    /// (bracket repetitions, the approach to a pinch) is under way; those, and the open loop, keep
+    /// `step_error_m`. Tracking, the loop corrects the measured poses at every frame, so a step's
+    /// error does not add up beyond a frame's interval: 1e-5 m over the 6–8 steps of a 10 Hz frame
+    /// is at most 80 µm, a sixth of the camera's default noise (σ 0.5 mm). Measured (`cargo bench
+    /// --bench step_accuracy -- 10 --only closed`): every pose metric of the closed-loop hexagon
+    /// trials that keep their drive within 0.5 mm and 0.1° of fixed 0.25 ms steps. Under a loose
+    /// bound in the bracket motions as well, realistic R closed-loop trial 8 slides 54 mm off the
+    /// path that the reference holds to 4.5 mm (at 3e-6 m; at 1e-6 m it holds). Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
     /// rates and spins count at a lever of the body's size and the wheel's radius). Range
@@ -339,16 +341,6 @@ impl Default for ImplicitParams {
 }
 
 impl ImplicitParams {
-    /// The local error bound of adaptive steps (m): `closed_loop_step_error_m` when the camera's
-    /// feedback closes the loop, else `step_error_m`.
-    pub fn step_error_for(&self, closed_loop: bool) -> f64 {
-        if closed_loop {
-            self.closed_loop_step_error_m
-        } else {
-            self.step_error_m
-        }
-    }
-
     /// Each field within the range of its doc line.
     pub fn validate(&self) -> Result<(), ParamError> {
         bounds::range("min_dt_s", self.min_dt_s, DT_MIN_S, DT_MAX_S, "s")?;

@@ -100,6 +100,9 @@ pub struct PhysicsPlant {
     /// Per sheet-on-desk contact (the weight points, then under each wheel), whether the sheet slides
     /// there (faster than `stick_speed_m_s`) after the last step.
     sheet_kinetic: Vec<bool>,
+    /// The adaptive steps' local error bounds (m): `step_error_m`, and `closed_loop_step_error_m`
+    /// while the closed loop tracks the path ([`Plant::set_feedback_tracking`]).
+    bounds: [f64; 2],
 }
 
 /// A patch whose utilisation of its limit surface is at least this slides (1 to rounding; the brush
@@ -145,6 +148,7 @@ impl PhysicsPlant {
             steps,
             levers,
             sheet_kinetic: Vec::new(),
+            bounds: [implicit.step_error_m, implicit.closed_loop_step_error_m],
         };
         plant.update_sheet_kinetic();
         Ok(plant)
@@ -421,6 +425,13 @@ impl Plant for PhysicsPlant {
 
     fn physics_stats(&self) -> Option<PhysicsStats> {
         Some(self.stats())
+    }
+
+    fn set_feedback_tracking(&mut self, tracking: bool) {
+        if self.steps.adaptive() {
+            let bound = self.bounds[tracking as usize];
+            self.steps.set_bound(bound);
+        }
     }
 }
 

@@ -129,6 +129,11 @@ impl StepControl {
         }
     }
 
+    /// The local error bound from the next step on (m).
+    pub(crate) fn set_bound(&mut self, bound_m: f64) {
+        self.bound_m = bound_m;
+    }
+
     /// Whether the steps adapt (else they are all `shortest_s`, cut into equal parts per advance).
     pub(crate) fn adaptive(&self) -> bool {
         self.longest_s > self.shortest_s
