@@ -100,6 +100,9 @@ pub struct PhysicsPlant {
     /// Per sheet-on-desk contact (the weight points, then under each wheel), whether the sheet slides
     /// there (faster than `stick_speed_m_s`) after the last step.
     sheet_kinetic: Vec<bool>,
+    /// The adaptive steps' local error bounds (m): `step_error_m`, and `closed_loop_step_error_m`
+    /// while the closed loop tracks the path ([`Plant::set_feedback_tracking`]).
+    bounds: [f64; 2],
 }
 
 /// A patch whose utilisation of its limit surface is at least this slides (1 to rounding; the brush
@@ -145,6 +148,7 @@ impl PhysicsPlant {
             steps,
             levers,
             sheet_kinetic: Vec::new(),
+            bounds: [implicit.step_error_m, implicit.closed_loop_step_error_m],
         };
         plant.update_sheet_kinetic();
         Ok(plant)
@@ -212,12 +216,15 @@ impl PhysicsPlant {
         let before_kinetic = kinetic.clone();
         self.sheet_kinetic = kinetic;
         self.update_sheet_kinetic();
+        // A patch that starts or stops touching the sheet or the desk: a contact appears or goes.
+        // While it straddles the edge its share moves with it, smoothly, under the error estimate.
+        let touches = |f: f64| (f > 0.0, f < 1.0);
         let edge = self
             .scene
             .wheels
             .iter()
             .zip(fractions)
-            .any(|(w, f)| w.paper_fraction != f);
+            .any(|(w, f)| touches(w.paper_fraction) != touches(f));
         let event = if edge {
             Some(StepEvent::Edge)
         } else if self.sliding() != sliding || self.sheet_kinetic != before_kinetic {
@@ -225,7 +232,14 @@ impl PhysicsPlant {
         } else {
             None
         };
-        self.steps.step_taken(h, error, event);
+        let share_change = self
+            .scene
+            .wheels
+            .iter()
+            .zip(fractions)
+            .map(|(w, f)| (w.paper_fraction - f).abs())
+            .fold(0.0, f64::max);
+        self.steps.step_taken(h, error, share_change, event);
         self.stats.step_lengths = self.steps.stats;
         Ok(())
     }
@@ -371,14 +385,14 @@ impl Plant for PhysicsPlant {
             }
             return Ok(false);
         }
-        let rim_change = self
+        let rim_acceleration = self
             .scene
             .wheels
             .iter()
             .zip(omega_cmd)
-            .map(|(w, cmd)| w.drive.radius_m * (cmd - w.command).abs())
+            .map(|(w, cmd)| w.drive.radius_m * w.drive.command_acceleration(cmd - w.command))
             .fold(0.0, f64::max);
-        self.steps.command_changed(rim_change);
+        self.steps.command_changed(rim_acceleration);
         while end - self.time > 1e-12 {
             let h = self.steps.length(end - self.time);
             self.controlled_step(omega_cmd, h)?;
@@ -411,6 +425,13 @@ impl Plant for PhysicsPlant {
 
     fn physics_stats(&self) -> Option<PhysicsStats> {
         Some(self.stats())
+    }
+
+    fn set_feedback_tracking(&mut self, tracking: bool) {
+        if self.steps.adaptive() {
+            let bound = self.bounds[tracking as usize];
+            self.steps.set_bound(bound);
+        }
     }
 }
 
