@@ -72,7 +72,8 @@ fn in_unit(f: &Figure, v: f64) -> String {
     }
 }
 
-fn paper_text(f: &Figure) -> String {
+/// The paper's figure as `table.md` writes it (`10/15`, `max 16.0 cm (2 runs)`, …).
+pub fn paper_text(f: &Figure) -> String {
     match f.statistic {
         Statistic::Rate => format!("{:.0}/{}", f.value * f.runs as f64, f.runs),
         Statistic::Max => format!("max {} ({} runs)", in_unit(f, f.value), f.runs),
@@ -80,9 +81,10 @@ fn paper_text(f: &Figure) -> String {
     }
 }
 
-/// The harness's predictive interval of one figure at one row: its text and whether the paper's
-/// value lies inside.
-fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, String, usize) {
+/// The harness's predictive interval of figure `k` at one row as `table.md` writes it: its text,
+/// whether the paper's value lies inside (`yes`, `**no**`), the log-probability and the number of
+/// values.
+pub fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, String, usize) {
     let f = &cal.figures[k];
     let Some(r) = row.figures[k].as_ref() else {
         return ("not run".into(), "–".into(), "–".into(), 0);
@@ -129,14 +131,24 @@ fn interval(cal: &Calibration, k: usize, row: &Evaluation) -> (String, String, S
 
 /// A figure's name in the tables, with the column that counts as the paper's success where it is
 /// not the trials' own `success`.
-fn figure_name(cal: &Calibration, f: &crate::calibrate::Figure) -> String {
+pub fn figure_name(cal: &Calibration, f: &crate::calibrate::Figure) -> String {
     let success = &cal.experiments[f.experiment].success;
-    if f.metric == "success" && f.column != "success" {
-        format!("success (`{}`)", f.column)
-    } else if f.successful_only && success != "success" {
-        format!("{} (of `{success}` trials)", f.metric)
+    let what = if f.named_column {
+        format!("{} (`{}`)", f.metric, f.column)
     } else {
         f.metric.clone()
+    };
+    let name = if f.metric == "success" && f.column != "success" {
+        format!("success (`{}`)", f.column)
+    } else if f.successful_only && success != "success" {
+        format!("{what} (of `{success}` trials)")
+    } else {
+        what
+    };
+    if f.fitted {
+        name
+    } else {
+        format!("{name}, shown, not fitted")
     }
 }
 
@@ -188,7 +200,7 @@ pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> Strin
     let mut outside = 0;
     for (k, f) in cal.figures.iter().enumerate() {
         let (text, inside, lp, n) = interval(cal, k, best);
-        if inside != "yes" {
+        if inside != "yes" && f.fitted {
             outside += 1;
         }
         s.push_str(&format!(
@@ -198,10 +210,10 @@ pub fn table(cal: &Calibration, rows: &[Evaluation], outcome: &Outcome) -> Strin
             paper_text(f)
         ));
     }
+    let fitted = cal.figures.iter().filter(|f| f.fitted).count();
     s.push_str(&format!(
-        "\n{} of {} figures inside their interval.\n",
-        cal.figures.len() - outside,
-        cal.figures.len()
+        "\n{} of {fitted} fitted figures inside their interval.\n",
+        fitted - outside,
     ));
     if !outcome.predictions.is_empty() {
         s.push_str(&format!(
@@ -266,7 +278,7 @@ pub fn profile_figure(
             figure: FIG,
             why: "no fit on every experiment".into(),
         })?;
-    let every = vec![true; cal.figures.len()];
+    let every = cal.fitted_figures(&vec![true; cal.experiments.len()]);
     let best = &rows[all.best];
     let d = cal.parameters.len();
     let cols = d.min(3);
