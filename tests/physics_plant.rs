@@ -803,3 +803,39 @@ fn without_the_rubbers_damping_the_slip_integrals_grow_as_the_step_shrinks() {
     let grew = (0..4).filter(|&i| runs[2][i] > 1.05 * runs[0][i]).count();
     assert!(grew >= 2, "{runs:?}");
 }
+
+/// Commands held for 0.1 s each (a camera frame's), a push with a turn that reverses every frame,
+/// on `plant`, told that the loop tracks (or not): the steps taken and the end state.
+fn framed_push(plant: &mut PhysicsPlant, tracking: bool) -> (u64, PlantState) {
+    for k in 0..20 {
+        let turn = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let omega = [0.5 + 0.2 * turn, 0.5 - 0.2 * turn, 0.5, 0.5];
+        plant.set_feedback_tracking(tracking);
+        plant.advance(&omega, 0.1).unwrap();
+    }
+    (plant.stats().steps, plant.state())
+}
+
+#[test]
+fn the_closed_loops_tracking_bound_applies_only_while_the_loop_tracks() {
+    let mut p = PhysicsParams::default();
+    p.implicit.step_error_m = 3e-7;
+    p.implicit.closed_loop_step_error_m = 1e-5;
+    let (tight_steps, tight) = framed_push(&mut physics(&p), false);
+    let (loose_steps, loose) = framed_push(&mut physics(&p), true);
+    // A bound 33 times looser allows steps about √33 ≈ 5.8 times longer where the error estimate
+    // sets them; the command caps and the frames' ends keep some short, so at least twice fewer.
+    assert!(
+        2 * loose_steps <= tight_steps,
+        "{loose_steps} steps tracking, {tight_steps} not"
+    );
+    // The same motion either way: 2 s of a push at ≈6 mm/s, ends within 0.5 mm (the accuracy
+    // target of the step lengths) of each other.
+    let d = (loose.paper.position() - tight.paper.position()).norm();
+    let r = (loose.robot.position() - tight.robot.position()).norm();
+    assert!(d < 0.5e-3 && r < 0.5e-3, "sheet {d} m, robot {r} m apart");
+    // Without the loose bound the plant steps as before whatever the loop says.
+    p.implicit.closed_loop_step_error_m = 3e-7;
+    let (same_steps, _) = framed_push(&mut physics(&p), true);
+    assert_eq!(same_steps, tight_steps);
+}
