@@ -130,27 +130,6 @@ fn with_bound(sc: &Scenario, bound_m: f64) -> Scenario {
     Scenario::rebuild(sc).expect("valid error bound")
 }
 
-/// How a scenario steps, in words.
-fn steps_of(sc: &Scenario) -> String {
-    let p = &sc.file.physics;
-    match p.adaptive_steps() {
-        true => format!(
-            "adaptive {:.2}–{:.0} ms steps (bound {:.0e} m{})",
-            p.implicit.min_dt_s * 1e3,
-            p.implicit.max_dt_s * 1e3,
-            p.implicit.step_error_m,
-            match sc.file.simulation.loop_kind {
-                LoopKind::Closed => format!(
-                    ", {:.0e} m while tracking",
-                    p.implicit.closed_loop_step_error_m
-                ),
-                LoopKind::Open => String::new(),
-            }
-        ),
-        false => format!("{:.2} ms steps", p.dt_s * 1e3),
-    }
-}
-
 fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, f64) {
     let t0 = Instant::now();
     let r = LoopTrial.run(sc, seed);
@@ -221,7 +200,9 @@ fn main() {
         println!(
             "\n{}: {} in {ta:.2} s, fixed {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
             case.label,
-            steps_of(&own),
+            own.file
+                .physics
+                .step_mode(own.file.simulation.loop_kind == LoopKind::Closed),
             reference_dt * 1e3,
             tb / ta
         );

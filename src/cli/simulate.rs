@@ -265,29 +265,14 @@ fn batch_line(dir: &Path, n: usize) -> anyhow::Result<Option<Vec<u8>>> {
         .map(<[u8]>::to_vec))
 }
 
-/// Prints a finished trial's figures and verdict; the exit code of the verdict.
 /// The step lengths of a physics run: how many, how long, the error bound, and what cut them short.
 fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
     let l = &s.step_lengths;
     let ms = |t: f64| format!("{:.3} ms", 1e3 * t);
-    let p = &sc.file.physics;
-    let mode = if p.adaptive_steps() {
-        format!(
-            "adaptive {}–{}, local error bound {:.1e} m{}",
-            ms(p.implicit.min_dt_s),
-            ms(p.implicit.max_dt_s),
-            p.implicit.step_error_m,
-            match sc.file.simulation.loop_kind {
-                LoopKind::Closed => format!(
-                    ", {:.1e} m while tracking",
-                    p.implicit.closed_loop_step_error_m
-                ),
-                LoopKind::Open => String::new(),
-            }
-        )
-    } else {
-        format!("fixed {}", ms(p.dt_s))
-    };
+    let mode = sc
+        .file
+        .physics
+        .step_mode(sc.file.simulation.loop_kind == LoopKind::Closed);
     let c = &l.caps;
     format!(
         "steps ({mode}): {} steps, mean {} (shortest {}, longest {}), largest error estimate {:.1e} \
@@ -311,6 +296,7 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
     )
 }
 
+/// Prints a finished trial's figures and verdict; the exit code of the verdict.
 fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &Path) -> ExitCode {
     let sim = &sc.file.simulation;
     let m = &result.metrics;

@@ -789,6 +789,29 @@ impl PhysicsParams {
             && self.oring.tangential == TangentialLaw::Brush
     }
 
+    /// How this plant steps, in words: `adaptive 0.250 ms–20.000 ms, local error bound 3.0e-7 m` (and
+    /// the closed loop's bound while it tracks, when `closed_loop`), or `fixed 1.000 ms`.
+    pub fn step_mode(&self, closed_loop: bool) -> String {
+        let ms = |t: f64| format!("{:.3} ms", 1e3 * t);
+        if !self.adaptive_steps() {
+            return format!("fixed {}", ms(self.dt_s));
+        }
+        let tracking = if closed_loop {
+            format!(
+                ", {:.1e} m while tracking",
+                self.implicit.closed_loop_step_error_m
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "adaptive {}–{}, local error bound {:.1e} m{tracking}",
+            ms(self.implicit.min_dt_s),
+            ms(self.implicit.max_dt_s),
+            self.implicit.step_error_m,
+        )
+    }
+
     /// Checks [`Self::validate`] and the fields that depend on the nominal geometry (actual radii).
     pub fn validate_for(&self, nominal: &RobotGeometry) -> Result<(), PhysicsError> {
         self.validate()?;
@@ -812,6 +835,30 @@ impl PhysicsParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_step_mode_names_the_bounds_that_apply() {
+        let mut p = PhysicsParams::default();
+        assert!(p.adaptive_steps());
+        let open = p.step_mode(false);
+        let closed = p.step_mode(true);
+        let bound = format!("local error bound {:.1e} m", p.implicit.step_error_m);
+        assert!(
+            open.starts_with("adaptive ") && open.contains(&bound),
+            "{open}"
+        );
+        assert!(!open.contains("while tracking"), "{open}");
+        let tracking = format!(
+            "{:.1e} m while tracking",
+            p.implicit.closed_loop_step_error_m
+        );
+        assert!(
+            closed.starts_with(&open) && closed.ends_with(&tracking),
+            "{closed}"
+        );
+        p.implicit.step = StepKind::Fixed;
+        assert_eq!(p.step_mode(true), format!("fixed {:.3} ms", 1e3 * p.dt_s));
+    }
 
     #[test]
     fn the_joint_solver_refuses_a_damper_it_does_not_have() {
