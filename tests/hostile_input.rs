@@ -275,7 +275,7 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
         sc(
             Some("[physics.implicit]"),
             &[
-                ("newton_tolerance_m_s", "1e-10"),
+                ("newton_tolerance_m_s", "1e-8"),
                 ("rigidity_per_s", "1e9"),
                 ("newton_max_iterations", "50"),
                 ("min_dt_s", "0.00025"),

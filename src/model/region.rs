@@ -114,6 +114,31 @@ impl Segment {
     }
 }
 
+/// The pieces of a line that lie in H ([`Region::line_pieces`]), in order of `t`: at most three, the
+/// hands' interval cut by the two feet's intervals (each foot's interval is one piece of the line, so
+/// it splits at most one piece in two). Held inline: the controller asks for them at every step of
+/// every look-ahead.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LinePieces {
+    items: [Option<Segment>; 3],
+    len: usize,
+}
+
+impl LinePieces {
+    fn push(&mut self, s: Segment) {
+        self.items[self.len] = Some(s);
+        self.len += 1;
+    }
+}
+
+impl IntoIterator for LinePieces {
+    type Item = Segment;
+    type IntoIter = std::iter::Flatten<std::array::IntoIter<Option<Segment>, 3>>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.items.into_iter().flatten()
+    }
+}
+
 /// The region H for one robot and sheet.
 #[derive(Debug, Clone, Copy)]
 pub struct Region {
@@ -206,59 +231,54 @@ impl Region {
 
     /// The segment LL' through the current robot centre, or `None` when the centre is not in H.
     pub fn segment(&self, shape: &Pose2) -> Option<Segment> {
-        self.line_pieces(shape)
-            .into_iter()
-            .find(|p| p.t_max_end <= 0.0 && p.t_min_end >= 0.0)
+        // The piece of [`Self::line_pieces`] that holds t = 0, followed through the feet's cuts alone:
+        // the pieces are disjoint, and a piece without t = 0 has no part with it.
+        let w = self.wheel_rects(shape.theta);
+        let p = shape.position();
+        let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
+        let mut seg = hands_piece(&w, &p, &u)?;
+        if !(seg.t_max_end <= 0.0 && seg.t_min_end >= 0.0) {
+            return None;
+        }
+        for wheel in 2..4 {
+            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else {
+                continue;
+            };
+            if exit.0 <= enter.0 || exit.0 <= seg.t_max_end || enter.0 >= seg.t_min_end {
+                continue;
+            }
+            if enter.0 > seg.t_max_end && enter.0 >= 0.0 {
+                seg.t_min_end = enter.0;
+                seg.bound_at_min = Bound {
+                    wheel,
+                    edge: enter.1,
+                };
+            } else if exit.0 < seg.t_min_end && exit.0 <= 0.0 {
+                seg.t_max_end = exit.0;
+                seg.bound_at_max = Bound {
+                    wheel,
+                    edge: exit.1,
+                };
+            } else {
+                return None;
+            }
+        }
+        Some(seg)
     }
 
     /// Every piece of the line through the robot centre along `u` that lies in H, in order of `t`.
     /// Outside H, the robot can get back along g to the nearest of them.
-    pub(crate) fn line_pieces(&self, shape: &Pose2) -> Vec<Segment> {
+    pub(crate) fn line_pieces(&self, shape: &Pose2) -> LinePieces {
+        let mut pieces = LinePieces::default();
         let w = self.wheel_rects(shape.theta);
         let p = shape.position();
         let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
-        let (mut lo, mut hi) = (
-            (f64::NEG_INFINITY, None::<Bound>),
-            (f64::INFINITY, None::<Bound>),
-        );
-        for wheel in 0..2 {
-            let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else {
-                return Vec::new();
-            };
-            // A hand leaves its rectangle through the side that stands for the sheet edge it reaches.
-            if enter.0 > lo.0 {
-                lo = (
-                    enter.0,
-                    Some(Bound {
-                        wheel,
-                        edge: enter.1,
-                    }),
-                );
-            }
-            if exit.0 < hi.0 {
-                hi = (
-                    exit.0,
-                    Some(Bound {
-                        wheel,
-                        edge: exit.1,
-                    }),
-                );
-            }
-        }
-        let (Some(lo_b), Some(hi_b)) = (lo.1, hi.1) else {
-            return Vec::new();
+        let Some(hands) = hands_piece(&w, &p, &u) else {
+            return pieces;
         };
-        if lo.0 > hi.0 {
-            return Vec::new();
-        }
         // Cut the hands' interval by each foot's open interval; a foot enters its rectangle where it
         // first touches the sheet from outside and leaves it where it clears the sheet again.
-        let mut pieces = vec![Segment {
-            t_max_end: lo.0,
-            t_min_end: hi.0,
-            bound_at_max: lo_b,
-            bound_at_min: hi_b,
-        }];
+        pieces.push(hands);
         for wheel in 2..4 {
             let Some((enter, exit)) = slab(&w.rects[wheel], &p, &u) else {
                 continue;
@@ -266,7 +286,7 @@ impl Region {
             if exit.0 <= enter.0 {
                 continue;
             }
-            let mut next = Vec::with_capacity(pieces.len() + 1);
+            let mut next = LinePieces::default();
             for pc in pieces {
                 if exit.0 <= pc.t_max_end || enter.0 >= pc.t_min_end {
                     next.push(pc);
@@ -380,6 +400,49 @@ impl Region {
     pub fn polygons(&self, theta_r: f64) -> Vec<Vec<Vector2<f64>>> {
         trace_boundary(&self.cells(theta_r))
     }
+}
+
+/// The piece of the line `p + t·u` inside both hands' rectangles (Hand1 ∩ Hand2), each end with the
+/// hand and the sheet edge that bound it; `None` when the line misses it.
+fn hands_piece(w: &WheelRects, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<Segment> {
+    let (mut lo, mut hi) = (
+        (f64::NEG_INFINITY, None::<Bound>),
+        (f64::INFINITY, None::<Bound>),
+    );
+    for wheel in 0..2 {
+        let (enter, exit) = slab(&w.rects[wheel], p, u)?;
+        // A hand leaves its rectangle through the side that stands for the sheet edge it reaches.
+        if enter.0 > lo.0 {
+            lo = (
+                enter.0,
+                Some(Bound {
+                    wheel,
+                    edge: enter.1,
+                }),
+            );
+        }
+        if exit.0 < hi.0 {
+            hi = (
+                exit.0,
+                Some(Bound {
+                    wheel,
+                    edge: exit.1,
+                }),
+            );
+        }
+    }
+    let (Some(lo_b), Some(hi_b)) = (lo.1, hi.1) else {
+        return None;
+    };
+    if lo.0 > hi.0 {
+        return None;
+    }
+    Some(Segment {
+        t_max_end: lo.0,
+        t_min_end: hi.0,
+        bound_at_max: lo_b,
+        bound_at_min: hi_b,
+    })
 }
 
 /// Slab test of the line `p + t·u` against a rectangle: `((t_enter, edge), (t_exit, edge))`, where the
@@ -555,6 +618,17 @@ mod tests {
             if r.min_clearance(&s).abs() > 1e-9 {
                 prop_assert_eq!(in_cells(&r.cells(t), &s.position()), r.contains(&s));
             }
+        }
+
+        #[test]
+        fn segment_is_the_line_piece_that_holds_the_centre(x in -0.2..0.2f64, y in -0.2..0.2f64, t in -3.2..3.2f64) {
+            let r = region();
+            let s = Pose2::new(x, y, t);
+            let from_pieces = r
+                .line_pieces(&s)
+                .into_iter()
+                .find(|p| p.t_max_end <= 0.0 && p.t_min_end >= 0.0);
+            prop_assert_eq!(r.segment(&s), from_pieces);
         }
 
         #[test]

@@ -1,6 +1,6 @@
 //! The implicit step solver (the default): each step's end velocities (robot, sheet, the four spins)
 //! minimise one convex function (`implicit::Problem`); the friction impulses found are applied to
-//! rapier's bodies and rapier integrates the poses.
+//! rapier's bodies, whose poses then advance by rapier's own position update (`Scene::advance_bodies`).
 //!
 //! Each wheel's patch on the sheet and on the desk is the Hertz ellipse under the wheel's load of the
 //! moment (`oring`): the brush model's compliance up to its combined limit surface of sliding and
@@ -312,7 +312,7 @@ impl StepSolver for ImplicitSolver {
             w.rolling_force = w.force.dot(&spins[i].axis);
         }
         self.placed = placed;
-        scene.world.step();
+        scene.advance_bodies(h);
         stats.unsettled_steps += !solution.converged as u64;
         stats.max_limit_ratio = stats.max_limit_ratio.max(worst);
         stats.newton_iterations += solution.iterations as u64;

@@ -310,8 +310,12 @@ pub struct ImplicitParams {
     /// path that the reference holds to 4.5 mm (at 3e-6 m; at 1e-6 m it holds). Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
-    /// rates and spins count at a lever of the body's size and the wheel's radius). Range
-    /// 1e-15–1e-3 m/s (f64 resolves no finer; coarser is not converged).
+    /// rates and spins count at a lever of the body's size and the wheel's radius). 1e-8 m/s: over
+    /// the longest step (20 ms) a position error of 2e-10 m, a thousandth of the tightest local
+    /// error bound (`step_error_m`); on the perfect-robot hexagon 2.28 Newton iterations a step
+    /// against 2.73 at 1e-10 m/s, the CI gate's trials succeeding as at 1e-10 m/s with path errors
+    /// within 4.3 µm of those. Range 1e-15–1e-3 m/s
+    /// (f64 resolves no finer; coarser is not converged).
     pub newton_tolerance_m_s: f64,
     /// Stick stiffness of the rigid friction contacts (1/s): the sheet on the desk, the O-rings with
     /// `oring.tangential = "rigid"`, and the drivetrains' threshold torque. A sticking contact is a
@@ -333,7 +337,7 @@ impl Default for ImplicitParams {
             max_dt_s: 0.02,
             step_error_m: 3.0e-7,
             closed_loop_step_error_m: 1.0e-5,
-            newton_tolerance_m_s: 1.0e-10,
+            newton_tolerance_m_s: 1.0e-8,
             rigidity_per_s: 1.0e9,
             newton_max_iterations: 50,
         }

@@ -14,6 +14,7 @@
 //! (`plant`).
 
 use nalgebra::Vector2;
+use rapier2d_f64::math::Rotation;
 use rapier2d_f64::prelude::{
     MassProperties, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, Vector,
 };
@@ -314,6 +315,28 @@ impl Scene {
     /// Velocity of body `h` at a world point (m/s).
     pub(crate) fn velocity_at(&self, h: RigidBodyHandle, point: Vector2<f64>) -> Vector2<f64> {
         vec_from_glam(self.world.bodies[h].velocity_at_point(vec_to_glam(point)))
+    }
+
+    /// Moves the sheet and the chassis through a step of `h` seconds at their velocities as they
+    /// stand (the step's impulses applied): rapier's own position update for a free body (its
+    /// solver's linearised rotation, normalised, and the translation by v·h; neither body has a
+    /// centre-of-mass offset), without the rest of its pipeline. The implicit step gives rapier no
+    /// collider, joint or force, so the pipeline's stages would integrate these two poses and
+    /// nothing else, at 15,000 instructions a step. Rapier's speed caps (400 m/s, a quarter turn a
+    /// step) are far from the quasi-static motion and are not applied.
+    pub(crate) fn advance_bodies(&mut self, h: f64) {
+        for handle in [self.paper, self.chassis] {
+            let b = &mut self.world.bodies[handle];
+            let (v, w) = (b.linvel(), b.angvel());
+            let mut pose = *b.position();
+            let dang = w * h;
+            let (re, im) = (pose.rotation.re, pose.rotation.im);
+            let mut rotation = Rotation::from_cos_sin_unchecked(re - dang * im, im + dang * re);
+            rotation.normalize_mut();
+            pose.rotation = rotation;
+            pose.translation += v * h;
+            b.set_position(pose, true);
+        }
     }
 
     pub(crate) fn body_pose(&self, h: RigidBodyHandle) -> Pose2 {
