@@ -538,7 +538,10 @@ pub fn run_batch(
             message: e.to_string(),
         })?;
     pool.install(|| {
-        todo.par_iter().try_for_each(|&i| {
+        // One trial per rayon task: a task's trials run one after another and cannot be stolen once
+        // it has started, so with the default split (a quarter of the batch per task on two
+        // workers) one worker could still be in a long task while the other has nothing left.
+        todo.par_iter().with_max_len(1).try_for_each(|&i| {
             let row = run_trial(template, runner, &schema, spec.seed, i);
             let line = writer.row(&row);
             // A poisoned lock means another worker panicked while writing; its journal line
