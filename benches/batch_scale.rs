@@ -23,6 +23,13 @@
 //!   memory at each size. Flat µs per added trial means nothing in the batch grows faster than its
 //!   trial count.
 //!
+//! * `--ceiling N` (default 0: off): what two jobs can give on this machine at all. A compute loop
+//!   (integer and float arithmetic in registers, no memory traffic) on one thread and then on two at
+//!   once; and N closed-loop hexagon trials as one `--jobs 1` process and then as two such
+//!   processes at once (no threads shared, nothing serial between them). Each ratio is the work of
+//!   two over the wall time of two, against the work of one over its wall time (2.00× is two full
+//!   cores), with the CPU time per unit of work of each.
+//!
 //! Targets (issue 17): 1000 hexagon trials ≤ 90 s on 2 cores, ≥ 1.9× from one to two jobs, ≤ 20 MiB per
 //! worker, cost per trial flat from 10 to 10,000 trials.
 
@@ -140,6 +147,85 @@ const TINY: &str = "name = \"tiny_kinematic\"\n\
     [simulation]\nplant = \"kinematic\"\nloop = \"closed\"\n\
     [controller]\nalpha_gain = { uniform = [200.0, 400.0] }\n";
 
+/// A compute loop that touches no memory (an LCG and a float recurrence in registers); returns the
+/// result so that the optimiser keeps it.
+fn spin(iterations: u64) -> f64 {
+    let (mut x, mut y) = (0x9e37_79b9_7f4a_7c15_u64, 1.0f64);
+    for _ in 0..iterations {
+        x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        y = y * 0.999_999_9 + (x >> 40) as f64 * 1e-12;
+    }
+    y + x as f64
+}
+
+/// Wall time (s) of `threads` threads each running `spin(iterations)` at once.
+fn spin_wall(threads: usize, iterations: u64) -> f64 {
+    let start = Instant::now();
+    let handles: Vec<_> = (0..threads)
+        .map(|_| std::thread::spawn(move || spin(iterations)))
+        .collect();
+    for h in handles {
+        std::hint::black_box(h.join().expect("spin thread"));
+    }
+    start.elapsed().as_secs_f64()
+}
+
+/// Starts `mobipulator ARGS…` and returns the child (to be measured with [`wait_with_usage`]).
+fn start(args: &[String]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_mobipulator"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("starting mobipulator")
+}
+
+/// The machine's own ceiling for two jobs (see `--ceiling` in the module doc).
+// The children are reaped by `wait4` (which also gives their usage), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
+fn ceiling(hexagon: &Path, trials: usize, dir: &dyn Fn(&str) -> PathBuf) {
+    println!("the machine's ceiling for two jobs:");
+    let iterations = 400_000_000;
+    let one = spin_wall(1, iterations);
+    let two = spin_wall(2, iterations);
+    println!(
+        "  compute loop: one thread {one:.2} s, two threads at once {two:.2} s: {:.2}× the work rate",
+        2.0 * one / two
+    );
+    let args = |name: &str| -> Vec<String> {
+        [
+            "batch",
+            hexagon.to_str().expect("utf-8 path"),
+            "--trials",
+            &trials.to_string(),
+            "--seed",
+            "1",
+            "--jobs",
+            "1",
+            "--out",
+            dir(name).to_str().expect("utf-8 path"),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let t = Instant::now();
+    let alone = start(&args("ceiling_alone"));
+    let (_, cpu_alone, _) = wait_with_usage(alone.id());
+    let wall_alone = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let pair = [start(&args("ceiling_a")), start(&args("ceiling_b"))];
+    let cpu_pair: f64 = pair.iter().map(|c| wait_with_usage(c.id()).1).sum();
+    let wall_pair = t.elapsed().as_secs_f64();
+    println!(
+        "  {trials} hexagon trials as one --jobs 1 process {wall_alone:.1} s ({cpu_alone:.1} CPU-s); as two \
+         such processes at once {wall_pair:.1} s ({:.1} CPU-s each): {:.2}× the trial rate, CPU time \
+         per trial {:.2}× the lone process's",
+        cpu_pair / 2.0,
+        2.0 * wall_alone / wall_pair,
+        cpu_pair / 2.0 / cpu_alone
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -215,6 +301,10 @@ fn main() {
             two.cpu_s / one.cpu_s,
             if cores < 2 { "; this machine has one core" } else { "" }
         );
+    }
+
+    if let Some(&n) = sizes(&args, "--ceiling", &[]).first() {
+        ceiling(&hexagon, n, &dir);
     }
 
     let machinery = sizes(&args, "--machinery", &[10, 1000, 10_000, 100_000]);
