@@ -202,6 +202,15 @@ struct Contact {
 
 type V3 = nalgebra::Vector3<f64>;
 
+/// One contact's force curve at a deflection z: z, |z|, f(|z|) and f'(|z|) (0 and 0 at |z| = 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Evaluated {
+    z: V3,
+    s: f64,
+    f: f64,
+    df: f64,
+}
+
 impl Contact {
     /// The deflection at velocities x.
     fn z(&self, x: &[f64; MAX_DOFS]) -> V3 {
@@ -231,28 +240,47 @@ impl Contact {
         self.shape.zone(self.stiffness, self.limit)
     }
 
+    /// The force curve at deflection z: what [`Self::gradient_of`] and [`Self::hessian_of`] read.
+    fn eval_at(&self, z: V3) -> Evaluated {
+        let s = z.norm();
+        let (f, df) = if s == 0.0 {
+            (0.0, 0.0)
+        } else {
+            let (_, f, df) = self.shape.eval(self.stiffness, self.limit, s);
+            (f, df)
+        };
+        Evaluated { z, s, f, df }
+    }
+
     /// ∇Φ at z: minus the friction wrench (N; third entry τ/e).
     fn gradient(&self, z: V3) -> V3 {
-        let s = z.norm();
-        if s == 0.0 {
+        self.gradient_of(&self.eval_at(z))
+    }
+
+    /// [`Self::gradient`] from the curve evaluated at z.
+    fn gradient_of(&self, e: &Evaluated) -> V3 {
+        if e.s == 0.0 {
             return V3::zeros();
         }
-        let (_, f, _) = self.shape.eval(self.stiffness, self.limit, s);
-        z * (f / s)
+        e.z * (e.f / e.s)
     }
 
     /// ∇²Φ at z (3 × 3 symmetric: [xx, xy, xz, yy, yz, zz]).
     fn hessian(&self, z: V3) -> [f64; 6] {
-        let s = z.norm();
+        self.hessian_of(&self.eval_at(z))
+    }
+
+    /// [`Self::hessian`] from the curve evaluated at z.
+    fn hessian_of(&self, e: &Evaluated) -> [f64; 6] {
         if self.limit <= 0.0 {
             // A contact without friction (μ = 0) is no term at all.
             return [0.0; 6];
         }
+        let (z, s, f, df) = (e.z, e.s, e.f, e.df);
         if s == 0.0 {
             let k = self.stiffness;
             return [k, 0.0, 0.0, k, 0.0, k];
         }
-        let (_, f, df) = self.shape.eval(self.stiffness, self.limit, s);
         let n = z / s;
         let t = f / s;
         let r = df - t;
@@ -314,6 +342,11 @@ pub(crate) struct Problem {
     line: Vec<(V3, V3)>,
     /// Line-search cache: where terms enter their quadratic zones along the direction (sorted).
     breaks: Vec<f64>,
+    /// Each contact's force curve at the velocities of the last gradient (`evaluated_at`, by
+    /// bits; `None` when the contacts changed since): the Hessian there and the contact forces
+    /// read at the solution reuse it.
+    evaluated: Vec<Evaluated>,
+    evaluated_at: Option<[u64; MAX_DOFS]>,
 }
 
 impl Problem {
@@ -333,6 +366,8 @@ impl Problem {
             rigidity: rigidity_per_s,
             line: Vec::new(),
             breaks: Vec::new(),
+            evaluated: Vec::new(),
+            evaluated_at: None,
         }
     }
 
@@ -347,6 +382,7 @@ impl Problem {
         self.scale = [1.0; MAX_DOFS];
         self.contacts.clear();
         self.scalars.clear();
+        self.evaluated_at = None;
     }
 
     /// A body of `mass` (kg) and yaw `inertia` (kg·m²) moving at (vx, vy, ω) at the step's start;
@@ -398,6 +434,7 @@ impl Problem {
         c.slip_to_z = self.h;
         self.scale_rows(&mut c);
         self.contacts.push(c);
+        self.evaluated_at = None;
         self.contacts.len() - 1
     }
 
@@ -448,6 +485,7 @@ impl Problem {
         c.offset = law.deflection.map(|d| d * rho);
         self.scale_rows(&mut c);
         self.contacts.push(c);
+        self.evaluated_at = None;
         self.contacts.len() - 1
     }
 
@@ -537,12 +575,13 @@ impl Problem {
     /// Sets contact `k`'s limit (N), e.g. once its stick or slide is known from the start slip.
     pub(crate) fn set_limit(&mut self, k: usize, limit_n: f64) {
         self.contacts[k].limit = limit_n.max(0.0);
+        self.evaluated_at = None;
     }
 
     /// Friction force on contact `k`'s slider at velocities `x` (N).
     pub(crate) fn force(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
         let c = &self.contacts[k];
-        let g = -c.gradient(c.z(x));
+        let g = -c.gradient_of(&self.evaluated(k, x));
         Vector2::new(g.x, g.y)
     }
 
@@ -550,7 +589,7 @@ impl Problem {
     /// spin friction).
     pub(crate) fn torque(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
         let c = &self.contacts[k];
-        -c.gradient(c.z(x)).z * c.spin_lever
+        -c.gradient_of(&self.evaluated(k, x)).z * c.spin_lever
     }
 
     /// Contact `k`'s deflection at the end of the step for velocities `x` (m; third entry e·twist),
@@ -560,11 +599,12 @@ impl Problem {
     /// takes the rest).
     pub(crate) fn deflection(&self, k: usize, x: &[f64; MAX_DOFS]) -> ([f64; 3], bool) {
         let c = &self.contacts[k];
-        let y = c.z(x);
+        let e = self.evaluated(k, x);
+        let (y, norm) = (e.z, e.s);
         let zone = c.zone();
-        let sliding = c.limit > 0.0 && y.norm() >= zone * (1.0 - 1e-12);
-        let y = if c.limit > 0.0 && y.norm() > zone {
-            y * (zone / y.norm())
+        let sliding = c.limit > 0.0 && norm >= zone * (1.0 - 1e-12);
+        let y = if c.limit > 0.0 && norm > zone {
+            y * (zone / norm)
         } else {
             y
         };
@@ -581,7 +621,7 @@ impl Problem {
         if c.limit <= 0.0 {
             return 0.0;
         }
-        c.gradient(c.z(x)).norm() / c.limit
+        c.gradient_of(&self.evaluated(k, x)).norm() / c.limit
     }
 
     #[cfg(test)]
@@ -590,16 +630,32 @@ impl Problem {
         self.contacts[k].limit
     }
 
-    fn gradient_into(&self, x: &[f64; MAX_DOFS], g: &mut [f64; MAX_DOFS]) {
+    /// Contact `k`'s force curve at velocities `x`: from the last gradient's evaluation when that
+    /// was at exactly `x`.
+    fn evaluated(&self, k: usize, x: &[f64; MAX_DOFS]) -> Evaluated {
+        if self.evaluated_at == Some(x.map(f64::to_bits)) {
+            self.evaluated[k]
+        } else {
+            let c = &self.contacts[k];
+            c.eval_at(c.z(x))
+        }
+    }
+
+    /// ∇f at x into `g`; keeps each contact's force curve at x for the Hessian and the forces.
+    fn gradient_into(&mut self, x: &[f64; MAX_DOFS], g: &mut [f64; MAX_DOFS]) {
         for i in 0..self.n {
             g[i] = self.mass[i] * (x[i] - self.x0[i]) - self.h * self.external[i];
         }
+        self.evaluated.clear();
         for c in &self.contacts {
-            let d = c.gradient(c.z(x)) * c.weight;
+            let e = c.eval_at(c.z(x));
+            let d = c.gradient_of(&e) * c.weight;
             for j in 0..c.n {
                 g[c.idx[j]] += c.gx[j] * d.x + c.gy[j] * d.y + c.gz[j] * d.z;
             }
+            self.evaluated.push(e);
         }
+        self.evaluated_at = Some(x.map(f64::to_bits));
         for (v, s) in &self.scalars {
             g[*v] += self.h * s.slope(x[*v]);
         }
@@ -607,7 +663,7 @@ impl Problem {
 
     #[cfg(test)]
     /// The gradient of f (for tests): zero at the solution.
-    pub(crate) fn gradient(&self, x: &[f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
+    pub(crate) fn gradient(&mut self, x: &[f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
         let mut g = [0.0; MAX_DOFS];
         self.gradient_into(x, &mut g);
         g
@@ -620,8 +676,14 @@ impl Problem {
             row[..=i].fill(0.0);
             row[i] = self.mass[i];
         }
-        for c in &self.contacts {
-            let [hxx, hxy, hxz, hyy, hyz, hzz] = c.hessian(c.z(x)).map(|v| v * c.weight);
+        let cached = self.evaluated_at == Some(x.map(f64::to_bits));
+        for (k, c) in self.contacts.iter().enumerate() {
+            let e = if cached {
+                self.evaluated[k]
+            } else {
+                c.eval_at(c.z(x))
+            };
+            let [hxx, hxy, hxz, hyy, hyz, hzz] = c.hessian_of(&e).map(|v| v * c.weight);
             for a in 0..c.n {
                 // (H G)_a
                 let ta = hxx * c.gx[a] + hxy * c.gy[a] + hxz * c.gz[a];
