@@ -6,6 +6,7 @@
 
 mod controller;
 pub(crate) mod escape;
+pub(crate) mod feasibility;
 mod predict;
 mod replace;
 mod sequence;
@@ -15,6 +16,7 @@ mod validate;
 pub(crate) use controller::{Command, Measurement, Phase};
 pub use controller::{Controller, ControllerParams, Event, Pattern};
 pub use escape::{Failure, SwitchingPolicy};
+pub use feasibility::{heading_after, Cause, Infeasibility, Oracle};
 pub use predict::{Predictor, Rollout, ShapePolicy};
 pub use replace::ReplaceReport;
 pub use sequence::SearchReport;

@@ -159,6 +159,12 @@ impl Path {
         Self::from_waypoints(&waypoints, reference_point, linear_speed, angular_speed)
     }
 
+    /// The index of the waypoint segment `i` runs towards (1 on the way from the first to the
+    /// second waypoint).
+    pub(crate) fn segment_waypoint(&self, i: usize) -> usize {
+        self.segment_waypoint[i]
+    }
+
     pub(crate) fn segments(&self) -> &[PathSegment] {
         &self.segments
     }
