@@ -13,6 +13,11 @@
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
+//! `DIAGNOSE=1` asks the feasibility oracle (`control::feasibility`) about each failed trial: the
+//! straight it stopped on (or the next one, when it stopped in a turn), that straight's entry windows
+//! of θ_R, the θ_R the run entered it with, and whether the rest of the straight may still be crossed
+//! from the run's entry state and from where it stopped; a count of each case at the end.
+//!
 //! The trials are drawn as `batch` draws them (batch seed 1), one thread, so wall times are comparable.
 
 use std::collections::BTreeMap;
@@ -20,7 +25,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use mobipulator::batch::draw_trial;
-use mobipulator::control::{Event, SwitchingPolicy};
+use mobipulator::control::{Event, Oracle, SwitchingPolicy};
+use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run, Outcome};
@@ -59,6 +65,8 @@ fn main() {
     let mut start_wall = 0.0;
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
     let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
+    let diagnose = std::env::var("DIAGNOSE").is_ok();
+    let mut diagnoses: BTreeMap<&'static str, usize> = BTreeMap::new();
     // ONLY=i runs trial i alone.
     let only: Option<usize> = std::env::var("ONLY").ok().and_then(|v| v.parse().ok());
     for i in 0..trials {
@@ -119,12 +127,16 @@ fn main() {
         // The last two tracking rows: where the controller was when it met its last switching point.
         let mut last: Vec<mobipulator::sim::TrajectoryRow> = Vec::new();
         let mut controller = sc.controller();
+        let mut rows: Vec<(f64, Pose2)> = Vec::new();
         let s = run(
             &mut controller,
             &mut sc.kinematic_plant(),
             &sc.region(),
             sc.max_duration(),
             |r| {
+                if diagnose {
+                    rows.push((r.s, Pose2::new(r.x_r, r.y_r, r.theta_r)));
+                }
                 if verbose {
                     if r.phase == "tracking" || last.is_empty() {
                         if last.len() >= 2 {
@@ -248,7 +260,14 @@ fn main() {
                 );
             }
         }
+        if diagnose && !matches!(s.outcome, Outcome::Completed) {
+            let what = diagnose_failure(&sc, &rows, i);
+            *diagnoses.entry(what).or_default() += 1;
+        }
         *classes.entry(class).or_default() += 1;
+    }
+    if diagnose {
+        println!("  oracle's diagnosis of the failures: {diagnoses:?}");
     }
     let ran = trials - refused;
     println!(
@@ -276,4 +295,77 @@ fn main() {
         "  drawing the path and searching its start (start.auto, the controller runs from distinct starts included): {:.3} s wall per minute of path ({start_wall:.1} s)",
         start_wall / path_min.max(1e-9)
     );
+}
+
+/// The oracle's view of a failed run: which case it is (module doc), with a line on stderr.
+fn diagnose_failure(sc: &Scenario, rows: &[(f64, Pose2)], trial: usize) -> &'static str {
+    let region = sc.region();
+    let oracle = Oracle::new(&region, 0.0);
+    if let Err(proof) = oracle.check(&sc.path) {
+        eprintln!("trial {trial}: infeasible: {proof}");
+        return "infeasible";
+    }
+    let Some(&(s_end, end)) = rows.last() else {
+        return "no rows";
+    };
+    let all = oracle.windows(&sc.path);
+    let Some(st) = all.iter().find(|w| w.s_range.1 > s_end - 1e-9) else {
+        eprintln!("trial {trial}: stopped at s = {s_end:.3}, after the last straight");
+        return "after the last straight";
+    };
+    let on = st.s_range.0 <= s_end + 1e-9;
+    // θ_R where the run last entered this straight going forwards (or now, before it).
+    let entry = if on {
+        rows.windows(2)
+            .rev()
+            .find(|w| w[0].0 < st.s_range.0 && w[1].0 >= st.s_range.0)
+            .map(|w| w[1])
+    } else {
+        None
+    };
+    let deg = |x: f64| x.to_degrees();
+    let inside = |theta: f64| {
+        st.windows.iter().any(|&(u1, u2)| {
+            let t = st.psi + mobipulator::model::wrap_angle(theta - st.psi);
+            let t = if t < u1 { t + std::f64::consts::TAU } else { t };
+            t >= u1 && t <= u2
+        })
+    };
+    let windows: Vec<String> = st
+        .windows
+        .iter()
+        .map(|&(a, b)| format!("[{:.0}°, {:.0}°]", deg(a), deg(b)))
+        .collect();
+    let theta_in = entry.map_or(end.theta, |e| e.1.theta);
+    let in_window = inside(theta_in);
+    let from_entry = entry.and_then(|e| oracle.crossable_from(&sc.path, e.0, &e.1));
+    let from_here = if on {
+        oracle.crossable_from(&sc.path, s_end, &end)
+    } else {
+        None
+    };
+    eprintln!(
+        "trial {trial}: stopped at s = {s_end:.3} {} the straight from waypoint {} to {} (ψ = {:.0}°, {:.3} m, s {:.3}..{:.3}); entry windows {}; θ_R {} {:.0}° ({}); crossable from the entry state: {:?}, from where it stopped: {:?}",
+        if on { "on" } else { "before" },
+        st.from_waypoint,
+        st.to_waypoint,
+        deg(st.psi),
+        st.length_m,
+        st.s_range.0,
+        st.s_range.1,
+        windows.join(" "),
+        if on { "entering it" } else { "now" },
+        deg(theta_in),
+        if in_window { "inside" } else { "outside" },
+        from_entry,
+        from_here,
+    );
+    match (on, in_window, from_entry, from_here) {
+        (false, true, _, _) => "in the turn before, θ_R inside the window",
+        (false, false, _, _) => "in the turn before, θ_R outside the window",
+        (true, false, _, _) => "on the straight, entered outside the window",
+        (true, true, Some(false), _) => "on the straight, entered in the window at a place that cannot cross",
+        (true, true, _, Some(true)) => "on the straight, still crossable from where it stopped",
+        (true, true, _, _) => "on the straight, entered crossable, stopped where it cannot cross",
+    }
 }

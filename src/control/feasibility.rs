@@ -120,6 +120,44 @@ pub(crate) fn straights(path: &Path) -> Vec<Straight> {
     out
 }
 
+/// The legs of straight `st` from fraction `f` of path segment `i` on.
+fn straights_legs_from(path: &Path, i: usize, f: f64, st: &Straight) -> Vec<(f64, f64)> {
+    let s_at = |k: usize| path.s_breaks()[k];
+    let mut legs = Vec::new();
+    let mut k = i;
+    let mut frac = f;
+    while k < path.segments().len() && s_at(k) < st.s_range.1 - 1e-12 {
+        if let PathSegment::Line { from, to, theta } = path.segments()[k] {
+            let d = to - from;
+            legs.push((wrap_angle(d.y.atan2(d.x) - theta), d.norm() * (1.0 - frac)));
+        }
+        frac = 0.0;
+        k += 1;
+    }
+    legs.retain(|l| l.1 > 0.0);
+    if legs.is_empty() {
+        legs.push((st.legs.last().map_or(0.0, |l| l.0), 0.0));
+    }
+    legs
+}
+
+/// A straight of a path and the θ₀ from which it may be crossed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StraightWindows {
+    /// The waypoint it starts from.
+    pub from_waypoint: usize,
+    /// The waypoint it ends at.
+    pub to_waypoint: usize,
+    /// Direction the sheet moves in its own frame on its first leg (rad).
+    pub psi: f64,
+    /// Its length (m).
+    pub length_m: f64,
+    /// s where it begins and ends.
+    pub s_range: (f64, f64),
+    /// θ₀ intervals (rad, sheet frame, unwrapped from ψ − π) from which a crossing may exist.
+    pub windows: Vec<(f64, f64)>,
+}
+
 /// Why no crossing of a straight is possible.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Cause {
@@ -480,6 +518,18 @@ impl<'a> Oracle<'a> {
             }
             at += len;
         }
+        if slices.is_empty() {
+            // Nothing left to travel: the entry slice alone.
+            let nodes = pieces(self.region, lo, hi, self.margin_m)
+                .into_iter()
+                .map(|p| (uf.add(), p))
+                .collect();
+            slices.push(Slice {
+                range: (lo, hi),
+                at_m: 0.0,
+                nodes,
+            });
+        }
         let entry: BTreeSet<usize> = slices[0].nodes.iter().map(|(i, _)| uf.root(*i)).collect();
         let (mut reached_m, mut theta_r) = (0.0, 0.5 * (slices[0].range.0 + slices[0].range.1));
         for s in &slices {
@@ -520,13 +570,63 @@ impl<'a> Oracle<'a> {
         }
     }
 
-    /// The θ₀ intervals `[u1, u2]` (rad, within (−π, π]) from which some crossing of `st` exists,
-    /// nearest ψ first: the straight's entry windows.
+    /// The θ₀ intervals `[u1, u2]` (rad) from which some crossing of `st` exists, merged where they
+    /// meet, in increasing θ₀ from ψ − π: the straight's entry windows (an upper bound, like every
+    /// "maybe" of the oracle).
     pub(crate) fn entry_windows(&self, st: &Straight) -> Vec<(f64, f64)> {
-        self.intervals(st)
+        let mut v: Vec<(f64, f64)> = self
+            .intervals(st)
             .into_iter()
             .filter(|&(u1, u2)| !self.cross(st, u1, u2).joined.is_empty())
+            .collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut out: Vec<(f64, f64)> = Vec::new();
+        for w in v {
+            match out.last_mut() {
+                Some(last) if w.0 <= last.1 + 1e-12 => last.1 = w.1,
+                _ => out.push(w),
+            }
+        }
+        out
+    }
+
+    /// Every straight of `path` with its entry windows (θ₀ intervals, rad, sheet frame).
+    pub fn windows(&self, path: &Path) -> Vec<StraightWindows> {
+        straights(path)
+            .iter()
+            .map(|st| StraightWindows {
+                from_waypoint: st.from_waypoint,
+                to_waypoint: st.to_waypoint,
+                psi: st.legs[0].0,
+                length_m: st.length(),
+                s_range: st.s_range,
+                windows: self.entry_windows(st),
+            })
             .collect()
+    }
+
+    /// From the state `shape` at path parameter `s` on a straight: whether the rest of that straight
+    /// may be crossed (`Some(false)`: proved not, whatever is done from here), or `None` when s is not
+    /// on a straight.
+    pub fn crossable_from(&self, path: &Path, s: f64, shape: &crate::model::Pose2) -> Option<bool> {
+        let (i, f) = path.locate(s);
+        let PathSegment::Line { .. } = path.segments()[i] else {
+            return None;
+        };
+        let st = straights(path)
+            .into_iter()
+            .find(|st| st.s_range.0 <= s + 1e-12 && s <= st.s_range.1 + 1e-12)?;
+        // The rest of the straight from s: what is left of this leg, then the legs after it.
+        let first = straights_legs_from(path, i, f, &st);
+        let rest = Straight { legs: first, ..st };
+        let c = self.cross(&rest, shape.theta, shape.theta);
+        let p = shape.position();
+        let at = Rect { lo: p, hi: p };
+        Some(c.joined.iter().any(|(entries, _)| {
+            entries
+                .iter()
+                .any(|(piece, _, _)| piece.cells.iter().any(|c| touches(c, &at)))
+        }))
     }
 
     /// θ₀ intervals of `STEP_RAD` over the circle, nearest the first leg's ψ first.
@@ -661,6 +761,61 @@ mod tests {
                 x.theta
             );
         }
+    }
+
+    /// A robot whose axles are 6 mm apart (a = 3 mm) with 2 mm patches and a 6 cm track: facing a
+    /// sheet edge it may be turned by at most atan(a/b) ≈ 6° less its patches, and at a corner
+    /// facing the diagonal its feet and hands would need `2a − 2√2·e` = −2 mm of room (e the
+    /// footprint's half extent at 45°). A straight towards 45° in the sheet's frame forces θ_R to 45°.
+    fn short_robot() -> Region {
+        Region::new(
+            RobotGeometry {
+                a: 0.003,
+                ..RobotGeometry::default()
+            },
+            Sheet::default(),
+        )
+    }
+
+    fn straight_towards(psi_deg: f64, length: f64) -> Path {
+        let psi = psi_deg.to_radians();
+        let w = [
+            Pose2::new(0.0, 0.0, 0.3),
+            Pose2::new(length * (psi + 0.3).cos(), length * (psi + 0.3).sin(), 0.3),
+            Pose2::new(length * (psi + 0.3).cos(), length * (psi + 0.3).sin(), 1.3),
+        ];
+        Path::from_waypoints(&w, Vector2::zeros(), 0.01, 0.1).unwrap()
+    }
+
+    #[test]
+    fn a_straight_no_edge_or_corner_admits_is_proved_infeasible() {
+        let r = short_robot();
+        let oracle = Oracle::new(&r, 0.0);
+        let proof = oracle
+            .check(&straight_towards(45.0, 0.2))
+            .expect_err("a 45° straight is uncrossable for this robot");
+        assert_eq!((proof.from_waypoint, proof.to_waypoint), (0, 1));
+        assert_eq!(proof.cause, Cause::NoCrossing);
+        assert!((proof.psi.to_degrees() - 45.0).abs() < 1e-9);
+        // The best entry is at a sheet axis (θ₀ = 180°, where H is not empty) and its piece ends within
+        // a millimetre, θ_R a few degrees on towards ψ.
+        assert!(proof.reached_m < 0.001, "{proof}");
+        assert!(
+            wrap_angle(proof.theta_r - PI).abs() < 10f64.to_radians(),
+            "{proof}"
+        );
+        // The same robot along the sheet's own axis, and the default robot at 45°, may cross.
+        assert_eq!(oracle.check(&straight_towards(0.0, 0.2)), Ok(()));
+        let default = region();
+        assert_eq!(Oracle::new(&default, 0.0).check(&straight_towards(45.0, 0.2)), Ok(()));
+    }
+
+    #[test]
+    fn a_short_enough_straight_may_be_crossed_before_theta_r_gets_there() {
+        // 0.2 mm of travel turns θ_R by at most 0.2 mm / 2a ≈ 2° from any entry: an entry at a sheet
+        // axis (where H is not empty) gets over it before H closes.
+        let r = short_robot();
+        assert_eq!(Oracle::new(&r, 0.0).check(&straight_towards(45.0, 0.0002)), Ok(()));
     }
 
     /// Every pose of H at θ_R in a range lies in some piece of the range's region.

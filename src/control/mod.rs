@@ -16,7 +16,7 @@ mod validate;
 pub(crate) use controller::{Command, Measurement, Phase};
 pub use controller::{Controller, ControllerParams, Event, Pattern};
 pub use escape::{Failure, SwitchingPolicy};
-pub use feasibility::{heading_after, Cause, Infeasibility, Oracle};
+pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};
 pub use predict::{Predictor, Rollout, ShapePolicy};
 pub use replace::ReplaceReport;
 pub use sequence::SearchReport;
