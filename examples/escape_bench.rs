@@ -364,7 +364,9 @@ fn diagnose_failure(sc: &Scenario, rows: &[(f64, Pose2)], trial: usize) -> &'sta
         (false, true, _, _) => "in the turn before, θ_R inside the window",
         (false, false, _, _) => "in the turn before, θ_R outside the window",
         (true, false, _, _) => "on the straight, entered outside the window",
-        (true, true, Some(false), _) => "on the straight, entered in the window at a place that cannot cross",
+        (true, true, Some(false), _) => {
+            "on the straight, entered in the window at a place that cannot cross"
+        }
         (true, true, _, Some(true)) => "on the straight, still crossable from where it stopped",
         (true, true, _, _) => "on the straight, entered crossable, stopped where it cannot cross",
     }

@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::escape::{escape_span, paper_end, Failure, SwitchingPolicy};
+use super::feasibility::Oracle;
 use super::predict::{Predictor, ShapePolicy};
 use super::replace::{goal_search, Goal, GoalBounds, ReplaceReport};
 use super::sequence::{beam_search, primitives, Primitive, Score, SearchBounds, SearchReport};
@@ -217,6 +218,12 @@ pub enum Event {
         /// Highest path parameter the sequence reaches.
         s_high: f64,
     },
+    /// The path was refused before it ran: the feasibility oracle proves that no controller completes
+    /// it (`failure` is `Failure::PathInfeasible`, naming the straight and why).
+    PathRefused {
+        /// Why.
+        failure: Failure,
+    },
     /// The measured shape is outside H.
     LeftRegion,
     /// s reached 1.
@@ -248,6 +255,7 @@ impl Event {
             }
             Event::Approach { .. } => "approach".into(),
             Event::Sequence { primitives, .. } => format!("sequence_{primitives}"),
+            Event::PathRefused { failure } => failure.label(),
             Event::LeftRegion => "left_region".into(),
             Event::Completed => "completed".into(),
         }
@@ -409,6 +417,8 @@ pub struct Controller {
     searches: Vec<SearchReport>,
     /// What each re-placement search found, in the order they ran.
     replacements: Vec<ReplaceReport>,
+    /// Whether the feasibility oracle has been asked about the path (at the first step).
+    path_checked: bool,
 }
 
 impl Controller {
@@ -431,6 +441,7 @@ impl Controller {
             sequence: None,
             searches: Vec::new(),
             replacements: Vec::new(),
+            path_checked: false,
         }
     }
 
@@ -939,6 +950,20 @@ impl Controller {
                 return Command::stopped(s_now, self.phase, event);
             }
             Phase::Tracking => {
+                if !self.path_checked {
+                    self.path_checked = true;
+                    // A path no controller completes is refused before anything runs.
+                    if let Err(proof) = Oracle::new(&self.region, 0.0).check(&self.path) {
+                        self.phase = Phase::Stuck;
+                        return Command::stopped(
+                            s_now,
+                            self.phase,
+                            Some(Event::PathRefused {
+                                failure: proof.failure(),
+                            }),
+                        );
+                    }
+                }
                 if self.s >= 1.0 {
                     self.phase = Phase::Done;
                     return Command::stopped(s_now, self.phase, Some(Event::Completed));

@@ -136,6 +136,19 @@ pub enum Failure {
     NoProgress,
     /// `max_repetitions` spent while still making progress.
     RepetitionBudget,
+    /// The feasibility oracle proves that no controller completes the path from any start
+    /// (`control::feasibility`): the straight from waypoint `from_waypoint` to `to_waypoint` cannot be
+    /// crossed. The path is refused before it runs.
+    PathInfeasible {
+        /// The waypoint the uncrossable straight starts from.
+        from_waypoint: u32,
+        /// The waypoint it ends at.
+        to_waypoint: u32,
+        /// θ_R forced where the best entry's piece of H ends (°, rounded, sheet frame).
+        theta_r_deg: i16,
+        /// The direction the sheet moves in its own frame there (°, rounded).
+        psi_deg: i16,
+    },
 }
 
 impl Failure {
@@ -146,6 +159,7 @@ impl Failure {
             Failure::NoEscapeDirection { .. } => "no_escape_direction",
             Failure::NoProgress => "no_progress",
             Failure::RepetitionBudget => "repetition_budget",
+            Failure::PathInfeasible { .. } => "path_infeasible",
         }
     }
 
@@ -161,6 +175,14 @@ impl Failure {
     pub(crate) fn label(&self) -> String {
         match self {
             Failure::NoEscapeDirection { rank } => format!("no_escape_direction_rank_{rank}"),
+            Failure::PathInfeasible {
+                from_waypoint,
+                to_waypoint,
+                theta_r_deg,
+                ..
+            } => format!(
+                "path_infeasible_waypoint_{from_waypoint}_to_{to_waypoint}_theta_r_{theta_r_deg}deg"
+            ),
             other => other.class().to_string(),
         }
     }
@@ -173,6 +195,18 @@ impl std::fmt::Display for Failure {
                 f,
                 "no_escape_direction (the brackets at the pinch have rank {rank} and do not span the \
                  direction that opens LL')"
+            ),
+            Failure::PathInfeasible {
+                from_waypoint,
+                to_waypoint,
+                theta_r_deg,
+                psi_deg,
+            } => write!(
+                f,
+                "path_infeasible (θ_R forced to {theta_r_deg}° on the straight from waypoint \
+                 {from_waypoint} to {to_waypoint}, the sheet moving towards {psi_deg}° in its own \
+                 frame; no edge or corner of the sheet admits it: no controller completes this path \
+                 under the no-slip model, from any start)"
             ),
             other => f.write_str(other.class()),
         }

@@ -189,6 +189,19 @@ pub struct Infeasibility {
     pub cause: Cause,
 }
 
+impl Infeasibility {
+    /// The failure class a refused path ends with.
+    pub(crate) fn failure(&self) -> super::Failure {
+        let deg = |x: f64| x.to_degrees().round().clamp(-180.0, 180.0) as i16;
+        super::Failure::PathInfeasible {
+            from_waypoint: self.from_waypoint as u32,
+            to_waypoint: self.to_waypoint as u32,
+            theta_r_deg: deg(self.theta_r),
+            psi_deg: deg(self.psi),
+        }
+    }
+}
+
 impl std::fmt::Display for Infeasibility {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self.cause {
@@ -428,11 +441,14 @@ impl Components {
     }
 }
 
+/// Pieces at one end of a crossing, each with the θ_R range its slice holds (rad).
+type Ends = Vec<(Piece, f64, f64)>;
+
 /// What one crossing of a straight from an interval of θ₀ can do.
 struct Crossing {
     /// For each piece of the leaf joining entry and exit: the entry pieces with their θ_R ranges, and
     /// the exit pieces with theirs.
-    joined: Vec<(Vec<(Piece, f64, f64)>, Vec<(Piece, f64, f64)>)>,
+    joined: Vec<(Ends, Ends)>,
     /// The farthest the pieces the entry holds reach (m), and θ_R there (rad).
     reached_m: f64,
     theta_r: f64,
@@ -550,7 +566,7 @@ impl<'a> Oracle<'a> {
                 reached_m = st.length();
             }
             for &r in &entry {
-                let ends = |s: &Slice, uf: &mut UnionFind| -> Vec<(Piece, f64, f64)> {
+                let ends = |s: &Slice, uf: &mut UnionFind| -> Ends {
                     s.nodes
                         .iter()
                         .filter(|(i, _)| uf.root(*i) == r)
@@ -807,7 +823,10 @@ mod tests {
         // The same robot along the sheet's own axis, and the default robot at 45°, may cross.
         assert_eq!(oracle.check(&straight_towards(0.0, 0.2)), Ok(()));
         let default = region();
-        assert_eq!(Oracle::new(&default, 0.0).check(&straight_towards(45.0, 0.2)), Ok(()));
+        assert_eq!(
+            Oracle::new(&default, 0.0).check(&straight_towards(45.0, 0.2)),
+            Ok(())
+        );
     }
 
     #[test]
@@ -815,7 +834,10 @@ mod tests {
         // 0.2 mm of travel turns θ_R by at most 0.2 mm / 2a ≈ 2° from any entry: an entry at a sheet
         // axis (where H is not empty) gets over it before H closes.
         let r = short_robot();
-        assert_eq!(Oracle::new(&r, 0.0).check(&straight_towards(45.0, 0.0002)), Ok(()));
+        assert_eq!(
+            Oracle::new(&r, 0.0).check(&straight_towards(45.0, 0.0002)),
+            Ok(())
+        );
     }
 
     /// Every pose of H at θ_R in a range lies in some piece of the range's region.

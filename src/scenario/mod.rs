@@ -15,7 +15,7 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use crate::bounds::{self, ParamError};
-use crate::control::{Controller, ControllerParams, StartGrid, StartSearch};
+use crate::control::{Controller, ControllerParams, Oracle, StartGrid, StartSearch};
 use crate::model::{Kinematics, Path, Pose2, Region, RobotGeometry, Sheet, SHEET_SIDE_MIN_M};
 use crate::plant::physics::{PhysicsError, PhysicsParams};
 use crate::plant::KinematicPlant;
@@ -722,10 +722,14 @@ impl Scenario {
                 params: &f.controller,
             };
             let all = search.candidates(&StartGrid::default());
-            let best = search
-                .best_of(&all)
-                .map_err(|e| invalid("start.auto", "true".into(), e.to_string()))?;
-            if best.completes {
+            // A path no controller completes from any start is refused by the controller when it
+            // runs (`path_infeasible`): any start in H will do, and none is searched for.
+            let refused = Oracle::new(&region, 0.0).check(&path).is_err();
+            let best = match search.best_of(&all) {
+                Err(_) if refused && !all.is_empty() => all[0],
+                other => other.map_err(|e| invalid("start.auto", "true".into(), e.to_string()))?,
+            };
+            if best.completes || refused {
                 best.start
             } else {
                 escaping_start(&f, &path, &all, f.start.auto_controller_runs as usize)

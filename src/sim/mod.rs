@@ -198,7 +198,9 @@ impl RunSummary {
         match cmd.phase {
             Phase::Done => Some(Outcome::Completed),
             Phase::Stuck => Some(Outcome::Stuck(match cmd.event {
-                Some(Event::EscapeFailed { failure, .. }) => failure,
+                Some(Event::EscapeFailed { failure, .. } | Event::PathRefused { failure }) => {
+                    failure
+                }
                 _ => Failure::NoProgress,
             })),
             _ => None,
