@@ -184,7 +184,10 @@ impl Predictor<'_> {
         let ds = beta * h / self.path.duration();
         let (mut x, mut s) = (shape, s);
         for _ in 0..n {
-            let Some(seg) = self.region.segment(&x) else {
+            // The clearance of every shape reached, the start's included (min is idempotent).
+            let (seg, clearance) = self.region.segment_and_clearance(&x);
+            out.min_clearance = out.min_clearance.min(clearance);
+            let Some(seg) = seg else {
                 out.stayed_in_h = false;
                 out.min_length = 0.0;
                 break;
@@ -199,10 +202,11 @@ impl Predictor<'_> {
             }
             x = self.midpoint_step(&x, s, beta, policy, &seg, h, ds);
             s = (s + ds).clamp(0.0, 1.0);
-            out.min_clearance = out.min_clearance.min(self.region.min_clearance(&x));
         }
         if out.stayed_in_h {
-            match self.region.segment(&x) {
+            let (seg, clearance) = self.region.segment_and_clearance(&x);
+            out.min_clearance = out.min_clearance.min(clearance);
+            match seg {
                 Some(seg) => {
                     if seg.length() < out.min_length {
                         out.min_length = seg.length();

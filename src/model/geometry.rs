@@ -68,6 +68,11 @@ impl Pose2 {
 /// Rotation matrix R(θ).
 pub(crate) fn rot(theta: f64) -> Matrix2<f64> {
     let (s, c) = theta.sin_cos();
+    rot_of(s, c)
+}
+
+/// R(θ) from sin θ and cos θ.
+pub(crate) fn rot_of(s: f64, c: f64) -> Matrix2<f64> {
     Matrix2::new(c, -s, s, c)
 }
 

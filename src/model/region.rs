@@ -13,7 +13,7 @@
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use super::geometry::{rot, Pose2, RobotGeometry, Sheet};
+use super::geometry::{rot_of, Pose2, RobotGeometry, Sheet};
 
 /// An axis-aligned rectangle `[lo.x, hi.x] × [lo.y, hi.y]` of the paper frame (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -164,6 +164,11 @@ impl Region {
     /// Half extents of a wheel footprint (the paper-frame box of the rotated contact patch).
     pub(crate) fn footprint_half_extents(&self, theta_r: f64) -> Vector2<f64> {
         let (s, c) = theta_r.sin_cos();
+        self.footprint_of(s, c)
+    }
+
+    /// [`Self::footprint_half_extents`] from sin θ_R and cos θ_R.
+    fn footprint_of(&self, s: f64, c: f64) -> Vector2<f64> {
         let (l, w) = (
             self.geometry.patch_half_length,
             self.geometry.patch_half_width,
@@ -173,9 +178,15 @@ impl Region {
 
     /// Per-wheel rectangles of Fig. 3 (the light rectangles).
     pub fn wheel_rects(&self, theta_r: f64) -> WheelRects {
-        let e = self.footprint_half_extents(theta_r);
+        let (s, c) = theta_r.sin_cos();
+        self.wheel_rects_of(s, c)
+    }
+
+    /// [`Self::wheel_rects`] from sin θ_R and cos θ_R.
+    fn wheel_rects_of(&self, s: f64, c: f64) -> WheelRects {
+        let e = self.footprint_of(s, c);
         let h = self.sheet.half_extents();
-        let r = rot(theta_r);
+        let r = rot_of(s, c);
         let rects = std::array::from_fn(|i| {
             let q = r * self.geometry.wheel_position(i);
             let half = if i < 2 { h - e } else { h + e };
@@ -209,9 +220,15 @@ impl Region {
     /// Each wheel's clearance to the edge that constrains it (m): for a hand, how far its footprint is
     /// inside the sheet; for a foot, how far its footprint is outside. Negative when violated.
     pub(crate) fn clearances(&self, shape: &Pose2) -> [f64; 4] {
-        let e = self.footprint_half_extents(shape.theta);
+        let (s, c) = shape.theta.sin_cos();
+        self.clearances_of(shape, s, c)
+    }
+
+    /// [`Self::clearances`] from sin θ_R and cos θ_R.
+    fn clearances_of(&self, shape: &Pose2, s: f64, c: f64) -> [f64; 4] {
+        let e = self.footprint_of(s, c);
         let h = self.sheet.half_extents();
-        let r = rot(shape.theta);
+        let r = rot_of(s, c);
         std::array::from_fn(|i| {
             let p = shape.position() + r * self.geometry.wheel_position(i);
             if i < 2 {
@@ -229,13 +246,30 @@ impl Region {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// [`Self::segment`] and [`Self::min_clearance`] of one shape, its heading's sine and cosine
+    /// taken once (the look-ahead asks for both at every step).
+    pub(crate) fn segment_and_clearance(&self, shape: &Pose2) -> (Option<Segment>, f64) {
+        let (s, c) = shape.theta.sin_cos();
+        let clearance = self
+            .clearances_of(shape, s, c)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        (self.segment_of(shape, s, c), clearance)
+    }
+
     /// The segment LL' through the current robot centre, or `None` when the centre is not in H.
     pub fn segment(&self, shape: &Pose2) -> Option<Segment> {
+        let (s, c) = shape.theta.sin_cos();
+        self.segment_of(shape, s, c)
+    }
+
+    /// [`Self::segment`] from sin θ_R and cos θ_R.
+    fn segment_of(&self, shape: &Pose2, sin: f64, cos: f64) -> Option<Segment> {
         // The piece of [`Self::line_pieces`] that holds t = 0, followed through the feet's cuts alone:
         // the pieces are disjoint, and a piece without t = 0 has no part with it.
-        let w = self.wheel_rects(shape.theta);
+        let w = self.wheel_rects_of(sin, cos);
         let p = shape.position();
-        let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
+        let u = Vector2::new(cos, sin);
         let mut seg = hands_piece(&w, &p, &u)?;
         if !(seg.t_max_end <= 0.0 && seg.t_min_end >= 0.0) {
             return None;
