@@ -9,7 +9,13 @@
 //! cargo bench --bench step_accuracy -- 2 --reference-dt 0.0005
 //! cargo bench --bench step_accuracy -- 3 --step-error 3e-7   # the default run at another bound
 //! cargo bench --bench step_accuracy -- 3 --only closed         # the cases whose label has "closed"
+//! cargo bench --bench step_accuracy -- 10 --only closed --perturb 1e-9
 //! ```
+//!
+//! `--perturb D`: instead of the default steps, the reference again with the robot's start moved by
+//! D metres along the sheet's x axis (x_R + D): how far two runs at the same fine steps drift apart
+//! from a difference far below any step's error, the yardstick for trials whose reference itself is
+//! that sensitive.
 //!
 //! Cases: the default hexagon on the physics plant in closed loop (perfect robot), then the first N
 //! trials (batch seed 1) of `hexagon_closed_loop`, `hexagon_open_loop`, `switch_r_closed_loop` and
@@ -122,6 +128,13 @@ fn with_step(sc: &Scenario, dt_s: f64) -> Scenario {
     Scenario::rebuild(sc).expect("valid step length")
 }
 
+/// `sc` with the robot's start moved by `dx_m` along the sheet's x axis.
+fn with_start_moved(sc: &Scenario, dx_m: f64) -> Scenario {
+    let mut sc = sc.clone();
+    sc.file.start.x_r += dx_m;
+    Scenario::rebuild(sc).expect("valid start")
+}
+
 /// `sc` with adaptive steps under the local error bound `bound_m`.
 fn with_bound(sc: &Scenario, bound_m: f64) -> Scenario {
     let mut sc = sc.clone();
@@ -158,6 +171,12 @@ fn main() {
                 .expect("--step-error: a local error bound in metres")
         });
 
+    let perturb: Option<f64> = args
+        .iter()
+        .position(|a| a == "--perturb")
+        .and_then(|i| args.get(i + 1))
+        .map(|s| s.parse().expect("--perturb: a distance in metres"));
+
     // `--only TEXT`: the cases whose label contains TEXT (e.g. `closed_loop`).
     let only: Option<&String> = args
         .iter()
@@ -189,20 +208,26 @@ fn main() {
     let mut failed = vec![0_usize; names.len()];
     let (mut wall_default, mut wall_reference) = (0.0, 0.0);
     for case in &cases {
-        let own = match bound {
-            Some(b) => with_bound(&case.scenario, b),
-            None => case.scenario.clone(),
+        let own = match (perturb, bound) {
+            (Some(d), _) => with_step(&with_start_moved(&case.scenario, d), reference_dt),
+            (None, Some(b)) => with_bound(&case.scenario, b),
+            (None, None) => case.scenario.clone(),
         };
         let (a, ta) = timed(&own, case.seed);
         let (b, tb) = timed(&with_step(&case.scenario, reference_dt), case.seed);
         wall_default += ta;
         wall_reference += tb;
+        let mode = own
+            .file
+            .physics
+            .step_mode(own.file.simulation.loop_kind == LoopKind::Closed);
         println!(
             "\n{}: {} in {ta:.2} s, fixed {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
             case.label,
-            own.file
-                .physics
-                .step_mode(own.file.simulation.loop_kind == LoopKind::Closed),
+            match perturb {
+                Some(d) => format!("{mode}, start moved by {d:e} m"),
+                None => mode,
+            },
             reference_dt * 1e3,
             tb / ta
         );
@@ -219,7 +244,14 @@ fn main() {
         };
         println!(
             "  {:<30} {:>24} {:>24} {:>11}  within target",
-            "metric", "default", "reference", "ref − def"
+            "metric",
+            if perturb.is_some() {
+                "moved start"
+            } else {
+                "default"
+            },
+            "reference",
+            "ref − def"
         );
         for (k, name) in names.iter().enumerate() {
             let (fa, fb, diff, ok) = compare(name, &a[k], &b[k]);

@@ -425,8 +425,8 @@ impl Problem {
         spin: Option<&SpinVar>,
         limit_n: f64,
     ) -> usize {
-        let stick = self.stick_stiffness(slider, surface, point, spin);
         let mut c = self.rows(slider, surface, point, spin, 0.0);
+        let stick = self.stick_stiffness_of(&c);
         c.limit = limit_n.max(0.0);
         c.stiffness = stick / self.h;
         c.shape = ForceShape::Huber;
@@ -447,7 +447,11 @@ impl Problem {
         point: Vector2<f64>,
         spin: Option<&SpinVar>,
     ) -> f64 {
-        let c = self.rows(slider, surface, point, spin, 0.0);
+        self.stick_stiffness_of(&self.rows(slider, surface, point, spin, 0.0))
+    }
+
+    /// [`Self::stick_stiffness`] of a contact's unscaled slip rows.
+    fn stick_stiffness_of(&self, c: &Contact) -> f64 {
         let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
         for j in 0..c.n {
             let inv = 1.0 / self.mass[c.idx[j]];
