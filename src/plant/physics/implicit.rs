@@ -688,14 +688,18 @@ impl Problem {
                 c.eval_at(c.z(x))
             };
             let [hxx, hxy, hxz, hyy, hyz, hzz] = c.hessian_of(&e).map(|v| v * c.weight);
+            // A contact's variables ascend (`rows`: one body's three, the other's, the spin), so
+            // its part of the lower triangle is b ≤ a; otherwise each pair is tested.
+            let ascending = c.idx[..c.n].windows(2).all(|w| w[0] < w[1]);
             for a in 0..c.n {
                 // (H G)_a
                 let ta = hxx * c.gx[a] + hxy * c.gy[a] + hxz * c.gz[a];
                 let tb = hxy * c.gx[a] + hyy * c.gy[a] + hyz * c.gz[a];
                 let tc = hxz * c.gx[a] + hyz * c.gy[a] + hzz * c.gz[a];
                 let row = &mut hm[c.idx[a]];
-                for b in 0..c.n {
-                    if c.idx[b] <= c.idx[a] {
+                let upto = if ascending { a + 1 } else { c.n };
+                for b in 0..upto {
+                    if ascending || c.idx[b] <= c.idx[a] {
                         row[c.idx[b]] += ta * c.gx[b] + tb * c.gy[b] + tc * c.gz[b];
                     }
                 }

@@ -189,7 +189,7 @@ impl StepSolver for ImplicitSolver {
             let state = &self.wheels[i];
             // The Hertz patch under this wheel's load of the moment: its tangential stiffness, its
             // half-length (the bristles' relaxation length) and its spin lever.
-            let patch = scene.patches[i].at_load(w.normal.max(f64::MIN_POSITIVE));
+            let patch = scene.loaded_patch(i);
             let patch_k = oring::tangential_stiffness(p.oring.shore_a_hardness, &patch);
             let half_length = patch.half_length_m;
             let lever = if p.oring.spin_friction {

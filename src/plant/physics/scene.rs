@@ -13,6 +13,8 @@
 //! Not here: how a step's forces are found (the step solvers, `step`), drive-loss judgement
 //! (`plant`).
 
+use std::cell::Cell;
+
 use nalgebra::Vector2;
 use rapier2d_f64::math::Rotation;
 use rapier2d_f64::prelude::{
@@ -108,6 +110,12 @@ pub(crate) struct Scene {
     /// Each wheel's Hertz patch at the reference load (a quarter of the weight); a step scales it to
     /// the wheel's load of the moment.
     pub(crate) patches: [HertzPatch; 4],
+    /// The sheet's and the chassis's poses as last converted from rapier's, by the bits of rapier's
+    /// pose: a step reads each several times between two moves.
+    pose_memo: [Cell<Option<([u64; 4], Pose2)>>; 2],
+    /// Each wheel's patch at its load of the moment, by the bits of the load: the step solver and
+    /// the surface labels read it at the same load.
+    patch_memo: [Cell<Option<(u64, HertzPatch)>>; 4],
 }
 
 fn check_geometry(g: &RobotGeometry, sheet: &Sheet) -> Result<(), PhysicsError> {
@@ -249,6 +257,8 @@ impl Scene {
             weight_points,
             vertical_stiffness,
             patches,
+            pose_memo: Default::default(),
+            patch_memo: Default::default(),
         };
         scene.classify();
         scene.update_loads().map_err(|_| {
@@ -340,7 +350,43 @@ impl Scene {
     }
 
     pub(crate) fn body_pose(&self, h: RigidBodyHandle) -> Pose2 {
-        pose_from_glam(self.world.bodies[h].position())
+        let p = self.world.bodies[h].position();
+        let memo = if h == self.paper {
+            &self.pose_memo[0]
+        } else if h == self.chassis {
+            &self.pose_memo[1]
+        } else {
+            return pose_from_glam(p);
+        };
+        let key = [
+            p.translation.x,
+            p.translation.y,
+            p.rotation.re,
+            p.rotation.im,
+        ]
+        .map(f64::to_bits);
+        match memo.get() {
+            Some((k, pose)) if k == key => pose,
+            _ => {
+                let pose = pose_from_glam(p);
+                memo.set(Some((key, pose)));
+                pose
+            }
+        }
+    }
+
+    /// Wheel `i`'s Hertz patch under its load of the moment (a lifted wheel keeps a vanishing
+    /// patch).
+    pub(crate) fn loaded_patch(&self, i: usize) -> HertzPatch {
+        let load = self.wheels[i].normal.max(f64::MIN_POSITIVE);
+        match self.patch_memo[i].get() {
+            Some((k, patch)) if k == load.to_bits() => patch,
+            _ => {
+                let patch = self.patches[i].at_load(load);
+                self.patch_memo[i].set(Some((load.to_bits(), patch)));
+                patch
+            }
+        }
     }
 
     /// Contact point of wheel `w`, world (m).
@@ -360,9 +406,8 @@ impl Scene {
     pub(crate) fn classify(&mut self) {
         let robot = self.body_pose(self.chassis);
         let paper = self.body_pose(self.paper);
-        for (w, reference) in self.wheels.iter_mut().zip(&self.patches) {
-            // A lifted wheel keeps a vanishing patch at its contact point.
-            let hertz = reference.at_load(w.normal.max(f64::MIN_POSITIVE));
+        let loaded: [HertzPatch; 4] = std::array::from_fn(|i| self.loaded_patch(i));
+        for (w, hertz) in self.wheels.iter_mut().zip(loaded) {
             let patch = Ellipse {
                 center: paper.inverse_transform_point(robot.transform_point(w.local)),
                 heading: robot.theta + w.yaw - paper.theta,
