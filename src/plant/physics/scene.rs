@@ -92,6 +92,9 @@ pub(crate) struct SceneContact {
     pub(crate) mu: FrictionPair,
 }
 
+/// A body's pose as the crate's type, with the bits of the rapier pose it came from.
+type PoseMemo = ([u64; 4], Pose2);
+
 /// The bodies, the wheels and the sheet's weight points.
 pub(crate) struct Scene {
     pub(crate) world: PhysicsWorld,
@@ -112,7 +115,7 @@ pub(crate) struct Scene {
     pub(crate) patches: [HertzPatch; 4],
     /// The sheet's and the chassis's poses as last converted from rapier's, by the bits of rapier's
     /// pose: a step reads each several times between two moves.
-    pose_memo: [Cell<Option<([u64; 4], Pose2)>>; 2],
+    pose_memo: [Cell<Option<PoseMemo>>; 2],
     /// Each wheel's patch at its load of the moment, by the bits of the load: the step solver and
     /// the surface labels read it at the same load.
     patch_memo: [Cell<Option<(u64, HertzPatch)>>; 4],
