@@ -67,6 +67,8 @@ fn main() {
     let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
     let diagnose = std::env::var("DIAGNOSE").is_ok();
     let mut diagnoses: BTreeMap<&'static str, usize> = BTreeMap::new();
+    // |θ_R − ψ| (°) where each run that stopped on a straight stopped.
+    let mut offsets: Vec<f64> = Vec::new();
     // ONLY=i runs trial i alone.
     let only: Option<usize> = std::env::var("ONLY").ok().and_then(|v| v.parse().ok());
     for i in 0..trials {
@@ -261,13 +263,24 @@ fn main() {
             }
         }
         if diagnose && !matches!(s.outcome, Outcome::Completed) {
-            let what = diagnose_failure(&sc, &rows, i);
+            let what = diagnose_failure(&sc, &rows, i, &mut offsets);
             *diagnoses.entry(what).or_default() += 1;
         }
         *classes.entry(class).or_default() += 1;
     }
     if diagnose {
         println!("  oracle's diagnosis of the failures: {diagnoses:?}");
+        offsets.sort_by(f64::total_cmp);
+        if !offsets.is_empty() {
+            println!(
+                "  |θ_R − ψ| where the {} runs that stopped on a straight stopped: median {:.1}°, {} within 5°, range {:.1}–{:.1}°",
+                offsets.len(),
+                offsets[offsets.len() / 2],
+                offsets.iter().filter(|&&o| o <= 5.0).count(),
+                offsets[0],
+                offsets[offsets.len() - 1]
+            );
+        }
     }
     let ran = trials - refused;
     println!(
@@ -298,7 +311,12 @@ fn main() {
 }
 
 /// The oracle's view of a failed run: which case it is (module doc), with a line on stderr.
-fn diagnose_failure(sc: &Scenario, rows: &[(f64, Pose2)], trial: usize) -> &'static str {
+fn diagnose_failure(
+    sc: &Scenario,
+    rows: &[(f64, Pose2)],
+    trial: usize,
+    offsets: &mut Vec<f64>,
+) -> &'static str {
     let region = sc.region();
     let oracle = Oracle::new(&region, 0.0);
     if let Err(proof) = oracle.check(&sc.path) {
@@ -344,6 +362,16 @@ fn diagnose_failure(sc: &Scenario, rows: &[(f64, Pose2)], trial: usize) -> &'sta
     } else {
         None
     };
+    // The sideways authority on the straight's leaf where the run stopped: the bracket [f_β, f_α]
+    // moves the robot across g by sin(ψ − θ_R)/2a per unit area in (position along g, travel).
+    let off = mobipulator::model::wrap_angle(end.theta - st.psi);
+    if on {
+        offsets.push(off.abs().to_degrees());
+    }
+    eprintln!(
+        "trial {trial}: |θ_R − ψ| where it stopped {:.1}°",
+        off.abs().to_degrees()
+    );
     eprintln!(
         "trial {trial}: stopped at s = {s_end:.3} {} the straight from waypoint {} to {} (ψ = {:.0}°, {:.3} m, s {:.3}..{:.3}); entry windows {}; θ_R {} {:.0}° ({}); crossable from the entry state: {:?}, from where it stopped: {:?}",
         if on { "on" } else { "before" },
