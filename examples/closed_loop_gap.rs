@@ -59,6 +59,14 @@ enum Change {
     Gain([f64; 3]),
     BracketHalf(f64),
     Threshold(f64),
+    /// `controller.no_progress_repetitions`, whether the correction acts during escapes
+    /// (`controller.escape_feedback`) and whether a repetition the model cannot place from the
+    /// measured shape is placed from its own prediction (`controller.escape_from_model`).
+    Escape {
+        window: u32,
+        feedback: bool,
+        from_model: bool,
+    },
 }
 
 impl Change {
@@ -79,6 +87,19 @@ impl Change {
             }
             Change::BracketHalf(v) => format!("bracket half δt = {v} s"),
             Change::Threshold(v) => format!("threshold w = {} mm (from 3 mm)", 1e3 * v),
+            Change::Escape {
+                window,
+                feedback,
+                from_model,
+            } => format!(
+                "window {window} repetitions, correction {} during escapes{}",
+                if *feedback { "on" } else { "held" },
+                if *from_model {
+                    ", placed from the model's prediction"
+                } else {
+                    ""
+                }
+            ),
         }
     }
 
@@ -109,6 +130,16 @@ impl Change {
                     d.servo_gain_v_s_per_rad *= f;
                     d.servo_integral_gain_v_per_rad *= f;
                 }
+            }
+            Change::Escape {
+                window,
+                feedback,
+                from_model,
+            } => {
+                sc.file.controller.no_progress_repetitions = window;
+                sc.file.controller.max_repetitions = sc.file.controller.max_repetitions.max(window);
+                sc.file.controller.escape_feedback = feedback;
+                sc.file.controller.escape_from_model = from_model;
             }
             Change::Gain(_) | Change::BracketHalf(_) | Change::Threshold(_) => {}
         }
@@ -190,15 +221,28 @@ fn main() {
         let named: Vec<&String> = args
             .iter()
             .filter(|a| {
-                ["latency", "period", "servo", "gain", "bracket", "dt"].contains(&a.as_str())
+                [
+                    "latency", "period", "servo", "gain", "bracket", "dt", "escape",
+                ]
+                .contains(&a.as_str())
             })
             .collect();
-        (named.is_empty() && s != "dt") || named.iter().any(|a| *a == s)
+        (named.is_empty() && s != "dt" && s != "escape") || named.iter().any(|a| *a == s)
     };
     let mut cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)
         .expect("scenarios/calibration.toml");
-    let (row, mut x) =
-        calibrated_point(&cal, Path::new("results/calibration/samples.csv")).expect("samples.csv");
+    let samples = Path::new("results/calibration/samples.csv");
+    let (row, mut x) = match args
+        .iter()
+        .position(|a| a == "--row")
+        .and_then(|i| args.get(i + 1))
+    {
+        Some(n) => {
+            let n: usize = n.parse().expect("--row N");
+            (n, sample_row(&cal, samples, n))
+        }
+        None => calibrated_point(&cal, samples).expect("samples.csv"),
+    };
     // §5.3's w (and δt, K where the calibration file does not fit them) set through the same
     // mechanism, at the controller's defaults unless a row changes them.
     for (name, key, default) in [
@@ -235,6 +279,25 @@ fn main() {
     if want("dt") {
         let calibrated = x[parameter(&cal, "bracket_dt_s")];
         bracket_detail(&cal, &x, row, r, n_r, calibrated);
+    }
+
+    if want("escape") {
+        let changes: Vec<Change> = [
+            (5, true, false),
+            (18, true, false),
+            (5, false, false),
+            (5, true, true),
+            (18, true, true),
+            (5, false, true),
+        ]
+        .into_iter()
+        .map(|(window, feedback, from_model)| Change::Escape {
+            window,
+            feedback,
+            from_model,
+        })
+        .collect();
+        escape_rows(&cal, &x, row, (hex, n_hex), (r, n_r), &changes);
     }
 
     let mut changes = Vec::new();
@@ -618,6 +681,262 @@ fn bracket_detail(cal: &Calibration, x: &[f64], row: usize, r: usize, n_r: usize
                 median(goal.iter().filter_map(|t| t.after_escape_s).collect()),
                 100.0 * g("escape_position_error_m"),
                 100.0 * g("start_goal_position_error_m"),
+            );
+        }
+    }
+    println!();
+}
+
+/// Row `n` (its `evaluation`) of `samples.csv`: the parameter values in the calibration's order.
+fn sample_row(cal: &Calibration, samples: &Path, n: usize) -> Vec<f64> {
+    let mut rd = csv::Reader::from_path(samples).expect("samples.csv");
+    let head = rd.headers().expect("a header").clone();
+    let col = |name: &str| head.iter().position(|h| h == name).expect(name);
+    let ev = col("evaluation");
+    for r in rd.records() {
+        let r = r.expect("a row");
+        if r[ev].parse::<usize>().ok() == Some(n) {
+            return cal
+                .parameters
+                .iter()
+                .map(|p| r[col(&p.name)].parse().expect("a number"))
+                .collect();
+        }
+    }
+    panic!("samples.csv has no evaluation {n}");
+}
+
+/// One R test under a change, with the sheet's error against x_P(s) at the start and end of each
+/// bracket repetition (true sheet centre, m).
+struct EscapeTest {
+    test: RTest,
+    /// (error at the repetition's start, at its end) for every repetition that ended.
+    repetitions: Vec<(f64, f64)>,
+}
+
+fn escape_test(sc: &Scenario, seed: u64) -> Result<EscapeTest, String> {
+    let test = r_test(sc, seed)?;
+    let mut repetitions = Vec::new();
+    let mut open: Option<f64> = None;
+    run_trial(&trial_setup(sc, seed), |r| {
+        let e = (r.x_p - r.x_p_target).hypot(r.y_p - r.y_p_target);
+        for ev in r.event.split(';') {
+            let ends = ev.starts_with("repetition_")
+                || ev.starts_with("escaped_")
+                || ev.starts_with("stuck_")
+                || ev.starts_with("sequence_");
+            if ends {
+                if let Some(e0) = open.take() {
+                    repetitions.push((e0, e));
+                }
+            }
+            if ev.starts_with("repetition_") || ev.starts_with("switch_") {
+                open = Some(e);
+            }
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    Ok(EscapeTest { test, repetitions })
+}
+
+/// The `escape` rows: the stop after repetitions without progress and the correction during
+/// escapes, on both closed-loop experiments, with R's endings and its per-repetition error.
+fn escape_rows(
+    cal: &Calibration,
+    x: &[f64],
+    row: usize,
+    (hex, n_hex): (usize, usize),
+    (r, n_r): (usize, usize),
+    changes: &[Change],
+) {
+    let templates = [hex, r].map(|k| cal.template(k, x).expect("a valid point"));
+    let jobs: Vec<(usize, bool, usize)> = (0..changes.len())
+        .flat_map(|c| {
+            (0..n_hex)
+                .map(move |i| (c, true, i))
+                .chain((0..n_r).map(move |i| (c, false, i)))
+        })
+        .collect();
+    type Out = Result<(Option<Cells>, Option<EscapeTest>), String>;
+    let out: Vec<Out> = jobs
+        .par_iter()
+        .map(|&(c, is_hex, i)| {
+            let (seed, sc, _) = draw_trial(&templates[usize::from(!is_hex)], cal.seed, i);
+            let mut sc = sc.map_err(|e| e.to_string())?;
+            changes[c].apply(&mut sc);
+            if is_hex {
+                LoopTrial.run(&sc, seed).map(|v| (Some(Cells(v)), None))
+            } else {
+                escape_test(&sc, seed).map(|t| (None, Some(t)))
+            }
+        })
+        .collect();
+    println!(
+        "the escape's stop and correction at row {row} of results/calibration/samples.csv; \
+         {n_hex} hexagon and {n_r} R closed-loop trials a row, seed {}",
+        cal.seed
+    );
+    println!();
+    println!(
+        "| change | hexagon: drive kept | hexagon: max deviation, largest of all (of drive kept) | \
+         hexagon: max angle deviation, largest of all (of drive kept) | R: at the goal | R: given up, no \
+         progress (drive lost too) | R: completed off the goal | R at the goal: repetitions, median \
+         (range) | R at the goal: bracket time, median | R at the goal: error where the escape \
+         completed, median (range) | R at the goal: error at the end, median | R: sheet error change \
+         per repetition, median (90 % of repetitions) | R: error at a repetition's end, median |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (c, change) in changes.iter().enumerate() {
+        let mine: Vec<&Out> = jobs
+            .iter()
+            .zip(&out)
+            .filter(|((cc, _, _), _)| *cc == c)
+            .map(|(_, o)| o)
+            .collect();
+        let failed = mine.iter().filter(|o| o.is_err()).count();
+        let h: Vec<&Cells> = mine
+            .iter()
+            .filter_map(|o| o.as_ref().ok().and_then(|(h, _)| h.as_ref()))
+            .collect();
+        let rr: Vec<&EscapeTest> = mine
+            .iter()
+            .filter_map(|o| o.as_ref().ok().and_then(|(_, t)| t.as_ref()))
+            .collect();
+        let kept: Vec<&&Cells> = h.iter().filter(|t| !t.flag("mode_lost")).collect();
+        let dev = |v: &[&Cells]| {
+            max(&v
+                .iter()
+                .map(|t| t.num("max_position_deviation_m"))
+                .collect::<Vec<_>>())
+        };
+        let ang = |v: &[&Cells]| {
+            max(&v
+                .iter()
+                .map(|t| t.num("max_angle_deviation_rad").to_degrees())
+                .collect::<Vec<_>>())
+        };
+        let kept_c: Vec<&Cells> = kept.iter().map(|t| **t).collect();
+        let goal: Vec<&&EscapeTest> = rr
+            .iter()
+            .filter(|t| t.test.cells.flag("goal_reached"))
+            .collect();
+        let stalled: Vec<&&EscapeTest> = rr
+            .iter()
+            .filter(|t| {
+                !t.test.cells.flag("goal_reached")
+                    && !t.test.cells.flag("completed")
+                    && t.test.cells.label("failure_class") == "no_progress"
+            })
+            .collect();
+        let stalled_lost = stalled
+            .iter()
+            .filter(|t| t.test.cells.flag("mode_lost"))
+            .count();
+        let off = rr
+            .iter()
+            .filter(|t| !t.test.cells.flag("goal_reached") && t.test.cells.flag("completed"))
+            .count();
+        let g = |name: &str| -> Vec<f64> {
+            goal.iter()
+                .map(|t| t.test.cells.num(name))
+                .filter(|v| v.is_finite())
+                .collect()
+        };
+        let lo = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::min);
+        let (reps, esc) = (g("bracket_repetitions"), g("escape_position_error_m"));
+        let mut growth: Vec<f64> = rr
+            .iter()
+            .flat_map(|t| t.repetitions.iter().map(|(a, b)| b - a))
+            .collect();
+        growth.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            if growth.is_empty() {
+                f64::NAN
+            } else {
+                growth[((growth.len() - 1) as f64 * p).round() as usize]
+            }
+        };
+        let ends: Vec<f64> = rr
+            .iter()
+            .flat_map(|t| t.repetitions.iter().map(|(_, b)| *b))
+            .collect();
+        let failed_note = if failed > 0 {
+            format!(" ({failed} trials could not run)")
+        } else {
+            String::new()
+        };
+        println!(
+            "| {}{failed_note} | {}/{} | {:.1} cm ({:.1} cm) | {:.1}° ({:.1}°) | {}/{} | {} ({stalled_lost}) | {off} | {:.0} ({:.0}–{:.0}) | {:.0} s | {:.1} mm ({:.1}–{:.1} mm) | {:.1} mm | {:+.2} mm ({:+.2} to {:+.2} mm; {} repetitions) | {:.1} mm |",
+            change.label(),
+            kept.len(),
+            h.len(),
+            100.0 * dev(&h),
+            100.0 * dev(&kept_c),
+            ang(&h),
+            ang(&kept_c),
+            goal.len(),
+            rr.len(),
+            stalled.len(),
+            median(reps.clone()),
+            lo(&reps),
+            max(&reps),
+            median(g("bracket_duration_s")),
+            1e3 * median(esc.clone()),
+            1e3 * lo(&esc),
+            1e3 * max(&esc),
+            1e3 * median(g("start_goal_position_error_m")),
+            1e3 * q(0.5),
+            1e3 * q(0.05),
+            1e3 * q(0.95),
+            growth.len(),
+            1e3 * median(ends),
+        );
+    }
+    println!();
+    // The same tests counted at the goal under other heading tolerances (the position's stays at the
+    // scenario's 2 cm): the sheet turns about its +y edge's midpoint, so its centre moves
+    // 0.14 m × Δθ (2.4 mm a degree) and the heading tolerance caps the location error of the tests
+    // it passes.
+    println!(
+        "| change | goal heading tolerance | R: at the goal | repetitions, median | bracket time, median | \
+         error where the escape completed, median (range) | error at the end, median | heading error at the end, median |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (c, change) in changes.iter().enumerate() {
+        let rr: Vec<&EscapeTest> = jobs
+            .iter()
+            .zip(&out)
+            .filter(|((cc, h, _), _)| *cc == c && !*h)
+            .filter_map(|(_, o)| o.as_ref().ok().and_then(|(_, t)| t.as_ref()))
+            .collect();
+        for tol_deg in [5.0, 7.5, 10.0, 180.0] {
+            let goal: Vec<&&EscapeTest> = rr
+                .iter()
+                .filter(|t| {
+                    let c = &t.test.cells;
+                    c.num("start_goal_position_error_m") <= 0.02
+                        && c.num("start_goal_angle_error_rad").to_degrees() <= tol_deg
+                })
+                .collect();
+            let g = |name: &str| -> Vec<f64> {
+                goal.iter()
+                    .map(|t| t.test.cells.num(name))
+                    .filter(|v| v.is_finite())
+                    .collect()
+            };
+            let esc = g("escape_position_error_m");
+            println!(
+                "| {} | {tol_deg}° | {}/{} | {:.0} | {:.0} s | {:.1} mm ({:.1}–{:.1} mm) | {:.1} mm | {:.1}° |",
+                change.label(),
+                goal.len(),
+                rr.len(),
+                median(g("bracket_repetitions")),
+                median(g("bracket_duration_s")),
+                1e3 * median(esc.clone()),
+                1e3 * esc.iter().copied().fold(f64::NAN, f64::min),
+                1e3 * max(&esc),
+                1e3 * median(g("start_goal_position_error_m")),
+                median(g("start_goal_angle_error_rad")).to_degrees(),
             );
         }
     }

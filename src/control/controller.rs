@@ -68,6 +68,15 @@ pub struct ControllerParams {
     /// A switching point is given up when this many repetitions in a row did not improve its score
     /// (how far tracking gets before LL' closes below 2w, then the shortest LL' met). Range 1–10 000.
     pub no_progress_repetitions: u32,
+    /// Whether the §6.2 correction K·(x_P(s) − x̂_P) acts while a switching point is escaped
+    /// (bracket repetitions, approaches, searched sequences); `false`: the escape runs §5.3's motion
+    /// on the path's feed-forward alone (eq. 16–18) and the correction resumes with tracking.
+    pub escape_feedback: bool,
+    /// At a switching point, a repetition that cannot be placed from the measured x̂_R (the model
+    /// finds none that stays in H from it: camera noise near an edge) is placed from the shape the
+    /// model predicted for the end of the last one instead of giving the switching point up; whether
+    /// it is escaped is still judged on the measurement.
+    pub escape_from_model: bool,
     /// The search policy also considers repetitions whose halves each begin with a shift at β = 0,
     /// α servoing to that half's end for two time constants of the α servo (the `paper` policy never
     /// shifts).
@@ -110,6 +119,8 @@ impl Default for ControllerParams {
             switching_policy: SwitchingPolicy::Search,
             turn_anticipation: true,
             no_progress_repetitions: 5,
+            escape_feedback: true,
+            escape_from_model: false,
             bracket_shift: true,
             sequence_search: true,
             sequence_expansions: 300,
@@ -371,6 +382,8 @@ struct Bracket {
     elapsed: f64,
     /// Sequence searches run at this switching point.
     sequences: u32,
+    /// The shape the model predicts for the end of the current repetition (`escape_from_model`).
+    predicted: Option<Pose2>,
 }
 
 /// One decision of the escape: track on to `approach_to` first (an approach), or run one repetition
@@ -1001,9 +1014,11 @@ impl Controller {
                             stale: 0,
                             elapsed: 0.0,
                             sequences: 0,
+                            predicted: None,
                         };
                         match self.plan(m.shape, self.s, &b) {
                             Ok(plan) => {
+                                b.predicted = self.predicted_end(m.shape, plan);
                                 let first = self.start_plan(&mut b, plan);
                                 event = Some(match first {
                                     Event::Repetition { pattern, .. } => Event::SwitchingPoint {
@@ -1171,6 +1186,30 @@ impl Controller {
         ((2.0 / rate.max(1e-9)) / dt).ceil() * dt
     }
 
+    /// Where the model puts the shape at the end of `plan`'s repetition from `shape`, when
+    /// `escape_from_model` asks for it.
+    fn predicted_end(&self, shape: Pose2, plan: Plan) -> Option<Pose2> {
+        match plan {
+            Plan::Repetition {
+                pattern,
+                back_dt,
+                shift_dt,
+                end_fraction,
+            } if self.params.escape_from_model => Some(
+                self.model_repetition(
+                    shape,
+                    self.s,
+                    pattern,
+                    back_dt,
+                    shift_dt,
+                    Some(end_fraction),
+                )
+                .0,
+            ),
+            _ => None,
+        }
+    }
+
     /// Starts a decision of the escape on `b`: the event it books.
     fn start_plan(&mut self, b: &mut Bracket, plan: Plan) -> Event {
         match plan {
@@ -1248,8 +1287,18 @@ impl Controller {
                 return Err(fail(Failure::RepetitionBudget));
             }
         }
-        let plan = match self.plan(m.shape, self.s, &b) {
-            Ok(p) => p,
+        let from_model = b.predicted.filter(|_| self.params.escape_from_model);
+        let planned = match self.plan(m.shape, self.s, &b) {
+            Ok(p) => Ok((m.shape, p)),
+            Err(()) => from_model
+                .ok_or(())
+                .and_then(|x| self.plan(x, self.s, &b).map(|p| (x, p))),
+        };
+        let plan = match planned {
+            Ok((from, p)) => {
+                b.predicted = self.predicted_end(from, p);
+                p
+            }
             Err(()) => {
                 if let Some(e) = self.try_sequence(&mut b, m.shape) {
                     self.bracket = Some(b);
@@ -1548,7 +1597,14 @@ impl Controller {
             Some(sg) => pol.alpha(&sg),
             None => pol.recovery_alpha(&self.region, &m.shape),
         };
-        let xdot = self.paper_velocity(segment, s, beta, &m.paper);
+        // Without the escape's feedback the correction sees the target as measured: its error is zero.
+        let corrected = self.params.escape_feedback || phase == Phase::Tracking;
+        let paper = if corrected {
+            m.paper
+        } else {
+            self.path.paper_pose_and_tangent_on(segment, s).0
+        };
+        let xdot = self.paper_velocity(segment, s, beta, &paper);
         (
             alpha,
             self.kinematics
