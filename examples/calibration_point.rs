@@ -8,21 +8,34 @@
 //! calibration section asks about: the sheet's friction on the desk at the hexagon fit's × 0.63
 //! (`paper_on_desk_friction_scale = 0.63`), every other value the fit on every experiment's.
 //!
-//! `cargo run --release --example calibration_point -- [NAME=VALUE ...]` (about 2 × 12 s of wall
-//! time on 2 cores; the points are evaluated into a temporary folder).
+//! `--row N` takes row N of `samples.csv` in place of the calibrated point.
+//!
+//! `cargo run --release --example calibration_point -- [--row N] [NAME=VALUE ...]` (about 2 × 12 s
+//! of wall time on 2 cores; the points are evaluated into a temporary folder).
 
 use std::path::Path;
 
-use mobipulator::calibrate::evaluate::calibrated_point;
+use mobipulator::calibrate::evaluate::{calibrated_point, sample_point};
 use mobipulator::calibrate::output::{figure_name, interval, paper_text};
 use mobipulator::calibrate::{Calibration, Evaluator};
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
     let cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)
         .expect("scenarios/calibration.toml");
-    let (row, x) = calibrated_point(&cal, Path::new("results/calibration/samples.csv"))
-        .expect("results/calibration/samples.csv");
+    let samples = Path::new("results/calibration/samples.csv");
+    // `--row N`: that row of samples.csv in place of the calibrated point.
+    let (row, x) = match args.iter().position(|a| a == "--row") {
+        Some(i) => {
+            let n: usize = args
+                .get(i + 1)
+                .and_then(|n| n.parse().ok())
+                .expect("--row N");
+            args.drain(i..i + 2);
+            (n, sample_point(&cal, samples, n).expect("the row"))
+        }
+        None => calibrated_point(&cal, samples).expect("results/calibration/samples.csv"),
+    };
     let changes: Vec<(String, f64)> = if args.is_empty() {
         vec![("paper_on_desk_friction_scale".into(), 0.63)]
     } else {
@@ -64,7 +77,7 @@ fn main() {
         .collect::<Vec<_>>()
         .join(", ");
     println!(
-        "the calibrated point (row {row} of results/calibration/samples.csv) and it with {what}; \
+        "the point of row {row} of results/calibration/samples.csv and it with {what}; \
          trials {}, seed {}",
         cal.experiments
             .iter()

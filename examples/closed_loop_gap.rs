@@ -43,7 +43,7 @@ use std::path::Path;
 
 use mobipulator::batch::trials::{metric_schema, trial_setup, LoopTrial};
 use mobipulator::batch::{draw_trial, TrialRunner, Value};
-use mobipulator::calibrate::evaluate::calibrated_point;
+use mobipulator::calibrate::evaluate::{calibrated_point, sample_point};
 use mobipulator::calibrate::{Calibration, Parameter, SetAs};
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -239,7 +239,7 @@ fn main() {
     {
         Some(n) => {
             let n: usize = n.parse().expect("--row N");
-            (n, sample_row(&cal, samples, n))
+            (n, sample_point(&cal, samples, n).expect("the row"))
         }
         None => calibrated_point(&cal, samples).expect("samples.csv"),
     };
@@ -687,25 +687,6 @@ fn bracket_detail(cal: &Calibration, x: &[f64], row: usize, r: usize, n_r: usize
     println!();
 }
 
-/// Row `n` (its `evaluation`) of `samples.csv`: the parameter values in the calibration's order.
-fn sample_row(cal: &Calibration, samples: &Path, n: usize) -> Vec<f64> {
-    let mut rd = csv::Reader::from_path(samples).expect("samples.csv");
-    let head = rd.headers().expect("a header").clone();
-    let col = |name: &str| head.iter().position(|h| h == name).expect(name);
-    let ev = col("evaluation");
-    for r in rd.records() {
-        let r = r.expect("a row");
-        if r[ev].parse::<usize>().ok() == Some(n) {
-            return cal
-                .parameters
-                .iter()
-                .map(|p| r[col(&p.name)].parse().expect("a number"))
-                .collect();
-        }
-    }
-    panic!("samples.csv has no evaluation {n}");
-}
-
 /// One R test under a change, with the sheet's error against x_P(s) at the start and end of each
 /// bracket repetition (true sheet centre, m).
 struct EscapeTest {
@@ -893,52 +874,5 @@ fn escape_rows(
         );
     }
     println!();
-    // The same tests counted at the goal under other heading tolerances (the position's stays at the
-    // scenario's 2 cm): the sheet turns about its +y edge's midpoint, so its centre moves
-    // 0.14 m × Δθ (2.4 mm a degree) and the heading tolerance caps the location error of the tests
-    // it passes.
-    println!(
-        "| change | goal heading tolerance | R: at the goal | repetitions, median | bracket time, median | \
-         error where the escape completed, median (range) | error at the end, median | heading error at the end, median |"
-    );
-    println!("|---|---|---|---|---|---|---|---|");
-    for (c, change) in changes.iter().enumerate() {
-        let rr: Vec<&EscapeTest> = jobs
-            .iter()
-            .zip(&out)
-            .filter(|((cc, h, _), _)| *cc == c && !*h)
-            .filter_map(|(_, o)| o.as_ref().ok().and_then(|(_, t)| t.as_ref()))
-            .collect();
-        for tol_deg in [5.0, 7.5, 10.0, 180.0] {
-            let goal: Vec<&&EscapeTest> = rr
-                .iter()
-                .filter(|t| {
-                    let c = &t.test.cells;
-                    c.num("start_goal_position_error_m") <= 0.02
-                        && c.num("start_goal_angle_error_rad").to_degrees() <= tol_deg
-                })
-                .collect();
-            let g = |name: &str| -> Vec<f64> {
-                goal.iter()
-                    .map(|t| t.test.cells.num(name))
-                    .filter(|v| v.is_finite())
-                    .collect()
-            };
-            let esc = g("escape_position_error_m");
-            println!(
-                "| {} | {tol_deg}° | {}/{} | {:.0} | {:.0} s | {:.1} mm ({:.1}–{:.1} mm) | {:.1} mm | {:.1}° |",
-                change.label(),
-                goal.len(),
-                rr.len(),
-                median(g("bracket_repetitions")),
-                median(g("bracket_duration_s")),
-                1e3 * median(esc.clone()),
-                1e3 * esc.iter().copied().fold(f64::NAN, f64::min),
-                1e3 * max(&esc),
-                1e3 * median(g("start_goal_position_error_m")),
-                median(g("start_goal_angle_error_rad")).to_degrees(),
-            );
-        }
-    }
     println!();
 }

@@ -298,6 +298,26 @@ fn bad_calibration_files_are_refused_with_file_line_key_and_value() {
         "quick_trials = 2\nswitching_policy = \"papr\"",
     );
     refused(&p, &d.path().join("out"), &["switching_policy", "papr"]);
+    // Controller keys of an experiment: a misspelt one, and one of the wrong type, each named with
+    // the experiment's line and the value.
+    for (keys, wants) in [
+        (
+            "controller = { escape_feedbak = false }",
+            ["controller.escape_feedbak", "false"],
+        ),
+        (
+            "controller = { escape_feedback = 3 }",
+            ["controller.escape_feedback", "3"],
+        ),
+    ] {
+        let p = edited(
+            d.path(),
+            "quick_trials = 2",
+            &format!("quick_trials = 2\n{keys}"),
+        );
+        let err = refused(&p, &d.path().join("out"), &wants);
+        assert!(err.contains(&format!("{}:", p.display())), "{err}");
+    }
     // TOML that does not parse.
     std::fs::write(&p, "seed = \n").unwrap();
     let at = format!("{}:1:", p.display());
@@ -364,6 +384,15 @@ fn the_committed_calibration_loads_in_both_modes() {
                 e.name
             );
         }
+        // §6.3's closed loop: the correction held while escaping, repetitions placed from the
+        // model when the measured shape admits none (README, *What the 1.4 cm is*).
+        let r = cal
+            .experiments
+            .iter()
+            .find(|e| e.name == "switch_r_closed_loop")
+            .unwrap();
+        let c = &r.template.nominal.file.controller;
+        assert!(!c.escape_feedback && c.escape_from_model);
         // The design scales with the parameters: 3 points each.
         if !quick {
             assert_eq!(cal.design.points, 3 * cal.parameters.len());

@@ -247,6 +247,46 @@ pub fn calibrated_point(
         .ok_or_else(|| bad("no row of the design or of the fit on every experiment".into()))
 }
 
+/// The parameter values of row `evaluation` of a finished run's `samples.csv`, in the calibration's
+/// order (read by column name, as [`calibrated_point`]).
+pub fn sample_point(
+    cal: &Calibration,
+    samples: &Path,
+    evaluation: usize,
+) -> Result<Vec<f64>, CalibrateError> {
+    let bad = |message: String| CalibrateError::Samples {
+        path: samples.to_path_buf(),
+        message,
+    };
+    let mut rd = csv::Reader::from_path(samples).map_err(|e| bad(e.to_string()))?;
+    let head = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let need = |name: &str| {
+        head.iter()
+            .position(|h| h == name)
+            .ok_or_else(|| bad(format!("no column '{name}'")))
+    };
+    let ev = need("evaluation")?;
+    let xs: Vec<usize> = cal
+        .parameters
+        .iter()
+        .map(|p| need(&p.name))
+        .collect::<Result<_, _>>()?;
+    for (k, r) in rd.records().enumerate() {
+        let r = r.map_err(|e| bad(e.to_string()))?;
+        if r[ev].parse::<usize>().ok() != Some(evaluation) {
+            continue;
+        }
+        return xs
+            .iter()
+            .map(|&c| {
+                r[c].parse::<f64>()
+                    .map_err(|_| bad(format!("line {}: '{}' is not a number", k + 2, &r[c])))
+            })
+            .collect();
+    }
+    Err(bad(format!("no evaluation {evaluation}")))
+}
+
 /// The journal's file name in the output folder.
 pub const JOURNAL: &str = "samples.journal.csv";
 

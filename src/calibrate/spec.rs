@@ -55,6 +55,9 @@ struct ExperimentFile {
     success: Option<String>,
     #[serde(default)]
     switching_policy: Option<String>,
+    /// Controller keys written into the scenario's `[controller]` (after `switching_policy`).
+    #[serde(default)]
+    controller: toml::Table,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -168,8 +171,8 @@ pub struct Experiment {
     /// The `trials.csv` flag that is the paper's "successful test" here: its `success` figure's
     /// column, and what `successful_only` figures keep (default `success`).
     pub success: String,
-    /// Its text with `base` files joined and its `switching_policy` (if it names one) written in
-    /// `[controller]` (the prior).
+    /// Its text with `base` files joined and its `switching_policy` and `controller` keys (if it
+    /// names any) written in `[controller]` (the prior).
     pub text: String,
     /// The template of `text`.
     pub template: Template,
@@ -482,20 +485,26 @@ impl Calibration {
                     err.to_string(),
                 )
             })?;
-            if let Some(policy) = &e.switching_policy {
-                let joined = set_in_table(
-                    template.resolved_text(),
-                    "controller",
-                    "switching_policy",
-                    &format!("{policy:?}"),
+            // Each controller setting is written and read back alone, so an error names its key.
+            let settings = e
+                .switching_policy
+                .iter()
+                .map(|p| ("switching_policy".to_string(), format!("{p:?}")))
+                .chain(
+                    e.controller
+                        .iter()
+                        .map(|(k, v)| (format!("controller.{k}"), v.to_string())),
                 );
+            for (what, value) in settings {
+                let key = what.strip_prefix("controller.").unwrap_or(&what);
+                let joined = set_in_table(template.resolved_text(), "controller", key, &value);
                 let name = template.nominal.name.clone();
                 template = Template::parse(&joined, &scenario.display().to_string(), &name)
                     .map_err(|err| {
                         bad(
                             line,
-                            &format!("experiment '{}'.switching_policy", e.name),
-                            format!("{policy:?}"),
+                            &format!("experiment '{}'.{what}", e.name),
+                            value.clone(),
                             err.to_string(),
                         )
                     })?;
