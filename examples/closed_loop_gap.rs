@@ -35,9 +35,19 @@
 //! calibrated robot, with its camera's noise at the range's low end and off, and on the controller's
 //! own model with and without that noise: what makes shorter δt lose tests.
 //!
-//! `cargo run --release --example closed_loop_gap -- [latency] [period] [servo] [gain] [bracket] [dt]`
-//! (all but `dt` without arguments; `--trials N` caps the trials per experiment). About 20 CPU-s a
-//! row.
+//! `escape` (not among the defaults): the loop during escapes (README, *What the 1.4 cm is*) — the
+//! window of repetitions without progress (`controller.no_progress_repetitions`), §6.2's correction
+//! on or held while escaping (`controller.escape_feedback`), repetitions placed from the measured
+//! shape or from the model's prediction (`controller.escape_from_model`), and the calibration's R
+//! closed loop at δt = 1.7 s: per row the hexagon's closed loop, R's endings, its tests at the goal
+//! (repetitions, time, error where the escape completed and at the end) and the sheet's error change
+//! over each repetition.
+//!
+//! `--row N` takes row N of `samples.csv` in place of the calibrated point.
+//!
+//! `cargo run --release --example closed_loop_gap -- [latency] [period] [servo] [gain] [bracket] [dt]
+//! [escape] [--row N]` (all but `dt` and `escape` without arguments; `--trials N` caps the trials
+//! per experiment). About 20 CPU-s a row.
 
 use std::path::Path;
 
@@ -66,6 +76,8 @@ enum Change {
         window: u32,
         feedback: bool,
         from_model: bool,
+        /// δt of §5.3 in place of the point's (s).
+        dt: Option<f64>,
     },
 }
 
@@ -91,14 +103,16 @@ impl Change {
                 window,
                 feedback,
                 from_model,
+                dt,
             } => format!(
-                "window {window} repetitions, correction {} during escapes{}",
+                "window {window} repetitions, correction {} during escapes{}{}",
                 if *feedback { "on" } else { "held" },
                 if *from_model {
                     ", placed from the model's prediction"
                 } else {
                     ""
-                }
+                },
+                dt.map_or(String::new(), |d| format!(", δt = {d} s"))
             ),
         }
     }
@@ -135,7 +149,11 @@ impl Change {
                 window,
                 feedback,
                 from_model,
+                dt,
             } => {
+                if let Some(d) = dt {
+                    sc.file.controller.bracket_dt_s = d;
+                }
                 sc.file.controller.no_progress_repetitions = window;
                 sc.file.controller.max_repetitions = sc.file.controller.max_repetitions.max(window);
                 sc.file.controller.escape_feedback = feedback;
@@ -282,19 +300,24 @@ fn main() {
     }
 
     if want("escape") {
+        // The last rows: the calibration's R closed loop at the δt the paper's 18 repetitions in
+        // about a minute ask for (60 s / 36 halves), with the window at 5 and at the paper's 18.
         let changes: Vec<Change> = [
-            (5, true, false),
-            (18, true, false),
-            (5, false, false),
-            (5, true, true),
-            (18, true, true),
-            (5, false, true),
+            (5, true, false, None),
+            (18, true, false, None),
+            (5, false, false, None),
+            (5, true, true, None),
+            (18, true, true, None),
+            (5, false, true, None),
+            (5, false, true, Some(1.7)),
+            (18, false, true, Some(1.7)),
         ]
         .into_iter()
-        .map(|(window, feedback, from_model)| Change::Escape {
+        .map(|(window, feedback, from_model, dt)| Change::Escape {
             window,
             feedback,
             from_model,
+            dt,
         })
         .collect();
         escape_rows(&cal, &x, row, (hex, n_hex), (r, n_r), &changes);
