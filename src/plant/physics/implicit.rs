@@ -295,6 +295,19 @@ impl Contact {
     }
 }
 
+/// What a step reads of one contact at the solution ([`Problem::outcome`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ContactOutcome {
+    /// Friction force on the slider (N).
+    pub(crate) force: Vector2<f64>,
+    /// Friction torque on the slider about the vertical (N·m).
+    pub(crate) torque: f64,
+    /// Where the wrench lies on the limit surface (0–1).
+    pub(crate) utilisation: f64,
+    /// The deflection carried to the next step (m; third entry e·twist) and whether it slides.
+    pub(crate) deflection: ([f64; 3], bool),
+}
+
 /// How a solve stops.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct NewtonSettings {
@@ -583,17 +596,38 @@ impl Problem {
     }
 
     /// Friction force on contact `k`'s slider at velocities `x` (N).
+    #[cfg(test)]
     pub(crate) fn force(&self, k: usize, x: &[f64; MAX_DOFS]) -> Vector2<f64> {
-        let c = &self.contacts[k];
-        let g = -c.gradient_of(&self.evaluated(k, x));
+        self.force_of(k, &self.evaluated(k, x))
+    }
+
+    fn force_of(&self, k: usize, e: &Evaluated) -> Vector2<f64> {
+        let g = -self.contacts[k].gradient_of(e);
         Vector2::new(g.x, g.y)
+    }
+
+    /// Everything the step reads of contact `k` at velocities `x` (its force curve evaluated once):
+    /// [`Self::force`], [`Self::torque`], [`Self::utilisation`] and [`Self::deflection`].
+    pub(crate) fn outcome(&self, k: usize, x: &[f64; MAX_DOFS]) -> ContactOutcome {
+        let e = self.evaluated(k, x);
+        ContactOutcome {
+            force: self.force_of(k, &e),
+            torque: self.torque_of(k, &e),
+            utilisation: self.utilisation_of(k, &e),
+            deflection: self.deflection_of(k, &e),
+        }
     }
 
     /// Friction torque on contact `k`'s slider about the vertical at velocities `x` (N·m; 0 without
     /// spin friction).
+    #[cfg(test)]
     pub(crate) fn torque(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
+        self.torque_of(k, &self.evaluated(k, x))
+    }
+
+    fn torque_of(&self, k: usize, e: &Evaluated) -> f64 {
         let c = &self.contacts[k];
-        -c.gradient_of(&self.evaluated(k, x)).z * c.spin_lever
+        -c.gradient_of(e).z * c.spin_lever
     }
 
     /// Contact `k`'s deflection at the end of the step for velocities `x` (m; third entry e·twist),
@@ -601,9 +635,13 @@ impl Problem {
     /// force law's argument y is the deflection plus τ times its shear rate; the spring's own
     /// deflection is z' = (h·y + τ·ρz₀)/(h + τ), y held to the sliding zone (the slider in series
     /// takes the rest).
+    #[cfg(test)]
     pub(crate) fn deflection(&self, k: usize, x: &[f64; MAX_DOFS]) -> ([f64; 3], bool) {
+        self.deflection_of(k, &self.evaluated(k, x))
+    }
+
+    fn deflection_of(&self, k: usize, e: &Evaluated) -> ([f64; 3], bool) {
         let c = &self.contacts[k];
-        let e = self.evaluated(k, x);
         let (y, norm) = (e.z, e.s);
         let zone = c.zone();
         let sliding = c.limit > 0.0 && norm >= zone * (1.0 - 1e-12);
@@ -620,12 +658,17 @@ impl Problem {
 
     /// Where contact `k`'s wrench lies on its limit surface at velocities `x`:
     /// √((|F|/μN)² + (|τ|/(μN·e))²), 0 inside to 1 on it (0 for a contact without friction).
+    #[cfg(test)]
     pub(crate) fn utilisation(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
+        self.utilisation_of(k, &self.evaluated(k, x))
+    }
+
+    fn utilisation_of(&self, k: usize, e: &Evaluated) -> f64 {
         let c = &self.contacts[k];
         if c.limit <= 0.0 {
             return 0.0;
         }
-        c.gradient_of(&self.evaluated(k, x)).norm() / c.limit
+        c.gradient_of(e).norm() / c.limit
     }
 
     #[cfg(test)]

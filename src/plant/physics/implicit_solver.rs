@@ -270,16 +270,15 @@ impl StepSolver for ImplicitSolver {
         }
         let mut worst = 0.0f64;
         for &Placed { k, contact: c } in &placed {
-            let force = problem.force(k, &solution.x);
-            let torque = problem.torque(k, &solution.x);
-            let used = problem.utilisation(k, &solution.x);
+            let outcome = problem.outcome(k, &solution.x);
+            let (force, torque, used) = (outcome.force, outcome.torque, outcome.utilisation);
             worst = worst.max(used);
             if let Site::Wheel { wheel: i, side, .. } = c.site {
                 let w = &mut scene.wheels[i];
                 w.force += force;
                 w.spin_torque += torque;
                 w.utilisation = w.utilisation.max(used);
-                let (z, sliding) = problem.deflection(k, &solution.x);
+                let (z, sliding) = outcome.deflection;
                 self.wheels[i].deflection[side] = z;
                 self.wheels[i].sliding[side] = sliding;
                 touched[i][side] = true;
