@@ -618,13 +618,7 @@ impl Problem {
         }
     }
 
-    /// Friction torque on contact `k`'s slider about the vertical at velocities `x` (N·m; 0 without
-    /// spin friction).
-    #[cfg(test)]
-    pub(crate) fn torque(&self, k: usize, x: &[f64; MAX_DOFS]) -> f64 {
-        self.torque_of(k, &self.evaluated(k, x))
-    }
-
+    /// Friction torque on contact `k`'s slider about the vertical (N·m; 0 without spin friction).
     fn torque_of(&self, k: usize, e: &Evaluated) -> f64 {
         let c = &self.contacts[k];
         -c.gradient_of(e).z * c.spin_lever
