@@ -210,11 +210,19 @@ fn ceiling(hexagon: &Path, trials: usize, dir: &dyn Fn(&str) -> PathBuf) {
     };
     let t = Instant::now();
     let alone = start(&args("ceiling_alone"));
-    let (_, cpu_alone, _) = wait_with_usage(alone.id());
+    let (code, cpu_alone, _) = wait_with_usage(alone.id());
+    assert_eq!(code, 0, "the lone ceiling batch failed (exit code {code})");
     let wall_alone = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let pair = [start(&args("ceiling_a")), start(&args("ceiling_b"))];
-    let cpu_pair: f64 = pair.iter().map(|c| wait_with_usage(c.id()).1).sum();
+    let cpu_pair: f64 = pair
+        .iter()
+        .map(|c| {
+            let (code, cpu, _) = wait_with_usage(c.id());
+            assert_eq!(code, 0, "a paired ceiling batch failed (exit code {code})");
+            cpu
+        })
+        .sum();
     let wall_pair = t.elapsed().as_secs_f64();
     println!(
         "  {trials} hexagon trials as one --jobs 1 process {wall_alone:.1} s ({cpu_alone:.1} CPU-s); as two \
