@@ -8,7 +8,8 @@
 //! `search-plain` is the search policy with `bracket_shift`, `turn_anticipation` and `sequence_search` off;
 //! `search-noseq` the search policy with `sequence_search` off; `search-rep` with `replacement_search`
 //! on (the goal-directed re-placement where the sequence search finds nothing, `control::replace`).
-//! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`.
+//! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`; `search-slide` runs with `leaf_slide`
+//! on (sideways along a straight move's leaf where the sequence search finds nothing).
 //! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
@@ -41,6 +42,8 @@ fn main() {
     // `search-noseq`: the default policy without the sequence search.
     let noseq = args.get(1).map(String::as_str) == Some("search-noseq");
     let rep = args.get(1).map(String::as_str) == Some("search-rep");
+    // `search-slide`: with the leaf slide on (`controller.leaf_slide`).
+    let slide = args.get(1).map(String::as_str) == Some("search-slide");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
     let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
         .ok()
@@ -93,6 +96,7 @@ fn main() {
             || plain
             || noseq
             || rep
+            || slide
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -109,6 +113,9 @@ fn main() {
             }
             if rep {
                 sc.file.controller.replacement_search = true;
+            }
+            if slide {
+                sc.file.controller.leaf_slide = true;
             }
             if let Some(n) = expansions {
                 sc.file.controller.sequence_expansions = n;
@@ -287,7 +294,7 @@ fn main() {
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     println!(

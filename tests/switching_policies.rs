@@ -491,3 +491,30 @@ fn the_replacement_search_keeps_the_model_in_h_and_reports_how_near_it_got() {
     assert_eq!(s.outcome, s2.outcome);
     assert_eq!(rows.len(), rows2.len());
 }
+
+#[test]
+fn a_benchmark_path_completes_only_with_the_leaf_slide() {
+    // Benchmark trial 92 (batch seed 1): the sequence search finds nothing at a pinch on a straight
+    // move; the leaf slide (`leaf_slide`, off by default) moves the robot across g along the move's
+    // leaf, by repetitions whose halves servo to opposite ends, to where tracking gets further.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 92);
+    let sc = sc.unwrap();
+    let (s, _) = simulate(&sc);
+    assert!(
+        matches!(s.outcome, Outcome::Stuck(_)),
+        "without the leaf slide: {:?}",
+        s.outcome
+    );
+    let mut with = sc.clone();
+    with.file.controller.leaf_slide = true;
+    // The start search runs the controller being measured, as the benchmark does.
+    let with = Scenario::rebuild(with).unwrap();
+    let (s, rows) = simulate(&with);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        rows.iter()
+            .any(|r| r.event.split(';').any(|e| e.starts_with("sequence_"))),
+        "no slide ran"
+    );
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+}

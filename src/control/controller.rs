@@ -89,6 +89,11 @@ pub struct ControllerParams {
     pub replacement_search: bool,
     /// Nodes the re-placement search expands before it gives up. Range 1–100 000.
     pub replacement_expansions: u32,
+    /// Under the search policy, on a straight move where the sequence search finds nothing: slide the
+    /// robot across g along the straight's leaf (`Controller::leaf_slide`) towards the nearest place
+    /// at the same s from which tracking clears the pinch, by repetitions whose halves servo α to
+    /// opposite ends. Off by default (measured in the README's switching-point bullet).
+    pub leaf_slide: bool,
 }
 
 impl Default for ControllerParams {
@@ -116,6 +121,7 @@ impl Default for ControllerParams {
             sequence_expansions: 300,
             replacement_search: false,
             replacement_expansions: 300,
+            leaf_slide: false,
         }
     }
 }
@@ -1403,7 +1409,10 @@ impl Controller {
         self.searches.push(report.clone());
         let (seq, (s_low, s_high)) = match found {
             Some(seq) => (seq, report.s_span),
-            None => self.replacement(shape, s_ref)?,
+            None => match self.leaf_slide(shape, s_ref) {
+                Some(slide) => slide,
+                None => self.replacement(shape, s_ref)?,
+            },
         };
         let primitives = seq.len() as u32;
         let mut seq: std::collections::VecDeque<Primitive> = seq.into();
@@ -1439,6 +1448,114 @@ impl Controller {
                 .rollout(x, s, prim.beta, &pol, prim.duration, h);
             (r.stayed_in_h && r.min_clearance >= need).then_some((r.end_shape, r.end_s))
         }
+    }
+
+    /// The leaf slide (`leaf_slide`): on a straight move θ_R at s is fixed by θ_R where the move began
+    /// (`control::feasibility`), so the only way out of a pinch at this s is sideways, across g, to
+    /// where the piece of H the robot stands in lets tracking through — the bracket [f_β, f_α] moves
+    /// the robot across g by sin(ψ − θ_R)/2a per unit area a repetition encloses in (position along
+    /// g, distance travelled). The nearest such place is sought 5 mm to 12 cm either side across g
+    /// at the current s (each centred on L_mid of its own LL' and judged by tracking from there); then
+    /// units of two halves — β = −1 for k·δt/2 with α to one end, β = +1 as long with α to the other,
+    /// k ∈ {1, 2, 4}, never back past the start of the straight — are chosen one at a time on the model
+    /// by how far they move the robot towards it, every integration step with the escapes' room, until
+    /// tracking clears or a unit no longer moves it (at most 40 units). The sequence and the path
+    /// parameters it spans, when tracking clears from its end.
+    fn leaf_slide(&self, shape: Pose2, s_ref: f64) -> Option<(Vec<Primitive>, (f64, f64))> {
+        if !self.params.leaf_slide {
+            return None;
+        }
+        let s0 = self.s;
+        let (i, _) = self.path.locate(s0 + 1e-9);
+        let PathSegment::Line { .. } = self.path.segments()[i] else {
+            return None;
+        };
+        let s_start = self.path.s_breaks()[i];
+        let t_path = self.path.duration();
+        let (look, h) = (self.params.lookahead_s, self.params.lookahead_step_s);
+        let threshold = 2.0 * self.params.escape_clearance_m;
+        let tracking = self.params.tracking_policy();
+        let p = self.predictor();
+        // How far tracking gets from a state before LL' closes below 2w (path parameter; 1 + s when
+        // it clears).
+        let reach = |x: Pose2, s: f64| {
+            let duration = ((s_ref - s) * t_path).max(0.0) + 2.0 * look;
+            let r = p.clear_run(x, s, &tracking, duration, h, threshold);
+            if r.clear {
+                1.0 + r.s_reached
+            } else {
+                r.s_reached
+            }
+        };
+        // A place is worth sliding to when tracking from it gets δt of path further than from here.
+        let dt = self.params.bracket_dt_s;
+        let goal = reach(shape, s0) + dt / t_path;
+        let across = nalgebra::Vector2::new(-shape.theta.sin(), shape.theta.cos());
+        let along = nalgebra::Vector2::new(shape.theta.cos(), shape.theta.sin());
+        let side = (1..=24).find_map(|k| {
+            [1.0, -1.0].into_iter().find(|&sign| {
+                let q = shape.position() + sign * 0.005 * k as f64 * across;
+                let pose = Pose2::new(q.x, q.y, shape.theta);
+                self.region.segment(&pose).is_some_and(|seg| {
+                    let c = q + seg.t_mid() * along;
+                    reach(Pose2::new(c.x, c.y, shape.theta), s0) >= goal
+                })
+            })
+        });
+        let side = side?;
+        let step = self.primitive_step(&shape);
+        let ends = [
+            (AlphaPolicy::Max, AlphaPolicy::Min),
+            (AlphaPolicy::Min, AlphaPolicy::Max),
+        ];
+        let (mut x, mut s) = (shape, s0);
+        let mut seq = Vec::new();
+        let mut s_low = s0;
+        for _ in 0..40 {
+            let mut best: Option<(f64, [Primitive; 2], Pose2, f64)> = None;
+            for k in [1.0, 2.0, 4.0] {
+                let half = 0.5 * k * dt;
+                if s - half / t_path < s_start - 1e-12 {
+                    continue;
+                }
+                for (back, forward) in ends {
+                    let unit = [
+                        Primitive {
+                            beta: -1.0,
+                            target: back,
+                            duration: half,
+                        },
+                        Primitive {
+                            beta: 1.0,
+                            target: forward,
+                            duration: half,
+                        },
+                    ];
+                    let Some((mid, s_mid)) = step(x, s, &unit[0]) else {
+                        continue;
+                    };
+                    let Some((end, s_end)) = step(mid, s_mid, &unit[1]) else {
+                        continue;
+                    };
+                    let gain = side * across.dot(&(end.position() - x.position()));
+                    if best.as_ref().is_none_or(|b| gain > b.0) {
+                        best = Some((gain, unit, end, s_end));
+                    }
+                }
+            }
+            let (gain, unit, end, s_end) = best?;
+            // Less than 0.1 mm across g per unit: the slide has stalled.
+            if gain < 1e-4 {
+                return None;
+            }
+            s_low = s_low.min(s - unit[0].duration / t_path);
+            seq.extend(unit);
+            (x, s) = (end, s_end);
+            if reach(x, s) >= goal {
+                return Some((seq, (s_low, s0.max(s))));
+            }
+        }
+        None
     }
 
     /// The path parameters a search goes back to from s: the path's corners and the middles of its

@@ -88,7 +88,11 @@
 //! `no_progress_repetitions` repetitions; `no_escape_direction` when, in addition, the brackets at the
 //! pinch do not span the direction that opens LL' at fixed s (the rank found is reported);
 //! `start_infeasible` when the pinch is met before the path has gone far enough to back up (s·T < δt/4);
-//! `repetition_budget` when `max_repetitions` were spent while still progressing.
+//! `repetition_budget` when `max_repetitions` were spent while still progressing; and, before any
+//! of this, `path_infeasible` when the feasibility oracle (`control::feasibility`) proves that no
+//! controller completes the path from any start. On a straight move rank 3 is full rank on the leaf
+//! θ_R = θ_R(s; θ₀) the move forces: `no_escape_direction` says that nothing at the pinch opens LL'
+//! by changing θ_R, not that the leaf is closed (the oracle finds it open on every benchmark path).
 
 use nalgebra::{Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
