@@ -14,7 +14,8 @@
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
-//! `DIAGNOSE=1` asks the feasibility oracle (`control::feasibility`) about each failed trial: the
+//! Completion is given among all paths and among those the feasibility oracle does not refuse
+//! (`path_infeasible`). `DIAGNOSE=1` asks the feasibility oracle (`control::feasibility`) about each failed trial: the
 //! straight it stopped on (or the next one, when it stopped in a turn), that straight's entry windows
 //! of θ_R, the θ_R the run entered it with, and whether the rest of the straight may still be crossed
 //! from the run's entry state and from where it stopped; a count of each case at the end.
@@ -296,6 +297,13 @@ fn main() {
         if plain { " (plain)" } else { "" },
         if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else { "" },
         100.0 * completed as f64 / trials as f64
+    );
+    // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).
+    let proved = classes.get("path_infeasible").copied().unwrap_or(0);
+    println!(
+        "  {proved} proved infeasible (path_infeasible); {completed}/{} of the others completed ({:.0} %)",
+        ran - proved,
+        100.0 * completed as f64 / (ran - proved).max(1) as f64
     );
     println!(
         "  repetitions {:.1} per path, escape time {:.1} s per path; classes {classes:?}",
