@@ -8,12 +8,14 @@
 //! `search-plain` is the search policy with `bracket_shift`, `turn_anticipation` and `sequence_search` off;
 //! `search-noseq` the search policy with `sequence_search` off; `search-rep` with `replacement_search`
 //! on (the goal-directed re-placement where the sequence search finds nothing, `control::replace`).
-//! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`.
+//! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`; `search-slide` runs with `leaf_slide`
+//! on (sideways along a straight move's leaf where the sequence search finds nothing).
 //! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
-//! `DIAGNOSE=1` asks the feasibility oracle (`control::feasibility`) about each failed trial: the
+//! Completion is given among all paths and among those the feasibility oracle does not refuse
+//! (`path_infeasible`). `DIAGNOSE=1` asks the feasibility oracle (`control::feasibility`) about each failed trial: the
 //! straight it stopped on (or the next one, when it stopped in a turn), that straight's entry windows
 //! of θ_R, the θ_R the run entered it with, and whether the rest of the straight may still be crossed
 //! from the run's entry state and from where it stopped; a count of each case at the end.
@@ -41,6 +43,8 @@ fn main() {
     // `search-noseq`: the default policy without the sequence search.
     let noseq = args.get(1).map(String::as_str) == Some("search-noseq");
     let rep = args.get(1).map(String::as_str) == Some("search-rep");
+    // `search-slide`: with the leaf slide on (`controller.leaf_slide`).
+    let slide = args.get(1).map(String::as_str) == Some("search-slide");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
     let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
         .ok()
@@ -93,6 +97,7 @@ fn main() {
             || plain
             || noseq
             || rep
+            || slide
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -109,6 +114,9 @@ fn main() {
             }
             if rep {
                 sc.file.controller.replacement_search = true;
+            }
+            if slide {
+                sc.file.controller.leaf_slide = true;
             }
             if let Some(n) = expansions {
                 sc.file.controller.sequence_expansions = n;
@@ -287,8 +295,15 @@ fn main() {
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else { "" },
         100.0 * completed as f64 / trials as f64
+    );
+    // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).
+    let proved = classes.get("path_infeasible").copied().unwrap_or(0);
+    println!(
+        "  {proved} proved infeasible (path_infeasible); {completed}/{} of the others completed ({:.0} %)",
+        ran - proved,
+        100.0 * completed as f64 / (ran - proved).max(1) as f64
     );
     println!(
         "  repetitions {:.1} per path, escape time {:.1} s per path; classes {classes:?}",
