@@ -1470,6 +1470,8 @@ impl Controller {
         b.shift_dt = 0.0;
         b.shift_left = 0.0;
         b.stale = 0;
+        // The model's prediction was of the repetition before the sequence, at another s and shape.
+        b.predicted = None;
         b.end_fraction = self.params.end_margin_fraction;
         self.phase = Self::sequence_phase(&first);
         self.sequence = Some((first, seq));

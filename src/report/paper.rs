@@ -197,6 +197,21 @@ impl Experiment {
         }
     }
 
+    /// The controller keys it writes under a policy beyond `switching_policy` (key, TOML value):
+    /// R in closed loop under the paper's policy runs §6.3's loop as `scenarios/calibration.toml`
+    /// reads it (README, *What the 1.4 cm is*) — §6.2's correction held while a switching point is
+    /// escaped (`escape_feedback = false`), and a repetition the noisy measured shape admits none
+    /// of placed from the model's prediction (`escape_from_model = true`) — so that the job's
+    /// calibrated-robot rows run the loop the calibration fitted.
+    pub fn loop_keys(self, policy: SwitchingPolicy) -> &'static [(&'static str, bool)] {
+        match (self, policy) {
+            (Experiment::SwitchRClosedLoop, SwitchingPolicy::Paper) => {
+                &[("escape_feedback", false), ("escape_from_model", true)]
+            }
+            _ => &[],
+        }
+    }
+
     /// Whether it runs on each robot base (the ideal model has none: the controller's own model).
     pub fn per_robot(self) -> bool {
         self != Experiment::RandomPathsIdeal
@@ -396,6 +411,13 @@ impl PaperJob {
                 format!("{:?}", plan.policy.label()),
             ));
         }
+        let loop_keys = plan.experiment.loop_keys(plan.policy);
+        let written_ctl = &written.nominal.file.controller;
+        for &(key, value) in loop_keys {
+            if loop_key(written_ctl, key) != Some(value) {
+                edits.push(("controller", key, value.to_string()));
+            }
+        }
         if let Some((plant, lp)) = plan.experiment.plant() {
             let sim = &written.nominal.file.simulation;
             if sim.plant != plant {
@@ -446,6 +468,11 @@ impl PaperJob {
                 plan.policy.label()
             ));
         }
+        for &(key, value) in loop_keys {
+            if loop_key(ctl, key) != Some(value) {
+                wrong.push(format!("{key} is not {value}"));
+            }
+        }
         if let Some((plant, lp)) = plan.experiment.plant() {
             if (sim.plant, sim.loop_kind) != (plant, lp) {
                 wrong.push(format!(
@@ -461,6 +488,15 @@ impl PaperJob {
             return Err(compose_error(wrong.join("; ")));
         }
         Ok(t)
+    }
+}
+
+/// The value of one of [`Experiment::loop_keys`]' keys in a scenario's controller.
+fn loop_key(ctl: &crate::control::ControllerParams, key: &str) -> Option<bool> {
+    match key {
+        "escape_feedback" => Some(ctl.escape_feedback),
+        "escape_from_model" => Some(ctl.escape_from_model),
+        _ => None,
     }
 }
 
@@ -1379,5 +1415,49 @@ mod tests {
             Some("physics.wheels")
         );
         assert_eq!(header_name("  [0.0, 0.1, 2.0],"), None);
+    }
+    #[test]
+    fn r_closed_loop_under_the_paper_policy_runs_the_loop_the_calibration_fits() {
+        // The calibration's R closed-loop experiment names its controller keys; the job's must be
+        // the same, or its calibrated-robot rows would run another loop than the one fitted.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(root.join("scenarios/calibration.toml")).unwrap();
+        let spec: toml::Table = text.parse().unwrap();
+        let experiment = spec["experiment"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"].as_str() == Some("switch_r_closed_loop"))
+            .unwrap();
+        assert_eq!(experiment["switching_policy"].as_str(), Some("paper"));
+        let calibrated: BTreeMap<String, bool> = experiment["controller"]
+            .as_table()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_bool().unwrap()))
+            .collect();
+        let keys = Experiment::SwitchRClosedLoop.loop_keys(SwitchingPolicy::Paper);
+        let job: BTreeMap<String, bool> = keys.iter().map(|&(k, v)| (k.to_string(), v)).collect();
+        assert_eq!(job, calibrated);
+
+        // The composed scenario says so, on each robot, and only that batch has the keys.
+        let out = tempfile::tempdir().unwrap();
+        let mut job = PaperJob::default_job(1);
+        job.scenarios = root.join("scenarios");
+        job.robots = default_robots(&job.scenarios);
+        job.out = out.path().to_path_buf();
+        let mut composed = 0;
+        for plan in job.plans() {
+            if plan.experiment == Experiment::RandomPathsIdeal {
+                continue;
+            }
+            let ctl = job.template(&plan).unwrap().nominal.file.controller;
+            let held = plan.experiment == Experiment::SwitchRClosedLoop
+                && plan.policy == SwitchingPolicy::Paper;
+            assert_eq!(ctl.escape_feedback, !held, "{}", plan.name());
+            assert_eq!(ctl.escape_from_model, held, "{}", plan.name());
+            composed += usize::from(held);
+        }
+        assert_eq!(composed, job.robot_list().len());
     }
 }
