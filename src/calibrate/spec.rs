@@ -837,22 +837,11 @@ impl Calibration {
 /// `text` (TOML) with `key = value` in its `[table]`: the table's line for the key replaced, else
 /// the line added after the table's header, else the table added at the end.
 fn set_in_table(text: &str, table: &str, key: &str, value: &str) -> String {
-    let header = |l: &str| {
-        let t = l.trim();
-        t.starts_with('[')
-            .then(|| t.trim_matches(['[', ']']).trim().to_string())
-    };
-    let sets_key = |l: &str| {
-        l.trim_start()
-            .strip_prefix(key)
-            .is_some_and(|rest| rest.trim_start().starts_with('='))
-    };
+    use crate::report::paper::header_name as header;
+    let sets_key = |l: &str| crate::report::paper::sets_key(l, key);
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     let set = format!("{key} = {value}");
-    match lines
-        .iter()
-        .position(|l| header(l).as_deref() == Some(table))
-    {
+    match lines.iter().position(|l| header(l) == Some(table)) {
         Some(h) => {
             let end = lines[h + 1..]
                 .iter()
@@ -937,5 +926,14 @@ mod tests {
             new,
             "name = \"x\"\n\n[controller]\nswitching_policy = \"paper\"\n"
         );
+    }
+
+    #[test]
+    fn a_header_with_a_comment_is_its_table_and_an_array_line_is_no_header() {
+        let text = "[controller]  # the loop\nfeedback_gain = [\n  [1.0],\n]\nbracket_dt_s = 3.0\n";
+        let set = set_in_table(text, "controller", "bracket_dt_s", "2.0");
+        assert_eq!(set.matches("[controller]").count(), 1, "{set}");
+        assert_eq!(set.matches("bracket_dt_s").count(), 1, "{set}");
+        assert!(set.contains("bracket_dt_s = 2.0"), "{set}");
     }
 }

@@ -1508,7 +1508,7 @@ impl Controller {
     /// g, distance travelled). The nearest such place is sought 5 mm to 12 cm either side across g
     /// at the current s (each centred on L_mid of its own LL' and judged by tracking from there); then
     /// units of two halves — β = −1 for k·δt/2 with α to one end, β = +1 as long with α to the other,
-    /// k ∈ {1, 2, 4}, never back past the start of the straight — are chosen one at a time on the model
+    /// k ∈ {1, 2, 4}, never back past the start of the path segment it is on — are chosen one at a time on the model
     /// by how far they move the robot towards it, every integration step with the escapes' room, until
     /// tracking clears or a unit no longer moves it (at most 40 units). The sequence and the path
     /// parameters it spans, when tracking clears from its end.

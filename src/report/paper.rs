@@ -509,7 +509,9 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 /// Whether a line is a table header (`[name]` or `[[name]]`, a comment after it allowed), and its
 /// name; a line of a multi-line array (`[0.1, 0.2],`) is not.
-fn header_name(line: &str) -> Option<&str> {
+/// The table a TOML header line opens (`[a.b]`, `[[a]]`, a trailing comment allowed), or `None`
+/// (also for a line of a multi-line array such as `  [0.0, 0.1],`).
+pub(crate) fn header_name(line: &str) -> Option<&str> {
     let t = line.trim();
     let t = t.split('#').next().unwrap_or("").trim();
     let inner = t.strip_prefix('[')?.strip_suffix(']')?;
@@ -526,7 +528,7 @@ fn header_name(line: &str) -> Option<&str> {
 }
 
 /// Whether `line` sets `key` (`key = …`).
-fn sets_key(line: &str, key: &str) -> bool {
+pub(crate) fn sets_key(line: &str, key: &str) -> bool {
     line.trim_start()
         .strip_prefix(key)
         .is_some_and(|rest| rest.trim_start().starts_with('='))
