@@ -357,13 +357,7 @@ fn main() {
             [hex, r].map(|k| cal.template(k, &x).expect("a valid point"))
         })
         .collect();
-    let jobs: Vec<(usize, bool, usize)> = (0..changes.len())
-        .flat_map(|c| {
-            (0..n_hex)
-                .map(move |i| (c, true, i))
-                .chain((0..n_r).map(move |i| (c, false, i)))
-        })
-        .collect();
+    let jobs = trial_jobs(changes.len(), n_hex, n_r);
     let cells: Vec<Result<Cells, String>> = jobs
         .par_iter()
         .map(|&(c, is_hex, i)| {
@@ -754,13 +748,7 @@ fn escape_rows(
     changes: &[Change],
 ) {
     let templates = [hex, r].map(|k| cal.template(k, x).expect("a valid point"));
-    let jobs: Vec<(usize, bool, usize)> = (0..changes.len())
-        .flat_map(|c| {
-            (0..n_hex)
-                .map(move |i| (c, true, i))
-                .chain((0..n_r).map(move |i| (c, false, i)))
-        })
-        .collect();
+    let jobs = trial_jobs(changes.len(), n_hex, n_r);
     type Out = Result<(Option<Cells>, Option<EscapeTest>), String>;
     let out: Vec<Out> = jobs
         .par_iter()
@@ -898,4 +886,15 @@ fn escape_rows(
     }
     println!();
     println!();
+}
+
+/// Every (change, hexagon or R, trial) of a table, the hexagon's trials of a change before its R's.
+fn trial_jobs(changes: usize, n_hex: usize, n_r: usize) -> Vec<(usize, bool, usize)> {
+    (0..changes)
+        .flat_map(|c| {
+            (0..n_hex)
+                .map(move |i| (c, true, i))
+                .chain((0..n_r).map(move |i| (c, false, i)))
+        })
+        .collect()
 }

@@ -199,6 +199,84 @@ fn parse(cal: &Calibration, rec: &csv::StringRecord) -> Option<Evaluation> {
     })
 }
 
+/// A finished run's `samples.csv`, its columns found by name (so a file of another set of figures
+/// still reads): the evaluation, phase and log-likelihood columns and the parameters' columns in the
+/// calibration's order.
+struct SampleColumns {
+    path: PathBuf,
+    evaluation: usize,
+    phase: usize,
+    log_likelihood: usize,
+    parameters: Vec<usize>,
+}
+
+impl SampleColumns {
+    /// The file opened, its columns found.
+    fn open(
+        cal: &Calibration,
+        samples: &Path,
+    ) -> Result<(csv::Reader<std::fs::File>, Self), CalibrateError> {
+        let bad = |message: String| Self::error(samples, message);
+        let mut rd = csv::Reader::from_path(samples).map_err(|e| bad(e.to_string()))?;
+        let head = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
+        let need = |name: &str| {
+            head.iter()
+                .position(|h| h == name)
+                .ok_or_else(|| bad(format!("no column '{name}'")))
+        };
+        let columns = Self {
+            path: samples.to_path_buf(),
+            evaluation: need("evaluation")?,
+            phase: need("phase")?,
+            log_likelihood: need("log_likelihood")?,
+            parameters: cal
+                .parameters
+                .iter()
+                .map(|p| need(&p.name))
+                .collect::<Result<_, _>>()?,
+        };
+        Ok((rd, columns))
+    }
+
+    fn error(path: &Path, message: String) -> CalibrateError {
+        CalibrateError::Samples {
+            path: path.to_path_buf(),
+            message,
+        }
+    }
+
+    fn bad(&self, message: String) -> CalibrateError {
+        Self::error(&self.path, message)
+    }
+
+    /// A record as read from the file.
+    fn record(
+        &self,
+        r: Result<csv::StringRecord, csv::Error>,
+    ) -> Result<csv::StringRecord, CalibrateError> {
+        r.map_err(|e| self.bad(e.to_string()))
+    }
+
+    fn number(&self, r: &csv::StringRecord, k: usize, c: usize) -> Result<f64, CalibrateError> {
+        r[c].parse::<f64>()
+            .map_err(|_| self.bad(format!("line {}: '{}' is not a number", k + 2, &r[c])))
+    }
+
+    fn evaluation(&self, r: &csv::StringRecord, k: usize) -> Result<usize, CalibrateError> {
+        let c = self.evaluation;
+        r[c].parse()
+            .map_err(|_| self.bad(format!("line {}: evaluation '{}'", k + 2, &r[c])))
+    }
+
+    /// The parameter values of record `k`, in the calibration's order.
+    fn point(&self, r: &csv::StringRecord, k: usize) -> Result<Vec<f64>, CalibrateError> {
+        self.parameters
+            .iter()
+            .map(|&c| self.number(r, k, c))
+            .collect()
+    }
+}
+
 /// The point a finished run calibrated, read from its `samples.csv` by column name (so a file of
 /// another set of figures still reads): the row of the design or of the fit on every experiment
 /// with the highest `log_likelihood` (ties: the earlier row), and its parameter values in the
@@ -207,84 +285,40 @@ pub fn calibrated_point(
     cal: &Calibration,
     samples: &Path,
 ) -> Result<(usize, Vec<f64>), CalibrateError> {
-    let bad = |message: String| CalibrateError::Samples {
-        path: samples.to_path_buf(),
-        message,
-    };
-    let mut rd = csv::Reader::from_path(samples).map_err(|e| bad(e.to_string()))?;
-    let head = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
-    let need = |name: &str| {
-        head.iter()
-            .position(|h| h == name)
-            .ok_or_else(|| bad(format!("no column '{name}'")))
-    };
-    let (ev, ph, ll) = (need("evaluation")?, need("phase")?, need("log_likelihood")?);
-    let xs: Vec<usize> = cal
-        .parameters
-        .iter()
-        .map(|p| need(&p.name))
-        .collect::<Result<_, _>>()?;
+    let (mut rd, cols) = SampleColumns::open(cal, samples)?;
     let mut best: Option<(f64, usize, Vec<f64>)> = None;
     for (k, r) in rd.records().enumerate() {
-        let r = r.map_err(|e| bad(e.to_string()))?;
-        if !matches!(&r[ph], "design" | "fit_all") {
+        let r = cols.record(r)?;
+        if !matches!(&r[cols.phase], "design" | "fit_all") {
             continue;
         }
-        let number = |c: usize| {
-            r[c].parse::<f64>()
-                .map_err(|_| bad(format!("line {}: '{}' is not a number", k + 2, &r[c])))
-        };
-        let l = number(ll).unwrap_or(f64::NEG_INFINITY);
+        let l = cols
+            .number(&r, k, cols.log_likelihood)
+            .unwrap_or(f64::NEG_INFINITY);
         if best.as_ref().is_none_or(|(b, _, _)| l > *b) {
-            let x = xs.iter().map(|&c| number(c)).collect::<Result<_, _>>()?;
-            let i = r[ev]
-                .parse()
-                .map_err(|_| bad(format!("line {}: evaluation '{}'", k + 2, &r[ev])))?;
-            best = Some((l, i, x));
+            best = Some((l, cols.evaluation(&r, k)?, cols.point(&r, k)?));
         }
     }
     best.map(|(_, i, x)| (i, x))
-        .ok_or_else(|| bad("no row of the design or of the fit on every experiment".into()))
+        .ok_or_else(|| cols.bad("no row of the design or of the fit on every experiment".into()))
 }
 
 /// The parameter values of row `evaluation` of a finished run's `samples.csv`, in the calibration's
-/// order (read by column name, as [`calibrated_point`]).
+/// order (read by column name, as [`calibrated_point`]); a row whose evaluation is not a number is
+/// an error naming its line.
 pub fn sample_point(
     cal: &Calibration,
     samples: &Path,
     evaluation: usize,
 ) -> Result<Vec<f64>, CalibrateError> {
-    let bad = |message: String| CalibrateError::Samples {
-        path: samples.to_path_buf(),
-        message,
-    };
-    let mut rd = csv::Reader::from_path(samples).map_err(|e| bad(e.to_string()))?;
-    let head = rd.headers().map_err(|e| bad(e.to_string()))?.clone();
-    let need = |name: &str| {
-        head.iter()
-            .position(|h| h == name)
-            .ok_or_else(|| bad(format!("no column '{name}'")))
-    };
-    let ev = need("evaluation")?;
-    let xs: Vec<usize> = cal
-        .parameters
-        .iter()
-        .map(|p| need(&p.name))
-        .collect::<Result<_, _>>()?;
+    let (mut rd, cols) = SampleColumns::open(cal, samples)?;
     for (k, r) in rd.records().enumerate() {
-        let r = r.map_err(|e| bad(e.to_string()))?;
-        if r[ev].parse::<usize>().ok() != Some(evaluation) {
-            continue;
+        let r = cols.record(r)?;
+        if cols.evaluation(&r, k)? == evaluation {
+            return cols.point(&r, k);
         }
-        return xs
-            .iter()
-            .map(|&c| {
-                r[c].parse::<f64>()
-                    .map_err(|_| bad(format!("line {}: '{}' is not a number", k + 2, &r[c])))
-            })
-            .collect();
     }
-    Err(bad(format!("no evaluation {evaluation}")))
+    Err(cols.bad(format!("no evaluation {evaluation}")))
 }
 
 /// The journal's file name in the output folder.
@@ -633,4 +667,64 @@ fn run_point(cal: &Calibration, index: usize, phase: &str, x: &[f64], ex: &[bool
         }
     }
     e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{calibrated_point, sample_point};
+    use crate::calibrate::{CalibrateError, Calibration};
+    use std::path::Path;
+
+    /// A `samples.csv` of three rows over the committed calibration's parameters, the columns in
+    /// another order than the parameters' and an unrelated column among them.
+    fn samples(dir: &Path, cal: &Calibration, third_evaluation: &str) -> std::path::PathBuf {
+        let names: Vec<&str> = cal
+            .parameters
+            .iter()
+            .rev()
+            .map(|p| p.name.as_str())
+            .collect();
+        let mut text = format!(
+            "phase,other,{},log_likelihood,evaluation\n",
+            names.join(",")
+        );
+        let row = |phase: &str, base: f64, ll: &str, ev: &str| {
+            let xs: Vec<String> = (0..names.len())
+                .map(|j| (base + j as f64).to_string())
+                .collect();
+            format!("{phase},x,{},{ll},{ev}\n", xs.join(","))
+        };
+        text += &row("design", 10.0, "-3.5", "0");
+        text += &row("fit_hexagon", 20.0, "-1.0", "1"); // better, but not a fit on every experiment
+        text += &row("fit_all", 30.0, "-2.0", third_evaluation);
+        let path = dir.join("samples.csv");
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    #[test]
+    fn the_calibrated_and_a_named_row_are_read_by_column_name() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let cal = Calibration::load(&root.join("scenarios/calibration.toml"), true).unwrap();
+        let n = cal.parameters.len();
+        let dir = tempfile::tempdir().unwrap();
+        let path = samples(dir.path(), &cal, "2");
+        // The parameters' values in the calibration's order: the columns were written reversed.
+        let expect = |base: f64| -> Vec<f64> { (0..n).rev().map(|j| base + j as f64).collect() };
+        assert_eq!(calibrated_point(&cal, &path).unwrap(), (2, expect(30.0)));
+        assert_eq!(sample_point(&cal, &path, 1).unwrap(), expect(20.0));
+        assert_eq!(sample_point(&cal, &path, 0).unwrap(), expect(10.0));
+        let missing = sample_point(&cal, &path, 7).unwrap_err().to_string();
+        assert!(missing.contains("no evaluation 7"), "{missing}");
+
+        // An evaluation that is not a number is an error naming its line, for both readers.
+        let path = samples(dir.path(), &cal, "two");
+        for e in [
+            calibrated_point(&cal, &path).unwrap_err(),
+            sample_point(&cal, &path, 5).unwrap_err(),
+        ] {
+            assert!(matches!(e, CalibrateError::Samples { .. }), "{e}");
+            assert!(e.to_string().contains("line 4: evaluation 'two'"), "{e}");
+        }
+    }
 }
