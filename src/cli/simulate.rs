@@ -278,7 +278,8 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
         "steps ({mode}): {} steps, mean {} (shortest {}, longest {}), largest error estimate {:.1e} \
          m; steps cut short by a command change {}, steps after a stick/slip change {}, after an \
          edge crossing {}; each step's length set by the error estimate {}, the growth limit {}, \
-         the longest step {}, a command change {}, an event or the start {}, an advance's end {}",
+         the longest step {}, a command change {}, an event or the start {}, an advance's end {}; \
+         steps rejected and taken again shorter {} ({} for an event in them)",
         s.steps,
         ms(l.time_s / s.steps.max(1) as f64),
         ms(l.shortest_s),
@@ -292,7 +293,9 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
         c.longest,
         c.command,
         c.event,
-        c.advance_end
+        c.advance_end,
+        l.rejected,
+        l.rejected_for_event
     )
 }
 

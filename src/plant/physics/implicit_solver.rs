@@ -59,6 +59,8 @@ pub(crate) struct ImplicitSolver {
     /// The loaded contacts of the current step (a reused buffer).
     placed: Vec<Placed>,
     wheels: [WheelState; 4],
+    /// `last_change` and `wheels` before the step under way ([`StepSolver::save`]).
+    saved: ([f64; MAX_DOFS], [WheelState; 4]),
 }
 
 impl ImplicitSolver {
@@ -70,11 +72,20 @@ impl ImplicitSolver {
             contacts: Vec::new(),
             placed: Vec::new(),
             wheels: [WheelState::default(); 4],
+            saved: ([0.0; MAX_DOFS], [WheelState::default(); 4]),
         }
     }
 }
 
 impl StepSolver for ImplicitSolver {
+    fn save(&mut self) {
+        self.saved = (self.last_change, self.wheels);
+    }
+
+    fn restore(&mut self) {
+        (self.last_change, self.wheels) = self.saved;
+    }
+
     fn step(&mut self, scene: &mut Scene, omega_cmd: &[f64; 4], h: f64, stats: &mut PhysicsStats) {
         let robot = scene.body_pose(scene.chassis);
         let paper = scene.body_pose(scene.paper);

@@ -103,6 +103,22 @@ pub struct PhysicsPlant {
     /// The adaptive steps' local error bounds (m): `step_error_m`, and `closed_loop_step_error_m`
     /// while the closed loop tracks the path ([`Plant::set_feedback_tracking`]).
     bounds: [f64; 2],
+    /// The state before the step under way, to take it again shorter if it is rejected.
+    saved: Option<Box<Saved>>,
+}
+
+/// Everything a step changes, as it stood before the step (an adaptive step that is rejected is
+/// taken again from here).
+struct Saved {
+    time: f64,
+    bodies: [rapier2d_f64::prelude::RigidBody; 2],
+    wheels: [super::scene::Wheel; 4],
+    last_contacts: [WheelContact; 4],
+    stats: PhysicsStats,
+    first_loss: Option<DriveLoss>,
+    slip_distance: [f64; 4],
+    slip_spell: [Option<(f64, f64)>; 4],
+    sheet_kinetic: Vec<bool>,
 }
 
 /// A patch whose utilisation of its limit surface is at least this slides (1 to rounding; the brush
@@ -149,6 +165,7 @@ impl PhysicsPlant {
             levers,
             sheet_kinetic: Vec::new(),
             bounds: [implicit.step_error_m, implicit.closed_loop_step_error_m],
+            saved: None,
         };
         plant.update_sheet_kinetic();
         Ok(plant)
@@ -204,14 +221,29 @@ impl PhysicsPlant {
     }
 
     /// One step of `h` seconds, then what it tells the step lengths: its error estimate and any
-    /// event (an edge crossing, a stick/slip change).
-    fn controlled_step(&mut self, omega_cmd: &[f64; 4], h: f64) -> Result<(), PlantError> {
+    /// event (an edge crossing, a stick/slip change). An adaptive step longer than the shortest in
+    /// which an event happened, whose error estimate is over the rejection limit, or whose state is
+    /// not finite is rejected: the state goes back to the step's start and `Ok(false)` asks for the
+    /// step again at the length the step control chose after it (`stepping`).
+    fn controlled_step(&mut self, omega_cmd: &[f64; 4], h: f64) -> Result<bool, PlantError> {
+        let may_reject = self.steps.may_reject(h);
+        if may_reject {
+            self.save();
+        }
         let before = self.motion();
         let sliding = self.sliding();
         let fractions = self.scene.wheels.each_ref().map(|w| w.paper_fraction);
         let kinetic = std::mem::take(&mut self.sheet_kinetic);
         self.step_once(omega_cmd, h);
-        self.check_finite()?;
+        if let Err(e) = self.check_finite() {
+            if !may_reject {
+                return Err(e);
+            }
+            self.restore();
+            self.steps.rejected(h, f64::INFINITY, true);
+            self.stats.step_lengths = self.steps.stats;
+            return Ok(false);
+        }
         let error = local_error(h, &before, &self.motion(), self.levers);
         let before_kinetic = kinetic.clone();
         self.sheet_kinetic = kinetic;
@@ -232,6 +264,12 @@ impl PhysicsPlant {
         } else {
             None
         };
+        if may_reject && self.steps.rejects(error, event.is_some()) {
+            self.restore();
+            self.steps.rejected(h, error, event.is_some());
+            self.stats.step_lengths = self.steps.stats;
+            return Ok(false);
+        }
         let share_change = self
             .scene
             .wheels
@@ -241,7 +279,60 @@ impl PhysicsPlant {
             .fold(0.0, f64::max);
         self.steps.step_taken(h, error, share_change, event);
         self.stats.step_lengths = self.steps.stats;
-        Ok(())
+        Ok(true)
+    }
+
+    /// Keeps the state before a step that may be rejected (its buffers are reused).
+    fn save(&mut self) {
+        let world = &self.scene.world;
+        let (paper, chassis) = (self.scene.paper, self.scene.chassis);
+        match &mut self.saved {
+            Some(s) => {
+                s.time = self.time;
+                s.bodies[0].clone_from(&world.bodies[paper]);
+                s.bodies[1].clone_from(&world.bodies[chassis]);
+                s.wheels.clone_from(&self.scene.wheels);
+                s.last_contacts = self.last_contacts;
+                s.stats = self.stats;
+                s.first_loss = self.first_loss;
+                s.slip_distance = self.slip_distance;
+                s.slip_spell = self.slip_spell;
+                s.sheet_kinetic.clone_from(&self.sheet_kinetic);
+            }
+            None => {
+                self.saved = Some(Box::new(Saved {
+                    time: self.time,
+                    bodies: [world.bodies[paper].clone(), world.bodies[chassis].clone()],
+                    wheels: self.scene.wheels.clone(),
+                    last_contacts: self.last_contacts,
+                    stats: self.stats,
+                    first_loss: self.first_loss,
+                    slip_distance: self.slip_distance,
+                    slip_spell: self.slip_spell,
+                    sheet_kinetic: self.sheet_kinetic.clone(),
+                }))
+            }
+        }
+        self.solver.save();
+    }
+
+    /// Puts back the state [`Self::save`] kept.
+    fn restore(&mut self) {
+        let Some(s) = &self.saved else {
+            return;
+        };
+        let (paper, chassis) = (self.scene.paper, self.scene.chassis);
+        self.time = s.time;
+        self.scene.world.bodies[paper].clone_from(&s.bodies[0]);
+        self.scene.world.bodies[chassis].clone_from(&s.bodies[1]);
+        self.scene.wheels.clone_from(&s.wheels);
+        self.last_contacts = s.last_contacts;
+        self.stats = s.stats;
+        self.first_loss = s.first_loss;
+        self.slip_distance = s.slip_distance;
+        self.slip_spell = s.slip_spell;
+        self.sheet_kinetic.clone_from(&s.sheet_kinetic);
+        self.solver.restore();
     }
 
     /// Each wheel's slip integrated over every step since the start, ∫ slip speed dt (m).
@@ -378,6 +469,7 @@ impl Plant for PhysicsPlant {
             let n = (duration / self.scene.params.dt_s - 1e-9).ceil().max(1.0) as u64;
             let h = duration / n as f64;
             for _ in 0..n {
+                // Fixed steps are never rejected.
                 self.controlled_step(omega_cmd, h)?;
                 if after_step(self) {
                     return Ok(true);
@@ -395,7 +487,9 @@ impl Plant for PhysicsPlant {
         self.steps.command_changed(rim_acceleration);
         while end - self.time > 1e-12 {
             let h = self.steps.length(end - self.time);
-            self.controlled_step(omega_cmd, h)?;
+            if !self.controlled_step(omega_cmd, h)? {
+                continue;
+            }
             if after_step(self) {
                 return Ok(true);
             }

@@ -24,6 +24,13 @@ pub(crate) trait StepSolver: Send {
     /// utilisation, acts on the bodies and steps rapier's world once. Adds its figures to `stats`.
     /// The surfaces and loads are those the scene measured after the last step.
     fn step(&mut self, scene: &mut Scene, omega_cmd: &[f64; 4], h: f64, stats: &mut PhysicsStats);
+
+    /// Keeps what the solver carries from step to step, before a step that may be rejected (the
+    /// adaptive steps; the joint solver keeps fixed steps and needs none).
+    fn save(&mut self) {}
+
+    /// Puts back what [`Self::save`] kept.
+    fn restore(&mut self) {}
 }
 
 /// The rapier world `kind` solves in: the joint solver's iterations, or a single pass for the

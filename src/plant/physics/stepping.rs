@@ -24,8 +24,12 @@
 //! * the end of an `advance` (a camera frame, a new command): the step is cut to land on it, without
 //!   shortening the steps after it.
 //!
-//! A step is never repeated: the step in which an unforeseen event happens (stick to slip) is taken
-//! at the length chosen before it, and the steps after it at `dt_s`.
+//! A step longer than `dt_s` in which an unforeseen event happens (a patch changes between sticking
+//! and sliding, reaches or leaves the sheet's edge, the sheet starts or stops on the desk) is
+//! rejected: the state goes back to the step's start and the step is taken again at `dt_s`, and the
+//! length grows from there, so every event is crossed by a step of `dt_s`, as at fixed `dt_s`
+//! steps; a step whose error estimate is over four times the bound is rejected and taken again at
+//! the length the estimate allows.
 //!
 //! Not here: the step itself (the solvers), what the plant records per step (`plant`).
 
@@ -35,6 +39,9 @@ const GROWTH: f64 = 2.0;
 const SHRINK: f64 = 0.2;
 /// Aim this far under the bound, so that the next estimate does not exceed it as the motion changes.
 const SAFETY: f64 = 0.9;
+/// A step whose error estimate is more than this many times the bound is rejected and taken again
+/// shorter (under it, the next step is shortened instead).
+const REJECT: f64 = 4.0;
 /// The most of a wheel's load that may move between the sheet and the desk in one step while its
 /// patch straddles the sheet's edge: the contact's stiffness and limit on each surface follow the
 /// share, so a twentieth keeps each step's change of them small.
@@ -98,6 +105,11 @@ pub struct StepStats {
     pub edge_cuts: u64,
     /// Largest local error estimate of any step (m).
     pub max_error_m: f64,
+    /// Steps rejected and taken again shorter: an event (stick/slip change, edge crossing) in a
+    /// step longer than the shortest, or an error estimate over four times the bound.
+    pub rejected: u64,
+    /// Of those, the steps rejected for an event in them.
+    pub rejected_for_event: u64,
     /// What set each step's length.
     pub caps: StepCaps,
 }
@@ -142,6 +154,34 @@ impl StepControl {
     /// The longest step (s).
     pub(crate) fn longest_s(&self) -> f64 {
         self.longest_s
+    }
+
+    /// Whether a step of `h_s` may be rejected after it is taken: adaptive steps longer than the
+    /// shortest.
+    pub(crate) fn may_reject(&self, h_s: f64) -> bool {
+        self.adaptive() && h_s > self.shortest_s * (1.0 + 1e-9)
+    }
+
+    /// Whether a step (one that [`Self::may_reject`]) with error estimate `error_m`, and an event
+    /// in it or not, is rejected.
+    pub(crate) fn rejects(&self, error_m: f64, event: bool) -> bool {
+        event || error_m > REJECT * self.bound_m
+    }
+
+    /// A step of `h_s` rejected, for an event in it (or a state that is not finite), or for its
+    /// error estimate `error_m`: it is taken again at the shortest length after an event, else at
+    /// the length its estimate allows.
+    pub(crate) fn rejected(&mut self, h_s: f64, error_m: f64, event: bool) {
+        self.stats.rejected += 1;
+        if event {
+            self.stats.rejected_for_event += 1;
+            self.next_s = self.shortest_s;
+            self.cap = Cap::Event;
+        } else {
+            let factor = (SAFETY * (self.bound_m / error_m).sqrt()).clamp(SHRINK, 1.0);
+            self.next_s = (h_s * factor).max(self.shortest_s);
+            self.cap = Cap::Error;
+        }
     }
 
     /// A new command: `rim_acceleration_m_s2` is the fastest any wheel's rim speed can change under

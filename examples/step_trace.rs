@@ -1,0 +1,158 @@
+//! Where a trial's default steps part from its fixed-step reference: one drawn trial (batch seed
+//! 1, as `cargo bench --bench step_accuracy` draws it) run with the scenario's own steps and at
+//! fixed reference steps, both trajectories written, and the time-aligned difference of the true
+//! poses printed at each camera frame where it first passes a decade, with both runs' controller
+//! phase and events there.
+//!
+//! ```text
+//! cargo run --release --example step_trace -- switch_r_closed_loop.toml 4
+//! cargo run --release --example step_trace -- hexagon_closed_loop.toml 6 --out /tmp/trace
+//! cargo run --release --example step_trace -- switch_r_closed_loop.toml 4 --step-error 3e-8
+//! cargo run --release --example step_trace -- switch_r_closed_loop.toml 4 --perturb 1e-5
+//! ```
+//!
+//! `--perturb D`: the first run is the reference again with the robot's start moved by D metres
+//! along the sheet's x axis; `--step-error B` sets both local error bounds of the first run;
+//! `--reference-dt S` the reference's step (0.25 ms). Files: `OUT_default.csv`, `OUT_reference.csv`
+//! (default `OUT`: `results/step_trace/<scenario>_<trial>`).
+
+use std::path::{Path, PathBuf};
+
+use mobipulator::batch::draw_trial;
+use mobipulator::batch::trials::trial_setup;
+use mobipulator::files::csv_bytes;
+use mobipulator::plant::physics::StepKind;
+use mobipulator::scenario::sampling::Template;
+use mobipulator::scenario::Scenario;
+use mobipulator::sim::{run_trial, TrajectoryRow};
+
+fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .map(|s| {
+            s.parse()
+                .unwrap_or_else(|_| panic!("{name}: cannot read '{s}'"))
+        })
+}
+
+fn run(sc: &Scenario, seed: u64) -> (Vec<TrajectoryRow>, String) {
+    let mut rows = Vec::new();
+    let summary = match run_trial(&trial_setup(sc, seed), |r| rows.push(r)) {
+        Ok(r) => format!(
+            "{:?} at {:.2} s, {} switching point(s), {} repetition(s), start–goal {:.2} mm {:.3}°, \
+             {}",
+            r.metrics.outcome,
+            r.metrics.duration_s,
+            r.summary.switching_points,
+            r.summary.repetitions,
+            r.metrics.goal_position_error_m * 1e3,
+            r.metrics.goal_angle_error_rad.to_degrees(),
+            r.physics_stats
+                .map(|p| format!("{} steps", p.steps))
+                .unwrap_or_default()
+        ),
+        Err(e) => format!("failed: {e}"),
+    };
+    (rows, summary)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let file = args.first().expect("a scenario file under scenarios/");
+    let trial: usize = args
+        .get(1)
+        .and_then(|s| s.parse().ok())
+        .expect("a trial index");
+    let reference_dt: f64 = arg(&args, "--reference-dt").unwrap_or(0.25e-3);
+    let bound: Option<f64> = arg(&args, "--step-error");
+    let perturb: Option<f64> = arg(&args, "--perturb");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(file);
+    let template = Template::load(&path).expect("scenario");
+    let (seed, sc, _) = draw_trial(&template, 1, trial);
+    let sc = sc.expect("valid draw");
+    let out: PathBuf = arg(&args, "--out").unwrap_or_else(|| {
+        Path::new("results/step_trace").join(format!(
+            "{}_{trial}",
+            file.trim_end_matches(".toml")
+        ))
+    });
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).expect("output folder");
+    }
+
+    let reference = {
+        let mut s = sc.clone();
+        s.file.physics.dt_s = reference_dt;
+        s.file.physics.implicit.step = StepKind::Fixed;
+        s
+    };
+    let own = match (perturb, bound) {
+        (Some(d), _) => {
+            let mut s = reference.clone();
+            s.file.start.x_r += d;
+            s
+        }
+        (None, Some(b)) => {
+            let mut s = sc.clone();
+            s.file.physics.implicit.step_error_m = b;
+            s.file.physics.implicit.closed_loop_step_error_m = b;
+            s
+        }
+        (None, None) => sc.clone(),
+    };
+    let mut own = own;
+    // `--tracking-error B` / `--escape-error B`: one of the two bounds alone.
+    if let Some(b) = arg(&args, "--tracking-error") {
+        own.file.physics.implicit.closed_loop_step_error_m = b;
+    }
+    if let Some(b) = arg(&args, "--escape-error") {
+        own.file.physics.implicit.step_error_m = b;
+    }
+    let own = Scenario::rebuild(own).expect("valid scenario");
+    let reference = Scenario::rebuild(reference).expect("valid scenario");
+    let (a, sa) = run(&own, seed);
+    let (b, sb) = run(&reference, seed);
+    println!("default:   {sa}\nreference: {sb}");
+    for (rows, tag) in [(&a, "default"), (&b, "reference")] {
+        let p = PathBuf::from(format!("{}_{tag}.csv", out.display()));
+        // Written whole, then renamed into place.
+        let tmp = p.with_extension("csv.part");
+        std::fs::write(&tmp, csv_bytes(rows).expect("rows")).expect("write");
+        std::fs::rename(&tmp, &p).expect("rename");
+        println!("wrote {}", p.display());
+    }
+
+    // Rows are camera frames at the same times in both runs (while both run).
+    println!(
+        "\n{:>8} {:>11} {:>11} {:>11} {:>11}  {:<16} {:<16} events (default | reference)",
+        "t (s)", "|Δ x_P| m", "Δ θ_P °", "|Δ x_R| m", "Δ θ_R °", "phase def", "phase ref"
+    );
+    let mut decade = 1e-8;
+    let mut last_phase = (String::new(), String::new());
+    for (ra, rb) in a.iter().zip(&b) {
+        if (ra.t - rb.t).abs() > 1e-6 {
+            println!("rows no longer aligned at t = {} / {}", ra.t, rb.t);
+            break;
+        }
+        let dp = (ra.x_p - rb.x_p).hypot(ra.y_p - rb.y_p);
+        let dr = (ra.x_r - rb.x_r).hypot(ra.y_r - rb.y_r);
+        let dth = (ra.theta_p - rb.theta_p).to_degrees();
+        let dthr = (ra.theta_r - rb.theta_r).to_degrees();
+        let worst = dp.max(dr);
+        let phases = (ra.phase.clone(), rb.phase.clone());
+        let events = !ra.event.is_empty() || !rb.event.is_empty();
+        if worst >= decade || phases != last_phase || events {
+            while worst >= decade {
+                decade *= 10.0;
+            }
+            println!(
+                "{:>8.2} {:>11.3e} {:>+11.4} {:>11.3e} {:>+11.4}  {:<16} {:<16} {} | {}",
+                ra.t, dp, dth, dr, dthr, ra.phase, rb.phase, ra.event, rb.event
+            );
+        }
+        last_phase = phases;
+    }
+}
