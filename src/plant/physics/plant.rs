@@ -537,3 +537,51 @@ impl std::fmt::Debug for PhysicsPlant {
             .finish()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::plant::Plant;
+    use crate::scenario::Scenario;
+    use crate::sim::{LoopKind, PlantKind};
+
+    use super::PhysicsPlant;
+
+    fn plant() -> PhysicsPlant {
+        Scenario::builtin_default()
+            .trial(PlantKind::Physics, LoopKind::Open)
+            .physics_plant()
+            .expect("default plant")
+    }
+
+    /// The bits of everything the next steps read: poses, velocities, spins, the slip integrals.
+    fn bits(p: &PhysicsPlant) -> Vec<u64> {
+        let s = p.state();
+        let mut out: Vec<f64> = vec![s.time];
+        for pose in [s.paper, s.robot] {
+            out.extend([pose.x, pose.y, pose.theta]);
+        }
+        let m = p.motion();
+        out.extend(m.bodies.iter().flatten());
+        out.extend(m.rims);
+        out.extend(p.slip_distance);
+        out.extend(p.scene.wheels.iter().map(|w| w.integral));
+        out.into_iter().map(f64::to_bits).collect()
+    }
+
+    #[test]
+    fn a_rejected_step_leaves_no_trace() {
+        // Two plants driven alike; one takes each step twice, restoring the state between.
+        let cmd = [3.0, 2.5, 3.2, 2.0];
+        let (mut once, mut twice) = (plant(), plant());
+        for k in 0..40 {
+            let h = if k % 3 == 0 { 4e-3 } else { 1.5e-3 };
+            once.step_once(&cmd, h);
+            twice.save();
+            twice.step_once(&[-cmd[0], 0.0, 1.0, 5.0], 2.0 * h);
+            assert_ne!(bits(&once), bits(&twice), "step {k}: the other step moved nothing");
+            twice.restore();
+            twice.step_once(&cmd, h);
+            assert_eq!(bits(&once), bits(&twice), "step {k}");
+        }
+    }
+}

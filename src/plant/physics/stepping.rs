@@ -403,6 +403,28 @@ mod tests {
     }
 
     #[test]
+    fn a_step_with_an_event_or_four_times_the_bound_is_taken_again_shorter() {
+        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-6);
+        // Only adaptive steps longer than the shortest may be rejected.
+        assert!(!ctl.may_reject(2.5e-4) && ctl.may_reject(1e-3));
+        assert!(!StepControl::new(1e-3, 1e-3, f64::INFINITY).may_reject(1e-3));
+        assert!(ctl.rejects(0.0, true) && ctl.rejects(4.1e-6, false) && !ctl.rejects(3.9e-6, false));
+        // An event: again from the shortest step.
+        ctl.next_s = 0.02;
+        ctl.rejected(0.02, 1e-9, true);
+        assert_eq!(ctl.next_s, 2.5e-4);
+        // An estimate of 16 × the bound in 10 ms: 0.9·√(1/16) of it, 2.25 ms.
+        ctl.rejected(0.01, 1.6e-5, false);
+        assert!((ctl.next_s - 2.25e-3).abs() < 1e-15, "{}", ctl.next_s);
+        // Never below a fifth of the rejected step, nor below the shortest.
+        ctl.rejected(0.01, 1.0, false);
+        assert!((ctl.next_s - 2e-3).abs() < 1e-15, "{}", ctl.next_s);
+        ctl.rejected(5e-4, 1.0, false);
+        assert_eq!(ctl.next_s, 2.5e-4);
+        assert_eq!((ctl.stats.rejected, ctl.stats.rejected_for_event), (4, 1));
+    }
+
+    #[test]
     fn a_straddling_patch_moves_at_most_a_twentieth_of_its_load_per_step() {
         let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-5);
         // 10 % of a wheel's load moved in a 1 ms step with no error: the next moves 0.9 × 5 %.
