@@ -74,10 +74,7 @@ fn main() {
     let (seed, sc, _) = draw_trial(&template, 1, trial);
     let sc = sc.expect("valid draw");
     let out: PathBuf = arg(&args, "--out").unwrap_or_else(|| {
-        Path::new("results/step_trace").join(format!(
-            "{}_{trial}",
-            file.trim_end_matches(".toml")
-        ))
+        Path::new("results/step_trace").join(format!("{}_{trial}", file.trim_end_matches(".toml")))
     });
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).expect("output folder");
@@ -110,6 +107,10 @@ fn main() {
     }
     if let Some(b) = arg(&args, "--escape-error") {
         own.file.physics.implicit.step_error_m = b;
+    }
+    // `--reject`: steps with an event in them taken again shorter (`reject_event_steps`).
+    if args.iter().any(|a| a == "--reject") {
+        own.file.physics.implicit.reject_event_steps = true;
     }
     let own = Scenario::rebuild(own).expect("valid scenario");
     let reference = Scenario::rebuild(reference).expect("valid scenario");

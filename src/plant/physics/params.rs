@@ -309,6 +309,17 @@ pub struct ImplicitParams {
     /// bound in the bracket motions as well, realistic R closed-loop trial 8 slides 54 mm off the
     /// path that the reference holds to 4.5 mm (at 3e-6 m; at 1e-6 m it holds). Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
+    /// Adaptive steps: reject a step longer than `min_dt_s` in which a patch changed between
+    /// sticking and sliding, reached or left the sheet's edge, or the sheet started or stopped on
+    /// the desk, or whose error estimate is over four times the bound, and take it again shorter
+    /// from the state before it (`stepping`). Off by default: every event is then crossed by a step
+    /// of `min_dt_s`, as at fixed steps, and the largest error estimate of a step stays within four
+    /// times the bound (on realistic R closed-loop trial 14 the 20 ms step in which the sheet starts
+    /// to slide on the desk has an estimate of 1.5e-4 m, 15 times the tracking bound), but on the
+    /// realistic robot's first 20 closed-loop trials of each scenario the same trials stay outside
+    /// 0.5 mm and 0.1° of the fixed 0.25 ms reference, and one more (R trial 6, 0.13°) moves
+    /// outside (`cargo bench --bench step_accuracy -- 20 --only closed --reject`; README).
+    pub reject_event_steps: bool,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
     /// rates and spins count at a lever of the body's size and the wheel's radius). 1e-8 m/s: over
     /// the longest step (20 ms) a position error of 2e-10 m, a thousandth of the tightest local
@@ -337,6 +348,7 @@ impl Default for ImplicitParams {
             max_dt_s: 0.02,
             step_error_m: 3.0e-7,
             closed_loop_step_error_m: 1.0e-5,
+            reject_event_steps: false,
             newton_tolerance_m_s: 1.0e-8,
             rigidity_per_s: 1.0e9,
             newton_max_iterations: 50,

@@ -141,6 +141,7 @@ impl PhysicsPlant {
         let implicit = &params.implicit;
         let steps = if params.adaptive_steps() {
             StepControl::new(implicit.min_dt_s, implicit.max_dt_s, implicit.step_error_m)
+                .with_rejection(implicit.reject_event_steps)
         } else {
             StepControl::new(params.dt_s, params.dt_s, f64::INFINITY)
         };
@@ -578,7 +579,11 @@ mod tests {
             once.step_once(&cmd, h);
             twice.save();
             twice.step_once(&[-cmd[0], 0.0, 1.0, 5.0], 2.0 * h);
-            assert_ne!(bits(&once), bits(&twice), "step {k}: the other step moved nothing");
+            assert_ne!(
+                bits(&once),
+                bits(&twice),
+                "step {k}: the other step moved nothing"
+            );
             twice.restore();
             twice.step_once(&cmd, h);
             assert_eq!(bits(&once), bits(&twice), "step {k}");

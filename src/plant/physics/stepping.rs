@@ -24,12 +24,14 @@
 //! * the end of an `advance` (a camera frame, a new command): the step is cut to land on it, without
 //!   shortening the steps after it.
 //!
-//! A step longer than `dt_s` in which an unforeseen event happens (a patch changes between sticking
-//! and sliding, reaches or leaves the sheet's edge, the sheet starts or stops on the desk) is
-//! rejected: the state goes back to the step's start and the step is taken again at `dt_s`, and the
-//! length grows from there, so every event is crossed by a step of `dt_s`, as at fixed `dt_s`
-//! steps; a step whose error estimate is over four times the bound is rejected and taken again at
-//! the length the estimate allows.
+//! By default a step is never repeated: the step in which an unforeseen event happens (stick to
+//! slip) is taken at the length chosen before it, and the steps after it at `dt_s`. With
+//! `reject_event_steps`, a step longer than `dt_s` in which an event happens (a patch changes
+//! between sticking and sliding, reaches or leaves the sheet's edge, the sheet starts or stops on
+//! the desk) is rejected: the state goes back to the step's start, the step is taken again at
+//! `dt_s` and the length grows from there, so every event is crossed by a step of `dt_s`, as at
+//! fixed `dt_s` steps; a step whose error estimate is over four times the bound is rejected and
+//! taken again at the length the estimate allows.
 //!
 //! Not here: the step itself (the solvers), what the plant records per step (`plant`).
 
@@ -105,8 +107,9 @@ pub struct StepStats {
     pub edge_cuts: u64,
     /// Largest local error estimate of any step (m).
     pub max_error_m: f64,
-    /// Steps rejected and taken again shorter: an event (stick/slip change, edge crossing) in a
-    /// step longer than the shortest, or an error estimate over four times the bound.
+    /// Steps rejected and taken again shorter (`reject_event_steps`): an event (stick/slip change,
+    /// edge crossing) in a step longer than the shortest, or an error estimate over four times the
+    /// bound.
     pub rejected: u64,
     /// Of those, the steps rejected for an event in them.
     pub rejected_for_event: u64,
@@ -120,6 +123,8 @@ pub(crate) struct StepControl {
     shortest_s: f64,
     longest_s: f64,
     bound_m: f64,
+    /// Whether steps with an event or a large error are rejected (`reject_event_steps`).
+    reject: bool,
     /// The length the next step would have with no event and no `advance` end in the way (s).
     next_s: f64,
     /// What set `next_s`.
@@ -135,10 +140,17 @@ impl StepControl {
             shortest_s,
             longest_s: longest_s.max(shortest_s),
             bound_m,
+            reject: false,
             next_s: shortest_s,
             cap: Cap::Event,
             stats: StepStats::default(),
         }
+    }
+
+    /// Rejects steps with an event in them or a large error estimate (`reject`), or never.
+    pub(crate) fn with_rejection(mut self, reject: bool) -> Self {
+        self.reject = reject;
+        self
     }
 
     /// The local error bound from the next step on (m).
@@ -156,10 +168,10 @@ impl StepControl {
         self.longest_s
     }
 
-    /// Whether a step of `h_s` may be rejected after it is taken: adaptive steps longer than the
-    /// shortest.
+    /// Whether a step of `h_s` may be rejected after it is taken: with rejection on, adaptive steps
+    /// longer than the shortest.
     pub(crate) fn may_reject(&self, h_s: f64) -> bool {
-        self.adaptive() && h_s > self.shortest_s * (1.0 + 1e-9)
+        self.reject && self.adaptive() && h_s > self.shortest_s * (1.0 + 1e-9)
     }
 
     /// Whether a step (one that [`Self::may_reject`]) with error estimate `error_m`, and an event
@@ -404,11 +416,19 @@ mod tests {
 
     #[test]
     fn a_step_with_an_event_or_four_times_the_bound_is_taken_again_shorter() {
-        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-6);
+        assert!(
+            !StepControl::new(2.5e-4, 0.02, 1e-6).may_reject(1e-3),
+            "off by default"
+        );
+        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-6).with_rejection(true);
         // Only adaptive steps longer than the shortest may be rejected.
         assert!(!ctl.may_reject(2.5e-4) && ctl.may_reject(1e-3));
-        assert!(!StepControl::new(1e-3, 1e-3, f64::INFINITY).may_reject(1e-3));
-        assert!(ctl.rejects(0.0, true) && ctl.rejects(4.1e-6, false) && !ctl.rejects(3.9e-6, false));
+        assert!(!StepControl::new(1e-3, 1e-3, f64::INFINITY)
+            .with_rejection(true)
+            .may_reject(1e-3));
+        assert!(
+            ctl.rejects(0.0, true) && ctl.rejects(4.1e-6, false) && !ctl.rejects(3.9e-6, false)
+        );
         // An event: again from the shortest step.
         ctl.next_s = 0.02;
         ctl.rejected(0.02, 1e-9, true);
