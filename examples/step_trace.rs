@@ -101,6 +101,11 @@ fn main() {
         (None, None) => sc.clone(),
     };
     let mut own = own;
+    // `--own-dt S`: the first run at fixed steps of S instead (two references against each other).
+    if let Some(dt) = arg::<f64>(&args, "--own-dt") {
+        own.file.physics.dt_s = dt;
+        own.file.physics.implicit.step = StepKind::Fixed;
+    }
     // `--tracking-error B` / `--escape-error B`: one of the two bounds alone.
     if let Some(b) = arg(&args, "--tracking-error") {
         own.file.physics.implicit.closed_loop_step_error_m = b;
