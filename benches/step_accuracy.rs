@@ -9,13 +9,22 @@
 //! cargo bench --bench step_accuracy -- 2 --reference-dt 0.0005
 //! cargo bench --bench step_accuracy -- 3 --step-error 3e-7   # the default run at another bound
 //! cargo bench --bench step_accuracy -- 3 --only closed         # the cases whose label has "closed"
-//! cargo bench --bench step_accuracy -- 10 --only closed --perturb 1e-9
+//! cargo bench --bench step_accuracy -- 20 --only closed --perturb 5e-5 --check-dt 0.000125
+//! cargo bench --bench step_accuracy -- 20 --only closed --reject  # reject_event_steps on
 //! ```
 //!
-//! `--perturb D`: instead of the default steps, the reference again with the robot's start moved by
-//! D metres along the sheet's x axis (x_R + D): how far two runs at the same fine steps drift apart
-//! from a difference far below any step's error, the yardstick for trials whose reference itself is
-//! that sensitive.
+//! Probes of the reference's own determinacy, each an extra column of differences from the
+//! reference (starred where outside the target):
+//! * `--perturb D`: the reference again with the robot's start moved by +D and by −D metres along
+//!   the sheet's x axis (x_R ± D): how far two runs at the same fine steps drift apart from a
+//!   difference of the size the default's steps leave;
+//! * `--check-dt S`: the reference again at fixed steps of S (finer): whether the reference is
+//!   converged.
+//!
+//! Each case ends with a verdict on its judged metrics other than the slip integrals: inside;
+//! outside with the reference sensitive (a moved start puts the reference outside on a metric
+//! where the default is outside); outside with the reference unconverged (the finer reference
+//! does); or outside.
 //!
 //! Cases: the default hexagon on the physics plant in closed loop (perfect robot), then the first N
 //! trials (batch seed 1) of `hexagon_closed_loop`, `hexagon_open_loop`, `switch_r_closed_loop` and
@@ -149,6 +158,63 @@ fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, f64) {
     (r, t0.elapsed().as_secs_f64())
 }
 
+/// The value of `--name` after it, read as `T`.
+fn flag<T: std::str::FromStr>(args: &[String], name: &str, what: &str) -> Option<T> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .map(|s| {
+            s.parse()
+                .unwrap_or_else(|_| panic!("{name}: {what}, not '{s}'"))
+        })
+}
+
+/// The judged metrics (not the slip integrals) on which `a` is outside the target of `b`.
+fn outside(names: &[String], a: &[Value], b: &[Value]) -> Vec<usize> {
+    names
+        .iter()
+        .enumerate()
+        .filter(|(k, n)| {
+            !n.starts_with("slip_wheel_") && compare(n, &a[*k], &b[*k]).3 == Some(false)
+        })
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// One probe of the reference's own determinacy: another run of it, and what it is.
+struct Probe {
+    /// Column heading.
+    heading: String,
+    /// The runs' values, when the run went.
+    values: Option<Vec<Value>>,
+}
+
+/// A trial's verdict against the target: inside, outside for a reason a probe shows, or outside.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Verdict {
+    Inside,
+    /// Outside; a start moved by ±D puts the reference itself outside on one of those metrics.
+    Sensitive,
+    /// Outside; the finer reference differs from the reference by as much on one of them.
+    Unconverged,
+    Outside,
+}
+
+impl Verdict {
+    fn label(self) -> &'static str {
+        match self {
+            Verdict::Inside => "inside",
+            Verdict::Sensitive => {
+                "outside, reference sensitive (a moved start puts the reference outside too)"
+            }
+            Verdict::Unconverged => {
+                "outside, reference unconverged (the finer reference is outside it too)"
+            }
+            Verdict::Outside => "outside",
+        }
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let trials: usize = args
@@ -156,26 +222,12 @@ fn main() {
         .filter(|a| !a.starts_with('-'))
         .find_map(|a| a.parse().ok())
         .unwrap_or(3);
-    let reference_dt: f64 = args
-        .iter()
-        .position(|a| a == "--reference-dt")
-        .and_then(|i| args.get(i + 1))
-        .map(|s| s.parse().expect("--reference-dt: a step length in seconds"))
-        .unwrap_or(0.25e-3);
-    let bound: Option<f64> = args
-        .iter()
-        .position(|a| a == "--step-error")
-        .and_then(|i| args.get(i + 1))
-        .map(|s| {
-            s.parse()
-                .expect("--step-error: a local error bound in metres")
-        });
-
-    let perturb: Option<f64> = args
-        .iter()
-        .position(|a| a == "--perturb")
-        .and_then(|i| args.get(i + 1))
-        .map(|s| s.parse().expect("--perturb: a distance in metres"));
+    let reference_dt: f64 =
+        flag(&args, "--reference-dt", "a step length in seconds").unwrap_or(0.25e-3);
+    let bound: Option<f64> = flag(&args, "--step-error", "a local error bound in metres");
+    let perturb: Option<f64> = flag(&args, "--perturb", "a distance in metres");
+    let check_dt: Option<f64> = flag(&args, "--check-dt", "a step length in seconds");
+    let reject = args.iter().any(|a| a == "--reject");
 
     // `--only TEXT`: the cases whose label contains TEXT (e.g. `closed_loop`).
     let only: Option<&String> = args
@@ -207,14 +259,19 @@ fn main() {
     let mut worst = vec![0.0_f64; names.len()];
     let mut failed = vec![0_usize; names.len()];
     let (mut wall_default, mut wall_reference) = (0.0, 0.0);
+    let mut verdicts: Vec<(String, Verdict, String)> = Vec::new();
     for case in &cases {
-        let own = match (perturb, bound) {
-            (Some(d), _) => with_step(&with_start_moved(&case.scenario, d), reference_dt),
-            (None, Some(b)) => with_bound(&case.scenario, b),
-            (None, None) => case.scenario.clone(),
+        let mut own = match bound {
+            Some(b) => with_bound(&case.scenario, b),
+            None => case.scenario.clone(),
         };
+        if reject {
+            own.file.physics.implicit.reject_event_steps = true;
+            own = Scenario::rebuild(own).expect("valid");
+        }
+        let reference = with_step(&case.scenario, reference_dt);
         let (a, ta) = timed(&own, case.seed);
-        let (b, tb) = timed(&with_step(&case.scenario, reference_dt), case.seed);
+        let (b, tb) = timed(&reference, case.seed);
         wall_default += ta;
         wall_reference += tb;
         let mode = own
@@ -222,11 +279,12 @@ fn main() {
             .physics
             .step_mode(own.file.simulation.loop_kind == LoopKind::Closed);
         println!(
-            "\n{}: {} in {ta:.2} s, fixed {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
+            "\n{}: {mode}{} in {ta:.2} s, fixed {:.2} ms reference in {tb:.2} s ({:.1}× the time)",
             case.label,
-            match perturb {
-                Some(d) => format!("{mode}, start moved by {d:e} m"),
-                None => mode,
+            if reject {
+                ", rejecting event steps"
+            } else {
+                ""
             },
             reference_dt * 1e3,
             tb / ta
@@ -239,20 +297,37 @@ fn main() {
                     a.err(),
                     b.err()
                 );
+                verdicts.push((case.label.clone(), Verdict::Outside, "a run failed".into()));
                 continue;
             }
         };
-        println!(
-            "  {:<30} {:>24} {:>24} {:>11}  within target",
-            "metric",
-            if perturb.is_some() {
-                "moved start"
-            } else {
-                "default"
-            },
-            "reference",
-            "ref − def"
+        // The probes of the reference itself: its start moved by ±D, and finer fixed steps.
+        let mut probes: Vec<Probe> = Vec::new();
+        if let Some(d) = perturb {
+            for sign in [1.0, -1.0] {
+                let moved = with_step(&with_start_moved(&case.scenario, sign * d), reference_dt);
+                probes.push(Probe {
+                    heading: format!("start {:+.0e}", sign * d),
+                    values: LoopTrial.run(&moved, case.seed).ok(),
+                });
+            }
+        }
+        if let Some(dt) = check_dt {
+            probes.push(Probe {
+                heading: format!("fixed {:.4} ms", dt * 1e3),
+                values: LoopTrial
+                    .run(&with_step(&case.scenario, dt), case.seed)
+                    .ok(),
+            });
+        }
+        print!(
+            "  {:<30} {:>24} {:>24} {:>11}  within",
+            "metric", "default", "reference", "ref − def"
         );
+        for p in &probes {
+            print!(" {:>14}", p.heading);
+        }
+        println!();
         for (k, name) in names.iter().enumerate() {
             let (fa, fb, diff, ok) = compare(name, &a[k], &b[k]);
             if let (Value::Number(x), Value::Number(y)) = (&a[k], &b[k]) {
@@ -268,8 +343,39 @@ fn main() {
                 Some(false) => "NO",
                 None => "",
             };
-            println!("  {name:<30} {fa:>24} {fb:>24} {diff:>11}  {verdict}");
+            print!("  {name:<30} {fa:>24} {fb:>24} {diff:>11}  {verdict:<6}");
+            // Each probe's difference from the reference, starred where it is outside the target.
+            for p in &probes {
+                let cell = match &p.values {
+                    Some(v) => {
+                        let (_, _, d, ok) = compare(name, &v[k], &b[k]);
+                        format!("{d}{}", if ok == Some(false) { "*" } else { "" })
+                    }
+                    None => "failed".into(),
+                };
+                print!(" {cell:>14}");
+            }
+            println!();
         }
+        let off = outside(&names, &a, &b);
+        let probe_off = |p: &Probe| -> bool {
+            p.values
+                .as_ref()
+                .is_some_and(|v| outside(&names, v, &b).iter().any(|k| off.contains(k)))
+        };
+        let n_moved = if perturb.is_some() { 2 } else { 0 };
+        let verdict = if off.is_empty() {
+            Verdict::Inside
+        } else if probes[..n_moved].iter().any(probe_off) {
+            Verdict::Sensitive
+        } else if probes[n_moved..].iter().any(probe_off) {
+            Verdict::Unconverged
+        } else {
+            Verdict::Outside
+        };
+        let which: Vec<&str> = off.iter().map(|&k| names[k].as_str()).collect();
+        println!("  verdict: {}", verdict.label());
+        verdicts.push((case.label.clone(), verdict, which.join(" ")));
     }
 
     println!(
@@ -299,13 +405,30 @@ fn main() {
         .filter(|(n, _)| slip(n))
         .map(|(_, f)| f)
         .sum();
-    let outside: usize = failed.iter().sum::<usize>() - outside_slip;
+    let outside_count: usize = failed.iter().sum::<usize>() - outside_slip;
     println!(
         "{}; slip integrals (slip_wheel_*_m) outside 0.5 mm: {outside_slip}",
-        if outside == 0 {
+        if outside_count == 0 {
             "every other judged metric of every case is within the target".to_string()
         } else {
-            format!("{outside} other metric value(s) outside the target")
+            format!("{outside_count} other metric value(s) outside the target")
         }
     );
+    println!("\nper case (judged metrics other than the slip integrals):");
+    for (label, v, which) in &verdicts {
+        if *v == Verdict::Inside {
+            println!("  {label}: inside");
+        } else {
+            println!("  {label}: {} — {which}", v.label());
+        }
+    }
+    for v in [
+        Verdict::Inside,
+        Verdict::Sensitive,
+        Verdict::Unconverged,
+        Verdict::Outside,
+    ] {
+        let n = verdicts.iter().filter(|(_, w, _)| *w == v).count();
+        println!("  {n:>3} {}", v.label());
+    }
 }

@@ -283,6 +283,18 @@ impl PhysicsPlant {
         Ok(true)
     }
 
+    /// Tells the step lengths of a new command: the fastest any rim can change its speed under it.
+    fn command_changed(&mut self, omega_cmd: &[f64; 4]) {
+        let rim_acceleration = self
+            .scene
+            .wheels
+            .iter()
+            .zip(omega_cmd)
+            .map(|(w, cmd)| w.drive.radius_m * w.drive.command_acceleration(cmd - w.command))
+            .fold(0.0, f64::max);
+        self.steps.command_changed(rim_acceleration);
+    }
+
     /// Keeps the state before a step that may be rejected (its buffers are reused).
     fn save(&mut self) {
         let world = &self.scene.world;
@@ -478,14 +490,7 @@ impl Plant for PhysicsPlant {
             }
             return Ok(false);
         }
-        let rim_acceleration = self
-            .scene
-            .wheels
-            .iter()
-            .zip(omega_cmd)
-            .map(|(w, cmd)| w.drive.radius_m * w.drive.command_acceleration(cmd - w.command))
-            .fold(0.0, f64::max);
-        self.steps.command_changed(rim_acceleration);
+        self.command_changed(omega_cmd);
         while end - self.time > 1e-12 {
             let h = self.steps.length(end - self.time);
             if !self.controlled_step(omega_cmd, h)? {
@@ -541,7 +546,8 @@ impl std::fmt::Debug for PhysicsPlant {
 
 #[cfg(test)]
 mod tests {
-    use crate::plant::Plant;
+    use super::super::stepping::local_error;
+    use crate::plant::{Plant, PlantState};
     use crate::scenario::Scenario;
     use crate::sim::{LoopKind, PlantKind};
 
@@ -567,6 +573,103 @@ mod tests {
         out.extend(p.slip_distance);
         out.extend(p.scene.wheels.iter().map(|w| w.integral));
         out.into_iter().map(f64::to_bits).collect()
+    }
+
+    /// Trial 14 of the realistic R closed-loop scenario (batch seed 1), its plant at the start.
+    fn realistic_plant() -> PhysicsPlant {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join("switch_r_closed_loop.toml");
+        let template = crate::scenario::sampling::Template::load(&path).expect("scenario");
+        let (seed, sc, _) = crate::batch::draw_trial(&template, 1, 14);
+        crate::batch::trials::trial_setup(&sc.expect("valid draw"), seed)
+            .physics_plant()
+            .expect("plant")
+    }
+
+    /// The largest displacement between two states of the bodies, at the levers of the error
+    /// estimate (m).
+    fn apart(a: &PlantState, b: &PlantState, levers: [f64; 2]) -> f64 {
+        [(a.robot, b.robot, levers[0]), (a.paper, b.paper, levers[1])]
+            .iter()
+            .map(|(p, q, lever)| {
+                (p.x - q.x).hypot(p.y - q.y)
+                    + crate::model::wrap_angle(p.theta - q.theta).abs() * lever
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The adaptive step's estimate h/2·|Δv| against the step's actual local error: a step of h
+    /// taken from a state, and two steps of h/2 from the same state; backward Euler's local error
+    /// goes as h², so the step's own error is twice the difference of the two ends (Richardson).
+    /// Driven as R's bracket repetitions drive (wheel speeds reversed every 1.5 s, changed at every
+    /// 0.1 s frame), on the realistic robot whose feet slide there. Returns the ratios actual /
+    /// estimate of the steps whose estimate is at least a tenth of the bound, without and with an
+    /// event (stick/slip change) in the step.
+    fn estimate_against_half_steps() -> (Vec<f64>, Vec<f64>) {
+        let mut p = realistic_plant();
+        let bound = p.bounds[0];
+        let base = [-0.45, -0.02, -0.07, -0.43];
+        let (mut smooth, mut eventful) = (Vec::new(), Vec::new());
+        for frame in 0..60 {
+            let sign = if (frame / 15) % 2 == 0 { 1.0 } else { -1.0 };
+            let wobble = 1.0 + 0.2 * ((frame as f64) * 0.7).sin();
+            let cmd = base.map(|w| sign * wobble * w);
+            p.command_changed(&cmd);
+            let end = p.time + 0.1;
+            while end - p.time > 1e-12 {
+                let h = p.steps.length(end - p.time);
+                let before = p.motion();
+                let sliding = p.sliding();
+                p.save();
+                p.step_once(&cmd, h);
+                let whole = p.state();
+                let estimate = local_error(h, &before, &p.motion(), p.levers);
+                let event = p.sliding() != sliding;
+                p.restore();
+                p.step_once(&cmd, 0.5 * h);
+                p.step_once(&cmd, 0.5 * h);
+                let halves = p.state();
+                p.restore();
+                let actual = 2.0 * apart(&whole, &halves, p.levers);
+                if estimate >= 0.1 * bound {
+                    if event { &mut eventful } else { &mut smooth }.push(actual / estimate);
+                }
+                assert!(p.controlled_step(&cmd, h).expect("finite"));
+            }
+        }
+        (smooth, eventful)
+    }
+
+    fn quantile(v: &mut [f64], q: f64) -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    }
+
+    #[test]
+    fn the_error_estimate_is_the_step_s_error_against_two_half_steps() {
+        let (mut smooth, mut eventful) = estimate_against_half_steps();
+        let n = smooth.len();
+        let (lo, mid, hi) = (
+            quantile(&mut smooth, 0.1),
+            quantile(&mut smooth, 0.5),
+            quantile(&mut smooth, 0.9),
+        );
+        println!(
+            "{n} steps without an event: actual / estimate 10 % {lo:.3}, median {mid:.3}, 90 % \
+             {hi:.3}; {} with one: median {:.3}, largest {:.3}",
+            eventful.len(),
+            if eventful.is_empty() {
+                f64::NAN
+            } else {
+                quantile(&mut eventful, 0.5)
+            },
+            eventful.iter().copied().fold(f64::NAN, f64::max)
+        );
+        assert!(n > 100, "{n} steps judged");
+        // To leading order backward Euler's position error is h/2·|Δv|: the ratio is about one
+        // wherever the velocities change smoothly over the step.
+        assert!((0.5..2.0).contains(&mid), "median {mid}");
     }
 
     #[test]
