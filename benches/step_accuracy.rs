@@ -1,5 +1,5 @@
 //! The physics step's accuracy yardstick (issue 17 item 2): each trial run as a batch runs it, once
-//! with the scenario's own steps (adaptive by default: 0.25–20 ms under a 3e-7 m local error bound)
+//! with the scenario's own steps (adaptive by default: 0.25–20 ms under the local error bounds of `[physics.implicit]`)
 //! and once at fixed 0.25 ms reference steps, every `trials.csv` metric of both side by side with
 //! their difference, and the wall time of each.
 //!
@@ -148,6 +148,7 @@ fn with_start_moved(sc: &Scenario, dx_m: f64) -> Scenario {
 fn with_bound(sc: &Scenario, bound_m: f64) -> Scenario {
     let mut sc = sc.clone();
     sc.file.physics.implicit.step_error_m = bound_m;
+    sc.file.physics.implicit.escape_step_error_m = bound_m;
     sc.file.physics.implicit.closed_loop_step_error_m = bound_m;
     Scenario::rebuild(sc).expect("valid error bound")
 }

@@ -12,7 +12,8 @@
 //! ```
 //!
 //! `--perturb D`: the first run is the reference again with the robot's start moved by D metres
-//! along the sheet's x axis; `--step-error B` sets both local error bounds of the first run;
+//! along the sheet's x axis; `--step-error B` sets all three local error bounds of the first run (`--tracking-error`,
+//! `--escape-error` one of the closed loop's);
 //! `--reference-dt S` the reference's step (0.25 ms). Files: `OUT_default.csv`, `OUT_reference.csv`
 //! (default `OUT`: `results/step_trace/<scenario>_<trial>`).
 
@@ -95,6 +96,7 @@ fn main() {
         (None, Some(b)) => {
             let mut s = sc.clone();
             s.file.physics.implicit.step_error_m = b;
+            s.file.physics.implicit.escape_step_error_m = b;
             s.file.physics.implicit.closed_loop_step_error_m = b;
             s
         }
@@ -111,7 +113,7 @@ fn main() {
         own.file.physics.implicit.closed_loop_step_error_m = b;
     }
     if let Some(b) = arg(&args, "--escape-error") {
-        own.file.physics.implicit.step_error_m = b;
+        own.file.physics.implicit.escape_step_error_m = b;
     }
     // `--reject`: steps with an event in them taken again shorter (`reject_event_steps`).
     if args.iter().any(|a| a == "--reject") {

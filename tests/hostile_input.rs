@@ -280,7 +280,8 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
                 ("newton_max_iterations", "50"),
                 ("min_dt_s", "0.00025"),
                 ("max_dt_s", "0.02"),
-                ("step_error_m", "3e-7"),
+                ("step_error_m", "1e-7"),
+                ("escape_step_error_m", "3e-7"),
                 ("closed_loop_step_error_m", "1e-5"),
             ],
         ),
@@ -452,6 +453,7 @@ const SCHEMA: &[Bounded] = &[
     f("[physics.implicit]", "min_dt_s", 1e-5, 1e-2),
     f("[physics.implicit]", "max_dt_s", 2.5e-4, 0.1),
     f("[physics.implicit]", "step_error_m", 1e-12, 1e-3),
+    f("[physics.implicit]", "escape_step_error_m", 1e-12, 1e-3),
     f(
         "[physics.implicit]",
         "closed_loop_step_error_m",

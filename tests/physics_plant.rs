@@ -819,7 +819,7 @@ fn framed_push(plant: &mut PhysicsPlant, tracking: bool) -> (u64, PlantState) {
 #[test]
 fn the_closed_loops_tracking_bound_applies_only_while_the_loop_tracks() {
     let mut p = PhysicsParams::default();
-    p.implicit.step_error_m = 3e-7;
+    p.implicit.escape_step_error_m = 3e-7;
     p.implicit.closed_loop_step_error_m = 1e-5;
     let (tight_steps, tight) = framed_push(&mut physics(&p), false);
     let (loose_steps, loose) = framed_push(&mut physics(&p), true);
@@ -838,4 +838,20 @@ fn the_closed_loops_tracking_bound_applies_only_while_the_loop_tracks() {
     p.implicit.closed_loop_step_error_m = 3e-7;
     let (same_steps, _) = framed_push(&mut physics(&p), true);
     assert_eq!(same_steps, tight_steps);
+    // The open loop's bound applies where no loop says anything: at 3e-7 m the same steps; at a
+    // tighter one more.
+    let untold = |p: &PhysicsParams| {
+        let mut plant = physics(p);
+        for k in 0..20 {
+            let turn = if k % 2 == 0 { 1.0 } else { -1.0 };
+            plant
+                .advance(&[0.5 + 0.2 * turn, 0.5 - 0.2 * turn, 0.5, 0.5], 0.1)
+                .unwrap();
+        }
+        plant.stats().steps
+    };
+    p.implicit.step_error_m = 3e-7;
+    assert_eq!(untold(&p), tight_steps);
+    p.implicit.step_error_m = 1e-7;
+    assert!(untold(&p) > tight_steps);
 }

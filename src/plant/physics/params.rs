@@ -293,21 +293,30 @@ pub struct ImplicitParams {
     /// Adaptive steps, open loop: the local error bound (m), the most any point of the robot, of
     /// the sheet or of a wheel's rim may be displaced differently from the trapezoidal rule in one
     /// step (h/2·|Δv|). Nothing corrects an open-loop replay, so its steps' errors add up into its
-    /// end pose: 3e-7 m keeps the hexagon and R open-loop trials of the realistic robot within
-    /// 0.5 mm and 0.1° of fixed 0.25 ms steps in every pose metric (`cargo bench --bench
-    /// step_accuracy`; at 1e-6 m realistic open-loop hexagon trial 1 ends 0.54 mm from its
-    /// reference, at 3e-7 m 0.32 mm). Range 1e-12–1e-3 m.
+    /// end pose: at 1e-7 m the first 20 realistic hexagon and R open-loop trials are within 0.5 mm
+    /// and 0.1° of fixed 0.25 ms steps in every pose metric but two, whose references are not
+    /// determinate at that size (hexagon trial 17 loses its drive at 4.4 s; R trial 6's reference
+    /// moves 0.21° with its start moved by 5e-5 m); at 3e-7 m R trial 10, whose reference does
+    /// not move, ends 2.2 mm and 1.0° from it (`cargo bench --bench step_accuracy -- 20 --only
+    /// open`; README). Range 1e-12–1e-3 m.
     pub step_error_m: f64,
+    /// Adaptive steps, closed loop outside tracking: the same local error bound (m) while a
+    /// switching-point motion is under way (bracket repetitions, the approach to a pinch, a
+    /// searched sequence) and before the first frame. The wheels reverse and the patches pass
+    /// between sticking and sliding there, and the loop's correction does not keep the motion's
+    /// error from mattering: 3e-7 m. Under 3e-6 m realistic R closed-loop trial 8 slides 54 mm
+    /// off the path that the reference holds to 4.5 mm (at 1e-6 m it holds). Range 1e-12–1e-3 m.
+    pub escape_step_error_m: f64,
     /// Adaptive steps, closed loop while it tracks the path: the same local error bound (m) while
     /// the camera's feedback servos the sheet along the path and no switching-point motion
-    /// (bracket repetitions, the approach to a pinch) is under way; those, and the open loop, keep
-    /// `step_error_m`. Tracking, the loop corrects the measured poses at every frame, so a step's
+    /// (bracket repetitions, the approach to a pinch) is under way; those keep
+    /// `escape_step_error_m`. Tracking, the loop corrects the measured poses at every frame, so a step's
     /// error does not add up beyond a frame's interval: 1e-5 m over the 6–8 steps of a 10 Hz frame
     /// is at most 80 µm, a sixth of the camera's default noise (σ 0.5 mm). Measured (`cargo bench
-    /// --bench step_accuracy -- 10 --only closed`): every pose metric of the closed-loop hexagon
-    /// trials that keep their drive within 0.5 mm and 0.1° of fixed 0.25 ms steps. Under a loose
-    /// bound in the bracket motions as well, realistic R closed-loop trial 8 slides 54 mm off the
-    /// path that the reference holds to 4.5 mm (at 3e-6 m; at 1e-6 m it holds). Range 1e-12–1e-3 m.
+    /// --bench step_accuracy -- 20 --only closed`): every pose metric of the first 20 realistic
+    /// closed-loop hexagon trials that keep their drive within 0.5 mm and 0.1° of fixed 0.25 ms
+    /// steps; the tens of micrometres it leaves between the two runs move a switching test or a
+    /// patch sticking again on R trials 4 and 14 (README). Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
     /// Adaptive steps: reject a step longer than `min_dt_s` in which a patch changed between
     /// sticking and sliding, reached or left the sheet's edge, or the sheet started or stopped on
@@ -346,7 +355,8 @@ impl Default for ImplicitParams {
             step: StepKind::Adaptive,
             min_dt_s: 2.5e-4,
             max_dt_s: 0.02,
-            step_error_m: 3.0e-7,
+            step_error_m: 1.0e-7,
+            escape_step_error_m: 3.0e-7,
             closed_loop_step_error_m: 1.0e-5,
             reject_event_steps: false,
             newton_tolerance_m_s: 1.0e-8,
@@ -362,6 +372,13 @@ impl ImplicitParams {
         bounds::range("min_dt_s", self.min_dt_s, DT_MIN_S, DT_MAX_S, "s")?;
         bounds::range("max_dt_s", self.max_dt_s, self.min_dt_s, 0.1, "s")?;
         bounds::range("step_error_m", self.step_error_m, 1e-12, 1e-3, "m")?;
+        bounds::range(
+            "escape_step_error_m",
+            self.escape_step_error_m,
+            1e-12,
+            1e-3,
+            "m",
+        )?;
         bounds::range(
             "closed_loop_step_error_m",
             self.closed_loop_step_error_m,
@@ -805,26 +822,26 @@ impl PhysicsParams {
             && self.oring.tangential == TangentialLaw::Brush
     }
 
-    /// How this plant steps, in words: `adaptive 0.250 ms–20.000 ms, local error bound 3.0e-7 m` (and
-    /// the closed loop's bound while it tracks, when `closed_loop`), or `fixed 1.000 ms`.
+    /// How this plant steps, in words: `adaptive 0.250 ms–20.000 ms, local error bound 1.0e-7 m` (in
+    /// closed loop, `closed_loop`: the switching-point motions' bound and the bound while it
+    /// tracks), or `fixed 1.000 ms`.
     pub fn step_mode(&self, closed_loop: bool) -> String {
         let ms = |t: f64| format!("{:.3} ms", 1e3 * t);
         if !self.adaptive_steps() {
             return format!("fixed {}", ms(self.dt_s));
         }
-        let tracking = if closed_loop {
+        let bounds = if closed_loop {
             format!(
-                ", {:.1e} m while tracking",
-                self.implicit.closed_loop_step_error_m
+                "{:.1e} m, {:.1e} m while tracking",
+                self.implicit.escape_step_error_m, self.implicit.closed_loop_step_error_m
             )
         } else {
-            String::new()
+            format!("{:.1e} m", self.implicit.step_error_m)
         };
         format!(
-            "adaptive {}–{}, local error bound {:.1e} m{tracking}",
+            "adaptive {}–{}, local error bound {bounds}",
             ms(self.implicit.min_dt_s),
             ms(self.implicit.max_dt_s),
-            self.implicit.step_error_m,
         )
     }
 
@@ -860,18 +877,16 @@ mod tests {
         let closed = p.step_mode(true);
         let bound = format!("local error bound {:.1e} m", p.implicit.step_error_m);
         assert!(
-            open.starts_with("adaptive ") && open.contains(&bound),
+            open.starts_with("adaptive ") && open.ends_with(&bound),
             "{open}"
         );
         assert!(!open.contains("while tracking"), "{open}");
-        let tracking = format!(
-            "{:.1e} m while tracking",
-            p.implicit.closed_loop_step_error_m
+        let bounds = format!(
+            "local error bound {:.1e} m, {:.1e} m while tracking",
+            p.implicit.escape_step_error_m, p.implicit.closed_loop_step_error_m
         );
-        assert!(
-            closed.starts_with(&open) && closed.ends_with(&tracking),
-            "{closed}"
-        );
+        assert_ne!(p.implicit.step_error_m, p.implicit.escape_step_error_m);
+        assert!(closed.ends_with(&bounds), "{closed}");
         p.implicit.step = StepKind::Fixed;
         assert_eq!(p.step_mode(true), format!("fixed {:.3} ms", 1e3 * p.dt_s));
     }

@@ -100,8 +100,9 @@ pub struct PhysicsPlant {
     /// Per sheet-on-desk contact (the weight points, then under each wheel), whether the sheet slides
     /// there (faster than `stick_speed_m_s`) after the last step.
     sheet_kinetic: Vec<bool>,
-    /// The adaptive steps' local error bounds (m): `step_error_m`, and `closed_loop_step_error_m`
-    /// while the closed loop tracks the path ([`Plant::set_feedback_tracking`]).
+    /// The closed loop's local error bounds (m, [`Plant::set_feedback_tracking`]):
+    /// `escape_step_error_m`, and `closed_loop_step_error_m` while it tracks the path; the open
+    /// loop keeps `step_error_m` throughout.
     bounds: [f64; 2],
     /// The state before the step under way, to take it again shorter if it is rejected.
     saved: Option<Box<Saved>>,
@@ -165,7 +166,10 @@ impl PhysicsPlant {
             steps,
             levers,
             sheet_kinetic: Vec::new(),
-            bounds: [implicit.step_error_m, implicit.closed_loop_step_error_m],
+            bounds: [
+                implicit.escape_step_error_m,
+                implicit.closed_loop_step_error_m,
+            ],
             saved: None,
         };
         plant.update_sheet_kinetic();
