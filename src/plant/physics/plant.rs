@@ -609,10 +609,10 @@ mod tests {
     /// Driven as R's bracket repetitions drive (wheel speeds reversed every 1.5 s, changed at every
     /// 0.1 s frame), on the realistic robot whose feet slide there. Returns the ratios actual /
     /// estimate of the steps whose estimate is at least a tenth of the bound, without and with an
-    /// event (stick/slip change) in the step.
-    fn estimate_against_half_steps() -> (Vec<f64>, Vec<f64>) {
+    /// event (stick/slip change) in the step. Steps under the local error bound `bound` (m).
+    fn estimate_against_half_steps(bound: f64) -> (Vec<f64>, Vec<f64>) {
         let mut p = realistic_plant();
-        let bound = p.bounds[0];
+        p.steps.set_bound(bound);
         let base = [-0.45, -0.02, -0.07, -0.43];
         let (mut smooth, mut eventful) = (Vec::new(), Vec::new());
         for frame in 0..60 {
@@ -652,28 +652,32 @@ mod tests {
 
     #[test]
     fn the_error_estimate_is_the_step_s_error_against_two_half_steps() {
-        let (mut smooth, mut eventful) = estimate_against_half_steps();
-        let n = smooth.len();
-        let (lo, mid, hi) = (
-            quantile(&mut smooth, 0.1),
-            quantile(&mut smooth, 0.5),
-            quantile(&mut smooth, 0.9),
-        );
-        println!(
-            "{n} steps without an event: actual / estimate 10 % {lo:.3}, median {mid:.3}, 90 % \
-             {hi:.3}; {} with one: median {:.3}, largest {:.3}",
-            eventful.len(),
-            if eventful.is_empty() {
-                f64::NAN
-            } else {
-                quantile(&mut eventful, 0.5)
-            },
-            eventful.iter().copied().fold(f64::NAN, f64::max)
-        );
-        assert!(n > 100, "{n} steps judged");
-        // To leading order backward Euler's position error is h/2·|Δv|: the ratio is about one
-        // wherever the velocities change smoothly over the step.
-        assert!((0.5..2.0).contains(&mid), "median {mid}");
+        let implicit = super::super::params::ImplicitParams::default();
+        // The open loop's bound and the closed loop's in switching-point motions.
+        for bound in [implicit.step_error_m, implicit.escape_step_error_m] {
+            let (mut smooth, mut eventful) = estimate_against_half_steps(bound);
+            let n = smooth.len();
+            let (lo, mid, hi) = (
+                quantile(&mut smooth, 0.1),
+                quantile(&mut smooth, 0.5),
+                quantile(&mut smooth, 0.9),
+            );
+            println!(
+                "bound {bound:.0e} m: {n} steps without an event: actual / estimate 10 % {lo:.3}, \
+                 median {mid:.3}, 90 % {hi:.3}; {} with one: median {:.3}, largest {:.3}",
+                eventful.len(),
+                if eventful.is_empty() {
+                    f64::NAN
+                } else {
+                    quantile(&mut eventful, 0.5)
+                },
+                eventful.iter().copied().fold(f64::NAN, f64::max)
+            );
+            assert!(n > 100, "{n} steps judged");
+            // To leading order backward Euler's position error is h/2·|Δv|: the ratio is about
+            // one wherever the velocities change smoothly over the step.
+            assert!((0.5..2.0).contains(&mid), "median {mid}");
+        }
     }
 
     #[test]
