@@ -1,5 +1,6 @@
-//! Step lengths of the physics plant: fixed, or adaptive between `physics.dt_s` and
-//! `physics.max_dt_s` under the accuracy bound `physics.step_error_m`.
+//! Step lengths of the physics plant: fixed, or adaptive between `physics.implicit.min_dt_s` and
+//! `max_dt_s` under a local error bound (`step_error_m` in open loop; in closed loop
+//! `escape_step_error_m`, or `closed_loop_step_error_m` while it tracks the path).
 //!
 //! The step is backward Euler: velocities at the step's end, positions advanced with them. Against the
 //! trapezoidal rule (the mean of the start and end velocities) a step of length h displaces a point of
