@@ -9,7 +9,8 @@
 //! `search-noseq` the search policy with `sequence_search` off; `search-rep` with `replacement_search`
 //! on (the goal-directed re-placement where the sequence search finds nothing, `control::replace`).
 //! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`; `search-slide` runs with `leaf_slide`
-//! on (sideways along a straight move's leaf where the sequence search finds nothing).
+//! on (sideways along a straight move's leaf where the sequence search finds nothing); `search-tube`
+//! with `tube_tracking` on (α servoed on straight moves to stay in the straight's tube, `control::tube`).
 //! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
@@ -45,6 +46,8 @@ fn main() {
     let rep = args.get(1).map(String::as_str) == Some("search-rep");
     // `search-slide`: with the leaf slide on (`controller.leaf_slide`).
     let slide = args.get(1).map(String::as_str) == Some("search-slide");
+    // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
+    let tube = args.get(1).map(String::as_str) == Some("search-tube");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
     let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
         .ok()
@@ -98,6 +101,7 @@ fn main() {
             || noseq
             || rep
             || slide
+            || tube
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -117,6 +121,9 @@ fn main() {
             }
             if slide {
                 sc.file.controller.leaf_slide = true;
+            }
+            if tube {
+                sc.file.controller.tube_tracking = true;
             }
             if let Some(n) = expansions {
                 sc.file.controller.sequence_expansions = n;
@@ -295,7 +302,7 @@ fn main() {
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).

@@ -10,6 +10,7 @@ use super::predict::{Predictor, ShapePolicy};
 use super::replace::{goal_search, Goal, GoalBounds, ReplaceReport};
 use super::sequence::{beam_search, primitives, Primitive, Score, SearchBounds, SearchReport};
 use super::start::{StartGrid, StartSearch};
+use super::tube::{place_policy, Tube};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
@@ -103,6 +104,11 @@ pub struct ControllerParams {
     /// at the same s from which tracking clears the pinch, by repetitions whose halves servo α to
     /// opposite ends. Off by default (measured in the README's switching-point bullet).
     pub leaf_slide: bool,
+    /// Under the search policy, tracking on a straight move servos α to the place on LL' that keeps
+    /// the line's offset deepest in the straight's tube (`control::tube`: the offsets from which α
+    /// alone still reaches the straight's exit with LL' ≥ 2w), where the robot's offset is in it;
+    /// `false`: `alpha_policy` on straight moves (eq. 15).
+    pub tube_tracking: bool,
 }
 
 impl Default for ControllerParams {
@@ -133,6 +139,7 @@ impl Default for ControllerParams {
             replacement_search: false,
             replacement_expansions: 300,
             leaf_slide: false,
+            tube_tracking: false,
         }
     }
 }
@@ -438,6 +445,12 @@ pub struct Controller {
     replacements: Vec<ReplaceReport>,
     /// Whether the feasibility oracle has been asked about the path (at the first step).
     path_checked: bool,
+    /// The tube of the straight being tracked (`tube_tracking`), built where tracking first needed it,
+    /// and whether tracking with `alpha_policy` from there crosses the straight on its own.
+    tube: Option<(Tube, bool)>,
+    /// Where α servos while tracking on a straight move (`tube_tracking`), chosen at every step: the
+    /// path segment and the policy.
+    straight_plan: Option<(usize, ShapePolicy)>,
 }
 
 impl Controller {
@@ -461,6 +474,8 @@ impl Controller {
             searches: Vec::new(),
             replacements: Vec::new(),
             path_checked: false,
+            tube: None,
+            straight_plan: None,
         }
     }
 
@@ -575,7 +590,55 @@ impl Controller {
     /// The turn-tracking policy in force at s, if any.
     fn turn_policy_at(&self, s: f64) -> Option<(usize, ShapePolicy)> {
         self.turn_plan
+            .or(self.straight_plan)
             .filter(|(k, _)| self.path.locate(s + 1e-9).0 == *k)
+    }
+
+    /// Tube following on a straight move (`tube_tracking`, `control::tube`): the tube of the rest of
+    /// the straight is built when tracking first needs it (again when the measured θ_R is half a
+    /// degree off the tube's, or s is outside it), and, unless `alpha_policy` crosses the straight
+    /// from there on its own, the place on LL' that keeps the offset deepest in it over the
+    /// look-ahead is chosen at every step. Outside the tube, `alpha_policy`.
+    fn plan_straight(&mut self, shape: Pose2, s: f64) {
+        self.straight_plan = None;
+        if !(self.params.tube_tracking && self.params.switching_policy == SwitchingPolicy::Search) {
+            return;
+        }
+        let (k, _) = self.path.locate(s + 1e-9);
+        if !matches!(self.path.segments()[k], PathSegment::Line { .. }) {
+            return;
+        }
+        let stale = self.tube.as_ref().is_none_or(|(t, _)| {
+            let (a, b) = t.s_range();
+            s < a - 1e-12
+                || s > b + 1e-12
+                || wrap_angle(t.theta_at(s) - shape.theta).abs() > 0.5f64.to_radians()
+        });
+        if stale {
+            let p = self.predictor();
+            let threshold = 2.0 * self.params.escape_clearance_m;
+            self.tube = Tube::build(&p, s, shape.theta, threshold).map(|t| {
+                let rest = (t.s_range().1 - s) * self.path.duration();
+                let run = p.clear_run(
+                    shape,
+                    s,
+                    &self.params.tracking_policy(),
+                    rest,
+                    self.params.lookahead_step_s,
+                    threshold,
+                );
+                (t, run.clear)
+            });
+        }
+        // Where `alpha_policy` crosses on its own it is kept: what it leaves for the turn after the
+        // straight is what the turn's plan was made for.
+        let Some((tube, false)) = self.tube.as_ref() else {
+            return;
+        };
+        let horizon = self.params.lookahead_s / self.path.duration();
+        if let Some(lambda) = tube.choose(&self.region, &shape, s, horizon) {
+            self.straight_plan = Some((k, place_policy(self.params.tracking_policy(), lambda)));
+        }
     }
 
     /// Anticipation at an in-place turn (the paper's "choose the policy", §5.1, done on the model):
@@ -608,6 +671,16 @@ impl Controller {
         let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
         let tracking = self.params.tracking_policy();
         let p = self.predictor();
+        let tube_on = self.params.tube_tracking
+            && matches!(
+                self.path.segments().get(k + 1),
+                Some(PathSegment::Line { .. })
+            );
+        let next_tube = |x: Pose2, s_end: f64| {
+            tube_on
+                .then(|| Tube::build(&p, s_end, x.theta, 2.0 * self.params.escape_clearance_m))
+                .flatten()
+        };
         let score_of = |pol: &ShapePolicy| -> Option<Score> {
             let r = p.rollout(shape, s, 1.0, pol, turn_left.max(h), h);
             if !r.stayed_in_h || r.min_clearance < room {
@@ -619,6 +692,19 @@ impl Controller {
                     s_reached: r.pinch_s,
                     min_length: r.min_length,
                 });
+            }
+            // With tube following, a turn that leaves the robot in the next straight's tube clears
+            // all of that straight (`control::tube`), the tube's value (the least slack of LL' over
+            // 2w on the way) ranking such ends.
+            if let Some(tube) = next_tube(r.end_shape, r.end_s) {
+                let v = tube.value_of(r.end_s, &r.end_shape.position());
+                if v >= 0.0 {
+                    return Some(Score {
+                        clear: true,
+                        s_reached: tube.s_range().1,
+                        min_length: (2.0 * self.params.escape_clearance_m + v).min(r.min_length),
+                    });
+                }
             }
             let c = p.clear_run(
                 r.end_shape,
@@ -635,21 +721,7 @@ impl Controller {
             })
         };
         // λ ∈ [−0.9, 0.9]: the place on LL' from L_max (−1) over L_mid (0) to L_min (+1).
-        let at = |lambda: f64| {
-            if lambda.abs() < 1e-9 {
-                tracking
-            } else {
-                ShapePolicy {
-                    target: if lambda < 0.0 {
-                        AlphaPolicy::Max
-                    } else {
-                        AlphaPolicy::Min
-                    },
-                    end_margin_fraction: 0.5 * (1.0 - lambda.abs()),
-                    ..tracking
-                }
-            }
-        };
+        let at = |lambda: f64| place_policy(tracking, lambda);
         let mut best = (0.0, score_of(&tracking));
         let consider = |lambda: f64, best: &mut (f64, Option<Score>)| {
             if let Some(sc) = score_of(&at(lambda)) {
@@ -990,8 +1062,9 @@ impl Controller {
                 let mut policy = self.params.alpha_policy;
                 if seg.is_some() {
                     self.plan_turn(m.shape, self.s);
+                    self.plan_straight(m.shape, self.s);
                 }
-                if let Some((k, p)) = self.turn_plan {
+                if let Some((k, p)) = self.turn_plan.or(self.straight_plan) {
                     if self.path.locate(self.s + 1e-9).0 == k {
                         policy = p.target;
                     }
@@ -1286,6 +1359,7 @@ impl Controller {
             self.bracket = None;
             // Tracking on re-plans the rest of a turn from where the escape left the robot.
             self.turn_plan = None;
+            self.straight_plan = None;
             return Ok(Some(Event::Escaped {
                 kind,
                 repetitions: reps,
@@ -1733,7 +1807,7 @@ impl Controller {
         (phase, target): (Phase, AlphaPolicy),
         m: &Measurement,
     ) -> (f64, [f64; 4]) {
-        let pol = match (phase, self.turn_plan) {
+        let pol = match (phase, self.turn_plan.or(self.straight_plan)) {
             (Phase::Tracking, Some((k, p))) if k == segment => p,
             _ => self.policy(target),
         };

@@ -11,6 +11,7 @@ mod predict;
 mod replace;
 mod sequence;
 pub(crate) mod start;
+mod tube;
 mod validate;
 
 pub(crate) use controller::{Command, Measurement, Phase};
