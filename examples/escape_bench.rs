@@ -410,6 +410,26 @@ fn diagnose_failure(
         from_entry,
         from_here,
     );
+    // The tube (`control::tube`) of the straight from the state the run entered it with, and from
+    // where it stopped: value (mm of LL' slack over 2w; negative outside), tube width, best value.
+    let kin = sc.kinematics();
+    let two_w = 2.0 * sc.file.controller.escape_clearance_m();
+    let tube = |st: Option<(f64, Pose2)>| {
+        st.and_then(|(s, x)| mobipulator::control::tube_at(&kin, &region, &sc.path, s, &x, two_w))
+            .map_or("-".to_string(), |(v, w, top)| {
+                format!(
+                    "{:.1} mm (tube {:.0} mm wide, best {:.1} mm)",
+                    1e3 * v,
+                    1e3 * w,
+                    1e3 * top
+                )
+            })
+    };
+    eprintln!(
+        "trial {trial}: tube value from the entry state {}, from where it stopped {}",
+        tube(entry),
+        tube(on.then_some((s_end, end)))
+    );
     match (on, in_window, from_entry, from_here) {
         (false, true, _, _) => "in the turn before, θ_R inside the window",
         (false, false, _, _) => "in the turn before, θ_R outside the window",

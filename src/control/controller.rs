@@ -155,6 +155,11 @@ impl ControllerParams {
         }
     }
 
+    /// The threshold w of §5.3 (m).
+    pub fn escape_clearance_m(&self) -> f64 {
+        self.escape_clearance_m
+    }
+
     /// The tracking policy (`alpha_policy`).
     pub fn tracking_policy(&self) -> ShapePolicy {
         self.shape_policy(self.alpha_policy)

@@ -23,6 +23,7 @@ pub use replace::ReplaceReport;
 pub use sequence::SearchReport;
 pub(crate) use start::distinct;
 pub use start::{Edge, StartCandidate, StartGrid, StartSearch};
+pub use tube::tube_at;
 
 use serde::{Deserialize, Serialize};
 

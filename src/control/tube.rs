@@ -16,19 +16,34 @@
 //! integration in the tests below.)
 //!
 //! # What the tube is
-//! On a grid of offsets (1 mm), slice by slice from the exit back to the entry: an offset is *in the
-//! tube* at the last slice when its line holds a piece of H at least `min_length` (2w) long, and at an
-//! earlier slice when its line holds such a piece and some place `t` on it, at least w from both ends,
-//! carries the offset into the tube of the next slice. So the tube is the set of offsets from which
-//! α-only tracking with a servo that follows its piece crosses the rest of the straight keeping LL'
-//! ≥ 2w — forward only: brackets (going back) reach more (the oracle's leaf components), at a cost.
-//! Each cell also keeps its *depth*: cells to the nearest offset outside the tube at that slice.
+//! On a grid of offsets (1 mm), slice by slice from the exit back to the entry, a *value* (m): at the
+//! last slice the slack `LL' − min_length` of the longest piece of H on the offset's line; at an
+//! earlier slice the most, over the pieces of its line and the places `t` the servo can hold on them
+//! (the middle four fifths), of the smaller of that piece's slack and the next slice's value where `t`
+//! carries the offset (linear between cells, so the boundary moves by less than a cell per slice
+//! where the map moves the offset by less). The tube is where the value is ≥ 0: the offsets from
+//! which α-only tracking with a servo that follows its piece crosses the rest of the straight keeping
+//! LL' ≥ `min_length` (2w), and the value is the least slack such a crossing keeps. Forward only:
+//! brackets (going back) reach more (the oracle's leaf components), at a cost.
 //!
-//! Approximations (a planner's, not a proof's, unlike the oracle): the offsets are cells of 1 mm
-//! (an offset lands in a cell when its interval meets the cell); the piece a successor lands in is not
-//! required to be the one the robot was in (the feet split a line in at most three pieces); the servo
-//! is taken to follow its target, which the controller's look-ahead checks on the model before the
-//! target is used.
+//! Approximations (a planner's, not a proof's, unlike the oracle): offsets between cells are
+//! interpolated; the piece a successor lands in is not required to be the one the robot was in (the
+//! feet split a line in at most three pieces); the servo is taken to follow its target. Measured on
+//! the ideal model (tests below, five straights entered 70–130° from ψ): from the entries at least
+//! 2 mm deep, tube following crosses from at least 90 %; from those 3 mm or more outside, neither it
+//! nor L_mid crosses from more than 1 %.
+//!
+//! # What it gave
+//! With `tube_tracking` on, tracking on a straight servos α to the place the tube prefers wherever
+//! L_mid alone would not cross it, and turn plans count an end inside the next straight's tube as
+//! clear. On the random-path benchmark it changes no outcome that matters (README, switching-point
+//! bullet). Where it was looked into (benchmark trials 0, 1 and 4), the run stops in the turn
+//! after a straight, or at the straight's end on that turn's pinch with its offset deep in the tube,
+//! and a tube whose exit also had to let tracking through that turn and the segment after it (α held
+//! at L_mid or 0.6 of the way to either end through the turn, from L_mid of each exit offset's piece
+//! at the θ_R the straight forces) was empty at that straight's exit: no place the straight can be
+//! left from gets through the turn by tracking, so what stops these runs is the turn, not the
+//! straight. That exit condition is therefore not kept.
 //!
 //! Not here: when the controller follows the tube (`Controller`, `tube_tracking`).
 
@@ -286,6 +301,29 @@ impl Tube {
         }
         best.filter(|(v, _)| *v >= 0.0).map(|(_, l)| l)
     }
+}
+
+/// What the tube of the straight at `s` says about `shape` there (`control::tube`), for diagnosis: the
+/// tube's value at the shape's offset (m, negative outside), the width of the tube at that slice (m of
+/// offset) and its largest value there (m); `None` when s is not on a straight move.
+pub fn tube_at(
+    kinematics: &crate::model::Kinematics,
+    region: &Region,
+    path: &crate::model::Path,
+    s: f64,
+    shape: &Pose2,
+    min_length: f64,
+) -> Option<(f64, f64, f64)> {
+    let p = Predictor {
+        kinematics,
+        region,
+        path,
+    };
+    let tube = Tube::build(&p, s, shape.theta, min_length)?;
+    let v = &tube.value[0];
+    let width = v.iter().filter(|&&x| x >= 0.0).count() as f64 * CELL_M;
+    let top = v.iter().copied().fold(-1.0, f64::max);
+    Some((tube.value_of(s, &shape.position()), width, top))
 }
 
 /// The shape policy that servos α to place λ on LL' (−1 L_max, 0 L_mid, +1 L_min), from the tracking
