@@ -10,7 +10,9 @@
 //! on (the goal-directed re-placement where the sequence search finds nothing, `control::replace`).
 //! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`; `search-slide` runs with `leaf_slide`
 //! on (sideways along a straight move's leaf where the sequence search finds nothing); `search-tube`
-//! with `tube_tracking` on (α servoed on straight moves to stay in the straight's tube, `control::tube`).
+//! with `tube_tracking` on (α servoed on straight moves to stay in the straight's tube, `control::tube`),
+//! `TUBE_EXIT=1` with `tube_exit_turn` as well, `SLIDE=1` with `leaf_slide` (which then slides
+//! towards the tube); `VERBOSE=1` then prints every tube built.
 //! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
@@ -124,6 +126,11 @@ fn main() {
             }
             if tube {
                 sc.file.controller.tube_tracking = true;
+                // TUBE_EXIT=1: the tube's exit must let tracking through the turn after it
+                // (`controller.tube_exit_turn`).
+                sc.file.controller.tube_exit_turn = std::env::var("TUBE_EXIT").is_ok();
+                // SLIDE=1: the leaf slide as well, towards the tube (`controller.leaf_slide`).
+                sc.file.controller.leaf_slide |= std::env::var("SLIDE").is_ok();
             }
             if let Some(n) = expansions {
                 sc.file.controller.sequence_expansions = n;
@@ -227,6 +234,18 @@ fn main() {
                     r.best_min_length_m,
                     r.s_span.0,
                     r.s_span.1
+                );
+            }
+            for t in controller.tubes() {
+                eprintln!(
+                    "    tube at s = {:.3} (exit {:.3}), θ_R {:.1}°: value {:.1} mm, {:.0} mm wide there, {:.0} mm at the exit; alpha_policy crosses: {}",
+                    t.s,
+                    t.s_exit,
+                    t.theta_r.to_degrees(),
+                    1e3 * t.value_m,
+                    1e3 * t.entry_width_m,
+                    1e3 * t.exit_width_m,
+                    t.alpha_policy_crosses
                 );
             }
             for r in replacements {

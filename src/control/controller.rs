@@ -109,6 +109,9 @@ pub struct ControllerParams {
     /// alone still reaches the straight's exit with LL' ≥ 2w), where the robot's offset is in it;
     /// `false`: `alpha_policy` on straight moves (eq. 15).
     pub tube_tracking: bool,
+    /// With `tube_tracking`, the tube's exit counts only the offsets from which tracking gets through
+    /// the turn that follows and the segment after it (`Controller::turn_after_is_clear`).
+    pub tube_exit_turn: bool,
 }
 
 impl Default for ControllerParams {
@@ -140,6 +143,7 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             leaf_slide: false,
             tube_tracking: false,
+            tube_exit_turn: false,
         }
     }
 }
@@ -456,6 +460,27 @@ pub struct Controller {
     /// Where α servos while tracking on a straight move (`tube_tracking`), chosen at every step: the
     /// path segment and the policy.
     straight_plan: Option<(usize, ShapePolicy)>,
+    /// Every tube tracking built, in order.
+    tubes: Vec<TubeReport>,
+}
+
+/// A tube tracking built (`tube_tracking`, `control::tube`): where, and what it held.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TubeReport {
+    /// Path parameter it was built from.
+    pub s: f64,
+    /// Path parameter of the straight's exit.
+    pub s_exit: f64,
+    /// θ_R it was built for (rad).
+    pub theta_r: f64,
+    /// The tube's value at the robot's offset (m; negative outside the tube).
+    pub value_m: f64,
+    /// Width of the tube where it was built, and at the exit (m of offset across g).
+    pub entry_width_m: f64,
+    /// Width at the exit (m).
+    pub exit_width_m: f64,
+    /// Whether `alpha_policy` alone crossed (and, with `tube_exit_turn`, got through the turn after).
+    pub alpha_policy_crosses: bool,
 }
 
 impl Controller {
@@ -481,12 +506,18 @@ impl Controller {
             path_checked: false,
             tube: None,
             straight_plan: None,
+            tubes: Vec::new(),
         }
     }
 
     /// What each re-placement search of this run found (`replacement_search`), in the order they ran.
     pub fn replacement_searches(&self) -> &[ReplaceReport] {
         &self.replacements
+    }
+
+    /// Every tube tracking built in this run (`tube_tracking`), in order.
+    pub fn tubes(&self) -> &[TubeReport] {
+        &self.tubes
     }
 
     /// What each sequence search of this run found (`sequence_search`), in the order they ran.
@@ -599,6 +630,59 @@ impl Controller {
             .filter(|(k, _)| self.path.locate(s + 1e-9).0 == *k)
     }
 
+    /// The path parameter where the straight that holds s ends (the next turn, or the path's end).
+    fn straight_exit(&self, s: f64) -> f64 {
+        let (k, _) = self.path.locate(s + 1e-9);
+        let segs = self.path.segments();
+        let mut j = k;
+        while j + 1 < segs.len() && matches!(segs[j + 1], PathSegment::Line { .. }) {
+            j += 1;
+        }
+        self.path.s_breaks()[j + 1]
+    }
+
+    /// Whether tracking from `x` at the end of a straight (`s_exit`) gets through the turn that follows
+    /// and the segment after it with LL' above the switching threshold, α held at one place of LL'
+    /// through the turn (λ = 0, ±0.3, ±0.6, ±0.9: what `plan_turn` chooses among); `true` at the
+    /// path's end or where no turn follows.
+    fn turn_after_is_clear(&self, x: Pose2, s_exit: f64) -> bool {
+        let (k, _) = self.path.locate(s_exit + 1e-9);
+        if s_exit >= 1.0 - 1e-12 || !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
+            return true;
+        }
+        let t_path = self.path.duration();
+        let br = self.path.s_breaks();
+        let turn = (br[k + 1] - s_exit) * t_path;
+        let after = (br[(k + 2).min(br.len() - 1)] - br[k + 1]) * t_path + self.params.lookahead_s;
+        let h = self.params.lookahead_step_s;
+        let p = self.predictor();
+        let tracking = self.params.tracking_policy();
+        [0.0, -0.3, 0.3, -0.6, 0.6, -0.9, 0.9]
+            .into_iter()
+            .any(|lambda| {
+                let r = p.rollout(
+                    x,
+                    s_exit,
+                    1.0,
+                    &place_policy(tracking, lambda),
+                    turn.max(h),
+                    h,
+                );
+                r.stayed_in_h
+                    && r.min_clearance >= MODEL_ROOM_M
+                    && r.min_length >= self.params.switch_length_m
+                    && p.clear_run(
+                        r.end_shape,
+                        r.end_s,
+                        &tracking,
+                        after,
+                        h,
+                        self.params.switch_length_m,
+                    )
+                    .clear
+            })
+    }
+
     /// Tube following on a straight move (`tube_tracking`, `control::tube`): the tube of the rest of
     /// the straight is built when tracking first needs it (again when the measured θ_R is half a
     /// degree off the tube's, or s is outside it), and, unless `alpha_policy` crosses the straight
@@ -622,18 +706,37 @@ impl Controller {
         if stale {
             let p = self.predictor();
             let threshold = 2.0 * self.params.escape_clearance_m;
-            self.tube = Tube::build(&p, s, shape.theta, threshold).map(|t| {
+            let s_exit = self.straight_exit(s);
+            let exit = |x: Pose2| self.turn_after_is_clear(x, s_exit);
+            let exit_ref: Option<&dyn Fn(Pose2) -> bool> =
+                self.params.tube_exit_turn.then_some(&exit);
+            self.tube = Tube::build_with_exit(&p, s, shape.theta, threshold, exit_ref).map(|t| {
                 let rest = (t.s_range().1 - s) * self.path.duration();
-                let run = p.clear_run(
+                let run = p.rollout(
                     shape,
                     s,
+                    1.0,
                     &self.params.tracking_policy(),
-                    rest,
+                    rest.max(self.params.lookahead_step_s),
                     self.params.lookahead_step_s,
-                    threshold,
                 );
-                (t, run.clear)
+                let crosses = run.stayed_in_h
+                    && run.min_length >= threshold
+                    && (!self.params.tube_exit_turn || exit(run.end_shape));
+                (t, crosses)
             });
+            if let Some((t, crosses)) = self.tube.as_ref() {
+                let (entry_width_m, exit_width_m) = t.width();
+                self.tubes.push(TubeReport {
+                    s,
+                    s_exit: t.s_range().1,
+                    theta_r: shape.theta,
+                    value_m: t.value_of(s, &shape.position()),
+                    entry_width_m,
+                    exit_width_m,
+                    alpha_policy_crosses: *crosses,
+                });
+            }
         }
         // Where `alpha_policy` crosses on its own it is kept: what it leaves for the turn after the
         // straight is what the turn's plan was made for.
@@ -1590,7 +1693,9 @@ impl Controller {
     /// k ∈ {1, 2, 4}, never back past the start of the path segment it is on — are chosen one at a time on the model
     /// by how far they move the robot towards it, every integration step with the escapes' room, until
     /// tracking clears or a unit no longer moves it (at most 40 units). The sequence and the path
-    /// parameters it spans, when tracking clears from its end.
+    /// parameters it spans, when tracking clears from its end. With `tube_tracking` the place sought,
+    /// and where the slide ends, is 1 mm or more inside the tube of the rest of the straight
+    /// (`control::tube`) instead.
     fn leaf_slide(&self, shape: Pose2, s_ref: f64) -> Option<(Vec<Primitive>, (f64, f64))> {
         if !self.params.leaf_slide {
             return None;
@@ -1617,9 +1722,19 @@ impl Controller {
                 r.s_reached
             }
         };
-        // A place is worth sliding to when tracking from it gets δt of path further than from here.
+        // A place is worth sliding to when tracking from it gets δt of path further than from here;
+        // with `tube_tracking`, when it lies 1 mm or more inside the tube of the rest of the straight.
         let dt = self.params.bracket_dt_s;
         let goal = reach(shape, s0) + dt / t_path;
+        let tube = self
+            .params
+            .tube_tracking
+            .then(|| Tube::build(&p, s0, shape.theta, threshold))
+            .flatten();
+        let arrived = |x: Pose2, s: f64| match &tube {
+            Some(t) => t.value_of(s, &x.position()) >= 1e-3,
+            None => reach(x, s) >= goal,
+        };
         let across = nalgebra::Vector2::new(-shape.theta.sin(), shape.theta.cos());
         let along = nalgebra::Vector2::new(shape.theta.cos(), shape.theta.sin());
         let side = (1..=24).find_map(|k| {
@@ -1628,7 +1743,7 @@ impl Controller {
                 let pose = Pose2::new(q.x, q.y, shape.theta);
                 self.region.segment(&pose).is_some_and(|seg| {
                     let c = q + seg.t_mid() * along;
-                    reach(Pose2::new(c.x, c.y, shape.theta), s0) >= goal
+                    arrived(Pose2::new(c.x, c.y, shape.theta), s0)
                 })
             })
         });
@@ -1681,7 +1796,7 @@ impl Controller {
             s_low = s_low.min(s - unit[0].duration / t_path);
             seq.extend(unit);
             (x, s) = (end, s_end);
-            if reach(x, s) >= goal {
+            if arrived(x, s) {
                 return Some((seq, (s_low, s0.max(s))));
             }
         }

@@ -15,7 +15,7 @@ mod tube;
 mod validate;
 
 pub(crate) use controller::{Command, Measurement, Phase};
-pub use controller::{Controller, ControllerParams, Event, Pattern};
+pub use controller::{Controller, ControllerParams, Event, Pattern, TubeReport};
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};
 pub use predict::{Predictor, Rollout, ShapePolicy};

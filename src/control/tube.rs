@@ -132,6 +132,20 @@ impl Tube {
     /// of LL' must be at least `min_length` long, and the place held at least `min_length / 2` from
     /// their ends.
     pub(crate) fn build(p: &Predictor<'_>, s0: f64, theta0: f64, min_length: f64) -> Option<Self> {
+        Self::build_with_exit(p, s0, theta0, min_length, None)
+    }
+
+    /// [`Self::build`], an offset at the exit counting only when `exit` accepts the robot at L_mid of
+    /// its piece there (what comes after the straight: the controller asks whether the turn that
+    /// follows can be tracked through). `exit` is asked at every second cell; a cell between two
+    /// takes the smaller answer.
+    pub(crate) fn build_with_exit(
+        p: &Predictor<'_>,
+        s0: f64,
+        theta0: f64,
+        min_length: f64,
+        exit: Option<&dyn Fn(Pose2) -> bool>,
+    ) -> Option<Self> {
         let path = p.path;
         let (i0, _) = path.locate(s0 + 1e-12);
         let segments = path.segments();
@@ -200,6 +214,34 @@ impl Tube {
                 .map(|x| x.0)
                 .fold(-1.0, f64::max);
         }
+        if let Some(exit) = exit {
+            let th = theta[last];
+            let u = Vector2::new(th.cos(), th.sin());
+            let accepted = |j: usize| {
+                let q = point(c_lo + j as f64 * CELL_M, 0.0, th);
+                p.region
+                    .line_pieces(&Pose2::new(q.x, q.y, th))
+                    .into_iter()
+                    .filter(|pc| pc.length() >= min_length)
+                    .any(|pc| {
+                        let x = q + pc.t_mid() * u;
+                        exit(Pose2::new(x.x, x.y, th))
+                    })
+            };
+            let v = &mut value[last];
+            let mut ok = vec![false; cells];
+            for j in (0..cells).step_by(2) {
+                ok[j] = v[j] >= 0.0 && accepted(j);
+            }
+            for j in (1..cells).step_by(2) {
+                ok[j] = ok[j - 1] && ok.get(j + 1).copied().unwrap_or(false);
+            }
+            for (x, ok) in v.iter_mut().zip(ok) {
+                if !ok {
+                    *x = -1.0;
+                }
+            }
+        }
         for k in (0..last).rev() {
             let (t0, t1) = (theta[k], theta[k + 1]);
             let n1 = Vector2::new(-t1.sin(), t1.cos());
@@ -226,6 +268,12 @@ impl Tube {
             c_lo,
             value,
         })
+    }
+
+    /// Width of the tube (m of offset) at its first slice, and at the exit.
+    pub(crate) fn width(&self) -> (f64, f64) {
+        let n = |v: &Vec<f64>| v.iter().filter(|&&x| x >= 0.0).count() as f64 * CELL_M;
+        (n(&self.value[0]), n(self.value.last().expect("a slice")))
     }
 
     /// Path parameters the tube spans.
@@ -508,5 +556,38 @@ mod tests {
         assert!(100 * far_ok <= far, "{far_ok} of {far} far entries crossed");
         // The tube is not L_mid's own crossing: from some entries in it only the places it chooses cross.
         assert!(inside_mid_fails > 0);
+    }
+
+    #[test]
+    fn an_exit_condition_only_narrows_the_tube() {
+        // Accepting every exit leaves the tube as it is up to the cells the exit's sampling loses;
+        // accepting none empties it; accepting one side of the exit keeps a tube no wider than the
+        // plain one, valued no higher anywhere.
+        let (kin, region) = setup();
+        let path = straight(30.0, 0.15);
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let th = 100f64.to_radians();
+        let plain = Tube::build(&p, 0.0, th, 0.006).unwrap();
+        let all = Tube::build_with_exit(&p, 0.0, th, 0.006, Some(&|_| true)).unwrap();
+        let none = Tube::build_with_exit(&p, 0.0, th, 0.006, Some(&|_| false)).unwrap();
+        let half = Tube::build_with_exit(&p, 0.0, th, 0.006, Some(&|x: Pose2| x.x > 0.0)).unwrap();
+        // Accepting every exit loses at most the odd cell at each end of a run of the exit (the
+        // exit is asked at every second cell): the tube narrows by a few cells at most.
+        assert!(plain.width().0 > 0.0);
+        assert!(all.width().1 >= plain.width().1 - 4.0 * CELL_M);
+        assert!(all.width().0 >= plain.width().0 - 4.0 * CELL_M);
+        assert_eq!(none.width(), (0.0, 0.0));
+        assert!(half.width().1 <= plain.width().1 && half.width().0 <= plain.width().0);
+        for t in [&all, &half] {
+            let lower = t.value[0]
+                .iter()
+                .zip(&plain.value[0])
+                .all(|(a, b)| *a <= *b + 1e-12);
+            assert!(lower);
+        }
     }
 }
