@@ -102,7 +102,8 @@ pub struct ControllerParams {
     /// Under the search policy, on a straight move where the sequence search finds nothing: slide the
     /// robot across g along the straight's leaf (`Controller::leaf_slide`) towards the nearest place
     /// at the same s from which tracking clears the pinch, by repetitions whose halves servo α to
-    /// opposite ends. Off by default (measured in the README's switching-point bullet).
+    /// opposite ends (with `tube_tracking`: towards the straight's tube). Off by default (measured in
+    /// the README's switching-point bullet).
     pub leaf_slide: bool,
     /// Under the search policy, tracking on a straight move servos α to the place on LL' that keeps
     /// the line's offset deepest in the straight's tube (`control::tube`: the offsets from which α
@@ -1726,12 +1727,24 @@ impl Controller {
         // with `tube_tracking`, when it lies 1 mm or more inside the tube of the rest of the straight.
         let dt = self.params.bracket_dt_s;
         let goal = reach(shape, s0) + dt / t_path;
-        let tube = self
-            .params
-            .tube_tracking
-            .then(|| Tube::build(&p, s0, shape.theta, threshold))
-            .flatten();
-        let arrived = |x: Pose2, s: f64| match &tube {
+        // The tube tracking follows when it covers s0 at this θ_R (with `tube_exit_turn`, the one whose
+        // exit also gets through the turn after), else the plain tube from here.
+        let kept = self.tube.as_ref().map(|(t, _)| t).filter(|t| {
+            let (a, b) = t.s_range();
+            s0 >= a - 1e-12
+                && s0 <= b + 1e-12
+                && wrap_angle(t.theta_at(s0) - shape.theta).abs() <= 0.5f64.to_radians()
+        });
+        let built = match kept {
+            None if self.params.tube_tracking => Tube::build(&p, s0, shape.theta, threshold),
+            _ => None,
+        };
+        let tube = if self.params.tube_tracking {
+            kept.or(built.as_ref())
+        } else {
+            None
+        };
+        let arrived = |x: Pose2, s: f64| match tube {
             Some(t) => t.value_of(s, &x.position()) >= 1e-3,
             None => reach(x, s) >= goal,
         };

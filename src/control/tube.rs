@@ -36,15 +36,13 @@
 //! # What it gave
 //! With `tube_tracking` on, tracking on a straight servos α to the place the tube prefers wherever
 //! L_mid alone would not cross it, and turn plans count an end inside the next straight's tube as
-//! clear. On the random-path benchmark it changes no outcome that matters (README, switching-point
-//! bullet). Where it was looked into (benchmark trials 0, 1 and 4), the run stops in the turn
-//! after a straight, or at the straight's end on that turn's pinch with its offset deep in the tube,
-//! and a tube whose exit also had to let tracking through that turn and the segment after it (α held
-//! at L_mid or 0.6 of the way to either end through the turn, from L_mid of each exit offset's piece
-//! at the θ_R the straight forces) was empty at that straight's exit: no place the straight can be
-//! left from gets through the turn by tracking, so what stops these runs is the turn, not the
-//! straight. That exit condition is therefore not kept.
-//!
+//! clear; with `tube_exit_turn` the exit slice keeps only the offsets from which tracking gets through
+//! the turn after the straight (`Tube::build_with_exit`); with `leaf_slide` the slide's goal is the
+//! tube. On the random-path benchmark none of these completes more paths than the default (the slide
+//! as many as the leaf slide alone), and the exit condition shows why (README, switching-point
+//! bullet): of the 55 failures, 41 follow a straight from whose exit no place gets tracking through
+//! the next turn, so what fails is the escape in that turn, not anything done on the straight.
+
 //! Not here: when the controller follows the tube (`Controller`, `tube_tracking`).
 
 use nalgebra::Vector2;
