@@ -518,3 +518,73 @@ fn a_benchmark_path_completes_only_with_the_leaf_slide() {
     );
     assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
 }
+
+/// The benchmark scenario of trial `i` (batch seed 1) with tube following on, the tube's exit
+/// conditioned on the next turn and the leaf slide aimed at the tube; the start searched again with
+/// that controller, as the benchmark does.
+fn with_tubes(i: usize) -> Scenario {
+    let (_, sc, _) = draw_trial(&benchmark(), 1, i);
+    let mut sc = sc.unwrap_or_else(|e| panic!("trial {i}: {e}"));
+    sc.file.controller.tube_tracking = true;
+    sc.file.controller.tube_exit_turn = true;
+    sc.file.controller.leaf_slide = true;
+    Scenario::rebuild(sc).unwrap_or_else(|e| panic!("trial {i}: {e}"))
+}
+
+#[test]
+fn tube_following_keeps_the_escapes_in_h_and_reports_its_tubes() {
+    // The first five benchmark paths with every tube key on: no step of an escape leaves H, every
+    // run ends completed or with a class, and each run reports the tubes it built — within the
+    // straights they were built on, with an exit no wider than the sheet's diagonal.
+    for i in 0..5 {
+        let sc = with_tubes(i);
+        let mut controller = sc.controller();
+        let mut rows = Vec::new();
+        let s = run(
+            &mut controller,
+            &mut sc.kinematic_plant(),
+            &sc.region(),
+            sc.max_duration(),
+            |r| rows.push(r),
+        );
+        assert!(
+            rows.windows(2)
+                .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+                .all(|w| w[1].min_clearance >= 0.0),
+            "trial {i}: a step of an escape left H"
+        );
+        assert!(
+            matches!(s.outcome, Outcome::Completed | Outcome::Stuck(_)),
+            "trial {i}: {:?}",
+            s.outcome
+        );
+        let tubes = controller.tubes();
+        assert!(!tubes.is_empty(), "trial {i}: no tube built");
+        for t in tubes {
+            assert!(
+                t.s >= 0.0 && t.s <= t.s_exit && t.s_exit <= 1.0,
+                "trial {i}: {t:?}"
+            );
+            assert!(
+                t.exit_width_m >= 0.0 && t.exit_width_m < 0.36,
+                "trial {i}: {t:?}"
+            );
+            assert!(t.value_m.is_finite(), "trial {i}: {t:?}");
+        }
+    }
+}
+
+#[test]
+fn the_leaf_slide_aimed_at_the_tube_completes_a_benchmark_path() {
+    // Benchmark trial 92, as with the leaf slide alone: with tube following on, the slide's goal is
+    // 1 mm inside the tube of the rest of the straight (`control::tube`), and it gets there.
+    let sc = with_tubes(92);
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        rows.iter()
+            .any(|r| r.event.split(';').any(|e| e.starts_with("sequence_"))),
+        "no slide ran"
+    );
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+}
