@@ -412,8 +412,9 @@ mod tests {
 
     #[test]
     fn one_slice_of_offset_matches_the_ideal_model() {
-        // The affine map of the module doc against the model's own integration under α = 0 and under
-        // a servo, over 2 mm of travel with θ_R 50° from ψ (where the map's slope matters most).
+        // The affine map of the module doc against the model's own integration under α = 0 over one
+        // slice (under a millimetre of travel here: θ_R 50° from ψ turns fast, which is also where
+        // the map's slope in t matters most).
         let (kin, region) = setup();
         let path = straight(30.0, 0.2);
         let p = Predictor {
@@ -449,7 +450,7 @@ mod tests {
         };
         assert!(r.stayed_in_h);
         let (c1, _) = offset_and_place(&r.end_shape.position(), r.end_shape.theta);
-        // Over one slice the midpoint drift is second-order exact: 1e-8 m of 2 mm of travel.
+        // Over one slice the midpoint drift is second-order exact: 1e-8 m over the slice.
         assert!((c1 - predicted).abs() < 1e-8, "{c1} vs {predicted}");
         assert!((r.end_shape.theta - tube.theta[1]).abs() < 1e-9);
         // The drift does not depend on where the robot stands (the sheet only translates).
