@@ -100,9 +100,26 @@ pub struct PhysicsPlant {
     /// Per sheet-on-desk contact (the weight points, then under each wheel), whether the sheet slides
     /// there (faster than `stick_speed_m_s`) after the last step.
     sheet_kinetic: Vec<bool>,
-    /// The adaptive steps' local error bounds (m): `step_error_m`, and `closed_loop_step_error_m`
-    /// while the closed loop tracks the path ([`Plant::set_feedback_tracking`]).
+    /// The closed loop's local error bounds (m, [`Plant::set_feedback_tracking`]):
+    /// `escape_step_error_m`, and `closed_loop_step_error_m` while it tracks the path; the open
+    /// loop keeps `step_error_m` throughout.
     bounds: [f64; 2],
+    /// The state before the step under way, to take it again shorter if it is rejected.
+    saved: Option<Box<Saved>>,
+}
+
+/// Everything a step changes, as it stood before the step (an adaptive step that is rejected is
+/// taken again from here).
+struct Saved {
+    time: f64,
+    bodies: [rapier2d_f64::prelude::RigidBody; 2],
+    wheels: [super::scene::Wheel; 4],
+    last_contacts: [WheelContact; 4],
+    stats: PhysicsStats,
+    first_loss: Option<DriveLoss>,
+    slip_distance: [f64; 4],
+    slip_spell: [Option<(f64, f64)>; 4],
+    sheet_kinetic: Vec<bool>,
 }
 
 /// A patch whose utilisation of its limit surface is at least this slides (1 to rounding; the brush
@@ -125,6 +142,7 @@ impl PhysicsPlant {
         let implicit = &params.implicit;
         let steps = if params.adaptive_steps() {
             StepControl::new(implicit.min_dt_s, implicit.max_dt_s, implicit.step_error_m)
+                .with_rejection(implicit.reject_event_steps)
         } else {
             StepControl::new(params.dt_s, params.dt_s, f64::INFINITY)
         };
@@ -148,7 +166,11 @@ impl PhysicsPlant {
             steps,
             levers,
             sheet_kinetic: Vec::new(),
-            bounds: [implicit.step_error_m, implicit.closed_loop_step_error_m],
+            bounds: [
+                implicit.escape_step_error_m,
+                implicit.closed_loop_step_error_m,
+            ],
+            saved: None,
         };
         plant.update_sheet_kinetic();
         Ok(plant)
@@ -204,14 +226,29 @@ impl PhysicsPlant {
     }
 
     /// One step of `h` seconds, then what it tells the step lengths: its error estimate and any
-    /// event (an edge crossing, a stick/slip change).
-    fn controlled_step(&mut self, omega_cmd: &[f64; 4], h: f64) -> Result<(), PlantError> {
+    /// event (an edge crossing, a stick/slip change). An adaptive step longer than the shortest in
+    /// which an event happened, whose error estimate is over the rejection limit, or whose state is
+    /// not finite is rejected: the state goes back to the step's start and `Ok(false)` asks for the
+    /// step again at the length the step control chose after it (`stepping`).
+    fn controlled_step(&mut self, omega_cmd: &[f64; 4], h: f64) -> Result<bool, PlantError> {
+        let may_reject = self.steps.may_reject(h);
+        if may_reject {
+            self.save();
+        }
         let before = self.motion();
         let sliding = self.sliding();
         let fractions = self.scene.wheels.each_ref().map(|w| w.paper_fraction);
         let kinetic = std::mem::take(&mut self.sheet_kinetic);
         self.step_once(omega_cmd, h);
-        self.check_finite()?;
+        if let Err(e) = self.check_finite() {
+            if !may_reject {
+                return Err(e);
+            }
+            self.restore();
+            self.steps.rejected(h, f64::INFINITY, true);
+            self.stats.step_lengths = self.steps.stats;
+            return Ok(false);
+        }
         let error = local_error(h, &before, &self.motion(), self.levers);
         let before_kinetic = kinetic.clone();
         self.sheet_kinetic = kinetic;
@@ -232,6 +269,12 @@ impl PhysicsPlant {
         } else {
             None
         };
+        if may_reject && self.steps.rejects(error, event.is_some()) {
+            self.restore();
+            self.steps.rejected(h, error, event.is_some());
+            self.stats.step_lengths = self.steps.stats;
+            return Ok(false);
+        }
         let share_change = self
             .scene
             .wheels
@@ -241,7 +284,72 @@ impl PhysicsPlant {
             .fold(0.0, f64::max);
         self.steps.step_taken(h, error, share_change, event);
         self.stats.step_lengths = self.steps.stats;
-        Ok(())
+        Ok(true)
+    }
+
+    /// Tells the step lengths of a new command: the fastest any rim can change its speed under it.
+    fn command_changed(&mut self, omega_cmd: &[f64; 4]) {
+        let rim_acceleration = self
+            .scene
+            .wheels
+            .iter()
+            .zip(omega_cmd)
+            .map(|(w, cmd)| w.drive.radius_m * w.drive.command_acceleration(cmd - w.command))
+            .fold(0.0, f64::max);
+        self.steps.command_changed(rim_acceleration);
+    }
+
+    /// Keeps the state before a step that may be rejected (its buffers are reused).
+    fn save(&mut self) {
+        let world = &self.scene.world;
+        let (paper, chassis) = (self.scene.paper, self.scene.chassis);
+        match &mut self.saved {
+            Some(s) => {
+                s.time = self.time;
+                s.bodies[0].clone_from(&world.bodies[paper]);
+                s.bodies[1].clone_from(&world.bodies[chassis]);
+                s.wheels.clone_from(&self.scene.wheels);
+                s.last_contacts = self.last_contacts;
+                s.stats = self.stats;
+                s.first_loss = self.first_loss;
+                s.slip_distance = self.slip_distance;
+                s.slip_spell = self.slip_spell;
+                s.sheet_kinetic.clone_from(&self.sheet_kinetic);
+            }
+            None => {
+                self.saved = Some(Box::new(Saved {
+                    time: self.time,
+                    bodies: [world.bodies[paper].clone(), world.bodies[chassis].clone()],
+                    wheels: self.scene.wheels.clone(),
+                    last_contacts: self.last_contacts,
+                    stats: self.stats,
+                    first_loss: self.first_loss,
+                    slip_distance: self.slip_distance,
+                    slip_spell: self.slip_spell,
+                    sheet_kinetic: self.sheet_kinetic.clone(),
+                }))
+            }
+        }
+        self.solver.save();
+    }
+
+    /// Puts back the state [`Self::save`] kept.
+    fn restore(&mut self) {
+        let Some(s) = &self.saved else {
+            return;
+        };
+        let (paper, chassis) = (self.scene.paper, self.scene.chassis);
+        self.time = s.time;
+        self.scene.world.bodies[paper].clone_from(&s.bodies[0]);
+        self.scene.world.bodies[chassis].clone_from(&s.bodies[1]);
+        self.scene.wheels.clone_from(&s.wheels);
+        self.last_contacts = s.last_contacts;
+        self.stats = s.stats;
+        self.first_loss = s.first_loss;
+        self.slip_distance = s.slip_distance;
+        self.slip_spell = s.slip_spell;
+        self.sheet_kinetic.clone_from(&s.sheet_kinetic);
+        self.solver.restore();
     }
 
     /// Each wheel's slip integrated over every step since the start, ∫ slip speed dt (m).
@@ -378,6 +486,7 @@ impl Plant for PhysicsPlant {
             let n = (duration / self.scene.params.dt_s - 1e-9).ceil().max(1.0) as u64;
             let h = duration / n as f64;
             for _ in 0..n {
+                // Fixed steps are never rejected.
                 self.controlled_step(omega_cmd, h)?;
                 if after_step(self) {
                     return Ok(true);
@@ -385,17 +494,12 @@ impl Plant for PhysicsPlant {
             }
             return Ok(false);
         }
-        let rim_acceleration = self
-            .scene
-            .wheels
-            .iter()
-            .zip(omega_cmd)
-            .map(|(w, cmd)| w.drive.radius_m * w.drive.command_acceleration(cmd - w.command))
-            .fold(0.0, f64::max);
-        self.steps.command_changed(rim_acceleration);
+        self.command_changed(omega_cmd);
         while end - self.time > 1e-12 {
             let h = self.steps.length(end - self.time);
-            self.controlled_step(omega_cmd, h)?;
+            if !self.controlled_step(omega_cmd, h)? {
+                continue;
+            }
             if after_step(self) {
                 return Ok(true);
             }
@@ -441,5 +545,159 @@ impl std::fmt::Debug for PhysicsPlant {
             .field("state", &self.state())
             .field("stats", &self.stats)
             .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::stepping::local_error;
+    use crate::plant::{Plant, PlantState};
+    use crate::scenario::Scenario;
+    use crate::sim::{LoopKind, PlantKind};
+
+    use super::PhysicsPlant;
+
+    fn plant() -> PhysicsPlant {
+        Scenario::builtin_default()
+            .trial(PlantKind::Physics, LoopKind::Open)
+            .physics_plant()
+            .expect("default plant")
+    }
+
+    /// The bits of everything the next steps read: poses, velocities, spins, the slip integrals.
+    fn bits(p: &PhysicsPlant) -> Vec<u64> {
+        let s = p.state();
+        let mut out: Vec<f64> = vec![s.time];
+        for pose in [s.paper, s.robot] {
+            out.extend([pose.x, pose.y, pose.theta]);
+        }
+        let m = p.motion();
+        out.extend(m.bodies.iter().flatten());
+        out.extend(m.rims);
+        out.extend(p.slip_distance);
+        out.extend(p.scene.wheels.iter().map(|w| w.integral));
+        out.into_iter().map(f64::to_bits).collect()
+    }
+
+    /// Trial 14 of the realistic R closed-loop scenario (batch seed 1), its plant at the start.
+    fn realistic_plant() -> PhysicsPlant {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join("switch_r_closed_loop.toml");
+        let template = crate::scenario::sampling::Template::load(&path).expect("scenario");
+        let (seed, sc, _) = crate::batch::draw_trial(&template, 1, 14);
+        crate::batch::trials::trial_setup(&sc.expect("valid draw"), seed)
+            .physics_plant()
+            .expect("plant")
+    }
+
+    /// The largest displacement between two states of the bodies, at the levers of the error
+    /// estimate (m).
+    fn apart(a: &PlantState, b: &PlantState, levers: [f64; 2]) -> f64 {
+        [(a.robot, b.robot, levers[0]), (a.paper, b.paper, levers[1])]
+            .iter()
+            .map(|(p, q, lever)| {
+                (p.x - q.x).hypot(p.y - q.y)
+                    + crate::model::wrap_angle(p.theta - q.theta).abs() * lever
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The adaptive step's estimate h/2·|Δv| against the step's actual local error: a step of h
+    /// taken from a state, and two steps of h/2 from the same state; backward Euler's local error
+    /// goes as h², so the step's own error is twice the difference of the two ends (Richardson).
+    /// Driven as R's bracket repetitions drive (wheel speeds reversed every 1.5 s, changed at every
+    /// 0.1 s frame), on the realistic robot whose feet slide there. Returns the ratios actual /
+    /// estimate of the steps whose estimate is at least a tenth of the bound, without and with an
+    /// event (stick/slip change) in the step. Steps under the local error bound `bound` (m).
+    fn estimate_against_half_steps(bound: f64) -> (Vec<f64>, Vec<f64>) {
+        let mut p = realistic_plant();
+        p.steps.set_bound(bound);
+        let base = [-0.45, -0.02, -0.07, -0.43];
+        let (mut smooth, mut eventful) = (Vec::new(), Vec::new());
+        for frame in 0..60 {
+            let sign = if (frame / 15) % 2 == 0 { 1.0 } else { -1.0 };
+            let wobble = 1.0 + 0.2 * ((frame as f64) * 0.7).sin();
+            let cmd = base.map(|w| sign * wobble * w);
+            p.command_changed(&cmd);
+            let end = p.time + 0.1;
+            while end - p.time > 1e-12 {
+                let h = p.steps.length(end - p.time);
+                let before = p.motion();
+                let sliding = p.sliding();
+                p.save();
+                p.step_once(&cmd, h);
+                let whole = p.state();
+                let estimate = local_error(h, &before, &p.motion(), p.levers);
+                let event = p.sliding() != sliding;
+                p.restore();
+                p.step_once(&cmd, 0.5 * h);
+                p.step_once(&cmd, 0.5 * h);
+                let halves = p.state();
+                p.restore();
+                let actual = 2.0 * apart(&whole, &halves, p.levers);
+                if estimate >= 0.1 * bound {
+                    if event { &mut eventful } else { &mut smooth }.push(actual / estimate);
+                }
+                assert!(p.controlled_step(&cmd, h).expect("finite"));
+            }
+        }
+        (smooth, eventful)
+    }
+
+    fn quantile(v: &mut [f64], q: f64) -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * q).round() as usize]
+    }
+
+    #[test]
+    fn the_error_estimate_is_the_step_s_error_against_two_half_steps() {
+        let implicit = super::super::params::ImplicitParams::default();
+        // The open loop's bound and the closed loop's in switching-point motions.
+        for bound in [implicit.step_error_m, implicit.escape_step_error_m] {
+            let (mut smooth, mut eventful) = estimate_against_half_steps(bound);
+            let n = smooth.len();
+            let (lo, mid, hi) = (
+                quantile(&mut smooth, 0.1),
+                quantile(&mut smooth, 0.5),
+                quantile(&mut smooth, 0.9),
+            );
+            println!(
+                "bound {bound:.0e} m: {n} steps without an event: actual / estimate 10 % {lo:.3}, \
+                 median {mid:.3}, 90 % {hi:.3}; {} with one: median {:.3}, largest {:.3}",
+                eventful.len(),
+                if eventful.is_empty() {
+                    f64::NAN
+                } else {
+                    quantile(&mut eventful, 0.5)
+                },
+                eventful.iter().copied().fold(f64::NAN, f64::max)
+            );
+            assert!(n > 100, "{n} steps judged");
+            // To leading order backward Euler's position error is h/2·|Δv|: the ratio is about
+            // one wherever the velocities change smoothly over the step.
+            assert!((0.5..2.0).contains(&mid), "median {mid}");
+        }
+    }
+
+    #[test]
+    fn a_rejected_step_leaves_no_trace() {
+        // Two plants driven alike; one takes each step twice, restoring the state between.
+        let cmd = [3.0, 2.5, 3.2, 2.0];
+        let (mut once, mut twice) = (plant(), plant());
+        for k in 0..40 {
+            let h = if k % 3 == 0 { 4e-3 } else { 1.5e-3 };
+            once.step_once(&cmd, h);
+            twice.save();
+            twice.step_once(&[-cmd[0], 0.0, 1.0, 5.0], 2.0 * h);
+            assert_ne!(
+                bits(&once),
+                bits(&twice),
+                "step {k}: the other step moved nothing"
+            );
+            twice.restore();
+            twice.step_once(&cmd, h);
+            assert_eq!(bits(&once), bits(&twice), "step {k}");
+        }
     }
 }

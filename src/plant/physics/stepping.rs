@@ -1,5 +1,6 @@
-//! Step lengths of the physics plant: fixed, or adaptive between `physics.dt_s` and
-//! `physics.max_dt_s` under the accuracy bound `physics.step_error_m`.
+//! Step lengths of the physics plant: fixed, or adaptive between `physics.implicit.min_dt_s` and
+//! `max_dt_s` under a local error bound (`step_error_m` in open loop; in closed loop
+//! `escape_step_error_m`, or `closed_loop_step_error_m` while it tracks the path).
 //!
 //! The step is backward Euler: velocities at the step's end, positions advanced with them. Against the
 //! trapezoidal rule (the mean of the start and end velocities) a step of length h displaces a point of
@@ -24,8 +25,14 @@
 //! * the end of an `advance` (a camera frame, a new command): the step is cut to land on it, without
 //!   shortening the steps after it.
 //!
-//! A step is never repeated: the step in which an unforeseen event happens (stick to slip) is taken
-//! at the length chosen before it, and the steps after it at `dt_s`.
+//! By default a step is never repeated: the step in which an unforeseen event happens (stick to
+//! slip) is taken at the length chosen before it, and the steps after it at `dt_s`. With
+//! `reject_event_steps`, a step longer than `dt_s` in which an event happens (a patch changes
+//! between sticking and sliding, reaches or leaves the sheet's edge, the sheet starts or stops on
+//! the desk) is rejected: the state goes back to the step's start, the step is taken again at
+//! `dt_s` and the length grows from there, so every event is crossed by a step of `dt_s`, as at
+//! fixed `dt_s` steps; a step whose error estimate is over four times the bound is rejected and
+//! taken again at the length the estimate allows.
 //!
 //! Not here: the step itself (the solvers), what the plant records per step (`plant`).
 
@@ -35,6 +42,9 @@ const GROWTH: f64 = 2.0;
 const SHRINK: f64 = 0.2;
 /// Aim this far under the bound, so that the next estimate does not exceed it as the motion changes.
 const SAFETY: f64 = 0.9;
+/// A step whose error estimate is more than this many times the bound is rejected and taken again
+/// shorter (under it, the next step is shortened instead).
+const REJECT: f64 = 4.0;
 /// The most of a wheel's load that may move between the sheet and the desk in one step while its
 /// patch straddles the sheet's edge: the contact's stiffness and limit on each surface follow the
 /// share, so a twentieth keeps each step's change of them small.
@@ -98,6 +108,12 @@ pub struct StepStats {
     pub edge_cuts: u64,
     /// Largest local error estimate of any step (m).
     pub max_error_m: f64,
+    /// Steps rejected and taken again shorter (`reject_event_steps`): an event (stick/slip change,
+    /// edge crossing) in a step longer than the shortest, or an error estimate over four times the
+    /// bound.
+    pub rejected: u64,
+    /// Of those, the steps rejected for an event in them.
+    pub rejected_for_event: u64,
     /// What set each step's length.
     pub caps: StepCaps,
 }
@@ -108,6 +124,8 @@ pub(crate) struct StepControl {
     shortest_s: f64,
     longest_s: f64,
     bound_m: f64,
+    /// Whether steps with an event or a large error are rejected (`reject_event_steps`).
+    reject: bool,
     /// The length the next step would have with no event and no `advance` end in the way (s).
     next_s: f64,
     /// What set `next_s`.
@@ -123,10 +141,17 @@ impl StepControl {
             shortest_s,
             longest_s: longest_s.max(shortest_s),
             bound_m,
+            reject: false,
             next_s: shortest_s,
             cap: Cap::Event,
             stats: StepStats::default(),
         }
+    }
+
+    /// Rejects steps with an event in them or a large error estimate (`reject`), or never.
+    pub(crate) fn with_rejection(mut self, reject: bool) -> Self {
+        self.reject = reject;
+        self
     }
 
     /// The local error bound from the next step on (m).
@@ -142,6 +167,34 @@ impl StepControl {
     /// The longest step (s).
     pub(crate) fn longest_s(&self) -> f64 {
         self.longest_s
+    }
+
+    /// Whether a step of `h_s` may be rejected after it is taken: with rejection on, adaptive steps
+    /// longer than the shortest.
+    pub(crate) fn may_reject(&self, h_s: f64) -> bool {
+        self.reject && self.adaptive() && h_s > self.shortest_s * (1.0 + 1e-9)
+    }
+
+    /// Whether a step (one that [`Self::may_reject`]) with error estimate `error_m`, and an event
+    /// in it or not, is rejected.
+    pub(crate) fn rejects(&self, error_m: f64, event: bool) -> bool {
+        event || error_m > REJECT * self.bound_m
+    }
+
+    /// A step of `h_s` rejected, for an event in it (or a state that is not finite), or for its
+    /// error estimate `error_m`: it is taken again at the shortest length after an event, else at
+    /// the length its estimate allows.
+    pub(crate) fn rejected(&mut self, h_s: f64, error_m: f64, event: bool) {
+        self.stats.rejected += 1;
+        if event {
+            self.stats.rejected_for_event += 1;
+            self.next_s = self.shortest_s;
+            self.cap = Cap::Event;
+        } else {
+            let factor = (SAFETY * (self.bound_m / error_m).sqrt()).clamp(SHRINK, 1.0);
+            self.next_s = (h_s * factor).max(self.shortest_s);
+            self.cap = Cap::Error;
+        }
     }
 
     /// A new command: `rim_acceleration_m_s2` is the fastest any wheel's rim speed can change under
@@ -360,6 +413,36 @@ mod tests {
         ctl.command_changed(1e-3);
         assert!((ctl.next_s - 2e-3).abs() < 1e-15);
         assert_eq!(ctl.stats.command_cuts, 1);
+    }
+
+    #[test]
+    fn a_step_with_an_event_or_four_times_the_bound_is_taken_again_shorter() {
+        assert!(
+            !StepControl::new(2.5e-4, 0.02, 1e-6).may_reject(1e-3),
+            "off by default"
+        );
+        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-6).with_rejection(true);
+        // Only adaptive steps longer than the shortest may be rejected.
+        assert!(!ctl.may_reject(2.5e-4) && ctl.may_reject(1e-3));
+        assert!(!StepControl::new(1e-3, 1e-3, f64::INFINITY)
+            .with_rejection(true)
+            .may_reject(1e-3));
+        assert!(
+            ctl.rejects(0.0, true) && ctl.rejects(4.1e-6, false) && !ctl.rejects(3.9e-6, false)
+        );
+        // An event: again from the shortest step.
+        ctl.next_s = 0.02;
+        ctl.rejected(0.02, 1e-9, true);
+        assert_eq!(ctl.next_s, 2.5e-4);
+        // An estimate of 16 × the bound in 10 ms: 0.9·√(1/16) of it, 2.25 ms.
+        ctl.rejected(0.01, 1.6e-5, false);
+        assert!((ctl.next_s - 2.25e-3).abs() < 1e-15, "{}", ctl.next_s);
+        // Never below a fifth of the rejected step, nor below the shortest.
+        ctl.rejected(0.01, 1.0, false);
+        assert!((ctl.next_s - 2e-3).abs() < 1e-15, "{}", ctl.next_s);
+        ctl.rejected(5e-4, 1.0, false);
+        assert_eq!(ctl.next_s, 2.5e-4);
+        assert_eq!((ctl.stats.rejected, ctl.stats.rejected_for_event), (4, 1));
     }
 
     #[test]
