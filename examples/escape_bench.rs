@@ -9,7 +9,10 @@
 //! `search-noseq` the search policy with `sequence_search` off; `search-rep` with `replacement_search`
 //! on (the goal-directed re-placement where the sequence search finds nothing, `control::replace`).
 //! `REP_EXPANSIONS=N` sets `controller.replacement_expansions`; `search-slide` runs with `leaf_slide`
-//! on (sideways along a straight move's leaf where the sequence search finds nothing).
+//! on (sideways along a straight move's leaf where the sequence search finds nothing); `search-tube`
+//! with `tube_tracking` on (α servoed on straight moves to stay in the straight's tube, `control::tube`),
+//! `TUBE_EXIT=1` with `tube_exit_turn` as well, `SLIDE=1` with `leaf_slide` (which then slides
+//! towards the tube); `VERBOSE=1` then prints every tube built.
 //! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
@@ -45,6 +48,8 @@ fn main() {
     let rep = args.get(1).map(String::as_str) == Some("search-rep");
     // `search-slide`: with the leaf slide on (`controller.leaf_slide`).
     let slide = args.get(1).map(String::as_str) == Some("search-slide");
+    // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
+    let tube = args.get(1).map(String::as_str) == Some("search-tube");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
     let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
         .ok()
@@ -98,6 +103,7 @@ fn main() {
             || noseq
             || rep
             || slide
+            || tube
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -117,6 +123,14 @@ fn main() {
             }
             if slide {
                 sc.file.controller.leaf_slide = true;
+            }
+            if tube {
+                sc.file.controller.tube_tracking = true;
+                // TUBE_EXIT=1: the tube's exit must let tracking through the turn after it
+                // (`controller.tube_exit_turn`).
+                sc.file.controller.tube_exit_turn = std::env::var("TUBE_EXIT").is_ok();
+                // SLIDE=1: the leaf slide as well, towards the tube (`controller.leaf_slide`).
+                sc.file.controller.leaf_slide |= std::env::var("SLIDE").is_ok();
             }
             if let Some(n) = expansions {
                 sc.file.controller.sequence_expansions = n;
@@ -222,6 +236,18 @@ fn main() {
                     r.s_span.1
                 );
             }
+            for t in controller.tubes() {
+                eprintln!(
+                    "    tube at s = {:.3} (exit {:.3}), θ_R {:.1}°: value {:.1} mm, {:.0} mm wide there, {:.0} mm at the exit; alpha_policy crosses: {}",
+                    t.s,
+                    t.s_exit,
+                    t.theta_r.to_degrees(),
+                    1e3 * t.value_m,
+                    1e3 * t.entry_width_m,
+                    1e3 * t.exit_width_m,
+                    t.alpha_policy_crosses
+                );
+            }
             for r in replacements {
                 let goals: usize = r.goal_marks.iter().map(|g| g.1).sum();
                 eprintln!(
@@ -295,7 +321,7 @@ fn main() {
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).
@@ -402,6 +428,26 @@ fn diagnose_failure(
         if in_window { "inside" } else { "outside" },
         from_entry,
         from_here,
+    );
+    // The tube (`control::tube`) of the straight from the state the run entered it with, and from
+    // where it stopped: value (mm of LL' slack over 2w; negative outside), tube width, best value.
+    let kin = sc.kinematics();
+    let two_w = 2.0 * sc.file.controller.escape_clearance_m();
+    let tube = |st: Option<(f64, Pose2)>| {
+        st.and_then(|(s, x)| mobipulator::control::tube_at(&kin, &region, &sc.path, s, &x, two_w))
+            .map_or("-".to_string(), |(v, w, top)| {
+                format!(
+                    "{:.1} mm (tube {:.0} mm wide, best {:.1} mm)",
+                    1e3 * v,
+                    1e3 * w,
+                    1e3 * top
+                )
+            })
+    };
+    eprintln!(
+        "trial {trial}: tube value from the entry state {}, from where it stopped {}",
+        tube(entry),
+        tube(on.then_some((s_end, end)))
     );
     match (on, in_window, from_entry, from_here) {
         (false, true, _, _) => "in the turn before, θ_R inside the window",

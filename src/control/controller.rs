@@ -10,6 +10,7 @@ use super::predict::{Predictor, ShapePolicy};
 use super::replace::{goal_search, Goal, GoalBounds, ReplaceReport};
 use super::sequence::{beam_search, primitives, Primitive, Score, SearchBounds, SearchReport};
 use super::start::{StartGrid, StartSearch};
+use super::tube::{place_policy, Tube};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
@@ -101,8 +102,17 @@ pub struct ControllerParams {
     /// Under the search policy, on a straight move where the sequence search finds nothing: slide the
     /// robot across g along the straight's leaf (`Controller::leaf_slide`) towards the nearest place
     /// at the same s from which tracking clears the pinch, by repetitions whose halves servo α to
-    /// opposite ends. Off by default (measured in the README's switching-point bullet).
+    /// opposite ends (with `tube_tracking`: towards the straight's tube). Off by default (measured in
+    /// the README's switching-point bullet).
     pub leaf_slide: bool,
+    /// Under the search policy, tracking on a straight move servos α to the place on LL' that keeps
+    /// the line's offset deepest in the straight's tube (`control::tube`: the offsets from which α
+    /// alone still reaches the straight's exit with LL' ≥ 2w), where the robot's offset is in it;
+    /// `false`: `alpha_policy` on straight moves (eq. 15).
+    pub tube_tracking: bool,
+    /// With `tube_tracking`, the tube's exit counts only the offsets from which tracking gets through
+    /// the turn that follows and the segment after it (`Controller::turn_after_is_clear`).
+    pub tube_exit_turn: bool,
 }
 
 impl Default for ControllerParams {
@@ -133,6 +143,8 @@ impl Default for ControllerParams {
             replacement_search: false,
             replacement_expansions: 300,
             leaf_slide: false,
+            tube_tracking: false,
+            tube_exit_turn: false,
         }
     }
 }
@@ -146,6 +158,11 @@ impl ControllerParams {
             end_margin: self.end_margin_m,
             end_margin_fraction: self.end_margin_fraction,
         }
+    }
+
+    /// The threshold w of §5.3 (m).
+    pub fn escape_clearance_m(&self) -> f64 {
+        self.escape_clearance_m
     }
 
     /// The tracking policy (`alpha_policy`).
@@ -438,6 +455,33 @@ pub struct Controller {
     replacements: Vec<ReplaceReport>,
     /// Whether the feasibility oracle has been asked about the path (at the first step).
     path_checked: bool,
+    /// The tube of the straight being tracked (`tube_tracking`), built where tracking first needed it,
+    /// and whether tracking with `alpha_policy` from there crosses the straight on its own.
+    tube: Option<(Tube, bool)>,
+    /// Where α servos while tracking on a straight move (`tube_tracking`), chosen at every step: the
+    /// path segment and the policy.
+    straight_plan: Option<(usize, ShapePolicy)>,
+    /// Every tube tracking built, in order.
+    tubes: Vec<TubeReport>,
+}
+
+/// A tube tracking built (`tube_tracking`, `control::tube`): where, and what it held.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TubeReport {
+    /// Path parameter it was built from.
+    pub s: f64,
+    /// Path parameter of the straight's exit.
+    pub s_exit: f64,
+    /// θ_R it was built for (rad).
+    pub theta_r: f64,
+    /// The tube's value at the robot's offset (m; negative outside the tube).
+    pub value_m: f64,
+    /// Width of the tube where it was built, and at the exit (m of offset across g).
+    pub entry_width_m: f64,
+    /// Width at the exit (m).
+    pub exit_width_m: f64,
+    /// Whether `alpha_policy` alone crossed (and, with `tube_exit_turn`, got through the turn after).
+    pub alpha_policy_crosses: bool,
 }
 
 impl Controller {
@@ -461,12 +505,20 @@ impl Controller {
             searches: Vec::new(),
             replacements: Vec::new(),
             path_checked: false,
+            tube: None,
+            straight_plan: None,
+            tubes: Vec::new(),
         }
     }
 
     /// What each re-placement search of this run found (`replacement_search`), in the order they ran.
     pub fn replacement_searches(&self) -> &[ReplaceReport] {
         &self.replacements
+    }
+
+    /// Every tube tracking built in this run (`tube_tracking`), in order.
+    pub fn tubes(&self) -> &[TubeReport] {
+        &self.tubes
     }
 
     /// What each sequence search of this run found (`sequence_search`), in the order they ran.
@@ -575,7 +627,127 @@ impl Controller {
     /// The turn-tracking policy in force at s, if any.
     fn turn_policy_at(&self, s: f64) -> Option<(usize, ShapePolicy)> {
         self.turn_plan
+            .or(self.straight_plan)
             .filter(|(k, _)| self.path.locate(s + 1e-9).0 == *k)
+    }
+
+    /// The path parameter where the straight that holds s ends (the next turn, or the path's end).
+    fn straight_exit(&self, s: f64) -> f64 {
+        let (k, _) = self.path.locate(s + 1e-9);
+        let segs = self.path.segments();
+        let mut j = k;
+        while j + 1 < segs.len() && matches!(segs[j + 1], PathSegment::Line { .. }) {
+            j += 1;
+        }
+        self.path.s_breaks()[j + 1]
+    }
+
+    /// Whether tracking from `x` at the end of a straight (`s_exit`) gets through the turn that follows
+    /// and the segment after it with LL' above the switching threshold, α held at one place of LL'
+    /// through the turn (λ = 0, ±0.3, ±0.6, ±0.9: what `plan_turn` chooses among); `true` at the
+    /// path's end or where no turn follows.
+    fn turn_after_is_clear(&self, x: Pose2, s_exit: f64) -> bool {
+        let (k, _) = self.path.locate(s_exit + 1e-9);
+        if s_exit >= 1.0 - 1e-12 || !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
+            return true;
+        }
+        let t_path = self.path.duration();
+        let br = self.path.s_breaks();
+        let turn = (br[k + 1] - s_exit) * t_path;
+        let after = (br[(k + 2).min(br.len() - 1)] - br[k + 1]) * t_path + self.params.lookahead_s;
+        let h = self.params.lookahead_step_s;
+        let p = self.predictor();
+        let tracking = self.params.tracking_policy();
+        [0.0, -0.3, 0.3, -0.6, 0.6, -0.9, 0.9]
+            .into_iter()
+            .any(|lambda| {
+                let r = p.rollout(
+                    x,
+                    s_exit,
+                    1.0,
+                    &place_policy(tracking, lambda),
+                    turn.max(h),
+                    h,
+                );
+                r.stayed_in_h
+                    && r.min_clearance >= MODEL_ROOM_M
+                    && r.min_length >= self.params.switch_length_m
+                    && p.clear_run(
+                        r.end_shape,
+                        r.end_s,
+                        &tracking,
+                        after,
+                        h,
+                        self.params.switch_length_m,
+                    )
+                    .clear
+            })
+    }
+
+    /// Tube following on a straight move (`tube_tracking`, `control::tube`): the tube of the rest of
+    /// the straight is built when tracking first needs it (again when the measured θ_R is half a
+    /// degree off the tube's, or s is outside it), and, unless `alpha_policy` crosses the straight
+    /// from there on its own, the place on LL' that keeps the offset deepest in it over the
+    /// look-ahead is chosen at every step. Outside the tube, `alpha_policy`.
+    fn plan_straight(&mut self, shape: Pose2, s: f64) {
+        self.straight_plan = None;
+        if !(self.params.tube_tracking && self.params.switching_policy == SwitchingPolicy::Search) {
+            return;
+        }
+        let (k, _) = self.path.locate(s + 1e-9);
+        if !matches!(self.path.segments()[k], PathSegment::Line { .. }) {
+            return;
+        }
+        let stale = self.tube.as_ref().is_none_or(|(t, _)| {
+            let (a, b) = t.s_range();
+            s < a - 1e-12
+                || s > b + 1e-12
+                || wrap_angle(t.theta_at(s) - shape.theta).abs() > 0.5f64.to_radians()
+        });
+        if stale {
+            let p = self.predictor();
+            let threshold = 2.0 * self.params.escape_clearance_m;
+            let s_exit = self.straight_exit(s);
+            let exit = |x: Pose2| self.turn_after_is_clear(x, s_exit);
+            let exit_ref: Option<&dyn Fn(Pose2) -> bool> =
+                self.params.tube_exit_turn.then_some(&exit);
+            self.tube = Tube::build_with_exit(&p, s, shape.theta, threshold, exit_ref).map(|t| {
+                let rest = (t.s_range().1 - s) * self.path.duration();
+                let run = p.rollout(
+                    shape,
+                    s,
+                    1.0,
+                    &self.params.tracking_policy(),
+                    rest.max(self.params.lookahead_step_s),
+                    self.params.lookahead_step_s,
+                );
+                let crosses = run.stayed_in_h
+                    && run.min_length >= threshold
+                    && (!self.params.tube_exit_turn || exit(run.end_shape));
+                (t, crosses)
+            });
+            if let Some((t, crosses)) = self.tube.as_ref() {
+                let (entry_width_m, exit_width_m) = t.width();
+                self.tubes.push(TubeReport {
+                    s,
+                    s_exit: t.s_range().1,
+                    theta_r: shape.theta,
+                    value_m: t.value_of(s, &shape.position()),
+                    entry_width_m,
+                    exit_width_m,
+                    alpha_policy_crosses: *crosses,
+                });
+            }
+        }
+        // Where `alpha_policy` crosses on its own it is kept: what it leaves for the turn after the
+        // straight is what the turn's plan was made for.
+        let Some((tube, false)) = self.tube.as_ref() else {
+            return;
+        };
+        let horizon = self.params.lookahead_s / self.path.duration();
+        if let Some(lambda) = tube.choose(&self.region, &shape, s, horizon) {
+            self.straight_plan = Some((k, place_policy(self.params.tracking_policy(), lambda)));
+        }
     }
 
     /// Anticipation at an in-place turn (the paper's "choose the policy", §5.1, done on the model):
@@ -608,6 +780,16 @@ impl Controller {
         let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
         let tracking = self.params.tracking_policy();
         let p = self.predictor();
+        let tube_on = self.params.tube_tracking
+            && matches!(
+                self.path.segments().get(k + 1),
+                Some(PathSegment::Line { .. })
+            );
+        let next_tube = |x: Pose2, s_end: f64| {
+            tube_on
+                .then(|| Tube::build(&p, s_end, x.theta, 2.0 * self.params.escape_clearance_m))
+                .flatten()
+        };
         let score_of = |pol: &ShapePolicy| -> Option<Score> {
             let r = p.rollout(shape, s, 1.0, pol, turn_left.max(h), h);
             if !r.stayed_in_h || r.min_clearance < room {
@@ -619,6 +801,19 @@ impl Controller {
                     s_reached: r.pinch_s,
                     min_length: r.min_length,
                 });
+            }
+            // With tube following, a turn that leaves the robot in the next straight's tube clears
+            // all of that straight (`control::tube`), the tube's value (the least slack of LL' over
+            // 2w on the way) ranking such ends.
+            if let Some(tube) = next_tube(r.end_shape, r.end_s) {
+                let v = tube.value_of(r.end_s, &r.end_shape.position());
+                if v >= 0.0 {
+                    return Some(Score {
+                        clear: true,
+                        s_reached: tube.s_range().1,
+                        min_length: (2.0 * self.params.escape_clearance_m + v).min(r.min_length),
+                    });
+                }
             }
             let c = p.clear_run(
                 r.end_shape,
@@ -635,21 +830,7 @@ impl Controller {
             })
         };
         // λ ∈ [−0.9, 0.9]: the place on LL' from L_max (−1) over L_mid (0) to L_min (+1).
-        let at = |lambda: f64| {
-            if lambda.abs() < 1e-9 {
-                tracking
-            } else {
-                ShapePolicy {
-                    target: if lambda < 0.0 {
-                        AlphaPolicy::Max
-                    } else {
-                        AlphaPolicy::Min
-                    },
-                    end_margin_fraction: 0.5 * (1.0 - lambda.abs()),
-                    ..tracking
-                }
-            }
-        };
+        let at = |lambda: f64| place_policy(tracking, lambda);
         let mut best = (0.0, score_of(&tracking));
         let consider = |lambda: f64, best: &mut (f64, Option<Score>)| {
             if let Some(sc) = score_of(&at(lambda)) {
@@ -990,8 +1171,9 @@ impl Controller {
                 let mut policy = self.params.alpha_policy;
                 if seg.is_some() {
                     self.plan_turn(m.shape, self.s);
+                    self.plan_straight(m.shape, self.s);
                 }
-                if let Some((k, p)) = self.turn_plan {
+                if let Some((k, p)) = self.turn_plan.or(self.straight_plan) {
                     if self.path.locate(self.s + 1e-9).0 == k {
                         policy = p.target;
                     }
@@ -1286,6 +1468,7 @@ impl Controller {
             self.bracket = None;
             // Tracking on re-plans the rest of a turn from where the escape left the robot.
             self.turn_plan = None;
+            self.straight_plan = None;
             return Ok(Some(Event::Escaped {
                 kind,
                 repetitions: reps,
@@ -1511,7 +1694,9 @@ impl Controller {
     /// k ∈ {1, 2, 4}, never back past the start of the path segment it is on — are chosen one at a time on the model
     /// by how far they move the robot towards it, every integration step with the escapes' room, until
     /// tracking clears or a unit no longer moves it (at most 40 units). The sequence and the path
-    /// parameters it spans, when tracking clears from its end.
+    /// parameters it spans, when tracking clears from its end. With `tube_tracking` the place sought,
+    /// and where the slide ends, is 1 mm or more inside the tube of the rest of the straight
+    /// (`control::tube`) instead.
     fn leaf_slide(&self, shape: Pose2, s_ref: f64) -> Option<(Vec<Primitive>, (f64, f64))> {
         if !self.params.leaf_slide {
             return None;
@@ -1538,9 +1723,31 @@ impl Controller {
                 r.s_reached
             }
         };
-        // A place is worth sliding to when tracking from it gets δt of path further than from here.
+        // A place is worth sliding to when tracking from it gets δt of path further than from here;
+        // with `tube_tracking`, when it lies 1 mm or more inside the tube of the rest of the straight.
         let dt = self.params.bracket_dt_s;
         let goal = reach(shape, s0) + dt / t_path;
+        // The tube tracking follows when it covers s0 at this θ_R (with `tube_exit_turn`, the one whose
+        // exit also gets through the turn after), else the plain tube from here.
+        let kept = self.tube.as_ref().map(|(t, _)| t).filter(|t| {
+            let (a, b) = t.s_range();
+            s0 >= a - 1e-12
+                && s0 <= b + 1e-12
+                && wrap_angle(t.theta_at(s0) - shape.theta).abs() <= 0.5f64.to_radians()
+        });
+        let built = match kept {
+            None if self.params.tube_tracking => Tube::build(&p, s0, shape.theta, threshold),
+            _ => None,
+        };
+        let tube = if self.params.tube_tracking {
+            kept.or(built.as_ref())
+        } else {
+            None
+        };
+        let arrived = |x: Pose2, s: f64| match tube {
+            Some(t) => t.value_of(s, &x.position()) >= 1e-3,
+            None => reach(x, s) >= goal,
+        };
         let across = nalgebra::Vector2::new(-shape.theta.sin(), shape.theta.cos());
         let along = nalgebra::Vector2::new(shape.theta.cos(), shape.theta.sin());
         let side = (1..=24).find_map(|k| {
@@ -1549,7 +1756,7 @@ impl Controller {
                 let pose = Pose2::new(q.x, q.y, shape.theta);
                 self.region.segment(&pose).is_some_and(|seg| {
                     let c = q + seg.t_mid() * along;
-                    reach(Pose2::new(c.x, c.y, shape.theta), s0) >= goal
+                    arrived(Pose2::new(c.x, c.y, shape.theta), s0)
                 })
             })
         });
@@ -1602,7 +1809,7 @@ impl Controller {
             s_low = s_low.min(s - unit[0].duration / t_path);
             seq.extend(unit);
             (x, s) = (end, s_end);
-            if reach(x, s) >= goal {
+            if arrived(x, s) {
                 return Some((seq, (s_low, s0.max(s))));
             }
         }
@@ -1733,7 +1940,7 @@ impl Controller {
         (phase, target): (Phase, AlphaPolicy),
         m: &Measurement,
     ) -> (f64, [f64; 4]) {
-        let pol = match (phase, self.turn_plan) {
+        let pol = match (phase, self.turn_plan.or(self.straight_plan)) {
             (Phase::Tracking, Some((k, p))) if k == segment => p,
             _ => self.policy(target),
         };

@@ -11,10 +11,11 @@ mod predict;
 mod replace;
 mod sequence;
 pub(crate) mod start;
+mod tube;
 mod validate;
 
 pub(crate) use controller::{Command, Measurement, Phase};
-pub use controller::{Controller, ControllerParams, Event, Pattern};
+pub use controller::{Controller, ControllerParams, Event, Pattern, TubeReport};
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};
 pub use predict::{Predictor, Rollout, ShapePolicy};
@@ -22,6 +23,7 @@ pub use replace::ReplaceReport;
 pub use sequence::SearchReport;
 pub(crate) use start::distinct;
 pub use start::{Edge, StartCandidate, StartGrid, StartSearch};
+pub use tube::tube_at;
 
 use serde::{Deserialize, Serialize};
 
