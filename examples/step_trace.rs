@@ -22,6 +22,7 @@ use std::path::{Path, PathBuf};
 use mobipulator::batch::draw_trial;
 use mobipulator::batch::trials::trial_setup;
 use mobipulator::files::csv_bytes;
+use mobipulator::model::wrap_angle;
 use mobipulator::plant::physics::StepKind;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -147,8 +148,8 @@ fn main() {
         }
         let dp = (ra.x_p - rb.x_p).hypot(ra.y_p - rb.y_p);
         let dr = (ra.x_r - rb.x_r).hypot(ra.y_r - rb.y_r);
-        let dth = (ra.theta_p - rb.theta_p).to_degrees();
-        let dthr = (ra.theta_r - rb.theta_r).to_degrees();
+        let dth = wrap_angle(ra.theta_p - rb.theta_p).to_degrees();
+        let dthr = wrap_angle(ra.theta_r - rb.theta_r).to_degrees();
         let worst = dp.max(dr);
         let phases = (ra.phase.clone(), rb.phase.clone());
         let events = !ra.event.is_empty() || !rb.event.is_empty();

@@ -560,16 +560,11 @@ fn tube_following_keeps_the_escapes_in_h_and_reports_its_tubes() {
         );
         let tubes = controller.tubes();
         assert!(!tubes.is_empty(), "trial {i}: no tube built");
-        for t in tubes {
-            assert!(
-                t.s >= 0.0 && t.s <= t.s_exit && t.s_exit <= 1.0,
-                "trial {i}: {t:?}"
-            );
-            assert!(
-                t.exit_width_m >= 0.0 && t.exit_width_m < 0.36,
-                "trial {i}: {t:?}"
-            );
-            assert!(t.value_m.is_finite(), "trial {i}: {t:?}");
+        // A robot inside its tube (value ≥ 0) stands within a cell of one in it: the entry slice's
+        // width counts at least that cell (1 mm). The exit width against the region's own pieces is
+        // the unit test `control::tube::tests::the_exit_width_counts_…`.
+        for t in tubes.iter().filter(|t| t.value_m >= 0.0) {
+            assert!(t.entry_width_m >= 1e-3 - 1e-12, "trial {i}: {t:?}");
         }
     }
 }
@@ -579,12 +574,33 @@ fn the_leaf_slide_aimed_at_the_tube_completes_a_benchmark_path() {
     // Benchmark trial 92, as with the leaf slide alone: with tube following on, the slide's goal is
     // 1 mm inside the tube of the rest of the straight (`control::tube`), and it gets there.
     let sc = with_tubes(92);
-    let (s, rows) = simulate(&sc);
-    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
-    assert!(
-        rows.iter()
-            .any(|r| r.event.split(';').any(|e| e.starts_with("sequence_"))),
-        "no slide ran"
+    let mut controller = sc.controller();
+    let mut rows = Vec::new();
+    let s = run(
+        &mut controller,
+        &mut sc.kinematic_plant(),
+        &sc.region(),
+        sc.max_duration(),
+        |r| rows.push(r),
     );
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    let slide_s = rows
+        .iter()
+        .find(|r| r.event.split(';').any(|e| e.starts_with("sequence_")))
+        .map(|r| r.s)
+        .expect("no slide ran");
     assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    // Where the slide left the robot: the first tube tracking builds after it (the escape clears
+    // the one before) holds the robot's offset 1 mm or more deep, where every tube of that straight
+    // built before the slide had the robot outside.
+    let tubes = controller.tubes();
+    let after = tubes
+        .iter()
+        .find(|t| t.s >= slide_s)
+        .expect("no tube built after the slide");
+    assert!(after.value_m >= 1e-3, "{after:?}");
+    let before = tubes
+        .iter()
+        .filter(|t| t.s_exit == after.s_exit && t.s < slide_s);
+    assert!(before.clone().count() > 0 && before.clone().all(|t| t.value_m < 0.0));
 }

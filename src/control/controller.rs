@@ -108,10 +108,12 @@ pub struct ControllerParams {
     /// Under the search policy, tracking on a straight move servos α to the place on LL' that keeps
     /// the line's offset deepest in the straight's tube (`control::tube`: the offsets from which α
     /// alone still reaches the straight's exit with LL' ≥ 2w), where the robot's offset is in it;
-    /// `false`: `alpha_policy` on straight moves (eq. 15).
+    /// `false`: `alpha_policy` on straight moves (eq. 15). No effect under `switching_policy =
+    /// "paper"`.
     pub tube_tracking: bool,
     /// With `tube_tracking`, the tube's exit counts only the offsets from which tracking gets through
-    /// the turn that follows and the segment after it (`Controller::turn_after_is_clear`).
+    /// the turn that follows and the segment after it (`Controller::turn_after_is_clear`). No effect
+    /// without `tube_tracking`.
     pub tube_exit_turn: bool,
 }
 
@@ -1466,9 +1468,11 @@ impl Controller {
         if escaped {
             self.phase = Phase::Tracking;
             self.bracket = None;
-            // Tracking on re-plans the rest of a turn from where the escape left the robot.
+            // Tracking on re-plans the rest of a turn, and rebuilds the straight's tube (whether
+            // `alpha_policy` crosses it is decided again), from where the escape left the robot.
             self.turn_plan = None;
             self.straight_plan = None;
+            self.tube = None;
             return Ok(Some(Event::Escaped {
                 kind,
                 repetitions: reps,

@@ -29,7 +29,7 @@
 //! Approximations (a planner's, not a proof's, unlike the oracle): offsets between cells are
 //! interpolated; the piece a successor lands in is not required to be the one the robot was in (the
 //! feet split a line in at most three pieces); the servo is taken to follow its target. Measured on
-//! the ideal model (tests below, five straights entered 70–130° from ψ): from the entries at least
+//! the ideal model (tests below, five straights entered 60–115° from ψ): from the entries at least
 //! 2 mm deep, tube following crosses from at least 90 %; from those 3 mm or more outside, neither it
 //! nor L_mid crosses from more than 1 %.
 //!
@@ -103,7 +103,9 @@ fn value_at(v: &[f64], c_lo: f64, c: f64) -> f64 {
 fn max_on(v: &[f64], c_lo: f64, x: f64, y: f64) -> f64 {
     let mut best = value_at(v, c_lo, x).max(value_at(v, c_lo, y));
     let (a, b) = (((x - c_lo) / CELL_M).ceil(), ((y - c_lo) / CELL_M).floor());
-    if b >= a {
+    // Cell centres lie inside only when the interval reaches the grid: one wholly off it would
+    // otherwise saturate to an end cell.
+    if b >= a && b >= 0.0 && a <= (v.len() - 1) as f64 {
         let (a, b) = (a.max(0.0) as usize, (b.min((v.len() - 1) as f64)) as usize);
         for &w in v.iter().take(b + 1).skip(a) {
             best = best.max(w);
@@ -127,8 +129,8 @@ fn point(c: f64, t: f64, theta: f64) -> Vector2<f64> {
 impl Tube {
     /// The tube from path parameter `s0`, where the robot's heading relative to the sheet is `theta0`,
     /// to the end of the straight that holds `s0`; `None` when s0 is not on a straight move. Pieces
-    /// of LL' must be at least `min_length` long, and the place held at least `min_length / 2` from
-    /// their ends.
+    /// of LL' must be at least `min_length` long, and the place held within their middle four fifths
+    /// (`PLACE_REACH`).
     pub(crate) fn build(p: &Predictor<'_>, s0: f64, theta0: f64, min_length: f64) -> Option<Self> {
         Self::build_with_exit(p, s0, theta0, min_length, None)
     }
@@ -520,7 +522,7 @@ mod tests {
 
     #[test]
     fn inside_the_tube_following_crosses_and_far_outside_nothing_does() {
-        // Five straights entered 70–130° from ψ, where the line still turns across the sheet's edges:
+        // Five straights entered 60–115° from ψ, where the line still turns across the sheet's edges:
         // of the entries at least 2 mm deep in the tube (value ≥ 2 mm), tube following on the model
         // crosses from at least 90 % (the servo lags the places the tube assumes); of those 3 mm or
         // more outside it, neither tube following nor L_mid crosses from more than 1 %.
@@ -587,6 +589,40 @@ mod tests {
                 .zip(&plain.value[0])
                 .all(|(a, b)| *a <= *b + 1e-12);
             assert!(lower);
+        }
+    }
+
+    #[test]
+    fn the_exit_width_counts_the_offsets_whose_line_holds_a_long_enough_piece() {
+        // At the exit slice every offset whose line holds a piece of LL' ≥ min_length is in the plain
+        // tube (nothing is left to cross) and no other is: the exit width is that count of cells,
+        // counted here from the region's own pieces.
+        let (kin, region) = setup();
+        for (psi, th) in [(30.0, 100.0), (0.0, -60.0), (90.0, -20.0)] {
+            let path = straight(psi, 0.15);
+            let p = Predictor {
+                kinematics: &kin,
+                region: &region,
+                path: &path,
+            };
+            let tube = Tube::build(&p, 0.0, f64::to_radians(th), 0.006).unwrap();
+            let theta = *tube.theta.last().unwrap();
+            let long_enough = (0..tube.value[0].len())
+                .filter(|&j| {
+                    let q = point(tube.c_lo + j as f64 * CELL_M, 0.0, theta);
+                    region
+                        .line_pieces(&Pose2::new(q.x, q.y, theta))
+                        .into_iter()
+                        .any(|pc| pc.length() >= 0.006)
+                })
+                .count();
+            assert!(long_enough > 0, "ψ {psi}°, θ₀ {th}°: no piece at the exit");
+            // Cells are counted, so the widths agree to rounding.
+            let exit = tube.width().1;
+            assert!(
+                (exit - long_enough as f64 * CELL_M).abs() < 1e-12,
+                "ψ {psi}°, θ₀ {th}°: exit width {exit} m, {long_enough} cells with a piece"
+            );
         }
     }
 }

@@ -321,13 +321,16 @@ pub struct ImplicitParams {
     /// Adaptive steps: reject a step longer than `min_dt_s` in which a patch changed between
     /// sticking and sliding, reached or left the sheet's edge, or the sheet started or stopped on
     /// the desk, or whose error estimate is over four times the bound, and take it again shorter
-    /// from the state before it (`stepping`). Off by default: every event is then crossed by a step
-    /// of `min_dt_s`, as at fixed steps, and the largest error estimate of a step stays within four
-    /// times the bound (on realistic R closed-loop trial 14 the 20 ms step in which the sheet starts
-    /// to slide on the desk has an estimate of 1.5e-4 m, 15 times the tracking bound), but on the
-    /// realistic robot's first 20 closed-loop trials of each scenario the same trials stay outside
-    /// 0.5 mm and 0.1° of the fixed 0.25 ms reference, and one more (R trial 6, 0.13°) moves
-    /// outside (`cargo bench --bench step_accuracy -- 20 --only closed --reject`; README).
+    /// from the state before it (`stepping`). When on, every event is crossed by a step of
+    /// `min_dt_s`, as at fixed steps, and every longer step's error estimate stays within four times
+    /// the bound (steps of `min_dt_s` cannot be shortened and are never rejected). Off by default
+    /// because it does not bring the closed loop nearer the fixed-step reference: without it the
+    /// step in which an event happens keeps its length (on realistic R closed-loop trial 14 the
+    /// 20 ms step in which the sheet starts to slide on the desk has an estimate of 1.5e-4 m, 15
+    /// times the tracking bound), yet with it the same of the realistic robot's first 20 closed-loop
+    /// trials of each scenario stay outside 0.5 mm and 0.1° of the fixed 0.25 ms reference, and one
+    /// more (R trial 6, 0.13°) moves outside (`cargo bench --bench step_accuracy -- 20 --only closed
+    /// --reject`; README).
     pub reject_event_steps: bool,
     /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
     /// rates and spins count at a lever of the body's size and the wheel's radius). 1e-8 m/s: over

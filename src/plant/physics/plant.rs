@@ -35,7 +35,9 @@ use crate::plant::{
     DriveLoss, DriveLossReason, Observation, Plant, PlantError, PlantState, Surface, WheelContact,
 };
 
-/// Running figures of the solver.
+/// Running figures of the solver, over the steps accepted: a step rejected (`reject_event_steps`)
+/// is undone with the figures it added, its Newton iterations and PGS sweeps included, and only
+/// `step_lengths` counts it (`rejected`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PhysicsStats {
     /// Physics steps taken.
@@ -303,33 +305,31 @@ impl PhysicsPlant {
     fn save(&mut self) {
         let world = &self.scene.world;
         let (paper, chassis) = (self.scene.paper, self.scene.chassis);
-        match &mut self.saved {
-            Some(s) => {
-                s.time = self.time;
-                s.bodies[0].clone_from(&world.bodies[paper]);
-                s.bodies[1].clone_from(&world.bodies[chassis]);
-                s.wheels.clone_from(&self.scene.wheels);
-                s.last_contacts = self.last_contacts;
-                s.stats = self.stats;
-                s.first_loss = self.first_loss;
-                s.slip_distance = self.slip_distance;
-                s.slip_spell = self.slip_spell;
-                s.sheet_kinetic.clone_from(&self.sheet_kinetic);
-            }
-            None => {
-                self.saved = Some(Box::new(Saved {
-                    time: self.time,
-                    bodies: [world.bodies[paper].clone(), world.bodies[chassis].clone()],
-                    wheels: self.scene.wheels.clone(),
-                    last_contacts: self.last_contacts,
-                    stats: self.stats,
-                    first_loss: self.first_loss,
-                    slip_distance: self.slip_distance,
-                    slip_spell: self.slip_spell,
-                    sheet_kinetic: self.sheet_kinetic.clone(),
-                }))
-            }
-        }
+        // The first save allocates the buffers (the bodies and wheels have no empty value), every
+        // save fills them.
+        let s = self.saved.get_or_insert_with(|| {
+            Box::new(Saved {
+                time: 0.0,
+                bodies: [world.bodies[paper].clone(), world.bodies[chassis].clone()],
+                wheels: self.scene.wheels.clone(),
+                last_contacts: self.last_contacts,
+                stats: self.stats,
+                first_loss: None,
+                slip_distance: [0.0; 4],
+                slip_spell: [None; 4],
+                sheet_kinetic: Vec::new(),
+            })
+        });
+        s.time = self.time;
+        s.bodies[0].clone_from(&world.bodies[paper]);
+        s.bodies[1].clone_from(&world.bodies[chassis]);
+        s.wheels.clone_from(&self.scene.wheels);
+        s.last_contacts = self.last_contacts;
+        s.stats = self.stats;
+        s.first_loss = self.first_loss;
+        s.slip_distance = self.slip_distance;
+        s.slip_spell = self.slip_spell;
+        s.sheet_kinetic.clone_from(&self.sheet_kinetic);
         self.solver.save();
     }
 
@@ -550,7 +550,7 @@ impl std::fmt::Debug for PhysicsPlant {
 
 #[cfg(test)]
 mod tests {
-    use super::super::stepping::local_error;
+    use super::super::stepping::{local_error, StepStats};
     use crate::plant::{Plant, PlantState};
     use crate::scenario::Scenario;
     use crate::sim::{LoopKind, PlantKind};
@@ -698,6 +698,74 @@ mod tests {
             twice.restore();
             twice.step_once(&cmd, h);
             assert_eq!(bits(&once), bits(&twice), "step {k}");
+            // And what the plant reports and its next events are judged against.
+            assert_eq!(once.stats(), twice.stats(), "step {k}");
+            assert_eq!(
+                once.first_drive_loss(),
+                twice.first_drive_loss(),
+                "step {k}"
+            );
+            assert_eq!(once.slip_spell, twice.slip_spell, "step {k}");
+            assert_eq!(once.last_contacts, twice.last_contacts, "step {k}");
+            assert_eq!(once.sheet_kinetic, twice.sheet_kinetic, "step {k}");
         }
+    }
+
+    /// Trial 14's realistic plant driven as in [`estimate_against_half_steps`] through the plant's
+    /// own step control, `reject_event_steps` on or off: the steps accepted with a change between
+    /// sticking and sliding in them (a patch, or the sheet on the desk), how many of those were
+    /// longer than `min_dt_s`, and the step-length figures.
+    fn event_steps(reject: bool) -> (usize, usize, StepStats) {
+        let mut p = realistic_plant();
+        p.steps = p.steps.clone().with_rejection(reject);
+        // 1e-9 relative: a step cut to land on an advance's end may be a rounding under min_dt_s.
+        let shortest = p.scene.params.implicit.min_dt_s * (1.0 + 1e-9);
+        let base = [-0.45, -0.02, -0.07, -0.43];
+        let (mut events, mut longer) = (0, 0);
+        for frame in 0..60 {
+            let sign = if (frame / 15) % 2 == 0 { 1.0 } else { -1.0 };
+            let wobble = 1.0 + 0.2 * ((frame as f64) * 0.7).sin();
+            let cmd = base.map(|w| sign * wobble * w);
+            p.command_changed(&cmd);
+            let end = p.time + 0.1;
+            while end - p.time > 1e-12 {
+                let h = p.steps.length(end - p.time);
+                let (sliding, kinetic) = (p.sliding(), p.sheet_kinetic.clone());
+                if !p.controlled_step(&cmd, h).expect("finite") {
+                    continue;
+                }
+                if p.sliding() != sliding || p.sheet_kinetic != kinetic {
+                    events += 1;
+                    longer += usize::from(h > shortest);
+                }
+            }
+        }
+        (events, longer, p.stats().step_lengths)
+    }
+
+    #[test]
+    fn with_rejection_every_stick_slip_change_is_crossed_by_a_shortest_step() {
+        // Off, the step in which a patch starts or stops sliding keeps the length chosen before it;
+        // on, such a step longer than `min_dt_s` is rejected and taken again from its start.
+        let (events, longer, stats) = event_steps(false);
+        println!("off: {events} stick/slip changes, {longer} in steps over min_dt_s");
+        assert!(
+            events > 0 && longer > 0,
+            "off: {events} events, {longer} in longer steps"
+        );
+        assert_eq!(stats.rejected, 0);
+        let (events, longer, stats) = event_steps(true);
+        println!(
+            "on: {events} stick/slip changes, {longer} in steps over min_dt_s; {} steps rejected, \
+             {} for an event",
+            stats.rejected, stats.rejected_for_event
+        );
+        assert!(events > 0, "on: no stick/slip change");
+        assert_eq!(
+            longer, 0,
+            "on: {longer} of {events} events in a step over min_dt_s"
+        );
+        assert!(stats.rejected_for_event > 0, "{stats:?}");
+        assert!(stats.rejected >= stats.rejected_for_event);
     }
 }

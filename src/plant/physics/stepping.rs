@@ -18,21 +18,21 @@
 //! * a patch that changed between sticking and sliding, a patch that started or stopped touching
 //!   the sheet or the desk (it reaches or leaves the sheet's edge; while it straddles the edge its
 //!   share on the sheet changes smoothly, under the error estimate), or the sheet starting or
-//!   stopping on the desk: the next step is the shortest, `dt_s`, and the length grows again from
-//!   there;
+//!   stopping on the desk: the next step is the shortest, `min_dt_s`, and the length grows again
+//!   from there;
 //! * a patch straddling the sheet's edge: the next step is at most as long as moves a twentieth of
 //!   the wheel's load between the sheet and the desk;
 //! * the end of an `advance` (a camera frame, a new command): the step is cut to land on it, without
 //!   shortening the steps after it.
 //!
 //! By default a step is never repeated: the step in which an unforeseen event happens (stick to
-//! slip) is taken at the length chosen before it, and the steps after it at `dt_s`. With
-//! `reject_event_steps`, a step longer than `dt_s` in which an event happens (a patch changes
+//! slip) is taken at the length chosen before it, and the steps after it at `min_dt_s`. With
+//! `reject_event_steps`, a step longer than `min_dt_s` in which an event happens (a patch changes
 //! between sticking and sliding, reaches or leaves the sheet's edge, the sheet starts or stops on
 //! the desk) is rejected: the state goes back to the step's start, the step is taken again at
-//! `dt_s` and the length grows from there, so every event is crossed by a step of `dt_s`, as at
-//! fixed `dt_s` steps; a step whose error estimate is over four times the bound is rejected and
-//! taken again at the length the estimate allows.
+//! `min_dt_s` and the length grows from there, so every event is crossed by a step of `min_dt_s`,
+//! as with fixed steps of `min_dt_s`; a step whose error estimate is over four times the bound is
+//! rejected and taken again at the length the estimate allows.
 //!
 //! Not here: the step itself (the solvers), what the plant records per step (`plant`).
 
