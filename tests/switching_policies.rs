@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use mobipulator::batch::draw_trial;
-use mobipulator::control::{Failure, Predictor, StartGrid, StartSearch, SwitchingPolicy};
+use mobipulator::control::{
+    Controller, Failure, Predictor, StartGrid, StartSearch, SwitchingPolicy,
+};
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::{NamedPoint, ReferencePoint, Scenario};
@@ -21,9 +23,15 @@ fn scenario(name: &str) -> Scenario {
 }
 
 fn simulate(sc: &Scenario) -> (RunSummary, Vec<TrajectoryRow>) {
+    simulate_with(sc, &mut sc.controller())
+}
+
+/// The scenario on the kinematic plant driven by `controller`, which the caller keeps to read its
+/// reports afterwards.
+fn simulate_with(sc: &Scenario, controller: &mut Controller) -> (RunSummary, Vec<TrajectoryRow>) {
     let mut rows = Vec::new();
     let summary = run(
-        &mut sc.controller(),
+        controller,
         &mut sc.kinematic_plant(),
         &sc.region(),
         sc.max_duration(),
@@ -448,15 +456,8 @@ fn the_replacement_search_keeps_the_model_in_h_and_reports_how_near_it_got() {
     let mut sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
     sc.file.controller.replacement_search = true;
     let once = || {
-        let mut rows = Vec::new();
         let mut controller = sc.controller();
-        let s = run(
-            &mut controller,
-            &mut sc.kinematic_plant(),
-            &sc.region(),
-            sc.max_duration(),
-            |r| rows.push(r),
-        );
+        let (s, rows) = simulate_with(&sc, &mut controller);
         (s, rows, controller.replacement_searches().to_vec())
     };
     let (s, rows, reports) = once();
@@ -539,14 +540,7 @@ fn tube_following_keeps_the_escapes_in_h_and_reports_its_tubes() {
     for i in 0..5 {
         let sc = with_tubes(i);
         let mut controller = sc.controller();
-        let mut rows = Vec::new();
-        let s = run(
-            &mut controller,
-            &mut sc.kinematic_plant(),
-            &sc.region(),
-            sc.max_duration(),
-            |r| rows.push(r),
-        );
+        let (s, rows) = simulate_with(&sc, &mut controller);
         assert!(
             rows.windows(2)
                 .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
@@ -575,14 +569,7 @@ fn the_leaf_slide_aimed_at_the_tube_completes_a_benchmark_path() {
     // 1 mm inside the tube of the rest of the straight (`control::tube`), and it gets there.
     let sc = with_tubes(92);
     let mut controller = sc.controller();
-    let mut rows = Vec::new();
-    let s = run(
-        &mut controller,
-        &mut sc.kinematic_plant(),
-        &sc.region(),
-        sc.max_duration(),
-        |r| rows.push(r),
-    );
+    let (s, rows) = simulate_with(&sc, &mut controller);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
     let slide_s = rows
         .iter()

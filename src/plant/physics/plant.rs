@@ -603,6 +603,14 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
+    /// The wheel speeds of a drive like R's bracket repetitions at 0.1 s frame `frame`: reversed
+    /// every 15 frames (1.5 s), changed a little at every frame.
+    fn bracket_drive(frame: usize) -> [f64; 4] {
+        let sign = if (frame / 15) % 2 == 0 { 1.0 } else { -1.0 };
+        let wobble = 1.0 + 0.2 * ((frame as f64) * 0.7).sin();
+        [-0.45, -0.02, -0.07, -0.43].map(|w| sign * wobble * w)
+    }
+
     /// The adaptive step's estimate h/2·|Δv| against the step's actual local error: a step of h
     /// taken from a state, and two steps of h/2 from the same state; backward Euler's local error
     /// goes as h², so the step's own error is twice the difference of the two ends (Richardson).
@@ -613,12 +621,9 @@ mod tests {
     fn estimate_against_half_steps(bound: f64) -> (Vec<f64>, Vec<f64>) {
         let mut p = realistic_plant();
         p.steps.set_bound(bound);
-        let base = [-0.45, -0.02, -0.07, -0.43];
         let (mut smooth, mut eventful) = (Vec::new(), Vec::new());
         for frame in 0..60 {
-            let sign = if (frame / 15) % 2 == 0 { 1.0 } else { -1.0 };
-            let wobble = 1.0 + 0.2 * ((frame as f64) * 0.7).sin();
-            let cmd = base.map(|w| sign * wobble * w);
+            let cmd = bracket_drive(frame);
             p.command_changed(&cmd);
             let end = p.time + 0.1;
             while end - p.time > 1e-12 {
@@ -720,12 +725,9 @@ mod tests {
         p.steps = p.steps.clone().with_rejection(reject);
         // 1e-9 relative: a step cut to land on an advance's end may be a rounding under min_dt_s.
         let shortest = p.scene.params.implicit.min_dt_s * (1.0 + 1e-9);
-        let base = [-0.45, -0.02, -0.07, -0.43];
         let (mut events, mut longer) = (0, 0);
         for frame in 0..60 {
-            let sign = if (frame / 15) % 2 == 0 { 1.0 } else { -1.0 };
-            let wobble = 1.0 + 0.2 * ((frame as f64) * 0.7).sin();
-            let cmd = base.map(|w| sign * wobble * w);
+            let cmd = bracket_drive(frame);
             p.command_changed(&cmd);
             let end = p.time + 0.1;
             while end - p.time > 1e-12 {
