@@ -9,8 +9,11 @@
 //! cargo bench --bench step_accuracy -- 2 --reference-dt 0.0005
 //! cargo bench --bench step_accuracy -- 3 --step-error 3e-7   # the default run at another bound
 //! cargo bench --bench step_accuracy -- 3 --only closed         # the cases whose label has "closed"
+//! cargo bench --bench step_accuracy -- 20 --only "switch_r_closed_loop trial 4,hexagon_open_loop trial 17"
 //! cargo bench --bench step_accuracy -- 20 --only closed --perturb 5e-5 --check-dt 0.000125
 //! cargo bench --bench step_accuracy -- 20 --only closed --reject  # reject_event_steps on
+//! cargo bench --bench step_accuracy -- 20 --only "switch_r_closed_loop trial 14" --cloud
+//! cargo bench --bench step_accuracy -- 20 --only switch_r_closed --tracking-error 1e-7
 //! ```
 //!
 //! Probes of the reference's own determinacy, each an extra column of differences from the
@@ -19,12 +22,25 @@
 //!   the sheet's x axis (x_R ± D): how far two runs at the same fine steps drift apart from a
 //!   difference of the size the default's steps leave;
 //! * `--check-dt S`: the reference again at fixed steps of S (finer): whether the reference is
-//!   converged.
+//!   converged;
+//! * `--cloud`: for each case outside the target only, a cloud of six runs of the reference with
+//!   the robot's start moved by the default's own size, ±D along the sheet's x and y axes and ±Θ
+//!   in θ_R. D and Θ are measured on the case (`sim::parting`): where the two runs part (the
+//!   camera frame from which their true poses stay more than 0.5 mm or 0.1° apart to the end: the
+//!   sheet's centre and heading, the robot's position and heading on the sheet), or the first loss
+//!   of drive if that comes first, the median difference of position and of heading over the
+//!   frames within the target in the second before it. The cloud's spread (each metric's largest
+//!   difference from the reference) is printed beside the default's difference.
+//!
+//! `--step-error B` sets the three local error bounds of the default run; `--tracking-error B` and
+//! `--escape-error B` then set one of the closed loop's two (`closed_loop_step_error_m`,
+//! `escape_step_error_m`).
 //!
 //! Each case ends with a verdict on its judged metrics other than the slip integrals: inside;
-//! outside with the reference sensitive (a moved start puts the reference outside on a metric
-//! where the default is outside); outside with the reference unconverged (the finer reference
-//! does); or outside.
+//! outside with the reference sensitive (with `--cloud`, a start moved by the default's own size
+//! puts the reference outside on a metric where the default is outside; without it, a start moved
+//! by ±D of `--perturb`); outside with the reference unconverged (the finer reference does); or
+//! outside.
 //!
 //! Cases: the default hexagon on the physics plant in closed loop (perfect robot), then the first N
 //! trials (batch seed 1) of `hexagon_closed_loop`, `hexagon_open_loop`, `switch_r_closed_loop` and
@@ -35,12 +51,14 @@
 use std::path::Path;
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use mobipulator::batch::trials::LoopTrial;
 use mobipulator::batch::{draw_trial, TrialRunner, Value};
 use mobipulator::plant::physics::StepKind;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
-use mobipulator::sim::{LoopKind, PlantKind};
+use mobipulator::sim::{parting, FramePoses, LoopKind, Parting, PlantKind, TrajectoryRow};
 
 /// The issue's accuracy target for lengths (m).
 const LENGTH_TOLERANCE_M: f64 = 0.5e-3;
@@ -137,27 +155,77 @@ fn with_step(sc: &Scenario, dt_s: f64) -> Scenario {
     Scenario::rebuild(sc).expect("valid step length")
 }
 
-/// `sc` with the robot's start moved by `dx_m` along the sheet's x axis.
-fn with_start_moved(sc: &Scenario, dx_m: f64) -> Scenario {
+/// `sc` with the robot's start moved by `dx_m` and `dy_m` along the sheet's axes and by
+/// `dtheta_rad` in heading; an error when the moved start is not a valid one.
+fn with_start_moved(
+    sc: &Scenario,
+    dx_m: f64,
+    dy_m: f64,
+    dtheta_rad: f64,
+) -> Result<Scenario, String> {
     let mut sc = sc.clone();
     sc.file.start.x_r += dx_m;
-    Scenario::rebuild(sc).expect("valid start")
+    sc.file.start.y_r += dy_m;
+    sc.file.start.theta_r_deg += dtheta_rad.to_degrees();
+    Scenario::rebuild(sc).map_err(|e| format!("{e:#}"))
 }
 
-/// `sc` with adaptive steps under the local error bound `bound_m`.
-fn with_bound(sc: &Scenario, bound_m: f64) -> Scenario {
-    let mut sc = sc.clone();
-    sc.file.physics.implicit.step_error_m = bound_m;
-    sc.file.physics.implicit.escape_step_error_m = bound_m;
-    sc.file.physics.implicit.closed_loop_step_error_m = bound_m;
-    Scenario::rebuild(sc).expect("valid error bound")
+/// The default run's local error bounds where the command line sets them.
+#[derive(Clone, Copy)]
+struct Bounds {
+    /// All three (`--step-error`).
+    all: Option<f64>,
+    /// The closed loop's while it tracks (`--tracking-error`).
+    tracking: Option<f64>,
+    /// The closed loop's in switching-point motions (`--escape-error`).
+    escape: Option<f64>,
 }
 
-fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, f64) {
+impl Bounds {
+    fn any(&self) -> bool {
+        self.all.is_some() || self.tracking.is_some() || self.escape.is_some()
+    }
+
+    /// `sc` with these bounds.
+    fn apply(&self, sc: &Scenario) -> Scenario {
+        let mut sc = sc.clone();
+        let implicit = &mut sc.file.physics.implicit;
+        if let Some(b) = self.all {
+            implicit.step_error_m = b;
+            implicit.escape_step_error_m = b;
+            implicit.closed_loop_step_error_m = b;
+        }
+        if let Some(b) = self.tracking {
+            implicit.closed_loop_step_error_m = b;
+        }
+        if let Some(b) = self.escape {
+            implicit.escape_step_error_m = b;
+        }
+        Scenario::rebuild(sc).expect("valid error bound")
+    }
+}
+
+/// One trial's cells, its trajectory rows and its wall time (s).
+fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, Vec<TrajectoryRow>, f64) {
     let t0 = Instant::now();
-    let r = LoopTrial.run(sc, seed);
-    (r, t0.elapsed().as_secs_f64())
+    let mut rows = Vec::new();
+    let r = LoopTrial.run_observing(sc, seed, |row| rows.push(row));
+    (r, rows, t0.elapsed().as_secs_f64())
 }
+
+/// How long before the runs part the default's own difference is taken (s): ten camera frames.
+const BEFORE_PARTING_S: f64 = 1.0;
+
+/// The flags that take a value (the value is not the trial count).
+const VALUE_FLAGS: [&str; 7] = [
+    "--reference-dt",
+    "--step-error",
+    "--tracking-error",
+    "--escape-error",
+    "--perturb",
+    "--check-dt",
+    "--only",
+];
 
 /// The value of `--name` after it, read as `T`.
 fn flag<T: std::str::FromStr>(args: &[String], name: &str, what: &str) -> Option<T> {
@@ -168,6 +236,35 @@ fn flag<T: std::str::FromStr>(args: &[String], name: &str, what: &str) -> Option
             s.parse()
                 .unwrap_or_else(|_| panic!("{name}: {what}, not '{s}'"))
         })
+}
+
+/// The trial count: the first argument that is neither a flag nor a flag's value.
+fn trial_count(args: &[String]) -> Option<usize> {
+    let mut skip = false;
+    for a in args {
+        if std::mem::take(&mut skip) {
+            continue;
+        }
+        if a.starts_with("--") {
+            skip = VALUE_FLAGS.contains(&a.as_str());
+            continue;
+        }
+        return Some(
+            a.parse()
+                .unwrap_or_else(|_| panic!("the trial count: a whole number, not '{a}'")),
+        );
+    }
+    None
+}
+
+/// Whether `label` contains `text` where no digit follows it (`trial 1` is not `trial 14`).
+fn label_matches(label: &str, text: &str) -> bool {
+    label.match_indices(text).any(|(i, _)| {
+        !label[i + text.len()..]
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_digit())
+    })
 }
 
 /// The judged metrics (not the slip integrals) on which `a` is outside the target of `b`.
@@ -182,19 +279,44 @@ fn outside(names: &[String], a: &[Value], b: &[Value]) -> Vec<usize> {
         .collect()
 }
 
+/// What a probe of the reference is.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum ProbeKind {
+    /// The start moved by ±D of `--perturb` along x.
+    Moved,
+    /// The start moved by the default's own size (`--cloud`).
+    Cloud,
+    /// Finer fixed steps (`--check-dt`).
+    Finer,
+}
+
 /// One probe of the reference's own determinacy: another run of it, and what it is.
 struct Probe {
+    kind: ProbeKind,
     /// Column heading.
     heading: String,
-    /// The runs' values, when the run went.
-    values: Option<Vec<Value>>,
+    /// The run's values, or why it did not go.
+    values: Result<Vec<Value>, String>,
+}
+
+/// Runs each probe scenario (in parallel: each is one deterministic trial).
+fn run_probes(specs: Vec<(ProbeKind, String, Result<Scenario, String>)>, seed: u64) -> Vec<Probe> {
+    specs
+        .into_par_iter()
+        .map(|(kind, heading, sc)| Probe {
+            kind,
+            heading,
+            values: sc.and_then(|sc| LoopTrial.run(&sc, seed)),
+        })
+        .collect()
 }
 
 /// A trial's verdict against the target: inside, outside for a reason a probe shows, or outside.
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Verdict {
     Inside,
-    /// Outside; a start moved by ±D puts the reference itself outside on one of those metrics.
+    /// Outside; a moved start (the cloud of the default's own size with `--cloud`) puts the
+    /// reference itself outside on one of those metrics.
     Sensitive,
     /// Outside; the finer reference differs from the reference by as much on one of them.
     Unconverged,
@@ -202,35 +324,75 @@ enum Verdict {
 }
 
 impl Verdict {
-    fn label(self) -> &'static str {
-        match self {
-            Verdict::Inside => "inside",
-            Verdict::Sensitive => {
+    fn label(self, cloud: bool) -> &'static str {
+        match (self, cloud) {
+            (Verdict::Inside, _) => "inside",
+            (Verdict::Sensitive, true) => {
+                "outside, reference sensitive (a start moved by the default's own size puts the \
+                 reference outside too)"
+            }
+            (Verdict::Sensitive, false) => {
                 "outside, reference sensitive (a moved start puts the reference outside too)"
             }
-            Verdict::Unconverged => {
+            (Verdict::Unconverged, _) => {
                 "outside, reference unconverged (the finer reference is outside it too)"
             }
-            Verdict::Outside => "outside",
+            (Verdict::Outside, _) => "outside",
         }
     }
 }
 
+/// |x − y| of two numbers (0 when both are NaN, infinite when one is); for other values 0 when
+/// equal, else infinite.
+fn distance(a: &Value, b: &Value) -> f64 {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) if x.is_nan() && y.is_nan() => 0.0,
+        (Value::Number(x), Value::Number(y)) if x.is_nan() || y.is_nan() => f64::INFINITY,
+        (Value::Number(x), Value::Number(y)) => (y - x).abs(),
+        _ if a.field() == b.field() => 0.0,
+        _ => f64::INFINITY,
+    }
+}
+
+/// A difference in the unit its metric is judged in: mm, degrees, or the number itself.
+fn shown(name: &str, d: f64) -> String {
+    if d.is_infinite() {
+        return "differs".into();
+    }
+    match judge(name) {
+        Judge::Length => format!("{:.3} mm", d * 1e3),
+        Judge::Angle => format!("{:.3}°", d.to_degrees()),
+        _ => format!("{d}"),
+    }
+}
+
+/// What one case found, for the summary at the end.
+struct CaseVerdict {
+    label: String,
+    verdict: Verdict,
+    /// The metrics outside, each with the default's difference and the cloud's spread.
+    which: String,
+    /// Where the runs part and the default's size before it, with `--cloud`.
+    parting: Option<Parting>,
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let trials: usize = args
-        .iter()
-        .filter(|a| !a.starts_with('-'))
-        .find_map(|a| a.parse().ok())
-        .unwrap_or(3);
+    let trials = trial_count(&args).unwrap_or(3);
     let reference_dt: f64 =
         flag(&args, "--reference-dt", "a step length in seconds").unwrap_or(0.25e-3);
-    let bound: Option<f64> = flag(&args, "--step-error", "a local error bound in metres");
+    let bounds = Bounds {
+        all: flag(&args, "--step-error", "a local error bound in metres"),
+        tracking: flag(&args, "--tracking-error", "a local error bound in metres"),
+        escape: flag(&args, "--escape-error", "a local error bound in metres"),
+    };
     let perturb: Option<f64> = flag(&args, "--perturb", "a distance in metres");
     let check_dt: Option<f64> = flag(&args, "--check-dt", "a step length in seconds");
     let reject = args.iter().any(|a| a == "--reject");
+    let cloud = args.iter().any(|a| a == "--cloud");
 
-    // `--only TEXT`: the cases whose label contains TEXT (e.g. `closed_loop`).
+    // `--only TEXT[,TEXT…]`: the cases whose label contains one of the TEXTs (e.g. `closed_loop`,
+    // `switch_r_closed_loop trial 4,switch_r_closed_loop trial 14`).
     let only: Option<&String> = args
         .iter()
         .position(|a| a == "--only")
@@ -252,27 +414,28 @@ fn main() {
     ] {
         cases.extend(drawn_cases(file, trials));
     }
-    if let Some(text) = only {
-        cases.retain(|c| c.label.contains(text.as_str()));
+    if let Some(texts) = only {
+        cases.retain(|c| texts.split(',').any(|t| label_matches(&c.label, t)));
     }
 
     let names: Vec<String> = LoopTrial.metrics().into_iter().map(|m| m.name).collect();
     let mut worst = vec![0.0_f64; names.len()];
     let mut failed = vec![0_usize; names.len()];
     let (mut wall_default, mut wall_reference) = (0.0, 0.0);
-    let mut verdicts: Vec<(String, Verdict, String)> = Vec::new();
+    let mut verdicts: Vec<CaseVerdict> = Vec::new();
     for case in &cases {
-        let mut own = match bound {
-            Some(b) => with_bound(&case.scenario, b),
-            None => case.scenario.clone(),
+        let mut own = if bounds.any() {
+            bounds.apply(&case.scenario)
+        } else {
+            case.scenario.clone()
         };
         if reject {
             own.file.physics.implicit.reject_event_steps = true;
             own = Scenario::rebuild(own).expect("valid");
         }
         let reference = with_step(&case.scenario, reference_dt);
-        let (a, ta) = timed(&own, case.seed);
-        let (b, tb) = timed(&reference, case.seed);
+        let (a, rows_a, ta) = timed(&own, case.seed);
+        let (b, rows_b, tb) = timed(&reference, case.seed);
         wall_default += ta;
         wall_reference += tb;
         let mode = own
@@ -298,29 +461,67 @@ fn main() {
                     a.err(),
                     b.err()
                 );
-                verdicts.push((case.label.clone(), Verdict::Outside, "a run failed".into()));
+                verdicts.push(CaseVerdict {
+                    label: case.label.clone(),
+                    verdict: Verdict::Outside,
+                    which: "a run failed".into(),
+                    parting: None,
+                });
                 continue;
             }
         };
-        // The probes of the reference itself: its start moved by ±D, and finer fixed steps.
-        let mut probes: Vec<Probe> = Vec::new();
+        let off = outside(&names, &a, &b);
+        // The probes of the reference itself: its start moved by ±D, by the default's own size
+        // (for a case outside), and finer fixed steps.
+        let mut specs: Vec<(ProbeKind, String, Result<Scenario, String>)> = Vec::new();
         if let Some(d) = perturb {
             for sign in [1.0, -1.0] {
-                let moved = with_step(&with_start_moved(&case.scenario, sign * d), reference_dt);
-                probes.push(Probe {
-                    heading: format!("start {:+.0e}", sign * d),
-                    values: LoopTrial.run(&moved, case.seed).ok(),
-                });
+                specs.push((
+                    ProbeKind::Moved,
+                    format!("start {:+.0e}", sign * d),
+                    with_start_moved(&case.scenario, sign * d, 0.0, 0.0)
+                        .map(|sc| with_step(&sc, reference_dt)),
+                ));
+            }
+        }
+        let part = (cloud && !off.is_empty()).then(|| {
+            let poses =
+                |rows: &[TrajectoryRow]| rows.iter().map(FramePoses::from).collect::<Vec<_>>();
+            parting(
+                &poses(&rows_a),
+                &poses(&rows_b),
+                LENGTH_TOLERANCE_M,
+                ANGLE_TOLERANCE_RAD,
+                BEFORE_PARTING_S,
+            )
+        });
+        if let Some(p) = &part {
+            println!("  {p}");
+            let (d, th) = (p.position_m, p.angle_rad);
+            for (heading, dx, dy, dth) in [
+                (format!("x {:+.1e}", d), d, 0.0, 0.0),
+                (format!("x {:+.1e}", -d), -d, 0.0, 0.0),
+                (format!("y {:+.1e}", d), 0.0, d, 0.0),
+                (format!("y {:+.1e}", -d), 0.0, -d, 0.0),
+                (format!("θ {:+.1e}°", th.to_degrees()), 0.0, 0.0, th),
+                (format!("θ {:+.1e}°", -th.to_degrees()), 0.0, 0.0, -th),
+            ] {
+                specs.push((
+                    ProbeKind::Cloud,
+                    heading,
+                    with_start_moved(&case.scenario, dx, dy, dth)
+                        .map(|sc| with_step(&sc, reference_dt)),
+                ));
             }
         }
         if let Some(dt) = check_dt {
-            probes.push(Probe {
-                heading: format!("fixed {:.4} ms", dt * 1e3),
-                values: LoopTrial
-                    .run(&with_step(&case.scenario, dt), case.seed)
-                    .ok(),
-            });
+            specs.push((
+                ProbeKind::Finer,
+                format!("fixed {:.4} ms", dt * 1e3),
+                Ok(with_step(&case.scenario, dt)),
+            ));
         }
+        let probes = run_probes(specs, case.seed);
         print!(
             "  {:<30} {:>24} {:>24} {:>11}  within",
             "metric", "default", "reference", "ref − def"
@@ -348,35 +549,66 @@ fn main() {
             // Each probe's difference from the reference, starred where it is outside the target.
             for p in &probes {
                 let cell = match &p.values {
-                    Some(v) => {
+                    Ok(v) => {
                         let (_, _, d, ok) = compare(name, &v[k], &b[k]);
                         format!("{d}{}", if ok == Some(false) { "*" } else { "" })
                     }
-                    None => "failed".into(),
+                    Err(_) => "failed".into(),
                 };
                 print!(" {cell:>14}");
             }
             println!();
         }
-        let off = outside(&names, &a, &b);
+        for p in &probes {
+            if let Err(e) = &p.values {
+                println!("  probe {} did not run: {e}", p.heading);
+            }
+        }
         let probe_off = |p: &Probe| -> bool {
             p.values
                 .as_ref()
-                .is_some_and(|v| outside(&names, v, &b).iter().any(|k| off.contains(k)))
+                .is_ok_and(|v| outside(&names, v, &b).iter().any(|k| off.contains(k)))
         };
-        let n_moved = if perturb.is_some() { 2 } else { 0 };
+        let off_of = |kind: ProbeKind| probes.iter().filter(|p| p.kind == kind).any(probe_off);
         let verdict = if off.is_empty() {
             Verdict::Inside
-        } else if probes[..n_moved].iter().any(probe_off) {
+        } else if off_of(if cloud {
+            ProbeKind::Cloud
+        } else {
+            ProbeKind::Moved
+        }) {
             Verdict::Sensitive
-        } else if probes[n_moved..].iter().any(probe_off) {
+        } else if off_of(ProbeKind::Finer) {
             Verdict::Unconverged
         } else {
             Verdict::Outside
         };
-        let which: Vec<&str> = off.iter().map(|&k| names[k].as_str()).collect();
-        println!("  verdict: {}", verdict.label());
-        verdicts.push((case.label.clone(), verdict, which.join(" ")));
+        // Per metric outside: the default's difference and, with the cloud, the cloud's spread.
+        let which: Vec<String> = off
+            .iter()
+            .map(|&k| {
+                let name = names[k].as_str();
+                let own = shown(name, distance(&a[k], &b[k]));
+                let spread: Vec<f64> = probes
+                    .iter()
+                    .filter(|p| p.kind == ProbeKind::Cloud)
+                    .filter_map(|p| p.values.as_ref().ok().map(|v| distance(&v[k], &b[k])))
+                    .collect();
+                if spread.is_empty() {
+                    format!("{name} ({own})")
+                } else {
+                    let s = spread.iter().copied().fold(0.0, f64::max);
+                    format!("{name} ({own}; cloud {})", shown(name, s))
+                }
+            })
+            .collect();
+        println!("  verdict: {}", verdict.label(cloud));
+        verdicts.push(CaseVerdict {
+            label: case.label.clone(),
+            verdict,
+            which: which.join(", "),
+            parting: part,
+        });
     }
 
     println!(
@@ -416,11 +648,14 @@ fn main() {
         }
     );
     println!("\nper case (judged metrics other than the slip integrals):");
-    for (label, v, which) in &verdicts {
-        if *v == Verdict::Inside {
-            println!("  {label}: inside");
-        } else {
-            println!("  {label}: {} — {which}", v.label());
+    for v in &verdicts {
+        if v.verdict == Verdict::Inside {
+            println!("  {}: inside", v.label);
+            continue;
+        }
+        println!("  {}: {} — {}", v.label, v.verdict.label(cloud), v.which);
+        if let Some(p) = &v.parting {
+            println!("      {p}");
         }
     }
     for v in [
@@ -429,7 +664,7 @@ fn main() {
         Verdict::Unconverged,
         Verdict::Outside,
     ] {
-        let n = verdicts.iter().filter(|(_, w, _)| *w == v).count();
-        println!("  {n:>3} {}", v.label());
+        let n = verdicts.iter().filter(|w| w.verdict == v).count();
+        println!("  {n:>3} {}", v.label(cloud));
     }
 }

@@ -9,13 +9,18 @@
 //! cargo run --release --example step_trace -- hexagon_closed_loop.toml 6 --out /tmp/trace
 //! cargo run --release --example step_trace -- switch_r_closed_loop.toml 4 --step-error 3e-8
 //! cargo run --release --example step_trace -- switch_r_closed_loop.toml 4 --perturb 1e-5
+//! cargo run --release --example step_trace -- switch_r_closed_loop.toml 4 --perturb 1e-5 --step-error 1e-7
 //! ```
 //!
-//! `--perturb D`: the first run is the reference again with the robot's start moved by D metres
-//! along the sheet's x axis; `--step-error B` sets all three local error bounds of the first run (`--tracking-error`,
-//! `--escape-error` one of the closed loop's);
-//! `--reference-dt S` the reference's step (0.25 ms). Files: `OUT_default.csv`, `OUT_reference.csv`
-//! (default `OUT`: `results/step_trace/<scenario>_<trial>`).
+//! `--step-error B` sets all three local error bounds of the first run (`--tracking-error`,
+//! `--escape-error` one of the closed loop's); `--own-dt S` runs it at fixed steps of S instead;
+//! `--perturb D` moves its robot's start by D metres along the sheet's x axis (`--perturb-y D`
+//! along y, `--perturb-theta-deg A` in θ_R), and alone (no bound) makes it the reference again
+//! with its start moved; `--reference-dt S` the
+//! reference's step (0.25 ms). After the table, where the two runs part (`sim::parting`: the frame
+//! from which their poses stay 0.5 mm or 0.1° apart) and the largest difference over the second
+//! before it. Files: `OUT_default.csv`, `OUT_reference.csv` (default `OUT`:
+//! `results/step_trace/<scenario>_<trial>`).
 
 use std::path::{Path, PathBuf};
 
@@ -26,7 +31,7 @@ use mobipulator::model::wrap_angle;
 use mobipulator::plant::physics::StepKind;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
-use mobipulator::sim::{run_trial, TrajectoryRow};
+use mobipulator::sim::{parting, run_trial, FramePoses, TrajectoryRow};
 
 fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
     args.iter()
@@ -88,33 +93,40 @@ fn main() {
         s.file.physics.implicit.step = StepKind::Fixed;
         s
     };
-    let own = match (perturb, bound) {
-        (Some(d), _) => {
-            let mut s = reference.clone();
-            s.file.start.x_r += d;
-            s
-        }
-        (None, Some(b)) => {
-            let mut s = sc.clone();
-            s.file.physics.implicit.step_error_m = b;
-            s.file.physics.implicit.escape_step_error_m = b;
-            s.file.physics.implicit.closed_loop_step_error_m = b;
-            s
-        }
-        (None, None) => sc.clone(),
+    let tracking: Option<f64> = arg(&args, "--tracking-error");
+    let escape: Option<f64> = arg(&args, "--escape-error");
+    let own_dt: Option<f64> = arg(&args, "--own-dt");
+    // `--perturb-y D`, `--perturb-theta-deg A`: the start moved along the sheet's y axis or in θ_R.
+    let perturb_y: Option<f64> = arg(&args, "--perturb-y");
+    let perturb_theta: Option<f64> = arg(&args, "--perturb-theta-deg");
+    let moved = perturb.is_some() || perturb_y.is_some() || perturb_theta.is_some();
+    let bounds_given = bound.is_some() || tracking.is_some() || escape.is_some();
+    // A moved start alone moves the reference's start; with a bound it moves the adaptive run's.
+    let mut own = if moved && !bounds_given {
+        reference.clone()
+    } else {
+        sc.clone()
     };
-    let mut own = own;
-    // `--own-dt S`: the first run at fixed steps of S instead (two references against each other).
-    if let Some(dt) = arg::<f64>(&args, "--own-dt") {
-        own.file.physics.dt_s = dt;
-        own.file.physics.implicit.step = StepKind::Fixed;
+    own.file.start.x_r += perturb.unwrap_or(0.0);
+    own.file.start.y_r += perturb_y.unwrap_or(0.0);
+    own.file.start.theta_r_deg += perturb_theta.unwrap_or(0.0);
+    let implicit = &mut own.file.physics.implicit;
+    if let Some(b) = bound {
+        implicit.step_error_m = b;
+        implicit.escape_step_error_m = b;
+        implicit.closed_loop_step_error_m = b;
     }
     // `--tracking-error B` / `--escape-error B`: one of the two bounds alone.
-    if let Some(b) = arg(&args, "--tracking-error") {
-        own.file.physics.implicit.closed_loop_step_error_m = b;
+    if let Some(b) = tracking {
+        implicit.closed_loop_step_error_m = b;
     }
-    if let Some(b) = arg(&args, "--escape-error") {
-        own.file.physics.implicit.escape_step_error_m = b;
+    if let Some(b) = escape {
+        implicit.escape_step_error_m = b;
+    }
+    // `--own-dt S`: the first run at fixed steps of S instead (two references against each other).
+    if let Some(dt) = own_dt {
+        own.file.physics.dt_s = dt;
+        own.file.physics.implicit.step = StepKind::Fixed;
     }
     // `--reject`: steps with an event in them taken again shorter (`reject_event_steps`).
     if args.iter().any(|a| a == "--reject") {
@@ -164,4 +176,8 @@ fn main() {
         }
         last_phase = phases;
     }
+    let poses = |rows: &[TrajectoryRow]| rows.iter().map(FramePoses::from).collect::<Vec<_>>();
+    // The issue's target: 0.5 mm and 0.1°; the second before the runs part.
+    let p = parting(&poses(&a), &poses(&b), 0.5e-3, 0.1f64.to_radians(), 1.0);
+    println!("\n{p} (apart: over 0.5 mm or 0.1°; the frames of the second before)");
 }

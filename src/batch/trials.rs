@@ -70,6 +70,17 @@ impl TrialRunner for LoopTrial {
 }
 
 impl LoopTrial {
+    /// [`TrialRunner::run`] with `on_row` seeing the trial's trajectory rows (one per camera frame)
+    /// as they are made: the same cells, and the trajectory a batch does not write.
+    pub fn run_observing(
+        &self,
+        sc: &Scenario,
+        seed: u64,
+        on_row: impl FnMut(TrajectoryRow),
+    ) -> Result<Vec<Value>, String> {
+        self.cells(sc, seed, on_row)
+    }
+
     /// Runs one trial, `on_row` seeing its trajectory rows, and gathers its metric cells.
     fn cells(
         &self,

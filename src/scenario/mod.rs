@@ -168,7 +168,7 @@ pub struct StartSpec {
     /// y_R (m), sheet frame; within ±10 m, the desk (and inside H).
     pub y_r: f64,
     /// θ_R (deg); within ±[`HEADING_MAX_DEG`].
-    pub(crate) theta_r_deg: f64,
+    pub theta_r_deg: f64,
     /// Search the start pose instead (`control::start`): every sheet edge, offsets along it and
     /// headings; the one with the most clearance over the path under the tracking policy. `x_r`,
     /// `y_r` and `theta_r_deg` are then not used. When no candidate completes under tracking alone,

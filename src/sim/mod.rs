@@ -8,7 +8,8 @@
 //! * closed loop (§6.2, `closed_loop`): at each camera frame the controller gets the measured poses
 //!   and its ω is held until the next frame.
 //!
-//! [`run_trial`] sets either up from a [`TrialSetup`] and returns its [`RunMetrics`].
+//! [`run_trial`] sets either up from a [`TrialSetup`] and returns its [`RunMetrics`]; [`parting`]
+//! finds where two runs of one trial part.
 //!
 //! Not here: what the controller decides (`control`), how the world moves (`plant`), what the camera
 //! sees (`sensing`), or reading scenario files (`scenario`).
@@ -16,6 +17,7 @@
 pub(crate) mod closed_loop;
 pub(crate) mod metrics;
 pub(crate) mod open_loop;
+mod parting;
 mod rows;
 mod trajectory;
 mod trial;
@@ -27,6 +29,7 @@ use crate::control::{Command, Controller, Event, Failure, Measurement, Phase};
 use crate::model::Region;
 use crate::plant::{Plant, PlantError, PlantState};
 pub use metrics::{PhaseSlip, RunMetrics};
+pub use parting::{parting, FramePoses, Parting};
 pub use trajectory::TrajectoryRow;
 pub use trial::{run_trial, TrialError, TrialResult, TrialSetup};
 pub(crate) use world::loss_label;
