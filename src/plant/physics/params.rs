@@ -305,7 +305,9 @@ pub struct ImplicitParams {
     /// searched sequence) and before the first frame. The wheels reverse and the patches pass
     /// between sticking and sliding there, and the loop's correction does not keep the motion's
     /// error from mattering: 3e-7 m. Under 3e-6 m realistic R closed-loop trial 8 slides 54 mm
-    /// off the path that the reference holds to 4.5 mm (at 1e-6 m it holds). Range 1e-12–1e-3 m.
+    /// off the path that the reference holds to 4.5 mm (at 1e-6 m it holds). Tighter here alone
+    /// (3e-8 or 1e-8 m) leaves R trials 4 and 14 outside 0.5 mm and 0.1° of the fixed 0.25 ms
+    /// reference at 1.9–3.6 times the R trials' CPU time (README). Range 1e-12–1e-3 m.
     pub escape_step_error_m: f64,
     /// Adaptive steps, closed loop while it tracks the path: the same local error bound (m) while
     /// the camera's feedback servos the sheet along the path and no switching-point motion
@@ -315,8 +317,10 @@ pub struct ImplicitParams {
     /// is at most 80 µm, a sixth of the camera's default noise (σ 0.5 mm). Measured (`cargo bench
     /// --bench step_accuracy -- 20 --only closed`): every pose metric of the first 20 realistic
     /// closed-loop hexagon trials that keep their drive within 0.5 mm and 0.1° of fixed 0.25 ms
-    /// steps; the tens of micrometres it leaves between the two runs move a switching test or a
-    /// patch sticking again on R trials 4 and 14 (README). Range 1e-12–1e-3 m.
+    /// steps; the micrometres and hundredths of a degree it leaves between the two runs move a
+    /// switching test or a patch sticking again on R trials 4 and 14, whose references leave the
+    /// target too with their start moved by that size (README). At 1e-7 m R trial 14 is inside and the
+    /// perfect-robot hexagon takes 2.4–3.0 times the CPU time. Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
     /// Adaptive steps: reject a step longer than `min_dt_s` in which a patch changed between
     /// sticking and sliding, reached or left the sheet's edge, or the sheet started or stopped on
