@@ -167,7 +167,7 @@ pub struct StartSpec {
     pub x_r: f64,
     /// y_R (m), sheet frame; within ±10 m, the desk (and inside H).
     pub y_r: f64,
-    /// θ_R (deg); within ±[`HEADING_MAX_DEG`].
+    /// θ_R (deg); within ±720° (`HEADING_MAX_DEG`).
     pub theta_r_deg: f64,
     /// Search the start pose instead (`control::start`): every sheet edge, offsets along it and
     /// headings; the one with the most clearance over the path under the tracking policy. `x_r`,
