@@ -13,6 +13,7 @@
 //! cargo bench --bench step_accuracy -- 20 --only closed --perturb 5e-5 --check-dt 0.000125
 //! cargo bench --bench step_accuracy -- 20 --only closed --reject  # reject_event_steps on
 //! cargo bench --bench step_accuracy -- 20 --only "switch_r_closed_loop trial 14" --cloud
+//! cargo bench --bench step_accuracy -- 20 --only "switch_r_closed_loop trial 14" --cloud --cloud-scale 0.1
 //! cargo bench --bench step_accuracy -- 20 --only switch_r_closed --tracking-error 1e-7
 //! ```
 //!
@@ -30,7 +31,9 @@
 //!   sheet's centre and heading, the robot's position and heading on the sheet), or the first loss
 //!   of drive if that comes first, the median difference of position and of heading over the
 //!   frames within the target in the second before it. The cloud's spread (each metric's largest
-//!   difference from the reference) is printed beside the default's difference.
+//!   difference from the reference) is printed beside the default's difference. `--cloud-scale F`
+//!   moves the cloud's starts by F·D and F·Θ instead (e.g. 0.1: would a step control that left a
+//!   tenth of the default's difference be held to the target there?).
 //!
 //! `--step-error B` sets the three local error bounds of the default run; `--tracking-error B` and
 //! `--escape-error B` then set one of the closed loop's two (`closed_loop_step_error_m`,
@@ -217,7 +220,7 @@ fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, Vec<Trajector
 const BEFORE_PARTING_S: f64 = 1.0;
 
 /// The flags that take a value (the value is not the trial count).
-const VALUE_FLAGS: [&str; 7] = [
+const VALUE_FLAGS: [&str; 8] = [
     "--reference-dt",
     "--step-error",
     "--tracking-error",
@@ -225,6 +228,7 @@ const VALUE_FLAGS: [&str; 7] = [
     "--perturb",
     "--check-dt",
     "--only",
+    "--cloud-scale",
 ];
 
 /// The value of `--name` after it, read as `T`.
@@ -390,6 +394,11 @@ fn main() {
     let check_dt: Option<f64> = flag(&args, "--check-dt", "a step length in seconds");
     let reject = args.iter().any(|a| a == "--reject");
     let cloud = args.iter().any(|a| a == "--cloud");
+    let cloud_scale: f64 = flag(&args, "--cloud-scale", "a factor").unwrap_or(1.0);
+    assert!(
+        cloud_scale.is_finite() && cloud_scale > 0.0,
+        "--cloud-scale: a positive factor, not {cloud_scale}"
+    );
 
     // `--only TEXT[,TEXT…]`: the cases whose label contains one of the TEXTs (e.g. `closed_loop`,
     // `switch_r_closed_loop trial 4,switch_r_closed_loop trial 14`).
@@ -497,7 +506,14 @@ fn main() {
         });
         if let Some(p) = &part {
             println!("  {p}");
-            let (d, th) = (p.position_m, p.angle_rad);
+            let (d, th) = (cloud_scale * p.position_m, cloud_scale * p.angle_rad);
+            if cloud_scale != 1.0 {
+                println!(
+                    "  the cloud at {cloud_scale} × that: {:.2} µm, {:.5}°",
+                    d * 1e6,
+                    th.to_degrees()
+                );
+            }
             for (heading, dx, dy, dth) in [
                 (format!("x {:+.1e}", d), d, 0.0, 0.0),
                 (format!("x {:+.1e}", -d), -d, 0.0, 0.0),
@@ -648,6 +664,12 @@ fn main() {
         }
     );
     println!("\nper case (judged metrics other than the slip integrals):");
+    if cloud && cloud_scale != 1.0 {
+        println!(
+            "  (the cloud's starts moved by {cloud_scale} × the default's size: \"own size\" below \
+             means that)"
+        );
+    }
     for v in &verdicts {
         if v.verdict == Verdict::Inside {
             println!("  {}: inside", v.label);
