@@ -31,7 +31,10 @@
 //!   sheet's centre and heading, the robot's position and heading on the sheet), or the first loss
 //!   of drive if that comes first, the median difference of position and of heading over the
 //!   frames within the target in the second before it. The cloud's spread (each metric's largest
-//!   difference from the reference) is printed beside the default's difference. `--cloud-scale F`
+//!   difference from the reference) is printed beside the default's difference. A start moved at
+//!   the start can grow before the default's difference does: a probe apart from the reference
+//!   before the default departs from it (is first apart, or loses its drive) is not of the
+//!   default's size and does not count towards the verdict (it is named). `--cloud-scale F`
 //!   moves the cloud's starts by F·D and F·Θ instead (e.g. 0.1: would a step control that left a
 //!   tenth of the default's difference be held to the target there?).
 //!
@@ -301,16 +304,45 @@ struct Probe {
     heading: String,
     /// The run's values, or why it did not go.
     values: Result<Vec<Value>, String>,
+    /// The first camera frame at which its poses are apart from the reference's by more than the
+    /// target (s), if any.
+    apart_s: Option<f64>,
 }
 
-/// Runs each probe scenario (in parallel: each is one deterministic trial).
-fn run_probes(specs: Vec<(ProbeKind, String, Result<Scenario, String>)>, seed: u64) -> Vec<Probe> {
+/// The frames' poses of `rows`.
+fn poses(rows: &[TrajectoryRow]) -> Vec<FramePoses> {
+    rows.iter().map(FramePoses::from).collect()
+}
+
+/// Where `a` and `b` part, against the issue's target.
+fn part(a: &[FramePoses], b: &[FramePoses]) -> Parting {
+    parting(
+        a,
+        b,
+        LENGTH_TOLERANCE_M,
+        ANGLE_TOLERANCE_RAD,
+        BEFORE_PARTING_S,
+    )
+}
+
+/// Runs each probe scenario (in parallel: each is one deterministic trial), each compared frame
+/// by frame with the reference's poses.
+fn run_probes(
+    specs: Vec<(ProbeKind, String, Result<Scenario, String>)>,
+    seed: u64,
+    reference: &[FramePoses],
+) -> Vec<Probe> {
     specs
         .into_par_iter()
-        .map(|(kind, heading, sc)| Probe {
-            kind,
-            heading,
-            values: sc.and_then(|sc| LoopTrial.run(&sc, seed)),
+        .map(|(kind, heading, sc)| {
+            let mut rows = Vec::new();
+            let values = sc.and_then(|sc| LoopTrial.run_observing(&sc, seed, |r| rows.push(r)));
+            Probe {
+                kind,
+                heading,
+                values,
+                apart_s: part(&poses(&rows), reference).first_apart_s,
+            }
         })
         .collect()
 }
@@ -493,18 +525,9 @@ fn main() {
                 ));
             }
         }
-        let part = (cloud && !off.is_empty()).then(|| {
-            let poses =
-                |rows: &[TrajectoryRow]| rows.iter().map(FramePoses::from).collect::<Vec<_>>();
-            parting(
-                &poses(&rows_a),
-                &poses(&rows_b),
-                LENGTH_TOLERANCE_M,
-                ANGLE_TOLERANCE_RAD,
-                BEFORE_PARTING_S,
-            )
-        });
-        if let Some(p) = &part {
+        let poses_b = poses(&rows_b);
+        let parted = (cloud && !off.is_empty()).then(|| part(&poses(&rows_a), &poses_b));
+        if let Some(p) = &parted {
             println!("  {p}");
             let (d, th) = (cloud_scale * p.position_m, cloud_scale * p.angle_rad);
             if cloud_scale != 1.0 {
@@ -537,7 +560,28 @@ fn main() {
                 Ok(with_step(&case.scenario, dt)),
             ));
         }
-        let probes = run_probes(specs, case.seed);
+        let probes = run_probes(specs, case.seed, &poses_b);
+        // A cloud probe is of the default's size only while it stays as close to the reference:
+        // one apart from it before the default departs (is first apart, or loses its drive) has
+        // grown into a larger difference than the default's and does not count.
+        let departure = parted.as_ref().and_then(Parting::departure_s);
+        let fair = |p: &Probe| match (p.apart_s, departure) {
+            (Some(t), Some(d)) => t >= d - 1e-6,
+            (Some(_), None) => false,
+            (None, _) => true,
+        };
+        for p in probes
+            .iter()
+            .filter(|p| p.kind == ProbeKind::Cloud && !fair(p))
+        {
+            println!(
+                "  cloud probe {} apart from the reference at {:.2} s, before the default ({}): \
+                 not counted",
+                p.heading,
+                p.apart_s.unwrap_or(f64::NAN),
+                departure.map_or("never".into(), |d| format!("{d:.2} s"))
+            );
+        }
         print!(
             "  {:<30} {:>24} {:>24} {:>11}  within",
             "metric", "default", "reference", "ref − def"
@@ -585,7 +629,12 @@ fn main() {
                 .as_ref()
                 .is_ok_and(|v| outside(&names, v, &b).iter().any(|k| off.contains(k)))
         };
-        let off_of = |kind: ProbeKind| probes.iter().filter(|p| p.kind == kind).any(probe_off);
+        let off_of = |kind: ProbeKind| {
+            probes
+                .iter()
+                .filter(|p| p.kind == kind && (kind != ProbeKind::Cloud || fair(p)))
+                .any(probe_off)
+        };
         let verdict = if off.is_empty() {
             Verdict::Inside
         } else if off_of(if cloud {
@@ -605,16 +654,23 @@ fn main() {
             .map(|&k| {
                 let name = names[k].as_str();
                 let own = shown(name, distance(&a[k], &b[k]));
-                let spread: Vec<f64> = probes
-                    .iter()
-                    .filter(|p| p.kind == ProbeKind::Cloud)
-                    .filter_map(|p| p.values.as_ref().ok().map(|v| distance(&v[k], &b[k])))
-                    .collect();
-                if spread.is_empty() {
-                    format!("{name} ({own})")
-                } else {
-                    let s = spread.iter().copied().fold(0.0, f64::max);
-                    format!("{name} ({own}; cloud {})", shown(name, s))
+                let spread = |only_fair: bool| -> Option<f64> {
+                    probes
+                        .iter()
+                        .filter(|p| p.kind == ProbeKind::Cloud && (!only_fair || fair(p)))
+                        .filter_map(|p| p.values.as_ref().ok().map(|v| distance(&v[k], &b[k])))
+                        .reduce(f64::max)
+                };
+                match (spread(false), spread(true)) {
+                    (None, _) => format!("{name} ({own})"),
+                    (Some(all), Some(f)) if all == f => {
+                        format!("{name} ({own}; cloud {})", shown(name, all))
+                    }
+                    (Some(all), f) => format!(
+                        "{name} ({own}; cloud {}, its probes that stay as close as the default {})",
+                        shown(name, all),
+                        f.map_or("none".into(), |f| shown(name, f))
+                    ),
                 }
             })
             .collect();
@@ -623,7 +679,7 @@ fn main() {
             label: case.label.clone(),
             verdict,
             which: which.join(", "),
-            parting: part,
+            parting: parted,
         });
     }
 

@@ -56,6 +56,8 @@ pub struct Parting {
     pub onset_s: Option<f64>,
     /// Whether the runs stay apart from `onset_s` to their last common frame.
     pub lasting: bool,
+    /// The first frame at which the runs are apart at all (s), lasting or not.
+    pub first_apart_s: Option<f64>,
     /// The first frame at which either run has lost its drive, if that is before the onset or
     /// there is no onset (s).
     pub loss_s: Option<f64>,
@@ -70,6 +72,17 @@ pub struct Parting {
     pub position_max_m: f64,
     /// The largest heading difference over the same frames (rad).
     pub angle_max_rad: f64,
+}
+
+impl Parting {
+    /// When the runs first depart from each other (s): the first frame apart, or the first loss
+    /// of drive before the onset if that is earlier.
+    pub fn departure_s(&self) -> Option<f64> {
+        match (self.first_apart_s, self.loss_s) {
+            (Some(a), Some(l)) => Some(a.min(l)),
+            (a, l) => a.or(l),
+        }
+    }
 }
 
 impl std::fmt::Display for Parting {
@@ -158,6 +171,7 @@ pub fn parting(
     Parting {
         onset_s: onset.map(|k| frames[k].0),
         lasting,
+        first_apart_s: frames.iter().find(|(_, d)| apart(*d)).map(|(t, _)| *t),
         loss_s: lost.map(|l| frames[l].0),
         position_max_m: largest(&positions),
         angle_max_rad: largest(&angles),
@@ -219,6 +233,7 @@ mod tests {
         let p = parting(&default, &reference, TOL_M, TOL_RAD, 1.0);
         assert!(p.lasting);
         assert!(at(p.onset_s.unwrap(), 2.0), "{p:?}");
+        assert!(at(p.first_apart_s.unwrap(), 1.2), "{p:?}");
         // The window is 1.0–1.9 s without the excursion: 30 µm ×5, 20 µm ×3, 0.4 mm once; the
         // median 30 µm, the largest 0.4 mm.
         assert_eq!((p.position_m, p.position_max_m), (3e-5, 4e-4), "{p:?}");
@@ -244,6 +259,9 @@ mod tests {
             "{p:?}"
         );
         assert!((p.loss_s.unwrap() - 1.2).abs() < 1e-9, "{p:?}");
+        // The runs depart at the loss, before they are apart (1.4 s).
+        assert!((p.first_apart_s.unwrap() - 1.4).abs() < 1e-9, "{p:?}");
+        assert!((p.departure_s().unwrap() - 1.2).abs() < 1e-9, "{p:?}");
         // The window is 0.2–1.1 s, before the loss: the drift after it does not count.
         assert_eq!(p.position_m, 1e-5, "{p:?}");
         // A loss after the onset changes nothing.
