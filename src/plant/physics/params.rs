@@ -318,9 +318,10 @@ pub struct ImplicitParams {
     /// --bench step_accuracy -- 20 --only closed`): every pose metric of the first 20 realistic
     /// closed-loop hexagon trials that keep their drive within 0.5 mm and 0.1° of fixed 0.25 ms
     /// steps; the micrometres and hundredths of a degree it leaves between the two runs move a
-    /// switching test or a patch sticking again on R trials 4 and 14, whose references leave the
-    /// target too with their start moved by that size (README). At 1e-7 m R trial 14 is inside and the
-    /// perfect-robot hexagon takes 2.4–3.0 times the CPU time. Range 1e-12–1e-3 m.
+    /// switching test on R trial 4, whose reference leaves the target too with its start moved by
+    /// that size, and a patch sticking again on R trial 14, whose reference does not (README). At
+    /// 1e-7 m R trial 14 is inside and the perfect-robot hexagon takes 2.4–3.0 times the CPU
+    /// time. Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
     /// Adaptive steps: reject a step longer than `min_dt_s` in which a patch changed between
     /// sticking and sliding, reached or left the sheet's edge, or the sheet started or stopped on
