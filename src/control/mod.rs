@@ -7,6 +7,7 @@
 mod controller;
 pub(crate) mod escape;
 pub(crate) mod feasibility;
+mod pivot;
 mod predict;
 mod replace;
 mod sequence;
@@ -18,6 +19,7 @@ pub(crate) use controller::{Command, Measurement, Phase};
 pub use controller::{Controller, ControllerParams, Event, Pattern, TubeReport};
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};
+pub use pivot::{PivotBounds, PivotModel, PivotMove, PivotReport};
 pub use predict::{Predictor, Rollout, ShapePolicy};
 pub use replace::ReplaceReport;
 pub use sequence::SearchReport;

@@ -1,0 +1,625 @@
+//! The pivot model of the shape system and a planner over its primitives: where the robot's hand
+//! axle and foot axle can go on the sheet, and how to move it far (centimetres, tens of degrees) to
+//! a place from which tracking clears a switching point.
+//!
+//! # The model (MODEL.md §2)
+//! Let `h = x_R + a·x̂` be the midpoint of the hand axle and `f = x_R − a·x̂` that of the foot axle
+//! (x̂ the robot's heading in the paper frame, ŷ its left). The hands roll on the sheet, so relative
+//! to the sheet the robot's lateral velocity at `+a·x̂` is `−a·Ω_rel + a·Ω_rel = 0`: **relative to the
+//! paper h moves only along x̂**. The feet roll on the desk, so **in the desk frame f moves only along
+//! x̂**; relative to the sheet, f moves at `λ·x̂ − v_P(f)` with `v_P(q)` the velocity of the sheet's
+//! material at the paper-frame point q. Per unit of path parameter,
+//! `v_P(q) = R(−θ_P)·p'_P(s) + θ'_P(s)·k×q`, and its component across x̂ turns the robot about h:
+//!
+//! `dθ_R/ds = v_P(f)·ŷ / 2a`  (h held),
+//!
+//! while α moves h along x̂ at `(c/4)·α − ½·β·v_P·x̂/T` (the same for every point on the axis). So
+//! the shape system is a car-like system: h moves only along its heading (a *slide*, β = 0, any α),
+//! the heading turns only as s moves (a *pivot*, β = ±1 with α = [`PivotModel::hold_alpha`] holding h
+//! still), at the rate the sheet's flow under the feet sets. On a straight move (uniform flow in
+//! direction ψ) this is `dθ_R/dℓ = sin(ψ − θ_R)/2a` whatever h is; in an in-place turn about q,
+//! `dθ_R/dφ = ((h − q)·x̂ − 2a)/2a`, so where h stands along x̂ sets the rate: its equilibria are where
+//! `(f − q)·x̂ = 0` (the feet's midpoint moving tangentially about q), stable for one sign of dφ and
+//! unstable for the other. Both are checked against the ideal model's shape rate in the tests below.
+//!
+//! # The planner
+//! A best-first search over states (h, θ_R, s) kept exactly, deduplicated on cells of 1.5 mm of h,
+//! 1° of θ_R and half a second of path. From a node: slide h to one of several places on its piece
+//! of LL' (the escapes' room kept at each place and along the way), then pivot by ±Δ (several
+//! lengths of path, and to the corners and turn middles in range) with h held, θ_R integrated by RK4
+//! in steps of 0.1 s of path, the ideal model's shape inside H with room at every step. A node's
+//! rank is its weighted distance to the nearest goal pose (the start search's candidates at the
+//! corners and turn middles behind the pinch, from which tracking alone clears it:
+//! `StartSearch::goals_at`) plus a small weight on the motion time spent; a node near a goal, or
+//! the nearest yet, is tested by tracking. The search ends at the first node from which tracking
+//! clears the pinch or when its expansions are spent (deterministic: no wall clock).
+//!
+//! Not here: executing a plan (the controller does, `Controller::pivot_step`).
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashSet};
+
+use nalgebra::Vector2;
+
+use crate::model::{rot, wrap_angle, Kinematics, Path, PathSegment, Pose2, Region};
+
+/// Sub-step of a pivot's integration (s of path at β = ±1): the turn rate of θ_R is at most a few
+/// tenths of a radian per second, so RK4 over 0.1 s is exact to far below the cells' 1°.
+const PIVOT_STEP_S: f64 = 0.1;
+
+/// The pivot model of one robot, sheet and path.
+#[derive(Clone, Copy)]
+pub struct PivotModel<'a> {
+    /// The ideal no-slip model.
+    pub kinematics: &'a Kinematics,
+    /// The region H.
+    pub region: &'a Region,
+    /// The path.
+    pub path: &'a Path,
+}
+
+/// The hand axle's midpoint h of a shape (paper frame, m).
+pub(crate) fn hand_point(shape: &Pose2, a: f64) -> Vector2<f64> {
+    shape.position() + a * Vector2::new(shape.theta.cos(), shape.theta.sin())
+}
+
+/// The shape whose hand axle's midpoint is `h` at heading `theta`.
+pub(crate) fn shape_at(h: Vector2<f64>, theta: f64, a: f64) -> Pose2 {
+    let c = h - a * Vector2::new(theta.cos(), theta.sin());
+    Pose2::new(c.x, c.y, theta)
+}
+
+impl PivotModel<'_> {
+    fn a(&self) -> f64 {
+        self.kinematics.geometry().a
+    }
+
+    /// The velocity of the sheet's material at paper-frame point q per unit of path parameter, in
+    /// the paper frame, on path segment `i`: `R(−θ_P)·p'_P + θ'_P·k×q`.
+    pub(crate) fn flow(&self, i: usize, s: f64, q: Vector2<f64>) -> Vector2<f64> {
+        let (paper, tan) = self.path.paper_pose_and_tangent_on(i, s);
+        let v = rot(-paper.theta) * Vector2::new(tan.x, tan.y);
+        v + tan.z * Vector2::new(-q.y, q.x)
+    }
+
+    /// `dθ_R/ds` with h held: the flow under the feet across the robot's heading over 2a.
+    pub(crate) fn pivot_rate(&self, i: usize, s: f64, h: Vector2<f64>, theta: f64) -> f64 {
+        let a = self.a();
+        let (st, ct) = theta.sin_cos();
+        let f = h - 2.0 * a * Vector2::new(ct, st);
+        self.flow(i, s, f).dot(&Vector2::new(-st, ct)) / (2.0 * a)
+    }
+
+    /// The α that holds h still at rate β (eq. 8: h moves along x̂ at `(c/4)·α − ½·v·x̂` with v the
+    /// sheet's flow per second, the same at every point of the robot's axis).
+    pub(crate) fn hold_alpha(&self, i: usize, s: f64, shape: &Pose2, beta: f64) -> f64 {
+        let (st, ct) = shape.theta.sin_cos();
+        let along = self
+            .flow(i, s, shape.position())
+            .dot(&Vector2::new(ct, st))
+            * (beta / self.path.duration());
+        2.0 * along / self.kinematics.geometry().c
+    }
+
+    /// The segment a motion from s towards `s_to` is on (the side of a corner it leaves from).
+    fn segment_towards(&self, s: f64, s_to: f64) -> usize {
+        let eps = if s_to >= s { 1e-9 } else { -1e-9 };
+        self.path.locate(s + eps).0
+    }
+
+    /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, or `None` when a step of it leaves H
+    /// or comes within `room` (m) of an edge. RK4 in steps of at most [`PIVOT_STEP_S`] of path, each
+    /// path segment integrated with its own tangent.
+    pub(crate) fn pivot(
+        &self,
+        h: Vector2<f64>,
+        theta: f64,
+        s: f64,
+        s_to: f64,
+        room: f64,
+    ) -> Option<f64> {
+        let t_path = self.path.duration();
+        let a = self.a();
+        let (mut th, mut s_now) = (theta, s);
+        let dir = if s_to >= s { 1.0 } else { -1.0 };
+        while dir * (s_to - s_now) > 1e-12 {
+            let i = self.segment_towards(s_now, s_to);
+            let br = self.path.s_breaks();
+            let seg_end = if dir > 0.0 { br[i + 1] } else { br[i] };
+            let end = if dir > 0.0 {
+                s_to.min(seg_end)
+            } else {
+                s_to.max(seg_end)
+            };
+            let n = (((end - s_now).abs() * t_path) / PIVOT_STEP_S).ceil().max(1.0) as usize;
+            let ds = (end - s_now) / n as f64;
+            for _ in 0..n {
+                let k1 = self.pivot_rate(i, s_now, h, th);
+                let k2 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k1);
+                let k3 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k2);
+                let k4 = self.pivot_rate(i, s_now + ds, h, th + ds * k3);
+                th += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                s_now += ds;
+                if self.region.min_clearance(&shape_at(h, th, a)) < room {
+                    return None;
+                }
+            }
+            s_now = end;
+        }
+        Some(th)
+    }
+
+    /// Places along x̂ (parameter t of LL', m from the current centre) a slide may go to on the piece
+    /// of LL' the shape stands on: `count` evenly spread between the ends less `margin` (m), each
+    /// with `room` of clearance there and every millimetre on the way. The current place (t = 0)
+    /// is not among them.
+    pub(crate) fn slide_places(&self, shape: &Pose2, count: usize, margin: f64, room: f64) -> Vec<f64> {
+        let Some(seg) = self.region.segment(shape) else {
+            return Vec::new();
+        };
+        let (lo, hi) = (seg.t_max_end + margin, seg.t_min_end - margin);
+        if hi <= lo || count == 0 {
+            return Vec::new();
+        }
+        let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
+        let at = |t: f64| {
+            let c = shape.position() + t * u;
+            Pose2::new(c.x, c.y, shape.theta)
+        };
+        let mut out = Vec::with_capacity(count);
+        for k in 0..count {
+            let t = if count == 1 {
+                0.5 * (lo + hi)
+            } else {
+                lo + (hi - lo) * k as f64 / (count - 1) as f64
+            };
+            if t.abs() < 1e-3 {
+                continue;
+            }
+            let n = (t.abs() / 1e-3).ceil() as usize;
+            let ok = (1..=n).all(|j| self.region.min_clearance(&at(t * j as f64 / n as f64)) >= room);
+            if ok {
+                out.push(t);
+            }
+        }
+        out
+    }
+}
+
+/// One move of a pivot plan: slide h along x̂ to `hand` (paper frame, m), then pivot with h held
+/// to path parameter `s_to` (no pivot when it is the slide's s). `theta_end` is θ_R the model
+/// predicts at the end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PivotMove {
+    /// Where h is slid to (paper frame, m).
+    pub hand: Vector2<f64>,
+    /// θ_R during the slide (rad).
+    pub theta: f64,
+    /// Path parameter the slide is made at.
+    pub s_from: f64,
+    /// Path parameter the pivot ends at.
+    pub s_to: f64,
+    /// θ_R the model predicts at the pivot's end (rad).
+    pub theta_end: f64,
+}
+
+/// One goal: a shape pose at a path parameter from which tracking clears.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PivotGoal {
+    /// Path parameter.
+    pub(crate) s: f64,
+    /// The shape pose x_R.
+    pub(crate) pose: Pose2,
+}
+
+/// Bounds and weights of one planner search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PivotBounds {
+    /// Nodes expanded before the search gives up.
+    pub max_expansions: usize,
+    /// Places a slide may go to on LL' (besides staying).
+    pub slide_places: usize,
+    /// Pivot lengths tried either way (s of path at β = ±1).
+    pub pivot_lengths_s: Vec<f64>,
+    /// Lowest and highest path parameter the plan may visit.
+    pub s_range: (f64, f64),
+    /// Path parameters pivots may also end at (corners, turn middles), within `s_range`.
+    pub marks: Vec<f64>,
+    /// Clearance every wheel keeps on the model (m).
+    pub room_m: f64,
+    /// A node this near a goal (weighted, m) is tested by tracking.
+    pub test_within_m: f64,
+    /// Tracking tests before only the nearest-yet nodes are tested.
+    pub max_tests: usize,
+    /// Metres of rank per second of motion (the cost so far).
+    pub time_weight_m_per_s: f64,
+}
+
+/// What a planner search found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PivotReport {
+    /// Path parameter the search started at.
+    pub s_start: f64,
+    /// Goal poses it steered towards.
+    pub goals: usize,
+    /// Whether a plan from whose end tracking clears was found.
+    pub found: bool,
+    /// Moves in the plan found.
+    pub moves: usize,
+    /// Motion time of the plan found (s): slides at the α servo's pace plus pivots at β = ±1.
+    pub motion_s: f64,
+    /// Nodes expanded.
+    pub expanded: usize,
+    /// Distinct states reached in H with room.
+    pub states: usize,
+    /// Nodes tested by tracking.
+    pub tests: usize,
+    /// Weighted distance to the nearest goal (m): from the start, and the nearest any node came.
+    pub start_distance_m: f64,
+    /// The nearest any node came to a goal (weighted, m).
+    pub best_distance_m: f64,
+    /// Path parameters the plan spans (lowest, highest).
+    pub s_span: (f64, f64),
+}
+
+#[derive(Debug, Clone)]
+struct Node {
+    rank: f64,
+    id: usize,
+    hand: Vector2<f64>,
+    theta: f64,
+    s: f64,
+    time: f64,
+    moves: Vec<PivotMove>,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == Ordering::Equal
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    /// The lowest rank first out of the max-heap; ties to the earliest made.
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.rank.total_cmp(&self.rank).then(o.id.cmp(&self.id))
+    }
+}
+
+/// Weighted distance (m) of a shape at s to the nearest goal: across the goal's g, 0.3 × along it
+/// (tracking's servo moves the robot along g by itself), 3a per radian of θ_R, 2 mm per second of
+/// path.
+fn nearest(goals: &[PivotGoal], shape: &Pose2, s: f64, a: f64, t_path: f64) -> f64 {
+    goals
+        .iter()
+        .map(|g| {
+            let dv = shape.position() - g.pose.position();
+            let (c, sn) = (g.pose.theta.cos(), g.pose.theta.sin());
+            let along = dv.x * c + dv.y * sn;
+            let across = -dv.x * sn + dv.y * c;
+            across.hypot(0.3 * along)
+                + 3.0 * a * wrap_angle(shape.theta - g.pose.theta).abs()
+                + 2e-3 * (s - g.s).abs() * t_path
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The time a slide of `dist` (m) takes on the α servo of rate `rate` (1/s): to within 0.2 mm.
+fn slide_time(dist: f64, rate: f64) -> f64 {
+    if dist <= 2e-4 {
+        0.0
+    } else {
+        (dist / 2e-4).ln() / rate.max(1e-9)
+    }
+}
+
+/// Best-first search over slides and pivots from (shape, s) towards `goals`; `is_goal` says
+/// whether tracking from a state clears. Returns the plan found and the report.
+pub(crate) fn plan(
+    model: &PivotModel<'_>,
+    start: (Pose2, f64),
+    goals: &[PivotGoal],
+    bounds: &PivotBounds,
+    servo_rate: f64,
+    is_goal: impl Fn(Pose2, f64) -> bool,
+) -> (Option<Vec<PivotMove>>, PivotReport) {
+    let a = model.a();
+    let t_path = model.path.duration();
+    let (shape0, s0) = start;
+    let d0 = nearest(goals, &shape0, s0, a, t_path);
+    let mut report = PivotReport {
+        s_start: s0,
+        goals: goals.len(),
+        found: false,
+        moves: 0,
+        motion_s: 0.0,
+        expanded: 0,
+        states: 0,
+        tests: 0,
+        start_distance_m: d0,
+        best_distance_m: d0,
+        s_span: (s0, s0),
+    };
+    if goals.is_empty() {
+        return (None, report);
+    }
+    let cell = |h: Vector2<f64>, th: f64, s: f64| {
+        (
+            (h.x / 1.5e-3).round() as i64,
+            (h.y / 1.5e-3).round() as i64,
+            (wrap_angle(th) / 1f64.to_radians()).round() as i64,
+            (s * t_path / 0.5).round() as i64,
+        )
+    };
+    let h0 = hand_point(&shape0, a);
+    let mut seen = HashSet::new();
+    seen.insert(cell(h0, shape0.theta, s0));
+    let mut heap = BinaryHeap::new();
+    let mut next_id = 0usize;
+    heap.push(Node {
+        rank: d0,
+        id: 0,
+        hand: h0,
+        theta: shape0.theta,
+        s: s0,
+        time: 0.0,
+        moves: Vec::new(),
+    });
+    let margin = 5e-4_f64.max(bounds.room_m);
+    let mut best_d = d0;
+    let finish = |mut report: PivotReport, moves: Vec<PivotMove>, time: f64| {
+        report.found = true;
+        report.moves = moves.len();
+        report.motion_s = time;
+        let mut span = (s0, s0);
+        for m in &moves {
+            span = (span.0.min(m.s_to), span.1.max(m.s_to));
+        }
+        report.s_span = span;
+        (Some(moves), report)
+    };
+    while let Some(node) = heap.pop() {
+        if report.expanded >= bounds.max_expansions {
+            break;
+        }
+        report.expanded += 1;
+        let shape = shape_at(node.hand, node.theta, a);
+        let u = Vector2::new(node.theta.cos(), node.theta.sin());
+        let mut places = vec![0.0];
+        places.extend(model.slide_places(&shape, bounds.slide_places, margin, bounds.room_m));
+        // Pivot ends: ± each length, and the marks, within range.
+        let mut ends: Vec<f64> = Vec::new();
+        for &l in &bounds.pivot_lengths_s {
+            for dir in [-1.0, 1.0] {
+                let e = node.s + dir * l / t_path;
+                if e >= bounds.s_range.0 && e <= bounds.s_range.1 {
+                    ends.push(e);
+                }
+            }
+        }
+        for &m in &bounds.marks {
+            if (m - node.s).abs() * t_path > 0.25 && m >= bounds.s_range.0 && m <= bounds.s_range.1 {
+                ends.push(m);
+            }
+        }
+        for &t in &places {
+            let hand = node.hand + t * u;
+            let slid = node.time + slide_time(t.abs(), servo_rate);
+            // A slide alone (at the node's s), then each pivot from there.
+            let mut outcomes: Vec<(f64, f64, f64)> = Vec::new();
+            if t != 0.0 {
+                outcomes.push((node.s, node.theta, slid));
+            }
+            for &e in &ends {
+                if let Some(th) = model.pivot(hand, node.theta, node.s, e, bounds.room_m) {
+                    outcomes.push((e, th, slid + (e - node.s).abs() * t_path));
+                }
+            }
+            for (s, th, time) in outcomes {
+                if !seen.insert(cell(hand, th, s)) {
+                    continue;
+                }
+                report.states += 1;
+                let shape = shape_at(hand, th, a);
+                let d = nearest(goals, &shape, s, a, t_path);
+                let mut moves = node.moves.clone();
+                moves.push(PivotMove {
+                    hand,
+                    theta: node.theta,
+                    s_from: node.s,
+                    s_to: s,
+                    theta_end: th,
+                });
+                let improved = d < best_d;
+                if improved {
+                    best_d = d;
+                    report.best_distance_m = d;
+                }
+                if (d <= bounds.test_within_m && report.tests < bounds.max_tests) || improved {
+                    report.tests += 1;
+                    if is_goal(shape, s) {
+                        return finish(report, moves, time);
+                    }
+                }
+                next_id += 1;
+                heap.push(Node {
+                    rank: d + bounds.time_weight_m_per_s * time,
+                    id: next_id,
+                    hand,
+                    theta: th,
+                    s,
+                    time,
+                    moves,
+                });
+            }
+        }
+    }
+    (None, report)
+}
+
+/// The corners of the path and the middles of its turns within `range` (path parameter).
+pub(crate) fn marks_in(path: &Path, range: (f64, f64)) -> Vec<f64> {
+    let br = path.s_breaks();
+    let mut marks: Vec<f64> = br.to_vec();
+    for (k, seg) in path.segments().iter().enumerate() {
+        if matches!(seg, PathSegment::Turn { .. }) {
+            marks.push(0.5 * (br[k] + br[k + 1]));
+        }
+    }
+    marks.retain(|&m| m >= range.0 - 1e-12 && m <= range.1 + 1e-12);
+    marks.sort_by(f64::total_cmp);
+    marks.dedup();
+    marks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::predict::Predictor;
+    use crate::model::{RobotGeometry, Sheet};
+    use nalgebra::Vector2;
+
+    fn setup(waypoints: &[Pose2], r: Vector2<f64>) -> (Kinematics, Region, Path) {
+        let g = RobotGeometry::default();
+        (
+            Kinematics::new(g),
+            Region::new(g, Sheet::default()),
+            Path::from_waypoints(waypoints, r, 0.01, 0.1).unwrap(),
+        )
+    }
+
+    /// A straight move, then an in-place turn of 90°, then another straight.
+    fn path_with_turn() -> (Kinematics, Region, Path) {
+        setup(
+            &[
+                Pose2::new(0.0, 0.0, 0.0),
+                Pose2::new(0.1, 0.05, 1.5),
+                Pose2::new(0.0, 0.15, 1.5),
+            ],
+            Vector2::new(-0.05, 0.02),
+        )
+    }
+
+    /// The pivot rate and the holding α against the ideal model's shape rate (eq. 8): with α from
+    /// `hold_alpha`, h does not move and θ_R turns at `pivot_rate·β/T`; with any other α, h moves
+    /// along x̂ only. To 1e-12 of the rates' size (closed forms of the same model, rounding only).
+    #[test]
+    fn pivot_model_is_the_ideal_shape_rate() {
+        let (k, r, p) = path_with_turn();
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let pred = Predictor {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let a = k.geometry().a;
+        let t = p.duration();
+        let mut checked = 0;
+        for j in 0..40 {
+            let s = 0.013 + 0.024 * j as f64;
+            let shape = Pose2::new(-0.06 + 0.003 * j as f64, 0.02 - 0.001 * j as f64, -2.0 + 0.1 * j as f64);
+            let i = p.locate(s).0;
+            for beta in [-1.0, 1.0] {
+                let alpha = m.hold_alpha(i, s, &shape, beta);
+                let d = pred.shape_rate(&shape, s, beta, alpha);
+                let hdot = Vector2::new(d[0], d[1])
+                    + a * d[2] * Vector2::new(-shape.theta.sin(), shape.theta.cos());
+                // Rates of order 1e-2 (rad/s, m/s): rounding of the two closed forms, ~1e-17.
+                assert!(hdot.norm() < 1e-15, "s {s}: h moves at {hdot}");
+                let rate = m.pivot_rate(i, s, hand_point(&shape, a), shape.theta) * beta / t;
+                assert!((d[2] - rate).abs() < 1e-15, "s {s}: {} vs {rate}", d[2]);
+                // Any other α: h moves along x̂ only.
+                let d = pred.shape_rate(&shape, s, beta, alpha + 3.0);
+                let hdot = Vector2::new(d[0], d[1])
+                    + a * d[2] * Vector2::new(-shape.theta.sin(), shape.theta.cos());
+                let across = hdot.dot(&Vector2::new(-shape.theta.sin(), shape.theta.cos()));
+                assert!(across.abs() < 1e-15, "s {s}: h moves across x̂ at {across}");
+                assert!(hdot.norm() > 1e-4, "α moves h");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 80);
+    }
+
+    /// On a straight: `tan((θ − ψ)/2) = tan((θ₀ − ψ)/2)·exp(−ℓ/2a)` (README's closed form), for the
+    /// integrated pivot, to 1e-7 rad (RK4 error over 0.1 s steps of a rate of order 0.2 rad/s).
+    #[test]
+    fn pivot_on_a_straight_follows_the_closed_form() {
+        let (k, r, p) = setup(
+            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
+            Vector2::new(-0.1, 0.0),
+        );
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let a = k.geometry().a;
+        let psi = 0.09f64.atan2(0.12);
+        let h = Vector2::new(-0.05, 0.0);
+        for theta0 in [-2.5, -1.0, 0.2, 1.4, 2.9] {
+            let s1 = 0.4;
+            let th = m.pivot(h, theta0, 0.0, s1, f64::NEG_INFINITY).unwrap();
+            let ell = 0.15 * s1;
+            let want = psi + 2.0 * (((theta0 - psi) / 2.0).tan() * (-ell / (2.0 * a)).exp()).atan();
+            assert!(wrap_angle(th - want).abs() < 1e-7, "θ₀ {theta0}: {th} vs {want}");
+            // And back again to the start: the pivot is reversible.
+            let back = m.pivot(h, th, s1, 0.0, f64::NEG_INFINITY).unwrap();
+            assert!(wrap_angle(back - theta0).abs() < 1e-6, "{back} vs {theta0}");
+        }
+    }
+
+    /// In an in-place turn about q: `dθ/dφ = ((h − q)·x̂ − 2a)/2a`; at `(f − q)·x̂ = 0` the rate is
+    /// zero, and a small offset from it decays for one sign of dφ and grows for the other.
+    #[test]
+    fn turn_rate_and_its_equilibrium() {
+        let (k, r, p) = path_with_turn();
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let a = k.geometry().a;
+        let i = p
+            .segments()
+            .iter()
+            .position(|s| matches!(s, PathSegment::Turn { .. }))
+            .unwrap();
+        let (s0, s1) = (p.s_breaks()[i], p.s_breaks()[i + 1]);
+        let dphi_ds = 1.5 / (s1 - s0);
+        // The turn's centre in the paper frame: the reference point.
+        let q = Vector2::new(-0.05, 0.02);
+        let s = 0.5 * (s0 + s1);
+        for (hx, hy, th) in [(0.02, 0.01, 0.3), (-0.08, 0.05, -1.2), (0.06, -0.07, 2.5)] {
+            let h = Vector2::new(hx, hy);
+            let xh = Vector2::new(f64::cos(th), f64::sin(th));
+            let want = ((h - q).dot(&xh) - 2.0 * a) / (2.0 * a) * dphi_ds;
+            let got = m.pivot_rate(i, s, h, th);
+            assert!((got - want).abs() < 1e-9 * want.abs().max(1.0), "{got} vs {want}");
+        }
+        // h = q + 2a·x̂ + n·ŷ for any n puts f on the line through q normal to x̂: an equilibrium.
+        // Near it, d(θ − θ*)/dφ = (h − q)·ŷ(θ*)/2a·(θ − θ*) = n/2a·(θ − θ*): with n < 0 an offset
+        // decays going forwards in φ (here forwards in s) and grows going back.
+        let th = 0.7;
+        let (xh, yh) = (
+            Vector2::new(f64::cos(th), f64::sin(th)),
+            Vector2::new(-f64::sin(th), f64::cos(th)),
+        );
+        let h = q + 2.0 * a * xh - 0.03 * yh;
+        assert!(m.pivot_rate(i, s, h, th).abs() < 1e-12);
+        let d = 0.02;
+        let fwd = m.pivot(h, th + d, s, s + 0.1 * (s1 - s0), f64::NEG_INFINITY).unwrap();
+        let back = m.pivot(h, th + d, s, s - 0.1 * (s1 - s0), f64::NEG_INFINITY).unwrap();
+        assert!((fwd - th).abs() < d, "forwards: {fwd} from {}", th + d);
+        assert!((back - th).abs() > d, "backwards: {back} from {}", th + d);
+    }
+}
