@@ -48,6 +48,12 @@ fn main() {
     let rep = args.get(1).map(String::as_str) == Some("search-rep");
     // `search-slide`: with the leaf slide on (`controller.leaf_slide`).
     let slide = args.get(1).map(String::as_str) == Some("search-slide");
+    // `search-pivot`: with the pivot planner on (`controller.pivot_planner`).
+    let pivot = args.get(1).map(String::as_str) == Some("search-pivot");
+    // PIVOT_EXPANSIONS=N overrides `controller.pivot_expansions`.
+    let pivot_expansions: Option<u32> = std::env::var("PIVOT_EXPANSIONS")
+        .ok()
+        .and_then(|v| v.parse().ok());
     // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
     let tube = args.get(1).map(String::as_str) == Some("search-tube");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
@@ -74,7 +80,13 @@ fn main() {
     let mut start_wall = 0.0;
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
     let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
+    let (mut pv_runs, mut pv_found) = (0usize, 0usize);
     let diagnose = std::env::var("DIAGNOSE").is_ok();
+    // PIVOT=N: for each failed run, the pivot planner (`control::pivot`) from where it stopped, with N
+    // expansions, offline: whether it finds a plan, at what cost.
+    let pivot_offline: Option<usize> = std::env::var("PIVOT").ok().and_then(|v| v.parse().ok());
+    let (mut pivot_runs, mut pivot_found, mut pivot_wall) = (0usize, 0usize, 0.0f64);
+    let mut pivot_motion: Vec<f64> = Vec::new();
     let mut diagnoses: BTreeMap<&'static str, usize> = BTreeMap::new();
     // |θ_R − ψ| (°) where each run that stopped on a straight stopped.
     let mut offsets: Vec<f64> = Vec::new();
@@ -104,6 +116,8 @@ fn main() {
             || rep
             || slide
             || tube
+            || pivot
+            || pivot_expansions.is_some()
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -123,6 +137,12 @@ fn main() {
             }
             if slide {
                 sc.file.controller.leaf_slide = true;
+            }
+            if pivot {
+                sc.file.controller.pivot_planner = true;
+            }
+            if let Some(n) = pivot_expansions {
+                sc.file.controller.pivot_expansions = n;
             }
             if tube {
                 sc.file.controller.tube_tracking = true;
@@ -158,7 +178,7 @@ fn main() {
             &sc.region(),
             sc.max_duration(),
             |r| {
-                if diagnose {
+                if diagnose || pivot_offline.is_some() {
                     rows.push((r.s, Pose2::new(r.x_r, r.y_r, r.theta_r)));
                 }
                 if verbose {
@@ -177,6 +197,9 @@ fn main() {
         let searches = controller.sequence_searches();
         seq_runs += searches.len();
         seq_found += searches.iter().filter(|r| r.found).count();
+        let pivots = controller.pivot_searches();
+        pv_runs += pivots.len();
+        pv_found += pivots.iter().filter(|r| r.found).count();
         let replacements = controller.replacement_searches();
         rep_runs += replacements.len();
         rep_found += replacements.iter().filter(|r| r.found).count();
@@ -234,6 +257,21 @@ fn main() {
                     r.best_min_length_m,
                     r.s_span.0,
                     r.s_span.1
+                );
+            }
+            for r in pivots {
+                eprintln!(
+                    "    pivot planner at s = {:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested",
+                    r.s_start,
+                    if r.found { "found" } else { "none" },
+                    r.moves,
+                    r.motion_s,
+                    r.s_span.0,
+                    r.s_span.1,
+                    r.goals,
+                    r.expanded,
+                    r.states,
+                    r.tests
                 );
             }
             for t in controller.tubes() {
@@ -296,6 +334,41 @@ fn main() {
                 );
             }
         }
+        if let (Some(n), false, Some(&(s_end, end))) = (
+            pivot_offline,
+            matches!(s.outcome, Outcome::Completed),
+            rows.last(),
+        ) {
+            let t0 = Instant::now();
+            let s_ref = s_end + sc.file.controller.lookahead_s() / sc.path.duration();
+            let (plan, r) = controller.pivot_search(end, s_end, s_ref, n);
+            let w = t0.elapsed().as_secs_f64();
+            pivot_runs += 1;
+            pivot_wall += w;
+            if plan.is_some() {
+                pivot_found += 1;
+                pivot_motion.push(r.motion_s);
+            }
+            eprintln!(
+                "trial {i}: pivot planner from s = {s_end:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm: {:.1} cm across, {:.1} cm along, {:.1}°, {:.1} s from the goal at s = {:.3}); {w:.2} s wall",
+                if r.found { "found" } else { "none" },
+                r.moves,
+                r.motion_s,
+                r.s_span.0,
+                r.s_span.1,
+                r.goals,
+                r.expanded,
+                r.states,
+                r.tests,
+                100.0 * r.best_distance_m,
+                100.0 * r.start_distance_m,
+                100.0 * r.best_offset.0,
+                100.0 * r.best_offset.1,
+                r.best_offset.2.to_degrees(),
+                r.best_offset.3,
+                r.best_offset.4,
+            );
+        }
         if diagnose && !matches!(s.outcome, Outcome::Completed) {
             let what = diagnose_failure(&sc, &rows, i, &mut offsets);
             *diagnoses.entry(what).or_default() += 1;
@@ -316,12 +389,21 @@ fn main() {
             );
         }
     }
+    if pivot_offline.is_some() {
+        pivot_motion.sort_by(f64::total_cmp);
+        println!(
+            "  pivot planner offline: {pivot_found} of {pivot_runs} failures found a plan; motion median {:.0} s; {:.1} s wall over all ({:.2} s each)",
+            pivot_motion.get(pivot_motion.len() / 2).copied().unwrap_or(f64::NAN),
+            pivot_wall,
+            pivot_wall / pivot_runs.max(1) as f64
+        );
+    }
     let ran = trials - refused;
     println!(
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else if pivot { " (with the pivot planner)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).
@@ -337,6 +419,7 @@ fn main() {
         escape_time / ran.max(1) as f64
     );
     println!("  sequence searches: {seq_runs} run, {seq_found} found a sequence");
+    println!("  pivot planner searches: {pv_runs} run, {pv_found} found a plan");
     println!(
         "  re-placement searches: {rep_runs} run, {rep_found} found a sequence; {:.1} s wall on goals, {:.1} s on the searches",
         rep_wall.0, rep_wall.1

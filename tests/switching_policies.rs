@@ -591,3 +591,138 @@ fn the_leaf_slide_aimed_at_the_tube_completes_a_benchmark_path() {
         .filter(|t| t.s_exit == after.s_exit && t.s < slide_s);
     assert!(before.clone().count() > 0 && before.clone().all(|t| t.value_m < 0.0));
 }
+
+/// Benchmark trial 93 (batch seed 1) run under the default policy, and the state where it stopped.
+fn stopped_trial_93() -> (Scenario, Controller, RunSummary, (f64, Pose2)) {
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 93);
+    let sc = sc.unwrap();
+    let mut controller = sc.controller();
+    let (s, rows) = simulate_with(&sc, &mut controller);
+    let last = rows.last().expect("rows");
+    let end = (last.s, Pose2::new(last.x_r, last.y_r, last.theta_r));
+    (sc, controller, s, end)
+}
+
+#[test]
+fn a_pivot_plan_run_on_the_ideal_model_stays_in_h_and_clears_the_pinch() {
+    // Where the default policy gives benchmark trial 93 up, the pivot planner (`control::pivot`)
+    // plans slides of the hand axle and pivots about it. Executed here on the ideal model by its
+    // own laws — slide: β = 0, α = k_p·(error of h along x̂); pivot: β = ±1, α holding h plus the
+    // same servo — at 10 ms steps: every step stays in H, each move ends where the plan says, and
+    // tracking from the end keeps LL' ≥ 2w until twice the look-ahead past the pinch.
+    let (sc, controller, s, (s_end, end)) = stopped_trial_93();
+    assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
+    let c = &sc.file.controller;
+    let t_path = sc.path.duration();
+    let s_ref = s_end + c.lookahead_s() / t_path;
+    let (plan, report) = controller.pivot_search(end, s_end, s_ref, 1000);
+    let plan = plan.unwrap_or_else(|| panic!("no plan: {report:?}"));
+    assert!(report.found && report.moves == plan.len() && !plan.is_empty());
+    let (kin, region) = (sc.kinematics(), sc.region());
+    let pred = Predictor {
+        kinematics: &kin,
+        region: &region,
+        path: &sc.path,
+    };
+    let model = mobipulator::control::PivotModel {
+        kinematics: &kin,
+        region: &region,
+        path: &sc.path,
+    };
+    let a = region.geometry.a;
+    let hand = |x: &Pose2| x.position() + a * nalgebra::Vector2::new(x.theta.cos(), x.theta.sin());
+    let (mut x, mut s) = (end, s_end);
+    let h = 0.01;
+    let mut steps = 0usize;
+    let mut advance = |x: &mut Pose2, s: &mut f64, beta: f64, target: nalgebra::Vector2<f64>| {
+        // Midpoint rule, the law evaluated at both stages.
+        let law = |x: &Pose2, s: f64| {
+            let u = nalgebra::Vector2::new(x.theta.cos(), x.theta.sin());
+            let err = (target - hand(x)).dot(&u);
+            let hold = if beta != 0.0 {
+                model.holding_alpha(s, x, beta)
+            } else {
+                0.0
+            };
+            pred.shape_rate(x, s, beta, hold + c.alpha_gain * err)
+        };
+        let k1 = law(x, *s);
+        let mid = Pose2::new(
+            x.x + 0.5 * h * k1[0],
+            x.y + 0.5 * h * k1[1],
+            x.theta + 0.5 * h * k1[2],
+        );
+        let k2 = law(&mid, *s + 0.5 * beta * h / t_path);
+        *x = Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2]);
+        *s += beta * h / t_path;
+        steps += 1;
+        assert!(region.segment(x).is_some(), "left H at s = {s}: {x:?}");
+    };
+    for m in &plan {
+        // The slide: to within 10 µm of its place along x̂.
+        for _ in 0..10_000 {
+            let u = nalgebra::Vector2::new(x.theta.cos(), x.theta.sin());
+            if (m.hand - hand(&x)).dot(&u).abs() < 1e-5 {
+                break;
+            }
+            advance(&mut x, &mut s, 0.0, m.hand);
+        }
+        assert!(
+            (hand(&x) - m.hand).norm() < 1e-4,
+            "slide ended off its place"
+        );
+        // The pivot, to the step that reaches its path parameter.
+        let beta = (m.s_to - s).signum();
+        let n = ((m.s_to - s).abs() * t_path / h).round() as usize;
+        for _ in 0..n {
+            advance(&mut x, &mut s, beta, m.hand);
+        }
+        s = m.s_to;
+        // The model's RK4 of the pivot against this integration of the ideal shape rate: 0.1° and
+        // 0.5 mm (the slides stop 10 µm short, the pivot's servo holds h against that).
+        assert!(
+            (x.theta - m.theta_end).abs() < 0.1f64.to_radians(),
+            "θ_R {} against the plan's {}",
+            x.theta.to_degrees(),
+            m.theta_end.to_degrees()
+        );
+        assert!((hand(&x) - m.hand).norm() < 5e-4);
+    }
+    assert!(steps > 1000, "{steps} steps");
+    let run = pred.rollout(
+        x,
+        s,
+        1.0,
+        &c.tracking_policy(),
+        ((s_ref - s) * t_path).max(0.0) + 2.0 * c.lookahead_s(),
+        c.lookahead_step_s,
+    );
+    assert!(run.stayed_in_h, "tracking from the plan's end leaves H");
+    assert!(
+        run.min_length >= 2.0 * c.escape_clearance_m(),
+        "LL' closes to {} m",
+        run.min_length
+    );
+}
+
+#[test]
+fn a_benchmark_path_completes_only_with_the_pivot_planner() {
+    // Benchmark trial 93: the default policy gives a switching point up; with the pivot planner
+    // (`pivot_planner`, off by default) the plan it finds is executed and the path completes,
+    // every step of the run in H.
+    let (sc, _, s, _) = stopped_trial_93();
+    assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
+    let mut with = sc.clone();
+    with.file.controller.pivot_planner = true;
+    let with = Scenario::rebuild(with).unwrap();
+    let mut controller = with.controller();
+    let (s, rows) = simulate_with(&with, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        rows.iter()
+            .any(|r| r.event.split(';').any(|e| e.starts_with("pivot_plan_"))),
+        "no pivot plan ran"
+    );
+    assert!(controller.pivot_searches().iter().any(|r| r.found));
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+}

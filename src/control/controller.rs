@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::escape::{escape_span, paper_end, Failure, SwitchingPolicy};
 use super::feasibility::Oracle;
+use super::pivot::{self, PivotBounds, PivotGoal, PivotModel, PivotMove, PivotReport};
 use super::predict::{Predictor, ShapePolicy};
 use super::replace::{goal_search, Goal, GoalBounds, ReplaceReport};
 use super::sequence::{beam_search, primitives, Primitive, Score, SearchBounds, SearchReport};
@@ -16,6 +17,13 @@ use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, Swi
 
 /// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
 const MODEL_ROOM_M: f64 = 2.5e-4;
+
+fn env_or(k: &str, d: f64) -> f64 {
+    std::env::var(k)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(d)
+}
 
 /// Tunable parameters of the controller (§5, §6.2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -99,6 +107,14 @@ pub struct ControllerParams {
     pub replacement_search: bool,
     /// Nodes the re-placement search expands before it gives up. Range 1–100 000.
     pub replacement_expansions: u32,
+    /// Under the search policy, where the sequence search finds nothing, the pivot planner
+    /// (`control::pivot`): a best-first search over slides of the hand axle along the robot's
+    /// heading and pivots about it towards poses from which tracking clears the pinch; a plan it
+    /// finds is executed move by move (slide: β = 0, α servoing h to its place; pivot: β = ±1, α
+    /// holding h), re-planned from the measured state when it strays.
+    pub pivot_planner: bool,
+    /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
+    pub pivot_expansions: u32,
     /// Under the search policy, on a straight move where the sequence search finds nothing: slide the
     /// robot across g along the straight's leaf (`Controller::leaf_slide`) towards the nearest place
     /// at the same s from which tracking clears the pinch, by repetitions whose halves servo α to
@@ -144,6 +160,8 @@ impl Default for ControllerParams {
             sequence_expansions: 300,
             replacement_search: false,
             replacement_expansions: 300,
+            pivot_planner: false,
+            pivot_expansions: 1000,
             leaf_slide: false,
             tube_tracking: false,
             tube_exit_turn: false,
@@ -165,6 +183,11 @@ impl ControllerParams {
     /// The threshold w of §5.3 (m).
     pub fn escape_clearance_m(&self) -> f64 {
         self.escape_clearance_m
+    }
+
+    /// How far ahead the ideal model is run to see switching points coming (s).
+    pub fn lookahead_s(&self) -> f64 {
+        self.lookahead_s
     }
 
     /// The tracking policy (`alpha_policy`).
@@ -254,6 +277,16 @@ pub enum Event {
         /// Highest path parameter the sequence reaches.
         s_high: f64,
     },
+    /// The pivot planner found a plan of `moves` slides and pivots that escapes on the model,
+    /// spanning path parameters `s_low`..`s_high`; it runs next.
+    PivotPlan {
+        /// Moves in the plan (each a slide, then a pivot).
+        moves: u32,
+        /// Lowest path parameter the plan reaches.
+        s_low: f64,
+        /// Highest path parameter the plan reaches.
+        s_high: f64,
+    },
     /// The path was refused before it ran: the feasibility oracle proves that no controller completes
     /// it (`failure` is `Failure::PathInfeasible`, naming the straight and why).
     PathRefused {
@@ -291,6 +324,7 @@ impl Event {
             }
             Event::Approach { .. } => "approach".into(),
             Event::Sequence { primitives, .. } => format!("sequence_{primitives}"),
+            Event::PivotPlan { moves, .. } => format!("pivot_plan_{moves}"),
             Event::PathRefused { failure } => failure.label(),
             Event::LeftRegion => "left_region".into(),
             Event::Completed => "completed".into(),
@@ -465,6 +499,24 @@ pub struct Controller {
     straight_plan: Option<(usize, ShapePolicy)>,
     /// Every tube tracking built, in order.
     tubes: Vec<TubeReport>,
+    /// The pivot plan being executed (`pivot_planner`).
+    pivot: Option<PivotRun>,
+    /// What each pivot planner search found, in the order they ran.
+    pivot_reports: Vec<PivotReport>,
+}
+
+/// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
+#[derive(Debug, Clone)]
+struct PivotRun {
+    current: PivotMove,
+    rest: std::collections::VecDeque<PivotMove>,
+    sliding: bool,
+    /// Time spent in the current stage (s).
+    stage_time: f64,
+    /// Re-plans made from the measured state.
+    replans: u32,
+    /// The pinch the plan escapes.
+    s_ref: f64,
 }
 
 /// A tube tracking built (`tube_tracking`, `control::tube`): where, and what it held.
@@ -510,7 +562,14 @@ impl Controller {
             tube: None,
             straight_plan: None,
             tubes: Vec::new(),
+            pivot: None,
+            pivot_reports: Vec::new(),
         }
+    }
+
+    /// What each pivot planner search of this run found (`pivot_planner`), in the order they ran.
+    pub fn pivot_searches(&self) -> &[PivotReport] {
+        &self.pivot_reports
     }
 
     /// What each re-placement search of this run found (`replacement_search`), in the order they ran.
@@ -1277,7 +1336,17 @@ impl Controller {
                 }
             }
             Phase::BracketBack | Phase::BracketForward | Phase::Approach => {
-                if self.sequence.is_some() {
+                if self.pivot.is_some() {
+                    match self.pivot_step(m, seg.is_some()) {
+                        Ok(e) => event = e.or(event),
+                        Err(e) => {
+                            self.phase = Phase::Stuck;
+                            return Command::stopped(s_now, self.phase, Some(e));
+                        }
+                    }
+                    // The plan may have ended in a decision that starts a repetition or a sequence.
+                    self.half_target()
+                } else if self.sequence.is_some() {
                     match self.sequence_step(m, seg.is_some()) {
                         Ok(e) => event = e.or(event),
                         Err(e) => {
@@ -1327,10 +1396,21 @@ impl Controller {
         let mut s_next = (s_now + beta * dt / t_path).clamp(0.0, 1.0);
         // Stop at a corner of the path rather than step across it.
         // The forward half of a repetition ends where the repetition began.
-        if let (Phase::BracketForward | Phase::Approach, Some(b), None) =
-            (self.phase, self.bracket.as_ref(), self.sequence.as_ref())
-        {
+        if let (Phase::BracketForward | Phase::Approach, Some(b), None, None) = (
+            self.phase,
+            self.bracket.as_ref(),
+            self.sequence.as_ref(),
+            self.pivot.as_ref(),
+        ) {
             s_next = s_next.min(b.s_return);
+        }
+        // A pivot ends at its planned path parameter.
+        if let Some(run) = self.pivot.as_ref().filter(|r| !r.sliding) {
+            s_next = if beta > 0.0 {
+                s_next.min(run.current.s_to)
+            } else {
+                s_next.max(run.current.s_to)
+            };
         }
         let corner = if beta > 0.0 {
             self.path
@@ -1382,6 +1462,14 @@ impl Controller {
 
     /// β and the α target of the current phase (β = 0 while shifting to a half's end).
     fn half_target(&self) -> (f64, AlphaPolicy) {
+        if let Some(run) = &self.pivot {
+            let beta = if run.sliding {
+                0.0
+            } else {
+                (run.current.s_to - self.s).signum()
+            };
+            return (beta, AlphaPolicy::Mid);
+        }
         if let Some((p, _)) = &self.sequence {
             return (p.beta, p.target);
         }
@@ -1645,10 +1733,15 @@ impl Controller {
         self.searches.push(report.clone());
         let (seq, (s_low, s_high)) = match found {
             Some(seq) => (seq, report.s_span),
-            None => match self.leaf_slide(shape, s_ref) {
-                Some(slide) => slide,
-                None => self.replacement(shape, s_ref)?,
-            },
+            None => {
+                if let Some(e) = self.try_pivot(b, shape, s_ref) {
+                    return Some(e);
+                }
+                match self.leaf_slide(shape, s_ref) {
+                    Some(slide) => slide,
+                    None => self.replacement(shape, s_ref)?,
+                }
+            }
         };
         let primitives = seq.len() as u32;
         let mut seq: std::collections::VecDeque<Primitive> = seq.into();
@@ -1667,6 +1760,142 @@ impl Controller {
             s_low,
             s_high,
         })
+    }
+
+    /// The pivot planner (`pivot_planner`) from `shape` at the current s for the pinch at `s_ref`:
+    /// when it finds a plan, the plan starts (its first slide) and its event is returned. Every
+    /// search is recorded.
+    fn try_pivot(&mut self, b: &mut Bracket, shape: Pose2, s_ref: f64) -> Option<Event> {
+        if !self.params.pivot_planner {
+            return None;
+        }
+        let (plan, report) =
+            self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
+        self.pivot_reports.push(report.clone());
+        let e = self.start_pivot(plan?, &report, s_ref, 0)?;
+        b.stale = 0;
+        b.predicted = None;
+        b.shift_left = 0.0;
+        b.end_fraction = self.params.end_margin_fraction;
+        Some(e)
+    }
+
+    /// Starts executing a pivot plan: the first move's slide.
+    fn start_pivot(
+        &mut self,
+        plan: Vec<PivotMove>,
+        report: &PivotReport,
+        s_ref: f64,
+        replans: u32,
+    ) -> Option<Event> {
+        let mut rest: std::collections::VecDeque<PivotMove> = plan.into();
+        let current = rest.pop_front()?;
+        let moves = rest.len() as u32 + 1;
+        self.pivot = Some(PivotRun {
+            current,
+            rest,
+            sliding: true,
+            stage_time: 0.0,
+            replans,
+            s_ref,
+        });
+        self.sequence = None;
+        self.phase = Phase::BracketForward;
+        Some(Event::PivotPlan {
+            moves,
+            s_low: report.s_span.0,
+            s_high: report.s_span.1,
+        })
+    }
+
+    /// One control step of a pivot plan: a slide ends when h is within 0.3 mm of its place along
+    /// x̂ (or after three times the servo's time for it, plus 5 s), a pivot when s reaches its end.
+    /// After each move the measured state is compared with the plan's (2 mm of h, 1° of θ_R): the
+    /// plan is made again from the measurement when it strays, or when the next move would leave
+    /// H (or the escapes' room) on the model from the measurement; at most three times. After the
+    /// last move, the same decision as after a repetition.
+    fn pivot_step(&mut self, m: &Measurement, in_h: bool) -> Result<Option<Event>, Event> {
+        let a = self.kinematics.geometry().a;
+        let dt = self.params.control_period_s;
+        let t_path = self.path.duration();
+        let h = pivot::hand_point(&m.shape, a);
+        let u = nalgebra::Vector2::new(m.shape.theta.cos(), m.shape.theta.sin());
+        let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
+        let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&m.shape).max(0.0));
+        let model = PivotModel {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+        };
+        let s = self.s;
+        let run = self.pivot.as_mut().expect("a pivot plan runs");
+        let mut strayed = false;
+        if run.sliding {
+            let err = (run.current.hand - h).dot(&u);
+            let expected = (err.abs().max(3e-4) / 3e-4).ln() / rate.max(1e-9);
+            if err.abs() > 3e-4 && run.stage_time < 3.0 * expected + 5.0 {
+                run.stage_time += dt;
+                return Ok(None);
+            }
+            run.sliding = false;
+            run.stage_time = 0.0;
+            if (run.current.s_to - s).abs() * t_path > 1e-6 {
+                // The pivot from the measured state must stay in H with room on the model.
+                let cur = run.current;
+                if model.pivot(h, m.shape.theta, s, cur.s_to, room).is_none() {
+                    strayed = true;
+                } else {
+                    return Ok(None);
+                }
+            }
+        } else if (run.current.s_to - s).abs() > 1e-12 {
+            run.stage_time += dt;
+            return Ok(None);
+        }
+        let run = self.pivot.as_mut().expect("a pivot plan runs");
+        let cur = run.current;
+        strayed |= (h - cur.hand).norm() > 2e-3
+            || wrap_angle(m.shape.theta - cur.theta_end).abs() > 1f64.to_radians();
+        if !strayed {
+            if let Some(next) = run.rest.pop_front() {
+                // The next slide's place must be on the measured shape's piece of LL' with room.
+                let t = (next.hand - h).dot(&u);
+                let c = m.shape.position() + t * u;
+                let placed = self
+                    .region
+                    .segment(&m.shape)
+                    .is_some_and(|sg| t >= sg.t_max_end && t <= sg.t_min_end)
+                    && self
+                        .region
+                        .min_clearance(&Pose2::new(c.x, c.y, m.shape.theta))
+                        >= room;
+                if placed {
+                    run.current = next;
+                    run.sliding = true;
+                    run.stage_time = 0.0;
+                    return Ok(None);
+                }
+                strayed = true;
+            }
+        }
+        let run = self.pivot.take().expect("a pivot plan runs");
+        if strayed && run.replans < 3 && in_h {
+            let (plan, report) =
+                self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
+            self.pivot_reports.push(report.clone());
+            if let Some(plan) = plan {
+                if let Some(e) = self.start_pivot(plan, &report, run.s_ref, run.replans + 1) {
+                    return Ok(Some(e));
+                }
+            }
+        }
+        let b = self
+            .bracket
+            .as_mut()
+            .expect("a pivot plan runs at a switching point");
+        b.repetitions += 1;
+        let b = *b;
+        self.next_decision(b, m, in_h, true)
     }
 
     /// Where α servos in a primitive of a searched sequence, and whether it stays in H with the
@@ -1934,6 +2163,100 @@ impl Controller {
         Some((seq, span))
     }
 
+    /// The pivot planner (`control::pivot`) from `shape` at path parameter `s` for a pinch at
+    /// `s_ref`: goal poses at the path's corners and turn middles from 20δt behind `s` up to the
+    /// pinch, from which tracking alone keeps LL' ≥ 2w until twice the look-ahead past it; a plan of
+    /// slides and pivots whose end passes that same test, within `expansions` node expansions.
+    pub fn pivot_search(
+        &self,
+        shape: Pose2,
+        s: f64,
+        s_ref: f64,
+        expansions: usize,
+    ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let t_path = self.path.duration();
+        let (look, h) = (self.params.lookahead_s, self.params.lookahead_step_s);
+        let threshold = 2.0 * self.params.escape_clearance_m;
+        let tracking = self.params.tracking_policy();
+        let dt = self.params.bracket_dt_s;
+        let s_ref = s_ref.max(s);
+        let s_range = ((s - 20.0 * dt / t_path).max(0.0), s_ref);
+        let marks = pivot::marks_in(&self.path, s_range);
+        let grid = StartGrid {
+            offsets_per_edge: 11,
+            theta_range_deg: 90.0,
+            theta_step_deg: 7.5,
+            refine: 0,
+        };
+        let starts = StartSearch {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+            params: &self.params,
+        };
+        let mut goals = Vec::new();
+        for &m in &marks {
+            let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
+            let at = starts.goals_at(m, duration, threshold, &grid);
+            if std::env::var("PV_DEBUG").is_ok() {
+                let (i, _) = self.path.locate(m + 1e-9);
+                eprintln!(
+                    "  mark s = {m:.4} (segment {i} {:?}): {} goals; {:?}",
+                    self.path.segments()[i],
+                    at.len(),
+                    at.iter()
+                        .take(12)
+                        .map(|g| format!("({:.3},{:.3},{:.0}°)", g.x, g.y, g.theta.to_degrees()))
+                        .collect::<Vec<_>>()
+                );
+            }
+            goals.extend(at.into_iter().map(|pose| PivotGoal { s: m, pose }));
+        }
+        if std::env::var("PV_DEBUG").is_ok() {
+            eprintln!(
+                "  from s = {s:.4} ({:.3},{:.3},{:.0}°), s range {:.4}..{:.4}, breaks {:?}",
+                shape.x,
+                shape.y,
+                shape.theta.to_degrees(),
+                s_range.0,
+                s_range.1,
+                self.path.s_breaks()
+            );
+        }
+        // Whether tracking from a state clears the run past the pinch, and by how many seconds of
+        // path it falls short of the run's end.
+        let track = |x: Pose2, s: f64| {
+            let duration = ((s_ref - s) * t_path).max(0.0) + 2.0 * look;
+            let run = self
+                .predictor()
+                .clear_run(x, s, &tracking, duration, h, threshold);
+            let end = (s + duration / t_path).min(1.0);
+            (run.clear, ((end - run.s_reached) * t_path).max(0.0))
+        };
+        let bounds = PivotBounds {
+            max_expansions: expansions.max(1),
+            slide_places: env_or("PV_PLACES", 6.0) as usize,
+            pivot_lengths_s: vec![env_or("PV_L1", 0.5) * dt, env_or("PV_L2", 2.0) * dt],
+            cycle_lengths_s: vec![env_or("PV_C1", 0.5) * dt, env_or("PV_C2", 1.0) * dt],
+            cycle_places: env_or("PV_CPLACES", 4.0) as usize,
+            s_range,
+            marks,
+            room_m: MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape)),
+            test_within_m: env_or("PV_TEST", 0.015),
+            max_tests: env_or("PV_MAXTESTS", 400.0) as usize,
+            time_weight_m_per_s: env_or("PV_TW", 2e-4),
+            progress_weight_m_per_s: env_or("PV_PW", 0.0),
+            s_weight_m_per_s: env_or("PV_SW", 2e-3),
+        };
+        let model = PivotModel {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+        };
+        let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
+        pivot::plan(&model, (shape, s), &goals, &bounds, rate, track)
+    }
+
     /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity
     /// ẋ_P* (eq. 11, plus §6.2's feedback), and ω from eq. (6).
     fn law(
@@ -1948,9 +2271,27 @@ impl Controller {
             (Phase::Tracking, Some((k, p))) if k == segment => p,
             _ => self.policy(target),
         };
-        let alpha = match self.region.segment(&m.shape) {
-            Some(sg) => pol.alpha(&sg),
-            None => pol.recovery_alpha(&self.region, &m.shape),
+        let alpha = match (&self.pivot, self.region.segment(&m.shape)) {
+            // A pivot plan's move: α servos h along x̂ to its place (k_p of eq. 15), and while
+            // pivoting also holds h against the drift.
+            (Some(run), _) if matches!(phase, Phase::BracketBack | Phase::BracketForward) => {
+                let a = self.kinematics.geometry().a;
+                let u = nalgebra::Vector2::new(m.shape.theta.cos(), m.shape.theta.sin());
+                let err = (run.current.hand - pivot::hand_point(&m.shape, a)).dot(&u);
+                let hold = if beta != 0.0 {
+                    PivotModel {
+                        kinematics: &self.kinematics,
+                        region: &self.region,
+                        path: &self.path,
+                    }
+                    .hold_alpha(segment, s, &m.shape, beta)
+                } else {
+                    0.0
+                };
+                hold + self.params.alpha_gain * err
+            }
+            (_, Some(sg)) => pol.alpha(&sg),
+            (_, None) => pol.recovery_alpha(&self.region, &m.shape),
         };
         // Without the escape's feedback the correction sees the target as measured: its error is zero.
         let corrected = self.params.escape_feedback || phase == Phase::Tracking;

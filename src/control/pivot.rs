@@ -94,11 +94,14 @@ impl PivotModel<'_> {
     /// sheet's flow per second, the same at every point of the robot's axis).
     pub(crate) fn hold_alpha(&self, i: usize, s: f64, shape: &Pose2, beta: f64) -> f64 {
         let (st, ct) = shape.theta.sin_cos();
-        let along = self
-            .flow(i, s, shape.position())
-            .dot(&Vector2::new(ct, st))
+        let along = self.flow(i, s, shape.position()).dot(&Vector2::new(ct, st))
             * (beta / self.path.duration());
         2.0 * along / self.kinematics.geometry().c
+    }
+
+    /// [`Self::hold_alpha`] on the path segment that holds s.
+    pub fn holding_alpha(&self, s: f64, shape: &Pose2, beta: f64) -> f64 {
+        self.hold_alpha(self.path.locate(s).0, s, shape, beta)
     }
 
     /// The segment a motion from s towards `s_to` is on (the side of a corner it leaves from).
@@ -118,6 +121,21 @@ impl PivotModel<'_> {
         s_to: f64,
         room: f64,
     ) -> Option<f64> {
+        let (th, reached) = self.pivot_until(h, theta, s, s_to, room);
+        ((reached - s_to).abs() <= 1e-12).then_some(th)
+    }
+
+    /// A pivot from (h, θ, s) towards `s_to` with h held, stopped before the first step that would
+    /// leave H or come within `room` (m) of an edge: θ_R and s where it stopped (steps of at most
+    /// [`PIVOT_STEP_S`] of path, each path segment with its own tangent).
+    pub(crate) fn pivot_until(
+        &self,
+        h: Vector2<f64>,
+        theta: f64,
+        s: f64,
+        s_to: f64,
+        room: f64,
+    ) -> (f64, f64) {
         let t_path = self.path.duration();
         let a = self.a();
         let (mut th, mut s_now) = (theta, s);
@@ -131,7 +149,49 @@ impl PivotModel<'_> {
             } else {
                 s_to.max(seg_end)
             };
-            let n = (((end - s_now).abs() * t_path) / PIVOT_STEP_S).ceil().max(1.0) as usize;
+            let n = (((end - s_now).abs() * t_path) / PIVOT_STEP_S)
+                .ceil()
+                .max(1.0) as usize;
+            let ds = (end - s_now) / n as f64;
+            for k in 0..n {
+                let k1 = self.pivot_rate(i, s_now, h, th);
+                let k2 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k1);
+                let k3 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k2);
+                let k4 = self.pivot_rate(i, s_now + ds, h, th + ds * k3);
+                let next = th + ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                if self.region.min_clearance(&shape_at(h, next, a)) < room {
+                    return (th, s_now);
+                }
+                th = next;
+                s_now = if k + 1 == n { end } else { s_now + ds };
+            }
+        }
+        (th, s_now)
+    }
+
+    /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked, in RK4 steps of at
+    /// most `step_s` of path: where a pivot would take the heading.
+    pub(crate) fn pivot_free(
+        &self,
+        h: Vector2<f64>,
+        theta: f64,
+        s: f64,
+        s_to: f64,
+        step_s: f64,
+    ) -> f64 {
+        let t_path = self.path.duration();
+        let (mut th, mut s_now) = (theta, s);
+        let dir = if s_to >= s { 1.0 } else { -1.0 };
+        while dir * (s_to - s_now) > 1e-12 {
+            let i = self.segment_towards(s_now, s_to);
+            let br = self.path.s_breaks();
+            let seg_end = if dir > 0.0 { br[i + 1] } else { br[i] };
+            let end = if dir > 0.0 {
+                s_to.min(seg_end)
+            } else {
+                s_to.max(seg_end)
+            };
+            let n = (((end - s_now).abs() * t_path) / step_s).ceil().max(1.0) as usize;
             let ds = (end - s_now) / n as f64;
             for _ in 0..n {
                 let k1 = self.pivot_rate(i, s_now, h, th);
@@ -140,20 +200,23 @@ impl PivotModel<'_> {
                 let k4 = self.pivot_rate(i, s_now + ds, h, th + ds * k3);
                 th += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
                 s_now += ds;
-                if self.region.min_clearance(&shape_at(h, th, a)) < room {
-                    return None;
-                }
             }
             s_now = end;
         }
-        Some(th)
+        th
     }
 
     /// Places along x̂ (parameter t of LL', m from the current centre) a slide may go to on the piece
     /// of LL' the shape stands on: `count` evenly spread between the ends less `margin` (m), each
     /// with `room` of clearance there and every millimetre on the way. The current place (t = 0)
     /// is not among them.
-    pub(crate) fn slide_places(&self, shape: &Pose2, count: usize, margin: f64, room: f64) -> Vec<f64> {
+    pub(crate) fn slide_places(
+        &self,
+        shape: &Pose2,
+        count: usize,
+        margin: f64,
+        room: f64,
+    ) -> Vec<f64> {
         let Some(seg) = self.region.segment(shape) else {
             return Vec::new();
         };
@@ -177,7 +240,8 @@ impl PivotModel<'_> {
                 continue;
             }
             let n = (t.abs() / 1e-3).ceil() as usize;
-            let ok = (1..=n).all(|j| self.region.min_clearance(&at(t * j as f64 / n as f64)) >= room);
+            let ok =
+                (1..=n).all(|j| self.region.min_clearance(&at(t * j as f64 / n as f64)) >= room);
             if ok {
                 out.push(t);
             }
@@ -221,6 +285,11 @@ pub struct PivotBounds {
     pub slide_places: usize,
     /// Pivot lengths tried either way (s of path at β = ±1).
     pub pivot_lengths_s: Vec<f64>,
+    /// Pivot lengths of the parking cycles (slide, pivot out, slide, pivot back to the same s),
+    /// either way (s of path).
+    pub cycle_lengths_s: Vec<f64>,
+    /// Places a cycle's slides may go to on LL' (besides staying).
+    pub cycle_places: usize,
     /// Lowest and highest path parameter the plan may visit.
     pub s_range: (f64, f64),
     /// Path parameters pivots may also end at (corners, turn middles), within `s_range`.
@@ -233,6 +302,11 @@ pub struct PivotBounds {
     pub max_tests: usize,
     /// Metres of rank per second of motion (the cost so far).
     pub time_weight_m_per_s: f64,
+    /// Metres of distance per second of path between a node's s and a goal's.
+    pub s_weight_m_per_s: f64,
+    /// Metres of rank per second of path that tracking from a node falls short of the goal's
+    /// run; 0: nodes are tested by tracking only near a goal.
+    pub progress_weight_m_per_s: f64,
 }
 
 /// What a planner search found.
@@ -258,6 +332,9 @@ pub struct PivotReport {
     pub start_distance_m: f64,
     /// The nearest any node came to a goal (weighted, m).
     pub best_distance_m: f64,
+    /// That node's offset from its goal: across and along the goal's g (m), θ_R (rad), s (s of
+    /// path), and the goal's path parameter.
+    pub best_offset: (f64, f64, f64, f64, f64),
     /// Path parameters the plan spans (lowest, highest).
     pub s_span: (f64, f64),
 }
@@ -294,19 +371,38 @@ impl Ord for Node {
 /// Weighted distance (m) of a shape at s to the nearest goal: across the goal's g, 0.3 × along it
 /// (tracking's servo moves the robot along g by itself), 3a per radian of θ_R, 2 mm per second of
 /// path.
-fn nearest(goals: &[PivotGoal], shape: &Pose2, s: f64, a: f64, t_path: f64) -> f64 {
+fn nearest(goals: &[PivotGoal], shape: &Pose2, s: f64, a: f64, t_path: f64, sw: f64) -> f64 {
+    nearest_parts(goals, shape, s, a, t_path, sw).0
+}
+
+/// [`nearest`] with its parts: (weighted m, across m, along m, θ rad, s of path in s, goal index).
+fn nearest_parts(
+    goals: &[PivotGoal],
+    shape: &Pose2,
+    s: f64,
+    a: f64,
+    t_path: f64,
+    sw: f64,
+) -> (f64, f64, f64, f64, f64, usize) {
     goals
         .iter()
-        .map(|g| {
+        .enumerate()
+        .map(|(k, g)| {
             let dv = shape.position() - g.pose.position();
             let (c, sn) = (g.pose.theta.cos(), g.pose.theta.sin());
             let along = dv.x * c + dv.y * sn;
             let across = -dv.x * sn + dv.y * c;
-            across.hypot(0.3 * along)
-                + 3.0 * a * wrap_angle(shape.theta - g.pose.theta).abs()
-                + 2e-3 * (s - g.s).abs() * t_path
+            let dth = wrap_angle(shape.theta - g.pose.theta);
+            let d = across.hypot(0.3 * along) + 3.0 * a * dth.abs() + sw * (s - g.s).abs() * t_path;
+            (d, across, along, dth, (s - g.s) * t_path, k)
         })
-        .fold(f64::INFINITY, f64::min)
+        .fold((f64::INFINITY, 0.0, 0.0, 0.0, 0.0, 0), |b, x| {
+            if x.0 < b.0 {
+                x
+            } else {
+                b
+            }
+        })
 }
 
 /// The time a slide of `dist` (m) takes on the α servo of rate `rate` (1/s): to within 0.2 mm.
@@ -326,12 +422,12 @@ pub(crate) fn plan(
     goals: &[PivotGoal],
     bounds: &PivotBounds,
     servo_rate: f64,
-    is_goal: impl Fn(Pose2, f64) -> bool,
+    track: impl Fn(Pose2, f64) -> (bool, f64),
 ) -> (Option<Vec<PivotMove>>, PivotReport) {
     let a = model.a();
     let t_path = model.path.duration();
     let (shape0, s0) = start;
-    let d0 = nearest(goals, &shape0, s0, a, t_path);
+    let d0 = nearest(goals, &shape0, s0, a, t_path, bounds.s_weight_m_per_s);
     let mut report = PivotReport {
         s_start: s0,
         goals: goals.len(),
@@ -343,11 +439,33 @@ pub(crate) fn plan(
         tests: 0,
         start_distance_m: d0,
         best_distance_m: d0,
+        best_offset: (0.0, 0.0, 0.0, 0.0, s0),
         s_span: (s0, s0),
     };
     if goals.is_empty() {
         return (None, report);
     }
+    // The goals by path parameter: a node is judged by where a pivot to each goal's s would put it.
+    let mut groups: Vec<(f64, Vec<PivotGoal>)> = Vec::new();
+    for g in goals {
+        match groups.iter_mut().find(|(m, _)| (*m - g.s).abs() < 1e-12) {
+            Some((_, v)) => v.push(*g),
+            None => groups.push((g.s, vec![*g])),
+        }
+    }
+    let sw = bounds.s_weight_m_per_s;
+    let projected = |hand: Vector2<f64>, th: f64, s: f64| {
+        let mut best = (f64::INFINITY, s);
+        for (m, gs) in &groups {
+            let th_m = model.pivot_free(hand, th, s, *m, 1.0);
+            let d = nearest(gs, &shape_at(hand, th_m, a), *m, a, t_path, 0.0)
+                + sw * (s - m).abs() * t_path;
+            if d < best.0 {
+                best = (d, *m);
+            }
+        }
+        best
+    };
     let cell = |h: Vector2<f64>, th: f64, s: f64| {
         (
             (h.x / 1.5e-3).round() as i64,
@@ -403,60 +521,153 @@ pub(crate) fn plan(
             }
         }
         for &m in &bounds.marks {
-            if (m - node.s).abs() * t_path > 0.25 && m >= bounds.s_range.0 && m <= bounds.s_range.1 {
+            if (m - node.s).abs() * t_path > 0.25 && m >= bounds.s_range.0 && m <= bounds.s_range.1
+            {
                 ends.push(m);
             }
         }
+        // Each child: the moves that reach it, its state and the motion time so far.
+        let mut children: Vec<(Vec<PivotMove>, Vector2<f64>, f64, f64, f64)> = Vec::new();
         for &t in &places {
             let hand = node.hand + t * u;
             let slid = node.time + slide_time(t.abs(), servo_rate);
             // A slide alone (at the node's s), then each pivot from there.
-            let mut outcomes: Vec<(f64, f64, f64)> = Vec::new();
             if t != 0.0 {
-                outcomes.push((node.s, node.theta, slid));
+                children.push((
+                    vec![PivotMove {
+                        hand,
+                        theta: node.theta,
+                        s_from: node.s,
+                        s_to: node.s,
+                        theta_end: node.theta,
+                    }],
+                    hand,
+                    node.theta,
+                    node.s,
+                    slid,
+                ));
             }
             for &e in &ends {
-                if let Some(th) = model.pivot(hand, node.theta, node.s, e, bounds.room_m) {
-                    outcomes.push((e, th, slid + (e - node.s).abs() * t_path));
+                // A pivot that would leave H stops short of it; one that moved less than a quarter
+                // second of path is no move.
+                let (th, reached) = model.pivot_until(hand, node.theta, node.s, e, bounds.room_m);
+                if (reached - node.s).abs() * t_path >= 0.25 {
+                    children.push((
+                        vec![PivotMove {
+                            hand,
+                            theta: node.theta,
+                            s_from: node.s,
+                            s_to: reached,
+                            theta_end: th,
+                        }],
+                        hand,
+                        th,
+                        reached,
+                        slid + (reached - node.s).abs() * t_path,
+                    ));
                 }
             }
-            for (s, th, time) in outcomes {
-                if !seen.insert(cell(hand, th, s)) {
-                    continue;
-                }
-                report.states += 1;
-                let shape = shape_at(hand, th, a);
-                let d = nearest(goals, &shape, s, a, t_path);
-                let mut moves = node.moves.clone();
-                moves.push(PivotMove {
-                    hand,
-                    theta: node.theta,
-                    s_from: node.s,
-                    s_to: s,
-                    theta_end: th,
-                });
-                let improved = d < best_d;
-                if improved {
-                    best_d = d;
-                    report.best_distance_m = d;
-                }
-                if (d <= bounds.test_within_m && report.tests < bounds.max_tests) || improved {
-                    report.tests += 1;
-                    if is_goal(shape, s) {
-                        return finish(report, moves, time);
+        }
+        // Parking cycles: slide, pivot out, slide, pivot back to the node's s. On a straight move θ_R
+        // comes back to where it was and h has moved across x̂ by about the second slide times the
+        // angle turned; in a turn θ_R also changes, by the angle times the two slides' difference
+        // along x̂ over 2a.
+        let mut cycle_places = vec![0.0];
+        cycle_places.extend(model.slide_places(&shape, bounds.cycle_places, margin, bounds.room_m));
+        for &t1 in &cycle_places {
+            let hand1 = node.hand + t1 * u;
+            let slid1 = node.time + slide_time(t1.abs(), servo_rate);
+            for &l in &bounds.cycle_lengths_s {
+                for dir in [-1.0, 1.0] {
+                    let e = (node.s + dir * l / t_path).clamp(bounds.s_range.0, bounds.s_range.1);
+                    let (th1, r1) = model.pivot_until(hand1, node.theta, node.s, e, bounds.room_m);
+                    if (r1 - node.s).abs() * t_path < 0.25 {
+                        continue;
+                    }
+                    let out = PivotMove {
+                        hand: hand1,
+                        theta: node.theta,
+                        s_from: node.s,
+                        s_to: r1,
+                        theta_end: th1,
+                    };
+                    let mid = shape_at(hand1, th1, a);
+                    let u1 = Vector2::new(th1.cos(), th1.sin());
+                    let time1 = slid1 + (r1 - node.s).abs() * t_path;
+                    for t2 in model.slide_places(&mid, bounds.cycle_places, margin, bounds.room_m) {
+                        let hand2 = hand1 + t2 * u1;
+                        let Some(th2) = model.pivot(hand2, th1, r1, node.s, bounds.room_m) else {
+                            continue;
+                        };
+                        let back = PivotMove {
+                            hand: hand2,
+                            theta: th1,
+                            s_from: r1,
+                            s_to: node.s,
+                            theta_end: th2,
+                        };
+                        let time =
+                            time1 + slide_time(t2.abs(), servo_rate) + (r1 - node.s).abs() * t_path;
+                        children.push((vec![out, back], hand2, th2, node.s, time));
                     }
                 }
-                next_id += 1;
-                heap.push(Node {
-                    rank: d + bounds.time_weight_m_per_s * time,
-                    id: next_id,
-                    hand,
-                    theta: th,
-                    s,
-                    time,
-                    moves,
-                });
             }
+        }
+        for (added, hand, th, s, time) in children {
+            if !seen.insert(cell(hand, th, s)) {
+                continue;
+            }
+            report.states += 1;
+            let shape = shape_at(hand, th, a);
+            let (d, mark) = projected(hand, th, s);
+            let mut moves = node.moves.clone();
+            moves.extend(added);
+            let improved = d < best_d;
+            if improved {
+                best_d = d;
+                report.best_distance_m = d;
+            }
+            let mut short_s = 0.0;
+            if (d <= bounds.test_within_m && report.tests < bounds.max_tests)
+                || improved
+                || bounds.progress_weight_m_per_s > 0.0
+            {
+                report.tests += 1;
+                let (clear, shortfall) = track(shape, s);
+                if clear {
+                    return finish(report, moves, time);
+                }
+                short_s = shortfall;
+                // And from where a pivot to the nearest goal's s takes it, when that stays in H.
+                if (mark - s).abs() * t_path > 1e-6 {
+                    let (th_m, reached) = model.pivot_until(hand, th, s, mark, bounds.room_m);
+                    if (reached - mark).abs() <= 1e-12 {
+                        report.tests += 1;
+                        if track(shape_at(hand, th_m, a), mark).0 {
+                            moves.push(PivotMove {
+                                hand,
+                                theta: th,
+                                s_from: s,
+                                s_to: mark,
+                                theta_end: th_m,
+                            });
+                            return finish(report, moves, time + (mark - s).abs() * t_path);
+                        }
+                    }
+                }
+            }
+            next_id += 1;
+            heap.push(Node {
+                rank: d
+                    + bounds.time_weight_m_per_s * time
+                    + bounds.progress_weight_m_per_s * short_s,
+                id: next_id,
+                hand,
+                theta: th,
+                s,
+                time,
+                moves,
+            });
         }
     }
     (None, report)
@@ -526,7 +737,11 @@ mod tests {
         let mut checked = 0;
         for j in 0..40 {
             let s = 0.013 + 0.024 * j as f64;
-            let shape = Pose2::new(-0.06 + 0.003 * j as f64, 0.02 - 0.001 * j as f64, -2.0 + 0.1 * j as f64);
+            let shape = Pose2::new(
+                -0.06 + 0.003 * j as f64,
+                0.02 - 0.001 * j as f64,
+                -2.0 + 0.1 * j as f64,
+            );
             let i = p.locate(s).0;
             for beta in [-1.0, 1.0] {
                 let alpha = m.hold_alpha(i, s, &shape, beta);
@@ -571,7 +786,10 @@ mod tests {
             let th = m.pivot(h, theta0, 0.0, s1, f64::NEG_INFINITY).unwrap();
             let ell = 0.15 * s1;
             let want = psi + 2.0 * (((theta0 - psi) / 2.0).tan() * (-ell / (2.0 * a)).exp()).atan();
-            assert!(wrap_angle(th - want).abs() < 1e-7, "θ₀ {theta0}: {th} vs {want}");
+            assert!(
+                wrap_angle(th - want).abs() < 1e-7,
+                "θ₀ {theta0}: {th} vs {want}"
+            );
             // And back again to the start: the pivot is reversible.
             let back = m.pivot(h, th, s1, 0.0, f64::NEG_INFINITY).unwrap();
             assert!(wrap_angle(back - theta0).abs() < 1e-6, "{back} vs {theta0}");
@@ -604,7 +822,10 @@ mod tests {
             let xh = Vector2::new(f64::cos(th), f64::sin(th));
             let want = ((h - q).dot(&xh) - 2.0 * a) / (2.0 * a) * dphi_ds;
             let got = m.pivot_rate(i, s, h, th);
-            assert!((got - want).abs() < 1e-9 * want.abs().max(1.0), "{got} vs {want}");
+            assert!(
+                (got - want).abs() < 1e-9 * want.abs().max(1.0),
+                "{got} vs {want}"
+            );
         }
         // h = q + 2a·x̂ + n·ŷ for any n puts f on the line through q normal to x̂: an equilibrium.
         // Near it, d(θ − θ*)/dφ = (h − q)·ŷ(θ*)/2a·(θ − θ*) = n/2a·(θ − θ*): with n < 0 an offset
@@ -617,8 +838,12 @@ mod tests {
         let h = q + 2.0 * a * xh - 0.03 * yh;
         assert!(m.pivot_rate(i, s, h, th).abs() < 1e-12);
         let d = 0.02;
-        let fwd = m.pivot(h, th + d, s, s + 0.1 * (s1 - s0), f64::NEG_INFINITY).unwrap();
-        let back = m.pivot(h, th + d, s, s - 0.1 * (s1 - s0), f64::NEG_INFINITY).unwrap();
+        let fwd = m
+            .pivot(h, th + d, s, s + 0.1 * (s1 - s0), f64::NEG_INFINITY)
+            .unwrap();
+        let back = m
+            .pivot(h, th + d, s, s - 0.1 * (s1 - s0), f64::NEG_INFINITY)
+            .unwrap();
         assert!((fwd - th).abs() < d, "forwards: {fwd} from {}", th + d);
         assert!((back - th).abs() > d, "backwards: {back} from {}", th + d);
     }
