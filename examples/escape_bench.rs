@@ -350,7 +350,7 @@ fn main() {
                 pivot_motion.push(r.motion_s);
             }
             eprintln!(
-                "trial {i}: pivot planner from s = {s_end:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm: {:.1} cm across, {:.1} cm along, {:.1}°, {:.1} s from the goal at s = {:.3}); {w:.2} s wall",
+                "trial {i}: pivot planner from s = {s_end:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm); {w:.2} s wall",
                 if r.found { "found" } else { "none" },
                 r.moves,
                 r.motion_s,
@@ -362,11 +362,6 @@ fn main() {
                 r.tests,
                 100.0 * r.best_distance_m,
                 100.0 * r.start_distance_m,
-                100.0 * r.best_offset.0,
-                100.0 * r.best_offset.1,
-                r.best_offset.2.to_degrees(),
-                r.best_offset.3,
-                r.best_offset.4,
             );
         }
         if diagnose && !matches!(s.outcome, Outcome::Completed) {

@@ -18,13 +18,6 @@ use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, Swi
 /// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
 const MODEL_ROOM_M: f64 = 2.5e-4;
 
-fn env_or(k: &str, d: f64) -> f64 {
-    std::env::var(k)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(d)
-}
-
 /// Tunable parameters of the controller (§5, §6.2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -2198,55 +2191,28 @@ impl Controller {
         for &m in &marks {
             let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
             let at = starts.goals_at(m, duration, threshold, &grid);
-            if std::env::var("PV_DEBUG").is_ok() {
-                let (i, _) = self.path.locate(m + 1e-9);
-                eprintln!(
-                    "  mark s = {m:.4} (segment {i} {:?}): {} goals; {:?}",
-                    self.path.segments()[i],
-                    at.len(),
-                    at.iter()
-                        .take(12)
-                        .map(|g| format!("({:.3},{:.3},{:.0}°)", g.x, g.y, g.theta.to_degrees()))
-                        .collect::<Vec<_>>()
-                );
-            }
             goals.extend(at.into_iter().map(|pose| PivotGoal { s: m, pose }));
         }
-        if std::env::var("PV_DEBUG").is_ok() {
-            eprintln!(
-                "  from s = {s:.4} ({:.3},{:.3},{:.0}°), s range {:.4}..{:.4}, breaks {:?}",
-                shape.x,
-                shape.y,
-                shape.theta.to_degrees(),
-                s_range.0,
-                s_range.1,
-                self.path.s_breaks()
-            );
-        }
-        // Whether tracking from a state clears the run past the pinch, and by how many seconds of
-        // path it falls short of the run's end.
+        // Whether tracking from a state clears the run past the pinch.
         let track = |x: Pose2, s: f64| {
             let duration = ((s_ref - s) * t_path).max(0.0) + 2.0 * look;
-            let run = self
-                .predictor()
-                .clear_run(x, s, &tracking, duration, h, threshold);
-            let end = (s + duration / t_path).min(1.0);
-            (run.clear, ((end - run.s_reached) * t_path).max(0.0))
+            self.predictor()
+                .clear_run(x, s, &tracking, duration, h, threshold)
+                .clear
         };
         let bounds = PivotBounds {
             max_expansions: expansions.max(1),
-            slide_places: env_or("PV_PLACES", 6.0) as usize,
-            pivot_lengths_s: vec![env_or("PV_L1", 0.5) * dt, env_or("PV_L2", 2.0) * dt],
-            cycle_lengths_s: vec![env_or("PV_C1", 0.5) * dt, env_or("PV_C2", 1.0) * dt],
-            cycle_places: env_or("PV_CPLACES", 4.0) as usize,
+            slide_places: 6,
+            pivot_lengths_s: vec![0.5 * dt, 2.0 * dt],
+            cycle_lengths_s: vec![0.5 * dt, dt],
+            cycle_places: 4,
             s_range,
             marks,
             room_m: MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape)),
-            test_within_m: env_or("PV_TEST", 0.015),
-            max_tests: env_or("PV_MAXTESTS", 400.0) as usize,
-            time_weight_m_per_s: env_or("PV_TW", 2e-4),
-            progress_weight_m_per_s: env_or("PV_PW", 0.0),
-            s_weight_m_per_s: env_or("PV_SW", 2e-3),
+            test_within_m: 0.015,
+            max_tests: 400,
+            time_weight_m_per_s: 2e-4,
+            s_weight_m_per_s: 2e-3,
         };
         let model = PivotModel {
             kinematics: &self.kinematics,

@@ -24,16 +24,31 @@
 //!
 //! # The planner
 //! A best-first search over states (h, θ_R, s) kept exactly, deduplicated on cells of 1.5 mm of h,
-//! 1° of θ_R and half a second of path. From a node: slide h to one of several places on its piece
-//! of LL' (the escapes' room kept at each place and along the way), then pivot by ±Δ (several
-//! lengths of path, and to the corners and turn middles in range) with h held, θ_R integrated by RK4
-//! in steps of 0.1 s of path, the ideal model's shape inside H with room at every step. A node's
-//! rank is its weighted distance to the nearest goal pose (the start search's candidates at the
-//! corners and turn middles behind the pinch, from which tracking alone clears it:
-//! `StartSearch::goals_at`) plus a small weight on the motion time spent; a node near a goal, or
-//! the nearest yet, is tested by tracking. The search ends at the first node from which tracking
-//! clears the pinch or when its expansions are spent (deterministic: no wall clock).
+//! 1° of θ_R and half a second of path, within 20δt behind the current s and up to the pinch. From
+//! a node, every child is checked on the model, the shape inside H with the escapes' room at every
+//! step of every pivot (RK4 in steps of 0.1 s of path) and along every slide (each millimetre):
+//! * slide h to one of six places spread over its piece of LL', or stay;
+//! * then pivot with h held by ±δt/2 or ±2δt of path, or to a corner or turn middle in range —
+//!   a pivot that would leave H stops short of it (and counts when it moved a quarter second);
+//! * *parking cycles*: slide, pivot out by ±δt/2 or ±δt, slide to one of four places, pivot back
+//!   to the node's s. On a straight move θ_R comes back where it was (its rate does not depend on
+//!   h) and h has moved across x̂ by about the second slide times the angle turned; in a turn θ_R
+//!   also changes, by the angle times the slides' difference along x̂ over 2a. These are what move
+//!   the robot along the sheet's edge, centimetres per cycle, where single pivots only swing it.
 //!
+//! The goals are the start search's candidates (`StartSearch::goals_at`) at the corners and turn
+//! middles in range: shape poses from which tracking alone keeps LL' ≥ 2w until twice the
+//! look-ahead past the pinch. A node is ranked by where a pivot to each goal's path parameter
+//! would take it (integrated without H, 1 s steps): the weighted distance there to that
+//! parameter's nearest goal (across its g, 0.3 × along it, 3a per radian), plus 2 mm per second of
+//! path to get there, plus 0.2 mm per second of motion spent (slides at the α servo's pace to
+//! 0.2 mm, pivots at β = ±1). Comparing a node with goals at its own s instead ranked nodes that
+//! matched a goal's pose seconds of path before its s — where a turn then swings θ_R by tens of
+//! degrees — best, and found plans for 11 of the benchmark's 55 failures against 24. A node within
+//! 1.5 cm of a goal (the first 400), or the nearest yet, is tested by tracking, from itself and
+//! from where the pivot to that goal's parameter takes it when that stays in H; the search ends at
+//! the first test that clears, or when its expansions are spent (deterministic: no wall clock).
+
 //! Not here: executing a plan (the controller does, `Controller::pivot_step`).
 
 use std::cmp::Ordering;
@@ -304,9 +319,6 @@ pub struct PivotBounds {
     pub time_weight_m_per_s: f64,
     /// Metres of distance per second of path between a node's s and a goal's.
     pub s_weight_m_per_s: f64,
-    /// Metres of rank per second of path that tracking from a node falls short of the goal's
-    /// run; 0: nodes are tested by tracking only near a goal.
-    pub progress_weight_m_per_s: f64,
 }
 
 /// What a planner search found.
@@ -332,9 +344,6 @@ pub struct PivotReport {
     pub start_distance_m: f64,
     /// The nearest any node came to a goal (weighted, m).
     pub best_distance_m: f64,
-    /// That node's offset from its goal: across and along the goal's g (m), θ_R (rad), s (s of
-    /// path), and the goal's path parameter.
-    pub best_offset: (f64, f64, f64, f64, f64),
     /// Path parameters the plan spans (lowest, highest).
     pub s_span: (f64, f64),
 }
@@ -369,41 +378,25 @@ impl Ord for Node {
 }
 
 /// Weighted distance (m) of a shape at s to the nearest goal: across the goal's g, 0.3 × along it
-/// (tracking's servo moves the robot along g by itself), 3a per radian of θ_R, 2 mm per second of
-/// path.
+/// (tracking's servo moves the robot along g by itself), 3a per radian of θ_R, and `sw` per second
+/// of path between s and the goal's.
 fn nearest(goals: &[PivotGoal], shape: &Pose2, s: f64, a: f64, t_path: f64, sw: f64) -> f64 {
-    nearest_parts(goals, shape, s, a, t_path, sw).0
-}
-
-/// [`nearest`] with its parts: (weighted m, across m, along m, θ rad, s of path in s, goal index).
-fn nearest_parts(
-    goals: &[PivotGoal],
-    shape: &Pose2,
-    s: f64,
-    a: f64,
-    t_path: f64,
-    sw: f64,
-) -> (f64, f64, f64, f64, f64, usize) {
     goals
         .iter()
-        .enumerate()
-        .map(|(k, g)| {
+        .map(|g| {
             let dv = shape.position() - g.pose.position();
             let (c, sn) = (g.pose.theta.cos(), g.pose.theta.sin());
             let along = dv.x * c + dv.y * sn;
             let across = -dv.x * sn + dv.y * c;
-            let dth = wrap_angle(shape.theta - g.pose.theta);
-            let d = across.hypot(0.3 * along) + 3.0 * a * dth.abs() + sw * (s - g.s).abs() * t_path;
-            (d, across, along, dth, (s - g.s) * t_path, k)
+            across.hypot(0.3 * along)
+                + 3.0 * a * wrap_angle(shape.theta - g.pose.theta).abs()
+                + sw * (s - g.s).abs() * t_path
         })
-        .fold((f64::INFINITY, 0.0, 0.0, 0.0, 0.0, 0), |b, x| {
-            if x.0 < b.0 {
-                x
-            } else {
-                b
-            }
-        })
+        .fold(f64::INFINITY, f64::min)
 }
+
+/// A child of a node: the moves that reach it from the node, h, θ_R, s and the motion time so far.
+type Child = (Vec<PivotMove>, Vector2<f64>, f64, f64, f64);
 
 /// The time a slide of `dist` (m) takes on the α servo of rate `rate` (1/s): to within 0.2 mm.
 fn slide_time(dist: f64, rate: f64) -> f64 {
@@ -422,7 +415,7 @@ pub(crate) fn plan(
     goals: &[PivotGoal],
     bounds: &PivotBounds,
     servo_rate: f64,
-    track: impl Fn(Pose2, f64) -> (bool, f64),
+    track: impl Fn(Pose2, f64) -> bool,
 ) -> (Option<Vec<PivotMove>>, PivotReport) {
     let a = model.a();
     let t_path = model.path.duration();
@@ -439,7 +432,6 @@ pub(crate) fn plan(
         tests: 0,
         start_distance_m: d0,
         best_distance_m: d0,
-        best_offset: (0.0, 0.0, 0.0, 0.0, s0),
         s_span: (s0, s0),
     };
     if goals.is_empty() {
@@ -527,7 +519,7 @@ pub(crate) fn plan(
             }
         }
         // Each child: the moves that reach it, its state and the motion time so far.
-        let mut children: Vec<(Vec<PivotMove>, Vector2<f64>, f64, f64, f64)> = Vec::new();
+        let mut children: Vec<Child> = Vec::new();
         for &t in &places {
             let hand = node.hand + t * u;
             let slid = node.time + slide_time(t.abs(), servo_rate);
@@ -627,23 +619,17 @@ pub(crate) fn plan(
                 best_d = d;
                 report.best_distance_m = d;
             }
-            let mut short_s = 0.0;
-            if (d <= bounds.test_within_m && report.tests < bounds.max_tests)
-                || improved
-                || bounds.progress_weight_m_per_s > 0.0
-            {
+            if (d <= bounds.test_within_m && report.tests < bounds.max_tests) || improved {
                 report.tests += 1;
-                let (clear, shortfall) = track(shape, s);
-                if clear {
+                if track(shape, s) {
                     return finish(report, moves, time);
                 }
-                short_s = shortfall;
                 // And from where a pivot to the nearest goal's s takes it, when that stays in H.
                 if (mark - s).abs() * t_path > 1e-6 {
                     let (th_m, reached) = model.pivot_until(hand, th, s, mark, bounds.room_m);
                     if (reached - mark).abs() <= 1e-12 {
                         report.tests += 1;
-                        if track(shape_at(hand, th_m, a), mark).0 {
+                        if track(shape_at(hand, th_m, a), mark) {
                             moves.push(PivotMove {
                                 hand,
                                 theta: th,
@@ -658,9 +644,7 @@ pub(crate) fn plan(
             }
             next_id += 1;
             heap.push(Node {
-                rank: d
-                    + bounds.time_weight_m_per_s * time
-                    + bounds.progress_weight_m_per_s * short_s,
+                rank: d + bounds.time_weight_m_per_s * time,
                 id: next_id,
                 hand,
                 theta: th,

@@ -56,6 +56,7 @@ impl ControllerParams {
             1,
             100_000,
         )?;
+        bounds::count("pivot_expansions", self.pivot_expansions.into(), 1, 100_000)?;
         for (k, g) in self.feedback_gain.iter().enumerate() {
             bounds::range(&format!("feedback_gain[{k}]"), *g, 0.0, 100.0, "1/s")?;
         }
