@@ -13,7 +13,10 @@
 //! with `tube_tracking` on (α servoed on straight moves to stay in the straight's tube, `control::tube`),
 //! `TUBE_EXIT=1` with `tube_exit_turn` as well, `SLIDE=1` with `leaf_slide` (which then slides
 //! towards the tube); `VERBOSE=1` then prints every tube built.
-//! `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
+//! `search-nopivot` runs with `pivot_planner` off; `PIVOT=N` runs, for each failed trial, the
+//! pivot planner (`control::pivot`) with N expansions offline from where the run stopped and prints
+//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`.
+//! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
@@ -48,8 +51,8 @@ fn main() {
     let rep = args.get(1).map(String::as_str) == Some("search-rep");
     // `search-slide`: with the leaf slide on (`controller.leaf_slide`).
     let slide = args.get(1).map(String::as_str) == Some("search-slide");
-    // `search-pivot`: with the pivot planner on (`controller.pivot_planner`).
-    let pivot = args.get(1).map(String::as_str) == Some("search-pivot");
+    // `search-nopivot`: with the pivot planner off (`controller.pivot_planner`).
+    let nopivot = args.get(1).map(String::as_str) == Some("search-nopivot");
     // PIVOT_EXPANSIONS=N overrides `controller.pivot_expansions`.
     let pivot_expansions: Option<u32> = std::env::var("PIVOT_EXPANSIONS")
         .ok()
@@ -116,7 +119,7 @@ fn main() {
             || rep
             || slide
             || tube
-            || pivot
+            || nopivot
             || pivot_expansions.is_some()
             || controller_runs.is_some()
             || expansions.is_some()
@@ -138,8 +141,8 @@ fn main() {
             if slide {
                 sc.file.controller.leaf_slide = true;
             }
-            if pivot {
-                sc.file.controller.pivot_planner = true;
+            if nopivot {
+                sc.file.controller.pivot_planner = false;
             }
             if let Some(n) = pivot_expansions {
                 sc.file.controller.pivot_expansions = n;
@@ -258,6 +261,12 @@ fn main() {
                     r.s_span.0,
                     r.s_span.1
                 );
+            }
+            // EVENTS=1: every event of the run, with its time.
+            if std::env::var("EVENTS").is_ok() {
+                for (t, e) in &s.events {
+                    eprintln!("    t = {t:.1} s: {e:?}");
+                }
             }
             for r in pivots {
                 eprintln!(
@@ -398,7 +407,7 @@ fn main() {
         "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
-        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else if pivot { " (with the pivot planner)" } else { "" },
+        if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else if nopivot { " (without the pivot planner)" } else { "" },
         100.0 * completed as f64 / trials as f64
     );
     // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).

@@ -498,8 +498,11 @@ fn a_benchmark_path_completes_only_with_the_leaf_slide() {
     // Benchmark trial 92 (batch seed 1): the sequence search finds nothing at a pinch on a straight
     // move; the leaf slide (`leaf_slide`, off by default) moves the robot across g along the move's
     // leaf, by repetitions whose halves servo to opposite ends, to where tracking gets further.
+    // The pivot planner off: the leaf slide is measured alone.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 92);
-    let sc = sc.unwrap();
+    let mut sc = sc.unwrap();
+    sc.file.controller.pivot_planner = false;
+    let sc = Scenario::rebuild(sc).unwrap();
     let (s, _) = simulate(&sc);
     assert!(
         matches!(s.outcome, Outcome::Stuck(_)),
@@ -521,11 +524,12 @@ fn a_benchmark_path_completes_only_with_the_leaf_slide() {
 }
 
 /// The benchmark scenario of trial `i` (batch seed 1) with tube following on, the tube's exit
-/// conditioned on the next turn and the leaf slide aimed at the tube; the start searched again with
-/// that controller, as the benchmark does.
+/// conditioned on the next turn and the leaf slide aimed at the tube, the pivot planner off; the
+/// start searched again with that controller, as the benchmark does.
 fn with_tubes(i: usize) -> Scenario {
     let (_, sc, _) = draw_trial(&benchmark(), 1, i);
     let mut sc = sc.unwrap_or_else(|e| panic!("trial {i}: {e}"));
+    sc.file.controller.pivot_planner = false;
     sc.file.controller.tube_tracking = true;
     sc.file.controller.tube_exit_turn = true;
     sc.file.controller.leaf_slide = true;
@@ -592,10 +596,13 @@ fn the_leaf_slide_aimed_at_the_tube_completes_a_benchmark_path() {
     assert!(before.clone().count() > 0 && before.clone().all(|t| t.value_m < 0.0));
 }
 
-/// Benchmark trial 93 (batch seed 1) run under the default policy, and the state where it stopped.
-fn stopped_trial_93() -> (Scenario, Controller, RunSummary, (f64, Pose2)) {
-    let (_, sc, _) = draw_trial(&benchmark(), 1, 93);
-    let sc = sc.unwrap();
+/// Benchmark trial `i` (batch seed 1) run under the default policy without the pivot planner (its
+/// start searched with that controller), and the state where it stopped.
+fn stopped_trial(i: usize) -> (Scenario, Controller, RunSummary, (f64, Pose2)) {
+    let (_, sc, _) = draw_trial(&benchmark(), 1, i);
+    let mut sc = sc.unwrap();
+    sc.file.controller.pivot_planner = false;
+    let sc = Scenario::rebuild(sc).unwrap();
     let mut controller = sc.controller();
     let (s, rows) = simulate_with(&sc, &mut controller);
     let last = rows.last().expect("rows");
@@ -610,7 +617,7 @@ fn a_pivot_plan_run_on_the_ideal_model_stays_in_h_and_clears_the_pinch() {
     // own laws — slide: β = 0, α = k_p·(error of h along x̂); pivot: β = ±1, α holding h plus the
     // same servo — at 10 ms steps: every step stays in H, each move ends where the plan says, and
     // tracking from the end keeps LL' ≥ 2w until twice the look-ahead past the pinch.
-    let (sc, controller, s, (s_end, end)) = stopped_trial_93();
+    let (sc, controller, s, (s_end, end)) = stopped_trial(93);
     assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
     let c = &sc.file.controller;
     let t_path = sc.path.duration();
@@ -707,10 +714,10 @@ fn a_pivot_plan_run_on_the_ideal_model_stays_in_h_and_clears_the_pinch() {
 
 #[test]
 fn a_benchmark_path_completes_only_with_the_pivot_planner() {
-    // Benchmark trial 93: the default policy gives a switching point up; with the pivot planner
-    // (`pivot_planner`, off by default) the plan it finds is executed and the path completes,
-    // every step of the run in H.
-    let (sc, _, s, _) = stopped_trial_93();
+    // Benchmark trial 1: without the pivot planner the default policy gives a switching point up;
+    // with it (`pivot_planner`, the default) the plans it finds are executed and the path
+    // completes, every step of the run in H.
+    let (sc, _, s, _) = stopped_trial(1);
     assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
     let mut with = sc.clone();
     with.file.controller.pivot_planner = true;

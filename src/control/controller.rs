@@ -153,7 +153,7 @@ impl Default for ControllerParams {
             sequence_expansions: 300,
             replacement_search: false,
             replacement_expansions: 300,
-            pivot_planner: false,
+            pivot_planner: true,
             pivot_expansions: 1000,
             leaf_slide: false,
             tube_tracking: false,
@@ -496,6 +496,10 @@ pub struct Controller {
     pivot: Option<PivotRun>,
     /// What each pivot planner search found, in the order they ran.
     pivot_reports: Vec<PivotReport>,
+    /// Time the run has taken so far (s).
+    run_time: f64,
+    /// Whether a pivot plan has started in this run.
+    pivot_ran: bool,
 }
 
 /// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
@@ -557,6 +561,8 @@ impl Controller {
             tubes: Vec::new(),
             pivot: None,
             pivot_reports: Vec::new(),
+            run_time: 0.0,
+            pivot_ran: false,
         }
     }
 
@@ -1432,6 +1438,7 @@ impl Controller {
         let segment = self.path.locate(0.5 * (s_now + s_next)).0;
         let (alpha, omega) = self.law(segment, s_now, beta, (self.phase, target), m);
         self.s = s_next;
+        self.run_time += duration;
         if let Some(b) = self.bracket.as_mut() {
             if beta == 0.0 && b.shift_left > 1e-9 {
                 b.shift_left -= duration;
@@ -1582,7 +1589,11 @@ impl Controller {
             // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
             // halves and approaches count by their time).
             let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
-            if reps >= self.params.max_repetitions || b.elapsed >= budget_s {
+            // After a pivot plan (long motions), the escape is given up once another repetition and
+            // then tracking the rest of the path would no longer end within the run's time.
+            let run_over =
+                self.pivot_ran && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0);
+            if reps >= self.params.max_repetitions || b.elapsed >= budget_s || run_over {
                 return Err(fail(Failure::RepetitionBudget));
             }
         }
@@ -1765,12 +1776,26 @@ impl Controller {
         let (plan, report) =
             self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
         self.pivot_reports.push(report.clone());
+        // A plan that would leave no time to track the rest of the path is not started.
+        if !self.ends_in_time(report.motion_s, report.s_span.1.max(self.s), 1.0) {
+            return None;
+        }
         let e = self.start_pivot(plan?, &report, s_ref, 0)?;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
         b.end_fraction = self.params.end_margin_fraction;
         Some(e)
+    }
+
+    /// Whether a run that has taken `run_time` (s) and is at path parameter `s` would still end
+    /// within `fraction` of the run time a scenario gives it by default, 3T + 2δt·max_repetitions,
+    /// after `more` seconds and then tracking the rest of the path at β = 1.
+    fn ends_in_time(&self, more: f64, s: f64, fraction: f64) -> bool {
+        let t_path = self.path.duration();
+        let run =
+            3.0 * t_path + 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        self.run_time + more + (1.0 - s).max(0.0) * t_path <= fraction * run
     }
 
     /// Starts executing a pivot plan: the first move's slide.
@@ -1784,6 +1809,7 @@ impl Controller {
         let mut rest: std::collections::VecDeque<PivotMove> = plan.into();
         let current = rest.pop_front()?;
         let moves = rest.len() as u32 + 1;
+        self.pivot_ran = true;
         self.pivot = Some(PivotRun {
             current,
             rest,
@@ -1801,7 +1827,7 @@ impl Controller {
         })
     }
 
-    /// One control step of a pivot plan: a slide ends when h is within 0.3 mm of its place along
+    /// One control step of a pivot plan: a slide ends when h is within 0.05 mm of its place along
     /// x̂ (or after three times the servo's time for it, plus 5 s), a pivot when s reaches its end.
     /// After each move the measured state is compared with the plan's (2 mm of h, 1° of θ_R): the
     /// plan is made again from the measurement when it strays, or when the next move would leave
@@ -1821,12 +1847,20 @@ impl Controller {
             path: &self.path,
         };
         let s = self.s;
+        let over = !self.ends_in_time(0.0, s, 1.0);
         let run = self.pivot.as_mut().expect("a pivot plan runs");
         let mut strayed = false;
+        if over {
+            // Out of time: the plan ends here, and the escape decides as after a repetition.
+            run.rest.clear();
+            run.replans = u32::MAX;
+            run.sliding = false;
+            run.current.s_to = s;
+        }
         if run.sliding {
             let err = (run.current.hand - h).dot(&u);
-            let expected = (err.abs().max(3e-4) / 3e-4).ln() / rate.max(1e-9);
-            if err.abs() > 3e-4 && run.stage_time < 3.0 * expected + 5.0 {
+            let expected = (err.abs().max(5e-5) / 5e-5).ln() / rate.max(1e-9);
+            if err.abs() > 5e-5 && run.stage_time < 3.0 * expected + 5.0 {
                 run.stage_time += dt;
                 return Ok(None);
             }
@@ -1876,7 +1910,8 @@ impl Controller {
             let (plan, report) =
                 self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
             self.pivot_reports.push(report.clone());
-            if let Some(plan) = plan {
+            let in_time = self.ends_in_time(report.motion_s, report.s_span.1.max(s), 1.0);
+            if let Some(plan) = plan.filter(|_| in_time) {
                 if let Some(e) = self.start_pivot(plan, &report, run.s_ref, run.replans + 1) {
                     return Ok(Some(e));
                 }

@@ -73,7 +73,12 @@
 //! state at s is fixed by the state where the move began up to the position along g, so a pinch there
 //! can only be escaped from the turn before. A sequence found is executed, then the escape goes on.
 //!
-//! Measured on the first 100 benchmark paths (README): 45 complete under this policy (16 of the 71 that
+//! Where that search finds nothing, the pivot planner (`pivot_planner`, `control::pivot`) plans in
+//! the reduced model of the shape system — the hand axle's midpoint slides along the robot's heading,
+//! the heading turns about it only as s moves — towards poses from which tracking clears, and the
+//! plan is run move by move: 57 of the benchmark's 100 paths complete with it against 45 without.
+//!
+//! Measured on the first 100 benchmark paths (README): 45 complete under this policy without the pivot planner (16 of the 71 that
 //! meet a switching point; 29 are kept switching-free), 41 without the sequence search, 26 under the
 //! paper's, with the start chosen by running the controller from distinct starts
 //! (`start.auto_controller_runs`; 41, 37 and 24 from the start tracking ranks best); without shifts,
