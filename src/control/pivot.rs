@@ -114,7 +114,8 @@ impl PivotModel<'_> {
         2.0 * along / self.kinematics.geometry().c
     }
 
-    /// [`Self::hold_alpha`] on the path segment that holds s.
+    /// The α that holds h still at rate β, on the path segment that holds s (eq. 8: h moves along
+    /// x̂ at `(c/4)·α − ½·v·x̂` with v the sheet's flow per second).
     pub fn holding_alpha(&self, s: f64, shape: &Pose2, beta: f64) -> f64 {
         self.hold_alpha(self.path.locate(s).0, s, shape, beta)
     }
