@@ -732,4 +732,14 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
     );
     assert!(controller.pivot_searches().iter().any(|r| r.found));
     assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    // s goes back (β < 0) only in `bracket_back` (the trajectory's phase column,
+    // docs/data-files.md), the plans' pivots back along the path included.
+    let back = |r: &&TrajectoryRow| r.beta < 0.0;
+    assert!(
+        rows.iter().filter(back).count() > 0,
+        "no step back along the path"
+    );
+    for r in rows.iter().filter(back) {
+        assert_eq!(r.phase, "bracket_back", "β = {} at t = {} s", r.beta, r.t);
+    }
 }

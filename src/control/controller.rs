@@ -104,7 +104,9 @@ pub struct ControllerParams {
     /// (`control::pivot`): a best-first search over slides of the hand axle along the robot's
     /// heading and pivots about it towards poses from which tracking clears the pinch; a plan it
     /// finds is executed move by move (slide: β = 0, α servoing h to its place; pivot: β = ±1, α
-    /// holding h), re-planned from the measured state when it strays.
+    /// holding h), re-planned from the measured state when it strays. It runs only with
+    /// `sequence_search` on, after a sequence search that found nothing (at most four searches per
+    /// switching point).
     pub pivot_planner: bool,
     /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
     pub pivot_expansions: u32,
@@ -1872,6 +1874,13 @@ impl Controller {
                 if model.pivot(h, m.shape.theta, s, cur.s_to, room).is_none() {
                     strayed = true;
                 } else {
+                    // A pivot back along the path runs as `bracket_back`, one forward as
+                    // `bracket_forward` (the slides before them keep the phase they began in).
+                    self.phase = if cur.s_to < s {
+                        Phase::BracketBack
+                    } else {
+                        Phase::BracketForward
+                    };
                     return Ok(None);
                 }
             }
