@@ -152,6 +152,35 @@ impl PivotModel<'_> {
         s_to: f64,
         room: f64,
     ) -> (f64, f64) {
+        self.integrate(h, theta, s, s_to, PIVOT_STEP_S, Some(room))
+    }
+
+    /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked, in RK4 steps of at
+    /// most `step_s` of path: where a pivot would take the heading.
+    pub(crate) fn pivot_free(
+        &self,
+        h: Vector2<f64>,
+        theta: f64,
+        s: f64,
+        s_to: f64,
+        step_s: f64,
+    ) -> f64 {
+        self.integrate(h, theta, s, s_to, step_s, None).0
+    }
+
+    /// The pivot's RK4 integration from (h, θ, s) towards `s_to` with h held, in steps of at most
+    /// `step_s` of path, each path segment with its own tangent; with `room`, stopped before the
+    /// first step that would leave H or come within `room` (m) of an edge. θ_R and s where it
+    /// stopped.
+    fn integrate(
+        &self,
+        h: Vector2<f64>,
+        theta: f64,
+        s: f64,
+        s_to: f64,
+        step_s: f64,
+        room: Option<f64>,
+    ) -> (f64, f64) {
         let t_path = self.path.duration();
         let a = self.a();
         let (mut th, mut s_now) = (theta, s);
@@ -165,9 +194,7 @@ impl PivotModel<'_> {
             } else {
                 s_to.max(seg_end)
             };
-            let n = (((end - s_now).abs() * t_path) / PIVOT_STEP_S)
-                .ceil()
-                .max(1.0) as usize;
+            let n = (((end - s_now).abs() * t_path) / step_s).ceil().max(1.0) as usize;
             let ds = (end - s_now) / n as f64;
             for k in 0..n {
                 let k1 = self.pivot_rate(i, s_now, h, th);
@@ -175,7 +202,7 @@ impl PivotModel<'_> {
                 let k3 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k2);
                 let k4 = self.pivot_rate(i, s_now + ds, h, th + ds * k3);
                 let next = th + ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-                if self.region.min_clearance(&shape_at(h, next, a)) < room {
+                if room.is_some_and(|r| self.region.min_clearance(&shape_at(h, next, a)) < r) {
                     return (th, s_now);
                 }
                 th = next;
@@ -183,43 +210,6 @@ impl PivotModel<'_> {
             }
         }
         (th, s_now)
-    }
-
-    /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked, in RK4 steps of at
-    /// most `step_s` of path: where a pivot would take the heading.
-    pub(crate) fn pivot_free(
-        &self,
-        h: Vector2<f64>,
-        theta: f64,
-        s: f64,
-        s_to: f64,
-        step_s: f64,
-    ) -> f64 {
-        let t_path = self.path.duration();
-        let (mut th, mut s_now) = (theta, s);
-        let dir = if s_to >= s { 1.0 } else { -1.0 };
-        while dir * (s_to - s_now) > 1e-12 {
-            let i = self.segment_towards(s_now, s_to);
-            let br = self.path.s_breaks();
-            let seg_end = if dir > 0.0 { br[i + 1] } else { br[i] };
-            let end = if dir > 0.0 {
-                s_to.min(seg_end)
-            } else {
-                s_to.max(seg_end)
-            };
-            let n = (((end - s_now).abs() * t_path) / step_s).ceil().max(1.0) as usize;
-            let ds = (end - s_now) / n as f64;
-            for _ in 0..n {
-                let k1 = self.pivot_rate(i, s_now, h, th);
-                let k2 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k1);
-                let k3 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k2);
-                let k4 = self.pivot_rate(i, s_now + ds, h, th + ds * k3);
-                th += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-                s_now += ds;
-            }
-            s_now = end;
-        }
-        th
     }
 
     /// Places along x̂ (parameter t of LL', m from the current centre) a slide may go to on the piece
