@@ -2119,23 +2119,9 @@ impl Controller {
         let threshold = 2.0 * self.params.escape_clearance_m;
         let tracking = self.params.tracking_policy();
         let marks = self.marks_behind(s0);
-        let grid = StartGrid {
-            offsets_per_edge: 11,
-            theta_range_deg: 90.0,
-            theta_step_deg: 7.5,
-            refine: 0,
-        };
-        let starts = StartSearch {
-            kinematics: &self.kinematics,
-            region: &self.region,
-            path: &self.path,
-            params: &self.params,
-        };
         let mut goals = Vec::new();
         let mut goal_marks = Vec::new();
-        for &m in &marks {
-            let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
-            let at = starts.goals_at(m, duration, threshold, &grid);
+        for (m, at) in self.goal_poses(&marks, s_ref) {
             goal_marks.push((m, at.len()));
             goals.extend(at.into_iter().map(|pose| Goal { s: m, pose }));
         }
@@ -2200,6 +2186,34 @@ impl Controller {
         Some((seq, span))
     }
 
+    /// The goal poses of the re-placement and pivot searches: at each path parameter of `marks`,
+    /// the start search's candidates from which tracking alone keeps LL' ≥ 2w until twice the
+    /// look-ahead past `s_ref`.
+    fn goal_poses(&self, marks: &[f64], s_ref: f64) -> Vec<(f64, Vec<Pose2>)> {
+        let t_path = self.path.duration();
+        let look = self.params.lookahead_s;
+        let threshold = 2.0 * self.params.escape_clearance_m;
+        let grid = StartGrid {
+            offsets_per_edge: 11,
+            theta_range_deg: 90.0,
+            theta_step_deg: 7.5,
+            refine: 0,
+        };
+        let starts = StartSearch {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+            params: &self.params,
+        };
+        marks
+            .iter()
+            .map(|&m| {
+                let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
+                (m, starts.goals_at(m, duration, threshold, &grid))
+            })
+            .collect()
+    }
+
     /// The pivot planner (`control::pivot`) from `shape` at path parameter `s` for a pinch at
     /// `s_ref`: goal poses at the path's corners and turn middles from 20δt behind `s` up to the
     /// pinch, from which tracking alone keeps LL' ≥ 2w until twice the look-ahead past it; a plan of
@@ -2219,22 +2233,8 @@ impl Controller {
         let s_ref = s_ref.max(s);
         let s_range = ((s - 20.0 * dt / t_path).max(0.0), s_ref);
         let marks = pivot::marks_in(&self.path, s_range);
-        let grid = StartGrid {
-            offsets_per_edge: 11,
-            theta_range_deg: 90.0,
-            theta_step_deg: 7.5,
-            refine: 0,
-        };
-        let starts = StartSearch {
-            kinematics: &self.kinematics,
-            region: &self.region,
-            path: &self.path,
-            params: &self.params,
-        };
         let mut goals = Vec::new();
-        for &m in &marks {
-            let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
-            let at = starts.goals_at(m, duration, threshold, &grid);
+        for (m, at) in self.goal_poses(&marks, s_ref) {
             goals.extend(at.into_iter().map(|pose| PivotGoal { s: m, pose }));
         }
         // Whether tracking from a state clears the run past the pinch.
