@@ -16,7 +16,7 @@
 //! `search-nopivot` runs with `pivot_planner` off; `PIVOT=N` runs, for each failed trial, the
 //! pivot planner (`control::pivot`) with N expansions offline from where the run stopped and prints
 //! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`.
-//! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
+//! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
@@ -90,15 +90,25 @@ fn main() {
     let pivot_offline: Option<usize> = std::env::var("PIVOT").ok().and_then(|v| v.parse().ok());
     let (mut pivot_runs, mut pivot_found, mut pivot_wall) = (0usize, 0usize, 0.0f64);
     let mut pivot_motion: Vec<f64> = Vec::new();
+    // Offline: the nearest goal from each search's start (h apart, θ_R apart, s apart) and the
+    // parking cycles' rate across x̂ there.
+    let mut offline_goals: Vec<(f64, f64, f64)> = Vec::new();
+    let mut offline_rates: Vec<f64> = Vec::new();
     let mut diagnoses: BTreeMap<&'static str, usize> = BTreeMap::new();
     // |θ_R − ψ| (°) where each run that stopped on a straight stopped.
     let mut offsets: Vec<f64> = Vec::new();
     // ONLY=i runs trial i alone.
     let only: Option<usize> = std::env::var("ONLY").ok().and_then(|v| v.parse().ok());
+    // TRIALS=i,j,…: those trials alone (a subset, e.g. the failures `VERBOSE=1` lists).
+    let subset: Option<Vec<usize>> = std::env::var("TRIALS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|t| t.trim().parse().ok()).collect());
+    let mut ran_trials = 0usize;
     for i in 0..trials {
-        if only.is_some_and(|o| o != i) {
+        if only.is_some_and(|o| o != i) || subset.as_ref().is_some_and(|l| !l.contains(&i)) {
             continue;
         }
+        ran_trials += 1;
         let drawn = Instant::now();
         let (_, sc, _) = draw_trial(&template, 1, i);
         let draw_s = drawn.elapsed().as_secs_f64();
@@ -372,6 +382,18 @@ fn main() {
                 100.0 * r.best_distance_m,
                 100.0 * r.start_distance_m,
             );
+            // The nearest goal from the start: h's distance, θ_R and s apart; the parking cycles'
+            // rate across x̂ there, and the motion that distance takes at that rate.
+            eprintln!(
+                "trial {i}: nearest goal from the start: h {:.1} cm away, θ_R {:.0}°, {:.1} s of path; parking cycles {:.2} mm/s across x̂, {:.0} s of motion at that rate",
+                100.0 * r.start_goal.0,
+                r.start_goal.1.to_degrees(),
+                r.start_goal.2,
+                1e3 * r.cycle_rate_m_per_s,
+                r.start_goal.0 / r.cycle_rate_m_per_s.max(1e-12)
+            );
+            offline_goals.push(r.start_goal);
+            offline_rates.push(r.cycle_rate_m_per_s);
         }
         if diagnose && !matches!(s.outcome, Outcome::Completed) {
             let what = diagnose_failure(&sc, &rows, i, &mut offsets);
@@ -394,6 +416,23 @@ fn main() {
         }
     }
     if pivot_offline.is_some() {
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
+        let need: Vec<f64> = offline_goals
+            .iter()
+            .zip(&offline_rates)
+            .map(|(g, r)| g.0 / r.max(1e-12))
+            .collect();
+        println!(
+            "  nearest goal from the start, medians: h {:.1} cm away, θ_R {:.0}° apart, {:.1} s of path apart; parking cycles {:.2} mm/s across x̂; {:.0} s of motion at that rate",
+            100.0 * median(offline_goals.iter().map(|g| g.0).collect()),
+            median(offline_goals.iter().map(|g| g.1).collect()).to_degrees(),
+            median(offline_goals.iter().map(|g| g.2).collect()),
+            1e3 * median(offline_rates.clone()),
+            median(need)
+        );
         pivot_motion.sort_by(f64::total_cmp);
         println!(
             "  pivot planner offline: {pivot_found} of {pivot_runs} failures found a plan; motion median {:.0} s; {:.1} s wall over all ({:.2} s each)",
@@ -402,13 +441,13 @@ fn main() {
             pivot_wall / pivot_runs.max(1) as f64
         );
     }
-    let ran = trials - refused;
+    let ran = ran_trials - refused;
     println!(
-        "{}{}{} policy, {trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
+        "{}{}{} policy, {ran_trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
         policy.label(),
         if plain { " (plain)" } else { "" },
         if noseq { " (no sequence search)" } else if rep { " (with the re-placement search)" } else if slide { " (with the leaf slide)" } else if tube { " (with tube following)" } else if nopivot { " (without the pivot planner)" } else { "" },
-        100.0 * completed as f64 / trials as f64
+        100.0 * completed as f64 / ran_trials.max(1) as f64
     );
     // Completion among the paths the feasibility oracle does not refuse (`path_infeasible`).
     let proved = classes.get("path_infeasible").copied().unwrap_or(0);

@@ -719,9 +719,10 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
     // completes, every step of the run in H.
     let (sc, _, s, _) = stopped_trial(1);
     assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
-    let mut with = sc.clone();
-    with.file.controller.pivot_planner = true;
-    let with = Scenario::rebuild(with).unwrap();
+    // From the same start: the one searched without the planner (a new search with it on could
+    // take another).
+    let with = with_pivot_from_the_same_start(&sc);
+    assert_eq!(with.start_shape, sc.start_shape);
     let mut controller = with.controller();
     let (s, rows) = simulate_with(&with, &mut controller);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
@@ -742,4 +743,19 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
     for r in rows.iter().filter(back) {
         assert_eq!(r.phase, "bracket_back", "β = {} at t = {} s", r.beta, r.t);
     }
+}
+
+/// `sc` with the pivot planner on, started from `sc`'s own start pose (`start.auto` off: no new
+/// search, which with the planner on could take another start).
+fn with_pivot_from_the_same_start(sc: &Scenario) -> Scenario {
+    let mut with = sc.clone();
+    with.file.controller.pivot_planner = true;
+    with.file.start.auto = false;
+    with.file.start.x_r = sc.start_shape.x;
+    with.file.start.y_r = sc.start_shape.y;
+    with.file.start.theta_r_deg = sc.start_shape.theta.to_degrees();
+    let mut with = Scenario::rebuild(with).unwrap();
+    // Exactly the searched pose (degrees and back may round).
+    with.start_shape = sc.start_shape;
+    with
 }

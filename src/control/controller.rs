@@ -500,6 +500,8 @@ pub struct Controller {
     pivot_reports: Vec<PivotReport>,
     /// Time the run has taken so far (s).
     run_time: f64,
+    /// The run's time limit (s): `simulation.max_duration_s`, or its default 3T + 2δt·max_repetitions.
+    run_limit_s: f64,
     /// Whether a pivot plan has started in this run.
     pivot_ran: bool,
 }
@@ -544,6 +546,8 @@ impl Controller {
         path: Path,
         params: ControllerParams,
     ) -> Self {
+        let run_limit_s =
+            3.0 * path.duration() + 2.0 * params.bracket_dt_s * params.max_repetitions as f64;
         Self {
             kinematics,
             region,
@@ -564,8 +568,16 @@ impl Controller {
             pivot: None,
             pivot_reports: Vec::new(),
             run_time: 0.0,
+            run_limit_s,
             pivot_ran: false,
         }
+    }
+
+    /// The same controller for a run limited to `seconds` (`simulation.max_duration_s`): plans
+    /// that would not leave time to track the rest of the path within it are not started.
+    pub(crate) fn with_run_limit(mut self, seconds: f64) -> Self {
+        self.run_limit_s = seconds;
+        self
     }
 
     /// What each pivot planner search of this run found (`pivot_planner`), in the order they ran.
@@ -1769,8 +1781,10 @@ impl Controller {
     }
 
     /// The pivot planner (`pivot_planner`) from `shape` at the current s for the pinch at `s_ref`:
-    /// when it finds a plan, the plan starts (its first slide) and its event is returned. Every
-    /// search is recorded.
+    /// when it finds a plan that fits the budgets ([`Self::plan_fits`]), the plan starts (its first
+    /// slide) and its event is returned. Every search is recorded. What a plan costs: its motion
+    /// time counts against the escape's time budget (2δt·max_repetitions) like every motion at the
+    /// switching point, and the whole plan, re-plans included, counts as one repetition.
     fn try_pivot(&mut self, b: &mut Bracket, shape: Pose2, s_ref: f64) -> Option<Event> {
         if !self.params.pivot_planner {
             return None;
@@ -1778,11 +1792,8 @@ impl Controller {
         let (plan, report) =
             self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
         self.pivot_reports.push(report.clone());
-        // A plan that would leave no time to track the rest of the path is not started.
-        if !self.ends_in_time(report.motion_s, report.s_span.1.max(self.s), 1.0) {
-            return None;
-        }
-        let e = self.start_pivot(plan?, &report, s_ref, 0)?;
+        let plan = plan.filter(|p| self.plan_fits(b.elapsed, p, report.motion_s))?;
+        let e = self.start_pivot(plan, &report, s_ref, 0)?;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
@@ -1790,14 +1801,24 @@ impl Controller {
         Some(e)
     }
 
+    /// Whether a pivot plan of `motion_s` seconds of motion may start in an escape that has taken
+    /// `elapsed` (s): its motion must fit in what is left of the escape's time budget
+    /// (2δt·max_repetitions, which every motion at the switching point counts against), and
+    /// tracking the rest of the path from the plan's last move must still end within the run's
+    /// time limit.
+    fn plan_fits(&self, elapsed: f64, plan: &[PivotMove], motion_s: f64) -> bool {
+        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let s_end = plan.last().map_or(self.s, |m| m.s_to);
+        elapsed + motion_s <= budget_s && self.ends_in_time(motion_s, s_end, 1.0)
+    }
+
     /// Whether a run that has taken `run_time` (s) and is at path parameter `s` would still end
-    /// within `fraction` of the run time a scenario gives it by default, 3T + 2δt·max_repetitions,
-    /// after `more` seconds and then tracking the rest of the path at β = 1.
+    /// within `fraction` of the run's time limit (`simulation.max_duration_s`, by default
+    /// 3T + 2δt·max_repetitions) after `more` seconds and then tracking the rest of the path at
+    /// β = 1.
     fn ends_in_time(&self, more: f64, s: f64, fraction: f64) -> bool {
         let t_path = self.path.duration();
-        let run =
-            3.0 * t_path + 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
-        self.run_time + more + (1.0 - s).max(0.0) * t_path <= fraction * run
+        self.run_time + more + (1.0 - s).max(0.0) * t_path <= fraction * self.run_limit_s
     }
 
     /// Starts executing a pivot plan: the first move's slide.
@@ -1919,8 +1940,8 @@ impl Controller {
             let (plan, report) =
                 self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
             self.pivot_reports.push(report.clone());
-            let in_time = self.ends_in_time(report.motion_s, report.s_span.1.max(s), 1.0);
-            if let Some(plan) = plan.filter(|_| in_time) {
+            let elapsed = self.bracket.as_ref().map_or(0.0, |b| b.elapsed);
+            if let Some(plan) = plan.filter(|p| self.plan_fits(elapsed, p, report.motion_s)) {
                 if let Some(e) = self.start_pivot(plan, &report, run.s_ref, run.replans + 1) {
                     return Ok(Some(e));
                 }
@@ -2231,7 +2252,19 @@ impl Controller {
         let tracking = self.params.tracking_policy();
         let dt = self.params.bracket_dt_s;
         let s_ref = s_ref.max(s);
-        let s_range = ((s - 20.0 * dt / t_path).max(0.0), s_ref);
+        let envf = |k: &str, d: f64| -> f64 {
+            std::env::var(k)
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(d)
+        };
+        let back = envf("PV_BACK", 20.0);
+        let expansions = envf("PV_N", expansions as f64) as usize;
+        let ahead = envf("PV_AHEAD", 0.0);
+        let s_range = (
+            (s - back * dt / t_path).max(0.0),
+            (s_ref + ahead * dt / t_path).min(1.0).max(s_ref),
+        );
         let marks = pivot::marks_in(&self.path, s_range);
         let mut goals = Vec::new();
         for (m, at) in self.goal_poses(&marks, s_ref) {
@@ -2253,10 +2286,15 @@ impl Controller {
             s_range,
             marks,
             room_m: MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape)),
-            test_within_m: 0.015,
-            max_tests: 400,
-            time_weight_m_per_s: 2e-4,
+            test_within_m: envf("PV_TEST", 0.015),
+            max_tests: envf("PV_TESTS", 400.0) as usize,
+            time_weight_m_per_s: envf("PV_TW", 2e-4),
             s_weight_m_per_s: 2e-3,
+            cell: (
+                envf("PV_CH", 1.5e-3),
+                envf("PV_CT", 1.0).to_radians(),
+                envf("PV_CS", 0.5),
+            ),
         };
         let model = PivotModel {
             kinematics: &self.kinematics,

@@ -42,7 +42,7 @@
 //! would take it (integrated without H, 1 s steps): the weighted distance there to that
 //! parameter's nearest goal (across its g, 0.3 × along it, 3a per radian), plus 2 mm per second of
 //! path to get there, plus 0.2 mm per second of motion spent (slides at the α servo's pace to
-//! 0.2 mm, pivots at β = ±1). Comparing a node with goals at its own s instead ranked nodes that
+//! 0.05 mm, where the controller ends them, pivots at β = ±1). Comparing a node with goals at its own s instead ranked nodes that
 //! matched a goal's pose seconds of path before its s — where a turn then swings θ_R by tens of
 //! degrees — best, and found plans for 11 of the benchmark's 55 failures against 24. A node within
 //! 1.5 cm of a goal (the first 400), or the nearest yet, is tested by tracking, from itself and
@@ -310,6 +310,8 @@ pub struct PivotBounds {
     pub time_weight_m_per_s: f64,
     /// Metres of distance per second of path between a node's s and a goal's.
     pub s_weight_m_per_s: f64,
+    /// Cells of the deduplication: of h (m), of θ_R (rad) and of s (s of path).
+    pub cell: (f64, f64, f64),
 }
 
 /// What a planner search found.
@@ -337,6 +339,12 @@ pub struct PivotReport {
     pub best_distance_m: f64,
     /// Path parameters the plan spans (lowest, highest).
     pub s_span: (f64, f64),
+    /// The goal nearest the start (weighted): how far its h is from the start's (m), its θ_R
+    /// (rad) and its path parameter (s of path).
+    pub start_goal: (f64, f64, f64),
+    /// The fastest parking cycle from the start: h's motion across the start's heading per second
+    /// of the cycle's motion (m/s).
+    pub cycle_rate_m_per_s: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -389,12 +397,17 @@ fn nearest(goals: &[PivotGoal], shape: &Pose2, s: f64, a: f64, t_path: f64, sw: 
 /// A child of a node: the moves that reach it from the node, h, θ_R, s and the motion time so far.
 type Child = (Vec<PivotMove>, Vector2<f64>, f64, f64, f64);
 
-/// The time a slide of `dist` (m) takes on the α servo of rate `rate` (1/s): to within 0.2 mm.
+/// How near its place a slide ends (m): the controller ends a slide when h is this near its place
+/// along x̂ (`Controller::pivot_step`).
+pub(crate) const SLIDE_DONE_M: f64 = 5e-5;
+
+/// The time a slide of `dist` (m) takes on the α servo of rate `rate` (1/s): to within
+/// [`SLIDE_DONE_M`], as the controller runs it.
 fn slide_time(dist: f64, rate: f64) -> f64 {
-    if dist <= 2e-4 {
+    if dist <= SLIDE_DONE_M {
         0.0
     } else {
-        (dist / 2e-4).ln() / rate.max(1e-9)
+        (dist / SLIDE_DONE_M).ln() / rate.max(1e-9)
     }
 }
 
@@ -424,6 +437,8 @@ pub(crate) fn plan(
         start_distance_m: d0,
         best_distance_m: d0,
         s_span: (s0, s0),
+        start_goal: (f64::NAN, f64::NAN, f64::NAN),
+        cycle_rate_m_per_s: 0.0,
     };
     if goals.is_empty() {
         return (None, report);
@@ -451,10 +466,10 @@ pub(crate) fn plan(
     };
     let cell = |h: Vector2<f64>, th: f64, s: f64| {
         (
-            (h.x / 1.5e-3).round() as i64,
-            (h.y / 1.5e-3).round() as i64,
-            (wrap_angle(th) / 1f64.to_radians()).round() as i64,
-            (s * t_path / 0.5).round() as i64,
+            (h.x / bounds.cell.0).round() as i64,
+            (h.y / bounds.cell.0).round() as i64,
+            (wrap_angle(th) / bounds.cell.1).round() as i64,
+            (s * t_path / bounds.cell.2).round() as i64,
         )
     };
     let h0 = hand_point(&shape0, a);
@@ -462,7 +477,7 @@ pub(crate) fn plan(
     seen.insert(cell(h0, shape0.theta, s0));
     let mut heap = BinaryHeap::new();
     let mut next_id = 0usize;
-    heap.push(Node {
+    let root = Node {
         rank: d0,
         id: 0,
         hand: h0,
@@ -470,8 +485,25 @@ pub(crate) fn plan(
         s: s0,
         time: 0.0,
         moves: Vec::new(),
-    });
-    let margin = 5e-4_f64.max(bounds.room_m);
+    };
+    // How far the nearest goal is, and how fast the parking cycles move h across x̂ from here.
+    if let Some(g) = goals.iter().min_by(|p, q| {
+        let d = |g: &PivotGoal| nearest(&[*g], &shape0, s0, a, t_path, sw);
+        d(p).total_cmp(&d(q))
+    }) {
+        report.start_goal = (
+            (hand_point(&g.pose, a) - h0).norm(),
+            wrap_angle(g.pose.theta - shape0.theta).abs(),
+            (g.s - s0).abs() * t_path,
+        );
+    }
+    let y0 = Vector2::new(-shape0.theta.sin(), shape0.theta.cos());
+    report.cycle_rate_m_per_s = expand(model, bounds, servo_rate, &root)
+        .iter()
+        .filter(|c| c.0.len() == 2 && c.4 > 0.0)
+        .map(|c| (c.1 - h0).dot(&y0).abs() / c.4)
+        .fold(0.0, f64::max);
+    heap.push(root);
     let mut best_d = d0;
     let finish = |mut report: PivotReport, moves: Vec<PivotMove>, time: f64| {
         report.found = true;
@@ -489,113 +521,7 @@ pub(crate) fn plan(
             break;
         }
         report.expanded += 1;
-        let shape = shape_at(node.hand, node.theta, a);
-        let u = Vector2::new(node.theta.cos(), node.theta.sin());
-        let mut places = vec![0.0];
-        places.extend(model.slide_places(&shape, bounds.slide_places, margin, bounds.room_m));
-        // Pivot ends: ± each length, and the marks, within range.
-        let mut ends: Vec<f64> = Vec::new();
-        for &l in &bounds.pivot_lengths_s {
-            for dir in [-1.0, 1.0] {
-                let e = node.s + dir * l / t_path;
-                if e >= bounds.s_range.0 && e <= bounds.s_range.1 {
-                    ends.push(e);
-                }
-            }
-        }
-        for &m in &bounds.marks {
-            if (m - node.s).abs() * t_path > 0.25 && m >= bounds.s_range.0 && m <= bounds.s_range.1
-            {
-                ends.push(m);
-            }
-        }
-        // Each child: the moves that reach it, its state and the motion time so far.
-        let mut children: Vec<Child> = Vec::new();
-        for &t in &places {
-            let hand = node.hand + t * u;
-            let slid = node.time + slide_time(t.abs(), servo_rate);
-            // A slide alone (at the node's s), then each pivot from there.
-            if t != 0.0 {
-                children.push((
-                    vec![PivotMove {
-                        hand,
-                        theta: node.theta,
-                        s_from: node.s,
-                        s_to: node.s,
-                        theta_end: node.theta,
-                    }],
-                    hand,
-                    node.theta,
-                    node.s,
-                    slid,
-                ));
-            }
-            for &e in &ends {
-                // A pivot that would leave H stops short of it; one that moved less than a quarter
-                // second of path is no move.
-                let (th, reached) = model.pivot_until(hand, node.theta, node.s, e, bounds.room_m);
-                if (reached - node.s).abs() * t_path >= 0.25 {
-                    children.push((
-                        vec![PivotMove {
-                            hand,
-                            theta: node.theta,
-                            s_from: node.s,
-                            s_to: reached,
-                            theta_end: th,
-                        }],
-                        hand,
-                        th,
-                        reached,
-                        slid + (reached - node.s).abs() * t_path,
-                    ));
-                }
-            }
-        }
-        // Parking cycles: slide, pivot out, slide, pivot back to the node's s. On a straight move θ_R
-        // comes back to where it was and h has moved across x̂ by about the second slide times the
-        // angle turned; in a turn θ_R also changes, by the angle times the two slides' difference
-        // along x̂ over 2a.
-        let mut cycle_places = vec![0.0];
-        cycle_places.extend(model.slide_places(&shape, bounds.cycle_places, margin, bounds.room_m));
-        for &t1 in &cycle_places {
-            let hand1 = node.hand + t1 * u;
-            let slid1 = node.time + slide_time(t1.abs(), servo_rate);
-            for &l in &bounds.cycle_lengths_s {
-                for dir in [-1.0, 1.0] {
-                    let e = (node.s + dir * l / t_path).clamp(bounds.s_range.0, bounds.s_range.1);
-                    let (th1, r1) = model.pivot_until(hand1, node.theta, node.s, e, bounds.room_m);
-                    if (r1 - node.s).abs() * t_path < 0.25 {
-                        continue;
-                    }
-                    let out = PivotMove {
-                        hand: hand1,
-                        theta: node.theta,
-                        s_from: node.s,
-                        s_to: r1,
-                        theta_end: th1,
-                    };
-                    let mid = shape_at(hand1, th1, a);
-                    let u1 = Vector2::new(th1.cos(), th1.sin());
-                    let time1 = slid1 + (r1 - node.s).abs() * t_path;
-                    for t2 in model.slide_places(&mid, bounds.cycle_places, margin, bounds.room_m) {
-                        let hand2 = hand1 + t2 * u1;
-                        let Some(th2) = model.pivot(hand2, th1, r1, node.s, bounds.room_m) else {
-                            continue;
-                        };
-                        let back = PivotMove {
-                            hand: hand2,
-                            theta: th1,
-                            s_from: r1,
-                            s_to: node.s,
-                            theta_end: th2,
-                        };
-                        let time =
-                            time1 + slide_time(t2.abs(), servo_rate) + (r1 - node.s).abs() * t_path;
-                        children.push((vec![out, back], hand2, th2, node.s, time));
-                    }
-                }
-            }
-        }
+        let children = expand(model, bounds, servo_rate, &node);
         for (added, hand, th, s, time) in children {
             if !seen.insert(cell(hand, th, s)) {
                 continue;
@@ -646,6 +572,127 @@ pub(crate) fn plan(
         }
     }
     (None, report)
+}
+
+/// The children of a node: every slide, pivot and parking cycle from it that stays in H with the
+/// escapes' room, each with the moves that reach it from the node, its state and the motion time
+/// so far.
+fn expand(
+    model: &PivotModel<'_>,
+    bounds: &PivotBounds,
+    servo_rate: f64,
+    node: &Node,
+) -> Vec<Child> {
+    let a = model.a();
+    let t_path = model.path.duration();
+    let margin = 5e-4_f64.max(bounds.room_m);
+    let shape = shape_at(node.hand, node.theta, a);
+    let u = Vector2::new(node.theta.cos(), node.theta.sin());
+    let mut places = vec![0.0];
+    places.extend(model.slide_places(&shape, bounds.slide_places, margin, bounds.room_m));
+    // Pivot ends: ± each length, and the marks, within range.
+    let mut ends: Vec<f64> = Vec::new();
+    for &l in &bounds.pivot_lengths_s {
+        for dir in [-1.0, 1.0] {
+            let e = node.s + dir * l / t_path;
+            if e >= bounds.s_range.0 && e <= bounds.s_range.1 {
+                ends.push(e);
+            }
+        }
+    }
+    for &m in &bounds.marks {
+        if (m - node.s).abs() * t_path > 0.25 && m >= bounds.s_range.0 && m <= bounds.s_range.1 {
+            ends.push(m);
+        }
+    }
+    // Each child: the moves that reach it, its state and the motion time so far.
+    let mut children: Vec<Child> = Vec::new();
+    for &t in &places {
+        let hand = node.hand + t * u;
+        let slid = node.time + slide_time(t.abs(), servo_rate);
+        // A slide alone (at the node's s), then each pivot from there.
+        if t != 0.0 {
+            children.push((
+                vec![PivotMove {
+                    hand,
+                    theta: node.theta,
+                    s_from: node.s,
+                    s_to: node.s,
+                    theta_end: node.theta,
+                }],
+                hand,
+                node.theta,
+                node.s,
+                slid,
+            ));
+        }
+        for &e in &ends {
+            // A pivot that would leave H stops short of it; one that moved less than a quarter
+            // second of path is no move.
+            let (th, reached) = model.pivot_until(hand, node.theta, node.s, e, bounds.room_m);
+            if (reached - node.s).abs() * t_path >= 0.25 {
+                children.push((
+                    vec![PivotMove {
+                        hand,
+                        theta: node.theta,
+                        s_from: node.s,
+                        s_to: reached,
+                        theta_end: th,
+                    }],
+                    hand,
+                    th,
+                    reached,
+                    slid + (reached - node.s).abs() * t_path,
+                ));
+            }
+        }
+    }
+    // Parking cycles: slide, pivot out, slide, pivot back to the node's s. On a straight move θ_R
+    // comes back to where it was and h has moved across x̂ by about the second slide times the
+    // angle turned; in a turn θ_R also changes, by the angle times the two slides' difference
+    // along x̂ over 2a.
+    let mut cycle_places = vec![0.0];
+    cycle_places.extend(model.slide_places(&shape, bounds.cycle_places, margin, bounds.room_m));
+    for &t1 in &cycle_places {
+        let hand1 = node.hand + t1 * u;
+        let slid1 = node.time + slide_time(t1.abs(), servo_rate);
+        for &l in &bounds.cycle_lengths_s {
+            for dir in [-1.0, 1.0] {
+                let e = (node.s + dir * l / t_path).clamp(bounds.s_range.0, bounds.s_range.1);
+                let (th1, r1) = model.pivot_until(hand1, node.theta, node.s, e, bounds.room_m);
+                if (r1 - node.s).abs() * t_path < 0.25 {
+                    continue;
+                }
+                let out = PivotMove {
+                    hand: hand1,
+                    theta: node.theta,
+                    s_from: node.s,
+                    s_to: r1,
+                    theta_end: th1,
+                };
+                let mid = shape_at(hand1, th1, a);
+                let u1 = Vector2::new(th1.cos(), th1.sin());
+                let time1 = slid1 + (r1 - node.s).abs() * t_path;
+                for t2 in model.slide_places(&mid, bounds.cycle_places, margin, bounds.room_m) {
+                    let hand2 = hand1 + t2 * u1;
+                    let Some(th2) = model.pivot(hand2, th1, r1, node.s, bounds.room_m) else {
+                        continue;
+                    };
+                    let back = PivotMove {
+                        hand: hand2,
+                        theta: th1,
+                        s_from: r1,
+                        s_to: node.s,
+                        theta_end: th2,
+                    };
+                    let time =
+                        time1 + slide_time(t2.abs(), servo_rate) + (r1 - node.s).abs() * t_path;
+                    children.push((vec![out, back], hand2, th2, node.s, time));
+                }
+            }
+        }
+    }
+    children
 }
 
 /// The corners of the path and the middles of its turns within `range` (path parameter).

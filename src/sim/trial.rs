@@ -131,6 +131,7 @@ impl TrialSetup {
             self.path.clone(),
             params,
         )
+        .with_run_limit(self.max_duration_s)
     }
 
     /// The camera, its first frame at −latency so that frames arrive on `k·period` from t = 0.
