@@ -40,7 +40,8 @@
 //!
 //! `--step-error B` sets the three local error bounds of the default run; `--tracking-error B` and
 //! `--escape-error B` then set one of the closed loop's two (`closed_loop_step_error_m`,
-//! `escape_step_error_m`).
+//! `escape_step_error_m`); `--near-slip-error B` and `--near-slip-utilisation U` the bound while a
+//! patch is near its stick/slip boundary (`near_slip_step_error_m`, `near_slip_utilisation`).
 //!
 //! Each case ends with a verdict on its judged metrics other than the slip integrals: inside;
 //! outside with the reference sensitive (with `--cloud`, a start moved by the default's own size
@@ -185,11 +186,19 @@ struct Bounds {
     tracking: Option<f64>,
     /// The closed loop's in switching-point motions (`--escape-error`).
     escape: Option<f64>,
+    /// Near a stick/slip boundary (`--near-slip-error`).
+    near_slip: Option<f64>,
+    /// The utilisation from which a patch is near it (`--near-slip-utilisation`).
+    near_slip_utilisation: Option<f64>,
 }
 
 impl Bounds {
     fn any(&self) -> bool {
-        self.all.is_some() || self.tracking.is_some() || self.escape.is_some()
+        self.all.is_some()
+            || self.tracking.is_some()
+            || self.escape.is_some()
+            || self.near_slip.is_some()
+            || self.near_slip_utilisation.is_some()
     }
 
     /// `sc` with these bounds.
@@ -207,6 +216,12 @@ impl Bounds {
         if let Some(b) = self.escape {
             implicit.escape_step_error_m = b;
         }
+        if let Some(b) = self.near_slip {
+            implicit.near_slip_step_error_m = Some(b);
+        }
+        if let Some(u) = self.near_slip_utilisation {
+            implicit.near_slip_utilisation = u;
+        }
         Scenario::rebuild(sc).expect("valid error bound")
     }
 }
@@ -223,11 +238,13 @@ fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, Vec<Trajector
 const BEFORE_PARTING_S: f64 = 1.0;
 
 /// The flags that take a value (the value is not the trial count).
-const VALUE_FLAGS: [&str; 8] = [
+const VALUE_FLAGS: [&str; 10] = [
     "--reference-dt",
     "--step-error",
     "--tracking-error",
     "--escape-error",
+    "--near-slip-error",
+    "--near-slip-utilisation",
     "--perturb",
     "--check-dt",
     "--only",
@@ -421,6 +438,8 @@ fn main() {
         all: flag(&args, "--step-error", "a local error bound in metres"),
         tracking: flag(&args, "--tracking-error", "a local error bound in metres"),
         escape: flag(&args, "--escape-error", "a local error bound in metres"),
+        near_slip: flag(&args, "--near-slip-error", "a local error bound in metres"),
+        near_slip_utilisation: flag(&args, "--near-slip-utilisation", "a utilisation (0–1)"),
     };
     let perturb: Option<f64> = flag(&args, "--perturb", "a distance in metres");
     let check_dt: Option<f64> = flag(&args, "--check-dt", "a step length in seconds");

@@ -13,7 +13,8 @@
 //! ```
 //!
 //! `--step-error B` sets all three local error bounds of the first run (`--tracking-error`,
-//! `--escape-error` one of the closed loop's); `--own-dt S` runs it at fixed steps of S instead;
+//! `--escape-error` one of the closed loop's; `--near-slip-error B` and `--near-slip-utilisation U`
+//! the bound while a patch is near its stick/slip boundary); `--own-dt S` runs it at fixed steps of S instead;
 //! `--perturb D` moves its robot's start by D metres along the sheet's x axis (`--perturb-y D`
 //! along y, `--perturb-theta-deg A` in θ_R), and alone (no bound) makes it the reference again
 //! with its start moved; `--reference-dt S` the
@@ -96,11 +97,17 @@ fn main() {
     let tracking: Option<f64> = arg(&args, "--tracking-error");
     let escape: Option<f64> = arg(&args, "--escape-error");
     let own_dt: Option<f64> = arg(&args, "--own-dt");
+    let near_slip: Option<f64> = arg(&args, "--near-slip-error");
+    let near_slip_utilisation: Option<f64> = arg(&args, "--near-slip-utilisation");
     // `--perturb-y D`, `--perturb-theta-deg A`: the start moved along the sheet's y axis or in θ_R.
     let perturb_y: Option<f64> = arg(&args, "--perturb-y");
     let perturb_theta: Option<f64> = arg(&args, "--perturb-theta-deg");
     let moved = perturb.is_some() || perturb_y.is_some() || perturb_theta.is_some();
-    let bounds_given = bound.is_some() || tracking.is_some() || escape.is_some();
+    let bounds_given = bound.is_some()
+        || tracking.is_some()
+        || escape.is_some()
+        || near_slip.is_some()
+        || near_slip_utilisation.is_some();
     // A moved start alone moves the reference's start; with a bound it moves the adaptive run's.
     let mut own = if moved && !bounds_given {
         reference.clone()
@@ -122,6 +129,13 @@ fn main() {
     }
     if let Some(b) = escape {
         implicit.escape_step_error_m = b;
+    }
+    // `--near-slip-error B` / `--near-slip-utilisation U`: the bound near a stick/slip boundary.
+    if let Some(b) = near_slip {
+        implicit.near_slip_step_error_m = Some(b);
+    }
+    if let Some(u) = near_slip_utilisation {
+        implicit.near_slip_utilisation = u;
     }
     // `--own-dt S`: the first run at fixed steps of S instead (two references against each other).
     if let Some(dt) = own_dt {

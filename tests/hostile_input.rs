@@ -283,6 +283,8 @@ fn valid_document(physics_plant: bool) -> Vec<Section> {
                 ("step_error_m", "1e-7"),
                 ("escape_step_error_m", "3e-7"),
                 ("closed_loop_step_error_m", "1e-5"),
+                ("near_slip_step_error_m", "1e-7"),
+                ("near_slip_utilisation", "0.9"),
             ],
         ),
         sc(
@@ -460,6 +462,8 @@ const SCHEMA: &[Bounded] = &[
         1e-12,
         1e-3,
     ),
+    f("[physics.implicit]", "near_slip_step_error_m", 1e-12, 1e-3),
+    f("[physics.implicit]", "near_slip_utilisation", 0.5, 1.0),
     int("[physics.joints]", "pgs_iterations", 1.0, 1e3),
     f("[physics.joints]", "rigidity_per_s", 1e2, 1e12),
     f("[physics.joints]", "slip_force_tolerance_n", 0.0, 10.0),

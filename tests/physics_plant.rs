@@ -855,3 +855,72 @@ fn the_closed_loops_tracking_bound_applies_only_while_the_loop_tracks() {
     p.implicit.step_error_m = 1e-7;
     assert!(untold(&p) > tight_steps);
 }
+
+/// The framed push of [`framed_push`] (told the loop does not track, so under
+/// `escape_step_error_m`) under `p`: its solver figures and end state.
+fn framed_push_stats(p: &PhysicsParams) -> (mobipulator::plant::physics::PhysicsStats, PlantState) {
+    let mut plant = physics(p);
+    framed_push(&mut plant, false);
+    (plant.stats(), plant.state())
+}
+
+#[test]
+fn the_near_slip_bound_applies_only_while_a_patch_is_near_its_limit() {
+    let mut p = PhysicsParams::default();
+    p.implicit.escape_step_error_m = 3e-7;
+    // O-rings of μ 0.4 on the sheet: the push's turns take a hand's patch to 0.98 of its limit
+    // surface at the most, and only for part of the motion.
+    p.ring_on_paper = FrictionPair::new(0.4, 0.32);
+    p.implicit.near_slip_step_error_m = None;
+    let (plain, plain_end) = framed_push_stats(&p);
+    let peak = plain.max_utilisation;
+    assert!((0.9..0.99).contains(&peak), "highest utilisation {peak}");
+    assert_eq!(plain.step_lengths.near_slip_steps, 0);
+    // A threshold above the highest utilisation reached: the steps and the motion of the plain
+    // run, to the bit.
+    p.implicit.near_slip_step_error_m = Some(3e-8);
+    p.implicit.near_slip_utilisation = 0.99;
+    let (above, above_end) = framed_push_stats(&p);
+    assert_eq!(
+        (above.steps, above.step_lengths.near_slip_steps),
+        (plain.steps, 0)
+    );
+    assert_eq!(above_end, plain_end);
+    // A near-slip bound looser than the motion's changes nothing either: the tighter one applies.
+    p.implicit.near_slip_step_error_m = Some(1e-6);
+    p.implicit.near_slip_utilisation = 0.9;
+    let (looser, looser_end) = framed_push_stats(&p);
+    assert_eq!(
+        (looser.steps, looser.step_lengths.near_slip_steps),
+        (plain.steps, 0)
+    );
+    assert_eq!(looser_end, plain_end);
+    // Under the threshold of 0.9: a bound ten times tighter than the motion's plans the steps
+    // after each step that ends with a patch at 0.9 or more of its limit, and only those, so
+    // more steps, some of them under it and most not.
+    p.implicit.near_slip_step_error_m = Some(3e-8);
+    let (near, near_end) = framed_push_stats(&p);
+    let n = near.step_lengths.near_slip_steps;
+    assert!(
+        near.steps > plain.steps,
+        "{} against {} steps",
+        near.steps,
+        plain.steps
+    );
+    assert!(
+        n > 0 && 2 * n < near.steps,
+        "{n} of {} steps near slip",
+        near.steps
+    );
+    // Lower the threshold and more of the motion is near slip.
+    p.implicit.near_slip_utilisation = 0.7;
+    let (lower, _) = framed_push_stats(&p);
+    assert!(
+        lower.step_lengths.near_slip_steps > n && lower.steps > near.steps,
+        "{lower:?}"
+    );
+    // The same motion: 2 s of a push, within the steps' accuracy target (0.5 mm) of the plain run.
+    let d = (near_end.paper.position() - plain_end.paper.position()).norm();
+    let r = (near_end.robot.position() - plain_end.robot.position()).norm();
+    assert!(d < 0.5e-3 && r < 0.5e-3, "sheet {d} m, robot {r} m apart");
+}

@@ -323,6 +323,23 @@ pub struct ImplicitParams {
     /// 1e-7 m R trial 14 is inside and the perfect-robot hexagon takes 2.4–3.0 times the CPU
     /// time. Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
+    /// Adaptive steps, either loop: the local error bound (m) while a patch is near its stick/slip
+    /// boundary (a wheel's utilisation of its limit surface at least `near_slip_utilisation` at a
+    /// step's end, sliding included), where it is tighter than the motion's bound (`step_error_m`,
+    /// `escape_step_error_m`, `closed_loop_step_error_m`). Absent by default (no such bound): on
+    /// the realistic hexagon's closed-loop trials, whose fighting wheels keep a patch near its
+    /// limit much of the time, 1e-7 m from 0.9 takes 1.7–2.1 times the CPU time and brings no
+    /// case inside. `switch_r_closed_loop.toml` sets 1e-7 m: there a foot near its limit decides
+    /// whether it sticks again or slides on (realistic R closed-loop trial 14), and R trials 4
+    /// and 14 come within 0.5 mm and 0.1° of the fixed 0.25 ms reference at about 1.15 times
+    /// the R trials' CPU time (README). Range 1e-12–1e-3 m.
+    pub near_slip_step_error_m: Option<f64>,
+    /// Adaptive steps: the utilisation of a wheel's limit surface (0–1; 1 is sliding) from which
+    /// its patch counts as near its stick/slip boundary and `near_slip_step_error_m` applies. 0.9:
+    /// from 0.95 R trial 14's foot, at 0.99 of its limit before it sticks again, is not held to
+    /// the bound early enough and the trial ends 3.2 mm and 1.2° from the reference (README).
+    /// Range 0.5–1.
+    pub near_slip_utilisation: f64,
     /// Adaptive steps: reject a step longer than `min_dt_s` in which a patch changed between
     /// sticking and sliding, reached or left the sheet's edge, or the sheet started or stopped on
     /// the desk, or whose error estimate is over four times the bound, and take it again shorter
@@ -366,6 +383,8 @@ impl Default for ImplicitParams {
             step_error_m: 1.0e-7,
             escape_step_error_m: 3.0e-7,
             closed_loop_step_error_m: 1.0e-5,
+            near_slip_step_error_m: None,
+            near_slip_utilisation: 0.9,
             reject_event_steps: false,
             newton_tolerance_m_s: 1.0e-8,
             rigidity_per_s: 1.0e9,
@@ -393,6 +412,16 @@ impl ImplicitParams {
             1e-12,
             1e-3,
             "m",
+        )?;
+        if let Some(b) = self.near_slip_step_error_m {
+            bounds::range("near_slip_step_error_m", b, 1e-12, 1e-3, "m")?;
+        }
+        bounds::range(
+            "near_slip_utilisation",
+            self.near_slip_utilisation,
+            0.5,
+            1.0,
+            "",
         )?;
         bounds::range(
             "newton_tolerance_m_s",
@@ -832,20 +861,31 @@ impl PhysicsParams {
 
     /// How this plant steps, in words: `adaptive 0.250 ms–20.000 ms, local error bound 1.0e-7 m` (in
     /// closed loop, `closed_loop`: the switching-point motions' bound and the bound while it
-    /// tracks), or `fixed 1.000 ms`.
+    /// tracks; then the near-slip bound where it is tighter than one of them), or `fixed 1.000
+    /// ms`.
     pub fn step_mode(&self, closed_loop: bool) -> String {
         let ms = |t: f64| format!("{:.3} ms", 1e3 * t);
         if !self.adaptive_steps() {
             return format!("fixed {}", ms(self.dt_s));
         }
-        let bounds = if closed_loop {
-            format!(
-                "{:.1e} m, {:.1e} m while tracking",
-                self.implicit.escape_step_error_m, self.implicit.closed_loop_step_error_m
+        let i = &self.implicit;
+        let (mut bounds, loosest) = if closed_loop {
+            (
+                format!(
+                    "{:.1e} m, {:.1e} m while tracking",
+                    i.escape_step_error_m, i.closed_loop_step_error_m
+                ),
+                i.escape_step_error_m.max(i.closed_loop_step_error_m),
             )
         } else {
-            format!("{:.1e} m", self.implicit.step_error_m)
+            (format!("{:.1e} m", i.step_error_m), i.step_error_m)
         };
+        if let Some(b) = i.near_slip_step_error_m.filter(|b| *b < loosest) {
+            bounds += &format!(
+                ", at most {b:.1e} m near slip (utilisation ≥ {:.2})",
+                i.near_slip_utilisation
+            );
+        }
         format!(
             "adaptive {}–{}, local error bound {bounds}",
             ms(self.implicit.min_dt_s),
@@ -880,6 +920,8 @@ mod tests {
     #[test]
     fn the_step_mode_names_the_bounds_that_apply() {
         let mut p = PhysicsParams::default();
+        // No near-slip bound (the default): none named.
+        assert_eq!(p.implicit.near_slip_step_error_m, None);
         assert!(p.adaptive_steps());
         let open = p.step_mode(false);
         let closed = p.step_mode(true);
@@ -895,6 +937,18 @@ mod tests {
         );
         assert_ne!(p.implicit.step_error_m, p.implicit.escape_step_error_m);
         assert!(closed.ends_with(&bounds), "{closed}");
+        // One tighter than the closed loop's but not the open loop's: named in closed loop only.
+        p.implicit.step_error_m = 1e-7;
+        p.implicit.escape_step_error_m = 3e-7;
+        p.implicit.near_slip_step_error_m = Some(1e-7);
+        p.implicit.near_slip_utilisation = 0.9;
+        assert!(
+            p.step_mode(true)
+                .ends_with("while tracking, at most 1.0e-7 m near slip (utilisation ≥ 0.90)"),
+            "{}",
+            p.step_mode(true)
+        );
+        assert!(p.step_mode(false).ends_with("bound 1.0e-7 m"));
         p.implicit.step = StepKind::Fixed;
         assert_eq!(p.step_mode(true), format!("fixed {:.3} ms", 1e3 * p.dt_s));
     }

@@ -106,6 +106,9 @@ pub struct PhysicsPlant {
     /// `escape_step_error_m`, and `closed_loop_step_error_m` while it tracks the path; the open
     /// loop keeps `step_error_m` throughout.
     bounds: [f64; 2],
+    /// A wheel whose utilisation of its limit surface is at least this after a step is near its
+    /// stick/slip boundary: the next step is planned under `near_slip_step_error_m`.
+    near_slip_utilisation: f64,
     /// The state before the step under way, to take it again shorter if it is rejected.
     saved: Option<Box<Saved>>,
 }
@@ -145,6 +148,7 @@ impl PhysicsPlant {
         let steps = if params.adaptive_steps() {
             StepControl::new(implicit.min_dt_s, implicit.max_dt_s, implicit.step_error_m)
                 .with_rejection(implicit.reject_event_steps)
+                .with_near_slip_bound(implicit.near_slip_step_error_m.unwrap_or(f64::INFINITY))
         } else {
             StepControl::new(params.dt_s, params.dt_s, f64::INFINITY)
         };
@@ -172,6 +176,7 @@ impl PhysicsPlant {
                 implicit.escape_step_error_m,
                 implicit.closed_loop_step_error_m,
             ],
+            near_slip_utilisation: implicit.near_slip_utilisation,
             saved: None,
         };
         plant.update_sheet_kinetic();
@@ -284,6 +289,12 @@ impl PhysicsPlant {
             .zip(fractions)
             .map(|(w, f)| (w.paper_fraction - f).abs())
             .fold(0.0, f64::max);
+        let near_slip = self
+            .scene
+            .wheels
+            .iter()
+            .any(|w| w.utilisation >= self.near_slip_utilisation);
+        self.steps.set_near_slip(near_slip);
         self.steps.step_taken(h, error, share_change, event);
         self.stats.step_lengths = self.steps.stats;
         Ok(true)

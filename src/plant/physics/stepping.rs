@@ -114,6 +114,9 @@ pub struct StepStats {
     pub rejected: u64,
     /// Of those, the steps rejected for an event in them.
     pub rejected_for_event: u64,
+    /// Steps planned under the near-slip bound (`near_slip_step_error_m`): a patch's utilisation of
+    /// its limit surface was at least `near_slip_utilisation` at the end of the step before.
+    pub near_slip_steps: u64,
     /// What set each step's length.
     pub caps: StepCaps,
 }
@@ -123,7 +126,15 @@ pub struct StepStats {
 pub(crate) struct StepControl {
     shortest_s: f64,
     longest_s: f64,
+    /// The bound of the motion under way (m): `step_error_m` in open loop, the closed loop's
+    /// tracking or switching-point bound.
     bound_m: f64,
+    /// The bound while a patch is near its stick/slip boundary (m); the tighter of the two applies.
+    near_slip_bound_m: f64,
+    /// Whether a patch is near its stick/slip boundary after the last step.
+    near_slip: bool,
+    /// Whether `next_s` was planned under the near-slip bound (tighter than the motion's).
+    planned_near_slip: bool,
     /// Whether steps with an event or a large error are rejected (`reject_event_steps`).
     reject: bool,
     /// The length the next step would have with no event and no `advance` end in the way (s).
@@ -141,6 +152,9 @@ impl StepControl {
             shortest_s,
             longest_s: longest_s.max(shortest_s),
             bound_m,
+            near_slip_bound_m: f64::INFINITY,
+            near_slip: false,
+            planned_near_slip: false,
             reject: false,
             next_s: shortest_s,
             cap: Cap::Event,
@@ -154,9 +168,31 @@ impl StepControl {
         self
     }
 
-    /// The local error bound from the next step on (m).
+    /// Holds the steps to `bound_m` (m) while a patch is near its stick/slip boundary
+    /// ([`Self::set_near_slip`]), where it is tighter than the motion's bound.
+    pub(crate) fn with_near_slip_bound(mut self, bound_m: f64) -> Self {
+        self.near_slip_bound_m = bound_m;
+        self
+    }
+
+    /// The local error bound of the motion under way from the next step on (m).
     pub(crate) fn set_bound(&mut self, bound_m: f64) {
         self.bound_m = bound_m;
+    }
+
+    /// Whether a patch is near its stick/slip boundary now: the next step is planned under the
+    /// near-slip bound where that is tighter.
+    pub(crate) fn set_near_slip(&mut self, near: bool) {
+        self.near_slip = near;
+    }
+
+    /// The local error bound that plans the next step (m).
+    fn bound(&self) -> f64 {
+        if self.near_slip {
+            self.bound_m.min(self.near_slip_bound_m)
+        } else {
+            self.bound_m
+        }
     }
 
     /// Whether the steps adapt (else they are all `shortest_s`, cut into equal parts per advance).
@@ -178,7 +214,7 @@ impl StepControl {
     /// Whether a step (one that [`Self::may_reject`]) with error estimate `error_m`, and an event
     /// in it or not, is rejected.
     pub(crate) fn rejects(&self, error_m: f64, event: bool) -> bool {
-        event || error_m > REJECT * self.bound_m
+        event || error_m > REJECT * self.bound()
     }
 
     /// A step of `h_s` rejected, for an event in it (or a state that is not finite), or for its
@@ -191,7 +227,7 @@ impl StepControl {
             self.next_s = self.shortest_s;
             self.cap = Cap::Event;
         } else {
-            let factor = (SAFETY * (self.bound_m / error_m).sqrt()).clamp(SHRINK, 1.0);
+            let factor = (SAFETY * (self.bound() / error_m).sqrt()).clamp(SHRINK, 1.0);
             self.next_s = (h_s * factor).max(self.shortest_s);
             self.cap = Cap::Error;
         }
@@ -205,7 +241,7 @@ impl StepControl {
         if rim_acceleration_m_s2 <= 0.0 {
             return;
         }
-        let cap = (2.0 * self.bound_m / rim_acceleration_m_s2)
+        let cap = (2.0 * self.bound() / rim_acceleration_m_s2)
             .sqrt()
             .max(self.shortest_s);
         if cap < self.next_s {
@@ -240,7 +276,12 @@ impl StepControl {
         share_change: f64,
         event: Option<StepEvent>,
     ) {
+        let near_slip = self.near_slip && self.near_slip_bound_m < self.bound_m;
+        let planned_near_slip = std::mem::replace(&mut self.planned_near_slip, near_slip);
         let s = &mut self.stats;
+        if planned_near_slip {
+            s.near_slip_steps += 1;
+        }
         s.shortest_s = if s.time_s == 0.0 {
             h_s
         } else {
@@ -274,8 +315,9 @@ impl StepControl {
             self.cap = Cap::Event;
             return;
         }
+        let bound = self.bound();
         let mut allowed = if error_m > 0.0 {
-            SAFETY * (self.bound_m / error_m).sqrt()
+            SAFETY * (bound / error_m).sqrt()
         } else {
             f64::INFINITY
         };
@@ -443,6 +485,38 @@ mod tests {
         ctl.rejected(5e-4, 1.0, false);
         assert_eq!(ctl.next_s, 2.5e-4);
         assert_eq!((ctl.stats.rejected, ctl.stats.rejected_for_event), (4, 1));
+    }
+
+    #[test]
+    fn near_slip_the_tighter_bound_plans_the_next_step() {
+        let mut ctl = StepControl::new(2.5e-4, 0.02, 1e-5).with_near_slip_bound(1e-7);
+        // Away from the limit: 10 ms with an estimate of 1e-6 m allows 0.9·√10 ≈ 2.85 times, held
+        // to twice.
+        ctl.step_taken(1e-2, 1e-6, 0.0, None);
+        assert!((ctl.next_s - 2e-2).abs() < 1e-15, "{}", ctl.next_s);
+        // Near it, the same step and estimate: 0.9·√(1e-7/1e-6) ≈ 0.285 of it.
+        ctl.set_near_slip(true);
+        ctl.step_taken(1e-2, 1e-6, 0.0, None);
+        let want = 1e-2 * 0.9 * 0.1f64.sqrt();
+        assert!(
+            (ctl.next_s - want).abs() < 1e-15,
+            "{} against {want}",
+            ctl.next_s
+        );
+        // The command cap follows it too: √(2·1e-7/0.05) = 2 ms.
+        ctl.command_changed(0.05);
+        assert!((ctl.next_s - 2e-3).abs() < 1e-15, "{}", ctl.next_s);
+        // A near-slip bound looser than the motion's is not used.
+        ctl.set_bound(1e-8);
+        assert_eq!(ctl.bound(), 1e-8);
+        ctl.set_bound(1e-5);
+        // Counted: the steps planned under it (the one planned above), not the one before.
+        ctl.set_near_slip(false);
+        ctl.step_taken(2e-3, 0.0, 0.0, None);
+        assert_eq!(ctl.stats.near_slip_steps, 1);
+        ctl.step_taken(4e-3, 0.0, 0.0, None);
+        assert_eq!(ctl.stats.near_slip_steps, 1);
+        assert_eq!(ctl.bound(), 1e-5);
     }
 
     #[test]
