@@ -714,15 +714,17 @@ fn a_pivot_plan_run_on_the_ideal_model_stays_in_h_and_clears_the_pinch() {
 
 #[test]
 fn a_benchmark_path_completes_only_with_the_pivot_planner() {
-    // Benchmark trial 1: without the pivot planner the default policy gives a switching point up;
-    // with it (`pivot_planner`, the default) the plans it finds are executed and the path
-    // completes, every step of the run in H.
-    let (sc, _, s, _) = stopped_trial(1);
+    // Benchmark trial 1, from the start the default's search takes for it: with the pivot planner
+    // (`pivot_planner`, the default) the plans it finds are executed and the path completes, every
+    // step of the run in H; from the same start without the planner the default policy gives a
+    // switching point up.
+    let (_, with, _) = draw_trial(&benchmark(), 1, 1);
+    let with = with.unwrap();
+    assert!(with.file.controller.pivot_planner && with.file.start.auto);
+    let without = from_the_same_start(&with, false);
+    assert_eq!(without.start_shape, with.start_shape);
+    let (s, _) = simulate(&without);
     assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
-    // From the same start: the one searched without the planner (a new search with it on could
-    // take another).
-    let with = with_pivot_from_the_same_start(&sc);
-    assert_eq!(with.start_shape, sc.start_shape);
     let mut controller = with.controller();
     let (s, rows) = simulate_with(&with, &mut controller);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
@@ -745,17 +747,47 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
     }
 }
 
-/// `sc` with the pivot planner on, started from `sc`'s own start pose (`start.auto` off: no new
-/// search, which with the planner on could take another start).
-fn with_pivot_from_the_same_start(sc: &Scenario) -> Scenario {
-    let mut with = sc.clone();
-    with.file.controller.pivot_planner = true;
-    with.file.start.auto = false;
-    with.file.start.x_r = sc.start_shape.x;
-    with.file.start.y_r = sc.start_shape.y;
-    with.file.start.theta_r_deg = sc.start_shape.theta.to_degrees();
-    let mut with = Scenario::rebuild(with).unwrap();
+/// `sc` with `pivot_planner` set to `on`, started from `sc`'s own start pose (`start.auto` off:
+/// no new search, which with the other setting could take another start).
+fn from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
+    let mut other = sc.clone();
+    other.file.controller.pivot_planner = on;
+    other.file.start.auto = false;
+    other.file.start.x_r = sc.start_shape.x;
+    other.file.start.y_r = sc.start_shape.y;
+    other.file.start.theta_r_deg = sc.start_shape.theta.to_degrees();
+    let mut other = Scenario::rebuild(other).unwrap();
     // Exactly the searched pose (degrees and back may round).
-    with.start_shape = sc.start_shape;
-    with
+    other.start_shape = sc.start_shape;
+    other
+}
+
+#[test]
+fn a_pivot_plan_is_not_started_when_the_rest_would_outlast_max_duration() {
+    // Benchmark trial 1 under the default policy: the first plan starts at t_plan.
+    // With `simulation.max_duration_s` a second after that, the run is the same up to t_plan and
+    // the planner finds a plan there again, but tracking the rest of the path after it could not
+    // end in time, so it is not started (the run's default limit, 3T + 2δt·max_repetitions, would
+    // have let it start).
+    let (_, with, _) = draw_trial(&benchmark(), 1, 1);
+    let with = with.unwrap();
+    let (_, rows) = simulate_with(&with, &mut with.controller());
+    let plan_event = |r: &TrajectoryRow| r.event.split(';').any(|e| e.starts_with("pivot_plan_"));
+    let t_plan = rows
+        .iter()
+        .find(|r| plan_event(r))
+        .expect("a plan starts")
+        .t;
+    let mut short = with.clone();
+    short.file.simulation.max_duration_s = t_plan + 1.0;
+    let mut short = Scenario::rebuild(short).unwrap();
+    short.start_shape = with.start_shape;
+    assert!(t_plan + 1.0 < 3.0 * short.path.duration());
+    let mut controller = short.controller();
+    let (_, rows) = simulate_with(&short, &mut controller);
+    assert!(
+        controller.pivot_searches().iter().any(|r| r.found),
+        "the planner finds a plan"
+    );
+    assert!(!rows.iter().any(plan_event), "a plan started");
 }

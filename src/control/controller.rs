@@ -2360,3 +2360,47 @@ impl Controller {
             .1
     }
 }
+
+#[cfg(test)]
+mod plan_budget_tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    fn plan_to(s_to: &[f64]) -> Vec<PivotMove> {
+        s_to.iter()
+            .map(|&s| PivotMove {
+                hand: nalgebra::Vector2::zeros(),
+                theta: 0.0,
+                s_from: s,
+                s_to: s,
+                theta_end: 0.0,
+            })
+            .collect()
+    }
+
+    /// A plan fits while its motion fits the escape's time budget and tracking from its last
+    /// move's s still ends within the run's limit — the last move's, not the highest s it visits.
+    #[test]
+    fn a_plan_fits_the_escape_budget_and_the_run_limit_from_its_last_move() {
+        let sc = Scenario::builtin_default();
+        let mut c = sc.controller().with_run_limit(1000.0);
+        let t_path = c.path.duration();
+        let budget = 2.0 * c.params.bracket_dt_s * c.params.max_repetitions as f64;
+        c.run_time = 100.0;
+        c.s = 0.5;
+        let plan = plan_to(&[0.9, 0.5]);
+        let motion = 60.0;
+        assert!(c.plan_fits(0.0, &plan, motion));
+        // The escape's budget: what it has spent plus the plan's motion.
+        assert!(c.plan_fits(budget - motion, &plan, motion));
+        assert!(!c.plan_fits(budget - motion + 1.0, &plan, motion));
+        // The run's limit, tracked from s = 0.5 where the plan ends (not from 0.9).
+        let end = 100.0 + motion + 0.5 * t_path;
+        let c = c.with_run_limit(end + 0.5);
+        assert!(c.plan_fits(0.0, &plan, motion));
+        let c = c.with_run_limit(end - 0.5);
+        assert!(!c.plan_fits(0.0, &plan, motion));
+        // From 0.9 it would still fit.
+        assert!(c.plan_fits(0.0, &plan_to(&[0.5, 0.9]), motion));
+    }
+}
