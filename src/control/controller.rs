@@ -1606,15 +1606,13 @@ impl Controller {
             // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
             // halves and approaches count by their time).
             let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
-            if reps >= self.params.max_repetitions || b.elapsed >= budget_s {
+            // After a pivot plan (long motions), the escape is given up once another repetition and
+            // then tracking the rest of the path would no longer end within the run's time.
+            let run_over =
+                self.pivot_ran && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0);
+            if reps >= self.params.max_repetitions || b.elapsed >= budget_s || run_over {
                 return Err(fail(Failure::RepetitionBudget));
             }
-        }
-        // After a pivot plan (long motions), an escape — a new one included — is given up once
-        // another repetition and then tracking the rest of the path would no longer end within
-        // the run's time.
-        if self.pivot_ran && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0) {
-            return Err(fail(Failure::RepetitionBudget));
         }
         let from_model = b.predicted.filter(|_| self.params.escape_from_model);
         let planned = match self.plan(m.shape, self.s, &b) {
