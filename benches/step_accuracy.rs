@@ -15,6 +15,8 @@
 //! cargo bench --bench step_accuracy -- 20 --only "switch_r_closed_loop trial 14" --cloud
 //! cargo bench --bench step_accuracy -- 20 --only "switch_r_closed_loop trial 14" --cloud --cloud-scale 0.1
 //! cargo bench --bench step_accuracy -- 20 --only switch_r_closed --tracking-error 1e-7
+//! cargo bench --bench step_accuracy -- 20 --only "hexagon_open_loop trial 17" --reference-dt 0.000125 \
+//!     --check-dt 0.0000625 --max-duration 300
 //! ```
 //!
 //! Probes of the reference's own determinacy, each an extra column of differences from the
@@ -42,6 +44,9 @@
 //! `--escape-error B` then set one of the closed loop's two (`closed_loop_step_error_m`,
 //! `escape_step_error_m`); `--near-slip-error B` and `--near-slip-utilisation U` the bound while a
 //! patch is near its stick/slip boundary (`near_slip_step_error_m`, `near_slip_utilisation`).
+//!
+//! `--max-duration S` cuts every run at S seconds (`simulation.max_duration_s`): a reference finer
+//! than 0.125 ms over the default limit (3 × the path's duration) is past the step budget.
 //!
 //! Each case ends with a verdict on its judged metrics other than the slip integrals: inside;
 //! outside with the reference sensitive (with `--cloud`, a start moved by the default's own size
@@ -238,7 +243,8 @@ fn timed(sc: &Scenario, seed: u64) -> (Result<Vec<Value>, String>, Vec<Trajector
 const BEFORE_PARTING_S: f64 = 1.0;
 
 /// The flags that take a value (the value is not the trial count).
-const VALUE_FLAGS: [&str; 10] = [
+const VALUE_FLAGS: [&str; 11] = [
+    "--max-duration",
     "--reference-dt",
     "--step-error",
     "--tracking-error",
@@ -476,6 +482,14 @@ fn main() {
     }
     if let Some(texts) = only {
         cases.retain(|c| texts.split(',').any(|t| label_matches(&c.label, t)));
+    }
+    // `--max-duration S`: every run of every case cut at S seconds (`simulation.max_duration_s`),
+    // so that a finer reference (`--reference-dt`, `--check-dt`) stays within the step budget.
+    if let Some(limit) = flag::<f64>(&args, "--max-duration", "a duration in seconds") {
+        for c in &mut cases {
+            c.scenario.file.simulation.max_duration_s = limit;
+            c.scenario = Scenario::rebuild(c.scenario.clone()).expect("valid duration");
+        }
     }
 
     let names: Vec<String> = LoopTrial.metrics().into_iter().map(|m| m.name).collect();
