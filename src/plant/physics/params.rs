@@ -296,9 +296,10 @@ pub struct ImplicitParams {
     /// end pose: at 1e-7 m the first 20 realistic hexagon and R open-loop trials are within 0.5 mm
     /// and 0.1° of fixed 0.25 ms steps in every pose metric but two, whose references are not
     /// determinate at that size (hexagon trial 17 loses its drive at 4.4 s; R trial 6's reference
-    /// moves 0.21° with its start moved by 5e-5 m); at 3e-7 m R trial 10, whose reference does
-    /// not move, ends 2.2 mm and 1.0° from it (`cargo bench --bench step_accuracy -- 20 --only
-    /// open`; README). Range 1e-12–1e-3 m.
+    /// moves 0.21° with its start moved by 5e-5 m; `switch_r_open_loop.toml`'s near-slip bound,
+    /// `near_slip_step_error_m` 3e-8 m, brings it inside); at 3e-7 m R trial 10, whose reference
+    /// does not move, ends 2.2 mm and 1.0° from it (`cargo bench --bench step_accuracy -- 20
+    /// --only open`; README). Range 1e-12–1e-3 m.
     pub step_error_m: f64,
     /// Adaptive steps, closed loop outside tracking: the same local error bound (m) while a
     /// switching-point motion is under way (bracket repetitions, the approach to a pinch, a
@@ -307,7 +308,9 @@ pub struct ImplicitParams {
     /// error from mattering: 3e-7 m. Under 3e-6 m realistic R closed-loop trial 8 slides 54 mm
     /// off the path that the reference holds to 4.5 mm (at 1e-6 m it holds). Tighter here alone
     /// (3e-8 or 1e-8 m) leaves R trials 4 and 14 outside 0.5 mm and 0.1° of the fixed 0.25 ms
-    /// reference at 1.9–3.6 times the R trials' CPU time (README). Range 1e-12–1e-3 m.
+    /// reference at 1.9–3.6 times the R trials' CPU time; the near-slip bound that
+    /// `switch_r_closed_loop.toml` sets (`near_slip_step_error_m`) brings both inside (README).
+    /// Range 1e-12–1e-3 m.
     pub escape_step_error_m: f64,
     /// Adaptive steps, closed loop while it tracks the path: the same local error bound (m) while
     /// the camera's feedback servos the sheet along the path and no switching-point motion
@@ -321,7 +324,8 @@ pub struct ImplicitParams {
     /// switching test on R trial 4, whose reference leaves the target too with its start moved by
     /// that size, and a patch sticking again on R trial 14, whose reference does not (README). At
     /// 1e-7 m R trial 14 is inside and the perfect-robot hexagon takes 2.4–3.0 times the CPU
-    /// time. Range 1e-12–1e-3 m.
+    /// time; the R scenario's near-slip bound (`near_slip_step_error_m`) brings R trials 4 and 14
+    /// inside and leaves the hexagon's steps as they are. Range 1e-12–1e-3 m.
     pub closed_loop_step_error_m: f64,
     /// Adaptive steps, either loop: the local error bound (m) while a patch is near its stick/slip
     /// boundary (a wheel's utilisation of its limit surface at least `near_slip_utilisation` at a

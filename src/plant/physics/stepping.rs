@@ -1,6 +1,8 @@
 //! Step lengths of the physics plant: fixed, or adaptive between `physics.implicit.min_dt_s` and
 //! `max_dt_s` under a local error bound (`step_error_m` in open loop; in closed loop
-//! `escape_step_error_m`, or `closed_loop_step_error_m` while it tracks the path).
+//! `escape_step_error_m`, or `closed_loop_step_error_m` while it tracks the path), and under
+//! `near_slip_step_error_m` where that is tighter while a patch is near its stick/slip boundary
+//! (a wheel's utilisation of its limit surface at least `near_slip_utilisation` after a step).
 //!
 //! The step is backward Euler: velocities at the step's end, positions advanced with them. Against the
 //! trapezoidal rule (the mean of the start and end velocities) a step of length h displaces a point of
