@@ -15,7 +15,8 @@
 //! towards the tube); `VERBOSE=1` then prints every tube built.
 //! `search-nopivot` runs with `pivot_planner` off; `PIVOT=N` runs, for each failed trial, the
 //! pivot planner (`control::pivot`) with N expansions offline from where the run stopped and prints
-//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`.
+//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`; `SETUP=1` turns
+//! `controller.turn_setup` on (parking cycles at the start of a turn the look-ahead pinches in).
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
@@ -57,6 +58,8 @@ fn main() {
     let pivot_expansions: Option<u32> = std::env::var("PIVOT_EXPANSIONS")
         .ok()
         .and_then(|v| v.parse().ok());
+    // SETUP=1: with `controller.turn_setup` on.
+    let setup = std::env::var("SETUP").is_ok();
     // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
     let tube = args.get(1).map(String::as_str) == Some("search-tube");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
@@ -120,6 +123,7 @@ fn main() {
             || slide
             || tube
             || nopivot
+            || setup
             || pivot_expansions.is_some()
             || controller_runs.is_some()
             || expansions.is_some()
@@ -147,6 +151,7 @@ fn main() {
             if let Some(n) = pivot_expansions {
                 sc.file.controller.pivot_expansions = n;
             }
+            sc.file.controller.turn_setup |= setup;
             if tube {
                 sc.file.controller.tube_tracking = true;
                 // TUBE_EXIT=1: the tube's exit must let tracking through the turn after it

@@ -110,6 +110,13 @@ pub struct ControllerParams {
     pub pivot_planner: bool,
     /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
     pub pivot_expansions: u32,
+    /// Under the search policy, where tracking enters an in-place turn that no place on LL' gets
+    /// through (`Controller::plan_turn`), *turn setup* first: parking cycles at the turn's start
+    /// (slide, pivot into the turn, slide, pivot back to its start; `control::pivot`), chosen one
+    /// at a time on the model by how much they turn θ_R against the turn's drift, until tracking
+    /// from the turn's start clears the turn and the segment after it (`Controller::turn_setup`).
+    /// Found cycles run as a pivot plan. With `pivot_planner` on only.
+    pub turn_setup: bool,
     /// Under the search policy, on a straight move where the sequence search finds nothing: slide the
     /// robot across g along the straight's leaf (`Controller::leaf_slide`) towards the nearest place
     /// at the same s from which tracking clears the pinch, by repetitions whose halves servo α to
@@ -157,6 +164,7 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             pivot_planner: true,
             pivot_expansions: 1000,
+            turn_setup: false,
             leaf_slide: false,
             tube_tracking: false,
             tube_exit_turn: false,
@@ -502,6 +510,8 @@ pub struct Controller {
     run_time: f64,
     /// Whether a pivot plan has started in this run.
     pivot_ran: bool,
+    /// The last turn a turn setup was sought at (`turn_setup`).
+    setup_tried: Option<usize>,
 }
 
 /// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
@@ -565,6 +575,7 @@ impl Controller {
             pivot_reports: Vec::new(),
             run_time: 0.0,
             pivot_ran: false,
+            setup_tried: None,
         }
     }
 
@@ -1245,6 +1256,7 @@ impl Controller {
                 } else {
                     None
                 };
+
                 match look {
                     Some(look)
                         if look.min_length < self.params.switch_length_m || !look.stayed_in_h =>
@@ -1291,44 +1303,56 @@ impl Controller {
                             sequences: 0,
                             predicted: None,
                         };
-                        match self.plan(m.shape, self.s, &b) {
-                            Ok(plan) => {
-                                b.predicted = self.predicted_end(m.shape, plan);
-                                let first = self.start_plan(&mut b, plan);
-                                event = Some(match first {
-                                    Event::Repetition { pattern, .. } => Event::SwitchingPoint {
-                                        kind,
-                                        s: self.s,
-                                        pattern,
-                                    },
-                                    _ => Event::SwitchingPoint {
+                        if let Some(e) = self.turn_setup(&mut b, m.shape) {
+                            event = Some(Event::SwitchingPoint {
+                                kind,
+                                s: self.s,
+                                pattern: b.pattern,
+                            });
+                            let _ = e;
+                            self.bracket = Some(b);
+                        } else {
+                            match self.plan(m.shape, self.s, &b) {
+                                Ok(plan) => {
+                                    b.predicted = self.predicted_end(m.shape, plan);
+                                    let first = self.start_plan(&mut b, plan);
+                                    event = Some(match first {
+                                        Event::Repetition { pattern, .. } => {
+                                            Event::SwitchingPoint {
+                                                kind,
+                                                s: self.s,
+                                                pattern,
+                                            }
+                                        }
+                                        _ => Event::SwitchingPoint {
+                                            kind,
+                                            s: self.s,
+                                            pattern: b.pattern,
+                                        },
+                                    });
+                                    self.bracket = Some(b);
+                                }
+                                Err(()) if self.try_sequence(&mut b, m.shape).is_some() => {
+                                    event = Some(Event::SwitchingPoint {
                                         kind,
                                         s: self.s,
                                         pattern: b.pattern,
-                                    },
-                                });
-                                self.bracket = Some(b);
-                            }
-                            Err(()) if self.try_sequence(&mut b, m.shape).is_some() => {
-                                event = Some(Event::SwitchingPoint {
-                                    kind,
-                                    s: self.s,
-                                    pattern: b.pattern,
-                                });
-                                self.bracket = Some(b);
-                            }
-                            Err(()) => {
-                                let failure = self.failure(&b, self.s);
-                                self.phase = Phase::Stuck;
-                                return Command::stopped(
-                                    s_now,
-                                    self.phase,
-                                    Some(Event::EscapeFailed {
-                                        kind,
-                                        repetitions: 0,
-                                        failure,
-                                    }),
-                                );
+                                    });
+                                    self.bracket = Some(b);
+                                }
+                                Err(()) => {
+                                    let failure = self.failure(&b, self.s);
+                                    self.phase = Phase::Stuck;
+                                    return Command::stopped(
+                                        s_now,
+                                        self.phase,
+                                        Some(Event::EscapeFailed {
+                                            kind,
+                                            repetitions: 0,
+                                            failure,
+                                        }),
+                                    );
+                                }
                             }
                         }
                         self.half_target()
@@ -2265,6 +2289,216 @@ impl Controller {
         };
         let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
         pivot::plan(&model, (shape, s), &goals, &bounds, rate, track)
+    }
+
+    /// Turn setup (`turn_setup`) at switching point `b`: where its pinch lies in an in-place turn
+    /// and the robot stands in that turn or within the look-ahead before it, a pivot with h held
+    /// to the turn's start, then parking cycles there that turn θ_R against the turn's drift
+    /// ([`Controller::turn_setup_search`]); when they make tracking from the turn's start clear the
+    /// turn and the segment after it on the model, and leave time for the rest of the path, they
+    /// start as a pivot plan (its event). Sought once per turn.
+    fn turn_setup(&mut self, b: &mut Bracket, shape: Pose2) -> Option<Event> {
+        if !(self.params.turn_setup
+            && self.params.pivot_planner
+            && self.params.switching_policy == SwitchingPolicy::Search)
+            || self.region.segment(&shape).is_none()
+        {
+            return None;
+        }
+        let t_path = self.path.duration();
+        let s_pinch = b.pinch.1.max(self.s);
+        let (k, _) = self.path.locate(s_pinch);
+        if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
+            return None;
+        }
+        let br = self.path.s_breaks();
+        let s0 = br[k];
+        if self.setup_tried == Some(k)
+            || self.s > br[k + 1]
+            || (s0 - self.s) * t_path > self.params.lookahead_s + 1e-9
+        {
+            return None;
+        }
+        self.setup_tried = Some(k);
+        let a = self.kinematics.geometry().a;
+        let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
+        let model = PivotModel {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+        };
+        let hand = pivot::hand_point(&shape, a);
+        let mut plan = Vec::new();
+        let mut at = shape;
+        if (self.s - s0).abs() * t_path > 1e-6 {
+            let theta = model.pivot(hand, shape.theta, self.s, s0, room)?;
+            plan.push(PivotMove {
+                hand,
+                theta: shape.theta,
+                s_from: self.s,
+                s_to: s0,
+                theta_end: theta,
+            });
+            at = pivot::shape_at(hand, theta, a);
+        }
+        let s_until = (br[(k + 2).min(br.len() - 1)] + self.params.lookahead_s / t_path).min(1.0);
+        let (cycles, mut report) = self.turn_setup_search(at, s0, s_until, 12);
+        report.s_start = self.s;
+        report.s_span = (report.s_span.0.min(self.s), report.s_span.1.max(self.s));
+        report.motion_s += (self.s - s0).abs() * t_path;
+        report.moves += plan.len();
+        self.pivot_reports.push(report.clone());
+        plan.extend(cycles?);
+        if !self.ends_in_time(report.motion_s, self.s, 1.0) {
+            return None;
+        }
+        let e = self.start_pivot(plan, &report, s_pinch, 0)?;
+        b.stale = 0;
+        b.predicted = None;
+        b.shift_left = 0.0;
+        b.end_fraction = self.params.end_margin_fraction;
+        Some(e)
+    }
+
+    /// Parking cycles at the start of a turn: from `shape` at path parameter `s0` (the turn's
+    /// start), cycles of slide, pivot forwards into the turn (by δt/4 to 2δt of path, stopped short
+    /// of H's edge), slide, pivot back to `s0` (`control::pivot`), every step in H with the
+    /// escapes' room, chosen one at a time: the first that makes tracking from `s0` clear until
+    /// `s_until` (LL' ≥ 2w), else the one that turns θ_R furthest against the turn's drift (at
+    /// least half a degree), at most `max_cycles`. In a turn about q, θ_R drifts at
+    /// `((h − q)·x̂ − 2a)/2a` per radian of the sheet, so a cycle whose forward pivot holds h
+    /// further along x̂ than its return turns θ_R back by the slides' difference over 2a per radian
+    /// (a flat edge's 5 cm of LL' gives 4–7° a cycle on the §6 hexagon about its centre). The
+    /// cycles found when tracking clears from their end, and the search's report (`expanded`: the
+    /// cycles chosen; `tests`: the candidates tracked).
+    pub fn turn_setup_search(
+        &self,
+        shape: Pose2,
+        s0: f64,
+        s_until: f64,
+        max_cycles: usize,
+    ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let t_path = self.path.duration();
+        let a = self.kinematics.geometry().a;
+        let h = self.params.lookahead_step_s;
+        let threshold = 2.0 * self.params.escape_clearance_m;
+        let tracking = self.params.tracking_policy();
+        let dt = self.params.bracket_dt_s;
+        let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape));
+        let margin = 5e-4_f64.max(room);
+        let model = PivotModel {
+            kinematics: &self.kinematics,
+            region: &self.region,
+            path: &self.path,
+        };
+        // The slides run on the α servo, (c/4)·k_p its rate, to within 0.2 mm.
+        let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
+        let slide_time = |d: f64| {
+            if d <= 2e-4 {
+                0.0
+            } else {
+                (d / 2e-4).ln() / rate.max(1e-9)
+            }
+        };
+        let duration = ((s_until - s0) * t_path).max(h);
+        let clears = |x: Pose2| {
+            self.predictor()
+                .clear_run(x, s0, &tracking, duration, h, threshold)
+                .clear
+        };
+        let mut report = PivotReport {
+            s_start: s0,
+            goals: 0,
+            found: false,
+            moves: 0,
+            motion_s: 0.0,
+            expanded: 0,
+            states: 0,
+            tests: 0,
+            start_distance_m: 0.0,
+            best_distance_m: 0.0,
+            s_span: (s0, s0),
+        };
+        let (k, _) = self.path.locate(s0 + 1e-9);
+        if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
+            return (None, report);
+        }
+        let s_end = self.path.s_breaks()[k + 1];
+        let mut hand = pivot::hand_point(&shape, a);
+        let mut theta = shape.theta;
+        // The sign of θ_R's drift in the turn where the robot stands.
+        let drift = model.pivot_rate(k, s0, hand, theta).signum();
+        let mut moves: Vec<PivotMove> = Vec::new();
+        let mut clear = clears(shape);
+        for _ in 0..max_cycles {
+            if clear {
+                break;
+            }
+            report.expanded += 1;
+            let here = pivot::shape_at(hand, theta, a);
+            let u = nalgebra::Vector2::new(theta.cos(), theta.sin());
+            let mut places = vec![0.0];
+            places.extend(model.slide_places(&here, 6, margin, room));
+            // The best cycle: (clears, θ_R turned against the drift, its moves, motion time).
+            let mut best: Option<(bool, f64, [PivotMove; 2], f64)> = None;
+            for &t1 in &places {
+                let h1 = hand + t1 * u;
+                for l in [0.25, 0.5, 1.0, 2.0] {
+                    let e = (s0 + l * dt / t_path).min(s_end);
+                    let (th1, r1) = model.pivot_until(h1, theta, s0, e, room);
+                    if (r1 - s0) * t_path < 0.25 {
+                        continue;
+                    }
+                    let mid = pivot::shape_at(h1, th1, a);
+                    let u1 = nalgebra::Vector2::new(th1.cos(), th1.sin());
+                    for t2 in model.slide_places(&mid, 6, margin, room) {
+                        let h2 = h1 + t2 * u1;
+                        let Some(th2) = model.pivot(h2, th1, r1, s0, room) else {
+                            continue;
+                        };
+                        report.states += 1;
+                        let gain = -drift * wrap_angle(th2 - theta);
+                        if best.as_ref().is_some_and(|b| b.0 || gain <= b.1) {
+                            continue;
+                        }
+                        report.tests += 1;
+                        let ok = clears(pivot::shape_at(h2, th2, a));
+                        let time =
+                            slide_time(t1.abs()) + slide_time(t2.abs()) + 2.0 * (r1 - s0) * t_path;
+                        let pair = [
+                            PivotMove {
+                                hand: h1,
+                                theta,
+                                s_from: s0,
+                                s_to: r1,
+                                theta_end: th1,
+                            },
+                            PivotMove {
+                                hand: h2,
+                                theta: th1,
+                                s_from: r1,
+                                s_to: s0,
+                                theta_end: th2,
+                            },
+                        ];
+                        best = Some((ok, gain, pair, time));
+                    }
+                }
+            }
+            let Some((ok, _, pair, time)) = best.filter(|b| b.0 || b.1 > 0.5f64.to_radians())
+            else {
+                break;
+            };
+            report.s_span.1 = report.s_span.1.max(pair[0].s_to);
+            report.motion_s += time;
+            hand = pair[1].hand;
+            theta = pair[1].theta_end;
+            moves.extend(pair);
+            clear = ok;
+        }
+        report.moves = moves.len();
+        report.found = clear && !moves.is_empty();
+        (report.found.then_some(moves), report)
     }
 
     /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity
