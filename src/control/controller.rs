@@ -1663,16 +1663,73 @@ impl Controller {
         if b.phase_left > 1e-9 && !at_end {
             return Ok(None);
         }
-        if let Some(next) = rest.pop_front() {
+        // The next primitive runs only when, from the measured state, it keeps the model in H with
+        // the escapes' room: the sequence was planned from where the search began, and where the
+        // run has strayed from it (over tens of primitives) its next primitive may leave H.
+        let next = rest.front().copied();
+        if let Some(next) = next.filter(|n| in_h && self.primitive_stays(&m.shape, s, n)) {
+            let b = self
+                .bracket
+                .as_mut()
+                .expect("a sequence runs at a switching point");
+            let (current, rest) = self.sequence.as_mut().expect("a sequence runs");
+            rest.pop_front();
             *current = next;
             b.phase_left = next.duration;
             self.phase = Self::sequence_phase(&next);
             return Ok(None);
         }
         self.sequence = None;
+        let b = self
+            .bracket
+            .as_mut()
+            .expect("a sequence runs at a switching point");
         b.repetitions += 1;
         let b = *b;
         self.next_decision(b, m, in_h, true)
+    }
+
+    /// Whether primitive `prim` from `shape` at `s` keeps the model in H with the escapes' room
+    /// ([`Controller::primitive_step`]), integrated in pieces that end at the path's corners: a
+    /// model step across a corner takes one segment's rate for all of it, which near the end of a
+    /// turn (θ_R turning tens of degrees a second) misses the edge by a few tenths of a millimetre.
+    fn primitive_stays(&self, shape: &Pose2, s: f64, prim: &Primitive) -> bool {
+        let t_path = self.path.duration();
+        let step = self.primitive_step(shape);
+        let (mut x, mut s_now, mut left) = (*shape, s, prim.duration);
+        while left > 1e-9 {
+            let corner = if prim.beta > 0.0 {
+                self.path
+                    .s_breaks()
+                    .iter()
+                    .copied()
+                    .find(|&b| b > s_now + 1e-12)
+            } else if prim.beta < 0.0 {
+                self.path
+                    .s_breaks()
+                    .iter()
+                    .rev()
+                    .copied()
+                    .find(|&b| b < s_now - 1e-12)
+            } else {
+                None
+            };
+            let piece = corner.map_or(left, |b| ((b - s_now) * t_path / prim.beta).min(left));
+            let piece = if piece <= 1e-9 { left } else { piece };
+            let Some((nx, ns)) = step(
+                x,
+                s_now,
+                &Primitive {
+                    duration: piece,
+                    ..*prim
+                },
+            ) else {
+                return false;
+            };
+            (x, s_now) = (nx, ns);
+            left -= piece;
+        }
+        true
     }
 
     /// The phase a primitive runs in: back while s decreases, forward otherwise.
