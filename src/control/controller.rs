@@ -2500,6 +2500,8 @@ impl Controller {
             start_distance_m: 0.0,
             best_distance_m: 0.0,
             s_span: (s0, s0),
+            start_goal: (f64::NAN, f64::NAN, f64::NAN),
+            cycle_rate_m_per_s: 0.0,
         };
         let (k, _) = self.path.locate(s0 + 1e-9);
         if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
