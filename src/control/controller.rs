@@ -2439,7 +2439,7 @@ impl Controller {
         if !self.ends_in_time(report.motion_s, self.s, 1.0) {
             return None;
         }
-        let e = self.start_pivot(plan, &report, s_pinch, 0)?;
+        let e = self.start_pivot(plan, &report, s_pinch, 0, b.elapsed)?;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
