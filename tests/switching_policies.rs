@@ -743,3 +743,57 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
         assert_eq!(r.phase, "bracket_back", "β = {} at t = {} s", r.beta, r.t);
     }
 }
+
+/// Turn setup on the §6 hexagon about its centre (`scenarios/hexagon_centre.toml`, ideal model):
+/// the first switching point is met on the first side, its pinch in the first turn; the setup
+/// pivots to the turn's start and parks there, turning θ_R up by tens of degrees against the
+/// turn's drift, every step of the ideal model in H; the escape ends in tracking from the turn's
+/// start, which then crosses the turn and the whole second side without another switching point.
+#[test]
+fn turn_setup_takes_the_hexagon_about_its_centre_through_its_first_turn_and_second_side() {
+    let sc = scenario("hexagon_centre");
+    assert!(sc.file.controller.turn_setup);
+    let mut controller = sc.controller();
+    let (_, rows) = simulate_with(&sc, &mut controller);
+    // The hexagon's sides and turns: 23⅓ s and 6⅔ s of its 180 s (a turn of 60° at 9 °/s, a side
+    // of 28 cm at 1.2 cm/s): the first turn from 7/54 of the path, the second from 16/54.
+    let (turn_1, turn_2) = (7.0 / 54.0, 16.0 / 54.0);
+    let first = rows
+        .iter()
+        .position(|r| r.event.starts_with("switch_"))
+        .expect("a switching point");
+    assert!(rows[first].s < turn_1, "met at s = {}", rows[first].s);
+    let escaped = first
+        + rows[first..]
+            .iter()
+            .position(|r| r.event.starts_with("escaped_"))
+            .expect("the first switching point is escaped");
+    let setup = &controller.pivot_searches()[0];
+    assert!(
+        setup.found && setup.goals == 0,
+        "the first plan is the setup's: {setup:?}"
+    );
+    for r in &rows[first..=escaped] {
+        assert!(
+            r.min_clearance >= 0.0,
+            "t = {}: left H ({})",
+            r.t,
+            r.min_clearance
+        );
+    }
+    // Back at the turn's start (to the 1e-6 of s a pivot ends on), θ_R turned up by at least 20°
+    // (30.6° measured) against a drift of −110° to −160° over the turn.
+    assert!(
+        (rows[escaped].s - turn_1).abs() < 1e-6,
+        "s = {}",
+        rows[escaped].s
+    );
+    let turned = (rows[escaped].theta_r - rows[first].theta_r).to_degrees();
+    assert!(turned > 20.0, "θ_R turned by {turned}°");
+    let next = rows[escaped + 1..]
+        .iter()
+        .find(|r| r.event.starts_with("switch_"));
+    if let Some(r) = next {
+        assert!(r.s > turn_2, "next switching point at s = {}", r.s);
+    }
+}
