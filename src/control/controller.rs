@@ -2405,7 +2405,10 @@ impl Controller {
         report.motion_s += (self.s - s0).abs() * t_path;
         report.moves += plan.len();
         self.pivot_reports.push(report.clone());
-        plan.extend(cycles?);
+        if !report.found {
+            return None;
+        }
+        plan.extend(cycles);
         if !self.ends_in_time(report.motion_s, self.s, 1.0) {
             return None;
         }
@@ -2420,21 +2423,22 @@ impl Controller {
     /// Parking cycles at the start of a turn: from `shape` at path parameter `s0` (the turn's
     /// start), cycles of slide, pivot forwards into the turn (by δt/4 to 2δt of path, stopped short
     /// of H's edge), slide, pivot back to `s0` (`control::pivot`), every step in H with the
-    /// escapes' room, chosen one at a time: the first that makes tracking from `s0` clear until
-    /// `s_until` (LL' ≥ 2w), else the one that turns θ_R furthest against the turn's drift (at
-    /// least half a degree), at most `max_cycles`. In a turn about q, θ_R drifts at
+    /// escapes' room, chosen one at a time: the one after which tracking from `s0` clears until
+    /// `s_until` (LL' ≥ 2w) with the longest shortest LL', else the one that turns θ_R furthest
+    /// against the turn's drift
+    /// (at least half a degree), at most `max_cycles`. In a turn about q, θ_R drifts at
     /// `((h − q)·x̂ − 2a)/2a` per radian of the sheet, so a cycle whose forward pivot holds h
     /// further along x̂ than its return turns θ_R back by the slides' difference over 2a per radian
     /// (a flat edge's 5 cm of LL' gives 4–7° a cycle on the §6 hexagon about its centre). The
-    /// cycles found when tracking clears from their end, and the search's report (`expanded`: the
-    /// cycles chosen; `tests`: the candidates tracked).
+    /// cycles chosen, and the search's report (`found`: tracking clears from their end;
+    /// `expanded`: the choices made; `tests`: the candidates tracked).
     pub fn turn_setup_search(
         &self,
         shape: Pose2,
         s0: f64,
         s_until: f64,
         max_cycles: usize,
-    ) -> (Option<Vec<PivotMove>>, PivotReport) {
+    ) -> (Vec<PivotMove>, PivotReport) {
         let t_path = self.path.duration();
         let a = self.kinematics.geometry().a;
         let h = self.params.lookahead_step_s;
@@ -2459,9 +2463,10 @@ impl Controller {
         };
         let duration = ((s_until - s0) * t_path).max(h);
         let clears = |x: Pose2| {
-            self.predictor()
-                .clear_run(x, s0, &tracking, duration, h, threshold)
-                .clear
+            let r = self
+                .predictor()
+                .clear_run(x, s0, &tracking, duration, h, threshold);
+            (r.clear, r.min_length)
         };
         let mut report = PivotReport {
             s_start: s0,
@@ -2478,7 +2483,7 @@ impl Controller {
         };
         let (k, _) = self.path.locate(s0 + 1e-9);
         if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
-            return (None, report);
+            return (Vec::new(), report);
         }
         let s_end = self.path.s_breaks()[k + 1];
         let mut hand = pivot::hand_point(&shape, a);
@@ -2486,7 +2491,7 @@ impl Controller {
         // The sign of θ_R's drift in the turn where the robot stands.
         let drift = model.pivot_rate(k, s0, hand, theta).signum();
         let mut moves: Vec<PivotMove> = Vec::new();
-        let mut clear = clears(shape);
+        let mut clear = clears(shape).0;
         for _ in 0..max_cycles {
             if clear {
                 break;
@@ -2496,8 +2501,9 @@ impl Controller {
             let u = nalgebra::Vector2::new(theta.cos(), theta.sin());
             let mut places = vec![0.0];
             places.extend(model.slide_places(&here, 6, margin, room));
-            // The best cycle: (clears, θ_R turned against the drift, its moves, motion time).
-            let mut best: Option<(bool, f64, [PivotMove; 2], f64)> = None;
+            // The best cycle: (clears, θ_R turned against the drift, its moves, motion time, the
+            // shortest LL' tracking then meets).
+            let mut best: Option<(bool, f64, [PivotMove; 2], f64, f64)> = None;
             for &t1 in &places {
                 let h1 = hand + t1 * u;
                 for l in [0.25, 0.5, 1.0, 2.0] {
@@ -2515,13 +2521,21 @@ impl Controller {
                         };
                         report.states += 1;
                         let gain = -drift * wrap_angle(th2 - theta);
-                        if best.as_ref().is_some_and(|b| b.0 || gain <= b.1) {
-                            continue;
-                        }
                         report.tests += 1;
-                        let ok = clears(pivot::shape_at(h2, th2, a));
+                        let (ok, length) = clears(pivot::shape_at(h2, th2, a));
                         let time =
                             slide_time(t1.abs()) + slide_time(t2.abs()) + 2.0 * (r1 - s0) * t_path;
+                        // A cycle that clears beats one that does not, the more room it leaves
+                        // the better; else the one that turns θ_R furthest against the drift.
+                        let better = best.as_ref().is_none_or(|b| match (ok, b.0) {
+                            (true, false) => true,
+                            (false, true) => false,
+                            (true, true) => length > b.4,
+                            (false, false) => gain > b.1,
+                        });
+                        if !better {
+                            continue;
+                        }
                         let pair = [
                             PivotMove {
                                 hand: h1,
@@ -2538,11 +2552,11 @@ impl Controller {
                                 theta_end: th2,
                             },
                         ];
-                        best = Some((ok, gain, pair, time));
+                        best = Some((ok, gain, pair, time, length));
                     }
                 }
             }
-            let Some((ok, _, pair, time)) = best.filter(|b| b.0 || b.1 > 0.5f64.to_radians())
+            let Some((ok, _, pair, time, _)) = best.filter(|b| b.0 || b.1 > 0.5f64.to_radians())
             else {
                 break;
             };
@@ -2555,7 +2569,7 @@ impl Controller {
         }
         report.moves = moves.len();
         report.found = clear && !moves.is_empty();
-        (report.found.then_some(moves), report)
+        (moves, report)
     }
 
     /// The control law of one step evaluated at a state: α from the policy (eq. 15), the paper velocity
