@@ -508,6 +508,8 @@ pub struct Controller {
     pivot_reports: Vec<PivotReport>,
     /// Time the run has taken so far (s).
     run_time: f64,
+    /// The run's time limit (s): `simulation.max_duration_s`, or its default 3T + 2δt·max_repetitions.
+    run_limit_s: f64,
     /// Whether a pivot plan has started in this run.
     pivot_ran: bool,
     /// The last turn a turn setup was sought at (`turn_setup`).
@@ -554,6 +556,8 @@ impl Controller {
         path: Path,
         params: ControllerParams,
     ) -> Self {
+        let run_limit_s =
+            3.0 * path.duration() + 2.0 * params.bracket_dt_s * params.max_repetitions as f64;
         Self {
             kinematics,
             region,
@@ -574,9 +578,17 @@ impl Controller {
             pivot: None,
             pivot_reports: Vec::new(),
             run_time: 0.0,
+            run_limit_s,
             pivot_ran: false,
             setup_tried: None,
         }
+    }
+
+    /// The same controller for a run limited to `seconds` (`simulation.max_duration_s`): plans
+    /// that would not leave time to track the rest of the path within it are not started.
+    pub(crate) fn with_run_limit(mut self, seconds: f64) -> Self {
+        self.run_limit_s = seconds;
+        self
     }
 
     /// What each pivot planner search of this run found (`pivot_planner`), in the order they ran.
@@ -1850,8 +1862,10 @@ impl Controller {
     }
 
     /// The pivot planner (`pivot_planner`) from `shape` at the current s for the pinch at `s_ref`:
-    /// when it finds a plan, the plan starts (its first slide) and its event is returned. Every
-    /// search is recorded.
+    /// when it finds a plan that fits the budgets ([`Self::plan_fits`]), the plan starts (its first
+    /// slide) and its event is returned. Every search is recorded. What a plan costs: its motion
+    /// time counts against the escape's time budget (2δt·max_repetitions) like every motion at the
+    /// switching point, and the whole plan, re-plans included, counts as one repetition.
     fn try_pivot(&mut self, b: &mut Bracket, shape: Pose2, s_ref: f64) -> Option<Event> {
         if !self.params.pivot_planner {
             return None;
@@ -1859,11 +1873,8 @@ impl Controller {
         let (plan, report) =
             self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
         self.pivot_reports.push(report.clone());
-        // A plan that would leave no time to track the rest of the path is not started.
-        if !self.ends_in_time(report.motion_s, report.s_span.1.max(self.s), 1.0) {
-            return None;
-        }
-        let e = self.start_pivot(plan?, &report, s_ref, 0)?;
+        let plan = plan.filter(|p| self.plan_fits(b.elapsed, p, report.motion_s))?;
+        let e = self.start_pivot(plan, &report, s_ref, 0)?;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
@@ -1871,14 +1882,24 @@ impl Controller {
         Some(e)
     }
 
+    /// Whether a pivot plan of `motion_s` seconds of motion may start in an escape that has taken
+    /// `elapsed` (s): its motion must fit in what is left of the escape's time budget
+    /// (2δt·max_repetitions, which every motion at the switching point counts against), and
+    /// tracking the rest of the path from the plan's last move must still end within the run's
+    /// time limit.
+    fn plan_fits(&self, elapsed: f64, plan: &[PivotMove], motion_s: f64) -> bool {
+        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let s_end = plan.last().map_or(self.s, |m| m.s_to);
+        elapsed + motion_s <= budget_s && self.ends_in_time(motion_s, s_end, 1.0)
+    }
+
     /// Whether a run that has taken `run_time` (s) and is at path parameter `s` would still end
-    /// within `fraction` of the run time a scenario gives it by default, 3T + 2δt·max_repetitions,
-    /// after `more` seconds and then tracking the rest of the path at β = 1.
+    /// within `fraction` of the run's time limit (`simulation.max_duration_s`, by default
+    /// 3T + 2δt·max_repetitions) after `more` seconds and then tracking the rest of the path at
+    /// β = 1.
     fn ends_in_time(&self, more: f64, s: f64, fraction: f64) -> bool {
         let t_path = self.path.duration();
-        let run =
-            3.0 * t_path + 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
-        self.run_time + more + (1.0 - s).max(0.0) * t_path <= fraction * run
+        self.run_time + more + (1.0 - s).max(0.0) * t_path <= fraction * self.run_limit_s
     }
 
     /// Starts executing a pivot plan: the first move's slide.
@@ -2000,8 +2021,8 @@ impl Controller {
             let (plan, report) =
                 self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
             self.pivot_reports.push(report.clone());
-            let in_time = self.ends_in_time(report.motion_s, report.s_span.1.max(s), 1.0);
-            if let Some(plan) = plan.filter(|_| in_time) {
+            let elapsed = self.bracket.as_ref().map_or(0.0, |b| b.elapsed);
+            if let Some(plan) = plan.filter(|p| self.plan_fits(elapsed, p, report.motion_s)) {
                 if let Some(e) = self.start_pivot(plan, &report, run.s_ref, run.replans + 1) {
                     return Ok(Some(e));
                 }
@@ -2338,6 +2359,10 @@ impl Controller {
             max_tests: 400,
             time_weight_m_per_s: 2e-4,
             s_weight_m_per_s: 2e-3,
+            // Cells of 3 mm, 2° and 1 s of path: on the benchmark's failures (offline, from
+            // where the run without the planner stopped) the same plans as 1.5 mm, 1° and 0.5 s,
+            // several of them shorter (58 s of motion against 118 s on trial 1).
+            cell: (3e-3, 2f64.to_radians(), 1.0),
         };
         let model = PivotModel {
             kinematics: &self.kinematics,
@@ -2425,8 +2450,8 @@ impl Controller {
     /// of H's edge), slide, pivot back to `s0` (`control::pivot`), every step in H with the
     /// escapes' room, chosen one at a time: the one after which tracking from `s0` clears until
     /// `s_until` (LL' ≥ 2w) with the longest shortest LL', else the one that turns θ_R furthest
-    /// against the turn's drift
-    /// (at least half a degree), at most `max_cycles`. In a turn about q, θ_R drifts at
+    /// against the turn's drift (at least half a degree), at most `max_cycles`. In a turn about
+    /// q, θ_R drifts at
     /// `((h − q)·x̂ − 2a)/2a` per radian of the sheet, so a cycle whose forward pivot holds h
     /// further along x̂ than its return turns θ_R back by the slides' difference over 2a per radian
     /// (a flat edge's 5 cm of LL' gives 4–7° a cycle on the §6 hexagon about its centre). The
@@ -2480,6 +2505,8 @@ impl Controller {
             start_distance_m: 0.0,
             best_distance_m: 0.0,
             s_span: (s0, s0),
+            start_goal: (f64::NAN, f64::NAN, f64::NAN),
+            cycle_rate_m_per_s: 0.0,
         };
         let (k, _) = self.path.locate(s0 + 1e-9);
         if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
