@@ -783,7 +783,7 @@ fn turn_setup_takes_the_hexagon_about_its_centre_through_its_first_turn_and_seco
         );
     }
     // Back at the turn's start (to the 1e-6 of s a pivot ends on), θ_R turned up by at least 20°
-    // (30.6° measured) against a drift of −110° to −160° over the turn.
+    // (29.4° measured) against a drift of −110° to −160° over the turn.
     assert!(
         (rows[escaped].s - turn_1).abs() < 1e-6,
         "s = {}",
