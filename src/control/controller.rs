@@ -528,9 +528,6 @@ struct PivotRun {
     replans: u32,
     /// The pinch the plan escapes.
     s_ref: f64,
-    /// The escape's time spent when its first plan started (s): a plan's motion does not count
-    /// against the escape's time budget (`Controller::try_pivot`).
-    escape_elapsed: f64,
 }
 
 /// A tube tracking built (`tube_tracking`, `control::tube`): where, and what it held.
@@ -1318,6 +1315,23 @@ impl Controller {
                             sequences: 0,
                             predicted: None,
                         };
+                        // After a pivot plan (long motions), a new escape is not begun when one
+                        // repetition and then tracking the rest of the path would no longer end
+                        // within the run's time: it is given up as the budget spent.
+                        if self.pivot_ran
+                            && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0)
+                        {
+                            self.phase = Phase::Stuck;
+                            return Command::stopped(
+                                s_now,
+                                self.phase,
+                                Some(Event::EscapeFailed {
+                                    kind,
+                                    repetitions: 0,
+                                    failure: Failure::RepetitionBudget,
+                                }),
+                            );
+                        }
                         if let Some(e) = self.turn_setup(&mut b, m.shape) {
                             event = Some(Event::SwitchingPoint {
                                 kind,
@@ -1866,11 +1880,9 @@ impl Controller {
 
     /// The pivot planner (`pivot_planner`) from `shape` at the current s for the pinch at `s_ref`:
     /// when it finds a plan that fits the budgets ([`Self::plan_fits`]), the plan starts (its first
-    /// slide) and its event is returned. Every search is recorded. What a plan costs: the whole
-    /// plan, re-plans included, counts as one repetition; its motion (a median 96 s on the
-    /// benchmark, up to 290 s) does not count against the escape's time budget
-    /// (2δt·max_repetitions, for repetitions and sequences), which it would mostly exceed alone:
-    /// a plan is bounded instead by the run's time limit, checked before it starts.
+    /// slide) and its event is returned. Every search is recorded. What a plan costs: its motion
+    /// time counts against the escape's time budget (2δt·max_repetitions) like every motion at the
+    /// switching point, and the whole plan, re-plans included, counts as one repetition.
     fn try_pivot(&mut self, b: &mut Bracket, shape: Pose2, s_ref: f64) -> Option<Event> {
         if !self.params.pivot_planner {
             return None;
@@ -1878,8 +1890,8 @@ impl Controller {
         let (plan, report) =
             self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
         self.pivot_reports.push(report.clone());
-        let plan = plan.filter(|p| self.plan_fits(p, report.motion_s))?;
-        let e = self.start_pivot(plan, &report, s_ref, 0, b.elapsed)?;
+        let plan = plan.filter(|p| self.plan_fits(b.elapsed, p, report.motion_s))?;
+        let e = self.start_pivot(plan, &report, s_ref, 0)?;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
@@ -1887,11 +1899,15 @@ impl Controller {
         Some(e)
     }
 
-    /// Whether a pivot plan of `motion_s` seconds of motion may start: after it, tracking the rest
-    /// of the path from the plan's last move must still end within the run's time limit.
-    fn plan_fits(&self, plan: &[PivotMove], motion_s: f64) -> bool {
+    /// Whether a pivot plan of `motion_s` seconds of motion may start in an escape that has taken
+    /// `elapsed` (s): its motion must fit in what is left of the escape's time budget
+    /// (2δt·max_repetitions, which every motion at the switching point counts against), and
+    /// tracking the rest of the path from the plan's last move must still end within the run's
+    /// time limit.
+    fn plan_fits(&self, elapsed: f64, plan: &[PivotMove], motion_s: f64) -> bool {
+        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
         let s_end = plan.last().map_or(self.s, |m| m.s_to);
-        self.ends_in_time(motion_s, s_end, 1.0)
+        elapsed + motion_s <= budget_s && self.ends_in_time(motion_s, s_end, 1.0)
     }
 
     /// Whether a run that has taken `run_time` (s) and is at path parameter `s` would still end
@@ -1910,7 +1926,6 @@ impl Controller {
         report: &PivotReport,
         s_ref: f64,
         replans: u32,
-        escape_elapsed: f64,
     ) -> Option<Event> {
         let mut rest: std::collections::VecDeque<PivotMove> = plan.into();
         let current = rest.pop_front()?;
@@ -1923,7 +1938,6 @@ impl Controller {
             stage_time: 0.0,
             replans,
             s_ref,
-            escape_elapsed,
         });
         self.sequence = None;
         self.phase = Phase::BracketForward;
@@ -2024,10 +2038,9 @@ impl Controller {
             let (plan, report) =
                 self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
             self.pivot_reports.push(report.clone());
-            if let Some(plan) = plan.filter(|p| self.plan_fits(p, report.motion_s)) {
-                let (s_ref, replans) = (run.s_ref, run.replans + 1);
-                if let Some(e) = self.start_pivot(plan, &report, s_ref, replans, run.escape_elapsed)
-                {
+            let elapsed = self.bracket.as_ref().map_or(0.0, |b| b.elapsed);
+            if let Some(plan) = plan.filter(|p| self.plan_fits(elapsed, p, report.motion_s)) {
+                if let Some(e) = self.start_pivot(plan, &report, run.s_ref, run.replans + 1) {
                     return Ok(Some(e));
                 }
             }
@@ -2037,7 +2050,6 @@ impl Controller {
             .as_mut()
             .expect("a pivot plan runs at a switching point");
         b.repetitions += 1;
-        b.elapsed = run.escape_elapsed;
         let b = *b;
         self.next_decision(b, m, in_h, true)
     }
@@ -2442,7 +2454,7 @@ impl Controller {
         if !self.ends_in_time(report.motion_s, self.s, 1.0) {
             return None;
         }
-        let e = self.start_pivot(plan, &report, s_pinch, 0, b.elapsed)?;
+        let e = self.start_pivot(plan, &report, s_pinch, 0)?;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
@@ -2690,24 +2702,29 @@ mod plan_budget_tests {
             .collect()
     }
 
-    /// A plan fits while tracking from its last move's s still ends within the run's limit — the
-    /// last move's, not the highest s it visits.
+    /// A plan fits while its motion fits the escape's time budget and tracking from its last
+    /// move's s still ends within the run's limit — the last move's, not the highest s it visits.
     #[test]
-    fn a_plan_fits_the_run_limit_from_its_last_move() {
+    fn a_plan_fits_the_escape_budget_and_the_run_limit_from_its_last_move() {
         let sc = Scenario::builtin_default();
         let mut c = sc.controller().with_run_limit(1000.0);
         let t_path = c.path.duration();
+        let budget = 2.0 * c.params.bracket_dt_s * c.params.max_repetitions as f64;
         c.run_time = 100.0;
         c.s = 0.5;
         let plan = plan_to(&[0.9, 0.5]);
         let motion = 60.0;
+        assert!(c.plan_fits(0.0, &plan, motion));
+        // The escape's budget: what it has spent plus the plan's motion.
+        assert!(c.plan_fits(budget - motion, &plan, motion));
+        assert!(!c.plan_fits(budget - motion + 1.0, &plan, motion));
         // The run's limit, tracked from s = 0.5 where the plan ends (not from 0.9).
         let end = 100.0 + motion + 0.5 * t_path;
         let c = c.with_run_limit(end + 0.5);
-        assert!(c.plan_fits(&plan, motion));
+        assert!(c.plan_fits(0.0, &plan, motion));
         let c = c.with_run_limit(end - 0.5);
-        assert!(!c.plan_fits(&plan, motion));
+        assert!(!c.plan_fits(0.0, &plan, motion));
         // From 0.9 it would still fit.
-        assert!(c.plan_fits(&plan_to(&[0.5, 0.9]), motion));
+        assert!(c.plan_fits(0.0, &plan_to(&[0.5, 0.9]), motion));
     }
 }
