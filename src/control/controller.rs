@@ -1318,28 +1318,18 @@ impl Controller {
                         // After a pivot plan (long motions), a new escape is not begun when one
                         // repetition and then tracking the rest of the path would no longer end
                         // within the run's time: it is given up as the budget spent.
-                        if self.pivot_ran
-                            && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0)
-                        {
-                            self.phase = Phase::Stuck;
-                            return Command::stopped(
-                                s_now,
-                                self.phase,
-                                Some(Event::EscapeFailed {
-                                    kind,
-                                    repetitions: 0,
-                                    failure: Failure::RepetitionBudget,
-                                }),
-                            );
-                        }
-                        if let Some(e) = self.turn_setup(&mut b, m.shape) {
+                        let out_of_time = self.pivot_ran
+                            && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0);
+                        let given_up = if out_of_time {
+                            Some(Failure::RepetitionBudget)
+                        } else if self.turn_setup(&mut b, m.shape).is_some() {
                             event = Some(Event::SwitchingPoint {
                                 kind,
                                 s: self.s,
                                 pattern: b.pattern,
                             });
-                            let _ = e;
                             self.bracket = Some(b);
+                            None
                         } else {
                             match self.plan(m.shape, self.s, &b) {
                                 Ok(plan) => {
@@ -1360,6 +1350,7 @@ impl Controller {
                                         },
                                     });
                                     self.bracket = Some(b);
+                                    None
                                 }
                                 Err(()) if self.try_sequence(&mut b, m.shape).is_some() => {
                                     event = Some(Event::SwitchingPoint {
@@ -1368,21 +1359,22 @@ impl Controller {
                                         pattern: b.pattern,
                                     });
                                     self.bracket = Some(b);
+                                    None
                                 }
-                                Err(()) => {
-                                    let failure = self.failure(&b, self.s);
-                                    self.phase = Phase::Stuck;
-                                    return Command::stopped(
-                                        s_now,
-                                        self.phase,
-                                        Some(Event::EscapeFailed {
-                                            kind,
-                                            repetitions: 0,
-                                            failure,
-                                        }),
-                                    );
-                                }
+                                Err(()) => Some(self.failure(&b, self.s)),
                             }
+                        };
+                        if let Some(failure) = given_up {
+                            self.phase = Phase::Stuck;
+                            return Command::stopped(
+                                s_now,
+                                self.phase,
+                                Some(Event::EscapeFailed {
+                                    kind,
+                                    repetitions: 0,
+                                    failure,
+                                }),
+                            );
                         }
                         self.half_target()
                     }
@@ -2510,21 +2502,7 @@ impl Controller {
                 .clear_run(x, s0, &tracking, duration, h, threshold);
             (r.clear, r.min_length)
         };
-        let mut report = PivotReport {
-            s_start: s0,
-            goals: 0,
-            found: false,
-            moves: 0,
-            motion_s: 0.0,
-            expanded: 0,
-            states: 0,
-            tests: 0,
-            start_distance_m: 0.0,
-            best_distance_m: 0.0,
-            s_span: (s0, s0),
-            start_goal: (f64::NAN, f64::NAN, f64::NAN),
-            cycle_rate_m_per_s: 0.0,
-        };
+        let mut report = PivotReport::start(s0, 0, 0.0);
         let (k, _) = self.path.locate(s0 + 1e-9);
         if !matches!(self.path.segments()[k], PathSegment::Turn { .. }) {
             return (Vec::new(), report);

@@ -347,6 +347,28 @@ pub struct PivotReport {
     pub cycle_rate_m_per_s: f64,
 }
 
+impl PivotReport {
+    /// A search from path parameter `s0` towards `goals` goal poses, `d0` (weighted, m) from the
+    /// nearest, before anything is expanded.
+    pub(crate) fn start(s0: f64, goals: usize, d0: f64) -> Self {
+        PivotReport {
+            s_start: s0,
+            goals,
+            found: false,
+            moves: 0,
+            motion_s: 0.0,
+            expanded: 0,
+            states: 0,
+            tests: 0,
+            start_distance_m: d0,
+            best_distance_m: d0,
+            s_span: (s0, s0),
+            start_goal: (f64::NAN, f64::NAN, f64::NAN),
+            cycle_rate_m_per_s: 0.0,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Node {
     rank: f64,
@@ -425,21 +447,7 @@ pub(crate) fn plan(
     let t_path = model.path.duration();
     let (shape0, s0) = start;
     let d0 = nearest(goals, &shape0, s0, a, t_path, bounds.s_weight_m_per_s);
-    let mut report = PivotReport {
-        s_start: s0,
-        goals: goals.len(),
-        found: false,
-        moves: 0,
-        motion_s: 0.0,
-        expanded: 0,
-        states: 0,
-        tests: 0,
-        start_distance_m: d0,
-        best_distance_m: d0,
-        s_span: (s0, s0),
-        start_goal: (f64::NAN, f64::NAN, f64::NAN),
-        cycle_rate_m_per_s: 0.0,
-    };
+    let mut report = PivotReport::start(s0, goals.len(), d0);
     if goals.is_empty() {
         return (None, report);
     }
