@@ -49,6 +49,13 @@
 //! [escape] [--row N]` (all but `dt` and `escape` without arguments; `--trials N` caps the trials
 //! per experiment). About 20 CPU-s a row.
 
+/// Prints one line of output with every `NaN` (a median or range over no trial) shown as "–".
+macro_rules! row {
+    ($($arg:tt)*) => {
+        println!("{}", dash_nan(&format!($($arg)*)))
+    };
+}
+
 use std::path::Path;
 
 use mobipulator::batch::trials::{metric_schema, trial_setup, LoopTrial};
@@ -215,6 +222,11 @@ impl Cells {
     }
 }
 
+/// A line with each `NaN` (a statistic over no trial) replaced by "–", and a range of two such by one.
+fn dash_nan(line: &str) -> String {
+    line.replace("NaN–NaN", "–").replace("NaN", "–")
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -369,19 +381,19 @@ fn main() {
         })
         .collect();
 
-    println!(
+    row!(
         "calibrated point: row {row} of results/calibration/samples.csv; {n_hex} hexagon and {n_r} R \
          closed-loop trials a row, seed {}",
         cal.seed
     );
     println!();
-    println!(
+    row!(
         "| change (one at a time) | hexagon: drive kept (the lost) | drive kept: max deviation, largest (median) | \
          drive kept: max angle deviation, largest | R: sheet at its goal | R: location error at the \
          path's end, median (range) | R: error where the escape completed, median (range) | R: \
          bracket repetitions, median | R: bracket time, median |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    row!("|---|---|---|---|---|---|---|---|---|");
     for (c, change) in changes.iter().enumerate() {
         let mine: Vec<(bool, usize, &Result<Cells, String>)> = jobs
             .iter()
@@ -446,7 +458,7 @@ fn main() {
         } else {
             format!(" ({} trials failed: {})", failed.len(), failed[0])
         };
-        println!(
+        row!(
             "| {}{failed_note} | {}/{} ({}) | {:.1} mm ({:.1} mm) | {:.1}° | {}/{} | {:.1} mm ({:.1}–{:.1} mm) | {:.1} mm ({:.1}–{:.1} mm) | {:.0} | {:.0} s |",
             change.label(),
             kept.len(),
@@ -619,22 +631,22 @@ fn bracket_detail(cal: &Calibration, x: &[f64], row: usize, r: usize, n_r: usize
             .map(|((_, _, i), t)| (*i, t))
             .collect()
     };
-    println!(
+    row!(
         "R closed loop (the paper's §5.3 policy) at the calibrated point (row {row}) with δt \
          changed; {n_r} tests, seed {}",
         cal.seed
     );
     for (d, dt) in dts.iter().enumerate() {
         println!();
-        println!("δt = {dt:.2} s, the calibrated robot");
-        println!(
+        row!("δt = {dt:.2} s, the calibrated robot");
+        row!(
             "| test | ending | goal error | escape error | switching points | repetitions | tracking from an escape to the next switching point, median | bracket time | last escape to the end |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|");
+        row!("|---|---|---|---|---|---|---|---|---|");
         for (i, t) in of(0, d) {
             match t {
-                Err(e) => println!("| {i} | could not run: {e} | | | | | | | |"),
-                Ok(t) => println!(
+                Err(e) => row!("| {i} | could not run: {e} | | | | | | | |"),
+                Ok(t) => row!(
                     "| {i} | {} | {:.1} cm, {:.1}° | {:.1} cm | {:.0} | {:.0} | {:.2} s | {:.0} s | {} |",
                     ending(&t.cells),
                     100.0 * t.cells.num("start_goal_position_error_m"),
@@ -651,10 +663,10 @@ fn bracket_detail(cal: &Calibration, x: &[f64], row: usize, r: usize, n_r: usize
         }
     }
     println!();
-    println!(
+    row!(
         "| variant | δt | at the goal | given up: no progress (drive lost too) | completed off the goal | other | repetitions a switching point, median | tracking from an escape to the next switching point, median | at the goal: switching points, repetitions, bracket time, last escape to the end (medians) | at the goal: escape error, goal error (medians) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    row!("|---|---|---|---|---|---|---|---|---|---|");
     for (v, variant) in variants.iter().enumerate() {
         for (d, dt) in dts.iter().enumerate() {
             let ok: Vec<&RTest> = of(v, d)
@@ -683,7 +695,7 @@ fn bracket_detail(cal: &Calibration, x: &[f64], row: usize, r: usize, n_r: usize
                 .collect();
             let tracking: Vec<f64> = ok.iter().flat_map(|t| t.tracking_s.clone()).collect();
             let g = |name: &str| median(goal.iter().map(|t| t.cells.num(name)).collect());
-            println!(
+            row!(
                 "| {} | {dt:.2} s | {}/{} | {} ({stalled_lost}) | {off} | {other} | {:.1} | {:.2} s ({} gaps) | {:.0}, {:.0}, {:.0} s, {:.1} s | {:.1} cm, {:.1} cm |",
                 variant.label(),
                 goal.len(),
@@ -763,13 +775,13 @@ fn escape_rows(
             }
         })
         .collect();
-    println!(
+    row!(
         "the escape's stop and correction at row {row} of results/calibration/samples.csv; \
          {n_hex} hexagon and {n_r} R closed-loop trials a row, seed {}",
         cal.seed
     );
     println!();
-    println!(
+    row!(
         "| change | hexagon: drive kept | hexagon: max deviation, largest of all (of drive kept) | \
          hexagon: max angle deviation, largest of all (of drive kept) | R: at the goal | R: given up, no \
          progress (drive lost too) | R: completed off the goal | R at the goal: repetitions, median \
@@ -777,7 +789,7 @@ fn escape_rows(
          completed, median (range) | R at the goal: error at the end, median | R: sheet error change \
          per repetition, median (90 % of repetitions) | R: error at a repetition's end, median |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    row!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (c, change) in changes.iter().enumerate() {
         let mine: Vec<&Out> = jobs
             .iter()
@@ -857,7 +869,7 @@ fn escape_rows(
         } else {
             String::new()
         };
-        println!(
+        row!(
             "| {}{failed_note} | {}/{} | {:.1} cm ({:.1} cm) | {:.1}° ({:.1}°) | {}/{} | {} ({stalled_lost}) | {off} | {:.0} ({:.0}–{:.0}) | {:.0} s | {:.1} mm ({:.1}–{:.1} mm) | {:.1} mm | {:+.2} mm ({:+.2} to {:+.2} mm; {} repetitions) | {:.1} mm |",
             change.label(),
             kept.len(),
