@@ -818,30 +818,86 @@ fn from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
 
 #[test]
 fn a_pivot_plan_is_not_started_when_the_rest_would_outlast_max_duration() {
-    // Benchmark trial 1 under the default policy: the first plan starts at t_plan.
-    // With `simulation.max_duration_s` a second after that, the run is the same up to t_plan and
-    // the planner finds a plan there again, but tracking the rest of the path after it could not
-    // end in time, so it is not started (the run's default limit, 3T + 2δt·max_repetitions, would
-    // have let it start).
+    // Benchmark trial 1 under the default policy: the first plan starts at t_plan, at s_plan.
+    // With `simulation.max_duration_s` a second past t_plan + (1 − s_plan)·T, every decision
+    // before t_plan still fits (it and the rest of the path at β = 1 end in time), so the run is
+    // the same up to t_plan and the planner finds a plan there again; but the plan's motion and
+    // then tracking the rest of the path could not end in time, so it is not started, and the
+    // escape is given up for time (`repetition_budget`) before the limit.
     let (_, with, _) = draw_trial(&benchmark(), 1, 1);
     let with = with.unwrap();
     let (_, rows) = simulate_with(&with, &mut with.controller());
     let plan_event = |r: &TrajectoryRow| r.event.split(';').any(|e| e.starts_with("pivot_plan_"));
-    let t_plan = rows
-        .iter()
-        .find(|r| plan_event(r))
-        .expect("a plan starts")
-        .t;
+    let at_plan = rows.iter().find(|r| plan_event(r)).expect("a plan starts");
+    let limit = at_plan.t + (1.0 - at_plan.s) * with.path.duration() + 1.0;
     let mut short = with.clone();
-    short.file.simulation.max_duration_s = t_plan + 1.0;
+    short.file.simulation.max_duration_s = limit;
     let mut short = Scenario::rebuild(short).unwrap();
     short.start_shape = with.start_shape;
-    assert!(t_plan + 1.0 < 3.0 * short.path.duration());
+    assert!(
+        limit < with.max_duration(),
+        "the default limit would let the plan start"
+    );
     let mut controller = short.controller();
-    let (_, rows) = simulate_with(&short, &mut controller);
+    let (s, rows) = simulate_with(&short, &mut controller);
     assert!(
         controller.pivot_searches().iter().any(|r| r.found),
         "the planner finds a plan"
     );
     assert!(!rows.iter().any(plan_event), "a plan started");
+    assert_eq!(s.outcome, Outcome::Stuck(Failure::RepetitionBudget));
+    assert!(s.duration < limit);
+}
+
+#[test]
+fn a_run_whose_time_limit_falls_in_its_escapes_ends_repetition_budget_before_the_limit() {
+    // The committed R on the ideal model completes; with `simulation.max_duration_s` cut to
+    // anywhere between its first switching point and a second before its end, the run is the same
+    // up to a decision of an escape whose least time and then the rest of the path at β = 1 would
+    // not end within the limit, and is given up there as the budget spent (`repetition_budget`),
+    // before the limit: never `timed_out`. With the limit past its end it completes as before.
+    let sc = scenario("switch_r");
+    let (full, rows) = simulate(&sc);
+    assert_eq!(full.outcome, Outcome::Completed);
+    let t_switch = rows
+        .iter()
+        .find(|r| r.event.split(';').any(|e| e.starts_with("switch_")))
+        .expect("a switching point")
+        .t;
+    let with_limit = |limit: f64| {
+        let mut short = sc.clone();
+        short.file.simulation.max_duration_s = limit;
+        let mut short = Scenario::rebuild(short).unwrap();
+        short.start_shape = sc.start_shape;
+        assert_eq!(short.max_duration(), limit);
+        simulate(&short).0
+    };
+    let last = full.duration - 1.0;
+    assert!(last > t_switch + 1.0, "{t_switch} s, {} s", full.duration);
+    for k in 0..8 {
+        let limit = t_switch + 0.05 + (last - t_switch - 0.05) * k as f64 / 7.0;
+        let s = with_limit(limit);
+        assert_eq!(
+            s.outcome,
+            Outcome::Stuck(Failure::RepetitionBudget),
+            "limit {limit:.2} s"
+        );
+        assert!(s.duration < limit, "{} s ≥ {limit:.2} s", s.duration);
+    }
+    let s = with_limit(full.duration + 0.5);
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert_eq!(s.duration, full.duration);
+}
+
+#[test]
+fn benchmark_trial_89_ends_repetition_budget_before_its_time_limit() {
+    // Under the default policy benchmark trial 89 escapes one switching point after another until
+    // a P pinch at s = 0.976, 650 s into its 663 s (3T + 2δt·max_repetitions): the repetition
+    // there (two halves of δt, each after a shift) and then the rest of the path would end after
+    // the limit, so it is given up there, not run into `timed_out`.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 89);
+    let sc = sc.unwrap();
+    let (s, _) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Stuck(Failure::RepetitionBudget));
+    assert!(s.duration < sc.max_duration(), "{} s", s.duration);
 }

@@ -454,6 +454,10 @@ struct Bracket {
     sequences: u32,
     /// The shape the model predicts for the end of the current repetition (`escape_from_model`).
     predicted: Option<Pose2>,
+    /// Whether an escape found (a sequence, a pivot plan) was not started because it and then
+    /// tracking the rest of the path would not end within the run's time limit: the escape is
+    /// then given up as `repetition_budget` (the budget spent is time), not as `no_progress`.
+    out_of_time: bool,
 }
 
 /// One decision of the escape: track on to `approach_to` first (an approach), or run one repetition
@@ -510,8 +514,6 @@ pub struct Controller {
     run_time: f64,
     /// The run's time limit (s): `simulation.max_duration_s`, or its default 3T + 2δt·max_repetitions.
     run_limit_s: f64,
-    /// Whether a pivot plan has started in this run.
-    pivot_ran: bool,
     /// The last turn a turn setup was sought at (`turn_setup`).
     setup_tried: Option<usize>,
 }
@@ -579,7 +581,6 @@ impl Controller {
             pivot_reports: Vec::new(),
             run_time: 0.0,
             run_limit_s,
-            pivot_ran: false,
             setup_tried: None,
         }
     }
@@ -1180,9 +1181,13 @@ impl Controller {
         }
     }
 
-    /// Why the switching point `b` is given up: no escape direction at the pinch (with the rank found),
-    /// a pinch too early in the path to back up from, or no progress.
+    /// Why the switching point `b` is given up: the run's time (an escape was found that would not
+    /// end in time), no escape direction at the pinch (with the rank found), a pinch too early in
+    /// the path to back up from, or no progress.
     fn failure(&self, b: &Bracket, s: f64) -> Failure {
+        if b.out_of_time {
+            return Failure::RepetitionBudget;
+        }
         if s * self.path.duration() < 0.25 * self.params.bracket_dt_s {
             return Failure::StartInfeasible;
         }
@@ -1314,12 +1319,13 @@ impl Controller {
                             elapsed: 0.0,
                             sequences: 0,
                             predicted: None,
+                            out_of_time: false,
                         };
-                        // After a pivot plan (long motions), a new escape is not begun when one
-                        // repetition and then tracking the rest of the path would no longer end
-                        // within the run's time: it is given up as the budget spent.
-                        let out_of_time = self.pivot_ran
-                            && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0);
+                        // A new escape is not begun when tracking the rest of the path would not
+                        // end within the run's time, nor is its first decision run when that
+                        // decision's least time ([`Self::plan_in_time`]) and then the rest would
+                        // not: it is given up as the budget spent (the budget is time).
+                        let out_of_time = !self.ends_in_time(0.0, self.s, 1.0);
                         let given_up = if out_of_time {
                             Some(Failure::RepetitionBudget)
                         } else if self.turn_setup(&mut b, m.shape).is_some() {
@@ -1332,6 +1338,9 @@ impl Controller {
                             None
                         } else {
                             match self.plan(m.shape, self.s, &b) {
+                                Ok(plan) if !self.plan_in_time(&plan) => {
+                                    Some(Failure::RepetitionBudget)
+                                }
                                 Ok(plan) => {
                                     b.predicted = self.predicted_end(m.shape, plan);
                                     let first = self.start_plan(&mut b, plan);
@@ -1636,13 +1645,15 @@ impl Controller {
             // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
             // halves and approaches count by their time).
             let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
-            // After a pivot plan (long motions), the escape is given up once another repetition and
-            // then tracking the rest of the path would no longer end within the run's time.
-            let run_over =
-                self.pivot_ran && !self.ends_in_time(2.0 * self.params.bracket_dt_s, self.s, 1.0);
-            if reps >= self.params.max_repetitions || b.elapsed >= budget_s || run_over {
+            if reps >= self.params.max_repetitions || b.elapsed >= budget_s {
                 return Err(fail(Failure::RepetitionBudget));
             }
+        }
+        // The run's time: given up once tracking the rest of the path would no longer end within
+        // the run's time limit (`simulation.max_duration_s`), and below once the next decision's
+        // least time and then the rest would not.
+        if !self.ends_in_time(0.0, self.s, 1.0) {
+            return Err(fail(Failure::RepetitionBudget));
         }
         let from_model = b.predicted.filter(|_| self.params.escape_from_model);
         let planned = match self.plan(m.shape, self.s, &b) {
@@ -1652,6 +1663,9 @@ impl Controller {
                 .and_then(|x| self.plan(x, self.s, &b).map(|p| (x, p))),
         };
         let plan = match planned {
+            Ok((_, p)) if !self.plan_in_time(&p) => {
+                return Err(fail(Failure::RepetitionBudget));
+            }
             Ok((from, p)) => {
                 b.predicted = self.predicted_end(from, p);
                 p
@@ -1851,6 +1865,12 @@ impl Controller {
                 }
             }
         };
+        // A sequence that would not end in time, with the rest of the path after it, is not begun.
+        let (least, s_end) = self.sequence_least_time(&seq);
+        if !self.ends_in_time(least, s_end, 1.0) {
+            b.out_of_time = true;
+            return None;
+        }
         let primitives = seq.len() as u32;
         let mut seq: std::collections::VecDeque<Primitive> = seq.into();
         let first = seq.pop_front()?;
@@ -1882,6 +1902,10 @@ impl Controller {
         let (plan, report) =
             self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
         self.pivot_reports.push(report.clone());
+        if let Some(p) = &plan {
+            let s_end = p.last().map_or(self.s, |m| m.s_to);
+            b.out_of_time |= !self.ends_in_time(report.motion_s, s_end, 1.0);
+        }
         let plan = plan.filter(|p| self.plan_fits(b.elapsed, p, report.motion_s))?;
         let e = self.start_pivot(plan, &report, s_ref, 0)?;
         b.stale = 0;
@@ -1911,6 +1935,51 @@ impl Controller {
         self.run_time + more + (1.0 - s).max(0.0) * t_path <= fraction * self.run_limit_s
     }
 
+    /// The least time a decision of the escape takes (s), from the current s: a repetition's two
+    /// halves (the back half cut short at s = 0, the forward half returning to where it began) and
+    /// the shift before each; an approach only moves s forward, which tracking the rest of the path
+    /// counts. Each half ends at the first control step past its time, so the repetition takes at
+    /// least this.
+    fn plan_least_time(&self, plan: &Plan) -> f64 {
+        match *plan {
+            Plan::Approach { .. } => 0.0,
+            Plan::Repetition {
+                back_dt, shift_dt, ..
+            } => {
+                let back = back_dt.min(self.s * self.path.duration()).max(0.0);
+                2.0 * (back + shift_dt)
+            }
+        }
+    }
+
+    /// Whether the decision `plan` and then tracking the rest of the path at β = 1 would still end
+    /// within the run's time limit. When it would not, the run cannot complete in time whatever
+    /// follows (the rest of the path takes at least its time at β = 1), so the escape is given up
+    /// as `repetition_budget` before the limit instead of running out of time (`timed_out`).
+    fn plan_in_time(&self, plan: &Plan) -> bool {
+        self.ends_in_time(self.plan_least_time(plan), self.s, 1.0)
+    }
+
+    /// The least time a sequence of primitives takes from the current s, and the s it ends at: a
+    /// primitive at β = ±1 ends early at an end of the path.
+    fn sequence_least_time(&self, seq: &[Primitive]) -> (f64, f64) {
+        let t_path = self.path.duration();
+        let (mut s, mut time) = (self.s, 0.0);
+        for p in seq {
+            let d = if p.beta < 0.0 {
+                p.duration.min(s * t_path)
+            } else if p.beta > 0.0 {
+                p.duration.min((1.0 - s) * t_path)
+            } else {
+                p.duration
+            }
+            .max(0.0);
+            s = (s + p.beta * d / t_path).clamp(0.0, 1.0);
+            time += d;
+        }
+        (time, s)
+    }
+
     /// Starts executing a pivot plan: the first move's slide.
     fn start_pivot(
         &mut self,
@@ -1922,7 +1991,6 @@ impl Controller {
         let mut rest: std::collections::VecDeque<PivotMove> = plan.into();
         let current = rest.pop_front()?;
         let moves = rest.len() as u32 + 1;
-        self.pivot_ran = true;
         self.pivot = Some(PivotRun {
             current,
             rest,

@@ -93,7 +93,11 @@
 //! `no_progress_repetitions` repetitions; `no_escape_direction` when, in addition, the brackets at the
 //! pinch do not span the direction that opens LL' at fixed s (the rank found is reported);
 //! `start_infeasible` when the pinch is met before the path has gone far enough to back up (s·T < δt/4);
-//! `repetition_budget` when `max_repetitions` were spent while still progressing; and, before any
+//! `repetition_budget` when `max_repetitions` were spent while still progressing, or their time, or
+//! the run's: a decision (repetition, sequence, pivot plan) whose least time and then the rest of
+//! the path at β = 1 would not end within `simulation.max_duration_s` is not begun, and the escape
+//! is given up there, before the limit (no run of the ideal model ends `timed_out` at a switching
+//! point; benchmark trials 89 and, in the batch, 3 did); and, before any
 //! of this, `path_infeasible` when the feasibility oracle (`control::feasibility`) proves that no
 //! controller completes the path from any start. On a straight move rank 3 is full rank on the leaf
 //! θ_R = θ_R(s; θ₀) the move forces: `no_escape_direction` says that nothing at the pinch opens LL'
@@ -143,7 +147,10 @@ pub enum Failure {
     },
     /// The clearance stopped growing over `no_progress_repetitions` repetitions.
     NoProgress,
-    /// `max_repetitions` spent while still making progress.
+    /// The budget spent while still making progress: `max_repetitions` repetitions, their time
+    /// (2δt·max_repetitions) at this switching point, or the run's time — the next decision of the
+    /// escape (its least time) and then the rest of the path at β = 1 would not end within the
+    /// run's limit (`simulation.max_duration_s`), so the escape is given up before it.
     RepetitionBudget,
     /// The feasibility oracle proves that no controller completes the path from any start
     /// (`control::feasibility`): the straight from waypoint `from_waypoint` to `to_waypoint` cannot be
