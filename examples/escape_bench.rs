@@ -15,9 +15,13 @@
 //! towards the tube); `VERBOSE=1` then prints every tube built.
 //! `search-nopivot` runs with `pivot_planner` off; `PIVOT=N` runs, for each failed trial, the
 //! pivot planner (`control::pivot`) with N expansions offline from where the run stopped and prints
-//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`; `SETUP=1` turns
+//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`; `REPEATS=N`
+//! `controller.pivot_cycle_repeats` (repeated parking cycles in the planner); `FIRST=1`
+//! `controller.escape_plans_first` (sequence search and planner first at a pinch with no escape
+//! direction); `SETUP=1` turns
 //! `controller.turn_setup` on (parking cycles at the start of a turn the look-ahead pinches in).
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
+//! The trials of each class are listed at the end (`trials completed: 1,3,…`, `trials no_progress: …`).
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
 //! turn, the sheet's direction of motion in its own frame) and the robot's pose x_R there.
 //!
@@ -58,6 +62,10 @@ fn main() {
     let pivot_expansions: Option<u32> = std::env::var("PIVOT_EXPANSIONS")
         .ok()
         .and_then(|v| v.parse().ok());
+    // REPEATS=N overrides `controller.pivot_cycle_repeats` (repeated parking cycles in the planner).
+    let cycle_repeats: Option<u32> = std::env::var("REPEATS").ok().and_then(|v| v.parse().ok());
+    // FIRST=1: with `controller.escape_plans_first` on.
+    let plans_first = std::env::var("FIRST").is_ok();
     // SETUP=1: with `controller.turn_setup` on.
     let setup = std::env::var("SETUP").is_ok();
     // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
@@ -82,6 +90,8 @@ fn main() {
         .and_then(|v| v.parse().ok());
     let (mut completed, mut met, mut refused, mut escaped) = (0usize, 0usize, 0usize, 0usize);
     let mut classes: BTreeMap<String, usize> = BTreeMap::new();
+    // Trial → class, printed at the end by class (which trials completed, which ended how).
+    let mut by_class: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     let (mut reps, mut escape_time, mut path_min, mut wall) = (0u64, 0.0, 0.0, 0.0);
     let mut start_wall = 0.0;
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
@@ -120,6 +130,7 @@ fn main() {
             Err(e) => {
                 refused += 1;
                 *classes.entry("refused".into()).or_default() += 1;
+                by_class.entry("refused".into()).or_default().push(i);
                 if verbose {
                     eprintln!("trial {i}: refused: {e}");
                 }
@@ -135,6 +146,8 @@ fn main() {
             || nopivot
             || setup
             || pivot_expansions.is_some()
+            || cycle_repeats.is_some()
+            || plans_first
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -160,6 +173,10 @@ fn main() {
             }
             if let Some(n) = pivot_expansions {
                 sc.file.controller.pivot_expansions = n;
+            }
+            sc.file.controller.escape_plans_first |= plans_first;
+            if let Some(n) = cycle_repeats {
+                sc.file.controller.pivot_cycle_repeats = n;
             }
             sc.file.controller.turn_setup |= setup;
             if tube {
@@ -404,6 +421,7 @@ fn main() {
             let what = diagnose_failure(&sc, &rows, i, &mut offsets);
             *diagnoses.entry(what).or_default() += 1;
         }
+        by_class.entry(class.clone()).or_default().push(i);
         *classes.entry(class).or_default() += 1;
     }
     if diagnose {
@@ -466,6 +484,10 @@ fn main() {
         reps as f64 / ran.max(1) as f64,
         escape_time / ran.max(1) as f64
     );
+    for (class, list) in &by_class {
+        let list: Vec<String> = list.iter().map(|i| i.to_string()).collect();
+        println!("  trials {class}: {}", list.join(","));
+    }
     println!("  sequence searches: {seq_runs} run, {seq_found} found a sequence");
     println!("  pivot planner searches: {pv_runs} run, {pv_found} found a plan");
     println!(

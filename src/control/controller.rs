@@ -110,6 +110,16 @@ pub struct ControllerParams {
     pub pivot_planner: bool,
     /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
     pub pivot_expansions: u32,
+    /// Repeated parking cycles in the pivot planner (`control::pivot`, `PivotBounds::cycle_repeats`):
+    /// from each node, the cycles that move h furthest across x̂ either way and turn θ_R furthest
+    /// either way per second of motion are also run again as one child after 2, 4, 8, … and this
+    /// many cycles; 0: none. Range 0–64.
+    pub pivot_cycle_repeats: u32,
+    /// Under the search policy, a switching point whose pinch has no escape direction at fixed s
+    /// (the brackets there do not span what opens LL', as on a straight move) starts with the
+    /// sequence search and, where it finds nothing, the pivot planner, instead of spending
+    /// `no_progress_repetitions` repetitions first. Off by default (measured in the README).
+    pub escape_plans_first: bool,
     /// Under the search policy, where tracking enters an in-place turn that no place on LL' gets
     /// through (`Controller::plan_turn`), *turn setup* first: parking cycles at the turn's start
     /// (slide, pivot into the turn, slide, pivot back to its start; `control::pivot`), chosen one
@@ -164,6 +174,8 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             pivot_planner: true,
             pivot_expansions: 1000,
+            pivot_cycle_repeats: 0,
+            escape_plans_first: false,
             turn_setup: false,
             leaf_slide: false,
             tube_tracking: false,
@@ -1181,6 +1193,22 @@ impl Controller {
         }
     }
 
+    /// Whether the escape of `b` starts with the sequence search and the pivot planner
+    /// (`escape_plans_first`): when the brackets at its pinch do not span the direction that opens
+    /// LL' at fixed s (`no_escape_direction`'s test), which repetitions then cannot change.
+    fn plans_first(&self, b: &Bracket) -> bool {
+        self.params.escape_plans_first
+            && self.params.switching_policy == SwitchingPolicy::Search
+            && !escape_span(
+                &self.kinematics,
+                &self.region,
+                &self.path,
+                &b.pinch.0,
+                b.pinch.1,
+            )
+            .has_direction()
+    }
+
     /// Why the switching point `b` is given up: the run's time (an escape was found that would not
     /// end in time), no escape direction at the pinch (with the rank found), a pinch too early in
     /// the path to back up from, or no progress.
@@ -1328,7 +1356,10 @@ impl Controller {
                         let out_of_time = !self.ends_in_time(0.0, self.s, 1.0);
                         let given_up = if out_of_time {
                             Some(Failure::RepetitionBudget)
-                        } else if self.turn_setup(&mut b, m.shape).is_some() {
+                        } else if self.turn_setup(&mut b, m.shape).is_some()
+                            || (self.plans_first(&b)
+                                && self.try_sequence(&mut b, m.shape).is_some())
+                        {
                             event = Some(Event::SwitchingPoint {
                                 kind,
                                 s: self.s,
@@ -2429,6 +2460,14 @@ impl Controller {
             pivot_lengths_s: vec![0.5 * dt, 2.0 * dt],
             cycle_lengths_s: vec![0.5 * dt, dt],
             cycle_places: 4,
+            cycle_repeats: {
+                let n = self.params.pivot_cycle_repeats as usize;
+                let mut k: Vec<usize> = (1..7).map(|p| 1usize << p).filter(|&k| k < n).collect();
+                if n >= 2 {
+                    k.push(n);
+                }
+                k
+            },
             s_range,
             marks,
             room_m: MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape)),

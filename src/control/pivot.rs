@@ -212,6 +212,33 @@ impl PivotModel<'_> {
         (th, s_now)
     }
 
+    /// The piece of LL' `shape` stands on, less `margin` (m) at each end: the lowest and highest
+    /// slide along x̂ (m from the current centre), when it is not empty.
+    pub(crate) fn piece(&self, shape: &Pose2, margin: f64) -> Option<(f64, f64)> {
+        let seg = self.region.segment(shape)?;
+        let (lo, hi) = (seg.t_max_end + margin, seg.t_min_end - margin);
+        (hi > lo).then_some((lo, hi))
+    }
+
+    /// Whether a slide by `t` (m along x̂) from `shape` stays on its piece of LL' less `margin`
+    /// (m), with `room` of clearance every millimetre on the way and at its end.
+    pub(crate) fn slide_ok(&self, shape: &Pose2, t: f64, margin: f64, room: f64) -> bool {
+        let Some((lo, hi)) = self.piece(shape, margin) else {
+            return false;
+        };
+        if t < lo || t > hi {
+            return false;
+        }
+        let u = Vector2::new(shape.theta.cos(), shape.theta.sin());
+        let n = (t.abs() / 1e-3).ceil().max(1.0) as usize;
+        (1..=n).all(|j| {
+            let c = shape.position() + t * (j as f64 / n as f64) * u;
+            self.region
+                .min_clearance(&Pose2::new(c.x, c.y, shape.theta))
+                >= room
+        })
+    }
+
     /// Places along x̂ (parameter t of LL', m from the current centre) a slide may go to on the piece
     /// of LL' the shape stands on: `count` evenly spread between the ends less `margin` (m), each
     /// with `room` of clearance there and every millimetre on the way. The current place (t = 0)
@@ -296,6 +323,11 @@ pub struct PivotBounds {
     pub cycle_lengths_s: Vec<f64>,
     /// Places a cycle's slides may go to on LL' (besides staying).
     pub cycle_places: usize,
+    /// Repeated cycles: from a node, the cycles that move h furthest across x̂ either way per
+    /// second of motion, and those that turn θ_R furthest either way (in a turn), are also
+    /// repeated, the same slides along x̂ and the same pivots, as one child after each of these
+    /// counts of cycles (empty: none).
+    pub cycle_repeats: Vec<usize>,
     /// Lowest and highest path parameter the plan may visit.
     pub s_range: (f64, f64),
     /// Path parameters pivots may also end at (corners, turn middles), within `s_range`.
@@ -661,6 +693,8 @@ fn expand(
     // along x̂ over 2a.
     let mut cycle_places = vec![0.0];
     cycle_places.extend(model.slide_places(&shape, bounds.cycle_places, margin, bounds.room_m));
+    let y = Vector2::new(-node.theta.sin(), node.theta.cos());
+    let mut cycles: Vec<Cycle> = Vec::new();
     for &t1 in &cycle_places {
         let hand1 = node.hand + t1 * u;
         let slid1 = node.time + slide_time(t1.abs(), servo_rate);
@@ -696,11 +730,142 @@ fn expand(
                     let time =
                         time1 + slide_time(t2.abs(), servo_rate) + (r1 - node.s).abs() * t_path;
                     children.push((vec![out, back], hand2, th2, node.s, time));
+                    let fraction = |x: &Pose2, t: f64| {
+                        model
+                            .piece(x, margin)
+                            .map_or(0.5, |(lo, hi)| (t - lo) / (hi - lo))
+                    };
+                    cycles.push(Cycle {
+                        f1: (t1 != 0.0).then(|| fraction(&shape, t1)),
+                        s_out: r1,
+                        f2: fraction(&mid, t2),
+                        across: (hand2 - node.hand).dot(&y),
+                        turn: wrap_angle(th2 - node.theta),
+                        time: time - node.time,
+                    });
                 }
             }
         }
     }
+    if !bounds.cycle_repeats.is_empty() {
+        children.extend(repeated_cycles(
+            model, bounds, servo_rate, node, &cycles, margin,
+        ));
+    }
     children
+}
+
+/// One parking cycle from a node, by its parameters: where the first slide goes, as a fraction
+/// of the piece of LL' (less the margin) from its L_max end (`None`: no slide), the pivot's far
+/// end (path parameter), where the second slide goes there (the same kind of fraction); what it
+/// did: h across the node's ŷ (m), θ_R turned (rad), motion time (s).
+#[derive(Debug, Clone, Copy)]
+struct Cycle {
+    f1: Option<f64>,
+    s_out: f64,
+    f2: f64,
+    across: f64,
+    turn: f64,
+    time: f64,
+}
+
+/// The repeated cycles of a node ([`PivotBounds::cycle_repeats`]): each of the cycles that move h
+/// furthest across x̂ either way per second of motion, and that turn θ_R furthest either way per
+/// second (when by half a degree or more), run again from where it ended — slides to the same
+/// places of the piece of LL' then, the same pivot out and back to the node's s — each step checked in H with
+/// the escapes' room; a child after each count in `cycle_repeats`, until a cycle fails.
+fn repeated_cycles(
+    model: &PivotModel<'_>,
+    bounds: &PivotBounds,
+    servo_rate: f64,
+    node: &Node,
+    cycles: &[Cycle],
+    margin: f64,
+) -> Vec<Child> {
+    let a = model.a();
+    let t_path = model.path.duration();
+    let best = |key: &dyn Fn(&Cycle) -> f64| {
+        cycles
+            .iter()
+            .filter(|c| c.time > 0.0 && key(c) > 0.0)
+            .max_by(|p, q| (key(p) / p.time).total_cmp(&(key(q) / q.time)))
+            .copied()
+    };
+    let min_turn = 0.5f64.to_radians();
+    let mut picked: Vec<Cycle> = Vec::new();
+    for c in [
+        best(&|c: &Cycle| c.across),
+        best(&|c: &Cycle| -c.across),
+        best(&|c: &Cycle| c.turn - min_turn),
+        best(&|c: &Cycle| -c.turn - min_turn),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if !picked
+            .iter()
+            .any(|p| p.f1 == c.f1 && p.s_out == c.s_out && p.f2 == c.f2)
+        {
+            picked.push(c);
+        }
+    }
+    let most = bounds.cycle_repeats.iter().copied().max().unwrap_or(0);
+    let mut out = Vec::new();
+    for c in picked {
+        let (mut hand, mut th, mut time) = (node.hand, node.theta, node.time);
+        let mut moves: Vec<PivotMove> = Vec::new();
+        let place = |x: &Pose2, f: f64| model.piece(x, margin).map(|(lo, hi)| lo + f * (hi - lo));
+        for k in 1..=most {
+            let shape = shape_at(hand, th, a);
+            let t1 = match c.f1 {
+                None => 0.0,
+                Some(f) => match place(&shape, f) {
+                    Some(t) => t,
+                    None => break,
+                },
+            };
+            if t1 != 0.0 && !model.slide_ok(&shape, t1, margin, bounds.room_m) {
+                break;
+            }
+            let hand1 = hand + t1 * Vector2::new(th.cos(), th.sin());
+            let Some(th1) = model.pivot(hand1, th, node.s, c.s_out, bounds.room_m) else {
+                break;
+            };
+            let mid = shape_at(hand1, th1, a);
+            let Some(t2) = place(&mid, c.f2) else {
+                break;
+            };
+            if !model.slide_ok(&mid, t2, margin, bounds.room_m) {
+                break;
+            }
+            let hand2 = hand1 + t2 * Vector2::new(th1.cos(), th1.sin());
+            let Some(th2) = model.pivot(hand2, th1, c.s_out, node.s, bounds.room_m) else {
+                break;
+            };
+            moves.push(PivotMove {
+                hand: hand1,
+                theta: th,
+                s_from: node.s,
+                s_to: c.s_out,
+                theta_end: th1,
+            });
+            moves.push(PivotMove {
+                hand: hand2,
+                theta: th1,
+                s_from: c.s_out,
+                s_to: node.s,
+                theta_end: th2,
+            });
+            time += slide_time(t1.abs(), servo_rate)
+                + slide_time(t2.abs(), servo_rate)
+                + 2.0 * (c.s_out - node.s).abs() * t_path;
+            (hand, th) = (hand2, th2);
+            if k > 1 && bounds.cycle_repeats.contains(&k) {
+                out.push((moves.clone(), hand, th, node.s, time));
+            }
+        }
+    }
+    out
 }
 
 /// The corners of the path and the middles of its turns within `range` (path parameter).

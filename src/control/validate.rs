@@ -57,6 +57,12 @@ impl ControllerParams {
             100_000,
         )?;
         bounds::count("pivot_expansions", self.pivot_expansions.into(), 1, 100_000)?;
+        bounds::count(
+            "pivot_cycle_repeats",
+            self.pivot_cycle_repeats.into(),
+            0,
+            64,
+        )?;
         for (k, g) in self.feedback_gain.iter().enumerate() {
             bounds::range(&format!("feedback_gain[{k}]"), *g, 0.0, 100.0, "1/s")?;
         }
