@@ -1042,4 +1042,100 @@ mod tests {
         assert!((fwd - th).abs() < d, "forwards: {fwd} from {}", th + d);
         assert!((back - th).abs() > d, "backwards: {back} from {}", th + d);
     }
+
+    /// Repeated parking cycles (`PivotBounds::cycle_repeats`) on a straight: each repeated child
+    /// is a chain of moves the model runs as planned (each slide along the heading it starts
+    /// with, each pivot's θ_R what the model integrates, in H with the room, back at the node's
+    /// s after every cycle), and the one that repeats the cycle moving h furthest across x̂ moves
+    /// it further than that cycle alone.
+    #[test]
+    fn repeated_cycles_chain_on_the_model_and_move_h_further() {
+        let (k, r, p) = setup(
+            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
+            Vector2::new(-0.1, 0.0),
+        );
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let a = k.geometry().a;
+        let room = 2.5e-4;
+        // A shape on the −x edge facing into the sheet, 20° off the sheet's direction of motion.
+        let theta = 0.3;
+        let shape = (0..60)
+            .map(|j| Pose2::new(-0.15 + 0.001 * j as f64, 0.01, theta))
+            .find(|x| r.min_clearance(x) > 3e-3)
+            .expect("a shape in H with room");
+        let s0 = 0.5;
+        let mut bounds = PivotBounds {
+            max_expansions: 1,
+            slide_places: 4,
+            pivot_lengths_s: vec![1.5],
+            cycle_lengths_s: vec![1.5, 3.0],
+            cycle_places: 4,
+            cycle_repeats: Vec::new(),
+            s_range: (0.0, 1.0),
+            marks: Vec::new(),
+            room_m: room,
+            test_within_m: 0.0,
+            max_tests: 0,
+            time_weight_m_per_s: 0.0,
+            s_weight_m_per_s: 0.0,
+            cell: (3e-3, 0.035, 1.0),
+        };
+        let node = Node {
+            rank: 0.0,
+            id: 0,
+            hand: hand_point(&shape, a),
+            theta: shape.theta,
+            s: s0,
+            time: 0.0,
+            moves: Vec::new(),
+        };
+        let rate = 0.9;
+        let plain = expand(&m, &bounds, rate, &node);
+        bounds.cycle_repeats = vec![2, 4];
+        let with = expand(&m, &bounds, rate, &node);
+        assert_eq!(
+            &with[..plain.len()],
+            &plain[..],
+            "the plain children are unchanged"
+        );
+        let repeated = &with[plain.len()..];
+        assert!(!repeated.is_empty(), "no repeated cycle");
+        let y = Vector2::new(-theta.sin(), theta.cos());
+        for (moves, hand, th, s, _) in repeated {
+            assert!(moves.len() >= 4 && moves.len() % 2 == 0);
+            assert_eq!(*s, s0);
+            let (mut h, mut t) = (node.hand, node.theta);
+            for (j, mv) in moves.iter().enumerate() {
+                // The slide runs along the heading it starts with.
+                let d = mv.hand - h;
+                let across = d.dot(&Vector2::new(-t.sin(), t.cos()));
+                assert!(across.abs() < 1e-12, "move {j}: slide across x̂ {across}");
+                assert_eq!(mv.theta, t);
+                let end = m.pivot(mv.hand, t, mv.s_from, mv.s_to, room);
+                assert_eq!(end, Some(mv.theta_end), "move {j}");
+                if j % 2 == 1 {
+                    assert_eq!(mv.s_to, s0, "a cycle ends at the node's s");
+                }
+                (h, t) = (mv.hand, mv.theta_end);
+            }
+            assert_eq!((h, t), (*hand, *th));
+        }
+        // The cycle moving h furthest across x̂ (per second), alone, and repeated.
+        let single = plain
+            .iter()
+            .filter(|c| c.0.len() == 2 && c.4 > 0.0)
+            .map(|c| ((c.1 - node.hand).dot(&y), c.4))
+            .max_by(|p, q| (p.0 / p.1).total_cmp(&(q.0 / q.1)))
+            .unwrap();
+        let furthest = repeated
+            .iter()
+            .map(|c| (c.1 - node.hand).dot(&y))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(single.0 > 0.0);
+        assert!(furthest > 1.5 * single.0, "{furthest} vs {}", single.0);
+    }
 }
