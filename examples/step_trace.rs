@@ -146,6 +146,13 @@ fn main() {
     if args.iter().any(|a| a == "--reject") {
         own.file.physics.implicit.reject_event_steps = true;
     }
+    // `--max-duration S`: both runs cut at S seconds (`simulation.max_duration_s`), for steps
+    // finer than 0.125 ms, which the step budget refuses over the default's longer limit.
+    let mut reference = reference;
+    if let Some(limit) = arg::<f64>(&args, "--max-duration") {
+        own.file.simulation.max_duration_s = limit;
+        reference.file.simulation.max_duration_s = limit;
+    }
     let own = Scenario::rebuild(own).expect("valid scenario");
     let reference = Scenario::rebuild(reference).expect("valid scenario");
     let (a, sa) = run(&own, seed);
