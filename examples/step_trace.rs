@@ -167,18 +167,27 @@ fn main() {
         println!("wrote {}", p.display());
     }
 
-    // Rows are camera frames at the same times in both runs (while both run).
+    // Rows are camera frames at the same times in both runs (while both run), to a step.
     println!(
         "\n{:>8} {:>11} {:>11} {:>11} {:>11}  {:<16} {:<16} events (default | reference)",
         "t (s)", "|Δ x_P| m", "Δ θ_P °", "|Δ x_R| m", "Δ θ_R °", "phase def", "phase ref"
     );
     let mut decade = 1e-8;
     let mut last_phase = (String::new(), String::new());
-    for (ra, rb) in a.iter().zip(&b) {
-        if (ra.t - rb.t).abs() > 1e-6 {
-            println!("rows no longer aligned at t = {} / {}", ra.t, rb.t);
-            break;
+    // Frames at the same time to 1 ms, as `sim::parting` pairs them: a fixed-step run's frames lie
+    // up to one of its steps off the default's.
+    let mut j = 0;
+    for ra in &a {
+        while j < b.len() && b[j].t < ra.t - 1e-3 {
+            j += 1;
         }
+        let Some(rb) = b.get(j).filter(|rb| (rb.t - ra.t).abs() <= 1e-3) else {
+            if j >= b.len() {
+                break;
+            }
+            continue;
+        };
+        j += 1;
         let dp = (ra.x_p - rb.x_p).hypot(ra.y_p - rb.y_p);
         let dr = (ra.x_r - rb.x_r).hypot(ra.y_r - rb.y_r);
         let dth = wrap_angle(ra.theta_p - rb.theta_p).to_degrees();

@@ -116,8 +116,40 @@ impl std::fmt::Display for Parting {
     }
 }
 
-/// Where runs `a` and `b` part, their frames compared while both have one at the same time
-/// (1e-6 s): apart is a position difference over `tolerance_m` or a heading difference over
+/// How far apart in time two runs' frames may be and still be compared (s). An open-loop replay
+/// logs a frame at the end of the piece of ω(t) in which it is delivered, and a fixed-step run
+/// replays pieces as long as its step, which a command's length divides into equal parts, so its
+/// frames lie up to one step (0.25 ms or less for a reference) off the default's 20 ms grid: at
+/// the hexagon's 1.2 cm/s that moves a pose by 3 µm, against the target's 0.5 mm. A frame
+/// interval (0.1 s) is far beyond it.
+pub(crate) const ALIGNMENT_S: f64 = 1e-3;
+
+/// The frames of `a` and `b` at the same time (within [`ALIGNMENT_S`]), in order; a frame that
+/// has none in the other run is left out.
+pub(crate) fn paired<'a>(
+    a: &'a [FramePoses],
+    b: &'a [FramePoses],
+) -> Vec<(&'a FramePoses, &'a FramePoses)> {
+    let mut out = Vec::with_capacity(a.len().min(b.len()));
+    let mut j = 0;
+    for fa in a {
+        while j < b.len() && b[j].t < fa.t - ALIGNMENT_S {
+            j += 1;
+        }
+        match b.get(j) {
+            Some(fb) if (fb.t - fa.t).abs() <= ALIGNMENT_S => {
+                out.push((fa, fb));
+                j += 1;
+            }
+            Some(_) => {}
+            None => break,
+        }
+    }
+    out
+}
+
+/// Where runs `a` and `b` part, their frames compared where both have one at the same time
+/// ([`paired`]): apart is a position difference over `tolerance_m` or a heading difference over
 /// `tolerance_rad` ([`FramePoses::difference`]); the difference before the onset (or before an
 /// earlier loss of drive) is taken over the frames within `window_s` before it that are within the
 /// tolerance (an earlier excursion that came back is not the default's size there), as the median
@@ -129,11 +161,7 @@ pub fn parting(
     tolerance_rad: f64,
     window_s: f64,
 ) -> Parting {
-    let compared: Vec<(&FramePoses, &FramePoses)> = a
-        .iter()
-        .zip(b)
-        .take_while(|(fa, fb)| (fa.t - fb.t).abs() <= 1e-6)
-        .collect();
+    let compared = paired(a, b);
     let frames: Vec<(f64, (f64, f64))> = compared
         .iter()
         .map(|(fa, fb)| (fa.t, fa.difference(fb)))
@@ -292,6 +320,27 @@ mod tests {
         assert_eq!(p.onset_s, None);
         assert!((p.position_max_m - 3e-6).abs() < 1e-12, "{p:?}");
         assert!((p.position_m - 1.5e-6).abs() < 1e-12, "{p:?}");
+    }
+
+    #[test]
+    fn frames_a_step_off_each_other_are_compared() {
+        let reference = run(|_| (0.0, 0.0));
+        // A fine fixed-step run's frames up to a step (here 0.2 ms) off the default's from 1.0 s
+        // on, and apart for good from 2.5 s: still the same frames.
+        let mut default = run(|t| (if t > 2.45 { 1e-2 } else { 1e-5 }, 0.0));
+        for f in default.iter_mut().filter(|f| f.t > 0.95) {
+            f.t += 2e-4;
+        }
+        let p = parting(&default, &reference, TOL_M, TOL_RAD, 1.0);
+        assert!(
+            p.lasting && (p.onset_s.unwrap() - 2.5002).abs() < 1e-9,
+            "{p:?}"
+        );
+        assert_eq!(paired(&default, &reference).len(), reference.len());
+        // A frame missing in one run leaves the others paired.
+        let mut gappy = reference.clone();
+        gappy.remove(12);
+        assert_eq!(paired(&default, &gappy).len(), reference.len() - 1);
     }
 
     #[test]
