@@ -96,6 +96,57 @@ fn simulate_runs_the_tiny_scenario_on_every_plant_and_loop() {
 }
 
 #[test]
+fn simulate_counts_the_steps_under_the_near_slip_bound_where_one_is_set() {
+    // The tiny push's hands take up the load that moves the sheet at the start of the motion (at
+    // μ 0.6 on the paper, up to more than half of their limit surface): with the near-slip bound
+    // from half of it some steps are planned under it, and `simulate`'s step line counts them;
+    // without the bound it says nothing of it.
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &str| {
+        let sc = write(&dir, name, &format!("{TINY}{extra}"));
+        let out = Command::cargo_bin("mobipulator")
+            .unwrap()
+            .args(["simulate", sc.to_str().unwrap(), "--out"])
+            .arg(dir.path().join(format!("{name}.csv")))
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        String::from_utf8(out).unwrap()
+    };
+    let with = run(
+        "near.toml",
+        "[physics]\nring_on_paper = { mu_static = 0.6, mu_kinetic = 0.5 }\n\
+         [physics.implicit]\nnear_slip_step_error_m = 1e-8\nnear_slip_utilisation = 0.5\n",
+    );
+    let count = |text: &str, label: &str| -> Option<u64> {
+        let at = text.find(label)? + label.len();
+        text[at..]
+            .trim_start()
+            .split(|c: char| !c.is_ascii_digit())
+            .next()?
+            .parse()
+            .ok()
+    };
+    let line = with
+        .lines()
+        .find(|l| l.contains("local error bound"))
+        .expect(&with);
+    let near = count(line, "steps planned under the near-slip bound").expect(line);
+    // `steps (MODE): N steps, …`
+    let total: u64 = line
+        .split(")): ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .expect(line);
+    assert!(near > 0 && near < total, "{near} of {total} steps: {with}");
+    let without = run("plain.toml", "");
+    assert!(!without.contains("near-slip"), "{without}");
+}
+
+#[test]
 fn a_bad_table_value_is_named_with_file_key_and_line_and_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let text = format!("{TINY}[camera]\nperiod_s = -0.1\n");

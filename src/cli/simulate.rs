@@ -274,12 +274,23 @@ fn step_summary(sc: &Scenario, s: &PhysicsStats) -> String {
         .physics
         .step_mode(sc.file.simulation.loop_kind == LoopKind::Closed);
     let c = &l.caps;
+    // The steps planned under the near-slip bound, where a scenario sets one.
+    let implicit = &sc.file.physics.implicit;
+    let near_slip = if sc.file.physics.adaptive_steps() && implicit.near_slip_step_error_m.is_some()
+    {
+        format!(
+            "; steps planned under the near-slip bound {}",
+            l.near_slip_steps
+        )
+    } else {
+        String::new()
+    };
     format!(
         "steps ({mode}): {} steps, mean {} (shortest {}, longest {}), largest error estimate {:.1e} \
          m; steps cut short by a command change {}, steps after a stick/slip change {}, after an \
          edge crossing {}; each step's length set by the error estimate {}, the growth limit {}, \
          the longest step {}, a command change {}, an event or the start {}, an advance's end {}; \
-         steps rejected and taken again shorter {} ({} for an event in them)",
+         steps rejected and taken again shorter {} ({} for an event in them){near_slip}",
         s.steps,
         ms(l.time_s / s.steps.max(1) as f64),
         ms(l.shortest_s),
