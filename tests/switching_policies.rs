@@ -901,3 +901,41 @@ fn benchmark_trial_89_ends_repetition_budget_before_its_time_limit() {
     assert_eq!(s.outcome, Outcome::Stuck(Failure::RepetitionBudget));
     assert!(s.duration < sc.max_duration(), "{} s", s.duration);
 }
+
+/// `sc` with `escape_plans_first` set to `on`, started from `sc`'s own start pose (`start.auto`
+/// off: no new search).
+fn plans_first_from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
+    let mut other = sc.clone();
+    other.file.controller.escape_plans_first = on;
+    other.file.start.auto = false;
+    other.file.start.x_r = sc.start_shape.x;
+    other.file.start.y_r = sc.start_shape.y;
+    other.file.start.theta_r_deg = sc.start_shape.theta.to_degrees();
+    let mut other = Scenario::rebuild(other).unwrap();
+    other.start_shape = sc.start_shape;
+    other
+}
+
+#[test]
+fn a_benchmark_path_completes_only_when_the_planners_run_first_at_a_pinch_with_no_direction() {
+    // Benchmark trial 31, from the start the search takes for it with `escape_plans_first` on:
+    // with it, a pinch whose brackets do not span what opens LL' goes to the sequence search and
+    // the pivot planner at once, and the path completes, every escape step in H; from the same
+    // start without it the repetitions there come first and the switching point is given up.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 31);
+    let mut sc = sc.unwrap();
+    sc.file.controller.escape_plans_first = true;
+    let sc = Scenario::rebuild(sc).unwrap();
+    let with = plans_first_from_the_same_start(&sc, true);
+    let without = plans_first_from_the_same_start(&sc, false);
+    let (s, _) = simulate(&without);
+    assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
+    let (s, rows) = simulate(&with);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        rows.windows(2)
+            .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+            .all(|w| w[1].min_clearance >= 0.0),
+        "a step of an escape left H"
+    );
+}
