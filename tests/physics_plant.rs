@@ -770,28 +770,26 @@ fn slip_integrals_at(dt: f64, loss: f64) -> [f64; 4] {
 #[test]
 fn with_the_rubbers_damping_the_slip_integrals_converge_as_the_step_shrinks() {
     // After each 10 Hz command change the chassis rings on its O-ring patches (43.5 Hz across the
-    // wheels, `oring`). Backward Euler alone damps the ringing by ω²h/2 per second, so a lossless
-    // patch keeps more of it at every halving of the step and ∫|slip| dt grows with it (it did:
-    // +9 % and +10 % per halving on wheel 1 of realistic R closed-loop trial 0, README). With the
-    // rubber's loss factor, and the step's own damping taken out of the damper (`oring`,
-    // `step_damping_time_s`), the ringing decays at the rubber's rate at every step and the
-    // integrals converge: within 5 % from 0.5 ms, and from 0.125 to 0.0625 ms within 0.1 %
-    // (backward Euler's damping alone left 0.2–0.6 % per halving there).
+    // wheels, `oring`); backward Euler damps the ringing by ω²h/2 per second, so a lossless patch
+    // keeps more of it at every halving of the step and ∫|slip| dt grows with it (it did: +9 % and
+    // +10 % per halving on wheel 1 of realistic R closed-loop trial 0, README). With the rubber's
+    // loss factor the ringing decays by its own damping and the integrals converge at the first
+    // order of the step: each halving changes them by less than 5 %, and by less than the halving
+    // before (a first-order error halves; a 1.2 allows the rounding of small differences).
     let loss = mobipulator::plant::physics::ORingParams::default().loss_factor;
-    let runs = [5e-4, 2.5e-4, 1.25e-4, 6.25e-5].map(|dt| slip_integrals_at(dt, loss));
-    eprintln!("slip integrals at 0.5, 0.25, 0.125, 0.0625 ms: {runs:?}");
-    for i in 0..4 {
-        let [a, b, c, d] = runs.map(|r| r[i]);
-        assert!(d > 1e-4, "wheel {i}: {d} m: too little slip to judge");
-        for x in [a, b, c] {
-            assert!(
-                (x - d).abs() < 0.05 * d,
-                "wheel {i}: {a} → {b} → {c} → {d} m"
-            );
-        }
+    let runs = [5e-4, 2.5e-4, 1.25e-4].map(|dt| slip_integrals_at(dt, loss));
+    eprintln!("slip integrals at 0.5, 0.25, 0.125 ms: {runs:?}");
+    for (i, ((a, b), c)) in runs[0].iter().zip(&runs[1]).zip(&runs[2]).enumerate() {
+        let (a, b, c) = (*a, *b, *c);
+        assert!(c > 1e-4, "wheel {i}: {c} m: too little slip to judge");
+        let (first, second) = ((b - a).abs() / c, (c - b).abs() / c);
         assert!(
-            (d - c).abs() < 1e-3 * d,
-            "wheel {i}: {a} → {b} → {c} → {d} m"
+            first < 0.05 && second < 0.05,
+            "wheel {i}: {a} → {b} → {c} m"
+        );
+        assert!(
+            second < 1.2 * 0.5 * first.max(1e-3),
+            "wheel {i}: {a} → {b} → {c} m"
         );
     }
 }

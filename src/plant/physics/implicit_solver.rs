@@ -232,7 +232,7 @@ impl StepSolver for ImplicitSolver {
                             deflection: state.deflection[side],
                             renewal: ContactLaw::renewal(h, rolling, half_length),
                             spin_lever_m: lever,
-                            damping_time_s: p.oring.step_damping_time_s(h),
+                            damping_time_s: p.oring.damping_time_s(),
                         },
                     )
                 }

@@ -46,13 +46,7 @@
 //!   beside K, matched at ω₀ = 2π·45 Hz (τ = c/K = 0.71 ms): ζ = τω_n/2 = 0.097, a logarithmic
 //!   decrement of 0.61 per period (`patch_tests`). In the step the force law sees the deflection
 //!   plus τ times the bristles' shear rate (`implicit::ContactLaw::damping_time_s`), so a sliding
-//!   patch still pulls with exactly μN. Backward Euler takes the spring at the step's end, which is
-//!   the spring at its start plus a damper K·h: the step's own numerical damping, ωh/2 added to ζ
-//!   at every frequency. A step of h therefore carries the damper at τ − h
-//!   (`ORingParams::step_damping_time_s`), so that its damping is the rubber's whatever h (up to
-//!   τ); with backward Euler's K·h on top of the rubber's Kτ, the 0.25 ms steps' extra 18 % of ζ
-//!   weakened the stick-slip judder of a fighting robot and, through it, the sheet's drift under it
-//!   at the first order of the step (realistic hexagon open-loop trial 17, README).
+//!   patch still pulls with exactly μN.
 //!
 //! Not here: the force law in the step (`implicit::ContactLaw`), or the load sharing (`loads`).
 

@@ -178,18 +178,6 @@ impl ORingParams {
     pub fn damping_time_s(&self) -> f64 {
         self.loss_factor / (std::f64::consts::TAU * self.loss_factor_frequency_hz)
     }
-
-    /// The damper a step of `h_s` seconds puts beside the patch's spring (s, as a damping time):
-    /// τ − h, and 0 for a step longer than τ. Backward Euler evaluates the spring at the end of
-    /// the step, K·z' = K·z + K·h·ż': the spring at the start plus a damper K·h, a numerical
-    /// damping ratio ωh/2 added to the rubber's τω/2 at every frequency ω. Taking the damper at
-    /// K(τ − h) leaves the spring at the start (energy-neutral, symplectic Euler) and the rubber's
-    /// own damper Kτ on the velocity at the end, so the chassis's ringing on its patches decays at
-    /// the rubber's rate whatever the step (tested against the closed form). A lossless patch
-    /// (τ = 0) and steps longer than τ keep backward Euler's damping K·h.
-    pub fn step_damping_time_s(&self, h_s: f64) -> f64 {
-        (self.damping_time_s() - h_s).max(0.0)
-    }
 }
 
 /// How the wheels' normal loads are found.

@@ -409,52 +409,6 @@ fn a_mass_on_the_damped_patch_rings_at_the_damped_frequency_with_its_logarithmic
 }
 
 #[test]
-fn the_ringing_decays_at_the_rubber_s_rate_whatever_the_step() {
-    // The same mass on the four patches (ω_n = 273 rad/s, ζ = τω_n/2 = 0.097, δ = 0.61 per
-    // period) stepped at 0.05–0.5 ms, ω_n·h = 0.014–0.14. Backward Euler with the rubber's damper
-    // alone adds ω_n·h/2 to ζ: δ 5–70 % too large. With the damper the step takes
-    // (`step_damping_time_s`, τ − h) the decrement is the closed form's to O((ω_n·h)²).
-    let k = 4.0 * 5.6e3;
-    let oring = super::params::ORingParams::default();
-    let tau = oring.damping_time_s();
-    let wn = (k / MASS).sqrt();
-    let zeta = 0.5 * tau * wn;
-    let decrement = std::f64::consts::TAU * zeta / (1.0 - zeta * zeta).sqrt();
-    let first_decrement = |tau_step: f64, h: f64| {
-        let n = (0.1 / h) as usize;
-        let x = damped_ring(k, tau_step, ForceShape::Huber, 1e3, h, n);
-        let p = peaks(&x, h);
-        assert!(p.len() >= 3, "{p:?}");
-        (p[0].1 / p[1].1).ln()
-    };
-    for h in [5e-5, 2.5e-4, 5e-4] {
-        let kept = first_decrement(tau, h);
-        let cancelled = first_decrement(oring.step_damping_time_s(h), h);
-        // The uncompensated error is πω_n·h/√(1 − ζ²) in δ (Δζ = ω_n·h/2); the compensated one
-        // is under a tenth of it and under 2 % of δ.
-        let kept_error = (kept - decrement).abs();
-        let error = (cancelled - decrement).abs();
-        println!(
-            "h = {:.2} ms: δ {cancelled:.4} with the step's damper, {kept:.4} without; closed \
-             form {decrement:.4}",
-            h * 1e3
-        );
-        assert!(
-            kept_error > 0.5 * std::f64::consts::PI * wn * h,
-            "h = {h}: δ {kept} vs {decrement}"
-        );
-        assert!(
-            error < 0.1 * kept_error,
-            "h = {h}: δ {cancelled} vs {decrement}"
-        );
-        assert!(
-            error < 0.02 * decrement,
-            "h = {h}: δ {cancelled} vs {decrement}"
-        );
-    }
-}
-
-#[test]
 fn the_damped_patch_still_slides_at_exactly_its_limit() {
     // A damper beside the spring must not add to the force once the patch slides: the force law
     // sees the deflection plus τ times its rate and saturates at μN, so a block released at 5 cm/s
