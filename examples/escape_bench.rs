@@ -16,9 +16,9 @@
 //! `search-nopivot` runs with `pivot_planner` off; `PIVOT=N` runs, for each failed trial, the
 //! pivot planner (`control::pivot`) with N expansions offline from where the run stopped and prints
 //! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`; `REPEATS=N`
-//! `controller.pivot_cycle_repeats` (repeated parking cycles in the planner); `FIRST=1`
-//! `controller.escape_plans_first` (sequence search and planner first at a pinch with no escape
-//! direction); `SETUP=1` turns
+//! `controller.pivot_cycle_repeats` (repeated parking cycles in the planner); `NOFIRST=1`
+//! `controller.escape_plans_first` off (sequence search and planner first at a pinch with no escape
+//! direction, the default); `SETUP=1` turns
 //! `controller.turn_setup` on (parking cycles at the start of a turn the look-ahead pinches in).
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! The trials of each class are listed at the end (`trials completed: 1,3,…`, `trials no_progress: …`).
@@ -64,8 +64,8 @@ fn main() {
         .and_then(|v| v.parse().ok());
     // REPEATS=N overrides `controller.pivot_cycle_repeats` (repeated parking cycles in the planner).
     let cycle_repeats: Option<u32> = std::env::var("REPEATS").ok().and_then(|v| v.parse().ok());
-    // FIRST=1: with `controller.escape_plans_first` on.
-    let plans_first = std::env::var("FIRST").is_ok();
+    // NOFIRST=1: with `controller.escape_plans_first` off (on by default).
+    let no_plans_first = std::env::var("NOFIRST").is_ok();
     // SETUP=1: with `controller.turn_setup` on.
     let setup = std::env::var("SETUP").is_ok();
     // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
@@ -147,7 +147,7 @@ fn main() {
             || setup
             || pivot_expansions.is_some()
             || cycle_repeats.is_some()
-            || plans_first
+            || no_plans_first
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
@@ -174,7 +174,9 @@ fn main() {
             if let Some(n) = pivot_expansions {
                 sc.file.controller.pivot_expansions = n;
             }
-            sc.file.controller.escape_plans_first |= plans_first;
+            if no_plans_first {
+                sc.file.controller.escape_plans_first = false;
+            }
             if let Some(n) = cycle_repeats {
                 sc.file.controller.pivot_cycle_repeats = n;
             }

@@ -403,9 +403,12 @@ fn a_benchmark_path_completes_only_with_the_sequence_search() {
     // Benchmark trial 17 (batch seed 1): a straight move pulls the sheet towards the robot, θ_R's
     // unstable heading, and meets R where nothing at fixed s turns θ_R (rank 3). The sequence search
     // goes back into the turn before (s down to 0.21 from 0.32) and finds the primitives there that
-    // leave θ_R where the move stays clear.
+    // leave θ_R where the move stays clear. With `escape_plans_first` off (its start searched so
+    // too): with it, the default, the sequence search runs at the pinch before any repetition.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 17);
-    let sc = sc.unwrap();
+    let mut sc = sc.unwrap();
+    sc.file.controller.escape_plans_first = false;
+    let sc = Scenario::rebuild(sc).unwrap();
     let (s, rows) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
     let sequences: Vec<&TrajectoryRow> = rows
@@ -894,9 +897,13 @@ fn benchmark_trial_89_ends_repetition_budget_before_its_time_limit() {
     // Under the default policy benchmark trial 89 escapes one switching point after another until
     // a P pinch at s = 0.976, 650 s into its 663 s (3T + 2δt·max_repetitions): the repetition
     // there (two halves of δt, each after a shift) and then the rest of the path would end after
-    // the limit, so it is given up there, not run into `timed_out`.
+    // the limit, so it is given up there, not run into `timed_out`. That is with
+    // `escape_plans_first` off (its start searched so too); with it, the default, trial 89
+    // completes.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 89);
-    let sc = sc.unwrap();
+    let mut sc = sc.unwrap();
+    sc.file.controller.escape_plans_first = false;
+    let sc = Scenario::rebuild(sc).unwrap();
     let (s, _) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Stuck(Failure::RepetitionBudget));
     assert!(s.duration < sc.max_duration(), "{} s", s.duration);
@@ -918,14 +925,13 @@ fn plans_first_from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
 
 #[test]
 fn a_benchmark_path_completes_only_when_the_planners_run_first_at_a_pinch_with_no_direction() {
-    // Benchmark trial 31, from the start the search takes for it with `escape_plans_first` on:
-    // with it, a pinch whose brackets do not span what opens LL' goes to the sequence search and
+    // Benchmark trial 31, from the start the search takes for it with `escape_plans_first` on
+    // (the default): with it, a pinch whose brackets do not span what opens LL' goes to the sequence search and
     // the pivot planner at once, and the path completes, every escape step in H; from the same
     // start without it the repetitions there come first and the switching point is given up.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 31);
-    let mut sc = sc.unwrap();
-    sc.file.controller.escape_plans_first = true;
-    let sc = Scenario::rebuild(sc).unwrap();
+    let sc = sc.unwrap();
+    assert!(sc.file.controller.escape_plans_first);
     let with = plans_first_from_the_same_start(&sc, true);
     let without = plans_first_from_the_same_start(&sc, false);
     let (s, _) = simulate(&without);

@@ -118,7 +118,9 @@ pub struct ControllerParams {
     /// Under the search policy, a switching point whose pinch has no escape direction at fixed s
     /// (the brackets there do not span what opens LL', as on a straight move) starts with the
     /// sequence search and, where it finds nothing, the pivot planner, instead of spending
-    /// `no_progress_repetitions` repetitions first. Off by default (measured in the README).
+    /// `no_progress_repetitions` repetitions first. On by default: on the benchmark
+    /// (`scenarios/bench/random_paths.toml`) trials 14 and 31 complete only with it, and no path
+    /// that completed without it fails (README).
     pub escape_plans_first: bool,
     /// Under the search policy, where tracking enters an in-place turn that no place on LL' gets
     /// through (`Controller::plan_turn`), *turn setup* first: parking cycles at the turn's start
@@ -175,7 +177,7 @@ impl Default for ControllerParams {
             pivot_planner: true,
             pivot_expansions: 1000,
             pivot_cycle_repeats: 0,
-            escape_plans_first: false,
+            escape_plans_first: true,
             turn_setup: false,
             leaf_slide: false,
             tube_tracking: false,

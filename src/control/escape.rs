@@ -66,7 +66,11 @@
 //! nothing at fixed s turns θ_R there. The turn is tracked at L_mid unless another place on LL' keeps
 //! the model clear through the next segment while L_mid does not.
 //!
-//! When the repetitions stop making progress (or none stays in H), the policy falls back on a search
+//! At a pinch whose brackets do not span the direction that opens LL' at fixed s (the test of
+//! `no_escape_direction`, as on a straight move), repetitions cannot open it, so the escape begins
+//! with the sequence search and the pivot planner below (`escape_plans_first`, on by default;
+//! benchmark trials 14 and 31 complete only with it). Otherwise, when the repetitions stop making
+//! progress (or none stays in H), the policy falls back on a search
 //! over *sequences* of primitives with s free to go back and forth (`sequence_search`,
 //! `control::sequence`): β ∈ {−1, 0, +1} × α to L_max, L_mid or L_min for δt/2, and going back at
 //! β = −1 to the path's corners and the turns' middles up to 20δt behind — on a straight move the
