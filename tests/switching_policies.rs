@@ -533,6 +533,8 @@ fn with_tubes(i: usize) -> Scenario {
     let (_, sc, _) = draw_trial(&benchmark(), 1, i);
     let mut sc = sc.unwrap_or_else(|e| panic!("trial {i}: {e}"));
     sc.file.controller.pivot_planner = false;
+    // As measured: the planners after the repetitions, not first (`escape_plans_first`).
+    sc.file.controller.escape_plans_first = false;
     sc.file.controller.tube_tracking = true;
     sc.file.controller.tube_exit_turn = true;
     sc.file.controller.leaf_slide = true;
