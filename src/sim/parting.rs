@@ -149,7 +149,7 @@ pub(crate) fn paired<'a>(
 }
 
 /// Where runs `a` and `b` part, their frames compared where both have one at the same time
-/// ([`paired`]): apart is a position difference over `tolerance_m` or a heading difference over
+/// (`paired`): apart is a position difference over `tolerance_m` or a heading difference over
 /// `tolerance_rad` ([`FramePoses::difference`]); the difference before the onset (or before an
 /// earlier loss of drive) is taken over the frames within `window_s` before it that are within the
 /// tolerance (an earlier excursion that came back is not the default's size there), as the median
