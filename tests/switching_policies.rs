@@ -911,18 +911,11 @@ fn benchmark_trial_89_ends_repetition_budget_before_its_time_limit() {
     assert!(s.duration < sc.max_duration(), "{} s", s.duration);
 }
 
-/// `sc` with `escape_plans_first` set to `on`, started from `sc`'s own start pose (`start.auto`
-/// off: no new search).
+/// `sc` with `escape_plans_first` set to `on`, started from `sc`'s own start pose.
 fn plans_first_from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
-    let mut other = sc.clone();
-    other.file.controller.escape_plans_first = on;
-    other.file.start.auto = false;
-    other.file.start.x_r = sc.start_shape.x;
-    other.file.start.y_r = sc.start_shape.y;
-    other.file.start.theta_r_deg = sc.start_shape.theta.to_degrees();
-    let mut other = Scenario::rebuild(other).unwrap();
-    other.start_shape = sc.start_shape;
-    other
+    let mut with = sc.clone();
+    with.file.controller.escape_plans_first = on;
+    from_the_same_start(&with, sc.file.controller.pivot_planner)
 }
 
 #[test]
