@@ -19,7 +19,9 @@
 //! `controller.pivot_cycle_repeats` (repeated parking cycles in the planner); `NOFIRST=1`
 //! `controller.escape_plans_first` off (sequence search and planner first at a pinch with no escape
 //! direction, the default); `SETUP=1` turns
-//! `controller.turn_setup` on (parking cycles at the start of a turn the look-ahead pinches in).
+//! `controller.turn_setup` on (parking cycles at the start of a turn the look-ahead pinches in);
+//! `AHEAD=1` `controller.plan_ahead = "no_direction"` (the planners at a segment's entry for a pinch
+//! with no escape direction its run meets), `AHEAD=any` `"any"` (for any pinch).
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! The trials of each class are listed at the end (`trials completed: 1,3,…`, `trials no_progress: …`).
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
@@ -38,7 +40,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use mobipulator::batch::draw_trial;
-use mobipulator::control::{Event, Oracle, SwitchingPolicy};
+use mobipulator::control::{Event, Oracle, PlanAhead, SwitchingPolicy};
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -68,6 +70,14 @@ fn main() {
     let no_plans_first = std::env::var("NOFIRST").is_ok();
     // SETUP=1: with `controller.turn_setup` on.
     let setup = std::env::var("SETUP").is_ok();
+    // AHEAD=1: `controller.plan_ahead = "no_direction"`; AHEAD=any: `"any"`.
+    let ahead = std::env::var("AHEAD").ok().map(|v| {
+        if v == "any" {
+            PlanAhead::Any
+        } else {
+            PlanAhead::NoDirection
+        }
+    });
     // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
     let tube = args.get(1).map(String::as_str) == Some("search-tube");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
@@ -145,6 +155,7 @@ fn main() {
             || tube
             || nopivot
             || setup
+            || ahead.is_some()
             || pivot_expansions.is_some()
             || cycle_repeats.is_some()
             || no_plans_first
@@ -181,6 +192,9 @@ fn main() {
                 sc.file.controller.pivot_cycle_repeats = n;
             }
             sc.file.controller.turn_setup |= setup;
+            if let Some(a) = ahead {
+                sc.file.controller.plan_ahead = a;
+            }
             if tube {
                 sc.file.controller.tube_tracking = true;
                 // TUBE_EXIT=1: the tube's exit must let tracking through the turn after it

@@ -122,6 +122,13 @@ pub struct ControllerParams {
     /// (`scenarios/bench/random_paths.toml`) trials 14 and 31 complete only with it, and no path
     /// that completed without it fails (README).
     pub escape_plans_first: bool,
+    /// Under the search policy, with `pivot_planner`: where tracking enters a path segment, the
+    /// model is run with the tracking policy to the segment's end and a look-ahead beyond
+    /// (`Controller::plan_ahead`); when that meets a pinch (`no_direction`: only one whose brackets
+    /// have no escape direction; `any`: every pinch), the sequence search and the pivot planner run
+    /// from there, before the look-ahead would declare the switching point. Where they find
+    /// nothing, tracking goes on. `off`: the planners run only at a declared switching point.
+    pub plan_ahead: PlanAhead,
     /// Under the search policy, where tracking enters an in-place turn that no place on LL' gets
     /// through (`Controller::plan_turn`), *turn setup* first: parking cycles at the turn's start
     /// (slide, pivot into the turn, slide, pivot back to its start; `control::pivot`), chosen one
@@ -178,6 +185,7 @@ impl Default for ControllerParams {
             pivot_expansions: 1000,
             pivot_cycle_repeats: 0,
             escape_plans_first: true,
+            plan_ahead: PlanAhead::Off,
             turn_setup: false,
             leaf_slide: false,
             tube_tracking: false,
@@ -211,6 +219,20 @@ impl ControllerParams {
     pub fn tracking_policy(&self) -> ShapePolicy {
         self.shape_policy(self.alpha_policy)
     }
+}
+
+/// When the planners run ahead of a switching point (`ControllerParams::plan_ahead`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanAhead {
+    /// Only at a switching point the look-ahead declares.
+    #[default]
+    Off,
+    /// At a segment's entry, for a pinch met before the segment's end whose brackets have no
+    /// escape direction.
+    NoDirection,
+    /// At a segment's entry, for any pinch met before the segment's end.
+    Any,
 }
 
 /// What the controller is doing.
@@ -530,6 +552,8 @@ pub struct Controller {
     run_limit_s: f64,
     /// The last turn a turn setup was sought at (`turn_setup`).
     setup_tried: Option<usize>,
+    /// The last path segment whose run to its end was checked on entry (`plan_ahead`).
+    ahead_checked: Option<usize>,
 }
 
 /// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
@@ -596,6 +620,7 @@ impl Controller {
             run_time: 0.0,
             run_limit_s,
             setup_tried: None,
+            ahead_checked: None,
         }
     }
 
@@ -967,11 +992,25 @@ impl Controller {
     /// The look-ahead of tracking: β = +1, α as tracking servos it (the turn's plan through the rest
     /// of the turn, `alpha_policy` after it).
     fn tracking_lookahead(&self, shape: Pose2, s: f64) -> super::Rollout {
+        self.tracking_rollout(shape, s, self.params.lookahead_s)
+    }
+
+    /// Tracking run on the model for `look` seconds from (shape, s): the turn's plan through the
+    /// rest of the turn, `alpha_policy` after it.
+    fn tracking_rollout(&self, shape: Pose2, s: f64, look: f64) -> super::Rollout {
         let Some((k, pol)) = self.turn_policy_at(s) else {
-            return self.lookahead(shape, s, self.params.alpha_policy);
+            let pol = self.policy(self.params.alpha_policy);
+            return self.predictor().rollout(
+                shape,
+                s,
+                1.0,
+                &pol,
+                look,
+                self.params.lookahead_step_s,
+            );
         };
         let p = self.predictor();
-        let (look, h) = (self.params.lookahead_s, self.params.lookahead_step_s);
+        let h = self.params.lookahead_step_s;
         let turn_left = (self.path.s_breaks()[k + 1] - s) * self.path.duration();
         if turn_left >= look - 1e-9 {
             return p.rollout(shape, s, 1.0, &pol, look, h);
@@ -1211,6 +1250,91 @@ impl Controller {
             .has_direction()
     }
 
+    /// Planning ahead (`plan_ahead`): at the first tracking step in a path segment, tracking is run
+    /// on the model to the segment's end and a look-ahead beyond; where that meets a pinch whose
+    /// brackets have no escape direction (`no_direction`, the test of [`Self::plans_first`]) or
+    /// any pinch (`any`), the sequence search and the pivot planner run at once for it, from here. What they find starts as the escape of a switching
+    /// point (its event is returned); where they find nothing, tracking goes on and the look-ahead
+    /// declares the switching point when it comes.
+    fn plan_ahead(&mut self, shape: Pose2) -> Option<Event> {
+        if !(self.params.plan_ahead != PlanAhead::Off
+            && self.params.pivot_planner
+            && self.params.switching_policy == SwitchingPolicy::Search)
+        {
+            return None;
+        }
+        let (k, _) = self.path.locate(self.s + 1e-9);
+        if self.ahead_checked == Some(k) {
+            return None;
+        }
+        self.ahead_checked = Some(k);
+        let t_path = self.path.duration();
+        let to_end = (self.path.s_breaks()[k + 1] - self.s) * t_path;
+        let look = self.params.lookahead_s;
+        if to_end <= 1e-9 {
+            return None;
+        }
+        let run = self.tracking_rollout(shape, self.s, to_end + look);
+        if run.min_length >= self.params.switch_length_m && run.stayed_in_h {
+            return None;
+        }
+        let (pinch_shape, pinch) = run.pinch_state?;
+        // Within the look-ahead the switching point is declared as usual.
+        if (run.pinch_s - self.s) * t_path <= look + 1e-9 {
+            return None;
+        }
+        let kind = self
+            .region
+            .classify(&pinch_shape, &pinch, self.params.escape_clearance_m);
+        let end = paper_end(
+            &self.kinematics,
+            &self.region,
+            &self.path,
+            kind,
+            &pinch_shape,
+            &pinch,
+            run.pinch_s,
+        );
+        let mut b = Bracket {
+            kind,
+            pattern: Pattern::ALL[0],
+            repetitions: 0,
+            phase_left: 0.0,
+            shift_dt: 0.0,
+            shift_left: 0.0,
+            s_return: self.s,
+            pinch: (pinch_shape, run.pinch_s),
+            paper_end: end,
+            end_fraction: self.params.end_margin_fraction,
+            best: self.score(shape, self.s),
+            stale: 0,
+            elapsed: 0.0,
+            sequences: 0,
+            predicted: None,
+            out_of_time: false,
+        };
+        let no_direction = !escape_span(
+            &self.kinematics,
+            &self.region,
+            &self.path,
+            &b.pinch.0,
+            b.pinch.1,
+        )
+        .has_direction();
+        if (self.params.plan_ahead == PlanAhead::NoDirection && !no_direction)
+            || !self.ends_in_time(0.0, self.s, 1.0)
+        {
+            return None;
+        }
+        self.try_sequence(&mut b, shape)?;
+        self.bracket = Some(b);
+        Some(Event::SwitchingPoint {
+            kind,
+            s: self.s,
+            pattern: b.pattern,
+        })
+    }
+
     /// Why the switching point `b` is given up: the run's time (an escape was found that would not
     /// end in time), no escape direction at the pinch (with the rank found), a pinch too early in
     /// the path to back up from, or no progress.
@@ -1420,6 +1544,13 @@ impl Controller {
                         }
                         self.half_target()
                     }
+                    Some(_) => match self.plan_ahead(m.shape) {
+                        Some(e) => {
+                            event = Some(e);
+                            self.half_target()
+                        }
+                        None => (1.0, policy),
+                    },
                     _ => (1.0, policy),
                 }
             }
