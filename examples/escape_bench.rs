@@ -21,7 +21,9 @@
 //! direction, the default); `SETUP=1` turns
 //! `controller.turn_setup` on (parking cycles at the start of a turn the look-ahead pinches in);
 //! `AHEAD=1` `controller.plan_ahead = "no_direction"` (the planners at a segment's entry for a pinch
-//! with no escape direction its run meets), `AHEAD=any` `"any"` (for any pinch).
+//! with no escape direction its run meets), `AHEAD=any` `"any"` (for any pinch); `SLIDE_RATE=r`
+//! `controller.pivot_slide_rate_per_s` (a pivot plan's slides on a servo of rate r, 1/s),
+//! `SLIDE_SPEED=v` `controller.pivot_slide_speed_m_s`.
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! The trials of each class are listed at the end (`trials completed: 1,3,…`, `trials no_progress: …`).
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
@@ -70,6 +72,13 @@ fn main() {
     let no_plans_first = std::env::var("NOFIRST").is_ok();
     // SETUP=1: with `controller.turn_setup` on.
     let setup = std::env::var("SETUP").is_ok();
+    // SLIDE_RATE=r: `controller.pivot_slide_rate_per_s` (SLIDE_SPEED=v its speed cap, m/s).
+    let slide_rate: Option<f64> = std::env::var("SLIDE_RATE")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    let slide_speed: Option<f64> = std::env::var("SLIDE_SPEED")
+        .ok()
+        .and_then(|v| v.parse().ok());
     // AHEAD=1: `controller.plan_ahead = "no_direction"`; AHEAD=any: `"any"`.
     let ahead = std::env::var("AHEAD").ok().map(|v| {
         if v == "any" {
@@ -156,6 +165,8 @@ fn main() {
             || nopivot
             || setup
             || ahead.is_some()
+            || slide_rate.is_some()
+            || slide_speed.is_some()
             || pivot_expansions.is_some()
             || cycle_repeats.is_some()
             || no_plans_first
@@ -192,6 +203,12 @@ fn main() {
                 sc.file.controller.pivot_cycle_repeats = n;
             }
             sc.file.controller.turn_setup |= setup;
+            if let Some(r) = slide_rate {
+                sc.file.controller.pivot_slide_rate_per_s = r;
+            }
+            if let Some(v) = slide_speed {
+                sc.file.controller.pivot_slide_speed_m_s = v;
+            }
             if let Some(a) = ahead {
                 sc.file.controller.plan_ahead = a;
             }

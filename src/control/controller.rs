@@ -115,6 +115,15 @@ pub struct ControllerParams {
     /// either way per second of motion are also run again as one child after 2, 4, 8, … and this
     /// many cycles; 0: none. Range 0–64.
     pub pivot_cycle_repeats: u32,
+    /// The rate (1/s) of the servo a pivot plan's slides run on, h moving along x̂ at this rate
+    /// times its distance to its place, at most `pivot_slide_speed_m_s`; 0: the tracking α servo
+    /// ((c/4)·`alpha_gain`, about 0.9 /s), uncapped. A slide runs at β = 0 with every wheel at
+    /// α/4 (the null vector of B: the robot drives along its heading, the sheet still). Range 0
+    /// or 0.01–18 /s (at the top, 0.9 of a step per control period of 50 ms).
+    pub pivot_slide_rate_per_s: f64,
+    /// With `pivot_slide_rate_per_s` above 0, the most h moves along x̂ in a slide (m/s). Range
+    /// 1 mm/s–0.5 m/s.
+    pub pivot_slide_speed_m_s: f64,
     /// Under the search policy, a switching point whose pinch has no escape direction at fixed s
     /// (the brackets there do not span what opens LL', as on a straight move) starts with the
     /// sequence search and, where it finds nothing, the pivot planner, instead of spending
@@ -184,6 +193,8 @@ impl Default for ControllerParams {
             pivot_planner: true,
             pivot_expansions: 1000,
             pivot_cycle_repeats: 0,
+            pivot_slide_rate_per_s: 0.0,
+            pivot_slide_speed_m_s: 0.05,
             escape_plans_first: true,
             plan_ahead: PlanAhead::Off,
             turn_setup: false,
@@ -1701,6 +1712,22 @@ impl Controller {
         }
     }
 
+    /// The servo a pivot plan's slides run on (`pivot_slide_rate_per_s`).
+    fn slide_servo(&self) -> pivot::SlideServo {
+        let quarter_c = 0.25 * self.kinematics.geometry().c;
+        if self.params.pivot_slide_rate_per_s > 0.0 {
+            pivot::SlideServo {
+                rate: self.params.pivot_slide_rate_per_s,
+                speed_m_s: self.params.pivot_slide_speed_m_s,
+            }
+        } else {
+            pivot::SlideServo {
+                rate: quarter_c * self.params.alpha_gain,
+                speed_m_s: f64::INFINITY,
+            }
+        }
+    }
+
     /// The shift before a half: two time constants of the α servo ((c/4)·k_p is its rate), in whole
     /// control periods.
     fn shift_time(&self) -> f64 {
@@ -2184,7 +2211,7 @@ impl Controller {
         let t_path = self.path.duration();
         let h = pivot::hand_point(&m.shape, a);
         let u = nalgebra::Vector2::new(m.shape.theta.cos(), m.shape.theta.sin());
-        let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
+        let servo = self.slide_servo();
         let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&m.shape).max(0.0));
         let model = PivotModel {
             kinematics: &self.kinematics,
@@ -2204,7 +2231,7 @@ impl Controller {
         }
         if run.sliding {
             let err = (run.current.hand - h).dot(&u);
-            let expected = (err.abs().max(5e-5) / 5e-5).ln() / rate.max(1e-9);
+            let expected = servo.slide_time(err.abs());
             if err.abs() > 5e-5 && run.stage_time < 3.0 * expected + 5.0 {
                 run.stage_time += dt;
                 return Ok(None);
@@ -2618,8 +2645,14 @@ impl Controller {
             region: &self.region,
             path: &self.path,
         };
-        let rate = 0.25 * self.kinematics.geometry().c * self.params.alpha_gain;
-        pivot::plan(&model, (shape, s), &goals, &bounds, rate, track)
+        pivot::plan(
+            &model,
+            (shape, s),
+            &goals,
+            &bounds,
+            self.slide_servo(),
+            track,
+        )
     }
 
     /// Turn setup (`turn_setup`) at switching point `b`: where its pinch lies in an in-place turn
@@ -2865,7 +2898,15 @@ impl Controller {
                 } else {
                     0.0
                 };
-                hold + self.params.alpha_gain * err
+                let servo = self.slide_servo();
+                if beta == 0.0 && run.sliding && self.params.pivot_slide_rate_per_s > 0.0 {
+                    // A slide on its own servo: h's speed (c/4)·α capped.
+                    let quarter_c = 0.25 * self.kinematics.geometry().c;
+                    let speed = (servo.rate * err).clamp(-servo.speed_m_s, servo.speed_m_s);
+                    speed / quarter_c
+                } else {
+                    hold + self.params.alpha_gain * err
+                }
             }
             (_, Some(sg)) => pol.alpha(&sg),
             (_, None) => pol.recovery_alpha(&self.region, &m.shape),

@@ -455,13 +455,31 @@ type Child = (Vec<PivotMove>, Vector2<f64>, f64, f64, f64);
 /// along x̂ (`Controller::pivot_step`).
 pub(crate) const SLIDE_DONE_M: f64 = 5e-5;
 
-/// The time a slide of `dist` (m) takes on the α servo of rate `rate` (1/s): to within
-/// [`SLIDE_DONE_M`], as the controller runs it.
-fn slide_time(dist: f64, rate: f64) -> f64 {
-    if dist <= SLIDE_DONE_M {
-        0.0
-    } else {
-        (dist / SLIDE_DONE_M).ln() / rate.max(1e-9)
+/// The servo a plan's slides run on: h moves along x̂ at `rate`·(its distance to the place) (1/s),
+/// at most `speed_m_s` (m/s; infinite: no cap).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SlideServo {
+    /// The servo's rate (1/s): (c/4)·(α per metre of h's distance to its place).
+    pub(crate) rate: f64,
+    /// The most h moves along x̂ per second (m/s).
+    pub(crate) speed_m_s: f64,
+}
+
+impl SlideServo {
+    /// The time a slide of `dist` (m) takes: at the capped speed while `rate`·distance exceeds it,
+    /// then exponentially to within [`SLIDE_DONE_M`], as the controller runs it.
+    pub(crate) fn slide_time(&self, dist: f64) -> f64 {
+        if dist <= SLIDE_DONE_M {
+            return 0.0;
+        }
+        let rate = self.rate.max(1e-9);
+        // Where the servo's speed falls below the cap.
+        let knee = (self.speed_m_s / rate).max(SLIDE_DONE_M);
+        if dist > knee {
+            (dist - knee) / self.speed_m_s + (knee / SLIDE_DONE_M).ln() / rate
+        } else {
+            (dist / SLIDE_DONE_M).ln() / rate
+        }
     }
 }
 
@@ -472,7 +490,7 @@ pub(crate) fn plan(
     start: (Pose2, f64),
     goals: &[PivotGoal],
     bounds: &PivotBounds,
-    servo_rate: f64,
+    servo_rate: SlideServo,
     track: impl Fn(Pose2, f64) -> bool,
 ) -> (Option<Vec<PivotMove>>, PivotReport) {
     let a = model.a();
@@ -620,7 +638,7 @@ pub(crate) fn plan(
 fn expand(
     model: &PivotModel<'_>,
     bounds: &PivotBounds,
-    servo_rate: f64,
+    servo_rate: SlideServo,
     node: &Node,
 ) -> Vec<Child> {
     let a = model.a();
@@ -649,7 +667,7 @@ fn expand(
     let mut children: Vec<Child> = Vec::new();
     for &t in &places {
         let hand = node.hand + t * u;
-        let slid = node.time + slide_time(t.abs(), servo_rate);
+        let slid = node.time + servo_rate.slide_time(t.abs());
         // A slide alone (at the node's s), then each pivot from there.
         if t != 0.0 {
             children.push((
@@ -697,7 +715,7 @@ fn expand(
     let mut cycles: Vec<Cycle> = Vec::new();
     for &t1 in &cycle_places {
         let hand1 = node.hand + t1 * u;
-        let slid1 = node.time + slide_time(t1.abs(), servo_rate);
+        let slid1 = node.time + servo_rate.slide_time(t1.abs());
         for &l in &bounds.cycle_lengths_s {
             for dir in [-1.0, 1.0] {
                 let e = (node.s + dir * l / t_path).clamp(bounds.s_range.0, bounds.s_range.1);
@@ -728,7 +746,7 @@ fn expand(
                         theta_end: th2,
                     };
                     let time =
-                        time1 + slide_time(t2.abs(), servo_rate) + (r1 - node.s).abs() * t_path;
+                        time1 + servo_rate.slide_time(t2.abs()) + (r1 - node.s).abs() * t_path;
                     children.push((vec![out, back], hand2, th2, node.s, time));
                     let fraction = |x: &Pose2, t: f64| {
                         model
@@ -777,7 +795,7 @@ struct Cycle {
 fn repeated_cycles(
     model: &PivotModel<'_>,
     bounds: &PivotBounds,
-    servo_rate: f64,
+    servo_rate: SlideServo,
     node: &Node,
     cycles: &[Cycle],
     margin: f64,
@@ -856,8 +874,8 @@ fn repeated_cycles(
                 s_to: node.s,
                 theta_end: th2,
             });
-            time += slide_time(t1.abs(), servo_rate)
-                + slide_time(t2.abs(), servo_rate)
+            time += servo_rate.slide_time(t1.abs())
+                + servo_rate.slide_time(t2.abs())
                 + 2.0 * (c.s_out - node.s).abs() * t_path;
             (hand, th) = (hand2, th2);
             if k > 1 && bounds.cycle_repeats.contains(&k) {
@@ -1093,7 +1111,10 @@ mod tests {
             time: 0.0,
             moves: Vec::new(),
         };
-        let rate = 0.9;
+        let rate = SlideServo {
+            rate: 0.9,
+            speed_m_s: f64::INFINITY,
+        };
         let plain = expand(&m, &bounds, rate, &node);
         bounds.cycle_repeats = vec![2, 4];
         let with = expand(&m, &bounds, rate, &node);

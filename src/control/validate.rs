@@ -63,6 +63,22 @@ impl ControllerParams {
             0,
             64,
         )?;
+        if self.pivot_slide_rate_per_s != 0.0 {
+            bounds::range(
+                "pivot_slide_rate_per_s",
+                self.pivot_slide_rate_per_s,
+                0.01,
+                18.0,
+                "1/s",
+            )?;
+        }
+        bounds::range(
+            "pivot_slide_speed_m_s",
+            self.pivot_slide_speed_m_s,
+            1e-3,
+            0.5,
+            "m/s",
+        )?;
         for (k, g) in self.feedback_gain.iter().enumerate() {
             bounds::range(&format!("feedback_gain[{k}]"), *g, 0.0, 100.0, "1/s")?;
         }
