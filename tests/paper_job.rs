@@ -55,6 +55,20 @@ fn fixture() -> &'static Fixture {
     F.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let scen = paper_folder::write(dir.path(), true, tiny_experiment);
+        // The committed benchmark's paths, with the start search's full-controller runs left out:
+        // they multiply a random path's cost about thirteenfold (the job's batches and this file's
+        // replays run each path again) and `tests/switching_policies.rs` covers them.
+        let bench = scen.join("bench/random_paths.toml");
+        let text = std::fs::read_to_string(&bench).unwrap();
+        assert!(text.contains("\nauto = true\n"), "{text}");
+        std::fs::write(
+            &bench,
+            text.replace(
+                "\nauto = true\n",
+                "\nauto = true\nauto_controller_runs = 0\n",
+            ),
+        )
+        .unwrap();
         // Two robots that differ in one drawn parameter, so each batch's columns say which it ran on.
         std::fs::write(
             scen.join("realistic_robot.toml"),
