@@ -940,3 +940,36 @@ fn a_benchmark_path_completes_only_when_the_planners_run_first_at_a_pinch_with_n
         "a step of an escape left H"
     );
 }
+
+/// `sc` with `pivot_slide_rate_per_s` set to `rate`, started from `sc`'s own start pose.
+fn slides_from_the_same_start(sc: &Scenario, rate: f64) -> Scenario {
+    let mut with = sc.clone();
+    with.file.controller.pivot_slide_rate_per_s = rate;
+    from_the_same_start(&with, sc.file.controller.pivot_planner)
+}
+
+#[test]
+fn a_benchmark_path_completes_only_when_a_pivot_plans_slides_run_on_their_own_servo() {
+    // Benchmark trial 70, from the start the search takes for it by default: a pivot plan's
+    // slides on their own servo (10 /s, at most 5 cm/s; the default) take a fraction of the
+    // tracking servo's time, so the plans it needs fit the escape's budget and the run's time,
+    // and the path completes, every escape step in H; from the same start with the slides on the
+    // tracking servo (`pivot_slide_rate_per_s = 0`) it is given up.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 70);
+    let sc = sc.unwrap();
+    assert_eq!(sc.file.controller.pivot_slide_rate_per_s, 10.0);
+    let (s, _) = simulate(&slides_from_the_same_start(&sc, 0.0));
+    assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
+    let (s, rows) = simulate(&slides_from_the_same_start(&sc, 10.0));
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        rows.iter().any(|r| r.event.starts_with("pivot_plan_")),
+        "no pivot plan ran"
+    );
+    assert!(
+        rows.windows(2)
+            .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+            .all(|w| w[1].min_clearance >= 0.0),
+        "a step of an escape left H"
+    );
+}

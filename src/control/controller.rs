@@ -193,7 +193,10 @@ impl Default for ControllerParams {
             pivot_planner: true,
             pivot_expansions: 1000,
             pivot_cycle_repeats: 0,
-            pivot_slide_rate_per_s: 0.0,
+            // A slide's time constant of 0.1 s, at most 5 cm/s (every wheel at 4.2 rad/s for
+            // c = 12 mm, an eighth of the default motor's no-load speed): on the benchmark's
+            // failures plans come out shorter than on the tracking servo's 1.1 s (README).
+            pivot_slide_rate_per_s: 10.0,
             pivot_slide_speed_m_s: 0.05,
             escape_plans_first: true,
             plan_ahead: PlanAhead::Off,

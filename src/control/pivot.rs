@@ -908,6 +908,40 @@ mod tests {
     use crate::model::{RobotGeometry, Sheet};
     use nalgebra::Vector2;
 
+    #[test]
+    fn a_slide_takes_the_time_its_capped_servo_takes_to_come_within_the_end() {
+        // h's distance d to its place under the servo: ḋ = −min(rate·d, cap), integrated finely
+        // until d ≤ SLIDE_DONE_M; uncapped, the exponential's ln(d/SLIDE_DONE_M)/rate.
+        for (rate, cap) in [
+            (0.9, f64::INFINITY),
+            (10.0, 0.05),
+            (10.0, 0.01),
+            (18.0, 0.002),
+        ] {
+            let servo = SlideServo {
+                rate,
+                speed_m_s: cap,
+            };
+            for dist in [2e-5, 3e-4, 4e-3, 0.02, 0.08] {
+                let (mut d, mut t, h) = (dist, 0.0, 1e-5);
+                while d > SLIDE_DONE_M {
+                    let v = |d: f64| (rate * d).min(cap);
+                    let k1 = v(d);
+                    let k2 = v(d - 0.5 * h * k1);
+                    let k3 = v(d - 0.5 * h * k2);
+                    let k4 = v(d - h * k3);
+                    d -= h * (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0;
+                    t += h;
+                }
+                let expected = servo.slide_time(dist);
+                assert!(
+                    (t - expected).abs() <= 2.0 * h + 1e-3 * expected,
+                    "rate {rate}, cap {cap}, {dist} m: {t} s integrated, {expected} s"
+                );
+            }
+        }
+    }
+
     fn setup(waypoints: &[Pose2], r: Vector2<f64>) -> (Kinematics, Region, Path) {
         let g = RobotGeometry::default();
         (
