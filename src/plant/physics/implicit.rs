@@ -144,7 +144,8 @@ impl ForceShape {
 /// patch's twist, e the spin lever): z' = ρ(z₀ + h·u') at the end of the step, where u' = G x' is the
 /// slip at the end of the step and ρ = 1/(1 + h|V|/ℓ) lets a rolling patch renew its bristles over the
 /// relaxation length ℓ (the patch's half-length, as in a tyre's brush model). The friction wrench is
-/// F = −∇Φ(z'), a radial function of |z'| with slope K at zero and limit L = μN, so
+/// F = −∇Φ(y), y the deflection z' plus the rubber's damper (`damping_time_s`; y = z' for a
+/// lossless patch), a radial function of |y| with slope K at zero and limit L = μN, so
 /// (|F|/μN)² + (|τ|/(μN·e))² ≤ 1 — the combined limit surface of sliding and spin.
 ///
 /// A rigid contact (the old stick law) is the same with z₀ = 0, ρ = 1 and K = c/h for a stick
@@ -165,13 +166,33 @@ pub(crate) struct ContactLaw {
     /// slip rows).
     pub(crate) spin_lever_m: f64,
     /// τ = c/K: the rubber's Kelvin–Voigt damping time (s), its damper c in parallel with the
-    /// stiffness K. The force is the shape's curve at z' + τ·ρu', the deflection plus τ times the
-    /// bristles' shear rate, so it is K z + c ż while the patch sticks and still at most μN while it
-    /// slides. 0: a lossless patch.
+    /// stiffness K. 0: a lossless patch. Without `shear_rate_damper`, the force is the shape's
+    /// curve at y = z' + τ·ρu', the deflection at the step's end plus τ times the patch's slip, so
+    /// it is K z' + c ż while the patch sticks without rolling, and still at most μN while it
+    /// slides; backward Euler's own damper K·h comes on top of it.
     pub(crate) damping_time_s: f64,
+    /// The damper at d = τ − h on the bristles' shear rate over the step
+    /// ([`Self::step_damping_time`]): the force is the shape's curve at y = z' + d·(z' − z₀)/h
+    /// (the bristles' relaxation as the patch rolls included), K z' + K d ż while it sticks.
+    pub(crate) shear_rate_damper: bool,
 }
 
 impl ContactLaw {
+    /// d = τ − h, the shear-rate damper a step of `h` seconds puts beside the spring taken at the
+    /// step's end (s, as a damping time; 0 for a lossless patch or a step longer than τ).
+    ///
+    /// Backward Euler evaluates the spring at the end of the step, K·z' = K·z₀ + K·h·ż: the
+    /// spring at the start plus a damper K·h, a numerical damping ratio ωh/2 beside the rubber's
+    /// τω/2 at every frequency ω (18 % of it at 0.25 ms for the chassis's 43.5 Hz ringing). With
+    /// the damper at K(τ − h) the two add up to the rubber's Kτ, so a sticking patch's ringing
+    /// decays at the rubber's rate whatever the step (to O((ωh)²)). The damper acts on the
+    /// bristles' shear rate ż = (z' − z₀)/h, which vanishes while a patch rolls steadily: its
+    /// creep stiffness does not depend on the step either. A step longer than τ keeps backward
+    /// Euler's K·h.
+    pub(crate) fn step_damping_time(&self, h: f64) -> f64 {
+        (self.damping_time_s - h).max(0.0)
+    }
+
     /// ρ = 1/(1 + h|V|/ℓ): implicit Euler of a deflection that relaxes as the patch rolls at `speed`
     /// (m/s) over the relaxation length `length` (m), dz/dt = u − |V|·z/ℓ.
     pub(crate) fn renewal(h: f64, speed: f64, length: f64) -> f64 {
@@ -193,11 +214,15 @@ struct Contact {
     stiffness: f64,
     shape: ForceShape,
     spin_lever: f64,
-    /// ρ(h + τ): the map from slip (m/s) to the deflection the force law sees (m).
+    /// ρ(h + τ), or ρ(h + d) with the shear-rate damper: the map from slip (m/s) to the
+    /// deflection the force law sees (m).
     slip_to_z: f64,
-    /// τ/(h + τ): the share of the start deflection ρz₀ in the carried deflection when the
-    /// viscoelastic deflection is y: z' = (1 − share)·y + share·ρz₀ (0 without damping).
+    /// τ/(h + τ), or d/(h + d): the share of the start deflection in the carried deflection when
+    /// the force law's argument is y: z' = (1 − share)·y + share·start (0 without damping).
     damped_share: f64,
+    /// The start deflection in the carried one: ρz₀, or z₀ with the shear-rate damper (m; third
+    /// entry e·twist).
+    start: [f64; 3],
 }
 
 type V3 = nalgebra::Vector3<f64>;
@@ -490,16 +515,32 @@ impl Problem {
         let mut c = self.rows(slider, surface, point, spin, law.spin_lever_m);
         let rho = law.renewal;
         debug_assert!(rho > 0.0 && rho <= 1.0, "renewal {rho}");
-        let tau = law.damping_time_s.max(0.0);
         c.limit = law.limit_n.max(0.0);
         c.stiffness = law.stiffness_n_per_m;
         c.shape = law.shape;
-        // y = ρz₀ + ρ(h + τ)u': the force law's argument; the impulse h·F reaches the variables
-        // through the weight h/(ρ(h + τ)).
-        c.slip_to_z = rho * (self.h + tau);
-        c.weight = self.h / c.slip_to_z;
-        c.damped_share = tau / (self.h + tau);
-        c.offset = law.deflection.map(|d| d * rho);
+        if law.shear_rate_damper {
+            let h = self.h;
+            let d = law.step_damping_time(h);
+            // The deflection at the step's end z' = ρ(z₀ + h·u') (implicit Euler of
+            // ż = u − |V|z/ℓ), and the force law's argument y = z' + d(z' − z₀)/h
+            // = (ρ − d(1 − ρ)/h)·z₀ + ρ(h + d)·u'; the impulse h·F reaches the variables through
+            // the weight h/(ρ(h + d)).
+            c.slip_to_z = rho * (h + d);
+            c.weight = h / c.slip_to_z;
+            c.damped_share = d / (h + d);
+            let carried = rho - d * (1.0 - rho) / h;
+            c.offset = law.deflection.map(|z| z * carried);
+            c.start = law.deflection;
+        } else {
+            let tau = law.damping_time_s.max(0.0);
+            // y = ρz₀ + ρ(h + τ)u': the force law's argument; the impulse h·F reaches the
+            // variables through the weight h/(ρ(h + τ)).
+            c.slip_to_z = rho * (self.h + tau);
+            c.weight = self.h / c.slip_to_z;
+            c.damped_share = tau / (self.h + tau);
+            c.offset = law.deflection.map(|d| d * rho);
+            c.start = c.offset;
+        }
         self.scale_rows(&mut c);
         self.contacts.push(c);
         self.evaluated_at = None;
@@ -538,6 +579,7 @@ impl Problem {
             spin_lever,
             slip_to_z: 1.0,
             damped_share: 0.0,
+            start: [0.0; 3],
         };
         let n = self.n;
         let add = |c: &mut Contact, var: usize, gx: f64, gy: f64, gz: f64| {
@@ -626,8 +668,9 @@ impl Problem {
 
     /// Contact `k`'s deflection at the end of the step for velocities `x` (m; third entry e·twist),
     /// and whether it lies beyond the force's sliding zone (the patch slides). With damping the
-    /// force law's argument y is the deflection plus τ times its shear rate; the spring's own
-    /// deflection is z' = (h·y + τ·ρz₀)/(h + τ), y held to the sliding zone (the slider in series
+    /// force law's argument y is the deflection plus τ times the slip, and the spring's own
+    /// deflection z' = (h·y + τ·ρz₀)/(h + τ); with the shear-rate damper y = z' + d(z' − z₀)/h,
+    /// d = τ − h, and z' = (h·y + d·z₀)/(h + d); y held to the sliding zone (the slider in series
     /// takes the rest).
     #[cfg(test)]
     pub(crate) fn deflection(&self, k: usize, x: &[f64; MAX_DOFS]) -> ([f64; 3], bool) {
@@ -645,7 +688,7 @@ impl Problem {
             y
         };
         let share = c.damped_share;
-        let start = V3::new(c.offset[0], c.offset[1], c.offset[2]);
+        let start = V3::new(c.start[0], c.start[1], c.start[2]);
         let z = y * (1.0 - share) + start * share;
         ([z.x, z.y, z.z], sliding)
     }

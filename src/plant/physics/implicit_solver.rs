@@ -21,7 +21,7 @@ use super::implicit::{
     BodyVars, ContactLaw, ForceShape, Huber, NewtonSettings, Problem, SpinVar, MAX_DOFS,
 };
 use super::oring;
-use super::params::{FrictionPair, ImplicitParams, PhysicsParams, TangentialLaw};
+use super::params::{DamperForm, FrictionPair, ImplicitParams, PhysicsParams, TangentialLaw};
 use super::plant::PhysicsStats;
 use super::scene::{Scene, SceneContact, Site};
 use super::solver::StepSolver;
@@ -233,6 +233,7 @@ impl StepSolver for ImplicitSolver {
                             renewal: ContactLaw::renewal(h, rolling, half_length),
                             spin_lever_m: lever,
                             damping_time_s: p.oring.damping_time_s(),
+                            shear_rate_damper: p.oring.damper == DamperForm::ShearRate,
                         },
                     )
                 }
@@ -252,6 +253,7 @@ impl StepSolver for ImplicitSolver {
                             renewal: 1.0,
                             spin_lever_m: lever,
                             damping_time_s: 0.0,
+                            shear_rate_damper: false,
                         },
                     );
                     if problem.start_slip(k).norm() > stick {

@@ -46,7 +46,7 @@ mod solver;
 mod stepping;
 
 pub use params::{
-    DrivetrainParams, FrictionPair, ImplicitParams, JointParams, LoadModel, LoadParams,
+    DamperForm, DrivetrainParams, FrictionPair, ImplicitParams, JointParams, LoadModel, LoadParams,
     ORingParams, PhysicsError, PhysicsParams, SolverKind, StepKind, TangentialLaw, WheelTolerance,
 };
 pub use plant::{PhysicsPlant, PhysicsStats};

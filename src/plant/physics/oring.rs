@@ -45,8 +45,13 @@
 //!   (`ORingParams::loss_factor`). The patch carries it as a Kelvin–Voigt damper c = K·tan δ/ω₀
 //!   beside K, matched at ω₀ = 2π·45 Hz (τ = c/K = 0.71 ms): ζ = τω_n/2 = 0.097, a logarithmic
 //!   decrement of 0.61 per period (`patch_tests`). In the step the force law sees the deflection
-//!   plus τ times the bristles' shear rate (`implicit::ContactLaw::damping_time_s`), so a sliding
-//!   patch still pulls with exactly μN.
+//!   at the step's end plus τ times the patch's slip (`implicit::ContactLaw::damping_time_s`), so
+//!   a sliding patch still pulls with exactly μN; backward Euler's spring at the step's end is the
+//!   spring at its start plus a damper K·h, which comes on top (18 % of ζ at 0.25 ms). With
+//!   `ORingParams::damper` = `shear_rate` the force law sees instead τ − h times the bristles'
+//!   shear rate over the step (`implicit::ContactLaw::step_damping_time`): the step's damping is
+//!   then the rubber's whatever h (up to τ), and a steadily rolling patch, whose shear rate is
+//!   zero, creeps as the lossless brush does at any step.
 //!
 //! Not here: the force law in the step (`implicit::ContactLaw`), or the load sharing (`loads`).
 

@@ -131,6 +131,25 @@ pub enum TangentialLaw {
     Rigid,
 }
 
+/// Where the O-ring's damper acts in the implicit step (`[physics.oring] damper`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DamperForm {
+    /// The damper c = Kτ on the patch's slip at the step's end, beside the spring at the step's
+    /// end: the force K(z' + τρu'), which carries backward Euler's own damper K·h on top of the
+    /// rubber's (18 % of its ζ at 0.25 ms steps for the chassis's 43.5 Hz ringing).
+    #[default]
+    Slip,
+    /// The damper at K(τ − h) on the bristles' shear rate over the step, (z' − z₀)/h with their
+    /// renewal as the patch rolls (none for steps longer than τ): the force
+    /// K(z' + (τ − h)(z' − z₀)/h). Backward Euler's K·h and it add up to the rubber's Kτ, so the
+    /// ringing decays at the rubber's rate at every step up to τ, and a steadily rolling patch
+    /// creeps as the lossless brush does at every step. Not the default: over the accuracy
+    /// criterion (`cargo bench --bench step_accuracy -- 20 --perturb 5e-5 --check-dt 0.000125
+    /// --cloud`) it leaves 70 of 81 cases inside against the default's 73 (README).
+    ShearRate,
+}
+
 /// The O-ring contact patches (`[physics.oring]`).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -158,6 +177,9 @@ pub struct ORingParams {
     /// patches (√(4K/m) = 43.5 Hz across the wheels for K = 5.6 kN/m and 0.3 kg; 45 Hz measured
     /// along them, `oring`). Range 1–1000 Hz.
     pub loss_factor_frequency_hz: f64,
+    /// Where the damper acts in the implicit step: `slip` (the default) or `shear_rate`
+    /// ([`DamperForm`]).
+    pub damper: DamperForm,
 }
 
 impl Default for ORingParams {
@@ -169,6 +191,7 @@ impl Default for ORingParams {
             spin_friction: true,
             loss_factor: 0.2,
             loss_factor_frequency_hz: 45.0,
+            damper: DamperForm::Slip,
         }
     }
 }
@@ -824,6 +847,14 @@ impl PhysicsParams {
                     ));
                 }
             }
+            if self.oring.damper != d.damper {
+                return Err(bad(
+                    "oring.damper",
+                    "shear_rate",
+                    "the joint solver (solver = \"joints\") has rigid point contacts without the \
+                     brush compliance this damps; leave it at its default or use the implicit solver",
+                ));
+            }
         }
         self.loads.validate().map_err(|e| e.within("loads"))?;
         for (i, w) in self.wheels.iter().enumerate() {
@@ -976,6 +1007,19 @@ mod tests {
         }
         p.solver = SolverKind::Implicit;
         p.validate().unwrap();
+        p.oring.loss_factor = ORingParams::default().loss_factor;
+        p.oring.damper = DamperForm::ShearRate;
+        p.validate().unwrap();
+        p.solver = SolverKind::Joints;
+        match p.validate() {
+            Err(PhysicsError::Param { field, value, .. }) => {
+                assert_eq!(
+                    (field.as_str(), value.as_str()),
+                    ("oring.damper", "\"shear_rate\"")
+                );
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

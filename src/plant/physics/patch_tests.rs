@@ -52,6 +52,7 @@ fn block(force: Vector2<f64>, torque: f64, ramp: usize, steps: usize, h: f64) ->
                 renewal: 1.0,
                 spin_lever_m: E,
                 damping_time_s: 0.0,
+                shear_rate_damper: false,
             },
         );
         let s = p.solve(&NewtonSettings::default());
@@ -112,7 +113,12 @@ fn a_held_twist_lowers_the_force_limit_as_the_limit_surface_says() {
 /// The steady creep of a wheel rolling at `rim` (m/s) on the desk while a drag `drag` (N) holds its
 /// body back; the brush patch of stiffness K and half-length ℓ, load N = MASS·G.
 fn steady_creep(rim: f64, drag: f64, length: f64) -> (f64, f64) {
-    let h = 1e-3;
+    steady_creep_at(rim, drag, length, 1e-3, 0.0, false)
+}
+
+/// [`steady_creep`] at steps of `h` (s) with the rubber's damping time `tau` (s), on the slip or
+/// (`shear`) on the bristles' shear rate, over 20 s.
+fn steady_creep_at(rim: f64, drag: f64, length: f64, h: f64, tau: f64, shear: bool) -> (f64, f64) {
     let b = BodyVars {
         first: 0,
         centre: Vector2::zeros(),
@@ -127,7 +133,7 @@ fn steady_creep(rim: f64, drag: f64, length: f64) -> (f64, f64) {
     let mut p = Problem::new(4, h, 1e9);
     let (mut v, mut z) = ([rim, 0.0, 0.0], [0.0; 3]);
     let mut force = 0.0;
-    for _ in 0..20_000 {
+    for _ in 0..(20.0 / h).round() as usize {
         p.reset(4, h);
         p.body(&b, MASS, INERTIA, v, 0.05);
         p.spin(&s, 1e9, omega);
@@ -144,7 +150,8 @@ fn steady_creep(rim: f64, drag: f64, length: f64) -> (f64, f64) {
                 deflection: z,
                 renewal: ContactLaw::renewal(h, rim, length),
                 spin_lever_m: 0.0,
-                damping_time_s: 0.0,
+                damping_time_s: tau,
+                shear_rate_damper: shear,
             },
         );
         let sol = p.solve(&NewtonSettings::default());
@@ -185,6 +192,35 @@ fn creep_follows_the_brush_curve_up_to_sliding_at_mu_n() {
     let (creep, force) = steady_creep(rim, 1.2 * limit(), length);
     assert!(creep > 1.0, "{creep}");
     assert!((force - limit()).abs() < 1e-9, "{force}");
+}
+
+#[test]
+fn with_the_shear_rate_damper_the_steady_creep_is_the_brush_curve_s_at_any_step() {
+    // The shear-rate damper acts on ż = (z' − z₀)/h, the bristles' relaxation included, which
+    // vanishes while a patch rolls steadily: the creep is the lossless brush curve's at every step,
+    // whether the step carries a damper (τ − h > 0 at 0.125–0.5 ms) or none (1 and 2 ms, longer
+    // than τ = 0.71 ms). The default damper on the patch's slip (K·τ·ρu') stiffens the creep by
+    // about τρ|V|/ℓ, 0.7 % here (and would move with the step at τ − h).
+    let (rim, length) = (0.02, 0.002);
+    let tau = super::params::ORingParams::default().damping_time_s();
+    for ratio in [0.2, 0.8] {
+        let drag = ratio * limit();
+        let theta = 1.0 - (1.0 - ratio).cbrt();
+        let sigma = 3.0 * limit() * theta / (K * length);
+        for h in [1.25e-4, 2.5e-4, 5e-4, 1e-3, 2e-3] {
+            let (creep, force) = steady_creep_at(rim, drag, length, h, tau, true);
+            assert!((force - drag).abs() < 1e-9, "{force} vs {drag}");
+            assert!(
+                (creep - sigma).abs() < 1e-6 * sigma,
+                "h = {h}, F/μN = {ratio}: creep {creep:e} vs {sigma:e}"
+            );
+            let (slip, _) = steady_creep_at(rim, drag, length, h, tau, false);
+            assert!(
+                (sigma - slip) > 3e-3 * sigma,
+                "h = {h}, F/μN = {ratio}: on the slip {slip:e} vs {sigma:e}"
+            );
+        }
+    }
 }
 
 fn motor() -> Drivetrain {
@@ -306,11 +342,13 @@ fn the_servo_step_response_is_its_closed_form() {
     eprintln!("servo step: 63 % after {:.2} ms", 1e3 * crossed.unwrap());
 }
 
-/// A mass m on one patch of stiffness `k` and Kelvin–Voigt damping time `tau`, released at 1 cm/s
-/// from rest at zero deflection, at steps of `h`: the deflection along x at every step.
+/// A mass m on one patch of stiffness `k` and Kelvin–Voigt damping time `tau` (on the slip, or
+/// with `shear` at τ − h on the bristles' shear rate), released at 1 cm/s from rest at zero
+/// deflection, at steps of `h`: the deflection along x at every step.
 fn damped_ring(
     k: f64,
     tau: f64,
+    shear: bool,
     shape: ForceShape,
     limit_n: f64,
     h: f64,
@@ -339,6 +377,7 @@ fn damped_ring(
                 renewal: 1.0,
                 spin_lever_m: 0.0,
                 damping_time_s: tau,
+                shear_rate_damper: shear,
             },
         );
         let s = p.solve(&NewtonSettings::default());
@@ -382,7 +421,7 @@ fn a_mass_on_the_damped_patch_rings_at_the_damped_frequency_with_its_logarithmic
         (ForceShape::Huber, 1e3),
         (ForceShape::Brush, 1e4 * 3.7e-5 * k / 3.0),
     ] {
-        let x = damped_ring(k, tau, shape, limit, h, 100_000);
+        let x = damped_ring(k, tau, false, shape, limit, h, 100_000);
         let p = peaks(&x, h);
         assert!(p.len() >= 4, "{p:?}");
         for w in p.windows(2).take(3) {
@@ -403,9 +442,91 @@ fn a_mass_on_the_damped_patch_rings_at_the_damped_frequency_with_its_logarithmic
         }
     }
     // Lossless, it hardly decays (the step's own damping alone: δ = πω_n h = 8.6e-4).
-    let x = damped_ring(k, 0.0, ForceShape::Huber, 1e3, h, 100_000);
+    let x = damped_ring(k, 0.0, false, ForceShape::Huber, 1e3, h, 100_000);
     let p = peaks(&x, h);
     assert!((p[0].1 / p[1].1).ln() < 1e-3, "{p:?}");
+}
+
+#[test]
+fn with_the_shear_rate_damper_the_ringing_decays_at_the_rubber_s_rate_whatever_the_step() {
+    // The chassis on its four patches (ω_n = 273 rad/s, ζ = τω_n/2 = 0.097, δ = 0.61 per period)
+    // stepped at 0.05–0.5 ms, ω_n·h = 0.014–0.14. The shear-rate damper is at τ − h
+    // (`ContactLaw::step_damping_time`), so backward Euler's own K·h and it add up to the rubber's
+    // Kτ and the decrement is the closed form's to O((ω_n·h)²). The default damper at τ on the
+    // slip, on top of K·h, adds ω_n·h/2 to ζ: δ 5–70 % too large.
+    let k = 4.0 * 5.6e3;
+    let tau = super::params::ORingParams::default().damping_time_s();
+    let wn = (k / MASS).sqrt();
+    let zeta = 0.5 * tau * wn;
+    let decrement = std::f64::consts::TAU * zeta / (1.0 - zeta * zeta).sqrt();
+    let first_decrement = |shear: bool, h: f64| {
+        let n = (0.1 / h) as usize;
+        let x = damped_ring(k, tau, shear, ForceShape::Huber, 1e3, h, n);
+        let p = peaks(&x, h);
+        assert!(p.len() >= 3, "{p:?}");
+        (p[0].1 / p[1].1).ln()
+    };
+    for h in [5e-5, 2.5e-4, 5e-4] {
+        let compensated = first_decrement(true, h);
+        let euler = first_decrement(false, h);
+        let (error, euler_error) = ((compensated - decrement).abs(), (euler - decrement).abs());
+        println!(
+            "h = {:.2} ms: δ {compensated:.4} (damper at τ − h), {euler:.4} (at τ); closed form \
+             {decrement:.4}",
+            h * 1e3
+        );
+        assert!(
+            euler_error > 0.5 * std::f64::consts::PI * wn * h,
+            "h = {h}: δ {euler} vs {decrement}"
+        );
+        assert!(
+            error < 0.1 * euler_error && error < 0.02 * decrement,
+            "h = {h}: δ {compensated} vs {decrement}"
+        );
+    }
+}
+
+#[test]
+fn the_force_is_the_spring_at_the_step_s_end_plus_the_damper_on_the_shear_rate() {
+    // F = −K(z' + d(z' − z₀)/h), d = τ − h, z' = ρ(z₀ + h·u') the deflection carried. Without
+    // rolling (ρ = 1) the shear rate over the step is the slip u', so this is a damper on the slip
+    // as well; rolling (ρ = 0.9) the shear rate takes the bristles' renewal off it, d(1 − ρ)z₀/h.
+    let (k, h) = (4.0 * 5.6e3, 2.5e-4);
+    let tau = super::params::ORingParams::default().damping_time_s();
+    let d = tau - h;
+    let b = BodyVars {
+        first: 0,
+        centre: Vector2::zeros(),
+    };
+    for rho in [1.0, 0.9] {
+        let z0 = [2e-5, -1e-5, 0.0];
+        let mut p = Problem::new(3, h, 1e9);
+        p.body(&b, MASS, INERTIA, [0.01, 0.003, 0.0], 0.05);
+        let c = p.compliant_contact(
+            &b,
+            None,
+            Vector2::zeros(),
+            None,
+            &ContactLaw {
+                stiffness_n_per_m: k,
+                limit_n: 1e3,
+                shape: ForceShape::Huber,
+                deflection: z0,
+                renewal: rho,
+                spin_lever_m: 0.0,
+                damping_time_s: tau,
+                shear_rate_damper: true,
+            },
+        );
+        let s = p.solve(&NewtonSettings::default());
+        let (u, f, z) = (p.slip(c, &s.x), p.force(c, &s.x), p.deflection(c, &s.x).0);
+        for i in 0..2 {
+            let carried = rho * (z0[i] + h * u[i]);
+            assert!((z[i] - carried).abs() < 1e-15, "ρ = {rho}: {z:?}");
+            let shear = -k * (carried + d * (carried - z0[i]) / h);
+            assert!((f[i] - shear).abs() < 1e-12, "ρ = {rho}: {f} vs {shear}");
+        }
+    }
 }
 
 #[test]
@@ -437,6 +558,7 @@ fn the_damped_patch_still_slides_at_exactly_its_limit() {
                 renewal: 1.0,
                 spin_lever_m: 0.0,
                 damping_time_s: tau,
+                shear_rate_damper: false,
             },
         );
         let s = p.solve(&NewtonSettings::default());

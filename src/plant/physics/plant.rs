@@ -781,4 +781,95 @@ mod tests {
         assert!(stats.rejected_for_event > 0, "{stats:?}");
         assert!(stats.rejected >= stats.rejected_for_event);
     }
+
+    /// Realistic hexagon open-loop trial 17 (batch seed 1) replayed with the default steps to
+    /// `switch_s`, then to `end_s` at fixed steps of `dt` (or the default's, `None`): the sheet's
+    /// pose at the end and the steps after the switch.
+    fn trial_17_from(
+        switch_s: f64,
+        end_s: f64,
+        dt: Option<f64>,
+        damper: super::super::params::DamperForm,
+    ) -> (PlantState, u64) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join("hexagon_open_loop.toml");
+        let template = crate::scenario::sampling::Template::load(&path).expect("scenario");
+        let (seed, sc, _) = crate::batch::draw_trial(&template, 1, 17);
+        let mut sc = sc.expect("valid draw");
+        sc.file.physics.oring.damper = damper;
+        let sc = Scenario::rebuild(sc).expect("valid scenario");
+        let setup = crate::batch::trials::trial_setup(&sc, seed);
+        let mut plant = setup.physics_plant().expect("plant");
+        let mut sim = setup.kinematic_plant();
+        let recording = crate::sim::open_loop::record(
+            &mut setup.controller(),
+            &mut sim,
+            &setup.region(),
+            end_s + 1.0,
+            plant.step_s(),
+        );
+        let mut at_switch = None;
+        for piece in recording.pieces.iter().take_while(|p| p.t < end_s - 1e-9) {
+            match dt {
+                Some(dt) if piece.t >= switch_s - 1e-9 => {
+                    at_switch.get_or_insert(plant.stats.steps);
+                    let n = (piece.duration / dt - 1e-9).ceil().max(1.0);
+                    for _ in 0..n as usize {
+                        assert!(plant
+                            .controlled_step(&piece.omega, piece.duration / n)
+                            .expect("finite"));
+                    }
+                }
+                _ => {
+                    if piece.t >= switch_s - 1e-9 {
+                        at_switch.get_or_insert(plant.stats.steps);
+                    }
+                    plant.advance(&piece.omega, piece.duration).expect("finite");
+                }
+            }
+        }
+        (plant.state(), plant.stats.steps - at_switch.unwrap_or(0))
+    }
+
+    #[test]
+    fn with_the_shear_rate_damper_the_sheet_s_drift_in_a_stick_slip_judder_converges_with_the_step()
+    {
+        // Trial 17's robot stands on two diagonal wheels (1.50 and 1.44 N; wheel 2 lifted, foot 3
+        // at 10 mN) with all four on the sheet from 11.5 s: the two fight, foot 4's patch sticks
+        // and slips at the chassis's ringing (O-rings μ_s 1.05, μ_k 0.57 on the paper), and each
+        // judder kicks the sheet over the desk. With the default damper (τ on the slip) backward
+        // Euler's own damping K·h comes beside the rubber's Kτ, the judder is weaker the longer
+        // the step, and so is the sheet's drift: from the same state at 11.9 s to 27.9 s fixed
+        // 0.5 ms steps end the sheet 2.3 mm from 1/32 ms steps. With the damper at τ − h on the
+        // bristles' shear rate (`[physics.oring] damper = "shear_rate"`,
+        // `implicit::ContactLaw::step_damping_time`) the judder's damping is the rubber's at any
+        // step up to τ: 0.25 ms, 0.5 ms and the default steps 0.17, 0.21 and 0.21 mm off.
+        use super::super::params::DamperForm::{ShearRate, Slip};
+        let (switch, end) = (11.9, 27.9);
+        let (fine, _) = trial_17_from(switch, end, Some(1.0 / 32_000.0), ShearRate);
+        // The default damper on the slip, at 0.5 ms: outside.
+        let (fine_slip, _) = trial_17_from(switch, end, Some(1.0 / 32_000.0), Slip);
+        let (s, _) = trial_17_from(switch, end, Some(5e-4), Slip);
+        let apart = (s.paper.position() - fine_slip.paper.position()).norm();
+        println!(
+            "on the slip, 0.5 ms: the sheet {:.3} mm from 1/32 ms",
+            apart * 1e3
+        );
+        assert!(apart > 1e-3, "{apart} m");
+        for dt in [Some(2.5e-4), Some(5e-4), None] {
+            let (s, steps) = trial_17_from(switch, end, dt, ShearRate);
+            let apart = (s.paper.position() - fine.paper.position()).norm();
+            let turned = crate::model::wrap_angle(s.paper.theta - fine.paper.theta).abs();
+            println!(
+                "{dt:?}: {steps} steps, the sheet {:.3} mm and {:.4}° from 1/32 ms steps",
+                apart * 1e3,
+                turned.to_degrees()
+            );
+            assert!(
+                apart < 0.5e-3 && turned < 0.1f64.to_radians(),
+                "{dt:?}: {apart} m, {turned} rad"
+            );
+        }
+    }
 }
