@@ -36,6 +36,8 @@
 //! from the run's entry state and from where it stopped; a count of each case at the end.
 //!
 //! The trials are drawn as `batch` draws them (batch seed 1), one thread, so wall times are comparable.
+//! The controller's line also gives the process's CPU time over the runs (every thread), which a
+//! loaded machine does not inflate.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -113,6 +115,9 @@ fn main() {
     let mut by_class: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     let (mut reps, mut escape_time, mut path_min, mut wall) = (0u64, 0.0, 0.0, 0.0);
     let mut start_wall = 0.0;
+    // CPU time of the process (every thread) over the controller runs: what the wall time is on
+    // an unloaded machine.
+    let mut cpu = 0.0;
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
     let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
     let (mut pv_runs, mut pv_found) = (0usize, 0usize);
@@ -236,6 +241,7 @@ fn main() {
             start_wall += draw_s;
         }
         let started = Instant::now();
+        let cpu_started = process_cpu_s();
         // The last two tracking rows: where the controller was when it met its last switching point.
         let mut last: Vec<mobipulator::sim::TrajectoryRow> = Vec::new();
         let mut controller = sc.controller();
@@ -262,6 +268,7 @@ fn main() {
             },
         );
         wall += started.elapsed().as_secs_f64();
+        cpu += process_cpu_s() - cpu_started;
         let searches = controller.sequence_searches();
         seq_runs += searches.len();
         seq_found += searches.iter().filter(|r| r.found).count();
@@ -528,13 +535,28 @@ fn main() {
         rep_wall.0, rep_wall.1
     );
     println!(
-        "  controller and ideal plant: {:.3} s wall per minute of path ({wall:.1} s over {path_min:.1} min)",
-        wall / path_min.max(1e-9)
+        "  controller and ideal plant: {:.3} s wall per minute of path ({wall:.1} s over {path_min:.1} min); {:.3} s CPU ({cpu:.1} s)",
+        wall / path_min.max(1e-9),
+        cpu / path_min.max(1e-9)
     );
     println!(
         "  drawing the path and searching its start (start.auto, the controller runs from distinct starts included): {:.3} s wall per minute of path ({start_wall:.1} s)",
         start_wall / path_min.max(1e-9)
     );
+}
+
+/// CPU time this process has used so far, every thread (user and system), in seconds.
+fn process_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec for the call.
+    let r = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if r != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
 /// The oracle's view of a failed run: which case it is (module doc), with a line on stderr.
