@@ -905,6 +905,9 @@ fn benchmark_trial_89_ends_repetition_budget_before_its_time_limit() {
     let (_, sc, _) = draw_trial(&benchmark(), 1, 89);
     let mut sc = sc.unwrap();
     sc.file.controller.escape_plans_first = false;
+    // As measured: a pivot plan's slides on the tracking servo. With their own servo (the
+    // default) its plans are shorter and it completes.
+    sc.file.controller.pivot_slide_rate_per_s = 0.0;
     let sc = Scenario::rebuild(sc).unwrap();
     let (s, _) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Stuck(Failure::RepetitionBudget));
@@ -925,8 +928,12 @@ fn a_benchmark_path_completes_only_when_the_planners_run_first_at_a_pinch_with_n
     // the pivot planner at once, and the path completes, every escape step in H; from the same
     // start without it the repetitions there come first and the switching point is given up.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 31);
-    let sc = sc.unwrap();
+    let mut sc = sc.unwrap();
     assert!(sc.file.controller.escape_plans_first);
+    // As measured: a pivot plan's slides on the tracking servo (its start searched so too). With
+    // their own servo (the default) trial 31 completes without the planners first as well.
+    sc.file.controller.pivot_slide_rate_per_s = 0.0;
+    let sc = Scenario::rebuild(sc).unwrap();
     let with = plans_first_from_the_same_start(&sc, true);
     let without = plans_first_from_the_same_start(&sc, false);
     let (s, _) = simulate(&without);
@@ -960,11 +967,13 @@ fn a_benchmark_path_completes_only_when_a_pivot_plans_slides_run_on_their_own_se
     assert_eq!(sc.file.controller.pivot_slide_rate_per_s, 10.0);
     let (s, _) = simulate(&slides_from_the_same_start(&sc, 0.0));
     assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
-    let (s, rows) = simulate(&slides_from_the_same_start(&sc, 10.0));
+    let with = slides_from_the_same_start(&sc, 10.0);
+    let mut controller = with.controller();
+    let (s, rows) = simulate_with(&with, &mut controller);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
     assert!(
-        rows.iter().any(|r| r.event.starts_with("pivot_plan_")),
-        "no pivot plan ran"
+        controller.pivot_searches().iter().any(|r| r.found),
+        "no pivot plan was found"
     );
     assert!(
         rows.windows(2)

@@ -80,7 +80,9 @@
 //! Where that search finds nothing, the pivot planner (`pivot_planner`, `control::pivot`) plans in
 //! the reduced model of the shape system — the hand axle's midpoint slides along the robot's heading,
 //! the heading turns about it only as s moves — towards poses from which tracking clears, and the
-//! plan is run move by move: 54 of the benchmark's 100 paths complete with it against 45 without.
+//! plan is run move by move: 54 of the benchmark's 100 paths complete with it against 45 without
+//! (measured before the planners ran first); with the planners first 60, and with a plan's slides
+//! on their own servo, the default, 67 (README).
 //!
 //! Measured on the first 100 benchmark paths (README): 45 complete under this policy without the pivot planner (16 of the 71 that
 //! meet a switching point; 29 are kept switching-free), 41 without the sequence search, 26 under the

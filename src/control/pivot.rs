@@ -41,8 +41,13 @@
 //! look-ahead past the pinch. A node is ranked by where a pivot to each goal's path parameter
 //! would take it (integrated without H, 1 s steps): the weighted distance there to that
 //! parameter's nearest goal (across its g, 0.3 × along it, 3a per radian), plus 2 mm per second of
-//! path to get there, plus 0.2 mm per second of motion spent (slides at the α servo's pace to
-//! 0.05 mm, where the controller ends them, pivots at β = ±1). Comparing a node with goals at its own s instead ranked nodes that
+//! path to get there, plus 0.2 mm per second of motion spent (slides at their servo's pace to
+//! 0.05 mm, where the controller ends them, pivots at β = ±1).
+//!
+//! A slide runs at β = 0 on its own servo (`ControllerParams::pivot_slide_rate_per_s`, 10 /s by
+//! default, h's speed capped at `pivot_slide_speed_m_s`, 5 cm/s): on the tracking α servo's
+//! 0.9 /s a slide of 1 cm took 5.9 s, and the two slides of a parking cycle about two thirds of
+//! its time; with its own servo the benchmark completes 67 of 100 paths against 60 (README). Comparing a node with goals at its own s instead ranked nodes that
 //! matched a goal's pose seconds of path before its s — where a turn then swings θ_R by tens of
 //! degrees — best, and found plans for 11 of the benchmark's 55 failures against 24. A node within
 //! 1.5 cm of a goal (the first 400), or the nearest yet, is tested by tracking, from itself and
@@ -357,7 +362,7 @@ pub struct PivotReport {
     pub found: bool,
     /// Moves in the plan found.
     pub moves: usize,
-    /// Motion time of the plan found (s): slides at the α servo's pace plus pivots at β = ±1.
+    /// Motion time of the plan found (s): slides at their servo's pace plus pivots at β = ±1.
     pub motion_s: f64,
     /// Nodes expanded.
     pub expanded: usize,
