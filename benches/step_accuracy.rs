@@ -45,6 +45,9 @@
 //! `escape_step_error_m`); `--near-slip-error B` and `--near-slip-utilisation U` the bound while a
 //! patch is near its stick/slip boundary (`near_slip_step_error_m`, `near_slip_utilisation`).
 //!
+//! `--damper shear_rate` runs every case with the O-ring damper on the bristles' shear rate
+//! (`[physics.oring] damper`; `slip`, the default, otherwise).
+//!
 //! `--max-duration S` cuts every run at S seconds (`simulation.max_duration_s`): a reference finer
 //! than 0.125 ms over the default limit (3 × the path's duration) is past the step budget.
 //!
@@ -67,7 +70,7 @@ use rayon::prelude::*;
 
 use mobipulator::batch::trials::LoopTrial;
 use mobipulator::batch::{draw_trial, TrialRunner, Value};
-use mobipulator::plant::physics::StepKind;
+use mobipulator::plant::physics::{DamperForm, StepKind};
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{parting, FramePoses, LoopKind, Parting, PlantKind, TrajectoryRow};
@@ -489,6 +492,20 @@ fn main() {
         for c in &mut cases {
             c.scenario.file.simulation.max_duration_s = limit;
             c.scenario = Scenario::rebuild(c.scenario.clone()).expect("valid duration");
+        }
+    }
+
+    // `--damper slip|shear_rate`: every run of every case with that O-ring damper
+    // (`[physics.oring] damper`).
+    if let Some(i) = args.iter().position(|a| a == "--damper") {
+        let damper = match args.get(i + 1).map(String::as_str) {
+            Some("slip") => DamperForm::Slip,
+            Some("shear_rate") => DamperForm::ShearRate,
+            other => panic!("--damper: slip or shear_rate, not {other:?}"),
+        };
+        for c in &mut cases {
+            c.scenario.file.physics.oring.damper = damper;
+            c.scenario = Scenario::rebuild(c.scenario.clone()).expect("valid damper");
         }
     }
 
