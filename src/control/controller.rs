@@ -510,6 +510,37 @@ struct Bracket {
     out_of_time: bool,
 }
 
+impl Bracket {
+    /// A switching point's escape as it begins at s = `s`: no repetition run, `best` the score there.
+    fn begin(
+        kind: SwitchKind,
+        pinch: (Pose2, f64),
+        paper_end: AlphaPolicy,
+        s: f64,
+        end_fraction: f64,
+        best: Score,
+    ) -> Self {
+        Bracket {
+            kind,
+            pattern: Pattern::ALL[0],
+            repetitions: 0,
+            phase_left: 0.0,
+            shift_dt: 0.0,
+            shift_left: 0.0,
+            s_return: s,
+            pinch,
+            paper_end,
+            end_fraction,
+            best,
+            stale: 0,
+            elapsed: 0.0,
+            sequences: 0,
+            predicted: None,
+            out_of_time: false,
+        }
+    }
+}
+
 /// One decision of the escape: track on to `approach_to` first (an approach), or run one repetition
 /// with `pattern` and a back half of `back_dt` seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1309,24 +1340,14 @@ impl Controller {
             &pinch,
             run.pinch_s,
         );
-        let mut b = Bracket {
+        let mut b = Bracket::begin(
             kind,
-            pattern: Pattern::ALL[0],
-            repetitions: 0,
-            phase_left: 0.0,
-            shift_dt: 0.0,
-            shift_left: 0.0,
-            s_return: self.s,
-            pinch: (pinch_shape, run.pinch_s),
-            paper_end: end,
-            end_fraction: self.params.end_margin_fraction,
-            best: self.score(shape, self.s),
-            stale: 0,
-            elapsed: 0.0,
-            sequences: 0,
-            predicted: None,
-            out_of_time: false,
-        };
+            (pinch_shape, run.pinch_s),
+            end,
+            self.s,
+            self.params.end_margin_fraction,
+            self.score(shape, self.s),
+        );
         let no_direction = !escape_span(
             &self.kinematics,
             &self.region,
@@ -1471,24 +1492,14 @@ impl Controller {
                                 AlphaPolicy::Max,
                             ),
                         };
-                        let mut b = Bracket {
+                        let mut b = Bracket::begin(
                             kind,
-                            pattern: Pattern::ALL[0],
-                            repetitions: 0,
-                            phase_left: 0.0,
-                            shift_dt: 0.0,
-                            shift_left: 0.0,
-                            s_return: self.s,
                             pinch,
                             paper_end,
-                            end_fraction: self.params.end_margin_fraction,
-                            best: self.score(m.shape, self.s),
-                            stale: 0,
-                            elapsed: 0.0,
-                            sequences: 0,
-                            predicted: None,
-                            out_of_time: false,
-                        };
+                            self.s,
+                            self.params.end_margin_fraction,
+                            self.score(m.shape, self.s),
+                        );
                         // A new escape is not begun when tracking the rest of the path would not
                         // end within the run's time, nor is its first decision run when that
                         // decision's least time ([`Self::plan_in_time`]) and then the rest would

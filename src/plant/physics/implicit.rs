@@ -518,29 +518,26 @@ impl Problem {
         c.limit = law.limit_n.max(0.0);
         c.stiffness = law.stiffness_n_per_m;
         c.shape = law.shape;
-        if law.shear_rate_damper {
-            let h = self.h;
-            let d = law.step_damping_time(h);
+        let h = self.h;
+        // d: the damping time the force law sees beside the spring at the step's end; `carried`:
+        // the factor on z₀ in the force law's argument; `kept`: the factor on z₀ in the start
+        // deflection of the carried one.
+        let (d, carried, kept) = if law.shear_rate_damper {
             // The deflection at the step's end z' = ρ(z₀ + h·u') (implicit Euler of
             // ż = u − |V|z/ℓ), and the force law's argument y = z' + d(z' − z₀)/h
-            // = (ρ − d(1 − ρ)/h)·z₀ + ρ(h + d)·u'; the impulse h·F reaches the variables through
-            // the weight h/(ρ(h + d)).
-            c.slip_to_z = rho * (h + d);
-            c.weight = h / c.slip_to_z;
-            c.damped_share = d / (h + d);
-            let carried = rho - d * (1.0 - rho) / h;
-            c.offset = law.deflection.map(|z| z * carried);
-            c.start = law.deflection;
+            // = (ρ − d(1 − ρ)/h)·z₀ + ρ(h + d)·u'.
+            let d = law.step_damping_time(h);
+            (d, rho - d * (1.0 - rho) / h, 1.0)
         } else {
-            let tau = law.damping_time_s.max(0.0);
-            // y = ρz₀ + ρ(h + τ)u': the force law's argument; the impulse h·F reaches the
-            // variables through the weight h/(ρ(h + τ)).
-            c.slip_to_z = rho * (self.h + tau);
-            c.weight = self.h / c.slip_to_z;
-            c.damped_share = tau / (self.h + tau);
-            c.offset = law.deflection.map(|d| d * rho);
-            c.start = c.offset;
-        }
+            // y = ρz₀ + ρ(h + τ)u'.
+            (law.damping_time_s.max(0.0), rho, rho)
+        };
+        // The impulse h·F reaches the variables through the weight h/(ρ(h + d)).
+        c.slip_to_z = rho * (h + d);
+        c.weight = h / c.slip_to_z;
+        c.damped_share = d / (h + d);
+        c.offset = law.deflection.map(|z| z * carried);
+        c.start = law.deflection.map(|z| z * kept);
         self.scale_rows(&mut c);
         self.contacts.push(c);
         self.evaluated_at = None;
