@@ -19,32 +19,33 @@ use mobipulator::calibrate::evaluate::{calibrated_point, sample_point};
 use mobipulator::calibrate::output::{figure_name, interval, paper_text};
 use mobipulator::calibrate::{Calibration, Evaluator};
 
-fn main() {
+#[path = "common/args.rs"]
+mod args;
+
+fn main() -> anyhow::Result<()> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)
-        .expect("scenarios/calibration.toml");
+    let cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)?;
     let samples = Path::new("results/calibration/samples.csv");
     // `--row N`: that row of samples.csv in place of the calibrated point.
-    let (row, x) = match args.iter().position(|a| a == "--row") {
-        Some(i) => {
-            let n: usize = args
-                .get(i + 1)
-                .and_then(|n| n.parse().ok())
-                .expect("--row N");
+    let (row, x) = match args::flag_value::<usize>(&args, "--row")? {
+        Some(n) => {
+            let i = args.iter().position(|a| a == "--row").unwrap_or(0);
             args.drain(i..i + 2);
-            (n, sample_point(&cal, samples, n).expect("the row"))
+            (n, sample_point(&cal, samples, n)?)
         }
-        None => calibrated_point(&cal, samples).expect("results/calibration/samples.csv"),
+        None => calibrated_point(&cal, samples)?,
     };
     let changes: Vec<(String, f64)> = if args.is_empty() {
         vec![("paper_on_desk_friction_scale".into(), 0.63)]
     } else {
         args.iter()
             .map(|a| {
-                let (n, v) = a.split_once('=').expect("NAME=VALUE");
-                (n.to_string(), v.parse().expect("a number"))
+                let (n, v) = a
+                    .split_once('=')
+                    .ok_or_else(|| anyhow::anyhow!("argument `{a}`: give NAME=VALUE"))?;
+                Ok((n.to_string(), args::parse(a, v)?))
             })
-            .collect()
+            .collect::<anyhow::Result<_>>()?
     };
     let mut changed = x.clone();
     for (name, v) in &changes {
@@ -52,23 +53,24 @@ fn main() {
             .parameters
             .iter()
             .position(|p| p.name == *name)
-            .unwrap_or_else(|| panic!("scenarios/calibration.toml has no parameter {name}"));
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "argument `{name}=…`: scenarios/calibration.toml has no parameter {name}"
+                )
+            })?;
         let p = &cal.parameters[j];
-        assert!(
+        anyhow::ensure!(
             (p.low..=p.high).contains(v),
-            "{name} = {v} is outside its range {}–{}",
+            "argument `{name}={v}`: outside its range {}–{}",
             p.low,
             p.high
         );
         changed[j] = *v;
     }
-    let dir = tempfile::tempdir().expect("a temporary folder");
-    let mut ev = Evaluator::open(&cal, dir.path(), 2, false, indicatif::ProgressBar::hidden())
-        .expect("an evaluator");
+    let dir = tempfile::tempdir()?;
+    let mut ev = Evaluator::open(&cal, dir.path(), 2, false, indicatif::ProgressBar::hidden())?;
     let all = vec![true; cal.experiments.len()];
-    let rows = ev
-        .evaluate("point", &[(x.clone(), all.clone()), (changed, all.clone())])
-        .expect("the points");
+    let rows = ev.evaluate("point", &[(x.clone(), all.clone()), (changed, all.clone())])?;
     let fitted = cal.fitted_figures(&all);
     let (a, b) = (&ev.rows()[rows[0]], &ev.rows()[rows[1]]);
     let what = changes
@@ -107,4 +109,5 @@ fn main() {
         a.log_likelihood(&fitted),
         b.log_likelihood(&fitted)
     );
+    Ok(())
 }

@@ -240,13 +240,12 @@ fn max(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::NAN, f64::max)
 }
 
-fn main() {
+#[path = "common/args.rs"]
+mod args;
+
+fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let cap = args
-        .iter()
-        .position(|a| a == "--trials")
-        .and_then(|i| args.get(i + 1))
-        .map(|n| n.parse::<usize>().expect("--trials N"));
+    let cap = args::flag_value::<usize>(&args, "--trials")?;
     let want = |s: &str| {
         let named: Vec<&String> = args
             .iter()
@@ -259,19 +258,11 @@ fn main() {
             .collect();
         (named.is_empty() && s != "dt" && s != "escape") || named.iter().any(|a| *a == s)
     };
-    let mut cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)
-        .expect("scenarios/calibration.toml");
+    let mut cal = Calibration::load(Path::new("scenarios/calibration.toml"), false)?;
     let samples = Path::new("results/calibration/samples.csv");
-    let (row, mut x) = match args
-        .iter()
-        .position(|a| a == "--row")
-        .and_then(|i| args.get(i + 1))
-    {
-        Some(n) => {
-            let n: usize = n.parse().expect("--row N");
-            (n, sample_point(&cal, samples, n).expect("the row"))
-        }
-        None => calibrated_point(&cal, samples).expect("samples.csv"),
+    let (row, mut x) = match args::flag_value::<usize>(&args, "--row")? {
+        Some(n) => (n, sample_point(&cal, samples, n)?),
+        None => calibrated_point(&cal, samples)?,
     };
     // §5.3's w (and δt, K where the calibration file does not fit them) set through the same
     // mechanism, at the controller's defaults unless a row changes them.
@@ -340,7 +331,7 @@ fn main() {
         .iter()
         .any(|w| want(w))
     {
-        return;
+        return Ok(());
     }
     if want("latency") {
         changes.extend([0.0, 0.05, 0.1, 0.2, 0.3].map(Change::Latency));
@@ -479,6 +470,7 @@ fn main() {
             median(bracket_s),
         );
     }
+    Ok(())
 }
 
 /// How an R test ended, for the `dt` rows: at the goal, or why not.

@@ -14,18 +14,22 @@ use mobipulator::batch::draw_trial;
 use mobipulator::control::Oracle;
 use mobipulator::scenario::sampling::Template;
 
-fn main() {
+#[path = "common/args.rs"]
+mod args;
+
+fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    let trials: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(100);
+    let trials: usize = args::positional(&args, 1, "TRIALS", 100)?;
     let file = args.get(2).map(PathBuf::from).unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/bench/random_paths.toml")
     });
-    let margin_m: f64 = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(0.0);
-    let text = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let margin_m: f64 = args::positional(&args, 3, "MARGIN_M", 0.0)?;
+    let text =
+        std::fs::read_to_string(&file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     // The oracle allows any start: the start search is not needed to draw the path.
     let text = text.replace("auto = true", "auto = false");
     let template = Template::parse(&text, &file.display().to_string(), "bench")
-        .unwrap_or_else(|e| panic!("{e}"));
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let region = template.nominal.region();
     let built = Instant::now();
     let oracle = Oracle::new(&region, margin_m);
@@ -65,4 +69,5 @@ fn main() {
         "{infeasible}/{trials} paths proved infeasible (margin {margin_m} m); oracle {:.3} s wall in all",
         wall
     );
+    Ok(())
 }

@@ -18,14 +18,15 @@ fn envelope(t: f64, t_end: f64, ramp: f64) -> f64 {
     s(t / ramp) * s((t_end - t) / ramp)
 }
 
-fn main() {
-    let args: Vec<f64> = std::env::args()
-        .skip(1)
-        .map(|a| a.parse().expect("a number"))
-        .collect();
-    let (mu_s, mu_k) = match args[..] {
-        [s, k] => (s, k),
-        _ => (0.4, 0.3),
+#[path = "common/args.rs"]
+mod args;
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (mu_s, mu_k) = match &args[..] {
+        [s, k] => (args::parse("MU_STATIC", s)?, args::parse("MU_KINETIC", k)?),
+        [] => (0.4, 0.3),
+        _ => anyhow::bail!("give both MU_STATIC and MU_KINETIC, or neither (got {args:?})"),
     };
     let geometry = RobotGeometry::default();
     let sheet = Sheet::default();
@@ -39,22 +40,23 @@ fn main() {
         solver: SolverKind::Joints,
         ..base.clone()
     };
-    let env = |k: &str| {
+    let env = |k: &str| -> anyhow::Result<Option<f64>> {
         std::env::var(k)
             .ok()
-            .map(|v| v.parse::<f64>().expect("a number"))
+            .map(|v| args::parse::<f64>(k, &v))
+            .transpose()
     };
-    if let Some(v) = env("PGS") {
+    if let Some(v) = env("PGS")? {
         joints.joints.pgs_iterations = v as usize;
         joints.joints.max_pgs_iterations = joints.joints.max_pgs_iterations.max(v as usize);
     }
-    if let Some(v) = env("RESIDUAL") {
+    if let Some(v) = env("RESIDUAL")? {
         joints.joints.solver_residual_m_s = v;
     }
-    if let Some(v) = env("PASSES") {
+    if let Some(v) = env("PASSES")? {
         joints.joints.resolve_passes = v as usize;
     }
-    if let Some(v) = env("RIGIDITY") {
+    if let Some(v) = env("RIGIDITY")? {
         joints.joints.rigidity_per_s = v;
     }
     let initial = PlantState {
@@ -68,7 +70,8 @@ fn main() {
     let k = Kinematics::new(geometry);
     let region = Region::new(geometry, sheet);
     println!("t_s solver hand N1 F1 u1 N2 F2 u2 sheet_x_mm");
-    let fine_from = env("FINE").unwrap_or(0.18);
+    let fine_from = env("FINE")?.unwrap_or(0.18);
+    let window = env("WINDOW")?.unwrap_or(0.08);
     for i in 0..1000 {
         let t = i as f64 * PERIOD;
         let s = kin.state();
@@ -86,7 +89,7 @@ fn main() {
         let omega = k.wheel_speeds(s.paper.theta, &s.shape(), &xdot, 4.0 / geometry.c * seg.d());
         kin.advance(&omega, PERIOD).unwrap();
         for (name, p) in ["implicit", "joints"].iter().zip(plants.iter_mut()) {
-            let fine = (0.0..env("WINDOW").unwrap_or(0.08)).contains(&(t - fine_from));
+            let fine = (0.0..window).contains(&(t - fine_from));
             for j in 0..if fine { 10 } else { 1 } {
                 p.advance(&omega, if fine { PERIOD / 10.0 } else { PERIOD })
                     .unwrap();
@@ -107,4 +110,5 @@ fn main() {
             }
         }
     }
+    Ok(())
 }

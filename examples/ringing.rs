@@ -6,9 +6,12 @@ use mobipulator::model::{Pose2, RobotGeometry, Sheet};
 use mobipulator::plant::physics::{PhysicsParams, PhysicsPlant, StepKind};
 use mobipulator::plant::{Plant, PlantState};
 
-fn main() {
+#[path = "common/args.rs"]
+mod args;
+
+fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    let dt: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5e-5);
+    let dt: f64 = args::positional(&args, 1, "DT_S", 5e-5)?;
     let kind = args.get(2).map(String::as_str).unwrap_or("forward");
     let mut params = PhysicsParams {
         dt_s: dt,
@@ -16,7 +19,7 @@ fn main() {
     };
     params.implicit.step = StepKind::Fixed;
     if let Some(v) = args.iter().find_map(|a| a.strip_prefix("loss=")) {
-        params.oring.loss_factor = v.parse().unwrap();
+        params.oring.loss_factor = args::parse("loss=", v)?;
     }
     let paper = Pose2::new(0.0, 0.0, 0.0);
     let shape = Pose2::new(-Sheet::default().width / 2.0, 0.0, 0.0);
@@ -26,7 +29,7 @@ fn main() {
         robot: paper.compose(&shape),
     };
     let mut plant =
-        PhysicsPlant::new(RobotGeometry::default(), Sheet::default(), &params, initial).unwrap();
+        PhysicsPlant::new(RobotGeometry::default(), Sheet::default(), &params, initial)?;
     let cmd = match kind {
         "turn" => [0.0, 0.0, -1.0, 1.0],
         "hands" => [1.0, -1.0, 0.0, 0.0],
@@ -66,4 +69,5 @@ fn main() {
         last = s;
     }
     eprintln!("slip integrals {:?} m", slip);
+    Ok(())
 }

@@ -8,13 +8,16 @@
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind};
 
-fn main() {
+#[path = "common/args.rs"]
+mod args;
+
+fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let secs: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
     let closed = args.iter().any(|a| a == "closed");
     let mut sc = Scenario::builtin_default();
     sc.file.simulation.max_duration_s = secs;
-    let sc = Scenario::rebuild(sc).unwrap();
+    let sc = Scenario::rebuild(sc)?;
     let mut t = sc.trial(
         PlantKind::Physics,
         if closed {
@@ -24,12 +27,12 @@ fn main() {
         },
     );
     if let Some(f) = args.iter().find_map(|a| a.strip_prefix("file=")) {
-        let tpl = mobipulator::scenario::sampling::Template::load(std::path::Path::new(f)).unwrap();
+        let tpl = mobipulator::scenario::sampling::Template::load(std::path::Path::new(f))?;
         let (tseed, sc, _) = mobipulator::batch::draw_trial(&tpl, 1, 0);
-        let mut sc = sc.unwrap();
+        let mut sc = sc?;
         if secs > 0.0 {
             sc.file.simulation.max_duration_s = secs;
-            sc = Scenario::rebuild(sc).unwrap();
+            sc = Scenario::rebuild(sc)?;
         }
         t = mobipulator::batch::trials::trial_setup(&sc, tseed);
     }
@@ -45,32 +48,32 @@ fn main() {
     }
     for a in &args[1..] {
         if let Some(v) = a.strip_prefix("pgs=") {
-            t.physics.joints.pgs_iterations = v.parse().unwrap();
+            t.physics.joints.pgs_iterations = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("maxpgs=") {
-            t.physics.joints.max_pgs_iterations = v.parse().unwrap();
+            t.physics.joints.max_pgs_iterations = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("sub=") {
-            t.physics.joints.solver_iterations = v.parse().unwrap();
+            t.physics.joints.solver_iterations = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("res=") {
-            t.physics.joints.solver_residual_m_s = v.parse().unwrap();
+            t.physics.joints.solver_residual_m_s = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("dt=") {
-            t.physics.dt_s = v.parse().unwrap();
+            t.physics.dt_s = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("rig=") {
-            t.physics.joints.rigidity_per_s = v.parse().unwrap();
-            t.physics.implicit.rigidity_per_s = v.parse().unwrap();
+            t.physics.joints.rigidity_per_s = args::parse(a, v)?;
+            t.physics.implicit.rigidity_per_s = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("thr=") {
-            t.physics.hand_slip_threshold_m_s = v.parse().unwrap();
+            t.physics.hand_slip_threshold_m_s = args::parse(a, v)?;
         }
         if a == "joints" {
             t.physics.solver = mobipulator::plant::physics::SolverKind::Joints;
         }
         if let Some(v) = a.strip_prefix("ntol=") {
-            t.physics.implicit.newton_tolerance_m_s = v.parse().unwrap();
+            t.physics.implicit.newton_tolerance_m_s = args::parse(a, v)?;
         }
         if a == "hifric" {
             t.physics.ring_on_paper = mobipulator::plant::physics::FrictionPair::new(1.5, 1.4);
@@ -87,11 +90,16 @@ fn main() {
             t.camera.position_noise_std_m = 0.0;
         }
         if let Some(v) = a.strip_prefix("ag=") {
-            t.controller.alpha_gain = v.parse().unwrap();
+            t.controller.alpha_gain = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("desk=") {
-            let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
-            t.physics.ring_on_desk = mobipulator::plant::physics::FrictionPair::new(v[0], v[1]);
+            let Some((mu_s, mu_k)) = v.split_once(',') else {
+                anyhow::bail!("argument `{a}`: give desk=μs,μk");
+            };
+            t.physics.ring_on_desk = mobipulator::plant::physics::FrictionPair::new(
+                args::parse(a, mu_s)?,
+                args::parse(a, mu_k)?,
+            );
         }
         if a == "thr0" {
             for d in t.physics.drivetrain.iter_mut() {
@@ -102,13 +110,13 @@ fn main() {
             t.camera.latency_s = 0.0;
         }
         if let Some(v) = a.strip_prefix("period=") {
-            t.camera.period_s = v.parse().unwrap();
+            t.camera.period_s = args::parse(a, v)?;
         }
         if a == "fixed" {
             t.physics.implicit.step = mobipulator::plant::physics::StepKind::Fixed;
         }
         if let Some(v) = a.strip_prefix("loss=") {
-            t.physics.oring.loss_factor = v.parse().unwrap();
+            t.physics.oring.loss_factor = args::parse(a, v)?;
         }
         if a == "nospin" {
             t.physics.oring.spin_friction = false;
@@ -120,40 +128,40 @@ fn main() {
             t.physics.loads.model = mobipulator::plant::physics::LoadModel::FixedShares;
         }
         if let Some(v) = a.strip_prefix("cord=") {
-            t.physics.oring.cross_section_m = v.parse().unwrap();
+            t.physics.oring.cross_section_m = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("chassis=") {
-            t.physics.loads.chassis_twist_stiffness_n_per_m = v.parse().unwrap();
+            t.physics.loads.chassis_twist_stiffness_n_per_m = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("shore=") {
-            t.physics.oring.shore_a_hardness = v.parse().unwrap();
+            t.physics.oring.shore_a_hardness = args::parse(a, v)?;
         }
         if let Some(v) = a.strip_prefix("sheet=") {
-            t.physics.loads.sheet_thickness_m = v.parse().unwrap();
+            t.physics.loads.sheet_thickness_m = args::parse(a, v)?;
         }
         for d in t.physics.drivetrain.iter_mut() {
             if let Some(v) = a.strip_prefix("rotor=") {
-                d.rotor_inertia_kg_m2 = v.parse().unwrap();
+                d.rotor_inertia_kg_m2 = args::parse(a, v)?;
             }
             if let Some(v) = a.strip_prefix("te=") {
-                d.electrical_time_constant_s = v.parse().unwrap();
+                d.electrical_time_constant_s = args::parse(a, v)?;
             }
             if let Some(v) = a.strip_prefix("kp=") {
-                d.servo_gain_v_s_per_rad = v.parse().unwrap();
+                d.servo_gain_v_s_per_rad = args::parse(a, v)?;
             }
             if let Some(v) = a.strip_prefix("ki=") {
-                d.servo_integral_gain_v_per_rad = v.parse().unwrap();
+                d.servo_integral_gain_v_per_rad = args::parse(a, v)?;
             }
         }
         if let Some(v) = a.strip_prefix("passes=") {
-            t.physics.joints.resolve_passes = v.parse().unwrap();
+            t.physics.joints.resolve_passes = args::parse(a, v)?;
         }
     }
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
-    let r = run_trial(&t, |row| rows.push(row)).unwrap();
+    let r = run_trial(&t, |row| rows.push(row))?;
     if let Some(f) = args.iter().find_map(|a| a.strip_prefix("csv=")) {
-        std::fs::write(f, mobipulator::files::csv_bytes(&rows).unwrap()).unwrap();
+        std::fs::write(f, mobipulator::files::csv_bytes(&rows)?)?;
     }
     let wall = start.elapsed().as_secs_f64();
     let s = r.physics_stats.unwrap_or_default();
@@ -177,4 +185,5 @@ fn main() {
         m.goal_angle_error_rad.to_degrees(),
         m.outcome
     );
+    Ok(())
 }
