@@ -32,6 +32,10 @@ pub enum FileError {
     /// Rows that the `csv` crate could not serialise (the message is its error).
     #[error("serialising CSV rows: {0}")]
     Csv(String),
+    /// An output would be written over (or inside) one of the command's own inputs; the message
+    /// names both and what to do.
+    #[error("{0}")]
+    OverwritesInput(String),
 }
 
 impl FileError {
@@ -54,6 +58,64 @@ pub(crate) fn check_target(path: &Path) -> Result<(), FileError> {
         }),
         _ => Ok(()),
     }
+}
+
+/// `path` made absolute with every existing part resolved (symbolic links, `.` and `..`), the part
+/// that does not exist yet appended as written: two spellings of one place compare equal.
+pub(crate) fn resolved(path: &Path) -> PathBuf {
+    let abs = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().unwrap_or_default().join(path)
+    };
+    let mut existing = abs.as_path();
+    let mut rest = Vec::new();
+    loop {
+        if let Ok(mut p) = existing.canonicalize() {
+            for part in rest.iter().rev() {
+                p.push(part);
+            }
+            return p;
+        }
+        match (existing.parent(), existing.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                existing = parent;
+            }
+            _ => return abs,
+        }
+    }
+}
+
+/// Refuses an output (`what`, e.g. "--out") that is one of the command's inputs or lies inside an
+/// input folder: writing it would replace or mix into what the command reads. `inputs` pairs each
+/// input's description with its path. An output beside an input, or a folder holding one, is fine
+/// (the command writes its own file names there).
+pub(crate) fn refuse_overwriting_inputs(
+    what: &str,
+    output: &Path,
+    inputs: &[(&str, &Path)],
+) -> Result<(), FileError> {
+    let out = resolved(output);
+    for (input_what, input) in inputs {
+        let inp = resolved(input);
+        let relation = if out == inp {
+            Some("the same place as")
+        } else if inp.is_dir() && out.starts_with(&inp) {
+            Some("inside")
+        } else {
+            None
+        };
+        if let Some(relation) = relation {
+            return Err(FileError::OverwritesInput(format!(
+                "{what} '{}' is {relation} {input_what} '{}'; writing it would destroy an input: \
+                 give another {what}",
+                output.display(),
+                input.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The temporary file `write_atomically` writes before renaming it to `path`.
@@ -158,6 +220,46 @@ mod tests {
         write_atomically(&f, b"old").unwrap();
         write_atomically(&f, b"new").unwrap();
         assert_eq!(std::fs::read(&f).unwrap(), b"new");
+    }
+
+    #[test]
+    fn an_output_on_or_around_an_input_is_refused_and_one_beside_it_is_not() {
+        let d = tempfile::tempdir().unwrap();
+        let input = d.path().join("scenario.toml");
+        std::fs::write(&input, "x").unwrap();
+        let folder = d.path().join("baseline");
+        std::fs::create_dir_all(folder.join("level_a")).unwrap();
+        // The same file, spelled two ways.
+        let other_spelling = d.path().join("sub/../scenario.toml");
+        std::fs::create_dir_all(d.path().join("sub")).unwrap();
+        let e = refuse_overwriting_inputs("--out", &other_spelling, &[("the scenario", &input)])
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("the same place as the scenario"),
+            "{e}"
+        );
+        // Inside an input folder, even where nothing exists yet.
+        let e = refuse_overwriting_inputs(
+            "--out",
+            &folder.join("level_a/new"),
+            &[("the baseline folder", &folder)],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("inside the baseline folder"), "{e}");
+        // Beside it, or a folder holding it: fine.
+        refuse_overwriting_inputs("--out", d.path(), &[("the baseline folder", &folder)]).unwrap();
+        refuse_overwriting_inputs(
+            "--out",
+            &d.path().join("out.csv"),
+            &[("the scenario", &input), ("the baseline folder", &folder)],
+        )
+        .unwrap();
+        refuse_overwriting_inputs(
+            "--out",
+            &d.path().join("check"),
+            &[("the baseline folder", &folder)],
+        )
+        .unwrap();
     }
 
     #[test]

@@ -19,6 +19,23 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
+/// An error and its causes as one line, `outer: cause: …`, leaving out a cause whose text the
+/// line already holds (an error that prints its source in its own message, as most here do).
+fn error_text(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
 /// Ends the way a writer into a closed pipe ends by default (SIGPIPE), now that the work is done.
 fn end_by_sigpipe() {
     #[cfg(unix)]
@@ -44,7 +61,7 @@ fn main() -> ExitCode {
         Ok(Ok(code)) => (code, false),
         Ok(Err(e)) if is_broken_pipe(&e) => (ExitCode::SUCCESS, true),
         Ok(Err(e)) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_text(&e));
             (ExitCode::from(2), false)
         }
         Err(p) => match stdout_failure(p.as_ref()) {
@@ -60,4 +77,19 @@ fn main() -> ExitCode {
         end_by_sigpipe();
     }
     code
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_the_message_already_holds_is_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::PermissionDenied, "denied (os error 13)");
+        let e = anyhow::Error::from(io).context("creating folder 'x': denied (os error 13)");
+        assert_eq!(error_text(&e), "creating folder 'x': denied (os error 13)");
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = anyhow::Error::from(io).context("reading 'y'");
+        assert_eq!(error_text(&e), "reading 'y': no such file");
+    }
 }

@@ -126,16 +126,8 @@ fn tiny_gate(dir: &Path, baseline: &Path, trials: usize, max_path_error_m: f64) 
 #[test]
 fn check_never_passes_with_nothing_compared_and_names_what_it_writes() {
     let d = tempfile::tempdir().unwrap();
-    // No trial errs by less than 1 nm: the baseline tolerates no level, so nothing is judged.
-    let gate = tiny_gate(d.path(), &repo("results/baselines/friction_sweep"), 2, 1e-9);
-    bin()
-        .args(["check", gate.to_str().unwrap(), "--out"])
-        .arg(d.path().join("run"))
-        .assert()
-        .code(2)
-        .stderr(predicate::str::contains("nothing to judge"))
-        .stdout(predicate::str::contains("within tolerance").not());
-    // --update-baseline prints each file it writes.
+    // --update-baseline prints each file it writes (a 2-trial baseline: the gate refuses to judge
+    // a run against a baseline of other trials or another seed).
     let fresh = d.path().join("fresh_baseline");
     let gate = tiny_gate(d.path(), &fresh, 2, 0.08);
     let out = bin()
@@ -164,6 +156,15 @@ fn check_never_passes_with_nothing_compared_and_names_what_it_writes() {
             "{out}"
         );
     }
+    // No trial errs by less than 1 nm: the baseline tolerates no level, so nothing is judged.
+    let gate = tiny_gate(d.path(), &fresh, 2, 1e-9);
+    bin()
+        .args(["check", gate.to_str().unwrap(), "--out"])
+        .arg(d.path().join("run"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("nothing to judge"))
+        .stdout(predicate::str::contains("within tolerance").not());
 }
 
 #[cfg(unix)]

@@ -239,6 +239,8 @@ pub(crate) fn merge_dirs_with(
     if dirs.is_empty() {
         return Err(merge_error("nothing to merge".into()));
     }
+    let shards: Vec<(&str, &Path)> = dirs.iter().map(|d| ("the shard", *d)).collect();
+    crate::files::refuse_overwriting_inputs("--out", out, &shards)?;
     let metas: Vec<BatchMeta> = dirs
         .iter()
         .map(|d| load_identity(d))
@@ -325,21 +327,31 @@ pub(crate) fn merge_dirs_with(
         ..first.clone()
     };
     write_meta(out, &meta)?;
-    copy_loci(dirs, out)?;
+    copy_loci(dirs, &metas, out)?;
     Ok((meta, first.trials))
 }
 
-/// Copies the shards' per-trial loci (`loci/trial_NNNN.csv`, written by `batch --loci`) into `out`.
-fn copy_loci(dirs: &[&Path], out: &Path) -> Result<(), BatchError> {
-    for d in dirs {
+/// Copies the shards' per-trial loci (`loci/trial_NNNN.csv`, written by `batch --loci`) into `out`:
+/// only those of trials the shard holds (a file left in a shard's folder by another batch, or a
+/// `.partial` one of an interrupted write, is not this batch's).
+fn copy_loci(dirs: &[&Path], metas: &[BatchMeta], out: &Path) -> Result<(), BatchError> {
+    for (d, meta) in dirs.iter().zip(metas) {
         let from = d.join("loci");
         let Ok(entries) = std::fs::read_dir(&from) else {
             continue;
         };
+        let holds = |trial: usize| {
+            trial < meta.trials && meta.shard.is_none_or(|s| trial % s.count == s.part - 1)
+        };
         for e in entries {
             let e = e.map_err(|e| BatchError::io("listing", &from, e))?;
             let name = e.file_name();
-            if !name.to_string_lossy().starts_with("trial_") {
+            let trial = name
+                .to_str()
+                .and_then(|n| n.strip_prefix("trial_"))
+                .and_then(|n| n.strip_suffix(".csv"))
+                .and_then(|n| n.parse::<usize>().ok());
+            if !trial.is_some_and(holds) {
                 continue;
             }
             let path: PathBuf = e.path();

@@ -32,6 +32,9 @@ pub struct MetricSpec {
     /// The column's name in `trials.csv`.
     pub name: String,
     pub(crate) kind: MetricKind,
+    /// A [`MetricKind::Number`] that counts (a whole number, 0 or more, or not measured): the
+    /// reader refuses any other value.
+    pub(crate) count: bool,
 }
 
 impl MetricSpec {
@@ -40,6 +43,15 @@ impl MetricSpec {
         Self {
             name: name.to_string(),
             kind,
+            count: false,
+        }
+    }
+
+    /// A number column that counts (switching points, repetitions, a wheel's number).
+    pub fn count(name: &str) -> Self {
+        Self {
+            count: true,
+            ..Self::new(name, MetricKind::Number)
         }
     }
 }
@@ -123,6 +135,14 @@ pub enum TableError {
         found: usize,
         expected: usize,
     },
+    #[error("'{file}': column '{column}' appears twice in the header")]
+    DuplicateColumn { file: String, column: String },
+    #[error("'{file}' line {line}: {message}")]
+    Rows {
+        file: String,
+        line: usize,
+        message: String,
+    },
 }
 
 /// The fixed columns every trial table starts with.
@@ -170,6 +190,13 @@ impl Columns {
                 file: file.to_string(),
                 expected: "scenario,trial,seed,ok,failure",
                 found: header.join(","),
+            });
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(twice) = header.iter().find(|h| !seen.insert(**h)) {
+            return Err(TableError::DuplicateColumn {
+                file: file.to_string(),
+                column: twice.to_string(),
             });
         }
         let mut inputs = Vec::new();
@@ -293,6 +320,17 @@ impl TrialRow {
                     ),
                     // An empty cell is a value the trial could not measure.
                     MetricKind::Number if v.is_empty() => Value::Number(f64::NAN),
+                    MetricKind::Number if m.count => {
+                        let x = number(&m.name, v)?;
+                        if !(x.is_nan() || x >= 0.0 && x.fract() == 0.0) {
+                            return Err(cell_error(
+                                &m.name,
+                                v,
+                                "a count (a whole number, 0 or more)",
+                            ));
+                        }
+                        Value::Number(x)
+                    }
                     MetricKind::Number => Value::Number(number(&m.name, v)?),
                     MetricKind::Label => Value::Label(v.to_string()),
                 });
@@ -354,6 +392,9 @@ pub struct TrialReader<R: Read> {
     columns: Columns,
     file: String,
     line: usize,
+    /// The scenario and trial of the last row read: rows are in trial order, each trial once, all of
+    /// one scenario.
+    last: Option<(String, usize)>,
 }
 
 impl TrialReader<std::fs::File> {
@@ -383,6 +424,7 @@ impl<R: Read> TrialReader<R> {
             columns,
             file: file.to_string(),
             line: 1,
+            last: None,
         })
     }
 
@@ -406,7 +448,29 @@ impl<R: Read> Iterator for TrialReader<R> {
                 })
                 .and_then(|r| {
                     let line = r.position().map_or(self.line, |p| p.line() as usize);
-                    TrialRow::parse(&r, &self.columns, &self.file, line)
+                    let row = TrialRow::parse(&r, &self.columns, &self.file, line)?;
+                    let rows_error = |message: String| TableError::Rows {
+                        file: self.file.clone(),
+                        line,
+                        message,
+                    };
+                    if let Some((scenario, trial)) = &self.last {
+                        if row.scenario != *scenario {
+                            return Err(rows_error(format!(
+                                "scenario '{}' in a table of scenario '{scenario}'",
+                                row.scenario
+                            )));
+                        }
+                        if row.trial <= *trial {
+                            return Err(rows_error(format!(
+                                "trial {} after trial {trial}: a trial appears twice or the rows \
+                                 are out of trial order",
+                                row.trial
+                            )));
+                        }
+                    }
+                    self.last = Some((row.scenario.clone(), row.trial));
+                    Ok(row)
                 }),
         )
     }

@@ -55,9 +55,23 @@ pub(crate) const METRICS: [(&str, MetricKind); 26] = [
 pub fn metric_schema() -> Vec<MetricSpec> {
     METRICS
         .iter()
-        .map(|(name, kind)| MetricSpec::new(name, *kind))
+        .map(|(name, kind)| {
+            if COUNTS.contains(name) {
+                MetricSpec::count(name)
+            } else {
+                MetricSpec::new(name, *kind)
+            }
+        })
         .collect()
 }
+
+/// The metrics of [`METRICS`] that count: whole numbers, 0 or more (or not measured).
+const COUNTS: [&str; 4] = [
+    "switching_points",
+    "bracket_repetitions",
+    "mode_lost_wheel",
+    "escape_rank",
+];
 
 impl TrialRunner for LoopTrial {
     fn metrics(&self) -> Vec<MetricSpec> {

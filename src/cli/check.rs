@@ -32,9 +32,34 @@ pub(crate) struct Args {
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let (spec, dir) = GateSpec::load(&a.gate)?;
+    // A run into the baseline would overwrite what it is judged against (and an update would skip
+    // the review it asks for).
+    let baseline = dir.join(&spec.baseline);
+    let scenario = dir.join(&spec.scenario);
+    crate::files::refuse_overwriting_inputs(
+        "--out",
+        &a.out,
+        &[
+            ("the baseline folder", &baseline),
+            ("the gate file", &a.gate),
+            ("the base scenario", &scenario),
+        ],
+    )?;
+    if let Some(j) = &a.junit {
+        crate::files::refuse_overwriting_inputs(
+            "--junit",
+            j,
+            &[
+                ("the baseline folder", &baseline),
+                ("the gate file", &a.gate),
+                ("the base scenario", &scenario),
+            ],
+        )?;
+    }
     let jobs = jobs_or_cores(a.jobs);
     let progress = std::io::stderr().is_terminal();
     let runner = runner_for(&spec.level_template(&dir, &spec.levels[0])?.nominal);
+    spec.check_metrics(&runner.metrics(), &a.gate)?;
     if a.update_baseline {
         spec.run_levels(&dir, runner.as_ref(), jobs, &a.out, progress)?;
         let written = update_baseline(&spec, &dir, &a.out)?;

@@ -60,8 +60,25 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
         Some(p) => Tolerances::load(p)?,
         None => Tolerances::default(),
     };
-    if let Some(out) = &a.out {
-        crate::files::check_target(out)?;
+    // The report and the JUnit file must not be written over what is compared.
+    let read = |p: &std::path::Path| {
+        if p.is_dir() {
+            p.join("trials.csv")
+        } else {
+            p.to_path_buf()
+        }
+    };
+    let (base_file, cand_file) = (read(&a.base), read(&a.candidate));
+    let mut inputs: Vec<(&str, &std::path::Path)> =
+        vec![("the base", &base_file), ("the candidate", &cand_file)];
+    if let Some(t) = &a.tolerances {
+        inputs.push(("the tolerance file", t));
+    }
+    for (flag, out) in [("--out", &a.out), ("--junit", &a.junit)] {
+        if let Some(out) = out {
+            crate::files::check_target(out)?;
+            crate::files::refuse_overwriting_inputs(flag, out, &inputs)?;
+        }
     }
     let report = compare(&load(&a.base)?, &load(&a.candidate)?, &tol)?;
     let bytes = render(&report, a.format.into())?;

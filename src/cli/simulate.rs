@@ -164,6 +164,22 @@ fn load_plain(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
+    // Before running: the trajectory must not be written over what the run reads.
+    let batch_files = args.batch.as_ref().map(|d| {
+        [
+            d.join("trials.csv"),
+            d.join("batch.toml"),
+            d.join("summary.csv"),
+        ]
+    });
+    let mut inputs: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(p) = &args.scenario {
+        inputs.push(("the scenario", p));
+    }
+    for f in batch_files.iter().flatten() {
+        inputs.push(("a file of the batch", f));
+    }
+    crate::files::refuse_overwriting_inputs("--out", &args.out, &inputs)?;
     if let Some(n) = args.trial {
         return replay(&args, n);
     }

@@ -71,6 +71,20 @@ pub(crate) enum CompareError {
     },
     #[error("tolerance file '{file}': {message}")]
     Tolerances { file: String, message: String },
+    #[error("the tolerance of '{metric}' sets '{key}', which does not apply to {kind}")]
+    ToleranceKind {
+        metric: String,
+        key: &'static str,
+        kind: &'static str,
+    },
+    #[error("the {side} '{file}' holds no trials (a header only): nothing to compare")]
+    Empty { side: &'static str, file: String },
+    #[error("'{file}' line {line}: {message}")]
+    Repeated {
+        file: String,
+        line: usize,
+        message: String,
+    },
 }
 
 /// Which way is better for a metric.
@@ -107,17 +121,77 @@ pub(crate) struct Tolerances {
 }
 
 impl Tolerances {
-    /// Reads a tolerance file; unknown keys are refused with the file named.
+    /// Reads a tolerance file; unknown keys and values out of range are refused with the file,
+    /// line, key and value named.
     pub(crate) fn load(path: &Path) -> Result<Self, CompareError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| CompareError::Read {
             file: file.clone(),
             message: e.to_string(),
         })?;
-        toml::from_str(&text).map_err(|e| CompareError::Tolerances {
-            file,
+        let tol: Self = toml::from_str(&text).map_err(|e| CompareError::Tolerances {
+            file: file.clone(),
             message: e.to_string().trim().to_string(),
-        })
+        })?;
+        match tol.invalid("") {
+            Some((key, problem)) => Err(CompareError::Tolerances {
+                file,
+                message: located(&text, &key, &problem),
+            }),
+            None => Ok(tol),
+        }
+    }
+
+    /// The first value out of range, as its dotted key (under `prefix`, e.g. `"tolerances."`) and
+    /// what is wrong with it: `absolute` and `relative` finite and 0 or more, `rate_drop` within
+    /// 0–1, `significance` strictly between 0 and 1.
+    pub(crate) fn invalid(&self, prefix: &str) -> Option<(String, String)> {
+        let mut tables = vec![("defaults".to_string(), &self.defaults)];
+        tables.extend(
+            self.metrics
+                .iter()
+                .map(|(k, t)| (format!("metrics.{k}"), t)),
+        );
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        let rate = |v: f64| (0.0..=1.0).contains(&v);
+        for (table, t) in tables {
+            type Rule<'a> = (&'a str, Option<f64>, &'a dyn Fn(f64) -> bool, &'a str);
+            let fields: [Rule; 3] = [
+                (
+                    "absolute",
+                    t.absolute,
+                    &non_negative,
+                    "a finite number, 0 or more",
+                ),
+                (
+                    "relative",
+                    t.relative,
+                    &non_negative,
+                    "a finite fraction, 0 or more",
+                ),
+                (
+                    "rate_drop",
+                    t.rate_drop,
+                    &rate,
+                    "a drop in rate from 0 to 1",
+                ),
+            ];
+            for (field, v, ok, rule) in fields {
+                if let Some(v) = v.filter(|v| !ok(*v)) {
+                    return Some((
+                        format!("{prefix}{table}.{field}"),
+                        format!("{v} is not {rule}"),
+                    ));
+                }
+            }
+        }
+        match self.significance {
+            Some(a) if !(a > 0.0 && a < 1.0) => Some((
+                format!("{prefix}significance"),
+                format!("{a} is not a significance level strictly between 0 and 1"),
+            )),
+            _ => None,
+        }
     }
 
     fn for_metric(&self, name: &str, is_rate: bool) -> (f64, f64, f64, Direction) {
@@ -136,6 +210,14 @@ impl Tolerances {
             m.rate_drop.or(d.rate_drop).unwrap_or(0.0),
             direction,
         )
+    }
+}
+
+/// `problem` with the key it is about, and the key's line in `text` when it is written there.
+pub(crate) fn located(text: &str, key: &str, problem: &str) -> String {
+    match crate::scenario::locate::key_position(text, key) {
+        Some((line, _)) => format!("line {line}: key '{key}': {problem}"),
+        None => format!("key '{key}': {problem}"),
     }
 }
 
@@ -310,7 +392,8 @@ fn load_summary(path: &Path, file: &str, header: &[String]) -> Result<Evidence, 
         message: e.to_string(),
     })?;
     let mut metrics = Vec::new();
-    let (mut trials, mut scenario) = (0, None);
+    let (mut trials, mut scenario) = (0, None::<String>);
+    let mut seen = std::collections::BTreeSet::new();
     for r in rd.records() {
         let r = r.map_err(|e| CompareError::Read {
             file: file.to_string(),
@@ -318,8 +401,22 @@ fn load_summary(path: &Path, file: &str, header: &[String]) -> Result<Evidence, 
         })?;
         let line = r.position().map_or(0, |p| p.line() as usize);
         let get = |c: usize| r.get(c).unwrap_or("");
-        scenario.get_or_insert_with(|| get(sc).to_string());
+        let first = scenario.get_or_insert_with(|| get(sc).to_string());
+        if get(sc) != first.as_str() {
+            return Err(CompareError::Repeated {
+                file: file.to_string(),
+                line,
+                message: format!("scenario '{}' in a summary of scenario '{first}'", get(sc)),
+            });
+        }
         let name = get(m).to_string();
+        if !seen.insert(name.clone()) {
+            return Err(CompareError::Repeated {
+                file: file.to_string(),
+                line,
+                message: format!("metric '{name}' appears twice"),
+            });
+        }
         let total = count(line, n, get(n))?;
         if name == "ok" {
             trials = total;
@@ -445,6 +542,14 @@ pub(crate) fn compare(
     cand: &Evidence,
     tol: &Tolerances,
 ) -> Result<Report, CompareError> {
+    for (side, e) in [("base", base), ("candidate", cand)] {
+        if e.trials == 0 {
+            return Err(CompareError::Empty {
+                side,
+                file: e.file.clone(),
+            });
+        }
+    }
     if base.scenario != cand.scenario {
         return Err(CompareError::DifferentScenarios {
             base: base.scenario.clone(),
@@ -467,6 +572,31 @@ pub(crate) fn compare(
                 .collect::<Vec<_>>()
                 .join(", "),
         });
+    }
+    // A tolerance that cannot apply to its metric's kind would be silently ignored.
+    for (metric, t) in &tol.metrics {
+        let is_rate = base
+            .metrics
+            .iter()
+            .any(|(n, d)| n == metric && matches!(d, Data::Rate { .. }));
+        let wrong = if is_rate {
+            [("absolute", t.absolute), ("relative", t.relative)]
+                .into_iter()
+                .find_map(|(k, v)| v.map(|_| k))
+        } else {
+            t.rate_drop.map(|_| "rate_drop")
+        };
+        if let Some(key) = wrong {
+            return Err(CompareError::ToleranceKind {
+                metric: metric.clone(),
+                key,
+                kind: if is_rate {
+                    "a rate (use rate_drop)"
+                } else {
+                    "a continuous metric (use absolute or relative)"
+                },
+            });
+        }
     }
     let alpha = tol.significance.unwrap_or(0.05);
     let mut rows = Vec::new();

@@ -12,11 +12,15 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::compare::{compare, Evidence, Tolerances};
+use super::compare::{compare, located, Evidence, Tolerances};
+use crate::batch::table::{MetricKind, MetricSpec};
 use crate::batch::{
     read_trials, read_trials_with, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable,
 };
 use crate::scenario::sampling::Template;
+
+/// The most trials a gate level may ask for.
+const MAX_TRIALS: usize = 1_000_000;
 
 /// One friction level.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -147,7 +151,114 @@ impl GateSpec {
         if spec.levels.is_empty() {
             return Err(gate_error("no [[level]]".into()));
         }
+        if let Some((key, problem)) = spec.invalid() {
+            return Err(gate_error(located(&text, &key, &problem)));
+        }
         Ok((spec, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
+    }
+
+    /// The first value that cannot be used, as its dotted key and what is wrong with it; checked
+    /// before any level runs.
+    fn invalid(&self) -> Option<(String, String)> {
+        if !(1..=MAX_TRIALS).contains(&self.trials) {
+            return Some((
+                "trials".into(),
+                format!(
+                    "{} is not a trial count from 1 to {MAX_TRIALS}",
+                    self.trials
+                ),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.min_success_rate) {
+            return Some((
+                "min_success_rate".into(),
+                format!("{} is not a rate from 0 to 1", self.min_success_rate),
+            ));
+        }
+        if !(self.max_path_error_m.is_finite() && self.max_path_error_m > 0.0) {
+            return Some((
+                "max_path_error_m".into(),
+                format!(
+                    "{} is not a finite length above 0 (m)",
+                    self.max_path_error_m
+                ),
+            ));
+        }
+        let mut names = std::collections::BTreeSet::new();
+        for (i, level) in self.levels.iter().enumerate() {
+            let key = |k: &str| format!("level[{i}].{k}");
+            let folder_safe = !level.name.is_empty()
+                && level
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+                && level.name != "."
+                && level.name != "..";
+            if !folder_safe {
+                return Some((
+                    key("name"),
+                    format!(
+                        "'{}' is not a level name (letters, digits, '.', '_' and '-': it names the \
+                         folder level_<name>)",
+                        level.name
+                    ),
+                ));
+            }
+            if !names.insert(level.name.as_str()) {
+                return Some((
+                    key("name"),
+                    format!(
+                        "'{}' names two levels (their batches would share a folder)",
+                        level.name
+                    ),
+                ));
+            }
+            if let Some((k, v)) = level.set.iter().find(|(_, v)| !v.is_finite()) {
+                return Some((key("set"), format!("'{k}' = {v} is not a finite value")));
+            }
+        }
+        self.tolerances.invalid("tolerances.")
+    }
+
+    /// Checks, before any level runs, that the success and path-error metrics are metrics of the
+    /// trials (`schema`) of the kinds they are judged as; `file` names the gate file.
+    pub(crate) fn check_metrics(
+        &self,
+        schema: &[MetricSpec],
+        file: &Path,
+    ) -> Result<(), BatchError> {
+        for (key, name, kind) in [
+            ("success_metric", &self.success_metric, MetricKind::Flag),
+            (
+                "path_error_metric",
+                &self.path_error_metric,
+                MetricKind::Number,
+            ),
+        ] {
+            let known = || {
+                schema
+                    .iter()
+                    .filter(|m| m.kind == kind)
+                    .map(|m| m.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            if !schema.iter().any(|m| m.name == *name && m.kind == kind) {
+                return Err(BatchError::Gate {
+                    path: file.to_path_buf(),
+                    message: format!(
+                        "key '{key}': '{name}' is not a {} metric of the trials ({})",
+                        if kind == MetricKind::Flag {
+                            "true/false"
+                        } else {
+                            "numeric"
+                        },
+                        known()
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The scenario template of one level: the base scenario with the level's keys set.
@@ -209,8 +320,30 @@ pub(crate) fn run_gate(
     out: &Path,
     progress: bool,
 ) -> Result<GateOutcome, BatchError> {
-    let tables = spec.run_levels(dir, runner, jobs, out, progress)?;
     let base_dir = dir.join(&spec.baseline);
+    // Before the sweep runs: a baseline of other trials or another seed cannot judge this run.
+    for level in &spec.levels {
+        let bdir = GateSpec::level_dir(&base_dir, level);
+        let meta = crate::batch::load_identity(&bdir).map_err(|e| BatchError::Gate {
+            path: bdir.clone(),
+            message: format!(
+                "reading the baseline of level '{}' (run `check --update-baseline` once): {e}",
+                level.name
+            ),
+        })?;
+        if meta.trials != spec.trials || meta.seed != spec.seed {
+            return Err(BatchError::Gate {
+                path: bdir.clone(),
+                message: format!(
+                    "the baseline of level '{}' holds {} trials of seed {}, the gate file asks for \
+                     {} trials of seed {}: restore trials and seed, or review a run and make it \
+                     the baseline (`check --update-baseline`)",
+                    level.name, meta.trials, meta.seed, spec.trials, spec.seed
+                ),
+            });
+        }
+    }
+    let tables = spec.run_levels(dir, runner, jobs, out, progress)?;
     let mut candidate = Vec::new();
     let mut baseline = Vec::new();
     let mut base_tables = Vec::new();
@@ -272,24 +405,76 @@ pub(crate) fn run_gate(
 }
 
 /// Copies a gate run's level folders into the baseline folder; returns each file written.
+///
+/// All or nothing: every file is read first, the new baseline is put together in a staging folder
+/// beside the old one (`.<name>.partial`, starting as a copy of it, so files the gate does not
+/// write are kept), and only then swapped in by two renames. An interruption before the swap
+/// leaves the old baseline as it was; the next update clears what it left.
 pub(crate) fn update_baseline(
     spec: &GateSpec,
     dir: &Path,
     out: &Path,
 ) -> Result<Vec<PathBuf>, BatchError> {
+    const FILES: [&str; 3] = ["trials.csv", "summary.csv", "batch.toml"];
     let base_dir = dir.join(&spec.baseline);
-    let mut written = Vec::new();
+    let mut new_files = Vec::new();
     for level in &spec.levels {
         let from = GateSpec::level_dir(out, level);
-        let to = GateSpec::level_dir(&base_dir, level);
-        for f in ["trials.csv", "summary.csv", "batch.toml"] {
+        for f in FILES {
             let src = from.join(f);
             let bytes = std::fs::read(&src).map_err(|e| BatchError::io("reading", &src, e))?;
-            crate::files::write_atomically(&to.join(f), &bytes)?;
-            written.push(to.join(f));
+            new_files.push((GateSpec::level_dir(Path::new(""), level).join(f), bytes));
         }
     }
-    Ok(written)
+    let name = base_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "baseline".into());
+    let staging = base_dir.with_file_name(format!(".{name}.partial"));
+    let old = base_dir.with_file_name(format!(".{name}.old"));
+    for leftover in [&staging, &old] {
+        if leftover.exists() {
+            std::fs::remove_dir_all(leftover)
+                .map_err(|e| BatchError::io("removing", leftover, e))?;
+        }
+    }
+    if base_dir.is_dir() {
+        copy_tree(&base_dir, &staging)?;
+    } else {
+        std::fs::create_dir_all(&staging)
+            .map_err(|e| BatchError::io("creating folder", &staging, e))?;
+    }
+    for (rel, bytes) in &new_files {
+        crate::files::write_atomically(&staging.join(rel), bytes)?;
+    }
+    if base_dir.exists() {
+        std::fs::rename(&base_dir, &old).map_err(|e| BatchError::io("renaming", &base_dir, e))?;
+    }
+    std::fs::rename(&staging, &base_dir)
+        .map_err(|e| BatchError::io("renaming into place", &base_dir, e))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(|e| BatchError::io("removing", &old, e))?;
+    }
+    Ok(new_files
+        .into_iter()
+        .map(|(rel, _)| base_dir.join(rel))
+        .collect())
+}
+
+/// Copies folder `from` (files and sub-folders) to `to`.
+fn copy_tree(from: &Path, to: &Path) -> Result<(), BatchError> {
+    std::fs::create_dir_all(to).map_err(|e| BatchError::io("creating folder", to, e))?;
+    let entries = std::fs::read_dir(from).map_err(|e| BatchError::io("listing", from, e))?;
+    for e in entries {
+        let e = e.map_err(|e| BatchError::io("listing", from, e))?;
+        let (src, dst) = (e.path(), to.join(e.file_name()));
+        if src.is_dir() {
+            copy_tree(&src, &dst)?;
+        } else {
+            std::fs::copy(&src, &dst).map_err(|e| BatchError::io("copying", &src, e))?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -313,5 +498,83 @@ mod tests {
         );
         assert_eq!(tolerated(&[lr(false), lr(true)]), None);
         assert_eq!(tolerated(&[lr(true)]), Some(0));
+    }
+
+    fn spec(levels: &[&str]) -> GateSpec {
+        let mut text = String::from(
+            "scenario = \"s.toml\"\nbaseline = \"base\"\ntrials = 2\nseed = 1\n\
+             min_success_rate = 0.5\nmax_path_error_m = 0.1\n",
+        );
+        for l in levels {
+            text.push_str(&format!("[[level]]\nname = \"{l}\"\nset = {{}}\n"));
+        }
+        toml::from_str(&text).unwrap()
+    }
+
+    fn write_level(dir: &Path, level: &str, tag: &str, files: &[&str]) {
+        let d = dir.join(format!("level_{level}"));
+        std::fs::create_dir_all(&d).unwrap();
+        for f in files {
+            std::fs::write(d.join(f), format!("{tag} {f}")).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_baseline_update_is_all_or_nothing_and_keeps_files_the_gate_does_not_write() {
+        let d = tempfile::tempdir().unwrap();
+        let spec = spec(&["a", "b"]);
+        let all = ["trials.csv", "summary.csv", "batch.toml"];
+        let base = d.path().join("base");
+        for l in ["a", "b"] {
+            write_level(&base, l, "old", &all);
+        }
+        std::fs::write(base.join("README.md"), "kept").unwrap();
+        // A run whose second level lacks a file: nothing of the baseline changes.
+        let run = d.path().join("run");
+        write_level(&run, "a", "new", &all);
+        write_level(&run, "b", "new", &all[..2]);
+        let e = update_baseline(&spec, d.path(), &run).unwrap_err();
+        assert!(e.to_string().contains("batch.toml"), "{e}");
+        for l in ["a", "b"] {
+            for f in all {
+                let got = std::fs::read_to_string(base.join(format!("level_{l}")).join(f));
+                assert_eq!(got.unwrap(), format!("old {f}"));
+            }
+        }
+        // A whole run replaces every level's files, keeps the others and leaves no staging folder.
+        write_level(&run, "b", "new", &all);
+        let written = update_baseline(&spec, d.path(), &run).unwrap();
+        assert_eq!(written.len(), 6);
+        for p in &written {
+            let f = p.file_name().unwrap().to_string_lossy();
+            assert_eq!(std::fs::read_to_string(p).unwrap(), format!("new {f}"));
+        }
+        assert_eq!(
+            std::fs::read_to_string(base.join("README.md")).unwrap(),
+            "kept"
+        );
+        let names: Vec<String> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(names.iter().all(|n| !n.starts_with(".base")), "{names:?}");
+        // A staging folder left by an interrupted update is cleared by the next one.
+        std::fs::create_dir_all(d.path().join(".base.partial/level_a")).unwrap();
+        std::fs::write(d.path().join(".base.partial/level_a/stale.csv"), "x").unwrap();
+        update_baseline(&spec, d.path(), &run).unwrap();
+        assert!(!d.path().join(".base.partial").exists());
+        assert!(!base.join("level_a/stale.csv").exists());
+    }
+
+    #[test]
+    fn level_names_must_be_distinct_folder_names() {
+        assert_eq!(spec(&["a", "b"]).invalid(), None);
+        let (key, why) = spec(&["a", "a"]).invalid().unwrap();
+        assert_eq!(key, "level[1].name");
+        assert!(why.contains("names two levels"), "{why}");
+        for bad in ["", "..", "a/b", "x y"] {
+            let (key, _) = spec(&["ok", bad]).invalid().unwrap();
+            assert_eq!(key, "level[1].name", "{bad:?}");
+        }
     }
 }

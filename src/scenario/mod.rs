@@ -5,7 +5,7 @@
 //! with the switching-free start found by `mobipulator search-start`). Not here: running anything.
 
 pub(crate) mod include;
-mod locate;
+pub(crate) mod locate;
 pub mod sampling;
 
 use std::path::{Path as FsPath, PathBuf};
