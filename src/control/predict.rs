@@ -5,6 +5,7 @@
 //! `ẋ_R = F·x'_P(s)·β/T + g·α` (eq. 8 with eq. 11).
 
 use super::AlphaPolicy;
+use crate::model::geometry::Heading;
 use crate::model::{Kinematics, Path, Pose2, Region, Segment};
 
 /// The shape policy used in a rollout: where α servos, and at which gain.
@@ -89,6 +90,26 @@ impl Predictor<'_> {
         [d.x, d.y, d.z]
     }
 
+    /// [`Self::shape_rate`] with the shape's heading given with its sine and cosine, and the path's
+    /// segment looked for first at `*segment` (left there for the next call): the same numbers.
+    fn shape_rate_in(
+        &self,
+        shape: &Pose2,
+        heading: &Heading,
+        s: f64,
+        beta: f64,
+        alpha: f64,
+        segment: &mut usize,
+    ) -> [f64; 3] {
+        *segment = self.path.segment_index_near(s, *segment);
+        let (_, tangent, paper_heading) = self.path.paper_frame_on(*segment, s);
+        let xdot_p = tangent * (beta / self.path.duration());
+        let d = self
+            .kinematics
+            .shape_rate_in(&paper_heading, shape, heading, &xdot_p, alpha);
+        [d.x, d.y, d.z]
+    }
+
     /// How far tracking gets before LL' closes below `threshold` (m): the path parameter where it first
     /// does (or where the run ended, `duration` later or at s = 1) and the shortest LL' met until then.
     /// `clear` says the whole run kept LL' at least `threshold` long.
@@ -106,8 +127,10 @@ impl Predictor<'_> {
         let ds = h / self.path.duration();
         let (mut x, mut s) = (shape, s);
         let mut min_length = f64::INFINITY;
+        let mut segment = 0;
         for _ in 0..=n {
-            let Some(seg) = self.region.segment(&x) else {
+            let heading = Heading::new(x.theta);
+            let Some(seg) = self.region.segment_in(&x, &heading) else {
                 return ClearRun {
                     clear: false,
                     s_reached: s,
@@ -125,7 +148,7 @@ impl Predictor<'_> {
             if s >= 1.0 {
                 break;
             }
-            x = self.midpoint_step(&x, s, 1.0, policy, &seg, h, ds);
+            x = self.midpoint_step(&x, &heading, s, 1.0, policy, &seg, h, ds, &mut segment);
             s = (s + ds).min(1.0);
         }
         ClearRun {
@@ -135,27 +158,38 @@ impl Predictor<'_> {
         }
     }
 
-    /// One midpoint step of the shape from `x` (in H, on segment `seg`) at rate β.
+    /// One midpoint step of the shape from `x` (heading `heading`; in H, on segment `seg`) at rate
+    /// β. `segment`: where the path's segment is looked for first (see [`Self::shape_rate_in`]).
+    ///
+    /// Each heading's sine and cosine is taken once: the shape's at the start (by the caller, for
+    /// LL′ there) and at the midpoint serve both LL′ and the kinematics, a straight's sheet
+    /// heading comes with the path.
     #[allow(clippy::too_many_arguments)]
     fn midpoint_step(
         &self,
         x: &Pose2,
+        heading: &Heading,
         s: f64,
         beta: f64,
         policy: &ShapePolicy,
         seg: &Segment,
         h: f64,
         ds: f64,
+        segment: &mut usize,
     ) -> Pose2 {
         let a0 = policy.alpha(seg);
-        let k1 = self.shape_rate(x, s, beta, a0);
+        let k1 = self.shape_rate_in(x, heading, s, beta, a0, segment);
         let mid = Pose2::new(
             x.x + 0.5 * h * k1[0],
             x.y + 0.5 * h * k1[1],
             x.theta + 0.5 * h * k1[2],
         );
-        let a1 = self.region.segment(&mid).map_or(a0, |sg| policy.alpha(&sg));
-        let k2 = self.shape_rate(&mid, s + 0.5 * ds, beta, a1);
+        let mid_heading = Heading::new(mid.theta);
+        let a1 = self
+            .region
+            .segment_in(&mid, &mid_heading)
+            .map_or(a0, |sg| policy.alpha(&sg));
+        let k2 = self.shape_rate_in(&mid, &mid_heading, s + 0.5 * ds, beta, a1, segment);
         Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2])
     }
 
@@ -183,9 +217,11 @@ impl Predictor<'_> {
         let h = duration / n as f64;
         let ds = beta * h / self.path.duration();
         let (mut x, mut s) = (shape, s);
+        let mut segment = 0;
         for _ in 0..n {
             // The clearance of every shape reached, the start's included (min is idempotent).
-            let (seg, clearance) = self.region.segment_and_clearance(&x);
+            let heading = Heading::new(x.theta);
+            let (seg, clearance) = self.region.segment_and_clearance_in(&x, &heading);
             out.min_clearance = out.min_clearance.min(clearance);
             let Some(seg) = seg else {
                 out.stayed_in_h = false;
@@ -200,7 +236,7 @@ impl Predictor<'_> {
             if (beta > 0.0 && s >= 1.0) || (beta < 0.0 && s <= 0.0) {
                 break;
             }
-            x = self.midpoint_step(&x, s, beta, policy, &seg, h, ds);
+            x = self.midpoint_step(&x, &heading, s, beta, policy, &seg, h, ds, &mut segment);
             s = (s + ds).clamp(0.0, 1.0);
         }
         if out.stayed_in_h {
@@ -223,5 +259,111 @@ impl Predictor<'_> {
         out.end_shape = x;
         out.end_s = s;
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{RobotGeometry, Sheet};
+    use nalgebra::Vector2;
+
+    /// The rollout step written with the public pieces, each heading's sine and cosine and the
+    /// path's segment taken afresh at every use.
+    #[allow(clippy::too_many_arguments)]
+    fn fresh_step(
+        p: &Predictor<'_>,
+        x: &Pose2,
+        s: f64,
+        beta: f64,
+        policy: &ShapePolicy,
+        seg: &Segment,
+        h: f64,
+        ds: f64,
+    ) -> Pose2 {
+        let a0 = policy.alpha(seg);
+        let k1 = p.shape_rate(x, s, beta, a0);
+        let mid = Pose2::new(
+            x.x + 0.5 * h * k1[0],
+            x.y + 0.5 * h * k1[1],
+            x.theta + 0.5 * h * k1[2],
+        );
+        let a1 = p.region.segment(&mid).map_or(a0, |sg| policy.alpha(&sg));
+        let k2 = p.shape_rate(&mid, s + 0.5 * ds, beta, a1);
+        Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2])
+    }
+
+    /// The §6 hexagon about the sheet's −x edge, which turns in place at every vertex.
+    fn hexagon() -> Path {
+        Path::hexagon(
+            Pose2::new(0.0, 0.0, 0.0),
+            0.56,
+            60f64.to_radians(),
+            0.0,
+            Vector2::new(-0.10795, 0.0),
+            0.012,
+            9f64.to_radians(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_rollout_with_shared_headings_is_the_rollout_with_fresh_ones_to_the_bit() {
+        // The rollout takes each heading's sine and cosine once (the shape's for LL′ and the
+        // kinematics, a straight's sheet heading when the path is built) and looks for the path's
+        // segment where the last step found it. A value carried past the state it belongs to (the
+        // start's heading used at the midpoint, the last segment's after a corner, going forwards
+        // or back) moves the shapes reached: here they must be the fresh computation's bits.
+        let g = RobotGeometry::default();
+        let (kin, region, path) = (
+            Kinematics::new(g),
+            Region::new(g, Sheet::default()),
+            hexagon(),
+        );
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let policy = ShapePolicy {
+            target: AlphaPolicy::Mid,
+            gain: 0.9,
+            end_margin: 0.0,
+            end_margin_fraction: 0.0,
+        };
+        let start = Pose2::new(-0.10795, -0.055, -5f64.to_radians());
+        let breaks = path.s_breaks().to_vec();
+        let mut corners = 0;
+        // Starts just before each corner of the path (a straight's end, a turn's end), both ways.
+        for &corner in &breaks[1..breaks.len() - 1] {
+            for (beta, from) in [(1.0, corner - 1e-3), (-1.0, corner + 1e-3)] {
+                let (h, duration) = (0.05, 3.0);
+                let got = p.rollout(start, from, beta, &policy, duration, h);
+                let n = (duration / h).ceil() as usize;
+                let h = duration / n as f64;
+                let ds = beta * h / path.duration();
+                let (mut x, mut s) = (start, from);
+                let mut crossed = false;
+                for _ in 0..n {
+                    let Some(seg) = region.segment(&x) else {
+                        break;
+                    };
+                    x = fresh_step(&p, &x, s, beta, &policy, &seg, h, ds);
+                    let next = (s + ds).clamp(0.0, 1.0);
+                    crossed |= path.locate(next).0 != path.locate(s).0;
+                    s = next;
+                }
+                corners += crossed as usize;
+                assert_eq!(
+                    [got.end_shape.x, got.end_shape.y, got.end_shape.theta].map(f64::to_bits),
+                    [x.x, x.y, x.theta].map(f64::to_bits),
+                    "from s = {from}, β = {beta}: {:?} vs {x:?}",
+                    got.end_shape
+                );
+                assert_eq!(got.end_s.to_bits(), s.to_bits());
+            }
+        }
+        // The rollouts did run through the corners (and so through the cached segment's change).
+        assert!(corners >= 2 * (breaks.len() - 2) - 2, "{corners} corners");
     }
 }

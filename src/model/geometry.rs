@@ -65,6 +65,31 @@ impl Pose2 {
     }
 }
 
+/// An angle with its sine and cosine, taken once for every computation that needs them (the
+/// look-ahead's models share a heading between them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Heading {
+    /// The angle (rad).
+    pub(crate) angle: f64,
+    /// sin of the angle.
+    pub(crate) sin: f64,
+    /// cos of the angle.
+    pub(crate) cos: f64,
+}
+
+impl Heading {
+    /// The angle `angle` (rad) with its sine and cosine (`f64::sin_cos`, as [`rot`] takes them).
+    pub(crate) fn new(angle: f64) -> Self {
+        let (sin, cos) = angle.sin_cos();
+        Self { angle, sin, cos }
+    }
+
+    /// R(θ) of this angle.
+    pub(crate) fn rot(&self) -> Matrix2<f64> {
+        rot_of(self.sin, self.cos)
+    }
+}
+
 /// Rotation matrix R(θ).
 pub(crate) fn rot(theta: f64) -> Matrix2<f64> {
     let (s, c) = theta.sin_cos();

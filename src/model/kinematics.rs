@@ -10,7 +10,7 @@ use nalgebra::{
     Matrix2, Matrix3, Matrix3x4, Matrix4, Matrix4x3, Matrix6x4, Vector2, Vector3, Vector4, Vector6,
 };
 
-use super::geometry::{cross_z, rot, Pose2, RobotGeometry};
+use super::geometry::{cross_z, rot, Heading, Pose2, RobotGeometry};
 
 /// The null vector of B (MODEL.md §2): all wheels at one speed move the robot along its heading and leave
 /// the paper still. α = n_B · ω (eq. 5).
@@ -205,18 +205,39 @@ impl Kinematics {
         xdot_p: &Vector3<f64>,
         alpha: f64,
     ) -> Vector3<f64> {
+        self.shape_rate_in(
+            &Heading::new(paper_heading),
+            shape,
+            &Heading::new(shape.theta),
+            xdot_p,
+            alpha,
+        )
+    }
+
+    /// [`Self::shape_rate`] with the paper's heading and the shape's heading `shape.theta` given
+    /// with their sines and cosines (the look-ahead has taken them already). The robot's heading
+    /// over the desk, their sum, is taken here.
+    pub(crate) fn shape_rate_in(
+        &self,
+        paper_heading: &Heading,
+        shape: &Pose2,
+        shape_heading: &Heading,
+        xdot_p: &Vector3<f64>,
+        alpha: f64,
+    ) -> Vector3<f64> {
+        debug_assert_eq!(shape_heading.angle.to_bits(), shape.theta.to_bits());
         let g = &self.geometry;
-        let (sp, cp) = paper_heading.sin_cos();
+        let (sp, cp) = (paper_heading.sin, paper_heading.cos);
         let lever = (cp * shape.x - sp * shape.y, sp * shape.x + cp * shape.y);
         let w = xdot_p.z;
         let material = (xdot_p.x - w * lever.1, xdot_p.y + w * lever.0);
-        let (sr, cr) = (paper_heading + shape.theta).sin_cos();
+        let (sr, cr) = (paper_heading.angle + shape.theta).sin_cos();
         let along = cr * material.0 + sr * material.1;
         let across = -sr * material.0 + cr * material.1;
         let u_fwd = 0.5 * (0.5 * g.c * alpha - along);
         let omega_rel = 0.5 * (across / g.a - w);
         let lateral = -g.a * omega_rel;
-        let (st, ct) = shape.theta.sin_cos();
+        let (st, ct) = (shape_heading.sin, shape_heading.cos);
         Vector3::new(
             ct * u_fwd - st * lateral,
             st * u_fwd + ct * lateral,

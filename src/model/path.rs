@@ -12,7 +12,7 @@
 use nalgebra::{Vector2, Vector3};
 use thiserror::Error;
 
-use super::geometry::{rot, Pose2};
+use super::geometry::{rot, Heading, Pose2};
 
 /// One piece of a path of the reference point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +55,9 @@ pub struct Path {
     reference_point: Vector2<f64>,
     /// For each segment, the index of the waypoint it runs towards.
     segment_waypoint: Vec<usize>,
+    /// For each straight segment, its constant heading with its sine and cosine (the look-ahead
+    /// asks for the sheet's frame at every step); `None` for a turn.
+    line_headings: Vec<Option<Heading>>,
 }
 
 impl Path {
@@ -119,12 +122,20 @@ impl Path {
             acc += d;
         }
         s_breaks.push(1.0);
+        let line_headings = segments
+            .iter()
+            .map(|seg| match seg {
+                PathSegment::Line { theta, .. } => Some(Heading::new(*theta)),
+                PathSegment::Turn { .. } => None,
+            })
+            .collect();
         Ok(Self {
             segments,
             s_breaks,
             duration,
             reference_point,
             segment_waypoint,
+            line_headings,
         })
     }
 
@@ -181,14 +192,38 @@ impl Path {
 
     /// Index of the segment that holds s (clamped to [0, 1]) and the local fraction in it.
     pub(crate) fn locate(&self, s: f64) -> (usize, f64) {
+        let i = self.segment_index(s);
         let s = s.clamp(0.0, 1.0);
-        let n = self.segments.len();
-        let i = match self.s_breaks[1..n].iter().position(|&b| s < b) {
-            Some(i) => i,
-            None => n - 1,
-        };
         let (s0, s1) = (self.s_breaks[i], self.s_breaks[i + 1]);
         (i, (s - s0) / (s1 - s0))
+    }
+
+    /// The index of [`Self::locate`]: the first segment whose end lies beyond s (clamped to
+    /// [0, 1]), the last one if none does.
+    fn segment_index(&self, s: f64) -> usize {
+        let s = s.clamp(0.0, 1.0);
+        let n = self.segments.len();
+        match self.s_breaks[1..n].iter().position(|&b| s < b) {
+            Some(i) => i,
+            None => n - 1,
+        }
+    }
+
+    /// [`Self::segment_index`] of s, tried first at segment `hint` (the look-ahead moves through
+    /// the segments in order): the same index whatever the hint.
+    pub(crate) fn segment_index_near(&self, s: f64, hint: usize) -> usize {
+        let n = self.segments.len();
+        if hint < n {
+            let s = s.clamp(0.0, 1.0);
+            // Segment i holds s exactly when no earlier segment's end lies beyond s (s ≥ its start)
+            // and its own end does (or it is the last).
+            let after_start = hint == 0 || s >= self.s_breaks[hint];
+            let before_end = hint == n - 1 || s < self.s_breaks[hint + 1];
+            if after_start && before_end {
+                return hint;
+            }
+        }
+        self.segment_index(s)
     }
 
     /// The reference point's pose at s, and its derivative d/ds.
@@ -230,12 +265,23 @@ impl Path {
 
     /// `x_P(s)` and `x'_P(s)` on segment `i`.
     pub(crate) fn paper_pose_and_tangent_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>) {
+        let (paper, tangent, _) = self.paper_frame_on(i, s);
+        (paper, tangent)
+    }
+
+    /// [`Self::paper_pose_and_tangent_on`] and the sheet's heading θ_P with its sine and cosine
+    /// (the same numbers as `θ_P.sin_cos()`; a straight's are taken once, when the path is built).
+    pub(crate) fn paper_frame_on(&self, i: usize, s: f64) -> (Pose2, Vector3<f64>, Heading) {
         let (r, dr) = self.reference_pose_on(i, s);
-        let paper = self.paper_from_reference(&r);
+        let i = i.min(self.segments.len() - 1);
+        let heading = self.line_headings[i].unwrap_or_else(|| Heading::new(r.theta));
+        debug_assert_eq!(heading.angle.to_bits(), r.theta.to_bits());
         // p_P = p_ref − R(θ)·r_ref  ⇒  p'_P = p'_ref − θ'·J·R(θ)·r_ref.
-        let arm = rot(r.theta) * self.reference_point;
+        let arm = heading.rot() * self.reference_point;
+        let p = r.position() - arm;
+        let paper = Pose2::new(p.x, p.y, r.theta);
         let dp = Vector2::new(dr.x, dr.y) - dr.z * Vector2::new(-arm.y, arm.x);
-        (paper, Vector3::new(dp.x, dp.y, dr.z))
+        (paper, Vector3::new(dp.x, dp.y, dr.z), heading)
     }
 
     /// The sheet pose whose reference point has pose `r`.
@@ -266,6 +312,35 @@ mod tests {
             0.1,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn the_segment_found_near_a_hint_and_the_stored_headings_are_the_fresh_ones() {
+        // Whatever the hint, the segment is the one `locate` finds (at the breaks, before 0 and
+        // beyond 1 included); a straight's stored heading is θ's own sine and cosine, and the frame
+        // built from it is the one built afresh.
+        let p = hexagon(Vector2::new(-0.1, 0.05));
+        let n = p.segments().len();
+        let mut s_values: Vec<f64> = (0..=400).map(|k| -0.1 + 1.2 * k as f64 / 400.0).collect();
+        s_values.extend_from_slice(p.s_breaks());
+        for &s in &s_values {
+            let want = p.locate(s).0;
+            for hint in 0..n + 2 {
+                assert_eq!(p.segment_index_near(s, hint), want, "s = {s}, hint {hint}");
+            }
+            let (paper, tangent, heading) = p.paper_frame_on(want, s);
+            let (r, dr) = p.reference_pose_on(want, s);
+            let fresh = p.paper_from_reference(&r);
+            let (sin, cos) = r.theta.sin_cos();
+            assert_eq!(
+                [heading.angle, heading.sin, heading.cos].map(f64::to_bits),
+                [r.theta, sin, cos].map(f64::to_bits)
+            );
+            assert_eq!(paper, fresh);
+            let arm = rot(r.theta) * p.reference_point;
+            let dp = Vector2::new(dr.x, dr.y) - dr.z * Vector2::new(-arm.y, arm.x);
+            assert_eq!(tangent, Vector3::new(dp.x, dp.y, dr.z));
+        }
     }
 
     #[test]

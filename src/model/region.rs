@@ -13,7 +13,7 @@
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use super::geometry::{rot_of, Pose2, RobotGeometry, Sheet};
+use super::geometry::{rot_of, Heading, Pose2, RobotGeometry, Sheet};
 
 /// An axis-aligned rectangle `[lo.x, hi.x] × [lo.y, hi.y]` of the paper frame (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -249,12 +249,29 @@ impl Region {
     /// [`Self::segment`] and [`Self::min_clearance`] of one shape, its heading's sine and cosine
     /// taken once (the look-ahead asks for both at every step).
     pub(crate) fn segment_and_clearance(&self, shape: &Pose2) -> (Option<Segment>, f64) {
-        let (s, c) = shape.theta.sin_cos();
+        self.segment_and_clearance_in(shape, &Heading::new(shape.theta))
+    }
+
+    /// [`Self::segment_and_clearance`] with the shape's heading `shape.theta` given with its sine
+    /// and cosine.
+    pub(crate) fn segment_and_clearance_in(
+        &self,
+        shape: &Pose2,
+        heading: &Heading,
+    ) -> (Option<Segment>, f64) {
+        debug_assert_eq!(heading.angle.to_bits(), shape.theta.to_bits());
+        let (s, c) = (heading.sin, heading.cos);
         let clearance = self
             .clearances_of(shape, s, c)
             .into_iter()
             .fold(f64::INFINITY, f64::min);
         (self.segment_of(shape, s, c), clearance)
+    }
+
+    /// [`Self::segment`] with the shape's heading `shape.theta` given with its sine and cosine.
+    pub(crate) fn segment_in(&self, shape: &Pose2, heading: &Heading) -> Option<Segment> {
+        debug_assert_eq!(heading.angle.to_bits(), shape.theta.to_bits());
+        self.segment_of(shape, heading.sin, heading.cos)
     }
 
     /// The segment LL' through the current robot centre, or `None` when the centre is not in H.
