@@ -455,6 +455,7 @@ impl Region {
 
 /// The piece of the line `p + t·u` inside both hands' rectangles (Hand1 ∩ Hand2), each end with the
 /// hand and the sheet edge that bound it; `None` when the line misses it.
+#[inline]
 fn hands_piece(w: &WheelRects, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<Segment> {
     let (mut lo, mut hi) = (
         (f64::NEG_INFINITY, None::<Bound>),
@@ -499,13 +500,18 @@ fn hands_piece(w: &WheelRects, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<Seg
 /// Slab test of the line `p + t·u` against a rectangle: `((t_enter, edge), (t_exit, edge))`, where the
 /// edges are the rectangle sides crossed, or `None` when the line misses it. Entering through the low
 /// side of an axis is reported as side −1.
+///
+/// Inlined into its callers (every look-ahead step asks for four), with each axis's entry and exit
+/// kept as a parameter and a side until the end: an axis's entry replaces the x axis's only when it
+/// comes strictly later, its exit only when strictly earlier.
+#[inline(always)]
 fn slab(
     r: &Rect,
     p: &Vector2<f64>,
     u: &Vector2<f64>,
 ) -> Option<((f64, SheetEdge), (f64, SheetEdge))> {
-    let mut enter = (f64::NEG_INFINITY, SheetEdge { axis: 0, side: -1 });
-    let mut exit = (f64::INFINITY, SheetEdge { axis: 0, side: 1 });
+    let (mut t_enter, mut enter_axis, mut enter_side) = (f64::NEG_INFINITY, 0, -1);
+    let (mut t_exit, mut exit_axis, mut exit_side) = (f64::INFINITY, 0, 1);
     for axis in 0..2 {
         let (lo, hi, pk, uk) = (r.lo[axis], r.hi[axis], p[axis], u[axis]);
         if uk.abs() < 1e-15 {
@@ -515,31 +521,35 @@ fn slab(
             continue;
         }
         let (t_lo, t_hi) = ((lo - pk) / uk, (hi - pk) / uk);
-        let (t_in, side_in, t_out, side_out) = if t_lo < t_hi {
-            (t_lo, -1, t_hi, 1)
-        } else {
-            (t_hi, 1, t_lo, -1)
-        };
-        if t_in > enter.0 {
-            enter = (
-                t_in,
-                SheetEdge {
-                    axis,
-                    side: side_in,
-                },
-            );
+        let forwards = t_lo < t_hi;
+        let (t_in, t_out) = if forwards { (t_lo, t_hi) } else { (t_hi, t_lo) };
+        if t_in > t_enter {
+            t_enter = t_in;
+            enter_axis = axis;
+            enter_side = if forwards { -1 } else { 1 };
         }
-        if t_out < exit.0 {
-            exit = (
-                t_out,
-                SheetEdge {
-                    axis,
-                    side: side_out,
-                },
-            );
+        if t_out < t_exit {
+            t_exit = t_out;
+            exit_axis = axis;
+            exit_side = if forwards { 1 } else { -1 };
         }
     }
-    (enter.0 <= exit.0).then_some((enter, exit))
+    (t_enter <= t_exit).then_some((
+        (
+            t_enter,
+            SheetEdge {
+                axis: enter_axis,
+                side: enter_side,
+            },
+        ),
+        (
+            t_exit,
+            SheetEdge {
+                axis: exit_axis,
+                side: exit_side,
+            },
+        ),
+    ))
 }
 
 /// Traces the outline of a union of axis-aligned cells that tile a grid.

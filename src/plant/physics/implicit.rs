@@ -992,6 +992,22 @@ impl Problem {
 /// H (overwritten by its Cholesky factor), reading only H's lower triangle. False if H is not
 /// positive definite.
 fn cholesky_solve(h: &mut [[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS], n: usize) -> bool {
+    // The plant's problems have all MAX_DOFS variables: the loops with their bound known at
+    // compile time (the same operations in the same order).
+    if n == MAX_DOFS {
+        cholesky_solve_in(h, b, MAX_DOFS)
+    } else {
+        cholesky_solve_in(h, b, n)
+    }
+}
+
+/// [`cholesky_solve`], inlined into each of its two calls there.
+#[inline(always)]
+fn cholesky_solve_in(
+    h: &mut [[f64; MAX_DOFS]; MAX_DOFS],
+    b: &mut [f64; MAX_DOFS],
+    n: usize,
+) -> bool {
     for j in 0..n {
         let mut s = h[j][j];
         for k in 0..j {
