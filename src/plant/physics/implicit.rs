@@ -277,12 +277,7 @@ impl Contact {
         Evaluated { z, s, f, df }
     }
 
-    /// ∇Φ at z: minus the friction wrench (N; third entry τ/e).
-    fn gradient(&self, z: V3) -> V3 {
-        self.gradient_of(&self.eval_at(z))
-    }
-
-    /// [`Self::gradient`] from the curve evaluated at z.
+    /// ∇Φ at z from the curve evaluated there: minus the friction wrench (N; third entry τ/e).
     fn gradient_of(&self, e: &Evaluated) -> V3 {
         if e.s == 0.0 {
             return V3::zeros();
@@ -290,12 +285,7 @@ impl Contact {
         e.z * (e.f / e.s)
     }
 
-    /// ∇²Φ at z (3 × 3 symmetric: [xx, xy, xz, yy, yz, zz]).
-    fn hessian(&self, z: V3) -> [f64; 6] {
-        self.hessian_of(&self.eval_at(z))
-    }
-
-    /// [`Self::hessian`] from the curve evaluated at z.
+    /// ∇²Φ at z from the curve evaluated there (3 × 3 symmetric: [xx, xy, xz, yy, yz, zz]).
     fn hessian_of(&self, e: &Evaluated) -> [f64; 6] {
         if self.limit <= 0.0 {
             // A contact without friction (μ = 0) is no term at all.
@@ -831,9 +821,10 @@ impl Problem {
             c += self.mass[i] * d[i] * d[i];
         }
         for (k, (u, du)) in self.contacts.iter().zip(&self.line) {
-            let at = u + du * t;
-            s += k.weight * k.gradient(at).dot(du);
-            let [hxx, hxy, hxz, hyy, hyz, hzz] = k.hessian(at);
+            // The force curve evaluated once for the slope and the curvature.
+            let e = k.eval_at(u + du * t);
+            s += k.weight * k.gradient_of(&e).dot(du);
+            let [hxx, hxy, hxz, hyy, hyz, hzz] = k.hessian_of(&e);
             c += k.weight
                 * (hxx * du.x * du.x
                     + hyy * du.y * du.y
