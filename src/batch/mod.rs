@@ -409,6 +409,87 @@ fn finished_rows(
 /// The journal's file name in a batch folder.
 pub(crate) const JOURNAL: &str = "trials.journal.csv";
 
+/// The folders of per-trial files a batch may write (`batch --loci`, `batch --trajectories`).
+pub(crate) const TRIAL_FOLDERS: [&str; 2] = ["loci", "trajectories"];
+
+/// A finished batch's own files in its folder.
+const BATCH_FILES: [&str; 3] = ["trials.csv", "summary.csv", "batch.toml"];
+
+/// Whether a file name is a per-trial file (`trial_NNNN.csv`) or one half-written (`.partial`).
+fn trial_file(name: &str) -> Option<bool> {
+    let partial = name.ends_with(".csv.partial");
+    let body =
+        name.strip_prefix("trial_")?
+            .strip_suffix(if partial { ".csv.partial" } else { ".csv" })?;
+    (!body.is_empty() && body.bytes().all(|b| b.is_ascii_digit())).then_some(partial)
+}
+
+/// Readies a batch folder: removes what a killed writer left half-written (the `.partial` twins
+/// of the batch's files and of its per-trial files) and, when `fresh`, the batch the folder held
+/// before (`trials.csv`, `summary.csv`, `batch.toml` and every `loci/` and `trajectories/`
+/// `trial_NNNN.csv`), so that a new batch's files never sit beside an older one's. Other files
+/// are left alone. Returns how many files it removed.
+pub(crate) fn clear_batch_folder(out: &Path, fresh: bool) -> Result<usize, BatchError> {
+    let mut removed = 0;
+    let mut remove = |p: &Path| -> Result<(), BatchError> {
+        match std::fs::remove_file(p) {
+            Ok(()) => {
+                removed += 1;
+                Ok(())
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(BatchError::io("removing", p, e)),
+        }
+    };
+    for f in BATCH_FILES {
+        let p = out.join(f);
+        remove(&crate::files::partial_path(&p))?;
+        if fresh {
+            remove(&p)?;
+        }
+    }
+    for folder in TRIAL_FOLDERS {
+        let dir = out.join(folder);
+        let entries = match std::fs::read_dir(&dir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => return Err(BatchError::io("listing", &dir, e)),
+        };
+        for e in entries {
+            let e = e.map_err(|e| BatchError::io("listing", &dir, e))?;
+            let name = e.file_name();
+            match name.to_str().and_then(trial_file) {
+                Some(true) => remove(&e.path())?,
+                Some(false) if fresh => remove(&e.path())?,
+                _ => {}
+            }
+        }
+    }
+    Ok(removed)
+}
+
+/// A journal's first line (the batch's identity) in words — `scenario 'x', 20 trials, seed 1,
+/// shard 1/2` — when the journal's first line verifies.
+pub(crate) fn journal_head_line(bytes: &[u8]) -> Option<String> {
+    let (lines, _) = journal::verified_lines(bytes);
+    let head = std::str::from_utf8(lines.first()?).ok()?;
+    let field = |k: &str| {
+        head.split(' ')
+            .find_map(|w| w.strip_prefix(k)?.strip_prefix('='))
+            .filter(|v| !v.is_empty())
+    };
+    let mut out = format!(
+        "scenario '{}', {} trials, seed {}",
+        field("scenario")?,
+        field("trials")?,
+        field("seed")?
+    );
+    if let Some(s) = field("shard") {
+        out.push_str(&format!(", shard {s}"));
+    }
+    Some(out)
+}
+
 /// The journal's first lines: the batch's identity, then the table header.
 fn journal_head(meta: &BatchMeta, columns: &Columns) -> Vec<Vec<u8>> {
     let shard = meta.shard.map(|s| s.to_string()).unwrap_or_default();
@@ -479,6 +560,9 @@ pub fn run_batch(
     } else {
         Finished::Nothing
     };
+    // A batch that starts from nothing clears the folder's older batch; one that resumes keeps its
+    // trials' files. Either way no half-written file of a killed run stays.
+    clear_batch_folder(&spec.out, matches!(finished, Finished::Nothing))?;
 
     // The journal: its head, then one line per finished trial, flushed as each finishes.
     let writer = TrialWriter::new(columns.clone());

@@ -1,35 +1,65 @@
-//! `mobipulator batch SCENARIO [--trials N] [--seed S] [--jobs J] [--out DIR] [--resume] [--shard K/N]
-//! [--loci] [--trajectories failed|all]`
-//! and `mobipulator merge SHARD_DIR... --out DIR`.
+//! `mobipulator batch SCENARIO [--trials N] [--seed S] [--jobs J] [--out DIR] [--resume | --force]
+//! [--shard K/N] [--loci] [--trajectories failed|all]`
+//! and `mobipulator merge SHARD_DIR... --out DIR [--force]`.
+//!
+//! A folder holds one batch: `batch` into a folder that holds a batch (finished or not) needs
+//! `--resume` (keep its trials) or `--force` (replace it), and a new batch clears the folder's older
+//! per-trial files (`batch::clear_batch_folder`), so no stale `loci/trial_NNNN.csv` joins it.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::bail;
 
 use super::{jobs_or_cores, say};
 use crate::batch::trials::{runner_for, KeepTrajectories, RecordingTrial};
-use crate::batch::{load_template, merge_dirs, run_batch, BatchSpec, Shard, TrialRunner};
+use crate::batch::{
+    clear_batch_folder, journal_head_line, load_identity, load_template, merge_dirs, run_batch,
+    BatchSpec, Shard, TrialRunner, JOURNAL,
+};
+
+/// The most trials a batch may have. A running batch keeps about 40 bytes per trial (where its
+/// journal line is) and the summary's numbers, and `trials.csv` takes a few hundred bytes a row:
+/// a million trials is a few hundred MB on disk, and days of physics.
+pub(crate) const MAX_TRIALS: usize = 1_000_000;
+
+/// `--trials N`: a whole number from 1 to [`MAX_TRIALS`].
+fn parse_trials(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number of trials"))?;
+    if !(1..=MAX_TRIALS).contains(&n) {
+        return Err(format!("{n} trials: must be from 1 to {MAX_TRIALS}"));
+    }
+    Ok(n)
+}
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
     /// Scenario TOML file; numbers may be distributions, drawn per trial.
     pub(crate) scenario: PathBuf,
-    /// Number of trials in the whole batch (a shard runs its slice of them).
-    #[arg(long, default_value_t = 20)]
+    /// Number of trials in the whole batch (a shard runs its slice of them): 1 to 1 000 000.
+    #[arg(long, default_value_t = 20, value_parser = parse_trials)]
     pub(crate) trials: usize,
     /// Batch seed; trial i's seed derives from (seed, i).
     #[arg(long, default_value_t = 1)]
     pub(crate) seed: u64,
-    /// Worker threads (the output does not depend on it); defaults to the number of cores.
-    #[arg(long)]
+    /// Worker threads, 1 to 256 (the output does not depend on it); defaults to the number of cores.
+    #[arg(long, value_parser = super::parse_jobs)]
     pub(crate) jobs: Option<usize>,
     /// Output folder for trials.csv, summary.csv and batch.toml.
     #[arg(long, default_value = "results/batch")]
     pub(crate) out: PathBuf,
     /// Finish an interrupted batch in --out, keeping the trials it already ran (the folder must
     /// hold the same batch: scenario content, seed, trials, harness version).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     pub(crate) resume: bool,
+    /// Replace the batch --out holds (its trials.csv, summary.csv, batch.toml, journal and per-trial
+    /// files); without it (or --resume) a folder holding a batch is refused.
+    #[arg(long)]
+    pub(crate) force: bool,
     /// Run only trials with index % N == K − 1.
     #[arg(long)]
     pub(crate) shard: Option<Shard>,
@@ -60,7 +90,46 @@ impl From<KeepArg> for KeepTrajectories {
     }
 }
 
+/// What batch `dir` holds, in words, when it holds one (finished or running): its `batch.toml`, else
+/// its journal's head, else a bare `trials.csv`.
+fn held_batch(dir: &Path) -> Option<String> {
+    if dir.join("batch.toml").is_file() {
+        return Some(match load_identity(dir) {
+            Ok(m) => format!(
+                "a batch of '{}' ({} trials, seed {}{})",
+                m.scenario,
+                m.trials,
+                m.seed,
+                m.shard.map(|s| format!(", shard {s}")).unwrap_or_default()
+            ),
+            Err(_) => "a batch (its batch.toml)".into(),
+        });
+    }
+    let journal = dir.join(JOURNAL);
+    if journal.is_file() {
+        let head = std::fs::read(&journal)
+            .ok()
+            .and_then(|b| journal_head_line(&b));
+        return Some(match head {
+            Some(h) => format!("an unfinished batch ({JOURNAL}: {h})"),
+            None => format!("an unfinished batch ({JOURNAL})"),
+        });
+    }
+    dir.join("trials.csv")
+        .is_file()
+        .then(|| "a trials.csv".to_string())
+}
+
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
+    if !a.resume && !a.force {
+        if let Some(what) = held_batch(&a.out) {
+            bail!(
+                "'{}' holds {what}; add --resume to finish or keep it (the same scenario, seed and \
+                 trials), --force to replace it, or give another --out",
+                a.out.display()
+            );
+        }
+    }
     let template = load_template(&a.scenario)?;
     let spec = BatchSpec {
         trials: a.trials,
@@ -101,10 +170,66 @@ pub(crate) struct MergeArgs {
     /// Where to write the merged batch.
     #[arg(long)]
     pub(crate) out: PathBuf,
+    /// Replace the batch --out holds; without it a folder holding a batch is refused.
+    #[arg(long)]
+    pub(crate) force: bool,
+}
+
+/// Refuses a shard folder that is not a finished shard: missing, empty, or still running (its
+/// journal and no `batch.toml`), saying how to finish it.
+fn check_shard(dir: &Path) -> anyhow::Result<()> {
+    if dir.join("batch.toml").is_file() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        bail!("shard folder '{}' does not exist", dir.display());
+    }
+    let journal = dir.join(JOURNAL);
+    if journal.is_file() {
+        let head = std::fs::read(&journal)
+            .ok()
+            .and_then(|b| journal_head_line(&b))
+            .map(|h| format!(" ({h})"))
+            .unwrap_or_default();
+        bail!(
+            "'{}' holds an unfinished shard{head}: finish it with `mobipulator batch SCENARIO \
+             --trials N --seed S --shard K/N --out {} --resume` (its scenario, trials, seed and \
+             shard), then merge",
+            dir.display(),
+            dir.display()
+        );
+    }
+    bail!(
+        "'{}' holds no batch (no batch.toml): give the folders `batch --shard K/N --out DIR` wrote",
+        dir.display()
+    )
 }
 
 pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     let dirs: Vec<&std::path::Path> = a.shards.iter().map(|p| p.as_path()).collect();
+    for d in &dirs {
+        check_shard(d)?;
+        let same = match (d.canonicalize(), a.out.canonicalize()) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        };
+        if same {
+            bail!(
+                "--out '{}' is one of the shards: merge into another folder",
+                a.out.display()
+            );
+        }
+    }
+    if !a.force {
+        if let Some(what) = held_batch(&a.out) {
+            bail!(
+                "'{}' holds {what}; add --force to replace it, or give another --out",
+                a.out.display()
+            );
+        }
+    }
+    // The merged folder is written afresh: no older batch's per-trial files stay beside it.
+    clear_batch_folder(&a.out, true)?;
     let (meta, trials) = merge_dirs(&dirs, &a.out)?;
     say(format_args!(
         "merged {} shard(s): {trials} trials of '{}' into '{}'\n",

@@ -108,6 +108,45 @@ pub(crate) fn jobs_or_cores(jobs: Option<usize>) -> usize {
     jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
+/// The most worker threads `--jobs` takes. Each worker runs one trial at a time, so more workers
+/// than cores only add threads to start and switch between (2000 on two cores took 20 times as long
+/// as two for a two-trial batch); 256 is far above the cores of any machine this runs on.
+pub(crate) const MAX_JOBS: usize = 256;
+
+/// `--jobs J`: a whole number from 1 to [`MAX_JOBS`] (leave the flag out for the number of cores).
+pub(crate) fn parse_jobs(s: &str) -> Result<usize, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a whole number of worker threads"))?;
+    if n == 0 {
+        return Err(
+            "0 worker threads cannot run anything; leave --jobs out for the number \
+                    of cores"
+                .into(),
+        );
+    }
+    if n > MAX_JOBS {
+        return Err(format!(
+            "{n} worker threads: at most {MAX_JOBS} (each runs one trial at a time; more than the \
+             cores only costs)"
+        ));
+    }
+    Ok(n)
+}
+
+/// A number that must be finite (a flag's NaN or infinity is refused, naming it).
+pub(crate) fn parse_finite(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("'{s}' is not a finite number"));
+    }
+    Ok(v)
+}
+
 /// Loads a scenario, or the built-in default when no path is given.
 pub(crate) fn load_scenario(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
     match path {

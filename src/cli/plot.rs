@@ -12,14 +12,15 @@ pub(crate) struct Args {
     /// Where the SVG files go.
     #[arg(long, default_value = "results/paper/figures")]
     pub(crate) out: PathBuf,
-    /// Folder of the scenario files (the defaults below, and the scenarios batches were run from).
+    /// Folder of the scenario files the figures default to (below). A batch's figures take its
+    /// scenario from its batch.toml.
     #[arg(long, default_value = "scenarios")]
     pub(crate) scenarios: PathBuf,
     /// The scenario of Fig. 3, 4 and 6a; default: SCENARIOS/hexagon.toml.
     #[arg(long)]
     pub(crate) scenario: Option<PathBuf>,
     /// θ_R of Fig. 3 (degrees); default: the scenario's start.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::parse_finite)]
     pub(crate) theta_r_deg: Option<f64>,
     /// Scenarios whose switching points Fig. 5 shows; default: SCENARIOS/switch_{p,q,r}.toml.
     #[arg(long, num_args = 1..)]

@@ -11,22 +11,32 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::bail;
+
 use crate::control::{distinct, StartCandidate, StartGrid, StartSearch};
 use crate::scenario::{escaping_start, Scenario};
 use crate::sim::{run as run_sim, Outcome};
+
+/// The most cells (edge × offset × heading) the coarse grid may have: about a millisecond each on
+/// the hexagon (the default grid's 252 take half a second), so a minute or two at most.
+pub(crate) const MAX_CELLS: usize = 100_000;
+
+/// The most offsets tried along one edge.
+pub(crate) const MAX_OFFSETS_PER_EDGE: usize = 1000;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
     /// Scenario TOML file; the built-in hexagon when left out.
     pub(crate) scenario: Option<PathBuf>,
-    /// Offsets tried along each sheet edge.
+    /// Offsets tried along each sheet edge: 1 to 1000.
     #[arg(long, default_value_t = 7)]
     pub(crate) offsets_per_edge: usize,
-    /// Headings θ_R tried on each side of straight into the sheet (deg).
-    #[arg(long, default_value_t = 40.0)]
+    /// Headings θ_R tried on each side of straight into the sheet (deg): 0 to 180.
+    #[arg(long, default_value_t = 40.0, value_parser = super::parse_finite)]
     pub(crate) theta_range_deg: f64,
-    /// Step of θ_R (deg).
-    #[arg(long, default_value_t = 10.0)]
+    /// Step of θ_R (deg): above 0, at most 360; the grid (4 edges × offsets × headings) may have at
+    /// most 100 000 cells.
+    #[arg(long, default_value_t = 10.0, value_parser = super::parse_finite)]
     pub(crate) theta_step_deg: f64,
     /// How many of the best candidates to print.
     #[arg(long, default_value_t = 5)]
@@ -34,13 +44,38 @@ pub(crate) struct Args {
 }
 
 impl Args {
-    pub(crate) fn grid(&self) -> StartGrid {
-        StartGrid {
-            offsets_per_edge: self.offsets_per_edge,
-            theta_range_deg: self.theta_range_deg,
-            theta_step_deg: self.theta_step_deg,
-            ..StartGrid::default()
+    /// The grid the flags ask for, or why it is refused (naming the flag and its value).
+    pub(crate) fn grid(&self) -> anyhow::Result<StartGrid> {
+        let n = self.offsets_per_edge;
+        if !(1..=MAX_OFFSETS_PER_EDGE).contains(&n) {
+            bail!("--offsets-per-edge {n}: must be from 1 to {MAX_OFFSETS_PER_EDGE}");
         }
+        let range = self.theta_range_deg;
+        if !(0.0..=180.0).contains(&range) {
+            bail!("--theta-range-deg {range}: must be from 0 to 180 (degrees each side)");
+        }
+        let step = self.theta_step_deg;
+        if !(step > 0.0 && step <= 360.0) {
+            bail!("--theta-step-deg {step}: must be above 0 and at most 360 (degrees)");
+        }
+        // The coarse grid's cells, as `StartSearch` lays them out: every edge, every offset, the
+        // headings −range..=range in steps.
+        let headings = 2.0 * (range / step).round() + 1.0;
+        let cells = 4.0 * n as f64 * headings;
+        if cells > MAX_CELLS as f64 {
+            bail!(
+                "--offsets-per-edge {n}, --theta-range-deg {range}, --theta-step-deg {step}: \
+                 4 edges × {n} offsets × {headings} headings is {cells:.0} cells, more than the \
+                 {MAX_CELLS} a search may try (about a millisecond each); take a larger step or \
+                 fewer offsets"
+            );
+        }
+        Ok(StartGrid {
+            offsets_per_edge: n,
+            theta_range_deg: range,
+            theta_step_deg: step,
+            ..StartGrid::default()
+        })
     }
 }
 
@@ -65,6 +100,7 @@ fn describe(sc: &Scenario, c: &StartCandidate) -> String {
 }
 
 pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let grid = args.grid()?;
     let base = super::load_scenario(args.scenario.as_ref())?;
     let (kin, region) = (base.kinematics(), base.region());
     let search = StartSearch {
@@ -73,7 +109,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
         path: &base.path,
         params: &base.file.controller,
     };
-    let found = search.candidates(&args.grid());
+    let found = search.candidates(&grid);
     let free = found.iter().filter(|c| c.completes).count();
     println!(
         "{}: {} candidate starts in H, {free} complete the path with no switching point (LL' never below {} m)",

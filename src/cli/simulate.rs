@@ -15,7 +15,10 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 
 use crate::batch::trials::ReplayTrial;
-use crate::batch::{columns, draw_trial, load_identity, load_template, trial_row, TrialWriter};
+use crate::batch::{
+    columns, draw_trial, fingerprint, load_identity, load_template, trial_row, TrialWriter,
+    HARNESS_VERSION,
+};
 use crate::control::Event;
 use crate::files::{csv_bytes, write_atomically};
 use crate::plant::physics::PhysicsStats;
@@ -139,12 +142,17 @@ pub(crate) fn failure_reason(r: &TrialResult) -> Option<String> {
     })
 }
 
-/// Loads a plain scenario; one with distributions is an error that says how to run one of its trials.
+/// Loads a plain scenario; one with distributions is an error that says how to run one of its trials,
+/// and a distribution that is not valid is the error its template gives (the plain reading only
+/// sees a table where a number belongs).
 fn load_plain(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
     super::load_scenario(path).map_err(|e| {
-        let drawn = path.and_then(|p| Template::load(p).ok().map(|t| (p, t)));
+        let drawn = path.map(|p| (p, Template::load(p)));
         match drawn {
-            Some((p, t)) if !t.draws.is_empty() => {
+            Some((p, Err(te))) => {
+                anyhow::Error::new(te).context(format!("loading scenario '{}'", p.display()))
+            }
+            Some((p, Ok(t))) if !t.draws.is_empty() => {
                 let mut keys: Vec<String> = t.draws.iter().take(3).map(|d| d.key.clone()).collect();
                 if t.draws.len() > 3 {
                     keys.push(format!("{} more", t.draws.len() - 3));
@@ -197,6 +205,21 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
                     meta.trials.saturating_sub(1)
                 );
             }
+            // batch.toml records its content's fingerprint: content edited by hand is not the
+            // batch's, and its rows would not come out.
+            let hash = format!("{:016x}", fingerprint(meta.content.as_bytes()));
+            if hash != meta.content_hash {
+                bail!(
+                    "'{}': the scenario content's fingerprint is {hash}, its content_hash says {}: \
+                     the content is not what the batch ran (edited?)",
+                    dir.join("batch.toml").display(),
+                    if meta.content_hash.is_empty() {
+                        "nothing"
+                    } else {
+                        &meta.content_hash
+                    }
+                );
+            }
             let t = meta
                 .template()
                 .with_context(|| format!("the scenario recorded in '{}'", dir.display()))?;
@@ -228,10 +251,22 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
                 println!("  equals the batch's row byte for byte")
             }
             Some(theirs) => {
+                let meta = load_identity(dir)?;
+                let harness = if meta.version == HARNESS_VERSION {
+                    format!("the same harness, {HARNESS_VERSION}")
+                } else {
+                    format!(
+                        "the batch ran on harness {}, this is {HARNESS_VERSION}",
+                        if meta.version.is_empty() {
+                            "(not recorded)"
+                        } else {
+                            &meta.version
+                        }
+                    )
+                };
                 eprintln!(
-                    "replay of trial {n} does not reproduce the batch's row (harness {} now):\n  \
+                    "replay of trial {n} does not reproduce the batch's row ({harness}):\n  \
                      batch:  {}\n  replay: {}",
-                    env!("CARGO_PKG_VERSION"),
                     String::from_utf8_lossy(&theirs).trim_end(),
                     line_text.trim_end()
                 );

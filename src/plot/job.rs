@@ -25,7 +25,6 @@ use crate::plot::{
 };
 use crate::report::gate::GateSpec;
 use crate::report::paper::{LOCI_EXPERIMENTS, PAPER_EXPERIMENTS};
-use crate::scenario::sampling::Template;
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::LoopKind;
 
@@ -70,7 +69,8 @@ pub(crate) const DEFAULT_SUCCESS_METRIC: &str = "success";
 pub(crate) struct FigureJob {
     /// Where the SVG files go.
     pub(crate) out: PathBuf,
-    /// Folder of the scenario files (the defaults below, and the scenarios batches were run from).
+    /// Folder of the scenario files the figures default to (a batch's figures take its scenario
+    /// from its batch.toml).
     pub(crate) scenarios: PathBuf,
     /// The scenario of Fig. 3, 4 and 6a; default: SCENARIOS/hexagon.toml.
     pub(crate) scenario: Option<PathBuf>,
@@ -149,6 +149,11 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
         .unwrap_or_else(|| a.scenarios.join("hexagon.toml"));
     let sc = load(&sc_path)?;
     let region = sc.region();
+    if let Some(t) = a.theta_r_deg.filter(|t| !t.is_finite()) {
+        return Err(FigureError::Input(format!(
+            "θ_R of Fig. 3 (--theta-r-deg) is {t}: give a finite angle in degrees"
+        )));
+    }
     let theta = a.theta_r_deg.map_or(sc.start_shape.theta, f64::to_radians);
     put(
         "fig3_region.svg",
@@ -361,21 +366,40 @@ fn experiment(a: &FigureJob, dir: &Path) -> Result<Experiment, FigureError> {
 /// Fig. 6b (open loop) or 6c (closed loop) of one batch with loci: file name, SVG, description.
 fn loci_figure(a: &FigureJob, dir: &Path) -> Result<(String, String, String), FigureError> {
     let t = read_trials(dir).map_err(batch_error(dir))?;
-    let sc_file = a.scenarios.join(format!("{}.toml", t.meta.scenario));
-    let template = Template::load(&sc_file).map_err(|e| {
+    // The path the batch ran is in its batch.toml (the resolved scenario content), whatever the
+    // scenario files say now.
+    let template = t.meta.template().map_err(|e| {
         FigureError::Input(format!(
-            "the batch '{}' ran scenario '{}': loading '{}' for its path (pass --scenarios): {e}",
+            "the batch '{}' ran scenario '{}': the scenario recorded in its batch.toml does not \
+             load: {e}",
             dir.display(),
             t.meta.scenario,
-            sc_file.display()
         ))
     })?;
     let sc = &template.nominal;
-    let loci = read_loci(&dir.join("loci"))?;
+    let loci_dir = dir.join("loci");
+    let loci = read_loci(&loci_dir)?;
     if loci.is_empty() {
         return Err(FigureError::Input(format!(
             "'{}' holds no trial_NNNN.csv (run the batch with --loci)",
-            dir.join("loci").display()
+            loci_dir.display()
+        )));
+    }
+    // Every trial that ran wrote its locus; one missing means the folder is not what the batch
+    // left (files removed, or another batch's loci), and a figure without it would not say so.
+    let missing: Vec<usize> = t
+        .rows
+        .iter()
+        .filter(|r| r.ok() && loci.binary_search_by_key(&r.trial, |(i, _)| *i).is_err())
+        .map(|r| r.trial)
+        .collect();
+    if let Some(first) = missing.first() {
+        return Err(FigureError::Input(format!(
+            "'{}' has no locus of {} trial(s) the batch ran (the first: '{}'): rerun the batch \
+             with --loci",
+            loci_dir.display(),
+            missing.len(),
+            crate::batch::locus::locus_file(&loci_dir, *first).display()
         )));
     }
     let succ = t.columns.metric(&a.success_metric);

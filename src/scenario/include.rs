@@ -93,6 +93,59 @@ fn io(file: &str, e: impl std::fmt::Display) -> ScenarioError {
     }
 }
 
+/// A scenario file's text; one that is not UTF-8 is an error saying where its first bad byte is.
+fn read_text(path: &Path, file: &str) -> Result<String, ScenarioError> {
+    let bytes = std::fs::read(path).map_err(|e| io(file, e))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let good = &e.as_bytes()[..at];
+        let line = good.iter().filter(|b| **b == b'\n').count() + 1;
+        let column = std::str::from_utf8(good).map_or(0, |g| {
+            g.rsplit('\n').next().map_or(0, |l| l.chars().count())
+        }) + 1;
+        ScenarioError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            message: format!(
+                "byte {at} (0x{:02x}) is not UTF-8: a scenario file is UTF-8 text",
+                e.as_bytes()[at]
+            ),
+        }
+    })
+}
+
+/// The start keys `[start] auto = true` does not use.
+const SEARCHED_START_KEYS: [&str; 3] = ["x_r", "y_r", "theta_r_deg"];
+
+/// Refuses a file that sets `[start] auto = true` and a start key the search replaces: the value
+/// written would not be used. Checked file by file, so that a file may turn the search on over a
+/// base that gives a start (it cannot unset the base's keys).
+fn unused_start_keys(text: &str, file: &str) -> Result<(), ScenarioError> {
+    if super::locate::value_text(text, "start.auto").as_deref() != Some("true") {
+        return Ok(());
+    }
+    let Some((auto_line, _)) = super::locate::key_position(text, "start.auto") else {
+        return Ok(());
+    };
+    for k in SEARCHED_START_KEYS {
+        let key = format!("start.{k}");
+        if let Some(location) = super::locate::key_position(text, &key) {
+            return Err(ScenarioError::Invalid {
+                file: file.to_string(),
+                key: key.clone(),
+                location: Some(location),
+                value: super::locate::value_text(text, &key).unwrap_or_default(),
+                message: format!(
+                    "would not be used: `start.auto = true` (line {auto_line}) searches the start \
+                     pose; leave {key} out, or set auto = false to start there"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The value of a top-level `key = "…"` line in the head of a text, with its line index.
 fn head_string(lines: &[&str], key: &str) -> Option<(usize, String)> {
     for (i, l) in lines.iter().enumerate() {
@@ -176,7 +229,8 @@ fn read_depth(
         ));
     }
     let chain: Vec<std::path::PathBuf> = chain.iter().cloned().chain([canonical]).collect();
-    let text = std::fs::read_to_string(path).map_err(|e| io(&file, e))?;
+    let text = read_text(path, &file)?;
+    unused_start_keys(&text, &file)?;
     let lines: Vec<&str> = text.lines().collect();
     let own_base = head_string(&lines, "base");
     let (base_line, base, base_path) = match (base_override, &own_base) {

@@ -247,7 +247,9 @@ impl Template {
         collect(root.get_ref(), "", text, file, &mut draws)?;
         draws.sort_by_key(|d| d.span.start);
         let values: Vec<f64> = draws.iter().map(|d| d.distribution.nominal()).collect();
-        let nominal = Scenario::from_toml(&substitute(text, &draws, &values), file, default_name)?;
+        let nominal =
+            Scenario::from_toml(&substitute(text, &draws, &values), file, default_name)
+                .map_err(|e| unknown_distribution(root.get_ref(), text, file, &e).unwrap_or(e))?;
         Ok(Self {
             file: file.to_string(),
             default_name: default_name.to_string(),
@@ -649,6 +651,89 @@ fn substitute(text: &str, draws: &[Draw], values: &[f64]) -> String {
 }
 
 const NAMES: [&str; 4] = ["normal", "uniform", "truncated_normal", "random_waypoints"];
+
+/// The forms a drawn value may take, for the error of one that is none of them.
+const FORMS: &str = "a number is drawn from { normal = [mean, std] }, { uniform = [low, high] } or \
+     { truncated_normal = [mean, std, low, high] }, and a path's waypoints from { random_waypoints = \
+     [min_count, max_count, move_min_m, move_max_m, turn_max_deg] }";
+
+/// When a scenario's type error (a table where a number belongs) is at a one-entry table of
+/// numbers whose name is no distribution (`{ gamma = [1, 2] }`), the error that says so and names
+/// the forms there are; else `None`.
+fn unknown_distribution(
+    root: &DeTable<'_>,
+    text: &str,
+    file: &str,
+    e: &ScenarioError,
+) -> Option<ScenarioError> {
+    let ScenarioError::Parse { line, message, .. } = e else {
+        return None;
+    };
+    if !message.contains("invalid type: map") {
+        return None;
+    }
+    let mut found = Vec::new();
+    unknown_tables(root, "", &mut found);
+    // The error names the key (`key 'camera.position_noise_std_m': …`) or, failing that, its line.
+    let (key, span, name) = found
+        .iter()
+        .find(|(k, _, _)| message.contains(&format!("'{k}'")))
+        .or_else(|| {
+            found
+                .iter()
+                .find(|(_, span, _)| locate::line_col(text, span.start).0 == *line)
+        })?;
+    Some(ScenarioError::Invalid {
+        file: file.to_string(),
+        key: key.clone(),
+        location: Some(locate::line_col(text, span.start)),
+        value: text[span.clone()].to_string(),
+        message: format!("`{name}` is not a distribution: {FORMS}"),
+    })
+}
+
+/// Every one-entry table whose entry is an array and whose name is no distribution: its dotted
+/// key, where it stands, and its name.
+fn unknown_tables(
+    table: &DeTable<'_>,
+    prefix: &str,
+    out: &mut Vec<(String, std::ops::Range<usize>, String)>,
+) {
+    fn value(
+        v: &toml::Spanned<DeValue<'_>>,
+        key: String,
+        out: &mut Vec<(String, std::ops::Range<usize>, String)>,
+    ) {
+        match v.get_ref() {
+            DeValue::Table(t) => {
+                let mut entries = t.iter();
+                if let (Some((name, args)), None) = (entries.next(), entries.next()) {
+                    let name = name.get_ref().to_string();
+                    if !NAMES.contains(&name.as_str())
+                        && matches!(args.get_ref(), DeValue::Array(_))
+                    {
+                        out.push((key.clone(), v.span(), name));
+                    }
+                }
+                unknown_tables(t, &key, out);
+            }
+            DeValue::Array(a) => {
+                for (i, item) in a.iter().enumerate() {
+                    value(item, format!("{key}[{i}]"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+    for (k, v) in table.iter() {
+        let key = if prefix.is_empty() {
+            k.get_ref().to_string()
+        } else {
+            format!("{prefix}.{}", k.get_ref())
+        };
+        value(v, key, out);
+    }
+}
 
 fn collect(
     table: &DeTable<'_>,

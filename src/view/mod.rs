@@ -34,6 +34,13 @@ pub(crate) struct Trace {
 
 /// Reads a trajectory CSV (as `simulate` writes it); errors name the file and the line.
 pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>> {
+    if path.is_dir() {
+        bail!(
+            "'{}' is a folder; give a trajectory CSV (one `simulate --out` wrote, or a batch's \
+             trajectories/trial_NNNN.csv)",
+            path.display()
+        );
+    }
     let mut rd = csv::Reader::from_path(path)
         .with_context(|| format!("reading trajectory '{}'", path.display()))?;
     let mut rows = Vec::new();
@@ -45,6 +52,26 @@ pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>>
                 k + 2
             )
         })?;
+        // The page draws the true poses; a pose that is not a number cannot be drawn (a run that
+        // diverged ends its finite rows on the line before).
+        let pose = [
+            ("x_p", r.x_p),
+            ("y_p", r.y_p),
+            ("theta_p", r.theta_p),
+            ("x_r", r.x_r),
+            ("y_r", r.y_r),
+            ("theta_r", r.theta_r),
+            ("x_robot", r.x_robot),
+            ("y_robot", r.y_robot),
+            ("theta_robot", r.theta_robot),
+        ];
+        if let Some((name, v)) = pose.iter().find(|(_, v)| !v.is_finite()) {
+            bail!(
+                "'{}' line {}: {name} = {v}: the pose is not finite, and the page cannot draw it",
+                path.display(),
+                k + 2
+            );
+        }
         rows.push(r);
     }
     if rows.is_empty() {
