@@ -329,6 +329,16 @@ fn merge_refuses_an_unfinished_shard_and_a_folder_holding_a_batch() {
         err.contains("unfinished shard") && err.contains("shard 2/2") && err.contains("--resume"),
         "{err}"
     );
+    // The same shard twice.
+    let err = refused(
+        bin()
+            .arg("merge")
+            .arg(&s1)
+            .arg(&s1)
+            .arg("--out")
+            .arg(&merged),
+    );
+    assert!(err.contains("both shard 1/2"), "{err}");
     // Merged into a folder that holds stale loci of another batch: only the shards' loci remain.
     std::fs::create_dir_all(merged.join("loci")).unwrap();
     std::fs::write(merged.join("loci/trial_0099.csv"), "t,x_p,y_p,theta_p\n").unwrap();

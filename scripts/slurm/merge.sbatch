@@ -6,7 +6,8 @@
 #   sbatch --dependency=afterok:ARRAY_JOB_ID scripts/slurm/merge.sbatch SHARDS_DIR OUT
 #
 # `mobipulator merge` refuses shards of different batches, a missing shard, or a trial missing or
-# repeated, so a merge that succeeds holds each trial of the batch exactly once.
+# repeated, so a merge that succeeds holds each trial of the batch exactly once. The merged files
+# are wholly the shards', so a requeued merge replaces what an interrupted one wrote (`--force`).
 #
 # Environment: MOBIPULATOR, the binary (default: `mobipulator` on PATH).
 #SBATCH --job-name=mobipulator-merge
@@ -25,4 +26,4 @@ if [[ ${#shards[@]} -eq 0 ]]; then
     echo "merge.sbatch: no shard folders in '$shards_dir'" >&2
     exit 1
 fi
-exec "${MOBIPULATOR:-mobipulator}" merge "${shards[@]}" --out "$out"
+exec "${MOBIPULATOR:-mobipulator}" merge "${shards[@]}" --out "$out" --force

@@ -220,6 +220,20 @@ pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    // The same shard given twice (the same folder, or two runs of one shard).
+    let mut seen: Vec<(Shard, &Path)> = Vec::new();
+    for d in &dirs {
+        if let Some(s) = load_identity(d)?.shard {
+            if let Some((_, other)) = seen.iter().find(|(t, _)| *t == s) {
+                bail!(
+                    "'{}' and '{}' are both shard {s}: give each shard once",
+                    other.display(),
+                    d.display()
+                );
+            }
+            seen.push((s, d));
+        }
+    }
     if !a.force {
         if let Some(what) = held_batch(&a.out) {
             bail!(

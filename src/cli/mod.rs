@@ -109,8 +109,8 @@ pub(crate) fn jobs_or_cores(jobs: Option<usize>) -> usize {
 }
 
 /// The most worker threads `--jobs` takes. Each worker runs one trial at a time, so more workers
-/// than cores only add threads to start and switch between (2000 on two cores took 20 times as long
-/// as two for a two-trial batch); 256 is far above the cores of any machine this runs on.
+/// than cores only add threads to start and switch between: on two cores a two-trial gate batch
+/// took 0.5 s with 2 workers, 0.9 s with 256 and 14.4 s with 2000 (wall).
 pub(crate) const MAX_JOBS: usize = 256;
 
 /// `--jobs J`: a whole number from 1 to [`MAX_JOBS`] (leave the flag out for the number of cores).
