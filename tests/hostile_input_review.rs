@@ -255,6 +255,12 @@ fn a_batch_folder_holds_one_batch_and_none_of_an_older_ones_files() {
         "{err}"
     );
     assert_eq!(std::fs::read(out.join("trials.csv")).unwrap(), trials_csv);
+    // --resume into it with another trial count: refused, naming what differs and --force.
+    let err = refused(&mut batch(&sc, &out, 2, &["--loci", "--resume"]));
+    assert!(
+        err.contains("3 vs 2 trials") && err.contains("--force"),
+        "{err}"
+    );
 
     // --resume of the same batch keeps it, and removes what a killed writer left half-written.
     let partial = out.join("loci/trial_0001.csv.partial");

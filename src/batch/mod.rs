@@ -59,7 +59,7 @@ pub enum BatchError {
         message: String,
     },
     /// `--resume` into a folder that holds another batch.
-    #[error("'{dir}' holds a different batch ({differences}); refusing to resume into it (remove it or change --out)")]
+    #[error("'{dir}' holds a different batch ({differences}); refusing to resume into it (`batch --force` replaces it, or change --out)")]
     OtherBatch {
         /// The output folder.
         dir: PathBuf,
