@@ -24,6 +24,14 @@
 //! with no escape direction its run meets), `AHEAD=any` `"any"` (for any pinch); `SLIDE_RATE=r`
 //! `controller.pivot_slide_rate_per_s` (a pivot plan's slides on a servo of rate r, 1/s),
 //! `SLIDE_SPEED=v` `controller.pivot_slide_speed_m_s`.
+//! `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
+//! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
+//! limit (`simulation.max_duration_s`, from its default 3T + 2δt·max_repetitions) by k: which
+//! failures are time-limited.
+//! Every failure gets a line `give-up trial …` (stdout) and a table at the end: where the pinch was
+//! (s, straight or turn), |θ_R − ψ| there (ψ: the sheet's direction of motion in its own frame on
+//! the straight at or after the pinch), what was left of the escape's budget and of the run's time
+//! limit when it gave up, and what the planners last gave (`Controller::give_up`).
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! The trials of each class are listed at the end (`trials completed: 1,3,…`, `trials no_progress: …`).
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
@@ -95,6 +103,11 @@ fn main() {
     let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
         .ok()
         .and_then(|v| v.parse().ok());
+    // PARTIAL=n: `controller.pivot_partial_plans`.
+    let partial: Option<u32> = std::env::var("PARTIAL").ok().and_then(|v| v.parse().ok());
+    // BUDGET=k: the escape's time budget and the run's time limit times k.
+    let budget: Option<f64> = std::env::var("BUDGET").ok().and_then(|v| v.parse().ok());
+    let mut give_ups: Vec<String> = Vec::new();
     let trials: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
     let file = args.get(3).map(PathBuf::from).unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/bench/random_paths.toml")
@@ -178,6 +191,8 @@ fn main() {
             || controller_runs.is_some()
             || expansions.is_some()
             || rep_expansions.is_some()
+            || budget.is_some()
+            || partial.is_some()
         {
             // The start search runs the controller being measured.
             sc.file.controller.switching_policy = policy;
@@ -233,6 +248,15 @@ fn main() {
             }
             if let Some(n) = controller_runs {
                 sc.file.start.auto_controller_runs = n;
+            }
+            if let Some(n) = partial {
+                sc.file.controller.pivot_partial_plans = n;
+            }
+            if let Some(k) = budget {
+                let limit = sc.max_duration();
+                let c = &mut sc.file.controller;
+                c.max_repetitions = (k * c.max_repetitions as f64).round().max(1.0) as u32;
+                sc.file.simulation.max_duration_s = k * limit;
             }
             let again = Instant::now();
             sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
@@ -457,6 +481,14 @@ fn main() {
             offline_goals.push(r.start_goal);
             offline_rates.push(r.cycle_rate_m_per_s);
         }
+        if let (false, Some(g)) = (
+            matches!(s.outcome, Outcome::Completed),
+            controller.give_up(),
+        ) {
+            let line = give_up_line(&sc, i, &class, g);
+            println!("give-up {line}");
+            give_ups.push(line);
+        }
         if diagnose && !matches!(s.outcome, Outcome::Completed) {
             let what = diagnose_failure(&sc, &rows, i, &mut offsets);
             *diagnoses.entry(what).or_default() += 1;
@@ -504,6 +536,12 @@ fn main() {
             pivot_wall / pivot_runs.max(1) as f64
         );
     }
+    if !give_ups.is_empty() {
+        println!("  where the failures gave up (s stop; pinch s, segment; |θ_R − ψ| at the pinch; escape budget left of total; run time left after the rest of the path at β = 1; repetitions; planners' last result):");
+        for l in &give_ups {
+            println!("  | {l} |");
+        }
+    }
     let ran = ran_trials - refused;
     println!(
         "{}{}{} policy, {ran_trials} paths: {completed} completed ({:.0} %); {met} met a switching point, {escaped} of them completed; {refused} refused before running",
@@ -543,6 +581,60 @@ fn main() {
         "  drawing the path and searching its start (start.auto, the controller runs from distinct starts included): {:.3} s wall per minute of path ({start_wall:.1} s)",
         start_wall / path_min.max(1e-9)
     );
+}
+
+/// One failure's give-up as a table row: trial, class, where it stopped, the pinch (s, straight or
+/// turn, |θ_R − ψ| with ψ of the straight at or after it), the budgets left, the planners' last result.
+fn give_up_line(
+    sc: &Scenario,
+    trial: usize,
+    class: &str,
+    g: &mobipulator::control::GiveUpReport,
+) -> String {
+    use mobipulator::control::PlannerOutcome;
+    let region = sc.region();
+    let all = Oracle::new(&region, 0.0).windows(&sc.path);
+    let psi = all
+        .iter()
+        .find(|w| w.s_range.1 > g.pinch_s - 1e-9)
+        .map(|w| w.psi);
+    let off = psi.map_or("-".to_string(), |p| {
+        format!(
+            "{:.1}°",
+            mobipulator::model::wrap_angle(g.pinch_shape.theta - p)
+                .abs()
+                .to_degrees()
+        )
+    });
+    let rest = (1.0 - g.s).max(0.0) * sc.path.duration();
+    let planner = match g.planner {
+        PlannerOutcome::NotTried => "none tried".to_string(),
+        PlannerOutcome::SearchesSpent => "4 searches spent".to_string(),
+        PlannerOutcome::SequenceRan => "sequence ran".to_string(),
+        PlannerOutcome::PlanRan => "plan ran".to_string(),
+        PlannerOutcome::PartialRan => "partial plan ran".to_string(),
+        PlannerOutcome::NoPlan { expanded, goals } => {
+            format!("no plan ({expanded} expanded, {goals} goals)")
+        }
+        PlannerOutcome::TooLong {
+            motion_s,
+            budget_left_s,
+            run_slack_s,
+        } => format!(
+            "plan too long ({motion_s:.0} s; budget left {budget_left_s:.0} s, run slack {run_slack_s:.0} s)"
+        ),
+    };
+    format!(
+        "{trial} | {class} | {:.3} | {:.3} {} | {off} | {:.0}/{:.0} s | {:.0}/{:.0} s | {} | {planner}",
+        g.s,
+        g.pinch_s,
+        if g.pinch_on_turn { "turn" } else { "straight" },
+        g.escape_budget_s - g.escape_elapsed_s,
+        g.escape_budget_s,
+        g.run_limit_s - g.run_time_s - rest,
+        g.run_limit_s,
+        g.repetitions,
+    )
 }
 
 /// CPU time this process has used so far, every thread (user and system), in seconds.

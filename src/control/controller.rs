@@ -124,6 +124,12 @@ pub struct ControllerParams {
     /// With `pivot_slide_rate_per_s` above 0, the most h moves along x̂ in a slide (m/s). Range
     /// 1 mm/s–0.5 m/s.
     pub pivot_slide_speed_m_s: f64,
+    /// Partial pivot plans per switching point: where the switching point would be given up
+    /// after a pivot planner search that found no plan, the moves to the node that search came
+    /// nearest a goal by run instead (when it came 5 mm nearer than its start and they fit the
+    /// escape's budget and the run's time), and the planner searches again from where they end;
+    /// at most this many per switching point; 0: none. Range 0–16.
+    pub pivot_partial_plans: u32,
     /// Under the search policy, a switching point whose pinch has no escape direction at fixed s
     /// (the brackets there do not span what opens LL', as on a straight move) starts with the
     /// sequence search and, where it finds nothing, the pivot planner, instead of spending
@@ -198,6 +204,7 @@ impl Default for ControllerParams {
             // failures plans come out shorter than on the tracking servo's 1.1 s (README).
             pivot_slide_rate_per_s: 10.0,
             pivot_slide_speed_m_s: 0.05,
+            pivot_partial_plans: 0,
             escape_plans_first: true,
             plan_ahead: PlanAhead::Off,
             turn_setup: false,
@@ -502,6 +509,8 @@ struct Bracket {
     elapsed: f64,
     /// Sequence searches run at this switching point.
     sequences: u32,
+    /// Partial pivot plans run at this switching point (`pivot_partial_plans`).
+    partials: u32,
     /// The shape the model predicts for the end of the current repetition (`escape_from_model`).
     predicted: Option<Pose2>,
     /// Whether an escape found (a sequence, a pivot plan) was not started because it and then
@@ -535,6 +544,7 @@ impl Bracket {
             stale: 0,
             elapsed: 0.0,
             sequences: 0,
+            partials: 0,
             predicted: None,
             out_of_time: false,
         }
@@ -599,6 +609,13 @@ pub struct Controller {
     setup_tried: Option<usize>,
     /// The last path segment whose run to its end was checked on entry (`plan_ahead`).
     ahead_checked: Option<usize>,
+    /// What the planners last gave at the switching point being escaped.
+    planner_last: PlannerOutcome,
+    /// Where and how the run's switching point was given up, if it was.
+    give_up: Option<GiveUpReport>,
+    /// The last pivot planner search that found no plan: the shape and s it ran from, its report
+    /// (with the moves to its nearest node) and the pinch (`pivot_partial_plans`).
+    last_partial: Option<(Pose2, f64, PivotReport, f64)>,
 }
 
 /// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
@@ -613,6 +630,69 @@ struct PivotRun {
     replans: u32,
     /// The pinch the plan escapes.
     s_ref: f64,
+    /// Whether the plan is partial (`pivot_partial_plans`): it ends at the node a failed search
+    /// came nearest a goal at, and the planner searches again from there.
+    partial: bool,
+}
+
+/// What the escape planners (sequence search, pivot planner) last gave at the switching point
+/// being escaped (`GiveUpReport`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum PlannerOutcome {
+    /// No planner ran at this switching point (the paper policy, the planners off, or given up
+    /// before they were asked).
+    #[default]
+    NotTried,
+    /// The four searches a switching point allows were spent.
+    SearchesSpent,
+    /// A sequence was found and ran.
+    SequenceRan,
+    /// The pivot planner found a plan and it ran.
+    PlanRan,
+    /// A partial pivot plan ran (`pivot_partial_plans`).
+    PartialRan,
+    /// Neither the sequence search nor the pivot planner found anything within their expansions.
+    NoPlan {
+        /// Nodes the pivot planner expanded (0: it did not run).
+        expanded: usize,
+        /// Goal poses it steered towards.
+        goals: usize,
+    },
+    /// A plan (or sequence) was found but its motion did not fit what was left of the escape's
+    /// time budget or of the run's time limit.
+    TooLong {
+        /// The plan's motion (s).
+        motion_s: f64,
+        /// What was left of the escape's budget when it was found (s).
+        budget_left_s: f64,
+        /// What was left of the run's time limit after tracking the rest of the path at β = 1 (s).
+        run_slack_s: f64,
+    },
+}
+
+/// Where and how a switching point was given up (`Controller::give_up`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GiveUpReport {
+    /// Path parameter where the run stopped.
+    pub s: f64,
+    /// Path parameter of the pinch the look-ahead saw when the switching point was declared.
+    pub pinch_s: f64,
+    /// The robot's shape at the pinch the look-ahead saw.
+    pub pinch_shape: Pose2,
+    /// Whether the pinch lies on an in-place turn of the path (else on a straight move).
+    pub pinch_on_turn: bool,
+    /// Time the escape had spent, and its budget 2δt·max_repetitions (s).
+    pub escape_elapsed_s: f64,
+    /// The escape's time budget (s).
+    pub escape_budget_s: f64,
+    /// Time the run had taken, and its limit (s).
+    pub run_time_s: f64,
+    /// The run's time limit (s).
+    pub run_limit_s: f64,
+    /// Repetitions spent on the switching point.
+    pub repetitions: u32,
+    /// What the planners last gave at it.
+    pub planner: PlannerOutcome,
 }
 
 /// A tube tracking built (`tube_tracking`, `control::tube`): where, and what it held.
@@ -666,6 +746,9 @@ impl Controller {
             run_limit_s,
             setup_tried: None,
             ahead_checked: None,
+            planner_last: PlannerOutcome::NotTried,
+            give_up: None,
+            last_partial: None,
         }
     }
 
@@ -674,6 +757,35 @@ impl Controller {
     pub(crate) fn with_run_limit(mut self, seconds: f64) -> Self {
         self.run_limit_s = seconds;
         self
+    }
+
+    /// Where and how this run's switching point was given up, when it was (a diagnostic: what
+    /// the escape had left of its budgets and what the planners last gave).
+    pub fn give_up(&self) -> Option<&GiveUpReport> {
+        self.give_up.as_ref()
+    }
+
+    /// Records the give-up of the escape `b` (None: the controller's own, when it runs one).
+    fn record_give_up(&mut self, b: Option<Bracket>, s: f64, event: &Option<Event>) {
+        let Some(Event::EscapeFailed { repetitions, .. }) = *event else {
+            return;
+        };
+        let Some(b) = b.or(self.bracket) else {
+            return;
+        };
+        let (k, _) = self.path.locate(b.pinch.1.clamp(0.0, 1.0));
+        self.give_up = Some(GiveUpReport {
+            s,
+            pinch_s: b.pinch.1,
+            pinch_shape: b.pinch.0,
+            pinch_on_turn: matches!(self.path.segments()[k], PathSegment::Turn { .. }),
+            escape_elapsed_s: b.elapsed,
+            escape_budget_s: 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64,
+            run_time_s: self.run_time,
+            run_limit_s: self.run_limit_s,
+            repetitions,
+            planner: self.planner_last,
+        });
     }
 
     /// What each pivot planner search of this run found (`pivot_planner`), in the order they ran.
@@ -1492,6 +1604,7 @@ impl Controller {
                                 AlphaPolicy::Max,
                             ),
                         };
+                        self.planner_last = PlannerOutcome::NotTried;
                         let mut b = Bracket::begin(
                             kind,
                             pinch,
@@ -1543,7 +1656,10 @@ impl Controller {
                                     self.bracket = Some(b);
                                     None
                                 }
-                                Err(()) if self.try_sequence(&mut b, m.shape).is_some() => {
+                                Err(())
+                                    if self.try_sequence(&mut b, m.shape).is_some()
+                                        || self.try_partial(&mut b, m.shape).is_some() =>
+                                {
                                     event = Some(Event::SwitchingPoint {
                                         kind,
                                         s: self.s,
@@ -1557,15 +1673,13 @@ impl Controller {
                         };
                         if let Some(failure) = given_up {
                             self.phase = Phase::Stuck;
-                            return Command::stopped(
-                                s_now,
-                                self.phase,
-                                Some(Event::EscapeFailed {
-                                    kind,
-                                    repetitions: 0,
-                                    failure,
-                                }),
-                            );
+                            let e = Some(Event::EscapeFailed {
+                                kind,
+                                repetitions: 0,
+                                failure,
+                            });
+                            self.record_give_up(Some(b), s_now, &e);
+                            return Command::stopped(s_now, self.phase, e);
                         }
                         self.half_target()
                     }
@@ -1585,7 +1699,9 @@ impl Controller {
                         Ok(e) => event = e.or(event),
                         Err(e) => {
                             self.phase = Phase::Stuck;
-                            return Command::stopped(s_now, self.phase, Some(e));
+                            let e = Some(e);
+                            self.record_give_up(None, s_now, &e);
+                            return Command::stopped(s_now, self.phase, e);
                         }
                     }
                     // The plan may have ended in a decision that starts a repetition or a sequence.
@@ -1595,7 +1711,9 @@ impl Controller {
                         Ok(e) => event = e.or(event),
                         Err(e) => {
                             self.phase = Phase::Stuck;
-                            return Command::stopped(s_now, self.phase, Some(e));
+                            let e = Some(e);
+                            self.record_give_up(None, s_now, &e);
+                            return Command::stopped(s_now, self.phase, e);
                         }
                     }
                     // The sequence may have ended in a decision that starts a repetition.
@@ -1627,7 +1745,9 @@ impl Controller {
                                 Ok(None) => {}
                                 Err(e) => {
                                     self.phase = Phase::Stuck;
-                                    return Command::stopped(s_now, self.phase, Some(e));
+                                    let e = Some(e);
+                                    self.record_give_up(None, s_now, &e);
+                                    return Command::stopped(s_now, self.phase, e);
                                 }
                             }
                         }
@@ -1845,6 +1965,10 @@ impl Controller {
                     self.bracket = Some(b);
                     return Ok(Some(e));
                 }
+                if let Some(e) = self.try_partial(&mut b, m.shape) {
+                    self.bracket = Some(b);
+                    return Ok(Some(e));
+                }
                 return Err(fail(self.failure(&b, self.s)));
             }
             // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
@@ -1877,6 +2001,10 @@ impl Controller {
             }
             Err(()) => {
                 if let Some(e) = self.try_sequence(&mut b, m.shape) {
+                    self.bracket = Some(b);
+                    return Ok(Some(e));
+                }
+                if let Some(e) = self.try_partial(&mut b, m.shape) {
                     self.bracket = Some(b);
                     return Ok(Some(e));
                 }
@@ -1987,9 +2115,12 @@ impl Controller {
     fn try_sequence(&mut self, b: &mut Bracket, shape: Pose2) -> Option<Event> {
         if self.params.switching_policy != SwitchingPolicy::Search
             || !self.params.sequence_search
-            || b.sequences >= 4
             || self.region.segment(&shape).is_none()
         {
+            return None;
+        }
+        if b.sequences >= 4 {
+            self.planner_last = PlannerOutcome::SearchesSpent;
             return None;
         }
         b.sequences += 1;
@@ -2058,6 +2189,10 @@ impl Controller {
             )
         };
         self.searches.push(report.clone());
+        self.planner_last = PlannerOutcome::NoPlan {
+            expanded: 0,
+            goals: 0,
+        };
         let (seq, (s_low, s_high)) = match found {
             Some(seq) => (seq, report.s_span),
             None => {
@@ -2074,8 +2209,10 @@ impl Controller {
         let (least, s_end) = self.sequence_least_time(&seq);
         if !self.ends_in_time(least, s_end, 1.0) {
             b.out_of_time = true;
+            self.planner_last = self.too_long(b.elapsed, least, s_end);
             return None;
         }
+        self.planner_last = PlannerOutcome::SequenceRan;
         let primitives = seq.len() as u32;
         let mut seq: std::collections::VecDeque<Primitive> = seq.into();
         let first = seq.pop_front()?;
@@ -2107,17 +2244,70 @@ impl Controller {
         let (plan, report) =
             self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
         self.pivot_reports.push(report.clone());
+        self.planner_last = PlannerOutcome::NoPlan {
+            expanded: report.expanded,
+            goals: report.goals,
+        };
+        self.last_partial = (plan.is_none() && self.params.pivot_partial_plans > 0)
+            .then(|| (shape, self.s, report.clone(), s_ref));
         if let Some(p) = &plan {
             let s_end = p.last().map_or(self.s, |m| m.s_to);
             b.out_of_time |= !self.ends_in_time(report.motion_s, s_end, 1.0);
+            if !self.plan_fits(b.elapsed, p, report.motion_s) {
+                self.planner_last = self.too_long(b.elapsed, report.motion_s, s_end);
+            }
         }
         let plan = plan.filter(|p| self.plan_fits(b.elapsed, p, report.motion_s))?;
         let e = self.start_pivot(plan, &report, s_ref, 0)?;
+        self.planner_last = PlannerOutcome::PlanRan;
         b.stale = 0;
         b.predicted = None;
         b.shift_left = 0.0;
         b.end_fraction = self.params.end_margin_fraction;
         Some(e)
+    }
+
+    /// A partial pivot plan (`pivot_partial_plans`) where switching point `b` would be given up:
+    /// when the last pivot planner search ran from `shape` at the current s and found no plan,
+    /// the moves to the node it came nearest a goal at start, if that node was 5 mm nearer than
+    /// the start and the moves fit the escape's budget and the run's time; at their end the
+    /// planner searches again from there (`Controller::pivot_step`).
+    fn try_partial(&mut self, b: &mut Bracket, shape: Pose2) -> Option<Event> {
+        if b.partials >= self.params.pivot_partial_plans {
+            return None;
+        }
+        let (x, s, report, s_ref) = self.last_partial.take()?;
+        if x != shape || s != self.s || report.partial.is_empty() {
+            return None;
+        }
+        if report.start_distance_m - report.best_distance_m < 5e-3
+            || !self.plan_fits(b.elapsed, &report.partial, report.partial_motion_s)
+        {
+            return None;
+        }
+        b.partials += 1;
+        let e = self.start_pivot(report.partial.clone(), &report, s_ref, 0)?;
+        if let Some(run) = self.pivot.as_mut() {
+            run.partial = true;
+        }
+        self.planner_last = PlannerOutcome::PartialRan;
+        b.stale = 0;
+        b.predicted = None;
+        b.shift_left = 0.0;
+        b.end_fraction = self.params.end_margin_fraction;
+        Some(e)
+    }
+
+    /// A plan of `motion_s` seconds ending at `s_end`, found in an escape that has taken `elapsed`,
+    /// that does not fit: what was left of the escape's budget and of the run's limit.
+    fn too_long(&self, elapsed: f64, motion_s: f64, s_end: f64) -> PlannerOutcome {
+        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let rest = (1.0 - s_end).max(0.0) * self.path.duration();
+        PlannerOutcome::TooLong {
+            motion_s,
+            budget_left_s: budget_s - elapsed,
+            run_slack_s: self.run_limit_s - self.run_time - rest,
+        }
     }
 
     /// Whether a pivot plan of `motion_s` seconds of motion may start in an escape that has taken
@@ -2203,6 +2393,7 @@ impl Controller {
             stage_time: 0.0,
             replans,
             s_ref,
+            partial: false,
         });
         self.sequence = None;
         self.phase = Phase::BracketForward;
@@ -2299,11 +2490,23 @@ impl Controller {
             }
         }
         let run = self.pivot.take().expect("a pivot plan runs");
-        if strayed && run.replans < 3 && in_h {
+        let replanned = strayed && run.replans < 3 && in_h;
+        if replanned {
             let (plan, report) =
                 self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
             self.pivot_reports.push(report.clone());
             let elapsed = self.bracket.as_ref().map_or(0.0, |b| b.elapsed);
+            self.planner_last = match &plan {
+                None => PlannerOutcome::NoPlan {
+                    expanded: report.expanded,
+                    goals: report.goals,
+                },
+                Some(p) if !self.plan_fits(elapsed, p, report.motion_s) => {
+                    let s_end = p.last().map_or(s, |m| m.s_to);
+                    self.too_long(elapsed, report.motion_s, s_end)
+                }
+                Some(_) => PlannerOutcome::PlanRan,
+            };
             if let Some(plan) = plan.filter(|p| self.plan_fits(elapsed, p, report.motion_s)) {
                 if let Some(e) = self.start_pivot(plan, &report, run.s_ref, run.replans + 1) {
                     return Ok(Some(e));
@@ -2315,7 +2518,21 @@ impl Controller {
             .as_mut()
             .expect("a pivot plan runs at a switching point");
         b.repetitions += 1;
-        let b = *b;
+        let mut b = *b;
+        // After a partial plan the planner searches again from where it ended.
+        if run.partial && in_h && !self.clear(&self.tracking_lookahead(m.shape, self.s)) {
+            let e = match (!replanned)
+                .then(|| self.try_pivot(&mut b, m.shape, run.s_ref))
+                .flatten()
+            {
+                Some(e) => Some(e),
+                None => self.try_partial(&mut b, m.shape),
+            };
+            if let Some(e) = e {
+                self.bracket = Some(b);
+                return Ok(Some(e));
+            }
+        }
         self.next_decision(b, m, in_h, true)
     }
 

@@ -16,7 +16,10 @@ mod tube;
 mod validate;
 
 pub(crate) use controller::{Command, Measurement, Phase};
-pub use controller::{Controller, ControllerParams, Event, Pattern, PlanAhead, TubeReport};
+pub use controller::{
+    Controller, ControllerParams, Event, GiveUpReport, Pattern, PlanAhead, PlannerOutcome,
+    TubeReport,
+};
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};
 pub use pivot::{PivotBounds, PivotModel, PivotMove, PivotReport};

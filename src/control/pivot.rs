@@ -382,6 +382,12 @@ pub struct PivotReport {
     /// The fastest parking cycle from the start: h's motion across the start's heading per second
     /// of the cycle's motion (m/s).
     pub cycle_rate_m_per_s: f64,
+    /// When no plan was found: the moves to the node that came nearest a goal (`best_distance_m`,
+    /// judged where a pivot to the goal's path parameter takes it) and their motion time (s);
+    /// empty when no node came nearer than the start.
+    pub partial: Vec<PivotMove>,
+    /// The motion time of `partial` (s).
+    pub partial_motion_s: f64,
 }
 
 impl PivotReport {
@@ -402,6 +408,8 @@ impl PivotReport {
             s_span: (s0, s0),
             start_goal: (f64::NAN, f64::NAN, f64::NAN),
             cycle_rate_m_per_s: 0.0,
+            partial: Vec::new(),
+            partial_motion_s: 0.0,
         }
     }
 }
@@ -570,6 +578,8 @@ pub(crate) fn plan(
     let mut best_d = d0;
     let finish = |mut report: PivotReport, moves: Vec<PivotMove>, time: f64| {
         report.found = true;
+        report.partial.clear();
+        report.partial_motion_s = 0.0;
         report.moves = moves.len();
         report.motion_s = time;
         let mut span = (s0, s0);
@@ -598,6 +608,8 @@ pub(crate) fn plan(
             if improved {
                 best_d = d;
                 report.best_distance_m = d;
+                report.partial.clone_from(&moves);
+                report.partial_motion_s = time;
             }
             if (d <= bounds.test_within_m && report.tests < bounds.max_tests) || improved {
                 report.tests += 1;

@@ -63,6 +63,12 @@ impl ControllerParams {
             0,
             64,
         )?;
+        bounds::count(
+            "pivot_partial_plans",
+            self.pivot_partial_plans.into(),
+            0,
+            16,
+        )?;
         if self.pivot_slide_rate_per_s != 0.0 {
             bounds::range(
                 "pivot_slide_rate_per_s",
