@@ -24,7 +24,8 @@
 //! with no escape direction its run meets), `AHEAD=any` `"any"` (for any pinch); `SLIDE_RATE=r`
 //! `controller.pivot_slide_rate_per_s` (a pivot plan's slides on a servo of rate r, 1/s),
 //! `SLIDE_SPEED=v` `controller.pivot_slide_speed_m_s`.
-//! `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
+//! `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
+//! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
 //! limit (`simulation.max_duration_s`, from its default 3T + 2δt·max_repetitions) by k: which
 //! failures are time-limited.
@@ -103,6 +104,8 @@ fn main() {
     let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
         .ok()
         .and_then(|v| v.parse().ok());
+    // AFTER=f: `controller.escape_plans_after`.
+    let after: Option<f64> = std::env::var("AFTER").ok().and_then(|v| v.parse().ok());
     // PARTIAL=n: `controller.pivot_partial_plans`.
     let partial: Option<u32> = std::env::var("PARTIAL").ok().and_then(|v| v.parse().ok());
     // BUDGET=k: the escape's time budget and the run's time limit times k.
@@ -193,6 +196,7 @@ fn main() {
             || rep_expansions.is_some()
             || budget.is_some()
             || partial.is_some()
+            || after.is_some()
         {
             // The start search runs the controller being measured.
             sc.file.controller.switching_policy = policy;
@@ -248,6 +252,9 @@ fn main() {
             }
             if let Some(n) = controller_runs {
                 sc.file.start.auto_controller_runs = n;
+            }
+            if let Some(f) = after {
+                sc.file.controller.escape_plans_after = f;
             }
             if let Some(n) = partial {
                 sc.file.controller.pivot_partial_plans = n;

@@ -130,6 +130,11 @@ pub struct ControllerParams {
     /// escape's budget and the run's time), and the planner searches again from where they end;
     /// at most this many per switching point; 0: none. Range 0–16.
     pub pivot_partial_plans: u32,
+    /// Under the search policy, an escape whose repetitions have run this fraction of the escape's
+    /// time budget (2δt·`max_repetitions`) without escaping, and in which no sequence search has
+    /// run yet (the repetitions kept improving, so `no_progress_repetitions` never called it),
+    /// runs the sequence search and the pivot planner then; 0: only at no progress. Range 0–1.
+    pub escape_plans_after: f64,
     /// Under the search policy, a switching point whose pinch has no escape direction at fixed s
     /// (the brackets there do not span what opens LL', as on a straight move) starts with the
     /// sequence search and, where it finds nothing, the pivot planner, instead of spending
@@ -205,6 +210,7 @@ impl Default for ControllerParams {
             pivot_slide_rate_per_s: 10.0,
             pivot_slide_speed_m_s: 0.05,
             pivot_partial_plans: 0,
+            escape_plans_after: 0.5,
             escape_plans_first: true,
             plan_ahead: PlanAhead::Off,
             turn_setup: false,
@@ -1974,6 +1980,15 @@ impl Controller {
             // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
             // halves and approaches count by their time).
             let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+            // Slow progress: the planners once the repetitions have spent `escape_plans_after` of
+            // the budget, when none has run at this switching point.
+            let after = self.params.escape_plans_after;
+            if after > 0.0 && b.sequences == 0 && b.elapsed >= after * budget_s {
+                if let Some(e) = self.try_sequence(&mut b, m.shape) {
+                    self.bracket = Some(b);
+                    return Ok(Some(e));
+                }
+            }
             if reps >= self.params.max_repetitions || b.elapsed >= budget_s {
                 return Err(fail(Failure::RepetitionBudget));
             }

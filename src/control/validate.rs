@@ -63,6 +63,13 @@ impl ControllerParams {
             0,
             64,
         )?;
+        bounds::range(
+            "escape_plans_after",
+            self.escape_plans_after,
+            0.0,
+            1.0,
+            "of the escape's budget",
+        )?;
         bounds::count(
             "pivot_partial_plans",
             self.pivot_partial_plans.into(),
