@@ -707,6 +707,41 @@ mod tests {
     }
 
     #[test]
+    fn only_trial_files_and_their_partial_twins_are_a_batchs_per_trial_files() {
+        assert_eq!(trial_file("trial_0007.csv"), Some(false));
+        assert_eq!(trial_file("trial_12345.csv.partial"), Some(true));
+        for other in [
+            "trial_.csv",
+            "trial_7a.csv",
+            "trials.csv",
+            "notes.txt",
+            "trial_0007.svg",
+        ] {
+            assert_eq!(trial_file(other), None, "{other}");
+        }
+    }
+
+    #[test]
+    fn a_journal_head_reads_as_its_batch_in_words() {
+        let mut bytes = journal::frame(
+            b"batch scenario=hex content=00ff seed=3 trials=40 shard=2/4 version=0.1.0+src.x",
+        );
+        bytes.extend(journal::frame(b"scenario,trial"));
+        assert_eq!(
+            journal_head_line(&bytes).as_deref(),
+            Some("scenario 'hex', 40 trials, seed 3, shard 2/4")
+        );
+        let whole =
+            journal::frame(b"batch scenario=hex content=00ff seed=3 trials=40 shard= version=v");
+        assert_eq!(
+            journal_head_line(&whole).as_deref(),
+            Some("scenario 'hex', 40 trials, seed 3")
+        );
+        // A torn head is no head.
+        assert_eq!(journal_head_line(&whole[..whole.len() - 3]), None);
+    }
+
+    #[test]
     fn trial_seeds_differ_between_neighbours() {
         let a: std::collections::BTreeSet<u64> = (0..1000).map(|i| trial_seed(42, i)).collect();
         assert_eq!(a.len(), 1000);
