@@ -982,3 +982,46 @@ fn a_benchmark_path_completes_only_when_a_pivot_plans_slides_run_on_their_own_se
         "a step of an escape left H"
     );
 }
+
+/// `sc` with `escape_plans_after` set to `fraction`, started from `sc`'s own start pose.
+fn plans_after_from_the_same_start(sc: &Scenario, fraction: f64) -> Scenario {
+    let mut with = sc.clone();
+    with.file.controller.escape_plans_after = fraction;
+    from_the_same_start(&with, sc.file.controller.pivot_planner)
+}
+
+#[test]
+fn a_benchmark_path_completes_only_when_slow_repetitions_call_the_planners_at_half_the_budget() {
+    // Benchmark trial 56, from the start the search takes for it by default: its last pinch (in
+    // the path's last turn) is escaped by repetitions that keep improving their score, so
+    // `no_progress_repetitions` never calls the planners; with `escape_plans_after = 0.5` (the
+    // default) they run once the repetitions have spent half the escape's budget, and the path
+    // completes, every escape step in H. From the same start with 0 (the planners only at no
+    // progress) the repetitions spend the whole budget and the run ends `repetition_budget`.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 56);
+    let sc = sc.unwrap();
+    assert_eq!(sc.file.controller.escape_plans_after, 0.5);
+    let without = plans_after_from_the_same_start(&sc, 0.0);
+    let mut plain = without.controller();
+    let (s, _) = simulate_with(&without, &mut plain);
+    assert_eq!(
+        s.outcome,
+        Outcome::Stuck(Failure::RepetitionBudget),
+        "{:?}",
+        s.events.last()
+    );
+    let with = plans_after_from_the_same_start(&sc, 0.5);
+    let mut controller = with.controller();
+    let (s, rows) = simulate_with(&with, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        controller.sequence_searches().len() > plain.sequence_searches().len(),
+        "no search ran at half the budget"
+    );
+    assert!(
+        rows.windows(2)
+            .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+            .all(|w| w[1].min_clearance >= 0.0),
+        "a step of an escape left H"
+    );
+}

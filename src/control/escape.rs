@@ -70,7 +70,10 @@
 //! `no_escape_direction`, as on a straight move), repetitions cannot open it, so the escape begins
 //! with the sequence search and the pivot planner below (`escape_plans_first`, on by default;
 //! benchmark trials 14 and 31 complete only with it). Otherwise, when the repetitions stop making
-//! progress (or none stays in H), the policy falls back on a search
+//! progress (or none stays in H), or when they have spent half the escape's time budget without
+//! escaping and no search has run at that switching point (`escape_plans_after` = 0.5: their
+//! score kept improving, too slowly to escape in the budget; benchmark trials 41 and 56 complete
+//! only with it, README), the policy falls back on a search
 //! over *sequences* of primitives with s free to go back and forth (`sequence_search`,
 //! `control::sequence`): β ∈ {−1, 0, +1} × α to L_max, L_mid or L_min for δt/2, and going back at
 //! β = −1 to the path's corners and the turns' middles up to 20δt behind — on a straight move the
