@@ -5,7 +5,7 @@ use std::path::Path;
 
 use mobipulator::batch::draw_trial;
 use mobipulator::control::{
-    Controller, Failure, Predictor, StartGrid, StartSearch, SwitchingPolicy,
+    Controller, Failure, PlannerOutcome, Predictor, StartGrid, StartSearch, SwitchingPolicy,
 };
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
@@ -1024,4 +1024,42 @@ fn a_benchmark_path_completes_only_when_slow_repetitions_call_the_planners_at_ha
             .all(|w| w[1].min_clearance >= 0.0),
         "a step of an escape left H"
     );
+}
+
+#[test]
+fn a_given_up_escape_reports_where_it_stopped_and_what_was_left_of_its_budgets() {
+    // The committed Q under the paper's policy ends `no_progress` after identical repetitions:
+    // the controller's give-up report says where (the pinch ahead of where it stopped), how many
+    // repetitions, how much of the escape's budget and of the run's limit they used, and that no
+    // planner ran (the paper policy has none). A run that completes reports no give-up.
+    let sc = with_policy(scenario("switch_q"), SwitchingPolicy::Paper);
+    let mut controller = sc.controller();
+    let (s, rows) = simulate_with(&sc, &mut controller);
+    assert_eq!(s.outcome, Outcome::Stuck(Failure::NoProgress));
+    let g = *controller.give_up().expect("a give-up report");
+    let c = sc.file.controller;
+    assert_eq!(g.repetitions, s.repetitions);
+    let last = rows.last().unwrap();
+    assert!((g.s - last.s).abs() < 1e-9, "{} against {}", g.s, last.s);
+    assert!(
+        g.pinch_s >= g.s - 1e-9,
+        "pinch {} behind {}",
+        g.pinch_s,
+        g.s
+    );
+    assert_eq!(
+        g.escape_budget_s,
+        2.0 * c.bracket_dt_s * c.max_repetitions as f64
+    );
+    assert!(g.escape_elapsed_s > 0.0 && g.escape_elapsed_s < g.escape_budget_s);
+    // The escape's time is part of the run's.
+    assert!(g.escape_elapsed_s <= g.run_time_s + 1e-9);
+    assert!(g.run_time_s <= g.run_limit_s && (g.run_limit_s - sc.max_duration()).abs() < 1e-9);
+    assert!((g.run_time_s - s.duration).abs() <= c.control_period_s + 1e-9);
+    assert_eq!(g.planner, PlannerOutcome::NotTried);
+    let sc = scenario("switch_q");
+    let mut controller = sc.controller();
+    let (s, _) = simulate_with(&sc, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed);
+    assert!(controller.give_up().is_none());
 }
