@@ -455,7 +455,7 @@ impl Region {
 
 /// The piece of the line `p + t·u` inside both hands' rectangles (Hand1 ∩ Hand2), each end with the
 /// hand and the sheet edge that bound it; `None` when the line misses it.
-#[inline]
+#[inline(always)]
 fn hands_piece(w: &WheelRects, p: &Vector2<f64>, u: &Vector2<f64>) -> Option<Segment> {
     let (mut lo, mut hi) = (
         (f64::NEG_INFINITY, None::<Bound>),
@@ -512,13 +512,10 @@ fn slab(
 ) -> Option<((f64, SheetEdge), (f64, SheetEdge))> {
     let (mut t_enter, mut enter_axis, mut enter_side) = (f64::NEG_INFINITY, 0, -1);
     let (mut t_exit, mut exit_axis, mut exit_side) = (f64::INFINITY, 0, 1);
-    for axis in 0..2 {
-        let (lo, hi, pk, uk) = (r.lo[axis], r.hi[axis], p[axis], u[axis]);
+    // The two axes in turn, written out (the loop's index known in each).
+    let mut axis_step = |axis: usize, lo: f64, hi: f64, pk: f64, uk: f64| -> bool {
         if uk.abs() < 1e-15 {
-            if pk < lo || pk > hi {
-                return None;
-            }
-            continue;
+            return !(pk < lo || pk > hi);
         }
         let (t_lo, t_hi) = ((lo - pk) / uk, (hi - pk) / uk);
         let forwards = t_lo < t_hi;
@@ -533,6 +530,10 @@ fn slab(
             exit_axis = axis;
             exit_side = if forwards { 1 } else { -1 };
         }
+        true
+    };
+    if !axis_step(0, r.lo.x, r.hi.x, p.x, u.x) || !axis_step(1, r.lo.y, r.hi.y, p.y, u.y) {
+        return None;
     }
     (t_enter <= t_exit).then_some((
         (
