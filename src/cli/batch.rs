@@ -207,18 +207,11 @@ fn check_shard(dir: &Path) -> anyhow::Result<()> {
 
 pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     let dirs: Vec<&std::path::Path> = a.shards.iter().map(|p| p.as_path()).collect();
+    // Before anything is cleared: --out must not be (or lie inside) a shard.
+    let inputs: Vec<(&str, &Path)> = dirs.iter().map(|d| ("the shard", *d)).collect();
+    crate::files::refuse_overwriting_inputs("--out", &a.out, &inputs)?;
     for d in &dirs {
         check_shard(d)?;
-        let same = match (d.canonicalize(), a.out.canonicalize()) {
-            (Ok(x), Ok(y)) => x == y,
-            _ => false,
-        };
-        if same {
-            bail!(
-                "--out '{}' is one of the shards: merge into another folder",
-                a.out.display()
-            );
-        }
     }
     // The same shard given twice (the same folder, or two runs of one shard).
     let mut seen: Vec<(Shard, &Path)> = Vec::new();
