@@ -485,3 +485,35 @@ fn merge_copies_only_the_loci_of_the_trials_each_shard_holds() {
         std::fs::read(sh[1].join("loci/trial_0001.csv")).unwrap()
     );
 }
+
+#[test]
+fn jobs_out_of_range_are_refused_by_every_command_that_runs_trials() {
+    for cmd in [
+        vec!["check", "--jobs", "0"],
+        vec!["check", "--jobs", "100000"],
+        vec!["paper", "--jobs", "0"],
+        vec!["calibrate", "--jobs", "0"],
+    ] {
+        bin()
+            .args(&cmd)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("--jobs"));
+    }
+}
+
+#[test]
+fn a_forced_merge_that_cannot_merge_leaves_the_folder_it_would_replace() {
+    let d = tempfile::tempdir().unwrap();
+    let sh1 = quick_batch(d.path(), "sh1", &["--shard", "1/2"]);
+    // --out holds an earlier batch; shard 2/2 is missing, so the merge must fail before clearing.
+    let held = quick_batch(d.path(), "held", &[]);
+    let before = tree(&held);
+    bin()
+        .args(["merge", sh1.to_str().unwrap(), "--force", "--out"])
+        .arg(&held)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("shards missing: 2/2"));
+    assert_eq!(tree(&held), before);
+}

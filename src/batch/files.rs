@@ -229,18 +229,13 @@ pub fn merge_dirs(dirs: &[&Path], out: &Path) -> Result<(BatchMeta, usize), Batc
     merge_dirs_with(dirs, out, &trials::metric_schema())
 }
 
-/// [`merge_dirs`] for shards whose metrics are `schema`.
-pub(crate) fn merge_dirs_with(
-    dirs: &[&Path],
-    out: &Path,
-    schema: &[MetricSpec],
-) -> Result<(BatchMeta, usize), BatchError> {
+/// Checks that `dirs` are the shards of one batch, each once and none missing, without reading
+/// their trials or writing anything; returns their identities in the order given.
+pub fn check_shards(dirs: &[&Path]) -> Result<Vec<BatchMeta>, BatchError> {
     let merge_error = |m: String| BatchError::Merge(m);
     if dirs.is_empty() {
         return Err(merge_error("nothing to merge".into()));
     }
-    let shards: Vec<(&str, &Path)> = dirs.iter().map(|d| ("the shard", *d)).collect();
-    crate::files::refuse_overwriting_inputs("--out", out, &shards)?;
     let metas: Vec<BatchMeta> = dirs
         .iter()
         .map(|d| load_identity(d))
@@ -277,6 +272,24 @@ pub(crate) fn merge_dirs_with(
             missing.join(", ")
         )));
     }
+    Ok(metas)
+}
+
+/// [`merge_dirs`] for shards whose metrics are `schema`.
+pub(crate) fn merge_dirs_with(
+    dirs: &[&Path],
+    out: &Path,
+    schema: &[MetricSpec],
+) -> Result<(BatchMeta, usize), BatchError> {
+    let merge_error = |m: String| BatchError::Merge(m);
+    if dirs.is_empty() {
+        return Err(merge_error("nothing to merge".into()));
+    }
+    let shards: Vec<(&str, &Path)> = dirs.iter().map(|d| ("the shard", *d)).collect();
+    crate::files::refuse_overwriting_inputs("--out", out, &shards)?;
+    let metas = check_shards(dirs)?;
+    let first = &metas[0];
+    let count = first.shard.map_or(0, |s| s.count);
     let mut readers = dirs
         .iter()
         .map(|d| open_trials(d, schema))

@@ -29,7 +29,9 @@ use crate::scenario::sampling::Template;
 use crate::scenario::{Scenario, ScenarioError};
 
 pub(crate) use files::read_trials_with;
-pub use files::{load_identity, merge_dirs, read_trials, BatchMeta, TrialTable, HARNESS_VERSION};
+pub use files::{
+    check_shards, load_identity, merge_dirs, read_trials, BatchMeta, TrialTable, HARNESS_VERSION,
+};
 pub use table::{Columns, MetricKind, MetricSpec, TrialReader, TrialRow, TrialWriter, Value};
 
 /// What can stop a batch (a trial's own failure never does: it becomes its row).

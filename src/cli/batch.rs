@@ -15,8 +15,8 @@ use anyhow::bail;
 use super::{jobs_or_cores, say};
 use crate::batch::trials::{runner_for, KeepTrajectories, RecordingTrial};
 use crate::batch::{
-    clear_batch_folder, journal_head_line, load_identity, load_template, merge_dirs, run_batch,
-    BatchSpec, Shard, TrialRunner, JOURNAL,
+    check_shards, clear_batch_folder, journal_head_line, load_identity, load_template, merge_dirs,
+    run_batch, BatchSpec, Shard, TrialRunner, JOURNAL,
 };
 
 /// The most trials a batch may have. A running batch keeps about 40 bytes per trial (where its
@@ -235,6 +235,9 @@ pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    // The shards fit together (one batch, each shard once, none missing) before --force clears
+    // anything: a merge that would fail leaves --out as it was.
+    check_shards(&dirs)?;
     // The merged folder is written afresh: no older batch's per-trial files stay beside it.
     clear_batch_folder(&a.out, true)?;
     let (meta, trials) = merge_dirs(&dirs, &a.out)?;

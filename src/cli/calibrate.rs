@@ -15,8 +15,8 @@ pub struct Args {
     /// Output folder for samples.csv, best.toml, table.md and profile.svg.
     #[arg(long, default_value = "results/calibration")]
     pub out: PathBuf,
-    /// Worker threads (the output does not depend on it); defaults to the number of cores.
-    #[arg(long)]
+    /// Worker threads, 1 to 256 (the output does not depend on it); defaults to the number of cores.
+    #[arg(long, value_parser = super::parse_jobs)]
     pub jobs: Option<usize>,
     /// Continue an interrupted calibration in --out, keeping the points its journal holds.
     #[arg(long)]

@@ -16,8 +16,8 @@ pub(crate) struct Args {
     /// The gate file.
     #[arg(default_value = "scenarios/ci/gate.toml")]
     pub(crate) gate: PathBuf,
-    /// Worker threads (the output does not depend on it).
-    #[arg(long)]
+    /// Worker threads, 1 to 256 (the output does not depend on it); defaults to the number of cores.
+    #[arg(long, value_parser = super::parse_jobs)]
     pub(crate) jobs: Option<usize>,
     /// Where this run's level batches go.
     #[arg(long, default_value = "results/check")]

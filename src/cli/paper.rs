@@ -42,7 +42,8 @@ pub struct Args {
     pub robots: Vec<PathBuf>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    #[arg(long)]
+    /// Worker threads, 1 to 256 (the output does not depend on it); defaults to the number of cores.
+    #[arg(long, value_parser = super::parse_jobs)]
     pub jobs: Option<usize>,
     /// Skip the figures (by default drawn into OUT/figures, as `mobipulator plot` would).
     #[arg(long)]
