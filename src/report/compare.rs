@@ -77,7 +77,7 @@ pub(crate) enum CompareError {
         key: &'static str,
         kind: &'static str,
     },
-    #[error("the {side} '{file}' holds no trials (a header only): nothing to compare")]
+    #[error("the {side} '{file}' holds no trials: nothing to compare")]
     Empty { side: &'static str, file: String },
     #[error("'{file}' line {line}: {message}")]
     Repeated {
