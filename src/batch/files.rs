@@ -241,7 +241,7 @@ pub fn check_shards(dirs: &[&Path]) -> Result<Vec<BatchMeta>, BatchError> {
         .map(|d| load_identity(d))
         .collect::<Result<_, _>>()?;
     let first = &metas[0];
-    let mut parts = std::collections::BTreeSet::new();
+    let mut parts = std::collections::BTreeMap::new();
     for (m, d) in metas.iter().zip(dirs) {
         if !first.same_batch(m) {
             return Err(merge_error(format!(
@@ -254,9 +254,17 @@ pub fn check_shards(dirs: &[&Path]) -> Result<Vec<BatchMeta>, BatchError> {
         let Some(s) = m.shard else {
             return Err(merge_error(format!("'{}' is not a shard", d.display())));
         };
-        if s.count != first.shard.map_or(0, |f| f.count) || !parts.insert(s.part) {
+        if s.count != first.shard.map_or(0, |f| f.count) {
             return Err(merge_error(format!(
                 "'{}' (shard {s}) does not fit with the other shards",
+                d.display()
+            )));
+        }
+        // The same shard given twice (the same folder, or two runs of one shard).
+        if let Some(other) = parts.insert(s.part, *d) {
+            return Err(merge_error(format!(
+                "'{}' and '{}' are both shard {s}: give each shard once",
+                other.display(),
                 d.display()
             )));
         }
@@ -264,7 +272,7 @@ pub fn check_shards(dirs: &[&Path]) -> Result<Vec<BatchMeta>, BatchError> {
     let count = first.shard.map_or(0, |s| s.count);
     if parts.len() != count {
         let missing: Vec<String> = (1..=count)
-            .filter(|k| !parts.contains(k))
+            .filter(|k| !parts.contains_key(k))
             .map(|k| format!("{k}/{count}"))
             .collect();
         return Err(merge_error(format!(

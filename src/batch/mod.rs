@@ -106,6 +106,11 @@ impl BatchError {
     }
 }
 
+/// The most trials a batch (or a gate level) may have. A running batch keeps about 40 bytes per
+/// trial (where its journal line is) and the summary's numbers, and `trials.csv` takes a few
+/// hundred bytes a row: a million trials is a few hundred MB on disk, and days of physics.
+pub const MAX_TRIALS: usize = 1_000_000;
+
 /// FNV-1a 64: a fingerprint of bytes (for identities and journal lines; not a cryptographic hash).
 pub(crate) fn fingerprint(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {

@@ -19,10 +19,7 @@ use crate::batch::{
     run_batch, BatchSpec, Shard, TrialRunner, JOURNAL,
 };
 
-/// The most trials a batch may have. A running batch keeps about 40 bytes per trial (where its
-/// journal line is) and the summary's numbers, and `trials.csv` takes a few hundred bytes a row:
-/// a million trials is a few hundred MB on disk, and days of physics.
-pub(crate) const MAX_TRIALS: usize = 1_000_000;
+use crate::batch::MAX_TRIALS;
 
 /// `--trials N`: a whole number from 1 to [`MAX_TRIALS`].
 fn parse_trials(s: &str) -> Result<usize, String> {
@@ -212,20 +209,6 @@ pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
     crate::files::refuse_overwriting_inputs("--out", &a.out, &inputs)?;
     for d in &dirs {
         check_shard(d)?;
-    }
-    // The same shard given twice (the same folder, or two runs of one shard).
-    let mut seen: Vec<(Shard, &Path)> = Vec::new();
-    for d in &dirs {
-        if let Some(s) = load_identity(d)?.shard {
-            if let Some((_, other)) = seen.iter().find(|(t, _)| *t == s) {
-                bail!(
-                    "'{}' and '{}' are both shard {s}: give each shard once",
-                    other.display(),
-                    d.display()
-                );
-            }
-            seen.push((s, d));
-        }
     }
     if !a.force {
         if let Some(what) = held_batch(&a.out) {

@@ -36,25 +36,14 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     // the review it asks for).
     let baseline = dir.join(&spec.baseline);
     let scenario = dir.join(&spec.scenario);
-    crate::files::refuse_overwriting_inputs(
-        "--out",
-        &a.out,
-        &[
-            ("the baseline folder", &baseline),
-            ("the gate file", &a.gate),
-            ("the base scenario", &scenario),
-        ],
-    )?;
+    let inputs = [
+        ("the baseline folder", baseline.as_path()),
+        ("the gate file", a.gate.as_path()),
+        ("the base scenario", scenario.as_path()),
+    ];
+    crate::files::refuse_overwriting_inputs("--out", &a.out, &inputs)?;
     if let Some(j) = &a.junit {
-        crate::files::refuse_overwriting_inputs(
-            "--junit",
-            j,
-            &[
-                ("the baseline folder", &baseline),
-                ("the gate file", &a.gate),
-                ("the base scenario", &scenario),
-            ],
-        )?;
+        crate::files::refuse_overwriting_inputs("--junit", j, &inputs)?;
     }
     let jobs = jobs_or_cores(a.jobs);
     let progress = std::io::stderr().is_terminal();

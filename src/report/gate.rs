@@ -14,13 +14,11 @@ use serde::Deserialize;
 
 use super::compare::{compare, located, Evidence, Tolerances};
 use crate::batch::table::{MetricKind, MetricSpec};
+use crate::batch::MAX_TRIALS;
 use crate::batch::{
     read_trials, read_trials_with, run_batch, BatchError, BatchSpec, TrialRunner, TrialTable,
 };
 use crate::scenario::sampling::Template;
-
-/// The most trials a gate level may ask for.
-const MAX_TRIALS: usize = 1_000_000;
 
 /// One friction level.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
