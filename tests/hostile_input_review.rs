@@ -224,6 +224,44 @@ fn start_keys_the_start_search_replaces_are_refused_where_the_file_sets_both() {
             .args(["--batch-seed", "3"]),
     );
     assert!(err.contains("--trial"), "{err}");
+    // The other way round: a file that writes a start over a base that searches it would not start
+    // there. It is refused at the file's key, naming the base's `auto` line; `auto = false` in the
+    // file lets it start there.
+    let searching = dir.path().join("searching.toml");
+    std::fs::write(
+        &searching,
+        format!("{path}[start]\nauto = true\n[simulation]\nplant = \"kinematic\"\n"),
+    )
+    .unwrap();
+    let over = dir.path().join("over.toml");
+    std::fs::write(&over, "base = \"searching.toml\"\n[start]\nx_r = 0.01\n").unwrap();
+    let err = refused(bin().arg("simulate").arg(&over).args(["--out", "o"]));
+    assert!(
+        err.contains("over.toml:3:")
+            && err.contains("start.x_r")
+            && err.contains("searching.toml, line 6)")
+            && err.contains("would not be used"),
+        "{err}"
+    );
+    let unset = dir.path().join("unset.toml");
+    std::fs::write(
+        &unset,
+        "base = \"searching.toml\"\n[start]\nauto = false\nx_r = -0.00338\ny_r = 0.1397\n\
+         theta_r_deg = -82.0\n",
+    )
+    .unwrap();
+    let o = bin()
+        .arg("simulate")
+        .arg(&unset)
+        .arg("--out")
+        .arg(dir.path().join("u.csv"))
+        .output()
+        .unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]

@@ -118,26 +118,38 @@ fn read_text(path: &Path, file: &str) -> Result<String, ScenarioError> {
 /// The start keys `[start] auto = true` does not use.
 const SEARCHED_START_KEYS: [&str; 3] = ["x_r", "y_r", "theta_r_deg"];
 
-/// Refuses a file that sets `[start] auto = true` and a start key the search replaces: the value
-/// written would not be used. Checked file by file, so that a file may turn the search on over a
-/// base that gives a start (it cannot unset the base's keys).
-fn unused_start_keys(text: &str, file: &str) -> Result<(), ScenarioError> {
-    if super::locate::value_text(text, "start.auto").as_deref() != Some("true") {
+/// Refuses a file that writes a start key the search replaces while `[start] auto = true` holds for
+/// it — written in the file itself or in a base it builds on: the value written would not be used.
+/// `joined` is the file joined with its bases (a key both write is the file's), `map` says where
+/// its lines came from. A file may still turn the search on over a base that gives a start (it
+/// cannot unset the base's keys), so only the file's own start keys are checked.
+fn unused_start_keys(
+    own: &str,
+    joined: &str,
+    map: &LineMap,
+    file: &str,
+) -> Result<(), ScenarioError> {
+    if super::locate::value_text(joined, "start.auto").as_deref() != Some("true") {
         return Ok(());
     }
-    let Some((auto_line, _)) = super::locate::key_position(text, "start.auto") else {
+    let Some((auto_line, _)) = super::locate::key_position(joined, "start.auto") else {
         return Ok(());
+    };
+    let auto_at = match map.source(auto_line) {
+        Some((f, l)) if f == file => format!("line {l}"),
+        Some((f, l)) => format!("{f}, line {l}"),
+        None => format!("line {auto_line}"),
     };
     for k in SEARCHED_START_KEYS {
         let key = format!("start.{k}");
-        if let Some(location) = super::locate::key_position(text, &key) {
+        if let Some(location) = super::locate::key_position(own, &key) {
             return Err(ScenarioError::Invalid {
                 file: file.to_string(),
                 key: key.clone(),
                 location: Some(location),
-                value: super::locate::value_text(text, &key).unwrap_or_default(),
+                value: super::locate::value_text(own, &key).unwrap_or_default(),
                 message: format!(
-                    "would not be used: `start.auto = true` (line {auto_line}) searches the start \
+                    "would not be used: `start.auto = true` ({auto_at}) searches the start \
                      pose; leave {key} out, or set auto = false to start there"
                 ),
             });
@@ -181,12 +193,31 @@ pub(crate) struct Source {
 impl Source {
     pub(crate) fn read(path: &Path) -> Result<Self, ScenarioError> {
         let (text, map) = read(path)?;
+        refuse_empty(&text, &path.display().to_string())?;
         Ok(Self {
             text,
             file: path.display().to_string(),
             stem: super::default_name(path),
             map,
         })
+    }
+}
+
+/// Refuses a scenario that sets no key at all (an empty file, or one of comments only): every key
+/// has a default, so it would run the built-in hexagon, and a truncated or wrong file is the likelier
+/// cause. A scenario of defaults names itself, as `scenarios/hexagon.toml` does. Text that is not
+/// TOML is left to the parser, which names its line.
+fn refuse_empty(text: &str, file: &str) -> Result<(), ScenarioError> {
+    match text.parse::<toml::Table>() {
+        Ok(t) if t.is_empty() => Err(ScenarioError::Parse {
+            file: file.to_string(),
+            line: 1,
+            column: 1,
+            message: "the file sets no key (it is empty or holds only comments); a scenario of \
+                      the built-in defaults sets at least its name, as scenarios/hexagon.toml does"
+                .into(),
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -230,7 +261,6 @@ fn read_depth(
     }
     let chain: Vec<std::path::PathBuf> = chain.iter().cloned().chain([canonical]).collect();
     let text = read_text(path, &file)?;
-    unused_start_keys(&text, &file)?;
     let lines: Vec<&str> = text.lines().collect();
     let own_base = head_string(&lines, "base");
     let (base_line, base, base_path) = match (base_override, &own_base) {
@@ -247,6 +277,7 @@ fn read_depth(
         (None, None) => {
             let mut map = LineMap::default();
             map.push(&file, 1, lines.len());
+            unused_start_keys(&text, &text, &map, &file)?;
             return Ok((text, map));
         }
     };
@@ -321,6 +352,7 @@ fn read_depth(
             }
         }
     }
+    unused_start_keys(&text, &out, &map, &file)?;
     Ok((out, map))
 }
 
@@ -534,6 +566,31 @@ mod tests {
         assert!(f.ends_with("robot.toml") && l == 3, "{f}:{l}");
         let (f, l) = map.source(line_of("width = 0.3")).unwrap();
         assert!(f.ends_with("exp.toml") && l == 5, "{f}:{l}");
+    }
+
+    #[test]
+    fn a_scenario_that_sets_no_key_is_refused_and_one_that_names_itself_is_not() {
+        let d = tempfile::tempdir().unwrap();
+        for (name, text) in [("empty.toml", ""), ("comments.toml", "# a comment\n\n  \n")] {
+            let p = d.path().join(name);
+            std::fs::write(&p, text).unwrap();
+            let e = Source::read(&p).unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("{name}:1:1")) && e.contains("sets no key"),
+                "{e}"
+            );
+        }
+        // A file whose only key is its base's sets the base's keys.
+        let named = d.path().join("named.toml");
+        std::fs::write(&named, "name = \"defaults\"\n").unwrap();
+        assert!(Source::read(&named).is_ok());
+        let over = d.path().join("over.toml");
+        std::fs::write(&over, "base = \"named.toml\"\n").unwrap();
+        assert!(Source::read(&over).is_ok());
+        // Not TOML: the parser's error, at its line, not this one.
+        let bad = d.path().join("bad.toml");
+        std::fs::write(&bad, "[path\n").unwrap();
+        assert!(Source::read(&bad).is_ok());
     }
 
     #[test]
