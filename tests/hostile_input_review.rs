@@ -568,3 +568,114 @@ fn view_names_a_folder_and_a_pose_that_is_not_a_number() {
     assert!(err.contains("line 3") && err.contains("x_p = NaN"), "{err}");
     assert!(!dir.path().join("v2.html").exists());
 }
+
+#[test]
+fn outputs_are_never_written_over_what_a_command_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A scenario on a base, and a trajectory of it.
+    std::fs::write(d.join("base.toml"), std::fs::read(tiny(d)).unwrap()).unwrap();
+    std::fs::write(
+        d.join("derived.toml"),
+        "name = \"derived\"\nbase = \"base.toml\"\n",
+    )
+    .unwrap();
+    let traj = d.join("t.csv");
+    let o = bin()
+        .arg("simulate")
+        .arg(d.join("base.toml"))
+        .args(["--trial", "0", "--out"])
+        .arg(&traj)
+        .output()
+        .unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let before = |p: &Path| std::fs::read(p).unwrap();
+    let (base, trajectory) = (before(&d.join("base.toml")), before(&traj));
+
+    // simulate: the scenario's base.
+    let err = refused(
+        bin()
+            .arg("simulate")
+            .arg(d.join("derived.toml"))
+            .arg("--out")
+            .arg(d.join("base.toml")),
+    );
+    assert!(err.contains("a base of the scenario"), "{err}");
+    // view: a trajectory it shows, and the scenario (with its base).
+    for (out, what) in [
+        (traj.clone(), "a trajectory it shows"),
+        (d.join("base.toml"), "the scenario"),
+    ] {
+        let err = refused(
+            bin()
+                .arg("view")
+                .arg(&traj)
+                .arg("--scenario")
+                .arg(d.join("derived.toml"))
+                .arg("--out")
+                .arg(&out),
+        );
+        assert!(
+            err.contains(what) && err.contains("destroy an input"),
+            "{err}"
+        );
+    }
+    assert!(before(&d.join("base.toml")) == base && before(&traj) == trajectory);
+
+    // simulate --batch: the batch's per-trial files.
+    let b = d.join("b");
+    batch(&tiny(d), &b, 2, &["--loci"]).assert().success();
+    let locus = b.join("loci/trial_0001.csv");
+    let kept = before(&locus);
+    let err = refused(
+        bin()
+            .arg("simulate")
+            .arg("--batch")
+            .arg(&b)
+            .args(["--trial", "1", "--out"])
+            .arg(&locus),
+    );
+    assert!(err.contains("a file of the batch"), "{err}");
+    assert!(before(&locus) == kept);
+
+    // calibrate: --scenario-out over the calibration file, --out over a finished calibration or
+    // a resume of one; each refused before anything runs.
+    let cal = d.join("cal.toml");
+    let text = std::fs::read_to_string(repo("tests/data/calibration_quick.toml")).unwrap();
+    std::fs::write(
+        &cal,
+        text.replace("../../", &format!("{}/", repo("").display())),
+    )
+    .unwrap();
+    let cal_text = before(&cal);
+    let calibrate = |extra: &[&str]| {
+        let mut c = bin();
+        c.arg("calibrate").arg(&cal).arg("--quick").args(extra);
+        c
+    };
+    let out = d.join("cal_out");
+    let err = refused(calibrate(&["--out", out.to_str().unwrap(), "--scenario-out"]).arg(&cal));
+    assert!(err.contains("the calibration file"), "{err}");
+    assert!(before(&cal) == cal_text);
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("samples.csv"), "a finished run's rows\n").unwrap();
+    let err = refused(&mut calibrate(&["--out", out.to_str().unwrap()]));
+    assert!(
+        err.contains("holds a finished calibration") && err.contains("--force"),
+        "{err}"
+    );
+    let err = refused(&mut calibrate(&[
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+    ]));
+    assert!(err.contains("nothing to resume"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("samples.csv")).unwrap(),
+        "a finished run's rows\n"
+    );
+}

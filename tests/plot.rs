@@ -750,3 +750,47 @@ fn the_paper_job_keeps_hexagon_loci_and_draws_the_figures_unless_told_not_to() {
     assert!(!quiet.join("figures").exists());
     assert!(quiet.join("table.md").exists());
 }
+
+/// Copies a folder's tree (the scenarios and the gate's baseline a fresh clone has).
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_tree(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), &target).unwrap();
+        }
+    }
+}
+
+#[test]
+fn plot_on_a_fresh_clone_draws_what_it_can_and_skips_the_paper_jobs_figures() {
+    // No paper job has run: `results/paper` does not exist until the figures' own default
+    // --out (results/paper/figures) creates it, which must not pass for the job's output.
+    let d = tempfile::tempdir().unwrap();
+    copy_tree(&repo("scenarios"), &d.path().join("scenarios"));
+    copy_tree(
+        &repo("results/baselines"),
+        &d.path().join("results/baselines"),
+    );
+    for round in 0..2 {
+        let o = assert_cmd::Command::cargo_bin("mobipulator")
+            .unwrap()
+            .current_dir(d.path())
+            .arg("plot")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "round {round}: {err}");
+        assert!(
+            err.contains("Fig. 6b, 6c and the batch statistics skipped"),
+            "round {round}: {err}"
+        );
+        assert!(d
+            .path()
+            .join("results/paper/figures/fig3_region.svg")
+            .is_file());
+    }
+}

@@ -76,6 +76,9 @@ pub enum CalibrateError {
         /// This calibration's identity.
         this: String,
     },
+    #[error("{0}")]
+    /// An output folder that holds a calibration this run would replace or cannot resume.
+    Exists(String),
     #[error("'{path}' line {line}: {message}")]
     /// A journal line that verifies but does not belong to this run.
     Journal {
@@ -127,6 +130,8 @@ pub struct CalibrationJob {
     pub jobs: usize,
     /// Continue an interrupted run in `out` from its journal.
     pub resume: bool,
+    /// Replace a calibration `out` already holds (finished or not).
+    pub force: bool,
     /// The `[quick]` design and `quick_trials`.
     pub quick: bool,
     /// Draw a progress bar on stderr.
@@ -150,10 +155,74 @@ pub struct CalibrationOutcome {
     pub written: Vec<PathBuf>,
 }
 
+/// The files a finished calibration leaves in its folder.
+pub const OUTPUTS: [&str; 4] = ["samples.csv", "best.toml", "table.md", "profile.svg"];
+
+/// Before anything runs: the outputs may not be written over what the calibration reads (the
+/// calibration file, its base scenario and the experiments' scenarios, with their bases), and a
+/// folder that holds a calibration is continued only with `resume` (when it is unfinished) and
+/// replaced only with `force`, whose run first removes the old one's files so that an interrupted
+/// run cannot leave them beside its own.
+fn check_outputs(job: &CalibrationJob, cal: &Calibration) -> Result<(), CalibrateError> {
+    let mut inputs = vec![("the calibration file", cal.file.clone())];
+    let scenarios = std::iter::once(&cal.base).chain(cal.experiments.iter().map(|e| &e.scenario));
+    for s in scenarios {
+        for f in crate::scenario::include::files_read(s) {
+            if !inputs.iter().any(|(_, g)| *g == f) {
+                inputs.push(("a scenario the calibration reads", f));
+            }
+        }
+    }
+    let inputs: Vec<(&str, &Path)> = inputs.iter().map(|(w, p)| (*w, p.as_path())).collect();
+    crate::files::refuse_overwriting_inputs("--out", &job.out, &inputs)?;
+    if let Some(p) = &job.scenario_out {
+        crate::files::refuse_overwriting_inputs("--scenario-out", p, &inputs)?;
+        for f in OUTPUTS.iter().chain([&evaluate::JOURNAL]) {
+            crate::files::refuse_overwriting_inputs(
+                "--scenario-out",
+                p,
+                &[("a file of the calibration's --out", &job.out.join(f))],
+            )?;
+        }
+    }
+    let journal = job.out.join(evaluate::JOURNAL);
+    let samples = job.out.join("samples.csv");
+    let dir = job.out.display();
+    if job.force {
+        for f in OUTPUTS.iter().chain([&evaluate::JOURNAL]) {
+            let p = job.out.join(f);
+            match std::fs::remove_file(&p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(CalibrateError::io("removing", &p, e));
+                }
+                _ => {}
+            }
+        }
+    } else if job.resume {
+        if !journal.exists() && samples.exists() {
+            return Err(CalibrateError::Exists(format!(
+                "'{dir}' holds a finished calibration (samples.csv and no journal): there is \
+                 nothing to resume; --force runs it again, or give another --out"
+            )));
+        }
+    } else if journal.exists() || samples.exists() {
+        let what = if journal.exists() {
+            "an unfinished calibration (its journal); --resume continues it"
+        } else {
+            "a finished calibration (samples.csv)"
+        };
+        return Err(CalibrateError::Exists(format!(
+            "'{dir}' holds {what}; --force replaces it, or give another --out"
+        )));
+    }
+    Ok(())
+}
+
 /// Loads the calibration file, runs the search into `job.out` and writes `samples.csv`,
 /// `best.toml`, `table.md` and `profile.svg` (and `job.scenario_out`).
 pub fn run(job: &CalibrationJob) -> Result<CalibrationOutcome, CalibrateError> {
     let cal = Calibration::load(&job.file, job.quick)?;
+    check_outputs(job, &cal)?;
     let bar = if job.progress {
         let b = indicatif::ProgressBar::with_draw_target(
             Some(search::planned(&cal)),

@@ -1,4 +1,4 @@
-//! `mobipulator calibrate CALIBRATION.toml [--out DIR] [--jobs J] [--resume] [--quick]
+//! `mobipulator calibrate CALIBRATION.toml [--out DIR] [--jobs J] [--resume | --force] [--quick]
 //! [--scenario-out FILE]`
 
 use std::io::IsTerminal;
@@ -19,8 +19,11 @@ pub struct Args {
     #[arg(long, value_parser = super::parse_jobs)]
     pub jobs: Option<usize>,
     /// Continue an interrupted calibration in --out, keeping the points its journal holds.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Replace the calibration --out holds (without it, a folder holding one is refused).
+    #[arg(long)]
+    pub force: bool,
     /// The file's `[quick]` design and `quick_trials`: a few points and trials, for a test.
     #[arg(long)]
     pub quick: bool,
@@ -35,6 +38,7 @@ pub fn run_cmd(a: Args) -> anyhow::Result<ExitCode> {
         out: a.out.clone(),
         jobs: jobs_or_cores(a.jobs),
         resume: a.resume,
+        force: a.force,
         quick: a.quick,
         progress: std::io::stderr().is_terminal(),
         scenario_out: a.scenario_out.clone(),

@@ -173,16 +173,31 @@ fn load_plain(path: Option<&PathBuf>) -> anyhow::Result<Scenario> {
 
 pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     // Before running: the trajectory must not be written over what the run reads.
+    // The batch's own files and its per-trial folders (loci, trajectories) are its record.
     let batch_files = args.batch.as_ref().map(|d| {
         [
             d.join("trials.csv"),
             d.join("batch.toml"),
             d.join("summary.csv"),
+            d.join("loci"),
+            d.join("trajectories"),
         ]
     });
+    let scenario_files = args
+        .scenario
+        .as_deref()
+        .map(crate::scenario::include::files_read)
+        .unwrap_or_default();
     let mut inputs: Vec<(&str, &std::path::Path)> = Vec::new();
-    if let Some(p) = &args.scenario {
-        inputs.push(("the scenario", p));
+    for (i, p) in scenario_files.iter().enumerate() {
+        inputs.push((
+            if i == 0 {
+                "the scenario"
+            } else {
+                "a base of the scenario"
+            },
+            p,
+        ));
     }
     for f in batch_files.iter().flatten() {
         inputs.push(("a file of the batch", f));

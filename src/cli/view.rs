@@ -33,6 +33,19 @@ fn label(p: &std::path::Path) -> String {
 }
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
+    // Before reading anything: the page must not be written over what it shows.
+    let scenario_files = a
+        .scenario
+        .as_deref()
+        .map(crate::scenario::include::files_read)
+        .unwrap_or_default();
+    let inputs: Vec<(&str, &std::path::Path)> = a
+        .trajectories
+        .iter()
+        .map(|p| ("a trajectory it shows", p.as_path()))
+        .chain(scenario_files.iter().map(|p| ("the scenario", p.as_path())))
+        .collect();
+    crate::files::refuse_overwriting_inputs("--out", &a.out, &inputs)?;
     let region = match &a.scenario {
         Some(p) => crate::batch::load_template(p)?.nominal.region(),
         None => crate::scenario::Scenario::builtin_default().region(),

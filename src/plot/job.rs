@@ -131,8 +131,27 @@ pub(crate) struct Figures {
     pub(crate) notes: Vec<String>,
 }
 
+/// Whether `dir` holds the paper job's output: a batch of one of its experiments.
+fn holds_paper_job(dir: &Path) -> bool {
+    PAPER_EXPERIMENTS
+        .iter()
+        .chain(LOCI_EXPERIMENTS.iter())
+        .any(|e| dir.join(e).join("batch.toml").is_file())
+}
+
 /// Draws every figure the job asks for.
 pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
+    // Batches: the paper job's folder unless batch folders are named (then `results/paper` is only
+    // used when asked for with --paper, so that what is drawn does not depend on the working folder).
+    // Decided before anything is written: the default --out lies inside `results/paper`, and the
+    // folder the figures create is not the paper job's output; that is one that holds a batch of
+    // the job's.
+    let named = !(a.batch.is_empty() && a.loci.is_empty());
+    let paper = match &a.paper {
+        Some(p) => Some(p.clone()),
+        None if named => None,
+        None => Some(PathBuf::from("results/paper")).filter(|p| holds_paper_job(p)),
+    };
     let mut written = Vec::new();
     let mut notes = Vec::new();
     let mut put = |name: &str, svg: String, what: String| -> Result<(), FigureError> {
@@ -213,14 +232,6 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
         )?;
     }
 
-    // Batches: the paper job's folder unless batch folders are named (then `results/paper` is only
-    // used when asked for with --paper, so that what is drawn does not depend on the working folder).
-    let named = !(a.batch.is_empty() && a.loci.is_empty());
-    let paper = match &a.paper {
-        Some(p) => Some(p.clone()),
-        None if named => None,
-        None => Some(PathBuf::from("results/paper")).filter(|p| p.is_dir()),
-    };
     // The folders named on the command line, else the paper job's experiments (if any).
     let dirs = |named: &[PathBuf], experiments: &[&str]| -> Vec<PathBuf> {
         match &paper {
@@ -253,7 +264,8 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
     }
     if paper.is_none() && a.batch.is_empty() && a.loci.is_empty() {
         notes.push(
-            "no results/paper (run `mobipulator paper`, or pass --paper/--batch/--loci): \
+            "no paper job's batches in results/paper (run `mobipulator paper`, or pass \
+             --paper/--batch/--loci): \
              Fig. 6b, 6c and the batch statistics skipped"
                 .into(),
         );

@@ -25,6 +25,17 @@ impl LineMap {
         }
     }
 
+    /// The files the joined text came from, each once, the scenario's own first.
+    pub(crate) fn files(&self) -> Vec<&str> {
+        let mut out: Vec<&str> = Vec::new();
+        for (f, _, _) in &self.segments {
+            if !out.contains(&f.as_str()) {
+                out.push(f);
+            }
+        }
+        out
+    }
+
     /// The source file and line of joined line `line` (1-based).
     pub(crate) fn source(&self, line: usize) -> Option<(&str, usize)> {
         let mut at = 1;
@@ -218,6 +229,22 @@ fn refuse_empty(text: &str, file: &str) -> Result<(), ScenarioError> {
                 .into(),
         }),
         _ => Ok(()),
+    }
+}
+
+/// The files a scenario reads: itself and, recursively, its bases (the scenario alone when it cannot
+/// be read; reading it again reports why). What a command that writes must not write over.
+pub(crate) fn files_read(path: &Path) -> Vec<std::path::PathBuf> {
+    match read(path) {
+        Ok((_, map)) => std::iter::once(path.to_path_buf())
+            .chain(map.files().into_iter().map(std::path::PathBuf::from))
+            .fold(Vec::new(), |mut v, f| {
+                if !v.contains(&f) {
+                    v.push(f);
+                }
+                v
+            }),
+        Err(_) => vec![path.to_path_buf()],
     }
 }
 
