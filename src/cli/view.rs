@@ -42,6 +42,8 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     let inputs: Vec<(&str, &std::path::Path)> = a
         .trajectories
         .iter()
+        // A folder given as a trajectory is refused as such when it is read.
+        .filter(|p| !p.is_dir())
         .map(|p| ("a trajectory it shows", p.as_path()))
         .chain(scenario_files.iter().map(|p| ("the scenario", p.as_path())))
         .collect();
