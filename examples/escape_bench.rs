@@ -24,7 +24,11 @@
 //! with no escape direction its run meets), `AHEAD=any` `"any"` (for any pinch); `SLIDE_RATE=r`
 //! `controller.pivot_slide_rate_per_s` (a pivot plan's slides on a servo of rate r, 1/s),
 //! `SLIDE_SPEED=v` `controller.pivot_slide_speed_m_s`.
-//! `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
+//! `CELLS=m:deg:s` sets `controller.pivot_cell` (the planner's deduplication cells). `GOALS=n:step` sets `controller.pivot_goal_offsets` and `pivot_goal_step_deg` (the pivot
+//! planner's goal grid). `REPLAY=k[:key=value…],…` runs, for each failed trial, its last pivot
+//! search that found nothing again from its own start with k times its expansions and the
+//! `PivotTuning` fields given (`cells`, `back`, `offsets`, `step`, `every`, `tests`, `weight`),
+//! and prints what each found. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
 //! limit (`simulation.max_duration_s`, from its default 3T + 2δt·max_repetitions) by k: which
@@ -53,7 +57,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use mobipulator::batch::draw_trial;
-use mobipulator::control::{Event, Oracle, PlanAhead, SwitchingPolicy};
+use mobipulator::control::{Event, Oracle, PivotTuning, PlanAhead, SwitchingPolicy};
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -108,6 +112,16 @@ fn main() {
     let after: Option<f64> = std::env::var("AFTER").ok().and_then(|v| v.parse().ok());
     // PARTIAL=n: `controller.pivot_partial_plans`.
     let partial: Option<u32> = std::env::var("PARTIAL").ok().and_then(|v| v.parse().ok());
+    // GOALS=n:step: `controller.pivot_goal_offsets` and `pivot_goal_step_deg`.
+    let goal_grid: Option<(u32, f64)> = std::env::var("GOALS").ok().and_then(|v| {
+        let (n, step) = v.split_once(':')?;
+        Some((n.parse().ok()?, step.parse().ok()?))
+    });
+    // CELLS=m:deg:s: `controller.pivot_cell`.
+    let cells: Option<[f64; 3]> = std::env::var("CELLS").ok().and_then(|v| {
+        let f: Vec<f64> = v.split(':').filter_map(|x| x.parse().ok()).collect();
+        (f.len() == 3).then(|| [f[0], f[1], f[2]])
+    });
     // BUDGET=k: the escape's time budget and the run's time limit times k.
     let budget: Option<f64> = std::env::var("BUDGET").ok().and_then(|v| v.parse().ok());
     let mut give_ups: Vec<String> = Vec::new();
@@ -156,6 +170,32 @@ fn main() {
     let subset: Option<Vec<usize>> = std::env::var("TRIALS")
         .ok()
         .map(|v| v.split(',').filter_map(|t| t.trim().parse().ok()).collect());
+    // REPLAY=spec,…: each spec `k` (times the expansions) then `key=value` pairs joined by ':' —
+    // cells, back, offsets, step, every, tests, weight (`PivotTuning`'s fields).
+    let replay: Option<Vec<(f64, PivotTuning)>> = std::env::var("REPLAY").ok().map(|v| {
+        v.split(',')
+            .filter_map(|e| {
+                let mut parts = e.split(':');
+                let k: f64 = parts.next()?.parse().ok()?;
+                let mut t = PivotTuning::default();
+                for kv in parts {
+                    let (key, val) = kv.split_once('=')?;
+                    let x: f64 = val.parse().ok()?;
+                    match key {
+                        "cells" => t.cell_scale = x,
+                        "back" => t.back_dt = x,
+                        "offsets" => t.goal_offsets = x as usize,
+                        "step" => t.goal_step_deg = x,
+                        "every" => t.mark_every_dt = x,
+                        "tests" => t.max_tests = x as usize,
+                        "weight" => t.time_weight_m_per_s = x,
+                        _ => return None,
+                    }
+                }
+                Some((k, t))
+            })
+            .collect()
+    });
     let mut ran_trials = 0usize;
     for i in 0..trials {
         if only.is_some_and(|o| o != i) || subset.as_ref().is_some_and(|l| !l.contains(&i)) {
@@ -197,6 +237,8 @@ fn main() {
             || budget.is_some()
             || partial.is_some()
             || after.is_some()
+            || goal_grid.is_some()
+            || cells.is_some()
         {
             // The start search runs the controller being measured.
             sc.file.controller.switching_policy = policy;
@@ -255,6 +297,13 @@ fn main() {
             }
             if let Some(f) = after {
                 sc.file.controller.escape_plans_after = f;
+            }
+            if let Some(c) = cells {
+                sc.file.controller.pivot_cell = c;
+            }
+            if let Some((n, step)) = goal_grid {
+                sc.file.controller.pivot_goal_offsets = n;
+                sc.file.controller.pivot_goal_step_deg = step;
             }
             if let Some(n) = partial {
                 sc.file.controller.pivot_partial_plans = n;
@@ -373,7 +422,7 @@ fn main() {
             }
             for r in pivots {
                 eprintln!(
-                    "    pivot planner at s = {:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested",
+                    "    pivot planner at s = {:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}); children {}, {} dropped by the cells, {} moves refused by H",
                     r.s_start,
                     if r.found { "found" } else { "none" },
                     r.moves,
@@ -383,7 +432,13 @@ fn main() {
                     r.goals,
                     r.expanded,
                     r.states,
-                    r.tests
+                    r.tests,
+                    100.0 * r.best_distance_m,
+                    100.0 * r.start_distance_m,
+                    r.best_at_expansion,
+                    r.children,
+                    r.dedup_dropped,
+                    r.h_refused
                 );
             }
             for t in controller.tubes() {
@@ -487,6 +542,37 @@ fn main() {
             );
             offline_goals.push(r.start_goal);
             offline_rates.push(r.cycle_rate_m_per_s);
+        }
+        // REPLAY=k:c:b,…: the run's last pivot search that found no plan, again from its own start
+        // with k times its expansions, cells c times as large and goals b·δt behind (the
+        // controller's: 1:1:20).
+        if let (Some(list), false) = (&replay, matches!(s.outcome, Outcome::Completed)) {
+            if let Some(r0) = pivots.iter().rev().find(|r| !r.found && r.goals > 0) {
+                for (k, tune) in list {
+                    let t0 = Instant::now();
+                    let n = ((r0.expanded.max(1) as f64) * k).round() as usize;
+                    let (_, r) =
+                        controller.pivot_search_with(r0.start_shape, r0.s_start, r0.s_ref, n, tune);
+                    eprintln!(
+                        "trial {i}: replay ×{k} expansions, {tune:?}, from s = {:.3} (pinch {:.3}): {}, {} moves, {:.0} s of motion; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}); {} dropped by the cells, {} refused by H; {:.1} s",
+                        r.s_start,
+                        r.s_ref,
+                        if r.found { "found" } else { "none" },
+                        r.moves,
+                        r.motion_s,
+                        r.goals,
+                        r.expanded,
+                        r.states,
+                        r.tests,
+                        100.0 * r.best_distance_m,
+                        100.0 * r.start_distance_m,
+                        r.best_at_expansion,
+                        r.dedup_dropped,
+                        r.h_refused,
+                        t0.elapsed().as_secs_f64()
+                    );
+                }
+            }
         }
         if let (false, Some(g)) = (
             matches!(s.outcome, Outcome::Completed),

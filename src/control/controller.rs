@@ -110,6 +110,17 @@ pub struct ControllerParams {
     pub pivot_planner: bool,
     /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
     pub pivot_expansions: u32,
+    /// The pivot planner's goal poses per sheet edge at each path parameter it steers to (the
+    /// start search's grid: offsets spread along each edge, headings within ±90° of straight into
+    /// the sheet every `pivot_goal_step_deg`, each kept when tracking from it clears the pinch).
+    /// Range 1–101.
+    pub pivot_goal_offsets: u32,
+    /// Step of the pivot planner's goal headings (deg). Range 0.5–45.
+    pub pivot_goal_step_deg: f64,
+    /// The pivot planner's deduplication cells: of the hand axle's midpoint h (m), of θ_R (deg)
+    /// and of the path parameter (s of path); a state whose cell a state reached before is not
+    /// expanded. Ranges 0.1 mm–5 cm, 0.1–30°, 0.05–10 s.
+    pub pivot_cell: [f64; 3],
     /// Repeated parking cycles in the pivot planner (`control::pivot`, `PivotBounds::cycle_repeats`):
     /// from each node, the cycles that move h furthest across x̂ either way and turn θ_R furthest
     /// either way per second of motion are also run again as one child after 2, 4, 8, … and this
@@ -203,6 +214,9 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             pivot_planner: true,
             pivot_expansions: 1000,
+            pivot_goal_offsets: 11,
+            pivot_goal_step_deg: 7.5,
+            pivot_cell: [3e-3, 2.0, 1.0],
             pivot_cycle_repeats: 0,
             // A slide's time constant of 0.1 s, at most 5 cm/s (every wheel at 4.2 rad/s for
             // c = 12 mm, an eighth of the default motor's no-load speed): on the benchmark's
@@ -674,6 +688,45 @@ pub enum PlannerOutcome {
         /// What was left of the run's time limit after tracking the rest of the path at β = 1 (s).
         run_slack_s: f64,
     },
+}
+
+/// Bounds of a pivot planner search ([`Controller::pivot_search_with`]); the default is the
+/// controller's own at the default parameters (the goal grid is `pivot_goal_offsets` and
+/// `pivot_goal_step_deg` in [`Controller::pivot_search`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PivotTuning {
+    /// The deduplication cells: of h (m), of θ_R (rad), of s (s of path).
+    pub cell: (f64, f64, f64),
+    /// The cells times this.
+    pub cell_scale: f64,
+    /// How far behind the search's s its range and goals reach (δt).
+    pub back_dt: f64,
+    /// Goal poses per sheet edge along it.
+    pub goal_offsets: usize,
+    /// Step of the goal poses' headings (deg).
+    pub goal_step_deg: f64,
+    /// Goals also every this many δt of path back from the pinch (0: only at the corners and
+    /// turn middles).
+    pub mark_every_dt: f64,
+    /// Tracking tests before only the nearest-yet nodes are tested.
+    pub max_tests: usize,
+    /// Rank (m) per second of motion.
+    pub time_weight_m_per_s: f64,
+}
+
+impl Default for PivotTuning {
+    fn default() -> Self {
+        Self {
+            cell: (3e-3, 2f64.to_radians(), 1.0),
+            cell_scale: 1.0,
+            back_dt: 20.0,
+            goal_offsets: 11,
+            goal_step_deg: 7.5,
+            mark_every_dt: 0.0,
+            max_tests: 400,
+            time_weight_m_per_s: 2e-4,
+        }
+    }
 }
 
 /// Where and how a switching point was given up (`Controller::give_up`).
@@ -2806,13 +2859,24 @@ impl Controller {
     /// the start search's candidates from which tracking alone keeps LL' ≥ 2w until twice the
     /// look-ahead past `s_ref`.
     fn goal_poses(&self, marks: &[f64], s_ref: f64) -> Vec<(f64, Vec<Pose2>)> {
+        self.goal_poses_on(marks, s_ref, 11, 7.5)
+    }
+
+    /// [`Controller::goal_poses`] on a grid of `offsets` per edge and headings every `step_deg`.
+    fn goal_poses_on(
+        &self,
+        marks: &[f64],
+        s_ref: f64,
+        offsets: usize,
+        step_deg: f64,
+    ) -> Vec<(f64, Vec<Pose2>)> {
         let t_path = self.path.duration();
         let look = self.params.lookahead_s;
         let threshold = 2.0 * self.params.escape_clearance_m;
         let grid = StartGrid {
-            offsets_per_edge: 11,
+            offsets_per_edge: offsets,
             theta_range_deg: 90.0,
-            theta_step_deg: 7.5,
+            theta_step_deg: step_deg,
             refine: 0,
         };
         let starts = StartSearch {
@@ -2841,16 +2905,55 @@ impl Controller {
         s_ref: f64,
         expansions: usize,
     ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let c = self.params.pivot_cell;
+        let tuning = PivotTuning {
+            cell: (c[0], c[1].to_radians(), c[2]),
+            goal_offsets: self.params.pivot_goal_offsets as usize,
+            goal_step_deg: self.params.pivot_goal_step_deg,
+            ..PivotTuning::default()
+        };
+        self.pivot_search_with(shape, s, s_ref, expansions, &tuning)
+    }
+
+    /// [`Controller::pivot_search`] with the bounds of `tuning` in place of the controller's own
+    /// ([`PivotTuning::default`]): a diagnostic of what bounds the search
+    /// (`examples/escape_bench.rs`, `REPLAY=`).
+    pub fn pivot_search_with(
+        &self,
+        shape: Pose2,
+        s: f64,
+        s_ref: f64,
+        expansions: usize,
+        tuning: &PivotTuning,
+    ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let (cell_scale, back_dt) = (tuning.cell_scale, tuning.back_dt);
         let t_path = self.path.duration();
         let (look, h) = (self.params.lookahead_s, self.params.lookahead_step_s);
         let threshold = 2.0 * self.params.escape_clearance_m;
         let tracking = self.params.tracking_policy();
         let dt = self.params.bracket_dt_s;
         let s_ref = s_ref.max(s);
-        let s_range = ((s - 20.0 * dt / t_path).max(0.0), s_ref);
-        let marks = pivot::marks_in(&self.path, s_range);
+        let s_range = ((s - back_dt * dt / t_path).max(0.0), s_ref);
+        let mut marks = pivot::marks_in(&self.path, s_range);
+        // Goals also every `mark_every_dt`·δt of path back from the pinch (diagnostic).
+        let mut goal_marks = marks.clone();
+        if tuning.mark_every_dt > 0.0 {
+            let step = tuning.mark_every_dt * dt / t_path;
+            let mut m = s_ref - step;
+            while m > s_range.0 {
+                goal_marks.push(m);
+                m -= step;
+            }
+            goal_marks.sort_by(f64::total_cmp);
+            marks.clone_from(&goal_marks);
+        }
         let mut goals = Vec::new();
-        for (m, at) in self.goal_poses(&marks, s_ref) {
+        for (m, at) in self.goal_poses_on(
+            &goal_marks,
+            s_ref,
+            tuning.goal_offsets,
+            tuning.goal_step_deg,
+        ) {
             goals.extend(at.into_iter().map(|pose| PivotGoal { s: m, pose }));
         }
         // Whether tracking from a state clears the run past the pinch.
@@ -2878,27 +2981,33 @@ impl Controller {
             marks,
             room_m: MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&shape)),
             test_within_m: 0.015,
-            max_tests: 400,
-            time_weight_m_per_s: 2e-4,
+            max_tests: tuning.max_tests,
+            time_weight_m_per_s: tuning.time_weight_m_per_s,
             s_weight_m_per_s: 2e-3,
             // Cells of 3 mm, 2° and 1 s of path: on the benchmark's failures (offline, from
             // where the run without the planner stopped) the same plans as 1.5 mm, 1° and 0.5 s,
             // several of them shorter (58 s of motion against 118 s on trial 1).
-            cell: (3e-3, 2f64.to_radians(), 1.0),
+            cell: (
+                tuning.cell.0 * cell_scale,
+                tuning.cell.1 * cell_scale,
+                tuning.cell.2 * cell_scale,
+            ),
         };
         let model = PivotModel {
             kinematics: &self.kinematics,
             region: &self.region,
             path: &self.path,
         };
-        pivot::plan(
+        let (plan, mut report) = pivot::plan(
             &model,
             (shape, s),
             &goals,
             &bounds,
             self.slide_servo(),
             track,
-        )
+        );
+        report.s_ref = s_ref;
+        (plan, report)
     }
 
     /// Turn setup (`turn_setup`) at switching point `b`: where its pinch lies in an in-place turn

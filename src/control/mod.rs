@@ -17,8 +17,8 @@ mod validate;
 
 pub(crate) use controller::{Command, Measurement, Phase};
 pub use controller::{
-    Controller, ControllerParams, Event, GiveUpReport, Pattern, PlanAhead, PlannerOutcome,
-    TubeReport,
+    Controller, ControllerParams, Event, GiveUpReport, Pattern, PivotTuning, PlanAhead,
+    PlannerOutcome, TubeReport,
 };
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};

@@ -388,6 +388,19 @@ pub struct PivotReport {
     pub partial: Vec<PivotMove>,
     /// The motion time of `partial` (s).
     pub partial_motion_s: f64,
+    /// The shape the search started from (`s_start` its path parameter).
+    pub start_shape: Pose2,
+    /// The pinch's path parameter the search escapes (NaN when not given).
+    pub s_ref: f64,
+    /// Children the expansions generated in H with the escapes' room (before the cells' dedup).
+    pub children: usize,
+    /// Of those, the ones dropped because their cell was already reached.
+    pub dedup_dropped: usize,
+    /// Moves the expansions tried that H (with the room) refused: slides to places without room,
+    /// pivots that stopped within a quarter second, cycles whose slide or pivot back left H.
+    pub h_refused: usize,
+    /// The expansion at which the nearest-yet distance last improved (0: never).
+    pub best_at_expansion: usize,
 }
 
 impl PivotReport {
@@ -410,6 +423,12 @@ impl PivotReport {
             cycle_rate_m_per_s: 0.0,
             partial: Vec::new(),
             partial_motion_s: 0.0,
+            start_shape: Pose2::new(f64::NAN, f64::NAN, f64::NAN),
+            s_ref: f64::NAN,
+            children: 0,
+            dedup_dropped: 0,
+            h_refused: 0,
+            best_at_expansion: 0,
         }
     }
 }
@@ -511,6 +530,7 @@ pub(crate) fn plan(
     let (shape0, s0) = start;
     let d0 = nearest(goals, &shape0, s0, a, t_path, bounds.s_weight_m_per_s);
     let mut report = PivotReport::start(s0, goals.len(), d0);
+    report.start_shape = shape0;
     if goals.is_empty() {
         return (None, report);
     }
@@ -570,6 +590,7 @@ pub(crate) fn plan(
     }
     let y0 = Vector2::new(-shape0.theta.sin(), shape0.theta.cos());
     report.cycle_rate_m_per_s = expand(model, bounds, servo_rate, &root)
+        .0
         .iter()
         .filter(|c| c.0.len() == 2 && c.4 > 0.0)
         .map(|c| (c.1 - h0).dot(&y0).abs() / c.4)
@@ -594,9 +615,12 @@ pub(crate) fn plan(
             break;
         }
         report.expanded += 1;
-        let children = expand(model, bounds, servo_rate, &node);
+        let (children, refused) = expand(model, bounds, servo_rate, &node);
+        report.children += children.len();
+        report.h_refused += refused;
         for (added, hand, th, s, time) in children {
             if !seen.insert(cell(hand, th, s)) {
+                report.dedup_dropped += 1;
                 continue;
             }
             report.states += 1;
@@ -607,6 +631,7 @@ pub(crate) fn plan(
             let improved = d < best_d;
             if improved {
                 best_d = d;
+                report.best_at_expansion = report.expanded;
                 report.best_distance_m = d;
                 report.partial.clone_from(&moves);
                 report.partial_motion_s = time;
@@ -651,13 +676,15 @@ pub(crate) fn plan(
 
 /// The children of a node: every slide, pivot and parking cycle from it that stays in H with the
 /// escapes' room, each with the moves that reach it from the node, its state and the motion time
-/// so far.
+/// so far; and how many moves tried H refused (pivots stopped within a quarter second, a cycle's
+/// second slide or pivot back out of H).
 fn expand(
     model: &PivotModel<'_>,
     bounds: &PivotBounds,
     servo_rate: SlideServo,
     node: &Node,
-) -> Vec<Child> {
+) -> (Vec<Child>, usize) {
+    let mut refused = 0usize;
     let a = model.a();
     let t_path = model.path.duration();
     let margin = 5e-4_f64.max(bounds.room_m);
@@ -719,6 +746,8 @@ fn expand(
                     reached,
                     slid + (reached - node.s).abs() * t_path,
                 ));
+            } else {
+                refused += 1;
             }
         }
     }
@@ -738,6 +767,7 @@ fn expand(
                 let e = (node.s + dir * l / t_path).clamp(bounds.s_range.0, bounds.s_range.1);
                 let (th1, r1) = model.pivot_until(hand1, node.theta, node.s, e, bounds.room_m);
                 if (r1 - node.s).abs() * t_path < 0.25 {
+                    refused += 1;
                     continue;
                 }
                 let out = PivotMove {
@@ -753,6 +783,7 @@ fn expand(
                 for t2 in model.slide_places(&mid, bounds.cycle_places, margin, bounds.room_m) {
                     let hand2 = hand1 + t2 * u1;
                     let Some(th2) = model.pivot(hand2, th1, r1, node.s, bounds.room_m) else {
+                        refused += 1;
                         continue;
                     };
                     let back = PivotMove {
@@ -787,7 +818,7 @@ fn expand(
             model, bounds, servo_rate, node, &cycles, margin,
         ));
     }
-    children
+    (children, refused)
 }
 
 /// One parking cycle from a node, by its parameters: where the first slide goes, as a fraction
@@ -1166,9 +1197,9 @@ mod tests {
             rate: 0.9,
             speed_m_s: f64::INFINITY,
         };
-        let plain = expand(&m, &bounds, rate, &node);
+        let plain = expand(&m, &bounds, rate, &node).0;
         bounds.cycle_repeats = vec![2, 4];
-        let with = expand(&m, &bounds, rate, &node);
+        let with = expand(&m, &bounds, rate, &node).0;
         assert_eq!(
             &with[..plain.len()],
             &plain[..],

@@ -57,6 +57,26 @@ impl ControllerParams {
             100_000,
         )?;
         bounds::count("pivot_expansions", self.pivot_expansions.into(), 1, 100_000)?;
+        bounds::count("pivot_goal_offsets", self.pivot_goal_offsets.into(), 1, 101)?;
+        for (k, (lo, hi, unit)) in [(1e-4, 0.05, "m"), (0.1, 30.0, "deg"), (0.05, 10.0, "s")]
+            .into_iter()
+            .enumerate()
+        {
+            bounds::range(
+                &format!("pivot_cell[{k}]"),
+                self.pivot_cell[k],
+                lo,
+                hi,
+                unit,
+            )?;
+        }
+        bounds::range(
+            "pivot_goal_step_deg",
+            self.pivot_goal_step_deg,
+            0.5,
+            45.0,
+            "deg",
+        )?;
         bounds::count(
             "pivot_cycle_repeats",
             self.pivot_cycle_repeats.into(),
