@@ -679,3 +679,53 @@ fn outputs_are_never_written_over_what_a_command_reads() {
         "a finished run's rows\n"
     );
 }
+
+#[test]
+fn paper_refuses_trial_counts_out_of_range_and_robot_bases_that_are_not_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = |args: &[&str]| {
+        let mut c = bin();
+        c.arg("paper")
+            .args(args)
+            .arg("--scenarios")
+            .arg(repo("scenarios"))
+            .arg("--out")
+            .arg(dir.path().join("p"));
+        c
+    };
+    for (flag, value) in [
+        ("--hexagon-trials", "0"),
+        ("--switch-trials", "0"),
+        ("--hexagon-trials", "2000000"),
+        ("--random-paths", "1000001"),
+    ] {
+        let err = refused(&mut paper(&[flag, value]));
+        assert!(
+            err.contains(&format!("{flag} = {value}")) && err.contains("1000000"),
+            "{err}"
+        );
+    }
+    let q = repo("scenarios/switch_q.toml");
+    let err = refused(&mut paper(&["--robot", q.to_str().unwrap()]));
+    assert!(
+        err.contains("sets [path]") && err.contains("switch_q.toml, line"),
+        "{err}"
+    );
+    let robot = repo("scenarios/realistic_robot.toml");
+    let r = robot.to_str().unwrap();
+    let err = refused(&mut paper(&["--robot", r, "--robot", r]));
+    assert!(err.contains("named twice"), "{err}");
+    let other = dir.path().join("realistic_robot.toml");
+    std::fs::copy(&robot, &other).unwrap();
+    let err = refused(&mut paper(&[
+        "--robot",
+        r,
+        "--robot",
+        other.to_str().unwrap(),
+    ]));
+    assert!(err.contains("is named 'realistic_robot' too"), "{err}");
+    assert!(
+        !dir.path().join("p").exists(),
+        "nothing is written before the job is checked"
+    );
+}

@@ -88,6 +88,103 @@ pub enum PaperError {
     /// A robot base named on the command line is not a file.
     #[error("robot base '{0}': not a file")]
     Robot(PathBuf),
+    /// A robot base that is not one: it sets what the experiments set, or is named twice.
+    #[error("robot base '{file}': {message}")]
+    RobotBase {
+        /// The robot base.
+        file: PathBuf,
+        /// What is wrong, with the file and line where it stands.
+        message: String,
+    },
+    /// A trial count out of its range.
+    #[error("{flag} = {value}: {message}")]
+    Trials {
+        /// The flag (`--hexagon-trials`, …).
+        flag: &'static str,
+        /// The value given.
+        value: usize,
+        /// The range.
+        message: String,
+    },
+}
+
+/// The tables a robot base may not set: they are the experiment's (its path and start), and the
+/// experiments' own would be replaced by them under the experiment's name.
+const EXPERIMENT_TABLES: [&str; 2] = ["path", "start"];
+
+impl PaperJob {
+    /// Checks the job before anything runs: trial counts in range (the §6 experiments at least one,
+    /// the random paths 0 to leave them out), each robot base a file named once that sets no
+    /// experiment table.
+    pub fn check(&self) -> Result<(), PaperError> {
+        let max = crate::batch::MAX_TRIALS;
+        for (flag, value, low) in [
+            ("--hexagon-trials", self.hexagon_trials, 1),
+            ("--switch-trials", self.switch_trials, 1),
+            ("--random-paths", self.random_paths, 0),
+            ("--random-paths-physics", self.random_paths_physics, 0),
+        ] {
+            if !(low..=max).contains(&value) {
+                return Err(PaperError::Trials {
+                    flag,
+                    value,
+                    message: format!("give {low} to {max} trials"),
+                });
+            }
+        }
+        let mut seen: Vec<(PathBuf, String)> = Vec::new();
+        for r in &self.robots {
+            if !r.is_file() {
+                return Err(PaperError::Robot(r.clone()));
+            }
+            let canonical = r.canonicalize().unwrap_or_else(|_| r.clone());
+            let label = crate::scenario::default_name(r);
+            if let Some((first, _)) = seen.iter().find(|(c, _)| *c == canonical) {
+                return Err(PaperError::RobotBase {
+                    file: r.clone(),
+                    message: format!(
+                        "named twice ('{}'): each --robot runs every experiment, so name it once",
+                        first.display()
+                    ),
+                });
+            }
+            if seen.iter().any(|(_, l)| *l == label) {
+                return Err(PaperError::RobotBase {
+                    file: r.clone(),
+                    message: format!(
+                        "another robot base is named '{label}' too: each robot's batches and \
+                         table column are named by its file's name, so two of one name would \
+                         share them; rename one"
+                    ),
+                });
+            }
+            seen.push((canonical, label));
+            let (text, map) =
+                crate::scenario::include::read(r).map_err(|e| PaperError::RobotBase {
+                    file: r.clone(),
+                    message: e.to_string(),
+                })?;
+            let Ok(table) = text.parse::<toml::Table>() else {
+                continue; // not TOML: the composed scenario's parse names the line
+            };
+            for t in EXPERIMENT_TABLES {
+                if table.contains_key(t) {
+                    let at = crate::scenario::locate::key_position(&text, t)
+                        .and_then(|(l, _)| map.source(l))
+                        .map_or(String::new(), |(f, l)| format!(" ({f}, line {l})"));
+                    return Err(PaperError::RobotBase {
+                        file: r.clone(),
+                        message: format!(
+                            "sets [{t}]{at}, which is the experiment's: a robot base sets the \
+                             robot, its physics, camera and controller; run a whole scenario with \
+                             `batch`"
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The paper's §6 experiments, in the order the statistics list them.
@@ -718,11 +815,7 @@ pub fn run(
     job: &PaperJob,
     mut on_batch: impl FnMut(&str, usize, f64),
 ) -> Result<PaperOutcome, PaperError> {
-    for r in &job.robots {
-        if !r.is_file() {
-            return Err(PaperError::Robot(r.clone()));
-        }
-    }
+    job.check()?;
     let robots = job.robot_list();
     let mut finished = Vec::new();
     for plan in job.plans() {
