@@ -729,3 +729,48 @@ fn paper_refuses_trial_counts_out_of_range_and_robot_bases_that_are_not_robots()
         "nothing is written before the job is checked"
     );
 }
+
+#[test]
+fn search_start_lists_each_pose_once_and_reads_scenarios_with_distributions() {
+    let run = |args: &[&str]| {
+        let o = bin().arg("search-start").args(args).output().expect("runs");
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    // A step of 360° tries 0°, 360° and −360° on each edge: one pose, listed once, wrapped.
+    let q = repo("scenarios/switch_q.toml");
+    let (code, out, err) = run(&[
+        q.to_str().unwrap(),
+        "--theta-range-deg",
+        "180",
+        "--theta-step-deg",
+        "360",
+        "--offsets-per-edge",
+        "1",
+        "--top",
+        "10",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains(": 4 candidate starts in H"), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("  edge")).count(), 4);
+    assert!(!out.contains("360.0") && !out.contains("540.0"), "{out}");
+    // Distributions: searched at the nominal values, with a note; a drawn path needs --trial.
+    let r = repo("scenarios/switch_r_closed_loop.toml");
+    let (code, out, err) = run(&[r.to_str().unwrap(), "--top", "1"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("searching its nominal scenario") && err.contains("more"),
+        "{err}"
+    );
+    assert!(out.contains("candidate starts in H"), "{out}");
+    let bench = repo("scenarios/bench/random_paths.toml");
+    let (code, _, err) = run(&[bench.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("path.waypoints") && err.contains("--trial N"),
+        "{err}"
+    );
+}

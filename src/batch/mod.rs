@@ -692,6 +692,44 @@ fn write_from_journal(
     Ok((entries.len(), ran))
 }
 
+/// A scenario as a command that draws no trial reads it (`search-start`, `plot`, `view`): a plain
+/// one as written, one with distributions at its nominal values (each at its mean, or the middle of
+/// its range). `drawn` names the keys drawn, `path_drawn` the one that draws the whole path, whose
+/// nominal is one path of the family and no more (such a command asks for a trial instead).
+pub struct Nominal {
+    /// The nominal scenario.
+    pub scenario: Scenario,
+    /// The keys drawn per trial, in file order.
+    pub drawn: Vec<String>,
+    /// The key that draws the path, if one does.
+    pub path_drawn: Option<String>,
+}
+
+impl Nominal {
+    /// The drawn keys for a message: the first three, then how many more.
+    pub fn drawn_text(&self) -> String {
+        let mut keys: Vec<String> = self.drawn.iter().take(3).cloned().collect();
+        if self.drawn.len() > 3 {
+            keys.push(format!("{} more", self.drawn.len() - 3));
+        }
+        keys.join(", ")
+    }
+}
+
+/// Loads `path` as [`Nominal`].
+pub fn load_nominal(path: &Path) -> Result<Nominal, BatchError> {
+    let t = load_template(path)?;
+    Ok(Nominal {
+        drawn: t.draws.iter().map(|d| d.key().to_string()).collect(),
+        path_drawn: t
+            .draws
+            .iter()
+            .find(|d| d.draws_path())
+            .map(|d| d.key().to_string()),
+        scenario: t.nominal,
+    })
+}
+
 /// Loads a scenario template for a batch (distributions allowed).
 pub fn load_template(path: &Path) -> Result<Template, BatchError> {
     Template::load(path).map_err(|source| BatchError::Scenario {

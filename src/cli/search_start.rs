@@ -9,6 +9,8 @@
 //! 1 none does, 2 error.
 
 use std::path::PathBuf;
+
+use anyhow::Context;
 use std::process::ExitCode;
 
 use anyhow::bail;
@@ -26,8 +28,15 @@ pub(crate) const MAX_OFFSETS_PER_EDGE: usize = 1000;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
-    /// Scenario TOML file; the built-in hexagon when left out.
+    /// Scenario TOML file; the built-in hexagon when left out. One with distributions is searched at
+    /// its nominal values, or as trial N draws it with --trial (needed when it draws its path).
     pub(crate) scenario: Option<PathBuf>,
+    /// Search trial N of a scenario with distributions, as `batch --seed S` draws it.
+    #[arg(long, requires = "scenario")]
+    pub(crate) trial: Option<usize>,
+    /// The batch seed of --trial.
+    #[arg(long, default_value_t = 1, requires = "trial")]
+    pub(crate) batch_seed: u64,
     /// Offsets tried along each sheet edge: 1 to 1000.
     #[arg(long, default_value_t = 7)]
     pub(crate) offsets_per_edge: usize,
@@ -94,14 +103,69 @@ fn describe(sc: &Scenario, c: &StartCandidate) -> String {
         c.edge.label(),
         c.start.x,
         c.start.y,
-        c.start.theta.to_degrees(),
+        crate::model::wrap_angle(c.start.theta).to_degrees(),
         c.min_length,
     )
 }
 
+/// The candidates with each pose once: the grid's headings are not wrapped (an edge's heading
+/// ± the range can pass ±180°, and a step of 360° gives 0°, 360° and −360°), and refining
+/// neighbouring cells, or offsets clamped to an edge's end, try some poses twice. Poses equal to
+/// 0.1 µm and 0.1 µrad (heading wrapped) are one; the first, best ranked, is kept, so the order
+/// and the best are those of the search.
+fn each_pose_once(all: Vec<StartCandidate>) -> Vec<StartCandidate> {
+    let mut seen = std::collections::HashSet::new();
+    all.into_iter()
+        .filter(|c| {
+            let q = |v: f64| (v * 1e7).round() as i64;
+            seen.insert((
+                q(c.start.x),
+                q(c.start.y),
+                q(crate::model::wrap_angle(c.start.theta)),
+            ))
+        })
+        .collect()
+}
+
+/// The scenario searched: the built-in hexagon, a plain file, a file with distributions at its
+/// nominal values (a note names what is drawn), or trial N of it.
+fn scenario(args: &Args) -> anyhow::Result<crate::scenario::Scenario> {
+    let Some(p) = &args.scenario else {
+        return Ok(crate::scenario::Scenario::builtin_default());
+    };
+    if let Some(n) = args.trial {
+        let t = crate::batch::load_template(p)?;
+        let (_, sc, _) = crate::batch::draw_trial(&t, args.batch_seed, n);
+        return sc.with_context(|| {
+            format!(
+                "trial {n} of '{}' (batch seed {}) is not a valid scenario",
+                p.display(),
+                args.batch_seed
+            )
+        });
+    }
+    let nominal = crate::batch::load_nominal(p)?;
+    if let Some(key) = &nominal.path_drawn {
+        anyhow::bail!(
+            "'{}' draws its path from a distribution ({key}): give --trial N [--batch-seed S] to \
+             search trial N's path as `batch` draws it",
+            p.display()
+        );
+    }
+    if !nominal.drawn.is_empty() {
+        eprintln!(
+            "note: '{}' draws {} from distributions; searching its nominal scenario (each at its \
+             mean, or the middle of its range); --trial N searches trial N's",
+            p.display(),
+            nominal.drawn_text()
+        );
+    }
+    Ok(nominal.scenario)
+}
+
 pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     let grid = args.grid()?;
-    let base = super::load_scenario(args.scenario.as_ref())?;
+    let base = scenario(&args)?;
     let (kin, region) = (base.kinematics(), base.region());
     let search = StartSearch {
         kinematics: &kin,
@@ -109,7 +173,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
         path: &base.path,
         params: &base.file.controller,
     };
-    let found = search.candidates(&grid);
+    let found = each_pose_once(search.candidates(&grid));
     let free = found.iter().filter(|c| c.completes).count();
     println!(
         "{}: {} candidate starts in H, {free} complete the path with no switching point (LL' never below {} m)",
@@ -156,7 +220,7 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
         "best: start [x_r, y_r, theta_r_deg] = [{:.5}, {:.5}, {:.1}]: full controller run {:?}, {} switching point(s)",
         best.start.x,
         best.start.y,
-        best.start.theta.to_degrees(),
+        crate::model::wrap_angle(best.start.theta).to_degrees(),
         summary.outcome,
         summary.switching_points
     );

@@ -166,7 +166,7 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
         .scenario
         .clone()
         .unwrap_or_else(|| a.scenarios.join("hexagon.toml"));
-    let sc = load(&sc_path)?;
+    let sc = load(&sc_path, &mut notes)?;
     let region = sc.region();
     if let Some(t) = a.theta_r_deg.filter(|t| !t.is_finite()) {
         return Err(FigureError::Input(format!(
@@ -210,7 +210,7 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
     let mut cases = Vec::new();
     let mut geometry = None;
     for p in &switching {
-        let s = load(p)?;
+        let s = load(p, &mut notes)?;
         let found = plot::switch_cases(&s.name, &ideal_rows(&s));
         if found.is_empty() {
             notes.push(format!("'{}' met no switching point", p.display()));
@@ -330,11 +330,32 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
     Ok(Figures { written, notes })
 }
 
-fn load(path: &Path) -> Result<Scenario, FigureError> {
-    Scenario::load(path).map_err(|source| FigureError::Scenario {
-        path: path.to_path_buf(),
-        source: Box::new(source),
-    })
+/// A scenario the figures draw: a plain one as written, one with distributions at its nominal
+/// values (noted), never one that draws its path (it has no one path to draw).
+fn load(path: &Path, notes: &mut Vec<String>) -> Result<Scenario, FigureError> {
+    let nominal = crate::batch::load_nominal(path).map_err(|e| match e {
+        crate::batch::BatchError::Scenario { source, .. } => FigureError::Scenario {
+            path: path.to_path_buf(),
+            source,
+        },
+        other => FigureError::Input(other.to_string()),
+    })?;
+    if let Some(key) = &nominal.path_drawn {
+        return Err(FigureError::Input(format!(
+            "'{}' draws its path from a distribution ({key}): the figures draw one path; give a \
+             scenario of one path (`simulate {} --trial N` runs one of this family)",
+            path.display(),
+            path.display()
+        )));
+    }
+    if !nominal.drawn.is_empty() {
+        notes.push(format!(
+            "'{}' draws {} from distributions: drawn at its nominal values",
+            path.display(),
+            nominal.drawn_text()
+        ));
+    }
+    Ok(nominal.scenario)
 }
 
 fn batch_error(dir: &Path) -> impl Fn(BatchError) -> FigureError + '_ {

@@ -211,6 +211,18 @@ pub struct Draw {
     pub(crate) distribution: Distribution,
 }
 
+impl Draw {
+    /// The dotted key the number is drawn for.
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+
+    /// Whether it draws a whole path (`random_waypoints`), not one number of it.
+    pub fn draws_path(&self) -> bool {
+        matches!(self.distribution, Distribution::RandomWaypoints { .. })
+    }
+}
+
 /// A scenario file with its distributions: the nominal scenario and the recipe for each trial's.
 #[derive(Debug, Clone)]
 pub struct Template {
