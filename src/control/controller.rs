@@ -37,6 +37,13 @@ pub struct ControllerParams {
     /// Integration step of the look-ahead (s). Range 0.1 ms–1 s: the shape servo's 1 s time constant is
     /// resolved by far at the bottom, not at all beyond the top.
     pub lookahead_step_s: f64,
+    /// The longest step of tracking's look-ahead (s): it takes whole multiples of
+    /// `lookahead_step_s` up to this long wherever LL′ provably stays longer than the lengths it is
+    /// compared with (`switch_length_m`, 2·`escape_clearance_m`) through the step
+    /// (`Predictor::rollout_watched`), and `lookahead_step_s` elsewhere. Equal to
+    /// `lookahead_step_s`, every step is that. Range `lookahead_step_s`–1 s (the servo's 1 s time
+    /// constant).
+    pub lookahead_max_step_s: f64,
     /// A switching point is declared when LL' would become shorter than this within the look-ahead (m).
     /// Range 0–1 m (no region H is longer).
     pub switch_length_m: f64,
@@ -183,6 +190,7 @@ impl Default for ControllerParams {
             control_period_s: 0.05,
             lookahead_s: 3.0,
             lookahead_step_s: 0.05,
+            lookahead_max_step_s: 0.5,
             switch_length_m: 0.002,
             escape_clearance_m: 0.003,
             bracket_dt_s: 3.0,
@@ -1161,34 +1169,44 @@ impl Controller {
     /// Tracking run on the model for `look` seconds from (shape, s): the turn's plan through the
     /// rest of the turn, `alpha_policy` after it.
     fn tracking_rollout(&self, shape: Pose2, s: f64, look: f64) -> super::Rollout {
+        // Its answers are LL′'s length against `switch_length_m` (a switching point) and 2w (clear).
+        let coarse = Some(super::Coarse {
+            max_step: self.params.lookahead_max_step_s,
+            watch: self
+                .params
+                .switch_length_m
+                .max(2.0 * self.params.escape_clearance_m),
+        });
         let Some((k, pol)) = self.turn_policy_at(s) else {
             let pol = self.policy(self.params.alpha_policy);
-            return self.predictor().rollout(
+            return self.predictor().rollout_watched(
                 shape,
                 s,
                 1.0,
                 &pol,
                 look,
                 self.params.lookahead_step_s,
+                coarse,
             );
         };
         let p = self.predictor();
         let h = self.params.lookahead_step_s;
         let turn_left = (self.path.s_breaks()[k + 1] - s) * self.path.duration();
         if turn_left >= look - 1e-9 {
-            return p.rollout(shape, s, 1.0, &pol, look, h);
+            return p.rollout_watched(shape, s, 1.0, &pol, look, h, coarse);
         }
-        let first = p.rollout(shape, s, 1.0, &pol, turn_left.max(1e-6), h);
+        let first = p.rollout_watched(shape, s, 1.0, &pol, turn_left.max(1e-6), h, coarse);
         if !first.stayed_in_h {
             return first;
         }
-        let rest = p.rollout(
+        let rest = p.rollout_watched(
             first.end_shape,
             first.end_s,
             1.0,
             &self.params.tracking_policy(),
             look - turn_left,
             h,
+            coarse,
         );
         let (pinch_state, pinch_s) = if rest.min_length < first.min_length {
             (rest.pinch_state, rest.pinch_s)

@@ -179,18 +179,39 @@ impl Predictor<'_> {
     ) -> Pose2 {
         let a0 = policy.alpha(seg);
         let k1 = self.shape_rate_in(x, heading, s, beta, a0, segment);
+        self.midpoint_finish(x, k1, a0, s, beta, policy, h, ds, segment)
+            .0
+    }
+
+    /// The rest of [`Self::midpoint_step`] once the start's rate `k1` (at α = `a0`) is known: the
+    /// step's end, the midpoint's rate and the midpoint's segment (`None` outside H).
+    #[allow(clippy::too_many_arguments)]
+    fn midpoint_finish(
+        &self,
+        x: &Pose2,
+        k1: [f64; 3],
+        a0: f64,
+        s: f64,
+        beta: f64,
+        policy: &ShapePolicy,
+        h: f64,
+        ds: f64,
+        segment: &mut usize,
+    ) -> (Pose2, [f64; 3], Option<Segment>) {
         let mid = Pose2::new(
             x.x + 0.5 * h * k1[0],
             x.y + 0.5 * h * k1[1],
             x.theta + 0.5 * h * k1[2],
         );
         let mid_heading = Heading::new(mid.theta);
-        let a1 = self
-            .region
-            .segment_in(&mid, &mid_heading)
-            .map_or(a0, |sg| policy.alpha(&sg));
+        let mid_seg = self.region.segment_in(&mid, &mid_heading);
+        let a1 = mid_seg.map_or(a0, |sg| policy.alpha(&sg));
         let k2 = self.shape_rate_in(&mid, &mid_heading, s + 0.5 * ds, beta, a1, segment);
-        Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2])
+        (
+            Pose2::new(x.x + h * k2[0], x.y + h * k2[1], x.theta + h * k2[2]),
+            k2,
+            mid_seg,
+        )
     }
 
     /// Integrates the shape for `duration` (s) at rate β under `policy`, midpoint rule with step `h`.
@@ -204,6 +225,39 @@ impl Predictor<'_> {
         duration: f64,
         h: f64,
     ) -> Rollout {
+        self.rollout_watched(shape, s, beta, policy, duration, h, None)
+    }
+
+    /// [`Self::rollout`] that, given `coarse`, takes steps of up to `coarse.max_step` (whole
+    /// multiples of the fine step `h`) wherever LL′ provably stays at least `coarse.watch` long
+    /// through them, and the fine step elsewhere. Without `coarse` it is [`Self::rollout`].
+    ///
+    /// Why a coarse step cannot hide a closing of LL′ below `watch`: the ball of radius c (the
+    /// smallest wheel clearance, [`Region::min_clearance`]) about the shape lies in H's slice at
+    /// θ_R (a hand's clearance is its distance to the sheet's edge, a foot's a lower bound of its
+    /// distance to the sheet), so LL′, which holds the shape, is at least 2c long. Every patch's
+    /// point moves over the sheet at most at |ẋ_R| + |θ̇_R|·r, r the farthest wheel's lever plus
+    /// the footprint's turning half-diagonal ([`Region::clearance_lever`]), so c falls at most that
+    /// fast. A step of length H is coarse only when `COARSE_RATE_MARGIN`·v·H ≤ c − watch/2, v the
+    /// larger of that speed at the step's start and at its midpoint (the two rates the midpoint
+    /// rule evaluates): then c stays above watch/2 and LL′ above `watch` through the step, unless
+    /// the speed more than doubles within it. It cannot jump inside a coarse step: none spans a
+    /// corner of the path (where x′_P jumps), and none whose midpoint's LL′ is bounded by other
+    /// wheels or sheet edges than its start's (where α = k_p·t_mid jumps). So every shape at
+    /// which the fine rollout's LL′ is shorter than `watch` lies in a stretch this one takes at
+    /// the fine step, up to the difference the coarse steps made to the shape before it (the
+    /// midpoint rule's error: the shape servo's 1 s time constant at 0.5 s steps).
+    #[allow(clippy::too_many_arguments)]
+    pub fn rollout_watched(
+        &self,
+        shape: Pose2,
+        s: f64,
+        beta: f64,
+        policy: &ShapePolicy,
+        duration: f64,
+        h: f64,
+        coarse: Option<Coarse>,
+    ) -> Rollout {
         let mut out = Rollout {
             min_length: f64::INFINITY,
             min_clearance: self.region.min_clearance(&shape),
@@ -216,9 +270,14 @@ impl Predictor<'_> {
         let n = (duration / h).ceil().max(1.0) as usize;
         let h = duration / n as f64;
         let ds = beta * h / self.path.duration();
+        let max_k = coarse.map_or(1, |c| {
+            ((c.max_step / h) * (1.0 + 1e-9)).floor().max(1.0) as usize
+        });
+        let lever = self.region.clearance_lever();
         let (mut x, mut s) = (shape, s);
         let mut segment = 0;
-        for _ in 0..n {
+        let mut i = 0;
+        while i < n {
             // The clearance of every shape reached, the start's included (min is idempotent).
             let heading = Heading::new(x.theta);
             let (seg, clearance) = self.region.segment_and_clearance_in(&x, &heading);
@@ -236,8 +295,58 @@ impl Predictor<'_> {
             if (beta > 0.0 && s >= 1.0) || (beta < 0.0 && s <= 0.0) {
                 break;
             }
-            x = self.midpoint_step(&x, &heading, s, beta, policy, &seg, h, ds, &mut segment);
+            let k_room = max_k.min(n - i);
+            let room = coarse.map_or(0.0, |c| clearance - 0.5 * c.watch);
+            if k_room < 2 || room <= 0.0 {
+                x = self.midpoint_step(&x, &heading, s, beta, policy, &seg, h, ds, &mut segment);
+                s = (s + ds).clamp(0.0, 1.0);
+                i += 1;
+                continue;
+            }
+            let a0 = policy.alpha(&seg);
+            let k1 = self.shape_rate_in(&x, &heading, s, beta, a0, &mut segment);
+            let speed = |k: &[f64; 3]| k[0].hypot(k[1]) + lever * k[2].abs();
+            let v0 = speed(&k1);
+            // Whole fine steps: as many as the clearance allows at the start's speed, and none
+            // past the path's next corner.
+            let mut k = if v0 > 0.0 {
+                ((room / (COARSE_RATE_MARGIN * v0 * h)).floor()).min(k_room as f64) as usize
+            } else {
+                k_room
+            };
+            let breaks = self.path.s_breaks();
+            let to_corner = if beta > 0.0 {
+                breaks[segment + 1] - s
+            } else {
+                s - breaks[segment]
+            };
+            k = k.min((to_corner / ds.abs()).floor().max(0.0) as usize);
+            if k >= 2 {
+                let hk = h * k as f64;
+                let dsk = ds * k as f64;
+                let (end, k2, mid_seg) =
+                    self.midpoint_finish(&x, k1, a0, s, beta, policy, hk, dsk, &mut segment);
+                let same_bounds = mid_seg.is_some_and(|m| {
+                    m.bound_at_max == seg.bound_at_max && m.bound_at_min == seg.bound_at_min
+                });
+                // The midpoint rule's own error over the step, against the Euler step it refines:
+                // half the step times the change of rate from start to midpoint.
+                let dk = [k2[0] - k1[0], k2[1] - k1[1], k2[2] - k1[2]];
+                if same_bounds
+                    && COARSE_RATE_MARGIN * v0.max(speed(&k2)) * hk <= room
+                    && 0.5 * hk * speed(&dk) <= COARSE_STEP_ERROR_M
+                {
+                    x = end;
+                    s = (s + dsk).clamp(0.0, 1.0);
+                    i += k;
+                    continue;
+                }
+            }
+            x = self
+                .midpoint_finish(&x, k1, a0, s, beta, policy, h, ds, &mut segment)
+                .0;
             s = (s + ds).clamp(0.0, 1.0);
+            i += 1;
         }
         if out.stayed_in_h {
             let (seg, clearance) = self.region.segment_and_clearance(&x);
@@ -261,6 +370,28 @@ impl Predictor<'_> {
         out
     }
 }
+
+/// How far a rollout's step may grow where LL′ cannot close ([`Predictor::rollout_watched`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coarse {
+    /// The longest step (s); steps are whole multiples of the fine one.
+    pub max_step: f64,
+    /// The LL′ length the rollout's answers are compared with (m): a step is coarse only where LL′
+    /// stays at least this long through it.
+    pub watch: f64,
+}
+
+/// The largest estimated error of a coarse step (m): half the step times the change of the
+/// patches' speed from its start to its midpoint, the midpoint rule against the Euler step it
+/// refines. It keeps the coarse shapes near the fine ones where the shape servo is in a transient
+/// (a start away from its target, a corner just passed): without it, 4 of 205,000 starts along the
+/// hexagon left H in the fine rollout by 11–34 µm and not in the coarse one; with it none does
+/// (the module's test), at 2 % more instructions on the hexagon trial than without.
+const COARSE_STEP_ERROR_M: f64 = 1e-4;
+
+/// The factor on the patches' speed over the sheet by which a coarse step's clearance must exceed
+/// what that speed takes away in it (a speed that doubles within the step is still covered).
+const COARSE_RATE_MARGIN: f64 = 2.0;
 
 #[cfg(test)]
 mod tests {
@@ -365,5 +496,118 @@ mod tests {
         }
         // The rollouts did run through the corners (and so through the cached segment's change).
         assert!(corners >= 2 * (breaks.len() - 2) - 2, "{corners} corners");
+    }
+
+    fn hexagon_predictor_parts() -> (Kinematics, Region, Path) {
+        let g = RobotGeometry::default();
+        (
+            Kinematics::new(g),
+            Region::new(g, Sheet::default()),
+            hexagon(),
+        )
+    }
+
+    /// Tracking's shape policy at the controller's defaults (k_p 300 /m, end margins).
+    fn tracking_policy() -> ShapePolicy {
+        ShapePolicy {
+            target: AlphaPolicy::Mid,
+            gain: 300.0,
+            end_margin: 0.0005,
+            end_margin_fraction: 0.2,
+        }
+    }
+
+    #[test]
+    fn a_coarse_look_ahead_sees_a_graze_that_a_fixed_coarse_step_steps_over() {
+        // From 15 mm before the hexagon's second corner (s = 0.5) with θ_R = −25°, the 50 ms
+        // rollout's LL′ dips to 6.8 mm at the corner and opens again; fixed 0.5 s steps sample
+        // its shortest at 8.5 mm. With the threshold between the two the fixed coarse step misses
+        // the closing; the watched rollout must see it, where and how short the fine one does.
+        let (kin, region, path) = hexagon_predictor_parts();
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let policy = tracking_policy();
+        let (start, s0, watch) = (
+            Pose2::new(-0.10795, 0.0, (-25f64).to_radians()),
+            0.485,
+            0.0075,
+        );
+        let fine = p.rollout(start, s0, 1.0, &policy, 3.0, 0.05);
+        let fixed = p.rollout(start, s0, 1.0, &policy, 3.0, 0.5);
+        assert!(fine.stayed_in_h && fine.min_length < watch, "{fine:?}");
+        assert!(fixed.stayed_in_h && fixed.min_length > watch, "{fixed:?}");
+        let coarse = Coarse {
+            max_step: 0.5,
+            watch,
+        };
+        let got = p.rollout_watched(start, s0, 1.0, &policy, 3.0, 0.05, Some(coarse));
+        assert!(got.stayed_in_h && got.min_length < watch, "{got:?}");
+        assert!(
+            (got.min_length - fine.min_length).abs() < 2e-5,
+            "{} vs {}",
+            got.min_length,
+            fine.min_length
+        );
+        assert!((got.pinch_s - fine.pinch_s).abs() < 0.5 * 0.05 / path.duration());
+        // It did take coarse steps elsewhere: fewer shapes than the fine rollout's 61 would give
+        // the same end only by chance, so count them through the end's difference.
+        assert_ne!(got.end_shape, fine.end_shape);
+    }
+
+    #[test]
+    fn a_coarse_look_ahead_answers_as_the_fine_one_from_every_start_along_the_hexagon() {
+        // Starts along the whole hexagon (every 1/100 of s), across the sheet's edge region
+        // (y_R every 5 mm) and turned (θ_R every 5°): whether tracking's look-ahead stays in H
+        // with LL′ at least the switching length (2 mm) and at least 2w (6 mm) must be the 50 ms
+        // rollout's answer (most of those that close leave H), and a closing that stays in H must
+        // be found where the fine one finds it.
+        let (kin, region, path) = hexagon_predictor_parts();
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let policy = tracking_policy();
+        let coarse = Coarse {
+            max_step: 0.5,
+            watch: 0.006,
+        };
+        let (mut runs, mut closings) = (0, 0);
+        for si in 0..100 {
+            let s0 = si as f64 / 100.0;
+            for yi in -20..=20 {
+                for ti in -12..=12 {
+                    let x = Pose2::new(-0.10795, 0.005 * yi as f64, (5.0 * ti as f64).to_radians());
+                    if region.segment(&x).is_none_or(|sg| sg.length() < 0.02) {
+                        continue;
+                    }
+                    let fine = p.rollout(x, s0, 1.0, &policy, 3.0, 0.05);
+                    let got = p.rollout_watched(x, s0, 1.0, &policy, 3.0, 0.05, Some(coarse));
+                    runs += 1;
+                    for threshold in [0.002, 0.006] {
+                        let ok = |r: &Rollout| r.stayed_in_h && r.min_length >= threshold;
+                        assert_eq!(
+                            ok(&got),
+                            ok(&fine),
+                            "from {x:?} at s = {s0}, LL′ {threshold}: {got:?} vs {fine:?}"
+                        );
+                    }
+                    if !fine.stayed_in_h || fine.min_length < 0.006 {
+                        closings += 1;
+                        if fine.stayed_in_h {
+                            let step_s = 0.05 / path.duration();
+                            assert!((got.pinch_s - fine.pinch_s).abs() < 0.5 * step_s);
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            runs > 40_000 && closings > 500,
+            "{runs} runs, {closings} closings"
+        );
     }
 }

@@ -13,6 +13,13 @@ impl ControllerParams {
         bounds::range("control_period_s", self.control_period_s, 1e-3, 10.0, "s")?;
         bounds::range("lookahead_step_s", self.lookahead_step_s, 1e-4, 1.0, "s")?;
         bounds::range(
+            "lookahead_max_step_s",
+            self.lookahead_max_step_s,
+            self.lookahead_step_s,
+            1.0,
+            "s",
+        )?;
+        bounds::range(
             "lookahead_s",
             self.lookahead_s,
             self.lookahead_step_s,

@@ -239,6 +239,18 @@ impl Region {
         })
     }
 
+    /// A bound r on how fast a wheel's clearance changes as the robot turns on the sheet: the
+    /// farthest wheel's distance from the robot centre plus the half-diagonal of its patch (a
+    /// footprint's half extent turns at most that fast, |d/dθ (l|cos θ| + w|sin θ|)| ≤ √(l² + w²)).
+    /// Every clearance changes at most at |ẋ_R| + r·|θ̇_R|.
+    pub(crate) fn clearance_lever(&self) -> f64 {
+        let g = &self.geometry;
+        (0..4)
+            .map(|i| g.wheel_position(i).norm())
+            .fold(0.0, f64::max)
+            + g.patch_half_length.hypot(g.patch_half_width)
+    }
+
     /// The smallest clearance over the four wheels (m); ≥ 0 exactly when the shape is in H.
     pub(crate) fn min_clearance(&self, shape: &Pose2) -> f64 {
         self.clearances(shape)

@@ -1,0 +1,68 @@
+//! Tracking's look-ahead with coarse steps where LL′ cannot close (`controller.lookahead_max_step_s`,
+//! `Predictor::rollout_watched`) against the same look-ahead at its fine step throughout, on the
+//! committed scenarios: every trajectory row must be the same.
+
+use std::path::Path;
+
+use mobipulator::scenario::Scenario;
+use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrajectoryRow};
+
+fn scenario(name: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(format!("{name}.toml"));
+    Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The run's rows, with the look-ahead's longest step at its default or at the fine step.
+fn rows(sc: &Scenario, plant: PlantKind, loop_kind: LoopKind, fine: bool) -> Vec<TrajectoryRow> {
+    let mut setup = sc.trial(plant, loop_kind);
+    if fine {
+        setup.controller.lookahead_max_step_s = setup.controller.lookahead_step_s;
+    }
+    let mut out = Vec::new();
+    run_trial(&setup, |r| out.push(r)).expect("a valid trial");
+    out
+}
+
+#[test]
+fn the_coarse_look_ahead_is_the_default_and_coarser_than_its_fine_step() {
+    let sc = scenario("hexagon");
+    let c = sc.file.controller;
+    assert!(c.lookahead_max_step_s >= 5.0 * c.lookahead_step_s, "{c:?}");
+}
+
+#[test]
+fn the_coarse_look_ahead_moves_no_committed_run() {
+    // The perfect-robot hexagon in both loops, the switching points P, Q and R (the look-ahead
+    // declares them) and the hexagon with switching points, on the ideal model and on the physics
+    // plant, each in the loop its scenario names (the hexagon in both).
+    let mut runs = 0;
+    for (name, loops) in [
+        ("hexagon", &[LoopKind::Closed, LoopKind::Open][..]),
+        ("switch_p", &[LoopKind::Closed][..]),
+        ("switch_q", &[LoopKind::Closed][..]),
+        ("switch_r", &[LoopKind::Closed][..]),
+        ("hexagon_switching", &[LoopKind::Closed][..]),
+    ] {
+        let sc = scenario(name);
+        for &loop_kind in loops {
+            for plant in [PlantKind::Kinematic, PlantKind::Physics] {
+                let coarse = rows(&sc, plant, loop_kind, false);
+                let fine = rows(&sc, plant, loop_kind, true);
+                assert!(!fine.is_empty());
+                if let Some(i) =
+                    (0..coarse.len().max(fine.len())).find(|&i| coarse.get(i) != fine.get(i))
+                {
+                    panic!(
+                        "{name} on {plant:?} in {loop_kind:?}: row {i} differs:\n{:?}\n{:?}",
+                        coarse.get(i),
+                        fine.get(i)
+                    );
+                }
+                runs += 1;
+            }
+        }
+    }
+    assert_eq!(runs, 12);
+}
