@@ -774,3 +774,29 @@ fn search_start_lists_each_pose_once_and_reads_scenarios_with_distributions() {
         "{err}"
     );
 }
+
+#[test]
+fn a_closed_path_stopped_at_its_start_has_not_reached_its_goal() {
+    // The hexagon's goal is its start: a run stopped within its first second ends "at" it.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("lowmu.toml");
+    std::fs::write(
+        &sc,
+        "name = \"lowmu\"\n[physics.ring_on_paper]\nmu_static = 0.2\nmu_kinetic = 0.15\n",
+    )
+    .unwrap();
+    let o = bin()
+        .arg("simulate")
+        .arg(&sc)
+        .args(["--stop-on-loss", "--out"])
+        .arg(dir.path().join("t.csv"))
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(out.contains("StoppedAtLoss"), "{out}");
+    assert!(
+        out.contains("goal not reached (the path did not complete)"),
+        "{out}"
+    );
+}

@@ -131,8 +131,8 @@ impl LoopTrial {
         }
         let lost = m.first_loss.as_ref();
         let sim = &sc.file.simulation;
-        let goal_reached = m.goal_position_error_m <= sim.goal_tolerance_m
-            && m.goal_angle_error_rad <= sim.goal_tolerance_deg.to_radians();
+        let goal_reached =
+            m.goal_reached(sim.goal_tolerance_m, sim.goal_tolerance_deg.to_radians());
         Ok(vec![
             // A trial succeeds when it completes the path without ever leaving dual-differential drive
             // (the paper's sense: its R trials that succeeded still ended ≈1.4 cm off). Whether the

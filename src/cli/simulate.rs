@@ -423,14 +423,15 @@ fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &P
         n_rows,
         out.display()
     );
-    let goal_reached = m.goal_position_error_m <= sim.goal_tolerance_m
-        && m.goal_angle_error_rad <= sim.goal_tolerance_deg.to_radians();
+    let goal_reached = m.goal_reached(sim.goal_tolerance_m, sim.goal_tolerance_deg.to_radians());
     println!(
         "  goal {}: {:.4} m and {:.2}° from it (tolerance {} m, {}°)",
         if goal_reached {
             "reached"
-        } else {
+        } else if m.success {
             "not reached"
+        } else {
+            "not reached (the path did not complete)"
         },
         m.goal_position_error_m,
         m.goal_angle_error_rad.to_degrees(),

@@ -87,6 +87,17 @@ pub struct RunMetrics {
     pub controller_steps: u64,
 }
 
+impl RunMetrics {
+    /// The path was completed and the sheet ended within `tolerance_m` and `tolerance_rad` of its
+    /// goal x_P(1). Completion is part of it: on a closed path (the hexagon) the goal is the start,
+    /// so a run stopped in its first second ends "at its goal" too.
+    pub fn goal_reached(&self, tolerance_m: f64, tolerance_rad: f64) -> bool {
+        self.success
+            && self.goal_position_error_m <= tolerance_m
+            && self.goal_angle_error_rad <= tolerance_rad
+    }
+}
+
 /// Gathers the step-by-step figures of [`RunMetrics`].
 #[derive(Debug, Clone)]
 pub(crate) struct Tracker<'a> {
