@@ -2,9 +2,9 @@
 //! disk is never held twice).
 //!
 //! `ok` (the trial ran) is a rate over all trials; every input and metric is summarised over the
-//! trials that ran: a flag as a rate, a number by its statistics. A label has no statistics; while
-//! no trial carries one it gets a row with n = 0 (so that a summary lists the same rows whether or
-//! not, say, any trial lost its drive mode), and none once a trial does.
+//! trials that ran: a flag as a rate, a number by its statistics. A label (`failure_class`,
+//! `mode_lost_reason`) has no statistics and no row, so that every summary of one table's columns
+//! lists the same rows whatever its trials did (its counts are in `trials.csv`).
 //!
 //! Not here: the statistics themselves (`crate::stats`).
 
@@ -19,7 +19,6 @@ pub(crate) struct SummaryBuilder {
     inputs: Vec<Vec<f64>>,
     flags: Vec<Vec<bool>>,
     numbers: Vec<Vec<f64>>,
-    labelled: Vec<bool>,
 }
 
 impl SummaryBuilder {
@@ -32,7 +31,6 @@ impl SummaryBuilder {
             inputs: vec![Vec::new(); columns.inputs.len()],
             flags: vec![Vec::new(); m],
             numbers: vec![Vec::new(); m],
-            labelled: vec![false; m],
         }
     }
 
@@ -49,7 +47,7 @@ impl SummaryBuilder {
             match v {
                 Value::Flag(b) => self.flags[k].push(*b),
                 Value::Number(x) => self.numbers[k].push(*x),
-                Value::Label(s) => self.labelled[k] |= !s.is_empty(),
+                Value::Label(_) => {}
             }
         }
     }
@@ -64,7 +62,6 @@ impl SummaryBuilder {
             match m.kind {
                 MetricKind::Flag => out.push(stats::rate(&m.name, &self.flags[k])),
                 MetricKind::Number => out.push(stats::numeric(&m.name, &self.numbers[k])),
-                MetricKind::Label if !self.labelled[k] => out.push(stats::numeric(&m.name, &[])),
                 MetricKind::Label => {}
             }
         }
@@ -86,4 +83,47 @@ pub fn summarise<'a>(
         b.push(r);
     }
     b.finish(scenario)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::table::MetricSpec;
+    use super::*;
+
+    fn summary_metrics(reasons: &[&str]) -> Vec<String> {
+        let columns = Columns::new(
+            vec!["start.x_r".into()],
+            vec![
+                MetricSpec::new("success", MetricKind::Flag),
+                MetricSpec::new("err_m", MetricKind::Number),
+                MetricSpec::new("reason", MetricKind::Label),
+            ],
+        );
+        let mut b = SummaryBuilder::new(&columns);
+        for (k, r) in reasons.iter().enumerate() {
+            b.push(&TrialRow {
+                scenario: "s".into(),
+                trial: k,
+                seed: k as u64,
+                failure: None,
+                inputs: vec![0.01 * k as f64],
+                metrics: vec![
+                    Value::Flag(r.is_empty()),
+                    Value::Number(0.001 * k as f64),
+                    Value::Label(r.to_string()),
+                ],
+            });
+        }
+        b.finish("s").into_iter().map(|r| r.metric).collect()
+    }
+
+    #[test]
+    fn a_summary_lists_the_same_rows_whatever_its_trials_labels() {
+        let none = summary_metrics(&["", "", ""]);
+        let some = summary_metrics(&["", "slip", ""]);
+        let all = summary_metrics(&["slip", "slip", "stuck"]);
+        assert_eq!(none, ["ok", "start.x_r", "success", "err_m"]);
+        assert_eq!(some, none);
+        assert_eq!(all, none);
+    }
 }
