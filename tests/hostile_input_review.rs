@@ -800,3 +800,47 @@ fn a_closed_path_stopped_at_its_start_has_not_reached_its_goal() {
         "{out}"
     );
 }
+
+#[test]
+fn merge_keeps_the_shards_trajectories_as_one_run_writes_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = tiny(d);
+    let flags = ["--trajectories", "all", "--loci"];
+    batch(&sc, &d.join("one"), 4, &flags).assert().success();
+    for k in ["1/2", "2/2"] {
+        let mut f = flags.to_vec();
+        f.extend(["--shard", k]);
+        batch(&sc, &d.join(k.replace('/', "of")), 4, &f)
+            .assert()
+            .success();
+    }
+    bin()
+        .arg("merge")
+        .arg(d.join("1of2"))
+        .arg(d.join("2of2"))
+        .arg("--out")
+        .arg(d.join("merged"))
+        .assert()
+        .success();
+    for folder in ["trajectories", "loci"] {
+        let names = |root: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(root.join(folder))
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        let (one, merged) = (names(&d.join("one")), names(&d.join("merged")));
+        assert_eq!(one.len(), 4, "{folder}: {one:?}");
+        assert_eq!(one, merged, "{folder}");
+        for n in &one {
+            let read = |root: &Path| std::fs::read(root.join(folder).join(n)).unwrap();
+            assert!(
+                read(&d.join("one")) == read(&d.join("merged")),
+                "{folder}/{n}"
+            );
+        }
+    }
+}

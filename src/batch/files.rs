@@ -348,16 +348,28 @@ pub(crate) fn merge_dirs_with(
         ..first.clone()
     };
     write_meta(out, &meta)?;
-    copy_loci(dirs, &metas, out)?;
+    copy_per_trial(dirs, &metas, out)?;
     Ok((meta, first.trials))
 }
 
-/// Copies the shards' per-trial loci (`loci/trial_NNNN.csv`, written by `batch --loci`) into `out`:
-/// only those of trials the shard holds (a file left in a shard's folder by another batch, or a
-/// `.partial` one of an interrupted write, is not this batch's).
-fn copy_loci(dirs: &[&Path], metas: &[BatchMeta], out: &Path) -> Result<(), BatchError> {
+/// Copies the shards' per-trial files (`loci/trial_NNNN.csv`, `trajectories/trial_NNNN.csv`) into
+/// `out`: only those of trials the shard holds (a file left in a shard's folder by another batch,
+/// or a `.partial` one of an interrupted write, is not this batch's).
+fn copy_per_trial(dirs: &[&Path], metas: &[BatchMeta], out: &Path) -> Result<(), BatchError> {
+    for folder in super::TRIAL_FOLDERS {
+        copy_folder(dirs, metas, out, folder)?;
+    }
+    Ok(())
+}
+
+fn copy_folder(
+    dirs: &[&Path],
+    metas: &[BatchMeta],
+    out: &Path,
+    folder: &str,
+) -> Result<(), BatchError> {
     for (d, meta) in dirs.iter().zip(metas) {
-        let from = d.join("loci");
+        let from = d.join(folder);
         let Ok(entries) = std::fs::read_dir(&from) else {
             continue;
         };
@@ -377,7 +389,7 @@ fn copy_loci(dirs: &[&Path], metas: &[BatchMeta], out: &Path) -> Result<(), Batc
             }
             let path: PathBuf = e.path();
             let bytes = std::fs::read(&path).map_err(|e| BatchError::io("reading", &path, e))?;
-            write_atomically(&out.join("loci").join(&name), &bytes)?;
+            write_atomically(&out.join(folder).join(&name), &bytes)?;
         }
     }
     Ok(())

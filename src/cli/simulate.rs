@@ -175,12 +175,13 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     // Before running: the trajectory must not be written over what the run reads.
     // The batch's own files and its per-trial folders (loci, trajectories) are its record.
     let batch_files = args.batch.as_ref().map(|d| {
+        let [loci, trajectories] = crate::batch::TRIAL_FOLDERS.map(|f| d.join(f));
         [
             d.join("trials.csv"),
             d.join("batch.toml"),
             d.join("summary.csv"),
-            d.join("loci"),
-            d.join("trajectories"),
+            loci,
+            trajectories,
         ]
     });
     let scenario_files = args
