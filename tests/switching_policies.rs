@@ -1063,3 +1063,62 @@ fn a_given_up_escape_reports_where_it_stopped_and_what_was_left_of_its_budgets()
     assert_eq!(s.outcome, Outcome::Completed);
     assert!(controller.give_up().is_none());
 }
+
+/// `sc` with the pivot planner's goal grid set to `offsets` per edge and `step_deg`, started from
+/// `sc`'s own start pose.
+fn goals_from_the_same_start(sc: &Scenario, offsets: u32, step_deg: f64) -> Scenario {
+    let mut with = sc.clone();
+    with.file.controller.pivot_goal_offsets = offsets;
+    with.file.controller.pivot_goal_step_deg = step_deg;
+    from_the_same_start(&with, sc.file.controller.pivot_planner)
+}
+
+#[test]
+fn a_benchmark_path_completes_only_with_the_pivot_planners_finer_goal_grid() {
+    // Benchmark trial 27, from the start the search takes for it by default: at its pinch in a
+    // turn (s ≈ 0.39) the pivot planner steering to goal poses on the start search's grid (11
+    // offsets per edge, headings every 7.5°) does not get the run through (from the start the
+    // default's search takes for it, it does not complete); on the default grid four times as
+    // fine (21 offsets, 3.75°) the nearest goal is nearer, its five plans are found within a
+    // hundred expansions each, and the path completes, every escape step in H.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 27);
+    let sc = sc.unwrap();
+    assert_eq!(
+        (
+            sc.file.controller.pivot_goal_offsets,
+            sc.file.controller.pivot_goal_step_deg
+        ),
+        (21, 3.75)
+    );
+    let coarse = goals_from_the_same_start(&sc, 11, 7.5);
+    let mut plain = coarse.controller();
+    let (s, _) = simulate_with(&coarse, &mut plain);
+    assert!(
+        !matches!(s.outcome, Outcome::Completed),
+        "completes on the coarse grid"
+    );
+    let searches = |c: &Controller| {
+        c.pivot_searches()
+            .iter()
+            .map(|r| (r.found, r.expanded))
+            .collect::<Vec<_>>()
+    };
+    let coarse_searches = searches(&plain);
+    let fine = goals_from_the_same_start(&sc, 21, 3.75);
+    let mut controller = fine.controller();
+    let (s, rows) = simulate_with(&fine, &mut controller);
+    assert_eq!(
+        s.outcome,
+        Outcome::Completed,
+        "{:?}; searches (found, expanded): coarse {coarse_searches:?}, fine {:?}",
+        s.events.last(),
+        searches(&controller)
+    );
+    assert!(controller.pivot_searches().iter().any(|r| r.found));
+    assert!(
+        rows.windows(2)
+            .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+            .all(|w| w[1].min_clearance >= 0.0),
+        "a step of an escape left H"
+    );
+}

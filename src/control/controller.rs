@@ -2986,9 +2986,10 @@ impl Controller {
             max_tests: tuning.max_tests,
             time_weight_m_per_s: tuning.time_weight_m_per_s,
             s_weight_m_per_s: 2e-3,
-            // Cells of 3 mm, 2° and 1 s of path: on the benchmark's failures (offline, from
-            // where the run without the planner stopped) the same plans as 1.5 mm, 1° and 0.5 s,
-            // several of them shorter (58 s of motion against 118 s on trial 1).
+            // Cells of `pivot_cell` (3 mm, 2° and 1 s of path by default): on the benchmark's
+            // failures (offline, from where the run without the planner stopped) the same plans
+            // as 1.5 mm, 1° and 0.5 s, several of them shorter (58 s of motion against 118 s on
+            // trial 1).
             cell: (
                 tuning.cell.0 * cell_scale,
                 tuning.cell.1 * cell_scale,

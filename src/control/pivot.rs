@@ -23,8 +23,9 @@
 //! unstable for the other. Both are checked against the ideal model's shape rate in the tests below.
 //!
 //! # The planner
-//! A best-first search over states (h, θ_R, s) kept exactly, deduplicated on cells of 1.5 mm of h,
-//! 1° of θ_R and half a second of path, within 20δt behind the current s and up to the pinch. From
+//! A best-first search over states (h, θ_R, s) kept exactly, deduplicated on cells
+//! (`ControllerParams::pivot_cell`: 3 mm of h, 2° of θ_R and 1 s of path by default), within 20δt
+//! behind the current s and up to the pinch. From
 //! a node, every child is checked on the model, the shape inside H with the escapes' room at every
 //! step of every pivot (RK4 in steps of 0.1 s of path) and along every slide (each millimetre):
 //! * slide h to one of six places spread over its piece of LL', or stay;
@@ -38,7 +39,13 @@
 //!
 //! The goals are the start search's candidates (`StartSearch::goals_at`) at the corners and turn
 //! middles in range: shape poses from which tracking alone keeps LL' ≥ 2w until twice the
-//! look-ahead past the pinch. A node is ranked by where a pivot to each goal's path parameter
+//! look-ahead past the pinch, on a grid of `pivot_goal_offsets` places along each sheet edge and
+//! headings every `pivot_goal_step_deg` within ±90° of straight into the sheet (21 and 3.75° by
+//! default, four times the start search's 11 and 7.5°). The goals that clear are thin sets in
+//! that grid: on the coarser grid the benchmark's failed searches got within 1 cm of a goal
+//! pose without a tracking test from there clearing, or spent their 1000 expansions still
+//! improving; a search allowed ten times the expansions found plans for 6 of 8 of them, of
+//! 220–570 s of motion, mostly more than the escape had left (README, *Switching points*). A node is ranked by where a pivot to each goal's path parameter
 //! would take it (integrated without H, 1 s steps): the weighted distance there to that
 //! parameter's nearest goal (across its g, 0.3 × along it, 3a per radian), plus 2 mm per second of
 //! path to get there, plus 0.2 mm per second of motion spent (slides at their servo's pace to
