@@ -679,3 +679,98 @@ fn outputs_are_never_written_over_what_a_command_reads() {
         "a finished run's rows\n"
     );
 }
+
+#[test]
+fn paper_refuses_trial_counts_out_of_range_and_robot_bases_that_are_not_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = |args: &[&str]| {
+        let mut c = bin();
+        c.arg("paper")
+            .args(args)
+            .arg("--scenarios")
+            .arg(repo("scenarios"))
+            .arg("--out")
+            .arg(dir.path().join("p"));
+        c
+    };
+    for (flag, value) in [
+        ("--hexagon-trials", "0"),
+        ("--switch-trials", "0"),
+        ("--hexagon-trials", "2000000"),
+        ("--random-paths", "1000001"),
+    ] {
+        let err = refused(&mut paper(&[flag, value]));
+        assert!(
+            err.contains(&format!("{flag} = {value}")) && err.contains("1000000"),
+            "{err}"
+        );
+    }
+    let q = repo("scenarios/switch_q.toml");
+    let err = refused(&mut paper(&["--robot", q.to_str().unwrap()]));
+    assert!(
+        err.contains("sets [path]") && err.contains("switch_q.toml, line"),
+        "{err}"
+    );
+    let robot = repo("scenarios/realistic_robot.toml");
+    let r = robot.to_str().unwrap();
+    let err = refused(&mut paper(&["--robot", r, "--robot", r]));
+    assert!(err.contains("named twice"), "{err}");
+    let other = dir.path().join("realistic_robot.toml");
+    std::fs::copy(&robot, &other).unwrap();
+    let err = refused(&mut paper(&[
+        "--robot",
+        r,
+        "--robot",
+        other.to_str().unwrap(),
+    ]));
+    assert!(err.contains("is named 'realistic_robot' too"), "{err}");
+    assert!(
+        !dir.path().join("p").exists(),
+        "nothing is written before the job is checked"
+    );
+}
+
+#[test]
+fn search_start_lists_each_pose_once_and_reads_scenarios_with_distributions() {
+    let run = |args: &[&str]| {
+        let o = bin().arg("search-start").args(args).output().expect("runs");
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    // A step of 360° tries 0°, 360° and −360° on each edge: one pose, listed once, wrapped.
+    let q = repo("scenarios/switch_q.toml");
+    let (code, out, err) = run(&[
+        q.to_str().unwrap(),
+        "--theta-range-deg",
+        "180",
+        "--theta-step-deg",
+        "360",
+        "--offsets-per-edge",
+        "1",
+        "--top",
+        "10",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains(": 4 candidate starts in H"), "{out}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("  edge")).count(), 4);
+    assert!(!out.contains("360.0") && !out.contains("540.0"), "{out}");
+    // Distributions: searched at the nominal values, with a note; a drawn path needs --trial.
+    let r = repo("scenarios/switch_r_closed_loop.toml");
+    let (code, out, err) = run(&[r.to_str().unwrap(), "--top", "1"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("searching its nominal scenario") && err.contains("more"),
+        "{err}"
+    );
+    assert!(out.contains("candidate starts in H"), "{out}");
+    let bench = repo("scenarios/bench/random_paths.toml");
+    let (code, _, err) = run(&[bench.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("path.waypoints") && err.contains("--trial N"),
+        "{err}"
+    );
+}
