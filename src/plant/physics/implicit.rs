@@ -239,7 +239,43 @@ struct Evaluated {
 impl Contact {
     /// The deflection at velocities x.
     fn z(&self, x: &[f64; MAX_DOFS]) -> V3 {
-        let mut z = V3::new(self.offset[0], self.offset[1], self.offset[2]);
+        let start = V3::new(self.offset[0], self.offset[1], self.offset[2]);
+        match self.n {
+            3 => self.accumulate::<3>(start, x),
+            4 => self.accumulate::<4>(start, x),
+            7 => self.accumulate::<7>(start, x),
+            _ => self.accumulate_any(start, x),
+        }
+    }
+
+    /// The change of z along a direction d (no offset).
+    fn dz(&self, d: &[f64; MAX_DOFS]) -> V3 {
+        match self.n {
+            3 => self.accumulate::<3>(V3::zeros(), d),
+            4 => self.accumulate::<4>(V3::zeros(), d),
+            7 => self.accumulate::<7>(V3::zeros(), d),
+            _ => self.accumulate_any(V3::zeros(), d),
+        }
+    }
+
+    /// `start + G x` with the contact's N variables known at compile time: the operations of
+    /// [`Self::accumulate_any`] in its order (the plant's contacts have 3, 4 or 7 variables: a
+    /// body; a body and a spin; two bodies and a spin).
+    #[inline(always)]
+    fn accumulate<const N: usize>(&self, start: V3, x: &[f64; MAX_DOFS]) -> V3 {
+        let mut z = start;
+        for j in 0..N {
+            let v = x[self.idx[j]];
+            z.x += self.gx[j] * v;
+            z.y += self.gy[j] * v;
+            z.z += self.gz[j] * v;
+        }
+        z
+    }
+
+    /// `start + G x` over the contact's variables.
+    fn accumulate_any(&self, start: V3, x: &[f64; MAX_DOFS]) -> V3 {
+        let mut z = start;
         for j in 0..self.n {
             let v = x[self.idx[j]];
             z.x += self.gx[j] * v;
@@ -249,16 +285,65 @@ impl Contact {
         z
     }
 
-    /// The change of z along a direction d (no offset).
-    fn dz(&self, d: &[f64; MAX_DOFS]) -> V3 {
-        let mut z = V3::zeros();
-        for j in 0..self.n {
-            let v = d[self.idx[j]];
-            z.x += self.gx[j] * v;
-            z.y += self.gy[j] * v;
-            z.z += self.gz[j] * v;
+    /// `g += Gᵀ d` (a contact's part of the gradient), N as in [`Self::accumulate`].
+    #[inline(always)]
+    fn scatter<const N: usize>(&self, d: V3, g: &mut [f64; MAX_DOFS]) {
+        for j in 0..N {
+            g[self.idx[j]] += self.gx[j] * d.x + self.gy[j] * d.y + self.gz[j] * d.z;
         }
-        z
+    }
+
+    /// `g += Gᵀ d` over the contact's variables.
+    fn scatter_any(&self, d: V3, g: &mut [f64; MAX_DOFS]) {
+        for j in 0..self.n {
+            g[self.idx[j]] += self.gx[j] * d.x + self.gy[j] * d.y + self.gz[j] * d.z;
+        }
+    }
+
+    /// The lower triangle of `Gᵀ H G` added to `hm` (H the 3 × 3 symmetric
+    /// `[xx, xy, xz, yy, yz, zz]`), N as in [`Self::accumulate`]; see [`Self::add_hessian_any`].
+    #[inline(always)]
+    fn add_hessian<const N: usize>(&self, hh: [f64; 6], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
+        let [hxx, hxy, hxz, hyy, hyz, hzz] = hh;
+        let ascending = self.idx[..N].windows(2).all(|w| w[0] < w[1]);
+        for a in 0..N {
+            let ta = hxx * self.gx[a] + hxy * self.gy[a] + hxz * self.gz[a];
+            let tb = hxy * self.gx[a] + hyy * self.gy[a] + hyz * self.gz[a];
+            let tc = hxz * self.gx[a] + hyz * self.gy[a] + hzz * self.gz[a];
+            let row = &mut hm[self.idx[a]];
+            if ascending {
+                for b in 0..=a {
+                    row[self.idx[b]] += ta * self.gx[b] + tb * self.gy[b] + tc * self.gz[b];
+                }
+            } else {
+                for b in 0..N {
+                    if self.idx[b] <= self.idx[a] {
+                        row[self.idx[b]] += ta * self.gx[b] + tb * self.gy[b] + tc * self.gz[b];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The lower triangle of `Gᵀ H G` added to `hm` over the contact's variables. A contact's
+    /// variables ascend (`rows`: one body's three, the other's, the spin), so its part of the
+    /// lower triangle is b ≤ a; otherwise each pair is tested.
+    fn add_hessian_any(&self, hh: [f64; 6], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
+        let [hxx, hxy, hxz, hyy, hyz, hzz] = hh;
+        let ascending = self.idx[..self.n].windows(2).all(|w| w[0] < w[1]);
+        for a in 0..self.n {
+            // (H G)_a
+            let ta = hxx * self.gx[a] + hxy * self.gy[a] + hxz * self.gz[a];
+            let tb = hxy * self.gx[a] + hyy * self.gy[a] + hyz * self.gz[a];
+            let tc = hxz * self.gx[a] + hyz * self.gy[a] + hzz * self.gz[a];
+            let row = &mut hm[self.idx[a]];
+            let upto = if ascending { a + 1 } else { self.n };
+            for b in 0..upto {
+                if ascending || self.idx[b] <= self.idx[a] {
+                    row[self.idx[b]] += ta * self.gx[b] + tb * self.gy[b] + tc * self.gz[b];
+                }
+            }
+        }
     }
 
     fn zone(&self) -> f64 {
@@ -721,8 +806,11 @@ impl Problem {
         for c in &self.contacts {
             let e = c.eval_at(c.z(x));
             let d = c.gradient_of(&e) * c.weight;
-            for j in 0..c.n {
-                g[c.idx[j]] += c.gx[j] * d.x + c.gy[j] * d.y + c.gz[j] * d.z;
+            match c.n {
+                3 => c.scatter::<3>(d, g),
+                4 => c.scatter::<4>(d, g),
+                7 => c.scatter::<7>(d, g),
+                _ => c.scatter_any(d, g),
             }
             self.evaluated.push(e);
         }
@@ -754,22 +842,12 @@ impl Problem {
             } else {
                 c.eval_at(c.z(x))
             };
-            let [hxx, hxy, hxz, hyy, hyz, hzz] = c.hessian_of(&e).map(|v| v * c.weight);
-            // A contact's variables ascend (`rows`: one body's three, the other's, the spin), so
-            // its part of the lower triangle is b ≤ a; otherwise each pair is tested.
-            let ascending = c.idx[..c.n].windows(2).all(|w| w[0] < w[1]);
-            for a in 0..c.n {
-                // (H G)_a
-                let ta = hxx * c.gx[a] + hxy * c.gy[a] + hxz * c.gz[a];
-                let tb = hxy * c.gx[a] + hyy * c.gy[a] + hyz * c.gz[a];
-                let tc = hxz * c.gx[a] + hyz * c.gy[a] + hzz * c.gz[a];
-                let row = &mut hm[c.idx[a]];
-                let upto = if ascending { a + 1 } else { c.n };
-                for b in 0..upto {
-                    if ascending || c.idx[b] <= c.idx[a] {
-                        row[c.idx[b]] += ta * c.gx[b] + tb * c.gy[b] + tc * c.gz[b];
-                    }
-                }
+            let hh = c.hessian_of(&e).map(|v| v * c.weight);
+            match c.n {
+                3 => c.add_hessian::<3>(hh, hm),
+                4 => c.add_hessian::<4>(hh, hm),
+                7 => c.add_hessian::<7>(hh, hm),
+                _ => c.add_hessian_any(hh, hm),
             }
         }
         for (v, s) in &self.scalars {
@@ -1231,6 +1309,56 @@ mod tests {
 
     /// The proptest below's case that made Newton zigzag (steps of 1e-5, 50 iterations) while damped
     /// steps stopped at 1 % of the slope instead of the minimum along the line.
+    #[test]
+    fn the_fixed_size_contact_maps_are_the_general_ones_to_the_bit() {
+        // The contacts of 3, 4 and 7 variables (a body; a body and a spin; two bodies and a spin)
+        // go through loops of a size known at compile time: their deflection, gradient and Hessian
+        // parts must be the general loops' bits.
+        let points = [
+            (0.03, 0.02, 0.4),
+            (-0.03, -0.02, 0.3),
+            (0.05, -0.07, 0.2),
+            (0.031, -0.021, 0.4),
+            (-0.029, 0.019, 0.3),
+            (-0.05, 0.07, 0.2),
+        ];
+        let v = [1e-3, -2e-3, 0.03, 4e-4, 5e-4, -0.01, 0.7, -0.4];
+        let (p, _) = two_bodies(&v, &points, &[0.5, -0.3]);
+        let x: [f64; MAX_DOFS] = std::array::from_fn(|i| 0.37 * (i as f64) - 1.1);
+        let hh = [2.0, -0.3, 0.1, 1.5, 0.2, 0.7];
+        let d = V3::new(0.3, -1.7, 0.9);
+        let sizes: Vec<usize> = p.contacts.iter().map(|c| c.n).collect();
+        assert!([3, 4, 7].iter().all(|n| sizes.contains(n)), "{sizes:?}");
+        for c in &p.contacts {
+            let bits = |z: V3| [z.x, z.y, z.z].map(f64::to_bits);
+            let start = V3::new(c.offset[0], c.offset[1], c.offset[2]);
+            assert_eq!(bits(c.z(&x)), bits(c.accumulate_any(start, &x)));
+            assert_eq!(bits(c.dz(&x)), bits(c.accumulate_any(V3::zeros(), &x)));
+            let (mut g1, mut g2) = ([0.1; MAX_DOFS], [0.1; MAX_DOFS]);
+            match c.n {
+                3 => c.scatter::<3>(d, &mut g1),
+                4 => c.scatter::<4>(d, &mut g1),
+                7 => c.scatter::<7>(d, &mut g1),
+                _ => c.scatter_any(d, &mut g1),
+            }
+            c.scatter_any(d, &mut g2);
+            assert_eq!(g1.map(f64::to_bits), g2.map(f64::to_bits));
+            let (mut h1, mut h2) = ([[0.2; MAX_DOFS]; MAX_DOFS], [[0.2; MAX_DOFS]; MAX_DOFS]);
+            match c.n {
+                3 => c.add_hessian::<3>(hh, &mut h1),
+                4 => c.add_hessian::<4>(hh, &mut h1),
+                7 => c.add_hessian::<7>(hh, &mut h1),
+                _ => c.add_hessian_any(hh, &mut h1),
+            }
+            c.add_hessian_any(hh, &mut h2);
+            assert_eq!(
+                h1.map(|r| r.map(f64::to_bits)),
+                h2.map(|r| r.map(f64::to_bits))
+            );
+            assert_ne!(h1, [[0.2; MAX_DOFS]; MAX_DOFS]);
+        }
+    }
+
     #[test]
     fn a_hard_case_converges() {
         let v = [
