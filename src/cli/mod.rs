@@ -43,7 +43,7 @@ pub(crate) enum Command {
     Paper(paper::Args),
     /// Run one trial and write its trajectory CSV (one row per camera frame); exit 0 only for a success.
     Simulate(simulate::Args),
-    /// Search start poses (and sheet reference points) for which a path meets no switching point.
+    /// Search start poses at every sheet edge for which a path meets no switching point.
     SearchStart(search_start::Args),
     /// Run a scenario as a Monte Carlo batch: trials.csv, summary.csv.
     Batch(batch::Args),
