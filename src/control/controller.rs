@@ -15,6 +15,11 @@ use super::tube::{place_policy, Tube};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
+/// How much longer than the length it is compared with LL′ must stay in a coarse look-ahead for
+/// its answer to stand (m); otherwise the look-ahead is run again at the fine step. A coarse step's
+/// estimated error is at most 0.1 mm (`Predictor::rollout_watched`), and 3 s hold at most six.
+const COARSE_MARGIN_M: f64 = 1e-3;
+
 /// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
 const MODEL_ROOM_M: f64 = 2.5e-4;
 
@@ -1224,14 +1229,36 @@ impl Controller {
     /// Tracking run on the model for `look` seconds from (shape, s): the turn's plan through the
     /// rest of the turn, `alpha_policy` after it.
     fn tracking_rollout(&self, shape: Pose2, s: f64, look: f64) -> super::Rollout {
-        // Its answers are LL′'s length against `switch_length_m` (a switching point) and 2w (clear).
-        let coarse = Some(super::Coarse {
-            max_step: self.params.lookahead_max_step_s,
-            watch: self
-                .params
-                .switch_length_m
-                .max(2.0 * self.params.escape_clearance_m),
-        });
+        // Its answers are LL′'s length against `switch_length_m` (a switching point) and 2w
+        // (clear). The coarse run is kept only when it is clear by `COARSE_MARGIN_M` more; any other
+        // answer (a closing, a near one, H left) is the fine run's, so every switching point and
+        // every "not clear" is decided on the fine step's shapes.
+        let watch = self
+            .params
+            .switch_length_m
+            .max(2.0 * self.params.escape_clearance_m)
+            + COARSE_MARGIN_M;
+        if self.params.lookahead_max_step_s > self.params.lookahead_step_s {
+            let coarse = super::Coarse {
+                max_step: self.params.lookahead_max_step_s,
+                watch,
+            };
+            let r = self.tracking_rollout_with(shape, s, look, Some(coarse));
+            if r.stayed_in_h && r.min_length >= watch {
+                return r;
+            }
+        }
+        self.tracking_rollout_with(shape, s, look, None)
+    }
+
+    /// [`Self::tracking_rollout`] at the fine step throughout, or with `coarse` steps.
+    fn tracking_rollout_with(
+        &self,
+        shape: Pose2,
+        s: f64,
+        look: f64,
+        coarse: Option<super::Coarse>,
+    ) -> super::Rollout {
         let Some((k, pol)) = self.turn_policy_at(s) else {
             let pol = self.policy(self.params.alpha_policy);
             return self.predictor().rollout_watched(
