@@ -541,32 +541,32 @@ fn view_names_a_folder_and_a_pose_that_is_not_a_number() {
         .arg(dir.path().join("v.html"))
         .assert()
         .success();
-    // x_p of the second row (line 3) made NaN.
-    let mut rd = csv::Reader::from_path(&csv).unwrap();
-    let header = rd.headers().unwrap().clone();
-    let col = header.iter().position(|c| c == "x_p").unwrap();
-    let mut wr = csv::Writer::from_path(dir.path().join("nan.csv")).unwrap();
-    wr.write_record(&header).unwrap();
-    for (k, r) in rd.records().enumerate() {
-        let r = r.unwrap();
-        let cells: Vec<&str> = r
-            .iter()
-            .enumerate()
-            .map(|(i, c)| if k == 1 && i == col { "NaN" } else { c })
-            .collect();
-        wr.write_record(&cells).unwrap();
+    // x_p, then t, of the second row (line 3) made NaN.
+    for name in ["x_p", "t"] {
+        let mut rd = csv::Reader::from_path(&csv).unwrap();
+        let header = rd.headers().unwrap().clone();
+        let col = header.iter().position(|c| c == name).unwrap();
+        let bad = dir.path().join(format!("nan_{name}.csv"));
+        let mut wr = csv::Writer::from_path(&bad).unwrap();
+        wr.write_record(&header).unwrap();
+        for (k, r) in rd.records().enumerate() {
+            let r = r.unwrap();
+            let cells: Vec<&str> = r
+                .iter()
+                .enumerate()
+                .map(|(i, c)| if k == 1 && i == col { "NaN" } else { c })
+                .collect();
+            wr.write_record(&cells).unwrap();
+        }
+        wr.flush().unwrap();
+        let page = dir.path().join(format!("v_{name}.html"));
+        let err = refused(bin().arg("view").arg(&bad).arg("--out").arg(&page));
+        assert!(
+            err.contains("line 3") && err.contains(&format!("{name} = NaN")),
+            "{err}"
+        );
+        assert!(!page.exists());
     }
-    wr.flush().unwrap();
-    let csv = dir.path().join("nan.csv");
-    let err = refused(
-        bin()
-            .arg("view")
-            .arg(&csv)
-            .arg("--out")
-            .arg(dir.path().join("v2.html")),
-    );
-    assert!(err.contains("line 3") && err.contains("x_p = NaN"), "{err}");
-    assert!(!dir.path().join("v2.html").exists());
 }
 
 #[test]

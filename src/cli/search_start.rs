@@ -52,6 +52,15 @@ pub(crate) struct Args {
     pub(crate) top: usize,
 }
 
+/// A count as a whole number, or in powers of ten when it has more digits than anyone reads.
+fn count(x: f64) -> String {
+    if x < 1e12 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
 impl Args {
     /// The grid the flags ask for, or why it is refused (naming the flag and its value).
     pub(crate) fn grid(&self) -> anyhow::Result<StartGrid> {
@@ -74,9 +83,11 @@ impl Args {
         if cells > MAX_CELLS as f64 {
             bail!(
                 "--offsets-per-edge {n}, --theta-range-deg {range}, --theta-step-deg {step}: \
-                 4 edges × {n} offsets × {headings} headings is {cells:.0} cells, more than the \
+                 4 edges × {n} offsets × {} headings is {} cells, more than the \
                  {MAX_CELLS} a search may try (about a millisecond each); take a larger step or \
-                 fewer offsets"
+                 fewer offsets",
+                count(headings),
+                count(cells)
             );
         }
         Ok(StartGrid {

@@ -55,6 +55,7 @@ pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>>
         // The page draws the true poses; a pose that is not a number cannot be drawn (a run that
         // diverged ends its finite rows on the line before).
         let pose = [
+            ("t", r.t),
             ("x_p", r.x_p),
             ("y_p", r.y_p),
             ("theta_p", r.theta_p),
@@ -67,7 +68,8 @@ pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>>
         ];
         if let Some((name, v)) = pose.iter().find(|(_, v)| !v.is_finite()) {
             bail!(
-                "'{}' line {}: {name} = {v}: the pose is not finite, and the page cannot draw it",
+                "'{}' line {}: {name} = {v}: the time or pose is not finite, and the page cannot \
+                 draw it",
                 path.display(),
                 k + 2
             );
@@ -77,10 +79,7 @@ pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>>
     if rows.is_empty() {
         bail!("'{}' holds no trajectory rows", path.display());
     }
-    if let Some(k) = rows
-        .windows(2)
-        .position(|w| w[1].t < w[0].t || w[1].t.is_nan())
-    {
+    if let Some(k) = rows.windows(2).position(|w| w[1].t < w[0].t) {
         bail!(
             "'{}' line {}: time t = {} goes back from {} on the line before",
             path.display(),
