@@ -233,11 +233,11 @@ impl Predictor<'_> {
     /// through them, and the fine step elsewhere. Without `coarse` it is [`Self::rollout`].
     ///
     /// Why a coarse step cannot hide a closing of LL′ below `watch`: the ball of radius c (the
-    /// smallest wheel clearance, [`Region::min_clearance`]) about the shape lies in H's slice at
+    /// smallest wheel clearance, `Region::min_clearance`) about the shape lies in H's slice at
     /// θ_R (a hand's clearance is its distance to the sheet's edge, a foot's a lower bound of its
     /// distance to the sheet), so LL′, which holds the shape, is at least 2c long. Every patch's
     /// point moves over the sheet at most at |ẋ_R| + |θ̇_R|·r, r the farthest wheel's lever plus
-    /// the footprint's turning half-diagonal ([`Region::clearance_lever`]), so c falls at most that
+    /// the footprint's turning half-diagonal (`Region::clearance_lever`), so c falls at most that
     /// fast. A step of length H is coarse only when `COARSE_RATE_MARGIN`·v·H ≤ c − watch/2, v the
     /// larger of that speed at the step's start and at its midpoint (the two rates the midpoint
     /// rule evaluates): then c stays above watch/2 and LL′ above `watch` through the step, unless
@@ -246,7 +246,10 @@ impl Predictor<'_> {
     /// wheels or sheet edges than its start's (where α = k_p·t_mid jumps). So every shape at
     /// which the fine rollout's LL′ is shorter than `watch` lies in a stretch this one takes at
     /// the fine step, up to the difference the coarse steps made to the shape before it (the
-    /// midpoint rule's error: the shape servo's 1 s time constant at 0.5 s steps).
+    /// midpoint rule's error: the shape servo's 1 s time constant at 0.5 s steps), which each
+    /// coarse step keeps under `COARSE_STEP_ERROR_M` by its own estimate. A caller that must answer
+    /// as the fine rollout does near its thresholds runs that one where this one comes close
+    /// (`Controller::tracking_rollout`).
     #[allow(clippy::too_many_arguments)]
     pub fn rollout_watched(
         &self,
