@@ -175,12 +175,13 @@ pub(crate) fn run(args: Args) -> anyhow::Result<ExitCode> {
     // Before running: the trajectory must not be written over what the run reads.
     // The batch's own files and its per-trial folders (loci, trajectories) are its record.
     let batch_files = args.batch.as_ref().map(|d| {
+        let [loci, trajectories] = crate::batch::TRIAL_FOLDERS.map(|f| d.join(f));
         [
             d.join("trials.csv"),
             d.join("batch.toml"),
             d.join("summary.csv"),
-            d.join("loci"),
-            d.join("trajectories"),
+            loci,
+            trajectories,
         ]
     });
     let scenario_files = args
@@ -423,14 +424,15 @@ fn report(sc: &Scenario, result: &TrialResult, n_rows: usize, wall: f64, out: &P
         n_rows,
         out.display()
     );
-    let goal_reached = m.goal_position_error_m <= sim.goal_tolerance_m
-        && m.goal_angle_error_rad <= sim.goal_tolerance_deg.to_radians();
+    let goal_reached = m.goal_reached(sim.goal_tolerance_m, sim.goal_tolerance_deg.to_radians());
     println!(
         "  goal {}: {:.4} m and {:.2}° from it (tolerance {} m, {}°)",
         if goal_reached {
             "reached"
-        } else {
+        } else if m.success {
             "not reached"
+        } else {
+            "not reached (the path did not complete)"
         },
         m.goal_position_error_m,
         m.goal_angle_error_rad.to_degrees(),
