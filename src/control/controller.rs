@@ -120,9 +120,9 @@ pub struct ControllerParams {
     /// The pivot planner's goal poses per sheet edge at each path parameter it steers to (the
     /// start search's grid: offsets spread along each edge, headings within ±90° of straight into
     /// the sheet every `pivot_goal_step_deg`, each kept when tracking from it clears the pinch).
-    /// 21 and 3.75° by default (four times the start search's 11 and 7.5°: on the benchmark's
-    /// failures the nearest goal is nearer, and a plan is found where the coarser grid's search
-    /// spent its expansions; README). Range 1–101.
+    /// 11 and 7.5° by default (the start search's). Four times as fine (21, 3.75°) completed
+    /// benchmark trials 12 and 27 as well but lost trial 52, so it is not the default (README).
+    /// Range 1–101.
     pub pivot_goal_offsets: u32,
     /// Step of the pivot planner's goal headings (deg). Range 0.5–45.
     pub pivot_goal_step_deg: f64,
@@ -224,8 +224,8 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             pivot_planner: true,
             pivot_expansions: 1000,
-            pivot_goal_offsets: 21,
-            pivot_goal_step_deg: 3.75,
+            pivot_goal_offsets: 11,
+            pivot_goal_step_deg: 7.5,
             pivot_cell: [3e-3, 2.0, 1.0],
             pivot_cycle_repeats: 0,
             // A slide's time constant of 0.1 s, at most 5 cm/s (every wheel at 4.2 rad/s for
