@@ -14,11 +14,14 @@ fn scenario(name: &str) -> Scenario {
     Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The run's rows, with the look-ahead's longest step at its default or at the fine step.
+/// The coarse step the tests compare (s): the longest the key allows before the servo's 1 s.
+const COARSE_S: f64 = 0.5;
+
+/// The run's rows, with the look-ahead's longest step at its default (the fine step) or coarse.
 fn rows(sc: &Scenario, plant: PlantKind, loop_kind: LoopKind, fine: bool) -> Vec<TrajectoryRow> {
     let mut setup = sc.trial(plant, loop_kind);
-    if fine {
-        setup.controller.lookahead_max_step_s = setup.controller.lookahead_step_s;
+    if !fine {
+        setup.controller.lookahead_max_step_s = COARSE_S;
     }
     let mut out = Vec::new();
     run_trial(&setup, |r| out.push(r)).expect("a valid trial");
@@ -26,10 +29,12 @@ fn rows(sc: &Scenario, plant: PlantKind, loop_kind: LoopKind, fine: bool) -> Vec
 }
 
 #[test]
-fn the_coarse_look_ahead_is_the_default_and_coarser_than_its_fine_step() {
+fn the_coarse_look_ahead_is_off_by_default_and_coarser_than_its_fine_step_when_on() {
+    // Off by default: it moves one closed-loop physics random path (README).
     let sc = scenario("hexagon");
     let c = sc.file.controller;
-    assert!(c.lookahead_max_step_s >= 5.0 * c.lookahead_step_s, "{c:?}");
+    assert!(c.lookahead_max_step_s <= c.lookahead_step_s, "{c:?}");
+    assert!(COARSE_S >= 5.0 * c.lookahead_step_s, "{c:?}");
 }
 
 #[test]

@@ -46,8 +46,11 @@ pub struct ControllerParams {
     /// `lookahead_step_s` up to this long wherever LL′ provably stays longer than the lengths it is
     /// compared with (`switch_length_m`, 2·`escape_clearance_m`) through the step
     /// (`Predictor::rollout_watched`), and `lookahead_step_s` elsewhere. Equal to
-    /// `lookahead_step_s`, every step is that. Range `lookahead_step_s`–1 s (the servo's 1 s time
-    /// constant).
+    /// `lookahead_step_s` (the default) or shorter, every step is that. Range 1e-4–1 s (the servo's
+    /// 1 s time constant). Off by default: at 0.5 s it gives the same bytes on every committed scenario but
+    /// turns one closed-loop physics random path (trial 6 of the paper job's prior
+    /// `random_paths_closed_loop`) from completed to `no_escape_direction` (README, *The
+    /// look-ahead's step*).
     pub lookahead_max_step_s: f64,
     /// A switching point is declared when LL' would become shorter than this within the look-ahead (m).
     /// Range 0–1 m (no region H is longer).
@@ -208,7 +211,7 @@ impl Default for ControllerParams {
             control_period_s: 0.05,
             lookahead_s: 3.0,
             lookahead_step_s: 0.05,
-            lookahead_max_step_s: 0.5,
+            lookahead_max_step_s: 0.05,
             switch_length_m: 0.002,
             escape_clearance_m: 0.003,
             bracket_dt_s: 3.0,

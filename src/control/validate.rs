@@ -15,7 +15,7 @@ impl ControllerParams {
         bounds::range(
             "lookahead_max_step_s",
             self.lookahead_max_step_s,
-            self.lookahead_step_s,
+            1e-4,
             1.0,
             "s",
         )?;
