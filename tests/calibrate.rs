@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use assert_cmd::Command;
 use mobipulator::batch::journal::frame;
 use mobipulator::calibrate::evaluate::{identity, JOURNAL};
-use mobipulator::calibrate::Calibration;
+use mobipulator::calibrate::{Calibration, OUTPUTS};
 
 fn bin() -> Command {
     Command::cargo_bin("mobipulator").expect("binary built")
@@ -17,8 +17,6 @@ fn bin() -> Command {
 fn repo(p: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(p)
 }
-
-const OUTPUTS: [&str; 4] = ["samples.csv", "best.toml", "table.md", "profile.svg"];
 
 fn calibrate(file: &Path, out: &Path, jobs: &str, resume: bool) -> String {
     let mut c = bin();

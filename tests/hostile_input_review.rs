@@ -31,6 +31,17 @@ fn refused(cmd: &mut Command) -> String {
     err
 }
 
+/// Runs `simulate` with `args` and expects it to run (exit 0, a success, or 1, another outcome),
+/// not to be refused.
+fn simulated(args: &[&std::ffi::OsStr]) {
+    let o = bin().arg("simulate").args(args).output().expect("runs");
+    assert!(
+        matches!(o.status.code(), Some(0 | 1)),
+        "simulate {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// The R turn of `tests/common`, with a drawn θ_R, on the kinematic plant: a trial takes a few ms.
 fn tiny(dir: &Path) -> PathBuf {
     let p = dir.join("tiny_turn.toml");
@@ -204,18 +215,11 @@ fn start_keys_the_start_search_replaces_are_refused_where_the_file_sets_both() {
     .unwrap();
     let derived = dir.path().join("derived.toml");
     std::fs::write(&derived, "base = \"base.toml\"\n[start]\nauto = true\n").unwrap();
-    let o = bin()
-        .arg("simulate")
-        .arg(&derived)
-        .arg("--out")
-        .arg(dir.path().join("t.csv"))
-        .output()
-        .unwrap();
-    assert!(
-        matches!(o.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    simulated(&[
+        derived.as_os_str(),
+        "--out".as_ref(),
+        dir.path().join("t.csv").as_os_str(),
+    ]);
     // `--batch-seed` means nothing without `--trial`.
     let err = refused(
         bin()
@@ -250,18 +254,11 @@ fn start_keys_the_start_search_replaces_are_refused_where_the_file_sets_both() {
          theta_r_deg = -82.0\n",
     )
     .unwrap();
-    let o = bin()
-        .arg("simulate")
-        .arg(&unset)
-        .arg("--out")
-        .arg(dir.path().join("u.csv"))
-        .output()
-        .unwrap();
-    assert!(
-        matches!(o.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    simulated(&[
+        unset.as_os_str(),
+        "--out".as_ref(),
+        dir.path().join("u.csv").as_os_str(),
+    ]);
 }
 
 #[test]
@@ -526,14 +523,13 @@ fn view_names_a_folder_and_a_pose_that_is_not_a_number() {
     );
     assert!(err.contains("is a folder; give a trajectory CSV"), "{err}");
     let csv = dir.path().join("t.csv");
-    let o = bin()
-        .arg("simulate")
-        .arg(repo("scenarios/switch_q.toml"))
-        .args(["--plant", "kinematic", "--out"])
-        .arg(&csv)
-        .output()
-        .unwrap();
-    assert!(matches!(o.status.code(), Some(0 | 1)));
+    simulated(&[
+        repo("scenarios/switch_q.toml").as_os_str(),
+        "--plant".as_ref(),
+        "kinematic".as_ref(),
+        "--out".as_ref(),
+        csv.as_os_str(),
+    ]);
     bin()
         .arg("view")
         .arg(&csv)
@@ -581,18 +577,13 @@ fn outputs_are_never_written_over_what_a_command_reads() {
     )
     .unwrap();
     let traj = d.join("t.csv");
-    let o = bin()
-        .arg("simulate")
-        .arg(d.join("base.toml"))
-        .args(["--trial", "0", "--out"])
-        .arg(&traj)
-        .output()
-        .unwrap();
-    assert!(
-        matches!(o.status.code(), Some(0 | 1)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    simulated(&[
+        d.join("base.toml").as_os_str(),
+        "--trial".as_ref(),
+        "0".as_ref(),
+        "--out".as_ref(),
+        traj.as_os_str(),
+    ]);
     let before = |p: &Path| std::fs::read(p).unwrap();
     let (base, trajectory) = (before(&d.join("base.toml")), before(&traj));
 
