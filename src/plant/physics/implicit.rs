@@ -293,6 +293,17 @@ impl Contact {
         }
     }
 
+    /// `g += Gᵀ d`, at the compile-time size of the contact's 3, 4 or 7 variables when it has one.
+    #[inline(always)]
+    fn scatter_sized(&self, d: V3, g: &mut [f64; MAX_DOFS]) {
+        match self.n {
+            3 => self.scatter::<3>(d, g),
+            4 => self.scatter::<4>(d, g),
+            7 => self.scatter::<7>(d, g),
+            _ => self.scatter_any(d, g),
+        }
+    }
+
     /// `g += Gᵀ d` over the contact's variables.
     fn scatter_any(&self, d: V3, g: &mut [f64; MAX_DOFS]) {
         for j in 0..self.n {
@@ -322,6 +333,18 @@ impl Contact {
                     }
                 }
             }
+        }
+    }
+
+    /// [`Self::add_hessian`] at the compile-time size of the contact's 3, 4 or 7 variables when it
+    /// has one, else [`Self::add_hessian_any`].
+    #[inline(always)]
+    fn add_hessian_sized(&self, hh: [f64; 6], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
+        match self.n {
+            3 => self.add_hessian::<3>(hh, hm),
+            4 => self.add_hessian::<4>(hh, hm),
+            7 => self.add_hessian::<7>(hh, hm),
+            _ => self.add_hessian_any(hh, hm),
         }
     }
 
@@ -806,12 +829,7 @@ impl Problem {
         for c in &self.contacts {
             let e = c.eval_at(c.z(x));
             let d = c.gradient_of(&e) * c.weight;
-            match c.n {
-                3 => c.scatter::<3>(d, g),
-                4 => c.scatter::<4>(d, g),
-                7 => c.scatter::<7>(d, g),
-                _ => c.scatter_any(d, g),
-            }
+            c.scatter_sized(d, g);
             self.evaluated.push(e);
         }
         self.evaluated_at = Some(x.map(f64::to_bits));
@@ -843,12 +861,7 @@ impl Problem {
                 c.eval_at(c.z(x))
             };
             let hh = c.hessian_of(&e).map(|v| v * c.weight);
-            match c.n {
-                3 => c.add_hessian::<3>(hh, hm),
-                4 => c.add_hessian::<4>(hh, hm),
-                7 => c.add_hessian::<7>(hh, hm),
-                _ => c.add_hessian_any(hh, hm),
-            }
+            c.add_hessian_sized(hh, hm);
         }
         for (v, s) in &self.scalars {
             hm[*v][*v] += self.h * s.curvature(x[*v]);
@@ -1335,21 +1348,11 @@ mod tests {
             assert_eq!(bits(c.z(&x)), bits(c.accumulate_any(start, &x)));
             assert_eq!(bits(c.dz(&x)), bits(c.accumulate_any(V3::zeros(), &x)));
             let (mut g1, mut g2) = ([0.1; MAX_DOFS], [0.1; MAX_DOFS]);
-            match c.n {
-                3 => c.scatter::<3>(d, &mut g1),
-                4 => c.scatter::<4>(d, &mut g1),
-                7 => c.scatter::<7>(d, &mut g1),
-                _ => c.scatter_any(d, &mut g1),
-            }
+            c.scatter_sized(d, &mut g1);
             c.scatter_any(d, &mut g2);
             assert_eq!(g1.map(f64::to_bits), g2.map(f64::to_bits));
             let (mut h1, mut h2) = ([[0.2; MAX_DOFS]; MAX_DOFS], [[0.2; MAX_DOFS]; MAX_DOFS]);
-            match c.n {
-                3 => c.add_hessian::<3>(hh, &mut h1),
-                4 => c.add_hessian::<4>(hh, &mut h1),
-                7 => c.add_hessian::<7>(hh, &mut h1),
-                _ => c.add_hessian_any(hh, &mut h1),
-            }
+            c.add_hessian_sized(hh, &mut h1);
             c.add_hessian_any(hh, &mut h2);
             assert_eq!(
                 h1.map(|r| r.map(f64::to_bits)),
