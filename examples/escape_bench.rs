@@ -117,6 +117,13 @@ fn main() {
         let (n, step) = v.split_once(':')?;
         Some((n.parse().ok()?, step.parse().ok()?))
     });
+    // FALLBACK=n:step: `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg`.
+    let fallback: Option<(u32, f64)> = std::env::var("FALLBACK").ok().and_then(|v| {
+        let (n, step) = v.split_once(':')?;
+        Some((n.parse().ok()?, step.parse().ok()?))
+    });
+    // EXTREME=n: `controller.pivot_cycle_extreme_steps`.
+    let extreme: Option<u32> = std::env::var("EXTREME").ok().and_then(|v| v.parse().ok());
     // CELLS=m:deg:s: `controller.pivot_cell`.
     let cells: Option<[f64; 3]> = std::env::var("CELLS").ok().and_then(|v| {
         let f: Vec<f64> = v.split(':').filter_map(|x| x.parse().ok()).collect();
@@ -189,6 +196,13 @@ fn main() {
                         "every" => t.mark_every_dt = x,
                         "tests" => t.max_tests = x as usize,
                         "weight" => t.time_weight_m_per_s = x,
+                        "c1" => t.cycle_dt[0] = x,
+                        "c2" => t.cycle_dt[1] = x,
+                        "f1" => t.far_cycle_dt[0] = x,
+                        "f2" => t.far_cycle_dt[1] = x,
+                        "far" => t.far_m = x,
+                        "places" => t.cycle_places = x as usize,
+                        "extreme" => t.cycle_extreme_steps = x as usize,
                         _ => return None,
                     }
                 }
@@ -196,6 +210,12 @@ fn main() {
             })
             .collect()
     });
+    // FROM=file (lines of DUMP=file) with REPLAY=…: only those searches again, each from its
+    // trial's path with the start the run took (no start search, no run).
+    if let (Ok(from), Some(list)) = (std::env::var("FROM"), &replay) {
+        replay_from(&from, &file, list, subset.as_deref());
+        return;
+    }
     let mut ran_trials = 0usize;
     for i in 0..trials {
         if only.is_some_and(|o| o != i) || subset.as_ref().is_some_and(|l| !l.contains(&i)) {
@@ -238,6 +258,8 @@ fn main() {
             || partial.is_some()
             || after.is_some()
             || goal_grid.is_some()
+            || fallback.is_some()
+            || extreme.is_some()
             || cells.is_some()
         {
             // The start search runs the controller being measured.
@@ -300,6 +322,13 @@ fn main() {
             }
             if let Some(c) = cells {
                 sc.file.controller.pivot_cell = c;
+            }
+            if let Some(n) = extreme {
+                sc.file.controller.pivot_cycle_extreme_steps = n;
+            }
+            if let Some((n, step)) = fallback {
+                sc.file.controller.pivot_fallback_goal_offsets = n;
+                sc.file.controller.pivot_fallback_goal_step_deg = step;
             }
             if let Some((n, step)) = goal_grid {
                 sc.file.controller.pivot_goal_offsets = n;
@@ -574,6 +603,29 @@ fn main() {
                 }
             }
         }
+        // DUMP=file: each failed run's last pivot search that found nothing, a line appended
+        // (trial, the run's start pose, the search's start shape, s and pinch, its expansions),
+        // for `FROM=file`.
+        if let (Ok(dump), false) = (
+            std::env::var("DUMP"),
+            matches!(s.outcome, Outcome::Completed),
+        ) {
+            if let Some(r0) = pivots.iter().rev().find(|r| !r.found && r.goals > 0) {
+                use std::io::Write;
+                let st = sc.start_shape;
+                let (x, s0) = (r0.start_shape, r0.s_start);
+                let line = format!(
+                    "{i} {:?} {:?} {:?} {:?} {:?} {:?} {s0:?} {:?} {}\n",
+                    st.x, st.y, st.theta, x.x, x.y, x.theta, r0.s_ref, r0.expanded
+                );
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&dump)
+                    .and_then(|mut f| f.write_all(line.as_bytes()))
+                    .unwrap_or_else(|e| panic!("{dump}: {e}"));
+            }
+        }
         if let (false, Some(g)) = (
             matches!(s.outcome, Outcome::Completed),
             controller.give_up(),
@@ -731,6 +783,127 @@ fn give_up_line(
 }
 
 /// CPU time this process has used so far, every thread (user and system), in seconds.
+/// `FROM=file`: the searches `DUMP=file` saved, again with each tuning of `list` (times their
+/// expansions), from their trial's path (batch seed 1) started at the pose the run took.
+fn replay_from(
+    from: &str,
+    template_file: &std::path::Path,
+    list: &[(f64, PivotTuning)],
+    subset: Option<&[usize]>,
+) {
+    let text = std::fs::read_to_string(from).unwrap_or_else(|e| panic!("{from}: {e}"));
+    let base = std::fs::read_to_string(template_file).unwrap_or_else(|e| panic!("{e}"));
+    let (mut found, mut total) = (vec![0usize; list.len()], 0usize);
+    let mut motions: Vec<Vec<f64>> = vec![Vec::new(); list.len()];
+    for line in text.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if f.len() != 10 {
+            continue;
+        }
+        let n = |k: usize| -> f64 {
+            f[k].parse()
+                .unwrap_or_else(|e| panic!("{from}: {line}: {e}"))
+        };
+        let i: usize = f[0]
+            .parse()
+            .unwrap_or_else(|e| panic!("{from}: {line}: {e}"));
+        if subset.is_some_and(|l| !l.contains(&i)) {
+            continue;
+        }
+        total += 1;
+        let start = format!(
+            "auto = false\nx_r = {:?}\ny_r = {:?}\ntheta_r_deg = {:?}",
+            n(1),
+            n(2),
+            n(3).to_degrees()
+        );
+        let dir = std::env::temp_dir().join(format!("escape_bench_from_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let tf = dir.join("t.toml");
+        std::fs::write(&tf, base.replacen("auto = true", &start, 1))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let template = Template::load(&tf).unwrap_or_else(|e| panic!("{e}"));
+        let (_, sc, _) = draw_trial(&template, 1, i);
+        let sc = sc.unwrap_or_else(|e| panic!("trial {i}: {e}"));
+        let controller = sc.controller();
+        let shape = Pose2::new(n(4), n(5), n(6));
+        let (s0, s_ref, expanded) = (n(7), n(8), n(9));
+        for (j, (k, tune)) in list.iter().enumerate() {
+            let t0 = Instant::now();
+            let c0 = process_cpu_s();
+            let m = ((expanded.max(1.0)) * k).round() as usize;
+            let (_, r) = controller.pivot_search_with(shape, s0, s_ref, m, tune);
+            if r.found {
+                found[j] += 1;
+                motions[j].push(r.motion_s);
+            }
+            if j == 0 {
+                // What bounds the parking cycles from the start.
+                let cy = &r.start_cycles;
+                let best = cy.iter().filter(|c| c.time_s > 0.0).max_by(|p, q| {
+                    (p.across_m.abs() / p.time_s).total_cmp(&(q.across_m.abs() / q.time_s))
+                });
+                let max_turn = cy.iter().map(|c| c.out_turn_rad.abs()).fold(0.0, f64::max);
+                let max_t2 = cy
+                    .iter()
+                    .map(|c| c.second_slide_m.abs())
+                    .fold(0.0, f64::max);
+                let slide_share = cy.iter().map(|c| c.slide_s).sum::<f64>()
+                    / cy.iter().map(|c| c.time_s).sum::<f64>().max(1e-12);
+                println!(
+                    "trial {i}: start: θ_R turns {:.2}°/s of path with h held; LL' piece {:.1} cm; {} cycles in H; largest pivot-out turn {:.1}°, largest second slide {:.1} cm; slides {:.0} % of the cycles' time",
+                    r.start_turn_rate.to_degrees(),
+                    100.0 * r.start_piece_m,
+                    cy.len(),
+                    max_turn.to_degrees(),
+                    100.0 * max_t2,
+                    100.0 * slide_share
+                );
+                if let Some(c) = best {
+                    println!(
+                        "trial {i}: fastest across: slide {:.1} cm, pivot {:+.1} s turning {:+.1}°, slide {:.1} cm (of a {:.1} cm piece): {:+.1} mm across, {:+.1}° net, {:.1} s ({:.1} s slides): {:.2} mm/s",
+                        100.0 * c.first_slide_m,
+                        c.out_s,
+                        c.out_turn_rad.to_degrees(),
+                        100.0 * c.second_slide_m,
+                        100.0 * c.second_piece_m,
+                        1e3 * c.across_m,
+                        c.turn_rad.to_degrees(),
+                        c.time_s,
+                        c.slide_s,
+                        1e3 * c.across_m.abs() / c.time_s
+                    );
+                }
+            }
+            println!(
+                "trial {i}: replay {j} ×{k} from s = {s0:.3} (pinch {s_ref:.3}): {}, {} moves, {:.0} s of motion; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at {}); cycles {:.2} mm/s; {} dropped, {} refused; {:.1} s wall, {:.1} s CPU",
+                if r.found { "found" } else { "none" },
+                r.moves,
+                r.motion_s,
+                r.goals,
+                r.expanded,
+                r.states,
+                r.tests,
+                100.0 * r.best_distance_m,
+                100.0 * r.start_distance_m,
+                r.best_at_expansion,
+                1e3 * r.cycle_rate_m_per_s,
+                r.dedup_dropped,
+                r.h_refused,
+                t0.elapsed().as_secs_f64(),
+                process_cpu_s() - c0
+            );
+        }
+    }
+    for (j, (k, tune)) in list.iter().enumerate() {
+        println!(
+            "replay {j} ×{k} {tune:?}: {} of {total} found; motion {:?}",
+            found[j],
+            motions[j].iter().map(|m| m.round()).collect::<Vec<_>>()
+        );
+    }
+}
+
 fn process_cpu_s() -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,

@@ -134,6 +134,16 @@ pub struct ControllerParams {
     pub pivot_goal_offsets: u32,
     /// Step of the pivot planner's goal headings (deg). Range 0.5–45.
     pub pivot_goal_step_deg: f64,
+    /// A second goal grid for the pivot planner, searched only when a search on
+    /// `pivot_goal_offsets`/`pivot_goal_step_deg` finds no plan: goal poses per sheet edge
+    /// (0: no second search). Range 0–101.
+    pub pivot_fallback_goal_offsets: u32,
+    /// Step of the second grid's goal headings (deg). Range 0.5–45.
+    pub pivot_fallback_goal_step_deg: f64,
+    /// The pivot planner's parking cycles also with their second slide as far either way as the
+    /// pivot back allows in H, found by bisection with this many halvings
+    /// (`PivotBounds::cycle_extreme_steps`); 0: none. Range 0–20.
+    pub pivot_cycle_extreme_steps: u32,
     /// The pivot planner's deduplication cells: of the hand axle's midpoint h (m), of θ_R (deg)
     /// and of the path parameter (s of path); a state whose cell a state reached before is not
     /// expanded. Ranges 0.1 mm–5 cm, 0.1–30°, 0.05–10 s.
@@ -234,6 +244,9 @@ impl Default for ControllerParams {
             pivot_expansions: 1000,
             pivot_goal_offsets: 11,
             pivot_goal_step_deg: 7.5,
+            pivot_fallback_goal_offsets: 0,
+            pivot_fallback_goal_step_deg: 3.75,
+            pivot_cycle_extreme_steps: 0,
             pivot_cell: [3e-3, 2.0, 1.0],
             pivot_cycle_repeats: 0,
             // A slide's time constant of 0.1 s, at most 5 cm/s (every wheel at 4.2 rad/s for
@@ -730,6 +743,18 @@ pub struct PivotTuning {
     pub max_tests: usize,
     /// Rank (m) per second of motion.
     pub time_weight_m_per_s: f64,
+    /// The parking cycles' pivot lengths (δt; 0: unused).
+    pub cycle_dt: [f64; 2],
+    /// The parking cycles' pivot lengths (δt; 0: unused) from a node farther than `far_m` from a
+    /// goal (none: the same as near).
+    pub far_cycle_dt: [f64; 2],
+    /// Where `far_cycle_dt` takes over (weighted distance to the nearest goal, m).
+    pub far_m: f64,
+    /// Places a cycle's slides may go to on LL'.
+    pub cycle_places: usize,
+    /// Halvings of the bisection for a cycle's second slide as far as its pivot back allows
+    /// (0: none; `PivotBounds::cycle_extreme_steps`).
+    pub cycle_extreme_steps: usize,
 }
 
 impl Default for PivotTuning {
@@ -743,6 +768,11 @@ impl Default for PivotTuning {
             mark_every_dt: 0.0,
             max_tests: 400,
             time_weight_m_per_s: 2e-4,
+            cycle_dt: [0.5, 1.0],
+            far_cycle_dt: [0.0, 0.0],
+            far_m: f64::INFINITY,
+            cycle_places: 4,
+            cycle_extreme_steps: 0,
         }
     }
 }
@@ -2960,9 +2990,23 @@ impl Controller {
             cell: (c[0], c[1].to_radians(), c[2]),
             goal_offsets: self.params.pivot_goal_offsets as usize,
             goal_step_deg: self.params.pivot_goal_step_deg,
+            cycle_extreme_steps: self.params.pivot_cycle_extreme_steps as usize,
             ..PivotTuning::default()
         };
-        self.pivot_search_with(shape, s, s_ref, expansions, &tuning)
+        let (plan, report) = self.pivot_search_with(shape, s, s_ref, expansions, &tuning);
+        if plan.is_some() || self.params.pivot_fallback_goal_offsets == 0 {
+            return (plan, report);
+        }
+        // The second grid, only where the first found nothing.
+        let fine = PivotTuning {
+            goal_offsets: self.params.pivot_fallback_goal_offsets as usize,
+            goal_step_deg: self.params.pivot_fallback_goal_step_deg,
+            ..tuning
+        };
+        match self.pivot_search_with(shape, s, s_ref, expansions, &fine) {
+            (Some(p), r) => (Some(p), r),
+            (None, _) => (None, report),
+        }
     }
 
     /// [`Controller::pivot_search`] with the bounds of `tuning` in place of the controller's own
@@ -3017,8 +3061,21 @@ impl Controller {
             max_expansions: expansions.max(1),
             slide_places: 6,
             pivot_lengths_s: vec![0.5 * dt, 2.0 * dt],
-            cycle_lengths_s: vec![0.5 * dt, dt],
-            cycle_places: 4,
+            cycle_lengths_s: tuning
+                .cycle_dt
+                .iter()
+                .filter(|&&k| k > 0.0)
+                .map(|k| k * dt)
+                .collect(),
+            far_cycle_lengths_s: tuning
+                .far_cycle_dt
+                .iter()
+                .filter(|&&k| k > 0.0)
+                .map(|k| k * dt)
+                .collect(),
+            far_m: tuning.far_m,
+            cycle_places: tuning.cycle_places,
+            cycle_extreme_steps: tuning.cycle_extreme_steps,
             cycle_repeats: {
                 let n = self.params.pivot_cycle_repeats as usize;
                 let mut k: Vec<usize> = (1..7).map(|p| 1usize << p).filter(|&k| k < n).collect();

@@ -22,7 +22,7 @@ pub use controller::{
 };
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};
-pub use pivot::{PivotBounds, PivotModel, PivotMove, PivotReport};
+pub use pivot::{CycleSurvey, PivotBounds, PivotModel, PivotMove, PivotReport};
 pub use predict::{Coarse, Predictor, Rollout, ShapePolicy};
 pub use replace::ReplaceReport;
 pub use sequence::SearchReport;

@@ -333,8 +333,17 @@ pub struct PivotBounds {
     /// Pivot lengths of the parking cycles (slide, pivot out, slide, pivot back to the same s),
     /// either way (s of path).
     pub cycle_lengths_s: Vec<f64>,
+    /// Pivot lengths of the parking cycles from a node farther than `far_m` from a goal (empty:
+    /// `cycle_lengths_s` there too).
+    pub far_cycle_lengths_s: Vec<f64>,
+    /// Weighted distance to the nearest goal (m) beyond which `far_cycle_lengths_s` are used.
+    pub far_m: f64,
     /// Places a cycle's slides may go to on LL' (besides staying).
     pub cycle_places: usize,
+    /// Also the cycles whose second slide goes as far as the pivot back allows, either way: the
+    /// largest slide found by bisection (this many halvings) between staying and the piece's end
+    /// with the pivot back in H with the room (0: none).
+    pub cycle_extreme_steps: usize,
     /// Repeated cycles: from a node, the cycles that move h furthest across x̂ either way per
     /// second of motion, and those that turn θ_R furthest either way (in a turn), are also
     /// repeated, the same slides along x̂ and the same pivots, as one child after each of these
@@ -408,6 +417,36 @@ pub struct PivotReport {
     pub h_refused: usize,
     /// The expansion at which the nearest-yet distance last improved (0: never).
     pub best_at_expansion: usize,
+    /// The parking cycles from the start that stay in H with the escapes' room (a diagnostic of
+    /// what bounds their reach).
+    pub start_cycles: Vec<CycleSurvey>,
+    /// The start's turn rate of θ_R with h held (rad per second of path at β = 1).
+    pub start_turn_rate: f64,
+    /// The length of the piece of LL' the start stands on (m; 0 when none).
+    pub start_piece_m: f64,
+}
+
+/// One parking cycle from a search's start: what it moves and what it costs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleSurvey {
+    /// The first slide along the start's x̂ (m).
+    pub first_slide_m: f64,
+    /// The pivot out: path time (s, signed: + forward) and θ_R turned (rad).
+    pub out_s: f64,
+    /// θ_R turned by the pivot out (rad).
+    pub out_turn_rad: f64,
+    /// The second slide along the turned x̂ (m).
+    pub second_slide_m: f64,
+    /// The length of the piece of LL' the second slide runs on (m).
+    pub second_piece_m: f64,
+    /// h's net motion across the start's x̂ (m) and θ_R's net turn (rad).
+    pub across_m: f64,
+    /// θ_R's net turn (rad).
+    pub turn_rad: f64,
+    /// Motion time (s) and, of it, the slides' (s).
+    pub time_s: f64,
+    /// The slides' share of `time_s` (s).
+    pub slide_s: f64,
 }
 
 impl PivotReport {
@@ -436,6 +475,9 @@ impl PivotReport {
             dedup_dropped: 0,
             h_refused: 0,
             best_at_expansion: 0,
+            start_cycles: Vec::new(),
+            start_turn_rate: f64::NAN,
+            start_piece_m: 0.0,
         }
     }
 }
@@ -443,6 +485,8 @@ impl PivotReport {
 #[derive(Debug, Clone)]
 struct Node {
     rank: f64,
+    /// Weighted distance to the nearest goal (m), judged where a pivot to its s takes it.
+    dist: f64,
     id: usize,
     hand: Vector2<f64>,
     theta: f64,
@@ -577,6 +621,7 @@ pub(crate) fn plan(
     let mut next_id = 0usize;
     let root = Node {
         rank: d0,
+        dist: d0,
         id: 0,
         hand: h0,
         theta: shape0.theta,
@@ -596,12 +641,47 @@ pub(crate) fn plan(
         );
     }
     let y0 = Vector2::new(-shape0.theta.sin(), shape0.theta.cos());
-    report.cycle_rate_m_per_s = expand(model, bounds, servo_rate, &root)
-        .0
+    let u0 = Vector2::new(shape0.theta.cos(), shape0.theta.sin());
+    let root_children = expand(model, bounds, servo_rate, &root).0;
+    report.cycle_rate_m_per_s = root_children
         .iter()
         .filter(|c| c.0.len() == 2 && c.4 > 0.0)
         .map(|c| (c.1 - h0).dot(&y0).abs() / c.4)
         .fold(0.0, f64::max);
+    report.start_turn_rate =
+        model.pivot_rate(model.segment_towards(s0, s0 + 1e-6), s0, h0, shape0.theta) / t_path;
+    report.start_piece_m = model.piece(&shape0, 0.0).map_or(0.0, |(lo, hi)| hi - lo);
+    report.start_cycles = root_children
+        .iter()
+        .filter(|c| {
+            c.0.len() == 2 && (c.0[1].s_to - s0).abs() < 1e-12 && (c.0[0].s_to - s0).abs() > 0.0
+        })
+        .map(|c| {
+            let (out, back) = (c.0[0], c.0[1]);
+            let u1 = Vector2::new(out.theta_end.cos(), out.theta_end.sin());
+            let pivots = 2.0 * (out.s_to - s0).abs() * t_path;
+            CycleSurvey {
+                first_slide_m: (out.hand - h0).dot(&u0),
+                out_s: (out.s_to - s0) * t_path,
+                out_turn_rad: wrap_angle(out.theta_end - shape0.theta),
+                second_slide_m: (back.hand - out.hand).dot(&u1),
+                second_piece_m: model
+                    .piece(&shape_at(out.hand, out.theta_end, a), 0.0)
+                    .map_or(0.0, |(lo, hi)| hi - lo),
+                across_m: (c.1 - h0).dot(&y0),
+                turn_rad: wrap_angle(c.2 - shape0.theta),
+                time_s: c.4,
+                slide_s: c.4 - pivots,
+            }
+        })
+        .collect();
+    // A negative time weight: that many times the start's fastest parking cycle's rate, so that
+    // the rank is the motion time so far plus the distance left at that rate.
+    let time_weight = if bounds.time_weight_m_per_s < 0.0 {
+        -bounds.time_weight_m_per_s * report.cycle_rate_m_per_s
+    } else {
+        bounds.time_weight_m_per_s
+    };
     heap.push(root);
     let mut best_d = d0;
     let finish = |mut report: PivotReport, moves: Vec<PivotMove>, time: f64| {
@@ -668,7 +748,8 @@ pub(crate) fn plan(
             }
             next_id += 1;
             heap.push(Node {
-                rank: d + bounds.time_weight_m_per_s * time,
+                rank: d + time_weight * time,
+                dist: d,
                 id: next_id,
                 hand,
                 theta: th,
@@ -769,7 +850,12 @@ fn expand(
     for &t1 in &cycle_places {
         let hand1 = node.hand + t1 * u;
         let slid1 = node.time + servo_rate.slide_time(t1.abs());
-        for &l in &bounds.cycle_lengths_s {
+        let lengths = if !bounds.far_cycle_lengths_s.is_empty() && node.dist > bounds.far_m {
+            &bounds.far_cycle_lengths_s
+        } else {
+            &bounds.cycle_lengths_s
+        };
+        for &l in lengths {
             for dir in [-1.0, 1.0] {
                 let e = (node.s + dir * l / t_path).clamp(bounds.s_range.0, bounds.s_range.1);
                 let (th1, r1) = model.pivot_until(hand1, node.theta, node.s, e, bounds.room_m);
@@ -787,7 +873,19 @@ fn expand(
                 let mid = shape_at(hand1, th1, a);
                 let u1 = Vector2::new(th1.cos(), th1.sin());
                 let time1 = slid1 + (r1 - node.s).abs() * t_path;
-                for t2 in model.slide_places(&mid, bounds.cycle_places, margin, bounds.room_m) {
+                let mut seconds =
+                    model.slide_places(&mid, bounds.cycle_places, margin, bounds.room_m);
+                if bounds.cycle_extreme_steps > 0 {
+                    seconds.extend(extreme_slides(
+                        model,
+                        &mid,
+                        (hand1, th1, r1, node.s),
+                        margin,
+                        bounds.room_m,
+                        bounds.cycle_extreme_steps,
+                    ));
+                }
+                for t2 in seconds {
                     let hand2 = hand1 + t2 * u1;
                     let Some(th2) = model.pivot(hand2, th1, r1, node.s, bounds.room_m) else {
                         refused += 1;
@@ -826,6 +924,52 @@ fn expand(
         ));
     }
     (children, refused)
+}
+
+/// The second slides of a parking cycle that go furthest either way along x̂ at `mid` (the
+/// shape after the pivot out: h, θ_R, its s and the node's s to pivot back to) with the slide and
+/// the pivot back in H with `room`: bisection over `steps` halvings between staying (t = 0) and
+/// the end of the piece of LL' less `margin`, each kept when it is at least 1 mm.
+fn extreme_slides(
+    model: &PivotModel<'_>,
+    mid: &Pose2,
+    (hand1, th1, r1, s_back): (Vector2<f64>, f64, f64, f64),
+    margin: f64,
+    room: f64,
+    steps: usize,
+) -> Vec<f64> {
+    let Some((lo, hi)) = model.piece(mid, margin) else {
+        return Vec::new();
+    };
+    let u1 = Vector2::new(th1.cos(), th1.sin());
+    let ok = |t: f64| {
+        model.slide_ok(mid, t, margin, room)
+            && model.pivot(hand1 + t * u1, th1, r1, s_back, room).is_some()
+    };
+    let mut out = Vec::new();
+    for end in [lo, hi] {
+        if end.abs() < 1e-3 {
+            continue;
+        }
+        let t = if ok(end) {
+            end
+        } else {
+            let (mut good, mut bad) = (0.0, end);
+            for _ in 0..steps {
+                let m = 0.5 * (good + bad);
+                if ok(m) {
+                    good = m;
+                } else {
+                    bad = m;
+                }
+            }
+            good
+        };
+        if t.abs() >= 1e-3 {
+            out.push(t);
+        }
+    }
+    out
 }
 
 /// One parking cycle from a node, by its parameters: where the first slide goes, as a fraction
@@ -1180,7 +1324,10 @@ mod tests {
             slide_places: 4,
             pivot_lengths_s: vec![1.5],
             cycle_lengths_s: vec![1.5, 3.0],
+            far_cycle_lengths_s: Vec::new(),
+            far_m: f64::INFINITY,
             cycle_places: 4,
+            cycle_extreme_steps: 0,
             cycle_repeats: Vec::new(),
             s_range: (0.0, 1.0),
             marks: Vec::new(),
@@ -1193,6 +1340,7 @@ mod tests {
         };
         let node = Node {
             rank: 0.0,
+            dist: 0.0,
             id: 0,
             hand: hand_point(&shape, a),
             theta: shape.theta,

@@ -65,6 +65,25 @@ impl ControllerParams {
         )?;
         bounds::count("pivot_expansions", self.pivot_expansions.into(), 1, 100_000)?;
         bounds::count("pivot_goal_offsets", self.pivot_goal_offsets.into(), 1, 101)?;
+        bounds::count(
+            "pivot_fallback_goal_offsets",
+            self.pivot_fallback_goal_offsets.into(),
+            0,
+            101,
+        )?;
+        bounds::count(
+            "pivot_cycle_extreme_steps",
+            self.pivot_cycle_extreme_steps.into(),
+            0,
+            20,
+        )?;
+        bounds::range(
+            "pivot_fallback_goal_step_deg",
+            self.pivot_fallback_goal_step_deg,
+            0.5,
+            45.0,
+            "deg",
+        )?;
         for (k, (lo, hi, unit)) in [(1e-4, 0.05, "m"), (0.1, 30.0, "deg"), (0.05, 10.0, "s")]
             .into_iter()
             .enumerate()
