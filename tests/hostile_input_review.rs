@@ -835,3 +835,42 @@ fn merge_keeps_the_shards_trajectories_as_one_run_writes_them() {
         }
     }
 }
+
+#[test]
+fn replay_refuses_a_trial_of_another_shard_and_a_batch_without_its_rows_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = tiny(d);
+    let shard = d.join("1of2");
+    batch(&sc, &shard, 4, &["--shard", "1/2"])
+        .assert()
+        .success();
+    let replay = |folder: &Path, n: &str| {
+        let mut c = bin();
+        c.arg("simulate")
+            .arg("--batch")
+            .arg(folder)
+            .args(["--trial", n, "--out"])
+            .arg(d.join(format!("replay_{n}.csv")));
+        c
+    };
+    // Shard 1/2 holds trials 0 and 2: trial 1 is shard 2/2's, and there is no row to compare with.
+    let err = refused(&mut replay(&shard, "1"));
+    assert!(
+        err.contains("shard 1/2") && err.contains("trial 1 is in shard 2/2"),
+        "{err}"
+    );
+    assert!(!d.join("replay_1.csv").exists());
+    // A trial the shard holds replays and matches its row.
+    let o = replay(&shard, "2").output().unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("equals the batch's row byte for byte"),
+        "{o:?}"
+    );
+    // Without trials.csv the replay is refused before it runs: nothing is written.
+    std::fs::remove_file(shard.join("trials.csv")).unwrap();
+    let err = refused(&mut replay(&shard, "0"));
+    assert!(err.contains("trials.csv"), "{err}");
+    assert!(!d.join("replay_0.csv").exists());
+}

@@ -373,9 +373,7 @@ fn copy_folder(
         let Ok(entries) = std::fs::read_dir(&from) else {
             continue;
         };
-        let holds = |trial: usize| {
-            trial < meta.trials && meta.shard.is_none_or(|s| trial % s.count == s.part - 1)
-        };
+        let holds = |trial: usize| trial < meta.trials && meta.shard.is_none_or(|s| s.holds(trial));
         for e in entries {
             let e = e.map_err(|e| BatchError::io("listing", &from, e))?;
             let name = e.file_name();

@@ -167,6 +167,13 @@ impl std::str::FromStr for Shard {
     }
 }
 
+impl Shard {
+    /// Whether trial `index` of the whole batch falls in this slice.
+    pub fn holds(&self, index: usize) -> bool {
+        index % self.count == self.part - 1
+    }
+}
+
 impl std::fmt::Display for Shard {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}/{}", self.part, self.count)
@@ -601,7 +608,7 @@ pub fn run_batch(
         }
     };
     let todo: Vec<usize> = (0..spec.trials)
-        .filter(|i| spec.shard.is_none_or(|s| i % s.count == s.part - 1))
+        .filter(|&i| spec.shard.is_none_or(|s| s.holds(i)))
         .filter(|i| !journaled.entries.contains_key(i))
         .collect();
     let journal = Mutex::new(journaled);

@@ -237,6 +237,18 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
                     meta.trials.saturating_sub(1)
                 );
             }
+            if let Some(sh) = meta.shard.filter(|sh| !sh.holds(n)) {
+                bail!(
+                    "trial {n} is not in '{}': that folder is shard {sh} of the batch, holding the \
+                     trials i with i mod {} = {}; trial {n} is in shard {}/{} (replay it from that \
+                     shard's folder or from the merged batch)",
+                    dir.display(),
+                    sh.count,
+                    sh.part - 1,
+                    n % sh.count + 1,
+                    sh.count
+                );
+            }
             // batch.toml records its content's fingerprint: content edited by hand is not the
             // batch's, and its rows would not come out.
             let hash = format!("{:016x}", fingerprint(meta.content.as_bytes()));
@@ -260,6 +272,12 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
         (None, Some(p)) => (load_template(p)?, args.batch_seed),
         (None, None) => bail!("--trial N needs a scenario file or --batch DIR"),
     };
+    // The batch's row is read before the trial runs: a folder without a readable trials.csv is
+    // refused at once, not after the run.
+    let theirs = match &args.batch {
+        Some(dir) => Some(batch_line(dir, n)?),
+        None => None,
+    };
     let runner = ReplayTrial::default();
     let started = std::time::Instant::now();
     let row = trial_row(&template, &runner, seed, n);
@@ -277,8 +295,8 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
     let code = report(&sc, &result, rows.len(), wall, &args.out);
     let line_text = String::from_utf8_lossy(&line);
     println!("  trials.csv row of trial {n}: {}", line_text.trim_end());
-    if let Some(dir) = &args.batch {
-        match batch_line(dir, n)? {
+    if let (Some(dir), Some(theirs)) = (&args.batch, theirs) {
+        match theirs {
             Some(theirs) if theirs == line => {
                 println!("  equals the batch's row byte for byte")
             }
