@@ -512,7 +512,7 @@ fn plot_loci_draws_the_path_the_batch_ran_and_refuses_a_missing_locus() {
 }
 
 #[test]
-fn view_names_a_folder_and_a_pose_that_is_not_a_number() {
+fn view_names_a_folder_a_pose_that_is_not_a_number_and_labels_it_does_not_know() {
     let dir = tempfile::tempdir().unwrap();
     let err = refused(
         bin()
@@ -537,8 +537,14 @@ fn view_names_a_folder_and_a_pose_that_is_not_a_number() {
         .arg(dir.path().join("v.html"))
         .assert()
         .success();
-    // x_p, then t, of the second row (line 3) made NaN.
-    for name in ["x_p", "t"] {
+    // x_p, then t, of the second row (line 3) made NaN; a surface and a mode the plants never
+    // write.
+    for (name, value, message) in [
+        ("x_p", "NaN", "x_p = NaN"),
+        ("t", "NaN", "t = NaN"),
+        ("surface_3", "carpet", "surface_3 = 'carpet': not a surface"),
+        ("mode", "hovering", "mode = 'hovering': not a drive mode"),
+    ] {
         let mut rd = csv::Reader::from_path(&csv).unwrap();
         let header = rd.headers().unwrap().clone();
         let col = header.iter().position(|c| c == name).unwrap();
@@ -550,17 +556,14 @@ fn view_names_a_folder_and_a_pose_that_is_not_a_number() {
             let cells: Vec<&str> = r
                 .iter()
                 .enumerate()
-                .map(|(i, c)| if k == 1 && i == col { "NaN" } else { c })
+                .map(|(i, c)| if k == 1 && i == col { value } else { c })
                 .collect();
             wr.write_record(&cells).unwrap();
         }
         wr.flush().unwrap();
         let page = dir.path().join(format!("v_{name}.html"));
         let err = refused(bin().arg("view").arg(&bad).arg("--out").arg(&page));
-        assert!(
-            err.contains("line 3") && err.contains(&format!("{name} = NaN")),
-            "{err}"
-        );
+        assert!(err.contains("line 3") && err.contains(message), "{err}");
         assert!(!page.exists());
     }
 }

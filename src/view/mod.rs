@@ -74,6 +74,29 @@ pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>>
                 k + 2
             );
         }
+        // Labels the page colours or names: one it does not know is a file `simulate` did not write.
+        let surfaces = [
+            ("surface_1", &r.surface_1),
+            ("surface_2", &r.surface_2),
+            ("surface_3", &r.surface_3),
+            ("surface_4", &r.surface_4),
+        ];
+        if let Some((name, v)) = surfaces.iter().find(|(_, v)| surface_code(v).is_none()) {
+            bail!(
+                "'{}' line {}: {name} = '{v}': not a surface (paper, desk or edge)",
+                path.display(),
+                k + 2
+            );
+        }
+        if !MODES.contains(&r.mode.as_str()) {
+            bail!(
+                "'{}' line {}: mode = '{}': not a drive mode ({})",
+                path.display(),
+                k + 2,
+                r.mode,
+                MODES.join(", ")
+            );
+        }
         rows.push(r);
     }
     if rows.is_empty() {
@@ -119,7 +142,7 @@ struct TraceData {
     theta_p_target: Vec<f64>,
     /// Slip speed per wheel (m/s).
     slip: [Vec<f64>; 4],
-    /// Surface per wheel: 0 paper, 1 desk, 2 edge, 3 not known.
+    /// Surface per wheel: 0 paper, 1 desk, 2 edge (`read_trajectory` refuses any other label).
     surface: [Vec<u8>; 4],
     /// LL′ through the true robot centre: parameters of L_max (≤ 0) and L_min (≥ 0) along the robot's
     /// heading from its centre (m); `null` outside H.
@@ -151,13 +174,16 @@ struct RobotData {
     patch_half_width: f64,
 }
 
-fn surface_code(label: &str) -> u8 {
-    match label {
-        "paper" => 0,
-        "desk" => 1,
-        "edge" => 2,
-        _ => 3,
-    }
+/// The trajectory's `mode` labels: dual-differential drive, or why it is lost.
+const MODES: [&str; 4] = ["dual_diff", "hand_off_paper", "foot_on_paper", "hand_slip"];
+
+/// The page's code of a surface label (`Surface::label`), `None` for a label the plants do not write.
+fn surface_code(label: &str) -> Option<u8> {
+    use crate::plant::Surface;
+    [Surface::Paper, Surface::Desk, Surface::Edge]
+        .iter()
+        .position(|s| s.label() == label)
+        .map(|k| k as u8)
 }
 
 fn mark_kind(event: &str) -> &'static str {
@@ -226,10 +252,18 @@ fn trace_data(trace: &Trace, region: &Region) -> TraceData {
             col(|r| r.slip_4),
         ],
         surface: [
-            rows.iter().map(|r| surface_code(&r.surface_1)).collect(),
-            rows.iter().map(|r| surface_code(&r.surface_2)).collect(),
-            rows.iter().map(|r| surface_code(&r.surface_3)).collect(),
-            rows.iter().map(|r| surface_code(&r.surface_4)).collect(),
+            rows.iter()
+                .map(|r| surface_code(&r.surface_1).unwrap_or(3))
+                .collect(),
+            rows.iter()
+                .map(|r| surface_code(&r.surface_2).unwrap_or(3))
+                .collect(),
+            rows.iter()
+                .map(|r| surface_code(&r.surface_3).unwrap_or(3))
+                .collect(),
+            rows.iter()
+                .map(|r| surface_code(&r.surface_4).unwrap_or(3))
+                .collect(),
         ],
         l_max: segments.iter().map(|s| s.map(|s| s.t_max_end)).collect(),
         l_min: segments.iter().map(|s| s.map(|s| s.t_min_end)).collect(),
