@@ -264,6 +264,17 @@ fn bad_calibration_files_are_refused_with_file_line_key_and_value() {
         &d.path().join("out"),
         &["quick.fit_evaluations", "1–100000"],
     );
+    // A trial count out of range is named by its own key (`quick_trials` under --quick).
+    for (from, to, key) in [
+        ("quick_trials = 2", "quick_trials = 0", "quick_trials"),
+        ("trials = 4", "trials = 0", ".trials"),
+    ] {
+        let p = edited(d.path(), from, to);
+        let err = refused(&p, &d.path().join("out"), &[key, "1–100000", "= 0"]);
+        if key == "quick_trials" {
+            assert!(!err.contains("'.trials"), "{err}");
+        }
+    }
     // The design's size given twice.
     let p = edited(
         d.path(),

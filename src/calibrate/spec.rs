@@ -467,15 +467,18 @@ impl Calibration {
         for e in &parsed.experiment {
             let line = line_of(&text, e.span().start);
             let e = e.get_ref();
-            let trials = if quick { e.quick_trials } else { e.trials };
-            if trials == 0 || trials > 100_000 {
-                return Err(bad(
-                    line,
-                    &format!("experiment '{}'.trials", e.name),
-                    trials.to_string(),
-                    "must be 1–100000".into(),
-                ));
+            // Both counts are checked whichever run this is, each under its own key.
+            for (key, n) in [("trials", e.trials), ("quick_trials", e.quick_trials)] {
+                if n == 0 || n > 100_000 {
+                    return Err(bad(
+                        line,
+                        &format!("experiment '{}'.{key}", e.name),
+                        n.to_string(),
+                        "must be 1–100000".into(),
+                    ));
+                }
             }
+            let trials = if quick { e.quick_trials } else { e.trials };
             let scenario = dir.join(&e.scenario);
             let mut template = load_template(&scenario).map_err(|err| {
                 bad(
