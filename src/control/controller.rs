@@ -15,9 +15,10 @@ use super::tube::{place_policy, Tube};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
-/// How much longer than the length it is compared with LL′ must stay in a coarse look-ahead for
-/// its answer to stand (m); otherwise the look-ahead is run again at the fine step. A coarse step's
-/// estimated error is at most 0.1 mm (`Predictor::rollout_watched`), and 3 s hold at most six.
+/// How much longer than the length it is compared with LL′ must stay in a coarse look-ahead, and
+/// how far inside H (the smallest wheel clearance), for its answer to stand (m); otherwise the
+/// look-ahead is run again at the fine step. A coarse step's estimated error is at most 0.1 mm
+/// (`Predictor::rollout_watched`), and 3 s hold at most six.
 const COARSE_MARGIN_M: f64 = 1e-3;
 
 /// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
@@ -1232,10 +1233,14 @@ impl Controller {
     /// Tracking run on the model for `look` seconds from (shape, s): the turn's plan through the
     /// rest of the turn, `alpha_policy` after it.
     fn tracking_rollout(&self, shape: Pose2, s: f64, look: f64) -> super::Rollout {
-        // Its answers are LL′'s length against `switch_length_m` (a switching point) and 2w
-        // (clear). The coarse run is kept only when it is clear by `COARSE_MARGIN_M` more; any other
-        // answer (a closing, a near one, H left) is the fine run's, so every switching point and
-        // every "not clear" is decided on the fine step's shapes.
+        // Its answers are whether it stays in H and LL′'s length against `switch_length_m` (a
+        // switching point) and 2w (clear). The coarse run is kept only when LL′ is clear by
+        // `COARSE_MARGIN_M` more and every wheel keeps `COARSE_MARGIN_M` of clearance; any other
+        // answer (a closing, a near one, H left or nearly) is the fine run's, so every switching
+        // point and every "not clear" is decided on the fine step's shapes. The clearance margin
+        // is needed apart from LL′'s: the shape can leave H through an end of an LL′ that is still
+        // long (the servo lagging an end that moves towards it), and there a coarse run's shape,
+        // some µm from the fine one's, can stay in H by µm where the fine run leaves it.
         let watch = self
             .params
             .switch_length_m
@@ -1247,7 +1252,7 @@ impl Controller {
                 watch,
             };
             let r = self.tracking_rollout_with(shape, s, look, Some(coarse));
-            if r.stayed_in_h && r.min_length >= watch {
+            if r.stayed_in_h && r.min_length >= watch && r.min_clearance >= COARSE_MARGIN_M {
                 return r;
             }
         }
