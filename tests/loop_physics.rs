@@ -4,7 +4,7 @@
 //! the sheet turned 60° at each vertex, no switching points from the default start. Each full trial
 //! simulates 180 000 physics steps of 1 ms.
 
-use mobipulator::plant::physics::{FrictionPair, PhysicsParams, TangentialLaw};
+use mobipulator::plant::physics::{FrictionPair, PhysicsParams, StepKind, TangentialLaw};
 use mobipulator::plant::DriveLossReason;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run_trial, LoopKind, PlantKind, TrialResult, TrialSetup};
@@ -117,21 +117,24 @@ fn hands_slip_when_their_friction_is_below_what_the_motion_needs() {
     );
 }
 
-/// Open loop on the hexagon at two physics steps: (final sheet position apart (m), heading apart
-/// (rad), max deviations (m)).
+/// Open loop on the hexagon at fixed physics steps of `dt` (s).
 ///
 /// The O-rings' static and kinetic coefficients are equal here: where a foot breaks loose in a turn
 /// (μ_s > μ_k) the run forks, and on which step it forks moves with the step (default friction:
 /// 1 ms and 0.5 ms end 4.2 cm apart, 0.5 and 0.25 ms 0.4 cm).
-fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
-    let run_dt = |dt: f64| {
-        let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
-        setup.physics.dt_s = dt;
-        setup.physics.ring_on_desk = FrictionPair::new(0.9, 0.9);
-        setup.physics.ring_on_paper = FrictionPair::new(1.0, 1.0);
-        run(&setup)
-    };
-    let (coarse, fine) = (run_dt(dt_coarse), run_dt(dt_fine));
+fn hexagon_fixed(dt: f64) -> TrialResult {
+    let mut setup = hexagon().trial(PlantKind::Physics, LoopKind::Open);
+    // Fixed steps: the default adaptive steps do not read `dt_s` (they are checked against fixed
+    // fine steps, and as their error bound shrinks, in tests/physics_plant.rs).
+    setup.physics.implicit.step = StepKind::Fixed;
+    setup.physics.dt_s = dt;
+    setup.physics.ring_on_desk = FrictionPair::new(0.9, 0.9);
+    setup.physics.ring_on_paper = FrictionPair::new(1.0, 1.0);
+    run(&setup)
+}
+
+/// Two runs' final sheet positions apart (m), headings apart (rad), and their max deviations (m).
+fn apart(coarse: &TrialResult, fine: &TrialResult, what: &str) -> (f64, f64, f64, f64) {
     let (a, b) = (coarse.final_state.paper, fine.final_state.paper);
     let r = (
         (a.position() - b.position()).norm(),
@@ -140,8 +143,7 @@ fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
         fine.metrics.max_position_deviation_m,
     );
     eprintln!(
-        "hexagon, {dt_coarse} s vs {dt_fine} s steps: final sheet {:.3e} m, {:.3e} rad apart; max deviation \
-         {:.3e} vs {:.3e} m",
+        "hexagon, {what}: final sheet {:.3e} m, {:.3e} rad apart; max deviation {:.3e} vs {:.3e} m",
         r.0, r.1, r.2, r.3
     );
     r
@@ -150,8 +152,7 @@ fn hexagon_at(dt_coarse: f64, dt_fine: f64) -> (f64, f64, f64, f64) {
 /// Tolerance of a halved step: 0.5 mm in the final pose and in the worst deviation along the way, and
 /// 2 mrad (0.1°) in heading: half the 1 mm tracking requirement, and hundreds of times below the
 /// open-loop drift (16 cm, 27° in the paper) that the harness measures.
-fn assert_halving_changes_little(dt_coarse: f64, dt_fine: f64) {
-    let (moved, turned, dev_coarse, dev_fine) = hexagon_at(dt_coarse, dt_fine);
+fn assert_halving_changes_little((moved, turned, dev_coarse, dev_fine): (f64, f64, f64, f64)) {
     assert!(moved < 5e-4, "{moved}");
     assert!(
         (dev_coarse - dev_fine).abs() < 5e-4,
@@ -161,15 +162,22 @@ fn assert_halving_changes_little(dt_coarse: f64, dt_fine: f64) {
 }
 
 #[test]
-fn halving_the_physics_step_to_the_default_changes_the_hexagon_little() {
-    assert_halving_changes_little(2e-3, 1e-3);
-}
-
-#[test]
-fn halving_the_default_physics_step_changes_the_hexagon_little() {
-    // With the joint solver this failed: at 0.5 ms its feet slid sideways at 3 mm/s in three of the
-    // six turns.
-    assert_halving_changes_little(1e-3, 5e-4);
+fn halving_the_fixed_physics_step_changes_the_hexagon_little_and_at_the_first_order() {
+    // With the joint solver the halving to 0.5 ms failed: its feet slid sideways at 3 mm/s in three
+    // of the six turns.
+    let runs = [2e-3, 1e-3, 5e-4].map(hexagon_fixed);
+    let coarse = apart(&runs[0], &runs[1], "2 ms against 1 ms");
+    let fine = apart(&runs[1], &runs[2], "1 ms against 0.5 ms");
+    assert_halving_changes_little(coarse);
+    assert_halving_changes_little(fine);
+    // Backward Euler is first order: each halving moves the end half as far (measured 3.4e-5 m,
+    // then 1.7e-5 m), and the step is read at all.
+    assert!(
+        fine.0 > 0.3 * coarse.0 && fine.0 < 0.7 * coarse.0,
+        "2 → 1 ms: {} m, 1 → 0.5 ms: {} m",
+        coarse.0,
+        fine.0
+    );
 }
 
 #[test]

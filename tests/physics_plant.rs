@@ -4,7 +4,9 @@
 //! on the paper, feet on the desk. Wheel speeds come from the ideal model (eq. 6) driven open loop.
 
 use mobipulator::model::{Kinematics, Pose2, Region, RobotGeometry, Sheet};
-use mobipulator::plant::physics::{FrictionPair, PhysicsParams, PhysicsPlant, SolverKind};
+use mobipulator::plant::physics::{
+    FrictionPair, PhysicsParams, PhysicsPlant, SolverKind, StepKind,
+};
 use mobipulator::plant::{DriveLossReason, KinematicPlant, Plant, PlantError, PlantState, Surface};
 use nalgebra::{Vector2, Vector3};
 
@@ -454,10 +456,13 @@ fn a_hand_driven_off_the_sheet_goes_from_paper_through_edge_to_desk() {
 #[test]
 fn halving_the_time_step_changes_a_push_and_turn_little() {
     let run = |dt: f64| {
-        let mut phys = physics(&PhysicsParams {
+        let mut params = PhysicsParams {
             dt_s: dt,
             ..high_friction()
-        });
+        };
+        // Fixed steps: the default adaptive steps do not read `dt_s`.
+        params.implicit.step = StepKind::Fixed;
+        let mut phys = physics(&params);
         replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
         phys.state()
     };
@@ -472,6 +477,12 @@ fn halving_the_time_step_changes_a_push_and_turn_little() {
     );
     // The default step is converged to a tenth of the 1 mm tracking requirement.
     assert!(e_default < 1e-4, "1 ms vs 0.5 ms: {e_default} m");
+    // And the step is read: backward Euler's error is first order, so 2 ms is about three times
+    // as far from 0.5 ms as 1 ms is (measured 4.7e-6 m against 1.6e-6 m).
+    assert!(
+        e_default > 0.2 * e_coarse && e_default < 0.5 * e_coarse,
+        "2 ms: {e_coarse} m, 1 ms: {e_default} m"
+    );
     assert!((default.paper.theta - fine.paper.theta).abs() < 1e-3);
 }
 
@@ -735,6 +746,44 @@ fn adaptive_steps_follow_fixed_fine_steps_at_a_fraction_of_their_number() {
     // The fixed run took every step at 0.25 ms.
     let f = sr.step_lengths;
     assert!((f.shortest_s - 2.5e-4).abs() < 1e-12 && (f.longest_s - 2.5e-4).abs() < 1e-12);
+}
+
+#[test]
+fn the_adaptive_steps_converge_on_fixed_fine_steps_as_their_error_bound_shrinks() {
+    // The 10 s push and turn at the adaptive steps' error bound 4e-7, 1e-7 and 2.5e-8 m against
+    // fixed 0.125 ms steps. Backward Euler's local error goes as h², so a step at bound e is about
+    // √e long and the end pose's error, the sum of about 1/√e steps' errors of e, goes as √e: a
+    // quarter of the bound, half the error.
+    let end = |params: &PhysicsParams| {
+        let mut phys = physics(params);
+        replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
+        (phys.state(), phys.stats().steps)
+    };
+    let mut fixed = high_friction();
+    fixed.implicit.step = StepKind::Fixed;
+    fixed.dt_s = 1.25e-4;
+    let (reference, _) = end(&fixed);
+    let errors: Vec<(f64, f64, u64)> = [4e-7, 1e-7, 2.5e-8]
+        .into_iter()
+        .map(|bound| {
+            let mut p = high_friction();
+            assert!(p.adaptive_steps());
+            p.implicit.step_error_m = bound;
+            let (state, steps) = end(&p);
+            let e = (state.paper.position() - reference.paper.position()).norm()
+                + (state.robot.position() - reference.robot.position()).norm();
+            (bound, e, steps)
+        })
+        .collect();
+    eprintln!("bound, end-pose error (paper + robot, m), steps: {errors:?}");
+    for w in errors.windows(2) {
+        let ((_, coarse, n_coarse), (_, fine, n_fine)) = (w[0], w[1]);
+        // The bound is read (more steps) and the error falls as about its square root (measured:
+        // 2.7e-5, 1.7e-5, 1.1e-5 m over 1548, 2554, 4455 steps, ratios 0.62 and 0.64; the steps
+        // grow by 1.65× and 1.74× where √4 = 2, as a command's first steps are cut short alike).
+        assert!(n_fine > n_coarse, "{errors:?}");
+        assert!(fine < 0.75 * coarse && fine > 0.25 * coarse, "{errors:?}");
+    }
 }
 
 /// Each wheel's ∫|slip| dt (m) over the 10 s push and turn, its ω from the ideal model held for a
