@@ -125,3 +125,54 @@ fn the_realistic_robot_never_draws_an_invalid_robot() {
         }
     }
 }
+
+/// `scenarios/hexagon.toml` with every commented-out `key = value` line and `[table]` header made
+/// live: its comments claim to show each key at its default.
+fn hexagon_with_its_defaults_written() -> (String, usize) {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/hexagon.toml"),
+    )
+    .unwrap();
+    let mut live = 0;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let Some(rest) = l.strip_prefix("# ") else {
+                return l.to_string();
+            };
+            let key = rest.split('=').next().unwrap_or("").trim_end();
+            let is_key = rest.contains('=')
+                && !key.is_empty()
+                && key
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+            if rest.starts_with('[') || is_key {
+                live += usize::from(is_key);
+                rest.to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    (lines.join("\n"), live)
+}
+
+#[test]
+fn the_hexagon_files_commented_defaults_are_the_built_in_defaults() {
+    let (written, keys) = hexagon_with_its_defaults_written();
+    assert!(keys > 60, "{keys} keys made live:\n{written}");
+    let live = Scenario::from_toml(&written, "hexagon_defaults.toml", "hexagon")
+        .unwrap_or_else(|e| panic!("{e}\n{written}"));
+    let built_in = Scenario::from_toml("name = \"hexagon\"\n", "built_in.toml", "hexagon").unwrap();
+    // Field by field, so a failure names the table that differs.
+    let (a, b) = (&live.file, &built_in.file);
+    assert_eq!(a.robot, b.robot);
+    assert_eq!(a.sheet, b.sheet);
+    assert_eq!(a.path, b.path);
+    assert_eq!(a.start, b.start);
+    assert_eq!(a.controller, b.controller);
+    assert_eq!(a.simulation, b.simulation);
+    assert_eq!(a.physics, b.physics);
+    assert_eq!(a.camera, b.camera);
+    assert_eq!(live.start_shape, built_in.start_shape);
+}
