@@ -453,6 +453,90 @@ fn a_hand_driven_off_the_sheet_goes_from_paper_through_edge_to_desk() {
     assert_circle(&phys);
 }
 
+/// All four wheels at `omega` (rad/s) in 1 ms advances from the start (robot centre on the sheet's
+/// −x edge) until wheel `wheel` records `reason`: returns the wheel centre's x in the sheet frame at
+/// that advance and the surfaces its patch stood on, in order.
+fn drive_until_loss(omega: f64, wheel: usize, reason: DriveLossReason) -> (f64, Vec<Surface>) {
+    let g = RobotGeometry::default();
+    let mut phys = physics(&PhysicsParams::default());
+    let mut seen: Vec<Surface> = vec![phys.wheel_contacts().unwrap()[wheel].surface];
+    for _ in 0..3000 {
+        phys.advance(&[omega; 4], 1e-3).unwrap();
+        let s = phys.wheel_contacts().unwrap()[wheel].surface;
+        if *seen.last().unwrap() != s {
+            seen.push(s);
+        }
+        if phys
+            .drive_losses()
+            .iter()
+            .any(|l| l.wheel == wheel && l.reason == reason)
+        {
+            let st = phys.state();
+            let x_axle = if wheel < 2 { g.a } else { -g.a };
+            let y_side = if wheel % 2 == 0 { g.b } else { -g.b };
+            let w = st.robot.transform_point(Vector2::new(x_axle, y_side)) - st.paper.position();
+            let (sin, cos) = (-st.paper.theta).sin_cos();
+            assert_circle(&phys);
+            return (cos * w.x - sin * w.y, seen);
+        }
+    }
+    panic!("wheel {wheel} never recorded {reason:?}; its surfaces {seen:?}");
+}
+
+/// The half-length along the rolling direction of a wheel's Hertz patch at a quarter of the robot's
+/// weight (m): the patch by which the plant judges a wheel's surface.
+fn hertz_half_length() -> f64 {
+    let p = PhysicsParams::default();
+    mobipulator::plant::physics::oring::hertz_patch(
+        p.oring.shore_a_hardness,
+        p.oring.cross_section_m,
+        RobotGeometry::default().c,
+        p.robot_mass_kg * p.gravity_m_s2 / 4.0,
+    )
+    .half_length_m
+}
+
+#[test]
+fn a_wheel_leaves_its_surface_when_its_hertz_patch_reaches_the_sheets_edge() {
+    // Backwards, the hands leave the sheet over its −x edge: `hand_off_paper` the moment the back of
+    // a hand's patch, its centre less the Hertz half-length, reaches the edge. Forwards, the feet
+    // drive onto it: `foot_on_paper` the moment the front of a foot's patch reaches it. One 1 ms
+    // advance moves a wheel 0.024 mm (measured: both within 0.012 mm); the model's 2 mm patch would
+    // put the loss 0.65 mm earlier.
+    let edge = -Sheet::default().width / 2.0;
+    let l = hertz_half_length();
+    assert!(l > 1e-3 && l < 1.8e-3, "{l}");
+    for (omega, wheel, reason, sign, path) in [
+        (
+            -2.0,
+            0,
+            DriveLossReason::HandOffPaper,
+            -1.0,
+            vec![Surface::Paper, Surface::Edge],
+        ),
+        (
+            2.0,
+            2,
+            DriveLossReason::FootOnPaper,
+            1.0,
+            vec![Surface::Desk, Surface::Edge],
+        ),
+    ] {
+        let (x, seen) = drive_until_loss(omega, wheel, reason);
+        let patch_end = x + sign * l;
+        eprintln!(
+            "wheel {} {reason:?}: centre {x:.6} m, patch end {patch_end:.6} m, edge {edge:.6} m",
+            wheel + 1
+        );
+        assert_eq!(seen, path, "wheel {}", wheel + 1);
+        assert!(
+            (patch_end - edge).abs() < 5e-5,
+            "wheel {}: the patch's end at {patch_end} m, the edge at {edge} m",
+            wheel + 1
+        );
+    }
+}
+
 #[test]
 fn halving_the_time_step_changes_a_push_and_turn_little() {
     let run = |dt: f64| {
