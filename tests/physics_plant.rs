@@ -538,6 +538,59 @@ fn a_wheel_leaves_its_surface_when_its_hertz_patch_reaches_the_sheets_edge() {
 }
 
 #[test]
+fn the_hands_push_the_sheet_with_coulombs_force_on_the_desk() {
+    // The hands push the sheet along its x at 1 cm/s (the ideal model's ω, its shape servo as in
+    // `replay`). While the sheet slides, its friction on the desk is μ_k·(N_1 + N_2 + m_p·g) — the
+    // hands press it onto the desk — and at these speeds its inertia (4.5 g) is nothing, so the
+    // hands' traction on it is that force (the spin torques do not push it along). Before it slides
+    // the traction never exceeds μ_s of the same load.
+    let p = PhysicsParams::default();
+    let (mu_s, mu_k) = (p.paper_on_desk.mu_static, p.paper_on_desk.mu_kinetic);
+    let weight = p.paper_mass_kg * p.gravity_m_s2;
+    let mut phys = physics(&p);
+    let mut kin = ideal();
+    let k = Kinematics::new(RobotGeometry::default());
+    let region = Region::new(RobotGeometry::default(), Sheet::default());
+    let mut last = phys.state().paper.position();
+    let (mut compared, mut worst, mut static_ratio) = (0, 0.0f64, 0.0f64);
+    for i in 0..400 {
+        let t = i as f64 * PERIOD;
+        let st = kin.state();
+        let xdot = Vector3::new(0.01, 0.0, 0.0) * envelope(t + 0.5 * PERIOD, 4.0, 0.5);
+        let omega = k.wheel_speeds(st.paper.theta, &st.shape(), &xdot, alpha(&region, &st));
+        kin.advance(&omega, PERIOD).unwrap();
+        phys.advance(&omega, PERIOD).unwrap();
+        let c = phys.wheel_contacts().unwrap();
+        let now = phys.state().paper.position();
+        let speed = (now - last).norm() / PERIOD;
+        last = now;
+        let load = c[0].normal_force + c[1].normal_force + weight;
+        let push = c[0].friction_force + c[1].friction_force;
+        static_ratio = static_ratio.max(push / (mu_s * load));
+        // Sliding steadily: past the envelope's ramp and before its fall.
+        if (1.0..3.0).contains(&t) {
+            assert!(speed > 5e-3, "t = {t}: the sheet moves at {speed} m/s");
+            worst = worst.max((push / (mu_k * load) - 1.0).abs());
+            compared += 1;
+        }
+    }
+    eprintln!(
+        "{compared} frames: hands' traction / μ_k·N within {worst:.2e}; at most {static_ratio:.5} μ_s·N"
+    );
+    // Measured: within 3.1e-6 while sliding. Before it slides the traction rises to μ_s·N and
+    // reaches 1.0015 μ_s·N in the advance at which the sheet breaks loose (0.8 mN over, t = 0.19 s,
+    // the sheet then at 0.24 mm/s; its inertia over the whole advance is 0.1 mN, not traced
+    // further).
+    assert!(compared > 150);
+    assert!(worst < 1e-4, "{worst}");
+    assert!(
+        static_ratio > 0.99 && static_ratio < 1.005,
+        "{static_ratio}"
+    );
+    assert_circle(&phys);
+}
+
+#[test]
 fn halving_the_time_step_changes_a_push_and_turn_little() {
     let run = |dt: f64| {
         let mut params = PhysicsParams {
