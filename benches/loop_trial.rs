@@ -51,12 +51,14 @@ fn main() {
     short.file.simulation.max_duration_s = 20.0;
     let short = Scenario::rebuild(short).expect("valid");
 
-    println!("first 20 s of the hexagon, physics plant (1 ms steps):");
+    println!("first 20 s of the hexagon, physics plant (adaptive steps):");
     let open = short.trial(PlantKind::Physics, LoopKind::Open);
     measure("  perfect robot, open loop", &open);
     let mut coarse = open.clone();
+    // dt_s is read only at fixed steps.
+    coarse.physics.implicit.step = mobipulator::plant::physics::StepKind::Fixed;
     coarse.physics.dt_s = 2e-3;
-    measure("  perfect robot, open loop, 2 ms steps", &coarse);
+    measure("  perfect robot, open loop, fixed 2 ms steps", &coarse);
     measure(
         "  realistic robot, closed loop",
         &drawn("scenarios/hexagon_closed_loop.toml", Some(20.0)),

@@ -274,7 +274,8 @@ pub struct WheelTolerance {
 #[serde(rename_all = "snake_case")]
 pub enum SolverKind {
     /// Inertia, friction circles and drivetrains as one convex problem per step, minimised by Newton's
-    /// method (`implicit`); rapier integrates the bodies under the impulses found.
+    /// method (`implicit`); the bodies' poses then advance under the impulses found by rapier's
+    /// free-body position update (`Scene::advance_bodies`).
     #[default]
     Implicit,
     /// rapier's projected Gauss–Seidel on joint motors, re-solved until Coulomb's law holds
