@@ -663,10 +663,8 @@ fn fast_reversals_with_the_default_solver_keep_the_friction_circle() {
 
 #[test]
 fn fast_reversals_slip_more_per_metre_than_smooth_driving() {
-    // Checked with the re-aim rule for reversed slips, whose forces stay inside the circle in every
-    // step (see the ignored test above for the default rule).
-    let mut params = PhysicsParams::default();
-    params.joints.restick_on_reversal = false;
+    // On the default (implicit) solver; the joint solver's reversal rule is not involved.
+    let params = PhysicsParams::default();
     let (d_smooth, s_smooth) = slip_for_with(smooth, 4.0, &params);
     let (d_square, s_square) = slip_for_with(square, 4.0, &params);
     let (r_smooth, r_square) = (s_smooth / d_smooth, s_square / d_square);
