@@ -4,7 +4,9 @@
 //! on the paper, feet on the desk. Wheel speeds come from the ideal model (eq. 6) driven open loop.
 
 use mobipulator::model::{Kinematics, Pose2, Region, RobotGeometry, Sheet};
-use mobipulator::plant::physics::{FrictionPair, PhysicsParams, PhysicsPlant, SolverKind};
+use mobipulator::plant::physics::{
+    FrictionPair, PhysicsParams, PhysicsPlant, SolverKind, StepKind,
+};
 use mobipulator::plant::{DriveLossReason, KinematicPlant, Plant, PlantError, PlantState, Surface};
 use nalgebra::{Vector2, Vector3};
 
@@ -451,13 +453,153 @@ fn a_hand_driven_off_the_sheet_goes_from_paper_through_edge_to_desk() {
     assert_circle(&phys);
 }
 
+/// All four wheels at `omega` (rad/s) in 1 ms advances from the start (robot centre on the sheet's
+/// −x edge) until wheel `wheel` records `reason`: returns the wheel centre's x in the sheet frame at
+/// that advance and the surfaces its patch stood on, in order.
+fn drive_until_loss(omega: f64, wheel: usize, reason: DriveLossReason) -> (f64, Vec<Surface>) {
+    let g = RobotGeometry::default();
+    let mut phys = physics(&PhysicsParams::default());
+    let mut seen: Vec<Surface> = vec![phys.wheel_contacts().unwrap()[wheel].surface];
+    for _ in 0..3000 {
+        phys.advance(&[omega; 4], 1e-3).unwrap();
+        let s = phys.wheel_contacts().unwrap()[wheel].surface;
+        if *seen.last().unwrap() != s {
+            seen.push(s);
+        }
+        if phys
+            .drive_losses()
+            .iter()
+            .any(|l| l.wheel == wheel && l.reason == reason)
+        {
+            let st = phys.state();
+            let x_axle = if wheel < 2 { g.a } else { -g.a };
+            let y_side = if wheel % 2 == 0 { g.b } else { -g.b };
+            let w = st.robot.transform_point(Vector2::new(x_axle, y_side)) - st.paper.position();
+            let (sin, cos) = (-st.paper.theta).sin_cos();
+            assert_circle(&phys);
+            return (cos * w.x - sin * w.y, seen);
+        }
+    }
+    panic!("wheel {wheel} never recorded {reason:?}; its surfaces {seen:?}");
+}
+
+/// The half-length along the rolling direction of a wheel's Hertz patch at a quarter of the robot's
+/// weight (m): the patch by which the plant judges a wheel's surface.
+fn hertz_half_length() -> f64 {
+    let p = PhysicsParams::default();
+    mobipulator::plant::physics::oring::hertz_patch(
+        p.oring.shore_a_hardness,
+        p.oring.cross_section_m,
+        RobotGeometry::default().c,
+        p.robot_mass_kg * p.gravity_m_s2 / 4.0,
+    )
+    .half_length_m
+}
+
+#[test]
+fn a_wheel_leaves_its_surface_when_its_hertz_patch_reaches_the_sheets_edge() {
+    // Backwards, the hands leave the sheet over its −x edge: `hand_off_paper` the moment the back of
+    // a hand's patch, its centre less the Hertz half-length, reaches the edge. Forwards, the feet
+    // drive onto it: `foot_on_paper` the moment the front of a foot's patch reaches it. One 1 ms
+    // advance moves a wheel 0.024 mm (measured: both within 0.012 mm); the model's 2 mm patch would
+    // put the loss 0.65 mm earlier.
+    let edge = -Sheet::default().width / 2.0;
+    let l = hertz_half_length();
+    assert!(l > 1e-3 && l < 1.8e-3, "{l}");
+    for (omega, wheel, reason, sign, path) in [
+        (
+            -2.0,
+            0,
+            DriveLossReason::HandOffPaper,
+            -1.0,
+            vec![Surface::Paper, Surface::Edge],
+        ),
+        (
+            2.0,
+            2,
+            DriveLossReason::FootOnPaper,
+            1.0,
+            vec![Surface::Desk, Surface::Edge],
+        ),
+    ] {
+        let (x, seen) = drive_until_loss(omega, wheel, reason);
+        let patch_end = x + sign * l;
+        eprintln!(
+            "wheel {} {reason:?}: centre {x:.6} m, patch end {patch_end:.6} m, edge {edge:.6} m",
+            wheel + 1
+        );
+        assert_eq!(seen, path, "wheel {}", wheel + 1);
+        assert!(
+            (patch_end - edge).abs() < 5e-5,
+            "wheel {}: the patch's end at {patch_end} m, the edge at {edge} m",
+            wheel + 1
+        );
+    }
+}
+
+#[test]
+fn the_hands_push_the_sheet_with_coulombs_force_on_the_desk() {
+    // The hands push the sheet along its x at 1 cm/s (the ideal model's ω, its shape servo as in
+    // `replay`). While the sheet slides, its friction on the desk is μ_k·(N_1 + N_2 + m_p·g) — the
+    // hands press it onto the desk — and at these speeds its inertia (4.5 g) is nothing, so the
+    // hands' traction on it is that force (the spin torques do not push it along). Before it slides
+    // the traction never exceeds μ_s of the same load.
+    let p = PhysicsParams::default();
+    let (mu_s, mu_k) = (p.paper_on_desk.mu_static, p.paper_on_desk.mu_kinetic);
+    let weight = p.paper_mass_kg * p.gravity_m_s2;
+    let mut phys = physics(&p);
+    let mut kin = ideal();
+    let k = Kinematics::new(RobotGeometry::default());
+    let region = Region::new(RobotGeometry::default(), Sheet::default());
+    let mut last = phys.state().paper.position();
+    let (mut compared, mut worst, mut static_ratio) = (0, 0.0f64, 0.0f64);
+    for i in 0..400 {
+        let t = i as f64 * PERIOD;
+        let st = kin.state();
+        let xdot = Vector3::new(0.01, 0.0, 0.0) * envelope(t + 0.5 * PERIOD, 4.0, 0.5);
+        let omega = k.wheel_speeds(st.paper.theta, &st.shape(), &xdot, alpha(&region, &st));
+        kin.advance(&omega, PERIOD).unwrap();
+        phys.advance(&omega, PERIOD).unwrap();
+        let c = phys.wheel_contacts().unwrap();
+        let now = phys.state().paper.position();
+        let speed = (now - last).norm() / PERIOD;
+        last = now;
+        let load = c[0].normal_force + c[1].normal_force + weight;
+        let push = c[0].friction_force + c[1].friction_force;
+        static_ratio = static_ratio.max(push / (mu_s * load));
+        // Sliding steadily: past the envelope's ramp and before its fall.
+        if (1.0..3.0).contains(&t) {
+            assert!(speed > 5e-3, "t = {t}: the sheet moves at {speed} m/s");
+            worst = worst.max((push / (mu_k * load) - 1.0).abs());
+            compared += 1;
+        }
+    }
+    eprintln!(
+        "{compared} frames: hands' traction / μ_k·N within {worst:.2e}; at most {static_ratio:.5} μ_s·N"
+    );
+    // Measured: within 3.1e-6 while sliding. Before it slides the traction rises to μ_s·N and
+    // reaches 1.0015 μ_s·N in the advance at which the sheet breaks loose (0.8 mN over, t = 0.19 s,
+    // the sheet then at 0.24 mm/s; its inertia over the whole advance is 0.1 mN, not traced
+    // further).
+    assert!(compared > 150);
+    assert!(worst < 1e-4, "{worst}");
+    assert!(
+        static_ratio > 0.99 && static_ratio < 1.005,
+        "{static_ratio}"
+    );
+    assert_circle(&phys);
+}
+
 #[test]
 fn halving_the_time_step_changes_a_push_and_turn_little() {
     let run = |dt: f64| {
-        let mut phys = physics(&PhysicsParams {
+        let mut params = PhysicsParams {
             dt_s: dt,
             ..high_friction()
-        });
+        };
+        // Fixed steps: the default adaptive steps do not read `dt_s`.
+        params.implicit.step = StepKind::Fixed;
+        let mut phys = physics(&params);
         replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
         phys.state()
     };
@@ -472,6 +614,12 @@ fn halving_the_time_step_changes_a_push_and_turn_little() {
     );
     // The default step is converged to a tenth of the 1 mm tracking requirement.
     assert!(e_default < 1e-4, "1 ms vs 0.5 ms: {e_default} m");
+    // And the step is read: backward Euler's error is first order, so 2 ms is about three times
+    // as far from 0.5 ms as 1 ms is (measured 4.7e-6 m against 1.6e-6 m).
+    assert!(
+        e_default > 0.2 * e_coarse && e_default < 0.5 * e_coarse,
+        "2 ms: {e_coarse} m, 1 ms: {e_default} m"
+    );
     assert!((default.paper.theta - fine.paper.theta).abs() < 1e-3);
 }
 
@@ -515,10 +663,8 @@ fn fast_reversals_with_the_default_solver_keep_the_friction_circle() {
 
 #[test]
 fn fast_reversals_slip_more_per_metre_than_smooth_driving() {
-    // Checked with the re-aim rule for reversed slips, whose forces stay inside the circle in every
-    // step (see the ignored test above for the default rule).
-    let mut params = PhysicsParams::default();
-    params.joints.restick_on_reversal = false;
+    // On the default (implicit) solver; the joint solver's reversal rule is not involved.
+    let params = PhysicsParams::default();
     let (d_smooth, s_smooth) = slip_for_with(smooth, 4.0, &params);
     let (d_square, s_square) = slip_for_with(square, 4.0, &params);
     let (r_smooth, r_square) = (s_smooth / d_smooth, s_square / d_square);
@@ -735,6 +881,44 @@ fn adaptive_steps_follow_fixed_fine_steps_at_a_fraction_of_their_number() {
     // The fixed run took every step at 0.25 ms.
     let f = sr.step_lengths;
     assert!((f.shortest_s - 2.5e-4).abs() < 1e-12 && (f.longest_s - 2.5e-4).abs() < 1e-12);
+}
+
+#[test]
+fn the_adaptive_steps_converge_on_fixed_fine_steps_as_their_error_bound_shrinks() {
+    // The 10 s push and turn at the adaptive steps' error bound 4e-7, 1e-7 and 2.5e-8 m against
+    // fixed 0.125 ms steps. Backward Euler's local error goes as h², so a step at bound e is about
+    // √e long and the end pose's error, the sum of about 1/√e steps' errors of e, goes as √e: a
+    // quarter of the bound, half the error.
+    let end = |params: &PhysicsParams| {
+        let mut phys = physics(params);
+        replay(&mut phys, &mut ideal(), 10.0, push_and_turn);
+        (phys.state(), phys.stats().steps)
+    };
+    let mut fixed = high_friction();
+    fixed.implicit.step = StepKind::Fixed;
+    fixed.dt_s = 1.25e-4;
+    let (reference, _) = end(&fixed);
+    let errors: Vec<(f64, f64, u64)> = [4e-7, 1e-7, 2.5e-8]
+        .into_iter()
+        .map(|bound| {
+            let mut p = high_friction();
+            assert!(p.adaptive_steps());
+            p.implicit.step_error_m = bound;
+            let (state, steps) = end(&p);
+            let e = (state.paper.position() - reference.paper.position()).norm()
+                + (state.robot.position() - reference.robot.position()).norm();
+            (bound, e, steps)
+        })
+        .collect();
+    eprintln!("bound, end-pose error (paper + robot, m), steps: {errors:?}");
+    for w in errors.windows(2) {
+        let ((_, coarse, n_coarse), (_, fine, n_fine)) = (w[0], w[1]);
+        // The bound is read (more steps) and the error falls as about its square root (measured:
+        // 2.7e-5, 1.7e-5, 1.1e-5 m over 1548, 2554, 4455 steps, ratios 0.62 and 0.64; the steps
+        // grow by 1.65× and 1.74× where √4 = 2, as a command's first steps are cut short alike).
+        assert!(n_fine > n_coarse, "{errors:?}");
+        assert!(fine < 0.75 * coarse && fine > 0.25 * coarse, "{errors:?}");
+    }
 }
 
 /// Each wheel's ∫|slip| dt (m) over the 10 s push and turn, its ω from the ideal model held for a
