@@ -1140,3 +1140,55 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_finer_goal_grid() {
         .collect();
     assert!(out.is_empty(), "escape steps out of H: {out:?}");
 }
+
+#[test]
+fn a_benchmark_path_completes_only_with_the_pivot_planners_fallback_goal_grid() {
+    // Benchmark trial 27 with the pivot planner's second goal grid (21 offsets per edge, headings
+    // every 3.75°, searched only where the default grid's search finds no plan), from the start
+    // the start search takes with it (`escape_bench` `FALLBACK=21:3.75`): the path completes,
+    // every escape step in H, with a plan only the second grid found. From the same start without
+    // the second grid the run does not complete.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 27);
+    let mut sc = sc.unwrap();
+    sc.file.controller.pivot_fallback_goal_offsets = 21;
+    sc.file.controller.pivot_fallback_goal_step_deg = 3.75;
+    let sc = Scenario::rebuild(sc).unwrap();
+    let mut without = sc.clone();
+    without.file.controller.pivot_fallback_goal_offsets = 0;
+    let without = from_the_same_start(&without, sc.file.controller.pivot_planner);
+    let mut plain = without.controller();
+    let (s, _) = simulate_with(&without, &mut plain);
+    assert!(
+        !matches!(s.outcome, Outcome::Completed),
+        "completes without the second grid"
+    );
+    let with = from_the_same_start(&sc, sc.file.controller.pivot_planner);
+    let mut controller = with.controller();
+    let (s, rows) = simulate_with(&with, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    // A search the first grid ended empty found a plan on the second.
+    assert!(
+        controller
+            .pivot_searches()
+            .iter()
+            .any(|r| r.found && r.fallback),
+        "no plan from the second grid"
+    );
+    let out: Vec<String> = rows
+        .windows(2)
+        .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+        .filter(|w| w[1].min_clearance < 0.0)
+        .map(|w| {
+            format!(
+                "t {:.2} s {:.4} {} → {} {:?}: {:.2} mm",
+                w[1].t,
+                w[1].s,
+                w[0].phase,
+                w[1].phase,
+                w[1].event,
+                1e3 * w[1].min_clearance
+            )
+        })
+        .collect();
+    assert!(out.is_empty(), "escape steps out of H: {out:?}");
+}

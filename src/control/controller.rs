@@ -130,16 +130,19 @@ pub struct ControllerParams {
     /// start search's grid: offsets spread along each edge, headings within ±90° of straight into
     /// the sheet every `pivot_goal_step_deg`, each kept when tracking from it clears the pinch).
     /// 11 and 7.5° by default (the start search's). Four times as fine (21, 3.75°) completed
-    /// benchmark trials 12 and 27 as well but lost trial 52, so it is not the default (README).
+    /// benchmark trials 12 and 27 as well but lost trial 52, so it is not the default (README);
+    /// it is the second grid, `pivot_fallback_goal_offsets`, searched where this one finds no plan.
     /// Range 1–101.
     pub pivot_goal_offsets: u32,
     /// Step of the pivot planner's goal headings (deg). Range 0.5–45.
     pub pivot_goal_step_deg: f64,
     /// A second goal grid for the pivot planner, searched only when a search on
     /// `pivot_goal_offsets`/`pivot_goal_step_deg` finds no plan: goal poses per sheet edge
-    /// (0: no second search). Range 0–101.
+    /// (0: no second search). 21 by default, with headings every 3.75°: four times as fine as
+    /// the first. On the benchmark it completes 70 of 100 paths against 69 (trial 27 as well, none
+    /// lost) at 1.56 s of CPU per minute of path against 1.02 s (README). Range 0–101.
     pub pivot_fallback_goal_offsets: u32,
-    /// Step of the second grid's goal headings (deg). Range 0.5–45.
+    /// Step of the second grid's goal headings (deg); 3.75° by default. Range 0.5–45.
     pub pivot_fallback_goal_step_deg: f64,
     /// The pivot planner's parking cycles also with their second slide as far either way as the
     /// pivot back allows in H, found by bisection with this many halvings
@@ -245,7 +248,7 @@ impl Default for ControllerParams {
             pivot_expansions: 1000,
             pivot_goal_offsets: 11,
             pivot_goal_step_deg: 7.5,
-            pivot_fallback_goal_offsets: 0,
+            pivot_fallback_goal_offsets: 21,
             pivot_fallback_goal_step_deg: 3.75,
             pivot_cycle_extreme_steps: 0,
             pivot_cell: [3e-3, 2.0, 1.0],
@@ -3009,7 +3012,13 @@ impl Controller {
             ..tuning
         };
         match self.pivot_search_with(shape, s, s_ref, expansions, &fine) {
-            (Some(p), r) => (Some(p), r),
+            (Some(p), r) => (
+                Some(p),
+                PivotReport {
+                    fallback: true,
+                    ..r
+                },
+            ),
             (None, _) => (None, report),
         }
     }

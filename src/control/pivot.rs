@@ -40,16 +40,31 @@
 //! The goals are the start search's candidates (`StartSearch::goals_at`) at the corners and turn
 //! middles in range: shape poses from which tracking alone keeps LL' ≥ 2w until twice the
 //! look-ahead past the pinch, on a grid of `pivot_goal_offsets` places along each sheet edge and
-//! headings every `pivot_goal_step_deg` within ±90° of straight into the sheet (21 and 3.75° by
-//! default, four times the start search's 11 and 7.5°). The goals that clear are thin sets in
-//! that grid: on the coarser grid the benchmark's failed searches got within 1 cm of a goal
-//! pose without a tracking test from there clearing, or spent their 1000 expansions still
-//! improving; a search allowed ten times the expansions found plans for 6 of 8 of them, of
-//! 220–570 s of motion, mostly more than the escape had left (README, *Switching points*). A node is ranked by where a pivot to each goal's path parameter
+//! headings every `pivot_goal_step_deg` within ±90° of straight into the sheet (11 and 7.5° by
+//! default, the start search's). A search that finds no plan is run again on a second grid,
+//! `pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (21 and 3.75° by default,
+//! four times as fine), and its plan is taken when it finds one: 70 of the benchmark's 100
+//! paths complete against 69, none lost (README). The goals that clear are thin sets in the grid: on the default grid the
+//! benchmark's failed searches got within 1 cm of a goal pose without a tracking test from there
+//! clearing, or spent their 1000 expansions still improving; a search allowed ten times the
+//! expansions found plans for 6 of 8 of them, of 220–570 s of motion, mostly more than the escape
+//! had left (README, *Switching points*). A node is ranked by where a pivot to each goal's path parameter
 //! would take it (integrated without H, 1 s steps): the weighted distance there to that
 //! parameter's nearest goal (across its g, 0.3 × along it, 3a per radian), plus 2 mm per second of
 //! path to get there, plus 0.2 mm per second of motion spent (slides at their servo's pace to
-//! 0.05 mm, where the controller ends them, pivots at β = ±1).
+//! 0.05 mm, where the controller ends them, pivots at β = ±1; a negative weight in
+//! [`PivotBounds::time_weight_m_per_s`] is that many times the start's fastest cycle's rate).
+//!
+//! What bounds a parking cycle's reach, measured from the starts of 12 of the benchmark's failed
+//! searches (`PivotReport::start_cycles`; README): at the pinch itself LL' is 2–4 mm long, and the
+//! pivot back into it refuses every second slide longer than about 3 mm (0.2 mm/s across x̂, none
+//! at all where LL' is 2 mm), whatever the pivot's length; a few centimetres away LL' is 1.3–4.3 cm
+//! and the fastest cycles move h 2–5.5 mm/s across x̂ (second slides up to 3.6 cm, pivots of
+//! 0.8–2.4 s turning 22–66°, slides a quarter to a third of the time). The plans found there take
+//! 80–280 moves and 220–580 s for goals 7–15 cm away: their length is the search's route, not the
+//! cycles' reach, so longer pivots (`PivotTuning::cycle_dt`, `far_cycle_dt` beyond `far_m`), and
+//! second slides as far as the pivot back allows (`PivotBounds::cycle_extreme_steps`, by
+//! bisection) are there to measure, off by default.
 //!
 //! A slide runs at β = 0 on its own servo (`ControllerParams::pivot_slide_rate_per_s`, 10 /s by
 //! default, h's speed capped at `pivot_slide_speed_m_s`, 5 cm/s): on the tracking α servo's
@@ -424,6 +439,9 @@ pub struct PivotReport {
     pub start_turn_rate: f64,
     /// The length of the piece of LL' the start stands on (m; 0 when none).
     pub start_piece_m: f64,
+    /// Whether this search ran on the second goal grid
+    /// (`ControllerParams::pivot_fallback_goal_offsets`), after the first found no plan.
+    pub fallback: bool,
 }
 
 /// One parking cycle from a search's start: what it moves and what it costs.
@@ -478,6 +496,7 @@ impl PivotReport {
             start_cycles: Vec::new(),
             start_turn_rate: f64::NAN,
             start_piece_m: 0.0,
+            fallback: false,
         }
     }
 }
