@@ -27,8 +27,13 @@
 //! `CELLS=m:deg:s` sets `controller.pivot_cell` (the planner's deduplication cells). `GOALS=n:step` sets `controller.pivot_goal_offsets` and `pivot_goal_step_deg` (the pivot
 //! planner's goal grid). `REPLAY=k[:key=value…],…` runs, for each failed trial, its last pivot
 //! search that found nothing again from its own start with k times its expansions and the
-//! `PivotTuning` fields given (`cells`, `back`, `offsets`, `step`, `every`, `tests`, `weight`),
-//! and prints what each found. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
+//! `PivotTuning` fields given (`cells`, `back`, `offsets`, `step`, `every`, `tests`, `weight`,
+//! `c1`, `c2`, `f1`, `f2`, `far`, `places`, `extreme`), and prints what each found. `DUMP=file`
+//! appends each failure's last search that found nothing to `file`; `FROM=file` with `REPLAY=`
+//! runs only those searches, from each trial's path and the start its run took (no start search,
+//! no run), and prints what bounds the parking cycles from each start. `FALLBACK=n:step` sets
+//! `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (the second goal
+//! grid; `0:3.75` none), `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
 //! limit (`simulation.max_duration_s`, from its default 3T + 2δt·max_repetitions) by k: which

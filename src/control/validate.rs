@@ -184,6 +184,18 @@ mod tests {
         assert_eq!(with(|p| p.alpha_gain = f64::INFINITY).field, "alpha_gain");
         assert_eq!(with(|p| p.feedback_gain[2] = 1e9).field, "feedback_gain[2]");
         assert_eq!(with(|p| p.max_repetitions = 0).field, "max_repetitions");
+        assert_eq!(
+            with(|p| p.pivot_fallback_goal_offsets = 102).field,
+            "pivot_fallback_goal_offsets"
+        );
+        assert_eq!(
+            with(|p| p.pivot_fallback_goal_step_deg = f64::NAN).field,
+            "pivot_fallback_goal_step_deg"
+        );
+        assert_eq!(
+            with(|p| p.pivot_cycle_extreme_steps = 21).field,
+            "pivot_cycle_extreme_steps"
+        );
         // Each bound alone holds, together they ask for 6e6 model steps at every control step.
         let e = with(|p| {
             p.lookahead_step_s = 1e-4;
