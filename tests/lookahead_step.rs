@@ -1,6 +1,6 @@
 //! Tracking's look-ahead with coarse steps where LL′ cannot close (`controller.lookahead_max_step_s`,
-//! `Predictor::rollout_watched`) against the same look-ahead at its fine step throughout, on the
-//! committed scenarios: every trajectory row must be the same.
+//! the default; `Predictor::rollout_watched`) against the same look-ahead at its fine step
+//! throughout, on the committed scenarios: every trajectory row must be the same.
 
 use std::path::Path;
 
@@ -17,24 +17,31 @@ fn scenario(name: &str) -> Scenario {
 /// The coarse step the tests compare (s): the longest the key allows before the servo's 1 s.
 const COARSE_S: f64 = 0.5;
 
-/// The run's rows, with the look-ahead's longest step at its default (the fine step) or coarse.
+/// The run's rows, with the look-ahead's longest step coarse or the fine step.
 fn rows(sc: &Scenario, plant: PlantKind, loop_kind: LoopKind, fine: bool) -> Vec<TrajectoryRow> {
     let mut setup = sc.trial(plant, loop_kind);
-    if !fine {
-        setup.controller.lookahead_max_step_s = COARSE_S;
-    }
+    setup.controller.lookahead_max_step_s = if fine {
+        setup.controller.lookahead_step_s
+    } else {
+        COARSE_S
+    };
     let mut out = Vec::new();
     run_trial(&setup, |r| out.push(r)).expect("a valid trial");
     out
 }
 
 #[test]
-fn the_coarse_look_ahead_is_off_by_default_and_coarser_than_its_fine_step_when_on() {
-    // Off by default: it moves one closed-loop physics random path (README).
+fn the_coarse_look_ahead_is_the_default() {
+    // The runs below compare the default with the fine step throughout.
     let sc = scenario("hexagon");
     let c = sc.file.controller;
-    assert!(c.lookahead_max_step_s <= c.lookahead_step_s, "{c:?}");
+    assert_eq!(c.lookahead_max_step_s, COARSE_S, "{c:?}");
     assert!(COARSE_S >= 5.0 * c.lookahead_step_s, "{c:?}");
+}
+
+/// First row where two runs differ.
+fn first_difference(a: &[TrajectoryRow], b: &[TrajectoryRow]) -> Option<usize> {
+    (0..a.len().max(b.len())).find(|&i| a.get(i) != b.get(i))
 }
 
 #[test]
@@ -56,9 +63,7 @@ fn the_coarse_look_ahead_moves_no_committed_run() {
                 let coarse = rows(&sc, plant, loop_kind, false);
                 let fine = rows(&sc, plant, loop_kind, true);
                 assert!(!fine.is_empty());
-                if let Some(i) =
-                    (0..coarse.len().max(fine.len())).find(|&i| coarse.get(i) != fine.get(i))
-                {
+                if let Some(i) = first_difference(&coarse, &fine) {
                     panic!(
                         "{name} on {plant:?} in {loop_kind:?}: row {i} differs:\n{:?}\n{:?}",
                         coarse.get(i),

@@ -15,11 +15,7 @@ use super::tube::{place_policy, Tube};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
 
-/// How much longer than the length it is compared with LL′ must stay in a coarse look-ahead, and
-/// how far inside H (the smallest wheel clearance), for its answer to stand (m); otherwise the
-/// look-ahead is run again at the fine step. A coarse step's estimated error is at most 0.1 mm
-/// (`Predictor::rollout_watched`), and 3 s hold at most six.
-const COARSE_MARGIN_M: f64 = 1e-3;
+use super::predict::COARSE_MARGIN_M;
 
 /// Wheel clearance an escape keeps on the model (m): see `Controller::model_repetition`.
 const MODEL_ROOM_M: f64 = 2.5e-4;
@@ -46,11 +42,11 @@ pub struct ControllerParams {
     /// The longest step of tracking's look-ahead (s): it takes whole multiples of
     /// `lookahead_step_s` up to this long wherever LL′ provably stays longer than the lengths it is
     /// compared with (`switch_length_m`, 2·`escape_clearance_m`) through the step
-    /// (`Predictor::rollout_watched`), and `lookahead_step_s` elsewhere. Equal to
-    /// `lookahead_step_s` (the default) or shorter, every step is that. Range 1e-4–1 s (the servo's
-    /// 1 s time constant). Off by default: at 0.5 s it gives the same bytes on every committed scenario but
-    /// turns one closed-loop physics random path (trial 6 of the paper job's prior
-    /// `random_paths_closed_loop`) from completed to `no_escape_direction` (README, *The
+    /// (`Predictor::rollout_watched`), and `lookahead_step_s` elsewhere; its answer stands only
+    /// where LL′ stays 1 mm longer than those and every wheel 1 mm inside H, else the look-ahead
+    /// is run again at `lookahead_step_s`. Equal to `lookahead_step_s` or shorter, every step is
+    /// that. Range 1e-4–1 s (the servo's 1 s time constant). Default 0.5 s: the same answers, and
+    /// the same bytes, as the fine step on every run it was compared on (README, *The
     /// look-ahead's step*).
     pub lookahead_max_step_s: f64,
     /// A switching point is declared when LL' would become shorter than this within the look-ahead (m).
@@ -212,7 +208,7 @@ impl Default for ControllerParams {
             control_period_s: 0.05,
             lookahead_s: 3.0,
             lookahead_step_s: 0.05,
-            lookahead_max_step_s: 0.05,
+            lookahead_max_step_s: 0.5,
             switch_length_m: 0.002,
             escape_clearance_m: 0.003,
             bracket_dt_s: 3.0,
@@ -1234,13 +1230,10 @@ impl Controller {
     /// rest of the turn, `alpha_policy` after it.
     fn tracking_rollout(&self, shape: Pose2, s: f64, look: f64) -> super::Rollout {
         // Its answers are whether it stays in H and LL′'s length against `switch_length_m` (a
-        // switching point) and 2w (clear). The coarse run is kept only when LL′ is clear by
-        // `COARSE_MARGIN_M` more and every wheel keeps `COARSE_MARGIN_M` of clearance; any other
-        // answer (a closing, a near one, H left or nearly) is the fine run's, so every switching
-        // point and every "not clear" is decided on the fine step's shapes. The clearance margin
-        // is needed apart from LL′'s: the shape can leave H through an end of an LL′ that is still
-        // long (the servo lagging an end that moves towards it), and there a coarse run's shape,
-        // some µm from the fine one's, can stay in H by µm where the fine run leaves it.
+        // switching point) and 2w (clear). The coarse run is kept only where it answers them by
+        // `COARSE_MARGIN_M` (`Rollout::coarse_stands`); any other answer (a closing, a near one,
+        // H left or nearly) is the fine run's, so every switching point and every "not clear" is
+        // decided on the fine step's shapes.
         let watch = self
             .params
             .switch_length_m
@@ -1252,7 +1245,7 @@ impl Controller {
                 watch,
             };
             let r = self.tracking_rollout_with(shape, s, look, Some(coarse));
-            if r.stayed_in_h && r.min_length >= watch && r.min_clearance >= COARSE_MARGIN_M {
+            if r.coarse_stands(watch) {
                 return r;
             }
         }

@@ -58,6 +58,26 @@ pub struct Rollout {
     pub(crate) pinch_s: f64,
 }
 
+impl Rollout {
+    /// Whether a coarse rollout's answers stand for the fine rollout's (`watch`: the longest
+    /// length they are compared with, plus [`COARSE_MARGIN_M`]): it stayed in H with every wheel
+    /// at least `COARSE_MARGIN_M` inside, and LL′ at least `watch` long. Both margins are
+    /// needed: LL′'s bound ([`Predictor::rollout_watched`]) keeps the coarse steps away from
+    /// LL′'s closings, but the shape can also leave H through an end of an LL′ that is still
+    /// long (the servo lagging an end that moves towards it). There the coarse rollout has gone
+    /// back to the fine step, but its shape is some µm from the fine one's (the coarse steps'
+    /// error before), and it can stay in H by µm where the fine one leaves it.
+    pub(crate) fn coarse_stands(&self, watch: f64) -> bool {
+        self.stayed_in_h && self.min_length >= watch && self.min_clearance >= COARSE_MARGIN_M
+    }
+}
+
+/// How far a coarse look-ahead's answers must stay from the thresholds they are compared with
+/// (m), in LL′'s length and in the wheels' clearance, for them to stand
+/// ([`Rollout::coarse_stands`]); otherwise the look-ahead is run again at the fine step. A coarse
+/// step's estimated error is at most 0.1 mm (`COARSE_STEP_ERROR_M`), and 3 s hold at most six.
+pub(crate) const COARSE_MARGIN_M: f64 = 1e-3;
+
 /// What [`Predictor::clear_run`] saw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ClearRun {
@@ -561,6 +581,62 @@ mod tests {
     }
 
     #[test]
+    fn a_coarse_look_ahead_that_stays_in_h_by_micrometres_where_the_fine_one_leaves_it_does_not_stand(
+    ) {
+        // Trial 6's situation (`tests/data/lookahead_exit.toml`): tracking's look-ahead leaves H
+        // through an end of an LL′ that stays 13.8 mm long, so LL′'s bound lets the coarse steps
+        // run until the wheel's clearance is small; the coarse shapes' µm of error then keep it
+        // in H. That answer must not stand for the fine one's.
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/lookahead_exit.toml");
+        let sc = crate::scenario::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let (kin, region) = (sc.kinematics(), sc.region());
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &sc.path,
+        };
+        let c = sc.file.controller;
+        let policy = c.tracking_policy();
+        let watch = c.switch_length_m.max(2.0 * c.escape_clearance_m) + COARSE_MARGIN_M;
+        let coarse = Coarse {
+            max_step: 0.5,
+            watch,
+        };
+        let (shape, s) = (
+            Pose2::new(
+                -0.10259110040059893,
+                -0.0666546288098945,
+                -0.10291244503173602,
+            ),
+            0.6834492338260606,
+        );
+        let fine = p.rollout(shape, s, 1.0, &policy, c.lookahead_s(), c.lookahead_step_s);
+        let got = p.rollout_watched(
+            shape,
+            s,
+            1.0,
+            &policy,
+            c.lookahead_s(),
+            c.lookahead_step_s,
+            Some(coarse),
+        );
+        assert!(!fine.stayed_in_h && fine.min_clearance < 0.0, "{fine:?}");
+        // LL′ at its shortest in H is far longer than anything compared with it.
+        let (_, seg) = fine.pinch_state.expect("a pinch");
+        assert!(seg.length() > 0.01, "{seg:?}");
+        // The coarse run stays in H with LL′ clear: LL′'s bound alone would keep it...
+        assert!(got.stayed_in_h && got.min_length >= watch, "{got:?}");
+        assert!(
+            got.min_clearance > 0.0 && got.min_clearance < 1e-5,
+            "{got:?}"
+        );
+        // ...and the clearance margin does not.
+        assert!(!got.coarse_stands(watch));
+        assert!(!fine.coarse_stands(watch));
+    }
+
+    #[test]
     fn a_coarse_look_ahead_answers_as_the_fine_one_from_every_start_along_the_hexagon() {
         // Starts along the whole hexagon (every 1/100 of s), across the sheet's edge region
         // (y_R every 5 mm) and turned (θ_R every 5°): whether tracking's look-ahead stays in H
@@ -579,6 +655,9 @@ mod tests {
             watch: 0.006,
         };
         let (mut runs, mut closings) = (0, 0);
+        // The largest difference of the smallest wheel clearance between the two, where both stay
+        // in H: far under the margin `Rollout::coarse_stands` keeps from H's boundary.
+        let mut worst_clearance = 0.0f64;
         for si in 0..100 {
             let s0 = si as f64 / 100.0;
             for yi in -20..=20 {
@@ -590,6 +669,10 @@ mod tests {
                     let fine = p.rollout(x, s0, 1.0, &policy, 3.0, 0.05);
                     let got = p.rollout_watched(x, s0, 1.0, &policy, 3.0, 0.05, Some(coarse));
                     runs += 1;
+                    if got.stayed_in_h && fine.stayed_in_h {
+                        worst_clearance =
+                            worst_clearance.max((got.min_clearance - fine.min_clearance).abs());
+                    }
                     for threshold in [0.002, 0.006] {
                         let ok = |r: &Rollout| r.stayed_in_h && r.min_length >= threshold;
                         assert_eq!(
@@ -611,6 +694,10 @@ mod tests {
         assert!(
             runs > 40_000 && closings > 500,
             "{runs} runs, {closings} closings"
+        );
+        assert!(
+            worst_clearance < 0.1 * COARSE_MARGIN_M,
+            "clearances differ by up to {worst_clearance} m"
         );
     }
 }
