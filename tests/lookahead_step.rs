@@ -1,6 +1,7 @@
 //! Tracking's look-ahead with coarse steps where LL′ cannot close (`controller.lookahead_max_step_s`,
 //! the default; `Predictor::rollout_watched`) against the same look-ahead at its fine step
-//! throughout, on the committed scenarios: every trajectory row must be the same.
+//! throughout, on the committed scenarios and on a start-search run where H is left through an end
+//! of a long LL′: every trajectory row must be the same.
 
 use std::path::Path;
 
@@ -42,6 +43,44 @@ fn the_coarse_look_ahead_is_the_default() {
 /// First row where two runs differ.
 fn first_difference(a: &[TrajectoryRow], b: &[TrajectoryRow]) -> Option<usize> {
     (0..a.len().max(b.len())).find(|&i| a.get(i) != b.get(i))
+}
+
+#[test]
+fn the_coarse_look_ahead_declares_the_switching_point_where_the_fine_one_leaves_h_through_a_long_ll(
+) {
+    // `tests/data/lookahead_exit.toml`: trial 6's start-search run, where at t = 201.98 s the
+    // 50 ms look-ahead leaves H through an end of an LL′ 13.8 mm long and a coarse one stays in H
+    // by 1.9 µm. Without the clearance margin of `Rollout::coarse_stands` the coarse run went on
+    // tracking there (and completed, where the fine run ends `no_progress`).
+    // The run `start.auto` makes (`scenario::escaping_start`): the controller on the ideal plant.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/lookahead_exit.toml");
+    let mut sc = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let fine_step = sc.file.controller.lookahead_step_s;
+    let mut run = |max_step: f64| {
+        sc.file.controller.lookahead_max_step_s = max_step;
+        let mut out = Vec::new();
+        mobipulator::sim::run(
+            &mut sc.controller(),
+            &mut sc.kinematic_plant(),
+            &sc.region(),
+            sc.max_duration(),
+            |r| out.push(r),
+        );
+        out
+    };
+    let coarse = run(COARSE_S);
+    let fine = run(fine_step);
+    let declared = fine
+        .iter()
+        .position(|r| (r.t - 201.98).abs() < 0.01 && r.event.starts_with("switch_R"))
+        .expect("the fine run declares R at t = 201.98 s");
+    if let Some(i) = first_difference(&coarse, &fine) {
+        panic!(
+            "row {i} differs (R declared at row {declared}):\n{:?}\n{:?}",
+            coarse.get(i),
+            fine.get(i)
+        );
+    }
 }
 
 #[test]
