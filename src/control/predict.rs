@@ -462,6 +462,52 @@ mod tests {
     }
 
     #[test]
+    fn with_the_sheet_still_the_mid_servo_closes_on_l_mid_as_exp_of_minus_c_kp_over_4() {
+        // β = 0: x'_P·β vanishes, ẋ_R = g·α with |g| = c/4 and α = k_p·d (eq. 15), so the shape
+        // slides along LL′ (the line through it along g, which stays the line) and the distance to
+        // L_mid falls as d₀·exp(−(c/4)·k_p·t). The servos to L_max and L_min close likewise on their
+        // targets, an end less the margin.
+        let g = RobotGeometry::default();
+        let kin = Kinematics::new(g);
+        let region = Region::new(g, Sheet::default());
+        let path = hexagon();
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        // About 8 mm inside the −x edge, which bounds both ends of LL′: L_mid about 8 mm away.
+        let shape = Pose2::new(-0.1, -0.04, -0.05);
+        let seg = region.segment(&shape).expect("in H");
+        let gain = 300.0;
+        let rate = g.c / 4.0 * gain;
+        for (target, margin) in [
+            (AlphaPolicy::Mid, 0.0),
+            (AlphaPolicy::Max, 0.001),
+            (AlphaPolicy::Min, 0.001),
+        ] {
+            let policy = ShapePolicy {
+                target,
+                gain,
+                end_margin: margin,
+                end_margin_fraction: 0.0,
+            };
+            // The servo's target relative to the shape, at the start and after 2 s.
+            let aim = |sg: &Segment| policy.alpha(sg) / gain;
+            let d0 = aim(&seg);
+            assert!(d0.abs() > 1e-3, "{target:?}: {d0}");
+            let end = p.rollout(shape, 0.1, 0.0, &policy, 2.0, 1e-3).end_shape;
+            assert!((end.theta - shape.theta).abs() < 1e-15);
+            let d = aim(&region.segment(&end).expect("in H"));
+            let want = d0 * (-rate * 2.0).exp();
+            assert!(
+                (d - want).abs() < 1e-6 * d0.abs(),
+                "{target:?}: d {d} against {want} (d0 {d0})"
+            );
+        }
+    }
+
+    #[test]
     fn a_rollout_with_shared_headings_is_the_rollout_with_fresh_ones_to_the_bit() {
         // The rollout takes each heading's sine and cosine once (the shape's for LL′ and the
         // kinematics, a straight's sheet heading when the path is built) and looks for the path's

@@ -195,7 +195,7 @@ mod tests {
         // MODEL.md §2: random states, a generic x'_P (translating and turning at once), a=b=0.03, c=0.012.
         let k = kin();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let (mut min_det, mut max_det) = (f64::INFINITY, 0.0f64);
+        let mut dets = Vec::new();
         for _ in 0..200 {
             // The sheet must turn (see `pure_translation_leaves_rank_3`): |θ'| ≥ 0.2 keeps the draws away
             // from the rank-3 set of pure translations.
@@ -214,11 +214,48 @@ mod tests {
                 sv_min > 10.0 * noise,
                 "rank < 4 at {z} with x'_P = {t}: σ_min {sv_min:e}, noise {noise:e}"
             );
-            let det = m.determinant().abs();
-            min_det = min_det.min(det);
-            max_det = max_det.max(det);
+            dets.push(m.determinant().abs());
         }
-        eprintln!("Corollary 3: |det| over 200 random states in [{min_det:.2e}, {max_det:.2e}]");
+        dets.sort_by(f64::total_cmp);
+        let (min, median, max) = (dets[0], dets[100], dets[199]);
+        eprintln!(
+            "Corollary 3: |det| over 200 random states in [{min:.2e}, {max:.2e}], median {median:.2e}"
+        );
+        // MODEL.md §2: "determinant of order 1e-6–1e-4" for a = b = 0.03, c = 0.012; that is where
+        // the bulk lies, the draws nearest a pure translation going lower.
+        assert!((1e-6..1e-4).contains(&median), "median |det| {median:e}");
+        assert!(max < 1e-3, "largest |det| {max:e}");
+    }
+
+    #[test]
+    fn the_bracket_of_linear_fields_is_their_matrices_commutator() {
+        // f = A·z, g = B·z: Dg·f − Df·g = (B·A − A·B)·z, which central differences give to rounding;
+        // and f = (sin z₂, 0, 0, 0), g = e₂: [f, g] = −Df·e₂ = (−cos z₂, 0, 0, 0), to O(h²).
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for _ in 0..50 {
+            let a = Matrix4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let b = Matrix4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let z = Vector4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let got = lie_bracket(
+                &|z: &Vector4<f64>| a * z,
+                &|z: &Vector4<f64>| b * z,
+                &z,
+                1e-4,
+            );
+            let want = (b * a - a * b) * z;
+            assert!(
+                (got - want).norm() < 1e-9 * (1.0 + want.norm()),
+                "{got} vs {want}"
+            );
+        }
+        let f = |z: &Vector4<f64>| Vector4::new(z[1].sin(), 0.0, 0.0, 0.0);
+        let g = |_: &Vector4<f64>| Vector4::new(0.0, 1.0, 0.0, 0.0);
+        let z = Vector4::new(0.3, 0.7, -0.2, 0.1);
+        let got = lie_bracket(&f, &g, &z, 1e-4);
+        assert!(
+            (got - Vector4::new(-(0.7f64).cos(), 0.0, 0.0, 0.0)).norm() < 1e-8,
+            "{got}"
+        );
     }
 
     #[test]
