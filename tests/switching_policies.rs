@@ -40,6 +40,27 @@ fn simulate_with(sc: &Scenario, controller: &mut Controller) -> (RunSummary, Vec
     (summary, rows)
 }
 
+/// Every row that follows an escape phase (not tracking, done or stuck) keeps the ideal model in H.
+fn assert_escape_steps_in_h(rows: &[TrajectoryRow]) {
+    let out: Vec<String> = rows
+        .windows(2)
+        .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
+        .filter(|w| w[1].min_clearance < 0.0)
+        .map(|w| {
+            format!(
+                "t {:.2} s {:.4} {} → {} {:?}: {:.2} mm",
+                w[1].t,
+                w[1].s,
+                w[0].phase,
+                w[1].phase,
+                w[1].event,
+                1e3 * w[1].min_clearance
+            )
+        })
+        .collect();
+    assert!(out.is_empty(), "escape steps out of H: {out:?}");
+}
+
 fn with_policy(mut sc: Scenario, policy: SwitchingPolicy) -> Scenario {
     sc.file.controller.switching_policy = policy;
     sc
@@ -1122,23 +1143,7 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_finer_goal_grid() {
         searches(&controller)
     );
     assert!(controller.pivot_searches().iter().any(|r| r.found));
-    let out: Vec<String> = rows
-        .windows(2)
-        .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
-        .filter(|w| w[1].min_clearance < 0.0)
-        .map(|w| {
-            format!(
-                "t {:.2} s {:.4} {} → {} {:?}: {:.2} mm",
-                w[1].t,
-                w[1].s,
-                w[0].phase,
-                w[1].phase,
-                w[1].event,
-                1e3 * w[1].min_clearance
-            )
-        })
-        .collect();
-    assert!(out.is_empty(), "escape steps out of H: {out:?}");
+    assert_escape_steps_in_h(&rows);
 }
 
 #[test]
@@ -1174,21 +1179,5 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_fallback_goal_grid() 
             .any(|r| r.found && r.fallback),
         "no plan from the second grid"
     );
-    let out: Vec<String> = rows
-        .windows(2)
-        .filter(|w| !matches!(w[0].phase.as_str(), "tracking" | "done" | "stuck"))
-        .filter(|w| w[1].min_clearance < 0.0)
-        .map(|w| {
-            format!(
-                "t {:.2} s {:.4} {} → {} {:?}: {:.2} mm",
-                w[1].t,
-                w[1].s,
-                w[0].phase,
-                w[1].phase,
-                w[1].event,
-                1e3 * w[1].min_clearance
-            )
-        })
-        .collect();
-    assert!(out.is_empty(), "escape steps out of H: {out:?}");
+    assert_escape_steps_in_h(&rows);
 }

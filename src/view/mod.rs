@@ -75,13 +75,10 @@ pub(crate) fn read_trajectory(path: &Path) -> anyhow::Result<Vec<TrajectoryRow>>
             );
         }
         // Labels the page colours or names: one it does not know is a file `simulate` did not write.
-        let surfaces = [
-            ("surface_1", &r.surface_1),
-            ("surface_2", &r.surface_2),
-            ("surface_3", &r.surface_3),
-            ("surface_4", &r.surface_4),
-        ];
-        if let Some((name, v)) = surfaces.iter().find(|(_, v)| surface_code(v).is_none()) {
+        if let Some((name, v)) = surfaces(&r)
+            .into_iter()
+            .find(|(_, v)| surface_code(v).is_none())
+        {
             bail!(
                 "'{}' line {}: {name} = '{v}': not a surface (paper, desk or edge)",
                 path.display(),
@@ -174,6 +171,16 @@ struct RobotData {
     patch_half_width: f64,
 }
 
+/// Each wheel's surface column of a trajectory row: its name and its label.
+fn surfaces(r: &TrajectoryRow) -> [(&'static str, &str); 4] {
+    [
+        ("surface_1", &r.surface_1),
+        ("surface_2", &r.surface_2),
+        ("surface_3", &r.surface_3),
+        ("surface_4", &r.surface_4),
+    ]
+}
+
 /// The trajectory's `mode` labels: dual-differential drive, or why it is lost.
 const MODES: [&str; 4] = ["dual_diff", "hand_off_paper", "foot_on_paper", "hand_slip"];
 
@@ -251,20 +258,11 @@ fn trace_data(trace: &Trace, region: &Region) -> TraceData {
             col(|r| r.slip_3),
             col(|r| r.slip_4),
         ],
-        surface: [
+        surface: std::array::from_fn(|k| {
             rows.iter()
-                .map(|r| surface_code(&r.surface_1).unwrap_or(3))
-                .collect(),
-            rows.iter()
-                .map(|r| surface_code(&r.surface_2).unwrap_or(3))
-                .collect(),
-            rows.iter()
-                .map(|r| surface_code(&r.surface_3).unwrap_or(3))
-                .collect(),
-            rows.iter()
-                .map(|r| surface_code(&r.surface_4).unwrap_or(3))
-                .collect(),
-        ],
+                .map(|r| surface_code(surfaces(r)[k].1).unwrap_or(3))
+                .collect()
+        }),
         l_max: segments.iter().map(|s| s.map(|s| s.t_max_end)).collect(),
         l_min: segments.iter().map(|s| s.map(|s| s.t_min_end)).collect(),
         path_error: col(|r| r.position_deviation),
