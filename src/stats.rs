@@ -27,10 +27,20 @@ pub struct SummaryRow {
 }
 
 /// Quantile by linear interpolation between order statistics (type 7, the default of R and NumPy).
+/// Infinite order statistics stand as they are: a quantile that falls on or next to ±inf is that
+/// infinity, never the NaN that `0 × (inf − inf)` or `−inf + inf` would give.
 pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     let h = (sorted.len() - 1) as f64 * q;
     let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
-    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+    let (a, b) = (sorted[lo], sorted[hi]);
+    let f = h - lo as f64;
+    if f == 0.0 || a == b || a.is_infinite() {
+        a
+    } else if b.is_infinite() {
+        b
+    } else {
+        a + f * (b - a)
+    }
 }
 
 impl SummaryRow {
@@ -193,5 +203,16 @@ mod tests {
         assert_eq!(r.max, Some(4.0));
         assert!((r.p95.unwrap() - 3.85).abs() < 1e-12);
         assert!((r.std.unwrap() - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn quantiles_next_to_an_infinity_are_that_infinity_not_nan() {
+        let inf = f64::INFINITY;
+        assert_eq!(quantile(&[1.0, 2.0, inf], 1.0), inf);
+        assert_eq!(quantile(&[1.0, 2.0, inf], 0.5), 2.0);
+        assert_eq!(quantile(&[1.0, 2.0, inf, inf], 0.5), inf);
+        assert_eq!(quantile(&[-inf, 1.0, 2.0], 0.25), -inf);
+        assert_eq!(quantile(&[-inf, inf], 0.5), -inf);
+        assert_eq!(quantile(&[1.0, 3.0], 0.5), 2.0);
     }
 }

@@ -529,7 +529,13 @@ pub(crate) fn bootstrap_median_difference(
             let rc: Vec<f64> = (0..c.len())
                 .map(|_| c[rng.random_range(0..c.len())])
                 .collect();
-            median(&rc) - median(&rb)
+            let (mc, mb) = (median(&rc), median(&rb));
+            // Equal medians differ by nothing, infinite ones too (inf − inf would be NaN).
+            if mc == mb {
+                0.0
+            } else {
+                mc - mb
+            }
         })
         .collect();
     diffs.sort_by(f64::total_cmp);
@@ -959,6 +965,36 @@ mod tests {
         let t = Tolerances::default();
         assert!(compare(&base, &worse, &t).unwrap().regressed());
         assert!(!compare(&base, &noise, &t).unwrap().regressed());
+    }
+
+    #[test]
+    fn an_infinite_trial_neither_hides_a_regression_nor_makes_one() {
+        let b: Vec<f64> = (0..30).map(|i| 0.01 + 0.001 * (i % 7) as f64).collect();
+        let t = Tolerances::default();
+        let base = ev("x", vec![("err_m", Data::Values(b.clone()))]);
+        let verdict = |c: Vec<f64>| {
+            let r = compare(&base, &ev("x", vec![("err_m", Data::Values(c))]), &t).unwrap();
+            (r.rows[0].verdict.clone(), r.rows[0].evidence.clone())
+        };
+        // Ten times worse, one trial at inf: still a regression, with a finite interval.
+        let mut worse: Vec<f64> = b.iter().map(|x| x * 10.0).collect();
+        worse[0] = f64::INFINITY;
+        let (v, e) = verdict(worse);
+        assert_eq!(v, "regression", "{e}");
+        assert!(!e.contains("NaN"), "{e}");
+        // The same trials with one at inf: one outlier does not move a median beyond noise.
+        let mut one = b.clone();
+        one[3] = f64::INFINITY;
+        assert_eq!(verdict(one).0, "ok");
+        // Most trials at inf: the median is inf, a regression.
+        let most: Vec<f64> = b
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| if i % 3 == 0 { x } else { f64::INFINITY })
+            .collect();
+        let (v, e) = verdict(most);
+        assert_eq!(v, "regression", "{e}");
+        assert!(!e.contains("NaN"), "{e}");
     }
 
     #[test]
