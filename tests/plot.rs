@@ -621,6 +621,47 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
         "one legend entry per trial"
     );
 
+    // Two batches of one scenario would write one locus figure twice: refused, naming the file.
+    let twin = dir.path().join("b2");
+    loci_batch(&twin, 1);
+    let a = assert_cmd::Command::cargo_bin("mobipulator")
+        .unwrap()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["plot", "--scenarios"])
+        .arg(&scen)
+        .arg("--loci")
+        .arg(&batch)
+        .arg(&twin)
+        .arg("--out")
+        .arg(dir.path().join("twins"))
+        .assert()
+        .code(2);
+    let err = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(
+        err.contains("fig6c_tiny_turn.svg") && err.contains("written twice"),
+        "{err}"
+    );
+
+    // A run that draws no locus figure removes the one the earlier run left, and says so.
+    let a = assert_cmd::Command::cargo_bin("mobipulator")
+        .unwrap()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["plot", "--scenarios"])
+        .arg(&scen)
+        .arg("--batch")
+        .arg(&batch)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).into_owned();
+    assert!(!out.join("fig6c_tiny_turn.svg").exists());
+    assert!(out.join("stats_success_rates.svg").exists());
+    assert!(
+        err.contains("fig6c_tiny_turn.svg") && err.contains("earlier run"),
+        "{err}"
+    );
+
     // A batch folder without trials.csv: exit 2, the file named.
     std::fs::remove_file(batch.join("trials.csv")).unwrap();
     let a = assert_cmd::Command::cargo_bin("mobipulator")

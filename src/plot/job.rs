@@ -156,6 +156,14 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
     let mut notes = Vec::new();
     let mut put = |name: &str, svg: String, what: String| -> Result<(), FigureError> {
         let p = a.out.join(name);
+        // Two batches of one scenario would draw the same file, the second over the first.
+        if let Some((_, earlier)) = written.iter().find(|(q, _)| *q == p) {
+            return Err(FigureError::Input(format!(
+                "'{}' would be written twice in this run: by «{earlier}» and by «{what}» (two \
+                 batches of one scenario); plot them into separate --out folders",
+                p.display()
+            )));
+        }
         write_atomically(&p, svg.as_bytes())?;
         written.push((p, what));
         Ok(())
@@ -327,7 +335,68 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
         )?,
         format!("path error against friction, {} sweep(s)", series.len()),
     )?;
+    remove_stale(&a.out, &written, &mut notes)?;
     Ok(Figures { written, notes })
+}
+
+/// Whether `name` is a file name the figure job writes: `fig*.svg` or `stats_*.svg`.
+fn is_figure_name(name: &str) -> bool {
+    name.ends_with(".svg") && (name.starts_with("fig") || name.starts_with("stats_"))
+}
+
+/// Removes the figures an earlier run left in `out` that this one did not draw (a Fig. 5 of
+/// switching points this run's scenarios do not meet, a locus figure of a batch not named now), so
+/// that the folder holds one run's figures, as a batch folder holds one batch. Each is noted.
+fn remove_stale(
+    out: &Path,
+    written: &[(PathBuf, String)],
+    notes: &mut Vec<String>,
+) -> Result<(), FigureError> {
+    let entries = std::fs::read_dir(out).map_err(|e| {
+        FigureError::Input(format!(
+            "reading the figures' folder '{}': {e}",
+            out.display()
+        ))
+    })?;
+    let mut stale: Vec<PathBuf> = entries
+        .filter_map(Result::ok)
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(is_figure_name)
+                && !written.iter().any(|(w, _)| w == p)
+        })
+        .collect();
+    stale.sort();
+    for p in stale {
+        std::fs::remove_file(&p).map_err(|e| {
+            FigureError::Input(format!(
+                "removing '{}', a figure of an earlier run: {e}",
+                p.display()
+            ))
+        })?;
+        notes.push(format!(
+            "removed '{}', a figure of an earlier run that this one did not draw",
+            p.display()
+        ));
+    }
+    Ok(())
+}
+
+/// A scenario's name as part of a file name: letters, digits, `-`, `_` and `.` as they are, any
+/// other character `_` (a name from an older batch's `trials.csv` may hold anything).
+fn file_stem(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 /// A scenario the figures draw: a plain one as written, one with distributions at its nominal
@@ -502,7 +571,7 @@ fn loci_figure(a: &FigureJob, dir: &Path) -> Result<(String, String, String), Fi
     );
     let svg = plot::loci_figure(&title, &plot::loci::intended_path(&sc.path), &series)?;
     Ok((
-        format!("{file}_{}.svg", t.meta.scenario),
+        format!("{file}_{}.svg", file_stem(&t.meta.scenario)),
         svg,
         format!("Fig. {fig}: {} loci of {}", series.len(), dir.display()),
     ))

@@ -445,14 +445,16 @@ impl Scenario {
         if let Some(name) = &f.name {
             if name.is_empty()
                 || name.chars().count() > MAX_NAME_CHARS
-                || name.chars().any(char::is_control)
+                || name
+                    .chars()
+                    .any(|c| c.is_control() || c == '/' || c == '\\')
             {
                 return Err(invalid(
                     "name",
                     format!("{name:?}"),
                     format!(
                         "must be 1 to {MAX_NAME_CHARS} characters without control characters \
-                         (it labels result rows and figures)"
+                         or path separators (/ and \\; it labels result rows and names figure files)"
                     ),
                 ));
             }

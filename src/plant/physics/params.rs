@@ -858,6 +858,7 @@ impl PhysicsParams {
             }
         }
         self.loads.validate().map_err(|e| e.within("loads"))?;
+        self.refuse_unread()?;
         for (i, w) in self.wheels.iter().enumerate() {
             w.validate()
                 .map_err(|e| e.within(&format!("wheels[{i}]")))?;
@@ -876,6 +877,65 @@ impl PhysicsParams {
             100.0,
             "s",
         )?;
+        Ok(())
+    }
+
+    /// Refuses a setting the chosen solver or load model never reads (a value other than its
+    /// default), naming it: set on purpose, it would be ignored without a word. A default value
+    /// cannot be told from an unset one and passes.
+    fn refuse_unread(&self) -> Result<(), PhysicsError> {
+        // The first field of `$a` that differs from `$d`, refused as `$table.field`.
+        macro_rules! refuse_set {
+            ($a:expr, $d:expr, $table:literal, $why:expr; $($f:ident),+) => {
+                $(
+                    if $a.$f != $d.$f {
+                        return Err(bad(concat!($table, ".", stringify!($f)), $a.$f, $why));
+                    }
+                )+
+            };
+        }
+        match self.solver {
+            SolverKind::Implicit => {
+                let (j, d) = (&self.joints, JointParams::default());
+                refuse_set!(j, d, "joints",
+                    "is read only by the joint solver (solver = \"joints\"); this scenario runs the \
+                     implicit solver (the default), whose keys are in [physics.implicit]";
+                    solver_iterations, pgs_iterations, max_pgs_iterations, solver_residual_m_s,
+                    resolve_passes, rigidity_per_s, slip_force_tolerance_n, restick_on_reversal);
+            }
+            SolverKind::Joints => {
+                let (i, d) = (&self.implicit, ImplicitParams::default());
+                let why =
+                    "is read only by the implicit solver (the default); this scenario runs the \
+                           joint solver (solver = \"joints\"), whose keys are in [physics.joints]";
+                if i.step != d.step {
+                    return Err(bad("implicit.step", "fixed", why));
+                }
+                refuse_set!(i, d, "implicit", why;
+                    min_dt_s, max_dt_s, step_error_m, escape_step_error_m, closed_loop_step_error_m,
+                    near_slip_step_error_m, near_slip_utilisation, reject_event_steps,
+                    newton_tolerance_m_s, rigidity_per_s, newton_max_iterations);
+            }
+        }
+        match self.loads.model {
+            LoadModel::Chassis => {
+                if self.weight_share != Self::default().weight_share {
+                    return Err(bad(
+                        "weight_share",
+                        self.weight_share,
+                        "is read only with loads.model = \"fixed_shares\"; the default load model \
+                         (chassis) finds each wheel's load from the chassis on its O-rings",
+                    ));
+                }
+            }
+            LoadModel::FixedShares => {
+                let (l, d) = (&self.loads, LoadParams::default());
+                refuse_set!(l, d, "loads",
+                    "is read only by the chassis load model (the default); with loads.model = \
+                     \"fixed_shares\" each wheel carries its weight_share";
+                    sheet_thickness_m, centre_of_mass_offset_m, chassis_twist_stiffness_n_per_m);
+            }
+        }
         Ok(())
     }
 
