@@ -188,8 +188,20 @@ pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileErro
     f.commit()
 }
 
-/// Serialises rows as CSV with a header, columns in the struct's field order.
+/// Serialises rows as CSV with a header, columns in the struct's field order: the bytes of the
+/// `csv` crate's default writer. Rows of plain fields (a struct of at least two numbers, booleans,
+/// strings, options of them and unit variants, every row with the same fields) are written by
+/// [`plain::rows`], which formats each value as that writer does (floats by `ryu`, as it does)
+/// without its general machinery; any other rows go through the `csv` crate itself.
 pub fn csv_bytes<R: serde::Serialize>(rows: &[R]) -> Result<Vec<u8>, FileError> {
+    match plain::rows(rows) {
+        Some(bytes) => Ok(bytes),
+        None => csv_crate_bytes(rows),
+    }
+}
+
+/// [`csv_bytes`] through the `csv` crate's writer, whatever the rows.
+fn csv_crate_bytes<R: serde::Serialize>(rows: &[R]) -> Result<Vec<u8>, FileError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
         w.serialize(r).map_err(|e| FileError::Csv(e.to_string()))?;
@@ -197,9 +209,559 @@ pub fn csv_bytes<R: serde::Serialize>(rows: &[R]) -> Result<Vec<u8>, FileError> 
     w.into_inner().map_err(|e| FileError::Csv(e.to_string()))
 }
 
+/// The CSV of rows of plain fields, byte for byte as the `csv` crate writes them (default
+/// settings: `,` between fields, `\n` after each record, a field quoted only where it holds `,`,
+/// `"`, `\r` or `\n`, its quotes doubled). `None` for rows it does not write: a field that is not
+/// a plain value (a sequence, a map, a nested struct, …), a row that is not a struct, a row of
+/// fewer than two fields (the crate writes an empty lone field as `""`), rows of unequal lengths
+/// (the crate's error). The trajectory CSV of a 3-minute trial holds about 100,000 floats.
+mod plain {
+    use serde::ser::{self, Impossible, Serialize, Serializer};
+
+    /// Why a row is left to the `csv` crate.
+    #[derive(Debug)]
+    pub(super) struct Unsupported;
+
+    impl std::fmt::Display for Unsupported {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("not a row of plain fields")
+        }
+    }
+
+    impl std::error::Error for Unsupported {}
+
+    impl ser::Error for Unsupported {
+        fn custom<T: std::fmt::Display>(_msg: T) -> Self {
+            Unsupported
+        }
+    }
+
+    /// The CSV of `rows`, or `None` (see the module doc).
+    pub(super) fn rows<R: Serialize>(rows: &[R]) -> Option<Vec<u8>> {
+        let mut out = Vec::new();
+        let Some(first) = rows.first() else {
+            return Some(out);
+        };
+        let mut line = Vec::new();
+        let mut names = Vec::new();
+        let fields = record(first, &mut line, Some(&mut names))?;
+        if fields < 2 {
+            return None;
+        }
+        for (i, name) in names.iter().enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            field(name.as_bytes(), &mut out);
+        }
+        out.push(b'\n');
+        out.extend_from_slice(&line);
+        for r in &rows[1..] {
+            if record(r, &mut out, None)? != fields {
+                return None;
+            }
+        }
+        Some(out)
+    }
+
+    /// Writes one row's record (with its terminator) to `out`, its field names to `names`;
+    /// returns its field count.
+    fn record<R: Serialize>(
+        row: &R,
+        out: &mut Vec<u8>,
+        names: Option<&mut Vec<&'static str>>,
+    ) -> Option<usize> {
+        let mut rec = Record {
+            out,
+            fields: 0,
+            names,
+        };
+        row.serialize(&mut rec).ok()?;
+        let fields = rec.fields;
+        out.push(b'\n');
+        Some(fields)
+    }
+
+    /// A field's bytes as the crate writes them: quoted where they hold a byte that needs it.
+    fn field(bytes: &[u8], out: &mut Vec<u8>) {
+        if bytes
+            .iter()
+            .any(|b| matches!(b, b',' | b'"' | b'\r' | b'\n'))
+        {
+            out.push(b'"');
+            for &b in bytes {
+                if b == b'"' {
+                    out.push(b'"');
+                }
+                out.push(b);
+            }
+            out.push(b'"');
+        } else {
+            out.extend_from_slice(bytes);
+        }
+    }
+
+    /// The serializer of one row: a struct whose fields are [`Value`]s.
+    struct Record<'a> {
+        out: &'a mut Vec<u8>,
+        fields: usize,
+        names: Option<&'a mut Vec<&'static str>>,
+    }
+
+    impl ser::SerializeStruct for &mut Record<'_> {
+        type Ok = ();
+        type Error = Unsupported;
+
+        fn serialize_field<T: ?Sized + Serialize>(
+            &mut self,
+            key: &'static str,
+            value: &T,
+        ) -> Result<(), Unsupported> {
+            if self.fields > 0 {
+                self.out.push(b',');
+            }
+            value.serialize(Value { out: self.out })?;
+            self.fields += 1;
+            if let Some(names) = self.names.as_deref_mut() {
+                names.push(key);
+            }
+            Ok(())
+        }
+
+        fn end(self) -> Result<(), Unsupported> {
+            Ok(())
+        }
+    }
+
+    /// Everything but a struct is not a row of plain fields.
+    macro_rules! unsupported {
+        ($($f:ident($($t:ty),*)),* $(,)?) => {
+            $(fn $f(self, $(_: $t),*) -> Result<Self::Ok, Unsupported> {
+                Err(Unsupported)
+            })*
+        };
+    }
+
+    impl Serializer for &mut Record<'_> {
+        type Ok = ();
+        type Error = Unsupported;
+        type SerializeSeq = Impossible<(), Unsupported>;
+        type SerializeTuple = Impossible<(), Unsupported>;
+        type SerializeTupleStruct = Impossible<(), Unsupported>;
+        type SerializeTupleVariant = Impossible<(), Unsupported>;
+        type SerializeMap = Impossible<(), Unsupported>;
+        type SerializeStruct = Self;
+        type SerializeStructVariant = Impossible<(), Unsupported>;
+
+        unsupported!(
+            serialize_bool(bool),
+            serialize_i8(i8),
+            serialize_i16(i16),
+            serialize_i32(i32),
+            serialize_i64(i64),
+            serialize_u8(u8),
+            serialize_u16(u16),
+            serialize_u32(u32),
+            serialize_u64(u64),
+            serialize_f32(f32),
+            serialize_f64(f64),
+            serialize_char(char),
+            serialize_str(&str),
+            serialize_bytes(&[u8]),
+            serialize_none(),
+            serialize_unit(),
+            serialize_unit_struct(&'static str),
+            serialize_unit_variant(&'static str, u32, &'static str),
+        );
+
+        fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_newtype_struct<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            _: &T,
+        ) -> Result<(), Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_newtype_variant<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: &T,
+        ) -> Result<(), Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple_struct(
+            self,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeTupleStruct, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeTupleVariant, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_struct(
+            self,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeStruct, Unsupported> {
+            Ok(self)
+        }
+        fn serialize_struct_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeStructVariant, Unsupported> {
+            Err(Unsupported)
+        }
+    }
+
+    /// The serializer of one field's value, written as the `csv` crate writes it (its
+    /// `SeRecord`): booleans as `true`/`false`, integers in decimal, floats by `ryu`, `None` and
+    /// `()` empty, a unit struct or variant by its name, newtypes and `Some` as their value.
+    struct Value<'a> {
+        out: &'a mut Vec<u8>,
+    }
+
+    impl Value<'_> {
+        fn int(self, v: impl std::fmt::Display) -> Result<(), Unsupported> {
+            use std::io::Write;
+            write!(self.out, "{v}").map_err(|_| Unsupported)
+        }
+    }
+
+    impl Serializer for Value<'_> {
+        type Ok = ();
+        type Error = Unsupported;
+        type SerializeSeq = Impossible<(), Unsupported>;
+        type SerializeTuple = Impossible<(), Unsupported>;
+        type SerializeTupleStruct = Impossible<(), Unsupported>;
+        type SerializeTupleVariant = Impossible<(), Unsupported>;
+        type SerializeMap = Impossible<(), Unsupported>;
+        type SerializeStruct = Impossible<(), Unsupported>;
+        type SerializeStructVariant = Impossible<(), Unsupported>;
+
+        fn serialize_bool(self, v: bool) -> Result<(), Unsupported> {
+            self.out
+                .extend_from_slice(if v { b"true".as_slice() } else { b"false" });
+            Ok(())
+        }
+        fn serialize_i8(self, v: i8) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_i16(self, v: i16) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_i32(self, v: i32) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_i64(self, v: i64) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_i128(self, v: i128) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_u8(self, v: u8) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_u16(self, v: u16) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_u32(self, v: u32) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_u64(self, v: u64) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_u128(self, v: u128) -> Result<(), Unsupported> {
+            self.int(v)
+        }
+        fn serialize_f32(self, v: f32) -> Result<(), Unsupported> {
+            self.out
+                .extend_from_slice(ryu::Buffer::new().format(v).as_bytes());
+            Ok(())
+        }
+        fn serialize_f64(self, v: f64) -> Result<(), Unsupported> {
+            self.out
+                .extend_from_slice(ryu::Buffer::new().format(v).as_bytes());
+            Ok(())
+        }
+        fn serialize_char(self, v: char) -> Result<(), Unsupported> {
+            field(v.encode_utf8(&mut [0; 4]).as_bytes(), self.out);
+            Ok(())
+        }
+        fn serialize_str(self, v: &str) -> Result<(), Unsupported> {
+            field(v.as_bytes(), self.out);
+            Ok(())
+        }
+        fn serialize_bytes(self, v: &[u8]) -> Result<(), Unsupported> {
+            field(v, self.out);
+            Ok(())
+        }
+        fn serialize_none(self) -> Result<(), Unsupported> {
+            Ok(())
+        }
+        fn serialize_some<T: ?Sized + Serialize>(self, v: &T) -> Result<(), Unsupported> {
+            v.serialize(self)
+        }
+        fn serialize_unit(self) -> Result<(), Unsupported> {
+            Ok(())
+        }
+        fn serialize_unit_struct(self, name: &'static str) -> Result<(), Unsupported> {
+            field(name.as_bytes(), self.out);
+            Ok(())
+        }
+        fn serialize_unit_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            variant: &'static str,
+        ) -> Result<(), Unsupported> {
+            field(variant.as_bytes(), self.out);
+            Ok(())
+        }
+        fn serialize_newtype_struct<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            v: &T,
+        ) -> Result<(), Unsupported> {
+            v.serialize(self)
+        }
+        fn serialize_newtype_variant<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            v: &T,
+        ) -> Result<(), Unsupported> {
+            v.serialize(self)
+        }
+        fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple_struct(
+            self,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeTupleStruct, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeTupleVariant, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_struct(
+            self,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeStruct, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_struct_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeStructVariant, Unsupported> {
+            Err(Unsupported)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+    use serde::Serialize;
+
+    #[derive(Debug, Clone, Copy, Serialize)]
+    enum Kind {
+        Paper,
+        #[serde(rename = "desk,edge")]
+        Desk,
+    }
+
+    /// Every kind of plain field a row can hold.
+    #[derive(Debug, Clone, Serialize)]
+    struct Plain {
+        t: f64,
+        small: f32,
+        maybe: Option<f64>,
+        text: String,
+        flag: bool,
+        count: u64,
+        offset: i64,
+        letter: char,
+        kind: Kind,
+        none: Option<String>,
+        unit: (),
+    }
+
+    /// Floats of every class: any bit pattern (NaNs, infinities, subnormals, ±0, both ends of
+    /// the exponent range) and the magnitudes a trajectory holds.
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            any::<u64>().prop_map(f64::from_bits),
+            -1e3..1e3f64,
+            (-1.0..1.0f64, -330..310i32).prop_map(|(m, e)| m * 10f64.powi(e)),
+            prop::sample::select(vec![
+                0.0,
+                -0.0,
+                f64::MIN_POSITIVE,
+                f64::MIN_POSITIVE / 3.0,
+                5e-324,
+                -5e-324,
+                f64::MAX,
+                f64::MIN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NAN,
+                1e-5,
+                1e-6,
+                1e16,
+                1e17,
+                9_007_199_254_740_993.0,
+                0.1,
+                1.0 / 3.0,
+            ]),
+        ]
+    }
+
+    fn plain() -> impl Strategy<Value = Plain> {
+        (
+            (any_f64(), any::<u32>(), prop::option::of(any_f64())),
+            "[a-z ,\"\r\n\u{e9}]{0,6}",
+            (any::<bool>(), any::<u64>(), any::<i64>(), any::<char>()),
+            any::<bool>(),
+        )
+            .prop_map(
+                |((t, small, maybe), text, (flag, count, offset, letter), paper)| Plain {
+                    t,
+                    small: f32::from_bits(small),
+                    maybe,
+                    text,
+                    flag,
+                    count,
+                    offset,
+                    letter,
+                    kind: if paper { Kind::Paper } else { Kind::Desk },
+                    none: None,
+                    unit: (),
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// The plain-row writer writes rows of plain fields (and does not leave them to the
+        /// crate), byte for byte as the `csv` crate does.
+        #[test]
+        fn plain_rows_are_the_csv_crates_bytes(rows in prop::collection::vec(plain(), 0..6)) {
+            let fast = plain::rows(&rows);
+            prop_assert!(fast.is_some());
+            prop_assert_eq!(fast.unwrap(), csv_crate_bytes(&rows).unwrap());
+        }
+
+        /// Every f64 bit pattern comes out as the `csv` crate's text for it.
+        #[test]
+        fn every_float_is_the_csv_crates_text(bits in any::<u64>(), other in any_f64()) {
+            #[derive(Serialize)]
+            struct Two {
+                a: f64,
+                b: f64,
+            }
+            let rows = [Two { a: f64::from_bits(bits), b: other }];
+            prop_assert_eq!(csv_bytes(&rows).unwrap(), csv_crate_bytes(&rows).unwrap());
+        }
+    }
+
+    #[test]
+    fn rows_the_plain_writer_does_not_write_are_the_crates_bytes_or_its_error() {
+        // A nested field, a lone field (an empty one is written `""`), a row that is not a
+        // struct, rows of unequal lengths, no rows.
+        #[derive(Serialize)]
+        struct Nested {
+            a: f64,
+            b: (f64, f64),
+        }
+        #[derive(Serialize)]
+        struct Lone {
+            a: String,
+        }
+        #[derive(Serialize)]
+        struct Ragged {
+            a: f64,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            b: Option<f64>,
+            c: f64,
+        }
+        fn same<R: Serialize>(rows: &[R]) -> Result<Vec<u8>, String> {
+            let fast = csv_bytes(rows).map_err(|e| e.to_string());
+            assert_eq!(fast, csv_crate_bytes(rows).map_err(|e| e.to_string()));
+            fast
+        }
+        let nested = [Nested {
+            a: 1.0,
+            b: (2.0, 3.0),
+        }];
+        assert!(plain::rows(&nested).is_none());
+        same(&nested).unwrap_err();
+        let lone = [Lone { a: String::new() }, Lone { a: "x".into() }];
+        assert!(plain::rows(&lone).is_none());
+        assert!(same(&lone).unwrap().starts_with(b"a\n\"\"\n"));
+        let tuples = [(1.0, 2.0), (3.0, 4.5)];
+        assert!(plain::rows(&tuples).is_none());
+        same(&tuples).unwrap();
+        let ragged = [
+            Ragged {
+                a: 1.0,
+                b: Some(2.0),
+                c: 3.0,
+            },
+            Ragged {
+                a: 1.0,
+                b: None,
+                c: 3.0,
+            },
+        ];
+        assert!(plain::rows(&ragged).is_none());
+        let e = same(&ragged).unwrap_err();
+        assert!(e.contains("serialising CSV rows"), "{e}");
+        assert_eq!(csv_bytes::<Plain>(&[]).unwrap(), b"");
+    }
 
     #[test]
     fn a_target_that_is_not_a_regular_file_is_refused_and_left_alone() {

@@ -1218,9 +1218,18 @@ impl Controller {
                 min_length: c.min_length.min(r.min_length),
             })
         };
+        // Only a plan that keeps the whole horizon clear replaces L_mid: where every candidate meets a
+        // switching point, the escape from L_mid's (measured on the benchmark) does better than
+        // meeting another one a little later. So where L_mid's own run is clear, L_mid is the plan
+        // and no candidate is run.
+        let mid = score_of(&tracking);
+        if mid.is_some_and(|m| m.clear) {
+            self.turn_plan = Some((k, tracking));
+            return;
+        }
         // λ ∈ [−0.9, 0.9]: the place on LL' from L_max (−1) over L_mid (0) to L_min (+1).
         let at = |lambda: f64| place_policy(tracking, lambda);
-        let mut best = (0.0, score_of(&tracking));
+        let mut best = (0.0, mid);
         let consider = |lambda: f64, best: &mut (f64, Option<Score>)| {
             if let Some(sc) = score_of(&at(lambda)) {
                 if best.1.as_ref().is_none_or(|b| sc.beats(b)) {
@@ -1241,11 +1250,7 @@ impl Controller {
                 }
             }
         }
-        // Only a plan that keeps the whole horizon clear replaces L_mid: where every candidate meets a
-        // switching point, the escape from L_mid's (measured on the benchmark) does better than
-        // meeting another one a little later.
-        let mid_clear = score_of(&tracking).is_some_and(|m| m.clear);
-        let best = if !mid_clear && best.1.is_some_and(|b| b.clear) {
+        let best = if best.1.is_some_and(|b| b.clear) {
             (at(best.0), best.1)
         } else {
             (tracking, None)
