@@ -229,3 +229,73 @@ fn a_trial_reaches_its_goal_only_within_the_goal_tolerance() {
     let (flags, _) = run(&format!("goal_tolerance_m = {:e}", err / 2.0));
     assert_eq!(flags, ["true", "true", "false"]);
 }
+
+/// Sorted names and bytes of the files in `dir` (none when it does not exist).
+fn folder_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut v: Vec<(String, Vec<u8>)> = entries
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_batch_resumed_with_loci_or_trajectories_writes_them_for_the_trials_already_done() {
+    let d = tempfile::tempdir().unwrap();
+    let sc = d.path().join("mc.toml");
+    std::fs::write(&sc, &*SCENARIO).unwrap();
+    let batch = |out: &str, extra: &[&str]| {
+        assert_cmd::Command::cargo_bin("mobipulator")
+            .unwrap()
+            .current_dir(d.path())
+            .args([
+                "batch", "mc.toml", "--trials", "4", "--seed", "7", "--jobs", "2",
+            ])
+            .args(["--out", out])
+            .args(extra)
+            .assert()
+            .success();
+    };
+    // Files of a batch that kept them from the start, against one that started without them and
+    // was resumed (finished, then resumed) with them.
+    batch("whole", &["--loci", "--trajectories", "all"]);
+    batch("later", &[]);
+    batch("later", &["--resume", "--loci", "--trajectories", "all"]);
+    let w = d.path().join("whole");
+    let l = d.path().join("later");
+    for f in ["trials.csv", "summary.csv", "batch.toml"] {
+        assert_eq!(read(&w, f), read(&l, f), "{f}");
+    }
+    for folder in ["loci", "trajectories"] {
+        let (a, b) = (folder_files(&w.join(folder)), folder_files(&l.join(folder)));
+        assert_eq!(a.len(), 4, "{folder}");
+        assert!(a == b, "{folder}: the resumed batch's files differ");
+    }
+    // Only the failed trials' trajectories: the same set either way.
+    batch("wf", &["--trajectories", "failed"]);
+    batch("lf", &[]);
+    batch("lf", &["--resume", "--trajectories", "failed"]);
+    let (a, b) = (
+        folder_files(&d.path().join("wf/trajectories")),
+        folder_files(&d.path().join("lf/trajectories")),
+    );
+    assert!(
+        a == b,
+        "{:?} against {:?}",
+        a.iter().map(|f| &f.0).collect::<Vec<_>>(),
+        b.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
+    // Resumed again with nothing missing, no trial runs again: the files stand as they were.
+    let before = folder_files(&l.join("loci"));
+    batch("later", &["--resume", "--loci"]);
+    assert!(before == folder_files(&l.join("loci")));
+}

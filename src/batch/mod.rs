@@ -135,6 +135,18 @@ pub trait TrialRunner: Sync {
     ) -> Result<Vec<Value>, String> {
         self.run(scenario, seed)
     }
+    /// Whether finished trial `index` (its row a `success`: it ran and its first metric is true)
+    /// lacks a per-trial file this runner writes, so that a resumed batch runs it again to write
+    /// it (a batch resumed with `--loci` that started without). Runners that write none: never.
+    fn lacks_files(&self, _index: usize, _success: bool) -> bool {
+        false
+    }
+}
+
+/// Whether a row is a `success` as the per-trial files judge it: the trial ran and its first
+/// metric is true.
+fn row_success(row: &TrialRow) -> bool {
+    row.ok() && matches!(row.metric(0), Some(Value::Flag(true)))
 }
 
 /// A slice of a batch: trials with `index % count == part - 1`.
@@ -304,6 +316,8 @@ struct JournalEntry {
     offset: u64,
     len: usize,
     line: usize,
+    /// Whether the row is a success ([`row_success`]).
+    success: bool,
 }
 
 /// What an output folder already holds of this batch when it is resumed.
@@ -388,6 +402,7 @@ fn finished_rows(
                 offset: spans[k].0 as u64,
                 len: payload.len(),
                 line: k + 1,
+                success: row_success(&row),
             });
         }
         return Ok(Finished::Journal {
@@ -539,7 +554,7 @@ struct Journaled {
 }
 
 impl Journaled {
-    fn append(&mut self, trial: usize, payload: &[u8]) -> std::io::Result<()> {
+    fn append(&mut self, trial: usize, payload: &[u8], success: bool) -> std::io::Result<()> {
         let offset = self.journal.append(payload)?;
         self.lines += 1;
         let line = self.lines;
@@ -547,6 +562,7 @@ impl Journaled {
             offset,
             len: payload.len(),
             line,
+            success,
         });
         Ok(())
     }
@@ -601,15 +617,24 @@ pub fn run_batch(
             if let Finished::Table = finished {
                 for r in files::open_trials(&spec.out, &schema)? {
                     let r = r?;
-                    j.append(r.trial, &writer.row(&r)).map_err(journal_io)?;
+                    j.append(r.trial, &writer.row(&r), row_success(&r))
+                        .map_err(journal_io)?;
                 }
             }
             j
         }
     };
+    // The trials to run: those not finished, and finished ones that lack a per-trial file this run
+    // writes (resumed with `--loci` or `--trajectories` it did not start with). A trial runs to
+    // the same row every time; the journal keeps a trial's first row.
     let todo: Vec<usize> = (0..spec.trials)
         .filter(|&i| spec.shard.is_none_or(|s| s.holds(i)))
-        .filter(|i| !journaled.entries.contains_key(i))
+        .filter(|i| {
+            journaled
+                .entries
+                .get(i)
+                .is_none_or(|e| runner.lacks_files(*i, e.success))
+        })
         .collect();
     let journal = Mutex::new(journaled);
     let bar = if spec.progress {
@@ -642,10 +667,11 @@ pub fn run_batch(
         todo.par_iter().with_max_len(1).try_for_each(|&i| {
             let row = run_trial(template, runner, &schema, spec.seed, i);
             let line = writer.row(&row);
+            let success = row_success(&row);
             // A poisoned lock means another worker panicked while writing; its journal line
             // may be torn, which the reader detects, so carry on with the file.
             let mut j = journal.lock().unwrap_or_else(|p| p.into_inner());
-            j.append(i, &line).map_err(journal_io)?;
+            j.append(i, &line, success).map_err(journal_io)?;
             bar.inc(1);
             Ok::<(), BatchError>(())
         })

@@ -208,6 +208,10 @@ impl TrialRunner for LociTrial {
             .map_err(|e| format!("writing the locus: {e:#}"))?;
         Ok(cells)
     }
+
+    fn lacks_files(&self, index: usize, _success: bool) -> bool {
+        !locus_file(&self.dir, index).is_file()
+    }
 }
 
 /// Which trials a [`RecordingTrial`] keeps the full trajectory of.
@@ -263,6 +267,17 @@ impl TrialRunner for RecordingTrial {
             }
         }
         cells
+    }
+
+    fn lacks_files(&self, index: usize, success: bool) -> bool {
+        let locus = self
+            .loci
+            .as_ref()
+            .is_some_and(|dir| !locus_file(dir, index).is_file());
+        let trajectory = self.trajectories.as_ref().is_some_and(|(dir, keep)| {
+            (*keep == KeepTrajectories::All || !success) && !locus_file(dir, index).is_file()
+        });
+        locus || trajectory
     }
 }
 

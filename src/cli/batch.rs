@@ -50,7 +50,9 @@ pub(crate) struct Args {
     #[arg(long, default_value = "results/batch")]
     pub(crate) out: PathBuf,
     /// Finish an interrupted batch in --out, keeping the trials it already ran (the folder must
-    /// hold the same batch: scenario content, seed, trials, harness version).
+    /// hold the same batch: scenario content, seed, trials, harness version). With --loci or
+    /// --trajectories, a trial already done that lacks its file runs again to write it (to the
+    /// same row).
     #[arg(long, conflicts_with = "force")]
     pub(crate) resume: bool,
     /// Replace the batch --out holds (its trials.csv, summary.csv, batch.toml, journal and per-trial
@@ -72,7 +74,8 @@ pub(crate) struct Args {
 /// `--trajectories`' values, one per `batch::trials::KeepTrajectories`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum KeepArg {
-    /// Trials that were not a `success` (or could not run).
+    /// Trials that were not a `success` (one whose scenario could not be drawn has none: nothing
+    /// ran).
     Failed,
     /// Every trial.
     All,
