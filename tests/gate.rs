@@ -109,3 +109,88 @@ fn a_controller_servoing_to_l_max_fails_the_gate() {
         "{works}"
     );
 }
+
+/// The committed gate with its scenario and baseline as absolute paths, written to `dir`, its text
+/// passed through `edit`.
+fn gate_copy(dir: &std::path::Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let gate = std::fs::read_to_string(repo("scenarios/ci/gate.toml"))
+        .unwrap()
+        .replace(
+            "scenario = \"friction_sweep.toml\"",
+            &format!(
+                "scenario = \"{}\"",
+                repo("scenarios/ci/friction_sweep.toml").display()
+            ),
+        )
+        .replace(
+            "baseline = \"../../results/baselines/friction_sweep\"",
+            &format!(
+                "baseline = \"{}\"",
+                repo("results/baselines/friction_sweep").display()
+            ),
+        );
+    let p = dir.join("gate.toml");
+    std::fs::write(&p, edit(gate)).unwrap();
+    p
+}
+
+#[test]
+fn a_level_the_scenario_refuses_is_named_at_its_line_of_the_gate_before_any_level_runs() {
+    let d = tempfile::tempdir().unwrap();
+    // The second level's kinetic friction above its static: refused, at the gate's line of that
+    // level's `set`, before the first level's batch runs.
+    let gate = gate_copy(d.path(), |g| {
+        g.replacen(
+            "\"physics.ring_on_paper.mu_kinetic\" = 0.8,",
+            "\"physics.ring_on_paper.mu_kinetic\" = 1.5,",
+            1,
+        )
+    });
+    let text = std::fs::read_to_string(&gate).unwrap();
+    let line = 1 + text
+        .lines()
+        .position(|l| l.contains("\"physics.ring_on_paper.mu_kinetic\" = 1.5"))
+        .expect("the edit applied");
+    let out = d.path().join("check");
+    let o = assert_cmd::Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["check"])
+        .arg(&gate)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("line {line}: key 'level[1].set'"))
+            && err.contains("level 'mu_1.00' sets 'physics.ring_on_paper.mu_kinetic' = 1.5")
+            && err.contains("must not exceed"),
+        "{err}"
+    );
+    assert!(!out.join("level_mu_1.20").exists(), "no level ran");
+    // A misspelt key of a level: the same, with what is wrong.
+    let gate = gate_copy(d.path(), |g| {
+        g.replacen(
+            "\"physics.ring_on_desk.mu_static\" = 0.9",
+            "\"physics.ring_on_desk.mu_statik\" = 0.9",
+            1,
+        )
+    });
+    let o = assert_cmd::Command::cargo_bin("mobipulator")
+        .unwrap()
+        .args(["check"])
+        .arg(&gate)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("line {line}: key 'level[1].set'"))
+            && err.contains("mu_statik")
+            && err.contains("does not set"),
+        "{err}"
+    );
+}

@@ -210,3 +210,51 @@ fn failed_trajectories_only_and_replay_refusals() {
             "does not reproduce the batch's row",
         ));
 }
+
+#[test]
+fn a_trial_whose_draw_is_refused_is_named_at_the_same_line_in_replay_as_in_its_row() {
+    let d = tempfile::tempdir().unwrap();
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/hexagon.toml");
+    let sc = d.path().join("cb.toml");
+    std::fs::write(
+        &sc,
+        format!(
+            "name = \"cb\"\nbase = \"{}\"\n[controller]\nalpha_gain = {{ uniform = [-100000.0, 100010.0] }}\n",
+            base.display()
+        ),
+    )
+    .unwrap();
+    let out = d.path().join("b");
+    bin()
+        .current_dir(d.path())
+        .args([
+            "batch", "cb.toml", "--trials", "8", "--jobs", "1", "--out", "b",
+        ])
+        .assert()
+        .success();
+    // A trial whose draw (half of them, below 0) is refused, at line 4 of cb.toml.
+    let trials = std::fs::read_to_string(out.join("trials.csv")).unwrap();
+    let n = trials
+        .lines()
+        .skip(1)
+        .position(|l| l.contains("cb.toml:4:"))
+        .unwrap_or_else(|| panic!("no refused draw in {trials}"))
+        .to_string();
+    let o = bin()
+        .current_dir(d.path())
+        .args(["simulate", "--batch", "b", "--trial", &n, "--out", "t.csv"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("cb.toml:4:"), "{err}");
+    // With the scenario file gone, the lines are those of the recorded content, said so.
+    std::fs::remove_file(&sc).unwrap();
+    let o = bin()
+        .current_dir(d.path())
+        .args(["simulate", "--batch", "b", "--trial", &n, "--out", "t.csv"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("as batch.toml records it"), "{err}");
+}

@@ -121,6 +121,22 @@ impl BatchMeta {
             .scenario_file
             .clone()
             .unwrap_or_else(|| format!("{} (batch.toml)", self.scenario));
+        // Where the scenario file still joins to the recorded content, errors name the lines of
+        // it and its bases, as the batch's own rows do; otherwise the lines of the recorded
+        // (joined) content, said so.
+        if let Some(Ok((text, map))) = self
+            .scenario_file
+            .as_ref()
+            .map(|f| crate::scenario::include::read(std::path::Path::new(f)))
+        {
+            if text == self.content {
+                return Template::parse_mapped(&self.content, &file, &self.scenario, map);
+            }
+        }
+        let file = match &self.scenario_file {
+            Some(f) => format!("{f} (as batch.toml records it, bases joined)"),
+            None => file,
+        };
         Template::parse(&self.content, &file, &self.scenario)
     }
 }

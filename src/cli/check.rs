@@ -47,6 +47,11 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     let jobs = jobs_or_cores(a.jobs);
     let progress = std::io::stderr().is_terminal();
+    // Every level's scenario is read before any runs: a level the scenario refuses stops the
+    // gate before the first batch, not after it.
+    for level in &spec.levels[1..] {
+        spec.level_template(&dir, level)?;
+    }
     let runner = runner_for(&spec.level_template(&dir, &spec.levels[0])?.nominal);
     spec.check_metrics(&runner.metrics(), &a.gate)?;
     if a.update_baseline {

@@ -55,6 +55,11 @@ pub struct GateSpec {
     /// The `[[level]]` tables: the friction levels, run and judged in this order.
     #[serde(rename = "level")]
     pub levels: Vec<Level>,
+    /// The gate file and its text, for errors that name a level's line.
+    #[serde(skip)]
+    file: PathBuf,
+    #[serde(skip)]
+    text: String,
 }
 
 fn default_path_metric() -> String {
@@ -144,7 +149,7 @@ impl GateSpec {
             message,
         };
         let text = std::fs::read_to_string(path).map_err(|e| BatchError::io("reading", path, e))?;
-        let spec: GateSpec =
+        let mut spec: GateSpec =
             toml::from_str(&text).map_err(|e| gate_error(e.to_string().trim().to_string()))?;
         if spec.levels.is_empty() {
             return Err(gate_error("no [[level]]".into()));
@@ -152,6 +157,8 @@ impl GateSpec {
         if let Some((key, problem)) = spec.invalid() {
             return Err(gate_error(located(&text, &key, &problem)));
         }
+        spec.file = path.to_path_buf();
+        spec.text = text;
         Ok((spec, path.parent().unwrap_or(Path::new(".")).to_path_buf()))
     }
 
@@ -266,13 +273,40 @@ impl GateSpec {
             path: base.clone(),
             source: Box::new(source),
         };
-        let (text, _) = crate::scenario::include::read(&base).map_err(scenario_error)?;
+        let (text, map) = crate::scenario::include::read(&base).map_err(scenario_error)?;
         let label = format!("{} (level {})", base.display(), level.name);
+        // An error about a key the level sets is the level's: named at its line of the gate file.
+        // Any other names the line of the file (the scenario or a base) where the key is written.
+        let level_error = |e: crate::scenario::ScenarioError| {
+            let key = match &e {
+                crate::scenario::ScenarioError::Invalid { key, .. } => Some(key.clone()),
+                _ => None,
+            };
+            match key.and_then(|k| level.set.get(&k).map(|v| (k, *v))) {
+                Some((k, v)) => {
+                    let i = self.levels.iter().position(|l| l == level).unwrap_or(0);
+                    BatchError::Gate {
+                        path: self.file.clone(),
+                        message: located(
+                            &self.text,
+                            &format!("level[{i}].set"),
+                            &format!(
+                                "level '{}' sets '{k}' = {v}, which '{}' refuses: {}",
+                                level.name,
+                                base.display(),
+                                map.remap(e)
+                            ),
+                        ),
+                    }
+                }
+                None => scenario_error(map.remap(e)),
+            }
+        };
         let set: Vec<(String, f64)> = level.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-        let text = crate::scenario::sampling::override_values(&text, &label, &set)
-            .map_err(scenario_error)?;
+        let text =
+            crate::scenario::sampling::override_values(&text, &label, &set).map_err(level_error)?;
         let stem = crate::scenario::default_name(&base);
-        Template::parse(&text, &label, &stem).map_err(scenario_error)
+        Template::parse(&text, &label, &stem).map_err(level_error)
     }
 
     /// The folder of level `level` under a gate run's (or the baseline's) folder.

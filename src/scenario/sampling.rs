@@ -252,6 +252,19 @@ impl Template {
         Ok(t)
     }
 
+    /// [`Self::parse`] of text joined from files, its errors and its trials' errors named at the
+    /// lines of those files (`map`, from [`super::include::read`]).
+    pub(crate) fn parse_mapped(
+        text: &str,
+        file: &str,
+        default_name: &str,
+        map: super::include::LineMap,
+    ) -> Result<Self, ScenarioError> {
+        let mut t = Self::parse(text, file, default_name).map_err(|e| map.remap(e))?;
+        t.line_map = map;
+        Ok(t)
+    }
+
     /// Parses scenario text; `file` names it in errors.
     pub fn parse(text: &str, file: &str, default_name: &str) -> Result<Self, ScenarioError> {
         let root = DeTable::parse(text).map_err(|e| locate::parse_error(text, file, &e))?;
