@@ -200,14 +200,20 @@ impl ContactLaw {
     }
 }
 
+/// Most variables one contact's rows reach: a slider's three, a surface body's three and a spin.
+const CONTACT_VARS: usize = 7;
+
 /// One friction contact: z = offset + G x as a sparse 3-row map, its law, and its weight 1/ρ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Contact {
-    idx: [usize; 9],
-    gx: [f64; 9],
-    gy: [f64; 9],
-    gz: [f64; 9],
+    idx: [usize; CONTACT_VARS],
+    gx: [f64; CONTACT_VARS],
+    gy: [f64; CONTACT_VARS],
+    gz: [f64; CONTACT_VARS],
     n: usize,
+    /// Whether `idx[..n]` ascends (set by `rows`): then the contact's part of the Hessian's lower
+    /// triangle is its pairs b ≤ a.
+    ascending: bool,
     offset: [f64; 3],
     weight: f64,
     limit: f64,
@@ -237,6 +243,34 @@ struct Evaluated {
 }
 
 impl Contact {
+    /// A slot before `rows` writes it.
+    const EMPTY: Contact = Contact {
+        idx: [0; CONTACT_VARS],
+        gx: [0.0; CONTACT_VARS],
+        gy: [0.0; CONTACT_VARS],
+        gz: [0.0; CONTACT_VARS],
+        n: 0,
+        ascending: true,
+        offset: [0.0; 3],
+        weight: 1.0,
+        limit: 0.0,
+        stiffness: 0.0,
+        shape: ForceShape::Huber,
+        spin_lever: 0.0,
+        slip_to_z: 1.0,
+        damped_share: 0.0,
+        start: [0.0; 3],
+    };
+
+    /// Scales the rows by `slip_to_z` (slip to deflection).
+    fn scale_rows(&mut self) {
+        for j in 0..self.n {
+            self.gx[j] *= self.slip_to_z;
+            self.gy[j] *= self.slip_to_z;
+            self.gz[j] *= self.slip_to_z;
+        }
+    }
+
     /// The deflection at velocities x.
     fn z(&self, x: &[f64; MAX_DOFS]) -> V3 {
         let start = V3::new(self.offset[0], self.offset[1], self.offset[2]);
@@ -316,14 +350,16 @@ impl Contact {
     #[inline(always)]
     fn add_hessian<const N: usize>(&self, hh: [f64; 6], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
         let [hxx, hxy, hxz, hyy, hyz, hzz] = hh;
-        let ascending = self.idx[..N].windows(2).all(|w| w[0] < w[1]);
+        let ascending = self.ascending;
         for a in 0..N {
             let ta = hxx * self.gx[a] + hxy * self.gy[a] + hxz * self.gz[a];
             let tb = hxy * self.gx[a] + hyy * self.gy[a] + hyz * self.gz[a];
             let tc = hxz * self.gx[a] + hyz * self.gy[a] + hzz * self.gz[a];
             let row = &mut hm[self.idx[a]];
             if ascending {
-                for b in 0..=a {
+                // `0..a + 1`, not `0..=a`: the same pairs in the same order, without an inclusive
+                // range's extra test on every pass.
+                for b in 0..a + 1 {
                     row[self.idx[b]] += ta * self.gx[b] + tb * self.gy[b] + tc * self.gz[b];
                 }
             } else {
@@ -353,7 +389,7 @@ impl Contact {
     /// lower triangle is b ≤ a; otherwise each pair is tested.
     fn add_hessian_any(&self, hh: [f64; 6], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
         let [hxx, hxy, hxz, hyy, hyz, hzz] = hh;
-        let ascending = self.idx[..self.n].windows(2).all(|w| w[0] < w[1]);
+        let ascending = self.ascending;
         for a in 0..self.n {
             // (H G)_a
             let ta = hxx * self.gx[a] + hxy * self.gy[a] + hxz * self.gz[a];
@@ -471,7 +507,10 @@ pub(crate) struct Problem {
     external: [f64; MAX_DOFS],
     /// m/s per unit of each variable, for the convergence test.
     scale: [f64; MAX_DOFS],
+    /// The contacts' slots: the first `live` are this problem's, the rest kept from earlier
+    /// problems so that a contact is written in place (no copy of its rows per step).
     contacts: Vec<Contact>,
+    live: usize,
     scalars: Vec<(usize, Huber)>,
     rigidity: f64,
     /// Line-search cache: each contact's slip at the search's start and its rate along the direction.
@@ -498,6 +537,7 @@ impl Problem {
             external: [0.0; MAX_DOFS],
             scale: [1.0; MAX_DOFS],
             contacts: Vec::new(),
+            live: 0,
             scalars: Vec::new(),
             rigidity: rigidity_per_s,
             line: Vec::new(),
@@ -516,7 +556,7 @@ impl Problem {
         self.x0 = [0.0; MAX_DOFS];
         self.external = [0.0; MAX_DOFS];
         self.scale = [1.0; MAX_DOFS];
-        self.contacts.clear();
+        self.live = 0;
         self.scalars.clear();
         self.evaluated_at = None;
     }
@@ -561,17 +601,33 @@ impl Problem {
         spin: Option<&SpinVar>,
         limit_n: f64,
     ) -> usize {
-        let mut c = self.rows(slider, surface, point, spin, 0.0);
-        let stick = self.stick_stiffness_of(&c);
+        let k = self.slot();
+        let h = self.h;
+        let c = &mut self.contacts[k];
+        rows(c, self.n, slider, surface, point, spin, 0.0);
+        let stick = stick_stiffness_of(&self.mass, self.rigidity, c);
         c.limit = limit_n.max(0.0);
-        c.stiffness = stick / self.h;
+        c.stiffness = stick / h;
         c.shape = ForceShape::Huber;
         c.weight = 1.0;
-        c.slip_to_z = self.h;
-        self.scale_rows(&mut c);
-        self.contacts.push(c);
+        c.slip_to_z = h;
+        c.scale_rows();
         self.evaluated_at = None;
-        self.contacts.len() - 1
+        k
+    }
+
+    /// A slot for a new contact (its index): the next one kept, or a new one.
+    fn slot(&mut self) -> usize {
+        if self.live == self.contacts.len() {
+            self.contacts.push(Contact::EMPTY);
+        }
+        self.live += 1;
+        self.live - 1
+    }
+
+    /// This problem's contacts.
+    fn live_contacts(&self) -> &[Contact] {
+        &self.contacts[..self.live]
     }
 
     /// The stick stiffness c = `rigidity / λ_max(G M⁻¹ Gᵀ)` of a contact's slip rows (N per m/s): the
@@ -583,21 +639,9 @@ impl Problem {
         point: Vector2<f64>,
         spin: Option<&SpinVar>,
     ) -> f64 {
-        self.stick_stiffness_of(&self.rows(slider, surface, point, spin, 0.0))
-    }
-
-    /// [`Self::stick_stiffness`] of a contact's unscaled slip rows.
-    fn stick_stiffness_of(&self, c: &Contact) -> f64 {
-        let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
-        for j in 0..c.n {
-            let inv = 1.0 / self.mass[c.idx[j]];
-            wxx += c.gx[j] * c.gx[j] * inv;
-            wxy += c.gx[j] * c.gy[j] * inv;
-            wyy += c.gy[j] * c.gy[j] * inv;
-        }
-        let mean = 0.5 * (wxx + wyy);
-        let lambda = mean + (0.25 * (wxx - wyy).powi(2) + wxy * wxy).sqrt();
-        self.rigidity / lambda
+        let mut c = Contact::EMPTY;
+        rows(&mut c, self.n, slider, surface, point, spin, 0.0);
+        stick_stiffness_of(&self.mass, self.rigidity, &c)
     }
 
     /// Adds a compliant friction contact with its own [`ContactLaw`] (an O-ring patch): slip rows as
@@ -610,13 +654,15 @@ impl Problem {
         spin: Option<&SpinVar>,
         law: &ContactLaw,
     ) -> usize {
-        let mut c = self.rows(slider, surface, point, spin, law.spin_lever_m);
+        let k = self.slot();
+        let h = self.h;
+        let c = &mut self.contacts[k];
+        rows(c, self.n, slider, surface, point, spin, law.spin_lever_m);
         let rho = law.renewal;
         debug_assert!(rho > 0.0 && rho <= 1.0, "renewal {rho}");
         c.limit = law.limit_n.max(0.0);
         c.stiffness = law.stiffness_n_per_m;
         c.shape = law.shape;
-        let h = self.h;
         // d: the damping time the force law sees beside the spring at the step's end; `carried`:
         // the factor on z₀ in the force law's argument; `kept`: the factor on z₀ in the start
         // deflection of the carried one.
@@ -636,76 +682,9 @@ impl Problem {
         c.damped_share = d / (h + d);
         c.offset = law.deflection.map(|z| z * carried);
         c.start = law.deflection.map(|z| z * kept);
-        self.scale_rows(&mut c);
-        self.contacts.push(c);
+        c.scale_rows();
         self.evaluated_at = None;
-        self.contacts.len() - 1
-    }
-
-    fn scale_rows(&self, c: &mut Contact) {
-        for j in 0..c.n {
-            c.gx[j] *= c.slip_to_z;
-            c.gy[j] *= c.slip_to_z;
-            c.gz[j] *= c.slip_to_z;
-        }
-    }
-
-    /// The slip rows of a contact (u = G x, unscaled): the slider's velocity at the point minus the
-    /// surface's, minus the rim speed; with `spin_lever` > 0 a third row e·(ω_slider − ω_surface).
-    fn rows(
-        &self,
-        slider: &BodyVars,
-        surface: Option<&BodyVars>,
-        point: Vector2<f64>,
-        spin: Option<&SpinVar>,
-        spin_lever: f64,
-    ) -> Contact {
-        let mut c = Contact {
-            idx: [0; 9],
-            gx: [0.0; 9],
-            gy: [0.0; 9],
-            gz: [0.0; 9],
-            n: 0,
-            offset: [0.0; 3],
-            weight: 1.0,
-            limit: 0.0,
-            stiffness: 0.0,
-            shape: ForceShape::Huber,
-            spin_lever,
-            slip_to_z: 1.0,
-            damped_share: 0.0,
-            start: [0.0; 3],
-        };
-        let n = self.n;
-        let add = |c: &mut Contact, var: usize, gx: f64, gy: f64, gz: f64| {
-            debug_assert!(var < n, "variable {var} of {n}");
-            c.idx[c.n] = var;
-            c.gx[c.n] = gx;
-            c.gy[c.n] = gy;
-            c.gz[c.n] = gz;
-            c.n += 1;
-        };
-        // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
-        let body = |c: &mut Contact, b: &BodyVars, sign: f64| {
-            let r = point - b.centre;
-            add(c, b.first, sign, 0.0, 0.0);
-            add(c, b.first + 1, 0.0, sign, 0.0);
-            add(c, b.first + 2, -sign * r.y, sign * r.x, sign * spin_lever);
-        };
-        body(&mut c, slider, 1.0);
-        if let Some(s) = surface {
-            body(&mut c, s, -1.0);
-        }
-        if let Some(s) = spin {
-            add(
-                &mut c,
-                s.var,
-                -s.axis.x * s.radius,
-                -s.axis.y * s.radius,
-                0.0,
-            );
-        }
-        c
+        k
     }
 
     /// The velocities at the step's start.
@@ -826,7 +805,7 @@ impl Problem {
             g[i] = self.mass[i] * (x[i] - self.x0[i]) - self.h * self.external[i];
         }
         self.evaluated.clear();
-        for c in &self.contacts {
+        for c in &self.contacts[..self.live] {
             let e = c.eval_at(c.z(x));
             let d = c.gradient_of(&e) * c.weight;
             c.scatter_sized(d, g);
@@ -854,7 +833,7 @@ impl Problem {
             row[i] = self.mass[i];
         }
         let cached = self.evaluated_at == Some(x.map(f64::to_bits));
-        for (k, c) in self.contacts.iter().enumerate() {
+        for (k, c) in self.live_contacts().iter().enumerate() {
             let e = if cached {
                 self.evaluated[k]
             } else {
@@ -875,7 +854,7 @@ impl Problem {
     fn start_line(&mut self, x: &[f64; MAX_DOFS], d: &[f64; MAX_DOFS]) {
         self.line.clear();
         self.breaks.clear();
-        for c in &self.contacts {
+        for c in &self.contacts[..self.live] {
             let (u, du) = (c.z(x), c.dz(d));
             self.line.push((u, du));
             let r = c.zone();
@@ -911,7 +890,7 @@ impl Problem {
             s += (self.mass[i] * (x[i] + t * d[i] - self.x0[i]) - self.h * self.external[i]) * d[i];
             c += self.mass[i] * d[i] * d[i];
         }
-        for (k, (u, du)) in self.contacts.iter().zip(&self.line) {
+        for (k, (u, du)) in self.live_contacts().iter().zip(&self.line) {
             // The force curve evaluated once for the slope and the curvature.
             let e = k.eval_at(u + du * t);
             s += k.weight * k.gradient_of(&e).dot(du);
@@ -1068,6 +1047,71 @@ impl Problem {
         }
         t
     }
+}
+
+/// Writes the slip rows of a contact into `c` (u = G x, unscaled; its law's fields at their
+/// defaults): the slider's velocity at the point minus the surface's, minus the rim speed; with
+/// `spin_lever` > 0 a third row e·(ω_slider − ω_surface). `n`: the problem's variable count.
+fn rows(
+    c: &mut Contact,
+    n: usize,
+    slider: &BodyVars,
+    surface: Option<&BodyVars>,
+    point: Vector2<f64>,
+    spin: Option<&SpinVar>,
+    spin_lever: f64,
+) {
+    c.n = 0;
+    c.ascending = true;
+    c.offset = [0.0; 3];
+    c.weight = 1.0;
+    c.limit = 0.0;
+    c.stiffness = 0.0;
+    c.shape = ForceShape::Huber;
+    c.spin_lever = spin_lever;
+    c.slip_to_z = 1.0;
+    c.damped_share = 0.0;
+    c.start = [0.0; 3];
+    let add = |c: &mut Contact, var: usize, gx: f64, gy: f64, gz: f64| {
+        debug_assert!(var < n, "variable {var} of {n}");
+        if c.n > 0 && c.idx[c.n - 1] >= var {
+            c.ascending = false;
+        }
+        c.idx[c.n] = var;
+        c.gx[c.n] = gx;
+        c.gy[c.n] = gy;
+        c.gz[c.n] = gz;
+        c.n += 1;
+    };
+    // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
+    let body = |c: &mut Contact, b: &BodyVars, sign: f64| {
+        let r = point - b.centre;
+        add(c, b.first, sign, 0.0, 0.0);
+        add(c, b.first + 1, 0.0, sign, 0.0);
+        add(c, b.first + 2, -sign * r.y, sign * r.x, sign * spin_lever);
+    };
+    body(c, slider, 1.0);
+    if let Some(s) = surface {
+        body(c, s, -1.0);
+    }
+    if let Some(s) = spin {
+        add(c, s.var, -s.axis.x * s.radius, -s.axis.y * s.radius, 0.0);
+    }
+}
+
+/// The stick stiffness `rigidity / λ_max(G M⁻¹ Gᵀ)` of a contact's unscaled slip rows (N per m/s),
+/// `mass` the problem's masses: the lightest direction sets it.
+fn stick_stiffness_of(mass: &[f64; MAX_DOFS], rigidity: f64, c: &Contact) -> f64 {
+    let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
+    for j in 0..c.n {
+        let inv = 1.0 / mass[c.idx[j]];
+        wxx += c.gx[j] * c.gx[j] * inv;
+        wxy += c.gx[j] * c.gy[j] * inv;
+        wyy += c.gy[j] * c.gy[j] * inv;
+    }
+    let mean = 0.5 * (wxx + wyy);
+    let lambda = mean + (0.25 * (wxx - wyy).powi(2) + wxy * wxy).sqrt();
+    rigidity / lambda
 }
 
 /// Solves H y = b in place (b becomes y) for the leading n × n block of a symmetric positive definite
@@ -1340,9 +1384,9 @@ mod tests {
         let x: [f64; MAX_DOFS] = std::array::from_fn(|i| 0.37 * (i as f64) - 1.1);
         let hh = [2.0, -0.3, 0.1, 1.5, 0.2, 0.7];
         let d = V3::new(0.3, -1.7, 0.9);
-        let sizes: Vec<usize> = p.contacts.iter().map(|c| c.n).collect();
+        let sizes: Vec<usize> = p.live_contacts().iter().map(|c| c.n).collect();
         assert!([3, 4, 7].iter().all(|n| sizes.contains(n)), "{sizes:?}");
-        for c in &p.contacts {
+        for c in p.live_contacts() {
             let bits = |z: V3| [z.x, z.y, z.z].map(f64::to_bits);
             let start = V3::new(c.offset[0], c.offset[1], c.offset[2]);
             assert_eq!(bits(c.z(&x)), bits(c.accumulate_any(start, &x)));
