@@ -115,8 +115,9 @@ impl ForceShape {
     }
 
     /// (Φ(s), f(s) = Φ'(s), f'(s)) at deflection s ≥ 0, for stiffness k and limit l.
-    fn eval(&self, k: f64, l: f64, s: f64) -> (f64, f64, f64) {
-        let zone = self.zone(k, l);
+    /// `zone` is [`Self::zone`] of `k` and `l` (kept by the contact).
+    #[inline(always)]
+    fn eval_in(&self, zone: f64, k: f64, l: f64, s: f64) -> (f64, f64, f64) {
         if l <= 0.0 {
             return (0.0, 0.0, 0.0);
         }
@@ -214,6 +215,8 @@ struct Contact {
     /// Whether `idx[..n]` ascends (set by `rows`): then the contact's part of the Hessian's lower
     /// triangle is its pairs b ≤ a.
     ascending: bool,
+    /// `shape.zone(stiffness, limit)`, kept whenever the law is set (`set_zone`).
+    zone: f64,
     offset: [f64; 3],
     weight: f64,
     limit: f64,
@@ -251,6 +254,7 @@ impl Contact {
         gz: [0.0; CONTACT_VARS],
         n: 0,
         ascending: true,
+        zone: 0.0,
         offset: [0.0; 3],
         weight: 1.0,
         limit: 0.0,
@@ -262,6 +266,21 @@ impl Contact {
         start: [0.0; 3],
     };
 
+    /// Appends variable `var` (of a problem's `n`) with its three row entries.
+    #[inline(always)]
+    fn add(&mut self, n: usize, var: usize, gx: f64, gy: f64, gz: f64) {
+        debug_assert!(var < n, "variable {var} of {n}");
+        let j = self.n;
+        if j > 0 && self.idx[j - 1] >= var {
+            self.ascending = false;
+        }
+        self.idx[j] = var;
+        self.gx[j] = gx;
+        self.gy[j] = gy;
+        self.gz[j] = gz;
+        self.n = j + 1;
+    }
+
     /// Scales the rows by `slip_to_z` (slip to deflection).
     fn scale_rows(&mut self) {
         for j in 0..self.n {
@@ -272,6 +291,7 @@ impl Contact {
     }
 
     /// The deflection at velocities x.
+    #[inline(always)]
     fn z(&self, x: &[f64; MAX_DOFS]) -> V3 {
         let start = V3::new(self.offset[0], self.offset[1], self.offset[2]);
         match self.n {
@@ -283,6 +303,7 @@ impl Contact {
     }
 
     /// The change of z along a direction d (no offset).
+    #[inline(always)]
     fn dz(&self, d: &[f64; MAX_DOFS]) -> V3 {
         match self.n {
             3 => self.accumulate::<3>(V3::zeros(), d),
@@ -406,7 +427,12 @@ impl Contact {
     }
 
     fn zone(&self) -> f64 {
-        self.shape.zone(self.stiffness, self.limit)
+        self.zone
+    }
+
+    /// Keeps the zone of the law as it is now set.
+    fn set_zone(&mut self) {
+        self.zone = self.shape.zone(self.stiffness, self.limit);
     }
 
     /// The force curve at deflection z: what [`Self::gradient_of`] and [`Self::hessian_of`] read.
@@ -415,7 +441,7 @@ impl Contact {
         let (f, df) = if s == 0.0 {
             (0.0, 0.0)
         } else {
-            let (_, f, df) = self.shape.eval(self.stiffness, self.limit, s);
+            let (_, f, df) = self.shape.eval_in(self.zone, self.stiffness, self.limit, s);
             (f, df)
         };
         Evaluated { z, s, f, df }
@@ -609,6 +635,7 @@ impl Problem {
         c.limit = limit_n.max(0.0);
         c.stiffness = stick / h;
         c.shape = ForceShape::Huber;
+        c.set_zone();
         c.weight = 1.0;
         c.slip_to_z = h;
         c.scale_rows();
@@ -663,6 +690,7 @@ impl Problem {
         c.limit = law.limit_n.max(0.0);
         c.stiffness = law.stiffness_n_per_m;
         c.shape = law.shape;
+        c.set_zone();
         // d: the damping time the force law sees beside the spring at the step's end; `carried`:
         // the factor on z₀ in the force law's argument; `kept`: the factor on z₀ in the start
         // deflection of the carried one.
@@ -708,6 +736,7 @@ impl Problem {
     /// Sets contact `k`'s limit (N), e.g. once its stick or slide is known from the start slip.
     pub(crate) fn set_limit(&mut self, k: usize, limit_n: f64) {
         self.contacts[k].limit = limit_n.max(0.0);
+        self.contacts[k].set_zone();
         self.evaluated_at = None;
     }
 
@@ -724,8 +753,19 @@ impl Problem {
 
     /// Everything the step reads of contact `k` at velocities `x` (its force curve evaluated once):
     /// [`Self::force`], [`Self::torque`], [`Self::utilisation`] and [`Self::deflection`].
-    pub(crate) fn outcome(&self, k: usize, x: &[f64; MAX_DOFS]) -> ContactOutcome {
-        let e = self.evaluated(k, x);
+    /// `cached`: [`Self::is_evaluated_at`]`(x)`, known once for all the contacts of a solution.
+    pub(crate) fn outcome_with(
+        &self,
+        k: usize,
+        x: &[f64; MAX_DOFS],
+        cached: bool,
+    ) -> ContactOutcome {
+        let e = if cached {
+            self.evaluated[k]
+        } else {
+            let c = &self.contacts[k];
+            c.eval_at(c.z(x))
+        };
         ContactOutcome {
             force: self.force_of(k, &e),
             torque: self.torque_of(k, &e),
@@ -790,13 +830,20 @@ impl Problem {
 
     /// Contact `k`'s force curve at velocities `x`: from the last gradient's evaluation when that
     /// was at exactly `x`.
+    #[cfg(test)]
     fn evaluated(&self, k: usize, x: &[f64; MAX_DOFS]) -> Evaluated {
-        if self.evaluated_at == Some(x.map(f64::to_bits)) {
+        if self.is_evaluated_at(x) {
             self.evaluated[k]
         } else {
             let c = &self.contacts[k];
             c.eval_at(c.z(x))
         }
+    }
+
+    /// Whether the contacts' force curves kept by the last gradient are at exactly `x` (by bits)
+    /// and for the contacts as they are.
+    pub(crate) fn is_evaluated_at(&self, x: &[f64; MAX_DOFS]) -> bool {
+        self.evaluated_at == Some(x.map(f64::to_bits))
     }
 
     /// ∇f at x into `g`; keeps each contact's force curve at x for the Hessian and the forces.
@@ -1063,6 +1110,7 @@ fn rows(
 ) {
     c.n = 0;
     c.ascending = true;
+    c.zone = 0.0;
     c.offset = [0.0; 3];
     c.weight = 1.0;
     c.limit = 0.0;
@@ -1072,30 +1120,20 @@ fn rows(
     c.slip_to_z = 1.0;
     c.damped_share = 0.0;
     c.start = [0.0; 3];
-    let add = |c: &mut Contact, var: usize, gx: f64, gy: f64, gz: f64| {
-        debug_assert!(var < n, "variable {var} of {n}");
-        if c.n > 0 && c.idx[c.n - 1] >= var {
-            c.ascending = false;
-        }
-        c.idx[c.n] = var;
-        c.gx[c.n] = gx;
-        c.gy[c.n] = gy;
-        c.gz[c.n] = gz;
-        c.n += 1;
-    };
     // Velocity of a body at the point: (vx − ω·ry, vy + ω·rx), r from its centre.
-    let body = |c: &mut Contact, b: &BodyVars, sign: f64| {
+    #[inline(always)]
+    fn body(c: &mut Contact, n: usize, b: &BodyVars, point: Vector2<f64>, sign: f64, lever: f64) {
         let r = point - b.centre;
-        add(c, b.first, sign, 0.0, 0.0);
-        add(c, b.first + 1, 0.0, sign, 0.0);
-        add(c, b.first + 2, -sign * r.y, sign * r.x, sign * spin_lever);
-    };
-    body(c, slider, 1.0);
+        c.add(n, b.first, sign, 0.0, 0.0);
+        c.add(n, b.first + 1, 0.0, sign, 0.0);
+        c.add(n, b.first + 2, -sign * r.y, sign * r.x, sign * lever);
+    }
+    body(c, n, slider, point, 1.0, spin_lever);
     if let Some(s) = surface {
-        body(c, s, -1.0);
+        body(c, n, s, point, -1.0, spin_lever);
     }
     if let Some(s) = spin {
-        add(c, s.var, -s.axis.x * s.radius, -s.axis.y * s.radius, 0.0);
+        c.add(n, s.var, -s.axis.x * s.radius, -s.axis.y * s.radius, 0.0);
     }
 }
 

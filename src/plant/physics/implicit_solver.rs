@@ -282,8 +282,9 @@ impl StepSolver for ImplicitSolver {
             w.utilisation = 0.0;
         }
         let mut worst = 0.0f64;
+        let cached = problem.is_evaluated_at(&solution.x);
         for &Placed { k, contact: c } in &placed {
-            let outcome = problem.outcome(k, &solution.x);
+            let outcome = problem.outcome_with(k, &solution.x, cached);
             let (force, torque, used) = (outcome.force, outcome.torque, outcome.utilisation);
             worst = worst.max(used);
             if let Site::Wheel { wheel: i, side, .. } = c.site {

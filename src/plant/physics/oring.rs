@@ -101,6 +101,9 @@ pub struct HertzPatch {
     pub eccentricity: f64,
     /// Approach of the wheel's centre towards the flat (m).
     pub approach_m: f64,
+    /// E(ε), the complete elliptic integral of the second kind at the eccentricity (kept for the
+    /// spin lever, which every step reads; the same under every load).
+    pub elliptic_e: f64,
 }
 
 /// Hertz's solution for an O-ring of `cross_section_m` (cord diameter) on a wheel of outer radius
@@ -162,6 +165,7 @@ pub fn hertz_patch(
         half_width_m,
         eccentricity: ecc,
         approach_m: approach,
+        elliptic_e: elliptic_k_e(ecc).1,
     }
 }
 
@@ -175,6 +179,7 @@ impl HertzPatch {
             half_width_m: s * self.half_width_m,
             eccentricity: self.eccentricity,
             approach_m: s * s * self.approach_m,
+            elliptic_e: self.elliptic_e,
         }
     }
 
@@ -185,7 +190,7 @@ impl HertzPatch {
 
     /// Spin lever e = (3/8)·a·E(ε) (m): the twisting moment of the fully sliding patch per unit of μN.
     pub(crate) fn spin_lever_m(&self) -> f64 {
-        0.375 * self.semi_major_m() * elliptic_k_e(self.eccentricity).1
+        0.375 * self.semi_major_m() * self.elliptic_e
     }
 
     /// Vertical stiffness k = dN/dδ = 3N/(2δ) (N/m) at this load.
@@ -302,6 +307,15 @@ mod tests {
         ] {
             assert!((x - y).abs() < 1e-9 * x, "{q:?} vs {scaled:?}");
         }
+        // The kept E(ε) is the one of the eccentricity, under any load and for the circle.
+        let circle = hertz_patch(SHORE, CORD, 0.5 * CORD, LOAD);
+        for patch in [p, q, scaled, circle.at_load(0.3 * LOAD)] {
+            assert_eq!(
+                patch.elliptic_e.to_bits(),
+                elliptic_k_e(patch.eccentricity).1.to_bits()
+            );
+        }
+        assert_eq!(circle.eccentricity, 0.0);
     }
 
     #[test]
