@@ -127,6 +127,8 @@ fn main() {
         let (n, step) = v.split_once(':')?;
         Some((n.parse().ok()?, step.parse().ok()?))
     });
+    // SHORTEN=n: `controller.pivot_shorten_joins`.
+    let shorten: Option<u32> = std::env::var("SHORTEN").ok().and_then(|v| v.parse().ok());
     // EXTREME=n: `controller.pivot_cycle_extreme_steps`.
     let extreme: Option<u32> = std::env::var("EXTREME").ok().and_then(|v| v.parse().ok());
     // CELLS=m:deg:s: `controller.pivot_cell`.
@@ -163,6 +165,8 @@ fn main() {
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
     let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
     let (mut pv_runs, mut pv_found) = (0usize, 0usize);
+    // Pivot searches not run again (`PivotReport::repeated`) and plans shortened.
+    let (mut pv_repeated, mut pv_shortened) = (0usize, 0usize);
     let diagnose = std::env::var("DIAGNOSE").is_ok();
     // PIVOT=N: for each failed run, the pivot planner (`control::pivot`) from where it stopped, with N
     // expansions, offline: whether it finds a plan, at what cost.
@@ -265,6 +269,7 @@ fn main() {
             || goal_grid.is_some()
             || fallback.is_some()
             || extreme.is_some()
+            || shorten.is_some()
             || cells.is_some()
         {
             // The start search runs the controller being measured.
@@ -331,6 +336,9 @@ fn main() {
             if let Some(n) = extreme {
                 sc.file.controller.pivot_cycle_extreme_steps = n;
             }
+            if let Some(n) = shorten {
+                sc.file.controller.pivot_shorten_joins = n;
+            }
             if let Some((n, step)) = fallback {
                 sc.file.controller.pivot_fallback_goal_offsets = n;
                 sc.file.controller.pivot_fallback_goal_step_deg = step;
@@ -382,13 +390,19 @@ fn main() {
             },
         );
         wall += started.elapsed().as_secs_f64();
-        cpu += process_cpu_s() - cpu_started;
+        let trial_cpu = process_cpu_s() - cpu_started;
+        cpu += trial_cpu;
         let searches = controller.sequence_searches();
         seq_runs += searches.len();
         seq_found += searches.iter().filter(|r| r.found).count();
         let pivots = controller.pivot_searches();
         pv_runs += pivots.len();
         pv_found += pivots.iter().filter(|r| r.found).count();
+        pv_repeated += pivots.iter().filter(|r| r.repeated).count();
+        pv_shortened += pivots
+            .iter()
+            .filter(|r| r.found && r.moves < r.found_moves)
+            .count();
         let replacements = controller.replacement_searches();
         rep_runs += replacements.len();
         rep_found += replacements.iter().filter(|r| r.found).count();
@@ -425,7 +439,7 @@ fn main() {
         };
         if verbose {
             eprintln!(
-                "trial {i}: {class} ({:?}), {} switching point(s), {} repetitions, {:.0} s, path {:.0} s; last event {:?}",
+                "trial {i}: {class} ({:?}), {} switching point(s), {} repetitions, {:.0} s, path {:.0} s, {trial_cpu:.2} s CPU; last event {:?}",
                 s.outcome,
                 s.switching_points,
                 s.repetitions,
@@ -456,11 +470,14 @@ fn main() {
             }
             for r in pivots {
                 eprintln!(
-                    "    pivot planner at s = {:.3}: {}, {} moves, {:.0} s of motion, s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}); children {}, {} dropped by the cells, {} moves refused by H",
+                    "    pivot planner at s = {:.3}: {}{}, {} moves, {:.0} s of motion (found {}, {:.0} s), s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}); children {}, {} dropped by the cells, {} over the time left, {} moves refused by H",
                     r.s_start,
                     if r.found { "found" } else { "none" },
+                    if r.repeated { " (not run again)" } else { "" },
                     r.moves,
                     r.motion_s,
+                    r.found_moves,
+                    r.found_motion_s,
                     r.s_span.0,
                     r.s_span.1,
                     r.goals,
@@ -472,6 +489,7 @@ fn main() {
                     r.best_at_expansion,
                     r.children,
                     r.dedup_dropped,
+                    r.over_time,
                     r.h_refused
                 );
             }
@@ -717,7 +735,9 @@ fn main() {
         println!("  trials {class}: {}", list.join(","));
     }
     println!("  sequence searches: {seq_runs} run, {seq_found} found a sequence");
-    println!("  pivot planner searches: {pv_runs} run, {pv_found} found a plan");
+    println!(
+        "  pivot planner searches: {pv_runs} run, {pv_found} found a plan ({pv_shortened} shortened); {pv_repeated} not run again (the same pinch and start cell found no plan before)"
+    );
     println!(
         "  re-placement searches: {rep_runs} run, {rep_found} found a sequence; {:.1} s wall on goals, {:.1} s on the searches",
         rep_wall.0, rep_wall.1

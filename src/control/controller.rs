@@ -144,6 +144,12 @@ pub struct ControllerParams {
     /// pivot back allows in H, found by bisection with this many halvings
     /// (`PivotBounds::cycle_extreme_steps`); 0: none. Range 0–20.
     pub pivot_cycle_extreme_steps: u32,
+    /// Joins tried when a pivot plan found is shortened before it is checked against the time
+    /// left (`control::pivot::shorten`: from each state of the plan, the farthest later state one
+    /// slide–pivot–slide–pivot join reaches in less motion time replaces the moves between
+    /// them, checked on the model and kept only when tracking from its end still clears); 0: plans
+    /// are run as found. Range 0–100000.
+    pub pivot_shorten_joins: u32,
     /// The pivot planner's deduplication cells: of the hand axle's midpoint h (m), of θ_R (deg)
     /// and of the path parameter (s of path); a state whose cell a state reached before is not
     /// expanded. Ranges 0.1 mm–5 cm, 0.1–30°, 0.05–10 s.
@@ -247,6 +253,7 @@ impl Default for ControllerParams {
             pivot_fallback_goal_offsets: 21,
             pivot_fallback_goal_step_deg: 3.75,
             pivot_cycle_extreme_steps: 0,
+            pivot_shorten_joins: 0,
             pivot_cell: [3e-3, 2.0, 1.0],
             pivot_cycle_repeats: 0,
             // A slide's time constant of 0.1 s, at most 5 cm/s (every wheel at 4.2 rad/s for
@@ -667,7 +674,17 @@ pub struct Controller {
     /// The last pivot planner search that found no plan: the shape and s it ran from, its report
     /// (with the moves to its nearest node) and the pinch (`pivot_partial_plans`).
     last_partial: Option<(Pose2, f64, PivotReport, f64)>,
+    /// The pivot planner's goal poses already found, by path parameter, duration of the tracking
+    /// test, offsets per edge and heading step (their bits): the same inputs give the same poses,
+    /// so repeated searches at a pinch take them from here.
+    goal_cache: GoalCache,
+    /// The pivot planner searches that found no plan: the pinch (its bits), the start's cell
+    /// (`pivot_cell`), the motion time they allowed and their report.
+    failed_pivots: Vec<(u64, [i64; 4], f64, PivotReport)>,
 }
+
+/// [`Controller`]'s cache of goal poses (`goal_cache`).
+type GoalCache = std::sync::Mutex<std::collections::HashMap<(u64, u64, usize, u64), Vec<Pose2>>>;
 
 /// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
 #[derive(Debug, Clone)]
@@ -755,6 +772,8 @@ pub struct PivotTuning {
     /// Halvings of the bisection for a cycle's second slide as far as its pivot back allows
     /// (0: none; `PivotBounds::cycle_extreme_steps`).
     pub cycle_extreme_steps: usize,
+    /// The most motion time a plan may take (s; `PivotBounds::max_motion_s`; infinite: no bound).
+    pub max_motion_s: f64,
 }
 
 impl Default for PivotTuning {
@@ -773,6 +792,7 @@ impl Default for PivotTuning {
             far_m: f64::INFINITY,
             cycle_places: 4,
             cycle_extreme_steps: 0,
+            max_motion_s: f64::INFINITY,
         }
     }
 }
@@ -856,6 +876,8 @@ impl Controller {
             planner_last: PlannerOutcome::NotTried,
             give_up: None,
             last_partial: None,
+            goal_cache: GoalCache::default(),
+            failed_pivots: Vec::new(),
         }
     }
 
@@ -2381,6 +2403,64 @@ impl Controller {
         })
     }
 
+    /// The most motion time (s) a pivot plan for the pinch at `s_ref` may take in an escape that
+    /// has taken `elapsed`: what is left of the escape's budget, and of the run's limit after
+    /// tracking the path from the plan's end (at or before the pinch) at β = 1. A plan that takes
+    /// more does not fit ([`Self::plan_fits`]).
+    fn motion_left(&self, elapsed: f64, s_ref: f64) -> f64 {
+        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let rest = (1.0 - s_ref.max(self.s)).max(0.0) * self.path.duration();
+        (budget_s - elapsed).min(self.run_limit_s - self.run_time - rest)
+    }
+
+    /// The pivot planner's search from `shape` at the current s for the pinch at `s_ref` in an
+    /// escape that has taken `elapsed`, for plans that fit what is left ([`Self::motion_left`]).
+    /// A search that found no plan is not run again for the same pinch from a start in the same
+    /// cell (`pivot_cell`) with no more time left: its report comes back, marked `repeated`.
+    fn fitting_pivot_search(
+        &mut self,
+        shape: Pose2,
+        s_ref: f64,
+        elapsed: f64,
+    ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let left = self.motion_left(elapsed, s_ref);
+        let a = self.kinematics.geometry().a;
+        let h = pivot::hand_point(&shape, a);
+        let c = self.params.pivot_cell;
+        let t_path = self.path.duration();
+        let cell = [
+            (h.x / c[0]).round() as i64,
+            (h.y / c[0]).round() as i64,
+            (wrap_angle(shape.theta) / c[1].to_radians()).round() as i64,
+            (self.s * t_path / c[2]).round() as i64,
+        ];
+        let key = s_ref.to_bits();
+        if let Some((_, _, _, r)) = self
+            .failed_pivots
+            .iter()
+            .find(|(k, cl, allowed, _)| *k == key && *cl == cell && left <= *allowed)
+        {
+            return (
+                None,
+                PivotReport {
+                    repeated: true,
+                    ..r.clone()
+                },
+            );
+        }
+        let (plan, report) = self.pivot_search_within(
+            shape,
+            self.s,
+            s_ref,
+            self.params.pivot_expansions as usize,
+            left,
+        );
+        if plan.is_none() {
+            self.failed_pivots.push((key, cell, left, report.clone()));
+        }
+        (plan, report)
+    }
+
     /// The pivot planner (`pivot_planner`) from `shape` at the current s for the pinch at `s_ref`:
     /// when it finds a plan that fits the budgets ([`Self::plan_fits`]), the plan starts (its first
     /// slide) and its event is returned. Every search is recorded. What a plan costs: its motion
@@ -2390,8 +2470,7 @@ impl Controller {
         if !self.params.pivot_planner {
             return None;
         }
-        let (plan, report) =
-            self.pivot_search(shape, self.s, s_ref, self.params.pivot_expansions as usize);
+        let (plan, report) = self.fitting_pivot_search(shape, s_ref, b.elapsed);
         self.pivot_reports.push(report.clone());
         self.planner_last = PlannerOutcome::NoPlan {
             expanded: report.expanded,
@@ -2641,10 +2720,9 @@ impl Controller {
         let run = self.pivot.take().expect("a pivot plan runs");
         let replanned = strayed && run.replans < 3 && in_h;
         if replanned {
-            let (plan, report) =
-                self.pivot_search(m.shape, s, run.s_ref, self.params.pivot_expansions as usize);
-            self.pivot_reports.push(report.clone());
             let elapsed = self.bracket.as_ref().map_or(0.0, |b| b.elapsed);
+            let (plan, report) = self.fitting_pivot_search(m.shape, run.s_ref, elapsed);
+            self.pivot_reports.push(report.clone());
             self.planner_last = match &plan {
                 None => PlannerOutcome::NoPlan {
                     expanded: report.expanded,
@@ -2970,7 +3048,20 @@ impl Controller {
             .iter()
             .map(|&m| {
                 let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
-                (m, starts.goals_at(m, duration, threshold, &grid))
+                let key = (m.to_bits(), duration.to_bits(), offsets, step_deg.to_bits());
+                let cached = self
+                    .goal_cache
+                    .lock()
+                    .ok()
+                    .and_then(|c| c.get(&key).cloned());
+                let poses = cached.unwrap_or_else(|| {
+                    let found = starts.goals_at(m, duration, threshold, &grid);
+                    if let Ok(mut c) = self.goal_cache.lock() {
+                        c.insert(key, found.clone());
+                    }
+                    found
+                });
+                (m, poses)
             })
             .collect()
     }
@@ -2986,12 +3077,26 @@ impl Controller {
         s_ref: f64,
         expansions: usize,
     ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        self.pivot_search_within(shape, s, s_ref, expansions, f64::INFINITY)
+    }
+
+    /// [`Controller::pivot_search`] for plans of at most `max_motion_s` seconds of motion
+    /// (`PivotBounds::max_motion_s`).
+    fn pivot_search_within(
+        &self,
+        shape: Pose2,
+        s: f64,
+        s_ref: f64,
+        expansions: usize,
+        max_motion_s: f64,
+    ) -> (Option<Vec<PivotMove>>, PivotReport) {
         let c = self.params.pivot_cell;
         let tuning = PivotTuning {
             cell: (c[0], c[1].to_radians(), c[2]),
             goal_offsets: self.params.pivot_goal_offsets as usize,
             goal_step_deg: self.params.pivot_goal_step_deg,
             cycle_extreme_steps: self.params.pivot_cycle_extreme_steps as usize,
+            max_motion_s,
             ..PivotTuning::default()
         };
         let (plan, report) = self.pivot_search_with(shape, s, s_ref, expansions, &tuning);
@@ -3097,6 +3202,8 @@ impl Controller {
             test_within_m: 0.015,
             max_tests: tuning.max_tests,
             time_weight_m_per_s: tuning.time_weight_m_per_s,
+            shorten_joins: self.params.pivot_shorten_joins as usize,
+            max_motion_s: tuning.max_motion_s,
             s_weight_m_per_s: 2e-3,
             // Cells of `pivot_cell` (3 mm, 2° and 1 s of path by default): on the benchmark's
             // failures (offline, from where the run without the planner stopped) the same plans

@@ -124,6 +124,21 @@ impl PivotModel<'_> {
         v + tan.z * Vector2::new(-q.y, q.x)
     }
 
+    /// The terms of [`Self::flow`] at s on path segment `i`: the sheet's translation per unit of
+    /// path parameter in the paper frame, and its turn rate `θ'_P`.
+    fn flow_terms(&self, i: usize, s: f64) -> (Vector2<f64>, f64) {
+        let (paper, tan) = self.path.paper_pose_and_tangent_on(i, s);
+        (rot(-paper.theta) * Vector2::new(tan.x, tan.y), tan.z)
+    }
+
+    /// [`Self::pivot_rate`] from the flow's terms at s ([`Self::flow_terms`]).
+    fn rate_from(&self, (v, w): (Vector2<f64>, f64), h: Vector2<f64>, theta: f64) -> f64 {
+        let a = self.a();
+        let (st, ct) = theta.sin_cos();
+        let f = h - 2.0 * a * Vector2::new(ct, st);
+        (v + w * Vector2::new(-f.y, f.x)).dot(&Vector2::new(-st, ct)) / (2.0 * a)
+    }
+
     /// `dθ_R/ds` with h held: the flow under the feet across the robot's heading over 2a.
     pub(crate) fn pivot_rate(&self, i: usize, s: f64, h: Vector2<f64>, theta: f64) -> f64 {
         let a = self.a();
@@ -223,17 +238,24 @@ impl PivotModel<'_> {
             };
             let n = (((end - s_now).abs() * t_path) / step_s).ceil().max(1.0) as usize;
             let ds = (end - s_now) / n as f64;
+            // The sheet's flow at each s is evaluated once: the two middle stages share theirs,
+            // and a step's last stage is the next step's first (the same numbers as
+            // `Self::pivot_rate`).
+            let mut at_start = self.flow_terms(i, s_now);
             for k in 0..n {
-                let k1 = self.pivot_rate(i, s_now, h, th);
-                let k2 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k1);
-                let k3 = self.pivot_rate(i, s_now + 0.5 * ds, h, th + 0.5 * ds * k2);
-                let k4 = self.pivot_rate(i, s_now + ds, h, th + ds * k3);
+                let mid = self.flow_terms(i, s_now + 0.5 * ds);
+                let last = self.flow_terms(i, s_now + ds);
+                let k1 = self.rate_from(at_start, h, th);
+                let k2 = self.rate_from(mid, h, th + 0.5 * ds * k1);
+                let k3 = self.rate_from(mid, h, th + 0.5 * ds * k2);
+                let k4 = self.rate_from(last, h, th + ds * k3);
                 let next = th + ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
                 if room.is_some_and(|r| self.region.min_clearance(&shape_at(h, next, a)) < r) {
                     return (th, s_now);
                 }
                 th = next;
                 s_now = if k + 1 == n { end } else { s_now + ds };
+                at_start = last;
             }
         }
         (th, s_now)
@@ -380,6 +402,11 @@ pub struct PivotBounds {
     pub s_weight_m_per_s: f64,
     /// Cells of the deduplication: of h (m), of θ_R (rad) and of s (s of path).
     pub cell: (f64, f64, f64),
+    /// Joins tried when a plan found is shortened ([`shorten`]; 0: plans are not shortened).
+    pub shorten_joins: usize,
+    /// The most motion time (s) a plan may take: a node whose motion so far exceeds it cannot
+    /// begin a plan that fits, and is not kept (infinite: no bound).
+    pub max_motion_s: f64,
 }
 
 /// What a planner search found.
@@ -442,6 +469,17 @@ pub struct PivotReport {
     /// Whether this search ran on the second goal grid
     /// (`ControllerParams::pivot_fallback_goal_offsets`), after the first found no plan.
     pub fallback: bool,
+    /// The plan as the search found it, before it was shortened: its moves and motion time (s)
+    /// (the same as `moves` and `motion_s` when nothing was shortened).
+    pub found_moves: usize,
+    /// The motion time of the plan as found (s).
+    pub found_motion_s: f64,
+    /// Children not kept because their motion so far exceeded [`PivotBounds::max_motion_s`].
+    pub over_time: usize,
+    /// Whether the search was not run again: a search for the same pinch from the same cell
+    /// (3 mm of h, 2° of θ_R, 1 s of path) with at least as much time found no plan before
+    /// (`Controller::pivot_search`); the rest of the report is that search's.
+    pub repeated: bool,
 }
 
 /// One parking cycle from a search's start: what it moves and what it costs.
@@ -497,6 +535,10 @@ impl PivotReport {
             start_turn_rate: f64::NAN,
             start_piece_m: 0.0,
             fallback: false,
+            found_moves: 0,
+            found_motion_s: 0.0,
+            over_time: 0,
+            repeated: false,
         }
     }
 }
@@ -601,7 +643,7 @@ pub(crate) fn plan(
     let d0 = nearest(goals, &shape0, s0, a, t_path, bounds.s_weight_m_per_s);
     let mut report = PivotReport::start(s0, goals.len(), d0);
     report.start_shape = shape0;
-    if goals.is_empty() {
+    if goals.is_empty() || bounds.max_motion_s <= 0.0 {
         return (None, report);
     }
     // The goals by path parameter: a node is judged by where a pivot to each goal's s would put it.
@@ -707,6 +749,19 @@ pub(crate) fn plan(
         report.found = true;
         report.partial.clear();
         report.partial_motion_s = 0.0;
+        report.found_moves = moves.len();
+        report.found_motion_s = time;
+        let (moves, time) = match shorten(
+            model,
+            bounds,
+            servo_rate,
+            (h0, shape0.theta, s0),
+            &moves,
+            &track,
+        ) {
+            Some((m, t)) if t < time => (m, t),
+            _ => (moves, time),
+        };
         report.moves = moves.len();
         report.motion_s = time;
         let mut span = (s0, s0);
@@ -725,6 +780,11 @@ pub(crate) fn plan(
         report.children += children.len();
         report.h_refused += refused;
         for (added, hand, th, s, time) in children {
+            // No plan through a node whose motion already exceeds the bound fits.
+            if time > bounds.max_motion_s {
+                report.over_time += 1;
+                continue;
+            }
             if !seen.insert(cell(hand, th, s)) {
                 report.dedup_dropped += 1;
                 continue;
@@ -748,7 +808,9 @@ pub(crate) fn plan(
                     return finish(report, moves, time);
                 }
                 // And from where a pivot to the nearest goal's s takes it, when that stays in H.
-                if (mark - s).abs() * t_path > 1e-6 {
+                if (mark - s).abs() * t_path > 1e-6
+                    && time + (mark - s).abs() * t_path <= bounds.max_motion_s
+                {
                     let (th_m, reached) = model.pivot_until(hand, th, s, mark, bounds.room_m);
                     if (reached - mark).abs() <= 1e-12 {
                         report.tests += 1;
@@ -1104,6 +1166,260 @@ fn repeated_cycles(
     out
 }
 
+/// A state of a plan: h (paper frame, m), θ_R (rad) and s.
+type PlanState = (Vector2<f64>, f64, f64);
+
+/// Step of the pivots' integration while a join's intermediate s is sought (s of path): RK4 at
+/// 1 s is within microradians of [`PIVOT_STEP_S`] over a few seconds, and the join found is then
+/// integrated and checked at [`PIVOT_STEP_S`].
+const JOIN_SCAN_STEP_S: f64 = 1.0;
+
+/// Joins tried from one state of a plan, to the farthest later states first.
+const JOINS_PER_STATE: usize = 8;
+
+/// How far (s of path) beyond the two states' path parameters a join's turning point is sought.
+const JOIN_REACH_S: f64 = 8.0;
+
+/// A shorter plan with the same end ([`PivotBounds::shorten_joins`]): from each state of the plan
+/// the farthest later state (after at least two moves) that one *join* reaches in less motion time
+/// replaces the moves between them. A join is one parking-cycle-like pair of moves — slide along
+/// x̂ by t₁, pivot with h held to an intermediate s_m, slide along the new x̂ by t₂, pivot with h
+/// held to the later state's s — whose end is that state's h exactly and its θ_R to 1e-9 rad: θ_R
+/// at s_m is where the later state's pivot back from s_m must start (integrated backwards from it
+/// with h at its place), the two slides are where the line of the first slide meets the line of
+/// the second, and s_m is the root of the mismatch of θ_R at s_m between the two, scanned over a
+/// second of path and refined by bisection. Every join is checked on the model like every move of
+/// the search (slides each millimetre, pivots at [`PIVOT_STEP_S`], in H with the escapes' room);
+/// the shortened plan is then replayed from the start (each slide along the replayed x̂ to its
+/// place's projection) with the same checks and kept only when tracking from its end clears
+/// (`track`) and it is shorter. At most `shorten_joins` joins are tried. Returns the plan and its
+/// motion time, or `None` when nothing shorter was found.
+pub(crate) fn shorten(
+    model: &PivotModel<'_>,
+    bounds: &PivotBounds,
+    servo: SlideServo,
+    start: PlanState,
+    moves: &[PivotMove],
+    track: &impl Fn(Pose2, f64) -> bool,
+) -> Option<(Vec<PivotMove>, f64)> {
+    if bounds.shorten_joins == 0 || moves.len() < 2 {
+        return None;
+    }
+    let t_path = model.path.duration();
+    let margin = 5e-4_f64.max(bounds.room_m);
+    // The states of the plan and the motion time to each.
+    let mut states: Vec<PlanState> = vec![start];
+    let mut times = vec![0.0];
+    for m in moves {
+        let (h, _, s) = *states.last().expect("a start");
+        let t = times.last().expect("a start")
+            + servo.slide_time((m.hand - h).norm())
+            + (m.s_to - s).abs() * t_path;
+        states.push((m.hand, m.theta_end, m.s_to));
+        times.push(t);
+    }
+    let n = moves.len();
+    let mut out: Vec<PivotMove> = Vec::new();
+    let mut joins = 0usize;
+    let mut joined = false;
+    let mut i = 0usize;
+    // Where the last join ended: the state the next move starts from.
+    let mut here = start;
+    while i < n {
+        let mut next = None;
+        let mut tried = 0usize;
+        for j in ((i + 2)..=n).rev() {
+            if joins >= bounds.shorten_joins || tried >= JOINS_PER_STATE {
+                break;
+            }
+            let (hb, thb, sb) = states[j];
+            // A join turns θ_R by tens of degrees at most and slides along LL' (centimetres).
+            if wrap_angle(thb - here.1).abs() > 0.6 || (hb - here.0).norm() > 0.08 {
+                continue;
+            }
+            let saved = times[j] - times[i];
+            // Its pivots alone take at least the path time between the states.
+            if (sb - here.2).abs() * t_path + 0.5 >= saved {
+                continue;
+            }
+            joins += 1;
+            tried += 1;
+            if let Some((pair, t)) = join(model, bounds, servo, margin, here, states[j]) {
+                if t + 0.5 < saved {
+                    next = Some((j, pair));
+                    break;
+                }
+            }
+        }
+        match next {
+            Some((j, pair)) => {
+                here = (pair[1].hand, pair[1].theta_end, pair[1].s_to);
+                out.extend(pair);
+                i = j;
+                joined = true;
+            }
+            None => {
+                let m = moves[i];
+                out.push(m);
+                here = (m.hand, m.theta_end, m.s_to);
+                i += 1;
+            }
+        }
+    }
+    if !joined {
+        return None;
+    }
+    let end = out.last().expect("moves");
+    let time = plan_motion(servo, t_path, start, &out);
+    if std::env::var("SHORT_DEBUG").is_ok() {
+        eprintln!(
+            "shorten: {} moves -> {}, {} joins; {:.1} s -> {:.1} s",
+            n,
+            out.len(),
+            joins,
+            times[n],
+            time
+        );
+    }
+    track(shape_at(end.hand, end.theta_end, model.a()), end.s_to).then_some((out, time))
+}
+
+/// The motion time of `moves` from `start` (s): slides at the servo's pace, pivots at β = ±1.
+fn plan_motion(servo: SlideServo, t_path: f64, start: PlanState, moves: &[PivotMove]) -> f64 {
+    let (mut h, mut s) = (start.0, start.2);
+    let mut time = 0.0;
+    for m in moves {
+        time += servo.slide_time((m.hand - h).norm()) + (m.s_to - s).abs() * t_path;
+        (h, s) = (m.hand, m.s_to);
+    }
+    time
+}
+
+/// One join from state `a` to state `b` ([`shorten`]): the two moves and their motion time, or
+/// `None` when no turning point s_m gives one that stays in H with the room.
+fn join(
+    model: &PivotModel<'_>,
+    bounds: &PivotBounds,
+    servo: SlideServo,
+    margin: f64,
+    a: PlanState,
+    b: PlanState,
+) -> Option<([PivotMove; 2], f64)> {
+    let (ha, tha, sa) = a;
+    let (hb, thb, sb) = b;
+    let t_path = model.path.duration();
+    let len = model.a();
+    let ua = Vector2::new(tha.cos(), tha.sin());
+    let cross = |p: Vector2<f64>, q: Vector2<f64>| p.x * q.y - p.y * q.x;
+    // At turning point sm: the slides t1 (from a along its x̂) and t2 (along x̂ at sm) and the
+    // mismatch of θ_R at sm between the pivot out from a's line and the pivot back to b.
+    let at = |sm: f64, step: f64| -> Option<(f64, f64, f64, f64)> {
+        let th1_back = model.pivot_free(hb, thb, sb, sm, step);
+        let u1 = Vector2::new(th1_back.cos(), th1_back.sin());
+        let det = cross(ua, u1);
+        if det.abs() < 2f64.to_radians().sin() {
+            return None;
+        }
+        let d = hb - ha;
+        let t1 = cross(d, u1) / det;
+        let t2 = cross(ua, d) / det;
+        if t1.abs() > 0.1 || t2.abs() > 0.1 {
+            return None;
+        }
+        let th1 = model.pivot_free(ha + t1 * ua, tha, sa, sm, step);
+        Some((wrap_angle(th1 - th1_back), t1, t2, th1_back))
+    };
+    let (lo, hi) = (
+        (sa.min(sb) - JOIN_REACH_S / t_path).max(bounds.s_range.0),
+        (sa.max(sb) + JOIN_REACH_S / t_path).min(bounds.s_range.1),
+    );
+    let n = (((hi - lo) * t_path).ceil() as usize).max(1);
+    let grid: Vec<f64> = (0..=n)
+        .map(|k| lo + (hi - lo) * k as f64 / n as f64)
+        .collect();
+    let vals: Vec<Option<(f64, f64, f64, f64)>> =
+        grid.iter().map(|&sm| at(sm, JOIN_SCAN_STEP_S)).collect();
+    let mut best: Option<([PivotMove; 2], f64)> = None;
+    for k in 0..grid.len().saturating_sub(1) {
+        let (Some(f0), Some(f1)) = (vals[k], vals[k + 1]) else {
+            continue;
+        };
+        if f0.0.signum() == f1.0.signum() || (f0.0 - f1.0).abs() > 0.5 {
+            continue;
+        }
+        // Bisection at the checking step.
+        let (mut l, mut r, mut fl) = (grid[k], grid[k + 1], f0.0);
+        let mut root = None;
+        for _ in 0..40 {
+            let m = 0.5 * (l + r);
+            let Some(fm) = at(m, PIVOT_STEP_S) else {
+                break;
+            };
+            root = Some((m, fm));
+            if fm.0.abs() < 1e-10 {
+                break;
+            }
+            if fm.0.signum() == fl.signum() {
+                (l, fl) = (m, fm.0);
+            } else {
+                r = m;
+            }
+        }
+        let Some((sm, (f, t1, t2, _))) = root else {
+            continue;
+        };
+        if f.abs() > 1e-8 {
+            continue;
+        }
+        let time = servo.slide_time(t1.abs())
+            + servo.slide_time(t2.abs())
+            + ((sm - sa).abs() + (sb - sm).abs()) * t_path;
+        if best.as_ref().is_some_and(|(_, t)| *t <= time) {
+            continue;
+        }
+        // Checked on the model as a search's moves are.
+        let shape_a = shape_at(ha, tha, len);
+        if t1.abs() > SLIDE_DONE_M && !model.slide_ok(&shape_a, t1, margin, bounds.room_m) {
+            continue;
+        }
+        let h1 = ha + t1 * ua;
+        let Some(th1) = model.pivot(h1, tha, sa, sm, bounds.room_m) else {
+            continue;
+        };
+        let mid = shape_at(h1, th1, len);
+        if t2.abs() > SLIDE_DONE_M && !model.slide_ok(&mid, t2, margin, bounds.room_m) {
+            continue;
+        }
+        let h2 = h1 + t2 * Vector2::new(th1.cos(), th1.sin());
+        let Some(th2) = model.pivot(h2, th1, sm, sb, bounds.room_m) else {
+            continue;
+        };
+        if (h2 - hb).norm() > 1e-9 || wrap_angle(th2 - thb).abs() > 1e-8 {
+            continue;
+        }
+        best = Some((
+            [
+                PivotMove {
+                    hand: h1,
+                    theta: tha,
+                    s_from: sa,
+                    s_to: sm,
+                    theta_end: th1,
+                },
+                PivotMove {
+                    hand: h2,
+                    theta: th1,
+                    s_from: sm,
+                    s_to: sb,
+                    theta_end: th2,
+                },
+            ],
+            time,
+        ));
+    }
+    best
+}
+
 /// The corners of the path and the middles of its turns within `range` (path parameter).
 pub(crate) fn marks_in(path: &Path, range: (f64, f64)) -> Vec<f64> {
     let br = path.s_breaks();
@@ -1356,6 +1672,8 @@ mod tests {
             time_weight_m_per_s: 0.0,
             s_weight_m_per_s: 0.0,
             cell: (3e-3, 0.035, 1.0),
+            shorten_joins: 0,
+            max_motion_s: f64::INFINITY,
         };
         let node = Node {
             rank: 0.0,

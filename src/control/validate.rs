@@ -77,6 +77,12 @@ impl ControllerParams {
             0,
             20,
         )?;
+        bounds::count(
+            "pivot_shorten_joins",
+            self.pivot_shorten_joins.into(),
+            0,
+            100_000,
+        )?;
         bounds::range(
             "pivot_fallback_goal_step_deg",
             self.pivot_fallback_goal_step_deg,
