@@ -751,6 +751,43 @@ fn search_start_lists_each_pose_once_and_reads_scenarios_with_distributions() {
     assert!(out.contains(": 4 candidate starts in H"), "{out}");
     assert_eq!(out.lines().filter(|l| l.starts_with("  edge")).count(), 4);
     assert!(!out.contains("360.0") && !out.contains("540.0"), "{out}");
+    // Headings past 90° from straight in put the robot by another edge: each pose is labelled by
+    // the edge its centre stands at (the hexagon's sheet is 21.59 × 27.94 cm, centred).
+    let h = repo("scenarios/hexagon.toml");
+    let (code, out, err) = run(&[
+        h.to_str().unwrap(),
+        "--theta-range-deg",
+        "180",
+        "--theta-step-deg",
+        "120",
+        "--offsets-per-edge",
+        "1",
+        "--top",
+        "20",
+    ]);
+    assert!(code.is_some_and(|c| c < 2), "{err}");
+    let mut labelled = 0;
+    for l in out.lines().filter(|l| l.starts_with("  edge")) {
+        let w: Vec<&str> = l.split_whitespace().collect();
+        let num = |k: &str| -> f64 {
+            let i = w.iter().position(|x| *x == k).unwrap();
+            w[i + 2].parse().unwrap()
+        };
+        let (x, y) = (num("x_r"), num("y_r"));
+        let near = [
+            ("-x", (x + 0.10795).abs()),
+            ("+x", (x - 0.10795).abs()),
+            ("-y", (y + 0.1397).abs()),
+            ("+y", (y - 0.1397).abs()),
+        ]
+        .into_iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap()
+        .0;
+        assert_eq!(w[1], near, "{l}");
+        labelled += 1;
+    }
+    assert!(labelled >= 8, "{out}");
     // Distributions: searched at the nominal values, with a note; a drawn path needs --trial.
     let r = repo("scenarios/switch_r_closed_loop.toml");
     let (code, out, err) = run(&[r.to_str().unwrap(), "--top", "1"]);

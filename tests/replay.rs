@@ -198,17 +198,22 @@ fn failed_trajectories_only_and_replay_refusals() {
     let line = text.lines().nth(1).unwrap();
     let mut cells: Vec<String> = line.split(',').map(String::from).collect();
     let k = cells.len() - 2;
+    let was = cells[k].clone();
     cells[k] = "12345.0".into();
     std::fs::write(
         out.join("trials.csv"),
         text.replacen(line, &cells.join(","), 1),
     )
     .unwrap();
-    replay(&out, 0, &d.path().join("x.csv"))
-        .code(2)
-        .stderr(predicate::str::contains(
-            "does not reproduce the batch's row",
-        ));
+    // The column that differs is named, with both values.
+    let column = text.lines().next().unwrap().split(',').nth(k).unwrap();
+    replay(&out, 0, &d.path().join("x.csv")).code(2).stderr(
+        predicate::str::contains("does not reproduce the batch's row").and(
+            predicate::str::contains(format!(
+                "they differ in {column} (batch 12345.0, replay {was})"
+            )),
+        ),
+    );
 }
 
 #[test]

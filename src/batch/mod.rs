@@ -386,12 +386,40 @@ fn finished_rows(
         }
         if lines[..head.len()] != head.iter().map(Vec::as_slice).collect::<Vec<_>>()[..] {
             let found = String::from_utf8_lossy(lines[0]).to_string();
+            let ours = String::from_utf8_lossy(&head[0]).to_string();
+            // The identity lines are `key=value` words: name the ones that differ.
+            let words = |l: &str| -> Vec<(String, String)> {
+                l.split(' ')
+                    .filter_map(|w| w.split_once('='))
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+                    .collect()
+            };
+            let (theirs, mine) = (words(&found), words(&ours));
+            let differ: Vec<String> = mine
+                .iter()
+                .filter_map(|(k, v)| {
+                    let t = theirs
+                        .iter()
+                        .find(|(tk, _)| tk == k)
+                        .map(|(_, tv)| tv.as_str());
+                    (t != Some(v.as_str())).then(|| {
+                        format!(
+                            "{k} {} vs {v}",
+                            t.filter(|t| !t.is_empty()).unwrap_or("(none)")
+                        )
+                    })
+                })
+                .collect();
             return Err(BatchError::OtherBatch {
                 dir: out.to_path_buf(),
-                differences: format!(
-                    "its journal is of {found}, this is {} (or its columns differ)",
-                    String::from_utf8_lossy(&head[0])
-                ),
+                differences: if differ.is_empty() {
+                    format!("its journal's columns differ (journal of {found})")
+                } else {
+                    format!(
+                        "its journal differs: {} (journal of {found})",
+                        differ.join(", ")
+                    )
+                },
             });
         }
         let mut entries = std::collections::BTreeMap::new();

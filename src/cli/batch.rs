@@ -121,6 +121,7 @@ fn held_batch(dir: &Path) -> Option<String> {
 }
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
+    super::refuse_file_as_folder("--out", &a.out)?;
     if !a.resume && !a.force {
         if let Some(what) = held_batch(&a.out) {
             bail!(
@@ -151,6 +152,14 @@ pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
         runner_for(&template.nominal)
     };
     let run = run_batch(&template, runner.as_ref(), &spec)?;
+    if run.ran == 0 && run.trials > 0 {
+        eprintln!(
+            "warning: none of the {} trial(s) ran: the failure column of '{}' says why each \
+             could not",
+            run.trials,
+            a.out.join("trials.csv").display()
+        );
+    }
     say(format_args!(
         "{}: {} trial(s) in '{}' ({} ran, {} failed to run); summary in summary.csv\n",
         template.nominal.name,
@@ -181,6 +190,12 @@ fn check_shard(dir: &Path) -> anyhow::Result<()> {
     if dir.join("batch.toml").is_file() {
         return Ok(());
     }
+    if dir.exists() && !dir.is_dir() {
+        bail!(
+            "'{}' is a file, not a shard folder: give the folders `batch --shard K/N --out DIR` wrote",
+            dir.display()
+        );
+    }
     if !dir.is_dir() {
         bail!("shard folder '{}' does not exist", dir.display());
     }
@@ -206,6 +221,7 @@ fn check_shard(dir: &Path) -> anyhow::Result<()> {
 }
 
 pub(crate) fn merge(a: MergeArgs) -> anyhow::Result<ExitCode> {
+    super::refuse_file_as_folder("--out", &a.out)?;
     let dirs: Vec<&std::path::Path> = a.shards.iter().map(|p| p.as_path()).collect();
     // Before anything is cleared: --out must not be (or lie inside) a shard.
     let inputs: Vec<(&str, &Path)> = dirs.iter().map(|d| ("the shard", *d)).collect();

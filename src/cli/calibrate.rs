@@ -33,6 +33,7 @@ pub struct Args {
 }
 
 pub fn run_cmd(a: Args) -> anyhow::Result<ExitCode> {
+    super::refuse_file_as_folder("--out", &a.out)?;
     let job = CalibrationJob {
         file: a.calibration.clone(),
         out: a.out.clone(),

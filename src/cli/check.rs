@@ -31,6 +31,7 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
+    super::refuse_file_as_folder("--out", &a.out)?;
     let (spec, dir) = GateSpec::load(&a.gate)?;
     // A run into the baseline would overwrite what it is judged against (and an update would skip
     // the review it asks for).

@@ -135,6 +135,28 @@ pub(crate) fn parse_jobs(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// Refuses an output folder (`flag`) that is a file (or anything but a folder): said before any
+/// work, rather than as the error of the first file written into it.
+pub(crate) fn refuse_file_as_folder(flag: &str, dir: &std::path::Path) -> anyhow::Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => anyhow::bail!(
+            "{flag} '{}' is a file, not a folder: give a folder (it is created when missing)",
+            dir.display()
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// A flag's number as a message quotes it: as written for everyday magnitudes, in powers of ten
+/// for tiny and huge ones (1e-300 would otherwise print 300 digits).
+pub(crate) fn quoted(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// A number that must be finite (a flag's NaN or infinity is refused, naming it).
 pub(crate) fn parse_finite(s: &str) -> Result<f64, String> {
     let v: f64 = s

@@ -69,6 +69,7 @@ impl Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    super::refuse_file_as_folder("--out", &a.out)?;
     let started = std::time::Instant::now();
     let job = PaperJob {
         scenarios: a.scenarios.clone(),

@@ -78,6 +78,7 @@ impl From<Args> for FigureJob {
 }
 
 pub(crate) fn run(a: Args) -> anyhow::Result<ExitCode> {
+    super::refuse_file_as_folder("--out", &a.out)?;
     let a = FigureJob::from(a);
     let figures = draw_all(&a)?;
     for n in &figures.notes {

@@ -70,17 +70,24 @@ impl Args {
         }
         let range = self.theta_range_deg;
         if !(0.0..=180.0).contains(&range) {
-            bail!("--theta-range-deg {range}: must be from 0 to 180 (degrees each side)");
+            bail!(
+                "--theta-range-deg {}: must be from 0 to 180 (degrees each side)",
+                super::quoted(range)
+            );
         }
         let step = self.theta_step_deg;
         if !(step > 0.0 && step <= 360.0) {
-            bail!("--theta-step-deg {step}: must be above 0 and at most 360 (degrees)");
+            bail!(
+                "--theta-step-deg {}: must be above 0 and at most 360 (degrees)",
+                super::quoted(step)
+            );
         }
         // The coarse grid's cells, as `StartSearch` lays them out: every edge, every offset, the
         // headings −range..=range in steps.
         let headings = 2.0 * (range / step).round() + 1.0;
         let cells = 4.0 * n as f64 * headings;
         if cells > MAX_CELLS as f64 {
+            let (range, step) = (super::quoted(range), super::quoted(step));
             bail!(
                 "--offsets-per-edge {n}, --theta-range-deg {range}, --theta-step-deg {step}: \
                  4 edges × {n} offsets × {} headings is {} cells, more than the \
@@ -111,12 +118,29 @@ fn describe(sc: &Scenario, c: &StartCandidate) -> String {
     };
     format!(
         "edge {:>2}  x_r = {:.5}  y_r = {:.5}  theta_r_deg = {:6.1}  shortest LL' = {:.4} m  {what}",
-        c.edge.label(),
+        straddled_edge(sc, c),
         c.start.x,
         c.start.y,
         crate::model::wrap_angle(c.start.theta).to_degrees(),
         c.min_length,
     )
+}
+
+/// The sheet edge a candidate's robot centre stands nearest: the edge it straddles. That is the
+/// grid edge it was tried from unless its heading turned it past 90° from straight in (a
+/// `--theta-range-deg` above 90), where the centre, on L_mid along g, lands by another edge.
+fn straddled_edge(sc: &Scenario, c: &StartCandidate) -> &'static str {
+    let (hw, hh) = (sc.file.sheet.width / 2.0, sc.file.sheet.height / 2.0);
+    let (x, y) = (c.start.x, c.start.y);
+    [
+        ("-x", (x + hw).abs()),
+        ("+x", (x - hw).abs()),
+        ("-y", (y + hh).abs()),
+        ("+y", (y - hh).abs()),
+    ]
+    .into_iter()
+    .min_by(|a, b| a.1.total_cmp(&b.1))
+    .map_or(c.edge.label(), |(l, _)| l)
 }
 
 /// The candidates with each pose once: the grid's headings are not wrapped (an edge's heading

@@ -315,8 +315,11 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
                     )
                 };
                 eprintln!(
-                    "replay of trial {n} does not reproduce the batch's row ({harness}):\n  \
+                    "replay of trial {n} does not reproduce the batch's row ({harness}){}:\n  \
                      batch:  {}\n  replay: {}",
+                    differing_columns(dir, &theirs, &line)
+                        .map(|d| format!("; they differ in {d}"))
+                        .unwrap_or_default(),
                     String::from_utf8_lossy(&theirs).trim_end(),
                     line_text.trim_end()
                 );
@@ -329,6 +332,34 @@ fn replay(args: &Args, n: usize) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(code)
+}
+
+/// The columns (by `dir/trials.csv`'s header) in which two of its rows differ, with both values:
+/// `max_position_deviation_m (batch 0.0123, replay 0.0125), …`; `None` when the header or a row
+/// cannot be read as CSV or no field differs.
+fn differing_columns(dir: &Path, batch: &[u8], replay: &[u8]) -> Option<String> {
+    let bytes = std::fs::read(dir.join("trials.csv")).ok()?;
+    let header_end = bytes.iter().position(|b| *b == b'\n')?;
+    let record = |line: &[u8]| -> Option<csv::StringRecord> {
+        csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(line)
+            .records()
+            .next()?
+            .ok()
+    };
+    let (header, a, b) = (
+        record(&bytes[..header_end])?,
+        record(batch)?,
+        record(replay)?,
+    );
+    let d: Vec<String> = header
+        .iter()
+        .zip(a.iter().zip(b.iter()))
+        .filter(|(_, (x, y))| x != y)
+        .map(|(h, (x, y))| format!("{h} (batch {x}, replay {y})"))
+        .collect();
+    (!d.is_empty()).then(|| d.join(", "))
 }
 
 /// The bytes of trial `n`'s line in `dir/trials.csv`, line end included.

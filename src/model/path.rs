@@ -35,7 +35,7 @@ pub(crate) enum PathSegment {
 pub(crate) enum PathError {
     #[error("a path needs at least two waypoints, got {0}")]
     TooFewWaypoints(usize),
-    #[error("waypoints {index} and {next} are the same pose: the path does not move")]
+    #[error("waypoints {index} and {next} are the same pose: the path does not move between them")]
     Degenerate { index: usize, next: usize },
     #[error("nominal speeds must be positive: linear {linear} m/s, angular {angular} rad/s")]
     Speeds { linear: f64, angular: f64 },

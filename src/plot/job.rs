@@ -176,9 +176,13 @@ pub(crate) fn draw_all(a: &FigureJob) -> Result<Figures, FigureError> {
         .unwrap_or_else(|| a.scenarios.join("hexagon.toml"));
     let sc = load(&sc_path, &mut notes)?;
     let region = sc.region();
-    if let Some(t) = a.theta_r_deg.filter(|t| !t.is_finite()) {
+    if let Some(t) = a
+        .theta_r_deg
+        .filter(|t| !(t.is_finite() && t.abs() <= 360.0))
+    {
         return Err(FigureError::Input(format!(
-            "θ_R of Fig. 3 (--theta-r-deg) is {t}: give a finite angle in degrees"
+            "θ_R of Fig. 3 (--theta-r-deg) is {}: give an angle from −360 to 360 degrees",
+            crate::cli::quoted(t)
         )));
     }
     let theta = a.theta_r_deg.map_or(sc.start_shape.theta, f64::to_radians);

@@ -272,9 +272,9 @@ impl Template {
         collect(root.get_ref(), "", text, file, &mut draws)?;
         draws.sort_by_key(|d| d.span.start);
         let values: Vec<f64> = draws.iter().map(|d| d.distribution.nominal()).collect();
-        let nominal =
-            Scenario::from_toml(&substitute(text, &draws, &values), file, default_name)
-                .map_err(|e| unknown_distribution(root.get_ref(), text, file, &e).unwrap_or(e))?;
+        let nominal = Scenario::from_toml(&substitute(text, &draws, &values), file, default_name)
+            .map_err(|e| unknown_distribution(root.get_ref(), text, file, &e).unwrap_or(e))
+            .map_err(|e| at_a_draw(e, &draws, text, file))?;
         Ok(Self {
             file: file.to_string(),
             default_name: default_name.to_string(),
@@ -685,6 +685,55 @@ const FORMS: &str = "a number is drawn from { normal = [mean, std] }, { uniform 
 /// When a scenario's type error (a table where a number belongs) is at a one-entry table of
 /// numbers whose name is no distribution (`{ gamma = [1, 2] }`), the error that says so and names
 /// the forms there are; else `None`.
+/// An error of the nominal scenario (each distribution at its nominal value) at a drawn key, said
+/// as such: a value the scenario refuses is the distribution's nominal value, not a number the user
+/// wrote; a key of whole numbers or true/false cannot take a distribution, which draws reals.
+fn at_a_draw(e: ScenarioError, draws: &[Draw], text: &str, file: &str) -> ScenarioError {
+    match e {
+        ScenarioError::Invalid {
+            file,
+            key,
+            location,
+            value,
+            message,
+        } if draws.iter().any(|d| d.key == key) => {
+            let d = draws.iter().find(|d| d.key == key).expect("found above");
+            ScenarioError::Invalid {
+                file,
+                message: format!(
+                    "{message} ({value} is the nominal value of `{}`, at which the scenario is \
+                     checked before any trial is drawn)",
+                    text[d.span.clone()].trim()
+                ),
+                key,
+                location,
+                value,
+            }
+        }
+        ScenarioError::Parse { line, message, .. }
+            if message.contains("invalid type: floating point")
+                && draws
+                    .iter()
+                    .any(|d| locate::line_col(text, d.span.start).0 == line) =>
+        {
+            let d = draws
+                .iter()
+                .find(|d| locate::line_col(text, d.span.start).0 == line)
+                .expect("found above");
+            ScenarioError::Invalid {
+                file: file.to_string(),
+                key: d.key.clone(),
+                location: Some(locate::line_col(text, d.span.start)),
+                value: text[d.span.clone()].trim().to_string(),
+                message: "takes a whole number or true/false, which a distribution cannot draw \
+                          (it draws real numbers); give it one value"
+                    .into(),
+            }
+        }
+        e => e,
+    }
+}
+
 fn unknown_distribution(
     root: &DeTable<'_>,
     text: &str,
@@ -846,10 +895,16 @@ fn parse_distribution(
         "random_waypoints" => 5,
         _ => 4,
     };
-    if numbers.len() != want || numbers.iter().any(|x| !x.is_finite()) {
+    if numbers.len() != want {
         return Err(bad(format!(
             "`{name}` takes {want} finite numbers, got {}",
             numbers.len()
+        )));
+    }
+    if let Some((i, x)) = numbers.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(bad(format!(
+            "`{name}` takes {want} finite numbers; number {} is {x}",
+            i + 1
         )));
     }
     let d = match name.as_str() {
