@@ -1156,17 +1156,101 @@ fn stick_stiffness_of(mass: &[f64; MAX_DOFS], rigidity: f64, c: &Contact) -> f64
 /// H (overwritten by its Cholesky factor), reading only H's lower triangle. False if H is not
 /// positive definite.
 fn cholesky_solve(h: &mut [[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS], n: usize) -> bool {
-    // The plant's problems have all MAX_DOFS variables: the loops with their bound known at
+    // The plant's problems have all MAX_DOFS variables: every loop with its bounds known at
     // compile time (the same operations in the same order).
     if n == MAX_DOFS {
-        cholesky_solve_in(h, b, MAX_DOFS)
+        cholesky_solve_full(h, b)
     } else {
         cholesky_solve_in(h, b, n)
     }
 }
 
-/// [`cholesky_solve`], inlined into each of its two calls there.
+// `cholesky_solve_full` spells out the columns and rows of a problem of ten variables.
+const _: () = assert!(MAX_DOFS == 10);
+
+/// [`cholesky_solve_in`] at n = [`MAX_DOFS`], each column and row at its index known at compile
+/// time, so that every loop is unrolled: the same operations in the same order.
+fn cholesky_solve_full(h: &mut [[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS]) -> bool {
+    let factored = factor_column::<0>(h)
+        && factor_column::<1>(h)
+        && factor_column::<2>(h)
+        && factor_column::<3>(h)
+        && factor_column::<4>(h)
+        && factor_column::<5>(h)
+        && factor_column::<6>(h)
+        && factor_column::<7>(h)
+        && factor_column::<8>(h)
+        && factor_column::<9>(h);
+    if !factored {
+        return false;
+    }
+    forward_row::<0>(h, b);
+    forward_row::<1>(h, b);
+    forward_row::<2>(h, b);
+    forward_row::<3>(h, b);
+    forward_row::<4>(h, b);
+    forward_row::<5>(h, b);
+    forward_row::<6>(h, b);
+    forward_row::<7>(h, b);
+    forward_row::<8>(h, b);
+    forward_row::<9>(h, b);
+    back_row::<9>(h, b);
+    back_row::<8>(h, b);
+    back_row::<7>(h, b);
+    back_row::<6>(h, b);
+    back_row::<5>(h, b);
+    back_row::<4>(h, b);
+    back_row::<3>(h, b);
+    back_row::<2>(h, b);
+    back_row::<1>(h, b);
+    back_row::<0>(h, b);
+    true
+}
+
+/// Column `J` of the Cholesky factor of a [`MAX_DOFS`]-square H (its pass `j = J` in
+/// [`cholesky_solve_in`]); false if H is not positive definite there.
 #[inline(always)]
+fn factor_column<const J: usize>(h: &mut [[f64; MAX_DOFS]; MAX_DOFS]) -> bool {
+    let mut s = h[J][J];
+    for k in 0..J {
+        s -= h[J][k] * h[J][k];
+    }
+    if !(s > 0.0 && s.is_finite()) {
+        return false;
+    }
+    let l = s.sqrt();
+    h[J][J] = l;
+    for i in J + 1..MAX_DOFS {
+        let mut s = h[i][J];
+        for k in 0..J {
+            s -= h[i][k] * h[J][k];
+        }
+        h[i][J] = s / l;
+    }
+    true
+}
+
+/// Row `I` of the forward substitution L y = b ([`cholesky_solve_in`]'s first solve loop).
+#[inline(always)]
+fn forward_row<const I: usize>(h: &[[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS]) {
+    let mut s = b[I];
+    for k in 0..I {
+        s -= h[I][k] * b[k];
+    }
+    b[I] = s / h[I][I];
+}
+
+/// Row `I` of the back substitution Lᵀ x = y ([`cholesky_solve_in`]'s second solve loop).
+#[inline(always)]
+fn back_row<const I: usize>(h: &[[f64; MAX_DOFS]; MAX_DOFS], b: &mut [f64; MAX_DOFS]) {
+    let mut s = b[I];
+    for k in I + 1..MAX_DOFS {
+        s -= h[k][I] * b[k];
+    }
+    b[I] = s / h[I][I];
+}
+
+/// [`cholesky_solve`] over the leading n × n block.
 fn cholesky_solve_in(
     h: &mut [[f64; MAX_DOFS]; MAX_DOFS],
     b: &mut [f64; MAX_DOFS],
@@ -1404,6 +1488,47 @@ mod tests {
 
     /// The proptest below's case that made Newton zigzag (steps of 1e-5, 50 iterations) while damped
     /// steps stopped at 1 % of the slope instead of the minimum along the line.
+    #[test]
+    fn the_unrolled_cholesky_solve_is_the_general_one_to_the_bit() {
+        // Symmetric positive definite matrices of ten variables, of the spread of the plant's
+        // (masses from 1e-4 to 0.3 plus stiff contact terms), and one that is not.
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for case in 0..200 {
+            let g: Vec<[f64; MAX_DOFS]> = (0..6)
+                .map(|_| std::array::from_fn(|_| next() * 10f64.powi(case % 5)))
+                .collect();
+            let mut h = [[0.0; MAX_DOFS]; MAX_DOFS];
+            for i in 0..MAX_DOFS {
+                for j in 0..=i {
+                    h[i][j] = g.iter().map(|r| r[i] * r[j]).sum::<f64>();
+                }
+                h[i][i] += [0.3, 0.3, 1e-4, 4.5e-3, 4.5e-3, 3e-5, 1e-4, 1e-4, 1e-4, 1e-4][i];
+            }
+            if case == 199 {
+                h[4][4] = -1.0;
+            }
+            let b: [f64; MAX_DOFS] = std::array::from_fn(|_| next());
+            let (mut h1, mut b1, mut h2, mut b2) = (h, b, h, b);
+            let ok1 = cholesky_solve(&mut h1, &mut b1, MAX_DOFS);
+            let ok2 = cholesky_solve_in(&mut h2, &mut b2, std::hint::black_box(MAX_DOFS));
+            assert_eq!(ok1, ok2, "case {case}");
+            assert_eq!(ok1, case != 199, "case {case}");
+            if ok1 {
+                assert_eq!(b1.map(f64::to_bits), b2.map(f64::to_bits), "case {case}");
+                assert_eq!(
+                    h1.map(|r| r.map(f64::to_bits)),
+                    h2.map(|r| r.map(f64::to_bits))
+                );
+            }
+        }
+    }
+
     #[test]
     fn the_fixed_size_contact_maps_are_the_general_ones_to_the_bit() {
         // The contacts of 3, 4 and 7 variables (a body; a body and a spin; two bodies and a spin)
