@@ -529,6 +529,8 @@ pub(crate) struct Problem {
     n: usize,
     h: f64,
     mass: [f64; MAX_DOFS],
+    /// 1/M, each taken once when its variable is set (for the stick stiffness).
+    inv_mass: [f64; MAX_DOFS],
     x0: [f64; MAX_DOFS],
     external: [f64; MAX_DOFS],
     /// m/s per unit of each variable, for the convergence test.
@@ -559,6 +561,7 @@ impl Problem {
             n,
             h,
             mass: [1.0; MAX_DOFS],
+            inv_mass: [1.0; MAX_DOFS],
             x0: [0.0; MAX_DOFS],
             external: [0.0; MAX_DOFS],
             scale: [1.0; MAX_DOFS],
@@ -579,6 +582,7 @@ impl Problem {
         self.n = n;
         self.h = h;
         self.mass = [1.0; MAX_DOFS];
+        self.inv_mass = [1.0; MAX_DOFS];
         self.x0 = [0.0; MAX_DOFS];
         self.external = [0.0; MAX_DOFS];
         self.scale = [1.0; MAX_DOFS];
@@ -592,6 +596,7 @@ impl Problem {
     pub(crate) fn body(&mut self, b: &BodyVars, mass: f64, inertia: f64, v: [f64; 3], lever: f64) {
         for k in 0..3 {
             self.mass[b.first + k] = if k < 2 { mass } else { inertia };
+            self.inv_mass[b.first + k] = 1.0 / self.mass[b.first + k];
             self.x0[b.first + k] = v[k];
         }
         self.scale[b.first + 2] = lever;
@@ -600,6 +605,7 @@ impl Problem {
     /// A wheel's spin of inertia `inertia` (kg·m²) at `omega` (rad/s) at the step's start.
     pub(crate) fn spin(&mut self, s: &SpinVar, inertia: f64, omega: f64) {
         self.mass[s.var] = inertia;
+        self.inv_mass[s.var] = 1.0 / inertia;
         self.x0[s.var] = omega;
         self.scale[s.var] = s.radius;
     }
@@ -631,7 +637,7 @@ impl Problem {
         let h = self.h;
         let c = &mut self.contacts[k];
         rows(c, self.n, slider, surface, point, spin, 0.0);
-        let stick = stick_stiffness_of(&self.mass, self.rigidity, c);
+        let stick = stick_stiffness_of(&self.inv_mass, self.rigidity, c);
         c.limit = limit_n.max(0.0);
         c.stiffness = stick / h;
         c.shape = ForceShape::Huber;
@@ -668,7 +674,7 @@ impl Problem {
     ) -> f64 {
         let mut c = Contact::EMPTY;
         rows(&mut c, self.n, slider, surface, point, spin, 0.0);
-        stick_stiffness_of(&self.mass, self.rigidity, &c)
+        stick_stiffness_of(&self.inv_mass, self.rigidity, &c)
     }
 
     /// Adds a compliant friction contact with its own [`ContactLaw`] (an O-ring patch): slip rows as
@@ -1138,11 +1144,11 @@ fn rows(
 }
 
 /// The stick stiffness `rigidity / λ_max(G M⁻¹ Gᵀ)` of a contact's unscaled slip rows (N per m/s),
-/// `mass` the problem's masses: the lightest direction sets it.
-fn stick_stiffness_of(mass: &[f64; MAX_DOFS], rigidity: f64, c: &Contact) -> f64 {
+/// `inv_mass` the problem's 1/M: the lightest direction sets it.
+fn stick_stiffness_of(inv_mass: &[f64; MAX_DOFS], rigidity: f64, c: &Contact) -> f64 {
     let (mut wxx, mut wxy, mut wyy) = (0.0, 0.0, 0.0);
     for j in 0..c.n {
-        let inv = 1.0 / mass[c.idx[j]];
+        let inv = inv_mass[c.idx[j]];
         wxx += c.gx[j] * c.gx[j] * inv;
         wxy += c.gx[j] * c.gy[j] * inv;
         wyy += c.gy[j] * c.gy[j] * inv;
