@@ -473,7 +473,13 @@ fn main() {
                     "    pivot planner at s = {:.3}: {}{}, {} moves, {:.0} s of motion (found {}, {:.0} s), s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}); children {}, {} dropped by the cells, {} over the time left, {} moves refused by H",
                     r.s_start,
                     if r.found { "found" } else { "none" },
-                    if r.repeated { " (not run again)" } else { "" },
+                    if r.repeated {
+                        " (not run again)"
+                    } else if r.fallback {
+                        " on the second grid"
+                    } else {
+                        ""
+                    },
                     r.moves,
                     r.motion_s,
                     r.found_moves,

@@ -1271,16 +1271,6 @@ pub(crate) fn shorten(
     }
     let end = out.last().expect("moves");
     let time = plan_motion(servo, t_path, start, &out);
-    if std::env::var("SHORT_DEBUG").is_ok() {
-        eprintln!(
-            "shorten: {} moves -> {}, {} joins; {:.1} s -> {:.1} s",
-            n,
-            out.len(),
-            joins,
-            times[n],
-            time
-        );
-    }
     track(shape_at(end.hand, end.theta_end, model.a()), end.s_to).then_some((out, time))
 }
 
