@@ -42,6 +42,10 @@
 //! (s, straight or turn), |θ_R − ψ| there (ψ: the sheet's direction of motion in its own frame on
 //! the straight at or after the pinch), what was left of the escape's budget and of the run's time
 //! limit when it gave up, and what the planners last gave (`Controller::give_up`).
+//! `SHORTEN=n` sets `controller.pivot_shorten_joins` (plans found shortened by joins, `control::pivot::shorten`;
+//! each search's line then gives the plan as found beside the plan run).
+//! An option whose value does not parse (`TRIALS=abc`, `GOALS=5`, an unknown policy or `REPLAY=` key) is
+//! refused with a message naming it and its value, exit code 2.
 //! `EVENTS=1` with `VERBOSE=1` prints every event of each run. `ONLY=i` runs trial i alone, `TRIALS=i,j,…` those trials; `SEQ_EXPANSIONS=N` sets `controller.sequence_expansions`; `START_RUNS=N` sets `start.auto_controller_runs` (0: the start that tracking ranks best);
 //! The trials of each class are listed at the end (`trials completed: 1,3,…`, `trials no_progress: …`).
 //! `VERBOSE=1` prints each trial, and for a failed one where tracking last was (straight move or
@@ -72,7 +76,16 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let policy = match args.get(1).map(String::as_str) {
         Some("paper") => SwitchingPolicy::Paper,
-        _ => SwitchingPolicy::Search,
+        None
+        | Some(
+            "search" | "search-plain" | "search-noseq" | "search-rep" | "search-slide"
+            | "search-nopivot" | "search-tube",
+        ) => SwitchingPolicy::Search,
+        Some(other) => refuse(
+            "the policy (first argument)",
+            other,
+            "search, search-plain, search-noseq, search-rep, search-slide, search-nopivot, search-tube or paper",
+        ),
     };
     let plain = args.get(1).map(String::as_str) == Some("search-plain");
     // `search-noseq`: the default policy without the sequence search.
@@ -83,76 +96,68 @@ fn main() {
     // `search-nopivot`: with the pivot planner off (`controller.pivot_planner`).
     let nopivot = args.get(1).map(String::as_str) == Some("search-nopivot");
     // PIVOT_EXPANSIONS=N overrides `controller.pivot_expansions`.
-    let pivot_expansions: Option<u32> = std::env::var("PIVOT_EXPANSIONS")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let pivot_expansions: Option<u32> = env_parsed("PIVOT_EXPANSIONS");
     // REPEATS=N overrides `controller.pivot_cycle_repeats` (repeated parking cycles in the planner).
-    let cycle_repeats: Option<u32> = std::env::var("REPEATS").ok().and_then(|v| v.parse().ok());
+    let cycle_repeats: Option<u32> = env_parsed("REPEATS");
     // NOFIRST=1: with `controller.escape_plans_first` off (on by default).
     let no_plans_first = std::env::var("NOFIRST").is_ok();
     // SETUP=1: with `controller.turn_setup` on.
     let setup = std::env::var("SETUP").is_ok();
     // SLIDE_RATE=r: `controller.pivot_slide_rate_per_s` (SLIDE_SPEED=v its speed cap, m/s).
-    let slide_rate: Option<f64> = std::env::var("SLIDE_RATE")
-        .ok()
-        .and_then(|v| v.parse().ok());
-    let slide_speed: Option<f64> = std::env::var("SLIDE_SPEED")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let slide_rate: Option<f64> = env_parsed("SLIDE_RATE");
+    let slide_speed: Option<f64> = env_parsed("SLIDE_SPEED");
     // AHEAD=1: `controller.plan_ahead = "no_direction"`; AHEAD=any: `"any"`.
-    let ahead = std::env::var("AHEAD").ok().map(|v| {
-        if v == "any" {
-            PlanAhead::Any
-        } else {
-            PlanAhead::NoDirection
-        }
+    let ahead = std::env::var("AHEAD").ok().map(|v| match v.as_str() {
+        "any" => PlanAhead::Any,
+        "1" => PlanAhead::NoDirection,
+        _ => refuse("AHEAD", &v, "1 or any"),
     });
     // `search-tube`: with tube following on straight moves (`controller.tube_tracking`).
     let tube = args.get(1).map(String::as_str) == Some("search-tube");
     // REP_EXPANSIONS=N overrides `controller.replacement_expansions`.
-    let rep_expansions: Option<u32> = std::env::var("REP_EXPANSIONS")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let rep_expansions: Option<u32> = env_parsed("REP_EXPANSIONS");
     // AFTER=f: `controller.escape_plans_after`.
-    let after: Option<f64> = std::env::var("AFTER").ok().and_then(|v| v.parse().ok());
+    let after: Option<f64> = env_parsed("AFTER");
     // PARTIAL=n: `controller.pivot_partial_plans`.
-    let partial: Option<u32> = std::env::var("PARTIAL").ok().and_then(|v| v.parse().ok());
+    let partial: Option<u32> = env_parsed("PARTIAL");
     // GOALS=n:step: `controller.pivot_goal_offsets` and `pivot_goal_step_deg`.
-    let goal_grid: Option<(u32, f64)> = std::env::var("GOALS").ok().and_then(|v| {
-        let (n, step) = v.split_once(':')?;
-        Some((n.parse().ok()?, step.parse().ok()?))
-    });
+    let goal_grid: Option<(u32, f64)> = env_pair("GOALS");
     // FALLBACK=n:step: `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg`.
-    let fallback: Option<(u32, f64)> = std::env::var("FALLBACK").ok().and_then(|v| {
-        let (n, step) = v.split_once(':')?;
-        Some((n.parse().ok()?, step.parse().ok()?))
-    });
+    let fallback: Option<(u32, f64)> = env_pair("FALLBACK");
     // SHORTEN=n: `controller.pivot_shorten_joins`.
-    let shorten: Option<u32> = std::env::var("SHORTEN").ok().and_then(|v| v.parse().ok());
+    let shorten: Option<u32> = env_parsed("SHORTEN");
     // EXTREME=n: `controller.pivot_cycle_extreme_steps`.
-    let extreme: Option<u32> = std::env::var("EXTREME").ok().and_then(|v| v.parse().ok());
+    let extreme: Option<u32> = env_parsed("EXTREME");
     // CELLS=m:deg:s: `controller.pivot_cell`.
-    let cells: Option<[f64; 3]> = std::env::var("CELLS").ok().and_then(|v| {
-        let f: Vec<f64> = v.split(':').filter_map(|x| x.parse().ok()).collect();
-        (f.len() == 3).then(|| [f[0], f[1], f[2]])
+    let cells: Option<[f64; 3]> = env_list::<f64>("CELLS", ':').map(|f| {
+        if f.len() != 3 {
+            refuse(
+                "CELLS",
+                &std::env::var("CELLS").unwrap_or_default(),
+                "m:deg:s",
+            );
+        }
+        [f[0], f[1], f[2]]
     });
     // BUDGET=k: the escape's time budget and the run's time limit times k.
-    let budget: Option<f64> = std::env::var("BUDGET").ok().and_then(|v| v.parse().ok());
+    let budget: Option<f64> = env_parsed("BUDGET");
     let mut give_ups: Vec<String> = Vec::new();
-    let trials: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(100);
+    let trials: usize = args.get(2).map_or(100, |a| {
+        a.parse()
+            .unwrap_or_else(|_| refuse("the trial count (second argument)", a, "a whole number"))
+    });
     let file = args.get(3).map(PathBuf::from).unwrap_or_else(|| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/bench/random_paths.toml")
     });
-    let template = Template::load(&file).unwrap_or_else(|e| panic!("{e}"));
+    let template = Template::load(&file).unwrap_or_else(|e| {
+        eprintln!("escape_bench: {e}");
+        std::process::exit(2)
+    });
     let verbose = std::env::var("VERBOSE").is_ok();
     // START_RUNS=N overrides `start.auto_controller_runs` (0: the start tracking ranks best).
-    let controller_runs: Option<u32> = std::env::var("START_RUNS")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let controller_runs: Option<u32> = env_parsed("START_RUNS");
     // SEQ_EXPANSIONS=N overrides `controller.sequence_expansions`.
-    let expansions: Option<u32> = std::env::var("SEQ_EXPANSIONS")
-        .ok()
-        .and_then(|v| v.parse().ok());
+    let expansions: Option<u32> = env_parsed("SEQ_EXPANSIONS");
     let (mut completed, mut met, mut refused, mut escaped) = (0usize, 0usize, 0usize, 0usize);
     let mut classes: BTreeMap<String, usize> = BTreeMap::new();
     // Trial → class, printed at the end by class (which trials completed, which ended how).
@@ -170,7 +175,7 @@ fn main() {
     let diagnose = std::env::var("DIAGNOSE").is_ok();
     // PIVOT=N: for each failed run, the pivot planner (`control::pivot`) from where it stopped, with N
     // expansions, offline: whether it finds a plan, at what cost.
-    let pivot_offline: Option<usize> = std::env::var("PIVOT").ok().and_then(|v| v.parse().ok());
+    let pivot_offline: Option<usize> = env_parsed("PIVOT");
     let (mut pivot_runs, mut pivot_found, mut pivot_wall) = (0usize, 0usize, 0.0f64);
     let mut pivot_motion: Vec<f64> = Vec::new();
     // Offline: the nearest goal from each search's start (h apart, θ_R apart, s apart) and the
@@ -181,22 +186,30 @@ fn main() {
     // |θ_R − ψ| (°) where each run that stopped on a straight stopped.
     let mut offsets: Vec<f64> = Vec::new();
     // ONLY=i runs trial i alone.
-    let only: Option<usize> = std::env::var("ONLY").ok().and_then(|v| v.parse().ok());
+    let only: Option<usize> = env_parsed("ONLY");
     // TRIALS=i,j,…: those trials alone (a subset, e.g. the failures `VERBOSE=1` lists).
-    let subset: Option<Vec<usize>> = std::env::var("TRIALS")
-        .ok()
-        .map(|v| v.split(',').filter_map(|t| t.trim().parse().ok()).collect());
+    let subset: Option<Vec<usize>> = env_list("TRIALS", ',');
     // REPLAY=spec,…: each spec `k` (times the expansions) then `key=value` pairs joined by ':' —
     // cells, back, offsets, step, every, tests, weight (`PivotTuning`'s fields).
     let replay: Option<Vec<(f64, PivotTuning)>> = std::env::var("REPLAY").ok().map(|v| {
         v.split(',')
-            .filter_map(|e| {
+            .map(|e| {
+                let bad = || -> ! {
+                    refuse(
+                        "REPLAY",
+                        &v,
+                        "k[:key=value…],… (keys cells, back, offsets, step, every, tests, weight, c1, c2, f1, f2, far, places, extreme)",
+                    )
+                };
                 let mut parts = e.split(':');
-                let k: f64 = parts.next()?.parse().ok()?;
+                let k: f64 = parts
+                    .next()
+                    .and_then(|k| k.parse().ok())
+                    .unwrap_or_else(|| bad());
                 let mut t = PivotTuning::default();
                 for kv in parts {
-                    let (key, val) = kv.split_once('=')?;
-                    let x: f64 = val.parse().ok()?;
+                    let (key, val) = kv.split_once('=').unwrap_or_else(|| bad());
+                    let x: f64 = val.parse().unwrap_or_else(|_| bad());
                     match key {
                         "cells" => t.cell_scale = x,
                         "back" => t.back_dt = x,
@@ -212,10 +225,10 @@ fn main() {
                         "far" => t.far_m = x,
                         "places" => t.cycle_places = x as usize,
                         "extreme" => t.cycle_extreme_steps = x as usize,
-                        _ => return None,
+                        _ => bad(),
                     }
                 }
-                Some((k, t))
+                (k, t)
             })
             .collect()
     });
@@ -1055,5 +1068,53 @@ fn diagnose_failure(
         }
         (true, true, _, Some(true)) => "on the straight, still crossable from where it stopped",
         (true, true, _, _) => "on the straight, entered crossable, stopped where it cannot cross",
+    }
+}
+
+/// Ends the program with exit code 2: option `name` has `value`, which is not `want`.
+fn refuse(name: &str, value: &str, want: &str) -> ! {
+    eprintln!("escape_bench: {name} = {value:?} is not {want}");
+    std::process::exit(2)
+}
+
+/// Environment option `name` parsed, when it is set; a value that does not parse is refused
+/// ([`refuse`]).
+fn env_parsed<T: std::str::FromStr>(name: &str) -> Option<T> {
+    let v = std::env::var(name).ok()?;
+    Some(
+        v.trim()
+            .parse()
+            .unwrap_or_else(|_| refuse(name, &v, &format!("a {}", kind::<T>()))),
+    )
+}
+
+/// Environment option `name` as `n:x` (a count and a number), when it is set.
+fn env_pair(name: &str) -> Option<(u32, f64)> {
+    let v = std::env::var(name).ok()?;
+    let pair = v
+        .split_once(':')
+        .and_then(|(n, x)| Some((n.trim().parse().ok()?, x.trim().parse().ok()?)));
+    Some(pair.unwrap_or_else(|| refuse(name, &v, "n:step (a whole number, a number)")))
+}
+
+/// Environment option `name` as a list split at `sep`, every item parsed, when it is set.
+fn env_list<T: std::str::FromStr>(name: &str, sep: char) -> Option<Vec<T>> {
+    let v = std::env::var(name).ok()?;
+    let items: Option<Vec<T>> = v.split(sep).map(|t| t.trim().parse().ok()).collect();
+    Some(items.unwrap_or_else(|| {
+        refuse(
+            name,
+            &v,
+            &format!("a list of {}s separated by '{sep}'", kind::<T>()),
+        )
+    }))
+}
+
+/// What a value of type T is, in words.
+fn kind<T>() -> &'static str {
+    match std::any::type_name::<T>() {
+        "u32" | "u64" | "usize" => "whole number",
+        "f64" | "f32" => "number",
+        _ => "value",
     }
 }
