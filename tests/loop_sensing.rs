@@ -99,3 +99,49 @@ fn open_loop_on_the_ideal_plant_reproduces_the_simulator() {
     assert!(m.max_ideal_deviation_m.unwrap() < 1e-5, "{m:?}");
     assert!(m.goal_position_error_m < 1e-5, "{m:?}");
 }
+
+/// A 10 cm move that meets a switching point, on the ideal plant with an exact camera (no noise) of
+/// latency `latency_s`, its frames predicted over the latency or not.
+fn exact_camera_move(latency_s: f64, predict: bool) -> Vec<TrajectoryRow> {
+    let text = format!(
+        "name = \"lat\"\n[path]\nkind = \"waypoints\"\nwaypoints = [[0, 0, 0], [0, 0.1, 0]]\n\
+         [camera]\nposition_noise_std_m = 0\nangle_noise_std_rad = 0\nlatency_s = {latency_s}\n\
+         predict_latency = {predict}\n"
+    );
+    let sc = Scenario::from_toml(&text, "lat.toml", "lat").unwrap();
+    rows(&sc.trial(PlantKind::Kinematic, LoopKind::Closed))
+}
+
+#[test]
+fn frames_predicted_over_the_latency_give_the_loop_without_latency_on_the_ideal_plant() {
+    // With the controller's model exact (the ideal plant) and no noise, a frame carried over its
+    // 50 ms by the commanded wheel speeds is the state at its delivery: the loop runs as with no
+    // latency at all, to RK4's rounding (measured 1.6e-14 m), switching point and escape included.
+    let none = exact_camera_move(0.0, false);
+    let predicted = exact_camera_move(0.05, true);
+    assert_eq!(none.len(), predicted.len());
+    let mut worst = 0.0f64;
+    for (a, b) in none.iter().zip(&predicted) {
+        assert!((a.t - b.t).abs() < 1e-9, "{} vs {}", a.t, b.t);
+        for (x, y) in [
+            (a.x_p, b.x_p),
+            (a.y_p, b.y_p),
+            (a.theta_p, b.theta_p),
+            (a.x_r, b.x_r),
+            (a.y_r, b.y_r),
+            (a.theta_r, b.theta_r),
+        ] {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    assert!(worst < 1e-9, "the two loops part by {worst}");
+    // Without the prediction the 50 ms old frames make another run (measured: the escape takes
+    // a hand off the sheet at 4.9 s).
+    let late = exact_camera_move(0.05, false);
+    let parted = late
+        .iter()
+        .zip(&none)
+        .map(|(a, b)| (a.x_r - b.x_r).abs().max((a.y_r - b.y_r).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(parted > 1e-4, "{parted}");
+}

@@ -941,6 +941,11 @@ impl Controller {
         &self.path
     }
 
+    /// The model the controller plans on.
+    pub(crate) fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+
     pub(crate) fn params(&self) -> &ControllerParams {
         &self.params
     }

@@ -40,6 +40,11 @@ pub struct CameraParams {
     pub angle_noise_std_rad: f64,
     /// Seed of the noise stream (one trial).
     pub seed: u64,
+    /// Whether each frame reaches the controller predicted forward to its delivery: the measured
+    /// poses carried over the latency by the controller's own model under the wheel speeds it
+    /// commanded meanwhile (a Smith predictor; `sim::closed_loop`). Off (the default, and §6's loop
+    /// as the paper describes it): the frame as it was taken, `latency_s` old.
+    pub predict_latency: bool,
 }
 
 impl Default for CameraParams {
@@ -53,6 +58,7 @@ impl Default for CameraParams {
             // half a millimetre: ≈0.003 rad.
             angle_noise_std_rad: 0.003,
             seed: 0,
+            predict_latency: false,
         }
     }
 }

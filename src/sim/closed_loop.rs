@@ -10,8 +10,9 @@
 //!
 //! Not here: open loop (`open_loop`).
 
-use crate::control::{Command, Controller, Phase};
+use crate::control::{Command, Controller, Measurement, Phase};
 use crate::model::Region;
+use crate::plant::kinematic::KinematicPlant;
 use crate::plant::{Plant, PlantError};
 use crate::sensing::Camera;
 use crate::sim::TrajectoryRow;
@@ -22,6 +23,43 @@ use super::{s_during, step_budget, Outcome, RunSummary};
 
 /// Two instants closer than this are the same (s); see `sensing`.
 const TIME_EPS_S: f64 = 1e-9;
+
+/// The frame taken at `taken_at`, measured as `m`, carried to `now` by the controller's own model
+/// under the wheel speeds `issued` (time each was commanded, ascending; none before the first):
+/// what the controller would see with no latency if its model and the camera were exact.
+fn predicted(
+    m: &Measurement,
+    taken_at: f64,
+    now: f64,
+    issued: &[(f64, [f64; 4])],
+    controller: &Controller,
+) -> Result<Measurement, PlantError> {
+    let mut model = KinematicPlant::new(*controller.kinematics(), m.paper, m.shape, PREDICT_STEP_S);
+    let mut t = taken_at;
+    while t < now - TIME_EPS_S {
+        // The command in effect at t, and when the next one took over.
+        let omega = issued
+            .iter()
+            .rev()
+            .find(|(at, _)| *at <= t + TIME_EPS_S)
+            .map_or([0.0; 4], |(_, w)| *w);
+        let until = issued
+            .iter()
+            .find(|(at, _)| *at > t + TIME_EPS_S)
+            .map_or(now, |(at, _)| at.min(now));
+        model.advance(&omega, until - t)?;
+        t = until;
+    }
+    let st = model.state();
+    Ok(Measurement {
+        paper: st.paper,
+        shape: st.paper.relative(&st.robot),
+    })
+}
+
+/// Longest RK4 step of the latency prediction (s): the quasi-static motion moves millimetres over
+/// a 50 ms latency, so 10 ms steps carry it far below the camera's noise.
+const PREDICT_STEP_S: f64 = 0.01;
 
 /// Runs the closed loop until the controller is done or stuck, the plant fails, `max_time` passes or,
 /// with `stop_on_loss`, dual-differential drive is first lost. The camera must have been built to take
@@ -42,6 +80,8 @@ pub(crate) fn run<P: Plant>(
     let t_path = path.duration();
     let mut summary = RunSummary::new(plant.state());
     let mut held: Option<(f64, Command)> = None;
+    // The wheel speeds commanded so far and when (for `predict_latency`).
+    let mut issued: Vec<(f64, [f64; 4])> = Vec::new();
     let controller_budget = step_budget(max_time, camera.params().period_s);
     let plant_budget = step_budget(max_time, plant.step_s());
     let mut plant_steps = 0u64;
@@ -66,8 +106,23 @@ pub(crate) fn run<P: Plant>(
             }
             camera.sample_due_frames(now, &st);
             if let Some(frame) = camera.deliver(now) {
-                let m = frame.measurement();
+                let m = if camera.params().predict_latency {
+                    predicted(
+                        &frame.measurement(),
+                        frame.taken_at,
+                        now,
+                        &issued,
+                        controller,
+                    )?
+                } else {
+                    frame.measurement()
+                };
                 let cmd = controller.step(&m);
+                issued.push((now, cmd.omega));
+                // Only the commands since the oldest frame still to come are needed.
+                let horizon = now - camera.params().latency_s - camera.params().period_s;
+                let keep_from = issued.iter().rposition(|(t, _)| *t <= horizon).unwrap_or(0);
+                issued.drain(..keep_from);
                 summary.note(now, &cmd, region, &m.shape);
                 let losses = plant.current_losses();
                 on_row(row(
