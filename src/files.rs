@@ -189,10 +189,11 @@ pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileErro
 }
 
 /// Serialises rows as CSV with a header, columns in the struct's field order: the bytes of the
-/// `csv` crate's default writer. Rows of plain fields (a struct of at least two numbers, booleans,
-/// strings, options of them and unit variants, every row with the same fields) are written by
-/// [`plain::rows`], which formats each value as that writer does (floats by `ryu`, as it does)
-/// without its general machinery; any other rows go through the `csv` crate itself.
+/// `csv` crate's default writer. Rows of plain fields (structs of at least two fields, each a
+/// number, a boolean, a string, an option of one or a unit variant, every row with the same
+/// fields) are written by the private `plain` writer, which formats each value as that writer
+/// does (floats by `ryu`, as it does) without its general machinery; any other rows go through
+/// the `csv` crate itself.
 pub fn csv_bytes<R: serde::Serialize>(rows: &[R]) -> Result<Vec<u8>, FileError> {
     match plain::rows(rows) {
         Some(bytes) => Ok(bytes),
