@@ -1181,3 +1181,36 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_fallback_goal_grid() 
     );
     assert_escape_steps_in_h(&rows);
 }
+
+#[test]
+fn a_benchmark_path_completes_only_with_the_pivot_searches_bounded_by_the_time_left() {
+    // Benchmark trial 4 under the default policy, whose pivot planner searches keep only the
+    // nodes whose motion so far fits in what the escape has left (`pivot_time_bound`): the path
+    // completes, every escape step in H, with a plan from a search that left nodes out for time.
+    // From the same start with the searches unbounded (they return the first plan they find,
+    // too long to run) the run does not complete.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 4);
+    let sc = sc.unwrap();
+    assert!(sc.file.controller.pivot_time_bound, "on by default");
+    let mut without = sc.clone();
+    without.file.controller.pivot_time_bound = false;
+    let without = from_the_same_start(&without, sc.file.controller.pivot_planner);
+    let mut plain = without.controller();
+    let (s, _) = simulate_with(&without, &mut plain);
+    assert!(
+        !matches!(s.outcome, Outcome::Completed),
+        "completes with the searches unbounded"
+    );
+    let with = from_the_same_start(&sc, sc.file.controller.pivot_planner);
+    let mut controller = with.controller();
+    let (s, rows) = simulate_with(&with, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        controller
+            .pivot_searches()
+            .iter()
+            .any(|r| r.found && r.over_time > 0),
+        "no plan from a search bounded by the time left"
+    );
+    assert_escape_steps_in_h(&rows);
+}

@@ -150,6 +150,11 @@ pub struct ControllerParams {
     /// them, checked on the model and kept only when tracking from its end still clears); 0: plans
     /// are run as found. Range 0–100000.
     pub pivot_shorten_joins: u32,
+    /// Whether a pivot planner search in an escape keeps only the nodes whose motion so far fits
+    /// in what the escape has left (its budget, and the run's limit after tracking the rest of
+    /// the path from the pinch; `PivotBounds::max_motion_s`); off: a search may return a plan
+    /// that cannot run (it is then not started). On by default.
+    pub pivot_time_bound: bool,
     /// The pivot planner's deduplication cells: of the hand axle's midpoint h (m), of θ_R (deg)
     /// and of the path parameter (s of path); a state whose cell a state reached before is not
     /// expanded. Ranges 0.1 mm–5 cm, 0.1–30°, 0.05–10 s.
@@ -254,6 +259,7 @@ impl Default for ControllerParams {
             pivot_fallback_goal_step_deg: 3.75,
             pivot_cycle_extreme_steps: 0,
             pivot_shorten_joins: 0,
+            pivot_time_bound: true,
             pivot_cell: [3e-3, 2.0, 1.0],
             pivot_cycle_repeats: 0,
             // A slide's time constant of 0.1 s, at most 5 cm/s (every wheel at 4.2 rad/s for
@@ -2433,7 +2439,11 @@ impl Controller {
         s_ref: f64,
         elapsed: f64,
     ) -> (Option<Vec<PivotMove>>, PivotReport) {
-        let left = self.motion_left(elapsed, s_ref);
+        let left = if self.params.pivot_time_bound {
+            self.motion_left(elapsed, s_ref)
+        } else {
+            f64::INFINITY
+        };
         let a = self.kinematics.geometry().a;
         let h = pivot::hand_point(&shape, a);
         let c = self.params.pivot_cell;

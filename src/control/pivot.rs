@@ -75,6 +75,23 @@
 //! 1.5 cm of a goal (the first 400), or the nearest yet, is tested by tracking, from itself and
 //! from where the pivot to that goal's parameter takes it when that stays in H; the search ends at
 //! the first test that clears, or when its expansions are spent (deterministic: no wall clock).
+//!
+//! A search in an escape is bounded by the motion time the escape has left
+//! ([`PivotBounds::max_motion_s`]: what is left of its budget, and of the run's limit after
+//! tracking the rest of the path from the pinch): a child whose motion so far exceeds it cannot
+//! begin a plan that fits, and is not kept, so the search spends its expansions on plans that
+//! can run instead of returning one that cannot. A search that found no plan is not run again
+//! for the same pinch from a start in the same cell with no more time (`PivotReport::repeated`).
+//!
+//! # Shortening a plan (measured, off by default)
+//! [`shorten`] replaces the moves between two states of a plan found by one *join* (slide,
+//! pivot to a turning point, slide, pivot to the later state's s) that reaches the later state
+//! exactly in less motion time. On the benchmark's long plans (trials 2, 12, 36, 61, 99: 26–171
+//! moves, 42–424 s) it saved 0–9 % of the motion (trial 2's 112-move plan 270 → 263 s, its
+//! 18-move one 42 → 34 s; none of the others): those plans turn θ_R by 80–110° with h ending
+//! within 1–2 cm of where it began, a few degrees per parking cycle, and one join cannot turn more
+//! than a cycle does — the mismatch of θ_R at the turning point has no root between states more
+//! than a few cycles apart (README). `ControllerParams::pivot_shorten_joins` turns it on.
 
 //! Not here: executing a plan (the controller does, `Controller::pivot_step`).
 
@@ -1330,17 +1347,36 @@ fn join(
     let vals: Vec<Option<(f64, f64, f64, f64)>> =
         grid.iter().map(|&sm| at(sm, JOIN_SCAN_STEP_S)).collect();
     let mut best: Option<([PivotMove; 2], f64)> = None;
-    for k in 0..grid.len().saturating_sub(1) {
+    // Roots: between grid points where the mismatch changes sign, and at grid points where it
+    // vanishes (on a straight move θ_R's course does not depend on h, so the mismatch is zero at
+    // every turning point between two states of the same θ_R and s).
+    let mut brackets: Vec<(f64, f64, f64)> = Vec::new();
+    for k in 0..grid.len() {
+        if let Some(f) = vals[k] {
+            if f.0.abs() < 1e-9 {
+                brackets.push((grid[k], grid[k], f.0));
+                continue;
+            }
+        }
+        if k + 1 == grid.len() {
+            continue;
+        }
         let (Some(f0), Some(f1)) = (vals[k], vals[k + 1]) else {
             continue;
         };
         if f0.0.signum() == f1.0.signum() || (f0.0 - f1.0).abs() > 0.5 {
             continue;
         }
+        brackets.push((grid[k], grid[k + 1], f0.0));
+    }
+    for (l0, r0, f0) in brackets {
         // Bisection at the checking step.
-        let (mut l, mut r, mut fl) = (grid[k], grid[k + 1], f0.0);
+        let (mut l, mut r, mut fl) = (l0, r0, f0);
         let mut root = None;
-        for _ in 0..40 {
+        if l0 == r0 {
+            root = at(l0, PIVOT_STEP_S).map(|f| (l0, f));
+        }
+        for _ in 0..if l0 == r0 { 0 } else { 40 } {
             let m = 0.5 * (l + r);
             let Some(fm) = at(m, PIVOT_STEP_S) else {
                 break;
@@ -1722,5 +1758,137 @@ mod tests {
             .fold(f64::NEG_INFINITY, f64::max);
         assert!(single.0 > 0.0);
         assert!(furthest > 1.5 * single.0, "{furthest} vs {}", single.0);
+    }
+
+    /// A plan of repeated parking cycles on a straight move, shortened: the joins reach the plan's
+    /// own end state (h to 1e-9 m, θ_R to 1e-8 rad) in fewer moves and less motion, every slide
+    /// and pivot of the shortened plan in H with the room on the model, and tracking is asked
+    /// about that end.
+    #[test]
+    fn a_shortened_plan_reaches_the_same_end_in_less_motion() {
+        let (k, r, p) = setup(
+            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
+            Vector2::new(-0.1, 0.0),
+        );
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let a = k.geometry().a;
+        let room = 2.5e-4;
+        let theta = 0.3;
+        let shape = (0..60)
+            .map(|j| Pose2::new(-0.15 + 0.001 * j as f64, 0.01, theta))
+            .find(|x| r.min_clearance(x) > 3e-3)
+            .expect("a shape in H with room");
+        let s0 = 0.5;
+        let mut bounds = PivotBounds {
+            max_expansions: 1,
+            slide_places: 4,
+            pivot_lengths_s: vec![1.5],
+            cycle_lengths_s: vec![1.5, 3.0],
+            far_cycle_lengths_s: Vec::new(),
+            far_m: f64::INFINITY,
+            cycle_places: 4,
+            cycle_extreme_steps: 0,
+            cycle_repeats: Vec::new(),
+            s_range: (0.3, 0.7),
+            marks: Vec::new(),
+            room_m: room,
+            test_within_m: 0.0,
+            max_tests: 0,
+            time_weight_m_per_s: 0.0,
+            s_weight_m_per_s: 0.0,
+            cell: (3e-3, 0.035, 1.0),
+            shorten_joins: 0,
+            max_motion_s: f64::INFINITY,
+        };
+        let h0 = hand_point(&shape, a);
+        let servo = SlideServo {
+            rate: 10.0,
+            speed_m_s: 0.05,
+        };
+        // Three parking cycles, each a pivot out by 1.5 s of path, a slide of 2 mm and the pivot
+        // back: what one cycle with a 6 mm slide does.
+        let s1 = s0 + 1.5 / p.duration();
+        let mut moves = Vec::new();
+        let (mut hand, mut th) = (h0, theta);
+        for _ in 0..3 {
+            let out = m.pivot(hand, th, s0, s1, room).expect("the pivot out in H");
+            moves.push(PivotMove {
+                hand,
+                theta: th,
+                s_from: s0,
+                s_to: s1,
+                theta_end: out,
+            });
+            let slid = hand + 2e-3 * Vector2::new(out.cos(), out.sin());
+            let back = m
+                .pivot(slid, out, s1, s0, room)
+                .expect("the pivot back in H");
+            moves.push(PivotMove {
+                hand: slid,
+                theta: out,
+                s_from: s1,
+                s_to: s0,
+                theta_end: back,
+            });
+            (hand, th) = (slid, back);
+        }
+        let s_end = s0;
+        let time = plan_motion(servo, p.duration(), (h0, theta, s0), &moves);
+        let asked = std::cell::Cell::new(None);
+        let track = |x: Pose2, s: f64| {
+            asked.set(Some((x, s)));
+            true
+        };
+        let start = (h0, theta, s0);
+        assert!(
+            shorten(&m, &bounds, servo, start, &moves, &track).is_none(),
+            "joins off"
+        );
+        bounds.shorten_joins = 1000;
+        let (short, t) =
+            shorten(&m, &bounds, servo, start, &moves, &track).expect("a shorter plan");
+        assert!(
+            short.len() < moves.len(),
+            "{} moves from {}",
+            short.len(),
+            moves.len()
+        );
+        assert!(t < time, "{t} s of motion from {time} s");
+        assert_eq!(t, plan_motion(servo, p.duration(), start, &short));
+        let margin = 5e-4_f64.max(room);
+        let (mut h, mut t_now, mut s) = (h0, theta, s0);
+        for (j, mv) in short.iter().enumerate() {
+            let u = Vector2::new(t_now.cos(), t_now.sin());
+            let d = mv.hand - h;
+            assert!(
+                d.dot(&Vector2::new(-u.y, u.x)).abs() < 1e-12,
+                "move {j} slides across x̂"
+            );
+            assert!(
+                m.slide_ok(&shape_at(h, t_now, a), d.dot(&u), margin, room),
+                "move {j}"
+            );
+            assert_eq!(
+                (mv.theta, mv.s_from),
+                (t_now, s),
+                "move {j} starts where the last ended"
+            );
+            let end = m.pivot(mv.hand, t_now, s, mv.s_to, room);
+            assert_eq!(end, Some(mv.theta_end), "move {j}: its pivot in H");
+            (h, t_now, s) = (mv.hand, mv.theta_end, mv.s_to);
+        }
+        assert!(
+            (h - hand).norm() < 1e-9,
+            "end h {:e} m off",
+            (h - hand).norm()
+        );
+        assert!(wrap_angle(t_now - th).abs() < 1e-8, "end θ_R off");
+        assert_eq!(s, s_end);
+        let (x, s_asked) = asked.get().expect("tracking asked");
+        assert_eq!((x, s_asked), (shape_at(h, t_now, a), s));
     }
 }
