@@ -84,13 +84,13 @@
 //! for the same pinch from a start in the same cell with no more time (`PivotReport::repeated`).
 //!
 //! # Shortening a plan (measured, off by default)
-//! [`shorten`] replaces the moves between two states of a plan found by one *join* (slide,
+//! `shorten` replaces the moves between two states of a plan found by one *join* (slide,
 //! pivot to a turning point, slide, pivot to the later state's s) that reaches the later state
-//! exactly in less motion time. On the benchmark's long plans (trials 2, 12, 36, 61, 99: 26–171
-//! moves, 42–424 s) it saved 0–9 % of the motion (trial 2's 112-move plan 270 → 263 s, its
-//! 18-move one 42 → 34 s; none of the others): those plans turn θ_R by 80–110° with h ending
-//! within 1–2 cm of where it began, a few degrees per parking cycle, and one join cannot turn more
-//! than a cycle does — the mismatch of θ_R at the turning point has no root between states more
+//! exactly in less motion time. On the benchmark's failures whose plans did not fit (trials 2,
+//! 12, 36, 61, 99: 18–171 moves, 42–424 s) it saved 2–9 % on trial 2's plans and nothing on the
+//! others: trial 2's and 61's plans turn θ_R by 85–110° with h ending within 1–2 cm of where it began, a few
+//! degrees per parking cycle, and one join cannot turn more than a cycle does — the mismatch of
+//! θ_R at the turning point has no root between states more
 //! than a few cycles apart (README). `ControllerParams::pivot_shorten_joins` turns it on.
 
 //! Not here: executing a plan (the controller does, `Controller::pivot_step`).
@@ -419,7 +419,7 @@ pub struct PivotBounds {
     pub s_weight_m_per_s: f64,
     /// Cells of the deduplication: of h (m), of θ_R (rad) and of s (s of path).
     pub cell: (f64, f64, f64),
-    /// Joins tried when a plan found is shortened ([`shorten`]; 0: plans are not shortened).
+    /// Joins tried when a plan found is shortened (`shorten`; 0: plans are not shortened).
     pub shorten_joins: usize,
     /// The most motion time (s) a plan may take: a node whose motion so far exceeds it cannot
     /// begin a plan that fits, and is not kept (infinite: no bound).

@@ -202,6 +202,10 @@ mod tests {
             with(|p| p.pivot_cycle_extreme_steps = 21).field,
             "pivot_cycle_extreme_steps"
         );
+        assert_eq!(
+            with(|p| p.pivot_shorten_joins = 100_001).field,
+            "pivot_shorten_joins"
+        );
         // Each bound alone holds, together they ask for 6e6 model steps at every control step.
         let e = with(|p| {
             p.lookahead_step_s = 1e-4;
