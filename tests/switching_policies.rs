@@ -858,6 +858,9 @@ fn a_pivot_plan_is_not_started_when_the_rest_would_outlast_max_duration() {
     let limit = at_plan.t + (1.0 - at_plan.s) * with.path.duration() + 1.0;
     let mut short = with.clone();
     short.file.simulation.max_duration_s = limit;
+    // With its searches bounded by the time left the planner would find no plan there at all;
+    // unbounded it returns the plan, which must not start.
+    short.file.controller.pivot_time_bound = false;
     let mut short = Scenario::rebuild(short).unwrap();
     short.start_shape = with.start_shape;
     assert!(
