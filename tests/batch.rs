@@ -230,24 +230,6 @@ fn a_trial_reaches_its_goal_only_within_the_goal_tolerance() {
     assert_eq!(flags, ["true", "true", "false"]);
 }
 
-/// Sorted names and bytes of the files in `dir` (none when it does not exist).
-fn folder_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut v: Vec<(String, Vec<u8>)> = entries
-        .map(|e| {
-            let e = e.unwrap();
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn a_batch_resumed_with_loci_or_trajectories_writes_them_for_the_trials_already_done() {
     let d = tempfile::tempdir().unwrap();
@@ -276,7 +258,10 @@ fn a_batch_resumed_with_loci_or_trajectories_writes_them_for_the_trials_already_
         assert_eq!(read(&w, f), read(&l, f), "{f}");
     }
     for folder in ["loci", "trajectories"] {
-        let (a, b) = (folder_files(&w.join(folder)), folder_files(&l.join(folder)));
+        let (a, b) = (
+            common::folder_files(&w.join(folder)),
+            common::folder_files(&l.join(folder)),
+        );
         assert_eq!(a.len(), 4, "{folder}");
         assert!(a == b, "{folder}: the resumed batch's files differ");
     }
@@ -285,8 +270,8 @@ fn a_batch_resumed_with_loci_or_trajectories_writes_them_for_the_trials_already_
     batch("lf", &[]);
     batch("lf", &["--resume", "--trajectories", "failed"]);
     let (a, b) = (
-        folder_files(&d.path().join("wf/trajectories")),
-        folder_files(&d.path().join("lf/trajectories")),
+        common::folder_files(&d.path().join("wf/trajectories")),
+        common::folder_files(&d.path().join("lf/trajectories")),
     );
     assert!(
         a == b,
@@ -295,7 +280,7 @@ fn a_batch_resumed_with_loci_or_trajectories_writes_them_for_the_trials_already_
         b.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
     // Resumed again with nothing missing, no trial runs again: the files stand as they were.
-    let before = folder_files(&l.join("loci"));
+    let before = common::folder_files(&l.join("loci"));
     batch("later", &["--resume", "--loci"]);
-    assert!(before == folder_files(&l.join("loci")));
+    assert!(before == common::folder_files(&l.join("loci")));
 }

@@ -152,16 +152,20 @@ fn a_level_the_scenario_refuses_is_named_at_its_line_of_the_gate_before_any_leve
         .position(|l| l.contains("\"physics.ring_on_paper.mu_kinetic\" = 1.5"))
         .expect("the edit applied");
     let out = d.path().join("check");
-    let o = assert_cmd::Command::cargo_bin("mobipulator")
-        .unwrap()
-        .args(["check"])
-        .arg(&gate)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let refused = |gate: &std::path::Path| {
+        let o = assert_cmd::Command::cargo_bin("mobipulator")
+            .unwrap()
+            .args(["check"])
+            .arg(gate)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        err
+    };
+    let err = refused(&gate);
     assert!(
         err.contains(&format!("line {line}: key 'level[1].set'"))
             && err.contains("level 'mu_1.00' sets 'physics.ring_on_paper.mu_kinetic' = 1.5")
@@ -177,16 +181,7 @@ fn a_level_the_scenario_refuses_is_named_at_its_line_of_the_gate_before_any_leve
             1,
         )
     });
-    let o = assert_cmd::Command::cargo_bin("mobipulator")
-        .unwrap()
-        .args(["check"])
-        .arg(&gate)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = refused(&gate);
     assert!(
         err.contains(&format!("line {line}: key 'level[1].set'"))
             && err.contains("mu_statik")

@@ -62,18 +62,8 @@ fn lines(dir: &Path) -> Vec<String> {
 }
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
+    assert!(dir.is_dir(), "'{}' is not a folder", dir.display());
+    common::folder_files(dir)
 }
 
 /// The row `simulate --trial` printed.
@@ -245,21 +235,23 @@ fn a_trial_whose_draw_is_refused_is_named_at_the_same_line_in_replay_as_in_its_r
         .position(|l| l.contains("cb.toml:4:"))
         .unwrap_or_else(|| panic!("no refused draw in {trials}"))
         .to_string();
-    let o = bin()
-        .current_dir(d.path())
-        .args(["simulate", "--batch", "b", "--trial", &n, "--out", "t.csv"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let replayed = || {
+        let o = bin()
+            .current_dir(d.path())
+            .args(["simulate", "--batch", "b", "--trial", &n, "--out", "t.csv"])
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = replayed();
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("cb.toml:4:"), "{err}");
     // With the scenario file gone, the lines are those of the recorded content, said so.
     std::fs::remove_file(&sc).unwrap();
-    let o = bin()
-        .current_dir(d.path())
-        .args(["simulate", "--batch", "b", "--trial", &n, "--out", "t.csv"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
+    let (code, err) = replayed();
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("as batch.toml records it"), "{err}");
 }

@@ -21,3 +21,22 @@ plant = "kinematic"
 {extra}"#
     )
 }
+
+/// Sorted names and bytes of the files in `dir` (none when it does not exist).
+#[allow(dead_code)] // not every test crate that includes `common` lists folders
+pub fn folder_files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut v: Vec<(String, Vec<u8>)> = entries
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
