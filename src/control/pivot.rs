@@ -402,7 +402,7 @@ pub struct PivotBounds {
     pub s_weight_m_per_s: f64,
     /// Cells of the deduplication: of h (m), of θ_R (rad) and of s (s of path).
     pub cell: (f64, f64, f64),
-    /// Joins tried when a plan found is shortened ([`shorten`]; 0: plans are not shortened).
+    /// Joins tried when a plan found is shortened (`shorten`; 0: plans are not shortened).
     pub shorten_joins: usize,
     /// The most motion time (s) a plan may take: a node whose motion so far exceeds it cannot
     /// begin a plan that fits, and is not kept (infinite: no bound).
