@@ -106,6 +106,10 @@ use crate::model::{rot, wrap_angle, Kinematics, Path, PathSegment, Pose2, Region
 /// tenths of a radian per second, so RK4 over 0.1 s is exact to far below the cells' 1°.
 const PIVOT_STEP_S: f64 = 0.1;
 
+/// The least room the pivot's in-between checks are spaced for (m), when a pivot is checked with
+/// less (or none): 50 µm.
+const MIN_ROOM_M: f64 = 5e-5;
+
 /// The pivot model of one robot, sheet and path.
 #[derive(Clone, Copy)]
 pub struct PivotModel<'a> {
@@ -267,8 +271,24 @@ impl PivotModel<'_> {
                 let k3 = self.rate_from(mid, h, th + 0.5 * ds * k2);
                 let k4 = self.rate_from(last, h, th + ds * k3);
                 let next = th + ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-                if room.is_some_and(|r| self.region.min_clearance(&shape_at(h, next, a)) < r) {
-                    return (th, s_now);
+                if let Some(r) = room {
+                    // H is checked between the step's ends too, at headings close enough that no
+                    // clearance can dip below 0 between two checks that keep `r`: with h held the
+                    // robot turns about h, so a clearance changes at most at (a + lever)·|θ̇|
+                    // (`Region::clearance_lever`), and checks at most r/2 of it apart leave at
+                    // least 3r/4. A fast turn (22°/s, 2.2° a step) dipped 0.13 mm out of H
+                    // between the step's two ends, which both kept r.
+                    let rate = a + self.region.clearance_lever();
+                    let checks = (rate * (next - th).abs() / (0.5 * r.max(MIN_ROOM_M)))
+                        .ceil()
+                        .max(1.0) as usize;
+                    let stays = (1..=checks).all(|j| {
+                        let at = th + (next - th) * j as f64 / checks as f64;
+                        self.region.min_clearance(&shape_at(h, at, a)) >= r
+                    });
+                    if !stays {
+                        return (th, s_now);
+                    }
                 }
                 th = next;
                 s_now = if k + 1 == n { end } else { s_now + ds };
@@ -570,7 +590,38 @@ struct Node {
     theta: f64,
     s: f64,
     time: f64,
-    moves: Vec<PivotMove>,
+    /// The node's last move in the search's move arena (`Trail`), `None` at the root: each node
+    /// keeps only the moves that reach it from its parent, so memory grows with the children made,
+    /// not with their depth (a copy of every path from the root took 31 MB in one search).
+    tail: Option<usize>,
+}
+
+/// Every move a search has made, each with the arena index of the move before it on its path.
+#[derive(Default)]
+struct Trail {
+    steps: Vec<(Option<usize>, PivotMove)>,
+}
+
+impl Trail {
+    /// Appends `added` after `tail`; the new tail.
+    fn extend(&mut self, tail: Option<usize>, added: &[PivotMove]) -> Option<usize> {
+        added.iter().fold(tail, |t, m| {
+            self.steps.push((t, *m));
+            Some(self.steps.len() - 1)
+        })
+    }
+
+    /// The moves from the root to `tail`, in order.
+    fn moves(&self, mut tail: Option<usize>) -> Vec<PivotMove> {
+        let mut out = Vec::new();
+        while let Some(i) = tail {
+            let (before, m) = self.steps[i];
+            out.push(m);
+            tail = before;
+        }
+        out.reverse();
+        out
+    }
 }
 
 impl PartialEq for Node {
@@ -705,8 +756,9 @@ pub(crate) fn plan(
         theta: shape0.theta,
         s: s0,
         time: 0.0,
-        moves: Vec::new(),
+        tail: None,
     };
+    let mut trail = Trail::default();
     // How far the nearest goal is, and how fast the parking cycles move h across x̂ from here.
     if let Some(g) = goals.iter().min_by(|p, q| {
         let d = |g: &PivotGoal| nearest(&[*g], &shape0, s0, a, t_path, sw);
@@ -809,20 +861,19 @@ pub(crate) fn plan(
             report.states += 1;
             let shape = shape_at(hand, th, a);
             let (d, mark) = projected(hand, th, s);
-            let mut moves = node.moves.clone();
-            moves.extend(added);
+            let tail = trail.extend(node.tail, &added);
             let improved = d < best_d;
             if improved {
                 best_d = d;
                 report.best_at_expansion = report.expanded;
                 report.best_distance_m = d;
-                report.partial.clone_from(&moves);
+                report.partial = trail.moves(tail);
                 report.partial_motion_s = time;
             }
             if (d <= bounds.test_within_m && report.tests < bounds.max_tests) || improved {
                 report.tests += 1;
                 if track(shape, s) {
-                    return finish(report, moves, time);
+                    return finish(report, trail.moves(tail), time);
                 }
                 // And from where a pivot to the nearest goal's s takes it, when that stays in H.
                 if (mark - s).abs() * t_path > 1e-6
@@ -832,6 +883,7 @@ pub(crate) fn plan(
                     if (reached - mark).abs() <= 1e-12 {
                         report.tests += 1;
                         if track(shape_at(hand, th_m, a), mark) {
+                            let mut moves = trail.moves(tail);
                             moves.push(PivotMove {
                                 hand,
                                 theta: th,
@@ -853,7 +905,7 @@ pub(crate) fn plan(
                 theta: th,
                 s,
                 time,
-                moves,
+                tail,
             });
         }
     }
@@ -1709,7 +1761,7 @@ mod tests {
             theta: shape.theta,
             s: s0,
             time: 0.0,
-            moves: Vec::new(),
+            tail: None,
         };
         let rate = SlideServo {
             rate: 0.9,
