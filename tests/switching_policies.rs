@@ -1186,7 +1186,7 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_fallback_goal_grid() 
 }
 
 #[test]
-#[ignore = "trial 4's completing run leaves H by 0.13 mm at t = 291.45 s (s = 0.1853), in a plan's pivot forward: θ_R turns 22°/s there and the pivot's check on the model samples H every 0.1 s of path, between which a wheel's clearance dips 0.8 mm past a corner of H (README); the completion and the unbounded run's failure hold"]
+#[ignore = "trial 4 completed with the time bound only through a plan whose pivot left H by 0.13 mm between the pivot check's samples; with H also checked between a pivot step's ends (README) that plan is refused and the run ends no_progress at 56.7 s (measured), so the completion no longer holds"]
 fn a_benchmark_path_completes_only_with_the_pivot_searches_bounded_by_the_time_left() {
     // Benchmark trial 4 under the default policy, whose pivot planner searches keep only the
     // nodes whose motion so far fits in what the escape has left (`pivot_time_bound`): the path
