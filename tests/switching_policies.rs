@@ -1150,6 +1150,7 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_finer_goal_grid() {
 }
 
 #[test]
+#[ignore = "since the pivot's H check between step ends, benchmark trial 27 completes without the second goal grid too (measured: the assertion that it does not fails), so this trial no longer shows the second grid's effect; another trial that needs the grid is not yet found"]
 fn a_benchmark_path_completes_only_with_the_pivot_planners_fallback_goal_grid() {
     // Benchmark trial 27 with the pivot planner's second goal grid (21 offsets per edge, headings
     // every 3.75°, searched only where the default grid's search finds no plan), from the start
