@@ -580,11 +580,15 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
     let batch = dir.path().join("b");
     loci_batch(&batch, 1);
     let out = dir.path().join("figs");
-    assert_cmd::Command::cargo_bin("mobipulator")
-        .unwrap()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["plot", "--scenarios"])
-        .arg(&scen)
+    // `plot --scenarios SCEN`, from the repository, for the rest of the arguments.
+    let plot = || {
+        let mut c = assert_cmd::Command::cargo_bin("mobipulator").unwrap();
+        c.current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["plot", "--scenarios"])
+            .arg(&scen);
+        c
+    };
+    plot()
         .arg("--loci")
         .arg(&batch)
         .arg("--batch")
@@ -624,11 +628,7 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
     // Two batches of one scenario would write one locus figure twice: refused, naming the file.
     let twin = dir.path().join("b2");
     loci_batch(&twin, 1);
-    let a = assert_cmd::Command::cargo_bin("mobipulator")
-        .unwrap()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["plot", "--scenarios"])
-        .arg(&scen)
+    let a = plot()
         .arg("--loci")
         .arg(&batch)
         .arg(&twin)
@@ -643,11 +643,7 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
     );
 
     // A run that draws no locus figure removes the one the earlier run left, and says so.
-    let a = assert_cmd::Command::cargo_bin("mobipulator")
-        .unwrap()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["plot", "--scenarios"])
-        .arg(&scen)
+    let a = plot()
         .arg("--batch")
         .arg(&batch)
         .arg("--out")
@@ -664,11 +660,7 @@ fn the_plot_command_draws_every_figure_and_names_a_missing_batch_file() {
 
     // A batch folder without trials.csv: exit 2, the file named.
     std::fs::remove_file(batch.join("trials.csv")).unwrap();
-    let a = assert_cmd::Command::cargo_bin("mobipulator")
-        .unwrap()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["plot", "--scenarios"])
-        .arg(&scen)
+    let a = plot()
         .arg("--batch")
         .arg(&batch)
         .arg("--out")
