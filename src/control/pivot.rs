@@ -110,6 +110,10 @@ const PIVOT_STEP_S: f64 = 0.1;
 /// less (or none): 50 µm.
 const MIN_ROOM_M: f64 = 5e-5;
 
+/// What a pivot's in-between check allows for rounding when it skips a heading that the clearance's
+/// Lipschitz bound proves in H (m): far above the 1e-17 m of the clearances' arithmetic.
+const CLEARANCE_ROUNDING_M: f64 = 1e-12;
+
 /// The pivot model of one robot, sheet and path.
 #[derive(Clone, Copy)]
 pub struct PivotModel<'a> {
@@ -246,7 +250,11 @@ impl PivotModel<'_> {
     ) -> (f64, f64) {
         let t_path = self.path.duration();
         let a = self.a();
+        let rate = a + self.region.clearance_lever();
         let (mut th, mut s_now) = (theta, s);
+        // The last heading H was checked at and its clearance: a check whose heading lies within
+        // (clearance − r)/rate of it keeps r for certain and is not computed.
+        let mut known: Option<(f64, f64)> = None;
         let dir = if s_to >= s { 1.0 } else { -1.0 };
         while dir * (s_to - s_now) > 1e-12 {
             let i = self.segment_towards(s_now, s_to);
@@ -278,16 +286,25 @@ impl PivotModel<'_> {
                     // (`Region::clearance_lever`), and checks at most r/2 of it apart leave at
                     // least 3r/4. A fast turn (22°/s, 2.2° a step) dipped 0.13 mm out of H
                     // between the step's two ends, which both kept r.
-                    let rate = a + self.region.clearance_lever();
+                    // The clearance is Lipschitz in θ_R with that bound, so a check within
+                    // (c − r)/rate of a heading of clearance c keeps r and is skipped (less a
+                    // margin of rounding): the checks computed, and so the step's verdict, are
+                    // those of checking every one.
                     let checks = (rate * (next - th).abs() / (0.5 * r.max(MIN_ROOM_M)))
                         .ceil()
                         .max(1.0) as usize;
-                    let stays = (1..=checks).all(|j| {
+                    for j in 1..=checks {
                         let at = th + (next - th) * j as f64 / checks as f64;
-                        self.region.min_clearance(&shape_at(h, at, a)) >= r
-                    });
-                    if !stays {
-                        return (th, s_now);
+                        if let Some((at0, c0)) = known {
+                            if c0 - rate * (at - at0).abs() >= r + CLEARANCE_ROUNDING_M {
+                                continue;
+                            }
+                        }
+                        let c = self.region.min_clearance(&shape_at(h, at, a));
+                        if c < r {
+                            return (th, s_now);
+                        }
+                        known = Some((at, c));
                     }
                 }
                 th = next;
