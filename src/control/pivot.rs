@@ -219,7 +219,7 @@ impl PivotModel<'_> {
         s_to: f64,
         room: f64,
     ) -> (f64, f64) {
-        self.integrate(h, theta, s, s_to, PIVOT_STEP_S, Some(room))
+        self.integrate(h, theta, s, s_to, PIVOT_STEP_S, Some(room), true)
     }
 
     /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked, in RK4 steps of at
@@ -232,13 +232,15 @@ impl PivotModel<'_> {
         s_to: f64,
         step_s: f64,
     ) -> f64 {
-        self.integrate(h, theta, s, s_to, step_s, None).0
+        self.integrate(h, theta, s, s_to, step_s, None, true).0
     }
 
     /// The pivot's RK4 integration from (h, θ, s) towards `s_to` with h held, in steps of at most
     /// `step_s` of path, each path segment with its own tangent; with `room`, stopped before the
     /// first step that would leave H or come within `room` (m) of an edge. θ_R and s where it
-    /// stopped.
+    /// stopped. With `skip_proven`, the in-between checks that the clearance's Lipschitz bound
+    /// proves in H are not computed (the same verdict; without it, a reference for tests).
+    #[allow(clippy::too_many_arguments)]
     fn integrate(
         &self,
         h: Vector2<f64>,
@@ -247,6 +249,7 @@ impl PivotModel<'_> {
         s_to: f64,
         step_s: f64,
         room: Option<f64>,
+        skip_proven: bool,
     ) -> (f64, f64) {
         let t_path = self.path.duration();
         let a = self.a();
@@ -293,18 +296,37 @@ impl PivotModel<'_> {
                     let checks = (rate * (next - th).abs() / (0.5 * r.max(MIN_ROOM_M)))
                         .ceil()
                         .max(1.0) as usize;
-                    for j in 1..=checks {
+                    let span = (next - th).abs();
+                    let mut j = 1;
+                    while j <= checks {
                         let at = th + (next - th) * j as f64 / checks as f64;
-                        if let Some((at0, c0)) = known {
-                            if c0 - rate * (at - at0).abs() >= r + CLEARANCE_ROUNDING_M {
+                        if let Some((at0, c0)) = known.filter(|_| skip_proven) {
+                            let reach = (c0 - r - CLEARANCE_ROUNDING_M) / rate;
+                            if (at - at0).abs() <= reach {
+                                // The checks that keep r for certain form a run of j (the headings
+                                // are monotone in j): jump to one short of its end as computed.
+                                let ahead = (at0 - th) * (next - th).signum() + reach;
+                                let last = (ahead / span * checks as f64).floor() - 1.0;
+                                j = if last > j as f64 {
+                                    (last as usize).min(checks) + 1
+                                } else {
+                                    j + 1
+                                };
                                 continue;
                             }
                         }
-                        let c = self.region.min_clearance(&shape_at(h, at, a));
+                        let (sn, cs) = at.sin_cos();
+                        let centre = h - a * Vector2::new(cs, sn);
+                        let c = self.region.min_clearance_of(
+                            &Pose2::new(centre.x, centre.y, at),
+                            sn,
+                            cs,
+                        );
                         if c < r {
                             return (th, s_now);
                         }
                         known = Some((at, c));
+                        j += 1;
                     }
                 }
                 th = next;
@@ -663,17 +685,47 @@ impl Ord for Node {
 /// (tracking's servo moves the robot along g by itself), 3a per radian of θ_R, and `sw` per second
 /// of path between s and the goal's.
 fn nearest(goals: &[PivotGoal], shape: &Pose2, s: f64, a: f64, t_path: f64, sw: f64) -> f64 {
+    let aimed: Vec<Aimed> = goals.iter().map(Aimed::new).collect();
+    nearest_aimed(&aimed, shape, s, a, t_path, sw)
+}
+
+/// A goal with its heading's cosine and sine, taken once: the ranking measures every child against
+/// every goal.
+#[derive(Debug, Clone, Copy)]
+struct Aimed {
+    goal: PivotGoal,
+    cos: f64,
+    sin: f64,
+}
+
+impl Aimed {
+    fn new(goal: &PivotGoal) -> Self {
+        Self {
+            goal: *goal,
+            cos: goal.pose.theta.cos(),
+            sin: goal.pose.theta.sin(),
+        }
+    }
+}
+
+/// [`nearest`] over goals with their headings' cosines and sines.
+fn nearest_aimed(goals: &[Aimed], shape: &Pose2, s: f64, a: f64, t_path: f64, sw: f64) -> f64 {
     goals
         .iter()
-        .map(|g| {
-            let dv = shape.position() - g.pose.position();
-            let (c, sn) = (g.pose.theta.cos(), g.pose.theta.sin());
-            let along = dv.x * c + dv.y * sn;
-            let across = -dv.x * sn + dv.y * c;
-            across.hypot(0.3 * along)
-                + 3.0 * a * wrap_angle(shape.theta - g.pose.theta).abs()
-                + sw * (s - g.s).abs() * t_path
-        })
+        .map(
+            |&Aimed {
+                 goal: g,
+                 cos: c,
+                 sin: sn,
+             }| {
+                let dv = shape.position() - g.pose.position();
+                let along = dv.x * c + dv.y * sn;
+                let across = -dv.x * sn + dv.y * c;
+                across.hypot(0.3 * along)
+                    + 3.0 * a * wrap_angle(shape.theta - g.pose.theta).abs()
+                    + sw * (s - g.s).abs() * t_path
+            },
+        )
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -732,11 +784,11 @@ pub(crate) fn plan(
         return (None, report);
     }
     // The goals by path parameter: a node is judged by where a pivot to each goal's s would put it.
-    let mut groups: Vec<(f64, Vec<PivotGoal>)> = Vec::new();
+    let mut groups: Vec<(f64, Vec<Aimed>)> = Vec::new();
     for g in goals {
         match groups.iter_mut().find(|(m, _)| (*m - g.s).abs() < 1e-12) {
-            Some((_, v)) => v.push(*g),
-            None => groups.push((g.s, vec![*g])),
+            Some((_, v)) => v.push(Aimed::new(g)),
+            None => groups.push((g.s, vec![Aimed::new(g)])),
         }
     }
     let sw = bounds.s_weight_m_per_s;
@@ -744,7 +796,7 @@ pub(crate) fn plan(
         let mut best = (f64::INFINITY, s);
         for (m, gs) in &groups {
             let th_m = model.pivot_free(hand, th, s, *m, 1.0);
-            let d = nearest(gs, &shape_at(hand, th_m, a), *m, a, t_path, 0.0)
+            let d = nearest_aimed(gs, &shape_at(hand, th_m, a), *m, a, t_path, 0.0)
                 + sw * (s - m).abs() * t_path;
             if d < best.0 {
                 best = (d, *m);
@@ -1569,6 +1621,78 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn skipping_the_checks_the_lipschitz_bound_proves_gives_every_pivot_the_same_end() {
+        // Pivots from random states near H's edges, on a path with a turn, checked with every
+        // in-between heading and with those the bound proves skipped: the same θ_R and s, bit for
+        // bit, and many of them stopped at an edge (so the verdicts compared are not all "stays").
+        use rand::{Rng, SeedableRng};
+        let (kin, region, path) = path_with_turn();
+        let m = PivotModel {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let a = kin.geometry().a;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut tried, mut stopped) = (0, 0);
+        while tried < 400 {
+            let shape = Pose2::new(
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-3.2..3.2),
+            );
+            let clear = region.min_clearance(&shape);
+            if !(0.0..0.01).contains(&clear) {
+                continue;
+            }
+            tried += 1;
+            let h = hand_point(&shape, a);
+            let (s0, s1) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
+            let room = [0.0, 2.5e-4, 0.5 * clear][tried % 3];
+            let full = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), false);
+            let fast = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), true);
+            assert_eq!(
+                (full.0.to_bits(), full.1.to_bits()),
+                (fast.0.to_bits(), fast.1.to_bits()),
+                "from {shape:?}, s {s0} → {s1}, room {room}"
+            );
+            if (full.1 - s1).abs() > 1e-12 {
+                stopped += 1;
+            }
+        }
+        assert!(
+            stopped >= 50,
+            "{stopped} of {tried} pivots stopped at an edge"
+        );
+    }
+
+    #[test]
+    fn a_clearance_changes_no_faster_than_the_lever_bound_as_the_robot_turns_about_h() {
+        // The bound the pivot's skipped checks rest on: with h held, |Δc| ≤ (a + lever)·|Δθ|.
+        use rand::{Rng, SeedableRng};
+        let g = RobotGeometry::default();
+        let region = Region::new(g, Sheet::default());
+        let rate = g.a + region.clearance_lever();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut tightest: f64 = 0.0;
+        for _ in 0..20_000 {
+            let shape = Pose2::new(
+                rng.random_range(-0.25..0.25),
+                rng.random_range(-0.25..0.25),
+                rng.random_range(-3.2..3.2),
+            );
+            let h = hand_point(&shape, g.a);
+            let d = rng.random_range(-0.05..0.05);
+            let turned = shape_at(h, shape.theta + d, g.a);
+            let dc = (region.min_clearance(&turned) - region.min_clearance(&shape)).abs();
+            assert!(dc <= rate * d.abs() + 1e-15, "{shape:?} turned {d}: {dc}");
+            tightest = tightest.max(dc / (rate * d.abs()).max(1e-300));
+        }
+        // The bound is not so loose that the skipping would rarely apply.
+        assert!(tightest > 0.5, "largest |Δc| / bound {tightest}");
     }
 
     fn setup(waypoints: &[Pose2], r: Vector2<f64>) -> (Kinematics, Region, Path) {

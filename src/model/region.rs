@@ -264,6 +264,13 @@ impl Region {
         self.segment_and_clearance_in(shape, &Heading::new(shape.theta))
     }
 
+    /// [`Self::min_clearance`] with the shape's heading `shape.theta` given by its sine and cosine.
+    pub(crate) fn min_clearance_of(&self, shape: &Pose2, sin: f64, cos: f64) -> f64 {
+        self.clearances_of(shape, sin, cos)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// [`Self::segment_and_clearance`] with the shape's heading `shape.theta` given with its sine
     /// and cosine.
     pub(crate) fn segment_and_clearance_in(
