@@ -827,6 +827,41 @@ fn turn_setup_takes_the_hexagon_about_its_centre_through_its_first_turn_and_seco
     }
 }
 
+/// The §6 hexagon about its centre completes on the ideal model under the default policy with the
+/// budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per switching
+/// point, a 3360 s run): 37 switching points, 2605 s, every escape step in H. With the default
+/// budgets the same run stops in the second turn.
+#[test]
+fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_with_the_defaults() {
+    let sc = scenario("hexagon_centre");
+    assert_eq!(sc.file.controller.switching_policy, SwitchingPolicy::Search);
+    let mut controller = sc.controller();
+    let (summary, rows) = simulate_with(&sc, &mut controller);
+    assert_eq!(summary.outcome, Outcome::Completed, "{:?}", rows.last());
+    assert!(
+        summary.switching_points >= 20,
+        "{} switching points",
+        summary.switching_points
+    );
+    assert_escape_steps_in_h(&rows);
+    let run_s = rows.last().unwrap().t;
+    // Longer than the default limit (3T + 2δt·50 = 840 s): the budgets are what it needs.
+    assert!(run_s > 3.0 * sc.path.duration() + 300.0, "{run_s} s");
+
+    let mut plain = sc.clone();
+    let defaults = mobipulator::control::ControllerParams::default();
+    plain.file.controller.pivot_expansions = defaults.pivot_expansions;
+    plain.file.controller.max_repetitions = defaults.max_repetitions;
+    plain.file.simulation.max_duration_s = 0.0;
+    let plain = Scenario::rebuild(plain).unwrap();
+    let (summary, _) = simulate_with(&plain, &mut plain.controller());
+    assert!(
+        matches!(summary.outcome, Outcome::Stuck(_)),
+        "{:?}",
+        summary.outcome
+    );
+}
+
 /// `sc` with `pivot_planner` set to `on`, started from `sc`'s own start pose (`start.auto` off:
 /// no new search, which with the other setting could take another start).
 fn from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
