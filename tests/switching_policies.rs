@@ -1133,7 +1133,7 @@ fn goals_from_the_same_start(sc: &Scenario, offsets: u32, step_deg: f64) -> Scen
 }
 
 #[test]
-#[ignore = "with the finer goal grid a pivot plan's pivot back in trial 27 leaves H by 0.73 mm on the ideal model (t = 151 s, s = 0.3865, left_region; not traced); the grid is off by default"]
+#[ignore = "since the pivot's H check between step ends, benchmark trial 27 completes from this start on the default grid too (measured: the assertion that it does not fails), so this trial no longer shows the finer grid's effect; before that check, a plan's pivot back with the finer grid left H by 0.73 mm (t = 151 s, s = 0.3865); the grid is off by default"]
 fn a_benchmark_path_completes_only_with_the_pivot_planners_finer_goal_grid() {
     // Benchmark trial 27 with the pivot planner's goal grid four times as fine as the default
     // (21 offsets per edge, headings every 3.75°, against the start search's 11 and 7.5°), from
