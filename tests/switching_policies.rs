@@ -780,7 +780,9 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
 /// start, which then crosses the turn and the whole second side without another switching point.
 #[test]
 fn turn_setup_takes_the_hexagon_about_its_centre_through_its_first_turn_and_second_side() {
-    let sc = scenario("hexagon_centre");
+    // The default budgets: this run's assertions end on the second side, and the scenario's own
+    // budgets let the run go on for 2605 s (the next test).
+    let sc = hexagon_centre_with_default_budgets();
     assert!(sc.file.controller.turn_setup);
     let mut controller = sc.controller();
     let (_, rows) = simulate_with(&sc, &mut controller);
@@ -827,10 +829,22 @@ fn turn_setup_takes_the_hexagon_about_its_centre_through_its_first_turn_and_seco
     }
 }
 
-/// The §6 hexagon about its centre completes on the ideal model under the default policy with the
-/// budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per switching
-/// point, a 3360 s run): 37 switching points, 2605 s, every escape step in H. With the default
-/// budgets the same run stops in the second turn.
+/// `scenarios/hexagon_centre.toml` with the default pivot expansions, repetitions and run limit in
+/// place of its own.
+fn hexagon_centre_with_default_budgets() -> Scenario {
+    let mut plain = scenario("hexagon_centre");
+    let defaults = mobipulator::control::ControllerParams::default();
+    assert!(plain.file.controller.pivot_expansions > defaults.pivot_expansions);
+    plain.file.controller.pivot_expansions = defaults.pivot_expansions;
+    plain.file.controller.max_repetitions = defaults.max_repetitions;
+    plain.file.simulation.max_duration_s = 0.0;
+    Scenario::rebuild(plain).unwrap()
+}
+
+/// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
+/// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
+/// switching point, a 3360 s run): 2605 s and 37 switching points measured, every escape step in
+/// H. With the default budgets the same run gives up in the second turn.
 #[test]
 fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_with_the_defaults() {
     let sc = scenario("hexagon_centre");
@@ -848,17 +862,18 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_wit
     // Longer than the default limit (3T + 2δt·50 = 840 s): the budgets are what it needs.
     assert!(run_s > 3.0 * sc.path.duration() + 300.0, "{run_s} s");
 
-    let mut plain = sc.clone();
-    let defaults = mobipulator::control::ControllerParams::default();
-    plain.file.controller.pivot_expansions = defaults.pivot_expansions;
-    plain.file.controller.max_repetitions = defaults.max_repetitions;
-    plain.file.simulation.max_duration_s = 0.0;
-    let plain = Scenario::rebuild(plain).unwrap();
-    let (summary, _) = simulate_with(&plain, &mut plain.controller());
+    let plain = hexagon_centre_with_default_budgets();
+    let (summary, rows) = simulate_with(&plain, &mut plain.controller());
     assert!(
         matches!(summary.outcome, Outcome::Stuck(_)),
         "{:?}",
         summary.outcome
+    );
+    // The second turn: from 16/54 to 18/54 of the path (sides of 23⅓ s, turns of 6⅔ s).
+    let s_end = rows.last().unwrap().s;
+    assert!(
+        (16.0 / 54.0..18.0 / 54.0).contains(&s_end),
+        "stopped at s = {s_end}"
     );
 }
 
@@ -1141,9 +1156,10 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_finer_goal_grid() {
     // plans are found within a hundred expansions each and the path completes, every escape step
     // in H. From the same start on the default grid the run does not complete. (The finer grid
     // is not the default: on the whole benchmark it also completes trial 12 but loses trial 52.)
-    // Measured: the run completes, the default grid's does not, but one step of a plan's pivot
-    // back (phase `bracket_back`, t = 151.0 s, s = 0.3865, event `left_region`) ends 0.73 mm
-    // outside H, so the test is ignored until that is traced.
+    // Measured before the pivot's H check between step ends: the run completed, the default
+    // grid's did not, but one step of a plan's pivot back (phase `bracket_back`, t = 151.0 s,
+    // s = 0.3865, event `left_region`) ended 0.73 mm outside H. With that check the default
+    // grid's run completes too, so the first assertion below fails (the ignore reason).
     let (_, sc, _) = draw_trial(&benchmark(), 1, 27);
     let mut sc = sc.unwrap();
     assert_eq!(

@@ -114,6 +114,21 @@ const MIN_ROOM_M: f64 = 5e-5;
 /// Lipschitz bound proves in H (m): far above the 1e-17 m of the clearances' arithmetic.
 const CLEARANCE_ROUNDING_M: f64 = 1e-12;
 
+/// A run of a pivot step's in-between checks of H ([`PivotModel::integrate`]): check j of
+/// `checks` is at heading `from + (to − from)·j/checks`, for j in `js` (both ends included). A
+/// run with `proved_by` was not computed, the clearance's Lipschitz bound proving it in H from the
+/// clearance `proved_by.1` computed at heading `proved_by.0`; one without is a single check
+/// computed.
+#[derive(Debug, Clone, Copy)]
+#[cfg_attr(not(test), allow(dead_code))] // read by the tests' check of the skipping
+struct CheckRun {
+    from_heading: f64,
+    to_heading: f64,
+    checks: usize,
+    js: (usize, usize),
+    proved_by: Option<(f64, f64)>,
+}
+
 /// The pivot model of one robot, sheet and path.
 #[derive(Clone, Copy)]
 pub struct PivotModel<'a> {
@@ -219,7 +234,16 @@ impl PivotModel<'_> {
         s_to: f64,
         room: f64,
     ) -> (f64, f64) {
-        self.integrate(h, theta, s, s_to, PIVOT_STEP_S, Some(room), true)
+        self.integrate(
+            h,
+            theta,
+            s,
+            s_to,
+            PIVOT_STEP_S,
+            Some(room),
+            true,
+            &mut |_| {},
+        )
     }
 
     /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked, in RK4 steps of at
@@ -232,14 +256,16 @@ impl PivotModel<'_> {
         s_to: f64,
         step_s: f64,
     ) -> f64 {
-        self.integrate(h, theta, s, s_to, step_s, None, true).0
+        self.integrate(h, theta, s, s_to, step_s, None, true, &mut |_| {})
+            .0
     }
 
     /// The pivot's RK4 integration from (h, θ, s) towards `s_to` with h held, in steps of at most
     /// `step_s` of path, each path segment with its own tangent; with `room`, stopped before the
     /// first step that would leave H or come within `room` (m) of an edge. θ_R and s where it
     /// stopped. With `skip_proven`, the in-between checks that the clearance's Lipschitz bound
-    /// proves in H are not computed (the same verdict; without it, a reference for tests).
+    /// proves in H are not computed (the same verdict; without it, a reference for tests), and
+    /// `on_check` sees each check computed and each run of them skipped.
     #[allow(clippy::too_many_arguments)]
     fn integrate(
         &self,
@@ -250,6 +276,7 @@ impl PivotModel<'_> {
         step_s: f64,
         room: Option<f64>,
         skip_proven: bool,
+        on_check: &mut impl FnMut(&CheckRun),
     ) -> (f64, f64) {
         let t_path = self.path.duration();
         let a = self.a();
@@ -307,11 +334,19 @@ impl PivotModel<'_> {
                                 // are monotone in j): jump to one short of its end as computed.
                                 let ahead = (at0 - th) * (next - th).signum() + reach;
                                 let last = (ahead / span * checks as f64).floor() - 1.0;
-                                j = if last > j as f64 {
-                                    (last as usize).min(checks) + 1
+                                let to = if last > j as f64 {
+                                    (last as usize).min(checks)
                                 } else {
-                                    j + 1
+                                    j
                                 };
+                                on_check(&CheckRun {
+                                    from_heading: th,
+                                    to_heading: next,
+                                    checks,
+                                    js: (j, to),
+                                    proved_by: Some((at0, c0)),
+                                });
+                                j = to + 1;
                                 continue;
                             }
                         }
@@ -322,6 +357,13 @@ impl PivotModel<'_> {
                             sn,
                             cs,
                         );
+                        on_check(&CheckRun {
+                            from_heading: th,
+                            to_heading: next,
+                            checks,
+                            js: (j, j),
+                            proved_by: None,
+                        });
                         if c < r {
                             return (th, s_now);
                         }
@@ -1637,7 +1679,8 @@ mod tests {
         };
         let a = kin.geometry().a;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let (mut tried, mut stopped) = (0, 0);
+        let rate = a + region.clearance_lever();
+        let (mut tried, mut stopped, mut skipped) = (0, 0, 0usize);
         while tried < 400 {
             let shape = Pose2::new(
                 rng.random_range(-0.2..0.2),
@@ -1652,8 +1695,54 @@ mod tests {
             let h = hand_point(&shape, a);
             let (s0, s1) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
             let room = [0.0, 2.5e-4, 0.5 * clear][tried % 3];
-            let full = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), false);
-            let fast = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), true);
+            let full = m.integrate(
+                h,
+                shape.theta,
+                s0,
+                s1,
+                PIVOT_STEP_S,
+                Some(room),
+                false,
+                &mut |k| assert!(k.proved_by.is_none(), "skipped without skip_proven"),
+            );
+            // Each step's checks are covered in order, 1 to `checks` (or to where the pivot
+            // stopped), and every heading skipped is within the bound's reach of the clearance
+            // it was proved from, and in H with the room.
+            let mut runs: Vec<CheckRun> = Vec::new();
+            let mut on_check = |k: &CheckRun| {
+                let step = |k: &CheckRun| (k.from_heading.to_bits(), k.to_heading.to_bits());
+                let after = match runs.last() {
+                    Some(p) if step(p) == step(k) => p.js.1,
+                    Some(p) => {
+                        assert_eq!(p.js.1, p.checks, "a step's checks not all covered: {p:?}");
+                        0
+                    }
+                    None => 0,
+                };
+                assert_eq!(k.js.0, after + 1, "a check jumped over: {k:?}");
+                assert!(k.js.0 <= k.js.1 && k.js.1 <= k.checks, "{k:?}");
+                if let Some((at0, c0)) = k.proved_by {
+                    for j in k.js.0..=k.js.1 {
+                        let at = k.from_heading
+                            + (k.to_heading - k.from_heading) * j as f64 / k.checks as f64;
+                        assert!(c0 - rate * (at - at0).abs() >= room, "{k:?}: check {j}");
+                        let c = region.min_clearance(&shape_at(h, at, a));
+                        assert!(c >= room, "{k:?}: check {j} has clearance {c}");
+                        skipped += 1;
+                    }
+                }
+                runs.push(*k);
+            };
+            let fast = m.integrate(
+                h,
+                shape.theta,
+                s0,
+                s1,
+                PIVOT_STEP_S,
+                Some(room),
+                true,
+                &mut on_check,
+            );
             assert_eq!(
                 (full.0.to_bits(), full.1.to_bits()),
                 (fast.0.to_bits(), fast.1.to_bits()),
@@ -1667,6 +1756,7 @@ mod tests {
             stopped >= 50,
             "{stopped} of {tried} pivots stopped at an edge"
         );
+        assert!(skipped >= 10_000, "{skipped} checks skipped");
     }
 
     #[test]
