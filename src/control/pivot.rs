@@ -333,9 +333,9 @@ impl PivotModel<'_> {
                                 // The checks that keep r for certain form a run of j (the headings
                                 // are monotone in j): jump to one short of its end as computed.
                                 let ahead = (at0 - th) * (next - th).signum() + reach;
-                                let last = (ahead / span * checks as f64).floor() - 1.0;
-                                let to = if last > j as f64 {
-                                    (last as usize).min(checks)
+                                let run_end = (ahead / span * checks as f64).floor() - 1.0;
+                                let to = if run_end > j as f64 {
+                                    (run_end as usize).min(checks)
                                 } else {
                                     j
                                 };
