@@ -1794,6 +1794,48 @@ mod tests {
         )
     }
 
+    /// A straight move of the sheet (12 cm along +x, 9 cm along +y, no turn).
+    fn straight_move() -> (Kinematics, Region, Path) {
+        setup(
+            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
+            Vector2::new(-0.1, 0.0),
+        )
+    }
+
+    /// The parking-cycle tests' start on [`straight_move`]: a shape on the −x edge facing into the
+    /// sheet, 20° off the sheet's direction of motion, with 3 mm of clearance, at s = 0.5; and
+    /// bounds of one expansion (four slide and cycle places, pivots of 1.5 s, cycles of 1.5 s
+    /// and 3 s, 0.25 mm of room) within `s_range`.
+    fn parking_start(r: &Region, s_range: (f64, f64)) -> (Pose2, f64, PivotBounds) {
+        let theta = 0.3;
+        let shape = (0..60)
+            .map(|j| Pose2::new(-0.15 + 0.001 * j as f64, 0.01, theta))
+            .find(|x| r.min_clearance(x) > 3e-3)
+            .expect("a shape in H with room");
+        let bounds = PivotBounds {
+            max_expansions: 1,
+            slide_places: 4,
+            pivot_lengths_s: vec![1.5],
+            cycle_lengths_s: vec![1.5, 3.0],
+            far_cycle_lengths_s: Vec::new(),
+            far_m: f64::INFINITY,
+            cycle_places: 4,
+            cycle_extreme_steps: 0,
+            cycle_repeats: Vec::new(),
+            s_range,
+            marks: Vec::new(),
+            room_m: 2.5e-4,
+            test_within_m: 0.0,
+            max_tests: 0,
+            time_weight_m_per_s: 0.0,
+            s_weight_m_per_s: 0.0,
+            cell: (3e-3, 0.035, 1.0),
+            shorten_joins: 0,
+            max_motion_s: f64::INFINITY,
+        };
+        (shape, 0.5, bounds)
+    }
+
     /// A straight move, then an in-place turn of 90°, then another straight.
     fn path_with_turn() -> (Kinematics, Region, Path) {
         setup(
@@ -1859,10 +1901,7 @@ mod tests {
     /// integrated pivot, to 1e-7 rad (RK4 error over 0.1 s steps of a rate of order 0.2 rad/s).
     #[test]
     fn pivot_on_a_straight_follows_the_closed_form() {
-        let (k, r, p) = setup(
-            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
-            Vector2::new(-0.1, 0.0),
-        );
+        let (k, r, p) = straight_move();
         let m = PivotModel {
             kinematics: &k,
             region: &r,
@@ -1945,45 +1984,15 @@ mod tests {
     /// it further than that cycle alone.
     #[test]
     fn repeated_cycles_chain_on_the_model_and_move_h_further() {
-        let (k, r, p) = setup(
-            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
-            Vector2::new(-0.1, 0.0),
-        );
+        let (k, r, p) = straight_move();
         let m = PivotModel {
             kinematics: &k,
             region: &r,
             path: &p,
         };
         let a = k.geometry().a;
-        let room = 2.5e-4;
-        // A shape on the −x edge facing into the sheet, 20° off the sheet's direction of motion.
-        let theta = 0.3;
-        let shape = (0..60)
-            .map(|j| Pose2::new(-0.15 + 0.001 * j as f64, 0.01, theta))
-            .find(|x| r.min_clearance(x) > 3e-3)
-            .expect("a shape in H with room");
-        let s0 = 0.5;
-        let mut bounds = PivotBounds {
-            max_expansions: 1,
-            slide_places: 4,
-            pivot_lengths_s: vec![1.5],
-            cycle_lengths_s: vec![1.5, 3.0],
-            far_cycle_lengths_s: Vec::new(),
-            far_m: f64::INFINITY,
-            cycle_places: 4,
-            cycle_extreme_steps: 0,
-            cycle_repeats: Vec::new(),
-            s_range: (0.0, 1.0),
-            marks: Vec::new(),
-            room_m: room,
-            test_within_m: 0.0,
-            max_tests: 0,
-            time_weight_m_per_s: 0.0,
-            s_weight_m_per_s: 0.0,
-            cell: (3e-3, 0.035, 1.0),
-            shorten_joins: 0,
-            max_motion_s: f64::INFINITY,
-        };
+        let (shape, s0, mut bounds) = parking_start(&r, (0.0, 1.0));
+        let (room, theta) = (bounds.room_m, shape.theta);
         let node = Node {
             rank: 0.0,
             dist: 0.0,
@@ -2049,44 +2058,15 @@ mod tests {
     /// about that end.
     #[test]
     fn a_shortened_plan_reaches_the_same_end_in_less_motion() {
-        let (k, r, p) = setup(
-            &[Pose2::new(0.0, 0.0, 0.0), Pose2::new(0.12, 0.09, 0.0)],
-            Vector2::new(-0.1, 0.0),
-        );
+        let (k, r, p) = straight_move();
         let m = PivotModel {
             kinematics: &k,
             region: &r,
             path: &p,
         };
         let a = k.geometry().a;
-        let room = 2.5e-4;
-        let theta = 0.3;
-        let shape = (0..60)
-            .map(|j| Pose2::new(-0.15 + 0.001 * j as f64, 0.01, theta))
-            .find(|x| r.min_clearance(x) > 3e-3)
-            .expect("a shape in H with room");
-        let s0 = 0.5;
-        let mut bounds = PivotBounds {
-            max_expansions: 1,
-            slide_places: 4,
-            pivot_lengths_s: vec![1.5],
-            cycle_lengths_s: vec![1.5, 3.0],
-            far_cycle_lengths_s: Vec::new(),
-            far_m: f64::INFINITY,
-            cycle_places: 4,
-            cycle_extreme_steps: 0,
-            cycle_repeats: Vec::new(),
-            s_range: (0.3, 0.7),
-            marks: Vec::new(),
-            room_m: room,
-            test_within_m: 0.0,
-            max_tests: 0,
-            time_weight_m_per_s: 0.0,
-            s_weight_m_per_s: 0.0,
-            cell: (3e-3, 0.035, 1.0),
-            shorten_joins: 0,
-            max_motion_s: f64::INFINITY,
-        };
+        let (shape, s0, mut bounds) = parking_start(&r, (0.3, 0.7));
+        let (room, theta) = (bounds.room_m, shape.theta);
         let h0 = hand_point(&shape, a);
         let servo = SlideServo {
             rate: 10.0,
