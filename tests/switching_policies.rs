@@ -877,6 +877,23 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_wit
     );
 }
 
+/// `with` and `without` (a variant of it), each run from `with`'s start pose: the summary of the
+/// run without, and the summary, rows and controller of the run with.
+fn with_and_without(
+    with: &Scenario,
+    without: &Scenario,
+) -> (RunSummary, RunSummary, Vec<TrajectoryRow>, Controller) {
+    let on = with.file.controller.pivot_planner;
+    let mut other = without.clone();
+    other.start_shape = with.start_shape;
+    let other = from_the_same_start(&other, without.file.controller.pivot_planner);
+    let (s, _) = simulate_with(&other, &mut other.controller());
+    let with = from_the_same_start(with, on);
+    let mut controller = with.controller();
+    let (summary, rows) = simulate_with(&with, &mut controller);
+    (s, summary, rows, controller)
+}
+
 /// `sc` with `pivot_planner` set to `on`, started from `sc`'s own start pose (`start.auto` off:
 /// no new search, which with the other setting could take another start).
 fn from_the_same_start(sc: &Scenario, on: bool) -> Scenario {
@@ -1215,17 +1232,12 @@ fn a_benchmark_path_completes_only_with_the_pivot_planners_fallback_goal_grid() 
     let sc = Scenario::rebuild(sc).unwrap();
     let mut without = sc.clone();
     without.file.controller.pivot_fallback_goal_offsets = 0;
-    let without = from_the_same_start(&without, sc.file.controller.pivot_planner);
-    let mut plain = without.controller();
-    let (s, _) = simulate_with(&without, &mut plain);
+    let (s, with, rows, controller) = with_and_without(&sc, &without);
     assert!(
         !matches!(s.outcome, Outcome::Completed),
         "completes without the second grid"
     );
-    let with = from_the_same_start(&sc, sc.file.controller.pivot_planner);
-    let mut controller = with.controller();
-    let (s, rows) = simulate_with(&with, &mut controller);
-    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert_eq!(with.outcome, Outcome::Completed, "{:?}", with.events.last());
     // A search the first grid ended empty found a plan on the second.
     assert!(
         controller
@@ -1250,17 +1262,12 @@ fn a_benchmark_path_completes_only_with_the_pivot_searches_bounded_by_the_time_l
     assert!(sc.file.controller.pivot_time_bound, "on by default");
     let mut without = sc.clone();
     without.file.controller.pivot_time_bound = false;
-    let without = from_the_same_start(&without, sc.file.controller.pivot_planner);
-    let mut plain = without.controller();
-    let (s, _) = simulate_with(&without, &mut plain);
+    let (s, with, rows, controller) = with_and_without(&sc, &without);
     assert!(
         !matches!(s.outcome, Outcome::Completed),
         "completes with the searches unbounded"
     );
-    let with = from_the_same_start(&sc, sc.file.controller.pivot_planner);
-    let mut controller = with.controller();
-    let (s, rows) = simulate_with(&with, &mut controller);
-    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert_eq!(with.outcome, Outcome::Completed, "{:?}", with.events.last());
     assert!(
         controller
             .pivot_searches()
