@@ -129,6 +129,90 @@ struct CheckRun {
     proved_by: Option<(f64, f64)>,
 }
 
+/// One step of a pivot on a path segment, in closed form. On a segment the sheet's flow per unit
+/// of path parameter is constant: a translation v (a straight move) or a rotation at rate ω about
+/// a fixed point r of the paper frame (an in-place turn, `r = J·v/ω`). With h held:
+/// * straight, u = θ_R − ψ (ψ the direction of v): `du/ds = −|v|·sin u / 2a`, so
+///   `tan(u/2)` decays as `exp(−|v|·s/2a)`;
+/// * turn, u = θ_R − γ (γ the direction of h − r, ρ its length): `du/dφ = (ρ·cos u − 2a)/2a` with
+///   `dφ = ω·ds`, so `t = tan(u/2)` obeys the Riccati equation `dt/dφ = A − B·t²`,
+///   `A = (ρ − 2a)/4a`, `B = (ρ + 2a)/4a`.
+///
+/// Both are linear in the half-angle's (sin, cos) = (p, q), t = p/q: `(p, q)' = (−k/2·p, k/2·q)`
+/// with k = |v|/2a, and `(p, q)' = ω·(A·q, B·p)`. A step of ds multiplies (p, q) by the constant
+/// matrix `exp(ds·M)`, exact for any ds (its determinant is 1); the heading turns by twice the
+/// angle between (q, p) before and after, which resolves turns of θ_R of less than 2π: a
+/// straight's always are, and a turn's when it turns the sheet by less than π or h is 2a or
+/// more from its centre ([`PivotStep::safe`]).
+#[derive(Debug, Clone, Copy)]
+struct PivotStep {
+    /// `exp(ds·M)`, row-major.
+    map: [f64; 4],
+    /// (p, q) at the step's start heading: sin and cos of half of u.
+    start: (f64, f64),
+    /// Whether the step turns θ_R by less than 2π for certain (the angle [`Self::apply`] returns
+    /// is then the turn; otherwise it may be the turn less a multiple of 2π).
+    safe: bool,
+    /// The sheet's turn over the step (rad; 0 on a straight).
+    sheet_turn: f64,
+}
+
+impl PivotStep {
+    /// The step of `ds` of path from heading `theta` with h held, on a segment of flow terms
+    /// `(v, w)` ([`PivotModel::flow_terms`]).
+    fn new((v, w): (Vector2<f64>, f64), h: Vector2<f64>, theta: f64, a: f64, ds: f64) -> Self {
+        let (map, base, safe, sheet_turn) = if w == 0.0 {
+            let k = v.norm() / (2.0 * a);
+            let e = (0.5 * k * ds).exp();
+            // u = θ_R − ψ moves towards 0 without crossing ±π: any step is safe.
+            ([1.0 / e, 0.0, 0.0, e], v.y.atan2(v.x), true, 0.0)
+        } else {
+            // The centre of the rotation: v + w·J·r = 0.
+            let r = Vector2::new(-v.y, v.x) / w;
+            let d = h - r;
+            let rho = d.norm();
+            let (ca, cb) = ((rho - 2.0 * a) / (4.0 * a), (rho + 2.0 * a) / (4.0 * a));
+            let lam = w * ds;
+            let ab = ca * cb;
+            let (c, sn) = if ab > 0.0 {
+                let m = ab.sqrt();
+                ((lam * m).cosh(), (lam * m).sinh() / m)
+            } else if ab < 0.0 {
+                let m = (-ab).sqrt();
+                ((lam * m).cos(), (lam * m).sin() / m)
+            } else {
+                (1.0, lam)
+            };
+            // Beyond 2a from the centre θ_R stays between two equilibria of the rate, less than
+            // 2π apart, and nearer |du/dφ| ≤ (ρ + 2a)/2a < 2: either way |Δu| < 2π, which the
+            // half angle's turn in (−π, π] resolves.
+            let safe = rho >= 2.0 * a || lam.abs() < std::f64::consts::PI;
+            ([c, sn * ca, sn * cb, c], d.y.atan2(d.x), safe, lam)
+        };
+        let (p, q) = (0.5 * (theta - base)).sin_cos();
+        Self {
+            map,
+            start: (p, q),
+            safe,
+            sheet_turn,
+        }
+    }
+
+    /// (p, q) after one step from `(p, q)` (up to scale), and the angle θ_R turned over it.
+    fn apply(&self, (p, q): (f64, f64)) -> ((f64, f64), f64) {
+        let [m00, m01, m10, m11] = self.map;
+        let (mut np, mut nq) = (m00 * p + m01 * q, m10 * p + m11 * q);
+        // The angle below does not depend on the scale: rescaled only far from over- and
+        // underflow.
+        let big = np.abs().max(nq.abs());
+        if !(1e-100..=1e100).contains(&big) {
+            (np, nq) = (np / big, nq / big);
+        }
+        let turned = 2.0 * (q * np - p * nq).atan2(q * nq + p * np);
+        ((np, nq), turned)
+    }
+}
+
 /// The pivot model of one robot, sheet and path.
 #[derive(Clone, Copy)]
 pub struct PivotModel<'a> {
@@ -169,14 +253,6 @@ impl PivotModel<'_> {
     fn flow_terms(&self, i: usize, s: f64) -> (Vector2<f64>, f64) {
         let (paper, tan) = self.path.paper_pose_and_tangent_on(i, s);
         (rot(-paper.theta) * Vector2::new(tan.x, tan.y), tan.z)
-    }
-
-    /// [`Self::pivot_rate`] from the flow's terms at s ([`Self::flow_terms`]).
-    fn rate_from(&self, (v, w): (Vector2<f64>, f64), h: Vector2<f64>, theta: f64) -> f64 {
-        let a = self.a();
-        let (st, ct) = theta.sin_cos();
-        let f = h - 2.0 * a * Vector2::new(ct, st);
-        (v + w * Vector2::new(-f.y, f.x)).dot(&Vector2::new(-st, ct)) / (2.0 * a)
     }
 
     /// `dθ_R/ds` with h held: the flow under the feet across the robot's heading over 2a.
@@ -295,20 +371,51 @@ impl PivotModel<'_> {
             } else {
                 s_to.max(seg_end)
             };
-            let n = (((end - s_now).abs() * t_path) / step_s).ceil().max(1.0) as usize;
+            // On a path segment the sheet's flow terms are constant, and the pivot has a closed
+            // form ([`PivotStep`]): over the whole piece to `end` in one map when it cannot turn
+            // θ_R by π or more, and θ_R is monotone on it (it never crosses an equilibrium of
+            // the rate), so its headings are those between its two ends.
+            let terms = self.flow_terms(i, s_now);
+            let whole = PivotStep::new(terms, h, th, a, end - s_now);
+            if whole.safe {
+                let th_end = th + whole.apply(whole.start).1;
+                let proved = match (room, known) {
+                    (None, _) => true,
+                    (Some(r), Some((at0, c0))) if skip_proven => {
+                        // Every heading of the piece lies within the bound's reach of a heading
+                        // of known clearance: the stepped checks would all be skipped.
+                        let reach = (c0 - r - CLEARANCE_ROUNDING_M) / rate;
+                        if (th - at0).abs() <= reach && (th_end - at0).abs() <= reach {
+                            on_check(&CheckRun {
+                                from_heading: th,
+                                to_heading: th_end,
+                                checks: 1,
+                                js: (1, 1),
+                                proved_by: Some((at0, c0)),
+                            });
+                            true
+                        } else {
+                            false
+                        }
+                    }
+                    _ => false,
+                };
+                if proved {
+                    (th, s_now) = (th_end, end);
+                    continue;
+                }
+            }
+            // Steps that each turn the sheet by less than π are safe.
+            let n = (((end - s_now).abs() * t_path) / step_s)
+                .ceil()
+                .max((whole.sheet_turn.abs() / 3.0).ceil())
+                .max(1.0) as usize;
             let ds = (end - s_now) / n as f64;
-            // The sheet's flow at each s is evaluated once: the two middle stages share theirs,
-            // and a step's last stage is the next step's first (the same numbers as
-            // `Self::pivot_rate`).
-            let mut at_start = self.flow_terms(i, s_now);
+            let step = PivotStep::new(terms, h, th, a, ds);
+            let mut half = step.start;
             for k in 0..n {
-                let mid = self.flow_terms(i, s_now + 0.5 * ds);
-                let last = self.flow_terms(i, s_now + ds);
-                let k1 = self.rate_from(at_start, h, th);
-                let k2 = self.rate_from(mid, h, th + 0.5 * ds * k1);
-                let k3 = self.rate_from(mid, h, th + 0.5 * ds * k2);
-                let k4 = self.rate_from(last, h, th + ds * k3);
-                let next = th + ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                let (next_half, turned) = step.apply(half);
+                let next = th + turned;
                 if let Some(r) = room {
                     // H is checked between the step's ends too, at headings close enough that no
                     // clearance can dip below 0 between two checks that keep `r`: with h held the
@@ -372,8 +479,8 @@ impl PivotModel<'_> {
                     }
                 }
                 th = next;
+                half = next_half;
                 s_now = if k + 1 == n { end } else { s_now + ds };
-                at_start = last;
             }
         }
         (th, s_now)
@@ -1292,7 +1399,12 @@ fn repeated_cycles(
     for c in picked {
         let (mut hand, mut th, mut time) = (node.hand, node.theta, node.time);
         let mut moves: Vec<PivotMove> = Vec::new();
-        let place = |x: &Pose2, f: f64| model.piece(x, margin).map(|(lo, hi)| lo + f * (hi - lo));
+        // Clamped: `lo + 1.0·(hi − lo)` can round an ulp beyond hi, and `slide_ok` refuses it.
+        let place = |x: &Pose2, f: f64| {
+            model
+                .piece(x, margin)
+                .map(|(lo, hi)| (lo + f * (hi - lo)).clamp(lo, hi))
+        };
         for k in 1..=most {
             let shape = shape_at(hand, th, a);
             let t1 = match c.f1 {
@@ -1668,8 +1780,9 @@ mod tests {
     #[test]
     fn skipping_the_checks_the_lipschitz_bound_proves_gives_every_pivot_the_same_end() {
         // Pivots from random states near H's edges, on a path with a turn, checked with every
-        // in-between heading and with those the bound proves skipped: the same θ_R and s, bit for
-        // bit, and many of them stopped at an edge (so the verdicts compared are not all "stays").
+        // in-between heading and with those the bound proves skipped: the same s, bit for bit, and
+        // θ_R to rounding, and many of them stopped at an edge (so the verdicts compared are not
+        // all "stays").
         use rand::{Rng, SeedableRng};
         let (kin, region, path) = path_with_turn();
         let m = PivotModel {
@@ -1743,10 +1856,18 @@ mod tests {
                 true,
                 &mut on_check,
             );
+            // Where the pivot stopped, bit for bit; θ_R to rounding (a path segment whose
+            // headings are all proved is crossed in one closed-form map, not in steps).
             assert_eq!(
-                (full.0.to_bits(), full.1.to_bits()),
-                (fast.0.to_bits(), fast.1.to_bits()),
+                full.1.to_bits(),
+                fast.1.to_bits(),
                 "from {shape:?}, s {s0} → {s1}, room {room}"
+            );
+            assert!(
+                (full.0 - fast.0).abs() <= 1e-12,
+                "from {shape:?}, s {s0} → {s1}, room {room}: θ_R {} vs {}",
+                full.0,
+                fast.0
             );
             if (full.1 - s1).abs() > 1e-12 {
                 stopped += 1;
@@ -1898,7 +2019,7 @@ mod tests {
     }
 
     /// On a straight: `tan((θ − ψ)/2) = tan((θ₀ − ψ)/2)·exp(−ℓ/2a)` (README's closed form), for the
-    /// integrated pivot, to 1e-7 rad (RK4 error over 0.1 s steps of a rate of order 0.2 rad/s).
+    /// pivot, to 1e-12 rad (it is that closed form, as a map of the half angle's sine and cosine).
     #[test]
     fn pivot_on_a_straight_follows_the_closed_form() {
         let (k, r, p) = straight_move();
@@ -1916,13 +2037,89 @@ mod tests {
             let ell = 0.15 * s1;
             let want = psi + 2.0 * (((theta0 - psi) / 2.0).tan() * (-ell / (2.0 * a)).exp()).atan();
             assert!(
-                wrap_angle(th - want).abs() < 1e-7,
+                wrap_angle(th - want).abs() < 1e-12,
                 "θ₀ {theta0}: {th} vs {want}"
             );
             // And back again to the start: the pivot is reversible.
             let back = m.pivot(h, th, s1, 0.0, f64::NEG_INFINITY).unwrap();
-            assert!(wrap_angle(back - theta0).abs() < 1e-6, "{back} vs {theta0}");
+            assert!((back - theta0).abs() < 1e-12, "{back} vs {theta0}");
         }
+    }
+
+    /// Across an in-place turn the pivot's closed form (a Riccati equation in tan(u/2), solved as
+    /// a linear map) is the shape rate [`PivotModel::pivot_rate`] integrated by fine RK4: to 1e-9
+    /// rad, for h nearer the turn's centre than 2a (θ_R turning one way throughout, by more than
+    /// a full turn over a turn of 7 rad) and farther (two equilibria), forwards and back, with
+    /// steps of any length; and, without equilibria, reversible.
+    #[test]
+    fn pivot_in_a_turn_is_the_shape_rate_integrated() {
+        let (k, r, p) = setup(
+            &[
+                Pose2::new(0.0, 0.0, 0.0),
+                Pose2::new(0.1, 0.05, 0.0),
+                Pose2::new(0.1, 0.05, 7.0),
+            ],
+            Vector2::new(-0.05, 0.02),
+        );
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let a = k.geometry().a;
+        let i = p
+            .segments()
+            .iter()
+            .position(|s| matches!(s, PathSegment::Turn { .. }))
+            .unwrap();
+        let (s0, s1) = (p.s_breaks()[i], p.s_breaks()[i + 1]);
+        let q = Vector2::new(-0.05, 0.02);
+        let rk4 = |h: Vector2<f64>, th0: f64, from: f64, to: f64| {
+            let n = 20_000;
+            let ds = (to - from) / n as f64;
+            let (mut th, mut s) = (th0, from);
+            for _ in 0..n {
+                let k1 = m.pivot_rate(i, s, h, th);
+                let k2 = m.pivot_rate(i, s + 0.5 * ds, h, th + 0.5 * ds * k1);
+                let k3 = m.pivot_rate(i, s + 0.5 * ds, h, th + 0.5 * ds * k2);
+                let k4 = m.pivot_rate(i, s + ds, h, th + ds * k3);
+                th += ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                s += ds;
+            }
+            th
+        };
+        let mut most: f64 = 0.0;
+        for (rho, gamma, th0) in [
+            (0.3, 0.4, 1.0),
+            (0.9, -2.0, -2.5),
+            (3.0, 1.0, 0.2),
+            (5.0, 2.5, 3.0),
+        ] {
+            let h = q + rho * a * Vector2::new(f64::cos(gamma), f64::sin(gamma));
+            for (from, to) in [
+                (s0, s1),
+                (s1, s0),
+                (s0 + 0.3 * (s1 - s0), s0 + 0.35 * (s1 - s0)),
+            ] {
+                let want = rk4(h, th0, from, to);
+                for step in [PIVOT_STEP_S, 1.0, 100.0] {
+                    let got = m.integrate(h, th0, from, to, step, None, true, &mut |_| {});
+                    assert!(
+                        (got.0 - want).abs() < 1e-9,
+                        "ρ {rho}a, step {step}: {} vs {want}",
+                        got.0
+                    );
+                    // Back again (where the flow has equilibria, going back from near the stable
+                    // one amplifies rounding by the contraction, e^7 here: not asked there).
+                    if rho < 2.0 {
+                        let back = m.integrate(h, got.0, to, from, step, None, true, &mut |_| {});
+                        assert!((back.0 - th0).abs() < 1e-9, "back: {} vs {th0}", back.0);
+                    }
+                }
+                most = most.max((want - th0).abs());
+            }
+        }
+        assert!(most > 2.0 * std::f64::consts::PI, "largest turn {most} rad");
     }
 
     /// In an in-place turn about q: `dθ/dφ = ((h − q)·x̂ − 2a)/2a`; at `(f − q)·x̂ = 0` the rate is
