@@ -15,7 +15,7 @@
 //! towards the tube); `VERBOSE=1` then prints every tube built.
 //! `search-nopivot` runs with `pivot_planner` off; `PIVOT=N` runs, for each failed trial, the
 //! pivot planner (`control::pivot`) with N expansions offline from where the run stopped and prints
-//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`; `REPEATS=N`
+//! what it found; `PIVOT_EXPANSIONS=N` sets `controller.pivot_expansions`; `PATIENCE=N` sets `controller.pivot_patience`; `REPEATS=N`
 //! `controller.pivot_cycle_repeats` (repeated parking cycles in the planner); `NOFIRST=1`
 //! `controller.escape_plans_first` off (sequence search and planner first at a pinch with no escape
 //! direction, the default); `SETUP=1` turns
@@ -97,6 +97,8 @@ fn main() {
     let nopivot = args.get(1).map(String::as_str) == Some("search-nopivot");
     // PIVOT_EXPANSIONS=N overrides `controller.pivot_expansions`.
     let pivot_expansions: Option<u32> = env_parsed("PIVOT_EXPANSIONS");
+    // PATIENCE=N overrides `controller.pivot_patience`.
+    let pivot_patience: Option<u32> = env_parsed("PATIENCE");
     // REPEATS=N overrides `controller.pivot_cycle_repeats` (repeated parking cycles in the planner).
     let cycle_repeats: Option<u32> = env_parsed("REPEATS");
     // NOFIRST=1: with `controller.escape_plans_first` off (on by default).
@@ -271,6 +273,7 @@ fn main() {
             || slide_rate.is_some()
             || slide_speed.is_some()
             || pivot_expansions.is_some()
+            || pivot_patience.is_some()
             || cycle_repeats.is_some()
             || no_plans_first
             || controller_runs.is_some()
@@ -306,6 +309,9 @@ fn main() {
             }
             if let Some(n) = pivot_expansions {
                 sc.file.controller.pivot_expansions = n;
+            }
+            if let Some(n) = pivot_patience {
+                sc.file.controller.pivot_patience = n;
             }
             if no_plans_first {
                 sc.file.controller.escape_plans_first = false;

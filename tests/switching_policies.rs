@@ -394,6 +394,16 @@ fn an_unknown_switching_policy_is_refused_with_its_line() {
     let e = Scenario::from_toml("[controller]\nno_progress_repetitions = 0\n", "c.toml", "c")
         .unwrap_err();
     assert_eq!(e.key(), Some("controller.no_progress_repetitions"));
+    let e = Scenario::from_toml("\n[controller]\npivot_patience = 200000\n", "c.toml", "c")
+        .unwrap_err();
+    assert_eq!(e.key(), Some("controller.pivot_patience"));
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with("c.toml:3:") && msg.contains("200000"),
+        "{msg}"
+    );
+    let ok = Scenario::from_toml("[controller]\npivot_patience = 300\n", "c.toml", "c").unwrap();
+    assert_eq!(ok.file.controller.pivot_patience, 300);
 }
 
 #[test]

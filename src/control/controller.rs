@@ -122,6 +122,12 @@ pub struct ControllerParams {
     pub pivot_planner: bool,
     /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
     pub pivot_expansions: u32,
+    /// Expansions the pivot planner goes on for past `pivot_expansions` while it is still getting
+    /// nearer a goal: a search that has spent `pivot_expansions` stops once its nearest distance
+    /// to a goal has not improved over the last `pivot_patience` expansions, and at four times
+    /// `pivot_expansions` in any case. 0 (the default) stops at `pivot_expansions`. Range
+    /// 0–100 000.
+    pub pivot_patience: u32,
     /// The pivot planner's goal poses per sheet edge at each path parameter it steers to (the
     /// start search's grid: offsets spread along each edge, headings within ±90° of straight into
     /// the sheet every `pivot_goal_step_deg`, each kept when tracking from it clears the pinch).
@@ -253,6 +259,7 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             pivot_planner: true,
             pivot_expansions: 1000,
+            pivot_patience: 0,
             pivot_goal_offsets: 11,
             pivot_goal_step_deg: 7.5,
             pivot_fallback_goal_offsets: 21,
@@ -3191,6 +3198,7 @@ impl Controller {
         };
         let bounds = PivotBounds {
             max_expansions: expansions.max(1),
+            patience: self.params.pivot_patience as usize,
             slide_places: 6,
             pivot_lengths_s: vec![0.5 * dt, 2.0 * dt],
             cycle_lengths_s: tuning

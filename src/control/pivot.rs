@@ -27,7 +27,8 @@
 //! (`ControllerParams::pivot_cell`: 3 mm of h, 2° of θ_R and 1 s of path by default), within 20δt
 //! behind the current s and up to the pinch. From
 //! a node, every child is checked on the model, the shape inside H with the escapes' room at every
-//! step of every pivot (RK4 in steps of 0.1 s of path) and along every slide (each millimetre):
+//! step of every pivot (steps of 0.1 s of path, each in closed form: [`PivotStep`]) and along
+//! every slide (each millimetre):
 //! * slide h to one of six places spread over its piece of LL', or stay;
 //! * then pivot with h held by ±δt/2 or ±2δt of path, or to a corner or turn middle in range —
 //!   a pivot that would leave H stops short of it (and counts when it moved a quarter second);
@@ -49,7 +50,7 @@
 //! clearing, or spent their 1000 expansions still improving; a search allowed ten times the
 //! expansions found plans for 6 of 8 of them, of 220–570 s of motion, mostly more than the escape
 //! had left (README, *Switching points*). A node is ranked by where a pivot to each goal's path parameter
-//! would take it (integrated without H, 1 s steps): the weighted distance there to that
+//! would take it (without H, in closed form): the weighted distance there to that
 //! parameter's nearest goal (across its g, 0.3 × along it, 3a per radian), plus 2 mm per second of
 //! path to get there, plus 0.2 mm per second of motion spent (slides at their servo's pace to
 //! 0.05 mm, where the controller ends them, pivots at β = ±1; a negative weight in
@@ -102,9 +103,13 @@ use nalgebra::Vector2;
 
 use crate::model::{rot, wrap_angle, Kinematics, Path, PathSegment, Pose2, Region};
 
-/// Sub-step of a pivot's integration (s of path at β = ±1): the turn rate of θ_R is at most a few
-/// tenths of a radian per second, so RK4 over 0.1 s is exact to far below the cells' 1°.
+/// Sub-step of a pivot whose H check is not proved for a whole path segment at once (s of path at
+/// β = ±1): each step is exact ([`PivotStep`]); H is checked at its end and between its ends.
 const PIVOT_STEP_S: f64 = 0.1;
+
+/// How many times its `max_expansions` a search that is still improving may expand at most
+/// ([`PivotBounds::patience`]).
+const PATIENCE_CAP: usize = 4;
 
 /// The least room the pivot's in-between checks are spaced for (m), when a pivot is checked with
 /// less (or none): 50 µm.
@@ -285,8 +290,8 @@ impl PivotModel<'_> {
     }
 
     /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, or `None` when a step of it leaves H
-    /// or comes within `room` (m) of an edge. RK4 in steps of at most [`PIVOT_STEP_S`] of path, each
-    /// path segment integrated with its own tangent.
+    /// or comes within `room` (m) of an edge. In closed form, checked in steps of at most
+    /// [`PIVOT_STEP_S`] of path ([`Self::integrate`]).
     pub(crate) fn pivot(
         &self,
         h: Vector2<f64>,
@@ -322,8 +327,8 @@ impl PivotModel<'_> {
         )
     }
 
-    /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked, in RK4 steps of at
-    /// most `step_s` of path: where a pivot would take the heading.
+    /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked: where a pivot would
+    /// take the heading (in closed form; `step_s` matters only to rounding).
     pub(crate) fn pivot_free(
         &self,
         h: Vector2<f64>,
@@ -336,10 +341,11 @@ impl PivotModel<'_> {
             .0
     }
 
-    /// The pivot's RK4 integration from (h, θ, s) towards `s_to` with h held, in steps of at most
-    /// `step_s` of path, each path segment with its own tangent; with `room`, stopped before the
-    /// first step that would leave H or come within `room` (m) of an edge. θ_R and s where it
-    /// stopped. With `skip_proven`, the in-between checks that the clearance's Lipschitz bound
+    /// The pivot from (h, θ, s) towards `s_to` with h held, each path segment in closed form
+    /// ([`PivotStep`]): in one map where no H check is asked or the Lipschitz bound proves every
+    /// heading of the segment in H, else in steps of at most `step_s` of path; with `room`,
+    /// stopped before the first step that would leave H or come within `room` (m) of an edge. θ_R
+    /// and s where it stopped. With `skip_proven`, the in-between checks that the clearance's Lipschitz bound
     /// proves in H are not computed (the same verdict; without it, a reference for tests), and
     /// `on_check` sees each check computed and each run of them skipped.
     #[allow(clippy::too_many_arguments)]
@@ -586,8 +592,11 @@ pub(crate) struct PivotGoal {
 /// Bounds and weights of one planner search.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PivotBounds {
-    /// Nodes expanded before the search gives up.
+    /// Nodes expanded before the search gives up (unless `patience` keeps it going).
     pub max_expansions: usize,
+    /// Past `max_expansions`, the search goes on while its nearest distance to a goal improved
+    /// within the last `patience` expansions, up to [`PATIENCE_CAP`] times `max_expansions`.
+    pub patience: usize,
     /// Places a slide may go to on LL' (besides staying).
     pub slide_places: usize,
     /// Pivot lengths tried either way (s of path at β = ±1).
@@ -1059,7 +1068,10 @@ pub(crate) fn plan(
         (Some(moves), report)
     };
     while let Some(node) = heap.pop() {
-        if report.expanded >= bounds.max_expansions {
+        if report.expanded >= bounds.max_expansions
+            && (report.expanded >= PATIENCE_CAP * bounds.max_expansions
+                || report.expanded - report.best_at_expansion >= bounds.patience)
+        {
             break;
         }
         report.expanded += 1;
@@ -1461,9 +1473,9 @@ fn repeated_cycles(
 /// A state of a plan: h (paper frame, m), θ_R (rad) and s.
 type PlanState = (Vector2<f64>, f64, f64);
 
-/// Step of the pivots' integration while a join's intermediate s is sought (s of path): RK4 at
-/// 1 s is within microradians of [`PIVOT_STEP_S`] over a few seconds, and the join found is then
-/// integrated and checked at [`PIVOT_STEP_S`].
+/// Step of the pivots while a join's intermediate s is sought, H not checked (s of path; the
+/// pivots are in closed form, so it matters only to rounding): the join found is then checked at
+/// [`PIVOT_STEP_S`].
 const JOIN_SCAN_STEP_S: f64 = 1.0;
 
 /// Joins tried from one state of a plan, to the farthest later states first.
@@ -1935,6 +1947,7 @@ mod tests {
             .expect("a shape in H with room");
         let bounds = PivotBounds {
             max_expansions: 1,
+            patience: 0,
             slide_places: 4,
             pivot_lengths_s: vec![1.5],
             cycle_lengths_s: vec![1.5, 3.0],
@@ -1955,6 +1968,64 @@ mod tests {
             max_motion_s: f64::INFINITY,
         };
         (shape, 0.5, bounds)
+    }
+
+    /// A search towards a goal tracking never clears from (no plan exists), of 20 expansions:
+    /// without patience it stops at 20; with patience p it goes on past 20 while it gets nearer
+    /// the goal and stops exactly when it has not over the last p expansions, or at
+    /// [`PATIENCE_CAP`] times 20; its first 20 expansions are those of the search without.
+    #[test]
+    fn a_search_with_patience_goes_on_while_it_improves_and_stops_as_its_rule_says() {
+        let (k, r, p) = straight_move();
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let (shape, s0, mut bounds) = parking_start(&r, (0.3, 0.7));
+        bounds.max_expansions = 20;
+        let goal = PivotGoal {
+            s: s0,
+            pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
+        };
+        let servo = SlideServo {
+            rate: 10.0,
+            speed_m_s: 0.05,
+        };
+        let search = |patience: usize| {
+            let b = PivotBounds {
+                patience,
+                ..bounds.clone()
+            };
+            plan(&m, (shape, s0), &[goal], &b, servo, |_, _| false).1
+        };
+        let plain = search(0);
+        assert!(!plain.found);
+        assert_eq!(plain.expanded, 20);
+        let mut went_on = 0;
+        for patience in [3, 10, 40] {
+            let r = search(patience);
+            assert!(!r.found);
+            assert!(r.best_at_expansion >= plain.best_at_expansion);
+            assert!(r.best_distance_m <= plain.best_distance_m);
+            let stopped = if r.expanded == 20 {
+                plain.best_at_expansion + patience <= 20
+            } else {
+                r.expanded == PATIENCE_CAP * 20 || r.expanded - r.best_at_expansion == patience
+            };
+            assert!(
+                stopped,
+                "patience {patience}: stopped at {} (last improved at {})",
+                r.expanded, r.best_at_expansion
+            );
+            if r.expanded > 20 {
+                went_on += 1;
+            }
+        }
+        assert!(
+            went_on >= 2,
+            "{went_on} searches went on past 20 expansions"
+        );
     }
 
     /// A straight move, then an in-place turn of 90°, then another straight.

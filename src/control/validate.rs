@@ -64,6 +64,7 @@ impl ControllerParams {
             100_000,
         )?;
         bounds::count("pivot_expansions", self.pivot_expansions.into(), 1, 100_000)?;
+        bounds::count("pivot_patience", self.pivot_patience.into(), 0, 100_000)?;
         bounds::count("pivot_goal_offsets", self.pivot_goal_offsets.into(), 1, 101)?;
         bounds::count(
             "pivot_fallback_goal_offsets",
