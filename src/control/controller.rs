@@ -125,8 +125,9 @@ pub struct ControllerParams {
     /// Expansions the pivot planner goes on for past `pivot_expansions` while it is still getting
     /// nearer a goal: a search that has spent `pivot_expansions` stops once its nearest distance
     /// to a goal has not improved over the last `pivot_patience` expansions, and at four times
-    /// `pivot_expansions` in any case. 0 (the default) stops at `pivot_expansions`. Range
-    /// 0–100 000.
+    /// `pivot_expansions` in any case; 0 stops at `pivot_expansions`. 250 by default: on the
+    /// benchmark 71 of 100 paths complete against 70 at the same CPU (0.97×), where 1000 completes
+    /// 73 at 1.63× the CPU (README). Range 0–100 000.
     pub pivot_patience: u32,
     /// The pivot planner's goal poses per sheet edge at each path parameter it steers to (the
     /// start search's grid: offsets spread along each edge, headings within ±90° of straight into
@@ -259,7 +260,7 @@ impl Default for ControllerParams {
             replacement_expansions: 300,
             pivot_planner: true,
             pivot_expansions: 1000,
-            pivot_patience: 0,
+            pivot_patience: 250,
             pivot_goal_offsets: 11,
             pivot_goal_step_deg: 7.5,
             pivot_fallback_goal_offsets: 21,
