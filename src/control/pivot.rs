@@ -75,7 +75,11 @@
 //! degrees — best, and found plans for 11 of the benchmark's 55 failures against 24. A node within
 //! 1.5 cm of a goal (the first 400), or the nearest yet, is tested by tracking, from itself and
 //! from where the pivot to that goal's parameter takes it when that stays in H; the search ends at
-//! the first test that clears, or when its expansions are spent (deterministic: no wall clock).
+//! the first test that clears, or when its expansions are spent and it has not got nearer a
+//! goal over the last `ControllerParams::pivot_patience` of them (250 by default; at most four
+//! times the expansions): a search still improving at 1000 goes on (deterministic: no wall
+//! clock). On the benchmark that patience completes 71 of 100 paths against 70 at the same CPU,
+//! and a patience of 1000 73 at 1.63× it (README).
 //!
 //! A search in an escape is bounded by the motion time the escape has left
 //! ([`PivotBounds::max_motion_s`]: what is left of its budget, and of the run's limit after
@@ -595,7 +599,7 @@ pub struct PivotBounds {
     /// Nodes expanded before the search gives up (unless `patience` keeps it going).
     pub max_expansions: usize,
     /// Past `max_expansions`, the search goes on while its nearest distance to a goal improved
-    /// within the last `patience` expansions, up to [`PATIENCE_CAP`] times `max_expansions`.
+    /// within the last `patience` expansions, up to four times `max_expansions`.
     pub patience: usize,
     /// Places a slide may go to on LL' (besides staying).
     pub slide_places: usize,
