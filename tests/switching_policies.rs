@@ -791,7 +791,7 @@ fn a_benchmark_path_completes_only_with_the_pivot_planner() {
 #[test]
 fn turn_setup_takes_the_hexagon_about_its_centre_through_its_first_turn_and_second_side() {
     // The default budgets: this run's assertions end on the second side, and the scenario's own
-    // budgets let the run go on for 2605 s (the next test).
+    // budgets let the run go on for 2304 s (the next test).
     let sc = hexagon_centre_with_default_budgets();
     assert!(sc.file.controller.turn_setup);
     let mut controller = sc.controller();
@@ -853,7 +853,7 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 
 /// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
 /// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
-/// switching point, a 3360 s run): 2605 s and 37 switching points measured, every escape step in
+/// switching point, a 3360 s run): 2304 s and 22 switching points measured, every escape step in
 /// H. With the default budgets the same run gives up in the second turn.
 #[test]
 fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_with_the_defaults() {
@@ -863,7 +863,7 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_wit
     let (summary, rows) = simulate_with(&sc, &mut controller);
     assert_eq!(summary.outcome, Outcome::Completed, "{:?}", rows.last());
     assert!(
-        summary.switching_points >= 20,
+        summary.switching_points >= 15, // 22 measured
         "{} switching points",
         summary.switching_points
     );

@@ -136,6 +136,8 @@ struct CheckRun {
     checks: usize,
     js: (usize, usize),
     proved_by: Option<(f64, f64)>,
+    /// A whole path segment's headings proved at once (its two ends within the bound's reach).
+    whole_segment: bool,
 }
 
 /// One step of a pivot on a path segment, in closed form. On a segment the sheet's flow per unit
@@ -383,7 +385,7 @@ impl PivotModel<'_> {
             };
             // On a path segment the sheet's flow terms are constant, and the pivot has a closed
             // form ([`PivotStep`]): over the whole piece to `end` in one map when it cannot turn
-            // θ_R by π or more, and θ_R is monotone on it (it never crosses an equilibrium of
+            // θ_R by 2π or more (`safe`), and θ_R is monotone on it (it never crosses an equilibrium of
             // the rate), so its headings are those between its two ends.
             let terms = self.flow_terms(i, s_now);
             let whole = PivotStep::new(terms, h, th, a, end - s_now);
@@ -402,6 +404,7 @@ impl PivotModel<'_> {
                                 checks: 1,
                                 js: (1, 1),
                                 proved_by: Some((at0, c0)),
+                                whole_segment: true,
                             });
                             true
                         } else {
@@ -462,6 +465,7 @@ impl PivotModel<'_> {
                                     checks,
                                     js: (j, to),
                                     proved_by: Some((at0, c0)),
+                                    whole_segment: false,
                                 });
                                 j = to + 1;
                                 continue;
@@ -480,6 +484,7 @@ impl PivotModel<'_> {
                             checks,
                             js: (j, j),
                             proved_by: None,
+                            whole_segment: false,
                         });
                         if c < r {
                             return (th, s_now);
@@ -599,7 +604,8 @@ pub struct PivotBounds {
     /// Nodes expanded before the search gives up (unless `patience` keeps it going).
     pub max_expansions: usize,
     /// Past `max_expansions`, the search goes on while its nearest distance to a goal improved
-    /// within the last `patience` expansions, up to four times `max_expansions`.
+    /// within the last `patience` expansions, up to four times `max_expansions` (a search that
+    /// never improved counts from expansion 0, so a patience above `max_expansions` runs it on).
     pub patience: usize,
     /// Places a slide may go to on LL' (besides staying).
     pub slide_places: usize,
@@ -1809,7 +1815,7 @@ mod tests {
         let a = kin.geometry().a;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let rate = a + region.clearance_lever();
-        let (mut tried, mut stopped, mut skipped) = (0, 0, 0usize);
+        let (mut tried, mut stopped, mut skipped, mut segments) = (0, 0, 0usize, 0usize);
         while tried < 400 {
             let shape = Pose2::new(
                 rng.random_range(-0.2..0.2),
@@ -1851,6 +1857,14 @@ mod tests {
                 assert_eq!(k.js.0, after + 1, "a check jumped over: {k:?}");
                 assert!(k.js.0 <= k.js.1 && k.js.1 <= k.checks, "{k:?}");
                 if let Some((at0, c0)) = k.proved_by {
+                    if k.whole_segment {
+                        // Both ends of the segment within the bound's reach, and in H.
+                        for at in [k.from_heading, k.to_heading] {
+                            assert!(c0 - rate * (at - at0).abs() >= room, "{k:?}");
+                            assert!(region.min_clearance(&shape_at(h, at, a)) >= room, "{k:?}");
+                        }
+                        segments += 1;
+                    }
                     for j in k.js.0..=k.js.1 {
                         let at = k.from_heading
                             + (k.to_heading - k.from_heading) * j as f64 / k.checks as f64;
@@ -1894,6 +1908,9 @@ mod tests {
             "{stopped} of {tried} pivots stopped at an edge"
         );
         assert!(skipped >= 10_000, "{skipped} checks skipped");
+        // Near H's edges the bound's reach is short: a few pivots cross a later path segment in
+        // one map (4 of these 400), and they must be among those compared.
+        assert!(segments >= 1, "no segment crossed in one map");
     }
 
     #[test]
@@ -2007,7 +2024,7 @@ mod tests {
         assert!(!plain.found);
         assert_eq!(plain.expanded, 20);
         let mut went_on = 0;
-        for patience in [3, 10, 40] {
+        for patience in [3, 10, 40, 1000] {
             let r = search(patience);
             assert!(!r.found);
             assert!(r.best_at_expansion >= plain.best_at_expansion);
@@ -2024,6 +2041,10 @@ mod tests {
             );
             if r.expanded > 20 {
                 went_on += 1;
+            }
+            if patience == 1000 {
+                // More patience than the cap allows: the cap stops it.
+                assert_eq!(r.expanded, PATIENCE_CAP * 20);
             }
         }
         assert!(
