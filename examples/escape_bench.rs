@@ -28,7 +28,10 @@
 //! planner's goal grid). `REPLAY=k[:key=value…],…` runs, for each failed trial, its last pivot
 //! search that found nothing again from its own start with k times its expansions and the
 //! `PivotTuning` fields given (`cells`, `back`, `offsets`, `step`, `every`, `tests`, `weight`,
-//! `c1`, `c2`, `f1`, `f2`, `far`, `places`, `extreme`), and prints what each found. `DUMP=file`
+//! `c1`, `c2`, `f1`, `f2`, `far`, `places`, `extreme`), and prints what each found. These
+//! offline searches (`PIVOT=N`, `REPLAY=`) run with the controller's `pivot_patience`, so one
+//! still improving at its N (or k times the recorded) expansions goes on, up to four times as
+//! many; `PATIENCE=0` holds them to N (a search's recorded expansions include its patience). `DUMP=file`
 //! appends each failure's last search that found nothing to `file`; `FROM=file` with `REPLAY=`
 //! runs only those searches, from each trial's path and the start its run took (no start search,
 //! no run), and prints what bounds the parking cycles from each start. `FALLBACK=n:step` sets
