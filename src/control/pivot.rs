@@ -385,8 +385,8 @@ impl PivotModel<'_> {
             };
             // On a path segment the sheet's flow terms are constant, and the pivot has a closed
             // form ([`PivotStep`]): over the whole piece to `end` in one map when it cannot turn
-            // θ_R by 2π or more (`safe`), and θ_R is monotone on it (it never crosses an equilibrium of
-            // the rate), so its headings are those between its two ends.
+            // θ_R by 2π or more (`safe`). θ_R is monotone on it (it never crosses an
+            // equilibrium of the rate), so its headings are those between its two ends.
             let terms = self.flow_terms(i, s_now);
             let whole = PivotStep::new(terms, h, th, a, end - s_now);
             if whole.safe {
