@@ -2053,6 +2053,16 @@ mod tests {
         );
     }
 
+    /// The index of `p`'s first in-place turn and the path parameters where it starts and ends.
+    fn first_turn(p: &Path) -> (usize, (f64, f64)) {
+        let i = p
+            .segments()
+            .iter()
+            .position(|s| matches!(s, PathSegment::Turn { .. }))
+            .expect("a turn");
+        (i, (p.s_breaks()[i], p.s_breaks()[i + 1]))
+    }
+
     /// A straight move, then an in-place turn of 90°, then another straight.
     fn path_with_turn() -> (Kinematics, Region, Path) {
         setup(
@@ -2163,12 +2173,7 @@ mod tests {
             path: &p,
         };
         let a = k.geometry().a;
-        let i = p
-            .segments()
-            .iter()
-            .position(|s| matches!(s, PathSegment::Turn { .. }))
-            .unwrap();
-        let (s0, s1) = (p.s_breaks()[i], p.s_breaks()[i + 1]);
+        let (i, (s0, s1)) = first_turn(&p);
         let q = Vector2::new(-0.05, 0.02);
         let rk4 = |h: Vector2<f64>, th0: f64, from: f64, to: f64| {
             let n = 20_000;
@@ -2229,12 +2234,7 @@ mod tests {
             path: &p,
         };
         let a = k.geometry().a;
-        let i = p
-            .segments()
-            .iter()
-            .position(|s| matches!(s, PathSegment::Turn { .. }))
-            .unwrap();
-        let (s0, s1) = (p.s_breaks()[i], p.s_breaks()[i + 1]);
+        let (i, (s0, s1)) = first_turn(&p);
         let dphi_ds = 1.5 / (s1 - s0);
         // The turn's centre in the paper frame: the reference point.
         let q = Vector2::new(-0.05, 0.02);
