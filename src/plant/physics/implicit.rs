@@ -45,6 +45,11 @@ use nalgebra::Vector2;
 /// let Newton zigzag between two directions with steps of 1e-5 on hard problems (a proptest case).
 pub(crate) const LINE_SEARCH_SLOPE: f64 = 1e-10;
 
+/// A Newton iteration that moves every velocity by at most this many units of its last place ends the
+/// solve: it is at the rounding floor of the gradient bound (converged only if that floor is within
+/// the tolerance).
+const STALL_ULPS: f64 = 4.0;
+
 /// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.
 pub(crate) const MAX_DOFS: usize = 10;
 
@@ -550,6 +555,9 @@ pub(crate) struct Problem {
     /// read at the solution reuse it.
     evaluated: Vec<Evaluated>,
     evaluated_at: Option<[u64; MAX_DOFS]>,
+    /// Per contact: whether its slip reversed over the last Newton step ([`Self::mark_reversed`]);
+    /// empty outside a solve.
+    reversed: Vec<bool>,
 }
 
 impl Problem {
@@ -573,6 +581,7 @@ impl Problem {
             breaks: Vec::new(),
             evaluated: Vec::new(),
             evaluated_at: None,
+            reversed: Vec::new(),
         }
     }
 
@@ -880,6 +889,10 @@ impl Problem {
 
     /// The lower triangle of ∇²f at x (row ≥ column): all that [`cholesky_solve`] reads. The upper
     /// triangle is left at zero.
+    ///
+    /// A sliding contact marked by [`Self::mark_reversed`] counts with the curvature f/s in every
+    /// direction (the quadratic that touches Φ at |z| = s from above, as in iteratively reweighted
+    /// least squares) instead of its exact Hessian, which is flat along the slip.
     fn hessian_into(&self, x: &[f64; MAX_DOFS], hm: &mut [[f64; MAX_DOFS]; MAX_DOFS]) {
         for (i, row) in hm.iter_mut().enumerate().take(self.n) {
             row[..=i].fill(0.0);
@@ -892,11 +905,29 @@ impl Problem {
             } else {
                 c.eval_at(c.z(x))
             };
-            let hh = c.hessian_of(&e).map(|v| v * c.weight);
+            let hh = if self.reversed.get(k).copied().unwrap_or(false) && e.s > c.zone() {
+                let t = e.f / e.s;
+                [t, 0.0, 0.0, t, 0.0, t]
+            } else {
+                c.hessian_of(&e)
+            }
+            .map(|v| v * c.weight);
             c.add_hessian_sized(hh, hm);
         }
         for (v, s) in &self.scalars {
             hm[*v][*v] += self.h * s.curvature(x[*v]);
+        }
+    }
+
+    /// Marks the contacts whose deflection at `x` points against the one at `previous` (the last
+    /// iteration's start). Such a slip has swung past zero along the last step without entering its
+    /// stick zone; with the exact Hessian, flat along the slip, Newton then swings it back and forth
+    /// around zero with steps that shrink by a few per cent (142 iterations on one proptest case,
+    /// 9 with the mark; `a_slip_swinging_about_zero_converges_in_few_iterations`).
+    fn mark_reversed(&mut self, x: &[f64; MAX_DOFS], previous: &[f64; MAX_DOFS]) {
+        self.reversed.clear();
+        for c in &self.contacts[..self.live] {
+            self.reversed.push(c.z(x).dot(&c.z(previous)) < 0.0);
         }
     }
 
@@ -968,7 +999,9 @@ impl Problem {
     /// Stops only when the gradient proves the velocities within the tolerance of the minimiser:
     /// f − ½‖x‖²_M is convex, so ‖x − x*‖_M ≤ ‖g‖_{M⁻¹} and each |x_i − x*_i| ≤ √(gᵀM⁻¹g / M_i). (A
     /// small last step proves nothing: a full step from a stiff stick zone into a slide zone is about
-    /// h·c/m times shorter than the distance left.) A non-finite gradient is never converged.
+    /// h·c/m times shorter than the distance left.) A non-finite gradient is never converged. An
+    /// iteration that moves no velocity by more than [`STALL_ULPS`] ulps ends the solve too, converged
+    /// only if the bound is met: the bound cannot fall further in f64.
     pub(crate) fn solve(&mut self, settings: &NewtonSettings) -> Solution {
         self.solve_from(&self.x0.clone(), settings)
     }
@@ -999,6 +1032,14 @@ impl Problem {
         let mut hm = [[0.0; MAX_DOFS]; MAX_DOFS];
         let mut iterations = 0;
         let mut converged = false;
+        // Whether the last iteration moved no velocity by more than a few ulps: the gradient bound
+        // is then at its rounding floor (set by the stiffest sticking contacts, about
+        // rigidity·h·ε·|u| over a mass), and further iterations only hop between neighbouring
+        // floats.
+        let mut stalled = false;
+        // The velocities at the iteration's start (after `mark_reversed`, which reads the last
+        // iteration's).
+        let mut previous = x;
         self.gradient_into(&x, &mut g);
         loop {
             let distance = self.distance_bound(&g);
@@ -1006,10 +1047,12 @@ impl Problem {
                 converged = true;
                 break;
             }
-            if iterations == settings.max_iterations || distance.is_nan() {
+            if iterations == settings.max_iterations || distance.is_nan() || stalled {
                 break;
             }
             iterations += 1;
+            self.mark_reversed(&x, &previous);
+            previous = x;
             self.hessian_into(&x, &mut hm);
             let mut d = [0.0; MAX_DOFS];
             for i in 0..n {
@@ -1041,7 +1084,12 @@ impl Problem {
                 }
                 self.gradient_into(&x, &mut g);
             }
+            stalled = (0..n).all(|i| {
+                (x[i] - previous[i]).abs()
+                    <= STALL_ULPS * f64::EPSILON * x[i].abs().max(previous[i].abs())
+            });
         }
+        self.reversed.clear();
         Solution {
             x,
             iterations,
@@ -1435,7 +1483,13 @@ mod tests {
             v[6] *= 50.0; // spins of up to 10 rad/s
             v[7] *= 50.0;
             let (mut p, ks) = two_bodies(&v, &points, &cmd);
-            let settings = NewtonSettings::default();
+            // Ten times the default tolerance: at 1e-10 m/s some cases sit at the bound's rounding
+            // floor (`a_solve_at_its_rounding_floor_stops_and_says_so`; the plant's default is
+            // 1e-8).
+            let settings = NewtonSettings {
+                tolerance_m_s: 1e-9,
+                ..NewtonSettings::default()
+            };
             let sol = p.solve(&settings);
             proptest::prop_assert!(sol.converged, "{sol:?}");
             // Independently of the solver's own stop: f − ½‖x‖²_M is convex, so the distance to the
@@ -1594,6 +1648,202 @@ mod tests {
         let mut p = p;
         let sol = p.solve(&NewtonSettings::default());
         assert!(sol.converged && sol.iterations <= 20, "{sol:?}");
+    }
+
+    /// A case whose gradient bound cannot reach 1e-10 m/s in f64 (3 of 200 000 drawn from the
+    /// proptest's ranges): from iteration 8 Newton moves the velocities by an ulp or two and the
+    /// bound stays between 1.06e-10 and 1.27e-10, its rounding floor (from the stiff stick terms:
+    /// rigidity·h·ε·|u| over the sheet's inertia). The solve must stop there rather than run out its
+    /// iterations, and must not call it converged.
+    #[test]
+    fn a_solve_at_its_rounding_floor_stops_and_says_so() {
+        let v = [
+            0.10738304884743455,
+            -0.176509080849126,
+            -0.14610111749780108,
+            0.08114778747172302,
+            -0.12758758670675335,
+            0.10923395174156797,
+            -4.994771106161484,
+            5.6564275949266465,
+        ];
+        let points = [
+            (
+                -0.009909652647230913,
+                -0.05389042365128216,
+                1.7932304964337276,
+            ),
+            (
+                -0.07503705910731458,
+                0.02226831777059006,
+                1.6413809775962216,
+            ),
+            (
+                0.03999588827787118,
+                -0.06899723002583256,
+                1.0020937812149981,
+            ),
+            (0.016635282243480543, 0.05001675094010377, 0.457564508133842),
+            (
+                -0.02349180787237451,
+                -0.0541688001696852,
+                0.24071367442010017,
+            ),
+            (
+                -0.08936339812537973,
+                -0.05378141814609592,
+                1.077304106704228,
+            ),
+            (
+                -0.04001173703715904,
+                -0.05959799012252753,
+                1.590921650201287,
+            ),
+        ];
+        let cmd = [-12.743100604376934, 2.6990307372588553];
+        let (mut p, _) = two_bodies(&v, &points, &cmd);
+        let tight = NewtonSettings {
+            tolerance_m_s: 1e-10,
+            max_iterations: 50,
+        };
+        let sol = p.solve(&tight);
+        assert!(!sol.converged && sol.iterations < 20, "{sol:?}");
+        let g = p.gradient(&sol.x);
+        let floor = p.distance_bound(&g);
+        assert!(floor > 1e-10 && floor < 1e-9, "{floor:e}");
+        // A tolerance above the floor converges, to the same velocities within it.
+        let loose = NewtonSettings {
+            tolerance_m_s: 1e-9,
+            ..tight
+        };
+        let sol2 = p.solve(&loose);
+        assert!(sol2.converged && sol2.iterations <= 12, "{sol2:?}");
+        for i in 0..8 {
+            assert!((sol.x[i] - sol2.x[i]).abs() < 1e-8, "variable {i}");
+        }
+    }
+
+    /// Two saved proptest cases in which a robot–sheet contact's slip swings about zero, shrinking by
+    /// a few per cent a swing, until it sticks: 58 and 142 Newton iterations with the exact Hessian
+    /// (the plant stops at 50), 12 and 9 with swung contacts marked (`Problem::mark_reversed`).
+    #[test]
+    fn a_slip_swinging_about_zero_converges_in_few_iterations() {
+        let cases = [
+            (
+                [
+                    -0.1889142262624803,
+                    0.19851830407440807,
+                    -0.13664677291729826,
+                    0.08965500479586254,
+                    -0.048539977675292584,
+                    -0.10414416837807289,
+                    -0.04888574230394808 * 50.0,
+                    0.1554871596790791 * 50.0,
+                ],
+                [
+                    (
+                        -0.09266968153157072,
+                        -0.03903924884048279,
+                        0.9808953248440413,
+                    ),
+                    (-0.03873529460237834, 0.07427133390054551, 1.311044740313436),
+                    (0.0, 0.0, 1.4066621229338045),
+                    (
+                        0.09575311263752666,
+                        -0.02995996712228291,
+                        0.5344353010156292,
+                    ),
+                    (0.0729927977690968, -0.0310080933686244, 1.5940558360690853),
+                    (-0.09022749911624073, 0.0, 1.4279026234201893),
+                    (0.06165891897457469, 0.06146523687208155, 1.4891073083482718),
+                ],
+                [-15.50274463042297, 5.858488394379524],
+            ),
+            (
+                [
+                    0.06017691502500461,
+                    0.06964701127366058,
+                    0.05562458113329064,
+                    -0.1588061427405778,
+                    0.15265379670613977,
+                    0.14469819672817003,
+                    -0.0866268324129286 * 50.0,
+                    0.15310102881065468 * 50.0,
+                ],
+                [
+                    (
+                        -0.010053020831112881,
+                        0.08425492381613442,
+                        1.7170108345894604,
+                    ),
+                    (0.04002324961874632, 0.03686554196095126, 1.3330368651717832),
+                    (
+                        -0.05386854897065805,
+                        -0.050868655252237806,
+                        0.12290892584653022,
+                    ),
+                    (
+                        -0.035662862764952015,
+                        0.048181475045028684,
+                        0.9295777611405649,
+                    ),
+                    (
+                        -0.06405054403534492,
+                        0.020326604005744143,
+                        0.1646627506204134,
+                    ),
+                    (
+                        0.08969566775907785,
+                        -0.05913934514809505,
+                        1.8496181089671717,
+                    ),
+                    (0.0949433533858745, -0.08031202283681647, 0.5665344701257673),
+                ],
+                [-12.892486050014943, -0.6779669851546425],
+            ),
+        ];
+        for (i, (v, points, cmd)) in cases.iter().enumerate() {
+            let (mut p, _) = two_bodies(v, points, cmd);
+            let sol = p.solve(&NewtonSettings::default());
+            assert!(sol.converged && sol.iterations <= 15, "case {i}: {sol:?}");
+        }
+    }
+
+    /// 20 000 problems drawn (from a fixed seed) from the proptest's ranges all converge to 1e-9 m/s,
+    /// none in more than 25 Newton iterations, 6.99 on average. With the exact Hessian throughout the
+    /// mean is 7.57 (and the worst 21; 37 in 200 000, against 21 with the mark).
+    #[test]
+    fn drawn_problems_converge_in_few_iterations() {
+        let mut seed = 1u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let settings = NewtonSettings {
+            tolerance_m_s: 1e-9,
+            ..NewtonSettings::default()
+        };
+        let (n, mut total, mut worst) = (20_000, 0, 0);
+        for case in 0..n {
+            let mut v: Vec<f64> = (0..8).map(|_| 0.4 * next() - 0.2).collect();
+            v[6] *= 50.0;
+            v[7] *= 50.0;
+            let m = 3 + (next() * 6.0) as usize;
+            let points: Vec<(f64, f64, f64)> = (0..m)
+                .map(|_| (0.2 * next() - 0.1, 0.2 * next() - 0.1, 2.0 * next()))
+                .collect();
+            let cmd = [40.0 * next() - 20.0, 40.0 * next() - 20.0];
+            let (mut p, _) = two_bodies(&v, &points, &cmd);
+            let sol = p.solve(&settings);
+            assert!(sol.converged, "case {case}: {sol:?}");
+            total += sol.iterations;
+            worst = worst.max(sol.iterations);
+        }
+        let mean = total as f64 / n as f64;
+        eprintln!("mean {mean:.3}, worst {worst}");
+        assert!(worst <= 25 && mean < 7.3, "mean {mean:.2}, worst {worst}");
     }
 
     /// A heavy and a light body (robot and sheet) and two spins; contacts robot–sheet (through a spin),
