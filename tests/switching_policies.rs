@@ -5,7 +5,7 @@ use std::path::Path;
 
 use mobipulator::batch::draw_trial;
 use mobipulator::control::{
-    Controller, Failure, PlannerOutcome, Predictor, StartGrid, StartSearch, SwitchingPolicy,
+    Controller, Event, Failure, PlannerOutcome, Predictor, StartGrid, StartSearch, SwitchingPolicy,
 };
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
@@ -1286,4 +1286,51 @@ fn a_benchmark_path_completes_only_with_the_pivot_searches_bounded_by_the_time_l
         "no plan from a search bounded by the time left"
     );
     assert_escape_steps_in_h(&rows);
+}
+
+#[test]
+fn a_switching_point_s_row_names_the_plan_its_escape_starts_with() {
+    // Benchmark trial 3 on the ideal model: its escapes start with a sequence or a pivot plan at
+    // the step that sees the switching point. That step's row books both, `switch_…;pivot_plan_n`
+    // (it used to keep only the switching point), and the run's events hold the plan right after
+    // the switching point, at the same time.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 3);
+    let sc = sc.unwrap();
+    let (s, rows) = simulate(&sc);
+    let both = |r: &&TrajectoryRow| {
+        let mut labels = r.event.split(';');
+        labels.next().is_some_and(|e| e.starts_with("switch_"))
+            && labels.any(|e| e.starts_with("pivot_plan_") || e.starts_with("sequence_"))
+    };
+    let at_switch = rows.iter().filter(both).count();
+    assert!(at_switch >= 2, "{:?}", events_of(&rows));
+    let pairs = s
+        .events
+        .windows(2)
+        .filter(|w| {
+            matches!(w[0].1, Event::SwitchingPoint { .. })
+                && matches!(w[1].1, Event::PivotPlan { .. } | Event::Sequence { .. })
+                && w[0].0 == w[1].0
+        })
+        .count();
+    assert_eq!(pairs, at_switch, "{:?}", s.events);
+    // Every plan the rows name is one of the run's events.
+    let plans_in_rows = rows
+        .iter()
+        .flat_map(|r| r.event.split(';'))
+        .filter(|e| e.starts_with("pivot_plan_"))
+        .count();
+    let plans = s
+        .events
+        .iter()
+        .filter(|(_, e)| matches!(e, Event::PivotPlan { .. }))
+        .count();
+    assert_eq!(plans_in_rows, plans);
+}
+
+fn events_of(rows: &[TrajectoryRow]) -> Vec<&str> {
+    rows.iter()
+        .filter(|r| !r.event.is_empty())
+        .map(|r| r.event.as_str())
+        .collect()
 }

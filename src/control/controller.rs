@@ -498,12 +498,50 @@ pub(crate) struct Command {
     /// The path segment this step runs on.
     pub(crate) segment: usize,
     pub(crate) phase: Phase,
-    pub(crate) event: Option<Event>,
+    /// What happened in this step, in order.
+    pub(crate) events: Events,
+}
+
+/// The events of one control step, in the order they happened: at most three (the ideal model
+/// leaving H; a switching point; the decision its escape starts with, or what a running plan or
+/// repetition reached).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Events([Option<Event>; 3]);
+
+impl Events {
+    /// Books `e` after the others (a fourth replaces the third: no step books more than three).
+    pub(crate) fn push(&mut self, e: Event) {
+        let slot = self.0.iter().position(Option::is_none).unwrap_or(2);
+        self.0[slot] = Some(e);
+    }
+
+    /// Books each of `more` in turn.
+    pub(crate) fn extend(&mut self, more: impl IntoIterator<Item = Event>) {
+        for e in more {
+            self.push(e);
+        }
+    }
+
+    /// The events in order.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = Event> + '_ {
+        self.0.iter().flatten().copied()
+    }
+
+    /// The last event booked: a stop's reason (`EscapeFailed`, `PathRefused`, `Completed`).
+    pub(crate) fn last(&self) -> Option<Event> {
+        self.iter().last()
+    }
+
+    /// The events' labels joined by `;` (empty when none), as the trajectory's `event` column
+    /// holds them.
+    pub(crate) fn label(&self) -> String {
+        self.iter().map(|e| e.label()).collect::<Vec<_>>().join(";")
+    }
 }
 
 impl Command {
     /// All wheels at rest at path parameter `s`, held for no time.
-    pub(crate) fn stopped(s: f64, phase: Phase, event: Option<Event>) -> Self {
+    pub(crate) fn stopped(s: f64, phase: Phase, events: Events) -> Self {
         Self {
             s,
             beta: 0.0,
@@ -513,7 +551,7 @@ impl Command {
             duration: 0.0,
             segment: 0,
             phase,
-            event,
+            events,
         }
     }
 }
@@ -1716,15 +1754,15 @@ impl Controller {
         let dt = self.params.control_period_s;
         let s_now = self.s;
         let seg = self.region.segment(&m.shape);
-        let mut event = None;
+        let mut events = Events::default();
         if seg.is_none() && !self.outside {
-            event = Some(Event::LeftRegion);
+            events.push(Event::LeftRegion);
         }
         self.outside = seg.is_none();
 
         let (beta, target) = match self.phase {
             Phase::Done | Phase::Stuck => {
-                return Command::stopped(s_now, self.phase, event);
+                return Command::stopped(s_now, self.phase, events);
             }
             Phase::Tracking => {
                 if !self.path_checked {
@@ -1732,18 +1770,16 @@ impl Controller {
                     // A path no controller completes is refused before anything runs.
                     if let Err(proof) = Oracle::new(&self.region, 0.0).check(&self.path) {
                         self.phase = Phase::Stuck;
-                        return Command::stopped(
-                            s_now,
-                            self.phase,
-                            Some(Event::PathRefused {
-                                failure: proof.failure(),
-                            }),
-                        );
+                        events.push(Event::PathRefused {
+                            failure: proof.failure(),
+                        });
+                        return Command::stopped(s_now, self.phase, events);
                     }
                 }
                 if self.s >= 1.0 {
                     self.phase = Phase::Done;
-                    return Command::stopped(s_now, self.phase, Some(Event::Completed));
+                    events.push(Event::Completed);
+                    return Command::stopped(s_now, self.phase, events);
                 }
                 let mut policy = self.params.alpha_policy;
                 if seg.is_some() {
@@ -1806,15 +1842,19 @@ impl Controller {
                         let out_of_time = !self.ends_in_time(0.0, self.s, 1.0);
                         let given_up = if out_of_time {
                             Some(Failure::RepetitionBudget)
-                        } else if self.turn_setup(&mut b, m.shape).is_some()
-                            || (self.plans_first(&b)
-                                && self.try_sequence(&mut b, m.shape).is_some())
-                        {
-                            event = Some(Event::SwitchingPoint {
+                        } else if let Some(first) = self.turn_setup(&mut b, m.shape).or_else(|| {
+                            if self.plans_first(&b) {
+                                self.try_sequence(&mut b, m.shape)
+                            } else {
+                                None
+                            }
+                        }) {
+                            events.push(Event::SwitchingPoint {
                                 kind,
                                 s: self.s,
                                 pattern: b.pattern,
                             });
+                            events.push(first);
                             self.bracket = Some(b);
                             None
                         } else {
@@ -1824,54 +1864,63 @@ impl Controller {
                                 }
                                 Ok(plan) => {
                                     b.predicted = self.predicted_end(m.shape, plan);
-                                    let first = self.start_plan(&mut b, plan);
-                                    event = Some(match first {
+                                    // A first repetition is the switching point's pattern; any
+                                    // other first decision (an approach, a pivot plan, a
+                                    // sequence) is booked after it.
+                                    match self.start_plan(&mut b, plan) {
                                         Event::Repetition { pattern, .. } => {
-                                            Event::SwitchingPoint {
+                                            events.push(Event::SwitchingPoint {
                                                 kind,
                                                 s: self.s,
                                                 pattern,
-                                            }
+                                            })
                                         }
-                                        _ => Event::SwitchingPoint {
+                                        first => {
+                                            events.push(Event::SwitchingPoint {
+                                                kind,
+                                                s: self.s,
+                                                pattern: b.pattern,
+                                            });
+                                            events.push(first);
+                                        }
+                                    }
+                                    self.bracket = Some(b);
+                                    None
+                                }
+                                Err(()) => match self
+                                    .try_sequence(&mut b, m.shape)
+                                    .or_else(|| self.try_partial(&mut b, m.shape))
+                                {
+                                    Some(first) => {
+                                        events.push(Event::SwitchingPoint {
                                             kind,
                                             s: self.s,
                                             pattern: b.pattern,
-                                        },
-                                    });
-                                    self.bracket = Some(b);
-                                    None
-                                }
-                                Err(())
-                                    if self.try_sequence(&mut b, m.shape).is_some()
-                                        || self.try_partial(&mut b, m.shape).is_some() =>
-                                {
-                                    event = Some(Event::SwitchingPoint {
-                                        kind,
-                                        s: self.s,
-                                        pattern: b.pattern,
-                                    });
-                                    self.bracket = Some(b);
-                                    None
-                                }
-                                Err(()) => Some(self.failure(&b, self.s)),
+                                        });
+                                        events.push(first);
+                                        self.bracket = Some(b);
+                                        None
+                                    }
+                                    None => Some(self.failure(&b, self.s)),
+                                },
                             }
                         };
                         if let Some(failure) = given_up {
                             self.phase = Phase::Stuck;
-                            let e = Some(Event::EscapeFailed {
+                            let e = Event::EscapeFailed {
                                 kind,
                                 repetitions: 0,
                                 failure,
-                            });
-                            self.record_give_up(Some(b), s_now, &e);
-                            return Command::stopped(s_now, self.phase, e);
+                            };
+                            self.record_give_up(Some(b), s_now, &Some(e));
+                            events.push(e);
+                            return Command::stopped(s_now, self.phase, events);
                         }
                         self.half_target()
                     }
                     Some(_) => match self.plan_ahead(m.shape) {
                         Some(e) => {
-                            event = Some(e);
+                            events.push(e);
                             self.half_target()
                         }
                         None => (1.0, policy),
@@ -1882,24 +1931,24 @@ impl Controller {
             Phase::BracketBack | Phase::BracketForward | Phase::Approach => {
                 if self.pivot.is_some() {
                     match self.pivot_step(m, seg.is_some()) {
-                        Ok(e) => event = e.or(event),
+                        Ok(e) => events.extend(e),
                         Err(e) => {
                             self.phase = Phase::Stuck;
-                            let e = Some(e);
-                            self.record_give_up(None, s_now, &e);
-                            return Command::stopped(s_now, self.phase, e);
+                            self.record_give_up(None, s_now, &Some(e));
+                            events.push(e);
+                            return Command::stopped(s_now, self.phase, events);
                         }
                     }
                     // The plan may have ended in a decision that starts a repetition or a sequence.
                     self.half_target()
                 } else if self.sequence.is_some() {
                     match self.sequence_step(m, seg.is_some()) {
-                        Ok(e) => event = e.or(event),
+                        Ok(e) => events.extend(e),
                         Err(e) => {
                             self.phase = Phase::Stuck;
-                            let e = Some(e);
-                            self.record_give_up(None, s_now, &e);
-                            return Command::stopped(s_now, self.phase, e);
+                            self.record_give_up(None, s_now, &Some(e));
+                            events.push(e);
+                            return Command::stopped(s_now, self.phase, events);
                         }
                     }
                     // The sequence may have ended in a decision that starts a repetition.
@@ -1927,13 +1976,12 @@ impl Controller {
                             }
                             let b = *b;
                             match self.next_decision(b, m, seg.is_some(), repeated) {
-                                Ok(Some(e)) => event = Some(e),
-                                Ok(None) => {}
+                                Ok(e) => events.extend(e),
                                 Err(e) => {
                                     self.phase = Phase::Stuck;
-                                    let e = Some(e);
-                                    self.record_give_up(None, s_now, &e);
-                                    return Command::stopped(s_now, self.phase, e);
+                                    self.record_give_up(None, s_now, &Some(e));
+                                    events.push(e);
+                                    return Command::stopped(s_now, self.phase, events);
                                 }
                             }
                         }
@@ -2007,7 +2055,7 @@ impl Controller {
             duration,
             segment,
             phase: self.phase,
-            event,
+            events,
         }
     }
 

@@ -15,7 +15,7 @@ pub(crate) mod start;
 mod tube;
 mod validate;
 
-pub(crate) use controller::{Command, Measurement, Phase};
+pub(crate) use controller::{Command, Events, Measurement, Phase};
 pub use controller::{
     Controller, ControllerParams, Event, GiveUpReport, Pattern, PivotTuning, PlanAhead,
     PlannerOutcome, TubeReport,

@@ -10,7 +10,7 @@
 //!
 //! Not here: open loop (`open_loop`).
 
-use crate::control::{Command, Controller, Measurement, Phase};
+use crate::control::{Command, Controller, Events, Measurement, Phase};
 use crate::model::Region;
 use crate::plant::kinematic::KinematicPlant;
 use crate::plant::{Plant, PlantError};
@@ -132,7 +132,7 @@ pub(crate) fn run<P: Plant>(
                         s: cmd.s,
                         cmd: &cmd,
                         omega: cmd.omega,
-                        events: cmd.event.map(|e| e.label()).unwrap_or_default(),
+                        events: cmd.events.label(),
                         losses: &losses,
                         first_loss: plant.first_loss(),
                         contacts: plant.wheel_contacts(),
@@ -184,7 +184,7 @@ pub(crate) fn run<P: Plant>(
                     None => (s_now, phase_now),
                 };
                 // Before the first frame nothing was commanded: the wheels stand still.
-                let shown = cmd.unwrap_or_else(|| Command::stopped(s, phase, None));
+                let shown = cmd.unwrap_or_else(|| Command::stopped(s, phase, Events::default()));
                 let losses = plant.current_losses();
                 on_row(row(
                     RowInput {

@@ -178,7 +178,7 @@ impl RunSummary {
     /// Books one controller step at time `t` on `shape` (the shape the controller saw).
     fn note(&mut self, t: f64, cmd: &Command, region: &Region, shape: &crate::model::Pose2) {
         self.controller_steps += 1;
-        if let Some(e) = cmd.event {
+        for e in cmd.events.iter() {
             match e {
                 Event::SwitchingPoint { .. } => self.switching_points += 1,
                 Event::Escaped { repetitions, .. } | Event::EscapeFailed { repetitions, .. } => {
@@ -200,7 +200,7 @@ impl RunSummary {
     fn finished(cmd: &Command) -> Option<Outcome> {
         match cmd.phase {
             Phase::Done => Some(Outcome::Completed),
-            Phase::Stuck => Some(Outcome::Stuck(match cmd.event {
+            Phase::Stuck => Some(Outcome::Stuck(match cmd.events.last() {
                 Some(Event::EscapeFailed { failure, .. } | Event::PathRefused { failure }) => {
                     failure
                 }

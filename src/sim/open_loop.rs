@@ -9,7 +9,7 @@
 //!
 //! Not here: closed loop (`closed_loop`).
 
-use crate::control::{Command, Controller, Phase};
+use crate::control::{Command, Controller, Events, Phase};
 use crate::model::{Pose2, Region};
 use crate::plant::{KinematicPlant, Plant, PlantError};
 use crate::sensing::Camera;
@@ -124,7 +124,7 @@ pub(crate) fn replay<P: Plant>(
     let t_path = path.duration();
     let mut events = String::new();
     let mut next_command = 0;
-    let idle = Command::stopped(0.0, Phase::Tracking, None);
+    let idle = Command::stopped(0.0, Phase::Tracking, Events::default());
     let mut log = |plant: &P,
                    camera: &mut Camera,
                    events: &mut String,
@@ -163,7 +163,7 @@ pub(crate) fn replay<P: Plant>(
     for piece in &rec.pieces {
         // Events of the commands that started by now.
         while next_command <= piece.command {
-            if let Some(e) = rec.commands[next_command].cmd.event {
+            for e in rec.commands[next_command].cmd.events.iter() {
                 if !events.is_empty() {
                     events.push(';');
                 }

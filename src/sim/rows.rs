@@ -140,7 +140,7 @@ pub(crate) fn ideal_row(
             s: cmd.s,
             cmd,
             omega: cmd.omega,
-            events: cmd.event.map(|e| e.label()).unwrap_or_default(),
+            events: cmd.events.label(),
             losses: &losses,
             first_loss: None,
             contacts: None,
