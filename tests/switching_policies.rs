@@ -1334,3 +1334,27 @@ fn events_of(rows: &[TrajectoryRow]) -> Vec<&str> {
         .map(|r| r.event.as_str())
         .collect()
 }
+
+#[test]
+fn a_benchmark_path_completes_only_from_a_start_past_the_eighth_distinct_candidate() {
+    // Benchmark trial 58 (batch seed 1): tracking alone meets a switching point from every
+    // candidate start, and the full controller completes from none of the best eight distinct
+    // ones; `start.auto` (24 controller runs by default) finds one further down the ranking.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 58);
+    let sc = sc.unwrap();
+    assert_eq!(sc.file.start.auto_controller_runs, 24);
+    let (s, rows) = simulate(&sc);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(s.switching_points >= 1);
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    let mut eight = sc.clone();
+    eight.file.start.auto_controller_runs = 8;
+    let eight = Scenario::rebuild(eight).unwrap_or_else(|e| panic!("{e}"));
+    assert_ne!(eight.start_shape, sc.start_shape);
+    let (s, _) = simulate(&eight);
+    assert!(
+        matches!(s.outcome, Outcome::Stuck(_)),
+        "with eight controller runs: {:?}",
+        s.outcome
+    );
+}

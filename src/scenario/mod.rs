@@ -826,8 +826,11 @@ impl Scenario {
 }
 
 /// The default of `start.auto_controller_runs`. Measured on `scenarios/bench/random_paths.toml`
-/// (README): 8 take the first 100 paths from 37 to 41 completed under the default policy.
-pub(crate) const AUTO_START_CONTROLLER_RUNS: u32 = 8;
+/// (README): 8 took the first 100 paths from 37 to 41 completed under the default policy (before
+/// the pivot planner); on the present controller 24 take them from 71 to 76 (trials 4, 12, 18, 58
+/// and 94), at three times the start search's cost on a path from which none of the first eight
+/// completes.
+pub(crate) const AUTO_START_CONTROLLER_RUNS: u32 = 24;
 
 /// The first of up to `tries` [`distinct`](crate::control::distinct) candidates (ranked, best
 /// first) from which the full controller, escapes included, completes the path on the ideal model,
