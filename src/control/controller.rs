@@ -502,17 +502,21 @@ pub(crate) struct Command {
     pub(crate) events: Events,
 }
 
-/// The events of one control step, in the order they happened: at most three (the ideal model
-/// leaving H; a switching point; the decision its escape starts with, or what a running plan or
-/// repetition reached).
+/// The events of one control step, in the order they happened. Two at most in practice: the ideal
+/// model leaving H and what the step then did, or a switching point and the decision its escape
+/// starts with (a switching point is only declared inside H); room is kept for three.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Events([Option<Event>; 3]);
 
 impl Events {
-    /// Books `e` after the others (a fourth replaces the third: no step books more than three).
+    /// Books `e` after the others (a fourth would replace the third; no step books more than two).
     pub(crate) fn push(&mut self, e: Event) {
-        let slot = self.0.iter().position(Option::is_none).unwrap_or(2);
-        self.0[slot] = Some(e);
+        let slot = self.0.iter().position(Option::is_none);
+        debug_assert!(
+            slot.is_some(),
+            "a fourth event in one step: {self:?}, {e:?}"
+        );
+        self.0[slot.unwrap_or(2)] = Some(e);
     }
 
     /// Books each of `more` in turn.
@@ -1637,7 +1641,7 @@ impl Controller {
     /// any pinch (`any`), the sequence search and the pivot planner run at once for it, from here. What they find starts as the escape of a switching
     /// point (its event is returned); where they find nothing, tracking goes on and the look-ahead
     /// declares the switching point when it comes.
-    fn plan_ahead(&mut self, shape: Pose2) -> Option<Event> {
+    fn plan_ahead(&mut self, shape: Pose2) -> Option<[Event; 2]> {
         if !(self.params.plan_ahead != PlanAhead::Off
             && self.params.pivot_planner
             && self.params.switching_policy == SwitchingPolicy::Search)
@@ -1697,13 +1701,16 @@ impl Controller {
         {
             return None;
         }
-        self.try_sequence(&mut b, shape)?;
+        let first = self.try_sequence(&mut b, shape)?;
         self.bracket = Some(b);
-        Some(Event::SwitchingPoint {
-            kind,
-            s: self.s,
-            pattern: b.pattern,
-        })
+        Some([
+            Event::SwitchingPoint {
+                kind,
+                s: self.s,
+                pattern: b.pattern,
+            },
+            first,
+        ])
     }
 
     /// Why the switching point `b` is given up: the run's time (an escape was found that would not
@@ -1920,7 +1927,7 @@ impl Controller {
                     }
                     Some(_) => match self.plan_ahead(m.shape) {
                         Some(e) => {
-                            events.push(e);
+                            events.extend(e);
                             self.half_target()
                         }
                         None => (1.0, policy),

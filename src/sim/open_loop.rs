@@ -184,14 +184,16 @@ pub(crate) fn replay<P: Plant>(
             return Ok(true);
         }
     }
-    // The command that ended the run was never advanced: its event (completed, stuck) is the
-    // summary's last.
+    // The command that ended the run was never advanced: its events (completed or stuck, after
+    // leaving H when it did) are booked here.
     if matches!(rec.summary.outcome, Outcome::Completed | Outcome::Stuck(_)) {
-        if let Some((_, e)) = rec.summary.events.last() {
-            if !events.is_empty() {
-                events.push(';');
+        if let Some(last) = rec.last {
+            for e in last.events.iter() {
+                if !events.is_empty() {
+                    events.push(';');
+                }
+                events.push_str(&e.label());
             }
-            events.push_str(&e.label());
         }
     }
     log(plant, camera, &mut events, None, true);

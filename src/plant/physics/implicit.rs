@@ -45,9 +45,9 @@ use nalgebra::Vector2;
 /// let Newton zigzag between two directions with steps of 1e-5 on hard problems (a proptest case).
 pub(crate) const LINE_SEARCH_SLOPE: f64 = 1e-10;
 
-/// A Newton iteration that moves every velocity by at most this many units of its last place ends the
-/// solve: it is at the rounding floor of the gradient bound (converged only if that floor is within
-/// the tolerance).
+/// A Newton step of at most this many units of the last place of every velocity ends the solve: it
+/// is at the rounding floor of the gradient bound (converged only if that floor is within the
+/// tolerance).
 const STALL_ULPS: f64 = 4.0;
 
 /// Most unknowns a problem can have: two bodies (3 each) and four wheel spins.
@@ -501,8 +501,8 @@ pub(crate) struct ContactOutcome {
 /// How a solve stops.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct NewtonSettings {
-    /// Converged when the last Newton step moved no velocity by more than this (m/s; angular and spin
-    /// velocities count through `ProblemBuilder::scale`).
+    /// Converged when the gradient proves the velocities within this of the minimiser (m/s; angular
+    /// and spin velocities count through their scale; [`Problem::solve`]).
     pub(crate) tolerance_m_s: f64,
     /// Newton iterations at most.
     pub(crate) max_iterations: usize,
@@ -524,7 +524,8 @@ pub(crate) struct Solution {
     pub(crate) x: [f64; MAX_DOFS],
     /// Newton iterations taken.
     pub(crate) iterations: usize,
-    /// Whether the last step met the tolerance.
+    /// Whether the gradient bound met the tolerance (not when the solve ran out of iterations or
+    /// stopped at the bound's rounding floor).
     pub(crate) converged: bool,
 }
 
@@ -1032,10 +1033,11 @@ impl Problem {
         let mut hm = [[0.0; MAX_DOFS]; MAX_DOFS];
         let mut iterations = 0;
         let mut converged = false;
-        // Whether the last iteration moved no velocity by more than a few ulps: the gradient bound
-        // is then at its rounding floor (set by the stiffest sticking contacts, about
-        // rigidity·h·ε·|u| over a mass), and further iterations only hop between neighbouring
-        // floats.
+        // Whether the last iteration's Newton step was within a few ulps of the velocities in every
+        // one: the gradient bound is then at its rounding floor (set by the stiffest sticking
+        // contacts, about rigidity·h·ε·|u| over a mass), and further iterations only hop between
+        // neighbouring floats. (The step taken is not the test: a line search cut short where a
+        // contact enters its stiff zone moves little although the next step would go on.)
         let mut stalled = false;
         // The velocities at the iteration's start (after `mark_reversed`, which reads the last
         // iteration's).
@@ -1061,6 +1063,9 @@ impl Problem {
             if !cholesky_solve(&mut hm, &mut d, n) {
                 break;
             }
+            // A Newton step within a few ulps of x in every velocity: whatever the line search
+            // makes of it, the next iteration starts where this one did, to rounding.
+            stalled = (0..n).all(|i| d[i].abs() <= STALL_ULPS * f64::EPSILON * x[i].abs());
             let slope0: f64 = (0..n).map(|i| g[i] * d[i]).sum();
             if slope0 >= 0.0 || slope0.is_nan() {
                 // No descent direction although the bound is not met: rounding has the last word.
@@ -1084,10 +1089,6 @@ impl Problem {
                 }
                 self.gradient_into(&x, &mut g);
             }
-            stalled = (0..n).all(|i| {
-                (x[i] - previous[i]).abs()
-                    <= STALL_ULPS * f64::EPSILON * x[i].abs().max(previous[i].abs())
-            });
         }
         self.reversed.clear();
         Solution {
@@ -1711,7 +1712,7 @@ mod tests {
         let g = p.gradient(&sol.x);
         let floor = p.distance_bound(&g);
         assert!(floor > 1e-10 && floor < 1e-9, "{floor:e}");
-        // A tolerance above the floor converges, to the same velocities within it.
+        // A tolerance above the floor converges, to the same velocities (within 1e-8 in each).
         let loose = NewtonSettings {
             tolerance_m_s: 1e-9,
             ..tight

@@ -382,13 +382,15 @@ pub struct ImplicitParams {
     /// more (R trial 6, 0.13°) moves outside (`cargo bench --bench step_accuracy -- 20 --only closed
     /// --reject`; README).
     pub reject_event_steps: bool,
-    /// A step has converged when the last Newton step moved no velocity by more than this (m/s; yaw
-    /// rates and spins count at a lever of the body's size and the wheel's radius). 1e-8 m/s: over
+    /// A step has converged when its gradient proves the velocities within this of the step's
+    /// solution (m/s; yaw rates and spins count at a lever of the body's size and the wheel's
+    /// radius). 1e-8 m/s: over
     /// the longest step (20 ms) a position error of 2e-10 m, a thousandth of the tightest local
     /// error bound (`step_error_m`); on the perfect-robot hexagon 2.28 Newton iterations a step
     /// against 2.73 at 1e-10 m/s, the CI gate's trials succeeding as at 1e-10 m/s with path errors
-    /// within 4.3 µm of those. Range 1e-15–1e-3 m/s
-    /// (f64 resolves no finer; coarser is not converged).
+    /// within 4.3 µm of those. Range 1e-15–1e-3 m/s (coarser is not converged). Below about 1e-9
+    /// m/s some steps cannot prove it in f64 (the bound's rounding floor, about rigidity·h·ε·|u|
+    /// over a mass: 1e-10 m/s at 1 ms steps, more at longer ones) and count as unsettled.
     pub newton_tolerance_m_s: f64,
     /// Stick stiffness of the rigid friction contacts (1/s): the sheet on the desk, the O-rings with
     /// `oring.tangential = "rigid"`, and the drivetrains' threshold torque. A sticking contact is a
