@@ -1847,8 +1847,11 @@ impl Controller {
                         // decision's least time ([`Self::plan_in_time`]) and then the rest would
                         // not: it is given up as the budget spent (the budget is time).
                         let out_of_time = !self.ends_in_time(0.0, self.s, 1.0);
-                        let given_up = if out_of_time {
-                            Some(Failure::RepetitionBudget)
+                        // The escape's first decision (none when it is a first repetition, whose
+                        // pattern the switching point names), or why it is given up.
+                        let mut pattern = None;
+                        let started = if out_of_time {
+                            Err(Failure::RepetitionBudget)
                         } else if let Some(first) = self.turn_setup(&mut b, m.shape).or_else(|| {
                             if self.plans_first(&b) {
                                 self.try_sequence(&mut b, m.shape)
@@ -1856,72 +1859,50 @@ impl Controller {
                                 None
                             }
                         }) {
-                            events.push(Event::SwitchingPoint {
-                                kind,
-                                s: self.s,
-                                pattern: b.pattern,
-                            });
-                            events.push(first);
-                            self.bracket = Some(b);
-                            None
+                            Ok(Some(first))
                         } else {
                             match self.plan(m.shape, self.s, &b) {
                                 Ok(plan) if !self.plan_in_time(&plan) => {
-                                    Some(Failure::RepetitionBudget)
+                                    Err(Failure::RepetitionBudget)
                                 }
                                 Ok(plan) => {
                                     b.predicted = self.predicted_end(m.shape, plan);
-                                    // A first repetition is the switching point's pattern; any
-                                    // other first decision (an approach, a pivot plan, a
-                                    // sequence) is booked after it.
                                     match self.start_plan(&mut b, plan) {
-                                        Event::Repetition { pattern, .. } => {
-                                            events.push(Event::SwitchingPoint {
-                                                kind,
-                                                s: self.s,
-                                                pattern,
-                                            })
+                                        Event::Repetition { pattern: p, .. } => {
+                                            pattern = Some(p);
+                                            Ok(None)
                                         }
-                                        first => {
-                                            events.push(Event::SwitchingPoint {
-                                                kind,
-                                                s: self.s,
-                                                pattern: b.pattern,
-                                            });
-                                            events.push(first);
-                                        }
+                                        first => Ok(Some(first)),
                                     }
-                                    self.bracket = Some(b);
-                                    None
                                 }
-                                Err(()) => match self
+                                Err(()) => self
                                     .try_sequence(&mut b, m.shape)
                                     .or_else(|| self.try_partial(&mut b, m.shape))
-                                {
-                                    Some(first) => {
-                                        events.push(Event::SwitchingPoint {
-                                            kind,
-                                            s: self.s,
-                                            pattern: b.pattern,
-                                        });
-                                        events.push(first);
-                                        self.bracket = Some(b);
-                                        None
-                                    }
-                                    None => Some(self.failure(&b, self.s)),
-                                },
+                                    .map(Some)
+                                    .ok_or_else(|| self.failure(&b, self.s)),
                             }
                         };
-                        if let Some(failure) = given_up {
-                            self.phase = Phase::Stuck;
-                            let e = Event::EscapeFailed {
-                                kind,
-                                repetitions: 0,
-                                failure,
-                            };
-                            self.record_give_up(Some(b), s_now, &Some(e));
-                            events.push(e);
-                            return Command::stopped(s_now, self.phase, events);
+                        match started {
+                            Ok(first) => {
+                                events.push(Event::SwitchingPoint {
+                                    kind,
+                                    s: self.s,
+                                    pattern: pattern.unwrap_or(b.pattern),
+                                });
+                                events.extend(first);
+                                self.bracket = Some(b);
+                            }
+                            Err(failure) => {
+                                self.phase = Phase::Stuck;
+                                let e = Event::EscapeFailed {
+                                    kind,
+                                    repetitions: 0,
+                                    failure,
+                                };
+                                self.record_give_up(Some(b), s_now, &Some(e));
+                                events.push(e);
+                                return Command::stopped(s_now, self.phase, events);
+                            }
                         }
                         self.half_target()
                     }

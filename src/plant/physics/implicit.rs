@@ -927,8 +927,11 @@ impl Problem {
     /// 9 with the mark; `a_slip_swinging_about_zero_converges_in_few_iterations`).
     fn mark_reversed(&mut self, x: &[f64; MAX_DOFS], previous: &[f64; MAX_DOFS]) {
         self.reversed.clear();
-        for c in &self.contacts[..self.live] {
-            self.reversed.push(c.z(x).dot(&c.z(previous)) < 0.0);
+        // The deflections at x are the last gradient's when it was taken there (as it is in a solve).
+        let cached = self.is_evaluated_at(x);
+        for (k, c) in self.contacts[..self.live].iter().enumerate() {
+            let z = if cached { self.evaluated[k].z } else { c.z(x) };
+            self.reversed.push(z.dot(&c.z(previous)) < 0.0);
         }
     }
 
@@ -1553,13 +1556,8 @@ mod tests {
     fn the_unrolled_cholesky_solve_is_the_general_one_to_the_bit() {
         // Symmetric positive definite matrices of ten variables, of the spread of the plant's
         // (masses from 1e-4 to 0.3 plus stiff contact terms), and one that is not.
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = uniform(7);
+        let mut next = move || next() - 0.5;
         for case in 0..200 {
             let g: Vec<[f64; MAX_DOFS]> = (0..6)
                 .map(|_| std::array::from_fn(|_| next() * 10f64.powi(case % 5)))
@@ -1815,13 +1813,7 @@ mod tests {
     /// mean is 7.57 (and the worst 21; 37 in 200 000, against 21 with the mark).
     #[test]
     fn drawn_problems_converge_in_few_iterations() {
-        let mut seed = 1u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(1);
         let settings = NewtonSettings {
             tolerance_m_s: 1e-9,
             ..NewtonSettings::default()
@@ -1845,6 +1837,16 @@ mod tests {
         let mean = total as f64 / n as f64;
         eprintln!("mean {mean:.3}, worst {worst}");
         assert!(worst <= 25 && mean < 7.3, "mean {mean:.2}, worst {worst}");
+    }
+
+    /// Uniform numbers in [0, 1) from `seed` (a 64-bit linear congruential generator's top 53 bits).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
     }
 
     /// A heavy and a light body (robot and sheet) and two spins; contacts robot–sheet (through a spin),
