@@ -36,7 +36,8 @@
 //! runs only those searches, from each trial's path and the start its run took (no start search,
 //! no run), and prints what bounds the parking cycles from each start. `FALLBACK=n:step` sets
 //! `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (the second goal
-//! grid; `0:3.75` none), `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
+//! grid; `0:3.75` none), `DEEP=n:scale` `controller.pivot_deep_expansions` and
+//! `pivot_deep_cell_scale` (the deep search where both grids find nothing; `0:2` none), `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
 //! limit (`simulation.max_duration_s`, from its default 3T + 2δt·max_repetitions) by k: which
@@ -129,6 +130,8 @@ fn main() {
     let goal_grid: Option<(u32, f64)> = env_pair("GOALS");
     // FALLBACK=n:step: `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg`.
     let fallback: Option<(u32, f64)> = env_pair("FALLBACK");
+    // DEEP=n:scale: `controller.pivot_deep_expansions` and `pivot_deep_cell_scale`.
+    let deep: Option<(u32, f64)> = env_pair("DEEP");
     // SHORTEN=n: `controller.pivot_shorten_joins`.
     let shorten: Option<u32> = env_parsed("SHORTEN");
     // EXTREME=n: `controller.pivot_cycle_extreme_steps`.
@@ -287,6 +290,7 @@ fn main() {
             || after.is_some()
             || goal_grid.is_some()
             || fallback.is_some()
+            || deep.is_some()
             || extreme.is_some()
             || shorten.is_some()
             || cells.is_some()
@@ -360,6 +364,10 @@ fn main() {
             }
             if let Some(n) = shorten {
                 sc.file.controller.pivot_shorten_joins = n;
+            }
+            if let Some((n, scale)) = deep {
+                sc.file.controller.pivot_deep_expansions = n;
+                sc.file.controller.pivot_deep_cell_scale = scale;
             }
             if let Some((n, step)) = fallback {
                 sc.file.controller.pivot_fallback_goal_offsets = n;
@@ -497,6 +505,10 @@ fn main() {
                     if r.found { "found" } else { "none" },
                     if r.repeated {
                         " (not run again)"
+                    } else if r.deep && r.fallback {
+                        " in the deep search, on the second grid"
+                    } else if r.deep {
+                        " in the deep search"
                     } else if r.fallback {
                         " on the second grid"
                     } else {

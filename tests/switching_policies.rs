@@ -135,6 +135,20 @@ fn paper_repetition_is_eq_18_at_q() {
     check_eq_18("switch_q");
 }
 
+/// `sc` as the tests of the escapes' other mechanisms were measured: without the deep search
+/// (`pivot_deep_expansions = 0`) and with the budgets before it (50 repetitions, the run's limit
+/// 3T + 2δt·50), its start searched again so. With the deep search, several of their paths
+/// complete without the mechanism too.
+fn without_the_deep_search(mut sc: Scenario) -> Scenario {
+    sc.file.controller.pivot_deep_expansions = 0;
+    sc.file.controller.max_repetitions = 50;
+    if sc.file.simulation.max_duration_s == 0.0 {
+        sc.file.simulation.max_duration_s =
+            3.0 * sc.path.duration() + 2.0 * sc.file.controller.bracket_dt_s * 50.0;
+    }
+    Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn benchmark() -> Template {
     Template::load(&root().join("scenarios/bench/random_paths.toml"))
         .unwrap_or_else(|e| panic!("{e}"))
@@ -412,7 +426,7 @@ fn the_auto_start_takes_a_start_the_full_controller_completes_from() {
     // start, and the escapes from the start it ranks best give up; from a distinct candidate further
     // down they succeed, and `start.auto` finds it by running the controller on the ideal model.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 35);
-    let sc = sc.unwrap();
+    let sc = without_the_deep_search(sc.unwrap());
     let (s, rows) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
     assert!(s.switching_points >= 1);
@@ -487,7 +501,7 @@ fn the_replacement_search_keeps_the_model_in_h_and_reports_how_near_it_got() {
     let (_, sc, _) = draw_trial(&benchmark(), 1, 2);
     let mut sc = sc.unwrap();
     sc.file.start.auto_controller_runs = 0;
-    let mut sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
+    let mut sc = without_the_deep_search(sc);
     sc.file.controller.replacement_search = true;
     let once = || {
         let mut controller = sc.controller();
@@ -854,7 +868,8 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 /// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
 /// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
 /// switching point, a 3360 s run): 2304 s and 22 switching points measured, every escape step in
-/// H. With the default budgets the same run gives up in the second turn.
+/// H. With the default budgets (the deep search included) the same run gives up at the end of
+/// the third side (s = 0.450 measured; in the second turn before the deep search).
 #[test]
 fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_with_the_defaults() {
     let sc = scenario("hexagon_centre");
@@ -869,7 +884,7 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_wit
     );
     assert_escape_steps_in_h(&rows);
     let run_s = rows.last().unwrap().t;
-    // Longer than the default limit (3T + 2δt·50 = 840 s): the budgets are what it needs.
+    // Longer than the default limit before the deep search (3T + 2δt·50 = 840 s).
     assert!(run_s > 3.0 * sc.path.duration() + 300.0, "{run_s} s");
 
     let plain = hexagon_centre_with_default_budgets();
@@ -879,10 +894,11 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_wit
         "{:?}",
         summary.outcome
     );
-    // The second turn: from 16/54 to 18/54 of the path (sides of 23⅓ s, turns of 6⅔ s).
+    // Past the second turn (16/54 to 18/54 of the path; sides of 23⅓ s, turns of 6⅔ s), before
+    // the third turn's end (27/54).
     let s_end = rows.last().unwrap().s;
     assert!(
-        (16.0 / 54.0..18.0 / 54.0).contains(&s_end),
+        (18.0 / 54.0..27.0 / 54.0).contains(&s_end),
         "stopped at s = {s_end}"
     );
 }
@@ -1009,7 +1025,7 @@ fn benchmark_trial_89_ends_repetition_budget_before_its_time_limit() {
     // As measured: a pivot plan's slides on the tracking servo. With their own servo (the
     // default) its plans are shorter and it completes.
     sc.file.controller.pivot_slide_rate_per_s = 0.0;
-    let sc = Scenario::rebuild(sc).unwrap();
+    let sc = without_the_deep_search(sc);
     let (s, _) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Stuck(Failure::RepetitionBudget));
     assert!(s.duration < sc.max_duration(), "{} s", s.duration);
@@ -1034,7 +1050,7 @@ fn a_benchmark_path_completes_only_when_the_planners_run_first_at_a_pinch_with_n
     // As measured: a pivot plan's slides on the tracking servo (its start searched so too). With
     // their own servo (the default) trial 31 completes without the planners first as well.
     sc.file.controller.pivot_slide_rate_per_s = 0.0;
-    let sc = Scenario::rebuild(sc).unwrap();
+    let sc = without_the_deep_search(sc);
     let with = plans_first_from_the_same_start(&sc, true);
     let without = plans_first_from_the_same_start(&sc, false);
     let (s, _) = simulate(&without);
@@ -1064,7 +1080,7 @@ fn a_benchmark_path_completes_only_when_a_pivot_plans_slides_run_on_their_own_se
     // and the path completes, every escape step in H; from the same start with the slides on the
     // tracking servo (`pivot_slide_rate_per_s = 0`) it is given up.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 70);
-    let sc = sc.unwrap();
+    let sc = without_the_deep_search(sc.unwrap());
     assert_eq!(sc.file.controller.pivot_slide_rate_per_s, 10.0);
     let (s, _) = simulate(&slides_from_the_same_start(&sc, 0.0));
     assert!(matches!(s.outcome, Outcome::Stuck(_)), "{:?}", s.outcome);
@@ -1100,7 +1116,7 @@ fn a_benchmark_path_completes_only_when_slow_repetitions_call_the_planners_at_ha
     // completes, every escape step in H. From the same start with 0 (the planners only at no
     // progress) the repetitions spend the whole budget and the run ends `repetition_budget`.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 56);
-    let sc = sc.unwrap();
+    let sc = without_the_deep_search(sc.unwrap());
     assert_eq!(sc.file.controller.escape_plans_after, 0.5);
     let without = plans_after_from_the_same_start(&sc, 0.0);
     let mut plain = without.controller();
@@ -1336,7 +1352,7 @@ fn a_benchmark_path_completes_only_from_a_start_past_the_eighth_distinct_candida
     // candidate start, and the full controller completes from none of the best eight distinct
     // ones; `start.auto` (24 controller runs by default) finds one further down the ranking.
     let (_, sc, _) = draw_trial(&benchmark(), 1, 58);
-    let sc = sc.unwrap();
+    let sc = without_the_deep_search(sc.unwrap());
     assert_eq!(sc.file.start.auto_controller_runs, 24);
     let (s, rows) = simulate(&sc);
     assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
@@ -1352,4 +1368,48 @@ fn a_benchmark_path_completes_only_from_a_start_past_the_eighth_distinct_candida
         "with eight controller runs: {:?}",
         s.outcome
     );
+}
+
+#[test]
+fn a_benchmark_path_completes_only_with_the_deep_search() {
+    // Benchmark trial 11 (batch seed 1), from the start tracking ranks best (the start the
+    // default run takes when the full controller completes from none of the distinct starts
+    // without the deep search): the pivot searches on both goal grids find no plan at one of
+    // its pinches, and the deep search (ten times the expansions, cells twice as large) does.
+    let (_, sc, _) = draw_trial(&benchmark(), 1, 11);
+    let mut sc = sc.unwrap();
+    assert_eq!(sc.file.controller.pivot_deep_expansions, 10_000);
+    sc.file.start.auto_controller_runs = 0;
+    let sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
+    let sc = from_the_same_start(&sc, true);
+    let mut controller = sc.controller();
+    let (s, rows) = simulate_with(&sc, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(rows.iter().all(|r| r.min_clearance >= 0.0), "a step left H");
+    let deep: Vec<_> = controller
+        .pivot_searches()
+        .iter()
+        .filter(|r| r.deep)
+        .collect();
+    assert!(
+        deep.iter().any(|r| r.found),
+        "no deep search found a plan: {} deep searches",
+        deep.len()
+    );
+    // A deep search that finds nothing has spent its own budget, ten times the grids'.
+    assert!(deep
+        .iter()
+        .filter(|r| !r.found && !r.repeated)
+        .all(|r| r.expanded >= 10_000));
+    let mut without = sc.clone();
+    without.file.controller.pivot_deep_expansions = 0;
+    let without = from_the_same_start(&without, true);
+    let mut controller = without.controller();
+    let (s, _) = simulate_with(&without, &mut controller);
+    assert!(
+        matches!(s.outcome, Outcome::Stuck(_)),
+        "without the deep search: {:?}",
+        s.outcome
+    );
+    assert!(controller.pivot_searches().iter().all(|r| !r.deep));
 }

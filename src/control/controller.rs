@@ -63,8 +63,10 @@ pub struct ControllerParams {
     /// The same as a fraction of LL'; the larger of the two is kept. Range 0–0.5 (0.5 is L_mid).
     pub(crate) end_margin_fraction: f64,
     /// Repetitions of the bracket motion before the controller gives up on a switching point; the
-    /// time of as many repetitions of δt halves is the escape's time budget as well. Range 1–10 000
-    /// (the paper needed 18); each adds 2·`bracket_dt_s` to the run's time budget.
+    /// time of as many repetitions of δt halves is the escape's time budget as well
+    /// ([`Self::escape_budget_s`]). Range 1–10 000 (the paper needed 18); each adds 4·`bracket_dt_s`
+    /// to the run's default time limit ([`Self::default_run_limit_s`]). 150 by default (450 s of
+    /// escape at δt = 3 s): the deep search's plans take 150–460 s of motion (README).
     pub max_repetitions: u32,
     /// Repetitions simulated on the model with each pattern when choosing where α servos. Range
     /// 0–100; 0 counts as 1.
@@ -147,6 +149,12 @@ pub struct ControllerParams {
     pub pivot_fallback_goal_offsets: u32,
     /// Step of the second grid's goal headings (deg); 3.75° by default. Range 0.5–45.
     pub pivot_fallback_goal_step_deg: f64,
+    /// The deep search: where a pivot planner search finds no plan on either goal grid, both are
+    /// searched once more with this many expansions (the patience as before) and cells
+    /// `pivot_deep_cell_scale` times as large (0: no deep search). Range 0–100 000.
+    pub pivot_deep_expansions: u32,
+    /// The deep search's cells, as a multiple of `pivot_cell`. Range 1–10.
+    pub pivot_deep_cell_scale: f64,
     /// The pivot planner's parking cycles also with their second slide as far either way as the
     /// pivot back allows in H, found by bisection with this many halvings
     /// (`PivotBounds::cycle_extreme_steps`); 0: none. Range 0–20.
@@ -245,7 +253,7 @@ impl Default for ControllerParams {
             bracket_dt_s: 3.0,
             end_margin_m: 0.0005,
             end_margin_fraction: 0.2,
-            max_repetitions: 50,
+            max_repetitions: 150,
             probe_repetitions: 2,
             feedback_gain: [0.0; 3],
             switching_policy: SwitchingPolicy::Search,
@@ -265,6 +273,8 @@ impl Default for ControllerParams {
             pivot_goal_step_deg: 7.5,
             pivot_fallback_goal_offsets: 21,
             pivot_fallback_goal_step_deg: 3.75,
+            pivot_deep_expansions: 10_000,
+            pivot_deep_cell_scale: 2.0,
             pivot_cycle_extreme_steps: 0,
             pivot_shorten_joins: 0,
             pivot_time_bound: true,
@@ -288,6 +298,18 @@ impl Default for ControllerParams {
 }
 
 impl ControllerParams {
+    /// An escape's time budget (s): `max_repetitions` repetitions of two δt halves. Every motion
+    /// at a switching point counts against it.
+    pub fn escape_budget_s(&self) -> f64 {
+        2.0 * self.bracket_dt_s * self.max_repetitions as f64
+    }
+
+    /// The run's time limit when `simulation.max_duration_s` leaves it to the default (s), for a
+    /// path of nominal duration `path_s`: three times the path, plus two escapes' budgets.
+    pub fn default_run_limit_s(&self, path_s: f64) -> f64 {
+        3.0 * path_s + 2.0 * self.escape_budget_s()
+    }
+
     /// The shape policy that servos α to `target` with these gains and margins.
     pub(crate) fn shape_policy(&self, target: AlphaPolicy) -> ShapePolicy {
         ShapePolicy {
@@ -717,7 +739,8 @@ pub struct Controller {
     pivot_reports: Vec<PivotReport>,
     /// Time the run has taken so far (s).
     run_time: f64,
-    /// The run's time limit (s): `simulation.max_duration_s`, or its default 3T + 2δt·max_repetitions.
+    /// The run's time limit (s): `simulation.max_duration_s`, or its default 3T + 4δt·max_repetitions
+    /// ([`ControllerParams::default_run_limit_s`]).
     run_limit_s: f64,
     /// The last turn a turn setup was sought at (`turn_setup`).
     setup_tried: Option<usize>,
@@ -904,8 +927,7 @@ impl Controller {
         path: Path,
         params: ControllerParams,
     ) -> Self {
-        let run_limit_s =
-            3.0 * path.duration() + 2.0 * params.bracket_dt_s * params.max_repetitions as f64;
+        let run_limit_s = params.default_run_limit_s(path.duration());
         Self {
             kinematics,
             region,
@@ -965,7 +987,7 @@ impl Controller {
             pinch_shape: b.pinch.0,
             pinch_on_turn: matches!(self.path.segments()[k], PathSegment::Turn { .. }),
             escape_elapsed_s: b.elapsed,
-            escape_budget_s: 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64,
+            escape_budget_s: self.params.escape_budget_s(),
             run_time_s: self.run_time,
             run_limit_s: self.run_limit_s,
             repetitions,
@@ -2195,7 +2217,7 @@ impl Controller {
             }
             // The budget is `max_repetitions` repetitions, or their time at δt each half (long back
             // halves and approaches count by their time).
-            let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+            let budget_s = self.params.escape_budget_s();
             // Slow progress: the planners once the repetitions have spent `escape_plans_after` of
             // the budget, when none has run at this switching point.
             let after = self.params.escape_plans_after;
@@ -2468,7 +2490,7 @@ impl Controller {
     /// tracking the path from the plan's end (at or before the pinch) at β = 1. A plan that takes
     /// more does not fit ([`Self::plan_fits`]).
     fn motion_left(&self, elapsed: f64, s_ref: f64) -> f64 {
-        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let budget_s = self.params.escape_budget_s();
         let rest = (1.0 - s_ref.max(self.s)).max(0.0) * self.path.duration();
         (budget_s - elapsed).min(self.run_limit_s - self.run_time - rest)
     }
@@ -2593,7 +2615,7 @@ impl Controller {
     /// A plan of `motion_s` seconds ending at `s_end`, found in an escape that has taken `elapsed`,
     /// that does not fit: what was left of the escape's budget and of the run's limit.
     fn too_long(&self, elapsed: f64, motion_s: f64, s_end: f64) -> PlannerOutcome {
-        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let budget_s = self.params.escape_budget_s();
         let rest = (1.0 - s_end).max(0.0) * self.path.duration();
         PlannerOutcome::TooLong {
             motion_s,
@@ -2608,14 +2630,14 @@ impl Controller {
     /// tracking the rest of the path from the plan's last move must still end within the run's
     /// time limit.
     fn plan_fits(&self, elapsed: f64, plan: &[PivotMove], motion_s: f64) -> bool {
-        let budget_s = 2.0 * self.params.bracket_dt_s * self.params.max_repetitions as f64;
+        let budget_s = self.params.escape_budget_s();
         let s_end = plan.last().map_or(self.s, |m| m.s_to);
         elapsed + motion_s <= budget_s && self.ends_in_time(motion_s, s_end, 1.0)
     }
 
     /// Whether a run that has taken `run_time` (s) and is at path parameter `s` would still end
     /// within `fraction` of the run's time limit (`simulation.max_duration_s`, by default
-    /// 3T + 2δt·max_repetitions) after `more` seconds and then tracking the rest of the path at
+    /// 3T + 4δt·max_repetitions) after `more` seconds and then tracking the rest of the path at
     /// β = 1.
     fn ends_in_time(&self, more: f64, s: f64, fraction: f64) -> bool {
         let t_path = self.path.duration();
@@ -3163,7 +3185,32 @@ impl Controller {
             max_motion_s,
             ..PivotTuning::default()
         };
-        let (plan, report) = self.pivot_search_with(shape, s, s_ref, expansions, &tuning);
+        let (plan, report) = self.pivot_search_on_grids(shape, s, s_ref, expansions, &tuning);
+        let deep = self.params.pivot_deep_expansions as usize;
+        if plan.is_some() || deep == 0 {
+            return (plan, report);
+        }
+        // The deep search, only where both grids found nothing: more expansions over coarser
+        // cells. Its report stands for the search either way.
+        let coarse = PivotTuning {
+            cell_scale: self.params.pivot_deep_cell_scale,
+            ..tuning
+        };
+        let (plan, r) = self.pivot_search_on_grids(shape, s, s_ref, deep, &coarse);
+        (plan, PivotReport { deep: true, ..r })
+    }
+
+    /// [`Self::pivot_search_within`] with `tuning`: on the first goal grid, then, where it finds
+    /// nothing, on the second (`pivot_fallback_goal_offsets`).
+    fn pivot_search_on_grids(
+        &self,
+        shape: Pose2,
+        s: f64,
+        s_ref: f64,
+        expansions: usize,
+        tuning: &PivotTuning,
+    ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let (plan, report) = self.pivot_search_with(shape, s, s_ref, expansions, tuning);
         if plan.is_some() || self.params.pivot_fallback_goal_offsets == 0 {
             return (plan, report);
         }
@@ -3171,7 +3218,7 @@ impl Controller {
         let fine = PivotTuning {
             goal_offsets: self.params.pivot_fallback_goal_offsets as usize,
             goal_step_deg: self.params.pivot_fallback_goal_step_deg,
-            ..tuning
+            ..*tuning
         };
         match self.pivot_search_with(shape, s, s_ref, expansions, &fine) {
             (Some(p), r) => (
@@ -3610,7 +3657,7 @@ mod plan_budget_tests {
         let sc = Scenario::builtin_default();
         let mut c = sc.controller().with_run_limit(1000.0);
         let t_path = c.path.duration();
-        let budget = 2.0 * c.params.bracket_dt_s * c.params.max_repetitions as f64;
+        let budget = c.params.escape_budget_s();
         c.run_time = 100.0;
         c.s = 0.5;
         let plan = plan_to(&[0.9, 0.5]);

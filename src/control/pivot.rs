@@ -713,6 +713,9 @@ pub struct PivotReport {
     /// Whether this search ran on the second goal grid
     /// (`ControllerParams::pivot_fallback_goal_offsets`), after the first found no plan.
     pub fallback: bool,
+    /// Whether this is the deep search's report (`ControllerParams::pivot_deep_expansions`),
+    /// run after both goal grids found no plan.
+    pub deep: bool,
     /// The plan as the search found it, before it was shortened: its moves and motion time (s)
     /// (the same as `moves` and `motion_s` when nothing was shortened).
     pub found_moves: usize,
@@ -779,6 +782,7 @@ impl PivotReport {
             start_turn_rate: f64::NAN,
             start_piece_m: 0.0,
             fallback: false,
+            deep: false,
             found_moves: 0,
             found_motion_s: 0.0,
             over_time: 0,

@@ -73,6 +73,19 @@ impl ControllerParams {
             101,
         )?;
         bounds::count(
+            "pivot_deep_expansions",
+            self.pivot_deep_expansions.into(),
+            0,
+            100_000,
+        )?;
+        bounds::range(
+            "pivot_deep_cell_scale",
+            self.pivot_deep_cell_scale,
+            1.0,
+            10.0,
+            "",
+        )?;
+        bounds::count(
             "pivot_cycle_extreme_steps",
             self.pivot_cycle_extreme_steps.into(),
             0,

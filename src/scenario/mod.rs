@@ -866,12 +866,12 @@ pub(crate) fn escaping_start(
 }
 
 /// The time budget of one run (s): `max_duration_s`, or when it is 0, 3 × the path's nominal
-/// duration plus the time of `max_repetitions` bracket repetitions.
+/// duration plus two escapes' budgets (`ControllerParams::default_run_limit_s`).
 fn run_time(sim: &SimulationSpec, c: &ControllerParams, path_duration: f64) -> f64 {
     if sim.max_duration_s > 0.0 {
         sim.max_duration_s
     } else {
-        3.0 * path_duration + 2.0 * c.bracket_dt_s * c.max_repetitions as f64
+        c.default_run_limit_s(path_duration)
     }
 }
 
