@@ -3316,6 +3316,7 @@ impl Controller {
             time_weight_m_per_s: tuning.time_weight_m_per_s,
             shorten_joins: self.params.pivot_shorten_joins as usize,
             max_motion_s: tuning.max_motion_s,
+            skip_seen_cycles: true,
             s_weight_m_per_s: 2e-3,
             // Cells of `pivot_cell` (3 mm, 2° and 1 s of path by default): on the benchmark's
             // failures (offline, from where the run without the planner stopped) the same plans

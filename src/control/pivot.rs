@@ -45,7 +45,11 @@
 //! default, the start search's). A search that finds no plan is run again on a second grid,
 //! `pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (21 and 3.75° by default,
 //! four times as fine), and its plan is taken when it finds one: 70 of the benchmark's 100
-//! paths complete against 69, none lost (README). The goals that clear are thin sets in the grid: on the default grid the
+//! paths complete against 69, none lost (README). Where neither grid gives a plan, the *deep
+//! search* runs both again with `pivot_deep_expansions` (10 000) expansions over cells
+//! `pivot_deep_cell_scale` (2) times as large: from the starts of the benchmark's failures those
+//! searches find plans of 150–460 s of motion, so the escape's budget (`max_repetitions`, 150 by
+//! default) holds them (README, *Switching points*). The goals that clear are thin sets in the grid: on the default grid the
 //! benchmark's failed searches got within 1 cm of a goal pose without a tracking test from there
 //! clearing, or spent their 1000 expansions still improving; a search allowed ten times the
 //! expansions found plans for 6 of 8 of them, of 220–570 s of motion, mostly more than the escape
@@ -651,6 +655,10 @@ pub struct PivotBounds {
     /// The most motion time (s) a plan may take: a node whose motion so far exceeds it cannot
     /// begin a plan that fits, and is not kept (infinite: no bound).
     pub max_motion_s: f64,
+    /// Whether a parking cycle whose end lies in a cell reached before is dropped before its
+    /// pivot back is checked in H (the same search, for less work; off: every cycle is checked,
+    /// a reference for the tests).
+    pub skip_seen_cycles: bool,
 }
 
 /// What a planner search found.
@@ -1013,7 +1021,7 @@ pub(crate) fn plan(
     }
     let y0 = Vector2::new(-shape0.theta.sin(), shape0.theta.cos());
     let u0 = Vector2::new(shape0.theta.cos(), shape0.theta.sin());
-    let root_children = expand(model, bounds, servo_rate, &root).0;
+    let root_children = expand(model, bounds, servo_rate, &root, None).0;
     report.cycle_rate_m_per_s = root_children
         .iter()
         .filter(|c| c.0.len() == 2 && c.4 > 0.0)
@@ -1089,7 +1097,17 @@ pub(crate) fn plan(
             break;
         }
         report.expanded += 1;
-        let (children, refused) = expand(model, bounds, servo_rate, &node);
+        // A cycle whose end's cell was reached before is dropped: its heading from the pivot
+        // without H is within rounding (far below 1e-9 rad) of the checked one, so it is skipped
+        // only when that margin keeps the same cell.
+        let reached = |h: Vector2<f64>, th: f64, s: f64| {
+            let c = cell(h, th, s);
+            c == cell(h, th - 1e-9, s) && c == cell(h, th + 1e-9, s) && seen.contains(&c)
+        };
+        let skip = bounds
+            .skip_seen_cycles
+            .then_some(&reached as &dyn Fn(Vector2<f64>, f64, f64) -> bool);
+        let (children, refused) = expand(model, bounds, servo_rate, &node, skip);
         report.children += children.len();
         report.h_refused += refused;
         for (added, hand, th, s, time) in children {
@@ -1160,12 +1178,19 @@ pub(crate) fn plan(
 /// escapes' room, each with the moves that reach it from the node, its state and the motion time
 /// so far; and how many moves tried H refused (pivots stopped within a quarter second, a cycle's
 /// second slide or pivot back out of H).
+///
+/// `seen` (when given) tells whether a state's cell was certainly reached before: a parking cycle
+/// ends at the node's s, at the h its second slide gives and at the heading its pivot back takes
+/// with or without H, so one whose end is in such a cell is not checked in H at all — the search
+/// would drop it either way. Without repeated cycles only (they are built from every cycle).
 fn expand(
     model: &PivotModel<'_>,
     bounds: &PivotBounds,
     servo_rate: SlideServo,
     node: &Node,
+    seen: Option<&dyn Fn(Vector2<f64>, f64, f64) -> bool>,
 ) -> (Vec<Child>, usize) {
+    let seen = seen.filter(|_| bounds.cycle_repeats.is_empty());
     let mut refused = 0usize;
     let a = model.a();
     let t_path = model.path.duration();
@@ -1281,6 +1306,12 @@ fn expand(
                 }
                 for t2 in seconds {
                     let hand2 = hand1 + t2 * u1;
+                    if let Some(seen) = seen {
+                        let free = model.pivot_free(hand2, th1, r1, node.s, PIVOT_STEP_S);
+                        if seen(hand2, free, node.s) {
+                            continue;
+                        }
+                    }
                     let Some(th2) = model.pivot(hand2, th1, r1, node.s, bounds.room_m) else {
                         refused += 1;
                         continue;
@@ -1991,8 +2022,53 @@ mod tests {
             cell: (3e-3, 0.035, 1.0),
             shorten_joins: 0,
             max_motion_s: f64::INFINITY,
+            skip_seen_cycles: true,
         };
         (shape, 0.5, bounds)
+    }
+
+    /// Dropping the parking cycles whose end's cell was reached before, before their pivot back
+    /// is checked in H, changes nothing the search finds: the same nodes in the same order (the
+    /// same states, nearest distance and its path), from fewer children checked.
+    #[test]
+    fn skipping_the_cycles_into_cells_reached_before_searches_the_same_nodes() {
+        let (k, r, p) = straight_move();
+        let m = PivotModel {
+            kinematics: &k,
+            region: &r,
+            path: &p,
+        };
+        let (shape, s0, mut bounds) = parking_start(&r, (0.3, 0.7));
+        bounds.max_expansions = 150;
+        let goal = PivotGoal {
+            s: s0,
+            pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
+        };
+        let servo = SlideServo {
+            rate: 10.0,
+            speed_m_s: 0.05,
+        };
+        let search = |skip: bool| {
+            let b = PivotBounds {
+                skip_seen_cycles: skip,
+                ..bounds.clone()
+            };
+            plan(&m, (shape, s0), &[goal], &b, servo, |_, _| false).1
+        };
+        let (skipped, checked) = (search(true), search(false));
+        assert_eq!(skipped.expanded, 150);
+        assert_eq!(skipped.expanded, checked.expanded);
+        assert_eq!(skipped.states, checked.states);
+        assert_eq!(skipped.best_distance_m, checked.best_distance_m);
+        assert_eq!(skipped.best_at_expansion, checked.best_at_expansion);
+        assert_eq!(skipped.partial, checked.partial);
+        assert!(
+            skipped.children < checked.children,
+            "{} children against {}",
+            skipped.children,
+            checked.children
+        );
+        assert!(checked.dedup_dropped > 0);
     }
 
     /// A search towards a goal tracking never clears from (no plan exists), of 20 expansions:
@@ -2304,9 +2380,9 @@ mod tests {
             rate: 0.9,
             speed_m_s: f64::INFINITY,
         };
-        let plain = expand(&m, &bounds, rate, &node).0;
+        let plain = expand(&m, &bounds, rate, &node, None).0;
         bounds.cycle_repeats = vec![2, 4];
-        let with = expand(&m, &bounds, rate, &node).0;
+        let with = expand(&m, &bounds, rate, &node, None).0;
         assert_eq!(
             &with[..plain.len()],
             &plain[..],
