@@ -66,7 +66,8 @@ pub struct ControllerParams {
     /// time of as many repetitions of δt halves is the escape's time budget as well
     /// ([`Self::escape_budget_s`]). Range 1–10 000 (the paper needed 18); each adds 4·`bracket_dt_s`
     /// to the run's default time limit ([`Self::default_run_limit_s`]). 150 by default (450 s of
-    /// escape at δt = 3 s): the deep search's plans take 150–460 s of motion (README).
+    /// escape at δt = 3 s): the deep search's plans on the benchmark take 48–782 s of motion (median 200 s;
+    /// README).
     pub max_repetitions: u32,
     /// Repetitions simulated on the model with each pattern when choosing where α servos. Range
     /// 0–100; 0 counts as 1.

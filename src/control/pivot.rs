@@ -48,7 +48,7 @@
 //! paths complete against 69, none lost (README). Where neither grid gives a plan, the *deep
 //! search* runs both again with `pivot_deep_expansions` (10 000) expansions over cells
 //! `pivot_deep_cell_scale` (2) times as large: from the starts of the benchmark's failures those
-//! searches find plans of 150–460 s of motion, so the escape's budget (`max_repetitions`, 150 by
+//! searches find plans of 48–782 s of motion (median 200 s), so the escape's budget (`max_repetitions`, 150 by
 //! default) holds them (README, *Switching points*). The goals that clear are thin sets in the grid: on the default grid the
 //! benchmark's failed searches got within 1 cm of a goal pose without a tracking test from there
 //! clearing, or spent their 1000 expansions still improving; a search allowed ten times the
