@@ -1413,3 +1413,35 @@ fn a_benchmark_path_completes_only_with_the_deep_search() {
     );
     assert!(controller.pivot_searches().iter().all(|r| !r.deep));
 }
+
+#[test]
+fn the_hexagon_about_its_centre_completes_with_the_defaults_from_the_start_it_finds() {
+    // The §6 hexagon with `reference_point = "centre"`, every other key at its default and the
+    // start searched (`start.auto`): the deep search takes it through every switching point it
+    // meets (30 measured), every escape step in H. Before the deep search it completed from none
+    // of the 24 distinct starts the search runs the controller from.
+    let sc = Scenario::from_toml(
+        "[path]\nkind = \"hexagon\"\nreference_point = \"centre\"\n\n[start]\nauto = true\n\n\
+         [simulation]\nplant = \"kinematic\"\nloop = \"open\"\n",
+        "hexagon_centre_defaults.toml",
+        "hexagon_centre_defaults",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        sc.file.controller,
+        Scenario::builtin_default().file.controller
+    );
+    let mut controller = sc.controller();
+    let (s, rows) = simulate_with(&sc, &mut controller);
+    assert_eq!(s.outcome, Outcome::Completed, "{:?}", s.events.last());
+    assert!(
+        s.switching_points >= 15,
+        "{} switching points",
+        s.switching_points
+    );
+    assert_escape_steps_in_h(&rows);
+    assert!(controller
+        .pivot_searches()
+        .iter()
+        .any(|r| r.deep && r.found));
+}
