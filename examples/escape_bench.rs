@@ -40,7 +40,7 @@
 //! `pivot_deep_cell_scale` (the deep search where both grids find nothing; `0:2` none), `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
-//! limit (`simulation.max_duration_s`, from its default 3T + 2δt·max_repetitions) by k: which
+//! limit (`simulation.max_duration_s`, from its default 3T + 4δt·max_repetitions) by k: which
 //! failures are time-limited.
 //! Every failure gets a line `give-up trial …` (stdout) and a table at the end: where the pinch was
 //! (s, straight or turn), |θ_R − ψ| there (ψ: the sheet's direction of motion in its own frame on

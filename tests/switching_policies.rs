@@ -871,7 +871,8 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 /// H. With the default budgets (the deep search included) the same run gives up at the end of
 /// the third side (s = 0.450 measured; in the second turn before the deep search).
 #[test]
-fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_with_the_defaults() {
+fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_from_its_start_with_the_default_budgets(
+) {
     let sc = scenario("hexagon_centre");
     assert_eq!(sc.file.controller.switching_policy, SwitchingPolicy::Search);
     let mut controller = sc.controller();
@@ -1396,6 +1397,15 @@ fn a_benchmark_path_completes_only_with_the_deep_search() {
         "no deep search found a plan: {} deep searches",
         deep.len()
     );
+    // And a plan it found ran: its event (`pivot_plan_<moves>`) is in the trajectory.
+    let ran = |moves: usize| {
+        let label = format!("pivot_plan_{moves}");
+        rows.iter().any(|r| r.event.split(';').any(|e| e == label))
+    };
+    assert!(
+        deep.iter().filter(|r| r.found).any(|r| ran(r.moves)),
+        "no deep plan ran"
+    );
     // A deep search that finds nothing has spent its own budget, ten times the grids'.
     assert!(deep
         .iter()
@@ -1417,8 +1427,8 @@ fn a_benchmark_path_completes_only_with_the_deep_search() {
 #[test]
 fn the_hexagon_about_its_centre_completes_with_the_defaults_from_the_start_it_finds() {
     // The §6 hexagon with `reference_point = "centre"`, every other key at its default and the
-    // start searched (`start.auto`): the deep search takes it through every switching point it
-    // meets (30 measured), every escape step in H. Before the deep search it completed from none
+    // start searched (`start.auto`): it escapes every switching point it meets (30 measured),
+    // every escape step in H, some of them by plans of the deep search (5 of 17 measured). Before the deep search it completed from none
     // of the 24 distinct starts the search runs the controller from.
     let sc = Scenario::from_toml(
         "[path]\nkind = \"hexagon\"\nreference_point = \"centre\"\n\n[start]\nauto = true\n\n\

@@ -65,7 +65,8 @@ pub struct ControllerParams {
     /// Repetitions of the bracket motion before the controller gives up on a switching point; the
     /// time of as many repetitions of δt halves is the escape's time budget as well
     /// ([`Self::escape_budget_s`]). Range 1–10 000 (the paper needed 18); each adds 4·`bracket_dt_s`
-    /// to the run's default time limit ([`Self::default_run_limit_s`]). 150 by default (450 s of
+    /// to the run's default time limit ([`Self::default_run_limit_s`]), whose 1e5 s cap
+    /// (`simulation.max_duration_s`) bounds it below 10 000 at larger δt. 150 by default (900 s of
     /// escape at δt = 3 s): the deep search's plans on the benchmark take 48–782 s of motion (median 200 s;
     /// README).
     pub max_repetitions: u32,
@@ -123,7 +124,8 @@ pub struct ControllerParams {
     /// `sequence_search` on, after a sequence search that found nothing (at most four searches per
     /// switching point).
     pub pivot_planner: bool,
-    /// Nodes the pivot planner expands before it gives up. Range 1–100 000.
+    /// Nodes the pivot planner expands on each goal grid before it gives up (the deep search,
+    /// `pivot_deep_expansions`, follows where both find nothing). Range 1–100 000.
     pub pivot_expansions: u32,
     /// Expansions the pivot planner goes on for past `pivot_expansions` while it is still getting
     /// nearer a goal: a search that has spent `pivot_expansions` stops once its nearest distance
@@ -3156,7 +3158,8 @@ impl Controller {
     /// The pivot planner (`control::pivot`) from `shape` at path parameter `s` for a pinch at
     /// `s_ref`: goal poses at the path's corners and turn middles from 20δt behind `s` up to the
     /// pinch, from which tracking alone keeps LL' ≥ 2w until twice the look-ahead past it; a plan of
-    /// slides and pivots whose end passes that same test, within `expansions` node expansions.
+    /// slides and pivots whose end passes that same test, within `expansions` node expansions on
+    /// each goal grid and, where both find nothing, the deep search's (`pivot_deep_expansions`).
     pub fn pivot_search(
         &self,
         shape: Pose2,

@@ -119,6 +119,10 @@ const PIVOT_STEP_S: f64 = 0.1;
 /// ([`PivotBounds::patience`]).
 const PATIENCE_CAP: usize = 4;
 
+/// How far the heading of a parking cycle's end may lie from its cell's edges (rad) for the cycle
+/// to be dropped before its pivot back is checked in H ([`PivotBounds::skip_seen_cycles`]).
+const SKIP_MARGIN_RAD: f64 = 1e-7;
+
 /// The least room the pivot's in-between checks are spaced for (m), when a pivot is checked with
 /// less (or none): 50 µm.
 const MIN_ROOM_M: f64 = 5e-5;
@@ -702,8 +706,13 @@ pub struct PivotReport {
     pub start_shape: Pose2,
     /// The pinch's path parameter the search escapes (NaN when not given).
     pub s_ref: f64,
-    /// Children the expansions generated in H with the escapes' room (before the cells' dedup).
+    /// Children the expansions generated in H with the escapes' room (before the cells' dedup;
+    /// without the parking cycles dropped unchecked, `seen_skipped`).
     pub children: usize,
+    /// Parking cycles dropped before their pivot back was checked in H, their end in a cell
+    /// reached before ([`PivotBounds::skip_seen_cycles`]; not in `children`, `dedup_dropped`,
+    /// `h_refused` or `over_time`).
+    pub seen_skipped: usize,
     /// Of those, the ones dropped because their cell was already reached.
     pub dedup_dropped: usize,
     /// Moves the expansions tried that H (with the room) refused: slides to places without room,
@@ -784,6 +793,7 @@ impl PivotReport {
             s_ref: f64::NAN,
             children: 0,
             dedup_dropped: 0,
+            seen_skipped: 0,
             h_refused: 0,
             best_at_expansion: 0,
             start_cycles: Vec::new(),
@@ -1098,17 +1108,22 @@ pub(crate) fn plan(
         }
         report.expanded += 1;
         // A cycle whose end's cell was reached before is dropped: its heading from the pivot
-        // without H is within rounding (far below 1e-9 rad) of the checked one, so it is skipped
-        // only when that margin keeps the same cell.
+        // without H is within rounding of the checked one (one closed-form map per path segment
+        // against steps of it; the hyperbolic map of a turn loses digits as e^(2λm), still far
+        // below 1e-7 rad for the turns of a path), so it is skipped only when that margin keeps
+        // the same cell.
         let reached = |h: Vector2<f64>, th: f64, s: f64| {
             let c = cell(h, th, s);
-            c == cell(h, th - 1e-9, s) && c == cell(h, th + 1e-9, s) && seen.contains(&c)
+            c == cell(h, th - SKIP_MARGIN_RAD, s)
+                && c == cell(h, th + SKIP_MARGIN_RAD, s)
+                && seen.contains(&c)
         };
         let skip = bounds
             .skip_seen_cycles
             .then_some(&reached as &dyn Fn(Vector2<f64>, f64, f64) -> bool);
-        let (children, refused) = expand(model, bounds, servo_rate, &node, skip);
+        let (children, refused, skipped) = expand(model, bounds, servo_rate, &node, skip);
         report.children += children.len();
+        report.seen_skipped += skipped;
         report.h_refused += refused;
         for (added, hand, th, s, time) in children {
             // No plan through a node whose motion already exceeds the bound fits.
@@ -1177,7 +1192,7 @@ pub(crate) fn plan(
 /// The children of a node: every slide, pivot and parking cycle from it that stays in H with the
 /// escapes' room, each with the moves that reach it from the node, its state and the motion time
 /// so far; and how many moves tried H refused (pivots stopped within a quarter second, a cycle's
-/// second slide or pivot back out of H).
+/// second slide or pivot back out of H), and how many cycles `seen` dropped unchecked.
 ///
 /// `seen` (when given) tells whether a state's cell was certainly reached before: a parking cycle
 /// ends at the node's s, at the h its second slide gives and at the heading its pivot back takes
@@ -1189,8 +1204,9 @@ fn expand(
     servo_rate: SlideServo,
     node: &Node,
     seen: Option<&dyn Fn(Vector2<f64>, f64, f64) -> bool>,
-) -> (Vec<Child>, usize) {
+) -> (Vec<Child>, usize, usize) {
     let seen = seen.filter(|_| bounds.cycle_repeats.is_empty());
+    let mut skipped = 0usize;
     let mut refused = 0usize;
     let a = model.a();
     let t_path = model.path.duration();
@@ -1309,6 +1325,7 @@ fn expand(
                     if let Some(seen) = seen {
                         let free = model.pivot_free(hand2, th1, r1, node.s, PIVOT_STEP_S);
                         if seen(hand2, free, node.s) {
+                            skipped += 1;
                             continue;
                         }
                     }
@@ -1348,7 +1365,7 @@ fn expand(
             model, bounds, servo_rate, node, &cycles, margin,
         ));
     }
-    (children, refused)
+    (children, refused, skipped)
 }
 
 /// The second slides of a parking cycle that go furthest either way along x̂ at `mid` (the
@@ -2029,46 +2046,60 @@ mod tests {
 
     /// Dropping the parking cycles whose end's cell was reached before, before their pivot back
     /// is checked in H, changes nothing the search finds: the same nodes in the same order (the
-    /// same states, nearest distance and its path), from fewer children checked.
+    /// same states, nearest distance and its path), from fewer cycles checked. On a straight move,
+    /// and over a path with a turn whose pivots cross its corners, with a bound on the motion.
     #[test]
     fn skipping_the_cycles_into_cells_reached_before_searches_the_same_nodes() {
-        let (k, r, p) = straight_move();
-        let m = PivotModel {
-            kinematics: &k,
-            region: &r,
-            path: &p,
-        };
-        let (shape, s0, mut bounds) = parking_start(&r, (0.3, 0.7));
-        bounds.max_expansions = 150;
-        let goal = PivotGoal {
-            s: s0,
-            pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
-        };
-        let servo = SlideServo {
-            rate: 10.0,
-            speed_m_s: 0.05,
-        };
-        let search = |skip: bool| {
-            let b = PivotBounds {
-                skip_seen_cycles: skip,
-                ..bounds.clone()
+        for (name, (k, r, p), s_range, max_motion_s) in [
+            ("straight", straight_move(), (0.3, 0.7), f64::INFINITY),
+            ("turn", path_with_turn(), (0.0, 1.0), 60.0),
+        ] {
+            let m = PivotModel {
+                kinematics: &k,
+                region: &r,
+                path: &p,
             };
-            plan(&m, (shape, s0), &[goal], &b, servo, |_, _| false).1
-        };
-        let (skipped, checked) = (search(true), search(false));
-        assert_eq!(skipped.expanded, 150);
-        assert_eq!(skipped.expanded, checked.expanded);
-        assert_eq!(skipped.states, checked.states);
-        assert_eq!(skipped.best_distance_m, checked.best_distance_m);
-        assert_eq!(skipped.best_at_expansion, checked.best_at_expansion);
-        assert_eq!(skipped.partial, checked.partial);
-        assert!(
-            skipped.children < checked.children,
-            "{} children against {}",
-            skipped.children,
-            checked.children
-        );
-        assert!(checked.dedup_dropped > 0);
+            let (shape, s0, mut bounds) = parking_start(&r, s_range);
+            bounds.max_expansions = 150;
+            bounds.max_motion_s = max_motion_s;
+            bounds.marks = marks_in(&p, s_range);
+            let goal = PivotGoal {
+                s: s0,
+                pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
+            };
+            let servo = SlideServo {
+                rate: 10.0,
+                speed_m_s: 0.05,
+            };
+            let search = |skip: bool| {
+                let b = PivotBounds {
+                    skip_seen_cycles: skip,
+                    ..bounds.clone()
+                };
+                plan(&m, (shape, s0), &[goal], &b, servo, |_, _| false).1
+            };
+            let (skipped, checked) = (search(true), search(false));
+            assert_eq!(skipped.expanded, 150, "{name}");
+            assert_eq!(skipped.expanded, checked.expanded, "{name}");
+            assert_eq!(skipped.states, checked.states, "{name}");
+            assert_eq!(skipped.best_distance_m, checked.best_distance_m, "{name}");
+            assert_eq!(
+                skipped.best_at_expansion, checked.best_at_expansion,
+                "{name}"
+            );
+            assert_eq!(skipped.partial, checked.partial, "{name}");
+            assert_eq!(checked.seen_skipped, 0, "{name}");
+            assert!(
+                skipped.seen_skipped > 0,
+                "{name}: no cycle dropped unchecked"
+            );
+            assert!(
+                skipped.children < checked.children,
+                "{name}: {} children against {}",
+                skipped.children,
+                checked.children
+            );
+        }
     }
 
     /// A search towards a goal tracking never clears from (no plan exists), of 20 expansions:

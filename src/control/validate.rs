@@ -205,6 +205,18 @@ mod tests {
         assert_eq!(with(|p| p.feedback_gain[2] = 1e9).field, "feedback_gain[2]");
         assert_eq!(with(|p| p.max_repetitions = 0).field, "max_repetitions");
         assert_eq!(
+            with(|p| p.pivot_deep_expansions = 100_001).field,
+            "pivot_deep_expansions"
+        );
+        assert_eq!(
+            with(|p| p.pivot_deep_cell_scale = 0.5).field,
+            "pivot_deep_cell_scale"
+        );
+        assert_eq!(
+            with(|p| p.pivot_deep_cell_scale = f64::NAN).field,
+            "pivot_deep_cell_scale"
+        );
+        assert_eq!(
             with(|p| p.pivot_fallback_goal_offsets = 102).field,
             "pivot_fallback_goal_offsets"
         );

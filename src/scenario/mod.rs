@@ -229,7 +229,7 @@ pub struct SimulationSpec {
     /// [`KINEMATIC_STEP_MAX_S`].
     pub(crate) kinematic_step_s: f64,
     /// A run stops here whatever the controller is doing (s). Zero means 3 × the path's nominal
-    /// duration plus the time of `max_repetitions` bracket repetitions. At most 1e5 s, and the
+    /// duration plus two escapes' budgets (`ControllerParams::default_run_limit_s`). At most 1e5 s, and the
     /// run's steps within 1e7 plant steps and 1e8 look-ahead model steps (the step budget).
     pub max_duration_s: f64,
     /// A batch trial's `goal_reached` asks that the sheet end within this distance of the path's
@@ -665,7 +665,7 @@ impl Scenario {
                 value_text(text, key),
                 format!(
                     "{what}; a run may last {t:.0} s (simulation.max_duration_s, or 3 × the path's {:.0} s \
-                     plus the bracket repetitions' budget)",
+                     plus two escapes' budgets)",
                     path.duration()
                 ),
             )
