@@ -65,10 +65,10 @@ pub struct ControllerParams {
     /// Repetitions of the bracket motion before the controller gives up on a switching point; the
     /// time of as many repetitions of δt halves is the escape's time budget as well
     /// ([`Self::escape_budget_s`]). Range 1–10 000 (the paper needed 18); each adds 4·`bracket_dt_s`
-    /// to the run's default time limit ([`Self::default_run_limit_s`]), whose 1e5 s cap
-    /// (`simulation.max_duration_s`) bounds it below 10 000 at larger δt. 150 by default (900 s of
-    /// escape at δt = 3 s): the deep search's plans on the benchmark take 48–782 s of motion (median 200 s;
-    /// README).
+    /// to the run's default time limit ([`Self::default_run_limit_s`]), which a scenario must keep
+    /// within 1e5 s (with `simulation.max_duration_s = 0`, at most about 8300 repetitions at
+    /// δt = 3 s). 150 by default (900 s of escape at δt = 3 s): the deep search's plans on the
+    /// benchmark take 48–782 s of motion (median 200 s; README).
     pub max_repetitions: u32,
     /// Repetitions simulated on the model with each pattern when choosing where α servos. Range
     /// 0–100; 0 counts as 1.
