@@ -2044,6 +2044,25 @@ mod tests {
         (shape, 0.5, bounds)
     }
 
+    /// A search from `shape` at `s0` towards one goal 6 cm to its left that tracking never clears
+    /// from (no plan exists), slides on a 10 /s servo at most 5 cm/s: what it reports.
+    fn search_without_a_plan(
+        m: &PivotModel<'_>,
+        shape: Pose2,
+        s0: f64,
+        bounds: &PivotBounds,
+    ) -> PivotReport {
+        let goal = PivotGoal {
+            s: s0,
+            pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
+        };
+        let servo = SlideServo {
+            rate: 10.0,
+            speed_m_s: 0.05,
+        };
+        plan(m, (shape, s0), &[goal], bounds, servo, |_, _| false).1
+    }
+
     /// Dropping the parking cycles whose end's cell was reached before, before their pivot back
     /// is checked in H, changes nothing the search finds: the same nodes in the same order (the
     /// same states, nearest distance and its path), from fewer cycles checked. On a straight move,
@@ -2063,20 +2082,12 @@ mod tests {
             bounds.max_expansions = 150;
             bounds.max_motion_s = max_motion_s;
             bounds.marks = marks_in(&p, s_range);
-            let goal = PivotGoal {
-                s: s0,
-                pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
-            };
-            let servo = SlideServo {
-                rate: 10.0,
-                speed_m_s: 0.05,
-            };
             let search = |skip: bool| {
                 let b = PivotBounds {
                     skip_seen_cycles: skip,
                     ..bounds.clone()
                 };
-                plan(&m, (shape, s0), &[goal], &b, servo, |_, _| false).1
+                search_without_a_plan(&m, shape, s0, &b)
             };
             let (skipped, checked) = (search(true), search(false));
             assert_eq!(skipped.expanded, 150, "{name}");
@@ -2116,20 +2127,12 @@ mod tests {
         };
         let (shape, s0, mut bounds) = parking_start(&r, (0.3, 0.7));
         bounds.max_expansions = 20;
-        let goal = PivotGoal {
-            s: s0,
-            pose: Pose2::new(shape.x, shape.y + 0.06, shape.theta),
-        };
-        let servo = SlideServo {
-            rate: 10.0,
-            speed_m_s: 0.05,
-        };
         let search = |patience: usize| {
             let b = PivotBounds {
                 patience,
                 ..bounds.clone()
             };
-            plan(&m, (shape, s0), &[goal], &b, servo, |_, _| false).1
+            search_without_a_plan(&m, shape, s0, &b)
         };
         let plain = search(0);
         assert!(!plain.found);
