@@ -109,6 +109,7 @@ use std::collections::{BinaryHeap, HashSet};
 
 use nalgebra::Vector2;
 
+use crate::model::geometry::Heading;
 use crate::model::{rot, wrap_angle, Kinematics, Path, PathSegment, Pose2, Region};
 
 /// Sub-step of a pivot whose H check is not proved for a whole path segment at once (s of path at
@@ -127,26 +128,10 @@ const SKIP_MARGIN_RAD: f64 = 1e-7;
 /// less (or none): 50 µm.
 const MIN_ROOM_M: f64 = 5e-5;
 
-/// What a pivot's in-between check allows for rounding when it skips a heading that the clearance's
-/// Lipschitz bound proves in H (m): far above the 1e-17 m of the clearances' arithmetic.
+/// What a pivot allows for rounding when it skips a check that the clearance's Lipschitz bound,
+/// or a step whose headings the interval bound (`Region::min_clearance_bound_over`), proves in H
+/// (m): far above the 1e-17 m of the clearances' arithmetic.
 const CLEARANCE_ROUNDING_M: f64 = 1e-12;
-
-/// A run of a pivot step's in-between checks of H ([`PivotModel::integrate`]): check j of
-/// `checks` is at heading `from + (to − from)·j/checks`, for j in `js` (both ends included). A
-/// run with `proved_by` was not computed, the clearance's Lipschitz bound proving it in H from the
-/// clearance `proved_by.1` computed at heading `proved_by.0`; one without is a single check
-/// computed.
-#[derive(Debug, Clone, Copy)]
-#[cfg_attr(not(test), allow(dead_code))] // read by the tests' check of the skipping
-struct CheckRun {
-    from_heading: f64,
-    to_heading: f64,
-    checks: usize,
-    js: (usize, usize),
-    proved_by: Option<(f64, f64)>,
-    /// A whole path segment's headings proved at once (its two ends within the bound's reach).
-    whole_segment: bool,
-}
 
 /// One step of a pivot on a path segment, in closed form. On a segment the sheet's flow per unit
 /// of path parameter is constant: a translation v (a straight move) or a rotation at rate ω about
@@ -169,6 +154,8 @@ struct PivotStep {
     map: [f64; 4],
     /// (p, q) at the step's start heading: sin and cos of half of u.
     start: (f64, f64),
+    /// (sin, cos) of the direction u is measured from (θ_R = that direction + u).
+    base: (f64, f64),
     /// Whether the step turns θ_R by less than 2π for certain (the angle [`Self::apply`] returns
     /// is then the turn; otherwise it may be the turn less a multiple of 2π).
     safe: bool,
@@ -184,7 +171,7 @@ impl PivotStep {
             let k = v.norm() / (2.0 * a);
             let e = (0.5 * k * ds).exp();
             // u = θ_R − ψ moves towards 0 without crossing ±π: any step is safe.
-            ([1.0 / e, 0.0, 0.0, e], v.y.atan2(v.x), true, 0.0)
+            ([1.0 / e, 0.0, 0.0, e], v, true, 0.0)
         } else {
             // The centre of the rotation: v + w·J·r = 0.
             let r = Vector2::new(-v.y, v.x) / w;
@@ -206,14 +193,30 @@ impl PivotStep {
             // 2π apart, and nearer |du/dφ| ≤ (ρ + 2a)/2a < 2: either way |Δu| < 2π, which the
             // half angle's turn in (−π, π] resolves.
             let safe = rho >= 2.0 * a || lam.abs() < std::f64::consts::PI;
-            ([c, sn * ca, sn * cb, c], d.y.atan2(d.x), safe, lam)
+            ([c, sn * ca, sn * cb, c], d, safe, lam)
         };
-        let (p, q) = (0.5 * (theta - base)).sin_cos();
+        let (p, q) = (0.5 * (theta - base.y.atan2(base.x))).sin_cos();
+        let n = base.norm();
+        let base = (base.y / n, base.x / n);
         Self {
             map,
             start: (p, q),
-            safe,
+            base,
             sheet_turn,
+            safe,
+        }
+    }
+
+    /// The heading `theta + turned` with its sine and cosine from the half angle `(p, q)` (up to
+    /// scale) of u it was reached at: `cos u = (q² − p²)/(p² + q²)`, `sin u = 2pq/(p² + q²)`.
+    fn heading(&self, (p, q): (f64, f64), theta: f64) -> Heading {
+        let n = p * p + q * q;
+        let (su, cu) = (2.0 * p * q / n, (q * q - p * p) / n);
+        let (sb, cb) = self.base;
+        Heading {
+            angle: theta,
+            sin: sb * cu + cb * su,
+            cos: cb * cu - sb * su,
         }
     }
 
@@ -329,16 +332,7 @@ impl PivotModel<'_> {
         s_to: f64,
         room: f64,
     ) -> (f64, f64) {
-        self.integrate(
-            h,
-            theta,
-            s,
-            s_to,
-            PIVOT_STEP_S,
-            Some(room),
-            true,
-            &mut |_| {},
-        )
+        self.integrate(h, theta, s, s_to, PIVOT_STEP_S, Some(room), true)
     }
 
     /// θ_R after a pivot from (h, θ, s) to `s_to` with h held, H not checked: where a pivot would
@@ -351,17 +345,22 @@ impl PivotModel<'_> {
         s_to: f64,
         step_s: f64,
     ) -> f64 {
-        self.integrate(h, theta, s, s_to, step_s, None, true, &mut |_| {})
-            .0
+        self.integrate(h, theta, s, s_to, step_s, None, true).0
     }
 
     /// The pivot from (h, θ, s) towards `s_to` with h held, each path segment in closed form
-    /// ([`PivotStep`]): in one map where no H check is asked or the Lipschitz bound proves every
-    /// heading of the segment in H, else in steps of at most `step_s` of path; with `room`,
-    /// stopped before the first step that would leave H or come within `room` (m) of an edge. θ_R
-    /// and s where it stopped. With `skip_proven`, the in-between checks that the clearance's Lipschitz bound
-    /// proves in H are not computed (the same verdict; without it, a reference for tests), and
-    /// `on_check` sees each check computed and each run of them skipped.
+    /// ([`PivotStep`]): in one map where no H check is asked or H is proved for every heading of
+    /// the segment, else in steps of at most `step_s` of path; with `room`, stopped before the
+    /// first step that would leave H or come within `room` (m) of an edge. θ_R and s where it
+    /// stopped.
+    ///
+    /// A step's verdict is that of its checks ([`Self::step_leaves`]). With `fast`, the steps
+    /// whose headings [`Region::min_clearance_bound_over`] proves keep the room are not checked:
+    /// the steps are found by halving the segment's range of them (a range whose headings the
+    /// bound proves is not cut further; a step's heading is one map from the segment's start),
+    /// and only the single steps the bound does not prove are checked, in order. A whole segment
+    /// the bound proves is crossed in one map. Without `fast`, every step is mapped from the one
+    /// before and checked (a reference for the tests: the same stop, to rounding).
     #[allow(clippy::too_many_arguments)]
     fn integrate(
         &self,
@@ -371,17 +370,21 @@ impl PivotModel<'_> {
         s_to: f64,
         step_s: f64,
         room: Option<f64>,
-        skip_proven: bool,
-        on_check: &mut impl FnMut(&CheckRun),
+        fast: bool,
     ) -> (f64, f64) {
         let t_path = self.path.duration();
         let a = self.a();
-        let rate = a + self.region.clearance_lever();
         let (mut th, mut s_now) = (theta, s);
-        // The last heading H was checked at and its clearance: a check whose heading lies within
-        // (clearance − r)/rate of it keeps r for certain and is not computed.
+        // The heading with its sine and cosine, when H is checked.
+        let mut hd = room.map(|_| Heading::new(theta));
+        // The last heading H was checked at and its clearance ([`Self::step_leaves`]).
         let mut known: Option<(f64, f64)> = None;
         let dir = if s_to >= s { 1.0 } else { -1.0 };
+        // Whether the bound proves every heading between two keeps r (less a margin of rounding).
+        let keeps = |r: f64, from: Heading, to: Heading| {
+            let floor = r + CLEARANCE_ROUNDING_M;
+            self.region.min_clearance_bound_over(h, from, to, floor) >= floor
+        };
         while dir * (s_to - s_now) > 1e-12 {
             let i = self.segment_towards(s_now, s_to);
             let br = self.path.s_breaks();
@@ -394,35 +397,23 @@ impl PivotModel<'_> {
             // On a path segment the sheet's flow terms are constant, and the pivot has a closed
             // form ([`PivotStep`]): over the whole piece to `end` in one map when it cannot turn
             // θ_R by 2π or more (`safe`). θ_R is monotone on it (it never crosses an
-            // equilibrium of the rate), so its headings are those between its two ends.
+            // equilibrium of the rate), so its headings are those between its two ends, and
+            // those of any part of it between that part's ends.
             let terms = self.flow_terms(i, s_now);
             let whole = PivotStep::new(terms, h, th, a, end - s_now);
-            if whole.safe {
-                let th_end = th + whole.apply(whole.start).1;
-                let proved = match (room, known) {
-                    (None, _) => true,
-                    (Some(r), Some((at0, c0))) if skip_proven => {
-                        // Every heading of the piece lies within the bound's reach of a heading
-                        // of known clearance: the stepped checks would all be skipped.
-                        let reach = (c0 - r - CLEARANCE_ROUNDING_M) / rate;
-                        if (th - at0).abs() <= reach && (th_end - at0).abs() <= reach {
-                            on_check(&CheckRun {
-                                from_heading: th,
-                                to_heading: th_end,
-                                checks: 1,
-                                js: (1, 1),
-                                proved_by: Some((at0, c0)),
-                                whole_segment: true,
-                            });
-                            true
-                        } else {
-                            false
-                        }
-                    }
+            // The segment's end heading, with its sine and cosine when H is checked.
+            let th_end = whole.safe.then(|| {
+                let (half, turned) = whole.apply(whole.start);
+                (th + turned, room.map(|_| whole.heading(half, th + turned)))
+            });
+            if let Some((th_e, hd_e)) = th_end {
+                let proved = match (room, hd, hd_e) {
+                    (None, ..) => true,
+                    (Some(r), Some(h0), Some(h1)) if fast => keeps(r, h0, h1),
                     _ => false,
                 };
                 if proved {
-                    (th, s_now) = (th_end, end);
+                    (th, s_now, hd) = (th_e, end, hd_e);
                     continue;
                 }
             }
@@ -432,81 +423,120 @@ impl PivotModel<'_> {
                 .max((whole.sheet_turn.abs() / 3.0).ceil())
                 .max(1.0) as usize;
             let ds = (end - s_now) / n as f64;
-            let step = PivotStep::new(terms, h, th, a, ds);
-            let mut half = step.start;
-            for k in 0..n {
-                let (next_half, turned) = step.apply(half);
-                let next = th + turned;
-                if let Some(r) = room {
-                    // H is checked between the step's ends too, at headings close enough that no
-                    // clearance can dip below 0 between two checks that keep `r`: with h held the
-                    // robot turns about h, so a clearance changes at most at (a + lever)·|θ̇|
-                    // (`Region::clearance_lever`), and checks at most r/2 of it apart leave at
-                    // least 3r/4. A fast turn (22°/s, 2.2° a step) dipped 0.13 mm out of H
-                    // between the step's two ends, which both kept r.
-                    // The clearance is Lipschitz in θ_R with that bound, so a check within
-                    // (c − r)/rate of a heading of clearance c keeps r and is skipped (less a
-                    // margin of rounding): the checks computed, and so the step's verdict, are
-                    // those of checking every one.
-                    let checks = (rate * (next - th).abs() / (0.5 * r.max(MIN_ROOM_M)))
-                        .ceil()
-                        .max(1.0) as usize;
-                    let span = (next - th).abs();
-                    let mut j = 1;
-                    while j <= checks {
-                        let at = th + (next - th) * j as f64 / checks as f64;
-                        if let Some((at0, c0)) = known.filter(|_| skip_proven) {
-                            let reach = (c0 - r - CLEARANCE_ROUNDING_M) / rate;
-                            if (at - at0).abs() <= reach {
-                                // The checks that keep r for certain form a run of j (the headings
-                                // are monotone in j): jump to one short of its end as computed.
-                                let ahead = (at0 - th) * (next - th).signum() + reach;
-                                let run_end = (ahead / span * checks as f64).floor() - 1.0;
-                                let to = if run_end > j as f64 {
-                                    (run_end as usize).min(checks)
-                                } else {
-                                    j
-                                };
-                                on_check(&CheckRun {
-                                    from_heading: th,
-                                    to_heading: next,
-                                    checks,
-                                    js: (j, to),
-                                    proved_by: Some((at0, c0)),
-                                    whole_segment: false,
-                                });
-                                j = to + 1;
-                                continue;
+            match (room, hd, th_end) {
+                (Some(r), Some(h_start), Some((th_e, Some(h_end)))) if fast => {
+                    // The heading after k steps, in one map from the segment's start.
+                    let heading = |k: usize| {
+                        let m = PivotStep::new(terms, h, th, a, k as f64 * ds);
+                        let (half, turned) = m.apply(m.start);
+                        m.heading(half, th + turned)
+                    };
+                    // The steps in order, by halving the ranges the bound does not prove: a
+                    // stack of ranges (k0, k1) of steps with their end headings, the earliest on
+                    // top; a single step not proved is checked.
+                    let mut stack = vec![(0, n, h_start, h_end)];
+                    while let Some((k0, k1, h0, h1)) = stack.pop() {
+                        if keeps(r, h0, h1) {
+                            continue;
+                        }
+                        if k1 - k0 == 1 {
+                            if self.step_leaves(h, h0.angle, h1.angle, r, &mut known, true) {
+                                return (h0.angle, s_now + k0 as f64 * ds);
                             }
+                            continue;
                         }
-                        let (sn, cs) = at.sin_cos();
-                        let centre = h - a * Vector2::new(cs, sn);
-                        let c = self.region.min_clearance_of(
-                            &Pose2::new(centre.x, centre.y, at),
-                            sn,
-                            cs,
-                        );
-                        on_check(&CheckRun {
-                            from_heading: th,
-                            to_heading: next,
-                            checks,
-                            js: (j, j),
-                            proved_by: None,
-                            whole_segment: false,
-                        });
-                        if c < r {
-                            return (th, s_now);
+                        let km = (k0 + k1) / 2;
+                        let hm = heading(km);
+                        stack.push((km, k1, hm, h1));
+                        stack.push((k0, km, h0, hm));
+                    }
+                    (th, s_now, hd) = (th_e, end, Some(h_end));
+                }
+                _ => {
+                    let step = PivotStep::new(terms, h, th, a, ds);
+                    let mut half = step.start;
+                    let s0 = s_now;
+                    for k in 0..n {
+                        let (next_half, turned) = step.apply(half);
+                        let next = th + turned;
+                        if let Some(r) = room {
+                            if self.step_leaves(h, th, next, r, &mut known, fast) {
+                                return (th, s_now);
+                            }
+                            hd = Some(step.heading(next_half, next));
                         }
-                        known = Some((at, c));
-                        j += 1;
+                        th = next;
+                        half = next_half;
+                        s_now = if k + 1 == n {
+                            end
+                        } else {
+                            s0 + (k + 1) as f64 * ds
+                        };
                     }
                 }
-                th = next;
-                half = next_half;
-                s_now = if k + 1 == n { end } else { s_now + ds };
             }
         }
         (th, s_now)
+    }
+
+    /// Whether one step of a pivot about `h`, from heading `th` to `next`, leaves H or comes
+    /// within `r` (m) of an edge at one of its checks: H is checked at the step's end and between
+    /// its ends, at headings close enough that no clearance can dip below 0 between two checks
+    /// that keep `r`. With h held the robot turns about h, so a clearance changes at most at
+    /// (a + lever)·|θ̇| (`Region::clearance_lever`), and checks at most r/2 of it apart leave at
+    /// least 3r/4. (A fast turn, 22°/s and 2.2° a step, dipped 0.13 mm out of H between a step's
+    /// two ends, which both kept r.)
+    ///
+    /// The clearance is Lipschitz in θ_R with that bound, so a check within (c − r)/rate of a
+    /// heading of clearance c keeps r and is not computed (less a margin of rounding): `known`
+    /// holds the last heading checked and its clearance. The checks computed, and so the
+    /// verdict, are those of computing every one (which `skip` false does: a reference for the
+    /// tests).
+    fn step_leaves(
+        &self,
+        h: Vector2<f64>,
+        th: f64,
+        next: f64,
+        r: f64,
+        known: &mut Option<(f64, f64)>,
+        skip: bool,
+    ) -> bool {
+        let a = self.a();
+        let rate = a + self.region.clearance_lever();
+        let checks = (rate * (next - th).abs() / (0.5 * r.max(MIN_ROOM_M)))
+            .ceil()
+            .max(1.0) as usize;
+        let span = (next - th).abs();
+        let mut j = 1;
+        while j <= checks {
+            let at = th + (next - th) * j as f64 / checks as f64;
+            if let Some((at0, c0)) = known.filter(|_| skip) {
+                let reach = (c0 - r - CLEARANCE_ROUNDING_M) / rate;
+                if (at - at0).abs() <= reach {
+                    // The checks that keep r for certain form a run of j (the headings are
+                    // monotone in j): jump to one short of its end as computed.
+                    let ahead = (at0 - th) * (next - th).signum() + reach;
+                    let run_end = (ahead / span * checks as f64).floor() - 1.0;
+                    j = if run_end > j as f64 {
+                        (run_end as usize).min(checks)
+                    } else {
+                        j
+                    } + 1;
+                    continue;
+                }
+            }
+            let (sn, cs) = at.sin_cos();
+            let centre = h - a * Vector2::new(cs, sn);
+            let c = self
+                .region
+                .min_clearance_of(&Pose2::new(centre.x, centre.y, at), sn, cs);
+            if c < r {
+                return true;
+            }
+            *known = Some((at, c));
+            j += 1;
+        }
+        false
     }
 
     /// The piece of LL' `shape` stands on, less `margin` (m) at each end: the lowest and highest
@@ -1852,11 +1882,14 @@ mod tests {
     }
 
     #[test]
-    fn skipping_the_checks_the_lipschitz_bound_proves_gives_every_pivot_the_same_end() {
-        // Pivots from random states near H's edges, on a path with a turn, checked with every
-        // in-between heading and with those the bound proves skipped: the same s, bit for bit, and
-        // θ_R to rounding, and many of them stopped at an edge (so the verdicts compared are not
-        // all "stays").
+    fn skipping_the_steps_and_checks_the_bounds_prove_gives_every_pivot_the_same_end() {
+        // Pivots from random states near H's edges, on a path with a turn, checked at every step
+        // and every in-between heading, and with the steps the interval bound proves and the
+        // checks the Lipschitz bound proves skipped: the same end, to rounding (a step's heading
+        // is one map from its segment's start rather than one from the step before), and many
+        // of them stopped at an edge (so the verdicts compared are not all "stays"). And no
+        // heading the fast pivot crosses, sampled finely, is out of H with the room less what
+        // the checks' spacing allows (3/4 of it).
         use rand::{Rng, SeedableRng};
         let (kin, region, path) = path_with_turn();
         let m = PivotModel {
@@ -1866,8 +1899,7 @@ mod tests {
         };
         let a = kin.geometry().a;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let rate = a + region.clearance_lever();
-        let (mut tried, mut stopped, mut skipped, mut segments) = (0, 0, 0usize, 0usize);
+        let (mut tried, mut stopped, mut moved) = (0, 0, 0);
         while tried < 400 {
             let shape = Pose2::new(
                 rng.random_range(-0.2..0.2),
@@ -1882,71 +1914,16 @@ mod tests {
             let h = hand_point(&shape, a);
             let (s0, s1) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
             let room = [0.0, 2.5e-4, 0.5 * clear][tried % 3];
-            let full = m.integrate(
-                h,
-                shape.theta,
-                s0,
-                s1,
-                PIVOT_STEP_S,
-                Some(room),
-                false,
-                &mut |k| assert!(k.proved_by.is_none(), "skipped without skip_proven"),
-            );
-            // Each step's checks are covered in order, 1 to `checks` (or to where the pivot
-            // stopped), and every heading skipped is within the bound's reach of the clearance
-            // it was proved from, and in H with the room.
-            let mut runs: Vec<CheckRun> = Vec::new();
-            let mut on_check = |k: &CheckRun| {
-                let step = |k: &CheckRun| (k.from_heading.to_bits(), k.to_heading.to_bits());
-                let after = match runs.last() {
-                    Some(p) if step(p) == step(k) => p.js.1,
-                    Some(p) => {
-                        assert_eq!(p.js.1, p.checks, "a step's checks not all covered: {p:?}");
-                        0
-                    }
-                    None => 0,
-                };
-                assert_eq!(k.js.0, after + 1, "a check jumped over: {k:?}");
-                assert!(k.js.0 <= k.js.1 && k.js.1 <= k.checks, "{k:?}");
-                if let Some((at0, c0)) = k.proved_by {
-                    if k.whole_segment {
-                        // Both ends of the segment within the bound's reach, and in H.
-                        for at in [k.from_heading, k.to_heading] {
-                            assert!(c0 - rate * (at - at0).abs() >= room, "{k:?}");
-                            assert!(region.min_clearance(&shape_at(h, at, a)) >= room, "{k:?}");
-                        }
-                        segments += 1;
-                    }
-                    for j in k.js.0..=k.js.1 {
-                        let at = k.from_heading
-                            + (k.to_heading - k.from_heading) * j as f64 / k.checks as f64;
-                        assert!(c0 - rate * (at - at0).abs() >= room, "{k:?}: check {j}");
-                        let c = region.min_clearance(&shape_at(h, at, a));
-                        assert!(c >= room, "{k:?}: check {j} has clearance {c}");
-                        skipped += 1;
-                    }
-                }
-                runs.push(*k);
-            };
-            let fast = m.integrate(
-                h,
-                shape.theta,
-                s0,
-                s1,
-                PIVOT_STEP_S,
-                Some(room),
-                true,
-                &mut on_check,
-            );
-            // Where the pivot stopped, bit for bit; θ_R to rounding (a path segment whose
-            // headings are all proved is crossed in one closed-form map, not in steps).
-            assert_eq!(
-                full.1.to_bits(),
-                fast.1.to_bits(),
-                "from {shape:?}, s {s0} → {s1}, room {room}"
+            let full = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), false);
+            let fast = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), true);
+            assert!(
+                (full.1 - fast.1).abs() <= 1e-12,
+                "from {shape:?}, s {s0} → {s1}, room {room}: s {} vs {}",
+                full.1,
+                fast.1
             );
             assert!(
-                (full.0 - fast.0).abs() <= 1e-12,
+                (full.0 - fast.0).abs() <= 1e-9,
                 "from {shape:?}, s {s0} → {s1}, room {room}: θ_R {} vs {}",
                 full.0,
                 fast.0
@@ -1954,15 +1931,24 @@ mod tests {
             if (full.1 - s1).abs() > 1e-12 {
                 stopped += 1;
             }
+            if (fast.1 - s0).abs() > 1e-9 {
+                moved += 1;
+                for k in 0..=200 {
+                    let sk = s0 + (fast.1 - s0) * k as f64 / 200.0;
+                    let th = m.pivot_free(h, shape.theta, s0, sk, 1e-3);
+                    let c = region.min_clearance(&shape_at(h, th, a));
+                    assert!(
+                        c >= 0.75 * room - 1e-12,
+                        "from {shape:?}, s {s0} → {s1}, room {room}: {c} at s {sk}"
+                    );
+                }
+            }
         }
         assert!(
             stopped >= 50,
             "{stopped} of {tried} pivots stopped at an edge"
         );
-        assert!(skipped >= 10_000, "{skipped} checks skipped");
-        // Near H's edges the bound's reach is short: a few pivots cross a later path segment in
-        // one map (4 of these 400), and they must be among those compared.
-        assert!(segments >= 1, "no segment crossed in one map");
+        assert!(moved >= 200, "{moved} of {tried} pivots moved");
     }
 
     #[test]
@@ -2318,7 +2304,7 @@ mod tests {
             ] {
                 let want = rk4(h, th0, from, to);
                 for step in [PIVOT_STEP_S, 1.0, 100.0] {
-                    let got = m.integrate(h, th0, from, to, step, None, true, &mut |_| {});
+                    let got = m.integrate(h, th0, from, to, step, None, true);
                     assert!(
                         (got.0 - want).abs() < 1e-9,
                         "ρ {rho}a, step {step}: {} vs {want}",
@@ -2327,7 +2313,7 @@ mod tests {
                     // Back again (where the flow has equilibria, going back from near the stable
                     // one amplifies rounding by the contraction, e^7 here: not asked there).
                     if rho < 2.0 {
-                        let back = m.integrate(h, got.0, to, from, step, None, true, &mut |_| {});
+                        let back = m.integrate(h, got.0, to, from, step, None, true);
                         assert!((back.0 - th0).abs() < 1e-9, "back: {} vs {th0}", back.0);
                     }
                 }

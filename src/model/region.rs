@@ -251,6 +251,127 @@ impl Region {
             + g.patch_half_length.hypot(g.patch_half_width)
     }
 
+    /// [`Self::min_clearance_bound_over`] between two angles (rad), computed in full.
+    #[cfg(test)]
+    pub(crate) fn min_clearance_bound_about(&self, h: Vector2<f64>, from: f64, to: f64) -> f64 {
+        self.min_clearance_bound_over(h, Heading::new(from), Heading::new(to), f64::NEG_INFINITY)
+    }
+
+    /// A lower bound (m) on [`Self::min_clearance`] over every shape whose hand axle's midpoint is
+    /// `h` (paper frame, m) and whose heading lies between `from` and `to` (either order, each
+    /// with its sine and cosine): the shapes a pivot about h passes through as it turns from one
+    /// heading to the other. Given up as soon as it is known to be below `floor` (m): it is then
+    /// some value below `floor`.
+    ///
+    /// With h held, every wheel's position and its footprint's half extents are, within a quadrant
+    /// of θ_R (where the signs of sin θ_R and cos θ_R hold), of the form `K + A·cos θ + B·sin θ`,
+    /// and so is each of the terms a clearance is made of: a hand's is the smallest of four
+    /// (`H.x − e.x ∓ p.x`, `H.y − e.y ∓ p.y`), a foot's the largest of four. Over an interval
+    /// shorter than π such a term's least value is at an end, or `K − √(A² + B²)` when its
+    /// derivative goes from negative to positive inside. The hands' bound is exact (the least of a
+    /// least is the least of the least values); a foot's takes the largest of its terms' least
+    /// values, which is exact where one term is the largest over the whole interval and low
+    /// otherwise.
+    pub(crate) fn min_clearance_bound_over(
+        &self,
+        h: Vector2<f64>,
+        from: Heading,
+        to: Heading,
+        floor: f64,
+    ) -> f64 {
+        use std::f64::consts::FRAC_PI_2;
+        let (lo, hi) = if from.angle <= to.angle {
+            (from, to)
+        } else {
+            (to, from)
+        };
+        let g = &self.geometry;
+        let (l, w) = (g.patch_half_length, g.patch_half_width);
+        let half = self.sheet.half_extents();
+        // The wheels relative to h, in the robot frame.
+        let q: [Vector2<f64>; 4] =
+            std::array::from_fn(|i| g.wheel_position(i) - Vector2::new(g.a, 0.0));
+        // (sin, cos) at the quadrant boundaries kπ/2, by k mod 4.
+        const AXES: [(f64, f64); 4] = [(0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0)];
+        let mut bound = f64::INFINITY;
+        let mut k = (lo.angle / FRAC_PI_2).floor();
+        let mut start = (lo.angle, (lo.sin, lo.cos));
+        let (hi, end_sc) = (hi.angle, (hi.sin, hi.cos));
+        loop {
+            let next_axis = (k + 1.0) * FRAC_PI_2;
+            let quadrant = k.rem_euclid(4.0) as usize;
+            let end = if next_axis < hi {
+                (next_axis, AXES[(quadrant + 1) % 4])
+            } else {
+                (hi, end_sc)
+            };
+            // The signs of sin and cos inside the quadrant.
+            let (ss, sc) = match quadrant {
+                0 => (1.0, 1.0),
+                1 => (1.0, -1.0),
+                2 => (-1.0, -1.0),
+                _ => (-1.0, 1.0),
+            };
+            let (s0, c0) = start.1;
+            let (s1, c1) = end.1;
+            // The least value over the piece of K + A·cos θ + B·sin θ.
+            let least = |kk: f64, aa: f64, bb: f64| {
+                let f0 = kk + aa * c0 + bb * s0;
+                let f1 = kk + aa * c1 + bb * s1;
+                let d0 = bb * c0 - aa * s0;
+                let d1 = bb * c1 - aa * s1;
+                if d0 < 0.0 && d1 > 0.0 {
+                    kk - (aa * aa + bb * bb).sqrt()
+                } else {
+                    f0.min(f1)
+                }
+            };
+            // Footprint half extents e = (ex_c·cos + ex_s·sin, ey_c·cos + ey_s·sin).
+            let e = [(l * sc, w * ss), (w * sc, l * ss)];
+            for (i, qi) in q.iter().enumerate() {
+                // Wheel position p = h + R(θ)·q: (h.x + q.x·cos − q.y·sin, h.y + q.x·sin + q.y·cos).
+                let p = [(h.x, qi.x, -qi.y), (h.y, qi.y, qi.x)];
+                let mut wheel = if i < 2 {
+                    f64::INFINITY
+                } else {
+                    f64::NEG_INFINITY
+                };
+                'terms: for axis in 0..2 {
+                    let (pk, pc, ps) = p[axis];
+                    let (ec, es) = e[axis];
+                    for sign in [1.0, -1.0] {
+                        if i < 2 {
+                            // H − e − sign·p.
+                            let v = least(half[axis] - sign * pk, -ec - sign * pc, -es - sign * ps);
+                            if v < floor {
+                                return v;
+                            }
+                            wheel = wheel.min(v);
+                        } else {
+                            // sign·p − H − e.
+                            let v = least(sign * pk - half[axis], sign * pc - ec, sign * ps - es);
+                            wheel = wheel.max(v);
+                            if wheel >= bound {
+                                // The foot cannot lower the bound: its other terms are not needed.
+                                break 'terms;
+                            }
+                        }
+                    }
+                }
+                bound = bound.min(wheel);
+                if bound < floor {
+                    return bound;
+                }
+            }
+            if end.0 >= hi {
+                break;
+            }
+            start = end;
+            k += 1.0;
+        }
+        bound
+    }
+
     /// The smallest clearance over the four wheels (m); ≥ 0 exactly when the shape is in H.
     pub(crate) fn min_clearance(&self, shape: &Pose2) -> f64 {
         self.clearances(shape)
@@ -657,6 +778,65 @@ mod tests {
 
     fn region() -> Region {
         Region::new(RobotGeometry::default(), Sheet::default())
+    }
+
+    #[test]
+    fn the_bound_over_a_pivots_headings_holds_at_every_heading_and_is_exact_where_a_hand_binds() {
+        // Pivots about random hand points over random heading intervals (up to 2π, across the
+        // quadrants' boundaries): the bound is below the clearance at 400 headings of each, and
+        // where the least sampled clearance is a hand's and the bound's least term is too, within
+        // what the sampling misses of it.
+        use rand::{Rng, SeedableRng};
+        let region = region();
+        let g = region.geometry;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (mut hand_bound, mut tight, mut loose_feet) = (0, 0, 0);
+        for _ in 0..3000 {
+            let h = Vector2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
+            let from = rng.random_range(-7.0..7.0);
+            let span =
+                [rng.random_range(0.0..0.05), rng.random_range(0.0..6.3)][rng.random_range(0..2)];
+            let to = from + if rng.random_bool(0.5) { span } else { -span };
+            let bound = region.min_clearance_bound_about(h, from, to);
+            let n = 400;
+            let (mut least, mut by_hand) = (f64::INFINITY, false);
+            for j in 0..=n {
+                let th = from + (to - from) * j as f64 / n as f64;
+                let c = h - g.a * Vector2::new(th.cos(), th.sin());
+                let cl = region.clearances(&Pose2::new(c.x, c.y, th));
+                assert!(
+                    cl.iter().all(|&v| v >= bound - 1e-15),
+                    "h {h:?}, {from} → {to}: clearances {cl:?} at {th} below the bound {bound}"
+                );
+                let m = cl.iter().copied().fold(f64::INFINITY, f64::min);
+                if m < least {
+                    (least, by_hand) = (m, cl[0].min(cl[1]) <= m);
+                }
+            }
+            // Headings 400 apart over the span: the sampling can miss up to the clearance's
+            // Lipschitz bound times half a gap.
+            let miss = (g.a + region.clearance_lever()) * span / n as f64 * 0.5;
+            if by_hand {
+                hand_bound += 1;
+                if least - bound <= miss + 1e-12 {
+                    tight += 1;
+                }
+            } else if least - bound > 1e-3 {
+                loose_feet += 1;
+            }
+        }
+        // The hands' terms are exact: the bound falls short of a hand's least clearance only where
+        // a foot's looser bound is lower still.
+        assert!(hand_bound >= 500, "{hand_bound} intervals bound by a hand");
+        assert!(
+            tight * 10 >= hand_bound * 9,
+            "{tight} of {hand_bound} tight"
+        );
+        // And a foot's bound is not so loose that it would rarely prove a pivot.
+        assert!(
+            loose_feet * 4 <= 3000,
+            "{loose_feet} intervals a foot's bound misses by 1 mm"
+        );
     }
 
     /// Independent brute force: place each wheel's patch with parry, take its box, test the sheet.
