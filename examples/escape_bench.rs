@@ -37,7 +37,8 @@
 //! no run), and prints what bounds the parking cycles from each start. `FALLBACK=n:step` sets
 //! `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (the second goal
 //! grid; `0:3.75` none), `DEEP=n:scale` `controller.pivot_deep_expansions` and
-//! `pivot_deep_cell_scale` (the deep search where both grids find nothing; `0:2` none), `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
+//! `pivot_deep_cell_scale` (the deep search where both grids find nothing; `0:2` none),
+//! `DEEP_PATIENCE=n` `controller.pivot_deep_patience`, `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
 //! limit (`simulation.max_duration_s`, from its default 3T + 4δt·max_repetitions) by k: which
@@ -132,6 +133,8 @@ fn main() {
     let fallback: Option<(u32, f64)> = env_pair("FALLBACK");
     // DEEP=n:scale: `controller.pivot_deep_expansions` and `pivot_deep_cell_scale`.
     let deep: Option<(u32, f64)> = env_pair("DEEP");
+    // DEEP_PATIENCE=n: `controller.pivot_deep_patience`.
+    let deep_patience: Option<u32> = env_parsed("DEEP_PATIENCE");
     // SHORTEN=n: `controller.pivot_shorten_joins`.
     let shorten: Option<u32> = env_parsed("SHORTEN");
     // EXTREME=n: `controller.pivot_cycle_extreme_steps`.
@@ -291,6 +294,7 @@ fn main() {
             || goal_grid.is_some()
             || fallback.is_some()
             || deep.is_some()
+            || deep_patience.is_some()
             || extreme.is_some()
             || shorten.is_some()
             || cells.is_some()
@@ -368,6 +372,9 @@ fn main() {
             if let Some((n, scale)) = deep {
                 sc.file.controller.pivot_deep_expansions = n;
                 sc.file.controller.pivot_deep_cell_scale = scale;
+            }
+            if let Some(n) = deep_patience {
+                sc.file.controller.pivot_deep_patience = n;
             }
             if let Some((n, step)) = fallback {
                 sc.file.controller.pivot_fallback_goal_offsets = n;

@@ -661,6 +661,37 @@ fn stopped_trial(i: usize) -> (Scenario, Controller, RunSummary, (f64, Pose2)) {
 }
 
 #[test]
+fn the_deep_search_stops_at_its_expansions_unless_given_patience() {
+    // Where the default policy without the planner gives benchmark trial 93 up: a first search
+    // of one expansion on one grid finds nothing, and a deep search of 3 expansions follows.
+    // With `pivot_deep_patience` 0 (the default) it stops at its 3 with no plan; given
+    // patience, a search still getting nearer a goal goes on past them (and finds a plan at
+    // its fifth, measured).
+    let (sc, _, _, (s_end, end)) = stopped_trial(93);
+    let s_ref = s_end + sc.file.controller.lookahead_s() / sc.path.duration();
+    let search = |deep_patience: u32| {
+        let mut sc = sc.clone();
+        let c = &mut sc.file.controller;
+        c.pivot_patience = 0;
+        c.pivot_fallback_goal_offsets = 0;
+        c.pivot_deep_expansions = 3;
+        c.pivot_deep_patience = deep_patience;
+        let sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
+        sc.controller().pivot_search(end, s_end, s_ref, 1).1
+    };
+    assert_eq!(
+        mobipulator::control::ControllerParams::default().pivot_deep_patience,
+        0
+    );
+    let without = search(0);
+    assert!(without.deep && !without.found, "{without:?}");
+    assert_eq!(without.expanded, 3);
+    let with = search(1000);
+    assert!(with.deep, "{with:?}");
+    assert!(with.expanded > 3 && with.expanded <= 4 * 3, "{with:?}");
+}
+
+#[test]
 fn a_pivot_plan_run_on_the_ideal_model_stays_in_h_and_clears_the_pinch() {
     // Where the default policy gives benchmark trial 93 up, the pivot planner (`control::pivot`)
     // plans slides of the hand axle and pivots about it. Executed here on the ideal model by its

@@ -153,9 +153,14 @@ pub struct ControllerParams {
     /// Step of the second grid's goal headings (deg); 3.75° by default. Range 0.5–45.
     pub pivot_fallback_goal_step_deg: f64,
     /// The deep search: where a pivot planner search finds no plan on either goal grid, both are
-    /// searched once more with this many expansions (the patience as before) and cells
+    /// searched once more with this many expansions (and `pivot_deep_patience`) over cells
     /// `pivot_deep_cell_scale` times as large (0: no deep search). Range 0–100 000.
     pub pivot_deep_expansions: u32,
+    /// `pivot_patience` for the deep search. 0 by default, so it stops at
+    /// `pivot_deep_expansions`: every plan it found on the benchmark it found within them (the
+    /// most, 9935 expansions), and going on while it still improved (up to four times as many)
+    /// only spent more on the searches that found none. Range 0–100 000.
+    pub pivot_deep_patience: u32,
     /// The deep search's cells, as a multiple of `pivot_cell`. Range 1–10.
     pub pivot_deep_cell_scale: f64,
     /// The pivot planner's parking cycles also with their second slide as far either way as the
@@ -278,6 +283,7 @@ impl Default for ControllerParams {
             pivot_fallback_goal_step_deg: 3.75,
             pivot_deep_expansions: 10_000,
             pivot_deep_cell_scale: 2.0,
+            pivot_deep_patience: 0,
             pivot_cycle_extreme_steps: 0,
             pivot_shorten_joins: 0,
             pivot_time_bound: true,
@@ -856,6 +862,8 @@ pub struct PivotTuning {
     pub cycle_extreme_steps: usize,
     /// The most motion time a plan may take (s; `PivotBounds::max_motion_s`; infinite: no bound).
     pub max_motion_s: f64,
+    /// The search's patience (`PivotBounds::patience`; none: `ControllerParams::pivot_patience`).
+    pub patience: Option<usize>,
 }
 
 impl Default for PivotTuning {
@@ -875,6 +883,7 @@ impl Default for PivotTuning {
             cycle_places: 4,
             cycle_extreme_steps: 0,
             max_motion_s: f64::INFINITY,
+            patience: None,
         }
     }
 }
@@ -3198,6 +3207,7 @@ impl Controller {
         // cells. Its report stands for the search either way.
         let coarse = PivotTuning {
             cell_scale: self.params.pivot_deep_cell_scale,
+            patience: Some(self.params.pivot_deep_patience as usize),
             ..tuning
         };
         let (plan, r) = self.pivot_search_on_grids(shape, s, s_ref, deep, &coarse);
@@ -3286,7 +3296,9 @@ impl Controller {
         };
         let bounds = PivotBounds {
             max_expansions: expansions.max(1),
-            patience: self.params.pivot_patience as usize,
+            patience: tuning
+                .patience
+                .unwrap_or(self.params.pivot_patience as usize),
             slide_places: 6,
             pivot_lengths_s: vec![0.5 * dt, 2.0 * dt],
             cycle_lengths_s: tuning

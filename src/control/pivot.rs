@@ -28,7 +28,11 @@
 //! behind the current s and up to the pinch. From
 //! a node, every child is checked on the model, the shape inside H with the escapes' room at every
 //! step of every pivot (steps of 0.1 s of path, each in closed form: [`PivotStep`]) and along
-//! every slide (each millimetre):
+//! every slide (each millimetre). A pivot's steps are not checked one by one: a lower bound on
+//! the clearance over a range of headings (`Region::min_clearance_bound_over`, exact for the
+//! hands) proves whole ranges of them in H, found by halving, and only the steps it does not
+//! prove get their checks, in order (`PivotModel::integrate`): the search's cost per expansion is
+//! about two thirds of checking every step, on the same verdicts. The children:
 //! * slide h to one of six places spread over its piece of LL', or stay;
 //! * then pivot with h held by ±δt/2 or ±2δt of path, or to a corner or turn middle in range —
 //!   a pivot that would leave H stops short of it (and counts when it moved a quarter second);
@@ -49,7 +53,9 @@
 //! search* runs both again with `pivot_deep_expansions` (10 000) expansions over cells
 //! `pivot_deep_cell_scale` (2) times as large: from the starts of the benchmark's failures those
 //! searches find plans of 48–782 s of motion (median 200 s), so the escape's budget (`max_repetitions`, 150 by
-//! default) holds them (README, *Switching points*). The goals that clear are thin sets in the grid: on the default grid the
+//! default) holds them (README, *Switching points*). It does not go on past its expansions while
+//! it improves (`pivot_deep_patience`, 0): on the benchmark every plan it found it found within
+//! them, and the searches that went on found none. The goals that clear are thin sets in the grid: on the default grid the
 //! benchmark's failed searches got within 1 cm of a goal pose without a tracking test from there
 //! clearing, or spent their 1000 expansions still improving; a search allowed ten times the
 //! expansions found plans for 6 of 8 of them, of 220–570 s of motion, mostly more than the escape

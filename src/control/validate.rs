@@ -78,6 +78,12 @@ impl ControllerParams {
             0,
             100_000,
         )?;
+        bounds::count(
+            "pivot_deep_patience",
+            self.pivot_deep_patience.into(),
+            0,
+            100_000,
+        )?;
         bounds::range(
             "pivot_deep_cell_scale",
             self.pivot_deep_cell_scale,
@@ -207,6 +213,10 @@ mod tests {
         assert_eq!(
             with(|p| p.pivot_deep_expansions = 100_001).field,
             "pivot_deep_expansions"
+        );
+        assert_eq!(
+            with(|p| p.pivot_deep_patience = 100_001).field,
+            "pivot_deep_patience"
         );
         assert_eq!(
             with(|p| p.pivot_deep_cell_scale = 0.5).field,
