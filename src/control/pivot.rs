@@ -31,8 +31,9 @@
 //! every slide (each millimetre). A pivot's steps are not checked one by one: a lower bound on
 //! the clearance over a range of headings (`Region::min_clearance_bound_over`, exact for the
 //! hands) proves whole ranges of them in H, found by halving, and only the steps it does not
-//! prove get their checks, in order (`PivotModel::integrate`): the search's cost per expansion is
-//! about two thirds of checking every step, on the same verdicts. The children:
+//! prove get their checks, in order (`PivotModel::integrate`): the same verdicts, to rounding,
+//! and on 20 searches from fixed states (`examples/pivot_bench.rs`) 0.82× the planner's CPU of
+//! the code before it, which went through every step (README). The children:
 //! * slide h to one of six places spread over its piece of LL', or stay;
 //! * then pivot with h held by ±δt/2 or ±2δt of path, or to a corner or turn middle in range —
 //!   a pivot that would leave H stops short of it (and counts when it moved a quarter second);
