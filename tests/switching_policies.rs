@@ -687,7 +687,7 @@ fn the_deep_search_stops_at_its_expansions_unless_given_patience() {
     assert!(without.deep && !without.found, "{without:?}");
     assert_eq!(without.expanded, 3);
     let with = search(1000);
-    assert!(with.deep, "{with:?}");
+    assert!(with.deep && with.found, "{with:?}");
     assert!(with.expanded > 3 && with.expanded <= 4 * 3, "{with:?}");
 }
 

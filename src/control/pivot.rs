@@ -140,6 +140,13 @@ const MIN_ROOM_M: f64 = 5e-5;
 /// (m): far above the 1e-17 m of the clearances' arithmetic.
 const CLEARANCE_ROUNDING_M: f64 = 1e-12;
 
+#[cfg(test)]
+thread_local! {
+    /// Steps whose checks [`PivotModel::step_leaves`] went through (the tests' count of the steps
+    /// the interval bound did not prove).
+    static STEPS_CHECKED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// One step of a pivot on a path segment, in closed form. On a segment the sheet's flow per unit
 /// of path parameter is constant: a translation v (a straight move) or a rotation at rate ω about
 /// a fixed point r of the paper frame (an in-place turn, `r = J·v/ω`). With h held:
@@ -203,8 +210,13 @@ impl PivotStep {
             ([c, sn * ca, sn * cb, c], d, safe, lam)
         };
         let (p, q) = (0.5 * (theta - base.y.atan2(base.x))).sin_cos();
+        // h at a turn's centre has no direction from it: u from 0, as atan2(0, 0) gives.
         let n = base.norm();
-        let base = (base.y / n, base.x / n);
+        let base = if n > 0.0 {
+            (base.y / n, base.x / n)
+        } else {
+            (0.0, 1.0)
+        };
         Self {
             map,
             start: (p, q),
@@ -508,6 +520,8 @@ impl PivotModel<'_> {
         known: &mut Option<(f64, f64)>,
         skip: bool,
     ) -> bool {
+        #[cfg(test)]
+        STEPS_CHECKED.with(|c| c.set(c.get() + 1));
         let a = self.a();
         let rate = a + self.region.clearance_lever();
         let checks = (rate * (next - th).abs() / (0.5 * r.max(MIN_ROOM_M)))
@@ -1907,6 +1921,8 @@ mod tests {
         let a = kin.geometry().a;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let (mut tried, mut stopped, mut moved) = (0, 0, 0);
+        // Steps checked by the reference and by the fast pivots.
+        let mut steps = (0usize, 0usize);
         while tried < 400 {
             let shape = Pose2::new(
                 rng.random_range(-0.2..0.2),
@@ -1921,8 +1937,15 @@ mod tests {
             let h = hand_point(&shape, a);
             let (s0, s1) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
             let room = [0.0, 2.5e-4, 0.5 * clear][tried % 3];
-            let full = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), false);
-            let fast = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), true);
+            let counted = |fast: bool| {
+                let before = STEPS_CHECKED.with(|c| c.get());
+                let end = m.integrate(h, shape.theta, s0, s1, PIVOT_STEP_S, Some(room), fast);
+                (end, STEPS_CHECKED.with(|c| c.get()) - before)
+            };
+            let (full, full_steps) = counted(false);
+            let (fast, fast_steps) = counted(true);
+            steps.0 += full_steps;
+            steps.1 += fast_steps;
             assert!(
                 (full.1 - fast.1).abs() <= 1e-12,
                 "from {shape:?}, s {s0} → {s1}, room {room}: s {} vs {}",
@@ -1956,6 +1979,14 @@ mod tests {
             "{stopped} of {tried} pivots stopped at an edge"
         );
         assert!(moved >= 200, "{moved} of {tried} pivots moved");
+        // The bound proves most steps, even this near H's edges: the fast pivots check under a
+        // fifth of the steps the reference does.
+        assert!(
+            steps.1 * 5 < steps.0,
+            "steps checked: {} fast against {} every step",
+            steps.1,
+            steps.0
+        );
     }
 
     #[test]

@@ -279,12 +279,17 @@ impl Region {
         to: Heading,
         floor: f64,
     ) -> f64 {
-        use std::f64::consts::FRAC_PI_2;
+        use std::f64::consts::{FRAC_PI_2, PI};
         let (lo, hi) = if from.angle <= to.angle {
             (from, to)
         } else {
             (to, from)
         };
+        // No bound for headings not finite, beyond where a quadrant's index is exact, or more
+        // than two turns apart (a pivot turns less than one): the caller checks them instead.
+        if !(lo.angle.abs() <= 1e6 && hi.angle.abs() <= 1e6 && hi.angle - lo.angle <= 4.0 * PI) {
+            return f64::NEG_INFINITY;
+        }
         let g = &self.geometry;
         let (l, w) = (g.patch_half_length, g.patch_half_width);
         let half = self.sheet.half_extents();
@@ -783,59 +788,93 @@ mod tests {
     #[test]
     fn the_bound_over_a_pivots_headings_holds_at_every_heading_and_is_exact_where_a_hand_binds() {
         // Pivots about random hand points over random heading intervals (up to 2π, across the
-        // quadrants' boundaries): the bound is below the clearance at 400 headings of each, and
-        // where the least sampled clearance is a hand's and the bound's least term is too, within
-        // what the sampling misses of it.
+        // quadrants' boundaries), for the default robot and one whose patches are four times as
+        // long as wide (so a footprint's length and width are told apart): the bound is below
+        // the clearance at 400 headings of each, and where the least sampled clearance is a
+        // hand's, within what the sampling misses of it. Given a floor, it tells whether it
+        // reaches the floor as the full bound does, and is the full bound when it does.
         use rand::{Rng, SeedableRng};
-        let region = region();
-        let g = region.geometry;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let (mut hand_bound, mut tight, mut loose_feet) = (0, 0, 0);
-        for _ in 0..3000 {
-            let h = Vector2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
-            let from = rng.random_range(-7.0..7.0);
-            let span =
-                [rng.random_range(0.0..0.05), rng.random_range(0.0..6.3)][rng.random_range(0..2)];
-            let to = from + if rng.random_bool(0.5) { span } else { -span };
-            let bound = region.min_clearance_bound_about(h, from, to);
-            let n = 400;
-            let (mut least, mut by_hand) = (f64::INFINITY, false);
-            for j in 0..=n {
-                let th = from + (to - from) * j as f64 / n as f64;
-                let c = h - g.a * Vector2::new(th.cos(), th.sin());
-                let cl = region.clearances(&Pose2::new(c.x, c.y, th));
-                assert!(
-                    cl.iter().all(|&v| v >= bound - 1e-15),
-                    "h {h:?}, {from} → {to}: clearances {cl:?} at {th} below the bound {bound}"
+        let long = RobotGeometry {
+            patch_half_length: 4e-3,
+            patch_half_width: 1e-3,
+            ..RobotGeometry::default()
+        };
+        for region in [region(), Region::new(long, Sheet::default())] {
+            let g = region.geometry;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let (mut hand_bound, mut tight, mut loose_feet) = (0, 0, 0);
+            for _ in 0..3000 {
+                let h = Vector2::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
+                let from = rng.random_range(-7.0..7.0);
+                let span = [rng.random_range(0.0..0.05), rng.random_range(0.0..6.3)]
+                    [rng.random_range(0..2)];
+                let to = from + if rng.random_bool(0.5) { span } else { -span };
+                let bound = region.min_clearance_bound_about(h, from, to);
+                let floor = bound + rng.random_range(-0.01..0.01);
+                let given =
+                    region.min_clearance_bound_over(h, Heading::new(from), Heading::new(to), floor);
+                assert_eq!(
+                    given >= floor,
+                    bound >= floor,
+                    "h {h:?}, {from} → {to}, {floor}"
                 );
-                let m = cl.iter().copied().fold(f64::INFINITY, f64::min);
-                if m < least {
-                    (least, by_hand) = (m, cl[0].min(cl[1]) <= m);
+                if bound >= floor {
+                    assert_eq!(given.to_bits(), bound.to_bits());
+                }
+                let n = 400;
+                let (mut least, mut by_hand) = (f64::INFINITY, false);
+                for j in 0..=n {
+                    let th = from + (to - from) * j as f64 / n as f64;
+                    let c = h - g.a * Vector2::new(th.cos(), th.sin());
+                    let cl = region.clearances(&Pose2::new(c.x, c.y, th));
+                    assert!(
+                        cl.iter().all(|&v| v >= bound - 1e-15),
+                        "h {h:?}, {from} → {to}: clearances {cl:?} at {th} below the bound {bound}"
+                    );
+                    let m = cl.iter().copied().fold(f64::INFINITY, f64::min);
+                    if m < least {
+                        (least, by_hand) = (m, cl[0].min(cl[1]) <= m);
+                    }
+                }
+                // Headings 400 apart over the span: the sampling can miss up to the clearance's
+                // Lipschitz bound times half a gap.
+                let miss = (g.a + region.clearance_lever()) * span / n as f64 * 0.5;
+                if by_hand {
+                    hand_bound += 1;
+                    if least - bound <= miss + 1e-12 {
+                        tight += 1;
+                    }
+                } else if least - bound > 1e-3 {
+                    loose_feet += 1;
                 }
             }
-            // Headings 400 apart over the span: the sampling can miss up to the clearance's
-            // Lipschitz bound times half a gap.
-            let miss = (g.a + region.clearance_lever()) * span / n as f64 * 0.5;
-            if by_hand {
-                hand_bound += 1;
-                if least - bound <= miss + 1e-12 {
-                    tight += 1;
-                }
-            } else if least - bound > 1e-3 {
-                loose_feet += 1;
-            }
+            // The hands' terms are exact: the bound falls short of a hand's least clearance only
+            // where a foot's looser bound is lower still.
+            assert!(hand_bound >= 500, "{hand_bound} intervals bound by a hand");
+            assert!(
+                tight * 10 >= hand_bound * 9,
+                "{tight} of {hand_bound} tight"
+            );
+            // And a foot's bound is not so loose that it would rarely prove a pivot.
+            assert!(
+                loose_feet * 4 <= 3000,
+                "{loose_feet} intervals a foot's bound misses by 1 mm"
+            );
         }
-        // The hands' terms are exact: the bound falls short of a hand's least clearance only where
-        // a foot's looser bound is lower still.
-        assert!(hand_bound >= 500, "{hand_bound} intervals bound by a hand");
-        assert!(
-            tight * 10 >= hand_bound * 9,
-            "{tight} of {hand_bound} tight"
+        // Headings it gives no bound for: the caller checks them.
+        let region = region();
+        let h = Vector2::zeros();
+        assert_eq!(
+            region.min_clearance_bound_about(h, f64::NAN, 0.0),
+            f64::NEG_INFINITY
         );
-        // And a foot's bound is not so loose that it would rarely prove a pivot.
-        assert!(
-            loose_feet * 4 <= 3000,
-            "{loose_feet} intervals a foot's bound misses by 1 mm"
+        assert_eq!(
+            region.min_clearance_bound_about(h, 0.0, 1e17),
+            f64::NEG_INFINITY
+        );
+        assert_eq!(
+            region.min_clearance_bound_about(h, 0.0, 20.0),
+            f64::NEG_INFINITY
         );
     }
 
