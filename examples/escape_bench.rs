@@ -77,6 +77,10 @@ use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run, Outcome};
 
+#[path = "common/cpu.rs"]
+mod cpu;
+use cpu::process_cpu_s;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let policy = match args.get(1).map(String::as_str) {
@@ -854,7 +858,6 @@ fn give_up_line(
     )
 }
 
-/// CPU time this process has used so far, every thread (user and system), in seconds.
 /// `FROM=file`: the searches `DUMP=file` saved, again with each tuning of `list` (times their
 /// expansions), from their trial's path (batch seed 1) started at the pose the run took.
 fn replay_from(
@@ -974,19 +977,6 @@ fn replay_from(
             motions[j].iter().map(|m| m.round()).collect::<Vec<_>>()
         );
     }
-}
-
-fn process_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec for the call.
-    let r = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
-    if r != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
 /// The oracle's view of a failed run: which case it is (module doc), with a line on stderr.

@@ -20,6 +20,10 @@ use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
 use mobipulator::sim::{run, Outcome};
 
+#[path = "common/cpu.rs"]
+mod cpu;
+use cpu::process_cpu_s;
+
 fn main() {
     let trials: usize = match std::env::args().nth(1) {
         None => 40,
@@ -82,18 +86,4 @@ fn main() {
         );
     }
     println!("{searches} searches, {found} found a plan; {cpu:.1} s CPU");
-}
-
-/// CPU time this process has used so far, every thread (user and system), in seconds.
-fn process_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid timespec for clock_gettime to write.
-    let r = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
-    if r != 0 {
-        return 0.0;
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
