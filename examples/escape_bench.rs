@@ -38,7 +38,7 @@
 //! `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (the second goal
 //! grid; `0:3.75` none), `DEEP=n:scale` `controller.pivot_deep_expansions` and
 //! `pivot_deep_cell_scale` (the deep search where both grids find nothing; `0:2` none),
-//! `DEEP_PATIENCE=n` `controller.pivot_deep_patience`, `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
+//! `DEEP_PATIENCE=n` `controller.pivot_deep_patience`, `SECOND=deep|each` `controller.pivot_second_grid`, `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time
 //! limit (`simulation.max_duration_s`, from its default 3T + 4δt·max_repetitions) by k: which
@@ -71,7 +71,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use mobipulator::batch::draw_trial;
-use mobipulator::control::{Event, Oracle, PivotTuning, PlanAhead, SwitchingPolicy};
+use mobipulator::control::{Event, Oracle, PivotTuning, PlanAhead, SecondGrid, SwitchingPolicy};
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -139,6 +139,12 @@ fn main() {
     let deep: Option<(u32, f64)> = env_pair("DEEP");
     // DEEP_PATIENCE=n: `controller.pivot_deep_patience`.
     let deep_patience: Option<u32> = env_parsed("DEEP_PATIENCE");
+    // SECOND=deep|each: `controller.pivot_second_grid`.
+    let second_grid = std::env::var("SECOND").ok().map(|v| match v.as_str() {
+        "deep" => SecondGrid::Deep,
+        "each" => SecondGrid::Each,
+        _ => refuse("SECOND", &v, "deep or each"),
+    });
     // SHORTEN=n: `controller.pivot_shorten_joins`.
     let shorten: Option<u32> = env_parsed("SHORTEN");
     // EXTREME=n: `controller.pivot_cycle_extreme_steps`.
@@ -187,6 +193,9 @@ fn main() {
     let (mut pv_runs, mut pv_found) = (0usize, 0usize);
     // Pivot searches not run again (`PivotReport::repeated`) and plans shortened.
     let (mut pv_repeated, mut pv_shortened) = (0usize, 0usize);
+    // Wall time of the pivot searches by stage (`PivotReport::stage_wall_s`), and of the
+    // searches that found no plan.
+    let (mut pv_stage_wall, mut pv_failed_wall) = ([0.0f64; 4], 0.0f64);
     let diagnose = std::env::var("DIAGNOSE").is_ok();
     // PIVOT=N: for each failed run, the pivot planner (`control::pivot`) from where it stopped, with N
     // expansions, offline: whether it finds a plan, at what cost.
@@ -299,6 +308,7 @@ fn main() {
             || fallback.is_some()
             || deep.is_some()
             || deep_patience.is_some()
+            || second_grid.is_some()
             || extreme.is_some()
             || shorten.is_some()
             || cells.is_some()
@@ -380,6 +390,9 @@ fn main() {
             if let Some(n) = deep_patience {
                 sc.file.controller.pivot_deep_patience = n;
             }
+            if let Some(g) = second_grid {
+                sc.file.controller.pivot_second_grid = g;
+            }
             if let Some((n, step)) = fallback {
                 sc.file.controller.pivot_fallback_goal_offsets = n;
                 sc.file.controller.pivot_fallback_goal_step_deg = step;
@@ -440,6 +453,14 @@ fn main() {
         pv_runs += pivots.len();
         pv_found += pivots.iter().filter(|r| r.found).count();
         pv_repeated += pivots.iter().filter(|r| r.repeated).count();
+        for r in pivots.iter().filter(|r| !r.repeated) {
+            for (t, w) in pv_stage_wall.iter_mut().zip(r.stage_wall_s) {
+                *t += w;
+            }
+            if !r.found {
+                pv_failed_wall += r.stage_wall_s.iter().sum::<f64>();
+            }
+        }
         pv_shortened += pivots
             .iter()
             .filter(|r| r.found && r.moves < r.found_moves)
@@ -511,7 +532,7 @@ fn main() {
             }
             for r in pivots {
                 eprintln!(
-                    "    pivot planner at s = {:.3}: {}{}, {} moves, {:.0} s of motion (found {}, {:.0} s), s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}); children {}, {} dropped by the cells, {} over the time left, {} moves refused by H",
+                    "    pivot planner at s = {:.3}: {}{}, {} moves, {:.0} s of motion (found {}, {:.0} s), s {:.3}..{:.3}; {} goals, {} expanded, {} states, {} tested; nearest {:.1} cm (from {:.1} cm, last improved at expansion {}, longest stall {}); children {}, {} dropped by the cells, {} over the time left, {} moves refused by H; stages {:.2}/{:.2}/{:.2}/{:.2} s wall; pinch at s = {:.4}, from x_R = ({:.4} m, {:.4} m, {:.2}°)",
                     r.s_start,
                     if r.found { "found" } else { "none" },
                     if r.repeated {
@@ -538,10 +559,19 @@ fn main() {
                     100.0 * r.best_distance_m,
                     100.0 * r.start_distance_m,
                     r.best_at_expansion,
+                    r.longest_stall,
                     r.children,
                     r.dedup_dropped,
                     r.over_time,
-                    r.h_refused
+                    r.h_refused,
+                    r.stage_wall_s[0],
+                    r.stage_wall_s[1],
+                    r.stage_wall_s[2],
+                    r.stage_wall_s[3],
+                    r.s_ref,
+                    r.start_shape.x,
+                    r.start_shape.y,
+                    r.start_shape.theta.to_degrees()
                 );
             }
             for t in controller.tubes() {
@@ -787,7 +817,11 @@ fn main() {
     }
     println!("  sequence searches: {seq_runs} run, {seq_found} found a sequence");
     println!(
-        "  pivot planner searches: {pv_runs} run, {pv_found} found a plan ({pv_shortened} shortened); {pv_repeated} not run again (the same pinch and start cell found no plan before)"
+        "  pivot planner searches: {pv_runs} run, {pv_found} found a plan ({pv_shortened} shortened); {pv_repeated} not run again (a search for a pinch and from a start within a cell of them found no plan before)"
+    );
+    println!(
+        "  pivot planner wall by stage: {:.1} s first grid, {:.1} s second grid, {:.1} s deep on the first, {:.1} s deep on the second; {pv_failed_wall:.1} s in searches that found no plan",
+        pv_stage_wall[0], pv_stage_wall[1], pv_stage_wall[2], pv_stage_wall[3]
     );
     println!(
         "  re-placement searches: {rep_runs} run, {rep_found} found a sequence; {:.1} s wall on goals, {:.1} s on the searches",

@@ -8,13 +8,15 @@
 //! start tracking ranks best: where one is stuck, the state it stopped at does not depend on
 //! the planner's code. From each such state `Controller::pivot_search` runs (1000 expansions a
 //! goal grid, then the deep search where both find nothing, as in an escape), and its CPU time
-//! is measured. `DEEP_PATIENCE=n` sets `controller.pivot_deep_patience`. Prints each search and
+//! is measured. `DEEP_PATIENCE=n` sets `controller.pivot_deep_patience`, `SECOND=deep|each`
+//! `controller.pivot_second_grid`. Prints each search and
 //! the totals; the same searches on two versions of the code give the ratio of their cost (run
 //! them side by side: this machine's speed varies from one minute to the next).
 
 use std::path::PathBuf;
 
 use mobipulator::batch::draw_trial;
+use mobipulator::control::SecondGrid;
 use mobipulator::model::Pose2;
 use mobipulator::scenario::sampling::Template;
 use mobipulator::scenario::Scenario;
@@ -37,6 +39,14 @@ fn main() {
             eprintln!("pivot_bench: DEEP_PATIENCE must be a count, got {v:?}");
             std::process::exit(2)
         })
+    });
+    let second_grid: Option<SecondGrid> = std::env::var("SECOND").ok().map(|v| match v.as_str() {
+        "deep" => SecondGrid::Deep,
+        "each" => SecondGrid::Each,
+        _ => {
+            eprintln!("pivot_bench: SECOND must be deep or each, got {v:?}");
+            std::process::exit(2)
+        }
     });
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let template =
@@ -66,8 +76,10 @@ fn main() {
             continue;
         };
         let mut sc = sc;
-        if let Some(n) = deep_patience {
-            sc.file.controller.pivot_deep_patience = n;
+        if deep_patience.is_some() || second_grid.is_some() {
+            let c = &mut sc.file.controller;
+            c.pivot_deep_patience = deep_patience.unwrap_or(c.pivot_deep_patience);
+            c.pivot_second_grid = second_grid.unwrap_or(c.pivot_second_grid);
             sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
         }
         let s_ref = s_end + sc.file.controller.lookahead_s() / sc.path.duration();

@@ -692,6 +692,61 @@ fn the_deep_search_stops_at_its_expansions_unless_given_patience() {
 }
 
 #[test]
+fn the_deep_search_runs_on_the_second_goal_grid_alone_unless_each_search_is_asked_to() {
+    // Where the default policy without the planner gives benchmark trial 93 up, a first search
+    // of one expansion finds nothing. By default (`pivot_second_grid = "deep"`) the deep search
+    // follows at once, on the second goal grid alone (whose goals hold the first grid's): its
+    // report has that grid's goals, and no search on the second grid at the first's expansions
+    // or deep search on the first grid ran. With "each" both of those run first.
+    use mobipulator::control::SecondGrid;
+    let (sc, _, _, (s_end, end)) = stopped_trial(93);
+    let s_ref = s_end + sc.file.controller.lookahead_s() / sc.path.duration();
+    let search = |edit: &dyn Fn(&mut mobipulator::control::ControllerParams)| {
+        let mut sc = sc.clone();
+        let c = &mut sc.file.controller;
+        c.pivot_patience = 0;
+        c.pivot_deep_expansions = 3;
+        edit(c);
+        let sc = Scenario::rebuild(sc).unwrap_or_else(|e| panic!("{e}"));
+        sc.controller().pivot_search(end, s_end, s_ref, 1).1
+    };
+    assert_eq!(
+        mobipulator::control::ControllerParams::default().pivot_second_grid,
+        SecondGrid::Deep
+    );
+    // Each grid's goals, from one search on it alone.
+    let goals = |offsets: u32, step: f64| {
+        search(&|c| {
+            c.pivot_goal_offsets = offsets;
+            c.pivot_goal_step_deg = step;
+            c.pivot_fallback_goal_offsets = 0;
+            c.pivot_deep_expansions = 0;
+        })
+        .goals
+    };
+    let d = mobipulator::control::ControllerParams::default();
+    let (coarse, fine) = (
+        goals(d.pivot_goal_offsets, d.pivot_goal_step_deg),
+        goals(
+            d.pivot_fallback_goal_offsets,
+            d.pivot_fallback_goal_step_deg,
+        ),
+    );
+    assert!(fine > coarse && coarse > 0, "{fine} goals against {coarse}");
+    let deep = search(&|_| {});
+    assert!(deep.deep && deep.fallback, "{deep:?}");
+    assert_eq!(deep.goals, fine);
+    let w = deep.stage_wall_s;
+    assert!(
+        w[0] > 0.0 && w[1] == 0.0 && w[2] == 0.0 && w[3] > 0.0,
+        "{w:?}"
+    );
+    let each = search(&|c| c.pivot_second_grid = SecondGrid::Each);
+    let w = each.stage_wall_s;
+    assert!(each.deep && w.iter().all(|&t| t > 0.0), "{each:?}");
+}
+
+#[test]
 fn a_pivot_plan_run_on_the_ideal_model_stays_in_h_and_clears_the_pinch() {
     // Where the default policy gives benchmark trial 93 up, the pivot planner (`control::pivot`)
     // plans slides of the hand axle and pivots about it. Executed here on the ideal model by its
@@ -899,10 +954,13 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 /// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
 /// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
 /// switching point, a 3360 s run): 2304 s and 22 switching points measured, every escape step in
-/// H. With the default budgets (the deep search included) the same run gives up at the end of
-/// the third side (s = 0.450 measured; in the second turn before the deep search).
+/// H. With the default budgets it completes from the same start too, where the deep search runs
+/// on the second goal grid alone (`pivot_second_grid = "deep"`, the default); with the deep
+/// search on both grids after the second grid's search at the first's expansions (`"each"`) the
+/// same run gives up at the end of the third side (s = 0.450 measured; in the second turn before
+/// the deep search).
 #[test]
-fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_from_its_start_with_the_default_budgets(
+fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_with_the_default_budgets_only_with_the_deep_search_on_the_second_grid(
 ) {
     let sc = scenario("hexagon_centre");
     assert_eq!(sc.file.controller.switching_policy, SwitchingPolicy::Search);
@@ -920,7 +978,23 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_not_fro
     assert!(run_s > 3.0 * sc.path.duration() + 300.0, "{run_s} s");
 
     let plain = hexagon_centre_with_default_budgets();
-    let (summary, rows) = simulate_with(&plain, &mut plain.controller());
+    assert_eq!(
+        plain.file.controller.pivot_second_grid,
+        mobipulator::control::SecondGrid::Deep
+    );
+    let mut controller = plain.controller();
+    let (summary, rows) = simulate_with(&plain, &mut controller);
+    assert_eq!(summary.outcome, Outcome::Completed, "{:?}", rows.last());
+    assert_escape_steps_in_h(&rows);
+    assert!(controller
+        .pivot_searches()
+        .iter()
+        .any(|r| r.deep && r.fallback && r.found));
+
+    let mut each = plain.clone();
+    each.file.controller.pivot_second_grid = mobipulator::control::SecondGrid::Each;
+    let each = Scenario::rebuild(each).unwrap();
+    let (summary, rows) = simulate_with(&each, &mut each.controller());
     assert!(
         matches!(summary.outcome, Outcome::Stuck(_)),
         "{:?}",

@@ -1,7 +1,7 @@
 //! The controller's state machine: tracking with β = +1, switching-point detection by look-ahead on
 //! the ideal model, and the bracket motion of §5.3.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::escape::{escape_span, paper_end, Failure, SwitchingPolicy};
@@ -124,8 +124,9 @@ pub struct ControllerParams {
     /// `sequence_search` on, after a sequence search that found nothing (at most four searches per
     /// switching point).
     pub pivot_planner: bool,
-    /// Nodes the pivot planner expands on each goal grid before it gives up (the deep search,
-    /// `pivot_deep_expansions`, follows where both find nothing). Range 1–100 000.
+    /// Nodes the pivot planner expands on the first goal grid before it gives up (the deep
+    /// search, `pivot_deep_expansions`, follows where it finds nothing; with
+    /// `pivot_second_grid = "each"` the second grid's search comes between). Range 1–100 000.
     pub pivot_expansions: u32,
     /// Expansions the pivot planner goes on for past `pivot_expansions` while it is still getting
     /// nearer a goal: a search that has spent `pivot_expansions` stops once its nearest distance
@@ -145,16 +146,28 @@ pub struct ControllerParams {
     /// Step of the pivot planner's goal headings (deg). Range 0.5–45.
     pub pivot_goal_step_deg: f64,
     /// A second goal grid for the pivot planner, searched only when a search on
-    /// `pivot_goal_offsets`/`pivot_goal_step_deg` finds no plan: goal poses per sheet edge
-    /// (0: no second search). 21 by default, with headings every 3.75°: four times as fine as
-    /// the first. On the benchmark it completes 70 of 100 paths against 69 (trial 27 as well, none
-    /// lost) at 1.56 s of CPU per minute of path against 1.02 s (README). Range 0–101.
+    /// `pivot_goal_offsets`/`pivot_goal_step_deg` finds no plan (by the searches
+    /// `pivot_second_grid` says): goal poses per sheet edge (0: no second grid). 21 by default,
+    /// with headings every 3.75°: four times as fine as the first, its goals holding the first
+    /// grid's. Searched after the first at `pivot_expansions`, before the deep search, it
+    /// completed 70 of 100 benchmark paths against 69 (trial 27 as well, none lost) at 1.56 s of
+    /// CPU per minute of path against 1.02 s (README). Range 0–101.
     pub pivot_fallback_goal_offsets: u32,
     /// Step of the second grid's goal headings (deg); 3.75° by default. Range 0.5–45.
     pub pivot_fallback_goal_step_deg: f64,
-    /// The deep search: where a pivot planner search finds no plan on either goal grid, both are
-    /// searched once more with this many expansions (and `pivot_deep_patience`) over cells
-    /// `pivot_deep_cell_scale` times as large (0: no deep search). Range 0–100 000.
+    /// Which searches the second goal grid is searched by (`pivot_fallback_goal_offsets`):
+    /// `"deep"` (the default), only by the deep search, which runs on it alone where the first
+    /// grid's search finds no plan (its goals hold the first grid's); `"each"`, by each search
+    /// after the first grid where that finds nothing (the first grid at `pivot_expansions`, the
+    /// second, the deep search on the first grid, the deep search on the second). On the
+    /// benchmark `"deep"` completes 99 of 100 paths against 100 at 0.84x the controller's CPU
+    /// (README).
+    pub pivot_second_grid: SecondGrid,
+    /// The deep search: where the pivot planner's search finds no plan, it searches once more
+    /// with this many expansions (and `pivot_deep_patience`) over cells `pivot_deep_cell_scale`
+    /// times as large, on the second goal grid (`pivot_second_grid = "deep"`, the default; on the
+    /// first where there is no second), or on the first grid and then the second
+    /// (`"each"`). 0: no deep search. Range 0–100 000.
     pub pivot_deep_expansions: u32,
     /// `pivot_patience` for the deep search. 0 by default, so it stops at
     /// `pivot_deep_expansions`: every plan it found on the benchmark it found within them (the
@@ -281,6 +294,7 @@ impl Default for ControllerParams {
             pivot_goal_step_deg: 7.5,
             pivot_fallback_goal_offsets: 21,
             pivot_fallback_goal_step_deg: 3.75,
+            pivot_second_grid: SecondGrid::Deep,
             pivot_deep_expansions: 10_000,
             pivot_deep_cell_scale: 2.0,
             pivot_deep_patience: 0,
@@ -357,6 +371,32 @@ pub enum PlanAhead {
     NoDirection,
     /// At a segment's entry, for any pinch met before the segment's end.
     Any,
+}
+
+/// A pivot planner search that found no plan (`Controller::fitting_pivot_search`).
+#[derive(Debug, Clone)]
+struct FailedPivot {
+    /// The pinch's path parameter.
+    s_ref: f64,
+    /// The start's hand axle midpoint h (paper frame, m), θ_R (rad) and path parameter.
+    start: (Vector2<f64>, f64, f64),
+    /// The motion time the search allowed (s).
+    allowed_s: f64,
+    /// Its report.
+    report: PivotReport,
+}
+
+/// Which pivot planner searches the second goal grid is searched by
+/// (`ControllerParams::pivot_second_grid`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SecondGrid {
+    /// Only by the deep search, on its own: the first grid's search, then where it finds no plan
+    /// the deep search on the second grid.
+    #[default]
+    Deep,
+    /// By each search, after the first grid where that finds no plan.
+    Each,
 }
 
 /// What the controller is doing.
@@ -766,9 +806,9 @@ pub struct Controller {
     /// test, offsets per edge and heading step (their bits): the same inputs give the same poses,
     /// so repeated searches at a pinch take them from here.
     goal_cache: GoalCache,
-    /// The pivot planner searches that found no plan: the pinch (its bits), the start's cell
-    /// (`pivot_cell`), the motion time they allowed and their report.
-    failed_pivots: Vec<(u64, [i64; 4], f64, PivotReport)>,
+    /// The pivot planner searches that found no plan: the pinch's path parameter, the start's
+    /// hand axle midpoint h, θ_R and s, the motion time they allowed and their report.
+    failed_pivots: Vec<FailedPivot>,
 }
 
 /// [`Controller`]'s cache of goal poses (`goal_cache`).
@@ -2509,8 +2549,13 @@ impl Controller {
 
     /// The pivot planner's search from `shape` at the current s for the pinch at `s_ref` in an
     /// escape that has taken `elapsed`, for plans that fit what is left ([`Self::motion_left`]).
-    /// A search that found no plan is not run again for the same pinch from a start in the same
-    /// cell (`pivot_cell`) with no more time left: its report comes back, marked `repeated`.
+    /// A search that found no plan is not run again with no more time left for a pinch within a
+    /// cell's path time (`pivot_cell`: 1 s of path by default) of its pinch, from a start within
+    /// a cell of its start in each of h's coordinates, θ_R and s (3 mm, 2° and 1 s by default):
+    /// its report comes back, marked `repeated`. The search itself merges the states within a
+    /// cell; where repetitions creep (benchmark trial 12 ran seven deep searches that found
+    /// nothing, from starts 1 mm and 0.1° apart, for a pinch moving 0.4 s of path each time), the
+    /// searches after the first are not run.
     fn fitting_pivot_search(
         &mut self,
         shape: Pose2,
@@ -2526,23 +2571,20 @@ impl Controller {
         let h = pivot::hand_point(&shape, a);
         let c = self.params.pivot_cell;
         let t_path = self.path.duration();
-        let cell = [
-            (h.x / c[0]).round() as i64,
-            (h.y / c[0]).round() as i64,
-            (wrap_angle(shape.theta) / c[1].to_radians()).round() as i64,
-            (self.s * t_path / c[2]).round() as i64,
-        ];
-        let key = s_ref.to_bits();
-        if let Some((_, _, _, r)) = self
-            .failed_pivots
-            .iter()
-            .find(|(k, cl, allowed, _)| *k == key && *cl == cell && left <= *allowed)
-        {
+        let near = |f: &FailedPivot| {
+            let (h0, th0, s0) = f.start;
+            left <= f.allowed_s
+                && (s_ref - f.s_ref).abs() * t_path <= c[2]
+                && (self.s - s0).abs() * t_path <= c[2]
+                && (h - h0).amax() <= c[0]
+                && wrap_angle(shape.theta - th0).abs() <= c[1].to_radians()
+        };
+        if let Some(f) = self.failed_pivots.iter().find(|f| near(f)) {
             return (
                 None,
                 PivotReport {
                     repeated: true,
-                    ..r.clone()
+                    ..f.report.clone()
                 },
             );
         }
@@ -2554,7 +2596,12 @@ impl Controller {
             left,
         );
         if plan.is_none() {
-            self.failed_pivots.push((key, cell, left, report.clone()));
+            self.failed_pivots.push(FailedPivot {
+                s_ref,
+                start: (h, shape.theta, self.s),
+                allowed_s: left,
+                report: report.clone(),
+            });
         }
         (plan, report)
     }
@@ -2741,7 +2788,7 @@ impl Controller {
         let dt = self.params.control_period_s;
         let t_path = self.path.duration();
         let h = pivot::hand_point(&m.shape, a);
-        let u = nalgebra::Vector2::new(m.shape.theta.cos(), m.shape.theta.sin());
+        let u = Vector2::new(m.shape.theta.cos(), m.shape.theta.sin());
         let servo = self.slide_servo();
         let room = MODEL_ROOM_M.min(0.5 * self.region.min_clearance(&m.shape).max(0.0));
         let model = PivotModel {
@@ -3168,7 +3215,8 @@ impl Controller {
     /// `s_ref`: goal poses at the path's corners and turn middles from 20δt behind `s` up to the
     /// pinch, from which tracking alone keeps LL' ≥ 2w until twice the look-ahead past it; a plan of
     /// slides and pivots whose end passes that same test, within `expansions` node expansions on
-    /// each goal grid and, where both find nothing, the deep search's (`pivot_deep_expansions`).
+    /// the first goal grid and, where that finds nothing, the deep search's
+    /// (`pivot_deep_expansions`; `pivot_second_grid` says which grids each search steers to).
     pub fn pivot_search(
         &self,
         shape: Pose2,
@@ -3198,24 +3246,71 @@ impl Controller {
             max_motion_s,
             ..PivotTuning::default()
         };
-        let (plan, report) = self.pivot_search_on_grids(shape, s, s_ref, expansions, &tuning);
+        let mut walls = [0.0; 4];
+        let each = self.params.pivot_second_grid == SecondGrid::Each;
+        let (plan, report) = if each {
+            self.pivot_search_on_grids(shape, s, s_ref, expansions, &tuning, &mut walls[..2])
+        } else {
+            let started = std::time::Instant::now();
+            let found = self.pivot_search_with(shape, s, s_ref, expansions, &tuning);
+            walls[0] = started.elapsed().as_secs_f64();
+            found
+        };
         let deep = self.params.pivot_deep_expansions as usize;
         if plan.is_some() || deep == 0 {
-            return (plan, report);
+            return (
+                plan,
+                PivotReport {
+                    stage_wall_s: walls,
+                    ..report
+                },
+            );
         }
-        // The deep search, only where both grids found nothing: more expansions over coarser
-        // cells. Its report stands for the search either way.
+        // The deep search, only where the searches before found nothing: more expansions over
+        // coarser cells. Its report stands for the search either way.
         let coarse = PivotTuning {
             cell_scale: self.params.pivot_deep_cell_scale,
             patience: Some(self.params.pivot_deep_patience as usize),
             ..tuning
         };
-        let (plan, r) = self.pivot_search_on_grids(shape, s, s_ref, deep, &coarse);
-        (plan, PivotReport { deep: true, ..r })
+        let fine = self.second_grid(&coarse);
+        let (plan, r) = match fine.filter(|_| !each) {
+            // On the second grid alone.
+            Some(fine) => {
+                let started = std::time::Instant::now();
+                let (plan, r) = self.pivot_search_with(shape, s, s_ref, deep, &fine);
+                walls[3] = started.elapsed().as_secs_f64();
+                (
+                    plan,
+                    PivotReport {
+                        fallback: true,
+                        ..r
+                    },
+                )
+            }
+            None => self.pivot_search_on_grids(shape, s, s_ref, deep, &coarse, &mut walls[2..]),
+        };
+        (
+            plan,
+            PivotReport {
+                deep: true,
+                stage_wall_s: walls,
+                ..r
+            },
+        )
+    }
+
+    /// `tuning` on the second goal grid (`pivot_fallback_goal_offsets`), when there is one.
+    fn second_grid(&self, tuning: &PivotTuning) -> Option<PivotTuning> {
+        (self.params.pivot_fallback_goal_offsets > 0).then_some(PivotTuning {
+            goal_offsets: self.params.pivot_fallback_goal_offsets as usize,
+            goal_step_deg: self.params.pivot_fallback_goal_step_deg,
+            ..*tuning
+        })
     }
 
     /// [`Self::pivot_search_within`] with `tuning`: on the first goal grid, then, where it finds
-    /// nothing, on the second (`pivot_fallback_goal_offsets`).
+    /// nothing, on the second (`pivot_fallback_goal_offsets`). `walls` gets each grid's wall time.
     fn pivot_search_on_grids(
         &self,
         shape: Pose2,
@@ -3223,18 +3318,19 @@ impl Controller {
         s_ref: f64,
         expansions: usize,
         tuning: &PivotTuning,
+        walls: &mut [f64],
     ) -> (Option<Vec<PivotMove>>, PivotReport) {
+        let started = std::time::Instant::now();
         let (plan, report) = self.pivot_search_with(shape, s, s_ref, expansions, tuning);
-        if plan.is_some() || self.params.pivot_fallback_goal_offsets == 0 {
+        walls[0] = started.elapsed().as_secs_f64();
+        let Some(fine) = self.second_grid(tuning).filter(|_| plan.is_none()) else {
             return (plan, report);
-        }
-        // The second grid, only where the first found nothing.
-        let fine = PivotTuning {
-            goal_offsets: self.params.pivot_fallback_goal_offsets as usize,
-            goal_step_deg: self.params.pivot_fallback_goal_step_deg,
-            ..*tuning
         };
-        match self.pivot_search_with(shape, s, s_ref, expansions, &fine) {
+        // The second grid, only where the first found nothing.
+        let started = std::time::Instant::now();
+        let second = self.pivot_search_with(shape, s, s_ref, expansions, &fine);
+        walls[1] = started.elapsed().as_secs_f64();
+        match second {
             (Some(p), r) => (
                 Some(p),
                 PivotReport {

@@ -18,7 +18,7 @@ mod validate;
 pub(crate) use controller::{Command, Events, Measurement, Phase};
 pub use controller::{
     Controller, ControllerParams, Event, GiveUpReport, Pattern, PivotTuning, PlanAhead,
-    PlannerOutcome, TubeReport,
+    PlannerOutcome, SecondGrid, TubeReport,
 };
 pub use escape::{Failure, SwitchingPolicy};
 pub use feasibility::{heading_after, Cause, Infeasibility, Oracle, StraightWindows};

@@ -47,12 +47,15 @@
 //! middles in range: shape poses from which tracking alone keeps LL' ≥ 2w until twice the
 //! look-ahead past the pinch, on a grid of `pivot_goal_offsets` places along each sheet edge and
 //! headings every `pivot_goal_step_deg` within ±90° of straight into the sheet (11 and 7.5° by
-//! default, the start search's). A search that finds no plan is run again on a second grid,
-//! `pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (21 and 3.75° by default,
-//! four times as fine), and its plan is taken when it finds one: 70 of the benchmark's 100
-//! paths complete against 69, none lost (README). Where neither grid gives a plan, the *deep
-//! search* runs both again with `pivot_deep_expansions` (10 000) expansions over cells
-//! `pivot_deep_cell_scale` (2) times as large: from the starts of the benchmark's failures those
+//! default, the start search's). Where that search finds no plan, the *deep search* runs with
+//! `pivot_deep_expansions` (10 000) expansions over cells `pivot_deep_cell_scale` (2) times as
+//! large, on a second grid, `pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (21
+//! and 3.75° by default, four times as fine, holding the first grid's goals). With
+//! `pivot_second_grid = "each"` the second grid is searched at the first's expansions too, before
+//! the deep search, and the deep search runs on the first grid and then the second: on the
+//! benchmark that completes 100 of 100 paths against 99 for the default, at 1/0.84 its CPU
+//! (README). The second grid alone once completed 70 of the benchmark's 100 paths against 69,
+//! none lost (README). From the starts of the benchmark's failures the deep search on both grids
 //! searches find plans of 48–782 s of motion (median 200 s), so the escape's budget (`max_repetitions`, 150 by
 //! default) holds them (README, *Switching points*). It does not go on past its expansions while
 //! it improves (`pivot_deep_patience`, 0): on the benchmark every plan it found it found within
@@ -145,6 +148,9 @@ thread_local! {
     /// Steps whose checks [`PivotModel::step_leaves`] went through (the tests' count of the steps
     /// the interval bound did not prove).
     static STEPS_CHECKED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    /// Clearances [`PivotModel::slide_places`] computed (the tests' count of the checks the
+    /// Lipschitz bound did not prove).
+    static SLIDE_CHECKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 /// One step of a pivot on a path segment, in closed form. On a segment the sheet's flow per unit
@@ -177,37 +183,45 @@ struct PivotStep {
     sheet_turn: f64,
 }
 
-impl PivotStep {
-    /// The step of `ds` of path from heading `theta` with h held, on a segment of flow terms
-    /// `(v, w)` ([`PivotModel::flow_terms`]).
-    fn new((v, w): (Vector2<f64>, f64), h: Vector2<f64>, theta: f64, a: f64, ds: f64) -> Self {
-        let (map, base, safe, sheet_turn) = if w == 0.0 {
-            let k = v.norm() / (2.0 * a);
-            let e = (0.5 * k * ds).exp();
-            // u = θ_R − ψ moves towards 0 without crossing ±π: any step is safe.
-            ([1.0 / e, 0.0, 0.0, e], v, true, 0.0)
+/// What a pivot's steps on one path segment share, from one heading with h held: the flow's
+/// constants and the half angle and base direction of u ([`PivotStep`]), so that the steps of
+/// several lengths from that heading each cost one map.
+#[derive(Debug, Clone, Copy)]
+struct PivotFrom {
+    /// `k = |v|/2a` on a straight; on a turn the sheet's turn rate ω, `A·B` of the Riccati
+    /// equation, and `A` and `B` ([`PivotStep`]).
+    flow: PivotFlow,
+    /// (p, q) at the start heading: sin and cos of half of u.
+    start: (f64, f64),
+    /// (sin, cos) of the direction u is measured from.
+    base: (f64, f64),
+}
+
+/// The flow's constants of a [`PivotFrom`].
+#[derive(Debug, Clone, Copy)]
+enum PivotFlow {
+    Straight { k: f64 },
+    Turn { w: f64, ca: f64, cb: f64, rho: f64 },
+}
+
+impl PivotFrom {
+    /// The steps from heading `theta` with h held, on a segment of flow terms `(v, w)`
+    /// ([`PivotModel::flow_terms`]).
+    fn new((v, w): (Vector2<f64>, f64), h: Vector2<f64>, theta: f64, a: f64) -> Self {
+        let (flow, base) = if w == 0.0 {
+            (
+                PivotFlow::Straight {
+                    k: v.norm() / (2.0 * a),
+                },
+                v,
+            )
         } else {
             // The centre of the rotation: v + w·J·r = 0.
             let r = Vector2::new(-v.y, v.x) / w;
             let d = h - r;
             let rho = d.norm();
             let (ca, cb) = ((rho - 2.0 * a) / (4.0 * a), (rho + 2.0 * a) / (4.0 * a));
-            let lam = w * ds;
-            let ab = ca * cb;
-            let (c, sn) = if ab > 0.0 {
-                let m = ab.sqrt();
-                ((lam * m).cosh(), (lam * m).sinh() / m)
-            } else if ab < 0.0 {
-                let m = (-ab).sqrt();
-                ((lam * m).cos(), (lam * m).sin() / m)
-            } else {
-                (1.0, lam)
-            };
-            // Beyond 2a from the centre θ_R stays between two equilibria of the rate, less than
-            // 2π apart, and nearer |du/dφ| ≤ (ρ + 2a)/2a < 2: either way |Δu| < 2π, which the
-            // half angle's turn in (−π, π] resolves.
-            let safe = rho >= 2.0 * a || lam.abs() < std::f64::consts::PI;
-            ([c, sn * ca, sn * cb, c], d, safe, lam)
+            (PivotFlow::Turn { w, ca, cb, rho }, d)
         };
         let (p, q) = (0.5 * (theta - base.y.atan2(base.x))).sin_cos();
         // h at a turn's centre has no direction from it: u from 0, as atan2(0, 0) gives.
@@ -218,14 +232,50 @@ impl PivotStep {
             (0.0, 1.0)
         };
         Self {
-            map,
+            flow,
             start: (p, q),
             base,
+        }
+    }
+
+    /// The step of `ds` of path from this heading.
+    fn step(&self, a: f64, ds: f64) -> PivotStep {
+        let (map, safe, sheet_turn) = match self.flow {
+            PivotFlow::Straight { k } => {
+                let e = (0.5 * k * ds).exp();
+                // u = θ_R − ψ moves towards 0 without crossing ±π: any step is safe.
+                ([1.0 / e, 0.0, 0.0, e], true, 0.0)
+            }
+            PivotFlow::Turn { w, ca, cb, rho } => {
+                let lam = w * ds;
+                let ab = ca * cb;
+                let (c, sn) = if ab > 0.0 {
+                    let m = ab.sqrt();
+                    ((lam * m).cosh(), (lam * m).sinh() / m)
+                } else if ab < 0.0 {
+                    let m = (-ab).sqrt();
+                    ((lam * m).cos(), (lam * m).sin() / m)
+                } else {
+                    (1.0, lam)
+                };
+                // Beyond 2a from the centre θ_R stays between two equilibria of the rate, less
+                // than 2π apart, and nearer |du/dφ| ≤ (ρ + 2a)/2a < 2: either way |Δu| < 2π,
+                // which the half angle's turn in (−π, π] resolves.
+                let safe = rho >= 2.0 * a || lam.abs() < std::f64::consts::PI;
+                ([c, sn * ca, sn * cb, c], safe, lam)
+            }
+        };
+        PivotStep {
+            map,
+            start: self.start,
+            base: self.base,
             sheet_turn,
             safe,
         }
     }
+}
 
+impl PivotStep {
     /// The heading `theta + turned` with its sine and cosine from the half angle `(p, q)` (up to
     /// scale) of u it was reached at: `cos u = (q² − p²)/(p² + q²)`, `sin u = 2pq/(p² + q²)`.
     fn heading(&self, (p, q): (f64, f64), theta: f64) -> Heading {
@@ -419,7 +469,8 @@ impl PivotModel<'_> {
             // equilibrium of the rate), so its headings are those between its two ends, and
             // those of any part of it between that part's ends.
             let terms = self.flow_terms(i, s_now);
-            let whole = PivotStep::new(terms, h, th, a, end - s_now);
+            let from = PivotFrom::new(terms, h, th, a);
+            let whole = from.step(a, end - s_now);
             // The segment's end heading, with its sine and cosine when H is checked.
             let th_end = whole.safe.then(|| {
                 let (half, turned) = whole.apply(whole.start);
@@ -446,7 +497,7 @@ impl PivotModel<'_> {
                 (Some(r), Some(h_start), Some((th_e, Some(h_end)))) if fast => {
                     // The heading after k steps, in one map from the segment's start.
                     let heading = |k: usize| {
-                        let m = PivotStep::new(terms, h, th, a, k as f64 * ds);
+                        let m = from.step(a, k as f64 * ds);
                         let (half, turned) = m.apply(m.start);
                         m.heading(half, th + turned)
                     };
@@ -472,7 +523,7 @@ impl PivotModel<'_> {
                     (th, s_now, hd) = (th_e, end, Some(h_end));
                 }
                 _ => {
-                    let step = PivotStep::new(terms, h, th, a, ds);
+                    let step = from.step(a, ds);
                     let mut half = step.start;
                     let s0 = s_now;
                     for k in 0..n {
@@ -610,6 +661,11 @@ impl PivotModel<'_> {
             let c = shape.position() + t * u;
             Pose2::new(c.x, c.y, shape.theta)
         };
+        // With θ_R held the clearance is 1-Lipschitz in the centre's position (every term of it
+        // moves at most as fast as the centre does), so a check within c − room of a check of
+        // clearance c keeps room and is not computed (less a margin of rounding): the verdict is
+        // that of computing every check. The shape's own clearance starts every place's run.
+        let here = (0.0, self.region.min_clearance(shape));
         let mut out = Vec::with_capacity(count);
         for k in 0..count {
             let t = if count == 1 {
@@ -621,8 +677,33 @@ impl PivotModel<'_> {
                 continue;
             }
             let n = (t.abs() / 1e-3).ceil() as usize;
-            let ok =
-                (1..=n).all(|j| self.region.min_clearance(&at(t * j as f64 / n as f64)) >= room);
+            let mut known = here;
+            let mut ok = true;
+            let mut j = 1;
+            while j <= n {
+                let tj = t * j as f64 / n as f64;
+                let reach = known.1 - room - CLEARANCE_ROUNDING_M;
+                if (tj - known.0).abs() <= reach {
+                    // The checks within reach form a run of j (|tj| grows with j): jump to one
+                    // short of its end as computed.
+                    let run_end = ((known.0.abs() + reach) / t.abs() * n as f64).floor() - 1.0;
+                    j = if run_end > j as f64 {
+                        (run_end as usize).min(n)
+                    } else {
+                        j
+                    } + 1;
+                    continue;
+                }
+                #[cfg(test)]
+                SLIDE_CHECKS.with(|c| c.set(c.get() + 1));
+                let c = self.region.min_clearance(&at(tj));
+                if c < room {
+                    ok = false;
+                    break;
+                }
+                known = (tj, c);
+                j += 1;
+            }
             if ok {
                 out.push(t);
             }
@@ -771,6 +852,10 @@ pub struct PivotReport {
     pub h_refused: usize,
     /// The expansion at which the nearest-yet distance last improved (0: never).
     pub best_at_expansion: usize,
+    /// The most expansions between two improvements of the nearest-yet distance (from the
+    /// search's start, and to where a plan was found): how long the search went without getting
+    /// nearer.
+    pub longest_stall: usize,
     /// The parking cycles from the start that stay in H with the escapes' room (a diagnostic of
     /// what bounds their reach).
     pub start_cycles: Vec<CycleSurvey>,
@@ -791,10 +876,16 @@ pub struct PivotReport {
     pub found_motion_s: f64,
     /// Children not kept because their motion so far exceeded [`PivotBounds::max_motion_s`].
     pub over_time: usize,
-    /// Whether the search was not run again: a search for the same pinch from the same cell
-    /// (3 mm of h, 2° of θ_R, 1 s of path) with at least as much time found no plan before
-    /// (`Controller::pivot_search`); the rest of the report is that search's.
+    /// Whether the search was not run again: a search for a pinch within a cell's path time
+    /// from a start within a cell (3 mm of each of h's coordinates, 2° of θ_R, 1 s of path) with
+    /// at least as much time found no plan before (`Controller::fitting_pivot_search`); the rest
+    /// of the report is that search's.
     pub repeated: bool,
+    /// Wall time of each stage the search ran (s; 0 for a stage not run): the first goal grid,
+    /// the second, the deep search on the first and on the second (goal poses included). A
+    /// diagnostic of where planning time goes (`examples/escape_bench.rs`); never written to
+    /// results.
+    pub stage_wall_s: [f64; 4],
 }
 
 /// One parking cycle from a search's start: what it moves and what it costs.
@@ -847,6 +938,7 @@ impl PivotReport {
             seen_skipped: 0,
             h_refused: 0,
             best_at_expansion: 0,
+            longest_stall: 0,
             start_cycles: Vec::new(),
             start_turn_rate: f64::NAN,
             start_piece_m: 0.0,
@@ -856,6 +948,7 @@ impl PivotReport {
             found_motion_s: 0.0,
             over_time: 0,
             repeated: false,
+            stage_wall_s: [0.0; 4],
         }
     }
 }
@@ -1126,6 +1219,9 @@ pub(crate) fn plan(
     let mut best_d = d0;
     let finish = |mut report: PivotReport, moves: Vec<PivotMove>, time: f64| {
         report.found = true;
+        report.longest_stall = report
+            .longest_stall
+            .max(report.expanded - report.best_at_expansion);
         report.partial.clear();
         report.partial_motion_s = 0.0;
         report.found_moves = moves.len();
@@ -1193,6 +1289,9 @@ pub(crate) fn plan(
             let improved = d < best_d;
             if improved {
                 best_d = d;
+                report.longest_stall = report
+                    .longest_stall
+                    .max(report.expanded - report.best_at_expansion);
                 report.best_at_expansion = report.expanded;
                 report.best_distance_m = d;
                 report.partial = trail.moves(tail);
@@ -1237,6 +1336,9 @@ pub(crate) fn plan(
             });
         }
     }
+    report.longest_stall = report
+        .longest_stall
+        .max(report.expanded - report.best_at_expansion);
     (None, report)
 }
 
@@ -2013,6 +2115,112 @@ mod tests {
         }
         // The bound is not so loose that the skipping would rarely apply.
         assert!(tightest > 0.5, "largest |Δc| / bound {tightest}");
+    }
+
+    #[test]
+    fn a_clearance_changes_no_faster_than_the_robot_slides() {
+        // The bound the slide places' skipped checks rest on: with θ_R held, |Δc| ≤ |Δx|.
+        use rand::{Rng, SeedableRng};
+        let region = Region::new(RobotGeometry::default(), Sheet::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        let mut tightest: f64 = 0.0;
+        for _ in 0..20_000 {
+            let shape = Pose2::new(
+                rng.random_range(-0.25..0.25),
+                rng.random_range(-0.25..0.25),
+                rng.random_range(-3.2..3.2),
+            );
+            let t = rng.random_range(-0.05..0.05);
+            let slid = Pose2::new(
+                shape.x + t * shape.theta.cos(),
+                shape.y + t * shape.theta.sin(),
+                shape.theta,
+            );
+            let dc = (region.min_clearance(&slid) - region.min_clearance(&shape)).abs();
+            assert!(dc <= t.abs() + 1e-15, "{shape:?} slid {t}: {dc}");
+            tightest = tightest.max(dc / t.abs().max(1e-300));
+        }
+        assert!(tightest > 0.9, "largest |Δc| / |Δx| {tightest}");
+    }
+
+    #[test]
+    fn skipping_the_slide_checks_the_lipschitz_bound_proves_gives_the_same_places() {
+        // Slide places from random shapes near H's edges, with rooms some places do not keep:
+        // the same places as checking every millimetre of every slide, with far fewer clearances
+        // computed.
+        use rand::{Rng, SeedableRng};
+        let (kin, region, path) = straight_move();
+        let m = PivotModel {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let (mut tried, mut kept, mut refused, mut reference_checks) = (0, 0usize, 0usize, 0usize);
+        let before = SLIDE_CHECKS.with(|c| c.get());
+        while tried < 400 {
+            let shape = Pose2::new(
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-3.2..3.2),
+            );
+            let clear = region.min_clearance(&shape);
+            if !(0.0..0.01).contains(&clear) {
+                continue;
+            }
+            tried += 1;
+            let count = 1 + tried % 7;
+            let margin = [5e-4, 2e-3][tried % 2];
+            let room = [0.0, 2.5e-4, 0.5 * clear, 2.0 * clear][tried % 4];
+            let fast = m.slide_places(&shape, count, margin, room);
+            // Every millimetre of every slide.
+            let Some(seg) = region.segment(&shape) else {
+                assert!(fast.is_empty());
+                continue;
+            };
+            let (lo, hi) = (seg.t_max_end + margin, seg.t_min_end - margin);
+            let mut reference = Vec::new();
+            for k in 0..count {
+                if hi <= lo {
+                    break;
+                }
+                let t = if count == 1 {
+                    0.5 * (lo + hi)
+                } else {
+                    lo + (hi - lo) * k as f64 / (count - 1) as f64
+                };
+                if t.abs() < 1e-3 {
+                    continue;
+                }
+                let n = (t.abs() / 1e-3).ceil() as usize;
+                let ok = (1..=n).all(|j| {
+                    reference_checks += 1;
+                    let c = shape.position()
+                        + (t * j as f64 / n as f64)
+                            * Vector2::new(shape.theta.cos(), shape.theta.sin());
+                    region.min_clearance(&Pose2::new(c.x, c.y, shape.theta)) >= room
+                });
+                if ok {
+                    reference.push(t);
+                    kept += 1;
+                } else {
+                    refused += 1;
+                }
+            }
+            assert_eq!(
+                fast, reference,
+                "from {shape:?}, {count} places, room {room}"
+            );
+        }
+        let fast_checks = SLIDE_CHECKS.with(|c| c.get()) - before;
+        assert!(
+            kept >= 200 && refused >= 200,
+            "{kept} kept, {refused} refused"
+        );
+        assert!(
+            fast_checks * 3 < reference_checks,
+            "clearances computed: {fast_checks} against {reference_checks}"
+        );
     }
 
     fn setup(waypoints: &[Pose2], r: Vector2<f64>) -> (Kinematics, Region, Path) {
