@@ -37,7 +37,7 @@
 //! no run), and prints what bounds the parking cycles from each start. `FALLBACK=n:step` sets
 //! `controller.pivot_fallback_goal_offsets` and `pivot_fallback_goal_step_deg` (the second goal
 //! grid; `0:3.75` none), `DEEP=n:scale` `controller.pivot_deep_expansions` and
-//! `pivot_deep_cell_scale` (the deep search where both grids find nothing; `0:2` none),
+//! `pivot_deep_cell_scale` (the deep search where the searches before it find nothing; `0:2` none),
 //! `DEEP_PATIENCE=n` `controller.pivot_deep_patience`, `SECOND=deep|each` `controller.pivot_second_grid`, `EXTREME=n` `controller.pivot_cycle_extreme_steps`. `AFTER=f` sets `controller.escape_plans_after` (the planners once an escape's repetitions have
 //! spent that fraction of its budget). `PARTIAL=n` sets `controller.pivot_partial_plans` (partial pivot plans where an escape would be
 //! given up). `BUDGET=k` multiplies the escape's time budget (`controller.max_repetitions`) and the run's time

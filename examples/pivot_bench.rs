@@ -6,8 +6,9 @@
 //! Benchmark trials 0..TRIALS (`scenarios/bench/random_paths.toml`, batch seed 1; 40 by default)
 //! are run on the ideal model under the default policy with the pivot planner off, from the
 //! start tracking ranks best: where one is stuck, the state it stopped at does not depend on
-//! the planner's code. From each such state `Controller::pivot_search` runs (1000 expansions a
-//! goal grid, then the deep search where both find nothing, as in an escape), and its CPU time
+//! the planner's code. From each such state `Controller::pivot_search` runs (1000 expansions on
+//! the first goal grid, then the deep search where that finds nothing, as in an escape), and its
+//! CPU time
 //! is measured. `DEEP_PATIENCE=n` sets `controller.pivot_deep_patience`, `SECOND=deep|each`
 //! `controller.pivot_second_grid`. Prints each search and
 //! the totals; the same searches on two versions of the code give the ratio of their cost (run

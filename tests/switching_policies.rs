@@ -695,7 +695,8 @@ fn the_deep_search_stops_at_its_expansions_unless_given_patience() {
 fn the_deep_search_runs_on_the_second_goal_grid_alone_unless_each_search_is_asked_to() {
     // Where the default policy without the planner gives benchmark trial 93 up, a first search
     // of one expansion finds nothing. By default (`pivot_second_grid = "deep"`) the deep search
-    // follows at once, on the second goal grid alone (whose goals hold the first grid's): its
+    // follows at once, on the second goal grid alone (whose goals hold the first grid's, by the
+    // grids' construction: 21 offsets and 3.75° hold 11 and 7.5°): its
     // report has that grid's goals, and no search on the second grid at the first's expansions
     // or deep search on the first grid ran. With "each" both of those run first.
     use mobipulator::control::SecondGrid;
@@ -953,8 +954,9 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 
 /// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
 /// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
-/// switching point, a 3360 s run): 2304 s and 22 switching points measured, every escape step in
-/// H. With the default budgets it completes from the same start too, where the deep search runs
+/// switching point, a 3360 s run): 1933 s and 17 switching points measured (2304 s and 22 with
+/// the deep search on both grids), every escape step in H. With the default budgets it completes
+/// from the same start too (2069 s, 19 switching points measured), where the deep search runs
 /// on the second goal grid alone (`pivot_second_grid = "deep"`, the default); with the deep
 /// search on both grids after the second grid's search at the first's expansions (`"each"`) the
 /// same run gives up at the end of the third side (s = 0.450 measured; in the second turn before
@@ -968,7 +970,7 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_with_th
     let (summary, rows) = simulate_with(&sc, &mut controller);
     assert_eq!(summary.outcome, Outcome::Completed, "{:?}", rows.last());
     assert!(
-        summary.switching_points >= 15, // 22 measured
+        summary.switching_points >= 15, // 17 measured
         "{} switching points",
         summary.switching_points
     );

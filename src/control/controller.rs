@@ -157,11 +157,11 @@ pub struct ControllerParams {
     pub pivot_fallback_goal_step_deg: f64,
     /// Which searches the second goal grid is searched by (`pivot_fallback_goal_offsets`):
     /// `"deep"` (the default), only by the deep search, which runs on it alone where the first
-    /// grid's search finds no plan (its goals hold the first grid's); `"each"`, by each search
-    /// after the first grid where that finds nothing (the first grid at `pivot_expansions`, the
-    /// second, the deep search on the first grid, the deep search on the second). On the
-    /// benchmark `"deep"` completes 99 of 100 paths against 100 at 0.84x the controller's CPU
-    /// (README).
+    /// grid's search finds no plan (its goals hold the first grid's; without a deep search the
+    /// second grid follows the first, as with `"each"`); `"each"`, by each search after the first
+    /// grid where that finds nothing (the first grid at `pivot_expansions`, the second, the deep
+    /// search on the first grid, the deep search on the second). On the benchmark `"deep"`
+    /// completes 99 of 100 paths against 100 at 0.84× the controller's CPU (README).
     pub pivot_second_grid: SecondGrid,
     /// The deep search: where the pivot planner's search finds no plan, it searches once more
     /// with this many expansions (and `pivot_deep_patience`) over cells `pivot_deep_cell_scale`
@@ -392,7 +392,8 @@ struct FailedPivot {
 #[serde(rename_all = "snake_case")]
 pub enum SecondGrid {
     /// Only by the deep search, on its own: the first grid's search, then where it finds no plan
-    /// the deep search on the second grid.
+    /// the deep search on the second grid. Without a deep search (`pivot_deep_expansions = 0`)
+    /// the second grid follows the first, as with [`SecondGrid::Each`].
     #[default]
     Deep,
     /// By each search, after the first grid where that finds no plan.
@@ -2580,10 +2581,17 @@ impl Controller {
                 && wrap_angle(shape.theta - th0).abs() <= c[1].to_radians()
         };
         if let Some(f) = self.failed_pivots.iter().find(|f| near(f)) {
+            // Where this search would have started, and no partial moves: those were planned
+            // from the other start.
             return (
                 None,
                 PivotReport {
                     repeated: true,
+                    s_start: self.s,
+                    start_shape: shape,
+                    s_ref,
+                    partial: Vec::new(),
+                    partial_motion_s: 0.0,
                     ..f.report.clone()
                 },
             );
@@ -3247,7 +3255,9 @@ impl Controller {
             ..PivotTuning::default()
         };
         let mut walls = [0.0; 4];
-        let each = self.params.pivot_second_grid == SecondGrid::Each;
+        let deep = self.params.pivot_deep_expansions as usize;
+        // Without a deep search the second grid follows the first, as with "each".
+        let each = self.params.pivot_second_grid == SecondGrid::Each || deep == 0;
         let (plan, report) = if each {
             self.pivot_search_on_grids(shape, s, s_ref, expansions, &tuning, &mut walls[..2])
         } else {
@@ -3256,7 +3266,6 @@ impl Controller {
             walls[0] = started.elapsed().as_secs_f64();
             found
         };
-        let deep = self.params.pivot_deep_expansions as usize;
         if plan.is_some() || deep == 0 {
             return (
                 plan,

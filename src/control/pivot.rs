@@ -55,8 +55,8 @@
 //! the deep search, and the deep search runs on the first grid and then the second: on the
 //! benchmark that completes 100 of 100 paths against 99 for the default, at 1/0.84 its CPU
 //! (README). The second grid alone once completed 70 of the benchmark's 100 paths against 69,
-//! none lost (README). From the starts of the benchmark's failures the deep search on both grids
-//! searches find plans of 48–782 s of motion (median 200 s), so the escape's budget (`max_repetitions`, 150 by
+//! none lost (README). From the starts of the benchmark's failures the deep searches on both grids
+//! found plans of 48–782 s of motion (median 200 s), so the escape's budget (`max_repetitions`, 150 by
 //! default) holds them (README, *Switching points*). It does not go on past its expansions while
 //! it improves (`pivot_deep_patience`, 0): on the benchmark every plan it found it found within
 //! them, and the searches that went on found none. The goals that clear are thin sets in the grid: on the default grid the
@@ -697,7 +697,7 @@ impl PivotModel<'_> {
                 #[cfg(test)]
                 SLIDE_CHECKS.with(|c| c.set(c.get() + 1));
                 let c = self.region.min_clearance(&at(tj));
-                if c < room {
+                if c < room || c.is_nan() {
                     ok = false;
                     break;
                 }
@@ -867,7 +867,8 @@ pub struct PivotReport {
     /// (`ControllerParams::pivot_fallback_goal_offsets`), after the first found no plan.
     pub fallback: bool,
     /// Whether this is the deep search's report (`ControllerParams::pivot_deep_expansions`),
-    /// run after both goal grids found no plan.
+    /// run after the searches before it found no plan (`ControllerParams::pivot_second_grid`
+    /// says which).
     pub deep: bool,
     /// The plan as the search found it, before it was shortened: its moves and motion time (s)
     /// (the same as `moves` and `motion_s` when nothing was shortened).
@@ -879,7 +880,8 @@ pub struct PivotReport {
     /// Whether the search was not run again: a search for a pinch within a cell's path time
     /// from a start within a cell (3 mm of each of h's coordinates, 2° of θ_R, 1 s of path) with
     /// at least as much time found no plan before (`Controller::fitting_pivot_search`); the rest
-    /// of the report is that search's.
+    /// of the report is that search's, but for its start and pinch (this one's) and its partial
+    /// moves (none).
     pub repeated: bool,
     /// Wall time of each stage the search ran (s; 0 for a stage not run): the first goal grid,
     /// the second, the deep search on the first and on the second (goal poses included). A
@@ -2170,8 +2172,8 @@ mod tests {
             }
             tried += 1;
             let count = 1 + tried % 7;
-            let margin = [5e-4, 2e-3][tried % 2];
-            let room = [0.0, 2.5e-4, 0.5 * clear, 2.0 * clear][tried % 4];
+            let margin = [5e-4, 2e-3][rng.random_range(0..2)];
+            let room = [0.0, 2.5e-4, 0.5 * clear, 2.0 * clear][rng.random_range(0..4)];
             let fast = m.slide_places(&shape, count, margin, room);
             // Every millimetre of every slide.
             let Some(seg) = region.segment(&shape) else {
