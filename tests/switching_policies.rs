@@ -1534,8 +1534,9 @@ fn a_benchmark_path_completes_only_with_the_deep_search() {
 #[test]
 fn the_hexagon_about_its_centre_completes_with_the_defaults_from_the_start_it_finds() {
     // The §6 hexagon with `reference_point = "centre"`, every other key at its default and the
-    // start searched (`start.auto`): it escapes every switching point it meets (30 measured),
-    // every escape step in H, some of them by plans of the deep search (5 of 17 measured). Before the deep search it completed from none
+    // start searched (`start.auto`): it escapes every switching point it meets (20 measured),
+    // every escape step in H, some of them by plans of the deep search (4 of 8 searches
+    // measured). Before the deep search it completed from none
     // of the 24 distinct starts the search runs the controller from.
     let sc = Scenario::from_toml(
         "[path]\nkind = \"hexagon\"\nreference_point = \"centre\"\n\n[start]\nauto = true\n\n\
