@@ -2028,15 +2028,7 @@ mod tests {
         // Steps checked by the reference and by the fast pivots.
         let mut steps = (0usize, 0usize);
         while tried < 400 {
-            let shape = Pose2::new(
-                rng.random_range(-0.2..0.2),
-                rng.random_range(-0.2..0.2),
-                rng.random_range(-3.2..3.2),
-            );
-            let clear = region.min_clearance(&shape);
-            if !(0.0..0.01).contains(&clear) {
-                continue;
-            }
+            let (shape, clear) = shape_near_edges(&mut rng, &region);
             tried += 1;
             let h = hand_point(&shape, a);
             let (s0, s1) = (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
@@ -2161,15 +2153,7 @@ mod tests {
         let (mut tried, mut kept, mut refused, mut reference_checks) = (0, 0usize, 0usize, 0usize);
         let before = SLIDE_CHECKS.with(|c| c.get());
         while tried < 400 {
-            let shape = Pose2::new(
-                rng.random_range(-0.2..0.2),
-                rng.random_range(-0.2..0.2),
-                rng.random_range(-3.2..3.2),
-            );
-            let clear = region.min_clearance(&shape);
-            if !(0.0..0.01).contains(&clear) {
-                continue;
-            }
+            let (shape, clear) = shape_near_edges(&mut rng, &region);
             tried += 1;
             let count = 1 + tried % 7;
             let margin = [5e-4, 2e-3][rng.random_range(0..2)];
@@ -2223,6 +2207,22 @@ mod tests {
             fast_checks * 3 < reference_checks,
             "clearances computed: {fast_checks} against {reference_checks}"
         );
+    }
+
+    /// A random shape within 20 cm of the sheet's centre with less than 1 cm of clearance (near
+    /// H's edges), and its clearance.
+    fn shape_near_edges(rng: &mut impl rand::Rng, region: &Region) -> (Pose2, f64) {
+        loop {
+            let shape = Pose2::new(
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-3.2..3.2),
+            );
+            let clear = region.min_clearance(&shape);
+            if (0.0..0.01).contains(&clear) {
+                return (shape, clear);
+            }
+        }
     }
 
     fn setup(waypoints: &[Pose2], r: Vector2<f64>) -> (Kinematics, Region, Path) {
