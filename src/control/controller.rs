@@ -10,7 +10,7 @@ use super::pivot::{self, PivotBounds, PivotGoal, PivotModel, PivotMove, PivotRep
 use super::predict::{Predictor, ShapePolicy};
 use super::replace::{goal_search, Goal, GoalBounds, ReplaceReport};
 use super::sequence::{beam_search, primitives, Primitive, Score, SearchBounds, SearchReport};
-use super::start::{StartGrid, StartSearch};
+use super::start::{GoalRuns, StartGrid, StartSearch};
 use super::tube::{place_policy, Tube};
 use super::AlphaPolicy;
 use crate::model::{wrap_angle, Kinematics, Path, PathSegment, Pose2, Region, SwitchKind};
@@ -803,17 +803,18 @@ pub struct Controller {
     /// The last pivot planner search that found no plan: the shape and s it ran from, its report
     /// (with the moves to its nearest node) and the pinch (`pivot_partial_plans`).
     last_partial: Option<(Pose2, f64, PivotReport, f64)>,
-    /// The pivot planner's goal poses already found, by path parameter, duration of the tracking
-    /// test, offsets per edge and heading step (their bits): the same inputs give the same poses,
-    /// so repeated searches at a pinch take them from here.
+    /// The tracking runs the goal poses of the pivot planner and the re-placement were tested
+    /// by ([`StartSearch::goals_at`]): the searches at a pinch and at the pinches after it test
+    /// the same poses at the same path corners for longer or shorter runs, and each run goes on
+    /// from where it stopped.
     goal_cache: GoalCache,
     /// The pivot planner searches that found no plan: the pinch's path parameter, the start's
     /// hand axle midpoint h, θ_R and s, the motion time they allowed and their report.
     failed_pivots: Vec<FailedPivot>,
 }
 
-/// [`Controller`]'s cache of goal poses (`goal_cache`).
-type GoalCache = std::sync::Mutex<std::collections::HashMap<(u64, u64, usize, u64), Vec<Pose2>>>;
+/// [`Controller`]'s goal pose runs (`goal_cache`).
+type GoalCache = std::sync::Mutex<GoalRuns>;
 
 /// A pivot plan being executed: the move under way (sliding first, then pivoting) and those left.
 #[derive(Debug, Clone)]
@@ -3201,19 +3202,12 @@ impl Controller {
             .iter()
             .map(|&m| {
                 let duration = ((s_ref - m) * t_path).max(0.0) + 2.0 * look;
-                let key = (m.to_bits(), duration.to_bits(), offsets, step_deg.to_bits());
-                let cached = self
-                    .goal_cache
-                    .lock()
-                    .ok()
-                    .and_then(|c| c.get(&key).cloned());
-                let poses = cached.unwrap_or_else(|| {
-                    let found = starts.goals_at(m, duration, threshold, &grid);
-                    if let Ok(mut c) = self.goal_cache.lock() {
-                        c.insert(key, found.clone());
+                let poses = match self.goal_cache.lock() {
+                    Ok(mut runs) => starts.goals_at(m, duration, threshold, &grid, &mut runs),
+                    Err(_) => {
+                        starts.goals_at(m, duration, threshold, &grid, &mut GoalRuns::default())
                     }
-                    found
-                });
+                };
                 (m, poses)
             })
             .collect()

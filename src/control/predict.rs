@@ -89,6 +89,106 @@ pub(crate) struct ClearRun {
     pub(crate) min_length: f64,
 }
 
+/// A tracking run judged as [`Predictor::clear_run`] judges it, at a step `h` (s) it is given
+/// and kept: LL' is checked at the start and after each step (check k at k·h), and the run stops
+/// at the first check where H is left or LL' is shorter than `threshold` (m), or at s = 1. It can
+/// be asked again for more checks ([`ClearSteps::clear_through`]) and goes on from where it
+/// stopped, so one run answers for every duration: the pivot planner's goal poses are tested
+/// from the same poses at the same path parameter for tracking runs of many durations
+/// (`Controller::goal_poses_on`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ClearSteps {
+    policy: ShapePolicy,
+    h: f64,
+    ds: f64,
+    threshold: f64,
+    /// The shape at the last check made, and its path parameter.
+    x: Pose2,
+    pub(crate) s: f64,
+    /// Where the path's segment is looked for first.
+    segment: usize,
+    /// Checks passed (0..checked).
+    checked: usize,
+    /// The heading and segment of the last check, when it passed and the step from it is not
+    /// taken yet.
+    pending: Option<(Heading, Segment)>,
+    /// The check that failed, if one did: no later check is made.
+    failed: Option<usize>,
+    /// Whether a check passed at s = 1: the run is clear for any number of checks.
+    pub(crate) ended: bool,
+    /// The shortest LL' met (m); 0 once H was left.
+    pub(crate) min_length: f64,
+}
+
+impl ClearSteps {
+    /// A run from `shape` at path parameter `s` under `policy`, with steps of `h` (s) that each
+    /// advance s by `ds`, against `threshold` (m); no check made yet.
+    pub(crate) fn new(
+        shape: Pose2,
+        s: f64,
+        policy: ShapePolicy,
+        h: f64,
+        ds: f64,
+        threshold: f64,
+    ) -> Self {
+        Self {
+            policy,
+            h,
+            ds,
+            threshold,
+            x: shape,
+            s,
+            segment: 0,
+            checked: 0,
+            pending: None,
+            failed: None,
+            ended: false,
+            min_length: f64::INFINITY,
+        }
+    }
+
+    /// Whether checks 0..=n all pass (the run stays clear for n steps), making those not made yet.
+    pub(crate) fn clear_through(&mut self, pred: &Predictor<'_>, n: usize) -> bool {
+        if let Some(k) = self.failed {
+            return k > n;
+        }
+        while !self.ended && self.checked <= n {
+            if let Some((heading, seg)) = self.pending.take() {
+                self.x = pred.midpoint_step(
+                    &self.x,
+                    &heading,
+                    self.s,
+                    1.0,
+                    &self.policy,
+                    &seg,
+                    self.h,
+                    self.ds,
+                    &mut self.segment,
+                );
+                self.s = (self.s + self.ds).min(1.0);
+            }
+            let heading = Heading::new(self.x.theta);
+            let Some(seg) = pred.region.segment_in(&self.x, &heading) else {
+                self.min_length = 0.0;
+                self.failed = Some(self.checked);
+                return false;
+            };
+            self.min_length = self.min_length.min(seg.length());
+            if seg.length() < self.threshold {
+                self.failed = Some(self.checked);
+                return false;
+            }
+            self.checked += 1;
+            if self.s >= 1.0 {
+                self.ended = true;
+            } else {
+                self.pending = Some((heading, seg));
+            }
+        }
+        true
+    }
+}
+
 /// The shape dynamics of the ideal model along a path.
 pub struct Predictor<'a> {
     /// The ideal no-slip model the shape is rolled out with.
@@ -132,7 +232,8 @@ impl Predictor<'_> {
 
     /// How far tracking gets before LL' closes below `threshold` (m): the path parameter where it first
     /// does (or where the run ended, `duration` later or at s = 1) and the shortest LL' met until then.
-    /// `clear` says the whole run kept LL' at least `threshold` long.
+    /// `clear` says the whole run kept LL' at least `threshold` long. The run takes the n = ⌈duration
+    /// / h⌉ steps of duration / n that end at `duration` ([`ClearSteps`] with that step).
     pub(crate) fn clear_run(
         &self,
         shape: Pose2,
@@ -145,36 +246,17 @@ impl Predictor<'_> {
         let n = (duration / h).ceil().max(1.0) as usize;
         let h = duration / n as f64;
         let ds = h / self.path.duration();
-        let (mut x, mut s) = (shape, s);
-        let mut min_length = f64::INFINITY;
-        let mut segment = 0;
-        for _ in 0..=n {
-            let heading = Heading::new(x.theta);
-            let Some(seg) = self.region.segment_in(&x, &heading) else {
-                return ClearRun {
-                    clear: false,
-                    s_reached: s,
-                    min_length: 0.0,
-                };
-            };
-            min_length = min_length.min(seg.length());
-            if seg.length() < threshold {
-                return ClearRun {
-                    clear: false,
-                    s_reached: s,
-                    min_length,
-                };
-            }
-            if s >= 1.0 {
-                break;
-            }
-            x = self.midpoint_step(&x, &heading, s, 1.0, policy, &seg, h, ds, &mut segment);
-            s = (s + ds).min(1.0);
-        }
+        let mut run = ClearSteps::new(shape, s, *policy, h, ds, threshold);
+        let clear = run.clear_through(self, n);
         ClearRun {
-            clear: true,
-            s_reached: s,
-            min_length,
+            clear,
+            // A run that stayed clear short of s = 1 ends a step after its last check.
+            s_reached: if clear && !run.ended {
+                (run.s + ds).min(1.0)
+            } else {
+                run.s
+            },
+            min_length: run.min_length,
         }
     }
 
@@ -744,6 +826,136 @@ mod tests {
         assert!(
             worst_clearance < 0.1 * COARSE_MARGIN_M,
             "clearances differ by up to {worst_clearance} m"
+        );
+    }
+
+    /// Starts on the hexagon's −x edge a little before each of its corners, and near its end: some
+    /// keep LL' long for seconds, some close it at the corner or at once, some reach s = 1.
+    fn clear_run_starts(path: &Path) -> Vec<(Pose2, f64)> {
+        let t = path.duration();
+        let breaks = path.s_breaks();
+        let mut out = Vec::new();
+        for s0 in breaks[1..breaks.len() - 1]
+            .iter()
+            .map(|b| b - 1.5 / t)
+            .chain([1.0 - 1.0 / t])
+        {
+            for y in [0.0, -0.03] {
+                for deg in [-35.0, -25.0, -15.0, 0.0, 15.0] {
+                    out.push((Pose2::new(-0.10795, y, f64::to_radians(deg)), s0));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_clear_run_is_its_loop_of_checks_and_steps() {
+        // `clear_run` as a loop written with the public pieces: check LL' at the shape, stop when
+        // H is left or LL' is short or s = 1, else take a step of duration / ⌈duration / h⌉. A
+        // run that stays clear reports s a step past its last check.
+        let (kin, region, path) = hexagon_predictor_parts();
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let policy = tracking_policy();
+        let threshold = 0.0075;
+        let mut kinds = [0usize; 3];
+        for (start, s0) in clear_run_starts(&path) {
+            for duration in [0.7, 4.0, 12.3, 40.0] {
+                let got = p.clear_run(start, s0, &policy, duration, 0.05, threshold);
+                let n = (duration / 0.05).ceil() as usize;
+                let h = duration / n as f64;
+                let ds = h / path.duration();
+                let (mut x, mut s, mut min_length) = (start, s0, f64::INFINITY);
+                let mut want = None;
+                for _ in 0..=n {
+                    let Some(seg) = region.segment(&x) else {
+                        want = Some((false, s, 0.0));
+                        break;
+                    };
+                    min_length = min_length.min(seg.length());
+                    if seg.length() < threshold {
+                        want = Some((false, s, min_length));
+                        break;
+                    }
+                    if s >= 1.0 {
+                        break;
+                    }
+                    x = fresh_step(&p, &x, s, 1.0, &policy, &seg, h, ds);
+                    s = (s + ds).min(1.0);
+                }
+                let (clear, s_reached, min_length) = want.unwrap_or((true, s, min_length));
+                assert_eq!(
+                    (got.clear, got.s_reached.to_bits(), got.min_length.to_bits()),
+                    (clear, s_reached.to_bits(), min_length.to_bits()),
+                    "from {start:?} at s = {s0}, {duration} s: {got:?}"
+                );
+                kinds[if !clear {
+                    0
+                } else if min_length.is_finite() && s_reached < 1.0 {
+                    1
+                } else {
+                    2
+                }] += 1;
+            }
+        }
+        // Runs that close LL', that stay clear for their duration, and that reach s = 1.
+        assert!(kinds.iter().all(|&k| k > 0), "{kinds:?}");
+    }
+
+    #[test]
+    fn a_run_asked_again_answers_as_a_new_run_for_every_number_of_checks() {
+        // One run asked for more checks, then fewer, then more again, goes on from where it
+        // stopped or answers from what it saw; each answer is a new run's, and the shortest LL'
+        // it reports after its longest ask is a new run's to the bit.
+        let (kin, region, path) = hexagon_predictor_parts();
+        let p = Predictor {
+            kinematics: &kin,
+            region: &region,
+            path: &path,
+        };
+        let (policy, h, threshold) = (tracking_policy(), 0.05, 0.0075);
+        let ds = h / path.duration();
+        let asks = [3usize, 0, 40, 12, 41, 200, 7, 60, 120, 2600, 900];
+        let (mut clear, mut closed, mut crossed) = (0, 0, 0);
+        for (start, s0) in clear_run_starts(&path) {
+            let mut kept = ClearSteps::new(start, s0, policy, h, ds, threshold);
+            let mut last = None;
+            for &n in &asks {
+                let mut fresh = ClearSteps::new(start, s0, policy, h, ds, threshold);
+                let want = fresh.clear_through(&p, n);
+                let got = kept.clear_through(&p, n);
+                assert_eq!(got, want, "from {start:?} at s = {s0}, {n} checks");
+                if n == 2600 {
+                    assert_eq!(kept.min_length.to_bits(), fresh.min_length.to_bits());
+                    assert_eq!(kept.s.to_bits(), fresh.s.to_bits());
+                }
+                if got {
+                    clear += 1;
+                } else {
+                    closed += 1;
+                }
+                // A start clear for fewer checks and closed for more: the asks crossed the
+                // check where LL' closed, both ways.
+                crossed += usize::from(last.is_some_and(|l| l != got));
+                last = Some(got);
+            }
+            // Around the check that closed LL', asked once the run has stopped there.
+            if let Some(k) = kept.failed {
+                for n in k.saturating_sub(1)..=k + 1 {
+                    let want =
+                        ClearSteps::new(start, s0, policy, h, ds, threshold).clear_through(&p, n);
+                    assert_eq!(kept.clear_through(&p, n), want, "{n} checks, closed at {k}");
+                    assert_eq!(want, n < k);
+                }
+            }
+        }
+        assert!(
+            clear > 0 && closed > 0 && crossed >= 4,
+            "{clear} {closed} {crossed}"
         );
     }
 }

@@ -17,11 +17,14 @@
 //!
 //! Not here: the escape from switching points that a non-completing start will meet (`escape`).
 
+use std::collections::HashMap;
+
 use nalgebra::Vector2;
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
 
+use super::predict::ClearSteps;
 use super::{ControllerParams, Predictor};
 use crate::model::{Kinematics, Path, Pose2, Region};
 
@@ -324,17 +327,26 @@ impl StartSearch<'_> {
 }
 
 impl StartSearch<'_> {
-    /// Goal poses of a re-placement (`control::replace`): the shape poses at every sheet edge — each
-    /// offset of the grid, headings `grid.theta_range_deg` either side of straight into the sheet —
-    /// from which tracking alone, started at path parameter `s_b`, keeps LL' at least `threshold` (m)
-    /// long for `duration` (s) or to the end of the path. The same candidates as the start search,
-    /// centred on L_mid of their line along g, judged from `s_b` instead of 0; in grid order.
+    /// Goal poses of a re-placement (`control::replace`) and of the pivot planner: the shape poses
+    /// at every sheet edge — each offset of the grid, headings `grid.theta_range_deg` either side
+    /// of straight into the sheet — from which tracking alone, started at path parameter `s_b`,
+    /// keeps LL' at least `threshold` (m) long for `duration` (s) or to the end of the path. The
+    /// same candidates as the start search, centred on L_mid of their line along g, judged from
+    /// `s_b` instead of 0; in grid order.
+    ///
+    /// Each candidate's run takes steps of the look-ahead's `lookahead_step_s` and is checked at
+    /// each, for the ⌈duration / step⌉ steps that reach `duration` ([`ClearSteps`]; the start
+    /// search's runs take the steps that end at their duration). `runs` keeps every run made, by
+    /// `s_b`, pose and threshold, and the grids' poses: a later call from the same pose and `s_b`
+    /// goes on from where its run stopped, or answers from it, whatever its duration. The same
+    /// calls in the same order give the same goals with `runs` kept or new.
     pub(crate) fn goals_at(
         &self,
         s_b: f64,
         duration: f64,
         threshold: f64,
         grid: &StartGrid,
+        runs: &mut GoalRuns,
     ) -> Vec<Pose2> {
         let pred = Predictor {
             kinematics: self.kinematics,
@@ -343,22 +355,55 @@ impl StartSearch<'_> {
         };
         let c = self.params;
         let tracking = c.tracking_policy();
-        self.cells(grid)
-            .into_iter()
-            .filter_map(|(edge, offset, theta)| self.centred(edge, offset, theta))
-            .filter(|&pose| {
-                pred.clear_run(
-                    pose,
-                    s_b,
-                    &tracking,
-                    duration,
-                    c.lookahead_step_s,
-                    threshold,
-                )
-                .clear
+        let h = c.lookahead_step_s;
+        let n = (duration / h).ceil().max(1.0) as usize;
+        let GoalRuns { grids, runs } = runs;
+        let key = (
+            grid.offsets_per_edge,
+            grid.theta_range_deg.to_bits(),
+            grid.theta_step_deg.to_bits(),
+        );
+        let poses = grids.entry(key).or_insert_with(|| {
+            self.cells(grid)
+                .into_iter()
+                .filter_map(|(edge, offset, theta)| self.centred(edge, offset, theta))
+                .collect()
+        });
+        poses
+            .iter()
+            .filter(|pose| {
+                let key = [
+                    s_b.to_bits(),
+                    pose.x.to_bits(),
+                    pose.y.to_bits(),
+                    pose.theta.to_bits(),
+                    threshold.to_bits(),
+                ];
+                runs.entry(key)
+                    .or_insert_with(|| {
+                        ClearSteps::new(
+                            **pose,
+                            s_b,
+                            tracking,
+                            h,
+                            h / self.path.duration(),
+                            threshold,
+                        )
+                    })
+                    .clear_through(&pred, n)
             })
+            .copied()
             .collect()
     }
+}
+
+/// The tracking runs [`StartSearch::goals_at`] made, for one robot, sheet, path and controller:
+/// each grid's centred poses, by offsets per edge, heading range and step (their bits), and each
+/// pose's run, by path parameter, pose and threshold (their bits).
+#[derive(Debug, Default)]
+pub(crate) struct GoalRuns {
+    grids: HashMap<(usize, u64, u64), Vec<Pose2>>,
+    runs: HashMap<[u64; 5], ClearSteps>,
 }
 
 /// Up to `count` of the ranked candidates `all`, best first, skipping any within
@@ -399,7 +444,9 @@ mod tests {
     use crate::scenario::Scenario;
 
     /// The goal poses at s = 0 over the whole path are the start search's completing candidates of
-    /// the coarse grid: the same poses, judged the same way.
+    /// the coarse grid: the same poses, judged by the same tracking against the same threshold
+    /// (the goals' runs at the look-ahead's step, the start search's at the step that ends at its
+    /// duration: on this path no candidate is within their difference of the threshold).
     #[test]
     fn goals_at_the_path_start_are_the_completing_starts() {
         let sc = Scenario::builtin_default();
@@ -415,7 +462,14 @@ mod tests {
             ..StartGrid::default()
         };
         let c = &sc.file.controller;
-        let goals = search.goals_at(0.0, 1.05 * sc.path.duration(), c.switch_length_m, &grid);
+        let mut runs = GoalRuns::default();
+        let goals = search.goals_at(
+            0.0,
+            1.05 * sc.path.duration(),
+            c.switch_length_m,
+            &grid,
+            &mut runs,
+        );
         // The coarse grid's candidates, without the refinement around the best.
         let coarse: Vec<Pose2> = search
             .cells(&grid)
@@ -426,5 +480,50 @@ mod tests {
             .collect();
         assert!(!goals.is_empty(), "the hexagon has switching-free starts");
         assert_eq!(goals, coarse);
+    }
+
+    /// Goals asked of runs kept from the calls before are the goals of runs made anew: from path
+    /// parameters asked again, for tracking runs longer and shorter than before, on two grids.
+    #[test]
+    fn goals_from_kept_runs_are_the_goals_of_new_runs() {
+        let sc = Scenario::builtin_default();
+        let (k, r) = (sc.kinematics(), sc.region());
+        let search = StartSearch {
+            kinematics: &k,
+            region: &r,
+            path: &sc.path,
+            params: &sc.file.controller,
+        };
+        let coarse = StartGrid {
+            offsets_per_edge: 5,
+            theta_range_deg: 90.0,
+            theta_step_deg: 15.0,
+            refine: 0,
+        };
+        let fine = StartGrid {
+            offsets_per_edge: 9,
+            theta_step_deg: 7.5,
+            ..coarse
+        };
+        let threshold = 2.0 * sc.file.controller.escape_clearance_m;
+        let mut kept = GoalRuns::default();
+        let (mut counts, mut changed) = (Vec::new(), 0);
+        for (s_b, duration, grid) in [
+            (0.25, 6.0, &coarse),
+            (0.25, 30.0, &coarse),
+            (0.25, 2.0, &fine),
+            (0.6, 12.0, &fine),
+            (0.25, 60.0, &fine),
+            (0.6, 3.0, &coarse),
+            (0.25, 6.0, &coarse),
+        ] {
+            let got = search.goals_at(s_b, duration, threshold, grid, &mut kept);
+            let want = search.goals_at(s_b, duration, threshold, grid, &mut GoalRuns::default());
+            assert_eq!(got, want, "from s = {s_b} for {duration} s");
+            changed += usize::from(counts.last().is_some_and(|&c| c != got.len()));
+            counts.push(got.len());
+        }
+        // The durations asked decide which poses are goals.
+        assert!(changed >= 3 && counts.iter().any(|&c| c > 0), "{counts:?}");
     }
 }
