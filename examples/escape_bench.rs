@@ -64,7 +64,9 @@
 //!
 //! The trials are drawn as `batch` draws them (batch seed 1), one thread, so wall times are comparable.
 //! The controller's line also gives the process's CPU time over the runs (every thread), which a
-//! loaded machine does not inflate.
+//! loaded machine does not inflate. The line after it gives the escape planners' searches alone
+//! (the sequence searches, the pivot planner's stages with their goals, the re-placement searches),
+//! by their wall time.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -189,6 +191,8 @@ fn main() {
     // an unloaded machine.
     let mut cpu = 0.0;
     let (mut seq_runs, mut seq_found) = (0usize, 0usize);
+    // Wall time of the escape planners' searches (sequence, pivot and re-placement).
+    let mut planners_wall = 0.0;
     let (mut rep_runs, mut rep_found, mut rep_wall) = (0usize, 0usize, (0.0, 0.0));
     let (mut pv_runs, mut pv_found) = (0usize, 0usize);
     // Pivot searches not run again (`PivotReport::repeated`) and plans shortened.
@@ -449,6 +453,7 @@ fn main() {
         let searches = controller.sequence_searches();
         seq_runs += searches.len();
         seq_found += searches.iter().filter(|r| r.found).count();
+        planners_wall += searches.iter().map(|r| r.wall_s).sum::<f64>();
         let pivots = controller.pivot_searches();
         pv_runs += pivots.len();
         pv_found += pivots.iter().filter(|r| r.found).count();
@@ -831,6 +836,14 @@ fn main() {
         "  controller and ideal plant: {:.3} s wall per minute of path ({wall:.1} s over {path_min:.1} min); {:.3} s CPU ({cpu:.1} s)",
         wall / path_min.max(1e-9),
         cpu / path_min.max(1e-9)
+    );
+    // The searches alone: the sequence searches, the pivot planner's stages (goals included) and
+    // the re-placement searches; not the repetitions' pattern choice, the tracking look-ahead or
+    // the plant.
+    let planners_wall = planners_wall + pv_stage_wall.iter().sum::<f64>() + rep_wall.0 + rep_wall.1;
+    println!(
+        "  of that, the escape planners' searches (sequence, pivot planner, re-placement): {:.3} s wall per minute of path ({planners_wall:.1} s)",
+        planners_wall / path_min.max(1e-9)
     );
     println!(
         "  drawing the path and searching its start (start.auto, the controller runs from distinct starts included): {:.3} s wall per minute of path ({start_wall:.1} s)",

@@ -2439,7 +2439,8 @@ impl Controller {
         // judged by what tracking then meets, not by the stretch before.
         let s_ref = b.pinch.1.max(s0);
         let tracking = self.params.tracking_policy();
-        let (found, report) = {
+        let started = std::time::Instant::now();
+        let (found, mut report) = {
             let p = self.predictor();
             let step = self.primitive_step(&shape);
             let score = |x: Pose2, s: f64| {
@@ -2495,6 +2496,7 @@ impl Controller {
                 |sc| sc.clear,
             )
         };
+        report.wall_s = started.elapsed().as_secs_f64();
         self.searches.push(report.clone());
         self.planner_last = PlannerOutcome::NoPlan {
             expanded: 0,

@@ -503,10 +503,16 @@ impl PivotModel<'_> {
                     };
                     // The steps in order, by halving the ranges the bound does not prove: a
                     // stack of ranges (k0, k1) of steps with their end headings, the earliest on
-                    // top; a single step not proved is checked.
-                    let mut stack = vec![(0, n, h_start, h_end)];
-                    while let Some((k0, k1, h0, h1)) = stack.pop() {
-                        if keeps(r, h0, h1) {
+                    // top; a single step not proved is checked. The whole segment's range is
+                    // known not proved (the bound was asked above).
+                    // (On the call's stack: a range's halves are pushed in place of it, so at
+                    // most one range per halving is held, ⌈log₂ n⌉ + 1 ≤ 65.)
+                    let mut stack = [(0, n, h_start, h_end, false); 65];
+                    let mut depth = 1;
+                    while depth > 0 {
+                        depth -= 1;
+                        let (k0, k1, h0, h1, ask) = stack[depth];
+                        if ask && keeps(r, h0, h1) {
                             continue;
                         }
                         if k1 - k0 == 1 {
@@ -517,8 +523,9 @@ impl PivotModel<'_> {
                         }
                         let km = (k0 + k1) / 2;
                         let hm = heading(km);
-                        stack.push((km, k1, hm, h1));
-                        stack.push((k0, km, h0, hm));
+                        stack[depth] = (km, k1, hm, h1, true);
+                        stack[depth + 1] = (k0, km, h0, hm, true);
+                        depth += 2;
                     }
                     (th, s_now, hd) = (th_e, end, Some(h_end));
                 }

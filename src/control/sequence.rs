@@ -103,6 +103,9 @@ pub struct SearchReport {
     pub start_s_reached: f64,
     /// Path parameters the best sequence spans (lowest, highest).
     pub s_span: (f64, f64),
+    /// Wall time of the search, its tracking tests included (s; set by the controller, 0 from
+    /// [`beam_search`] itself).
+    pub wall_s: f64,
 }
 
 #[derive(Clone)]
@@ -159,6 +162,7 @@ pub(crate) fn beam_search(
         best_min_length_m: start_score.min_length,
         start_s_reached: start_score.s_reached,
         s_span: (start.1, start.1),
+        wall_s: 0.0,
     };
     'depth: for depth in 1..=bounds.max_depth {
         let mut next: Vec<Node> = Vec::new();
