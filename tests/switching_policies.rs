@@ -954,7 +954,7 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 
 /// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
 /// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
-/// switching point, a 3360 s run): 1933 s and 17 switching points measured (2304 s and 22 with
+/// switching point, a 3360 s run): 3097 s and 20 switching points measured (2304 s and 22 with
 /// the deep search on both grids), every escape step in H. With the default budgets it completes
 /// from the same start too (2069 s, 19 switching points measured), where the deep search runs
 /// on the second goal grid alone (`pivot_second_grid = "deep"`, the default); with the deep

@@ -104,7 +104,7 @@ pub struct SearchReport {
     /// Path parameters the best sequence spans (lowest, highest).
     pub s_span: (f64, f64),
     /// Wall time of the search, its tracking tests included (s; set by the controller, 0 from
-    /// [`beam_search`] itself).
+    /// the search itself).
     pub wall_s: f64,
 }
 
