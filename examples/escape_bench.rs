@@ -66,7 +66,7 @@
 //! The controller's line also gives the process's CPU time over the runs (every thread), which a
 //! loaded machine does not inflate. The line after it gives the escape planners' searches alone
 //! (the sequence searches, the pivot planner's stages with their goals, the re-placement searches),
-//! by their wall time.
+//! by their wall time; not the turn setup's and the leaf slide's searches (off by default).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;

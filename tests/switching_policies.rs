@@ -955,7 +955,8 @@ fn hexagon_centre_with_default_budgets() -> Scenario {
 /// The §6 hexagon about its centre completes on the ideal loop (K = 1/s) under the default policy
 /// with the budgets its scenario file gives (20 000 pivot expansions, 200 repetitions' time per
 /// switching point, a 3360 s run): 3097 s and 20 switching points measured (2304 s and 22 with
-/// the deep search on both grids), every escape step in H. With the default budgets it completes
+/// the deep search on both grids, measured before the goal tests' fixed step), every escape step
+/// in H. With the default budgets it completes
 /// from the same start too (2069 s, 19 switching points measured), where the deep search runs
 /// on the second goal grid alone (`pivot_second_grid = "deep"`, the default); with the deep
 /// search on both grids after the second grid's search at the first's expansions (`"each"`) the
@@ -970,7 +971,7 @@ fn the_hexagon_about_its_centre_completes_with_its_scenarios_budgets_and_with_th
     let (summary, rows) = simulate_with(&sc, &mut controller);
     assert_eq!(summary.outcome, Outcome::Completed, "{:?}", rows.last());
     assert!(
-        summary.switching_points >= 15, // 17 measured
+        summary.switching_points >= 15, // 20 measured (17 before the goal tests' fixed step)
         "{} switching points",
         summary.switching_points
     );

@@ -3172,7 +3172,8 @@ impl Controller {
 
     /// The goal poses of the re-placement and pivot searches: at each path parameter of `marks`,
     /// the start search's candidates from which tracking alone keeps LL' ≥ 2w until twice the
-    /// look-ahead past `s_ref`.
+    /// look-ahead past `s_ref`, checked at the look-ahead's step up to a step beyond
+    /// ([`StartSearch::goals_at`]).
     fn goal_poses(&self, marks: &[f64], s_ref: f64) -> Vec<(f64, Vec<Pose2>)> {
         self.goal_poses_on(marks, s_ref, 11, 7.5)
     }
@@ -3218,7 +3219,9 @@ impl Controller {
     /// The pivot planner (`control::pivot`) from `shape` at path parameter `s` for a pinch at
     /// `s_ref`: goal poses at the path's corners and turn middles from 20δt behind `s` up to the
     /// pinch, from which tracking alone keeps LL' ≥ 2w until twice the look-ahead past it; a plan of
-    /// slides and pivots whose end passes that same test, within `expansions` node expansions on
+    /// slides and pivots whose end passes that test (its tracking checked at the steps that end
+    /// at its duration, `Predictor::clear_run`; the goals' at the look-ahead's step, up to a
+    /// step beyond), within `expansions` node expansions on
     /// the first goal grid and, where that finds nothing, the deep search's
     /// (`pivot_deep_expansions`; `pivot_second_grid` says which grids each search steers to).
     pub fn pivot_search(

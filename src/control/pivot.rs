@@ -521,7 +521,7 @@ impl PivotModel<'_> {
                             }
                             continue;
                         }
-                        let km = (k0 + k1) / 2;
+                        let km = k0 + (k1 - k0) / 2;
                         let hm = heading(km);
                         stack[depth] = (km, k1, hm, h1, true);
                         stack[depth + 1] = (k0, km, h0, hm, true);

@@ -845,6 +845,8 @@ mod tests {
                     out.push((Pose2::new(-0.10795, y, f64::to_radians(deg)), s0));
                 }
             }
+            // Off the sheet's edge, out of H.
+            out.push((Pose2::new(-0.3, 0.0, 0.0), s0));
         }
         out
     }
@@ -862,9 +864,9 @@ mod tests {
         };
         let policy = tracking_policy();
         let threshold = 0.0075;
-        let mut kinds = [0usize; 3];
+        let (mut kinds, mut n1) = ([0usize; 4], 0);
         for (start, s0) in clear_run_starts(&path) {
-            for duration in [0.7, 4.0, 12.3, 40.0] {
+            for duration in [0.03, 0.7, 4.0, 12.3, 40.0] {
                 let got = p.clear_run(start, s0, &policy, duration, 0.05, threshold);
                 let n = (duration / 0.05).ceil() as usize;
                 let h = duration / n as f64;
@@ -893,17 +895,21 @@ mod tests {
                     (clear, s_reached.to_bits(), min_length.to_bits()),
                     "from {start:?} at s = {s0}, {duration} s: {got:?}"
                 );
-                kinds[if !clear {
+                kinds[if !clear && min_length == 0.0 {
                     0
-                } else if min_length.is_finite() && s_reached < 1.0 {
+                } else if !clear {
                     1
+                } else if s >= 1.0 {
+                    3
                 } else {
                     2
                 }] += 1;
+                n1 += usize::from(n == 1);
             }
         }
-        // Runs that close LL', that stay clear for their duration, and that reach s = 1.
-        assert!(kinds.iter().all(|&k| k > 0), "{kinds:?}");
+        // Runs that leave H, that close LL', that stay clear for their duration, and that stop at
+        // s = 1; and runs of one step.
+        assert!(kinds.iter().all(|&k| k > 0) && n1 > 0, "{kinds:?} {n1}");
     }
 
     #[test]

@@ -507,7 +507,7 @@ mod tests {
         };
         let threshold = 2.0 * sc.file.controller.escape_clearance_m;
         let mut kept = GoalRuns::default();
-        let (mut counts, mut changed) = (Vec::new(), 0);
+        let (mut counts, mut changed, mut strict_fewer) = (Vec::new(), 0, 0);
         for (s_b, duration, grid) in [
             (0.25, 6.0, &coarse),
             (0.25, 30.0, &coarse),
@@ -520,10 +520,25 @@ mod tests {
             let got = search.goals_at(s_b, duration, threshold, grid, &mut kept);
             let want = search.goals_at(s_b, duration, threshold, grid, &mut GoalRuns::default());
             assert_eq!(got, want, "from s = {s_b} for {duration} s");
+            // Against a threshold twice as long, from the same poses: runs of their own.
+            let strict = search.goals_at(s_b, duration, 2.0 * threshold, grid, &mut kept);
+            let fresh = search.goals_at(
+                s_b,
+                duration,
+                2.0 * threshold,
+                grid,
+                &mut GoalRuns::default(),
+            );
+            assert_eq!(
+                strict, fresh,
+                "from s = {s_b} for {duration} s, 2× the threshold"
+            );
+            strict_fewer += usize::from(strict.len() < got.len());
             changed += usize::from(counts.last().is_some_and(|&c| c != got.len()));
             counts.push(got.len());
         }
         // The durations asked decide which poses are goals.
         assert!(changed >= 3 && counts.iter().any(|&c| c > 0), "{counts:?}");
+        assert!(strict_fewer > 0, "the longer threshold keeps fewer goals");
     }
 }
